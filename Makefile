@@ -1,0 +1,148 @@
+# gearwatch: top-level build.
+#   make            build build/gearwatchd and build/gearwatch
+#   make demo       the README's main job
+#   make check      build, quality gates (gcc -Werror, clang, cppcheck) and every test
+#   make sanitize   build and run the tests under ASan+UBSan
+#   make bench      benchmarks (figures, never assertions)
+#   make install PREFIX=/usr/local DESTDIR=...
+# Missing Debian packages are installed first by tools/install-deps.
+# Quiet unless V=1; parallel-safe; every knob below can be set on the command line.
+
+PREFIX     ?= /usr/local
+BINDIR     ?= $(PREFIX)/bin
+SBINDIR    ?= $(PREFIX)/sbin
+MANDIR     ?= $(PREFIX)/share/man
+DATADIR    ?= $(PREFIX)/share/gearwatch
+SYSCONFDIR ?= /etc
+UNITDIR    ?= /lib/systemd/system
+DESTDIR    ?=
+
+CC      ?= cc
+BUILD   ?= build
+CFLAGS  ?= -O2 -g
+LDFLAGS ?=
+WERROR  ?= 1
+.DEFAULT_GOAL := all
+PKGS    := alsa fftw3 libzmq libsystemd inih jansson sndfile cmocka
+
+ifeq ($(V),1)
+Q :=
+say = @true
+else
+Q := @
+say = @printf '  %-7s %s\n' $(1) $(2)
+endif
+
+WARN := -Wall -Wextra -Wshadow -Wmissing-prototypes -Wformat=2 $(if $(filter 1,$(WERROR)),-Werror)
+ALL_CFLAGS = -std=gnu17 $(WARN) $(CFLAGS) -MMD -MP -Icommon -Imodel -Idaemon -Itools \
+	-DGW_SYSCONFDIR='"$(SYSCONFDIR)"' -DGW_DATADIR='"$(DATADIR)"' $(PKG_CFLAGS)
+ALL_LDLIBS = $(PKG_LIBS) -lm -lpthread
+
+# Package flags are computed once, after the dependencies are installed. GNU make rebuilds an
+# included makefile before reading the rest, so a fresh machine gets its packages on the first
+# 'make' of any kind (except clean).
+NODEPS_GOALS := clean distclean
+ifeq ($(filter-out $(NODEPS_GOALS),$(or $(MAKECMDGOALS),all)),)
+else
+-include $(BUILD)/config.mk
+endif
+$(BUILD)/config.mk: tools/debian-packages.txt tools/install-deps
+	$(call say,DEPS,$@)
+	$(Q)tools/install-deps
+	$(Q)mkdir -p $(@D)
+	$(Q){ echo "PKG_CFLAGS := $$(pkg-config --cflags $(PKGS))"; \
+	     echo "PKG_LIBS := $$(pkg-config --libs $(PKGS))"; } > $@.tmp && mv $@.tmp $@
+
+COMMON_SRC := $(sort $(wildcard common/*.c))
+MODEL_SRC  := $(sort $(wildcard model/*.c))
+DAEMON_SRC := $(filter-out daemon/main.c,$(sort $(wildcard daemon/*.c)))
+TOOLS_SRC  := $(sort $(wildcard tools/*.c))
+UNIT_SRC   := $(sort $(wildcard tests/unit/test_*.c))
+BENCH_SRC  := $(sort $(wildcard tests/bench/bench_*.c))
+
+obj = $(patsubst %.c,$(BUILD)/obj/%.o,$(1))
+LIBCOMMON := $(BUILD)/libgwcommon.a
+LIBMODEL  := $(BUILD)/libgwmodel.a
+LIBDAEMON := $(BUILD)/libgwdaemon.a
+LIBS      := $(LIBDAEMON) $(LIBMODEL) $(LIBCOMMON)
+UNIT_BIN  := $(patsubst tests/unit/%.c,$(BUILD)/tests/%,$(UNIT_SRC))
+BENCH_BIN := $(patsubst tests/bench/%.c,$(BUILD)/bench/%,$(BENCH_SRC))
+ALL_OBJ   := $(call obj,$(COMMON_SRC) $(MODEL_SRC) $(DAEMON_SRC) daemon/main.c $(TOOLS_SRC) $(UNIT_SRC) $(BENCH_SRC))
+
+.PHONY: all demo check check-clang check-cppcheck test tests sanitize bench install clean distclean
+all: $(BUILD)/gearwatchd $(BUILD)/gearwatch
+
+$(BUILD)/obj/%.o: %.c | $(BUILD)/config.mk
+	$(call say,CC,$<)
+	$(Q)mkdir -p $(@D)
+	$(Q)$(CC) $(ALL_CFLAGS) -c $< -o $@
+
+define archive
+	$(call say,AR,$@)
+	$(Q)rm -f $@
+	$(Q)$(AR) rcs $@ $^
+endef
+$(LIBCOMMON): $(call obj,$(COMMON_SRC)) ; $(archive)
+$(LIBMODEL): $(call obj,$(MODEL_SRC)) ; $(archive)
+$(LIBDAEMON): $(call obj,$(DAEMON_SRC)) ; $(archive)
+
+define link
+	$(call say,LD,$@)
+	$(Q)mkdir -p $(@D)
+	$(Q)$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $(filter %.o,$^) $(LIBS) $(ALL_LDLIBS)
+endef
+$(BUILD)/gearwatchd: $(call obj,daemon/main.c) $(LIBS) ; $(link)
+$(BUILD)/gearwatch: $(call obj,$(TOOLS_SRC)) $(LIBS) ; $(link)
+$(BUILD)/tests/%: $(BUILD)/obj/tests/unit/%.o $(LIBS) ; $(link)
+$(BUILD)/bench/%: $(BUILD)/obj/tests/bench/%.o $(LIBS) ; $(link)
+
+tests: all $(UNIT_BIN)
+
+test: tests
+	$(Q)GW_BUILD=$(BUILD) tests/run-tests
+
+demo: all
+	$(Q)GW_BUILD=$(BUILD) tools/demo
+
+# Quality gates: gcc with -Werror (the default build), clang, cppcheck, then every test.
+check: tests check-clang check-cppcheck
+	$(Q)GW_BUILD=$(BUILD) tests/run-tests
+
+check-clang: | $(BUILD)/config.mk
+	$(Q)$(MAKE) --no-print-directory BUILD=$(BUILD)/clang CC=clang tests
+
+check-cppcheck: | $(BUILD)/config.mk
+	$(call say,CPPCHK,common model daemon tools)
+	$(Q)cppcheck -q --error-exitcode=1 --std=c11 --enable=warning,performance,portability \
+		--inline-suppr --suppress=missingIncludeSystem -Icommon -Imodel -Idaemon -Itools \
+		common model daemon tools
+
+SAN_FLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
+sanitize: | $(BUILD)/config.mk
+	$(Q)$(MAKE) --no-print-directory BUILD=$(BUILD)/sanitize CFLAGS="$(SAN_FLAGS)" LDFLAGS="$(SAN_FLAGS)" tests
+	$(Q)GW_BUILD=$(BUILD)/sanitize GW_SANITIZE=1 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
+		UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 tests/run-tests
+
+bench: all $(BENCH_BIN)
+	$(Q)GW_BUILD=$(BUILD) tests/bench/run-bench
+
+install: all
+	install -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(SBINDIR) $(DESTDIR)$(UNITDIR) \
+		$(DESTDIR)$(SYSCONFDIR)/gearwatch $(DESTDIR)$(MANDIR)/man1 $(DESTDIR)$(MANDIR)/man5 \
+		$(DESTDIR)$(MANDIR)/man8 $(DESTDIR)$(DATADIR)
+	install -m 755 $(BUILD)/gearwatch $(DESTDIR)$(BINDIR)/gearwatch
+	install -m 755 $(BUILD)/gearwatchd $(DESTDIR)$(SBINDIR)/gearwatchd
+	install -m 644 etc/gearwatch.conf $(DESTDIR)$(SYSCONFDIR)/gearwatch/gearwatch.conf
+	sed -e 's|@SBINDIR@|$(SBINDIR)|g' -e 's|@SYSCONFDIR@|$(SYSCONFDIR)|g' systemd/gearwatchd.service.in \
+		> $(DESTDIR)$(UNITDIR)/gearwatchd.service
+	chmod 644 $(DESTDIR)$(UNITDIR)/gearwatchd.service
+	install -m 644 tools/gearwatch.1 $(DESTDIR)$(MANDIR)/man1/gearwatch.1
+	install -m 644 etc/gearwatch.conf.5 $(DESTDIR)$(MANDIR)/man5/gearwatch.conf.5
+	install -m 644 daemon/gearwatchd.8 $(DESTDIR)$(MANDIR)/man8/gearwatchd.8
+
+clean:
+	rm -rf $(BUILD)
+distclean: clean
+
+-include $(ALL_OBJ:.o=.d)
+.SECONDARY:

@@ -1,0 +1,506 @@
+#include "config.h"
+
+#include <ctype.h>
+#include <errno.h>
+#include <ini.h>
+#include <limits.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Sections and keys are tables so that adding a key is one row here, one field in config.h
+ * and one documented line in etc/gearwatch.conf. */
+
+enum key_type { KEY_INT, KEY_DOUBLE, KEY_MEMBER, KEY_SHAFT, KEY_STRING };
+
+enum section_id { SEC_GEARBOX, SEC_SENSOR, SEC_TACHO, SEC_COUNT };
+
+struct section_desc {
+	const char *name;   /* "gearbox", or the prefix "sensor" of [sensor.NAME] */
+	bool named;         /* [name.NAME], several instances */
+};
+
+static const struct section_desc sections[SEC_COUNT] = {
+	[SEC_GEARBOX] = { "gearbox", false },
+	[SEC_SENSOR] = { "sensor", true },
+	[SEC_TACHO] = { "tacho", false },
+};
+
+struct key_desc {
+	enum section_id section;
+	const char *name;
+	enum key_type type;
+	size_t offset;      /* in the section's struct */
+	size_t size;        /* KEY_STRING buffer size */
+	double min, max;
+	bool required;
+};
+
+#define GB(field) offsetof(struct gw_gearbox, field)
+#define SN(field) offsetof(struct gw_sensor_cfg, field)
+#define TC(field) offsetof(struct gw_tacho_cfg, field)
+
+static const struct key_desc keys[] = {
+	{ SEC_GEARBOX, "sun_teeth", KEY_INT, GB(zs), 0, 6, 1000, false },
+	{ SEC_GEARBOX, "planet_teeth", KEY_INT, GB(zp), 0, 6, 1000, false },
+	{ SEC_GEARBOX, "ring_teeth", KEY_INT, GB(zr), 0, 10, 3000, false },
+	{ SEC_GEARBOX, "planets", KEY_INT, GB(n_planets), 0, 1, 12, false },
+	{ SEC_GEARBOX, "module_mm", KEY_DOUBLE, GB(module_mm), 0, 0.1, 100, false },
+	{ SEC_GEARBOX, "pressure_angle_deg", KEY_DOUBLE, GB(pressure_angle_deg), 0, 10, 40, false },
+	{ SEC_GEARBOX, "addendum_coeff", KEY_DOUBLE, GB(addendum_coeff), 0, 0.5, 1.5, false },
+	{ SEC_GEARBOX, "shift_sun", KEY_DOUBLE, GB(shift_sun), 0, -1, 1, false },
+	{ SEC_GEARBOX, "shift_planet", KEY_DOUBLE, GB(shift_planet), 0, -1, 1, false },
+	{ SEC_GEARBOX, "shift_ring", KEY_DOUBLE, GB(shift_ring), 0, -1, 1, false },
+	{ SEC_GEARBOX, "face_width_mm", KEY_DOUBLE, GB(face_width_mm), 0, 1, 1000, false },
+	{ SEC_GEARBOX, "held", KEY_MEMBER, GB(held), 0, 0, 0, false },
+	{ SEC_GEARBOX, "input", KEY_MEMBER, GB(input), 0, 0, 0, false },
+
+	{ SEC_SENSOR, "channel", KEY_INT, SN(channel), 0, 0, 255, true },
+	{ SEC_SENSOR, "sensitivity_mv_per_g", KEY_DOUBLE, SN(sensitivity_mv_per_g), 0, 0.01, 1e5, true },
+	{ SEC_SENSOR, "angle_deg", KEY_DOUBLE, SN(angle_deg), 0, -360, 360, false },
+
+	{ SEC_TACHO, "channel", KEY_INT, TC(channel), 0, 0, 255, true },
+	{ SEC_TACHO, "pulses_per_rev", KEY_INT, TC(pulses_per_rev), 0, 1, 100000, true },
+	{ SEC_TACHO, "shaft", KEY_SHAFT, TC(shaft), 0, 0, 0, false },
+	{ SEC_TACHO, "threshold_v", KEY_DOUBLE, TC(threshold_v), 0, -100, 100, false },
+	{ SEC_TACHO, "hysteresis_v", KEY_DOUBLE, TC(hysteresis_v), 0, 0, 100, false },
+};
+#define N_KEYS (sizeof keys / sizeof keys[0])
+
+/* One instance of a section as met in the file. */
+struct instance {
+	enum section_id section;
+	void *base;
+	int line;
+	int key_line[N_KEYS];   /* 0 = not seen */
+};
+
+#define MAX_INSTANCES (GW_MAX_SENSORS + SEC_COUNT)
+
+struct parser {
+	struct gw_config *cfg;
+	const char *name;
+	char *err;
+	int line;             /* line of the text inih is working on */
+	int newlines;
+	struct instance inst[MAX_INSTANCES];
+	size_t n_inst;
+	struct instance *cur; /* NULL before the first section */
+	bool failed;
+	/* string source */
+	const char *text;
+	size_t pos;
+	FILE *file;
+};
+
+static void fail(struct parser *p, int line, const char *fmt, ...)
+	__attribute__((format(printf, 3, 4)));
+
+static void fail(struct parser *p, int line, const char *fmt, ...)
+{
+	va_list ap;
+	int n;
+
+	if (p->failed)
+		return;
+	p->failed = true;
+	n = line > 0 ? snprintf(p->err, GW_ERR_MAX, "%s:%d: ", p->name, line)
+		     : snprintf(p->err, GW_ERR_MAX, "%s: ", p->name);
+	if (n < 0 || n >= GW_ERR_MAX)
+		return;
+	va_start(ap, fmt);
+	vsnprintf(p->err + n, GW_ERR_MAX - (size_t)n, fmt, ap);
+	va_end(ap);
+}
+
+const char *gw_shaft_name(enum gw_shaft s)
+{
+	return s == GW_SHAFT_CARRIER ? "carrier" : "input";
+}
+
+void gw_config_defaults(struct gw_config *cfg)
+{
+	memset(cfg, 0, sizeof *cfg);
+	gw_gearbox_default(&cfg->gearbox);
+	cfg->tacho = (struct gw_tacho_cfg){
+		.channel = -1, .pulses_per_rev = 1, .shaft = GW_SHAFT_INPUT,
+		.threshold_v = 2.5, .hysteresis_v = 0.5,
+	};
+}
+
+static const char *section_label(const struct instance *in, const struct gw_config *cfg)
+{
+	static char label[GW_NAME_MAX + 16];
+
+	if (in->section == SEC_SENSOR) {
+		const struct gw_sensor_cfg *s = in->base;
+
+		snprintf(label, sizeof label, "[sensor.%s]", s->name);
+		return label;
+	}
+	(void)cfg;
+	snprintf(label, sizeof label, "[%s]", sections[in->section].name);
+	return label;
+}
+
+static bool valid_instance_name(const char *s)
+{
+	if (!*s || strlen(s) >= GW_NAME_MAX)
+		return false;
+	for (; *s; s++)
+		if (!isalnum((unsigned char)*s) && *s != '_' && *s != '-')
+			return false;
+	return true;
+}
+
+/* Called by the line reader for every "[...]" line, so that empty sections are checked too. */
+static void open_section(struct parser *p, const char *header)
+{
+	char name[256];
+	const char *close = strchr(header, ']');
+	size_t len;
+
+	if (!close) {
+		fail(p, p->line, "section header without ']'");
+		return;
+	}
+	len = (size_t)(close - header - 1);
+	if (len >= sizeof name) {
+		fail(p, p->line, "section name too long");
+		return;
+	}
+	memcpy(name, header + 1, len);
+	name[len] = '\0';
+
+	const char *dot = strchr(name, '.');
+	size_t stem = dot ? (size_t)(dot - name) : len;
+	int sec = -1;
+
+	for (int i = 0; i < SEC_COUNT; i++)
+		if (strlen(sections[i].name) == stem && strncmp(name, sections[i].name, stem) == 0)
+			sec = i;
+	if (sec < 0 || sections[sec].named != (dot != NULL)) {
+		fail(p, p->line, "unknown section [%s] (expected [gearbox], [sensor.NAME] or [tacho])",
+		     name);
+		return;
+	}
+	for (size_t i = 0; i < p->n_inst; i++) {
+		const struct instance *o = &p->inst[i];
+
+		if (o->section != (enum section_id)sec)
+			continue;
+		if (!dot || strcmp(((const struct gw_sensor_cfg *)o->base)->name, dot + 1) == 0) {
+			fail(p, p->line, "duplicate section [%s] (first at line %d)", name, o->line);
+			return;
+		}
+	}
+	if (p->n_inst >= MAX_INSTANCES ||
+	    (sec == SEC_SENSOR && p->cfg->n_sensors >= GW_MAX_SENSORS)) {
+		fail(p, p->line, "too many sections (at most %d sensors)", GW_MAX_SENSORS);
+		return;
+	}
+
+	struct instance *in = &p->inst[p->n_inst++];
+
+	memset(in, 0, sizeof *in);
+	in->section = (enum section_id)sec;
+	in->line = p->line;
+	switch (sec) {
+	case SEC_GEARBOX:
+		in->base = &p->cfg->gearbox;
+		break;
+	case SEC_TACHO:
+		in->base = &p->cfg->tacho;
+		p->cfg->has_tacho = true;
+		break;
+	case SEC_SENSOR: {
+		struct gw_sensor_cfg *s = &p->cfg->sensor[p->cfg->n_sensors++];
+
+		if (!valid_instance_name(dot + 1)) {
+			fail(p, p->line, "sensor name '%s' must be 1-%d letters, digits, '_' or '-'",
+			     dot + 1, GW_NAME_MAX - 1);
+			return;
+		}
+		memset(s, 0, sizeof *s);
+		snprintf(s->name, sizeof s->name, "%s", dot + 1);
+		s->channel = -1;
+		s->line = p->line;
+		in->base = s;
+		break;
+	}
+	}
+	p->cur = in;
+}
+
+static int parse_value(struct parser *p, const struct key_desc *k, const char *value, void *dst)
+{
+	char *end;
+
+	switch (k->type) {
+	case KEY_INT: {
+		errno = 0;
+		long v = strtol(value, &end, 10);
+
+		if (end == value || *end || errno) {
+			fail(p, p->line, "%s: expected an integer, got '%s'", k->name, value);
+			return -EINVAL;
+		}
+		if (v < k->min || v > k->max) {
+			fail(p, p->line, "%s: %ld is out of range [%.0f, %.0f]", k->name, v, k->min,
+			     k->max);
+			return -ERANGE;
+		}
+		*(int *)dst = (int)v;
+		return 0;
+	}
+	case KEY_DOUBLE: {
+		errno = 0;
+		double v = strtod(value, &end);
+
+		if (end == value || *end || errno || !isfinite(v)) {
+			fail(p, p->line, "%s: expected a number, got '%s'", k->name, value);
+			return -EINVAL;
+		}
+		if (v < k->min || v > k->max) {
+			fail(p, p->line, "%s: %g is out of range [%g, %g]", k->name, v, k->min, k->max);
+			return -ERANGE;
+		}
+		*(double *)dst = v;
+		return 0;
+	}
+	case KEY_MEMBER: {
+		enum gw_member m;
+
+		if (gw_member_parse(value, &m) < 0) {
+			fail(p, p->line, "%s: expected sun, ring or carrier, got '%s'", k->name, value);
+			return -EINVAL;
+		}
+		*(enum gw_member *)dst = m;
+		return 0;
+	}
+	case KEY_SHAFT:
+		if (strcmp(value, "input") == 0) {
+			*(enum gw_shaft *)dst = GW_SHAFT_INPUT;
+		} else if (strcmp(value, "carrier") == 0) {
+			*(enum gw_shaft *)dst = GW_SHAFT_CARRIER;
+		} else {
+			fail(p, p->line, "%s: expected input or carrier, got '%s'", k->name, value);
+			return -EINVAL;
+		}
+		return 0;
+	case KEY_STRING:
+		if (strlen(value) >= k->size) {
+			fail(p, p->line, "%s: longer than %zu characters", k->name, k->size - 1);
+			return -EINVAL;
+		}
+		memcpy(dst, value, strlen(value) + 1);
+		return 0;
+	}
+	return -EINVAL;
+}
+
+static int on_key(void *user, const char *section, const char *name, const char *value)
+{
+	struct parser *p = user;
+	struct instance *in = p->cur;
+
+	(void)section;
+	if (p->failed)
+		return 0;
+	if (!in) {
+		fail(p, p->line, "key '%s' outside any section", name);
+		return 0;
+	}
+	for (size_t i = 0; i < N_KEYS; i++) {
+		const struct key_desc *k = &keys[i];
+
+		if (k->section != in->section || strcmp(k->name, name) != 0)
+			continue;
+		if (in->key_line[i]) {
+			fail(p, p->line, "duplicate key '%s' in %s (first at line %d)", name,
+			     section_label(in, p->cfg), in->key_line[i]);
+			return 0;
+		}
+		in->key_line[i] = p->line;
+		return parse_value(p, k, value, (char *)in->base + k->offset) == 0;
+	}
+
+	char valid[512] = "";
+	size_t used = 0;
+
+	for (size_t i = 0; i < N_KEYS && used < sizeof valid; i++)
+		if (keys[i].section == in->section)
+			used += (size_t)snprintf(valid + used, sizeof valid - used, "%s%s",
+						 used ? ", " : "", keys[i].name);
+	fail(p, p->line, "unknown key '%s' in %s (valid: %s)", name, section_label(in, p->cfg),
+	     valid);
+	return 0;
+}
+
+/* inih asks for one line at a time: counting them here gives every message its line, and
+ * section headers are checked here so that an empty unknown section is still reported.
+ * Leading blanks are dropped, so indentation never turns into inih's value continuation. */
+static char *read_line(char *buf, int size, void *stream)
+{
+	struct parser *p = stream;
+	char *got;
+
+	if (p->file) {
+		got = fgets(buf, size, p->file);
+	} else {
+		size_t n = 0;
+
+		if (!p->text[p->pos])
+			return NULL;
+		while (p->text[p->pos] && n + 1 < (size_t)size) {
+			char c = p->text[p->pos++];
+
+			buf[n++] = c;
+			if (c == '\n')
+				break;
+		}
+		buf[n] = '\0';
+		got = buf;
+	}
+	if (!got)
+		return NULL;
+	p->line = p->newlines + 1;
+	size_t len = strlen(buf);
+
+	if (len && buf[len - 1] == '\n')
+		p->newlines++;
+	else if (len + 1 == (size_t)size)
+		fail(p, p->line, "line longer than %d characters", size - 2);
+
+	size_t lead = strspn(buf, " \t\r");
+
+	if (lead)
+		memmove(buf, buf + lead, len - lead + 1);
+	if (buf[0] == '[' && !p->failed)
+		open_section(p, buf);
+	return buf;
+}
+
+static int key_line(const struct instance *in, const char *name)
+{
+	for (size_t i = 0; i < N_KEYS; i++)
+		if (keys[i].section == in->section && strcmp(keys[i].name, name) == 0)
+			return in->key_line[i] ? in->key_line[i] : in->line;
+	return in->line;
+}
+
+static void validate(struct parser *p)
+{
+	struct gw_config *cfg = p->cfg;
+	const struct instance *gearbox = NULL;
+
+	for (size_t i = 0; i < p->n_inst && !p->failed; i++) {
+		const struct instance *in = &p->inst[i];
+
+		if (in->section == SEC_GEARBOX)
+			gearbox = in;
+		for (size_t k = 0; k < N_KEYS; k++)
+			if (keys[k].section == in->section && keys[k].required && !in->key_line[k])
+				fail(p, in->line, "%s: missing required key '%s'",
+				     section_label(in, cfg), keys[k].name);
+	}
+	if (p->failed)
+		return;
+
+	const char *why;
+	const int gb_line = gearbox ? gearbox->line : 0;
+
+	if (gw_gearbox_check(&cfg->gearbox, &why) < 0) {
+		int line = gb_line;
+
+		if (gearbox && strstr(why, "held"))
+			line = key_line(gearbox, "held");
+		else if (gearbox && strstr(why, "ring"))
+			line = key_line(gearbox, "ring_teeth");
+		fail(p, line, "[gearbox]: %s", why);
+		return;
+	}
+	if (!gw_gearbox_equally_spaceable(&cfg->gearbox)) {
+		fail(p, gearbox ? key_line(gearbox, "planets") : 0,
+		     "[gearbox]: %d planets cannot be equally spaced: (sun_teeth + ring_teeth) / "
+		     "planets must be an integer and neighbouring planets must not touch",
+		     cfg->gearbox.n_planets);
+		return;
+	}
+	struct gw_contact contact;
+
+	if (gw_kin_contact_ratios(&cfg->gearbox, &contact) < 0) {
+		fail(p, gb_line, "[gearbox]: contact ratio below 1 with this module, addendum and "
+				 "profile shift: the teeth cannot mesh continuously");
+		return;
+	}
+	/* A channel feeds one consumer only. */
+	for (size_t i = 0; i < cfg->n_sensors; i++) {
+		for (size_t j = 0; j < i; j++)
+			if (cfg->sensor[j].channel == cfg->sensor[i].channel)
+				fail(p, cfg->sensor[i].line,
+				     "[sensor.%s]: channel %d is already used by [sensor.%s]",
+				     cfg->sensor[i].name, cfg->sensor[i].channel, cfg->sensor[j].name);
+		if (cfg->has_tacho && cfg->tacho.channel == cfg->sensor[i].channel)
+			fail(p, cfg->sensor[i].line, "[sensor.%s]: channel %d is the tacho's",
+			     cfg->sensor[i].name, cfg->sensor[i].channel);
+	}
+}
+
+static int run(struct parser *p)
+{
+	int r = ini_parse_stream(read_line, p, on_key, p);
+
+	if (!p->failed && r > 0)
+		fail(p, r, "syntax error (expected [section], key = value or a comment)");
+	else if (!p->failed && r < 0)
+		fail(p, 0, "cannot parse (out of memory)");
+	if (!p->failed)
+		validate(p);
+	return p->failed ? -EINVAL : 0;
+}
+
+int gw_config_load_string(const char *text, const char *name, struct gw_config *cfg,
+			  char err[GW_ERR_MAX])
+{
+	struct parser p = { .cfg = cfg, .name = name, .err = err, .text = text };
+
+	err[0] = '\0';
+	gw_config_defaults(cfg);
+	snprintf(cfg->path, sizeof cfg->path, "%s", name);
+	return run(&p);
+}
+
+int gw_config_load(const char *path, struct gw_config *cfg, char err[GW_ERR_MAX])
+{
+	struct parser p = { .cfg = cfg, .name = path, .err = err };
+	int r;
+
+	err[0] = '\0';
+	gw_config_defaults(cfg);
+	snprintf(cfg->path, sizeof cfg->path, "%s", path);
+	p.file = fopen(path, "re");
+	if (!p.file) {
+		r = -errno;
+		snprintf(err, GW_ERR_MAX, "%s: cannot open: %s", path, strerror(errno));
+		return r;
+	}
+	r = run(&p);
+	if (!r && ferror(p.file)) {
+		snprintf(err, GW_ERR_MAX, "%s: read error", path);
+		r = -EIO;
+	}
+	fclose(p.file);
+	return r;
+}
+
+const struct gw_sensor_cfg *gw_config_sensor_by_channel(const struct gw_config *cfg, int channel)
+{
+	for (size_t i = 0; i < cfg->n_sensors; i++)
+		if (cfg->sensor[i].channel == channel)
+			return &cfg->sensor[i];
+	return NULL;
+}

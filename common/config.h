@@ -1,0 +1,63 @@
+/* gearwatch.conf: the INI configuration shared by the daemon and the CLI.
+ *
+ * Parsed with inih. The parser is strict: an unknown section or key, a duplicate section or
+ * key, a value of the wrong type or out of range, a missing required key, teeth that cannot
+ * mesh or planets that cannot be equally spaced are all errors, reported as "FILE:LINE: what
+ * was expected" in the caller's buffer. Every key has a documented default in
+ * etc/gearwatch.conf except the required ones (sensor channel and sensitivity, tacho channel
+ * and pulses per revolution). The library never prints. */
+#ifndef GW_CONFIG_H
+#define GW_CONFIG_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "kinematics.h"
+
+#define GW_MAX_SENSORS 16
+#define GW_NAME_MAX 32
+#define GW_ERR_MAX 512
+
+enum gw_shaft { GW_SHAFT_INPUT, GW_SHAFT_CARRIER };
+const char *gw_shaft_name(enum gw_shaft s);
+
+struct gw_sensor_cfg {
+	char name[GW_NAME_MAX];       /* NAME of [sensor.NAME] */
+	int channel;                  /* 0-based index in the sample stream */
+	double sensitivity_mv_per_g;
+	double angle_deg;             /* position on the ring, from the reference mark */
+	int line;                     /* where its section starts, for messages */
+};
+
+struct gw_tacho_cfg {
+	int channel;
+	int pulses_per_rev;
+	enum gw_shaft shaft;
+	double threshold_v;
+	double hysteresis_v;
+};
+
+struct gw_config {
+	char path[4096];
+	struct gw_gearbox gearbox;
+	struct gw_sensor_cfg sensor[GW_MAX_SENSORS];
+	size_t n_sensors;
+	struct gw_tacho_cfg tacho;
+	bool has_tacho;
+};
+
+/* Fill every key with its documented default (no sensors, no tacho). */
+void gw_config_defaults(struct gw_config *cfg);
+
+/* Load and validate path. 0 on success; a negative errno with err = "FILE:LINE: message"
+ * (or "FILE: message" when no line applies) on failure, cfg then undefined. */
+int gw_config_load(const char *path, struct gw_config *cfg, char err[GW_ERR_MAX]);
+
+/* Same from a string (for tests and fuzzing); name stands for the file in messages. */
+int gw_config_load_string(const char *text, const char *name, struct gw_config *cfg,
+			  char err[GW_ERR_MAX]);
+
+/* The sensor on channel, or NULL. */
+const struct gw_sensor_cfg *gw_config_sensor_by_channel(const struct gw_config *cfg, int channel);
+
+#endif

@@ -1,0 +1,57 @@
+#include "cli.h"
+
+#include <errno.h>
+#include <limits.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+const char *gw_cli_default_config(void)
+{
+	static char path[PATH_MAX];
+	static const char installed[] = GW_SYSCONFDIR "/gearwatch/gearwatch.conf";
+	char exe[PATH_MAX];
+	ssize_t n;
+
+	if (access(installed, R_OK) == 0)
+		return installed;
+	n = readlink("/proc/self/exe", exe, sizeof exe - 1);
+	if (n > 0) {
+		exe[n] = '\0';
+		char *slash = strrchr(exe, '/');
+
+		/* build/gearwatch, or build/VARIANT/gearwatch for the clang and sanitizer builds */
+		for (int up = 1; slash && up <= 3; up++) {
+			*slash = '\0';
+			if (snprintf(path, sizeof path, "%s/etc/gearwatch.conf", exe) < (int)sizeof path &&
+			    access(path, R_OK) == 0)
+				return path;
+			slash = strrchr(exe, '/');
+		}
+	}
+	return "etc/gearwatch.conf";
+}
+
+int gw_cli_load_config(const char *path, struct gw_config *cfg)
+{
+	char err[GW_ERR_MAX];
+
+	if (gw_config_load(path ? path : gw_cli_default_config(), cfg, err) < 0) {
+		fprintf(stderr, "%s\n", err);
+		return 1;
+	}
+	return 0;
+}
+
+int gw_cli_parse_double(const char *s, double *out)
+{
+	char *end;
+
+	errno = 0;
+	*out = strtod(s, &end);
+	if (end == s || *end || errno || !isfinite(*out))
+		return -EINVAL;
+	return 0;
+}

@@ -1,0 +1,24 @@
+/* Shared plumbing of the gearwatch subcommands: the command table, config lookup. */
+#ifndef GW_CLI_H
+#define GW_CLI_H
+
+#include "config.h"
+
+struct gw_command {
+	const char *name;
+	const char *summary;
+	int (*run)(int argc, char **argv); /* argv[0] is the subcommand name; returns exit status */
+};
+
+/* The default configuration: the installed file if it exists, else etc/gearwatch.conf beside
+ * the binary's source tree (build/../etc), else ./etc/gearwatch.conf. */
+const char *gw_cli_default_config(void);
+
+/* Load path (or the default when NULL); print the loader's FILE:LINE message on failure.
+ * Returns 0 or an exit status. */
+int gw_cli_load_config(const char *path, struct gw_config *cfg);
+
+/* Parse a finite double, the whole string; 0 or -EINVAL. */
+int gw_cli_parse_double(const char *s, double *out);
+
+#endif

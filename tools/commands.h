@@ -1,0 +1,7 @@
+/* Every gearwatch subcommand, one file each (tools/cmd_NAME.c). */
+#ifndef GW_COMMANDS_H
+#define GW_COMMANDS_H
+
+int gw_cmd_kinematics(int argc, char **argv);
+
+#endif

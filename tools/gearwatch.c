@@ -1,0 +1,44 @@
+/* gearwatch: the command-line tool. One binary, subcommands like git or ip. */
+#include <stdio.h>
+#include <string.h>
+
+#include "cli.h"
+#include "commands.h"
+
+static const struct gw_command commands[] = {
+	{ "kinematics", "frequencies and orders of the configured gearbox at a speed", gw_cmd_kinematics },
+};
+#define N_COMMANDS (sizeof commands / sizeof commands[0])
+
+static void usage(FILE *out)
+{
+	fprintf(out, "usage: gearwatch COMMAND [OPTIONS]\n"
+		     "       gearwatch COMMAND --help\n\n"
+		     "Planetary gearbox condition monitoring: model, analysis and daemon client.\n\n"
+		     "commands:\n");
+	for (size_t i = 0; i < N_COMMANDS; i++)
+		fprintf(out, "  %-12s %s\n", commands[i].name, commands[i].summary);
+	fprintf(out, "\nThe configuration defaults to %s.\n", gw_cli_default_config());
+}
+
+int main(int argc, char **argv)
+{
+	if (argc < 2) {
+		usage(stderr);
+		return 2;
+	}
+	if (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0 ||
+	    strcmp(argv[1], "help") == 0) {
+		usage(stdout);
+		return 0;
+	}
+	for (size_t i = 0; i < N_COMMANDS; i++)
+		if (strcmp(argv[1], commands[i].name) == 0)
+			return commands[i].run(argc - 1, argv + 1);
+
+	fprintf(stderr, "gearwatch: unknown command '%s'; valid commands:", argv[1]);
+	for (size_t i = 0; i < N_COMMANDS; i++)
+		fprintf(stderr, " %s", commands[i].name);
+	fprintf(stderr, " (see gearwatch --help)\n");
+	return 2;
+}
