@@ -16,7 +16,14 @@
 
 enum key_type { KEY_INT, KEY_DOUBLE, KEY_MEMBER, KEY_SHAFT, KEY_STRING };
 
-enum section_id { SEC_GEARBOX, SEC_SENSOR, SEC_TACHO, SEC_COUNT };
+enum section_id {
+	SEC_GEARBOX,
+	SEC_SENSOR,
+	SEC_TACHO,
+	/* model sections (issue 3) go here */
+	/* daemon sections (issue 5) go here */
+	SEC_COUNT
+};
 
 struct section_desc {
 	const char *name;   /* "gearbox", or the prefix "sensor" of [sensor.NAME] */
@@ -27,6 +34,8 @@ static const struct section_desc sections[SEC_COUNT] = {
 	[SEC_GEARBOX] = { "gearbox", false },
 	[SEC_SENSOR] = { "sensor", true },
 	[SEC_TACHO] = { "tacho", false },
+	/* model sections (issue 3) go here */
+	/* daemon sections (issue 5) go here */
 };
 
 struct key_desc {
@@ -67,6 +76,10 @@ static const struct key_desc keys[] = {
 	{ SEC_TACHO, "shaft", KEY_SHAFT, TC(shaft), 0, 0, 0, false },
 	{ SEC_TACHO, "threshold_v", KEY_DOUBLE, TC(threshold_v), 0, -100, 100, false },
 	{ SEC_TACHO, "hysteresis_v", KEY_DOUBLE, TC(hysteresis_v), 0, 0, 100, false },
+
+	/* model keys (issue 3) go here */
+
+	/* daemon keys (issue 5) go here */
 };
 #define N_KEYS (sizeof keys / sizeof keys[0])
 
@@ -183,8 +196,14 @@ static void open_section(struct parser *p, const char *header)
 		if (strlen(sections[i].name) == stem && strncmp(name, sections[i].name, stem) == 0)
 			sec = i;
 	if (sec < 0 || sections[sec].named != (dot != NULL)) {
-		fail(p, p->line, "unknown section [%s] (expected [gearbox], [sensor.NAME] or [tacho])",
-		     name);
+		char valid[256] = "";
+		size_t used = 0;
+
+		for (int i = 0; i < SEC_COUNT && used < sizeof valid; i++)
+			used += (size_t)snprintf(valid + used, sizeof valid - used, "%s[%s%s]",
+						 i ? ", " : "", sections[i].name,
+						 sections[i].named ? ".NAME" : "");
+		fail(p, p->line, "unknown section [%s] (valid: %s)", name, valid);
 		return;
 	}
 	for (size_t i = 0; i < p->n_inst; i++) {
@@ -216,6 +235,7 @@ static void open_section(struct parser *p, const char *header)
 		in->base = &p->cfg->tacho;
 		p->cfg->has_tacho = true;
 		break;
+	/* model and daemon sections (issues 3, 5): point in->base at their struct here */
 	case SEC_SENSOR: {
 		struct gw_sensor_cfg *s = &p->cfg->sensor[p->cfg->n_sensors++];
 

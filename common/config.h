@@ -44,6 +44,8 @@ struct gw_config {
 	size_t n_sensors;
 	struct gw_tacho_cfg tacho;
 	bool has_tacho;
+	/* model settings (issue 3) go here */
+	/* daemon settings (issue 5) go here */
 };
 
 /* Fill every key with its documented default (no sensors, no tacho). */

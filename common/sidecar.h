@@ -1,0 +1,55 @@
+/* The sidecar JSON beside a recording (OUT.wav -> OUT.json): what each channel carries.
+ *
+ * Written by `gearwatch simulate`, read by `gearwatch analyze` and the daemon's replay source,
+ * so that a recording explains itself without a config. Example:
+ *   { "rate": 51200, "condition": "spall", "profile": "steady:890",
+ *     "channels": [
+ *       { "name": "ring_a", "kind": "accel", "sensitivity_mv_per_g": 101.3, "angle_deg": 0 },
+ *       { "name": "tacho", "kind": "tacho", "pulses_per_rev": 1, "shaft": "input",
+ *         "threshold_v": 2.5 } ] }
+ * Unknown extra keys are kept out of the way (ignored) so that newer writers stay readable. */
+#ifndef GW_SIDECAR_H
+#define GW_SIDECAR_H
+
+#include <stddef.h>
+
+#include "config.h"
+
+#define GW_MAX_CHANNELS 64
+
+enum gw_channel_kind { GW_CHANNEL_ACCEL, GW_CHANNEL_TACHO, GW_CHANNEL_OTHER };
+
+struct gw_channel_desc {
+	char name[GW_NAME_MAX];
+	enum gw_channel_kind kind;
+	double sensitivity_mv_per_g;   /* accel */
+	double angle_deg;              /* accel, position on the ring */
+	int pulses_per_rev;            /* tacho */
+	enum gw_shaft shaft;           /* tacho */
+	double threshold_v;            /* tacho */
+};
+
+struct gw_sidecar {
+	double rate;
+	char condition[64];
+	char profile[256];
+	size_t n_channels;
+	struct gw_channel_desc channel[GW_MAX_CHANNELS];
+};
+
+/* "rec.wav" -> "rec.json" (any extension replaced; none: ".json" appended). */
+int gw_sidecar_path_for(const char *recording, char *out, size_t size);
+
+int gw_sidecar_write(const char *path, const struct gw_sidecar *s, char err[GW_ERR_MAX]);
+
+/* -ENOENT when there is none (not an error for callers that fall back to the config);
+ * -EINVAL with "FILE: ..." (or "FILE:LINE: ..." for JSON syntax) for a malformed one. */
+int gw_sidecar_read(const char *path, struct gw_sidecar *s, char err[GW_ERR_MAX]);
+
+/* Replace cfg's sensors and tacho by the sidecar's channel map (channel = position in file). */
+int gw_sidecar_apply(const struct gw_sidecar *s, struct gw_config *cfg, char err[GW_ERR_MAX]);
+
+/* The sidecar describing cfg's channels, ordered by channel index (for writers). */
+void gw_sidecar_from_config(const struct gw_config *cfg, double rate, struct gw_sidecar *s);
+
+#endif
