@@ -14,13 +14,15 @@
 /* Sections and keys are tables so that adding a key is one row here, one field in config.h
  * and one documented line in etc/gearwatch.conf. */
 
-enum key_type { KEY_INT, KEY_DOUBLE, KEY_MEMBER, KEY_SHAFT, KEY_STRING };
+enum key_type { KEY_INT, KEY_DOUBLE, KEY_MEMBER, KEY_SHAFT, KEY_STRING, KEY_DLIST };
 
 enum section_id {
 	SEC_GEARBOX,
 	SEC_SENSOR,
 	SEC_TACHO,
 	/* model sections (issue 3) go here */
+	SEC_MODEL,
+	SEC_STRUCTURE,
 	/* daemon sections (issue 5) go here */
 	SEC_COUNT
 };
@@ -35,6 +37,8 @@ static const struct section_desc sections[SEC_COUNT] = {
 	[SEC_SENSOR] = { "sensor", true },
 	[SEC_TACHO] = { "tacho", false },
 	/* model sections (issue 3) go here */
+	[SEC_MODEL] = { "model", false },
+	[SEC_STRUCTURE] = { "structure", false },
 	/* daemon sections (issue 5) go here */
 };
 
@@ -51,6 +55,8 @@ struct key_desc {
 #define GB(field) offsetof(struct gw_gearbox, field)
 #define SN(field) offsetof(struct gw_sensor_cfg, field)
 #define TC(field) offsetof(struct gw_tacho_cfg, field)
+#define MD(field) offsetof(struct gw_model_cfg, field)
+#define ST(field) offsetof(struct gw_structure_cfg, field)
 
 static const struct key_desc keys[] = {
 	{ SEC_GEARBOX, "sun_teeth", KEY_INT, GB(zs), 0, 6, 1000, false },
@@ -78,6 +84,40 @@ static const struct key_desc keys[] = {
 	{ SEC_TACHO, "hysteresis_v", KEY_DOUBLE, TC(hysteresis_v), 0, 0, 100, false },
 
 	/* model keys (issue 3) go here */
+	{ SEC_MODEL, "sun_inertia_kgm2", KEY_DOUBLE, MD(sun_inertia_kgm2), 0, 1e-7, 1e3, false },
+	{ SEC_MODEL, "planet_inertia_kgm2", KEY_DOUBLE, MD(planet_inertia_kgm2), 0, 1e-7, 1e3, false },
+	{ SEC_MODEL, "ring_inertia_kgm2", KEY_DOUBLE, MD(ring_inertia_kgm2), 0, 1e-7, 1e3, false },
+	{ SEC_MODEL, "carrier_inertia_kgm2", KEY_DOUBLE, MD(carrier_inertia_kgm2), 0, 1e-7, 1e3, false },
+	{ SEC_MODEL, "arm_inertia_kgm2", KEY_DOUBLE, MD(arm_inertia_kgm2), 0, 0, 1e4, false },
+	{ SEC_MODEL, "planet_mass_kg", KEY_DOUBLE, MD(planet_mass_kg), 0, 1e-3, 1e3, false },
+	{ SEC_MODEL, "k_sp_min_n_per_m", KEY_DOUBLE, MD(k_sp_min_n_per_m), 0, 1e5, 1e11, false },
+	{ SEC_MODEL, "k_sp_max_n_per_m", KEY_DOUBLE, MD(k_sp_max_n_per_m), 0, 1e5, 1e11, false },
+	{ SEC_MODEL, "k_rp_min_n_per_m", KEY_DOUBLE, MD(k_rp_min_n_per_m), 0, 1e5, 1e11, false },
+	{ SEC_MODEL, "k_rp_max_n_per_m", KEY_DOUBLE, MD(k_rp_max_n_per_m), 0, 1e5, 1e11, false },
+	{ SEC_MODEL, "sun_shaft_nm_per_rad", KEY_DOUBLE, MD(sun_shaft_nm_per_rad), 0, 1, 1e10, false },
+	{ SEC_MODEL, "carrier_hub_nm_per_rad", KEY_DOUBLE, MD(carrier_hub_nm_per_rad), 0, 1, 1e10, false },
+	{ SEC_MODEL, "motor_coupling_nm_per_rad", KEY_DOUBLE, MD(motor_coupling_nm_per_rad), 0, 1, 1e10, false },
+	{ SEC_MODEL, "ring_support_reaction_nm_per_rad", KEY_DOUBLE, MD(ring_support_reaction_nm_per_rad), 0, 1, 1e11, false },
+	{ SEC_MODEL, "ring_support_test_nm_per_rad", KEY_DOUBLE, MD(ring_support_test_nm_per_rad), 0, 0, 1e11, false },
+	{ SEC_MODEL, "rayleigh_alpha_per_s", KEY_DOUBLE, MD(rayleigh_alpha_per_s), 0, 0, 1e4, false },
+	{ SEC_MODEL, "rayleigh_beta_s", KEY_DOUBLE, MD(rayleigh_beta_s), 0, 0, 1e-2, false },
+	{ SEC_MODEL, "load_nm", KEY_DOUBLE, MD(load_nm), 0, -1e6, 1e6, false },
+	{ SEC_MODEL, "steps_per_mode_period", KEY_DOUBLE, MD(steps_per_mode_period), 0, 4, 1000, false },
+	{ SEC_MODEL, "spall_length_mm", KEY_DOUBLE, MD(spall_length_mm), 0, 0, 1000, false },
+	{ SEC_MODEL, "spall_width_mm", KEY_DOUBLE, MD(spall_width_mm), 0, 0, 100, false },
+	{ SEC_MODEL, "spall_depth_mm", KEY_DOUBLE, MD(spall_depth_mm), 0, 0, 100, false },
+	{ SEC_MODEL, "crack_depth_mm", KEY_DOUBLE, MD(crack_depth_mm), 0, 0, 100, false },
+	{ SEC_MODEL, "crack_angle_deg", KEY_DOUBLE, MD(crack_angle_deg), 0, 1, 89, false },
+	{ SEC_MODEL, "young_modulus_pa", KEY_DOUBLE, MD(young_modulus_pa), 0, 1e9, 1e13, false },
+	{ SEC_MODEL, "poisson_ratio", KEY_DOUBLE, MD(poisson_ratio), 0, 0, 0.49, false },
+
+	{ SEC_STRUCTURE, "mode_hz", KEY_DLIST, ST(mode_hz), 0, 1, 1e5, false },
+	{ SEC_STRUCTURE, "mode_damping", KEY_DLIST, ST(mode_damping), 0, 1e-4, 1, false },
+	{ SEC_STRUCTURE, "mode_gain", KEY_DLIST, ST(mode_gain), 0, 0, 1e4, false },
+	{ SEC_STRUCTURE, "direct_gain", KEY_DOUBLE, ST(direct_gain), 0, 0, 1e4, false },
+	{ SEC_STRUCTURE, "global_gain", KEY_DOUBLE, ST(global_gain), 0, 0, 1e4, false },
+	{ SEC_STRUCTURE, "planet_pass_gain", KEY_DOUBLE, ST(planet_pass_gain), 0, 0, 1e4, false },
+	{ SEC_STRUCTURE, "window_width_deg", KEY_DOUBLE, ST(window_width_deg), 0, 1, 360, false },
 
 	/* daemon keys (issue 5) go here */
 };
@@ -142,6 +182,32 @@ void gw_config_defaults(struct gw_config *cfg)
 		.channel = -1, .pulses_per_rev = 1, .shaft = GW_SHAFT_INPUT,
 		.threshold_v = 2.5, .hysteresis_v = 0.5,
 	};
+	/* Sources of every value: etc/gearwatch.conf. */
+	cfg->model = (struct gw_model_cfg){
+		.sun_inertia_kgm2 = 3.2e-4, .planet_inertia_kgm2 = 1.6e-3,
+		.ring_inertia_kgm2 = 0.097, .carrier_inertia_kgm2 = 0.02, .arm_inertia_kgm2 = 1.0,
+		.planet_mass_kg = 1.2,
+		.k_sp_min_n_per_m = 2.8e8, .k_sp_max_n_per_m = 5.6e8,
+		.k_rp_min_n_per_m = 2.8e8, .k_rp_max_n_per_m = 5.6e8,
+		.sun_shaft_nm_per_rad = 2.1e4, .carrier_hub_nm_per_rad = 6.8e6,
+		.motor_coupling_nm_per_rad = 2.0e4,
+		.ring_support_reaction_nm_per_rad = 5.0e7, .ring_support_test_nm_per_rad = 0,
+		.rayleigh_alpha_per_s = 30, .rayleigh_beta_s = 3e-6,
+		.load_nm = 600, .steps_per_mode_period = 18,
+		.spall_length_mm = 20, .spall_width_mm = 3, .spall_depth_mm = 2,
+		.crack_depth_mm = 5, .crack_angle_deg = 70,
+		.young_modulus_pa = 2.06e11, .poisson_ratio = 0.3,
+	};
+	static const double table3_hz[] = { 352, 364, 386, 406, 413 };
+
+	cfg->structure.mode_hz.n = sizeof table3_hz / sizeof table3_hz[0];
+	memcpy(cfg->structure.mode_hz.v, table3_hz, sizeof table3_hz);
+	cfg->structure.mode_damping = (struct gw_dlist){ .n = 1, .v = { 0.02 } };
+	cfg->structure.mode_gain = (struct gw_dlist){ .n = 1, .v = { 4 } };
+	cfg->structure.direct_gain = 1;
+	cfg->structure.global_gain = 1;
+	cfg->structure.planet_pass_gain = 1;
+	cfg->structure.window_width_deg = 120;
 }
 
 static const char *section_label(const struct instance *in, const struct gw_config *cfg)
@@ -236,6 +302,12 @@ static void open_section(struct parser *p, const char *header)
 		p->cfg->has_tacho = true;
 		break;
 	/* model and daemon sections (issues 3, 5): point in->base at their struct here */
+	case SEC_MODEL:
+		in->base = &p->cfg->model;
+		break;
+	case SEC_STRUCTURE:
+		in->base = &p->cfg->structure;
+		break;
 	case SEC_SENSOR: {
 		struct gw_sensor_cfg *s = &p->cfg->sensor[p->cfg->n_sensors++];
 
@@ -311,6 +383,41 @@ static int parse_value(struct parser *p, const struct key_desc *k, const char *v
 			return -EINVAL;
 		}
 		return 0;
+	case KEY_DLIST: {
+		struct gw_dlist *l = dst;
+		const char *s = value;
+
+		l->n = 0;
+		for (;;) {
+			s += strspn(s, " \t,");
+			if (!*s)
+				break;
+			if (l->n >= GW_DLIST_MAX) {
+				fail(p, p->line, "%s: at most %d values", k->name, GW_DLIST_MAX);
+				return -EINVAL;
+			}
+			errno = 0;
+			double v = strtod(s, &end);
+
+			if (end == s || errno || !isfinite(v) || (*end && !strchr(" \t,", *end))) {
+				fail(p, p->line, "%s: expected numbers separated by blanks or commas, "
+						 "got '%s'", k->name, value);
+				return -EINVAL;
+			}
+			if (v < k->min || v > k->max) {
+				fail(p, p->line, "%s: %g is out of range [%g, %g]", k->name, v, k->min,
+				     k->max);
+				return -ERANGE;
+			}
+			l->v[l->n++] = v;
+			s = end;
+		}
+		if (l->n == 0) {
+			fail(p, p->line, "%s: expected at least one number", k->name);
+			return -EINVAL;
+		}
+		return 0;
+	}
 	case KEY_STRING:
 		if (strlen(value) >= k->size) {
 			fail(p, p->line, "%s: longer than %zu characters", k->name, k->size - 1);
@@ -412,6 +519,32 @@ static int key_line(const struct instance *in, const char *name)
 	return in->line;
 }
 
+/* [model] and [structure] relations between keys (issue 3). */
+static void validate_model(struct parser *p, const struct instance *in)
+{
+	const struct gw_model_cfg *m = &p->cfg->model;
+	const struct gw_structure_cfg *st = &p->cfg->structure;
+
+	if (in->section == SEC_MODEL) {
+		if (m->k_sp_max_n_per_m < m->k_sp_min_n_per_m)
+			fail(p, key_line(in, "k_sp_max_n_per_m"),
+			     "[model]: k_sp_max_n_per_m must be >= k_sp_min_n_per_m");
+		if (m->k_rp_max_n_per_m < m->k_rp_min_n_per_m)
+			fail(p, key_line(in, "k_rp_max_n_per_m"),
+			     "[model]: k_rp_max_n_per_m must be >= k_rp_min_n_per_m");
+	}
+	if (in->section == SEC_STRUCTURE) {
+		if (st->mode_damping.n != 1 && st->mode_damping.n != st->mode_hz.n)
+			fail(p, key_line(in, "mode_damping"),
+			     "[structure]: mode_damping has %zu values; expected 1 or one per mode_hz (%zu)",
+			     st->mode_damping.n, st->mode_hz.n);
+		if (st->mode_gain.n != 1 && st->mode_gain.n != st->mode_hz.n)
+			fail(p, key_line(in, "mode_gain"),
+			     "[structure]: mode_gain has %zu values; expected 1 or one per mode_hz (%zu)",
+			     st->mode_gain.n, st->mode_hz.n);
+	}
+}
+
 static void validate(struct parser *p)
 {
 	struct gw_config *cfg = p->cfg;
@@ -422,6 +555,7 @@ static void validate(struct parser *p)
 
 		if (in->section == SEC_GEARBOX)
 			gearbox = in;
+		validate_model(p, in);
 		for (size_t k = 0; k < N_KEYS; k++)
 			if (keys[k].section == in->section && keys[k].required && !in->key_line[k])
 				fail(p, in->line, "%s: missing required key '%s'",

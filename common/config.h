@@ -37,6 +37,35 @@ struct gw_tacho_cfg {
 	double hysteresis_v;
 };
 
+/* A list of numbers written "352 364 386" (blank or comma separated). */
+#define GW_DLIST_MAX 16
+struct gw_dlist {
+	size_t n;
+	double v[GW_DLIST_MAX];
+};
+
+/* [model]: the lumped-mass model of both stages (model/model.h), SI units. */
+struct gw_model_cfg {
+	double sun_inertia_kgm2, planet_inertia_kgm2, ring_inertia_kgm2, carrier_inertia_kgm2;
+	double arm_inertia_kgm2;       /* loading arm on the test ring */
+	double planet_mass_kg;
+	double k_sp_min_n_per_m, k_sp_max_n_per_m, k_rp_min_n_per_m, k_rp_max_n_per_m;
+	double sun_shaft_nm_per_rad, carrier_hub_nm_per_rad, motor_coupling_nm_per_rad;
+	double ring_support_reaction_nm_per_rad, ring_support_test_nm_per_rad;
+	double rayleigh_alpha_per_s, rayleigh_beta_s;
+	double load_nm;
+	double steps_per_mode_period;
+	double spall_length_mm, spall_width_mm, spall_depth_mm;
+	double crack_depth_mm, crack_angle_deg;
+	double young_modulus_pa, poisson_ratio;
+};
+
+/* [structure]: the transfer path from the gear forces to the ring sensors. */
+struct gw_structure_cfg {
+	struct gw_dlist mode_hz, mode_damping, mode_gain;
+	double direct_gain, global_gain, planet_pass_gain, window_width_deg;
+};
+
 struct gw_config {
 	char path[4096];
 	struct gw_gearbox gearbox;
@@ -45,6 +74,8 @@ struct gw_config {
 	struct gw_tacho_cfg tacho;
 	bool has_tacho;
 	/* model settings (issue 3) go here */
+	struct gw_model_cfg model;
+	struct gw_structure_cfg structure;
 	/* daemon settings (issue 5) go here */
 };
 
