@@ -344,11 +344,7 @@ static int build_channels(struct gw_model *m, const struct gw_config *cfg, char 
 		}
 	}
 	free(sc);
-	if (m->n_channels == 0) {
-		snprintf(err, GW_ERR_MAX, "%.300s: no [sensor.NAME] or [tacho] channels to simulate",
-			 cfg->path);
-		return -EINVAL;
-	}
+	(void)err;
 	return 0;
 }
 

@@ -3,5 +3,7 @@
 #define GW_COMMANDS_H
 
 int gw_cmd_kinematics(int argc, char **argv);
+int gw_cmd_simulate(int argc, char **argv);
+int gw_cmd_modes(int argc, char **argv);
 
 #endif

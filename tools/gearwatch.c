@@ -7,6 +7,8 @@
 
 static const struct gw_command commands[] = {
 	{ "kinematics", "frequencies and orders of the configured gearbox at a speed", gw_cmd_kinematics },
+	{ "simulate", "simulate the rig (healthy, spall, crack, combined) into a WAV recording", gw_cmd_simulate },
+	{ "modes", "natural frequencies of the rig model", gw_cmd_modes },
 };
 #define N_COMMANDS (sizeof commands / sizeof commands[0])
 

@@ -83,7 +83,8 @@ static inline enum gw_family gw_family_of48(long k48)
 }
 
 /* Strongest family-only line in [o_lo, o_hi] carrier orders, and the family's total power,
- * both in dB re `ref`. */
+ * both in dB re `ref`. Lines the resolution 1 / revs cannot place on a bin are skipped: with
+ * revs = 24 the planet family is complete, with 16 the sun family. */
 static inline void gw_family_level(const struct gw_order_spectrum *s, enum gw_family fam,
 				   double o_lo, double o_hi, double ref, double *max_db,
 				   double *sum_db)
@@ -91,7 +92,7 @@ static inline void gw_family_level(const struct gw_order_spectrum *s, enum gw_fa
 	double mx = 0, pw = 0;
 
 	for (long k = lround(o_lo * 48); k <= lround(o_hi * 48); k++) {
-		if (gw_family_of48(k) != fam)
+		if (gw_family_of48(k) != fam || (k * (long)lround(s->revs)) % 48 != 0)
 			continue;
 		const double a = gw_order_amp(s, k / 48.0);
 
