@@ -299,6 +299,8 @@ static int write_wav(const char *path, struct gw_model *m, double rate, uint64_t
 			sf_strerror(NULL));
 		goto out;
 	}
+	/* the PEAK chunk carries a time stamp: without it, same seed means the same bytes */
+	sf_command(sf, SFC_SET_ADD_PEAK_CHUNK, NULL, SF_FALSE);
 	for (uint64_t done = 0; done < frames;) {
 		const size_t n = frames - done < BLOCK_FRAMES ? (size_t)(frames - done) : BLOCK_FRAMES;
 		const int e = gw_model_run(m, buf, n);

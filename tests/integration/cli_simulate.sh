@@ -52,7 +52,8 @@ assert s["spall_severity"] == 0.5 and s["crack_severity"] == 1.0 and s["seed"] =
 assert s["load_nm"] == 600 and s["duration_s"] == 0.5
 PY
 
-# same seed, same bytes
+# same seed, same bytes (a second apart: no time stamp in the file)
+sleep 1
 "$gw" simulate --profile steady:890 --condition combined --spall-severity 0.5 --rate 8000 \
 	--duration 0.5 --noise 0.01 --seed 3 -o "$tmp/again.wav"
 cmp -s "$tmp/rec.wav" "$tmp/again.wav" || fail "same seed gave different recordings"

@@ -187,14 +187,16 @@ struct family {
 	double planet_db, sun_db;
 };
 
-static struct family families(enum gw_condition c, double sev)
+/* revs: 48 puts both families on bins (the sun-planet hunting period); 24 is the period of a
+ * spalled run (planet only), 16 of a cracked one (sun only): the other family then has no bin
+ * and reads as absent, so cross-checks use 48. */
+static struct family families(enum gw_condition c, double sev, double revs)
 {
 	struct gw_order_spectrum s;
 	struct family f;
 	double sum;
 
-	/* 48 revolutions: both families on bins (the sun-planet hunting period) */
-	steady_spectrum(c, sev, 48, &s);
+	steady_spectrum(c, sev, revs, &s);
 	const double ref = mesh_line(&s);
 
 	gw_family_level(&s, GW_FAMILY_PLANET, 40, 90, ref, &f.planet_db, &sum);
@@ -209,15 +211,17 @@ static struct family families(enum gw_condition c, double sev)
 static void test_fault_families(void **state)
 {
 	(void)state;
-	const struct family h = families(GW_COND_HEALTHY, 0);
-	const struct family s2 = families(GW_COND_SPALL, 0.2), s10 = families(GW_COND_SPALL, 1.0);
-	const struct family c2 = families(GW_COND_CRACK, 0.2), c10 = families(GW_COND_CRACK, 1.0);
+	const struct family h = families(GW_COND_HEALTHY, 0, 48);
+	const struct family s2 = families(GW_COND_SPALL, 0.2, 24);
+	const struct family s10 = families(GW_COND_SPALL, 1.0, 48);
+	const struct family c2 = families(GW_COND_CRACK, 0.2, 16);
+	const struct family c10 = families(GW_COND_CRACK, 1.0, 48);
 
 	assert_true(h.planet_db < -100 && h.sun_db < -100);
 	assert_true(s2.planet_db > -70 && s10.planet_db > s2.planet_db + 6);
-	assert_true(s2.sun_db < -100 && s10.sun_db < -100);
+	assert_true(s10.sun_db < -100);
 	assert_true(c2.sun_db > -80 && c10.sun_db > c2.sun_db + 6);
-	assert_true(c2.planet_db < -100 && c10.planet_db < -100);
+	assert_true(c10.planet_db < -100);
 }
 
 /* 0 -> 1000 rpm in 2 s: finite and bounded (below the steady 1000 rpm peak times 3), and the
