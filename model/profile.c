@@ -268,14 +268,27 @@ double gw_profile_max_rpm(const struct gw_profile *p)
 	return m;
 }
 
+/* The knot interval holding t (t >= t_s[0]): the hint and its successor first (increasing
+ * queries), else a binary search, so that long CSV tables stay cheap. */
 static size_t segment(const struct gw_profile *p, double t, size_t *cursor)
 {
 	size_t i = cursor && *cursor < p->n ? *cursor : 0;
 
-	if (i > 0 && t < p->t_s[i])
-		i = 0;
-	while (i + 1 < p->n && t >= p->t_s[i + 1])
-		i++;
+	for (int tries = 0; tries < 2 && i < p->n; tries++, i++)
+		if (t >= p->t_s[i] && (i + 1 >= p->n || t < p->t_s[i + 1]))
+			goto found;
+	size_t lo = 0, hi = p->n - 1; /* t_s[lo] <= t; find the last such knot */
+
+	while (lo < hi) {
+		const size_t mid = lo + (hi - lo + 1) / 2;
+
+		if (p->t_s[mid] <= t)
+			lo = mid;
+		else
+			hi = mid - 1;
+	}
+	i = lo;
+found:
 	if (cursor)
 		*cursor = i;
 	return i;

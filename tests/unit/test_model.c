@@ -344,6 +344,54 @@ static void test_tvms_export(void **state)
 	gw_profile_free(p);
 }
 
+/* A tacho with 5 pulses per carrier revolution: 2 s at 890 rpm is 2 * 2.930 = 5.86 carrier
+ * revolutions, 29.3 pulses: 29 rising edges after the one high at t = 0. The sample in which
+ * a pulse starts holds the high fraction of its interval, which gives the pulse time to a
+ * small fraction of a sample. */
+static void test_tacho_on_carrier(void **state)
+{
+	struct gw_config c = cfg;
+	char err[GW_ERR_MAX];
+	struct gw_profile *p;
+	struct gw_sim_opts o;
+	struct gw_model *m;
+	const double rate = 8192;
+	const size_t n = (size_t)(2 * rate);
+	float *buf = malloc(n * 3 * sizeof *buf);
+	int edges = 0;
+	double worst = 0;
+
+	(void)state;
+	c.tacho.shaft = GW_SHAFT_CARRIER;
+	c.tacho.pulses_per_rev = 5;
+	gw_profile_parse("steady:890", &p, err);
+	gw_sim_opts_default(&o);
+	o.profile = p;
+	o.rate_hz = rate;
+	assert_int_equal(gw_model_new(&c, &o, &m, err), 0);
+	assert_int_equal(gw_model_run(m, buf, n), 0);
+	for (size_t i = 1; i < n; i++) {
+		const double a = buf[(i - 1) * 3 + 2], b = buf[i * 3 + 2];
+
+		if (a < 2.5 && b >= 2.5) {
+			/* the edge sample j covers (t_j - 1/rate, t_j] and is high for v / 5 of it */
+			const size_t j = a > 0 ? i - 1 : i;
+			const double v = buf[j * 3 + 2];
+			const double t_edge = (double)j / rate - v / 5.0 / rate;
+			const double k = round(t_edge * FC * 5);
+
+			worst = fmax(worst, fabs(t_edge - k / (FC * 5)) * rate);
+			edges++;
+		}
+	}
+	assert_int_equal(edges, 29);
+	if (worst > 0.01)
+		fail_msg("edge time off by %g samples", worst);
+	free(buf);
+	gw_model_free(m);
+	gw_profile_free(p);
+}
+
 static void test_rejects(void **state)
 {
 	char err[GW_ERR_MAX];
@@ -381,6 +429,7 @@ int main(void)
 		cmocka_unit_test(test_runup),
 		cmocka_unit_test(test_determinism_and_noise),
 		cmocka_unit_test(test_tvms_export),
+		cmocka_unit_test(test_tacho_on_carrier),
 		cmocka_unit_test(test_rejects),
 	};
 

@@ -100,6 +100,34 @@ static void test_csv(void **state)
 	unlink(path);
 }
 
+/* A long table queried out of order and in order gives the same, exact integral:
+ * rpm = 60 * i at t = i (i = 0..999), revs(t) = t^2 / 2. */
+static void test_csv_long(void **state)
+{
+	char *text = malloc(1000 * 24), spec[128], err[GW_ERR_MAX];
+	size_t used = 0, cur = 0;
+	struct gw_profile *p;
+
+	(void)state;
+	for (int i = 0; i < 1000; i++)
+		used += (size_t)sprintf(text + used, "%d,%d\n", i, 60 * i);
+	char *path = write_temp(text);
+
+	snprintf(spec, sizeof spec, "csv:%s", path);
+	assert_int_equal(gw_profile_parse(spec, &p, err), 0);
+	for (double t = 0; t < 999; t += 0.37)
+		assert_true(fabs(gw_profile_revs(p, t, &cur) - t * t / 2) < 1e-6 * (1 + t * t));
+	for (double t = 998; t > 0; t -= 7.3) {
+		size_t none = 0;
+
+		assert_true(fabs(gw_profile_revs(p, t, &none) - t * t / 2) < 1e-6 * (1 + t * t));
+		assert_true(fabs(gw_profile_revs(p, t, &cur) - t * t / 2) < 1e-6 * (1 + t * t));
+	}
+	gw_profile_free(p);
+	unlink(path);
+	free(text);
+}
+
 /* Each malformed file is reported with its line. */
 static void test_csv_errors(void **state)
 {
@@ -137,6 +165,7 @@ int main(void)
 		cmocka_unit_test(test_ramp),
 		cmocka_unit_test(test_bad_specs),
 		cmocka_unit_test(test_csv),
+		cmocka_unit_test(test_csv_long),
 		cmocka_unit_test(test_csv_errors),
 	};
 
