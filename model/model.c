@@ -63,6 +63,8 @@ struct gw_model {
 	struct slot *slot;                   /* CACHE_SLOTS */
 	double *slot_l;                      /* CACHE_SLOTS x n x n */
 	uint8_t code_prev[2 * MAX_PLANETS];  /* mesh codes at the end of the last step */
+	uint64_t key_prev;                   /* the same, packed (gw_tvms_codes) */
+	const double *steady_inv;            /* the last step's inverse if no mesh switched in it */
 	size_t cache_misses;
 	/* kinematics */
 	double carrier_per_input;            /* carrier revs per input revs */
@@ -513,7 +515,7 @@ int gw_model_new(const struct gw_config *cfg, const struct gw_sim_opts *o,
 		step_state st[2 * MAX_PLANETS];
 		double *l = m->work;
 
-		gw_tvms_codes(&m->tvms, 0.0, m->code_prev);
+		m->key_prev = gw_tvms_codes(&m->tvms, 0.0, m->code_prev);
 		steady_states(m, m->code_prev, st);
 		assemble(m, st, l);
 		r = gw_chol_factor(l, l, n);
@@ -608,6 +610,11 @@ double gw_model_max_mode_hz(const struct gw_model *m)
 	return m->max_mode_hz;
 }
 
+size_t gw_model_factorisations(const struct gw_model *m)
+{
+	return m->cache_misses;
+}
+
 size_t gw_model_dof(const struct gw_model *m)
 {
 	return m->n;
@@ -685,10 +692,6 @@ static void step_states(struct gw_model *m, const uint8_t *code, double t, size_
 {
 	const int nm = 2 * m->np;
 
-	if (memcmp(code, m->code_prev, (size_t)nm) == 0) {
-		steady_states(m, code, st);
-		return;
-	}
 	int count[2 * MAX_PLANETS] = { 0 };
 	const double dt = m->nm.dt;
 
@@ -716,12 +719,25 @@ static int substep(struct gw_model *m, double t)
 	const int np = m->np;
 	const size_t ir = idx(m, 0, B_RING);
 
-	gw_tvms_codes(&m->tvms, m->zr * crev, code);
-	step_states(m, code, t, cursor, st);
+	const uint64_t key = gw_tvms_codes(&m->tvms, m->zr * crev, code);
+	const bool same = np <= 10 ? key == m->key_prev
+				   : memcmp(code, m->code_prev, 2 * (size_t)np) == 0;
+	const double *inv;
+
+	/* most steps repeat the last one's states: skip the lookup */
+	if (same && m->steady_inv) {
+		steady_states(m, code, st);
+		inv = m->steady_inv;
+	} else {
+		if (same)
+			steady_states(m, code, st);
+		else
+			step_states(m, code, t, cursor, st);
+		inv = keff_inverse(m, st);
+		m->steady_inv = same ? inv : NULL;
+	}
 	memcpy(m->code_prev, code, 2 * (size_t)np);
-
-	const double *inv = keff_inverse(m, st);
-
+	m->key_prev = key;
 	if (!inv)
 		return -ERANGE;
 	gw_newmark_step(&m->nm, inv, m->m_diag, m->c, m->f, m->q, m->v, m->a, m->n);

@@ -20,8 +20,9 @@
  *
  * Integration: Newmark average acceleration (model/newmark.h), step dt = output period / n_sub
  * with n_sub the smallest integer giving dt <= 1 / (steps_per_mode_period * f_max), f_max the
- * highest natural frequency. K(t) changes only at mesh-state transitions: Cholesky factors of
- * the effective matrix are cached by the mesh-state key (model/tvms.h codes).
+ * highest natural frequency. K(t) changes only at mesh-state transitions: the inverse of the
+ * effective matrix is cached by the step's mesh states (model/tvms.h codes; a step in which a
+ * mesh switches uses its time-weighted stiffness, the instant resolved to dt / 16).
  *
  * Sensors (DOMAIN.md §3): for each configured [sensor.NAME] at angle theta_k on the test ring
  *   x_k = global_gain * (test-ring tangential acceleration at the base circle)
@@ -85,6 +86,8 @@ int gw_model_substeps(const struct gw_model *m);
 double gw_model_max_mode_hz(const struct gw_model *m);
 
 size_t gw_model_dof(const struct gw_model *m);
+/* Effective matrices inverted so far (distinct step states met, plus cache evictions). */
+size_t gw_model_factorisations(const struct gw_model *m);
 /* "test.carrier", "reaction.planet2", ... */
 const char *gw_model_dof_name(const struct gw_model *m, size_t i);
 

@@ -207,8 +207,9 @@ uint64_t gw_tvms_codes(const struct gw_tvms *t, double phi, uint8_t *code)
 		}
 		code[p] = (uint8_t)s;
 		code[n + p] = (uint8_t)r;
-		key |= (uint64_t)s << (3 * p);
-		key |= (uint64_t)r << (3 * (n + p));
+		/* exact up to 10 planets; beyond, a fold (callers compare the codes themselves) */
+		key ^= (uint64_t)s << ((3 * p) % 62);
+		key ^= (uint64_t)r << ((3 * (n + p)) % 62);
 	}
 	return key;
 }

@@ -56,7 +56,8 @@ int gw_tvms_init(struct gw_tvms *t, const struct gw_config *cfg, double spall_se
 		 double crack_severity, char err[GW_ERR_MAX]);
 
 /* Codes of the test stage's 2N meshes at mesh-cycle count phi: [0, N) sun meshes of planets
- * 1..N, [N, 2N) their ring meshes. Returns the codes packed 3 bits each (the cache key). */
+ * 1..N, [N, 2N) their ring meshes. Returns the codes packed 3 bits each: a unique key up to
+ * 10 planets (6 N <= 62 bits), a fold of them beyond. */
 uint64_t gw_tvms_codes(const struct gw_tvms *t, double phi, uint8_t *code);
 
 /* Stiffness in N/m of a sun (ring = 0) or ring (ring = 1) mesh with this code. */

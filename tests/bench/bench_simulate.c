@@ -53,9 +53,10 @@ static int run(const struct gw_config *cfg, const char *spec, enum gw_condition 
 	}
 	const double used = cpu_s() - t0;
 
-	printf("bench_simulate: %-8s %-14s %4.0f s at %5.0f Hz (%d sub-steps, dt %.3g us): "
-	       "%.2f s CPU, %.1f simulated s per CPU s\n", gw_condition_name(c), spec, duration,
-	       rate, gw_model_substeps(m), gw_model_step_s(m) * 1e6, used, duration / used);
+	printf("bench_simulate: %-8s %-14s %4.0f s at %5.0f Hz (%d sub-steps, dt %.3g us, "
+	       "%zu matrices): %.2f s CPU, %.1f simulated s per CPU s\n", gw_condition_name(c),
+	       spec, duration, rate, gw_model_substeps(m), gw_model_step_s(m) * 1e6,
+	       gw_model_factorisations(m), used, duration / used);
 	free(buf);
 	gw_model_free(m);
 	gw_profile_free(p);

@@ -392,6 +392,40 @@ static void test_tacho_on_carrier(void **state)
 	gw_profile_free(p);
 }
 
+/* Another gearbox: 60/12/84 with 12 planets (30 DOF, mesh-state keys beyond 64 bits) runs,
+ * stays finite and keeps every mode above zero. */
+static void test_twelve_planets(void **state)
+{
+	struct gw_config c = cfg;
+	char err[GW_ERR_MAX];
+	struct gw_profile *p;
+	struct gw_sim_opts o;
+	struct gw_model *m;
+	double hz[GW_MODEL_MAX_DOF];
+	float buf[400 * 3];
+
+	(void)state;
+	c.gearbox.zs = 60;
+	c.gearbox.zp = 12;
+	c.gearbox.zr = 84;
+	c.gearbox.n_planets = 12;
+	gw_profile_parse("steady:600", &p, err);
+	gw_sim_opts_default(&o);
+	o.profile = p;
+	o.condition = GW_COND_COMBINED;
+	o.rate_hz = 8000;
+	if (gw_model_new(&c, &o, &m, err) < 0)
+		fail_msg("%s", err);
+	assert_int_equal(gw_model_dof(m), 30);
+	assert_int_equal(gw_model_modes(m, hz, NULL), 0);
+	assert_true(hz[0] > 10);
+	assert_int_equal(gw_model_run(m, buf, 400), 0);
+	for (int i = 0; i < 400 * 3; i++)
+		assert_true(isfinite(buf[i]));
+	gw_model_free(m);
+	gw_profile_free(p);
+}
+
 static void test_rejects(void **state)
 {
 	char err[GW_ERR_MAX];
@@ -430,6 +464,7 @@ int main(void)
 		cmocka_unit_test(test_determinism_and_noise),
 		cmocka_unit_test(test_tvms_export),
 		cmocka_unit_test(test_tacho_on_carrier),
+		cmocka_unit_test(test_twelve_planets),
 		cmocka_unit_test(test_rejects),
 	};
 
