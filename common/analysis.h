@@ -1,0 +1,155 @@
+/* The streaming analysis shared by gearwatchd and `gearwatch analyze`.
+ *
+ * Frames of interleaved volts go in (gw_analysis_push); the tacho channel (or external pulse
+ * times / encoder angles) gives the shaft angle; every accelerometer is order-tracked to
+ * samples_per_rev samples per revolution of the reference shaft; every block_carrier_revs
+ * carrier revolutions one gw_analysis_result comes out through opts.on_result, synchronously,
+ * from inside gw_analysis_push (the result and everything it points to are valid only during
+ * the callback). Accelerometer volts become m/s^2 with the config's sensitivity_mv_per_g
+ * (1 g = 9.80665 m/s^2).
+ *
+ * Per block and accelerometer: time statistics (over the time samples the block's angle span
+ * covers), ISO 20816 velocity RMS 10-1000 Hz (from Hann-windowed 16384-sample frames,
+ * acceleration spectrum / (2 pi f)), the averaged frequency spectrum, the order spectrum of the
+ * block (Hann, one frame of the whole block: resolution 1 / block revolutions) with its
+ * strongest lines, mesh harmonics, sideband families (features.h), the envelope order
+ * spectrum at the fault orders, the carrier TSA and its gear metrics.
+ * Every result also carries a flat list of named features ("<sensor>.<feature>" and a few
+ * global ones, listed in README "Signal processing"), for publishing and thresholds.
+ *
+ * Block-size invariant: the results do not depend on how the stream is cut into pushes.
+ * gw_analysis_push never allocates; it may call on_result any number of times.
+ * A data gap (gw_analysis_gap) restarts tracking: the partial block is dropped and counted. */
+#ifndef GW_ANALYSIS_H
+#define GW_ANALYSIS_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "config.h"
+#include "features.h"
+#include "tacho.h"
+
+struct gw_analysis_result;
+
+/* One row of the order map: the spectrum of map_revs reference revolutions of the first
+ * accelerometer at its mean input speed. */
+struct gw_analysis_map_row {
+	double t_start_s, t_end_s;
+	double rpm;               /* input shaft, mean over the frame */
+	size_t n_bins;
+	double order_step;        /* reference orders per bin */
+	const double *amp;        /* m/s^2 peak */
+};
+
+enum gw_tacho_source { GW_TACHO_ANALOG, GW_TACHO_EXTERNAL };
+
+struct gw_analysis_opts {
+	enum gw_shaft ref;          /* reference shaft of the order domain; default carrier */
+	double block_carrier_revs;  /* carrier revolutions per analysis block; default 48 */
+	double max_order;           /* highest analysed order of ref; 0: 200 carrier orders
+				     * (3 mesh harmonics and sidebands) in ref orders */
+	int samples_per_rev;        /* of ref, power of two; 0: smallest >= 2.5 max_order */
+	int n_mesh_harmonics;       /* for families; default 3 (<= GW_MAX_MESH_HARMONICS) */
+	int n_sidebands;            /* K each side; default 3 (<= GW_MAX_SIDEBANDS) */
+	double map_revs;            /* order map frame in ref revolutions; 0: no map */
+	enum gw_tacho_source tacho; /* analog: the config's tacho channel in the frames */
+	double history_s;           /* input history (bounds the lowest speed); default 4 s */
+	void (*on_result)(const struct gw_analysis_result *r, void *user);
+	void (*on_map)(const struct gw_analysis_map_row *row, void *user);
+	void *user;
+};
+
+/* The defaults above, from [analysis] of the config when given (cfg may be NULL). */
+void gw_analysis_opts_default(struct gw_analysis_opts *o, const struct gw_config *cfg);
+
+#define GW_ANALYSIS_TOP_LINES 10
+#define GW_ANALYSIS_ENV_LINES 9     /* sun, planet, ring fault orders x harmonics 1..3 */
+#define GW_FEATURE_NAME_MAX 48
+
+struct gw_order_line {
+	double order;               /* reference orders */
+	double amp;                 /* m/s^2 peak */
+};
+
+struct gw_env_line {
+	const char *what;           /* "sun", "planet" or "ring" */
+	int harmonic;
+	double order;               /* reference orders */
+	double amp;                 /* m/s^2 peak of the envelope */
+};
+
+struct gw_accel_result {
+	const char *name;           /* the sensor's name */
+	int channel;
+	struct gw_time_stats time;  /* m/s^2 */
+	double velocity_rms_mm_s;   /* ISO 20816 broadband 10-1000 Hz */
+	size_t n_freq_bins;
+	double freq_step_hz;
+	const double *freq_amp;     /* averaged amplitude spectrum, m/s^2 peak (power average) */
+	size_t n_order_bins;
+	const double *order_amp;    /* block order spectrum, m/s^2 peak, bin i = i * order_step */
+	size_t n_lines;
+	struct gw_order_line line[GW_ANALYSIS_TOP_LINES]; /* strongest, above order 0.5 */
+	double mesh_amp[GW_MAX_MESH_HARMONICS];           /* A(m Zr), m/s^2 */
+	struct gw_sideband_family family[GW_FAMILY_COUNT];
+	struct gw_env_line env[GW_ANALYSIS_ENV_LINES];
+	bool has_tsa;               /* false when the block holds under 2 carrier revolutions */
+	struct gw_gear_metrics gear;
+	size_t tsa_len;             /* samples per carrier revolution */
+	const double *tsa;          /* the carrier TSA, m/s^2 */
+	const double *residual, *difference, *regular;
+};
+
+struct gw_feature {
+	char name[GW_FEATURE_NAME_MAX];   /* "ring_a.fm4", "rpm_mean" */
+	double value;
+	const char *unit;                 /* "m/s^2", "mm/s", "dB", "rpm", "" */
+};
+
+struct gw_analysis_result {
+	uint64_t block;             /* sequence number since gw_analysis_new */
+	double t_start_s, t_end_s;  /* stream time of the block's first and last angle sample */
+	double rpm_mean, rpm_min, rpm_max;  /* input shaft */
+	enum gw_shaft ref;
+	double ref_revs;            /* reference revolutions in the block */
+	double carrier_revs;
+	double order_step;          /* reference orders per bin of order_amp */
+	struct gw_tacho_stats tacho;  /* cumulative */
+	uint64_t gaps;              /* gw_analysis_gap calls, cumulative */
+	uint64_t dropped_blocks;    /* partial blocks lost to gaps or tacho loss, cumulative */
+	size_t n_accel;
+	const struct gw_accel_result *accel;
+	size_t n_features;
+	const struct gw_feature *features;
+};
+
+struct gw_analysis;
+
+/* cfg gives the gearbox, the sensors (channel, sensitivity) and the tacho (channel, pulses,
+ * shaft, threshold); it is copied. -EINVAL with no sensor, no tacho (for analog tacho), a bad
+ * option; -ENOMEM. */
+int gw_analysis_new(const struct gw_config *cfg, double rate_hz,
+		    const struct gw_analysis_opts *opts, struct gw_analysis **out);
+void gw_analysis_free(struct gw_analysis *a);
+
+/* frames rows of n_channels volts. -EINVAL if n_channels does not cover the configured
+ * channels. */
+int gw_analysis_push(struct gw_analysis *a, const float *interleaved_volts, size_t frames,
+		     size_t n_channels);
+
+/* External tacho (opts.tacho = GW_TACHO_EXTERNAL): pulse times or encoder angle (tacho-shaft
+ * revolutions) in stream seconds, i.e. frames pushed / rate. Push the pulses before the frames
+ * they cover, or at least within history_s of them. */
+void gw_analysis_push_pulses(struct gw_analysis *a, const double *times_s, size_t n);
+void gw_analysis_push_angle(struct gw_analysis *a, double t_s, double revs);
+
+/* A data gap before the next frames: tracking restarts, the partial block is dropped. */
+void gw_analysis_gap(struct gw_analysis *a);
+
+/* Samples per reference revolution and max order in use, for messages and CSV headers. */
+int gw_analysis_samples_per_rev(const struct gw_analysis *a);
+double gw_analysis_max_order(const struct gw_analysis *a);
+
+#endif

@@ -1,0 +1,82 @@
+/* Computed order tracking: time samples -> samples at uniform angle steps of a shaft.
+ *
+ * The history of every channel is kept in a ring (deinterleaved floats). Angle sample k sits
+ * at theta_k = k / samples_per_rev reference revolutions after the tacho's lock; its time
+ * t_k comes from the tacho curve (gw_tacho_time_at). Its value is a windowed-sinc
+ * (Kaiser, beta 8.6, zero_crossings each side) band-limited interpolation of the time
+ * samples around t_k, whose cutoff follows the current speed: cutoff_hz = cutoff_order *
+ * f_ref(t_k), capped at 0.95 of the time-domain Nyquist. The kernel is thus at once the
+ * anti-alias low-pass matched to the highest analysed order at the current speed and the
+ * interpolator (Smith's bandlimited interpolation, kernel tabulated and linearly interpolated,
+ * 512 points per zero crossing). cutoff_order defaults to midway between max_order and the
+ * angle-domain Nyquist samples_per_rev / 2, so that orders up to max_order pass flat (within
+ * 0.01 dB) and nothing above the angle-domain Nyquist folds back.
+ *
+ * Streaming: angle samples are produced as soon as their time is covered by the tacho and
+ * by the half-width of the kernel; the output does not depend on the input block sizes.
+ * When the tacho restarts (gap, timeout) the tracker restarts at k = 0 (gw_cot_epoch changes):
+ * samples are never interpolated across a gap. No allocation after gw_cot_new. */
+#ifndef GW_COT_H
+#define GW_COT_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "tacho.h"
+
+struct gw_cot_opts {
+	double rate_hz;
+	size_t n_channels;        /* tracked channels */
+	int samples_per_rev;      /* of the reference shaft, a power of two */
+	double max_order;         /* highest analysed order; < samples_per_rev / 2 */
+	double cutoff_order;      /* anti-alias cutoff order; 0: (max_order + spr / 2) / 2 */
+	int zero_crossings;       /* kernel half-width in zero crossings; 0: 16 */
+	double history_s;         /* ring length in seconds; 0: 4 s. Bounds the lowest speed:
+				   * the kernel half-width and the tacho latency must fit. */
+};
+
+struct gw_cot;
+
+/* -EINVAL (samples_per_rev not a power of two, max_order above its Nyquist, ...), -ENOMEM. */
+int gw_cot_new(const struct gw_cot_opts *o, struct gw_cot **out);
+void gw_cot_free(struct gw_cot *c);
+
+/* Append frames of input: channel i of the tracker is column map[i] of the interleaved
+ * rows of stride floats. */
+void gw_cot_push(struct gw_cot *c, const float *x, size_t frames, size_t stride,
+		 const int *map);
+
+/* Time samples pushed so far (index of the next one). */
+uint64_t gw_cot_pushed(const struct gw_cot *c);
+
+/* One angle sample. */
+struct gw_cot_sample {
+	uint64_t k;               /* index since the tracker's epoch started */
+	double t_s;               /* its time */
+	double rev_per_s;         /* reference speed there */
+	uint64_t consumed;        /* every time sample below this index is before t_s */
+};
+
+/* Produce up to max angle samples into y (n_channels floats each, interleaved) and their
+ * descriptions into s (may be NULL). Returns how many. A tacho restart since the last call
+ * restarts k at 0 before anything is produced (see gw_cot_epoch). */
+size_t gw_cot_run(struct gw_cot *c, struct gw_tacho *t, float *y, struct gw_cot_sample *s,
+		  size_t max);
+
+uint64_t gw_cot_epoch(const struct gw_cot *c);
+
+/* Contiguous view of channel ch's time samples [from, to) if they are still in the ring
+ * (NULL otherwise). */
+const float *gw_cot_history(const struct gw_cot *c, size_t ch, uint64_t from, uint64_t to);
+
+/* Forget the history and restart (data gap). */
+void gw_cot_reset(struct gw_cot *c);
+
+/* Fixed-ratio band-limited resampling of an angle-domain signal (used to average over a shaft
+ * that is not the reference): y[i] = x at position start + i * step (in samples of x), for
+ * i < m, with the same kernel and a cutoff at 0.9 * min(1, 1 / step) of x's Nyquist.
+ * Positions whose kernel runs off x read x as zero there; callers keep a margin. */
+void gw_cot_resample_fixed(const float *x, size_t n, double start, double step, float *y,
+			   size_t m);
+
+#endif

@@ -1,0 +1,113 @@
+/* Condition indicators: time-domain statistics, gear metrics and sideband families.
+ *
+ * Time statistics (gw_feat_moments_*): streaming sums, so that blocks of any size give the
+ * same result. Kurtosis is the normalised fourth central moment (3 for Gaussian noise).
+ *
+ * Gear metrics (Lebold, McClintic, Campbell, Byington, Maynard 2000, "Review of vibration
+ * analysis methods for gearbox diagnostics and prognostics"; MATLAB gearConditionMetrics),
+ * with d the difference, r the residual, g the regular signal, N samples:
+ *   FM0 = (max - min of the TSA) / sum of the mesh harmonics' peak amplitudes
+ *   FM4 = N sum (d - mean d)^4 / (sum (d - mean d)^2)^2
+ *   M6A = N^2 sum (d - mean)^6 / (sum (d - mean)^2)^3
+ *   M8A = N^3 sum (d - mean)^8 / (sum (d - mean)^2)^4
+ *   NA4 = N sum (r - mean r)^4 / (mean over the run so far of the residual variance * N)^2,
+ *         i.e. the residual's fourth moment over the squared running-average variance
+ *   ER  = RMS(d) / RMS(g)
+ *   SER = sum of the n_sidebands sideband amplitudes each side of the first mesh harmonic
+ *         (at +/- 1 shaft order steps) / amplitude of that harmonic
+ *   SI  = (A(mesh - 1) + A(mesh + 1)) / 2
+ *
+ * Sideband families (DOMAIN.md §3), in carrier orders o_c (multiply by the carrier's order
+ * w.r.t. the reference shaft for the reference spectrum). For mesh harmonic m = 1..M and
+ * sideband k = +/-1..+/-K:
+ *   sun      m Zr + k Zr/Zs + j, j the integer of smallest |j| with (m Zr + j - k) a
+ *            multiple of N (the planet phasing lets only these through; both when tied)
+ *   planet   m Zr + k Zr/Zp          (one planet seen through its own window: no selection)
+ *   ring     m Zr + k N              (ring local fault order N for a held ring)
+ *   pp       m Zr + j, j the k-th nonzero offset (by |j|, negative first) with (m Zr + j) a
+ *            multiple of N: the planet-pass comb a ring sensor hears (63, 66, 60, 69 ...
+ *            for 65 teeth and 3 planets)
+ * A line of one family that lies within one bin of a line of another family is "shared"; the
+ * family's exclusive level uses only its own lines. Levels: each line's peak amplitude
+ * (interpolated), in dB re the local mesh line A(m Zr) and re the TSA RMS; the family energy
+ * sqrt(sum A^2) in dB re sqrt(sum over m of A(m Zr)^2) and re the TSA RMS. */
+#ifndef GW_FEATURES_H
+#define GW_FEATURES_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "kinematics.h"
+
+struct gw_feat_moments {
+	double n, sum, sum2, sum3, sum4, max_abs;
+};
+void gw_feat_moments_init(struct gw_feat_moments *m);
+void gw_feat_moments_add(struct gw_feat_moments *m, const float *x, size_t n);
+void gw_feat_moments_merge(struct gw_feat_moments *m, const struct gw_feat_moments *o);
+
+struct gw_time_stats {
+	double mean, rms, peak, crest, kurtosis;   /* rms and peak about zero, in input units */
+};
+void gw_feat_time_stats(const struct gw_feat_moments *m, struct gw_time_stats *s);
+
+/* Normalised moments of a double signal about its mean: returns sum (x - mean)^p / N and the
+ * variance. */
+double gw_feat_central_moment(const double *x, size_t n, int p, double *variance);
+
+struct gw_gear_metrics {
+	double fm0, fm4, na4, m6a, m8a, er, ser, si;
+	double tsa_rms, regular_rms, residual_rms, difference_rms;
+};
+
+/* tsa, regular, residual, difference: spr samples each; amp: TSA amplitude spectrum
+ * (spr/2 + 1, bin = shaft order). residual_var_avg: the running average residual variance
+ * (NA4's denominator) including this record. */
+void gw_feat_gear_metrics(const double *tsa, const double *regular, const double *residual,
+			  const double *difference, const double *amp, size_t spr, int mesh_order,
+			  int n_sidebands, double residual_var_avg, struct gw_gear_metrics *g);
+
+enum gw_family { GW_FAMILY_SUN, GW_FAMILY_PLANET, GW_FAMILY_RING, GW_FAMILY_PP,
+		 GW_FAMILY_COUNT };
+const char *gw_family_name(enum gw_family f); /* "sun", "planet", "ring", "pp" */
+
+#define GW_MAX_MESH_HARMONICS 4
+#define GW_MAX_SIDEBANDS 6
+#define GW_FAMILY_MAX_LINES (GW_MAX_MESH_HARMONICS * 2 * GW_MAX_SIDEBANDS * 2)
+
+struct gw_sideband_line {
+	double carrier_order;  /* nominal, carrier orders */
+	int m, k, j;           /* mesh harmonic, sideband index, window offset */
+	double amp;            /* peak amplitude, input units */
+	double db_re_mesh;     /* 20 log10(amp / A(m Zr)) */
+	double db_re_tsa;      /* 20 log10(amp / TSA RMS) */
+	bool shared;           /* within one bin of another family's line */
+};
+
+struct gw_sideband_family {
+	enum gw_family family;
+	size_t n_lines;
+	struct gw_sideband_line line[GW_FAMILY_MAX_LINES];
+	double energy;          /* sqrt(sum amp^2) over all lines */
+	double db_re_mesh;      /* energy re sqrt(sum_m A(m Zr)^2) */
+	double db_re_tsa;       /* energy re TSA RMS */
+	double excl_db_re_mesh; /* same over the lines not shared */
+};
+
+/* Nominal lines of family f (carrier orders, m, k, j), for M mesh harmonics and K sidebands
+ * each side; returns how many (<= GW_FAMILY_MAX_LINES). Lines at or below 0 are skipped. */
+size_t gw_feat_family_lines(const struct gw_gearbox *g, enum gw_family f, int n_mesh, int n_sb,
+			    struct gw_sideband_line *lines);
+
+/* Fill every family's levels from an order spectrum amp (bin spacing 1 / bins_per_order
+ * reference orders; carrier_per_ref = carrier orders per reference order, i.e. the reference
+ * order of the carrier... see gw_kinematics orders: ref order = carrier order *
+ * ref_per_carrier). mesh_amp[m-1] receives A(m Zr). */
+void gw_feat_families(const struct gw_gearbox *g, const double *amp, size_t n_bins,
+		      double bins_per_order, double ref_per_carrier, int n_mesh, int n_sb,
+		      double tsa_rms, double *mesh_amp, struct gw_sideband_family fam[GW_FAMILY_COUNT]);
+
+/* dB of a ratio, with a floor (-300 dB) for zeros. */
+double gw_feat_db(double num, double den);
+
+#endif

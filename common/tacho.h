@@ -1,0 +1,94 @@
+/* Tachometer: pulse detection, pulse validation and a smooth shaft angle theta(t).
+ *
+ * Input is one of
+ *   - an analog pulse channel (gw_tacho_push): a Schmitt trigger at threshold_v +/-
+ *     hysteresis_v; the pulse time is where the rising edge crosses threshold_v, interpolated
+ *     linearly between the two samples around it (sub-sample resolution);
+ *   - external pulse timestamps (gw_tacho_push_pulses), e.g. from a CAN counter module;
+ *   - external encoder angle samples (gw_tacho_push_angle), in tacho-shaft revolutions.
+ * Pulses are validated against the predicted period (linear extrapolation of the last two
+ * accepted periods, so that run-ups are followed): an interval of k predicted periods
+ * (k >= 2, within +/- tolerance) means k - 1 missing pulses, which are filled in evenly
+ * and counted; a pulse that fits no whole number of periods is an extra pulse, dropped and
+ * counted. Tracking starts ("locks") once three consecutive pulses have consistent periods.
+ *
+ * The angle of the reference shaft (tacho-shaft revolutions times ratio) is a monotone
+ * piecewise-cubic Hermite curve through the accepted pulses (Fritsch-Carlson slopes, as
+ * MATLAB's pchip), so theta(t) and rpm(t) are smooth and never run backwards. A segment
+ * is final once the pulse after its end is known: theta is available up to the
+ * second-to-last accepted pulse (gw_tacho_known_until).
+ *
+ * Time is stream time in seconds: analog sample n is at n / rate_hz, counted over every
+ * sample ever pushed (a gap does not rewind it). Streaming: the result does not depend on how
+ * the input is split into blocks. No allocation after gw_tacho_new. */
+#ifndef GW_TACHO_H
+#define GW_TACHO_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+struct gw_tacho_opts {
+	double rate_hz;          /* analog sample rate (unused for external input) */
+	double threshold_v;      /* crossing level */
+	double hysteresis_v;     /* half-width of the Schmitt band, >= 0 */
+	int pulses_per_rev;      /* pulses per revolution of the tacho shaft */
+	double ratio;            /* reference-shaft revolutions per tacho-shaft revolution */
+	double tolerance;        /* accepted deviation from k predicted periods, fraction
+				  * (default 0.25) */
+	double timeout_s;        /* no pulse for this long: tracking is lost and restarts
+				  * (default 2 s) */
+};
+
+/* Defaults: 2.5 V +/- 0.5 V, 1 pulse/rev, ratio 1, tolerance 0.25, timeout 2 s. */
+void gw_tacho_opts_default(struct gw_tacho_opts *o);
+
+struct gw_tacho_stats {
+	uint64_t pulses;         /* pulses detected or received */
+	uint64_t accepted;       /* pulses used for the angle (detected minus extra) */
+	uint64_t missing;        /* pulses filled in */
+	uint64_t extra;          /* pulses rejected */
+	uint64_t resets;         /* tracking restarts (gap, timeout, gw_tacho_reset) */
+};
+
+struct gw_tacho;
+
+/* -EINVAL for a non-positive rate, ratio or pulses_per_rev; -ENOMEM. */
+int gw_tacho_new(const struct gw_tacho_opts *o, struct gw_tacho **out);
+void gw_tacho_free(struct gw_tacho *t);
+
+/* n analog samples, volts, stride floats apart (interleaved input). */
+void gw_tacho_push(struct gw_tacho *t, const float *x, size_t n, size_t stride);
+
+/* External pulse times (stream seconds, increasing; non-increasing ones count as extra). */
+void gw_tacho_push_pulses(struct gw_tacho *t, const double *times_s, size_t n);
+
+/* External encoder angle: tacho-shaft revolutions at t_s, unwrapped (non-decreasing). */
+void gw_tacho_push_angle(struct gw_tacho *t, double t_s, double revs);
+
+/* Tell the tacho that analog or external data has reached t_s even without a pulse (for the
+ * timeout). gw_tacho_push does this itself. */
+void gw_tacho_advance(struct gw_tacho *t, double t_s);
+
+/* Forget the pulses (a data gap): the angle restarts at 0 with the next lock. */
+void gw_tacho_reset(struct gw_tacho *t);
+
+/* Reference-shaft angle is defined on [start, known_until]; both NaN while not locked.
+ * The epoch counts resets, so that a consumer sees when theta restarted. */
+double gw_tacho_known_from(const struct gw_tacho *t);
+double gw_tacho_known_until(const struct gw_tacho *t);
+uint64_t gw_tacho_epoch(const struct gw_tacho *t);
+
+/* theta (reference revolutions since lock) and its rate (reference rev/s) at t_s.
+ * -EAGAIN outside the known span. Queries may go in any order, monotone ones are O(1). */
+int gw_tacho_angle(struct gw_tacho *t, double t_s, double *revs, double *rev_per_s);
+
+/* The time at which theta reaches revs (the inverse; Newton on the cubic segment).
+ * -EAGAIN outside the known span. */
+int gw_tacho_time_at(struct gw_tacho *t, double revs, double *t_s, double *rev_per_s);
+
+/* Drop pulses older than t_s (the consumer will not ask before it). */
+void gw_tacho_release(struct gw_tacho *t, double t_s);
+
+void gw_tacho_stats(const struct gw_tacho *t, struct gw_tacho_stats *s);
+
+#endif
