@@ -12,7 +12,7 @@
  * covers), ISO 20816 velocity RMS 10-1000 Hz (from Hann-windowed 16384-sample frames,
  * acceleration spectrum / (2 pi f)), the averaged frequency spectrum, the order spectrum of the
  * block (Hann, one frame of the whole block: resolution 1 / block revolutions) with its
- * strongest lines, mesh harmonics, sideband families (features.h), the envelope order
+ * strongest lines, mesh harmonics, sideband families (metrics.h), the envelope order
  * spectrum at the fault orders, the carrier TSA and its gear metrics.
  * Every result also carries a flat list of named features ("<sensor>.<feature>" and a few
  * global ones, listed in README "Signal processing"), for publishing and thresholds.
@@ -28,7 +28,7 @@
 #include <stdint.h>
 
 #include "config.h"
-#include "features.h"
+#include "metrics.h"
 #include "tacho.h"
 
 struct gw_analysis_result;

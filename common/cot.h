@@ -1,16 +1,20 @@
 /* Computed order tracking: time samples -> samples at uniform angle steps of a shaft.
  *
- * The history of every channel is kept in a ring (deinterleaved floats). Angle sample k sits
- * at theta_k = k / samples_per_rev reference revolutions after the tacho's lock; its time
- * t_k comes from the tacho curve (gw_tacho_time_at). Its value is a windowed-sinc
- * (Kaiser, beta 8.6, zero_crossings each side) band-limited interpolation of the time
- * samples around t_k, whose cutoff follows the current speed: cutoff_hz = cutoff_order *
- * f_ref(t_k), capped at 0.95 of the time-domain Nyquist. The kernel is thus at once the
- * anti-alias low-pass matched to the highest analysed order at the current speed and the
- * interpolator (Smith's bandlimited interpolation, kernel tabulated and linearly interpolated,
- * 512 points per zero crossing). cutoff_order defaults to midway between max_order and the
- * angle-domain Nyquist samples_per_rev / 2, so that orders up to max_order pass flat (within
- * 0.01 dB) and nothing above the angle-domain Nyquist folds back.
+ * The history of every channel is kept in rings (deinterleaved floats) at the input rate and,
+ * through a cascade of half-band low-pass decimators (31-tap Kaiser windowed sinc, flat to
+ * 0.18 fs and > 70 dB down from 0.32 fs), at 1/2, 1/4 ... 1/256 of it. Angle sample k sits at
+ * theta_k = theta_lock + k / samples_per_rev reference revolutions; its time t_k comes from the
+ * tacho curve (gw_tacho_time_at). Its value is a windowed-sinc band-limited interpolation
+ * (Kaiser, 10 zero crossings each side, tabulated at 512 points per crossing and linearly
+ * interpolated: Smith's bandlimited interpolation) of the samples around t_k, with a cutoff
+ * that follows the current speed: cutoff_hz = cutoff_order * f_ref(t_k). The interpolation
+ * reads the coarsest level on which that cutoff is still below 0.8 of the level's Nyquist, so
+ * the kernel always spans about 25-50 samples whatever the speed. The kernel is thus at once
+ * the anti-alias low-pass matched to the highest analysed order at the current speed and the
+ * interpolator. cutoff_order defaults to samples_per_rev / 2: orders up to max_order pass
+ * flat, and everything that could fold back below max_order in the angle domain (above
+ * samples_per_rev - max_order) is stopped; max_order <= 0.4 samples_per_rev keeps the
+ * transition band wide enough for > 60 dB.
  *
  * Streaming: angle samples are produced as soon as their time is covered by the tacho and
  * by the half-width of the kernel; the output does not depend on the input block sizes.
@@ -29,15 +33,15 @@ struct gw_cot_opts {
 	size_t n_channels;        /* tracked channels */
 	int samples_per_rev;      /* of the reference shaft, a power of two */
 	double max_order;         /* highest analysed order; < samples_per_rev / 2 */
-	double cutoff_order;      /* anti-alias cutoff order; 0: (max_order + spr / 2) / 2 */
-	int zero_crossings;       /* kernel half-width in zero crossings; 0: 16 */
+	double cutoff_order;      /* anti-alias cutoff order; 0: samples_per_rev / 2 */
 	double history_s;         /* ring length in seconds; 0: 4 s. Bounds the lowest speed:
 				   * the kernel half-width and the tacho latency must fit. */
 };
 
 struct gw_cot;
 
-/* -EINVAL (samples_per_rev not a power of two, max_order above its Nyquist, ...), -ENOMEM. */
+/* -EINVAL (samples_per_rev not a power of two, max_order above 0.45 samples_per_rev ...),
+ * -ENOMEM. */
 int gw_cot_new(const struct gw_cot_opts *o, struct gw_cot **out);
 void gw_cot_free(struct gw_cot *c);
 
@@ -64,6 +68,9 @@ size_t gw_cot_run(struct gw_cot *c, struct gw_tacho *t, float *y, struct gw_cot_
 		  size_t max);
 
 uint64_t gw_cot_epoch(const struct gw_cot *c);
+
+/* Restarts because the tacho's latency outgrew the history (speed too low for history_s). */
+uint64_t gw_cot_overruns(const struct gw_cot *c);
 
 /* Contiguous view of channel ch's time samples [from, to) if they are still in the ring
  * (NULL otherwise). */

@@ -1,6 +1,6 @@
 /* Condition indicators: time-domain statistics, gear metrics and sideband families.
  *
- * Time statistics (gw_feat_moments_*): streaming sums, so that blocks of any size give the
+ * Time statistics (gw_metrics_moments_*): streaming sums, so that blocks of any size give the
  * same result. Kurtosis is the normalised fourth central moment (3 for Gaussian noise).
  *
  * Gear metrics (Lebold, McClintic, Campbell, Byington, Maynard 2000, "Review of vibration
@@ -31,29 +31,29 @@
  * family's exclusive level uses only its own lines. Levels: each line's peak amplitude
  * (interpolated), in dB re the local mesh line A(m Zr) and re the TSA RMS; the family energy
  * sqrt(sum A^2) in dB re sqrt(sum over m of A(m Zr)^2) and re the TSA RMS. */
-#ifndef GW_FEATURES_H
-#define GW_FEATURES_H
+#ifndef GW_METRICS_H
+#define GW_METRICS_H
 
 #include <stdbool.h>
 #include <stddef.h>
 
 #include "kinematics.h"
 
-struct gw_feat_moments {
+struct gw_metrics_moments {
 	double n, sum, sum2, sum3, sum4, max_abs;
 };
-void gw_feat_moments_init(struct gw_feat_moments *m);
-void gw_feat_moments_add(struct gw_feat_moments *m, const float *x, size_t n);
-void gw_feat_moments_merge(struct gw_feat_moments *m, const struct gw_feat_moments *o);
+void gw_metrics_moments_init(struct gw_metrics_moments *m);
+void gw_metrics_moments_add(struct gw_metrics_moments *m, const float *x, size_t n);
+void gw_metrics_moments_merge(struct gw_metrics_moments *m, const struct gw_metrics_moments *o);
 
 struct gw_time_stats {
 	double mean, rms, peak, crest, kurtosis;   /* rms and peak about zero, in input units */
 };
-void gw_feat_time_stats(const struct gw_feat_moments *m, struct gw_time_stats *s);
+void gw_metrics_time_stats(const struct gw_metrics_moments *m, struct gw_time_stats *s);
 
 /* Normalised moments of a double signal about its mean: returns sum (x - mean)^p / N and the
  * variance. */
-double gw_feat_central_moment(const double *x, size_t n, int p, double *variance);
+double gw_metrics_central_moment(const double *x, size_t n, int p, double *variance);
 
 struct gw_gear_metrics {
 	double fm0, fm4, na4, m6a, m8a, er, ser, si;
@@ -63,7 +63,7 @@ struct gw_gear_metrics {
 /* tsa, regular, residual, difference: spr samples each; amp: TSA amplitude spectrum
  * (spr/2 + 1, bin = shaft order). residual_var_avg: the running average residual variance
  * (NA4's denominator) including this record. */
-void gw_feat_gear_metrics(const double *tsa, const double *regular, const double *residual,
+void gw_metrics_gear_metrics(const double *tsa, const double *regular, const double *residual,
 			  const double *difference, const double *amp, size_t spr, int mesh_order,
 			  int n_sidebands, double residual_var_avg, struct gw_gear_metrics *g);
 
@@ -96,18 +96,18 @@ struct gw_sideband_family {
 
 /* Nominal lines of family f (carrier orders, m, k, j), for M mesh harmonics and K sidebands
  * each side; returns how many (<= GW_FAMILY_MAX_LINES). Lines at or below 0 are skipped. */
-size_t gw_feat_family_lines(const struct gw_gearbox *g, enum gw_family f, int n_mesh, int n_sb,
+size_t gw_metrics_family_lines(const struct gw_gearbox *g, enum gw_family f, int n_mesh, int n_sb,
 			    struct gw_sideband_line *lines);
 
 /* Fill every family's levels from an order spectrum amp (bin spacing 1 / bins_per_order
  * reference orders; carrier_per_ref = carrier orders per reference order, i.e. the reference
  * order of the carrier... see gw_kinematics orders: ref order = carrier order *
  * ref_per_carrier). mesh_amp[m-1] receives A(m Zr). */
-void gw_feat_families(const struct gw_gearbox *g, const double *amp, size_t n_bins,
+void gw_metrics_families(const struct gw_gearbox *g, const double *amp, size_t n_bins,
 		      double bins_per_order, double ref_per_carrier, int n_mesh, int n_sb,
 		      double tsa_rms, double *mesh_amp, struct gw_sideband_family fam[GW_FAMILY_COUNT]);
 
 /* dB of a ratio, with a floor (-300 dB) for zeros. */
-double gw_feat_db(double num, double den);
+double gw_metrics_db(double num, double den);
 
 #endif

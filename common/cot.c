@@ -1,0 +1,344 @@
+#include "cot.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdbool.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define LEVELS 9           /* input rate and 8 halvings */
+#define HB_H 15            /* half-band half-length: 31 taps, 8 nonzero pairs */
+#define ZC 10              /* interpolation kernel zero crossings each side */
+#define TAB_PER_ZC 512
+#define RHO_LEVEL 0.8      /* use the coarsest level where cutoff <= 0.8 of its Nyquist */
+#define RHO_MIN 0.05       /* below this at the coarsest level the cutoff is held (slow speed) */
+#define MAX_TAPS (2 * ZC * 20 + 4) /* 2 ZC / RHO_MIN + 4 */
+
+struct level {
+	float *buf;        /* n_channels mirrored rings of 2 * cap floats */
+	uint64_t cap, mask;
+	uint64_t n;        /* samples produced at this level since the epoch's start */
+};
+
+struct gw_cot {
+	struct gw_cot_opts o;
+	double cutoff_order;
+	struct level lev[LEVELS];
+	float hb[HB_H + 1];          /* half-band taps h[0..H], h[i] = 0 for even i > 0 */
+	float tab[ZC * TAB_PER_ZC + 2];
+	float w[MAX_TAPS];
+	uint64_t pushed;             /* stream samples ever pushed */
+	uint64_t base;               /* stream index of ring sample 0 */
+	uint64_t tacho_epoch;
+	bool started;
+	double theta0;
+	uint64_t k;
+	uint64_t epoch, overruns;
+};
+
+static double bessel_i0(double x)
+{
+	double sum = 1, term = 1;
+
+	for (int k = 1; k < 50; k++) {
+		term *= (x / (2 * k)) * (x / (2 * k));
+		sum += term;
+		if (term < 1e-17 * sum)
+			break;
+	}
+	return sum;
+}
+
+static double kaiser(double u, double beta) /* u in [-1, 1] */
+{
+	double a = 1 - u * u;
+
+	return a <= 0 ? 0 : bessel_i0(beta * sqrt(a)) / bessel_i0(beta);
+}
+
+static double sinc(double x)
+{
+	return x == 0 ? 1 : sin(M_PI * x) / (M_PI * x);
+}
+
+/* Shared kernel table: sinc(v) * kaiser(v / ZC), v = i / TAB_PER_ZC. beta 7.0: about 70 dB. */
+static void fill_table(float *tab)
+{
+	for (int i = 0; i <= ZC * TAB_PER_ZC; i++) {
+		double v = (double)i / TAB_PER_ZC;
+
+		tab[i] = (float)(sinc(v) * kaiser(v / ZC, 7.0));
+	}
+	tab[ZC * TAB_PER_ZC + 1] = 0;
+}
+
+static inline float kernel(const float *tab, double v)
+{
+	double x = v * TAB_PER_ZC;
+	int i = (int)x;
+
+	if (i >= ZC * TAB_PER_ZC)
+		return 0;
+	float f = (float)(x - i);
+
+	return tab[i] + f * (tab[i + 1] - tab[i]);
+}
+
+int gw_cot_new(const struct gw_cot_opts *o, struct gw_cot **out)
+{
+	struct gw_cot *c;
+	int spr = o->samples_per_rev;
+
+	if (!(o->rate_hz > 0) || o->n_channels < 1 || o->n_channels > 64 || spr < 8 ||
+	    (spr & (spr - 1)) || !(o->max_order > 0) || o->max_order > 0.45 * spr ||
+	    o->cutoff_order < 0 || o->cutoff_order > 0.5 * spr || o->history_s < 0)
+		return -EINVAL;
+	c = calloc(1, sizeof *c);
+	if (!c)
+		return -ENOMEM;
+	c->o = *o;
+	c->cutoff_order = o->cutoff_order > 0 ? o->cutoff_order : 0.5 * spr;
+	if (c->cutoff_order < o->max_order)
+		c->cutoff_order = o->max_order;
+	double hist = o->history_s > 0 ? o->history_s : 4.0;
+	uint64_t cap = 1024;
+
+	while ((double)cap < hist * o->rate_hz)
+		cap <<= 1;
+	for (int l = 0; l < LEVELS; l++) {
+		struct level *lv = &c->lev[l];
+
+		lv->cap = cap >> l < 256 ? 256 : cap >> l;
+		lv->mask = lv->cap - 1;
+		lv->buf = calloc(o->n_channels * 2 * lv->cap, sizeof(float));
+		if (!lv->buf) {
+			gw_cot_free(c);
+			return -ENOMEM;
+		}
+	}
+	for (int i = 0; i <= HB_H; i++)
+		c->hb[i] = (float)(i == 0 ? 0.5
+				   : (i % 2 ? 0.5 * sinc(0.5 * i) * kaiser((double)i / (HB_H + 1), 7.0)
+					    : 0));
+	fill_table(c->tab);
+	*out = c;
+	return 0;
+}
+
+void gw_cot_free(struct gw_cot *c)
+{
+	if (!c)
+		return;
+	for (int l = 0; l < LEVELS; l++)
+		free(c->lev[l].buf);
+	free(c);
+}
+
+void gw_cot_reset(struct gw_cot *c)
+{
+	for (int l = 0; l < LEVELS; l++) {
+		memset(c->lev[l].buf, 0, c->o.n_channels * 2 * c->lev[l].cap * sizeof(float));
+		c->lev[l].n = 0;
+	}
+	c->base = c->pushed;
+	c->started = false;
+	c->k = 0;
+	c->epoch++;
+}
+
+static inline float *ring(const struct level *lv, size_t ch)
+{
+	return lv->buf + ch * 2 * lv->cap;
+}
+
+static inline void put(struct level *lv, size_t ch, uint64_t i, float v)
+{
+	float *r = ring(lv, ch);
+
+	r[i & lv->mask] = v;
+	r[(i & lv->mask) + lv->cap] = v;
+}
+
+/* Level l sample j = half-band of level l-1 around its sample 2j (zero phase), so level l
+ * sample j sits at ring time j * 2^l. Computable once sample 2j + H of level l-1 exists;
+ * samples before the ring's start read as zeros (the rings start zeroed). */
+static void cascade(struct gw_cot *c)
+{
+	for (int l = 1; l < LEVELS; l++) {
+		struct level *up = &c->lev[l - 1], *lv = &c->lev[l];
+
+		while (up->n >= 2 * lv->n + HB_H + 1) {
+			uint64_t j = lv->n, centre = 2 * j;
+
+			for (size_t ch = 0; ch < c->o.n_channels; ch++) {
+				const float *r = ring(up, ch);
+				float acc = c->hb[0] * r[centre & up->mask];
+
+				for (int i = 1; i <= HB_H; i += 2) {
+					float a = centre >= (uint64_t)i ? r[(centre - i) & up->mask] : 0;
+
+					acc += c->hb[i] * (a + r[(centre + i) & up->mask]);
+				}
+				put(lv, ch, j, acc);
+			}
+			lv->n++;
+		}
+	}
+}
+
+void gw_cot_push(struct gw_cot *c, const float *x, size_t frames, size_t stride,
+		 const int *map)
+{
+	struct level *l0 = &c->lev[0];
+
+	for (size_t f = 0; f < frames; f++) {
+		for (size_t ch = 0; ch < c->o.n_channels; ch++)
+			put(l0, ch, l0->n, x[f * stride + (size_t)map[ch]]);
+		l0->n++;
+		/* keep the cascade in step so that the coarse rings never lag a whole ring */
+		if ((l0->n & 255) == 0)
+			cascade(c);
+	}
+	c->pushed += frames;
+	cascade(c);
+}
+
+uint64_t gw_cot_pushed(const struct gw_cot *c)
+{
+	return c->pushed;
+}
+
+uint64_t gw_cot_epoch(const struct gw_cot *c)
+{
+	return c->epoch;
+}
+
+uint64_t gw_cot_overruns(const struct gw_cot *c)
+{
+	return c->overruns;
+}
+
+const float *gw_cot_history(const struct gw_cot *c, size_t ch, uint64_t from, uint64_t to)
+{
+	const struct level *l0 = &c->lev[0];
+
+	if (from < c->base || to < from)
+		return NULL;
+	uint64_t a = from - c->base, b = to - c->base;
+
+	if (b > l0->n || b - a > l0->cap || a + l0->cap < l0->n)
+		return NULL;
+	return ring(l0, ch) + (a & l0->mask);
+}
+
+static void restart(struct gw_cot *c, struct gw_tacho *t)
+{
+	c->tacho_epoch = gw_tacho_epoch(t);
+	c->started = false;
+	c->k = 0;
+	c->epoch++;
+}
+
+size_t gw_cot_run(struct gw_cot *c, struct gw_tacho *t, float *y, struct gw_cot_sample *s,
+		  size_t max)
+{
+	const double fs = c->o.rate_hz, spr = c->o.samples_per_rev;
+	size_t got = 0;
+
+	while (got < max) {
+		if (gw_tacho_epoch(t) != c->tacho_epoch)
+			restart(c, t);
+		if (!c->started) {
+			double from = gw_tacho_known_from(t), rps;
+
+			if (!isfinite(from) || gw_tacho_angle(t, from, &c->theta0, &rps) < 0)
+				break;
+			c->started = true;
+		}
+		double theta = c->theta0 + (double)c->k / spr, ts, rps;
+
+		if (gw_tacho_time_at(t, theta, &ts, &rps) < 0)
+			break;
+		double rho0 = 2 * c->cutoff_order * rps / fs;
+		int l = 0;
+
+		while (l + 1 < LEVELS && rho0 * (double)(2u << l) <= RHO_LEVEL)
+			l++;
+		double rho = rho0 * (double)(1u << l);
+
+		if (rho > 0.9)
+			rho = 0.9;
+		if (rho < RHO_MIN)
+			rho = RHO_MIN;
+		const struct level *lv = &c->lev[l];
+		double centre = (ts * fs - (double)c->base) / (double)(1u << l), hw = ZC / rho;
+		double lo_d = ceil(centre - hw), hi_d = floor(centre + hw);
+
+		if (hi_d >= (double)lv->n)
+			break; /* wait for input */
+		if (lo_d + (double)lv->cap < (double)lv->n + 1) {
+			/* The tacho lagged more than the history: these samples are gone. */
+			c->overruns++;
+			gw_tacho_reset(t);
+			continue;
+		}
+		int64_t lo = (int64_t)lo_d, hi = (int64_t)hi_d;
+		int nt = (int)(hi - lo + 1);
+
+		if (nt > MAX_TAPS)
+			nt = MAX_TAPS;
+		for (int i = 0; i < nt; i++)
+			c->w[i] = kernel(c->tab, fabs((double)(lo + i) - centre) * rho);
+		for (size_t ch = 0; ch < c->o.n_channels; ch++) {
+			const float *r = ring(lv, ch);
+			float acc = 0;
+
+			if (lo >= 0) {
+				const float *p = r + ((uint64_t)lo & lv->mask);
+
+				for (int i = 0; i < nt; i++)
+					acc += c->w[i] * p[i];
+			} else {
+				for (int i = 0; i < nt; i++)
+					if (lo + i >= 0)
+						acc += c->w[i] * r[(uint64_t)(lo + i) & lv->mask];
+			}
+			y[got * c->o.n_channels + ch] = (float)(rho * acc);
+		}
+		if (s) {
+			s[got].k = c->k;
+			s[got].t_s = ts;
+			s[got].rev_per_s = rps;
+			double cons = floor(ts * fs) + 1;
+
+			s[got].consumed = cons > 0 ? (uint64_t)cons : 0;
+		}
+		gw_tacho_release(t, ts);
+		c->k++;
+		got++;
+	}
+	return got;
+}
+
+void gw_cot_resample_fixed(const float *x, size_t n, double start, double step, float *y,
+			   size_t m)
+{
+	static float tab[ZC * TAB_PER_ZC + 2];
+	static bool init;
+
+	if (!init) {
+		fill_table(tab);
+		init = true;
+	}
+	double rho = 0.9 * (step > 1 ? 1 / step : 1), hw = ZC / rho;
+
+	for (size_t i = 0; i < m; i++) {
+		double centre = start + (double)i * step, acc = 0;
+		long lo = (long)ceil(centre - hw), hi = (long)floor(centre + hw);
+
+		for (long j = lo; j <= hi; j++)
+			if (j >= 0 && (size_t)j < n)
+				acc += kernel(tab, fabs((double)j - centre) * rho) * x[j];
+		y[i] = (float)(rho * acc);
+	}
+}

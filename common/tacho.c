@@ -1,0 +1,399 @@
+#include "tacho.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdbool.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Knots kept for the angle curve; old ones are released by the consumer, and when it does not
+ * the oldest are overwritten (it is then too late for them anyway). */
+#define KNOTS 8192
+#define KMASK (KNOTS - 1)
+#define MAX_FILL 4          /* more than 3 missing pulses in a row: tracking is lost */
+#define MAX_REJECTS 8       /* that many extra pulses in a row: relock */
+
+struct gw_tacho {
+	struct gw_tacho_opts o;
+	double rev_per_pulse;    /* reference revolutions per pulse */
+	/* analog detector */
+	uint64_t n;              /* samples pushed */
+	float prev;
+	bool high;               /* Schmitt state; starts high so that a stream starting inside a
+				  * pulse does not emit half a pulse */
+	bool have_cand;
+	double cand;             /* latest upward threshold crossing, in samples */
+	/* validation */
+	bool locked;
+	double pre[3];
+	int npre;
+	double t_last, period, period_prev;
+	int rejects;
+	double last_time_s;      /* latest time seen, for the timeout */
+	/* the curve: knots [tail, head) */
+	double kt[KNOTS], kth[KNOTS], km[KNOTS];
+	uint64_t head, tail, cursor;
+	uint64_t epoch;
+	struct gw_tacho_stats st;
+};
+
+void gw_tacho_opts_default(struct gw_tacho_opts *o)
+{
+	*o = (struct gw_tacho_opts){ .rate_hz = 51200, .threshold_v = 2.5, .hysteresis_v = 0.5,
+				     .pulses_per_rev = 1, .ratio = 1, .tolerance = 0.25,
+				     .timeout_s = 2 };
+}
+
+int gw_tacho_new(const struct gw_tacho_opts *o, struct gw_tacho **out)
+{
+	struct gw_tacho *t;
+
+	if (!(o->rate_hz > 0) || !(o->ratio > 0) || o->pulses_per_rev < 1 ||
+	    !(o->hysteresis_v >= 0) || !(o->tolerance > 0 && o->tolerance < 0.5) ||
+	    !(o->timeout_s > 0))
+		return -EINVAL;
+	t = calloc(1, sizeof *t);
+	if (!t)
+		return -ENOMEM;
+	t->o = *o;
+	t->rev_per_pulse = o->ratio / o->pulses_per_rev;
+	t->high = true;
+	*out = t;
+	return 0;
+}
+
+void gw_tacho_free(struct gw_tacho *t)
+{
+	free(t);
+}
+
+void gw_tacho_reset(struct gw_tacho *t)
+{
+	if (t->locked || t->npre)
+		t->st.resets++;
+	t->locked = false;
+	t->npre = 0;
+	t->rejects = 0;
+	t->head = t->tail = t->cursor = 0;
+	t->epoch++;
+}
+
+/* Fritsch-Carlson slope at knot i from its neighbours (pchip's interior formula). */
+static double interior_slope(const struct gw_tacho *t, uint64_t i)
+{
+	double h0 = t->kt[(i)&KMASK] - t->kt[(i - 1) & KMASK];
+	double h1 = t->kt[(i + 1) & KMASK] - t->kt[i & KMASK];
+	double d0 = (t->kth[i & KMASK] - t->kth[(i - 1) & KMASK]) / h0;
+	double d1 = (t->kth[(i + 1) & KMASK] - t->kth[i & KMASK]) / h1;
+
+	if (d0 * d1 <= 0)
+		return 0;
+	double w1 = 2 * h1 + h0, w2 = h1 + 2 * h0;
+
+	return (w1 + w2) / (w1 / d0 + w2 / d1);
+}
+
+static void add_knot(struct gw_tacho *t, double time_s, double theta)
+{
+	uint64_t i = t->head;
+
+	if (t->head - t->tail == KNOTS) {
+		t->tail++;
+		if (t->cursor < t->tail)
+			t->cursor = t->tail;
+	}
+	t->kt[i & KMASK] = time_s;
+	t->kth[i & KMASK] = theta;
+	t->km[i & KMASK] = 0;
+	t->head++;
+	/* A knot finalises its predecessor's slope. */
+	if (i >= 2)
+		t->km[(i - 1) & KMASK] = interior_slope(t, i - 1);
+	if (i == 2) {
+		/* pchip's one-sided end slope, shape-preserving */
+		double h0 = t->kt[1] - t->kt[0], h1 = t->kt[2] - t->kt[1];
+		double d0 = (t->kth[1] - t->kth[0]) / h0, d1 = (t->kth[2] - t->kth[1]) / h1;
+		double m = ((2 * h0 + h1) * d0 - h0 * d1) / (h0 + h1);
+
+		if (m * d0 <= 0)
+			m = 0;
+		else if (d0 * d1 <= 0 && fabs(m) > 3 * fabs(d0))
+			m = 3 * d0;
+		t->km[0] = m;
+	}
+}
+
+static void accept(struct gw_tacho *t, double tp)
+{
+	double theta = t->head ? t->kth[(t->head - 1) & KMASK] + t->rev_per_pulse : 0;
+
+	add_knot(t, tp, theta);
+	t->st.accepted++;
+}
+
+static void try_lock(struct gw_tacho *t, double tp)
+{
+	t->pre[t->npre++] = tp;
+	if (t->npre < 3)
+		return;
+	double a = t->pre[1] - t->pre[0], b = t->pre[2] - t->pre[1];
+
+	/* Consistent enough even in a hard run-up; extra pulses in these three are unlikely to
+	 * give two periods within a factor 1.5 of each other. */
+	if (a > 0 && b > 0 && b / a < 1.5 && a / b < 1.5) {
+		t->locked = true;
+		t->head = t->tail = t->cursor = 0;
+		for (int i = 0; i < 3; i++)
+			accept(t, t->pre[i]);
+		t->period_prev = a;
+		t->period = b;
+		t->t_last = t->pre[2];
+		t->npre = 0;
+		return;
+	}
+	t->pre[0] = t->pre[1];
+	t->pre[1] = t->pre[2];
+	t->npre = 2;
+}
+
+static void on_pulse(struct gw_tacho *t, double tp)
+{
+	t->st.pulses++;
+	if (t->locked && tp - t->t_last > t->o.timeout_s)
+		gw_tacho_reset(t);
+	if (t->npre && tp - t->pre[t->npre - 1] > t->o.timeout_s)
+		t->npre = 0;
+	if (tp > t->last_time_s)
+		t->last_time_s = tp;
+	if (!t->locked) {
+		if (t->npre && tp <= t->pre[t->npre - 1]) {
+			t->st.extra++;
+			return;
+		}
+		try_lock(t, tp);
+		return;
+	}
+	double pred = t->period + (t->period - t->period_prev);
+
+	if (pred < 0.5 * t->period)
+		pred = 0.5 * t->period;
+	else if (pred > 1.5 * t->period)
+		pred = 1.5 * t->period;
+	double dt = tp - t->t_last, r = dt / pred;
+	long k = lround(r);
+
+	if (k < 1 || fabs(r - (double)k) > t->o.tolerance) {
+		t->st.extra++;
+		if (++t->rejects >= MAX_REJECTS) {
+			gw_tacho_reset(t);
+			try_lock(t, tp);
+		}
+		return;
+	}
+	if (k > MAX_FILL) {
+		gw_tacho_reset(t);
+		try_lock(t, tp);
+		return;
+	}
+	t->rejects = 0;
+	for (long q = 1; q < k; q++) {
+		accept(t, t->t_last + dt * (double)q / (double)k);
+		t->st.missing++;
+		t->st.accepted--; /* filled, not received */
+	}
+	accept(t, tp);
+	t->period_prev = t->period;
+	t->period = dt / (double)k;
+	t->t_last = tp;
+}
+
+void gw_tacho_advance(struct gw_tacho *t, double t_s)
+{
+	if (t_s > t->last_time_s)
+		t->last_time_s = t_s;
+	if (t->locked && t_s - t->t_last > t->o.timeout_s)
+		gw_tacho_reset(t);
+}
+
+void gw_tacho_push(struct gw_tacho *t, const float *x, size_t n, size_t stride)
+{
+	const float thr = (float)t->o.threshold_v, hi = (float)(t->o.threshold_v + t->o.hysteresis_v),
+		    lo = (float)(t->o.threshold_v - t->o.hysteresis_v);
+	float prev = t->prev;
+
+	for (size_t i = 0; i < n; i++) {
+		float v = x[i * stride];
+		uint64_t s = t->n + i;
+
+		if (!t->high) {
+			if (s > 0 && prev < thr && v >= thr) {
+				t->cand = (double)(s - 1) + (double)(thr - prev) / (double)(v - prev);
+				t->have_cand = true;
+			}
+			if (v > hi || (t->o.hysteresis_v == 0 && v >= thr)) {
+				t->high = true;
+				if (t->have_cand)
+					on_pulse(t, t->cand / t->o.rate_hz);
+				t->have_cand = false;
+			}
+		} else if (v < lo || (t->o.hysteresis_v == 0 && v < thr)) {
+			t->high = false;
+			t->have_cand = false;
+		}
+		prev = v;
+	}
+	t->prev = prev;
+	t->n += n;
+	if (n)
+		gw_tacho_advance(t, (double)(t->n - 1) / t->o.rate_hz);
+}
+
+void gw_tacho_push_pulses(struct gw_tacho *t, const double *times_s, size_t n)
+{
+	for (size_t i = 0; i < n; i++) {
+		if (!isfinite(times_s[i]) || (t->locked && times_s[i] <= t->t_last)) {
+			t->st.pulses++;
+			t->st.extra++;
+			continue;
+		}
+		on_pulse(t, times_s[i]);
+	}
+}
+
+void gw_tacho_push_angle(struct gw_tacho *t, double t_s, double revs)
+{
+	if (!isfinite(t_s) || !isfinite(revs))
+		return;
+	if (t->head) {
+		uint64_t l = (t->head - 1) & KMASK;
+
+		if (t_s - t->kt[l] > t->o.timeout_s) {
+			gw_tacho_reset(t);
+		} else if (t_s <= t->kt[l] || revs * t->o.ratio < t->kth[l]) {
+			t->st.extra++;
+			return;
+		}
+	}
+	if (t_s > t->last_time_s)
+		t->last_time_s = t_s;
+	t->locked = true;
+	t->t_last = t_s;
+	t->st.pulses++;
+	t->st.accepted++;
+	add_knot(t, t_s, revs * t->o.ratio);
+}
+
+double gw_tacho_known_from(const struct gw_tacho *t)
+{
+	return t->head >= 3 ? t->kt[t->tail & KMASK] : NAN;
+}
+
+double gw_tacho_known_until(const struct gw_tacho *t)
+{
+	return t->head >= 3 ? t->kt[(t->head - 2) & KMASK] : NAN;
+}
+
+uint64_t gw_tacho_epoch(const struct gw_tacho *t)
+{
+	return t->epoch;
+}
+
+/* Segment [i, i+1] usable when its end slope is final: i + 1 <= head - 2. */
+static bool seg_ok(const struct gw_tacho *t, uint64_t i)
+{
+	return i >= t->tail && i + 2 < t->head;
+}
+
+static void hermite(const struct gw_tacho *t, uint64_t i, double s, double *th, double *dth)
+{
+	const double t0 = t->kt[i & KMASK], t1 = t->kt[(i + 1) & KMASK];
+	const double y0 = t->kth[i & KMASK], y1 = t->kth[(i + 1) & KMASK];
+	const double h = t1 - t0, m0 = t->km[i & KMASK] * h, m1 = t->km[(i + 1) & KMASK] * h;
+	const double s2 = s * s, s3 = s2 * s;
+
+	*th = (2 * s3 - 3 * s2 + 1) * y0 + (s3 - 2 * s2 + s) * m0 + (-2 * s3 + 3 * s2) * y1 +
+	      (s3 - s2) * m1;
+	if (dth)
+		*dth = ((6 * s2 - 6 * s) * y0 + (3 * s2 - 4 * s + 1) * m0 + (-6 * s2 + 6 * s) * y1 +
+			(3 * s2 - 2 * s) * m1) / h;
+}
+
+int gw_tacho_angle(struct gw_tacho *t, double t_s, double *revs, double *rev_per_s)
+{
+	uint64_t i = t->cursor < t->tail ? t->tail : t->cursor;
+
+	if (t->head < 3 || !(t_s >= t->kt[t->tail & KMASK]) || t_s > gw_tacho_known_until(t))
+		return -EAGAIN;
+	while (i > t->tail && t_s < t->kt[i & KMASK])
+		i--;
+	while (seg_ok(t, i + 1) && t_s >= t->kt[(i + 1) & KMASK])
+		i++;
+	if (!seg_ok(t, i))
+		return -EAGAIN;
+	t->cursor = i;
+	double d;
+
+	hermite(t, i, (t_s - t->kt[i & KMASK]) / (t->kt[(i + 1) & KMASK] - t->kt[i & KMASK]), revs,
+		&d);
+	if (rev_per_s)
+		*rev_per_s = d;
+	return 0;
+}
+
+int gw_tacho_time_at(struct gw_tacho *t, double revs, double *t_s, double *rev_per_s)
+{
+	uint64_t i = t->cursor < t->tail ? t->tail : t->cursor;
+
+	if (t->head < 3 || !(revs >= t->kth[t->tail & KMASK]) ||
+	    revs > t->kth[(t->head - 2) & KMASK])
+		return -EAGAIN;
+	while (i > t->tail && revs < t->kth[i & KMASK])
+		i--;
+	while (seg_ok(t, i + 1) && revs >= t->kth[(i + 1) & KMASK])
+		i++;
+	if (!seg_ok(t, i))
+		return -EAGAIN;
+	t->cursor = i;
+
+	const double y0 = t->kth[i & KMASK], y1 = t->kth[(i + 1) & KMASK];
+	const double t0 = t->kt[i & KMASK], h = t->kt[(i + 1) & KMASK] - t0;
+	double lo = 0, hi = 1, s = y1 > y0 ? (revs - y0) / (y1 - y0) : 0, th, d = 0;
+
+	/* Newton inside a shrinking bracket: the cubic is monotone, so this converges in a few
+	 * steps and never leaves the segment. */
+	for (int it = 0; it < 30; it++) {
+		hermite(t, i, s, &th, &d);
+		double f = th - revs;
+
+		if (fabs(f) < 1e-13 * (1 + fabs(revs)))
+			break;
+		if (f > 0)
+			hi = s;
+		else
+			lo = s;
+		double ns = d > 0 ? s - f / (d * h) : 0.5 * (lo + hi);
+
+		if (!(ns > lo && ns < hi))
+			ns = 0.5 * (lo + hi);
+		if (hi - lo < 1e-15)
+			break;
+		s = ns;
+	}
+	*t_s = t0 + s * h;
+	if (rev_per_s)
+		*rev_per_s = d;
+	return 0;
+}
+
+void gw_tacho_release(struct gw_tacho *t, double t_s)
+{
+	while (t->tail + 3 < t->head && t->kt[(t->tail + 1) & KMASK] < t_s)
+		t->tail++;
+	if (t->cursor < t->tail)
+		t->cursor = t->tail;
+}
+
+void gw_tacho_stats(const struct gw_tacho *t, struct gw_tacho_stats *s)
+{
+	*s = t->st;
+}
