@@ -66,7 +66,7 @@ void gw_analysis_opts_default(struct gw_analysis_opts *o, const struct gw_config
 
 #define GW_ANALYSIS_TOP_LINES 10
 #define GW_ANALYSIS_ENV_LINES 9     /* sun, planet, ring fault orders x harmonics 1..3 */
-#define GW_FEATURE_NAME_MAX 48
+#define GW_FEATURE_NAME_MAX 64
 
 struct gw_order_line {
 	double order;               /* reference orders */

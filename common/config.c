@@ -20,6 +20,7 @@ enum section_id {
 	SEC_GEARBOX,
 	SEC_SENSOR,
 	SEC_TACHO,
+	SEC_ANALYSIS, /* analysis sections (issue 4) */
 	/* model sections (issue 3) go here */
 	/* daemon sections (issue 5) go here */
 	SEC_COUNT
@@ -34,6 +35,7 @@ static const struct section_desc sections[SEC_COUNT] = {
 	[SEC_GEARBOX] = { "gearbox", false },
 	[SEC_SENSOR] = { "sensor", true },
 	[SEC_TACHO] = { "tacho", false },
+	[SEC_ANALYSIS] = { "analysis", false }, /* analysis sections (issue 4) */
 	/* model sections (issue 3) go here */
 	/* daemon sections (issue 5) go here */
 };
@@ -51,6 +53,7 @@ struct key_desc {
 #define GB(field) offsetof(struct gw_gearbox, field)
 #define SN(field) offsetof(struct gw_sensor_cfg, field)
 #define TC(field) offsetof(struct gw_tacho_cfg, field)
+#define AN(field) offsetof(struct gw_analysis_cfg, field)
 
 static const struct key_desc keys[] = {
 	{ SEC_GEARBOX, "sun_teeth", KEY_INT, GB(zs), 0, 6, 1000, false },
@@ -76,6 +79,15 @@ static const struct key_desc keys[] = {
 	{ SEC_TACHO, "shaft", KEY_SHAFT, TC(shaft), 0, 0, 0, false },
 	{ SEC_TACHO, "threshold_v", KEY_DOUBLE, TC(threshold_v), 0, -100, 100, false },
 	{ SEC_TACHO, "hysteresis_v", KEY_DOUBLE, TC(hysteresis_v), 0, 0, 100, false },
+
+	/* analysis keys (issue 4) */
+	{ SEC_ANALYSIS, "reference", KEY_SHAFT, AN(reference), 0, 0, 0, false },
+	{ SEC_ANALYSIS, "block_carrier_revs", KEY_DOUBLE, AN(block_carrier_revs), 0, 2, 10000, false },
+	{ SEC_ANALYSIS, "max_order", KEY_DOUBLE, AN(max_order), 0, 0, 10000, false },
+	{ SEC_ANALYSIS, "samples_per_rev", KEY_INT, AN(samples_per_rev), 0, 0, 65536, false },
+	{ SEC_ANALYSIS, "mesh_harmonics", KEY_INT, AN(mesh_harmonics), 0, 1, 4, false },
+	{ SEC_ANALYSIS, "sidebands", KEY_INT, AN(sidebands), 0, 1, 6, false },
+	{ SEC_ANALYSIS, "history_s", KEY_DOUBLE, AN(history_s), 0, 0.5, 60, false },
 
 	/* model keys (issue 3) go here */
 
@@ -141,6 +153,10 @@ void gw_config_defaults(struct gw_config *cfg)
 	cfg->tacho = (struct gw_tacho_cfg){
 		.channel = -1, .pulses_per_rev = 1, .shaft = GW_SHAFT_INPUT,
 		.threshold_v = 2.5, .hysteresis_v = 0.5,
+	};
+	cfg->analysis = (struct gw_analysis_cfg){ /* analysis sections (issue 4) */
+		.reference = GW_SHAFT_CARRIER, .block_carrier_revs = 48, .max_order = 0,
+		.samples_per_rev = 0, .mesh_harmonics = 3, .sidebands = 3, .history_s = 4,
 	};
 }
 
@@ -234,6 +250,9 @@ static void open_section(struct parser *p, const char *header)
 	case SEC_TACHO:
 		in->base = &p->cfg->tacho;
 		p->cfg->has_tacho = true;
+		break;
+	case SEC_ANALYSIS: /* analysis sections (issue 4) */
+		in->base = &p->cfg->analysis;
 		break;
 	/* model and daemon sections (issues 3, 5): point in->base at their struct here */
 	case SEC_SENSOR: {
@@ -455,6 +474,19 @@ static void validate(struct parser *p)
 	if (gw_kin_contact_ratios(&cfg->gearbox, &contact) < 0) {
 		fail(p, gb_line, "[gearbox]: contact ratio below 1 with this module, addendum and "
 				 "profile shift: the teeth cannot mesh continuously");
+		return;
+	}
+	/* analysis sections (issue 4) */
+	int spr = cfg->analysis.samples_per_rev;
+
+	if (spr && (spr < 8 || (spr & (spr - 1)))) {
+		fail(p, 0, "[analysis]: samples_per_rev %d must be 0 (auto) or a power of two >= 8",
+		     spr);
+		return;
+	}
+	if (spr && cfg->analysis.max_order > 0.45 * spr) {
+		fail(p, 0, "[analysis]: max_order %g needs samples_per_rev >= %g", cfg->analysis.max_order,
+		     cfg->analysis.max_order / 0.45);
 		return;
 	}
 	/* A channel feeds one consumer only. */

@@ -37,6 +37,17 @@ struct gw_tacho_cfg {
 	double hysteresis_v;
 };
 
+/* [analysis]: the order-domain analysis (common/analysis.h); 0 means "derive". */
+struct gw_analysis_cfg {
+	enum gw_shaft reference;      /* order-domain reference shaft */
+	double block_carrier_revs;    /* carrier revolutions per analysis block */
+	double max_order;             /* highest analysed order of the reference (0: auto) */
+	int samples_per_rev;          /* power of two (0: auto) */
+	int mesh_harmonics;
+	int sidebands;
+	double history_s;
+};
+
 struct gw_config {
 	char path[4096];
 	struct gw_gearbox gearbox;
@@ -44,6 +55,7 @@ struct gw_config {
 	size_t n_sensors;
 	struct gw_tacho_cfg tacho;
 	bool has_tacho;
+	struct gw_analysis_cfg analysis; /* analysis sections (issue 4) */
 	/* model settings (issue 3) go here */
 	/* daemon settings (issue 5) go here */
 };

@@ -63,7 +63,7 @@ struct gw_gear_metrics {
 /* tsa, regular, residual, difference: spr samples each; amp: TSA amplitude spectrum
  * (spr/2 + 1, bin = shaft order). residual_var_avg: the running average residual variance
  * (NA4's denominator) including this record. */
-void gw_metrics_gear_metrics(const double *tsa, const double *regular, const double *residual,
+void gw_metrics_gear(const double *tsa, const double *regular, const double *residual,
 			  const double *difference, const double *amp, size_t spr, int mesh_order,
 			  int n_sidebands, double residual_var_avg, struct gw_gear_metrics *g);
 
@@ -100,12 +100,13 @@ size_t gw_metrics_family_lines(const struct gw_gearbox *g, enum gw_family f, int
 			    struct gw_sideband_line *lines);
 
 /* Fill every family's levels from an order spectrum amp (bin spacing 1 / bins_per_order
- * reference orders; carrier_per_ref = carrier orders per reference order, i.e. the reference
- * order of the carrier... see gw_kinematics orders: ref order = carrier order *
- * ref_per_carrier). mesh_amp[m-1] receives A(m Zr). */
+ * reference orders). ref_per_carrier converts: reference order = carrier order *
+ * ref_per_carrier (1 for the carrier, Zs / (Zs + Zr) for the input of a held-ring stage).
+ * mesh_amp[m-1] receives A(m Zr) (0 beyond n_mesh). */
 void gw_metrics_families(const struct gw_gearbox *g, const double *amp, size_t n_bins,
 		      double bins_per_order, double ref_per_carrier, int n_mesh, int n_sb,
-		      double tsa_rms, double *mesh_amp, struct gw_sideband_family fam[GW_FAMILY_COUNT]);
+		      double tsa_rms, double *mesh_amp,
+			 struct gw_sideband_family fam[GW_FAMILY_COUNT]);
 
 /* dB of a ratio, with a floor (-300 dB) for zeros. */
 double gw_metrics_db(double num, double den);

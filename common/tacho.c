@@ -40,7 +40,7 @@ struct gw_tacho {
 void gw_tacho_opts_default(struct gw_tacho_opts *o)
 {
 	*o = (struct gw_tacho_opts){ .rate_hz = 51200, .threshold_v = 2.5, .hysteresis_v = 0.5,
-				     .pulses_per_rev = 1, .ratio = 1, .tolerance = 0.25,
+				     .pulses_per_rev = 1, .ratio = 1, .tolerance = 0.2,
 				     .timeout_s = 2 };
 }
 

@@ -34,12 +34,12 @@ struct gw_tacho_opts {
 	int pulses_per_rev;      /* pulses per revolution of the tacho shaft */
 	double ratio;            /* reference-shaft revolutions per tacho-shaft revolution */
 	double tolerance;        /* accepted deviation from k predicted periods, fraction
-				  * (default 0.25) */
+				  * (default 0.2) */
 	double timeout_s;        /* no pulse for this long: tracking is lost and restarts
 				  * (default 2 s) */
 };
 
-/* Defaults: 2.5 V +/- 0.5 V, 1 pulse/rev, ratio 1, tolerance 0.25, timeout 2 s. */
+/* Defaults: 2.5 V +/- 0.5 V, 1 pulse/rev, ratio 1, tolerance 0.2, timeout 2 s. */
 void gw_tacho_opts_default(struct gw_tacho_opts *o);
 
 struct gw_tacho_stats {

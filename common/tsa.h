@@ -12,12 +12,8 @@
  * The mean (order 0) is removed from all three. mesh_order must be an integer order of the
  * shaft (Zr for the carrier of a held-ring stage).
  *
- * McFadden's planet separation (gw_tsa_planets): from a carrier-domain signal, each
- * revolution is multiplied by a Tukey window centred where planet p passes the sensor
- * (angle_rev + p / N) and the windowed revolutions are averaged; each planet's average is
- * then re-indexed by the planet's own tooth count. Here the simpler carrier-synchronous
- * variant is given: one windowed average per planet over the carrier revolution (McFadden
- * 1994, step 1), so that a damaged planet's mesh stands out in its own average. */
+ * (McFadden's planet-separated averages are not implemented yet.)
+ */
 #ifndef GW_TSA_H
 #define GW_TSA_H
 
@@ -26,13 +22,14 @@
 struct gw_tsa_opts {
 	size_t spr;               /* samples per revolution of the averaged shaft */
 	int mesh_order;           /* integer mesh order of that shaft */
-	int n_shaft_harmonics;    /* shaft orders 1..n counted as regular (default 1... set by
-				   * caller; Lebold: the shaft frequency and its harmonics) */
+	int n_shaft_harmonics;    /* shaft orders 1..n counted as regular (Lebold: the shaft
+				   * frequency and its low harmonics); gearwatch uses 2 */
 	int n_sidebands;          /* first-order sidebands kept in the regular signal */
 };
 
 struct gw_tsa;
 
+/* -EINVAL (spr < 8, mesh order not below spr / 2), -ENOMEM. */
 int gw_tsa_new(const struct gw_tsa_opts *o, struct gw_tsa **out);
 void gw_tsa_free(struct gw_tsa *t);
 
@@ -43,11 +40,5 @@ void gw_tsa_average(const float *x, size_t spr, size_t n_revs, double *avg);
  * NULL): the TSA's peak amplitude spectrum, bin i = order i. */
 void gw_tsa_signals(struct gw_tsa *t, const double *avg, double *regular, double *residual,
 		    double *difference, double *amp);
-
-/* Windowed average per planet: out[p * spr + i], p < n_planets. angle_rev is where planet 1
- * faces the sensor, in carrier revolutions from the signal's start; the window is a Tukey
- * (cosine-tapered) window of width 1 / n_planets revolutions, taper ratio 0.5. */
-void gw_tsa_planets(const float *x, size_t spr, size_t n_revs, int n_planets, double angle_rev,
-		    double *out);
 
 #endif

@@ -1,0 +1,618 @@
+#include "analysis.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cot.h"
+#include "ospec.h"
+#include "tsa.h"
+
+#define G_MS2 9.80665
+#define CHUNK 1024           /* input is processed in absolute chunks: block-size invariance */
+#define STAGE 256            /* angle samples per gw_cot_run call */
+#define VFRAME 16384         /* velocity / frequency spectrum frame */
+#define VEL_LO_HZ 10.0
+#define VEL_HI_HZ 1000.0
+#define FEATS_PER_ACCEL 40
+#define N_GLOBAL_FEATS 8
+
+struct accel {
+	const struct gw_sensor_cfg *cfg;
+	double scale;                    /* volts -> m/s^2 */
+	struct gw_metrics_moments mom;
+	float *vframe;
+	size_t vfill;
+	double vel_ms_sum, *freq_pow;
+	size_t vel_frames;
+	double res_var_sum;              /* NA4's running average */
+	size_t res_var_n;
+	float *block;
+	double *order_amp, *env_amp, *freq_amp;
+	double *tsa, *reg, *res, *dif, *tsa_amp;
+	struct gw_accel_result r;
+};
+
+struct gw_analysis {
+	struct gw_config cfg;
+	struct gw_analysis_opts o;
+	double rate_hz;
+	struct gw_kinematics kin;        /* at 1 Hz input: orders and ratios */
+	double carrier_per_ref;          /* carrier revolutions per reference revolution */
+	double input_per_ref;
+	int spr, spr_c;                  /* reference and carrier-TSA samples per revolution */
+	double max_order;
+	size_t block_revs, block_len, carrier_revs, map_len;
+	size_t n_accel;
+	int map[GW_MAX_SENSORS];
+	int tacho_channel, max_channel;
+	struct accel acc[GW_MAX_SENSORS];
+	struct gw_tacho *tacho;
+	struct gw_cot *cot;
+	struct gw_ospec *ospec, *vspec, *mspec;
+	struct gw_tsa *tsa;
+	float *tsa_in;                   /* carrier-domain resampled block (reference = input) */
+	float *ybuf;
+	struct gw_cot_sample sbuf[STAGE];
+	double *vamp, *map_amp;
+	float *map_buf;
+	size_t map_fill;
+	double map_t0;
+	uint64_t pushed;
+	size_t fill;
+	uint64_t consumed;
+	double t_start, rps_min, rps_max;
+	uint64_t block_seq, gaps, dropped;
+	struct gw_accel_result results[GW_MAX_SENSORS];
+	struct gw_feature *feat;
+	size_t n_feat;
+};
+
+void gw_analysis_opts_default(struct gw_analysis_opts *o, const struct gw_config *cfg)
+{
+	memset(o, 0, sizeof *o);
+	o->ref = GW_SHAFT_CARRIER;
+	o->block_carrier_revs = 48;
+	o->n_mesh_harmonics = 3;
+	o->n_sidebands = 3;
+	o->tacho = GW_TACHO_ANALOG;
+	o->history_s = 4;
+	if (cfg) {
+		o->ref = cfg->analysis.reference;
+		o->block_carrier_revs = cfg->analysis.block_carrier_revs;
+		o->max_order = cfg->analysis.max_order;
+		o->samples_per_rev = cfg->analysis.samples_per_rev;
+		o->n_mesh_harmonics = cfg->analysis.mesh_harmonics;
+		o->n_sidebands = cfg->analysis.sidebands;
+		o->history_s = cfg->analysis.history_s;
+	}
+}
+
+static int pow2_at_least(double x)
+{
+	int p = 8;
+
+	while (p < x && p < (1 << 20))
+		p <<= 1;
+	return p;
+}
+
+void gw_analysis_free(struct gw_analysis *a)
+{
+	if (!a)
+		return;
+	for (size_t i = 0; i < a->n_accel; i++) {
+		struct accel *c = &a->acc[i];
+
+		free(c->vframe);
+		free(c->freq_pow);
+		free(c->block);
+		free(c->order_amp);
+		free(c->env_amp);
+		free(c->freq_amp);
+		free(c->tsa);
+		free(c->reg);
+		free(c->res);
+		free(c->dif);
+		free(c->tsa_amp);
+	}
+	gw_tacho_free(a->tacho);
+	gw_cot_free(a->cot);
+	gw_ospec_free(a->ospec);
+	gw_ospec_free(a->vspec);
+	gw_ospec_free(a->mspec);
+	gw_tsa_free(a->tsa);
+	free(a->tsa_in);
+	free(a->ybuf);
+	free(a->vamp);
+	free(a->map_amp);
+	free(a->map_buf);
+	free(a->feat);
+	free(a);
+}
+
+static double shaft_hz(const struct gw_analysis *a, enum gw_shaft s)
+{
+	return s == GW_SHAFT_CARRIER ? fabs(a->kin.carrier_hz) : 1.0;
+}
+
+int gw_analysis_new(const struct gw_config *cfg, double rate_hz,
+		    const struct gw_analysis_opts *opts, struct gw_analysis **out)
+{
+	struct gw_analysis *a;
+	int r = -ENOMEM;
+
+	if (!(rate_hz > 0) || cfg->n_sensors < 1 ||
+	    (opts->tacho == GW_TACHO_ANALOG && !cfg->has_tacho) ||
+	    cfg->gearbox.held != GW_MEMBER_RING || cfg->gearbox.input == GW_MEMBER_RING ||
+	    !(opts->block_carrier_revs >= 2) || opts->n_mesh_harmonics < 1 ||
+	    opts->n_mesh_harmonics > GW_MAX_MESH_HARMONICS || opts->n_sidebands < 1 ||
+	    opts->n_sidebands > GW_MAX_SIDEBANDS || opts->max_order < 0 || opts->map_revs < 0)
+		return -EINVAL;
+	a = calloc(1, sizeof *a);
+	if (!a)
+		return -ENOMEM;
+	a->cfg = *cfg;
+	a->o = *opts;
+	a->rate_hz = rate_hz;
+	if (!(a->o.history_s > 0))
+		a->o.history_s = 4;
+	if (gw_kin_compute(&cfg->gearbox, 1.0, &a->kin) < 0 || !(fabs(a->kin.carrier_hz) > 0)) {
+		r = -EINVAL;
+		goto fail;
+	}
+	/* kinematics at 1 Hz input: shaft_hz(carrier) is the carrier's speed per input speed */
+	a->carrier_per_ref = shaft_hz(a, GW_SHAFT_CARRIER) / shaft_hz(a, opts->ref);
+	a->input_per_ref = 1.0 / shaft_hz(a, opts->ref);
+	a->max_order = opts->max_order > 0 ? opts->max_order : 200 * a->carrier_per_ref;
+	a->spr = opts->samples_per_rev ? opts->samples_per_rev : pow2_at_least(2.5 * a->max_order);
+	if (a->spr < 8 || (a->spr & (a->spr - 1)) || a->max_order > 0.45 * a->spr ||
+	    cfg->gearbox.zr * a->carrier_per_ref >= a->max_order) {
+		r = -EINVAL;
+		goto fail;
+	}
+	a->spr_c = opts->ref == GW_SHAFT_CARRIER ? a->spr
+						 : pow2_at_least(2.5 * a->max_order / a->carrier_per_ref);
+	a->block_revs = (size_t)lround(opts->block_carrier_revs / a->carrier_per_ref);
+	a->block_len = a->block_revs * (size_t)a->spr;
+	a->carrier_revs = (size_t)floor((double)a->block_revs * a->carrier_per_ref + 1e-9);
+	a->map_len = (size_t)lround(opts->map_revs * a->spr);
+	a->n_accel = cfg->n_sensors;
+	a->max_channel = -1;
+	for (size_t i = 0; i < a->n_accel; i++) {
+		struct accel *c = &a->acc[i];
+
+		c->cfg = &a->cfg.sensor[i];
+		c->scale = G_MS2 * 1000.0 / c->cfg->sensitivity_mv_per_g;
+		a->map[i] = c->cfg->channel;
+		if (c->cfg->channel > a->max_channel)
+			a->max_channel = c->cfg->channel;
+	}
+	a->tacho_channel = opts->tacho == GW_TACHO_ANALOG ? cfg->tacho.channel : -1;
+	if (a->tacho_channel > a->max_channel)
+		a->max_channel = a->tacho_channel;
+
+	struct gw_tacho_opts to;
+
+	gw_tacho_opts_default(&to);
+	to.rate_hz = rate_hz;
+	to.threshold_v = cfg->tacho.threshold_v;
+	to.hysteresis_v = cfg->tacho.hysteresis_v;
+	to.pulses_per_rev = cfg->has_tacho ? cfg->tacho.pulses_per_rev : 1;
+	to.ratio = shaft_hz(a, opts->ref) / shaft_hz(a, cfg->has_tacho ? cfg->tacho.shaft
+								       : GW_SHAFT_INPUT);
+	/* the tacho's latency (two pulses) must stay well inside the history */
+	to.timeout_s = 0.4 * a->o.history_s;
+	struct gw_cot_opts co = { .rate_hz = rate_hz, .n_channels = a->n_accel,
+				  .samples_per_rev = a->spr, .max_order = a->max_order,
+				  .history_s = a->o.history_s };
+	struct gw_tsa_opts tso = { .spr = (size_t)a->spr_c, .mesh_order = cfg->gearbox.zr,
+				   .n_shaft_harmonics = 2, .n_sidebands = 1 };
+
+	if ((r = gw_tacho_new(&to, &a->tacho)) < 0 || (r = gw_cot_new(&co, &a->cot)) < 0 ||
+	    (r = gw_ospec_new(a->block_len, &a->ospec)) < 0 ||
+	    (r = gw_ospec_new(VFRAME, &a->vspec)) < 0 || (r = gw_tsa_new(&tso, &a->tsa)) < 0 ||
+	    (a->map_len >= 16 && (r = gw_ospec_new(a->map_len, &a->mspec)) < 0))
+		goto fail;
+	r = -ENOMEM;
+	const size_t nb = a->block_len / 2 + 1, vb = VFRAME / 2 + 1, sc = (size_t)a->spr_c;
+
+	for (size_t i = 0; i < a->n_accel; i++) {
+		struct accel *c = &a->acc[i];
+
+		c->vframe = malloc(VFRAME * sizeof(float));
+		c->freq_pow = calloc(vb, sizeof(double));
+		c->freq_amp = calloc(vb, sizeof(double));
+		c->block = malloc(a->block_len * sizeof(float));
+		c->order_amp = calloc(nb, sizeof(double));
+		c->env_amp = calloc(nb, sizeof(double));
+		c->tsa = calloc(sc, sizeof(double));
+		c->reg = calloc(sc, sizeof(double));
+		c->res = calloc(sc, sizeof(double));
+		c->dif = calloc(sc, sizeof(double));
+		c->tsa_amp = calloc(sc / 2 + 1, sizeof(double));
+		if (!c->vframe || !c->freq_pow || !c->freq_amp || !c->block || !c->order_amp ||
+		    !c->env_amp || !c->tsa || !c->reg || !c->res || !c->dif || !c->tsa_amp)
+			goto fail;
+	}
+	a->tsa_in = malloc((a->carrier_revs + 1) * sc * sizeof(float));
+	a->ybuf = malloc(STAGE * a->n_accel * sizeof(float));
+	a->vamp = malloc(vb * sizeof(double));
+	a->feat = calloc(a->n_accel * FEATS_PER_ACCEL + N_GLOBAL_FEATS, sizeof *a->feat);
+	if (a->map_len >= 16) {
+		a->map_buf = malloc(a->map_len * sizeof(float));
+		a->map_amp = malloc((a->map_len / 2 + 1) * sizeof(double));
+		if (!a->map_buf || !a->map_amp)
+			goto fail;
+	}
+	if (!a->tsa_in || !a->ybuf || !a->vamp || !a->feat)
+		goto fail;
+	*out = a;
+	return 0;
+fail:
+	gw_analysis_free(a);
+	return r;
+}
+
+int gw_analysis_samples_per_rev(const struct gw_analysis *a)
+{
+	return a->spr;
+}
+
+double gw_analysis_max_order(const struct gw_analysis *a)
+{
+	return a->max_order;
+}
+
+static void start_block(struct gw_analysis *a)
+{
+	for (size_t i = 0; i < a->n_accel; i++) {
+		struct accel *c = &a->acc[i];
+
+		gw_metrics_moments_init(&c->mom);
+		c->vfill = 0;
+		c->vel_ms_sum = 0;
+		c->vel_frames = 0;
+		memset(c->freq_pow, 0, (VFRAME / 2 + 1) * sizeof(double));
+	}
+	a->fill = 0;
+}
+
+/* Velocity RMS in the ISO band from one Hann frame: with periodic Hann, the mean square of a
+ * bin is amp^2 / 3 (window energy correction (sum w)^2 / (2 N sum w^2) = 1/3). */
+static void velocity_frame(struct gw_analysis *a, struct accel *c)
+{
+	const size_t vb = VFRAME / 2 + 1;
+	const double df = a->rate_hz / VFRAME;
+	double ms = 0;
+
+	gw_ospec_amplitude(a->vspec, c->vframe, a->vamp);
+	for (size_t i = 1; i < vb; i++) {
+		double f = (double)i * df, v = a->vamp[i] * c->scale;
+
+		c->freq_pow[i] += v * v;
+		if (f >= VEL_LO_HZ && f <= VEL_HI_HZ) {
+			double vel = v / (2 * M_PI * f);
+
+			ms += vel * vel / 3;
+		}
+	}
+	c->freq_pow[0] += a->vamp[0] * c->scale * a->vamp[0] * c->scale;
+	c->vel_ms_sum += ms;
+	c->vel_frames++;
+}
+
+static void consume(struct gw_analysis *a, uint64_t to)
+{
+	if (to <= a->consumed)
+		return;
+	for (size_t i = 0; i < a->n_accel; i++) {
+		struct accel *c = &a->acc[i];
+		const float *p = gw_cot_history(a->cot, i, a->consumed, to);
+
+		if (!p)
+			continue;
+		size_t n = (size_t)(to - a->consumed);
+
+		gw_metrics_moments_add(&c->mom, p, n);
+		while (n) {
+			size_t take = VFRAME - c->vfill < n ? VFRAME - c->vfill : n;
+
+			memcpy(c->vframe + c->vfill, p, take * sizeof(float));
+			c->vfill += take;
+			p += take;
+			n -= take;
+			if (c->vfill == VFRAME) {
+				velocity_frame(a, c);
+				c->vfill = 0;
+			}
+		}
+	}
+	a->consumed = to;
+}
+
+static void feature(struct gw_analysis *a, const char *prefix, const char *name, double v,
+		    const char *unit)
+{
+	struct gw_feature *f = &a->feat[a->n_feat++];
+
+	if (prefix)
+		snprintf(f->name, sizeof f->name, "%.31s.%.24s", prefix, name);
+	else
+		snprintf(f->name, sizeof f->name, "%.40s", name);
+	f->value = v;
+	f->unit = unit;
+}
+
+static void accel_block(struct gw_analysis *a, struct accel *c, double rpm)
+{
+	struct gw_accel_result *r = &c->r;
+	const size_t nb = a->block_len / 2 + 1, sc = (size_t)a->spr_c;
+	const double bpo = (double)a->block_revs, cpr = a->carrier_per_ref;
+	const struct gw_gearbox *g = &a->cfg.gearbox;
+
+	(void)rpm;
+	memset(r, 0, sizeof *r);
+	r->name = c->cfg->name;
+	r->channel = c->cfg->channel;
+	gw_metrics_time_stats(&c->mom, &r->time);
+	r->time.mean *= c->scale;
+	r->time.rms *= c->scale;
+	r->time.peak *= c->scale;
+	r->velocity_rms_mm_s = c->vel_frames ? 1000 * sqrt(c->vel_ms_sum / (double)c->vel_frames) : 0;
+	r->n_freq_bins = VFRAME / 2 + 1;
+	r->freq_step_hz = a->rate_hz / VFRAME;
+	for (size_t i = 0; i < r->n_freq_bins; i++)
+		c->freq_amp[i] = c->vel_frames ? sqrt(c->freq_pow[i] / (double)c->vel_frames) : 0;
+	r->freq_amp = c->freq_amp;
+
+	gw_ospec_amplitude(a->ospec, c->block, c->order_amp);
+	r->n_order_bins = nb;
+	r->order_amp = c->order_amp;
+	double lo[GW_ANALYSIS_TOP_LINES], la[GW_ANALYSIS_TOP_LINES];
+
+	r->n_lines = gw_ospec_top_lines(c->order_amp, nb, bpo, 0.5, GW_ANALYSIS_TOP_LINES, lo, la);
+	for (size_t i = 0; i < r->n_lines; i++)
+		r->line[i] = (struct gw_order_line){ lo[i], la[i] };
+
+	/* carrier TSA */
+	r->has_tsa = a->carrier_revs >= 2;
+	if (r->has_tsa) {
+		if (a->o.ref == GW_SHAFT_CARRIER) {
+			gw_tsa_average(c->block, sc, a->carrier_revs, c->tsa);
+		} else {
+			double step = (double)a->spr / (cpr * (double)sc);
+
+			gw_cot_resample_fixed(c->block, a->block_len, 0, step, a->tsa_in,
+					      a->carrier_revs * sc);
+			gw_tsa_average(a->tsa_in, sc, a->carrier_revs, c->tsa);
+		}
+		gw_tsa_signals(a->tsa, c->tsa, c->reg, c->res, c->dif, c->tsa_amp);
+		double var;
+
+		gw_metrics_central_moment(c->res, sc, 2, &var);
+		c->res_var_sum += var;
+		c->res_var_n++;
+		gw_metrics_gear(c->tsa, c->reg, c->res, c->dif, c->tsa_amp, sc, g->zr, a->o.n_sidebands,
+				c->res_var_sum / (double)c->res_var_n, &r->gear);
+		r->tsa_len = sc;
+		r->tsa = c->tsa;
+		r->regular = c->reg;
+		r->residual = c->res;
+		r->difference = c->dif;
+	}
+	gw_metrics_families(g, c->order_amp, nb, bpo, cpr, a->o.n_mesh_harmonics, a->o.n_sidebands,
+			    r->gear.tsa_rms, r->mesh_amp, r->family);
+
+	/* envelope of the mesh region: half the mesh order up to the analysed maximum */
+	gw_ospec_envelope(a->ospec, c->block, bpo, 0.5 * g->zr * cpr, a->max_order, c->env_amp);
+	static const char *const what[3] = { "sun", "planet", "ring" };
+	const double fault[3] = { a->kin.orders_carrier.sun_fault, a->kin.orders_carrier.planet_fault,
+				  a->kin.orders_carrier.ring_fault };
+
+	for (int f = 0; f < 3; f++)
+		for (int h = 1; h <= 3; h++) {
+			struct gw_env_line *e = &r->env[f * 3 + h - 1];
+			double o, v;
+
+			e->what = what[f];
+			e->harmonic = h;
+			e->order = fault[f] * h * cpr;
+			if (gw_ospec_peak(c->env_amp, nb, bpo, e->order, 0.5 / bpo, &o, &v) == 0)
+				e->amp = v;
+		}
+}
+
+static void accel_features(struct gw_analysis *a, const struct accel *c)
+{
+	const struct gw_accel_result *r = &c->r;
+	const char *p = c->cfg->name;
+	char name[24];
+
+	feature(a, p, "rms", r->time.rms, "m/s^2");
+	feature(a, p, "peak", r->time.peak, "m/s^2");
+	feature(a, p, "crest", r->time.crest, "");
+	feature(a, p, "kurtosis", r->time.kurtosis, "");
+	feature(a, p, "vel_rms", r->velocity_rms_mm_s, "mm/s");
+	for (int m = 0; m < a->o.n_mesh_harmonics; m++) {
+		snprintf(name, sizeof name, "mesh%d_amp", m + 1);
+		feature(a, p, name, r->mesh_amp[m], "m/s^2");
+	}
+	if (r->has_tsa) {
+		feature(a, p, "fm0", r->gear.fm0, "");
+		feature(a, p, "fm4", r->gear.fm4, "");
+		feature(a, p, "na4", r->gear.na4, "");
+		feature(a, p, "m6a", r->gear.m6a, "");
+		feature(a, p, "m8a", r->gear.m8a, "");
+		feature(a, p, "er", r->gear.er, "");
+		feature(a, p, "ser", r->gear.ser, "");
+		feature(a, p, "si", r->gear.si, "m/s^2");
+		feature(a, p, "tsa_rms", r->gear.tsa_rms, "m/s^2");
+		feature(a, p, "residual_rms", r->gear.residual_rms, "m/s^2");
+		feature(a, p, "difference_rms", r->gear.difference_rms, "m/s^2");
+	}
+	for (int f = 0; f < GW_FAMILY_COUNT; f++) {
+		const char *fn = gw_family_name((enum gw_family)f);
+
+		snprintf(name, sizeof name, "sb_%s_db", fn);
+		feature(a, p, name, r->family[f].db_re_mesh, "dB");
+		snprintf(name, sizeof name, "sb_%s_tsa_db", fn);
+		feature(a, p, name, r->family[f].db_re_tsa, "dB");
+		snprintf(name, sizeof name, "sb_%s_excl_db", fn);
+		feature(a, p, name, r->family[f].excl_db_re_mesh, "dB");
+	}
+	for (int f = 0; f < 3; f++) {
+		snprintf(name, sizeof name, "env_%s", r->env[f * 3].what);
+		feature(a, p, name, r->env[f * 3].amp, "m/s^2");
+	}
+}
+
+static void finish_block(struct gw_analysis *a, double t_end)
+{
+	struct gw_analysis_result res;
+	const double k60 = 60 * a->input_per_ref;
+
+	memset(&res, 0, sizeof res);
+	res.block = a->block_seq++;
+	res.t_start_s = a->t_start;
+	res.t_end_s = t_end;
+	res.ref = a->o.ref;
+	res.ref_revs = (double)a->block_revs;
+	res.carrier_revs = (double)a->block_revs * a->carrier_per_ref;
+	/* mean speed: revolutions over time, the block spans block_len - 1 angle steps */
+	res.rpm_mean = t_end > a->t_start ? k60 * (double)(a->block_len - 1) / a->spr /
+						    (t_end - a->t_start)
+					  : 0;
+	res.rpm_min = k60 * a->rps_min;
+	res.rpm_max = k60 * a->rps_max;
+	res.order_step = 1.0 / (double)a->block_revs;
+	gw_tacho_stats(a->tacho, &res.tacho);
+	res.gaps = a->gaps;
+	res.dropped_blocks = a->dropped;
+	a->n_feat = 0;
+	feature(a, NULL, "rpm_mean", res.rpm_mean, "rpm");
+	feature(a, NULL, "rpm_min", res.rpm_min, "rpm");
+	feature(a, NULL, "rpm_max", res.rpm_max, "rpm");
+	feature(a, NULL, "tacho_missing", (double)res.tacho.missing, "");
+	feature(a, NULL, "tacho_extra", (double)res.tacho.extra, "");
+	feature(a, NULL, "gaps", (double)res.gaps, "");
+	for (size_t i = 0; i < a->n_accel; i++) {
+		accel_block(a, &a->acc[i], res.rpm_mean);
+		a->results[i] = a->acc[i].r;
+		accel_features(a, &a->acc[i]);
+	}
+	res.n_accel = a->n_accel;
+	res.accel = a->results;
+	res.n_features = a->n_feat;
+	res.features = a->feat;
+	if (a->o.on_result)
+		a->o.on_result(&res, a->o.user);
+}
+
+static void map_sample(struct gw_analysis *a, float v, double t_s)
+{
+	if (!a->mspec)
+		return;
+	if (a->map_fill == 0)
+		a->map_t0 = t_s;
+	a->map_buf[a->map_fill++] = v;
+	if (a->map_fill < a->map_len)
+		return;
+	struct gw_analysis_map_row row = { .t_start_s = a->map_t0, .t_end_s = t_s,
+					   .n_bins = a->map_len / 2 + 1,
+					   .order_step = (double)a->spr / (double)a->map_len,
+					   .amp = a->map_amp };
+
+	row.rpm = t_s > a->map_t0 ? 60 * a->input_per_ref * (double)(a->map_len - 1) / a->spr /
+					    (t_s - a->map_t0)
+				  : 0;
+	gw_ospec_amplitude(a->mspec, a->map_buf, a->map_amp);
+	if (a->o.on_map)
+		a->o.on_map(&row, a->o.user);
+	a->map_fill = 0;
+}
+
+static void drain(struct gw_analysis *a)
+{
+	size_t n;
+
+	while ((n = gw_cot_run(a->cot, a->tacho, a->ybuf, a->sbuf, STAGE)) > 0) {
+		for (size_t s = 0; s < n; s++) {
+			const struct gw_cot_sample *cs = &a->sbuf[s];
+
+			if (cs->k == 0) {
+				/* a new epoch: whatever was being built is lost */
+				if (a->fill)
+					a->dropped++;
+				start_block(a);
+				a->map_fill = 0;
+				a->consumed = cs->consumed;
+			}
+			if (a->fill == 0) {
+				a->t_start = cs->t_s;
+				a->rps_min = a->rps_max = cs->rev_per_s;
+			}
+			consume(a, cs->consumed);
+			for (size_t i = 0; i < a->n_accel; i++)
+				a->acc[i].block[a->fill] =
+					(float)(a->ybuf[s * a->n_accel + i] * a->acc[i].scale);
+			map_sample(a, a->acc[0].block[a->fill], cs->t_s);
+			if (cs->rev_per_s < a->rps_min)
+				a->rps_min = cs->rev_per_s;
+			if (cs->rev_per_s > a->rps_max)
+				a->rps_max = cs->rev_per_s;
+			if (++a->fill == a->block_len) {
+				finish_block(a, cs->t_s);
+				start_block(a);
+			}
+		}
+	}
+}
+
+int gw_analysis_push(struct gw_analysis *a, const float *x, size_t frames, size_t n_channels)
+{
+	if ((long)n_channels <= a->max_channel)
+		return -EINVAL;
+	while (frames) {
+		size_t n = CHUNK - (size_t)(a->pushed % CHUNK);
+
+		if (n > frames)
+			n = frames;
+		if (a->tacho_channel >= 0)
+			gw_tacho_push(a->tacho, x + a->tacho_channel, n, n_channels);
+		else
+			gw_tacho_advance(a->tacho, (double)(a->pushed + n - 1) / a->rate_hz);
+		gw_cot_push(a->cot, x, n, n_channels, a->map);
+		a->pushed += n;
+		x += n * n_channels;
+		frames -= n;
+		/* only at chunk ends, so that the work done does not depend on the push sizes */
+		if (a->pushed % CHUNK == 0)
+			drain(a);
+	}
+	return 0;
+}
+
+void gw_analysis_push_pulses(struct gw_analysis *a, const double *times_s, size_t n)
+{
+	gw_tacho_push_pulses(a->tacho, times_s, n);
+}
+
+void gw_analysis_push_angle(struct gw_analysis *a, double t_s, double revs)
+{
+	gw_tacho_push_angle(a->tacho, t_s, revs);
+}
+
+void gw_analysis_gap(struct gw_analysis *a)
+{
+	drain(a);
+	gw_tacho_reset(a->tacho);
+	gw_cot_reset(a->cot);
+	if (a->fill)
+		a->dropped++;
+	start_block(a);
+	a->map_fill = 0;
+	a->gaps++;
+}

@@ -1,0 +1,294 @@
+#include "metrics.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "ospec.h"
+
+void gw_metrics_moments_init(struct gw_metrics_moments *m)
+{
+	memset(m, 0, sizeof *m);
+}
+
+void gw_metrics_moments_add(struct gw_metrics_moments *m, const float *x, size_t n)
+{
+	double s1 = 0, s2 = 0, s3 = 0, s4 = 0, mx = m->max_abs;
+
+	for (size_t i = 0; i < n; i++) {
+		double v = x[i], v2 = v * v;
+
+		s1 += v;
+		s2 += v2;
+		s3 += v2 * v;
+		s4 += v2 * v2;
+		if (fabs(v) > mx)
+			mx = fabs(v);
+	}
+	m->n += (double)n;
+	m->sum += s1;
+	m->sum2 += s2;
+	m->sum3 += s3;
+	m->sum4 += s4;
+	m->max_abs = mx;
+}
+
+void gw_metrics_moments_merge(struct gw_metrics_moments *m, const struct gw_metrics_moments *o)
+{
+	m->n += o->n;
+	m->sum += o->sum;
+	m->sum2 += o->sum2;
+	m->sum3 += o->sum3;
+	m->sum4 += o->sum4;
+	if (o->max_abs > m->max_abs)
+		m->max_abs = o->max_abs;
+}
+
+void gw_metrics_time_stats(const struct gw_metrics_moments *m, struct gw_time_stats *s)
+{
+	memset(s, 0, sizeof *s);
+	if (m->n < 1)
+		return;
+	double n = m->n, mu = m->sum / n, e2 = m->sum2 / n, e3 = m->sum3 / n, e4 = m->sum4 / n;
+	double var = e2 - mu * mu;
+	/* fourth central moment from raw moments */
+	double c4 = e4 - 4 * mu * e3 + 6 * mu * mu * e2 - 3 * mu * mu * mu * mu;
+
+	s->mean = mu;
+	s->rms = sqrt(e2);
+	s->peak = m->max_abs;
+	s->crest = s->rms > 0 ? s->peak / s->rms : 0;
+	s->kurtosis = var > 0 ? c4 / (var * var) : 0;
+}
+
+double gw_metrics_central_moment(const double *x, size_t n, int p, double *variance)
+{
+	double mu = 0, v = 0, mp = 0;
+
+	if (!n) {
+		if (variance)
+			*variance = 0;
+		return 0;
+	}
+	for (size_t i = 0; i < n; i++)
+		mu += x[i];
+	mu /= (double)n;
+	for (size_t i = 0; i < n; i++) {
+		double d = x[i] - mu, d2 = d * d;
+
+		v += d2;
+		mp += pow(d, p);
+	}
+	if (variance)
+		*variance = v / (double)n;
+	return mp / (double)n;
+}
+
+static double rms(const double *x, size_t n)
+{
+	double s = 0;
+
+	for (size_t i = 0; i < n; i++)
+		s += x[i] * x[i];
+	return n ? sqrt(s / (double)n) : 0;
+}
+
+/* normalised moment M_p / var^(p/2) */
+static double norm_moment(const double *x, size_t n, int p)
+{
+	double var, mp = gw_metrics_central_moment(x, n, p, &var);
+
+	return var > 0 ? mp / pow(var, p / 2.0) : 0;
+}
+
+void gw_metrics_gear(const double *tsa, const double *regular, const double *residual,
+		     const double *difference, const double *amp, size_t spr, int mesh_order,
+		     int n_sidebands, double residual_var_avg, struct gw_gear_metrics *g)
+{
+	const size_t nb = spr / 2 + 1, mo = (size_t)mesh_order;
+	double mx = tsa[0], mn = tsa[0], mesh_sum = 0;
+
+	memset(g, 0, sizeof *g);
+	for (size_t i = 1; i < spr; i++) {
+		if (tsa[i] > mx)
+			mx = tsa[i];
+		if (tsa[i] < mn)
+			mn = tsa[i];
+	}
+	for (size_t m = mo; m < nb; m += mo)
+		mesh_sum += amp[m];
+	g->fm0 = mesh_sum > 0 ? (mx - mn) / mesh_sum : 0;
+	g->fm4 = norm_moment(difference, spr, 4);
+	g->m6a = norm_moment(difference, spr, 6);
+	g->m8a = norm_moment(difference, spr, 8);
+	double rvar, r4 = gw_metrics_central_moment(residual, spr, 4, &rvar);
+
+	g->na4 = residual_var_avg > 0 ? r4 / (residual_var_avg * residual_var_avg) : 0;
+	g->tsa_rms = rms(tsa, spr);
+	g->regular_rms = rms(regular, spr);
+	g->residual_rms = rms(residual, spr);
+	g->difference_rms = rms(difference, spr);
+	g->er = g->regular_rms > 0 ? g->difference_rms / g->regular_rms : 0;
+	double sb = 0;
+
+	for (int k = 1; k <= n_sidebands; k++) {
+		if (mo + (size_t)k < nb)
+			sb += amp[mo + (size_t)k];
+		if ((size_t)k < mo)
+			sb += amp[mo - (size_t)k];
+	}
+	g->ser = amp[mo] > 0 ? sb / amp[mo] : 0;
+	g->si = mo + 1 < nb ? (amp[mo - 1] + amp[mo + 1]) / 2 : 0;
+}
+
+const char *gw_family_name(enum gw_family f)
+{
+	static const char *const names[GW_FAMILY_COUNT] = { "sun", "planet", "ring", "pp" };
+
+	return f < GW_FAMILY_COUNT ? names[f] : "?";
+}
+
+static size_t add_line(struct gw_sideband_line *l, size_t n, double order, int m, int k, int j)
+{
+	if (order <= 0 || n >= GW_FAMILY_MAX_LINES)
+		return n;
+	memset(&l[n], 0, sizeof l[n]);
+	l[n].carrier_order = order;
+	l[n].m = m;
+	l[n].k = k;
+	l[n].j = j;
+	return n + 1;
+}
+
+static int mod(int a, int n)
+{
+	int r = a % n;
+
+	return r < 0 ? r + n : r;
+}
+
+size_t gw_metrics_family_lines(const struct gw_gearbox *g, enum gw_family f, int n_mesh,
+			       int n_sb, struct gw_sideband_line *lines)
+{
+	const int zr = g->zr, n = g->n_planets > 0 ? g->n_planets : 1;
+	size_t c = 0;
+
+	if (n_mesh > GW_MAX_MESH_HARMONICS)
+		n_mesh = GW_MAX_MESH_HARMONICS;
+	if (n_sb > GW_MAX_SIDEBANDS)
+		n_sb = GW_MAX_SIDEBANDS;
+	for (int m = 1; m <= n_mesh; m++) {
+		for (int k = -n_sb; k <= n_sb; k++) {
+			if (!k)
+				continue;
+			double mz = (double)m * zr;
+
+			switch (f) {
+			case GW_FAMILY_SUN: {
+				int r = mod(m * zr - k, n), j1 = -r, j2 = n - r;
+
+				if (r == 0)
+					j1 = j2 = 0;
+				double base = mz + k * (double)zr / g->zs;
+
+				if (abs(j1) <= abs(j2))
+					c = add_line(lines, c, base + j1, m, k, j1);
+				if (abs(j2) <= abs(j1) && j2 != j1)
+					c = add_line(lines, c, base + j2, m, k, j2);
+				break;
+			}
+			case GW_FAMILY_PLANET:
+				c = add_line(lines, c, mz + k * (double)zr / g->zp, m, k, 0);
+				break;
+			case GW_FAMILY_RING:
+				c = add_line(lines, c, mz + (double)(k * n), m, k, 0);
+				break;
+			case GW_FAMILY_PP: {
+				int r = mod(m * zr, n), j;
+
+				if (k > 0)
+					j = (r ? n - r : n) + (k - 1) * n;
+				else
+					j = (r ? -r : -n) + (k + 1) * n;
+				c = add_line(lines, c, mz + j, m, k, j);
+				break;
+			}
+			case GW_FAMILY_COUNT:
+				break;
+			}
+		}
+	}
+	return c;
+}
+
+double gw_metrics_db(double num, double den)
+{
+	if (!(num > 0))
+		return -300;
+	if (!(den > 0))
+		return 300;
+	return 20 * log10(num / den);
+}
+
+static double read_line(const double *amp, size_t n_bins, double bins_per_order, double order)
+{
+	double o, a;
+
+	/* within half a bin either side: the nominal order is exact, the interpolation only
+	 * corrects for the line falling between bins */
+	if (gw_ospec_peak(amp, n_bins, bins_per_order, order, 0.5 / bins_per_order, &o, &a) < 0)
+		return 0;
+	return a;
+}
+
+void gw_metrics_families(const struct gw_gearbox *g, const double *amp, size_t n_bins,
+			 double bins_per_order, double ref_per_carrier, int n_mesh, int n_sb,
+			 double tsa_rms, double *mesh_amp,
+			 struct gw_sideband_family fam[GW_FAMILY_COUNT])
+{
+	double mesh_e = 0;
+
+	if (n_mesh > GW_MAX_MESH_HARMONICS)
+		n_mesh = GW_MAX_MESH_HARMONICS;
+	for (int m = 1; m <= GW_MAX_MESH_HARMONICS; m++) {
+		double a = m <= n_mesh ? read_line(amp, n_bins, bins_per_order,
+						   (double)m * g->zr * ref_per_carrier)
+				       : 0;
+
+		mesh_amp[m - 1] = a;
+		mesh_e += a * a;
+	}
+	mesh_e = sqrt(mesh_e);
+	for (int f = 0; f < GW_FAMILY_COUNT; f++) {
+		fam[f].family = (enum gw_family)f;
+		fam[f].n_lines = gw_metrics_family_lines(g, (enum gw_family)f, n_mesh, n_sb,
+							 fam[f].line);
+	}
+	/* one bin, in carrier orders */
+	const double bin_c = 1 / (bins_per_order * ref_per_carrier);
+
+	for (int f = 0; f < GW_FAMILY_COUNT; f++) {
+		double e = 0, ex = 0;
+
+		for (size_t i = 0; i < fam[f].n_lines; i++) {
+			struct gw_sideband_line *l = &fam[f].line[i];
+
+			for (int o = 0; o < GW_FAMILY_COUNT && !l->shared; o++)
+				for (size_t q = 0; o != f && q < fam[o].n_lines; q++)
+					if (fabs(fam[o].line[q].carrier_order - l->carrier_order) <
+					    bin_c)
+						l->shared = true;
+			l->amp = read_line(amp, n_bins, bins_per_order,
+					   l->carrier_order * ref_per_carrier);
+			l->db_re_mesh = gw_metrics_db(l->amp, mesh_amp[l->m - 1]);
+			l->db_re_tsa = gw_metrics_db(l->amp, tsa_rms);
+			e += l->amp * l->amp;
+			if (!l->shared)
+				ex += l->amp * l->amp;
+		}
+		fam[f].energy = sqrt(e);
+		fam[f].db_re_mesh = gw_metrics_db(fam[f].energy, mesh_e);
+		fam[f].db_re_tsa = gw_metrics_db(fam[f].energy, tsa_rms);
+		fam[f].excl_db_re_mesh = gw_metrics_db(sqrt(ex), mesh_e);
+	}
+}

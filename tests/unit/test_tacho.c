@@ -1,0 +1,233 @@
+/* Tacho: sub-sample pulse times, missing/extra pulse rejection, external inputs. */
+#include <errno.h>
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <cmocka.h>
+
+#include "config.h"
+#include "tacho.h"
+#include "signals.h"
+
+static struct gw_tacho *make(double fs, int ppr, double ratio)
+{
+	struct gw_tacho_opts o;
+	struct gw_tacho *t;
+
+	gw_tacho_opts_default(&o);
+	o.rate_hz = fs;
+	o.pulses_per_rev = ppr;
+	o.ratio = ratio;
+	assert_int_equal(gw_tacho_new(&o, &t), 0);
+	return t;
+}
+
+/* Steady 890 rpm, one pulse per rev, edges of finite slope: the interpolated crossings make
+ * the angle exact to well below a sample, and the ratio scales it to the carrier. */
+static void test_steady_subsample(void **state)
+{
+	const double fs = 51200, ratio = SIG_CARRIER_PER_INPUT;
+	struct sig s = { .fs = fs, .rpm0 = 890, .rpm1 = 890, .dur_s = 5, .ppr = 1 };
+	size_t n;
+	float *x = sig_render(&s, &n);
+	struct gw_tacho *t = make(fs, 1, ratio);
+	struct gw_tacho_stats st;
+
+	(void)state;
+	gw_tacho_push(t, x + 1, n, 2);
+	gw_tacho_stats(t, &st);
+	assert_true(st.pulses >= 72 && st.pulses <= 74);
+	assert_int_equal(st.missing, 0);
+	assert_int_equal(st.extra, 0);
+	double t1 = 1.0, t2 = 4.0, th1, th2, rps;
+
+	assert_int_equal(gw_tacho_angle(t, t1, &th1, &rps), 0);
+	assert_float_equal(rps * 60 / ratio, 890, 890 * 1e-5);
+	assert_int_equal(gw_tacho_angle(t, t2, &th2, &rps), 0);
+	/* 3 s at 890 rpm on the input, in carrier revolutions */
+	assert_float_equal(th2 - th1, 3 * 890 / 60.0 * ratio, 1e-5);
+	/* the inverse */
+	double tb;
+
+	assert_int_equal(gw_tacho_time_at(t, th1 + 0.123, &tb, NULL), 0);
+	assert_float_equal(tb, t1 + 0.123 / (890 / 60.0 * ratio), 1e-6);
+	assert_int_equal(gw_tacho_angle(t, 10.0, &th1, &rps), -EAGAIN);
+	gw_tacho_free(t);
+	free(x);
+}
+
+/* Pulse train of 8 pulses/rev over a run-up 200 -> 1000 rpm with 5 % of the pulses missing
+ * and 2 % extra pulses between 0.55 and 0.75 of the period (closer to the expected time
+ * than the tolerance, 0.2, nothing can tell them from the real one): rpm within 0.5 %. */
+static void test_missing_extra(void **state)
+{
+	const double fs = 25600, dur = 20;
+	const int ppr = 8;
+	struct sig s = { .fs = fs, .rpm0 = 200, .rpm1 = 1000, .dur_s = dur, .ppr = ppr };
+	const size_t frames = (size_t)(dur * fs);
+	const size_t n_pulses = (size_t)(sig_theta_in(&s, dur) * ppr) + 2;
+	unsigned char *miss = calloc(n_pulses, 1);
+	double *extra_at = calloc(n_pulses, sizeof(double));
+	float *x = malloc(frames * sizeof(float));
+	uint64_t rng = 12345;
+	size_t n_miss = 0, n_extra = 0;
+
+	(void)state;
+	for (size_t p = 3; p < n_pulses; p++) {
+		double u = sig_uniform(&rng);
+
+		if (u < 0.05 && !miss[p - 1]) {
+			miss[p] = 1;
+			n_miss++;
+		} else if (u < 0.07) {
+			extra_at[p] = 0.55 + 0.2 * sig_uniform(&rng);
+			n_extra++;
+		}
+	}
+	for (size_t i = 0; i < frames; i++) {
+		double ph = sig_theta_in(&s, (double)i / fs) * ppr;
+		size_t p = (size_t)ph;
+		double f = ph - (double)p, v = sig_tacho_v(ph / ppr, ppr);
+
+		if (miss[p] && f < 0.5)
+			v = 0;
+		if (extra_at[p] > 0 && f >= extra_at[p] && f < extra_at[p] + 0.04)
+			v = 5;
+		x[i] = (float)v;
+	}
+	struct gw_tacho *t = make(fs, ppr, 1.0);
+	struct gw_tacho_stats st;
+
+	gw_tacho_push(t, x, frames, 1);
+	gw_tacho_stats(t, &st);
+	print_message("pulses %llu missing %llu (true %zu) extra %llu (true %zu)\n",
+		      (unsigned long long)st.pulses, (unsigned long long)st.missing, n_miss,
+		      (unsigned long long)st.extra, n_extra);
+	assert_true(llabs((long long)st.missing - (long long)n_miss) <= 2);
+	assert_true(llabs((long long)st.extra - (long long)n_extra) <= 2);
+	assert_int_equal(st.resets, 0);
+	for (int i = 0; i < 200; i++) {
+		double tq = 1 + 18 * sig_uniform(&rng), th, rps;
+
+		assert_int_equal(gw_tacho_angle(t, tq, &th, &rps), 0);
+		double rpm = rps * 60, truth = sig_rpm(&s, tq);
+
+		if (fabs(rpm - truth) > 0.005 * truth)
+			fail_msg("t %.3f: rpm %.3f, expected %.3f", tq, rpm, truth);
+	}
+	gw_tacho_free(t);
+	free(x);
+	free(miss);
+	free(extra_at);
+}
+
+/* External pulse times with 5 % missing, and an encoder angle stream. */
+static void test_external(void **state)
+{
+	struct sig s = { .fs = 1, .rpm0 = 600, .rpm1 = 1200, .dur_s = 10, .ppr = 4 };
+	struct gw_tacho *t = make(1, 4, 2.0);
+	uint64_t rng = 99;
+	struct gw_tacho_stats st;
+	size_t dropped = 0;
+
+	(void)state;
+	/* pulse p at theta = p / 4: solve the quadratic of sig_theta_in */
+	double acc = (s.rpm1 - s.rpm0) / s.dur_s / 60, v0 = s.rpm0 / 60;
+
+	for (int p = 1; p < 600; p++) {
+		double th = p / 4.0, tp = (-v0 + sqrt(v0 * v0 + 2 * acc * th)) / acc;
+
+		if (p > 5 && sig_uniform(&rng) < 0.05) {
+			dropped++;
+			continue;
+		}
+		gw_tacho_push_pulses(t, &tp, 1);
+	}
+	gw_tacho_stats(t, &st);
+	assert_true(llabs((long long)st.missing - (long long)dropped) <= 1);
+	for (double tq = 0.5; tq < 9; tq += 0.37) {
+		double th, rps;
+
+		assert_int_equal(gw_tacho_angle(t, tq, &th, &rps), 0);
+		assert_float_equal(rps * 60 / 2.0, sig_rpm(&s, tq), 0.005 * sig_rpm(&s, tq));
+	}
+	gw_tacho_free(t);
+
+	t = make(1, 1, 1.0);
+	for (int i = 0; i <= 10000; i++) {
+		double ts = i / 1000.0;
+
+		gw_tacho_push_angle(t, ts, sig_theta_in(&s, ts));
+	}
+	double th0, th1, rps;
+
+	assert_int_equal(gw_tacho_angle(t, 2.0005, &th0, NULL), 0);
+	assert_int_equal(gw_tacho_angle(t, 7.2503, &th1, &rps), 0);
+	assert_float_equal(th1 - th0, sig_theta_in(&s, 7.2503) - sig_theta_in(&s, 2.0005), 1e-6);
+	assert_float_equal(rps * 60, sig_rpm(&s, 7.2503), 1e-3);
+	/* going backwards is refused and counted */
+	gw_tacho_push_angle(t, 10.5, 0);
+	gw_tacho_stats(t, &st);
+	assert_int_equal(st.extra, 1);
+	gw_tacho_free(t);
+}
+
+/* The same samples in blocks of 1, 7 and all at once give identical pulses and angles. */
+static void test_block_invariance(void **state)
+{
+	struct sig s = { .fs = 10000, .rpm0 = 300, .rpm1 = 900, .dur_s = 4, .ppr = 3 };
+	size_t n;
+	float *x = sig_render(&s, &n);
+	const size_t sizes[] = { 1, 7, 1000000 };
+	double ref[50];
+
+	(void)state;
+	for (size_t k = 0; k < 3; k++) {
+		struct gw_tacho *t = make(s.fs, 3, 1);
+
+		for (size_t i = 0; i < n; i += sizes[k])
+			gw_tacho_push(t, x + 2 * i + 1, i + sizes[k] < n ? sizes[k] : n - i, 2);
+		for (int q = 0; q < 50; q++) {
+			double th;
+
+			assert_int_equal(gw_tacho_angle(t, 0.5 + q * 0.06, &th, NULL), 0);
+			if (k == 0)
+				ref[q] = th;
+			else
+				assert_true(th == ref[q]);
+		}
+		gw_tacho_free(t);
+	}
+	free(x);
+}
+
+static void test_bad_options(void **state)
+{
+	struct gw_tacho_opts o;
+	struct gw_tacho *t;
+
+	(void)state;
+	gw_tacho_opts_default(&o);
+	o.pulses_per_rev = 0;
+	assert_int_equal(gw_tacho_new(&o, &t), -EINVAL);
+	gw_tacho_opts_default(&o);
+	o.ratio = -1;
+	assert_int_equal(gw_tacho_new(&o, &t), -EINVAL);
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test(test_steady_subsample),
+		cmocka_unit_test(test_missing_extra),
+		cmocka_unit_test(test_external),
+		cmocka_unit_test(test_block_invariance),
+		cmocka_unit_test(test_bad_options),
+	};
+
+	return cmocka_run_group_tests(tests, NULL, NULL);
+}
