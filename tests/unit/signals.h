@@ -95,6 +95,8 @@ static inline float sig_volts(double a_ms2)
 static inline float *sig_render(const struct sig *s, size_t *n)
 {
 	size_t frames = (size_t)(s->dur_s * s->fs);
+
+	*n = 0;
 	float *x = malloc(frames * 2 * sizeof(float));
 	uint64_t st = s->seed ? s->seed : 88172645463325252ull;
 

@@ -1,0 +1,329 @@
+/* The streaming analysis end to end on analytic signals: sideband families, features, time
+ * statistics, block-size invariance, gaps, the input-shaft reference. */
+#include <errno.h>
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <cmocka.h>
+
+#include "analysis.h"
+#include "config.h"
+#include "metrics.h"
+#include "signals.h"
+
+#define MAX_FEATS 200
+
+struct capture {
+	int blocks;
+	struct gw_analysis_result r;        /* first block; pointers not kept */
+	struct gw_accel_result acc;
+	struct gw_feature feat[MAX_FEATS];
+	size_t n_feat;
+	double freq_peak_hz;
+	int map_rows;
+	double map_rpm_first, map_rpm_last;
+};
+
+static void on_result(const struct gw_analysis_result *r, void *user)
+{
+	struct capture *c = user;
+
+	if (c->blocks++)
+		return;
+	c->r = *r;
+	c->acc = r->accel[0];
+	size_t best = 1;
+
+	for (size_t i = 1; i < r->accel[0].n_freq_bins; i++)
+		if (r->accel[0].freq_amp[i] > r->accel[0].freq_amp[best])
+			best = i;
+	c->freq_peak_hz = (double)best * r->accel[0].freq_step_hz;
+	c->n_feat = r->n_features < MAX_FEATS ? r->n_features : MAX_FEATS;
+	memcpy(c->feat, r->features, c->n_feat * sizeof *c->feat);
+}
+
+static void on_map(const struct gw_analysis_map_row *row, void *user)
+{
+	struct capture *c = user;
+
+	if (!c->map_rows++)
+		c->map_rpm_first = row->rpm;
+	c->map_rpm_last = row->rpm;
+}
+
+static void run(const struct sig *s, enum gw_shaft ref, size_t chunk, double gap_at_s,
+		struct capture *c)
+{
+	struct gw_config cfg;
+	struct gw_analysis_opts o;
+	struct gw_analysis *a;
+	size_t n = 0;
+	float *x = sig_render(s, &n);
+
+	assert_non_null(x);
+	memset(c, 0, sizeof *c);
+	sig_config(&cfg, s->ppr);
+	gw_analysis_opts_default(&o, NULL);
+	o.ref = ref;
+	o.on_result = on_result;
+	o.on_map = on_map;
+	o.map_revs = ref == GW_SHAFT_CARRIER ? 4 : 20;
+	o.user = c;
+	assert_int_equal(gw_analysis_new(&cfg, s->fs, &o, &a), 0);
+	size_t gap = gap_at_s > 0 ? (size_t)(gap_at_s * s->fs) : n + 1;
+
+	for (size_t i = 0; i < n; i += chunk) {
+		size_t k = i + chunk < n ? chunk : n - i;
+
+		if (i <= gap && gap < i + k) {
+			assert_int_equal(gw_analysis_push(a, x + 2 * i, gap - i, 2), 0);
+			gw_analysis_gap(a);
+			assert_int_equal(gw_analysis_push(a, x + 2 * gap, i + k - gap, 2), 0);
+		} else {
+			assert_int_equal(gw_analysis_push(a, x + 2 * i, k, 2), 0);
+		}
+	}
+	gw_analysis_free(a);
+	free(x);
+}
+
+static const struct gw_feature *feat(const struct capture *c, const char *name)
+{
+	for (size_t i = 0; i < c->n_feat; i++)
+		if (strcmp(c->feat[i].name, name) == 0)
+			return &c->feat[i];
+	fail_msg("no feature %s", name);
+	return NULL;
+}
+
+static const struct gw_sideband_line *line(const struct gw_accel_result *a, enum gw_family f,
+					   int m, int k)
+{
+	for (size_t i = 0; i < a->family[f].n_lines; i++)
+		if (a->family[f].line[i].m == m && a->family[f].line[i].k == k)
+			return &a->family[f].line[i];
+	fail_msg("no line m %d k %d in %s", m, k, gw_family_name(f));
+	return NULL;
+}
+
+/* Mesh line 65 (2 m/s^2) modulated 20 % at the planet-pass order 3, second mesh harmonic
+ * 130 (1 m/s^2) modulated 30 % at the planet order Zr/Zp: sidebands d/2 of the carrier line,
+ * i.e. -20 dB and -16.48 dB re the local mesh line, recovered within 0.2 dB. */
+static void test_am_sidebands(void **state)
+{
+	struct sig s = { .fs = 51200, .rpm0 = 890, .rpm1 = 890, .dur_s = 18, .ppr = 1,
+			 .n_lines = 2,
+			 .line = { { .carrier_order = 65, .amp_ms2 = 2, .am_order = 3,
+				     .am_depth = 0.2 },
+				   { .carrier_order = 130, .amp_ms2 = 1, .am_order = 65.0 / 24,
+				     .am_depth = 0.3, .phase = 0.4 } } };
+	struct capture c;
+
+	(void)state;
+	run(&s, GW_SHAFT_CARRIER, 65536, 0, &c);
+	assert_int_equal(c.blocks, 1);
+	assert_float_equal(c.acc.mesh_amp[0], 2, 0.01);
+	assert_float_equal(c.acc.mesh_amp[1], 1, 0.005);
+	const double want_ring = 20 * log10(0.1), want_planet = 20 * log10(0.15);
+
+	for (int k = -1; k <= 1; k += 2) {
+		const struct gw_sideband_line *l = line(&c.acc, GW_FAMILY_RING, 1, k);
+
+		print_message("ring m1 k%+d at %.4f: %.3f dB\n", k, l->carrier_order, l->db_re_mesh);
+		assert_float_equal(l->carrier_order, 65 + 3 * k, 1e-12);
+		assert_float_equal(l->db_re_mesh, want_ring, 0.2);
+		l = line(&c.acc, GW_FAMILY_PLANET, 2, k);
+		print_message("planet m2 k%+d at %.4f: %.3f dB\n", k, l->carrier_order, l->db_re_mesh);
+		assert_float_equal(l->db_re_mesh, want_planet, 0.2);
+	}
+	/* an unmodulated family stays far down */
+	assert_true(line(&c.acc, GW_FAMILY_SUN, 1, -1)->db_re_mesh < -60);
+	assert_float_equal(feat(&c, "rpm_mean")->value, 890, 0.5);
+	assert_true(strcmp(feat(&c, "ring_a.sb_planet_db")->unit, "dB") == 0);
+	assert_float_equal(c.r.carrier_revs, 48, 1e-9);
+}
+
+/* One line: RMS A / sqrt 2, crest sqrt 2, kurtosis 1.5, ISO velocity RMS A / (2 pi f sqrt 2)
+ * at the mesh frequency 190.45 Hz; the TSA holds it whole. */
+static void test_time_features(void **state)
+{
+	struct sig s = { .fs = 51200, .rpm0 = 890, .rpm1 = 890, .dur_s = 18, .ppr = 1,
+			 .n_lines = 1, .line = { { .carrier_order = 65, .amp_ms2 = 3 } } };
+	struct capture c;
+	const double f_mesh = 65 * 890 / 60.0 * 16 / 81;
+
+	(void)state;
+	run(&s, GW_SHAFT_CARRIER, 10000, 0, &c);
+	assert_int_equal(c.blocks, 1);
+	assert_float_equal(feat(&c, "ring_a.rms")->value, 3 / sqrt(2), 3e-3);
+	assert_float_equal(feat(&c, "ring_a.crest")->value, sqrt(2), 2e-3);
+	assert_float_equal(feat(&c, "ring_a.kurtosis")->value, 1.5, 2e-3);
+	double vel = 1000 * 3 / (2 * M_PI * f_mesh * sqrt(2));
+
+	print_message("velocity %.4f mm/s, expected %.4f\n", feat(&c, "ring_a.vel_rms")->value, vel);
+	assert_float_equal(feat(&c, "ring_a.vel_rms")->value, vel, 0.02 * vel);
+	assert_true(strcmp(feat(&c, "ring_a.vel_rms")->unit, "mm/s") == 0);
+	assert_float_equal(feat(&c, "ring_a.tsa_rms")->value, 3 / sqrt(2), 3e-3);
+	assert_float_equal(c.acc.line[0].order, 65, 1e-3);
+	assert_float_equal(c.acc.line[0].amp, 3, 3e-3);
+	/* frequency spectrum: the mesh line at 190.45 Hz */
+	assert_float_equal(c.freq_peak_hz, f_mesh, c.acc.freq_step_hz);
+	assert_true(c.map_rows > 5);
+	assert_float_equal(c.map_rpm_first, 890, 1);
+}
+
+/* Gaussian noise only: FM4 of the difference signal near 3. */
+static void test_gaussian_fm4(void **state)
+{
+	struct sig s = { .fs = 25600, .rpm0 = 890, .rpm1 = 890, .dur_s = 18, .ppr = 1,
+			 .noise_ms2 = 1, .seed = 31337 };
+	struct capture c;
+
+	(void)state;
+	run(&s, GW_SHAFT_CARRIER, 4096, 0, &c);
+	assert_int_equal(c.blocks, 1);
+	print_message("FM4 %.3f NA4 %.3f kurtosis %.3f\n", feat(&c, "ring_a.fm4")->value,
+		      feat(&c, "ring_a.na4")->value, feat(&c, "ring_a.kurtosis")->value);
+	assert_float_equal(feat(&c, "ring_a.fm4")->value, 3, 0.6);
+	assert_float_equal(feat(&c, "ring_a.kurtosis")->value, 3, 0.05);
+}
+
+/* Blocks of 1, 333 and 1 M frames give identical features. */
+static void test_block_invariance(void **state)
+{
+	struct sig s = { .fs = 12800, .rpm0 = 600, .rpm1 = 1100, .dur_s = 24, .ppr = 2,
+			 .n_lines = 2, .noise_ms2 = 0.5,
+			 .line = { { .carrier_order = 65, .amp_ms2 = 2, .am_order = 3, .am_depth = 0.3 },
+				   { .carrier_order = 12.1875, .amp_ms2 = 0.4 } } };
+	struct capture c0, c1, c2;
+
+	(void)state;
+	run(&s, GW_SHAFT_CARRIER, 1 << 20, 0, &c0);
+	run(&s, GW_SHAFT_CARRIER, 1, 0, &c1);
+	run(&s, GW_SHAFT_CARRIER, 333, 0, &c2);
+	assert_true(c0.blocks >= 1);
+	assert_int_equal(c0.blocks, c1.blocks);
+	assert_int_equal(c0.blocks, c2.blocks);
+	assert_int_equal(c0.n_feat, c1.n_feat);
+	for (size_t i = 0; i < c0.n_feat; i++) {
+		assert_string_equal(c0.feat[i].name, c1.feat[i].name);
+		if (c0.feat[i].value != c1.feat[i].value || c0.feat[i].value != c2.feat[i].value)
+			fail_msg("%s: %.17g / %.17g / %.17g", c0.feat[i].name, c0.feat[i].value,
+				 c1.feat[i].value, c2.feat[i].value);
+	}
+}
+
+/* A gap restarts tracking: the partial block is dropped and counted, the next one is right. */
+static void test_gap(void **state)
+{
+	struct sig s = { .fs = 25600, .rpm0 = 890, .rpm1 = 890, .dur_s = 22, .ppr = 1,
+			 .n_lines = 1, .line = { { .carrier_order = 65, .amp_ms2 = 1 } } };
+	struct capture c;
+
+	(void)state;
+	run(&s, GW_SHAFT_CARRIER, 5000, 3.0, &c);
+	assert_int_equal(c.blocks, 1);
+	assert_int_equal(c.r.gaps, 1);
+	assert_int_equal(c.r.dropped_blocks, 1);
+	assert_true(c.r.t_start_s > 3.0);
+	assert_float_equal(c.acc.mesh_amp[0], 1, 0.002);
+	assert_float_equal(feat(&c, "gaps")->value, 1, 0);
+}
+
+/* Reference = input shaft: the mesh at 65 * 16/81 = 12.84 input orders, and the carrier TSA
+ * (resampled from the input-shaft angle domain) still holds the mesh line. */
+static void test_input_reference(void **state)
+{
+	struct sig s = { .fs = 25600, .rpm0 = 890, .rpm1 = 890, .dur_s = 18, .ppr = 1,
+			 .n_lines = 1, .line = { { .carrier_order = 65, .amp_ms2 = 2 } } };
+	struct capture c;
+
+	(void)state;
+	run(&s, GW_SHAFT_INPUT, 8192, 0, &c);
+	assert_int_equal(c.blocks, 1);
+	assert_int_equal(c.r.ref_revs, 243);
+	assert_float_equal(c.acc.line[0].order, 65 * 16 / 81.0, 1e-3);
+	assert_float_equal(c.acc.line[0].amp, 2, 0.01);
+	assert_float_equal(c.acc.mesh_amp[0], 2, 0.01);
+	assert_float_equal(feat(&c, "ring_a.tsa_rms")->value, sqrt(2), 0.01);
+}
+
+/* DOMAIN.md §3's comb: the sun family's strongest lines for 65/16/3 are 60.94, 73.13,
+ * 121.88, 134.06; the planet-pass comb is the multiples of 3 around 65. */
+static void test_family_lines(void **state)
+{
+	struct gw_gearbox g;
+	struct gw_sideband_line l[GW_FAMILY_MAX_LINES];
+	const double sun[] = { 60.9375, 73.125, 121.875, 134.0625 }, pp[] = { 63, 66, 60, 69 };
+
+	(void)state;
+	gw_gearbox_default(&g);
+	size_t n = gw_metrics_family_lines(&g, GW_FAMILY_SUN, 2, 2, l);
+
+	assert_int_equal(n, 8);
+	for (size_t i = 0; i < 4; i++) {
+		bool found = false;
+
+		for (size_t j = 0; j < n; j++)
+			found |= fabs(l[j].carrier_order - sun[i]) < 1e-9;
+		if (!found)
+			fail_msg("sun line %.4f missing", sun[i]);
+	}
+	/* (m Zr + j - k) is a multiple of N for every sun line */
+	for (size_t j = 0; j < n; j++)
+		assert_int_equal(((l[j].m * 65 + l[j].j - l[j].k) % 3 + 3) % 3, 0);
+	n = gw_metrics_family_lines(&g, GW_FAMILY_PP, 1, 2, l);
+	assert_int_equal(n, 4);
+	for (size_t i = 0; i < 4; i++) {
+		bool found = false;
+
+		for (size_t j = 0; j < n; j++)
+			found |= fabs(l[j].carrier_order - pp[i]) < 1e-9;
+		assert_true(found);
+	}
+	n = gw_metrics_family_lines(&g, GW_FAMILY_PLANET, 1, 1, l);
+	assert_int_equal(n, 2);
+	assert_float_equal(l[1].carrier_order, 65 + 65.0 / 24, 1e-12);
+}
+
+static void test_bad_args(void **state)
+{
+	struct gw_config cfg;
+	struct gw_analysis_opts o;
+	struct gw_analysis *a;
+	float x[4] = { 0 };
+
+	(void)state;
+	sig_config(&cfg, 1);
+	gw_analysis_opts_default(&o, NULL);
+	cfg.n_sensors = 0;
+	assert_int_equal(gw_analysis_new(&cfg, 51200, &o, &a), -EINVAL);
+	sig_config(&cfg, 1);
+	o.samples_per_rev = 100;
+	assert_int_equal(gw_analysis_new(&cfg, 51200, &o, &a), -EINVAL);
+	o.samples_per_rev = 0;
+	assert_int_equal(gw_analysis_new(&cfg, 51200, &o, &a), 0);
+	assert_int_equal(gw_analysis_push(a, x, 4, 1), -EINVAL);
+	gw_analysis_free(a);
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test(test_am_sidebands),
+		cmocka_unit_test(test_time_features),
+		cmocka_unit_test(test_gaussian_fm4),
+		cmocka_unit_test(test_block_invariance),
+		cmocka_unit_test(test_gap),
+		cmocka_unit_test(test_input_reference),
+		cmocka_unit_test(test_family_lines),
+		cmocka_unit_test(test_bad_args),
+	};
+
+	return cmocka_run_group_tests(tests, NULL, NULL);
+}

@@ -1,0 +1,161 @@
+/* TSA: noise reduction, regular/residual/difference split, gear metrics on known signals. */
+#include <errno.h>
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <cmocka.h>
+
+#include "config.h"
+#include "metrics.h"
+#include "tsa.h"
+#include "signals.h"
+
+#define SPR 256
+
+static double rms_diff(const double *a, const double *b, size_t n)
+{
+	double s = 0;
+
+	for (size_t i = 0; i < n; i++)
+		s += (a[i] - b[i]) * (a[i] - b[i]);
+	return sqrt(s / (double)n);
+}
+
+/* A periodic signal plus white noise of RMS sigma: the TSA's error is sigma / sqrt(revs),
+ * for 4, 16, 64 and 256 revolutions (within 15 %, the spread of an RMS of 256 samples). */
+static void test_noise_reduction(void **state)
+{
+	const size_t max_revs = 256;
+	float *x = malloc(max_revs * SPR * sizeof(float));
+	double clean[SPR], avg[SPR];
+	uint64_t rng = 777;
+	const double sigma = 1.0;
+
+	(void)state;
+	for (size_t i = 0; i < SPR; i++)
+		clean[i] = 0.7 * sin(2 * M_PI * 20 * (double)i / SPR) +
+			   0.2 * cos(2 * M_PI * 3 * (double)i / SPR);
+	for (size_t r = 0; r < max_revs; r++)
+		for (size_t i = 0; i < SPR; i++)
+			x[r * SPR + i] = (float)(clean[i] + sigma * sig_gauss(&rng));
+	for (size_t revs = 4; revs <= max_revs; revs *= 4) {
+		gw_tsa_average(x, SPR, revs, avg);
+		double e = rms_diff(avg, clean, SPR), expect = sigma / sqrt((double)revs);
+
+		print_message("%3zu revs: error %.4f, 1/sqrt(revs) %.4f\n", revs, e, expect);
+		assert_float_equal(e / expect, 1.0, 0.15);
+	}
+	free(x);
+}
+
+/* mesh order 20: regular keeps shaft orders 1-2, mesh harmonics 20, 40 ... and +/-1
+ * sidebands; residual drops shaft orders and mesh harmonics only; difference = TSA -
+ * regular. */
+static void test_signals(void **state)
+{
+	struct gw_tsa_opts o = { .spr = SPR, .mesh_order = 20, .n_shaft_harmonics = 2,
+				 .n_sidebands = 1 };
+	struct gw_tsa *t;
+	double tsa[SPR], reg[SPR], res[SPR], dif[SPR], amp[SPR / 2 + 1];
+	double want_reg[SPR], want_res[SPR], want_dif[SPR];
+
+	(void)state;
+	assert_int_equal(gw_tsa_new(&o, &t), 0);
+	for (size_t i = 0; i < SPR; i++) {
+		double th = 2 * M_PI * (double)i / SPR;
+		double shaft = 0.3 * sin(th), mesh = 1.0 * sin(20 * th) + 0.25 * cos(40 * th);
+		double sb1 = 0.1 * sin(21 * th), sb3 = 0.05 * sin(23 * th), other = 0.02 * sin(7 * th);
+
+		tsa[i] = 0.5 + shaft + mesh + sb1 + sb3 + other;
+		want_reg[i] = shaft + mesh + sb1;
+		want_res[i] = sb1 + sb3 + other;
+		want_dif[i] = sb3 + other;
+	}
+	gw_tsa_signals(t, tsa, reg, res, dif, amp);
+	assert_true(rms_diff(reg, want_reg, SPR) < 1e-12);
+	assert_true(rms_diff(res, want_res, SPR) < 1e-12);
+	assert_true(rms_diff(dif, want_dif, SPR) < 1e-12);
+	assert_float_equal(amp[20], 1.0, 1e-12);
+	assert_float_equal(amp[40], 0.25, 1e-12);
+
+	struct gw_gear_metrics g;
+	double var;
+
+	gw_metrics_central_moment(res, SPR, 2, &var);
+	gw_metrics_gear(tsa, reg, res, dif, amp, SPR, 20, 3, var, &g);
+	/* hand values: SER = (0.1 + 0.05) / 1, SI = (0 + 0.1) / 2, ER = rms(dif) / rms(reg) */
+	assert_float_equal(g.ser, 0.15, 1e-9);
+	assert_float_equal(g.si, 0.05, 1e-9);
+	double rd = sqrt((0.05 * 0.05 + 0.02 * 0.02) / 2);
+	double rr = sqrt((0.3 * 0.3 + 1 + 0.25 * 0.25 + 0.1 * 0.1) / 2);
+
+	assert_float_equal(g.er, rd / rr, 1e-9);
+	double mx = -1e9, mn = 1e9;
+
+	for (size_t i = 0; i < SPR; i++) {
+		mx = tsa[i] > mx ? tsa[i] : mx;
+		mn = tsa[i] < mn ? tsa[i] : mn;
+	}
+	/* FM0: peak-to-peak over the mesh harmonics' amplitudes 1 + 0.25 (+ 0 at 60, 80 ...) */
+	assert_float_equal(g.fm0, (mx - mn) / 1.25, 1e-9);
+	/* NA4 with this record as the whole history equals the residual's kurtosis */
+	double r4 = gw_metrics_central_moment(res, SPR, 4, NULL);
+
+	assert_float_equal(g.na4, r4 / (var * var), 1e-9);
+	gw_tsa_free(t);
+}
+
+/* FM4 of a Gaussian difference signal is its kurtosis: 3 (mean of 40 records, each of 4096
+ * samples: standard error about 0.012). M6A -> 15, M8A -> 105 (Gaussian moments). */
+static void test_fm4_gaussian(void **state)
+{
+	const size_t n = 4096;
+	double *d = malloc(n * sizeof(double)), fm4 = 0, m6a = 0;
+	uint64_t rng = 4242;
+	struct gw_gear_metrics g;
+	double *zeros = calloc(n / 2 + 1, sizeof(double));
+
+	(void)state;
+	for (int rec = 0; rec < 40; rec++) {
+		for (size_t i = 0; i < n; i++)
+			d[i] = sig_gauss(&rng);
+		gw_metrics_gear(d, d, d, d, zeros, n, 1, 0, 1, &g);
+		fm4 += g.fm4 / 40;
+		m6a += g.m6a / 40;
+	}
+	print_message("FM4 %.4f M6A %.3f\n", fm4, m6a);
+	assert_float_equal(fm4, 3.0, 0.06);
+	assert_float_equal(m6a, 15.0, 1.5);
+	free(d);
+	free(zeros);
+}
+
+/* A single tooth impulse in the difference signal drives FM4 far above 3. */
+static void test_fm4_impulse(void **state)
+{
+	double d[SPR], zeros[SPR / 2 + 1] = { 0 };
+	struct gw_gear_metrics g;
+	uint64_t rng = 5;
+
+	(void)state;
+	for (size_t i = 0; i < SPR; i++)
+		d[i] = 0.1 * sig_gauss(&rng) + (i == 100 ? 3.0 : 0);
+	gw_metrics_gear(d, d, d, d, zeros, SPR, 1, 0, 1, &g);
+	assert_true(g.fm4 > 50);
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test(test_noise_reduction),
+		cmocka_unit_test(test_signals),
+		cmocka_unit_test(test_fm4_gaussian),
+		cmocka_unit_test(test_fm4_impulse),
+	};
+
+	return cmocka_run_group_tests(tests, NULL, NULL);
+}
