@@ -7,6 +7,7 @@
 
 static const struct gw_command commands[] = {
 	{ "kinematics", "frequencies and orders of the configured gearbox at a speed", gw_cmd_kinematics },
+	{ "analyze", "order tracking, spectra, sidebands and gear metrics of a recording", gw_cmd_analyze },
 };
 #define N_COMMANDS (sizeof commands / sizeof commands[0])
 
