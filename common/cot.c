@@ -7,7 +7,7 @@
 #include <string.h>
 
 #define LEVELS 9           /* input rate and 8 halvings */
-#define HB_H 15            /* half-band half-length: 31 taps, 8 nonzero pairs */
+#define HB_H 11            /* half-band half-length: 23 taps, 6 nonzero pairs */
 #define ZC 10              /* interpolation kernel zero crossings each side */
 #define TAB_PER_ZC 512
 #define RHO_LEVEL 0.8      /* use the coarsest level where cutoff <= 0.8 of its Nyquist */
@@ -110,11 +110,13 @@ int gw_cot_new(const struct gw_cot_opts *o, struct gw_cot **out)
 
 		lv->cap = cap >> l < 256 ? 256 : cap >> l;
 		lv->mask = lv->cap - 1;
-		lv->buf = calloc(o->n_channels * 2 * lv->cap, sizeof(float));
+		lv->buf = malloc(o->n_channels * 2 * lv->cap * sizeof(float));
 		if (!lv->buf) {
 			gw_cot_free(c);
 			return -ENOMEM;
 		}
+		/* zero and touch every page now, not on the hot path */
+		memset(lv->buf, 0, o->n_channels * 2 * lv->cap * sizeof(float));
 	}
 	for (int i = 0; i <= HB_H; i++)
 		c->hb[i] = (float)(i == 0 ? 0.5
@@ -161,28 +163,44 @@ static inline void put(struct level *lv, size_t ch, uint64_t i, float v)
 
 /* Level l sample j = half-band of level l-1 around its sample 2j (zero phase), so level l
  * sample j sits at ring time j * 2^l. Computable once sample 2j + H of level l-1 exists;
- * samples before the ring's start read as zeros (the rings start zeroed). */
+ * samples before the ring's start read as zeros (the rings start zeroed, and the mirror
+ * makes the 2H + 1 taps one contiguous run). */
 static void cascade(struct gw_cot *c)
 {
 	for (int l = 1; l < LEVELS; l++) {
 		struct level *up = &c->lev[l - 1], *lv = &c->lev[l];
 
-		while (up->n >= 2 * lv->n + HB_H + 1) {
-			uint64_t j = lv->n, centre = 2 * j;
+		if (up->n < 2 * lv->n + HB_H + 1)
+			break; /* nothing new here, hence nothing below either */
+		uint64_t j0 = lv->n, j1 = (up->n - HB_H - 1) / 2 + 1;
 
-			for (size_t ch = 0; ch < c->o.n_channels; ch++) {
-				const float *r = ring(up, ch);
-				float acc = c->hb[0] * r[centre & up->mask];
+		for (size_t ch = 0; ch < c->o.n_channels; ch++) {
+			const float *r = ring(up, ch);
+			float *dst = ring(lv, ch);
 
-				for (int i = 1; i <= HB_H; i += 2) {
-					float a = centre >= (uint64_t)i ? r[(centre - i) & up->mask] : 0;
+			for (uint64_t j = j0; j < j1; j++) {
+				uint64_t centre = 2 * j;
+				/* before the ring's start: the zeroed tail of the ring stands in */
+				const float *p = r + ((centre - HB_H) & up->mask);
+				float acc;
 
-					acc += c->hb[i] * (a + r[(centre + i) & up->mask]);
+				if (centre < HB_H) {
+					acc = c->hb[0] * r[centre];
+					for (int i = 1; i <= HB_H; i += 2)
+						acc += c->hb[i] * ((centre >= (uint64_t)i
+									    ? r[centre - (uint64_t)i]
+									    : 0) +
+								   r[centre + (uint64_t)i]);
+				} else {
+					acc = c->hb[0] * p[HB_H];
+					for (int i = 1; i <= HB_H; i += 2)
+						acc += c->hb[i] * (p[HB_H - i] + p[HB_H + i]);
 				}
-				put(lv, ch, j, acc);
+				dst[j & lv->mask] = acc;
+				dst[(j & lv->mask) + lv->cap] = acc;
 			}
-			lv->n++;
 		}
+		lv->n = j1;
 	}
 }
 
@@ -191,16 +209,27 @@ void gw_cot_push(struct gw_cot *c, const float *x, size_t frames, size_t stride,
 {
 	struct level *l0 = &c->lev[0];
 
-	for (size_t f = 0; f < frames; f++) {
-		for (size_t ch = 0; ch < c->o.n_channels; ch++)
-			put(l0, ch, l0->n, x[f * stride + (size_t)map[ch]]);
-		l0->n++;
-		/* keep the cascade in step so that the coarse rings never lag a whole ring */
-		if ((l0->n & 255) == 0)
-			cascade(c);
+	/* in slices, so that the cascade reads every level before it is overwritten */
+	while (frames) {
+		size_t n = frames < 256 ? frames : 256;
+
+		for (size_t ch = 0; ch < c->o.n_channels; ch++) {
+			float *r = ring(l0, ch);
+			const float *src = x + map[ch];
+
+			for (size_t f = 0; f < n; f++) {
+				uint64_t pos = (l0->n + f) & l0->mask;
+
+				r[pos] = src[f * stride];
+				r[pos + l0->cap] = src[f * stride];
+			}
+		}
+		l0->n += n;
+		c->pushed += n;
+		cascade(c);
+		x += n * stride;
+		frames -= n;
 	}
-	c->pushed += frames;
-	cascade(c);
 }
 
 uint64_t gw_cot_pushed(const struct gw_cot *c)

@@ -1,8 +1,8 @@
 /* Computed order tracking: time samples -> samples at uniform angle steps of a shaft.
  *
  * The history of every channel is kept in rings (deinterleaved floats) at the input rate and,
- * through a cascade of half-band low-pass decimators (31-tap Kaiser windowed sinc, flat to
- * 0.18 fs and > 70 dB down from 0.32 fs), at 1/2, 1/4 ... 1/256 of it. Angle sample k sits at
+ * through a cascade of half-band low-pass decimators (23-tap Kaiser windowed sinc, flat within
+ * 0.002 dB to 0.155 fs and > 70 dB down from 0.345 fs), at 1/2, 1/4 ... 1/256 of it. Angle sample k sits at
  * theta_k = theta_lock + k / samples_per_rev reference revolutions; its time t_k comes from the
  * tacho curve (gw_tacho_time_at). Its value is a windowed-sinc band-limited interpolation
  * (Kaiser, 10 zero crossings each side, tabulated at 512 points per crossing and linearly

@@ -81,7 +81,8 @@ static void amp_from_spec(const struct gw_ospec *o, double *amp)
 	const size_t nb = o->n / 2 + 1;
 
 	for (size_t i = 0; i < nb; i++) {
-		double a = hypot(o->spec[i][0], o->spec[i][1]) / o->win_sum;
+		double a = sqrt(o->spec[i][0] * o->spec[i][0] + o->spec[i][1] * o->spec[i][1]) /
+			   o->win_sum;
 
 		amp[i] = (i == 0 || (o->n % 2 == 0 && i == nb - 1)) ? a : 2 * a;
 	}
