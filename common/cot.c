@@ -153,14 +153,6 @@ static inline float *ring(const struct level *lv, size_t ch)
 	return lv->buf + ch * 2 * lv->cap;
 }
 
-static inline void put(struct level *lv, size_t ch, uint64_t i, float v)
-{
-	float *r = ring(lv, ch);
-
-	r[i & lv->mask] = v;
-	r[(i & lv->mask) + lv->cap] = v;
-}
-
 /* Level l sample j = half-band of level l-1 around its sample 2j (zero phase), so level l
  * sample j sits at ring time j * 2^l. Computable once sample 2j + H of level l-1 exists;
  * samples before the ring's start read as zeros (the rings start zeroed, and the mirror
