@@ -2,6 +2,7 @@
 
 #include <errno.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdbool.h>
 #include <stdlib.h>
 #include <string.h>
@@ -341,16 +342,19 @@ size_t gw_cot_run(struct gw_cot *c, struct gw_tacho *t, float *y, struct gw_cot_
 	return got;
 }
 
+static float shared_tab[ZC * TAB_PER_ZC + 2];
+static pthread_once_t shared_once = PTHREAD_ONCE_INIT;
+
+static void fill_shared(void)
+{
+	fill_table(shared_tab);
+}
+
 void gw_cot_resample_fixed(const float *x, size_t n, double start, double step, float *y,
 			   size_t m)
 {
-	static float tab[ZC * TAB_PER_ZC + 2];
-	static bool init;
-
-	if (!init) {
-		fill_table(tab);
-		init = true;
-	}
+	pthread_once(&shared_once, fill_shared);
+	const float *tab = shared_tab;
 	double rho = 0.9 * (step > 1 ? 1 / step : 1), hw = ZC / rho;
 
 	for (size_t i = 0; i < m; i++) {

@@ -26,7 +26,9 @@ struct capture {
 	size_t n_feat;
 	double freq_peak_hz;
 	int map_rows;
-	double map_rpm_first, map_rpm_last;
+	double map_rpm_first, map_rpm_last, map_rpm_prev;
+	bool map_rpm_monotone;
+	double map_amp65_min, map_amp65_max;
 };
 
 static void on_result(const struct gw_analysis_result *r, void *user)
@@ -51,13 +53,26 @@ static void on_map(const struct gw_analysis_map_row *row, void *user)
 {
 	struct capture *c = user;
 
-	if (!c->map_rows++)
+	size_t bin = (size_t)lround(65 / row->order_step);
+	double a65 = bin < row->n_bins ? row->amp[bin] : 0;
+
+	if (!c->map_rows++) {
 		c->map_rpm_first = row->rpm;
+		c->map_rpm_monotone = true;
+		c->map_amp65_min = c->map_amp65_max = a65;
+	} else if (row->rpm <= c->map_rpm_prev) {
+		c->map_rpm_monotone = false;
+	}
+	if (a65 < c->map_amp65_min)
+		c->map_amp65_min = a65;
+	if (a65 > c->map_amp65_max)
+		c->map_amp65_max = a65;
+	c->map_rpm_prev = row->rpm;
 	c->map_rpm_last = row->rpm;
 }
 
-static void run(const struct sig *s, enum gw_shaft ref, size_t chunk, double gap_at_s,
-		struct capture *c)
+static void run_ext(const struct sig *s, enum gw_shaft ref, size_t chunk, double gap_at_s,
+		    bool external, struct capture *c)
 {
 	struct gw_config cfg;
 	struct gw_analysis_opts o;
@@ -74,7 +89,20 @@ static void run(const struct sig *s, enum gw_shaft ref, size_t chunk, double gap
 	o.on_map = on_map;
 	o.map_revs = ref == GW_SHAFT_CARRIER ? 4 : 20;
 	o.user = c;
+	o.tacho = external ? GW_TACHO_EXTERNAL : GW_TACHO_ANALOG;
 	assert_int_equal(gw_analysis_new(&cfg, s->fs, &o, &a), 0);
+	if (external) {
+		/* pulse p at input angle p / ppr: invert the quadratic of sig_theta_in */
+		double acc = (s->rpm1 - s->rpm0) / s->dur_s / 60, v0 = s->rpm0 / 60;
+
+		for (int p = 1; p < (int)(sig_theta_in(s, s->dur_s) * s->ppr); p++) {
+			double th = (double)p / s->ppr;
+			double tp = fabs(acc) < 1e-12 ? th / v0
+						      : (-v0 + sqrt(v0 * v0 + 2 * acc * th)) / acc;
+
+			gw_analysis_push_pulses(a, &tp, 1);
+		}
+	}
 	size_t gap = gap_at_s > 0 ? (size_t)(gap_at_s * s->fs) : n + 1;
 
 	for (size_t i = 0; i < n; i += chunk) {
@@ -90,6 +118,12 @@ static void run(const struct sig *s, enum gw_shaft ref, size_t chunk, double gap
 	}
 	gw_analysis_free(a);
 	free(x);
+}
+
+static void run(const struct sig *s, enum gw_shaft ref, size_t chunk, double gap_at_s,
+		struct capture *c)
+{
+	run_ext(s, ref, chunk, gap_at_s, false, c);
 }
 
 static const struct gw_feature *feat(const struct capture *c, const char *name)
@@ -291,6 +325,39 @@ static void test_family_lines(void **state)
 	assert_float_equal(l[1].carrier_order, 65 + 65.0 / 24, 1e-12);
 }
 
+/* Pulse timestamps from outside (a CAN counter) instead of the analog channel: same result. */
+static void test_external_tacho(void **state)
+{
+	struct sig s = { .fs = 25600, .rpm0 = 890, .rpm1 = 890, .dur_s = 18, .ppr = 1,
+			 .n_lines = 1, .line = { { .carrier_order = 65, .amp_ms2 = 2 } } };
+	struct capture c;
+
+	(void)state;
+	run_ext(&s, GW_SHAFT_CARRIER, 4096, 0, true, &c);
+	assert_int_equal(c.blocks, 1);
+	assert_float_equal(c.acc.mesh_amp[0], 2, 0.002);
+	assert_float_equal(feat(&c, "rpm_mean")->value, 890, 0.05);
+}
+
+/* Order map of a run-up 100 -> 1000 rpm: rows of rising rpm, the order-65 line at its
+ * amplitude (2 m/s^2, within 0.1 dB) in every row. */
+static void test_order_map(void **state)
+{
+	struct sig s = { .fs = 12800, .rpm0 = 100, .rpm1 = 1000, .dur_s = 40, .ppr = 1,
+			 .n_lines = 1, .line = { { .carrier_order = 65, .amp_ms2 = 2 } } };
+	struct capture c;
+
+	(void)state;
+	run(&s, GW_SHAFT_CARRIER, 4096, 0, &c);
+	print_message("%d rows, %.1f .. %.1f rpm, amp %.5f .. %.5f\n", c.map_rows, c.map_rpm_first,
+		      c.map_rpm_last, c.map_amp65_min, c.map_amp65_max);
+	assert_true(c.map_rows > 10);
+	assert_true(c.map_rpm_monotone);
+	assert_true(c.map_rpm_first < 200 && c.map_rpm_last > 900);
+	assert_float_equal(20 * log10(c.map_amp65_min / 2), 0, 0.1);
+	assert_float_equal(20 * log10(c.map_amp65_max / 2), 0, 0.1);
+}
+
 static void test_bad_args(void **state)
 {
 	struct gw_config cfg;
@@ -322,6 +389,8 @@ int main(void)
 		cmocka_unit_test(test_gap),
 		cmocka_unit_test(test_input_reference),
 		cmocka_unit_test(test_family_lines),
+		cmocka_unit_test(test_external_tacho),
+		cmocka_unit_test(test_order_map),
 		cmocka_unit_test(test_bad_args),
 	};
 
