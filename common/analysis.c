@@ -32,6 +32,7 @@ struct accel {
 	float *block;
 	double *order_amp, *env_amp, *freq_amp;
 	double *tsa, *reg, *res, *dif, *tsa_amp;
+	double *planet_avg, *sun_avg;
 	struct gw_accel_result r;
 };
 
@@ -57,6 +58,9 @@ struct gw_analysis {
 	float *ybuf;
 	struct gw_cot_sample sbuf[STAGE];
 	double *vamp, *map_amp;
+	bool planets;
+	size_t planet_len, sun_len;
+	double *planet_work;
 	float *map_buf;
 	size_t map_fill;
 	double map_t0;
@@ -117,7 +121,10 @@ void gw_analysis_free(struct gw_analysis *a)
 		free(c->res);
 		free(c->dif);
 		free(c->tsa_amp);
+		free(c->planet_avg);
+		free(c->sun_avg);
 	}
+	free(a->planet_work);
 	gw_tacho_free(a->tacho);
 	gw_cot_free(a->cot);
 	gw_ospec_free(a->ospec);
@@ -236,6 +243,24 @@ int gw_analysis_new(const struct gw_config *cfg, double rate_hz,
 		if (!c->vframe || !c->freq_pow || !c->freq_amp || !c->block || !c->order_amp ||
 		    !c->env_amp || !c->tsa || !c->reg || !c->res || !c->dif || !c->tsa_amp)
 			goto fail;
+	}
+	a->planets = opts->ref == GW_SHAFT_CARRIER && cfg->has_tacho &&
+		     cfg->tacho.shaft == GW_SHAFT_CARRIER && cfg->tacho.pulses_per_rev == 1;
+	if (a->planets) {
+		a->planet_len = (size_t)pow2_at_least(8.0 * cfg->gearbox.zp);
+		a->sun_len = (size_t)pow2_at_least(8.0 * cfg->gearbox.zs);
+		size_t w = a->planet_len > a->sun_len ? a->planet_len : a->sun_len;
+
+		a->planet_work = malloc((size_t)(cfg->gearbox.n_planets + 1) * w * sizeof(double));
+		if (!a->planet_work)
+			goto fail;
+		for (size_t i = 0; i < a->n_accel; i++) {
+			a->acc[i].planet_avg = malloc((size_t)cfg->gearbox.n_planets * a->planet_len *
+						      sizeof(double));
+			a->acc[i].sun_avg = malloc(a->sun_len * sizeof(double));
+			if (!a->acc[i].planet_avg || !a->acc[i].sun_avg)
+				goto fail;
+		}
 	}
 	a->tsa_in = malloc((a->carrier_revs + 1) * sc * sizeof(float));
 	a->ybuf = malloc(STAGE * a->n_accel * sizeof(float));
@@ -402,6 +427,25 @@ static void accel_block(struct gw_analysis *a, struct accel *c, double rpm)
 		r->regular = c->reg;
 		r->residual = c->res;
 		r->difference = c->dif;
+	}
+	if (a->planets && a->carrier_revs >= 2) {
+		struct gw_tsa_planet_opts po = { .zs = g->zs, .zp = g->zp, .zr = g->zr,
+						 .n_planets = g->n_planets,
+						 .sensor_rev = c->cfg->angle_deg / 360.0,
+						 .spr_out = a->planet_len };
+		int e = gw_tsa_planets(c->block, (size_t)a->spr, a->carrier_revs, &po,
+				       c->planet_avg, NULL, a->planet_work);
+
+		po.spr_out = a->sun_len;
+		if (e == 0)
+			e = gw_tsa_planets(c->block, (size_t)a->spr, a->carrier_revs, &po, NULL,
+					   c->sun_avg, a->planet_work);
+		r->has_planets = e == 0;
+		r->n_planets = g->n_planets;
+		r->planet_len = a->planet_len;
+		r->sun_len = a->sun_len;
+		r->planet_avg = c->planet_avg;
+		r->sun_avg = c->sun_avg;
 	}
 	gw_metrics_families(g, c->order_amp, nb, bpo, cpr, a->o.n_mesh_harmonics, a->o.n_sidebands,
 			    r->gear.tsa_rms, r->mesh_amp, r->family);

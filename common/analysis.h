@@ -100,6 +100,14 @@ struct gw_accel_result {
 	size_t tsa_len;             /* samples per carrier revolution */
 	const double *tsa;          /* the carrier TSA, m/s^2 */
 	const double *residual, *difference, *regular;
+	/* McFadden planet separation (tsa.h), only with the carrier as reference and a carrier
+	 * tacho of one pulse per revolution at the reference mark (the carrier's phase must be
+	 * known): n_planets averages of planet_len samples per planet revolution, one after the
+	 * other, and the sun's of sun_len per sun revolution. */
+	bool has_planets;
+	int n_planets;
+	size_t planet_len, sun_len;
+	const double *planet_avg, *sun_avg;
 };
 
 struct gw_feature {

@@ -118,3 +118,67 @@ void gw_tsa_signals(struct gw_tsa *t, const double *avg, double *regular, double
 			amp[i] = hypot(t->spec[i][0], t->spec[i][1]) / (double)t->o.spr *
 				 (i == 0 || i == nb - 1 ? 1 : 2);
 }
+
+/* Add v with weight w at fractional position pos (revolutions) of an n-bin circular average,
+ * split linearly between the two nearest bins. */
+static void splat(double *sum, double *wsum, size_t n, double pos, double v, double w)
+{
+	double b = (pos - floor(pos)) * (double)n;
+	size_t i = (size_t)b % n, k = (i + 1) % n;
+	double f = b - floor(b);
+
+	sum[i] += (1 - f) * w * v;
+	wsum[i] += (1 - f) * w;
+	sum[k] += f * w * v;
+	wsum[k] += f * w;
+}
+
+int gw_tsa_planets(const float *x, size_t spr, size_t n_revs, const struct gw_tsa_planet_opts *o,
+		   double *planet_avg, double *sun_avg, double *work)
+{
+	const int np = o->n_planets;
+	const double win = o->window_rev > 0 ? o->window_rev : 1.0 / (np > 0 ? np : 1);
+	const size_t m = o->spr_out;
+	double *w_planet, *w_sun;
+
+	if (np < 1 || o->zp < 1 || o->zs < 1 || o->zr < 1 || m < 4 || spr < 4 || !(win <= 1))
+		return -EINVAL;
+	w_planet = work;
+	w_sun = work + (size_t)np * m;
+	memset(work, 0, (size_t)(np + 1) * m * sizeof(double));
+	if (planet_avg)
+		memset(planet_avg, 0, (size_t)np * m * sizeof(double));
+	if (sun_avg)
+		memset(sun_avg, 0, m * sizeof(double));
+	const double total = (double)(n_revs * spr);
+
+	for (size_t r = 0; r <= n_revs; r++) {
+		for (int p = 0; p < np; p++) {
+			const double psi = (double)p / np;
+			double centre = ((double)r + o->sensor_rev + psi) * (double)spr;
+			long lo = (long)ceil(centre - 0.5 * win * (double)spr);
+			long hi = (long)floor(centre + 0.5 * win * (double)spr);
+
+			for (long i = lo; i <= hi; i++) {
+				if (i < 0 || (double)i >= total)
+					continue;
+				double theta = (double)i / (double)spr;
+				double u = ((double)i - centre) / (win * (double)spr);
+				double w = 0.5 + 0.5 * cos(2 * M_PI * u);
+
+				if (w <= 0)
+					continue;
+				if (planet_avg)
+					splat(planet_avg + (size_t)p * m, w_planet + (size_t)p * m, m,
+					      o->zr * (theta - psi) / o->zp, x[i], w);
+				if (sun_avg)
+					splat(sun_avg, w_sun, m, psi - o->zr * theta / o->zs, x[i], w);
+			}
+		}
+	}
+	for (size_t i = 0; planet_avg && i < (size_t)np * m; i++)
+		planet_avg[i] = w_planet[i] > 0 ? planet_avg[i] / w_planet[i] : 0;
+	for (size_t i = 0; sun_avg && i < m; i++)
+		sun_avg[i] = w_sun[i] > 0 ? sun_avg[i] / w_sun[i] : 0;
+	return 0;
+}

@@ -12,7 +12,17 @@
  * The mean (order 0) is removed from all three. mesh_order must be an integer order of the
  * shaft (Zr for the carrier of a held-ring stage).
  *
- * (McFadden's planet-separated averages are not implemented yet.)
+ *
+ * McFadden's planet separation (McFadden 1991, JSV 144(1); gw_tsa_planets): a ring sensor hears
+ * planet p best when it passes, at carrier angle sensor_rev + p / N. Each revolution's stretch
+ * around that angle, weighted by a Hann window of window_rev carrier revolutions, is added to
+ * planet p's average at the planet's own angle frac(Zr (theta - p/N) / Zp) (the planet turns
+ * Zr / Zp times per carrier revolution relative to the carrier, one tooth per mesh), so that
+ * over Zp / gcd revolutions every planet tooth is seen and each planet gets its own
+ * tooth-synchronous average. The sun gets one average from all windows at its own angle
+ * frac(p/N - Zr theta / Zs), the sun point facing planet p. Angles are carrier revolutions
+ * from the signal's start: the carrier's phase must be known (a carrier tacho with one pulse
+ * at the reference mark).
  */
 #ifndef GW_TSA_H
 #define GW_TSA_H
@@ -40,5 +50,19 @@ void gw_tsa_average(const float *x, size_t spr, size_t n_revs, double *avg);
  * NULL): the TSA's peak amplitude spectrum, bin i = order i. */
 void gw_tsa_signals(struct gw_tsa *t, const double *avg, double *regular, double *residual,
 		    double *difference, double *amp);
+
+struct gw_tsa_planet_opts {
+	int zs, zp, zr, n_planets;
+	double sensor_rev;      /* carrier angle where planet 1 faces the sensor, revolutions */
+	double window_rev;      /* Hann window width, carrier revolutions; 0: 1 / n_planets */
+	size_t spr_out;         /* samples per planet (and sun) revolution of the averages */
+};
+
+/* x: n_revs * spr carrier-domain samples. planet_avg: n_planets * spr_out doubles (planet p
+ * at p * spr_out; may be NULL), sun_avg: spr_out doubles (may be NULL), work: (n_planets + 1) * spr_out
+ * doubles of scratch (no allocation here). -EINVAL on bad options. Bins no window reached are
+ * 0. */
+int gw_tsa_planets(const float *x, size_t spr, size_t n_revs, const struct gw_tsa_planet_opts *o,
+		   double *planet_avg, double *sun_avg, double *work);
 
 #endif

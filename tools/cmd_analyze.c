@@ -77,6 +77,15 @@ static json_t *family_json(const struct gw_sideband_family *f)
 			 "lines", lines);
 }
 
+static double rms(const double *x, size_t n)
+{
+	double s = 0;
+
+	for (size_t i = 0; i < n; i++)
+		s += x[i] * x[i];
+	return n ? sqrt(s / (double)n) : 0;
+}
+
 static json_t *accel_json(const struct gw_accel_result *a)
 {
 	json_t *o = json_object(), *lines = json_array(), *fam = json_object(), *env = json_array();
@@ -115,6 +124,16 @@ static json_t *accel_json(const struct gw_accel_result *a)
 							a->gear.difference_rms));
 	else
 		json_object_set_new(o, "tsa", json_null());
+	if (a->has_planets) {
+		json_t *pl = json_array();
+
+		for (int p = 0; p < a->n_planets; p++)
+			json_array_append_new(pl, json_real(rms(a->planet_avg + (size_t)p * a->planet_len,
+								a->planet_len)));
+		json_object_set_new(o, "planet_separation",
+				    json_pack("{s:o,s:f}", "planet_rms", pl, "sun_rms",
+					      rms(a->sun_avg, a->sun_len)));
+	}
 	return o;
 }
 

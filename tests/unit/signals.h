@@ -23,6 +23,7 @@ struct sig {
 	struct sig_line line[SIG_MAX_LINES];
 	int n_lines;
 	double noise_ms2;               /* white Gaussian noise RMS */
+	int tacho_on_carrier;           /* tacho pulses per carrier revolution instead */
 	uint64_t seed;
 };
 
@@ -106,7 +107,9 @@ static inline float *sig_render(const struct sig *s, size_t *n)
 		double t = (double)i / s->fs;
 
 		x[2 * i] = sig_volts(sig_accel(s, t, &st));
-		x[2 * i + 1] = (float)sig_tacho_v(sig_theta_in(s, t), s->ppr);
+		x[2 * i + 1] = (float)sig_tacho_v(sig_theta_in(s, t) *
+						  (s->tacho_on_carrier ? SIG_CARRIER_PER_INPUT : 1),
+						  s->ppr);
 	}
 	*n = frames;
 	return x;

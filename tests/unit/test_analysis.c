@@ -25,6 +25,9 @@ struct capture {
 	struct gw_feature feat[MAX_FEATS];
 	size_t n_feat;
 	double freq_peak_hz;
+	bool has_planets;
+	size_t planet_len, sun_len;
+	double planet_peak[3], sun_peak;
 	int map_rows;
 	double map_rpm_first, map_rpm_last, map_rpm_prev;
 	bool map_rpm_monotone;
@@ -45,6 +48,18 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 		if (r->accel[0].freq_amp[i] > r->accel[0].freq_amp[best])
 			best = i;
 	c->freq_peak_hz = (double)best * r->accel[0].freq_step_hz;
+	c->has_planets = r->accel[0].has_planets;
+	if (c->has_planets) {
+		c->planet_len = r->accel[0].planet_len;
+		c->sun_len = r->accel[0].sun_len;
+		for (int p = 0; p < 3; p++)
+			for (size_t i = 0; i < c->planet_len; i++)
+				if (fabs(r->accel[0].planet_avg[p * c->planet_len + i]) > c->planet_peak[p])
+					c->planet_peak[p] = fabs(r->accel[0].planet_avg[p * c->planet_len + i]);
+		for (size_t i = 0; i < c->sun_len; i++)
+			if (fabs(r->accel[0].sun_avg[i]) > c->sun_peak)
+				c->sun_peak = fabs(r->accel[0].sun_avg[i]);
+	}
 	c->n_feat = r->n_features < MAX_FEATS ? r->n_features : MAX_FEATS;
 	memcpy(c->feat, r->features, c->n_feat * sizeof *c->feat);
 }
@@ -83,6 +98,8 @@ static void run_ext(const struct sig *s, enum gw_shaft ref, size_t chunk, double
 	assert_non_null(x);
 	memset(c, 0, sizeof *c);
 	sig_config(&cfg, s->ppr);
+	if (s->tacho_on_carrier)
+		cfg.tacho.shaft = GW_SHAFT_CARRIER;
 	gw_analysis_opts_default(&o, NULL);
 	o.ref = ref;
 	o.on_result = on_result;
@@ -358,6 +375,32 @@ static void test_order_map(void **state)
 	assert_float_equal(20 * log10(c.map_amp65_max / 2), 0, 0.1);
 }
 
+/* A carrier tacho (1 pulse/rev at the reference mark) enables McFadden's planet averages:
+ * a mesh line of 2 m/s^2 reappears in every planet's average; in the sun's it cancels, since
+ * the three planets' windows see it at sun phases Zs p / 3 = 0, 1/3, 2/3. */
+static void test_planet_averages(void **state)
+{
+	struct sig s = { .fs = 25600, .rpm0 = 890, .rpm1 = 890, .dur_s = 18, .ppr = 1,
+			 .tacho_on_carrier = 1, .n_lines = 1,
+			 .line = { { .carrier_order = 65, .amp_ms2 = 2 } } };
+	struct capture c;
+
+	(void)state;
+	run(&s, GW_SHAFT_CARRIER, 4096, 0, &c);
+	assert_int_equal(c.blocks, 1);
+	assert_true(c.has_planets);
+	assert_int_equal(c.planet_len, 256);
+	assert_int_equal(c.sun_len, 128);
+	for (int p = 0; p < 3; p++)
+		assert_float_equal(c.planet_peak[p], 2, 0.1);
+	assert_true(c.sun_peak < 0.05);
+	assert_float_equal(c.acc.mesh_amp[0], 2, 0.01);
+	/* the input tacho cannot give the carrier's phase: no planet averages */
+	s.tacho_on_carrier = 0;
+	run(&s, GW_SHAFT_CARRIER, 4096, 0, &c);
+	assert_false(c.has_planets);
+}
+
 static void test_bad_args(void **state)
 {
 	struct gw_config cfg;
@@ -391,6 +434,7 @@ int main(void)
 		cmocka_unit_test(test_family_lines),
 		cmocka_unit_test(test_external_tacho),
 		cmocka_unit_test(test_order_map),
+		cmocka_unit_test(test_planet_averages),
 		cmocka_unit_test(test_bad_args),
 	};
 

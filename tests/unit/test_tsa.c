@@ -148,6 +148,79 @@ static void test_fm4_impulse(void **state)
 	assert_true(g.fm4 > 50);
 }
 
+static double wrap(double x) /* to [-0.5, 0.5) */
+{
+	return x - floor(x + 0.5);
+}
+
+/* Three planets passing a ring sensor (Gaussian sensitivity around where each passes), each
+ * with its ring mesh; planet 1 has a damaged tooth 5 and the sun a damaged tooth 3, each a
+ * bump while that tooth meshes. Planet separation puts tooth 5's bump in planet 1's average
+ * only, and tooth 3's in the sun's. */
+static void test_planet_separation(void **state)
+{
+	const int zs = 16, zp = 24, zr = 65, np = 3;
+	const size_t revs = 96, spr = 512, per_tooth = 10;
+	const double sensor = 0.1;
+	float *x = malloc(revs * spr * sizeof(float));
+	double *pl = malloc(np * zp * per_tooth * sizeof(double));
+	double *sun = malloc(zs * per_tooth * sizeof(double));
+	double *work = malloc((np + 1) * zp * per_tooth * sizeof(double));
+	struct gw_tsa_planet_opts o = { .zs = zs, .zp = zp, .zr = zr, .n_planets = np,
+					.sensor_rev = sensor, .spr_out = zp * per_tooth };
+
+	(void)state;
+	for (size_t i = 0; i < revs * spr; i++) {
+		double th = (double)i / spr, v = 0;
+
+		for (int p = 0; p < np; p++) {
+			double psi = (double)p / np, d = wrap(th - sensor - psi);
+			double g = exp(-d * d / (2 * 0.05 * 0.05));
+			double beta = zr * (th - psi) / zp, tooth = (beta - floor(beta)) * zp;
+			double sig = (psi - zr * th / zs), stooth = (sig - floor(sig)) * zs;
+
+			v += g * sin(2 * M_PI * zr * th + 2 * M_PI * p * zr / np);
+			if (p == 0)
+				v += g * 3 * exp(-(tooth - 5.5) * (tooth - 5.5) / (2 * 0.1 * 0.1));
+			v += g * 2 * exp(-(stooth - 3.5) * (stooth - 3.5) / (2 * 0.1 * 0.1));
+		}
+		x[i] = (float)v;
+	}
+	assert_int_equal(gw_tsa_planets(x, spr, revs, &o, pl, NULL, work), 0);
+	/* bump height over the average of the other teeth' centres, per planet */
+	for (int p = 0; p < np; p++) {
+		const double *a = pl + (size_t)p * zp * per_tooth;
+		double others = 0;
+
+		for (int t = 0; t < zp; t++)
+			if (t != 5)
+				others += a[t * per_tooth + per_tooth / 2] / (zp - 1);
+		double bump = a[5 * per_tooth + per_tooth / 2] - others;
+
+		print_message("planet %d: tooth 5 stands %.3f above the others\n", p + 1, bump);
+		if (p == 0)
+			assert_true(bump > 1.0);
+		else
+			assert_true(fabs(bump) < 0.2);
+	}
+	o.spr_out = zs * per_tooth;
+	assert_int_equal(gw_tsa_planets(x, spr, revs, &o, pl, sun, work), 0);
+	double others = 0;
+
+	for (int t = 0; t < zs; t++)
+		if (t != 3)
+			others += sun[t * per_tooth + per_tooth / 2] / (zs - 1);
+	print_message("sun: tooth 3 stands %.3f above the others\n",
+		      sun[3 * per_tooth + per_tooth / 2] - others);
+	assert_true(sun[3 * per_tooth + per_tooth / 2] - others > 0.7);
+	o.n_planets = 0;
+	assert_int_equal(gw_tsa_planets(x, spr, revs, &o, pl, sun, work), -EINVAL);
+	free(x);
+	free(pl);
+	free(sun);
+	free(work);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -155,6 +228,7 @@ int main(void)
 		cmocka_unit_test(test_signals),
 		cmocka_unit_test(test_fm4_gaussian),
 		cmocka_unit_test(test_fm4_impulse),
+		cmocka_unit_test(test_planet_separation),
 	};
 
 	return cmocka_run_group_tests(tests, NULL, NULL);
