@@ -649,6 +649,11 @@ void gw_analysis_push_angle(struct gw_analysis *a, double t_s, double revs)
 	gw_tacho_push_angle(a->tacho, t_s, revs);
 }
 
+void gw_analysis_flush(struct gw_analysis *a)
+{
+	drain(a);
+}
+
 void gw_analysis_gap(struct gw_analysis *a)
 {
 	drain(a);

@@ -156,6 +156,12 @@ void gw_analysis_push_angle(struct gw_analysis *a, double t_s, double revs);
 /* A data gap before the next frames: tracking restarts, the partial block is dropped. */
 void gw_analysis_gap(struct gw_analysis *a);
 
+/* End of input: process what was pushed since the last 1024-frame boundary (the push works in
+ * absolute 1024-frame chunks for block-size invariance). Latency of a block's result after its
+ * last sample: the tacho curve is final two pulses later, plus the kernel half-width (a few
+ * ms) and up to one chunk (20 ms at 51.2 kHz). */
+void gw_analysis_flush(struct gw_analysis *a);
+
 /* Samples per reference revolution and max order in use, for messages and CSV headers. */
 int gw_analysis_samples_per_rev(const struct gw_analysis *a);
 double gw_analysis_max_order(const struct gw_analysis *a);

@@ -454,6 +454,7 @@ int gw_cmd_analyze(int argc, char **argv)
 
 	while ((got = sf_readf_float(sf, buf, READ_FRAMES)) > 0)
 		gw_analysis_push(a, buf, (size_t)got, (size_t)info.channels);
+	gw_analysis_flush(a);
 	if (u.err) {
 		fprintf(stderr, "%s: out of memory\n", prog);
 		goto out;
