@@ -109,7 +109,8 @@ int gw_cot_new(const struct gw_cot_opts *o, struct gw_cot **out)
 	for (int l = 0; l < LEVELS; l++) {
 		struct level *lv = &c->lev[l];
 
-		lv->cap = cap >> l < 256 ? 256 : cap >> l;
+		/* at least 1024: a half-band batch reads 2 BATCH + 2 H contiguous samples */
+		lv->cap = cap >> l < 1024 ? 1024 : cap >> l;
 		lv->mask = lv->cap - 1;
 		lv->buf = malloc(o->n_channels * 2 * lv->cap * sizeof(float));
 		if (!lv->buf) {
@@ -156,41 +157,89 @@ static inline float *ring(const struct level *lv, size_t ch)
 
 /* Level l sample j = half-band of level l-1 around its sample 2j (zero phase), so level l
  * sample j sits at ring time j * 2^l. Computable once sample 2j + H of level l-1 exists;
- * samples before the ring's start read as zeros (the rings start zeroed, and the mirror
- * makes the 2H + 1 taps one contiguous run). */
+ * samples before the ring's start read as zeros (the rings start zeroed).
+ * With H odd, the centre tap of output k sits on an odd sample of the run starting at 2 j0 - H
+ * and every other nonzero tap on an even one: the run is split into its even and odd samples
+ * so that four outputs at a time are plain vector arithmetic (GNU vector extensions). */
+typedef float v4sf __attribute__((vector_size(16)));
+
+static inline v4sf load4(const float *p)
+{
+	v4sf v;
+
+	memcpy(&v, p, sizeof v);
+	return v;
+}
+
+#define BATCH 256
+static void halfband(const float *hb, const float *run, size_t nj, float *out)
+{
+	float even[BATCH + HB_H + 4], odd[BATCH + HB_H + 4];
+	const size_t ne = nj + HB_H;     /* even samples needed: k + (H + i) / 2 <= nj - 1 + H */
+
+	for (size_t m = 0; m < ne; m++) {
+		even[m] = run[2 * m];
+		odd[m] = run[2 * m + 1];
+	}
+	size_t k = 0;
+
+	for (; k + 4 <= nj; k += 4) {
+		v4sf acc = hb[0] * load4(odd + k + (HB_H - 1) / 2);
+
+		for (int i = 1; i <= HB_H; i += 2)
+			acc += hb[i] * (load4(even + k + (HB_H - i) / 2) +
+					load4(even + k + (HB_H + i) / 2));
+		memcpy(out + k, &acc, sizeof acc);
+	}
+	for (; k < nj; k++) {
+		float acc = hb[0] * odd[k + (HB_H - 1) / 2];
+
+		for (int i = 1; i <= HB_H; i += 2)
+			acc += hb[i] * (even[k + (HB_H - i) / 2] + even[k + (HB_H + i) / 2]);
+		out[k] = acc;
+	}
+}
+
 static void cascade(struct gw_cot *c)
 {
+	float out[BATCH];
+
 	for (int l = 1; l < LEVELS; l++) {
 		struct level *up = &c->lev[l - 1], *lv = &c->lev[l];
 
 		if (up->n < 2 * lv->n + HB_H + 1)
 			break; /* nothing new here, hence nothing below either */
-		uint64_t j0 = lv->n, j1 = (up->n - HB_H - 1) / 2 + 1;
+		uint64_t j1 = (up->n - HB_H - 1) / 2 + 1;
 
 		for (size_t ch = 0; ch < c->o.n_channels; ch++) {
 			const float *r = ring(up, ch);
 			float *dst = ring(lv, ch);
 
-			for (uint64_t j = j0; j < j1; j++) {
-				uint64_t centre = 2 * j;
-				/* before the ring's start: the zeroed tail of the ring stands in */
-				const float *p = r + ((centre - HB_H) & up->mask);
-				float acc;
+			for (uint64_t j = lv->n; j < j1;) {
+				size_t nj = j1 - j < BATCH ? (size_t)(j1 - j) : BATCH;
 
-				if (centre < HB_H) {
-					acc = c->hb[0] * r[centre];
+				if (2 * j < HB_H) {
+					/* the first outputs: taps before the ring's start are zeros */
+					float acc = c->hb[0] * r[2 * j];
+
 					for (int i = 1; i <= HB_H; i += 2)
-						acc += c->hb[i] * ((centre >= (uint64_t)i
-									    ? r[centre - (uint64_t)i]
+						acc += c->hb[i] * ((2 * j >= (uint64_t)i
+									    ? r[2 * j - (uint64_t)i]
 									    : 0) +
-								   r[centre + (uint64_t)i]);
+								   r[2 * j + (uint64_t)i]);
+					out[0] = acc;
+					nj = 1;
 				} else {
-					acc = c->hb[0] * p[HB_H];
-					for (int i = 1; i <= HB_H; i += 2)
-						acc += c->hb[i] * (p[HB_H - i] + p[HB_H + i]);
+					/* the mirror keeps 2 nj + 2 H samples contiguous */
+					halfband(c->hb, r + ((2 * j - HB_H) & up->mask), nj, out);
 				}
-				dst[j & lv->mask] = acc;
-				dst[(j & lv->mask) + lv->cap] = acc;
+				for (size_t q = 0; q < nj; q++) {
+					uint64_t pos = (j + q) & lv->mask;
+
+					dst[pos] = out[q];
+					dst[pos + lv->cap] = out[q];
+				}
+				j += nj;
 			}
 		}
 		lv->n = j1;
