@@ -17,6 +17,8 @@
 #include "tacho.h"
 #include "signals.h"
 
+static double track_history_s = 10;
+
 /* Track channel 0 of x (tacho on channel 1) to the carrier at spr samples/rev, pushing
  * chunk frames at a time; returns the angle samples (malloc'd), *m of them. */
 static float *track(const float *x, size_t n, double fs, int ppr, int spr, size_t chunk,
@@ -26,7 +28,8 @@ static float *track(const float *x, size_t n, double fs, int ppr, int spr, size_
 	struct gw_tacho *t;
 	struct gw_cot *c;
 	struct gw_cot_opts co = { .rate_hz = fs, .n_channels = 1, .samples_per_rev = spr,
-				  .max_order = 0.4 * spr, .history_s = 10 };
+				  .max_order = 0.4 * spr,
+				  .history_s = track_history_s };
 	const int map[1] = { 0 };
 	size_t cap = 1 << 20, got = 0;
 	float *y = malloc(cap * sizeof(float));
@@ -179,6 +182,33 @@ static void test_block_invariance(void **state)
 	free(y2);
 }
 
+/* The shortest history (0.5 s at 8 kHz: the coarse rings at their 1024-sample minimum) still
+ * tracks a steady line exactly. */
+static void test_short_history(void **state)
+{
+	struct sig s = { .fs = 8000, .rpm0 = 3000, .rpm1 = 3000, .dur_s = 6, .ppr = 4,
+			 .n_lines = 1, .line = { { .carrier_order = 20, .amp_ms2 = 9.80665 * 10 } } };
+	size_t n, m;
+	float *x = sig_render(&s, &n);
+	float *y;
+	struct gw_ospec *o;
+	double amp[16 * 64 / 2 + 1], po, pa;
+
+	(void)state;
+	track_history_s = 0.5;
+	y = track(x, n, s.fs, 4, 64, 1000, &m);
+	track_history_s = 10;
+	assert_true(m > 16 * 64 + 256);
+	assert_int_equal(gw_ospec_new(16 * 64, &o), 0);
+	gw_ospec_amplitude(o, y + 256, amp);
+	assert_int_equal(gw_ospec_peak(amp, 16 * 64 / 2 + 1, 16, 20, 0.5, &po, &pa), 0);
+	assert_float_equal(po, 20, 1e-3);
+	assert_float_equal(pa, 1, 2e-3);
+	gw_ospec_free(o);
+	free(x);
+	free(y);
+}
+
 static void test_bad_options(void **state)
 {
 	struct gw_cot *c;
@@ -201,6 +231,7 @@ int main(void)
 		cmocka_unit_test(test_unit_sine),
 		cmocka_unit_test(test_runup),
 		cmocka_unit_test(test_block_invariance),
+		cmocka_unit_test(test_short_history),
 		cmocka_unit_test(test_bad_options),
 	};
 
