@@ -5,5 +5,6 @@
 int gw_cmd_kinematics(int argc, char **argv);
 int gw_cmd_simulate(int argc, char **argv);
 int gw_cmd_modes(int argc, char **argv);
+int gw_cmd_analyze(int argc, char **argv);
 
 #endif
