@@ -122,6 +122,7 @@ static const struct key_desc keys[] = {
 	{ SEC_MODEL, "crack_angle_deg", KEY_DOUBLE, MD(crack_angle_deg), 0, 1, 89, false },
 	{ SEC_MODEL, "young_modulus_pa", KEY_DOUBLE, MD(young_modulus_pa), 0, 1e9, 1e13, false },
 	{ SEC_MODEL, "poisson_ratio", KEY_DOUBLE, MD(poisson_ratio), 0, 0, 0.49, false },
+	{ SEC_MODEL, "planet1_position_error_um", KEY_DOUBLE, MD(planet1_position_error_um), 0, -100, 100, false },
 
 	{ SEC_STRUCTURE, "mode_hz", KEY_DLIST, ST(mode_hz), 0, 1, 1e5, false },
 	{ SEC_STRUCTURE, "mode_damping", KEY_DLIST, ST(mode_damping), 0, 1e-4, 1, false },
@@ -209,6 +210,7 @@ void gw_config_defaults(struct gw_config *cfg)
 		.spall_length_mm = 20, .spall_width_mm = 3, .spall_depth_mm = 2,
 		.crack_depth_mm = 5, .crack_angle_deg = 70,
 		.young_modulus_pa = 2.06e11, .poisson_ratio = 0.3,
+		.planet1_position_error_um = 1.0,
 	};
 	static const double table3_hz[] = { 352, 364, 386, 406, 413 };
 

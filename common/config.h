@@ -58,6 +58,7 @@ struct gw_model_cfg {
 	double spall_length_mm, spall_width_mm, spall_depth_mm;
 	double crack_depth_mm, crack_angle_deg;
 	double young_modulus_pa, poisson_ratio;
+	double planet1_position_error_um; /* test stage, along the carrier's rotation */
 };
 
 /* [structure]: the transfer path from the gear forces to the ring sensors. */

@@ -24,6 +24,7 @@ enum body { B_CARRIER, B_RING, B_SUN, B_PLANET };
 struct mesh {
 	int i_gear, i_carrier, i_planet; /* DOF indices */
 	double c_carrier, c_planet;      /* deflection = u_gear + c_carrier u_c + c_planet u_p */
+	double offset_m;                 /* + this, from a planet position error */
 };
 
 /* A mesh over one step: its code at the start (old) and end (new) and for how many
@@ -51,7 +52,9 @@ struct gw_model {
 	char names[GW_MODEL_MAX_DOF][24];
 	double m_diag[GW_MODEL_MAX_DOF];
 	double *kc, *kmean, *c;          /* n x n */
-	double f[GW_MODEL_MAX_DOF];
+	double f[GW_MODEL_MAX_DOF];          /* the load torque alone */
+	double f_step[GW_MODEL_MAX_DOF];     /* with the mesh offsets' share of this step */
+	bool has_offset;
 	double q[GW_MODEL_MAX_DOF], v[GW_MODEL_MAX_DOF], a[GW_MODEL_MAX_DOF];
 	struct mesh mesh[2][2 * MAX_PLANETS]; /* [stage][sun meshes, ring meshes] */
 	double f_ring_static[MAX_PLANETS];   /* test stage ring mesh forces at mean stiffness */
@@ -206,7 +209,18 @@ static void add_mesh(double *k, size_t n, const struct mesh *me, double kj)
 
 static double deflection(const struct mesh *me, const double *q)
 {
-	return q[me->i_gear] + me->c_carrier * q[me->i_carrier] + me->c_planet * q[me->i_planet];
+	return q[me->i_gear] + me->c_carrier * q[me->i_carrier] + me->c_planet * q[me->i_planet] +
+	       me->offset_m;
+}
+
+/* A mesh offset d adds -k d v to the load (from the energy k (v q + d)^2 / 2). */
+static void add_offset_load(double *f, const struct mesh *me, double k)
+{
+	const double g = -k * me->offset_m;
+
+	f[me->i_gear] += g;
+	f[me->i_carrier] += g * me->c_carrier;
+	f[me->i_planet] += g * me->c_planet;
 }
 
 /* Mesh stiffness over a step; the reaction stage (stage 1) takes the contact bits only. */
@@ -428,9 +442,9 @@ int gw_model_new(const struct gw_config *cfg, const struct gw_sim_opts *o,
 			m->m_diag[ip] = mc->planet_inertia_kgm2 / (rb_p * rb_p);
 			snprintf(m->names[ip], 24, "%s.planet%d", stage_name[s], p + 1);
 			m->mesh[s][p] = (struct mesh){
-				(int)idx(m, s, B_SUN), (int)idx(m, s, B_CARRIER), (int)ip, -kap_s, 1.0 };
+				(int)idx(m, s, B_SUN), (int)idx(m, s, B_CARRIER), (int)ip, -kap_s, 1.0, 0.0 };
 			m->mesh[s][m->np + p] = (struct mesh){
-				(int)idx(m, s, B_RING), (int)idx(m, s, B_CARRIER), (int)ip, -kap_r, -1.0 };
+				(int)idx(m, s, B_RING), (int)idx(m, s, B_CARRIER), (int)ip, -kap_r, -1.0, 0.0 };
 		}
 	}
 	m->m_ring_local = mc->ring_inertia_kgm2 / (rb_r * rb_r);
@@ -461,6 +475,13 @@ int gw_model_new(const struct gw_config *cfg, const struct gw_sim_opts *o,
 		goto fail;
 	}
 	m->f[idx(m, 0, B_RING)] = load / rb_r;
+	/* planet 1's pin displaced by e along the carrier's rotation shortens both its meshes as a
+	 * carrier rotation of e would: d_s = -k_s e, d_r = -k_r e */
+	const double e_m = mc->planet1_position_error_um * 1e-6;
+
+	m->mesh[0][0].offset_m = -kap_s * e_m;
+	m->mesh[0][m->np].offset_m = -kap_r * e_m;
+	m->has_offset = e_m != 0;
 
 	/* modes and the step */
 	double hz[GW_MODEL_MAX_DOF];
@@ -524,6 +545,8 @@ int gw_model_new(const struct gw_config *cfg, const struct gw_sim_opts *o,
 			goto fail;
 		}
 		memcpy(m->q, m->f, n * sizeof *m->q);
+		for (int j = 0; j < 2 * m->np; j++)
+			add_offset_load(m->q, &m->mesh[0][j], step_stiffness(m, 0, j, st[j]));
 		gw_chol_solve(l, m->q, n);
 	}
 
@@ -636,6 +659,9 @@ int gw_model_static(const struct gw_model *m, double *q)
 	r = gw_chol_factor(m->kmean, l, n);
 	if (r == 0) {
 		memcpy(q, m->f, n * sizeof *q);
+		for (int s = 0; s < 2; s++)
+			for (int j = 0; j < 2 * m->np; j++)
+				add_offset_load(q, &m->mesh[s][j], gw_tvms_mean(&m->tvms, j >= m->np));
 		gw_chol_solve(l, q, n);
 	}
 	free(l);
@@ -740,7 +766,16 @@ static int substep(struct gw_model *m, double t)
 	m->key_prev = key;
 	if (!inv)
 		return -ERANGE;
-	gw_newmark_step(&m->nm, inv, m->m_diag, m->c, m->f, m->q, m->v, m->a, m->n);
+	const double *f = m->f;
+
+	if (m->has_offset) {
+		memcpy(m->f_step, m->f, m->n * sizeof *m->f_step);
+		for (int j = 0; j < 2 * np; j++)
+			if (m->mesh[0][j].offset_m != 0)
+				add_offset_load(m->f_step, &m->mesh[0][j], step_stiffness(m, 0, j, st[j]));
+		f = m->f_step;
+	}
+	gw_newmark_step(&m->nm, inv, m->m_diag, m->c, f, m->q, m->v, m->a, m->n);
 
 	double force[MAX_PLANETS];
 

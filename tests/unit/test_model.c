@@ -37,8 +37,9 @@ static int setup(void **state)
 	return 0;
 }
 
-static struct gw_model *make(const char *profile_spec, enum gw_condition c, double sev,
-			     double rate, struct gw_profile **p)
+static struct gw_model *make_with(const struct gw_config *config, const char *profile_spec,
+				  enum gw_condition c, double sev, double rate,
+				  struct gw_profile **p)
 {
 	char err[GW_ERR_MAX];
 	struct gw_sim_opts o;
@@ -50,17 +51,23 @@ static struct gw_model *make(const char *profile_spec, enum gw_condition c, doub
 	o.condition = c;
 	o.spall_severity = o.crack_severity = sev;
 	o.rate_hz = rate;
-	if (gw_model_new(&cfg, &o, &m, err) < 0)
+	if (gw_model_new(config, &o, &m, err) < 0)
 		fail_msg("%s", err);
 	return m;
 }
 
+static struct gw_model *make(const char *profile_spec, enum gw_condition c, double sev,
+			     double rate, struct gw_profile **p)
+{
+	return make_with(&cfg, profile_spec, c, sev, rate, p);
+}
+
 /* Channel 0 (ring_a) over `revs` carrier revolutions after the transient. */
-static void steady_spectrum(enum gw_condition c, double sev, double revs,
-			    struct gw_order_spectrum *s)
+static void spectrum_with(const struct gw_config *config, enum gw_condition c, double sev,
+			  double revs, struct gw_order_spectrum *s)
 {
 	struct gw_profile *p;
-	struct gw_model *m = make("steady:890", c, sev, PER_REV * FC, &p);
+	struct gw_model *m = make_with(config, "steady:890", c, sev, PER_REV * FC, &p);
 	const size_t nc = gw_model_channels(m), skip = (size_t)(SKIP_S * PER_REV * FC);
 	const size_t n = (size_t)lround(revs * PER_REV);
 	float *buf = malloc((skip + n) * nc * sizeof *buf);
@@ -76,6 +83,12 @@ static void steady_spectrum(enum gw_condition c, double sev, double revs,
 	free(x);
 	gw_model_free(m);
 	gw_profile_free(p);
+}
+
+static void steady_spectrum(enum gw_condition c, double sev, double revs,
+			    struct gw_order_spectrum *s)
+{
+	spectrum_with(&cfg, c, sev, revs, s);
 }
 
 static double mesh_line(const struct gw_order_spectrum *s)
@@ -99,13 +112,16 @@ static double db(double a, double ref)
  * k_mean = k_min + (eps - 1)(k_max - k_min). */
 static void test_static_deflection(void **state)
 {
+	struct gw_config exact = cfg;
 	struct gw_profile *p;
-	struct gw_model *m = make("steady:0", GW_COND_HEALTHY, 0, 51200, &p);
+	struct gw_model *m;
 	struct gw_contact c;
 	double q[GW_MODEL_MAX_DOF], ds[3], dr[3];
 	const double rb_r = 0.5 * 4.2e-3 * 65 * cos(25 * M_PI / 180), f = 600 / (3 * rb_r);
 
 	(void)state;
+	exact.model.planet1_position_error_um = 0;
+	m = make_with(&exact, "steady:0", GW_COND_HEALTHY, 0, 51200, &p);
 	assert_true(fabs(f - 1616.67) < 0.01);
 	gw_kin_contact_ratios(&cfg.gearbox, &c);
 	assert_int_equal(gw_model_static(m, q), 0);
@@ -121,6 +137,18 @@ static void test_static_deflection(void **state)
 	gw_model_mesh_deflections(m, q, 1, ds, dr);
 	for (int n = 0; n < 3; n++)
 		assert_true(fabs(dr[n] + f / k_rp) < 1e-6 * f / k_rp);
+	gw_model_free(m);
+	gw_profile_free(p);
+
+	/* planet 1's pin 1 um ahead (the shipped default) unloads it; the three ring meshes
+	 * still carry the whole torque, and planets 2 and 3 share the rest equally */
+	m = make("steady:0", GW_COND_HEALTHY, 0, 51200, &p);
+	assert_int_equal(gw_model_static(m, q), 0);
+	gw_model_mesh_deflections(m, q, 0, ds, dr);
+	assert_true(fabs(k_rp * (dr[0] + dr[1] + dr[2]) - 3 * f) < 1e-6 * f);
+	assert_true(dr[0] < 0.9 * f / k_rp && dr[0] > 0.7 * f / k_rp);
+	assert_true(fabs(dr[1] - dr[2]) < 1e-9 * dr[1]);
+	assert_true(fabs(k_sp * ds[0] - k_rp * dr[0]) < 1e-6 * f);
 	gw_model_free(m);
 	gw_profile_free(p);
 }
@@ -161,10 +189,12 @@ static void test_modes(void **state)
  * integer orders (no fault family). */
 static void test_healthy_lines(void **state)
 {
+	struct gw_config exact = cfg;
 	struct gw_order_spectrum s;
 
 	(void)state;
-	steady_spectrum(GW_COND_HEALTHY, 0, 16, &s);
+	exact.model.planet1_position_error_um = 0; /* equally spaced, equally loaded planets */
+	spectrum_with(&exact, GW_COND_HEALTHY, 0, 16, &s);
 	const double ref = mesh_line(&s);
 
 	assert_true(ref == gw_order_amp(&s, 66) || ref == gw_order_amp(&s, 63));
@@ -180,6 +210,16 @@ static void test_healthy_lines(void **state)
 	for (long k = 40 * 16; k <= 90 * 16; k++)
 		if (k % 16)
 			assert_true(db(gw_order_amp(&s, k / 16.0), ref) < -100);
+	gw_order_spectrum_free(&s);
+
+	/* with planet 1 off position (the default 1 um) the symmetry breaks: the GMF and the
+	 * other integer orders appear, still nothing between them */
+	steady_spectrum(GW_COND_HEALTHY, 0, 16, &s);
+	assert_true(db(gw_order_amp(&s, 65), mesh_line(&s)) > -70);
+	assert_true(db(gw_order_amp(&s, 64), mesh_line(&s)) > -80);
+	for (long k = 40 * 16; k <= 90 * 16; k++)
+		if (k % 16)
+			assert_true(db(gw_order_amp(&s, k / 16.0), mesh_line(&s)) < -100);
 	gw_order_spectrum_free(&s);
 }
 
