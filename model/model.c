@@ -52,6 +52,7 @@ struct gw_model {
 	char names[GW_MODEL_MAX_DOF][24];
 	double m_diag[GW_MODEL_MAX_DOF];
 	double *kc, *kmean, *c;          /* n x n */
+	struct gw_csr c_csr;             /* c, compressed: the hot path's copy */
 	double f[GW_MODEL_MAX_DOF];          /* the load torque alone */
 	double f_step[GW_MODEL_MAX_DOF];     /* with the mesh offsets' share of this step */
 	bool has_offset;
@@ -466,6 +467,9 @@ int gw_model_new(const struct gw_config *cfg, const struct gw_sim_opts *o,
 		m->c[i] = mc->rayleigh_beta_s * m->kmean[i];
 	for (size_t i = 0; i < n; i++)
 		m->c[i * n + i] += mc->rayleigh_alpha_per_s * m->m_diag[i];
+	r = gw_csr_from_dense(m->c, n, &m->c_csr);
+	if (r < 0)
+		goto fail;
 
 	const double load = isnan(o->load_nm) ? mc->load_nm : o->load_nm;
 
@@ -775,7 +779,7 @@ static int substep(struct gw_model *m, double t)
 				add_offset_load(m->f_step, &m->mesh[0][j], step_stiffness(m, 0, j, st[j]));
 		f = m->f_step;
 	}
-	gw_newmark_step(&m->nm, inv, m->m_diag, m->c, f, m->q, m->v, m->a, m->n);
+	gw_newmark_step_csr(&m->nm, inv, m->m_diag, &m->c_csr, f, m->q, m->v, m->a, m->n);
 
 	double force[MAX_PLANETS];
 

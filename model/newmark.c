@@ -51,12 +51,34 @@ int gw_newmark_invert(const double *keff, double *inv, double *scratch, size_t n
 	return 0;
 }
 
+int gw_csr_from_dense(const double *c, size_t n, struct gw_csr *out)
+{
+	if (n > 64)
+		return -E2BIG;
+	out->n = n;
+	out->nnz = 0;
+	for (size_t i = 0; i < n; i++) {
+		out->row[i] = (int)out->nnz;
+		for (size_t j = 0; j < n; j++) {
+			if (c[i * n + j] == 0.0)
+				continue;
+			if (out->nnz >= GW_CSR_MAX)
+				return -E2BIG;
+			out->col[out->nnz] = (int)j;
+			out->val[out->nnz++] = c[i * n + j];
+		}
+	}
+	out->row[n] = (int)out->nnz;
+	return 0;
+}
+
 /* The body, inlined with a compile-time n for the rig's 12 DOF (unrolled and vectorised by
  * the compiler: about twice the speed of the run-time n loop) and with a run-time n otherwise. */
 static inline __attribute__((always_inline)) void
 step_body(const struct gw_newmark *nm, const double *restrict keff_inv,
-	  const double *restrict m_diag, const double *restrict c, const double *restrict f,
-	  double *restrict q, double *restrict v, double *restrict a, size_t n)
+	  const double *restrict m_diag, const double *restrict c, const struct gw_csr *csr,
+	  const double *restrict f, double *restrict q, double *restrict v, double *restrict a,
+	  size_t n)
 {
 	double rhs[64], w[64];
 
@@ -64,14 +86,24 @@ step_body(const struct gw_newmark *nm, const double *restrict keff_inv,
 		w[i] = nm->a1 * q[i] + nm->a4 * v[i] + nm->a5 * a[i];
 		rhs[i] = f[i] + m_diag[i] * (nm->a0 * q[i] + nm->a2 * v[i] + nm->a3 * a[i]);
 	}
-	/* C and keff^-1 are symmetric: column j is row j, and column-wise products (axpy) have
-	 * no reduction chain, so they pipeline and vectorise without reassociation */
-	for (size_t j = 0; j < n; j++) {
-		const double *restrict cj = c + j * n;
-		const double wj = w[j];
+	if (csr) {
+		for (size_t i = 0; i < n; i++) {
+			double s = 0.0;
 
-		for (size_t i = 0; i < n; i++)
-			rhs[i] += cj[i] * wj;
+			for (int k = csr->row[i]; k < csr->row[i + 1]; k++)
+				s += csr->val[k] * w[csr->col[k]];
+			rhs[i] += s;
+		}
+	} else {
+		/* C and keff^-1 are symmetric: column j is row j, and column-wise products (axpy)
+		 * have no reduction chain, so they pipeline and vectorise without reassociation */
+		for (size_t j = 0; j < n; j++) {
+			const double *restrict cj = c + j * n;
+			const double wj = w[j];
+
+			for (size_t i = 0; i < n; i++)
+				rhs[i] += cj[i] * wj;
+		}
 	}
 	for (size_t i = 0; i < n; i++)
 		w[i] = 0.0;
@@ -97,7 +129,18 @@ void gw_newmark_step(const struct gw_newmark *nm, const double *restrict keff_in
 		     double *restrict a, size_t n)
 {
 	if (n == 12)
-		step_body(nm, keff_inv, m_diag, c, f, q, v, a, 12);
+		step_body(nm, keff_inv, m_diag, c, NULL, f, q, v, a, 12);
 	else if (n <= 64)
-		step_body(nm, keff_inv, m_diag, c, f, q, v, a, n);
+		step_body(nm, keff_inv, m_diag, c, NULL, f, q, v, a, n);
+}
+
+void gw_newmark_step_csr(const struct gw_newmark *nm, const double *restrict keff_inv,
+			 const double *restrict m_diag, const struct gw_csr *c,
+			 const double *restrict f, double *restrict q, double *restrict v,
+			 double *restrict a, size_t n)
+{
+	if (n == 12)
+		step_body(nm, keff_inv, m_diag, NULL, c, f, q, v, a, 12);
+	else if (n <= 64)
+		step_body(nm, keff_inv, m_diag, NULL, c, f, q, v, a, n);
 }

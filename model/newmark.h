@@ -35,4 +35,22 @@ void gw_newmark_step(const struct gw_newmark *nm, const double *restrict keff_in
 		     const double *restrict f, double *restrict q, double *restrict v,
 		     double *restrict a, size_t n);
 
+/* C in compressed-row form: the model's C = alpha M + beta K_mean has 60 non-zeros of 144. */
+#define GW_CSR_MAX 4096
+struct gw_csr {
+	size_t n, nnz;
+	int row[65];                /* row i's entries: [row[i], row[i + 1]) */
+	int col[GW_CSR_MAX];
+	double val[GW_CSR_MAX];
+};
+
+/* -E2BIG when c has more than GW_CSR_MAX non-zeros or n > 64. */
+int gw_csr_from_dense(const double *c, size_t n, struct gw_csr *out);
+
+/* gw_newmark_step with C as gw_csr. */
+void gw_newmark_step_csr(const struct gw_newmark *nm, const double *restrict keff_inv,
+			 const double *restrict m_diag, const struct gw_csr *c,
+			 const double *restrict f, double *restrict q, double *restrict v,
+			 double *restrict a, size_t n);
+
 #endif

@@ -172,14 +172,23 @@ int gw_tvms_init(struct gw_tvms *t, const struct gw_config *cfg, double spall_se
 	return 0;
 }
 
+/* floor() is a libm call without SSE4.1; this is exact for |x| < 2^63 (mesh-cycle counts
+ * reach 1e10 only after years of simulated running) and several times faster. */
+static inline double fast_floor(double x)
+{
+	const double t = (double)(int64_t)x;
+
+	return t > x ? t - 1.0 : t;
+}
+
 static double frac(double x)
 {
-	return x - floor(x);
+	return x - fast_floor(x);
 }
 
 static double cycles_since(double c, double period, double inv_period)
 {
-	return c - period * floor(c * inv_period);
+	return c - period * fast_floor(c * inv_period);
 }
 
 uint64_t gw_tvms_codes(const struct gw_tvms *t, double phi, uint8_t *code)
@@ -198,7 +207,7 @@ uint64_t gw_tvms_codes(const struct gw_tvms *t, double phi, uint8_t *code)
 			s |= GW_TVMS_CRACK;
 		if (p == 0 && t->spall_loss > 0) {
 			const double ds = cycles_since(cs, t->zp, inv_zp);
-			const double dr = cycles_since(cr - floor(t->zp / 2.0), t->zp, inv_zp);
+			const double dr = cycles_since(cr - (double)(t->zp / 2), t->zp, inv_zp);
 
 			if (ds >= t->spall_start && ds < t->spall_end)
 				s |= GW_TVMS_SPALL;
