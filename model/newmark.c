@@ -72,48 +72,43 @@ int gw_csr_from_dense(const double *c, size_t n, struct gw_csr *out)
 	return 0;
 }
 
-/* The body, inlined with a compile-time n for the rig's 12 DOF (unrolled and vectorised by
- * the compiler: about twice the speed of the run-time n loop) and with a run-time n otherwise. */
+/* The step in three parts, inlined with a compile-time n for the rig's 12 DOF (unrolled and
+ * vectorised by the compiler: about twice the speed of the run-time n loop) and with a
+ * run-time n otherwise. */
 static inline __attribute__((always_inline)) void
-step_body(const struct gw_newmark *nm, const double *restrict keff_inv,
-	  const double *restrict m_diag, const double *restrict c, const struct gw_csr *csr,
-	  const double *restrict f, double *restrict q, double *restrict v, double *restrict a,
-	  size_t n)
+step_begin(const struct gw_newmark *nm, const double *restrict m_diag,
+	   const double *restrict f, const double *restrict q, const double *restrict v,
+	   const double *restrict a, double *restrict rhs, double *restrict w, size_t n)
 {
-	double rhs[64], w[64];
-
 	for (size_t i = 0; i < n; i++) {
 		w[i] = nm->a1 * q[i] + nm->a4 * v[i] + nm->a5 * a[i];
 		rhs[i] = f[i] + m_diag[i] * (nm->a0 * q[i] + nm->a2 * v[i] + nm->a3 * a[i]);
 	}
-	if (csr) {
-		for (size_t i = 0; i < n; i++) {
-			double s = 0.0;
+}
 
-			for (int k = csr->row[i]; k < csr->row[i + 1]; k++)
-				s += csr->val[k] * w[csr->col[k]];
-			rhs[i] += s;
-		}
-	} else {
-		/* C and keff^-1 are symmetric: column j is row j, and column-wise products (axpy)
-		 * have no reduction chain, so they pipeline and vectorise without reassociation */
-		for (size_t j = 0; j < n; j++) {
-			const double *restrict cj = c + j * n;
-			const double wj = w[j];
-
-			for (size_t i = 0; i < n; i++)
-				rhs[i] += cj[i] * wj;
-		}
-	}
-	for (size_t i = 0; i < n; i++)
-		w[i] = 0.0;
+/* C and keff^-1 are symmetric: column j is row j, and column-wise products (axpy) have no
+ * reduction chain, so they pipeline and vectorise without reassociation. */
+static inline __attribute__((always_inline)) void
+add_sym_product(const double *restrict c, const double *restrict x, double *restrict y,
+		size_t n)
+{
 	for (size_t j = 0; j < n; j++) {
-		const double *restrict kj = keff_inv + j * n;
-		const double rj = rhs[j];
+		const double *restrict cj = c + j * n;
+		const double xj = x[j];
 
 		for (size_t i = 0; i < n; i++)
-			w[i] += kj[i] * rj;
+			y[i] += cj[i] * xj;
 	}
+}
+
+static inline __attribute__((always_inline)) void
+step_end(const struct gw_newmark *nm, const double *restrict keff_inv,
+	 const double *restrict rhs, double *restrict w, double *restrict q,
+	 double *restrict v, double *restrict a, size_t n)
+{
+	for (size_t i = 0; i < n; i++)
+		w[i] = 0.0;
+	add_sym_product(keff_inv, rhs, w, n);
 	for (size_t i = 0; i < n; i++) {
 		const double a_new = nm->a0 * (w[i] - q[i]) - nm->a2 * v[i] - nm->a3 * a[i];
 
@@ -123,15 +118,45 @@ step_body(const struct gw_newmark *nm, const double *restrict keff_inv,
 	}
 }
 
+static inline __attribute__((always_inline)) void
+step_dense(const struct gw_newmark *nm, const double *restrict keff_inv,
+	   const double *restrict m_diag, const double *restrict c, const double *restrict f,
+	   double *restrict q, double *restrict v, double *restrict a, size_t n)
+{
+	double rhs[64], w[64];
+
+	step_begin(nm, m_diag, f, q, v, a, rhs, w, n);
+	add_sym_product(c, w, rhs, n);
+	step_end(nm, keff_inv, rhs, w, q, v, a, n);
+}
+
+static inline __attribute__((always_inline)) void
+step_csr(const struct gw_newmark *nm, const double *restrict keff_inv,
+	 const double *restrict m_diag, const struct gw_csr *c, const double *restrict f,
+	 double *restrict q, double *restrict v, double *restrict a, size_t n)
+{
+	double rhs[64], w[64];
+
+	step_begin(nm, m_diag, f, q, v, a, rhs, w, n);
+	for (size_t i = 0; i < n; i++) {
+		double s = 0.0;
+
+		for (int k = c->row[i]; k < c->row[i + 1]; k++)
+			s += c->val[k] * w[c->col[k]];
+		rhs[i] += s;
+	}
+	step_end(nm, keff_inv, rhs, w, q, v, a, n);
+}
+
 void gw_newmark_step(const struct gw_newmark *nm, const double *restrict keff_inv,
 		     const double *restrict m_diag, const double *restrict c,
 		     const double *restrict f, double *restrict q, double *restrict v,
 		     double *restrict a, size_t n)
 {
 	if (n == 12)
-		step_body(nm, keff_inv, m_diag, c, NULL, f, q, v, a, 12);
+		step_dense(nm, keff_inv, m_diag, c, f, q, v, a, 12);
 	else if (n <= 64)
-		step_body(nm, keff_inv, m_diag, c, NULL, f, q, v, a, n);
+		step_dense(nm, keff_inv, m_diag, c, f, q, v, a, n);
 }
 
 void gw_newmark_step_csr(const struct gw_newmark *nm, const double *restrict keff_inv,
@@ -140,7 +165,7 @@ void gw_newmark_step_csr(const struct gw_newmark *nm, const double *restrict kef
 			 double *restrict a, size_t n)
 {
 	if (n == 12)
-		step_body(nm, keff_inv, m_diag, NULL, c, f, q, v, a, 12);
+		step_csr(nm, keff_inv, m_diag, c, f, q, v, a, 12);
 	else if (n <= 64)
-		step_body(nm, keff_inv, m_diag, NULL, c, f, q, v, a, n);
+		step_csr(nm, keff_inv, m_diag, c, f, q, v, a, n);
 }

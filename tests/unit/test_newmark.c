@@ -82,6 +82,48 @@ static void test_sdof_free_vibration(void **state)
 		fail_msg("period %g, expected %g (exact %g)", measured, expected, period);
 }
 
+/* The compressed-row step gives the dense step's result, for the 12-DOF fast path and another
+ * size: a chain of masses and springs with its tridiagonal C. */
+static void check_csr(size_t n)
+{
+	double k[144], c[144], keff[144], inv[144], scratch[144], mm[12], f[12];
+	double q1[12], v1[12], a1[12], q2[12], v2[12], a2[12];
+	struct gw_newmark nm;
+	static struct gw_csr csr;
+
+	for (size_t i = 0; i < n * n; i++)
+		k[i] = 0;
+	for (size_t i = 0; i < n; i++) {
+		mm[i] = 1.0 + 0.1 * (double)i;
+		f[i] = (double)(i % 3);
+		q1[i] = q2[i] = 1e-3 * (double)i;
+		v1[i] = v2[i] = a1[i] = a2[i] = 0;
+		k[i * n + i] = 2e6;
+		if (i + 1 < n)
+			k[i * n + i + 1] = k[(i + 1) * n + i] = -1e6;
+	}
+	for (size_t i = 0; i < n * n; i++)
+		c[i] = 1e-4 * k[i];
+	gw_newmark_init(&nm, 1e-4, 0.25, 0.5);
+	gw_newmark_keff(&nm, k, mm, c, keff, n);
+	assert_int_equal(gw_newmark_invert(keff, inv, scratch, n), 0);
+	assert_int_equal(gw_csr_from_dense(c, n, &csr), 0);
+	assert_int_equal(csr.nnz, 3 * n - 2);
+	for (int s = 0; s < 50; s++) {
+		gw_newmark_step(&nm, inv, mm, c, f, q1, v1, a1, n);
+		gw_newmark_step_csr(&nm, inv, mm, &csr, f, q2, v2, a2, n);
+	}
+	for (size_t i = 0; i < n; i++)
+		assert_true(fabs(q1[i] - q2[i]) <= 1e-12 * (fabs(q1[i]) + 1e-9));
+}
+
+static void test_csr_step(void **state)
+{
+	(void)state;
+	check_csr(12);
+	check_csr(7);
+}
+
 static void test_newmark_rejects_bad_parameters(void **state)
 {
 	struct gw_newmark nm;
@@ -136,6 +178,7 @@ int main(void)
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_sdof_step_response),
 		cmocka_unit_test(test_sdof_free_vibration),
+		cmocka_unit_test(test_csr_step),
 		cmocka_unit_test(test_newmark_rejects_bad_parameters),
 		cmocka_unit_test(test_cholesky),
 		cmocka_unit_test(test_jacobi),
