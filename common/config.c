@@ -14,7 +14,7 @@
 /* Sections and keys are tables so that adding a key is one row here, one field in config.h
  * and one documented line in etc/gearwatch.conf. */
 
-enum key_type { KEY_INT, KEY_DOUBLE, KEY_MEMBER, KEY_SHAFT, KEY_STRING };
+enum key_type { KEY_INT, KEY_DOUBLE, KEY_MEMBER, KEY_SHAFT, KEY_STRING, KEY_BOOL, KEY_ENUM, KEY_CANID };
 
 enum section_id {
 	SEC_GEARBOX,
@@ -22,6 +22,13 @@ enum section_id {
 	SEC_TACHO,
 	/* model sections (issue 3) go here */
 	/* daemon sections (issue 5) go here */
+	SEC_DAEMON,
+	SEC_SOURCE,
+	SEC_CAN,
+	SEC_PUBLISH,
+	SEC_BASELINE,
+	SEC_STATE,
+	SEC_ALARM,
 	SEC_COUNT
 };
 
@@ -36,6 +43,13 @@ static const struct section_desc sections[SEC_COUNT] = {
 	[SEC_TACHO] = { "tacho", false },
 	/* model sections (issue 3) go here */
 	/* daemon sections (issue 5) go here */
+	[SEC_DAEMON] = { "daemon", false },
+	[SEC_SOURCE] = { "source", false },
+	[SEC_CAN] = { "can", false },
+	[SEC_PUBLISH] = { "publish", false },
+	[SEC_BASELINE] = { "baseline", false },
+	[SEC_STATE] = { "state", false },
+	[SEC_ALARM] = { "alarm", true },
 };
 
 struct key_desc {
@@ -51,6 +65,18 @@ struct key_desc {
 #define GB(field) offsetof(struct gw_gearbox, field)
 #define SN(field) offsetof(struct gw_sensor_cfg, field)
 #define TC(field) offsetof(struct gw_tacho_cfg, field)
+#define DM(field) offsetof(struct gw_daemon_cfg, field)
+#define SR(field) offsetof(struct gw_source_cfg, field)
+#define CN(field) offsetof(struct gw_can_cfg, field)
+#define PB(field) offsetof(struct gw_publish_cfg, field)
+#define AL(field) offsetof(struct gw_alarm_cfg, field)
+#define STR(type, field) sizeof(((type *)0)->field)
+
+static const char *const source_types[] = { "replay", "alsa", "can", "candump", NULL };
+static const char *const sample_formats[] = { "S16_LE", "S24_3LE", "S32_LE", "FLOAT_LE", NULL };
+static const char *const channel_maps[] = { "auto", "config", "sidecar", NULL };
+static const char *const byte_orders[] = { "little", "big", NULL };
+static const char *const tacho_modes[] = { "pulse", "angle", NULL };
 
 static const struct key_desc keys[] = {
 	{ SEC_GEARBOX, "sun_teeth", KEY_INT, GB(zs), 0, 6, 1000, false },
@@ -80,8 +106,73 @@ static const struct key_desc keys[] = {
 	/* model keys (issue 3) go here */
 
 	/* daemon keys (issue 5) go here */
+	{ SEC_DAEMON, "machine", KEY_STRING, DM(machine), STR(struct gw_daemon_cfg, machine), 0, 0, false },
+
+	{ SEC_SOURCE, "type", KEY_ENUM, SR(type), 0, 0, 0, false },
+	{ SEC_SOURCE, "path", KEY_STRING, SR(path), STR(struct gw_source_cfg, path), 0, 0, false },
+	{ SEC_SOURCE, "realtime", KEY_BOOL, SR(realtime), 0, 0, 0, false },
+	{ SEC_SOURCE, "device", KEY_STRING, SR(device), STR(struct gw_source_cfg, device), 0, 0, false },
+	{ SEC_SOURCE, "rate", KEY_INT, SR(rate), 0, 1000, 1000000, false },
+	{ SEC_SOURCE, "channels", KEY_INT, SR(channels), 0, 1, GW_MAX_STREAM_CHANNELS, false },
+	{ SEC_SOURCE, "format", KEY_ENUM, SR(format), 0, 0, 0, false },
+	{ SEC_SOURCE, "period_frames", KEY_INT, SR(period_frames), 0, 16, 1 << 20, false },
+	{ SEC_SOURCE, "buffer_frames", KEY_INT, SR(buffer_frames), 0, 32, 1 << 22, false },
+	{ SEC_SOURCE, "interface", KEY_STRING, SR(interface), 16, 0, 0, false },
+	{ SEC_SOURCE, "block_frames", KEY_INT, SR(block_frames), 0, 64, 1 << 20, false },
+	{ SEC_SOURCE, "ring_blocks", KEY_INT, SR(ring_blocks), 0, 2, 4096, false },
+	{ SEC_SOURCE, "max_frames", KEY_INT, SR(max_frames), 0, 0, INT_MAX, false },
+	{ SEC_SOURCE, "full_scale_v", KEY_DOUBLE, SR(full_scale_v), 0, 1e-6, 1e6, false },
+	{ SEC_SOURCE, "channel_map", KEY_ENUM, SR(channel_map), 0, 0, 0, false },
+
+	{ SEC_CAN, "accel_id", KEY_CANID, CN(accel_id), 0, 0, 0, false },
+	{ SEC_CAN, "tacho_id", KEY_CANID, CN(tacho_id), 0, 0, 0, false },
+	{ SEC_CAN, "accel_channels", KEY_INT, CN(accel_channels), 0, 1, 31, false },
+	{ SEC_CAN, "sample_bytes", KEY_INT, CN(sample_bytes), 0, 2, 4, false },
+	{ SEC_CAN, "byte_order", KEY_ENUM, CN(byte_order), 0, 0, 0, false },
+	{ SEC_CAN, "lsb_v", KEY_DOUBLE, CN(lsb_v), 0, 1e-12, 1e3, false },
+	{ SEC_CAN, "tacho_mode", KEY_ENUM, CN(tacho_mode), 0, 0, 0, false },
+	{ SEC_CAN, "tacho_high_v", KEY_DOUBLE, CN(tacho_high_v), 0, -100, 100, false },
+	{ SEC_CAN, "pulse_width_frames", KEY_INT, CN(pulse_width_frames), 0, 1, 100000, false },
+
+	{ SEC_PUBLISH, "endpoint", KEY_STRING, PB(endpoint), STR(struct gw_publish_cfg, endpoint), 0, 0, false },
+	{ SEC_PUBLISH, "wait_for_subscriber", KEY_DOUBLE, PB(wait_for_subscriber_s), 0, 0, 3600, false },
+	{ SEC_PUBLISH, "hwm", KEY_INT, PB(hwm), 0, 1, 1000000, false },
+	{ SEC_PUBLISH, "alarm_repeat_s", KEY_DOUBLE, PB(alarm_repeat_s), 0, 0.1, 86400, false },
+	{ SEC_PUBLISH, "status_interval_s", KEY_DOUBLE, PB(status_interval_s), 0, 0.1, 86400, false },
+
+	{ SEC_BASELINE, "path", KEY_STRING, 0, STR(struct gw_config, baseline_path), 0, 0, false },
+	{ SEC_STATE, "directory", KEY_STRING, 0, STR(struct gw_config, state_directory), 0, 0, false },
+
+	{ SEC_ALARM, "feature", KEY_STRING, AL(feature), STR(struct gw_alarm_cfg, feature), 0, 0, true },
+	{ SEC_ALARM, "alert", KEY_DOUBLE, AL(alert), 0, -1e12, 1e12, true },
+	{ SEC_ALARM, "danger", KEY_DOUBLE, AL(danger), 0, -1e12, 1e12, true },
+	{ SEC_ALARM, "over_baseline", KEY_BOOL, AL(over_baseline), 0, 0, 0, false },
+	{ SEC_ALARM, "persist_blocks", KEY_INT, AL(persist_blocks), 0, 1, 1000, false },
 };
 #define N_KEYS (sizeof keys / sizeof keys[0])
+
+/* The words a KEY_ENUM accepts; the stored value is the word's index. */
+static const struct {
+	enum section_id section;
+	const char *key;
+	const char *const *names;
+} enums[] = {
+	{ SEC_SOURCE, "type", source_types },
+	{ SEC_SOURCE, "format", sample_formats },
+	{ SEC_SOURCE, "channel_map", channel_maps },
+	{ SEC_CAN, "byte_order", byte_orders },
+	{ SEC_CAN, "tacho_mode", tacho_modes },
+};
+
+static const char *const *enum_names(const struct key_desc *k)
+{
+	static const char *const none[] = { NULL };
+
+	for (size_t i = 0; i < sizeof enums / sizeof enums[0]; i++)
+		if (enums[i].section == k->section && strcmp(enums[i].key, k->name) == 0)
+			return enums[i].names;
+	return none;
+}
 
 /* One instance of a section as met in the file. */
 struct instance {
@@ -91,7 +182,7 @@ struct instance {
 	int key_line[N_KEYS];   /* 0 = not seen */
 };
 
-#define MAX_INSTANCES (GW_MAX_SENSORS + SEC_COUNT)
+#define MAX_INSTANCES (GW_MAX_SENSORS + GW_MAX_ALARMS + SEC_COUNT)
 
 struct parser {
 	struct gw_config *cfg;
@@ -142,16 +233,65 @@ void gw_config_defaults(struct gw_config *cfg)
 		.channel = -1, .pulses_per_rev = 1, .shaft = GW_SHAFT_INPUT,
 		.threshold_v = 2.5, .hysteresis_v = 0.5,
 	};
+	/* daemon defaults (issue 5): keep in step with etc/gearwatch.conf */
+	snprintf(cfg->daemon.machine, sizeof cfg->daemon.machine, "rig1");
+	cfg->source = (struct gw_source_cfg){
+		.type = GW_SOURCE_REPLAY, .realtime = true, .rate = 51200, .channels = 3,
+		.format = GW_FMT_S32_LE, .period_frames = 1024, .buffer_frames = 8192,
+		.block_frames = 4096, .ring_blocks = 64, .max_frames = 0, .full_scale_v = 1.0,
+		.channel_map = GW_MAP_AUTO,
+	};
+	snprintf(cfg->source.device, sizeof cfg->source.device, "default");
+	snprintf(cfg->source.interface, sizeof cfg->source.interface, "can0");
+	cfg->can = (struct gw_can_cfg){
+		.accel_id = 0x100, .tacho_id = 0x101, .accel_channels = 2, .sample_bytes = 2,
+		.byte_order = GW_LITTLE_ENDIAN, .lsb_v = 10.0 / 32768, .tacho_mode = GW_CAN_TACHO_PULSE,
+		.tacho_high_v = 5.0, .pulse_width_frames = 8,
+	};
+	cfg->publish = (struct gw_publish_cfg){
+		.wait_for_subscriber_s = 0, .hwm = 1000, .alarm_repeat_s = 10, .status_interval_s = 1,
+	};
+	snprintf(cfg->publish.endpoint, sizeof cfg->publish.endpoint, "tcp://127.0.0.1:5790");
+	snprintf(cfg->state_directory, sizeof cfg->state_directory, "/var/lib/gearwatch");
+}
+
+const char *gw_source_type_name(enum gw_source_type t)
+{
+	return (unsigned)t < 4 ? source_types[t] : "?";
+}
+
+int gw_sample_format_parse(const char *name, enum gw_sample_format *out)
+{
+	for (int i = 0; sample_formats[i]; i++)
+		if (strcmp(name, sample_formats[i]) == 0) {
+			*out = (enum gw_sample_format)i;
+			return 0;
+		}
+	return -EINVAL;
+}
+
+const char *gw_sample_format_name(enum gw_sample_format f)
+{
+	return (unsigned)f < 4 ? sample_formats[f] : "?";
+}
+
+/* The NAME of a [name.NAME] instance. */
+static const char *instance_name(const struct instance *in)
+{
+	if (in->section == SEC_SENSOR)
+		return ((const struct gw_sensor_cfg *)in->base)->name;
+	if (in->section == SEC_ALARM)
+		return ((const struct gw_alarm_cfg *)in->base)->name;
+	return "";
 }
 
 static const char *section_label(const struct instance *in, const struct gw_config *cfg)
 {
 	static char label[GW_NAME_MAX + 16];
 
-	if (in->section == SEC_SENSOR) {
-		const struct gw_sensor_cfg *s = in->base;
-
-		snprintf(label, sizeof label, "[sensor.%s]", s->name);
+	if (sections[in->section].named) {
+		snprintf(label, sizeof label, "[%s.%s]", sections[in->section].name,
+			 instance_name(in));
 		return label;
 	}
 	(void)cfg;
@@ -211,14 +351,16 @@ static void open_section(struct parser *p, const char *header)
 
 		if (o->section != (enum section_id)sec)
 			continue;
-		if (!dot || strcmp(((const struct gw_sensor_cfg *)o->base)->name, dot + 1) == 0) {
+		if (!dot || strcmp(instance_name(o), dot + 1) == 0) {
 			fail(p, p->line, "duplicate section [%s] (first at line %d)", name, o->line);
 			return;
 		}
 	}
 	if (p->n_inst >= MAX_INSTANCES ||
-	    (sec == SEC_SENSOR && p->cfg->n_sensors >= GW_MAX_SENSORS)) {
-		fail(p, p->line, "too many sections (at most %d sensors)", GW_MAX_SENSORS);
+	    (sec == SEC_SENSOR && p->cfg->n_sensors >= GW_MAX_SENSORS) ||
+	    (sec == SEC_ALARM && p->cfg->n_alarms >= GW_MAX_ALARMS)) {
+		fail(p, p->line, "too many sections (at most %d sensors, %d alarms)", GW_MAX_SENSORS,
+		     GW_MAX_ALARMS);
 		return;
 	}
 
@@ -236,6 +378,39 @@ static void open_section(struct parser *p, const char *header)
 		p->cfg->has_tacho = true;
 		break;
 	/* model and daemon sections (issues 3, 5): point in->base at their struct here */
+	case SEC_DAEMON:
+		in->base = &p->cfg->daemon;
+		break;
+	case SEC_SOURCE:
+		in->base = &p->cfg->source;
+		break;
+	case SEC_CAN:
+		in->base = &p->cfg->can;
+		break;
+	case SEC_PUBLISH:
+		in->base = &p->cfg->publish;
+		break;
+	case SEC_BASELINE:
+		in->base = p->cfg->baseline_path;
+		break;
+	case SEC_STATE:
+		in->base = p->cfg->state_directory;
+		break;
+	case SEC_ALARM: {
+		struct gw_alarm_cfg *a = &p->cfg->alarm[p->cfg->n_alarms++];
+
+		if (!valid_instance_name(dot + 1)) {
+			fail(p, p->line, "alarm name '%s' must be 1-%d letters, digits, '_' or '-'",
+			     dot + 1, GW_NAME_MAX - 1);
+			return;
+		}
+		memset(a, 0, sizeof *a);
+		snprintf(a->name, sizeof a->name, "%s", dot + 1);
+		a->persist_blocks = 2;
+		a->line = p->line;
+		in->base = a;
+		break;
+	}
 	case SEC_SENSOR: {
 		struct gw_sensor_cfg *s = &p->cfg->sensor[p->cfg->n_sensors++];
 
@@ -311,6 +486,50 @@ static int parse_value(struct parser *p, const struct key_desc *k, const char *v
 			return -EINVAL;
 		}
 		return 0;
+	case KEY_BOOL:
+		if (!strcmp(value, "true") || !strcmp(value, "yes") || !strcmp(value, "1")) {
+			*(bool *)dst = true;
+		} else if (!strcmp(value, "false") || !strcmp(value, "no") || !strcmp(value, "0")) {
+			*(bool *)dst = false;
+		} else {
+			fail(p, p->line, "%s: expected true or false, got '%s'", k->name, value);
+			return -EINVAL;
+		}
+		return 0;
+	case KEY_ENUM: {
+		const char *const *names = enum_names(k);
+		char valid[128] = "";
+		size_t used = 0;
+
+		for (int i = 0; names[i]; i++) {
+			if (strcmp(value, names[i]) == 0) {
+				*(int *)dst = i;
+				return 0;
+			}
+			used += (size_t)snprintf(valid + used, sizeof valid - used, "%s%s",
+						 i ? ", " : "", names[i]);
+			if (used >= sizeof valid)
+				break;
+		}
+		fail(p, p->line, "%s: expected one of %s, got '%s'", k->name, valid, value);
+		return -EINVAL;
+	}
+	case KEY_CANID: {
+		if (strcmp(value, "none") == 0) {
+			*(int *)dst = -1;
+			return 0;
+		}
+		errno = 0;
+		unsigned long v = strtoul(value, &end, 0);
+
+		if (end == value || *end || errno || value[0] == '-' || v > 0x1FFFFFFFul) {
+			fail(p, p->line, "%s: expected a CAN id 0-0x7FF (standard) or up to "
+					 "0x1FFFFFFF (extended), or none, got '%s'", k->name, value);
+			return -EINVAL;
+		}
+		*(int *)dst = (int)v;
+		return 0;
+	}
 	case KEY_STRING:
 		if (strlen(value) >= k->size) {
 			fail(p, p->line, "%s: longer than %zu characters", k->name, k->size - 1);
@@ -455,6 +674,34 @@ static void validate(struct parser *p)
 	if (gw_kin_contact_ratios(&cfg->gearbox, &contact) < 0) {
 		fail(p, gb_line, "[gearbox]: contact ratio below 1 with this module, addendum and "
 				 "profile shift: the teeth cannot mesh continuously");
+		return;
+	}
+	if (!valid_instance_name(cfg->daemon.machine)) {
+		int line = 0;
+
+		for (size_t i = 0; i < p->n_inst; i++)
+			if (p->inst[i].section == SEC_DAEMON)
+				line = key_line(&p->inst[i], "machine");
+		fail(p, line, "[daemon] machine: '%s' must be 1-%d letters, digits, '_' or '-'",
+		     cfg->daemon.machine, GW_NAME_MAX - 1);
+		return;
+	}
+	for (size_t i = 0; i < cfg->n_alarms; i++) {
+		const struct gw_alarm_cfg *a = &cfg->alarm[i];
+
+		if (a->danger < a->alert) {
+			fail(p, a->line, "[alarm.%s]: danger (%g) must not be below alert (%g)",
+			     a->name, a->danger, a->alert);
+			return;
+		}
+	}
+	if (cfg->can.accel_id >= 0 && cfg->can.accel_id == cfg->can.tacho_id) {
+		int line = 0;
+
+		for (size_t i = 0; i < p->n_inst; i++)
+			if (p->inst[i].section == SEC_CAN)
+				line = key_line(&p->inst[i], "tacho_id");
+		fail(p, line, "[can]: accel_id and tacho_id must differ");
 		return;
 	}
 	/* A channel feeds one consumer only. */

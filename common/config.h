@@ -17,6 +17,7 @@
 #define GW_MAX_SENSORS 16
 #define GW_NAME_MAX 32
 #define GW_ERR_MAX 512
+#define GW_MAX_STREAM_CHANNELS 64
 
 enum gw_shaft { GW_SHAFT_INPUT, GW_SHAFT_CARRIER };
 const char *gw_shaft_name(enum gw_shaft s);
@@ -37,6 +38,70 @@ struct gw_tacho_cfg {
 	double hysteresis_v;
 };
 
+/* daemon settings (issue 5): the service's sections, one struct each */
+enum gw_source_type { GW_SOURCE_REPLAY, GW_SOURCE_ALSA, GW_SOURCE_CAN, GW_SOURCE_CANDUMP };
+const char *gw_source_type_name(enum gw_source_type t);
+
+/* ALSA / file sample formats (names as ALSA spells them) */
+enum gw_sample_format { GW_FMT_S16_LE, GW_FMT_S24_3LE, GW_FMT_S32_LE, GW_FMT_FLOAT_LE };
+
+enum gw_channel_map { GW_MAP_AUTO, GW_MAP_CONFIG, GW_MAP_SIDECAR };
+
+struct gw_daemon_cfg {
+	char machine[GW_NAME_MAX];   /* topic suffix: alarm.<machine> */
+};
+
+struct gw_source_cfg {
+	enum gw_source_type type;
+	char path[4096];             /* replay: files separated by blanks; candump: the log */
+	bool realtime;
+	char device[256];            /* ALSA PCM name */
+	int rate;                    /* Hz */
+	int channels;
+	enum gw_sample_format format;
+	int period_frames, buffer_frames;
+	char interface[32];          /* SocketCAN interface */
+	int block_frames;            /* frames per acquisition block (ring slot) */
+	int ring_blocks;             /* ring slots */
+	int max_frames;              /* stop after this many frames, 0 = never */
+	double full_scale_v;         /* volts at digital full scale for integer samples */
+	enum gw_channel_map channel_map;
+};
+
+/* CAN frame mapping (see etc/gearwatch.conf and common/can_decode.h). Ids: -1 = none. */
+enum gw_can_tacho_mode { GW_CAN_TACHO_PULSE, GW_CAN_TACHO_ANGLE };
+struct gw_can_cfg {
+	int accel_id;
+	int tacho_id;
+	int accel_channels;          /* samples per sample frame in accel frames */
+	int sample_bytes;            /* 2, 3 or 4, signed integers */
+	enum gw_byte_order { GW_LITTLE_ENDIAN, GW_BIG_ENDIAN } byte_order;
+	double lsb_v;                /* volts per count */
+	enum gw_can_tacho_mode tacho_mode;
+	double tacho_high_v;         /* level of the rendered tacho pulses */
+	int pulse_width_frames;      /* width of a rendered pulse */
+};
+
+struct gw_publish_cfg {
+	char endpoint[256];
+	double wait_for_subscriber_s;
+	int hwm;                     /* messages queued per subscriber */
+	double alarm_repeat_s;
+	double status_interval_s;
+};
+
+/* [alarm.NAME]: threshold alarm on one named feature until the diagnosis replaces it. */
+#define GW_MAX_ALARMS 32
+#define GW_FEATURE_MAX 64
+struct gw_alarm_cfg {
+	char name[GW_NAME_MAX];
+	char feature[GW_FEATURE_MAX];
+	double alert, danger;        /* feature units, or dB over baseline when over_baseline */
+	bool over_baseline;
+	int persist_blocks;
+	int line;
+};
+
 struct gw_config {
 	char path[4096];
 	struct gw_gearbox gearbox;
@@ -46,6 +111,14 @@ struct gw_config {
 	bool has_tacho;
 	/* model settings (issue 3) go here */
 	/* daemon settings (issue 5) go here */
+	struct gw_daemon_cfg daemon;
+	struct gw_source_cfg source;
+	struct gw_can_cfg can;
+	struct gw_publish_cfg publish;
+	char baseline_path[4096];
+	char state_directory[4096];
+	struct gw_alarm_cfg alarm[GW_MAX_ALARMS];
+	size_t n_alarms;
 };
 
 /* Fill every key with its documented default (no sensors, no tacho). */
@@ -61,5 +134,9 @@ int gw_config_load_string(const char *text, const char *name, struct gw_config *
 
 /* The sensor on channel, or NULL. */
 const struct gw_sensor_cfg *gw_config_sensor_by_channel(const struct gw_config *cfg, int channel);
+
+/* "S16_LE" etc. <-> enum; parse returns -EINVAL for anything else. */
+int gw_sample_format_parse(const char *name, enum gw_sample_format *out);
+const char *gw_sample_format_name(enum gw_sample_format f);
 
 #endif
