@@ -1,0 +1,135 @@
+#include "ring.h"
+
+#include <errno.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/eventfd.h>
+#include <unistd.h>
+
+struct gw_ring {
+	size_t slots;
+	struct gw_block *block;
+	float *data;
+	/* producer writes head, consumer writes tail; each reads the other's with acquire */
+	size_t head __attribute__((aligned(64)));
+	size_t tail __attribute__((aligned(64)));
+	int data_fd, space_fd;
+};
+
+int gw_ring_new(size_t slots, uint32_t frames, uint32_t channels, struct gw_ring **out)
+{
+	struct gw_ring *r;
+
+	if (slots < 2 || frames == 0 || channels == 0)
+		return -EINVAL;
+	r = calloc(1, sizeof *r);
+	if (!r)
+		return -ENOMEM;
+	r->slots = slots;
+	r->data_fd = r->space_fd = -1;
+	r->block = calloc(slots, sizeof *r->block);
+	r->data = calloc(slots * frames * channels, sizeof *r->data);
+	r->data_fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+	r->space_fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+	if (!r->block || !r->data || r->data_fd < 0 || r->space_fd < 0) {
+		int e = (r->data_fd < 0 || r->space_fd < 0) ? -errno : -ENOMEM;
+
+		gw_ring_free(r);
+		return e;
+	}
+	for (size_t i = 0; i < slots; i++) {
+		r->block[i].data = r->data + i * frames * channels;
+		r->block[i].capacity = frames;
+		r->block[i].channels = channels;
+	}
+	*out = r;
+	return 0;
+}
+
+void gw_ring_free(struct gw_ring *r)
+{
+	if (!r)
+		return;
+	if (r->data_fd >= 0)
+		close(r->data_fd);
+	if (r->space_fd >= 0)
+		close(r->space_fd);
+	free(r->block);
+	free(r->data);
+	free(r);
+}
+
+static void poke(int fd)
+{
+	uint64_t one = 1;
+
+	/* EAGAIN only when the counter is about to overflow: the reader is awake anyway */
+	if (write(fd, &one, sizeof one) < 0)
+		return;
+}
+
+void gw_ring_clear_fd(int fd)
+{
+	uint64_t v;
+
+	if (read(fd, &v, sizeof v) < 0)
+		return;
+}
+
+struct gw_block *gw_ring_write_slot(struct gw_ring *r)
+{
+	size_t head = __atomic_load_n(&r->head, __ATOMIC_RELAXED);
+	size_t tail = __atomic_load_n(&r->tail, __ATOMIC_ACQUIRE);
+	struct gw_block *b;
+
+	if (head - tail >= r->slots)
+		return NULL;
+	b = &r->block[head % r->slots];
+	b->n_frames = 0;
+	b->gap_before = false;
+	b->end = false;
+	b->first_frame = 0;
+	b->acquired_ns = 0;
+	return b;
+}
+
+void gw_ring_commit(struct gw_ring *r)
+{
+	__atomic_store_n(&r->head, r->head + 1, __ATOMIC_RELEASE);
+	poke(r->data_fd);
+}
+
+struct gw_block *gw_ring_read_slot(struct gw_ring *r)
+{
+	size_t tail = __atomic_load_n(&r->tail, __ATOMIC_RELAXED);
+	size_t head = __atomic_load_n(&r->head, __ATOMIC_ACQUIRE);
+
+	return head == tail ? NULL : &r->block[tail % r->slots];
+}
+
+void gw_ring_release(struct gw_ring *r)
+{
+	__atomic_store_n(&r->tail, r->tail + 1, __ATOMIC_RELEASE);
+	poke(r->space_fd);
+}
+
+size_t gw_ring_used(const struct gw_ring *r)
+{
+	return __atomic_load_n(&r->head, __ATOMIC_ACQUIRE) -
+	       __atomic_load_n(&r->tail, __ATOMIC_ACQUIRE);
+}
+
+size_t gw_ring_slots(const struct gw_ring *r)
+{
+	return r->slots;
+}
+
+int gw_ring_data_fd(const struct gw_ring *r)
+{
+	return r->data_fd;
+}
+
+int gw_ring_space_fd(const struct gw_ring *r)
+{
+	return r->space_fd;
+}

@@ -1,0 +1,69 @@
+#define _GNU_SOURCE /* ppoll */
+#include "source.h"
+
+#include <errno.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <time.h>
+
+uint64_t gw_now_ns(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (uint64_t)ts.tv_sec * 1000000000u + (uint64_t)ts.tv_nsec;
+}
+
+bool gw_source_wait_until(const struct gw_source *s, uint64_t deadline_ns)
+{
+	for (;;) {
+		uint64_t now = gw_now_ns();
+		struct pollfd p = { .fd = s->stop_fd, .events = POLLIN };
+		struct timespec ts;
+		int r;
+
+		if (now >= deadline_ns)
+			return false;
+		ts.tv_sec = (time_t)((deadline_ns - now) / 1000000000u);
+		ts.tv_nsec = (long)((deadline_ns - now) % 1000000000u);
+		r = ppoll(&p, s->stop_fd >= 0 ? 1 : 0, &ts, NULL);
+		if (r > 0)
+			return true;
+		if (r < 0 && errno != EINTR)
+			return false;
+	}
+}
+
+const struct gw_source_ops *gw_source_ops_for(enum gw_source_type type)
+{
+	switch (type) {
+	case GW_SOURCE_REPLAY:
+		return &gw_source_replay_ops;
+	case GW_SOURCE_ALSA:
+		return &gw_source_alsa_ops;
+	case GW_SOURCE_CAN:
+		return &gw_source_can_ops;
+	case GW_SOURCE_CANDUMP:
+		return &gw_source_candump_ops;
+	}
+	return &gw_source_replay_ops;
+}
+
+void gw_source_can_map(const struct gw_config *cfg, struct gw_can_map *map)
+{
+	map->can = cfg->can;
+	map->channels = cfg->source.channels;
+	map->tacho_channel = cfg->has_tacho ? cfg->tacho.channel : -1;
+	map->pulses_per_rev = cfg->has_tacho ? cfg->tacho.pulses_per_rev : 1;
+	map->threshold_v = cfg->tacho.threshold_v;
+	map->block_frames = cfg->source.block_frames;
+}
+
+void gw_errf(char *err, const char *fmt, ...)
+{
+	va_list ap;
+
+	va_start(ap, fmt);
+	vsnprintf(err, GW_ERR_MAX, fmt, ap);
+	va_end(ap);
+}

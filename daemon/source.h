@@ -1,0 +1,102 @@
+/* Acquisition drivers: one small table of functions per source type (chrony's refclock
+ * drivers), so that the acquisition thread and the tests can swap them.
+ *
+ * Every driver delivers blocks of interleaved float volts (frames x channels), each with the
+ * stream index of its first frame, the monotonic time at which its last sample was in hand,
+ * and gap_before when samples were lost before it (xrun, lost CAN frames, reopened device):
+ * the processing restarts angle tracking there. Counters are updated by the acquisition
+ * thread with relaxed atomics (gw_source_stat_add) and read by the main loop for status. */
+#ifndef GW_SOURCE_H
+#define GW_SOURCE_H
+
+#include <poll.h>
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "can_decode.h"
+#include "config.h"
+
+struct gw_block {
+	uint64_t first_frame;     /* stream frame index of data[0] */
+	uint32_t n_frames;        /* frames filled (read() accumulates here) */
+	uint32_t capacity;        /* frames data can hold */
+	uint32_t channels;
+	bool gap_before;
+	bool end;                 /* end of the stream (replay, candump, max_frames) */
+	uint64_t acquired_ns;     /* CLOCK_MONOTONIC when the last sample was in hand */
+	float *data;
+};
+
+struct gw_source_stats {
+	uint64_t frames;          /* delivered */
+	uint64_t blocks;
+	uint64_t gaps;            /* discontinuities signalled to processing */
+	uint64_t lost_frames;     /* frames known to be lost (xrun size, CAN sequence, ...) */
+	uint64_t xruns;
+	uint64_t reopens;         /* successful reopen after a lost device */
+	uint64_t open_failures;   /* failed reopen attempts */
+	uint64_t bad_samples;     /* non-finite samples replaced by 0 */
+	uint64_t files;           /* replay: files opened */
+	uint64_t bad_lines;       /* candump: lines that did not parse */
+	uint64_t bad_mtu;         /* can: reads of neither CAN_MTU nor CANFD_MTU bytes */
+	struct gw_can_counters can;
+};
+
+#define gw_source_stat_add(s, field, n) __atomic_fetch_add(&(s)->field, (n), __ATOMIC_RELAXED)
+#define gw_source_stat_set(s, field, v) __atomic_store_n(&(s)->field, (v), __ATOMIC_RELAXED)
+#define gw_source_stat_get(s, field) __atomic_load_n(&(s)->field, __ATOMIC_RELAXED)
+
+struct gw_source;
+
+struct gw_source_ops {
+	const char *name;
+	/* Open with s->cfg. May fill s->rate and s->channels from the input (replay) and may
+	 * replace s->cfg's channel map (sidecar). 0 or negative errno with a message in err. */
+	int (*open)(struct gw_source *s, char err[GW_ERR_MAX]);
+	/* Add frames to blk (called again with the same blk until it returns 1).
+	 * 1: blk complete; 0: nothing more now, wait on poll_fds (or call again when there are
+	 * none); -ENODATA: end of input (blk may hold a last partial block, n_frames > 0);
+	 * other negative errno: the device is lost, the caller closes and reopens with backoff,
+	 * with a message in s->err. */
+	int (*read)(struct gw_source *s, struct gw_block *blk);
+	/* Descriptors to wait on when read returned 0; returns the count (0: none). */
+	int (*poll_fds)(struct gw_source *s, struct pollfd *fds, int max);
+	void (*close)(struct gw_source *s);
+};
+
+struct gw_source {
+	const struct gw_source_ops *ops;
+	struct gw_config cfg;      /* the driver's copy */
+	double rate;               /* Hz, known after open */
+	int channels;
+	int stop_fd;               /* readable when the daemon stops: pacing waits on it */
+	struct gw_source_stats stats;
+	char err[GW_ERR_MAX];      /* why read failed */
+	void *priv;
+};
+
+extern const struct gw_source_ops gw_source_replay_ops;
+extern const struct gw_source_ops gw_source_alsa_ops;
+extern const struct gw_source_ops gw_source_can_ops;
+extern const struct gw_source_ops gw_source_candump_ops;
+
+/* The driver for cfg->source.type. */
+const struct gw_source_ops *gw_source_ops_for(enum gw_source_type type);
+
+/* CAN on an already open descriptor that delivers one struct can_frame (CAN_MTU) or
+ * canfd_frame (CANFD_MTU) per read, as a CAN_RAW socket does: the tests use a
+ * socketpair(AF_UNIX, SOCK_SEQPACKET). Takes ownership of fd. */
+int gw_source_can_open_fd(struct gw_source *s, int fd, char err[GW_ERR_MAX]);
+
+/* The CAN decoder's mapping from a config (shared by the can and candump drivers). */
+void gw_source_can_map(const struct gw_config *cfg, struct gw_can_map *map);
+
+/* Wait until the monotonic deadline or until stop_fd is readable; true when stopping. */
+bool gw_source_wait_until(const struct gw_source *s, uint64_t deadline_ns);
+
+uint64_t gw_now_ns(void);
+
+/* snprintf into an error buffer of GW_ERR_MAX bytes (messages are cut, never overflow). */
+void gw_errf(char *err, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+#endif

@@ -1,0 +1,172 @@
+/* candump: replay of a can-utils `candump -l` log ([source] path) through the CAN decoder.
+ *
+ * Every frame of the log goes to the decoder whatever its interface. realtime = true paces
+ * the frames by the log's timestamps (as canplayer does), false reads as fast as processing
+ * takes the blocks. A line that does not parse stops the replay with FILE:LINE:COLUMN and
+ * what was expected (a log is a file the user gave: strict, like the config). At the end the
+ * staged partial block is delivered. */
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "candump.h"
+#include "source.h"
+
+struct candump {
+	FILE *f;
+	char *line;
+	size_t cap;
+	unsigned long lineno;
+	struct gw_can_decoder *dec;
+	bool have_t0;
+	double t0_log_s;
+	uint64_t t0_ns;
+	bool eof;
+};
+
+static int candump_open(struct gw_source *s, char err[GW_ERR_MAX])
+{
+	struct candump *c = calloc(1, sizeof *c);
+	struct gw_can_map map;
+	int r;
+
+	if (!c)
+		return -ENOMEM;
+	if (!s->cfg.source.path[0]) {
+		gw_errf(err, "%s: [source] path: required for type = candump (a "
+			 "candump -l log)", s->cfg.path);
+		free(c);
+		return -EINVAL;
+	}
+	c->f = fopen(s->cfg.source.path, "re");
+	if (!c->f) {
+		r = -errno;
+		gw_errf(err, "%s: cannot open: %s", s->cfg.source.path, strerror(errno));
+		free(c);
+		return r;
+	}
+	gw_source_can_map(&s->cfg, &map);
+	r = gw_can_decoder_new(&map, &c->dec, err);
+	if (r < 0) {
+		fclose(c->f);
+		free(c);
+		return r;
+	}
+	s->rate = s->cfg.source.rate;
+	s->channels = s->cfg.source.channels;
+	s->priv = c;
+	return 0;
+}
+
+static void copy_counters(struct gw_source *s, const struct candump *c)
+{
+	const struct gw_can_counters *k = gw_can_decoder_counters(c->dec);
+
+	gw_source_stat_set(&s->stats, can.frames, k->frames);
+	gw_source_stat_set(&s->stats, can.accel_frames, k->accel_frames);
+	gw_source_stat_set(&s->stats, can.tacho_frames, k->tacho_frames);
+	gw_source_stat_set(&s->stats, can.lost_frames, k->lost_frames);
+	gw_source_stat_set(&s->stats, can.lost_samples, k->lost_samples);
+	gw_source_stat_set(&s->stats, can.lost_tacho, k->lost_tacho);
+	gw_source_stat_set(&s->stats, can.unknown_ids, k->unknown_ids);
+	gw_source_stat_set(&s->stats, can.remote, k->remote);
+	gw_source_stat_set(&s->stats, can.malformed, k->malformed);
+	gw_source_stat_set(&s->stats, can.error_frames, k->error_frames);
+	gw_source_stat_set(&s->stats, can.bus_off, k->bus_off);
+	gw_source_stat_set(&s->stats, can.pulses, k->pulses);
+	gw_source_stat_set(&s->stats, can.unmatched_pulses, k->unmatched_pulses);
+}
+
+static bool take(struct candump *c, struct gw_block *blk, bool flush)
+{
+	struct gw_can_block_info info;
+
+	if (!gw_can_decoder_take(c->dec, blk->data, flush, &info))
+		return false;
+	blk->first_frame = info.first_frame;
+	blk->n_frames = info.n_frames;
+	blk->gap_before = info.gap_before;
+	return true;
+}
+
+static int candump_read(struct gw_source *s, struct gw_block *blk)
+{
+	struct candump *c = s->priv;
+	int result = 1;
+
+	while (!take(c, blk, false)) {
+		struct gw_candump_rec rec;
+		const char *what;
+		size_t col;
+		ssize_t n = getline(&c->line, &c->cap, c->f);
+		int r;
+
+		if (n < 0) {
+			if (ferror(c->f)) {
+				gw_errf(s->err, "%s: read error", s->cfg.source.path);
+				result = -EIO;
+				break;
+			}
+			take(c, blk, true);
+			result = -ENODATA;
+			break;
+		}
+		c->lineno++;
+		r = gw_candump_parse(c->line, &rec, &col, &what);
+		if (r == -ENOMSG)
+			continue;
+		if (r < 0) {
+			gw_source_stat_add(&s->stats, bad_lines, 1);
+			gw_errf(s->err, "%s:%lu:%zu: expected %s", s->cfg.source.path,
+				 c->lineno, col + 1, what);
+			result = -EBADMSG;
+			break;
+		}
+		if (s->cfg.source.realtime) {
+			if (!c->have_t0) {
+				c->have_t0 = true;
+				c->t0_log_s = rec.time_s;
+				c->t0_ns = gw_now_ns();
+			}
+			double dt = rec.time_s - c->t0_log_s;
+
+			if (dt > 0 && gw_source_wait_until(s, c->t0_ns + (uint64_t)(dt * 1e9))) {
+				result = 0;
+				break;
+			}
+		}
+		gw_can_decoder_push(c->dec, &rec.frame, rec.fd);
+	}
+	copy_counters(s, c);
+	return result;
+}
+
+static int candump_poll_fds(struct gw_source *s, struct pollfd *fds, int max)
+{
+	(void)s;
+	(void)fds;
+	(void)max;
+	return 0;
+}
+
+static void candump_close(struct gw_source *s)
+{
+	struct candump *c = s->priv;
+
+	if (!c)
+		return;
+	fclose(c->f);
+	free(c->line);
+	gw_can_decoder_free(c->dec);
+	free(c);
+	s->priv = NULL;
+}
+
+const struct gw_source_ops gw_source_candump_ops = {
+	.name = "candump",
+	.open = candump_open,
+	.read = candump_read,
+	.poll_fds = candump_poll_fds,
+	.close = candump_close,
+};
