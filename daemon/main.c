@@ -1,13 +1,66 @@
-/* gearwatchd: the condition-monitoring service. */
+/* gearwatchd: the condition-monitoring service (see README "gearwatchd", gearwatchd(8)). */
+#include <getopt.h>
 #include <stdio.h>
 #include <string.h>
 
-#include "config.h"
+#include "service.h"
+
+#ifndef GW_SYSCONFDIR
+#define GW_SYSCONFDIR "/etc"
+#endif
+
+static void usage(FILE *out)
+{
+	fprintf(out,
+		"usage: gearwatchd [--config FILE] [--check-config]\n"
+		"\n"
+		"Planetary gearbox condition monitoring service: reads accelerometers and a tacho\n"
+		"from a recording, ALSA, SocketCAN or a candump log, tracks orders, computes\n"
+		"features and threshold alarms and publishes them over ZeroMQ as\n"
+		"[topic, JSON] with topics alarm.MACHINE, features.MACHINE, status.MACHINE.\n"
+		"\n"
+		"  -c, --config FILE   configuration (default %s/gearwatch/gearwatch.conf)\n"
+		"  -n, --check-config  load and check the configuration and inputs, then exit\n"
+		"  -h, --help          this text\n"
+		"\n"
+		"Signals: SIGHUP reloads the configuration (a bad one is refused and the running\n"
+		"one stays), SIGTERM and SIGINT stop cleanly with exit status 0.\n"
+		"Exit status: 0 stopped or input ended, 1 configuration, input or runtime error,\n"
+		"2 usage.\n",
+		GW_SYSCONFDIR);
+}
 
 int main(int argc, char **argv)
 {
-	(void)argc;
-	(void)argv;
-	fprintf(stderr, "gearwatchd: not built yet\n");
-	return 1;
+	static const struct option opts[] = {
+		{ "config", required_argument, NULL, 'c' },
+		{ "check-config", no_argument, NULL, 'n' },
+		{ "help", no_argument, NULL, 'h' },
+		{ NULL, 0, NULL, 0 },
+	};
+	const char *config = GW_SYSCONFDIR "/gearwatch/gearwatch.conf";
+	int check = 0, c;
+
+	while ((c = getopt_long(argc, argv, "c:nh", opts, NULL)) != -1) {
+		switch (c) {
+		case 'c':
+			config = optarg;
+			break;
+		case 'n':
+			check = 1;
+			break;
+		case 'h':
+			usage(stdout);
+			return 0;
+		default:
+			usage(stderr);
+			return 2;
+		}
+	}
+	if (optind < argc) {
+		fprintf(stderr, "gearwatchd: unexpected argument '%s' (see gearwatchd --help)\n",
+			argv[optind]);
+		return 2;
+	}
+	return check ? gw_service_check_config(config) : gw_service_run(config);
 }

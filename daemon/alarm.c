@@ -1,0 +1,161 @@
+#include "alarm.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+struct rule {
+	struct gw_alarm_cfg cfg;
+	double baseline;
+	enum gw_level level, pending;
+	int count;
+	bool seen;
+	double value;              /* last value compared (dB when over_baseline) */
+	double raw;                /* last feature value */
+};
+
+struct gw_alarms {
+	struct rule rule[GW_MAX_ALARMS];
+	size_t n;
+	enum gw_level state, previous;
+};
+
+const char *gw_level_name(enum gw_level l)
+{
+	return l == GW_LEVEL_DANGER ? "danger" : l == GW_LEVEL_ALERT ? "alert" : "ok";
+}
+
+int gw_alarms_new(const struct gw_config *cfg, const struct gw_baseline *baseline,
+		  struct gw_alarms **out, char err[GW_ERR_MAX])
+{
+	struct gw_alarms *a = calloc(1, sizeof *a);
+
+	if (!a)
+		return -ENOMEM;
+	for (size_t i = 0; i < cfg->n_alarms; i++) {
+		struct rule *r = &a->rule[a->n++];
+
+		r->cfg = cfg->alarm[i];
+		if (!r->cfg.over_baseline)
+			continue;
+		if (!baseline || gw_baseline_get(baseline, r->cfg.feature, &r->baseline) < 0 ||
+		    !(r->baseline > 0)) {
+			snprintf(err, GW_ERR_MAX, "%.300s:%d: [alarm.%s]: over_baseline needs a positive "
+				 "value of '%s' in [baseline] path%s", cfg->path, r->cfg.line,
+				 r->cfg.name, r->cfg.feature, baseline ? "" : " (none configured)");
+			free(a);
+			return -EINVAL;
+		}
+	}
+	*out = a;
+	return 0;
+}
+
+void gw_alarms_free(struct gw_alarms *a)
+{
+	free(a);
+}
+
+void gw_alarms_inherit(struct gw_alarms *a, const struct gw_alarms *old)
+{
+	for (size_t i = 0; i < a->n; i++)
+		for (size_t j = 0; j < old->n; j++)
+			if (strcmp(a->rule[i].cfg.name, old->rule[j].cfg.name) == 0) {
+				a->rule[i].level = old->rule[j].level;
+				a->rule[i].seen = old->rule[j].seen;
+				a->rule[i].value = old->rule[j].value;
+				a->rule[i].raw = old->rule[j].raw;
+			}
+	a->state = a->previous = old->state;
+	for (size_t i = 0; i < a->n; i++)
+		if (a->rule[i].level > a->state)
+			a->state = a->rule[i].level;
+}
+
+void gw_alarms_begin(struct gw_alarms *a)
+{
+	(void)a;
+}
+
+void gw_alarms_feature(struct gw_alarms *a, const char *name, double value)
+{
+	for (size_t i = 0; i < a->n; i++) {
+		struct rule *r = &a->rule[i];
+		double v = value;
+		enum gw_level raw;
+
+		if (strcmp(r->cfg.feature, name) != 0 || !isfinite(value))
+			continue;
+		if (r->cfg.over_baseline) {
+			if (!(value > 0))
+				continue;
+			v = 20 * log10(value / r->baseline);
+		}
+		r->seen = true;
+		r->raw = value;
+		r->value = v;
+		raw = v >= r->cfg.danger ? GW_LEVEL_DANGER
+		      : v >= r->cfg.alert ? GW_LEVEL_ALERT : GW_LEVEL_OK;
+		if (raw == r->level) {
+			r->count = 0;
+			continue;
+		}
+		if (raw != r->pending || r->count == 0) {
+			r->pending = raw;
+			r->count = 0;
+		}
+		if (++r->count >= r->cfg.persist_blocks) {
+			r->level = raw;
+			r->count = 0;
+		}
+	}
+}
+
+bool gw_alarms_end(struct gw_alarms *a)
+{
+	enum gw_level s = GW_LEVEL_OK;
+
+	for (size_t i = 0; i < a->n; i++)
+		if (a->rule[i].level > s)
+			s = a->rule[i].level;
+	if (s == a->state)
+		return false;
+	a->previous = a->state;
+	a->state = s;
+	return true;
+}
+
+enum gw_level gw_alarms_state(const struct gw_alarms *a)
+{
+	return a->state;
+}
+
+enum gw_level gw_alarms_previous(const struct gw_alarms *a)
+{
+	return a->previous;
+}
+
+json_t *gw_alarms_rules_json(const struct gw_alarms *a)
+{
+	json_t *arr = json_array();
+
+	for (size_t i = 0; i < a->n; i++) {
+		const struct rule *r = &a->rule[i];
+		json_t *o;
+
+		if (!r->seen)
+			continue;
+		o = json_pack("{s:s,s:s,s:f,s:f,s:f,s:s,s:b}", "alarm", r->cfg.name, "feature",
+			      r->cfg.feature, "value", r->value, "alert", r->cfg.alert, "danger",
+			      r->cfg.danger, "level", gw_level_name(r->level), "over_baseline",
+			      r->cfg.over_baseline);
+		if (r->cfg.over_baseline) {
+			json_object_set_new(o, "baseline", json_real(r->baseline));
+			json_object_set_new(o, "feature_value", json_real(r->raw));
+		}
+		json_array_append_new(arr, o);
+	}
+	return arr;
+}

@@ -1,0 +1,64 @@
+#include "baseline.h"
+
+#include <errno.h>
+#include <jansson.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+struct gw_baseline {
+	json_t *features;
+};
+
+int gw_baseline_load(const char *path, struct gw_baseline **out, char err[GW_ERR_MAX])
+{
+	json_error_t jerr;
+	json_t *root = json_load_file(path, JSON_REJECT_DUPLICATES, &jerr), *f;
+	struct gw_baseline *b;
+	const char *key;
+	json_t *v;
+	size_t numbers = 0;
+
+	if (!root) {
+		snprintf(err, GW_ERR_MAX, "%.300s:%d: [baseline] path: %s", path, jerr.line, jerr.text);
+		return -EINVAL;
+	}
+	f = json_object_get(root, "features");
+	if (!json_is_object(f))
+		f = root;
+	if (json_is_object(f))
+		json_object_foreach(f, key, v)
+			numbers += json_is_number(v);
+	if (!numbers) {
+		snprintf(err, GW_ERR_MAX, "%.300s: [baseline] path: expected an object of feature "
+			 "names to numbers (or a features message)", path);
+		json_decref(root);
+		return -EINVAL;
+	}
+	b = calloc(1, sizeof *b);
+	if (!b) {
+		json_decref(root);
+		return -ENOMEM;
+	}
+	b->features = json_incref(f);
+	json_decref(root);
+	*out = b;
+	return 0;
+}
+
+void gw_baseline_free(struct gw_baseline *b)
+{
+	if (!b)
+		return;
+	json_decref(b->features);
+	free(b);
+}
+
+int gw_baseline_get(const struct gw_baseline *b, const char *name, double *value)
+{
+	json_t *v = json_object_get(b->features, name);
+
+	if (!json_is_number(v))
+		return -ENOENT;
+	*value = json_number_value(v);
+	return 0;
+}

@@ -1,0 +1,24 @@
+/* The healthy baseline ([baseline] path): named feature values that alarms with
+ * over_baseline = true compare against, in dB (20 log10 value / baseline).
+ *
+ * The file is JSON: either a features message as gearwatchd publishes it (so that
+ *   gearwatch subscribe --json --topic features --count 1 > baseline.json
+ * on a healthy machine makes one), or any object with a "features" object, or a flat object
+ * of names to numbers:
+ *   { "features": { "ring_a.rms": 0.82, "ring_a.fm4": 3.1 } }
+ * Non-numeric members are ignored. */
+#ifndef GW_BASELINE_H
+#define GW_BASELINE_H
+
+#include "config.h"
+
+struct gw_baseline;
+
+/* -EINVAL with "FILE:LINE: ..." for bad JSON or no numeric member. */
+int gw_baseline_load(const char *path, struct gw_baseline **out, char err[GW_ERR_MAX]);
+void gw_baseline_free(struct gw_baseline *b);
+
+/* 0 and *value, or -ENOENT. */
+int gw_baseline_get(const struct gw_baseline *b, const char *name, double *value);
+
+#endif

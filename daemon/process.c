@@ -1,0 +1,127 @@
+#include "process.h"
+
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+struct gw_process {
+	struct gw_analysis *an;
+	double rate_hz;
+	int channels;
+	gw_process_emit_fn emit;
+	void *user;
+	const struct gw_block *cur;    /* the block being pushed, for latency */
+	uint64_t blocks, results, gaps;
+	double rpm;
+};
+
+static void on_result(const struct gw_analysis_result *r, void *user)
+{
+	struct gw_process *p = user;
+	const struct gw_block *b = p->cur;
+	double latency_s = 0;
+
+	if (b) {
+		const double block_end_s = (double)(b->first_frame + b->n_frames) / p->rate_hz;
+		const double after_s = block_end_s - r->t_end_s;
+		const double taken_ns = (double)b->acquired_ns - (after_s > 0 ? after_s * 1e9 : 0);
+
+		latency_s = ((double)gw_now_ns() - taken_ns) * 1e-9;
+	}
+	p->results++;
+	p->rpm = r->rpm_mean;
+	p->emit(r, latency_s, p->user);
+}
+
+int gw_process_new(const struct gw_config *cfg, double rate_hz, int channels,
+		   gw_process_emit_fn emit, void *user, struct gw_process **out,
+		   char err[GW_ERR_MAX])
+{
+	struct gw_process *p = calloc(1, sizeof *p);
+	struct gw_analysis_opts o;
+	int r;
+
+	if (!p)
+		return -ENOMEM;
+	if (cfg->n_sensors == 0 || !cfg->has_tacho) {
+		snprintf(err, GW_ERR_MAX, "%.300s: the analysis needs at least one [sensor.NAME] and "
+			 "a [tacho] (or a recording sidecar that names them)", cfg->path);
+		free(p);
+		return -EINVAL;
+	}
+	for (size_t i = 0; i < cfg->n_sensors; i++)
+		if (cfg->sensor[i].channel >= channels) {
+			snprintf(err, GW_ERR_MAX, "%.300s:%d: [sensor.%s] channel %d: the source has "
+				 "only %d channels", cfg->path, cfg->sensor[i].line,
+				 cfg->sensor[i].name, cfg->sensor[i].channel, channels);
+			free(p);
+			return -EINVAL;
+		}
+	if (cfg->tacho.channel >= channels) {
+		snprintf(err, GW_ERR_MAX, "%.300s: [tacho] channel %d: the source has only %d "
+			 "channels", cfg->path, cfg->tacho.channel, channels);
+		free(p);
+		return -EINVAL;
+	}
+	gw_analysis_opts_default(&o, cfg);
+	o.on_result = on_result;
+	o.user = p;
+	r = gw_analysis_new(cfg, rate_hz, &o, &p->an);
+	if (r < 0) {
+		snprintf(err, GW_ERR_MAX, "%.300s: the analysis refuses this configuration at %g Hz: "
+			 "%s", cfg->path, rate_hz, r == -ENOMEM ? "out of memory" : "invalid options");
+		free(p);
+		return r;
+	}
+	p->rate_hz = rate_hz;
+	p->channels = channels;
+	p->emit = emit;
+	p->user = user;
+	*out = p;
+	return 0;
+}
+
+void gw_process_free(struct gw_process *p)
+{
+	if (!p)
+		return;
+	gw_analysis_free(p->an);
+	free(p);
+}
+
+int gw_process_push(struct gw_process *p, const struct gw_block *b)
+{
+	int r;
+
+	if (b->gap_before && p->blocks) {
+		gw_analysis_gap(p->an);
+		p->gaps++;
+	}
+	p->blocks++;
+	if (!b->n_frames)
+		return 0;
+	p->cur = b;
+	r = gw_analysis_push(p->an, b->data, b->n_frames, b->channels);
+	p->cur = NULL;
+	return r;
+}
+
+uint64_t gw_process_blocks(const struct gw_process *p)
+{
+	return p->blocks;
+}
+
+uint64_t gw_process_results(const struct gw_process *p)
+{
+	return p->results;
+}
+
+uint64_t gw_process_gaps(const struct gw_process *p)
+{
+	return p->gaps;
+}
+
+double gw_process_rpm(const struct gw_process *p)
+{
+	return p->rpm;
+}

@@ -1,0 +1,33 @@
+/* The processing stage: acquisition blocks in, analysis results (common/analysis.h) out.
+ *
+ * A block flagged gap_before restarts angle tracking (gw_analysis_gap) before its frames go
+ * in, so that a gap never bends the order tracking. Every finished analysis block is handed
+ * to emit, synchronously, with the latency of its last sample: the monotonic time from when
+ * that sample was taken (the block's acquisition time minus the samples after it) to now. */
+#ifndef GW_PROCESS_H
+#define GW_PROCESS_H
+
+#include <stdint.h>
+
+#include "analysis.h"
+#include "source.h"
+
+typedef void (*gw_process_emit_fn)(const struct gw_analysis_result *r, double latency_s,
+				   void *user);
+
+struct gw_process;
+
+/* cfg: the effective configuration (channel map after a sidecar). -EINVAL with err. */
+int gw_process_new(const struct gw_config *cfg, double rate_hz, int channels,
+		   gw_process_emit_fn emit, void *user, struct gw_process **out,
+		   char err[GW_ERR_MAX]);
+void gw_process_free(struct gw_process *p);
+
+int gw_process_push(struct gw_process *p, const struct gw_block *b);
+
+uint64_t gw_process_blocks(const struct gw_process *p);  /* acquisition blocks in */
+uint64_t gw_process_results(const struct gw_process *p); /* analysis blocks out */
+uint64_t gw_process_gaps(const struct gw_process *p);
+double gw_process_rpm(const struct gw_process *p);       /* of the last result, 0 before */
+
+#endif

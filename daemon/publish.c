@@ -1,0 +1,166 @@
+#include "publish.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <zmq.h>
+
+struct gw_pub {
+	void *sock;
+	char endpoint[256];
+	char machine[GW_NAME_MAX];
+	uint64_t seq[GW_TOPIC_COUNT];
+	uint64_t errors;
+	int subscriptions;
+};
+
+static const char *const kinds[GW_TOPIC_COUNT] = { "alarm", "features", "status" };
+
+const char *gw_topic_kind(enum gw_topic t)
+{
+	return (unsigned)t < GW_TOPIC_COUNT ? kinds[t] : "?";
+}
+
+double gw_wall_now(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_REALTIME, &ts);
+	return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+void gw_format_wall_time(double unix_s, char out[32])
+{
+	time_t sec = (time_t)floor(unix_s);
+	int ms = (int)((unix_s - (double)sec) * 1000);
+	struct tm tm;
+
+	if (ms > 999)
+		ms = 999;
+	if (ms < 0)
+		ms = 0;
+	gmtime_r(&sec, &tm);
+	size_t n = strftime(out, 32, "%Y-%m-%dT%H:%M:%S", &tm);
+
+	snprintf(out + n, 32 - n, ".%03uZ", (unsigned)ms % 1000u);
+}
+
+int gw_pub_new(void *zmq_ctx, const char *endpoint, int hwm, const char *machine,
+	       struct gw_pub **out, char err[GW_ERR_MAX])
+{
+	struct gw_pub *p = calloc(1, sizeof *p);
+	int one = 1, zero = 0;
+
+	if (!p)
+		return -ENOMEM;
+	p->sock = zmq_socket(zmq_ctx, ZMQ_XPUB);
+	if (!p->sock) {
+		snprintf(err, GW_ERR_MAX, "cannot create a ZeroMQ socket: %s", zmq_strerror(errno));
+		free(p);
+		return -ENOMEM;
+	}
+	zmq_setsockopt(p->sock, ZMQ_SNDHWM, &hwm, sizeof hwm);
+	zmq_setsockopt(p->sock, ZMQ_XPUB_VERBOSER, &one, sizeof one);
+	zmq_setsockopt(p->sock, ZMQ_LINGER, &zero, sizeof zero);
+	if (zmq_bind(p->sock, endpoint) < 0) {
+		int e = errno;
+
+		snprintf(err, GW_ERR_MAX, "[publish] endpoint: cannot bind '%.200s': %s%s", endpoint,
+			 zmq_strerror(e),
+			 strncmp(endpoint, "ipc://", 6) == 0 ? " (does its directory exist?)" : "");
+		zmq_close(p->sock);
+		free(p);
+		return -(e ? e : EINVAL);
+	}
+	snprintf(p->endpoint, sizeof p->endpoint, "%s", endpoint);
+	gw_pub_set_machine(p, machine);
+	*out = p;
+	return 0;
+}
+
+void gw_pub_free(struct gw_pub *p, int linger_ms)
+{
+	if (!p)
+		return;
+	zmq_setsockopt(p->sock, ZMQ_LINGER, &linger_ms, sizeof linger_ms);
+	zmq_close(p->sock);
+	free(p);
+}
+
+void gw_pub_set_machine(struct gw_pub *p, const char *machine)
+{
+	snprintf(p->machine, sizeof p->machine, "%s", machine);
+}
+
+int gw_pub_send(struct gw_pub *p, enum gw_topic t, json_t *msg)
+{
+	char topic[GW_NAME_MAX + 16], wall[32];
+	const double now = gw_wall_now();
+	char *text;
+	int r = 0;
+
+	snprintf(topic, sizeof topic, "%s.%s", kinds[t], p->machine);
+	gw_format_wall_time(now, wall);
+	json_object_set_new(msg, "schema", json_integer(GW_SCHEMA_VERSION));
+	json_object_set_new(msg, "topic", json_string(topic));
+	json_object_set_new(msg, "machine", json_string(p->machine));
+	json_object_set_new(msg, "seq", json_integer((json_int_t)p->seq[t]));
+	json_object_set_new(msg, "wall_time", json_string(wall));
+	json_object_set_new(msg, "wall_time_s", json_real(now));
+	p->seq[t]++;
+	text = json_dumps(msg, JSON_COMPACT | JSON_REAL_PRECISION(10));
+	if (!text) {
+		p->errors++;
+		return -ENOMEM;
+	}
+	if (zmq_send(p->sock, topic, strlen(topic), ZMQ_SNDMORE | ZMQ_DONTWAIT) < 0 ||
+	    zmq_send(p->sock, text, strlen(text), ZMQ_DONTWAIT) < 0) {
+		r = -errno;
+		p->errors++;
+	}
+	free(text);
+	return r;
+}
+
+void *gw_pub_socket(struct gw_pub *p)
+{
+	return p->sock;
+}
+
+void gw_pub_on_readable(struct gw_pub *p)
+{
+	for (;;) {
+		unsigned char buf[256];
+		int n = zmq_recv(p->sock, buf, sizeof buf, ZMQ_DONTWAIT);
+
+		if (n < 0)
+			return;
+		if (n >= 1 && buf[0] == 1)
+			p->subscriptions++;
+		else if (n >= 1 && buf[0] == 0 && p->subscriptions > 0)
+			p->subscriptions--;
+	}
+}
+
+int gw_pub_subscriptions(const struct gw_pub *p)
+{
+	return p->subscriptions;
+}
+
+uint64_t gw_pub_sent(const struct gw_pub *p, enum gw_topic t)
+{
+	return p->seq[t];
+}
+
+uint64_t gw_pub_errors(const struct gw_pub *p)
+{
+	return p->errors;
+}
+
+const char *gw_pub_endpoint(const struct gw_pub *p)
+{
+	return p->endpoint;
+}

@@ -1,0 +1,50 @@
+/* The ZeroMQ publisher: one XPUB socket bound on [publish] endpoint, multipart messages
+ * [topic, JSON], topics "alarm.<machine>", "features.<machine>", "status.<machine>".
+ *
+ * gw_pub_send() completes every message with the common header (README "gearwatchd" lists
+ * the fields): "schema", "topic", "machine", "seq" (per topic, from 0, +1 per message, so a
+ * subscriber sees what it lost), "wall_time" (ISO 8601 UTC) and "wall_time_s" (Unix time).
+ * Sending never blocks: ZMQ_SNDHWM = [publish] hwm queues per subscriber, and a subscriber
+ * whose queue is full loses messages (only it, the others keep theirs; its sequence numbers
+ * show the loss, and `gearwatch subscribe` reports it). Errors of zmq_send are counted.
+ * The XPUB side reports subscriptions (ZMQ_XPUB_VERBOSER): gw_pub_subscriptions() counts the
+ * active ones, so that a replay can wait for its first subscriber. */
+#ifndef GW_PUBLISH_H
+#define GW_PUBLISH_H
+
+#include <jansson.h>
+#include <stdint.h>
+
+#include "config.h"
+
+#define GW_SCHEMA_VERSION 1
+
+enum gw_topic { GW_TOPIC_ALARM, GW_TOPIC_FEATURES, GW_TOPIC_STATUS, GW_TOPIC_COUNT };
+const char *gw_topic_kind(enum gw_topic t); /* "alarm", "features", "status" */
+
+struct gw_pub;
+
+int gw_pub_new(void *zmq_ctx, const char *endpoint, int hwm, const char *machine,
+	       struct gw_pub **out, char err[GW_ERR_MAX]);
+/* linger_ms: how long queued messages may still leave after the close. */
+void gw_pub_free(struct gw_pub *p, int linger_ms);
+
+void gw_pub_set_machine(struct gw_pub *p, const char *machine);
+
+/* Add the header to msg (which stays the caller's) and send it. 0 or negative errno. */
+int gw_pub_send(struct gw_pub *p, enum gw_topic t, json_t *msg);
+
+/* The socket for zmq_poll (ZMQ_POLLIN: subscriptions); call gw_pub_on_readable then. */
+void *gw_pub_socket(struct gw_pub *p);
+void gw_pub_on_readable(struct gw_pub *p);
+
+int gw_pub_subscriptions(const struct gw_pub *p);
+uint64_t gw_pub_sent(const struct gw_pub *p, enum gw_topic t);
+uint64_t gw_pub_errors(const struct gw_pub *p);
+const char *gw_pub_endpoint(const struct gw_pub *p);
+
+/* "2026-12-14T23:40:00.123Z" for a CLOCK_REALTIME instant. */
+void gw_format_wall_time(double unix_s, char out[32]);
+double gw_wall_now(void);
+
+#endif

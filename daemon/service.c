@@ -1,0 +1,732 @@
+#include "service.h"
+
+#include <errno.h>
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/signalfd.h>
+#include <sys/timerfd.h>
+#include <systemd/sd-daemon.h>
+#include <unistd.h>
+#include <zmq.h>
+
+#include "acquire.h"
+#include "alarm.h"
+#include "baseline.h"
+#include "eventlog.h"
+#include "log.h"
+#include "process.h"
+#include "publish.h"
+#include "ring.h"
+#include "source.h"
+
+#define TICK_NS 100000000ull       /* timerfd period */
+#define MAX_BLOCKS_PER_TURN 16     /* then back to poll, so that signals and timers run */
+#define LINGER_MS 5000             /* queued messages may leave for this long at exit */
+
+/* Everything a reload may replace; built completely before it replaces the running one. */
+struct pipeline {
+	struct gw_config cfg;          /* as loaded */
+	struct gw_source *src;         /* src->cfg is the effective config (sidecar applied) */
+	struct gw_ring *ring;
+	struct gw_process *proc;
+	struct gw_baseline *baseline;
+	struct gw_alarms *alarms;
+	struct gw_pub *pub;
+	struct gw_eventlog *log;
+	bool sidecar;                  /* channel map taken from the recording */
+};
+
+struct svc {
+	struct pipeline p;
+	struct gw_acquire *acq;
+	void *zctx;
+	int sfd, tfd;
+	uint64_t start_ns;
+	uint64_t watchdog_ns, last_watchdog_ns, blocks_at_watchdog;
+	uint64_t last_status_ns, last_alarm_ns;
+	double stream_time_s;
+	uint64_t stall_after;          /* test hook: stop consuming after this many blocks */
+	bool stalled;
+	uint64_t consumed;             /* blocks taken from the ring, all pipelines */
+	uint64_t dropped_at_stop, dropped_at_reload;
+	uint64_t reloads, reloads_refused;
+	uint64_t analysis_dropped, analysis_gaps;
+	double latency_last_s, latency_max_s, latency_sum_s;
+	uint64_t latency_n;
+	bool ended;
+	int exit_status;
+};
+
+/* --- building ---------------------------------------------------------------------------- */
+
+static void pipeline_free(struct pipeline *p, int linger_ms)
+{
+	gw_process_free(p->proc);
+	gw_alarms_free(p->alarms);
+	gw_baseline_free(p->baseline);
+	if (p->src) {
+		p->src->ops->close(p->src);
+		free(p->src);
+	}
+	gw_ring_free(p->ring);
+	gw_pub_free(p->pub, linger_ms);
+	gw_eventlog_close(p->log);
+	memset(p, 0, sizeof *p);
+}
+
+static void emit(const struct gw_analysis_result *r, double latency_s, void *user);
+
+/* Open the source described by cfg; strict checks that need no device first. */
+static int open_source(const struct gw_config *cfg, struct gw_source **out, char err[GW_ERR_MAX])
+{
+	struct gw_source *s = calloc(1, sizeof *s);
+	int r;
+
+	if (!s)
+		return -ENOMEM;
+	s->ops = gw_source_ops_for(cfg->source.type);
+	s->cfg = *cfg;
+	s->stop_fd = -1;
+	r = s->ops->open(s, err);
+	if (r < 0) {
+		free(s);
+		return r;
+	}
+	*out = s;
+	return 0;
+}
+
+/* Build the parts of a pipeline in p from cfg. keep_src / keep_pub / keep_log: reuse the
+ * running ones from old (moved, not copied, on success). */
+static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_config *cfg,
+			  struct pipeline *old, char err[GW_ERR_MAX])
+{
+	const bool keep_src = old && memcmp(&old->cfg.source, &cfg->source, sizeof cfg->source) == 0 &&
+			      memcmp(&old->cfg.can, &cfg->can, sizeof cfg->can) == 0 &&
+			      (cfg->source.type == GW_SOURCE_REPLAY ||
+			       cfg->source.type == GW_SOURCE_ALSA ||
+			       memcmp(&old->cfg.tacho, &cfg->tacho, sizeof cfg->tacho) == 0);
+	const bool keep_pub = old && strcmp(old->cfg.publish.endpoint, cfg->publish.endpoint) == 0 &&
+			      old->cfg.publish.hwm == cfg->publish.hwm;
+	const bool keep_log = old && strcmp(old->cfg.state_directory, cfg->state_directory) == 0;
+	struct gw_config eff;
+	int r;
+
+	memset(p, 0, sizeof *p);
+	p->cfg = *cfg;
+	if (!keep_src) {
+		r = open_source(cfg, &p->src, err);
+		if (r < 0)
+			return r;
+		p->sidecar = memcmp(&p->src->cfg.sensor, &cfg->sensor, sizeof cfg->sensor) != 0 ||
+			     p->src->cfg.n_sensors != cfg->n_sensors;
+		eff = p->src->cfg;
+	} else {
+		eff = *cfg;
+		if (old->sidecar) {
+			memcpy(eff.sensor, old->src->cfg.sensor, sizeof eff.sensor);
+			eff.n_sensors = old->src->cfg.n_sensors;
+			eff.tacho = old->src->cfg.tacho;
+			eff.has_tacho = old->src->cfg.has_tacho;
+		}
+		p->sidecar = old->sidecar;
+	}
+	const struct gw_source *s = keep_src ? old->src : p->src;
+
+	r = gw_process_new(&eff, s->rate, s->channels, emit, v, &p->proc, err);
+	if (r < 0)
+		goto fail;
+	if (cfg->baseline_path[0]) {
+		r = gw_baseline_load(cfg->baseline_path, &p->baseline, err);
+		if (r < 0)
+			goto fail;
+	}
+	r = gw_alarms_new(cfg, p->baseline, &p->alarms, err);
+	if (r < 0)
+		goto fail;
+	if (!keep_pub) {
+		r = gw_pub_new(v->zctx, cfg->publish.endpoint, cfg->publish.hwm, cfg->daemon.machine,
+			       &p->pub, err);
+		if (r < 0)
+			goto fail;
+	}
+	if (!keep_log) {
+		r = gw_eventlog_open(cfg->state_directory, &p->log, err);
+		if (r < 0)
+			goto fail;
+	}
+	if (!keep_src) {
+		r = gw_ring_new((size_t)cfg->source.ring_blocks, (uint32_t)cfg->source.block_frames,
+				(uint32_t)p->src->channels, &p->ring);
+		if (r < 0) {
+			snprintf(err, GW_ERR_MAX, "cannot allocate the ring: %s", strerror(-r));
+			goto fail;
+		}
+	}
+	/* success: take over what is kept */
+	if (keep_src) {
+		p->src = old->src;
+		p->ring = old->ring;
+		old->src = NULL;
+		old->ring = NULL;
+	}
+	if (keep_pub) {
+		p->pub = old->pub;
+		old->pub = NULL;
+		gw_pub_set_machine(p->pub, cfg->daemon.machine);
+	}
+	if (keep_log) {
+		p->log = old->log;
+		old->log = NULL;
+	}
+	if (old)
+		gw_alarms_inherit(p->alarms, old->alarms);
+	return 0;
+fail:
+	pipeline_free(p, 0);
+	return r;
+}
+
+/* --- messages ---------------------------------------------------------------------------- */
+
+static json_t *num(double x)
+{
+	return isfinite(x) ? json_real(x) : json_null();
+}
+
+static double mono_s(const struct svc *v)
+{
+	return (double)(gw_now_ns() - v->start_ns) * 1e-9;
+}
+
+static void log_event(struct svc *v, json_t *ev)
+{
+	int r = gw_eventlog_append(v->p.log, ev);
+
+	if (r < 0)
+		gw_log(LOG_ERR, "cannot append to %s: %s", gw_eventlog_path(v->p.log), strerror(-r));
+}
+
+static void send_alarm(struct svc *v, bool change)
+{
+	json_t *m = json_pack("{s:o,s:s,s:s,s:b,s:o}", "stream_time_s", num(v->stream_time_s),
+			      "state", gw_level_name(gw_alarms_state(v->p.alarms)), "previous",
+			      gw_level_name(change ? gw_alarms_previous(v->p.alarms)
+						   : gw_alarms_state(v->p.alarms)),
+			      "change", change, "rules", gw_alarms_rules_json(v->p.alarms));
+
+	gw_pub_send(v->p.pub, GW_TOPIC_ALARM, m);
+	if (change) {
+		json_object_set_new(m, "event", json_string("alarm"));
+		log_event(v, m);
+		gw_log(LOG_WARNING, "alarm state %s -> %s at stream time %.3f s",
+		       gw_level_name(gw_alarms_previous(v->p.alarms)),
+		       gw_level_name(gw_alarms_state(v->p.alarms)), v->stream_time_s);
+	}
+	json_decref(m);
+	v->last_alarm_ns = gw_now_ns();
+}
+
+static void emit(const struct gw_analysis_result *r, double latency_s, void *user)
+{
+	struct svc *v = user;
+	json_t *features = json_object();
+
+	v->latency_last_s = latency_s;
+	v->latency_sum_s += latency_s;
+	v->latency_n++;
+	if (latency_s > v->latency_max_s)
+		v->latency_max_s = latency_s;
+	v->analysis_dropped = r->dropped_blocks;
+	v->analysis_gaps = r->gaps;
+	gw_alarms_begin(v->p.alarms);
+	for (size_t i = 0; i < r->n_features; i++) {
+		json_object_set_new(features, r->features[i].name, num(r->features[i].value));
+		gw_alarms_feature(v->p.alarms, r->features[i].name, r->features[i].value);
+	}
+	const bool changed = gw_alarms_end(v->p.alarms);
+	json_t *m = json_pack("{s:o,s:{s:I,s:o,s:o,s:s,s:o,s:o},s:{s:o,s:o,s:o},s:o,s:s,s:o}",
+			      "stream_time_s", num(r->t_end_s),
+			      "block", "index", (json_int_t)r->block, "t_start_s", num(r->t_start_s),
+			      "t_end_s", num(r->t_end_s), "ref", gw_shaft_name(r->ref),
+			      "ref_revs", num(r->ref_revs), "carrier_revs", num(r->carrier_revs),
+			      "rpm", "mean", num(r->rpm_mean), "min", num(r->rpm_min), "max",
+			      num(r->rpm_max), "latency_ms", num(latency_s * 1e3), "alarm_state",
+			      gw_level_name(gw_alarms_state(v->p.alarms)), "features", features);
+
+	if (r->t_end_s > v->stream_time_s)
+		v->stream_time_s = r->t_end_s;
+	gw_pub_send(v->p.pub, GW_TOPIC_FEATURES, m);
+	json_decref(m);
+	if (changed)
+		send_alarm(v, true);
+}
+
+static json_t *status_json(struct svc *v, const char *state, bool final)
+{
+	const struct gw_source_stats *st = &v->p.src->stats;
+	const struct gw_can_counters *c = &st->can;
+	json_t *can = NULL;
+
+	if (v->p.cfg.source.type == GW_SOURCE_CAN || v->p.cfg.source.type == GW_SOURCE_CANDUMP)
+		can = json_pack("{s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I}",
+				"frames", (json_int_t)gw_source_stat_get(c, frames),
+				"accel_frames", (json_int_t)gw_source_stat_get(c, accel_frames),
+				"tacho_frames", (json_int_t)gw_source_stat_get(c, tacho_frames),
+				"lost_frames", (json_int_t)gw_source_stat_get(c, lost_frames),
+				"lost_samples", (json_int_t)gw_source_stat_get(c, lost_samples),
+				"lost_tacho", (json_int_t)gw_source_stat_get(c, lost_tacho),
+				"unknown_ids", (json_int_t)gw_source_stat_get(c, unknown_ids),
+				"remote", (json_int_t)gw_source_stat_get(c, remote),
+				"malformed", (json_int_t)gw_source_stat_get(c, malformed),
+				"error_frames", (json_int_t)gw_source_stat_get(c, error_frames),
+				"bus_off", (json_int_t)gw_source_stat_get(c, bus_off),
+				"pulses", (json_int_t)gw_source_stat_get(c, pulses),
+				"unmatched_pulses", (json_int_t)gw_source_stat_get(c, unmatched_pulses),
+				"bad_mtu", (json_int_t)gw_source_stat_get(st, bad_mtu));
+	json_t *src = json_pack(
+		"{s:s,s:f,s:i,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:b}",
+		"type", gw_source_type_name(v->p.cfg.source.type), "rate_hz", v->p.src->rate,
+		"channels", v->p.src->channels,
+		"frames", (json_int_t)gw_source_stat_get(st, frames),
+		"blocks", (json_int_t)gw_source_stat_get(st, blocks),
+		"gaps", (json_int_t)gw_source_stat_get(st, gaps),
+		"lost_frames", (json_int_t)gw_source_stat_get(st, lost_frames),
+		"xruns", (json_int_t)gw_source_stat_get(st, xruns),
+		"reopens", (json_int_t)gw_source_stat_get(st, reopens),
+		"open_failures", (json_int_t)gw_source_stat_get(st, open_failures),
+		"bad_samples", (json_int_t)gw_source_stat_get(st, bad_samples),
+		"device_lost", v->acq ? gw_acquire_device_lost(v->acq) : false);
+
+	if (can)
+		json_object_set_new(src, "can", can);
+	return json_pack(
+		"{s:o,s:s,s:b,s:f,s:o,s:s,s:o,s:{s:i,s:I,s:I,s:I,s:I},"
+		"s:{s:I,s:I,s:I,s:I,s:I,s:b,s:{s:o,s:o,s:o}},s:{s:I,s:I,s:I,s:I,s:i},s:{s:I,s:I}}",
+		"stream_time_s", num(v->stream_time_s), "state", state, "final", final,
+		"uptime_s", mono_s(v), "rpm", num(v->p.proc ? gw_process_rpm(v->p.proc) : 0),
+		"alarm_state", gw_level_name(gw_alarms_state(v->p.alarms)), "source", src,
+		"ring", "slots", (int)gw_ring_slots(v->p.ring),
+		"used", (json_int_t)gw_ring_used(v->p.ring),
+		"dropped_blocks", (json_int_t)(v->acq ? gw_acquire_dropped_blocks(v->acq) : 0),
+		"dropped_at_stop", (json_int_t)v->dropped_at_stop,
+		"dropped_at_reload", (json_int_t)v->dropped_at_reload,
+		"processing", "blocks", (json_int_t)v->consumed,
+		"results", (json_int_t)(v->p.proc ? gw_process_results(v->p.proc) : 0),
+		"gaps", (json_int_t)v->analysis_gaps,
+		"dropped_analysis_blocks", (json_int_t)v->analysis_dropped,
+		"pipeline_gaps", (json_int_t)(v->p.proc ? gw_process_gaps(v->p.proc) : 0),
+		"stalled", v->stalled,
+		"latency_ms", "last", num(v->latency_last_s * 1e3), "max",
+		num(v->latency_max_s * 1e3), "mean",
+		num(v->latency_n ? v->latency_sum_s / (double)v->latency_n * 1e3 : 0),
+		"publish", "alarm", (json_int_t)gw_pub_sent(v->p.pub, GW_TOPIC_ALARM),
+		"features", (json_int_t)gw_pub_sent(v->p.pub, GW_TOPIC_FEATURES),
+		"status", (json_int_t)gw_pub_sent(v->p.pub, GW_TOPIC_STATUS),
+		"errors", (json_int_t)gw_pub_errors(v->p.pub),
+		"subscriptions", gw_pub_subscriptions(v->p.pub),
+		"reload", "done", (json_int_t)v->reloads, "refused", (json_int_t)v->reloads_refused);
+}
+
+static void send_status(struct svc *v, const char *state, bool final)
+{
+	json_t *m = status_json(v, state, final);
+
+	gw_pub_send(v->p.pub, GW_TOPIC_STATUS, m);
+	json_decref(m);
+	v->last_status_ns = gw_now_ns();
+	sd_notifyf(0, "STATUS=%s: state %s, %.1f rpm, %llu results, %llu gaps, %llu dropped",
+		   state, gw_level_name(gw_alarms_state(v->p.alarms)),
+		   v->p.proc ? gw_process_rpm(v->p.proc) : 0.0,
+		   (unsigned long long)(v->p.proc ? gw_process_results(v->p.proc) : 0),
+		   (unsigned long long)gw_source_stat_get(&v->p.src->stats, gaps),
+		   (unsigned long long)(v->acq ? gw_acquire_dropped_blocks(v->acq) : 0));
+}
+
+static void record(struct svc *v, const char *event, const char *why)
+{
+	char wall[32];
+	json_t *ev;
+
+	gw_format_wall_time(gw_wall_now(), wall);
+	ev = json_pack("{s:s,s:i,s:s,s:s,s:o,s:s}", "event", event, "schema", GW_SCHEMA_VERSION,
+		       "machine", v->p.cfg.daemon.machine, "wall_time", wall, "stream_time_s",
+		       num(v->stream_time_s), "alarm_state",
+		       gw_level_name(gw_alarms_state(v->p.alarms)));
+	if (why)
+		json_object_set_new(ev, "reason", json_string(why));
+	if (!strcmp(event, "stop"))
+		json_object_set_new(ev, "status", status_json(v, "stopped", true));
+	log_event(v, ev);
+	json_decref(ev);
+}
+
+/* --- the loop ---------------------------------------------------------------------------- */
+
+static int start_acquisition(struct svc *v)
+{
+	const bool lossless = v->p.cfg.source.type == GW_SOURCE_REPLAY ||
+			      v->p.cfg.source.type == GW_SOURCE_CANDUMP
+			      ? !v->p.cfg.source.realtime : false;
+	int r = gw_acquire_start(v->p.src, v->p.ring, lossless,
+				 (uint64_t)v->p.cfg.source.max_frames, &v->acq);
+
+	if (r < 0)
+		gw_log(LOG_ERR, "cannot start the acquisition thread: %s", strerror(-r));
+	return r;
+}
+
+/* Stop the thread and count what it left in the ring. */
+static uint64_t stop_acquisition(struct svc *v)
+{
+	uint64_t left = 0;
+
+	if (!v->acq)
+		return 0;
+	gw_acquire_stop(v->acq);
+	v->acq = NULL;
+	while (gw_ring_read_slot(v->p.ring)) {
+		left++;
+		gw_ring_release(v->p.ring);
+	}
+	return left;
+}
+
+static void reload(struct svc *v)
+{
+	char err[GW_ERR_MAX] = "";
+	struct gw_config *cfg = malloc(sizeof *cfg);
+	struct pipeline np;
+	int r;
+
+	sd_notifyf(0, "RELOADING=1\nMONOTONIC_USEC=%llu\nSTATUS=reloading %s",
+		   (unsigned long long)(gw_now_ns() / 1000), v->p.cfg.path);
+	if (!cfg)
+		return;
+	r = gw_config_load(v->p.cfg.path, cfg, err);
+	if (r == 0) {
+		const struct gw_source *old_src = v->p.src;
+		/* a device may not open twice (ALSA hw): stop reading a source that changes */
+		const bool src_same = memcmp(&cfg->source, &v->p.cfg.source, sizeof cfg->source) == 0 &&
+				      memcmp(&cfg->can, &v->p.cfg.can, sizeof cfg->can) == 0;
+		uint64_t left = src_same ? 0 : stop_acquisition(v);
+
+		r = pipeline_build(v, &np, cfg, &v->p, err);
+		if (r == 0) {
+			if (np.src != old_src)
+				left += stop_acquisition(v);
+			pipeline_free(&v->p, 0);
+			v->p = np;
+			v->reloads++;
+			gw_log(LOG_INFO, "reloaded %s (machine %s)", cfg->path, cfg->daemon.machine);
+		}
+		v->dropped_at_reload += left;
+		if (!v->acq && start_acquisition(v) < 0)
+			v->exit_status = 1;
+	}
+	if (r < 0) {
+		v->reloads_refused++;
+		gw_log(LOG_ERR, "reload refused, the running configuration stays: %s", err);
+	}
+	free(cfg);
+	sd_notify(0, "READY=1");
+	send_status(v, "running", false);
+}
+
+/* Take blocks from the ring; false when the input ended. */
+static bool consume(struct svc *v)
+{
+	for (int i = 0; i < MAX_BLOCKS_PER_TURN; i++) {
+		struct gw_block *b;
+
+		if (v->stall_after && v->consumed >= v->stall_after) {
+			v->stalled = true;
+			return true;
+		}
+		b = gw_ring_read_slot(v->p.ring);
+		if (!b)
+			return true;
+		int r = gw_process_push(v->p.proc, b);
+
+		if (r < 0)
+			gw_log(LOG_ERR, "processing refused a block of %u frames: %s", b->n_frames,
+			       strerror(-r));
+		v->consumed++;
+		if (b->n_frames) {
+			double t = (double)(b->first_frame + b->n_frames) / v->p.src->rate;
+
+			if (t > v->stream_time_s)
+				v->stream_time_s = t;
+		}
+		const bool end = b->end;
+
+		gw_ring_release(v->p.ring);
+		if (end)
+			return false;
+	}
+	return true;
+}
+
+static void on_tick(struct svc *v)
+{
+	const uint64_t now = gw_now_ns();
+	uint64_t ticks;
+
+	if (read(v->tfd, &ticks, sizeof ticks) < 0)
+		return;
+	if (now - v->last_status_ns >= (uint64_t)(v->p.cfg.publish.status_interval_s * 1e9))
+		send_status(v, "running", false);
+	if (now - v->last_alarm_ns >= (uint64_t)(v->p.cfg.publish.alarm_repeat_s * 1e9))
+		send_alarm(v, false);
+	/* the watchdog is fed only while processing keeps up: data waiting in the ring that
+	 * is not being consumed means a stalled pipeline, which systemd should restart */
+	if (v->watchdog_ns && now - v->last_watchdog_ns >= v->watchdog_ns / 2) {
+		if (v->consumed != v->blocks_at_watchdog || gw_ring_used(v->p.ring) == 0) {
+			sd_notify(0, "WATCHDOG=1");
+			v->last_watchdog_ns = now;
+			v->blocks_at_watchdog = v->consumed;
+		}
+	}
+}
+
+/* Returns false to stop. */
+static bool on_signal(struct svc *v)
+{
+	struct signalfd_siginfo si;
+
+	if (read(v->sfd, &si, sizeof si) != sizeof si)
+		return true;
+	if (si.ssi_signo == SIGHUP) {
+		reload(v);
+		return true;
+	}
+	gw_log(LOG_INFO, "%s: stopping", strsignal((int)si.ssi_signo));
+	return false;
+}
+
+static int wait_for_subscriber(struct svc *v)
+{
+	const uint64_t until = gw_now_ns() + (uint64_t)(v->p.cfg.publish.wait_for_subscriber_s * 1e9);
+
+	while (gw_pub_subscriptions(v->p.pub) == 0) {
+		zmq_pollitem_t items[2] = { { gw_pub_socket(v->p.pub), 0, ZMQ_POLLIN, 0 },
+					    { NULL, v->sfd, ZMQ_POLLIN, 0 } };
+		const uint64_t now = gw_now_ns();
+
+		if (now >= until) {
+			gw_log(LOG_NOTICE, "no subscriber after %g s, starting anyway",
+			       v->p.cfg.publish.wait_for_subscriber_s);
+			return 0;
+		}
+		if (zmq_poll(items, 2, (long)((until - now) / 1000000u) + 1) < 0 && errno != EINTR)
+			return -errno;
+		if (items[0].revents)
+			gw_pub_on_readable(v->p.pub);
+		if (items[1].revents && !on_signal(v))
+			return -ECANCELED;
+	}
+	return 0;
+}
+
+static int setup_fds(struct svc *v)
+{
+	sigset_t mask;
+	struct itimerspec its = { .it_interval = { 0, (long)TICK_NS }, .it_value = { 0, (long)TICK_NS } };
+
+	sigemptyset(&mask);
+	sigaddset(&mask, SIGTERM);
+	sigaddset(&mask, SIGINT);
+	sigaddset(&mask, SIGHUP);
+	/* blocked before any thread starts, so that only the signalfd sees them */
+	if (pthread_sigmask(SIG_BLOCK, &mask, NULL) != 0)
+		return -EINVAL;
+	signal(SIGPIPE, SIG_IGN);
+	v->sfd = signalfd(-1, &mask, SFD_CLOEXEC | SFD_NONBLOCK);
+	v->tfd = timerfd_create(CLOCK_MONOTONIC, TFD_CLOEXEC | TFD_NONBLOCK);
+	if (v->sfd < 0 || v->tfd < 0 || timerfd_settime(v->tfd, 0, &its, NULL) < 0)
+		return -errno;
+	return 0;
+}
+
+int gw_service_run(const char *path)
+{
+	struct svc *v = calloc(1, sizeof *v);
+	struct gw_config *cfg = malloc(sizeof *cfg);
+	char err[GW_ERR_MAX] = "";
+	const char *stall = getenv("GEARWATCHD_TEST_STALL_AFTER_BLOCKS");
+	uint64_t usec = 0;
+	int status = 1;
+
+	if (!v || !cfg) {
+		free(v);
+		free(cfg);
+		return 1;
+	}
+	v->sfd = v->tfd = -1;
+	v->start_ns = gw_now_ns();
+	gw_log_init();
+	if (gw_config_load(path, cfg, err) < 0) {
+		gw_log(LOG_ERR, "%s", err);
+		goto out;
+	}
+	if (setup_fds(v) < 0) {
+		gw_log(LOG_ERR, "cannot set up signals and timers: %s", strerror(errno));
+		goto out;
+	}
+	v->zctx = zmq_ctx_new();
+	if (!v->zctx || pipeline_build(v, &v->p, cfg, NULL, err) < 0) {
+		gw_log(LOG_ERR, "%s", err[0] ? err : "cannot create the ZeroMQ context");
+		goto out;
+	}
+	if (stall)
+		v->stall_after = strtoull(stall, NULL, 10);
+	if (sd_watchdog_enabled(0, &usec) > 0)
+		v->watchdog_ns = usec * 1000;
+	gw_log(LOG_INFO, "%s: %s source, %g Hz x %d channels, publishing on %s, events in %s",
+	       path, v->p.src->ops->name, v->p.src->rate, v->p.src->channels,
+	       gw_pub_endpoint(v->p.pub), gw_eventlog_path(v->p.log));
+	record(v, "start", NULL);
+	sd_notify(0, "READY=1");
+	send_status(v, "waiting", false);
+	if (v->p.cfg.publish.wait_for_subscriber_s > 0 && wait_for_subscriber(v) < 0) {
+		status = 0;
+		record(v, "stop", "signal while waiting for a subscriber");
+		goto out;
+	}
+	if (start_acquisition(v) < 0)
+		goto out;
+	send_alarm(v, false);
+
+	bool running = true;
+
+	v->exit_status = 0;
+	while (running && v->exit_status == 0) {
+		zmq_pollitem_t items[4] = {
+			{ gw_pub_socket(v->p.pub), 0, ZMQ_POLLIN, 0 },
+			{ NULL, v->sfd, ZMQ_POLLIN, 0 },
+			{ NULL, v->tfd, ZMQ_POLLIN, 0 },
+			{ NULL, gw_ring_data_fd(v->p.ring), ZMQ_POLLIN, 0 },
+		};
+		const long timeout = (!v->stalled && gw_ring_used(v->p.ring)) ? 0 : -1;
+
+		if (zmq_poll(items, 4, timeout) < 0) {
+			if (errno == EINTR)
+				continue;
+			gw_log(LOG_ERR, "zmq_poll: %s", zmq_strerror(errno));
+			v->exit_status = 1;
+			break;
+		}
+		if (items[0].revents)
+			gw_pub_on_readable(v->p.pub);
+		if (items[3].revents)
+			gw_ring_clear_fd(gw_ring_data_fd(v->p.ring));
+		if (!consume(v)) {
+			v->ended = true;
+			running = false;
+		}
+		if (items[2].revents)
+			on_tick(v);
+		if (items[1].revents && !on_signal(v))
+			running = false;
+	}
+	sd_notify(0, "STOPPING=1");
+	const char *failure = v->acq ? gw_acquire_error(v->acq) : NULL;
+	char why[GW_ERR_MAX + 32];
+
+	if (failure) {
+		gw_log(LOG_ERR, "%s", failure);
+		snprintf(why, sizeof why, "input error: %s", failure);
+		v->exit_status = 1;
+	} else {
+		snprintf(why, sizeof why, "%s", v->ended ? "end of input" : "signal");
+	}
+	v->dropped_at_stop = stop_acquisition(v);
+	if (v->dropped_at_stop)
+		gw_log(LOG_NOTICE, "%llu blocks left unprocessed at stop",
+		       (unsigned long long)v->dropped_at_stop);
+	send_alarm(v, false);
+	send_status(v, "stopped", true);
+	record(v, "stop", why);
+	gw_log(LOG_INFO, "stopped (%s) after %.3f s of stream, %llu results", why,
+	       v->stream_time_s, (unsigned long long)gw_process_results(v->p.proc));
+	status = v->exit_status;
+out:
+	stop_acquisition(v);
+	pipeline_free(&v->p, LINGER_MS);
+	if (v->zctx)
+		zmq_ctx_term(v->zctx);
+	if (v->sfd >= 0)
+		close(v->sfd);
+	if (v->tfd >= 0)
+		close(v->tfd);
+	free(cfg);
+	free(v);
+	return status;
+}
+
+int gw_service_check_config(const char *path)
+{
+	struct gw_config *cfg = malloc(sizeof *cfg);
+	struct gw_baseline *bl = NULL;
+	struct gw_alarms *al = NULL;
+	char err[GW_ERR_MAX] = "";
+	int status = 1;
+
+	if (!cfg)
+		return 1;
+	if (gw_config_load(path, cfg, err) < 0)
+		goto out;
+	switch (cfg->source.type) {
+	case GW_SOURCE_REPLAY:
+	case GW_SOURCE_CANDUMP:
+		if (!cfg->source.path[0]) {
+			gw_errf(err, "%s: [source] path: required for type = %s", path,
+				 gw_source_type_name(cfg->source.type));
+			goto out;
+		}
+		/* replay files are opened to check them: that needs no device */
+		if (cfg->source.type == GW_SOURCE_REPLAY) {
+			struct gw_source *s;
+
+			if (open_source(cfg, &s, err) < 0)
+				goto out;
+			*cfg = s->cfg;
+			s->ops->close(s);
+			free(s);
+		} else if (access(cfg->source.path, R_OK) < 0) {
+			gw_errf(err, "%s: [source] path: cannot read %s: %s", path,
+				 cfg->source.path, strerror(errno));
+			goto out;
+		}
+		break;
+	case GW_SOURCE_CAN:
+	case GW_SOURCE_ALSA:
+		break;
+	}
+	if (cfg->source.type == GW_SOURCE_CAN || cfg->source.type == GW_SOURCE_CANDUMP) {
+		struct gw_can_map map;
+		struct gw_can_decoder *d;
+
+		gw_source_can_map(cfg, &map);
+		if (gw_can_decoder_new(&map, &d, err) < 0)
+			goto out;
+		gw_can_decoder_free(d);
+	}
+	if (cfg->baseline_path[0] && gw_baseline_load(cfg->baseline_path, &bl, err) < 0)
+		goto out;
+	if (gw_alarms_new(cfg, bl, &al, err) < 0)
+		goto out;
+	status = 0;
+out:
+	if (status)
+		fprintf(stderr, "%s\n", err);
+	else
+		printf("%s: configuration OK\n", path);
+	gw_alarms_free(al);
+	gw_baseline_free(bl);
+	free(cfg);
+	return status;
+}
