@@ -109,7 +109,7 @@ int gw_pub_send(struct gw_pub *p, enum gw_topic t, json_t *msg)
 	json_object_set_new(msg, "machine", json_string(p->machine));
 	json_object_set_new(msg, "seq", json_integer((json_int_t)p->seq[t]));
 	json_object_set_new(msg, "wall_time", json_string(wall));
-	json_object_set_new(msg, "wall_time_s", json_real(now));
+	json_object_set_new(msg, "wall_time_ms", json_integer((json_int_t)llround(now * 1e3)));
 	p->seq[t]++;
 	text = json_dumps(msg, JSON_COMPACT | JSON_REAL_PRECISION(10));
 	if (!text) {

@@ -210,9 +210,9 @@ static void log_event(struct svc *v, json_t *ev)
 		gw_log(LOG_ERR, "cannot append to %s: %s", gw_eventlog_path(v->p.log), strerror(-r));
 }
 
-static void send_alarm(struct svc *v, bool change)
+static void send_alarm(struct svc *v, bool change, double stream_time_s)
 {
-	json_t *m = json_pack("{s:o,s:s,s:s,s:b,s:o}", "stream_time_s", num(v->stream_time_s),
+	json_t *m = json_pack("{s:o,s:s,s:s,s:b,s:o}", "stream_time_s", num(stream_time_s),
 			      "state", gw_level_name(gw_alarms_state(v->p.alarms)), "previous",
 			      gw_level_name(change ? gw_alarms_previous(v->p.alarms)
 						   : gw_alarms_state(v->p.alarms)),
@@ -224,7 +224,7 @@ static void send_alarm(struct svc *v, bool change)
 		log_event(v, m);
 		gw_log(LOG_WARNING, "alarm state %s -> %s at stream time %.3f s",
 		       gw_level_name(gw_alarms_previous(v->p.alarms)),
-		       gw_level_name(gw_alarms_state(v->p.alarms)), v->stream_time_s);
+		       gw_level_name(gw_alarms_state(v->p.alarms)), stream_time_s);
 	}
 	json_decref(m);
 	v->last_alarm_ns = gw_now_ns();
@@ -262,7 +262,7 @@ static void emit(const struct gw_analysis_result *r, double latency_s, void *use
 	gw_pub_send(v->p.pub, GW_TOPIC_FEATURES, m);
 	json_decref(m);
 	if (changed)
-		send_alarm(v, true);
+		send_alarm(v, true, r->t_end_s);
 }
 
 static json_t *status_json(struct svc *v, const char *state, bool final)
@@ -480,7 +480,7 @@ static void on_tick(struct svc *v)
 	if (now - v->last_status_ns >= (uint64_t)(v->p.cfg.publish.status_interval_s * 1e9))
 		send_status(v, "running", false);
 	if (now - v->last_alarm_ns >= (uint64_t)(v->p.cfg.publish.alarm_repeat_s * 1e9))
-		send_alarm(v, false);
+		send_alarm(v, false, v->stream_time_s);
 	/* the watchdog is fed only while processing keeps up: data waiting in the ring that
 	 * is not being consumed means a stalled pipeline, which systemd should restart */
 	if (v->watchdog_ns && now - v->last_watchdog_ns >= v->watchdog_ns / 2) {
@@ -598,7 +598,7 @@ int gw_service_run(const char *path)
 	}
 	if (start_acquisition(v) < 0)
 		goto out;
-	send_alarm(v, false);
+	send_alarm(v, false, v->stream_time_s);
 
 	bool running = true;
 
@@ -647,7 +647,7 @@ int gw_service_run(const char *path)
 	if (v->dropped_at_stop)
 		gw_log(LOG_NOTICE, "%llu blocks left unprocessed at stop",
 		       (unsigned long long)v->dropped_at_stop);
-	send_alarm(v, false);
+	send_alarm(v, false, v->stream_time_s);
 	send_status(v, "stopped", true);
 	record(v, "stop", why);
 	gw_log(LOG_INFO, "stopped (%s) after %.3f s of stream, %llu results", why,

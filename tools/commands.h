@@ -3,5 +3,6 @@
 #define GW_COMMANDS_H
 
 int gw_cmd_kinematics(int argc, char **argv);
+int gw_cmd_subscribe(int argc, char **argv);
 
 #endif

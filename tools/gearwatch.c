@@ -7,6 +7,7 @@
 
 static const struct gw_command commands[] = {
 	{ "kinematics", "frequencies and orders of the configured gearbox at a speed", gw_cmd_kinematics },
+	{ "subscribe", "print what gearwatchd publishes, report lost messages", gw_cmd_subscribe },
 };
 #define N_COMMANDS (sizeof commands / sizeof commands[0])
 

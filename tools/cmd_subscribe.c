@@ -1,0 +1,310 @@
+/* gearwatch subscribe: print what gearwatchd publishes, report lost messages. */
+#include <errno.h>
+#include <getopt.h>
+#include <jansson.h>
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <zmq.h>
+
+#include "cli.h"
+#include "commands.h"
+
+static const char usage_text[] =
+	"usage: gearwatch subscribe [ENDPOINT] [--config FILE] [--topic PREFIX] [--json]\n"
+	"                           [--count N] [--timeout S] [--until-final]\n\n"
+	"Subscribe to gearwatchd and print one line per message: readable, or with --json the\n"
+	"message's JSON as published (one object per line, its \"topic\" member included).\n"
+	"Lost messages (a jump in a topic's sequence number) and publisher restarts (the\n"
+	"sequence starting again) are reported on stderr; the connection is re-established by\n"
+	"itself when the daemon restarts.\n\n"
+	"  ENDPOINT           e.g. ipc:///run/gearwatch/gearwatchd.sock, tcp://127.0.0.1:5790\n"
+	"                     (default: [publish] endpoint of the configuration)\n"
+	"  -c, --config FILE  configuration for the default endpoint\n"
+	"  -t, --topic PREFIX only topics starting with PREFIX (alarm, features., status.rig1;\n"
+	"                     default: all)\n"
+	"  -j, --json         print the JSON of each message\n"
+	"  -n, --count N      exit after N messages\n"
+	"  -T, --timeout S    exit after S seconds (status 1 if nothing was received)\n"
+	"  -f, --until-final  exit after the daemon's final status message (end of a replay)\n"
+	"  -h, --help         this text\n";
+
+#define MAX_TOPICS 64
+
+struct seen {
+	char topic[96];
+	json_int_t next;
+};
+
+static volatile sig_atomic_t interrupted;
+
+static void on_sigint(int sig)
+{
+	(void)sig;
+	interrupted = 1;
+}
+
+static double now_s(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+static void check_seq(struct seen *seen, size_t *n_seen, const char *topic, json_int_t seq,
+		      unsigned long long *lost)
+{
+	struct seen *s = NULL;
+
+	for (size_t i = 0; i < *n_seen; i++)
+		if (strcmp(seen[i].topic, topic) == 0)
+			s = &seen[i];
+	if (!s) {
+		if (*n_seen == MAX_TOPICS)
+			return;
+		s = &seen[(*n_seen)++];
+		snprintf(s->topic, sizeof s->topic, "%s", topic);
+		s->next = seq + 1;
+		return;
+	}
+	if (seq > s->next) {
+		fprintf(stderr, "gearwatch subscribe: %s: %lld messages lost (seq %lld to %lld)\n",
+			topic, (long long)(seq - s->next), (long long)s->next, (long long)seq - 1);
+		*lost += (unsigned long long)(seq - s->next);
+	} else if (seq < s->next) {
+		fprintf(stderr, "gearwatch subscribe: %s: publisher restarted (seq %lld after %lld)\n",
+			topic, (long long)seq, (long long)s->next - 1);
+	}
+	s->next = seq + 1;
+}
+
+static double getnum(json_t *o, const char *key)
+{
+	json_t *v = json_object_get(o, key);
+
+	return json_is_number(v) ? json_number_value(v) : NAN;
+}
+
+/* One readable line per message: the header, then what matters for each topic. */
+static void print_readable(const char *topic, json_t *m)
+{
+	const char *kind_end = strchr(topic, '.');
+	size_t kind = kind_end ? (size_t)(kind_end - topic) : strlen(topic);
+	json_t *seq = json_object_get(m, "seq");
+
+	printf("%s #%lld t=%.2fs", topic, (long long)json_integer_value(seq),
+	       getnum(m, "stream_time_s"));
+	if (kind == 8 && strncmp(topic, "features", 8) == 0) {
+		json_t *f = json_object_get(m, "features"), *v;
+		const char *name;
+
+		printf(" rpm=%.1f alarm=%s latency=%.1fms",
+		       getnum(json_object_get(m, "rpm"), "mean"),
+		       json_string_value(json_object_get(m, "alarm_state")), getnum(m, "latency_ms"));
+		json_object_foreach(f, name, v) {
+			const char *dot = strrchr(name, '.');
+
+			if (dot && (!strcmp(dot, ".rms") || !strcmp(dot, ".kurtosis") ||
+				    !strcmp(dot, ".fm4") || !strcmp(dot, ".env_planet")))
+				printf(" %s=%.4g", name, json_number_value(v));
+		}
+	} else if (kind == 5 && strncmp(topic, "alarm", 5) == 0) {
+		json_t *rules = json_object_get(m, "rules"), *r;
+		size_t i;
+
+		printf(" %s%s", json_string_value(json_object_get(m, "state")),
+		       json_is_true(json_object_get(m, "change")) ? " (changed)" : "");
+		json_array_foreach(rules, i, r)
+			printf(" [%s: %s=%.4g %s]", json_string_value(json_object_get(r, "alarm")),
+			       json_string_value(json_object_get(r, "feature")), getnum(r, "value"),
+			       json_string_value(json_object_get(r, "level")));
+	} else if (kind == 6 && strncmp(topic, "status", 6) == 0) {
+		json_t *src = json_object_get(m, "source");
+
+		printf(" %s%s rpm=%.1f alarm=%s frames=%.0f gaps=%.0f lost=%.0f",
+		       json_string_value(json_object_get(m, "state")),
+		       json_is_true(json_object_get(m, "final")) ? " (final)" : "", getnum(m, "rpm"),
+		       json_string_value(json_object_get(m, "alarm_state")), getnum(src, "frames"),
+		       getnum(src, "gaps"), getnum(src, "lost_frames"));
+	}
+	putchar('\n');
+}
+
+int gw_cmd_subscribe(int argc, char **argv)
+{
+	static const struct option opts[] = {
+		{ "config", required_argument, NULL, 'c' },
+		{ "topic", required_argument, NULL, 't' },
+		{ "json", no_argument, NULL, 'j' },
+		{ "count", required_argument, NULL, 'n' },
+		{ "timeout", required_argument, NULL, 'T' },
+		{ "until-final", no_argument, NULL, 'f' },
+		{ "help", no_argument, NULL, 'h' },
+		{ NULL, 0, NULL, 0 },
+	};
+	const char *config = NULL, *topic = "", *endpoint = NULL;
+	bool json = false, until_final = false;
+	double timeout_s = 0;
+	long count = 0;
+	int c, status = 1;
+	struct gw_config *cfg = NULL;
+	struct seen seen[MAX_TOPICS];
+	size_t n_seen = 0;
+	unsigned long long received = 0, lost = 0;
+
+	while ((c = getopt_long(argc, argv, "c:t:jn:T:fh", opts, NULL)) != -1) {
+		char *end;
+
+		switch (c) {
+		case 'c':
+			config = optarg;
+			break;
+		case 't':
+			topic = optarg;
+			break;
+		case 'j':
+			json = true;
+			break;
+		case 'n':
+			count = strtol(optarg, &end, 10);
+			if (*end || count < 1) {
+				fprintf(stderr, "gearwatch subscribe: --count: expected a positive "
+						"integer, got '%s'\n", optarg);
+				return 2;
+			}
+			break;
+		case 'T':
+			if (gw_cli_parse_double(optarg, &timeout_s) < 0 || timeout_s <= 0) {
+				fprintf(stderr, "gearwatch subscribe: --timeout: expected seconds > 0, "
+						"got '%s'\n", optarg);
+				return 2;
+			}
+			break;
+		case 'f':
+			until_final = true;
+			break;
+		case 'h':
+			fputs(usage_text, stdout);
+			return 0;
+		default:
+			fputs(usage_text, stderr);
+			return 2;
+		}
+	}
+	if (optind < argc)
+		endpoint = argv[optind++];
+	if (optind < argc) {
+		fprintf(stderr, "gearwatch subscribe: unexpected argument '%s'\n", argv[optind]);
+		return 2;
+	}
+	if (!endpoint) {
+		cfg = malloc(sizeof *cfg);
+		if (!cfg || gw_cli_load_config(config, cfg) != 0) {
+			free(cfg);
+			return 1;
+		}
+		endpoint = cfg->publish.endpoint;
+	}
+
+	void *ctx = zmq_ctx_new();
+	void *sub = zmq_socket(ctx, ZMQ_SUB);
+	int ivl = 100, ivl_max = 2000, hb = 1000, hb_timeout = 3000, zero = 0;
+
+	zmq_setsockopt(sub, ZMQ_RECONNECT_IVL, &ivl, sizeof ivl);
+	zmq_setsockopt(sub, ZMQ_RECONNECT_IVL_MAX, &ivl_max, sizeof ivl_max);
+	zmq_setsockopt(sub, ZMQ_HEARTBEAT_IVL, &hb, sizeof hb);
+	zmq_setsockopt(sub, ZMQ_HEARTBEAT_TIMEOUT, &hb_timeout, sizeof hb_timeout);
+	zmq_setsockopt(sub, ZMQ_LINGER, &zero, sizeof zero);
+	zmq_setsockopt(sub, ZMQ_SUBSCRIBE, topic, strlen(topic));
+	if (zmq_connect(sub, endpoint) < 0) {
+		fprintf(stderr, "gearwatch subscribe: cannot connect to '%s': %s\n", endpoint,
+			zmq_strerror(errno));
+		status = 2;
+		goto out;
+	}
+	signal(SIGINT, on_sigint);
+	signal(SIGTERM, on_sigint);
+	setvbuf(stdout, NULL, _IOLBF, 0);
+
+	const double t_end = timeout_s > 0 ? now_s() + timeout_s : INFINITY;
+
+	for (;;) {
+		zmq_pollitem_t item = { sub, 0, ZMQ_POLLIN, 0 };
+		char topic_buf[96];
+		zmq_msg_t body;
+		json_error_t jerr;
+		json_t *m;
+		int more = 0, n;
+		size_t more_size = sizeof more;
+
+		if (interrupted) {
+			status = 0;
+			break;
+		}
+		if (now_s() >= t_end) {
+			status = received ? 0 : 1;
+			if (!received)
+				fprintf(stderr, "gearwatch subscribe: no message from %s within %g s\n",
+					endpoint, timeout_s);
+			break;
+		}
+		if (zmq_poll(&item, 1, 200) <= 0)
+			continue;
+		n = zmq_recv(sub, topic_buf, sizeof topic_buf - 1, 0);
+		if (n < 0)
+			continue;
+		topic_buf[n < (int)sizeof topic_buf - 1 ? n : (int)sizeof topic_buf - 1] = '\0';
+		zmq_getsockopt(sub, ZMQ_RCVMORE, &more, &more_size);
+		if (!more) {
+			fprintf(stderr, "gearwatch subscribe: %s: message without a JSON part\n",
+				topic_buf);
+			continue;
+		}
+		zmq_msg_init(&body);
+		if (zmq_msg_recv(&body, sub, 0) < 0) {
+			zmq_msg_close(&body);
+			continue;
+		}
+		m = json_loadb(zmq_msg_data(&body), zmq_msg_size(&body), 0, &jerr);
+		if (m && json_is_object(m)) {
+			received++;
+			check_seq(seen, &n_seen, topic_buf,
+				  json_integer_value(json_object_get(m, "seq")), &lost);
+			if (json)
+				printf("%.*s\n", (int)zmq_msg_size(&body), (const char *)zmq_msg_data(&body));
+			else
+				print_readable(topic_buf, m);
+		} else {
+			fprintf(stderr, "gearwatch subscribe: %s: invalid JSON at offset %d: %s\n",
+				topic_buf, jerr.position, jerr.text);
+		}
+		const bool final = m && json_is_true(json_object_get(m, "final"));
+
+		json_decref(m);
+		zmq_msg_close(&body);
+		/* drain any further parts */
+		while (zmq_getsockopt(sub, ZMQ_RCVMORE, &more, &more_size) == 0 && more) {
+			zmq_msg_t extra;
+
+			zmq_msg_init(&extra);
+			zmq_msg_recv(&extra, sub, 0);
+			zmq_msg_close(&extra);
+		}
+		if ((count && received >= (unsigned long long)count) || (until_final && final)) {
+			status = 0;
+			break;
+		}
+	}
+	if (lost)
+		fprintf(stderr, "gearwatch subscribe: %llu messages received, %llu lost\n", received,
+			lost);
+out:
+	zmq_close(sub);
+	zmq_ctx_term(ctx);
+	free(cfg);
+	return status;
+}
