@@ -718,8 +718,12 @@ static void validate(struct parser *p)
 		int line = 0;
 
 		for (size_t i = 0; i < p->n_inst; i++)
-			if (p->inst[i].section == SEC_CAN)
-				line = key_line(&p->inst[i], "tacho_id");
+			if (p->inst[i].section == SEC_CAN) {
+				int a = key_line(&p->inst[i], "accel_id");
+				int t = key_line(&p->inst[i], "tacho_id");
+
+				line = a > t ? a : t; /* the later of the two set them equal */
+			}
 		fail(p, line, "[can]: accel_id and tacho_id must differ");
 		return;
 	}

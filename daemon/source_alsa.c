@@ -103,6 +103,16 @@ fail:
 	return r;
 }
 
+/* alsa-lib prints its own errors to stderr; ours carry the context instead */
+static void quiet(const char *file, int line, const char *function, int err, const char *fmt, ...)
+{
+	(void)file;
+	(void)line;
+	(void)function;
+	(void)err;
+	(void)fmt;
+}
+
 static int alsa_open(struct gw_source *s, char err[GW_ERR_MAX])
 {
 	struct alsa *a = calloc(1, sizeof *a);
@@ -110,6 +120,7 @@ static int alsa_open(struct gw_source *s, char err[GW_ERR_MAX])
 
 	if (!a)
 		return -ENOMEM;
+	snd_lib_error_set_handler(quiet);
 	r = snd_pcm_open(&a->pcm, s->cfg.source.device, SND_PCM_STREAM_CAPTURE, SND_PCM_NONBLOCK);
 	if (r < 0) {
 		gw_errf(err, "%s: [source] device: cannot open ALSA PCM '%s' for "

@@ -1,0 +1,102 @@
+/* The SPSC ring: order and content across threads, full and empty, eventfds. */
+#include <poll.h>
+#include <pthread.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include "ring.h"
+
+#define N_BLOCKS 20000
+
+static void *producer(void *arg)
+{
+	struct gw_ring *r = arg;
+
+	for (uint64_t i = 0; i < N_BLOCKS; i++) {
+		struct gw_block *b;
+
+		while (!(b = gw_ring_write_slot(r))) {
+			struct pollfd p = { .fd = gw_ring_space_fd(r), .events = POLLIN };
+
+			poll(&p, 1, 10);
+			gw_ring_clear_fd(p.fd);
+		}
+		b->first_frame = i;
+		b->n_frames = 1;
+		b->data[0] = (float)(i % 1000);
+		b->data[1] = -(float)(i % 1000);
+		b->end = i == N_BLOCKS - 1;
+		gw_ring_commit(r);
+	}
+	return NULL;
+}
+
+static void test_threads(void **state)
+{
+	struct gw_ring *r;
+	pthread_t t;
+	uint64_t expect = 0;
+	bool end = false;
+
+	(void)state;
+	assert_int_equal(gw_ring_new(8, 4, 2, &r), 0);
+	assert_int_equal(pthread_create(&t, NULL, producer, r), 0);
+	while (!end) {
+		struct gw_block *b = gw_ring_read_slot(r);
+
+		if (!b) {
+			struct pollfd p = { .fd = gw_ring_data_fd(r), .events = POLLIN };
+
+			poll(&p, 1, 10);
+			gw_ring_clear_fd(p.fd);
+			continue;
+		}
+		assert_int_equal(b->first_frame, expect);
+		assert_float_equal(b->data[0], (float)(expect % 1000), 0);
+		assert_float_equal(b->data[1], -(float)(expect % 1000), 0);
+		end = b->end;
+		expect++;
+		gw_ring_release(r);
+	}
+	pthread_join(t, NULL);
+	assert_int_equal(expect, N_BLOCKS);
+	assert_int_equal(gw_ring_used(r), 0);
+	gw_ring_free(r);
+}
+
+static void test_full_empty(void **state)
+{
+	struct gw_ring *r;
+	struct pollfd p;
+
+	(void)state;
+	assert_int_equal(gw_ring_new(3, 16, 1, &r), 0);
+	assert_null(gw_ring_read_slot(r));
+	for (int i = 0; i < 3; i++) {
+		struct gw_block *b = gw_ring_write_slot(r);
+
+		assert_non_null(b);
+		assert_int_equal(b->capacity, 16);
+		assert_int_equal(b->n_frames, 0);
+		gw_ring_commit(r);
+	}
+	assert_null(gw_ring_write_slot(r));
+	assert_int_equal(gw_ring_used(r), 3);
+	p = (struct pollfd){ .fd = gw_ring_data_fd(r), .events = POLLIN };
+	assert_int_equal(poll(&p, 1, 0), 1);
+	gw_ring_release(r);
+	assert_non_null(gw_ring_write_slot(r));
+	assert_int_equal(gw_ring_new(1, 16, 1, &r) < 0, 1);
+	gw_ring_free(r);
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = { cmocka_unit_test(test_threads),
+					    cmocka_unit_test(test_full_empty) };
+
+	return cmocka_run_group_tests(tests, NULL, NULL);
+}

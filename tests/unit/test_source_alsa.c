@@ -1,0 +1,182 @@
+/* The ALSA driver through ALSA's file plugin (type file, slave.pcm null, infile raw samples)
+ * in a private ALSA_CONFIG_PATH. The plugin does not pace and reads zeros after the end of
+ * its file, so the test counts frames. */
+#include <alsa/asoundlib.h>
+#include <errno.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+#include <cmocka.h>
+
+#include "source.h"
+
+#define FRAMES 4000
+#define CH 3
+#define BLOCK 512
+
+static char dir[] = "/tmp/gw-alsa-XXXXXX";
+static char raw_path[256], conf_path[256];
+
+static int setup(void **state)
+{
+	FILE *f;
+
+	(void)state;
+	if (!mkdtemp(dir))
+		return -1;
+	snprintf(raw_path, sizeof raw_path, "%s/in.raw", dir);
+	snprintf(conf_path, sizeof conf_path, "%s/asound.conf", dir);
+	f = fopen(raw_path, "wb");
+	for (int i = 0; i < FRAMES; i++) {
+		int16_t s[CH] = { (int16_t)(i % 30000), (int16_t)-(i % 30000), 16384 };
+
+		fwrite(s, sizeof s, 1, f);
+	}
+	fclose(f);
+	f = fopen(conf_path, "w");
+	/* a private configuration: "null" must be defined here, alsa.conf is not read */
+	fprintf(f, "pcm.null { type null }\n"
+		   "pcm.gwtest {\n type file\n slave.pcm null\n file \"/dev/null\"\n"
+		   " infile \"%s\"\n format \"raw\"\n}\n", raw_path);
+	fclose(f);
+	setenv("ALSA_CONFIG_PATH", conf_path, 1);
+	return 0;
+}
+
+static int teardown(void **state)
+{
+	(void)state;
+	unlink(raw_path);
+	unlink(conf_path);
+	rmdir(dir);
+	snd_config_update_free_global();
+	return 0;
+}
+
+static void open_source(struct gw_source *s)
+{
+	char err[GW_ERR_MAX] = "";
+
+	memset(s, 0, sizeof *s);
+	gw_config_defaults(&s->cfg);
+	s->ops = &gw_source_alsa_ops;
+	s->stop_fd = -1;
+	snprintf(s->cfg.source.device, sizeof s->cfg.source.device, "gwtest");
+	s->cfg.source.rate = 25600;
+	s->cfg.source.channels = CH;
+	s->cfg.source.format = GW_FMT_S16_LE;
+	s->cfg.source.period_frames = 256;
+	s->cfg.source.buffer_frames = 1024;
+	s->cfg.source.full_scale_v = 10.0;
+	if (s->ops->open(s, err) < 0)
+		fail_msg("open: %s", err);
+	assert_int_equal(s->channels, CH);
+	assert_true(s->rate == 25600);
+}
+
+/* Read one block, waiting on the PCM's descriptors as the acquisition thread does. */
+static int read_block(struct gw_source *s, struct gw_block *b)
+{
+	for (int tries = 0; tries < 1000; tries++) {
+		struct pollfd p[8];
+		int r = s->ops->read(s, b), n;
+
+		if (r != 0)
+			return r;
+		n = s->ops->poll_fds(s, p, 8);
+		poll(p, (nfds_t)n, 10);
+	}
+	return -ETIMEDOUT;
+}
+
+static void test_capture(void **state)
+{
+	struct gw_source s;
+	float data[BLOCK * CH];
+	struct gw_block b = { .capacity = BLOCK, .channels = CH, .data = data };
+	uint64_t frames = 0;
+
+	(void)state;
+	open_source(&s);
+	while (frames < FRAMES) {
+		b.n_frames = 0;
+		assert_int_equal(read_block(&s, &b), 1);
+		assert_int_equal(b.first_frame, frames);
+		assert_false(b.gap_before);
+		for (uint32_t k = 0; k < b.n_frames && frames + k < FRAMES; k++) {
+			const int i = (int)(frames + k);
+
+			assert_float_equal(data[k * CH], 10.0 * (i % 30000) / 32768, 1e-5);
+			assert_float_equal(data[k * CH + 1], -10.0 * (i % 30000) / 32768, 1e-5);
+			assert_float_equal(data[k * CH + 2], 5.0, 1e-6);
+		}
+		frames += b.n_frames;
+	}
+	s.ops->close(&s);
+}
+
+/* An injected overrun goes through the real snd_pcm_recover: counted, next block a gap. */
+static void test_xrun(void **state)
+{
+	struct gw_source s;
+	float data[BLOCK * CH];
+	struct gw_block b = { .capacity = BLOCK, .channels = CH, .data = data };
+	bool gap_seen = false;
+
+	(void)state;
+	setenv("GEARWATCHD_TEST_ALSA_FAULT", "xrun:3", 1);
+	open_source(&s);
+	unsetenv("GEARWATCHD_TEST_ALSA_FAULT");
+	for (int i = 0; i < 4; i++) {
+		b.n_frames = 0;
+		b.gap_before = false;
+		assert_int_equal(read_block(&s, &b), 1);
+		gap_seen |= b.gap_before;
+	}
+	assert_int_equal(s.stats.xruns, 1);
+	assert_true(gap_seen);
+	s.ops->close(&s);
+}
+
+/* A lost device is reported to the caller, which reopens it. */
+static void test_lost(void **state)
+{
+	struct gw_source s;
+	float data[BLOCK * CH];
+	struct gw_block b = { .capacity = BLOCK, .channels = CH, .data = data };
+
+	(void)state;
+	setenv("GEARWATCHD_TEST_ALSA_FAULT", "lost:1", 1);
+	open_source(&s);
+	unsetenv("GEARWATCHD_TEST_ALSA_FAULT");
+	assert_int_equal(read_block(&s, &b), -ENODEV);
+	assert_non_null(strstr(s.err, "gwtest"));
+	s.ops->close(&s);
+}
+
+static void test_bad_device(void **state)
+{
+	struct gw_source s = { .ops = &gw_source_alsa_ops, .stop_fd = -1 };
+	char err[GW_ERR_MAX] = "";
+
+	(void)state;
+	gw_config_defaults(&s.cfg);
+	snprintf(s.cfg.path, sizeof s.cfg.path, "t.conf");
+	snprintf(s.cfg.source.device, sizeof s.cfg.source.device, "nosuchpcm");
+	assert_true(s.ops->open(&s, err) < 0);
+	assert_non_null(strstr(err, "t.conf: [source] device: cannot open ALSA PCM 'nosuchpcm'"));
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test(test_capture), cmocka_unit_test(test_xrun),
+		cmocka_unit_test(test_lost),    cmocka_unit_test(test_bad_device),
+	};
+	return cmocka_run_group_tests(tests, setup, teardown);
+}
