@@ -1,0 +1,83 @@
+# End to end: a simulated spalled-planet recording (and a healthy one) replayed through
+# gearwatchd as fast as possible, received by a real ZeroMQ subscriber, content asserted.
+. tests/integration/lib/common.sh
+
+$PY "$LIB/gen_recording.py" "$tmp/spall.wav" --seconds 12 --fault spall
+$PY "$LIB/gen_recording.py" "$tmp/healthy.wav" --seconds 12 --fault none
+
+run() { # run NAME RECORDING
+	replay_conf "$tmp/$1.conf" "$2"
+	rm -f "$tmp/ready"
+	$PY "$LIB/collect.py" "ipc://$tmp/pub.sock" "$tmp/$1.jsonl" --until-final --timeout 60 \
+		--ready "$tmp/ready" &
+	cpid=$!
+	pids="$pids $cpid"
+	wait_file "$tmp/ready" 10
+	timeout 60 "$GWD" --config "$tmp/$1.conf" 2>"$tmp/$1.err" || fail "$1: gearwatchd exit $?: $(cat "$tmp/$1.err")"
+	wait "$cpid" || fail "$1: subscriber failed"
+	cp "$tmp/state/events.jsonl" "$tmp/$1.events"
+	rm -rf "$tmp/state"
+}
+run spall "$tmp/spall.wav"
+run healthy "$tmp/healthy.wav"
+
+$PY - "$tmp" <<'PYEOF'
+import json, sys
+tmp = sys.argv[1]
+
+def load(name):
+    return [json.loads(l) for l in open("%s/%s.jsonl" % (tmp, name))]
+
+def check_common(msgs):
+    seqs = {}
+    for m in msgs:
+        t, b = m["topic"], m["msg"]
+        assert b["schema"] == 1, b
+        assert b["topic"] == t and b["machine"] == "testrig", b
+        assert t.split(".")[0] in ("alarm", "features", "status"), t
+        assert b["wall_time"].endswith("Z") and isinstance(b["wall_time_ms"], int), b
+        assert "stream_time_s" in b, b
+        seqs.setdefault(t, []).append(b["seq"])
+    for t, s in seqs.items():
+        assert s == list(range(s[0], s[0] + len(s))), (t, s)   # no loss, in order
+    # the subscriber was there before the first alarm and features message
+    assert seqs["features.testrig"][0] == 0 and seqs["alarm.testrig"][0] == 0, seqs
+
+for name, faulty in (("spall", True), ("healthy", False)):
+    msgs = load(name)
+    check_common(msgs)
+    feats = [m["msg"] for m in msgs if m["topic"] == "features.testrig"]
+    alarms = [m["msg"] for m in msgs if m["topic"] == "alarm.testrig"]
+    final = msgs[-1]["msg"]
+    # 12 s at 890 rpm is 35.2 carrier revolutions: four blocks of 8
+    assert len(feats) == 4, len(feats)
+    ends = [f["block"]["t_end_s"] for f in feats]
+    assert ends == sorted(ends) and 10.5 < ends[-1] <= 12.0, ends
+    for f in feats:
+        assert abs(f["rpm"]["mean"] - 890) < 890 * 0.005, f["rpm"]
+        assert abs(f["block"]["carrier_revs"] - 8) < 0.01, f["block"]
+        for k in ("ring_a.rms", "ring_b.rms", "ring_a.kurtosis", "rpm_mean", "ring_a.fm4"):
+            assert isinstance(f["features"][k], float), (k, f["features"].get(k))
+        kurt = f["features"]["ring_a.kurtosis"]
+        assert (kurt > 6) if faulty else (kurt < 4), kurt
+    assert final["final"] and final["state"] == "stopped", final
+    assert final["source"]["frames"] == 12 * 25600 and final["source"]["gaps"] == 0, final
+    assert final["processing"]["results"] == 4 and final["ring"]["dropped_blocks"] == 0, final
+    assert final["publish"]["features"] == 4 and final["publish"]["errors"] == 0, final
+    changes = [a for a in alarms if a["change"]]
+    events = [json.loads(l) for l in open("%s/%s.events" % (tmp, name))]
+    assert events[0]["event"] == "start" and events[-1]["event"] == "stop", events
+    assert events[-1]["reason"] == "end of input", events[-1]
+    logged = [e for e in events if e["event"] == "alarm"]
+    if faulty:
+        assert len(changes) == 1 and changes[0]["state"] == "danger", changes
+        assert changes[0]["previous"] == "ok", changes
+        r = changes[0]["rules"][0]
+        assert r["feature"] == "ring_a.kurtosis" and r["level"] == "danger" and r["value"] > 6, r
+        assert alarms[-1]["state"] == "danger" and final["alarm_state"] == "danger"
+        # the event log holds the published alarm, same sequence number
+        assert len(logged) == 1 and logged[0]["seq"] == changes[0]["seq"], logged
+    else:
+        assert not changes and alarms[-1]["state"] == "ok" and not logged, changes
+print("replay end to end: OK")
+PYEOF

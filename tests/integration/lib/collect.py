@@ -1,0 +1,55 @@
+#!/usr/bin/python3
+"""A real ZeroMQ subscriber for the tests: collect gearwatchd's messages as JSON lines.
+
+  collect.py ENDPOINT OUT.jsonl [--timeout S] [--until-final] [--ready FILE]
+Each line of OUT is {"topic": TOPIC, "recv_s": monotonic seconds, "msg": {...}}. --ready
+touches FILE once the subscription is sent, so a test can start the daemon after it.
+Exits 0 after the final status message (--until-final) or the timeout, 1 on a malformed
+message (a multipart message that is not [topic, JSON])."""
+import argparse
+import json
+import sys
+import time
+
+import zmq
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("endpoint")
+    ap.add_argument("out")
+    ap.add_argument("--timeout", type=float, default=30)
+    ap.add_argument("--until-final", action="store_true")
+    ap.add_argument("--ready")
+    o = ap.parse_args()
+    ctx = zmq.Context()
+    s = ctx.socket(zmq.SUB)
+    s.setsockopt(zmq.SUBSCRIBE, b"")
+    s.setsockopt(zmq.LINGER, 0)
+    s.connect(o.endpoint)
+    if o.ready:
+        open(o.ready, "w").close()
+    end = time.monotonic() + o.timeout
+    status = 0
+    with open(o.out, "w") as f:
+        while time.monotonic() < end:
+            if not s.poll(100):
+                continue
+            parts = s.recv_multipart()
+            if len(parts) != 2:
+                print("collect: %d parts" % len(parts), file=sys.stderr)
+                status = 1
+                break
+            topic = parts[0].decode()
+            msg = json.loads(parts[1])
+            f.write(json.dumps({"topic": topic, "recv_s": time.monotonic(), "msg": msg}) + "\n")
+            f.flush()
+            if o.until_final and msg.get("final"):
+                break
+    s.close()
+    ctx.term()
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())
