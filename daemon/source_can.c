@@ -95,8 +95,17 @@ static int can_open(struct gw_source *s, char err[GW_ERR_MAX])
 	struct ifreq ifr;
 	int on = 1, r;
 	can_err_mask_t errmask = CAN_ERR_MASK;
-	int fd = socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
+	struct gw_can_map map;
+	struct gw_can_decoder *check;
+	int fd;
 
+	/* the mapping is configuration: refuse it before touching the bus */
+	gw_source_can_map(&s->cfg, &map);
+	r = gw_can_decoder_new(&map, &check, err);
+	if (r < 0)
+		return r;
+	gw_can_decoder_free(check);
+	fd = socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
 	if (fd < 0) {
 		r = -errno;
 		gw_errf(err, "%s: [source] type = can: cannot create a CAN_RAW socket: %s%s",
