@@ -108,7 +108,7 @@ static void print_readable(const char *topic, json_t *m)
 		json_object_foreach(f, name, v) {
 			const char *dot = strrchr(name, '.');
 
-			if (dot && (!strcmp(dot, ".rms") || !strcmp(dot, ".kurtosis") ||
+			if (dot && (!strcmp(dot, ".rms") || !strcmp(dot, ".crest") || !strcmp(dot, ".kurtosis") ||
 				    !strcmp(dot, ".fm4") || !strcmp(dot, ".env_planet")))
 				printf(" %s=%.4g", name, json_number_value(v));
 		}

@@ -81,3 +81,51 @@ for name, faulty in (("spall", True), ("healthy", False)):
         assert not changes and alarms[-1]["state"] == "ok" and not logged, changes
 print("replay end to end: OK")
 PYEOF
+
+# The simulator's recordings (gearwatch simulate, the lumped-mass model): a spalled planet
+# doubles the crest factor of the ring sensors (3.35 healthy, 7.1 spalled at 890 rpm), which a
+# crest alarm turns into danger (ring_b kurtosis 5.3 vs 4.3 raises alert first); the healthy
+# run stays ok.
+for c in spall healthy; do
+	"$GW" simulate --profile steady:890 --condition "$c" --rate 25600 --duration 12 \
+		--noise 0.01 -o "$tmp/sim_$c.wav" 2>/dev/null || fail "gearwatch simulate $c"
+	replay_conf "$tmp/sim_$c.conf" "$tmp/sim_$c.wav" "[alarm.crest]" "feature = ring_a.crest" \
+		"alert = 4.5" "danger = 6" "persist_blocks = 2"
+	sed -i -e 's/^feature = ring_a.kurtosis/feature = ring_b.kurtosis/' -e 's/^alert = 4$/alert = 5/' \
+		"$tmp/sim_$c.conf"
+	rm -f "$tmp/ready"
+	$PY "$LIB/collect.py" "ipc://$tmp/pub.sock" "$tmp/sim_$c.jsonl" --until-final --timeout 60 \
+		--ready "$tmp/ready" &
+	cpid=$!
+	pids="$pids $cpid"
+	wait_file "$tmp/ready" 10
+	timeout 60 "$GWD" --config "$tmp/sim_$c.conf" 2>"$tmp/sim_$c.err" ||
+		fail "sim $c: gearwatchd exit $?: $(cat "$tmp/sim_$c.err")"
+	wait "$cpid" || fail "sim $c: subscriber failed"
+	rm -rf "$tmp/state"
+done
+$PY - "$tmp" <<'PYEOF'
+import json, sys
+tmp = sys.argv[1]
+for c in ("spall", "healthy"):
+    msgs = [json.loads(l) for l in open("%s/sim_%s.jsonl" % (tmp, c))]
+    feats = [m["msg"] for m in msgs if m["topic"] == "features.testrig"]
+    alarms = [m["msg"] for m in msgs if m["topic"] == "alarm.testrig"]
+    assert len(feats) == 4, len(feats)
+    for f in feats:
+        assert abs(f["rpm"]["mean"] - 890) < 4.5, f["rpm"]
+        crest = f["features"]["ring_a.crest"]
+        assert (crest > 6.5) if c == "spall" else (crest < 4), (c, crest)
+    changes = [a for a in alarms if a["change"]]
+    if c == "spall":
+        # the kurtosis rule (persist_blocks = 1) raises alert at the first block, the crest
+        # rule (persist_blocks = 2) danger at the second: the state is the highest rule
+        assert [a["state"] for a in changes] == ["alert", "danger"], changes
+        assert abs(changes[0]["stream_time_s"] - feats[0]["block"]["t_end_s"]) < 1e-6, changes
+        assert abs(changes[1]["stream_time_s"] - feats[1]["block"]["t_end_s"]) < 1e-6, changes
+        crest_rule = [r for r in changes[1]["rules"] if r["alarm"] == "crest"][0]
+        assert crest_rule["level"] == "danger", crest_rule
+    else:
+        assert not changes and alarms[-1]["state"] == "ok", alarms
+print("simulated recordings: OK")
+PYEOF
