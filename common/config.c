@@ -321,7 +321,7 @@ void gw_config_defaults(struct gw_config *cfg)
 	cfg->source = (struct gw_source_cfg){
 		.type = GW_SOURCE_REPLAY, .realtime = true, .rate = 51200, .channels = 3,
 		.format = GW_FMT_S32_LE, .period_frames = 1024, .buffer_frames = 8192,
-		.block_frames = 4096, .ring_blocks = 64, .max_frames = 0, .full_scale_v = 1.0,
+		.block_frames = 1024, .ring_blocks = 256, .max_frames = 0, .full_scale_v = 1.0,
 		.channel_map = GW_MAP_AUTO,
 	};
 	snprintf(cfg->source.device, sizeof cfg->source.device, "default");

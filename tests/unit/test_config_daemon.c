@@ -86,11 +86,42 @@ static void test_errors(void **state)
 	expect_error("[sources]\n", "t.conf:1: unknown section [sources]");
 }
 
+/* etc/gearwatch.conf shows every daemon key at its default: the file and the code agree. */
+static void test_shipped_defaults(void **state)
+{
+	const char *src = getenv("GW_SRCDIR");
+	struct gw_config def;
+	char path[4096];
+
+	(void)state;
+	snprintf(path, sizeof path, "%s/etc/gearwatch.conf", src ? src : ".");
+	assert_int_equal(gw_config_load(path, &cfg, err), 0);
+	gw_config_defaults(&def);
+	/* field by field: struct padding is not part of the contract */
+#define SAME(f) assert_true(cfg.f == def.f)
+#define SAME_STR(f) assert_string_equal(cfg.f, def.f)
+	SAME_STR(daemon.machine);
+	SAME(source.type), SAME_STR(source.path), SAME(source.realtime), SAME_STR(source.device);
+	SAME(source.rate), SAME(source.channels), SAME(source.format), SAME(source.period_frames);
+	SAME(source.buffer_frames), SAME_STR(source.interface), SAME(source.block_frames);
+	SAME(source.ring_blocks), SAME(source.max_frames), SAME(source.full_scale_v);
+	SAME(source.channel_map);
+	SAME(can.accel_id), SAME(can.tacho_id), SAME(can.accel_channels), SAME(can.sample_bytes);
+	SAME(can.byte_order), SAME(can.lsb_v), SAME(can.tacho_mode), SAME(can.tacho_high_v);
+	SAME(can.pulse_width_frames);
+	SAME_STR(publish.endpoint), SAME(publish.wait_for_subscriber_s), SAME(publish.hwm);
+	SAME(publish.alarm_repeat_s), SAME(publish.status_interval_s);
+	assert_string_equal(cfg.baseline_path, def.baseline_path);
+	assert_string_equal(cfg.state_directory, def.state_directory);
+	assert_int_equal(cfg.n_alarms, 1);
+	assert_string_equal(cfg.alarm[0].feature, "ring_a.crest");
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_defaults), cmocka_unit_test(test_values),
-		cmocka_unit_test(test_errors),
+		cmocka_unit_test(test_errors), cmocka_unit_test(test_shipped_defaults),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

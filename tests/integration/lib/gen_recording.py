@@ -7,7 +7,7 @@ planet-pass modulation (N f_c) and noise; with --fault spall, each mesh of the d
 tooth (every Zp / f_m seconds) adds a decaying 3 kHz ring-down, which drives kurtosis and the
 envelope up. Volts are acceleration / 9.80665 * sensitivity.
 
-  gen_recording.py OUT --seconds S [--rate HZ] [--rpm R] [--fault none|spall]
+  gen_recording.py OUT --seconds S [--rate HZ] [--rpm R] [--fault none|spall] [--accels N]
                    [--format float|pcm16|pcm32|raw16|raw32] [--gain-v V] [--no-sidecar]
 raw16 / raw32 write headerless interleaved S16_LE / S32_LE for ALSA's file plugin, scaled so
 that --gain-v volts is digital full scale (default 10 V). A sidecar OUT.json is written beside
@@ -22,17 +22,17 @@ import numpy as np
 import scipy.io.wavfile as wavfile
 
 ZS, ZP, ZR, N = 16, 24, 65, 3
-SENS = [101.3, 98.68]  # mV/g, seed Table 1
+SENS = [101.3, 98.68, 99.2, 100.4]  # mV/g, seed Table 1
 
 
-def signal(seconds, rate, rpm, fault, seed=1):
+def signal(seconds, rate, rpm, fault, seed=1, n_accel=2):
     rng = np.random.default_rng(seed)
     t = np.arange(int(round(seconds * rate))) / rate
     fs = rpm / 60.0
     fc = fs * ZS / (ZS + ZR)
     fm = ZR * fc
     chans = []
-    for k, sens in enumerate(SENS):
+    for k, sens in enumerate(SENS[:n_accel]):
         a = (2.0 * np.sin(2 * np.pi * fm * t + k) + 0.8 * np.sin(2 * np.pi * 2 * fm * t))
         a *= 1 + 0.3 * np.cos(2 * np.pi * N * fc * t + k)
         a += 0.2 * rng.standard_normal(t.size)
@@ -61,8 +61,10 @@ def main():
     ap.add_argument("--gain-v", type=float, default=10.0)
     ap.add_argument("--no-sidecar", action="store_true")
     ap.add_argument("--channels", type=int, default=3, help="pad with silent channels")
+    ap.add_argument("--accels", type=int, default=2, choices=[1, 2, 3, 4],
+                    help="accelerometer channels before the tacho")
     o = ap.parse_args()
-    x = signal(o.seconds, o.rate, o.rpm, o.fault)
+    x = signal(o.seconds, o.rate, o.rpm, o.fault, n_accel=o.accels)
     if o.channels > x.shape[1]:
         x = np.hstack([x, np.zeros((x.shape[0], o.channels - x.shape[1]), np.float32)])
     if o.format == "float":
@@ -76,14 +78,13 @@ def main():
     if not o.no_sidecar and not o.format.startswith("raw"):
         side = {"rate": o.rate, "condition": "spall" if o.fault == "spall" else "healthy",
                 "profile": "steady:%g" % o.rpm, "channels": [
-                    {"name": "ring_a", "kind": "accel", "sensitivity_mv_per_g": SENS[0],
-                     "angle_deg": 0},
-                    {"name": "ring_b", "kind": "accel", "sensitivity_mv_per_g": SENS[1],
-                     "angle_deg": 90},
+                    {"name": "ring_" + "abcd"[k], "kind": "accel",
+                     "sensitivity_mv_per_g": SENS[k], "angle_deg": 90 * k}
+                    for k in range(o.accels)] + [
                     {"name": "tacho", "kind": "tacho", "pulses_per_rev": 1, "shaft": "input",
                      "threshold_v": 2.5}]}
         side["channels"] += [{"name": "spare%d" % i, "kind": "other"}
-                             for i in range(3, o.channels)]
+                             for i in range(o.accels + 1, o.channels)]
         with open(os.path.splitext(o.out)[0] + ".json", "w") as f:
             json.dump(side, f, indent=2)
     return 0
