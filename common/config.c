@@ -317,23 +317,36 @@ void gw_config_defaults(struct gw_config *cfg)
 		.samples_per_rev = 0, .mesh_harmonics = 3, .sidebands = 3, .history_s = 4,
 	};
 	/* daemon defaults (issue 5): keep in step with etc/gearwatch.conf */
+	/* field by field, never compound literals: the padding stays zero from the memset, so
+	 * that the daemon can compare sections with memcmp on a reload */
 	snprintf(cfg->daemon.machine, sizeof cfg->daemon.machine, "rig1");
-	cfg->source = (struct gw_source_cfg){
-		.type = GW_SOURCE_REPLAY, .realtime = true, .rate = 51200, .channels = 3,
-		.format = GW_FMT_S32_LE, .period_frames = 1024, .buffer_frames = 8192,
-		.block_frames = 1024, .ring_blocks = 256, .max_frames = 0, .full_scale_v = 1.0,
-		.channel_map = GW_MAP_AUTO,
-	};
+	cfg->source.type = GW_SOURCE_REPLAY;
+	cfg->source.realtime = true;
+	cfg->source.rate = 51200;
+	cfg->source.channels = 3;
+	cfg->source.format = GW_FMT_S32_LE;
+	cfg->source.period_frames = 1024;
+	cfg->source.buffer_frames = 8192;
+	cfg->source.block_frames = 1024;
+	cfg->source.ring_blocks = 256;
+	cfg->source.max_frames = 0;
+	cfg->source.full_scale_v = 1.0;
+	cfg->source.channel_map = GW_MAP_AUTO;
 	snprintf(cfg->source.device, sizeof cfg->source.device, "default");
 	snprintf(cfg->source.interface, sizeof cfg->source.interface, "can0");
-	cfg->can = (struct gw_can_cfg){
-		.accel_id = 0x100, .tacho_id = 0x101, .accel_channels = 2, .sample_bytes = 2,
-		.byte_order = GW_LITTLE_ENDIAN, .lsb_v = 10.0 / 32768, .tacho_mode = GW_CAN_TACHO_PULSE,
-		.tacho_high_v = 5.0, .pulse_width_frames = 8,
-	};
-	cfg->publish = (struct gw_publish_cfg){
-		.wait_for_subscriber_s = 0, .hwm = 1000, .alarm_repeat_s = 10, .status_interval_s = 1,
-	};
+	cfg->can.accel_id = 0x100;
+	cfg->can.tacho_id = 0x101;
+	cfg->can.accel_channels = 2;
+	cfg->can.sample_bytes = 2;
+	cfg->can.byte_order = GW_LITTLE_ENDIAN;
+	cfg->can.lsb_v = 10.0 / 32768;
+	cfg->can.tacho_mode = GW_CAN_TACHO_PULSE;
+	cfg->can.tacho_high_v = 5.0;
+	cfg->can.pulse_width_frames = 8;
+	cfg->publish.wait_for_subscriber_s = 0;
+	cfg->publish.hwm = 1000;
+	cfg->publish.alarm_repeat_s = 10;
+	cfg->publish.status_interval_s = 1;
 	snprintf(cfg->publish.endpoint, sizeof cfg->publish.endpoint, "tcp://127.0.0.1:5790");
 	snprintf(cfg->state_directory, sizeof cfg->state_directory, "/var/lib/gearwatch");
 }
