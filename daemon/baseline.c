@@ -14,8 +14,6 @@ int gw_baseline_load(const char *path, struct gw_baseline **out, char err[GW_ERR
 	json_error_t jerr;
 	json_t *root = json_load_file(path, JSON_REJECT_DUPLICATES, &jerr), *f;
 	struct gw_baseline *b;
-	const char *key;
-	json_t *v;
 	size_t numbers = 0;
 
 	if (!root) {
@@ -25,9 +23,8 @@ int gw_baseline_load(const char *path, struct gw_baseline **out, char err[GW_ERR
 	f = json_object_get(root, "features");
 	if (!json_is_object(f))
 		f = root;
-	if (json_is_object(f))
-		json_object_foreach(f, key, v)
-			numbers += json_is_number(v);
+	for (void *it = json_object_iter(f); it; it = json_object_iter_next(f, it))
+		numbers += json_is_number(json_object_iter_value(it));
 	if (!numbers) {
 		snprintf(err, GW_ERR_MAX, "%.300s: [baseline] path: expected an object of feature "
 			 "names to numbers (or a features message)", path);

@@ -99,29 +99,32 @@ static void print_readable(const char *topic, json_t *m)
 	printf("%s #%lld t=%.2fs", topic, (long long)json_integer_value(seq),
 	       getnum(m, "stream_time_s"));
 	if (kind == 8 && strncmp(topic, "features", 8) == 0) {
-		json_t *f = json_object_get(m, "features"), *v;
-		const char *name;
+		json_t *f = json_object_get(m, "features");
 
 		printf(" rpm=%.1f alarm=%s latency=%.1fms",
 		       getnum(json_object_get(m, "rpm"), "mean"),
 		       json_string_value(json_object_get(m, "alarm_state")), getnum(m, "latency_ms"));
-		json_object_foreach(f, name, v) {
-			const char *dot = strrchr(name, '.');
+		for (void *it = json_object_iter(f); it; it = json_object_iter_next(f, it)) {
+			const char *name = json_object_iter_key(it), *dot = strrchr(name, '.');
+			json_t *v = json_object_iter_value(it);
+
 
 			if (dot && (!strcmp(dot, ".rms") || !strcmp(dot, ".crest") || !strcmp(dot, ".kurtosis") ||
 				    !strcmp(dot, ".fm4") || !strcmp(dot, ".env_planet")))
 				printf(" %s=%.4g", name, json_number_value(v));
 		}
 	} else if (kind == 5 && strncmp(topic, "alarm", 5) == 0) {
-		json_t *rules = json_object_get(m, "rules"), *r;
-		size_t i;
+		json_t *rules = json_object_get(m, "rules");
 
 		printf(" %s%s", json_string_value(json_object_get(m, "state")),
 		       json_is_true(json_object_get(m, "change")) ? " (changed)" : "");
-		json_array_foreach(rules, i, r)
+		for (size_t i = 0; i < json_array_size(rules); i++) {
+			json_t *r = json_array_get(rules, i);
+
 			printf(" [%s: %s=%.4g %s]", json_string_value(json_object_get(r, "alarm")),
 			       json_string_value(json_object_get(r, "feature")), getnum(r, "value"),
 			       json_string_value(json_object_get(r, "level")));
+		}
 	} else if (kind == 6 && strncmp(topic, "status", 6) == 0) {
 		json_t *src = json_object_get(m, "source");
 
