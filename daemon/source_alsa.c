@@ -9,7 +9,8 @@
  * the acquisition thread closes and reopens it with backoff.
  *
  * Test-only fault injection: GEARWATCHD_TEST_ALSA_FAULT="xrun:N" makes the N-th read after
- * open report -EPIPE (then recovered by the real snd_pcm_recover), "lost:N" -ENODEV. */
+ * open report -EPIPE (then recovered by the real snd_pcm_recover), "lost:N" -ENODEV; once per
+ * process and value. */
 #include <alsa/asoundlib.h>
 #include <errno.h>
 #include <stdio.h>
@@ -33,11 +34,14 @@ struct alsa {
 
 static void parse_fault(struct alsa *a)
 {
+	/* a fault fires once per process and value, so that the reopen it causes succeeds */
+	static char fired[64];
 	const char *f = getenv("GEARWATCHD_TEST_ALSA_FAULT");
 	unsigned n;
 
-	if (!f)
+	if (!f || strncmp(f, fired, sizeof fired) == 0)
 		return;
+	snprintf(fired, sizeof fired, "%s", f);
 	if (sscanf(f, "xrun:%u", &n) == 1) {
 		a->fault_at = n;
 		a->fault_err = -EPIPE;

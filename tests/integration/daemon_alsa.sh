@@ -74,3 +74,31 @@ for f in feats:
     assert f["features"]["ring_a.kurtosis"] > 6, f["features"]["ring_a.kurtosis"]
 print("alsa file plugin: OK")
 PYEOF
+
+# Faults through the real recovery paths: an overrun at the 50th read (snd_pcm_recover,
+# counted, a gap), a lost device at the 50th read (closed, reopened after the 0.5 s backoff
+# while the daemon keeps running; the file plugin then reads its file from the start).
+for fault in xrun lost; do
+	rm -rf "$tmp/state" "$tmp/ready"
+	$PY "$LIB/collect.py" "ipc://$tmp/pub.sock" "$tmp/$fault.jsonl" --until-final --timeout 60 \
+		--ready "$tmp/ready" &
+	cpid=$!
+	pids="$pids $cpid"
+	wait_file "$tmp/ready" 10
+	GEARWATCHD_TEST_ALSA_FAULT=$fault:50 timeout 60 "$GWD" --config "$tmp/g.conf" 2>"$tmp/err" ||
+		fail "$fault: gearwatchd exit $?: $(cat "$tmp/err")"
+	wait "$cpid" || fail "$fault: subscriber failed"
+	$PY - "$tmp/$fault.jsonl" "$frames" "$fault" <<'PYEOF'
+import json, sys
+msgs = [json.loads(l) for l in open(sys.argv[1])]
+frames, fault = int(sys.argv[2]), sys.argv[3]
+src = msgs[-1]["msg"]["source"]
+assert msgs[-1]["msg"]["final"] and src["frames"] == frames, src
+assert src["gaps"] == 1, src
+if fault == "xrun":
+    assert src["xruns"] == 1 and src["reopens"] == 0, src
+else:
+    assert src["xruns"] == 0 and src["reopens"] == 1 and not src["device_lost"], src
+print(fault, "recovered:", {k: src[k] for k in ("frames", "gaps", "xruns", "reopens", "lost_frames")})
+PYEOF
+done

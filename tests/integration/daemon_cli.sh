@@ -52,6 +52,9 @@ rc=$?
 set -e
 [ "$rc" -eq 1 ] || fail "unbindable endpoint: exit $rc"
 grep -qF "[publish] endpoint: cannot bind" "$tmp/err" || fail "endpoint: $(cat "$tmp/err")"
+# without a journal on stderr every log line carries its syslog priority: <3> for errors
+grep -qvE '^<[0-7]>gearwatchd: ' "$tmp/err" && fail "log line without <N> prefix: $(cat "$tmp/err")"
+grep -q '^<3>gearwatchd: ' "$tmp/err" || fail "the error is not logged at priority 3"
 printf '[source]\ntype = can\ninterface = vcan0\n[can]\naccel_channels = 4\n' >"$tmp/c6.conf"
 expect "$tmp/c6.conf" "[can] accel_channels 4 exceeds [source] channels 3"
 # a valid mapping gets as far as the socket: no AF_CAN in this kernel, or no such interface
