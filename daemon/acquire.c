@@ -19,6 +19,7 @@ struct gw_acquire {
 	int stop_fd;
 	pthread_t thread;
 	struct gw_block scratch;
+	bool stop;                    /* atomic: set with stop_fd, read without a syscall */
 	uint64_t dropped_blocks;      /* atomic */
 	bool lost;                    /* atomic */
 	char error[GW_ERR_MAX];
@@ -27,9 +28,7 @@ struct gw_acquire {
 
 static bool stopping(const struct gw_acquire *a)
 {
-	struct pollfd p = { .fd = a->stop_fd, .events = POLLIN };
-
-	return poll(&p, 1, 0) > 0;
+	return __atomic_load_n(&a->stop, __ATOMIC_ACQUIRE);
 }
 
 /* Wait for a free slot (end block, lossless mode); NULL when stopping. */
@@ -236,6 +235,7 @@ void gw_acquire_stop(struct gw_acquire *a)
 
 	if (!a)
 		return;
+	__atomic_store_n(&a->stop, true, __ATOMIC_RELEASE);
 	if (write(a->stop_fd, &one, sizeof one) < 0) {
 		/* cannot happen on a fresh eventfd; join anyway, the thread polls with timeouts */
 	}

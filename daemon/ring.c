@@ -37,6 +37,9 @@ int gw_ring_new(size_t slots, uint32_t frames, uint32_t channels, struct gw_ring
 		gw_ring_free(r);
 		return e;
 	}
+	/* touch every page now: calloc's lazily mapped zero pages would otherwise fault on the
+	 * hot path, one per 1024 floats, the first time round the ring */
+	memset(r->data, 0, slots * frames * channels * sizeof *r->data);
 	for (size_t i = 0; i < slots; i++) {
 		r->block[i].data = r->data + i * frames * channels;
 		r->block[i].capacity = frames;
