@@ -8,6 +8,7 @@
  *                                                  a valid FD length)
  *   (1436509052.250100) can0 20000004#0004000000000000   error frame: CAN_ERR_FLAG in the id
  *   (1436509052.250200) can0 123#1122334455667788_9      classic with len8_dlc 9..15 after '_'
+ * CAN XL frames ("###") are not supported (reported as malformed).
  * Blank lines and lines starting with '#' are skipped by the caller (gw_candump_parse returns
  * -ENOMSG for them). Pure; fuzzable. */
 #ifndef GW_CANDUMP_H
