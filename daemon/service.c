@@ -416,8 +416,10 @@ static void reload(struct svc *v)
 
 		r = pipeline_build(v, &np, cfg, &v->p, err);
 		if (r == 0) {
-			if (np.src != old_src)
+			if (np.src != old_src) {
 				left += stop_acquisition(v);
+				v->stream_time_s = 0; /* a new source starts a new stream */
+			}
 			pipeline_free(&v->p, 0);
 			v->p = np;
 			v->reloads++;
