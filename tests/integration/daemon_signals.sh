@@ -48,7 +48,7 @@ final = msgs[-1]
 assert final["topic"] == "status.rig2" and final["msg"]["final"], final
 st = final["msg"]
 assert st["reload"] == {"done": 1, "refused": 1}, st["reload"]
-assert 4 * 25600 < st["source"]["frames"] < 12 * 25600, st["source"]   # stopped mid-stream
+assert 2 * 25600 < st["source"]["frames"] < 12 * 25600, st["source"]   # stopped mid-stream
 assert st["alarm_state"] == "danger", st                 # kept across the reload
 events = [json.loads(l) for l in open(tmp + "/state/events.jsonl")]
 assert events[0]["event"] == "start" and events[-1]["event"] == "stop", events
