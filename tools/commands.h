@@ -3,5 +3,8 @@
 #define GW_COMMANDS_H
 
 int gw_cmd_kinematics(int argc, char **argv);
+int gw_cmd_plot(int argc, char **argv);
+int gw_cmd_top(int argc, char **argv);
+int gw_cmd_compare(int argc, char **argv);
 
 #endif

@@ -7,6 +7,9 @@
 
 static const struct gw_command commands[] = {
 	{ "kinematics", "frequencies and orders of the configured gearbox at a speed", gw_cmd_kinematics },
+	{ "plot", "draw a spectrum, order map, TVMS, signal, TSA or trend picture (PNG)", gw_cmd_plot },
+	{ "top", "live terminal dashboard of a running gearwatchd", gw_cmd_top },
+	{ "compare", "order spectra of a measured and a simulated recording, correlated", gw_cmd_compare },
 };
 #define N_COMMANDS (sizeof commands / sizeof commands[0])
 

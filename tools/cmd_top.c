@@ -1,0 +1,767 @@
+/* gearwatch top: a live dashboard of one gearwatchd on a terminal (80x24 and up, tmux-safe).
+ *
+ * A ZeroMQ SUB socket on the daemon's endpoint takes alarm.<machine>, features.<machine> and
+ * status.<machine>; stdin is in non-canonical mode so that 'q' quits at once. The screen is
+ * the alternate screen, redrawn in place (cursor home, erase to end of line) at most ten
+ * times a second, with plain ANSI SGR colours: no terminfo database is needed, and tmux,
+ * screen, xterm and the Linux console all understand this subset.
+ *
+ * The messages are read tolerantly (README "gearwatchd" documents their fields): what a
+ * message lacks is shown as "-". Per component (sun, each planet, ring) the dashboard shows
+ * the sideband-family level of the features (the strongest sensor's "<sensor>.sb_<c>_db",
+ * dB re the mesh line), and dB over the healthy baseline where the daemon gives it: a
+ * component's "db_over_baseline" in the alarm message's diagnosis, else an over_baseline alarm
+ * rule on that family. Sequence numbers per topic count lost messages. */
+#include <ctype.h>
+#include <errno.h>
+#include <getopt.h>
+#include <jansson.h>
+#include <math.h>
+#include <poll.h>
+#include <signal.h>
+#include <stdarg.h>
+#include <stdbool.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/ioctl.h>
+#include <termios.h>
+#include <time.h>
+#include <unistd.h>
+#include <zmq.h>
+
+#include "cli.h"
+#include "commands.h"
+
+#define WHO "gearwatch top"
+
+static const char usage_text[] =
+	"usage: gearwatch top [ENDPOINT] [--config FILE] [--machine NAME]\n\n"
+	"Live dashboard of a running gearwatchd: machine, input speed, alarm state in colour, one\n"
+	"line per component (sun, each planet, ring) with its sideband-family level in dB re the\n"
+	"mesh line and in dB over the healthy baseline, the last alarms, and the data-gap, drop\n"
+	"and lost-message counters. Fits 80x24; works in tmux and on the Linux console.\n"
+	"Keys: q quits, c clears the alarm list.\n\n"
+	"  ENDPOINT           the daemon's publisher (default: [publish] endpoint of the config)\n"
+	"  -c, --config FILE  configuration (default: the installed gearwatch.conf, else\n"
+	"                     etc/gearwatch.conf of the source tree)\n"
+	"  -m, --machine NAME only this machine's topics (default: every machine; the first one\n"
+	"                     heard is shown)\n"
+	"  -h, --help         this text\n\n"
+	"States: ok (green), alert (yellow), danger (red); grey when nothing came for 5 s.\n"
+	"Exit status 0 on q, 1 when the endpoint cannot be used, 2 on usage errors.\n";
+
+#define MAX_ALARMS_SHOWN 6
+#define MAX_PLANETS 12
+#define STALE_S 5.0
+
+enum { TOPIC_ALARM, TOPIC_FEATURES, TOPIC_STATUS, N_TOPICS };
+static const char *const topic_kind[N_TOPICS] = { "alarm", "features", "status" };
+
+struct alarm_line {
+	char text[160];
+	int level;
+};
+
+struct dash {
+	const char *endpoint;
+	char machine[64];
+	int n_planets;
+	/* latest values, NAN when unknown */
+	double rpm, block, latency_s;
+	int state;                       /* -1 unknown, 0 ok, 1 alert, 2 danger */
+	char state_text[16];
+	double fam_db[3];                /* sun, planet, ring: dB re mesh, strongest sensor */
+	double over_db[3 + MAX_PLANETS]; /* sun, planet family, ring, planet 1..N */
+	double planet_db[MAX_PLANETS];
+	char diag[128];
+	/* counters */
+	uint64_t received[N_TOPICS];
+	uint64_t lost[N_TOPICS];
+	int64_t last_seq[N_TOPICS];
+	uint64_t restarts;
+	double gaps, dropped_blocks, lost_frames, xruns, tacho_missing, tacho_extra, pub_errors;
+	double last_msg_mono;
+	struct alarm_line alarm[MAX_ALARMS_SHOWN];
+	int n_alarm;
+	int last_alarm_level;            /* of the previous alarm message: repeats are not listed */
+	bool dirty;
+};
+
+static volatile sig_atomic_t stop_flag, winch_flag;
+
+static void on_signal(int sig)
+{
+	if (sig == SIGWINCH)
+		winch_flag = 1;
+	else
+		stop_flag = 1;
+}
+
+static double mono_s(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
+}
+
+static int level_of(const char *s)
+{
+	if (!s)
+		return -1;
+	if (strcmp(s, "danger") == 0)
+		return 2;
+	if (strcmp(s, "alert") == 0)
+		return 1;
+	if (strcmp(s, "ok") == 0)
+		return 0;
+	return -1;
+}
+
+static double num(const json_t *o, const char *key)
+{
+	const json_t *v = json_object_get(o, key);
+
+	return json_is_number(v) ? json_number_value(v) : NAN;
+}
+
+/* A counter by name at the top level or one object down ("source": {"gaps": 1}). */
+static double counter(const json_t *m, const char *key)
+{
+	const char *k;
+	const json_t *v;
+	double x = num(m, key);
+
+	if (isfinite(x))
+		return x;
+	json_object_foreach((json_t *)m, k, v) {
+		if (json_is_object(v) && isfinite(num(v, key)))
+			return num(v, key);
+	}
+	return NAN;
+}
+
+static void update_counter(double *slot, const json_t *m, const char *key)
+{
+	double v = counter(m, key);
+
+	if (isfinite(v))
+		*slot = v;
+}
+
+static int component_index(const char *s)
+{
+	if (!s)
+		return -1;
+	if (strstr(s, "sun"))
+		return 0;
+	if (strstr(s, "ring"))
+		return 2;
+	if (strstr(s, "planet"))
+		return 1;
+	return -1;
+}
+
+/* Common fields of every message: machine, rpm, state. */
+static void take_common(struct dash *d, const json_t *m)
+{
+	const char *st = json_string_value(json_object_get(m, "state"));
+	double v;
+
+	if (!d->machine[0] && json_is_string(json_object_get(m, "machine")))
+		snprintf(d->machine, sizeof d->machine, "%s",
+			 json_string_value(json_object_get(m, "machine")));
+	v = num(m, "rpm");
+	if (!isfinite(v))
+		v = num(m, "rpm_mean");
+	if (isfinite(v))
+		d->rpm = v;
+	v = num(m, "block");
+	if (isfinite(v))
+		d->block = v;
+	v = num(m, "latency_s");
+	if (isfinite(v))
+		d->latency_s = v;
+	if (level_of(st) >= 0) {
+		d->state = level_of(st);
+		snprintf(d->state_text, sizeof d->state_text, "%s", st);
+	}
+	update_counter(&d->gaps, m, "gaps");
+	update_counter(&d->dropped_blocks, m, "dropped_blocks");
+	update_counter(&d->lost_frames, m, "lost_frames");
+	update_counter(&d->xruns, m, "xruns");
+	update_counter(&d->tacho_missing, m, "tacho_missing");
+	update_counter(&d->tacho_extra, m, "tacho_extra");
+	update_counter(&d->pub_errors, m, "publish_errors");
+}
+
+static void take_features(struct dash *d, const json_t *m)
+{
+	const json_t *fs = json_object_get(m, "features"), *v;
+	const char *k;
+	double best[3] = { NAN, NAN, NAN };
+
+	v = json_object_get(fs, "rpm_mean");
+	if (json_is_number(v))
+		d->rpm = json_number_value(v);
+	update_counter(&d->gaps, fs, "gaps");
+	update_counter(&d->tacho_missing, fs, "tacho_missing");
+	update_counter(&d->tacho_extra, fs, "tacho_extra");
+	json_object_foreach((json_t *)fs, k, v) {
+		const char *dot = strchr(k, '.');
+		static const char *const fam[3] = { ".sb_sun_db", ".sb_planet_db", ".sb_ring_db" };
+
+		if (!dot || !json_is_number(v))
+			continue;
+		for (int c = 0; c < 3; c++)
+			if (strcmp(dot, fam[c]) == 0 &&
+			    (!isfinite(best[c]) || json_number_value(v) > best[c]))
+				best[c] = json_number_value(v);
+		/* per-planet indicators when the daemon publishes them: "<sensor>.planet<N>_db" */
+		if (strncmp(dot, ".planet", 7) == 0 && dot[7] >= '1' && dot[7] <= '9') {
+			int p = atoi(dot + 7);
+
+			if (p >= 1 && p <= MAX_PLANETS && strstr(dot, "_db"))
+				d->planet_db[p - 1] = json_number_value(v);
+		}
+	}
+	for (int c = 0; c < 3; c++)
+		if (isfinite(best[c]))
+			d->fam_db[c] = best[c];
+}
+
+/* dB over baseline per component: a "diagnosis" with components (when the daemon's
+ * diagnosis publishes one), else over_baseline rules on a family feature. */
+static void take_alarm(struct dash *d, const json_t *m)
+{
+	const json_t *rules = json_object_get(m, "rules"), *x;
+	const json_t *diag = json_object_get(m, "diagnosis");
+	const char *st = json_string_value(json_object_get(m, "state"));
+	size_t i;
+	char what[96] = "";
+
+	json_array_foreach(rules, i, x) {
+		const char *feat = json_string_value(json_object_get(x, "feature"));
+		const char *dot = feat ? strchr(feat, '.') : NULL;
+		int c = component_index(dot && strstr(dot, ".sb_") ? dot + 4 : NULL);
+		const int lv = level_of(json_string_value(json_object_get(x, "level")));
+
+		if (c >= 0 && json_is_true(json_object_get(x, "over_baseline")))
+			d->over_db[c] = num(x, "value");
+		if (lv > 0 && !what[0])
+			snprintf(what, sizeof what, "%s=%.3g%s", feat ? feat : "?", num(x, "value"),
+				 json_is_true(json_object_get(x, "over_baseline")) ? " dB/base" : "");
+	}
+	if (json_is_object(diag)) {
+		const json_t *comps = json_object_get(diag, "components");
+		const char *fault = json_string_value(json_object_get(diag, "fault"));
+		const char *comp = json_string_value(json_object_get(diag, "component"));
+
+		json_array_foreach(comps, i, x) {
+			const char *name = json_string_value(json_object_get(x, "component"));
+			const double db = num(x, "db_over_baseline");
+			int c = component_index(name);
+
+			if (!name || !isfinite(db))
+				continue;
+			if (c == 1 && isdigit((unsigned char)name[strlen(name) - 1])) {
+				int p = atoi(name + strcspn(name, "0123456789"));
+
+				if (p >= 1 && p <= MAX_PLANETS)
+					d->over_db[3 + p - 1] = db;
+			} else if (c >= 0) {
+				d->over_db[c] = db;
+			}
+		}
+		if (comp || fault)
+			snprintf(d->diag, sizeof d->diag, "%s %s", comp ? comp : "", fault ? fault : "");
+	}
+	/* the alarm list: state changes (the daemon repeats a standing alarm) */
+	if (level_of(st) >= 0 && level_of(st) != d->last_alarm_level) {
+		struct alarm_line *a;
+		const char *wall = json_string_value(json_object_get(m, "wall_time"));
+		char hms[16] = "--:--:--";
+
+		if (wall && strlen(wall) >= 19)
+			snprintf(hms, sizeof hms, "%.8s", wall + 11);
+		memmove(&d->alarm[1], &d->alarm[0], sizeof d->alarm[0] * (MAX_ALARMS_SHOWN - 1));
+		a = &d->alarm[0];
+		a->level = level_of(st);
+		snprintf(a->text, sizeof a->text, "%s %-6s %s%s%s", hms, st,
+			 d->diag[0] ? d->diag : "", d->diag[0] && what[0] ? ": " : "", what);
+		if (d->n_alarm < MAX_ALARMS_SHOWN)
+			d->n_alarm++;
+	}
+	if (level_of(st) >= 0)
+		d->last_alarm_level = level_of(st);
+}
+
+static void take_message(struct dash *d, const char *topic, size_t topic_len, const char *body,
+			 size_t body_len)
+{
+	json_error_t je;
+	json_t *m = json_loadb(body, body_len, 0, &je);
+	int t = -1;
+	double seq;
+
+	for (int i = 0; i < N_TOPICS; i++) {
+		const size_t n = strlen(topic_kind[i]);
+
+		if (topic_len > n && strncmp(topic, topic_kind[i], n) == 0 && topic[n] == '.')
+			t = i;
+	}
+	if (!m || t < 0) {
+		json_decref(m);
+		return;
+	}
+	/* the first machine heard is the one shown (--machine filters at the socket) */
+	if (d->machine[0]) {
+		const char *mm = json_string_value(json_object_get(m, "machine"));
+
+		if (mm && strcmp(mm, d->machine) != 0) {
+			json_decref(m);
+			return;
+		}
+	}
+	seq = num(m, "seq");
+	if (isfinite(seq)) {
+		const int64_t s = (int64_t)seq;
+
+		if (d->last_seq[t] >= 0 && s > d->last_seq[t] + 1)
+			d->lost[t] += (uint64_t)(s - d->last_seq[t] - 1);
+		else if (d->last_seq[t] >= 0 && s <= d->last_seq[t])
+			d->restarts++;   /* the daemon started again: its sequence restarts at 0 */
+		d->last_seq[t] = s;
+	}
+	d->received[t]++;
+	take_common(d, m);
+	if (t == TOPIC_FEATURES)
+		take_features(d, m);
+	else if (t == TOPIC_ALARM)
+		take_alarm(d, m);
+	d->last_msg_mono = mono_s();
+	d->dirty = true;
+	json_decref(m);
+}
+
+/* ---- drawing ---------------------------------------------------------------------------- */
+
+struct screen {
+	char buf[16384];
+	size_t len;
+	int cols, rows, row, col;
+};
+
+static void raw_put(struct screen *s, const char *txt)
+{
+	size_t n = strlen(txt);
+
+	if (s->len + n < sizeof s->buf) {
+		memcpy(s->buf + s->len, txt, n);
+		s->len += n;
+	}
+}
+
+/* Visible text, cut at the terminal width. */
+__attribute__((format(printf, 2, 3))) static void put(struct screen *s, const char *fmt, ...)
+{
+	char tmp[512];
+	va_list ap;
+	int room = s->cols - s->col;
+
+	va_start(ap, fmt);
+	vsnprintf(tmp, sizeof tmp, fmt, ap);
+	va_end(ap);
+	if (room <= 0)
+		return;
+	/* count UTF-8 code points, not bytes, against the width */
+	size_t i = 0;
+	int w = 0;
+
+	while (tmp[i] && w < room) {
+		i++;
+		while ((tmp[i] & 0xC0) == 0x80)
+			i++;
+		w++;
+	}
+	tmp[i] = '\0';
+	raw_put(s, tmp);
+	s->col += w;
+}
+
+static void colour(struct screen *s, int level)
+{
+	static const char *const sgr[] = { "\033[1;32m", "\033[1;33m", "\033[1;37;41m" };
+
+	raw_put(s, level >= 0 && level <= 2 ? sgr[level] : "\033[2m");
+}
+
+static void plain(struct screen *s)
+{
+	raw_put(s, "\033[0m");
+}
+
+static void newline(struct screen *s)
+{
+	if (s->row >= s->rows - 1)
+		return;
+	raw_put(s, "\033[0m\033[K\r\n");
+	s->row++;
+	s->col = 0;
+}
+
+/* width columns, signed when over the baseline */
+static void put_db(struct screen *s, double v, int width, bool sign)
+{
+	if (!isfinite(v))
+		put(s, "%*s", width, "-");
+	else if (sign)
+		put(s, "%+*.1f", width, v);
+	else
+		put(s, "%*.1f", width, v);
+}
+
+/* A bar of 0..20 dB over baseline, one cell per 2 dB. */
+static void put_bar(struct screen *s, double over)
+{
+	char bar[64] = "";
+	int n;
+
+	if (!isfinite(over))
+		return;
+	n = over <= 0 ? 0 : over >= 20 ? 10 : (int)(over / 2 + 0.5);
+	for (int i = 0; i < n; i++)
+		strcat(bar, "█");
+	colour(s, over >= 10 ? 2 : over >= 6 ? 1 : 0);
+	put(s, " %s", bar);
+	plain(s);
+}
+
+static void rule(struct screen *s)
+{
+	char line[256];
+	int n = s->cols < (int)sizeof line - 1 ? s->cols : (int)sizeof line - 1;
+
+	memset(line, '-', (size_t)n);
+	line[n] = '\0';
+	raw_put(s, "\033[2m");
+	put(s, "%s", line);
+	newline(s);
+}
+
+static void draw(struct dash *d, int cols, int rows)
+{
+	struct screen *s = calloc(1, sizeof *s);
+	const double age = d->last_msg_mono > 0 ? mono_s() - d->last_msg_mono : INFINITY;
+	const bool stale = !(age < STALE_S);
+	char clock[16];
+	time_t now = time(NULL);
+	struct tm tm;
+
+	if (!s)
+		return;
+	s->cols = cols < 20 ? 20 : cols;
+	s->rows = rows < 5 ? 5 : rows;
+	localtime_r(&now, &tm);
+	strftime(clock, sizeof clock, "%H:%M:%S", &tm);
+	raw_put(s, "\033[H");
+	raw_put(s, "\033[1m");
+	put(s, "gearwatch top");
+	plain(s);
+	put(s, "  %-.50s", d->endpoint);
+	put(s, "%*s", s->cols - s->col - 9 > 0 ? s->cols - s->col - 9 : 0, "");
+	put(s, " %s", clock);
+	newline(s);
+	put(s, "machine ");
+	raw_put(s, "\033[1m");
+	put(s, "%-12s", d->machine[0] ? d->machine : "(waiting)");
+	plain(s);
+	put(s, " state ");
+	colour(s, stale ? -1 : d->state);
+	put(s, " %-6s ", d->state >= 0 ? d->state_text : "-");
+	plain(s);
+	if (isfinite(d->rpm))
+		put(s, "  rpm %7.1f", d->rpm);
+	else
+		put(s, "  rpm %7s", "-");
+	if (isfinite(d->block))
+		put(s, "  block %.0f", d->block);
+	if (stale)
+		put(s, "  %s", isfinite(age) ? "no data for" : "no message yet");
+	if (stale && isfinite(age))
+		put(s, " %.0f s", age);
+	else if (!stale)
+		put(s, "  last %.1f s ago", age);
+	newline(s);
+	rule(s);
+	raw_put(s, "\033[1m");
+	put(s, "%-18s %14s %16s", "component", "dB re mesh", "dB over base");
+	plain(s);
+	newline(s);
+	static const char *const cname[3] = { "sun", "planets (family)", "ring" };
+
+	for (int c = 0; c < 3; c++) {
+		put(s, "%-18s ", cname[c]);
+		put_db(s, d->fam_db[c], 14, false);
+		put(s, " ");
+		put_db(s, d->over_db[c], 16, true);
+		put_bar(s, d->over_db[c]);
+		newline(s);
+		if (c == 1) {
+			for (int p = 0; p < d->n_planets && p < MAX_PLANETS; p++) {
+				put(s, "  planet %-9d ", p + 1);
+				put_db(s, d->planet_db[p], 14, false);
+				put(s, " ");
+				put_db(s, d->over_db[3 + p], 16, true);
+				put_bar(s, d->over_db[3 + p]);
+				newline(s);
+			}
+		}
+	}
+	rule(s);
+	raw_put(s, "\033[1m");
+	put(s, "last alarms");
+	plain(s);
+	newline(s);
+	/* what is left of the screen after the three footer lines */
+	int room = s->rows - s->row - 4;
+
+	if (d->n_alarm == 0) {
+		put(s, "  (none)");
+		newline(s);
+	}
+	for (int i = 0; i < d->n_alarm && i < room; i++) {
+		colour(s, d->alarm[i].level);
+		put(s, " %s", d->alarm[i].text);
+		plain(s);
+		newline(s);
+	}
+	while (s->row < s->rows - 4)
+		newline(s);
+	rule(s);
+	put(s, "msgs features %llu status %llu alarm %llu  lost %llu  daemon restarts %llu",
+	    (unsigned long long)d->received[TOPIC_FEATURES],
+	    (unsigned long long)d->received[TOPIC_STATUS],
+	    (unsigned long long)d->received[TOPIC_ALARM],
+	    (unsigned long long)(d->lost[0] + d->lost[1] + d->lost[2]),
+	    (unsigned long long)d->restarts);
+	newline(s);
+	put(s, "data gaps %.0f  dropped blocks %.0f  lost frames %.0f  xruns %.0f  tacho -%.0f +%.0f",
+	    isfinite(d->gaps) ? d->gaps : 0, isfinite(d->dropped_blocks) ? d->dropped_blocks : 0,
+	    isfinite(d->lost_frames) ? d->lost_frames : 0, isfinite(d->xruns) ? d->xruns : 0,
+	    isfinite(d->tacho_missing) ? d->tacho_missing : 0,
+	    isfinite(d->tacho_extra) ? d->tacho_extra : 0);
+	newline(s);
+	raw_put(s, "\033[7m");
+	put(s, " q quit  c clear alarms ");
+	plain(s);
+	raw_put(s, "\033[K\033[J");
+	if (write(STDOUT_FILENO, s->buf, s->len) < 0) {
+		/* a closed terminal: the loop ends on the next read of stdin */
+	}
+	free(s);
+	d->dirty = false;
+}
+
+static void term_size(int *cols, int *rows)
+{
+	struct winsize ws;
+
+	*cols = 80;
+	*rows = 24;
+	if (ioctl(STDOUT_FILENO, TIOCGWINSZ, &ws) == 0 && ws.ws_col > 0 && ws.ws_row > 0) {
+		*cols = ws.ws_col;
+		*rows = ws.ws_row;
+	}
+}
+
+static int subscribe(void *sock, const char *machine)
+{
+	for (int i = 0; i < N_TOPICS; i++) {
+		char prefix[128];
+
+		snprintf(prefix, sizeof prefix, "%s.%s", topic_kind[i], machine ? machine : "");
+		if (zmq_setsockopt(sock, ZMQ_SUBSCRIBE, prefix, strlen(prefix)) < 0)
+			return -1;
+	}
+	return 0;
+}
+
+int gw_cmd_top(int argc, char **argv)
+{
+	static const struct option options[] = {
+		{ "config", required_argument, NULL, 'c' },
+		{ "machine", required_argument, NULL, 'm' },
+		{ "help", no_argument, NULL, 'h' },
+		{ NULL, 0, NULL, 0 },
+	};
+	const char *config = NULL, *machine = NULL, *endpoint = NULL;
+	struct gw_config *cfg = NULL;
+	struct dash *d = NULL;
+	struct termios saved, raw;
+	bool term_set = false;
+	void *ctx = NULL, *sock = NULL;
+	int opt, st = 1, cols, rows;
+
+	optind = 1;
+	while ((opt = getopt_long(argc, argv, "c:m:h", options, NULL)) != -1) {
+		switch (opt) {
+		case 'c':
+			config = optarg;
+			break;
+		case 'm':
+			machine = optarg;
+			break;
+		case 'h':
+			fputs(usage_text, stdout);
+			return 0;
+		default:
+			fputs(usage_text, stderr);
+			return 2;
+		}
+	}
+	if (argc - optind > 1) {
+		fprintf(stderr, WHO ": unexpected argument '%s'\n%s", argv[optind + 1], usage_text);
+		return 2;
+	}
+	if (!isatty(STDIN_FILENO) || !isatty(STDOUT_FILENO)) {
+		fprintf(stderr, WHO ": needs a terminal on stdin and stdout (for a log of the "
+			"messages use gearwatch subscribe)\n");
+		return 2;
+	}
+	cfg = calloc(1, sizeof *cfg);
+	d = calloc(1, sizeof *d);
+	if (!cfg || !d)
+		goto out;
+	st = gw_cli_load_config(config, cfg);
+	if (st)
+		goto out;
+	st = 1;
+	endpoint = optind < argc ? argv[optind] : cfg->publish.endpoint;
+	d->endpoint = endpoint;
+	d->n_planets = cfg->gearbox.n_planets;
+	d->rpm = d->block = d->latency_s = NAN;
+	d->gaps = d->dropped_blocks = d->lost_frames = d->xruns = NAN;
+	d->tacho_missing = d->tacho_extra = d->pub_errors = NAN;
+	d->state = -1;
+	d->last_alarm_level = -1;
+	for (int i = 0; i < 3; i++)
+		d->fam_db[i] = NAN;
+	for (int i = 0; i < 3 + MAX_PLANETS; i++)
+		d->over_db[i] = NAN;
+	for (int i = 0; i < MAX_PLANETS; i++)
+		d->planet_db[i] = NAN;
+	for (int i = 0; i < N_TOPICS; i++)
+		d->last_seq[i] = -1;
+	if (machine)
+		snprintf(d->machine, sizeof d->machine, "%s", machine);
+
+	ctx = zmq_ctx_new();
+	sock = ctx ? zmq_socket(ctx, ZMQ_SUB) : NULL;
+	if (sock)
+		zmq_setsockopt(sock, ZMQ_LINGER, &(int){ 0 }, sizeof(int));
+	if (!sock || subscribe(sock, machine) < 0 || zmq_connect(sock, endpoint) < 0) {
+		fprintf(stderr, WHO ": %s: cannot connect: %s\n", endpoint, zmq_strerror(zmq_errno()));
+		goto out;
+	}
+	struct sigaction sa = { .sa_handler = on_signal };
+
+	sigemptyset(&sa.sa_mask);
+	sigaction(SIGINT, &sa, NULL);
+	sigaction(SIGTERM, &sa, NULL);
+	sigaction(SIGHUP, &sa, NULL);
+	sigaction(SIGWINCH, &sa, NULL);
+	if (tcgetattr(STDIN_FILENO, &saved) == 0) {
+		raw = saved;
+		raw.c_lflag &= (tcflag_t) ~(ICANON | ECHO);
+		raw.c_cc[VMIN] = 0;
+		raw.c_cc[VTIME] = 0;
+		term_set = tcsetattr(STDIN_FILENO, TCSANOW, &raw) == 0;
+	}
+	/* alternate screen, cursor hidden */
+	if (write(STDOUT_FILENO, "\033[?1049h\033[?25l\033[2J", 18) < 0)
+		goto restore;
+	term_size(&cols, &rows);
+	draw(d, cols, rows);
+	double last_draw = mono_s();
+
+	while (!stop_flag) {
+		zmq_pollitem_t items[2] = {
+			{ .socket = sock, .events = ZMQ_POLLIN },
+			{ .fd = STDIN_FILENO, .events = ZMQ_POLLIN },
+		};
+		int n = zmq_poll(items, 2, 250);
+
+		if (n < 0 && zmq_errno() != EINTR) {
+			st = 1;
+			break;
+		}
+		if (n > 0 && (items[1].revents & ZMQ_POLLIN)) {
+			char keys[32];
+			ssize_t k = read(STDIN_FILENO, keys, sizeof keys);
+
+			if (k == 0)
+				break;    /* the terminal is gone */
+			for (ssize_t i = 0; i < k; i++) {
+				if (keys[i] == 'q' || keys[i] == 'Q' || keys[i] == 3 /* ^C */)
+					stop_flag = 1;
+				if (keys[i] == 'c') {
+					d->n_alarm = 0;
+					d->dirty = true;
+				}
+			}
+		}
+		/* drain every queued message, then draw once */
+		for (int burst = 0; burst < 1000; burst++) {
+			char topic[256], body[1 << 16];
+			int more = 0;
+			size_t more_len = sizeof more;
+			int tl = zmq_recv(sock, topic, sizeof topic - 1, ZMQ_DONTWAIT), bl = -1;
+
+			if (tl < 0)
+				break;
+			zmq_getsockopt(sock, ZMQ_RCVMORE, &more, &more_len);
+			if (more)
+				bl = zmq_recv(sock, body, sizeof body, 0);
+			/* drain any further parts of a message we do not understand */
+			zmq_getsockopt(sock, ZMQ_RCVMORE, &more, &more_len);
+			while (more) {
+				char junk[64];
+
+				zmq_recv(sock, junk, sizeof junk, 0);
+				zmq_getsockopt(sock, ZMQ_RCVMORE, &more, &more_len);
+			}
+			if (bl > 0 && (size_t)bl <= sizeof body && tl < (int)sizeof topic)
+				take_message(d, topic, (size_t)tl, body, (size_t)bl);
+		}
+		if (winch_flag) {
+			winch_flag = 0;
+			term_size(&cols, &rows);
+			if (write(STDOUT_FILENO, "\033[2J", 4) < 0)
+				break;
+			d->dirty = true;
+		}
+		/* redraw on news (at most 10/s) and every second for the clock and the age */
+		const double now = mono_s();
+
+		if ((d->dirty && now - last_draw >= 0.1) || now - last_draw >= 1.0) {
+			draw(d, cols, rows);
+			last_draw = now;
+		}
+	}
+	st = 0;
+restore:
+	if (write(STDOUT_FILENO, "\033[0m\033[?25h\033[?1049l", 19) < 0)
+		st = st ? st : 1;
+	if (term_set)
+		tcsetattr(STDIN_FILENO, TCSANOW, &saved);
+out:
+	if (sock)
+		zmq_close(sock);
+	if (ctx)
+		zmq_ctx_term(ctx);
+	free(cfg);
+	free(d);
+	return st;
+}

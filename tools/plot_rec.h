@@ -1,0 +1,76 @@
+/* Recordings for the plotting commands: a WAV (or any libsndfile format) plus its sidecar,
+ * read as volts, and the project's analysis (common/analysis.h) run over the whole file.
+ *
+ * Conventions are the replay source's: float files hold volts, integer files +/-1.0 at full
+ * scale times [source] full_scale_v; the sidecar (rec.wav -> rec.json), when there is one,
+ * replaces the config's sensors and tacho. gw_rec_spectrum keeps the power average of one
+ * sensor's block order spectra and frequency spectra and, from the averaged order spectrum,
+ * the sideband family levels (gw_metrics_families), so that a picture and `compare` show the
+ * same numbers as the daemon's features, over the whole recording. */
+#ifndef GW_PLOT_REC_H
+#define GW_PLOT_REC_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "analysis.h"
+#include "config.h"
+#include "metrics.h"
+
+struct gw_rec {
+	struct gw_config cfg;      /* effective: the sidecar's channel map when there is one */
+	char path[4096];
+	double rate_hz;
+	int channels;
+	int64_t frames;
+	bool has_sidecar;
+	char condition[64];        /* sidecar's, "" when unknown */
+	void *sf;
+	float gain;
+};
+
+/* config: NULL for the default. 0 or an exit status with the message printed. */
+int gw_rec_open(const char *path, const char *config, struct gw_rec *r);
+void gw_rec_close(struct gw_rec *r);
+
+/* Up to n frames of volts into buf (n * channels floats): frames read, 0 at the end. */
+int64_t gw_rec_read(struct gw_rec *r, float *buf, int64_t n);
+int gw_rec_seek(struct gw_rec *r, int64_t frame);
+
+/* Index into r->cfg.sensor of the sensor called name (NULL: the first); -ENOENT after
+ * printing the valid names. */
+int gw_rec_sensor(const struct gw_rec *r, const char *name, const char *who);
+
+/* Push the whole recording (from the start) through an analysis with opts. 0 or an exit
+ * status with the message printed. */
+int gw_rec_analyse(struct gw_rec *r, const struct gw_analysis_opts *opts, const char *who);
+
+struct gw_rec_spectrum {
+	const char *sensor;        /* the name looked for */
+	size_t blocks;
+	enum gw_shaft ref;
+	double order_step;         /* reference orders per bin */
+	size_t n_bins;
+	double *amp;               /* power-averaged order spectrum, m/s^2 peak */
+	size_t n_freq;
+	double freq_step_hz;
+	double *freq_amp;
+	double ref_per_carrier;    /* reference orders per carrier order */
+	double rpm_mean;           /* input shaft, mean over the blocks */
+	double tsa_rms;            /* mean over blocks with a TSA, 0 without */
+	int n_mesh, n_sb;
+	double mesh_amp[GW_MAX_MESH_HARMONICS];
+	struct gw_sideband_family fam[GW_FAMILY_COUNT];
+	/* accumulation */
+	double *power, *fpower;
+	double rpm_sum, tsa_sum;
+	size_t tsa_blocks;
+};
+
+/* Analyse r and average sensor's spectra (opts: analysis options, NULL for the config's).
+ * 0 or an exit status with the message printed; s is freed by gw_rec_spectrum_free. */
+int gw_rec_spectrum(struct gw_rec *r, const char *sensor, const struct gw_analysis_opts *opts,
+		    struct gw_rec_spectrum *s, const char *who);
+void gw_rec_spectrum_free(struct gw_rec_spectrum *s);
+
+#endif
