@@ -20,6 +20,7 @@ enum section_id {
 	SEC_GEARBOX,
 	SEC_SENSOR,
 	SEC_TACHO,
+	SEC_ANALYSIS, /* analysis sections (issue 4) */
 	/* model sections (issue 3) go here */
 	/* daemon sections (issue 5) go here */
 	SEC_DAEMON,
@@ -41,6 +42,7 @@ static const struct section_desc sections[SEC_COUNT] = {
 	[SEC_GEARBOX] = { "gearbox", false },
 	[SEC_SENSOR] = { "sensor", true },
 	[SEC_TACHO] = { "tacho", false },
+	[SEC_ANALYSIS] = { "analysis", false }, /* analysis sections (issue 4) */
 	/* model sections (issue 3) go here */
 	/* daemon sections (issue 5) go here */
 	[SEC_DAEMON] = { "daemon", false },
@@ -77,6 +79,7 @@ static const char *const sample_formats[] = { "S16_LE", "S24_3LE", "S32_LE", "FL
 static const char *const channel_maps[] = { "auto", "config", "sidecar", NULL };
 static const char *const byte_orders[] = { "little", "big", NULL };
 static const char *const tacho_modes[] = { "pulse", "angle", NULL };
+#define AN(field) offsetof(struct gw_analysis_cfg, field)
 
 static const struct key_desc keys[] = {
 	{ SEC_GEARBOX, "sun_teeth", KEY_INT, GB(zs), 0, 6, 1000, false },
@@ -102,6 +105,15 @@ static const struct key_desc keys[] = {
 	{ SEC_TACHO, "shaft", KEY_SHAFT, TC(shaft), 0, 0, 0, false },
 	{ SEC_TACHO, "threshold_v", KEY_DOUBLE, TC(threshold_v), 0, -100, 100, false },
 	{ SEC_TACHO, "hysteresis_v", KEY_DOUBLE, TC(hysteresis_v), 0, 0, 100, false },
+
+	/* analysis keys (issue 4) */
+	{ SEC_ANALYSIS, "reference", KEY_SHAFT, AN(reference), 0, 0, 0, false },
+	{ SEC_ANALYSIS, "block_carrier_revs", KEY_DOUBLE, AN(block_carrier_revs), 0, 2, 10000, false },
+	{ SEC_ANALYSIS, "max_order", KEY_DOUBLE, AN(max_order), 0, 0, 10000, false },
+	{ SEC_ANALYSIS, "samples_per_rev", KEY_INT, AN(samples_per_rev), 0, 0, 65536, false },
+	{ SEC_ANALYSIS, "mesh_harmonics", KEY_INT, AN(mesh_harmonics), 0, 1, 4, false },
+	{ SEC_ANALYSIS, "sidebands", KEY_INT, AN(sidebands), 0, 1, 6, false },
+	{ SEC_ANALYSIS, "history_s", KEY_DOUBLE, AN(history_s), 0, 0.5, 60, false },
 
 	/* model keys (issue 3) go here */
 
@@ -232,6 +244,10 @@ void gw_config_defaults(struct gw_config *cfg)
 	cfg->tacho = (struct gw_tacho_cfg){
 		.channel = -1, .pulses_per_rev = 1, .shaft = GW_SHAFT_INPUT,
 		.threshold_v = 2.5, .hysteresis_v = 0.5,
+	};
+	cfg->analysis = (struct gw_analysis_cfg){ /* analysis sections (issue 4) */
+		.reference = GW_SHAFT_CARRIER, .block_carrier_revs = 48, .max_order = 0,
+		.samples_per_rev = 0, .mesh_harmonics = 3, .sidebands = 3, .history_s = 4,
 	};
 	/* daemon defaults (issue 5): keep in step with etc/gearwatch.conf */
 	snprintf(cfg->daemon.machine, sizeof cfg->daemon.machine, "rig1");
@@ -376,6 +392,9 @@ static void open_section(struct parser *p, const char *header)
 	case SEC_TACHO:
 		in->base = &p->cfg->tacho;
 		p->cfg->has_tacho = true;
+		break;
+	case SEC_ANALYSIS: /* analysis sections (issue 4) */
+		in->base = &p->cfg->analysis;
 		break;
 	/* model and daemon sections (issues 3, 5): point in->base at their struct here */
 	case SEC_DAEMON:
@@ -699,9 +718,26 @@ static void validate(struct parser *p)
 		int line = 0;
 
 		for (size_t i = 0; i < p->n_inst; i++)
-			if (p->inst[i].section == SEC_CAN)
-				line = key_line(&p->inst[i], "tacho_id");
+			if (p->inst[i].section == SEC_CAN) {
+				int a = key_line(&p->inst[i], "accel_id");
+				int t = key_line(&p->inst[i], "tacho_id");
+
+				line = a > t ? a : t; /* the later of the two set them equal */
+			}
 		fail(p, line, "[can]: accel_id and tacho_id must differ");
+		return;
+	}
+	/* analysis sections (issue 4) */
+	int spr = cfg->analysis.samples_per_rev;
+
+	if (spr && (spr < 8 || (spr & (spr - 1)))) {
+		fail(p, 0, "[analysis]: samples_per_rev %d must be 0 (auto) or a power of two >= 8",
+		     spr);
+		return;
+	}
+	if (spr && cfg->analysis.max_order > 0.45 * spr) {
+		fail(p, 0, "[analysis]: max_order %g needs samples_per_rev >= %g", cfg->analysis.max_order,
+		     cfg->analysis.max_order / 0.45);
 		return;
 	}
 	/* A channel feeds one consumer only. */

@@ -7,6 +7,7 @@
 
 static const struct gw_command commands[] = {
 	{ "kinematics", "frequencies and orders of the configured gearbox at a speed", gw_cmd_kinematics },
+	{ "subscribe", "print what gearwatchd publishes, report lost messages", gw_cmd_subscribe },
 	{ "plot", "draw a spectrum, order map, TVMS, signal, TSA or trend picture (PNG)", gw_cmd_plot },
 	{ "top", "live terminal dashboard of a running gearwatchd", gw_cmd_top },
 	{ "compare", "order spectra of a measured and a simulated recording, correlated", gw_cmd_compare },
