@@ -186,7 +186,7 @@ static int draw(const struct result *c, const struct gw_rec *rm, const struct gw
 	fprintf(sc, "set multiplot layout 2,2 title 'measured vs simulated: spectrum r = %.3f, "
 		    "fault families r = %.3f' font ',11'\n", c->r_spec, c->r_fam);
 	fprintf(sc, "set xrange [%g:%g]\nset xlabel 'order (%s revolutions)'\n"
-		    "set ylabel 'dB re 1 m/s^2'\nunset key\n", c->lo, c->hi,
+		    "set ylabel 'dB re 1 m/s²'\nunset key\n", c->lo, c->hi,
 		m->ref == GW_SHAFT_CARRIER ? "carrier" : "input shaft");
 	for (int m_h = 1; m_h <= m->n_mesh; m_h++) {
 		const double x = m_h * rm->cfg.gearbox.zr * m->ref_per_carrier;

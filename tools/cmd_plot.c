@@ -1,6 +1,7 @@
 /* gearwatch plot: the pictures a gear engineer looks at, drawn by gnuplot from numbers the
  * project's own C computes (plot_rec.h runs common/analysis.h over a recording; plot_gp.h
  * writes the data files and the script). One function per kind. */
+#define _GNU_SOURCE /* strptime, timegm */
 #include <errno.h>
 #include <getopt.h>
 #include <jansson.h>
@@ -9,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "cli.h"
 #include "commands.h"
@@ -57,6 +59,8 @@ static const char usage_text[] =
 	"      --revs N           tsa: carrier revolutions averaged (default all)\n"
 	"  -f, --feature NAME     trend: a feature or alarm to draw (repeatable; default the\n"
 	"                         alarm rules' features, else the sb_*_db features)\n"
+	"      --stream-time      trend: the daemon's stream time on the x axis (default: the\n"
+	"                         wall clock; a fast replay spans only a second of it)\n"
 	"  -t, --title TEXT       title (default: kind and input)\n"
 	"  -h, --help             this text\n\n"
 	"Exit status 0, 1 on unreadable input or a gnuplot failure, 2 on usage errors.\n";
@@ -67,7 +71,7 @@ struct plot_args {
 	const char *kind, *input, *output, *config, *data_dir, *sensor, *title;
 	int width, height;
 	double order_lo, order_hi;
-	bool frequency, linear;
+	bool frequency, linear, stream_time;
 	double from_s, duration_s;
 	unsigned faults;          /* bit 0 sun, 1 planet, 2 ring */
 	bool faults_given;
@@ -165,8 +169,8 @@ static FILE *data_file(struct gw_gp *g, const char *name)
 static const char *const family_colour[GW_FAMILY_COUNT] = { "#d62728", "#1f77b4", "#2ca02c",
 							     "#9467bd" };
 static const char *const family_label[GW_FAMILY_COUNT] = {
-	"sun fault: mZ_r + kZ_r/Z_s + j", "planet fault: mZ_r + kZ_r/Z_p",
-	"ring fault: mZ_r + kN", "planet pass: mZ_r + j, N | (mZ_r + j)" };
+	"sun fault: m·Zr + k·Zr/Zs + j", "planet fault: m·Zr + k·Zr/Zp",
+	"ring fault: m·Zr + k·N", "planet pass: m·Zr + j, N divides m·Zr + j" };
 
 /* Strongest bin within +/- 2 bins of x (spectrum of bin spacing step from 0). */
 static double bin_peak(const double *amp, size_t n, double step, double x)
@@ -268,7 +272,7 @@ static int plot_spectrum(const struct plot_args *a)
 	fprintf(sc, "set xlabel '%s'\n", a->frequency ? "frequency (Hz)" :
 		s.ref == GW_SHAFT_CARRIER ? "order (carrier revolutions)" :
 		"order (input shaft revolutions)");
-	fprintf(sc, "set ylabel 'amplitude (m/s^2, peak)'\n");
+	fprintf(sc, "set ylabel 'amplitude (m/s², peak)'\n");
 	if (!a->linear)
 		fprintf(sc, "set logscale y\n");
 	fprintf(sc, "set xrange [%g:%g]\n", lo, hi);
@@ -294,7 +298,7 @@ static int plot_spectrum(const struct plot_args *a)
 			gw_gp_file(g, name), family_colour[fam], family_label[fam]);
 	}
 	fprintf(sc, ", \\\n  %s using 2:4 with points pt 6 ps 1.2 lc rgb 'black' title "
-		    "'mesh harmonics m·Z_r'\n", gw_gp_file(g, "mesh.dat"));
+		    "'mesh harmonics m·Zr'\n", gw_gp_file(g, "mesh.dat"));
 	st = finish(g);
 	g = NULL;
 out:
@@ -397,7 +401,11 @@ static int plot_ordermap(const struct plot_args *a)
 	fprintf(sc, "set cblabel 'dB re the strongest bin'\nset cbrange [-60:0]\n");
 	fprintf(sc, "set palette defined (0 '#ffffff', 1 '#fde725', 2 '#35b779', 3 '#31688e', "
 		    "4 '#440154')\nset palette negative\n");
-	fprintf(sc, "set yrange [%g:%g]\n", m.rpm_min, m.rpm_max);
+	/* a steady recording has one speed: give the rows some height */
+	if (m.rpm_max - m.rpm_min < 0.02 * m.rpm_max)
+		fprintf(sc, "set yrange [%g:%g]\n", m.rpm_min * 0.98, m.rpm_max * 1.02 + 1);
+	else
+		fprintf(sc, "set yrange [%g:%g]\n", m.rpm_min, m.rpm_max);
 	if (m.hi > 0)
 		fprintf(sc, "set xrange [%g:%g]\n", m.lo, m.hi);
 	for (int h = 1; h <= o.n_mesh_harmonics; h++) {
@@ -611,6 +619,39 @@ out:
 
 /* ---- tsa -------------------------------------------------------------------------------- */
 
+/* McFadden's planet separation, step 1 (McFadden 1994): every carrier revolution of x is
+ * multiplied by a Tukey window (width 1 / n_planets revolution, taper ratio 0.5) centred where
+ * planet p faces the sensor (centre_rev + p / n_planets) and the windowed revolutions are
+ * averaged by the project's TSA, so that each planet's mesh stands out in its own average.
+ * w: spr * n_revs floats of scratch. */
+static void planet_averages(const float *x, size_t spr, size_t n_revs, int n_planets,
+			    double centre_rev, float *w, double *out)
+{
+	const double width = 1.0 / n_planets, taper = 0.5;
+
+	for (int p = 0; p < n_planets; p++) {
+		const double c = centre_rev + (double)p / n_planets;
+
+		for (size_t i = 0; i < spr; i++) {
+			/* distance from the window centre, in revolutions, wrapped to [-0.5, 0.5) */
+			double d = (double)i / (double)spr - c;
+			double u, g;
+
+			d -= floor(d + 0.5);
+			u = fabs(d) / (width / 2);    /* 0 at the centre, 1 at the window's edge */
+			if (u >= 1)
+				g = 0;
+			else if (u <= 1 - taper)
+				g = 1;
+			else
+				g = 0.5 * (1 + cos(M_PI * (u - (1 - taper)) / taper));
+			for (size_t r = 0; r < n_revs; r++)
+				w[r * spr + i] = (float)(x[r * spr + i] * g);
+		}
+		gw_tsa_average(w, spr, n_revs, out + (size_t)p * spr);
+	}
+}
+
 static int plot_tsa(const struct plot_args *a)
 {
 	struct gw_rec rec;
@@ -620,7 +661,7 @@ static int plot_tsa(const struct plot_args *a)
 	struct gw_tacho *t = NULL;
 	struct gw_cot *cot = NULL;
 	struct gw_gp *g = NULL;
-	float *buf = NULL, *x = NULL, y[256];
+	float *buf = NULL, *x = NULL, *scratch = NULL, y[256];
 	double *avg = NULL, *planets = NULL;
 	char tbuf[512], q[600];
 	FILE *f, *sc;
@@ -701,12 +742,13 @@ static int plot_tsa(const struct plot_args *a)
 	}
 	avg = malloc(sizeof *avg * spr);
 	planets = malloc(sizeof *planets * spr * (size_t)np);
-	if (!avg || !planets)
+	scratch = malloc(sizeof *scratch * spr * n_revs);
+	if (!avg || !planets || !scratch)
 		goto out;
 	gw_tsa_average(x, spr, n_revs, avg);
 	/* planet 1 at the tacho's reference mark when the tracking starts (the simulator's
 	 * convention): it faces a sensor at angle_deg after angle_deg / 360 carrier turns */
-	gw_tsa_planets(x, spr, n_revs, np, sens->angle_deg / 360.0, planets);
+	planet_averages(x, spr, n_revs, np, sens->angle_deg / 360.0, scratch, planets);
 	if (open_plot(a, &g))
 		goto out;
 	f = data_file(g, "tsa.dat");
@@ -726,7 +768,7 @@ static int plot_tsa(const struct plot_args *a)
 		gw_gp_quote(title_of(a, tbuf, sizeof tbuf), q, sizeof q));
 	fprintf(sc, "set xrange [0:360]\nset xtics 45\nset format x ''\nunset xlabel\n"
 		    "set lmargin 10\nset key top right\n");
-	fprintf(sc, "set ylabel 'm/s^2'\n");
+	fprintf(sc, "set ylabel 'm/s²'\n");
 	fprintf(sc, "plot %s using 1:2 with lines lc rgb '#444444' title 'carrier TSA, %s, %zu revs'\n",
 		gw_gp_file(g, "tsa.dat"), sens->name, n_revs);
 	for (int p = 0; p < np; p++) {
@@ -745,6 +787,7 @@ static int plot_tsa(const struct plot_args *a)
 out:
 	free(avg);
 	free(planets);
+	free(scratch);
 	free(buf);
 	free(x);
 	gw_cot_free(cot);
@@ -928,14 +971,47 @@ out:
 
 /* ---- trend ------------------------------------------------------------------------------ */
 
-static double message_time(const json_t *m)
+/* Seconds of a message: its wall clock (wall_time_ms of the header, or the ISO 8601
+ * wall_time of an event-log line), or with stream the daemon's stream time. NAN if none. */
+static double message_time(const json_t *m, bool stream)
 {
-	const json_t *t = json_object_get(m, "wall_time_s");
+	const json_t *t = json_object_get(m, "wall_time_ms");
+	const char *iso = json_string_value(json_object_get(m, "wall_time"));
+	struct tm tm = { 0 };
+	double frac = 0;
 
+	if (stream) {
+		t = json_object_get(m, "stream_time_s");
+		if (!json_is_number(t))
+			t = json_object_get(json_object_get(m, "status"), "stream_time_s");
+		return json_is_number(t) ? json_number_value(t) : NAN;
+	}
 	if (json_is_number(t))
-		return json_number_value(t);
-	t = json_object_get(m, "t_end_s");
-	return json_is_number(t) ? json_number_value(t) : NAN;
+		return json_number_value(t) * 1e-3;
+	if (!iso)
+		return NAN;
+	const char *rest = strptime(iso, "%Y-%m-%dT%H:%M:%S", &tm);
+
+	if (!rest)
+		return NAN;
+	if (*rest == '.')
+		frac = strtod(rest, NULL);
+	return (double)timegm(&tm) + frac;
+}
+
+/* The alarm state a line carries: alarm_state (features, status), the state of an alarm
+ * message or event, the status of a start / stop event. */
+static const char *message_state(const json_t *m)
+{
+	const char *s = json_string_value(json_object_get(m, "alarm_state"));
+	const char *topic = json_string_value(json_object_get(m, "topic"));
+	const char *event = json_string_value(json_object_get(m, "event"));
+
+	if (s)
+		return s;
+	if ((topic && strncmp(topic, "alarm.", 6) == 0) || (event && strcmp(event, "alarm") == 0))
+		return json_string_value(json_object_get(m, "state"));
+	return json_string_value(json_object_get(json_object_get(m, "status"), "alarm_state"));
 }
 
 static int level_of(const char *s)
@@ -1075,9 +1151,9 @@ static int plot_trend(const struct plot_args *a)
 			fprintf(stderr, WHO ": %s:%ld: not a JSON line: %s\n", a->input, lineno, je.text);
 			goto out;
 		}
-		t = message_time(m);
+		t = message_time(m, a->stream_time);
 		if (isfinite(t)) {
-			const char *lvl = json_string_value(json_object_get(m, "state"));
+			const char *lvl = message_state(m);
 			int l;
 
 			if (!isfinite(t0))
@@ -1094,8 +1170,6 @@ static int plot_trend(const struct plot_args *a)
 				if (isfinite(al))
 					alert[i] = al, danger[i] = dg;
 			}
-			if (!lvl)
-				lvl = json_string_value(json_object_get(m, "level"));
 			l = level_of(lvl);
 			if (l >= 0) {
 				if (l != last_level && last_level >= 0)
@@ -1114,7 +1188,8 @@ static int plot_trend(const struct plot_args *a)
 		df[i] = NULL;
 	}
 	if (n_msgs == 0) {
-		fprintf(stderr, WHO ": %s: no line with a time (wall_time_s)\n", a->input);
+		fprintf(stderr, WHO ": %s: no line with a time (wall_time_ms, wall_time%s)\n", a->input,
+			a->stream_time ? " or stream_time_s" : "");
 		goto out;
 	}
 	sc = gw_gp_script(g);
@@ -1193,7 +1268,7 @@ __attribute__((format(printf, 1, 2))) static int usage_error(const char *fmt, ..
 
 int gw_cmd_plot(int argc, char **argv)
 {
-	enum { O_ORDERS = 256, O_FREQ, O_LINEAR, O_FROM, O_DURATION, O_FAULT, O_REVS };
+	enum { O_ORDERS = 256, O_FREQ, O_LINEAR, O_FROM, O_DURATION, O_FAULT, O_REVS, O_STREAM };
 	static const struct option options[] = {
 		{ "output", required_argument, NULL, 'o' },
 		{ "config", required_argument, NULL, 'c' },
@@ -1207,6 +1282,7 @@ int gw_cmd_plot(int argc, char **argv)
 		{ "duration", required_argument, NULL, O_DURATION },
 		{ "fault", required_argument, NULL, O_FAULT },
 		{ "revs", required_argument, NULL, O_REVS },
+		{ "stream-time", no_argument, NULL, O_STREAM },
 		{ "feature", required_argument, NULL, 'f' },
 		{ "title", required_argument, NULL, 't' },
 		{ "help", no_argument, NULL, 'h' },
@@ -1266,6 +1342,9 @@ int gw_cmd_plot(int argc, char **argv)
 			if (gw_cli_parse_double(optarg, &a.revs) < 0 || a.revs < 2)
 				return usage_error("--revs expects a number of carrier revolutions >= 2, "
 						   "got '%s'", optarg);
+			break;
+		case O_STREAM:
+			a.stream_time = true;
 			break;
 		case 'f':
 			if (a.n_features == MAX_TREND)

@@ -80,7 +80,9 @@ struct dash {
 	uint64_t lost[N_TOPICS];
 	int64_t last_seq[N_TOPICS];
 	uint64_t restarts;
-	double gaps, dropped_blocks, lost_frames, xruns, tacho_missing, tacho_extra, pub_errors;
+	double gaps, dropped_blocks, analysis_dropped, lost_frames, xruns;
+	double tacho_missing, tacho_extra, pub_errors;
+	char run_state[16];              /* the daemon's: running, stopped ... */
 	double last_msg_mono;
 	struct alarm_line alarm[MAX_ALARMS_SHOWN];
 	int n_alarm;
@@ -126,30 +128,6 @@ static double num(const json_t *o, const char *key)
 	return json_is_number(v) ? json_number_value(v) : NAN;
 }
 
-/* A counter by name at the top level or one object down ("source": {"gaps": 1}). */
-static double counter(const json_t *m, const char *key)
-{
-	const char *k;
-	const json_t *v;
-	double x = num(m, key);
-
-	if (isfinite(x))
-		return x;
-	json_object_foreach((json_t *)m, k, v) {
-		if (json_is_object(v) && isfinite(num(v, key)))
-			return num(v, key);
-	}
-	return NAN;
-}
-
-static void update_counter(double *slot, const json_t *m, const char *key)
-{
-	double v = counter(m, key);
-
-	if (isfinite(v))
-		*slot = v;
-}
-
 static int component_index(const char *s)
 {
 	if (!s)
@@ -163,37 +141,53 @@ static int component_index(const char *s)
 	return -1;
 }
 
-/* Common fields of every message: machine, rpm, state. */
-static void take_common(struct dash *d, const json_t *m)
+/* v at path "a" or "a.b" of m, NAN when absent or not a number. */
+static double num_at(const json_t *m, const char *a, const char *b)
 {
-	const char *st = json_string_value(json_object_get(m, "state"));
-	double v;
+	const json_t *v = json_object_get(m, a);
+
+	if (b)
+		v = json_object_get(v, b);
+	return json_is_number(v) ? json_number_value(v) : NAN;
+}
+
+static void set_if(double *slot, double v)
+{
+	if (isfinite(v))
+		*slot = v;
+}
+
+/* Fields several topics carry: machine, rpm ("rpm": number in status, {"mean"} in
+ * features), the alarm state ("alarm_state"; "state" of an alarm message), the block. */
+static void take_common(struct dash *d, const json_t *m, int topic)
+{
+	const char *st = json_string_value(json_object_get(m, topic == TOPIC_ALARM ? "state" :
+										  "alarm_state"));
 
 	if (!d->machine[0] && json_is_string(json_object_get(m, "machine")))
 		snprintf(d->machine, sizeof d->machine, "%s",
 			 json_string_value(json_object_get(m, "machine")));
-	v = num(m, "rpm");
-	if (!isfinite(v))
-		v = num(m, "rpm_mean");
-	if (isfinite(v))
-		d->rpm = v;
-	v = num(m, "block");
-	if (isfinite(v))
-		d->block = v;
-	v = num(m, "latency_s");
-	if (isfinite(v))
-		d->latency_s = v;
+	set_if(&d->rpm, num(m, "rpm"));
+	set_if(&d->rpm, num_at(m, "rpm", "mean"));
+	set_if(&d->block, num_at(m, "block", "index"));
+	set_if(&d->latency_s, num(m, "latency_ms") * 1e-3);
+	set_if(&d->latency_s, num_at(m, "latency_ms", "last") * 1e-3);
 	if (level_of(st) >= 0) {
 		d->state = level_of(st);
 		snprintf(d->state_text, sizeof d->state_text, "%s", st);
 	}
-	update_counter(&d->gaps, m, "gaps");
-	update_counter(&d->dropped_blocks, m, "dropped_blocks");
-	update_counter(&d->lost_frames, m, "lost_frames");
-	update_counter(&d->xruns, m, "xruns");
-	update_counter(&d->tacho_missing, m, "tacho_missing");
-	update_counter(&d->tacho_extra, m, "tacho_extra");
-	update_counter(&d->pub_errors, m, "publish_errors");
+	if (topic == TOPIC_STATUS) {
+		const char *run = json_string_value(json_object_get(m, "state"));
+
+		if (run)
+			snprintf(d->run_state, sizeof d->run_state, "%s", run);
+		set_if(&d->gaps, num_at(m, "source", "gaps"));
+		set_if(&d->lost_frames, num_at(m, "source", "lost_frames"));
+		set_if(&d->xruns, num_at(m, "source", "xruns"));
+		set_if(&d->dropped_blocks, num_at(m, "ring", "dropped_blocks"));
+		set_if(&d->analysis_dropped, num_at(m, "processing", "dropped_analysis_blocks"));
+		set_if(&d->pub_errors, num_at(m, "publish", "errors"));
+	}
 }
 
 static void take_features(struct dash *d, const json_t *m)
@@ -202,12 +196,8 @@ static void take_features(struct dash *d, const json_t *m)
 	const char *k;
 	double best[3] = { NAN, NAN, NAN };
 
-	v = json_object_get(fs, "rpm_mean");
-	if (json_is_number(v))
-		d->rpm = json_number_value(v);
-	update_counter(&d->gaps, fs, "gaps");
-	update_counter(&d->tacho_missing, fs, "tacho_missing");
-	update_counter(&d->tacho_extra, fs, "tacho_extra");
+	set_if(&d->tacho_missing, num(fs, "tacho_missing"));
+	set_if(&d->tacho_extra, num(fs, "tacho_extra"));
 	json_object_foreach((json_t *)fs, k, v) {
 		const char *dot = strchr(k, '.');
 		static const char *const fam[3] = { ".sb_sun_db", ".sb_planet_db", ".sb_ring_db" };
@@ -335,7 +325,7 @@ static void take_message(struct dash *d, const char *topic, size_t topic_len, co
 		d->last_seq[t] = s;
 	}
 	d->received[t]++;
-	take_common(d, m);
+	take_common(d, m, t);
 	if (t == TOPIC_FEATURES)
 		take_features(d, m);
 	else if (t == TOPIC_ALARM)
@@ -450,8 +440,19 @@ static void rule(struct screen *s)
 	newline(s);
 }
 
+/* A counter, or "-" before the daemon has reported it. */
+static const char *count_text(double v, char buf[24])
+{
+	if (isfinite(v))
+		snprintf(buf, 24, "%.0f", v);
+	else
+		snprintf(buf, 24, "-");
+	return buf;
+}
+
 static void draw(struct dash *d, int cols, int rows)
 {
+	char cnt[7][24];
 	struct screen *s = calloc(1, sizeof *s);
 	const double age = d->last_msg_mono > 0 ? mono_s() - d->last_msg_mono : INFINITY;
 	const bool stale = !(age < STALE_S);
@@ -487,6 +488,8 @@ static void draw(struct dash *d, int cols, int rows)
 		put(s, "  rpm %7s", "-");
 	if (isfinite(d->block))
 		put(s, "  block %.0f", d->block);
+	if (d->run_state[0])
+		put(s, "  daemon %s", d->run_state);
 	if (stale)
 		put(s, "  %s", isfinite(age) ? "no data for" : "no message yet");
 	if (stale && isfinite(age))
@@ -540,18 +543,17 @@ static void draw(struct dash *d, int cols, int rows)
 	while (s->row < s->rows - 4)
 		newline(s);
 	rule(s);
-	put(s, "msgs features %llu status %llu alarm %llu  lost %llu  daemon restarts %llu",
+	put(s, "msgs features %llu status %llu alarm %llu  lost %llu  restarts %llu",
 	    (unsigned long long)d->received[TOPIC_FEATURES],
 	    (unsigned long long)d->received[TOPIC_STATUS],
 	    (unsigned long long)d->received[TOPIC_ALARM],
 	    (unsigned long long)(d->lost[0] + d->lost[1] + d->lost[2]),
 	    (unsigned long long)d->restarts);
 	newline(s);
-	put(s, "data gaps %.0f  dropped blocks %.0f  lost frames %.0f  xruns %.0f  tacho -%.0f +%.0f",
-	    isfinite(d->gaps) ? d->gaps : 0, isfinite(d->dropped_blocks) ? d->dropped_blocks : 0,
-	    isfinite(d->lost_frames) ? d->lost_frames : 0, isfinite(d->xruns) ? d->xruns : 0,
-	    isfinite(d->tacho_missing) ? d->tacho_missing : 0,
-	    isfinite(d->tacho_extra) ? d->tacho_extra : 0);
+	put(s, "data gaps %s  lost frames %s  xruns %s  dropped blocks %s+%s  tacho -%s +%s",
+	    count_text(d->gaps, cnt[0]), count_text(d->lost_frames, cnt[1]), count_text(d->xruns, cnt[2]),
+	    count_text(d->dropped_blocks, cnt[3]), count_text(d->analysis_dropped, cnt[4]),
+	    count_text(d->tacho_missing, cnt[5]), count_text(d->tacho_extra, cnt[6]));
 	newline(s);
 	raw_put(s, "\033[7m");
 	put(s, " q quit  c clear alarms ");
@@ -642,7 +644,7 @@ int gw_cmd_top(int argc, char **argv)
 	d->endpoint = endpoint;
 	d->n_planets = cfg->gearbox.n_planets;
 	d->rpm = d->block = d->latency_s = NAN;
-	d->gaps = d->dropped_blocks = d->lost_frames = d->xruns = NAN;
+	d->gaps = d->dropped_blocks = d->analysis_dropped = d->lost_frames = d->xruns = NAN;
 	d->tacho_missing = d->tacho_extra = d->pub_errors = NAN;
 	d->state = -1;
 	d->last_alarm_level = -1;

@@ -95,7 +95,7 @@ int gw_gp_begin(const char *png, int width, int height, const char *data_dir,
 		goto fail;
 	}
 	fprintf(g->script, "# written by gearwatch plot; rerun with: gnuplot plot.gp\n"
-			   "set terminal pngcairo size %d,%d enhanced font 'DejaVu Sans,9' "
+			   "set terminal pngcairo size %d,%d noenhanced font 'DejaVu Sans,9' "
 			   "linewidth 1\n"
 			   "set output %s\n"
 			   "set encoding utf8\n"
