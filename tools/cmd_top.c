@@ -9,9 +9,10 @@
  * The messages are read tolerantly (README "gearwatchd" documents their fields): what a
  * message lacks is shown as "-". Per component (sun, each planet, ring) the dashboard shows
  * the sideband-family level of the features (the strongest sensor's "<sensor>.sb_<c>_db",
- * dB re the mesh line), and dB over the healthy baseline where the daemon gives it: a
- * component's "db_over_baseline" in the alarm message's diagnosis, else an over_baseline alarm
- * rule on that family. Sequence numbers per topic count lost messages. */
+ * dB re the mesh line), and dB over the healthy baseline: a component's "db_over_baseline"
+ * in the alarm message's diagnosis or an over_baseline alarm rule on that family when the
+ * daemon gives one, else the family level minus that of the baseline file (the daemon's
+ * [baseline] path or --baseline). Sequence numbers per topic count lost messages. */
 #include <ctype.h>
 #include <errno.h>
 #include <getopt.h>
@@ -47,6 +48,10 @@ static const char usage_text[] =
 	"                     etc/gearwatch.conf of the source tree)\n"
 	"  -m, --machine NAME only this machine's topics (default: every machine; the first one\n"
 	"                     heard is shown)\n"
+	"  -b, --baseline FILE healthy baseline, JSON as for gearwatchd's [baseline] path (a\n"
+	"                     features message); default: [baseline] path of the config. dB over\n"
+	"                     baseline = the family level minus the baseline's, per sensor, the\n"
+	"                     highest shown, unless the daemon's alarm rules or diagnosis give it\n"
 	"  -h, --help         this text\n\n"
 	"States: ok (green), alert (yellow), danger (red); grey when nothing came for 5 s.\n"
 	"Exit status 0 on q, 1 when the endpoint cannot be used, 2 on usage errors.\n";
@@ -75,6 +80,9 @@ struct dash {
 	double over_db[3 + MAX_PLANETS]; /* sun, planet family, ring, planet 1..N */
 	double planet_db[MAX_PLANETS];
 	char diag[128];
+	json_t *baseline;                /* features object of the healthy baseline, or NULL */
+	json_t *baseline_root;
+	bool over_from_daemon[3];        /* the daemon's own figure wins over the baseline file */
 	/* counters */
 	uint64_t received[N_TOPICS];
 	uint64_t lost[N_TOPICS];
@@ -194,7 +202,7 @@ static void take_features(struct dash *d, const json_t *m)
 {
 	const json_t *fs = json_object_get(m, "features"), *v;
 	const char *k;
-	double best[3] = { NAN, NAN, NAN };
+	double best[3] = { NAN, NAN, NAN }, over[3] = { NAN, NAN, NAN };
 
 	set_if(&d->tacho_missing, num(fs, "tacho_missing"));
 	set_if(&d->tacho_extra, num(fs, "tacho_extra"));
@@ -204,10 +212,18 @@ static void take_features(struct dash *d, const json_t *m)
 
 		if (!dot || !json_is_number(v))
 			continue;
-		for (int c = 0; c < 3; c++)
-			if (strcmp(dot, fam[c]) == 0 &&
-			    (!isfinite(best[c]) || json_number_value(v) > best[c]))
-				best[c] = json_number_value(v);
+		for (int c = 0; c < 3; c++) {
+			const json_t *b = json_object_get(d->baseline, k);
+			const double x = json_number_value(v);
+
+			if (strcmp(dot, fam[c]) != 0)
+				continue;
+			if (!isfinite(best[c]) || x > best[c])
+				best[c] = x;
+			/* both are dB re the mesh line: their difference is dB over the baseline */
+			if (json_is_number(b) && (!isfinite(over[c]) || x - json_number_value(b) > over[c]))
+				over[c] = x - json_number_value(b);
+		}
 		/* per-planet indicators when the daemon publishes them: "<sensor>.planet<N>_db" */
 		if (strncmp(dot, ".planet", 7) == 0 && dot[7] >= '1' && dot[7] <= '9') {
 			int p = atoi(dot + 7);
@@ -216,9 +232,12 @@ static void take_features(struct dash *d, const json_t *m)
 				d->planet_db[p - 1] = json_number_value(v);
 		}
 	}
-	for (int c = 0; c < 3; c++)
+	for (int c = 0; c < 3; c++) {
 		if (isfinite(best[c]))
 			d->fam_db[c] = best[c];
+		if (isfinite(over[c]) && !d->over_from_daemon[c])
+			d->over_db[c] = over[c];
+	}
 }
 
 /* dB over baseline per component: a "diagnosis" with components (when the daemon's
@@ -237,10 +256,12 @@ static void take_alarm(struct dash *d, const json_t *m)
 		int c = component_index(dot && strstr(dot, ".sb_") ? dot + 4 : NULL);
 		const int lv = level_of(json_string_value(json_object_get(x, "level")));
 
-		if (c >= 0 && json_is_true(json_object_get(x, "over_baseline")))
+		if (c >= 0 && json_is_true(json_object_get(x, "over_baseline"))) {
 			d->over_db[c] = num(x, "value");
+			d->over_from_daemon[c] = true;
+		}
 		if (lv > 0 && !what[0])
-			snprintf(what, sizeof what, "%s=%.3g%s", feat ? feat : "?", num(x, "value"),
+			snprintf(what, sizeof what, "%s=%.4g%s", feat ? feat : "?", num(x, "value"),
 				 json_is_true(json_object_get(x, "over_baseline")) ? " dB/base" : "");
 	}
 	if (json_is_object(diag)) {
@@ -262,13 +283,18 @@ static void take_alarm(struct dash *d, const json_t *m)
 					d->over_db[3 + p - 1] = db;
 			} else if (c >= 0) {
 				d->over_db[c] = db;
+				d->over_from_daemon[c] = true;
 			}
 		}
 		if (comp || fault)
-			snprintf(d->diag, sizeof d->diag, "%s %s", comp ? comp : "", fault ? fault : "");
+			snprintf(d->diag, sizeof d->diag, "%s %s: ", comp ? comp : "", fault ? fault : "");
 	}
-	/* the alarm list: state changes (the daemon repeats a standing alarm) */
-	if (level_of(st) >= 0 && level_of(st) != d->last_alarm_level) {
+	/* the alarm list: state changes (the daemon repeats a standing alarm), and a standing
+	 * alert or danger when top joins */
+	const bool change = json_is_true(json_object_get(m, "change"));
+	const char *prev = json_string_value(json_object_get(m, "previous"));
+
+	if (level_of(st) >= 0 && (change || (d->last_alarm_level < 0 && level_of(st) > 0))) {
 		struct alarm_line *a;
 		const char *wall = json_string_value(json_object_get(m, "wall_time"));
 		char hms[16] = "--:--:--";
@@ -278,8 +304,9 @@ static void take_alarm(struct dash *d, const json_t *m)
 		memmove(&d->alarm[1], &d->alarm[0], sizeof d->alarm[0] * (MAX_ALARMS_SHOWN - 1));
 		a = &d->alarm[0];
 		a->level = level_of(st);
-		snprintf(a->text, sizeof a->text, "%s %-6s %s%s%s", hms, st,
-			 d->diag[0] ? d->diag : "", d->diag[0] && what[0] ? ": " : "", what);
+		snprintf(a->text, sizeof a->text, "%s %-6s %s%s%s%s%s", hms, st,
+			 change && prev ? "(was " : "", change && prev ? prev : "",
+			 change && prev ? ") " : "", d->diag[0] ? d->diag : "", what);
 		if (d->n_alarm < MAX_ALARMS_SHOWN)
 			d->n_alarm++;
 	}
@@ -489,13 +516,13 @@ static void draw(struct dash *d, int cols, int rows)
 	if (isfinite(d->block))
 		put(s, "  block %.0f", d->block);
 	if (d->run_state[0])
-		put(s, "  daemon %s", d->run_state);
-	if (stale)
-		put(s, "  %s", isfinite(age) ? "no data for" : "no message yet");
-	if (stale && isfinite(age))
-		put(s, " %.0f s", age);
-	else if (!stale)
-		put(s, "  last %.1f s ago", age);
+		put(s, "  %s", d->run_state);
+	if (!isfinite(age))
+		put(s, "  no message yet");
+	else if (stale)
+		put(s, "  silent %.0f s", age);
+	else
+		put(s, "  %.1f s ago", age);
 	newline(s);
 	rule(s);
 	raw_put(s, "\033[1m");
@@ -595,10 +622,11 @@ int gw_cmd_top(int argc, char **argv)
 	static const struct option options[] = {
 		{ "config", required_argument, NULL, 'c' },
 		{ "machine", required_argument, NULL, 'm' },
+		{ "baseline", required_argument, NULL, 'b' },
 		{ "help", no_argument, NULL, 'h' },
 		{ NULL, 0, NULL, 0 },
 	};
-	const char *config = NULL, *machine = NULL, *endpoint = NULL;
+	const char *config = NULL, *machine = NULL, *endpoint = NULL, *baseline = NULL;
 	struct gw_config *cfg = NULL;
 	struct dash *d = NULL;
 	struct termios saved, raw;
@@ -607,8 +635,11 @@ int gw_cmd_top(int argc, char **argv)
 	int opt, st = 1, cols, rows;
 
 	optind = 1;
-	while ((opt = getopt_long(argc, argv, "c:m:h", options, NULL)) != -1) {
+	while ((opt = getopt_long(argc, argv, "c:m:b:h", options, NULL)) != -1) {
 		switch (opt) {
+		case 'b':
+			baseline = optarg;
+			break;
 		case 'c':
 			config = optarg;
 			break;
@@ -658,6 +689,21 @@ int gw_cmd_top(int argc, char **argv)
 		d->last_seq[i] = -1;
 	if (machine)
 		snprintf(d->machine, sizeof d->machine, "%s", machine);
+	if (!baseline && cfg->baseline_path[0])
+		baseline = cfg->baseline_path;
+	if (baseline) {
+		json_error_t je;
+
+		d->baseline_root = json_load_file(baseline, 0, &je);
+		if (!d->baseline_root) {
+			fprintf(stderr, WHO ": %s:%d: %s\n", baseline, je.line, je.text);
+			st = 1;
+			goto out;
+		}
+		d->baseline = json_object_get(d->baseline_root, "features");
+		if (!json_is_object(d->baseline))
+			d->baseline = d->baseline_root;
+	}
 
 	ctx = zmq_ctx_new();
 	sock = ctx ? zmq_socket(ctx, ZMQ_SUB) : NULL;
@@ -763,6 +809,8 @@ out:
 		zmq_close(sock);
 	if (ctx)
 		zmq_ctx_term(ctx);
+	if (d)
+		json_decref(d->baseline_root);
 	free(cfg);
 	free(d);
 	return st;
