@@ -8,5 +8,7 @@ int gw_cmd_subscribe(int argc, char **argv);
 int gw_cmd_plot(int argc, char **argv);
 int gw_cmd_top(int argc, char **argv);
 int gw_cmd_compare(int argc, char **argv);
+int gw_cmd_simulate(int argc, char **argv);
+int gw_cmd_modes(int argc, char **argv);
 
 #endif
