@@ -14,8 +14,8 @@
 /* Sections and keys are tables so that adding a key is one row here, one field in config.h
  * and one documented line in etc/gearwatch.conf. */
 
-enum key_type { KEY_INT, KEY_DOUBLE, KEY_MEMBER, KEY_SHAFT, KEY_STRING, KEY_BOOL, KEY_ENUM, KEY_CANID,
-		KEY_DLIST };
+enum key_type { KEY_INT, KEY_DOUBLE, KEY_MEMBER, KEY_SHAFT, KEY_STRING, KEY_BOOL, KEY_ENUM,
+		KEY_CANID, KEY_DLIST };
 
 enum section_id {
 	SEC_GEARBOX,
@@ -72,6 +72,8 @@ struct key_desc {
 #define GB(field) offsetof(struct gw_gearbox, field)
 #define SN(field) offsetof(struct gw_sensor_cfg, field)
 #define TC(field) offsetof(struct gw_tacho_cfg, field)
+#define MD(field) offsetof(struct gw_model_cfg, field)
+#define ST(field) offsetof(struct gw_structure_cfg, field)
 #define DM(field) offsetof(struct gw_daemon_cfg, field)
 #define SR(field) offsetof(struct gw_source_cfg, field)
 #define CN(field) offsetof(struct gw_can_cfg, field)
@@ -85,8 +87,6 @@ static const char *const channel_maps[] = { "auto", "config", "sidecar", NULL };
 static const char *const byte_orders[] = { "little", "big", NULL };
 static const char *const tacho_modes[] = { "pulse", "angle", NULL };
 #define AN(field) offsetof(struct gw_analysis_cfg, field)
-#define MD(field) offsetof(struct gw_model_cfg, field)
-#define ST(field) offsetof(struct gw_structure_cfg, field)
 
 static const struct key_desc keys[] = {
 	{ SEC_GEARBOX, "sun_teeth", KEY_INT, GB(zs), 0, 6, 1000, false },
@@ -464,6 +464,12 @@ static void open_section(struct parser *p, const char *header)
 		in->base = &p->cfg->analysis;
 		break;
 	/* model and daemon sections (issues 3, 5): point in->base at their struct here */
+	case SEC_MODEL:
+		in->base = &p->cfg->model;
+		break;
+	case SEC_STRUCTURE:
+		in->base = &p->cfg->structure;
+		break;
 	case SEC_DAEMON:
 		in->base = &p->cfg->daemon;
 		break;
@@ -497,12 +503,6 @@ static void open_section(struct parser *p, const char *header)
 		in->base = a;
 		break;
 	}
-	case SEC_MODEL:
-		in->base = &p->cfg->model;
-		break;
-	case SEC_STRUCTURE:
-		in->base = &p->cfg->structure;
-		break;
 	case SEC_SENSOR: {
 		struct gw_sensor_cfg *s = &p->cfg->sensor[p->cfg->n_sensors++];
 
@@ -578,6 +578,41 @@ static int parse_value(struct parser *p, const struct key_desc *k, const char *v
 			return -EINVAL;
 		}
 		return 0;
+	case KEY_DLIST: {
+		struct gw_dlist *l = dst;
+		const char *s = value;
+
+		l->n = 0;
+		for (;;) {
+			s += strspn(s, " \t,");
+			if (!*s)
+				break;
+			if (l->n >= GW_DLIST_MAX) {
+				fail(p, p->line, "%s: at most %d values", k->name, GW_DLIST_MAX);
+				return -EINVAL;
+			}
+			errno = 0;
+			double v = strtod(s, &end);
+
+			if (end == s || errno || !isfinite(v) || (*end && !strchr(" \t,", *end))) {
+				fail(p, p->line, "%s: expected numbers separated by blanks or commas, "
+						 "got '%s'", k->name, value);
+				return -EINVAL;
+			}
+			if (v < k->min || v > k->max) {
+				fail(p, p->line, "%s: %g is out of range [%g, %g]", k->name, v, k->min,
+				     k->max);
+				return -ERANGE;
+			}
+			l->v[l->n++] = v;
+			s = end;
+		}
+		if (l->n == 0) {
+			fail(p, p->line, "%s: expected at least one number", k->name);
+			return -EINVAL;
+		}
+		return 0;
+	}
 	case KEY_BOOL:
 		if (!strcmp(value, "true") || !strcmp(value, "yes") || !strcmp(value, "1")) {
 			*(bool *)dst = true;
@@ -620,41 +655,6 @@ static int parse_value(struct parser *p, const struct key_desc *k, const char *v
 			return -EINVAL;
 		}
 		*(int *)dst = (int)v;
-		return 0;
-	}
-	case KEY_DLIST: {
-		struct gw_dlist *l = dst;
-		const char *s = value;
-
-		l->n = 0;
-		for (;;) {
-			s += strspn(s, " \t,");
-			if (!*s)
-				break;
-			if (l->n >= GW_DLIST_MAX) {
-				fail(p, p->line, "%s: at most %d values", k->name, GW_DLIST_MAX);
-				return -EINVAL;
-			}
-			errno = 0;
-			double v = strtod(s, &end);
-
-			if (end == s || errno || !isfinite(v) || (*end && !strchr(" \t,", *end))) {
-				fail(p, p->line, "%s: expected numbers separated by blanks or commas, "
-						 "got '%s'", k->name, value);
-				return -EINVAL;
-			}
-			if (v < k->min || v > k->max) {
-				fail(p, p->line, "%s: %g is out of range [%g, %g]", k->name, v, k->min,
-				     k->max);
-				return -ERANGE;
-			}
-			l->v[l->n++] = v;
-			s = end;
-		}
-		if (l->n == 0) {
-			fail(p, p->line, "%s: expected at least one number", k->name);
-			return -EINVAL;
-		}
 		return 0;
 	}
 	case KEY_STRING:
