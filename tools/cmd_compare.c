@@ -32,8 +32,8 @@ static const char usage_text[] =
 	"  -s, --size WxH       its size in pixels (default 1200x800)\n"
 	"  -d, --data DIR       write and keep the data files and plot.gp in DIR\n"
 	"  -S, --sensor NAME    accelerometer of both recordings (default: the first of each)\n"
-	"      --orders LO:HI   reference orders compared (default 0.5 to the highest order both\n"
-	"                       spectra hold)\n"
+	"      --orders LO:HI   reference orders compared (default 0.5 to the analysed maximum,\n"
+	"                       [analysis] max_order: 200 carrier orders)\n"
 	"  -j, --json           one JSON object instead of the text\n"
 	"  -h, --help           this text\n\n"
 	"Exit status 0, 1 when a recording cannot be analysed, 2 on usage errors.\n";
@@ -113,8 +113,7 @@ static int correlate(const struct gw_rec_spectrum *m, const struct gw_rec_spectr
 	size_t nl = 0;
 
 	c->lo = lo > 0 ? lo : 0.5;
-	c->hi = hi > 0 ? hi : fmin((double)(m->n_bins - 1) * m->order_step,
-				   (double)(s->n_bins - 1) * s->order_step);
+	c->hi = hi > 0 ? hi : fmin(m->max_order, s->max_order);
 	c->x = malloc(sizeof(double) * m->n_bins);
 	c->ym = malloc(sizeof(double) * m->n_bins);
 	c->ys = malloc(sizeof(double) * m->n_bins);

@@ -52,13 +52,15 @@ static const char usage_text[] =
 	"                         default 0 to the analysed maximum)\n"
 	"      --frequency        spectrum: frequency spectrum in Hz instead of orders\n"
 	"      --linear           spectrum: linear amplitude axis (default logarithmic)\n"
-	"      --from S           signal: start time in seconds (default 0)\n"
-	"      --duration S       signal: seconds shown (default 0.5)\n"
+	"      --from S           signal, tvms: start time in seconds (default 0)\n"
+	"      --duration S       signal, tvms: seconds shown (default 0.5)\n"
 	"      --fault LIST       signal: sun,planet,ring or all (default from the sidecar's\n"
 	"                         condition: crack -> sun, spall -> planet, else sun,planet)\n"
+	"      --map-revs R       ordermap: carrier revolutions per row (default 1: resolution\n"
+	"                         1 order, a row every 0.34 s at 890 rpm)\n"
 	"      --revs N           tsa: carrier revolutions averaged (default all)\n"
-	"  -f, --feature NAME     trend: a feature or alarm to draw (repeatable; default the\n"
-	"                         alarm rules' features, else the sb_*_db features)\n"
+	"  -f, --feature NAME     trend: a feature or alarm to draw (repeatable, up to 8;\n"
+	"                         default the alarm rules' features, then the sb_*_db ones)\n"
 	"      --stream-time      trend: the daemon's stream time on the x axis (default: the\n"
 	"                         wall clock; a fast replay spans only a second of it)\n"
 	"  -t, --title TEXT       title (default: kind and input)\n"
@@ -75,7 +77,7 @@ struct plot_args {
 	double from_s, duration_s;
 	unsigned faults;          /* bit 0 sun, 1 planet, 2 ring */
 	bool faults_given;
-	double revs;
+	double revs, map_revs;
 	const char *feature[MAX_TREND];
 	int n_features;
 };
@@ -217,9 +219,9 @@ static int plot_spectrum(const struct plot_args *a)
 		const double hz_per_ref = carrier_hz / s.ref_per_carrier;
 
 		lo *= hz_per_ref;
-		hi = hi > 0 ? hi * hz_per_ref : (double)(s.n_bins - 1) * s.order_step * hz_per_ref;
+		hi = (hi > 0 ? hi : s.max_order) * hz_per_ref;
 	} else if (!(hi > 0)) {
-		hi = (double)(n - 1) * step;
+		hi = s.max_order;
 	}
 	if (open_plot(a, &g))
 		goto out;
@@ -367,10 +369,11 @@ static int plot_ordermap(const struct plot_args *a)
 			rec.cfg.sensor[0].name);
 	gw_kin_compute(&rec.cfg.gearbox, 1, &kin);
 	gw_analysis_opts_default(&o, &rec.cfg);
-	/* two carrier revolutions per row: half-order resolution, rows every ~0.7 s at 890 rpm */
+	/* a row per carrier revolution by default: order resolution 1 (the mesh line and the
+	 * planet-pass comb stay apart), a row every 0.34 s at 890 rpm */
 	const double ref_per_carrier = o.ref == GW_SHAFT_CARRIER ? 1 : fabs(kin.orders_input.carrier);
 
-	o.map_revs = 2 / ref_per_carrier;
+	o.map_revs = a->map_revs / ref_per_carrier;
 	o.on_map = on_map_row;
 	o.on_result = NULL;
 	o.user = &m;
@@ -801,16 +804,25 @@ out:
 
 #define TVMS_MAX_COLS 32
 
-/* The CSV of `gearwatch simulate --tvms`: a header row of column names, the first the time
- * (or angle) axis, the others one stiffness each. Columns whose name holds "code" are
- * skipped. A sample is a defect drop when it lies below the lower of the two levels the
- * column takes most often (the healthy single- and double-contact stiffness). */
+/* The CSV of `gearwatch simulate --tvms`: a header row of column names, the first the time,
+ * the others one mesh stiffness each (N/m); the test stage's columns ("test_...") are drawn
+ * when there are any, since the defects are there. The model's stiffness takes a few discrete
+ * values (model/tvms.h): the two a column takes most often are the healthy single- and
+ * double-contact levels, anything else is a defect drop. Only [--from, --from + --duration]
+ * is read. */
+static int cmp_double(const void *a, const void *b)
+{
+	const double x = *(const double *)a, y = *(const double *)b;
+
+	return (x > y) - (x < y);
+}
+
 static int plot_tvms(const struct plot_args *a)
 {
 	FILE *in = fopen(a->input, "r"), *f, *sc;
 	char line[4096], *names[TVMS_MAX_COLS] = { 0 }, tbuf[512], q[600];
-	int ncol = 0, use[TVMS_MAX_COLS] = { 0 }, st = 1, n_use = 0;
-	double *v = NULL;
+	int ncol = 0, use[TVMS_MAX_COLS] = { 0 }, st = 1, n_use = 0, n_test = 0;
+	double *v = NULL, *sorted = NULL;
 	size_t rows = 0, cap = 0;
 	long lineno = 1;
 	struct gw_gp *g = NULL;
@@ -824,27 +836,42 @@ static int plot_tvms(const struct plot_args *a)
 		goto out;
 	}
 	line[strcspn(line, "\r\n")] = '\0';
-	for (char *save = NULL, *t = strtok_r(line, ",", &save); t && ncol < TVMS_MAX_COLS;
-	     t = strtok_r(NULL, ",", &save)) {
-		while (*t == ' ' || *t == '#')
-			t++;
+	for (char *save = NULL, *t = strtok_r(line, ",", &save); t; t = strtok_r(NULL, ",", &save)) {
+		if (ncol == TVMS_MAX_COLS) {
+			fprintf(stderr, WHO ": %s:1: more than %d columns\n", a->input, TVMS_MAX_COLS);
+			goto out;
+		}
 		names[ncol] = strdup(t);
 		if (!names[ncol])
 			goto out;
-		if (ncol > 0 && !strstr(t, "code")) {
-			use[ncol] = 1;
-			n_use++;
-		}
+		if (ncol > 0 && strncmp(t, "test_", 5) == 0)
+			n_test++;
 		ncol++;
 	}
-	if (ncol < 2 || n_use == 0) {
+	for (int c = 1; c < ncol; c++)
+		if (!n_test || strncmp(names[c], "test_", 5) == 0) {
+			use[c] = 1;
+			n_use++;
+		}
+	if (ncol < 2) {
 		fprintf(stderr, WHO ": %s:1: expected a header 'time_s,MESH1,MESH2,...'\n", a->input);
 		goto out;
 	}
 	while (fgets(line, sizeof line, in)) {
 		char *p = line, *end;
+		double t;
 
 		lineno++;
+		t = strtod(p, &end);
+		if (end == p) {
+			fprintf(stderr, WHO ": %s:%ld: expected %d comma-separated numbers\n", a->input,
+				lineno, ncol);
+			goto out;
+		}
+		if (t < a->from_s)
+			continue;
+		if (t > a->from_s + a->duration_s)
+			break;
 		if (rows == cap) {
 			double *nv;
 
@@ -866,91 +893,96 @@ static int plot_tvms(const struct plot_args *a)
 		rows++;
 	}
 	if (rows < 2) {
-		fprintf(stderr, WHO ": %s: %zu data rows; expected a stiffness series\n", a->input, rows);
+		fprintf(stderr, WHO ": %s: %zu rows within %g..%g s; expected a stiffness series\n",
+			a->input, rows, a->from_s, a->from_s + a->duration_s);
 		goto out;
 	}
-	if (open_plot(a, &g))
+	sorted = malloc(sizeof *sorted * rows);
+	if (!sorted || open_plot(a, &g))
 		goto out;
 	f = data_file(g, "tvms.dat");
 	if (!f)
 		goto out;
-	double thr[TVMS_MAX_COLS] = { 0 };
+	double lvl[TVMS_MAX_COLS][2] = { { 0 } };
 	size_t drops[TVMS_MAX_COLS] = { 0 };
 
 	for (int c = 1; c < ncol; c++) {
-		/* the two most frequent values (sorted copy, run lengths) */
-		double *s = malloc(sizeof *s * rows), best_v[2] = { 0, 0 };
 		size_t best_n[2] = { 0, 0 };
 
 		if (!use[c])
 			continue;
-		if (!s) {
-			fclose(f);
-			goto out;
-		}
 		for (size_t r = 0; r < rows; r++)
-			s[r] = v[r * (size_t)ncol + (size_t)c];
-		for (size_t i = 1; i < rows; i++)
-			for (size_t j = i; j > 0 && s[j - 1] > s[j]; j--) {
-				double tmp = s[j];
-
-				s[j] = s[j - 1];
-				s[j - 1] = tmp;
-			}
+			sorted[r] = v[r * (size_t)ncol + (size_t)c];
+		qsort(sorted, rows, sizeof *sorted, cmp_double);
 		for (size_t i = 0; i < rows;) {
 			size_t j = i;
 
-			while (j < rows && fabs(s[j] - s[i]) <= 1e-9 * fabs(s[i]))
+			while (j < rows && fabs(sorted[j] - sorted[i]) <= 1e-6 * fabs(sorted[i]))
 				j++;
 			if (j - i > best_n[0]) {
 				best_n[1] = best_n[0];
-				best_v[1] = best_v[0];
+				lvl[c][1] = lvl[c][0];
 				best_n[0] = j - i;
-				best_v[0] = s[i];
+				lvl[c][0] = sorted[i];
 			} else if (j - i > best_n[1]) {
 				best_n[1] = j - i;
-				best_v[1] = s[i];
+				lvl[c][1] = sorted[i];
 			}
 			i = j;
 		}
-		free(s);
-		thr[c] = fmin(best_v[0], best_n[1] ? best_v[1] : best_v[0]) * (1 - 1e-6);
+		if (!best_n[1])
+			lvl[c][1] = lvl[c][0];
 	}
-	fprintf(f, "# %s: %s", a->input, names[0]);
+	fprintf(f, "# %s: %s, then per mesh: stiffness N/m, 1 where it is a defect drop (else NaN)\n#",
+		a->input, names[0]);
 	for (int c = 1; c < ncol; c++)
 		if (use[c])
-			fprintf(f, " %s %s_drop", names[c], names[c]);
+			fprintf(f, " %s drop", names[c]);
 	fputc('\n', f);
 	for (size_t r = 0; r < rows; r++) {
 		fprintf(f, "%.7g", v[r * (size_t)ncol]);
 		for (int c = 1; c < ncol; c++) {
 			const double k = v[r * (size_t)ncol + (size_t)c];
+			const bool drop = fabs(k - lvl[c][0]) > 1e-6 * fabs(lvl[c][0]) &&
+					  fabs(k - lvl[c][1]) > 1e-6 * fabs(lvl[c][1]);
 
 			if (!use[c])
 				continue;
-			if (k < thr[c])
-				drops[c]++;
-			fprintf(f, " %.7g %s", k, k < thr[c] ? "1" : "NaN");
+			drops[c] += drop;
+			fprintf(f, " %.7g %s", k, drop ? "1" : "NaN");
 		}
 		fputc('\n', f);
 	}
 	fclose(f);
 	sc = gw_gp_script(g);
-	fprintf(sc, "set multiplot layout %d,1 title %s font ',10'\nset lmargin 11\nunset key\n",
+	fprintf(sc, "set multiplot layout %d,1 title %s font ',10'\nset lmargin 12\nunset key\n",
 		n_use, gw_gp_quote(title_of(a, tbuf, sizeof tbuf), q, sizeof q));
-	fprintf(sc, "set format x ''\nset format y '%%.2g'\nset ytics font ',7'\n"
-		    "set tmargin 0.6\nset bmargin 0.6\n");
+	fprintf(sc, "set style textbox opaque noborder\n");
+	fprintf(sc, "set format x ''\nset format y '%%.1e'\nset ytics font ',7'\n"
+		    "set tmargin 0.6\nset bmargin 0.6\nset offsets 0, 0, graph 0.1, graph 0.1\n");
 	for (int c = 1, k = 0, col = 2; c < ncol; c++) {
 		if (!use[c])
 			continue;
 		k++;
-		if (k == n_use) {
+		if (k == n_use)
 			fprintf(sc, "set format x '%%g'\nset xlabel %s\nset bmargin 3\n",
 				gw_gp_quote(names[0], q, sizeof q));
-		}
-		fprintf(sc, "set ylabel %s font ',8'\n", gw_gp_quote(names[c], q, sizeof q));
-		fprintf(sc, "set label 1 '%zu samples below the healthy minimum' at graph 0.01, "
-			    "graph 0.85 font ',7' tc rgb '%s'\n", drops[c],
+		char shortname[64];
+		const char *nm = names[c] + (strncmp(names[c], "test_", 5) == 0 ? 5 : 0);
+		size_t nl = strlen(nm);
+
+		/* "test_sun_p1_n_per_m" -> "sun p1 (N/m)" */
+		if (nl > 8 && strcmp(nm + nl - 8, "_n_per_m") == 0)
+			nl -= 8;
+		snprintf(shortname, sizeof shortname, "%.*s (N/m)", (int)(nl < 40 ? nl : 40), nm);
+		for (char *u = shortname; *u; u++)
+			if (*u == '_')
+				*u = ' ';
+		fprintf(sc, "set ylabel %s font ',8'\n", gw_gp_quote(shortname, q, sizeof q));
+		fprintf(sc, "set label 1 '%zu samples off the healthy levels %.3g / %.3g N/m' at graph "
+			    "0.99, graph 0.88 right front boxed font ',7' tc rgb '%s'\n", drops[c],
+			lvl[c][1] < lvl[c][0] ? lvl[c][1] : lvl[c][0],
+			lvl[c][1] < lvl[c][0] ? lvl[c][0] : lvl[c][1],
 			drops[c] ? "#d62728" : "#555555");
 		fprintf(sc, "plot %s using 1:%d with steps lc rgb '#444444', '' using 1:($%d*$%d) "
 			    "with points pt 7 ps 0.3 lc rgb '#d62728'\n",
@@ -965,6 +997,7 @@ out:
 	for (int c = 0; c < ncol; c++)
 		free(names[c]);
 	free(v);
+	free(sorted);
 	fclose(in);
 	return st;
 }
@@ -1027,37 +1060,38 @@ static int level_of(const char *s)
 	return -1;
 }
 
-/* The value of feature name in message m: the "features" object, or an alarm rule whose
- * name or feature it is (its value is then what the rule compares: dB over baseline for an
- * over_baseline rule). */
-static bool message_value(const json_t *m, const char *name, double *v, double *alert,
-			  double *danger)
+/* The value of feature name in message m: its "features" object when it has one (features
+ * messages), else, with rules_values (an input without features messages, e.g. the event
+ * log), an alarm rule whose name or feature it is: the rule's value is what it compares, dB
+ * over baseline for an over_baseline rule. The rule also gives the thresholds. */
+static bool message_value(const json_t *m, const char *name, bool rules_values, double *v,
+			  double *alert, double *danger)
 {
 	const json_t *fs = json_object_get(m, "features"), *rules = json_object_get(m, "rules");
 	const json_t *x;
+	bool found = false;
 	size_t i;
 
 	x = json_object_get(fs, name);
 	if (json_is_number(x)) {
 		*v = json_number_value(x);
-		return true;
+		found = true;
 	}
 	json_array_foreach(rules, i, x) {
 		const char *an = json_string_value(json_object_get(x, "alarm"));
 		const char *fn = json_string_value(json_object_get(x, "feature"));
+		const json_t *val = json_object_get(x, "value");
 
-		if ((an && strcmp(an, name) == 0) || (fn && strcmp(fn, name) == 0)) {
-			const json_t *val = json_object_get(x, "value");
-
-			if (!json_is_number(val))
-				return false;
+		if ((!an || strcmp(an, name) != 0) && (!fn || strcmp(fn, name) != 0))
+			continue;
+		*alert = json_number_value(json_object_get(x, "alert"));
+		*danger = json_number_value(json_object_get(x, "danger"));
+		if (!fs && rules_values && json_is_number(val)) {
 			*v = json_number_value(val);
-			*alert = json_number_value(json_object_get(x, "alert"));
-			*danger = json_number_value(json_object_get(x, "danger"));
-			return true;
+			found = true;
 		}
 	}
-	return false;
+	return found;
 }
 
 static int plot_trend(const struct plot_args *a)
@@ -1067,6 +1101,7 @@ static int plot_trend(const struct plot_args *a)
 	char *owned[MAX_TREND] = { 0 }, tbuf[512], q[600], line[1 << 16];
 	double alert[MAX_TREND], danger[MAX_TREND], t0 = NAN, t_last = 0;
 	int nf = a->n_features, st = 1, last_level = -1;
+	bool rules_values = true;
 	size_t n_points[MAX_TREND] = { 0 }, n_msgs = 0, n_state = 0;
 	long lineno = 0;
 	struct gw_gp *g = NULL;
@@ -1079,16 +1114,24 @@ static int plot_trend(const struct plot_args *a)
 		feat[i] = a->feature[i];
 	for (int i = 0; i < MAX_TREND; i++)
 		alert[i] = danger[i] = NAN;
-	/* default features: the alarm rules' features, else the family levels */
-	if (nf == 0) {
-		while (fgets(line, sizeof line, in) && nf < MAX_TREND) {
+	/* a first pass: are there features messages (then the values come from them only), and
+	 * by default the alarm rules' names, else the family levels, as the series */
+	{
+		while (fgets(line, sizeof line, in)) {
 			json_t *m = json_loads(line, 0, NULL);
 			const json_t *x, *fs;
 			const char *k;
 			size_t i;
 
+			if (json_is_object(json_object_get(m, "features")))
+				rules_values = false;
+			if (a->n_features) {
+				json_decref(m);
+				continue;
+			}
+
 			json_array_foreach(json_object_get(m, "rules"), i, x) {
-				const char *fn = json_string_value(json_object_get(x, "alarm"));
+				const char *fn = json_string_value(json_object_get(x, "feature"));
 				bool dup = false;
 
 				for (int j = 0; j < nf && fn; j++)
@@ -1163,12 +1206,14 @@ static int plot_trend(const struct plot_args *a)
 			for (int i = 0; i < nf; i++) {
 				double v, al = NAN, dg = NAN;
 
-				if (!message_value(m, feat[i], &v, &al, &dg) || !isfinite(v))
+				const bool has = message_value(m, feat[i], rules_values, &v, &al, &dg);
+
+				if (isfinite(al))
+					alert[i] = al, danger[i] = dg;
+				if (!has || !isfinite(v))
 					continue;
 				fprintf(df[i], "%.3f %.6g\n", t - t0, v);
 				n_points[i]++;
-				if (isfinite(al))
-					alert[i] = al, danger[i] = dg;
 			}
 			l = level_of(lvl);
 			if (l >= 0) {
@@ -1268,7 +1313,7 @@ __attribute__((format(printf, 1, 2))) static int usage_error(const char *fmt, ..
 
 int gw_cmd_plot(int argc, char **argv)
 {
-	enum { O_ORDERS = 256, O_FREQ, O_LINEAR, O_FROM, O_DURATION, O_FAULT, O_REVS, O_STREAM };
+	enum { O_ORDERS = 256, O_FREQ, O_LINEAR, O_FROM, O_DURATION, O_FAULT, O_REVS, O_STREAM, O_MAP_REVS };
 	static const struct option options[] = {
 		{ "output", required_argument, NULL, 'o' },
 		{ "config", required_argument, NULL, 'c' },
@@ -1283,12 +1328,13 @@ int gw_cmd_plot(int argc, char **argv)
 		{ "fault", required_argument, NULL, O_FAULT },
 		{ "revs", required_argument, NULL, O_REVS },
 		{ "stream-time", no_argument, NULL, O_STREAM },
+		{ "map-revs", required_argument, NULL, O_MAP_REVS },
 		{ "feature", required_argument, NULL, 'f' },
 		{ "title", required_argument, NULL, 't' },
 		{ "help", no_argument, NULL, 'h' },
 		{ NULL, 0, NULL, 0 },
 	};
-	struct plot_args a = { .width = 1000, .height = 600, .duration_s = 0.5 };
+	struct plot_args a = { .width = 1000, .height = 600, .duration_s = 0.5, .map_revs = 1 };
 	int opt;
 
 	optind = 1;
@@ -1342,6 +1388,12 @@ int gw_cmd_plot(int argc, char **argv)
 			if (gw_cli_parse_double(optarg, &a.revs) < 0 || a.revs < 2)
 				return usage_error("--revs expects a number of carrier revolutions >= 2, "
 						   "got '%s'", optarg);
+			break;
+		case O_MAP_REVS:
+			if (gw_cli_parse_double(optarg, &a.map_revs) < 0 || a.map_revs < 0.25 ||
+			    a.map_revs > 1000)
+				return usage_error("--map-revs expects carrier revolutions per row "
+						   "(0.25..1000), got '%s'", optarg);
 			break;
 		case O_STREAM:
 			a.stream_time = true;

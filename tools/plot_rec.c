@@ -134,6 +134,7 @@ int gw_rec_analyse(struct gw_rec *r, const struct gw_analysis_opts *opts, const 
 			goto out;
 		}
 	}
+	gw_analysis_flush(a);
 	st = 0;
 out:
 	free(buf);
@@ -210,6 +211,10 @@ int gw_rec_spectrum(struct gw_rec *r, const char *sensor, const struct gw_analys
 		s->freq_amp[i] = sqrt(s->fpower[i] / (double)s->blocks);
 	s->rpm_mean = s->rpm_sum / (double)s->blocks;
 	s->tsa_rms = s->tsa_blocks ? s->tsa_sum / (double)s->tsa_blocks : 0;
+	/* the analysis' own default: 200 carrier orders (analysis.h) */
+	s->max_order = o.max_order > 0 ? o.max_order : 200 * s->ref_per_carrier;
+	if (s->max_order > (double)(s->n_bins - 1) * s->order_step)
+		s->max_order = (double)(s->n_bins - 1) * s->order_step;
 	s->n_mesh = o.n_mesh_harmonics;
 	s->n_sb = o.n_sidebands;
 	gw_metrics_families(&r->cfg.gearbox, s->amp, s->n_bins, 1.0 / s->order_step,

@@ -56,6 +56,7 @@ struct gw_rec_spectrum {
 	double freq_step_hz;
 	double *freq_amp;
 	double ref_per_carrier;    /* reference orders per carrier order */
+	double max_order;          /* highest analysed reference order */
 	double rpm_mean;           /* input shaft, mean over the blocks */
 	double tsa_rms;            /* mean over blocks with a TSA, 0 without */
 	int n_mesh, n_sb;
