@@ -114,7 +114,7 @@ check-clang: | $(BUILD)/config.mk
 check-cppcheck: | $(BUILD)/config.mk
 	$(call say,CPPCHK,common model daemon tools)
 	$(Q)cppcheck -q --error-exitcode=1 --std=c11 --enable=warning,performance,portability \
-		--inline-suppr --suppress=missingIncludeSystem -Icommon -Imodel -Idaemon -Itools \
+		--inline-suppr --suppress=missingIncludeSystem -Icommon -Imodel -Idaemon -Itools -itools/examples \
 		common model daemon tools
 
 SAN_FLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined

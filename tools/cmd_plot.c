@@ -38,7 +38,8 @@ static const char usage_text[] =
 	"  ordermap   order vs input rpm of a run-up (colour: dB re the map's strongest bin)\n"
 	"  tvms       each mesh's stiffness over time, defect drops marked\n"
 	"  signal     time signal of one sensor, fault periods marked from the tacho speed\n"
-	"  tsa        carrier synchronous average and one windowed average per planet\n"
+	"  tsa        carrier synchronous average, and McFadden's planet-separated averages\n"
+	"             (one per planet over its own revolution, one for the sun)\n"
 	"  trend      features and alarm state over time\n\n"
 	"options:\n"
 	"  -o, --output OUT.png   the picture (required)\n"
@@ -276,7 +277,8 @@ static int plot_spectrum(const struct plot_args *a)
 		"order (input shaft revolutions)");
 	fprintf(sc, "set ylabel 'amplitude (m/s², peak)'\n");
 	if (!a->linear)
-		fprintf(sc, "set logscale y\n");
+		fprintf(sc, "set logscale y\nset format y '%%g'\n");
+	fprintf(sc, "set key below horizontal maxrows 2 font ',8' nobox\n");
 	fprintf(sc, "set xrange [%g:%g]\n", lo, hi);
 	fprintf(sc, "set label 1 '%s, %.1f rpm, %zu block%s' at graph 0.01, graph 0.96 font ',8'\n",
 		s.sensor, s.rpm_mean, s.blocks, s.blocks == 1 ? "" : "s");
@@ -563,9 +565,9 @@ static int plot_signal(const struct plot_args *a)
 	}
 	fclose(f);
 	static const struct { unsigned bit; const char *name, *label, *colour; } fl[] = {
-		{ FAULT_SUN, "sun", "sun fault period 1/(N f_m/Z_s)", "#d62728" },
-		{ FAULT_PLANET, "planet", "planet fault period Z_p/f_m", "#1f77b4" },
-		{ FAULT_RING, "ring", "ring fault / planet pass 1/(N f_c)", "#2ca02c" },
+		{ FAULT_SUN, "sun", "sun fault period Zs/(N·fm)", "#d62728" },
+		{ FAULT_PLANET, "planet", "planet fault period Zp/fm", "#1f77b4" },
+		{ FAULT_RING, "ring", "ring fault, planet pass 1/(N·fc)", "#2ca02c" },
 	};
 	const double hz[3] = { kin.sun_fault_hz, kin.planet_fault_hz, kin.ring_fault_hz };
 
@@ -592,7 +594,7 @@ static int plot_signal(const struct plot_args *a)
 		fclose(f);
 	}
 	fprintf(sc, "set title %s\n", gw_gp_quote(title_of(a, tbuf, sizeof tbuf), q, sizeof q));
-	fprintf(sc, "set xlabel 'time (s)'\nset ylabel '%s acceleration (m/s^2)'\n", sens->name);
+	fprintf(sc, "set xlabel 'time (s)'\nset ylabel '%s acceleration (m/s²)'\n", sens->name);
 	fprintf(sc, "set label 1 '%.1f rpm%s%s' at graph 0.01, graph 0.96 font ',8'\n",
 		input_hz * 60, rec.condition[0] ? ", condition " : "", rec.condition);
 	fprintf(sc, "set xrange [%g:%g]\nset offsets 0, 0, graph 0.08, graph 0.08\n", a->from_s,
@@ -622,39 +624,6 @@ out:
 
 /* ---- tsa -------------------------------------------------------------------------------- */
 
-/* McFadden's planet separation, step 1 (McFadden 1994): every carrier revolution of x is
- * multiplied by a Tukey window (width 1 / n_planets revolution, taper ratio 0.5) centred where
- * planet p faces the sensor (centre_rev + p / n_planets) and the windowed revolutions are
- * averaged by the project's TSA, so that each planet's mesh stands out in its own average.
- * w: spr * n_revs floats of scratch. */
-static void planet_averages(const float *x, size_t spr, size_t n_revs, int n_planets,
-			    double centre_rev, float *w, double *out)
-{
-	const double width = 1.0 / n_planets, taper = 0.5;
-
-	for (int p = 0; p < n_planets; p++) {
-		const double c = centre_rev + (double)p / n_planets;
-
-		for (size_t i = 0; i < spr; i++) {
-			/* distance from the window centre, in revolutions, wrapped to [-0.5, 0.5) */
-			double d = (double)i / (double)spr - c;
-			double u, g;
-
-			d -= floor(d + 0.5);
-			u = fabs(d) / (width / 2);    /* 0 at the centre, 1 at the window's edge */
-			if (u >= 1)
-				g = 0;
-			else if (u <= 1 - taper)
-				g = 1;
-			else
-				g = 0.5 * (1 + cos(M_PI * (u - (1 - taper)) / taper));
-			for (size_t r = 0; r < n_revs; r++)
-				w[r * spr + i] = (float)(x[r * spr + i] * g);
-		}
-		gw_tsa_average(w, spr, n_revs, out + (size_t)p * spr);
-	}
-}
-
 static int plot_tsa(const struct plot_args *a)
 {
 	struct gw_rec rec;
@@ -664,8 +633,8 @@ static int plot_tsa(const struct plot_args *a)
 	struct gw_tacho *t = NULL;
 	struct gw_cot *cot = NULL;
 	struct gw_gp *g = NULL;
-	float *buf = NULL, *x = NULL, *scratch = NULL, y[256];
-	double *avg = NULL, *planets = NULL;
+	float *buf = NULL, *x = NULL, y[256];
+	double *avg = NULL, *planets = NULL, *work = NULL;
 	char tbuf[512], q[600];
 	FILE *f, *sc;
 	int st = gw_rec_open(a->input, a->config, &rec), idx;
@@ -743,46 +712,83 @@ static int plot_tsa(const struct plot_args *a)
 			"more\n", rec.path, n_revs);
 		goto out;
 	}
+	const size_t spr_out = 512;  /* per planet (and sun) revolution: 21 per planet tooth */
+	/* the carrier angle of sample 0: the tracking starts at 0 at the first tacho pulse. A
+	 * carrier tacho pulses at the reference mark (0); an input tacho pulses once per input
+	 * turn, so when all shafts start at the reference mark at time 0 (the simulator's
+	 * convention; a rig needs a carrier tacho for this) the k-th input pulse is at carrier
+	 * angle k Zs / (Zs + Zr), k = round(pulse time x input speed) */
+	double carrier0_rev = 0;
+
+	if (rec.cfg.tacho.shaft == GW_SHAFT_INPUT) {
+		double t0 = gw_tacho_known_from(t), revs, rate;
+
+		if (isfinite(t0) && gw_tacho_angle(t, t0, &revs, &rate) == 0 && rate > 0) {
+			const double input_hz = rate / to.ratio;
+			const double k = round(t0 * input_hz);
+
+			carrier0_rev = k * to.ratio - floor(k * to.ratio);
+		}
+	}
+	struct gw_tsa_planet_opts po = {
+		.zs = gb->zs, .zp = gb->zp, .zr = gb->zr, .n_planets = np,
+		/* planet 1 faces a sensor at angle_deg when the carrier is at angle_deg / 360 */
+		.sensor_rev = sens->angle_deg / 360.0 - carrier0_rev, .window_rev = 0,
+		.spr_out = spr_out,
+	};
+
 	avg = malloc(sizeof *avg * spr);
-	planets = malloc(sizeof *planets * spr * (size_t)np);
-	scratch = malloc(sizeof *scratch * spr * n_revs);
-	if (!avg || !planets || !scratch)
+	planets = malloc(sizeof *planets * spr_out * (size_t)(np + 1));
+	work = malloc(sizeof *work * spr_out * (size_t)(np + 1));
+	if (!avg || !planets || !work)
 		goto out;
 	gw_tsa_average(x, spr, n_revs, avg);
-	/* planet 1 at the tacho's reference mark when the tracking starts (the simulator's
-	 * convention): it faces a sensor at angle_deg after angle_deg / 360 carrier turns */
-	planet_averages(x, spr, n_revs, np, sens->angle_deg / 360.0, scratch, planets);
+	if (gw_tsa_planets(x, spr, n_revs, &po, planets, planets + (size_t)np * spr_out, work) < 0) {
+		fprintf(stderr, WHO ": %s: the planet separation refuses %d planets of %d teeth\n",
+			rec.path, np, gb->zp);
+		goto out;
+	}
 	if (open_plot(a, &g))
 		goto out;
 	f = data_file(g, "tsa.dat");
 	if (!f)
 		goto out;
-	fprintf(f, "# %s %s: carrier angle_deg, carrier TSA m/s^2, then planet 1..%d windowed "
-		   "averages m/s^2 (%zu carrier revolutions)\n", rec.path, sens->name, np, n_revs);
-	for (int i = 0; i < spr; i++) {
-		fprintf(f, "%.4f %.5e", 360.0 * i / spr, avg[i]);
-		for (int p = 0; p < np; p++)
-			fprintf(f, " %.5e", planets[(size_t)p * spr + i]);
+	fprintf(f, "# %s %s: carrier angle_deg, carrier TSA m/s^2 (%zu carrier revolutions)\n",
+		rec.path, sens->name, n_revs);
+	for (int i = 0; i < spr; i++)
+		fprintf(f, "%.4f %.5e\n", 360.0 * i / spr, avg[i]);
+	fclose(f);
+	f = data_file(g, "planets.dat");
+	if (!f)
+		goto out;
+	fprintf(f, "# %s %s: McFadden planet separation (gw_tsa_planets): own angle_deg (of the "
+		   "planet, of the sun), planet 1..%d averages m/s^2, sun average m/s^2\n",
+		rec.path, sens->name, np);
+	for (size_t i = 0; i < spr_out; i++) {
+		fprintf(f, "%.4f", 360.0 * (double)i / (double)spr_out);
+		for (int p = 0; p <= np; p++)
+			fprintf(f, " %.5e", planets[(size_t)p * spr_out + i]);
 		fputc('\n', f);
 	}
 	fclose(f);
 	sc = gw_gp_script(g);
-	fprintf(sc, "set multiplot layout %d,1 title %s font ',10'\n", np + 1,
+	fprintf(sc, "set multiplot layout %d,1 title %s font ',10'\n", np + 2,
 		gw_gp_quote(title_of(a, tbuf, sizeof tbuf), q, sizeof q));
-	fprintf(sc, "set xrange [0:360]\nset xtics 45\nset format x ''\nunset xlabel\n"
-		    "set lmargin 10\nset key top right\n");
-	fprintf(sc, "set ylabel 'm/s²'\n");
-	fprintf(sc, "plot %s using 1:2 with lines lc rgb '#444444' title 'carrier TSA, %s, %zu revs'\n",
-		gw_gp_file(g, "tsa.dat"), sens->name, n_revs);
-	for (int p = 0; p < np; p++) {
-		const double centre = fmod(sens->angle_deg + 360.0 * p / np, 360.0);
+	fprintf(sc, "set xrange [0:360]\nset xtics 45 format '%%g°'\nunset xlabel\n"
+		    "set lmargin 10\nset tmargin 1\nset bmargin 1.5\nset key top right font ',8'\n"
+		    "set ylabel 'm/s²' font ',8'\nset ytics font ',7'\n");
+	fprintf(sc, "plot %s using 1:2 with lines lc rgb '#444444' title 'carrier TSA, %s, %zu "
+		    "carrier revs (x: carrier angle)'\n", gw_gp_file(g, "tsa.dat"), sens->name, n_revs);
+	for (int p = 0; p <= np; p++) {
+		char label[64];
 
-		if (p == np - 1)
-			fprintf(sc, "set format x '%%g°'\nset xlabel 'carrier angle'\n");
-		fprintf(sc, "set arrow 1 from %.3f, graph 0 to %.3f, graph 1 nohead dt 2 lc rgb "
-			    "'#1f77b4'\n", centre, centre);
-		fprintf(sc, "plot %s using 1:%d with lines lc rgb '%s' title 'planet %d window'\n",
-			gw_gp_file(g, "tsa.dat"), 3 + p, p == 0 ? "#d62728" : "#1f77b4", p + 1);
+		if (p < np)
+			snprintf(label, sizeof label, "planet %d (x: planet angle, %d teeth)", p + 1, gb->zp);
+		else
+			snprintf(label, sizeof label, "sun (x: sun angle, %d teeth)", gb->zs);
+		fprintf(sc, "plot %s using 1:%d with lines lc rgb '%s' title '%s'\n",
+			gw_gp_file(g, "planets.dat"), 2 + p,
+			p == np ? "#2ca02c" : p == 0 ? "#d62728" : "#1f77b4", label);
 	}
 	fprintf(sc, "unset multiplot\n");
 	st = finish(g);
@@ -790,7 +796,7 @@ static int plot_tsa(const struct plot_args *a)
 out:
 	free(avg);
 	free(planets);
-	free(scratch);
+	free(work);
 	free(buf);
 	free(x);
 	gw_cot_free(cot);
@@ -1077,7 +1083,7 @@ static bool message_value(const json_t *m, const char *name, bool rules_values, 
 		*v = json_number_value(x);
 		found = true;
 	}
-	json_array_foreach(rules, i, x) {
+	for (i = 0; (x = json_array_get(rules, i)) != NULL; i++) {
 		const char *an = json_string_value(json_object_get(x, "alarm"));
 		const char *fn = json_string_value(json_object_get(x, "feature"));
 		const json_t *val = json_object_get(x, "value");
@@ -1099,7 +1105,7 @@ static int plot_trend(const struct plot_args *a)
 	FILE *in = fopen(a->input, "r"), *sf = NULL, *df[MAX_TREND] = { 0 }, *sc;
 	const char *feat[MAX_TREND];
 	char *owned[MAX_TREND] = { 0 }, tbuf[512], q[600], line[1 << 16];
-	double alert[MAX_TREND], danger[MAX_TREND], t0 = NAN, t_last = 0;
+	double alert[MAX_TREND], danger[MAX_TREND], t0 = NAN, t_last = 0, seg_from = 0;
 	int nf = a->n_features, st = 1, last_level = -1;
 	bool rules_values = true;
 	size_t n_points[MAX_TREND] = { 0 }, n_msgs = 0, n_state = 0;
@@ -1130,7 +1136,7 @@ static int plot_trend(const struct plot_args *a)
 				continue;
 			}
 
-			json_array_foreach(json_object_get(m, "rules"), i, x) {
+			for (i = 0; (x = json_array_get(json_object_get(m, "rules"), i)) != NULL; i++) {
 				const char *fn = json_string_value(json_object_get(x, "feature"));
 				bool dup = false;
 
@@ -1143,7 +1149,8 @@ static int plot_trend(const struct plot_args *a)
 				}
 			}
 			fs = json_object_get(m, "features");
-			json_object_foreach((json_t *)fs, k, x) {
+			for (void *it = json_object_iter((json_t *)fs); it && (k = json_object_iter_key(it)) &&
+	     (x = json_object_iter_value(it)); it = json_object_iter_next((json_t *)fs, it)) {
 				bool dup = false;
 
 				if (!strstr(k, ".sb_") || !strstr(k, "_db") || strstr(k, "_tsa_") ||
@@ -1171,7 +1178,8 @@ static int plot_trend(const struct plot_args *a)
 	sf = data_file(g, "state.dat");
 	if (!sf)
 		goto out;
-	fprintf(sf, "# time_s (from the first message) state (0 ok, 1 alert, 2 danger)\n");
+	fprintf(sf, "# alarm state segments: from_s to_s (from the first message) state (0 ok, "
+		    "1 alert, 2 danger)\n");
 	for (int i = 0; i < nf; i++) {
 		char name[32];
 
@@ -1204,7 +1212,7 @@ static int plot_trend(const struct plot_args *a)
 			t_last = t - t0;
 			n_msgs++;
 			for (int i = 0; i < nf; i++) {
-				double v, al = NAN, dg = NAN;
+				double v = NAN, al = NAN, dg = NAN;
 
 				const bool has = message_value(m, feat[i], rules_values, &v, &al, &dg);
 
@@ -1217,15 +1225,19 @@ static int plot_trend(const struct plot_args *a)
 			}
 			l = level_of(lvl);
 			if (l >= 0) {
+				/* a segment ends where the state changes */
 				if (l != last_level && last_level >= 0)
-					fprintf(sf, "%.3f %d\n", t - t0, last_level);
-				fprintf(sf, "%.3f %d\n", t - t0, l);
+					fprintf(sf, "%.3f %.3f %d\n", seg_from, t - t0, last_level);
+				if (l != last_level)
+					seg_from = t - t0;
 				last_level = l;
 				n_state++;
 			}
 		}
 		json_decref(m);
 	}
+	if (last_level >= 0)
+		fprintf(sf, "%.3f %.3f %d\n", seg_from, t_last, last_level);
 	fclose(sf);
 	sf = NULL;
 	for (int i = 0; i < nf; i++) {
@@ -1268,7 +1280,8 @@ static int plot_trend(const struct plot_args *a)
 	if (n_state)
 		fprintf(sc, "set palette defined (0 '#2ca02c', 1 '#e0a000', 2 '#d62728')\n"
 			    "set cbrange [0:2]\nunset colorbox\n"
-			    "plot %s using 1:2:2 with steps lw 4 lc palette\n",
+			    "plot %s using (($1+$2)/2):3:(($2-$1)/2):(0.3):3 with boxxyerror "
+			    "fs solid 1 noborder lc palette\n",
 			gw_gp_file(g, "state.dat"));
 	else
 		fprintf(sc, "set label 5 'no state in the input' at graph 0.4, graph 0.5\n"

@@ -206,7 +206,8 @@ static void take_features(struct dash *d, const json_t *m)
 
 	set_if(&d->tacho_missing, num(fs, "tacho_missing"));
 	set_if(&d->tacho_extra, num(fs, "tacho_extra"));
-	json_object_foreach((json_t *)fs, k, v) {
+	for (void *it = json_object_iter((json_t *)fs); it && (k = json_object_iter_key(it)) &&
+	     (v = json_object_iter_value(it)); it = json_object_iter_next((json_t *)fs, it)) {
 		const char *dot = strchr(k, '.');
 		static const char *const fam[3] = { ".sb_sun_db", ".sb_planet_db", ".sb_ring_db" };
 
@@ -250,7 +251,7 @@ static void take_alarm(struct dash *d, const json_t *m)
 	size_t i;
 	char what[96] = "";
 
-	json_array_foreach(rules, i, x) {
+	for (i = 0; (x = json_array_get(rules, i)) != NULL; i++) {
 		const char *feat = json_string_value(json_object_get(x, "feature"));
 		const char *dot = feat ? strchr(feat, '.') : NULL;
 		int c = component_index(dot && strstr(dot, ".sb_") ? dot + 4 : NULL);
@@ -269,7 +270,7 @@ static void take_alarm(struct dash *d, const json_t *m)
 		const char *fault = json_string_value(json_object_get(diag, "fault"));
 		const char *comp = json_string_value(json_object_get(diag, "component"));
 
-		json_array_foreach(comps, i, x) {
+		for (i = 0; (x = json_array_get(comps, i)) != NULL; i++) {
 			const char *name = json_string_value(json_object_get(x, "component"));
 			const double db = num(x, "db_over_baseline");
 			int c = component_index(name);

@@ -59,14 +59,15 @@ data "$tmp/sig/period_planet.dat" | awk 'NR > 1 { d = $1 - p; if (d < 0.1259 || 
 grep -q "sun fault period 0\.0280" "$tmp/sig2/period_sun.dat" || fail "sun period 1/35.71 Hz"
 grep -q "ring fault period 0\.11376" "$tmp/sig2/period_ring.dat" || fail "ring period 1/8.79 Hz"
 
-# --- tsa: 1024 samples per carrier revolution, the carrier average and 3 planet windows
+# --- tsa: 1024 samples per carrier revolution; McFadden's averages of 3 planets and the sun
 "$GW" plot tsa "$tmp/spall.wav" -o "$tmp/tsa.png" -s 700x700 -d "$tmp/tsa"
 expect_png "$tmp/tsa.png" 700 700
 [ "$(data "$tmp/tsa/tsa.dat" | wc -l)" -eq 1024 ] || fail "tsa rows"
-data "$tmp/tsa/tsa.dat" | awk 'NF != 5 { exit 1 }' || fail "tsa columns: angle, TSA, 3 planets"
-# planet 1's window (sensor at 0 deg) is centred at 0: zero half a turn away, not at 0
-data "$tmp/tsa/tsa.dat" | awk '$1 == 180 && $3 != 0 { exit 1 } $1 == 0 && $3 == 0 { exit 1 }' ||
-	fail "planet 1 window"
+data "$tmp/tsa/tsa.dat" | awk 'NF != 2 { exit 1 }' || fail "tsa columns: angle, TSA"
+[ "$(data "$tmp/tsa/planets.dat" | wc -l)" -eq 512 ] || fail "planet average rows"
+data "$tmp/tsa/planets.dat" | awk 'NF != 5 { exit 1 } { for (c = 2; c <= 5; c++) if ($c != 0) nz[c]++ }
+	END { for (c = 2; c <= 5; c++) if (nz[c] < 500) exit 1 }' ||
+	fail "planet averages: angle, 3 planets and the sun, each filled"
 
 # --- ordermap of a run-up: rows at increasing speed between 200 and 1000 rpm
 "$GW" plot ordermap "$tmp/runup.wav" -c "$tmp/a.conf" -o "$tmp/om.png" -s 600x400 -d "$tmp/om" --orders 0:150
@@ -95,7 +96,7 @@ timeout 60 "$GWD" --config "$tmp/d.conf" 2>"$tmp/d.err" || fail "gearwatchd: $(c
 wait "$spid" || fail "subscriber"
 "$GW" plot trend "$tmp/state/events.jsonl" -o "$tmp/trend1.png" -s 640x400 -d "$tmp/tr1"
 expect_png "$tmp/trend1.png" 640 400
-data "$tmp/tr1/state.dat" | awk '$2 == 2 { f = 1 } END { exit !f }' || fail "danger in the event log trend"
+data "$tmp/tr1/state.dat" | awk '$3 == 2 { f = 1 } END { exit !f }' || fail "danger in the event log trend"
 grep -q "^# ring_a.crest:" "$tmp/tr1/trend_"*.dat || fail "alarm rules as default trend series"
 "$GW" plot trend "$tmp/capture.jsonl" --stream-time -f ring_a.crest -f ring_a.kurtosis \
 	-o "$tmp/trend2.png" -d "$tmp/tr2"
