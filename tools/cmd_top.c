@@ -64,7 +64,7 @@ enum { TOPIC_ALARM, TOPIC_FEATURES, TOPIC_STATUS, N_TOPICS };
 static const char *const topic_kind[N_TOPICS] = { "alarm", "features", "status" };
 
 struct alarm_line {
-	char text[160];
+	char text[192];
 	int level;
 };
 
@@ -305,7 +305,7 @@ static void take_alarm(struct dash *d, const json_t *m)
 		memmove(&d->alarm[1], &d->alarm[0], sizeof d->alarm[0] * (MAX_ALARMS_SHOWN - 1));
 		a = &d->alarm[0];
 		a->level = level_of(st);
-		snprintf(a->text, sizeof a->text, "%s %-6s %s%s%s%s%s", hms, st,
+		snprintf(a->text, sizeof a->text, "%.8s %-6.6s %s%.8s%s%.60s%.80s", hms, st,
 			 change && prev ? "(was " : "", change && prev ? prev : "",
 			 change && prev ? ") " : "", d->diag[0] ? d->diag : "", what);
 		if (d->n_alarm < MAX_ALARMS_SHOWN)

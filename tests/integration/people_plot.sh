@@ -16,7 +16,8 @@ expect_png() { # expect_png FILE W H
 data() { grep -v '^#' "$1"; }
 
 sim() { "$GW" simulate --rate 25600 "$@" 2>"$tmp/sim.err" || fail "simulate $*: $(cat "$tmp/sim.err")"; }
-sim --profile steady:890 --condition spall --duration 6 -o "$tmp/spall.wav" --tvms "$tmp/tvms.csv"
+sim --profile steady:890 --condition spall --duration 6 -o "$tmp/spall.wav"
+sim --profile steady:890 --condition spall --duration 0.3 --tvms "$tmp/tvms.csv"
 sim --profile steady:890 --duration 6 -o "$tmp/healthy.wav"
 sim --profile ramp:200:1000:6 -o "$tmp/runup.wav"
 cat >"$tmp/a.conf" <<'CONF'
