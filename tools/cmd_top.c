@@ -37,7 +37,7 @@
 #define WHO "gearwatch top"
 
 static const char usage_text[] =
-	"usage: gearwatch top [ENDPOINT] [--config FILE] [--machine NAME]\n\n"
+	"usage: gearwatch top [ENDPOINT] [--config FILE] [--machine NAME] [--baseline FILE]\n\n"
 	"Live dashboard of a running gearwatchd: machine, input speed, alarm state in colour, one\n"
 	"line per component (sun, each planet, ring) with its sideband-family level in dB re the\n"
 	"mesh line and in dB over the healthy baseline, the last alarms, and the data-gap, drop\n"
@@ -48,13 +48,16 @@ static const char usage_text[] =
 	"                     etc/gearwatch.conf of the source tree)\n"
 	"  -m, --machine NAME only this machine's topics (default: every machine; the first one\n"
 	"                     heard is shown)\n"
-	"  -b, --baseline FILE healthy baseline, JSON as for gearwatchd's [baseline] path (a\n"
-	"                     features message); default: [baseline] path of the config. dB over\n"
-	"                     baseline = the family level minus the baseline's, per sensor, the\n"
-	"                     highest shown, unless the daemon's alarm rules or diagnosis give it\n"
+	"  -b, --baseline FILE\n"
+	"                     healthy baseline, JSON as for gearwatchd's [baseline] path (a\n"
+	"                     features message; default: [baseline] path of the config). dB\n"
+	"                     over baseline = the family level minus the baseline's, per sensor,\n"
+	"                     the highest shown, unless the daemon's alarm rules or diagnosis\n"
+	"                     give it\n"
 	"  -h, --help         this text\n\n"
-	"States: ok (green), alert (yellow), danger (red); grey when nothing came for 5 s.\n"
-	"Exit status 0 on q, 1 when the endpoint cannot be used, 2 on usage errors.\n";
+	"States: ok (green), alert (yellow), danger (white on red); grey when nothing came for\n"
+	"5 s. Exit status 0 on q, 1 when the endpoint or the baseline cannot be used, 2 on usage\n"
+	"errors (and without a terminal).\n";
 
 #define MAX_ALARMS_SHOWN 6
 #define MAX_PLANETS 12
@@ -87,7 +90,7 @@ struct dash {
 	uint64_t received[N_TOPICS];
 	uint64_t lost[N_TOPICS];
 	int64_t last_seq[N_TOPICS];
-	uint64_t restarts;
+	uint64_t restarts[N_TOPICS];     /* sequence restarts per topic; the most is shown */
 	double gaps, dropped_blocks, analysis_dropped, lost_frames, xruns;
 	double tacho_missing, tacho_extra, pub_errors;
 	char run_state[16];              /* the daemon's: running, stopped ... */
@@ -349,7 +352,7 @@ static void take_message(struct dash *d, const char *topic, size_t topic_len, co
 		if (d->last_seq[t] >= 0 && s > d->last_seq[t] + 1)
 			d->lost[t] += (uint64_t)(s - d->last_seq[t] - 1);
 		else if (d->last_seq[t] >= 0 && s <= d->last_seq[t])
-			d->restarts++;   /* the daemon started again: its sequence restarts at 0 */
+			d->restarts[t]++;   /* the daemon started again: its sequence restarts */
 		d->last_seq[t] = s;
 	}
 	d->received[t]++;
@@ -468,6 +471,16 @@ static void rule(struct screen *s)
 	newline(s);
 }
 
+static uint64_t max3(const uint64_t v[N_TOPICS])
+{
+	uint64_t m = v[0];
+
+	for (int i = 1; i < N_TOPICS; i++)
+		if (v[i] > m)
+			m = v[i];
+	return m;
+}
+
 /* A counter, or "-" before the daemon has reported it. */
 static const char *count_text(double v, char buf[24])
 {
@@ -576,7 +589,7 @@ static void draw(struct dash *d, int cols, int rows)
 	    (unsigned long long)d->received[TOPIC_STATUS],
 	    (unsigned long long)d->received[TOPIC_ALARM],
 	    (unsigned long long)(d->lost[0] + d->lost[1] + d->lost[2]),
-	    (unsigned long long)d->restarts);
+	    (unsigned long long)max3(d->restarts));
 	newline(s);
 	put(s, "data gaps %s  lost frames %s  xruns %s  dropped blocks %s+%s  tacho -%s +%s",
 	    count_text(d->gaps, cnt[0]), count_text(d->lost_frames, cnt[1]), count_text(d->xruns, cnt[2]),

@@ -4,6 +4,8 @@
 . tests/integration/lib/common.sh
 
 command -v tmux >/dev/null || fail "tmux is not installed (Debian package tmux)"
+st=0; "$GW" top </dev/null >"$tmp/notty" 2>&1 || st=$?
+[ $st -eq 2 ] && grep -q "needs a terminal" "$tmp/notty" || fail "top without a terminal: $st"
 $PY "$LIB/gen_recording.py" "$tmp/spall.wav" --seconds 12 --fault spall
 # a baseline the daemon and top both read from [baseline]: top's dB over baseline is then the
 # family level minus these numbers (the planet family only: sun and ring show "-")
@@ -54,6 +56,13 @@ grep -Eq "features 4 status [0-9]+ alarm [0-9]+ +lost 0" "$s" || fail "message c
 grep -Eq "data gaps 0 +lost frames 0 +xruns 0 +dropped blocks 0\+0" "$s" || fail "gap counters"
 # the state in red (SGR 41 background) as tmux renders it
 tm capture-pane -p -e -t gw | grep "state" | grep -q "41m" || fail "danger is not red"
+
+# the daemon again: top stays connected, sees the sequence start again and counts a restart
+rm -rf "$tmp/state"
+timeout 60 "$GWD" --config "$tmp/top.conf" 2>"$tmp/daemon.err" ||
+	fail "gearwatchd (second run) exit $?: $(cat "$tmp/daemon.err")"
+wait_screen "features 8 status [0-9]+ alarm [0-9]+ +lost 0 +restarts 1" 5
+wait_screen "state +danger" 5
 
 tm send-keys -t gw q
 wait_screen "TOP-EXIT=0" 3
