@@ -154,8 +154,7 @@ static int correlate(const struct gw_rec_spectrum *m, const struct gw_rec_spectr
 }
 
 static int draw(const struct result *c, const struct gw_rec *rm, const struct gw_rec *rs,
-		const struct gw_rec_spectrum *m, const struct gw_rec_spectrum *s, const char *png,
-		int w, int h, const char *data_dir)
+		const struct gw_rec_spectrum *m, const char *png, int w, int h, const char *data_dir)
 {
 	static const char *const colour[GW_FAMILY_COUNT] = { "#d62728", "#1f77b4", "#2ca02c",
 							      "#9467bd" };
@@ -215,10 +214,8 @@ static int draw(const struct result *c, const struct gw_rec *rm, const struct gw
 	fprintf(sc, ", x with lines dt 2 lc rgb '#888888' title 'equal'\nunset multiplot\n");
 	if (gw_gp_run(g, err) < 0)
 		goto fail;
-	st = 0;
 	gw_gp_end(g);
-	(void)s;
-	return st;
+	return 0;
 fail:
 	fprintf(stderr, WHO ": %s\n", err);
 	gw_gp_end(g);
@@ -363,7 +360,7 @@ int gw_cmd_compare(int argc, char **argv)
 	}
 	st = 0;
 	if (png)
-		st = draw(&c, rm, rs, &sm, &ss, png, w, h, data_dir);
+		st = draw(&c, rm, rs, &sm, png, w, h, data_dir);
 out:
 	result_free(&c);
 	gw_rec_spectrum_free(&sm);
