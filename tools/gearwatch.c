@@ -11,6 +11,9 @@ static const struct gw_command commands[] = {
 	{ "modes", "natural frequencies of the rig model", gw_cmd_modes },
 	{ "analyze", "order tracking, spectra, sidebands and gear metrics of a recording", gw_cmd_analyze },
 	{ "subscribe", "print what gearwatchd publishes, report lost messages", gw_cmd_subscribe },
+	{ "plot", "draw a spectrum, order map, TVMS, signal, TSA or trend picture (PNG)", gw_cmd_plot },
+	{ "top", "live terminal dashboard of a running gearwatchd", gw_cmd_top },
+	{ "compare", "order spectra of a measured and a simulated recording, correlated", gw_cmd_compare },
 };
 #define N_COMMANDS (sizeof commands / sizeof commands[0])
 
