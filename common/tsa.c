@@ -155,7 +155,9 @@ int gw_tsa_planets(const float *x, size_t spr, size_t n_revs, const struct gw_ts
 	for (size_t r = 0; r <= n_revs; r++) {
 		for (int p = 0; p < np; p++) {
 			const double psi = (double)p / np;
-			double centre = ((double)r + o->sensor_rev + psi) * (double)spr;
+			/* planet p sits psi ahead of planet 1 on the carrier, so it faces the
+			 * sensor psi earlier: at carrier angle sensor_rev - psi (as in the model) */
+			double centre = ((double)r + o->sensor_rev - psi) * (double)spr;
 			long lo = (long)ceil(centre - 0.5 * win * (double)spr);
 			long hi = (long)floor(centre + 0.5 * win * (double)spr);
 

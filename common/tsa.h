@@ -14,7 +14,8 @@
  *
  *
  * McFadden's planet separation (McFadden 1991, JSV 144(1); gw_tsa_planets): a ring sensor hears
- * planet p best when it passes, at carrier angle sensor_rev + p / N. Each revolution's stretch
+ * planet p best when it passes, at carrier angle sensor_rev - p / N (planet p sits p / N of a
+ * turn ahead of planet 1 on the carrier, so it reaches the sensor that much earlier). Each revolution's stretch
  * around that angle, weighted by a Hann window of window_rev carrier revolutions, is added to
  * planet p's average at the planet's own angle frac(Zr (theta - p/N) / Zp) (the planet turns
  * Zr / Zp times per carrier revolution relative to the carrier, one tooth per mesh), so that

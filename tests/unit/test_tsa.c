@@ -154,9 +154,11 @@ static double wrap(double x) /* to [-0.5, 0.5) */
 }
 
 /* Three planets passing a ring sensor (Gaussian sensitivity around where each passes), each
- * with its ring mesh; planet 1 has a damaged tooth 5 and the sun a damaged tooth 3, each a
- * bump while that tooth meshes. Planet separation puts tooth 5's bump in planet 1's average
- * only, and tooth 3's in the sun's. */
+ * with its ring mesh; planet 2 has a damaged tooth 5 and the sun a damaged tooth 3, each a
+ * bump while that tooth meshes. Planet p sits p/3 of a turn ahead of planet 1 on the carrier,
+ * so it faces the sensor at carrier angle sensor - p/3, as in the model. Planet separation
+ * puts tooth 5's bump in planet 2's average only (not planet 3's: the numbering follows the
+ * carrier's direction), and tooth 3's in the sun's. */
 static void test_planet_separation(void **state)
 {
 	const int zs = 16, zp = 24, zr = 65, np = 3;
@@ -174,13 +176,13 @@ static void test_planet_separation(void **state)
 		double th = (double)i / spr, v = 0;
 
 		for (int p = 0; p < np; p++) {
-			double psi = (double)p / np, d = wrap(th - sensor - psi);
+			double psi = (double)p / np, d = wrap(th - sensor + psi);
 			double g = exp(-d * d / (2 * 0.05 * 0.05));
 			double beta = zr * (th - psi) / zp, tooth = (beta - floor(beta)) * zp;
 			double sig = (psi - zr * th / zs), stooth = (sig - floor(sig)) * zs;
 
 			v += g * sin(2 * M_PI * zr * th + 2 * M_PI * p * zr / np);
-			if (p == 0)
+			if (p == 1)
 				v += g * 3 * exp(-(tooth - 5.5) * (tooth - 5.5) / (2 * 0.1 * 0.1));
 			v += g * 2 * exp(-(stooth - 3.5) * (stooth - 3.5) / (2 * 0.1 * 0.1));
 		}
@@ -198,7 +200,7 @@ static void test_planet_separation(void **state)
 		double bump = a[5 * per_tooth + per_tooth / 2] - others;
 
 		print_message("planet %d: tooth 5 stands %.3f above the others\n", p + 1, bump);
-		if (p == 0)
+		if (p == 1)
 			assert_true(bump > 1.0);
 		else
 			assert_true(fabs(bump) < 0.2);
