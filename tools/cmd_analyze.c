@@ -43,6 +43,7 @@ struct run {
 	double rpm_min, rpm_max, t_first, t_last;
 	struct gw_tacho_stats tacho;
 	uint64_t gaps, dropped;
+	uint64_t bad_samples;   /* non-finite samples replaced by 0 */
 	size_t n_accel;
 	/* order spectrum average of the first accelerometer */
 	double *power, *amp;
@@ -250,6 +251,7 @@ static int report(struct run *u, const char *file, const SF_INFO *info, const ch
 		json_object_set_new(root, "rate_hz", json_integer(info->samplerate));
 		json_object_set_new(root, "channels", json_integer(info->channels));
 		json_object_set_new(root, "duration_s", json_real(dur));
+		json_object_set_new(root, "bad_samples", json_integer((json_int_t)u->bad_samples));
 		json_object_set_new(root, "channel_map", json_string(map_from));
 		json_object_set_new(root, "reference", json_string(gw_shaft_name(ref)));
 		json_object_set_new(root, "samples_per_rev", json_integer(spr));
@@ -284,6 +286,9 @@ static int report(struct run *u, const char *file, const SF_INFO *info, const ch
 	}
 	printf("file: %s (%d Hz, %d channels, %.2f s), channel map from %s\n", file,
 	       info->samplerate, info->channels, dur, map_from);
+	if (u->bad_samples)
+		printf("bad samples: %llu non-finite samples replaced by 0\n",
+		       (unsigned long long)u->bad_samples);
 	printf("speed: %.1f .. %.1f rpm (input shaft), %.2f .. %.2f s analysed\n", u->rpm_min,
 	       u->rpm_max, u->t_first, u->t_last);
 	printf("tacho: %llu pulses, %llu missing, %llu extra, %llu resets; %llu gaps, %llu "
@@ -388,6 +393,12 @@ int gw_cmd_analyze(int argc, char **argv)
 		if (!sc)
 			goto out;
 		r = gw_sidecar_read(side, sc, err);
+		if (r == 0 && (int)sc->n_channels != info.channels) {
+			fprintf(stderr, "%s: %s: %zu channels but %s has %d\n", prog, side,
+				sc->n_channels, file, info.channels);
+			free(sc);
+			goto out;
+		}
 		if (r == 0)
 			r = gw_sidecar_apply(sc, &cfg, err);
 		free(sc);
@@ -452,8 +463,17 @@ int gw_cmd_analyze(int argc, char **argv)
 		goto out;
 	sf_count_t got;
 
-	while ((got = sf_readf_float(sf, buf, READ_FRAMES)) > 0)
+	/* A NaN or infinity would poison every feature of its block: it becomes 0 and is
+	 * counted, as in gearwatchd's replay source. */
+	while ((got = sf_readf_float(sf, buf, READ_FRAMES)) > 0) {
+		for (size_t i = 0; i < (size_t)got * (size_t)info.channels; i++) {
+			if (!isfinite(buf[i])) {
+				buf[i] = 0;
+				u.bad_samples++;
+			}
+		}
 		gw_analysis_push(a, buf, (size_t)got, (size_t)info.channels);
+	}
 	gw_analysis_flush(a);
 	if (u.err) {
 		fprintf(stderr, "%s: out of memory\n", prog);
