@@ -192,7 +192,11 @@ static int can_read(struct gw_source *s, struct gw_block *blk)
 				}
 			}
 		}
-		if (n == CAN_MTU) {
+		/* A datagram longer than a canfd_frame (a CAN XL frame) arrives cut to 72 bytes
+		 * with MSG_TRUNC set: it must not pass for a CAN FD frame. */
+		if (msg.msg_flags & MSG_TRUNC) {
+			gw_source_stat_add(&s->stats, bad_mtu, 1);
+		} else if (n == CAN_MTU) {
 			gw_can_decoder_push(c->dec, &f, false);
 		} else if (n == CANFD_MTU) {
 			gw_can_decoder_push(c->dec, &f, true);
