@@ -16,7 +16,7 @@
 #define VFRAME 16384         /* velocity / frequency spectrum frame */
 #define VEL_LO_HZ 10.0
 #define VEL_HI_HZ 1000.0
-#define FEATS_PER_ACCEL 40
+#define FEATS_PER_ACCEL 48
 #define N_GLOBAL_FEATS 8
 
 struct accel {
@@ -30,7 +30,7 @@ struct accel {
 	double res_var_sum;              /* NA4's running average */
 	size_t res_var_n;
 	float *block;
-	double *order_amp, *env_amp, *freq_amp;
+	double *order_amp, *order_rect, *env_amp, *freq_amp;
 	double *tsa, *reg, *res, *dif, *tsa_amp;
 	double *planet_avg, *sun_avg;
 	struct gw_accel_result r;
@@ -114,6 +114,7 @@ void gw_analysis_free(struct gw_analysis *a)
 		free(c->freq_pow);
 		free(c->block);
 		free(c->order_amp);
+		free(c->order_rect);
 		free(c->env_amp);
 		free(c->freq_amp);
 		free(c->tsa);
@@ -234,6 +235,7 @@ int gw_analysis_new(const struct gw_config *cfg, double rate_hz,
 		c->freq_amp = calloc(vb, sizeof(double));
 		c->block = malloc(a->block_len * sizeof(float));
 		c->order_amp = calloc(nb, sizeof(double));
+		c->order_rect = calloc(nb, sizeof(double));
 		c->env_amp = calloc(nb, sizeof(double));
 		c->tsa = calloc(sc, sizeof(double));
 		c->reg = calloc(sc, sizeof(double));
@@ -241,7 +243,7 @@ int gw_analysis_new(const struct gw_config *cfg, double rate_hz,
 		c->dif = calloc(sc, sizeof(double));
 		c->tsa_amp = calloc(sc / 2 + 1, sizeof(double));
 		if (!c->vframe || !c->freq_pow || !c->freq_amp || !c->block || !c->order_amp ||
-		    !c->env_amp || !c->tsa || !c->reg || !c->res || !c->dif || !c->tsa_amp)
+		    !c->order_rect || !c->env_amp || !c->tsa || !c->reg || !c->res || !c->dif || !c->tsa_amp)
 			goto fail;
 	}
 	a->planets = opts->ref == GW_SHAFT_CARRIER && cfg->has_tacho &&
@@ -447,8 +449,19 @@ static void accel_block(struct gw_analysis *a, struct accel *c, double rpm)
 		r->planet_avg = c->planet_avg;
 		r->sun_avg = c->sun_avg;
 	}
-	gw_metrics_families(g, c->order_amp, nb, bpo, cpr, a->o.n_mesh_harmonics, a->o.n_sidebands,
-			    r->gear.tsa_rms, r->mesh_amp, r->family);
+	/* the families on the rectangular spectrum: leakage-free for lines on bins (metrics.h) */
+	gw_ospec_amplitude_rect(a->ospec, c->block, c->order_rect);
+	r->order_amp_rect = c->order_rect;
+	const struct gw_family_spectrum fs = { .hann = c->order_amp, .rect = c->order_rect,
+					       .n_bins = nb, .bins_per_order = bpo,
+					       .ref_per_carrier = cpr };
+	struct gw_mesh_lines ml;
+
+	gw_metrics_families_read(g, &fs, a->o.n_mesh_harmonics, a->o.n_sidebands, r->gear.tsa_rms,
+				 &ml, r->family);
+	memcpy(r->mesh_amp, ml.gmf_amp, sizeof r->mesh_amp);
+	memcpy(r->mesh_ref_amp, ml.ref_amp, sizeof r->mesh_ref_amp);
+	memcpy(r->mesh_ref_order, ml.ref_order, sizeof r->mesh_ref_order);
 
 	/* envelope of the mesh region: half the mesh order up to the analysed maximum */
 	gw_ospec_envelope(a->ospec, c->block, bpo, 0.5 * g->zr * cpr, a->max_order, c->env_amp);
@@ -483,6 +496,8 @@ static void accel_features(struct gw_analysis *a, const struct accel *c)
 	for (int m = 0; m < a->o.n_mesh_harmonics; m++) {
 		snprintf(name, sizeof name, "mesh%d_amp", m + 1);
 		feature(a, p, name, r->mesh_amp[m], "m/s^2");
+		snprintf(name, sizeof name, "mesh%d_ref_amp", m + 1);
+		feature(a, p, name, r->mesh_ref_amp[m], "m/s^2");
 	}
 	if (r->has_tsa) {
 		feature(a, p, "fm0", r->gear.fm0, "");

@@ -12,7 +12,8 @@
  * covers), ISO 20816 velocity RMS 10-1000 Hz (from Hann-windowed 16384-sample frames,
  * acceleration spectrum / (2 pi f)), the averaged frequency spectrum, the order spectrum of the
  * block (Hann, one frame of the whole block: resolution 1 / block revolutions) with its
- * strongest lines, mesh harmonics, sideband families (metrics.h), the envelope order
+ * strongest lines, mesh harmonics, sideband families (metrics.h: read leakage-free from the
+ * block's rectangular-window spectrum where the lines fall on bins), the envelope order
  * spectrum at the fault orders, the carrier TSA and its gear metrics.
  * Every result also carries a flat list of named features ("<sensor>.<feature>" and a few
  * global ones, listed in README "Signal processing"), for publishing and thresholds.
@@ -90,9 +91,13 @@ struct gw_accel_result {
 	const double *freq_amp;     /* averaged amplitude spectrum, m/s^2 peak (power average) */
 	size_t n_order_bins;
 	const double *order_amp;    /* block order spectrum, m/s^2 peak, bin i = i * order_step */
+	const double *order_amp_rect; /* the same, rectangular window (families, metrics.h) */
 	size_t n_lines;
 	struct gw_order_line line[GW_ANALYSIS_TOP_LINES]; /* strongest, above order 0.5 */
 	double mesh_amp[GW_MAX_MESH_HARMONICS];           /* A(m Zr), m/s^2 */
+	/* local mesh reference of the families: the strongest of m Zr + j, |j| <= N (metrics.h) */
+	double mesh_ref_amp[GW_MAX_MESH_HARMONICS];       /* m/s^2 */
+	double mesh_ref_order[GW_MAX_MESH_HARMONICS];     /* carrier orders */
 	struct gw_sideband_family family[GW_FAMILY_COUNT];
 	struct gw_env_line env[GW_ANALYSIS_ENV_LINES];
 	bool has_tsa;               /* false when the block holds under 2 carrier revolutions */

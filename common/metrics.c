@@ -198,7 +198,9 @@ size_t gw_metrics_family_lines(const struct gw_gearbox *g, enum gw_family f, int
 				break;
 			}
 			case GW_FAMILY_PLANET:
-				c = add_line(lines, c, mz + k * (double)zr / g->zp, m, k, 0);
+				for (int j = n > 1 ? -1 : 0; j <= (n > 1 ? 1 : 0); j++)
+					c = add_line(lines, c, mz + k * (double)zr / g->zp + j, m,
+						     k, j);
 				break;
 			case GW_FAMILY_RING:
 				c = add_line(lines, c, mz + (double)(k * n), m, k, 0);
@@ -230,33 +232,80 @@ double gw_metrics_db(double num, double den)
 	return 20 * log10(num / den);
 }
 
-static double read_line(const double *amp, size_t n_bins, double bins_per_order, double order)
+/* A line at ref order `order`: at its bin of the rectangular spectrum when it falls on one
+ * (leakage-free, see metrics.h), else the Hann reading within half a bin. */
+static double read_line(const struct gw_family_spectrum *s, double order, bool *on_bin)
 {
+	const double pos = order * s->bins_per_order;
+	const double bin = round(pos);
 	double o, a;
 
-	/* within half a bin either side: the nominal order is exact, the interpolation only
-	 * corrects for the line falling between bins */
-	if (gw_ospec_peak(amp, n_bins, bins_per_order, order, 0.5 / bins_per_order, &o, &a) < 0)
+	*on_bin = false;
+	if (s->rect && fabs(pos - bin) < 1e-3 && bin >= 0 && bin < (double)s->n_bins) {
+		*on_bin = true;
+		return s->rect[(size_t)bin];
+	}
+	if (gw_ospec_peak(s->hann, s->n_bins, s->bins_per_order, order, 0.5 / s->bins_per_order,
+			  &o, &a) < 0)
 		return 0;
 	return a;
 }
 
-void gw_metrics_families(const struct gw_gearbox *g, const double *amp, size_t n_bins,
-			 double bins_per_order, double ref_per_carrier, int n_mesh, int n_sb,
-			 double tsa_rms, double *mesh_amp,
-			 struct gw_sideband_family fam[GW_FAMILY_COUNT])
+/* Can family f put a line within tol carrier orders of order? (metrics.h: "shared") */
+static bool in_comb(const struct gw_gearbox *g, const struct gw_sideband_family *fam,
+		    enum gw_family f, int n_sb, double order, double tol)
 {
+	double step = 0;
+
+	if (f == GW_FAMILY_SUN)
+		step = (double)g->zr / g->zs;
+	else if (f == GW_FAMILY_PLANET)
+		step = (double)g->zr / g->zp;
+	if (step > 0) {
+		for (int k = -n_sb; k <= n_sb; k++) {
+			double r = order - k * step;
+
+			if (k && fabs(r - round(r)) < tol)
+				return true;
+		}
+		return false;
+	}
+	for (size_t q = 0; q < fam[f].n_lines; q++)
+		if (fabs(fam[f].line[q].carrier_order - order) < tol)
+			return true;
+	return false;
+}
+
+void gw_metrics_families_read(const struct gw_gearbox *g, const struct gw_family_spectrum *s,
+			      int n_mesh, int n_sb, double tsa_rms, struct gw_mesh_lines *mesh,
+			      struct gw_sideband_family fam[GW_FAMILY_COUNT])
+{
+	const int n = g->n_planets > 0 ? g->n_planets : 1;
+	const double cpr = s->ref_per_carrier;
+	/* one bin, in carrier orders */
+	const double bin_c = 1 / (s->bins_per_order * cpr);
 	double mesh_e = 0;
+	bool on;
 
 	if (n_mesh > GW_MAX_MESH_HARMONICS)
 		n_mesh = GW_MAX_MESH_HARMONICS;
-	for (int m = 1; m <= GW_MAX_MESH_HARMONICS; m++) {
-		double a = m <= n_mesh ? read_line(amp, n_bins, bins_per_order,
-						   (double)m * g->zr * ref_per_carrier)
-				       : 0;
+	if (n_sb > GW_MAX_SIDEBANDS)
+		n_sb = GW_MAX_SIDEBANDS;
+	memset(mesh, 0, sizeof *mesh);
+	for (int m = 1; m <= n_mesh; m++) {
+		const double mz = (double)m * g->zr;
 
-		mesh_amp[m - 1] = a;
-		mesh_e += a * a;
+		mesh->gmf_amp[m - 1] = read_line(s, mz * cpr, &on);
+		mesh->ref_order[m - 1] = mz;
+		for (int j = -n; j <= n; j++) {
+			double a = read_line(s, (mz + j) * cpr, &on);
+
+			if (a > mesh->ref_amp[m - 1]) {
+				mesh->ref_amp[m - 1] = a;
+				mesh->ref_order[m - 1] = mz + j;
+			}
+		}
+		mesh_e += mesh->ref_amp[m - 1] * mesh->ref_amp[m - 1];
 	}
 	mesh_e = sqrt(mesh_e);
 	for (int f = 0; f < GW_FAMILY_COUNT; f++) {
@@ -264,23 +313,20 @@ void gw_metrics_families(const struct gw_gearbox *g, const double *amp, size_t n
 		fam[f].n_lines = gw_metrics_family_lines(g, (enum gw_family)f, n_mesh, n_sb,
 							 fam[f].line);
 	}
-	/* one bin, in carrier orders */
-	const double bin_c = 1 / (bins_per_order * ref_per_carrier);
-
 	for (int f = 0; f < GW_FAMILY_COUNT; f++) {
 		double e = 0, ex = 0;
 
 		for (size_t i = 0; i < fam[f].n_lines; i++) {
 			struct gw_sideband_line *l = &fam[f].line[i];
 
+			l->amp = read_line(s, l->carrier_order * cpr, &l->on_bin);
+			const double tol = (l->on_bin ? 0.5 : 1.5) * bin_c;
+
 			for (int o = 0; o < GW_FAMILY_COUNT && !l->shared; o++)
-				for (size_t q = 0; o != f && q < fam[o].n_lines; q++)
-					if (fabs(fam[o].line[q].carrier_order - l->carrier_order) <
-					    bin_c)
-						l->shared = true;
-			l->amp = read_line(amp, n_bins, bins_per_order,
-					   l->carrier_order * ref_per_carrier);
-			l->db_re_mesh = gw_metrics_db(l->amp, mesh_amp[l->m - 1]);
+				if (o != f)
+					l->shared = in_comb(g, fam, (enum gw_family)o, n_sb,
+							    l->carrier_order, tol);
+			l->db_re_mesh = gw_metrics_db(l->amp, mesh->ref_amp[l->m - 1]);
 			l->db_re_tsa = gw_metrics_db(l->amp, tsa_rms);
 			e += l->amp * l->amp;
 			if (!l->shared)
@@ -291,4 +337,18 @@ void gw_metrics_families(const struct gw_gearbox *g, const double *amp, size_t n
 		fam[f].db_re_tsa = gw_metrics_db(fam[f].energy, tsa_rms);
 		fam[f].excl_db_re_mesh = gw_metrics_db(sqrt(ex), mesh_e);
 	}
+}
+
+void gw_metrics_families(const struct gw_gearbox *g, const double *amp, size_t n_bins,
+			 double bins_per_order, double ref_per_carrier, int n_mesh, int n_sb,
+			 double tsa_rms, double *mesh_amp,
+			 struct gw_sideband_family fam[GW_FAMILY_COUNT])
+{
+	const struct gw_family_spectrum s = { .hann = amp, .n_bins = n_bins,
+					      .bins_per_order = bins_per_order,
+					      .ref_per_carrier = ref_per_carrier };
+	struct gw_mesh_lines ml;
+
+	gw_metrics_families_read(g, &s, n_mesh, n_sb, tsa_rms, &ml, fam);
+	memcpy(mesh_amp, ml.gmf_amp, sizeof ml.gmf_amp);
 }

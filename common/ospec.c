@@ -76,13 +76,13 @@ size_t gw_ospec_bins(const struct gw_ospec *o)
 	return o->n / 2 + 1;
 }
 
-static void amp_from_spec(const struct gw_ospec *o, double *amp)
+static void amp_from_spec(const struct gw_ospec *o, double win_sum, double *amp)
 {
 	const size_t nb = o->n / 2 + 1;
 
 	for (size_t i = 0; i < nb; i++) {
 		double a = sqrt(o->spec[i][0] * o->spec[i][0] + o->spec[i][1] * o->spec[i][1]) /
-			   o->win_sum;
+			   win_sum;
 
 		amp[i] = (i == 0 || (o->n % 2 == 0 && i == nb - 1)) ? a : 2 * a;
 	}
@@ -93,7 +93,15 @@ void gw_ospec_amplitude(struct gw_ospec *o, const float *x, double *amp)
 	for (size_t i = 0; i < o->n; i++)
 		o->in[i] = o->win[i] * x[i];
 	fftw_execute(o->fwd);
-	amp_from_spec(o, amp);
+	amp_from_spec(o, o->win_sum, amp);
+}
+
+void gw_ospec_amplitude_rect(struct gw_ospec *o, const float *x, double *amp)
+{
+	for (size_t i = 0; i < o->n; i++)
+		o->in[i] = x[i];
+	fftw_execute(o->fwd);
+	amp_from_spec(o, (double)o->n, amp);
 }
 
 void gw_ospec_envelope(struct gw_ospec *o, const float *x, double bins_per_order,
@@ -124,7 +132,7 @@ void gw_ospec_envelope(struct gw_ospec *o, const float *x, double bins_per_order
 	for (size_t i = 0; i < o->n; i++)
 		o->in[i] = o->win[i] * (o->env[i] - mean);
 	fftw_execute(o->fwd);
-	amp_from_spec(o, amp);
+	amp_from_spec(o, o->win_sum, amp);
 }
 
 /* Grandke: for a Hann window the two bins around a line fix its offset and amplitude. */

@@ -26,6 +26,13 @@ size_t gw_ospec_bins(const struct gw_ospec *o); /* n / 2 + 1 */
 /* amp: gw_ospec_bins() values. */
 void gw_ospec_amplitude(struct gw_ospec *o, const float *x, double *amp);
 
+/* The same without a window (amp[i] = 2 |X_i| / n). A line of a whole number of cycles per
+ * frame falls on one bin and leaks into no other, so two such lines one bin apart read
+ * exactly; any other line leaks far (sinc sidelobes, -13 dB and falling as 1 / distance),
+ * and is not read here (gw_ospec_peak's interpolation is for the Hann spectrum). For
+ * synchronous lines of an order-tracked frame of whole revolutions (sideband families). */
+void gw_ospec_amplitude_rect(struct gw_ospec *o, const float *x, double *amp);
+
 /* Envelope order spectrum; orders in units of the frame's bins per order (bins_per_order =
  * R, the revolutions in the frame). */
 void gw_ospec_envelope(struct gw_ospec *o, const float *x, double bins_per_order,

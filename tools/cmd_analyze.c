@@ -66,11 +66,12 @@ static json_t *family_json(const struct gw_sideband_family *f)
 	for (size_t i = 0; i < f->n_lines; i++) {
 		const struct gw_sideband_line *l = &f->line[i];
 
-		json_array_append_new(lines, json_pack("{s:f,s:i,s:i,s:i,s:f,s:f,s:f,s:b}",
+		json_array_append_new(lines, json_pack("{s:f,s:i,s:i,s:i,s:f,s:f,s:f,s:b,s:b}",
 						       "carrier_order", l->carrier_order, "m", l->m,
 						       "k", l->k, "j", l->j, "amplitude", l->amp,
 						       "db_re_mesh", l->db_re_mesh, "db_re_tsa",
-						       l->db_re_tsa, "shared", l->shared));
+						       l->db_re_tsa, "shared", l->shared, "on_bin",
+						       l->on_bin));
 	}
 	return json_pack("{s:f,s:f,s:f,s:f,s:o}", "energy", f->energy, "db_re_mesh", f->db_re_mesh,
 			 "db_re_tsa", f->db_re_tsa, "exclusive_db_re_mesh", f->excl_db_re_mesh,
@@ -104,6 +105,12 @@ static json_t *accel_json(const struct gw_accel_result *a)
 	for (int m = 0; m < GW_MAX_MESH_HARMONICS; m++)
 		json_array_append_new(mesh, json_real(a->mesh_amp[m]));
 	json_object_set_new(o, "mesh_amplitude", mesh);
+	mesh = json_array();
+	for (int m = 0; m < GW_MAX_MESH_HARMONICS; m++)
+		json_array_append_new(mesh, json_pack("{s:f,s:f}", "carrier_order",
+						      a->mesh_ref_order[m], "amplitude",
+						      a->mesh_ref_amp[m]));
+	json_object_set_new(o, "mesh_reference", mesh);
 	for (int f = 0; f < GW_FAMILY_COUNT; f++)
 		json_object_set_new(fam, gw_family_name((enum gw_family)f), family_json(&a->family[f]));
 	json_object_set_new(o, "sideband_families", fam);

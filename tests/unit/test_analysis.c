@@ -156,7 +156,8 @@ static const struct gw_sideband_line *line(const struct gw_accel_result *a, enum
 					   int m, int k)
 {
 	for (size_t i = 0; i < a->family[f].n_lines; i++)
-		if (a->family[f].line[i].m == m && a->family[f].line[i].k == k)
+		if (a->family[f].line[i].m == m && a->family[f].line[i].k == k &&
+		    (f != GW_FAMILY_PLANET || a->family[f].line[i].j == 0))
 			return &a->family[f].line[i];
 	fail_msg("no line m %d k %d in %s", m, k, gw_family_name(f));
 	return NULL;
@@ -337,9 +338,14 @@ static void test_family_lines(void **state)
 			found |= fabs(l[j].carrier_order - pp[i]) < 1e-9;
 		assert_true(found);
 	}
+	/* the planet comb at j = -1, 0, 1 for each k (the load-sharing path, metrics.h) */
 	n = gw_metrics_family_lines(&g, GW_FAMILY_PLANET, 1, 1, l);
-	assert_int_equal(n, 2);
-	assert_float_equal(l[1].carrier_order, 65 + 65.0 / 24, 1e-12);
+	assert_int_equal(n, 6);
+	for (size_t i = 0; i < n; i++)
+		assert_float_equal(l[i].carrier_order, 65 + l[i].k * 65.0 / 24 + l[i].j, 1e-12);
+	assert_float_equal(l[4].carrier_order, 65 + 65.0 / 24, 1e-12);
+	assert_int_equal(l[0].j, -1);
+	assert_int_equal(l[2].j, 1);
 }
 
 /* Pulse timestamps from outside (a CAN counter) instead of the analog channel: same result. */
