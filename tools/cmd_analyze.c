@@ -247,8 +247,10 @@ static int report(struct run *u, const char *file, const SF_INFO *info, const ch
 		  const struct gw_config *cfg, enum gw_shaft ref, int spr, bool json)
 {
 	double orders[TOP_LINES], amps[TOP_LINES];
-	size_t nl = gw_ospec_top_lines(u->amp, u->n_bins, 1 / u->order_step, 0.5, TOP_LINES, orders,
-				       amps);
+	/* bins above max_order lie in the anti-alias filter's transition band: not lines */
+	size_t n_analysed = (size_t)(u->max_order / u->order_step) + 1;
+	size_t nl = gw_ospec_top_lines(u->amp, n_analysed < u->n_bins ? n_analysed : u->n_bins,
+				       1 / u->order_step, 0.5, TOP_LINES, orders, amps);
 	const double dur = (double)info->frames / info->samplerate;
 
 	if (json) {
