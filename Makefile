@@ -146,3 +146,36 @@ distclean: clean
 
 -include $(ALL_OBJ:.o=.d)
 .SECONDARY:
+
+# --- Reliability (issue 8): fuzzing ----------------------------------------------------------
+#   make fuzz              every libFuzzer target of tests/fuzz for FUZZ_SECONDS (default 60)
+#   make fuzz-smoke        every target for FUZZ_SMOKE_SECONDS (default 10), for CI
+#   make fuzz-crashes      re-run the committed reproducers of tests/fuzz/crashes/
+# The libraries are rebuilt with clang, coverage instrumentation and ASan+UBSan into
+# $(BUILD)/fuzz/lib; each tests/fuzz/fuzz_NAME.c becomes $(BUILD)/fuzz/fuzz_NAME.
+FUZZ_SECONDS       ?= 60
+FUZZ_SMOKE_SECONDS ?= 10
+FUZZ_SRC  := $(sort $(wildcard tests/fuzz/fuzz_*.c))
+FUZZ_BIN  := $(patsubst tests/fuzz/%.c,$(BUILD)/fuzz/%,$(FUZZ_SRC))
+FUZZ_SAN  := -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=undefined
+FUZZ_LIBS := $(BUILD)/fuzz/lib/libgwdaemon.a $(BUILD)/fuzz/lib/libgwmodel.a $(BUILD)/fuzz/lib/libgwcommon.a
+.PHONY: fuzz fuzz-smoke fuzz-build fuzz-crashes
+
+fuzz-build: | $(BUILD)/config.mk
+	$(Q)$(MAKE) --no-print-directory BUILD=$(BUILD)/fuzz/lib CC=clang \
+		CFLAGS="$(FUZZ_SAN) -fsanitize=fuzzer-no-link" $(FUZZ_LIBS)
+	$(Q)$(MAKE) --no-print-directory $(FUZZ_BIN)
+
+$(BUILD)/fuzz/fuzz_%: tests/fuzz/fuzz_%.c $(FUZZ_LIBS) | $(BUILD)/config.mk
+	$(call say,FUZZ,$@)
+	$(Q)mkdir -p $(@D)
+	$(Q)clang $(ALL_CFLAGS) $(FUZZ_SAN) -fsanitize=fuzzer -o $@ $< $(FUZZ_LIBS) $(ALL_LDLIBS)
+
+fuzz: fuzz-build
+	$(Q)GW_BUILD=$(BUILD) FUZZ_SECONDS=$(FUZZ_SECONDS) tests/fuzz/run-fuzz
+
+fuzz-smoke: fuzz-build
+	$(Q)GW_BUILD=$(BUILD) FUZZ_SECONDS=$(FUZZ_SMOKE_SECONDS) tests/fuzz/run-fuzz
+
+fuzz-crashes: fuzz-build
+	$(Q)GW_BUILD=$(BUILD) tests/fuzz/replay-crashes
