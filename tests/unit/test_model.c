@@ -187,14 +187,16 @@ struct family {
 	double planet_db, sun_db;
 };
 
-static struct family families(enum gw_condition c, double sev)
+/* revs: 48 puts both families on bins (the sun-planet hunting period); 24 is the period of a
+ * spalled run (planet only), 16 of a cracked one (sun only): the other family then has no bin
+ * and reads as absent, so cross-checks use 48. */
+static struct family families(enum gw_condition c, double sev, double revs)
 {
 	struct gw_order_spectrum s;
 	struct family f;
 	double sum;
 
-	/* 48 revolutions: both families on bins (the sun-planet hunting period) */
-	steady_spectrum(c, sev, 48, &s);
+	steady_spectrum(c, sev, revs, &s);
 	const double ref = mesh_line(&s);
 
 	gw_family_level(&s, GW_FAMILY_PLANET, 40, 90, ref, &f.planet_db, &sum);
@@ -209,15 +211,17 @@ static struct family families(enum gw_condition c, double sev)
 static void test_fault_families(void **state)
 {
 	(void)state;
-	const struct family h = families(GW_COND_HEALTHY, 0);
-	const struct family s2 = families(GW_COND_SPALL, 0.2), s10 = families(GW_COND_SPALL, 1.0);
-	const struct family c2 = families(GW_COND_CRACK, 0.2), c10 = families(GW_COND_CRACK, 1.0);
+	const struct family h = families(GW_COND_HEALTHY, 0, 48);
+	const struct family s2 = families(GW_COND_SPALL, 0.2, 24);
+	const struct family s10 = families(GW_COND_SPALL, 1.0, 48);
+	const struct family c2 = families(GW_COND_CRACK, 0.2, 16);
+	const struct family c10 = families(GW_COND_CRACK, 1.0, 48);
 
 	assert_true(h.planet_db < -100 && h.sun_db < -100);
 	assert_true(s2.planet_db > -70 && s10.planet_db > s2.planet_db + 6);
-	assert_true(s2.sun_db < -100 && s10.sun_db < -100);
+	assert_true(s10.sun_db < -100);
 	assert_true(c2.sun_db > -80 && c10.sun_db > c2.sun_db + 6);
-	assert_true(c2.planet_db < -100 && c10.planet_db < -100);
+	assert_true(c10.planet_db < -100);
 }
 
 /* 0 -> 1000 rpm in 2 s: finite and bounded (below the steady 1000 rpm peak times 3), and the
@@ -340,6 +344,88 @@ static void test_tvms_export(void **state)
 	gw_profile_free(p);
 }
 
+/* A tacho with 5 pulses per carrier revolution: 2 s at 890 rpm is 2 * 2.930 = 5.86 carrier
+ * revolutions, 29.3 pulses: 29 rising edges after the one high at t = 0. The sample in which
+ * a pulse starts holds the high fraction of its interval, which gives the pulse time to a
+ * small fraction of a sample. */
+static void test_tacho_on_carrier(void **state)
+{
+	struct gw_config c = cfg;
+	char err[GW_ERR_MAX];
+	struct gw_profile *p;
+	struct gw_sim_opts o;
+	struct gw_model *m;
+	const double rate = 8192;
+	const size_t n = (size_t)(2 * rate);
+	float *buf = malloc(n * 3 * sizeof *buf);
+	int edges = 0;
+	double worst = 0;
+
+	(void)state;
+	c.tacho.shaft = GW_SHAFT_CARRIER;
+	c.tacho.pulses_per_rev = 5;
+	gw_profile_parse("steady:890", &p, err);
+	gw_sim_opts_default(&o);
+	o.profile = p;
+	o.rate_hz = rate;
+	assert_int_equal(gw_model_new(&c, &o, &m, err), 0);
+	assert_int_equal(gw_model_run(m, buf, n), 0);
+	for (size_t i = 1; i < n; i++) {
+		const double a = buf[(i - 1) * 3 + 2], b = buf[i * 3 + 2];
+
+		if (a < 2.5 && b >= 2.5) {
+			/* the edge sample j covers (t_j - 1/rate, t_j] and is high for v / 5 of it */
+			const size_t j = a > 0 ? i - 1 : i;
+			const double v = buf[j * 3 + 2];
+			const double t_edge = (double)j / rate - v / 5.0 / rate;
+			const double k = round(t_edge * FC * 5);
+
+			worst = fmax(worst, fabs(t_edge - k / (FC * 5)) * rate);
+			edges++;
+		}
+	}
+	assert_int_equal(edges, 29);
+	if (worst > 0.01)
+		fail_msg("edge time off by %g samples", worst);
+	free(buf);
+	gw_model_free(m);
+	gw_profile_free(p);
+}
+
+/* Another gearbox: 60/12/84 with 12 planets (30 DOF, mesh-state keys beyond 64 bits) runs,
+ * stays finite and keeps every mode above zero. */
+static void test_twelve_planets(void **state)
+{
+	struct gw_config c = cfg;
+	char err[GW_ERR_MAX];
+	struct gw_profile *p;
+	struct gw_sim_opts o;
+	struct gw_model *m;
+	double hz[GW_MODEL_MAX_DOF];
+	float buf[400 * 3];
+
+	(void)state;
+	c.gearbox.zs = 60;
+	c.gearbox.zp = 12;
+	c.gearbox.zr = 84;
+	c.gearbox.n_planets = 12;
+	gw_profile_parse("steady:600", &p, err);
+	gw_sim_opts_default(&o);
+	o.profile = p;
+	o.condition = GW_COND_COMBINED;
+	o.rate_hz = 8000;
+	if (gw_model_new(&c, &o, &m, err) < 0)
+		fail_msg("%s", err);
+	assert_int_equal(gw_model_dof(m), 30);
+	assert_int_equal(gw_model_modes(m, hz, NULL), 0);
+	assert_true(hz[0] > 10);
+	assert_int_equal(gw_model_run(m, buf, 400), 0);
+	for (int i = 0; i < 400 * 3; i++)
+		assert_true(isfinite(buf[i]));
+	gw_model_free(m);
+	gw_profile_free(p);
+}
+
 static void test_rejects(void **state)
 {
 	char err[GW_ERR_MAX];
@@ -377,6 +463,8 @@ int main(void)
 		cmocka_unit_test(test_runup),
 		cmocka_unit_test(test_determinism_and_noise),
 		cmocka_unit_test(test_tvms_export),
+		cmocka_unit_test(test_tacho_on_carrier),
+		cmocka_unit_test(test_twelve_planets),
 		cmocka_unit_test(test_rejects),
 	};
 
