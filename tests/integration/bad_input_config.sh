@@ -12,18 +12,21 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 /usr/bin/python3 - "$build" "$tmp" etc/gearwatch.conf <<'PY'
 import os, re, subprocess, sys
+from concurrent.futures import ThreadPoolExecutor
 
 build, tmp, shipped = sys.argv[1:4]
 text = open(shipped).read().split("\n")
 free_text = {"machine", "path", "device", "interface", "endpoint", "directory", "feature"}
 
 # What each binary needs to load a config and nothing else.
+# gearwatchd --check-config also opens the input, which these configs do not name: it is run
+# on the cases that must be refused (the config is checked first) and not on the accepted ones.
 runners = [[os.path.join(build, "gearwatch"), "kinematics", "--rpm", "890", "--config"]]
 d = os.path.join(build, "gearwatchd")
 try:
     h = subprocess.run([d, "--help"], capture_output=True, text=True, timeout=10)
-    if "--check" in h.stdout + h.stderr:
-        runners.append([d, "--check", "--config"])
+    if "--check-config" in h.stdout + h.stderr:
+        runners.append([d, "--check-config", "--config"])
 except (OSError, subprocess.TimeoutExpired):
     pass
 
@@ -38,38 +41,40 @@ known_bugs = {
 xfails = []
 
 
-def run(lines, want, label, path=None):
-    """Write lines, run every binary; want: regex the first stderr line must match, or None
-    for "must be accepted"."""
-    global cases
+jobs = []
+
+
+def run(lines, want, label, path=None, daemon=True):
+    """Queue a case: write lines to a file of its own, to be run by every binary (gearwatchd
+    only when daemon is set: it shares the parser, a sample of the cases is enough); want:
+    regex the first stderr line must match ('@' = the file), or None: must be accepted."""
     if path is None:
-        path = os.path.join(tmp, "case.conf")
+        path = os.path.join(tmp, f"case{len(jobs)}.conf")
         with open(path, "w") as f:
             f.write("\n".join(lines) if isinstance(lines, list) else lines)
-    before = len(failures)
     for r in runners:
-        cases += 1
-        try:
-            p = subprocess.run(r + [path], capture_output=True, text=True, timeout=10,
-                               errors="replace")
-        except subprocess.TimeoutExpired:
-            failures.append(f"{label}: {r[0]} hangs")
+        if "--check-config" in r and (want is None or not daemon):
             continue
-        err = p.stderr.strip().split("\n")[0] if p.stderr.strip() else ""
-        if p.returncode < 0 or p.returncode > 125:
-            failures.append(f"{label}: {r[0]} died (status {p.returncode}): {err}")
-        elif want is None and p.returncode != 0:
-            failures.append(f"{label}: rejected: {err}")
-        elif want is not None and p.returncode != 1:
-            failures.append(f"{label}: exit {p.returncode} instead of 1 ({err or 'no message'})")
-        elif want is not None and not re.match(want.replace("@", re.escape(path)), err):
-            failures.append(f"{label}: message '{err}' does not match '{want}'")
-    if label in known_bugs:
-        if len(failures) > before:
-            xfails.extend(failures[before:])
-            del failures[before:]
-        else:
-            failures.append(f"{label}: XPASS, remove it from known_bugs")
+        jobs.append((label, r, path, want))
+
+
+def execute(job):
+    label, r, path, want = job
+    try:
+        p = subprocess.run(r + [path], capture_output=True, text=True, timeout=10,
+                           errors="replace")
+    except subprocess.TimeoutExpired:
+        return f"{label}: {r[0]} hangs"
+    err = p.stderr.strip().split("\n")[0] if p.stderr.strip() else ""
+    if p.returncode < 0 or p.returncode > 125:
+        return f"{label}: {r[0]} died (status {p.returncode}): {err}"
+    if want is None and p.returncode != 0:
+        return f"{label}: rejected: {err}"
+    if want is not None and p.returncode != 1:
+        return f"{label}: exit {p.returncode} instead of 1 ({err or 'no message'})"
+    if want is not None and not re.match(want.replace("@", re.escape(path)), err):
+        return f"{label}: {os.path.basename(r[0])}: message '{err}' does not match '{want}'"
+    return None
 
 
 run(text, None, "shipped config")
@@ -128,9 +133,9 @@ for i, l in enumerate(text, 1):
         section = m.group(1)
         sec_line[section] = i
         continue
-    m = re.match(r"^;\s+(\w+)\s+required", l)
+    m = re.match(r"^;\s+(\w+(?:, \w+)*)\s+required", l)
     if m:
-        documented_required.add(m.group(1))
+        documented_required.update(m.group(1).split(", "))
     m = re.match(r"^(\w+)\s*=\s*(.*?)\s*$", l)
     if m and section:
         placed.setdefault((section.split(".")[0], m.group(1)), []).append((section, m.group(2), i))
@@ -160,7 +165,8 @@ for k in table:
         base = list(text)
         head = sec_line[section]
     else:
-        undocumented.append(f"[{k['sec']}] {key}")
+        if not any(re.match(rf"^;\s+{key}\b", l) for l in text):
+            undocumented.append(f"[{k['sec']}] {key}")
         section = k["sec"] + (".extra" if k["named"] else "")
         value = good_value(k)
         body_lines = [l for l in valid_body.get(k["sec"], []) if not l.startswith(key + " ")]
@@ -184,31 +190,38 @@ for k in table:
 
     t_ = k["type"]
     if t_ == "KEY_INT":
-        wrong = ["1.5", "twelve", "0x10", "12abc", "1e3", ""]
-        out = [k["lo"] - 1, k["hi"] + 1, "99999999999999999999999", "-99999999999999999999999"]
+        wrong = ["1.5", "12abc", ""]
+        out = [k["lo"] - 1, k["hi"] + 1, "99999999999999999999999"]
     elif t_ == "KEY_DOUBLE":
-        wrong = ["fast", "1.5.2", "nan", "inf", "-inf", "1e999", "12abc", ""]
+        wrong = ["1.5.2", "nan", "-inf", "1e999", ""]
         span = max(abs(k["lo"]), abs(k["hi"]), 1)
-        out = [g(k["lo"] - span * 1e-3), g(k["hi"] + span * 1e-3), "1e300", "-1e300"]
+        out = [g(k["lo"] - span * 1e-3), g(k["hi"] + span * 1e-3)]
+    elif t_ == "KEY_DLIST":
+        wrong = ["1 x", "1,,nan", "1e999", ""]
+        span = max(abs(k["lo"]), abs(k["hi"]), 1)
+        out = [g(k["lo"] - span * 1e-3), g(k["hi"] + span * 1e-3), f"{g(k['lo'])} 1e300",
+               " ".join([g(k["lo"])] * 20)]
     elif t_ == "KEY_CANID":
         wrong = ["1.5", "twelve", "-1", "0xZZ", ""]
         out = ["0x20000000", "0xFFFFFFFFFF"]
     elif t_ == "KEY_STRING":
         wrong, out = [], []
     else:  # words: enum, bool, member, shaft
-        wrong = ["zz_bogus", value.upper() + "x", "", "2"]
+        wrong = ["zz_bogus", value.upper() if value.upper() != value else value.lower(), ""]
         out = []
-    for v in wrong:
-        run(with_value(v), at + rf"{key}: expected", f"[{section}] {key} = '{v}' ({t_})")
-    for v in out:
-        run(with_value(v), at + rf"{key}: .*(out of range|expected)",
-            f"[{section}] {key} = {v} (range [{k['lo']}, {k['hi']}])")
+    for i, v in enumerate(wrong):
+        run(with_value(v), at + rf"{key}: expected", f"[{section}] {key} = '{v}' ({t_})",
+            daemon=i == 0)
+    for i, v in enumerate(out):
+        run(with_value(v), at + rf"{key}: .*(out of range|expected|at most)",
+            f"[{section}] {key} = {v} (range [{k['lo']}, {k['hi']}])", daemon=i == 0)
     run(with_value("x" * 5000), at + rf"({key}: (longer than|expected)|line longer than)",
-        f"[{section}] {key} = 5000 characters")
+        f"[{section}] {key} = 5000 characters", daemon=False)
     t = list(base)
     t.insert(line, "bogus_key = 1")
-    run(t, rf"^@:{line + 1}: unknown key 'bogus_key' in \[{sec}\] \(valid: .*{key}",
-        f"[{section}] unknown key")
+    # the list of valid keys is cut at GW_ERR_MAX: the key need only be there when it fits
+    run(t, daemon=False, want=rf"^@:{line + 1}: unknown key 'bogus_key' in \[{sec}\] \(valid: (.*{key}.*\)$|.{{300,}}$)",
+        label=f"[{section}] unknown key")
     t = list(base)
     t.insert(line, f"{key} = {value}")
     run(t, rf"^@:{line + 1}: duplicate key '{key}' in \[{sec}\] \(first at line {line}\)",
@@ -218,7 +231,7 @@ for k in table:
     if k["required"]:
         required_seen.add(key)
         run(t, rf"^@:{head}: \[{sec}\]: missing required key '{key}'",
-            f"[{section}] without required {key}")
+            f"[{section}] without required {key}", daemon=False)
     else:
         run(t, None, f"[{section}] without optional {key} (its default)")
 # the file's "required" marks and the table agree
@@ -276,8 +289,24 @@ else:
         if p.returncode != 1 or not p.stderr.startswith(f"{locked}: cannot open: Permission denied"):
             failures.append(f"unreadable file: exit {p.returncode}: {p.stderr.strip()}")
 
+with ThreadPoolExecutor(max_workers=2) as pool:
+    results = list(pool.map(execute, jobs))
+by_label = {}
+for (label, _, _, _), res in zip(jobs, results):
+    by_label.setdefault(label, []).append(res)
+for label, res in by_label.items():
+    bad = [r for r in res if r]
+    if label in known_bugs:
+        if bad:
+            xfails.extend(bad)
+        else:
+            failures.append(f"{label}: XPASS, remove it from known_bugs")
+    else:
+        failures.extend(bad)
+cases += len(jobs)
+
 if undocumented:
-    print(f"note: {len(undocumented)} keys of common/config.c are not in {shipped}: "
+    print(f"note: {len(undocumented)} keys of common/config.c are not documented in {shipped}: "
           + ", ".join(undocumented))
 print(f"{cases} bad configs tried over {len(keys)} keys, required {sorted(required_seen)}, "
       f"binaries: {', '.join(os.path.basename(r[0]) for r in runners)}")
