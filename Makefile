@@ -179,3 +179,20 @@ fuzz-smoke: fuzz-build
 
 fuzz-crashes: fuzz-build
 	$(Q)GW_BUILD=$(BUILD) tests/fuzz/replay-crashes
+
+# --- Reliability (issue 8): soak, valgrind, unit exposure -------------------------------------
+#   make soak          SOAK_SECONDS (default 3600) of simulated data through gearwatchd at full
+#                      speed with a subscriber: RSS at start and end, nothing lost
+#   make soak-smoke    the same for 600 s of stream (a few seconds)
+#   make valgrind      every unit test under valgrind --leak-check=full --error-exitcode=1
+#   make security      systemd-analyze security --offline=yes of the unit (limit EXPOSURE_MAX)
+SOAK_SECONDS ?= 3600
+.PHONY: soak soak-smoke valgrind security
+soak: all
+	$(Q)GW_BUILD=$(BUILD) SOAK_SECONDS=$(SOAK_SECONDS) tests/soak/run-soak
+soak-smoke: all
+	$(Q)GW_BUILD=$(BUILD) SOAK_SECONDS=600 tests/soak/run-soak
+valgrind: tests
+	$(Q)GW_BUILD=$(BUILD) tests/run-valgrind
+security:
+	$(Q)tests/security/exposure
