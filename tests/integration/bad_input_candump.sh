@@ -1,0 +1,65 @@
+# candump logs whose time misbehaves, replayed by gearwatchd in real time (paced by the log's
+# timestamps, as canplayer does): time going backwards must not stall or lose frames; a jump
+# far ahead (a corrupted timestamp) must not hang the daemon for the length of the jump.
+# Malformed lines, gaps, unknown ids and error frames through gearwatchd are in
+# daemon_candump.sh; the lines one by one in tests/unit/test_bad_candump.c.
+. tests/integration/lib/common.sh
+
+# Known bug (reported): daemon/source_candump.c candump_read() waits until t0 + (t - t0_log)
+# for every frame, however far ahead t is: a timestamp 1e6 s ahead stalls the replay for
+# 11 days (and (uint64_t)(dt * 1e9) is undefined above 1.8e10 s). Listed as XFAIL; an XPASS
+# fails so that the entry is removed once fixed.
+known_bugs=" jump "
+xfail=""
+
+# 64 accel frames (classic CAN, one sample frame of 2 x int16 each) 1 ms apart from T0,
+# sequence numbers from SEQ0: "(T) can0 100#SS E803 18FC"
+frames() { # frames T0 SEQ0
+	awk -v t0="$1" -v s0="$2" 'BEGIN { for (i = 0; i < 64; i++)
+		printf "(%.6f) can0 100#%02XE80318FC\n", t0 + i * 0.001, (s0 + i) % 256 }'
+}
+conf() {
+	awk -v lg="$1" -v ep="ipc://$tmp/pub.sock" -v st="$tmp/state" '
+		/^\[/ { sec = $0 }
+		sec == "[source]" && /^type *=/ { $0 = "type = candump" }
+		sec == "[source]" && /^path *=/ { $0 = "path = " lg }
+		sec == "[source]" && /^realtime *=/ { $0 = "realtime = true" }
+		sec == "[source]" && /^block_frames *=/ { $0 = "block_frames = 64" }
+		sec == "[source]" && /^rate *=/ { $0 = "rate = 1000" }
+		sec == "[publish]" && /^endpoint *=/ { $0 = "endpoint = " ep }
+		sec == "[state]" && /^directory *=/ { $0 = "directory = " st }
+		{ print }' etc/gearwatch.conf >"$tmp/c.conf"
+}
+run() { # run NAME LOG SECONDS: gearwatchd must end by itself within SECONDS
+	conf "$2"
+	rc=0
+	start=$(date +%s)
+	timeout "$3" "$GWD" --config "$tmp/c.conf" 2>"$tmp/$1.err" || rc=$?
+	echo "$1: exit $rc after $(($(date +%s) - start)) s"
+	if [ "$rc" -ne 0 ]; then
+		case $known_bugs in
+		*" $1 "*) xfail="$xfail $1" ;;
+		*) fail "$1: gearwatchd exit $rc (124: still running after $3 s): $(cat "$tmp/$1.err")" ;;
+		esac
+	fi
+	grep -q "stopped (end of input)" "$tmp/$1.err" || case $known_bugs in
+		*" $1 "*) ;;
+		*) fail "$1: no end of input: $(cat "$tmp/$1.err")" ;;
+	esac
+	rm -rf "$tmp/state"
+}
+
+# backwards: 64 frames at t = 1000 s, then 64 more at t = 10 s (990 s in the past)
+{ frames 1000 0; frames 10 64; } >"$tmp/back.log"
+run back "$tmp/back.log" 20
+# every frame of both halves delivered: 128 sample frames at 1000 Hz
+grep -q "stopped (end of input) after 0.128 s of stream" "$tmp/back.err" ||
+	fail "back: frames lost: $(cat "$tmp/back.err")"
+# forward jump: 64 frames at 1 s, 64 at 1e6 s
+{ frames 1 0; frames 1000000 64; } >"$tmp/jump.log"
+run jump "$tmp/jump.log" 5
+
+for x in $xfail; do echo "XFAIL (known bug): $x"; done
+for x in $known_bugs; do
+	case "$xfail " in *" $x "*) ;; *) fail "$x: XPASS, remove it from known_bugs" ;; esac
+done
