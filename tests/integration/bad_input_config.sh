@@ -42,12 +42,16 @@ xfails = []
 
 
 jobs = []
+# Under ASan every process start costs ~10x: make sanitize runs the sample gearwatchd gets.
+sanitize = bool(os.environ.get("GW_SANITIZE"))
 
 
 def run(lines, want, label, path=None, daemon=True):
     """Queue a case: write lines to a file of its own, to be run by every binary (gearwatchd
     only when daemon is set: it shares the parser, a sample of the cases is enough); want:
     regex the first stderr line must match ('@' = the file), or None: must be accepted."""
+    if sanitize and not daemon:
+        return
     if path is None:
         path = os.path.join(tmp, f"case{len(jobs)}.conf")
         with open(path, "w") as f:
