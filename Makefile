@@ -146,3 +146,53 @@ distclean: clean
 
 -include $(ALL_OBJ:.o=.d)
 .SECONDARY:
+
+# --- Reliability (issue 8): fuzzing ----------------------------------------------------------
+#   make fuzz              every libFuzzer target of tests/fuzz for FUZZ_SECONDS (default 60)
+#   make fuzz-smoke        every target for FUZZ_SMOKE_SECONDS (default 10), for CI
+#   make fuzz-crashes      re-run the committed reproducers of tests/fuzz/crashes/
+# The libraries are rebuilt with clang, coverage instrumentation and ASan+UBSan into
+# $(BUILD)/fuzz/lib; each tests/fuzz/fuzz_NAME.c becomes $(BUILD)/fuzz/fuzz_NAME.
+FUZZ_SECONDS       ?= 60
+FUZZ_SMOKE_SECONDS ?= 10
+FUZZ_SRC  := $(sort $(wildcard tests/fuzz/fuzz_*.c))
+FUZZ_BIN  := $(patsubst tests/fuzz/%.c,$(BUILD)/fuzz/%,$(FUZZ_SRC))
+FUZZ_SAN  := -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=undefined
+FUZZ_LIBS := $(BUILD)/fuzz/lib/libgwdaemon.a $(BUILD)/fuzz/lib/libgwmodel.a $(BUILD)/fuzz/lib/libgwcommon.a
+.PHONY: fuzz fuzz-smoke fuzz-build fuzz-crashes
+
+fuzz-build: | $(BUILD)/config.mk
+	$(Q)$(MAKE) --no-print-directory BUILD=$(BUILD)/fuzz/lib CC=clang \
+		CFLAGS="$(FUZZ_SAN) -fsanitize=fuzzer-no-link" $(FUZZ_LIBS)
+	$(Q)$(MAKE) --no-print-directory $(FUZZ_BIN)
+
+$(BUILD)/fuzz/fuzz_%: tests/fuzz/fuzz_%.c $(FUZZ_LIBS) | $(BUILD)/config.mk
+	$(call say,FUZZ,$@)
+	$(Q)mkdir -p $(@D)
+	$(Q)clang $(ALL_CFLAGS) $(FUZZ_SAN) -fsanitize=fuzzer -o $@ $< $(FUZZ_LIBS) $(ALL_LDLIBS)
+
+fuzz: fuzz-build
+	$(Q)GW_BUILD=$(BUILD) FUZZ_SECONDS=$(FUZZ_SECONDS) tests/fuzz/run-fuzz
+
+fuzz-smoke: fuzz-build
+	$(Q)GW_BUILD=$(BUILD) FUZZ_SECONDS=$(FUZZ_SMOKE_SECONDS) tests/fuzz/run-fuzz
+
+fuzz-crashes: fuzz-build
+	$(Q)GW_BUILD=$(BUILD) tests/fuzz/replay-crashes
+
+# --- Reliability (issue 8): soak, valgrind, unit exposure -------------------------------------
+#   make soak          SOAK_SECONDS (default 3600) of simulated data through gearwatchd at full
+#                      speed with a subscriber: RSS at start and end, nothing lost
+#   make soak-smoke    the same for 600 s of stream (a few seconds)
+#   make valgrind      every unit test under valgrind --leak-check=full --error-exitcode=1
+#   make security      systemd-analyze security --offline=yes of the unit (limit EXPOSURE_MAX)
+SOAK_SECONDS ?= 3600
+.PHONY: soak soak-smoke valgrind security
+soak: all
+	$(Q)GW_BUILD=$(BUILD) SOAK_SECONDS=$(SOAK_SECONDS) tests/soak/run-soak
+soak-smoke: all
+	$(Q)GW_BUILD=$(BUILD) SOAK_SECONDS=600 tests/soak/run-soak
+valgrind: tests
+	$(Q)GW_BUILD=$(BUILD) tests/run-valgrind
+security:
+	$(Q)tests/security/exposure
