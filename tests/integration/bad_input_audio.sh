@@ -8,11 +8,8 @@
 
 # Known bugs in code this test does not own (reported): listed as XFAIL, and an XPASS fails so
 # that the entry is removed once fixed.
-#   analyze-nan    tools/cmd_analyze.c pushes NaN/Inf samples into the analysis unchecked: the
-#                  text report prints -nan features, --json silently leaves them out
-#   analyze-side4  tools/cmd_analyze.c does not compare the sidecar's channel count with the
-#                  file's: a sidecar of 4 channels is accepted for a 3-channel recording
-known_bugs=" analyze-nan analyze-side4 "
+# (none at the moment: analyze-nan and analyze-side4 were fixed in tools/cmd_analyze.c)
+known_bugs=" "
 xfail=""
 check() { # check LABEL MESSAGE: a case failed; a known bug is listed and not counted
 	case $known_bugs in *" $1 "*) case $xfail in *" $1"*) ;; *) xfail="$xfail $1" ;; esac; return 0 ;; esac
@@ -146,7 +143,11 @@ m = json.loads(open(sys.argv[1]).read())["msg"]
 assert m["final"] and m["source"]["bad_samples"] == 5, m["source"]
 PYEOF
 "$GW" analyze "$tmp/nan.wav" --config "$tmp/a.conf" >"$tmp/nan.txt" 2>&1 || fail "nan: analyze exit $?"
-! grep -qi "nan\b" "$tmp/nan.txt" || check analyze-nan "analyze prints NaN features: $(grep -i -m 2 'nan\b' "$tmp/nan.txt" | tr -s ' ')"
+# the file is called nan.wav: look for NaN values everywhere but in the line naming it
+! grep -v '^file: ' "$tmp/nan.txt" | grep -qiw "nan" ||
+	check analyze-nan "analyze prints NaN features: $(grep -v '^file: ' "$tmp/nan.txt" | grep -iw -m 2 'nan' | tr -s ' ')"
+grep -q "^bad samples: 5 non-finite samples replaced by 0" "$tmp/nan.txt" ||
+	check analyze-nan "analyze does not report the 5 non-finite samples: $(head -3 "$tmp/nan.txt")"
 "$GW" analyze "$tmp/nan.wav" --config "$tmp/a.conf" --json >"$tmp/nan.out" 2>&1 || fail "nan: analyze --json exit $?"
 $PY - "$tmp/good.json.out" "$tmp/nan.out" <<'PYEOF' || check analyze-nan "analyze --json leaves out the features NaN samples spoilt"
 import json, sys

@@ -241,10 +241,8 @@ static void test_tacho_gaps(void **state)
 	close_rig(&r);
 }
 
-/* Known bug (reported): can_read() receives into a 72-byte canfd_frame and does not look at
- * MSG_TRUNC, so a longer datagram (a CAN XL frame, which the driver means to count as
- * bad_mtu) is decoded as a CAN FD frame made of its first 72 bytes. Skipped in make check
- * until daemon/source_can.c is fixed; GW_KNOWN_BUGS=1 runs it. */
+/* A datagram longer than a canfd_frame (a CAN XL frame) arrives cut to 72 bytes with
+ * MSG_TRUNC: it is counted in bad_mtu, never decoded as the CAN FD frame of its first bytes. */
 static void test_oversize_datagram(void **state)
 {
 	struct rig r;
@@ -252,8 +250,6 @@ static void test_oversize_datagram(void **state)
 	uint8_t junk[100];
 
 	(void)state;
-	if (!getenv("GW_KNOWN_BUGS"))
-		skip();
 	r = open_rig();
 	memset(junk, 0, sizeof junk);
 	junk[0] = 0x00;
