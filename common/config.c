@@ -29,6 +29,10 @@ enum section_id {
 	SEC_BASELINE,
 	SEC_STATE,
 	SEC_ALARM,
+	/* diagnosis sections (issue 6) */
+	SEC_DIAGNOSIS,
+	SEC_SIGNATURES,
+	SEC_CAPTURE,
 	SEC_COUNT
 };
 
@@ -50,6 +54,9 @@ static const struct section_desc sections[SEC_COUNT] = {
 	[SEC_BASELINE] = { "baseline", false },
 	[SEC_STATE] = { "state", false },
 	[SEC_ALARM] = { "alarm", true },
+	[SEC_DIAGNOSIS] = { "diagnosis", false },
+	[SEC_SIGNATURES] = { "signatures", false },
+	[SEC_CAPTURE] = { "capture", false },
 };
 
 struct key_desc {
@@ -70,6 +77,8 @@ struct key_desc {
 #define CN(field) offsetof(struct gw_can_cfg, field)
 #define PB(field) offsetof(struct gw_publish_cfg, field)
 #define AL(field) offsetof(struct gw_alarm_cfg, field)
+#define DG(field) offsetof(struct gw_diagnosis_cfg, field)
+#define CP(field) offsetof(struct gw_capture_cfg, field)
 #define STR(type, field) sizeof(((type *)0)->field)
 
 static const char *const source_types[] = { "replay", "alsa", "can", "candump", NULL };
@@ -148,6 +157,28 @@ static const struct key_desc keys[] = {
 	{ SEC_ALARM, "danger", KEY_DOUBLE, AL(danger), 0, -1e12, 1e12, true },
 	{ SEC_ALARM, "over_baseline", KEY_BOOL, AL(over_baseline), 0, 0, 0, false },
 	{ SEC_ALARM, "persist_blocks", KEY_INT, AL(persist_blocks), 0, 1, 1000, false },
+
+	/* diagnosis keys (issue 6) */
+	{ SEC_DIAGNOSIS, "min_rpm", KEY_DOUBLE, DG(min_rpm), 0, 0, 1e5, false },
+	{ SEC_DIAGNOSIS, "max_rpm_per_s", KEY_DOUBLE, DG(max_rpm_per_s), 0, 0.01, 1e6, false },
+	{ SEC_DIAGNOSIS, "alert_z", KEY_DOUBLE, DG(alert_z), 0, 0.5, 1e4, false },
+	{ SEC_DIAGNOSIS, "danger_z", KEY_DOUBLE, DG(danger_z), 0, 0.5, 1e4, false },
+	{ SEC_DIAGNOSIS, "danger_severity", KEY_DOUBLE, DG(danger_severity), 0, 0, 100, false },
+	{ SEC_DIAGNOSIS, "hysteresis_z", KEY_DOUBLE, DG(hysteresis_z), 0, 0, 1e4, false },
+	{ SEC_DIAGNOSIS, "persist_k", KEY_INT, DG(persist_k), 0, 1, 64, false },
+	{ SEC_DIAGNOSIS, "persist_n", KEY_INT, DG(persist_n), 0, 1, 64, false },
+	{ SEC_DIAGNOSIS, "spread_floor_db", KEY_DOUBLE, DG(spread_floor_db), 0, 0.01, 100, false },
+	{ SEC_DIAGNOSIS, "model_spread_db", KEY_DOUBLE, DG(model_spread_db), 0, 0.01, 100, false },
+	{ SEC_DIAGNOSIS, "bin_rpm", KEY_DOUBLE, DG(bin_rpm), 0, 1, 1e5, false },
+	{ SEC_DIAGNOSIS, "learn_s", KEY_DOUBLE, DG(learn_s), 0, 1, 1e7, false },
+	{ SEC_DIAGNOSIS, "flat_g", KEY_DOUBLE, DG(flat_g), 0, 0, 100, false },
+	{ SEC_DIAGNOSIS, "clip_fraction", KEY_DOUBLE, DG(clip_fraction), 0, 0.1, 1, false },
+	{ SEC_DIAGNOSIS, "no_tacho_s", KEY_DOUBLE, DG(no_tacho_s), 0, 1, 86400, false },
+	{ SEC_SIGNATURES, "path", KEY_STRING, 0, STR(struct gw_config, signatures_path), 0, 0, false },
+	{ SEC_CAPTURE, "enabled", KEY_BOOL, CP(enabled), 0, 0, 0, false },
+	{ SEC_CAPTURE, "pre_s", KEY_DOUBLE, CP(pre_s), 0, 0, 600, false },
+	{ SEC_CAPTURE, "post_s", KEY_DOUBLE, CP(post_s), 0, 0, 600, false },
+	{ SEC_CAPTURE, "quota_mb", KEY_DOUBLE, CP(quota_mb), 0, 0.01, 1e7, false },
 };
 #define N_KEYS (sizeof keys / sizeof keys[0])
 
@@ -253,6 +284,16 @@ void gw_config_defaults(struct gw_config *cfg)
 	};
 	snprintf(cfg->publish.endpoint, sizeof cfg->publish.endpoint, "tcp://127.0.0.1:5790");
 	snprintf(cfg->state_directory, sizeof cfg->state_directory, "/var/lib/gearwatch");
+	/* diagnosis defaults (issue 6): keep in step with etc/gearwatch.conf */
+	cfg->diagnosis = (struct gw_diagnosis_cfg){
+		.min_rpm = 200, .max_rpm_per_s = 100, .alert_z = 6, .danger_z = 15,
+		.danger_severity = 0.5, .hysteresis_z = 2, .persist_k = 2, .persist_n = 3,
+		.spread_floor_db = 0.5, .model_spread_db = 3, .bin_rpm = 100, .learn_s = 600,
+		.flat_g = 1e-4, .clip_fraction = 0.98, .no_tacho_s = 10,
+	};
+	cfg->capture = (struct gw_capture_cfg){
+		.enabled = true, .pre_s = 10, .post_s = 5, .quota_mb = 200,
+	};
 }
 
 const char *gw_source_type_name(enum gw_source_type t)
@@ -395,6 +436,15 @@ static void open_section(struct parser *p, const char *header)
 		break;
 	case SEC_STATE:
 		in->base = p->cfg->state_directory;
+		break;
+	case SEC_DIAGNOSIS:
+		in->base = &p->cfg->diagnosis;
+		break;
+	case SEC_SIGNATURES:
+		in->base = p->cfg->signatures_path;
+		break;
+	case SEC_CAPTURE:
+		in->base = &p->cfg->capture;
 		break;
 	case SEC_ALARM: {
 		struct gw_alarm_cfg *a = &p->cfg->alarm[p->cfg->n_alarms++];
@@ -694,6 +744,18 @@ static void validate(struct parser *p)
 			     a->name, a->danger, a->alert);
 			return;
 		}
+	}
+	if (cfg->diagnosis.persist_k > cfg->diagnosis.persist_n ||
+	    cfg->diagnosis.danger_z < cfg->diagnosis.alert_z) {
+		int line = 0;
+
+		for (size_t i = 0; i < p->n_inst; i++)
+			if (p->inst[i].section == SEC_DIAGNOSIS)
+				line = p->inst[i].line;
+		fail(p, line, "[diagnosis]: persist_k (%d) must not exceed persist_n (%d), danger_z "
+		     "(%g) must not be below alert_z (%g)", cfg->diagnosis.persist_k,
+		     cfg->diagnosis.persist_n, cfg->diagnosis.danger_z, cfg->diagnosis.alert_z);
+		return;
 	}
 	if (cfg->can.accel_id >= 0 && cfg->can.accel_id == cfg->can.tacho_id) {
 		int line = 0;

@@ -102,6 +102,29 @@ struct gw_alarm_cfg {
 	int line;
 };
 
+/* diagnosis settings (issue 6): [diagnosis], [signatures], [capture] */
+struct gw_diagnosis_cfg {
+	double min_rpm;              /* blocks slower than this are reported, not diagnosed */
+	double max_rpm_per_s;        /* blocks accelerating faster are reported, not diagnosed */
+	double alert_z, danger_z;    /* matched-filter evidence (robust z) for alert / danger */
+	double danger_severity;      /* interpolated severity that is danger regardless of z */
+	double hysteresis_z;         /* a level clears only below its threshold minus this */
+	int persist_k, persist_n;    /* a level needs k of the last n blocks */
+	double spread_floor_db;      /* smallest robust spread of a baseline feature */
+	double model_spread_db;      /* spread assumed when comparing with the model only */
+	double bin_rpm;              /* speed bin width of a learned baseline */
+	double learn_s;              /* default duration of `gearwatch ctl learn-baseline` */
+	double flat_g;               /* accelerometer standard deviation below this: flat line */
+	double clip_fraction;        /* peak above this fraction of full_scale_v: clipping */
+	double no_tacho_s;           /* frames but no analysis block for this long: no tacho */
+};
+
+struct gw_capture_cfg {
+	bool enabled;
+	double pre_s, post_s;        /* raw samples kept before / written after an alarm */
+	double quota_mb;             /* captures in the state directory stay under this */
+};
+
 struct gw_config {
 	char path[4096];
 	struct gw_gearbox gearbox;
@@ -119,6 +142,10 @@ struct gw_config {
 	char state_directory[4096];
 	struct gw_alarm_cfg alarm[GW_MAX_ALARMS];
 	size_t n_alarms;
+	/* diagnosis settings (issue 6) */
+	struct gw_diagnosis_cfg diagnosis;
+	char signatures_path[4096];
+	struct gw_capture_cfg capture;
 };
 
 /* Fill every key with its documented default (no sensors, no tacho). */
