@@ -1,0 +1,34 @@
+#include "gbjson.h"
+
+#include <errno.h>
+#include <stdio.h>
+
+json_t *gw_gbjson_new(const struct gw_gearbox *g)
+{
+	return json_pack("{s:i, s:i, s:i, s:i}", "sun_teeth", g->zs, "planet_teeth", g->zp,
+			 "ring_teeth", g->zr, "planets", g->n_planets);
+}
+
+int gw_gbjson_check(const json_t *root, const struct gw_gearbox *g, const char *path,
+		    const char *what, char err[GW_ERR_MAX])
+{
+	json_t *gb = json_object_get(root, "gearbox");
+	json_int_t zs = -1, zp = -1, zr = -1, n = -1;
+
+	if (!json_is_object(gb) || json_unpack(gb, "{s:I, s:I, s:I, s:I}", "sun_teeth", &zs,
+					       "planet_teeth", &zp, "ring_teeth", &zr,
+					       "planets", &n) < 0) {
+		snprintf(err, GW_ERR_MAX, "%.300s: %s: expected a \"gearbox\" object with sun_teeth, "
+			 "planet_teeth, ring_teeth and planets", path, what);
+		return -EINVAL;
+	}
+	if (zs != g->zs || zp != g->zp || zr != g->zr || n != g->n_planets) {
+		snprintf(err, GW_ERR_MAX, "%.300s: %s made for another gearbox (sun %lld, planets "
+			 "%lld x %lld teeth, ring %lld); the configuration has sun %d, planets %d x %d "
+			 "teeth, ring %d: make the file again for this gearbox", path, what,
+			 (long long)zs, (long long)n, (long long)zp, (long long)zr, g->zs,
+			 g->n_planets, g->zp, g->zr);
+		return -EINVAL;
+	}
+	return 0;
+}

@@ -1,0 +1,570 @@
+#include "healthy.h"
+
+#include <errno.h>
+#include <jansson.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "gbjson.h"
+
+#define FORMAT "gearwatch-baseline"
+#define VERSION 1
+#define MAD_TO_SD 1.4826
+
+struct dlist {
+	double *v;
+	size_t n, cap;
+};
+
+static int dlist_push(struct dlist *d, double x)
+{
+	if (d->n == d->cap) {
+		size_t cap = d->cap ? 2 * d->cap : 16;
+		double *v = realloc(d->v, cap * sizeof *v);
+
+		if (!v)
+			return -ENOMEM;
+		d->v = v;
+		d->cap = cap;
+	}
+	d->v[d->n++] = x;
+	return 0;
+}
+
+/* A table of names, each with a list of values per speed bin (index 0 = all speeds). */
+struct series {
+	char **names;
+	struct dlist **vals;   /* vals[name][bin] */
+	size_t n, cap;
+};
+
+struct gw_healthy_learner {
+	struct gw_gearbox gb;
+	double bin_rpm;
+	size_t n_bins;         /* bins 1..n_bins-1 are speed bins, 0 is all */
+	size_t *bin_blocks;
+	struct series diag, named;
+	size_t blocks;
+};
+
+struct bin {
+	double rpm_lo, rpm_hi;
+	size_t blocks;
+	double *median, *spread;
+};
+
+struct gw_healthy {
+	struct gw_gearbox gb;
+	double bin_rpm;
+	size_t n_names;
+	char **names;
+	struct bin all;
+	struct bin *bins;
+	size_t n_bins;
+	size_t n_named;
+	char **named;
+	double *named_median;
+	size_t blocks;
+};
+
+static int cmp_double(const void *a, const void *b)
+{
+	const double x = *(const double *)a, y = *(const double *)b;
+
+	return (x > y) - (x < y);
+}
+
+void gw_healthy_median_mad(double *xs, size_t n, double *median, double *spread)
+{
+	double m;
+
+	if (!n) {
+		*median = *spread = NAN;
+		return;
+	}
+	qsort(xs, n, sizeof *xs, cmp_double);
+	m = n % 2 ? xs[n / 2] : 0.5 * (xs[n / 2 - 1] + xs[n / 2]);
+	for (size_t i = 0; i < n; i++)
+		xs[i] = fabs(xs[i] - m);
+	qsort(xs, n, sizeof *xs, cmp_double);
+	*median = m;
+	*spread = MAD_TO_SD * (n % 2 ? xs[n / 2] : 0.5 * (xs[n / 2 - 1] + xs[n / 2]));
+}
+
+int gw_healthy_learner_new(const struct gw_gearbox *g, double bin_rpm,
+			   struct gw_healthy_learner **out)
+{
+	struct gw_healthy_learner *l;
+
+	if (!(bin_rpm > 0))
+		return -EINVAL;
+	l = calloc(1, sizeof *l);
+	if (!l)
+		return -ENOMEM;
+	l->gb = *g;
+	l->bin_rpm = bin_rpm;
+	*out = l;
+	return 0;
+}
+
+static void series_free(struct series *s, size_t n_bins)
+{
+	for (size_t i = 0; i < s->n; i++) {
+		free(s->names[i]);
+		for (size_t b = 0; s->vals[i] && b < n_bins; b++)
+			free(s->vals[i][b].v);
+		free(s->vals[i]);
+	}
+	free(s->names);
+	free(s->vals);
+}
+
+void gw_healthy_learner_free(struct gw_healthy_learner *l)
+{
+	if (!l)
+		return;
+	series_free(&l->diag, l->n_bins);
+	series_free(&l->named, l->n_bins);
+	free(l->bin_blocks);
+	free(l);
+}
+
+/* Grow every series to n_bins bins. */
+static int grow_bins(struct gw_healthy_learner *l, size_t n_bins)
+{
+	struct series *ss[2] = { &l->diag, &l->named };
+	size_t *bb;
+
+	if (n_bins <= l->n_bins)
+		return 0;
+	for (int k = 0; k < 2; k++)
+		for (size_t i = 0; i < ss[k]->n; i++) {
+			struct dlist *v = realloc(ss[k]->vals[i], n_bins * sizeof *v);
+
+			if (!v)
+				return -ENOMEM;
+			memset(v + l->n_bins, 0, (n_bins - l->n_bins) * sizeof *v);
+			ss[k]->vals[i] = v;
+		}
+	bb = realloc(l->bin_blocks, n_bins * sizeof *bb);
+	if (!bb)
+		return -ENOMEM;
+	memset(bb + l->n_bins, 0, (n_bins - l->n_bins) * sizeof *bb);
+	l->bin_blocks = bb;
+	l->n_bins = n_bins;
+	return 0;
+}
+
+static int series_push(struct series *s, size_t n_bins, const char *name, size_t bin, double x)
+{
+	size_t i;
+
+	for (i = 0; i < s->n; i++)
+		if (strcmp(s->names[i], name) == 0)
+			break;
+	if (i == s->n) {
+		if (s->n == s->cap) {
+			size_t cap = s->cap ? 2 * s->cap : 64;
+			char **nn = realloc(s->names, cap * sizeof *nn);
+
+			if (!nn)
+				return -ENOMEM;
+			s->names = nn;
+			struct dlist **vv = realloc(s->vals, cap * sizeof *vv);
+
+			if (!vv)
+				return -ENOMEM;
+			s->vals = vv;
+			s->cap = cap;
+		}
+		s->names[i] = strdup(name);
+		s->vals[i] = calloc(n_bins, sizeof **s->vals);
+		if (!s->names[i] || !s->vals[i]) {
+			free(s->names[i]);
+			free(s->vals[i]);
+			return -ENOMEM;
+		}
+		s->n++;
+	}
+	int r = dlist_push(&s->vals[i][0], x);
+
+	return r < 0 ? r : dlist_push(&s->vals[i][bin], x);
+}
+
+int gw_healthy_learner_add(struct gw_healthy_learner *l, const struct gw_dvec *v,
+			   const struct gw_feature *named, size_t n_named)
+{
+	const double rpm = v->rpm_mean > 0 ? v->rpm_mean : 0;
+	const size_t bin = 1 + (size_t)floor(rpm / l->bin_rpm);
+	int r = grow_bins(l, bin + 1);
+
+	if (r < 0)
+		return r;
+	for (size_t i = 0; i < v->n; i++)
+		if (isfinite(v->f[i].db)) {
+			r = series_push(&l->diag, l->n_bins, v->f[i].name, bin, v->f[i].db);
+			if (r < 0)
+				return r;
+		}
+	for (size_t i = 0; i < n_named; i++)
+		if (isfinite(named[i].value)) {
+			r = series_push(&l->named, l->n_bins, named[i].name, bin, named[i].value);
+			if (r < 0)
+				return r;
+		}
+	l->bin_blocks[0]++;
+	l->bin_blocks[bin]++;
+	l->blocks++;
+	return 0;
+}
+
+size_t gw_healthy_learner_blocks(const struct gw_healthy_learner *l)
+{
+	return l->blocks;
+}
+
+static int bin_alloc(struct bin *b, size_t n)
+{
+	b->median = malloc((n ? n : 1) * sizeof *b->median);
+	b->spread = malloc((n ? n : 1) * sizeof *b->spread);
+	return b->median && b->spread ? 0 : -ENOMEM;
+}
+
+static int stats(const struct dlist *d, double *scratch, double *median, double *spread)
+{
+	memcpy(scratch, d->v, d->n * sizeof *scratch);
+	gw_healthy_median_mad(scratch, d->n, median, spread);
+	return 0;
+}
+
+int gw_healthy_learner_finish(const struct gw_healthy_learner *l, struct gw_healthy **out)
+{
+	struct gw_healthy *h;
+	double *scratch = NULL;
+	size_t most = 1;
+	int r = -ENOMEM;
+
+	if (!l->blocks)
+		return -ENODATA;
+	h = calloc(1, sizeof *h);
+	if (!h)
+		return -ENOMEM;
+	h->gb = l->gb;
+	h->bin_rpm = l->bin_rpm;
+	h->blocks = l->blocks;
+	h->n_names = l->diag.n;
+	h->names = calloc(h->n_names + 1, sizeof *h->names);
+	h->n_named = l->named.n;
+	h->named = calloc(h->n_named + 1, sizeof *h->named);
+	h->named_median = calloc(h->n_named + 1, sizeof *h->named_median);
+	if (!h->names || !h->named || !h->named_median)
+		goto cleanup;
+	for (size_t b = 1; b < l->n_bins; b++)
+		h->n_bins += l->bin_blocks[b] > 0;
+	h->bins = calloc(h->n_bins + 1, sizeof *h->bins);
+	if (!h->bins)
+		goto cleanup;
+	for (size_t i = 0; i < l->diag.n; i++)
+		for (size_t b = 0; b < l->n_bins; b++)
+			most = l->diag.vals[i][b].n > most ? l->diag.vals[i][b].n : most;
+	for (size_t i = 0; i < l->named.n; i++)
+		most = l->named.vals[i][0].n > most ? l->named.vals[i][0].n : most;
+	scratch = malloc(most * sizeof *scratch);
+	if (!scratch || bin_alloc(&h->all, h->n_names) < 0)
+		goto cleanup;
+	h->all.blocks = l->blocks;
+	h->all.rpm_lo = 0;
+	h->all.rpm_hi = INFINITY;
+	for (size_t i = 0; i < h->n_names; i++) {
+		h->names[i] = strdup(l->diag.names[i]);
+		if (!h->names[i])
+			goto cleanup;
+		stats(&l->diag.vals[i][0], scratch, &h->all.median[i], &h->all.spread[i]);
+	}
+	for (size_t i = 0; i < h->n_named; i++) {
+		double spread;
+
+		h->named[i] = strdup(l->named.names[i]);
+		if (!h->named[i])
+			goto cleanup;
+		stats(&l->named.vals[i][0], scratch, &h->named_median[i], &spread);
+	}
+	for (size_t b = 1, k = 0; b < l->n_bins; b++) {
+		struct bin *bn;
+
+		if (!l->bin_blocks[b])
+			continue;
+		bn = &h->bins[k++];
+		bn->rpm_lo = (double)(b - 1) * l->bin_rpm;
+		bn->rpm_hi = (double)b * l->bin_rpm;
+		bn->blocks = l->bin_blocks[b];
+		if (bin_alloc(bn, h->n_names) < 0)
+			goto cleanup;
+		for (size_t i = 0; i < h->n_names; i++)
+			stats(&l->diag.vals[i][b], scratch, &bn->median[i], &bn->spread[i]);
+	}
+	*out = h;
+	h = NULL;
+	r = 0;
+cleanup:
+	free(scratch);
+	gw_healthy_free(h);
+	return r;
+}
+
+void gw_healthy_free(struct gw_healthy *h)
+{
+	if (!h)
+		return;
+	for (size_t i = 0; h->names && i < h->n_names; i++)
+		free(h->names[i]);
+	for (size_t i = 0; h->named && i < h->n_named; i++)
+		free(h->named[i]);
+	free(h->names);
+	free(h->named);
+	free(h->named_median);
+	free(h->all.median);
+	free(h->all.spread);
+	for (size_t b = 0; h->bins && b < h->n_bins; b++) {
+		free(h->bins[b].median);
+		free(h->bins[b].spread);
+	}
+	free(h->bins);
+	free(h);
+}
+
+size_t gw_healthy_blocks(const struct gw_healthy *h)
+{
+	return h->blocks;
+}
+
+static json_t *num_array(const double *v, size_t n)
+{
+	json_t *a = json_array();
+
+	for (size_t i = 0; a && i < n; i++)
+		json_array_append_new(a, isfinite(v[i]) ? json_real(v[i]) : json_null());
+	return a;
+}
+
+static json_t *bin_json(const struct bin *b, size_t n, bool with_range)
+{
+	json_t *o = json_pack("{s:I, s:o, s:o}", "blocks", (json_int_t)b->blocks, "median",
+			      num_array(b->median, n), "spread", num_array(b->spread, n));
+
+	if (o && with_range) {
+		json_object_set_new(o, "rpm_lo", json_real(b->rpm_lo));
+		json_object_set_new(o, "rpm_hi", json_real(b->rpm_hi));
+	}
+	return o;
+}
+
+int gw_healthy_save(const struct gw_healthy *h, const char *path, char err[GW_ERR_MAX])
+{
+	json_t *root = json_object(), *names = json_array(), *bins = json_array(),
+	       *feats = json_object();
+	int r = -ENOMEM;
+
+	if (!root || !names || !bins || !feats)
+		goto cleanup;
+	for (size_t i = 0; i < h->n_names; i++)
+		json_array_append_new(names, json_string(h->names[i]));
+	for (size_t i = 0; i < h->n_named; i++)
+		if (isfinite(h->named_median[i]))
+			json_object_set_new(feats, h->named[i], json_real(h->named_median[i]));
+	for (size_t b = 0; b < h->n_bins; b++)
+		json_array_append_new(bins, bin_json(&h->bins[b], h->n_names, true));
+	json_object_set_new(root, "format", json_string(FORMAT));
+	json_object_set_new(root, "version", json_integer(VERSION));
+	json_object_set_new(root, "gearbox", gw_gbjson_new(&h->gb));
+	json_object_set_new(root, "bin_rpm", json_real(h->bin_rpm));
+	json_object_set_new(root, "blocks", json_integer((json_int_t)h->blocks));
+	json_object_set(root, "features", feats);
+	json_object_set(root, "names", names);
+	json_object_set_new(root, "all", bin_json(&h->all, h->n_names, false));
+	json_object_set(root, "bins", bins);
+	if (json_dump_file(root, path, JSON_COMPACT | JSON_REAL_PRECISION(6)) < 0) {
+		snprintf(err, GW_ERR_MAX, "%.300s: cannot write the baseline: %s", path,
+			 strerror(errno ? errno : EIO));
+		r = -EIO;
+		goto cleanup;
+	}
+	r = 0;
+cleanup:
+	if (r == -ENOMEM)
+		snprintf(err, GW_ERR_MAX, "%.300s: out of memory", path);
+	json_decref(root);
+	json_decref(names);
+	json_decref(bins);
+	json_decref(feats);
+	return r;
+}
+
+static int load_array(const json_t *a, size_t n, double *out)
+{
+	if (!json_is_array(a) || json_array_size(a) != n)
+		return -EINVAL;
+	for (size_t i = 0; i < n; i++) {
+		const json_t *v = json_array_get(a, i);
+
+		if (json_is_null(v))
+			out[i] = NAN;
+		else if (json_is_number(v))
+			out[i] = json_number_value(v);
+		else
+			return -EINVAL;
+	}
+	return 0;
+}
+
+static int load_bin(const json_t *o, size_t n, struct bin *b, bool with_range)
+{
+	json_int_t blocks = 0;
+
+	if (!json_is_object(o) || json_unpack((json_t *)o, "{s:I}", "blocks", &blocks) < 0 ||
+	    blocks < 0 || bin_alloc(b, n) < 0)
+		return -EINVAL;
+	b->blocks = (size_t)blocks;
+	if (load_array(json_object_get(o, "median"), n, b->median) < 0 ||
+	    load_array(json_object_get(o, "spread"), n, b->spread) < 0)
+		return -EINVAL;
+	b->rpm_lo = 0;
+	b->rpm_hi = INFINITY;
+	if (with_range && json_unpack((json_t *)o, "{s:F, s:F}", "rpm_lo", &b->rpm_lo, "rpm_hi",
+				      &b->rpm_hi) < 0)
+		return -EINVAL;
+	return 0;
+}
+
+int gw_healthy_load(const char *path, const struct gw_gearbox *g, struct gw_healthy **out,
+		    char err[GW_ERR_MAX])
+{
+	json_error_t jerr;
+	json_t *root = json_load_file(path, JSON_REJECT_DUPLICATES, &jerr);
+	const char *format = NULL;
+	json_int_t version = 0, blocks = 0;
+	json_t *names, *bins, *feats;
+	struct gw_healthy *h = NULL;
+	int r = -EINVAL;
+
+	if (!root) {
+		snprintf(err, GW_ERR_MAX, "%.300s:%d: baseline: %s", path, jerr.line, jerr.text);
+		return -EINVAL;
+	}
+	if (json_unpack(root, "{s:s, s:I}", "format", &format, "version", &version) < 0 ||
+	    strcmp(format, FORMAT) != 0) {
+		snprintf(err, GW_ERR_MAX, "%.300s: not a gearwatch baseline (expected \"format\": "
+			 "\"" FORMAT "\", made by gearwatch baseline learn)", path);
+		goto cleanup;
+	}
+	if (version != VERSION) {
+		snprintf(err, GW_ERR_MAX, "%.300s: baseline version %lld, this gearwatch reads "
+			 "version %d: learn it again", path, (long long)version, VERSION);
+		goto cleanup;
+	}
+	if (gw_gbjson_check(root, g, path, "baseline", err) < 0)
+		goto cleanup;
+	h = calloc(1, sizeof *h);
+	if (!h) {
+		r = -ENOMEM;
+		goto cleanup;
+	}
+	h->gb = *g;
+	names = json_object_get(root, "names");
+	bins = json_object_get(root, "bins");
+	feats = json_object_get(root, "features");
+	if (json_unpack(root, "{s:F, s:I}", "bin_rpm", &h->bin_rpm, "blocks", &blocks) < 0 ||
+	    !(h->bin_rpm > 0) || !json_is_array(names) || !json_is_array(bins) ||
+	    !json_is_object(feats)) {
+		snprintf(err, GW_ERR_MAX, "%.300s: baseline: expected bin_rpm > 0, blocks, names, "
+			 "bins and features", path);
+		goto cleanup;
+	}
+	h->blocks = (size_t)blocks;
+	h->n_names = json_array_size(names);
+	h->names = calloc(h->n_names + 1, sizeof *h->names);
+	h->n_bins = json_array_size(bins);
+	h->bins = calloc(h->n_bins + 1, sizeof *h->bins);
+	h->n_named = json_object_size(feats);
+	h->named = calloc(h->n_named + 1, sizeof *h->named);
+	h->named_median = calloc(h->n_named + 1, sizeof *h->named_median);
+	if (!h->names || !h->bins || !h->named || !h->named_median) {
+		r = -ENOMEM;
+		goto cleanup;
+	}
+	for (size_t i = 0; i < h->n_names; i++) {
+		const char *s = json_string_value(json_array_get(names, i));
+
+		if (!s || !(h->names[i] = strdup(s))) {
+			snprintf(err, GW_ERR_MAX, "%.300s: baseline: names[%zu] is not a string", path, i);
+			goto cleanup;
+		}
+	}
+	{
+		const char *key;
+		json_t *v;
+		size_t i = 0;
+
+		json_object_foreach(feats, key, v) {
+			h->named[i] = strdup(key);
+			if (!h->named[i]) {
+				r = -ENOMEM;
+				goto cleanup;
+			}
+			h->named_median[i++] = json_is_number(v) ? json_number_value(v) : NAN;
+		}
+	}
+	if (load_bin(json_object_get(root, "all"), h->n_names, &h->all, false) < 0) {
+		snprintf(err, GW_ERR_MAX, "%.300s: baseline: \"all\" must hold blocks and a median "
+			 "and spread of %zu numbers or nulls", path, h->n_names);
+		goto cleanup;
+	}
+	for (size_t b = 0; b < h->n_bins; b++)
+		if (load_bin(json_array_get(bins, b), h->n_names, &h->bins[b], true) < 0) {
+			snprintf(err, GW_ERR_MAX, "%.300s: baseline: bins[%zu] must hold rpm_lo, "
+				 "rpm_hi, blocks and a median and spread of %zu numbers or nulls",
+				 path, b, h->n_names);
+			goto cleanup;
+		}
+	*out = h;
+	h = NULL;
+	r = 0;
+cleanup:
+	gw_healthy_free(h);
+	json_decref(root);
+	return r;
+}
+
+int gw_healthy_lookup(const struct gw_healthy *h, const char *name, double rpm,
+		      double *centre_db, double *spread_db)
+{
+	size_t i;
+	const struct bin *best = NULL;
+	double best_d = 2 * h->bin_rpm;
+
+	for (i = 0; i < h->n_names; i++)
+		if (strcmp(h->names[i], name) == 0)
+			break;
+	if (i == h->n_names)
+		return -ENOENT;
+	for (size_t b = 0; b < h->n_bins; b++) {
+		const struct bin *bn = &h->bins[b];
+		double d = rpm < bn->rpm_lo ? bn->rpm_lo - rpm : rpm >= bn->rpm_hi ? rpm - bn->rpm_hi : 0;
+
+		if (bn->blocks < GW_HEALTHY_MIN_BLOCKS || !isfinite(bn->median[i]))
+			continue;
+		if (d < best_d || (d == 0 && best_d == 0)) {
+			best = bn;
+			best_d = d;
+		}
+	}
+	if (!best)
+		best = &h->all;
+	if (!isfinite(best->median[i]))
+		return -ENOENT;
+	*centre_db = best->median[i];
+	*spread_db = best->spread[i];
+	return 0;
+}
