@@ -123,6 +123,8 @@ struct gw_capture_cfg {
 	bool enabled;
 	double pre_s, post_s;        /* raw samples kept before / written after an alarm */
 	double quota_mb;             /* captures in the state directory stay under this */
+};
+
 /* A list of numbers written "352 364 386" (blank or comma separated). */
 #define GW_DLIST_MAX 16
 struct gw_dlist {
@@ -152,6 +154,17 @@ struct gw_structure_cfg {
 	double direct_gain, global_gain, planet_pass_gain, window_width_deg;
 };
 
+/* [analysis]: the order-domain analysis (common/analysis.h); 0 means "derive". */
+struct gw_analysis_cfg {
+	enum gw_shaft reference;      /* order-domain reference shaft */
+	double block_carrier_revs;    /* carrier revolutions per analysis block */
+	double max_order;             /* highest analysed order of the reference (0: auto) */
+	int samples_per_rev;          /* power of two (0: auto) */
+	int mesh_harmonics;
+	int sidebands;
+	double history_s;
+};
+
 struct gw_config {
 	char path[4096];
 	struct gw_gearbox gearbox;
@@ -159,6 +172,7 @@ struct gw_config {
 	size_t n_sensors;
 	struct gw_tacho_cfg tacho;
 	bool has_tacho;
+	struct gw_analysis_cfg analysis; /* analysis sections (issue 4) */
 	/* model settings (issue 3) go here */
 	struct gw_model_cfg model;
 	struct gw_structure_cfg structure;
