@@ -317,6 +317,10 @@ void gw_config_defaults(struct gw_config *cfg)
 		.channel = -1, .pulses_per_rev = 1, .shaft = GW_SHAFT_INPUT,
 		.threshold_v = 2.5, .hysteresis_v = 0.5,
 	};
+	cfg->analysis = (struct gw_analysis_cfg){ /* analysis sections (issue 4) */
+		.reference = GW_SHAFT_CARRIER, .block_carrier_revs = 48, .max_order = 0,
+		.samples_per_rev = 0, .mesh_harmonics = 3, .sidebands = 3, .history_s = 4,
+	};
 	/* daemon defaults (issue 5): keep in step with etc/gearwatch.conf */
 	snprintf(cfg->daemon.machine, sizeof cfg->daemon.machine, "rig1");
 	cfg->source = (struct gw_source_cfg){
@@ -373,10 +377,6 @@ void gw_config_defaults(struct gw_config *cfg)
 	cfg->structure.global_gain = 1;
 	cfg->structure.planet_pass_gain = 1;
 	cfg->structure.window_width_deg = 120;
-	cfg->analysis = (struct gw_analysis_cfg){ /* analysis sections (issue 4) */
-		.reference = GW_SHAFT_CARRIER, .block_carrier_revs = 48, .max_order = 0,
-		.samples_per_rev = 0, .mesh_harmonics = 3, .sidebands = 3, .history_s = 4,
-	};
 }
 
 const char *gw_source_type_name(enum gw_source_type t)
@@ -915,8 +915,12 @@ static void validate(struct parser *p)
 		int line = 0;
 
 		for (size_t i = 0; i < p->n_inst; i++)
-			if (p->inst[i].section == SEC_CAN)
-				line = key_line(&p->inst[i], "tacho_id");
+			if (p->inst[i].section == SEC_CAN) {
+				int a = key_line(&p->inst[i], "accel_id");
+				int t = key_line(&p->inst[i], "tacho_id");
+
+				line = a > t ? a : t; /* the later of the two set them equal */
+			}
 		fail(p, line, "[can]: accel_id and tacho_id must differ");
 		return;
 	}
