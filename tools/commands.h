@@ -5,5 +5,6 @@
 int gw_cmd_kinematics(int argc, char **argv);
 int gw_cmd_analyze(int argc, char **argv);
 int gw_cmd_subscribe(int argc, char **argv);
+int gw_cmd_signatures(int argc, char **argv);
 
 #endif

@@ -9,6 +9,7 @@ static const struct gw_command commands[] = {
 	{ "kinematics", "frequencies and orders of the configured gearbox at a speed", gw_cmd_kinematics },
 	{ "analyze", "order tracking, spectra, sidebands and gear metrics of a recording", gw_cmd_analyze },
 	{ "subscribe", "print what gearwatchd publishes, report lost messages", gw_cmd_subscribe },
+	{ "signatures", "reference fault signatures from the model, for the diagnosis", gw_cmd_signatures },
 };
 #define N_COMMANDS (sizeof commands / sizeof commands[0])
 

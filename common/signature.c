@@ -1,0 +1,415 @@
+#include "signature.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "gbjson.h"
+
+#define FORMAT "gearwatch-signatures"
+#define VERSION 1
+
+static const char *const cond_names[GW_SIG_COND_COUNT] = { "healthy", "spall", "crack",
+							   "combined" };
+
+const char *gw_sig_cond_name(enum gw_sig_cond c)
+{
+	return (unsigned)c < GW_SIG_COND_COUNT ? cond_names[c] : "?";
+}
+
+int gw_sig_new(const struct gw_gearbox *g, struct gw_signatures **out)
+{
+	struct gw_signatures *s = calloc(1, sizeof *s);
+
+	if (!s)
+		return -ENOMEM;
+	s->gb = *g;
+	*out = s;
+	return 0;
+}
+
+void gw_sig_free(struct gw_signatures *s)
+{
+	if (!s)
+		return;
+	for (size_t i = 0; i < s->n_keys; i++)
+		free(s->keys[i]);
+	for (size_t r = 0; r < s->n_runs; r++) {
+		free(s->runs[r].db);
+		free(s->runs[r].delta_db);
+	}
+	free(s->keys);
+	free(s->orders);
+	free(s->runs);
+	json_decref(s->made_with);
+	free(s);
+}
+
+int gw_sig_key_index(const struct gw_signatures *s, const char *key)
+{
+	for (size_t i = 0; i < s->n_keys; i++)
+		if (strcmp(s->keys[i], key) == 0)
+			return (int)i;
+	return -1;
+}
+
+/* Add key (with its order) if new; every run's arrays grow with it. */
+static int add_key(struct gw_signatures *s, const char *key, double order)
+{
+	int i = gw_sig_key_index(s, key);
+	const size_t n = s->n_keys + 1;
+
+	if (i >= 0)
+		return i;
+	char **k = realloc(s->keys, n * sizeof *k);
+
+	if (!k)
+		return -ENOMEM;
+	s->keys = k;
+	double *o = realloc(s->orders, n * sizeof *o);
+
+	if (!o)
+		return -ENOMEM;
+	s->orders = o;
+	for (size_t r = 0; r < s->n_runs; r++) {
+		double *a = realloc(s->runs[r].db, n * sizeof *a), *b;
+
+		if (!a)
+			return -ENOMEM;
+		s->runs[r].db = a;
+		b = realloc(s->runs[r].delta_db, n * sizeof *b);
+		if (!b)
+			return -ENOMEM;
+		s->runs[r].delta_db = b;
+		a[n - 1] = b[n - 1] = NAN;
+	}
+	k[n - 1] = strdup(key);
+	if (!k[n - 1])
+		return -ENOMEM;
+	o[n - 1] = order;
+	s->n_keys = n;
+	return (int)(n - 1);
+}
+
+int gw_sig_add_run(struct gw_signatures *s, enum gw_sig_cond cond, double spall_severity,
+		   double crack_severity, double rpm, double load_nm, const struct gw_dvec *blocks,
+		   size_t n_blocks)
+{
+	struct gw_sig_run *runs, *run;
+	double *sum = NULL;
+	size_t *cnt = NULL;
+	int r = -ENOMEM;
+
+	/* register every key first: the run arrays are sized by n_keys */
+	for (size_t b = 0; b < n_blocks; b++)
+		for (size_t i = 0; i < blocks[b].n; i++) {
+			r = add_key(s, gw_dfeat_key(&blocks[b].f[i]), blocks[b].f[i].order);
+			if (r < 0)
+				return r;
+		}
+	runs = realloc(s->runs, (s->n_runs + 1) * sizeof *runs);
+	if (!runs)
+		return -ENOMEM;
+	s->runs = runs;
+	run = &runs[s->n_runs];
+	memset(run, 0, sizeof *run);
+	run->cond = cond;
+	run->spall_severity = spall_severity;
+	run->crack_severity = crack_severity;
+	run->rpm = rpm;
+	run->load_nm = load_nm;
+	run->blocks = n_blocks;
+	run->db = malloc((s->n_keys + 1) * sizeof *run->db);
+	run->delta_db = malloc((s->n_keys + 1) * sizeof *run->delta_db);
+	sum = calloc(s->n_keys + 1, sizeof *sum);
+	cnt = calloc(s->n_keys + 1, sizeof *cnt);
+	if (!run->db || !run->delta_db || !sum || !cnt) {
+		free(run->db);
+		free(run->delta_db);
+		r = -ENOMEM;
+		goto cleanup;
+	}
+	for (size_t b = 0; b < n_blocks; b++)
+		for (size_t i = 0; i < blocks[b].n; i++) {
+			const int k = gw_sig_key_index(s, gw_dfeat_key(&blocks[b].f[i]));
+
+			sum[k] += blocks[b].f[i].db;
+			cnt[k]++;
+		}
+	for (size_t k = 0; k < s->n_keys; k++) {
+		run->db[k] = cnt[k] ? sum[k] / (double)cnt[k] : NAN;
+		run->delta_db[k] = NAN;
+	}
+	s->n_runs++;
+	r = 0;
+cleanup:
+	free(sum);
+	free(cnt);
+	return r;
+}
+
+static const struct gw_sig_run *healthy_at(const struct gw_signatures *s, double rpm,
+					   double load_nm)
+{
+	for (size_t r = 0; r < s->n_runs; r++)
+		if (s->runs[r].cond == GW_SIG_HEALTHY && s->runs[r].rpm == rpm &&
+		    s->runs[r].load_nm == load_nm)
+			return &s->runs[r];
+	return NULL;
+}
+
+int gw_sig_finish(struct gw_signatures *s)
+{
+	for (size_t r = 0; r < s->n_runs; r++) {
+		struct gw_sig_run *run = &s->runs[r];
+		const struct gw_sig_run *h = healthy_at(s, run->rpm, run->load_nm);
+
+		if (!h)
+			return -ENOENT;
+		for (size_t k = 0; k < s->n_keys; k++)
+			run->delta_db[k] = run->db[k] - h->db[k];
+	}
+	return 0;
+}
+
+static json_t *num_array(const double *v, size_t n)
+{
+	json_t *a = json_array();
+
+	for (size_t i = 0; a && i < n; i++)
+		json_array_append_new(a, isfinite(v[i]) ? json_real(v[i]) : json_null());
+	return a;
+}
+
+int gw_sig_save(const struct gw_signatures *s, const char *path, char err[GW_ERR_MAX])
+{
+	json_t *root = json_object(), *keys = json_array(), *runs = json_array();
+	int r = -ENOMEM;
+
+	if (!root || !keys || !runs)
+		goto cleanup;
+	for (size_t k = 0; k < s->n_keys; k++)
+		json_array_append_new(keys, json_string(s->keys[k]));
+	for (size_t i = 0; i < s->n_runs; i++) {
+		const struct gw_sig_run *run = &s->runs[i];
+
+		json_array_append_new(runs, json_pack("{s:s, s:f, s:f, s:f, s:f, s:I, s:o, s:o}",
+			"condition", gw_sig_cond_name(run->cond), "spall_severity",
+			run->spall_severity, "crack_severity", run->crack_severity, "rpm", run->rpm,
+			"load_nm", run->load_nm, "blocks", (json_int_t)run->blocks, "db",
+			num_array(run->db, s->n_keys), "delta_db", num_array(run->delta_db, s->n_keys)));
+	}
+	json_object_set_new(root, "format", json_string(FORMAT));
+	json_object_set_new(root, "version", json_integer(VERSION));
+	json_object_set_new(root, "gearbox", gw_gbjson_new(&s->gb));
+	if (s->made_with)
+		json_object_set(root, "made_with", s->made_with);
+	json_object_set(root, "keys", keys);
+	json_object_set_new(root, "orders", num_array(s->orders, s->n_keys));
+	json_object_set(root, "runs", runs);
+	if (json_dump_file(root, path, JSON_COMPACT | JSON_REAL_PRECISION(6)) < 0) {
+		snprintf(err, GW_ERR_MAX, "%.300s: cannot write the signatures: %s", path,
+			 strerror(errno ? errno : EIO));
+		r = -EIO;
+		goto cleanup;
+	}
+	r = 0;
+cleanup:
+	if (r == -ENOMEM)
+		snprintf(err, GW_ERR_MAX, "%.300s: out of memory", path);
+	json_decref(root);
+	json_decref(keys);
+	json_decref(runs);
+	return r;
+}
+
+static int load_array(const json_t *a, size_t n, double *out)
+{
+	if (!json_is_array(a) || json_array_size(a) != n)
+		return -EINVAL;
+	for (size_t i = 0; i < n; i++) {
+		const json_t *v = json_array_get(a, i);
+
+		if (json_is_null(v))
+			out[i] = NAN;
+		else if (json_is_number(v))
+			out[i] = json_number_value(v);
+		else
+			return -EINVAL;
+	}
+	return 0;
+}
+
+int gw_sig_load(const char *path, const struct gw_gearbox *g, struct gw_signatures **out,
+		char err[GW_ERR_MAX])
+{
+	json_error_t jerr;
+	json_t *root = json_load_file(path, JSON_REJECT_DUPLICATES, &jerr), *keys, *runs;
+	const char *format = NULL;
+	json_int_t version = 0;
+	struct gw_signatures *s = NULL;
+	int r = -EINVAL;
+
+	if (!root) {
+		snprintf(err, GW_ERR_MAX, "%.300s:%d: signatures: %s", path, jerr.line, jerr.text);
+		return -EINVAL;
+	}
+	if (json_unpack(root, "{s:s, s:I}", "format", &format, "version", &version) < 0 ||
+	    strcmp(format, FORMAT) != 0) {
+		snprintf(err, GW_ERR_MAX, "%.300s: not a gearwatch signature file (expected "
+			 "\"format\": \"" FORMAT "\", made by gearwatch signatures)", path);
+		goto cleanup;
+	}
+	if (version != VERSION) {
+		snprintf(err, GW_ERR_MAX, "%.300s: signature version %lld, this gearwatch reads "
+			 "version %d: make them again", path, (long long)version, VERSION);
+		goto cleanup;
+	}
+	if (gw_gbjson_check(root, g, path, "signatures", err) < 0)
+		goto cleanup;
+	keys = json_object_get(root, "keys");
+	runs = json_object_get(root, "runs");
+	if (!json_is_array(keys) || !json_is_array(runs)) {
+		snprintf(err, GW_ERR_MAX, "%.300s: signatures: expected arrays \"keys\" and \"runs\"",
+			 path);
+		goto cleanup;
+	}
+	r = -ENOMEM;
+	if (gw_sig_new(g, &s) < 0)
+		goto cleanup;
+	s->made_with = json_incref(json_object_get(root, "made_with"));
+	s->keys = calloc(json_array_size(keys) + 1, sizeof *s->keys);
+	s->orders = calloc(json_array_size(keys) + 1, sizeof *s->orders);
+	s->runs = calloc(json_array_size(runs) + 1, sizeof *s->runs);
+	if (!s->keys || !s->orders || !s->runs)
+		goto cleanup;
+	r = -EINVAL;
+	for (size_t k = 0; k < json_array_size(keys); k++) {
+		const char *key = json_string_value(json_array_get(keys, k));
+
+		if (!key) {
+			snprintf(err, GW_ERR_MAX, "%.300s: signatures: keys[%zu] is not a string", path, k);
+			goto cleanup;
+		}
+		s->keys[k] = strdup(key);
+		if (!s->keys[k]) {
+			r = -ENOMEM;
+			goto cleanup;
+		}
+		s->n_keys++;
+	}
+	if (load_array(json_object_get(root, "orders"), s->n_keys, s->orders) < 0) {
+		snprintf(err, GW_ERR_MAX, "%.300s: signatures: \"orders\" must hold %zu numbers", path,
+			 s->n_keys);
+		goto cleanup;
+	}
+	for (size_t i = 0; i < json_array_size(runs); i++) {
+		struct gw_sig_run *run = &s->runs[i];
+		const char *cond = NULL;
+		json_int_t blocks = 0;
+		int c;
+
+		run->db = malloc((s->n_keys + 1) * sizeof *run->db);
+		run->delta_db = malloc((s->n_keys + 1) * sizeof *run->delta_db);
+		s->n_runs++;
+		if (!run->db || !run->delta_db) {
+			r = -ENOMEM;
+			goto cleanup;
+		}
+		if (json_unpack(json_array_get(runs, i), "{s:s, s:F, s:F, s:F, s:F, s:I}",
+				"condition", &cond, "spall_severity", &run->spall_severity,
+				"crack_severity", &run->crack_severity, "rpm", &run->rpm, "load_nm",
+				&run->load_nm, "blocks", &blocks) < 0 ||
+		    load_array(json_object_get(json_array_get(runs, i), "db"), s->n_keys, run->db) < 0 ||
+		    load_array(json_object_get(json_array_get(runs, i), "delta_db"), s->n_keys,
+			       run->delta_db) < 0) {
+			snprintf(err, GW_ERR_MAX, "%.300s: signatures: runs[%zu] must hold condition, "
+				 "spall_severity, crack_severity, rpm, load_nm, blocks and db, delta_db "
+				 "of %zu numbers or nulls", path, i, s->n_keys);
+			goto cleanup;
+		}
+		for (c = 0; c < GW_SIG_COND_COUNT; c++)
+			if (strcmp(cond, cond_names[c]) == 0)
+				break;
+		if (c == GW_SIG_COND_COUNT) {
+			snprintf(err, GW_ERR_MAX, "%.300s: signatures: runs[%zu]: condition '%s' is not "
+				 "healthy, spall, crack or combined", path, i, cond);
+			goto cleanup;
+		}
+		run->cond = (enum gw_sig_cond)c;
+		run->blocks = (size_t)blocks;
+	}
+	*out = s;
+	s = NULL;
+	r = 0;
+cleanup:
+	if (r == -ENOMEM)
+		snprintf(err, GW_ERR_MAX, "%.300s: out of memory", path);
+	gw_sig_free(s);
+	json_decref(root);
+	return r;
+}
+
+int gw_sig_nearest_op(const struct gw_signatures *s, double rpm, double load_nm,
+		      double *op_rpm, double *op_load_nm)
+{
+	double best_load = NAN, best_rpm = NAN;
+	size_t best_count = 0;
+
+	if (!s->n_runs)
+		return -ENOENT;
+	for (size_t i = 0; i < s->n_runs; i++) {
+		const double l = s->runs[i].load_nm;
+
+		if (isnan(load_nm)) {
+			size_t count = 0;
+
+			for (size_t j = 0; j < s->n_runs; j++)
+				count += s->runs[j].load_nm == l;
+			if (count > best_count) {
+				best_count = count;
+				best_load = l;
+			}
+		} else if (isnan(best_load) || fabs(l - load_nm) < fabs(best_load - load_nm)) {
+			best_load = l;
+		}
+	}
+	for (size_t i = 0; i < s->n_runs; i++)
+		if (s->runs[i].load_nm == best_load && s->runs[i].cond == GW_SIG_HEALTHY &&
+		    (isnan(best_rpm) || fabs(s->runs[i].rpm - rpm) < fabs(best_rpm - rpm)))
+			best_rpm = s->runs[i].rpm;
+	if (isnan(best_rpm))
+		return -ENOENT;
+	*op_rpm = best_rpm;
+	*op_load_nm = best_load;
+	return 0;
+}
+
+static double sev_of(const struct gw_sig_run *r)
+{
+	return r->cond == GW_SIG_CRACK ? r->crack_severity : r->spall_severity;
+}
+
+size_t gw_sig_runs_at(const struct gw_signatures *s, enum gw_sig_cond cond, double op_rpm,
+		      double op_load_nm, const struct gw_sig_run **out, size_t max)
+{
+	size_t n = 0;
+
+	for (size_t i = 0; i < s->n_runs && n < max; i++) {
+		const struct gw_sig_run *r = &s->runs[i];
+
+		if (r->cond != cond || r->rpm != op_rpm || r->load_nm != op_load_nm)
+			continue;
+		size_t j = n++;
+
+		/* insertion by severity */
+		while (j > 0 && sev_of(out[j - 1]) > sev_of(r)) {
+			out[j] = out[j - 1];
+			j--;
+		}
+		out[j] = r;
+	}
+	return n;
+}
