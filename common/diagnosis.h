@@ -1,0 +1,105 @@
+/* Diagnosis of one analysis block (DOMAIN.md §6): which component, which fault, how bad,
+ * how sure, and the evidence.
+ *
+ * Reference: the learned healthy baseline (healthy.h): each diagnostic feature's centre c_i
+ * and robust spread s_i at the block's speed. Without one, the model's healthy signature at
+ * the nearest grid speed, raised to the block's own noise floor (the median of its
+ * diagnostic lines), with spread model_spread_db; the result says reference "model".
+ * Observed deviation d_i = x_i - c_i (dB), z_i = d_i / max(s_i, spread_floor_db).
+ *
+ * Matching: the signatures (signature.h) give, per line, the level a planet spall and a
+ * sun crack of each grid severity add over the healthy gearbox. For a spall of severity a
+ * and a crack of severity b the predicted deviation is
+ *   p_i(a, b) = 10 log10(10^(c_i/10) + E_spall,i(a) + E_crack,i(b)) - c_i
+ * (excess powers add to the reference level; between grid severities the excess power is
+ * interpolated log-log, below the smallest it falls as severity squared, i.e. line
+ * amplitude proportional to severity). The misfit is chi2(a, b) = sum_i rho((d_i - p_i) /
+ * s_i) with Huber's rho (quadratic to 3, linear beyond: one wild line cannot dominate);
+ * (a, b) is scanned over 0 and a log grid. Evidence of a component is the misfit it removes
+ * given the best choice of the other: z_planet = sqrt(min_b chi2(0, b) - chi2(a*, b*)),
+ * z_sun = sqrt(min_a chi2(a, 0) - chi2(a*, b*)). Because only lines of one family enter
+ * (dfeat.h) and the prediction weighs each line by what each fault really adds there, lines
+ * the two combs share cannot move a component. A ring fault (no model signature) is a free
+ * common rise A >= 0 of the ring-family lines after the best (a*, b*): z_ring the misfit it
+ * removes. Severity: a* for the planet, b* for the sun (model units, 1 = the seed's defect),
+ * unknown for the ring. Confidence = (1 - exp(-z^2 / (2 alert_z^2))) x the fraction of the
+ * deviation energy chi2(0, 0) that the best fit explains. Which planet: the analysis result
+ * carries no planet-separated average, so planet is 0 (unknown).
+ *
+ * Gating: rpm_mean below min_rpm, or the speed changing faster than max_rpm_per_s, gives
+ * status GATED with the reason, no faults and score NAN. Sensor faults: an accelerometer
+ * whose standard deviation is below flat_g (flat line) or whose peak reaches clip_fraction of
+ * full_scale_v (clipping) gives status SENSOR_FAULT (never a gear fault); no tacho is
+ * reported by gw_diag_no_tacho for a stream that gives no analysis block.
+ * Faults are listed when z >= alert_z - hysteresis_z; score (for alarmstate.h) is the largest
+ * z, raised to danger_z when a listed fault's severity reaches danger_severity. */
+#ifndef GW_DIAGNOSIS_H
+#define GW_DIAGNOSIS_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "config.h"
+#include "dfeat.h"
+#include "healthy.h"
+#include "signature.h"
+
+#define GW_DIAG_MAX_EVIDENCE 5
+
+struct gw_diag_evidence {
+	char feature[GW_DFEAT_NAME_MAX];
+	double order;              /* carrier orders */
+	double db_over_baseline;
+};
+
+struct gw_diag_fault {
+	enum gw_dgroup component;
+	int planet;                /* 1-based; 0 = unknown */
+	const char *kind;          /* "spall", "crack", "local" */
+	double severity;           /* model units; NAN = unknown */
+	double confidence;         /* 0..1 */
+	double z;
+	size_t n_evidence;
+	struct gw_diag_evidence evidence[GW_DIAG_MAX_EVIDENCE];
+};
+
+enum gw_diag_status { GW_DIAG_DIAGNOSED, GW_DIAG_GATED, GW_DIAG_SENSOR_FAULT };
+const char *gw_diag_status_name(enum gw_diag_status s); /* "diagnosed", "gated", "sensor_fault" */
+
+struct gw_diag_sensor_fault {
+	char sensor[GW_NAME_MAX];  /* sensor name, or "tacho" */
+	const char *kind;          /* "flat_line", "clipping", "no_tacho" */
+};
+
+struct gw_diag_result {
+	enum gw_diag_status status;
+	char reason[192];          /* why gated / which sensor, "" when diagnosed */
+	const char *reference;     /* "baseline" or "model" */
+	double rpm;
+	double z[GW_DGROUP_COUNT]; /* evidence per component, NAN when not diagnosed */
+	double score;              /* for the alarm state; NAN when not diagnosed */
+	size_t n_lines;            /* lines compared */
+	size_t n_faults;
+	struct gw_diag_fault fault[GW_DGROUP_COUNT];
+	size_t n_sensor_faults;
+	struct gw_diag_sensor_fault sensor_fault[GW_MAX_SENSORS + 1];
+};
+
+struct gw_diag;
+
+/* cfg: [diagnosis] thresholds and source.full_scale_v (copied). baseline and sig are
+ * borrowed and may be NULL, not both (-EINVAL with err). -ENOMEM. */
+int gw_diag_new(const struct gw_config *cfg, const struct gw_healthy *baseline,
+		const struct gw_signatures *sig, struct gw_diag **out, char err[GW_ERR_MAX]);
+void gw_diag_free(struct gw_diag *d);
+
+/* "baseline" or "model": what deviations are measured against. */
+const char *gw_diag_reference(const struct gw_diag *d);
+
+/* Diagnose one block. No allocation. */
+void gw_diag_block(struct gw_diag *d, const struct gw_dvec *v, struct gw_diag_result *out);
+
+/* The result for a stream that has given no analysis block for `seconds`. */
+void gw_diag_no_tacho(double seconds, struct gw_diag_result *out);
+
+#endif
