@@ -10,6 +10,8 @@ static const struct gw_command commands[] = {
 	{ "analyze", "order tracking, spectra, sidebands and gear metrics of a recording", gw_cmd_analyze },
 	{ "subscribe", "print what gearwatchd publishes, report lost messages", gw_cmd_subscribe },
 	{ "signatures", "reference fault signatures from the model, for the diagnosis", gw_cmd_signatures },
+	{ "simulate", "simulate the rig (healthy, spall, crack, combined) into a WAV recording", gw_cmd_simulate },
+	{ "modes", "natural frequencies of the rig model", gw_cmd_modes },
 };
 #define N_COMMANDS (sizeof commands / sizeof commands[0])
 
