@@ -55,7 +55,11 @@ int gw_diag_new(const struct gw_config *cfg, const struct gw_healthy *baseline,
 		return -ENOMEM;
 	}
 	d->o = cfg->diagnosis;
-	d->full_scale_v = cfg->source.full_scale_v;
+	/* Full scale means something only for integer samples from live hardware; replayed
+	 * float recordings (the model's) have none. */
+	d->full_scale_v = (cfg->source.type == GW_SOURCE_ALSA || cfg->source.type == GW_SOURCE_CAN ||
+			   cfg->source.type == GW_SOURCE_CANDUMP) &&
+			  cfg->source.format != GW_FMT_FLOAT_LE ? cfg->source.full_scale_v : INFINITY;
 	d->base = baseline;
 	d->sig = sig;
 	for (size_t r = 0; sig && r < sig->n_runs; r++) {
@@ -435,4 +439,48 @@ void gw_diag_block(struct gw_diag *d, const struct gw_dvec *v, struct gw_diag_re
 		if (isfinite(f->severity) && f->severity >= d->o.danger_severity)
 			out->score = fmax(out->score, d->o.danger_z);
 	}
+}
+
+static json_t *num_or_null(double x)
+{
+	return isfinite(x) ? json_real(x) : json_null();
+}
+
+json_t *gw_diag_faults_json(const struct gw_diag_result *r)
+{
+	json_t *a = json_array();
+
+	for (size_t i = 0; a && i < r->n_faults; i++) {
+		const struct gw_diag_fault *f = &r->fault[i];
+		json_t *ev = json_array(), *o;
+
+		for (size_t e = 0; ev && e < f->n_evidence; e++)
+			json_array_append_new(ev, json_pack("{s:s, s:f, s:f}", "feature",
+				f->evidence[e].feature, "order", f->evidence[e].order,
+				"db_over_baseline", f->evidence[e].db_over_baseline));
+		o = json_pack("{s:s, s:s, s:o, s:f, s:f, s:o}", "component",
+			      gw_dgroup_name(f->component), "kind", f->kind, "severity",
+			      num_or_null(f->severity), "confidence", f->confidence, "z", f->z,
+			      "evidence", ev ? ev : json_array());
+		if (o && f->planet > 0)
+			json_object_set_new(o, "planet", json_integer(f->planet));
+		json_array_append_new(a, o);
+	}
+	return a;
+}
+
+json_t *gw_diag_status_json(const struct gw_diag_result *r)
+{
+	json_t *z = json_object(), *sf = json_array();
+
+	for (int g = 0; z && g < GW_DGROUP_COUNT; g++)
+		json_object_set_new(z, gw_dgroup_name((enum gw_dgroup)g), num_or_null(r->z[g]));
+	for (size_t i = 0; sf && i < r->n_sensor_faults; i++)
+		json_array_append_new(sf, json_pack("{s:s, s:s}", "sensor", r->sensor_fault[i].sensor,
+						     "kind", r->sensor_fault[i].kind));
+	return json_pack("{s:s, s:s, s:s, s:f, s:o, s:o, s:I, s:o}", "status",
+			 gw_diag_status_name(r->status), "reason", r->reason, "reference",
+			 r->reference, "rpm", r->rpm, "z", z ? z : json_object(), "score",
+			 num_or_null(r->score), "lines", (json_int_t)r->n_lines, "sensor_faults",
+			 sf ? sf : json_array());
 }

@@ -29,7 +29,8 @@
  * Gating: rpm_mean below min_rpm, or the speed changing faster than max_rpm_per_s, gives
  * status GATED with the reason, no faults and score NAN. Sensor faults: an accelerometer
  * whose standard deviation is below flat_g (flat line) or whose peak reaches clip_fraction of
- * full_scale_v (clipping) gives status SENSOR_FAULT (never a gear fault); no tacho is
+ * full_scale_v (clipping; checked for integer samples from ALSA or CAN only: float
+ * recordings have no full scale) gives status SENSOR_FAULT (never a gear fault); no tacho is
  * reported by gw_diag_no_tacho for a stream that gives no analysis block.
  * Faults are listed when z >= alert_z - hysteresis_z; score (for alarmstate.h) is the largest
  * z, raised to danger_z when a listed fault's severity reaches danger_severity. */
@@ -38,6 +39,8 @@
 
 #include <stdbool.h>
 #include <stddef.h>
+
+#include <jansson.h>
 
 #include "config.h"
 #include "dfeat.h"
@@ -98,6 +101,17 @@ const char *gw_diag_reference(const struct gw_diag *d);
 
 /* Diagnose one block. No allocation. */
 void gw_diag_block(struct gw_diag *d, const struct gw_dvec *v, struct gw_diag_result *out);
+
+/* The faults as the alarm message carries them (new reference, NULL on no memory):
+ *   [ { "component": "planet", "kind": "spall", "severity": 0.42, "confidence": 0.87,
+ *       "z": 14.2, "evidence": [ { "feature": "ring_a.planet.m1k-3", "order": 56.875,
+ *       "db_over_baseline": 12.5 }, ... ] } ]
+ * "planet" (1-based) only when known, "severity" null when unknown. */
+json_t *gw_diag_faults_json(const struct gw_diag_result *r);
+
+/* Everything else of the result: status, reason, reference, rpm, z per component, score,
+ * lines, sensor_faults [{sensor, kind}]. New reference. */
+json_t *gw_diag_status_json(const struct gw_diag_result *r);
 
 /* The result for a stream that has given no analysis block for `seconds`. */
 void gw_diag_no_tacho(double seconds, struct gw_diag_result *out);

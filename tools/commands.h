@@ -8,5 +8,7 @@ int gw_cmd_subscribe(int argc, char **argv);
 int gw_cmd_signatures(int argc, char **argv);
 int gw_cmd_simulate(int argc, char **argv);
 int gw_cmd_modes(int argc, char **argv);
+int gw_cmd_baseline(int argc, char **argv);
+int gw_cmd_diagnose(int argc, char **argv);
 
 #endif

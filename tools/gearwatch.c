@@ -12,6 +12,8 @@ static const struct gw_command commands[] = {
 	{ "signatures", "reference fault signatures from the model, for the diagnosis", gw_cmd_signatures },
 	{ "simulate", "simulate the rig (healthy, spall, crack, combined) into a WAV recording", gw_cmd_simulate },
 	{ "modes", "natural frequencies of the rig model", gw_cmd_modes },
+	{ "baseline", "learn the healthy baseline from healthy recordings", gw_cmd_baseline },
+	{ "diagnose", "diagnosis and alarm state of recordings, offline", gw_cmd_diagnose },
 };
 #define N_COMMANDS (sizeof commands / sizeof commands[0])
 

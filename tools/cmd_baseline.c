@@ -1,0 +1,145 @@
+/* gearwatch baseline learn: the healthy baseline from healthy recordings. */
+#include <errno.h>
+#include <getopt.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cli.h"
+#include "commands.h"
+#include "dfeat.h"
+#include "healthy.h"
+#include "recording.h"
+
+static const char usage_text[] =
+	"usage: gearwatch baseline learn FILE... [--config FILE] -o OUT.json\n"
+	"                                [--bin-rpm RPM] [--skip-blocks N]\n\n"
+	"Learn the healthy baseline from recordings of the healthy machine (WAV or any file\n"
+	"libsndfile reads, with its sidecar JSON beside it when there is one): every analysis\n"
+	"block's diagnostic features (sideband lines of one family only and envelope fault lines,\n"
+	"dB re TSA RMS) give each feature's median and robust spread (1.4826 x MAD), in speed\n"
+	"bins and over all speeds; the analysis's named features give medians for threshold\n"
+	"alarms with over_baseline. gearwatchd reads the file from [baseline] path.\n\n"
+	"  -c, --config FILE      configuration (gearbox, sensors, tacho, [analysis])\n"
+	"  -o, --output FILE      the baseline (required)\n"
+	"  -b, --bin-rpm RPM      speed bin width (default [diagnosis] bin_rpm, 100)\n"
+	"  -s, --skip-blocks N    blocks dropped at the start of each file (start-up; default 1)\n"
+	"  -h, --help             this text\n";
+
+struct learn {
+	struct gw_config eff;
+	struct gw_healthy_learner *l;
+	struct gw_dvec *v;
+	size_t skip, seen;
+	int err;
+};
+
+static void on_result(const struct gw_analysis_result *r, void *user)
+{
+	struct learn *u = user;
+
+	if (u->seen++ < u->skip || u->err)
+		return;
+	gw_dvec_from_result(r, &u->eff, u->v);
+	u->err = gw_healthy_learner_add(u->l, u->v, r->features, r->n_features);
+}
+
+int gw_cmd_baseline(int argc, char **argv)
+{
+	static const struct option opts[] = {
+		{ "config", required_argument, NULL, 'c' }, { "output", required_argument, NULL, 'o' },
+		{ "bin-rpm", required_argument, NULL, 'b' },
+		{ "skip-blocks", required_argument, NULL, 's' },
+		{ "help", no_argument, NULL, 'h' }, { NULL, 0, NULL, 0 },
+	};
+	const char *config = NULL, *output = NULL;
+	double bin_rpm = NAN, skip = 1;
+	struct gw_config cfg;
+	struct learn u = { 0 };
+	struct gw_healthy *h = NULL;
+	char err[GW_ERR_MAX];
+	int c, status;
+
+	if (argc >= 2 && (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0)) {
+		fputs(usage_text, stdout);
+		return 0;
+	}
+	if (argc < 2 || strcmp(argv[1], "learn") != 0) {
+		fprintf(stderr, "gearwatch baseline: expected the action 'learn'\n%s", usage_text);
+		return 2;
+	}
+	argc--;
+	argv++;
+	optind = 1;
+	while ((c = getopt_long(argc, argv, "c:o:b:s:h", opts, NULL)) != -1) {
+		switch (c) {
+		case 'c': config = optarg; break;
+		case 'o': output = optarg; break;
+		case 'b':
+			if (gw_cli_parse_double(optarg, &bin_rpm) < 0 || !(bin_rpm >= 1)) {
+				fprintf(stderr, "gearwatch baseline: --bin-rpm: expected rpm >= 1, got "
+					"'%s'\n", optarg);
+				return 2;
+			}
+			break;
+		case 's':
+			if (gw_cli_parse_double(optarg, &skip) < 0 || skip < 0 || skip != floor(skip)) {
+				fprintf(stderr, "gearwatch baseline: --skip-blocks: expected a whole number "
+					">= 0, got '%s'\n", optarg);
+				return 2;
+			}
+			break;
+		case 'h': fputs(usage_text, stdout); return 0;
+		default: fputs(usage_text, stderr); return 2;
+		}
+	}
+	if (!output || optind >= argc) {
+		fprintf(stderr, "gearwatch baseline learn: %s\n%s", output ? "no recording given" :
+			"-o OUT.json is required", usage_text);
+		return 2;
+	}
+	status = gw_cli_load_config(config, &cfg);
+	if (status)
+		return status;
+	status = 1;
+	u.v = malloc(sizeof *u.v);
+	if (!u.v || gw_healthy_learner_new(&cfg.gearbox, isnan(bin_rpm) ? cfg.diagnosis.bin_rpm :
+					   bin_rpm, &u.l) < 0) {
+		fprintf(stderr, "gearwatch baseline: out of memory\n");
+		goto cleanup;
+	}
+	u.skip = (size_t)skip;
+	for (int i = optind; i < argc; i++) {
+		size_t blocks = 0;
+
+		u.seen = 0;
+		if (gw_recording_analyze("gearwatch baseline", argv[i], &cfg, &u.eff, on_result, &u,
+					 &blocks))
+			goto cleanup;
+		if (u.err) {
+			fprintf(stderr, "gearwatch baseline: out of memory\n");
+			goto cleanup;
+		}
+		if (blocks <= u.skip)
+			fprintf(stderr, "gearwatch baseline: warning: %s gave %zu analysis block(s), "
+				"none after the %zu skipped\n", argv[i], blocks, u.skip);
+	}
+	if (gw_healthy_learner_finish(u.l, &h) < 0) {
+		fprintf(stderr, "gearwatch baseline: no analysis block to learn from (each needs %g "
+			"carrier revolutions of tracked speed)\n", cfg.analysis.block_carrier_revs);
+		goto cleanup;
+	}
+	if (gw_healthy_save(h, output, err) < 0) {
+		fprintf(stderr, "gearwatch baseline: %s\n", err);
+		goto cleanup;
+	}
+	fprintf(stderr, "gearwatch baseline: %zu blocks learned, written to %s\n",
+		gw_healthy_blocks(h), output);
+	status = 0;
+cleanup:
+	gw_healthy_free(h);
+	gw_healthy_learner_free(u.l);
+	free(u.v);
+	return status;
+}

@@ -1,0 +1,179 @@
+/* gearwatch diagnose: the daemon's diagnosis and alarm state, offline, over recordings. */
+#include <errno.h>
+#include <getopt.h>
+#include <jansson.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "alarmstate.h"
+#include "cli.h"
+#include "commands.h"
+#include "dfeat.h"
+#include "diagnosis.h"
+#include "healthy.h"
+#include "recording.h"
+#include "signature.h"
+
+static const char usage_text[] =
+	"usage: gearwatch diagnose FILE... [--config FILE] [--baseline FILE]\n"
+	"                          [--signatures FILE] [--json]\n\n"
+	"Run the analysis, the diagnosis and the alarm state machine of gearwatchd over\n"
+	"recordings (with their sidecar JSON when there is one) and print one line per analysis\n"
+	"block: time, speed, status, the evidence (robust z) for sun, planet and ring, the alarm\n"
+	"state and the faults with severity and confidence; the last line sums up the file.\n"
+	"Each file starts from an ok state.\n\n"
+	"  -c, --config FILE      configuration ([diagnosis] thresholds)\n"
+	"  -b, --baseline FILE    healthy baseline (default [baseline] path; none: compare with\n"
+	"                         the model's healthy signature)\n"
+	"  -s, --signatures FILE  signatures (default [signatures] path)\n"
+	"  -j, --json             one JSON object per block\n"
+	"  -h, --help             this text\n";
+
+struct diag_run {
+	struct gw_config eff;
+	struct gw_diag *d;
+	struct gw_alarmstate *as;
+	struct gw_dvec *v;
+	struct gw_diag_result res;
+	bool json;
+	enum gw_astate worst;
+	char worst_faults[128];
+};
+
+static void on_result(const struct gw_analysis_result *r, void *user)
+{
+	struct diag_run *u = user;
+	const struct gw_diag_result *res = &u->res;
+	char faults[160] = "";
+	size_t used = 0;
+
+	gw_dvec_from_result(r, &u->eff, u->v);
+	gw_diag_block(u->d, u->v, &u->res);
+	gw_alarmstate_update(u->as, res->score);
+	const enum gw_astate st = gw_alarmstate_state(u->as);
+
+	for (size_t i = 0; i < res->n_faults && used < sizeof faults; i++)
+		used += (size_t)snprintf(faults + used, sizeof faults - used, "%s%s", i ? "+" : "",
+					 gw_dgroup_name(res->fault[i].component));
+	if (st > u->worst) {
+		u->worst = st;
+		snprintf(u->worst_faults, sizeof u->worst_faults, "%s", faults);
+	}
+	if (u->json) {
+		json_t *o = gw_diag_status_json(res);
+
+		json_object_set_new(o, "block", json_integer((json_int_t)r->block));
+		json_object_set_new(o, "t_end_s", json_real(r->t_end_s));
+		json_object_set_new(o, "state", json_string(gw_astate_name(st)));
+		json_object_set_new(o, "faults", gw_diag_faults_json(res));
+		char *s = json_dumps(o, JSON_COMPACT | JSON_REAL_PRECISION(5));
+
+		if (s)
+			puts(s);
+		free(s);
+		json_decref(o);
+		return;
+	}
+	printf("%4llu %7.1f s %6.0f rpm  %-12s sun %6.1f planet %6.1f ring %6.1f  %-6s",
+	       (unsigned long long)r->block, r->t_end_s, r->rpm_mean,
+	       gw_diag_status_name(res->status), res->z[GW_DGROUP_SUN], res->z[GW_DGROUP_PLANET],
+	       res->z[GW_DGROUP_RING], gw_astate_name(st));
+	for (size_t i = 0; i < res->n_faults; i++) {
+		const struct gw_diag_fault *f = &res->fault[i];
+
+		printf(" %s %s sev %.3g conf %.2f", gw_dgroup_name(f->component), f->kind,
+		       f->severity, f->confidence);
+	}
+	if (res->status != GW_DIAG_DIAGNOSED)
+		printf(" (%s)", res->reason);
+	putchar('\n');
+}
+
+int gw_cmd_diagnose(int argc, char **argv)
+{
+	static const struct option opts[] = {
+		{ "config", required_argument, NULL, 'c' },
+		{ "baseline", required_argument, NULL, 'b' },
+		{ "signatures", required_argument, NULL, 's' }, { "json", no_argument, NULL, 'j' },
+		{ "help", no_argument, NULL, 'h' }, { NULL, 0, NULL, 0 },
+	};
+	const char *config = NULL, *bpath = NULL, *spath = NULL;
+	struct gw_config cfg;
+	struct gw_healthy *base = NULL;
+	struct gw_signatures *sig = NULL;
+	struct diag_run u = { 0 };
+	char err[GW_ERR_MAX];
+	int c, status;
+
+	optind = 1;
+	while ((c = getopt_long(argc, argv, "c:b:s:jh", opts, NULL)) != -1) {
+		switch (c) {
+		case 'c': config = optarg; break;
+		case 'b': bpath = optarg; break;
+		case 's': spath = optarg; break;
+		case 'j': u.json = true; break;
+		case 'h': fputs(usage_text, stdout); return 0;
+		default: fputs(usage_text, stderr); return 2;
+		}
+	}
+	if (optind >= argc) {
+		fprintf(stderr, "gearwatch diagnose: no recording given\n%s", usage_text);
+		return 2;
+	}
+	status = gw_cli_load_config(config, &cfg);
+	if (status)
+		return status;
+	status = 1;
+	if (!bpath && cfg.baseline_path[0])
+		bpath = cfg.baseline_path;
+	if (!spath && cfg.signatures_path[0])
+		spath = cfg.signatures_path;
+	if (bpath && gw_healthy_load(bpath, &cfg.gearbox, &base, err) < 0) {
+		fprintf(stderr, "gearwatch diagnose: %s\n", err);
+		goto cleanup;
+	}
+	if (spath && gw_sig_load(spath, &cfg.gearbox, &sig, err) < 0) {
+		fprintf(stderr, "gearwatch diagnose: %s\n", err);
+		goto cleanup;
+	}
+	if (gw_diag_new(&cfg, base, sig, &u.d, err) < 0) {
+		fprintf(stderr, "gearwatch diagnose: %s\n", err);
+		goto cleanup;
+	}
+	u.v = malloc(sizeof *u.v);
+	if (!u.v) {
+		fprintf(stderr, "gearwatch diagnose: out of memory\n");
+		goto cleanup;
+	}
+	for (int i = optind; i < argc; i++) {
+		const struct gw_alarmstate_opts ao = {
+			cfg.diagnosis.alert_z, cfg.diagnosis.danger_z, cfg.diagnosis.hysteresis_z,
+			cfg.diagnosis.persist_k, cfg.diagnosis.persist_n,
+		};
+
+		gw_alarmstate_free(u.as);
+		u.as = NULL;
+		if (gw_alarmstate_new(&ao, &u.as) < 0) {
+			fprintf(stderr, "gearwatch diagnose: bad [diagnosis] thresholds\n");
+			goto cleanup;
+		}
+		u.worst = GW_ASTATE_OK;
+		u.worst_faults[0] = 0;
+		if (gw_recording_analyze("gearwatch diagnose", argv[i], &cfg, &u.eff, on_result, &u,
+					 NULL))
+			goto cleanup;
+		if (!u.json)
+			printf("%s: worst state %s%s%s (reference %s)\n", argv[i], gw_astate_name(u.worst),
+			       u.worst_faults[0] ? ", " : "", u.worst_faults, gw_diag_reference(u.d));
+	}
+	status = 0;
+cleanup:
+	gw_alarmstate_free(u.as);
+	free(u.v);
+	gw_diag_free(u.d);
+	gw_sig_free(sig);
+	gw_healthy_free(base);
+	return status;
+}
