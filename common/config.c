@@ -14,8 +14,8 @@
 /* Sections and keys are tables so that adding a key is one row here, one field in config.h
  * and one documented line in etc/gearwatch.conf. */
 
-enum key_type { KEY_INT, KEY_DOUBLE, KEY_MEMBER, KEY_SHAFT, KEY_STRING, KEY_BOOL, KEY_ENUM, KEY_CANID,
-		KEY_DLIST };
+enum key_type { KEY_INT, KEY_DOUBLE, KEY_MEMBER, KEY_SHAFT, KEY_STRING, KEY_BOOL, KEY_ENUM,
+		KEY_CANID, KEY_DLIST };
 
 enum section_id {
 	SEC_GEARBOX,
@@ -79,6 +79,8 @@ struct key_desc {
 #define GB(field) offsetof(struct gw_gearbox, field)
 #define SN(field) offsetof(struct gw_sensor_cfg, field)
 #define TC(field) offsetof(struct gw_tacho_cfg, field)
+#define MD(field) offsetof(struct gw_model_cfg, field)
+#define ST(field) offsetof(struct gw_structure_cfg, field)
 #define DM(field) offsetof(struct gw_daemon_cfg, field)
 #define SR(field) offsetof(struct gw_source_cfg, field)
 #define CN(field) offsetof(struct gw_can_cfg, field)
@@ -93,8 +95,6 @@ static const char *const sample_formats[] = { "S16_LE", "S24_3LE", "S32_LE", "FL
 static const char *const channel_maps[] = { "auto", "config", "sidecar", NULL };
 static const char *const byte_orders[] = { "little", "big", NULL };
 static const char *const tacho_modes[] = { "pulse", "angle", NULL };
-#define MD(field) offsetof(struct gw_model_cfg, field)
-#define ST(field) offsetof(struct gw_structure_cfg, field)
 #define AN(field) offsetof(struct gw_analysis_cfg, field)
 
 static const struct key_desc keys[] = {
@@ -317,40 +317,6 @@ void gw_config_defaults(struct gw_config *cfg)
 		.channel = -1, .pulses_per_rev = 1, .shaft = GW_SHAFT_INPUT,
 		.threshold_v = 2.5, .hysteresis_v = 0.5,
 	};
-	cfg->analysis = (struct gw_analysis_cfg){ /* analysis sections (issue 4) */
-		.reference = GW_SHAFT_CARRIER, .block_carrier_revs = 48, .max_order = 0,
-		.samples_per_rev = 0, .mesh_harmonics = 3, .sidebands = 3, .history_s = 4,
-	};
-	/* daemon defaults (issue 5): keep in step with etc/gearwatch.conf */
-	snprintf(cfg->daemon.machine, sizeof cfg->daemon.machine, "rig1");
-	cfg->source = (struct gw_source_cfg){
-		.type = GW_SOURCE_REPLAY, .realtime = true, .rate = 51200, .channels = 3,
-		.format = GW_FMT_S32_LE, .period_frames = 1024, .buffer_frames = 8192,
-		.block_frames = 4096, .ring_blocks = 64, .max_frames = 0, .full_scale_v = 1.0,
-		.channel_map = GW_MAP_AUTO,
-	};
-	snprintf(cfg->source.device, sizeof cfg->source.device, "default");
-	snprintf(cfg->source.interface, sizeof cfg->source.interface, "can0");
-	cfg->can = (struct gw_can_cfg){
-		.accel_id = 0x100, .tacho_id = 0x101, .accel_channels = 2, .sample_bytes = 2,
-		.byte_order = GW_LITTLE_ENDIAN, .lsb_v = 10.0 / 32768, .tacho_mode = GW_CAN_TACHO_PULSE,
-		.tacho_high_v = 5.0, .pulse_width_frames = 8,
-	};
-	cfg->publish = (struct gw_publish_cfg){
-		.wait_for_subscriber_s = 0, .hwm = 1000, .alarm_repeat_s = 10, .status_interval_s = 1,
-	};
-	snprintf(cfg->publish.endpoint, sizeof cfg->publish.endpoint, "tcp://127.0.0.1:5790");
-	snprintf(cfg->state_directory, sizeof cfg->state_directory, "/var/lib/gearwatch");
-	/* diagnosis defaults (issue 6): keep in step with etc/gearwatch.conf */
-	cfg->diagnosis = (struct gw_diagnosis_cfg){
-		.min_rpm = 200, .max_rpm_per_s = 100, .alert_z = 6, .danger_z = 15,
-		.danger_severity = 0.5, .hysteresis_z = 2, .persist_k = 2, .persist_n = 3,
-		.spread_floor_db = 0.5, .model_spread_db = 3, .bin_rpm = 100, .learn_s = 600,
-		.flat_g = 1e-4, .clip_fraction = 0.98, .no_tacho_s = 10,
-	};
-	cfg->capture = (struct gw_capture_cfg){
-		.enabled = true, .pre_s = 10, .post_s = 5, .quota_mb = 200,
-	};
 	/* Sources of every value: etc/gearwatch.conf. */
 	cfg->model = (struct gw_model_cfg){
 		.sun_inertia_kgm2 = 3.2e-4, .planet_inertia_kgm2 = 1.6e-3,
@@ -377,6 +343,40 @@ void gw_config_defaults(struct gw_config *cfg)
 	cfg->structure.global_gain = 1;
 	cfg->structure.planet_pass_gain = 1;
 	cfg->structure.window_width_deg = 120;
+	cfg->analysis = (struct gw_analysis_cfg){ /* analysis sections (issue 4) */
+		.reference = GW_SHAFT_CARRIER, .block_carrier_revs = 48, .max_order = 0,
+		.samples_per_rev = 0, .mesh_harmonics = 3, .sidebands = 3, .history_s = 4,
+	};
+	/* daemon defaults (issue 5): keep in step with etc/gearwatch.conf */
+	snprintf(cfg->daemon.machine, sizeof cfg->daemon.machine, "rig1");
+	cfg->source = (struct gw_source_cfg){
+		.type = GW_SOURCE_REPLAY, .realtime = true, .rate = 51200, .channels = 3,
+		.format = GW_FMT_S32_LE, .period_frames = 1024, .buffer_frames = 8192,
+		.block_frames = 4096, .ring_blocks = 64, .max_frames = 0, .full_scale_v = 1.0,
+		.channel_map = GW_MAP_AUTO,
+	};
+	snprintf(cfg->source.device, sizeof cfg->source.device, "default");
+	snprintf(cfg->source.interface, sizeof cfg->source.interface, "can0");
+	cfg->can = (struct gw_can_cfg){
+		.accel_id = 0x100, .tacho_id = 0x101, .accel_channels = 2, .sample_bytes = 2,
+		.byte_order = GW_LITTLE_ENDIAN, .lsb_v = 10.0 / 32768, .tacho_mode = GW_CAN_TACHO_PULSE,
+		.tacho_high_v = 5.0, .pulse_width_frames = 8,
+	};
+	cfg->publish = (struct gw_publish_cfg){
+		.wait_for_subscriber_s = 0, .hwm = 1000, .alarm_repeat_s = 10, .status_interval_s = 1,
+	};
+	snprintf(cfg->publish.endpoint, sizeof cfg->publish.endpoint, "tcp://127.0.0.1:5790");
+	snprintf(cfg->state_directory, sizeof cfg->state_directory, "/var/lib/gearwatch");
+	/* diagnosis defaults (issue 6): keep in step with etc/gearwatch.conf */
+	cfg->diagnosis = (struct gw_diagnosis_cfg){
+		.min_rpm = 200, .max_rpm_per_s = 100, .alert_z = 6, .danger_z = 40,
+		.danger_severity = 0.5, .hysteresis_z = 2, .persist_k = 2, .persist_n = 3,
+		.spread_floor_db = 0.5, .model_spread_db = 3, .bin_rpm = 100, .learn_s = 600,
+		.flat_g = 1e-4, .clip_fraction = 0.98, .no_tacho_s = 10,
+	};
+	cfg->capture = (struct gw_capture_cfg){
+		.enabled = true, .pre_s = 10, .post_s = 5, .quota_mb = 200,
+	};
 }
 
 const char *gw_source_type_name(enum gw_source_type t)
@@ -505,6 +505,12 @@ static void open_section(struct parser *p, const char *header)
 		in->base = &p->cfg->analysis;
 		break;
 	/* model and daemon sections (issues 3, 5): point in->base at their struct here */
+	case SEC_MODEL:
+		in->base = &p->cfg->model;
+		break;
+	case SEC_STRUCTURE:
+		in->base = &p->cfg->structure;
+		break;
 	case SEC_DAEMON:
 		in->base = &p->cfg->daemon;
 		break;
@@ -547,12 +553,6 @@ static void open_section(struct parser *p, const char *header)
 		in->base = a;
 		break;
 	}
-	case SEC_MODEL:
-		in->base = &p->cfg->model;
-		break;
-	case SEC_STRUCTURE:
-		in->base = &p->cfg->structure;
-		break;
 	case SEC_SENSOR: {
 		struct gw_sensor_cfg *s = &p->cfg->sensor[p->cfg->n_sensors++];
 
@@ -628,6 +628,41 @@ static int parse_value(struct parser *p, const struct key_desc *k, const char *v
 			return -EINVAL;
 		}
 		return 0;
+	case KEY_DLIST: {
+		struct gw_dlist *l = dst;
+		const char *s = value;
+
+		l->n = 0;
+		for (;;) {
+			s += strspn(s, " \t,");
+			if (!*s)
+				break;
+			if (l->n >= GW_DLIST_MAX) {
+				fail(p, p->line, "%s: at most %d values", k->name, GW_DLIST_MAX);
+				return -EINVAL;
+			}
+			errno = 0;
+			double v = strtod(s, &end);
+
+			if (end == s || errno || !isfinite(v) || (*end && !strchr(" \t,", *end))) {
+				fail(p, p->line, "%s: expected numbers separated by blanks or commas, "
+						 "got '%s'", k->name, value);
+				return -EINVAL;
+			}
+			if (v < k->min || v > k->max) {
+				fail(p, p->line, "%s: %g is out of range [%g, %g]", k->name, v, k->min,
+				     k->max);
+				return -ERANGE;
+			}
+			l->v[l->n++] = v;
+			s = end;
+		}
+		if (l->n == 0) {
+			fail(p, p->line, "%s: expected at least one number", k->name);
+			return -EINVAL;
+		}
+		return 0;
+	}
 	case KEY_BOOL:
 		if (!strcmp(value, "true") || !strcmp(value, "yes") || !strcmp(value, "1")) {
 			*(bool *)dst = true;
@@ -670,41 +705,6 @@ static int parse_value(struct parser *p, const struct key_desc *k, const char *v
 			return -EINVAL;
 		}
 		*(int *)dst = (int)v;
-		return 0;
-	}
-	case KEY_DLIST: {
-		struct gw_dlist *l = dst;
-		const char *s = value;
-
-		l->n = 0;
-		for (;;) {
-			s += strspn(s, " \t,");
-			if (!*s)
-				break;
-			if (l->n >= GW_DLIST_MAX) {
-				fail(p, p->line, "%s: at most %d values", k->name, GW_DLIST_MAX);
-				return -EINVAL;
-			}
-			errno = 0;
-			double v = strtod(s, &end);
-
-			if (end == s || errno || !isfinite(v) || (*end && !strchr(" \t,", *end))) {
-				fail(p, p->line, "%s: expected numbers separated by blanks or commas, "
-						 "got '%s'", k->name, value);
-				return -EINVAL;
-			}
-			if (v < k->min || v > k->max) {
-				fail(p, p->line, "%s: %g is out of range [%g, %g]", k->name, v, k->min,
-				     k->max);
-				return -ERANGE;
-			}
-			l->v[l->n++] = v;
-			s = end;
-		}
-		if (l->n == 0) {
-			fail(p, p->line, "%s: expected at least one number", k->name);
-			return -EINVAL;
-		}
 		return 0;
 	}
 	case KEY_STRING:

@@ -38,6 +38,35 @@ struct gw_tacho_cfg {
 	double hysteresis_v;
 };
 
+/* A list of numbers written "352 364 386" (blank or comma separated). */
+#define GW_DLIST_MAX 16
+struct gw_dlist {
+	size_t n;
+	double v[GW_DLIST_MAX];
+};
+
+/* [model]: the lumped-mass model of both stages (model/model.h), SI units. */
+struct gw_model_cfg {
+	double sun_inertia_kgm2, planet_inertia_kgm2, ring_inertia_kgm2, carrier_inertia_kgm2;
+	double arm_inertia_kgm2;       /* loading arm on the test ring */
+	double planet_mass_kg;
+	double k_sp_min_n_per_m, k_sp_max_n_per_m, k_rp_min_n_per_m, k_rp_max_n_per_m;
+	double sun_shaft_nm_per_rad, carrier_hub_nm_per_rad, motor_coupling_nm_per_rad;
+	double ring_support_reaction_nm_per_rad, ring_support_test_nm_per_rad;
+	double rayleigh_alpha_per_s, rayleigh_beta_s;
+	double load_nm;
+	double steps_per_mode_period;
+	double spall_length_mm, spall_width_mm, spall_depth_mm;
+	double crack_depth_mm, crack_angle_deg;
+	double young_modulus_pa, poisson_ratio;
+};
+
+/* [structure]: the transfer path from the gear forces to the ring sensors. */
+struct gw_structure_cfg {
+	struct gw_dlist mode_hz, mode_damping, mode_gain;
+	double direct_gain, global_gain, planet_pass_gain, window_width_deg;
+};
+
 /* daemon settings (issue 5): the service's sections, one struct each */
 enum gw_source_type { GW_SOURCE_REPLAY, GW_SOURCE_ALSA, GW_SOURCE_CAN, GW_SOURCE_CANDUMP };
 const char *gw_source_type_name(enum gw_source_type t);
@@ -102,11 +131,22 @@ struct gw_alarm_cfg {
 	int line;
 };
 
+/* [analysis]: the order-domain analysis (common/analysis.h); 0 means "derive". */
+struct gw_analysis_cfg {
+	enum gw_shaft reference;      /* order-domain reference shaft */
+	double block_carrier_revs;    /* carrier revolutions per analysis block */
+	double max_order;             /* highest analysed order of the reference (0: auto) */
+	int samples_per_rev;          /* power of two (0: auto) */
+	int mesh_harmonics;
+	int sidebands;
+	double history_s;
+};
+
 /* diagnosis settings (issue 6): [diagnosis], [signatures], [capture] */
 struct gw_diagnosis_cfg {
 	double min_rpm;              /* blocks slower than this are reported, not diagnosed */
 	double max_rpm_per_s;        /* blocks accelerating faster are reported, not diagnosed */
-	double alert_z, danger_z;    /* matched-filter evidence (robust z) for alert / danger */
+	double alert_z, danger_z;    /* evidence (robust z) for alert / danger */
 	double danger_severity;      /* interpolated severity that is danger regardless of z */
 	double hysteresis_z;         /* a level clears only below its threshold minus this */
 	int persist_k, persist_n;    /* a level needs k of the last n blocks */
@@ -123,46 +163,6 @@ struct gw_capture_cfg {
 	bool enabled;
 	double pre_s, post_s;        /* raw samples kept before / written after an alarm */
 	double quota_mb;             /* captures in the state directory stay under this */
-};
-
-/* A list of numbers written "352 364 386" (blank or comma separated). */
-#define GW_DLIST_MAX 16
-struct gw_dlist {
-	size_t n;
-	double v[GW_DLIST_MAX];
-};
-
-/* [model]: the lumped-mass model of both stages (model/model.h), SI units. */
-struct gw_model_cfg {
-	double sun_inertia_kgm2, planet_inertia_kgm2, ring_inertia_kgm2, carrier_inertia_kgm2;
-	double arm_inertia_kgm2;       /* loading arm on the test ring */
-	double planet_mass_kg;
-	double k_sp_min_n_per_m, k_sp_max_n_per_m, k_rp_min_n_per_m, k_rp_max_n_per_m;
-	double sun_shaft_nm_per_rad, carrier_hub_nm_per_rad, motor_coupling_nm_per_rad;
-	double ring_support_reaction_nm_per_rad, ring_support_test_nm_per_rad;
-	double rayleigh_alpha_per_s, rayleigh_beta_s;
-	double load_nm;
-	double steps_per_mode_period;
-	double spall_length_mm, spall_width_mm, spall_depth_mm;
-	double crack_depth_mm, crack_angle_deg;
-	double young_modulus_pa, poisson_ratio;
-};
-
-/* [structure]: the transfer path from the gear forces to the ring sensors. */
-struct gw_structure_cfg {
-	struct gw_dlist mode_hz, mode_damping, mode_gain;
-	double direct_gain, global_gain, planet_pass_gain, window_width_deg;
-};
-
-/* [analysis]: the order-domain analysis (common/analysis.h); 0 means "derive". */
-struct gw_analysis_cfg {
-	enum gw_shaft reference;      /* order-domain reference shaft */
-	double block_carrier_revs;    /* carrier revolutions per analysis block */
-	double max_order;             /* highest analysed order of the reference (0: auto) */
-	int samples_per_rev;          /* power of two (0: auto) */
-	int mesh_harmonics;
-	int sidebands;
-	double history_s;
 };
 
 struct gw_config {
