@@ -453,6 +453,12 @@ int gw_healthy_load(const char *path, const struct gw_gearbox *g, struct gw_heal
 		snprintf(err, GW_ERR_MAX, "%.300s:%d: baseline: %s", path, jerr.line, jerr.text);
 		return -EINVAL;
 	}
+	if (!json_object_get(root, "format")) {
+		snprintf(err, GW_ERR_MAX, "%.300s: a plain feature file, not a learned baseline (no "
+			 "\"format\": \"" FORMAT "\"; gearwatch baseline learn makes one)", path);
+		r = -ENOMSG;
+		goto cleanup;
+	}
 	if (json_unpack(root, "{s:s, s:I}", "format", &format, "version", &version) < 0 ||
 	    strcmp(format, FORMAT) != 0) {
 		snprintf(err, GW_ERR_MAX, "%.300s: not a gearwatch baseline (expected \"format\": "

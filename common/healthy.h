@@ -41,7 +41,8 @@ size_t gw_healthy_learner_blocks(const struct gw_healthy_learner *l);
 /* -ENODATA with no block. */
 int gw_healthy_learner_finish(const struct gw_healthy_learner *l, struct gw_healthy **out);
 
-/* -EINVAL with err "PATH: ..." for bad JSON, another format or version, another gearbox. */
+/* -EINVAL with err "PATH: ..." for bad JSON, another format or version, another gearbox;
+ * -ENOMSG for JSON without a "format" member (a plain feature file for threshold alarms). */
 int gw_healthy_load(const char *path, const struct gw_gearbox *g, struct gw_healthy **out,
 		    char err[GW_ERR_MAX]);
 int gw_healthy_save(const struct gw_healthy *h, const char *path, char err[GW_ERR_MAX]);

@@ -15,6 +15,7 @@
 #include "acquire.h"
 #include "alarm.h"
 #include "baseline.h"
+#include "diagnose.h"
 #include "eventlog.h"
 #include "log.h"
 #include "process.h"
@@ -34,6 +35,7 @@ struct pipeline {
 	struct gw_process *proc;
 	struct gw_baseline *baseline;
 	struct gw_alarms *alarms;
+	struct gw_diagnose *diag;      /* diagnosis, alarm state, capture, control socket */
 	struct gw_pub *pub;
 	struct gw_eventlog *log;
 	bool sidecar;                  /* channel map taken from the recording */
@@ -66,6 +68,7 @@ static void pipeline_free(struct pipeline *p, int linger_ms)
 {
 	gw_process_free(p->proc);
 	gw_alarms_free(p->alarms);
+	gw_diagnose_free(p->diag);
 	gw_baseline_free(p->baseline);
 	if (p->src) {
 		p->src->ops->close(p->src);
@@ -147,6 +150,9 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 	r = gw_alarms_new(cfg, p->baseline, &p->alarms, err);
 	if (r < 0)
 		goto fail;
+	r = gw_diagnose_new(&eff, s->rate, s->channels, old == NULL, &p->diag, err);
+	if (r < 0)
+		goto fail;
 	if (!keep_pub) {
 		r = gw_pub_new(v->zctx, cfg->publish.endpoint, cfg->publish.hwm, cfg->daemon.machine,
 			       &p->pub, err);
@@ -184,6 +190,8 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 	}
 	if (old)
 		gw_alarms_inherit(p->alarms, old->alarms);
+	if (old)
+		gw_diagnose_inherit(p->diag, old->diag);
 	return 0;
 fail:
 	pipeline_free(p, 0);
@@ -218,13 +226,15 @@ static void send_alarm(struct svc *v, bool change, double stream_time_s)
 						   : gw_alarms_state(v->p.alarms)),
 			      "change", change, "rules", gw_alarms_rules_json(v->p.alarms));
 
+	gw_diagnose_annotate(v->p.diag, m);
+
 	gw_pub_send(v->p.pub, GW_TOPIC_ALARM, m);
 	if (change) {
 		json_object_set_new(m, "event", json_string("alarm"));
 		log_event(v, m);
 		gw_log(LOG_WARNING, "alarm state %s -> %s at stream time %.3f s",
-		       gw_level_name(gw_alarms_previous(v->p.alarms)),
-		       gw_level_name(gw_alarms_state(v->p.alarms)), stream_time_s);
+		       json_string_value(json_object_get(m, "previous")),
+		       json_string_value(json_object_get(m, "state")), stream_time_s);
 	}
 	json_decref(m);
 	v->last_alarm_ns = gw_now_ns();
@@ -247,7 +257,7 @@ static void emit(const struct gw_analysis_result *r, double latency_s, void *use
 		json_object_set_new(features, r->features[i].name, num(r->features[i].value));
 		gw_alarms_feature(v->p.alarms, r->features[i].name, r->features[i].value);
 	}
-	const bool changed = gw_alarms_end(v->p.alarms);
+	const bool changed = gw_alarms_end(v->p.alarms) | gw_diagnose_block(v->p.diag, r);
 	json_t *m = json_pack("{s:o,s:{s:I,s:o,s:o,s:s,s:o,s:o},s:{s:o,s:o,s:o},s:o,s:s,s:o}",
 			      "stream_time_s", num(r->t_end_s),
 			      "block", "index", (json_int_t)r->block, "t_start_s", num(r->t_start_s),
@@ -455,6 +465,8 @@ static bool consume(struct svc *v)
 			gw_log(LOG_ERR, "processing refused a block of %u frames: %s", b->n_frames,
 			       strerror(-r));
 		v->consumed++;
+		if (gw_diagnose_frames(v->p.diag, b))
+			send_alarm(v, true, (double)(b->first_frame + b->n_frames) / v->p.src->rate);
 		if (b->n_frames) {
 			double t = (double)(b->first_frame + b->n_frames) / v->p.src->rate;
 
@@ -604,15 +616,17 @@ int gw_service_run(const char *path)
 
 	v->exit_status = 0;
 	while (running && v->exit_status == 0) {
-		zmq_pollitem_t items[4] = {
+		zmq_pollitem_t items[5] = {
 			{ gw_pub_socket(v->p.pub), 0, ZMQ_POLLIN, 0 },
 			{ NULL, v->sfd, ZMQ_POLLIN, 0 },
 			{ NULL, v->tfd, ZMQ_POLLIN, 0 },
 			{ NULL, gw_ring_data_fd(v->p.ring), ZMQ_POLLIN, 0 },
+			{ NULL, gw_diagnose_control_fd(v->p.diag), ZMQ_POLLIN, 0 },
 		};
+		const int n_items = items[4].fd >= 0 ? 5 : 4;
 		const long timeout = (!v->stalled && gw_ring_used(v->p.ring)) ? 0 : -1;
 
-		if (zmq_poll(items, 4, timeout) < 0) {
+		if (zmq_poll(items, n_items, timeout) < 0) {
 			if (errno == EINTR)
 				continue;
 			gw_log(LOG_ERR, "zmq_poll: %s", zmq_strerror(errno));
@@ -621,6 +635,11 @@ int gw_service_run(const char *path)
 		}
 		if (items[0].revents)
 			gw_pub_on_readable(v->p.pub);
+		if (n_items > 4 && items[4].revents) {
+			gw_diagnose_control_readable(v->p.diag);
+			if (gw_diagnose_take_pending(v->p.diag))
+				send_alarm(v, true, v->stream_time_s);
+		}
 		if (items[3].revents)
 			gw_ring_clear_fd(gw_ring_data_fd(v->p.ring));
 		if (!consume(v)) {
@@ -672,6 +691,7 @@ int gw_service_check_config(const char *path)
 	struct gw_config *cfg = malloc(sizeof *cfg);
 	struct gw_baseline *bl = NULL;
 	struct gw_alarms *al = NULL;
+	struct gw_diagnose *dg = NULL;
 	char err[GW_ERR_MAX] = "";
 	int status = 1;
 
@@ -719,6 +739,8 @@ int gw_service_check_config(const char *path)
 		goto out;
 	if (gw_alarms_new(cfg, bl, &al, err) < 0)
 		goto out;
+	if (gw_diagnose_new(cfg, cfg->source.rate, 1, false, &dg, err) < 0)
+		goto out;
 	status = 0;
 out:
 	if (status)
@@ -726,6 +748,7 @@ out:
 	else
 		printf("%s: configuration OK\n", path);
 	gw_alarms_free(al);
+	gw_diagnose_free(dg);
 	gw_baseline_free(bl);
 	free(cfg);
 	return status;

@@ -10,9 +10,6 @@ int gw_cmd_simulate(int argc, char **argv);
 int gw_cmd_modes(int argc, char **argv);
 int gw_cmd_baseline(int argc, char **argv);
 int gw_cmd_diagnose(int argc, char **argv);
-int gw_cmd_simulate(int argc, char **argv);
-int gw_cmd_modes(int argc, char **argv);
-int gw_cmd_analyze(int argc, char **argv);
-int gw_cmd_subscribe(int argc, char **argv);
+int gw_cmd_ctl(int argc, char **argv);
 
 #endif

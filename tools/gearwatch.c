@@ -14,10 +14,7 @@ static const struct gw_command commands[] = {
 	{ "modes", "natural frequencies of the rig model", gw_cmd_modes },
 	{ "baseline", "learn the healthy baseline from healthy recordings", gw_cmd_baseline },
 	{ "diagnose", "diagnosis and alarm state of recordings, offline", gw_cmd_diagnose },
-	{ "simulate", "simulate the rig (healthy, spall, crack, combined) into a WAV recording", gw_cmd_simulate },
-	{ "modes", "natural frequencies of the rig model", gw_cmd_modes },
-	{ "analyze", "order tracking, spectra, sidebands and gear metrics of a recording", gw_cmd_analyze },
-	{ "subscribe", "print what gearwatchd publishes, report lost messages", gw_cmd_subscribe },
+	{ "ctl", "commands to a running gearwatchd: ack, status, learn-baseline", gw_cmd_ctl },
 };
 #define N_COMMANDS (sizeof commands / sizeof commands[0])
 

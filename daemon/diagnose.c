@@ -1,0 +1,405 @@
+#include "diagnose.h"
+
+#include <errno.h>
+#include <libgen.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "alarmstate.h"
+#include "capture.h"
+#include "control.h"
+#include "dfeat.h"
+#include "diagnosis.h"
+#include "healthy.h"
+#include "log.h"
+#include "signature.h"
+
+#define LEARNED_FILE "baseline-learned.json"
+
+struct gw_diagnose {
+	struct gw_config cfg;
+	double rate_hz;
+	struct gw_healthy *base;
+	struct gw_signatures *sig;
+	struct gw_diag *diag;
+	char off_reason[GW_ERR_MAX];
+	struct gw_alarmstate *as;
+	struct gw_dvec *v;
+	struct gw_diag_result res;
+	bool have_res;
+	enum gw_astate state, prev;
+	struct gw_capture *cap;
+	char capture_path[4400], capture_err[GW_ERR_MAX];
+	struct gw_control *ctl;
+	struct gw_healthy_learner *learner;
+	double learn_start_s, learn_until_s;
+	char learned_path[4400];
+	double stream_s, last_block_s, last_pulse_s;
+	bool no_tacho, pending, tacho_high;
+	size_t sensor_faults;
+	unsigned long long diagnosed, gated, sensor_blocks;
+};
+
+static json_t *control_cb(const char *cmd, const char *arg, void *user)
+{
+	return gw_diagnose_command(user, cmd, arg);
+}
+
+static int rebuild_diag(struct gw_diagnose *d, char err[GW_ERR_MAX])
+{
+	gw_diag_free(d->diag);
+	d->diag = NULL;
+	if (!d->base && !d->sig)
+		return 0;
+	return gw_diag_new(&d->cfg, d->base, d->sig, &d->diag, err);
+}
+
+int gw_diagnose_new(const struct gw_config *eff, double rate_hz, int channels,
+		    bool with_control, struct gw_diagnose **out, char err[GW_ERR_MAX])
+{
+	struct gw_diagnose *d = calloc(1, sizeof *d);
+	const struct gw_alarmstate_opts ao = {
+		eff->diagnosis.alert_z, eff->diagnosis.danger_z, eff->diagnosis.hysteresis_z,
+		eff->diagnosis.persist_k, eff->diagnosis.persist_n,
+	};
+	char sig_path[4200] = "";
+	int r = -ENOMEM;
+
+	if (!d) {
+		snprintf(err, GW_ERR_MAX, "out of memory");
+		return -ENOMEM;
+	}
+	d->cfg = *eff;
+	d->rate_hz = rate_hz;
+	d->v = malloc(sizeof *d->v);
+	if (!d->v || gw_alarmstate_new(&ao, &d->as) < 0) {
+		snprintf(err, GW_ERR_MAX, "out of memory");
+		goto fail;
+	}
+	if (eff->baseline_path[0]) {
+		r = gw_healthy_load(eff->baseline_path, &eff->gearbox, &d->base, err);
+		if (r == -ENOMSG) {
+			gw_log(LOG_NOTICE, "%s: the diagnosis compares with the model instead", err);
+		} else if (r < 0) {
+			goto fail;
+		}
+	}
+	if (eff->signatures_path[0]) {
+		snprintf(sig_path, sizeof sig_path, "%s", eff->signatures_path);
+	} else {
+		char dir[4096];
+
+		snprintf(dir, sizeof dir, "%s", eff->path);
+		snprintf(sig_path, sizeof sig_path, "%s/signatures.json", dirname(dir));
+		if (access(sig_path, R_OK) != 0)
+			sig_path[0] = 0;
+	}
+	if (sig_path[0]) {
+		r = gw_sig_load(sig_path, &eff->gearbox, &d->sig, err);
+		if (r < 0)
+			goto fail;
+	}
+	r = rebuild_diag(d, err);
+	if (r < 0)
+		goto fail;
+	if (!d->diag)
+		snprintf(d->off_reason, sizeof d->off_reason, "diagnosis off: no learned baseline "
+			 "([baseline] path) and no signatures ([signatures] path)");
+	if (eff->capture.enabled) {
+		r = gw_capture_new(eff, rate_hz, channels, &d->cap, err);
+		if (r < 0)
+			goto fail;
+	}
+	if (with_control) {
+		r = gw_control_new(eff->state_directory, control_cb, d, &d->ctl, err);
+		if (r < 0)
+			goto fail;
+	}
+	*out = d;
+	return 0;
+fail:
+	gw_diagnose_free(d);
+	return r < 0 ? r : -ENOMEM;
+}
+
+void gw_diagnose_free(struct gw_diagnose *d)
+{
+	if (!d)
+		return;
+	gw_control_free(d->ctl);
+	gw_capture_free(d->cap);
+	gw_healthy_learner_free(d->learner);
+	gw_diag_free(d->diag);
+	gw_sig_free(d->sig);
+	gw_healthy_free(d->base);
+	gw_alarmstate_free(d->as);
+	free(d->v);
+	free(d);
+}
+
+void gw_diagnose_inherit(struct gw_diagnose *d, struct gw_diagnose *old)
+{
+	if (!old)
+		return;
+	/* the state carries over by replaying it as evidence: the new machine starts at the
+	 * old level (thresholds may have changed: its own persistence then decides) */
+	for (int i = 0; i < d->cfg.diagnosis.persist_n && old->state > GW_ASTATE_OK; i++)
+		gw_alarmstate_update(d->as, old->state == GW_ASTATE_DANGER ? d->cfg.diagnosis.danger_z
+									   : d->cfg.diagnosis.alert_z);
+	if (gw_alarmstate_acked(old->as))
+		gw_alarmstate_ack(d->as);
+	d->state = d->prev = gw_alarmstate_state(d->as);
+	d->res = old->res;
+	d->have_res = old->have_res;
+	if (old->learner && !d->learner) {
+		d->learner = old->learner;
+		old->learner = NULL;
+		d->learn_start_s = old->learn_start_s;
+		d->learn_until_s = old->learn_until_s;
+	}
+	if (old->ctl && !d->ctl) {
+		d->ctl = old->ctl;
+		old->ctl = NULL;
+		gw_control_set_user(d->ctl, d);
+	}
+	d->stream_s = old->stream_s;
+	d->last_block_s = old->last_block_s;
+	d->last_pulse_s = old->last_pulse_s;
+	d->tacho_high = old->tacho_high;
+}
+
+static void finish_learning(struct gw_diagnose *d)
+{
+	struct gw_healthy *h = NULL;
+	char err[GW_ERR_MAX];
+	int r = gw_healthy_learner_finish(d->learner, &h);
+
+	gw_healthy_learner_free(d->learner);
+	d->learner = NULL;
+	if (r < 0) {
+		gw_log(LOG_WARNING, "baseline learning ended without an analysis block");
+		return;
+	}
+	snprintf(d->learned_path, sizeof d->learned_path, "%s/" LEARNED_FILE,
+		 d->cfg.state_directory);
+	if (gw_healthy_save(h, d->learned_path, err) < 0) {
+		gw_log(LOG_ERR, "%s", err);
+		gw_healthy_free(h);
+		return;
+	}
+	gw_healthy_free(d->base);
+	d->base = h;
+	if (rebuild_diag(d, err) < 0)
+		gw_log(LOG_ERR, "diagnosis with the learned baseline: %s", err);
+	gw_log(LOG_NOTICE, "baseline learned from %zu blocks, written to %s and in use (set "
+	       "[baseline] path to keep it over a restart)", gw_healthy_blocks(h), d->learned_path);
+}
+
+static void on_raise(struct gw_diagnose *d)
+{
+	char err[GW_ERR_MAX] = "";
+	int r;
+
+	if (!d->cap)
+		return;
+	r = gw_capture_trigger(d->cap, d->capture_path, sizeof d->capture_path, err);
+	d->capture_err[0] = 0;
+	if (r < 0 && r != -EBUSY) {
+		snprintf(d->capture_err, sizeof d->capture_err, "%s", err);
+		d->capture_path[0] = 0;
+		gw_log(LOG_WARNING, "event capture: %s", err);
+	}
+}
+
+bool gw_diagnose_block(struct gw_diagnose *d, const struct gw_analysis_result *r)
+{
+	const size_t faults_before = d->sensor_faults;
+	const bool was_acked = gw_alarmstate_acked(d->as);
+
+	d->last_block_s = r->t_end_s;
+	gw_dvec_from_result(r, &d->cfg, d->v);
+	if (d->learner) {
+		if (gw_healthy_learner_add(d->learner, d->v, r->features, r->n_features) < 0)
+			gw_log(LOG_ERR, "baseline learning: out of memory");
+		if (r->t_end_s >= d->learn_until_s)
+			finish_learning(d);
+	}
+	if (!d->diag)
+		return false;
+	gw_diag_block(d->diag, d->v, &d->res);
+	d->have_res = true;
+	d->sensor_faults = d->res.n_sensor_faults;
+	switch (d->res.status) {
+	case GW_DIAG_DIAGNOSED: d->diagnosed++; break;
+	case GW_DIAG_GATED: d->gated++; break;
+	case GW_DIAG_SENSOR_FAULT: d->sensor_blocks++; break;
+	}
+	gw_alarmstate_update(d->as, d->res.score);
+	d->prev = d->state;
+	d->state = gw_alarmstate_state(d->as);
+	if (d->state > d->prev)
+		on_raise(d);
+	return d->state != d->prev || was_acked != gw_alarmstate_acked(d->as) ||
+	       faults_before != d->sensor_faults;
+}
+
+bool gw_diagnose_frames(struct gw_diagnose *d, const struct gw_block *b)
+{
+	const int tc = d->cfg.has_tacho ? d->cfg.tacho.channel : -1;
+	const float hi = (float)(d->cfg.tacho.threshold_v + d->cfg.tacho.hysteresis_v),
+		    lo = (float)(d->cfg.tacho.threshold_v - d->cfg.tacho.hysteresis_v);
+
+	if (d->cap && b->n_frames)
+		gw_capture_frames(d->cap, b->data, b->n_frames);
+	/* the tacho channel itself: a rising edge through the hysteresis band is a pulse */
+	for (uint32_t i = 0; tc >= 0 && (uint32_t)tc < b->channels && i < b->n_frames; i++) {
+		const float x = b->data[(size_t)i * b->channels + (size_t)tc];
+
+		if (!d->tacho_high && x > hi) {
+			d->tacho_high = true;
+			d->last_pulse_s = (double)(b->first_frame + i) / d->rate_hz;
+		} else if (d->tacho_high && x < lo) {
+			d->tacho_high = false;
+		}
+	}
+	d->stream_s = (double)(b->first_frame + b->n_frames) / d->rate_hz;
+	if (!d->no_tacho && d->diag && d->stream_s - d->last_pulse_s > d->cfg.diagnosis.no_tacho_s) {
+		d->no_tacho = true;
+		gw_diag_no_tacho(d->stream_s - d->last_pulse_s, &d->res);
+		d->have_res = true;
+		d->sensor_faults = 1;
+		d->prev = d->state;
+		gw_log(LOG_WARNING, "%s", d->res.reason);
+		return true;
+	}
+	if (d->no_tacho && d->stream_s - d->last_pulse_s <= d->cfg.diagnosis.no_tacho_s) {
+		d->no_tacho = false;
+		return true;
+	}
+	return false;
+}
+
+bool gw_diagnose_take_pending(struct gw_diagnose *d)
+{
+	const bool p = d->pending;
+
+	d->pending = false;
+	return p;
+}
+
+static enum gw_astate level_of(const char *s)
+{
+	return !s ? GW_ASTATE_OK : strcmp(s, "danger") == 0 ? GW_ASTATE_DANGER :
+		strcmp(s, "alert") == 0 ? GW_ASTATE_ALERT : GW_ASTATE_OK;
+}
+
+static json_t *diag_json(const struct gw_diagnose *d)
+{
+	json_t *o;
+
+	if (!d->diag)
+		return json_pack("{s:s, s:s}", "status", "off", "reason", d->off_reason);
+	if (!d->have_res)
+		return json_pack("{s:s, s:s}", "status", "waiting", "reference",
+				 gw_diag_reference(d->diag));
+	o = gw_diag_status_json(&d->res);
+	if (o && !d->base)
+		json_object_set_new(o, "note", json_string("no learned baseline: compared with the "
+							   "model's healthy signature only"));
+	return o;
+}
+
+void gw_diagnose_annotate(struct gw_diagnose *d, json_t *m)
+{
+	const enum gw_astate rules = level_of(json_string_value(json_object_get(m, "state")));
+	const enum gw_astate rules_prev = level_of(json_string_value(json_object_get(m, "previous")));
+	const bool faults = d->have_res && d->res.status == GW_DIAG_DIAGNOSED;
+
+	json_object_set_new(m, "rules_state", json_string(gw_astate_name(rules)));
+	json_object_set_new(m, "state", json_string(gw_astate_name(rules > d->state ? rules : d->state)));
+	json_object_set_new(m, "previous", json_string(gw_astate_name(rules_prev > d->prev ? rules_prev
+											   : d->prev)));
+	json_object_set_new(m, "diagnosis_state", json_string(gw_astate_name(d->state)));
+	json_object_set_new(m, "acknowledged", json_boolean(gw_alarmstate_acked(d->as)));
+	json_object_set_new(m, "faults", faults ? gw_diag_faults_json(&d->res) : json_array());
+	json_object_set_new(m, "rpm", d->have_res ? json_real(d->res.rpm) : json_null());
+	json_object_set_new(m, "diagnosis", diag_json(d));
+	json_object_set_new(m, "capture", d->capture_path[0] && d->state > GW_ASTATE_OK ?
+			    json_string(d->capture_path) : json_null());
+	if (d->capture_err[0])
+		json_object_set_new(m, "capture_error", json_string(d->capture_err));
+}
+
+int gw_diagnose_control_fd(const struct gw_diagnose *d)
+{
+	return d->ctl ? gw_control_fd(d->ctl) : -1;
+}
+
+void gw_diagnose_control_readable(struct gw_diagnose *d)
+{
+	if (d->ctl)
+		gw_control_on_readable(d->ctl);
+}
+
+json_t *gw_diagnose_command(struct gw_diagnose *d, const char *cmd, const char *arg)
+{
+	if (strcmp(cmd, "ack") == 0) {
+		const enum gw_astate s = gw_alarmstate_state(d->as);
+
+		if (gw_alarmstate_ack(d->as) < 0)
+			return json_pack("{s:b, s:s}", "ok", 0, "error", "nothing to acknowledge: the "
+					 "diagnosis state is ok");
+		d->pending = true;
+		gw_log(LOG_NOTICE, "alarm %s acknowledged", gw_astate_name(s));
+		return json_pack("{s:s, s:b}", "state", gw_astate_name(s), "acknowledged", 1);
+	}
+	if (strcmp(cmd, "status") == 0) {
+		json_t *o = json_pack("{s:s, s:b, s:o, s:s, s:o, s:I, s:I, s:I, s:f}", "state",
+			gw_astate_name(d->state), "acknowledged", gw_alarmstate_acked(d->as),
+			"diagnosis", diag_json(d), "baseline", d->base ? "learned" : "none (model only)",
+			"faults", d->have_res && d->res.status == GW_DIAG_DIAGNOSED ?
+				  gw_diag_faults_json(&d->res) : json_array(),
+			"blocks_diagnosed", (json_int_t)d->diagnosed, "blocks_gated",
+			(json_int_t)d->gated, "blocks_sensor_fault", (json_int_t)d->sensor_blocks,
+			"stream_time_s", d->stream_s);
+
+		if (o && d->learner)
+			json_object_set_new(o, "learning", json_pack("{s:f, s:f, s:I}", "since_s",
+				d->learn_start_s, "until_s", d->learn_until_s, "blocks",
+				(json_int_t)gw_healthy_learner_blocks(d->learner)));
+		if (o && d->learned_path[0])
+			json_object_set_new(o, "learned_baseline", json_string(d->learned_path));
+		if (o && d->cap)
+			json_object_set_new(o, "captures", json_pack("{s:I, s:f, s:f}", "written",
+				(json_int_t)gw_capture_count(d->cap), "bytes",
+				gw_capture_dir_bytes(d->cap), "quota_bytes",
+				d->cfg.capture.quota_mb * 1e6));
+		return o;
+	}
+	if (strcmp(cmd, "learn-baseline") == 0) {
+		double s = d->cfg.diagnosis.learn_s;
+		char *end = NULL;
+
+		if (arg) {
+			s = strtod(arg, &end);
+			if (end == arg || *end || !(s >= 1))
+				return json_pack("{s:b, s:s}", "ok", 0, "error", "learn-baseline: expected "
+						 "seconds >= 1");
+		}
+		if (d->learner)
+			return json_pack("{s:b, s:s}", "ok", 0, "error", "a baseline is being learned "
+					 "already (see status)");
+		if (gw_healthy_learner_new(&d->cfg.gearbox, d->cfg.diagnosis.bin_rpm, &d->learner) < 0)
+			return json_pack("{s:b, s:s}", "ok", 0, "error", "out of memory");
+		d->learn_start_s = d->stream_s;
+		d->learn_until_s = d->stream_s + s;
+		gw_log(LOG_NOTICE, "learning a healthy baseline for %g s of stream", s);
+		return json_pack("{s:f, s:f, s:s}", "learning_s", s, "until_stream_time_s",
+				 d->learn_until_s, "writes", LEARNED_FILE " in the state directory");
+	}
+	return json_pack("{s:b, s:s}", "ok", 0, "error", "unknown command (expected ack, status "
+			 "or learn-baseline [SECONDS])");
+}

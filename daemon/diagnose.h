@@ -1,0 +1,56 @@
+/* gearwatchd's diagnosis stage: analysis results -> diagnostic features (dfeat.h) ->
+ * diagnosis (diagnosis.h) -> alarm state (alarmstate.h), plus event capture (capture.h),
+ * live baseline learning and the control socket (control.h).
+ *
+ * References: [baseline] path when it is a learned baseline (gearwatch baseline learn; a
+ * plain feature file is left to the threshold alarms), [signatures] path (default:
+ * signatures.json beside the configuration file, when it exists). With neither, the stage
+ * is off and says so in its status; with signatures only, it compares with the model's
+ * healthy signature.
+ * Alarm messages (gw_diagnose_annotate) gain, besides the threshold rules' fields:
+ *   "state": the higher of the rules' and the diagnosis' state, "diagnosis_state",
+ *   "acknowledged", "faults": [{component, planet (when known), kind, severity, confidence,
+ *   z, evidence: [{feature, order, db_over_baseline}]}], "rpm", "stream_time_s",
+ *   "diagnosis": {status, reason, reference, z: {sun, planet, ring}, score, lines,
+ *   sensor_faults: [{sensor, kind}]}, "block", "capture": the WAV of the event (or null),
+ *   and the publisher adds "seq" and "wall_time". */
+#ifndef GW_DIAGNOSE_H
+#define GW_DIAGNOSE_H
+
+#include <jansson.h>
+#include <stdbool.h>
+
+#include "analysis.h"
+#include "config.h"
+#include "source.h"
+
+struct gw_diagnose;
+
+/* eff: the effective configuration (sidecar channel map applied). with_control: open the
+ * control socket in the state directory. -EINVAL with err for unreadable references. */
+int gw_diagnose_new(const struct gw_config *eff, double rate_hz, int channels,
+		    bool with_control, struct gw_diagnose **out, char err[GW_ERR_MAX]);
+void gw_diagnose_free(struct gw_diagnose *d);
+
+/* Carry the alarm state, acknowledge and learning over a reload. */
+void gw_diagnose_inherit(struct gw_diagnose *d, struct gw_diagnose *old);
+
+/* After every analysis block; true when the alarm message should go out now (state,
+ * acknowledge or sensor faults changed). */
+bool gw_diagnose_block(struct gw_diagnose *d, const struct gw_analysis_result *r);
+
+/* Every acquisition block (pre-trigger ring, capture file, no-tacho watch); true as above. */
+bool gw_diagnose_frames(struct gw_diagnose *d, const struct gw_block *b);
+
+void gw_diagnose_annotate(struct gw_diagnose *d, json_t *alarm_msg);
+
+/* The control socket's descriptor (-1 when none) and its service. */
+int gw_diagnose_control_fd(const struct gw_diagnose *d);
+void gw_diagnose_control_readable(struct gw_diagnose *d);
+/* A control command (ack, status, learn-baseline [SECONDS]); new reference. */
+json_t *gw_diagnose_command(struct gw_diagnose *d, const char *cmd, const char *arg);
+
+/* Set by a command that changed what the alarm message says (ack). */
+bool gw_diagnose_take_pending(struct gw_diagnose *d);
+
+#endif

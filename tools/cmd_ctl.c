@@ -1,0 +1,117 @@
+/* gearwatch ctl: commands to a running gearwatchd over its control socket (like chronyc). */
+#include <errno.h>
+#include <getopt.h>
+#include <poll.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include "cli.h"
+#include "commands.h"
+#include "control.h"
+
+static const char usage_text[] =
+	"usage: gearwatch ctl [--config FILE] [--socket PATH] ack|status|learn-baseline [SECONDS]\n\n"
+	"Talk to the running gearwatchd through its control socket (control.sock in the state\n"
+	"directory; root, the daemon's user or its group only) and print its JSON reply.\n"
+	"  ack                      acknowledge the current alarm; it stays acknowledged until\n"
+	"                           the condition clears (or worsens)\n"
+	"  status                   alarm state, last diagnosis, baseline, captures\n"
+	"  learn-baseline [SECONDS] learn a healthy baseline from the next SECONDS of stream\n"
+	"                           (default [diagnosis] learn_s); written as\n"
+	"                           baseline-learned.json in the state directory and used at once\n\n"
+	"  -c, --config FILE   configuration (for [state] directory)\n"
+	"  -S, --socket PATH   the socket itself\n"
+	"  -h, --help          this text\n"
+	"Exit status 0 when the daemon answered ok, 1 when it refused, 3 when it is not running.\n";
+
+#define TIMEOUT_MS 5000
+
+int gw_cmd_ctl(int argc, char **argv)
+{
+	static const struct option opts[] = {
+		{ "config", required_argument, NULL, 'c' }, { "socket", required_argument, NULL, 'S' },
+		{ "help", no_argument, NULL, 'h' }, { NULL, 0, NULL, 0 },
+	};
+	const char *config = NULL, *sock = NULL;
+	char path[sizeof(((struct sockaddr_un *)0)->sun_path)], line[300], buf[65536];
+	struct sockaddr_un sa = { .sun_family = AF_UNIX };
+	struct gw_config cfg;
+	size_t got = 0;
+	int c, fd, status;
+
+	optind = 1;
+	while ((c = getopt_long(argc, argv, "+c:S:h", opts, NULL)) != -1) {
+		switch (c) {
+		case 'c': config = optarg; break;
+		case 'S': sock = optarg; break;
+		case 'h': fputs(usage_text, stdout); return 0;
+		default: fputs(usage_text, stderr); return 2;
+		}
+	}
+	if (optind >= argc || argc - optind > 2 ||
+	    (strcmp(argv[optind], "ack") != 0 && strcmp(argv[optind], "status") != 0 &&
+	     strcmp(argv[optind], "learn-baseline") != 0) ||
+	    (argc - optind == 2 && strcmp(argv[optind], "learn-baseline") != 0)) {
+		fprintf(stderr, "gearwatch ctl: expected ack, status or learn-baseline [SECONDS]\n%s",
+			usage_text);
+		return 2;
+	}
+	if (sock) {
+		if (strlen(sock) >= sizeof path) {
+			fprintf(stderr, "gearwatch ctl: --socket: path longer than %zu bytes\n",
+				sizeof path - 1);
+			return 2;
+		}
+		snprintf(path, sizeof path, "%s", sock);
+	} else {
+		status = gw_cli_load_config(config, &cfg);
+		if (status)
+			return status;
+		if (gw_control_path_for(cfg.state_directory, path, sizeof path) < 0) {
+			fprintf(stderr, "gearwatch ctl: [state] directory %s: socket path too long\n",
+				cfg.state_directory);
+			return 2;
+		}
+	}
+	snprintf(line, sizeof line, "%s%s%s\n", argv[optind], argc - optind == 2 ? " " : "",
+		 argc - optind == 2 ? argv[optind + 1] : "");
+	memcpy(sa.sun_path, path, sizeof path);
+	fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+	if (fd < 0 || connect(fd, (struct sockaddr *)&sa, sizeof sa) < 0) {
+		fprintf(stderr, "gearwatch ctl: %s: %s (is gearwatchd running with this [state] "
+			"directory?)\n", path, strerror(errno));
+		if (fd >= 0)
+			close(fd);
+		return 3;
+	}
+	if (write(fd, line, strlen(line)) != (ssize_t)strlen(line)) {
+		fprintf(stderr, "gearwatch ctl: %s: %s\n", path, strerror(errno));
+		close(fd);
+		return 3;
+	}
+	for (;;) {
+		struct pollfd p = { fd, POLLIN, 0 };
+		ssize_t n;
+
+		if (poll(&p, 1, TIMEOUT_MS) <= 0) {
+			fprintf(stderr, "gearwatch ctl: no answer from gearwatchd within %d ms\n",
+				TIMEOUT_MS);
+			close(fd);
+			return 3;
+		}
+		n = read(fd, buf + got, sizeof buf - 1 - got);
+		if (n <= 0)
+			break;
+		got += (size_t)n;
+		if (got == sizeof buf - 1)
+			break;
+	}
+	close(fd);
+	buf[got] = 0;
+	fputs(buf, stdout);
+	return strstr(buf, "\"ok\":true") ? 0 : 1;
+}
