@@ -291,7 +291,7 @@ static void evidence(const struct gw_diag *d, struct gw_diag_fault *f, int a0, i
 				 huber((l->d - pred(l, a1, b1) - rise) / l->s);
 		size_t j;
 
-		if (!(g > 0) || l->d <= 0)
+		if (!(g > 0) || l->d < 2 * l->s)
 			continue;
 		if (f->n_evidence < GW_DIAG_MAX_EVIDENCE)
 			j = f->n_evidence++;
@@ -316,7 +316,7 @@ void gw_diag_block(struct gw_diag *d, const struct gw_dvec *v, struct gw_diag_re
 	int a_best = 0, b_best = 0, b_no_planet = 0, a_no_sun = 0;
 	double chi_best = INFINITY, chi_no_planet = INFINITY, chi_no_sun = INFINITY, chi_null;
 	double ring_rise, ring_gain, explained;
-	const double list_z = d->o.alert_z - d->o.hysteresis_z;
+	const double list_z = d->o.alert_z;
 	const bool have_sig = d->sig != NULL;
 
 	reset(out, d, v->rpm_mean);

@@ -21,7 +21,8 @@
  * (dfeat.h) and the prediction weighs each line by what each fault really adds there, lines
  * the two combs share cannot move a component. A ring fault (no model signature) is a free
  * common rise A >= 0 of the ring-family lines after the best (a*, b*): z_ring the misfit it
- * removes. Severity: a* for the planet, b* for the sun (model units, 1 = the seed's defect),
+ * removes. Evidence: the lines (at least 2 spreads above the reference) whose misfit the
+ * component removes most. Severity: a* for the planet, b* for the sun (model units, 1 = the seed's defect),
  * unknown for the ring. Confidence = (1 - exp(-z^2 / (2 alert_z^2))) x the fraction of the
  * deviation energy chi2(0, 0) that the best fit explains. Which planet: the analysis result
  * carries no planet-separated average, so planet is 0 (unknown).
@@ -32,7 +33,7 @@
  * full_scale_v (clipping; checked for integer samples from ALSA or CAN only: float
  * recordings have no full scale) gives status SENSOR_FAULT (never a gear fault); no tacho is
  * reported by gw_diag_no_tacho for a stream that gives no analysis block.
- * Faults are listed when z >= alert_z - hysteresis_z; score (for alarmstate.h) is the largest
+ * Faults are listed when z >= alert_z; score (for alarmstate.h) is the largest
  * z, raised to danger_z when a listed fault's severity reaches danger_severity. */
 #ifndef GW_DIAGNOSIS_H
 #define GW_DIAGNOSIS_H

@@ -1,0 +1,110 @@
+# End to end diagnosis: a baseline learned from simulated healthy runs, then gearwatchd on a
+# planet-spall recording must raise an alarm naming the planet (with evidence, severity and
+# an event capture on disk), and on a healthy one stay ok. A realtime replay answers
+# `gearwatch ctl status` and `ack`. A baseline of another gearbox is refused precisely.
+. tests/integration/lib/common.sh
+
+sim() { # sim OUT SECONDS SEED CONDITION [options]
+	out=$1 secs=$2 seed=$3 cond=$4
+	shift 4
+	"$GW" simulate -p steady:890 -d "$secs" -r 4096 -n 0.1 -s "$seed" -C "$cond" "$@" \
+		-o "$out" >/dev/null 2>&1 || fail "simulate $out"
+}
+sim "$tmp/h1.wav" 20 101 healthy
+sim "$tmp/h2.wav" 20 102 healthy
+sim "$tmp/h3.wav" 20 103 healthy
+sim "$tmp/healthy.wav" 20 201 healthy
+sim "$tmp/spall.wav" 20 202 spall --spall-severity 0.3
+
+cat >"$tmp/learn.conf" <<EOF2
+[analysis]
+block_carrier_revs = 8
+EOF2
+"$GW" baseline learn -c "$tmp/learn.conf" "$tmp/h1.wav" "$tmp/h2.wav" "$tmp/h3.wav" \
+	-o "$tmp/baseline.json" 2>"$tmp/learn.err" || fail "baseline learn: $(cat "$tmp/learn.err")"
+grep -q "blocks learned" "$tmp/learn.err" || fail "baseline learn said: $(cat "$tmp/learn.err")"
+
+run() { # run NAME RECORDING [extra config lines]
+	name=$1 rec=$2
+	shift 2
+	mkdir -p "$tmp/state"
+	replay_conf "$tmp/$name.conf" "$rec" "[baseline]" "path = $tmp/baseline.json" \
+		"[signatures]" "path = $(pwd)/etc/signatures.json" "$@"
+	sed -i 's/^wait_for_subscriber = 10/wait_for_subscriber = 0/' "$tmp/$name.conf"
+	timeout 60 "$GWD" --config "$tmp/$name.conf" 2>"$tmp/$name.err" ||
+		fail "$name: gearwatchd exit $?: $(cat "$tmp/$name.err")"
+	cp "$tmp/state/events.jsonl" "$tmp/$name.events"
+	ls "$tmp/state" >"$tmp/$name.files"
+	rm -rf "$tmp/state"
+}
+run spall "$tmp/spall.wav"
+run healthy "$tmp/healthy.wav"
+
+$PY - "$tmp" <<'PYEOF'
+import json, os, sys
+tmp = sys.argv[1]
+
+def alarms(name):
+    return [e for e in map(json.loads, open(f"{tmp}/{name}.events")) if e.get("event") == "alarm"]
+
+sp = [a for a in alarms("spall") if a["diagnosis_state"] in ("alert", "danger")]
+assert sp, "no diagnosis alarm on the spall recording"
+a = sp[0]
+assert a["state"] in ("alert", "danger") and a["previous"] == "ok", a
+comps = {f["component"] for f in a["faults"]}
+assert comps == {"planet"}, a["faults"]
+f = a["faults"][0]
+assert f["kind"] == "spall", f
+assert 0.05 < f["severity"] < 1.0, f
+assert 0 < f["confidence"] <= 1, f
+assert f["evidence"] and all({"feature", "order", "db_over_baseline"} <= set(e) for e in f["evidence"]), f
+assert all(e["db_over_baseline"] > 3 for e in f["evidence"]), f["evidence"]
+assert a["diagnosis"]["reference"] == "baseline", a["diagnosis"]
+assert abs(a["rpm"] - 890) < 5, a["rpm"]
+assert isinstance(a["seq"], int) and a["wall_time"].endswith("Z") and a["stream_time_s"] > 0, a
+cap = os.path.basename(a["capture"])
+files = open(f"{tmp}/spall.files").read().split()
+assert cap in files and cap[:-4] + ".json" in files, (cap, files)
+
+for a in alarms("healthy"):
+    assert a["diagnosis_state"] == "ok" and a["faults"] == [], a
+print("diagnosis alarms ok")
+PYEOF
+[ $? -eq 0 ] || fail "alarm content"
+
+# The control socket on a live (realtime) replay: status, then ack once the alarm is up.
+mkdir -p "$tmp/state"
+replay_conf "$tmp/live.conf" "$tmp/spall.wav" "[baseline]" "path = $tmp/baseline.json" \
+	"[signatures]" "path = $(pwd)/etc/signatures.json"
+sed -i -e 's/^realtime = false/realtime = true/' -e 's/^wait_for_subscriber = 10/wait_for_subscriber = 0/' "$tmp/live.conf"
+"$GWD" --config "$tmp/live.conf" 2>"$tmp/live.err" &
+dpid=$!
+pids="$pids $dpid"
+wait_file "$tmp/state/control.sock" 10
+[ "$(stat -c %a "$tmp/state/control.sock")" = 660 ] || fail "control socket mode $(stat -c %a "$tmp/state/control.sock")"
+"$GW" ctl -c "$tmp/live.conf" status >"$tmp/st1" || fail "ctl status: $(cat "$tmp/st1")"
+grep -q '"ok":true' "$tmp/st1" || fail "ctl status: $(cat "$tmp/st1")"
+"$GW" ctl -c "$tmp/live.conf" frobnicate >/dev/null 2>&1 && fail "ctl accepted an unknown command"
+i=0
+until "$GW" ctl -c "$tmp/live.conf" ack >"$tmp/ack" 2>&1; do
+	i=$((i + 1))
+	[ $i -gt 100 ] && fail "no alarm to acknowledge after 20 s: $(cat "$tmp/ack")"
+	grep -q "nothing to acknowledge" "$tmp/ack" || fail "ctl ack: $(cat "$tmp/ack")"
+	sleep 0.2
+done
+"$GW" ctl -c "$tmp/live.conf" status >"$tmp/st2"
+grep -q '"acknowledged":true' "$tmp/st2" || fail "status after ack: $(cat "$tmp/st2")"
+kill "$dpid"
+wait "$dpid" || true
+[ -e "$tmp/state/control.sock" ] && fail "control socket left behind"
+rc=0
+"$GW" ctl -c "$tmp/live.conf" status >/dev/null 2>&1 || rc=$?
+[ $rc -eq 3 ] || fail "ctl without a daemon should exit 3, not $rc"
+
+# A baseline made for another gearbox is refused with the gearbox named.
+sed 's/"ring_teeth":65/"ring_teeth":62/' "$tmp/baseline.json" >"$tmp/other.json"
+"$GW" diagnose -b "$tmp/other.json" -s etc/signatures.json "$tmp/spall.wav" 2>"$tmp/other.err" &&
+	fail "a baseline of another gearbox was accepted"
+grep -q "made for another gearbox (sun 16, planets 3 x 24 teeth, ring 62)" "$tmp/other.err" ||
+	fail "message: $(cat "$tmp/other.err")"
+echo ok

@@ -1,0 +1,406 @@
+/* Diagnosis on synthetic feature vectors with known answers: which component, severity by
+ * interpolation, gating, sensor faults, model-only reference; and the one-family-only rule
+ * of the diagnostic features. */
+#include <errno.h>
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <cmocka.h>
+
+#include "config.h"
+#include "dfeat.h"
+#include "diagnosis.h"
+#include "healthy.h"
+#include "signature.h"
+
+#define N_PER_GROUP 6
+#define FLOOR_DB (-40.0)
+/* the signature: a fault of severity s adds excess power E s^2 to each line of its family,
+ * E = 10^(EXCESS_DB / 10) at s = 1 (line amplitude proportional to severity) */
+#define EXCESS_DB (-10.0)
+#define MODEL_HEALTHY_DB (-90.0)
+
+static void add_feat(struct gw_dvec *v, int sensor, enum gw_dgroup g, int i, double db)
+{
+	struct gw_dfeat *f = &v->f[v->n++];
+
+	memset(f, 0, sizeof *f);
+	snprintf(f->name, sizeof f->name, "s%d.", sensor);
+	f->key_at = (unsigned)strlen(f->name);
+	snprintf(f->name + f->key_at, sizeof f->name - f->key_at, "%s.m1k%+d", gw_dgroup_name(g),
+		 i + 1);
+	f->sensor = sensor;
+	f->group = g;
+	f->order = 65 + (g + 1) * 0.1 * (i + 1);
+	f->db = db;
+}
+
+/* Two sensors, N_PER_GROUP lines per group: each line at floor + the power of a spall of
+ * severity sp and a crack of severity cr per the synthetic signature; jitter_db alternates
+ * in sign from line to line (a deterministic "noise"). */
+static void make_vec(struct gw_dvec *v, double rpm, double floor_db, double sp, double cr,
+		     double jitter_db)
+{
+	const double e = pow(10, EXCESS_DB / 10);
+
+	memset(v, 0, sizeof *v);
+	v->rpm_mean = v->rpm_min = v->rpm_max = rpm;
+	v->t_end_s = 16;
+	v->n_sensors = 2;
+	for (int s = 0; s < 2; s++) {
+		snprintf(v->sensor[s].name, sizeof v->sensor[s].name, "s%d", s);
+		v->sensor[s].std_g = 5;
+		v->sensor[s].peak_v = 1;
+		v->sensor[s].has_tsa = true;
+		for (int g = 0; g < GW_DGROUP_COUNT; g++)
+			for (int i = 0; i < N_PER_GROUP; i++) {
+				double p = pow(10, floor_db / 10);
+
+				if (g == GW_DGROUP_PLANET)
+					p += e * sp * sp;
+				if (g == GW_DGROUP_SUN)
+					p += e * cr * cr;
+				add_feat(v, s, (enum gw_dgroup)g, i,
+					 10 * log10(p) + ((i + s) % 2 ? jitter_db : -jitter_db));
+			}
+	}
+}
+
+static struct gw_signatures *make_sig(void)
+{
+	struct gw_gearbox gb;
+	struct gw_signatures *sig = NULL;
+	struct gw_dvec *v = malloc(sizeof *v);
+	static const double sev[] = { 0.25, 0.5, 1 };
+
+	gw_gearbox_default(&gb);
+	assert_non_null(v);
+	assert_int_equal(gw_sig_new(&gb, &sig), 0);
+	make_vec(v, 890, MODEL_HEALTHY_DB, 0, 0, 0);
+	assert_int_equal(gw_sig_add_run(sig, GW_SIG_HEALTHY, 0, 0, 890, 600, v, 1), 0);
+	for (int i = 0; i < 3; i++) {
+		make_vec(v, 890, MODEL_HEALTHY_DB, sev[i], 0, 0);
+		assert_int_equal(gw_sig_add_run(sig, GW_SIG_SPALL, sev[i], 0, 890, 600, v, 1), 0);
+		make_vec(v, 890, MODEL_HEALTHY_DB, 0, sev[i], 0);
+		assert_int_equal(gw_sig_add_run(sig, GW_SIG_CRACK, 0, sev[i], 890, 600, v, 1), 0);
+	}
+	assert_int_equal(gw_sig_finish(sig), 0);
+	free(v);
+	return sig;
+}
+
+/* Ten healthy blocks alternating +/-1 dB around the floor: median FLOOR_DB, MAD 1 dB. */
+static struct gw_healthy *make_baseline(void)
+{
+	struct gw_gearbox gb;
+	struct gw_healthy_learner *l = NULL;
+	struct gw_healthy *h = NULL;
+	struct gw_dvec *v = malloc(sizeof *v);
+
+	gw_gearbox_default(&gb);
+	assert_non_null(v);
+	assert_int_equal(gw_healthy_learner_new(&gb, 100, &l), 0);
+	for (int b = 0; b < 10; b++) {
+		make_vec(v, 890, FLOOR_DB, 0, 0, b % 2 ? 1 : -1);
+		assert_int_equal(gw_healthy_learner_add(l, v, NULL, 0), 0);
+	}
+	assert_int_equal(gw_healthy_learner_finish(l, &h), 0);
+	gw_healthy_learner_free(l);
+	free(v);
+	return h;
+}
+
+struct fixture {
+	struct gw_config cfg;
+	struct gw_signatures *sig;
+	struct gw_healthy *base;
+	struct gw_diag *d;
+	struct gw_dvec v;
+	struct gw_diag_result r;
+};
+
+static int setup(void **state)
+{
+	struct fixture *f = calloc(1, sizeof *f);
+	char err[GW_ERR_MAX];
+
+	if (!f)
+		return -1;
+	gw_config_defaults(&f->cfg);
+	f->sig = make_sig();
+	f->base = make_baseline();
+	if (gw_diag_new(&f->cfg, f->base, f->sig, &f->d, err) < 0)
+		return -1;
+	*state = f;
+	return 0;
+}
+
+static int teardown(void **state)
+{
+	struct fixture *f = *state;
+
+	gw_diag_free(f->d);
+	gw_sig_free(f->sig);
+	gw_healthy_free(f->base);
+	free(f);
+	return 0;
+}
+
+static const struct gw_diag_fault *find(const struct gw_diag_result *r, enum gw_dgroup g)
+{
+	for (size_t i = 0; i < r->n_faults; i++)
+		if (r->fault[i].component == g)
+			return &r->fault[i];
+	return NULL;
+}
+
+static void test_healthy_is_ok(void **state)
+{
+	struct fixture *f = *state;
+
+	make_vec(&f->v, 890, FLOOR_DB, 0, 0, 1);
+	gw_diag_block(f->d, &f->v, &f->r);
+	assert_int_equal(f->r.status, GW_DIAG_DIAGNOSED);
+	assert_string_equal(f->r.reference, "baseline");
+	assert_int_equal(f->r.n_lines, 2 * 3 * N_PER_GROUP);
+	assert_int_equal(f->r.n_faults, 0);
+	for (int g = 0; g < GW_DGROUP_COUNT; g++)
+		assert_true(f->r.z[g] < 1);
+	assert_true(f->r.score < f->cfg.diagnosis.alert_z);
+}
+
+/* A spall of severity 0.4 (between grid points): planet, spall, severity within one scan
+ * step (x 1.15), sun untouched, evidence = planet lines above the baseline. */
+static void test_spall(void **state)
+{
+	struct fixture *f = *state;
+	const struct gw_diag_fault *p;
+
+	make_vec(&f->v, 890, FLOOR_DB, 0.4, 0, 1);
+	gw_diag_block(f->d, &f->v, &f->r);
+	assert_int_equal(f->r.n_faults, 1);
+	p = find(&f->r, GW_DGROUP_PLANET);
+	assert_non_null(p);
+	assert_string_equal(p->kind, "spall");
+	assert_int_equal(p->planet, 0);
+	assert_true(p->severity > 0.4 / 1.15 && p->severity < 0.4 * 1.15);
+	assert_true(p->z > 20);
+	assert_true(p->confidence > 0.9 && p->confidence <= 1);
+	assert_true(f->r.z[GW_DGROUP_SUN] < 1);
+	assert_int_equal(p->n_evidence, GW_DIAG_MAX_EVIDENCE);
+	for (size_t e = 0; e < p->n_evidence; e++) {
+		assert_non_null(strstr(p->evidence[e].feature, ".planet."));
+		/* 10 log10(1e-4 + 0.1 * 0.16) - (-40) = 22.1 dB, +/- the 1 dB jitter */
+		assert_true(fabs(p->evidence[e].db_over_baseline - 22.1) < 1.2);
+	}
+}
+
+static void test_crack(void **state)
+{
+	struct fixture *f = *state;
+	const struct gw_diag_fault *s;
+
+	make_vec(&f->v, 890, FLOOR_DB, 0, 0.1, 1);
+	gw_diag_block(f->d, &f->v, &f->r);
+	assert_int_equal(f->r.n_faults, 1);
+	s = find(&f->r, GW_DGROUP_SUN);
+	assert_non_null(s);
+	assert_string_equal(s->kind, "crack");
+	assert_true(s->severity > 0.1 / 1.15 && s->severity < 0.1 * 1.15);
+	assert_true(f->r.z[GW_DGROUP_PLANET] < 1);
+}
+
+static void test_both(void **state)
+{
+	struct fixture *f = *state;
+	const struct gw_diag_fault *p, *s;
+
+	make_vec(&f->v, 890, FLOOR_DB, 0.2, 0.6, 1);
+	gw_diag_block(f->d, &f->v, &f->r);
+	assert_int_equal(f->r.n_faults, 2);
+	p = find(&f->r, GW_DGROUP_PLANET);
+	s = find(&f->r, GW_DGROUP_SUN);
+	assert_non_null(p);
+	assert_non_null(s);
+	assert_true(p->severity > 0.2 / 1.15 && p->severity < 0.2 * 1.15);
+	assert_true(s->severity > 0.6 / 1.15 && s->severity < 0.6 * 1.15);
+	/* 0.6 >= danger_severity 0.5: the score is lifted to danger */
+	assert_true(f->r.score >= f->cfg.diagnosis.danger_z);
+}
+
+/* A common rise of the ring lines only: a ring fault, severity unknown. */
+static void test_ring(void **state)
+{
+	struct fixture *f = *state;
+	const struct gw_diag_fault *r;
+
+	make_vec(&f->v, 890, FLOOR_DB, 0, 0, 1);
+	for (size_t i = 0; i < f->v.n; i++)
+		if (f->v.f[i].group == GW_DGROUP_RING)
+			f->v.f[i].db += 15;
+	gw_diag_block(f->d, &f->v, &f->r);
+	r = find(&f->r, GW_DGROUP_RING);
+	assert_non_null(r);
+	assert_int_equal(f->r.n_faults, 1);
+	assert_string_equal(r->kind, "local");
+	assert_true(isnan(r->severity));
+}
+
+static void test_gating(void **state)
+{
+	struct fixture *f = *state;
+
+	make_vec(&f->v, 150, FLOOR_DB, 1, 1, 0);
+	gw_diag_block(f->d, &f->v, &f->r);
+	assert_int_equal(f->r.status, GW_DIAG_GATED);
+	assert_non_null(strstr(f->r.reason, "min_rpm"));
+	assert_int_equal(f->r.n_faults, 0);
+	assert_true(isnan(f->r.score));
+
+	make_vec(&f->v, 890, FLOOR_DB, 1, 1, 0);
+	f->v.rpm_per_s = 500;
+	gw_diag_block(f->d, &f->v, &f->r);
+	assert_int_equal(f->r.status, GW_DIAG_GATED);
+	assert_non_null(strstr(f->r.reason, "max_rpm_per_s"));
+	assert_true(isnan(f->r.score));
+}
+
+/* A flat sensor is a sensor fault, never a gear fault, even with raised lines. */
+static void test_flat_sensor(void **state)
+{
+	struct fixture *f = *state;
+
+	make_vec(&f->v, 890, FLOOR_DB, 1, 0, 0);
+	f->v.sensor[1].std_g = 0;
+	gw_diag_block(f->d, &f->v, &f->r);
+	assert_int_equal(f->r.status, GW_DIAG_SENSOR_FAULT);
+	assert_int_equal(f->r.n_sensor_faults, 1);
+	assert_string_equal(f->r.sensor_fault[0].sensor, "s1");
+	assert_string_equal(f->r.sensor_fault[0].kind, "flat_line");
+	assert_int_equal(f->r.n_faults, 0);
+	assert_true(isnan(f->r.score));
+
+	gw_diag_no_tacho(12, &f->r);
+	assert_int_equal(f->r.status, GW_DIAG_SENSOR_FAULT);
+	assert_string_equal(f->r.sensor_fault[0].kind, "no_tacho");
+	assert_int_equal(f->r.n_faults, 0);
+}
+
+/* Without a baseline: the model's healthy level over the block's own floor, spread
+ * model_spread_db; a spall is still found and the result says "model". */
+static void test_model_reference(void **state)
+{
+	struct fixture *f = *state;
+	struct gw_diag *d = NULL;
+	char err[GW_ERR_MAX];
+
+	assert_int_equal(gw_diag_new(&f->cfg, NULL, NULL, &d, err), -EINVAL);
+	assert_non_null(strstr(err, "baseline"));
+	assert_int_equal(gw_diag_new(&f->cfg, NULL, f->sig, &d, err), 0);
+	assert_string_equal(gw_diag_reference(d), "model");
+	make_vec(&f->v, 890, FLOOR_DB, 0, 0, 1);
+	gw_diag_block(d, &f->v, &f->r);
+	assert_string_equal(f->r.reference, "model");
+	assert_int_equal(f->r.n_faults, 0);
+	make_vec(&f->v, 890, FLOOR_DB, 0.5, 0, 1);
+	/* the floor is the median of the block's lines: keep most lines at the floor */
+	gw_diag_block(d, &f->v, &f->r);
+	assert_non_null(find(&f->r, GW_DGROUP_PLANET));
+	assert_null(find(&f->r, GW_DGROUP_SUN));
+	gw_diag_free(d);
+}
+
+static void test_faults_json(void **state)
+{
+	struct fixture *f = *state;
+	json_t *a, *o;
+
+	make_vec(&f->v, 890, FLOOR_DB, 0.4, 0, 1);
+	gw_diag_block(f->d, &f->v, &f->r);
+	a = gw_diag_faults_json(&f->r);
+	assert_int_equal(json_array_size(a), 1);
+	o = json_array_get(a, 0);
+	assert_string_equal(json_string_value(json_object_get(o, "component")), "planet");
+	assert_string_equal(json_string_value(json_object_get(o, "kind")), "spall");
+	assert_null(json_object_get(o, "planet"));  /* unknown: left out */
+	assert_true(json_is_number(json_object_get(o, "severity")));
+	assert_int_equal(json_array_size(json_object_get(o, "evidence")), GW_DIAG_MAX_EVIDENCE);
+	assert_true(json_is_number(json_object_get(json_array_get(json_object_get(o, "evidence"), 0),
+						    "db_over_baseline")));
+	json_decref(a);
+}
+
+/* dfeat: a line the two combs share never becomes a feature; envelope lines do. */
+static void test_dfeat_one_family_only(void **state)
+{
+	struct gw_config cfg;
+	struct gw_accel_result acc;
+	struct gw_analysis_result r;
+	struct gw_dvec *v = malloc(sizeof *v);
+
+	(void)state;
+	assert_non_null(v);
+	gw_config_defaults(&cfg);
+	cfg.n_sensors = 1;
+	snprintf(cfg.sensor[0].name, sizeof cfg.sensor[0].name, "ring_a");
+	cfg.sensor[0].channel = 0;
+	cfg.sensor[0].sensitivity_mv_per_g = 100;
+	memset(&acc, 0, sizeof acc);
+	memset(&r, 0, sizeof r);
+	acc.name = "ring_a";
+	acc.has_tsa = true;
+	acc.gear.tsa_rms = 2;
+	acc.time.rms = 9.80665;      /* 1 g, zero mean */
+	acc.time.peak = 2 * 9.80665;
+	acc.family[GW_FAMILY_SUN].n_lines = 2;
+	acc.family[GW_FAMILY_SUN].line[0] = (struct gw_sideband_line){ .carrier_order = 69.0625,
+		.m = 1, .k = 1, .amp = 0.2, .db_re_tsa = -20, .shared = false };
+	acc.family[GW_FAMILY_SUN].line[1] = (struct gw_sideband_line){ .carrier_order = 73.125,
+		.m = 1, .k = 2, .amp = 0.2, .db_re_tsa = -20, .shared = true };
+	acc.family[GW_FAMILY_PLANET].n_lines = 1;
+	acc.family[GW_FAMILY_PLANET].line[0] = (struct gw_sideband_line){ .carrier_order = 73.125,
+		.m = 1, .k = 3, .amp = 0.2, .db_re_tsa = -20, .shared = true };
+	acc.env[0] = (struct gw_env_line){ .what = "sun", .harmonic = 1, .order = 12.1875, .amp = 0.02 };
+	r.n_accel = 1;
+	r.accel = &acc;
+	r.rpm_mean = r.rpm_min = r.rpm_max = 890;
+	r.t_start_s = 0;
+	r.t_end_s = 16;
+	r.ref = GW_SHAFT_CARRIER;
+	gw_dvec_from_result(&r, &cfg, v);
+	assert_int_equal(v->n, 2);
+	assert_string_equal(v->f[0].name, "ring_a.sun.m1k+1");
+	assert_string_equal(gw_dfeat_key(&v->f[0]), "sun.m1k+1");
+	assert_int_equal(v->f[0].group, GW_DGROUP_SUN);
+	assert_true(fabs(v->f[0].db + 20) < 1e-12);
+	assert_string_equal(v->f[1].name, "ring_a.env.sun1");
+	assert_true(v->f[1].envelope);
+	assert_true(fabs(v->f[1].db - 20 * log10(0.01)) < 1e-9);
+	assert_int_equal(gw_dvec_find(v, "ring_a.planet.m1k+3"), -1);
+	assert_true(fabs(v->sensor[0].std_g - 1) < 1e-12);
+	assert_true(fabs(v->sensor[0].peak_v - 0.2) < 1e-12);   /* 2 g at 100 mV/g */
+	free(v);
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test_setup_teardown(test_healthy_is_ok, setup, teardown),
+		cmocka_unit_test_setup_teardown(test_spall, setup, teardown),
+		cmocka_unit_test_setup_teardown(test_crack, setup, teardown),
+		cmocka_unit_test_setup_teardown(test_both, setup, teardown),
+		cmocka_unit_test_setup_teardown(test_ring, setup, teardown),
+		cmocka_unit_test_setup_teardown(test_gating, setup, teardown),
+		cmocka_unit_test_setup_teardown(test_flat_sensor, setup, teardown),
+		cmocka_unit_test_setup_teardown(test_model_reference, setup, teardown),
+		cmocka_unit_test_setup_teardown(test_faults_json, setup, teardown),
+		cmocka_unit_test(test_dfeat_one_family_only),
+	};
+
+	return cmocka_run_group_tests(tests, NULL, NULL);
+}
