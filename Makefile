@@ -4,6 +4,8 @@
 #   make check      build, quality gates (gcc -Werror, clang, cppcheck) and every test
 #   make sanitize   build and run the tests under ASan+UBSan
 #   make bench      benchmarks (figures, never assertions)
+#   make signatures regenerate etc/signatures.json from the model (about 2 minutes)
+#   make eval       measure the diagnosis, write docs/evaluation.md (about 15 minutes)
 #   make install PREFIX=/usr/local DESTDIR=...
 # Missing Debian packages are installed first by tools/install-deps.
 # Quiet unless V=1; parallel-safe; every knob below can be set on the command line.
@@ -69,6 +71,7 @@ UNIT_BIN  := $(patsubst tests/unit/%.c,$(BUILD)/tests/%,$(UNIT_SRC))
 BENCH_BIN := $(patsubst tests/bench/%.c,$(BUILD)/bench/%,$(BENCH_SRC))
 ALL_OBJ   := $(call obj,$(COMMON_SRC) $(MODEL_SRC) $(DAEMON_SRC) daemon/main.c $(TOOLS_SRC) $(UNIT_SRC) $(BENCH_SRC))
 
+.PHONY: signatures eval
 .PHONY: all demo check check-clang check-cppcheck test tests sanitize bench install clean distclean
 all: $(BUILD)/gearwatchd $(BUILD)/gearwatch
 
@@ -126,6 +129,16 @@ sanitize: | $(BUILD)/config.mk
 bench: all $(BENCH_BIN)
 	$(Q)GW_BUILD=$(BUILD) tests/bench/run-bench
 
+# The model's reference fault signatures for the shipped rig. Generation takes about two
+# minutes, so the result is shipped in etc/ and this target only remakes it.
+signatures: $(BUILD)/gearwatch
+	$(call say,SIG,etc/signatures.json)
+	$(Q)$(BUILD)/gearwatch signatures -c etc/gearwatch.conf -o etc/signatures.json
+
+# The measured detection performance (never part of make check).
+eval: all
+	$(Q)GW_BUILD=$(BUILD) tests/eval/run-eval
+
 install: all
 	install -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(SBINDIR) $(DESTDIR)$(UNITDIR) \
 		$(DESTDIR)$(SYSCONFDIR)/gearwatch $(DESTDIR)$(MANDIR)/man1 $(DESTDIR)$(MANDIR)/man5 \
@@ -133,6 +146,7 @@ install: all
 	install -m 755 $(BUILD)/gearwatch $(DESTDIR)$(BINDIR)/gearwatch
 	install -m 755 $(BUILD)/gearwatchd $(DESTDIR)$(SBINDIR)/gearwatchd
 	install -m 644 etc/gearwatch.conf $(DESTDIR)$(SYSCONFDIR)/gearwatch/gearwatch.conf
+	install -m 644 etc/signatures.json $(DESTDIR)$(SYSCONFDIR)/gearwatch/signatures.json
 	sed -e 's|@SBINDIR@|$(SBINDIR)|g' -e 's|@SYSCONFDIR@|$(SYSCONFDIR)|g' systemd/gearwatchd.service.in \
 		> $(DESTDIR)$(UNITDIR)/gearwatchd.service
 	chmod 644 $(DESTDIR)$(UNITDIR)/gearwatchd.service
