@@ -509,12 +509,14 @@ int gw_healthy_load(const char *path, const struct gw_gearbox *g, struct gw_heal
 		}
 	}
 	{
-		const char *key;
-		json_t *v;
 		size_t i = 0;
 
-		json_object_foreach(feats, key, v) {
-			h->named[i] = strdup(key);
+		/* the iterator functions, not json_object_foreach: cppcheck cannot see macros */
+		for (void *it = json_object_iter(feats); it && i < h->n_named;
+		     it = json_object_iter_next(feats, it)) {
+			const json_t *v = json_object_iter_value(it);
+
+			h->named[i] = strdup(json_object_iter_key(it));
 			if (!h->named[i]) {
 				r = -ENOMEM;
 				goto cleanup;
