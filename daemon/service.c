@@ -257,7 +257,8 @@ static void emit(const struct gw_analysis_result *r, double latency_s, void *use
 		json_object_set_new(features, r->features[i].name, num(r->features[i].value));
 		gw_alarms_feature(v->p.alarms, r->features[i].name, r->features[i].value);
 	}
-	const bool changed = gw_alarms_end(v->p.alarms) | gw_diagnose_block(v->p.diag, r);
+	const bool rules_changed = gw_alarms_end(v->p.alarms);
+	const bool changed = gw_diagnose_block(v->p.diag, r) || rules_changed;
 	json_t *m = json_pack("{s:o,s:{s:I,s:o,s:o,s:s,s:o,s:o},s:{s:o,s:o,s:o},s:o,s:s,s:o}",
 			      "stream_time_s", num(r->t_end_s),
 			      "block", "index", (json_int_t)r->block, "t_start_s", num(r->t_start_s),
