@@ -24,6 +24,7 @@ enum body { B_CARRIER, B_RING, B_SUN, B_PLANET };
 struct mesh {
 	int i_gear, i_carrier, i_planet; /* DOF indices */
 	double c_carrier, c_planet;      /* deflection = u_gear + c_carrier u_c + c_planet u_p */
+	double offset_m;                 /* + this, from a planet position error */
 };
 
 /* A mesh over one step: its code at the start (old) and end (new) and for how many
@@ -51,7 +52,10 @@ struct gw_model {
 	char names[GW_MODEL_MAX_DOF][24];
 	double m_diag[GW_MODEL_MAX_DOF];
 	double *kc, *kmean, *c;          /* n x n */
-	double f[GW_MODEL_MAX_DOF];
+	struct gw_csr c_csr;             /* c, compressed: the hot path's copy */
+	double f[GW_MODEL_MAX_DOF];          /* the load torque alone */
+	double f_step[GW_MODEL_MAX_DOF];     /* with the mesh offsets' share of this step */
+	bool has_offset;
 	double q[GW_MODEL_MAX_DOF], v[GW_MODEL_MAX_DOF], a[GW_MODEL_MAX_DOF];
 	struct mesh mesh[2][2 * MAX_PLANETS]; /* [stage][sun meshes, ring meshes] */
 	double f_ring_static[MAX_PLANETS];   /* test stage ring mesh forces at mean stiffness */
@@ -63,6 +67,8 @@ struct gw_model {
 	struct slot *slot;                   /* CACHE_SLOTS */
 	double *slot_l;                      /* CACHE_SLOTS x n x n */
 	uint8_t code_prev[2 * MAX_PLANETS];  /* mesh codes at the end of the last step */
+	uint64_t key_prev;                   /* the same, packed (gw_tvms_codes) */
+	const double *steady_inv;            /* the last step's inverse if no mesh switched in it */
 	size_t cache_misses;
 	/* kinematics */
 	double carrier_per_input;            /* carrier revs per input revs */
@@ -204,7 +210,18 @@ static void add_mesh(double *k, size_t n, const struct mesh *me, double kj)
 
 static double deflection(const struct mesh *me, const double *q)
 {
-	return q[me->i_gear] + me->c_carrier * q[me->i_carrier] + me->c_planet * q[me->i_planet];
+	return q[me->i_gear] + me->c_carrier * q[me->i_carrier] + me->c_planet * q[me->i_planet] +
+	       me->offset_m;
+}
+
+/* A mesh offset d adds -k d v to the load (from the energy k (v q + d)^2 / 2). */
+static void add_offset_load(double *f, const struct mesh *me, double k)
+{
+	const double g = -k * me->offset_m;
+
+	f[me->i_gear] += g;
+	f[me->i_carrier] += g * me->c_carrier;
+	f[me->i_planet] += g * me->c_planet;
 }
 
 /* Mesh stiffness over a step; the reaction stage (stage 1) takes the contact bits only. */
@@ -426,9 +443,9 @@ int gw_model_new(const struct gw_config *cfg, const struct gw_sim_opts *o,
 			m->m_diag[ip] = mc->planet_inertia_kgm2 / (rb_p * rb_p);
 			snprintf(m->names[ip], 24, "%s.planet%d", stage_name[s], p + 1);
 			m->mesh[s][p] = (struct mesh){
-				(int)idx(m, s, B_SUN), (int)idx(m, s, B_CARRIER), (int)ip, -kap_s, 1.0 };
+				(int)idx(m, s, B_SUN), (int)idx(m, s, B_CARRIER), (int)ip, -kap_s, 1.0, 0.0 };
 			m->mesh[s][m->np + p] = (struct mesh){
-				(int)idx(m, s, B_RING), (int)idx(m, s, B_CARRIER), (int)ip, -kap_r, -1.0 };
+				(int)idx(m, s, B_RING), (int)idx(m, s, B_CARRIER), (int)ip, -kap_r, -1.0, 0.0 };
 		}
 	}
 	m->m_ring_local = mc->ring_inertia_kgm2 / (rb_r * rb_r);
@@ -450,6 +467,9 @@ int gw_model_new(const struct gw_config *cfg, const struct gw_sim_opts *o,
 		m->c[i] = mc->rayleigh_beta_s * m->kmean[i];
 	for (size_t i = 0; i < n; i++)
 		m->c[i * n + i] += mc->rayleigh_alpha_per_s * m->m_diag[i];
+	r = gw_csr_from_dense(m->c, n, &m->c_csr);
+	if (r < 0)
+		goto fail;
 
 	const double load = isnan(o->load_nm) ? mc->load_nm : o->load_nm;
 
@@ -459,6 +479,13 @@ int gw_model_new(const struct gw_config *cfg, const struct gw_sim_opts *o,
 		goto fail;
 	}
 	m->f[idx(m, 0, B_RING)] = load / rb_r;
+	/* planet 1's pin displaced by e along the carrier's rotation shortens both its meshes as a
+	 * carrier rotation of e would: d_s = -k_s e, d_r = -k_r e */
+	const double e_m = mc->planet1_position_error_um * 1e-6;
+
+	m->mesh[0][0].offset_m = -kap_s * e_m;
+	m->mesh[0][m->np].offset_m = -kap_r * e_m;
+	m->has_offset = e_m != 0;
 
 	/* modes and the step */
 	double hz[GW_MODEL_MAX_DOF];
@@ -513,7 +540,7 @@ int gw_model_new(const struct gw_config *cfg, const struct gw_sim_opts *o,
 		step_state st[2 * MAX_PLANETS];
 		double *l = m->work;
 
-		gw_tvms_codes(&m->tvms, 0.0, m->code_prev);
+		m->key_prev = gw_tvms_codes(&m->tvms, 0.0, m->code_prev);
 		steady_states(m, m->code_prev, st);
 		assemble(m, st, l);
 		r = gw_chol_factor(l, l, n);
@@ -522,6 +549,8 @@ int gw_model_new(const struct gw_config *cfg, const struct gw_sim_opts *o,
 			goto fail;
 		}
 		memcpy(m->q, m->f, n * sizeof *m->q);
+		for (int j = 0; j < 2 * m->np; j++)
+			add_offset_load(m->q, &m->mesh[0][j], step_stiffness(m, 0, j, st[j]));
 		gw_chol_solve(l, m->q, n);
 	}
 
@@ -608,6 +637,11 @@ double gw_model_max_mode_hz(const struct gw_model *m)
 	return m->max_mode_hz;
 }
 
+size_t gw_model_factorisations(const struct gw_model *m)
+{
+	return m->cache_misses;
+}
+
 size_t gw_model_dof(const struct gw_model *m)
 {
 	return m->n;
@@ -629,6 +663,9 @@ int gw_model_static(const struct gw_model *m, double *q)
 	r = gw_chol_factor(m->kmean, l, n);
 	if (r == 0) {
 		memcpy(q, m->f, n * sizeof *q);
+		for (int s = 0; s < 2; s++)
+			for (int j = 0; j < 2 * m->np; j++)
+				add_offset_load(q, &m->mesh[s][j], gw_tvms_mean(&m->tvms, j >= m->np));
 		gw_chol_solve(l, q, n);
 	}
 	free(l);
@@ -685,10 +722,6 @@ static void step_states(struct gw_model *m, const uint8_t *code, double t, size_
 {
 	const int nm = 2 * m->np;
 
-	if (memcmp(code, m->code_prev, (size_t)nm) == 0) {
-		steady_states(m, code, st);
-		return;
-	}
 	int count[2 * MAX_PLANETS] = { 0 };
 	const double dt = m->nm.dt;
 
@@ -716,15 +749,37 @@ static int substep(struct gw_model *m, double t)
 	const int np = m->np;
 	const size_t ir = idx(m, 0, B_RING);
 
-	gw_tvms_codes(&m->tvms, m->zr * crev, code);
-	step_states(m, code, t, cursor, st);
+	const uint64_t key = gw_tvms_codes(&m->tvms, m->zr * crev, code);
+	const bool same = np <= 10 ? key == m->key_prev
+				   : memcmp(code, m->code_prev, 2 * (size_t)np) == 0;
+	const double *inv;
+
+	/* most steps repeat the last one's states: skip the lookup */
+	if (same && m->steady_inv) {
+		steady_states(m, code, st);
+		inv = m->steady_inv;
+	} else {
+		if (same)
+			steady_states(m, code, st);
+		else
+			step_states(m, code, t, cursor, st);
+		inv = keff_inverse(m, st);
+		m->steady_inv = same ? inv : NULL;
+	}
 	memcpy(m->code_prev, code, 2 * (size_t)np);
-
-	const double *inv = keff_inverse(m, st);
-
+	m->key_prev = key;
 	if (!inv)
 		return -ERANGE;
-	gw_newmark_step(&m->nm, inv, m->m_diag, m->c, m->f, m->q, m->v, m->a, m->n);
+	const double *f = m->f;
+
+	if (m->has_offset) {
+		memcpy(m->f_step, m->f, m->n * sizeof *m->f_step);
+		for (int j = 0; j < 2 * np; j++)
+			if (m->mesh[0][j].offset_m != 0)
+				add_offset_load(m->f_step, &m->mesh[0][j], step_stiffness(m, 0, j, st[j]));
+		f = m->f_step;
+	}
+	gw_newmark_step_csr(&m->nm, inv, m->m_diag, &m->c_csr, f, m->q, m->v, m->a, m->n);
 
 	double force[MAX_PLANETS];
 

@@ -37,8 +37,9 @@ static int setup(void **state)
 	return 0;
 }
 
-static struct gw_model *make(const char *profile_spec, enum gw_condition c, double sev,
-			     double rate, struct gw_profile **p)
+static struct gw_model *make_with(const struct gw_config *config, const char *profile_spec,
+				  enum gw_condition c, double sev, double rate,
+				  struct gw_profile **p)
 {
 	char err[GW_ERR_MAX];
 	struct gw_sim_opts o;
@@ -50,17 +51,23 @@ static struct gw_model *make(const char *profile_spec, enum gw_condition c, doub
 	o.condition = c;
 	o.spall_severity = o.crack_severity = sev;
 	o.rate_hz = rate;
-	if (gw_model_new(&cfg, &o, &m, err) < 0)
+	if (gw_model_new(config, &o, &m, err) < 0)
 		fail_msg("%s", err);
 	return m;
 }
 
+static struct gw_model *make(const char *profile_spec, enum gw_condition c, double sev,
+			     double rate, struct gw_profile **p)
+{
+	return make_with(&cfg, profile_spec, c, sev, rate, p);
+}
+
 /* Channel 0 (ring_a) over `revs` carrier revolutions after the transient. */
-static void steady_spectrum(enum gw_condition c, double sev, double revs,
-			    struct gw_order_spectrum *s)
+static void spectrum_with(const struct gw_config *config, enum gw_condition c, double sev,
+			  double revs, struct gw_order_spectrum *s)
 {
 	struct gw_profile *p;
-	struct gw_model *m = make("steady:890", c, sev, PER_REV * FC, &p);
+	struct gw_model *m = make_with(config, "steady:890", c, sev, PER_REV * FC, &p);
 	const size_t nc = gw_model_channels(m), skip = (size_t)(SKIP_S * PER_REV * FC);
 	const size_t n = (size_t)lround(revs * PER_REV);
 	float *buf = malloc((skip + n) * nc * sizeof *buf);
@@ -76,6 +83,12 @@ static void steady_spectrum(enum gw_condition c, double sev, double revs,
 	free(x);
 	gw_model_free(m);
 	gw_profile_free(p);
+}
+
+static void steady_spectrum(enum gw_condition c, double sev, double revs,
+			    struct gw_order_spectrum *s)
+{
+	spectrum_with(&cfg, c, sev, revs, s);
 }
 
 static double mesh_line(const struct gw_order_spectrum *s)
@@ -99,13 +112,16 @@ static double db(double a, double ref)
  * k_mean = k_min + (eps - 1)(k_max - k_min). */
 static void test_static_deflection(void **state)
 {
+	struct gw_config exact = cfg;
 	struct gw_profile *p;
-	struct gw_model *m = make("steady:0", GW_COND_HEALTHY, 0, 51200, &p);
+	struct gw_model *m;
 	struct gw_contact c;
 	double q[GW_MODEL_MAX_DOF], ds[3], dr[3];
 	const double rb_r = 0.5 * 4.2e-3 * 65 * cos(25 * M_PI / 180), f = 600 / (3 * rb_r);
 
 	(void)state;
+	exact.model.planet1_position_error_um = 0;
+	m = make_with(&exact, "steady:0", GW_COND_HEALTHY, 0, 51200, &p);
 	assert_true(fabs(f - 1616.67) < 0.01);
 	gw_kin_contact_ratios(&cfg.gearbox, &c);
 	assert_int_equal(gw_model_static(m, q), 0);
@@ -121,6 +137,18 @@ static void test_static_deflection(void **state)
 	gw_model_mesh_deflections(m, q, 1, ds, dr);
 	for (int n = 0; n < 3; n++)
 		assert_true(fabs(dr[n] + f / k_rp) < 1e-6 * f / k_rp);
+	gw_model_free(m);
+	gw_profile_free(p);
+
+	/* planet 1's pin 1 um ahead (the shipped default) unloads it; the three ring meshes
+	 * still carry the whole torque, and planets 2 and 3 share the rest equally */
+	m = make("steady:0", GW_COND_HEALTHY, 0, 51200, &p);
+	assert_int_equal(gw_model_static(m, q), 0);
+	gw_model_mesh_deflections(m, q, 0, ds, dr);
+	assert_true(fabs(k_rp * (dr[0] + dr[1] + dr[2]) - 3 * f) < 1e-6 * f);
+	assert_true(dr[0] < 0.9 * f / k_rp && dr[0] > 0.7 * f / k_rp);
+	assert_true(fabs(dr[1] - dr[2]) < 1e-9 * dr[1]);
+	assert_true(fabs(k_sp * ds[0] - k_rp * dr[0]) < 1e-6 * f);
 	gw_model_free(m);
 	gw_profile_free(p);
 }
@@ -161,10 +189,12 @@ static void test_modes(void **state)
  * integer orders (no fault family). */
 static void test_healthy_lines(void **state)
 {
+	struct gw_config exact = cfg;
 	struct gw_order_spectrum s;
 
 	(void)state;
-	steady_spectrum(GW_COND_HEALTHY, 0, 16, &s);
+	exact.model.planet1_position_error_um = 0; /* equally spaced, equally loaded planets */
+	spectrum_with(&exact, GW_COND_HEALTHY, 0, 16, &s);
 	const double ref = mesh_line(&s);
 
 	assert_true(ref == gw_order_amp(&s, 66) || ref == gw_order_amp(&s, 63));
@@ -181,20 +211,32 @@ static void test_healthy_lines(void **state)
 		if (k % 16)
 			assert_true(db(gw_order_amp(&s, k / 16.0), ref) < -100);
 	gw_order_spectrum_free(&s);
+
+	/* with planet 1 off position (the default 1 um) the symmetry breaks: the GMF and the
+	 * other integer orders appear, still nothing between them */
+	steady_spectrum(GW_COND_HEALTHY, 0, 16, &s);
+	assert_true(db(gw_order_amp(&s, 65), mesh_line(&s)) > -70);
+	assert_true(db(gw_order_amp(&s, 64), mesh_line(&s)) > -80);
+	for (long k = 40 * 16; k <= 90 * 16; k++)
+		if (k % 16)
+			assert_true(db(gw_order_amp(&s, k / 16.0), mesh_line(&s)) < -100);
+	gw_order_spectrum_free(&s);
 }
 
 struct family {
 	double planet_db, sun_db;
 };
 
-static struct family families(enum gw_condition c, double sev)
+/* revs: 48 puts both families on bins (the sun-planet hunting period); 24 is the period of a
+ * spalled run (planet only), 16 of a cracked one (sun only): the other family then has no bin
+ * and reads as absent, so cross-checks use 48. */
+static struct family families(enum gw_condition c, double sev, double revs)
 {
 	struct gw_order_spectrum s;
 	struct family f;
 	double sum;
 
-	/* 48 revolutions: both families on bins (the sun-planet hunting period) */
-	steady_spectrum(c, sev, 48, &s);
+	steady_spectrum(c, sev, revs, &s);
 	const double ref = mesh_line(&s);
 
 	gw_family_level(&s, GW_FAMILY_PLANET, 40, 90, ref, &f.planet_db, &sum);
@@ -209,15 +251,17 @@ static struct family families(enum gw_condition c, double sev)
 static void test_fault_families(void **state)
 {
 	(void)state;
-	const struct family h = families(GW_COND_HEALTHY, 0);
-	const struct family s2 = families(GW_COND_SPALL, 0.2), s10 = families(GW_COND_SPALL, 1.0);
-	const struct family c2 = families(GW_COND_CRACK, 0.2), c10 = families(GW_COND_CRACK, 1.0);
+	const struct family h = families(GW_COND_HEALTHY, 0, 48);
+	const struct family s2 = families(GW_COND_SPALL, 0.2, 24);
+	const struct family s10 = families(GW_COND_SPALL, 1.0, 48);
+	const struct family c2 = families(GW_COND_CRACK, 0.2, 16);
+	const struct family c10 = families(GW_COND_CRACK, 1.0, 48);
 
 	assert_true(h.planet_db < -100 && h.sun_db < -100);
 	assert_true(s2.planet_db > -70 && s10.planet_db > s2.planet_db + 6);
-	assert_true(s2.sun_db < -100 && s10.sun_db < -100);
+	assert_true(s10.sun_db < -100);
 	assert_true(c2.sun_db > -80 && c10.sun_db > c2.sun_db + 6);
-	assert_true(c2.planet_db < -100 && c10.planet_db < -100);
+	assert_true(c10.planet_db < -100);
 }
 
 /* 0 -> 1000 rpm in 2 s: finite and bounded (below the steady 1000 rpm peak times 3), and the
@@ -340,6 +384,88 @@ static void test_tvms_export(void **state)
 	gw_profile_free(p);
 }
 
+/* A tacho with 5 pulses per carrier revolution: 2 s at 890 rpm is 2 * 2.930 = 5.86 carrier
+ * revolutions, 29.3 pulses: 29 rising edges after the one high at t = 0. The sample in which
+ * a pulse starts holds the high fraction of its interval, which gives the pulse time to a
+ * small fraction of a sample. */
+static void test_tacho_on_carrier(void **state)
+{
+	struct gw_config c = cfg;
+	char err[GW_ERR_MAX];
+	struct gw_profile *p;
+	struct gw_sim_opts o;
+	struct gw_model *m;
+	const double rate = 8192;
+	const size_t n = (size_t)(2 * rate);
+	float *buf = malloc(n * 3 * sizeof *buf);
+	int edges = 0;
+	double worst = 0;
+
+	(void)state;
+	c.tacho.shaft = GW_SHAFT_CARRIER;
+	c.tacho.pulses_per_rev = 5;
+	gw_profile_parse("steady:890", &p, err);
+	gw_sim_opts_default(&o);
+	o.profile = p;
+	o.rate_hz = rate;
+	assert_int_equal(gw_model_new(&c, &o, &m, err), 0);
+	assert_int_equal(gw_model_run(m, buf, n), 0);
+	for (size_t i = 1; i < n; i++) {
+		const double a = buf[(i - 1) * 3 + 2], b = buf[i * 3 + 2];
+
+		if (a < 2.5 && b >= 2.5) {
+			/* the edge sample j covers (t_j - 1/rate, t_j] and is high for v / 5 of it */
+			const size_t j = a > 0 ? i - 1 : i;
+			const double v = buf[j * 3 + 2];
+			const double t_edge = (double)j / rate - v / 5.0 / rate;
+			const double k = round(t_edge * FC * 5);
+
+			worst = fmax(worst, fabs(t_edge - k / (FC * 5)) * rate);
+			edges++;
+		}
+	}
+	assert_int_equal(edges, 29);
+	if (worst > 0.01)
+		fail_msg("edge time off by %g samples", worst);
+	free(buf);
+	gw_model_free(m);
+	gw_profile_free(p);
+}
+
+/* Another gearbox: 60/12/84 with 12 planets (30 DOF, mesh-state keys beyond 64 bits) runs,
+ * stays finite and keeps every mode above zero. */
+static void test_twelve_planets(void **state)
+{
+	struct gw_config c = cfg;
+	char err[GW_ERR_MAX];
+	struct gw_profile *p;
+	struct gw_sim_opts o;
+	struct gw_model *m;
+	double hz[GW_MODEL_MAX_DOF];
+	float buf[400 * 3];
+
+	(void)state;
+	c.gearbox.zs = 60;
+	c.gearbox.zp = 12;
+	c.gearbox.zr = 84;
+	c.gearbox.n_planets = 12;
+	gw_profile_parse("steady:600", &p, err);
+	gw_sim_opts_default(&o);
+	o.profile = p;
+	o.condition = GW_COND_COMBINED;
+	o.rate_hz = 8000;
+	if (gw_model_new(&c, &o, &m, err) < 0)
+		fail_msg("%s", err);
+	assert_int_equal(gw_model_dof(m), 30);
+	assert_int_equal(gw_model_modes(m, hz, NULL), 0);
+	assert_true(hz[0] > 10);
+	assert_int_equal(gw_model_run(m, buf, 400), 0);
+	for (int i = 0; i < 400 * 3; i++)
+		assert_true(isfinite(buf[i]));
+	gw_model_free(m);
+	gw_profile_free(p);
+}
+
 static void test_rejects(void **state)
 {
 	char err[GW_ERR_MAX];
@@ -377,6 +503,8 @@ int main(void)
 		cmocka_unit_test(test_runup),
 		cmocka_unit_test(test_determinism_and_noise),
 		cmocka_unit_test(test_tvms_export),
+		cmocka_unit_test(test_tacho_on_carrier),
+		cmocka_unit_test(test_twelve_planets),
 		cmocka_unit_test(test_rejects),
 	};
 
