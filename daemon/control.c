@@ -52,6 +52,14 @@ int gw_control_new(const char *state_dir, gw_control_fn fn, void *user,
 		return -ENAMETOOLONG;
 	}
 	memcpy(sa.sun_path, c->path, sizeof c->path);
+	/* the same directory the event log creates; the socket may come first */
+	if (mkdir(state_dir, 0750) < 0 && errno != EEXIST) {
+		const int e = errno;
+
+		snprintf(err, GW_ERR_MAX, "[state] directory %.300s: %s", state_dir, strerror(e));
+		free(c);
+		return -e;
+	}
 	c->fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
 	/* a stale socket of a previous run is replaced; a live daemon keeps its lock elsewhere */
 	unlink(c->path);
