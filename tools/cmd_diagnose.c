@@ -39,7 +39,7 @@ struct diag_run {
 	struct gw_diag_result res;
 	bool json;
 	enum gw_astate worst;
-	char worst_faults[128];
+	char worst_faults[160];
 };
 
 static void on_result(const struct gw_analysis_result *r, void *user)
