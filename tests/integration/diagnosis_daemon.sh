@@ -94,6 +94,18 @@ until "$GW" ctl -c "$tmp/live.conf" ack >"$tmp/ack" 2>&1; do
 done
 "$GW" ctl -c "$tmp/live.conf" status >"$tmp/st2"
 grep -q '"acknowledged":true' "$tmp/st2" || fail "status after ack: $(cat "$tmp/st2")"
+# live baseline learning: 2 s of stream, then the next block end writes and uses it
+"$GW" ctl -c "$tmp/live.conf" learn-baseline x >/dev/null 2>&1 && fail "learn-baseline x accepted"
+"$GW" ctl -c "$tmp/live.conf" learn-baseline 2 >"$tmp/learn" || fail "learn-baseline: $(cat "$tmp/learn")"
+i=0
+until "$GW" ctl -c "$tmp/live.conf" status | grep -q '"learned_baseline"'; do
+	i=$((i + 1))
+	[ $i -gt 60 ] && fail "no learned baseline after 12 s"
+	sleep 0.2
+done
+[ -s "$tmp/state/baseline-learned.json" ] || fail "baseline-learned.json missing"
+"$GW" diagnose -b "$tmp/state/baseline-learned.json" -s etc/signatures.json "$tmp/healthy.wav" \
+	>/dev/null 2>"$tmp/learned.err" || fail "learned baseline unreadable: $(cat "$tmp/learned.err")"
 kill "$dpid"
 wait "$dpid" || true
 [ -e "$tmp/state/control.sock" ] && fail "control socket left behind"
