@@ -11,5 +11,8 @@ int gw_cmd_modes(int argc, char **argv);
 int gw_cmd_baseline(int argc, char **argv);
 int gw_cmd_diagnose(int argc, char **argv);
 int gw_cmd_ctl(int argc, char **argv);
+int gw_cmd_plot(int argc, char **argv);
+int gw_cmd_top(int argc, char **argv);
+int gw_cmd_compare(int argc, char **argv);
 
 #endif

@@ -15,6 +15,9 @@ static const struct gw_command commands[] = {
 	{ "baseline", "learn the healthy baseline from healthy recordings", gw_cmd_baseline },
 	{ "diagnose", "diagnosis and alarm state of recordings, offline", gw_cmd_diagnose },
 	{ "ctl", "commands to a running gearwatchd: ack, status, learn-baseline", gw_cmd_ctl },
+	{ "plot", "draw a spectrum, order map, TVMS, signal, TSA or trend picture (PNG)", gw_cmd_plot },
+	{ "top", "live terminal dashboard of a running gearwatchd", gw_cmd_top },
+	{ "compare", "order spectra of a measured and a simulated recording, correlated", gw_cmd_compare },
 };
 #define N_COMMANDS (sizeof commands / sizeof commands[0])
 

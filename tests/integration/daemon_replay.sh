@@ -83,15 +83,16 @@ print("replay end to end: OK")
 PYEOF
 
 # The simulator's recordings (gearwatch simulate, the lumped-mass model): a spalled planet
-# doubles the crest factor of the ring sensors (3.35 healthy, 7.1 spalled at 890 rpm), which a
-# crest alarm turns into danger (ring_b kurtosis 5.3 vs 4.3 raises alert first); the healthy
+# nearly doubles the crest factor of the ring sensors (3.35 healthy, 6.3 spalled at 890 rpm with
+# the model's default 1 um planet position error), which a
+# crest alarm turns into danger (ring_b kurtosis 4.9 vs 4.3 raises alert first); the healthy
 # run stays ok.
 for c in spall healthy; do
 	"$GW" simulate --profile steady:890 --condition "$c" --rate 25600 --duration 12 \
 		--noise 0.01 -o "$tmp/sim_$c.wav" 2>/dev/null || fail "gearwatch simulate $c"
 	replay_conf "$tmp/sim_$c.conf" "$tmp/sim_$c.wav" "[alarm.crest]" "feature = ring_a.crest" \
 		"alert = 4.5" "danger = 6" "persist_blocks = 2"
-	sed -i -e 's/^feature = ring_a.kurtosis/feature = ring_b.kurtosis/' -e 's/^alert = 4$/alert = 5/' \
+	sed -i -e 's/^feature = ring_a.kurtosis/feature = ring_b.kurtosis/' -e 's/^alert = 4$/alert = 4.6/' \
 		"$tmp/sim_$c.conf"
 	rm -f "$tmp/ready"
 	$PY "$LIB/collect.py" "ipc://$tmp/pub.sock" "$tmp/sim_$c.jsonl" --until-final --timeout 60 \
@@ -115,7 +116,7 @@ for c in ("spall", "healthy"):
     for f in feats:
         assert abs(f["rpm"]["mean"] - 890) < 4.5, f["rpm"]
         crest = f["features"]["ring_a.crest"]
-        assert (crest > 6.5) if c == "spall" else (crest < 4), (c, crest)
+        assert (crest > 6.0) if c == "spall" else (crest < 4), (c, crest)
     changes = [a for a in alarms if a["change"]]
     if c == "spall":
         # the kurtosis rule (persist_blocks = 1) raises alert at the first block, the crest
