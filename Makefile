@@ -4,7 +4,7 @@
 #   make check      build, quality gates (gcc -Werror, clang, cppcheck) and every test
 #   make sanitize   build and run the tests under ASan+UBSan
 #   make bench      benchmarks (figures, never assertions)
-#   make signatures regenerate etc/signatures.json from the model (about 2 minutes)
+#   make signatures regenerate etc/signatures.json from the model (1-2 minutes)
 #   make eval       measure the diagnosis, write docs/evaluation.md (about 15 minutes)
 #   make install PREFIX=/usr/local DESTDIR=...
 # Missing Debian packages are installed first by tools/install-deps.
@@ -129,7 +129,7 @@ sanitize: | $(BUILD)/config.mk
 bench: all $(BENCH_BIN)
 	$(Q)GW_BUILD=$(BUILD) tests/bench/run-bench
 
-# The model's reference fault signatures for the shipped rig. Generation takes about two
+# The model's reference fault signatures for the shipped rig. Generation takes one to two
 # minutes, so the result is shipped in etc/ and this target only remakes it.
 signatures: $(BUILD)/gearwatch
 	$(call say,SIG,etc/signatures.json)
