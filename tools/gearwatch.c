@@ -7,10 +7,14 @@
 
 static const struct gw_command commands[] = {
 	{ "kinematics", "frequencies and orders of the configured gearbox at a speed", gw_cmd_kinematics },
-	{ "simulate", "simulate the rig (healthy, spall, crack, combined) into a WAV recording", gw_cmd_simulate },
-	{ "modes", "natural frequencies of the rig model", gw_cmd_modes },
 	{ "analyze", "order tracking, spectra, sidebands and gear metrics of a recording", gw_cmd_analyze },
 	{ "subscribe", "print what gearwatchd publishes, report lost messages", gw_cmd_subscribe },
+	{ "signatures", "reference fault signatures from the model, for the diagnosis", gw_cmd_signatures },
+	{ "simulate", "simulate the rig (healthy, spall, crack, combined) into a WAV recording", gw_cmd_simulate },
+	{ "modes", "natural frequencies of the rig model", gw_cmd_modes },
+	{ "baseline", "learn the healthy baseline from healthy recordings", gw_cmd_baseline },
+	{ "diagnose", "diagnosis and alarm state of recordings, offline", gw_cmd_diagnose },
+	{ "ctl", "commands to a running gearwatchd: ack, status, learn-baseline", gw_cmd_ctl },
 	{ "plot", "draw a spectrum, order map, TVMS, signal, TSA or trend picture (PNG)", gw_cmd_plot },
 	{ "top", "live terminal dashboard of a running gearwatchd", gw_cmd_top },
 	{ "compare", "order spectra of a measured and a simulated recording, correlated", gw_cmd_compare },
