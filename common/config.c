@@ -774,33 +774,38 @@ static int on_key(void *user, const char *section, const char *name, const char 
 /* inih asks for one line at a time: counting them here gives every message its line, and
  * section headers are checked here so that an empty unknown section is still reported.
  * Leading blanks are dropped, so indentation never turns into inih's value continuation. */
+static int next_char(struct parser *p)
+{
+	if (p->file)
+		return getc(p->file);
+	return p->text[p->pos] ? (unsigned char)p->text[p->pos++] : EOF;
+}
+
 static char *read_line(char *buf, int size, void *stream)
 {
 	struct parser *p = stream;
-	char *got;
+	size_t n = 0;
+	int c = EOF;
+	bool nul = false;
 
-	if (p->file) {
-		got = fgets(buf, size, p->file);
-	} else {
-		size_t n = 0;
-
-		if (!p->text[p->pos])
-			return NULL;
-		while (p->text[p->pos] && n + 1 < (size_t)size) {
-			char c = p->text[p->pos++];
-
-			buf[n++] = c;
-			if (c == '\n')
-				break;
+	/* by character, not fgets: a NUL byte must not hide the rest of its line */
+	while (n + 1 < (size_t)size && (c = next_char(p)) != EOF) {
+		if (c == '\0') {
+			nul = true;
+			continue;
 		}
-		buf[n] = '\0';
-		got = buf;
+		buf[n++] = (char)c;
+		if (c == '\n')
+			break;
 	}
-	if (!got)
+	if (n == 0 && c == EOF && !nul)
 		return NULL;
+	buf[n] = '\0';
 	p->line = p->newlines + 1;
-	size_t len = strlen(buf);
+	size_t len = n;
 
+	if (nul)
+		fail(p, p->line, "NUL byte in the line (a text file was expected)");
 	if (len && buf[len - 1] == '\n')
 		p->newlines++;
 	else if (len + 1 == (size_t)size)

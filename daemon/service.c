@@ -283,7 +283,7 @@ static json_t *status_json(struct svc *v, const char *state, bool final)
 	json_t *can = NULL;
 
 	if (v->p.cfg.source.type == GW_SOURCE_CAN || v->p.cfg.source.type == GW_SOURCE_CANDUMP)
-		can = json_pack("{s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I}",
+		can = json_pack("{s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I}",
 				"frames", (json_int_t)gw_source_stat_get(c, frames),
 				"accel_frames", (json_int_t)gw_source_stat_get(c, accel_frames),
 				"tacho_frames", (json_int_t)gw_source_stat_get(c, tacho_frames),
@@ -297,7 +297,8 @@ static json_t *status_json(struct svc *v, const char *state, bool final)
 				"bus_off", (json_int_t)gw_source_stat_get(c, bus_off),
 				"pulses", (json_int_t)gw_source_stat_get(c, pulses),
 				"unmatched_pulses", (json_int_t)gw_source_stat_get(c, unmatched_pulses),
-				"bad_mtu", (json_int_t)gw_source_stat_get(st, bad_mtu));
+				"bad_mtu", (json_int_t)gw_source_stat_get(st, bad_mtu),
+				"time_jumps", (json_int_t)gw_source_stat_get(st, time_jumps));
 	json_t *src = json_pack(
 		"{s:s,s:f,s:i,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:b}",
 		"type", gw_source_type_name(v->p.cfg.source.type), "rate_hz", v->p.src->rate,

@@ -38,6 +38,7 @@ struct gw_source_stats {
 	uint64_t bad_samples;     /* non-finite samples replaced by 0 */
 	uint64_t files;           /* replay: files opened */
 	uint64_t bad_lines;       /* candump: lines that did not parse */
+	uint64_t time_jumps;      /* candump: timestamps backwards or far ahead, not paced */
 	uint64_t bad_mtu;         /* can: reads of neither CAN_MTU nor CANFD_MTU bytes */
 	struct gw_can_counters can;
 };

@@ -13,6 +13,10 @@
 #include "candump.h"
 #include "source.h"
 
+/* Frames of one capture follow each other within milliseconds; a larger step ahead is a
+ * discontinuity of the log, not a pause to reproduce. */
+#define GW_CANDUMP_MAX_STEP_S 1.0
+
 struct candump {
 	FILE *f;
 	char *line;
@@ -20,8 +24,8 @@ struct candump {
 	unsigned long lineno;
 	struct gw_can_decoder *dec;
 	bool have_t0;
-	double t0_log_s;
-	uint64_t t0_ns;
+	double last_log_s;        /* timestamp of the previous frame */
+	uint64_t due_ns;          /* when the previous frame was due */
 	bool eof;
 };
 
@@ -124,14 +128,21 @@ static int candump_read(struct gw_source *s, struct gw_block *blk)
 			break;
 		}
 		if (s->cfg.source.realtime) {
+			/* Paced frame to frame, as canplayer does. A step backwards or a jump of
+			 * more than GW_CANDUMP_MAX_STEP_S ahead is a discontinuity of the log (a
+			 * restart of candump, a corrupted timestamp): counted, not waited for. */
+			double step = c->have_t0 ? rec.time_s - c->last_log_s : 0;
+
 			if (!c->have_t0) {
 				c->have_t0 = true;
-				c->t0_log_s = rec.time_s;
-				c->t0_ns = gw_now_ns();
+				c->due_ns = gw_now_ns();
+			} else if (!(step >= 0 && step <= GW_CANDUMP_MAX_STEP_S)) {
+				gw_source_stat_add(&s->stats, time_jumps, 1);
+				step = 0;
 			}
-			double dt = rec.time_s - c->t0_log_s;
-
-			if (dt > 0 && gw_source_wait_until(s, c->t0_ns + (uint64_t)(dt * 1e9))) {
+			c->last_log_s = rec.time_s;
+			c->due_ns += (uint64_t)(step * 1e9);
+			if (step > 0 && gw_source_wait_until(s, c->due_ns)) {
 				result = 0;
 				break;
 			}

@@ -5,11 +5,9 @@
 # daemon_candump.sh; the lines one by one in tests/unit/test_bad_candump.c.
 . tests/integration/lib/common.sh
 
-# Known bug (reported): daemon/source_candump.c candump_read() waits until t0 + (t - t0_log)
-# for every frame, however far ahead t is: a timestamp 1e6 s ahead stalls the replay for
-# 11 days (and (uint64_t)(dt * 1e9) is undefined above 1.8e10 s). Listed as XFAIL; an XPASS
-# fails so that the entry is removed once fixed.
-known_bugs=" jump "
+# Known bugs: none at the moment (a forward jump once stalled the replay for its length).
+# A listed one is an XFAIL; an XPASS fails so that the entry is removed once fixed.
+known_bugs=" "
 xfail=""
 
 # 64 accel frames (classic CAN, one sample frame of 2 x int16 each) 1 ms apart from T0,
@@ -58,6 +56,8 @@ grep -q "stopped (end of input) after 0.128 s of stream" "$tmp/back.err" ||
 # forward jump: 64 frames at 1 s, 64 at 1e6 s
 { frames 1 0; frames 1000000 64; } >"$tmp/jump.log"
 run jump "$tmp/jump.log" 5
+grep -q "stopped (end of input) after 0.128 s of stream" "$tmp/jump.err" ||
+	fail "jump: frames lost: $(cat "$tmp/jump.err")"
 
 for x in $xfail; do echo "XFAIL (known bug): $x"; done
 for x in $known_bugs; do

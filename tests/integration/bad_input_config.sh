@@ -34,10 +34,7 @@ cases = 0
 failures = []
 # Bugs found here in code this test does not own, reported to its owner: the case still runs
 # and is listed as XFAIL; once fixed it fails as XPASS so that the entry is removed.
-known_bugs = {
-    "NUL byte in a line": "common/config.c read_line(): strlen() stops at a NUL byte, the rest "
-                          "of the line is silently dropped and every later line number is one low",
-}
+known_bugs = {}
 xfails = []
 
 
@@ -269,7 +266,7 @@ run(text + ["[sensor.extra]", "channel = 0", "sensitivity_mv_per_g = 1"],
 run(bytes(range(256)).decode("latin-1") * 4, r"^@:\d+: ", "binary garbage")
 with open(os.path.join(tmp, "nul.conf"), "wb") as f:
     f.write(b"[gearbox]\nplanets = 3\x00x\nbogus = 1\n")
-run(None, r"^@:(2: planets: expected an integer|2: .*NUL|3: unknown key 'bogus')", "NUL byte in a line",
+run(None, r"^@:2: NUL byte in the line", "NUL byte in a line",
     path=os.path.join(tmp, "nul.conf"))
 
 # files that cannot be read
