@@ -27,6 +27,15 @@ const char *gw_level_name(enum gw_level l)
 	return l == GW_LEVEL_DANGER ? "danger" : l == GW_LEVEL_ALERT ? "alert" : "ok";
 }
 
+/* Features named *_db are already levels in dB (sideband families): their rise over the
+ * baseline is a difference, and their baseline may be any finite number. */
+static bool is_db_feature(const char *name)
+{
+	size_t n = strlen(name);
+
+	return n >= 3 && strcmp(name + n - 3, "_db") == 0;
+}
+
 int gw_alarms_new(const struct gw_config *cfg, const struct gw_baseline *baseline,
 		  struct gw_alarms **out, char err[GW_ERR_MAX])
 {
@@ -40,11 +49,14 @@ int gw_alarms_new(const struct gw_config *cfg, const struct gw_baseline *baselin
 		r->cfg = cfg->alarm[i];
 		if (!r->cfg.over_baseline)
 			continue;
+		const bool db = is_db_feature(r->cfg.feature);
+
 		if (!baseline || gw_baseline_get(baseline, r->cfg.feature, &r->baseline) < 0 ||
-		    !(r->baseline > 0)) {
-			snprintf(err, GW_ERR_MAX, "%.300s:%d: [alarm.%s]: over_baseline needs a positive "
+		    !(db ? isfinite(r->baseline) : r->baseline > 0)) {
+			snprintf(err, GW_ERR_MAX, "%.300s:%d: [alarm.%s]: over_baseline needs a %s "
 				 "value of '%s' in [baseline] path%s", cfg->path, r->cfg.line,
-				 r->cfg.name, r->cfg.feature, baseline ? "" : " (none configured)");
+				 r->cfg.name, db ? "finite" : "positive", r->cfg.feature,
+				 baseline ? "" : " (none configured)");
 			free(a);
 			return -EINVAL;
 		}
@@ -89,9 +101,13 @@ void gw_alarms_feature(struct gw_alarms *a, const char *name, double value)
 		if (strcmp(r->cfg.feature, name) != 0 || !isfinite(value))
 			continue;
 		if (r->cfg.over_baseline) {
-			if (!(value > 0))
-				continue;
-			v = 20 * log10(value / r->baseline);
+			if (is_db_feature(name)) {
+				v = value - r->baseline;
+			} else {
+				if (!(value > 0))
+					continue;
+				v = 20 * log10(value / r->baseline);
+			}
 		}
 		r->seen = true;
 		r->raw = value;

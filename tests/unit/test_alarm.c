@@ -65,7 +65,8 @@ static void test_over_baseline(void **state)
 {
 	char path[] = "/tmp/gw-baseline-XXXXXX";
 	int fd = mkstemp(path);
-	const char text[] = "{\"schema\":1,\"features\":{\"x.rms\":0.5,\"x.neg\":-1,\"s\":\"t\"}}";
+	const char text[] = "{\"schema\":1,\"features\":{\"x.rms\":0.5,\"x.neg\":-1,\"s\":\"t\","
+			    "\"x.sb_planet_db\":-60}}";
 	struct gw_baseline *bl;
 	struct gw_alarms *a;
 
@@ -88,8 +89,20 @@ static void test_over_baseline(void **state)
 	assert_int_equal(gw_config_load_string("\n[alarm.n]\nfeature = x.neg\nalert = 1\n"
 					       "danger = 2\nover_baseline = yes\n", "t.conf", &cfg, err), 0);
 	assert_int_equal(gw_alarms_new(&cfg, bl, &a, err), -EINVAL);
-	assert_non_null(strstr(err, "t.conf:2: [alarm.n]"));
+	if (!strstr(err, "t.conf:2: [alarm.n]"))
+		fail_msg("%s", err);
 	assert_int_equal(gw_alarms_new(&cfg, NULL, &a, err), -EINVAL);
+	/* a dB feature (negative, like every sideband level) rises by a difference */
+	assert_int_equal(gw_config_load_string("[alarm.sb]\nfeature = x.sb_planet_db\nalert = 6\n"
+					       "danger = 20\nover_baseline = true\npersist_blocks = 1\n",
+					       "t.conf", &cfg, err), 0);
+	assert_int_equal(gw_alarms_new(&cfg, bl, &a, err), 0);
+	assert_false(block(a, "x.sb_planet_db", -55));  /* 5 dB over */
+	assert_true(block(a, "x.sb_planet_db", -53.5)); /* 6.5 dB over */
+	assert_int_equal(gw_alarms_state(a), GW_LEVEL_ALERT);
+	assert_true(block(a, "x.sb_planet_db", -39));   /* 21 dB over */
+	assert_int_equal(gw_alarms_state(a), GW_LEVEL_DANGER);
+	gw_alarms_free(a);
 	gw_baseline_free(bl);
 	unlink(path);
 }
