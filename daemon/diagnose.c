@@ -125,6 +125,11 @@ fail:
 	return r < 0 ? r : -ENOMEM;
 }
 
+enum gw_astate gw_diagnose_state(const struct gw_diagnose *d)
+{
+	return d ? d->state : GW_ASTATE_OK;
+}
+
 void gw_diagnose_free(struct gw_diagnose *d)
 {
 	if (!d)

@@ -20,6 +20,7 @@
 #include <jansson.h>
 #include <stdbool.h>
 
+#include "alarmstate.h"
 #include "analysis.h"
 #include "config.h"
 #include "source.h"
@@ -31,6 +32,9 @@ struct gw_diagnose;
 int gw_diagnose_new(const struct gw_config *eff, double rate_hz, int channels,
 		    bool with_control, struct gw_diagnose **out, char err[GW_ERR_MAX]);
 void gw_diagnose_free(struct gw_diagnose *d);
+
+/* The diagnosis' own alarm state (ok when d is NULL or the diagnosis is off). */
+enum gw_astate gw_diagnose_state(const struct gw_diagnose *d);
 
 /* Carry the alarm state, acknowledge and learning over a reload. */
 void gw_diagnose_inherit(struct gw_diagnose *d, struct gw_diagnose *old);

@@ -218,6 +218,16 @@ static void log_event(struct svc *v, json_t *ev)
 		gw_log(LOG_ERR, "cannot append to %s: %s", gw_eventlog_path(v->p.log), strerror(-r));
 }
 
+/* What status, features and the event log report: the higher of the threshold rules' state
+ * and the diagnosis' (the alarm message gets the same from gw_diagnose_annotate). */
+static const char *overall_state(const struct svc *v)
+{
+	const enum gw_level rules = gw_alarms_state(v->p.alarms);
+	const enum gw_astate diag = gw_diagnose_state(v->p.diag);
+
+	return (int)diag > (int)rules ? gw_astate_name(diag) : gw_level_name(rules);
+}
+
 static void send_alarm(struct svc *v, bool change, double stream_time_s)
 {
 	json_t *m = json_pack("{s:o,s:s,s:s,s:b,s:o}", "stream_time_s", num(stream_time_s),
@@ -266,7 +276,7 @@ static void emit(const struct gw_analysis_result *r, double latency_s, void *use
 			      "ref_revs", num(r->ref_revs), "carrier_revs", num(r->carrier_revs),
 			      "rpm", "mean", num(r->rpm_mean), "min", num(r->rpm_min), "max",
 			      num(r->rpm_max), "latency_ms", num(latency_s * 1e3), "alarm_state",
-			      gw_level_name(gw_alarms_state(v->p.alarms)), "features", features);
+			      overall_state(v), "features", features);
 
 	if (r->t_end_s > v->stream_time_s)
 		v->stream_time_s = r->t_end_s;
@@ -320,7 +330,7 @@ static json_t *status_json(struct svc *v, const char *state, bool final)
 		"s:{s:I,s:I,s:I,s:I,s:I,s:b,s:{s:o,s:o,s:o}},s:{s:I,s:I,s:I,s:I,s:i},s:{s:I,s:I}}",
 		"stream_time_s", num(v->stream_time_s), "state", state, "final", final,
 		"uptime_s", mono_s(v), "rpm", num(v->p.proc ? gw_process_rpm(v->p.proc) : 0),
-		"alarm_state", gw_level_name(gw_alarms_state(v->p.alarms)), "source", src,
+		"alarm_state", overall_state(v), "source", src,
 		"ring", "slots", (int)gw_ring_slots(v->p.ring),
 		"used", (json_int_t)gw_ring_used(v->p.ring),
 		"dropped_blocks", (json_int_t)(v->acq ? gw_acquire_dropped_blocks(v->acq) : 0),
@@ -351,7 +361,7 @@ static void send_status(struct svc *v, const char *state, bool final)
 	json_decref(m);
 	v->last_status_ns = gw_now_ns();
 	sd_notifyf(0, "STATUS=%s: state %s, %.1f rpm, %llu results, %llu gaps, %llu dropped",
-		   state, gw_level_name(gw_alarms_state(v->p.alarms)),
+		   state, overall_state(v),
 		   v->p.proc ? gw_process_rpm(v->p.proc) : 0.0,
 		   (unsigned long long)(v->p.proc ? gw_process_results(v->p.proc) : 0),
 		   (unsigned long long)gw_source_stat_get(&v->p.src->stats, gaps),
@@ -366,8 +376,7 @@ static void record(struct svc *v, const char *event, const char *why)
 	gw_format_wall_time(gw_wall_now(), wall);
 	ev = json_pack("{s:s,s:i,s:s,s:s,s:o,s:s}", "event", event, "schema", GW_SCHEMA_VERSION,
 		       "machine", v->p.cfg.daemon.machine, "wall_time", wall, "stream_time_s",
-		       num(v->stream_time_s), "alarm_state",
-		       gw_level_name(gw_alarms_state(v->p.alarms)));
+		       num(v->stream_time_s), "alarm_state", overall_state(v));
 	if (why)
 		json_object_set_new(ev, "reason", json_string(why));
 	if (!strcmp(event, "stop"))

@@ -82,6 +82,14 @@ static void check_seq(struct seen *seen, size_t *n_seen, const char *topic, json
 	s->next = seq + 1;
 }
 
+/* A string member, or "?" when a message lacks it (printf's %s must not get NULL). */
+static const char *getstr(json_t *o, const char *key)
+{
+	const char *s = json_string_value(json_object_get(o, key));
+
+	return s ? s : "?";
+}
+
 static double getnum(json_t *o, const char *key)
 {
 	json_t *v = json_object_get(o, key);
@@ -116,14 +124,27 @@ static void print_readable(const char *topic, json_t *m)
 	} else if (kind == 5 && strncmp(topic, "alarm", 5) == 0) {
 		json_t *rules = json_object_get(m, "rules");
 
-		printf(" %s%s", json_string_value(json_object_get(m, "state")),
+		printf(" %s%s", getstr(m, "state"),
 		       json_is_true(json_object_get(m, "change")) ? " (changed)" : "");
 		for (size_t i = 0; i < json_array_size(rules); i++) {
 			json_t *r = json_array_get(rules, i);
 
-			printf(" [%s: %s=%.4g %s]", json_string_value(json_object_get(r, "alarm")),
-			       json_string_value(json_object_get(r, "feature")), getnum(r, "value"),
-			       json_string_value(json_object_get(r, "level")));
+			printf(" [%s: %s=%.4g %s]", getstr(r, "alarm"), getstr(r, "feature"),
+			       getnum(r, "value"), getstr(r, "level"));
+		}
+		/* the diagnosis' faults: what a rig engineer acts on */
+		json_t *faults = json_object_get(m, "faults");
+
+		for (size_t i = 0; i < json_array_size(faults); i++) {
+			json_t *f = json_array_get(faults, i);
+			json_t *planet = json_object_get(f, "planet");
+
+			printf(" {%s", getstr(f, "component"));
+			if (json_is_integer(planet))
+				printf(" %lld", (long long)json_integer_value(planet));
+			printf(" %s severity %.2f confidence %.2f}", getstr(f, "kind"),
+			       getnum(f, "severity"),
+			       getnum(f, "confidence"));
 		}
 	} else if (kind == 6 && strncmp(topic, "status", 6) == 0) {
 		json_t *src = json_object_get(m, "source");
