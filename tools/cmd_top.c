@@ -244,12 +244,11 @@ static void take_features(struct dash *d, const json_t *m)
 	}
 }
 
-/* dB over baseline per component: a "diagnosis" with components (when the daemon's
- * diagnosis publishes one), else over_baseline rules on a family feature. */
+/* dB over baseline per component: from the diagnosis' faults when it has any, else from
+ * over_baseline rules on a family feature. */
 static void take_alarm(struct dash *d, const json_t *m)
 {
 	const json_t *rules = json_object_get(m, "rules"), *x;
-	const json_t *diag = json_object_get(m, "diagnosis");
 	const char *st = json_string_value(json_object_get(m, "state"));
 	size_t i;
 	char what[96] = "";
@@ -268,30 +267,41 @@ static void take_alarm(struct dash *d, const json_t *m)
 			snprintf(what, sizeof what, "%s=%.4g%s", feat ? feat : "?", num(x, "value"),
 				 json_is_true(json_object_get(x, "over_baseline")) ? " dB/base" : "");
 	}
-	if (json_is_object(diag)) {
-		const json_t *comps = json_object_get(diag, "components");
-		const char *fault = json_string_value(json_object_get(diag, "fault"));
-		const char *comp = json_string_value(json_object_get(diag, "component"));
+	/* the diagnosis' faults (alarm JSON "faults", README "Diagnosis"): each faulted
+	 * component shows the strongest rise of its evidence lines over the baseline */
+	const json_t *faults = json_object_get(m, "faults");
 
-		for (i = 0; (x = json_array_get(comps, i)) != NULL; i++) {
+	if (json_is_array(faults)) {
+		char *at = d->diag;
+		size_t left = sizeof d->diag;
+
+		d->diag[0] = '\0';
+		for (i = 0; (x = json_array_get(faults, i)) != NULL; i++) {
 			const char *name = json_string_value(json_object_get(x, "component"));
-			const double db = num(x, "db_over_baseline");
+			const char *kind = json_string_value(json_object_get(x, "kind"));
+			const json_t *ev = json_object_get(x, "evidence"), *e;
+			const json_t *planet = json_object_get(x, "planet");
+			double db = NAN;
 			int c = component_index(name);
 
-			if (!name || !isfinite(db))
-				continue;
-			if (c == 1 && isdigit((unsigned char)name[strlen(name) - 1])) {
-				int p = atoi(name + strcspn(name, "0123456789"));
-
-				if (p >= 1 && p <= MAX_PLANETS)
-					d->over_db[3 + p - 1] = db;
-			} else if (c >= 0) {
+			for (size_t k = 0; (e = json_array_get(ev, k)) != NULL; k++)
+				if (!(num(e, "db_over_baseline") <= db))
+					db = num(e, "db_over_baseline");
+			if (c >= 0 && isfinite(db)) {
 				d->over_db[c] = db;
 				d->over_from_daemon[c] = true;
+				if (c == 1 && json_is_integer(planet) && json_integer_value(planet) >= 1 &&
+				    json_integer_value(planet) <= MAX_PLANETS)
+					d->over_db[3 + json_integer_value(planet) - 1] = db;
 			}
+			int n = snprintf(at, left, "%s %s %.2f: ", name ? name : "?", kind ? kind : "",
+					 num(x, "severity"));
+
+			if (n < 0 || (size_t)n >= left)
+				break;
+			at += n;
+			left -= (size_t)n;
 		}
-		if (comp || fault)
-			snprintf(d->diag, sizeof d->diag, "%s %s: ", comp ? comp : "", fault ? fault : "");
 	}
 	/* the alarm list: state changes (the daemon repeats a standing alarm), and a standing
 	 * alert or danger when top joins */
