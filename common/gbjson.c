@@ -1,6 +1,7 @@
 #include "gbjson.h"
 
 #include <errno.h>
+#include <math.h>
 #include <stdio.h>
 
 json_t *gw_gbjson_new(const struct gw_gearbox *g)
@@ -29,6 +30,32 @@ int gw_gbjson_check(const json_t *root, const struct gw_gearbox *g, const char *
 			 (long long)zs, (long long)n, (long long)zp, (long long)zr, g->zs,
 			 g->n_planets, g->zp, g->zr);
 		return -EINVAL;
+	}
+	return 0;
+}
+
+json_t *gw_gbjson_numbers_new(const double *v, size_t n)
+{
+	json_t *a = json_array();
+
+	for (size_t i = 0; a && i < n; i++)
+		json_array_append_new(a, isfinite(v[i]) ? json_real(v[i]) : json_null());
+	return a;
+}
+
+int gw_gbjson_numbers_read(const json_t *a, size_t n, double *out)
+{
+	if (!json_is_array(a) || json_array_size(a) != n)
+		return -EINVAL;
+	for (size_t i = 0; i < n; i++) {
+		const json_t *v = json_array_get(a, i);
+
+		if (json_is_null(v))
+			out[i] = NAN;
+		else if (json_is_number(v))
+			out[i] = json_number_value(v);
+		else
+			return -EINVAL;
 	}
 	return 0;
 }

@@ -340,19 +340,10 @@ size_t gw_healthy_blocks(const struct gw_healthy *h)
 	return h->blocks;
 }
 
-static json_t *num_array(const double *v, size_t n)
-{
-	json_t *a = json_array();
-
-	for (size_t i = 0; a && i < n; i++)
-		json_array_append_new(a, isfinite(v[i]) ? json_real(v[i]) : json_null());
-	return a;
-}
-
 static json_t *bin_json(const struct bin *b, size_t n, bool with_range)
 {
 	json_t *o = json_pack("{s:I, s:o, s:o}", "blocks", (json_int_t)b->blocks, "median",
-			      num_array(b->median, n), "spread", num_array(b->spread, n));
+			      gw_gbjson_numbers_new(b->median, n), "spread", gw_gbjson_numbers_new(b->spread, n));
 
 	if (o && with_range) {
 		json_object_set_new(o, "rpm_lo", json_real(b->rpm_lo));
@@ -402,23 +393,6 @@ cleanup:
 	return r;
 }
 
-static int load_array(const json_t *a, size_t n, double *out)
-{
-	if (!json_is_array(a) || json_array_size(a) != n)
-		return -EINVAL;
-	for (size_t i = 0; i < n; i++) {
-		const json_t *v = json_array_get(a, i);
-
-		if (json_is_null(v))
-			out[i] = NAN;
-		else if (json_is_number(v))
-			out[i] = json_number_value(v);
-		else
-			return -EINVAL;
-	}
-	return 0;
-}
-
 static int load_bin(const json_t *o, size_t n, struct bin *b, bool with_range)
 {
 	json_int_t blocks = 0;
@@ -427,8 +401,8 @@ static int load_bin(const json_t *o, size_t n, struct bin *b, bool with_range)
 	    blocks < 0 || bin_alloc(b, n) < 0)
 		return -EINVAL;
 	b->blocks = (size_t)blocks;
-	if (load_array(json_object_get(o, "median"), n, b->median) < 0 ||
-	    load_array(json_object_get(o, "spread"), n, b->spread) < 0)
+	if (gw_gbjson_numbers_read(json_object_get(o, "median"), n, b->median) < 0 ||
+	    gw_gbjson_numbers_read(json_object_get(o, "spread"), n, b->spread) < 0)
 		return -EINVAL;
 	b->rpm_lo = 0;
 	b->rpm_hi = INFINITY;

@@ -174,15 +174,6 @@ int gw_sig_finish(struct gw_signatures *s)
 	return 0;
 }
 
-static json_t *num_array(const double *v, size_t n)
-{
-	json_t *a = json_array();
-
-	for (size_t i = 0; a && i < n; i++)
-		json_array_append_new(a, isfinite(v[i]) ? json_real(v[i]) : json_null());
-	return a;
-}
-
 int gw_sig_save(const struct gw_signatures *s, const char *path, char err[GW_ERR_MAX])
 {
 	json_t *root = json_object(), *keys = json_array(), *runs = json_array();
@@ -199,7 +190,7 @@ int gw_sig_save(const struct gw_signatures *s, const char *path, char err[GW_ERR
 			"condition", gw_sig_cond_name(run->cond), "spall_severity",
 			run->spall_severity, "crack_severity", run->crack_severity, "rpm", run->rpm,
 			"load_nm", run->load_nm, "blocks", (json_int_t)run->blocks, "db",
-			num_array(run->db, s->n_keys), "delta_db", num_array(run->delta_db, s->n_keys)));
+			gw_gbjson_numbers_new(run->db, s->n_keys), "delta_db", gw_gbjson_numbers_new(run->delta_db, s->n_keys)));
 	}
 	json_object_set_new(root, "format", json_string(FORMAT));
 	json_object_set_new(root, "version", json_integer(VERSION));
@@ -207,7 +198,7 @@ int gw_sig_save(const struct gw_signatures *s, const char *path, char err[GW_ERR
 	if (s->made_with)
 		json_object_set(root, "made_with", s->made_with);
 	json_object_set(root, "keys", keys);
-	json_object_set_new(root, "orders", num_array(s->orders, s->n_keys));
+	json_object_set_new(root, "orders", gw_gbjson_numbers_new(s->orders, s->n_keys));
 	json_object_set(root, "runs", runs);
 	if (json_dump_file(root, path, JSON_COMPACT | JSON_REAL_PRECISION(6)) < 0) {
 		snprintf(err, GW_ERR_MAX, "%.300s: cannot write the signatures: %s", path,
@@ -223,23 +214,6 @@ cleanup:
 	json_decref(keys);
 	json_decref(runs);
 	return r;
-}
-
-static int load_array(const json_t *a, size_t n, double *out)
-{
-	if (!json_is_array(a) || json_array_size(a) != n)
-		return -EINVAL;
-	for (size_t i = 0; i < n; i++) {
-		const json_t *v = json_array_get(a, i);
-
-		if (json_is_null(v))
-			out[i] = NAN;
-		else if (json_is_number(v))
-			out[i] = json_number_value(v);
-		else
-			return -EINVAL;
-	}
-	return 0;
 }
 
 int gw_sig_load(const char *path, const struct gw_gearbox *g, struct gw_signatures **out,
@@ -300,7 +274,7 @@ int gw_sig_load(const char *path, const struct gw_gearbox *g, struct gw_signatur
 		}
 		s->n_keys++;
 	}
-	if (load_array(json_object_get(root, "orders"), s->n_keys, s->orders) < 0) {
+	if (gw_gbjson_numbers_read(json_object_get(root, "orders"), s->n_keys, s->orders) < 0) {
 		snprintf(err, GW_ERR_MAX, "%.300s: signatures: \"orders\" must hold %zu numbers", path,
 			 s->n_keys);
 		goto cleanup;
@@ -322,8 +296,8 @@ int gw_sig_load(const char *path, const struct gw_gearbox *g, struct gw_signatur
 				"condition", &cond, "spall_severity", &run->spall_severity,
 				"crack_severity", &run->crack_severity, "rpm", &run->rpm, "load_nm",
 				&run->load_nm, "blocks", &blocks) < 0 ||
-		    load_array(json_object_get(json_array_get(runs, i), "db"), s->n_keys, run->db) < 0 ||
-		    load_array(json_object_get(json_array_get(runs, i), "delta_db"), s->n_keys,
+		    gw_gbjson_numbers_read(json_object_get(json_array_get(runs, i), "db"), s->n_keys, run->db) < 0 ||
+		    gw_gbjson_numbers_read(json_object_get(json_array_get(runs, i), "delta_db"), s->n_keys,
 			       run->delta_db) < 0) {
 			snprintf(err, GW_ERR_MAX, "%.300s: signatures: runs[%zu] must hold condition, "
 				 "spall_severity, crack_severity, rpm, load_nm, blocks and db, delta_db "
