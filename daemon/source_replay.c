@@ -8,13 +8,11 @@
  * at the file's rate from the first read; false delivers them as fast as processing takes
  * them. */
 #include <errno.h>
-#include <math.h>
-#include <sndfile.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "sidecar.h"
+#include "recording.h"
 #include "source.h"
 
 #define MAX_FILES 256
@@ -23,90 +21,42 @@ struct replay {
 	char *paths;              /* the path list, split in place */
 	char *file[MAX_FILES];
 	size_t n_files, cur;
-	SNDFILE *sf;
-	float gain;               /* full_scale_v for integer files, 1 for float */
+	struct gw_recording *rec;
 	uint64_t stream_frames;   /* frames delivered so far */
 	uint64_t t0_ns;           /* pacing origin */
 };
 
-static bool is_float(int format)
+static void close_file(struct replay *r)
 {
-	int sub = format & SF_FORMAT_SUBMASK;
-
-	return sub == SF_FORMAT_FLOAT || sub == SF_FORMAT_DOUBLE;
+	gw_recording_close(r->rec);
+	r->rec = NULL;
 }
 
 static int open_file(struct gw_source *s, struct replay *r, size_t i, char err[GW_ERR_MAX])
 {
-	SF_INFO info = { 0 };
+	const struct gw_recording_info *in;
+	int e = gw_recording_open(r->file[i], s->cfg.source.full_scale_v, &r->rec, err);
 
-	r->sf = sf_open(r->file[i], SFM_READ, &info);
-	if (!r->sf) {
-		gw_errf(err, "%s: cannot read as a recording: %s", r->file[i],
-			 sf_strerror(NULL));
-		return -EINVAL;
-	}
+	if (e < 0)
+		return e;
+	in = gw_recording_info(r->rec);
 	if (i == 0) {
-		s->rate = info.samplerate;
-		s->channels = info.channels;
-	} else if (info.samplerate != (int)s->rate || info.channels != s->channels) {
+		s->rate = in->rate_hz;
+		s->channels = in->channels;
+	} else if (in->rate_hz != (int)s->rate || in->channels != s->channels) {
 		gw_errf(err, "%s: %d Hz, %d channels; expected %g Hz, %d channels as %s",
-			 r->file[i], info.samplerate, info.channels, s->rate, s->channels, r->file[0]);
-		sf_close(r->sf);
-		r->sf = NULL;
+			 r->file[i], in->rate_hz, in->channels, s->rate, s->channels, r->file[0]);
+		close_file(r);
 		return -EINVAL;
 	}
-	if (info.channels > GW_MAX_STREAM_CHANNELS) {
-		gw_errf(err, "%s: %d channels, at most %d", r->file[i], info.channels,
+	if (in->channels > GW_MAX_STREAM_CHANNELS) {
+		gw_errf(err, "%s: %d channels, at most %d", r->file[i], in->channels,
 			 GW_MAX_STREAM_CHANNELS);
-		sf_close(r->sf);
-		r->sf = NULL;
+		close_file(r);
 		return -EINVAL;
 	}
-	r->gain = is_float(info.format) ? 1.0f : (float)s->cfg.source.full_scale_v;
 	gw_source_stat_add(&s->stats, files, 1);
 	return 0;
-}
-
-static int channel_map(struct gw_source *s, const char *first, char err[GW_ERR_MAX])
-{
-	char side[4096];
-	struct gw_sidecar *sc;
-	int r;
-
-	if (s->cfg.source.channel_map == GW_MAP_CONFIG)
-		return 0;
-	if (gw_sidecar_path_for(first, side, sizeof side) < 0) {
-		gw_errf(err, "%s: path too long for its sidecar", first);
-		return -ENAMETOOLONG;
-	}
-	sc = malloc(sizeof *sc);
-	if (!sc)
-		return -ENOMEM;
-	r = gw_sidecar_read(side, sc, err);
-	if (r == -ENOENT && s->cfg.source.channel_map == GW_MAP_AUTO) {
-		r = 0;
-		err[0] = '\0';
-		goto out;
-	}
-	if (r < 0)
-		goto out;
-	if (fabs(sc->rate - s->rate) > 1e-6 * s->rate) {
-		gw_errf(err, "%s: rate %g Hz but %s is at %g Hz", side, sc->rate, first,
-			 s->rate);
-		r = -EINVAL;
-		goto out;
-	}
-	if ((int)sc->n_channels != s->channels) {
-		gw_errf(err, "%s: %zu channels but %s has %d", side, sc->n_channels,
-			 first, s->channels);
-		r = -EINVAL;
-		goto out;
-	}
-	r = gw_sidecar_apply(sc, &s->cfg, err);
-out:
-	free(sc);
-	return r;
 }
 
 static int replay_open(struct gw_source *s, char err[GW_ERR_MAX])
@@ -142,21 +92,19 @@ static int replay_open(struct gw_source *s, char err[GW_ERR_MAX])
 		e = open_file(s, r, j, err);
 		if (e < 0)
 			goto fail;
-		sf_close(r->sf);
-		r->sf = NULL;
+		close_file(r);
 	}
 	gw_source_stat_set(&s->stats, files, 0);
-	e = channel_map(s, r->file[0], err);
+	e = open_file(s, r, 0, err);
 	if (e < 0)
 		goto fail;
-	e = open_file(s, r, 0, err);
+	e = gw_recording_map(r->rec, s->cfg.source.channel_map, &s->cfg, err);
 	if (e < 0)
 		goto fail;
 	s->priv = r;
 	return 0;
 fail:
-	if (r->sf)
-		sf_close(r->sf);
+	close_file(r);
 	free(r->paths);
 	free(r);
 	return e;
@@ -171,29 +119,20 @@ static int replay_read(struct gw_source *s, struct gw_block *blk)
 		blk->first_frame = r->stream_frames;
 	while (blk->n_frames < blk->capacity) {
 		float *dst = blk->data + (size_t)blk->n_frames * (size_t)ch;
-		sf_count_t want = blk->capacity - blk->n_frames;
-		sf_count_t got = r->sf ? sf_readf_float(r->sf, dst, want) : 0;
+		uint64_t bad = 0;
+		int64_t got = r->rec ? gw_recording_read(r->rec, dst, blk->capacity - blk->n_frames,
+							 &bad, s->err) : 0;
 
+		if (bad)
+			gw_source_stat_add(&s->stats, bad_samples, bad);
 		if (got > 0) {
-			for (size_t i = 0; i < (size_t)got * (size_t)ch; i++) {
-				if (!isfinite(dst[i])) {
-					dst[i] = 0;
-					gw_source_stat_add(&s->stats, bad_samples, 1);
-				}
-				dst[i] *= r->gain;
-			}
 			blk->n_frames += (uint32_t)got;
 			r->stream_frames += (uint64_t)got;
 			continue;
 		}
-		if (r->sf && sf_error(r->sf)) {
-			gw_errf(s->err, "%s: read error: %s", r->file[r->cur],
-				 sf_strerror(r->sf));
+		if (got < 0)
 			return -EIO;
-		}
-		if (r->sf)
-			sf_close(r->sf);
-		r->sf = NULL;
+		close_file(r);
 		if (r->cur + 1 >= r->n_files)
 			return -ENODATA;
 		r->cur++;
@@ -226,8 +165,7 @@ static void replay_close(struct gw_source *s)
 
 	if (!r)
 		return;
-	if (r->sf)
-		sf_close(r->sf);
+	close_file(r);
 	free(r->paths);
 	free(r);
 	s->priv = NULL;

@@ -1,0 +1,178 @@
+#include "recording.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <sndfile.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "sidecar.h"
+
+struct gw_recording {
+	struct gw_recording_info info;
+	SNDFILE *sf;
+	float gain;                  /* full_scale_v for integer files, 1 for float */
+};
+
+/* vsnprintf: a message may be cut to GW_ERR_MAX, which snprintf would warn about */
+static void errf(char *err, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+static void errf(char *err, const char *fmt, ...)
+{
+	va_list ap;
+
+	va_start(ap, fmt);
+	vsnprintf(err, GW_ERR_MAX, fmt, ap);
+	va_end(ap);
+}
+
+int gw_recording_open(const char *path, double full_scale_v, struct gw_recording **out,
+		      char err[GW_ERR_MAX])
+{
+	struct gw_recording *rec = calloc(1, sizeof *rec);
+	SF_INFO sfi = { 0 };
+	int sub;
+
+	*out = NULL;
+	if (!rec) {
+		errf(err, "%s: out of memory", path);
+		return -ENOMEM;
+	}
+	rec->sf = sf_open(path, SFM_READ, &sfi);
+	if (!rec->sf) {
+		errf(err, "%s: cannot read as a recording: %s", path,
+			 sf_strerror(NULL));
+		free(rec);
+		return -EINVAL;
+	}
+	sub = sfi.format & SF_FORMAT_SUBMASK;
+	snprintf(rec->info.path, sizeof rec->info.path, "%s", path);
+	rec->info.rate_hz = sfi.samplerate;
+	rec->info.channels = sfi.channels;
+	rec->info.frames = sfi.frames;
+	rec->info.is_float = sub == SF_FORMAT_FLOAT || sub == SF_FORMAT_DOUBLE;
+	rec->gain = rec->info.is_float ? 1.0f : (float)full_scale_v;
+	*out = rec;
+	return 0;
+}
+
+int gw_recording_map(struct gw_recording *rec, enum gw_channel_map mode, struct gw_config *cfg,
+		     char err[GW_ERR_MAX])
+{
+	struct gw_recording_info *in = &rec->info;
+	char side[sizeof in->sidecar];
+	struct gw_sidecar *sc;
+	int r;
+
+	in->sidecar[0] = in->condition[0] = '\0';
+	if (mode == GW_MAP_CONFIG)
+		return 0;
+	if (gw_sidecar_path_for(in->path, side, sizeof side) < 0) {
+		errf(err, "%s: path too long for its sidecar", in->path);
+		return -ENAMETOOLONG;
+	}
+	sc = malloc(sizeof *sc);
+	if (!sc) {
+		errf(err, "%s: out of memory", side);
+		return -ENOMEM;
+	}
+	r = gw_sidecar_read(side, sc, err);
+	if (r == -ENOENT && mode == GW_MAP_AUTO) {
+		r = 0;
+		err[0] = '\0';
+		goto out;
+	}
+	if (r < 0)
+		goto out;
+	if (fabs(sc->rate - in->rate_hz) > 1e-6 * in->rate_hz) {
+		errf(err, "%s: rate %g Hz but %s is at %d Hz", side, sc->rate,
+			 in->path, in->rate_hz);
+		r = -EINVAL;
+		goto out;
+	}
+	if ((int)sc->n_channels != in->channels) {
+		errf(err, "%s: %zu channels but %s has %d", side, sc->n_channels,
+			 in->path, in->channels);
+		r = -EINVAL;
+		goto out;
+	}
+	r = gw_sidecar_apply(sc, cfg, err);
+	if (r < 0)
+		goto out;
+	snprintf(in->sidecar, sizeof in->sidecar, "%s", side);
+	snprintf(in->condition, sizeof in->condition, "%s", sc->condition);
+out:
+	free(sc);
+	return r;
+}
+
+int gw_recording_check_map(const struct gw_recording *rec, const struct gw_config *cfg,
+			   char err[GW_ERR_MAX])
+{
+	const struct gw_recording_info *in = &rec->info;
+	const char *from = in->sidecar[0] ? in->sidecar : cfg->path;
+
+	for (size_t i = 0; i < cfg->n_sensors; i++)
+		if (cfg->sensor[i].channel >= in->channels) {
+			errf(err,
+				 "%s has %d channel(s) but sensor '%s' is on channel %d (%s)",
+				 in->path, in->channels, cfg->sensor[i].name, cfg->sensor[i].channel,
+				 from);
+			return -EINVAL;
+		}
+	if (!cfg->n_sensors || !cfg->has_tacho) {
+		errf(err, "%s: the channel map needs an accelerometer and a tacho",
+			 from);
+		return -EINVAL;
+	}
+	if (cfg->tacho.channel >= in->channels) {
+		errf(err, "%s has %d channel(s) but the tacho is on channel %d (%s)",
+			 in->path, in->channels, cfg->tacho.channel, from);
+		return -EINVAL;
+	}
+	return 0;
+}
+
+const struct gw_recording_info *gw_recording_info(const struct gw_recording *rec)
+{
+	return &rec->info;
+}
+
+int64_t gw_recording_read(struct gw_recording *rec, float *volts, int64_t n_frames,
+			  uint64_t *bad_samples, char err[GW_ERR_MAX])
+{
+	sf_count_t got = sf_readf_float(rec->sf, volts, n_frames);
+	size_t n;
+
+	if (got <= 0) {
+		if (sf_error(rec->sf)) {
+			errf(err, "%s: read error: %s", rec->info.path,
+				 sf_strerror(rec->sf));
+			return -EIO;
+		}
+		return 0;
+	}
+	n = (size_t)got * (size_t)rec->info.channels;
+	for (size_t i = 0; i < n; i++) {
+		if (!isfinite(volts[i])) {
+			volts[i] = 0;
+			(*bad_samples)++;
+		}
+		volts[i] *= rec->gain;
+	}
+	return got;
+}
+
+int gw_recording_seek(struct gw_recording *rec, int64_t frame)
+{
+	return sf_seek(rec->sf, frame, SEEK_SET) < 0 ? -EINVAL : 0;
+}
+
+void gw_recording_close(struct gw_recording *rec)
+{
+	if (!rec)
+		return;
+	sf_close(rec->sf);
+	free(rec);
+}
