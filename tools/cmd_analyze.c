@@ -3,7 +3,6 @@
 #include <getopt.h>
 #include <jansson.h>
 #include <math.h>
-#include <sndfile.h>
 #include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -13,13 +12,13 @@
 #include "cli.h"
 #include "commands.h"
 #include "ospec.h"
-#include "sidecar.h"
+#include "recording.h"
 
 static const char usage_text[] =
 	"usage: gearwatch analyze FILE [--config FILE] [--ref carrier|input] [--json]\n"
 	"                         [--orders OUT.csv] [--map OUT.csv]\n\n"
-	"Order-track a recording (any file libsndfile reads; samples in volts, integer formats\n"
-	"read as +/-1 V full scale) and print its speed range, strongest order lines, features\n"
+	"Order-track a recording (any file libsndfile reads; float samples in volts, integer\n"
+	"formats read as +/-1.0 at full scale times [source] full_scale_v) and print its speed range, strongest order lines, features\n"
 	"and TSA metrics. The channel map comes from the sidecar JSON beside FILE (FILE with\n"
 	"its extension replaced by .json, as `gearwatch simulate` writes it) when there is one,\n"
 	"else from the configuration. Blocks, orders and sidebands follow its [analysis] section.\n\n"
@@ -243,7 +242,8 @@ static int write_orders(struct run *u, const char *path)
 	return 0;
 }
 
-static int report(struct run *u, const char *file, const SF_INFO *info, const char *map_from,
+static int report(struct run *u, const char *file, const struct gw_recording_info *info,
+		  const char *map_from,
 		  const struct gw_config *cfg, enum gw_shaft ref, int spr, bool json)
 {
 	double orders[TOP_LINES], amps[TOP_LINES];
@@ -251,13 +251,13 @@ static int report(struct run *u, const char *file, const SF_INFO *info, const ch
 	size_t n_analysed = (size_t)(u->max_order / u->order_step) + 1;
 	size_t nl = gw_ospec_top_lines(u->amp, n_analysed < u->n_bins ? n_analysed : u->n_bins,
 				       1 / u->order_step, 0.5, TOP_LINES, orders, amps);
-	const double dur = (double)info->frames / info->samplerate;
+	const double dur = (double)info->frames / info->rate_hz;
 
 	if (json) {
 		json_t *root = json_object(), *lines = json_array(), *feats = json_object();
 
 		json_object_set_new(root, "file", json_string(file));
-		json_object_set_new(root, "rate_hz", json_integer(info->samplerate));
+		json_object_set_new(root, "rate_hz", json_integer(info->rate_hz));
 		json_object_set_new(root, "channels", json_integer(info->channels));
 		json_object_set_new(root, "duration_s", json_real(dur));
 		json_object_set_new(root, "bad_samples", json_integer((json_int_t)u->bad_samples));
@@ -294,7 +294,7 @@ static int report(struct run *u, const char *file, const SF_INFO *info, const ch
 		return r == 0 ? 0 : 1;
 	}
 	printf("file: %s (%d Hz, %d channels, %.2f s), channel map from %s\n", file,
-	       info->samplerate, info->channels, dur, map_from);
+	       info->rate_hz, info->channels, dur, map_from);
 	if (u->bad_samples)
 		printf("bad samples: %llu non-finite samples replaced by 0\n",
 		       (unsigned long long)u->bad_samples);
@@ -384,57 +384,22 @@ int gw_cmd_analyze(int argc, char **argv)
 	if (r)
 		return r;
 
-	SF_INFO info = { 0 };
-	SNDFILE *sf = sf_open(file, SFM_READ, &info);
+	const struct gw_recording_info *info;
+	struct gw_recording *rec = NULL;
 	struct gw_analysis *a = NULL;
 	float *buf = NULL;
 	struct run u = { .prog = prog };
-	char side[4096], err[GW_ERR_MAX];
-	const char *map_from = cfg.path;
+	char err[GW_ERR_MAX];
+	const char *map_from;
 
-	if (!sf) {
-		fprintf(stderr, "%s: %s: %s\n", prog, file, sf_strerror(NULL));
-		return 1;
-	}
-	if (gw_sidecar_path_for(file, side, sizeof side) == 0) {
-		struct gw_sidecar *sc = malloc(sizeof *sc);
-
-		if (!sc)
-			goto out;
-		r = gw_sidecar_read(side, sc, err);
-		if (r == 0 && (int)sc->n_channels != info.channels) {
-			fprintf(stderr, "%s: %s: %zu channels but %s has %d\n", prog, side,
-				sc->n_channels, file, info.channels);
-			free(sc);
-			goto out;
-		}
-		if (r == 0)
-			r = gw_sidecar_apply(sc, &cfg, err);
-		free(sc);
-		if (r == 0) {
-			map_from = side;
-		} else if (r != -ENOENT) {
-			fprintf(stderr, "%s\n", err);
-			goto out;
-		}
-	}
-	for (size_t i = 0; i < cfg.n_sensors; i++)
-		if (cfg.sensor[i].channel >= info.channels) {
-			fprintf(stderr, "%s: %s has %d channel(s) but sensor '%s' is on channel %d (%s)\n",
-				prog, file, info.channels, cfg.sensor[i].name, cfg.sensor[i].channel,
-				map_from);
-			goto out;
-		}
-	if (!cfg.n_sensors || !cfg.has_tacho) {
-		fprintf(stderr, "%s: %s: the channel map needs an accelerometer and a tacho\n", prog,
-			map_from);
+	if (gw_recording_open(file, cfg.source.full_scale_v, &rec, err) < 0 ||
+	    gw_recording_map(rec, GW_MAP_AUTO, &cfg, err) < 0 ||
+	    gw_recording_check_map(rec, &cfg, err) < 0) {
+		fprintf(stderr, "%s: %s\n", prog, err);
 		goto out;
 	}
-	if (cfg.tacho.channel >= info.channels) {
-		fprintf(stderr, "%s: %s has %d channel(s) but the tacho is on channel %d (%s)\n", prog,
-			file, info.channels, cfg.tacho.channel, map_from);
-		goto out;
-	}
+	info = gw_recording_info(rec);
+	map_from = info->sidecar[0] ? info->sidecar : cfg.path;
 	if (ref_arg)
 		cfg.analysis.reference = strcmp(ref_arg, "input") == 0 ? GW_SHAFT_INPUT
 								       : GW_SHAFT_CARRIER;
@@ -457,7 +422,7 @@ int gw_cmd_analyze(int argc, char **argv)
 		}
 		fprintf(u.map, "rpm,order,amplitude\n");
 	}
-	r = gw_analysis_new(&cfg, info.samplerate, &o, &a);
+	r = gw_analysis_new(&cfg, info->rate_hz, &o, &a);
 	if (r < 0) {
 		fprintf(stderr, "%s: cannot set up the analysis: %s (check [analysis] in %s: "
 				"samples_per_rev a power of two above 2.2 max_order, max_order above "
@@ -467,21 +432,16 @@ int gw_cmd_analyze(int argc, char **argv)
 	}
 	u.max_order = gw_analysis_max_order(a);
 	u.block_list = json_array();
-	buf = malloc(READ_FRAMES * (size_t)info.channels * sizeof(float));
+	buf = malloc(READ_FRAMES * (size_t)info->channels * sizeof(float));
 	if (!buf)
 		goto out;
-	sf_count_t got;
+	int64_t got;
 
-	/* A NaN or infinity would poison every feature of its block: it becomes 0 and is
-	 * counted, as in gearwatchd's replay source. */
-	while ((got = sf_readf_float(sf, buf, READ_FRAMES)) > 0) {
-		for (size_t i = 0; i < (size_t)got * (size_t)info.channels; i++) {
-			if (!isfinite(buf[i])) {
-				buf[i] = 0;
-				u.bad_samples++;
-			}
-		}
-		gw_analysis_push(a, buf, (size_t)got, (size_t)info.channels);
+	while ((got = gw_recording_read(rec, buf, READ_FRAMES, &u.bad_samples, err)) > 0)
+		gw_analysis_push(a, buf, (size_t)got, (size_t)info->channels);
+	if (got < 0) {
+		fprintf(stderr, "%s: %s\n", prog, err);
+		goto out;
 	}
 	gw_analysis_flush(a);
 	if (u.err) {
@@ -494,14 +454,14 @@ int gw_cmd_analyze(int argc, char **argv)
 			"tracked speed (the recording has %.2f s; at 890 rpm a block takes about "
 			"%.1f s)\n",
 			prog, file, cfg.analysis.block_carrier_revs,
-			(double)info.frames / info.samplerate,
+			(double)info->frames / info->rate_hz,
 			cfg.analysis.block_carrier_revs / (890 / 60.0 * 16 / 81));
 		goto out;
 	}
 	gw_ospec_avg_get(&u.avg, u.amp);
 	if (orders_path && write_orders(&u, orders_path))
 		goto out;
-	status = report(&u, file, &info, map_from, &cfg, o.ref, gw_analysis_samples_per_rev(a),
+	status = report(&u, file, info, map_from, &cfg, o.ref, gw_analysis_samples_per_rev(a),
 			json);
 out:
 	if (u.map && fclose(u.map) != 0 && status == 0) {
@@ -509,7 +469,7 @@ out:
 		status = 1;
 	}
 	gw_analysis_free(a);
-	sf_close(sf);
+	gw_recording_close(rec);
 	free(buf);
 	free(u.power);
 	free(u.amp);

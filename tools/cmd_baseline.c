@@ -10,7 +10,7 @@
 #include "commands.h"
 #include "dfeat.h"
 #include "healthy.h"
-#include "recording.h"
+#include "plot_rec.h"
 
 static const char usage_text[] =
 	"usage: gearwatch baseline learn FILE... [--config FILE] -o OUT.json\n"
@@ -114,8 +114,8 @@ int gw_cmd_baseline(int argc, char **argv)
 		size_t blocks = 0;
 
 		u.seen = 0;
-		if (gw_recording_analyze("gearwatch baseline", argv[i], &cfg, &u.eff, on_result, &u,
-					 &blocks))
+		if (gw_rec_analyze_file("gearwatch baseline", argv[i], &cfg, &u.eff, on_result, &u,
+					&blocks))
 			goto cleanup;
 		if (u.err) {
 			fprintf(stderr, "gearwatch baseline: out of memory\n");

@@ -13,7 +13,7 @@
 #include "dfeat.h"
 #include "diagnosis.h"
 #include "healthy.h"
-#include "recording.h"
+#include "plot_rec.h"
 #include "signature.h"
 
 static const char usage_text[] =
@@ -161,8 +161,8 @@ int gw_cmd_diagnose(int argc, char **argv)
 		}
 		u.worst = GW_ASTATE_OK;
 		u.worst_faults[0] = 0;
-		if (gw_recording_analyze("gearwatch diagnose", argv[i], &cfg, &u.eff, on_result, &u,
-					 NULL))
+		if (gw_rec_analyze_file("gearwatch diagnose", argv[i], &cfg, &u.eff, on_result, &u,
+					NULL))
 			goto cleanup;
 		if (!u.json)
 			printf("%s: worst state %s%s%s (reference %s)\n", argv[i], gw_astate_name(u.worst),

@@ -2,28 +2,18 @@
 
 #include <errno.h>
 #include <math.h>
-#include <sndfile.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "cli.h"
-#include "sidecar.h"
 
 #define READ_FRAMES 4096
 
-static bool is_float(int format)
-{
-	int sub = format & SF_FORMAT_SUBMASK;
-
-	return sub == SF_FORMAT_FLOAT || sub == SF_FORMAT_DOUBLE;
-}
-
 int gw_rec_open(const char *path, const char *config, struct gw_rec *r)
 {
-	char side[4096], err[GW_ERR_MAX];
-	struct gw_sidecar *sc = NULL;
-	SF_INFO info = { 0 };
+	const struct gw_recording_info *in;
+	char err[GW_ERR_MAX];
 	int st;
 
 	memset(r, 0, sizeof *r);
@@ -31,60 +21,37 @@ int gw_rec_open(const char *path, const char *config, struct gw_rec *r)
 	if (st)
 		return st;
 	snprintf(r->path, sizeof r->path, "%s", path);
-	r->sf = sf_open(path, SFM_READ, &info);
-	if (!r->sf) {
-		fprintf(stderr, "%s: cannot read as a recording: %s\n", path, sf_strerror(NULL));
-		return 1;
-	}
-	r->rate_hz = info.samplerate;
-	r->channels = info.channels;
-	r->frames = info.frames;
-	r->gain = is_float(info.format) ? 1.0f : (float)r->cfg.source.full_scale_v;
-	if (gw_sidecar_path_for(path, side, sizeof side) < 0)
-		return 0;
-	sc = calloc(1, sizeof *sc);
-	if (!sc) {
-		gw_rec_close(r);
-		return 1;
-	}
-	st = gw_sidecar_read(side, sc, err);
-	if (st == -ENOENT) {
-		st = 0;
-		goto out;
-	}
-	if (st < 0 || gw_sidecar_apply(sc, &r->cfg, err) < 0) {
+	if (gw_recording_open(path, r->cfg.source.full_scale_v, &r->rec, err) < 0 ||
+	    gw_recording_map(r->rec, GW_MAP_AUTO, &r->cfg, err) < 0) {
 		fprintf(stderr, "%s\n", err);
 		gw_rec_close(r);
-		st = 1;
-		goto out;
+		return 1;
 	}
-	r->has_sidecar = true;
-	snprintf(r->condition, sizeof r->condition, "%s", sc->condition);
-out:
-	free(sc);
-	return st;
+	in = gw_recording_info(r->rec);
+	r->rate_hz = in->rate_hz;
+	r->channels = in->channels;
+	r->frames = in->frames;
+	r->has_sidecar = in->sidecar[0] != '\0';
+	snprintf(r->condition, sizeof r->condition, "%s", in->condition);
+	return 0;
 }
 
 void gw_rec_close(struct gw_rec *r)
 {
-	if (r->sf)
-		sf_close(r->sf);
-	r->sf = NULL;
+	gw_recording_close(r->rec);
+	r->rec = NULL;
 }
 
 int64_t gw_rec_read(struct gw_rec *r, float *buf, int64_t n)
 {
-	sf_count_t got = sf_readf_float(r->sf, buf, n);
+	char err[GW_ERR_MAX];
 
-	if (got > 0 && r->gain != 1.0f)
-		for (sf_count_t i = 0; i < got * r->channels; i++)
-			buf[i] *= r->gain;
-	return got;
+	return gw_recording_read(r->rec, buf, n, &r->bad_samples, err);
 }
 
 int gw_rec_seek(struct gw_rec *r, int64_t frame)
 {
-	return sf_seek(r->sf, frame, SEEK_SET) < 0 ? -EINVAL : 0;
+	return gw_recording_seek(r->rec, frame);
 }
 
 int gw_rec_sensor(const struct gw_rec *r, const char *name, const char *who)
@@ -140,6 +107,84 @@ out:
 	free(buf);
 	gw_analysis_free(a);
 	return st;
+}
+
+struct counter {
+	void (*fn)(const struct gw_analysis_result *r, void *user);
+	void *user;
+	size_t blocks;
+};
+
+static void count(const struct gw_analysis_result *r, void *user)
+{
+	struct counter *c = user;
+
+	c->blocks++;
+	c->fn(r, c->user);
+}
+
+int gw_rec_analyze_file(const char *prog, const char *file, const struct gw_config *cfg_in,
+			struct gw_config *effective,
+			void (*on_result)(const struct gw_analysis_result *r, void *user),
+			void *user, size_t *blocks)
+{
+	struct gw_config *cfg = effective ? effective : malloc(sizeof *cfg);
+	const struct gw_recording_info *in;
+	struct gw_recording *rec = NULL;
+	struct gw_analysis *a = NULL;
+	struct gw_analysis_opts o;
+	struct counter c = { on_result, user, 0 };
+	float *buf = NULL;
+	char err[GW_ERR_MAX];
+	uint64_t bad = 0;
+	int status = 1, r;
+	int64_t got;
+
+	if (!cfg) {
+		fprintf(stderr, "%s: out of memory\n", prog);
+		goto out;
+	}
+	*cfg = *cfg_in;
+	if (gw_recording_open(file, cfg->source.full_scale_v, &rec, err) < 0 ||
+	    gw_recording_map(rec, GW_MAP_AUTO, cfg, err) < 0 ||
+	    gw_recording_check_map(rec, cfg, err) < 0) {
+		fprintf(stderr, "%s: %s\n", prog, err);
+		goto out;
+	}
+	in = gw_recording_info(rec);
+	gw_analysis_opts_default(&o, cfg);
+	o.on_result = count;
+	o.user = &c;
+	r = gw_analysis_new(cfg, in->rate_hz, &o, &a);
+	if (r < 0) {
+		fprintf(stderr, "%s: %s: cannot set up the analysis at %d Hz: %s\n", prog, file,
+			in->rate_hz, strerror(-r));
+		goto out;
+	}
+	buf = malloc(READ_FRAMES * (size_t)in->channels * sizeof *buf);
+	if (!buf) {
+		fprintf(stderr, "%s: out of memory\n", prog);
+		goto out;
+	}
+	while ((got = gw_recording_read(rec, buf, READ_FRAMES, &bad, err)) > 0)
+		gw_analysis_push(a, buf, (size_t)got, (size_t)in->channels);
+	if (got < 0) {
+		fprintf(stderr, "%s: %s\n", prog, err);
+		goto out;
+	}
+	if (bad)
+		fprintf(stderr, "%s: %s: %llu non-finite samples replaced by 0\n", prog, file,
+			(unsigned long long)bad);
+	if (blocks)
+		*blocks = c.blocks;
+	status = 0;
+out:
+	free(buf);
+	gw_analysis_free(a);
+	gw_recording_close(rec);
+	if (cfg != effective)
+		free(cfg);
+	return status;
 }
 
 static void on_block(const struct gw_analysis_result *res, void *user)

@@ -1,9 +1,10 @@
-/* Recordings for the plotting commands: a WAV (or any libsndfile format) plus its sidecar,
- * read as volts, and the project's analysis (common/analysis.h) run over the whole file.
+/* Recordings for the commands: a WAV (or any libsndfile format) plus its sidecar, read as
+ * volts, and the project's analysis (common/analysis.h) run over the whole file.
  *
- * Conventions are the replay source's: float files hold volts, integer files +/-1.0 at full
- * scale times [source] full_scale_v; the sidecar (rec.wav -> rec.json), when there is one,
- * replaces the config's sensors and tacho. gw_rec_spectrum keeps the power average of one
+ * Conventions are common/recording.h's (shared with the replay source): float files hold
+ * volts, integer files +/-1.0 at full scale times [source] full_scale_v, non-finite samples
+ * are read as 0 and counted; the sidecar (rec.wav -> rec.json), when there is one, replaces
+ * the config's sensors and tacho. gw_rec_spectrum keeps the power average of one
  * sensor's block order spectra and frequency spectra and, from the averaged order spectrum,
  * the sideband family levels (gw_metrics_families), so that a picture and `compare` show the
  * same numbers as the daemon's features, over the whole recording. */
@@ -16,6 +17,7 @@
 #include "analysis.h"
 #include "config.h"
 #include "metrics.h"
+#include "recording.h"
 
 struct gw_rec {
 	struct gw_config cfg;      /* effective: the sidecar's channel map when there is one */
@@ -25,15 +27,16 @@ struct gw_rec {
 	int64_t frames;
 	bool has_sidecar;
 	char condition[64];        /* sidecar's, "" when unknown */
-	void *sf;
-	float gain;
+	uint64_t bad_samples;      /* non-finite samples read as 0, over every read */
+	struct gw_recording *rec;
 };
 
 /* config: NULL for the default. 0 or an exit status with the message printed. */
 int gw_rec_open(const char *path, const char *config, struct gw_rec *r);
 void gw_rec_close(struct gw_rec *r);
 
-/* Up to n frames of volts into buf (n * channels floats): frames read, 0 at the end. */
+/* Up to n frames of volts into buf (n * channels floats): frames read, 0 at the end, < 0 on a
+ * read error. */
 int64_t gw_rec_read(struct gw_rec *r, float *buf, int64_t n);
 int gw_rec_seek(struct gw_rec *r, int64_t frame);
 
@@ -44,6 +47,15 @@ int gw_rec_sensor(const struct gw_rec *r, const char *name, const char *who);
 /* Push the whole recording (from the start) through an analysis with opts. 0 or an exit
  * status with the message printed. */
 int gw_rec_analyse(struct gw_rec *r, const struct gw_analysis_opts *opts, const char *who);
+
+/* Run cfg, updated from the sidecar beside file when there is one, over the recording: the
+ * baseline and diagnose commands. The effective configuration is left in *effective (may be
+ * NULL); the number of analysis blocks in *blocks (may be NULL). 0, or 1 with the message
+ * printed as "prog: ...". */
+int gw_rec_analyze_file(const char *prog, const char *file, const struct gw_config *cfg,
+			struct gw_config *effective,
+			void (*on_result)(const struct gw_analysis_result *r, void *user),
+			void *user, size_t *blocks);
 
 struct gw_rec_spectrum {
 	const char *sensor;        /* the name looked for */
