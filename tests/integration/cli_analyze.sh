@@ -58,6 +58,28 @@ f = j["features"]
 assert abs(f["ring_a.sb_ring_db"] - (-16.99)) < 0.2, f["ring_a.sb_ring_db"]
 PY
 
+# the same run-up as 16-bit PCM with 8 V at digital full scale: read as volts through
+# [source] full_scale_v, like the replay source, so the same lines come out
+/usr/bin/python3 - "$tmp" <<'PY'
+import json, sys
+import numpy as np
+import scipy.io.wavfile as wav
+d = sys.argv[1]
+fs, x = wav.read(f"{d}/runup.wav")
+wav.write(f"{d}/pcm.wav", fs, np.round(x / 8 * 32767).astype(np.int16))
+json.dump(json.load(open(f"{d}/runup.json")), open(f"{d}/pcm.json", "w"))
+PY
+sed 's/^full_scale_v = .*/full_scale_v = 8/' etc/gearwatch.conf > "$tmp/fs8.conf"
+grep -q '^full_scale_v = 8$' "$tmp/fs8.conf" || fail "no full_scale_v line in etc/gearwatch.conf"
+"$gw" analyze "$tmp/pcm.wav" --config "$tmp/fs8.conf" --orders "$tmp/p.csv" > /dev/null \
+	|| fail "analyze of the PCM recording exited $?"
+/usr/bin/python3 - "$tmp/p.csv" <<'PY'
+import csv, sys
+o = [(float(a), float(b)) for a, b in list(csv.reader(open(sys.argv[1])))[1:]]
+top = max(o, key=lambda r: r[1])
+assert abs(top[0] - 65) < 0.01 and abs(top[1] - 1.5) < 0.03, top
+PY
+
 # usage and input errors: status 2 for usage, 1 for input, with the offending name
 set +e
 "$gw" analyze > /dev/null 2> "$tmp/err"; [ $? -eq 2 ] || fail "no FILE: want status 2"
