@@ -3,6 +3,7 @@
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
+#include <string.h>
 
 json_t *gw_gbjson_new(const struct gw_gearbox *g)
 {
@@ -56,6 +57,16 @@ int gw_gbjson_numbers_read(const json_t *a, size_t n, double *out)
 			out[i] = json_number_value(v);
 		else
 			return -EINVAL;
+	}
+	return 0;
+}
+
+int gw_gbjson_write(json_t *root, const char *path, const char *what, char err[GW_ERR_MAX])
+{
+	if (json_dump_file(root, path, JSON_COMPACT | JSON_REAL_PRECISION(6)) < 0) {
+		snprintf(err, GW_ERR_MAX, "%.300s: cannot write the %s: %s", path, what,
+			 strerror(errno ? errno : EIO));
+		return -EIO;
 	}
 	return 0;
 }

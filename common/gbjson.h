@@ -22,4 +22,7 @@ json_t *gw_gbjson_numbers_new(const double *v, size_t n);
 /* An array of exactly n numbers or nulls into out (null -> NaN); -EINVAL otherwise. */
 int gw_gbjson_numbers_read(const json_t *a, size_t n, double *out);
 
+/* Write root compactly to path; 0, or -EIO with err = "PATH: cannot write the WHAT: ...". */
+int gw_gbjson_write(json_t *root, const char *path, const char *what, char err[GW_ERR_MAX]);
+
 #endif

@@ -376,13 +376,7 @@ int gw_healthy_save(const struct gw_healthy *h, const char *path, char err[GW_ER
 	json_object_set(root, "names", names);
 	json_object_set_new(root, "all", bin_json(&h->all, h->n_names, false));
 	json_object_set(root, "bins", bins);
-	if (json_dump_file(root, path, JSON_COMPACT | JSON_REAL_PRECISION(6)) < 0) {
-		snprintf(err, GW_ERR_MAX, "%.300s: cannot write the baseline: %s", path,
-			 strerror(errno ? errno : EIO));
-		r = -EIO;
-		goto cleanup;
-	}
-	r = 0;
+	r = gw_gbjson_write(root, path, "baseline", err);
 cleanup:
 	if (r == -ENOMEM)
 		snprintf(err, GW_ERR_MAX, "%.300s: out of memory", path);

@@ -200,13 +200,7 @@ int gw_sig_save(const struct gw_signatures *s, const char *path, char err[GW_ERR
 	json_object_set(root, "keys", keys);
 	json_object_set_new(root, "orders", gw_gbjson_numbers_new(s->orders, s->n_keys));
 	json_object_set(root, "runs", runs);
-	if (json_dump_file(root, path, JSON_COMPACT | JSON_REAL_PRECISION(6)) < 0) {
-		snprintf(err, GW_ERR_MAX, "%.300s: cannot write the signatures: %s", path,
-			 strerror(errno ? errno : EIO));
-		r = -EIO;
-		goto cleanup;
-	}
-	r = 0;
+	r = gw_gbjson_write(root, path, "signatures", err);
 cleanup:
 	if (r == -ENOMEM)
 		snprintf(err, GW_ERR_MAX, "%.300s: out of memory", path);
