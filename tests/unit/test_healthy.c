@@ -100,6 +100,8 @@ static void test_bins_and_file(void **state)
 	assert_true(c == -30.5);
 	assert_int_equal(gw_healthy_lookup(h, "ring_a.sun.m1k-1", 890, &c, &s), -ENOENT);
 
+	assert_int_equal(gw_healthy_save(h, "/nonexistent/b.json", err), -EIO);
+	assert_non_null(strstr(err, "/nonexistent/b.json: cannot write the baseline: "));
 	assert_int_equal(gw_healthy_save(h, path, err), 0);
 	assert_int_equal(gw_healthy_load(path, &gb, &h2, err), 0);
 	assert_int_equal(gw_healthy_blocks(h2), 6);
@@ -165,6 +167,8 @@ static void test_signature_file(void **state)
 	assert_int_equal(gw_sig_finish(s), 0);
 	assert_true(s->runs[0].db[0] == -59);
 	assert_true(s->runs[1].delta_db[0] == 39);
+	assert_int_equal(gw_sig_save(s, "/nonexistent/s.json", err), -EIO);
+	assert_non_null(strstr(err, "/nonexistent/s.json: cannot write the signatures: "));
 	assert_int_equal(gw_sig_save(s, path, err), 0);
 	assert_int_equal(gw_sig_load(path, &gb, &s2, err), 0);
 	assert_int_equal(s2->n_runs, 5);
