@@ -202,6 +202,9 @@ static const struct key_desc keys[] = {
 	{ SEC_PUBLISH, "hwm", KEY_INT, PB(hwm), 0, 1, 1000000, false },
 	{ SEC_PUBLISH, "alarm_repeat_s", KEY_DOUBLE, PB(alarm_repeat_s), 0, 0.1, 86400, false },
 	{ SEC_PUBLISH, "status_interval_s", KEY_DOUBLE, PB(status_interval_s), 0, 0.1, 86400, false },
+	{ SEC_PUBLISH, "curve_secret_key_file", KEY_STRING, PB(curve_secret_key_file), STR(struct gw_publish_cfg, curve_secret_key_file), 0, 0, false },
+	{ SEC_PUBLISH, "curve_allowed_clients", KEY_STRING, PB(curve_allowed_clients), STR(struct gw_publish_cfg, curve_allowed_clients), 0, 0, false },
+	{ SEC_PUBLISH, "allow_plaintext_remote", KEY_BOOL, PB(allow_plaintext_remote), 0, 0, 0, false },
 
 	{ SEC_BASELINE, "path", KEY_STRING, 0, STR(struct gw_config, baseline_path), 0, 0, false },
 	{ SEC_STATE, "directory", KEY_STRING, 0, STR(struct gw_config, state_directory), 0, 0, false },
@@ -854,6 +857,45 @@ static void validate_model(struct parser *p, const struct instance *in)
 	}
 }
 
+/* The line of key name in [publish], or of the section, or 0. */
+static int publish_line(const struct parser *p, const char *name)
+{
+	for (size_t i = 0; i < p->n_inst; i++)
+		if (p->inst[i].section == SEC_PUBLISH)
+			return key_line(&p->inst[i], name);
+	return 0;
+}
+
+bool gw_endpoint_is_local(const char *endpoint)
+{
+	const char *host, *colon;
+	size_t n;
+
+	if (!strncmp(endpoint, "ipc://", 6) || !strncmp(endpoint, "inproc://", 9))
+		return true;
+	if (!strncmp(endpoint, "tcp://", 6))
+		host = endpoint + 6;
+	else if (!strncmp(endpoint, "ws://", 5))
+		host = endpoint + 5;
+	else
+		return false;
+	if (host[0] == '[') {
+		colon = strchr(host, ']');
+		return colon && colon - host == 4 && !strncmp(host, "[::1]", 5);
+	}
+	colon = strrchr(host, ':');
+	n = colon ? (size_t)(colon - host) : strlen(host);
+	if ((n == 9 && !strncmp(host, "localhost", 9)) || (n == 2 && !strncmp(host, "lo", 2)))
+		return true;
+	if (n < 5 || strncmp(host, "127.", 4) != 0)
+		return false;
+	/* 127.0.0.0/8, digits and dots only */
+	for (size_t i = 4; i < n; i++)
+		if (!isdigit((unsigned char)host[i]) && host[i] != '.')
+			return false;
+	return true;
+}
+
 static void validate(struct parser *p)
 {
 	struct gw_config *cfg = p->cfg;
@@ -942,6 +984,24 @@ static void validate(struct parser *p)
 				line = a > t ? a : t; /* the later of the two set them equal */
 			}
 		fail(p, line, "[can]: accel_id and tacho_id must differ");
+		return;
+	}
+	const struct gw_publish_cfg *pub = &cfg->publish;
+
+	if (!pub->curve_secret_key_file[0] != !pub->curve_allowed_clients[0]) {
+		/* CURVE without the ZAP list would let any key in: both or neither */
+		fail(p, publish_line(p, pub->curve_secret_key_file[0] ? "curve_secret_key_file"
+									: "curve_allowed_clients"),
+		     "[publish]: curve_secret_key_file and curve_allowed_clients go together "
+		     "(encryption without the list of allowed clients would let any client in)");
+		return;
+	}
+	if (!pub->curve_secret_key_file[0] && !pub->allow_plaintext_remote &&
+	    !gw_endpoint_is_local(pub->endpoint)) {
+		fail(p, publish_line(p, "endpoint"),
+		     "[publish] endpoint: '%s' is reachable from the network: set "
+		     "curve_secret_key_file and curve_allowed_clients (encrypted, authenticated), "
+		     "or allow_plaintext_remote = yes to publish in plaintext", pub->endpoint);
 		return;
 	}
 	/* analysis sections (issue 4) */

@@ -118,7 +118,16 @@ struct gw_publish_cfg {
 	int hwm;                     /* messages queued per subscriber */
 	double alarm_repeat_s;
 	double status_interval_s;
+	/* CURVE (issue 8): both files set = encrypted and authenticated, neither = plaintext */
+	char curve_secret_key_file[4096];  /* the daemon's key pair (gearwatch keygen) */
+	char curve_allowed_clients[4096];  /* client public keys, one a line */
+	bool allow_plaintext_remote;       /* plaintext on a non-loopback endpoint is wanted */
 };
+
+/* Whether a ZeroMQ endpoint stays on this host: ipc://, inproc://, or tcp:// / ws:// on
+ * 127.0.0.0/8, [::1], localhost or the interface lo. Anything else (a wildcard, an address
+ * or interface of the network, pgm, udp...) is remote. */
+bool gw_endpoint_is_local(const char *endpoint);
 
 /* [alarm.NAME]: threshold alarm on one named feature until the diagnosis replaces it. */
 #define GW_MAX_ALARMS 32

@@ -15,6 +15,8 @@ struct gw_pub {
 	uint64_t seq[GW_TOPIC_COUNT];
 	uint64_t errors;
 	int subscriptions;
+	bool curve;
+	uint8_t server_public[GW_KEY_BYTES]; /* which key pair, for a reload's comparison */
 };
 
 static const char *const kinds[GW_TOPIC_COUNT] = { "alarm", "features", "status" };
@@ -49,7 +51,7 @@ void gw_format_wall_time(double unix_s, char out[32])
 }
 
 int gw_pub_new(void *zmq_ctx, const char *endpoint, int hwm, const char *machine,
-	       struct gw_pub **out, char err[GW_ERR_MAX])
+	       const struct gw_zapauth_keys *curve, struct gw_pub **out, char err[GW_ERR_MAX])
 {
 	struct gw_pub *p = calloc(1, sizeof *p);
 	int one = 1, zero = 0;
@@ -65,6 +67,22 @@ int gw_pub_new(void *zmq_ctx, const char *endpoint, int hwm, const char *machine
 	zmq_setsockopt(p->sock, ZMQ_SNDHWM, &hwm, sizeof hwm);
 	zmq_setsockopt(p->sock, ZMQ_XPUB_VERBOSER, &one, sizeof one);
 	zmq_setsockopt(p->sock, ZMQ_LINGER, &zero, sizeof zero);
+	if (curve && (zmq_setsockopt(p->sock, ZMQ_CURVE_SERVER, &one, sizeof one) < 0 ||
+		      zmq_setsockopt(p->sock, ZMQ_CURVE_SECRETKEY, curve->secret_key, GW_KEY_BYTES) < 0 ||
+		      /* a domain makes libzmq ask the ZAP handler about every handshake */
+		      zmq_setsockopt(p->sock, ZMQ_ZAP_DOMAIN, "gearwatch", 9) < 0)) {
+		int e = errno;
+
+		snprintf(err, GW_ERR_MAX, "[publish]: cannot make the socket a CURVE server: %s",
+			 zmq_strerror(e));
+		zmq_close(p->sock);
+		free(p);
+		return -(e ? e : EINVAL);
+	}
+	if (curve) {
+		p->curve = true;
+		memcpy(p->server_public, curve->public_key, GW_KEY_BYTES);
+	}
 	if (zmq_bind(p->sock, endpoint) < 0) {
 		int e = errno;
 
@@ -79,6 +97,13 @@ int gw_pub_new(void *zmq_ctx, const char *endpoint, int hwm, const char *machine
 	gw_pub_set_machine(p, machine);
 	*out = p;
 	return 0;
+}
+
+bool gw_pub_same_security(const struct gw_pub *p, const struct gw_zapauth_keys *curve)
+{
+	if (!curve)
+		return !p->curve;
+	return p->curve && !memcmp(p->server_public, curve->public_key, GW_KEY_BYTES);
 }
 
 void gw_pub_free(struct gw_pub *p, int linger_ms)

@@ -8,14 +8,19 @@
  * whose queue is full loses messages (only it, the others keep theirs; its sequence numbers
  * show the loss, and `gearwatch subscribe` reports it). Errors of zmq_send are counted.
  * The XPUB side reports subscriptions (ZMQ_XPUB_VERBOSER): gw_pub_subscriptions() counts the
- * active ones, so that a replay can wait for its first subscriber. */
+ * active ones, so that a replay can wait for its first subscriber.
+ * With a server key pair (curve non-NULL) the socket is a CURVE server in the ZAP domain
+ * "gearwatch": every handshake goes to the ZAP handler (daemon/zap.h), which must be running
+ * in the same context before this binds; a plaintext or unknown client gets nothing. */
 #ifndef GW_PUBLISH_H
 #define GW_PUBLISH_H
 
 #include <jansson.h>
+#include <stdbool.h>
 #include <stdint.h>
 
 #include "config.h"
+#include "zapauth.h"
 
 #define GW_SCHEMA_VERSION 1
 
@@ -25,7 +30,9 @@ const char *gw_topic_kind(enum gw_topic t); /* "alarm", "features", "status" */
 struct gw_pub;
 
 int gw_pub_new(void *zmq_ctx, const char *endpoint, int hwm, const char *machine,
-	       struct gw_pub **out, char err[GW_ERR_MAX]);
+	       const struct gw_zapauth_keys *curve, struct gw_pub **out, char err[GW_ERR_MAX]);
+/* Whether p was made with curve (NULL: plaintext), so that a reload may keep it. */
+bool gw_pub_same_security(const struct gw_pub *p, const struct gw_zapauth_keys *curve);
 /* linger_ms: how long queued messages may still leave after the close. */
 void gw_pub_free(struct gw_pub *p, int linger_ms);
 

@@ -22,6 +22,7 @@
 #include "publish.h"
 #include "ring.h"
 #include "source.h"
+#include "zap.h"
 
 #define TICK_NS 100000000ull       /* timerfd period */
 #define MAX_BLOCKS_PER_TURN 16     /* then back to poll, so that signals and timers run */
@@ -38,6 +39,7 @@ struct pipeline {
 	struct gw_diagnose *diag;      /* diagnosis, alarm state, capture, control socket */
 	struct gw_pub *pub;
 	struct gw_eventlog *log;
+	struct gw_zap_cfg curve;       /* [publish] curve_*: the key pair, the allowed list */
 	bool sidecar;                  /* channel map taken from the recording */
 };
 
@@ -45,6 +47,7 @@ struct svc {
 	struct pipeline p;
 	struct gw_acquire *acq;
 	void *zctx;
+	struct gw_zap *zap;            /* started with the first CURVE configuration */
 	int sfd, tfd;
 	uint64_t start_ns;
 	uint64_t watchdog_ns, last_watchdog_ns, blocks_at_watchdog;
@@ -77,6 +80,7 @@ static void pipeline_free(struct pipeline *p, int linger_ms)
 	gw_ring_free(p->ring);
 	gw_pub_free(p->pub, linger_ms);
 	gw_eventlog_close(p->log);
+	gw_zap_cfg_clear(&p->curve);
 	memset(p, 0, sizeof *p);
 }
 
@@ -112,7 +116,7 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 			      (cfg->source.type == GW_SOURCE_REPLAY ||
 			       cfg->source.type == GW_SOURCE_ALSA ||
 			       memcmp(&old->cfg.tacho, &cfg->tacho, sizeof cfg->tacho) == 0);
-	const bool keep_pub = old && strcmp(old->cfg.publish.endpoint, cfg->publish.endpoint) == 0 &&
+	bool keep_pub = old && strcmp(old->cfg.publish.endpoint, cfg->publish.endpoint) == 0 &&
 			      old->cfg.publish.hwm == cfg->publish.hwm;
 	const bool keep_log = old && strcmp(old->cfg.state_directory, cfg->state_directory) == 0;
 	struct gw_config eff;
@@ -153,9 +157,20 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 	r = gw_diagnose_new(&eff, s->rate, s->channels, old == NULL, &p->diag, err);
 	if (r < 0)
 		goto fail;
+	r = gw_zap_cfg_load(&cfg->publish, &p->curve, err);
+	if (r < 0)
+		goto fail;
+	if (p->curve.enabled && !v->zap) {
+		r = gw_zap_start(v->zctx, &v->zap, err);
+		if (r < 0)
+			goto fail;
+	}
+	const struct gw_zapauth_keys *server = p->curve.enabled ? &p->curve.server : NULL;
+
+	keep_pub = keep_pub && gw_pub_same_security(old->pub, server);
 	if (!keep_pub) {
 		r = gw_pub_new(v->zctx, cfg->publish.endpoint, cfg->publish.hwm, cfg->daemon.machine,
-			       &p->pub, err);
+			       server, &p->pub, err);
 		if (r < 0)
 			goto fail;
 	}
@@ -187,6 +202,13 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 	if (keep_log) {
 		p->log = old->log;
 		old->log = NULL;
+	}
+	if (v->zap) {
+		if (p->curve.enabled)
+			gw_log(LOG_INFO, "CURVE: %zu allowed client keys from %s",
+			       gw_zapauth_list_size(p->curve.allowed), cfg->publish.curve_allowed_clients);
+		gw_zap_set_list(v->zap, p->curve.allowed);
+		p->curve.allowed = NULL;
 	}
 	if (old)
 		gw_alarms_inherit(p->alarms, old->alarms);
@@ -325,7 +347,7 @@ static json_t *status_json(struct svc *v, const char *state, bool final)
 
 	if (can)
 		json_object_set_new(src, "can", can);
-	return json_pack(
+	json_t *status = json_pack(
 		"{s:o,s:s,s:b,s:f,s:o,s:s,s:o,s:{s:i,s:I,s:I,s:I,s:I},"
 		"s:{s:I,s:I,s:I,s:I,s:I,s:b,s:{s:o,s:o,s:o}},s:{s:I,s:I,s:I,s:I,s:i},s:{s:I,s:I}}",
 		"stream_time_s", num(v->stream_time_s), "state", state, "final", final,
@@ -351,6 +373,13 @@ static json_t *status_json(struct svc *v, const char *state, bool final)
 		"errors", (json_int_t)gw_pub_errors(v->p.pub),
 		"subscriptions", gw_pub_subscriptions(v->p.pub),
 		"reload", "done", (json_int_t)v->reloads, "refused", (json_int_t)v->reloads_refused);
+	json_t *pub = json_object_get(status, "publish");
+
+	/* CURVE handshakes (daemon/zap.h): admitted, and refused by the allowed list */
+	json_object_set_new(pub, "curve", json_boolean(v->p.curve.enabled));
+	json_object_set_new(pub, "auth_allowed", json_integer((json_int_t)(v->zap ? gw_zap_allowed(v->zap) : 0)));
+	json_object_set_new(pub, "auth_refused", json_integer((json_int_t)(v->zap ? gw_zap_refused(v->zap) : 0)));
+	return status;
 }
 
 static void send_status(struct svc *v, const char *state, bool final)
@@ -688,6 +717,7 @@ int gw_service_run(const char *path)
 out:
 	stop_acquisition(v);
 	pipeline_free(&v->p, LINGER_MS);
+	gw_zap_stop(v->zap);
 	if (v->zctx)
 		zmq_ctx_term(v->zctx);
 	if (v->sfd >= 0)
@@ -705,6 +735,7 @@ int gw_service_check_config(const char *path)
 	struct gw_baseline *bl = NULL;
 	struct gw_alarms *al = NULL;
 	struct gw_diagnose *dg = NULL;
+	struct gw_zap_cfg curve = { 0 };
 	char err[GW_ERR_MAX] = "";
 	int status = 1;
 
@@ -754,6 +785,8 @@ int gw_service_check_config(const char *path)
 		goto out;
 	if (gw_diagnose_new(cfg, cfg->source.rate, 1, false, &dg, err) < 0)
 		goto out;
+	if (gw_zap_cfg_load(&cfg->publish, &curve, err) < 0)
+		goto out;
 	status = 0;
 out:
 	if (status)
@@ -763,6 +796,7 @@ out:
 	gw_alarms_free(al);
 	gw_diagnose_free(dg);
 	gw_baseline_free(bl);
+	gw_zap_cfg_clear(&curve);
 	free(cfg);
 	return status;
 }

@@ -7,6 +7,9 @@
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
+#include <zmq.h>
+
+#include "zapauth.h"
 
 const char *gw_cli_default_config(void)
 {
@@ -54,4 +57,40 @@ int gw_cli_parse_double(const char *s, double *out)
 	if (end == s || *end || errno || !isfinite(*out))
 		return -EINVAL;
 	return 0;
+}
+
+int gw_cli_curve_client(void *sock, const char *server_key, const char *client_key,
+			const char *who)
+{
+	struct gw_zapauth_keys server, client;
+	char err[GW_ERR_MAX];
+	int r = 2;
+
+	if (!server_key && !client_key)
+		return 0;
+	if (!server_key || !client_key) {
+		fprintf(stderr, "%s: %s needs %s too (CURVE: the daemon's public key and this "
+			"client's key pair)\n", who, server_key ? "--server-key" : "--client-key",
+			server_key ? "--client-key" : "--server-key");
+		return 2;
+	}
+	if (!zmq_has("curve")) {
+		fprintf(stderr, "%s: this libzmq was built without CURVE security\n", who);
+		return 2;
+	}
+	if (gw_zapauth_load_keys(server_key, false, &server, err) < 0 ||
+	    gw_zapauth_load_keys(client_key, true, &client, err) < 0) {
+		fprintf(stderr, "%s: %s\n", who, err);
+		goto out;
+	}
+	if (zmq_setsockopt(sock, ZMQ_CURVE_SERVERKEY, server.public_key, GW_KEY_BYTES) < 0 ||
+	    zmq_setsockopt(sock, ZMQ_CURVE_PUBLICKEY, client.public_key, GW_KEY_BYTES) < 0 ||
+	    zmq_setsockopt(sock, ZMQ_CURVE_SECRETKEY, client.secret_key, GW_KEY_BYTES) < 0) {
+		fprintf(stderr, "%s: cannot set the CURVE keys: %s\n", who, zmq_strerror(errno));
+		goto out;
+	}
+	r = 0;
+out:
+	memset(&client, 0, sizeof client);
+	return r;
 }

@@ -18,6 +18,13 @@ const char *gw_cli_default_config(void);
  * Returns 0 or an exit status. */
 int gw_cli_load_config(const char *path, struct gw_config *cfg);
 
+/* Make sock a CURVE client of the daemon whose public key is in server_key (a .pub file, or
+ * the daemon's .key) with the key pair in client_key (a .key file of gearwatch keygen).
+ * Both NULL: plaintext, 0. One without the other, or a bad file: a message on stderr
+ * prefixed with who, and exit status 2. */
+int gw_cli_curve_client(void *sock, const char *server_key, const char *client_key,
+			const char *who);
+
 /* Parse a finite double, the whole string; 0 or -EINVAL. */
 int gw_cli_parse_double(const char *s, double *out);
 

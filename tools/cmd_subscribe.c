@@ -15,7 +15,8 @@
 
 static const char usage_text[] =
 	"usage: gearwatch subscribe [ENDPOINT] [--config FILE] [--topic PREFIX] [--json]\n"
-	"                           [--count N] [--timeout S] [--until-final]\n\n"
+	"                           [--count N] [--timeout S] [--until-final]\n"
+	"                           [--server-key FILE --client-key FILE]\n\n"
 	"Subscribe to gearwatchd and print one line per message: readable, or with --json the\n"
 	"message's JSON as published (one object per line, its \"topic\" member included).\n"
 	"Lost messages (a jump in a topic's sequence number) and publisher restarts (the\n"
@@ -30,6 +31,13 @@ static const char usage_text[] =
 	"  -n, --count N      exit after N messages\n"
 	"  -T, --timeout S    exit after S seconds (status 1 if nothing was received)\n"
 	"  -f, --until-final  exit after the daemon's final status message (end of a replay)\n"
+	"  -S, --server-key FILE\n"
+	"                     encrypted (CURVE): the daemon's public key, its .pub file from\n"
+	"                     gearwatch keygen; needs --client-key\n"
+	"  -K, --client-key FILE\n"
+	"                     this client's key pair (.key file, mode 0600), whose public key\n"
+	"                     the daemon's curve_allowed_clients lists; a key it does not list\n"
+	"                     receives nothing (the daemon logs the refusal)\n"
 	"  -h, --help         this text\n";
 
 #define MAX_TOPICS 64
@@ -167,10 +175,13 @@ int gw_cmd_subscribe(int argc, char **argv)
 		{ "count", required_argument, NULL, 'n' },
 		{ "timeout", required_argument, NULL, 'T' },
 		{ "until-final", no_argument, NULL, 'f' },
+		{ "server-key", required_argument, NULL, 'S' },
+		{ "client-key", required_argument, NULL, 'K' },
 		{ "help", no_argument, NULL, 'h' },
 		{ NULL, 0, NULL, 0 },
 	};
 	const char *config = NULL, *topic = "", *endpoint = NULL;
+	const char *server_key = NULL, *client_key = NULL;
 	bool json = false, until_final = false;
 	double timeout_s = 0;
 	long count = 0;
@@ -180,7 +191,7 @@ int gw_cmd_subscribe(int argc, char **argv)
 	size_t n_seen = 0;
 	unsigned long long received = 0, lost = 0;
 
-	while ((c = getopt_long(argc, argv, "c:t:jn:T:fh", opts, NULL)) != -1) {
+	while ((c = getopt_long(argc, argv, "c:t:jn:T:fS:K:h", opts, NULL)) != -1) {
 		char *end;
 
 		switch (c) {
@@ -210,6 +221,12 @@ int gw_cmd_subscribe(int argc, char **argv)
 			break;
 		case 'f':
 			until_final = true;
+			break;
+		case 'S':
+			server_key = optarg;
+			break;
+		case 'K':
+			client_key = optarg;
 			break;
 		case 'h':
 			fputs(usage_text, stdout);
@@ -244,6 +261,10 @@ int gw_cmd_subscribe(int argc, char **argv)
 	zmq_setsockopt(sub, ZMQ_HEARTBEAT_TIMEOUT, &hb_timeout, sizeof hb_timeout);
 	zmq_setsockopt(sub, ZMQ_LINGER, &zero, sizeof zero);
 	zmq_setsockopt(sub, ZMQ_SUBSCRIBE, topic, strlen(topic));
+	status = gw_cli_curve_client(sub, server_key, client_key, "gearwatch subscribe");
+	if (status)
+		goto out;
+	status = 1;
 	if (zmq_connect(sub, endpoint) < 0) {
 		fprintf(stderr, "gearwatch subscribe: cannot connect to '%s': %s\n", endpoint,
 			zmq_strerror(errno));

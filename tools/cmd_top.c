@@ -37,7 +37,8 @@
 #define WHO "gearwatch top"
 
 static const char usage_text[] =
-	"usage: gearwatch top [ENDPOINT] [--config FILE] [--machine NAME] [--baseline FILE]\n\n"
+	"usage: gearwatch top [ENDPOINT] [--config FILE] [--machine NAME] [--baseline FILE]\n"
+	"                     [--server-key FILE --client-key FILE]\n\n"
 	"Live dashboard of a running gearwatchd: machine, input speed, alarm state in colour, one\n"
 	"line per component (sun, each planet, ring) with its sideband-family level in dB re the\n"
 	"mesh line and in dB over the healthy baseline, the last alarms, and the data-gap, drop\n"
@@ -54,6 +55,12 @@ static const char usage_text[] =
 	"                     over baseline = the family level minus the baseline's, per sensor,\n"
 	"                     the highest shown, unless the daemon's alarm rules or diagnosis\n"
 	"                     give it\n"
+	"  -S, --server-key FILE\n"
+	"                     encrypted (CURVE): the daemon's public key (its .pub file from\n"
+	"                     gearwatch keygen); needs --client-key\n"
+	"  -K, --client-key FILE\n"
+	"                     this client's key pair (.key file, mode 0600), listed in the\n"
+	"                     daemon's curve_allowed_clients\n"
 	"  -h, --help         this text\n\n"
 	"States: ok (green), alert (yellow), danger (white on red); grey when nothing came for\n"
 	"5 s. Exit status 0 on q, 1 when the endpoint or the baseline cannot be used, 2 on usage\n"
@@ -647,10 +654,13 @@ int gw_cmd_top(int argc, char **argv)
 		{ "config", required_argument, NULL, 'c' },
 		{ "machine", required_argument, NULL, 'm' },
 		{ "baseline", required_argument, NULL, 'b' },
+		{ "server-key", required_argument, NULL, 'S' },
+		{ "client-key", required_argument, NULL, 'K' },
 		{ "help", no_argument, NULL, 'h' },
 		{ NULL, 0, NULL, 0 },
 	};
 	const char *config = NULL, *machine = NULL, *endpoint = NULL, *baseline = NULL;
+	const char *server_key = NULL, *client_key = NULL;
 	struct gw_config *cfg = NULL;
 	struct dash *d = NULL;
 	struct termios saved, raw;
@@ -659,7 +669,7 @@ int gw_cmd_top(int argc, char **argv)
 	int opt, st = 1, cols, rows;
 
 	optind = 1;
-	while ((opt = getopt_long(argc, argv, "c:m:b:h", options, NULL)) != -1) {
+	while ((opt = getopt_long(argc, argv, "c:m:b:S:K:h", options, NULL)) != -1) {
 		switch (opt) {
 		case 'b':
 			baseline = optarg;
@@ -669,6 +679,12 @@ int gw_cmd_top(int argc, char **argv)
 			break;
 		case 'm':
 			machine = optarg;
+			break;
+		case 'S':
+			server_key = optarg;
+			break;
+		case 'K':
+			client_key = optarg;
 			break;
 		case 'h':
 			fputs(usage_text, stdout);
@@ -733,6 +749,10 @@ int gw_cmd_top(int argc, char **argv)
 	sock = ctx ? zmq_socket(ctx, ZMQ_SUB) : NULL;
 	if (sock)
 		zmq_setsockopt(sock, ZMQ_LINGER, &(int){ 0 }, sizeof(int));
+	if (sock && gw_cli_curve_client(sock, server_key, client_key, WHO)) {
+		st = 2;
+		goto out;
+	}
 	if (!sock || subscribe(sock, machine) < 0 || zmq_connect(sock, endpoint) < 0) {
 		fprintf(stderr, WHO ": %s: cannot connect: %s\n", endpoint, zmq_strerror(zmq_errno()));
 		goto out;

@@ -13,6 +13,7 @@ int gw_cmd_diagnose(int argc, char **argv);
 int gw_cmd_ctl(int argc, char **argv);
 int gw_cmd_plot(int argc, char **argv);
 int gw_cmd_top(int argc, char **argv);
+int gw_cmd_keygen(int argc, char **argv);
 int gw_cmd_compare(int argc, char **argv);
 
 #endif

@@ -17,6 +17,7 @@ static const struct gw_command commands[] = {
 	{ "ctl", "commands to a running gearwatchd: ack, status, learn-baseline", gw_cmd_ctl },
 	{ "plot", "draw a spectrum, order map, TVMS, signal, TSA or trend picture (PNG)", gw_cmd_plot },
 	{ "top", "live terminal dashboard of a running gearwatchd", gw_cmd_top },
+	{ "keygen", "a CURVE key pair for encrypted publishing (daemon or client)", gw_cmd_keygen },
 	{ "compare", "order spectra of a measured and a simulated recording, correlated", gw_cmd_compare },
 };
 #define N_COMMANDS (sizeof commands / sizeof commands[0])
