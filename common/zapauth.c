@@ -218,9 +218,10 @@ static int parse_keys(const char *text, const char *path, bool need_secret,
 			in_metadata = false;
 			continue;
 		}
-		if (eq && in_metadata)
+		if (in_metadata)
 			continue;
-		if (!eq && !has_public) {
+		/* no '=' test: '=' is a Z85 character */
+		if (!has_public) {
 			/* a .pub file: KEY [NAME] */
 			if (take_key(&s, path, ls.line, k->public_key, k->public_z85, err) < 0)
 				return -EINVAL;

@@ -164,6 +164,10 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 		r = gw_zap_start(v->zctx, &v->zap, err);
 		if (r < 0)
 			goto fail;
+		/* the first list is in place before the publisher binds: an allowed client that
+		 * connects at once is not refused (libzmq does not retry a refused handshake) */
+		gw_zap_set_list(v->zap, p->curve.allowed);
+		p->curve.allowed = NULL;
 	}
 	const struct gw_zapauth_keys *server = p->curve.enabled ? &p->curve.server : NULL;
 
@@ -204,11 +208,13 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 		old->log = NULL;
 	}
 	if (v->zap) {
+		/* a reload's list (the running publisher used the old one until now) */
+		if (p->curve.allowed || !p->curve.enabled)
+			gw_zap_set_list(v->zap, p->curve.allowed);
+		p->curve.allowed = NULL;
 		if (p->curve.enabled)
 			gw_log(LOG_INFO, "CURVE: %zu allowed client keys from %s",
-			       gw_zapauth_list_size(p->curve.allowed), cfg->publish.curve_allowed_clients);
-		gw_zap_set_list(v->zap, p->curve.allowed);
-		p->curve.allowed = NULL;
+			       gw_zap_list_size(v->zap), cfg->publish.curve_allowed_clients);
 	}
 	if (old)
 		gw_alarms_inherit(p->alarms, old->alarms);

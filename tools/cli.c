@@ -3,6 +3,7 @@
 #include <errno.h>
 #include <limits.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -93,4 +94,76 @@ int gw_cli_curve_client(void *sock, const char *server_key, const char *client_k
 out:
 	memset(&client, 0, sizeof client);
 	return r;
+}
+
+void *gw_cli_handshake_monitor(void *ctx, void *sock)
+{
+	char addr[64];
+	void *mon;
+	int zero = 0;
+
+	snprintf(addr, sizeof addr, "inproc://gw-handshake-%p", sock);
+	if (zmq_socket_monitor(sock, addr, ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL |
+				      ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL |
+				      ZMQ_EVENT_HANDSHAKE_FAILED_AUTH) < 0)
+		return NULL;
+	mon = zmq_socket(ctx, ZMQ_PAIR);
+	if (!mon)
+		return NULL;
+	zmq_setsockopt(mon, ZMQ_LINGER, &zero, sizeof zero);
+	if (zmq_connect(mon, addr) < 0) {
+		zmq_close(mon);
+		return NULL;
+	}
+	return mon;
+}
+
+int gw_cli_handshake_failed(void *monitor, bool curve, char *msg, size_t size)
+{
+	/* an event is [uint16 event, uint32 value] (host order), then the endpoint */
+	uint8_t ev[6];
+	char where[256] = "";
+	uint16_t id;
+	uint32_t value;
+	int n = zmq_recv(monitor, ev, sizeof ev, ZMQ_DONTWAIT), more = 0;
+	size_t more_size = sizeof more;
+
+	if (n < 0)
+		return 0;
+	zmq_getsockopt(monitor, ZMQ_RCVMORE, &more, &more_size);
+	if (more) {
+		int w = zmq_recv(monitor, where, sizeof where - 1, 0);
+
+		where[w > 0 ? (w < (int)sizeof where ? w : (int)sizeof where - 1) : 0] = '\0';
+	}
+	if (n != 6)
+		return 0;
+	memcpy(&id, ev, 2);
+	memcpy(&value, ev + 2, 4);
+	if (id == ZMQ_EVENT_HANDSHAKE_FAILED_AUTH)
+		snprintf(msg, size, "%s refused this client's key (ZAP status %u): the daemon's "
+			 "[publish] curve_allowed_clients must list it (add the line of the "
+			 "client's .pub file, send the daemon SIGHUP), then connect again", where,
+			 (unsigned)value);
+	else if (id == ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL &&
+		 value == ZMQ_PROTOCOL_ERROR_ZMTP_MECHANISM_MISMATCH)
+		snprintf(msg, size, "%s: %s", where, curve ?
+			 "the daemon publishes in plaintext: connect without --server-key and "
+			 "--client-key" : "the daemon publishes encrypted (CURVE): connect with "
+			 "--server-key and --client-key");
+	else if (id == ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL &&
+		 value == ZMQ_PROTOCOL_ERROR_ZMTP_CRYPTOGRAPHIC)
+		snprintf(msg, size, "%s: the CURVE handshake failed: is --server-key the public "
+			 "key of this daemon's curve_secret_key_file?", where);
+	else if (id == ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL)
+		snprintf(msg, size, "%s: the handshake failed (protocol error 0x%x)", where,
+			 (unsigned)value);
+	else if (curve)
+		snprintf(msg, size, "%s closed the connection during the CURVE handshake: is "
+			 "--server-key the public key of the daemon's curve_secret_key_file? "
+			 "(trying again)", where);
+	else
+		snprintf(msg, size, "%s: the handshake failed: %s (trying again)", where,
+			 strerror((int)value));
+	return id == ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL ? 1 : 2;
 }

@@ -2,6 +2,9 @@
 #ifndef GW_CLI_H
 #define GW_CLI_H
 
+#include <stdbool.h>
+#include <stddef.h>
+
 #include "config.h"
 
 struct gw_command {
@@ -24,6 +27,16 @@ int gw_cli_load_config(const char *path, struct gw_config *cfg);
  * prefixed with who, and exit status 2. */
 int gw_cli_curve_client(void *sock, const char *server_key, const char *client_key,
 			const char *who);
+
+/* Watch sock's handshakes (libzmq gives up on a connection whose handshake failed, so a
+ * client must say so rather than wait in silence): a PAIR socket of ctx to poll for
+ * ZMQ_POLLIN, or NULL. gw_cli_handshake_failed reads one event and, for a failed handshake,
+ * writes what the user should do into msg and returns 2 when libzmq gave up (the key was
+ * refused, the mechanisms differ) or 1 when it will try again (the peer closed the
+ * connection during the handshake: a wrong server key, or a daemon restarting); 0 for no
+ * failure. curve: the client uses keys. */
+void *gw_cli_handshake_monitor(void *ctx, void *sock);
+int gw_cli_handshake_failed(void *monitor, bool curve, char *msg, size_t size);
 
 /* Parse a finite double, the whole string; 0 or -EINVAL. */
 int gw_cli_parse_double(const char *s, double *out);

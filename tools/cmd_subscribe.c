@@ -37,7 +37,7 @@ static const char usage_text[] =
 	"  -K, --client-key FILE\n"
 	"                     this client's key pair (.key file, mode 0600), whose public key\n"
 	"                     the daemon's curve_allowed_clients lists; a key it does not list\n"
-	"                     receives nothing (the daemon logs the refusal)\n"
+	"                     is refused (exit status 1, the daemon logs the refusal)\n"
 	"  -h, --help         this text\n";
 
 #define MAX_TOPICS 64
@@ -253,6 +253,8 @@ int gw_cmd_subscribe(int argc, char **argv)
 
 	void *ctx = zmq_ctx_new();
 	void *sub = zmq_socket(ctx, ZMQ_SUB);
+	void *mon = NULL;
+	bool warned = false;
 	int ivl = 100, ivl_max = 2000, hb = 1000, hb_timeout = 3000, zero = 0;
 
 	zmq_setsockopt(sub, ZMQ_RECONNECT_IVL, &ivl, sizeof ivl);
@@ -265,6 +267,7 @@ int gw_cmd_subscribe(int argc, char **argv)
 	if (status)
 		goto out;
 	status = 1;
+	mon = gw_cli_handshake_monitor(ctx, sub);
 	if (zmq_connect(sub, endpoint) < 0) {
 		fprintf(stderr, "gearwatch subscribe: cannot connect to '%s': %s\n", endpoint,
 			zmq_strerror(errno));
@@ -278,7 +281,8 @@ int gw_cmd_subscribe(int argc, char **argv)
 	const double t_end = timeout_s > 0 ? now_s() + timeout_s : INFINITY;
 
 	for (;;) {
-		zmq_pollitem_t item = { sub, 0, ZMQ_POLLIN, 0 };
+		zmq_pollitem_t items[2] = { { sub, 0, ZMQ_POLLIN, 0 }, { mon, 0, ZMQ_POLLIN, 0 } };
+		char why[512];
 		char topic_buf[96];
 		zmq_msg_t body;
 		json_error_t jerr;
@@ -297,7 +301,22 @@ int gw_cmd_subscribe(int argc, char **argv)
 					endpoint, timeout_s);
 			break;
 		}
-		if (zmq_poll(&item, 1, 200) <= 0)
+		if (zmq_poll(items, mon ? 2 : 1, 200) <= 0)
+			continue;
+		if (mon && items[1].revents) {
+			const int failed = gw_cli_handshake_failed(mon, server_key != NULL, why,
+								   sizeof why);
+
+			/* the retried kind once, not at every reconnection */
+			if (failed == 2 || (failed == 1 && !warned))
+				fprintf(stderr, "gearwatch subscribe: %s\n", why);
+			warned = warned || failed == 1;
+			if (failed == 2) {
+				status = 1;
+				break;
+			}
+		}
+		if (!items[0].revents)
 			continue;
 		n = zmq_recv(sub, topic_buf, sizeof topic_buf - 1, 0);
 		if (n < 0)
@@ -348,6 +367,8 @@ int gw_cmd_subscribe(int argc, char **argv)
 		fprintf(stderr, "gearwatch subscribe: %llu messages received, %llu lost\n", received,
 			lost);
 out:
+	if (mon)
+		zmq_close(mon);
 	zmq_close(sub);
 	zmq_ctx_term(ctx);
 	free(cfg);

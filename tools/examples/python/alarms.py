@@ -9,14 +9,56 @@ status.<machine> (README "gearwatchd"). One line per alarm message:
 
     2026-12-14T23:40:00.123Z rig1 danger (was ok) ring_a.kurtosis=7.1 [alert 4, danger 6]
 
+Encrypted publishing (README "Encrypted publishing"): --server-key FILE (the daemon's .pub
+from `gearwatch keygen`) and --client-key FILE (this client's .key, whose public key the
+daemon's curve_allowed_clients lists), or the environment variables GEARWATCH_SERVER_KEY and
+GEARWATCH_CLIENT_KEY. A client whose key the daemon does not list receives nothing.
+
 A jump in "seq" means this subscriber lost messages (its queue overflowed); the line says so.
 Needs python3-zmq (Debian), hence /usr/bin/python3 rather than any python3 on PATH.
 """
 import argparse
 import json
+import os
 import sys
 
 import zmq
+
+
+def read_key_file(path):
+    """The keys of a gearwatch keygen file (common/zapauth.h): {"public": .., "secret": ..}
+    as bytes in Z85. '#' starts a comment only at the start of a line (it is Z85 too)."""
+    keys, metadata = {}, False
+    with open(path) as f:
+        for line in f:
+            line = line.strip()
+            if not line or line.startswith("#"):
+                continue
+            if line in ("curve", "metadata"):          # czmq's zcert layout
+                metadata = line == "metadata"
+                continue
+            name, eq, value = line.partition("=")
+            if eq and name.strip() in ("public-key", "secret-key"):
+                keys[name.strip()[:6]] = value.strip().strip('"').encode()
+                metadata = False
+            elif not metadata and "public" not in keys:  # a .pub line; '=' is Z85 too
+                keys["public"] = line.split()[0].strip('"').encode()
+    for k in keys.values():
+        if len(k) != 40:
+            raise ValueError("%s: a key is 40 Z85 characters, got %r" % (path, k.decode()))
+    return keys
+
+
+def curve_keys(server_key, client_key):
+    """(server public, client public, client secret) for a CURVE client socket."""
+    if not server_key or not client_key:
+        raise ValueError("CURVE needs both the server key and the client key files")
+    server, client = read_key_file(server_key), read_key_file(client_key)
+    if "public" not in server or "secret" not in client:
+        raise ValueError("%s: no public key, or %s: no secret-key line" % (server_key,
+                                                                          client_key))
+    public = client.get("public") or zmq.curve_public(client["secret"])
+    return server["public"], public, client["secret"]
 
 
 def describe(msg):
@@ -39,9 +81,20 @@ def main():
     ap.add_argument("--timeout", type=float, default=0, help="exit after S seconds")
     ap.add_argument("--changes", action="store_true",
                     help="only state changes, not the periodic repeats")
+    ap.add_argument("--server-key", default=os.environ.get("GEARWATCH_SERVER_KEY"),
+                    help="the daemon's public key file (encrypted publishing)")
+    ap.add_argument("--client-key", default=os.environ.get("GEARWATCH_CLIENT_KEY"),
+                    help="this client's key pair file (.key)")
     args = ap.parse_args()
 
     sock = zmq.Context.instance().socket(zmq.SUB)
+    if args.server_key or args.client_key:
+        try:
+            keys = curve_keys(args.server_key, args.client_key)
+        except (OSError, ValueError) as e:
+            print("alarms.py: %s" % e, file=sys.stderr)
+            return 2
+        sock.curve_serverkey, sock.curve_publickey, sock.curve_secretkey = keys
     sock.connect(args.endpoint)
     sock.setsockopt_string(zmq.SUBSCRIBE, "alarm." + args.machine)
     poller = zmq.Poller()

@@ -1,0 +1,158 @@
+# Encrypted publishing: gearwatchd with CURVE and its ZAP handler replays a short recording in
+# real time. An allowed Python client receives features, `gearwatch subscribe` with keys
+# receives them too; a client with an unknown key and a plaintext client receive nothing and
+# the status counts the refused handshakes; SIGHUP with a new allowed list lets the new key in;
+# --check-config names the bad key line, the open secret key file and the plaintext remote
+# endpoint.
+. tests/integration/lib/common.sh
+
+for k in server alice mallory bob; do
+	"$GW" keygen "$tmp/$k" >/dev/null || fail "keygen $k"
+done
+[ "$(stat -c %a "$tmp/server.key")" = 600 ] || fail "server.key mode $(stat -c %a "$tmp/server.key")"
+"$GW" keygen "$tmp/alice" 2>"$tmp/kg.err" && fail "keygen overwrote alice.key"
+grep -q "alice.key: File exists (--force replaces it)" "$tmp/kg.err" || fail "$(cat "$tmp/kg.err")"
+{ echo "# allowed clients"; grep -v '^#' "$tmp/alice.pub"; } >"$tmp/allowed"
+chmod 644 "$tmp/allowed"
+
+$PY "$LIB/gen_recording.py" "$tmp/rec.wav" --seconds 5 --fault spall
+replay_conf "$tmp/g.conf" "$tmp/rec.wav"
+sed -i -e 's/^realtime = false/realtime = true/' "$tmp/g.conf"
+sed -i -e "/^status_interval_s/a curve_secret_key_file = $tmp/server.key\\
+curve_allowed_clients = $tmp/allowed" "$tmp/g.conf"
+
+# 1. configuration errors, each with its file (and line)
+"$GWD" --config "$tmp/g.conf" --check-config >/dev/null || fail "check-config refused a good CURVE config"
+cp "$tmp/allowed" "$tmp/allowed.bad"
+echo "0123456789abcdefghij0123456789abcdefghi bad-length" >>"$tmp/allowed.bad"
+sed "s|^curve_allowed_clients = .*|curve_allowed_clients = $tmp/allowed.bad|" "$tmp/g.conf" >"$tmp/bad1.conf"
+"$GWD" --config "$tmp/bad1.conf" --check-config 2>"$tmp/bad1.err" && fail "bad key line accepted"
+grep -q "allowed.bad:3: '0123456789abcdefghij0123456789abcdefghi' has 39 characters" "$tmp/bad1.err" ||
+	fail "bad key line: $(cat "$tmp/bad1.err")"
+cp "$tmp/server.key" "$tmp/open.key"
+chmod 644 "$tmp/open.key"
+sed "s|^curve_secret_key_file = .*|curve_secret_key_file = $tmp/open.key|" "$tmp/g.conf" >"$tmp/bad2.conf"
+"$GWD" --config "$tmp/bad2.conf" --check-config 2>"$tmp/bad2.err" && fail "open secret key accepted"
+grep -q "open.key: secret key file is readable or writable by group or others (mode 0644)" \
+	"$tmp/bad2.err" || fail "open key: $(cat "$tmp/bad2.err")"
+grep -v '^curve_' "$tmp/g.conf" | sed 's|^endpoint = .*|endpoint = tcp://0.0.0.0:5790|' >"$tmp/bad3.conf"
+"$GWD" --config "$tmp/bad3.conf" --check-config 2>"$tmp/bad3.err" && fail "plaintext remote accepted"
+grep -q "bad3.conf:11: \[publish\] endpoint: 'tcp://0.0.0.0:5790' is reachable from the network" \
+	"$tmp/bad3.err" || fail "plaintext remote: $(cat "$tmp/bad3.err")"
+
+# 2. the clients subscribe first; the daemon starts with the first allowed one
+ep="ipc://$tmp/pub.sock"
+$PY "$LIB/collect.py" "$ep" "$tmp/alice.jsonl" --timeout 20 --until-final \
+	--server-key "$tmp/server.pub" --client-key "$tmp/alice.key" &
+pids="$pids $!"
+apid=$!
+$PY "$LIB/collect.py" "$ep" "$tmp/mallory.jsonl" --timeout 12 \
+	--server-key "$tmp/server.pub" --client-key "$tmp/mallory.key" &
+mpid=$!
+pids="$pids $mpid"
+$PY "$LIB/collect.py" "$ep" "$tmp/plain.jsonl" --timeout 12 &
+ppid=$!
+pids="$pids $ppid"
+$PY "$LIB/collect.py" "$ep" "$tmp/bob1.jsonl" --timeout 12 \
+	--server-key "$tmp/server.pub" --client-key "$tmp/bob.key" &
+b1pid=$!
+pids="$pids $b1pid"
+"$GW" subscribe "$ep" --server-key "$tmp/server.pub" --client-key "$tmp/alice.key" \
+	--topic features --count 1 --timeout 20 >"$tmp/sub.out" 2>"$tmp/sub.err" &
+spid=$!
+pids="$pids $spid"
+"$GW" subscribe "$ep" --server-key "$tmp/server.pub" --client-key "$tmp/mallory.key" \
+	--timeout 20 >"$tmp/msub.out" 2>"$tmp/msub.err" &
+mspid=$!
+pids="$pids $mspid"
+"$GW" subscribe "$ep" --timeout 20 >"$tmp/psub.out" 2>"$tmp/psub.err" &
+pspid=$!
+pids="$pids $pspid"
+start=$(date +%s.%N)
+# not under timeout(1), which passes on only the first SIGHUP; the replay ends by itself and
+# run-tests bounds the whole test
+"$GWD" --config "$tmp/g.conf" 2>"$tmp/d.err" &
+dpid=$!
+pids="$pids $dpid"
+
+# 3. once alice receives, bob is still refused; a new list with bob, SIGHUP, and bob gets in
+# (started again: libzmq ends a session that authentication refused, it does not retry)
+i=0
+while [ ! -s "$tmp/alice.jsonl" ]; do
+	i=$((i + 1))
+	[ "$i" -gt 200 ] && fail "alice received nothing: $(cat "$tmp/d.err")"
+	sleep 0.05
+done
+sleep 0.5
+[ -s "$tmp/bob1.jsonl" ] && fail "bob received before being allowed"
+{ cat "$tmp/allowed"; grep -v '^#' "$tmp/bob.pub"; } >"$tmp/allowed.new"
+chmod 644 "$tmp/allowed.new"
+mv "$tmp/allowed.new" "$tmp/allowed"
+kill -HUP "$dpid"
+# a bad list on the next SIGHUP is refused, the running one stays
+i=0
+while ! grep -q "CURVE: 2 allowed client keys" "$tmp/d.err"; do
+	i=$((i + 1))
+	[ "$i" -gt 100 ] && fail "no reload: $(cat "$tmp/d.err")"
+	sleep 0.05
+done
+$PY "$LIB/collect.py" "$ep" "$tmp/bob.jsonl" --timeout 20 --until-final \
+	--server-key "$tmp/server.pub" --client-key "$tmp/bob.key" &
+bpid=$!
+pids="$pids $bpid"
+echo "not-a-key" >"$tmp/allowed.new"
+chmod 644 "$tmp/allowed.new"
+mv "$tmp/allowed.new" "$tmp/allowed"
+kill -HUP "$dpid"
+
+wait "$dpid" || fail "gearwatchd exit $?: $(cat "$tmp/d.err")"
+end=$(date +%s.%N)
+wait "$apid" || fail "alice's collector failed"
+wait "$bpid" || fail "bob's collector failed"
+wait "$spid" || fail "gearwatch subscribe with keys: $(cat "$tmp/sub.err")"
+wait "$mpid" || true
+wait "$ppid" || true
+wait "$b1pid" || true
+# the refused `gearwatch subscribe` says why, at once, instead of waiting in silence
+wait "$mspid" && fail "subscribe with an unknown key: exit 0"
+grep -q "refused this client's key (ZAP status 400): the daemon's \[publish\] curve_allowed_clients must list it" \
+	"$tmp/msub.err" || fail "subscribe with an unknown key: $(cat "$tmp/msub.err")"
+wait "$pspid" && fail "plaintext subscribe: exit 0"
+grep -q "the daemon publishes encrypted (CURVE): connect with --server-key and --client-key" \
+	"$tmp/psub.err" || fail "plaintext subscribe: $(cat "$tmp/psub.err")"
+[ -s "$tmp/msub.out" ] || [ -s "$tmp/psub.out" ] && fail "a refused subscribe printed messages"
+
+grep -q '"topic": "features.testrig"' "$tmp/alice.jsonl" || fail "alice: no features"
+grep -q '"final": true' "$tmp/alice.jsonl" || fail "alice: no final status"
+grep -q '"topic": "status.testrig"' "$tmp/bob.jsonl" || fail "bob: nothing after the reload"
+grep -q "^features.testrig #.* rpm=890.0" "$tmp/sub.out" || fail "subscribe: $(cat "$tmp/sub.out")"
+[ -s "$tmp/mallory.jsonl" ] && fail "the unknown key received: $(head -c 300 "$tmp/mallory.jsonl")"
+[ -s "$tmp/plain.jsonl" ] && fail "the plaintext client received: $(head -c 300 "$tmp/plain.jsonl")"
+
+# 4. the counters and the log
+refused=$($PY -c '
+import json, sys
+last = [json.loads(l)["msg"] for l in open(sys.argv[1]) if "status." in l][-1]
+p = last["publish"]
+print(p["auth_refused"], p["auth_allowed"], p["curve"], last["reload"]["done"],
+      last["reload"]["refused"])' "$tmp/alice.jsonl")
+set -- $refused
+[ "$1" -ge 1 ] || fail "auth_refused $1"
+[ "$1" -ge 3 ] || fail "auth_refused $1 (mallory twice, bob before the reload)"
+[ "$2" -ge 3 ] || fail "auth_allowed $2 (alice twice, bob)"
+[ "$3" = True ] || fail "status publish.curve $3"
+[ "$4" = 1 ] && [ "$5" = 1 ] || fail "reloads done $4, refused $5 (1 and 1 expected)"
+grep -q "reload refused, the running configuration stays: $tmp/allowed:1: 'not-a-key' has 9 characters" \
+	"$tmp/d.err" || fail "bad list on SIGHUP: $(cat "$tmp/d.err")"
+mkey=$(grep -v '^#' "$tmp/mallory.pub" | cut -d' ' -f1)
+grep -F "CURVE client $mkey refused from " "$tmp/d.err" | grep -qF "unknown client key, not in $tmp/allowed" \
+	|| fail "no refusal logged for mallory: $(cat "$tmp/d.err")"
+grep -q "CURVE client bob (.*) admitted" "$tmp/d.err" || fail "bob's admission not logged"
+grep -q "CURVE: 2 allowed client keys from $tmp/allowed" "$tmp/d.err" || fail "reload: $(cat "$tmp/d.err")"
+logged=$(grep -c "refused from" "$tmp/d.err")
+# refused clients retry every 100 ms: the log keeps to 5 lines per 10 s
+[ "$logged" -le 10 ] || fail "$logged refusal lines for $1 refusals"
+
+printf 'CURVE: %s handshakes refused, %s admitted, %s refusal lines logged, %.1f s daemon run\n' \
+	"$1" "$2" "$logged" "$(awk "BEGIN { print $end - $start }")"
+echo "daemon CURVE: OK"
