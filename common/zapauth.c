@@ -43,9 +43,21 @@ int gw_zapauth_z85_decode(const char *s, size_t len, uint8_t out[GW_KEY_BYTES], 
 	return 0;
 }
 
-/* Read a whole file of at most LIST_MAX_BYTES, checking its mode against forbidden bits.
- * Returns the text (NUL-terminated) or NULL with err set. */
-static char *read_file(const char *path, mode_t forbidden, const char *what, int *res,
+/* Refuse a file whose mode has any of the forbidden bits. */
+static int check_mode(const char *path, const char *what, mode_t mode, mode_t forbidden,
+		      char err[GW_ERR_MAX])
+{
+	if (!(mode & forbidden))
+		return 0;
+	snprintf(err, GW_ERR_MAX, "%s: %s is %s by group or others (mode %04o); run chmod %s %s",
+		 path, what, (forbidden & 044) ? "readable or writable" : "writable",
+		 (unsigned)(mode & 07777), (forbidden & 044) ? "600" : "go-w", path);
+	return -EPERM;
+}
+
+/* Read a whole regular file of at most LIST_MAX_BYTES; its mode in *mode. Returns the text
+ * (NUL-terminated) or NULL with err set. */
+static char *read_file(const char *path, const char *what, mode_t *mode, int *res,
 		       char err[GW_ERR_MAX])
 {
 	int fd = open(path, O_RDONLY | O_CLOEXEC | O_NOCTTY);
@@ -63,13 +75,7 @@ static char *read_file(const char *path, mode_t forbidden, const char *what, int
 		snprintf(err, GW_ERR_MAX, "%s: %s: not a regular file", path, what);
 		goto out;
 	}
-	if (st.st_mode & forbidden) {
-		*res = -EPERM;
-		snprintf(err, GW_ERR_MAX, "%s: %s is %s by group or others (mode %04o); run chmod %s %s",
-			 path, what, (forbidden & 044) ? "readable or writable" : "writable",
-			 (unsigned)(st.st_mode & 07777), (forbidden & 044) ? "600" : "go-w", path);
-		goto out;
-	}
+	*mode = st.st_mode;
 	if (st.st_size > (off_t)LIST_MAX_BYTES) {
 		*res = -EFBIG;
 		snprintf(err, GW_ERR_MAX, "%s: %s is larger than %u bytes", path, what, LIST_MAX_BYTES);
@@ -204,6 +210,7 @@ static int parse_keys(const char *text, const char *path, bool need_secret,
 			if (take_key(&v, path, ls.line, secret ? k->secret_key : k->public_key,
 				     secret ? k->secret_z85 : k->public_z85, err) < 0)
 				return -EINVAL;
+			v += strspn(v, " \t");
 			if (*v) {
 				snprintf(err, GW_ERR_MAX, "%s:%d: unexpected '%s' after the key", path,
 					 ls.line, v);
@@ -265,15 +272,21 @@ static int parse_keys(const char *text, const char *path, bool need_secret,
 int gw_zapauth_load_keys(const char *path, bool need_secret, struct gw_zapauth_keys *out,
 			 char err[GW_ERR_MAX])
 {
+	const char *what = need_secret ? "secret key file" : "public key file";
+	mode_t mode = 0;
 	int r = 0;
-	char *text = read_file(path, need_secret ? 077 : 0, need_secret ? "secret key file" :
-			       "public key file", &r, err);
+	char *text = read_file(path, what, &mode, &r, err);
 
 	if (!text)
 		return r;
 	r = parse_keys(text, path, need_secret, out, err);
 	memset(text, 0, strlen(text)); /* the secret key does not stay in freed memory */
 	free(text);
+	/* the mode after the content, so that a .pub file given for a .key is named as such */
+	if (r == 0 && need_secret)
+		r = check_mode(path, what, mode, 077, err);
+	if (r < 0)
+		memset(out, 0, sizeof *out);
 	return r;
 }
 
@@ -417,12 +430,15 @@ fail:
 
 int gw_zapauth_list_load(const char *path, struct gw_zapauth_list **out, char err[GW_ERR_MAX])
 {
+	mode_t mode = 0;
 	int r = 0;
-	char *text = read_file(path, 022, "allowed-clients file", &r, err);
+	char *text = read_file(path, "allowed-clients file", &mode, &r, err);
 
 	if (!text)
 		return r;
-	r = gw_zapauth_list_parse(text, path, out, err);
+	r = check_mode(path, "allowed-clients file", mode, 022, err);
+	if (r == 0)
+		r = gw_zapauth_list_parse(text, path, out, err);
 	free(text);
 	return r;
 }
