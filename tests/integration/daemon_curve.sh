@@ -83,7 +83,26 @@ while [ ! -s "$tmp/alice.jsonl" ]; do
 	[ "$i" -gt 200 ] && fail "alice received nothing: $(cat "$tmp/d.err")"
 	sleep 0.05
 done
-sleep 0.5
+# a scan: 40 unknown keys, one handshake each, all refused; the log keeps to 5 lines per 10 s
+$PY - "$ep" "$tmp/server.pub" <<'PYEOF' || fail "scan"
+import sys, time, zmq
+server = [l.split()[0] for l in open(sys.argv[2]) if not l.startswith("#")][0].encode()
+ctx = zmq.Context()
+socks = []
+for _ in range(40):
+    s = ctx.socket(zmq.SUB)
+    s.curve_serverkey = server
+    s.curve_publickey, s.curve_secretkey = zmq.curve_keypair()
+    s.setsockopt(zmq.SUBSCRIBE, b"")
+    s.setsockopt(zmq.LINGER, 0)
+    s.connect(sys.argv[1])
+    socks.append(s)
+time.sleep(0.5)
+got = sum(1 for s in socks if s.poll(10))
+for s in socks:
+    s.close()
+sys.exit(1 if got else 0)
+PYEOF
 [ -s "$tmp/bob1.jsonl" ] && fail "bob received before being allowed"
 { cat "$tmp/allowed"; grep -v '^#' "$tmp/bob.pub"; } >"$tmp/allowed.new"
 chmod 644 "$tmp/allowed.new"
@@ -138,7 +157,7 @@ print(p["auth_refused"], p["auth_allowed"], p["curve"], last["reload"]["done"],
       last["reload"]["refused"])' "$tmp/alice.jsonl")
 set -- $refused
 [ "$1" -ge 1 ] || fail "auth_refused $1"
-[ "$1" -ge 3 ] || fail "auth_refused $1 (mallory twice, bob before the reload)"
+[ "$1" -ge 43 ] || fail "auth_refused $1 (mallory twice, bob before the reload, the scan's 40)"
 [ "$2" -ge 3 ] || fail "auth_allowed $2 (alice twice, bob)"
 [ "$3" = True ] || fail "status publish.curve $3"
 [ "$4" = 1 ] && [ "$5" = 1 ] || fail "reloads done $4, refused $5 (1 and 1 expected)"
@@ -150,8 +169,8 @@ grep -F "CURVE client $mkey refused from " "$tmp/d.err" | grep -qF "unknown clie
 grep -q "CURVE client bob (.*) admitted" "$tmp/d.err" || fail "bob's admission not logged"
 grep -q "CURVE: 2 allowed client keys from $tmp/allowed" "$tmp/d.err" || fail "reload: $(cat "$tmp/d.err")"
 logged=$(grep -c "refused from" "$tmp/d.err")
-# refused clients retry every 100 ms: the log keeps to 5 lines per 10 s
-[ "$logged" -le 10 ] || fail "$logged refusal lines for $1 refusals"
+# the daemon ran less than 10 s: one window of the log limit
+[ "$logged" -eq 5 ] || fail "$logged refusal lines for $1 refusals (5 expected)"
 
 printf 'CURVE: %s handshakes refused, %s admitted, %s refusal lines logged, %.1f s daemon run\n' \
 	"$1" "$2" "$logged" "$(awk "BEGIN { print $end - $start }")"
