@@ -665,7 +665,8 @@ int gw_cmd_top(int argc, char **argv)
 	struct dash *d = NULL;
 	struct termios saved, raw;
 	bool term_set = false;
-	void *ctx = NULL, *sock = NULL;
+	void *ctx = NULL, *sock = NULL, *mon = NULL;
+	char refused[512] = "";
 	int opt, st = 1, cols, rows;
 
 	optind = 1;
@@ -753,6 +754,8 @@ int gw_cmd_top(int argc, char **argv)
 		st = 2;
 		goto out;
 	}
+	if (sock)
+		mon = gw_cli_handshake_monitor(ctx, sock);
 	if (!sock || subscribe(sock, machine) < 0 || zmq_connect(sock, endpoint) < 0) {
 		fprintf(stderr, WHO ": %s: cannot connect: %s\n", endpoint, zmq_strerror(zmq_errno()));
 		goto out;
@@ -779,16 +782,23 @@ int gw_cmd_top(int argc, char **argv)
 	double last_draw = mono_s();
 
 	while (!stop_flag) {
-		zmq_pollitem_t items[2] = {
+		zmq_pollitem_t items[3] = {
 			{ .socket = sock, .events = ZMQ_POLLIN },
 			{ .fd = STDIN_FILENO, .events = ZMQ_POLLIN },
+			{ .socket = mon, .events = ZMQ_POLLIN },
 		};
-		int n = zmq_poll(items, 2, 250);
+		int n = zmq_poll(items, mon ? 3 : 2, 250);
 
 		if (n < 0 && zmq_errno() != EINTR) {
 			st = 1;
 			break;
 		}
+		/* a refused key is not retried by libzmq: say so rather than show nothing */
+		if (n > 0 && mon && (items[2].revents & ZMQ_POLLIN) &&
+		    gw_cli_handshake_failed(mon, server_key != NULL, refused, sizeof refused) != 2)
+			refused[0] = '\0';
+		if (refused[0])
+			break;
 		if (n > 0 && (items[1].revents & ZMQ_POLLIN)) {
 			char keys[32];
 			ssize_t k = read(STDIN_FILENO, keys, sizeof keys);
@@ -848,7 +858,13 @@ restore:
 		st = st ? st : 1;
 	if (term_set)
 		tcsetattr(STDIN_FILENO, TCSANOW, &saved);
+	if (refused[0]) {
+		fprintf(stderr, WHO ": %s\n", refused);
+		st = 1;
+	}
 out:
+	if (mon)
+		zmq_close(mon);
 	if (sock)
 		zmq_close(sock);
 	if (ctx)

@@ -5,6 +5,9 @@
 # --check-config names the bad key line, the open secret key file and the plaintext remote
 # endpoint.
 . tests/integration/lib/common.sh
+command -v tmux >/dev/null || fail "tmux is not installed (Debian package tmux)"
+tm() { tmux -S "$tmp/tmux.sock" "$@"; }
+trap 'tm kill-server 2>/dev/null || true; cleanup' EXIT
 
 for k in server alice mallory bob; do
 	"$GW" keygen "$tmp/$k" >/dev/null || fail "keygen $k"
@@ -68,6 +71,9 @@ pids="$pids $mspid"
 "$GW" subscribe "$ep" --timeout 20 >"$tmp/psub.out" 2>"$tmp/psub.err" &
 pspid=$!
 pids="$pids $pspid"
+# gearwatch top with the unknown key, in a terminal: it must leave its screen and say why
+tm -f /dev/null new-session -d -s gw -x 100 -y 24 "TERM=tmux-256color $GW top --config \
+$tmp/g.conf $ep --server-key $tmp/server.pub --client-key $tmp/mallory.key; echo TOP-EXIT=\$?; sleep 30"
 start=$(date +%s.%N)
 # not under timeout(1), which passes on only the first SIGHUP; the replay ends by itself and
 # run-tests bounds the whole test
@@ -129,9 +135,9 @@ end=$(date +%s.%N)
 wait "$apid" || fail "alice's collector failed"
 wait "$bpid" || fail "bob's collector failed"
 wait "$spid" || fail "gearwatch subscribe with keys: $(cat "$tmp/sub.err")"
-wait "$mpid" || true
-wait "$ppid" || true
-wait "$b1pid" || true
+# the daemon is gone: what the refused clients got, they got by now
+kill "$mpid" "$ppid" "$b1pid" 2>/dev/null || true
+wait "$mpid" "$ppid" "$b1pid" || true
 # the refused `gearwatch subscribe` says why, at once, instead of waiting in silence
 wait "$mspid" && fail "subscribe with an unknown key: exit 0"
 grep -q "refused this client's key (ZAP status 400): the daemon's \[publish\] curve_allowed_clients must list it" \
@@ -148,6 +154,17 @@ grep -q "^features.testrig #.* rpm=890.0" "$tmp/sub.out" || fail "subscribe: $(c
 [ -s "$tmp/mallory.jsonl" ] && fail "the unknown key received: $(head -c 300 "$tmp/mallory.jsonl")"
 [ -s "$tmp/plain.jsonl" ] && fail "the plaintext client received: $(head -c 300 "$tmp/plain.jsonl")"
 
+i=0
+until tm capture-pane -p -t gw | grep -q "TOP-EXIT="; do
+	i=$((i + 1))
+	[ "$i" -gt 50 ] && fail "top with an unknown key did not exit: $(tm capture-pane -p -t gw)"
+	sleep 0.1
+done
+tm capture-pane -J -p -t gw >"$tmp/top.screen"
+grep -q "TOP-EXIT=1" "$tmp/top.screen" || fail "top: $(cat "$tmp/top.screen")"
+grep -q "gearwatch top: .* refused this client's key (ZAP status 400)" "$tmp/top.screen" ||
+	fail "top's message: $(cat "$tmp/top.screen")"
+
 # 4. the counters and the log
 refused=$($PY -c '
 import json, sys
@@ -157,7 +174,7 @@ print(p["auth_refused"], p["auth_allowed"], p["curve"], last["reload"]["done"],
       last["reload"]["refused"])' "$tmp/alice.jsonl")
 set -- $refused
 [ "$1" -ge 1 ] || fail "auth_refused $1"
-[ "$1" -ge 43 ] || fail "auth_refused $1 (mallory twice, bob before the reload, the scan's 40)"
+[ "$1" -ge 44 ] || fail "auth_refused $1 (mallory 3 times, bob before the reload, the scan's 40)"
 [ "$2" -ge 3 ] || fail "auth_allowed $2 (alice twice, bob)"
 [ "$3" = True ] || fail "status publish.curve $3"
 [ "$4" = 1 ] && [ "$5" = 1 ] || fail "reloads done $4, refused $5 (1 and 1 expected)"
