@@ -116,7 +116,7 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 			      (cfg->source.type == GW_SOURCE_REPLAY ||
 			       cfg->source.type == GW_SOURCE_ALSA ||
 			       memcmp(&old->cfg.tacho, &cfg->tacho, sizeof cfg->tacho) == 0);
-	bool keep_pub = old && strcmp(old->cfg.publish.endpoint, cfg->publish.endpoint) == 0 &&
+	const bool keep_pub = old && strcmp(old->cfg.publish.endpoint, cfg->publish.endpoint) == 0 &&
 			      old->cfg.publish.hwm == cfg->publish.hwm;
 	const bool keep_log = old && strcmp(old->cfg.state_directory, cfg->state_directory) == 0;
 	struct gw_config eff;
@@ -171,7 +171,18 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 	}
 	const struct gw_zapauth_keys *server = p->curve.enabled ? &p->curve.server : NULL;
 
-	keep_pub = keep_pub && gw_pub_same_security(old->pub, server);
+	if (old && !strcmp(old->cfg.publish.endpoint, cfg->publish.endpoint) &&
+	    !gw_pub_same_security(old->pub, server)) {
+		/* a second socket cannot bind the address the running one holds, and rebinding
+		 * that one in place races libzmq's asynchronous unbind (EADDRINUSE; for ipc://
+		 * the old listener unlinks the new socket file) */
+		snprintf(err, GW_ERR_MAX, "[publish]: CURVE %s on the same endpoint needs a "
+			 "restart (systemctl restart gearwatchd); the allowed-clients list alone "
+			 "reloads", !p->curve.enabled ? "turned off" :
+			 old->curve.enabled ? "with a new key pair" : "turned on");
+		r = -EBUSY;
+		goto fail;
+	}
 	if (!keep_pub) {
 		r = gw_pub_new(v->zctx, cfg->publish.endpoint, cfg->publish.hwm, cfg->daemon.machine,
 			       server, &p->pub, err);

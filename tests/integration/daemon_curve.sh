@@ -2,7 +2,7 @@
 # real time. An allowed Python client receives features, `gearwatch subscribe` with keys
 # receives them too; a client with an unknown key and a plaintext client receive nothing and
 # the status counts the refused handshakes; SIGHUP with a new allowed list lets the new key in;
-# --check-config names the bad key line, the open secret key file and the plaintext remote
+# a new key pair on the same endpoint needs a restart; --check-config names the bad key line, the open secret key file and the plaintext remote
 # endpoint.
 . tests/integration/lib/common.sh
 command -v tmux >/dev/null || fail "tmux is not installed (Debian package tmux)"
@@ -125,9 +125,20 @@ $PY "$LIB/collect.py" "$ep" "$tmp/bob.jsonl" --timeout 20 --until-final \
 	--server-key "$tmp/server.pub" --client-key "$tmp/bob.key" &
 bpid=$!
 pids="$pids $bpid"
+cp "$tmp/allowed" "$tmp/allowed.good"
 echo "not-a-key" >"$tmp/allowed.new"
 chmod 644 "$tmp/allowed.new"
 mv "$tmp/allowed.new" "$tmp/allowed"
+kill -HUP "$dpid"
+# and a new key pair on the same endpoint asks for a restart
+i=0
+while ! grep -q "reload refused" "$tmp/d.err"; do
+	i=$((i + 1))
+	[ "$i" -gt 100 ] && fail "no refused reload: $(cat "$tmp/d.err")"
+	sleep 0.05
+done
+mv "$tmp/allowed.good" "$tmp/allowed"
+sed -i "s|^curve_secret_key_file = .*|curve_secret_key_file = $tmp/bob.key|" "$tmp/g.conf"
 kill -HUP "$dpid"
 
 wait "$dpid" || fail "gearwatchd exit $?: $(cat "$tmp/d.err")"
@@ -177,9 +188,11 @@ set -- $refused
 [ "$1" -ge 44 ] || fail "auth_refused $1 (mallory 3 times, bob before the reload, the scan's 40)"
 [ "$2" -ge 3 ] || fail "auth_allowed $2 (alice twice, bob)"
 [ "$3" = True ] || fail "status publish.curve $3"
-[ "$4" = 1 ] && [ "$5" = 1 ] || fail "reloads done $4, refused $5 (1 and 1 expected)"
+[ "$4" = 1 ] && [ "$5" = 2 ] || fail "reloads done $4, refused $5 (1 and 2 expected)"
 grep -q "reload refused, the running configuration stays: $tmp/allowed:1: 'not-a-key' has 9 characters" \
 	"$tmp/d.err" || fail "bad list on SIGHUP: $(cat "$tmp/d.err")"
+grep -q "reload refused, the running configuration stays: \[publish\]: CURVE with a new key pair on the same endpoint needs a restart" \
+	"$tmp/d.err" || fail "new key pair on SIGHUP: $(cat "$tmp/d.err")"
 mkey=$(grep -v '^#' "$tmp/mallory.pub" | cut -d' ' -f1)
 grep -F "CURVE client $mkey refused from " "$tmp/d.err" | grep -qF "unknown client key, not in $tmp/allowed" \
 	|| fail "no refusal logged for mallory: $(cat "$tmp/d.err")"

@@ -1,6 +1,7 @@
 #!/bin/sh
 # The example dashboard clients of tools/examples/ against a real gearwatchd: a spalled-planet
-# replay must reach each of them as a "danger (was ok)" alarm naming the kurtosis rule.
+# replay must reach each of them as a "danger (was ok)" alarm naming the kurtosis rule, in
+# plaintext and with CURVE keys (options for Python, environment variables for Node).
 # The Node.js client needs the zeromq npm package: installed once into $GW_BUILD/node-examples
 # from the npm registry (tools/examples/node/install); skipped with a message only when npm
 # or the registry is not available here.
@@ -14,6 +15,10 @@ run_client() {
 	name=$1
 	shift
 	replay_conf "$tmp/$name.conf" "$tmp/spall.wav"
+	case $name in *-curve)
+		sed -i "/^status_interval_s/a curve_secret_key_file = $tmp/server.key\\
+curve_allowed_clients = $tmp/allowed" "$tmp/$name.conf" ;;
+	esac
 	"$@" "ipc://$tmp/pub.sock" --changes --count 1 --timeout 30 >"$tmp/$name.out" 2>"$tmp/$name.err" &
 	cpid=$!
 	pids="$pids $cpid"
@@ -29,6 +34,11 @@ run_client() {
 }
 
 run_client python $PY tools/examples/python/alarms.py
+# encrypted (README "Encrypted publishing"): the same with the keys of gearwatch keygen
+"$GW" keygen "$tmp/server" >/dev/null && "$GW" keygen "$tmp/client" >/dev/null || fail "keygen"
+grep -v '^#' "$tmp/client.pub" >"$tmp/allowed"
+run_client python-curve $PY tools/examples/python/alarms.py --server-key "$tmp/server.pub" \
+	--client-key "$tmp/client.key"
 
 if ! command -v node >/dev/null || ! command -v npm >/dev/null; then
 	echo "SKIP node example: node/npm not installed (Debian: nodejs, npm)"
@@ -44,4 +54,7 @@ if [ ! -d "$nm/node_modules/zeromq" ] ||
 	fi
 fi
 run_client node env NODE_PATH="$nm/node_modules" node tools/examples/node/alarms.js
+# and with CURVE keys from the environment
+run_client node-curve env NODE_PATH="$nm/node_modules" GEARWATCH_SERVER_KEY="$tmp/server.pub" \
+	GEARWATCH_CLIENT_KEY="$tmp/client.key" node tools/examples/node/alarms.js
 echo "examples: OK"
