@@ -72,7 +72,7 @@ BENCH_BIN := $(patsubst tests/bench/%.c,$(BUILD)/bench/%,$(BENCH_SRC))
 ALL_OBJ   := $(call obj,$(COMMON_SRC) $(MODEL_SRC) $(DAEMON_SRC) daemon/main.c $(TOOLS_SRC) $(UNIT_SRC) $(BENCH_SRC))
 
 .PHONY: signatures eval
-.PHONY: all demo check check-clang check-cppcheck test tests sanitize bench install clean distclean
+.PHONY: all demo check check-clang check-cppcheck check-tidy test tests sanitize bench install clean distclean
 all: $(BUILD)/gearwatchd $(BUILD)/gearwatch
 
 $(BUILD)/obj/%.o: %.c | $(BUILD)/config.mk
@@ -107,8 +107,9 @@ test: tests
 demo: all
 	$(Q)GW_BUILD=$(BUILD) tools/demo
 
-# Quality gates: gcc with -Werror (the default build), clang, cppcheck, then every test.
-check: tests check-clang check-cppcheck
+# Quality gates: gcc with -Werror (the default build), clang, cppcheck, clang-tidy, then
+# every test.
+check: tests check-clang check-cppcheck check-tidy
 	$(Q)GW_BUILD=$(BUILD) tests/run-tests
 
 check-clang: | $(BUILD)/config.mk
@@ -119,6 +120,20 @@ check-cppcheck: | $(BUILD)/config.mk
 	$(Q)cppcheck -q --error-exitcode=1 --std=c11 --enable=warning,performance,portability \
 		--inline-suppr --suppress=missingIncludeSystem -Icommon -Imodel -Idaemon -Itools -itools/examples \
 		common model daemon tools
+
+# clang-tidy with the checks of .clang-tidy (every warning an error) on the shipped sources;
+# one stamp per file, so that it runs in parallel and again only for what changed.
+TIDY_SRC   := $(COMMON_SRC) $(MODEL_SRC) $(DAEMON_SRC) daemon/main.c $(TOOLS_SRC)
+TIDY_STAMP := $(patsubst %.c,$(BUILD)/tidy/%.ok,$(TIDY_SRC))
+TIDY_FLAGS  = -std=gnu17 -Icommon -Imodel -Idaemon -Itools -DGW_SYSCONFDIR='"$(SYSCONFDIR)"' \
+	-DGW_DATADIR='"$(DATADIR)"' $(PKG_CFLAGS)
+check-tidy: $(TIDY_STAMP)
+$(BUILD)/tidy/%.ok: %.c .clang-tidy $(wildcard common/*.h model/*.h daemon/*.h tools/*.h) | $(BUILD)/config.mk
+	$(call say,TIDY,$<)
+	$(Q)mkdir -p $(@D)
+	$(Q)clang-tidy --quiet $< -- $(TIDY_FLAGS) 2>/dev/null || { \
+		clang-tidy --quiet $< -- $(TIDY_FLAGS); exit 1; }
+	$(Q)touch $@
 
 SAN_FLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
 sanitize: | $(BUILD)/config.mk

@@ -265,6 +265,7 @@ int gw_analysis_new(const struct gw_config *cfg, double rate_hz,
 		}
 	}
 	a->tsa_in = malloc((a->carrier_revs + 1) * sc * sizeof(float));
+	/* NOLINTNEXTLINE(clang-analyzer-optin.portability.UnixAPI): n_sensors >= 1 above */
 	a->ybuf = malloc(STAGE * a->n_accel * sizeof(float));
 	a->vamp = malloc(vb * sizeof(double));
 	a->feat = calloc(a->n_accel * FEATS_PER_ACCEL + N_GLOBAL_FEATS, sizeof *a->feat);

@@ -244,8 +244,10 @@ static void tacho_frame(struct gw_can_decoder *d, const struct canfd_frame *f)
 		const double rev = d->angle_rev + (int16_t)(uint16_t)(value - d->angle_raw) / 65536.0;
 		const double ppr = d->map.pulses_per_rev;
 
-		for (double k = floor(d->angle_rev * ppr) + 1; k <= floor(rev * ppr); k++) {
-			double a = k / ppr;
+		const int64_t last = (int64_t)floor(rev * ppr);
+
+		for (int64_t k = (int64_t)floor(d->angle_rev * ppr) + 1; k <= last; k++) {
+			const double a = (double)k / ppr;
 
 			add_pulse(d, d->angle_t + (a - d->angle_rev) / (rev - d->angle_rev) *
 					      (t - d->angle_t));
@@ -301,16 +303,17 @@ static void render_tacho(const struct gw_can_decoder *d, float *buf, uint64_t fi
 {
 	const int ch = d->map.tacho_channel, stride = d->map.channels;
 	const double hi = d->map.can.tacho_high_v, thr = d->map.threshold_v;
-	const double width = d->map.can.pulse_width_frames;
+	const int64_t width = d->map.can.pulse_width_frames;
 
 	for (size_t p = 0; p < d->n_pulses; p++) {
 		const double t = d->pulse[p] - (double)first;
-		const double k0 = floor(t), f = t - k0;
+		const int64_t k0 = (int64_t)floor(t);
+		const double f = t - (double)k0;
 
-		for (double k = k0; k <= k0 + 1 + width; k++) {
+		for (int64_t k = k0; k <= k0 + 1 + width; k++) {
 			double v;
 
-			if (k < 0 || k >= n)
+			if (k < 0 || k >= (int64_t)n)
 				continue;
 			if (k == k0)
 				v = f == 0 ? hi : (thr - f * hi > 0 ? (thr - f * hi) / (1 - f) : 0);

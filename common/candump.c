@@ -115,12 +115,13 @@ int gw_candump_parse(const char *line, struct gw_candump_rec *rec, size_t *col,
 	}
 	rec->frame.can_id = id;
 	n = 0;
-	while (hexval(p[0]) >= 0) {
-		if (hexval(p[1]) < 0)
+	for (int hi, lo; (hi = hexval(p[0])) >= 0;) {
+		lo = hexval(p[1]);
+		if (lo < 0)
 			BAD(p + 1, "data as pairs of hex digits");
 		if (n >= max)
 			BAD(p, rec->fd ? "at most 64 data bytes" : "at most 8 data bytes");
-		data[n++] = (uint8_t)(hexval(p[0]) << 4 | hexval(p[1]));
+		data[n++] = (uint8_t)((unsigned)hi << 4 | (unsigned)lo);
 		p += 2;
 		if (*p == '.')
 			p++; /* candump's optional byte separator */

@@ -170,6 +170,7 @@ static const struct key_desc keys[] = {
 
 	/* daemon keys (issue 5) go here */
 	{ SEC_DAEMON, "machine", KEY_STRING, DM(machine), STR(struct gw_daemon_cfg, machine), 0, 0, false },
+	{ SEC_DAEMON, "user", KEY_STRING, DM(user), STR(struct gw_daemon_cfg, user), 0, 0, false },
 
 	{ SEC_SOURCE, "type", KEY_ENUM, SR(type), 0, 0, 0, false },
 	{ SEC_SOURCE, "path", KEY_STRING, SR(path), STR(struct gw_source_cfg, path), 0, 0, false },

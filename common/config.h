@@ -79,6 +79,7 @@ enum gw_channel_map { GW_MAP_AUTO, GW_MAP_CONFIG, GW_MAP_SIDECAR };
 
 struct gw_daemon_cfg {
 	char machine[GW_NAME_MAX];   /* topic suffix: alarm.<machine> */
+	char user[64];               /* started as root: become this user (daemon/privdrop.h) */
 };
 
 struct gw_source_cfg {

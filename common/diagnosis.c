@@ -11,6 +11,7 @@
 #define HUBER_C 3.0
 #define RING_STEP_DB 0.5
 #define RING_MAX_DB 80.0
+#define RING_STEPS ((int)(RING_MAX_DB / RING_STEP_DB))
 #define MAX_GRID 16
 
 struct line {
@@ -262,7 +263,8 @@ static double ring_fit(const struct gw_diag *d, int a, int b, double *rise_db)
 		if (d->line[i].f->group == GW_DGROUP_RING)
 			base += huber((d->line[i].d - pred(&d->line[i], a, b)) / d->line[i].s);
 	best = base;
-	for (double r = RING_STEP_DB; r <= RING_MAX_DB; r += RING_STEP_DB) {
+	for (int step = 1; step <= RING_STEPS; step++) {
+		const double r = step * RING_STEP_DB;
 		double c = 0;
 
 		for (size_t i = 0; i < d->n; i++)
@@ -384,7 +386,8 @@ void gw_diag_block(struct gw_diag *d, const struct gw_dvec *v, struct gw_diag_re
 				if (d->line[i].f->group == grp)
 					base += huber(d->line[i].d / d->line[i].s);
 			best = base;
-			for (double r = RING_STEP_DB; r <= RING_MAX_DB; r += RING_STEP_DB) {
+			for (int step = 1; step <= RING_STEPS; step++) {
+				const double r = step * RING_STEP_DB;
 				double c = 0;
 
 				for (size_t i = 0; i < d->n; i++)

@@ -172,6 +172,7 @@ static int series_push(struct series *s, size_t n_bins, const char *name, size_t
 			if (!nn)
 				return -ENOMEM;
 			s->names = nn;
+			/* NOLINTNEXTLINE(bugprone-sizeof-expression): an array of pointers */
 			struct dlist **vv = realloc(s->vals, cap * sizeof *vv);
 
 			if (!vv)

@@ -2,6 +2,7 @@
 
 #include <errno.h>
 #include <jansson.h>
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -12,10 +13,9 @@ int gw_sidecar_path_for(const char *recording, char *out, size_t size)
 	const char *dot = strrchr(recording, '.');
 	size_t stem = (dot && (!slash || dot > slash)) ? (size_t)(dot - recording) : strlen(recording);
 
-	if (stem + sizeof ".json" > size)
+	if (stem + sizeof ".json" > size || stem > INT_MAX)
 		return -ENAMETOOLONG;
-	memcpy(out, recording, stem);
-	memcpy(out + stem, ".json", sizeof ".json");
+	snprintf(out, size, "%.*s.json", (int)stem, recording);
 	return 0;
 }
 
@@ -133,7 +133,7 @@ int gw_sidecar_read(const char *path, struct gw_sidecar *s, char err[GW_ERR_MAX]
 				r = bad(err, path, "a tacho needs an integer 'pulses_per_rev' >= 1", i);
 				goto out;
 			}
-			if (strcmp(shaft, "input") && strcmp(shaft, "carrier")) {
+			if (strcmp(shaft, "input") != 0 && strcmp(shaft, "carrier") != 0) {
 				r = bad(err, path, "shaft must be input or carrier", i);
 				goto out;
 			}

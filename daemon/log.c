@@ -1,5 +1,6 @@
 #include "log.h"
 
+#include <errno.h>
 #include <stdarg.h>
 #include <stdbool.h>
 #include <stdio.h>
@@ -9,14 +10,31 @@
 
 static bool to_journal;
 
+/* systemd sets JOURNAL_STREAM=DEV:INO for a stderr connected to the journal; a stderr
+ * redirected since (by a wrapper) no longer matches it. */
+static bool stderr_is(const char *journal_stream)
+{
+	unsigned long long dev, ino;
+	char *end;
+	struct stat st;
+
+	errno = 0;
+	dev = strtoull(journal_stream, &end, 10);
+	if (errno || end == journal_stream || *end != ':')
+		return false;
+	journal_stream = end + 1;
+	ino = strtoull(journal_stream, &end, 10);
+	if (errno || end == journal_stream || *end)
+		return false;
+	return fstat(2, &st) == 0 && (unsigned long long)st.st_dev == dev &&
+	       (unsigned long long)st.st_ino == ino;
+}
+
 void gw_log_init(void)
 {
 	const char *js = getenv("JOURNAL_STREAM");
-	unsigned long long dev, ino;
-	struct stat st;
 
-	to_journal = js && sscanf(js, "%llu:%llu", &dev, &ino) == 2 && fstat(2, &st) == 0 &&
-		     (unsigned long long)st.st_dev == dev && (unsigned long long)st.st_ino == ino;
+	to_journal = js && stderr_is(js);
 }
 
 void gw_log(int priority, const char *fmt, ...)

@@ -18,6 +18,7 @@
 #include "diagnose.h"
 #include "eventlog.h"
 #include "log.h"
+#include "privdrop.h"
 #include "process.h"
 #include "publish.h"
 #include "ring.h"
@@ -102,16 +103,25 @@ static int open_source(const struct gw_config *cfg, struct gw_source **out, char
 	return 0;
 }
 
+/* Configurations are compared bytewise: gw_config_defaults() zeroes the whole struct before
+ * the parser fills it field by field, so padding compares equal, and a difference such as
+ * -0.0 against 0.0 only costs a needless reopen. */
+static bool same_config(const void *a, const void *b, size_t size)
+{
+	return memcmp(a, b, size) == 0; /* NOLINT(bugprone-suspicious-memory-comparison) */
+}
+
 /* Build the parts of a pipeline in p from cfg. keep_src / keep_pub / keep_log: reuse the
  * running ones from old (moved, not copied, on success). */
 static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_config *cfg,
 			  struct pipeline *old, char err[GW_ERR_MAX])
 {
-	const bool keep_src = old && memcmp(&old->cfg.source, &cfg->source, sizeof cfg->source) == 0 &&
-			      memcmp(&old->cfg.can, &cfg->can, sizeof cfg->can) == 0 &&
+	const bool keep_src = old &&
+			      same_config(&old->cfg.source, &cfg->source, sizeof cfg->source) &&
+			      same_config(&old->cfg.can, &cfg->can, sizeof cfg->can) &&
 			      (cfg->source.type == GW_SOURCE_REPLAY ||
 			       cfg->source.type == GW_SOURCE_ALSA ||
-			       memcmp(&old->cfg.tacho, &cfg->tacho, sizeof cfg->tacho) == 0);
+			       same_config(&old->cfg.tacho, &cfg->tacho, sizeof cfg->tacho));
 	const bool keep_pub = old && strcmp(old->cfg.publish.endpoint, cfg->publish.endpoint) == 0 &&
 			      old->cfg.publish.hwm == cfg->publish.hwm;
 	const bool keep_log = old && strcmp(old->cfg.state_directory, cfg->state_directory) == 0;
@@ -124,7 +134,7 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 		r = open_source(cfg, &p->src, err);
 		if (r < 0)
 			return r;
-		p->sidecar = memcmp(&p->src->cfg.sensor, &cfg->sensor, sizeof cfg->sensor) != 0 ||
+		p->sidecar = !same_config(&p->src->cfg.sensor, &cfg->sensor, sizeof cfg->sensor) ||
 			     p->src->cfg.n_sensors != cfg->n_sensors;
 		eff = p->src->cfg;
 	} else {
@@ -428,11 +438,16 @@ static void reload(struct svc *v)
 	if (!cfg)
 		return;
 	r = gw_config_load(v->p.cfg.path, cfg, err);
+	if (r == 0 && strcmp(cfg->daemon.user, v->p.cfg.daemon.user) != 0) {
+		gw_errf(err, "%s: [daemon] user: changed from '%s' to '%s'; a new user takes a "
+			"restart", cfg->path, v->p.cfg.daemon.user, cfg->daemon.user);
+		r = -EINVAL;
+	}
 	if (r == 0) {
 		const struct gw_source *old_src = v->p.src;
 		/* a device may not open twice (ALSA hw): stop reading a source that changes */
-		const bool src_same = memcmp(&cfg->source, &v->p.cfg.source, sizeof cfg->source) == 0 &&
-				      memcmp(&cfg->can, &v->p.cfg.can, sizeof cfg->can) == 0;
+		const bool src_same = same_config(&cfg->source, &v->p.cfg.source, sizeof cfg->source) &&
+				      same_config(&cfg->can, &v->p.cfg.can, sizeof cfg->can);
 		uint64_t left = src_same ? 0 : stop_acquisition(v);
 
 		r = pipeline_build(v, &np, cfg, &v->p, err);
@@ -597,6 +612,14 @@ int gw_service_run(const char *path)
 		gw_log(LOG_ERR, "%s", err);
 		goto out;
 	}
+	/* before any input, socket or file is opened: all of them then belong to that user */
+	if (gw_privdrop_apply(cfg->daemon.user, cfg->state_directory, err) < 0) {
+		gw_log(LOG_ERR, "%s: %s", path, err);
+		goto out;
+	}
+	if (geteuid() == 0)
+		gw_log(LOG_WARNING, "%s: running as root; set [daemon] user to the account to "
+		       "become (the systemd unit runs it as a dynamic user)", path);
 	if (setup_fds(v) < 0) {
 		gw_log(LOG_ERR, "cannot set up signals and timers: %s", strerror(errno));
 		goto out;
@@ -712,6 +735,13 @@ int gw_service_check_config(const char *path)
 		return 1;
 	if (gw_config_load(path, cfg, err) < 0)
 		goto out;
+	if (gw_privdrop_check(cfg->daemon.user, err) < 0) {
+		char what[GW_ERR_MAX];
+
+		snprintf(what, sizeof what, "%s", err);
+		gw_errf(err, "%s: %s", path, what);
+		goto out;
+	}
 	switch (cfg->source.type) {
 	case GW_SOURCE_REPLAY:
 	case GW_SOURCE_CANDUMP:

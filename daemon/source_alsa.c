@@ -13,6 +13,7 @@
  * process and value. */
 #include <alsa/asoundlib.h>
 #include <errno.h>
+#include <limits.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -37,16 +38,22 @@ static void parse_fault(struct alsa *a)
 	/* a fault fires once per process and value, so that the reopen it causes succeeds */
 	static char fired[64];
 	const char *f = getenv("GEARWATCHD_TEST_ALSA_FAULT");
-	unsigned n;
+	const char *at = f ? strchr(f, ':') : NULL;
+	unsigned long n;
+	char *end;
 
-	if (!f || strncmp(f, fired, sizeof fired) == 0)
+	if (!at || strncmp(f, fired, sizeof fired) == 0)
 		return;
 	snprintf(fired, sizeof fired, "%s", f);
-	if (sscanf(f, "xrun:%u", &n) == 1) {
-		a->fault_at = n;
+	errno = 0;
+	n = strtoul(at + 1, &end, 10);
+	if (errno || end == at + 1 || n > UINT_MAX)
+		return;
+	if (strncmp(f, "xrun:", 5) == 0) {
+		a->fault_at = (unsigned)n;
 		a->fault_err = -EPIPE;
-	} else if (sscanf(f, "lost:%u", &n) == 1) {
-		a->fault_at = n;
+	} else if (strncmp(f, "lost:", 5) == 0) {
+		a->fault_at = (unsigned)n;
 		a->fault_err = -ENODEV;
 	}
 }

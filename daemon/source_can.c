@@ -194,16 +194,12 @@ static int can_read(struct gw_source *s, struct gw_block *blk)
 		}
 		/* A datagram longer than a canfd_frame (a CAN XL frame) arrives cut to 72 bytes
 		 * with MSG_TRUNC set: it must not pass for a CAN FD frame. */
-		if (msg.msg_flags & MSG_TRUNC) {
-			gw_source_stat_add(&s->stats, bad_mtu, 1);
-		} else if (n == CAN_MTU) {
+		if (!(msg.msg_flags & MSG_TRUNC) && n == CAN_MTU)
 			gw_can_decoder_push(c->dec, &f, false);
-		} else if (n == CANFD_MTU) {
+		else if (!(msg.msg_flags & MSG_TRUNC) && n == CANFD_MTU)
 			gw_can_decoder_push(c->dec, &f, true);
-		} else {
-			/* neither MTU: not a SocketCAN frame (e.g. a CAN XL frame) */
+		else /* neither MTU: not a SocketCAN frame (e.g. a CAN XL frame) */
 			gw_source_stat_add(&s->stats, bad_mtu, 1);
-		}
 	}
 	publish_counters(s, c);
 	return result;

@@ -161,7 +161,7 @@ static int parse_fields(const char *s, double *v, int n)
 
 	if (strlen(s) >= sizeof buf)
 		return -EINVAL;
-	strcpy(buf, s);
+	snprintf(buf, sizeof buf, "%s", s);
 	for (tok = strtok_r(buf, ":", &save); tok; tok = strtok_r(NULL, ":", &save)) {
 		if (i >= n || parse_num(tok, &v[i]) < 0)
 			return -EINVAL;

@@ -207,7 +207,7 @@ uint64_t gw_tvms_codes(const struct gw_tvms *t, double phi, uint8_t *code)
 			s |= GW_TVMS_CRACK;
 		if (p == 0 && t->spall_loss > 0) {
 			const double ds = cycles_since(cs, t->zp, inv_zp);
-			const double dr = cycles_since(cr - (double)(t->zp / 2), t->zp, inv_zp);
+			const double dr = cycles_since(cr - 0.5 * t->zp, t->zp, inv_zp);
 
 			if (ds >= t->spall_start && ds < t->spall_end)
 				s |= GW_TVMS_SPALL;

@@ -345,7 +345,7 @@ int gw_cmd_analyze(int argc, char **argv)
 			config = optarg;
 			break;
 		case 'r':
-			if (strcmp(optarg, "carrier") && strcmp(optarg, "input")) {
+			if (strcmp(optarg, "carrier") != 0 && strcmp(optarg, "input") != 0) {
 				fprintf(stderr, "%s: --ref expects carrier or input, got '%s'\n", prog,
 					optarg);
 				return 2;

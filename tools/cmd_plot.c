@@ -588,9 +588,11 @@ static int plot_signal(const struct plot_args *a)
 
 		fprintf(f, "# %s fault period %.6f s (%.4f Hz at %.3f rpm): mark times_s\n",
 			fl[k].name, period, hz[k], input_hz * 60);
-		for (double t = t_peak - floor((t_peak - a->from_s) / period) * period; t <= t_end;
-		     t += period)
-			fprintf(f, "%.6f\n", t);
+		/* times as first + i * period: a running sum would drift by a rounding per mark */
+		const double first = t_peak - floor((t_peak - a->from_s) / period) * period;
+
+		for (long i = 0; first + (double)i * period <= t_end; i++)
+			fprintf(f, "%.6f\n", first + (double)i * period);
 		fclose(f);
 	}
 	fprintf(sc, "set title %s\n", gw_gp_quote(title_of(a, tbuf, sizeof tbuf), q, sizeof q));
@@ -1126,7 +1128,6 @@ static int plot_trend(const struct plot_args *a)
 		while (fgets(line, sizeof line, in)) {
 			json_t *m = json_loads(line, 0, NULL);
 			const json_t *x, *fs;
-			const char *k;
 			size_t i;
 
 			if (json_is_object(json_object_get(m, "features")))
@@ -1149,11 +1150,12 @@ static int plot_trend(const struct plot_args *a)
 				}
 			}
 			fs = json_object_get(m, "features");
-			for (void *it = json_object_iter((json_t *)fs); it && (k = json_object_iter_key(it)) &&
-	     (x = json_object_iter_value(it)); it = json_object_iter_next((json_t *)fs, it)) {
+			for (void *it = json_object_iter((json_t *)fs); it;
+			     it = json_object_iter_next((json_t *)fs, it)) {
+				const char *k = json_object_iter_key(it);
 				bool dup = false;
 
-				if (!strstr(k, ".sb_") || !strstr(k, "_db") || strstr(k, "_tsa_") ||
+				if (!k || !strstr(k, ".sb_") || !strstr(k, "_db") || strstr(k, "_tsa_") ||
 				    strstr(k, "_excl_"))
 					continue;
 				for (int j = 0; j < nf; j++)

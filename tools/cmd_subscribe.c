@@ -294,7 +294,7 @@ int gw_cmd_subscribe(int argc, char **argv)
 			continue;
 		}
 		m = json_loadb(zmq_msg_data(&body), zmq_msg_size(&body), 0, &jerr);
-		if (m && json_is_object(m)) {
+		if (json_is_object(m)) {
 			received++;
 			check_seq(seen, &n_seen, topic_buf,
 				  json_integer_value(json_object_get(m, "seq")), &lost);

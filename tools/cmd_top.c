@@ -230,7 +230,7 @@ static void take_features(struct dash *d, const json_t *m)
 		}
 		/* per-planet indicators when the daemon publishes them: "<sensor>.planet<N>_db" */
 		if (strncmp(dot, ".planet", 7) == 0 && dot[7] >= '1' && dot[7] <= '9') {
-			int p = atoi(dot + 7);
+			const long p = strtol(dot + 7, NULL, 10);
 
 			if (p >= 1 && p <= MAX_PLANETS && strstr(dot, "_db"))
 				d->planet_db[p - 1] = json_number_value(v);
@@ -462,8 +462,9 @@ static void put_bar(struct screen *s, double over)
 	if (!isfinite(over))
 		return;
 	n = over <= 0 ? 0 : over >= 20 ? 10 : (int)(over / 2 + 0.5);
+	/* "█" is three bytes of UTF-8 */
 	for (int i = 0; i < n; i++)
-		strcat(bar, "█");
+		memcpy(bar + 3 * i, "█", 4);
 	colour(s, over >= 10 ? 2 : over >= 6 ? 1 : 0);
 	put(s, " %s", bar);
 	plain(s);
@@ -598,7 +599,7 @@ static void draw(struct dash *d, int cols, int rows)
 	    (unsigned long long)d->received[TOPIC_FEATURES],
 	    (unsigned long long)d->received[TOPIC_STATUS],
 	    (unsigned long long)d->received[TOPIC_ALARM],
-	    (unsigned long long)(d->lost[0] + d->lost[1] + d->lost[2]),
+	    (unsigned long long)d->lost[0] + d->lost[1] + d->lost[2],
 	    (unsigned long long)max3(d->restarts));
 	newline(s);
 	put(s, "data gaps %s  lost frames %s  xruns %s  dropped blocks %s+%s  tacho -%s +%s",
@@ -758,6 +759,7 @@ int gw_cmd_top(int argc, char **argv)
 	draw(d, cols, rows);
 	double last_draw = mono_s();
 
+	st = 0; /* from here on, only a failing zmq_poll makes the exit status non-zero */
 	while (!stop_flag) {
 		zmq_pollitem_t items[2] = {
 			{ .socket = sock, .events = ZMQ_POLLIN },
@@ -822,7 +824,6 @@ int gw_cmd_top(int argc, char **argv)
 			last_draw = now;
 		}
 	}
-	st = 0;
 restore:
 	if (write(STDOUT_FILENO, "\033[0m\033[?25h\033[?1049l", 19) < 0)
 		st = st ? st : 1;
