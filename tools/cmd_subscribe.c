@@ -266,7 +266,6 @@ int gw_cmd_subscribe(int argc, char **argv)
 	status = gw_cli_curve_client(sub, server_key, client_key, "gearwatch subscribe");
 	if (status)
 		goto out;
-	status = 1;
 	mon = gw_cli_handshake_monitor(ctx, sub);
 	if (zmq_connect(sub, endpoint) < 0) {
 		fprintf(stderr, "gearwatch subscribe: cannot connect to '%s': %s\n", endpoint,
