@@ -129,6 +129,7 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 	const bool keep_pub = old && strcmp(old->cfg.publish.endpoint, cfg->publish.endpoint) == 0 &&
 			      old->cfg.publish.hwm == cfg->publish.hwm;
 	const bool keep_log = old && strcmp(old->cfg.state_directory, cfg->state_directory) == 0;
+	const bool same_endpoint = old && strcmp(old->cfg.publish.endpoint, cfg->publish.endpoint) == 0;
 	struct gw_config eff;
 	int r;
 
@@ -181,8 +182,7 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 	}
 	const struct gw_zapauth_keys *server = p->curve.enabled ? &p->curve.server : NULL;
 
-	if (old && !strcmp(old->cfg.publish.endpoint, cfg->publish.endpoint) &&
-	    !gw_pub_same_security(old->pub, server)) {
+	if (same_endpoint && !gw_pub_same_security(old->pub, server)) {
 		/* a second socket cannot bind the address the running one holds, and rebinding
 		 * that one in place races libzmq's asynchronous unbind (EADDRINUSE; for ipc://
 		 * the old listener unlinks the new socket file) */
@@ -404,8 +404,10 @@ static json_t *status_json(struct svc *v, const char *state, bool final)
 
 	/* CURVE handshakes (daemon/zap.h): admitted, and refused by the allowed list */
 	json_object_set_new(pub, "curve", json_boolean(v->p.curve.enabled));
-	json_object_set_new(pub, "auth_allowed", json_integer((json_int_t)(v->zap ? gw_zap_allowed(v->zap) : 0)));
-	json_object_set_new(pub, "auth_refused", json_integer((json_int_t)(v->zap ? gw_zap_refused(v->zap) : 0)));
+	json_object_set_new(pub, "auth_allowed",
+			    json_integer((json_int_t)(v->zap ? gw_zap_allowed(v->zap) : 0)));
+	json_object_set_new(pub, "auth_refused",
+			    json_integer((json_int_t)(v->zap ? gw_zap_refused(v->zap) : 0)));
 	return status;
 }
 
