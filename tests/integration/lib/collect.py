@@ -10,12 +10,14 @@ message (a multipart message that is not [topic, JSON]). --server-key / --client
 CURVE client (files of `gearwatch keygen`, read by tools/examples/python/alarms.py's loader)."""
 import argparse
 import json
+import os
 import sys
 import time
 
 import zmq
 
-sys.path.insert(0, __file__.rsplit("/", 4)[0] + "/tools/examples/python")
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..",
+                                "tools", "examples", "python"))
 from alarms import curve_keys  # noqa: E402
 
 
