@@ -26,8 +26,9 @@ struct gw_capture {
 	SNDFILE *sf;
 	char path[4200];
 	size_t post_left;
-	unsigned count, seq;
+	unsigned count, seq, errors;
 	double dir_bytes;
+	char last_error[GW_ERR_MAX];
 };
 
 int gw_capture_new(const struct gw_config *eff, double rate_hz, int channels,
@@ -65,6 +66,21 @@ static void finish(struct gw_capture *c)
 	c->post_left = 0;
 }
 
+/* A capture that could not be written whole (a full disk) is deleted with its sidecar: a
+ * truncated file is no evidence, and its blocks are better left to the event log. */
+static void fail_capture(struct gw_capture *c, const char *what)
+{
+	char side[4300];
+
+	snprintf(c->last_error, sizeof c->last_error, "%.300s: %s: %s (capture deleted)", c->path,
+		 what, c->sf ? sf_strerror(c->sf) : "cannot write");
+	finish(c);
+	unlink(c->path);
+	if (gw_sidecar_path_for(c->path, side, sizeof side) == 0)
+		unlink(side);
+	c->errors++;
+}
+
 void gw_capture_free(struct gw_capture *c)
 {
 	if (!c)
@@ -79,10 +95,13 @@ void gw_capture_frames(struct gw_capture *c, const float *data, size_t frames)
 	if (c->sf) {
 		const size_t n = frames < c->post_left ? frames : c->post_left;
 
-		sf_writef_float(c->sf, data, (sf_count_t)n);
-		c->post_left -= n;
-		if (!c->post_left)
-			finish(c);
+		if (sf_writef_float(c->sf, data, (sf_count_t)n) != (sf_count_t)n) {
+			fail_capture(c, "write");
+		} else {
+			c->post_left -= n;
+			if (!c->post_left)
+				finish(c);
+		}
 	}
 	/* only the last ring_frames frames matter */
 	if (frames > c->ring_frames) {
@@ -185,20 +204,30 @@ int gw_capture_trigger(struct gw_capture *c, char *path, size_t size, char err[G
 	c->sf = sf_open(c->path, SFM_WRITE, &info);
 	if (!c->sf) {
 		snprintf(err, GW_ERR_MAX, "%.300s: %s", c->path, sf_strerror(NULL));
+		snprintf(c->last_error, sizeof c->last_error, "%s", err);
+		unlink(c->path);
+		c->errors++;
 		return -EIO;
 	}
 	/* oldest first: the ring's tail, then its head part */
 	const size_t start = (c->head + c->ring_frames - c->fill) % c->ring_frames;
 	const size_t first = c->fill < c->ring_frames - start ? c->fill : c->ring_frames - start;
 
-	sf_writef_float(c->sf, c->ring + start * c->channels, (sf_count_t)first);
-	sf_writef_float(c->sf, c->ring, (sf_count_t)(c->fill - first));
+	if (sf_writef_float(c->sf, c->ring + start * c->channels, (sf_count_t)first) !=
+	    (sf_count_t)first ||
+	    sf_writef_float(c->sf, c->ring, (sf_count_t)(c->fill - first)) !=
+	    (sf_count_t)(c->fill - first)) {
+		fail_capture(c, "pre-trigger samples");
+		snprintf(err, GW_ERR_MAX, "%s", c->last_error);
+		return -EIO;
+	}
 	c->post_left = post;
 	if (!post)
 		finish(c);
 	if (gw_sidecar_path_for(c->path, side, sizeof side) == 0 &&
 	    gw_sidecar_write(side, &c->side, err) < 0) {
-		finish(c);
+		fail_capture(c, "sidecar");
+		snprintf(c->last_error, sizeof c->last_error, "%s", err);
 		return -EIO;
 	}
 	c->count++;
@@ -215,4 +244,14 @@ unsigned gw_capture_count(const struct gw_capture *c)
 double gw_capture_dir_bytes(const struct gw_capture *c)
 {
 	return c->dir_bytes;
+}
+
+unsigned gw_capture_errors(const struct gw_capture *c)
+{
+	return c->errors;
+}
+
+const char *gw_capture_last_error(const struct gw_capture *c)
+{
+	return c->last_error;
 }

@@ -32,4 +32,9 @@ int gw_capture_trigger(struct gw_capture *c, char *path, size_t size, char err[G
 unsigned gw_capture_count(const struct gw_capture *c);
 double gw_capture_dir_bytes(const struct gw_capture *c);
 
+/* Captures that failed (cannot create, a write cut short: a full disk); such a capture is
+ * deleted with its sidecar and the stream goes on. The last failure's message ("" none). */
+unsigned gw_capture_errors(const struct gw_capture *c);
+const char *gw_capture_last_error(const struct gw_capture *c);
+
 #endif

@@ -41,6 +41,10 @@ struct gw_diagnose {
 	bool no_tacho, pending, tacho_high;
 	size_t sensor_faults;
 	unsigned long long diagnosed, gated, sensor_blocks;
+	gw_diagnose_record_fn record;
+	void *record_user;
+	enum gw_astate restored_ack;   /* acknowledged before the restart (event log) */
+	unsigned capture_errors;
 };
 
 static json_t *control_cb(const char *cmd, const char *arg, void *user)
@@ -170,6 +174,7 @@ void gw_diagnose_inherit(struct gw_diagnose *d, struct gw_diagnose *old)
 		old->ctl = NULL;
 		gw_control_set_user(d->ctl, d);
 	}
+	d->restored_ack = old->restored_ack;
 	d->stream_s = old->stream_s;
 	d->last_block_s = old->last_block_s;
 	d->last_pulse_s = old->last_pulse_s;
@@ -212,6 +217,7 @@ static void on_raise(struct gw_diagnose *d)
 		return;
 	r = gw_capture_trigger(d->cap, d->capture_path, sizeof d->capture_path, err);
 	d->capture_err[0] = 0;
+	d->capture_errors = gw_capture_errors(d->cap);
 	if (r < 0 && r != -EBUSY) {
 		snprintf(d->capture_err, sizeof d->capture_err, "%s", err);
 		d->capture_path[0] = 0;
@@ -247,6 +253,14 @@ bool gw_diagnose_block(struct gw_diagnose *d, const struct gw_analysis_result *r
 	d->state = gw_alarmstate_state(d->as);
 	if (d->state > d->prev)
 		on_raise(d);
+	if (d->restored_ack && (d->state > d->restored_ack ||
+				(d->state == GW_ASTATE_OK && d->prev > GW_ASTATE_OK))) {
+		d->restored_ack = GW_ASTATE_OK;
+	} else if (d->restored_ack && d->state > d->prev && !gw_alarmstate_acked(d->as) &&
+		   gw_alarmstate_ack(d->as) == 0) {
+		gw_log(LOG_NOTICE, "alarm %s: acknowledged before the restart (event log), still "
+		       "acknowledged", gw_astate_name(d->state));
+	}
 	return d->state != d->prev || was_acked != gw_alarmstate_acked(d->as) ||
 	       faults_before != d->sensor_faults;
 }
@@ -257,8 +271,16 @@ bool gw_diagnose_frames(struct gw_diagnose *d, const struct gw_block *b)
 	const float hi = (float)(d->cfg.tacho.threshold_v + d->cfg.tacho.hysteresis_v),
 		    lo = (float)(d->cfg.tacho.threshold_v - d->cfg.tacho.hysteresis_v);
 
-	if (d->cap && b->n_frames)
+	if (d->cap && b->n_frames) {
 		gw_capture_frames(d->cap, b->data, b->n_frames);
+		if (gw_capture_errors(d->cap) != d->capture_errors) {
+			d->capture_errors = gw_capture_errors(d->cap);
+			snprintf(d->capture_err, sizeof d->capture_err, "%s",
+				 gw_capture_last_error(d->cap));
+			d->capture_path[0] = 0;
+			gw_log(LOG_WARNING, "event capture: %s", d->capture_err);
+		}
+	}
 	/* the tacho channel itself: a rising edge through the hysteresis band is a pulse */
 	for (uint32_t i = 0; tc >= 0 && (uint32_t)tc < b->channels && i < b->n_frames; i++) {
 		const float x = b->data[(size_t)i * b->channels + (size_t)tc];
@@ -354,12 +376,23 @@ json_t *gw_diagnose_command(struct gw_diagnose *d, const char *cmd, const char *
 	if (strcmp(cmd, "ack") == 0) {
 		const enum gw_astate s = gw_alarmstate_state(d->as);
 
+		char err[GW_ERR_MAX] = "";
+		int r = 0;
+
 		if (gw_alarmstate_ack(d->as) < 0)
 			return json_pack("{s:b, s:s}", "ok", 0, "error", "nothing to acknowledge: the "
 					 "diagnosis state is ok");
-		d->pending = true;
 		gw_log(LOG_NOTICE, "alarm %s acknowledged", gw_astate_name(s));
-		return json_pack("{s:s, s:b}", "state", gw_astate_name(s), "acknowledged", 1);
+		if (!d->record) {
+			d->pending = true;
+			return json_pack("{s:s, s:b}", "state", gw_astate_name(s), "acknowledged", 1);
+		}
+		r = d->record(d->record_user, err);
+		if (r < 0)
+			return json_pack("{s:s, s:b, s:b, s:s}", "state", gw_astate_name(s),
+					 "acknowledged", 1, "logged", 0, "log_error", err);
+		return json_pack("{s:s, s:b, s:b}", "state", gw_astate_name(s), "acknowledged", 1,
+				 "logged", 1);
 	}
 	if (strcmp(cmd, "status") == 0) {
 		json_t *o = json_pack("{s:s, s:b, s:o, s:s, s:o, s:I, s:I, s:I, s:f}", "state",
@@ -378,10 +411,14 @@ json_t *gw_diagnose_command(struct gw_diagnose *d, const char *cmd, const char *
 		if (o && d->learned_path[0])
 			json_object_set_new(o, "learned_baseline", json_string(d->learned_path));
 		if (o && d->cap)
-			json_object_set_new(o, "captures", json_pack("{s:I, s:f, s:f}", "written",
-				(json_int_t)gw_capture_count(d->cap), "bytes",
+			json_object_set_new(o, "captures", json_pack("{s:I, s:f, s:f, s:I, s:s}",
+				"written", (json_int_t)gw_capture_count(d->cap), "bytes",
 				gw_capture_dir_bytes(d->cap), "quota_bytes",
-				d->cfg.capture.quota_mb * 1e6));
+				d->cfg.capture.quota_mb * 1e6, "errors",
+				(json_int_t)gw_capture_errors(d->cap), "last_error",
+				gw_capture_last_error(d->cap)));
+		if (o && d->restored_ack)
+			json_object_set_new(o, "ack_restored", json_string(gw_astate_name(d->restored_ack)));
 		return o;
 	}
 	if (strcmp(cmd, "learn-baseline") == 0) {
@@ -407,4 +444,20 @@ json_t *gw_diagnose_command(struct gw_diagnose *d, const char *cmd, const char *
 	}
 	return json_pack("{s:b, s:s}", "ok", 0, "error", "unknown command (expected ack, status "
 			 "or learn-baseline [SECONDS])");
+}
+
+void gw_diagnose_set_recorder(struct gw_diagnose *d, gw_diagnose_record_fn fn, void *user)
+{
+	d->record = fn;
+	d->record_user = user;
+}
+
+enum gw_astate gw_diagnose_restore_ack(struct gw_diagnose *d, const json_t *last_alarm)
+{
+	const enum gw_astate s = level_of(json_string_value(json_object_get(last_alarm,
+									    "diagnosis_state")));
+
+	if (json_is_true(json_object_get(last_alarm, "acknowledged")) && s > GW_ASTATE_OK)
+		d->restored_ack = s;
+	return d->restored_ack;
 }

@@ -54,7 +54,19 @@ void gw_diagnose_control_readable(struct gw_diagnose *d);
 /* A control command (ack, status, learn-baseline [SECONDS]); new reference. */
 json_t *gw_diagnose_command(struct gw_diagnose *d, const char *cmd, const char *arg);
 
-/* Set by a command that changed what the alarm message says (ack). */
+/* Set by a command that changed what the alarm message says (ack) when no recorder is set. */
 bool gw_diagnose_take_pending(struct gw_diagnose *d);
+
+/* The recorder sends and logs the alarm message now; an ack calls it before the control
+ * socket replies, so that a confirmed ack is in the event log (0, or negative errno with
+ * err: the reply then says "logged": false and why). */
+typedef int (*gw_diagnose_record_fn)(void *user, char err[GW_ERR_MAX]);
+void gw_diagnose_set_recorder(struct gw_diagnose *d, gw_diagnose_record_fn fn, void *user);
+
+/* The last alarm record of the event log before this start: when it says the diagnosis was
+ * acknowledged at alert or danger, a raise of the diagnosis to that level or below comes up
+ * acknowledged (a restart does not re-raise an alarm the operator already acknowledged),
+ * until the state returns to ok or goes higher. Returns the level restored (ok: none). */
+enum gw_astate gw_diagnose_restore_ack(struct gw_diagnose *d, const json_t *last_alarm);
 
 #endif

@@ -81,6 +81,7 @@ static void pipeline_free(struct pipeline *p, int linger_ms)
 }
 
 static void emit(const struct gw_analysis_result *r, double latency_s, void *user);
+static int record_alarm(void *user, char err[GW_ERR_MAX]);
 
 /* Open the source described by cfg; strict checks that need no device first. */
 static int open_source(const struct gw_config *cfg, struct gw_source **out, char err[GW_ERR_MAX])
@@ -135,6 +136,7 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 			eff.tacho = old->src->cfg.tacho;
 			eff.has_tacho = old->src->cfg.has_tacho;
 		}
+		eff.source.format = old->src->cfg.source.format; /* a replay's, from its file */
 		p->sidecar = old->sidecar;
 	}
 	const struct gw_source *s = keep_src ? old->src : p->src;
@@ -153,6 +155,7 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 	r = gw_diagnose_new(&eff, s->rate, s->channels, old == NULL, &p->diag, err);
 	if (r < 0)
 		goto fail;
+	gw_diagnose_set_recorder(p->diag, record_alarm, v);
 	if (!keep_pub) {
 		r = gw_pub_new(v->zctx, cfg->publish.endpoint, cfg->publish.hwm, cfg->daemon.machine,
 			       &p->pub, err);
@@ -210,12 +213,37 @@ static double mono_s(const struct svc *v)
 	return (double)(gw_now_ns() - v->start_ns) * 1e-9;
 }
 
-static void log_event(struct svc *v, json_t *ev)
+/* Append to the event log; a failure (a full disk) is logged and counted, and processing
+ * goes on. The first append that works after failures is preceded by a "log_resumed"
+ * record saying how many events were lost. */
+static int log_event(struct svc *v, json_t *ev)
 {
-	int r = gw_eventlog_append(v->p.log, ev);
+	struct gw_eventlog *l = v->p.log;
+	const uint64_t pending = gw_eventlog_lost_pending(l);
+	int r;
 
+	if (pending) {
+		char wall[32];
+		json_t *m;
+
+		gw_format_wall_time(gw_wall_now(), wall);
+		m = json_pack("{s:s,s:i,s:s,s:s,s:o,s:I}", "event", "log_resumed", "schema",
+			      GW_SCHEMA_VERSION, "machine", v->p.cfg.daemon.machine, "wall_time",
+			      wall, "stream_time_s", num(v->stream_time_s), "lost_events",
+			      (json_int_t)pending);
+		if (m && gw_eventlog_append(l, m) == 0) {
+			gw_log(LOG_NOTICE, "%s is writable again: %llu events were lost",
+			       gw_eventlog_path(l), (unsigned long long)pending);
+			gw_eventlog_clear_pending(l);
+		}
+		json_decref(m);
+	}
+	r = gw_eventlog_append(l, ev);
 	if (r < 0)
-		gw_log(LOG_ERR, "cannot append to %s: %s", gw_eventlog_path(v->p.log), strerror(-r));
+		gw_log(LOG_ERR, "cannot append to %s: %s (%llu events lost since start; processing "
+		       "goes on)", gw_eventlog_path(l), strerror(-r),
+		       (unsigned long long)gw_eventlog_lost(l));
+	return r;
 }
 
 /* What status, features and the event log report: the higher of the threshold rules' state
@@ -228,8 +256,13 @@ static const char *overall_state(const struct svc *v)
 	return (int)diag > (int)rules ? gw_astate_name(diag) : gw_level_name(rules);
 }
 
-static void send_alarm(struct svc *v, bool change, double stream_time_s)
+/* A state change goes to the event log before it is published (with the header the
+ * publisher gives it: the same seq), so that no subscriber has an alarm the log lacks.
+ * Returns the event log's result for a change, else 0. */
+static int send_alarm(struct svc *v, bool change, double stream_time_s)
 {
+	int r = 0;
+
 	json_t *m = json_pack("{s:o,s:s,s:s,s:b,s:o}", "stream_time_s", num(stream_time_s),
 			      "state", gw_level_name(gw_alarms_state(v->p.alarms)), "previous",
 			      gw_level_name(change ? gw_alarms_previous(v->p.alarms)
@@ -237,17 +270,42 @@ static void send_alarm(struct svc *v, bool change, double stream_time_s)
 			      "change", change, "rules", gw_alarms_rules_json(v->p.alarms));
 
 	gw_diagnose_annotate(v->p.diag, m);
-
-	gw_pub_send(v->p.pub, GW_TOPIC_ALARM, m);
 	if (change) {
+		const double now = gw_wall_now();
+		char wall[32], topic[GW_NAME_MAX + 16];
+
+		gw_format_wall_time(now, wall);
+		snprintf(topic, sizeof topic, "%s.%s", gw_topic_kind(GW_TOPIC_ALARM),
+			 v->p.cfg.daemon.machine);
 		json_object_set_new(m, "event", json_string("alarm"));
-		log_event(v, m);
+		json_object_set_new(m, "schema", json_integer(GW_SCHEMA_VERSION));
+		json_object_set_new(m, "topic", json_string(topic));
+		json_object_set_new(m, "machine", json_string(v->p.cfg.daemon.machine));
+		json_object_set_new(m, "seq",
+				    json_integer((json_int_t)gw_pub_sent(v->p.pub, GW_TOPIC_ALARM)));
+		json_object_set_new(m, "wall_time", json_string(wall));
+		json_object_set_new(m, "wall_time_ms", json_integer((json_int_t)llround(now * 1e3)));
+		r = log_event(v, m);
+		json_object_del(m, "event");
 		gw_log(LOG_WARNING, "alarm state %s -> %s at stream time %.3f s",
 		       json_string_value(json_object_get(m, "previous")),
 		       json_string_value(json_object_get(m, "state")), stream_time_s);
 	}
+	gw_pub_send(v->p.pub, GW_TOPIC_ALARM, m);
 	json_decref(m);
 	v->last_alarm_ns = gw_now_ns();
+	return r;
+}
+
+/* The diagnosis' recorder: an ack is published and on disk before ctl hears "ok". */
+static int record_alarm(void *user, char err[GW_ERR_MAX])
+{
+	struct svc *v = user;
+	const int r = send_alarm(v, true, v->stream_time_s);
+
+	if (r < 0)
+		snprintf(err, GW_ERR_MAX, "%s: %s", gw_eventlog_path(v->p.log), strerror(-r));
+	return r;
 }
 
 static void emit(const struct gw_analysis_result *r, double latency_s, void *user)
@@ -325,7 +383,14 @@ static json_t *status_json(struct svc *v, const char *state, bool final)
 
 	if (can)
 		json_object_set_new(src, "can", can);
-	return json_pack(
+	const int log_errno = gw_eventlog_last_error(v->p.log);
+	json_t *elog = json_pack("{s:s,s:b,s:I,s:I,s:o,s:I}", "path", gw_eventlog_path(v->p.log),
+				 "ok", log_errno == 0,
+				 "lost_events", (json_int_t)gw_eventlog_lost(v->p.log),
+				 "lost_in_outage", (json_int_t)gw_eventlog_lost_pending(v->p.log),
+				 "error", log_errno ? json_string(strerror(log_errno)) : json_null(),
+				 "repaired_bytes", (json_int_t)gw_eventlog_repaired(v->p.log));
+	json_t *st_msg = json_pack(
 		"{s:o,s:s,s:b,s:f,s:o,s:s,s:o,s:{s:i,s:I,s:I,s:I,s:I},"
 		"s:{s:I,s:I,s:I,s:I,s:I,s:b,s:{s:o,s:o,s:o}},s:{s:I,s:I,s:I,s:I,s:i},s:{s:I,s:I}}",
 		"stream_time_s", num(v->stream_time_s), "state", state, "final", final,
@@ -351,6 +416,12 @@ static json_t *status_json(struct svc *v, const char *state, bool final)
 		"errors", (json_int_t)gw_pub_errors(v->p.pub),
 		"subscriptions", gw_pub_subscriptions(v->p.pub),
 		"reload", "done", (json_int_t)v->reloads, "refused", (json_int_t)v->reloads_refused);
+
+	if (st_msg)
+		json_object_set_new(st_msg, "eventlog", elog);
+	else
+		json_decref(elog);
+	return st_msg;
 }
 
 static void send_status(struct svc *v, const char *state, bool final)
@@ -381,6 +452,9 @@ static void record(struct svc *v, const char *event, const char *why)
 		json_object_set_new(ev, "reason", json_string(why));
 	if (!strcmp(event, "stop"))
 		json_object_set_new(ev, "status", status_json(v, "stopped", true));
+	if (!strcmp(event, "start") && gw_eventlog_repaired(v->p.log))
+		json_object_set_new(ev, "repaired_bytes",
+				    json_integer((json_int_t)gw_eventlog_repaired(v->p.log)));
 	log_event(v, ev);
 	json_decref(ev);
 }
@@ -613,6 +687,17 @@ int gw_service_run(const char *path)
 	gw_log(LOG_INFO, "%s: %s source, %g Hz x %d channels, publishing on %s, events in %s",
 	       path, v->p.src->ops->name, v->p.src->rate, v->p.src->channels,
 	       gw_pub_endpoint(v->p.pub), gw_eventlog_path(v->p.log));
+	if (gw_eventlog_repaired(v->p.log))
+		gw_log(LOG_WARNING, "%s ended in a torn line (a crash while writing it): cut %llu "
+		       "bytes back to the last complete line", gw_eventlog_path(v->p.log),
+		       (unsigned long long)gw_eventlog_repaired(v->p.log));
+	json_t *last_alarm = gw_eventlog_last_alarm(v->p.log);
+	const enum gw_astate restored = gw_diagnose_restore_ack(v->p.diag, last_alarm);
+
+	json_decref(last_alarm);
+	if (restored)
+		gw_log(LOG_NOTICE, "the event log's last alarm was acknowledged at %s: a raise to "
+		       "that level comes up acknowledged", gw_astate_name(restored));
 	record(v, "start", NULL);
 	sd_notify(0, "READY=1");
 	send_status(v, "waiting", false);

@@ -4,7 +4,8 @@
  * and are taken as one contiguous stream. The channel map comes from the first file's
  * sidecar JSON (rec.wav -> rec.json) when channel_map = auto and one exists, or = sidecar
  * (then required); otherwise from [sensor.*] and [tacho]. Integer files are read as +/-1.0
- * at full scale times full_scale_v; float files as volts. realtime = true paces the blocks
+ * at full scale times full_scale_v (so a clipping sensor is seen as one); float files as
+ * volts. realtime = true paces the blocks
  * at the file's rate from the first read; false delivers them as fast as processing takes
  * them. */
 #include <errno.h>
@@ -101,6 +102,10 @@ static int replay_open(struct gw_source *s, char err[GW_ERR_MAX])
 	e = gw_recording_map(r->rec, s->cfg.source.channel_map, &s->cfg, err);
 	if (e < 0)
 		goto fail;
+	/* integer files have a full scale (full_scale_v), float files none: the diagnosis'
+	 * clipping check reads this from the effective configuration */
+	s->cfg.source.format = gw_recording_info(r->rec)->is_float ? GW_FMT_FLOAT_LE
+								   : GW_FMT_S32_LE;
 	s->priv = r;
 	return 0;
 fail:
