@@ -13,24 +13,33 @@ struct gw_process {
 	const struct gw_block *cur;    /* the block being pushed, for latency */
 	uint64_t blocks, results, gaps;
 	double rpm;
+	double t0_s;                   /* stream time of the first frame pushed */
+	uint64_t block0, next_block;   /* analysis block numbers go on over a reload */
 };
 
 static void on_result(const struct gw_analysis_result *r, void *user)
 {
 	struct gw_process *p = user;
 	const struct gw_block *b = p->cur;
+	/* the analysis counts time and blocks from its creation; a reload's new one starts
+	 * mid-stream */
+	struct gw_analysis_result ar = *r;
 	double latency_s = 0;
 
+	ar.t_start_s += p->t0_s;
+	ar.t_end_s += p->t0_s;
+	ar.block += p->block0;
+	p->next_block = ar.block + 1;
 	if (b) {
 		const double block_end_s = (double)(b->first_frame + b->n_frames) / p->rate_hz;
-		const double after_s = block_end_s - r->t_end_s;
+		const double after_s = block_end_s - ar.t_end_s;
 		const double taken_ns = (double)b->acquired_ns - (after_s > 0 ? after_s * 1e9 : 0);
 
 		latency_s = ((double)gw_now_ns() - taken_ns) * 1e-9;
 	}
 	p->results++;
-	p->rpm = r->rpm_mean;
-	p->emit(r, latency_s, p->user);
+	p->rpm = ar.rpm_mean;
+	p->emit(&ar, latency_s, p->user);
 }
 
 int gw_process_new(const struct gw_config *cfg, double rate_hz, int channels,
@@ -93,6 +102,8 @@ int gw_process_push(struct gw_process *p, const struct gw_block *b)
 {
 	int r;
 
+	if (!p->blocks)
+		p->t0_s = (double)b->first_frame / p->rate_hz;
 	if (b->gap_before && p->blocks) {
 		gw_analysis_gap(p->an);
 		p->gaps++;
@@ -124,4 +135,12 @@ uint64_t gw_process_gaps(const struct gw_process *p)
 double gw_process_rpm(const struct gw_process *p)
 {
 	return p->rpm;
+}
+
+void gw_process_continue(struct gw_process *p, const struct gw_process *old)
+{
+	p->block0 = p->next_block = old->next_block;
+	p->results = old->results;
+	p->gaps = old->gaps;
+	p->rpm = old->rpm;
 }

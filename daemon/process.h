@@ -25,6 +25,10 @@ void gw_process_free(struct gw_process *p);
 
 int gw_process_push(struct gw_process *p, const struct gw_block *b);
 
+/* A reload's new processing after old: block numbers and counts go on from old's. Stream
+ * times are those of the blocks pushed (the first one's first_frame), new or not. */
+void gw_process_continue(struct gw_process *p, const struct gw_process *old);
+
 uint64_t gw_process_blocks(const struct gw_process *p);  /* acquisition blocks in */
 uint64_t gw_process_results(const struct gw_process *p); /* analysis blocks out */
 uint64_t gw_process_gaps(const struct gw_process *p);

@@ -39,6 +39,7 @@ struct pipeline {
 	struct gw_pub *pub;
 	struct gw_eventlog *log;
 	bool sidecar;                  /* channel map taken from the recording */
+	struct gw_config eff;          /* what proc was built from */
 };
 
 struct svc {
@@ -78,6 +79,25 @@ static void pipeline_free(struct pipeline *p, int linger_ms)
 	gw_pub_free(p->pub, linger_ms);
 	gw_eventlog_close(p->log);
 	memset(p, 0, sizeof *p);
+}
+
+/* Whether an analysis built from a would be the one built from b (sensor lines aside). */
+static bool same_analysis(const struct gw_config *a, const struct gw_config *b)
+{
+	if (memcmp(&a->gearbox, &b->gearbox, sizeof a->gearbox) != 0 ||
+	    memcmp(&a->tacho, &b->tacho, sizeof a->tacho) != 0 || a->has_tacho != b->has_tacho ||
+	    memcmp(&a->analysis, &b->analysis, sizeof a->analysis) != 0 ||
+	    a->n_sensors != b->n_sensors)
+		return false;
+	for (size_t i = 0; i < a->n_sensors; i++) {
+		const struct gw_sensor_cfg *x = &a->sensor[i], *y = &b->sensor[i];
+
+		if (strcmp(x->name, y->name) != 0 || x->channel != y->channel ||
+		    x->sensitivity_mv_per_g != y->sensitivity_mv_per_g ||
+		    x->angle_deg != y->angle_deg)
+			return false;
+	}
+	return true;
 }
 
 static void emit(const struct gw_analysis_result *r, double latency_s, void *user);
@@ -140,10 +160,16 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 		p->sidecar = old->sidecar;
 	}
 	const struct gw_source *s = keep_src ? old->src : p->src;
+	/* a reload that leaves the analysis as it is (alarms, names, publishing) keeps it
+	 * running: its partial block, tacho lock and block numbers stay */
+	const bool keep_proc = keep_src && same_analysis(&old->eff, &eff);
 
-	r = gw_process_new(&eff, s->rate, s->channels, emit, v, &p->proc, err);
-	if (r < 0)
-		goto fail;
+	p->eff = eff;
+	if (!keep_proc) {
+		r = gw_process_new(&eff, s->rate, s->channels, emit, v, &p->proc, err);
+		if (r < 0)
+			goto fail;
+	}
 	if (cfg->baseline_path[0]) {
 		r = gw_baseline_load(cfg->baseline_path, &p->baseline, err);
 		if (r < 0)
@@ -176,6 +202,12 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 		}
 	}
 	/* success: take over what is kept */
+	if (keep_proc) {
+		p->proc = old->proc;
+		old->proc = NULL;
+	} else if (old && old->proc) {
+		gw_process_continue(p->proc, old->proc);
+	}
 	if (keep_src) {
 		p->src = old->src;
 		p->ring = old->ring;
