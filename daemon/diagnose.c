@@ -358,6 +358,9 @@ void gw_diagnose_annotate(struct gw_diagnose *d, json_t *m)
 			    json_string(d->capture_path) : json_null());
 	if (d->capture_err[0])
 		json_object_set_new(m, "capture_error", json_string(d->capture_err));
+	/* in the event log, it carries the restored acknowledge on to the next restart */
+	if (d->restored_ack)
+		json_object_set_new(m, "ack_restored", json_string(gw_astate_name(d->restored_ack)));
 }
 
 int gw_diagnose_control_fd(const struct gw_diagnose *d)
@@ -456,8 +459,12 @@ enum gw_astate gw_diagnose_restore_ack(struct gw_diagnose *d, const json_t *last
 {
 	const enum gw_astate s = level_of(json_string_value(json_object_get(last_alarm,
 									    "diagnosis_state")));
+	const enum gw_astate carried = level_of(json_string_value(json_object_get(last_alarm,
+										  "ack_restored")));
 
 	if (json_is_true(json_object_get(last_alarm, "acknowledged")) && s > GW_ASTATE_OK)
 		d->restored_ack = s;
+	else if (carried > GW_ASTATE_OK)
+		d->restored_ack = carried; /* that run had not come back to the alarm yet */
 	return d->restored_ack;
 }

@@ -13,7 +13,9 @@
  *   z, evidence: [{feature, order, db_over_baseline}]}], "rpm", "stream_time_s",
  *   "diagnosis": {status, reason, reference, z: {sun, planet, ring}, score, lines,
  *   sensor_faults: [{sensor, kind}]}, "block", "capture": the WAV of the event (or null),
- *   and the publisher adds "seq" and "wall_time". */
+ *   "capture_error" when one failed, "ack_restored" (the level acknowledged before a restart,
+ *   see gw_diagnose_restore_ack) while it holds, and the publisher adds "seq" and
+ *   "wall_time". */
 #ifndef GW_DIAGNOSE_H
 #define GW_DIAGNOSE_H
 
@@ -66,7 +68,8 @@ void gw_diagnose_set_recorder(struct gw_diagnose *d, gw_diagnose_record_fn fn, v
 /* The last alarm record of the event log before this start: when it says the diagnosis was
  * acknowledged at alert or danger, a raise of the diagnosis to that level or below comes up
  * acknowledged (a restart does not re-raise an alarm the operator already acknowledged),
- * until the state returns to ok or goes higher. Returns the level restored (ok: none). */
+ * until the state returns to ok or goes higher; a record with "ack_restored" (a run that
+ * had not reached the alarm again) carries it on. Returns the level restored (ok: none). */
 enum gw_astate gw_diagnose_restore_ack(struct gw_diagnose *d, const json_t *last_alarm);
 
 #endif
