@@ -117,7 +117,7 @@ static int write_all(int fd, const char *p, size_t len)
 	return 0;
 }
 
-int gw_eventlog_append(struct gw_eventlog *l, const json_t *event)
+static int append(struct gw_eventlog *l, const json_t *event, bool count)
 {
 	char *line = json_dumps(event, JSON_COMPACT | JSON_REAL_PRECISION(10));
 	struct stat st = { .st_size = -1 };
@@ -143,11 +143,21 @@ int gw_eventlog_append(struct gw_eventlog *l, const json_t *event)
 out:
 	free(line);
 	l->last_error = -r;
-	if (r < 0) {
+	if (r < 0 && count) {
 		l->lost++;
 		l->lost_pending++;
 	}
 	return r;
+}
+
+int gw_eventlog_append(struct gw_eventlog *l, const json_t *event)
+{
+	return append(l, event, true);
+}
+
+int gw_eventlog_try_append(struct gw_eventlog *l, const json_t *event)
+{
+	return append(l, event, false);
 }
 
 const char *gw_eventlog_path(const struct gw_eventlog *l)

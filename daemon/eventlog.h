@@ -27,6 +27,9 @@ void gw_eventlog_close(struct gw_eventlog *l);
  * file at all, and counted lost). */
 int gw_eventlog_append(struct gw_eventlog *l, const json_t *event);
 
+/* The same for a record about the log itself ("log_resumed"): a failure is not counted. */
+int gw_eventlog_try_append(struct gw_eventlog *l, const json_t *event);
+
 const char *gw_eventlog_path(const struct gw_eventlog *l);
 
 /* Bytes of a torn last line cut at open (0: the file ended with a newline). */

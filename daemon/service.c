@@ -50,6 +50,7 @@ struct svc {
 	uint64_t start_ns;
 	uint64_t watchdog_ns, last_watchdog_ns, blocks_at_watchdog;
 	uint64_t last_status_ns, last_alarm_ns;
+	uint64_t last_log_retry_ns;    /* a failing event log is retried on the tick */
 	double stream_time_s;
 	uint64_t stall_after;          /* test hook: stop consuming after this many blocks */
 	bool stalled;
@@ -248,28 +249,34 @@ static double mono_s(const struct svc *v)
 /* Append to the event log; a failure (a full disk) is logged and counted, and processing
  * goes on. The first append that works after failures is preceded by a "log_resumed"
  * record saying how many events were lost. */
-static int log_event(struct svc *v, json_t *ev)
+static void resume_log(struct svc *v)
 {
 	struct gw_eventlog *l = v->p.log;
 	const uint64_t pending = gw_eventlog_lost_pending(l);
+	char wall[32];
+	json_t *m;
+
+	v->last_log_retry_ns = gw_now_ns();
+	if (!pending)
+		return;
+	gw_format_wall_time(gw_wall_now(), wall);
+	m = json_pack("{s:s,s:i,s:s,s:s,s:o,s:I}", "event", "log_resumed", "schema",
+		      GW_SCHEMA_VERSION, "machine", v->p.cfg.daemon.machine, "wall_time", wall,
+		      "stream_time_s", num(v->stream_time_s), "lost_events", (json_int_t)pending);
+	if (m && gw_eventlog_try_append(l, m) == 0) {
+		gw_log(LOG_NOTICE, "%s is writable again: %llu events were lost",
+		       gw_eventlog_path(l), (unsigned long long)pending);
+		gw_eventlog_clear_pending(l);
+	}
+	json_decref(m);
+}
+
+static int log_event(struct svc *v, json_t *ev)
+{
+	struct gw_eventlog *l = v->p.log;
 	int r;
 
-	if (pending) {
-		char wall[32];
-		json_t *m;
-
-		gw_format_wall_time(gw_wall_now(), wall);
-		m = json_pack("{s:s,s:i,s:s,s:s,s:o,s:I}", "event", "log_resumed", "schema",
-			      GW_SCHEMA_VERSION, "machine", v->p.cfg.daemon.machine, "wall_time",
-			      wall, "stream_time_s", num(v->stream_time_s), "lost_events",
-			      (json_int_t)pending);
-		if (m && gw_eventlog_append(l, m) == 0) {
-			gw_log(LOG_NOTICE, "%s is writable again: %llu events were lost",
-			       gw_eventlog_path(l), (unsigned long long)pending);
-			gw_eventlog_clear_pending(l);
-		}
-		json_decref(m);
-	}
+	resume_log(v);
 	r = gw_eventlog_append(l, ev);
 	if (r < 0)
 		gw_log(LOG_ERR, "cannot append to %s: %s (%llu events lost since start; processing "
@@ -608,6 +615,10 @@ static void on_tick(struct svc *v)
 
 	if (read(v->tfd, &ticks, sizeof ticks) < 0)
 		return;
+	/* a failing event log (a full disk) is tried again every second, so that it says it
+	 * works again (and how much it lost) without waiting for the next event */
+	if (gw_eventlog_lost_pending(v->p.log) && now - v->last_log_retry_ns >= 1000000000ull)
+		resume_log(v);
 	if (now - v->last_status_ns >= (uint64_t)(v->p.cfg.publish.status_interval_s * 1e9))
 		send_status(v, "running", false);
 	if (now - v->last_alarm_ns >= (uint64_t)(v->p.cfg.publish.alarm_repeat_s * 1e9))
