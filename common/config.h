@@ -96,6 +96,8 @@ struct gw_source_cfg {
 	int max_frames;              /* stop after this many frames, 0 = never */
 	double full_scale_v;         /* volts at digital full scale for integer samples */
 	enum gw_channel_map channel_map;
+	bool replay_integer;         /* not a key: set by the replay source when the file holds
+				      * integer samples (which have a full scale) */
 };
 
 /* CAN frame mapping (see etc/gearwatch.conf and common/can_decode.h). Ids: -1 = none. */

@@ -55,11 +55,13 @@ int gw_diag_new(const struct gw_config *cfg, const struct gw_healthy *baseline,
 		return -ENOMEM;
 	}
 	d->o = cfg->diagnosis;
-	/* Full scale means something only for integer samples (live hardware, or an integer
-	 * recording replayed: the replay source sets format from the file); float recordings
-	 * (the model's) have none. */
-	d->full_scale_v = cfg->source.format != GW_FMT_FLOAT_LE ? cfg->source.full_scale_v
-								: INFINITY;
+	/* Full scale means something only for integer samples: from live hardware, or an
+	 * integer recording replayed; float recordings (the model's) have none. */
+	d->full_scale_v = ((cfg->source.type == GW_SOURCE_ALSA || cfg->source.type == GW_SOURCE_CAN ||
+			    cfg->source.type == GW_SOURCE_CANDUMP) &&
+			   cfg->source.format != GW_FMT_FLOAT_LE) ||
+			  (cfg->source.type == GW_SOURCE_REPLAY && cfg->source.replay_integer)
+			  ? cfg->source.full_scale_v : INFINITY;
 	d->base = baseline;
 	d->sig = sig;
 	for (size_t r = 0; sig && r < sig->n_runs; r++) {

@@ -30,8 +30,9 @@
  * Gating: rpm_mean below min_rpm, or the speed changing faster than max_rpm_per_s, gives
  * status GATED with the reason, no faults and score NAN. Sensor faults: an accelerometer
  * whose standard deviation is below flat_g (flat line) or whose peak reaches clip_fraction of
- * full_scale_v (clipping; checked for integer samples only, [source] format not FLOAT_LE:
- * ALSA, CAN, or a replayed integer recording; float recordings have no full scale) gives status SENSOR_FAULT (never a gear fault); no tacho is
+ * full_scale_v (clipping; checked for integer samples only: ALSA or CAN with a format other
+ * than FLOAT_LE, or a replayed integer recording (source.replay_integer); float recordings
+ * have no full scale) gives status SENSOR_FAULT (never a gear fault); no tacho is
  * reported by gw_diag_no_tacho for a stream that gives no analysis block.
  * Faults are listed when z >= alert_z; score (for alarmstate.h) is the largest
  * z, raised to danger_z when a listed fault's severity reaches danger_severity. */

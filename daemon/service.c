@@ -157,7 +157,7 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 			eff.tacho = old->src->cfg.tacho;
 			eff.has_tacho = old->src->cfg.has_tacho;
 		}
-		eff.source.format = old->src->cfg.source.format; /* a replay's, from its file */
+		eff.source.replay_integer = old->src->cfg.source.replay_integer; /* from its file */
 		p->sidecar = old->sidecar;
 	}
 	const struct gw_source *s = keep_src ? old->src : p->src;
@@ -206,8 +206,6 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 	if (keep_proc) {
 		p->proc = old->proc;
 		old->proc = NULL;
-	} else if (old && old->proc) {
-		gw_process_continue(p->proc, old->proc);
 	}
 	if (keep_src) {
 		p->src = old->src;
@@ -224,6 +222,8 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 		p->log = old->log;
 		old->log = NULL;
 	}
+	if (old && !keep_proc && old->proc)
+		gw_process_continue(p->proc, old->proc);
 	if (old)
 		gw_alarms_inherit(p->alarms, old->alarms);
 	if (old)

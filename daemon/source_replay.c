@@ -104,8 +104,7 @@ static int replay_open(struct gw_source *s, char err[GW_ERR_MAX])
 		goto fail;
 	/* integer files have a full scale (full_scale_v), float files none: the diagnosis'
 	 * clipping check reads this from the effective configuration */
-	s->cfg.source.format = gw_recording_info(r->rec)->is_float ? GW_FMT_FLOAT_LE
-								   : GW_FMT_S32_LE;
+	s->cfg.source.replay_integer = !gw_recording_info(r->rec)->is_float;
 	s->priv = r;
 	return 0;
 fail:

@@ -138,9 +138,6 @@ int gw_cmd_diagnose(int argc, char **argv)
 		fprintf(stderr, "gearwatch diagnose: %s\n", err);
 		goto cleanup;
 	}
-	/* the files are read as volts here: no full scale, so no clipping check (gearwatchd's
-	 * replay sets the format from the file) */
-	cfg.source.format = GW_FMT_FLOAT_LE;
 	if (gw_diag_new(&cfg, base, sig, &u.d, err) < 0) {
 		fprintf(stderr, "gearwatch diagnose: %s\n", err);
 		goto cleanup;
