@@ -83,25 +83,6 @@ static void pipeline_free(struct pipeline *p, int linger_ms)
 	memset(p, 0, sizeof *p);
 }
 
-/* Whether an analysis built from a would be the one built from b (sensor lines aside). */
-static bool same_analysis(const struct gw_config *a, const struct gw_config *b)
-{
-	if (memcmp(&a->gearbox, &b->gearbox, sizeof a->gearbox) != 0 ||
-	    memcmp(&a->tacho, &b->tacho, sizeof a->tacho) != 0 || a->has_tacho != b->has_tacho ||
-	    memcmp(&a->analysis, &b->analysis, sizeof a->analysis) != 0 ||
-	    a->n_sensors != b->n_sensors)
-		return false;
-	for (size_t i = 0; i < a->n_sensors; i++) {
-		const struct gw_sensor_cfg *x = &a->sensor[i], *y = &b->sensor[i];
-
-		if (strcmp(x->name, y->name) != 0 || x->channel != y->channel ||
-		    x->sensitivity_mv_per_g != y->sensitivity_mv_per_g ||
-		    x->angle_deg != y->angle_deg)
-			return false;
-	}
-	return true;
-}
-
 static void emit(const struct gw_analysis_result *r, double latency_s, void *user);
 static int record_alarm(void *user, char err[GW_ERR_MAX]);
 
@@ -131,6 +112,25 @@ static int open_source(const struct gw_config *cfg, struct gw_source **out, char
 static bool same_config(const void *a, const void *b, size_t size)
 {
 	return memcmp(a, b, size) == 0; /* NOLINT(bugprone-suspicious-memory-comparison) */
+}
+
+/* Whether an analysis built from a would be the one built from b (sensor lines aside). */
+static bool same_analysis(const struct gw_config *a, const struct gw_config *b)
+{
+	if (!same_config(&a->gearbox, &b->gearbox, sizeof a->gearbox) ||
+	    !same_config(&a->tacho, &b->tacho, sizeof a->tacho) || a->has_tacho != b->has_tacho ||
+	    !same_config(&a->analysis, &b->analysis, sizeof a->analysis) ||
+	    a->n_sensors != b->n_sensors)
+		return false;
+	for (size_t i = 0; i < a->n_sensors; i++) {
+		const struct gw_sensor_cfg *x = &a->sensor[i], *y = &b->sensor[i];
+
+		if (strcmp(x->name, y->name) != 0 || x->channel != y->channel ||
+		    x->sensitivity_mv_per_g != y->sensitivity_mv_per_g ||
+		    x->angle_deg != y->angle_deg)
+			return false;
+	}
+	return true;
 }
 
 /* Build the parts of a pipeline in p from cfg. keep_src / keep_pub / keep_log: reuse the
