@@ -42,6 +42,7 @@ struct pipeline {
 	struct gw_eventlog *log;
 	struct gw_zap_cfg curve;       /* [publish] curve_*: the key pair, the allowed list */
 	bool sidecar;                  /* channel map taken from the recording */
+	struct gw_config eff;          /* what proc was built from */
 };
 
 struct svc {
@@ -53,6 +54,7 @@ struct svc {
 	uint64_t start_ns;
 	uint64_t watchdog_ns, last_watchdog_ns, blocks_at_watchdog;
 	uint64_t last_status_ns, last_alarm_ns;
+	uint64_t last_log_retry_ns;    /* a failing event log is retried on the tick */
 	double stream_time_s;
 	uint64_t stall_after;          /* test hook: stop consuming after this many blocks */
 	bool stalled;
@@ -86,6 +88,7 @@ static void pipeline_free(struct pipeline *p, int linger_ms)
 }
 
 static void emit(const struct gw_analysis_result *r, double latency_s, void *user);
+static int record_alarm(void *user, char err[GW_ERR_MAX]);
 
 /* Open the source described by cfg; strict checks that need no device first. */
 static int open_source(const struct gw_config *cfg, struct gw_source **out, char err[GW_ERR_MAX])
@@ -113,6 +116,25 @@ static int open_source(const struct gw_config *cfg, struct gw_source **out, char
 static bool same_config(const void *a, const void *b, size_t size)
 {
 	return memcmp(a, b, size) == 0; /* NOLINT(bugprone-suspicious-memory-comparison) */
+}
+
+/* Whether an analysis built from a would be the one built from b (sensor lines aside). */
+static bool same_analysis(const struct gw_config *a, const struct gw_config *b)
+{
+	if (!same_config(&a->gearbox, &b->gearbox, sizeof a->gearbox) ||
+	    !same_config(&a->tacho, &b->tacho, sizeof a->tacho) || a->has_tacho != b->has_tacho ||
+	    !same_config(&a->analysis, &b->analysis, sizeof a->analysis) ||
+	    a->n_sensors != b->n_sensors)
+		return false;
+	for (size_t i = 0; i < a->n_sensors; i++) {
+		const struct gw_sensor_cfg *x = &a->sensor[i], *y = &b->sensor[i];
+
+		if (strcmp(x->name, y->name) != 0 || x->channel != y->channel ||
+		    x->sensitivity_mv_per_g != y->sensitivity_mv_per_g ||
+		    x->angle_deg != y->angle_deg)
+			return false;
+	}
+	return true;
 }
 
 /* Build the parts of a pipeline in p from cfg. keep_src / keep_pub / keep_log: reuse the
@@ -150,13 +172,20 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 			eff.tacho = old->src->cfg.tacho;
 			eff.has_tacho = old->src->cfg.has_tacho;
 		}
+		eff.source.replay_integer = old->src->cfg.source.replay_integer; /* from its file */
 		p->sidecar = old->sidecar;
 	}
 	const struct gw_source *s = keep_src ? old->src : p->src;
+	/* a reload that leaves the analysis as it is (alarms, names, publishing) keeps it
+	 * running: its partial block, tacho lock and block numbers stay */
+	const bool keep_proc = keep_src && same_analysis(&old->eff, &eff);
 
-	r = gw_process_new(&eff, s->rate, s->channels, emit, v, &p->proc, err);
-	if (r < 0)
-		goto fail;
+	p->eff = eff;
+	if (!keep_proc) {
+		r = gw_process_new(&eff, s->rate, s->channels, emit, v, &p->proc, err);
+		if (r < 0)
+			goto fail;
+	}
 	if (cfg->baseline_path[0]) {
 		r = gw_baseline_load(cfg->baseline_path, &p->baseline, err);
 		if (r < 0)
@@ -193,6 +222,7 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 		r = -EBUSY;
 		goto fail;
 	}
+	gw_diagnose_set_recorder(p->diag, record_alarm, v);
 	if (!keep_pub) {
 		r = gw_pub_new(v->zctx, cfg->publish.endpoint, cfg->publish.hwm, cfg->daemon.machine,
 			       server, &p->pub, err);
@@ -213,6 +243,10 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 		}
 	}
 	/* success: take over what is kept */
+	if (keep_proc) {
+		p->proc = old->proc;
+		old->proc = NULL;
+	}
 	if (keep_src) {
 		p->src = old->src;
 		p->ring = old->ring;
@@ -237,6 +271,8 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 			gw_log(LOG_INFO, "CURVE: %zu allowed client keys from %s",
 			       gw_zap_list_size(v->zap), cfg->publish.curve_allowed_clients);
 	}
+	if (old && !keep_proc && old->proc)
+		gw_process_continue(p->proc, old->proc);
 	if (old)
 		gw_alarms_inherit(p->alarms, old->alarms);
 	if (old)
@@ -259,12 +295,43 @@ static double mono_s(const struct svc *v)
 	return (double)(gw_now_ns() - v->start_ns) * 1e-9;
 }
 
-static void log_event(struct svc *v, json_t *ev)
+/* Append to the event log; a failure (a full disk) is logged and counted, and processing
+ * goes on. The first append that works after failures is preceded by a "log_resumed"
+ * record saying how many events were lost. */
+static void resume_log(struct svc *v)
 {
-	int r = gw_eventlog_append(v->p.log, ev);
+	struct gw_eventlog *l = v->p.log;
+	const uint64_t pending = gw_eventlog_lost_pending(l);
+	char wall[32];
+	json_t *m;
 
+	v->last_log_retry_ns = gw_now_ns();
+	if (!pending)
+		return;
+	gw_format_wall_time(gw_wall_now(), wall);
+	m = json_pack("{s:s,s:i,s:s,s:s,s:o,s:I}", "event", "log_resumed", "schema",
+		      GW_SCHEMA_VERSION, "machine", v->p.cfg.daemon.machine, "wall_time", wall,
+		      "stream_time_s", num(v->stream_time_s), "lost_events", (json_int_t)pending);
+	if (m && gw_eventlog_try_append(l, m) == 0) {
+		gw_log(LOG_NOTICE, "%s is writable again: %llu events were lost",
+		       gw_eventlog_path(l), (unsigned long long)pending);
+		gw_eventlog_clear_pending(l);
+	}
+	json_decref(m);
+}
+
+static int log_event(struct svc *v, json_t *ev)
+{
+	struct gw_eventlog *l = v->p.log;
+	int r;
+
+	resume_log(v);
+	r = gw_eventlog_append(l, ev);
 	if (r < 0)
-		gw_log(LOG_ERR, "cannot append to %s: %s", gw_eventlog_path(v->p.log), strerror(-r));
+		gw_log(LOG_ERR, "cannot append to %s: %s (%llu events lost since start; processing "
+		       "goes on)", gw_eventlog_path(l), strerror(-r),
+		       (unsigned long long)gw_eventlog_lost(l));
+	return r;
 }
 
 /* What status, features and the event log report: the higher of the threshold rules' state
@@ -277,8 +344,13 @@ static const char *overall_state(const struct svc *v)
 	return (int)diag > (int)rules ? gw_astate_name(diag) : gw_level_name(rules);
 }
 
-static void send_alarm(struct svc *v, bool change, double stream_time_s)
+/* A state change goes to the event log before it is published (with the header the
+ * publisher gives it: the same seq), so that no subscriber has an alarm the log lacks.
+ * Returns the event log's result for a change, else 0. */
+static int send_alarm(struct svc *v, bool change, double stream_time_s)
 {
+	int r = 0;
+
 	json_t *m = json_pack("{s:o,s:s,s:s,s:b,s:o}", "stream_time_s", num(stream_time_s),
 			      "state", gw_level_name(gw_alarms_state(v->p.alarms)), "previous",
 			      gw_level_name(change ? gw_alarms_previous(v->p.alarms)
@@ -286,17 +358,42 @@ static void send_alarm(struct svc *v, bool change, double stream_time_s)
 			      "change", change, "rules", gw_alarms_rules_json(v->p.alarms));
 
 	gw_diagnose_annotate(v->p.diag, m);
-
-	gw_pub_send(v->p.pub, GW_TOPIC_ALARM, m);
 	if (change) {
+		const double now = gw_wall_now();
+		char wall[32], topic[GW_NAME_MAX + 16];
+
+		gw_format_wall_time(now, wall);
+		snprintf(topic, sizeof topic, "%s.%s", gw_topic_kind(GW_TOPIC_ALARM),
+			 v->p.cfg.daemon.machine);
 		json_object_set_new(m, "event", json_string("alarm"));
-		log_event(v, m);
+		json_object_set_new(m, "schema", json_integer(GW_SCHEMA_VERSION));
+		json_object_set_new(m, "topic", json_string(topic));
+		json_object_set_new(m, "machine", json_string(v->p.cfg.daemon.machine));
+		json_object_set_new(m, "seq",
+				    json_integer((json_int_t)gw_pub_sent(v->p.pub, GW_TOPIC_ALARM)));
+		json_object_set_new(m, "wall_time", json_string(wall));
+		json_object_set_new(m, "wall_time_ms", json_integer((json_int_t)llround(now * 1e3)));
+		r = log_event(v, m);
+		json_object_del(m, "event");
 		gw_log(LOG_WARNING, "alarm state %s -> %s at stream time %.3f s",
 		       json_string_value(json_object_get(m, "previous")),
 		       json_string_value(json_object_get(m, "state")), stream_time_s);
 	}
+	gw_pub_send(v->p.pub, GW_TOPIC_ALARM, m);
 	json_decref(m);
 	v->last_alarm_ns = gw_now_ns();
+	return r;
+}
+
+/* The diagnosis' recorder: an ack is published and on disk before ctl hears "ok". */
+static int record_alarm(void *user, char err[GW_ERR_MAX])
+{
+	struct svc *v = user;
+	const int r = send_alarm(v, true, v->stream_time_s);
+
+	if (r < 0)
+		snprintf(err, GW_ERR_MAX, "%s: %s", gw_eventlog_path(v->p.log), strerror(-r));
+	return r;
 }
 
 static void emit(const struct gw_analysis_result *r, double latency_s, void *user)
@@ -374,7 +471,14 @@ static json_t *status_json(struct svc *v, const char *state, bool final)
 
 	if (can)
 		json_object_set_new(src, "can", can);
-	json_t *status = json_pack(
+	const int log_errno = gw_eventlog_last_error(v->p.log);
+	json_t *elog = json_pack("{s:s,s:b,s:I,s:I,s:o,s:I}", "path", gw_eventlog_path(v->p.log),
+				 "ok", log_errno == 0,
+				 "lost_events", (json_int_t)gw_eventlog_lost(v->p.log),
+				 "lost_in_outage", (json_int_t)gw_eventlog_lost_pending(v->p.log),
+				 "error", log_errno ? json_string(strerror(log_errno)) : json_null(),
+				 "repaired_bytes", (json_int_t)gw_eventlog_repaired(v->p.log));
+	json_t *st_msg = json_pack(
 		"{s:o,s:s,s:b,s:f,s:o,s:s,s:o,s:{s:i,s:I,s:I,s:I,s:I},"
 		"s:{s:I,s:I,s:I,s:I,s:I,s:b,s:{s:o,s:o,s:o}},s:{s:I,s:I,s:I,s:I,s:i},s:{s:I,s:I}}",
 		"stream_time_s", num(v->stream_time_s), "state", state, "final", final,
@@ -400,15 +504,20 @@ static json_t *status_json(struct svc *v, const char *state, bool final)
 		"errors", (json_int_t)gw_pub_errors(v->p.pub),
 		"subscriptions", gw_pub_subscriptions(v->p.pub),
 		"reload", "done", (json_int_t)v->reloads, "refused", (json_int_t)v->reloads_refused);
-	json_t *pub = json_object_get(status, "publish");
 
+	if (st_msg)
+		json_object_set_new(st_msg, "eventlog", elog);
+	else
+		json_decref(elog);
 	/* CURVE handshakes (daemon/zap.h): admitted, and refused by the allowed list */
+	json_t *pub = json_object_get(st_msg, "publish");
+
 	json_object_set_new(pub, "curve", json_boolean(v->p.curve.enabled));
 	json_object_set_new(pub, "auth_allowed",
 			    json_integer((json_int_t)(v->zap ? gw_zap_allowed(v->zap) : 0)));
 	json_object_set_new(pub, "auth_refused",
 			    json_integer((json_int_t)(v->zap ? gw_zap_refused(v->zap) : 0)));
-	return status;
+	return st_msg;
 }
 
 static void send_status(struct svc *v, const char *state, bool final)
@@ -439,6 +548,9 @@ static void record(struct svc *v, const char *event, const char *why)
 		json_object_set_new(ev, "reason", json_string(why));
 	if (!strcmp(event, "stop"))
 		json_object_set_new(ev, "status", status_json(v, "stopped", true));
+	if (!strcmp(event, "start") && gw_eventlog_repaired(v->p.log))
+		json_object_set_new(ev, "repaired_bytes",
+				    json_integer((json_int_t)gw_eventlog_repaired(v->p.log)));
 	log_event(v, ev);
 	json_decref(ev);
 }
@@ -565,6 +677,10 @@ static void on_tick(struct svc *v)
 
 	if (read(v->tfd, &ticks, sizeof ticks) < 0)
 		return;
+	/* a failing event log (a full disk) is tried again every second, so that it says it
+	 * works again (and how much it lost) without waiting for the next event */
+	if (gw_eventlog_lost_pending(v->p.log) && now - v->last_log_retry_ns >= 1000000000ull)
+		resume_log(v);
 	if (now - v->last_status_ns >= (uint64_t)(v->p.cfg.publish.status_interval_s * 1e9))
 		send_status(v, "running", false);
 	if (now - v->last_alarm_ns >= (uint64_t)(v->p.cfg.publish.alarm_repeat_s * 1e9))
@@ -684,6 +800,17 @@ int gw_service_run(const char *path)
 	gw_log(LOG_INFO, "%s: %s source, %g Hz x %d channels, publishing on %s, events in %s",
 	       path, v->p.src->ops->name, v->p.src->rate, v->p.src->channels,
 	       gw_pub_endpoint(v->p.pub), gw_eventlog_path(v->p.log));
+	if (gw_eventlog_repaired(v->p.log))
+		gw_log(LOG_WARNING, "%s ended in a torn line (a crash while writing it): cut %llu "
+		       "bytes back to the last complete line", gw_eventlog_path(v->p.log),
+		       (unsigned long long)gw_eventlog_repaired(v->p.log));
+	json_t *last_alarm = gw_eventlog_last_alarm(v->p.log);
+	const enum gw_astate restored = gw_diagnose_restore_ack(v->p.diag, last_alarm);
+
+	json_decref(last_alarm);
+	if (restored)
+		gw_log(LOG_NOTICE, "the event log's last alarm was acknowledged at %s: a raise to "
+		       "that level comes up acknowledged", gw_astate_name(restored));
 	record(v, "start", NULL);
 	sd_notify(0, "READY=1");
 	send_status(v, "waiting", false);
