@@ -115,6 +115,11 @@ void gw_pub_free(struct gw_pub *p, int linger_ms)
 	free(p);
 }
 
+void gw_pub_set_hwm(struct gw_pub *p, int hwm)
+{
+	zmq_setsockopt(p->sock, ZMQ_SNDHWM, &hwm, sizeof hwm);
+}
+
 void gw_pub_set_machine(struct gw_pub *p, const char *machine)
 {
 	snprintf(p->machine, sizeof p->machine, "%s", machine);

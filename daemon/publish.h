@@ -37,6 +37,8 @@ bool gw_pub_same_security(const struct gw_pub *p, const struct gw_zapauth_keys *
 void gw_pub_free(struct gw_pub *p, int linger_ms);
 
 void gw_pub_set_machine(struct gw_pub *p, const char *machine);
+/* A new ZMQ_SNDHWM: libzmq applies it to connections made after the call only. */
+void gw_pub_set_hwm(struct gw_pub *p, int hwm);
 
 /* Add the header to msg (which stays the caller's) and send it. 0 or negative errno. */
 int gw_pub_send(struct gw_pub *p, enum gw_topic t, json_t *msg);

@@ -148,10 +148,11 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 			      (cfg->source.type == GW_SOURCE_REPLAY ||
 			       cfg->source.type == GW_SOURCE_ALSA ||
 			       same_config(&old->cfg.tacho, &cfg->tacho, sizeof cfg->tacho));
-	const bool keep_pub = old && strcmp(old->cfg.publish.endpoint, cfg->publish.endpoint) == 0 &&
-			      old->cfg.publish.hwm == cfg->publish.hwm;
-	const bool keep_log = old && strcmp(old->cfg.state_directory, cfg->state_directory) == 0;
+	/* the same endpoint always keeps its socket: a second one cannot bind the address the
+	 * running one holds (a new hwm is set on the kept one) */
 	const bool same_endpoint = old && strcmp(old->cfg.publish.endpoint, cfg->publish.endpoint) == 0;
+	const bool keep_pub = same_endpoint;
+	const bool keep_log = old && strcmp(old->cfg.state_directory, cfg->state_directory) == 0;
 	struct gw_config eff;
 	int r;
 
@@ -257,6 +258,12 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 		p->pub = old->pub;
 		old->pub = NULL;
 		gw_pub_set_machine(p->pub, cfg->daemon.machine);
+		if (old->cfg.publish.hwm != cfg->publish.hwm) {
+			gw_pub_set_hwm(p->pub, cfg->publish.hwm);
+			gw_log(LOG_INFO, "[publish] hwm %d applies to subscribers that connect from "
+			       "now on; connected ones keep %d", cfg->publish.hwm,
+			       old->cfg.publish.hwm);
+		}
 	}
 	if (keep_log) {
 		p->log = old->log;
