@@ -4,6 +4,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
+#include <unistd.h>
 
 json_t *gw_gbjson_new(const struct gw_gearbox *g)
 {
@@ -63,9 +64,33 @@ int gw_gbjson_numbers_read(const json_t *a, size_t n, double *out)
 
 int gw_gbjson_write(json_t *root, const char *path, const char *what, char err[GW_ERR_MAX])
 {
-	if (json_dump_file(root, path, JSON_COMPACT | JSON_REAL_PRECISION(6)) < 0) {
+	char tmp[4200];
+	FILE *f;
+	int e = 0;
+
+	if ((size_t)snprintf(tmp, sizeof tmp, "%s.tmp", path) >= sizeof tmp) {
 		snprintf(err, GW_ERR_MAX, "%.300s: cannot write the %s: %s", path, what,
-			 strerror(errno ? errno : EIO));
+			 strerror(ENAMETOOLONG));
+		return -EIO;
+	}
+	errno = 0;
+	f = fopen(tmp, "we");
+	if (!f) {
+		e = errno;
+	} else {
+		if (json_dumpf(root, f, JSON_COMPACT | JSON_REAL_PRECISION(6)) < 0 ||
+		    fflush(f) != 0 || fsync(fileno(f)) < 0)
+			e = errno ? errno : EIO;
+		if (fclose(f) != 0 && !e)
+			e = errno ? errno : EIO;
+		if (!e && rename(tmp, path) < 0)
+			e = errno;
+		if (e)
+			unlink(tmp);
+	}
+	if (e) {
+		snprintf(err, GW_ERR_MAX, "%.300s: cannot write the %s: %s", path, what,
+			 strerror(e));
 		return -EIO;
 	}
 	return 0;

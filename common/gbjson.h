@@ -22,7 +22,9 @@ json_t *gw_gbjson_numbers_new(const double *v, size_t n);
 /* An array of exactly n numbers or nulls into out (null -> NaN); -EINVAL otherwise. */
 int gw_gbjson_numbers_read(const json_t *a, size_t n, double *out);
 
-/* Write root compactly to path; 0, or -EIO with err = "PATH: cannot write the WHAT: ...". */
+/* Write root compactly to path, through PATH.tmp fsync'd and renamed over path, so that a
+ * reader (or the daemon after a crash mid-write) finds the old file or the new one, never a
+ * part; 0, or -EIO with err = "PATH: cannot write the WHAT: ..." (PATH.tmp then removed). */
 int gw_gbjson_write(json_t *root, const char *path, const char *what, char err[GW_ERR_MAX]);
 
 #endif

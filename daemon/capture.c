@@ -24,7 +24,8 @@ struct gw_capture {
 	float *ring;
 	size_t ring_frames, head, fill;   /* head: next frame to write */
 	SNDFILE *sf;
-	char path[4200];
+	char path[4200];                  /* the capture's name once complete */
+	char part[4300];                  /* what is written until then: path + ".part" */
 	size_t post_left;
 	unsigned count, seq, errors;
 	double dir_bytes;
@@ -58,27 +59,51 @@ int gw_capture_new(const struct gw_config *eff, double rate_hz, int channels,
 	return 0;
 }
 
-static void finish(struct gw_capture *c)
-{
-	if (c->sf)
-		sf_close(c->sf);
-	c->sf = NULL;
-	c->post_left = 0;
-}
-
 /* A capture that could not be written whole (a full disk) is deleted with its sidecar: a
  * truncated file is no evidence, and its blocks are better left to the event log. */
-static void fail_capture(struct gw_capture *c, const char *what)
+static void fail_capture(struct gw_capture *c, const char *what, const char *why)
 {
 	char side[4300];
 
 	snprintf(c->last_error, sizeof c->last_error, "%.300s: %s: %s (capture deleted)", c->path,
-		 what, c->sf ? sf_strerror(c->sf) : "cannot write");
-	finish(c);
-	unlink(c->path);
+		 what, why ? why : c->sf ? sf_strerror(c->sf) : "cannot write");
+	if (c->sf)
+		sf_close(c->sf);
+	c->sf = NULL;
+	c->post_left = 0;
+	unlink(c->part);
 	if (gw_sidecar_path_for(c->path, side, sizeof side) == 0)
 		unlink(side);
 	c->errors++;
+}
+
+/* The capture is written as NAME.wav.part and renamed to NAME.wav once it is closed, after
+ * its sidecar: a NAME.wav is always whole and has its NAME.json, even after a crash or
+ * kill -9 mid-capture (which leaves a .part that the quota deletes in its turn). A stop
+ * before post_s has passed keeps the shorter capture: what it holds is still evidence. */
+static void finish(struct gw_capture *c)
+{
+	char side[4300], err[GW_ERR_MAX];
+	const int closed = c->sf ? sf_close(c->sf) : -1;
+
+	if (!c->sf)
+		return;
+	c->sf = NULL;
+	c->post_left = 0;
+	if (closed != 0) {
+		fail_capture(c, "close", sf_error_number(closed));
+		return;
+	}
+	if (gw_sidecar_path_for(c->path, side, sizeof side) < 0) {
+		fail_capture(c, "sidecar", strerror(ENAMETOOLONG));
+		return;
+	}
+	if (gw_sidecar_write(side, &c->side, err) < 0) {
+		fail_capture(c, "sidecar", err);
+		return;
+	}
+	if (rename(c->part, c->path) < 0)
+		fail_capture(c, "rename", strerror(errno));
 }
 
 void gw_capture_free(struct gw_capture *c)
@@ -96,7 +121,7 @@ void gw_capture_frames(struct gw_capture *c, const float *data, size_t frames)
 		const size_t n = frames < c->post_left ? frames : c->post_left;
 
 		if (sf_writef_float(c->sf, data, (sf_count_t)n) != (sf_count_t)n) {
-			fail_capture(c, "write");
+			fail_capture(c, "write", NULL);
 		} else {
 			c->post_left -= n;
 			if (!c->post_left)
@@ -176,7 +201,7 @@ int gw_capture_trigger(struct gw_capture *c, char *path, size_t size, char err[G
 	const double need = (double)(c->fill + post) * (double)c->channels * 4 + 4096;
 	SF_INFO info = { .samplerate = (int)lround(c->rate_hz), .channels = (int)c->channels,
 			 .format = SF_FORMAT_WAV | SF_FORMAT_FLOAT };
-	char stamp[32], side[4300];
+	char stamp[32];
 	time_t now = time(NULL);
 	struct tm tm;
 	double used;
@@ -201,11 +226,12 @@ int gw_capture_trigger(struct gw_capture *c, char *path, size_t size, char err[G
 	gmtime_r(&now, &tm);
 	strftime(stamp, sizeof stamp, "%Y%m%dT%H%M%SZ", &tm);
 	snprintf(c->path, sizeof c->path, "%s/capture-%s-%u.wav", c->dir, stamp, c->seq++);
-	c->sf = sf_open(c->path, SFM_WRITE, &info);
+	snprintf(c->part, sizeof c->part, "%s.part", c->path);
+	c->sf = sf_open(c->part, SFM_WRITE, &info);
 	if (!c->sf) {
-		snprintf(err, GW_ERR_MAX, "%.300s: %s", c->path, sf_strerror(NULL));
+		snprintf(err, GW_ERR_MAX, "%.300s: %s", c->part, sf_strerror(NULL));
 		snprintf(c->last_error, sizeof c->last_error, "%s", err);
-		unlink(c->path);
+		unlink(c->part);
 		c->errors++;
 		return -EIO;
 	}
@@ -217,18 +243,19 @@ int gw_capture_trigger(struct gw_capture *c, char *path, size_t size, char err[G
 	    (sf_count_t)first ||
 	    sf_writef_float(c->sf, c->ring, (sf_count_t)(c->fill - first)) !=
 	    (sf_count_t)(c->fill - first)) {
-		fail_capture(c, "pre-trigger samples");
+		fail_capture(c, "pre-trigger samples", NULL);
 		snprintf(err, GW_ERR_MAX, "%s", c->last_error);
 		return -EIO;
 	}
 	c->post_left = post;
-	if (!post)
+	if (!post) {
+		const unsigned errors = c->errors;
+
 		finish(c);
-	if (gw_sidecar_path_for(c->path, side, sizeof side) == 0 &&
-	    gw_sidecar_write(side, &c->side, err) < 0) {
-		fail_capture(c, "sidecar");
-		snprintf(c->last_error, sizeof c->last_error, "%s", err);
-		return -EIO;
+		if (c->errors != errors) {
+			snprintf(err, GW_ERR_MAX, "%s", c->last_error);
+			return -EIO;
+		}
 	}
 	c->count++;
 	c->dir_bytes += need;

@@ -7,7 +7,8 @@
  * its file. gw_capture_trigger writes the ring (oldest first) and keeps the file open for
  * post_s more seconds of stream. Files are "capture-YYYYMMDDTHHMMSSZ-N.wav" + ".json"; before
  * a new one, the oldest captures are deleted until the new one fits [capture] quota_mb with
- * those left. */
+ * those left. While it is written the WAV is "...wav.part"; closed, its sidecar is written
+ * and it is renamed to its name: a .wav is always complete, with its .json. */
 #ifndef GW_CAPTURE_H
 #define GW_CAPTURE_H
 

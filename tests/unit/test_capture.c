@@ -55,7 +55,7 @@ static void push(struct gw_capture *c, size_t *next, size_t n)
 
 static void test_ring_order_and_post(void **state)
 {
-	char dir[] = "/tmp/gw-capture-XXXXXX", path[4400], side[4400], err[GW_ERR_MAX];
+	char dir[] = "/tmp/gw-capture-XXXXXX", path[4400], side[4410], err[GW_ERR_MAX];
 	struct gw_config cfg;
 	struct gw_capture *c = NULL;
 	size_t next = 0;
@@ -69,7 +69,13 @@ static void test_ring_order_and_post(void **state)
 	push(c, &next, 237);                       /* the ring wraps several times */
 	assert_int_equal(gw_capture_trigger(c, path, sizeof path, err), 0);
 	assert_int_equal(gw_capture_trigger(c, path, sizeof path, err), -EBUSY);
+	/* until closed, the capture is NAME.wav.part only, and no sidecar */
+	snprintf(side, sizeof side, "%s.part", path);
+	assert_int_equal(access(side, F_OK), 0);
+	assert_int_equal(access(path, F_OK), -1);
 	push(c, &next, 45);                        /* only 20 are post-trigger */
+	assert_int_equal(access(side, F_OK), -1);  /* renamed once the 20 are in */
+	assert_int_equal(access(path, F_OK), 0);
 	gw_capture_free(c);
 
 	SNDFILE *sf = sf_open(path, SFM_READ, &info);
