@@ -44,6 +44,7 @@ struct gw_diagnose {
 	gw_diagnose_record_fn record;
 	void *record_user;
 	enum gw_astate restored_ack;   /* acknowledged before the restart (event log) */
+	int ok_since_restore;          /* diagnosed blocks at ok while restored_ack holds */
 	unsigned capture_errors;
 };
 
@@ -175,6 +176,7 @@ void gw_diagnose_inherit(struct gw_diagnose *d, struct gw_diagnose *old)
 		gw_control_set_user(d->ctl, d);
 	}
 	d->restored_ack = old->restored_ack;
+	d->ok_since_restore = old->ok_since_restore;
 	d->stream_s = old->stream_s;
 	d->last_block_s = old->last_block_s;
 	d->last_pulse_s = old->last_pulse_s;
@@ -229,6 +231,7 @@ bool gw_diagnose_block(struct gw_diagnose *d, const struct gw_analysis_result *r
 {
 	const size_t faults_before = d->sensor_faults;
 	const bool was_acked = gw_alarmstate_acked(d->as);
+	bool lapsed = false;
 
 	d->last_block_s = r->t_end_s;
 	gw_dvec_from_result(r, &d->cfg, d->v);
@@ -253,8 +256,19 @@ bool gw_diagnose_block(struct gw_diagnose *d, const struct gw_analysis_result *r
 	d->state = gw_alarmstate_state(d->as);
 	if (d->state > d->prev)
 		on_raise(d);
-	if (d->restored_ack && (d->state > d->restored_ack ||
-				(d->state == GW_ASTATE_OK && d->prev > GW_ASTATE_OK))) {
+	if (d->restored_ack && d->res.status == GW_DIAG_DIAGNOSED && d->state == GW_ASTATE_OK)
+		d->ok_since_restore++;
+	/* a fault still there raises the state within persist_n diagnosed blocks (k of n bad);
+	 * persist_n of them at ok say the acknowledged fault is gone (repaired while stopped),
+	 * and a new one must not come up already acknowledged. The lapse is an alarm record of
+	 * its own, so that the next restart does not restore the ack either. */
+	if (d->restored_ack && d->ok_since_restore >= d->cfg.diagnosis.persist_n) {
+		gw_log(LOG_NOTICE, "the %s acknowledged before the restart lapses: %d diagnosed "
+		       "blocks at ok", gw_astate_name(d->restored_ack), d->ok_since_restore);
+		d->restored_ack = GW_ASTATE_OK;
+		lapsed = true;
+	} else if (d->restored_ack && (d->state > d->restored_ack ||
+				       (d->state == GW_ASTATE_OK && d->prev > GW_ASTATE_OK))) {
 		d->restored_ack = GW_ASTATE_OK;
 	} else if (d->restored_ack && d->state > d->prev && !gw_alarmstate_acked(d->as) &&
 		   gw_alarmstate_ack(d->as) == 0) {
@@ -262,7 +276,7 @@ bool gw_diagnose_block(struct gw_diagnose *d, const struct gw_analysis_result *r
 		       "acknowledged", gw_astate_name(d->state));
 	}
 	return d->state != d->prev || was_acked != gw_alarmstate_acked(d->as) ||
-	       faults_before != d->sensor_faults;
+	       faults_before != d->sensor_faults || lapsed;
 }
 
 bool gw_diagnose_frames(struct gw_diagnose *d, const struct gw_block *b)

@@ -5,7 +5,9 @@
 # crash mid-write) is left in the log before a last start that ends with SIGTERM.
 # Afterwards every line of the event log is complete JSON, every alarm change a subscriber
 # received and the confirmed ack are in it, the torn line was cut (reported), and a
-# restart does not re-raise the acknowledged alarm: it comes up acknowledged.
+# restart does not re-raise the acknowledged alarm: it comes up acknowledged. Last, a healthy
+# run (the gear repaired while stopped) lets the restored ack lapse after persist_n ok blocks,
+# and the run after it restores nothing.
 . tests/integration/lib/common.sh
 
 "$GW" simulate -p steady:2400 -d 10 -r 8192 -n 0.1 -s 7 -C spall --spall-severity 1 \
@@ -116,3 +118,20 @@ print("kill -9: %d cycles, %d log lines all complete JSON, %d alarm changes rece
       "logged, ack confirmed and restored in %d later runs, torn line of 41 bytes cut"
       % (5, len(events), len(changes), raised))
 PYEOF
+
+# 7: repaired while stopped: a healthy run lets the restored ack lapse, on the record
+"$GW" simulate -p steady:2400 -d 6 -r 8192 -n 0.1 -s 8 -C healthy -o "$tmp/healthy.wav" \
+	>/dev/null 2>&1 || fail "simulate healthy"
+sed -e "s|^path = $tmp/spall.wav|path = $tmp/healthy.wav|" -e 's/^realtime = true/realtime = false/' \
+	"$tmp/g.conf" >"$tmp/h.conf"
+"$GWD" --config "$tmp/h.conf" 2>"$tmp/err7" || fail "healthy run: $(cat "$tmp/err7")"
+grep -q "the event log's last alarm was acknowledged at danger" "$tmp/err7" ||
+	fail "run 7 did not restore the ack: $(cat "$tmp/err7")"
+grep -q "the danger acknowledged before the restart lapses: 3 diagnosed blocks at ok" "$tmp/err7" ||
+	fail "the restored ack did not lapse: $(cat "$tmp/err7")"
+# 8: nothing left to restore
+"$GWD" --config "$tmp/h.conf" 2>"$tmp/err8" || fail "healthy run: $(cat "$tmp/err8")"
+if grep -q "last alarm was acknowledged" "$tmp/err8"; then
+	fail "a lapsed ack was restored again: $(cat "$tmp/err8")"
+fi
+echo "restored ack lapsed after 3 ok blocks of a healthy run, not restored after it"
