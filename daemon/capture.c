@@ -2,6 +2,7 @@
 
 #include <dirent.h>
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <sndfile.h>
 #include <stdio.h>
@@ -102,6 +103,18 @@ static void finish(struct gw_capture *c)
 		fail_capture(c, "sidecar", err);
 		return;
 	}
+	/* on disk before it gets its name: a power cut must not leave an empty NAME.wav */
+	const int fd = open(c->part, O_RDONLY | O_CLOEXEC);
+
+	if (fd < 0 || fsync(fd) < 0) {
+		const int e = errno;
+
+		if (fd >= 0)
+			close(fd);
+		fail_capture(c, "fsync", strerror(e));
+		return;
+	}
+	close(fd);
 	if (rename(c->part, c->path) < 0)
 		fail_capture(c, "rename", strerror(errno));
 }
