@@ -125,14 +125,17 @@ void gw_pub_set_machine(struct gw_pub *p, const char *machine)
 	snprintf(p->machine, sizeof p->machine, "%s", machine);
 }
 
-int gw_pub_send(struct gw_pub *p, enum gw_topic t, json_t *msg)
+static void topic_name(const struct gw_pub *p, enum gw_topic t, char topic[GW_NAME_MAX + 16])
+{
+	snprintf(topic, GW_NAME_MAX + 16, "%s.%s", kinds[t], p->machine);
+}
+
+void gw_pub_stamp(const struct gw_pub *p, enum gw_topic t, json_t *msg)
 {
 	char topic[GW_NAME_MAX + 16], wall[32];
 	const double now = gw_wall_now();
-	char *text;
-	int r = 0;
 
-	snprintf(topic, sizeof topic, "%s.%s", kinds[t], p->machine);
+	topic_name(p, t, topic);
 	gw_format_wall_time(now, wall);
 	json_object_set_new(msg, "schema", json_integer(GW_SCHEMA_VERSION));
 	json_object_set_new(msg, "topic", json_string(topic));
@@ -140,6 +143,21 @@ int gw_pub_send(struct gw_pub *p, enum gw_topic t, json_t *msg)
 	json_object_set_new(msg, "seq", json_integer((json_int_t)p->seq[t]));
 	json_object_set_new(msg, "wall_time", json_string(wall));
 	json_object_set_new(msg, "wall_time_ms", json_integer((json_int_t)llround(now * 1e3)));
+}
+
+int gw_pub_send(struct gw_pub *p, enum gw_topic t, json_t *msg)
+{
+	gw_pub_stamp(p, t, msg);
+	return gw_pub_send_stamped(p, t, msg);
+}
+
+int gw_pub_send_stamped(struct gw_pub *p, enum gw_topic t, json_t *msg)
+{
+	char topic[GW_NAME_MAX + 16];
+	char *text;
+	int r = 0;
+
+	topic_name(p, t, topic);
 	p->seq[t]++;
 	text = json_dumps(msg, JSON_COMPACT | JSON_REAL_PRECISION(10));
 	if (!text) {

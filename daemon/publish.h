@@ -42,6 +42,11 @@ void gw_pub_set_hwm(struct gw_pub *p, int hwm);
 
 /* Add the header to msg (which stays the caller's) and send it. 0 or negative errno. */
 int gw_pub_send(struct gw_pub *p, enum gw_topic t, json_t *msg);
+/* The same in two steps, for a message that must be on disk, header and all, before it is
+ * sent: gw_pub_stamp adds the header (the seq it will go with) and nothing else;
+ * gw_pub_send_stamped sends it as it is. */
+void gw_pub_stamp(const struct gw_pub *p, enum gw_topic t, json_t *msg);
+int gw_pub_send_stamped(struct gw_pub *p, enum gw_topic t, json_t *msg);
 
 /* The socket for zmq_poll (ZMQ_POLLIN: subscriptions); call gw_pub_on_readable then. */
 void *gw_pub_socket(struct gw_pub *p);

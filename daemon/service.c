@@ -150,8 +150,7 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 			       same_config(&old->cfg.tacho, &cfg->tacho, sizeof cfg->tacho));
 	/* the same endpoint always keeps its socket: a second one cannot bind the address the
 	 * running one holds (a new hwm is set on the kept one) */
-	const bool same_endpoint = old && strcmp(old->cfg.publish.endpoint, cfg->publish.endpoint) == 0;
-	const bool keep_pub = same_endpoint;
+	const bool keep_pub = old && strcmp(old->cfg.publish.endpoint, cfg->publish.endpoint) == 0;
 	const bool keep_log = old && strcmp(old->cfg.state_directory, cfg->state_directory) == 0;
 	struct gw_config eff;
 	int r;
@@ -212,7 +211,7 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 	}
 	const struct gw_zapauth_keys *server = p->curve.enabled ? &p->curve.server : NULL;
 
-	if (same_endpoint && !gw_pub_same_security(old->pub, server)) {
+	if (keep_pub && !gw_pub_same_security(old->pub, server)) {
 		/* a second socket cannot bind the address the running one holds, and rebinding
 		 * that one in place races libzmq's asynchronous unbind (EADDRINUSE; for ipc://
 		 * the old listener unlinks the new socket file) */
@@ -365,28 +364,16 @@ static int send_alarm(struct svc *v, bool change, double stream_time_s)
 			      "change", change, "rules", gw_alarms_rules_json(v->p.alarms));
 
 	gw_diagnose_annotate(v->p.diag, m);
+	gw_pub_stamp(v->p.pub, GW_TOPIC_ALARM, m);
 	if (change) {
-		const double now = gw_wall_now();
-		char wall[32], topic[GW_NAME_MAX + 16];
-
-		gw_format_wall_time(now, wall);
-		snprintf(topic, sizeof topic, "%s.%s", gw_topic_kind(GW_TOPIC_ALARM),
-			 v->p.cfg.daemon.machine);
 		json_object_set_new(m, "event", json_string("alarm"));
-		json_object_set_new(m, "schema", json_integer(GW_SCHEMA_VERSION));
-		json_object_set_new(m, "topic", json_string(topic));
-		json_object_set_new(m, "machine", json_string(v->p.cfg.daemon.machine));
-		json_object_set_new(m, "seq",
-				    json_integer((json_int_t)gw_pub_sent(v->p.pub, GW_TOPIC_ALARM)));
-		json_object_set_new(m, "wall_time", json_string(wall));
-		json_object_set_new(m, "wall_time_ms", json_integer((json_int_t)llround(now * 1e3)));
 		r = log_event(v, m);
 		json_object_del(m, "event");
 		gw_log(LOG_WARNING, "alarm state %s -> %s at stream time %.3f s",
 		       json_string_value(json_object_get(m, "previous")),
 		       json_string_value(json_object_get(m, "state")), stream_time_s);
 	}
-	gw_pub_send(v->p.pub, GW_TOPIC_ALARM, m);
+	gw_pub_send_stamped(v->p.pub, GW_TOPIC_ALARM, m);
 	json_decref(m);
 	v->last_alarm_ns = gw_now_ns();
 	return r;

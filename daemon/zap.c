@@ -6,11 +6,11 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/eventfd.h>
-#include <time.h>
 #include <unistd.h>
 #include <zmq.h>
 
 #include "log.h"
+#include "source.h" /* gw_now_ns */
 
 #define ZAP_ENDPOINT "inproc://zeromq.zap.01"
 #define MAX_FRAMES 8            /* a CURVE request has 7 */
@@ -62,20 +62,12 @@ void gw_zap_cfg_clear(struct gw_zap_cfg *c)
 	memset(c, 0, sizeof *c);
 }
 
-static double mono_s(void)
-{
-	struct timespec ts;
-
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
-}
-
 static void log_decision(struct gw_zap *z, const struct gw_zapauth_reply *rep, const char *path)
 {
 	const bool ok = !strcmp(rep->status_code, "200");
 	struct gw_zapauth_limit *rl = ok ? &z->log_allowed : &z->log_refused;
 	uint64_t left_out;
-	const bool allow = gw_zapauth_limit_allow(rl, mono_s(), &left_out);
+	const bool allow = gw_zapauth_limit_allow(rl, (double)gw_now_ns() * 1e-9, &left_out);
 
 	if (left_out)
 		gw_log(LOG_NOTICE, "%llu further CURVE %s not logged",
