@@ -36,8 +36,18 @@ say = @printf '  %-7s %s\n' $(1) $(2)
 endif
 
 WARN := -Wall -Wextra -Wshadow -Wmissing-prototypes -Wformat=2 $(if $(filter 1,$(WERROR)),-Werror)
-ALL_CFLAGS = -std=gnu17 $(WARN) $(CFLAGS) -MMD -MP -Icommon -Imodel -Idaemon -Itools \
-	-DGW_SYSCONFDIR='"$(SYSCONFDIR)"' -DGW_DATADIR='"$(DATADIR)"' $(PKG_CFLAGS)
+# Include paths by layer, so that a header a layer may not use is not even found: common/
+# sees only itself (its rooms include one another as "dsp/cot.h", "io/config.h"), model/ and
+# daemon/ see common/, tools/ see common/ and model/; tests see everything.
+# tools/check-includes holds the finer rules (which room of common/ may use which).
+INC_common := -Icommon
+INC_model  := -Icommon
+INC_daemon := -Icommon
+INC_tools  := -Icommon -Imodel -Idaemon
+INC_tests  := -Icommon -Imodel -Idaemon -Itools
+inc_for = $(INC_$(firstword $(subst /, ,$(1))))
+DEFS := -DGW_SYSCONFDIR='"$(SYSCONFDIR)"' -DGW_DATADIR='"$(DATADIR)"'
+ALL_CFLAGS = -std=gnu17 $(WARN) $(CFLAGS) -MMD -MP $(DEFS) $(PKG_CFLAGS)
 ALL_LDLIBS = $(PKG_LIBS) -lm -lpthread
 
 # Package flags are computed once, after the dependencies are installed. GNU make rebuilds an
@@ -55,7 +65,7 @@ $(BUILD)/config.mk: tools/debian-packages.txt tools/install-deps
 	$(Q){ echo "PKG_CFLAGS := $$(pkg-config --cflags $(PKGS))"; \
 	     echo "PKG_LIBS := $$(pkg-config --libs $(PKGS))"; } > $@.tmp && mv $@.tmp $@
 
-COMMON_SRC := $(sort $(wildcard common/*.c))
+COMMON_SRC := $(sort $(wildcard common/*/*.c))
 MODEL_SRC  := $(sort $(wildcard model/*.c))
 DAEMON_SRC := $(filter-out daemon/main.c,$(sort $(wildcard daemon/*.c)))
 TOOLS_SRC  := $(sort $(wildcard tools/*.c))
@@ -67,6 +77,8 @@ LIBCOMMON := $(BUILD)/libgwcommon.a
 LIBMODEL  := $(BUILD)/libgwmodel.a
 LIBDAEMON := $(BUILD)/libgwdaemon.a
 LIBS      := $(LIBDAEMON) $(LIBMODEL) $(LIBCOMMON)
+DAEMON_LIBS := $(LIBDAEMON) $(LIBCOMMON)
+TOOLS_LIBS  := $(LIBDAEMON) $(LIBMODEL) $(LIBCOMMON)
 UNIT_BIN  := $(patsubst tests/unit/%.c,$(BUILD)/tests/%,$(UNIT_SRC))
 BENCH_BIN := $(patsubst tests/bench/%.c,$(BUILD)/bench/%,$(BENCH_SRC))
 ALL_OBJ   := $(call obj,$(COMMON_SRC) $(MODEL_SRC) $(DAEMON_SRC) daemon/main.c $(TOOLS_SRC) $(UNIT_SRC) $(BENCH_SRC))
@@ -78,7 +90,7 @@ all: $(BUILD)/gearwatchd $(BUILD)/gearwatch
 $(BUILD)/obj/%.o: %.c | $(BUILD)/config.mk
 	$(call say,CC,$<)
 	$(Q)mkdir -p $(@D)
-	$(Q)$(CC) $(ALL_CFLAGS) -c $< -o $@
+	$(Q)$(CC) $(ALL_CFLAGS) $(call inc_for,$<) -c $< -o $@
 
 define archive
 	$(call say,AR,$@)
@@ -92,10 +104,10 @@ $(LIBDAEMON): $(call obj,$(DAEMON_SRC)) ; $(archive)
 define link
 	$(call say,LD,$@)
 	$(Q)mkdir -p $(@D)
-	$(Q)$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $(filter %.o,$^) $(LIBS) $(ALL_LDLIBS)
+	$(Q)$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $(filter %.o,$^) $(filter %.a,$^) $(ALL_LDLIBS)
 endef
-$(BUILD)/gearwatchd: $(call obj,daemon/main.c) $(LIBS) ; $(link)
-$(BUILD)/gearwatch: $(call obj,$(TOOLS_SRC)) $(LIBS) ; $(link)
+$(BUILD)/gearwatchd: $(call obj,daemon/main.c) $(DAEMON_LIBS) ; $(link)
+$(BUILD)/gearwatch: $(call obj,$(TOOLS_SRC)) $(TOOLS_LIBS) ; $(link)
 $(BUILD)/tests/%: $(BUILD)/obj/tests/unit/%.o $(LIBS) ; $(link)
 $(BUILD)/bench/%: $(BUILD)/obj/tests/bench/%.o $(LIBS) ; $(link)
 
@@ -118,21 +130,20 @@ check-clang: | $(BUILD)/config.mk
 check-cppcheck: | $(BUILD)/config.mk
 	$(call say,CPPCHK,common model daemon tools)
 	$(Q)cppcheck -q --error-exitcode=1 --std=c11 --enable=warning,performance,portability \
-		--inline-suppr --suppress=missingIncludeSystem -Icommon -Imodel -Idaemon -Itools -itools/examples \
+		--inline-suppr --suppress=missingIncludeSystem $(INC_tests) -itools/examples \
 		common model daemon tools
 
 # clang-tidy with the checks of .clang-tidy (every warning an error) on the shipped sources;
 # one stamp per file, so that it runs in parallel and again only for what changed.
 TIDY_SRC   := $(COMMON_SRC) $(MODEL_SRC) $(DAEMON_SRC) daemon/main.c $(TOOLS_SRC)
 TIDY_STAMP := $(patsubst %.c,$(BUILD)/tidy/%.ok,$(TIDY_SRC))
-TIDY_FLAGS  = -std=gnu17 -Icommon -Imodel -Idaemon -Itools -DGW_SYSCONFDIR='"$(SYSCONFDIR)"' \
-	-DGW_DATADIR='"$(DATADIR)"' $(PKG_CFLAGS)
+TIDY_FLAGS  = -std=gnu17 $(DEFS) $(PKG_CFLAGS)
 check-tidy: $(TIDY_STAMP)
-$(BUILD)/tidy/%.ok: %.c .clang-tidy $(wildcard common/*.h model/*.h daemon/*.h tools/*.h) | $(BUILD)/config.mk
+$(BUILD)/tidy/%.ok: %.c .clang-tidy $(wildcard common/*/*.h model/*.h daemon/*.h tools/*.h) | $(BUILD)/config.mk
 	$(call say,TIDY,$<)
 	$(Q)mkdir -p $(@D)
-	$(Q)clang-tidy --quiet $< -- $(TIDY_FLAGS) 2>/dev/null || { \
-		clang-tidy --quiet $< -- $(TIDY_FLAGS); exit 1; }
+	$(Q)clang-tidy --quiet $< -- $(TIDY_FLAGS) $(call inc_for,$<) 2>/dev/null || { \
+		clang-tidy --quiet $< -- $(TIDY_FLAGS) $(call inc_for,$<); exit 1; }
 	$(Q)touch $@
 
 SAN_FLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
@@ -198,7 +209,7 @@ fuzz-build: | $(BUILD)/config.mk
 $(BUILD)/fuzz/fuzz_%: tests/fuzz/fuzz_%.c $(FUZZ_LIBS) | $(BUILD)/config.mk
 	$(call say,FUZZ,$@)
 	$(Q)mkdir -p $(@D)
-	$(Q)clang $(ALL_CFLAGS) $(FUZZ_SAN) -fsanitize=fuzzer -o $@ $< $(FUZZ_LIBS) $(ALL_LDLIBS)
+	$(Q)clang $(ALL_CFLAGS) $(INC_tests) $(FUZZ_SAN) -fsanitize=fuzzer -o $@ $< $(FUZZ_LIBS) $(ALL_LDLIBS)
 
 fuzz: fuzz-build
 	$(Q)GW_BUILD=$(BUILD) FUZZ_SECONDS=$(FUZZ_SECONDS) tests/fuzz/run-fuzz

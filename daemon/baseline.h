@@ -10,7 +10,7 @@
 #ifndef GW_BASELINE_H
 #define GW_BASELINE_H
 
-#include "config.h"
+#include "io/config.h"
 
 struct gw_baseline;
 

@@ -12,7 +12,7 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "sidecar.h"
+#include "io/sidecar.h"
 
 #define MAX_FILES 4096
 

@@ -14,7 +14,7 @@
 
 #include <stddef.h>
 
-#include "config.h"
+#include "io/config.h"
 
 struct gw_capture;
 

@@ -13,7 +13,7 @@
 #include <jansson.h>
 #include <stddef.h>
 
-#include "config.h"
+#include "io/config.h"
 
 #define GW_CONTROL_SOCKET "control.sock"
 

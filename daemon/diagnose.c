@@ -8,14 +8,14 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "alarmstate.h"
 #include "capture.h"
 #include "control.h"
-#include "dfeat.h"
-#include "diagnosis.h"
-#include "healthy.h"
+#include "diag/alarmstate.h"
+#include "diag/dfeat.h"
+#include "diag/diagnosis.h"
+#include "diag/healthy.h"
+#include "diag/signature.h"
 #include "log.h"
-#include "signature.h"
 
 #define LEARNED_FILE "baseline-learned.json"
 

@@ -22,9 +22,9 @@
 #include <jansson.h>
 #include <stdbool.h>
 
-#include "alarmstate.h"
-#include "analysis.h"
-#include "config.h"
+#include "diag/alarmstate.h"
+#include "dsp/analysis.h"
+#include "io/config.h"
 #include "source.h"
 
 struct gw_diagnose;

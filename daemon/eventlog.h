@@ -16,7 +16,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 
-#include "config.h"
+#include "io/config.h"
 
 struct gw_eventlog;
 

@@ -1,4 +1,4 @@
-/* The processing stage: acquisition blocks in, analysis results (common/analysis.h) out.
+/* The processing stage: acquisition blocks in, analysis results (common/dsp/analysis.h) out.
  *
  * A block flagged gap_before restarts angle tracking (gw_analysis_gap) before its frames go
  * in, so that a gap never bends the order tracking. Every finished analysis block is handed
@@ -9,7 +9,7 @@
 
 #include <stdint.h>
 
-#include "analysis.h"
+#include "dsp/analysis.h"
 #include "source.h"
 
 typedef void (*gw_process_emit_fn)(const struct gw_analysis_result *r, double latency_s,

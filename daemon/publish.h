@@ -19,8 +19,8 @@
 #include <stdbool.h>
 #include <stdint.h>
 
-#include "config.h"
-#include "zapauth.h"
+#include "io/config.h"
+#include "net/zapauth.h"
 
 #define GW_SCHEMA_VERSION 1
 

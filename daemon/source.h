@@ -13,8 +13,8 @@
 #include <stdbool.h>
 #include <stdint.h>
 
-#include "can_decode.h"
-#include "config.h"
+#include "io/can_decode.h"
+#include "io/config.h"
 
 struct gw_block {
 	uint64_t first_frame;     /* stream frame index of data[0] */

@@ -18,7 +18,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "sample_convert.h"
+#include "io/sample_convert.h"
 #include "source.h"
 
 struct alsa {

@@ -1,5 +1,5 @@
 /* can: a SocketCAN CAN_RAW socket on [source] interface, classic and FD frames, error frames
- * enabled, decoded by common/can_decode.h (the frame mapping is documented there and in
+ * enabled, decoded by common/io/can_decode.h (the frame mapping is documented there and in
  * etc/gearwatch.conf). The socket is read non-blocking; SO_RXQ_OVFL reports frames the
  * kernel dropped for a full receive queue, which become a gap. ENETDOWN / ENODEV mean the
  * interface is lost: the acquisition thread reopens it with backoff.

@@ -10,7 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "candump.h"
+#include "io/candump.h"
 #include "source.h"
 
 /* Frames of one capture follow each other within milliseconds; a larger step ahead is a

@@ -13,7 +13,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "recording.h"
+#include "io/recording.h"
 #include "source.h"
 
 #define MAX_FILES 256

@@ -18,8 +18,8 @@
 #include <stdbool.h>
 #include <stdint.h>
 
-#include "config.h"
-#include "zapauth.h"
+#include "io/config.h"
+#include "net/zapauth.h"
 
 /* What [publish] asks for, loaded and checked: the daemon's key pair and the allowed list
  * (enabled false and nothing loaded when CURVE is off). */

@@ -6,9 +6,9 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "io/sidecar.h"
 #include "linalg.h"
 #include "newmark.h"
-#include "sidecar.h"
 #include "structure.h"
 #include "tvms.h"
 

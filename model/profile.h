@@ -17,7 +17,7 @@
 
 #include <stddef.h>
 
-#include "config.h"
+#include "io/config.h"
 
 struct gw_profile;
 

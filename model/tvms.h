@@ -33,7 +33,7 @@
 
 #include <stdint.h>
 
-#include "config.h"
+#include "io/config.h"
 
 #define GW_TVMS_DOUBLE 1u
 #define GW_TVMS_SPALL 2u

@@ -10,7 +10,7 @@
 #include <unistd.h>
 #include <zmq.h>
 
-#include "zapauth.h"
+#include "net/zapauth.h"
 
 const char *gw_cli_default_config(void)
 {

@@ -8,11 +8,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "analysis.h"
 #include "cli.h"
 #include "commands.h"
-#include "ospec.h"
-#include "recording.h"
+#include "dsp/analysis.h"
+#include "dsp/ospec.h"
+#include "io/recording.h"
 
 static const char usage_text[] =
 	"usage: gearwatch analyze FILE [--config FILE] [--ref carrier|input] [--json]\n"

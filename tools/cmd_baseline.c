@@ -8,8 +8,8 @@
 
 #include "cli.h"
 #include "commands.h"
-#include "dfeat.h"
-#include "healthy.h"
+#include "diag/dfeat.h"
+#include "diag/healthy.h"
 #include "plot_rec.h"
 
 static const char usage_text[] =

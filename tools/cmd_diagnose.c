@@ -7,14 +7,14 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "alarmstate.h"
 #include "cli.h"
 #include "commands.h"
-#include "dfeat.h"
-#include "diagnosis.h"
-#include "healthy.h"
+#include "diag/alarmstate.h"
+#include "diag/dfeat.h"
+#include "diag/diagnosis.h"
+#include "diag/healthy.h"
+#include "diag/signature.h"
 #include "plot_rec.h"
-#include "signature.h"
 
 static const char usage_text[] =
 	"usage: gearwatch diagnose FILE... [--config FILE] [--baseline FILE]\n"

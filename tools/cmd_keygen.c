@@ -1,4 +1,4 @@
-/* gearwatch keygen: a CURVE key pair for gearwatchd or one of its clients (common/zapauth.h
+/* gearwatch keygen: a CURVE key pair for gearwatchd or one of its clients (common/net/zapauth.h
  * describes the two files). */
 #include <errno.h>
 #include <fcntl.h>
@@ -11,7 +11,7 @@
 
 #include "cli.h"
 #include "commands.h"
-#include "zapauth.h"
+#include "net/zapauth.h"
 
 #define WHO "gearwatch keygen"
 

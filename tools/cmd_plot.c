@@ -1,5 +1,5 @@
 /* gearwatch plot: the pictures a gear engineer looks at, drawn by gnuplot from numbers the
- * project's own C computes (plot_rec.h runs common/analysis.h over a recording; plot_gp.h
+ * project's own C computes (plot_rec.h runs common/dsp/analysis.h over a recording; plot_gp.h
  * writes the data files and the script). One function per kind. */
 #define _GNU_SOURCE /* strptime, timegm */
 #include <errno.h>
@@ -14,12 +14,12 @@
 
 #include "cli.h"
 #include "commands.h"
-#include "cot.h"
-#include "kinematics.h"
+#include "dsp/cot.h"
+#include "dsp/kinematics.h"
+#include "dsp/tacho.h"
+#include "dsp/tsa.h"
 #include "plot_gp.h"
 #include "plot_rec.h"
-#include "tacho.h"
-#include "tsa.h"
 
 #define WHO "gearwatch plot"
 #define G_MS2 9.80665

@@ -9,8 +9,8 @@
 
 #include "cli.h"
 #include "commands.h"
-#include "dfeat.h"
-#include "signature.h"
+#include "diag/dfeat.h"
+#include "diag/signature.h"
 #include "simrun.h"
 
 static const char usage_text[] =

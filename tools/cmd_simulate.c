@@ -13,9 +13,9 @@
 
 #include "cli.h"
 #include "commands.h"
+#include "io/sidecar.h"
 #include "model.h"
 #include "profile.h"
-#include "sidecar.h"
 
 static const char usage_text[] =
 	"usage: gearwatch simulate --profile SPEC [--condition C] [--spall-severity X]\n"

@@ -13,7 +13,7 @@
 
 #include <stdio.h>
 
-#include "config.h"
+#include "io/config.h"
 
 struct gw_gp;
 

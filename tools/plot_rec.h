@@ -1,7 +1,7 @@
 /* Recordings for the commands: a WAV (or any libsndfile format) plus its sidecar, read as
- * volts, and the project's analysis (common/analysis.h) run over the whole file.
+ * volts, and the project's analysis (common/dsp/analysis.h) run over the whole file.
  *
- * Conventions are common/recording.h's (shared with the replay source): float files hold
+ * Conventions are common/io/recording.h's (shared with the replay source): float files hold
  * volts, integer files +/-1.0 at full scale times [source] full_scale_v, non-finite samples
  * are read as 0 and counted; the sidecar (rec.wav -> rec.json), when there is one, replaces
  * the config's sensors and tacho. gw_rec_spectrum keeps the power average of one
@@ -14,10 +14,10 @@
 #include <stdbool.h>
 #include <stdint.h>
 
-#include "analysis.h"
-#include "config.h"
-#include "metrics.h"
-#include "recording.h"
+#include "dsp/analysis.h"
+#include "dsp/metrics.h"
+#include "io/config.h"
+#include "io/recording.h"
 
 struct gw_rec {
 	struct gw_config cfg;      /* effective: the sidecar's channel map when there is one */

@@ -1,12 +1,12 @@
 /* One simulated run of the model (model/model.h) fed, in process, through the streaming
- * analysis the daemon runs (common/analysis.h): for signatures and evaluation tools. */
+ * analysis the daemon runs (common/dsp/analysis.h): for signatures and evaluation tools. */
 #ifndef GW_SIMRUN_H
 #define GW_SIMRUN_H
 
 #include <stdint.h>
 
-#include "analysis.h"
-#include "config.h"
+#include "dsp/analysis.h"
+#include "io/config.h"
 
 struct gw_simrun_opts {
 	const char *condition;      /* "healthy", "spall", "crack", "combined" */

@@ -7,9 +7,9 @@
 #include <string.h>
 #include <time.h>
 
-#include "analysis.h"
-#include "config.h"
 #include "../unit/signals.h"
+#include "dsp/analysis.h"
+#include "io/config.h"
 
 #define FS 51200
 #define N_ACC 4

@@ -1,5 +1,5 @@
 /* libFuzzer target: the CURVE key files, the allowed-clients list and the ZAP decision
- * (common/zapauth.h).
+ * (common/net/zapauth.h).
  *
  * The first byte picks what the rest is: an allowed-clients list (parsed from memory), a key
  * file (written to /dev/shm with mode 0600, loaded with and without the secret required), or
@@ -16,7 +16,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "zapauth.h"
+#include "net/zapauth.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 

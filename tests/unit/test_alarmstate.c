@@ -7,7 +7,7 @@
 #include <stdint.h>
 #include <cmocka.h>
 
-#include "alarmstate.h"
+#include "diag/alarmstate.h"
 
 static struct gw_alarmstate *make(double alert, double danger, double hyst, int k, int n)
 {

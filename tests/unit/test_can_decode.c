@@ -8,7 +8,7 @@
 #include <string.h>
 #include <cmocka.h>
 
-#include "can_decode.h"
+#include "io/can_decode.h"
 
 #define BLOCK 64
 #define CH 3

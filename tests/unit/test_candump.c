@@ -7,7 +7,7 @@
 #include <string.h>
 #include <cmocka.h>
 
-#include "candump.h"
+#include "io/candump.h"
 
 static struct gw_candump_rec rec;
 static size_t col;

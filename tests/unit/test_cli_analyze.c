@@ -15,8 +15,8 @@
 #include <unistd.h>
 #include <cmocka.h>
 
-#include "config.h"
-#include "sidecar.h"
+#include "io/config.h"
+#include "io/sidecar.h"
 #include "signals.h"
 
 static char dir[256], wav[300], shortwav[300], bin[512];

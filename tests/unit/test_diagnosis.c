@@ -12,11 +12,11 @@
 #include <string.h>
 #include <cmocka.h>
 
-#include "config.h"
-#include "dfeat.h"
-#include "diagnosis.h"
-#include "healthy.h"
-#include "signature.h"
+#include "diag/dfeat.h"
+#include "diag/diagnosis.h"
+#include "diag/healthy.h"
+#include "diag/signature.h"
+#include "io/config.h"
 
 #define N_PER_GROUP 6
 #define FLOOR_DB (-40.0)

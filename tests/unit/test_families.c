@@ -12,11 +12,11 @@
 #include <string.h>
 #include <cmocka.h>
 
-#include "analysis.h"
-#include "config.h"
-#include "metrics.h"
+#include "dsp/analysis.h"
+#include "dsp/metrics.h"
+#include "dsp/ospec.h"
+#include "io/config.h"
 #include "model.h"
-#include "ospec.h"
 #include "profile.h"
 
 static const struct gw_sideband_line *find(const struct gw_sideband_family *fam, enum gw_family f,

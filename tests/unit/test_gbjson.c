@@ -14,8 +14,8 @@
 #include <unistd.h>
 #include <cmocka.h>
 
-#include "config.h"
-#include "gbjson.h"
+#include "io/config.h"
+#include "io/gbjson.h"
 
 static char *slurp(const char *path)
 {

@@ -12,9 +12,9 @@
 #include <unistd.h>
 #include <cmocka.h>
 
-#include "dfeat.h"
-#include "healthy.h"
-#include "signature.h"
+#include "diag/dfeat.h"
+#include "diag/healthy.h"
+#include "diag/signature.h"
 
 static void test_median_mad(void **state)
 {

@@ -7,7 +7,7 @@
 #include <stdint.h>
 #include <cmocka.h>
 
-#include "kinematics.h"
+#include "dsp/kinematics.h"
 
 #define assert_rel(actual, expected, rel)                                                      \
 	do {                                                                                   \

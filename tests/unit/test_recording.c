@@ -14,8 +14,8 @@
 #include <sndfile.h>
 #include <cmocka.h>
 
-#include "recording.h"
-#include "sidecar.h"
+#include "io/recording.h"
+#include "io/sidecar.h"
 
 #define RATE 25600
 #define CH 3

@@ -7,7 +7,7 @@
 #include <string.h>
 #include <cmocka.h>
 
-#include "sample_convert.h"
+#include "io/sample_convert.h"
 
 static void test_formats(void **state)
 {

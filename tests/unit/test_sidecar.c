@@ -10,7 +10,7 @@
 #include <unistd.h>
 #include <cmocka.h>
 
-#include "sidecar.h"
+#include "io/sidecar.h"
 
 static char tmpdir[] = "/tmp/gw-sidecar-XXXXXX";
 static char err[GW_ERR_MAX];

@@ -7,7 +7,7 @@
 #include <stdint.h>
 #include <cmocka.h>
 
-#include "config.h"
+#include "io/config.h"
 #include "tvms.h"
 
 #define STEPS 200000

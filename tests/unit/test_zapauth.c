@@ -1,4 +1,4 @@
-/* CURVE keys and the ZAP decision (common/zapauth.h): Z85 against RFC 32's vector, key files
+/* CURVE keys and the ZAP decision (common/net/zapauth.h): Z85 against RFC 32's vector, key files
  * with the CurveZMQ example pair (RFC 26 / libzmq's tests: a real pair, its public key derived
  * from the secret), the allowed list and its FILE:LINE errors, the ZAP answers, the log limit,
  * and the [publish] keys of config.h. */
@@ -15,8 +15,8 @@
 #include <cmocka.h>
 #include <zmq.h>
 
-#include "config.h"
-#include "zapauth.h"
+#include "io/config.h"
+#include "net/zapauth.h"
 
 #define PUB_A "rq:rM>}U?@Lns47E1%kR.o@n%FcmmsL/@{H8]yf7"
 #define SEC_A "JTKVSB%%)wK0E.X)V>+}o?pNmC{O&4W4b!Ni{Lh6"

@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """A `candump -l` log of a recording as a CAN sender would put it on the bus, in the frame
-mapping of common/can_decode.h: CAN FD accel frames (0x100: sequence byte, 15 sample frames
+mapping of common/io/can_decode.h: CAN FD accel frames (0x100: sequence byte, 15 sample frames
 of 2 x int16 little endian, lsb 10/32768 V) and tacho pulse frames (0x101: sequence, accel
 sequence, sample index, uint16 fraction) for every rising 2.5 V crossing of channel 2.
 

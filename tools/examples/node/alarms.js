@@ -21,7 +21,7 @@
 const fs = require("fs");
 const zmq = require("zeromq");
 
-// The keys of a gearwatch keygen file (common/zapauth.h), Z85 strings: public-key = "..." and
+// The keys of a gearwatch keygen file (common/net/zapauth.h), Z85 strings: public-key = "..." and
 // secret-key = "..." lines, or a .pub line "KEY NAME". '#' starts a comment only at the start
 // of a line, because it is a Z85 character too.
 function readKeyFile(path) {

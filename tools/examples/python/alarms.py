@@ -26,7 +26,7 @@ import zmq
 
 
 def read_key_file(path):
-    """The keys of a gearwatch keygen file (common/zapauth.h): {"public": .., "secret": ..}
+    """The keys of a gearwatch keygen file (common/net/zapauth.h): {"public": .., "secret": ..}
     as bytes in Z85. '#' starts a comment only at the start of a line (it is Z85 too)."""
     keys, metadata = {}, False
     with open(path) as f:

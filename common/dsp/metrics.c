@@ -4,7 +4,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "ospec.h"
+#include "dsp/ospec.h"
 
 void gw_metrics_moments_init(struct gw_metrics_moments *m)
 {

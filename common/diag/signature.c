@@ -6,7 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "gbjson.h"
+#include "io/gbjson.h"
 
 #define FORMAT "gearwatch-signatures"
 #define VERSION 1

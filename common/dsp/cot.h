@@ -26,7 +26,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "tacho.h"
+#include "dsp/tacho.h"
 
 struct gw_cot_opts {
 	double rate_hz;

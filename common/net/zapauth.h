@@ -27,7 +27,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "config.h"
+#include "io/config.h"
 
 #define GW_KEY_BYTES 32
 #define GW_KEY_Z85_LEN 40

@@ -7,7 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "gbjson.h"
+#include "io/gbjson.h"
 
 #define FORMAT "gearwatch-baseline"
 #define VERSION 1

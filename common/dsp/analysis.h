@@ -28,9 +28,9 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "config.h"
-#include "metrics.h"
-#include "tacho.h"
+#include "dsp/metrics.h"
+#include "dsp/tacho.h"
+#include "io/config.h"
 
 struct gw_analysis_result;
 

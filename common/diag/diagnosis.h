@@ -44,10 +44,10 @@
 
 #include <jansson.h>
 
-#include "config.h"
-#include "dfeat.h"
-#include "healthy.h"
-#include "signature.h"
+#include "diag/dfeat.h"
+#include "diag/healthy.h"
+#include "diag/signature.h"
+#include "io/config.h"
 
 #define GW_DIAG_MAX_EVIDENCE 5
 

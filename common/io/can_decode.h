@@ -35,7 +35,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "config.h"
+#include "io/config.h"
 
 struct gw_can_map {
 	struct gw_can_cfg can;

@@ -12,7 +12,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 
-#include "kinematics.h"
+#include "dsp/kinematics.h"
 
 #define GW_MAX_SENSORS 16
 #define GW_NAME_MAX 32
@@ -101,7 +101,7 @@ struct gw_source_cfg {
 				      * integer samples (which have a full scale) */
 };
 
-/* CAN frame mapping (see etc/gearwatch.conf and common/can_decode.h). Ids: -1 = none. */
+/* CAN frame mapping (see etc/gearwatch.conf and common/io/can_decode.h). Ids: -1 = none. */
 enum gw_can_tacho_mode { GW_CAN_TACHO_PULSE, GW_CAN_TACHO_ANGLE };
 struct gw_can_cfg {
 	int accel_id;
@@ -144,7 +144,7 @@ struct gw_alarm_cfg {
 	int line;
 };
 
-/* [analysis]: the order-domain analysis (common/analysis.h); 0 means "derive". */
+/* [analysis]: the order-domain analysis (common/dsp/analysis.h); 0 means "derive". */
 struct gw_analysis_cfg {
 	enum gw_shaft reference;      /* order-domain reference shaft */
 	double block_carrier_revs;    /* carrier revolutions per analysis block */

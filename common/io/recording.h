@@ -5,7 +5,7 @@
  * float files hold volts; integer files are read as +/-1.0 at digital full scale times
  * full_scale_v ([source] full_scale_v). A non-finite sample (NaN, infinity) would poison
  * every feature of its block: it is read as 0 and counted. The channel map comes from the
- * sidecar JSON beside the file (rec.wav -> rec.json, common/sidecar.h) or the config.
+ * sidecar JSON beside the file (rec.wav -> rec.json, common/io/sidecar.h) or the config.
  * Functions return 0 or a negative errno with a message "FILE: ..." in err; nothing prints. */
 #ifndef GW_RECORDING_H
 #define GW_RECORDING_H
@@ -13,7 +13,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 
-#include "config.h"
+#include "io/config.h"
 
 struct gw_recording;
 

@@ -6,9 +6,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "cot.h"
-#include "ospec.h"
-#include "tsa.h"
+#include "dsp/cot.h"
+#include "dsp/ospec.h"
+#include "dsp/tsa.h"
 
 #define G_MS2 9.80665
 #define CHUNK 1024           /* input is processed in absolute chunks: block-size invariance */

@@ -13,7 +13,7 @@
 
 #include <stddef.h>
 
-#include "config.h"
+#include "io/config.h"
 
 #define GW_MAX_CHANNELS 64
 

@@ -17,7 +17,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 
-#include "analysis.h"
+#include "dsp/analysis.h"
 
 #define GW_DFEAT_MAX 1024
 #define GW_DFEAT_NAME_MAX (GW_NAME_MAX + 24)

@@ -8,7 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "sidecar.h"
+#include "io/sidecar.h"
 
 struct gw_recording {
 	struct gw_recording_info info;

@@ -21,9 +21,9 @@
 
 #include <stddef.h>
 
-#include "analysis.h"
-#include "config.h"
-#include "dfeat.h"
+#include "diag/dfeat.h"
+#include "dsp/analysis.h"
+#include "io/config.h"
 
 #define GW_HEALTHY_MIN_BLOCKS 3
 

@@ -67,7 +67,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 
-#include "kinematics.h"
+#include "dsp/kinematics.h"
 
 struct gw_metrics_moments {
 	double n, sum, sum2, sum3, sum4, max_abs;
