@@ -176,9 +176,9 @@ install: all
 	sed -e 's|@SBINDIR@|$(SBINDIR)|g' -e 's|@SYSCONFDIR@|$(SYSCONFDIR)|g' systemd/gearwatchd.service.in \
 		> $(DESTDIR)$(UNITDIR)/gearwatchd.service
 	chmod 644 $(DESTDIR)$(UNITDIR)/gearwatchd.service
-	install -m 644 tools/gearwatch.1 $(DESTDIR)$(MANDIR)/man1/gearwatch.1
-	install -m 644 etc/gearwatch.conf.5 $(DESTDIR)$(MANDIR)/man5/gearwatch.conf.5
-	install -m 644 daemon/gearwatchd.8 $(DESTDIR)$(MANDIR)/man8/gearwatchd.8
+	install -m 644 man/gearwatch.1 $(DESTDIR)$(MANDIR)/man1/gearwatch.1
+	install -m 644 man/gearwatch.conf.5 $(DESTDIR)$(MANDIR)/man5/gearwatch.conf.5
+	install -m 644 man/gearwatchd.8 $(DESTDIR)$(MANDIR)/man8/gearwatchd.8
 
 clean:
 	rm -rf $(BUILD)

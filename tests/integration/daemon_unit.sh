@@ -11,8 +11,8 @@ sed -e "s|@SBINDIR@|$tmp/sbin|g" -e "s|@SYSCONFDIR@|$tmp/etc|g" systemd/gearwatc
 grep -q '@[A-Z_]*@' "$tmp/gearwatchd.service" && fail "unsubstituted @...@ left in the unit"
 # Documentation= is checked with man(1): give it the pages of the tree, as installed
 mkdir -p "$tmp/man/man5" "$tmp/man/man8"
-cp etc/gearwatch.conf.5 "$tmp/man/man5/"
-cp daemon/gearwatchd.8 "$tmp/man/man8/"
+cp man/gearwatch.conf.5 "$tmp/man/man5/"
+cp man/gearwatchd.8 "$tmp/man/man8/"
 if ! MANPATH="$tmp/man" SYSTEMD_LOG_LEVEL=notice systemd-analyze verify "$tmp/gearwatchd.service" \
 	>"$tmp/verify.out" 2>"$tmp/verify.err"; then
 	cat "$tmp/verify.out" "$tmp/verify.err"

@@ -51,18 +51,18 @@ def words(text):
                           .replace("\\fR", " ").replace("\\fI", " ")))
 
 # --- gearwatch.conf(5): the keys of a section are named in bold (.B/.BR) within its .SH
-man5 = read("etc/gearwatch.conf.5")
+man5 = read("man/gearwatch.conf.5")
 man5_sections = {}
 for m in re.finditer(r'^\.SH "?\[([a-z_]+)(\.NAME)?\]"?\s*$(.*?)(?=^\.SH|\Z)', man5, re.M | re.S):
     bold = "\n".join(l for l in m.group(3).splitlines() if l.startswith((".B ", ".BR ", ".TP")))
     man5_sections[m.group(1)] = words(bold)
 for sec_id, name in sections.items():
     if name not in man5_sections:
-        errors.append(f"etc/gearwatch.conf.5: no section .SH [{name}{'.NAME' if name in named else ''}]")
+        errors.append(f"man/gearwatch.conf.5: no section .SH [{name}{'.NAME' if name in named else ''}]")
 for sec_id, key in keys:
     name = sections.get(sec_id)
     if name in man5_sections and key not in man5_sections[name]:
-        errors.append(f"etc/gearwatch.conf.5: [{name}] does not document key '{key}'")
+        errors.append(f"man/gearwatch.conf.5: [{name}] does not document key '{key}'")
 
 # --- etc/gearwatch.conf: per section instance, the comment block above its header and its body
 conf = read("etc/gearwatch.conf").splitlines()
@@ -95,7 +95,7 @@ for sec_id, key in keys:
 commands = re.findall(r'^\s*\{\s*"([a-z_-]+)",\s*".*",\s*gw_cmd_[a-z_]+\s*\},', read("tools/gearwatch.c"), re.M)
 if len(commands) < 2:
     errors.append("tools/gearwatch.c: parsed fewer than 2 commands; has the table's layout changed?")
-man1 = read("tools/gearwatch.1")
+man1 = read("man/gearwatch.1")
 man1_cmds = {}
 for m in re.finditer(r'^\.SS "?([a-z_-]+)"?\s*$(.*?)(?=^\.S[SH]|\Z)', man1, re.M | re.S):
     man1_cmds[m.group(1)] = m.group(2).replace("\\-", "-")
@@ -103,7 +103,7 @@ with open(os.path.join(tmp, "help.gearwatch"), encoding="utf-8") as f:
     listed = {l.split()[0] for l in f if l.startswith("  ") and l.strip()}
 for c in commands:
     if c not in man1_cmds:
-        errors.append(f"tools/gearwatch.1: no .SS {c} for command '{c}'")
+        errors.append(f"man/gearwatch.1: no .SS {c} for command '{c}'")
     if c not in listed:
         errors.append(f"gearwatch --help does not list command '{c}'")
     p = os.path.join(tmp, "help." + c)
@@ -111,13 +111,13 @@ for c in commands:
         with open(p, encoding="utf-8") as f:
             for opt in sorted(set(re.findall(r"(?<![\w-])--[a-z][a-z-]*", f.read())) - {"--help"}):
                 if not re.search(re.escape(opt) + r"(?![a-z-])", man1_cmds[c]):
-                    errors.append(f"tools/gearwatch.1: {c} lacks option {opt} of 'gearwatch {c} --help'")
+                    errors.append(f"man/gearwatch.1: {c} lacks option {opt} of 'gearwatch {c} --help'")
 
-man8 = read("daemon/gearwatchd.8").replace("\\-", "-")
+man8 = read("man/gearwatchd.8").replace("\\-", "-")
 with open(os.path.join(tmp, "help.gearwatchd"), encoding="utf-8") as f:
     for opt in sorted(set(re.findall(r"(?<![\w-])--[a-z][a-z-]*", f.read()))):
         if not re.search(re.escape(opt) + r"(?![a-z-])", man8):
-            errors.append(f"daemon/gearwatchd.8 lacks option {opt} of 'gearwatchd --help'")
+            errors.append(f"man/gearwatchd.8 lacks option {opt} of 'gearwatchd --help'")
 
 for e in errors:
     print("FAIL:", e)
@@ -125,7 +125,7 @@ print(f"checked {len(keys)} keys in {len(sections)} sections, {len(commands)} co
 sys.exit(1 if errors else 0)
 PY
 
-for page in tools/gearwatch.1 etc/gearwatch.conf.5 daemon/gearwatchd.8; do
+for page in man/gearwatch.1 man/gearwatch.conf.5 man/gearwatchd.8; do
 	if ! groff -man -Tutf8 -ww -z "$top/$page" > "$tmp/groff.out" 2>&1 || [ -s "$tmp/groff.out" ]; then
 		echo "FAIL: groff warns on $page:"
 		cat "$tmp/groff.out"
