@@ -36,7 +36,7 @@ static bool is_db_feature(const char *name)
 	return n >= 3 && strcmp(name + n - 3, "_db") == 0;
 }
 
-int gw_alarms_new(const struct gw_config *cfg, const struct gw_baseline *baseline,
+int gw_alarms_new(const struct gw_config *cfg, const struct gw_featref *baseline,
 		  struct gw_alarms **out, char err[GW_ERR_MAX])
 {
 	struct gw_alarms *a = calloc(1, sizeof *a);
@@ -51,7 +51,7 @@ int gw_alarms_new(const struct gw_config *cfg, const struct gw_baseline *baselin
 			continue;
 		const bool db = is_db_feature(r->cfg.feature);
 
-		if (!baseline || gw_baseline_get(baseline, r->cfg.feature, &r->baseline) < 0 ||
+		if (!baseline || gw_featref_get(baseline, r->cfg.feature, &r->baseline) < 0 ||
 		    !(db ? isfinite(r->baseline) : r->baseline > 0)) {
 			snprintf(err, GW_ERR_MAX, "%.300s:%d: [alarm.%s]: over_baseline needs a %s "
 				 "value of '%s' in [baseline] path%s", cfg->path, r->cfg.line,

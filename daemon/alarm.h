@@ -13,7 +13,7 @@
 #include <jansson.h>
 #include <stdbool.h>
 
-#include "baseline.h"
+#include "featref.h"
 #include "io/config.h"
 
 enum gw_level { GW_LEVEL_OK, GW_LEVEL_ALERT, GW_LEVEL_DANGER };
@@ -23,7 +23,7 @@ struct gw_alarms;
 
 /* baseline may be NULL; -EINVAL when an over_baseline rule finds no positive baseline value
  * (message names the [alarm.NAME] line). */
-int gw_alarms_new(const struct gw_config *cfg, const struct gw_baseline *baseline,
+int gw_alarms_new(const struct gw_config *cfg, const struct gw_featref *baseline,
 		  struct gw_alarms **out, char err[GW_ERR_MAX]);
 void gw_alarms_free(struct gw_alarms *a);
 

@@ -14,7 +14,7 @@
 
 #include "acquire.h"
 #include "alarm.h"
-#include "baseline.h"
+#include "featref.h"
 #include "diagnose.h"
 #include "eventlog.h"
 #include "log.h"
@@ -35,7 +35,7 @@ struct pipeline {
 	struct gw_source *src;         /* src->cfg is the effective config (sidecar applied) */
 	struct gw_ring *ring;
 	struct gw_process *proc;
-	struct gw_baseline *baseline;
+	struct gw_featref *baseline;
 	struct gw_alarms *alarms;
 	struct gw_diagnose *diag;      /* diagnosis, alarm state, capture, control socket */
 	struct gw_pub *pub;
@@ -75,7 +75,7 @@ static void pipeline_free(struct pipeline *p, int linger_ms)
 	gw_process_free(p->proc);
 	gw_alarms_free(p->alarms);
 	gw_diagnose_free(p->diag);
-	gw_baseline_free(p->baseline);
+	gw_featref_free(p->baseline);
 	if (p->src) {
 		p->src->ops->close(p->src);
 		free(p->src);
@@ -187,7 +187,7 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 			goto fail;
 	}
 	if (cfg->baseline_path[0]) {
-		r = gw_baseline_load(cfg->baseline_path, &p->baseline, err);
+		r = gw_featref_load(cfg->baseline_path, &p->baseline, err);
 		if (r < 0)
 			goto fail;
 	}
@@ -895,7 +895,7 @@ out:
 int gw_service_check_config(const char *path)
 {
 	struct gw_config *cfg = malloc(sizeof *cfg);
-	struct gw_baseline *bl = NULL;
+	struct gw_featref *bl = NULL;
 	struct gw_alarms *al = NULL;
 	struct gw_diagnose *dg = NULL;
 	struct gw_zap_cfg curve = { 0 };
@@ -949,7 +949,7 @@ int gw_service_check_config(const char *path)
 			goto out;
 		gw_can_decoder_free(d);
 	}
-	if (cfg->baseline_path[0] && gw_baseline_load(cfg->baseline_path, &bl, err) < 0)
+	if (cfg->baseline_path[0] && gw_featref_load(cfg->baseline_path, &bl, err) < 0)
 		goto out;
 	if (gw_alarms_new(cfg, bl, &al, err) < 0)
 		goto out;
@@ -965,7 +965,7 @@ out:
 		printf("%s: configuration OK\n", path);
 	gw_alarms_free(al);
 	gw_diagnose_free(dg);
-	gw_baseline_free(bl);
+	gw_featref_free(bl);
 	gw_zap_cfg_clear(&curve);
 	free(cfg);
 	return status;

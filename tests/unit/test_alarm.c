@@ -67,14 +67,14 @@ static void test_over_baseline(void **state)
 	int fd = mkstemp(path);
 	const char text[] = "{\"schema\":1,\"features\":{\"x.rms\":0.5,\"x.neg\":-1,\"s\":\"t\","
 			    "\"x.sb_planet_db\":-60}}";
-	struct gw_baseline *bl;
+	struct gw_featref *bl;
 	struct gw_alarms *a;
 
 	(void)state;
 	assert_true(fd >= 0);
 	assert_int_equal(write(fd, text, sizeof text - 1), (ssize_t)(sizeof text - 1));
 	close(fd);
-	assert_int_equal(gw_baseline_load(path, &bl, err), 0);
+	assert_int_equal(gw_featref_load(path, &bl, err), 0);
 	assert_int_equal(gw_config_load_string("[alarm.r]\nfeature = x.rms\nalert = 6\ndanger = 12\n"
 					       "over_baseline = true\npersist_blocks = 1\n",
 					       "t.conf", &cfg, err), 0);
@@ -103,7 +103,7 @@ static void test_over_baseline(void **state)
 	assert_true(block(a, "x.sb_planet_db", -39));   /* 21 dB over */
 	assert_int_equal(gw_alarms_state(a), GW_LEVEL_DANGER);
 	gw_alarms_free(a);
-	gw_baseline_free(bl);
+	gw_featref_free(bl);
 	unlink(path);
 }
 

@@ -1,4 +1,4 @@
-/* libFuzzer target: the healthy-baseline JSON reader (daemon/baseline.h).
+/* libFuzzer target: the feature reference values reader (daemon/featref.h: [baseline] path as named features).
  *
  * The reader takes a path: each input is written to one file in /dev/shm. A refused file
  * must be named in the message; an accepted one must answer lookups with finite numbers only
@@ -11,7 +11,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "baseline.h"
+#include "featref.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
@@ -25,7 +25,7 @@ static void remove_file(void)
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
 	static const char *const names[] = { "ring_a.rms", "ring_a.crest", "ring_a.fm4", "", "x" };
-	struct gw_baseline *b = NULL;
+	struct gw_featref *b = NULL;
 	char err[GW_ERR_MAX];
 	FILE *f;
 
@@ -37,7 +37,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 	if (!f || fwrite(data, 1, size, f) != size || fclose(f) != 0)
 		abort();
 	err[0] = '\0';
-	if (gw_baseline_load(path, &b, err) < 0) {
+	if (gw_featref_load(path, &b, err) < 0) {
 		if (strncmp(err, path, strlen(path)) != 0)
 			abort();
 		return 0;
@@ -45,9 +45,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 	for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
 		double v;
 
-		if (gw_baseline_get(b, names[i], &v) == 0 && !isfinite(v))
+		if (gw_featref_get(b, names[i], &v) == 0 && !isfinite(v))
 			abort();
 	}
-	gw_baseline_free(b);
+	gw_featref_free(b);
 	return 0;
 }

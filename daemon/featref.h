@@ -1,4 +1,4 @@
-/* The healthy baseline ([baseline] path): named feature values that alarms with
+/* Feature reference values ([baseline] path): named feature values that alarms with
  * over_baseline = true compare against, in dB (20 log10 value / baseline).
  *
  * The file is JSON: either a features message as gearwatchd publishes it (so that
@@ -7,18 +7,18 @@
  * of names to numbers:
  *   { "features": { "ring_a.rms": 0.82, "ring_a.fm4": 3.1 } }
  * Non-numeric members are ignored. */
-#ifndef GW_BASELINE_H
-#define GW_BASELINE_H
+#ifndef GW_FEATREF_H
+#define GW_FEATREF_H
 
 #include "io/config.h"
 
-struct gw_baseline;
+struct gw_featref;
 
 /* -EINVAL with "FILE:LINE: ..." for bad JSON or no numeric member. */
-int gw_baseline_load(const char *path, struct gw_baseline **out, char err[GW_ERR_MAX]);
-void gw_baseline_free(struct gw_baseline *b);
+int gw_featref_load(const char *path, struct gw_featref **out, char err[GW_ERR_MAX]);
+void gw_featref_free(struct gw_featref *b);
 
 /* 0 and *value, or -ENOENT. */
-int gw_baseline_get(const struct gw_baseline *b, const char *name, double *value);
+int gw_featref_get(const struct gw_featref *b, const char *name, double *value);
 
 #endif

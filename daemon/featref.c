@@ -1,19 +1,19 @@
-#include "baseline.h"
+#include "featref.h"
 
 #include <errno.h>
 #include <jansson.h>
 #include <stdio.h>
 #include <stdlib.h>
 
-struct gw_baseline {
+struct gw_featref {
 	json_t *features;
 };
 
-int gw_baseline_load(const char *path, struct gw_baseline **out, char err[GW_ERR_MAX])
+int gw_featref_load(const char *path, struct gw_featref **out, char err[GW_ERR_MAX])
 {
 	json_error_t jerr;
 	json_t *root = json_load_file(path, JSON_REJECT_DUPLICATES, &jerr), *f;
-	struct gw_baseline *b;
+	struct gw_featref *b;
 	size_t numbers = 0;
 
 	if (!root) {
@@ -42,7 +42,7 @@ int gw_baseline_load(const char *path, struct gw_baseline **out, char err[GW_ERR
 	return 0;
 }
 
-void gw_baseline_free(struct gw_baseline *b)
+void gw_featref_free(struct gw_featref *b)
 {
 	if (!b)
 		return;
@@ -50,7 +50,7 @@ void gw_baseline_free(struct gw_baseline *b)
 	free(b);
 }
 
-int gw_baseline_get(const struct gw_baseline *b, const char *name, double *value)
+int gw_featref_get(const struct gw_featref *b, const char *name, double *value)
 {
 	json_t *v = json_object_get(b->features, name);
 
