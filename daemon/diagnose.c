@@ -11,9 +11,9 @@
 #include "capture.h"
 #include "control.h"
 #include "diag/alarmstate.h"
+#include "diag/baseline.h"
 #include "diag/dfeat.h"
 #include "diag/diagnosis.h"
-#include "diag/healthy.h"
 #include "diag/signature.h"
 #include "log.h"
 
@@ -22,7 +22,7 @@
 struct gw_diagnose {
 	struct gw_config cfg;
 	double rate_hz;
-	struct gw_healthy *base;
+	struct gw_baseline *base;
 	struct gw_signatures *sig;
 	struct gw_diag *diag;
 	char off_reason[GW_ERR_MAX];
@@ -34,7 +34,7 @@ struct gw_diagnose {
 	struct gw_capture *cap;
 	char capture_path[4400], capture_err[GW_ERR_MAX];
 	struct gw_control *ctl;
-	struct gw_healthy_learner *learner;
+	struct gw_baseline_learner *learner;
 	double learn_start_s, learn_until_s;
 	char learned_path[4400];
 	double stream_s, last_block_s, last_pulse_s;
@@ -85,7 +85,7 @@ int gw_diagnose_new(const struct gw_config *eff, double rate_hz, int channels,
 		goto fail;
 	}
 	if (eff->baseline_path[0]) {
-		r = gw_healthy_load(eff->baseline_path, &eff->gearbox, &d->base, err);
+		r = gw_baseline_load(eff->baseline_path, &eff->gearbox, &d->base, err);
 		if (r == -ENOMSG) {
 			gw_log(LOG_NOTICE, "%s: the diagnosis compares with the model instead", err);
 		} else if (r < 0) {
@@ -141,10 +141,10 @@ void gw_diagnose_free(struct gw_diagnose *d)
 		return;
 	gw_control_free(d->ctl);
 	gw_capture_free(d->cap);
-	gw_healthy_learner_free(d->learner);
+	gw_baseline_learner_free(d->learner);
 	gw_diag_free(d->diag);
 	gw_sig_free(d->sig);
-	gw_healthy_free(d->base);
+	gw_baseline_free(d->base);
 	gw_alarmstate_free(d->as);
 	free(d->v);
 	free(d);
@@ -185,11 +185,11 @@ void gw_diagnose_inherit(struct gw_diagnose *d, struct gw_diagnose *old)
 
 static void finish_learning(struct gw_diagnose *d)
 {
-	struct gw_healthy *h = NULL;
+	struct gw_baseline *h = NULL;
 	char err[GW_ERR_MAX];
-	int r = gw_healthy_learner_finish(d->learner, &h);
+	int r = gw_baseline_learner_finish(d->learner, &h);
 
-	gw_healthy_learner_free(d->learner);
+	gw_baseline_learner_free(d->learner);
 	d->learner = NULL;
 	if (r < 0) {
 		gw_log(LOG_WARNING, "baseline learning ended without an analysis block");
@@ -197,17 +197,17 @@ static void finish_learning(struct gw_diagnose *d)
 	}
 	snprintf(d->learned_path, sizeof d->learned_path, "%s/" LEARNED_FILE,
 		 d->cfg.state_directory);
-	if (gw_healthy_save(h, d->learned_path, err) < 0) {
+	if (gw_baseline_save(h, d->learned_path, err) < 0) {
 		gw_log(LOG_ERR, "%s", err);
-		gw_healthy_free(h);
+		gw_baseline_free(h);
 		return;
 	}
-	gw_healthy_free(d->base);
+	gw_baseline_free(d->base);
 	d->base = h;
 	if (rebuild_diag(d, err) < 0)
 		gw_log(LOG_ERR, "diagnosis with the learned baseline: %s", err);
 	gw_log(LOG_NOTICE, "baseline learned from %zu blocks, written to %s and in use (set "
-	       "[baseline] path to keep it over a restart)", gw_healthy_blocks(h), d->learned_path);
+	       "[baseline] path to keep it over a restart)", gw_baseline_blocks(h), d->learned_path);
 }
 
 static void on_raise(struct gw_diagnose *d)
@@ -236,7 +236,7 @@ bool gw_diagnose_block(struct gw_diagnose *d, const struct gw_analysis_result *r
 	d->last_block_s = r->t_end_s;
 	gw_dvec_from_result(r, &d->cfg, d->v);
 	if (d->learner) {
-		if (gw_healthy_learner_add(d->learner, d->v, r->features, r->n_features) < 0)
+		if (gw_baseline_learner_add(d->learner, d->v, r->features, r->n_features) < 0)
 			gw_log(LOG_ERR, "baseline learning: out of memory");
 		if (r->t_end_s >= d->learn_until_s)
 			finish_learning(d);
@@ -424,7 +424,7 @@ json_t *gw_diagnose_command(struct gw_diagnose *d, const char *cmd, const char *
 		if (o && d->learner)
 			json_object_set_new(o, "learning", json_pack("{s:f, s:f, s:I}", "since_s",
 				d->learn_start_s, "until_s", d->learn_until_s, "blocks",
-				(json_int_t)gw_healthy_learner_blocks(d->learner)));
+				(json_int_t)gw_baseline_learner_blocks(d->learner)));
 		if (o && d->learned_path[0])
 			json_object_set_new(o, "learned_baseline", json_string(d->learned_path));
 		if (o && d->cap)
@@ -451,7 +451,7 @@ json_t *gw_diagnose_command(struct gw_diagnose *d, const char *cmd, const char *
 		if (d->learner)
 			return json_pack("{s:b, s:s}", "ok", 0, "error", "a baseline is being learned "
 					 "already (see status)");
-		if (gw_healthy_learner_new(&d->cfg.gearbox, d->cfg.diagnosis.bin_rpm, &d->learner) < 0)
+		if (gw_baseline_learner_new(&d->cfg.gearbox, d->cfg.diagnosis.bin_rpm, &d->learner) < 0)
 			return json_pack("{s:b, s:s}", "ok", 0, "error", "out of memory");
 		d->learn_start_s = d->stream_s;
 		d->learn_until_s = d->stream_s + s;

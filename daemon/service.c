@@ -14,9 +14,9 @@
 
 #include "acquire.h"
 #include "alarm.h"
-#include "featref.h"
 #include "diagnose.h"
 #include "eventlog.h"
+#include "featref.h"
 #include "log.h"
 #include "privdrop.h"
 #include "process.h"

@@ -8,8 +8,8 @@
 
 #include "cli.h"
 #include "commands.h"
+#include "diag/baseline.h"
 #include "diag/dfeat.h"
-#include "diag/healthy.h"
 #include "plot_rec.h"
 
 static const char usage_text[] =
@@ -29,7 +29,7 @@ static const char usage_text[] =
 
 struct learn {
 	struct gw_config eff;
-	struct gw_healthy_learner *l;
+	struct gw_baseline_learner *l;
 	struct gw_dvec *v;
 	size_t skip, seen;
 	int err;
@@ -42,7 +42,7 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 	if (u->seen++ < u->skip || u->err)
 		return;
 	gw_dvec_from_result(r, &u->eff, u->v);
-	u->err = gw_healthy_learner_add(u->l, u->v, r->features, r->n_features);
+	u->err = gw_baseline_learner_add(u->l, u->v, r->features, r->n_features);
 }
 
 int gw_cmd_baseline(int argc, char **argv)
@@ -57,7 +57,7 @@ int gw_cmd_baseline(int argc, char **argv)
 	double bin_rpm = NAN, skip = 1;
 	struct gw_config cfg;
 	struct learn u = { 0 };
-	struct gw_healthy *h = NULL;
+	struct gw_baseline *h = NULL;
 	char err[GW_ERR_MAX];
 	int c, status;
 
@@ -104,7 +104,7 @@ int gw_cmd_baseline(int argc, char **argv)
 		return status;
 	status = 1;
 	u.v = malloc(sizeof *u.v);
-	if (!u.v || gw_healthy_learner_new(&cfg.gearbox, isnan(bin_rpm) ? cfg.diagnosis.bin_rpm :
+	if (!u.v || gw_baseline_learner_new(&cfg.gearbox, isnan(bin_rpm) ? cfg.diagnosis.bin_rpm :
 					   bin_rpm, &u.l) < 0) {
 		fprintf(stderr, "gearwatch baseline: out of memory\n");
 		goto cleanup;
@@ -125,21 +125,21 @@ int gw_cmd_baseline(int argc, char **argv)
 			fprintf(stderr, "gearwatch baseline: warning: %s gave %zu analysis block(s), "
 				"none after the %zu skipped\n", argv[i], blocks, u.skip);
 	}
-	if (gw_healthy_learner_finish(u.l, &h) < 0) {
+	if (gw_baseline_learner_finish(u.l, &h) < 0) {
 		fprintf(stderr, "gearwatch baseline: no analysis block to learn from (each needs %g "
 			"carrier revolutions of tracked speed)\n", cfg.analysis.block_carrier_revs);
 		goto cleanup;
 	}
-	if (gw_healthy_save(h, output, err) < 0) {
+	if (gw_baseline_save(h, output, err) < 0) {
 		fprintf(stderr, "gearwatch baseline: %s\n", err);
 		goto cleanup;
 	}
 	fprintf(stderr, "gearwatch baseline: %zu blocks learned, written to %s\n",
-		gw_healthy_blocks(h), output);
+		gw_baseline_blocks(h), output);
 	status = 0;
 cleanup:
-	gw_healthy_free(h);
-	gw_healthy_learner_free(u.l);
+	gw_baseline_free(h);
+	gw_baseline_learner_free(u.l);
 	free(u.v);
 	return status;
 }

@@ -10,9 +10,9 @@
 #include "cli.h"
 #include "commands.h"
 #include "diag/alarmstate.h"
+#include "diag/baseline.h"
 #include "diag/dfeat.h"
 #include "diag/diagnosis.h"
-#include "diag/healthy.h"
 #include "diag/signature.h"
 #include "plot_rec.h"
 
@@ -101,7 +101,7 @@ int gw_cmd_diagnose(int argc, char **argv)
 	};
 	const char *config = NULL, *bpath = NULL, *spath = NULL;
 	struct gw_config cfg;
-	struct gw_healthy *base = NULL;
+	struct gw_baseline *base = NULL;
 	struct gw_signatures *sig = NULL;
 	struct diag_run u = { 0 };
 	char err[GW_ERR_MAX];
@@ -130,7 +130,7 @@ int gw_cmd_diagnose(int argc, char **argv)
 		bpath = cfg.baseline_path;
 	if (!spath && cfg.signatures_path[0])
 		spath = cfg.signatures_path;
-	if (bpath && gw_healthy_load(bpath, &cfg.gearbox, &base, err) < 0) {
+	if (bpath && gw_baseline_load(bpath, &cfg.gearbox, &base, err) < 0) {
 		fprintf(stderr, "gearwatch diagnose: %s\n", err);
 		goto cleanup;
 	}
@@ -174,6 +174,6 @@ cleanup:
 	free(u.v);
 	gw_diag_free(u.d);
 	gw_sig_free(sig);
-	gw_healthy_free(base);
+	gw_baseline_free(base);
 	return status;
 }

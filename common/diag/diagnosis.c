@@ -24,7 +24,7 @@ struct line {
 struct gw_diag {
 	struct gw_diagnosis_cfg o;
 	double full_scale_v;
-	const struct gw_healthy *base;
+	const struct gw_baseline *base;
 	const struct gw_signatures *sig;
 	double sev[NS];
 	double chi[NS][NS];
@@ -39,7 +39,7 @@ const char *gw_diag_status_name(enum gw_diag_status s)
 	return (unsigned)s < 3 ? names[s] : "?";
 }
 
-int gw_diag_new(const struct gw_config *cfg, const struct gw_healthy *baseline,
+int gw_diag_new(const struct gw_config *cfg, const struct gw_baseline *baseline,
 		const struct gw_signatures *sig, struct gw_diag **out, char err[GW_ERR_MAX])
 {
 	struct gw_diag *d;
@@ -214,7 +214,7 @@ static void prepare(struct gw_diag *d, const struct gw_dvec *v)
 		double c, s;
 
 		if (d->base) {
-			if (gw_healthy_lookup(d->base, f->name, v->rpm_mean, &c, &s) < 0)
+			if (gw_baseline_lookup(d->base, f->name, v->rpm_mean, &c, &s) < 0)
 				continue;
 		} else {
 			if (!h || k < 0 || !isfinite(h->db[k]))

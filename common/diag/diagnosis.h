@@ -1,7 +1,7 @@
 /* Diagnosis of one analysis block (DOMAIN.md §6): which component, which fault, how bad,
  * how sure, and the evidence.
  *
- * Reference: the learned healthy baseline (healthy.h): each diagnostic feature's centre c_i
+ * Reference: the learned healthy baseline (baseline.h): each diagnostic feature's centre c_i
  * and robust spread s_i at the block's speed. Without one, the model's healthy signature at
  * the nearest grid speed, raised to the block's own noise floor (the median of its
  * diagnostic lines), with spread model_spread_db; the result says reference "model".
@@ -44,8 +44,8 @@
 
 #include <jansson.h>
 
+#include "diag/baseline.h"
 #include "diag/dfeat.h"
-#include "diag/healthy.h"
 #include "diag/signature.h"
 #include "io/config.h"
 
@@ -94,7 +94,7 @@ struct gw_diag;
 
 /* cfg: [diagnosis] thresholds and source.full_scale_v (copied). baseline and sig are
  * borrowed and may be NULL, not both (-EINVAL with err). -ENOMEM. */
-int gw_diag_new(const struct gw_config *cfg, const struct gw_healthy *baseline,
+int gw_diag_new(const struct gw_config *cfg, const struct gw_baseline *baseline,
 		const struct gw_signatures *sig, struct gw_diag **out, char err[GW_ERR_MAX]);
 void gw_diag_free(struct gw_diag *d);
 

@@ -12,9 +12,9 @@
 #include <string.h>
 #include <cmocka.h>
 
+#include "diag/baseline.h"
 #include "diag/dfeat.h"
 #include "diag/diagnosis.h"
-#include "diag/healthy.h"
 #include "diag/signature.h"
 #include "io/config.h"
 
@@ -95,22 +95,22 @@ static struct gw_signatures *make_sig(void)
 }
 
 /* Ten healthy blocks alternating +/-1 dB around the floor: median FLOOR_DB, MAD 1 dB. */
-static struct gw_healthy *make_baseline(void)
+static struct gw_baseline *make_baseline(void)
 {
 	struct gw_gearbox gb;
-	struct gw_healthy_learner *l = NULL;
-	struct gw_healthy *h = NULL;
+	struct gw_baseline_learner *l = NULL;
+	struct gw_baseline *h = NULL;
 	struct gw_dvec *v = malloc(sizeof *v);
 
 	gw_gearbox_default(&gb);
 	assert_non_null(v);
-	assert_int_equal(gw_healthy_learner_new(&gb, 100, &l), 0);
+	assert_int_equal(gw_baseline_learner_new(&gb, 100, &l), 0);
 	for (int b = 0; b < 10; b++) {
 		make_vec(v, 890, FLOOR_DB, 0, 0, b % 2 ? 1 : -1);
-		assert_int_equal(gw_healthy_learner_add(l, v, NULL, 0), 0);
+		assert_int_equal(gw_baseline_learner_add(l, v, NULL, 0), 0);
 	}
-	assert_int_equal(gw_healthy_learner_finish(l, &h), 0);
-	gw_healthy_learner_free(l);
+	assert_int_equal(gw_baseline_learner_finish(l, &h), 0);
+	gw_baseline_learner_free(l);
 	free(v);
 	return h;
 }
@@ -118,7 +118,7 @@ static struct gw_healthy *make_baseline(void)
 struct fixture {
 	struct gw_config cfg;
 	struct gw_signatures *sig;
-	struct gw_healthy *base;
+	struct gw_baseline *base;
 	struct gw_diag *d;
 	struct gw_dvec v;
 	struct gw_diag_result r;
@@ -146,7 +146,7 @@ static int teardown(void **state)
 
 	gw_diag_free(f->d);
 	gw_sig_free(f->sig);
-	gw_healthy_free(f->base);
+	gw_baseline_free(f->base);
 	free(f);
 	return 0;
 }
@@ -159,7 +159,7 @@ static const struct gw_diag_fault *find(const struct gw_diag_result *r, enum gw_
 	return NULL;
 }
 
-static void test_healthy_is_ok(void **state)
+static void test_baseline_is_ok(void **state)
 {
 	struct fixture *f = *state;
 
@@ -390,7 +390,7 @@ static void test_dfeat_one_family_only(void **state)
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
-		cmocka_unit_test_setup_teardown(test_healthy_is_ok, setup, teardown),
+		cmocka_unit_test_setup_teardown(test_baseline_is_ok, setup, teardown),
 		cmocka_unit_test_setup_teardown(test_spall, setup, teardown),
 		cmocka_unit_test_setup_teardown(test_crack, setup, teardown),
 		cmocka_unit_test_setup_teardown(test_both, setup, teardown),

@@ -187,7 +187,7 @@ static void test_modes(void **state)
  * (DOMAIN.md §3): the strongest lines at 63 and 66 (184.6 and 193.4 Hz), spaced by the
  * planet-pass frequency 3 f_c = 8.79 Hz, while the GMF itself cancels; no line off the
  * integer orders (no fault family). */
-static void test_healthy_lines(void **state)
+static void test_baseline_lines(void **state)
 {
 	struct gw_config exact = cfg;
 	struct gw_order_spectrum s;
@@ -498,7 +498,7 @@ int main(void)
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_static_deflection),
 		cmocka_unit_test(test_modes),
-		cmocka_unit_test(test_healthy_lines),
+		cmocka_unit_test(test_baseline_lines),
 		cmocka_unit_test(test_fault_families),
 		cmocka_unit_test(test_runup),
 		cmocka_unit_test(test_determinism_and_noise),

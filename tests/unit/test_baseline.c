@@ -12,8 +12,8 @@
 #include <unistd.h>
 #include <cmocka.h>
 
+#include "diag/baseline.h"
 #include "diag/dfeat.h"
-#include "diag/healthy.h"
 #include "diag/signature.h"
 
 static void test_median_mad(void **state)
@@ -23,16 +23,16 @@ static void test_median_mad(void **state)
 
 	(void)state;
 	/* median 3, |x - 3| = 1 2 97 0 1 -> MAD 1 */
-	gw_healthy_median_mad(odd, 5, &m, &s);
+	gw_baseline_median_mad(odd, 5, &m, &s);
 	assert_true(m == 3);
 	assert_true(fabs(s - 1.4826) < 1e-12);
 	/* median 2.5, |x - 2.5| = 1.5 .5 .5 1.5 -> MAD 1 */
-	gw_healthy_median_mad(even, 4, &m, &s);
+	gw_baseline_median_mad(even, 4, &m, &s);
 	assert_true(m == 2.5);
 	assert_true(fabs(s - 1.4826) < 1e-12);
-	gw_healthy_median_mad(one, 1, &m, &s);
+	gw_baseline_median_mad(one, 1, &m, &s);
 	assert_true(m == 7 && s == 0);
-	gw_healthy_median_mad(one, 0, &m, &s);
+	gw_baseline_median_mad(one, 0, &m, &s);
 	assert_true(isnan(m) && isnan(s));
 }
 
@@ -61,8 +61,8 @@ static char *tmpfile_path(const char *tag)
 static void test_bins_and_file(void **state)
 {
 	struct gw_gearbox gb, other;
-	struct gw_healthy_learner *l = NULL;
-	struct gw_healthy *h = NULL, *h2 = NULL;
+	struct gw_baseline_learner *l = NULL;
+	struct gw_baseline *h = NULL, *h2 = NULL;
 	struct gw_dvec *v = malloc(sizeof *v);
 	struct gw_feature named = { .name = "ring_a.rms", .value = 7.5 };
 	const char *path = tmpfile_path("baseline");
@@ -72,46 +72,46 @@ static void test_bins_and_file(void **state)
 	(void)state;
 	assert_non_null(v);
 	gw_gearbox_default(&gb);
-	assert_int_equal(gw_healthy_learner_new(&gb, 100, &l), 0);
-	assert_int_equal(gw_healthy_learner_finish(l, &h), -ENODATA);
+	assert_int_equal(gw_baseline_learner_new(&gb, 100, &l), 0);
+	assert_int_equal(gw_baseline_learner_finish(l, &h), -ENODATA);
 	/* 850-900 rpm: -30, -31, -29, -30 (median -30, MAD 0.5); 400 rpm: -50 x 2 (too few) */
 	static const double near890[] = { -30, -31, -29, -30 };
 
 	for (int i = 0; i < 4; i++) {
 		one_feature(v, 880 + i, near890[i]);
-		assert_int_equal(gw_healthy_learner_add(l, v, &named, 1), 0);
+		assert_int_equal(gw_baseline_learner_add(l, v, &named, 1), 0);
 	}
 	for (int i = 0; i < 2; i++) {
 		one_feature(v, 410, -50);
-		assert_int_equal(gw_healthy_learner_add(l, v, &named, 1), 0);
+		assert_int_equal(gw_baseline_learner_add(l, v, &named, 1), 0);
 	}
-	assert_int_equal(gw_healthy_learner_blocks(l), 6);
-	assert_int_equal(gw_healthy_learner_finish(l, &h), 0);
-	gw_healthy_learner_free(l);
+	assert_int_equal(gw_baseline_learner_blocks(l), 6);
+	assert_int_equal(gw_baseline_learner_finish(l, &h), 0);
+	gw_baseline_learner_free(l);
 
-	assert_int_equal(gw_healthy_lookup(h, "ring_a.planet.m1k-1", 890, &c, &s), 0);
+	assert_int_equal(gw_baseline_lookup(h, "ring_a.planet.m1k-1", 890, &c, &s), 0);
 	assert_true(c == -30 && fabs(s - 0.5 * 1.4826) < 1e-12);
 	/* 1050 rpm: the 800-900 bin is 150 rpm away, within two bin widths */
-	assert_int_equal(gw_healthy_lookup(h, "ring_a.planet.m1k-1", 1050, &c, &s), 0);
+	assert_int_equal(gw_baseline_lookup(h, "ring_a.planet.m1k-1", 1050, &c, &s), 0);
 	assert_true(c == -30);
-	/* 410 rpm: its bin has 2 < GW_HEALTHY_MIN_BLOCKS blocks and 800 is too far: all speeds,
+	/* 410 rpm: its bin has 2 < GW_BASELINE_MIN_BLOCKS blocks and 800 is too far: all speeds,
 	 * median of -50 -50 -31 -30 -30 -29 = -30.5 */
-	assert_int_equal(gw_healthy_lookup(h, "ring_a.planet.m1k-1", 410, &c, &s), 0);
+	assert_int_equal(gw_baseline_lookup(h, "ring_a.planet.m1k-1", 410, &c, &s), 0);
 	assert_true(c == -30.5);
-	assert_int_equal(gw_healthy_lookup(h, "ring_a.sun.m1k-1", 890, &c, &s), -ENOENT);
+	assert_int_equal(gw_baseline_lookup(h, "ring_a.sun.m1k-1", 890, &c, &s), -ENOENT);
 
-	assert_int_equal(gw_healthy_save(h, "/nonexistent/b.json", err), -EIO);
+	assert_int_equal(gw_baseline_save(h, "/nonexistent/b.json", err), -EIO);
 	assert_non_null(strstr(err, "/nonexistent/b.json: cannot write the baseline: "));
-	assert_int_equal(gw_healthy_save(h, path, err), 0);
-	assert_int_equal(gw_healthy_load(path, &gb, &h2, err), 0);
-	assert_int_equal(gw_healthy_blocks(h2), 6);
-	assert_int_equal(gw_healthy_lookup(h2, "ring_a.planet.m1k-1", 890, &c, &s), 0);
+	assert_int_equal(gw_baseline_save(h, path, err), 0);
+	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), 0);
+	assert_int_equal(gw_baseline_blocks(h2), 6);
+	assert_int_equal(gw_baseline_lookup(h2, "ring_a.planet.m1k-1", 890, &c, &s), 0);
 	assert_true(c == -30 && fabs(s - 0.5 * 1.4826) < 1e-5);
-	gw_healthy_free(h2);
+	gw_baseline_free(h2);
 
 	other = gb;
 	other.zr = 62;
-	assert_int_equal(gw_healthy_load(path, &other, &h2, err), -EINVAL);
+	assert_int_equal(gw_baseline_load(path, &other, &h2, err), -EINVAL);
 	assert_non_null(strstr(err, "another gearbox"));
 	assert_non_null(strstr(err, "ring 65"));
 	assert_non_null(strstr(err, "ring 62"));
@@ -121,19 +121,19 @@ static void test_bins_and_file(void **state)
 	assert_non_null(f);
 	fputs("{ \"features\": { \"ring_a.rms\": 1 } }\n", f);
 	fclose(f);
-	assert_int_equal(gw_healthy_load(path, &gb, &h2, err), -ENOMSG);
+	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -ENOMSG);
 	f = fopen(path, "w");
 	fputs("{ \"format\": \"gearwatch-baseline\", \"version\": 2 }\n", f);
 	fclose(f);
-	assert_int_equal(gw_healthy_load(path, &gb, &h2, err), -EINVAL);
+	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -EINVAL);
 	assert_non_null(strstr(err, "version 2"));
 	f = fopen(path, "w");
 	fputs("{ \"format\": \"gearwatch-baseline\",\n \"version\": 1,", f);
 	fclose(f);
-	assert_int_equal(gw_healthy_load(path, &gb, &h2, err), -EINVAL);
+	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -EINVAL);
 	assert_non_null(strstr(err, ":2:"));
 	unlink(path);
-	gw_healthy_free(h);
+	gw_baseline_free(h);
 	free(v);
 }
 

@@ -1,4 +1,4 @@
-#include "healthy.h"
+#include "baseline.h"
 
 #include <errno.h>
 #include <jansson.h>
@@ -40,7 +40,7 @@ struct series {
 	size_t n, cap;
 };
 
-struct gw_healthy_learner {
+struct gw_baseline_learner {
 	struct gw_gearbox gb;
 	double bin_rpm;
 	size_t n_bins;         /* bins 1..n_bins-1 are speed bins, 0 is all */
@@ -55,7 +55,7 @@ struct bin {
 	double *median, *spread;
 };
 
-struct gw_healthy {
+struct gw_baseline {
 	struct gw_gearbox gb;
 	double bin_rpm;
 	size_t n_names;
@@ -76,7 +76,7 @@ static int cmp_double(const void *a, const void *b)
 	return (x > y) - (x < y);
 }
 
-void gw_healthy_median_mad(double *xs, size_t n, double *median, double *spread)
+void gw_baseline_median_mad(double *xs, size_t n, double *median, double *spread)
 {
 	double m;
 
@@ -93,10 +93,10 @@ void gw_healthy_median_mad(double *xs, size_t n, double *median, double *spread)
 	*spread = MAD_TO_SD * (n % 2 ? xs[n / 2] : 0.5 * (xs[n / 2 - 1] + xs[n / 2]));
 }
 
-int gw_healthy_learner_new(const struct gw_gearbox *g, double bin_rpm,
-			   struct gw_healthy_learner **out)
+int gw_baseline_learner_new(const struct gw_gearbox *g, double bin_rpm,
+			   struct gw_baseline_learner **out)
 {
-	struct gw_healthy_learner *l;
+	struct gw_baseline_learner *l;
 
 	if (!(bin_rpm > 0))
 		return -EINVAL;
@@ -121,7 +121,7 @@ static void series_free(struct series *s, size_t n_bins)
 	free(s->vals);
 }
 
-void gw_healthy_learner_free(struct gw_healthy_learner *l)
+void gw_baseline_learner_free(struct gw_baseline_learner *l)
 {
 	if (!l)
 		return;
@@ -132,7 +132,7 @@ void gw_healthy_learner_free(struct gw_healthy_learner *l)
 }
 
 /* Grow every series to n_bins bins. */
-static int grow_bins(struct gw_healthy_learner *l, size_t n_bins)
+static int grow_bins(struct gw_baseline_learner *l, size_t n_bins)
 {
 	struct series *ss[2] = { &l->diag, &l->named };
 	size_t *bb;
@@ -194,7 +194,7 @@ static int series_push(struct series *s, size_t n_bins, const char *name, size_t
 	return r < 0 ? r : dlist_push(&s->vals[i][bin], x);
 }
 
-int gw_healthy_learner_add(struct gw_healthy_learner *l, const struct gw_dvec *v,
+int gw_baseline_learner_add(struct gw_baseline_learner *l, const struct gw_dvec *v,
 			   const struct gw_feature *named, size_t n_named)
 {
 	const double rpm = v->rpm_mean > 0 ? v->rpm_mean : 0;
@@ -221,7 +221,7 @@ int gw_healthy_learner_add(struct gw_healthy_learner *l, const struct gw_dvec *v
 	return 0;
 }
 
-size_t gw_healthy_learner_blocks(const struct gw_healthy_learner *l)
+size_t gw_baseline_learner_blocks(const struct gw_baseline_learner *l)
 {
 	return l->blocks;
 }
@@ -236,13 +236,13 @@ static int bin_alloc(struct bin *b, size_t n)
 static int stats(const struct dlist *d, double *scratch, double *median, double *spread)
 {
 	memcpy(scratch, d->v, d->n * sizeof *scratch);
-	gw_healthy_median_mad(scratch, d->n, median, spread);
+	gw_baseline_median_mad(scratch, d->n, median, spread);
 	return 0;
 }
 
-int gw_healthy_learner_finish(const struct gw_healthy_learner *l, struct gw_healthy **out)
+int gw_baseline_learner_finish(const struct gw_baseline_learner *l, struct gw_baseline **out)
 {
-	struct gw_healthy *h;
+	struct gw_baseline *h;
 	double *scratch = NULL;
 	size_t most = 1;
 	int r = -ENOMEM;
@@ -311,11 +311,11 @@ int gw_healthy_learner_finish(const struct gw_healthy_learner *l, struct gw_heal
 	r = 0;
 cleanup:
 	free(scratch);
-	gw_healthy_free(h);
+	gw_baseline_free(h);
 	return r;
 }
 
-void gw_healthy_free(struct gw_healthy *h)
+void gw_baseline_free(struct gw_baseline *h)
 {
 	if (!h)
 		return;
@@ -336,7 +336,7 @@ void gw_healthy_free(struct gw_healthy *h)
 	free(h);
 }
 
-size_t gw_healthy_blocks(const struct gw_healthy *h)
+size_t gw_baseline_blocks(const struct gw_baseline *h)
 {
 	return h->blocks;
 }
@@ -353,7 +353,7 @@ static json_t *bin_json(const struct bin *b, size_t n, bool with_range)
 	return o;
 }
 
-int gw_healthy_save(const struct gw_healthy *h, const char *path, char err[GW_ERR_MAX])
+int gw_baseline_save(const struct gw_baseline *h, const char *path, char err[GW_ERR_MAX])
 {
 	json_t *root = json_object(), *names = json_array(), *bins = json_array(),
 	       *feats = json_object();
@@ -407,7 +407,7 @@ static int load_bin(const json_t *o, size_t n, struct bin *b, bool with_range)
 	return 0;
 }
 
-int gw_healthy_load(const char *path, const struct gw_gearbox *g, struct gw_healthy **out,
+int gw_baseline_load(const char *path, const struct gw_gearbox *g, struct gw_baseline **out,
 		    char err[GW_ERR_MAX])
 {
 	json_error_t jerr;
@@ -415,7 +415,7 @@ int gw_healthy_load(const char *path, const struct gw_gearbox *g, struct gw_heal
 	const char *format = NULL;
 	json_int_t version = 0, blocks = 0;
 	json_t *names, *bins, *feats;
-	struct gw_healthy *h = NULL;
+	struct gw_baseline *h = NULL;
 	int r = -EINVAL;
 
 	if (!root) {
@@ -509,12 +509,12 @@ int gw_healthy_load(const char *path, const struct gw_gearbox *g, struct gw_heal
 	h = NULL;
 	r = 0;
 cleanup:
-	gw_healthy_free(h);
+	gw_baseline_free(h);
 	json_decref(root);
 	return r;
 }
 
-int gw_healthy_lookup(const struct gw_healthy *h, const char *name, double rpm,
+int gw_baseline_lookup(const struct gw_baseline *h, const char *name, double rpm,
 		      double *centre_db, double *spread_db)
 {
 	size_t i;
@@ -530,7 +530,7 @@ int gw_healthy_lookup(const struct gw_healthy *h, const char *name, double rpm,
 		const struct bin *bn = &h->bins[b];
 		double d = rpm < bn->rpm_lo ? bn->rpm_lo - rpm : rpm >= bn->rpm_hi ? rpm - bn->rpm_hi : 0;
 
-		if (bn->blocks < GW_HEALTHY_MIN_BLOCKS || !isfinite(bn->median[i]))
+		if (bn->blocks < GW_BASELINE_MIN_BLOCKS || !isfinite(bn->median[i]))
 			continue;
 		if (d < best_d || (d == 0 && best_d == 0)) {
 			best = bn;
