@@ -14,10 +14,10 @@
 
 #include "acquire.h"
 #include "alarm.h"
-#include "diagnose.h"
 #include "eventlog.h"
 #include "featref.h"
 #include "log.h"
+#include "monitor.h"
 #include "privdrop.h"
 #include "process.h"
 #include "publish.h"
@@ -37,7 +37,7 @@ struct pipeline {
 	struct gw_process *proc;
 	struct gw_featref *baseline;
 	struct gw_alarms *alarms;
-	struct gw_diagnose *diag;      /* diagnosis, alarm state, capture, control socket */
+	struct gw_monitor *diag;      /* diagnosis, alarm state, capture, control socket */
 	struct gw_pub *pub;
 	struct gw_eventlog *log;
 	struct gw_zap_cfg curve;       /* [publish] curve_*: the key pair, the allowed list */
@@ -74,7 +74,7 @@ static void pipeline_free(struct pipeline *p, int linger_ms)
 {
 	gw_process_free(p->proc);
 	gw_alarms_free(p->alarms);
-	gw_diagnose_free(p->diag);
+	gw_monitor_free(p->diag);
 	gw_featref_free(p->baseline);
 	if (p->src) {
 		p->src->ops->close(p->src);
@@ -194,7 +194,7 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 	r = gw_alarms_new(cfg, p->baseline, &p->alarms, err);
 	if (r < 0)
 		goto fail;
-	r = gw_diagnose_new(&eff, s->rate, s->channels, old == NULL, &p->diag, err);
+	r = gw_monitor_new(&eff, s->rate, s->channels, old == NULL, &p->diag, err);
 	if (r < 0)
 		goto fail;
 	r = gw_zap_cfg_load(&cfg->publish, &p->curve, err);
@@ -222,7 +222,7 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 		r = -EBUSY;
 		goto fail;
 	}
-	gw_diagnose_set_recorder(p->diag, record_alarm, v);
+	gw_monitor_set_recorder(p->diag, record_alarm, v);
 	if (!keep_pub) {
 		r = gw_pub_new(v->zctx, cfg->publish.endpoint, cfg->publish.hwm, cfg->daemon.machine,
 			       server, &p->pub, err);
@@ -282,7 +282,7 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 	if (old)
 		gw_alarms_inherit(p->alarms, old->alarms);
 	if (old)
-		gw_diagnose_inherit(p->diag, old->diag);
+		gw_monitor_inherit(p->diag, old->diag);
 	return 0;
 fail:
 	pipeline_free(p, 0);
@@ -341,11 +341,11 @@ static int log_event(struct svc *v, json_t *ev)
 }
 
 /* What status, features and the event log report: the higher of the threshold rules' state
- * and the diagnosis' (the alarm message gets the same from gw_diagnose_annotate). */
+ * and the diagnosis' (the alarm message gets the same from gw_monitor_annotate). */
 static const char *overall_state(const struct svc *v)
 {
 	const enum gw_level rules = gw_alarms_state(v->p.alarms);
-	const enum gw_astate diag = gw_diagnose_state(v->p.diag);
+	const enum gw_astate diag = gw_monitor_state(v->p.diag);
 
 	return (int)diag > (int)rules ? gw_astate_name(diag) : gw_level_name(rules);
 }
@@ -363,7 +363,7 @@ static int send_alarm(struct svc *v, bool change, double stream_time_s)
 						   : gw_alarms_state(v->p.alarms)),
 			      "change", change, "rules", gw_alarms_rules_json(v->p.alarms));
 
-	gw_diagnose_annotate(v->p.diag, m);
+	gw_monitor_annotate(v->p.diag, m);
 	gw_pub_stamp(v->p.pub, GW_TOPIC_ALARM, m);
 	if (change) {
 		json_object_set_new(m, "event", json_string("alarm"));
@@ -408,7 +408,7 @@ static void emit(const struct gw_analysis_result *r, double latency_s, void *use
 		gw_alarms_feature(v->p.alarms, r->features[i].name, r->features[i].value);
 	}
 	const bool rules_changed = gw_alarms_end(v->p.alarms);
-	const bool changed = gw_diagnose_block(v->p.diag, r) || rules_changed;
+	const bool changed = gw_monitor_block(v->p.diag, r) || rules_changed;
 	json_t *m = json_pack("{s:o,s:{s:I,s:o,s:o,s:s,s:o,s:o},s:{s:o,s:o,s:o},s:o,s:s,s:o}",
 			      "stream_time_s", num(r->t_end_s),
 			      "block", "index", (json_int_t)r->block, "t_start_s", num(r->t_start_s),
@@ -647,7 +647,7 @@ static bool consume(struct svc *v)
 			gw_log(LOG_ERR, "processing refused a block of %u frames: %s", b->n_frames,
 			       strerror(-r));
 		v->consumed++;
-		if (gw_diagnose_frames(v->p.diag, b))
+		if (gw_monitor_frames(v->p.diag, b))
 			send_alarm(v, true, (double)(b->first_frame + b->n_frames) / v->p.src->rate);
 		if (b->n_frames) {
 			double t = (double)(b->first_frame + b->n_frames) / v->p.src->rate;
@@ -799,7 +799,7 @@ int gw_service_run(const char *path)
 		       "bytes back to the last complete line", gw_eventlog_path(v->p.log),
 		       (unsigned long long)gw_eventlog_repaired(v->p.log));
 	json_t *last_alarm = gw_eventlog_last_alarm(v->p.log);
-	const enum gw_astate restored = gw_diagnose_restore_ack(v->p.diag, last_alarm);
+	const enum gw_astate restored = gw_monitor_restore_ack(v->p.diag, last_alarm);
 
 	json_decref(last_alarm);
 	if (restored)
@@ -826,7 +826,7 @@ int gw_service_run(const char *path)
 			{ NULL, v->sfd, ZMQ_POLLIN, 0 },
 			{ NULL, v->tfd, ZMQ_POLLIN, 0 },
 			{ NULL, gw_ring_data_fd(v->p.ring), ZMQ_POLLIN, 0 },
-			{ NULL, gw_diagnose_control_fd(v->p.diag), ZMQ_POLLIN, 0 },
+			{ NULL, gw_monitor_control_fd(v->p.diag), ZMQ_POLLIN, 0 },
 		};
 		const int n_items = items[4].fd >= 0 ? 5 : 4;
 		const long timeout = (!v->stalled && gw_ring_used(v->p.ring)) ? 0 : -1;
@@ -841,8 +841,8 @@ int gw_service_run(const char *path)
 		if (items[0].revents)
 			gw_pub_on_readable(v->p.pub);
 		if (n_items > 4 && items[4].revents) {
-			gw_diagnose_control_readable(v->p.diag);
-			if (gw_diagnose_take_pending(v->p.diag))
+			gw_monitor_control_readable(v->p.diag);
+			if (gw_monitor_take_pending(v->p.diag))
 				send_alarm(v, true, v->stream_time_s);
 		}
 		if (items[3].revents)
@@ -897,7 +897,7 @@ int gw_service_check_config(const char *path)
 	struct gw_config *cfg = malloc(sizeof *cfg);
 	struct gw_featref *bl = NULL;
 	struct gw_alarms *al = NULL;
-	struct gw_diagnose *dg = NULL;
+	struct gw_monitor *dg = NULL;
 	struct gw_zap_cfg curve = { 0 };
 	char err[GW_ERR_MAX] = "";
 	int status = 1;
@@ -953,7 +953,7 @@ int gw_service_check_config(const char *path)
 		goto out;
 	if (gw_alarms_new(cfg, bl, &al, err) < 0)
 		goto out;
-	if (gw_diagnose_new(cfg, cfg->source.rate, 1, false, &dg, err) < 0)
+	if (gw_monitor_new(cfg, cfg->source.rate, 1, false, &dg, err) < 0)
 		goto out;
 	if (gw_zap_cfg_load(&cfg->publish, &curve, err) < 0)
 		goto out;
@@ -964,7 +964,7 @@ out:
 	else
 		printf("%s: configuration OK\n", path);
 	gw_alarms_free(al);
-	gw_diagnose_free(dg);
+	gw_monitor_free(dg);
 	gw_featref_free(bl);
 	gw_zap_cfg_clear(&curve);
 	free(cfg);

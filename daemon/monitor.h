@@ -1,4 +1,4 @@
-/* gearwatchd's diagnosis stage: analysis results -> diagnostic features (dfeat.h) ->
+/* gearwatchd's condition monitor: analysis results -> diagnostic features (dfeat.h) ->
  * diagnosis (diagnosis.h) -> alarm state (alarmstate.h), plus event capture (capture.h),
  * live baseline learning and the control socket (control.h).
  *
@@ -7,17 +7,17 @@
  * signatures.json beside the configuration file, when it exists). With neither, the stage
  * is off and says so in its status; with signatures only, it compares with the model's
  * healthy signature.
- * Alarm messages (gw_diagnose_annotate) gain, besides the threshold rules' fields:
+ * Alarm messages (gw_monitor_annotate) gain, besides the threshold rules' fields:
  *   "state": the higher of the rules' and the diagnosis' state, "diagnosis_state",
  *   "acknowledged", "faults": [{component, planet (when known), kind, severity, confidence,
  *   z, evidence: [{feature, order, db_over_baseline}]}], "rpm", "stream_time_s",
  *   "diagnosis": {status, reason, reference, z: {sun, planet, ring}, score, lines,
  *   sensor_faults: [{sensor, kind}]}, "block", "capture": the WAV of the event (or null),
  *   "capture_error" when one failed, "ack_restored" (the level acknowledged before a restart,
- *   see gw_diagnose_restore_ack) while it holds, and the publisher adds "seq" and
+ *   see gw_monitor_restore_ack) while it holds, and the publisher adds "seq" and
  *   "wall_time". */
-#ifndef GW_DIAGNOSE_H
-#define GW_DIAGNOSE_H
+#ifndef GW_MONITOR_H
+#define GW_MONITOR_H
 
 #include <jansson.h>
 #include <stdbool.h>
@@ -27,49 +27,49 @@
 #include "io/config.h"
 #include "source.h"
 
-struct gw_diagnose;
+struct gw_monitor;
 
 /* eff: the effective configuration (sidecar channel map applied). with_control: open the
  * control socket in the state directory. -EINVAL with err for unreadable references. */
-int gw_diagnose_new(const struct gw_config *eff, double rate_hz, int channels,
-		    bool with_control, struct gw_diagnose **out, char err[GW_ERR_MAX]);
-void gw_diagnose_free(struct gw_diagnose *d);
+int gw_monitor_new(const struct gw_config *eff, double rate_hz, int channels,
+		    bool with_control, struct gw_monitor **out, char err[GW_ERR_MAX]);
+void gw_monitor_free(struct gw_monitor *d);
 
 /* The diagnosis' own alarm state (ok when d is NULL or the diagnosis is off). */
-enum gw_astate gw_diagnose_state(const struct gw_diagnose *d);
+enum gw_astate gw_monitor_state(const struct gw_monitor *d);
 
 /* Carry the alarm state, acknowledge and learning over a reload. */
-void gw_diagnose_inherit(struct gw_diagnose *d, struct gw_diagnose *old);
+void gw_monitor_inherit(struct gw_monitor *d, struct gw_monitor *old);
 
 /* After every analysis block; true when the alarm message should go out now (state,
  * acknowledge or sensor faults changed). */
-bool gw_diagnose_block(struct gw_diagnose *d, const struct gw_analysis_result *r);
+bool gw_monitor_block(struct gw_monitor *d, const struct gw_analysis_result *r);
 
 /* Every acquisition block (pre-trigger ring, capture file, no-tacho watch); true as above. */
-bool gw_diagnose_frames(struct gw_diagnose *d, const struct gw_block *b);
+bool gw_monitor_frames(struct gw_monitor *d, const struct gw_block *b);
 
-void gw_diagnose_annotate(struct gw_diagnose *d, json_t *alarm_msg);
+void gw_monitor_annotate(struct gw_monitor *d, json_t *alarm_msg);
 
 /* The control socket's descriptor (-1 when none) and its service. */
-int gw_diagnose_control_fd(const struct gw_diagnose *d);
-void gw_diagnose_control_readable(struct gw_diagnose *d);
+int gw_monitor_control_fd(const struct gw_monitor *d);
+void gw_monitor_control_readable(struct gw_monitor *d);
 /* A control command (ack, status, learn-baseline [SECONDS]); new reference. */
-json_t *gw_diagnose_command(struct gw_diagnose *d, const char *cmd, const char *arg);
+json_t *gw_monitor_command(struct gw_monitor *d, const char *cmd, const char *arg);
 
 /* Set by a command that changed what the alarm message says (ack) when no recorder is set. */
-bool gw_diagnose_take_pending(struct gw_diagnose *d);
+bool gw_monitor_take_pending(struct gw_monitor *d);
 
 /* The recorder sends and logs the alarm message now; an ack calls it before the control
  * socket replies, so that a confirmed ack is in the event log (0, or negative errno with
  * err: the reply then says "logged": false and why). */
-typedef int (*gw_diagnose_record_fn)(void *user, char err[GW_ERR_MAX]);
-void gw_diagnose_set_recorder(struct gw_diagnose *d, gw_diagnose_record_fn fn, void *user);
+typedef int (*gw_monitor_record_fn)(void *user, char err[GW_ERR_MAX]);
+void gw_monitor_set_recorder(struct gw_monitor *d, gw_monitor_record_fn fn, void *user);
 
 /* The last alarm record of the event log before this start: when it says the diagnosis was
  * acknowledged at alert or danger, a raise of the diagnosis to that level or below comes up
  * acknowledged (a restart does not re-raise an alarm the operator already acknowledged),
  * until the state returns to ok or goes higher; a record with "ack_restored" (a run that
  * had not reached the alarm again) carries it on. Returns the level restored (ok: none). */
-enum gw_astate gw_diagnose_restore_ack(struct gw_diagnose *d, const json_t *last_alarm);
+enum gw_astate gw_monitor_restore_ack(struct gw_monitor *d, const json_t *last_alarm);
 
 #endif

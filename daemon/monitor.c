@@ -1,4 +1,4 @@
-#include "diagnose.h"
+#include "monitor.h"
 
 #include <errno.h>
 #include <libgen.h>
@@ -19,7 +19,7 @@
 
 #define LEARNED_FILE "baseline-learned.json"
 
-struct gw_diagnose {
+struct gw_monitor {
 	struct gw_config cfg;
 	double rate_hz;
 	struct gw_baseline *base;
@@ -41,7 +41,7 @@ struct gw_diagnose {
 	bool no_tacho, pending, tacho_high;
 	size_t sensor_faults;
 	unsigned long long diagnosed, gated, sensor_blocks;
-	gw_diagnose_record_fn record;
+	gw_monitor_record_fn record;
 	void *record_user;
 	enum gw_astate restored_ack;   /* acknowledged before the restart (event log) */
 	int ok_since_restore;          /* diagnosed blocks at ok while restored_ack holds */
@@ -50,10 +50,10 @@ struct gw_diagnose {
 
 static json_t *control_cb(const char *cmd, const char *arg, void *user)
 {
-	return gw_diagnose_command(user, cmd, arg);
+	return gw_monitor_command(user, cmd, arg);
 }
 
-static int rebuild_diag(struct gw_diagnose *d, char err[GW_ERR_MAX])
+static int rebuild_diag(struct gw_monitor *d, char err[GW_ERR_MAX])
 {
 	gw_diag_free(d->diag);
 	d->diag = NULL;
@@ -62,10 +62,10 @@ static int rebuild_diag(struct gw_diagnose *d, char err[GW_ERR_MAX])
 	return gw_diag_new(&d->cfg, d->base, d->sig, &d->diag, err);
 }
 
-int gw_diagnose_new(const struct gw_config *eff, double rate_hz, int channels,
-		    bool with_control, struct gw_diagnose **out, char err[GW_ERR_MAX])
+int gw_monitor_new(const struct gw_config *eff, double rate_hz, int channels,
+		    bool with_control, struct gw_monitor **out, char err[GW_ERR_MAX])
 {
-	struct gw_diagnose *d = calloc(1, sizeof *d);
+	struct gw_monitor *d = calloc(1, sizeof *d);
 	const struct gw_alarmstate_opts ao = {
 		eff->diagnosis.alert_z, eff->diagnosis.danger_z, eff->diagnosis.hysteresis_z,
 		eff->diagnosis.persist_k, eff->diagnosis.persist_n,
@@ -126,16 +126,16 @@ int gw_diagnose_new(const struct gw_config *eff, double rate_hz, int channels,
 	*out = d;
 	return 0;
 fail:
-	gw_diagnose_free(d);
+	gw_monitor_free(d);
 	return r < 0 ? r : -ENOMEM;
 }
 
-enum gw_astate gw_diagnose_state(const struct gw_diagnose *d)
+enum gw_astate gw_monitor_state(const struct gw_monitor *d)
 {
 	return d ? d->state : GW_ASTATE_OK;
 }
 
-void gw_diagnose_free(struct gw_diagnose *d)
+void gw_monitor_free(struct gw_monitor *d)
 {
 	if (!d)
 		return;
@@ -150,7 +150,7 @@ void gw_diagnose_free(struct gw_diagnose *d)
 	free(d);
 }
 
-void gw_diagnose_inherit(struct gw_diagnose *d, struct gw_diagnose *old)
+void gw_monitor_inherit(struct gw_monitor *d, struct gw_monitor *old)
 {
 	if (!old)
 		return;
@@ -183,7 +183,7 @@ void gw_diagnose_inherit(struct gw_diagnose *d, struct gw_diagnose *old)
 	d->tacho_high = old->tacho_high;
 }
 
-static void finish_learning(struct gw_diagnose *d)
+static void finish_learning(struct gw_monitor *d)
 {
 	struct gw_baseline *h = NULL;
 	char err[GW_ERR_MAX];
@@ -210,7 +210,7 @@ static void finish_learning(struct gw_diagnose *d)
 	       "[baseline] path to keep it over a restart)", gw_baseline_blocks(h), d->learned_path);
 }
 
-static void on_raise(struct gw_diagnose *d)
+static void on_raise(struct gw_monitor *d)
 {
 	char err[GW_ERR_MAX] = "";
 	int r;
@@ -227,7 +227,7 @@ static void on_raise(struct gw_diagnose *d)
 	}
 }
 
-bool gw_diagnose_block(struct gw_diagnose *d, const struct gw_analysis_result *r)
+bool gw_monitor_block(struct gw_monitor *d, const struct gw_analysis_result *r)
 {
 	const size_t faults_before = d->sensor_faults;
 	const bool was_acked = gw_alarmstate_acked(d->as);
@@ -279,7 +279,7 @@ bool gw_diagnose_block(struct gw_diagnose *d, const struct gw_analysis_result *r
 	       faults_before != d->sensor_faults || lapsed;
 }
 
-bool gw_diagnose_frames(struct gw_diagnose *d, const struct gw_block *b)
+bool gw_monitor_frames(struct gw_monitor *d, const struct gw_block *b)
 {
 	const int tc = d->cfg.has_tacho ? d->cfg.tacho.channel : -1;
 	const float hi = (float)(d->cfg.tacho.threshold_v + d->cfg.tacho.hysteresis_v),
@@ -323,7 +323,7 @@ bool gw_diagnose_frames(struct gw_diagnose *d, const struct gw_block *b)
 	return false;
 }
 
-bool gw_diagnose_take_pending(struct gw_diagnose *d)
+bool gw_monitor_take_pending(struct gw_monitor *d)
 {
 	const bool p = d->pending;
 
@@ -337,7 +337,7 @@ static enum gw_astate level_of(const char *s)
 		strcmp(s, "alert") == 0 ? GW_ASTATE_ALERT : GW_ASTATE_OK;
 }
 
-static json_t *diag_json(const struct gw_diagnose *d)
+static json_t *diag_json(const struct gw_monitor *d)
 {
 	json_t *o;
 
@@ -353,7 +353,7 @@ static json_t *diag_json(const struct gw_diagnose *d)
 	return o;
 }
 
-void gw_diagnose_annotate(struct gw_diagnose *d, json_t *m)
+void gw_monitor_annotate(struct gw_monitor *d, json_t *m)
 {
 	const enum gw_astate rules = level_of(json_string_value(json_object_get(m, "state")));
 	const enum gw_astate rules_prev = level_of(json_string_value(json_object_get(m, "previous")));
@@ -377,18 +377,18 @@ void gw_diagnose_annotate(struct gw_diagnose *d, json_t *m)
 		json_object_set_new(m, "ack_restored", json_string(gw_astate_name(d->restored_ack)));
 }
 
-int gw_diagnose_control_fd(const struct gw_diagnose *d)
+int gw_monitor_control_fd(const struct gw_monitor *d)
 {
 	return d->ctl ? gw_control_fd(d->ctl) : -1;
 }
 
-void gw_diagnose_control_readable(struct gw_diagnose *d)
+void gw_monitor_control_readable(struct gw_monitor *d)
 {
 	if (d->ctl)
 		gw_control_on_readable(d->ctl);
 }
 
-json_t *gw_diagnose_command(struct gw_diagnose *d, const char *cmd, const char *arg)
+json_t *gw_monitor_command(struct gw_monitor *d, const char *cmd, const char *arg)
 {
 	if (strcmp(cmd, "ack") == 0) {
 		const enum gw_astate s = gw_alarmstate_state(d->as);
@@ -463,13 +463,13 @@ json_t *gw_diagnose_command(struct gw_diagnose *d, const char *cmd, const char *
 			 "or learn-baseline [SECONDS])");
 }
 
-void gw_diagnose_set_recorder(struct gw_diagnose *d, gw_diagnose_record_fn fn, void *user)
+void gw_monitor_set_recorder(struct gw_monitor *d, gw_monitor_record_fn fn, void *user)
 {
 	d->record = fn;
 	d->record_user = user;
 }
 
-enum gw_astate gw_diagnose_restore_ack(struct gw_diagnose *d, const json_t *last_alarm)
+enum gw_astate gw_monitor_restore_ack(struct gw_monitor *d, const json_t *last_alarm)
 {
 	const enum gw_astate s = level_of(json_string_value(json_object_get(last_alarm,
 									    "diagnosis_state")));
