@@ -10,7 +10,7 @@
 #include "commands.h"
 #include "diag/baseline.h"
 #include "diag/dfeat.h"
-#include "plot_rec.h"
+#include "filerun.h"
 
 static const char usage_text[] =
 	"usage: gearwatch baseline learn FILE... [--config FILE] -o OUT.json\n"
@@ -114,7 +114,7 @@ int gw_cmd_baseline(int argc, char **argv)
 		size_t blocks = 0;
 
 		u.seen = 0;
-		if (gw_rec_analyze_file("gearwatch baseline", argv[i], &cfg, &u.eff, on_result, &u,
+		if (gw_filerun_analyze_file("gearwatch baseline", argv[i], &cfg, &u.eff, on_result, &u,
 					&blocks))
 			goto cleanup;
 		if (u.err) {

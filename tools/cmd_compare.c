@@ -1,5 +1,5 @@
 /* gearwatch compare: the seed's "compared and correlated" step. Both recordings go through
- * the same analysis (plot_rec.h), their averaged order spectra are compared in dB over the
+ * the same analysis (filerun.h), their averaged order spectra are compared in dB over the
  * analysed orders (Pearson correlation of 20 log10 amplitude, the simulated spectrum read at
  * the measured bins' orders) and so are the fault-family line levels (dB re the local mesh
  * line, every line of the sun, planet, ring and planet-pass families). Scale-free on
@@ -14,8 +14,8 @@
 
 #include "cli.h"
 #include "commands.h"
+#include "filerun.h"
 #include "plot_gp.h"
-#include "plot_rec.h"
 
 #define WHO "gearwatch compare"
 
@@ -65,7 +65,7 @@ static double db_amp(double a)
 }
 
 /* Spectrum s read at order o (linear interpolation between bins). */
-static double amp_at(const struct gw_rec_spectrum *s, double o)
+static double amp_at(const struct gw_filerun_spectrum *s, double o)
 {
 	const double x = o / s->order_step;
 	const size_t i = (size_t)x;
@@ -75,7 +75,7 @@ static double amp_at(const struct gw_rec_spectrum *s, double o)
 	return s->amp[i] + (x - (double)i) * (s->amp[i + 1] - s->amp[i]);
 }
 
-static json_t *side_json(const struct gw_rec *r, const struct gw_rec_spectrum *s)
+static json_t *side_json(const struct gw_filerun *r, const struct gw_filerun_spectrum *s)
 {
 	json_t *fam = json_object();
 
@@ -107,7 +107,7 @@ static void result_free(struct result *c)
 	free(c->forder);
 }
 
-static int correlate(const struct gw_rec_spectrum *m, const struct gw_rec_spectrum *s,
+static int correlate(const struct gw_filerun_spectrum *m, const struct gw_filerun_spectrum *s,
 		     double lo, double hi, struct result *c)
 {
 	size_t nl = 0;
@@ -153,8 +153,8 @@ static int correlate(const struct gw_rec_spectrum *m, const struct gw_rec_spectr
 	return 0;
 }
 
-static int draw(const struct result *c, const struct gw_rec *rm, const struct gw_rec *rs,
-		const struct gw_rec_spectrum *m, const char *png, int w, int h, const char *data_dir)
+static int draw(const struct result *c, const struct gw_filerun *rm, const struct gw_filerun *rs,
+		const struct gw_filerun_spectrum *m, const char *png, int w, int h, const char *data_dir)
 {
 	static const char *const colour[GW_FAMILY_COUNT] = { "#d62728", "#1f77b4", "#2ca02c",
 							      "#9467bd" };
@@ -294,23 +294,23 @@ int gw_cmd_compare(int argc, char **argv)
 		return 2;
 	}
 
-	struct gw_rec *rm = calloc(1, sizeof *rm), *rs = calloc(1, sizeof *rs);
-	struct gw_rec_spectrum sm = { 0 }, ss = { 0 };
+	struct gw_filerun *rm = calloc(1, sizeof *rm), *rs = calloc(1, sizeof *rs);
+	struct gw_filerun_spectrum sm = { 0 }, ss = { 0 };
 	struct result c = { 0 };
 
 	st = 1;
 	if (!rm || !rs)
 		goto out;
-	st = gw_rec_open(argv[optind], config, rm);
+	st = gw_filerun_open(argv[optind], config, rm);
 	if (st)
 		goto out;
-	st = gw_rec_open(argv[optind + 1], config, rs);
+	st = gw_filerun_open(argv[optind + 1], config, rs);
 	if (st)
 		goto out;
-	st = gw_rec_spectrum(rm, sensor, NULL, &sm, WHO);
+	st = gw_filerun_spectrum(rm, sensor, NULL, &sm, WHO);
 	if (st)
 		goto out;
-	st = gw_rec_spectrum(rs, sensor, NULL, &ss, WHO);
+	st = gw_filerun_spectrum(rs, sensor, NULL, &ss, WHO);
 	if (st)
 		goto out;
 	st = 1;
@@ -363,12 +363,12 @@ int gw_cmd_compare(int argc, char **argv)
 		st = draw(&c, rm, rs, &sm, png, w, h, data_dir);
 out:
 	result_free(&c);
-	gw_rec_spectrum_free(&sm);
-	gw_rec_spectrum_free(&ss);
+	gw_filerun_spectrum_free(&sm);
+	gw_filerun_spectrum_free(&ss);
 	if (rm)
-		gw_rec_close(rm);
+		gw_filerun_close(rm);
 	if (rs)
-		gw_rec_close(rs);
+		gw_filerun_close(rs);
 	free(rm);
 	free(rs);
 	return st;

@@ -14,7 +14,7 @@
 #include "diag/dfeat.h"
 #include "diag/diagnosis.h"
 #include "diag/signature.h"
-#include "plot_rec.h"
+#include "filerun.h"
 
 static const char usage_text[] =
 	"usage: gearwatch diagnose FILE... [--config FILE] [--baseline FILE]\n"
@@ -161,7 +161,7 @@ int gw_cmd_diagnose(int argc, char **argv)
 		}
 		u.worst = GW_ASTATE_OK;
 		u.worst_faults[0] = 0;
-		if (gw_rec_analyze_file("gearwatch diagnose", argv[i], &cfg, &u.eff, on_result, &u,
+		if (gw_filerun_analyze_file("gearwatch diagnose", argv[i], &cfg, &u.eff, on_result, &u,
 					NULL))
 			goto cleanup;
 		if (!u.json)

@@ -1,5 +1,5 @@
 /* gearwatch plot: the pictures a gear engineer looks at, drawn by gnuplot from numbers the
- * project's own C computes (plot_rec.h runs common/dsp/analysis.h over a recording; plot_gp.h
+ * project's own C computes (filerun.h runs common/dsp/analysis.h over a recording; plot_gp.h
  * writes the data files and the script). One function per kind. */
 #define _GNU_SOURCE /* strptime, timegm */
 #include <errno.h>
@@ -18,8 +18,8 @@
 #include "dsp/kinematics.h"
 #include "dsp/tacho.h"
 #include "dsp/tsa.h"
+#include "filerun.h"
 #include "plot_gp.h"
-#include "plot_rec.h"
 
 #define WHO "gearwatch plot"
 #define G_MS2 9.80665
@@ -189,17 +189,17 @@ static double bin_peak(const double *amp, size_t n, double step, double x)
 
 static int plot_spectrum(const struct plot_args *a)
 {
-	struct gw_rec rec;
-	struct gw_rec_spectrum s;
+	struct gw_filerun rec;
+	struct gw_filerun_spectrum s;
 	struct gw_kinematics kin;
 	struct gw_gp *g = NULL;
 	char tbuf[512], q[600];
 	FILE *f, *sc;
-	int st = gw_rec_open(a->input, a->config, &rec);
+	int st = gw_filerun_open(a->input, a->config, &rec);
 
 	if (st)
 		return st;
-	st = gw_rec_spectrum(&rec, a->sensor, NULL, &s, WHO);
+	st = gw_filerun_spectrum(&rec, a->sensor, NULL, &s, WHO);
 	if (st)
 		goto out_rec;
 	st = 1;
@@ -307,9 +307,9 @@ static int plot_spectrum(const struct plot_args *a)
 	g = NULL;
 out:
 	gw_gp_end(g);
-	gw_rec_spectrum_free(&s);
+	gw_filerun_spectrum_free(&s);
 out_rec:
-	gw_rec_close(&rec);
+	gw_filerun_close(&rec);
 	return st;
 }
 
@@ -350,23 +350,23 @@ static void on_map_row(const struct gw_analysis_map_row *row, void *user)
 
 static int plot_ordermap(const struct plot_args *a)
 {
-	struct gw_rec rec;
+	struct gw_filerun rec;
 	struct gw_analysis_opts o;
 	struct gw_kinematics kin;
 	struct map_acc m = { 0 };
 	struct gw_gp *g = NULL;
 	char tbuf[512], q[600];
 	FILE *sc;
-	int st = gw_rec_open(a->input, a->config, &rec);
+	int st = gw_filerun_open(a->input, a->config, &rec);
 
 	if (st)
 		return st;
 	st = 1;
-	if (gw_rec_sensor(&rec, a->sensor, WHO) < 0) {
+	if (gw_filerun_sensor(&rec, a->sensor, WHO) < 0) {
 		st = 2;
 		goto out;
 	}
-	if (a->sensor && gw_rec_sensor(&rec, a->sensor, WHO) != 0)
+	if (a->sensor && gw_filerun_sensor(&rec, a->sensor, WHO) != 0)
 		fprintf(stderr, WHO ": note: the order map is of the first sensor, %s\n",
 			rec.cfg.sensor[0].name);
 	gw_kin_compute(&rec.cfg.gearbox, 1, &kin);
@@ -388,7 +388,7 @@ static int plot_ordermap(const struct plot_args *a)
 		goto out;
 	fprintf(m.f, "# %s %s: input_rpm order amplitude_m/s^2 (one block per map row)\n", rec.path,
 		rec.cfg.sensor[0].name);
-	st = gw_rec_analyse(&rec, &o, WHO);
+	st = gw_filerun_analyse(&rec, &o, WHO);
 	fclose(m.f);
 	if (st)
 		goto out;
@@ -429,14 +429,14 @@ static int plot_ordermap(const struct plot_args *a)
 	g = NULL;
 out:
 	gw_gp_end(g);
-	gw_rec_close(&rec);
+	gw_filerun_close(&rec);
 	return st;
 }
 
 /* ---- signal ----------------------------------------------------------------------------- */
 
 /* Input shaft Hz over [t0, t1] from the tacho channel through the project's tacho. */
-static int tacho_input_hz(struct gw_rec *rec, double t0, double t1, double *input_hz)
+static int tacho_input_hz(struct gw_filerun *rec, double t0, double t1, double *input_hz)
 {
 	struct gw_tacho_opts to;
 	struct gw_tacho *t = NULL;
@@ -457,10 +457,10 @@ static int tacho_input_hz(struct gw_rec *rec, double t0, double t1, double *inpu
 	to.pulses_per_rev = rec->cfg.tacho.pulses_per_rev;
 	if (gw_tacho_new(&to, &t) < 0)
 		goto out;
-	gw_rec_seek(rec, 0);
+	gw_filerun_seek(rec, 0);
 	/* a few seconds beyond the window so that the angle is known over all of it */
 	while ((double)pos / rec->rate_hz < t1 + 3) {
-		int64_t n = gw_rec_read(rec, buf, chunk);
+		int64_t n = gw_filerun_read(rec, buf, chunk);
 
 		if (n <= 0)
 			break;
@@ -491,19 +491,19 @@ out:
 
 static int plot_signal(const struct plot_args *a)
 {
-	struct gw_rec rec;
+	struct gw_filerun rec;
 	struct gw_kinematics kin;
 	struct gw_gp *g = NULL;
 	float *buf = NULL;
 	char tbuf[512], q[600];
 	double input_hz = 0;
 	FILE *f, *sc;
-	int st = gw_rec_open(a->input, a->config, &rec), idx;
+	int st = gw_filerun_open(a->input, a->config, &rec), idx;
 
 	if (st)
 		return st;
 	st = 2;
-	idx = gw_rec_sensor(&rec, a->sensor, WHO);
+	idx = gw_filerun_sensor(&rec, a->sensor, WHO);
 	if (idx < 0)
 		goto out;
 	st = 1;
@@ -541,7 +541,7 @@ static int plot_signal(const struct plot_args *a)
 			faults = FAULT_SUN | FAULT_PLANET;
 	}
 	buf = malloc(sizeof *buf * (size_t)(nf * rec.channels));
-	if (!buf || gw_rec_seek(&rec, f0) < 0 || gw_rec_read(&rec, buf, nf) != nf) {
+	if (!buf || gw_filerun_seek(&rec, f0) < 0 || gw_filerun_read(&rec, buf, nf) != nf) {
 		fprintf(stderr, WHO ": %s: cannot read %lld frames at %lld\n", rec.path,
 			(long long)nf, (long long)f0);
 		goto out;
@@ -620,7 +620,7 @@ static int plot_signal(const struct plot_args *a)
 out:
 	free(buf);
 	gw_gp_end(g);
-	gw_rec_close(&rec);
+	gw_filerun_close(&rec);
 	return st;
 }
 
@@ -628,7 +628,7 @@ out:
 
 static int plot_tsa(const struct plot_args *a)
 {
-	struct gw_rec rec;
+	struct gw_filerun rec;
 	struct gw_kinematics kin;
 	struct gw_tacho_opts to;
 	struct gw_cot_opts co = { 0 };
@@ -639,12 +639,12 @@ static int plot_tsa(const struct plot_args *a)
 	double *avg = NULL, *planets = NULL, *work = NULL;
 	char tbuf[512], q[600];
 	FILE *f, *sc;
-	int st = gw_rec_open(a->input, a->config, &rec), idx;
+	int st = gw_filerun_open(a->input, a->config, &rec), idx;
 
 	if (st)
 		return st;
 	st = 2;
-	idx = gw_rec_sensor(&rec, a->sensor, WHO);
+	idx = gw_filerun_sensor(&rec, a->sensor, WHO);
 	if (idx < 0)
 		goto out;
 	st = 1;
@@ -685,7 +685,7 @@ static int plot_tsa(const struct plot_args *a)
 	uint64_t epoch = gw_cot_epoch(cot);
 
 	for (;;) {
-		int64_t n = gw_rec_read(&rec, buf, 4096);
+		int64_t n = gw_filerun_read(&rec, buf, 4096);
 		const int map = sens->channel;
 
 		if (n <= 0)
@@ -804,7 +804,7 @@ out:
 	gw_cot_free(cot);
 	gw_tacho_free(t);
 	gw_gp_end(g);
-	gw_rec_close(&rec);
+	gw_filerun_close(&rec);
 	return st;
 }
 

@@ -1,4 +1,4 @@
-#include "plot_rec.h"
+#include "filerun.h"
 
 #include <errno.h>
 #include <math.h>
@@ -10,7 +10,7 @@
 
 #define READ_FRAMES 4096
 
-int gw_rec_open(const char *path, const char *config, struct gw_rec *r)
+int gw_filerun_open(const char *path, const char *config, struct gw_filerun *r)
 {
 	const struct gw_recording_info *in;
 	char err[GW_ERR_MAX];
@@ -24,7 +24,7 @@ int gw_rec_open(const char *path, const char *config, struct gw_rec *r)
 	if (gw_recording_open(path, r->cfg.source.full_scale_v, &r->rec, err) < 0 ||
 	    gw_recording_map(r->rec, GW_MAP_AUTO, &r->cfg, err) < 0) {
 		fprintf(stderr, "%s\n", err);
-		gw_rec_close(r);
+		gw_filerun_close(r);
 		return 1;
 	}
 	in = gw_recording_info(r->rec);
@@ -36,25 +36,25 @@ int gw_rec_open(const char *path, const char *config, struct gw_rec *r)
 	return 0;
 }
 
-void gw_rec_close(struct gw_rec *r)
+void gw_filerun_close(struct gw_filerun *r)
 {
 	gw_recording_close(r->rec);
 	r->rec = NULL;
 }
 
-int64_t gw_rec_read(struct gw_rec *r, float *buf, int64_t n)
+int64_t gw_filerun_read(struct gw_filerun *r, float *buf, int64_t n)
 {
 	char err[GW_ERR_MAX];
 
 	return gw_recording_read(r->rec, buf, n, &r->bad_samples, err);
 }
 
-int gw_rec_seek(struct gw_rec *r, int64_t frame)
+int gw_filerun_seek(struct gw_filerun *r, int64_t frame)
 {
 	return gw_recording_seek(r->rec, frame);
 }
 
-int gw_rec_sensor(const struct gw_rec *r, const char *name, const char *who)
+int gw_filerun_sensor(const struct gw_filerun *r, const char *name, const char *who)
 {
 	if (r->cfg.n_sensors == 0) {
 		fprintf(stderr, "%s: %s: no accelerometer (neither its sidecar nor %s names one)\n",
@@ -73,7 +73,7 @@ int gw_rec_sensor(const struct gw_rec *r, const char *name, const char *who)
 	return -ENOENT;
 }
 
-int gw_rec_analyse(struct gw_rec *r, const struct gw_analysis_opts *opts, const char *who)
+int gw_filerun_analyse(struct gw_filerun *r, const struct gw_analysis_opts *opts, const char *who)
 {
 	struct gw_analysis *a = NULL;
 	float *buf = NULL;
@@ -87,10 +87,10 @@ int gw_rec_analyse(struct gw_rec *r, const struct gw_analysis_opts *opts, const 
 		return 1;
 	}
 	buf = malloc(sizeof *buf * READ_FRAMES * (size_t)r->channels);
-	if (!buf || gw_rec_seek(r, 0) < 0)
+	if (!buf || gw_filerun_seek(r, 0) < 0)
 		goto out;
 	for (;;) {
-		int64_t n = gw_rec_read(r, buf, READ_FRAMES);
+		int64_t n = gw_filerun_read(r, buf, READ_FRAMES);
 
 		if (n <= 0)
 			break;
@@ -123,7 +123,7 @@ static void count(const struct gw_analysis_result *r, void *user)
 	c->fn(r, c->user);
 }
 
-int gw_rec_analyze_file(const char *prog, const char *file, const struct gw_config *cfg_in,
+int gw_filerun_analyze_file(const char *prog, const char *file, const struct gw_config *cfg_in,
 			struct gw_config *effective,
 			void (*on_result)(const struct gw_analysis_result *r, void *user),
 			void *user, size_t *blocks)
@@ -189,7 +189,7 @@ out:
 
 static void on_block(const struct gw_analysis_result *res, void *user)
 {
-	struct gw_rec_spectrum *s = user;
+	struct gw_filerun_spectrum *s = user;
 	const struct gw_accel_result *acc = NULL;
 
 	for (size_t i = 0; i < res->n_accel; i++)
@@ -222,11 +222,11 @@ static void on_block(const struct gw_analysis_result *res, void *user)
 	s->blocks++;
 }
 
-int gw_rec_spectrum(struct gw_rec *r, const char *sensor, const struct gw_analysis_opts *opts,
-		    struct gw_rec_spectrum *s, const char *who)
+int gw_filerun_spectrum(struct gw_filerun *r, const char *sensor, const struct gw_analysis_opts *opts,
+		    struct gw_filerun_spectrum *s, const char *who)
 {
 	struct gw_analysis_opts o;
-	int idx = gw_rec_sensor(r, sensor, who), st;
+	int idx = gw_filerun_sensor(r, sensor, who), st;
 
 	memset(s, 0, sizeof *s);
 	if (idx < 0)
@@ -239,7 +239,7 @@ int gw_rec_spectrum(struct gw_rec *r, const char *sensor, const struct gw_analys
 	o.on_result = on_block;
 	o.on_map = NULL;
 	o.user = s;
-	st = gw_rec_analyse(r, &o, who);
+	st = gw_filerun_analyse(r, &o, who);
 	if (st)
 		return st;
 	if (s->blocks == 0 || !s->power || !s->fpower) {
@@ -268,7 +268,7 @@ int gw_rec_spectrum(struct gw_rec *r, const char *sensor, const struct gw_analys
 	return 0;
 }
 
-void gw_rec_spectrum_free(struct gw_rec_spectrum *s)
+void gw_filerun_spectrum_free(struct gw_filerun_spectrum *s)
 {
 	free(s->power);
 	free(s->fpower);

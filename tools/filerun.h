@@ -1,15 +1,16 @@
-/* Recordings for the commands: a WAV (or any libsndfile format) plus its sidecar, read as
+/* A recording run through the analysis, for the commands (simrun.h does the same for a
+ * simulated run): a WAV (or any libsndfile format) plus its sidecar, read as
  * volts, and the project's analysis (common/dsp/analysis.h) run over the whole file.
  *
  * Conventions are common/io/recording.h's (shared with the replay source): float files hold
  * volts, integer files +/-1.0 at full scale times [source] full_scale_v, non-finite samples
  * are read as 0 and counted; the sidecar (rec.wav -> rec.json), when there is one, replaces
- * the config's sensors and tacho. gw_rec_spectrum keeps the power average of one
+ * the config's sensors and tacho. gw_filerun_spectrum keeps the power average of one
  * sensor's block order spectra and frequency spectra and, from the averaged order spectrum,
  * the sideband family levels (gw_metrics_families), so that a picture and `compare` show the
  * same numbers as the daemon's features, over the whole recording. */
-#ifndef GW_PLOT_REC_H
-#define GW_PLOT_REC_H
+#ifndef GW_FILERUN_H
+#define GW_FILERUN_H
 
 #include <stdbool.h>
 #include <stdint.h>
@@ -19,7 +20,7 @@
 #include "io/config.h"
 #include "io/recording.h"
 
-struct gw_rec {
+struct gw_filerun {
 	struct gw_config cfg;      /* effective: the sidecar's channel map when there is one */
 	char path[4096];
 	double rate_hz;
@@ -32,32 +33,32 @@ struct gw_rec {
 };
 
 /* config: NULL for the default. 0 or an exit status with the message printed. */
-int gw_rec_open(const char *path, const char *config, struct gw_rec *r);
-void gw_rec_close(struct gw_rec *r);
+int gw_filerun_open(const char *path, const char *config, struct gw_filerun *r);
+void gw_filerun_close(struct gw_filerun *r);
 
 /* Up to n frames of volts into buf (n * channels floats): frames read, 0 at the end, < 0 on a
  * read error. */
-int64_t gw_rec_read(struct gw_rec *r, float *buf, int64_t n);
-int gw_rec_seek(struct gw_rec *r, int64_t frame);
+int64_t gw_filerun_read(struct gw_filerun *r, float *buf, int64_t n);
+int gw_filerun_seek(struct gw_filerun *r, int64_t frame);
 
 /* Index into r->cfg.sensor of the sensor called name (NULL: the first); -ENOENT after
  * printing the valid names. */
-int gw_rec_sensor(const struct gw_rec *r, const char *name, const char *who);
+int gw_filerun_sensor(const struct gw_filerun *r, const char *name, const char *who);
 
 /* Push the whole recording (from the start) through an analysis with opts. 0 or an exit
  * status with the message printed. */
-int gw_rec_analyse(struct gw_rec *r, const struct gw_analysis_opts *opts, const char *who);
+int gw_filerun_analyse(struct gw_filerun *r, const struct gw_analysis_opts *opts, const char *who);
 
 /* Run cfg, updated from the sidecar beside file when there is one, over the recording: the
  * baseline and diagnose commands. The effective configuration is left in *effective (may be
  * NULL); the number of analysis blocks in *blocks (may be NULL). 0, or 1 with the message
  * printed as "prog: ...". */
-int gw_rec_analyze_file(const char *prog, const char *file, const struct gw_config *cfg,
+int gw_filerun_analyze_file(const char *prog, const char *file, const struct gw_config *cfg,
 			struct gw_config *effective,
 			void (*on_result)(const struct gw_analysis_result *r, void *user),
 			void *user, size_t *blocks);
 
-struct gw_rec_spectrum {
+struct gw_filerun_spectrum {
 	const char *sensor;        /* the name looked for */
 	size_t blocks;
 	enum gw_shaft ref;
@@ -81,9 +82,9 @@ struct gw_rec_spectrum {
 };
 
 /* Analyse r and average sensor's spectra (opts: analysis options, NULL for the config's).
- * 0 or an exit status with the message printed; s is freed by gw_rec_spectrum_free. */
-int gw_rec_spectrum(struct gw_rec *r, const char *sensor, const struct gw_analysis_opts *opts,
-		    struct gw_rec_spectrum *s, const char *who);
-void gw_rec_spectrum_free(struct gw_rec_spectrum *s);
+ * 0 or an exit status with the message printed; s is freed by gw_filerun_spectrum_free. */
+int gw_filerun_spectrum(struct gw_filerun *r, const char *sensor, const struct gw_analysis_opts *opts,
+		    struct gw_filerun_spectrum *s, const char *who);
+void gw_filerun_spectrum_free(struct gw_filerun_spectrum *s);
 
 #endif
