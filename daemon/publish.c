@@ -5,7 +5,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 #include <zmq.h>
 
 struct gw_pub {
@@ -24,30 +23,6 @@ static const char *const kinds[GW_TOPIC_COUNT] = { "alarm", "features", "status"
 const char *gw_topic_kind(enum gw_topic t)
 {
 	return (unsigned)t < GW_TOPIC_COUNT ? kinds[t] : "?";
-}
-
-double gw_wall_now(void)
-{
-	struct timespec ts;
-
-	clock_gettime(CLOCK_REALTIME, &ts);
-	return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
-}
-
-void gw_format_wall_time(double unix_s, char out[32])
-{
-	time_t sec = (time_t)floor(unix_s);
-	int ms = (int)((unix_s - (double)sec) * 1000);
-	struct tm tm;
-
-	if (ms > 999)
-		ms = 999;
-	if (ms < 0)
-		ms = 0;
-	gmtime_r(&sec, &tm);
-	size_t n = strftime(out, 32, "%Y-%m-%dT%H:%M:%S", &tm);
-
-	snprintf(out + n, 32 - n, ".%03uZ", (unsigned)ms % 1000u);
 }
 
 int gw_pub_new(void *zmq_ctx, const char *endpoint, int hwm, const char *machine,

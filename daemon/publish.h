@@ -19,6 +19,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+#include "base/clock.h"
 #include "io/config.h"
 #include "net/zapauth.h"
 
@@ -56,9 +57,5 @@ int gw_pub_subscriptions(const struct gw_pub *p);
 uint64_t gw_pub_sent(const struct gw_pub *p, enum gw_topic t);
 uint64_t gw_pub_errors(const struct gw_pub *p);
 const char *gw_pub_endpoint(const struct gw_pub *p);
-
-/* "2026-12-14T23:40:00.123Z" for a CLOCK_REALTIME instant. */
-void gw_format_wall_time(double unix_s, char out[32]);
-double gw_wall_now(void);
 
 #endif

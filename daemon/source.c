@@ -2,17 +2,7 @@
 #include "source.h"
 
 #include <errno.h>
-#include <stdarg.h>
-#include <stdio.h>
 #include <time.h>
-
-uint64_t gw_now_ns(void)
-{
-	struct timespec ts;
-
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return (uint64_t)ts.tv_sec * 1000000000u + (uint64_t)ts.tv_nsec;
-}
 
 bool gw_source_wait_until(const struct gw_source *s, uint64_t deadline_ns)
 {
@@ -57,13 +47,4 @@ void gw_source_can_map(const struct gw_config *cfg, struct gw_can_map *map)
 	map->pulses_per_rev = cfg->has_tacho ? cfg->tacho.pulses_per_rev : 1;
 	map->threshold_v = cfg->tacho.threshold_v;
 	map->block_frames = cfg->source.block_frames;
-}
-
-void gw_errf(char *err, const char *fmt, ...)
-{
-	va_list ap;
-
-	va_start(ap, fmt);
-	vsnprintf(err, GW_ERR_MAX, fmt, ap);
-	va_end(ap);
 }

@@ -13,6 +13,8 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+#include "base/clock.h"
+#include "base/err.h"
 #include "io/can_decode.h"
 #include "io/config.h"
 
@@ -94,10 +96,5 @@ void gw_source_can_map(const struct gw_config *cfg, struct gw_can_map *map);
 
 /* Wait until the monotonic deadline or until stop_fd is readable; true when stopping. */
 bool gw_source_wait_until(const struct gw_source *s, uint64_t deadline_ns);
-
-uint64_t gw_now_ns(void);
-
-/* snprintf into an error buffer of GW_ERR_MAX bytes (messages are cut, never overflow). */
-void gw_errf(char *err, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
 #endif

@@ -12,11 +12,11 @@
 #include <stdbool.h>
 #include <stddef.h>
 
+#include "base/err.h"
 #include "dsp/kinematics.h"
 
 #define GW_MAX_SENSORS 16
 #define GW_NAME_MAX 32
-#define GW_ERR_MAX 512
 #define GW_MAX_STREAM_CHANNELS 64
 
 enum gw_shaft { GW_SHAFT_INPUT, GW_SHAFT_CARRIER };

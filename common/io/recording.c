@@ -2,7 +2,6 @@
 
 #include <errno.h>
 #include <math.h>
-#include <stdarg.h>
 #include <sndfile.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -16,17 +15,6 @@ struct gw_recording {
 	float gain;                  /* full_scale_v for integer files, 1 for float */
 };
 
-/* vsnprintf: a message may be cut to GW_ERR_MAX, which snprintf would warn about */
-static void errf(char *err, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
-static void errf(char *err, const char *fmt, ...)
-{
-	va_list ap;
-
-	va_start(ap, fmt);
-	vsnprintf(err, GW_ERR_MAX, fmt, ap);
-	va_end(ap);
-}
-
 int gw_recording_open(const char *path, double full_scale_v, struct gw_recording **out,
 		      char err[GW_ERR_MAX])
 {
@@ -36,12 +24,12 @@ int gw_recording_open(const char *path, double full_scale_v, struct gw_recording
 
 	*out = NULL;
 	if (!rec) {
-		errf(err, "%s: out of memory", path);
+		gw_errf(err, "%s: out of memory", path);
 		return -ENOMEM;
 	}
 	rec->sf = sf_open(path, SFM_READ, &sfi);
 	if (!rec->sf) {
-		errf(err, "%s: cannot read as a recording: %s", path,
+		gw_errf(err, "%s: cannot read as a recording: %s", path,
 			 sf_strerror(NULL));
 		free(rec);
 		return -EINVAL;
@@ -69,12 +57,12 @@ int gw_recording_map(struct gw_recording *rec, enum gw_channel_map mode, struct 
 	if (mode == GW_MAP_CONFIG)
 		return 0;
 	if (gw_sidecar_path_for(in->path, side, sizeof side) < 0) {
-		errf(err, "%s: path too long for its sidecar", in->path);
+		gw_errf(err, "%s: path too long for its sidecar", in->path);
 		return -ENAMETOOLONG;
 	}
 	sc = malloc(sizeof *sc);
 	if (!sc) {
-		errf(err, "%s: out of memory", side);
+		gw_errf(err, "%s: out of memory", side);
 		return -ENOMEM;
 	}
 	r = gw_sidecar_read(side, sc, err);
@@ -86,13 +74,13 @@ int gw_recording_map(struct gw_recording *rec, enum gw_channel_map mode, struct 
 	if (r < 0)
 		goto out;
 	if (fabs(sc->rate - in->rate_hz) > 1e-6 * in->rate_hz) {
-		errf(err, "%s: rate %g Hz but %s is at %d Hz", side, sc->rate,
+		gw_errf(err, "%s: rate %g Hz but %s is at %d Hz", side, sc->rate,
 			 in->path, in->rate_hz);
 		r = -EINVAL;
 		goto out;
 	}
 	if ((int)sc->n_channels != in->channels) {
-		errf(err, "%s: %zu channels but %s has %d", side, sc->n_channels,
+		gw_errf(err, "%s: %zu channels but %s has %d", side, sc->n_channels,
 			 in->path, in->channels);
 		r = -EINVAL;
 		goto out;
@@ -115,19 +103,19 @@ int gw_recording_check_map(const struct gw_recording *rec, const struct gw_confi
 
 	for (size_t i = 0; i < cfg->n_sensors; i++)
 		if (cfg->sensor[i].channel >= in->channels) {
-			errf(err,
+			gw_errf(err,
 				 "%s has %d channel(s) but sensor '%s' is on channel %d (%s)",
 				 in->path, in->channels, cfg->sensor[i].name, cfg->sensor[i].channel,
 				 from);
 			return -EINVAL;
 		}
 	if (!cfg->n_sensors || !cfg->has_tacho) {
-		errf(err, "%s: the channel map needs an accelerometer and a tacho",
+		gw_errf(err, "%s: the channel map needs an accelerometer and a tacho",
 			 from);
 		return -EINVAL;
 	}
 	if (cfg->tacho.channel >= in->channels) {
-		errf(err, "%s has %d channel(s) but the tacho is on channel %d (%s)",
+		gw_errf(err, "%s has %d channel(s) but the tacho is on channel %d (%s)",
 			 in->path, in->channels, cfg->tacho.channel, from);
 		return -EINVAL;
 	}
@@ -147,7 +135,7 @@ int64_t gw_recording_read(struct gw_recording *rec, float *volts, int64_t n_fram
 
 	if (got <= 0) {
 		if (sf_error(rec->sf)) {
-			errf(err, "%s: read error: %s", rec->info.path,
+			gw_errf(err, "%s: read error: %s", rec->info.path,
 				 sf_strerror(rec->sf));
 			return -EIO;
 		}

@@ -27,7 +27,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "io/config.h"
+#include "base/err.h"
 
 #define GW_KEY_BYTES 32
 #define GW_KEY_Z85_LEN 40
