@@ -43,7 +43,7 @@ WARN := -Wall -Wextra -Wshadow -Wmissing-prototypes -Wformat=2 $(if $(filter 1,$
 INC_common := -Icommon
 INC_model  := -Icommon
 INC_daemon := -Icommon
-INC_tools  := -Icommon -Imodel -Idaemon
+INC_tools  := -Icommon -Imodel
 INC_tests  := -Icommon -Imodel -Idaemon -Itools
 inc_for = $(INC_$(firstword $(subst /, ,$(1))))
 DEFS := -DGW_SYSCONFDIR='"$(SYSCONFDIR)"' -DGW_DATADIR='"$(DATADIR)"'
@@ -78,7 +78,7 @@ LIBMODEL  := $(BUILD)/libgwmodel.a
 LIBDAEMON := $(BUILD)/libgwdaemon.a
 LIBS      := $(LIBDAEMON) $(LIBMODEL) $(LIBCOMMON)
 DAEMON_LIBS := $(LIBDAEMON) $(LIBCOMMON)
-TOOLS_LIBS  := $(LIBDAEMON) $(LIBMODEL) $(LIBCOMMON)
+TOOLS_LIBS  := $(LIBMODEL) $(LIBCOMMON)
 UNIT_BIN  := $(patsubst tests/unit/%.c,$(BUILD)/tests/%,$(UNIT_SRC))
 BENCH_BIN := $(patsubst tests/bench/%.c,$(BUILD)/bench/%,$(BENCH_SRC))
 ALL_OBJ   := $(call obj,$(COMMON_SRC) $(MODEL_SRC) $(DAEMON_SRC) daemon/main.c $(TOOLS_SRC) $(UNIT_SRC) $(BENCH_SRC))

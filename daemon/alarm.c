@@ -22,11 +22,6 @@ struct gw_alarms {
 	enum gw_level state, previous;
 };
 
-const char *gw_level_name(enum gw_level l)
-{
-	return l == GW_LEVEL_DANGER ? "danger" : l == GW_LEVEL_ALERT ? "alert" : "ok";
-}
-
 /* Features named *_db are already levels in dB (sideband families): their rise over the
  * baseline is a difference, and their baseline may be any finite number. */
 static bool is_db_feature(const char *name)

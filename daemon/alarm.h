@@ -15,9 +15,7 @@
 
 #include "featref.h"
 #include "io/config.h"
-
-enum gw_level { GW_LEVEL_OK, GW_LEVEL_ALERT, GW_LEVEL_DANGER };
-const char *gw_level_name(enum gw_level l); /* "ok", "alert", "danger" */
+#include "net/protocol.h"
 
 struct gw_alarms;
 

@@ -13,8 +13,6 @@
 #include <sys/un.h>
 #include <unistd.h>
 
-#define LINE_MAX_BYTES 256
-#define CLIENT_TIMEOUT_US 200000
 
 struct gw_control {
 	int fd;
@@ -23,14 +21,6 @@ struct gw_control {
 	void *user;
 	ino_t ino;          /* of our socket file: a reload's new socket is not ours to unlink */
 };
-
-int gw_control_path_for(const char *state_dir, char *out, size_t size)
-{
-	const size_t max = sizeof(((struct sockaddr_un *)0)->sun_path);
-	const int n = snprintf(out, size, "%s/%s", state_dir, GW_CONTROL_SOCKET);
-
-	return n < 0 || (size_t)n >= size || (size_t)n >= max ? -ENAMETOOLONG : 0;
-}
 
 int gw_control_new(const char *state_dir, gw_control_fn fn, void *user,
 		   struct gw_control **out, char err[GW_ERR_MAX])
@@ -131,12 +121,22 @@ static bool allowed(int fd, char why[128])
 	return false;
 }
 
+/* {"ok": false, "error": "WHAT (expected ack, status or ...)"} */
+static json_t *refusal(const char *what)
+{
+	char why[GW_CONTROL_LINE_MAX + 128];
+
+	snprintf(why, sizeof why, "%s (expected %s)", what, gw_ctl_usage());
+	return json_pack("{s:b, s:s}", "ok", 0, "error", why);
+}
+
 static void serve(struct gw_control *c, int fd)
 {
-	struct timeval tv = { 0, CLIENT_TIMEOUT_US };
-	char line[LINE_MAX_BYTES + 1], why[128];
+	struct timeval tv = { 0, GW_CONTROL_CLIENT_TIMEOUT_MS * 1000 };
+	char line[GW_CONTROL_LINE_MAX + 1], why[128];
 	size_t n = 0;
-	char *cmd, *arg, *save = NULL;
+	char *word, *arg, *save = NULL;
+	enum gw_ctl_cmd cmd;
 	json_t *o;
 
 	setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
@@ -145,8 +145,8 @@ static void serve(struct gw_control *c, int fd)
 		reply(fd, json_pack("{s:b, s:s}", "ok", 0, "error", why));
 		return;
 	}
-	while (n < LINE_MAX_BYTES) {
-		const ssize_t got = read(fd, line + n, LINE_MAX_BYTES - n);
+	while (n < GW_CONTROL_LINE_MAX) {
+		const ssize_t got = read(fd, line + n, GW_CONTROL_LINE_MAX - n);
 
 		if (got <= 0)
 			break;
@@ -156,11 +156,20 @@ static void serve(struct gw_control *c, int fd)
 	}
 	line[n] = 0;
 	line[strcspn(line, "\r\n")] = 0;
-	cmd = strtok_r(line, " \t", &save);
-	arg = cmd ? strtok_r(NULL, " \t", &save) : NULL;
-	if (!cmd) {
-		reply(fd, json_pack("{s:b, s:s}", "ok", 0, "error", "empty command (expected ack, "
-				    "status or learn-baseline [SECONDS])"));
+	word = strtok_r(line, " \t", &save);
+	arg = word ? strtok_r(NULL, " \t", &save) : NULL;
+	if (!word) {
+		reply(fd, refusal("empty command"));
+		return;
+	}
+	if (gw_ctl_cmd_parse(word, &cmd) < 0) {
+		snprintf(why, sizeof why, "unknown command '%.64s'", word);
+		reply(fd, refusal(why));
+		return;
+	}
+	if (arg && (!gw_ctl_cmd_takes_arg(cmd) || strtok_r(NULL, " \t", &save))) {
+		snprintf(why, sizeof why, "%s: too many arguments", word);
+		reply(fd, refusal(why));
 		return;
 	}
 	o = c->fn(cmd, arg, c->user);

@@ -30,7 +30,7 @@ struct gw_monitor {
 	struct gw_dvec *v;
 	struct gw_diag_result res;
 	bool have_res;
-	enum gw_astate state, prev;
+	enum gw_level state, prev;
 	struct gw_capture *cap;
 	char capture_path[4400], capture_err[GW_ERR_MAX];
 	struct gw_control *ctl;
@@ -43,12 +43,12 @@ struct gw_monitor {
 	unsigned long long diagnosed, gated, sensor_blocks;
 	gw_monitor_record_fn record;
 	void *record_user;
-	enum gw_astate restored_ack;   /* acknowledged before the restart (event log) */
+	enum gw_level restored_ack;   /* acknowledged before the restart (event log) */
 	int ok_since_restore;          /* diagnosed blocks at ok while restored_ack holds */
 	unsigned capture_errors;
 };
 
-static json_t *control_cb(const char *cmd, const char *arg, void *user)
+static json_t *control_cb(enum gw_ctl_cmd cmd, const char *arg, void *user)
 {
 	return gw_monitor_command(user, cmd, arg);
 }
@@ -130,9 +130,9 @@ fail:
 	return r < 0 ? r : -ENOMEM;
 }
 
-enum gw_astate gw_monitor_state(const struct gw_monitor *d)
+enum gw_level gw_monitor_state(const struct gw_monitor *d)
 {
-	return d ? d->state : GW_ASTATE_OK;
+	return d ? d->state : GW_LEVEL_OK;
 }
 
 void gw_monitor_free(struct gw_monitor *d)
@@ -156,8 +156,8 @@ void gw_monitor_inherit(struct gw_monitor *d, struct gw_monitor *old)
 		return;
 	/* the state carries over by replaying it as evidence: the new machine starts at the
 	 * old level (thresholds may have changed: its own persistence then decides) */
-	for (int i = 0; i < d->cfg.diagnosis.persist_n && old->state > GW_ASTATE_OK; i++)
-		gw_alarmstate_update(d->as, old->state == GW_ASTATE_DANGER ? d->cfg.diagnosis.danger_z
+	for (int i = 0; i < d->cfg.diagnosis.persist_n && old->state > GW_LEVEL_OK; i++)
+		gw_alarmstate_update(d->as, old->state == GW_LEVEL_DANGER ? d->cfg.diagnosis.danger_z
 									   : d->cfg.diagnosis.alert_z);
 	if (gw_alarmstate_acked(old->as))
 		gw_alarmstate_ack(d->as);
@@ -256,7 +256,7 @@ bool gw_monitor_block(struct gw_monitor *d, const struct gw_analysis_result *r)
 	d->state = gw_alarmstate_state(d->as);
 	if (d->state > d->prev)
 		on_raise(d);
-	if (d->restored_ack && d->res.status == GW_DIAG_DIAGNOSED && d->state == GW_ASTATE_OK)
+	if (d->restored_ack && d->res.status == GW_DIAG_DIAGNOSED && d->state == GW_LEVEL_OK)
 		d->ok_since_restore++;
 	/* a fault still there raises the state within persist_n diagnosed blocks (k of n bad);
 	 * persist_n of them at ok say the acknowledged fault is gone (repaired while stopped),
@@ -264,16 +264,16 @@ bool gw_monitor_block(struct gw_monitor *d, const struct gw_analysis_result *r)
 	 * its own, so that the next restart does not restore the ack either. */
 	if (d->restored_ack && d->ok_since_restore >= d->cfg.diagnosis.persist_n) {
 		gw_log(LOG_NOTICE, "the %s acknowledged before the restart lapses: %d diagnosed "
-		       "blocks at ok", gw_astate_name(d->restored_ack), d->ok_since_restore);
-		d->restored_ack = GW_ASTATE_OK;
+		       "blocks at ok", gw_level_name(d->restored_ack), d->ok_since_restore);
+		d->restored_ack = GW_LEVEL_OK;
 		lapsed = true;
 	} else if (d->restored_ack && (d->state > d->restored_ack ||
-				       (d->state == GW_ASTATE_OK && d->prev > GW_ASTATE_OK))) {
-		d->restored_ack = GW_ASTATE_OK;
+				       (d->state == GW_LEVEL_OK && d->prev > GW_LEVEL_OK))) {
+		d->restored_ack = GW_LEVEL_OK;
 	} else if (d->restored_ack && d->state > d->prev && !gw_alarmstate_acked(d->as) &&
 		   gw_alarmstate_ack(d->as) == 0) {
 		gw_log(LOG_NOTICE, "alarm %s: acknowledged before the restart (event log), still "
-		       "acknowledged", gw_astate_name(d->state));
+		       "acknowledged", gw_level_name(d->state));
 	}
 	return d->state != d->prev || was_acked != gw_alarmstate_acked(d->as) ||
 	       faults_before != d->sensor_faults || lapsed;
@@ -331,10 +331,13 @@ bool gw_monitor_take_pending(struct gw_monitor *d)
 	return p;
 }
 
-static enum gw_astate level_of(const char *s)
+/* The level member key of m names; ok when it names none (an older log's record). */
+static enum gw_level level_in(const json_t *m, const char *key)
 {
-	return !s ? GW_ASTATE_OK : strcmp(s, "danger") == 0 ? GW_ASTATE_DANGER :
-		strcmp(s, "alert") == 0 ? GW_ASTATE_ALERT : GW_ASTATE_OK;
+	enum gw_level l = GW_LEVEL_OK;
+
+	gw_level_parse(json_string_value(json_object_get(m, key)), &l);
+	return l;
 }
 
 static json_t *diag_json(const struct gw_monitor *d)
@@ -353,28 +356,27 @@ static json_t *diag_json(const struct gw_monitor *d)
 	return o;
 }
 
-void gw_monitor_annotate(struct gw_monitor *d, json_t *m)
+void gw_monitor_annotate(struct gw_monitor *d, json_t *m, enum gw_level rules,
+			 enum gw_level rules_prev)
 {
-	const enum gw_astate rules = level_of(json_string_value(json_object_get(m, "state")));
-	const enum gw_astate rules_prev = level_of(json_string_value(json_object_get(m, "previous")));
 	const bool faults = d->have_res && d->res.status == GW_DIAG_DIAGNOSED;
 
-	json_object_set_new(m, "rules_state", json_string(gw_astate_name(rules)));
-	json_object_set_new(m, "state", json_string(gw_astate_name(rules > d->state ? rules : d->state)));
-	json_object_set_new(m, "previous", json_string(gw_astate_name(rules_prev > d->prev ? rules_prev
+	json_object_set_new(m, "rules_state", json_string(gw_level_name(rules)));
+	json_object_set_new(m, "state", json_string(gw_level_name(rules > d->state ? rules : d->state)));
+	json_object_set_new(m, "previous", json_string(gw_level_name(rules_prev > d->prev ? rules_prev
 											   : d->prev)));
-	json_object_set_new(m, "diagnosis_state", json_string(gw_astate_name(d->state)));
+	json_object_set_new(m, "diagnosis_state", json_string(gw_level_name(d->state)));
 	json_object_set_new(m, "acknowledged", json_boolean(gw_alarmstate_acked(d->as)));
 	json_object_set_new(m, "faults", faults ? gw_diag_faults_json(&d->res) : json_array());
 	json_object_set_new(m, "rpm", d->have_res ? json_real(d->res.rpm) : json_null());
 	json_object_set_new(m, "diagnosis", diag_json(d));
-	json_object_set_new(m, "capture", d->capture_path[0] && d->state > GW_ASTATE_OK ?
+	json_object_set_new(m, "capture", d->capture_path[0] && d->state > GW_LEVEL_OK ?
 			    json_string(d->capture_path) : json_null());
 	if (d->capture_err[0])
 		json_object_set_new(m, "capture_error", json_string(d->capture_err));
 	/* in the event log, it carries the restored acknowledge on to the next restart */
 	if (d->restored_ack)
-		json_object_set_new(m, "ack_restored", json_string(gw_astate_name(d->restored_ack)));
+		json_object_set_new(m, "ack_restored", json_string(gw_level_name(d->restored_ack)));
 }
 
 int gw_monitor_control_fd(const struct gw_monitor *d)
@@ -388,10 +390,11 @@ void gw_monitor_control_readable(struct gw_monitor *d)
 		gw_control_on_readable(d->ctl);
 }
 
-json_t *gw_monitor_command(struct gw_monitor *d, const char *cmd, const char *arg)
+json_t *gw_monitor_command(struct gw_monitor *d, enum gw_ctl_cmd cmd, const char *arg)
 {
-	if (strcmp(cmd, "ack") == 0) {
-		const enum gw_astate s = gw_alarmstate_state(d->as);
+	switch (cmd) {
+	case GW_CTL_ACK: {
+		const enum gw_level s = gw_alarmstate_state(d->as);
 
 		char err[GW_ERR_MAX] = "";
 		int r = 0;
@@ -399,21 +402,21 @@ json_t *gw_monitor_command(struct gw_monitor *d, const char *cmd, const char *ar
 		if (gw_alarmstate_ack(d->as) < 0)
 			return json_pack("{s:b, s:s}", "ok", 0, "error", "nothing to acknowledge: the "
 					 "diagnosis state is ok");
-		gw_log(LOG_NOTICE, "alarm %s acknowledged", gw_astate_name(s));
+		gw_log(LOG_NOTICE, "alarm %s acknowledged", gw_level_name(s));
 		if (!d->record) {
 			d->pending = true;
-			return json_pack("{s:s, s:b}", "state", gw_astate_name(s), "acknowledged", 1);
+			return json_pack("{s:s, s:b}", "state", gw_level_name(s), "acknowledged", 1);
 		}
 		r = d->record(d->record_user, err);
 		if (r < 0)
-			return json_pack("{s:s, s:b, s:b, s:s}", "state", gw_astate_name(s),
+			return json_pack("{s:s, s:b, s:b, s:s}", "state", gw_level_name(s),
 					 "acknowledged", 1, "logged", 0, "log_error", err);
-		return json_pack("{s:s, s:b, s:b}", "state", gw_astate_name(s), "acknowledged", 1,
+		return json_pack("{s:s, s:b, s:b}", "state", gw_level_name(s), "acknowledged", 1,
 				 "logged", 1);
 	}
-	if (strcmp(cmd, "status") == 0) {
+	case GW_CTL_STATUS: {
 		json_t *o = json_pack("{s:s, s:b, s:o, s:s, s:o, s:I, s:I, s:I, s:f}", "state",
-			gw_astate_name(d->state), "acknowledged", gw_alarmstate_acked(d->as),
+			gw_level_name(d->state), "acknowledged", gw_alarmstate_acked(d->as),
 			"diagnosis", diag_json(d), "baseline", d->base ? "learned" : "none (model only)",
 			"faults", d->have_res && d->res.status == GW_DIAG_DIAGNOSED ?
 				  gw_diag_faults_json(&d->res) : json_array(),
@@ -435,10 +438,10 @@ json_t *gw_monitor_command(struct gw_monitor *d, const char *cmd, const char *ar
 				(json_int_t)gw_capture_errors(d->cap), "last_error",
 				gw_capture_last_error(d->cap)));
 		if (o && d->restored_ack)
-			json_object_set_new(o, "ack_restored", json_string(gw_astate_name(d->restored_ack)));
+			json_object_set_new(o, "ack_restored", json_string(gw_level_name(d->restored_ack)));
 		return o;
 	}
-	if (strcmp(cmd, "learn-baseline") == 0) {
+	case GW_CTL_LEARN_BASELINE: {
 		double s = d->cfg.diagnosis.learn_s;
 		char *end = NULL;
 
@@ -459,8 +462,10 @@ json_t *gw_monitor_command(struct gw_monitor *d, const char *cmd, const char *ar
 		return json_pack("{s:f, s:f, s:s}", "learning_s", s, "until_stream_time_s",
 				 d->learn_until_s, "writes", LEARNED_FILE " in the state directory");
 	}
-	return json_pack("{s:b, s:s}", "ok", 0, "error", "unknown command (expected ack, status "
-			 "or learn-baseline [SECONDS])");
+	case GW_CTL_COUNT:
+		break;
+	}
+	return json_pack("{s:b, s:s}", "ok", 0, "error", "unknown command");
 }
 
 void gw_monitor_set_recorder(struct gw_monitor *d, gw_monitor_record_fn fn, void *user)
@@ -469,16 +474,14 @@ void gw_monitor_set_recorder(struct gw_monitor *d, gw_monitor_record_fn fn, void
 	d->record_user = user;
 }
 
-enum gw_astate gw_monitor_restore_ack(struct gw_monitor *d, const json_t *last_alarm)
+enum gw_level gw_monitor_restore_ack(struct gw_monitor *d, const json_t *last_alarm)
 {
-	const enum gw_astate s = level_of(json_string_value(json_object_get(last_alarm,
-									    "diagnosis_state")));
-	const enum gw_astate carried = level_of(json_string_value(json_object_get(last_alarm,
-										  "ack_restored")));
+	const enum gw_level s = level_in(last_alarm, "diagnosis_state");
+	const enum gw_level carried = level_in(last_alarm, "ack_restored");
 
-	if (json_is_true(json_object_get(last_alarm, "acknowledged")) && s > GW_ASTATE_OK)
+	if (json_is_true(json_object_get(last_alarm, "acknowledged")) && s > GW_LEVEL_OK)
 		d->restored_ack = s;
-	else if (carried > GW_ASTATE_OK)
+	else if (carried > GW_LEVEL_OK)
 		d->restored_ack = carried; /* that run had not come back to the alarm yet */
 	return d->restored_ack;
 }

@@ -25,6 +25,7 @@
 #include "diag/alarmstate.h"
 #include "dsp/analysis.h"
 #include "io/config.h"
+#include "net/protocol.h"
 #include "source.h"
 
 struct gw_monitor;
@@ -36,7 +37,7 @@ int gw_monitor_new(const struct gw_config *eff, double rate_hz, int channels,
 void gw_monitor_free(struct gw_monitor *d);
 
 /* The diagnosis' own alarm state (ok when d is NULL or the diagnosis is off). */
-enum gw_astate gw_monitor_state(const struct gw_monitor *d);
+enum gw_level gw_monitor_state(const struct gw_monitor *d);
 
 /* Carry the alarm state, acknowledge and learning over a reload. */
 void gw_monitor_inherit(struct gw_monitor *d, struct gw_monitor *old);
@@ -48,13 +49,16 @@ bool gw_monitor_block(struct gw_monitor *d, const struct gw_analysis_result *r);
 /* Every acquisition block (pre-trigger ring, capture file, no-tacho watch); true as above. */
 bool gw_monitor_frames(struct gw_monitor *d, const struct gw_block *b);
 
-void gw_monitor_annotate(struct gw_monitor *d, json_t *alarm_msg);
+/* rules, rules_prev: the threshold rules' state and previous state, which the message's
+ * "state" and "previous" combine with the diagnosis'. */
+void gw_monitor_annotate(struct gw_monitor *d, json_t *alarm_msg, enum gw_level rules,
+			 enum gw_level rules_prev);
 
 /* The control socket's descriptor (-1 when none) and its service. */
 int gw_monitor_control_fd(const struct gw_monitor *d);
 void gw_monitor_control_readable(struct gw_monitor *d);
-/* A control command (ack, status, learn-baseline [SECONDS]); new reference. */
-json_t *gw_monitor_command(struct gw_monitor *d, const char *cmd, const char *arg);
+/* A control command (net/protocol.h; arg NULL when none); new reference. */
+json_t *gw_monitor_command(struct gw_monitor *d, enum gw_ctl_cmd cmd, const char *arg);
 
 /* Set by a command that changed what the alarm message says (ack) when no recorder is set. */
 bool gw_monitor_take_pending(struct gw_monitor *d);
@@ -70,6 +74,6 @@ void gw_monitor_set_recorder(struct gw_monitor *d, gw_monitor_record_fn fn, void
  * acknowledged (a restart does not re-raise an alarm the operator already acknowledged),
  * until the state returns to ok or goes higher; a record with "ack_restored" (a run that
  * had not reached the alarm again) carries it on. Returns the level restored (ok: none). */
-enum gw_astate gw_monitor_restore_ack(struct gw_monitor *d, const json_t *last_alarm);
+enum gw_level gw_monitor_restore_ack(struct gw_monitor *d, const json_t *last_alarm);
 
 #endif

@@ -18,13 +18,6 @@ struct gw_pub {
 	uint8_t server_public[GW_KEY_BYTES]; /* which key pair, for a reload's comparison */
 };
 
-static const char *const kinds[GW_TOPIC_COUNT] = { "alarm", "features", "status" };
-
-const char *gw_topic_kind(enum gw_topic t)
-{
-	return (unsigned)t < GW_TOPIC_COUNT ? kinds[t] : "?";
-}
-
 int gw_pub_new(void *zmq_ctx, const char *endpoint, int hwm, const char *machine,
 	       const struct gw_zapauth_keys *curve, struct gw_pub **out, char err[GW_ERR_MAX])
 {
@@ -102,7 +95,7 @@ void gw_pub_set_machine(struct gw_pub *p, const char *machine)
 
 static void topic_name(const struct gw_pub *p, enum gw_topic t, char topic[GW_NAME_MAX + 16])
 {
-	snprintf(topic, GW_NAME_MAX + 16, "%s.%s", kinds[t], p->machine);
+	snprintf(topic, GW_NAME_MAX + 16, "%s.%s", gw_topic_kind(t), p->machine);
 }
 
 void gw_pub_stamp(const struct gw_pub *p, enum gw_topic t, json_t *msg)

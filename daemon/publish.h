@@ -1,9 +1,9 @@
 /* The ZeroMQ publisher: one XPUB socket bound on [publish] endpoint, multipart messages
- * [topic, JSON], topics "alarm.<machine>", "features.<machine>", "status.<machine>".
+ * [topic, JSON] as net/protocol.h describes them.
  *
- * gw_pub_send() completes every message with the common header (README "gearwatchd" lists
- * the fields): "schema", "topic", "machine", "seq" (per topic, from 0, +1 per message, so a
- * subscriber sees what it lost), "wall_time" (ISO 8601 UTC) and "wall_time_s" (Unix time).
+ * gw_pub_send() completes every message with the common header: "schema", "topic",
+ * "machine", "seq" (per topic, from 0, +1 per message, so a subscriber sees what it lost),
+ * "wall_time" (ISO 8601 UTC) and "wall_time_s" (Unix time).
  * Sending never blocks: ZMQ_SNDHWM = [publish] hwm queues per subscriber, and a subscriber
  * whose queue is full loses messages (only it, the others keep theirs; its sequence numbers
  * show the loss, and `gearwatch subscribe` reports it). Errors of zmq_send are counted.
@@ -21,12 +21,8 @@
 
 #include "base/clock.h"
 #include "io/config.h"
+#include "net/protocol.h"
 #include "net/zapauth.h"
-
-#define GW_SCHEMA_VERSION 1
-
-enum gw_topic { GW_TOPIC_ALARM, GW_TOPIC_FEATURES, GW_TOPIC_STATUS, GW_TOPIC_COUNT };
-const char *gw_topic_kind(enum gw_topic t); /* "alarm", "features", "status" */
 
 struct gw_pub;
 

@@ -345,9 +345,9 @@ static int log_event(struct svc *v, json_t *ev)
 static const char *overall_state(const struct svc *v)
 {
 	const enum gw_level rules = gw_alarms_state(v->p.alarms);
-	const enum gw_astate diag = gw_monitor_state(v->p.diag);
+	const enum gw_level diag = gw_monitor_state(v->p.diag);
 
-	return (int)diag > (int)rules ? gw_astate_name(diag) : gw_level_name(rules);
+	return gw_level_name(diag > rules ? diag : rules);
 }
 
 /* A state change goes to the event log before it is published (with the header the
@@ -355,15 +355,15 @@ static const char *overall_state(const struct svc *v)
  * Returns the event log's result for a change, else 0. */
 static int send_alarm(struct svc *v, bool change, double stream_time_s)
 {
+	const enum gw_level rules = gw_alarms_state(v->p.alarms);
+	const enum gw_level rules_prev = change ? gw_alarms_previous(v->p.alarms) : rules;
 	int r = 0;
 
 	json_t *m = json_pack("{s:o,s:s,s:s,s:b,s:o}", "stream_time_s", num(stream_time_s),
-			      "state", gw_level_name(gw_alarms_state(v->p.alarms)), "previous",
-			      gw_level_name(change ? gw_alarms_previous(v->p.alarms)
-						   : gw_alarms_state(v->p.alarms)),
+			      "state", gw_level_name(rules), "previous", gw_level_name(rules_prev),
 			      "change", change, "rules", gw_alarms_rules_json(v->p.alarms));
 
-	gw_monitor_annotate(v->p.diag, m);
+	gw_monitor_annotate(v->p.diag, m, rules, rules_prev);
 	gw_pub_stamp(v->p.pub, GW_TOPIC_ALARM, m);
 	if (change) {
 		json_object_set_new(m, "event", json_string("alarm"));
@@ -799,12 +799,12 @@ int gw_service_run(const char *path)
 		       "bytes back to the last complete line", gw_eventlog_path(v->p.log),
 		       (unsigned long long)gw_eventlog_repaired(v->p.log));
 	json_t *last_alarm = gw_eventlog_last_alarm(v->p.log);
-	const enum gw_astate restored = gw_monitor_restore_ack(v->p.diag, last_alarm);
+	const enum gw_level restored = gw_monitor_restore_ack(v->p.diag, last_alarm);
 
 	json_decref(last_alarm);
 	if (restored)
 		gw_log(LOG_NOTICE, "the event log's last alarm was acknowledged at %s: a raise to "
-		       "that level comes up acknowledged", gw_astate_name(restored));
+		       "that level comes up acknowledged", gw_level_name(restored));
 	record(v, "start", NULL);
 	sd_notify(0, "READY=1");
 	send_status(v, "waiting", false);

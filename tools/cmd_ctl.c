@@ -11,7 +11,7 @@
 
 #include "cli.h"
 #include "commands.h"
-#include "control.h"
+#include "net/protocol.h"
 
 static const char usage_text[] =
 	"usage: gearwatch ctl [--config FILE] [--socket PATH] ack|status|learn-baseline [SECONDS]\n\n"
@@ -40,6 +40,7 @@ int gw_cmd_ctl(int argc, char **argv)
 	char path[sizeof(((struct sockaddr_un *)0)->sun_path)], line[300], buf[65536];
 	struct sockaddr_un sa = { .sun_family = AF_UNIX };
 	struct gw_config cfg;
+	enum gw_ctl_cmd cmd;
 	size_t got = 0;
 	int c, fd, status;
 
@@ -52,12 +53,9 @@ int gw_cmd_ctl(int argc, char **argv)
 		default: fputs(usage_text, stderr); return 2;
 		}
 	}
-	if (optind >= argc || argc - optind > 2 ||
-	    (strcmp(argv[optind], "ack") != 0 && strcmp(argv[optind], "status") != 0 &&
-	     strcmp(argv[optind], "learn-baseline") != 0) ||
-	    (argc - optind == 2 && strcmp(argv[optind], "learn-baseline") != 0)) {
-		fprintf(stderr, "gearwatch ctl: expected ack, status or learn-baseline [SECONDS]\n%s",
-			usage_text);
+	if (optind >= argc || argc - optind > 2 || gw_ctl_cmd_parse(argv[optind], &cmd) < 0 ||
+	    (argc - optind == 2 && !gw_ctl_cmd_takes_arg(cmd))) {
+		fprintf(stderr, "gearwatch ctl: expected %s\n%s", gw_ctl_usage(), usage_text);
 		return 2;
 	}
 	if (sock) {

@@ -38,7 +38,7 @@ struct diag_run {
 	struct gw_dvec *v;
 	struct gw_diag_result res;
 	bool json;
-	enum gw_astate worst;
+	enum gw_level worst;
 	char worst_faults[160];
 };
 
@@ -52,7 +52,7 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 	gw_dvec_from_result(r, &u->eff, u->v);
 	gw_diag_block(u->d, u->v, &u->res);
 	gw_alarmstate_update(u->as, res->score);
-	const enum gw_astate st = gw_alarmstate_state(u->as);
+	const enum gw_level st = gw_alarmstate_state(u->as);
 
 	for (size_t i = 0; i < res->n_faults && used < sizeof faults; i++)
 		used += (size_t)snprintf(faults + used, sizeof faults - used, "%s%s", i ? "+" : "",
@@ -66,7 +66,7 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 
 		json_object_set_new(o, "block", json_integer((json_int_t)r->block));
 		json_object_set_new(o, "t_end_s", json_real(r->t_end_s));
-		json_object_set_new(o, "state", json_string(gw_astate_name(st)));
+		json_object_set_new(o, "state", json_string(gw_level_name(st)));
 		json_object_set_new(o, "faults", gw_diag_faults_json(res));
 		char *s = json_dumps(o, JSON_COMPACT | JSON_REAL_PRECISION(5));
 
@@ -79,7 +79,7 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 	printf("%4llu %7.1f s %6.0f rpm  %-12s sun %6.1f planet %6.1f ring %6.1f  %-6s",
 	       (unsigned long long)r->block, r->t_end_s, r->rpm_mean,
 	       gw_diag_status_name(res->status), res->z[GW_DGROUP_SUN], res->z[GW_DGROUP_PLANET],
-	       res->z[GW_DGROUP_RING], gw_astate_name(st));
+	       res->z[GW_DGROUP_RING], gw_level_name(st));
 	for (size_t i = 0; i < res->n_faults; i++) {
 		const struct gw_diag_fault *f = &res->fault[i];
 
@@ -159,13 +159,13 @@ int gw_cmd_diagnose(int argc, char **argv)
 			fprintf(stderr, "gearwatch diagnose: bad [diagnosis] thresholds\n");
 			goto cleanup;
 		}
-		u.worst = GW_ASTATE_OK;
+		u.worst = GW_LEVEL_OK;
 		u.worst_faults[0] = 0;
 		if (gw_filerun_analyze_file("gearwatch diagnose", argv[i], &cfg, &u.eff, on_result, &u,
 					NULL))
 			goto cleanup;
 		if (!u.json)
-			printf("%s: worst state %s%s%s (reference %s)\n", argv[i], gw_astate_name(u.worst),
+			printf("%s: worst state %s%s%s (reference %s)\n", argv[i], gw_level_name(u.worst),
 			       u.worst_faults[0] ? ", " : "", u.worst_faults, gw_diag_reference(u.d));
 	}
 	status = 0;

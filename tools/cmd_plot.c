@@ -19,6 +19,7 @@
 #include "dsp/tacho.h"
 #include "dsp/tsa.h"
 #include "filerun.h"
+#include "net/protocol.h"
 #include "plot_gp.h"
 
 #define WHO "gearwatch plot"
@@ -1047,25 +1048,22 @@ static const char *message_state(const json_t *m)
 	const char *s = json_string_value(json_object_get(m, "alarm_state"));
 	const char *topic = json_string_value(json_object_get(m, "topic"));
 	const char *event = json_string_value(json_object_get(m, "event"));
+	enum gw_topic kind;
 
 	if (s)
 		return s;
-	if ((topic && strncmp(topic, "alarm.", 6) == 0) || (event && strcmp(event, "alarm") == 0))
+	if ((topic && gw_topic_parse(topic, strlen(topic), &kind, NULL, NULL) == 0 &&
+	     kind == GW_TOPIC_ALARM) || (event && strcmp(event, "alarm") == 0))
 		return json_string_value(json_object_get(m, "state"));
 	return json_string_value(json_object_get(json_object_get(m, "status"), "alarm_state"));
 }
 
+/* The level s names, or -1 for none. */
 static int level_of(const char *s)
 {
-	if (!s)
-		return -1;
-	if (strcmp(s, "danger") == 0)
-		return 2;
-	if (strcmp(s, "alert") == 0)
-		return 1;
-	if (strcmp(s, "ok") == 0)
-		return 0;
-	return -1;
+	enum gw_level l;
+
+	return gw_level_parse(s, &l) == 0 ? (int)l : -1;
 }
 
 /* The value of feature name in message m: its "features" object when it has one (features

@@ -12,6 +12,7 @@
 
 #include "cli.h"
 #include "commands.h"
+#include "net/protocol.h"
 
 static const char usage_text[] =
 	"usage: gearwatch subscribe [ENDPOINT] [--config FILE] [--topic PREFIX] [--json]\n"
@@ -108,13 +109,14 @@ static double getnum(json_t *o, const char *key)
 /* One readable line per message: the header, then what matters for each topic. */
 static void print_readable(const char *topic, json_t *m)
 {
-	const char *kind_end = strchr(topic, '.');
-	size_t kind = kind_end ? (size_t)(kind_end - topic) : strlen(topic);
 	json_t *seq = json_object_get(m, "seq");
+	enum gw_topic kind;
 
 	printf("%s #%lld t=%.2fs", topic, (long long)json_integer_value(seq),
 	       getnum(m, "stream_time_s"));
-	if (kind == 8 && strncmp(topic, "features", 8) == 0) {
+	if (gw_topic_parse(topic, strlen(topic), &kind, NULL, NULL) < 0) {
+		/* not one of ours: the header alone */
+	} else if (kind == GW_TOPIC_FEATURES) {
 		json_t *f = json_object_get(m, "features");
 
 		printf(" rpm=%.1f alarm=%s latency=%.1fms",
@@ -129,7 +131,7 @@ static void print_readable(const char *topic, json_t *m)
 				    !strcmp(dot, ".fm4") || !strcmp(dot, ".env_planet")))
 				printf(" %s=%.4g", name, json_number_value(v));
 		}
-	} else if (kind == 5 && strncmp(topic, "alarm", 5) == 0) {
+	} else if (kind == GW_TOPIC_ALARM) {
 		json_t *rules = json_object_get(m, "rules");
 
 		printf(" %s%s", getstr(m, "state"),
@@ -154,7 +156,7 @@ static void print_readable(const char *topic, json_t *m)
 			       getnum(f, "severity"),
 			       getnum(f, "confidence"));
 		}
-	} else if (kind == 6 && strncmp(topic, "status", 6) == 0) {
+	} else if (kind == GW_TOPIC_STATUS) {
 		json_t *src = json_object_get(m, "source");
 
 		printf(" %s%s rpm=%.1f alarm=%s frames=%.0f gaps=%.0f lost=%.0f",

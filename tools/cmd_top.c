@@ -33,6 +33,7 @@
 
 #include "cli.h"
 #include "commands.h"
+#include "net/protocol.h"
 
 #define WHO "gearwatch top"
 
@@ -70,8 +71,6 @@ static const char usage_text[] =
 #define MAX_PLANETS 12
 #define STALE_S 5.0
 
-enum { TOPIC_ALARM, TOPIC_FEATURES, TOPIC_STATUS, N_TOPICS };
-static const char *const topic_kind[N_TOPICS] = { "alarm", "features", "status" };
 
 struct alarm_line {
 	char text[192];
@@ -94,10 +93,10 @@ struct dash {
 	json_t *baseline_root;
 	bool over_from_daemon[3];        /* the daemon's own figure wins over the baseline file */
 	/* counters */
-	uint64_t received[N_TOPICS];
-	uint64_t lost[N_TOPICS];
-	int64_t last_seq[N_TOPICS];
-	uint64_t restarts[N_TOPICS];     /* sequence restarts per topic; the most is shown */
+	uint64_t received[GW_TOPIC_COUNT];
+	uint64_t lost[GW_TOPIC_COUNT];
+	int64_t last_seq[GW_TOPIC_COUNT];
+	uint64_t restarts[GW_TOPIC_COUNT];     /* sequence restarts per topic; the most is shown */
 	double gaps, dropped_blocks, analysis_dropped, lost_frames, xruns;
 	double tacho_missing, tacho_extra, pub_errors;
 	char run_state[16];              /* the daemon's: running, stopped ... */
@@ -126,17 +125,12 @@ static double mono_s(void)
 	return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
 }
 
+/* The level s names, or -1 for none (the dashboard's "nothing heard yet"). */
 static int level_of(const char *s)
 {
-	if (!s)
-		return -1;
-	if (strcmp(s, "danger") == 0)
-		return 2;
-	if (strcmp(s, "alert") == 0)
-		return 1;
-	if (strcmp(s, "ok") == 0)
-		return 0;
-	return -1;
+	enum gw_level l;
+
+	return gw_level_parse(s, &l) == 0 ? (int)l : -1;
 }
 
 static double num(const json_t *o, const char *key)
@@ -177,9 +171,9 @@ static void set_if(double *slot, double v)
 
 /* Fields several topics carry: machine, rpm ("rpm": number in status, {"mean"} in
  * features), the alarm state ("alarm_state"; "state" of an alarm message), the block. */
-static void take_common(struct dash *d, const json_t *m, int topic)
+static void take_common(struct dash *d, const json_t *m, enum gw_topic topic)
 {
-	const char *st = json_string_value(json_object_get(m, topic == TOPIC_ALARM ? "state" :
+	const char *st = json_string_value(json_object_get(m, topic == GW_TOPIC_ALARM ? "state" :
 										  "alarm_state"));
 
 	if (!d->machine[0] && json_is_string(json_object_get(m, "machine")))
@@ -194,7 +188,7 @@ static void take_common(struct dash *d, const json_t *m, int topic)
 		d->state = level_of(st);
 		snprintf(d->state_text, sizeof d->state_text, "%s", st);
 	}
-	if (topic == TOPIC_STATUS) {
+	if (topic == GW_TOPIC_STATUS) {
 		const char *run = json_string_value(json_object_get(m, "state"));
 
 		if (run)
@@ -340,16 +334,10 @@ static void take_message(struct dash *d, const char *topic, size_t topic_len, co
 {
 	json_error_t je;
 	json_t *m = json_loadb(body, body_len, 0, &je);
-	int t = -1;
+	enum gw_topic t;
 	double seq;
 
-	for (int i = 0; i < N_TOPICS; i++) {
-		const size_t n = strlen(topic_kind[i]);
-
-		if (topic_len > n && strncmp(topic, topic_kind[i], n) == 0 && topic[n] == '.')
-			t = i;
-	}
-	if (!m || t < 0) {
+	if (!m || gw_topic_parse(topic, topic_len, &t, NULL, NULL) < 0) {
 		json_decref(m);
 		return;
 	}
@@ -374,9 +362,9 @@ static void take_message(struct dash *d, const char *topic, size_t topic_len, co
 	}
 	d->received[t]++;
 	take_common(d, m, t);
-	if (t == TOPIC_FEATURES)
+	if (t == GW_TOPIC_FEATURES)
 		take_features(d, m);
-	else if (t == TOPIC_ALARM)
+	else if (t == GW_TOPIC_ALARM)
 		take_alarm(d, m);
 	d->last_msg_mono = mono_s();
 	d->dirty = true;
@@ -489,11 +477,11 @@ static void rule(struct screen *s)
 	newline(s);
 }
 
-static uint64_t max3(const uint64_t v[N_TOPICS])
+static uint64_t max3(const uint64_t v[GW_TOPIC_COUNT])
 {
 	uint64_t m = v[0];
 
-	for (int i = 1; i < N_TOPICS; i++)
+	for (int i = 1; i < GW_TOPIC_COUNT; i++)
 		if (v[i] > m)
 			m = v[i];
 	return m;
@@ -603,9 +591,9 @@ static void draw(struct dash *d, int cols, int rows)
 		newline(s);
 	rule(s);
 	put(s, "msgs features %llu status %llu alarm %llu  lost %llu  restarts %llu",
-	    (unsigned long long)d->received[TOPIC_FEATURES],
-	    (unsigned long long)d->received[TOPIC_STATUS],
-	    (unsigned long long)d->received[TOPIC_ALARM],
+	    (unsigned long long)d->received[GW_TOPIC_FEATURES],
+	    (unsigned long long)d->received[GW_TOPIC_STATUS],
+	    (unsigned long long)d->received[GW_TOPIC_ALARM],
 	    (unsigned long long)d->lost[0] + d->lost[1] + d->lost[2],
 	    (unsigned long long)max3(d->restarts));
 	newline(s);
@@ -639,10 +627,10 @@ static void term_size(int *cols, int *rows)
 
 static int subscribe(void *sock, const char *machine)
 {
-	for (int i = 0; i < N_TOPICS; i++) {
+	for (int i = 0; i < GW_TOPIC_COUNT; i++) {
 		char prefix[128];
 
-		snprintf(prefix, sizeof prefix, "%s.%s", topic_kind[i], machine ? machine : "");
+		snprintf(prefix, sizeof prefix, "%s.%s", gw_topic_kind(i), machine ? machine : "");
 		if (zmq_setsockopt(sock, ZMQ_SUBSCRIBE, prefix, strlen(prefix)) < 0)
 			return -1;
 	}
@@ -727,7 +715,7 @@ int gw_cmd_top(int argc, char **argv)
 		d->over_db[i] = NAN;
 	for (int i = 0; i < MAX_PLANETS; i++)
 		d->planet_db[i] = NAN;
-	for (int i = 0; i < N_TOPICS; i++)
+	for (int i = 0; i < GW_TOPIC_COUNT; i++)
 		d->last_seq[i] = -1;
 	if (machine)
 		snprintf(d->machine, sizeof d->machine, "%s", machine);

@@ -8,17 +8,10 @@ struct gw_alarmstate {
 	struct gw_alarmstate_opts o;
 	unsigned char raw[GW_ALARMSTATE_MAX_N]; /* circular window of raw levels */
 	int fill, next;
-	enum gw_astate state, acked_level;
+	enum gw_level state, acked_level;
 	bool acked;
 	unsigned long age;
 };
-
-const char *gw_astate_name(enum gw_astate s)
-{
-	static const char *const names[] = { "ok", "alert", "danger" };
-
-	return (unsigned)s < 3 ? names[s] : "?";
-}
 
 int gw_alarmstate_new(const struct gw_alarmstate_opts *o, struct gw_alarmstate **out)
 {
@@ -40,22 +33,22 @@ void gw_alarmstate_free(struct gw_alarmstate *s)
 	free(s);
 }
 
-static enum gw_astate raw_level(const struct gw_alarmstate *s, double v)
+static enum gw_level raw_level(const struct gw_alarmstate *s, double v)
 {
 	const double h = s->o.hysteresis;
 
-	if (v >= s->o.danger || (s->state == GW_ASTATE_DANGER && v >= s->o.danger - h))
-		return GW_ASTATE_DANGER;
-	if (v >= s->o.alert || (s->state >= GW_ASTATE_ALERT && v >= s->o.alert - h))
-		return GW_ASTATE_ALERT;
-	return GW_ASTATE_OK;
+	if (v >= s->o.danger || (s->state == GW_LEVEL_DANGER && v >= s->o.danger - h))
+		return GW_LEVEL_DANGER;
+	if (v >= s->o.alert || (s->state >= GW_LEVEL_ALERT && v >= s->o.alert - h))
+		return GW_LEVEL_ALERT;
+	return GW_LEVEL_OK;
 }
 
 bool gw_alarmstate_update(struct gw_alarmstate *s, double value)
 {
-	enum gw_astate next = GW_ASTATE_OK;
+	enum gw_level next = GW_LEVEL_OK;
 	const bool was_acked = s->acked;
-	const enum gw_astate was = s->state;
+	const enum gw_level was = s->state;
 
 	if (isnan(value))
 		return false;
@@ -63,24 +56,24 @@ bool gw_alarmstate_update(struct gw_alarmstate *s, double value)
 	s->next = (s->next + 1) % s->o.n;
 	if (s->fill < s->o.n)
 		s->fill++;
-	for (int level = GW_ASTATE_DANGER; level > GW_ASTATE_OK; level--) {
+	for (int level = GW_LEVEL_DANGER; level > GW_LEVEL_OK; level--) {
 		int count = 0;
 
 		for (int i = 0; i < s->fill; i++)
 			count += s->raw[i] >= level;
 		if (count >= s->o.k) {
-			next = (enum gw_astate)level;
+			next = (enum gw_level)level;
 			break;
 		}
 	}
 	s->state = next;
-	if (next == GW_ASTATE_OK || next > s->acked_level)
+	if (next == GW_LEVEL_OK || next > s->acked_level)
 		s->acked = false;
 	s->age = next == was ? s->age + 1 : 0;
 	return next != was || s->acked != was_acked;
 }
 
-enum gw_astate gw_alarmstate_state(const struct gw_alarmstate *s)
+enum gw_level gw_alarmstate_state(const struct gw_alarmstate *s)
 {
 	return s->state;
 }
@@ -97,7 +90,7 @@ unsigned long gw_alarmstate_age(const struct gw_alarmstate *s)
 
 int gw_alarmstate_ack(struct gw_alarmstate *s)
 {
-	if (s->state == GW_ASTATE_OK)
+	if (s->state == GW_LEVEL_OK)
 		return -ENOENT;
 	s->acked = true;
 	s->acked_level = s->state;

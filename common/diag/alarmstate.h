@@ -17,8 +17,7 @@
 
 #include <stdbool.h>
 
-enum gw_astate { GW_ASTATE_OK, GW_ASTATE_ALERT, GW_ASTATE_DANGER };
-const char *gw_astate_name(enum gw_astate s); /* "ok", "alert", "danger" */
+#include "net/protocol.h"
 
 #define GW_ALARMSTATE_MAX_N 64
 
@@ -37,7 +36,7 @@ void gw_alarmstate_free(struct gw_alarmstate *s);
 /* One block; returns true when the state or the acknowledge changed. */
 bool gw_alarmstate_update(struct gw_alarmstate *s, double value);
 
-enum gw_astate gw_alarmstate_state(const struct gw_alarmstate *s);
+enum gw_level gw_alarmstate_state(const struct gw_alarmstate *s);
 bool gw_alarmstate_acked(const struct gw_alarmstate *s);
 /* Blocks since the state last changed (0 right after a change). */
 unsigned long gw_alarmstate_age(const struct gw_alarmstate *s);

@@ -24,8 +24,8 @@ static void feed(struct gw_alarmstate *s, const double *v, size_t n, const int *
 		gw_alarmstate_update(s, v[i]);
 		if ((int)gw_alarmstate_state(s) != expect[i])
 			fail_msg("block %zu (value %g): state %s, expected %s", i, v[i],
-				 gw_astate_name(gw_alarmstate_state(s)),
-				 gw_astate_name((enum gw_astate)expect[i]));
+				 gw_level_name(gw_alarmstate_state(s)),
+				 gw_level_name((enum gw_level)expect[i]));
 	}
 }
 
@@ -98,7 +98,7 @@ static void test_ack(void **state)
 	(void)state;
 	assert_int_equal(gw_alarmstate_ack(s), -ENOENT);
 	assert_true(gw_alarmstate_update(s, 6));
-	assert_int_equal(gw_alarmstate_state(s), GW_ASTATE_ALERT);
+	assert_int_equal(gw_alarmstate_state(s), GW_LEVEL_ALERT);
 	assert_int_equal(gw_alarmstate_ack(s), 0);
 	assert_true(gw_alarmstate_acked(s));
 	/* latched while the condition lasts */
@@ -107,18 +107,18 @@ static void test_ack(void **state)
 	assert_int_equal(gw_alarmstate_age(s), 1);
 	/* a worse condition is new: the ack is dropped */
 	assert_true(gw_alarmstate_update(s, 11));
-	assert_int_equal(gw_alarmstate_state(s), GW_ASTATE_DANGER);
+	assert_int_equal(gw_alarmstate_state(s), GW_LEVEL_DANGER);
 	assert_false(gw_alarmstate_acked(s));
 	assert_int_equal(gw_alarmstate_ack(s), 0);
 	/* stepping down keeps the ack of the worse level */
 	gw_alarmstate_update(s, 6);
-	assert_int_equal(gw_alarmstate_state(s), GW_ASTATE_ALERT);
+	assert_int_equal(gw_alarmstate_state(s), GW_LEVEL_ALERT);
 	assert_true(gw_alarmstate_acked(s));
 	/* clearing releases it: the next alarm is unacknowledged */
 	assert_true(gw_alarmstate_update(s, 1));
 	assert_false(gw_alarmstate_acked(s));
 	gw_alarmstate_update(s, 6);
-	assert_int_equal(gw_alarmstate_state(s), GW_ASTATE_ALERT);
+	assert_int_equal(gw_alarmstate_state(s), GW_LEVEL_ALERT);
 	assert_false(gw_alarmstate_acked(s));
 	gw_alarmstate_free(s);
 }
