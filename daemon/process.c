@@ -72,10 +72,11 @@ int gw_process_new(const struct gw_config *cfg, double rate_hz, int channels,
 		free(p);
 		return -EINVAL;
 	}
-	gw_analysis_opts_default(&o, cfg);
+	gw_analysis_opts_default(&o, &cfg->analysis);
 	o.on_result = on_result;
 	o.user = p;
-	r = gw_analysis_new(cfg, rate_hz, &o, &p->an);
+	struct gw_rig rig = gw_config_rig(cfg);
+	r = gw_analysis_new(&rig, rate_hz, &o, &p->an);
 	if (r < 0) {
 		snprintf(err, GW_ERR_MAX, "%.300s: the analysis refuses this configuration at %g Hz: "
 			 "%s", cfg->path, rate_hz, r == -ENOMEM ? "out of memory" : "invalid options");

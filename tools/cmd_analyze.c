@@ -407,7 +407,7 @@ int gw_cmd_analyze(int argc, char **argv)
 	struct gw_analysis_opts o;
 	struct gw_kinematics k;
 
-	gw_analysis_opts_default(&o, &cfg);
+	gw_analysis_opts_default(&o, &cfg.analysis);
 	o.on_result = on_result;
 	o.user = &u;
 	if (map_path) {
@@ -422,7 +422,8 @@ int gw_cmd_analyze(int argc, char **argv)
 		}
 		fprintf(u.map, "rpm,order,amplitude\n");
 	}
-	r = gw_analysis_new(&cfg, info->rate_hz, &o, &a);
+	struct gw_rig rig = gw_config_rig(&cfg);
+	r = gw_analysis_new(&rig, info->rate_hz, &o, &a);
 	if (r < 0) {
 		fprintf(stderr, "%s: cannot set up the analysis: %s (check [analysis] in %s: "
 				"samples_per_rev a power of two above 2.2 max_order, max_order above "

@@ -371,7 +371,7 @@ static int plot_ordermap(const struct plot_args *a)
 		fprintf(stderr, WHO ": note: the order map is of the first sensor, %s\n",
 			rec.cfg.sensor[0].name);
 	gw_kin_compute(&rec.cfg.gearbox, 1, &kin);
-	gw_analysis_opts_default(&o, &rec.cfg);
+	gw_analysis_opts_default(&o, &rec.cfg.analysis);
 	/* a row per carrier revolution by default: order resolution 1 (the mesh line and the
 	 * planet-pass comb stay apart), a row every 0.34 s at 890 rpm */
 	const double ref_per_carrier = o.ref == GW_SHAFT_CARRIER ? 1 : fabs(kin.orders_input.carrier);

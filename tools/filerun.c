@@ -79,7 +79,8 @@ int gw_filerun_analyse(struct gw_filerun *r, const struct gw_analysis_opts *opts
 	float *buf = NULL;
 	int st = 1, e;
 
-	e = gw_analysis_new(&r->cfg, r->rate_hz, opts, &a);
+	struct gw_rig rig = gw_config_rig(&r->cfg);
+	e = gw_analysis_new(&rig, r->rate_hz, opts, &a);
 	if (e < 0) {
 		fprintf(stderr, "%s: %s: the analysis refuses %s at %g Hz (%s)\n", who, r->path,
 			r->cfg.path, r->rate_hz, e == -ENOMEM ? "out of memory" :
@@ -152,10 +153,11 @@ int gw_filerun_analyze_file(const char *prog, const char *file, const struct gw_
 		goto out;
 	}
 	in = gw_recording_info(rec);
-	gw_analysis_opts_default(&o, cfg);
+	gw_analysis_opts_default(&o, &cfg->analysis);
 	o.on_result = count;
 	o.user = &c;
-	r = gw_analysis_new(cfg, in->rate_hz, &o, &a);
+	struct gw_rig rig = gw_config_rig(cfg);
+	r = gw_analysis_new(&rig, in->rate_hz, &o, &a);
 	if (r < 0) {
 		fprintf(stderr, "%s: %s: cannot set up the analysis at %d Hz: %s\n", prog, file,
 			in->rate_hz, strerror(-r));
@@ -235,7 +237,7 @@ int gw_filerun_spectrum(struct gw_filerun *r, const char *sensor, const struct g
 	if (opts)
 		o = *opts;
 	else
-		gw_analysis_opts_default(&o, &r->cfg);
+		gw_analysis_opts_default(&o, &r->cfg.analysis);
 	o.on_result = on_block;
 	o.on_map = NULL;
 	o.user = s;

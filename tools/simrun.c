@@ -42,12 +42,13 @@ int gw_simrun(const struct gw_config *cfg, const struct gw_simrun_opts *o,
 	r = gw_model_new(cfg, &so, &m, err);
 	if (r < 0)
 		goto cleanup;
-	gw_analysis_opts_default(&ao, cfg);
+	gw_analysis_opts_default(&ao, &cfg->analysis);
 	if (o->block_carrier_revs > 0)
 		ao.block_carrier_revs = o->block_carrier_revs;
 	ao.on_result = o->on_result;
 	ao.user = o->user;
-	r = gw_analysis_new(cfg, o->rate_hz, &ao, &an);
+	struct gw_rig rig = gw_config_rig(cfg);
+	r = gw_analysis_new(&rig, o->rate_hz, &ao, &an);
 	if (r < 0) {
 		snprintf(err, GW_ERR_MAX, "the analysis refuses this configuration at %g Hz", o->rate_hz);
 		goto cleanup;

@@ -18,6 +18,7 @@
 #include <stddef.h>
 
 #include "dsp/analysis.h"
+#include "io/config.h"
 
 #define GW_DFEAT_MAX 1024
 #define GW_DFEAT_NAME_MAX (GW_NAME_MAX + 24)

@@ -37,7 +37,8 @@ struct accel {
 };
 
 struct gw_analysis {
-	struct gw_config cfg;
+	struct gw_gearbox gearbox;
+	struct gw_sensor_cfg sensor[GW_MAX_SENSORS];
 	struct gw_analysis_opts o;
 	double rate_hz;
 	struct gw_kinematics kin;        /* at 1 Hz input: orders and ratios */
@@ -74,7 +75,7 @@ struct gw_analysis {
 	size_t n_feat;
 };
 
-void gw_analysis_opts_default(struct gw_analysis_opts *o, const struct gw_config *cfg)
+void gw_analysis_opts_default(struct gw_analysis_opts *o, const struct gw_analysis_cfg *c)
 {
 	memset(o, 0, sizeof *o);
 	o->ref = GW_SHAFT_CARRIER;
@@ -83,14 +84,14 @@ void gw_analysis_opts_default(struct gw_analysis_opts *o, const struct gw_config
 	o->n_sidebands = 3;
 	o->tacho = GW_TACHO_ANALOG;
 	o->history_s = 4;
-	if (cfg) {
-		o->ref = cfg->analysis.reference;
-		o->block_carrier_revs = cfg->analysis.block_carrier_revs;
-		o->max_order = cfg->analysis.max_order;
-		o->samples_per_rev = cfg->analysis.samples_per_rev;
-		o->n_mesh_harmonics = cfg->analysis.mesh_harmonics;
-		o->n_sidebands = cfg->analysis.sidebands;
-		o->history_s = cfg->analysis.history_s;
+	if (c) {
+		o->ref = c->reference;
+		o->block_carrier_revs = c->block_carrier_revs;
+		o->max_order = c->max_order;
+		o->samples_per_rev = c->samples_per_rev;
+		o->n_mesh_harmonics = c->mesh_harmonics;
+		o->n_sidebands = c->sidebands;
+		o->history_s = c->history_s;
 	}
 }
 
@@ -146,15 +147,20 @@ static double shaft_hz(const struct gw_analysis *a, enum gw_shaft s)
 	return s == GW_SHAFT_CARRIER ? fabs(a->kin.carrier_hz) : 1.0;
 }
 
-int gw_analysis_new(const struct gw_config *cfg, double rate_hz,
+int gw_analysis_new(const struct gw_rig *rig, double rate_hz,
 		    const struct gw_analysis_opts *opts, struct gw_analysis **out)
 {
+	/* external pulses or angles need no tacho section: one pulse per input revolution */
+	static const struct gw_tacho_cfg no_tacho = { .pulses_per_rev = 1,
+						      .shaft = GW_SHAFT_INPUT };
+	const struct gw_tacho_cfg *tacho = rig->tacho ? rig->tacho : &no_tacho;
+	const struct gw_gearbox *gb = rig->gearbox;
 	struct gw_analysis *a;
 	int r = -ENOMEM;
 
-	if (!(rate_hz > 0) || cfg->n_sensors < 1 ||
-	    (opts->tacho == GW_TACHO_ANALOG && !cfg->has_tacho) ||
-	    cfg->gearbox.held != GW_MEMBER_RING || cfg->gearbox.input == GW_MEMBER_RING ||
+	if (!(rate_hz > 0) || rig->n_sensors < 1 || rig->n_sensors > GW_MAX_SENSORS ||
+	    (opts->tacho == GW_TACHO_ANALOG && !rig->tacho) ||
+	    gb->held != GW_MEMBER_RING || gb->input == GW_MEMBER_RING ||
 	    !(opts->block_carrier_revs >= 2) || opts->n_mesh_harmonics < 1 ||
 	    opts->n_mesh_harmonics > GW_MAX_MESH_HARMONICS || opts->n_sidebands < 1 ||
 	    opts->n_sidebands > GW_MAX_SIDEBANDS || opts->max_order < 0 || opts->map_revs < 0)
@@ -162,12 +168,13 @@ int gw_analysis_new(const struct gw_config *cfg, double rate_hz,
 	a = calloc(1, sizeof *a);
 	if (!a)
 		return -ENOMEM;
-	a->cfg = *cfg;
+	a->gearbox = *gb;
+	memcpy(a->sensor, rig->sensor, rig->n_sensors * sizeof *rig->sensor);
 	a->o = *opts;
 	a->rate_hz = rate_hz;
 	if (!(a->o.history_s > 0))
 		a->o.history_s = 4;
-	if (gw_kin_compute(&cfg->gearbox, 1.0, &a->kin) < 0 || !(fabs(a->kin.carrier_hz) > 0)) {
+	if (gw_kin_compute(gb, 1.0, &a->kin) < 0 || !(fabs(a->kin.carrier_hz) > 0)) {
 		r = -EINVAL;
 		goto fail;
 	}
@@ -177,7 +184,7 @@ int gw_analysis_new(const struct gw_config *cfg, double rate_hz,
 	a->max_order = opts->max_order > 0 ? opts->max_order : 200 * a->carrier_per_ref;
 	a->spr = opts->samples_per_rev ? opts->samples_per_rev : pow2_at_least(2.5 * a->max_order);
 	if (a->spr < 8 || (a->spr & (a->spr - 1)) || a->max_order > 0.45 * a->spr ||
-	    cfg->gearbox.zr * a->carrier_per_ref >= a->max_order) {
+	    gb->zr * a->carrier_per_ref >= a->max_order) {
 		r = -EINVAL;
 		goto fail;
 	}
@@ -187,18 +194,18 @@ int gw_analysis_new(const struct gw_config *cfg, double rate_hz,
 	a->block_len = a->block_revs * (size_t)a->spr;
 	a->carrier_revs = (size_t)floor((double)a->block_revs * a->carrier_per_ref + 1e-9);
 	a->map_len = (size_t)lround(opts->map_revs * a->spr);
-	a->n_accel = cfg->n_sensors;
+	a->n_accel = rig->n_sensors;
 	a->max_channel = -1;
 	for (size_t i = 0; i < a->n_accel; i++) {
 		struct accel *c = &a->acc[i];
 
-		c->cfg = &a->cfg.sensor[i];
+		c->cfg = &a->sensor[i];
 		c->scale = G_MS2 * 1000.0 / c->cfg->sensitivity_mv_per_g;
 		a->map[i] = c->cfg->channel;
 		if (c->cfg->channel > a->max_channel)
 			a->max_channel = c->cfg->channel;
 	}
-	a->tacho_channel = opts->tacho == GW_TACHO_ANALOG ? cfg->tacho.channel : -1;
+	a->tacho_channel = opts->tacho == GW_TACHO_ANALOG ? tacho->channel : -1;
 	if (a->tacho_channel > a->max_channel)
 		a->max_channel = a->tacho_channel;
 
@@ -206,17 +213,18 @@ int gw_analysis_new(const struct gw_config *cfg, double rate_hz,
 
 	gw_tacho_opts_default(&to);
 	to.rate_hz = rate_hz;
-	to.threshold_v = cfg->tacho.threshold_v;
-	to.hysteresis_v = cfg->tacho.hysteresis_v;
-	to.pulses_per_rev = cfg->has_tacho ? cfg->tacho.pulses_per_rev : 1;
-	to.ratio = shaft_hz(a, opts->ref) / shaft_hz(a, cfg->has_tacho ? cfg->tacho.shaft
-								       : GW_SHAFT_INPUT);
+	if (rig->tacho) {
+		to.threshold_v = tacho->threshold_v;
+		to.hysteresis_v = tacho->hysteresis_v;
+	}
+	to.pulses_per_rev = tacho->pulses_per_rev;
+	to.ratio = shaft_hz(a, opts->ref) / shaft_hz(a, tacho->shaft);
 	/* the tacho's latency (two pulses) must stay well inside the history */
 	to.timeout_s = 0.4 * a->o.history_s;
 	struct gw_cot_opts co = { .rate_hz = rate_hz, .n_channels = a->n_accel,
 				  .samples_per_rev = a->spr, .max_order = a->max_order,
 				  .history_s = a->o.history_s };
-	struct gw_tsa_opts tso = { .spr = (size_t)a->spr_c, .mesh_order = cfg->gearbox.zr,
+	struct gw_tsa_opts tso = { .spr = (size_t)a->spr_c, .mesh_order = gb->zr,
 				   .n_shaft_harmonics = 2, .n_sidebands = 1 };
 
 	if ((r = gw_tacho_new(&to, &a->tacho)) < 0 || (r = gw_cot_new(&co, &a->cot)) < 0 ||
@@ -246,18 +254,18 @@ int gw_analysis_new(const struct gw_config *cfg, double rate_hz,
 		    !c->order_rect || !c->env_amp || !c->tsa || !c->reg || !c->res || !c->dif || !c->tsa_amp)
 			goto fail;
 	}
-	a->planets = opts->ref == GW_SHAFT_CARRIER && cfg->has_tacho &&
-		     cfg->tacho.shaft == GW_SHAFT_CARRIER && cfg->tacho.pulses_per_rev == 1;
+	a->planets = opts->ref == GW_SHAFT_CARRIER && rig->tacho &&
+		     tacho->shaft == GW_SHAFT_CARRIER && tacho->pulses_per_rev == 1;
 	if (a->planets) {
-		a->planet_len = (size_t)pow2_at_least(8.0 * cfg->gearbox.zp);
-		a->sun_len = (size_t)pow2_at_least(8.0 * cfg->gearbox.zs);
+		a->planet_len = (size_t)pow2_at_least(8.0 * gb->zp);
+		a->sun_len = (size_t)pow2_at_least(8.0 * gb->zs);
 		size_t w = a->planet_len > a->sun_len ? a->planet_len : a->sun_len;
 
-		a->planet_work = malloc((size_t)(cfg->gearbox.n_planets + 1) * w * sizeof(double));
+		a->planet_work = malloc((size_t)(gb->n_planets + 1) * w * sizeof(double));
 		if (!a->planet_work)
 			goto fail;
 		for (size_t i = 0; i < a->n_accel; i++) {
-			a->acc[i].planet_avg = malloc((size_t)cfg->gearbox.n_planets * a->planet_len *
+			a->acc[i].planet_avg = malloc((size_t)gb->n_planets * a->planet_len *
 						      sizeof(double));
 			a->acc[i].sun_avg = malloc(a->sun_len * sizeof(double));
 			if (!a->acc[i].planet_avg || !a->acc[i].sun_avg)
@@ -379,7 +387,7 @@ static void accel_block(struct gw_analysis *a, struct accel *c, double rpm)
 	struct gw_accel_result *r = &c->r;
 	const size_t nb = a->block_len / 2 + 1, sc = (size_t)a->spr_c;
 	const double bpo = (double)a->block_revs, cpr = a->carrier_per_ref;
-	const struct gw_gearbox *g = &a->cfg.gearbox;
+	const struct gw_gearbox *g = &a->gearbox;
 
 	(void)rpm;
 	memset(r, 0, sizeof *r);

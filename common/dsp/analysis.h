@@ -29,8 +29,8 @@
 #include <stdint.h>
 
 #include "dsp/metrics.h"
+#include "dsp/rig.h"
 #include "dsp/tacho.h"
-#include "io/config.h"
 
 struct gw_analysis_result;
 
@@ -45,6 +45,17 @@ struct gw_analysis_map_row {
 };
 
 enum gw_tacho_source { GW_TACHO_ANALOG, GW_TACHO_EXTERNAL };
+
+/* [analysis] of the configuration (io/config.h embeds it); 0 means "derive". */
+struct gw_analysis_cfg {
+	enum gw_shaft reference;      /* order-domain reference shaft */
+	double block_carrier_revs;    /* carrier revolutions per analysis block */
+	double max_order;             /* highest analysed order of the reference (0: auto) */
+	int samples_per_rev;          /* power of two (0: auto) */
+	int mesh_harmonics;
+	int sidebands;
+	double history_s;
+};
 
 struct gw_analysis_opts {
 	enum gw_shaft ref;          /* reference shaft of the order domain; default carrier */
@@ -62,8 +73,8 @@ struct gw_analysis_opts {
 	void *user;
 };
 
-/* The defaults above, from [analysis] of the config when given (cfg may be NULL). */
-void gw_analysis_opts_default(struct gw_analysis_opts *o, const struct gw_config *cfg);
+/* The defaults above, from [analysis] when given (c may be NULL). */
+void gw_analysis_opts_default(struct gw_analysis_opts *o, const struct gw_analysis_cfg *c);
 
 #define GW_ANALYSIS_TOP_LINES 10
 #define GW_ANALYSIS_ENV_LINES 9     /* sun, planet, ring fault orders x harmonics 1..3 */
@@ -140,10 +151,10 @@ struct gw_analysis_result {
 
 struct gw_analysis;
 
-/* cfg gives the gearbox, the sensors (channel, sensitivity) and the tacho (channel, pulses,
- * shaft, threshold); it is copied. -EINVAL with no sensor, no tacho (for analog tacho), a bad
- * option; -ENOMEM. */
-int gw_analysis_new(const struct gw_config *cfg, double rate_hz,
+/* rig gives the gearbox, the sensors (channel, sensitivity) and the tacho (channel, pulses,
+ * shaft, threshold); what the analysis keeps of it is copied. -EINVAL with no sensor, no
+ * tacho (for analog tacho), a bad option; -ENOMEM. */
+int gw_analysis_new(const struct gw_rig *rig, double rate_hz,
 		    const struct gw_analysis_opts *opts, struct gw_analysis **out);
 void gw_analysis_free(struct gw_analysis *a);
 

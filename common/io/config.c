@@ -309,11 +309,6 @@ static void fail(struct parser *p, int line, const char *fmt, ...)
 	va_end(ap);
 }
 
-const char *gw_shaft_name(enum gw_shaft s)
-{
-	return s == GW_SHAFT_CARRIER ? "carrier" : "input";
-}
-
 void gw_config_defaults(struct gw_config *cfg)
 {
 	memset(cfg, 0, sizeof *cfg);

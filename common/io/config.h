@@ -13,30 +13,11 @@
 #include <stddef.h>
 
 #include "base/err.h"
+#include "dsp/analysis.h"
 #include "dsp/kinematics.h"
+#include "dsp/rig.h"
 
-#define GW_MAX_SENSORS 16
-#define GW_NAME_MAX 32
 #define GW_MAX_STREAM_CHANNELS 64
-
-enum gw_shaft { GW_SHAFT_INPUT, GW_SHAFT_CARRIER };
-const char *gw_shaft_name(enum gw_shaft s);
-
-struct gw_sensor_cfg {
-	char name[GW_NAME_MAX];       /* NAME of [sensor.NAME] */
-	int channel;                  /* 0-based index in the sample stream */
-	double sensitivity_mv_per_g;
-	double angle_deg;             /* position on the ring, from the reference mark */
-	int line;                     /* where its section starts, for messages */
-};
-
-struct gw_tacho_cfg {
-	int channel;
-	int pulses_per_rev;
-	enum gw_shaft shaft;
-	double threshold_v;
-	double hysteresis_v;
-};
 
 /* A list of numbers written "352 364 386" (blank or comma separated). */
 #define GW_DLIST_MAX 16
@@ -144,17 +125,6 @@ struct gw_alarm_cfg {
 	int line;
 };
 
-/* [analysis]: the order-domain analysis (common/dsp/analysis.h); 0 means "derive". */
-struct gw_analysis_cfg {
-	enum gw_shaft reference;      /* order-domain reference shaft */
-	double block_carrier_revs;    /* carrier revolutions per analysis block */
-	double max_order;             /* highest analysed order of the reference (0: auto) */
-	int samples_per_rev;          /* power of two (0: auto) */
-	int mesh_harmonics;
-	int sidebands;
-	double history_s;
-};
-
 /* diagnosis settings (issue 6): [diagnosis], [signatures], [capture] */
 struct gw_diagnosis_cfg {
 	double min_rpm;              /* blocks slower than this are reported, not diagnosed */
@@ -214,6 +184,15 @@ int gw_config_load(const char *path, struct gw_config *cfg, char err[GW_ERR_MAX]
 /* Same from a string (for tests and fuzzing); name stands for the file in messages. */
 int gw_config_load_string(const char *text, const char *name, struct gw_config *cfg,
 			  char err[GW_ERR_MAX]);
+
+/* The rig cfg describes (its gearbox, sensors and tacho), for the analysis; it points into
+ * cfg. */
+static inline struct gw_rig gw_config_rig(const struct gw_config *cfg)
+{
+	return (struct gw_rig){ .gearbox = &cfg->gearbox, .sensor = cfg->sensor,
+				.n_sensors = cfg->n_sensors,
+				.tacho = cfg->has_tacho ? &cfg->tacho : NULL };
+}
 
 /* The sensor on channel, or NULL. */
 const struct gw_sensor_cfg *gw_config_sensor_by_channel(const struct gw_config *cfg, int channel);

@@ -64,7 +64,8 @@ int main(int argc, char **argv)
 	cfg.tacho.channel = N_ACC;
 	gw_analysis_opts_default(&o, NULL);
 	o.on_result = on_result;
-	if (gw_analysis_new(&cfg, FS, &o, &a) < 0)
+	struct gw_rig rig = gw_config_rig(&cfg);
+	if (gw_analysis_new(&rig, FS, &o, &a) < 0)
 		return 1;
 	double t0 = cpu_s();
 

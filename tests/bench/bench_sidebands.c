@@ -65,8 +65,8 @@ int main(void)
 
 		for (int k = 60; k <= 70; k++)
 			ref = fmax(ref, gw_order_amp(&s, k));
-		gw_family_level(&s, GW_FAMILY_PLANET, 40, 90, ref, &pm, &ps);
-		gw_family_level(&s, GW_FAMILY_SUN, 40, 90, ref, &sm, &ss);
+		gw_test_comb_level(&s, GW_TEST_COMB_PLANET, 40, 90, ref, &pm, &ps);
+		gw_test_comb_level(&s, GW_TEST_COMB_SUN, 40, 90, ref, &sm, &ss);
 		printf("  %-9s %8.1f %11.1f %11.1f %11.1f %11.1f %9.1f\n",
 		       gw_condition_name(runs[r].c), runs[r].sev, pm, ps, sm, ss,
 		       20 * log10(gw_order_amp(&s, 65) / ref));

@@ -68,31 +68,31 @@ static inline double gw_order_amp(const struct gw_order_spectrum *s, double o)
 	return k >= 0 && (size_t)k < s->n_bins ? s->amp[k] : 0.0;
 }
 
-enum gw_family { GW_FAMILY_PLANET, GW_FAMILY_SUN, GW_FAMILY_OTHER };
+enum gw_test_comb { GW_TEST_COMB_PLANET, GW_TEST_COMB_SUN, GW_TEST_COMB_OTHER };
 
 /* Which family a line at order k / 48 belongs to alone (needs revs a multiple of 48). */
-static inline enum gw_family gw_family_of48(long k48)
+static inline enum gw_test_comb gw_test_comb_of48(long k48)
 {
 	if (k48 % 6 == 0)
-		return GW_FAMILY_OTHER;  /* multiples of 1/8: integer, shared or both */
+		return GW_TEST_COMB_OTHER;  /* multiples of 1/8: integer, shared or both */
 	if (k48 % 2 == 0)
-		return GW_FAMILY_PLANET; /* multiple of 1/24 */
+		return GW_TEST_COMB_PLANET; /* multiple of 1/24 */
 	if (k48 % 3 == 0)
-		return GW_FAMILY_SUN;    /* multiple of 1/16 */
-	return GW_FAMILY_OTHER;
+		return GW_TEST_COMB_SUN;    /* multiple of 1/16 */
+	return GW_TEST_COMB_OTHER;
 }
 
 /* Strongest family-only line in [o_lo, o_hi] carrier orders, and the family's total power,
  * both in dB re `ref`. Lines the resolution 1 / revs cannot place on a bin are skipped: with
  * revs = 24 the planet family is complete, with 16 the sun family. */
-static inline void gw_family_level(const struct gw_order_spectrum *s, enum gw_family fam,
+static inline void gw_test_comb_level(const struct gw_order_spectrum *s, enum gw_test_comb fam,
 				   double o_lo, double o_hi, double ref, double *max_db,
 				   double *sum_db)
 {
 	double mx = 0, pw = 0;
 
 	for (long k = lround(o_lo * 48); k <= lround(o_hi * 48); k++) {
-		if (gw_family_of48(k) != fam || (k * (long)lround(s->revs)) % 48 != 0)
+		if (gw_test_comb_of48(k) != fam || (k * (long)lround(s->revs)) % 48 != 0)
 			continue;
 		const double a = gw_order_amp(s, k / 48.0);
 

@@ -107,7 +107,8 @@ static void run_ext(const struct sig *s, enum gw_shaft ref, size_t chunk, double
 	o.map_revs = ref == GW_SHAFT_CARRIER ? 4 : 20;
 	o.user = c;
 	o.tacho = external ? GW_TACHO_EXTERNAL : GW_TACHO_ANALOG;
-	assert_int_equal(gw_analysis_new(&cfg, s->fs, &o, &a), 0);
+	struct gw_rig rig = gw_config_rig(&cfg);
+	assert_int_equal(gw_analysis_new(&rig, s->fs, &o, &a), 0);
 	if (external) {
 		/* pulse p at input angle p / ppr: invert the quadratic of sig_theta_in */
 		double acc = (s->rpm1 - s->rpm0) / s->dur_s / 60, v0 = s->rpm0 / 60;
@@ -418,12 +419,15 @@ static void test_bad_args(void **state)
 	sig_config(&cfg, 1);
 	gw_analysis_opts_default(&o, NULL);
 	cfg.n_sensors = 0;
-	assert_int_equal(gw_analysis_new(&cfg, 51200, &o, &a), -EINVAL);
+	struct gw_rig rig = gw_config_rig(&cfg);
+	assert_int_equal(gw_analysis_new(&rig, 51200, &o, &a), -EINVAL);
 	sig_config(&cfg, 1);
 	o.samples_per_rev = 100;
-	assert_int_equal(gw_analysis_new(&cfg, 51200, &o, &a), -EINVAL);
+	rig = gw_config_rig(&cfg);
+	assert_int_equal(gw_analysis_new(&rig, 51200, &o, &a), -EINVAL);
 	o.samples_per_rev = 0;
-	assert_int_equal(gw_analysis_new(&cfg, 51200, &o, &a), 0);
+	rig = gw_config_rig(&cfg);
+	assert_int_equal(gw_analysis_new(&rig, 51200, &o, &a), 0);
 	assert_int_equal(gw_analysis_push(a, x, 4, 1), -EINVAL);
 	gw_analysis_free(a);
 }

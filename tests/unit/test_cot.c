@@ -135,7 +135,8 @@ static void test_runup(void **state)
 	gw_analysis_opts_default(&o, NULL);
 	o.on_result = on_result;
 	o.user = &ctx;
-	assert_int_equal(gw_analysis_new(&cfg, s.fs, &o, &a), 0);
+	struct gw_rig rig = gw_config_rig(&cfg);
+	assert_int_equal(gw_analysis_new(&rig, s.fs, &o, &a), 0);
 	assert_int_equal(gw_analysis_push(a, x, n, 2), 0);
 	gw_analysis_free(a);
 	assert_true(ctx.blocks >= 2);

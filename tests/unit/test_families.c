@@ -172,10 +172,11 @@ static void run_model(const struct gw_config *cfg, enum gw_condition cond, struc
 	const size_t nch = gw_model_channels(m);
 
 	assert_true(nch <= 8);
-	gw_analysis_opts_default(&ao, cfg);
+	gw_analysis_opts_default(&ao, &cfg->analysis);
 	ao.on_result = on_result;
 	ao.user = lv;
-	assert_int_equal(gw_analysis_new(cfg, so.rate_hz, &ao, &a), 0);
+	struct gw_rig rig = gw_config_rig(cfg);
+	assert_int_equal(gw_analysis_new(&rig, so.rate_hz, &ao, &a), 0);
 	/* one block: 48 carrier revolutions (16.4 s) after the tacho locks */
 	while (!lv->blocks && gw_model_time_s(m) < 20) {
 		assert_int_equal(gw_model_run(m, buf, CHUNK), 0);

@@ -239,8 +239,8 @@ static struct family families(enum gw_condition c, double sev, double revs)
 	steady_spectrum(c, sev, revs, &s);
 	const double ref = mesh_line(&s);
 
-	gw_family_level(&s, GW_FAMILY_PLANET, 40, 90, ref, &f.planet_db, &sum);
-	gw_family_level(&s, GW_FAMILY_SUN, 40, 90, ref, &f.sun_db, &sum);
+	gw_test_comb_level(&s, GW_TEST_COMB_PLANET, 40, 90, ref, &f.planet_db, &sum);
+	gw_test_comb_level(&s, GW_TEST_COMB_SUN, 40, 90, ref, &f.sun_db, &sum);
 	gw_order_spectrum_free(&s);
 	return f;
 }
