@@ -1,7 +1,8 @@
 # gearwatch: top-level build.
 #   make            build build/gearwatchd and build/gearwatch
 #   make demo       the README's main job
-#   make check      build, quality gates (gcc -Werror, clang, cppcheck) and every test
+#   make check      build, quality gates (gcc -Werror, clang, cppcheck, clang-tidy, the
+#                   include rules of tests/check-layers) and every test
 #   make sanitize   build and run the tests under ASan+UBSan
 #   make bench      benchmarks (figures, never assertions)
 #   make signatures regenerate etc/signatures.json from the model (1-2 minutes)
@@ -84,7 +85,7 @@ BENCH_BIN := $(patsubst tests/bench/%.c,$(BUILD)/bench/%,$(BENCH_SRC))
 ALL_OBJ   := $(call obj,$(COMMON_SRC) $(MODEL_SRC) $(DAEMON_SRC) daemon/main.c $(TOOLS_SRC) $(UNIT_SRC) $(BENCH_SRC))
 
 .PHONY: signatures eval
-.PHONY: all demo check check-clang check-cppcheck check-tidy test tests sanitize bench install clean distclean
+.PHONY: all demo check check-clang check-cppcheck check-tidy check-layers test tests sanitize bench install clean distclean
 all: $(BUILD)/gearwatchd $(BUILD)/gearwatch
 
 $(BUILD)/obj/%.o: %.c | $(BUILD)/config.mk
@@ -119,10 +120,14 @@ test: tests
 demo: all
 	$(Q)GW_BUILD=$(BUILD) tools/demo
 
-# Quality gates: gcc with -Werror (the default build), clang, cppcheck, clang-tidy, then
-# every test.
-check: tests check-clang check-cppcheck check-tidy
+# Quality gates: gcc with -Werror (the default build), clang, cppcheck, clang-tidy, the
+# include rules between the rooms, then every test.
+check: check-layers tests check-clang check-cppcheck check-tidy
 	$(Q)GW_BUILD=$(BUILD) tests/run-tests
+
+check-layers:
+	$(call say,LAYERS,tests/check-layers)
+	$(Q)tests/check-layers
 
 check-clang: | $(BUILD)/config.mk
 	$(Q)$(MAKE) --no-print-directory BUILD=$(BUILD)/clang CC=clang tests
