@@ -13,8 +13,8 @@
 #include <jansson.h>
 #include <stdbool.h>
 
+#include "conf/config.h"
 #include "featref.h"
-#include "io/config.h"
 #include "net/protocol.h"
 
 struct gw_alarms;

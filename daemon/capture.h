@@ -14,7 +14,7 @@
 
 #include <stddef.h>
 
-#include "io/config.h"
+#include "conf/config.h"
 
 struct gw_capture;
 

@@ -16,7 +16,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 
-#include "io/config.h"
+#include "conf/config.h"
 
 struct gw_eventlog;
 

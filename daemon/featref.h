@@ -10,7 +10,7 @@
 #ifndef GW_FEATREF_H
 #define GW_FEATREF_H
 
-#include "io/config.h"
+#include "conf/config.h"
 
 struct gw_featref;
 

@@ -22,9 +22,9 @@
 #include <jansson.h>
 #include <stdbool.h>
 
+#include "conf/config.h"
 #include "diag/alarmstate.h"
 #include "dsp/analysis.h"
-#include "io/config.h"
 #include "net/protocol.h"
 #include "source.h"
 

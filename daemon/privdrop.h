@@ -15,7 +15,7 @@
 #ifndef GW_PRIVDROP_H
 #define GW_PRIVDROP_H
 
-#include "io/config.h"
+#include "conf/config.h"
 
 int gw_privdrop_apply(const char *user, const char *state_dir, char err[GW_ERR_MAX]);
 int gw_privdrop_check(const char *user, char err[GW_ERR_MAX]);

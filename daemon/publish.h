@@ -20,7 +20,7 @@
 #include <stdint.h>
 
 #include "base/clock.h"
-#include "io/config.h"
+#include "conf/config.h"
 #include "net/protocol.h"
 #include "net/zapauth.h"
 

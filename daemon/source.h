@@ -15,8 +15,8 @@
 
 #include "base/clock.h"
 #include "base/err.h"
+#include "conf/config.h"
 #include "io/can_decode.h"
-#include "io/config.h"
 
 struct gw_block {
 	uint64_t first_frame;     /* stream frame index of data[0] */

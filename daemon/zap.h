@@ -18,7 +18,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 
-#include "io/config.h"
+#include "conf/config.h"
 #include "net/zapauth.h"
 
 /* What [publish] asks for, loaded and checked: the daemon's key pair and the allowed list

@@ -40,7 +40,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "io/config.h"
+#include "conf/config.h"
 #include "profile.h"
 
 #define GW_MODEL_MAX_DOF (2 * (3 + 12))

@@ -11,7 +11,7 @@
 #ifndef GW_STRUCTURE_H
 #define GW_STRUCTURE_H
 
-#include "io/config.h"
+#include "conf/config.h"
 
 struct gw_biquad {
 	double b0, b1, b2, a1, a2;

@@ -33,7 +33,7 @@
 
 #include <stdint.h>
 
-#include "io/config.h"
+#include "conf/config.h"
 
 #define GW_TVMS_DOUBLE 1u
 #define GW_TVMS_SPALL 2u

@@ -5,7 +5,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 
-#include "io/config.h"
+#include "conf/config.h"
 
 struct gw_command {
 	const char *name;

@@ -15,9 +15,9 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+#include "conf/config.h"
 #include "dsp/analysis.h"
 #include "dsp/metrics.h"
-#include "io/config.h"
 #include "io/recording.h"
 
 struct gw_filerun {

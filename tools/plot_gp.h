@@ -13,7 +13,7 @@
 
 #include <stdio.h>
 
-#include "io/config.h"
+#include "conf/config.h"
 
 struct gw_gp;
 

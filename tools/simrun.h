@@ -5,8 +5,8 @@
 
 #include <stdint.h>
 
+#include "conf/config.h"
 #include "dsp/analysis.h"
-#include "io/config.h"
 
 struct gw_simrun_opts {
 	const char *condition;      /* "healthy", "spall", "crack", "combined" */

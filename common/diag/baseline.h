@@ -21,9 +21,9 @@
 
 #include <stddef.h>
 
+#include "conf/config.h"
 #include "diag/dfeat.h"
 #include "dsp/analysis.h"
-#include "io/config.h"
 
 #define GW_BASELINE_MIN_BLOCKS 3
 

@@ -17,8 +17,8 @@
 #include <stdbool.h>
 #include <stddef.h>
 
+#include "conf/config.h"
 #include "dsp/analysis.h"
-#include "io/config.h"
 
 #define GW_DFEAT_MAX 1024
 #define GW_DFEAT_NAME_MAX (GW_NAME_MAX + 24)

@@ -44,10 +44,10 @@
 
 #include <jansson.h>
 
+#include "conf/config.h"
 #include "diag/baseline.h"
 #include "diag/dfeat.h"
 #include "diag/signature.h"
-#include "io/config.h"
 
 #define GW_DIAG_MAX_EVIDENCE 5
 

@@ -46,7 +46,7 @@ struct gw_analysis_map_row {
 
 enum gw_tacho_source { GW_TACHO_ANALOG, GW_TACHO_EXTERNAL };
 
-/* [analysis] of the configuration (io/config.h embeds it); 0 means "derive". */
+/* [analysis] of the configuration (conf/config.h embeds it); 0 means "derive". */
 struct gw_analysis_cfg {
 	enum gw_shaft reference;      /* order-domain reference shaft */
 	double block_carrier_revs;    /* carrier revolutions per analysis block */

@@ -1,7 +1,7 @@
 /* The machine as the analysis sees it: one planetary stage (dsp/kinematics.h), the
  * accelerometers on its ring and the tacho on one of its shafts, each with the stream channel
  * it is read from. The configuration's [gearbox], [sensor.NAME] and [tacho] sections hold
- * them (io/config.h embeds these structs), and a recording's sidecar describes the same
+ * them (conf/config.h embeds these structs), and a recording's sidecar describes the same
  * (io/sidecar.h); the analysis borrows them through a struct gw_rig. */
 #ifndef GW_DSP_RIG_H
 #define GW_DSP_RIG_H

@@ -35,7 +35,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "io/config.h"
+#include "conf/config.h"
 
 struct gw_can_map {
 	struct gw_can_cfg can;

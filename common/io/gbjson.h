@@ -7,7 +7,7 @@
 
 #include <jansson.h>
 
-#include "io/config.h"
+#include "conf/config.h"
 
 /* New reference, NULL on allocation failure. */
 json_t *gw_gbjson_new(const struct gw_gearbox *g);

@@ -9,7 +9,7 @@
 
 #include <stddef.h>
 
-#include "io/config.h"
+#include "conf/config.h"
 
 /* Bytes per sample of one channel: 2, 3, 4 or 4. */
 size_t gw_sample_bytes(enum gw_sample_format fmt);

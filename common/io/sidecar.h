@@ -13,7 +13,7 @@
 
 #include <stddef.h>
 
-#include "io/config.h"
+#include "conf/config.h"
 
 #define GW_MAX_CHANNELS 64
 

@@ -8,8 +8,8 @@
 #include <time.h>
 
 #include "../unit/signals.h"
+#include "conf/config.h"
 #include "dsp/analysis.h"
-#include "io/config.h"
 
 #define FS 51200
 #define N_ACC 4

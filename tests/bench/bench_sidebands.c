@@ -9,7 +9,7 @@
 #include <stdlib.h>
 
 #include "../unit/gw_test_spectrum.h"
-#include "io/config.h"
+#include "conf/config.h"
 #include "model.h"
 #include "profile.h"
 

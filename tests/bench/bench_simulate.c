@@ -5,7 +5,7 @@
 #include <stdlib.h>
 #include <time.h>
 
-#include "io/config.h"
+#include "conf/config.h"
 #include "model.h"
 #include "profile.h"
 

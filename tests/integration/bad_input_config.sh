@@ -80,15 +80,15 @@ def execute(job):
 
 run(text, None, "shipped config")
 
-# The key table of common/io/config.c is the truth about types and ranges; the shipped file
+# The key table of common/conf/config.c is the truth about types and ranges; the shipped file
 # gives each documented key its place. Keys the file does not document get a section of
 # their own appended (named sections with their required keys), so every key is covered.
-src = open("common/io/config.c").read()
+src = open("common/conf/config.c").read()
 sec_names = dict(re.findall(r'\[(SEC_\w+)\] = \{ "(\w+)", (true|false) \}', src) and
                  [(a, (b, c == "true")) for a, b, c in
                   re.findall(r'\[(SEC_\w+)\] = \{ "(\w+)", (true|false) \}', src)])
 consts = {"INT_MAX": "2147483647"}
-consts.update(re.findall(r"#define (GW_\w+) (\d+)", open("common/io/config.h").read()))
+consts.update(re.findall(r"#define (GW_\w+) (\d+)", open("common/conf/config.h").read()))
 enum_words = {}
 for arr, words in re.findall(r"static const char \*const (\w+)\[\] = \{ (.*?), NULL \};", src):
     enum_words[arr] = re.findall(r'"(\w+)"', words)
@@ -124,7 +124,7 @@ for m in re.finditer(r"^\t\{ (SEC_.*) \},$", body[:body.index("\n};")], re.M):
     table.append(dict(sec_id=f[0], sec=sec, named=named, key=f[1].strip('"'), type=f[2],
                       lo=num(f[5]), hi=num(f[6]), required=f[7] == "true",
                       words=enum_of.get((f[0], f[1].strip('"')))))
-assert len(table) >= 20, f"only {len(table)} keys in common/io/config.c"
+assert len(table) >= 20, f"only {len(table)} keys in common/conf/config.c"
 
 # key = value lines of the shipped file, with their section and line (1-based)
 placed, section, sec_line, documented_required = {}, None, {}, set()
@@ -307,7 +307,7 @@ for label, res in by_label.items():
 cases += len(jobs)
 
 if undocumented:
-    print(f"note: {len(undocumented)} keys of common/io/config.c are not documented in {shipped}: "
+    print(f"note: {len(undocumented)} keys of common/conf/config.c are not documented in {shipped}: "
           + ", ".join(undocumented))
 print(f"{cases} bad configs tried over {len(keys)} keys, required {sorted(required_seen)}, "
       f"binaries: {', '.join(os.path.basename(r[0]) for r in runners)}")

@@ -10,7 +10,7 @@ cp -r common model daemon tools "$copy/"
 # tools -> daemon, common -> daemon, a lower room of common -> a higher one, model -> tools,
 # an include of nothing, a file outside any room of common/
 echo '#include "control.h"' >>"$copy/tools/cmd_ctl.c"
-echo '#include "publish.h"' >>"$copy/common/io/config.c"
+echo '#include "publish.h"' >>"$copy/common/conf/config.c"
 echo '#include "diag/dfeat.h"' >>"$copy/common/dsp/cot.c"
 echo '#include "cli.h"' >>"$copy/model/model.c"
 echo '#include "no_such_header.h"' >>"$copy/daemon/ring.c"
@@ -26,7 +26,7 @@ expect() {
 	grep -qF -- "$1" "$tmp/err" || fail "missing: $1"
 }
 expect "tools/cmd_ctl.c:$n: #include \"control.h\" (daemon/control.h): tools/ may not use daemon/"
-expect "common/io/config.c:$(wc -l <"$copy/common/io/config.c"): #include \"publish.h\" (daemon/publish.h): common/io/ may not use daemon/"
+expect "common/conf/config.c:$(wc -l <"$copy/common/conf/config.c"): #include \"publish.h\" (daemon/publish.h): common/conf/ may not use daemon/"
 expect "common/dsp/cot.c:$(wc -l <"$copy/common/dsp/cot.c"): #include \"diag/dfeat.h\" (common/diag/dfeat.h): common/dsp/ may not use common/diag/ (it may use common/base)"
 expect "model/model.c:$(wc -l <"$copy/model/model.c"): #include \"cli.h\" (tools/cli.h): model/ may not use tools/"
 expect "daemon/ring.c:$(wc -l <"$copy/daemon/ring.c"): #include \"no_such_header.h\": no such file in the tree"

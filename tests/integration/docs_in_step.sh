@@ -1,5 +1,5 @@
 #!/bin/sh
-# The documentation follows the code: every key of common/io/config.c's keys[] table is in
+# The documentation follows the code: every key of common/conf/config.c's keys[] table is in
 # gearwatch.conf(5) under its section and in the shipped etc/gearwatch.conf (a "key =" line
 # with its default for single sections, at least a comment for [sensor.NAME], [alarm.NAME]);
 # every command of tools/gearwatch.c's table is in gearwatch(1) and in `gearwatch --help`;
@@ -32,19 +32,19 @@ def read(rel):
     with open(os.path.join(top, rel), encoding="utf-8") as f:
         return f.read()
 
-# --- the configuration tables of common/io/config.c
-src = read("common/io/config.c")
+# --- the configuration tables of common/conf/config.c
+src = read("common/conf/config.c")
 sections = dict(re.findall(r'\[(SEC_[A-Z_]+)\]\s*=\s*\{\s*"([a-z_]+)",\s*(?:true|false)\s*\}', src))
 named = {n for s, n in re.findall(r'\[(SEC_[A-Z_]+)\]\s*=\s*\{\s*"([a-z_]+)",\s*true\s*\}', src)}
 table = src[src.index("static const struct key_desc keys[]"):]
 table = table[:table.index("\n};")]
 keys = re.findall(r'\{\s*(SEC_[A-Z_]+),\s*"([a-z0-9_]+)"', table)
 if len(sections) < 10 or len(keys) < 80:
-    errors.append(f"common/io/config.c: parsed only {len(sections)} sections and {len(keys)} keys; "
+    errors.append(f"common/conf/config.c: parsed only {len(sections)} sections and {len(keys)} keys; "
                   "has the table's layout changed?")
 for sec_id, _ in keys:
     if sec_id not in sections:
-        errors.append(f"common/io/config.c: key table uses {sec_id}, which sections[] lacks")
+        errors.append(f"common/conf/config.c: key table uses {sec_id}, which sections[] lacks")
 
 def words(text):
     return set(re.findall(r"[A-Za-z0-9_]+", text.replace("\\-", "-").replace("\\fB", " ")

@@ -11,9 +11,9 @@
 #include <string.h>
 #include <cmocka.h>
 
+#include "conf/config.h"
 #include "dsp/analysis.h"
 #include "dsp/metrics.h"
-#include "io/config.h"
 #include "signals.h"
 
 #define MAX_FEATS 200

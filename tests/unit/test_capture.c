@@ -15,7 +15,7 @@
 #include <cmocka.h>
 
 #include "capture.h"
-#include "io/config.h"
+#include "conf/config.h"
 
 #define RATE 100.0
 #define CH 2

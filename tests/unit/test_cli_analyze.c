@@ -15,7 +15,7 @@
 #include <unistd.h>
 #include <cmocka.h>
 
-#include "io/config.h"
+#include "conf/config.h"
 #include "io/sidecar.h"
 #include "signals.h"
 

@@ -10,7 +10,7 @@
 #include <unistd.h>
 #include <cmocka.h>
 
-#include "io/config.h"
+#include "conf/config.h"
 
 static struct gw_config cfg;
 static char err[GW_ERR_MAX];

@@ -9,7 +9,7 @@
 #include <string.h>
 #include <cmocka.h>
 
-#include "io/config.h"
+#include "conf/config.h"
 
 static struct gw_config cfg;
 static char err[GW_ERR_MAX];

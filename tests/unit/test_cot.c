@@ -10,11 +10,11 @@
 #include <string.h>
 #include <cmocka.h>
 
+#include "conf/config.h"
 #include "dsp/analysis.h"
 #include "dsp/cot.h"
 #include "dsp/ospec.h"
 #include "dsp/tacho.h"
-#include "io/config.h"
 #include "signals.h"
 
 static double track_history_s = 10;

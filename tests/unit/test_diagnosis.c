@@ -12,11 +12,11 @@
 #include <string.h>
 #include <cmocka.h>
 
+#include "conf/config.h"
 #include "diag/baseline.h"
 #include "diag/dfeat.h"
 #include "diag/diagnosis.h"
 #include "diag/signature.h"
-#include "io/config.h"
 
 #define N_PER_GROUP 6
 #define FLOOR_DB (-40.0)

@@ -12,10 +12,10 @@
 #include <string.h>
 #include <cmocka.h>
 
+#include "conf/config.h"
 #include "dsp/analysis.h"
 #include "dsp/metrics.h"
 #include "dsp/ospec.h"
-#include "io/config.h"
 #include "model.h"
 #include "profile.h"
 

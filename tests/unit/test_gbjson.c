@@ -14,7 +14,7 @@
 #include <unistd.h>
 #include <cmocka.h>
 
-#include "io/config.h"
+#include "conf/config.h"
 #include "io/gbjson.h"
 
 static char *slurp(const char *path)

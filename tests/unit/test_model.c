@@ -12,8 +12,8 @@
 #include <string.h>
 #include <cmocka.h>
 
+#include "conf/config.h"
 #include "gw_test_spectrum.h"
-#include "io/config.h"
 #include "model.h"
 #include "profile.h"
 

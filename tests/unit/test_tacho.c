@@ -9,8 +9,8 @@
 #include <stdlib.h>
 #include <cmocka.h>
 
+#include "conf/config.h"
 #include "dsp/tacho.h"
-#include "io/config.h"
 #include "signals.h"
 
 static struct gw_tacho *make(double fs, int ppr, double ratio)

@@ -9,9 +9,9 @@
 #include <stdlib.h>
 #include <cmocka.h>
 
+#include "conf/config.h"
 #include "dsp/metrics.h"
 #include "dsp/tsa.h"
-#include "io/config.h"
 #include "signals.h"
 
 #define SPR 256

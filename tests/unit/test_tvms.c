@@ -7,7 +7,7 @@
 #include <stdint.h>
 #include <cmocka.h>
 
-#include "io/config.h"
+#include "conf/config.h"
 #include "tvms.h"
 
 #define STEPS 200000

@@ -15,7 +15,7 @@
 #include <cmocka.h>
 #include <zmq.h>
 
-#include "io/config.h"
+#include "conf/config.h"
 #include "net/zapauth.h"
 
 #define PUB_A "rq:rM>}U?@Lns47E1%kR.o@n%FcmmsL/@{H8]yf7"
