@@ -209,7 +209,7 @@ int gw_acquire_start(struct gw_source *src, struct gw_ring *ring, bool lossless,
 	/* the scratch block has the shape of a ring slot */
 	struct gw_block *probe = gw_ring_write_slot(ring);
 
-	a->scratch.capacity = probe ? probe->capacity : (uint32_t)src->cfg.source.block_frames;
+	a->scratch.capacity = probe ? probe->capacity : (uint32_t)src->cfg.block_frames;
 	a->scratch.channels = probe ? probe->channels : (uint32_t)src->channels;
 	a->scratch.data = calloc((size_t)a->scratch.capacity * a->scratch.channels, sizeof(float));
 	if (!a->scratch.data) {

@@ -46,7 +46,7 @@ int gw_capture_new(const struct gw_config *eff, double rate_hz, int channels,
 	snprintf(c->dir, sizeof c->dir, "%s", eff->state_directory);
 	c->rate_hz = rate_hz;
 	c->channels = (size_t)channels;
-	gw_sidecar_from_config(eff, rate_hz, &c->side);
+	gw_config_sidecar(eff, rate_hz, &c->side);
 	snprintf(c->side.condition, sizeof c->side.condition, "capture");
 	c->ring_frames = (size_t)ceil(c->o.pre_s * rate_hz) + 1;
 	c->ring = malloc(c->ring_frames * c->channels * sizeof *c->ring);

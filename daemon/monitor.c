@@ -20,8 +20,9 @@
 #define LEARNED_FILE "baseline-learned.json"
 
 struct gw_monitor {
-	struct gw_config cfg;
-	double rate_hz;
+	const struct gw_config *cfg;   /* borrowed: the pipeline's, which outlives the monitor */
+	struct gw_rig rig;             /* a view of it */
+	double rate_hz, full_scale_v;
 	struct gw_baseline *base;
 	struct gw_signatures *sig;
 	struct gw_diag *diag;
@@ -59,11 +60,12 @@ static int rebuild_diag(struct gw_monitor *d, char err[GW_ERR_MAX])
 	d->diag = NULL;
 	if (!d->base && !d->sig)
 		return 0;
-	return gw_diag_new(&d->cfg, d->base, d->sig, &d->diag, err);
+	return gw_diag_new(&d->cfg->diagnosis, d->full_scale_v, d->base, d->sig, &d->diag, err);
 }
 
 int gw_monitor_new(const struct gw_config *eff, double rate_hz, int channels,
-		    bool with_control, struct gw_monitor **out, char err[GW_ERR_MAX])
+		   double full_scale_v, bool with_control, struct gw_monitor **out,
+		   char err[GW_ERR_MAX])
 {
 	struct gw_monitor *d = calloc(1, sizeof *d);
 	const struct gw_alarmstate_opts ao = {
@@ -77,8 +79,10 @@ int gw_monitor_new(const struct gw_config *eff, double rate_hz, int channels,
 		snprintf(err, GW_ERR_MAX, "out of memory");
 		return -ENOMEM;
 	}
-	d->cfg = *eff;
+	d->cfg = eff;
+	d->rig = gw_config_rig(eff);
 	d->rate_hz = rate_hz;
+	d->full_scale_v = full_scale_v;
 	d->v = malloc(sizeof *d->v);
 	if (!d->v || gw_alarmstate_new(&ao, &d->as) < 0) {
 		snprintf(err, GW_ERR_MAX, "out of memory");
@@ -156,9 +160,9 @@ void gw_monitor_inherit(struct gw_monitor *d, struct gw_monitor *old)
 		return;
 	/* the state carries over by replaying it as evidence: the new machine starts at the
 	 * old level (thresholds may have changed: its own persistence then decides) */
-	for (int i = 0; i < d->cfg.diagnosis.persist_n && old->state > GW_LEVEL_OK; i++)
-		gw_alarmstate_update(d->as, old->state == GW_LEVEL_DANGER ? d->cfg.diagnosis.danger_z
-									   : d->cfg.diagnosis.alert_z);
+	for (int i = 0; i < d->cfg->diagnosis.persist_n && old->state > GW_LEVEL_OK; i++)
+		gw_alarmstate_update(d->as, old->state == GW_LEVEL_DANGER ? d->cfg->diagnosis.danger_z
+									   : d->cfg->diagnosis.alert_z);
 	if (gw_alarmstate_acked(old->as))
 		gw_alarmstate_ack(d->as);
 	d->state = d->prev = gw_alarmstate_state(d->as);
@@ -196,7 +200,7 @@ static void finish_learning(struct gw_monitor *d)
 		return;
 	}
 	snprintf(d->learned_path, sizeof d->learned_path, "%s/" LEARNED_FILE,
-		 d->cfg.state_directory);
+		 d->cfg->state_directory);
 	if (gw_baseline_save(h, d->learned_path, err) < 0) {
 		gw_log(LOG_ERR, "%s", err);
 		gw_baseline_free(h);
@@ -234,7 +238,7 @@ bool gw_monitor_block(struct gw_monitor *d, const struct gw_analysis_result *r)
 	bool lapsed = false;
 
 	d->last_block_s = r->t_end_s;
-	gw_dvec_from_result(r, &d->cfg, d->v);
+	gw_dvec_from_result(r, &d->rig, d->v);
 	if (d->learner) {
 		if (gw_baseline_learner_add(d->learner, d->v, r->features, r->n_features) < 0)
 			gw_log(LOG_ERR, "baseline learning: out of memory");
@@ -262,7 +266,7 @@ bool gw_monitor_block(struct gw_monitor *d, const struct gw_analysis_result *r)
 	 * persist_n of them at ok say the acknowledged fault is gone (repaired while stopped),
 	 * and a new one must not come up already acknowledged. The lapse is an alarm record of
 	 * its own, so that the next restart does not restore the ack either. */
-	if (d->restored_ack && d->ok_since_restore >= d->cfg.diagnosis.persist_n) {
+	if (d->restored_ack && d->ok_since_restore >= d->cfg->diagnosis.persist_n) {
 		gw_log(LOG_NOTICE, "the %s acknowledged before the restart lapses: %d diagnosed "
 		       "blocks at ok", gw_level_name(d->restored_ack), d->ok_since_restore);
 		d->restored_ack = GW_LEVEL_OK;
@@ -281,9 +285,9 @@ bool gw_monitor_block(struct gw_monitor *d, const struct gw_analysis_result *r)
 
 bool gw_monitor_frames(struct gw_monitor *d, const struct gw_block *b)
 {
-	const int tc = d->cfg.has_tacho ? d->cfg.tacho.channel : -1;
-	const float hi = (float)(d->cfg.tacho.threshold_v + d->cfg.tacho.hysteresis_v),
-		    lo = (float)(d->cfg.tacho.threshold_v - d->cfg.tacho.hysteresis_v);
+	const int tc = d->cfg->has_tacho ? d->cfg->tacho.channel : -1;
+	const float hi = (float)(d->cfg->tacho.threshold_v + d->cfg->tacho.hysteresis_v),
+		    lo = (float)(d->cfg->tacho.threshold_v - d->cfg->tacho.hysteresis_v);
 
 	if (d->cap && b->n_frames) {
 		gw_capture_frames(d->cap, b->data, b->n_frames);
@@ -307,7 +311,7 @@ bool gw_monitor_frames(struct gw_monitor *d, const struct gw_block *b)
 		}
 	}
 	d->stream_s = (double)(b->first_frame + b->n_frames) / d->rate_hz;
-	if (!d->no_tacho && d->diag && d->stream_s - d->last_pulse_s > d->cfg.diagnosis.no_tacho_s) {
+	if (!d->no_tacho && d->diag && d->stream_s - d->last_pulse_s > d->cfg->diagnosis.no_tacho_s) {
 		d->no_tacho = true;
 		gw_diag_no_tacho(d->stream_s - d->last_pulse_s, &d->res);
 		d->have_res = true;
@@ -316,7 +320,7 @@ bool gw_monitor_frames(struct gw_monitor *d, const struct gw_block *b)
 		gw_log(LOG_WARNING, "%s", d->res.reason);
 		return true;
 	}
-	if (d->no_tacho && d->stream_s - d->last_pulse_s <= d->cfg.diagnosis.no_tacho_s) {
+	if (d->no_tacho && d->stream_s - d->last_pulse_s <= d->cfg->diagnosis.no_tacho_s) {
 		d->no_tacho = false;
 		return true;
 	}
@@ -434,7 +438,7 @@ json_t *gw_monitor_command(struct gw_monitor *d, enum gw_ctl_cmd cmd, const char
 			json_object_set_new(o, "captures", json_pack("{s:I, s:f, s:f, s:I, s:s}",
 				"written", (json_int_t)gw_capture_count(d->cap), "bytes",
 				gw_capture_dir_bytes(d->cap), "quota_bytes",
-				d->cfg.capture.quota_mb * 1e6, "errors",
+				d->cfg->capture.quota_mb * 1e6, "errors",
 				(json_int_t)gw_capture_errors(d->cap), "last_error",
 				gw_capture_last_error(d->cap)));
 		if (o && d->restored_ack)
@@ -442,7 +446,7 @@ json_t *gw_monitor_command(struct gw_monitor *d, enum gw_ctl_cmd cmd, const char
 		return o;
 	}
 	case GW_CTL_LEARN_BASELINE: {
-		double s = d->cfg.diagnosis.learn_s;
+		double s = d->cfg->diagnosis.learn_s;
 		char *end = NULL;
 
 		if (arg) {
@@ -454,7 +458,7 @@ json_t *gw_monitor_command(struct gw_monitor *d, enum gw_ctl_cmd cmd, const char
 		if (d->learner)
 			return json_pack("{s:b, s:s}", "ok", 0, "error", "a baseline is being learned "
 					 "already (see status)");
-		if (gw_baseline_learner_new(&d->cfg.gearbox, d->cfg.diagnosis.bin_rpm, &d->learner) < 0)
+		if (gw_baseline_learner_new(&d->cfg->gearbox, d->cfg->diagnosis.bin_rpm, &d->learner) < 0)
 			return json_pack("{s:b, s:s}", "ok", 0, "error", "out of memory");
 		d->learn_start_s = d->stream_s;
 		d->learn_until_s = d->stream_s + s;

@@ -30,10 +30,13 @@
 
 struct gw_monitor;
 
-/* eff: the effective configuration (sidecar channel map applied). with_control: open the
- * control socket in the state directory. -EINVAL with err for unreadable references. */
+/* eff: the effective configuration (sidecar channel map applied), borrowed: it must outlive
+ * the monitor (the service's pipeline owns both and frees the monitor first). full_scale_v:
+ * where the samples clip (gw_config_full_scale_v). with_control: open the control socket in
+ * the state directory. -EINVAL with err for unreadable references. */
 int gw_monitor_new(const struct gw_config *eff, double rate_hz, int channels,
-		    bool with_control, struct gw_monitor **out, char err[GW_ERR_MAX]);
+		   double full_scale_v, bool with_control, struct gw_monitor **out,
+		   char err[GW_ERR_MAX]);
 void gw_monitor_free(struct gw_monitor *d);
 
 /* The diagnosis' own alarm state (ok when d is NULL or the diagnosis is off). */

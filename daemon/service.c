@@ -31,8 +31,12 @@
 
 /* Everything a reload may replace; built completely before it replaces the running one. */
 struct pipeline {
-	struct gw_config cfg;          /* as loaded */
-	struct gw_source *src;         /* src->cfg is the effective config (sidecar applied) */
+	/* The effective configuration: as loaded, with the channel map of the replayed
+	 * recording's sidecar when it had one. The pipeline owns it; its parts (and the loop)
+	 * borrow it, and go with it: a reload builds a new pipeline around a new configuration
+	 * and frees the old one whole. */
+	struct gw_config *cfg;
+	struct gw_source *src;         /* works from its own copies of [source] and [can] */
 	struct gw_ring *ring;
 	struct gw_process *proc;
 	struct gw_featref *baseline;
@@ -42,7 +46,7 @@ struct pipeline {
 	struct gw_eventlog *log;
 	struct gw_zap_cfg curve;       /* [publish] curve_*: the key pair, the allowed list */
 	bool sidecar;                  /* channel map taken from the recording */
-	struct gw_config eff;          /* what proc was built from */
+	double full_scale_v;           /* where the samples clip (gw_config_full_scale_v) */
 };
 
 struct svc {
@@ -84,6 +88,7 @@ static void pipeline_free(struct pipeline *p, int linger_ms)
 	gw_pub_free(p->pub, linger_ms);
 	gw_eventlog_close(p->log);
 	gw_zap_cfg_clear(&p->curve);
+	free(p->cfg);
 	memset(p, 0, sizeof *p);
 }
 
@@ -93,14 +98,12 @@ static int record_alarm(void *user, char err[GW_ERR_MAX]);
 /* Open the source described by cfg; strict checks that need no device first. */
 static int open_source(const struct gw_config *cfg, struct gw_source **out, char err[GW_ERR_MAX])
 {
-	struct gw_source *s = calloc(1, sizeof *s);
+	struct gw_source *s = malloc(sizeof *s);
 	int r;
 
 	if (!s)
 		return -ENOMEM;
-	s->ops = gw_source_ops_for(cfg->source.type);
-	s->cfg = *cfg;
-	s->stop_fd = -1;
+	gw_source_init(s, cfg);
 	r = s->ops->open(s, err);
 	if (r < 0) {
 		free(s);
@@ -137,52 +140,52 @@ static bool same_analysis(const struct gw_config *a, const struct gw_config *b)
 	return true;
 }
 
-/* Build the parts of a pipeline in p from cfg. keep_src / keep_pub / keep_log: reuse the
- * running ones from old (moved, not copied, on success). */
-static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_config *cfg,
+/* Build the parts of a pipeline in p around cfg, which it takes (freed with the pipeline, or
+ * here on failure). keep_src / keep_pub / keep_log: reuse the running ones from old (moved,
+ * not copied, on success). */
+static int pipeline_build(struct svc *v, struct pipeline *p, struct gw_config *cfg,
 			  struct pipeline *old, char err[GW_ERR_MAX])
 {
 	const bool keep_src = old &&
-			      same_config(&old->cfg.source, &cfg->source, sizeof cfg->source) &&
-			      same_config(&old->cfg.can, &cfg->can, sizeof cfg->can) &&
+			      same_config(&old->cfg->source, &cfg->source, sizeof cfg->source) &&
+			      same_config(&old->cfg->can, &cfg->can, sizeof cfg->can) &&
 			      (cfg->source.type == GW_SOURCE_REPLAY ||
 			       cfg->source.type == GW_SOURCE_ALSA ||
-			       same_config(&old->cfg.tacho, &cfg->tacho, sizeof cfg->tacho));
+			       same_config(&old->cfg->tacho, &cfg->tacho, sizeof cfg->tacho));
 	/* the same endpoint always keeps its socket: a second one cannot bind the address the
 	 * running one holds (a new hwm is set on the kept one) */
-	const bool keep_pub = old && strcmp(old->cfg.publish.endpoint, cfg->publish.endpoint) == 0;
-	const bool keep_log = old && strcmp(old->cfg.state_directory, cfg->state_directory) == 0;
-	struct gw_config eff;
+	const bool keep_pub = old && strcmp(old->cfg->publish.endpoint, cfg->publish.endpoint) == 0;
+	const bool keep_log = old && strcmp(old->cfg->state_directory, cfg->state_directory) == 0;
 	int r;
 
 	memset(p, 0, sizeof *p);
-	p->cfg = *cfg;
+	p->cfg = cfg;
 	if (!keep_src) {
 		r = open_source(cfg, &p->src, err);
 		if (r < 0)
-			return r;
-		p->sidecar = !same_config(&p->src->cfg.sensor, &cfg->sensor, sizeof cfg->sensor) ||
-			     p->src->cfg.n_sensors != cfg->n_sensors;
-		eff = p->src->cfg;
+			goto fail;
+		p->sidecar = p->src->map_from_sidecar;
+		if (p->sidecar)
+			gw_config_set_map(cfg, &p->src->map);
+		p->full_scale_v = gw_config_full_scale_v(cfg, p->src->integer_samples);
 	} else {
-		eff = *cfg;
+		/* the running replay keeps the map it took from its recording */
 		if (old->sidecar) {
-			memcpy(eff.sensor, old->src->cfg.sensor, sizeof eff.sensor);
-			eff.n_sensors = old->src->cfg.n_sensors;
-			eff.tacho = old->src->cfg.tacho;
-			eff.has_tacho = old->src->cfg.has_tacho;
+			struct gw_chanmap map;
+
+			gw_config_get_map(old->cfg, &map);
+			gw_config_set_map(cfg, &map);
 		}
-		eff.source.replay_integer = old->src->cfg.source.replay_integer; /* from its file */
 		p->sidecar = old->sidecar;
+		p->full_scale_v = old->full_scale_v;
 	}
 	const struct gw_source *s = keep_src ? old->src : p->src;
 	/* a reload that leaves the analysis as it is (alarms, names, publishing) keeps it
 	 * running: its partial block, tacho lock and block numbers stay */
-	const bool keep_proc = keep_src && same_analysis(&old->eff, &eff);
+	const bool keep_proc = keep_src && same_analysis(old->cfg, cfg);
 
-	p->eff = eff;
 	if (!keep_proc) {
-		r = gw_process_new(&eff, s->rate, s->channels, emit, v, &p->proc, err);
+		r = gw_process_new(cfg, s->rate, s->channels, emit, v, &p->proc, err);
 		if (r < 0)
 			goto fail;
 	}
@@ -194,7 +197,8 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 	r = gw_alarms_new(cfg, p->baseline, &p->alarms, err);
 	if (r < 0)
 		goto fail;
-	r = gw_monitor_new(&eff, s->rate, s->channels, old == NULL, &p->diag, err);
+	r = gw_monitor_new(cfg, s->rate, s->channels, p->full_scale_v, old == NULL, &p->diag,
+			   err);
 	if (r < 0)
 		goto fail;
 	r = gw_zap_cfg_load(&cfg->publish, &p->curve, err);
@@ -257,11 +261,11 @@ static int pipeline_build(struct svc *v, struct pipeline *p, const struct gw_con
 		p->pub = old->pub;
 		old->pub = NULL;
 		gw_pub_set_machine(p->pub, cfg->daemon.machine);
-		if (old->cfg.publish.hwm != cfg->publish.hwm) {
+		if (old->cfg->publish.hwm != cfg->publish.hwm) {
 			gw_pub_set_hwm(p->pub, cfg->publish.hwm);
 			gw_log(LOG_INFO, "[publish] hwm %d applies to subscribers that connect from "
 			       "now on; connected ones keep %d", cfg->publish.hwm,
-			       old->cfg.publish.hwm);
+			       old->cfg->publish.hwm);
 		}
 	}
 	if (keep_log) {
@@ -316,7 +320,7 @@ static void resume_log(struct svc *v)
 		return;
 	gw_format_wall_time(gw_wall_now(), wall);
 	m = json_pack("{s:s,s:i,s:s,s:s,s:o,s:I}", "event", "log_resumed", "schema",
-		      GW_SCHEMA_VERSION, "machine", v->p.cfg.daemon.machine, "wall_time", wall,
+		      GW_SCHEMA_VERSION, "machine", v->p.cfg->daemon.machine, "wall_time", wall,
 		      "stream_time_s", num(v->stream_time_s), "lost_events", (json_int_t)pending);
 	if (m && gw_eventlog_try_append(l, m) == 0) {
 		gw_log(LOG_NOTICE, "%s is writable again: %llu events were lost",
@@ -432,7 +436,7 @@ static json_t *status_json(struct svc *v, const char *state, bool final)
 	const struct gw_can_counters *c = &st->can;
 	json_t *can = NULL;
 
-	if (v->p.cfg.source.type == GW_SOURCE_CAN || v->p.cfg.source.type == GW_SOURCE_CANDUMP)
+	if (v->p.cfg->source.type == GW_SOURCE_CAN || v->p.cfg->source.type == GW_SOURCE_CANDUMP)
 		can = json_pack("{s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I}",
 				"frames", (json_int_t)gw_source_stat_get(c, frames),
 				"accel_frames", (json_int_t)gw_source_stat_get(c, accel_frames),
@@ -451,7 +455,7 @@ static json_t *status_json(struct svc *v, const char *state, bool final)
 				"time_jumps", (json_int_t)gw_source_stat_get(st, time_jumps));
 	json_t *src = json_pack(
 		"{s:s,s:f,s:i,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:b}",
-		"type", gw_source_type_name(v->p.cfg.source.type), "rate_hz", v->p.src->rate,
+		"type", gw_source_type_name(v->p.cfg->source.type), "rate_hz", v->p.src->rate,
 		"channels", v->p.src->channels,
 		"frames", (json_int_t)gw_source_stat_get(st, frames),
 		"blocks", (json_int_t)gw_source_stat_get(st, blocks),
@@ -536,7 +540,7 @@ static void record(struct svc *v, const char *event, const char *why)
 
 	gw_format_wall_time(gw_wall_now(), wall);
 	ev = json_pack("{s:s,s:i,s:s,s:s,s:o,s:s}", "event", event, "schema", GW_SCHEMA_VERSION,
-		       "machine", v->p.cfg.daemon.machine, "wall_time", wall, "stream_time_s",
+		       "machine", v->p.cfg->daemon.machine, "wall_time", wall, "stream_time_s",
 		       num(v->stream_time_s), "alarm_state", overall_state(v));
 	if (why)
 		json_object_set_new(ev, "reason", json_string(why));
@@ -553,11 +557,11 @@ static void record(struct svc *v, const char *event, const char *why)
 
 static int start_acquisition(struct svc *v)
 {
-	const bool lossless = v->p.cfg.source.type == GW_SOURCE_REPLAY ||
-			      v->p.cfg.source.type == GW_SOURCE_CANDUMP
-			      ? !v->p.cfg.source.realtime : false;
+	const bool lossless = v->p.cfg->source.type == GW_SOURCE_REPLAY ||
+			      v->p.cfg->source.type == GW_SOURCE_CANDUMP
+			      ? !v->p.cfg->source.realtime : false;
 	int r = gw_acquire_start(v->p.src, v->p.ring, lossless,
-				 (uint64_t)v->p.cfg.source.max_frames, &v->acq);
+				 (uint64_t)v->p.cfg->source.max_frames, &v->acq);
 
 	if (r < 0)
 		gw_log(LOG_ERR, "cannot start the acquisition thread: %s", strerror(-r));
@@ -588,23 +592,24 @@ static void reload(struct svc *v)
 	int r;
 
 	sd_notifyf(0, "RELOADING=1\nMONOTONIC_USEC=%llu\nSTATUS=reloading %s",
-		   (unsigned long long)(gw_now_ns() / 1000), v->p.cfg.path);
+		   (unsigned long long)(gw_now_ns() / 1000), v->p.cfg->path);
 	if (!cfg)
 		return;
-	r = gw_config_load(v->p.cfg.path, cfg, err);
-	if (r == 0 && strcmp(cfg->daemon.user, v->p.cfg.daemon.user) != 0) {
+	r = gw_config_load(v->p.cfg->path, cfg, err);
+	if (r == 0 && strcmp(cfg->daemon.user, v->p.cfg->daemon.user) != 0) {
 		gw_errf(err, "%s: [daemon] user: changed from '%s' to '%s'; a new user takes a "
-			"restart", cfg->path, v->p.cfg.daemon.user, cfg->daemon.user);
+			"restart", cfg->path, v->p.cfg->daemon.user, cfg->daemon.user);
 		r = -EINVAL;
 	}
 	if (r == 0) {
 		const struct gw_source *old_src = v->p.src;
 		/* a device may not open twice (ALSA hw): stop reading a source that changes */
-		const bool src_same = same_config(&cfg->source, &v->p.cfg.source, sizeof cfg->source) &&
-				      same_config(&cfg->can, &v->p.cfg.can, sizeof cfg->can);
+		const bool src_same = same_config(&cfg->source, &v->p.cfg->source, sizeof cfg->source) &&
+				      same_config(&cfg->can, &v->p.cfg->can, sizeof cfg->can);
 		uint64_t left = src_same ? 0 : stop_acquisition(v);
 
 		r = pipeline_build(v, &np, cfg, &v->p, err);
+		cfg = NULL; /* the new pipeline's, or freed with it */
 		if (r == 0) {
 			if (np.src != old_src) {
 				left += stop_acquisition(v);
@@ -613,7 +618,8 @@ static void reload(struct svc *v)
 			pipeline_free(&v->p, 0);
 			v->p = np;
 			v->reloads++;
-			gw_log(LOG_INFO, "reloaded %s (machine %s)", cfg->path, cfg->daemon.machine);
+			gw_log(LOG_INFO, "reloaded %s (machine %s)", v->p.cfg->path,
+			       v->p.cfg->daemon.machine);
 		}
 		v->dropped_at_reload += left;
 		if (!v->acq && start_acquisition(v) < 0)
@@ -675,9 +681,9 @@ static void on_tick(struct svc *v)
 	 * works again (and how much it lost) without waiting for the next event */
 	if (gw_eventlog_lost_pending(v->p.log) && now - v->last_log_retry_ns >= 1000000000ull)
 		resume_log(v);
-	if (now - v->last_status_ns >= (uint64_t)(v->p.cfg.publish.status_interval_s * 1e9))
+	if (now - v->last_status_ns >= (uint64_t)(v->p.cfg->publish.status_interval_s * 1e9))
 		send_status(v, "running", false);
-	if (now - v->last_alarm_ns >= (uint64_t)(v->p.cfg.publish.alarm_repeat_s * 1e9))
+	if (now - v->last_alarm_ns >= (uint64_t)(v->p.cfg->publish.alarm_repeat_s * 1e9))
 		send_alarm(v, false, v->stream_time_s);
 	/* the watchdog is fed only while processing keeps up: data waiting in the ring that
 	 * is not being consumed means a stalled pipeline, which systemd should restart */
@@ -707,7 +713,7 @@ static bool on_signal(struct svc *v)
 
 static int wait_for_subscriber(struct svc *v)
 {
-	const uint64_t until = gw_now_ns() + (uint64_t)(v->p.cfg.publish.wait_for_subscriber_s * 1e9);
+	const uint64_t until = gw_now_ns() + (uint64_t)(v->p.cfg->publish.wait_for_subscriber_s * 1e9);
 
 	while (gw_pub_subscriptions(v->p.pub) == 0) {
 		zmq_pollitem_t items[2] = { { gw_pub_socket(v->p.pub), 0, ZMQ_POLLIN, 0 },
@@ -716,7 +722,7 @@ static int wait_for_subscriber(struct svc *v)
 
 		if (now >= until) {
 			gw_log(LOG_NOTICE, "no subscriber after %g s, starting anyway",
-			       v->p.cfg.publish.wait_for_subscriber_s);
+			       v->p.cfg->publish.wait_for_subscriber_s);
 			return 0;
 		}
 		if (zmq_poll(items, 2, (long)((until - now) / 1000000u) + 1) < 0 && errno != EINTR)
@@ -783,10 +789,18 @@ int gw_service_run(const char *path)
 		goto out;
 	}
 	v->zctx = zmq_ctx_new();
-	if (!v->zctx || pipeline_build(v, &v->p, cfg, NULL, err) < 0) {
-		gw_log(LOG_ERR, "%s", err[0] ? err : "cannot create the ZeroMQ context");
+	if (!v->zctx) {
+		gw_log(LOG_ERR, "cannot create the ZeroMQ context");
 		goto out;
 	}
+	status = pipeline_build(v, &v->p, cfg, NULL, err);
+	cfg = NULL; /* the pipeline's, or freed with it */
+	if (status < 0) {
+		status = 1;
+		gw_log(LOG_ERR, "%s", err);
+		goto out;
+	}
+	status = 1;
 	if (stall)
 		v->stall_after = strtoull(stall, NULL, 10);
 	if (sd_watchdog_enabled(0, &usec) > 0)
@@ -808,7 +822,7 @@ int gw_service_run(const char *path)
 	record(v, "start", NULL);
 	sd_notify(0, "READY=1");
 	send_status(v, "waiting", false);
-	if (v->p.cfg.publish.wait_for_subscriber_s > 0 && wait_for_subscriber(v) < 0) {
+	if (v->p.cfg->publish.wait_for_subscriber_s > 0 && wait_for_subscriber(v) < 0) {
 		status = 0;
 		record(v, "stop", "signal while waiting for a subscriber");
 		goto out;
@@ -900,6 +914,7 @@ int gw_service_check_config(const char *path)
 	struct gw_monitor *dg = NULL;
 	struct gw_zap_cfg curve = { 0 };
 	char err[GW_ERR_MAX] = "";
+	bool integer_recording = false;
 	int status = 1;
 
 	if (!cfg)
@@ -927,7 +942,9 @@ int gw_service_check_config(const char *path)
 
 			if (open_source(cfg, &s, err) < 0)
 				goto out;
-			*cfg = s->cfg;
+			if (s->map_from_sidecar)
+				gw_config_set_map(cfg, &s->map);
+			integer_recording = s->integer_samples;
 			s->ops->close(s);
 			free(s);
 		} else if (access(cfg->source.path, R_OK) < 0) {
@@ -953,7 +970,8 @@ int gw_service_check_config(const char *path)
 		goto out;
 	if (gw_alarms_new(cfg, bl, &al, err) < 0)
 		goto out;
-	if (gw_monitor_new(cfg, cfg->source.rate, 1, false, &dg, err) < 0)
+	if (gw_monitor_new(cfg, cfg->source.rate, 1, gw_config_full_scale_v(cfg, integer_recording),
+			   false, &dg, err) < 0)
 		goto out;
 	if (gw_zap_cfg_load(&cfg->publish, &curve, err) < 0)
 		goto out;

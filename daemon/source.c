@@ -2,6 +2,8 @@
 #include "source.h"
 
 #include <errno.h>
+#include <stdio.h>
+#include <string.h>
 #include <time.h>
 
 bool gw_source_wait_until(const struct gw_source *s, uint64_t deadline_ns)
@@ -47,4 +49,15 @@ void gw_source_can_map(const struct gw_config *cfg, struct gw_can_map *map)
 	map->pulses_per_rev = cfg->has_tacho ? cfg->tacho.pulses_per_rev : 1;
 	map->threshold_v = cfg->tacho.threshold_v;
 	map->block_frames = cfg->source.block_frames;
+}
+
+void gw_source_init(struct gw_source *s, const struct gw_config *cfg)
+{
+	memset(s, 0, sizeof *s);
+	s->ops = gw_source_ops_for(cfg->source.type);
+	s->cfg = cfg->source;
+	gw_source_can_map(cfg, &s->can);
+	snprintf(s->conf_path, sizeof s->conf_path, "%s", cfg->path);
+	gw_config_get_map(cfg, &s->map);
+	s->stop_fd = -1;
 }

@@ -53,8 +53,10 @@ struct gw_source;
 
 struct gw_source_ops {
 	const char *name;
-	/* Open with s->cfg. May fill s->rate and s->channels from the input (replay) and may
-	 * replace s->cfg's channel map (sidecar). 0 or negative errno with a message in err. */
+	/* Open with the settings gw_source_init gave s. May fill s->rate and s->channels from
+	 * the input (replay) and may replace s->map (a recording's sidecar). Called again by the
+	 * acquisition thread to reopen a lost device. 0 or negative errno with a message in
+	 * err. */
 	int (*open)(struct gw_source *s, char err[GW_ERR_MAX]);
 	/* Add frames to blk (called again with the same blk until it returns 1).
 	 * 1: blk complete; 0: nothing more now, wait on poll_fds (or call again when there are
@@ -67,11 +69,21 @@ struct gw_source_ops {
 	void (*close)(struct gw_source *s);
 };
 
+/* A driver works from its own copies of the settings it needs, never from the configuration:
+ * the acquisition thread reopens a lost device from them while the main thread may be
+ * building a reload's configuration. */
 struct gw_source {
 	const struct gw_source_ops *ops;
-	struct gw_config cfg;      /* the driver's copy */
-	double rate;               /* Hz, known after open */
+	struct gw_source_cfg cfg;  /* [source] */
+	struct gw_can_map can;     /* the can and candump drivers' frame mapping ([can], [tacho]) */
+	char conf_path[4096];      /* the configuration file, for messages */
+	/* found by open: read them right after it, before the acquisition thread starts */
+	double rate;               /* Hz */
 	int channels;
+	struct gw_chanmap map;     /* the configuration's channel map, or (replay) the first
+				    * recording's sidecar's: map_from_sidecar */
+	bool map_from_sidecar;
+	bool integer_samples;      /* replay: the recording holds integers (full_scale_v applies) */
 	int stop_fd;               /* readable when the daemon stops: pacing waits on it */
 	struct gw_source_stats stats;
 	char err[GW_ERR_MAX];      /* why read failed */
@@ -86,13 +98,18 @@ extern const struct gw_source_ops gw_source_candump_ops;
 /* The driver for cfg->source.type. */
 const struct gw_source_ops *gw_source_ops_for(enum gw_source_type type);
 
+/* s (zeroed by the caller or not) made ready to open for cfg: its driver, its copies of
+ * [source], the CAN mapping, the channel map and the configuration's path; stop_fd -1. */
+void gw_source_init(struct gw_source *s, const struct gw_config *cfg);
+
+/* The CAN decoder's mapping from a config (shared by the can and candump drivers). */
+void gw_source_can_map(const struct gw_config *cfg, struct gw_can_map *map);
+
 /* CAN on an already open descriptor that delivers one struct can_frame (CAN_MTU) or
  * canfd_frame (CANFD_MTU) per read, as a CAN_RAW socket does: the tests use a
  * socketpair(AF_UNIX, SOCK_SEQPACKET). Takes ownership of fd. */
 int gw_source_can_open_fd(struct gw_source *s, int fd, char err[GW_ERR_MAX]);
 
-/* The CAN decoder's mapping from a config (shared by the can and candump drivers). */
-void gw_source_can_map(const struct gw_config *cfg, struct gw_can_map *map);
 
 /* Wait until the monotonic deadline or until stop_fd is readable; true when stopping. */
 bool gw_source_wait_until(const struct gw_source *s, uint64_t deadline_ns);

@@ -66,7 +66,7 @@ static int set_params(struct gw_source *s, struct alsa *a, char err[GW_ERR_MAX])
 		[GW_FMT_S32_LE] = SND_PCM_FORMAT_S32_LE,
 		[GW_FMT_FLOAT_LE] = SND_PCM_FORMAT_FLOAT_LE,
 	};
-	const struct gw_source_cfg *c = &s->cfg.source;
+	const struct gw_source_cfg *c = &s->cfg;
 	snd_pcm_hw_params_t *hw;
 	snd_pcm_uframes_t period = (snd_pcm_uframes_t)c->period_frames;
 	snd_pcm_uframes_t buffer = (snd_pcm_uframes_t)c->buffer_frames;
@@ -109,7 +109,7 @@ static int set_params(struct gw_source *s, struct alsa *a, char err[GW_ERR_MAX])
 	return 0;
 fail:
 	gw_errf(err, "%s: ALSA device '%s' refuses %s (%s %d Hz x %d): %s",
-		 s->cfg.path, c->device, what, gw_sample_format_name(c->format), c->rate,
+		 s->conf_path, c->device, what, gw_sample_format_name(c->format), c->rate,
 		 c->channels, snd_strerror(r));
 	return r;
 }
@@ -132,10 +132,10 @@ static int alsa_open(struct gw_source *s, char err[GW_ERR_MAX])
 	if (!a)
 		return -ENOMEM;
 	snd_lib_error_set_handler(quiet);
-	r = snd_pcm_open(&a->pcm, s->cfg.source.device, SND_PCM_STREAM_CAPTURE, SND_PCM_NONBLOCK);
+	r = snd_pcm_open(&a->pcm, s->cfg.device, SND_PCM_STREAM_CAPTURE, SND_PCM_NONBLOCK);
 	if (r < 0) {
 		gw_errf(err, "%s: [source] device: cannot open ALSA PCM '%s' for "
-			 "capture: %s", s->cfg.path, s->cfg.source.device, snd_strerror(r));
+			 "capture: %s", s->conf_path, s->cfg.device, snd_strerror(r));
 		free(a);
 		return r;
 	}
@@ -144,8 +144,8 @@ static int alsa_open(struct gw_source *s, char err[GW_ERR_MAX])
 		r = snd_pcm_prepare(a->pcm);
 	if (r < 0) {
 		if (!err[0])
-			gw_errf(err, "%s: cannot prepare '%s': %s", s->cfg.path,
-				 s->cfg.source.device, snd_strerror(r));
+			gw_errf(err, "%s: cannot prepare '%s': %s", s->conf_path,
+				 s->cfg.device, snd_strerror(r));
 		snd_pcm_close(a->pcm);
 		free(a->raw);
 		free(a);
@@ -186,7 +186,7 @@ static int alsa_read(struct gw_source *s, struct gw_block *blk)
 
 			if (r < 0) {
 				gw_errf(s->err, "ALSA '%s': cannot recover from %s: %s",
-					 s->cfg.source.device, got == -EPIPE ? "overrun" : "suspend",
+					 s->cfg.device, got == -EPIPE ? "overrun" : "suspend",
 					 snd_strerror(r));
 				return r;
 			}
@@ -200,11 +200,11 @@ static int alsa_read(struct gw_source *s, struct gw_block *blk)
 		}
 		if (got < 0) {
 			gw_errf(s->err, "ALSA '%s': capture failed: %s",
-				 s->cfg.source.device, snd_strerror((int)got));
+				 s->cfg.device, snd_strerror((int)got));
 			return (int)got;
 		}
-		size_t bad = gw_sample_to_float(s->cfg.source.format, a->raw, (size_t)got * ch,
-						(float)s->cfg.source.full_scale_v,
+		size_t bad = gw_sample_to_float(s->cfg.format, a->raw, (size_t)got * ch,
+						(float)s->cfg.full_scale_v,
 						blk->data + (size_t)blk->n_frames * ch);
 
 		if (bad)

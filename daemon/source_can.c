@@ -54,15 +54,13 @@ static void publish_counters(struct gw_source *s, const struct can_src *c)
 static int attach(struct gw_source *s, int fd, bool socket_can, char err[GW_ERR_MAX])
 {
 	struct can_src *c = calloc(1, sizeof *c);
-	struct gw_can_map map;
 	int r;
 
 	if (!c) {
 		close(fd);
 		return -ENOMEM;
 	}
-	gw_source_can_map(&s->cfg, &map);
-	r = gw_can_decoder_new(&map, &c->dec, err);
+	r = gw_can_decoder_new(&s->can, &c->dec, err);
 	if (r < 0) {
 		close(fd);
 		free(c);
@@ -70,8 +68,8 @@ static int attach(struct gw_source *s, int fd, bool socket_can, char err[GW_ERR_
 	}
 	c->fd = fd;
 	c->socket_can = socket_can;
-	s->rate = s->cfg.source.rate;
-	s->channels = s->cfg.source.channels;
+	s->rate = s->cfg.rate;
+	s->channels = s->cfg.channels;
 	s->priv = c;
 	return 0;
 }
@@ -90,18 +88,16 @@ int gw_source_can_open_fd(struct gw_source *s, int fd, char err[GW_ERR_MAX])
 
 static int can_open(struct gw_source *s, char err[GW_ERR_MAX])
 {
-	const char *ifname = s->cfg.source.interface;
+	const char *ifname = s->cfg.interface;
 	struct sockaddr_can addr = { .can_family = AF_CAN };
 	struct ifreq ifr;
 	int on = 1, r;
 	can_err_mask_t errmask = CAN_ERR_MASK;
-	struct gw_can_map map;
 	struct gw_can_decoder *check;
 	int fd;
 
 	/* the mapping is configuration: refuse it before touching the bus */
-	gw_source_can_map(&s->cfg, &map);
-	r = gw_can_decoder_new(&map, &check, err);
+	r = gw_can_decoder_new(&s->can, &check, err);
 	if (r < 0)
 		return r;
 	gw_can_decoder_free(check);
@@ -109,7 +105,7 @@ static int can_open(struct gw_source *s, char err[GW_ERR_MAX])
 	if (fd < 0) {
 		r = -errno;
 		gw_errf(err, "%s: [source] type = can: cannot create a CAN_RAW socket: %s%s",
-			 s->cfg.path, strerror(errno),
+			 s->conf_path, strerror(errno),
 			 errno == EAFNOSUPPORT ? " (kernel without CAN support: modprobe can-raw)" : "");
 		return r;
 	}
@@ -118,7 +114,7 @@ static int can_open(struct gw_source *s, char err[GW_ERR_MAX])
 	if (ioctl(fd, SIOCGIFINDEX, &ifr) < 0) {
 		r = -errno;
 		gw_errf(err, "%s: [source] interface: no CAN interface '%s': %s",
-			 s->cfg.path, ifname, strerror(errno));
+			 s->conf_path, ifname, strerror(errno));
 		close(fd);
 		return r;
 	}
@@ -129,7 +125,7 @@ static int can_open(struct gw_source *s, char err[GW_ERR_MAX])
 	setsockopt(fd, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof on);
 	if (bind(fd, (struct sockaddr *)&addr, sizeof addr) < 0) {
 		r = -errno;
-		gw_errf(err, "%s: cannot bind to CAN interface '%s': %s", s->cfg.path,
+		gw_errf(err, "%s: cannot bind to CAN interface '%s': %s", s->conf_path,
 			 ifname, strerror(errno));
 		close(fd);
 		return r;
@@ -164,7 +160,7 @@ static int can_read(struct gw_source *s, struct gw_block *blk)
 		if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK))
 			break;
 		if (n < 0) {
-			gw_errf(s->err, "CAN '%s': %s", s->cfg.source.interface,
+			gw_errf(s->err, "CAN '%s': %s", s->cfg.interface,
 				 strerror(errno));
 			result = -errno;
 			break;

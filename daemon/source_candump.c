@@ -32,33 +32,31 @@ struct candump {
 static int candump_open(struct gw_source *s, char err[GW_ERR_MAX])
 {
 	struct candump *c = calloc(1, sizeof *c);
-	struct gw_can_map map;
 	int r;
 
 	if (!c)
 		return -ENOMEM;
-	if (!s->cfg.source.path[0]) {
+	if (!s->cfg.path[0]) {
 		gw_errf(err, "%s: [source] path: required for type = candump (a "
-			 "candump -l log)", s->cfg.path);
+			 "candump -l log)", s->conf_path);
 		free(c);
 		return -EINVAL;
 	}
-	c->f = fopen(s->cfg.source.path, "re");
+	c->f = fopen(s->cfg.path, "re");
 	if (!c->f) {
 		r = -errno;
-		gw_errf(err, "%s: cannot open: %s", s->cfg.source.path, strerror(errno));
+		gw_errf(err, "%s: cannot open: %s", s->cfg.path, strerror(errno));
 		free(c);
 		return r;
 	}
-	gw_source_can_map(&s->cfg, &map);
-	r = gw_can_decoder_new(&map, &c->dec, err);
+	r = gw_can_decoder_new(&s->can, &c->dec, err);
 	if (r < 0) {
 		fclose(c->f);
 		free(c);
 		return r;
 	}
-	s->rate = s->cfg.source.rate;
-	s->channels = s->cfg.source.channels;
+	s->rate = s->cfg.rate;
+	s->channels = s->cfg.channels;
 	s->priv = c;
 	return 0;
 }
@@ -108,7 +106,7 @@ static int candump_read(struct gw_source *s, struct gw_block *blk)
 
 		if (n < 0) {
 			if (ferror(c->f)) {
-				gw_errf(s->err, "%s: read error", s->cfg.source.path);
+				gw_errf(s->err, "%s: read error", s->cfg.path);
 				result = -EIO;
 				break;
 			}
@@ -122,12 +120,12 @@ static int candump_read(struct gw_source *s, struct gw_block *blk)
 			continue;
 		if (r < 0) {
 			gw_source_stat_add(&s->stats, bad_lines, 1);
-			gw_errf(s->err, "%s:%lu:%zu: expected %s", s->cfg.source.path,
+			gw_errf(s->err, "%s:%lu:%zu: expected %s", s->cfg.path,
 				 c->lineno, col + 1, what);
 			result = -EBADMSG;
 			break;
 		}
-		if (s->cfg.source.realtime) {
+		if (s->cfg.realtime) {
 			/* Paced frame to frame, as canplayer does. A step backwards or a jump of
 			 * more than GW_CANDUMP_MAX_STEP_S ahead is a discontinuity of the log (a
 			 * restart of candump, a corrupted timestamp): counted, not waited for. */

@@ -36,7 +36,7 @@ static void close_file(struct replay *r)
 static int open_file(struct gw_source *s, struct replay *r, size_t i, char err[GW_ERR_MAX])
 {
 	const struct gw_recording_info *in;
-	int e = gw_recording_open(r->file[i], s->cfg.source.full_scale_v, &r->rec, err);
+	int e = gw_recording_open(r->file[i], s->cfg.full_scale_v, &r->rec, err);
 
 	if (e < 0)
 		return e;
@@ -67,7 +67,7 @@ static int replay_open(struct gw_source *s, char err[GW_ERR_MAX])
 
 	if (!r)
 		return -ENOMEM;
-	r->paths = strdup(s->cfg.source.path);
+	r->paths = strdup(s->cfg.path);
 	if (!r->paths) {
 		free(r);
 		return -ENOMEM;
@@ -76,7 +76,7 @@ static int replay_open(struct gw_source *s, char err[GW_ERR_MAX])
 	     tok = strtok_r(NULL, " \t", &save)) {
 		if (r->n_files == MAX_FILES) {
 			gw_errf(err, "%s: [source] path: more than %d files",
-				 s->cfg.path, MAX_FILES);
+				 s->conf_path, MAX_FILES);
 			e = -E2BIG;
 			goto fail;
 		}
@@ -84,7 +84,7 @@ static int replay_open(struct gw_source *s, char err[GW_ERR_MAX])
 	}
 	if (r->n_files == 0) {
 		gw_errf(err, "%s: [source] path: required for type = replay (one or "
-			 "more recordings separated by blanks)", s->cfg.path);
+			 "more recordings separated by blanks)", s->conf_path);
 		e = -EINVAL;
 		goto fail;
 	}
@@ -99,12 +99,13 @@ static int replay_open(struct gw_source *s, char err[GW_ERR_MAX])
 	e = open_file(s, r, 0, err);
 	if (e < 0)
 		goto fail;
-	e = gw_recording_map(r->rec, s->cfg.source.channel_map, &s->cfg, err);
+	e = gw_recording_map(r->rec, s->cfg.channel_map, &s->map, err);
 	if (e < 0)
 		goto fail;
+	s->map_from_sidecar = gw_recording_info(r->rec)->sidecar[0] != '\0';
 	/* integer files have a full scale (full_scale_v), float files none: the diagnosis'
-	 * clipping check reads this from the effective configuration */
-	s->cfg.source.replay_integer = !gw_recording_info(r->rec)->is_float;
+	 * clipping check needs to know which */
+	s->integer_samples = !gw_recording_info(r->rec)->is_float;
 	s->priv = r;
 	return 0;
 fail:
@@ -143,7 +144,7 @@ static int replay_read(struct gw_source *s, struct gw_block *blk)
 		if (open_file(s, r, r->cur, s->err) < 0)
 			return -EBADMSG;
 	}
-	if (s->cfg.source.realtime) {
+	if (s->cfg.realtime) {
 		uint64_t due;
 
 		if (!r->t0_ns)

@@ -349,7 +349,7 @@ static int build_channels(struct gw_model *m, const struct gw_config *cfg, char 
 
 	if (!sc)
 		return -ENOMEM;
-	gw_sidecar_from_config(cfg, 1.0, sc);
+	gw_config_sidecar(cfg, 1.0, sc);
 	m->n_channels = sc->n_channels;
 	for (size_t ch = 0; ch < sc->n_channels; ch++) {
 		const struct gw_sensor_cfg *s = gw_config_sensor_by_channel(cfg, (int)ch);

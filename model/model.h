@@ -33,7 +33,7 @@
  * sensitivity_mv_per_g, plus optional white noise. The tacho channel: 0/5 V pulses, high for
  * the first quarter of each 1/pulses_per_rev of the configured shaft, each sample the mean over
  * its interval (so edges carry sub-sample timing). Channels not configured are 0.
- * Channel order and count follow gw_sidecar_from_config(). */
+ * Channel order and count follow gw_config_sidecar(). */
 #ifndef GW_MODEL_H
 #define GW_MODEL_H
 

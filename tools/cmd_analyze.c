@@ -393,8 +393,8 @@ int gw_cmd_analyze(int argc, char **argv)
 	const char *map_from;
 
 	if (gw_recording_open(file, cfg.source.full_scale_v, &rec, err) < 0 ||
-	    gw_recording_map(rec, GW_MAP_AUTO, &cfg, err) < 0 ||
-	    gw_recording_check_map(rec, &cfg, err) < 0) {
+	    gw_config_map_recording(&cfg, rec, GW_MAP_AUTO, err) < 0 ||
+	    gw_config_check_recording(&cfg, rec, err) < 0) {
 		fprintf(stderr, "%s: %s\n", prog, err);
 		goto out;
 	}

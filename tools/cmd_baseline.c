@@ -28,7 +28,8 @@ static const char usage_text[] =
 	"  -h, --help             this text\n";
 
 struct learn {
-	struct gw_config eff;
+	struct gw_chanmap map;       /* the file's channel map */
+	struct gw_rig rig;           /* the configuration's gearbox with it */
 	struct gw_baseline_learner *l;
 	struct gw_dvec *v;
 	size_t skip, seen;
@@ -41,7 +42,7 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 
 	if (u->seen++ < u->skip || u->err)
 		return;
-	gw_dvec_from_result(r, &u->eff, u->v);
+	gw_dvec_from_result(r, &u->rig, u->v);
 	u->err = gw_baseline_learner_add(u->l, u->v, r->features, r->n_features);
 }
 
@@ -114,7 +115,8 @@ int gw_cmd_baseline(int argc, char **argv)
 		size_t blocks = 0;
 
 		u.seen = 0;
-		if (gw_filerun_analyze_file("gearwatch baseline", argv[i], &cfg, &u.eff, on_result, &u,
+		if (gw_filerun_analyze_file("gearwatch baseline", argv[i], &cfg, &u.map, &u.rig, on_result,
+					    &u,
 					&blocks))
 			goto cleanup;
 		if (u.err) {

@@ -32,7 +32,8 @@ static const char usage_text[] =
 	"  -h, --help             this text\n";
 
 struct diag_run {
-	struct gw_config eff;
+	struct gw_chanmap map;       /* the file's channel map */
+	struct gw_rig rig;           /* the configuration's gearbox with it */
 	struct gw_diag *d;
 	struct gw_alarmstate *as;
 	struct gw_dvec *v;
@@ -49,7 +50,7 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 	char faults[160] = "";
 	size_t used = 0;
 
-	gw_dvec_from_result(r, &u->eff, u->v);
+	gw_dvec_from_result(r, &u->rig, u->v);
 	gw_diag_block(u->d, u->v, &u->res);
 	gw_alarmstate_update(u->as, res->score);
 	const enum gw_level st = gw_alarmstate_state(u->as);
@@ -138,7 +139,10 @@ int gw_cmd_diagnose(int argc, char **argv)
 		fprintf(stderr, "gearwatch diagnose: %s\n", err);
 		goto cleanup;
 	}
-	if (gw_diag_new(&cfg, base, sig, &u.d, err) < 0) {
+	/* offline, a recording's samples are taken to clip where a live source of the
+	 * configuration would (float recordings of a replay configuration never do) */
+	if (gw_diag_new(&cfg.diagnosis, gw_config_full_scale_v(&cfg, false), base, sig, &u.d,
+			err) < 0) {
 		fprintf(stderr, "gearwatch diagnose: %s\n", err);
 		goto cleanup;
 	}
@@ -161,7 +165,8 @@ int gw_cmd_diagnose(int argc, char **argv)
 		}
 		u.worst = GW_LEVEL_OK;
 		u.worst_faults[0] = 0;
-		if (gw_filerun_analyze_file("gearwatch diagnose", argv[i], &cfg, &u.eff, on_result, &u,
+		if (gw_filerun_analyze_file("gearwatch diagnose", argv[i], &cfg, &u.map, &u.rig, on_result,
+					    &u,
 					NULL))
 			goto cleanup;
 		if (!u.json)

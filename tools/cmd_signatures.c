@@ -58,7 +58,7 @@ static int parse_list(const char *s, struct list *l)
 }
 
 struct collect {
-	const struct gw_config *cfg;
+	struct gw_rig rig;
 	struct gw_dvec *v;
 	size_t n, max;
 	int err;
@@ -71,7 +71,7 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 	/* the first block holds the model's start-up transient */
 	if (r->block == 0 || c->n >= c->max)
 		return;
-	gw_dvec_from_result(r, c->cfg, &c->v[c->n++]);
+	gw_dvec_from_result(r, &c->rig, &c->v[c->n++]);
 }
 
 static int one_run(const struct gw_config *cfg, struct gw_signatures *sig, enum gw_sig_cond cond,
@@ -80,7 +80,7 @@ static int one_run(const struct gw_config *cfg, struct gw_signatures *sig, enum 
 {
 	const double carrier_hz = rpm / 60 * cfg->gearbox.zs / (cfg->gearbox.zs + cfg->gearbox.zr);
 	char prof[64], err[GW_ERR_MAX];
-	struct collect c = { .cfg = cfg, .max = (size_t)blocks };
+	struct collect c = { .rig = gw_config_rig(cfg), .max = (size_t)blocks };
 	struct gw_simrun_opts o = {
 		.condition = gw_sig_cond_name(cond), .spall_severity = spall, .crack_severity = crack,
 		.load_nm = load, .profile = prof, .rate_hz = rate, .noise_g = noise, .seed = 7,

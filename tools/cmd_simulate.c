@@ -241,7 +241,7 @@ static int write_sidecar(const char *wav, const struct gw_config *cfg, const str
 
 	if (!sc)
 		return 1;
-	gw_sidecar_from_config(cfg, a->sim.rate_hz, sc);
+	gw_config_sidecar(cfg, a->sim.rate_hz, sc);
 	snprintf(sc->condition, sizeof sc->condition, "%s", gw_condition_name(a->sim.condition));
 	snprintf(sc->profile, sizeof sc->profile, "%s", a->profile);
 	if (gw_sidecar_path_for(wav, path, sizeof path) < 0) {

@@ -22,7 +22,7 @@ int gw_filerun_open(const char *path, const char *config, struct gw_filerun *r)
 		return st;
 	snprintf(r->path, sizeof r->path, "%s", path);
 	if (gw_recording_open(path, r->cfg.source.full_scale_v, &r->rec, err) < 0 ||
-	    gw_recording_map(r->rec, GW_MAP_AUTO, &r->cfg, err) < 0) {
+	    gw_config_map_recording(&r->cfg, r->rec, GW_MAP_AUTO, err) < 0) {
 		fprintf(stderr, "%s\n", err);
 		gw_filerun_close(r);
 		return 1;
@@ -124,12 +124,11 @@ static void count(const struct gw_analysis_result *r, void *user)
 	c->fn(r, c->user);
 }
 
-int gw_filerun_analyze_file(const char *prog, const char *file, const struct gw_config *cfg_in,
-			struct gw_config *effective,
-			void (*on_result)(const struct gw_analysis_result *r, void *user),
-			void *user, size_t *blocks)
+int gw_filerun_analyze_file(const char *prog, const char *file, const struct gw_config *cfg,
+			    struct gw_chanmap *map, struct gw_rig *rig,
+			    void (*on_result)(const struct gw_analysis_result *r, void *user),
+			    void *user, size_t *blocks)
 {
-	struct gw_config *cfg = effective ? effective : malloc(sizeof *cfg);
 	const struct gw_recording_info *in;
 	struct gw_recording *rec = NULL;
 	struct gw_analysis *a = NULL;
@@ -141,23 +140,21 @@ int gw_filerun_analyze_file(const char *prog, const char *file, const struct gw_
 	int status = 1, r;
 	int64_t got;
 
-	if (!cfg) {
-		fprintf(stderr, "%s: out of memory\n", prog);
-		goto out;
-	}
-	*cfg = *cfg_in;
+	gw_config_get_map(cfg, map);
 	if (gw_recording_open(file, cfg->source.full_scale_v, &rec, err) < 0 ||
-	    gw_recording_map(rec, GW_MAP_AUTO, cfg, err) < 0 ||
-	    gw_recording_check_map(rec, cfg, err) < 0) {
+	    gw_recording_map(rec, GW_MAP_AUTO, map, err) < 0 ||
+	    gw_recording_check_map(rec, map, cfg->path, err) < 0) {
 		fprintf(stderr, "%s: %s\n", prog, err);
 		goto out;
 	}
+	*rig = (struct gw_rig){ .gearbox = &cfg->gearbox, .sensor = map->sensor,
+				.n_sensors = map->n_sensors,
+				.tacho = map->has_tacho ? &map->tacho : NULL };
 	in = gw_recording_info(rec);
 	gw_analysis_opts_default(&o, &cfg->analysis);
 	o.on_result = count;
 	o.user = &c;
-	struct gw_rig rig = gw_config_rig(cfg);
-	r = gw_analysis_new(&rig, in->rate_hz, &o, &a);
+	r = gw_analysis_new(rig, in->rate_hz, &o, &a);
 	if (r < 0) {
 		fprintf(stderr, "%s: %s: cannot set up the analysis at %d Hz: %s\n", prog, file,
 			in->rate_hz, strerror(-r));
@@ -184,8 +181,6 @@ out:
 	free(buf);
 	gw_analysis_free(a);
 	gw_recording_close(rec);
-	if (cfg != effective)
-		free(cfg);
 	return status;
 }
 

@@ -49,14 +49,15 @@ int gw_filerun_sensor(const struct gw_filerun *r, const char *name, const char *
  * status with the message printed. */
 int gw_filerun_analyse(struct gw_filerun *r, const struct gw_analysis_opts *opts, const char *who);
 
-/* Run cfg, updated from the sidecar beside file when there is one, over the recording: the
- * baseline and diagnose commands. The effective configuration is left in *effective (may be
- * NULL); the number of analysis blocks in *blocks (may be NULL). 0, or 1 with the message
- * printed as "prog: ...". */
+/* Run cfg's analysis over the recording file with the channel map of its sidecar when it has
+ * one (cfg stays as it is): the baseline and diagnose commands. Before the first on_result,
+ * *map holds the file's channel map and *rig a view of cfg's gearbox with it (valid while cfg
+ * and *map are); the number of analysis blocks goes to *blocks (may be NULL). 0, or 1 with
+ * the message printed as "prog: ...". */
 int gw_filerun_analyze_file(const char *prog, const char *file, const struct gw_config *cfg,
-			struct gw_config *effective,
-			void (*on_result)(const struct gw_analysis_result *r, void *user),
-			void *user, size_t *blocks);
+			    struct gw_chanmap *map, struct gw_rig *rig,
+			    void (*on_result)(const struct gw_analysis_result *r, void *user),
+			    void *user, size_t *blocks);
 
 struct gw_filerun_spectrum {
 	const char *sensor;        /* the name looked for */

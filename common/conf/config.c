@@ -91,10 +91,7 @@ struct key_desc {
 #define STR(type, field) sizeof(((type *)0)->field)
 
 static const char *const source_types[] = { "replay", "alsa", "can", "candump", NULL };
-static const char *const sample_formats[] = { "S16_LE", "S24_3LE", "S32_LE", "FLOAT_LE", NULL };
 static const char *const channel_maps[] = { "auto", "config", "sidecar", NULL };
-static const char *const byte_orders[] = { "little", "big", NULL };
-static const char *const tacho_modes[] = { "pulse", "angle", NULL };
 #define AN(field) offsetof(struct gw_analysis_cfg, field)
 
 static const struct key_desc keys[] = {
@@ -247,10 +244,10 @@ static const struct {
 	const char *const *names;
 } enums[] = {
 	{ SEC_SOURCE, "type", source_types },
-	{ SEC_SOURCE, "format", sample_formats },
+	{ SEC_SOURCE, "format", gw_sample_format_names },
 	{ SEC_SOURCE, "channel_map", channel_maps },
-	{ SEC_CAN, "byte_order", byte_orders },
-	{ SEC_CAN, "tacho_mode", tacho_modes },
+	{ SEC_CAN, "byte_order", gw_can_byte_order_names },
+	{ SEC_CAN, "tacho_mode", gw_can_tacho_mode_names },
 };
 
 static const char *const *enum_names(const struct key_desc *k)
@@ -396,21 +393,6 @@ void gw_config_defaults(struct gw_config *cfg)
 const char *gw_source_type_name(enum gw_source_type t)
 {
 	return (unsigned)t < 4 ? source_types[t] : "?";
-}
-
-int gw_sample_format_parse(const char *name, enum gw_sample_format *out)
-{
-	for (int i = 0; sample_formats[i]; i++)
-		if (strcmp(name, sample_formats[i]) == 0) {
-			*out = (enum gw_sample_format)i;
-			return 0;
-		}
-	return -EINVAL;
-}
-
-const char *gw_sample_format_name(enum gw_sample_format f)
-{
-	return (unsigned)f < 4 ? sample_formats[f] : "?";
 }
 
 /* The NAME of a [name.NAME] instance. */
@@ -827,6 +809,32 @@ static int key_line(const struct instance *in, const char *name)
 	return in->line;
 }
 
+/* The first instance of a section, or NULL when the file has none. */
+static const struct instance *first_instance(const struct parser *p, enum section_id section)
+{
+	for (size_t i = 0; i < p->n_inst; i++)
+		if (p->inst[i].section == section)
+			return &p->inst[i];
+	return NULL;
+}
+
+/* A module's verdict on its section (struct gw_check), at the line where the last of the keys
+ * it names was set: the section's line when none was, 0 when the file has no such section
+ * (the defaults themselves are at fault). */
+static void fail_check(struct parser *p, enum section_id section, const struct gw_check *c)
+{
+	const struct instance *in = first_instance(p, section);
+	int line = in ? in->line : 0;
+
+	for (size_t k = 0; in && c->key[k]; k++) {
+		const int at = key_line(in, c->key[k]);
+
+		if (at > line)
+			line = at;
+	}
+	fail(p, line, "[%s]: %s", sections[section].name, c->what);
+}
+
 /* [model] and [structure] relations between keys (issue 3). */
 static void validate_model(struct parser *p, const struct instance *in)
 {
@@ -853,55 +861,96 @@ static void validate_model(struct parser *p, const struct instance *in)
 	}
 }
 
-/* The line of key name in [publish], or of the section, or 0. */
-static int publish_line(const struct parser *p, const char *name)
+/* The instance whose struct is base (a [sensor.NAME] or [alarm.NAME]), or NULL. */
+static const struct instance *instance_of(const struct parser *p, const void *base)
 {
 	for (size_t i = 0; i < p->n_inst; i++)
-		if (p->inst[i].section == SEC_PUBLISH)
-			return key_line(&p->inst[i], name);
-	return 0;
+		if (p->inst[i].base == base)
+			return &p->inst[i];
+	return NULL;
 }
 
-bool gw_endpoint_is_local(const char *endpoint)
+/* The later of two keys' lines (a relation between them broke where the second was set). */
+static int later_line(const struct instance *a, const char *ka, const struct instance *b,
+		      const char *kb)
 {
-	const char *host, *colon;
-	size_t n;
+	const int la = a ? key_line(a, ka) : 0, lb = b ? key_line(b, kb) : 0;
 
-	if (!strncmp(endpoint, "ipc://", 6) || !strncmp(endpoint, "inproc://", 9))
-		return true;
-	if (!strncmp(endpoint, "tcp://", 6))
-		host = endpoint + 6;
-	else if (!strncmp(endpoint, "ws://", 5))
-		host = endpoint + 5;
-	else
-		return false;
-	if (host[0] == '[') {
-		colon = strchr(host, ']');
-		return colon && colon - host == 4 && !strncmp(host, "[::1]", 5);
+	return la > lb ? la : lb;
+}
+
+/* Relations between the keys of the sections whose modules sit above common/ (the daemon's):
+ * the configuration checks them itself, at the line of the keys concerned. */
+static void validate_daemon(struct parser *p)
+{
+	const struct gw_config *cfg = p->cfg;
+	const struct gw_publish_cfg *pub = &cfg->publish;
+	const struct instance *publish = first_instance(p, SEC_PUBLISH);
+
+	if (!valid_instance_name(cfg->daemon.machine)) {
+		const struct instance *in = first_instance(p, SEC_DAEMON);
+
+		fail(p, in ? key_line(in, "machine") : 0, "[daemon] machine: '%s' must be 1-%d "
+		     "letters, digits, '_' or '-'", cfg->daemon.machine, GW_NAME_MAX - 1);
+		return;
 	}
-	colon = strrchr(host, ':');
-	n = colon ? (size_t)(colon - host) : strlen(host);
-	if ((n == 9 && !strncmp(host, "localhost", 9)) || (n == 2 && !strncmp(host, "lo", 2)))
-		return true;
-	if (n < 5 || strncmp(host, "127.", 4) != 0)
-		return false;
-	/* 127.0.0.0/8, digits and dots only */
-	for (size_t i = 4; i < n; i++)
-		if (!isdigit((unsigned char)host[i]) && host[i] != '.')
-			return false;
-	return true;
+	for (size_t i = 0; i < cfg->n_alarms; i++) {
+		const struct gw_alarm_cfg *a = &cfg->alarm[i];
+		const struct instance *in = instance_of(p, a);
+
+		if (a->danger < a->alert) {
+			fail(p, later_line(in, "alert", in, "danger"), "[alarm.%s]: danger (%g) must "
+			     "not be below alert (%g)", a->name, a->danger, a->alert);
+			return;
+		}
+	}
+	if (!pub->curve_secret_key_file[0] != !pub->curve_allowed_clients[0]) {
+		/* CURVE without the ZAP list would let any key in: both or neither */
+		fail(p, publish ? key_line(publish, pub->curve_secret_key_file[0] ?
+					   "curve_secret_key_file" : "curve_allowed_clients") : 0,
+		     "[publish]: curve_secret_key_file and curve_allowed_clients go together "
+		     "(encryption without the list of allowed clients would let any client in)");
+		return;
+	}
+	if (!pub->curve_secret_key_file[0] && !pub->allow_plaintext_remote &&
+	    !gw_endpoint_is_local(pub->endpoint)) {
+		fail(p, publish ? key_line(publish, "endpoint") : 0,
+		     "[publish] endpoint: '%s' is reachable from the network: set "
+		     "curve_secret_key_file and curve_allowed_clients (encrypted, authenticated), "
+		     "or allow_plaintext_remote = yes to publish in plaintext", pub->endpoint);
+	}
+}
+
+/* A channel feeds one consumer only. */
+static void validate_channels(struct parser *p)
+{
+	const struct gw_config *cfg = p->cfg;
+	const struct instance *tacho = first_instance(p, SEC_TACHO);
+
+	for (size_t i = 0; i < cfg->n_sensors && !p->failed; i++) {
+		const struct gw_sensor_cfg *s = &cfg->sensor[i];
+		const struct instance *in = instance_of(p, s);
+
+		for (size_t j = 0; j < i && !p->failed; j++)
+			if (cfg->sensor[j].channel == s->channel)
+				fail(p, later_line(instance_of(p, &cfg->sensor[j]), "channel", in,
+						   "channel"),
+				     "[sensor.%s]: channel %d is already used by [sensor.%s]", s->name,
+				     s->channel, cfg->sensor[j].name);
+		if (!p->failed && cfg->has_tacho && cfg->tacho.channel == s->channel)
+			fail(p, later_line(in, "channel", tacho, "channel"),
+			     "[sensor.%s]: channel %d is the tacho's", s->name, s->channel);
+	}
 }
 
 static void validate(struct parser *p)
 {
 	struct gw_config *cfg = p->cfg;
-	const struct instance *gearbox = NULL;
+	struct gw_check c;
 
 	for (size_t i = 0; i < p->n_inst && !p->failed; i++) {
 		const struct instance *in = &p->inst[i];
 
-		if (in->section == SEC_GEARBOX)
-			gearbox = in;
 		validate_model(p, in);
 		for (size_t k = 0; k < N_KEYS; k++)
 			if (keys[k].section == in->section && keys[k].required && !in->key_line[k])
@@ -910,120 +959,27 @@ static void validate(struct parser *p)
 	}
 	if (p->failed)
 		return;
-
-	const char *why;
-	const int gb_line = gearbox ? gearbox->line : 0;
-
-	if (gw_gearbox_check(&cfg->gearbox, &why) < 0) {
-		int line = gb_line;
-
-		if (gearbox && strstr(why, "held"))
-			line = key_line(gearbox, "held");
-		else if (gearbox && strstr(why, "ring"))
-			line = key_line(gearbox, "ring_teeth");
-		fail(p, line, "[gearbox]: %s", why);
+	/* each module checks the section it owns; the verdict names the keys at fault */
+	if (gw_gearbox_validate(&cfg->gearbox, &c) < 0) {
+		fail_check(p, SEC_GEARBOX, &c);
 		return;
 	}
-	if (!gw_gearbox_equally_spaceable(&cfg->gearbox)) {
-		fail(p, gearbox ? key_line(gearbox, "planets") : 0,
-		     "[gearbox]: %d planets cannot be equally spaced: (sun_teeth + ring_teeth) / "
-		     "planets must be an integer and neighbouring planets must not touch",
-		     cfg->gearbox.n_planets);
+	validate_daemon(p);
+	if (p->failed)
+		return;
+	if (gw_diagnosis_cfg_check(&cfg->diagnosis, &c) < 0) {
+		fail_check(p, SEC_DIAGNOSIS, &c);
 		return;
 	}
-	struct gw_contact contact;
-
-	if (gw_kin_contact_ratios(&cfg->gearbox, &contact) < 0) {
-		fail(p, gb_line, "[gearbox]: contact ratio below 1 with this module, addendum and "
-				 "profile shift: the teeth cannot mesh continuously");
+	if (gw_can_cfg_check(&cfg->can, &c) < 0) {
+		fail_check(p, SEC_CAN, &c);
 		return;
 	}
-	if (!valid_instance_name(cfg->daemon.machine)) {
-		int line = 0;
-
-		for (size_t i = 0; i < p->n_inst; i++)
-			if (p->inst[i].section == SEC_DAEMON)
-				line = key_line(&p->inst[i], "machine");
-		fail(p, line, "[daemon] machine: '%s' must be 1-%d letters, digits, '_' or '-'",
-		     cfg->daemon.machine, GW_NAME_MAX - 1);
+	if (gw_analysis_cfg_check(&cfg->analysis, &c) < 0) {
+		fail_check(p, SEC_ANALYSIS, &c);
 		return;
 	}
-	for (size_t i = 0; i < cfg->n_alarms; i++) {
-		const struct gw_alarm_cfg *a = &cfg->alarm[i];
-
-		if (a->danger < a->alert) {
-			fail(p, a->line, "[alarm.%s]: danger (%g) must not be below alert (%g)",
-			     a->name, a->danger, a->alert);
-			return;
-		}
-	}
-	if (cfg->diagnosis.persist_k > cfg->diagnosis.persist_n ||
-	    cfg->diagnosis.danger_z < cfg->diagnosis.alert_z) {
-		int line = 0;
-
-		for (size_t i = 0; i < p->n_inst; i++)
-			if (p->inst[i].section == SEC_DIAGNOSIS)
-				line = p->inst[i].line;
-		fail(p, line, "[diagnosis]: persist_k (%d) must not exceed persist_n (%d), danger_z "
-		     "(%g) must not be below alert_z (%g)", cfg->diagnosis.persist_k,
-		     cfg->diagnosis.persist_n, cfg->diagnosis.danger_z, cfg->diagnosis.alert_z);
-		return;
-	}
-	if (cfg->can.accel_id >= 0 && cfg->can.accel_id == cfg->can.tacho_id) {
-		int line = 0;
-
-		for (size_t i = 0; i < p->n_inst; i++)
-			if (p->inst[i].section == SEC_CAN) {
-				int a = key_line(&p->inst[i], "accel_id");
-				int t = key_line(&p->inst[i], "tacho_id");
-
-				line = a > t ? a : t; /* the later of the two set them equal */
-			}
-		fail(p, line, "[can]: accel_id and tacho_id must differ");
-		return;
-	}
-	const struct gw_publish_cfg *pub = &cfg->publish;
-
-	if (!pub->curve_secret_key_file[0] != !pub->curve_allowed_clients[0]) {
-		/* CURVE without the ZAP list would let any key in: both or neither */
-		fail(p, publish_line(p, pub->curve_secret_key_file[0] ? "curve_secret_key_file"
-									: "curve_allowed_clients"),
-		     "[publish]: curve_secret_key_file and curve_allowed_clients go together "
-		     "(encryption without the list of allowed clients would let any client in)");
-		return;
-	}
-	if (!pub->curve_secret_key_file[0] && !pub->allow_plaintext_remote &&
-	    !gw_endpoint_is_local(pub->endpoint)) {
-		fail(p, publish_line(p, "endpoint"),
-		     "[publish] endpoint: '%s' is reachable from the network: set "
-		     "curve_secret_key_file and curve_allowed_clients (encrypted, authenticated), "
-		     "or allow_plaintext_remote = yes to publish in plaintext", pub->endpoint);
-		return;
-	}
-	/* analysis sections (issue 4) */
-	int spr = cfg->analysis.samples_per_rev;
-
-	if (spr && (spr < 8 || (spr & (spr - 1)))) {
-		fail(p, 0, "[analysis]: samples_per_rev %d must be 0 (auto) or a power of two >= 8",
-		     spr);
-		return;
-	}
-	if (spr && cfg->analysis.max_order > 0.45 * spr) {
-		fail(p, 0, "[analysis]: max_order %g needs samples_per_rev >= %g", cfg->analysis.max_order,
-		     cfg->analysis.max_order / 0.45);
-		return;
-	}
-	/* A channel feeds one consumer only. */
-	for (size_t i = 0; i < cfg->n_sensors; i++) {
-		for (size_t j = 0; j < i; j++)
-			if (cfg->sensor[j].channel == cfg->sensor[i].channel)
-				fail(p, cfg->sensor[i].line,
-				     "[sensor.%s]: channel %d is already used by [sensor.%s]",
-				     cfg->sensor[i].name, cfg->sensor[i].channel, cfg->sensor[j].name);
-		if (cfg->has_tacho && cfg->tacho.channel == cfg->sensor[i].channel)
-			fail(p, cfg->sensor[i].line, "[sensor.%s]: channel %d is the tacho's",
-			     cfg->sensor[i].name, cfg->sensor[i].channel);
-	}
+	validate_channels(p);
 }
 
 static int run(struct parser *p)
@@ -1071,6 +1027,63 @@ int gw_config_load(const char *path, struct gw_config *cfg, char err[GW_ERR_MAX]
 	}
 	fclose(p.file);
 	return r;
+}
+
+void gw_config_get_map(const struct gw_config *cfg, struct gw_chanmap *map)
+{
+	memcpy(map->sensor, cfg->sensor, sizeof map->sensor);
+	map->n_sensors = cfg->n_sensors;
+	map->tacho = cfg->tacho;
+	map->has_tacho = cfg->has_tacho;
+}
+
+void gw_config_set_map(struct gw_config *cfg, const struct gw_chanmap *map)
+{
+	memcpy(cfg->sensor, map->sensor, sizeof cfg->sensor);
+	cfg->n_sensors = map->n_sensors;
+	cfg->tacho = map->tacho;
+	cfg->has_tacho = map->has_tacho;
+}
+
+int gw_config_map_recording(struct gw_config *cfg, struct gw_recording *rec,
+			    enum gw_channel_map mode, char err[GW_ERR_MAX])
+{
+	struct gw_chanmap map;
+	int r;
+
+	gw_config_get_map(cfg, &map);
+	r = gw_recording_map(rec, mode, &map, err);
+	if (r == 0)
+		gw_config_set_map(cfg, &map);
+	return r;
+}
+
+int gw_config_check_recording(const struct gw_config *cfg, const struct gw_recording *rec,
+			      char err[GW_ERR_MAX])
+{
+	struct gw_chanmap map;
+
+	gw_config_get_map(cfg, &map);
+	return gw_recording_check_map(rec, &map, cfg->path, err);
+}
+
+void gw_config_sidecar(const struct gw_config *cfg, double rate, struct gw_sidecar *s)
+{
+	const struct gw_rig rig = gw_config_rig(cfg);
+
+	gw_sidecar_from_rig(&rig, rate, s);
+}
+
+double gw_config_full_scale_v(const struct gw_config *cfg, bool integer_recording)
+{
+	const struct gw_source_cfg *s = &cfg->source;
+	const bool live = s->type == GW_SOURCE_ALSA || s->type == GW_SOURCE_CAN ||
+			  s->type == GW_SOURCE_CANDUMP;
+
+	if ((live && s->format != GW_FMT_FLOAT_LE) ||
+	    (s->type == GW_SOURCE_REPLAY && integer_recording))
+		return s->full_scale_v;
+	return INFINITY;
 }
 
 const struct gw_sensor_cfg *gw_config_sensor_by_channel(const struct gw_config *cfg, int channel)

@@ -13,9 +13,15 @@
 #include <stddef.h>
 
 #include "base/err.h"
+#include "diag/diagnosis.h"
 #include "dsp/analysis.h"
 #include "dsp/kinematics.h"
 #include "dsp/rig.h"
+#include "io/can_decode.h"
+#include "io/recording.h"
+#include "io/sample_convert.h"
+#include "io/sidecar.h"
+#include "net/protocol.h"
 
 #define GW_MAX_STREAM_CHANNELS 64
 
@@ -53,11 +59,6 @@ struct gw_structure_cfg {
 enum gw_source_type { GW_SOURCE_REPLAY, GW_SOURCE_ALSA, GW_SOURCE_CAN, GW_SOURCE_CANDUMP };
 const char *gw_source_type_name(enum gw_source_type t);
 
-/* ALSA / file sample formats (names as ALSA spells them) */
-enum gw_sample_format { GW_FMT_S16_LE, GW_FMT_S24_3LE, GW_FMT_S32_LE, GW_FMT_FLOAT_LE };
-
-enum gw_channel_map { GW_MAP_AUTO, GW_MAP_CONFIG, GW_MAP_SIDECAR };
-
 struct gw_daemon_cfg {
 	char machine[GW_NAME_MAX];   /* topic suffix: alarm.<machine> */
 	char user[64];               /* started as root: become this user (daemon/privdrop.h) */
@@ -78,22 +79,6 @@ struct gw_source_cfg {
 	int max_frames;              /* stop after this many frames, 0 = never */
 	double full_scale_v;         /* volts at digital full scale for integer samples */
 	enum gw_channel_map channel_map;
-	bool replay_integer;         /* not a key: set by the replay source when the file holds
-				      * integer samples (which have a full scale) */
-};
-
-/* CAN frame mapping (see etc/gearwatch.conf and common/io/can_decode.h). Ids: -1 = none. */
-enum gw_can_tacho_mode { GW_CAN_TACHO_PULSE, GW_CAN_TACHO_ANGLE };
-struct gw_can_cfg {
-	int accel_id;
-	int tacho_id;
-	int accel_channels;          /* samples per sample frame in accel frames */
-	int sample_bytes;            /* 2, 3 or 4, signed integers */
-	enum gw_byte_order { GW_LITTLE_ENDIAN, GW_BIG_ENDIAN } byte_order;
-	double lsb_v;                /* volts per count */
-	enum gw_can_tacho_mode tacho_mode;
-	double tacho_high_v;         /* level of the rendered tacho pulses */
-	int pulse_width_frames;      /* width of a rendered pulse */
 };
 
 struct gw_publish_cfg {
@@ -108,11 +93,6 @@ struct gw_publish_cfg {
 	bool allow_plaintext_remote;       /* plaintext on a non-loopback endpoint is wanted */
 };
 
-/* Whether a ZeroMQ endpoint stays on this host: ipc://, inproc://, or tcp:// / ws:// on
- * 127.0.0.0/8, [::1], localhost or the interface lo. Anything else (a wildcard, an address
- * or interface of the network, pgm, udp...) is remote. */
-bool gw_endpoint_is_local(const char *endpoint);
-
 /* [alarm.NAME]: threshold alarm on one named feature until the diagnosis replaces it. */
 #define GW_MAX_ALARMS 32
 #define GW_FEATURE_MAX 64
@@ -125,23 +105,7 @@ struct gw_alarm_cfg {
 	int line;
 };
 
-/* diagnosis settings (issue 6): [diagnosis], [signatures], [capture] */
-struct gw_diagnosis_cfg {
-	double min_rpm;              /* blocks slower than this are reported, not diagnosed */
-	double max_rpm_per_s;        /* blocks accelerating faster are reported, not diagnosed */
-	double alert_z, danger_z;    /* evidence (robust z) for alert / danger */
-	double danger_severity;      /* interpolated severity that is danger regardless of z */
-	double hysteresis_z;         /* a level clears only below its threshold minus this */
-	int persist_k, persist_n;    /* a level needs k of the last n blocks */
-	double spread_floor_db;      /* smallest robust spread of a baseline feature */
-	double model_spread_db;      /* spread assumed when comparing with the model only */
-	double bin_rpm;              /* speed bin width of a learned baseline */
-	double learn_s;              /* default duration of `gearwatch ctl learn-baseline` */
-	double flat_g;               /* accelerometer standard deviation below this: flat line */
-	double clip_fraction;        /* peak above this fraction of full_scale_v: clipping */
-	double no_tacho_s;           /* frames but no analysis block for this long: no tacho */
-};
-
+/* [capture]; [diagnosis] is diag/diagnosis.h's struct gw_diagnosis_cfg */
 struct gw_capture_cfg {
 	bool enabled;
 	double pre_s, post_s;        /* raw samples kept before / written after an alarm */
@@ -194,11 +158,28 @@ static inline struct gw_rig gw_config_rig(const struct gw_config *cfg)
 				.tacho = cfg->has_tacho ? &cfg->tacho : NULL };
 }
 
+/* cfg's channel map ([sensor.NAME] and [tacho]), and cfg's replaced by map. */
+void gw_config_get_map(const struct gw_config *cfg, struct gw_chanmap *map);
+void gw_config_set_map(struct gw_config *cfg, const struct gw_chanmap *map);
+
+/* The channel map of recording rec resolved against cfg's (gw_recording_map: the sidecar's,
+ * by [source] channel_map unless mode says otherwise) into cfg, and checked against the
+ * file's channels (gw_recording_check_map). 0 or negative errno with err. */
+int gw_config_map_recording(struct gw_config *cfg, struct gw_recording *rec,
+			    enum gw_channel_map mode, char err[GW_ERR_MAX]);
+int gw_config_check_recording(const struct gw_config *cfg, const struct gw_recording *rec,
+			      char err[GW_ERR_MAX]);
+
+/* The sidecar that describes cfg's channels (gw_sidecar_from_rig). */
+void gw_config_sidecar(const struct gw_config *cfg, double rate, struct gw_sidecar *s);
+
+/* The volts at which cfg's samples clip, for the diagnosis' clipping check: [source]
+ * full_scale_v for integer samples (a live source in an integer format; a replayed recording
+ * of integers: integer_recording), INFINITY for float samples, which have no full scale. */
+double gw_config_full_scale_v(const struct gw_config *cfg, bool integer_recording);
+
 /* The sensor on channel, or NULL. */
 const struct gw_sensor_cfg *gw_config_sensor_by_channel(const struct gw_config *cfg, int channel);
 
-/* "S16_LE" etc. <-> enum; parse returns -EINVAL for anything else. */
-int gw_sample_format_parse(const char *name, enum gw_sample_format *out);
-const char *gw_sample_format_name(enum gw_sample_format f);
 
 #endif

@@ -21,9 +21,10 @@
 
 #include <stddef.h>
 
-#include "conf/config.h"
+#include "base/err.h"
 #include "diag/dfeat.h"
 #include "dsp/analysis.h"
+#include "dsp/kinematics.h"
 
 #define GW_BASELINE_MIN_BLOCKS 3
 

@@ -32,7 +32,7 @@ static struct gw_dfeat *add(struct gw_dvec *v, const char *sensor, int idx, enum
 	return f;
 }
 
-void gw_dvec_from_result(const struct gw_analysis_result *r, const struct gw_config *cfg,
+void gw_dvec_from_result(const struct gw_analysis_result *r, const struct gw_rig *rig,
 			 struct gw_dvec *v)
 {
 	/* analysis families in dgroup order; pp is the healthy planet-pass comb, not a fault */
@@ -51,7 +51,7 @@ void gw_dvec_from_result(const struct gw_analysis_result *r, const struct gw_con
 	v->n_sensors = r->n_accel < GW_MAX_SENSORS ? r->n_accel : GW_MAX_SENSORS;
 	for (size_t s = 0; s < v->n_sensors; s++) {
 		const struct gw_accel_result *a = &r->accel[s];
-		const struct gw_sensor_cfg *sc = gw_config_sensor_by_channel(cfg, a->channel);
+		const struct gw_sensor_cfg *sc = gw_rig_sensor_by_channel(rig, a->channel);
 		struct gw_dsensor *ds = &v->sensor[s];
 		const double var = a->time.rms * a->time.rms - a->time.mean * a->time.mean;
 		const double v_per_ms2 = sc ? sc->sensitivity_mv_per_g * 1e-3 / G_MS2 : 0;

@@ -17,8 +17,8 @@
 #include <stdbool.h>
 #include <stddef.h>
 
-#include "conf/config.h"
 #include "dsp/analysis.h"
+#include "dsp/rig.h"
 
 #define GW_DFEAT_MAX 1024
 #define GW_DFEAT_NAME_MAX (GW_NAME_MAX + 24)
@@ -53,9 +53,9 @@ struct gw_dvec {
 	struct gw_dfeat f[GW_DFEAT_MAX];
 };
 
-/* Fill v from r. cfg gives the sensors' sensitivities (for volts). Sensors without a TSA
+/* Fill v from r. rig gives the sensors' sensitivities (for volts). Sensors without a TSA
  * give no line features. */
-void gw_dvec_from_result(const struct gw_analysis_result *r, const struct gw_config *cfg,
+void gw_dvec_from_result(const struct gw_analysis_result *r, const struct gw_rig *rig,
 			 struct gw_dvec *v);
 
 static inline const char *gw_dfeat_key(const struct gw_dfeat *f)

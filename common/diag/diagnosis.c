@@ -39,8 +39,23 @@ const char *gw_diag_status_name(enum gw_diag_status s)
 	return (unsigned)s < 3 ? names[s] : "?";
 }
 
-int gw_diag_new(const struct gw_config *cfg, const struct gw_baseline *baseline,
-		const struct gw_signatures *sig, struct gw_diag **out, char err[GW_ERR_MAX])
+int gw_diagnosis_cfg_check(const struct gw_diagnosis_cfg *o, struct gw_check *c)
+{
+	static const char *const persist[] = { "persist_k", "persist_n", NULL };
+	static const char *const z[] = { "alert_z", "danger_z", NULL };
+
+	if (o->persist_k > o->persist_n)
+		return gw_check_fail(c, persist, "persist_k (%d) must not exceed persist_n (%d)",
+				     o->persist_k, o->persist_n);
+	if (o->danger_z < o->alert_z)
+		return gw_check_fail(c, z, "danger_z (%g) must not be below alert_z (%g)",
+				     o->danger_z, o->alert_z);
+	return 0;
+}
+
+int gw_diag_new(const struct gw_diagnosis_cfg *o, double full_scale_v,
+		const struct gw_baseline *baseline, const struct gw_signatures *sig,
+		struct gw_diag **out, char err[GW_ERR_MAX])
 {
 	struct gw_diag *d;
 	double smax = 1;
@@ -55,14 +70,8 @@ int gw_diag_new(const struct gw_config *cfg, const struct gw_baseline *baseline,
 		snprintf(err, GW_ERR_MAX, "out of memory");
 		return -ENOMEM;
 	}
-	d->o = cfg->diagnosis;
-	/* Full scale means something only for integer samples: from live hardware, or an
-	 * integer recording replayed; float recordings (the model's) have none. */
-	d->full_scale_v = ((cfg->source.type == GW_SOURCE_ALSA || cfg->source.type == GW_SOURCE_CAN ||
-			    cfg->source.type == GW_SOURCE_CANDUMP) &&
-			   cfg->source.format != GW_FMT_FLOAT_LE) ||
-			  (cfg->source.type == GW_SOURCE_REPLAY && cfg->source.replay_integer)
-			  ? cfg->source.full_scale_v : INFINITY;
+	d->o = *o;
+	d->full_scale_v = full_scale_v;
 	d->base = baseline;
 	d->sig = sig;
 	for (size_t r = 0; sig && r < sig->n_runs; r++) {

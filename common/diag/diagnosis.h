@@ -30,9 +30,8 @@
  * Gating: rpm_mean below min_rpm, or the speed changing faster than max_rpm_per_s, gives
  * status GATED with the reason, no faults and score NAN. Sensor faults: an accelerometer
  * whose standard deviation is below flat_g (flat line) or whose peak reaches clip_fraction of
- * full_scale_v (clipping; checked for integer samples only: ALSA or CAN with a format other
- * than FLOAT_LE, or a replayed integer recording (source.replay_integer); float recordings
- * have no full scale) gives status SENSOR_FAULT (never a gear fault); no tacho is
+ * the full scale (clipping; only integer samples have one: see gw_diag_new) gives status
+ * SENSOR_FAULT (never a gear fault); no tacho is
  * reported by gw_diag_no_tacho for a stream that gives no analysis block.
  * Faults are listed when z >= alert_z; score (for alarmstate.h) is the largest
  * z, raised to danger_z when a listed fault's severity reaches danger_severity. */
@@ -44,10 +43,11 @@
 
 #include <jansson.h>
 
-#include "conf/config.h"
+#include "base/err.h"
 #include "diag/baseline.h"
 #include "diag/dfeat.h"
 #include "diag/signature.h"
+#include "dsp/rig.h"
 
 #define GW_DIAG_MAX_EVIDENCE 5
 
@@ -90,12 +90,36 @@ struct gw_diag_result {
 	struct gw_diag_sensor_fault sensor_fault[GW_MAX_SENSORS + 1];
 };
 
+/* [diagnosis] of the configuration (conf/config.h embeds it). */
+struct gw_diagnosis_cfg {
+	double min_rpm;              /* blocks slower than this are reported, not diagnosed */
+	double max_rpm_per_s;        /* blocks accelerating faster are reported, not diagnosed */
+	double alert_z, danger_z;    /* evidence (robust z) for alert / danger */
+	double danger_severity;      /* interpolated severity that is danger regardless of z */
+	double hysteresis_z;         /* a level clears only below its threshold minus this */
+	int persist_k, persist_n;    /* a level needs k of the last n blocks */
+	double spread_floor_db;      /* smallest robust spread of a baseline feature */
+	double model_spread_db;      /* spread assumed when comparing with the model only */
+	double bin_rpm;              /* speed bin width of a learned baseline */
+	double learn_s;              /* default duration of `gearwatch ctl learn-baseline` */
+	double flat_g;               /* accelerometer standard deviation below this: flat line */
+	double clip_fraction;        /* peak above this fraction of full_scale_v: clipping */
+	double no_tacho_s;           /* frames but no analysis block for this long: no tacho */
+};
+
+/* What [diagnosis] must satisfy beyond each key's range: persist_k <= persist_n, danger_z >=
+ * alert_z (the alarm state's own rules, alarmstate.h). 0, or -EINVAL with c naming the keys. */
+int gw_diagnosis_cfg_check(const struct gw_diagnosis_cfg *o, struct gw_check *c);
+
 struct gw_diag;
 
-/* cfg: [diagnosis] thresholds and source.full_scale_v (copied). baseline and sig are
- * borrowed and may be NULL, not both (-EINVAL with err). -ENOMEM. */
-int gw_diag_new(const struct gw_config *cfg, const struct gw_baseline *baseline,
-		const struct gw_signatures *sig, struct gw_diag **out, char err[GW_ERR_MAX]);
+/* o: the [diagnosis] settings (copied). full_scale_v: the volts at which the samples clip
+ * (conf/config.h gw_config_full_scale_v), INFINITY for samples that cannot clip (float
+ * recordings). baseline and sig are borrowed and may be NULL, not both (-EINVAL with err).
+ * -ENOMEM. */
+int gw_diag_new(const struct gw_diagnosis_cfg *o, double full_scale_v,
+		const struct gw_baseline *baseline, const struct gw_signatures *sig,
+		struct gw_diag **out, char err[GW_ERR_MAX]);
 void gw_diag_free(struct gw_diag *d);
 
 /* "baseline" or "model": what deviations are measured against. */

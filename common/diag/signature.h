@@ -19,8 +19,9 @@
 #include <jansson.h>
 #include <stddef.h>
 
-#include "conf/config.h"
+#include "base/err.h"
 #include "diag/dfeat.h"
+#include "dsp/kinematics.h"
 
 enum gw_sig_cond { GW_SIG_HEALTHY, GW_SIG_SPALL, GW_SIG_CRACK, GW_SIG_COMBINED,
 		   GW_SIG_COND_COUNT };

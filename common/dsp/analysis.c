@@ -95,6 +95,21 @@ void gw_analysis_opts_default(struct gw_analysis_opts *o, const struct gw_analys
 	}
 }
 
+int gw_analysis_cfg_check(const struct gw_analysis_cfg *c, struct gw_check *ck)
+{
+	static const char *const spr_key[] = { "samples_per_rev", NULL };
+	static const char *const order_keys[] = { "samples_per_rev", "max_order", NULL };
+	const int spr = c->samples_per_rev;
+
+	if (spr && (spr < 8 || (spr & (spr - 1))))
+		return gw_check_fail(ck, spr_key, "samples_per_rev %d must be 0 (auto) or a power "
+				     "of two >= 8", spr);
+	if (spr && c->max_order > 0.45 * spr)
+		return gw_check_fail(ck, order_keys, "max_order %g needs samples_per_rev >= %g",
+				     c->max_order, c->max_order / 0.45);
+	return 0;
+}
+
 static int pow2_at_least(double x)
 {
 	int p = 8;

@@ -28,6 +28,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "base/err.h"
 #include "dsp/metrics.h"
 #include "dsp/rig.h"
 #include "dsp/tacho.h"
@@ -72,6 +73,10 @@ struct gw_analysis_opts {
 	void (*on_map)(const struct gw_analysis_map_row *row, void *user);
 	void *user;
 };
+
+/* What [analysis] must satisfy beyond each key's range: samples_per_rev 0 or a power of two
+ * >= 8, max_order within 0.45 samples_per_rev. 0, or -EINVAL with ck naming the keys. */
+int gw_analysis_cfg_check(const struct gw_analysis_cfg *c, struct gw_check *ck);
 
 /* The defaults above, from [analysis] when given (c may be NULL). */
 void gw_analysis_opts_default(struct gw_analysis_opts *o, const struct gw_analysis_cfg *c);

@@ -36,28 +36,63 @@ void gw_gearbox_default(struct gw_gearbox *g)
 	};
 }
 
-int gw_gearbox_check(const struct gw_gearbox *g, const char **why)
+/* The first thing wrong with g and the [gearbox] keys that hold it, or NULL. */
+static const char *gearbox_fault(const struct gw_gearbox *g, const char *const **keys)
 {
-	const char *reason = NULL;
+	static const char *const teeth[] = { "sun_teeth", "planet_teeth", NULL };
+	static const char *const ring[] = { "ring_teeth", NULL };
+	static const char *const planets[] = { "planets", NULL };
+	static const char *const module[] = { "module_mm", NULL };
+	static const char *const angle[] = { "pressure_angle_deg", NULL };
+	static const char *const held[] = { "held", NULL };
 
 	if (g->zs < 6 || g->zp < 6)
-		reason = "sun and planets need at least 6 teeth";
-	else if (g->zr <= g->zp + 2)
-		reason = "the ring needs more teeth than a planet (Zr > Zp + 2)";
-	else if (abs(g->zr - g->zs - 2 * g->zp) > 2)
-		reason = "the sun and planets do not fit the ring: Zr - Zs - 2 Zp must be within "
-			 "+/-2 (what profile shift can absorb)";
-	else if (g->n_planets < 1)
-		reason = "a stage needs at least one planet";
-	else if (g->module_mm <= 0)
-		reason = "module must be positive";
-	else if (g->pressure_angle_deg <= 0 || g->pressure_angle_deg >= 45)
-		reason = "pressure angle must be between 0 and 45 degrees";
-	else if (g->held == g->input)
-		reason = "the held member cannot also be the input";
+		return *keys = teeth, "sun and planets need at least 6 teeth";
+	if (g->zr <= g->zp + 2)
+		return *keys = ring, "the ring needs more teeth than a planet (Zr > Zp + 2)";
+	if (abs(g->zr - g->zs - 2 * g->zp) > 2)
+		return *keys = ring, "the sun and planets do not fit the ring: Zr - Zs - 2 Zp must "
+				     "be within +/-2 (what profile shift can absorb)";
+	if (g->n_planets < 1)
+		return *keys = planets, "a stage needs at least one planet";
+	if (g->module_mm <= 0)
+		return *keys = module, "module must be positive";
+	if (g->pressure_angle_deg <= 0 || g->pressure_angle_deg >= 45)
+		return *keys = angle, "pressure angle must be between 0 and 45 degrees";
+	if (g->held == g->input)
+		return *keys = held, "the held member cannot also be the input";
+	return NULL;
+}
+
+int gw_gearbox_check(const struct gw_gearbox *g, const char **why)
+{
+	const char *const *keys;
+	const char *reason = gearbox_fault(g, &keys);
+
 	if (why)
 		*why = reason;
 	return reason ? -EINVAL : 0;
+}
+
+int gw_gearbox_validate(const struct gw_gearbox *g, struct gw_check *c)
+{
+	static const char *const planets[] = { "planets", NULL };
+	static const char *const profile[] = { "module_mm", "addendum_coeff", "shift_sun",
+					       "shift_planet", "shift_ring", NULL };
+	const char *const *keys;
+	const char *reason = gearbox_fault(g, &keys);
+	struct gw_contact contact;
+
+	if (reason)
+		return gw_check_fail(c, keys, "%s", reason);
+	if (!gw_gearbox_equally_spaceable(g))
+		return gw_check_fail(c, planets, "%d planets cannot be equally spaced: (sun_teeth + "
+				     "ring_teeth) / planets must be an integer and neighbouring "
+				     "planets must not touch", g->n_planets);
+	if (gw_kin_contact_ratios(g, &contact) < 0)
+		return gw_check_fail(c, profile, "contact ratio below 1 with this module, addendum "
+				     "and profile shift: the teeth cannot mesh continuously");
+	return 0;
 }
 
 /* Speeds of sun, ring, carrier for input speed f with one member held.

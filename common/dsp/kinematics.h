@@ -14,6 +14,8 @@
 
 #include <stdbool.h>
 
+#include "base/err.h"
+
 enum gw_member { GW_MEMBER_SUN, GW_MEMBER_RING, GW_MEMBER_CARRIER };
 
 /* "sun" / "ring" / "carrier" <-> enum; parse returns -EINVAL for anything else. */
@@ -41,6 +43,10 @@ int gw_gearbox_check(const struct gw_gearbox *g, const char **why);
 /* Equal spacing needs (Zs + Zr) / N to be an integer (assembly condition) and neighbouring
  * planets' tip circles not to overlap. */
 bool gw_gearbox_equally_spaceable(const struct gw_gearbox *g);
+
+/* Everything the configuration's [gearbox] must satisfy: gw_gearbox_check, equal spacing,
+ * contact ratios of at least 1. 0, or -EINVAL with c naming the keys at fault. */
+int gw_gearbox_validate(const struct gw_gearbox *g, struct gw_check *c);
 
 /* Orders of every characteristic frequency with respect to one reference shaft. */
 struct gw_orders {

@@ -6,6 +6,7 @@
 #ifndef GW_DSP_RIG_H
 #define GW_DSP_RIG_H
 
+#include <stdbool.h>
 #include <stddef.h>
 
 #include "dsp/kinematics.h"
@@ -41,5 +42,17 @@ struct gw_rig {
 	size_t n_sensors;
 	const struct gw_tacho_cfg *tacho;   /* NULL: no tacho channel */
 };
+
+/* A channel map that owns its sensors and tacho: the configuration's, or what a recording's
+ * sidecar says (io/sidecar.h), which replaces it for that recording. */
+struct gw_chanmap {
+	struct gw_sensor_cfg sensor[GW_MAX_SENSORS];
+	size_t n_sensors;
+	struct gw_tacho_cfg tacho;
+	bool has_tacho;
+};
+
+/* The sensor of rig on channel, or NULL. */
+const struct gw_sensor_cfg *gw_rig_sensor_by_channel(const struct gw_rig *rig, int channel);
 
 #endif

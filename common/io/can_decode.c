@@ -33,6 +33,23 @@ struct gw_can_decoder {
 	uint16_t angle_raw;
 };
 
+const char *const gw_can_byte_order_names[] = { "little", "big", NULL };
+const char *const gw_can_tacho_mode_names[] = { "pulse", "angle", NULL };
+
+int gw_can_cfg_check(const struct gw_can_cfg *c, struct gw_check *ck)
+{
+	static const char *const ids[] = { "accel_id", "tacho_id", NULL };
+	static const char *const frame[] = { "accel_channels", "sample_bytes", NULL };
+
+	if (c->accel_id >= 0 && c->accel_id == c->tacho_id)
+		return gw_check_fail(ck, ids, "accel_id and tacho_id must differ");
+	if (c->accel_channels * c->sample_bytes > CANFD_MAX_DLEN - 1)
+		return gw_check_fail(ck, frame, "%d channels of %d bytes do not fit a CAN FD frame "
+				     "(%d data bytes after the sequence byte)", c->accel_channels,
+				     c->sample_bytes, CANFD_MAX_DLEN - 1);
+	return 0;
+}
+
 int gw_can_decoder_new(const struct gw_can_map *map, struct gw_can_decoder **out,
 		       char err[GW_ERR_MAX])
 {

@@ -35,7 +35,31 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "conf/config.h"
+#include "base/err.h"
+
+/* [can] of the configuration (conf/config.h embeds it; etc/gearwatch.conf documents it).
+ * Ids: -1 = none. */
+enum gw_can_tacho_mode { GW_CAN_TACHO_PULSE, GW_CAN_TACHO_ANGLE };
+enum gw_byte_order { GW_LITTLE_ENDIAN, GW_BIG_ENDIAN };
+struct gw_can_cfg {
+	int accel_id;
+	int tacho_id;
+	int accel_channels;          /* samples per sample frame in accel frames */
+	int sample_bytes;            /* 2, 3 or 4, signed integers */
+	enum gw_byte_order byte_order;
+	double lsb_v;                /* volts per count */
+	enum gw_can_tacho_mode tacho_mode;
+	double tacho_high_v;         /* level of the rendered tacho pulses */
+	int pulse_width_frames;      /* width of a rendered pulse */
+};
+
+/* The words of the enum keys, in enum order, NULL-terminated. */
+extern const char *const gw_can_byte_order_names[];
+extern const char *const gw_can_tacho_mode_names[];
+
+/* What [can] must satisfy beyond each key's range: accel_id and tacho_id differ, a sample
+ * frame fits a CAN FD frame with its sequence byte. 0, or -EINVAL with ck naming the keys. */
+int gw_can_cfg_check(const struct gw_can_cfg *c, struct gw_check *ck);
 
 struct gw_can_map {
 	struct gw_can_cfg can;

@@ -7,7 +7,8 @@
 
 #include <jansson.h>
 
-#include "conf/config.h"
+#include "base/err.h"
+#include "dsp/kinematics.h"
 
 /* New reference, NULL on allocation failure. */
 json_t *gw_gbjson_new(const struct gw_gearbox *g);

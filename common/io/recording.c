@@ -45,7 +45,7 @@ int gw_recording_open(const char *path, double full_scale_v, struct gw_recording
 	return 0;
 }
 
-int gw_recording_map(struct gw_recording *rec, enum gw_channel_map mode, struct gw_config *cfg,
+int gw_recording_map(struct gw_recording *rec, enum gw_channel_map mode, struct gw_chanmap *map,
 		     char err[GW_ERR_MAX])
 {
 	struct gw_recording_info *in = &rec->info;
@@ -85,7 +85,7 @@ int gw_recording_map(struct gw_recording *rec, enum gw_channel_map mode, struct 
 		r = -EINVAL;
 		goto out;
 	}
-	r = gw_sidecar_apply(sc, cfg, err);
+	r = gw_sidecar_apply(sc, map, err);
 	if (r < 0)
 		goto out;
 	snprintf(in->sidecar, sizeof in->sidecar, "%s", side);
@@ -95,28 +95,29 @@ out:
 	return r;
 }
 
-int gw_recording_check_map(const struct gw_recording *rec, const struct gw_config *cfg,
-			   char err[GW_ERR_MAX])
+int gw_recording_check_map(const struct gw_recording *rec, const struct gw_chanmap *map,
+			   const char *from, char err[GW_ERR_MAX])
 {
 	const struct gw_recording_info *in = &rec->info;
-	const char *from = in->sidecar[0] ? in->sidecar : cfg->path;
 
-	for (size_t i = 0; i < cfg->n_sensors; i++)
-		if (cfg->sensor[i].channel >= in->channels) {
+	if (in->sidecar[0])
+		from = in->sidecar;
+	for (size_t i = 0; i < map->n_sensors; i++)
+		if (map->sensor[i].channel >= in->channels) {
 			gw_errf(err,
 				 "%s has %d channel(s) but sensor '%s' is on channel %d (%s)",
-				 in->path, in->channels, cfg->sensor[i].name, cfg->sensor[i].channel,
+				 in->path, in->channels, map->sensor[i].name, map->sensor[i].channel,
 				 from);
 			return -EINVAL;
 		}
-	if (!cfg->n_sensors || !cfg->has_tacho) {
+	if (!map->n_sensors || !map->has_tacho) {
 		gw_errf(err, "%s: the channel map needs an accelerometer and a tacho",
 			 from);
 		return -EINVAL;
 	}
-	if (cfg->tacho.channel >= in->channels) {
+	if (map->tacho.channel >= in->channels) {
 		gw_errf(err, "%s has %d channel(s) but the tacho is on channel %d (%s)",
-			 in->path, in->channels, cfg->tacho.channel, from);
+			 in->path, in->channels, map->tacho.channel, from);
 		return -EINVAL;
 	}
 	return 0;

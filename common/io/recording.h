@@ -13,7 +13,8 @@
 #include <stdbool.h>
 #include <stdint.h>
 
-#include "conf/config.h"
+#include "base/err.h"
+#include "dsp/rig.h"
 
 struct gw_recording;
 
@@ -32,16 +33,20 @@ struct gw_recording_info {
 int gw_recording_open(const char *path, double full_scale_v, struct gw_recording **out,
 		      char err[GW_ERR_MAX]);
 
-/* Resolve cfg's channel map for this recording. GW_MAP_CONFIG keeps cfg; GW_MAP_AUTO takes
- * the sidecar's map when there is one (a malformed one is an error, only a missing one falls
- * back); GW_MAP_SIDECAR requires it (-ENOENT). A sidecar whose rate or channel count
- * disagrees with the file is refused (-EINVAL). */
-int gw_recording_map(struct gw_recording *rec, enum gw_channel_map mode, struct gw_config *cfg,
+/* Where a recording's channel map comes from ([source] channel_map). */
+enum gw_channel_map { GW_MAP_AUTO, GW_MAP_CONFIG, GW_MAP_SIDECAR };
+
+/* Resolve map (the configuration's, on entry) for this recording. GW_MAP_CONFIG keeps map;
+ * GW_MAP_AUTO takes the sidecar's map when there is one (a malformed one is an error, only a
+ * missing one falls back); GW_MAP_SIDECAR requires it (-ENOENT). A sidecar whose rate or
+ * channel count disagrees with the file is refused (-EINVAL). */
+int gw_recording_map(struct gw_recording *rec, enum gw_channel_map mode, struct gw_chanmap *map,
 		     char err[GW_ERR_MAX]);
 
-/* cfg names an accelerometer and a tacho, all on channels the file has (-EINVAL). */
-int gw_recording_check_map(const struct gw_recording *rec, const struct gw_config *cfg,
-			   char err[GW_ERR_MAX]);
+/* map names an accelerometer and a tacho, all on channels the file has (-EINVAL). from: the
+ * file the map came from when no sidecar did (the configuration), for the message. */
+int gw_recording_check_map(const struct gw_recording *rec, const struct gw_chanmap *map,
+			   const char *from, char err[GW_ERR_MAX]);
 
 const struct gw_recording_info *gw_recording_info(const struct gw_recording *rec);
 

@@ -1,8 +1,26 @@
 #include "sample_convert.h"
 
+#include <errno.h>
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
+
+const char *const gw_sample_format_names[] = { "S16_LE", "S24_3LE", "S32_LE", "FLOAT_LE", NULL };
+
+int gw_sample_format_parse(const char *name, enum gw_sample_format *out)
+{
+	for (int i = 0; gw_sample_format_names[i]; i++)
+		if (strcmp(name, gw_sample_format_names[i]) == 0) {
+			*out = (enum gw_sample_format)i;
+			return 0;
+		}
+	return -EINVAL;
+}
+
+const char *gw_sample_format_name(enum gw_sample_format f)
+{
+	return (unsigned)f <= GW_FMT_FLOAT_LE ? gw_sample_format_names[f] : "?";
+}
 
 size_t gw_sample_bytes(enum gw_sample_format fmt)
 {

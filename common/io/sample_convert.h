@@ -9,7 +9,15 @@
 
 #include <stddef.h>
 
-#include "conf/config.h"
+/* ALSA / file sample formats, named as ALSA spells them ([source] format). */
+enum gw_sample_format { GW_FMT_S16_LE, GW_FMT_S24_3LE, GW_FMT_S32_LE, GW_FMT_FLOAT_LE };
+
+/* "S16_LE", ... in enum order, NULL-terminated (the configuration's words for the key). */
+extern const char *const gw_sample_format_names[];
+
+/* "S16_LE" etc. <-> enum; parse returns -EINVAL for anything else. */
+int gw_sample_format_parse(const char *name, enum gw_sample_format *out);
+const char *gw_sample_format_name(enum gw_sample_format f);
 
 /* Bytes per sample of one channel: 2, 3, 4 or 4. */
 size_t gw_sample_bytes(enum gw_sample_format fmt);

@@ -154,7 +154,7 @@ out:
 	return r;
 }
 
-int gw_sidecar_apply(const struct gw_sidecar *s, struct gw_config *cfg, char err[GW_ERR_MAX])
+int gw_sidecar_apply(const struct gw_sidecar *s, struct gw_chanmap *map, char err[GW_ERR_MAX])
 {
 	size_t n_sensors = 0;
 	bool tacho = false;
@@ -168,7 +168,7 @@ int gw_sidecar_apply(const struct gw_sidecar *s, struct gw_config *cfg, char err
 					 GW_MAX_SENSORS);
 				return -EINVAL;
 			}
-			struct gw_sensor_cfg *sc = &cfg->sensor[n_sensors++];
+			struct gw_sensor_cfg *sc = &map->sensor[n_sensors++];
 
 			memset(sc, 0, sizeof *sc);
 			snprintf(sc->name, sizeof sc->name, "%s", d->name);
@@ -177,41 +177,41 @@ int gw_sidecar_apply(const struct gw_sidecar *s, struct gw_config *cfg, char err
 			sc->angle_deg = d->angle_deg;
 		} else if (d->kind == GW_CHANNEL_TACHO && !tacho) {
 			tacho = true;
-			cfg->tacho.channel = (int)i;
-			cfg->tacho.pulses_per_rev = d->pulses_per_rev;
-			cfg->tacho.shaft = d->shaft;
-			cfg->tacho.threshold_v = d->threshold_v;
+			map->tacho.channel = (int)i;
+			map->tacho.pulses_per_rev = d->pulses_per_rev;
+			map->tacho.shaft = d->shaft;
+			map->tacho.threshold_v = d->threshold_v;
 		}
 	}
-	cfg->n_sensors = n_sensors;
-	cfg->has_tacho = tacho;
+	map->n_sensors = n_sensors;
+	map->has_tacho = tacho;
 	return 0;
 }
 
-void gw_sidecar_from_config(const struct gw_config *cfg, double rate, struct gw_sidecar *s)
+void gw_sidecar_from_rig(const struct gw_rig *rig, double rate, struct gw_sidecar *s)
 {
-	int max_channel = cfg->has_tacho ? cfg->tacho.channel : -1;
+	int max_channel = rig->tacho ? rig->tacho->channel : -1;
 
 	memset(s, 0, sizeof *s);
 	s->rate = rate;
-	for (size_t i = 0; i < cfg->n_sensors; i++)
-		if (cfg->sensor[i].channel > max_channel)
-			max_channel = cfg->sensor[i].channel;
+	for (size_t i = 0; i < rig->n_sensors; i++)
+		if (rig->sensor[i].channel > max_channel)
+			max_channel = rig->sensor[i].channel;
 	for (int ch = 0; ch <= max_channel && ch < GW_MAX_CHANNELS; ch++) {
 		struct gw_channel_desc *d = &s->channel[ch];
-		const struct gw_sensor_cfg *sc = gw_config_sensor_by_channel(cfg, ch);
+		const struct gw_sensor_cfg *sc = gw_rig_sensor_by_channel(rig, ch);
 
 		if (sc) {
 			snprintf(d->name, sizeof d->name, "%s", sc->name);
 			d->kind = GW_CHANNEL_ACCEL;
 			d->sensitivity_mv_per_g = sc->sensitivity_mv_per_g;
 			d->angle_deg = sc->angle_deg;
-		} else if (cfg->has_tacho && cfg->tacho.channel == ch) {
+		} else if (rig->tacho && rig->tacho->channel == ch) {
 			snprintf(d->name, sizeof d->name, "tacho");
 			d->kind = GW_CHANNEL_TACHO;
-			d->pulses_per_rev = cfg->tacho.pulses_per_rev;
-			d->shaft = cfg->tacho.shaft;
-			d->threshold_v = cfg->tacho.threshold_v;
+			d->pulses_per_rev = rig->tacho->pulses_per_rev;
+			d->shaft = rig->tacho->shaft;
+			d->threshold_v = rig->tacho->threshold_v;
 		} else {
 			snprintf(d->name, sizeof d->name, "unused%d", ch);
 			d->kind = GW_CHANNEL_OTHER;

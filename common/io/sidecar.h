@@ -13,7 +13,8 @@
 
 #include <stddef.h>
 
-#include "conf/config.h"
+#include "base/err.h"
+#include "dsp/rig.h"
 
 #define GW_MAX_CHANNELS 64
 
@@ -46,10 +47,11 @@ int gw_sidecar_write(const char *path, const struct gw_sidecar *s, char err[GW_E
  * -EINVAL with "FILE: ..." (or "FILE:LINE: ..." for JSON syntax) for a malformed one. */
 int gw_sidecar_read(const char *path, struct gw_sidecar *s, char err[GW_ERR_MAX]);
 
-/* Replace cfg's sensors and tacho by the sidecar's channel map (channel = position in file). */
-int gw_sidecar_apply(const struct gw_sidecar *s, struct gw_config *cfg, char err[GW_ERR_MAX]);
+/* Replace map's sensors and tacho by the sidecar's (channel = position in the file); what the
+ * sidecar does not say (the tacho's hysteresis) stays map's. */
+int gw_sidecar_apply(const struct gw_sidecar *s, struct gw_chanmap *map, char err[GW_ERR_MAX]);
 
-/* The sidecar describing cfg's channels, ordered by channel index (for writers). */
-void gw_sidecar_from_config(const struct gw_config *cfg, double rate, struct gw_sidecar *s);
+/* The sidecar describing rig's channels, ordered by channel index (for writers). */
+void gw_sidecar_from_rig(const struct gw_rig *rig, double rate, struct gw_sidecar *s);
 
 #endif

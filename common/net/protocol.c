@@ -1,5 +1,6 @@
 #include "protocol.h"
 
+#include <ctype.h>
 #include <errno.h>
 #include <stdio.h>
 #include <string.h>
@@ -82,4 +83,34 @@ int gw_control_path_for(const char *state_dir, char *out, size_t size)
 	const int n = snprintf(out, size, "%s/%s", state_dir, GW_CONTROL_SOCKET);
 
 	return n < 0 || (size_t)n >= size || (size_t)n >= max ? -ENAMETOOLONG : 0;
+}
+
+bool gw_endpoint_is_local(const char *endpoint)
+{
+	const char *host, *colon;
+	size_t n;
+
+	if (!strncmp(endpoint, "ipc://", 6) || !strncmp(endpoint, "inproc://", 9))
+		return true;
+	if (!strncmp(endpoint, "tcp://", 6))
+		host = endpoint + 6;
+	else if (!strncmp(endpoint, "ws://", 5))
+		host = endpoint + 5;
+	else
+		return false;
+	if (host[0] == '[') {
+		colon = strchr(host, ']');
+		return colon && colon - host == 4 && !strncmp(host, "[::1]", 5);
+	}
+	colon = strrchr(host, ':');
+	n = colon ? (size_t)(colon - host) : strlen(host);
+	if ((n == 9 && !strncmp(host, "localhost", 9)) || (n == 2 && !strncmp(host, "lo", 2)))
+		return true;
+	if (n < 5 || strncmp(host, "127.", 4) != 0)
+		return false;
+	/* 127.0.0.0/8, digits and dots only */
+	for (size_t i = 4; i < n; i++)
+		if (!isdigit((unsigned char)host[i]) && host[i] != '.')
+			return false;
+	return true;
 }

@@ -66,6 +66,11 @@ int gw_ctl_cmd_parse(const char *name, enum gw_ctl_cmd *out);
 /* Whether cmd takes an argument (learn-baseline's SECONDS, optional). */
 bool gw_ctl_cmd_takes_arg(enum gw_ctl_cmd c);
 
+/* Whether a ZeroMQ endpoint stays on this host: ipc://, inproc://, or tcp:// / ws:// on
+ * 127.0.0.0/8, [::1], localhost or the interface lo. Anything else (a wildcard, an address
+ * or interface of the network, pgm, udp...) is remote. */
+bool gw_endpoint_is_local(const char *endpoint);
+
 /* STATE_DIR/GW_CONTROL_SOCKET into out; -ENAMETOOLONG when it does not fit out or a
  * sockaddr_un's sun_path. */
 int gw_control_path_for(const char *state_dir, char *out, size_t size);

@@ -18,6 +18,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "conf/config.h"
 #include "io/can_decode.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);

@@ -29,6 +29,7 @@ static void remove_file(void)
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
 	static struct gw_source *s;
+	static struct gw_config *cfg;
 	static float buf[BLOCK_FRAMES * 3];
 	char err[GW_ERR_MAX];
 	bool have_prev = false;
@@ -40,23 +41,22 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 		snprintf(path, sizeof path, "/dev/shm/gw-fuzz-candump-%ld.log", (long)getpid());
 		atexit(remove_file);
 		s = malloc(sizeof *s);
-		if (!s)
+		cfg = malloc(sizeof *cfg);
+		if (!s || !cfg)
 			abort();
 	}
 	f = fopen(path, "we");
 	if (!f || fwrite(data, 1, size, f) != size || fclose(f) != 0)
 		abort();
-	memset(s, 0, sizeof *s);
-	gw_config_defaults(&s->cfg);
-	s->cfg.source.type = GW_SOURCE_CANDUMP;
-	snprintf(s->cfg.source.path, sizeof s->cfg.source.path, "%s", path);
-	s->cfg.source.realtime = false;
-	s->cfg.source.channels = 3;
-	s->cfg.source.block_frames = BLOCK_FRAMES;
-	s->cfg.has_tacho = true;
-	s->cfg.tacho.channel = 2;
-	s->stop_fd = -1;
-	s->ops = &gw_source_candump_ops;
+	gw_config_defaults(cfg);
+	cfg->source.type = GW_SOURCE_CANDUMP;
+	snprintf(cfg->source.path, sizeof cfg->source.path, "%s", path);
+	cfg->source.realtime = false;
+	cfg->source.channels = 3;
+	cfg->source.block_frames = BLOCK_FRAMES;
+	cfg->has_tacho = true;
+	cfg->tacho.channel = 2;
+	gw_source_init(s, cfg);
 	if (s->ops->open(s, err) < 0)
 		abort(); /* the file exists and the mapping is valid */
 	for (;;) {

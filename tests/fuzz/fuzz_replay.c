@@ -31,6 +31,7 @@ static void remove_file(void)
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
 	static struct gw_source *s;
+	static struct gw_config *cfg;
 	static float buf[BLOCK_FRAMES * GW_MAX_STREAM_CHANNELS];
 	char err[GW_ERR_MAX];
 	uint64_t next = 0;
@@ -41,19 +42,18 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 		snprintf(path, sizeof path, "/dev/shm/gw-fuzz-replay-%ld.wav", (long)getpid());
 		atexit(remove_file);
 		s = malloc(sizeof *s);
-		if (!s)
+		cfg = malloc(sizeof *cfg);
+		if (!s || !cfg)
 			abort();
 	}
 	f = fopen(path, "we");
 	if (!f || fwrite(data, 1, size, f) != size || fclose(f) != 0)
 		abort();
-	memset(s, 0, sizeof *s);
-	gw_config_defaults(&s->cfg);
-	snprintf(s->cfg.source.path, sizeof s->cfg.source.path, "%s", path);
-	s->cfg.source.realtime = false;
-	s->cfg.source.channel_map = GW_MAP_CONFIG;
-	s->stop_fd = -1;
-	s->ops = &gw_source_replay_ops;
+	gw_config_defaults(cfg);
+	snprintf(cfg->source.path, sizeof cfg->source.path, "%s", path);
+	cfg->source.realtime = false;
+	cfg->source.channel_map = GW_MAP_CONFIG;
+	gw_source_init(s, cfg);
 	err[0] = '\0';
 	r = s->ops->open(s, err);
 	if (r < 0) {

@@ -26,7 +26,7 @@ static void remove_file(void)
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
 	static struct gw_sidecar *s;
-	static struct gw_config *cfg;
+	static struct gw_chanmap *map;
 	char err[GW_ERR_MAX];
 	FILE *f;
 	int r;
@@ -35,8 +35,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 		snprintf(path, sizeof path, "/dev/shm/gw-fuzz-sidecar-%ld.json", (long)getpid());
 		atexit(remove_file);
 		s = malloc(sizeof *s);
-		cfg = malloc(sizeof *cfg);
-		if (!s || !cfg)
+		map = malloc(sizeof *map);
+		if (!s || !map)
 			abort();
 	}
 	f = fopen(path, "we");
@@ -61,12 +61,12 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 		if (c->kind == GW_CHANNEL_TACHO && (c->pulses_per_rev < 1 || !isfinite(c->threshold_v)))
 			abort();
 	}
-	gw_config_defaults(cfg);
-	if (gw_sidecar_apply(s, cfg, err) == 0) {
-		for (size_t i = 0; i < cfg->n_sensors; i++)
-			if (cfg->sensor[i].channel < 0 || (size_t)cfg->sensor[i].channel >= s->n_channels)
+	memset(map, 0, sizeof *map);
+	if (gw_sidecar_apply(s, map, err) == 0) {
+		for (size_t i = 0; i < map->n_sensors; i++)
+			if (map->sensor[i].channel < 0 || (size_t)map->sensor[i].channel >= s->n_channels)
 				abort();
-		if (cfg->has_tacho && (size_t)cfg->tacho.channel >= s->n_channels)
+		if (map->has_tacho && (size_t)map->tacho.channel >= s->n_channels)
 			abort();
 	}
 	return 0;

@@ -262,7 +262,7 @@ run(text + ["; " + "x" * 100000], rf"^@:{n + 1}: line longer than", "overlong co
 run(text + ["[sensor.s%d]\nchannel = %d\nsensitivity_mv_per_g = 1" % (i, 100 + i) for i in range(20)],
     r"^@:\d+: too many sections", "too many sensors")
 run(text + ["[sensor.extra]", "channel = 0", "sensitivity_mv_per_g = 1"],
-    rf"^@:{n + 1}: \[sensor.extra\]: channel 0 is already used", "channel used twice")
+    rf"^@:{n + 2}: \[sensor.extra\]: channel 0 is already used", "channel used twice")
 run(bytes(range(256)).decode("latin-1") * 4, r"^@:\d+: ", "binary garbage")
 with open(os.path.join(tmp, "nul.conf"), "wb") as f:
     f.write(b"[gearbox]\nplanets = 3\x00x\nbogus = 1\n")

@@ -8,6 +8,8 @@
 #include <stdint.h>
 #include <stdlib.h>
 
+#include "conf/config.h"
+
 #define SIG_CARRIER_PER_INPUT (16.0 / 81.0)
 #define SIG_MV_PER_G 100.0
 #define SIG_MAX_LINES 8

@@ -112,7 +112,7 @@ static void test_config_errors(void **state)
 	(void)state;
 	assert_int_equal(gw_config_load_string("[alarm.k]\nfeature = f\nalert = 5\ndanger = 4\n",
 					       "t.conf", &cfg, err), -EINVAL);
-	assert_string_equal(err, "t.conf:1: [alarm.k]: danger (4) must not be below alert (5)");
+	assert_string_equal(err, "t.conf:4: [alarm.k]: danger (4) must not be below alert (5)");
 	assert_int_equal(gw_config_load_string("[alarm.k]\nfeature = f\nalert = 5\n", "t.conf",
 					       &cfg, err), -EINVAL);
 	assert_non_null(strstr(err, "missing required key 'danger'"));

@@ -75,16 +75,17 @@ static char *write_wav(const char *name, const struct wav *w, const void *payloa
 
 static struct gw_source *source_for(const char *paths, enum gw_channel_map map)
 {
-	struct gw_source *s = calloc(1, sizeof *s);
+	struct gw_source *s = malloc(sizeof *s);
+	struct gw_config cfg;
 
 	assert_non_null(s);
-	gw_config_defaults(&s->cfg);
-	snprintf(s->cfg.path, sizeof s->cfg.path, "test.conf");
-	snprintf(s->cfg.source.path, sizeof s->cfg.source.path, "%s", paths);
-	s->cfg.source.realtime = false;
-	s->cfg.source.channel_map = map;
-	s->stop_fd = -1;
-	s->ops = &gw_source_replay_ops;
+	gw_config_defaults(&cfg);
+	snprintf(cfg.path, sizeof cfg.path, "test.conf");
+	snprintf(cfg.source.path, sizeof cfg.source.path, "%s", paths);
+	cfg.source.realtime = false;
+	cfg.source.channel_map = map;
+	gw_source_init(s, &cfg);
+	assert_ptr_equal(s->ops, &gw_source_replay_ops);
 	return s;
 }
 

@@ -33,14 +33,16 @@ static struct rig open_rig(void)
 	int sv[2];
 
 	assert_int_equal(socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0, sv), 0);
-	r.s = calloc(1, sizeof *r.s);
+	struct gw_config cfg;
+
+	r.s = malloc(sizeof *r.s);
 	assert_non_null(r.s);
-	gw_config_defaults(&r.s->cfg);
-	r.s->cfg.source.type = GW_SOURCE_CAN;
-	r.s->cfg.source.channels = 2;
-	r.s->cfg.source.block_frames = 64;
-	r.s->stop_fd = -1;
-	r.s->ops = &gw_source_can_ops;
+	gw_config_defaults(&cfg);
+	cfg.source.type = GW_SOURCE_CAN;
+	cfg.source.channels = 2;
+	cfg.source.block_frames = 64;
+	gw_source_init(r.s, &cfg);
+	assert_ptr_equal(r.s->ops, &gw_source_can_ops);
 	assert_int_equal(gw_source_can_open_fd(r.s, sv[0], err), 0);
 	r.peer = sv[1];
 	return r;
@@ -202,9 +204,9 @@ static void test_tacho_gaps(void **state)
 		int sv[2];
 
 		assert_int_equal(socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0, sv), 0);
-		r.s->cfg.can.accel_channels = 1;
-		r.s->cfg.has_tacho = true;
-		r.s->cfg.tacho.channel = 1;
+		/* what [can] accel_channels = 1 and [tacho] channel = 1 make of the mapping */
+		r.s->can.can.accel_channels = 1;
+		r.s->can.tacho_channel = 1;
 		assert_int_equal(gw_source_can_open_fd(r.s, sv[0], err), 0);
 		r.peer = sv[1];
 	}

@@ -33,18 +33,19 @@ static void write_log(const char *text)
 
 static struct gw_source *open_log(bool realtime)
 {
-	struct gw_source *s = calloc(1, sizeof *s);
+	struct gw_source *s = malloc(sizeof *s);
+	struct gw_config cfg;
 
 	assert_non_null(s);
-	gw_config_defaults(&s->cfg);
-	snprintf(s->cfg.path, sizeof s->cfg.path, "test.conf");
-	s->cfg.source.type = GW_SOURCE_CANDUMP;
-	snprintf(s->cfg.source.path, sizeof s->cfg.source.path, "%s", log_path);
-	s->cfg.source.realtime = realtime;
-	s->cfg.source.channels = 2;
-	s->cfg.source.block_frames = 64;
-	s->stop_fd = -1;
-	s->ops = &gw_source_candump_ops;
+	gw_config_defaults(&cfg);
+	snprintf(cfg.path, sizeof cfg.path, "test.conf");
+	cfg.source.type = GW_SOURCE_CANDUMP;
+	snprintf(cfg.source.path, sizeof cfg.source.path, "%s", log_path);
+	cfg.source.realtime = realtime;
+	cfg.source.channels = 2;
+	cfg.source.block_frames = 64;
+	gw_source_init(s, &cfg);
+	assert_ptr_equal(s->ops, &gw_source_candump_ops);
 	assert_int_equal(s->ops->open(s, err), 0);
 	return s;
 }
@@ -240,11 +241,16 @@ static void test_empty_missing_overlong(void **state)
 	free(s);
 	/* missing */
 	unlink(log_path);
-	s = calloc(1, sizeof *s);
+	s = malloc(sizeof *s);
 	assert_non_null(s);
-	gw_config_defaults(&s->cfg);
-	snprintf(s->cfg.source.path, sizeof s->cfg.source.path, "%s", log_path);
-	s->ops = &gw_source_candump_ops;
+	{
+		struct gw_config cfg;
+
+		gw_config_defaults(&cfg);
+		cfg.source.type = GW_SOURCE_CANDUMP;
+		snprintf(cfg.source.path, sizeof cfg.source.path, "%s", log_path);
+		gw_source_init(s, &cfg);
+	}
 	assert_int_equal(s->ops->open(s, err), -ENOENT);
 	assert_non_null(strstr(err, "log.txt: cannot open: No such file or directory"));
 	free(s);

@@ -138,12 +138,12 @@ static void test_geometry(void **state)
 	expect_error("[gearbox]\nsun_teeth = 16\nplanets = 4\n", "t.conf:3: ",
 		     "4 planets cannot be equally spaced");
 	expect_error("[gearbox]\nheld = sun\ninput = sun\n", "t.conf:2: ", "held member");
-	expect_error("[gearbox]\naddendum_coeff = 0.5\n", "t.conf:1: ", "contact ratio below 1");
+	expect_error("[gearbox]\naddendum_coeff = 0.5\n", "t.conf:2: ", "contact ratio below 1");
 	expect_error("[sensor.a]\nchannel = 1\nsensitivity_mv_per_g = 1\n"
 		     "[sensor.b]\nchannel = 1\nsensitivity_mv_per_g = 1\n",
-		     "t.conf:4: ", "channel 1 is already used by [sensor.a]");
+		     "t.conf:5: ", "channel 1 is already used by [sensor.a]");
 	expect_error("[sensor.a]\nchannel = 1\nsensitivity_mv_per_g = 1\n"
-		     "[tacho]\nchannel = 1\npulses_per_rev = 1\n", "t.conf:1: ", "the tacho's");
+		     "[tacho]\nchannel = 1\npulses_per_rev = 1\n", "t.conf:5: ", "the tacho's");
 }
 
 static void test_files(void **state)

@@ -134,7 +134,7 @@ static int setup(void **state)
 	gw_config_defaults(&f->cfg);
 	f->sig = make_sig();
 	f->base = make_baseline();
-	if (gw_diag_new(&f->cfg, f->base, f->sig, &f->d, err) < 0)
+	if (gw_diag_new(&f->cfg.diagnosis, INFINITY, f->base, f->sig, &f->d, err) < 0)
 		return -1;
 	*state = f;
 	return 0;
@@ -299,9 +299,9 @@ static void test_model_reference(void **state)
 	struct gw_diag *d = NULL;
 	char err[GW_ERR_MAX];
 
-	assert_int_equal(gw_diag_new(&f->cfg, NULL, NULL, &d, err), -EINVAL);
+	assert_int_equal(gw_diag_new(&f->cfg.diagnosis, INFINITY, NULL, NULL, &d, err), -EINVAL);
 	assert_non_null(strstr(err, "baseline"));
-	assert_int_equal(gw_diag_new(&f->cfg, NULL, f->sig, &d, err), 0);
+	assert_int_equal(gw_diag_new(&f->cfg.diagnosis, INFINITY, NULL, f->sig, &d, err), 0);
 	assert_string_equal(gw_diag_reference(d), "model");
 	make_vec(&f->v, 890, FLOOR_DB, 0, 0, 1);
 	gw_diag_block(d, &f->v, &f->r);
@@ -372,7 +372,9 @@ static void test_dfeat_one_family_only(void **state)
 	r.t_start_s = 0;
 	r.t_end_s = 16;
 	r.ref = GW_SHAFT_CARRIER;
-	gw_dvec_from_result(&r, &cfg, v);
+	const struct gw_rig rig = gw_config_rig(&cfg);
+
+	gw_dvec_from_result(&r, &rig, v);
 	assert_int_equal(v->n, 2);
 	assert_string_equal(v->f[0].name, "ring_a.sun.m1k+1");
 	assert_string_equal(gw_dfeat_key(&v->f[0]), "sun.m1k+1");

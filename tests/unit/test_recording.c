@@ -14,6 +14,7 @@
 #include <sndfile.h>
 #include <cmocka.h>
 
+#include "conf/config.h"
 #include "io/recording.h"
 #include "io/sidecar.h"
 
@@ -170,20 +171,20 @@ static void test_map_sidecar_or_config(void **state)
 	write_wav(tmp_path("m.wav"), SF_FORMAT_PCM_16, pcm, FRAMES);
 	assert_int_equal(gw_recording_open(path, 1.0, &rec, err), 0);
 	load_conf(&cfg, "");
-	assert_int_equal(gw_recording_map(rec, GW_MAP_AUTO, &cfg, err), 0);
+	assert_int_equal(gw_config_map_recording(&cfg, rec, GW_MAP_AUTO, err), 0);
 	assert_string_equal(gw_recording_info(rec)->sidecar, "");
 	assert_string_equal(cfg.sensor[0].name, "conf_a");
 	assert_int_equal(cfg.tacho.channel, 2);
-	assert_int_equal(gw_recording_check_map(rec, &cfg, err), 0);
-	assert_int_equal(gw_recording_map(rec, GW_MAP_SIDECAR, &cfg, err), -ENOENT);
+	assert_int_equal(gw_config_check_recording(&cfg, rec, err), 0);
+	assert_int_equal(gw_config_map_recording(&cfg, rec, GW_MAP_SIDECAR, err), -ENOENT);
 	assert_non_null(strstr(err, "m.json: cannot open"));
 
 	write_sidecar(path, RATE, CH);
 	load_conf(&cfg, "");
-	assert_int_equal(gw_recording_map(rec, GW_MAP_CONFIG, &cfg, err), 0);
+	assert_int_equal(gw_config_map_recording(&cfg, rec, GW_MAP_CONFIG, err), 0);
 	assert_string_equal(gw_recording_info(rec)->sidecar, "");
 	assert_string_equal(cfg.sensor[0].name, "conf_a");
-	assert_int_equal(gw_recording_map(rec, GW_MAP_AUTO, &cfg, err), 0);
+	assert_int_equal(gw_config_map_recording(&cfg, rec, GW_MAP_AUTO, err), 0);
 	assert_non_null(strstr(gw_recording_info(rec)->sidecar, "/m.json"));
 	assert_string_equal(gw_recording_info(rec)->condition, "spall");
 	assert_int_equal(cfg.n_sensors, 1);
@@ -192,7 +193,7 @@ static void test_map_sidecar_or_config(void **state)
 	assert_true(cfg.sensor[0].sensitivity_mv_per_g == 50);
 	assert_true(cfg.has_tacho);
 	assert_int_equal(cfg.tacho.channel, 0);
-	assert_int_equal(gw_recording_check_map(rec, &cfg, err), 0);
+	assert_int_equal(gw_config_check_recording(&cfg, rec, err), 0);
 	gw_recording_close(rec);
 }
 
@@ -212,31 +213,31 @@ static void test_refusals(void **state)
 	/* a sidecar with one channel more than the file */
 	write_sidecar(path, RATE, CH + 1);
 	load_conf(&cfg, "");
-	assert_int_equal(gw_recording_map(rec, GW_MAP_AUTO, &cfg, err), -EINVAL);
+	assert_int_equal(gw_config_map_recording(&cfg, rec, GW_MAP_AUTO, err), -EINVAL);
 	if (!strstr(err, "r.json: 4 channels but ") || !strstr(err, "r.wav has 3"))
 		fail_msg("message: %s", err);
 	assert_string_equal(cfg.sensor[0].name, "conf_a");   /* cfg left alone */
 	/* a sidecar at another rate */
 	write_sidecar(path, 48000, CH);
-	assert_int_equal(gw_recording_map(rec, GW_MAP_AUTO, &cfg, err), -EINVAL);
+	assert_int_equal(gw_config_map_recording(&cfg, rec, GW_MAP_AUTO, err), -EINVAL);
 	assert_non_null(strstr(err, "r.json: rate 48000 Hz but"));
 	assert_non_null(strstr(err, "r.wav is at 25600 Hz"));
 	assert_int_equal(unlink(tmp_path("r.json")), 0);
 
 	/* the config's map beyond the file */
-	assert_int_equal(gw_recording_map(rec, GW_MAP_AUTO, &cfg, err), 0);
+	assert_int_equal(gw_config_map_recording(&cfg, rec, GW_MAP_AUTO, err), 0);
 	load_conf(&cfg, "[sensor.far]\nchannel = 7\nsensitivity_mv_per_g = 100\n");
-	assert_int_equal(gw_recording_check_map(rec, &cfg, err), -EINVAL);
+	assert_int_equal(gw_config_check_recording(&cfg, rec, err), -EINVAL);
 	assert_non_null(strstr(err, "r.wav has 3 channel(s) but sensor 'far' is on channel 7 "
 				    "(t.conf)"));
 	assert_int_equal(gw_config_load_string("[sensor.a]\nchannel = 0\nsensitivity_mv_per_g = 1\n"
 					       "[tacho]\nchannel = 3\npulses_per_rev = 1\n",
 					       "t.conf", &cfg, err), 0);
-	assert_int_equal(gw_recording_check_map(rec, &cfg, err), -EINVAL);
+	assert_int_equal(gw_config_check_recording(&cfg, rec, err), -EINVAL);
 	assert_non_null(strstr(err, "r.wav has 3 channel(s) but the tacho is on channel 3"));
 	assert_int_equal(gw_config_load_string("[sensor.a]\nchannel = 0\nsensitivity_mv_per_g = 1\n",
 					       "t.conf", &cfg, err), 0);
-	assert_int_equal(gw_recording_check_map(rec, &cfg, err), -EINVAL);
+	assert_int_equal(gw_config_check_recording(&cfg, rec, err), -EINVAL);
 	assert_non_null(strstr(err, "t.conf: the channel map needs an accelerometer and a tacho"));
 	gw_recording_close(rec);
 }

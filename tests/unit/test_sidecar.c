@@ -10,6 +10,7 @@
 #include <unistd.h>
 #include <cmocka.h>
 
+#include "conf/config.h"
 #include "io/sidecar.h"
 
 static char tmpdir[] = "/tmp/gw-sidecar-XXXXXX";
@@ -40,7 +41,8 @@ static void test_path_for(void **state)
 
 static void test_round_trip(void **state)
 {
-	struct gw_config cfg, back;
+	struct gw_config cfg;
+	struct gw_chanmap back = { 0 };
 	struct gw_sidecar s, r;
 	char path[256];
 
@@ -50,7 +52,7 @@ static void test_round_trip(void **state)
 					       "sensitivity_mv_per_g = 98.68\n[tacho]\nchannel = 3\n"
 					       "pulses_per_rev = 2\nshaft = carrier\n",
 					       "t.conf", &cfg, err), 0);
-	gw_sidecar_from_config(&cfg, 51200, &s);
+	gw_config_sidecar(&cfg, 51200, &s);
 	assert_int_equal(s.n_channels, 4);
 	assert_int_equal(s.channel[1].kind, GW_CHANNEL_OTHER);
 	snprintf(s.condition, sizeof s.condition, "spall");
@@ -69,7 +71,6 @@ static void test_round_trip(void **state)
 	assert_int_equal(r.channel[3].pulses_per_rev, 2);
 	assert_int_equal(r.channel[3].shaft, GW_SHAFT_CARRIER);
 
-	gw_config_defaults(&back);
 	assert_int_equal(gw_sidecar_apply(&r, &back, err), 0);
 	assert_int_equal(back.n_sensors, 2);
 	assert_int_equal(back.sensor[1].channel, 2);

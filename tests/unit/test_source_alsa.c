@@ -61,18 +61,19 @@ static int teardown(void **state)
 static void open_source(struct gw_source *s)
 {
 	char err[GW_ERR_MAX] = "";
+	struct gw_config cfg;
 
-	memset(s, 0, sizeof *s);
-	gw_config_defaults(&s->cfg);
-	s->ops = &gw_source_alsa_ops;
-	s->stop_fd = -1;
-	snprintf(s->cfg.source.device, sizeof s->cfg.source.device, "gwtest");
-	s->cfg.source.rate = 25600;
-	s->cfg.source.channels = CH;
-	s->cfg.source.format = GW_FMT_S16_LE;
-	s->cfg.source.period_frames = 256;
-	s->cfg.source.buffer_frames = 1024;
-	s->cfg.source.full_scale_v = 10.0;
+	gw_config_defaults(&cfg);
+	cfg.source.type = GW_SOURCE_ALSA;
+	snprintf(cfg.source.device, sizeof cfg.source.device, "gwtest");
+	cfg.source.rate = 25600;
+	cfg.source.channels = CH;
+	cfg.source.format = GW_FMT_S16_LE;
+	cfg.source.period_frames = 256;
+	cfg.source.buffer_frames = 1024;
+	cfg.source.full_scale_v = 10.0;
+	gw_source_init(s, &cfg);
+	assert_ptr_equal(s->ops, &gw_source_alsa_ops);
 	if (s->ops->open(s, err) < 0)
 		fail_msg("open: %s", err);
 	assert_int_equal(s->channels, CH);
@@ -161,13 +162,16 @@ static void test_lost(void **state)
 
 static void test_bad_device(void **state)
 {
-	struct gw_source s = { .ops = &gw_source_alsa_ops, .stop_fd = -1 };
+	struct gw_source s;
+	struct gw_config cfg;
 	char err[GW_ERR_MAX] = "";
 
 	(void)state;
-	gw_config_defaults(&s.cfg);
-	snprintf(s.cfg.path, sizeof s.cfg.path, "t.conf");
-	snprintf(s.cfg.source.device, sizeof s.cfg.source.device, "nosuchpcm");
+	gw_config_defaults(&cfg);
+	cfg.source.type = GW_SOURCE_ALSA;
+	snprintf(cfg.path, sizeof cfg.path, "t.conf");
+	snprintf(cfg.source.device, sizeof cfg.source.device, "nosuchpcm");
+	gw_source_init(&s, &cfg);
 	assert_true(s.ops->open(&s, err) < 0);
 	assert_non_null(strstr(err, "t.conf: [source] device: cannot open ALSA PCM 'nosuchpcm'"));
 }

@@ -45,17 +45,17 @@ static void open_pair(struct gw_source *s)
 {
 	int sv[2];
 	char err[GW_ERR_MAX] = "";
+	struct gw_config cfg;
 
-	memset(s, 0, sizeof *s);
-	gw_config_defaults(&s->cfg);
-	s->cfg.source.type = GW_SOURCE_CAN;
-	s->cfg.source.channels = CH;
-	s->cfg.source.rate = 10000;
-	s->cfg.source.block_frames = BLOCK;
-	s->cfg.has_tacho = true;
-	s->cfg.tacho.channel = 2;
-	s->ops = &gw_source_can_ops;
-	s->stop_fd = -1;
+	gw_config_defaults(&cfg);
+	cfg.source.type = GW_SOURCE_CAN;
+	cfg.source.channels = CH;
+	cfg.source.rate = 10000;
+	cfg.source.block_frames = BLOCK;
+	cfg.has_tacho = true;
+	cfg.tacho.channel = 2;
+	gw_source_init(s, &cfg);
+	assert_ptr_equal(s->ops, &gw_source_can_ops);
 	assert_int_equal(socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0, sv), 0);
 	peer = sv[1];
 	if (gw_source_can_open_fd(s, sv[0], err) < 0)
@@ -84,9 +84,9 @@ static void test_frames(void **state)
 	assert_int_equal(s.ops->read(&s, &b), 1);
 	assert_int_equal(b.n_frames, 55);
 	assert_int_equal(b.first_frame, 0);
-	assert_float_equal(data[0], 100 * s.cfg.can.lsb_v, 1e-9);
-	assert_float_equal(data[39 * CH], 139 * s.cfg.can.lsb_v, 1e-9);
-	assert_float_equal(data[54 * CH], 7 * s.cfg.can.lsb_v, 1e-9);
+	assert_float_equal(data[0], 100 * s.can.can.lsb_v, 1e-9);
+	assert_float_equal(data[39 * CH], 139 * s.can.can.lsb_v, 1e-9);
+	assert_float_equal(data[54 * CH], 7 * s.can.can.lsb_v, 1e-9);
 	close(peer); /* end of stream: the staged frames of the last FD frame come out */
 	b.n_frames = 0;
 	assert_int_equal(s.ops->read(&s, &b), -ENODATA);
@@ -122,13 +122,16 @@ static void test_poll_fd(void **state)
 /* Without AF_CAN the real socket cannot be made: a precise error, no crash. */
 static void test_no_can_socket(void **state)
 {
-	struct gw_source s = { .ops = &gw_source_can_ops, .stop_fd = -1 };
+	struct gw_source s;
+	struct gw_config cfg;
 	char err[GW_ERR_MAX] = "";
 
 	(void)state;
-	gw_config_defaults(&s.cfg);
-	snprintf(s.cfg.path, sizeof s.cfg.path, "t.conf");
-	snprintf(s.cfg.source.interface, sizeof s.cfg.source.interface, "nosuch0");
+	gw_config_defaults(&cfg);
+	cfg.source.type = GW_SOURCE_CAN;
+	snprintf(cfg.path, sizeof cfg.path, "t.conf");
+	snprintf(cfg.source.interface, sizeof cfg.source.interface, "nosuch0");
+	gw_source_init(&s, &cfg);
 	if (s.ops->open(&s, err) == 0) {
 		s.ops->close(&s);
 		fail_msg("opened a CAN interface that does not exist");
