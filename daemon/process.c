@@ -52,26 +52,6 @@ int gw_process_new(const struct gw_config *cfg, double rate_hz, int channels,
 
 	if (!p)
 		return -ENOMEM;
-	if (cfg->n_sensors == 0 || !cfg->has_tacho) {
-		snprintf(err, GW_ERR_MAX, "%.300s: the analysis needs at least one [sensor.NAME] and "
-			 "a [tacho] (or a recording sidecar that names them)", cfg->path);
-		free(p);
-		return -EINVAL;
-	}
-	for (size_t i = 0; i < cfg->n_sensors; i++)
-		if (cfg->sensor[i].channel >= channels) {
-			snprintf(err, GW_ERR_MAX, "%.300s:%d: [sensor.%s] channel %d: the source has "
-				 "only %d channels", cfg->path, cfg->sensor[i].line,
-				 cfg->sensor[i].name, cfg->sensor[i].channel, channels);
-			free(p);
-			return -EINVAL;
-		}
-	if (cfg->tacho.channel >= channels) {
-		snprintf(err, GW_ERR_MAX, "%.300s: [tacho] channel %d: the source has only %d "
-			 "channels", cfg->path, cfg->tacho.channel, channels);
-		free(p);
-		return -EINVAL;
-	}
 	gw_analysis_opts_default(&o, &cfg->analysis);
 	o.on_result = on_result;
 	o.user = p;

@@ -17,7 +17,8 @@ typedef void (*gw_process_emit_fn)(const struct gw_analysis_result *r, double la
 
 struct gw_process;
 
-/* cfg: the effective configuration (channel map after a sidecar). -EINVAL with err. */
+/* cfg: the effective configuration (channel map after a sidecar), its channels checked
+ * against the source's by the caller. -EINVAL with err. */
 int gw_process_new(const struct gw_config *cfg, double rate_hz, int channels,
 		   gw_process_emit_fn emit, void *user, struct gw_process **out,
 		   char err[GW_ERR_MAX]);

@@ -113,6 +113,51 @@ static int open_source(const struct gw_config *cfg, struct gw_source **out, char
 	return 0;
 }
 
+/* Every channel of cfg's map is one the source gives (channels), and there is an
+ * accelerometer and a tacho to analyse. A refusal names the configuration's line and what is
+ * read (a sidecar's map always fits its recording: gw_recording_map checks that). */
+static int check_channels(const struct gw_config *cfg, const struct gw_source *s, int channels,
+			  char err[GW_ERR_MAX])
+{
+	char input[4200];
+
+	if (cfg->n_sensors == 0 || !cfg->has_tacho) {
+		gw_errf(err, "%s: the analysis needs at least one [sensor.NAME] and a [tacho] (or a "
+			"recording sidecar that names them)", cfg->path);
+		return -EINVAL;
+	}
+	gw_source_describe(s, input, sizeof input);
+	for (size_t i = 0; i < cfg->n_sensors; i++) {
+		const struct gw_sensor_cfg *sc = &cfg->sensor[i];
+
+		if (sc->channel >= channels) {
+			gw_errf(err, "%s:%d: [sensor.%s] channel %d: %s has only %d channels",
+				cfg->path, sc->line, sc->name, sc->channel, input, channels);
+			return -EINVAL;
+		}
+	}
+	if (cfg->tacho.channel >= channels) {
+		gw_errf(err, "%s: [tacho] channel %d: %s has only %d channels", cfg->path,
+			cfg->tacho.channel, input, channels);
+		return -EINVAL;
+	}
+	return 0;
+}
+
+/* A tacho threshold no pulse can cross: above the input's full scale. "" when it can. */
+static void tacho_warning(const struct gw_config *cfg, double full_scale_v,
+			  char out[GW_ERR_MAX])
+{
+	const double top = cfg->tacho.threshold_v + cfg->tacho.hysteresis_v;
+
+	out[0] = '\0';
+	if (cfg->has_tacho && isfinite(full_scale_v) && top >= full_scale_v)
+		gw_errf(out, "%s: [tacho] threshold_v %g V + hysteresis_v %g V is not below "
+			 "the input's full scale of %g V ([source] full_scale_v): no pulse can cross "
+			 "it, and no block will be analysed", cfg->path, cfg->tacho.threshold_v,
+			 cfg->tacho.hysteresis_v, full_scale_v);
+}
+
 /* Configurations are compared bytewise: gw_config_defaults() zeroes the whole struct before
  * the parser fills it field by field, so padding compares equal, and a difference such as
  * -0.0 against 0.0 only costs a needless reopen. */
@@ -184,6 +229,9 @@ static int pipeline_build(struct svc *v, struct pipeline *p, struct gw_config *c
 	 * running: its partial block, tacho lock and block numbers stay */
 	const bool keep_proc = keep_src && same_analysis(old->cfg, cfg);
 
+	r = check_channels(cfg, s, s->channels, err);
+	if (r < 0)
+		goto fail;
 	if (!keep_proc) {
 		r = gw_process_new(cfg, s->rate, s->channels, emit, v, &p->proc, err);
 		if (r < 0)
@@ -808,6 +856,11 @@ int gw_service_run(const char *path)
 	gw_log(LOG_INFO, "%s: %s source, %g Hz x %d channels, publishing on %s, events in %s",
 	       path, v->p.src->ops->name, v->p.src->rate, v->p.src->channels,
 	       gw_pub_endpoint(v->p.pub), gw_eventlog_path(v->p.log));
+	char warning[GW_ERR_MAX];
+
+	tacho_warning(v->p.cfg, v->p.full_scale_v, warning);
+	if (warning[0])
+		gw_log(LOG_WARNING, "%s", warning);
 	if (gw_eventlog_repaired(v->p.log))
 		gw_log(LOG_WARNING, "%s ended in a torn line (a crash while writing it): cut %llu "
 		       "bytes back to the last complete line", gw_eventlog_path(v->p.log),
@@ -913,14 +966,21 @@ int gw_service_check_config(const char *path)
 	struct gw_alarms *al = NULL;
 	struct gw_monitor *dg = NULL;
 	struct gw_zap_cfg curve = { 0 };
-	char err[GW_ERR_MAX] = "";
+	char err[GW_ERR_MAX] = "", warning[GW_ERR_MAX];
+	struct gw_source *src = malloc(sizeof *src);
 	bool integer_recording = false;
 	int status = 1;
 
-	if (!cfg)
+	if (!cfg || !src) {
+		free(cfg);
+		free(src);
 		return 1;
+	}
 	if (gw_config_load(path, cfg, err) < 0)
 		goto out;
+	/* what a live source would read, without opening its device */
+	gw_source_init(src, cfg);
+	src->channels = cfg->source.channels;
 	if (gw_privdrop_check(cfg->daemon.user, err) < 0) {
 		char what[GW_ERR_MAX];
 
@@ -938,15 +998,14 @@ int gw_service_check_config(const char *path)
 		}
 		/* replay files are opened to check them: that needs no device */
 		if (cfg->source.type == GW_SOURCE_REPLAY) {
-			struct gw_source *s;
-
-			if (open_source(cfg, &s, err) < 0)
+			free(src);
+			src = NULL;
+			if (open_source(cfg, &src, err) < 0)
 				goto out;
-			if (s->map_from_sidecar)
-				gw_config_set_map(cfg, &s->map);
-			integer_recording = s->integer_samples;
-			s->ops->close(s);
-			free(s);
+			if (src->map_from_sidecar)
+				gw_config_set_map(cfg, &src->map);
+			integer_recording = src->integer_samples;
+			src->ops->close(src);
 		} else if (access(cfg->source.path, R_OK) < 0) {
 			gw_errf(err, "%s: [source] path: cannot read %s: %s", path,
 				 cfg->source.path, strerror(errno));
@@ -958,29 +1017,33 @@ int gw_service_check_config(const char *path)
 		break;
 	}
 	if (cfg->source.type == GW_SOURCE_CAN || cfg->source.type == GW_SOURCE_CANDUMP) {
-		struct gw_can_map map;
 		struct gw_can_decoder *d;
 
-		gw_source_can_map(cfg, &map);
-		if (gw_can_decoder_new(&map, &d, err) < 0)
+		if (gw_can_decoder_new(&src->can, &d, err) < 0)
 			goto out;
 		gw_can_decoder_free(d);
 	}
+	if (check_channels(cfg, src, src->channels, err) < 0)
+		goto out;
 	if (cfg->baseline_path[0] && gw_featref_load(cfg->baseline_path, &bl, err) < 0)
 		goto out;
 	if (gw_alarms_new(cfg, bl, &al, err) < 0)
 		goto out;
-	if (gw_monitor_new(cfg, cfg->source.rate, 1, gw_config_full_scale_v(cfg, integer_recording),
-			   false, &dg, err) < 0)
+	if (gw_monitor_new(cfg, src->rate > 0 ? src->rate : cfg->source.rate, src->channels,
+			   gw_config_full_scale_v(cfg, integer_recording), false, &dg, err) < 0)
 		goto out;
 	if (gw_zap_cfg_load(&cfg->publish, &curve, err) < 0)
 		goto out;
+	tacho_warning(cfg, gw_config_full_scale_v(cfg, integer_recording), warning);
+	if (warning[0])
+		fprintf(stderr, "warning: %s\n", warning);
 	status = 0;
 out:
 	if (status)
 		fprintf(stderr, "%s\n", err);
 	else
 		printf("%s: configuration OK\n", path);
+	free(src);
 	gw_alarms_free(al);
 	gw_monitor_free(dg);
 	gw_featref_free(bl);

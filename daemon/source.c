@@ -41,7 +41,8 @@ const struct gw_source_ops *gw_source_ops_for(enum gw_source_type type)
 	return &gw_source_replay_ops;
 }
 
-void gw_source_can_map(const struct gw_config *cfg, struct gw_can_map *map)
+/* The CAN decoder's mapping (the can and candump drivers'). */
+static void can_map(const struct gw_config *cfg, struct gw_can_map *map)
 {
 	map->can = cfg->can;
 	map->channels = cfg->source.channels;
@@ -51,12 +52,43 @@ void gw_source_can_map(const struct gw_config *cfg, struct gw_can_map *map)
 	map->block_frames = cfg->source.block_frames;
 }
 
+/* The first of the replay's files: [source] path lists them separated by blanks. */
+static void first_file(const struct gw_source *s, char *out, size_t size)
+{
+	const char *p = s->cfg.path + strspn(s->cfg.path, " \t");
+	const size_t n = strcspn(p, " \t");
+
+	snprintf(out, size, "%.*s", (int)n, p);
+}
+
+void gw_source_describe(const struct gw_source *s, char *out, size_t size)
+{
+	char file[4096];
+
+	switch (s->cfg.type) {
+	case GW_SOURCE_REPLAY:
+		first_file(s, file, sizeof file);
+		snprintf(out, size, "recording %s", file);
+		return;
+	case GW_SOURCE_ALSA:
+		snprintf(out, size, "ALSA device '%s'", s->cfg.device);
+		return;
+	case GW_SOURCE_CAN:
+		snprintf(out, size, "CAN interface '%s'", s->cfg.interface);
+		return;
+	case GW_SOURCE_CANDUMP:
+		snprintf(out, size, "candump log %s", s->cfg.path);
+		return;
+	}
+	snprintf(out, size, "the input");
+}
+
 void gw_source_init(struct gw_source *s, const struct gw_config *cfg)
 {
 	memset(s, 0, sizeof *s);
 	s->ops = gw_source_ops_for(cfg->source.type);
 	s->cfg = cfg->source;
-	gw_source_can_map(cfg, &s->can);
+	can_map(cfg, &s->can);
 	snprintf(s->conf_path, sizeof s->conf_path, "%s", cfg->path);
 	gw_config_get_map(cfg, &s->map);
 	s->stop_fd = -1;

@@ -102,8 +102,12 @@ const struct gw_source_ops *gw_source_ops_for(enum gw_source_type type);
  * [source], the CAN mapping, the channel map and the configuration's path; stop_fd -1. */
 void gw_source_init(struct gw_source *s, const struct gw_config *cfg);
 
-/* The CAN decoder's mapping from a config (shared by the can and candump drivers). */
-void gw_source_can_map(const struct gw_config *cfg, struct gw_can_map *map);
+/* What s reads, for messages: "recording PATH" (the first of the replay's files, whose
+ * channel count and sidecar count), "ALSA device 'NAME'", "CAN interface 'NAME'",
+ * "candump log PATH". */
+void gw_source_describe(const struct gw_source *s, char *out, size_t size);
+
+
 
 /* CAN on an already open descriptor that delivers one struct can_frame (CAN_MTU) or
  * canfd_frame (CANFD_MTU) per read, as a CAN_RAW socket does: the tests use a

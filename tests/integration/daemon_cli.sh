@@ -40,7 +40,7 @@ timeout 20 "$GWD" --config "$tmp/c3.conf" 2>"$tmp/err"
 rc=$?
 set -e
 [ "$rc" -eq 1 ] || fail "channel beyond the file: exit $rc"
-grep -qF "[sensor.extra] channel 7: the source has only 3 channels" "$tmp/err" ||
+grep -qF "[sensor.extra] channel 7: recording $tmp/rec.wav has only 3 channels" "$tmp/err" ||
 	fail "channel beyond the file: $(cat "$tmp/err")"
 replay_conf "$tmp/c4.conf" "$tmp/rec.wav" "[baseline]" "path = $tmp/nobaseline.json"
 expect "$tmp/c4.conf" "nobaseline.json:"
