@@ -179,6 +179,7 @@ install: all
 	install -m 644 man/gearwatch.1 $(DESTDIR)$(MANDIR)/man1/gearwatch.1
 	install -m 644 man/gearwatch.conf.5 $(DESTDIR)$(MANDIR)/man5/gearwatch.conf.5
 	install -m 644 man/gearwatchd.8 $(DESTDIR)$(MANDIR)/man8/gearwatchd.8
+	install -D -m 644 man/gearwatch-messages.7 $(DESTDIR)$(MANDIR)/man7/gearwatch-messages.7
 
 clean:
 	rm -rf $(BUILD)
