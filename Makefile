@@ -40,7 +40,7 @@ WARN := -Wall -Wextra -Wshadow -Wmissing-prototypes -Wformat=2 $(if $(filter 1,$
 # Include paths by layer, so that a header a layer may not use is not even found: common/
 # sees only itself (its rooms include one another as "dsp/cot.h", "conf/config.h"), model/ and
 # daemon/ see common/, tools/ see common/ and model/; tests see everything.
-# tools/check-includes holds the finer rules (which room of common/ may use which).
+# tests/check-layers holds the whole rule (which room of common/ may use which).
 INC_common := -Icommon
 INC_model  := -Icommon
 INC_daemon := -Icommon

@@ -12,7 +12,7 @@
  *   "acknowledged", "faults": [{component, planet (when known), kind, severity, confidence,
  *   z, evidence: [{feature, order, db_over_baseline}]}], "rpm", "stream_time_s",
  *   "diagnosis": {status, reason, reference, z: {sun, planet, ring}, score, lines,
- *   sensor_faults: [{sensor, kind}]}, "block", "capture": the WAV of the event (or null),
+ *   sensor_faults: [{sensor, kind}]}, "capture": the WAV of the event (or null),
  *   "capture_error" when one failed, "ack_restored" (the level acknowledged before a restart,
  *   see gw_monitor_restore_ack) while it holds, and the publisher adds "seq" and
  *   "wall_time". */

@@ -3,7 +3,7 @@
  *
  * gw_pub_send() completes every message with the common header: "schema", "topic",
  * "machine", "seq" (per topic, from 0, +1 per message, so a subscriber sees what it lost),
- * "wall_time" (ISO 8601 UTC) and "wall_time_s" (Unix time).
+ * "wall_time" (ISO 8601 UTC) and "wall_time_ms" (Unix time in milliseconds).
  * Sending never blocks: ZMQ_SNDHWM = [publish] hwm queues per subscriber, and a subscriber
  * whose queue is full loses messages (only it, the others keep theirs; its sequence numbers
  * show the loss, and `gearwatch subscribe` reports it). Errors of zmq_send are counted.

@@ -1,5 +1,5 @@
 /* The lumped-mass torsional model of the two-stage back-to-back planetary rig, and the
- * simulated sensor channels (DOMAIN.md §1, §3, §4; seed Eq. 1-9).
+ * simulated sensor channels (docs/theory.md §1, §3, §4; seed Eq. 1-9).
  *
  * Coordinates: per stage (0 = test, 1 = reaction) u = r * theta of carrier (r = centre
  * distance a), ring, sun and the N planets (r = base radii): 2 (3 + N) DOF, 12 for the rig.
@@ -24,7 +24,7 @@
  * effective matrix is cached by the step's mesh states (model/tvms.h codes; a step in which a
  * mesh switches uses its time-weighted stiffness, the instant resolved to dt / 16).
  *
- * Sensors (DOMAIN.md §3): for each configured [sensor.NAME] at angle theta_k on the test ring
+ * Sensors (docs/theory.md §4b): for each configured [sensor.NAME] at angle theta_k on the test ring
  *   x_k = global_gain * (test-ring tangential acceleration at the base circle)
  *       + planet_pass_gain * sum_n w(theta_c + 2 pi n / N - theta_k) * (F_rn - F_rn,static) / m_r
  * (w a Hann window of window_width_deg peaking as planet n passes the sensor, F_rn the ring

@@ -1,7 +1,7 @@
 /* Time-varying mesh stiffness (TVMS) of the sun-planet and ring-planet meshes, with the
  * planet-1 spall and the sun-tooth crack.
  *
- * Square waves (DOMAIN.md §4): a mesh is in double contact for the first (eps - 1) of every
+ * Square waves (docs/theory.md §4): a mesh is in double contact for the first (eps - 1) of every
  * mesh cycle, k_max, and in single contact for the rest, k_min; eps is the contact ratio
  * (gw_kin_contact_ratios). The phase is the nominal mesh-cycle count phi = Zr * carrier revs
  * (= Zs * sun revs relative to the carrier when the ring is held), so run-ups keep phase.

@@ -1,11 +1,11 @@
 /* The diagnostic feature vector of one analysis block: what the signatures, the baseline and
  * the diagnosis compare, all taken from the same gw_analysis_result the daemon publishes.
  *
- * For every accelerometer and every fault family (sun, planet, ring; metrics.h, DOMAIN.md §3)
+ * For every accelerometer and every fault family (sun, planet, ring; metrics.h, docs/theory.md §3)
  * each sideband line that is NOT shared with another family (the two combs share lines: only
  * lines of one family say which component is damaged), in dB re the block's TSA RMS; and the
  * envelope order spectrum at the sun, planet and ring fault orders (harmonics 1..3), in dB
- * re the TSA RMS. Ratios, not g: amplitudes scale with speed squared (DOMAIN.md §5).
+ * re the TSA RMS. Ratios, not g: amplitudes scale with speed squared (docs/theory.md §5).
  * Names: "<sensor>.<key>", key "planet.m1k-2" (family, mesh harmonic m, sideband k) or
  * "env.sun1" (envelope, what, harmonic). The key is the same for every sensor, so that a
  * signature made with one sensor layout weighs the lines of any other.

@@ -1,4 +1,4 @@
-/* Diagnosis of one analysis block (DOMAIN.md §6): which component, which fault, how bad,
+/* Diagnosis of one analysis block (docs/theory.md §6): which component, which fault, how bad,
  * how sure, and the evidence.
  *
  * Reference: the learned healthy baseline (baseline.h): each diagnostic feature's centre c_i

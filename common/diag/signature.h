@@ -1,4 +1,4 @@
-/* Reference fault signatures from the model (DOMAIN.md §6): for each condition (healthy,
+/* Reference fault signatures from the model (docs/theory.md §6): for each condition (healthy,
  * planet spall, sun crack, both), severity and operating point, the diagnostic features
  * (dfeat.h, averaged over the sensors and the analysis blocks of one simulated run) and
  * their change from the healthy run at the same operating point, in dB.

@@ -3,7 +3,7 @@
  * A simple planetary stage (sun, N identical planets on a carrier, ring) with one member held
  * follows Willis' equation (w_s - w_c) / (w_r - w_c) = -Zr/Zs. Frequencies are signed (the
  * input turns positive); the mesh and fault frequencies are magnitudes.
- * Fault frequencies are those a ring-mounted sensor sees (DOMAIN.md §2):
+ * Fault frequencies are those a ring-mounted sensor sees (docs/theory.md §2):
  *   sun local fault    N * f_m / Zs      (each of the N planets meets the damaged sun tooth)
  *   planet local fault f_m / Zp          (once per mesh; 2 f_m / Zp counting both flanks)
  *   ring local fault   N * f_m / Zr
@@ -33,7 +33,7 @@ struct gw_gearbox {
 	enum gw_member held, input;  /* output is the third member */
 };
 
-/* The shipped rig (DOMAIN.md §1): 16/24/65, 3 planets, m 4.2 mm, 25°, ring held, sun in. */
+/* The shipped rig (docs/theory.md §1): 16/24/65, 3 planets, m 4.2 mm, 25°, ring held, sun in. */
 void gw_gearbox_default(struct gw_gearbox *g);
 
 /* 0 if the tooth counts can form a planetary stage (Zr > Zp, concentric within what profile

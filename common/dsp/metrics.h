@@ -17,7 +17,7 @@
  *         (at +/- 1 shaft order steps) / amplitude of that harmonic
  *   SI  = (A(mesh - 1) + A(mesh + 1)) / 2
  *
- * Sideband families (DOMAIN.md §3), in carrier orders o_c (multiply by the carrier's order
+ * Sideband families (docs/theory.md §3), in carrier orders o_c (multiply by the carrier's order
  * w.r.t. the reference shaft for the reference spectrum). For mesh harmonic m = 1..M and
  * sideband k = +/-1..+/-K:
  *   sun      m Zr + k Zr/Zs + j, j the integer of smallest |j| with (m Zr + j - k) a
@@ -46,7 +46,7 @@
  *
  * Local mesh reference of harmonic m: the strongest line of the mesh comb m Zr + j, integer
  * |j| <= N (the planet-pass comb around the harmonic). A ring sensor's windowed path cancels
- * the mesh line m Zr itself unless m Zr is a multiple of N (DOMAIN.md §3: for 65 teeth and 3
+ * the mesh line m Zr itself unless m Zr is a multiple of N (docs/theory.md §3: for 65 teeth and 3
  * planets the strongest lines are 63 and 66), so the exact order m Zr is no reference; real
  * rigs, whose global path keeps m Zr, get the larger of the two. A(m Zr) is still reported.
  *

@@ -8,7 +8,7 @@
  * name (letters, digits, '_', '-'), e.g. "alarm.rig1"; a client subscribes by prefix ("alarm."
  * takes every machine's alarms). Every message carries the header "schema"
  * (GW_SCHEMA_VERSION), "topic", "machine", "seq" (per topic from 0, +1 a message: a gap is a
- * loss), "wall_time" and "wall_time_s"; the event log's records carry "schema" too.
+ * loss), "wall_time" and "wall_time_ms"; the event log's records carry "schema" too.
  *
  * Levels: every state a message names ("state", "previous", "alarm_state", "level", ...) is
  * one of "ok", "alert", "danger", ordered so: a higher level is worse.

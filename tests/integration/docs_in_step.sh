@@ -279,9 +279,7 @@ for md in mds:
 # (make it empty) once they cite docs/theory.md, and the check covers every file.
 notes = "DOMAIN" + ".md"
 NOTES_EXCEPTIONS = {
-    "common/diag/dfeat.h", "common/diag/diagnosis.h", "common/diag/signature.h",
-    "common/dsp/kinematics.h", "common/dsp/metrics.h", "model/model.h", "model/tvms.h",
-    "tests/bench/bench_sidebands.c", "tests/fuzz/corpus/config/shipped.conf",
+    "tests/bench/bench_sidebands.c",
     "tests/integration/lib/gen_recording.py", "tests/integration/people_plot.sh",
     "tests/unit/gw_test_spectrum.h", "tests/unit/test_analysis.c",
     "tests/unit/test_kinematics.c", "tests/unit/test_model.c", "tools/cmd_plot.c",
