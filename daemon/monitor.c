@@ -1,7 +1,6 @@
 #include "monitor.h"
 
 #include <errno.h>
-#include <libgen.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -96,16 +95,7 @@ int gw_monitor_new(const struct gw_config *eff, double rate_hz, int channels,
 			goto fail;
 		}
 	}
-	if (eff->signatures_path[0]) {
-		snprintf(sig_path, sizeof sig_path, "%s", eff->signatures_path);
-	} else {
-		char dir[4096];
-
-		snprintf(dir, sizeof dir, "%s", eff->path);
-		snprintf(sig_path, sizeof sig_path, "%s/signatures.json", dirname(dir));
-		if (access(sig_path, R_OK) != 0)
-			sig_path[0] = 0;
-	}
+	gw_config_signatures_path(eff, sig_path, sizeof sig_path);
 	if (sig_path[0]) {
 		r = gw_sig_load(sig_path, &eff->gearbox, &d->sig, err);
 		if (r < 0)

@@ -27,7 +27,8 @@ static const char usage_text[] =
 	"  -c, --config FILE      configuration ([diagnosis] thresholds)\n"
 	"  -b, --baseline FILE    healthy baseline (default [baseline] path; none: compare with\n"
 	"                         the model's healthy signature)\n"
-	"  -s, --signatures FILE  signatures (default [signatures] path)\n"
+	"  -s, --signatures FILE  signatures (default [signatures] path, else signatures.json\n"
+	"                         beside the configuration, as gearwatchd)\n"
 	"  -j, --json             one JSON object per block\n"
 	"  -h, --help             this text\n";
 
@@ -101,6 +102,7 @@ int gw_cmd_diagnose(int argc, char **argv)
 		{ "help", no_argument, NULL, 'h' }, { NULL, 0, NULL, 0 },
 	};
 	const char *config = NULL, *bpath = NULL, *spath = NULL;
+	char sig_path[4200];
 	struct gw_config cfg;
 	struct gw_baseline *base = NULL;
 	struct gw_signatures *sig = NULL;
@@ -129,8 +131,10 @@ int gw_cmd_diagnose(int argc, char **argv)
 	status = 1;
 	if (!bpath && cfg.baseline_path[0])
 		bpath = cfg.baseline_path;
-	if (!spath && cfg.signatures_path[0])
-		spath = cfg.signatures_path;
+	/* the daemon's choice: [signatures] path, or signatures.json beside the configuration */
+	gw_config_signatures_path(&cfg, sig_path, sizeof sig_path);
+	if (!spath && sig_path[0])
+		spath = sig_path;
 	if (bpath && gw_baseline_load(bpath, &cfg.gearbox, &base, err) < 0) {
 		fprintf(stderr, "gearwatch diagnose: %s\n", err);
 		goto cleanup;

@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 /* Sections and keys are tables so that adding a key is one row here, one field in config.h
  * and one documented line in etc/gearwatch.conf. */
@@ -1084,6 +1085,22 @@ double gw_config_full_scale_v(const struct gw_config *cfg, bool integer_recordin
 	    (s->type == GW_SOURCE_REPLAY && integer_recording))
 		return s->full_scale_v;
 	return INFINITY;
+}
+
+void gw_config_signatures_path(const struct gw_config *cfg, char *out, size_t size)
+{
+	const char *slash = strrchr(cfg->path, '/');
+
+	if (cfg->signatures_path[0]) {
+		snprintf(out, size, "%s", cfg->signatures_path);
+		return;
+	}
+	if (slash)
+		snprintf(out, size, "%.*s/signatures.json", (int)(slash - cfg->path), cfg->path);
+	else
+		snprintf(out, size, "signatures.json");
+	if (access(out, R_OK) != 0)
+		out[0] = '\0';
 }
 
 const struct gw_sensor_cfg *gw_config_sensor_by_channel(const struct gw_config *cfg, int channel)

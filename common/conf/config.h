@@ -178,6 +178,10 @@ void gw_config_sidecar(const struct gw_config *cfg, double rate, struct gw_sidec
  * of integers: integer_recording), INFINITY for float samples, which have no full scale. */
 double gw_config_full_scale_v(const struct gw_config *cfg, bool integer_recording);
 
+/* The signatures the diagnosis compares with: [signatures] path, else signatures.json beside
+ * the configuration file when it is there to read, else "" (none). */
+void gw_config_signatures_path(const struct gw_config *cfg, char *out, size_t size);
+
 /* The sensor on channel, or NULL. */
 const struct gw_sensor_cfg *gw_config_sensor_by_channel(const struct gw_config *cfg, int channel);
 
