@@ -1,6 +1,7 @@
 #include "ring.h"
 
 #include <errno.h>
+#include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/eventfd.h>
@@ -11,10 +12,19 @@ struct gw_ring {
 	struct gw_block *block;
 	float *data;
 	/* producer writes head, consumer writes tail; each reads the other's with acquire */
-	size_t head __attribute__((aligned(64)));
-	size_t tail __attribute__((aligned(64)));
+	size_t head __attribute__((aligned(GW_RING_ALIGN)));
+	size_t tail __attribute__((aligned(GW_RING_ALIGN)));
 	int data_fd, space_fd;
 };
+
+/* The members' alignment holds only if the struct is allocated aligned: malloc gives 16
+ * bytes, and an object off its type's alignment is undefined behaviour (UBSan's alignment
+ * check rejects every member access) that a compiler may use, e.g. for aligned vector
+ * stores in the memset. aligned_alloc wants a size that is a multiple of the alignment;
+ * sizeof already is one. */
+_Static_assert(sizeof(struct gw_ring) % GW_RING_ALIGN == 0, "aligned_alloc size");
+_Static_assert(offsetof(struct gw_ring, tail) - offsetof(struct gw_ring, head) >= GW_RING_ALIGN,
+	       "head and tail on lines of their own");
 
 int gw_ring_new(size_t slots, uint32_t frames, uint32_t channels, struct gw_ring **out)
 {
@@ -22,9 +32,10 @@ int gw_ring_new(size_t slots, uint32_t frames, uint32_t channels, struct gw_ring
 
 	if (slots < 2 || frames == 0 || channels == 0)
 		return -EINVAL;
-	r = calloc(1, sizeof *r);
+	r = aligned_alloc(GW_RING_ALIGN, sizeof *r);
 	if (!r)
 		return -ENOMEM;
+	memset(r, 0, sizeof *r);
 	r->slots = slots;
 	r->data_fd = r->space_fd = -1;
 	r->block = calloc(slots, sizeof *r->block);

@@ -4,13 +4,19 @@
  * The producer fills gw_ring_write_slot() in place and gw_ring_commit()s it; the consumer
  * reads gw_ring_read_slot() and gw_ring_release()s it. Indices are monotonic counters with
  * acquire/release ordering, so neither side locks or allocates. Two eventfds let each side
- * sleep in poll: data_fd becomes readable on commit, space_fd on release. */
+ * sleep in poll: data_fd becomes readable on commit, space_fd on release.
+ *
+ * The ring itself is allocated on a GW_RING_ALIGN boundary: head (the producer's) and tail
+ * (the consumer's) each have a cache line of their own, so that one side's stores do not
+ * evict the line the other side is reading (false sharing). */
 #ifndef GW_RING_H
 #define GW_RING_H
 
 #include <stddef.h>
 
 #include "source.h"
+
+#define GW_RING_ALIGN 64 /* bytes: a cache line of x86-64 and of most ARM cores */
 
 struct gw_ring;
 

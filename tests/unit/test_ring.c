@@ -1,4 +1,4 @@
-/* The SPSC ring: order and content across threads, full and empty, eventfds. */
+/* The SPSC ring: order and content across threads, full and empty, eventfds, alignment. */
 #include <poll.h>
 #include <pthread.h>
 #include <setjmp.h>
@@ -93,10 +93,29 @@ static void test_full_empty(void **state)
 	gw_ring_free(r);
 }
 
+/* The contract of ring.h: every ring on a GW_RING_ALIGN boundary (the producer's and the
+ * consumer's counters on cache lines of their own). malloc aligns to 16 bytes only, so of
+ * a few rings allocated among other blocks, some land off a 64-byte boundary unless the
+ * ring asks for the alignment; ASan's and TSan's allocators happen to align this size, so
+ * the plain build is the one that tells. */
+static void test_aligned(void **state)
+{
+	struct gw_ring *r[16];
+
+	(void)state;
+	for (size_t i = 0; i < 16; i++) {
+		assert_int_equal(gw_ring_new(2 + i, 1 + (uint32_t)i, 1, &r[i]), 0);
+		assert_int_equal((uintptr_t)r[i] % GW_RING_ALIGN, 0);
+	}
+	for (size_t i = 0; i < 16; i++)
+		gw_ring_free(r[i]);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = { cmocka_unit_test(test_threads),
-					    cmocka_unit_test(test_full_empty) };
+					    cmocka_unit_test(test_full_empty),
+					    cmocka_unit_test(test_aligned) };
 
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }
