@@ -56,7 +56,9 @@ struct gw_source_ops {
 	/* Open with the settings gw_source_init gave s. May fill s->rate and s->channels from
 	 * the input (replay) and may replace s->map (a recording's sidecar). Called again by the
 	 * acquisition thread to reopen a lost device. 0 or negative errno with a message in
-	 * err. */
+	 * err. Rate and channels are fixed at the first open: the main loop reads them
+	 * unlocked while the acquisition thread runs, so a reopen (s->rate is then set) leaves
+	 * them alone, and an input that can no longer give them fails the reopen. */
 	int (*open)(struct gw_source *s, char err[GW_ERR_MAX]);
 	/* Add frames to blk (called again with the same blk until it returns 1).
 	 * 1: blk complete; 0: nothing more now, wait on poll_fds (or call again when there are
@@ -77,7 +79,8 @@ struct gw_source {
 	struct gw_source_cfg cfg;  /* [source] */
 	struct gw_can_map can;     /* the can and candump drivers' frame mapping ([can], [tacho]) */
 	char conf_path[4096];      /* the configuration file, for messages */
-	/* found by open: read them right after it, before the acquisition thread starts */
+	/* found by open: read them right after it, before the acquisition thread starts;
+	 * rate and channels, fixed at the first open (0 before it), also while it runs */
 	double rate;               /* Hz */
 	int channels;
 	struct gw_chanmap map;     /* the configuration's channel map, or (replay) the first

@@ -6,7 +6,8 @@
  * descriptors. An xrun (-EPIPE) or suspend (-ESTRPIPE) is recovered with snd_pcm_recover,
  * counted, and the next block is flagged as a gap (the size of the lost stretch is not known
  * to ALSA, so the stream index stays contiguous). Any other error means the device is lost:
- * the acquisition thread closes and reopens it with backoff.
+ * the acquisition thread closes and reopens it with backoff, at the rate and channel count
+ * of the first open or not at all.
  *
  * Test-only fault injection: GEARWATCHD_TEST_ALSA_FAULT="xrun:N" makes the N-th read after
  * open report -EPIPE (then recovered by the real snd_pcm_recover), "lost:N" -ENODEV; once per
@@ -70,7 +71,10 @@ static int set_params(struct gw_source *s, struct alsa *a, char err[GW_ERR_MAX])
 	snd_pcm_hw_params_t *hw;
 	snd_pcm_uframes_t period = (snd_pcm_uframes_t)c->period_frames;
 	snd_pcm_uframes_t buffer = (snd_pcm_uframes_t)c->buffer_frames;
-	unsigned rate = (unsigned)c->rate;
+	/* a reopen asks for what the first open got: rate and channels are fixed (source.h) */
+	const bool reopen = s->rate > 0;
+	const unsigned rate = reopen ? (unsigned)s->rate : (unsigned)c->rate;
+	const int channels = reopen ? s->channels : c->channels;
 	const char *what;
 	int r;
 
@@ -85,7 +89,7 @@ static int set_params(struct gw_source *s, struct alsa *a, char err[GW_ERR_MAX])
 	if ((r = snd_pcm_hw_params_set_format(a->pcm, hw, formats[c->format])) < 0)
 		goto fail;
 	what = "[source] channels";
-	if ((r = snd_pcm_hw_params_set_channels(a->pcm, hw, (unsigned)c->channels)) < 0)
+	if ((r = snd_pcm_hw_params_set_channels(a->pcm, hw, (unsigned)channels)) < 0)
 		goto fail;
 	what = "[source] rate";
 	if ((r = snd_pcm_hw_params_set_rate(a->pcm, hw, rate, 0)) < 0)
@@ -99,18 +103,24 @@ static int set_params(struct gw_source *s, struct alsa *a, char err[GW_ERR_MAX])
 	what = "the hardware parameters";
 	if ((r = snd_pcm_hw_params(a->pcm, hw)) < 0)
 		goto fail;
-	a->frame_bytes = gw_sample_bytes(c->format) * (size_t)c->channels;
+	a->frame_bytes = gw_sample_bytes(c->format) * (size_t)channels;
 	a->raw_frames = period;
 	a->raw = malloc(a->raw_frames * a->frame_bytes);
 	if (!a->raw)
 		return -ENOMEM;
-	s->rate = rate;
-	s->channels = c->channels;
+	/* Written at the first open only: the main loop reads them unlocked while this thread
+	 * reopens a lost device. set_rate and set_channels are exact (no rounding), so a device
+	 * that can no longer give them has failed the reopen above, which the acquisition
+	 * thread counts and retries with backoff. */
+	if (!reopen) {
+		s->rate = rate;
+		s->channels = channels;
+	}
 	return 0;
 fail:
-	gw_errf(err, "%s: ALSA device '%s' refuses %s (%s %d Hz x %d): %s",
-		 s->conf_path, c->device, what, gw_sample_format_name(c->format), c->rate,
-		 c->channels, snd_strerror(r));
+	gw_errf(err, "%s: ALSA device '%s' refuses %s (%s %u Hz x %d): %s",
+		 s->conf_path, c->device, what, gw_sample_format_name(c->format), rate, channels,
+		 snd_strerror(r));
 	return r;
 }
 

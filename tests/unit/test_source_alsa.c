@@ -3,6 +3,8 @@
  * its file, so the test counts frames. */
 #include <alsa/asoundlib.h>
 #include <errno.h>
+#include <pthread.h>
+#include <sched.h>
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -22,6 +24,29 @@
 static char dir[] = "/tmp/gw-alsa-XXXXXX";
 static char raw_path[256], conf_path[256];
 
+/* The private configuration: "gwtest" is the file plugin, or (two_channels) a device that
+ * can give two channels only. Written beside and renamed over: alsa-lib rereads a changed
+ * file at the next snd_pcm_open, and tells a change by inode and mtime. */
+static int write_conf(bool two_channels)
+{
+	char tmp[sizeof conf_path + 4];
+	FILE *f;
+
+	snprintf(tmp, sizeof tmp, "%s.new", conf_path);
+	f = fopen(tmp, "w");
+	if (!f)
+		return -1;
+	/* "null" must be defined here: alsa.conf is not read */
+	fprintf(f, "pcm.null { type null }\n");
+	if (two_channels)
+		fprintf(f, "pcm.gwtest {\n type multi\n slaves.a { pcm null channels 2 }\n"
+			   " bindings.0 { slave a channel 0 }\n bindings.1 { slave a channel 1 }\n}\n");
+	else
+		fprintf(f, "pcm.gwtest {\n type file\n slave.pcm null\n file \"/dev/null\"\n"
+			   " infile \"%s\"\n format \"raw\"\n}\n", raw_path);
+	return fclose(f) == 0 ? rename(tmp, conf_path) : -1;
+}
+
 static int setup(void **state)
 {
 	FILE *f;
@@ -38,12 +63,8 @@ static int setup(void **state)
 		fwrite(s, sizeof s, 1, f);
 	}
 	fclose(f);
-	f = fopen(conf_path, "w");
-	/* a private configuration: "null" must be defined here, alsa.conf is not read */
-	fprintf(f, "pcm.null { type null }\n"
-		   "pcm.gwtest {\n type file\n slave.pcm null\n file \"/dev/null\"\n"
-		   " infile \"%s\"\n format \"raw\"\n}\n", raw_path);
-	fclose(f);
+	if (write_conf(false) < 0)
+		return -1;
 	setenv("ALSA_CONFIG_PATH", conf_path, 1);
 	return 0;
 }
@@ -160,6 +181,61 @@ static void test_lost(void **state)
 	s.ops->close(&s);
 }
 
+/* What the main loop does with a source the acquisition thread reopens: plain reads of
+ * rate and channels, unlocked. */
+struct shape_reader {
+	const struct gw_source *s;
+	bool started, stop;       /* atomic */
+	bool changed;
+};
+
+static void *read_shape(void *arg)
+{
+	struct shape_reader *rd = arg;
+
+	__atomic_store_n(&rd->started, true, __ATOMIC_RELEASE);
+	while (!__atomic_load_n(&rd->stop, __ATOMIC_ACQUIRE))
+		if (rd->s->rate != 25600 || rd->s->channels != CH)
+			rd->changed = true;
+	return NULL;
+}
+
+/* Reopened from another thread than the one reading the shape (a data race for
+ * ThreadSanitizer, make tsan, if the driver wrote rate or channels again): a device that
+ * can no longer give the first open's channels fails the reopen; once it can, the reopen
+ * works at the first open's rate and channels. */
+static void test_reopen(void **state)
+{
+	struct gw_source s;
+	struct shape_reader rd = { .s = &s };
+	float data[BLOCK * CH];
+	struct gw_block b = { .capacity = BLOCK, .channels = CH, .data = data };
+	char err[GW_ERR_MAX] = "";
+	pthread_t t;
+
+	(void)state;
+	open_source(&s);
+	assert_int_equal(pthread_create(&t, NULL, read_shape, &rd), 0);
+	while (!__atomic_load_n(&rd.started, __ATOMIC_ACQUIRE))
+		sched_yield();
+	s.ops->close(&s);
+	assert_int_equal(write_conf(true), 0);
+	assert_true(s.ops->open(&s, err) < 0);
+	assert_non_null(strstr(err, "refuses [source] channels (S16_LE 25600 Hz x 3)"));
+	assert_int_equal(write_conf(false), 0);
+	err[0] = '\0';
+	if (s.ops->open(&s, err) < 0)
+		fail_msg("reopen: %s", err);
+	assert_int_equal(read_block(&s, &b), 1);
+	assert_int_equal(b.n_frames, BLOCK);
+	__atomic_store_n(&rd.stop, true, __ATOMIC_RELEASE);
+	pthread_join(t, NULL);
+	assert_false(rd.changed);
+	assert_true(s.rate == 25600);
+	assert_int_equal(s.channels, CH);
+	s.ops->close(&s);
+}
+
 static void test_bad_device(void **state)
 {
 	struct gw_source s;
@@ -180,7 +256,8 @@ int main(void)
 {
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_capture), cmocka_unit_test(test_xrun),
-		cmocka_unit_test(test_lost),    cmocka_unit_test(test_bad_device),
+		cmocka_unit_test(test_lost),    cmocka_unit_test(test_reopen),
+		cmocka_unit_test(test_bad_device),
 	};
 	return cmocka_run_group_tests(tests, setup, teardown);
 }
