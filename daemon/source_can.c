@@ -68,8 +68,10 @@ static int attach(struct gw_source *s, int fd, bool socket_can, char err[GW_ERR_
 	}
 	c->fd = fd;
 	c->socket_can = socket_can;
-	s->rate = s->cfg.rate;
-	s->channels = s->cfg.channels;
+	if (s->rate == 0) { /* fixed at the first open (source.h): a reopen runs beside readers */
+		s->rate = s->cfg.rate;
+		s->channels = s->cfg.channels;
+	}
 	s->priv = c;
 	return 0;
 }

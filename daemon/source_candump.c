@@ -55,8 +55,10 @@ static int candump_open(struct gw_source *s, char err[GW_ERR_MAX])
 		free(c);
 		return r;
 	}
-	s->rate = s->cfg.rate;
-	s->channels = s->cfg.channels;
+	if (s->rate == 0) { /* fixed at the first open (source.h): a reopen runs beside readers */
+		s->rate = s->cfg.rate;
+		s->channels = s->cfg.channels;
+	}
 	s->priv = c;
 	return 0;
 }

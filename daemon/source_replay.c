@@ -41,7 +41,7 @@ static int open_file(struct gw_source *s, struct replay *r, size_t i, char err[G
 	if (e < 0)
 		return e;
 	in = gw_recording_info(r->rec);
-	if (i == 0) {
+	if (i == 0 && s->rate == 0) { /* fixed at the first open (source.h) */
 		s->rate = in->rate_hz;
 		s->channels = in->channels;
 	} else if (in->rate_hz != (int)s->rate || in->channels != s->channels) {
