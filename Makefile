@@ -4,6 +4,7 @@
 #   make check      build, quality gates (gcc -Werror, clang, cppcheck, clang-tidy, the
 #                   include rules of tests/check-layers) and every test
 #   make sanitize   build and run the tests under ASan+UBSan
+#   make tsan       build with ThreadSanitizer, run the threaded tests with GW_TSAN=1
 #   make bench      benchmarks (figures, never assertions)
 #   make signatures regenerate etc/signatures.json from the model (1-2 minutes)
 #   make eval       measure the diagnosis, write docs/evaluation.md (about 15 minutes)
@@ -156,6 +157,23 @@ sanitize: | $(BUILD)/config.mk
 	$(Q)$(MAKE) --no-print-directory BUILD=$(BUILD)/sanitize CFLAGS="$(SAN_FLAGS)" LDFLAGS="$(SAN_FLAGS)" tests
 	$(Q)GW_BUILD=$(BUILD)/sanitize GW_SANITIZE=1 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
 		UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 tests/run-tests
+
+# ThreadSanitizer where our code runs in more than one thread: gearwatchd (main loop,
+# acquisition, ZAP handler) under the integration tests that start it, and the unit tests
+# of the ring and of the ALSA driver's reopen. The CLI runs no thread of ours (libzmq's
+# aside), so the tests run the plain build's gearwatch (GW_CLI): the simulator under TSan
+# would take most of the time. Every report fails its test (tests/run-tests);
+# tests/tsan.supp says why each of its entries is not a race of ours.
+TSAN_FLAGS := -O1 -g -fsanitize=thread -fno-omit-frame-pointer
+TSAN_TESTS ?= test_ring test_source_alsa daemon_* fault_* diagnosis_daemon bad_input_audio \
+	      bad_input_candump cli_subscribe people_*
+.PHONY: tsan
+tsan: $(BUILD)/gearwatch
+	$(Q)$(MAKE) --no-print-directory BUILD=$(BUILD)/tsan CFLAGS="$(TSAN_FLAGS)" LDFLAGS="$(TSAN_FLAGS)" tests
+	$(Q)GW_BUILD=$(BUILD)/tsan GW_TSAN=1 GW_CLI=$(abspath $(BUILD))/gearwatch \
+		GW_TESTS="$(or $(GW_TESTS),$(TSAN_TESTS))" \
+		TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$(CURDIR)/tests/tsan.supp" \
+		tests/run-tests
 
 bench: all $(BENCH_BIN)
 	$(Q)GW_BUILD=$(BUILD) tests/bench/run-bench

@@ -14,6 +14,8 @@ replay_conf "$tmp/g.conf" "$tmp/spall.wav" "[signatures]" "path = $(pwd)/etc/sig
 	"[capture]" "enabled = true" "pre_s = 1" "post_s = 0.5"
 sed -i -e 's/^realtime = false/realtime = true/' -e 's/^wait_for_subscriber = 10/wait_for_subscriber = 0/' \
 	-e "s|^endpoint = .*|endpoint = ipc://$tmp/run/pub.sock|" "$tmp/g.conf"
+# ThreadSanitizer's runtime (make tsan) creates and unlinks a scratch file in TMPDIR at start
+[ -z "${GW_TSAN:-}" ] || export TMPDIR="$tmp/run"
 # LeakSanitizer cannot run under ptrace (make sanitize): leaks are checked by the other tests
 ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0" strace -f -qq -s 4096 -o "$tmp/trace" -e signal=none \
 	-e trace=bind,open,openat,openat2,creat,mkdir,mkdirat,rename,renameat,renameat2,link,linkat,symlink,symlinkat,unlink,unlinkat,truncate,chmod,fchmodat,chown,lchown,fchownat,mknod,mknodat,utimensat \

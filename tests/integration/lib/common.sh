@@ -4,7 +4,9 @@ set -eu
 build=${GW_BUILD:-build}
 case $build in /*) ;; *) build=$(pwd)/$build ;; esac
 GWD=$build/gearwatchd
-GW=$build/gearwatch
+# GW_CLI: another build's gearwatch (make tsan: ThreadSanitizer is for gearwatchd's threads,
+# and under it the simulator runs thirty times slower)
+GW=${GW_CLI:-$build/gearwatch}
 PY=/usr/bin/python3
 LIB=$(pwd)/tests/integration/lib
 tmp=$(mktemp -d /tmp/gw-test.XXXXXX)
