@@ -8,6 +8,7 @@
 #include <sys/stat.h>
 #include <systemd/sd-journal.h>
 
+/* set by gw_log_init before any other thread starts, then only read: no lock needed */
 static bool to_journal;
 
 /* systemd sets JOURNAL_STREAM=DEV:INO for a stderr connected to the journal; a stderr
