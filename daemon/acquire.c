@@ -1,3 +1,4 @@
+#define _GNU_SOURCE /* pthread_setname_np */
 #include "acquire.h"
 
 #include <errno.h>
@@ -100,6 +101,8 @@ static void *run(void *arg)
 	uint64_t base = 0;        /* stream index where the current open of the source started */
 	uint64_t end_frame = 0;   /* stream index after the last delivered frame */
 
+	/* for ps -L, top -H, gdb and sanitizer reports; a name is only a help */
+	(void)pthread_setname_np(pthread_self(), "gw-acquire");
 	while (!stopping(a)) {
 		if (!b) {
 			b = gw_ring_write_slot(a->ring);

@@ -1,3 +1,4 @@
+#define _GNU_SOURCE /* pthread_setname_np */
 #include "zap.h"
 
 #include <errno.h>
@@ -140,6 +141,7 @@ static void *run(void *arg)
 {
 	struct gw_zap *z = arg;
 
+	(void)pthread_setname_np(pthread_self(), "gw-zap"); /* as the acquisition thread's */
 	for (;;) {
 		zmq_pollitem_t items[2] = { { z->sock, 0, ZMQ_POLLIN, 0 },
 					    { NULL, z->stop_fd, ZMQ_POLLIN, 0 } };
