@@ -8,6 +8,8 @@
 #include <sys/eventfd.h>
 #include <unistd.h>
 
+#include "log.h"
+
 #define MAX_POLL_FDS 16
 #define BACKOFF_MIN_NS 500000000ull
 #define BACKOFF_MAX_NS 30000000000ull
@@ -68,27 +70,38 @@ static void push_end(struct gw_acquire *a, struct gw_block *partial, uint64_t ba
 	gw_ring_commit(a->ring);
 }
 
-/* Close the lost source and reopen it with backoff; false when stopping. */
+/* Close the lost source and reopen it with backoff; false when stopping. The journal hears of
+ * the loss, of failed attempts while the backoff grows and then once per maximal wait (a
+ * device unplugged for a day gives one line in 30 s), and of the recovery. */
 static bool reopen(struct gw_acquire *a)
 {
 	struct gw_source *s = a->src;
+	const uint64_t lost_ns = gw_now_ns();
 	uint64_t backoff = BACKOFF_MIN_NS;
+	unsigned attempts = 0;
 	char err[GW_ERR_MAX];
 
 	__atomic_store_n(&a->lost, true, __ATOMIC_RELAXED);
+	gw_log(LOG_ERR, "%s source lost: %s; reopening", s->ops->name, s->err);
 	s->ops->close(s);
 	for (;;) {
 		if (gw_source_wait_until(s, gw_now_ns() + backoff))
 			return false;
 		err[0] = '\0';
+		attempts++;
 		if (s->ops->open(s, err) == 0)
 			break;
 		gw_source_stat_add(&s->stats, open_failures, 1);
 		memcpy(s->err, err, sizeof err);
+		gw_log(LOG_WARNING, "%s source: reopen %u failed: %s (next in %.1f s)", s->ops->name,
+		       attempts, err, (double)(backoff * 2 > BACKOFF_MAX_NS ? BACKOFF_MAX_NS
+									: backoff * 2) * 1e-9);
 		backoff = backoff * 2 > BACKOFF_MAX_NS ? BACKOFF_MAX_NS : backoff * 2;
 	}
 	gw_source_stat_add(&s->stats, reopens, 1);
 	__atomic_store_n(&a->lost, false, __ATOMIC_RELAXED);
+	gw_log(LOG_NOTICE, "%s source reopened after %u attempt(s), %.1f s without data",
+	       s->ops->name, attempts, (double)(gw_now_ns() - lost_ns) * 1e-9);
 	return true;
 }
 

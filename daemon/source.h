@@ -63,8 +63,10 @@ struct gw_source_ops {
 	/* Add frames to blk (called again with the same blk until it returns 1).
 	 * 1: blk complete; 0: nothing more now, wait on poll_fds (or call again when there are
 	 * none); -ENODATA: end of input (blk may hold a last partial block, n_frames > 0);
-	 * other negative errno: the device is lost, the caller closes and reopens with backoff,
-	 * with a message in s->err. */
+	 * -EBADMSG: the input cannot go on (a malformed line, a file that cannot be read: a
+	 * file is not reopened, that would replay it again), with a message in s->err; other
+	 * negative errno: the device is lost, the caller closes and reopens with backoff, with
+	 * a message in s->err. */
 	int (*read)(struct gw_source *s, struct gw_block *blk);
 	/* Descriptors to wait on when read returned 0; returns the count (0: none). */
 	int (*poll_fds)(struct gw_source *s, struct pollfd *fds, int max);

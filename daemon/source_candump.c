@@ -108,8 +108,9 @@ static int candump_read(struct gw_source *s, struct gw_block *blk)
 
 		if (n < 0) {
 			if (ferror(c->f)) {
+				/* fatal, as for replay: a reopen would start the log again */
 				gw_errf(s->err, "%s: read error", s->cfg.path);
-				result = -EIO;
+				result = -EBADMSG;
 				break;
 			}
 			take(c, blk, true);

@@ -135,8 +135,9 @@ static int replay_read(struct gw_source *s, struct gw_block *blk)
 			r->stream_frames += (uint64_t)got;
 			continue;
 		}
+		/* a file does not come back like a device: reopening would replay it again */
 		if (got < 0)
-			return -EIO;
+			return -EBADMSG;
 		close_file(r);
 		if (r->cur + 1 >= r->n_files)
 			return -ENODATA;

@@ -102,3 +102,8 @@ else:
 print(fault, "recovered:", {k: src[k] for k in ("frames", "gaps", "xruns", "reopens", "lost_frames")})
 PYEOF
 done
+# the lost run (the last): the journal hears of the loss and of the recovery
+grep -qE '^<3>gearwatchd: alsa source lost: .+; reopening$' "$tmp/err" ||
+	fail "no log line for the lost device: $(cat "$tmp/err")"
+grep -qE '^<5>gearwatchd: alsa source reopened after 1 attempt\(s\), [0-9.]+ s without data$' \
+	"$tmp/err" || fail "no log line for the reopen: $(cat "$tmp/err")"
