@@ -1,5 +1,6 @@
 /* Threshold alarms: levels, persistence, baseline dB, inheritance on reload. */
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -11,6 +12,7 @@
 #include <cmocka.h>
 
 #include "alarm.h"
+#include "gw_test_tmp.h"
 
 static struct gw_config cfg;
 static char err[GW_ERR_MAX];
@@ -63,14 +65,17 @@ static void test_levels_and_persistence(void **state)
 
 static void test_over_baseline(void **state)
 {
-	char path[] = "/tmp/gw-baseline-XXXXXX";
-	int fd = mkstemp(path);
+	char dir[PATH_MAX], path[PATH_MAX];
+	int fd;
 	const char text[] = "{\"schema\":1,\"features\":{\"x.rms\":0.5,\"x.neg\":-1,\"s\":\"t\","
 			    "\"x.sb_planet_db\":-60}}";
 	struct gw_featref *bl;
 	struct gw_alarms *a;
 
 	(void)state;
+	assert_int_equal(gw_test_tmpdir(dir, sizeof dir, "alarm"), 0);
+	fd = open(gw_test_path(dir, "baseline.json", path, sizeof path),
+		  O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
 	assert_true(fd >= 0);
 	assert_int_equal(write(fd, text, sizeof text - 1), (ssize_t)(sizeof text - 1));
 	close(fd);
@@ -104,7 +109,6 @@ static void test_over_baseline(void **state)
 	assert_int_equal(gw_alarms_state(a), GW_LEVEL_DANGER);
 	gw_alarms_free(a);
 	gw_featref_free(bl);
-	unlink(path);
 }
 
 static void test_config_errors(void **state)

@@ -15,9 +15,10 @@
 #include <unistd.h>
 #include <cmocka.h>
 
+#include "gw_test_tmp.h"
 #include "source.h"
 
-static char tmpdir[] = "/tmp/gw-bad-audio-XXXXXX";
+static char tmpdir[PATH_MAX];
 static char err[GW_ERR_MAX];
 
 struct wav {
@@ -44,12 +45,12 @@ static void put32(FILE *f, uint32_t v)
 static char *write_wav(const char *name, const struct wav *w, const void *payload, size_t len,
 		       long cut)
 {
-	static char path[4][256];
+	static char path[4][PATH_MAX];
 	static int slot;
 	char *p = path[slot++ % 4];
 	FILE *f;
 
-	snprintf(p, sizeof path[0], "%s/%s", tmpdir, name);
+	gw_test_path(tmpdir, name, p, sizeof path[0]);
 	f = fopen(p, "w+");
 	assert_non_null(f);
 	fputs("RIFF", f);
@@ -126,13 +127,13 @@ static void assert_open_fails(const char *path, const char *want)
 
 static void test_empty_and_missing(void **state)
 {
-	char path[300];
+	char path[PATH_MAX];
 
 	(void)state;
-	snprintf(path, sizeof path, "%s/empty.wav", tmpdir);
+	gw_test_path(tmpdir, "empty.wav", path, sizeof path);
 	fclose(fopen(path, "w"));
 	assert_open_fails(path, "cannot read as a recording");
-	snprintf(path, sizeof path, "%s/none.wav", tmpdir);
+	gw_test_path(tmpdir, "none.wav", path, sizeof path);
 	assert_open_fails(path, "cannot read as a recording");
 	/* no path at all: the config is to blame */
 	struct gw_source *s = source_for("", GW_MAP_CONFIG);
@@ -201,7 +202,7 @@ static void test_channel_count(void **state)
 	const struct wav w3 = { .tag = 1, .channels = 3, .rate = 51200, .bits = 16, .data_size = 600 };
 	const struct wav wr = { .tag = 1, .channels = 2, .rate = 25600, .bits = 16, .data_size = 400 };
 	int16_t pcm[300] = { 0 };
-	char list[1024], side[300];
+	char list[2 * PATH_MAX + 2], side[PATH_MAX];
 	FILE *f;
 
 	(void)state;
@@ -222,7 +223,7 @@ static void test_channel_count(void **state)
 	assert_non_null(strstr(err, "25600 Hz, 2 channels; expected 51200 Hz"));
 	free(s);
 	/* a sidecar describing 3 channels for a 2-channel file */
-	snprintf(side, sizeof side, "%s/a.json", tmpdir);
+	gw_test_path(tmpdir, "a.json", side, sizeof side);
 	f = fopen(side, "w");
 	assert_non_null(f);
 	fputs("{\"rate\": 51200, \"channels\": [{\"name\": \"x\", \"kind\": \"accel\", "
@@ -317,16 +318,13 @@ static void test_absurd_headers(void **state)
 static int setup(void **state)
 {
 	(void)state;
-	return mkdtemp(tmpdir) ? 0 : -1;
+	return gw_test_tmpdir(tmpdir, sizeof tmpdir, "bad-audio");
 }
 
 static int teardown(void **state)
 {
-	char cmd[300];
-
 	(void)state;
-	snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
-	return system(cmd) == 0 ? 0 : -1;
+	return gw_test_tmpdir_remove(tmpdir);
 }
 
 int main(void)

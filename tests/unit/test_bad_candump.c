@@ -16,11 +16,12 @@
 #include <unistd.h>
 #include <cmocka.h>
 
+#include "gw_test_tmp.h"
 #include "source.h"
 
-static char tmpdir[] = "/tmp/gw-bad-candump-XXXXXX";
+static char tmpdir[PATH_MAX];
 static char err[GW_ERR_MAX];
-static char log_path[300];
+static char log_path[PATH_MAX];
 
 static void write_log(const char *text)
 {
@@ -121,7 +122,7 @@ static void test_malformed_lines(void **state)
 
 	(void)state;
 	for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
-		char text[512], want[512];
+		char text[512], want[PATH_MAX + 512];
 		struct gw_source *s;
 		struct result res;
 
@@ -259,19 +260,16 @@ static void test_empty_missing_overlong(void **state)
 static int setup(void **state)
 {
 	(void)state;
-	if (!mkdtemp(tmpdir))
+	if (gw_test_tmpdir(tmpdir, sizeof tmpdir, "bad-candump") < 0)
 		return -1;
-	snprintf(log_path, sizeof log_path, "%s/log.txt", tmpdir);
+	gw_test_path(tmpdir, "log.txt", log_path, sizeof log_path);
 	return 0;
 }
 
 static int teardown(void **state)
 {
-	char cmd[300];
-
 	(void)state;
-	snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
-	return system(cmd) == 0 ? 0 : -1;
+	return gw_test_tmpdir_remove(tmpdir);
 }
 
 int main(void)

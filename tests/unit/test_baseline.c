@@ -15,6 +15,7 @@
 #include "diag/baseline.h"
 #include "diag/dfeat.h"
 #include "diag/signature.h"
+#include "gw_test_tmp.h"
 
 static void test_median_mad(void **state)
 {
@@ -48,14 +49,17 @@ static void one_feature(struct gw_dvec *v, double rpm, double db)
 	v->f[0].db = db;
 }
 
+/* TAG.json in a fresh directory of its own */
 static char *tmpfile_path(const char *tag)
 {
-	static char buf[4][64];
+	static char buf[4][PATH_MAX];
 	static int i;
+	char dir[PATH_MAX], name[64];
 	char *p = buf[i++ % 4];
 
-	snprintf(p, 64, "/tmp/gw-test-%s-%d.json", tag, (int)getpid());
-	return p;
+	assert_int_equal(gw_test_tmpdir(dir, sizeof dir, "baseline"), 0);
+	snprintf(name, sizeof name, "%s.json", tag);
+	return gw_test_path(dir, name, p, sizeof buf[0]);
 }
 
 static void test_bins_and_file(void **state)
@@ -132,7 +136,6 @@ static void test_bins_and_file(void **state)
 	fclose(f);
 	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -EINVAL);
 	assert_non_null(strstr(err, ":2:"));
-	unlink(path);
 	gw_baseline_free(h);
 	free(v);
 }
@@ -188,7 +191,6 @@ static void test_signature_file(void **state)
 	s2 = NULL;
 	assert_int_equal(gw_sig_load(path, &other, &s2, err), -EINVAL);
 	assert_non_null(strstr(err, "another gearbox"));
-	unlink(path);
 	gw_sig_free(s);
 	free(v);
 }

@@ -16,6 +16,7 @@
 
 #include "capture.h"
 #include "conf/config.h"
+#include "gw_test_tmp.h"
 
 #define RATE 100.0
 #define CH 2
@@ -55,7 +56,7 @@ static void push(struct gw_capture *c, size_t *next, size_t n)
 
 static void test_ring_order_and_post(void **state)
 {
-	char dir[] = "/tmp/gw-capture-XXXXXX", path[4400], side[4410], err[GW_ERR_MAX];
+	char dir[PATH_MAX], path[4400], side[4410], err[GW_ERR_MAX];
 	struct gw_config cfg;
 	struct gw_capture *c = NULL;
 	size_t next = 0;
@@ -63,7 +64,7 @@ static void test_ring_order_and_post(void **state)
 	float got[2 * 100];
 
 	(void)state;
-	assert_non_null(mkdtemp(dir));
+	assert_int_equal(gw_test_tmpdir(dir, sizeof dir, "capture"), 0);
 	config(&cfg, dir, 10);
 	assert_int_equal(gw_capture_new(&cfg, RATE, CH, &c, err), 0);
 	push(c, &next, 237);                       /* the ring wraps several times */
@@ -93,20 +94,17 @@ static void test_ring_order_and_post(void **state)
 	sf_close(sf);
 	snprintf(side, sizeof side, "%.*s.json", (int)(strlen(path) - 4), path);
 	assert_int_equal(access(side, R_OK), 0);
-	unlink(side);
-	unlink(path);
-	rmdir(dir);
 }
 
 static void test_quota(void **state)
 {
-	char dir[] = "/tmp/gw-capture-XXXXXX", p1[4400], p2[4400], err[GW_ERR_MAX];
+	char dir[PATH_MAX], p1[4400], p2[4400], err[GW_ERR_MAX];
 	struct gw_config cfg;
 	struct gw_capture *c = NULL;
 	size_t next = 0;
 
 	(void)state;
-	assert_non_null(mkdtemp(dir));
+	assert_int_equal(gw_test_tmpdir(dir, sizeof dir, "capture"), 0);
 	/* a capture is reckoned at 71 frames x 2 x 4 bytes + 4096 = 4664 bytes before it is
 	 * written (about 1 kB on disk with its sidecar): 5 kB hold one only */
 	config(&cfg, dir, 0.005);
@@ -129,10 +127,7 @@ static void test_quota(void **state)
 	assert_int_equal(gw_capture_trigger(c, p1, sizeof p1, err), -EDQUOT);
 	assert_non_null(strstr(err, "quota_mb"));
 	gw_capture_free(c);
-	char cmd[200];
-
-	snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
-	assert_int_equal(system(cmd), 0);
+	assert_int_equal(gw_test_tmpdir_remove(dir), 0);
 }
 
 int main(void)

@@ -16,6 +16,7 @@
 #include <cmocka.h>
 
 #include "conf/config.h"
+#include "gw_test_tmp.h"
 #include "io/sidecar.h"
 #include "signals.h"
 
@@ -67,11 +68,10 @@ static int setup(void **state)
 
 	(void)state;
 	snprintf(bin, sizeof bin, "%s/gearwatch", b ? b : "build");
-	snprintf(dir, sizeof dir, "/tmp/gw-analyze-XXXXXX");
-	if (!mkdtemp(dir))
+	if (gw_test_tmpdir(dir, sizeof dir, "analyze") < 0)
 		return -1;
-	snprintf(wav, sizeof wav, "%s/rec.wav", dir);
-	snprintf(shortwav, sizeof shortwav, "%s/short.wav", dir);
+	gw_test_path(dir, "rec.wav", wav, sizeof wav);
+	gw_test_path(dir, "short.wav", shortwav, sizeof shortwav);
 	write_wav(wav, 20);
 	write_wav(shortwav, 3);
 	return 0;
@@ -79,11 +79,8 @@ static int setup(void **state)
 
 static int teardown(void **state)
 {
-	char cmd[400];
-
 	(void)state;
-	snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-	return system(cmd) == 0 ? 0 : -1;
+	return gw_test_tmpdir_remove(dir);
 }
 
 /* Run "gearwatch analyze ARGS" with stdout and stderr to files; returns the exit status. */

@@ -1,5 +1,6 @@
 /* The config parser: the shipped file, defaults, and every kind of bad input with its line. */
 #include <errno.h>
+#include <fcntl.h>
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -11,6 +12,7 @@
 #include <cmocka.h>
 
 #include "conf/config.h"
+#include "gw_test_tmp.h"
 
 static struct gw_config cfg;
 static char err[GW_ERR_MAX];
@@ -148,7 +150,7 @@ static void test_geometry(void **state)
 
 static void test_files(void **state)
 {
-	char path[] = "/tmp/gw-config-XXXXXX";
+	char dir[PATH_MAX], path[PATH_MAX];
 	int fd;
 
 	(void)state;
@@ -157,14 +159,15 @@ static void test_files(void **state)
 	assert_true(gw_config_load("/", &cfg, err) < 0);
 	assert_non_null(strstr(err, "/: "));
 
-	fd = mkstemp(path);
+	assert_int_equal(gw_test_tmpdir(dir, sizeof dir, "config"), 0);
+	fd = open(gw_test_path(dir, "bad.conf", path, sizeof path),
+		  O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
 	assert_true(fd >= 0);
 	assert_true(write(fd, "[gearbox]\n\nplanets = x\n", 23) == 23);
 	close(fd);
 	assert_int_equal(gw_config_load(path, &cfg, err), -EINVAL);
 	assert_non_null(strstr(err, ":3: planets: expected an integer"));
 	assert_int_equal(strncmp(err, path, strlen(path)), 0);
-	unlink(path);
 }
 
 /* A line longer than inih's buffer is an error, not a silently truncated value. */

@@ -14,16 +14,16 @@
 #include <cmocka.h>
 
 #include "eventlog.h"
+#include "gw_test_tmp.h"
 
-static char dir[64], path[128], err[GW_ERR_MAX];
+static char dir[PATH_MAX], path[PATH_MAX], err[GW_ERR_MAX];
 
 static int setup(void **state)
 {
 	(void)state;
-	snprintf(dir, sizeof dir, "/tmp/gw-eventlog.XXXXXX");
-	if (!mkdtemp(dir))
+	if (gw_test_tmpdir(dir, sizeof dir, "eventlog") < 0)
 		return -1;
-	snprintf(path, sizeof path, "%s/events.jsonl", dir);
+	gw_test_path(dir, "events.jsonl", path, sizeof path);
 	return 0;
 }
 

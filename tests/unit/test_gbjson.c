@@ -15,6 +15,7 @@
 #include <cmocka.h>
 
 #include "conf/config.h"
+#include "gw_test_tmp.h"
 #include "io/gbjson.h"
 
 static char *slurp(const char *path)
@@ -33,12 +34,12 @@ static char *slurp(const char *path)
 
 static void test_write_replaces_whole_or_not_at_all(void **state)
 {
-	char dir[] = "/tmp/gw-gbjson-XXXXXX", path[256], tmp[300], err[GW_ERR_MAX] = "";
+	char dir[PATH_MAX], path[PATH_MAX], tmp[PATH_MAX + 8], err[GW_ERR_MAX] = "";
 	json_t *a = json_pack("{s:i}", "version", 1), *b = json_pack("{s:i}", "version", 2);
 
 	(void)state;
-	assert_non_null(mkdtemp(dir));
-	snprintf(path, sizeof path, "%s/x.json", dir);
+	assert_int_equal(gw_test_tmpdir(dir, sizeof dir, "gbjson"), 0);
+	gw_test_path(dir, "x.json", path, sizeof path);
 	snprintf(tmp, sizeof tmp, "%s.tmp", path);
 	assert_int_equal(gw_gbjson_write(a, path, "baseline", err), 0);
 	assert_string_equal(slurp(path), "{\"version\":1}");
@@ -51,9 +52,6 @@ static void test_write_replaces_whole_or_not_at_all(void **state)
 	assert_int_equal(gw_gbjson_write(a, path, "baseline", err), -EIO);
 	assert_non_null(strstr(err, "x.json: cannot write the baseline: "));
 	assert_string_equal(slurp(path), "{\"version\":2}");
-	rmdir(tmp);
-	unlink(path);
-	rmdir(dir);
 	json_decref(a);
 	json_decref(b);
 }

@@ -1,5 +1,6 @@
 /* Speed profiles: specs, CSV files and the integrated angle against hand-computed values. */
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -11,6 +12,7 @@
 #include <unistd.h>
 #include <cmocka.h>
 
+#include "gw_test_tmp.h"
 #include "profile.h"
 
 static void test_steady(void **state)
@@ -67,13 +69,19 @@ static void test_bad_specs(void **state)
 	}
 }
 
+/* TEXT in a new file, NUMBER.csv in the test's directory */
 static char *write_temp(const char *text)
 {
-	static char path[64];
+	static char dir[PATH_MAX], path[PATH_MAX];
+	static int files;
+	char name[32];
 	int fd;
 
-	snprintf(path, sizeof path, "/tmp/gw_profile_XXXXXX");
-	fd = mkstemp(path);
+	if (!dir[0])
+		assert_int_equal(gw_test_tmpdir(dir, sizeof dir, "profile"), 0);
+	snprintf(name, sizeof name, "%d.csv", files++);
+	fd = open(gw_test_path(dir, name, path, sizeof path), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC,
+		  0600);
 	assert_true(fd >= 0);
 	assert_true(write(fd, text, strlen(text)) == (ssize_t)strlen(text));
 	close(fd);
@@ -82,7 +90,7 @@ static char *write_temp(const char *text)
 
 static void test_csv(void **state)
 {
-	char spec[128], err[GW_ERR_MAX];
+	char spec[PATH_MAX + 8], err[GW_ERR_MAX];
 	struct gw_profile *p;
 	size_t cur = 0;
 	char *path = write_temp("time_s,rpm\n# run-up\n0, 0\n\n2,600\n4 ,600\r\n");
@@ -97,14 +105,13 @@ static void test_csv(void **state)
 	assert_true(fabs(gw_profile_revs(p, 5, &cur) - 40) < 1e-9);
 	assert_true(gw_profile_natural_duration_s(p) == 4);
 	gw_profile_free(p);
-	unlink(path);
 }
 
 /* A long table queried out of order and in order gives the same, exact integral:
  * rpm = 60 * i at t = i (i = 0..999), revs(t) = t^2 / 2. */
 static void test_csv_long(void **state)
 {
-	char *text = malloc(1000 * 24), spec[128], err[GW_ERR_MAX];
+	char *text = malloc(1000 * 24), spec[PATH_MAX + 8], err[GW_ERR_MAX];
 	size_t used = 0, cur = 0;
 	struct gw_profile *p;
 
@@ -124,7 +131,6 @@ static void test_csv_long(void **state)
 		assert_true(fabs(gw_profile_revs(p, t, &cur) - t * t / 2) < 1e-6 * (1 + t * t));
 	}
 	gw_profile_free(p);
-	unlink(path);
 	free(text);
 }
 
@@ -143,7 +149,7 @@ static void test_csv_errors(void **state)
 		{ "", "no 'time_s,rpm' rows" },
 		{ "0,0\nrpm,time\n", ":2: expected numbers" },
 	};
-	char spec[128], err[GW_ERR_MAX];
+	char spec[PATH_MAX + 8], err[GW_ERR_MAX];
 	struct gw_profile *p;
 
 	(void)state;
@@ -154,7 +160,6 @@ static void test_csv_errors(void **state)
 		assert_int_equal(gw_profile_parse(spec, &p, err), -EINVAL);
 		if (!strstr(err, cases[i].expect) || !strstr(err, path))
 			fail_msg("case %zu: '%s' lacks '%s'", i, err, cases[i].expect);
-		unlink(path);
 	}
 }
 

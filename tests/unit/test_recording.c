@@ -15,6 +15,7 @@
 #include <cmocka.h>
 
 #include "conf/config.h"
+#include "gw_test_tmp.h"
 #include "io/recording.h"
 #include "io/sidecar.h"
 
@@ -22,9 +23,9 @@
 #define CH 3
 #define FRAMES 4
 
-static char tmpdir[] = "/tmp/gw-recording-XXXXXX";
+static char tmpdir[PATH_MAX];
 static char err[GW_ERR_MAX];
-static char path[256];
+static char path[PATH_MAX];
 
 /* accel on channel 0, tacho on channel 2 of the 3-channel files below */
 static const char conf_text[] = "[sensor.conf_a]\nchannel = 0\nsensitivity_mv_per_g = 100\n"
@@ -32,8 +33,7 @@ static const char conf_text[] = "[sensor.conf_a]\nchannel = 0\nsensitivity_mv_pe
 
 static const char *tmp_path(const char *name)
 {
-	snprintf(path, sizeof path, "%s/%s", tmpdir, name);
-	return path;
+	return gw_test_path(tmpdir, name, path, sizeof path);
 }
 
 static void write_wav(const char *file, int subformat, const void *frames, sf_count_t n)
@@ -60,7 +60,7 @@ static void load_conf(struct gw_config *cfg, const char *extra)
 static void write_sidecar(const char *wav, double rate, size_t n_channels)
 {
 	struct gw_sidecar sc = { .rate = rate, .n_channels = n_channels };
-	char side[300];
+	char side[PATH_MAX];
 
 	snprintf(sc.condition, sizeof sc.condition, "spall");
 	for (size_t i = 0; i < n_channels; i++)
@@ -81,16 +81,13 @@ static void write_sidecar(const char *wav, double rate, size_t n_channels)
 static int setup(void **state)
 {
 	(void)state;
-	return mkdtemp(tmpdir) ? 0 : -1;
+	return gw_test_tmpdir(tmpdir, sizeof tmpdir, "recording");
 }
 
 static int teardown(void **state)
 {
-	char cmd[300];
-
 	(void)state;
-	snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
-	return system(cmd) == 0 ? 0 : -1;
+	return gw_test_tmpdir_remove(tmpdir);
 }
 
 /* Float files are volts whatever full_scale_v; NaN and infinities become 0 and are counted. */

@@ -11,9 +11,10 @@
 #include <cmocka.h>
 
 #include "conf/config.h"
+#include "gw_test_tmp.h"
 #include "io/sidecar.h"
 
-static char tmpdir[] = "/tmp/gw-sidecar-XXXXXX";
+static char tmpdir[PATH_MAX];
 static char err[GW_ERR_MAX];
 
 static void write_text(const char *path, const char *text)
@@ -44,7 +45,7 @@ static void test_round_trip(void **state)
 	struct gw_config cfg;
 	struct gw_chanmap back = { 0 };
 	struct gw_sidecar s, r;
-	char path[256];
+	char path[PATH_MAX];
 
 	(void)state;
 	assert_int_equal(gw_config_load_string("[sensor.x]\nchannel = 0\nsensitivity_mv_per_g = 101.3\n"
@@ -57,7 +58,7 @@ static void test_round_trip(void **state)
 	assert_int_equal(s.channel[1].kind, GW_CHANNEL_OTHER);
 	snprintf(s.condition, sizeof s.condition, "spall");
 	snprintf(s.profile, sizeof s.profile, "steady:890");
-	snprintf(path, sizeof path, "%s/rec.json", tmpdir);
+	gw_test_path(tmpdir, "rec.json", path, sizeof path);
 	assert_int_equal(gw_sidecar_write(path, &s, err), 0);
 	assert_int_equal(gw_sidecar_read(path, &r, err), 0);
 	assert_true(r.rate == 51200);
@@ -83,9 +84,9 @@ static void test_round_trip(void **state)
 static void expect_bad(const char *text, const char *needle)
 {
 	struct gw_sidecar s;
-	char path[256];
+	char path[PATH_MAX];
 
-	snprintf(path, sizeof path, "%s/bad.json", tmpdir);
+	gw_test_path(tmpdir, "bad.json", path, sizeof path);
 	write_text(path, text);
 	assert_int_equal(gw_sidecar_read(path, &s, err), -EINVAL);
 	if (!strstr(err, needle))
@@ -116,7 +117,7 @@ static void test_malformed(void **state)
 static int setup(void **state)
 {
 	(void)state;
-	return mkdtemp(tmpdir) ? 0 : -1;
+	return gw_test_tmpdir(tmpdir, sizeof tmpdir, "sidecar");
 }
 
 static int teardown(void **state)

@@ -13,24 +13,24 @@
 #include <unistd.h>
 #include <cmocka.h>
 
+#include "gw_test_tmp.h"
 #include "source.h"
 
 #define FRAMES 4000
 #define CH 3
 #define BLOCK 512
 
-static char dir[] = "/tmp/gw-alsa-XXXXXX";
-static char raw_path[256], conf_path[256];
+static char dir[PATH_MAX], raw_path[PATH_MAX], conf_path[PATH_MAX];
 
 static int setup(void **state)
 {
 	FILE *f;
 
 	(void)state;
-	if (!mkdtemp(dir))
+	if (gw_test_tmpdir(dir, sizeof dir, "alsa") < 0)
 		return -1;
-	snprintf(raw_path, sizeof raw_path, "%s/in.raw", dir);
-	snprintf(conf_path, sizeof conf_path, "%s/asound.conf", dir);
+	gw_test_path(dir, "in.raw", raw_path, sizeof raw_path);
+	gw_test_path(dir, "asound.conf", conf_path, sizeof conf_path);
 	f = fopen(raw_path, "wb");
 	for (int i = 0; i < FRAMES; i++) {
 		int16_t s[CH] = { (int16_t)(i % 30000), (int16_t)-(i % 30000), 16384 };
@@ -51,9 +51,6 @@ static int setup(void **state)
 static int teardown(void **state)
 {
 	(void)state;
-	unlink(raw_path);
-	unlink(conf_path);
-	rmdir(dir);
 	snd_config_update_free_global();
 	return 0;
 }

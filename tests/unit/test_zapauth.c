@@ -16,6 +16,7 @@
 #include <zmq.h>
 
 #include "conf/config.h"
+#include "gw_test_tmp.h"
 #include "net/zapauth.h"
 
 #define PUB_A "rq:rM>}U?@Lns47E1%kR.o@n%FcmmsL/@{H8]yf7"
@@ -23,30 +24,26 @@
 #define PUB_B "Yne@$w-vo<fVvi]a<NY6T1ed:M$fCG*[IaLV{hID"
 
 static char err[GW_ERR_MAX];
-static char dir[64];
+static char dir[PATH_MAX];
 
 static int setup(void **state)
 {
 	(void)state;
-	snprintf(dir, sizeof dir, "/tmp/gw-zapauth.XXXXXX");
-	return mkdtemp(dir) ? 0 : -1;
+	return gw_test_tmpdir(dir, sizeof dir, "zapauth");
 }
 
 static int teardown(void **state)
 {
-	char cmd[128];
-
 	(void)state;
-	snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-	return system(cmd) == 0 ? 0 : -1;
+	return gw_test_tmpdir_remove(dir);
 }
 
 static const char *write_file(const char *name, const char *text, mode_t mode)
 {
-	static char path[128];
+	static char path[PATH_MAX];
 	FILE *f;
 
-	snprintf(path, sizeof path, "%s/%s", dir, name);
+	gw_test_path(dir, name, path, sizeof path);
 	unlink(path);
 	f = fopen(path, "w");
 	assert_non_null(f);
