@@ -89,6 +89,16 @@ while [ ! -s "$tmp/alice.jsonl" ]; do
 	[ "$i" -gt 200 ] && fail "alice received nothing: $(cat "$tmp/d.err")"
 	sleep 0.05
 done
+# mallory's refusal in the log before the scan: the log keeps the first 5 refusals of a 10 s
+# window, and a handshake of mallory's clients that came after the scan (a loaded machine)
+# would find them all taken by the scan's keys
+mkey=$(grep -v '^#' "$tmp/mallory.pub" | cut -d' ' -f1)
+i=0
+until grep -F "CURVE client $mkey refused from " "$tmp/d.err" | grep -qF "unknown client key, not in $tmp/allowed"; do
+	i=$((i + 1))
+	[ "$i" -gt 200 ] && fail "no refusal logged for mallory before the scan: $(cat "$tmp/d.err")"
+	sleep 0.05
+done
 # a scan: 40 unknown keys, one handshake each, all refused; the log keeps to 5 lines per 10 s
 $PY - "$ep" "$tmp/server.pub" <<'PYEOF' || fail "scan"
 import sys, time, zmq
@@ -193,7 +203,6 @@ grep -q "reload refused, the running configuration stays: $tmp/allowed:1: 'not-a
 	"$tmp/d.err" || fail "bad list on SIGHUP: $(cat "$tmp/d.err")"
 grep -q "reload refused, the running configuration stays: \[publish\]: CURVE with a new key pair on the same endpoint needs a restart" \
 	"$tmp/d.err" || fail "new key pair on SIGHUP: $(cat "$tmp/d.err")"
-mkey=$(grep -v '^#' "$tmp/mallory.pub" | cut -d' ' -f1)
 grep -F "CURVE client $mkey refused from " "$tmp/d.err" | grep -qF "unknown client key, not in $tmp/allowed" \
 	|| fail "no refusal logged for mallory: $(cat "$tmp/d.err")"
 grep -q "CURVE client bob (.*) admitted" "$tmp/d.err" || fail "bob's admission not logged"
