@@ -59,3 +59,6 @@ persist_blocks = 1
 CONF
 	for line in "$@"; do echo "$line" >>"$out"; done
 }
+
+# conf_set FILE SECTION KEY VALUE, conf_unset FILE SECTION KEY: see lib/conf.sh
+. "$LIB/conf.sh"
