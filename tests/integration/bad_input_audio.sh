@@ -66,9 +66,7 @@ setconf() { # setconf OUT SECTION.KEY=VALUE...: the shipped config with these va
 	for kv; do
 		sec=${kv%%.*}
 		rest=${kv#*.}
-		awk -v s="[$sec]" -v k="${rest%%=*}" -v v="${rest#*=}" \
-			'/^\[/ { ins = ($0 == s) } ins && $0 ~ "^" k " *=" { $0 = k " = " v } { print }' \
-			"$out" >"$out.t" && mv "$out.t" "$out"
+		conf_set "$out" "$sec" "${rest%%=*}" "${rest#*=}"
 	done
 }
 daemon_conf() { # daemon_conf RECORDING [extra lines]
@@ -93,7 +91,7 @@ refused() { # refused NAME WHAT [config lines]: both binaries exit 1 naming the 
 	{ grep -q "$f\|\.conf:[0-9]" "$tmp/err" && grep -q "$what" "$tmp/err"; } || check "analyze-$name" "analyze $name: message '$(cat "$tmp/err")' lacks '$what'"
 	daemon_conf "$f" "$@"
 	rc=0
-	timeout 30 "$GWD" --config "$tmp/d.conf" >"$tmp/out" 2>"$tmp/err" || rc=$?
+	gw_daemon_run -t 30 -l "$tmp/err" "$tmp/d.conf" >"$tmp/out" || rc=$?
 	[ "$rc" -eq 1 ] || check "daemon-$name" "gearwatchd $name: exit $rc, $(cat "$tmp/err")"
 	{ grep -q "$f\|\.conf:[0-9]" "$tmp/err" && grep -q "$what" "$tmp/err"; } || check "daemon-$name" "gearwatchd $name: message '$(cat "$tmp/err")' lacks '$what'"
 	cases=$((cases + 2))
@@ -116,14 +114,9 @@ refused nomap "channel" "[sensor.far]" "channel = 7" "sensitivity_mv_per_g = 100
 "$GW" analyze "$tmp/cut.wav" --config "$tmp/a.conf" --json >"$tmp/cut.out" 2>"$tmp/err" || fail "cut: analyze: $(cat "$tmp/err")"
 run_daemon() { # run_daemon RECORDING: run to the end with a subscriber, final status in $tmp/final
 	daemon_conf "$1"
-	sed -i 's|^wait_for_subscriber = .*|wait_for_subscriber = 10|' "$tmp/d.conf"
-	rm -f "$tmp/ready" "$tmp/msgs"
-	$PY "$LIB/collect.py" "ipc://$tmp/pub.sock" "$tmp/msgs" --until-final --timeout 60 --ready "$tmp/ready" &
-	cpid=$!
-	pids="$pids $cpid"
-	wait_file "$tmp/ready" 10
-	timeout 60 "$GWD" --config "$tmp/d.conf" 2>"$tmp/err" || fail "gearwatchd on $1: exit $?: $(cat "$tmp/err")"
-	wait "$cpid" || fail "subscriber failed"
+	conf_set "$tmp/d.conf" publish wait_for_subscriber 10
+	rm -f "$tmp/msgs"
+	gw_daemon_collect "$tmp/msgs" -l "$tmp/err" "$tmp/d.conf"
 	tail -n 1 "$tmp/msgs" >"$tmp/final"
 	rm -rf "$tmp/state"
 }

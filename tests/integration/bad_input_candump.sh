@@ -16,17 +16,15 @@ frames() { # frames T0 SEQ0
 	awk -v t0="$1" -v s0="$2" 'BEGIN { for (i = 0; i < 64; i++)
 		printf "(%.6f) can0 100#%02XE80318FC\n", t0 + i * 0.001, (s0 + i) % 256 }'
 }
-conf() {
-	awk -v lg="$1" -v ep="ipc://$tmp/pub.sock" -v st="$tmp/state" '
-		/^\[/ { sec = $0 }
-		sec == "[source]" && /^type *=/ { $0 = "type = candump" }
-		sec == "[source]" && /^path *=/ { $0 = "path = " lg }
-		sec == "[source]" && /^realtime *=/ { $0 = "realtime = true" }
-		sec == "[source]" && /^block_frames *=/ { $0 = "block_frames = 64" }
-		sec == "[source]" && /^rate *=/ { $0 = "rate = 1000" }
-		sec == "[publish]" && /^endpoint *=/ { $0 = "endpoint = " ep }
-		sec == "[state]" && /^directory *=/ { $0 = "directory = " st }
-		{ print }' etc/gearwatch.conf >"$tmp/c.conf"
+conf() { # conf LOG: the shipped config replaying LOG in real time
+	cp etc/gearwatch.conf "$tmp/c.conf"
+	conf_set "$tmp/c.conf" source type candump
+	conf_set "$tmp/c.conf" source path "$1"
+	conf_set "$tmp/c.conf" source realtime true
+	conf_set "$tmp/c.conf" source block_frames 64
+	conf_set "$tmp/c.conf" source rate 1000
+	conf_set "$tmp/c.conf" publish endpoint "$gw_endpoint"
+	conf_set "$tmp/c.conf" state directory "$tmp/state"
 }
 run() { # run NAME LOG SECONDS: gearwatchd must end by itself within SECONDS
 	conf "$2"

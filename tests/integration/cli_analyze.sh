@@ -6,6 +6,7 @@ gw="${GW_BUILD:-build}/gearwatch"
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
+. tests/integration/lib/conf.sh
 
 # Run-up 200 -> 1000 rpm over 40 s at 25.6 kHz: mesh line 65 (1.5 m/s^2) with 20 % AM at the
 # planet-pass order, a line at the sun fault order 12.1875 (0.3 m/s^2); tacho 1/rev on the input.
@@ -69,8 +70,9 @@ fs, x = wav.read(f"{d}/runup.wav")
 wav.write(f"{d}/pcm.wav", fs, np.round(x / 8 * 32767).astype(np.int16))
 json.dump(json.load(open(f"{d}/runup.json")), open(f"{d}/pcm.json", "w"))
 PY
-sed 's/^full_scale_v = .*/full_scale_v = 8/' etc/gearwatch.conf > "$tmp/fs8.conf"
-grep -q '^full_scale_v = 8$' "$tmp/fs8.conf" || fail "no full_scale_v line in etc/gearwatch.conf"
+grep -q '^full_scale_v = ' etc/gearwatch.conf || fail "no full_scale_v line in etc/gearwatch.conf"
+cp etc/gearwatch.conf "$tmp/fs8.conf"
+conf_set "$tmp/fs8.conf" source full_scale_v 8
 "$gw" analyze "$tmp/pcm.wav" --config "$tmp/fs8.conf" --orders "$tmp/p.csv" > /dev/null \
 	|| fail "analyze of the PCM recording exited $?"
 /usr/bin/python3 - "$tmp/p.csv" <<'PY'

@@ -6,6 +6,7 @@ gw="${GW_BUILD:-build}/gearwatch"
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
+. tests/integration/lib/conf.sh
 
 # expect_error WANT ARGS...: non-zero exit and WANT in stderr
 expect_error() {
@@ -60,7 +61,8 @@ cmp -s "$tmp/rec.wav" "$tmp/again.wav" || fail "same seed gave different recordi
 
 # a CSV profile, the TVMS export, a config with another channel map
 printf 'time_s,rpm\n0,0\n0.2,600\n' > "$tmp/p.csv"
-sed -e 's/^channel = 2$/channel = 4/' etc/gearwatch.conf > "$tmp/five.conf"
+cp etc/gearwatch.conf "$tmp/five.conf"
+conf_set "$tmp/five.conf" tacho channel 4
 "$gw" simulate --config "$tmp/five.conf" --profile "csv:$tmp/p.csv" --rate 2000 \
 	-o "$tmp/csv.wav" --tvms "$tmp/k.csv"
 /usr/bin/python3 - "$tmp/csv.json" "$tmp/k.csv" <<'PY'

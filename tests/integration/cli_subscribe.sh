@@ -44,7 +44,7 @@ replay_conf "$tmp/g.conf" "$tmp/rec.wav"
 spid=$!
 pids="$pids $spid"
 for run in 1 2; do
-	timeout 30 "$GWD" --config "$tmp/g.conf" 2>"$tmp/d$run.err" || fail "run $run: $(cat "$tmp/d$run.err")"
+	gw_daemon_run -t 30 -l "$tmp/d$run.err" "$tmp/g.conf" || fail "run $run: $(cat "$tmp/d$run.err")"
 	# the final status reached the subscriber before the next run starts
 	i=0
 	while [ "$(grep -c '(final)' "$tmp/sub.out")" -lt "$run" ]; do

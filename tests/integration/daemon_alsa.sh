@@ -49,13 +49,7 @@ wait_for_subscriber = 10
 directory = $tmp/state
 EOF2
 export ALSA_CONFIG_PATH="$tmp/asound.conf"
-$PY "$LIB/collect.py" "ipc://$tmp/pub.sock" "$tmp/msgs.jsonl" --until-final --timeout 60 \
-	--ready "$tmp/ready" &
-cpid=$!
-pids="$pids $cpid"
-wait_file "$tmp/ready" 10
-timeout 60 "$GWD" --config "$tmp/g.conf" 2>"$tmp/err" || fail "gearwatchd exit $?: $(cat "$tmp/err")"
-wait "$cpid" || fail "subscriber failed"
+gw_daemon_collect "$tmp/msgs.jsonl" -l "$tmp/err" "$tmp/g.conf"
 
 $PY - "$tmp/msgs.jsonl" "$frames" <<'PYEOF'
 import json, sys
@@ -79,15 +73,9 @@ PYEOF
 # counted, a gap), a lost device at the 50th read (closed, reopened after the 0.5 s backoff
 # while the daemon keeps running; the file plugin then reads its file from the start).
 for fault in xrun lost; do
-	rm -rf "$tmp/state" "$tmp/ready"
-	$PY "$LIB/collect.py" "ipc://$tmp/pub.sock" "$tmp/$fault.jsonl" --until-final --timeout 60 \
-		--ready "$tmp/ready" &
-	cpid=$!
-	pids="$pids $cpid"
-	wait_file "$tmp/ready" 10
-	GEARWATCHD_TEST_ALSA_FAULT=$fault:50 timeout 60 "$GWD" --config "$tmp/g.conf" 2>"$tmp/err" ||
-		fail "$fault: gearwatchd exit $?: $(cat "$tmp/err")"
-	wait "$cpid" || fail "$fault: subscriber failed"
+	rm -rf "$tmp/state"
+	gw_daemon_collect "$tmp/$fault.jsonl" -l "$tmp/err" GEARWATCHD_TEST_ALSA_FAULT="$fault:50" \
+		"$tmp/g.conf"
 	$PY - "$tmp/$fault.jsonl" "$frames" "$fault" <<'PYEOF'
 import json, sys
 msgs = [json.loads(l) for l in open(sys.argv[1])]

@@ -46,13 +46,7 @@ EOF2
 }
 conf "$tmp/bus.log" >"$tmp/g.conf"
 "$GWD" --check-config --config "$tmp/g.conf" >/dev/null || fail "check-config refused"
-$PY "$LIB/collect.py" "ipc://$tmp/pub.sock" "$tmp/msgs.jsonl" --until-final --timeout 60 \
-	--ready "$tmp/ready" &
-cpid=$!
-pids="$pids $cpid"
-wait_file "$tmp/ready" 10
-timeout 60 "$GWD" --config "$tmp/g.conf" 2>"$tmp/err" || fail "gearwatchd exit $?: $(cat "$tmp/err")"
-wait "$cpid" || fail "subscriber failed"
+gw_daemon_collect "$tmp/msgs.jsonl" -l "$tmp/err" "$tmp/g.conf"
 
 $PY - "$tmp/msgs.jsonl" <<'PYEOF'
 import json, sys
@@ -80,8 +74,8 @@ print("candump replay: OK")
 PYEOF
 
 conf "$tmp/bad.log" >"$tmp/bad.conf"
-sed -i 's/^wait_for_subscriber = 10/wait_for_subscriber = 0/' "$tmp/bad.conf"
-if timeout 60 "$GWD" --config "$tmp/bad.conf" 2>"$tmp/bad.err"; then
+conf_set "$tmp/bad.conf" publish wait_for_subscriber 0
+if gw_daemon_run "$tmp/bad.conf"; then
 	fail "a malformed log line was accepted"
 fi
 grep -q "$tmp/bad.log:1234:25: expected the end of the line after the frame" "$tmp/bad.err" ||

@@ -20,46 +20,47 @@ chmod 644 "$tmp/allowed"
 
 $PY "$LIB/gen_recording.py" "$tmp/rec.wav" --seconds 5 --fault spall
 replay_conf "$tmp/g.conf" "$tmp/rec.wav"
-sed -i -e 's/^realtime = false/realtime = true/' "$tmp/g.conf"
-sed -i -e "/^status_interval_s/a curve_secret_key_file = $tmp/server.key\\
-curve_allowed_clients = $tmp/allowed" "$tmp/g.conf"
+conf_set "$tmp/g.conf" source realtime true
+conf_set "$tmp/g.conf" publish curve_secret_key_file "$tmp/server.key"
+conf_set "$tmp/g.conf" publish curve_allowed_clients "$tmp/allowed"
 
 # 1. configuration errors, each with its file (and line)
 "$GWD" --config "$tmp/g.conf" --check-config >/dev/null || fail "check-config refused a good CURVE config"
 cp "$tmp/allowed" "$tmp/allowed.bad"
 echo "0123456789abcdefghij0123456789abcdefghi bad-length" >>"$tmp/allowed.bad"
-sed "s|^curve_allowed_clients = .*|curve_allowed_clients = $tmp/allowed.bad|" "$tmp/g.conf" >"$tmp/bad1.conf"
+cp "$tmp/g.conf" "$tmp/bad1.conf"
+conf_set "$tmp/bad1.conf" publish curve_allowed_clients "$tmp/allowed.bad"
 "$GWD" --config "$tmp/bad1.conf" --check-config 2>"$tmp/bad1.err" && fail "bad key line accepted"
 grep -q "allowed.bad:3: '0123456789abcdefghij0123456789abcdefghi' has 39 characters" "$tmp/bad1.err" ||
 	fail "bad key line: $(cat "$tmp/bad1.err")"
 cp "$tmp/server.key" "$tmp/open.key"
 chmod 644 "$tmp/open.key"
-sed "s|^curve_secret_key_file = .*|curve_secret_key_file = $tmp/open.key|" "$tmp/g.conf" >"$tmp/bad2.conf"
+cp "$tmp/g.conf" "$tmp/bad2.conf"
+conf_set "$tmp/bad2.conf" publish curve_secret_key_file "$tmp/open.key"
 "$GWD" --config "$tmp/bad2.conf" --check-config 2>"$tmp/bad2.err" && fail "open secret key accepted"
 grep -q "open.key: secret key file is readable or writable by group or others (mode 0644)" \
 	"$tmp/bad2.err" || fail "open key: $(cat "$tmp/bad2.err")"
-grep -v '^curve_' "$tmp/g.conf" | sed 's|^endpoint = .*|endpoint = tcp://0.0.0.0:5790|' >"$tmp/bad3.conf"
+cp "$tmp/g.conf" "$tmp/bad3.conf"
+conf_unset "$tmp/bad3.conf" publish curve_secret_key_file
+conf_unset "$tmp/bad3.conf" publish curve_allowed_clients
+conf_set "$tmp/bad3.conf" publish endpoint tcp://0.0.0.0:5790
 "$GWD" --config "$tmp/bad3.conf" --check-config 2>"$tmp/bad3.err" && fail "plaintext remote accepted"
 grep -q "bad3.conf:11: \[publish\] endpoint: 'tcp://0.0.0.0:5790' is reachable from the network" \
 	"$tmp/bad3.err" || fail "plaintext remote: $(cat "$tmp/bad3.err")"
 
 # 2. the clients subscribe first; the daemon starts with the first allowed one
-ep="ipc://$tmp/pub.sock"
-$PY "$LIB/collect.py" "$ep" "$tmp/alice.jsonl" --timeout 20 --until-final \
-	--server-key "$tmp/server.pub" --client-key "$tmp/alice.key" &
-pids="$pids $!"
-apid=$!
-$PY "$LIB/collect.py" "$ep" "$tmp/mallory.jsonl" --timeout 12 \
-	--server-key "$tmp/server.pub" --client-key "$tmp/mallory.key" &
-mpid=$!
-pids="$pids $mpid"
-$PY "$LIB/collect.py" "$ep" "$tmp/plain.jsonl" --timeout 12 &
-ppid=$!
-pids="$pids $ppid"
-$PY "$LIB/collect.py" "$ep" "$tmp/bob1.jsonl" --timeout 12 \
-	--server-key "$tmp/server.pub" --client-key "$tmp/bob.key" &
-b1pid=$!
-pids="$pids $b1pid"
+ep=$gw_endpoint
+gw_collect_start "$tmp/alice.jsonl" --timeout 20 --until-final \
+	--server-key "$tmp/server.pub" --client-key "$tmp/alice.key"
+apid=$gw_collect_pid
+gw_collect_start "$tmp/mallory.jsonl" --timeout 12 \
+	--server-key "$tmp/server.pub" --client-key "$tmp/mallory.key"
+mpid=$gw_collect_pid
+gw_collect_start "$tmp/plain.jsonl" --timeout 12
+ppid=$gw_collect_pid
+gw_collect_start "$tmp/bob1.jsonl" --timeout 12 \
+	--server-key "$tmp/server.pub" --client-key "$tmp/bob.key"
+b1pid=$gw_collect_pid
 "$GW" subscribe "$ep" --server-key "$tmp/server.pub" --client-key "$tmp/alice.key" \
 	--topic features --count 1 --timeout 20 >"$tmp/sub.out" 2>"$tmp/sub.err" &
 spid=$!
@@ -77,9 +78,8 @@ $tmp/g.conf $ep --server-key $tmp/server.pub --client-key $tmp/mallory.key; echo
 start=$(date +%s.%N)
 # not under timeout(1), which passes on only the first SIGHUP; the replay ends by itself and
 # run-tests bounds the whole test
-"$GWD" --config "$tmp/g.conf" 2>"$tmp/d.err" &
-dpid=$!
-pids="$pids $dpid"
+gw_daemon_start -l "$tmp/d.err" "$tmp/g.conf"
+dpid=$gw_daemon_pid
 
 # 3. once alice receives, bob is still refused; a new list with bob, SIGHUP, and bob gets in
 # (started again: libzmq ends a session that authentication refused, it does not retry)
@@ -131,10 +131,9 @@ while ! grep -q "CURVE: 2 allowed client keys" "$tmp/d.err"; do
 	[ "$i" -gt 100 ] && fail "no reload: $(cat "$tmp/d.err")"
 	sleep 0.05
 done
-$PY "$LIB/collect.py" "$ep" "$tmp/bob.jsonl" --timeout 20 --until-final \
-	--server-key "$tmp/server.pub" --client-key "$tmp/bob.key" &
-bpid=$!
-pids="$pids $bpid"
+gw_collect_start "$tmp/bob.jsonl" --timeout 20 --until-final \
+	--server-key "$tmp/server.pub" --client-key "$tmp/bob.key"
+bpid=$gw_collect_pid
 cp "$tmp/allowed" "$tmp/allowed.good"
 echo "not-a-key" >"$tmp/allowed.new"
 chmod 644 "$tmp/allowed.new"
@@ -148,10 +147,10 @@ while ! grep -q "reload refused" "$tmp/d.err"; do
 	sleep 0.05
 done
 mv "$tmp/allowed.good" "$tmp/allowed"
-sed -i "s|^curve_secret_key_file = .*|curve_secret_key_file = $tmp/bob.key|" "$tmp/g.conf"
+conf_set "$tmp/g.conf" publish curve_secret_key_file "$tmp/bob.key"
 kill -HUP "$dpid"
 
-wait "$dpid" || fail "gearwatchd exit $?: $(cat "$tmp/d.err")"
+gw_daemon_wait || fail "gearwatchd exit $?: $(cat "$tmp/d.err")"
 end=$(date +%s.%N)
 wait "$apid" || fail "alice's collector failed"
 wait "$bpid" || fail "bob's collector failed"

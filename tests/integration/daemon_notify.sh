@@ -5,8 +5,8 @@
 
 $PY "$LIB/gen_recording.py" "$tmp/rec.wav" --seconds 6 --fault none
 replay_conf "$tmp/g.conf" "$tmp/rec.wav"
-sed -i -e 's/^realtime = false/realtime = true/' -e 's/^wait_for_subscriber = 10/wait_for_subscriber = 0/' \
-	"$tmp/g.conf"
+conf_set "$tmp/g.conf" source realtime true
+conf_set "$tmp/g.conf" publish wait_for_subscriber 0
 
 run() { # run NAME [ENV=VALUE]: 3 s of paced replay with a 200 ms watchdog
 	$PY "$LIB/notify.py" "$tmp/notify.sock" "$tmp/$1.notify" --timeout 20 &
@@ -14,13 +14,10 @@ run() { # run NAME [ENV=VALUE]: 3 s of paced replay with a 200 ms watchdog
 	pids="$pids $npid"
 	wait_file "$tmp/notify.sock" 10
 	shift_env=${2:-X_UNUSED=1}
-	env NOTIFY_SOCKET="$tmp/notify.sock" WATCHDOG_USEC=200000 "$shift_env" \
-		"$GWD" --config "$tmp/g.conf" 2>"$tmp/$1.err" &
-	dpid=$!
-	pids="$pids $dpid"
+	gw_daemon_start -l "$tmp/$1.err" NOTIFY_SOCKET="$tmp/notify.sock" WATCHDOG_USEC=200000 \
+		"$shift_env" "$tmp/g.conf"
 	sleep 3
-	kill -TERM "$dpid"
-	wait "$dpid" || fail "$1: gearwatchd exit $? after SIGTERM: $(cat "$tmp/$1.err")"
+	gw_daemon_stop TERM || fail "$1: gearwatchd exit $? after SIGTERM: $(cat "$tmp/$1.err")"
 	wait "$npid"
 	rm -rf "$tmp/state"
 }

@@ -10,10 +10,10 @@ mkdir "$tmp/run"
 
 if [ "$(id -u)" != 0 ]; then
 	replay_conf "$tmp/me.conf" "$tmp/rec.wav"
-	sed -i 's/^\[daemon\]/[daemon]\nuser = '"$(id -un)"'/' "$tmp/me.conf"
+	conf_set "$tmp/me.conf" daemon user "$(id -un)"
 	"$GWD" --check-config --config "$tmp/me.conf" || fail "own user refused"
-	sed -i 's/^user = .*/user = root/' "$tmp/me.conf"
-	if "$GWD" --config "$tmp/me.conf" 2>"$tmp/err"; then fail "became root"; fi
+	conf_set "$tmp/me.conf" daemon user root
+	if gw_daemon_run -l "$tmp/err" "$tmp/me.conf"; then fail "became root"; fi
 	grep -q "cannot become 'root' (uid 0) without root" "$tmp/err" || fail "$(cat "$tmp/err")"
 	echo "not root: only the non-root rules checked"
 	exit 0
@@ -23,22 +23,18 @@ nobody_gid=$(id -g nobody)
 chown nobody "$tmp/run"
 
 replay_conf "$tmp/g.conf" "$tmp/rec.wav"
-sed -i -e 's/^\[daemon\]/[daemon]\nuser = nobody/' -e 's/^realtime = false/realtime = true/' \
-	-e "s|^endpoint = .*|endpoint = ipc://$tmp/run/pub.sock|" "$tmp/g.conf"
+gw_endpoint="ipc://$tmp/run/pub.sock"
+conf_set "$tmp/g.conf" daemon user nobody
+conf_set "$tmp/g.conf" source realtime true
+conf_set "$tmp/g.conf" publish endpoint "$gw_endpoint"
 "$GWD" --check-config --config "$tmp/g.conf" || fail "--check-config refused user = nobody"
-$PY "$LIB/collect.py" "ipc://$tmp/run/pub.sock" "$tmp/msgs.jsonl" --until-final --timeout 30 \
-	--ready "$tmp/ready" &
-cpid=$!
-pids="$pids $cpid"
-wait_file "$tmp/ready" 10
-"$GWD" --config "$tmp/g.conf" 2>"$tmp/err" &
-dpid=$!
-pids="$pids $dpid"
-wait_file "$tmp/state/events.jsonl" 10
+gw_collect_start "$tmp/msgs.jsonl" --until-final --timeout 30
+gw_daemon_start -l "$tmp/err" "$tmp/g.conf"
+gw_daemon_ready "$tmp/state/events.jsonl" 10
 sleep 1
-uids=$(awk '/^Uid:/ { print $2, $3, $4, $5 }' "/proc/$dpid/status")
-gids=$(awk '/^Gid:/ { print $2, $3, $4, $5 }' "/proc/$dpid/status")
-groups=$(awk '/^Groups:/ { $1 = ""; print }' "/proc/$dpid/status")
+uids=$(awk '/^Uid:/ { print $2, $3, $4, $5 }' "/proc/$gw_daemon_pid/status")
+gids=$(awk '/^Gid:/ { print $2, $3, $4, $5 }' "/proc/$gw_daemon_pid/status")
+groups=$(awk '/^Groups:/ { $1 = ""; print }' "/proc/$gw_daemon_pid/status")
 [ "$uids" = "$nobody_uid $nobody_uid $nobody_uid $nobody_uid" ] || fail "uids: $uids"
 [ "$gids" = "$nobody_gid $nobody_gid $nobody_gid $nobody_gid" ] || fail "gids: $gids"
 for g in $groups; do
@@ -48,10 +44,10 @@ done
 [ "$(stat -c %U "$tmp/state/events.jsonl")" = nobody ] || fail "event log not nobody's"
 [ "$(stat -c %U "$tmp/run/pub.sock")" = nobody ] || fail "ipc socket not nobody's"
 
-sed -i 's/^user = nobody/user = daemon/' "$tmp/g.conf"
-kill -HUP "$dpid"
-wait "$dpid" || fail "gearwatchd exit $?: $(cat "$tmp/err")"
-wait "$cpid" || fail "subscriber failed"
+conf_set "$tmp/g.conf" daemon user daemon
+kill -HUP "$gw_daemon_pid"
+gw_daemon_wait || fail "gearwatchd exit $?: $(cat "$tmp/err")"
+gw_collect_wait || fail "subscriber failed"
 grep -q "reload refused, the running configuration stays: $tmp/g.conf: \[daemon\] user: changed from 'nobody' to 'daemon'; a new user takes a restart" "$tmp/err" ||
 	fail "user change not refused: $(cat "$tmp/err")"
 grep -q "running as root" "$tmp/err" && fail "warned about root after dropping it"
@@ -66,20 +62,21 @@ print("ran as nobody:", sum(m["topic"].startswith("features.") for m in msgs), "
 PYEOF
 
 # an unknown user is a configuration error, at --check-config and at start
-sed -i 's/^user = daemon/user = no-such-user-gw/' "$tmp/g.conf"
+conf_set "$tmp/g.conf" daemon user no-such-user-gw
 if "$GWD" --check-config --config "$tmp/g.conf" 2>"$tmp/err"; then fail "unknown user accepted"; fi
 grep -qx "gearwatchd: $tmp/g.conf: \[daemon\] user: no such user 'no-such-user-gw'" "$tmp/err" ||
 	grep -q "$tmp/g.conf: \[daemon\] user: no such user 'no-such-user-gw'" "$tmp/err" ||
 	fail "unknown user message: $(cat "$tmp/err")"
-if "$GWD" --config "$tmp/g.conf" 2>"$tmp/err"; then fail "started with an unknown user"; fi
+if gw_daemon_run -l "$tmp/err" "$tmp/g.conf"; then fail "started with an unknown user"; fi
 grep -q "no such user 'no-such-user-gw'" "$tmp/err" || fail "start message: $(cat "$tmp/err")"
-sed -i 's/^user = no-such-user-gw/user = root/' "$tmp/g.conf"
-if "$GWD" --config "$tmp/g.conf" 2>"$tmp/err"; then fail "started with user = root"; fi
+conf_set "$tmp/g.conf" daemon user root
+if gw_daemon_run -l "$tmp/err" "$tmp/g.conf"; then fail "started with user = root"; fi
 grep -q "'root' is root; name an unprivileged user" "$tmp/err" || fail "root: $(cat "$tmp/err")"
 
 # no user, started as root: it runs, with a warning
-sed -i -e '/^user = root/d' -e 's/^realtime = true/realtime = false/' \
-	-e 's/^wait_for_subscriber = .*/wait_for_subscriber = 0/' "$tmp/g.conf"
-"$GWD" --config "$tmp/g.conf" 2>"$tmp/err" || fail "root run failed: $(cat "$tmp/err")"
+conf_unset "$tmp/g.conf" daemon user
+conf_set "$tmp/g.conf" source realtime false
+conf_set "$tmp/g.conf" publish wait_for_subscriber 0
+gw_daemon_run -l "$tmp/err" "$tmp/g.conf" || fail "root run failed: $(cat "$tmp/err")"
 grep -q "running as root; set \[daemon\] user" "$tmp/err" || fail "no warning about root"
 echo "privileges dropped, user change refused, unknown user and root refused: OK"

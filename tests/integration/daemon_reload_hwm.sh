@@ -5,21 +5,15 @@
 
 $PY "$LIB/gen_recording.py" "$tmp/rec.wav" --seconds 8
 replay_conf "$tmp/g.conf" "$tmp/rec.wav"
-sed -i -e 's/^realtime = false/realtime = true/' -e 's/^block_carrier_revs = 8/block_carrier_revs = 2/' \
-	"$tmp/g.conf"
-$PY "$LIB/collect.py" "ipc://$tmp/pub.sock" "$tmp/msgs.jsonl" --until-final --timeout 30 \
-	--ready "$tmp/ready" &
-cpid=$!
-pids="$pids $cpid"
-wait_file "$tmp/ready" 10
-"$GWD" --config "$tmp/g.conf" 2>"$tmp/err" &
-dpid=$!
-pids="$pids $dpid"
+conf_set "$tmp/g.conf" source realtime true
+conf_set "$tmp/g.conf" analysis block_carrier_revs 2
+gw_collect_start "$tmp/msgs.jsonl" --until-final --timeout 30
+gw_daemon_start -l "$tmp/err" "$tmp/g.conf"
 sleep 2
-sed -i 's/^status_interval_s = 0.5/status_interval_s = 0.5\nhwm = 50/' "$tmp/g.conf"
-kill -HUP "$dpid"
-wait "$dpid" || fail "gearwatchd exit $?: $(cat "$tmp/err")"
-wait "$cpid" || fail "subscriber failed"
+conf_set "$tmp/g.conf" publish hwm 50
+kill -HUP "$gw_daemon_pid"
+gw_daemon_wait || fail "gearwatchd exit $?: $(cat "$tmp/err")"
+gw_collect_wait || fail "subscriber failed"
 grep -q "\[publish\] hwm 50 applies to subscribers that connect from now on; connected ones keep 1000" \
 	"$tmp/err" || fail "no hwm message: $(cat "$tmp/err")"
 $PY - "$tmp" <<'PYEOF'

@@ -7,14 +7,7 @@ $PY "$LIB/gen_recording.py" "$tmp/healthy.wav" --seconds 12 --fault none
 
 run() { # run NAME RECORDING
 	replay_conf "$tmp/$1.conf" "$2"
-	rm -f "$tmp/ready"
-	$PY "$LIB/collect.py" "ipc://$tmp/pub.sock" "$tmp/$1.jsonl" --until-final --timeout 60 \
-		--ready "$tmp/ready" &
-	cpid=$!
-	pids="$pids $cpid"
-	wait_file "$tmp/ready" 10
-	timeout 60 "$GWD" --config "$tmp/$1.conf" 2>"$tmp/$1.err" || fail "$1: gearwatchd exit $?: $(cat "$tmp/$1.err")"
-	wait "$cpid" || fail "$1: subscriber failed"
+	gw_daemon_collect "$tmp/$1.jsonl" "$tmp/$1.conf"
 	cp "$tmp/state/events.jsonl" "$tmp/$1.events"
 	rm -rf "$tmp/state"
 }
@@ -92,17 +85,9 @@ for c in spall healthy; do
 		--noise 0.01 -o "$tmp/sim_$c.wav" 2>/dev/null || fail "gearwatch simulate $c"
 	replay_conf "$tmp/sim_$c.conf" "$tmp/sim_$c.wav" "[alarm.crest]" "feature = ring_a.crest" \
 		"alert = 4.5" "danger = 6" "persist_blocks = 2"
-	sed -i -e 's/^feature = ring_a.kurtosis/feature = ring_b.kurtosis/' -e 's/^alert = 4$/alert = 4.6/' \
-		"$tmp/sim_$c.conf"
-	rm -f "$tmp/ready"
-	$PY "$LIB/collect.py" "ipc://$tmp/pub.sock" "$tmp/sim_$c.jsonl" --until-final --timeout 60 \
-		--ready "$tmp/ready" &
-	cpid=$!
-	pids="$pids $cpid"
-	wait_file "$tmp/ready" 10
-	timeout 60 "$GWD" --config "$tmp/sim_$c.conf" 2>"$tmp/sim_$c.err" ||
-		fail "sim $c: gearwatchd exit $?: $(cat "$tmp/sim_$c.err")"
-	wait "$cpid" || fail "sim $c: subscriber failed"
+	conf_set "$tmp/sim_$c.conf" alarm.kurtosis feature ring_b.kurtosis
+	conf_set "$tmp/sim_$c.conf" alarm.kurtosis alert 4.6
+	gw_daemon_collect "$tmp/sim_$c.jsonl" "$tmp/sim_$c.conf"
 	rm -rf "$tmp/state"
 done
 $PY - "$tmp" <<'PYEOF'

@@ -5,31 +5,25 @@
 
 $PY "$LIB/gen_recording.py" "$tmp/rec.wav" --seconds 12 --fault spall
 replay_conf "$tmp/g.conf" "$tmp/rec.wav"
-sed -i -e 's/^realtime = false/realtime = true/' -e 's/^block_carrier_revs = 8/block_carrier_revs = 2/' \
-	"$tmp/g.conf"
+conf_set "$tmp/g.conf" source realtime true
+conf_set "$tmp/g.conf" analysis block_carrier_revs 2
 $PY "$LIB/notify.py" "$tmp/notify.sock" "$tmp/notify" --timeout 30 &
 npid=$!
-$PY "$LIB/collect.py" "ipc://$tmp/pub.sock" "$tmp/msgs.jsonl" --until-final --timeout 30 \
-	--ready "$tmp/ready" &
-cpid=$!
-pids="$pids $npid $cpid"
-wait_file "$tmp/ready" 10
+pids="$pids $npid"
+gw_collect_start "$tmp/msgs.jsonl" --until-final --timeout 30
 wait_file "$tmp/notify.sock" 10
-NOTIFY_SOCKET="$tmp/notify.sock" "$GWD" --config "$tmp/g.conf" 2>"$tmp/err" &
-dpid=$!
-pids="$pids $dpid"
+gw_daemon_start -l "$tmp/err" NOTIFY_SOCKET="$tmp/notify.sock" "$tmp/g.conf"
 sleep 1.5
-sed -i 's/^machine = testrig/machine = rig2/' "$tmp/g.conf"
-kill -HUP "$dpid"
+conf_set "$tmp/g.conf" daemon machine rig2
+kill -HUP "$gw_daemon_pid"
 sleep 1.5
 cp "$tmp/g.conf" "$tmp/good.conf"
 printf '[nosuchsection]\n' >>"$tmp/g.conf"
 bad_line=$(wc -l <"$tmp/g.conf")
-kill -HUP "$dpid"
+kill -HUP "$gw_daemon_pid"
 sleep 1.5
-kill -TERM "$dpid"
-wait "$dpid" || fail "gearwatchd exit $? after SIGTERM: $(cat "$tmp/err")"
-wait "$cpid" || fail "subscriber failed"
+gw_daemon_stop TERM || fail "gearwatchd exit $? after SIGTERM: $(cat "$tmp/err")"
+gw_collect_wait || fail "subscriber failed"
 wait "$npid"
 cat "$tmp/err"
 grep -q "reload refused, the running configuration stays: $tmp/g.conf:$bad_line: " "$tmp/err" ||

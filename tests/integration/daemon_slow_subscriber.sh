@@ -6,8 +6,9 @@
 $PY "$LIB/gen_recording.py" "$tmp/a.wav" --seconds 2 --fault spall
 $PY "$LIB/gen_recording.py" "$tmp/b.wav" --seconds 2 --fault spall --no-sidecar
 replay_conf "$tmp/g.conf" "$tmp/a.wav $tmp/b.wav"
-sed -i -e 's/^status_interval_s = 0.5/status_interval_s = 0.1\nhwm = 10/' \
-	-e 's/^realtime = false/realtime = true/' "$tmp/g.conf"
+conf_set "$tmp/g.conf" publish status_interval_s 0.1
+conf_set "$tmp/g.conf" publish hwm 10
+conf_set "$tmp/g.conf" source realtime true
 $PY - "ipc://$tmp/pub.sock" "$tmp/stuck" <<'PYEOF' &
 import sys, time, zmq
 ctx = zmq.Context()
@@ -22,16 +23,12 @@ PYEOF
 pids="$pids $!"
 wait_file "$tmp/stuck" 10
 start=$(date +%s.%N)
-timeout 20 "$GWD" --config "$tmp/g.conf" 2>"$tmp/err" &
-dpid=$!
-pids="$pids $dpid"
+gw_daemon_start -l "$tmp/err" "$tmp/g.conf"
 sleep 0.5
-$PY "$LIB/collect.py" "ipc://$tmp/pub.sock" "$tmp/msgs.jsonl" --until-final --timeout 15 &
-cpid=$!
-pids="$pids $cpid"
-wait "$dpid" || fail "gearwatchd exit $?: $(cat "$tmp/err")"
+gw_collect_start "$tmp/msgs.jsonl" --until-final --timeout 15
+gw_daemon_wait 20 || fail "gearwatchd exit $?: $(cat "$tmp/err")"
 end=$(date +%s.%N)
-wait "$cpid" || fail "subscriber failed"
+gw_collect_wait || fail "subscriber failed"
 $PY - "$tmp/msgs.jsonl" "$start" "$end" <<'PYEOF'
 import json, sys
 msgs = [json.loads(l) for l in open(sys.argv[1])]

@@ -30,9 +30,8 @@ run() { # run NAME RECORDING [extra config lines]
 	mkdir -p "$tmp/state"
 	replay_conf "$tmp/$name.conf" "$rec" "[baseline]" "path = $tmp/baseline.json" \
 		"[signatures]" "path = $(pwd)/etc/signatures.json" "$@"
-	sed -i 's/^wait_for_subscriber = 10/wait_for_subscriber = 0/' "$tmp/$name.conf"
-	timeout 60 "$GWD" --config "$tmp/$name.conf" 2>"$tmp/$name.err" ||
-		fail "$name: gearwatchd exit $?: $(cat "$tmp/$name.err")"
+	conf_set "$tmp/$name.conf" publish wait_for_subscriber 0
+	gw_daemon_run "$tmp/$name.conf" || fail "$name: gearwatchd exit $?: $(cat "$tmp/$name.err")"
 	cp "$tmp/state/events.jsonl" "$tmp/$name.events"
 	ls "$tmp/state" >"$tmp/$name.files"
 	rm -rf "$tmp/state"
@@ -76,11 +75,10 @@ PYEOF
 mkdir -p "$tmp/state"
 replay_conf "$tmp/live.conf" "$tmp/spall.wav" "[baseline]" "path = $tmp/baseline.json" \
 	"[signatures]" "path = $(pwd)/etc/signatures.json"
-sed -i -e 's/^realtime = false/realtime = true/' -e 's/^wait_for_subscriber = 10/wait_for_subscriber = 0/' "$tmp/live.conf"
-"$GWD" --config "$tmp/live.conf" 2>"$tmp/live.err" &
-dpid=$!
-pids="$pids $dpid"
-wait_file "$tmp/state/control.sock" 10
+conf_set "$tmp/live.conf" source realtime true
+conf_set "$tmp/live.conf" publish wait_for_subscriber 0
+gw_daemon_start "$tmp/live.conf"
+gw_daemon_ready "$tmp/state/control.sock" 10
 [ "$(stat -c %a "$tmp/state/control.sock")" = 660 ] || fail "control socket mode $(stat -c %a "$tmp/state/control.sock")"
 "$GW" ctl -c "$tmp/live.conf" status >"$tmp/st1" || fail "ctl status: $(cat "$tmp/st1")"
 grep -q '"ok":true' "$tmp/st1" || fail "ctl status: $(cat "$tmp/st1")"
@@ -106,8 +104,7 @@ done
 [ -s "$tmp/state/baseline-learned.json" ] || fail "baseline-learned.json missing"
 "$GW" diagnose -b "$tmp/state/baseline-learned.json" -s etc/signatures.json "$tmp/healthy.wav" \
 	>/dev/null 2>"$tmp/learned.err" || fail "learned baseline unreadable: $(cat "$tmp/learned.err")"
-kill "$dpid"
-wait "$dpid" || true
+gw_daemon_stop TERM || true
 [ -e "$tmp/state/control.sock" ] && fail "control socket left behind"
 rc=0
 "$GW" ctl -c "$tmp/live.conf" status >/dev/null 2>&1 || rc=$?

@@ -12,8 +12,9 @@ command -v strace >/dev/null || fail "strace is not installed (tools/debian-pack
 mkdir -p "$tmp/run"
 replay_conf "$tmp/g.conf" "$tmp/spall.wav" "[signatures]" "path = $(pwd)/etc/signatures.json" \
 	"[capture]" "enabled = true" "pre_s = 1" "post_s = 0.5"
-sed -i -e 's/^realtime = false/realtime = true/' -e 's/^wait_for_subscriber = 10/wait_for_subscriber = 0/' \
-	-e "s|^endpoint = .*|endpoint = ipc://$tmp/run/pub.sock|" "$tmp/g.conf"
+conf_set "$tmp/g.conf" source realtime true
+conf_set "$tmp/g.conf" publish wait_for_subscriber 0
+conf_set "$tmp/g.conf" publish endpoint "ipc://$tmp/run/pub.sock"
 # LeakSanitizer cannot run under ptrace (make sanitize): leaks are checked by the other tests
 ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0" strace -f -qq -s 4096 -o "$tmp/trace" -e signal=none \
 	-e trace=bind,open,openat,openat2,creat,mkdir,mkdirat,rename,renameat,renameat2,link,linkat,symlink,symlinkat,unlink,unlinkat,truncate,chmod,fchmodat,chown,lchown,fchownat,mknod,mknodat,utimensat \
@@ -38,7 +39,7 @@ until timeout 5 "$GW" ctl -c "$tmp/g.conf" status | grep -q '"learned_baseline"'
 	sleep 0.1
 done
 sleep 0.6 # the capture's post-trigger half second
-sed -i 's/^machine = testrig/machine = rig2/' "$tmp/g.conf"
+conf_set "$tmp/g.conf" daemon machine rig2
 kill -HUP "$gpid"
 sleep 0.5
 kill -TERM "$gpid"

@@ -16,8 +16,8 @@ fi
 	-o "$tmp/spall.wav" >/dev/null 2>&1 || fail "simulate"
 replay_conf "$tmp/g.conf" "$tmp/spall.wav" "[signatures]" "path = $(pwd)/etc/signatures.json" \
 	"[capture]" "enabled = true" "pre_s = 1" "post_s = 1" "quota_mb = 50"
-sed -i -e 's/^realtime = false/realtime = true/' -e 's/^wait_for_subscriber = 10/wait_for_subscriber = 0/' \
-	"$tmp/g.conf"
+conf_set "$tmp/g.conf" source realtime true
+conf_set "$tmp/g.conf" publish wait_for_subscriber 0
 mkdir -p "$tmp/state"
 mount -t tmpfs -o size=2m,mode=0750 tmpfs "$tmp/state" || fail "cannot mount a tmpfs"
 umount_state() { umount "$tmp/state" 2>/dev/null || true; }
@@ -25,15 +25,9 @@ trap 'umount_state; cleanup' EXIT
 dd if=/dev/zero of="$tmp/state/filler" bs=64k 2>/dev/null || true # until ENOSPC
 [ "$(df --output=avail "$tmp/state" | tail -1)" -eq 0 ] || fail "tmpfs not full: $(df "$tmp/state")"
 
-$PY "$LIB/collect.py" "ipc://$tmp/pub.sock" "$tmp/msgs.jsonl" --until-final --timeout 30 \
-	--ready "$tmp/ready" &
-cpid=$!
-pids="$pids $cpid"
-wait_file "$tmp/ready" 10
-"$GWD" --config "$tmp/g.conf" 2>"$tmp/err" &
-dpid=$!
-pids="$pids $dpid"
-wait_file "$tmp/state/control.sock" 10
+gw_collect_start "$tmp/msgs.jsonl" --until-final --timeout 30
+gw_daemon_start -l "$tmp/err" "$tmp/g.conf"
+gw_daemon_ready "$tmp/state/control.sock" 10
 i=0
 until timeout 5 "$GW" ctl -c "$tmp/g.conf" ack >"$tmp/ack" 2>&1; do
 	i=$((i + 1))
@@ -49,9 +43,8 @@ until grep -q "is writable again" "$tmp/err"; do
 	sleep 0.1
 done
 sleep 0.6 # a status message after the recovery
-kill -TERM "$dpid"
-wait "$dpid" || fail "gearwatchd exit $?: $(cat "$tmp/err")"
-wait "$cpid" || fail "subscriber failed"
+gw_daemon_stop TERM || fail "gearwatchd exit $?: $(cat "$tmp/err")"
+gw_collect_wait || fail "subscriber failed"
 cat "$tmp/err"
 cp "$tmp/state/events.jsonl" "$tmp/events.jsonl"
 ls "$tmp/state" >"$tmp/files"

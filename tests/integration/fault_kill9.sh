@@ -13,21 +13,16 @@
 "$GW" simulate -p steady:2400 -d 10 -r 8192 -n 0.1 -s 7 -C spall --spall-severity 1 \
 	-o "$tmp/spall.wav" >/dev/null 2>&1 || fail "simulate"
 replay_conf "$tmp/g.conf" "$tmp/spall.wav" "[signatures]" "path = $(pwd)/etc/signatures.json"
-sed -i -e 's/^realtime = false/realtime = true/' -e 's/^wait_for_subscriber = 10/wait_for_subscriber = 0/' \
-	"$tmp/g.conf"
-$PY "$LIB/collect.py" "ipc://$tmp/pub.sock" "$tmp/msgs.jsonl" --timeout 60 --ready "$tmp/ready" &
-cpid=$!
-pids="$pids $cpid"
-wait_file "$tmp/ready" 10
+conf_set "$tmp/g.conf" source realtime true
+conf_set "$tmp/g.conf" publish wait_for_subscriber 0
+gw_collect_start "$tmp/msgs.jsonl" --timeout 60
 
 start() { # start N: gearwatchd in the background, stderr in $tmp/errN
-	"$GWD" --config "$tmp/g.conf" 2>"$tmp/err$1" &
-	dpid=$!
-	pids="$pids $dpid"
+	gw_daemon_start -l "$tmp/err$1" "$tmp/g.conf"
 }
 kill9() {
-	kill -KILL "$dpid"
-	wait "$dpid" 2>/dev/null || true
+	kill -KILL "$gw_daemon_pid"
+	gw_daemon_wait 2>/dev/null || true
 }
 ack_when_up() { # poll `ctl ack` until the alarm is up and the ack confirmed
 	i=0
@@ -53,7 +48,7 @@ done
 # 6: a crash mid-write left a torn line; the restart cuts it and goes on
 printf '{"event":"alarm","stream_time_s":3.1,"sta' >>"$tmp/state/events.jsonl"
 start 6
-wait_file "$tmp/state/control.sock" 10
+gw_daemon_ready "$tmp/state/control.sock" 10
 i=0
 until timeout 5 "$GW" ctl -c "$tmp/g.conf" status >"$tmp/st6" 2>&1 && grep -q '"state":"danger"' "$tmp/st6"; do
 	i=$((i + 1))
@@ -61,11 +56,10 @@ until timeout 5 "$GW" ctl -c "$tmp/g.conf" status >"$tmp/st6" 2>&1 && grep -q '"
 	sleep 0.1
 done
 sleep 0.6 # a status message after the alarm
-kill -TERM "$dpid"
-wait "$dpid" || fail "gearwatchd exit $? after SIGTERM: $(cat "$tmp/err6")"
+gw_daemon_stop TERM || fail "gearwatchd exit $? after SIGTERM: $(cat "$tmp/err6")"
 sleep 0.3
-kill "$cpid"
-wait "$cpid" 2>/dev/null || true
+kill "$gw_collect_pid"
+gw_collect_wait 2>/dev/null || true
 grep -q "events.jsonl ended in a torn line (a crash while writing it): cut 41 bytes" "$tmp/err6" ||
 	fail "torn line not reported: $(cat "$tmp/err6")"
 grep -q "acknowledged before the restart (event log), still acknowledged" "$tmp/err6" ||
@@ -122,15 +116,16 @@ PYEOF
 # 7: repaired while stopped: a healthy run lets the restored ack lapse, on the record
 "$GW" simulate -p steady:2400 -d 6 -r 8192 -n 0.1 -s 8 -C healthy -o "$tmp/healthy.wav" \
 	>/dev/null 2>&1 || fail "simulate healthy"
-sed -e "s|^path = $tmp/spall.wav|path = $tmp/healthy.wav|" -e 's/^realtime = true/realtime = false/' \
-	"$tmp/g.conf" >"$tmp/h.conf"
-"$GWD" --config "$tmp/h.conf" 2>"$tmp/err7" || fail "healthy run: $(cat "$tmp/err7")"
+cp "$tmp/g.conf" "$tmp/h.conf"
+conf_set "$tmp/h.conf" source path "$tmp/healthy.wav"
+conf_set "$tmp/h.conf" source realtime false
+gw_daemon_run -l "$tmp/err7" "$tmp/h.conf" || fail "healthy run: $(cat "$tmp/err7")"
 grep -q "the event log's last alarm was acknowledged at danger" "$tmp/err7" ||
 	fail "run 7 did not restore the ack: $(cat "$tmp/err7")"
 grep -q "the danger acknowledged before the restart lapses: 3 diagnosed blocks at ok" "$tmp/err7" ||
 	fail "the restored ack did not lapse: $(cat "$tmp/err7")"
 # 8: nothing left to restore
-"$GWD" --config "$tmp/h.conf" 2>"$tmp/err8" || fail "healthy run: $(cat "$tmp/err8")"
+gw_daemon_run -l "$tmp/err8" "$tmp/h.conf" || fail "healthy run: $(cat "$tmp/err8")"
 if grep -q "last alarm was acknowledged" "$tmp/err8"; then
 	fail "a lapsed ack was restored again: $(cat "$tmp/err8")"
 fi

@@ -50,8 +50,7 @@ path = $(pwd)/etc/signatures.json
 [capture]
 enabled = false
 CONF
-	timeout 60 "$GWD" --config "$tmp/$1.conf" 2>"$tmp/$1.err" ||
-		fail "$1: gearwatchd exit $?: $(cat "$tmp/$1.err")"
+	gw_daemon_run "$tmp/$1.conf" || fail "$1: gearwatchd exit $?: $(cat "$tmp/$1.err")"
 	cp "$tmp/state-$1/events.jsonl" "$tmp/$1.events"
 }
 run good

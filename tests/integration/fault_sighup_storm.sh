@@ -7,18 +7,13 @@
 
 $PY "$LIB/gen_recording.py" "$tmp/rec.wav" --seconds 6 --fault spall
 replay_conf "$tmp/base.conf" "$tmp/rec.wav"
-sed -i -e 's/^realtime = false/realtime = true/' -e 's/^block_carrier_revs = 8/block_carrier_revs = 2/' \
-	"$tmp/base.conf"
+conf_set "$tmp/base.conf" source realtime true
+conf_set "$tmp/base.conf" analysis block_carrier_revs 2
 cp "$tmp/base.conf" "$tmp/g.conf"
-$PY "$LIB/collect.py" "ipc://$tmp/pub.sock" "$tmp/msgs.jsonl" --until-final --timeout 30 \
-	--ready "$tmp/ready" &
-cpid=$!
-pids="$pids $cpid"
-wait_file "$tmp/ready" 10
-"$GWD" --config "$tmp/g.conf" 2>"$tmp/err" &
-dpid=$!
-pids="$pids $dpid"
-wait_file "$tmp/state/events.jsonl" 10
+gw_collect_start "$tmp/msgs.jsonl" --until-final --timeout 30
+gw_daemon_start -l "$tmp/err" "$tmp/g.conf"
+dpid=$gw_daemon_pid
+gw_daemon_ready "$tmp/state/events.jsonl" 10
 sleep 0.5
 timeout 20 $PY - "$tmp" "$dpid" <<'PYEOF' || fail "storm: $(cat "$tmp/err" | tail -5)"
 import os, signal, sys, time
@@ -42,8 +37,8 @@ for i in range(300):
 open(tmp + "/sent", "w").write("%d\n" % sent)
 PYEOF
 kill -0 "$dpid" 2>/dev/null || fail "gearwatchd died in the storm: $(tail -5 "$tmp/err")"
-wait "$dpid" || fail "gearwatchd exit $?: $(tail -5 "$tmp/err")"
-wait "$cpid" || fail "subscriber failed"
+gw_daemon_wait || fail "gearwatchd exit $?: $(tail -5 "$tmp/err")"
+gw_collect_wait || fail "subscriber failed"
 done_log=$(grep -c "reloaded $tmp/g.conf" "$tmp/err" || true)
 refused_log=$(grep -c "reload refused, the running configuration stays: $tmp/g.conf:" "$tmp/err" || true)
 

@@ -16,14 +16,15 @@ run_client() {
 	shift
 	replay_conf "$tmp/$name.conf" "$tmp/spall.wav"
 	case $name in *-curve)
-		sed -i "/^status_interval_s/a curve_secret_key_file = $tmp/server.key\\
-curve_allowed_clients = $tmp/allowed" "$tmp/$name.conf" ;;
+		conf_set "$tmp/$name.conf" publish curve_secret_key_file "$tmp/server.key"
+		conf_set "$tmp/$name.conf" publish curve_allowed_clients "$tmp/allowed"
+		;;
 	esac
 	"$@" "ipc://$tmp/pub.sock" --changes --count 1 --timeout 30 >"$tmp/$name.out" 2>"$tmp/$name.err" &
 	cpid=$!
 	pids="$pids $cpid"
 	# the client has no ready file: the daemon's wait_for_subscriber covers the join
-	timeout 60 "$GWD" --config "$tmp/$name.conf" 2>"$tmp/$name.daemon" ||
+	gw_daemon_run -l "$tmp/$name.daemon" "$tmp/$name.conf" ||
 		fail "$name: gearwatchd exit $?: $(cat "$tmp/$name.daemon")"
 	wait "$cpid" || fail "$name: client failed: $(cat "$tmp/$name.err")"
 	rm -rf "$tmp/state"

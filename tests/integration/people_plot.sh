@@ -93,7 +93,7 @@ replay_conf "$tmp/d.conf" "$tmp/spall.wav" "[alarm.crest]" "feature = ring_a.cre
 "$GW" subscribe "ipc://$tmp/pub.sock" --json --until-final --timeout 30 > "$tmp/capture.jsonl" &
 spid=$!
 pids="$pids $spid"
-timeout 60 "$GWD" --config "$tmp/d.conf" 2>"$tmp/d.err" || fail "gearwatchd: $(cat "$tmp/d.err")"
+gw_daemon_run "$tmp/d.conf" || fail "gearwatchd: $(cat "$tmp/d.err")"
 wait "$spid" || fail "subscriber"
 "$GW" plot trend "$tmp/state/events.jsonl" -o "$tmp/trend1.png" -s 640x400 -d "$tmp/tr1"
 expect_png "$tmp/trend1.png" 640 400

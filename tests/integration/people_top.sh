@@ -32,7 +32,7 @@ tm -f /dev/null new-session -d -s gw -x 80 -y 24 \
 wait_screen "gearwatch top" 5
 screen | grep -q "no message yet" || fail "before the daemon: $(screen)"
 
-timeout 60 "$GWD" --config "$tmp/top.conf" 2>"$tmp/daemon.err" ||
+gw_daemon_run -l "$tmp/daemon.err" "$tmp/top.conf" ||
 	fail "gearwatchd exit $?: $(cat "$tmp/daemon.err")"
 # the final status message closes the replay
 wait_screen "block [0-9]+  stopped" 5
@@ -59,7 +59,7 @@ tm capture-pane -p -e -t gw | grep "state" | grep -q "41m" || fail "danger is no
 
 # the daemon again: top stays connected, sees the sequence start again and counts a restart
 rm -rf "$tmp/state"
-timeout 60 "$GWD" --config "$tmp/top.conf" 2>"$tmp/daemon.err" ||
+gw_daemon_run -l "$tmp/daemon.err" "$tmp/top.conf" ||
 	fail "gearwatchd (second run) exit $?: $(cat "$tmp/daemon.err")"
 wait_screen "features 8 status [0-9]+ alarm [0-9]+ +lost 0 +restarts 1" 5
 wait_screen "state +danger" 5
