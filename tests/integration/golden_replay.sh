@@ -4,7 +4,8 @@
 # messages of tests/data/NAME.chk, and `gearwatch analyze --json` of it print
 # tests/data/NAME.analyze.chk: field by field, strings, integers and booleans exactly,
 # floating point within the relative tolerance of lib/golden.py; a missing or extra message
-# or field fails with the fixture, the message index, the topic and the field.
+# or field fails with the fixture, the message index, the topic and the field. Last, copies
+# of a .chk with a value, a type, a field and a message changed must each fail, as such.
 # GW_GOLDEN_UPDATE=1 (tests/data/make-fixtures --update) writes the .chk files instead.
 . tests/integration/lib/common.sh
 
@@ -39,4 +40,45 @@ if [ -n "${GW_GOLDEN_UPDATE:-}" ]; then
 	exit 0
 fi
 [ -z "$failed" ] || fail "output differs from the golden files:$failed"
+
+# The comparison can fail: copies of planet_spall.chk with one float off by 1e-6 relative, an
+# integer become a float, a field renamed and the last message gone, each reported as such.
+# (Not when measuring: GW_GOLDEN_RTOL then lets any float through.)
+[ -z "${GW_GOLDEN_RTOL:-}" ] || exit 0
+$PY - "$data/planet_spall.chk" "$tmp" <<'PYEOF'
+import json, sys
+chk, tmp = sys.argv[1], sys.argv[2]
+msgs = [json.loads(l) for l in open(chk)]
+
+def put(name, ms):
+    with open("%s/%s.chk" % (tmp, name), "w") as f:
+        f.writelines(json.dumps(m) + "\n" for m in ms)
+
+assert msgs[3]["topic"] == "features.golden", msgs[3]["topic"]
+a = json.loads(json.dumps(msgs))
+a[3]["msg"]["features"]["ring_a.kurtosis"] *= 1 + 1e-6
+put("float", a)
+b = json.loads(json.dumps(msgs))
+b[3]["msg"]["block"]["index"] = float(b[3]["msg"]["block"]["index"])
+f = b[1]["msg"]["features"]
+f["ring_a.kurt"] = f.pop("ring_a.kurtosis")
+del b[-1]
+put("shape", b)
+PYEOF
+for c in float shape; do
+	if $PY "$LIB/golden.py" compare planet_spall replay "$tmp/$c.chk" "$tmp/planet_spall.jsonl" \
+		>"$tmp/$c.out"; then
+		fail "a changed .chk ($c) compared equal: $(cat "$tmp/$c.out")"
+	fi
+	cat "$tmp/$c.out"
+done
+grep -q "^planet_spall: message 3 (features.golden) /features/ring_a.kurtosis: expected .*, got .* (relative difference 1e-06 > " \
+	"$tmp/float.out" || fail "the changed float was not reported as such"
+grep -q "^planet_spall: message 3 (features.golden) /block/index: expected float [0-9.]*, got integer [0-9]*$" \
+	"$tmp/shape.out" || fail "the integer become a float was not reported"
+grep -q "^planet_spall: message 1 (features.golden) /features/ring_a.kurt: missing" "$tmp/shape.out" &&
+	grep -q "^planet_spall: message 1 (features.golden) /features/ring_a.kurtosis: unexpected field" \
+		"$tmp/shape.out" || fail "the renamed field was not reported"
+grep -q "^planet_spall: message [0-9]* (alarm.golden): unexpected: [0-9]* messages received, [0-9]* expected$" \
+	"$tmp/shape.out" || fail "the extra message was not reported"
 echo "golden replays: OK"
