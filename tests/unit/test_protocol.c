@@ -16,6 +16,7 @@
 #include <cmocka.h>
 
 #include "control.h"
+#include "gw_test_tmp.h"
 #include "net/protocol.h"
 
 static void test_topics(void **state)
@@ -146,13 +147,13 @@ static const char *ask(struct gw_control *c, const char *path, const char *line)
 
 static void test_control_server(void **state)
 {
-	char dir[] = "/tmp/gw-protocol-XXXXXX", path[200], err[GW_ERR_MAX] = "";
+	char dir[PATH_MAX], path[200], err[GW_ERR_MAX] = "";
 	struct seen seen = { 0 };
 	struct gw_control *c = NULL;
 	const char *r;
 
 	(void)state;
-	assert_non_null(mkdtemp(dir));
+	assert_int_equal(gw_test_tmpdir(dir, sizeof dir, "protocol"), 0);
 	assert_int_equal(gw_control_new(dir, handler, &seen, &c, err), 0);
 	assert_int_equal(gw_control_path_for(dir, path, sizeof path), 0);
 
