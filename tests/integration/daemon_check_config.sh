@@ -24,10 +24,8 @@ check "$tmp/c1.conf"
 grep -qxF "$tmp/c1.conf:$line: [sensor.far] channel 5: recording $tmp/f.wav has only 3 channels" \
 	"$tmp/err" || fail "sensor beyond the file: $(cat "$tmp/err")"
 # the start refuses it with the same words
-set +e
-timeout 20 "$GWD" --config "$tmp/c1.conf" 2>"$tmp/err2"
-rc=$?
-set -e
+rc=0
+gw_daemon_run -t 20 -l "$tmp/err2" "$tmp/c1.conf" || rc=$?
 [ "$rc" -eq 1 ] || fail "start: exit $rc"
 grep -qF "[sensor.far] channel 5: recording $tmp/f.wav has only 3 channels" "$tmp/err2" ||
 	fail "start: $(cat "$tmp/err2")"
