@@ -1,7 +1,7 @@
 /* The sideband table of README "Model and simulation": for each condition and severity, the
  * strongest family-only line of the planet-fault and sun-fault families in carrier orders
  * 40-90 and the family's total power, in dB re the mesh line (the strongest integer order of
- * 60-70: 66 for this rig, since the GMF itself cancels at a ring sensor, DOMAIN.md §3).
+ * 60-70: 66 for this rig, since the GMF itself cancels at a ring sensor, docs/theory.md §3).
  * Shipped rig, 890 rpm, 600 N m, ring_a, 48 carrier revolutions (16.4 s) after 0.5 s,
  * 1400 samples per revolution (gw_test_spectrum.h). */
 #include <math.h>

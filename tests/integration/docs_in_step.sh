@@ -279,10 +279,7 @@ for md in mds:
 # (make it empty) once they cite docs/theory.md, and the check covers every file.
 notes = "DOMAIN" + ".md"
 NOTES_EXCEPTIONS = {
-    "tests/bench/bench_sidebands.c",
-    "tests/integration/lib/gen_recording.py", "tests/integration/people_plot.sh",
-    "tests/unit/gw_test_spectrum.h", "tests/unit/test_analysis.c",
-    "tests/unit/test_kinematics.c", "tests/unit/test_model.c", "tools/cmd_plot.c",
+    "tools/cmd_plot.c",
 }
 try:
     tracked = subprocess.run(["git", "-C", top, "ls-files", "-z"], capture_output=True,

@@ -25,7 +25,7 @@ cat >"$tmp/a.conf" <<'CONF'
 block_carrier_revs = 8
 CONF
 
-# --- spectrum: the mesh harmonics and the families' nominal lines (DOMAIN.md section 3)
+# --- spectrum: the mesh harmonics and the families' nominal lines (docs/theory.md section 3)
 "$GW" plot spectrum "$tmp/spall.wav" -c "$tmp/a.conf" -o "$tmp/spec.png" -s 800x480 -d "$tmp/spec"
 expect_png "$tmp/spec.png" 800 480
 data "$tmp/spec/mesh.dat" | grep -q "^1 65\.000000 65\.0000 " || fail "mesh order 65"
@@ -39,7 +39,7 @@ data "$tmp/spec/family_planet.dat" | awk '$2 == 67.7083 { f = 1 } END { exit !f 
 	fail "planet family lacks 65 + 65/24"
 data "$tmp/spec/family_pp.dat" | awk '$2 == 63 || $2 == 66 { n++ } END { exit n < 2 }' ||
 	fail "planet-pass comb lacks 63 and 66"
-# the ring sensor's windowed path: 63 and 66 outweigh the mesh line itself (DOMAIN.md section 3)
+# the ring sensor's windowed path: 63 and 66 outweigh the mesh line itself (docs/theory.md section 3)
 data "$tmp/spec/spectrum.dat" | awk '$1 == 65 { m = $2 } $1 == 63 || $1 == 66 { if ($2 > s) s = $2 }
 	END { exit !(s > m) }' || fail "63/66 not above the mesh line"
 # frequency axis: the mesh at 190.45 Hz

@@ -4,7 +4,7 @@
  * carrier order sits on a bin. The steady model response is then exactly periodic over the
  * 48-revolution hunting period, so no window is used: a Hann window would leak each line
  * into its neighbours 1/R away, which are lines of the other family.
- * Family-only lines (DOMAIN.md §3) of the rig's 16/24/65 teeth, carrier orders o:
+ * Family-only lines (docs/theory.md §3) of the rig's 16/24/65 teeth, carrier orders o:
  *   planet fault  o * Zp integer, o * 8 not (the comb k Zr/Zp, k = 1, 2, 4, 5, ...)
  *   sun fault     o * Zs integer, o * 8 not (k Zr/Zs with k odd)
  * (2 Zr/Zs and 3 Zr/Zp differ by an integer: multiples of 1/8 belong to both). */

@@ -306,7 +306,7 @@ static void test_input_reference(void **state)
 	assert_float_equal(feat(&c, "ring_a.tsa_rms")->value, sqrt(2), 0.01);
 }
 
-/* DOMAIN.md §3's comb: the sun family's strongest lines for 65/16/3 are 60.94, 73.13,
+/* docs/theory.md §3's comb: the sun family's strongest lines for 65/16/3 are 60.94, 73.13,
  * 121.88, 134.06; the planet-pass comb is the multiples of 3 around 65. */
 static void test_family_lines(void **state)
 {

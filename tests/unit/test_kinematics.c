@@ -1,4 +1,4 @@
-/* Kinematics against DOMAIN.md §2 and hand-computed gearboxes. */
+/* Kinematics against docs/theory.md §2 and hand-computed gearboxes. */
 #include <errno.h>
 #include <math.h>
 #include <setjmp.h>
@@ -16,7 +16,7 @@
 			fail_msg("%s = %.12g, expected %.12g (rel %g)", #actual, a_, e_, (rel)); \
 	} while (0)
 
-/* The shipped rig at 890 rpm: every value computed from the closed forms of DOMAIN.md §2. */
+/* The shipped rig at 890 rpm: every value computed from the closed forms of docs/theory.md §2. */
 static void test_rig_890rpm(void **state)
 {
 	struct gw_gearbox g;

@@ -184,7 +184,7 @@ static void test_modes(void **state)
 
 /* Healthy at 890 rpm: the mesh family around f_m = 190.45 Hz (carrier order 65). The ring
  * sensor's planet-pass window keeps only orders m Zr + k that are multiples of N = 3
- * (DOMAIN.md §3): the strongest lines at 63 and 66 (184.6 and 193.4 Hz), spaced by the
+ * (docs/theory.md §3): the strongest lines at 63 and 66 (184.6 and 193.4 Hz), spaced by the
  * planet-pass frequency 3 f_c = 8.79 Hz, while the GMF itself cancels; no line off the
  * integer orders (no fault family). */
 static void test_baseline_lines(void **state)

@@ -2,7 +2,7 @@
 """Synthetic test recordings for the gearwatchd tests (until `gearwatch simulate` lands).
 
 A ring-mounted accelerometer pair and a 0/5 V once-per-rev tacho at a steady input speed:
-mesh harmonics of f_m = Zr f_c (f_c = f_s Zs / (Zs + Zr), DOMAIN.md section 2) with
+mesh harmonics of f_m = Zr f_c (f_c = f_s Zs / (Zs + Zr), docs/theory.md section 2) with
 planet-pass modulation (N f_c) and noise; with --fault spall, each mesh of the damaged planet
 tooth (every Zp / f_m seconds) adds a decaying 3 kHz ring-down, which drives kurtosis and the
 envelope up. Volts are acceleration / 9.80665 * sensitivity.
