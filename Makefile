@@ -70,7 +70,7 @@ $(BUILD)/config.mk: tools/debian-packages.txt tools/install-deps
 COMMON_SRC := $(sort $(wildcard common/*/*.c))
 MODEL_SRC  := $(sort $(wildcard model/*.c))
 DAEMON_SRC := $(filter-out daemon/main.c,$(sort $(wildcard daemon/*.c)))
-TOOLS_SRC  := $(sort $(wildcard tools/*.c))
+TOOLS_SRC  := $(sort $(wildcard tools/*.c tools/plot/*.c))
 UNIT_SRC   := $(sort $(wildcard tests/unit/test_*.c))
 BENCH_SRC  := $(sort $(wildcard tests/bench/bench_*.c))
 
