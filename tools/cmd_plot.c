@@ -94,13 +94,27 @@ static int parse_range(const char *s, double *lo, double *hi)
 	return 0;
 }
 
-static const struct {
+/* recording: the input is a recording (with --config and --sensor), else a text file */
+static const struct plot_kind {
 	const char *name;
-	int (*run)(const struct gw_plot_args *a);
+	int (*draw)(struct gw_plot *p);
+	bool recording;
 } kinds[] = {
-	{ "spectrum", gw_plot_spectrum }, { "ordermap", gw_plot_ordermap }, { "tvms", gw_plot_tvms },
-	{ "signal", gw_plot_signal },     { "tsa", gw_plot_tsa },           { "trend", gw_plot_trend },
+	{ "spectrum", gw_plot_spectrum, true }, { "ordermap", gw_plot_ordermap, true },
+	{ "tvms", gw_plot_tvms, false },         { "signal", gw_plot_signal, true },
+	{ "tsa", gw_plot_tsa, true },            { "trend", gw_plot_trend, false },
 };
+
+static int draw(const struct plot_kind *k, const struct gw_plot_args *a)
+{
+	struct gw_plot p;
+	int st = k->recording ? gw_plot_open_recording(&p, a) : gw_plot_open_text(&p, a);
+
+	if (!st)
+		st = k->draw(&p);
+	gw_plot_close(&p);
+	return st;
+}
 
 __attribute__((format(printf, 1, 2))) static int usage_error(const char *fmt, ...)
 {
@@ -227,7 +241,7 @@ int gw_cmd_plot(int argc, char **argv)
 		return usage_error("-o OUT.png is required (plotting %s)", a.kind);
 	for (size_t i = 0; i < sizeof kinds / sizeof kinds[0]; i++)
 		if (strcmp(a.kind, kinds[i].name) == 0)
-			return kinds[i].run(&a);
+			return draw(&kinds[i], &a);
 	return usage_error("unknown kind '%s'; valid: spectrum ordermap tvms signal tsa trend",
 			   a.kind);
 }

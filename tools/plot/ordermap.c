@@ -39,29 +39,21 @@ static void on_map_row(const struct gw_analysis_map_row *row, void *user)
 	m->rows++;
 }
 
-int gw_plot_ordermap(const struct gw_plot_args *a)
+int gw_plot_ordermap(struct gw_plot *p)
 {
-	struct gw_filerun rec;
+	const struct gw_plot_args *a = p->a;
+	struct gw_filerun *rec = &p->rec;
 	struct gw_analysis_opts o;
 	struct gw_kinematics kin;
 	struct map_acc m = { 0 };
-	struct gw_gp *g = NULL;
-	char tbuf[512], q[600];
 	FILE *sc;
-	int st = gw_filerun_open(a->input, a->config, &rec);
+	int st = 1;
 
-	if (st)
-		return st;
-	st = 1;
-	if (gw_filerun_sensor(&rec, a->sensor, GW_PLOT_WHO) < 0) {
-		st = 2;
-		goto out;
-	}
-	if (a->sensor && gw_filerun_sensor(&rec, a->sensor, GW_PLOT_WHO) != 0)
+	if (a->sensor && p->sensor != 0)
 		fprintf(stderr, GW_PLOT_WHO ": note: the order map is of the first sensor, %s\n",
-			rec.cfg.sensor[0].name);
-	gw_kin_compute(&rec.cfg.gearbox, 1, &kin);
-	gw_analysis_opts_default(&o, &rec.cfg.analysis);
+			rec->cfg.sensor[0].name);
+	gw_kin_compute(&rec->cfg.gearbox, 1, &kin);
+	gw_analysis_opts_default(&o, &rec->cfg.analysis);
 	/* a row per carrier revolution by default: order resolution 1 (the mesh line and the
 	 * planet-pass comb stay apart), a row every 0.34 s at 890 rpm */
 	const double ref_per_carrier = o.ref == GW_SHAFT_CARRIER ? 1 : fabs(kin.orders_input.carrier);
@@ -72,25 +64,25 @@ int gw_plot_ordermap(const struct gw_plot_args *a)
 	o.user = &m;
 	m.lo = a->order_lo;
 	m.hi = a->order_hi;
-	if (gw_plot_open(a, &g))
+	if (gw_plot_begin(p))
 		goto out;
-	m.f = gw_plot_data(g, "ordermap.dat");
+	m.f = gw_plot_data(p, "ordermap.dat");
 	if (!m.f)
 		goto out;
-	fprintf(m.f, "# %s %s: input_rpm order amplitude_m/s^2 (one block per map row)\n", rec.path,
-		rec.cfg.sensor[0].name);
-	st = gw_filerun_analyse(&rec, &o, GW_PLOT_WHO);
+	fprintf(m.f, "# %s %s: input_rpm order amplitude_m/s^2 (one block per map row)\n", rec->path,
+		rec->cfg.sensor[0].name);
+	st = gw_filerun_analyse(rec, &o, GW_PLOT_WHO);
 	fclose(m.f);
 	if (st)
 		goto out;
 	st = 1;
 	if (m.rows < 2) {
 		fprintf(stderr, GW_PLOT_WHO ": %s: %zu order-map rows (of %g reference revolutions); "
-			"a map needs at least 2\n", rec.path, m.rows, o.map_revs);
+			"a map needs at least 2\n", rec->path, m.rows, o.map_revs);
 		goto out;
 	}
-	sc = gw_gp_script(g);
-	fprintf(sc, "set title %s\n", gw_gp_quote(gw_plot_title(a, tbuf, sizeof tbuf), q, sizeof q));
+	sc = p->sc;
+	fprintf(sc, "set title %s\n", p->title);
 	fprintf(sc, "set view map\nset pm3d map corners2color c1\nunset key\n");
 	fprintf(sc, "set xlabel 'order (%s revolutions)'\nset ylabel 'input speed (rpm)'\n",
 		o.ref == GW_SHAFT_CARRIER ? "carrier" : "input shaft");
@@ -105,7 +97,7 @@ int gw_plot_ordermap(const struct gw_plot_args *a)
 	if (m.hi > 0)
 		fprintf(sc, "set xrange [%g:%g]\n", m.lo, m.hi);
 	for (int h = 1; h <= o.n_mesh_harmonics; h++) {
-		const double x = h * rec.cfg.gearbox.zr * ref_per_carrier;
+		const double x = h * rec->cfg.gearbox.zr * ref_per_carrier;
 
 		if (m.hi > 0 && (x < m.lo || x > m.hi))
 			continue;
@@ -115,11 +107,8 @@ int gw_plot_ordermap(const struct gw_plot_args *a)
 			    "tc rgb '#d62728'\n", h, h, x);
 	}
 	fprintf(sc, "splot %s using 2:1:(20*log10($3/%.6e)) with pm3d\n",
-		gw_gp_file(g, "ordermap.dat"), m.max_db_amp);
-	st = gw_plot_finish(g);
-	g = NULL;
+		gw_gp_file(p->g, "ordermap.dat"), m.max_db_amp);
+	st = gw_plot_finish(p);
 out:
-	gw_gp_end(g);
-	gw_filerun_close(&rec);
 	return st;
 }

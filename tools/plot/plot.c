@@ -1,25 +1,75 @@
-/* The plumbing every kind of picture shares (plot.h). */
+/* The steps every kind of picture shares (plot.h). */
 #include "plot.h"
 
+#include <errno.h>
 #include <stdio.h>
 #include <string.h>
 
-const char *gw_plot_title(const struct gw_plot_args *a, char *buf, size_t size)
+static void init(struct gw_plot *p, const struct gw_plot_args *a)
 {
-	const char *base = strrchr(a->input, '/');
-
-	if (a->title)
-		return a->title;
-	snprintf(buf, size, "%s: %s", a->kind, base ? base + 1 : a->input);
-	return buf;
+	memset(p, 0, sizeof *p);
+	p->a = a;
 }
 
-int gw_plot_finish(struct gw_gp *g)
+int gw_plot_open_recording(struct gw_plot *p, const struct gw_plot_args *a)
+{
+	int st;
+
+	init(p, a);
+	st = gw_filerun_open(a->input, a->config, &p->rec);
+	if (st)
+		return st;
+	p->has_rec = true;
+	p->sensor = gw_filerun_sensor(&p->rec, a->sensor, GW_PLOT_WHO);
+	return p->sensor < 0 ? 2 : 0;
+}
+
+int gw_plot_open_text(struct gw_plot *p, const struct gw_plot_args *a)
+{
+	init(p, a);
+	p->in = fopen(a->input, "r");
+	if (!p->in) {
+		fprintf(stderr, GW_PLOT_WHO ": %s: %s\n", a->input, strerror(errno));
+		return 1;
+	}
+	return 0;
+}
+
+int gw_plot_begin(struct gw_plot *p)
+{
+	const struct gw_plot_args *a = p->a;
+	const char *base = strrchr(a->input, '/');
+	char err[GW_ERR_MAX], title[512];
+
+	if (gw_gp_begin(a->output, a->width, a->height, a->data_dir, &p->g, err) < 0) {
+		fprintf(stderr, GW_PLOT_WHO ": %s\n", err);
+		return 1;
+	}
+	p->sc = gw_gp_script(p->g);
+	if (!a->title)
+		snprintf(title, sizeof title, "%s: %s", a->kind, base ? base + 1 : a->input);
+	gw_gp_quote(a->title ? a->title : title, p->title, sizeof p->title);
+	return 0;
+}
+
+FILE *gw_plot_data(struct gw_plot *p, const char *name)
 {
 	char err[GW_ERR_MAX];
-	int r = gw_gp_run(g, err);
+	FILE *f = gw_gp_data(p->g, name, err);
 
-	gw_gp_end(g);
+	if (!f)
+		fprintf(stderr, GW_PLOT_WHO ": %s\n", err);
+	return f;
+}
+
+int gw_plot_finish(struct gw_plot *p)
+{
+	char err[GW_ERR_MAX];
+	int r = gw_gp_run(p->g, err);
+
+	gw_gp_end(p->g);
+	p->g = NULL;
+	p->sc = NULL;
 	if (r < 0) {
 		fprintf(stderr, GW_PLOT_WHO ": %s\n", err);
 		return 1;
@@ -27,23 +77,14 @@ int gw_plot_finish(struct gw_gp *g)
 	return 0;
 }
 
-int gw_plot_open(const struct gw_plot_args *a, struct gw_gp **g)
+void gw_plot_close(struct gw_plot *p)
 {
-	char err[GW_ERR_MAX];
-
-	if (gw_gp_begin(a->output, a->width, a->height, a->data_dir, g, err) < 0) {
-		fprintf(stderr, GW_PLOT_WHO ": %s\n", err);
-		return 1;
-	}
-	return 0;
-}
-
-FILE *gw_plot_data(struct gw_gp *g, const char *name)
-{
-	char err[GW_ERR_MAX];
-	FILE *f = gw_gp_data(g, name, err);
-
-	if (!f)
-		fprintf(stderr, GW_PLOT_WHO ": %s\n", err);
-	return f;
+	gw_gp_end(p->g);
+	p->g = NULL;
+	if (p->has_rec)
+		gw_filerun_close(&p->rec);
+	p->has_rec = false;
+	if (p->in)
+		fclose(p->in);
+	p->in = NULL;
 }

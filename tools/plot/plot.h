@@ -1,8 +1,8 @@
 /* gearwatch plot, one file per kind of picture (spectrum.c, ordermap.c, signal.c, tsa.c,
- * tvms.c, trend.c), each a function of the parsed command line (tools/cmd_plot.c) that
- * computes its numbers, writes them as data files beside a gnuplot script (plot_gp.h) and
- * returns the command's exit status with any message printed. This header holds what they
- * share: the arguments and the common steps of a picture. */
+ * tvms.c, trend.c). The command (tools/cmd_plot.c) parses the options and opens the input;
+ * the kind computes its numbers, writes them as data files beside a gnuplot script
+ * (plot_gp.h) and returns the command's exit status with any message printed. This header
+ * holds what they share: the arguments and the common steps of a picture. */
 #ifndef GW_PLOT_H
 #define GW_PLOT_H
 
@@ -10,6 +10,7 @@
 #include <stddef.h>
 #include <stdio.h>
 
+#include "../filerun.h"
 #include "../plot_gp.h"
 
 #define GW_PLOT_WHO "gearwatch plot"
@@ -31,23 +32,43 @@ struct gw_plot_args {
 	int n_features;
 };
 
-/* --title, else "KIND: INPUT's file name", in buf. */
-const char *gw_plot_title(const struct gw_plot_args *a, char *buf, size_t size);
+/* One picture in the making: its input, opened by the command for the kind (a recording,
+ * or a text file for tvms and trend), and once gw_plot_begin has run, gnuplot's directory and
+ * script with the title ready to use. gw_plot_close frees whatever is open. */
+struct gw_plot {
+	const struct gw_plot_args *a;
+	struct gw_filerun rec;     /* recording kinds */
+	bool has_rec;
+	int sensor;                /* index into rec.cfg.sensor of --sensor (default the first) */
+	FILE *in;                  /* text kinds */
+	struct gw_gp *g;           /* from gw_plot_begin to gw_plot_finish */
+	FILE *sc;                  /* g's script */
+	char title[600];           /* --title, else "KIND: INPUT's file name", quoted for gnuplot */
+};
 
-/* Start the picture (--output, --size, --data); 0 or 1 with the message printed. */
-int gw_plot_open(const struct gw_plot_args *a, struct gw_gp **g);
+/* Open a->input as a recording with a->config and find a->sensor in it; or as a text file.
+ * 0, or an exit status with the message printed; p is ready for gw_plot_close either way. */
+int gw_plot_open_recording(struct gw_plot *p, const struct gw_plot_args *a);
+int gw_plot_open_text(struct gw_plot *p, const struct gw_plot_args *a);
+
+/* Start the picture (--output, --size, --data): p->g, p->sc, p->title. 0 or 1 with the
+ * message printed. */
+int gw_plot_begin(struct gw_plot *p);
 
 /* A data file of the picture, or NULL with the message printed. */
-FILE *gw_plot_data(struct gw_gp *g, const char *name);
+FILE *gw_plot_data(struct gw_plot *p, const char *name);
 
-/* Common end of every kind: run gnuplot, report, clean up (g is freed). 0 or 1. */
-int gw_plot_finish(struct gw_gp *g);
+/* Run gnuplot on the script and end the picture. 0 or 1 with the message printed. */
+int gw_plot_finish(struct gw_plot *p);
 
-int gw_plot_spectrum(const struct gw_plot_args *a);
-int gw_plot_ordermap(const struct gw_plot_args *a);
-int gw_plot_signal(const struct gw_plot_args *a);
-int gw_plot_tsa(const struct gw_plot_args *a);
-int gw_plot_tvms(const struct gw_plot_args *a);
-int gw_plot_trend(const struct gw_plot_args *a);
+void gw_plot_close(struct gw_plot *p);
+
+/* The kinds: the picture of p's input. 0 or an exit status with the message printed. */
+int gw_plot_spectrum(struct gw_plot *p);
+int gw_plot_ordermap(struct gw_plot *p);
+int gw_plot_signal(struct gw_plot *p);
+int gw_plot_tsa(struct gw_plot *p);
+int gw_plot_tvms(struct gw_plot *p);
+int gw_plot_trend(struct gw_plot *p);
 
 #endif

@@ -64,79 +64,70 @@ out:
 	return st;
 }
 
-int gw_plot_signal(const struct gw_plot_args *a)
+int gw_plot_signal(struct gw_plot *p)
 {
-	struct gw_filerun rec;
+	const struct gw_plot_args *a = p->a;
+	struct gw_filerun *rec = &p->rec;
 	struct gw_kinematics kin;
-	struct gw_gp *g = NULL;
 	float *buf = NULL;
-	char tbuf[512], q[600];
 	double input_hz = 0;
 	FILE *f, *sc;
-	int st = gw_filerun_open(a->input, a->config, &rec), idx;
-
-	if (st)
-		return st;
-	st = 2;
-	idx = gw_filerun_sensor(&rec, a->sensor, GW_PLOT_WHO);
-	if (idx < 0)
-		goto out;
-	st = 1;
-	const struct gw_sensor_cfg *sens = &rec.cfg.sensor[idx];
-	const double dur_s = (double)rec.frames / rec.rate_hz;
+	int st = 1;
+	const struct gw_sensor_cfg *sens = &rec->cfg.sensor[p->sensor];
+	const double dur_s = (double)rec->frames / rec->rate_hz;
 
 	if (a->from_s >= dur_s) {
-		fprintf(stderr, GW_PLOT_WHO ": --from %g: %s lasts %.3f s\n", a->from_s, rec.path,
+		fprintf(stderr, GW_PLOT_WHO ": --from %g: %s lasts %.3f s\n", a->from_s, rec->path,
 			dur_s);
 		st = 2;
 		goto out;
 	}
-	const int64_t f0 = (int64_t)(a->from_s * rec.rate_hz);
-	int64_t nf = (int64_t)(a->duration_s * rec.rate_hz);
+	const int64_t f0 = (int64_t)(a->from_s * rec->rate_hz);
+	int64_t nf = (int64_t)(a->duration_s * rec->rate_hz);
 
-	if (f0 + nf > rec.frames)
-		nf = rec.frames - f0;
-	if (!rec.cfg.has_tacho ||
-	    tacho_input_hz(&rec, a->from_s, a->from_s + (double)nf / rec.rate_hz, &input_hz) < 0 ||
-	    gw_kin_compute(&rec.cfg.gearbox, input_hz, &kin) < 0) {
+	if (f0 + nf > rec->frames)
+		nf = rec->frames - f0;
+	if (!rec->cfg.has_tacho ||
+	    tacho_input_hz(rec, a->from_s, a->from_s + (double)nf / rec->rate_hz, &input_hz) < 0 ||
+	    gw_kin_compute(&rec->cfg.gearbox, input_hz, &kin) < 0) {
 		fprintf(stderr, GW_PLOT_WHO ": %s: no tacho speed over %g..%g s (the tacho must lock: "
-			"three consistent pulses)\n", rec.path, a->from_s, a->from_s + a->duration_s);
+			"three consistent pulses)\n", rec->path, a->from_s, a->from_s + a->duration_s);
 		goto out;
 	}
 	unsigned faults = a->faults;
 
 	if (!a->faults_given) {
 		faults = 0;
-		if (strstr(rec.condition, "crack") || strstr(rec.condition, "sun") ||
-		    strstr(rec.condition, "both"))
+		if (strstr(rec->condition, "crack") || strstr(rec->condition, "sun") ||
+		    strstr(rec->condition, "both"))
 			faults |= GW_PLOT_FAULT_SUN;
-		if (strstr(rec.condition, "spall") || strstr(rec.condition, "planet") ||
-		    strstr(rec.condition, "both"))
+		if (strstr(rec->condition, "spall") || strstr(rec->condition, "planet") ||
+		    strstr(rec->condition, "both"))
 			faults |= GW_PLOT_FAULT_PLANET;
 		if (!faults)
 			faults = GW_PLOT_FAULT_SUN | GW_PLOT_FAULT_PLANET;
 	}
-	buf = malloc(sizeof *buf * (size_t)(nf * rec.channels));
-	if (!buf || gw_filerun_seek(&rec, f0) < 0 || gw_filerun_read(&rec, buf, nf) != nf) {
-		fprintf(stderr, GW_PLOT_WHO ": %s: cannot read %lld frames at %lld\n", rec.path,
+	buf = malloc(sizeof *buf * (size_t)(nf * rec->channels));
+	if (!buf || gw_filerun_seek(rec, f0) < 0 || gw_filerun_read(rec, buf, nf) != nf) {
+		fprintf(stderr, GW_PLOT_WHO ": %s: cannot read %lld frames at %lld\n", rec->path,
 			(long long)nf, (long long)f0);
 		goto out;
 	}
-	if (gw_plot_open(a, &g))
+	if (gw_plot_begin(p))
 		goto out;
-	f = gw_plot_data(g, "signal.dat");
+	f = gw_plot_data(p, "signal.dat");
 	if (!f)
 		goto out;
 	const double ms2_per_v = GW_PLOT_G_MS2 / (sens->sensitivity_mv_per_g * 1e-3);
 	int64_t ipeak = 0;
 
-	fprintf(f, "# %s %s: time_s acceleration_m/s^2 (input %.3f rpm)\n", rec.path, sens->name,
+	fprintf(f, "# %s %s: time_s acceleration_m/s^2 (input %.3f rpm)\n", rec->path, sens->name,
 		input_hz * 60);
 	for (int64_t i = 0; i < nf; i++) {
-		const double v = buf[i * rec.channels + sens->channel] * ms2_per_v;
+		const double v = buf[i * rec->channels + sens->channel] * ms2_per_v;
 
-		fprintf(f, "%.6f %.5e\n", a->from_s + (double)i / rec.rate_hz, v);
-		if (fabs(v) > fabs(buf[ipeak * rec.channels + sens->channel] * ms2_per_v))
+		fprintf(f, "%.6f %.5e\n", a->from_s + (double)i / rec->rate_hz, v);
+		if (fabs(v) > fabs(buf[ipeak * rec->channels + sens->channel] * ms2_per_v))
 			ipeak = i;
 	}
 	fclose(f);
@@ -147,20 +138,20 @@ int gw_plot_signal(const struct gw_plot_args *a)
 	};
 	const double hz[3] = { kin.sun_fault_hz, kin.planet_fault_hz, kin.ring_fault_hz };
 
-	sc = gw_gp_script(g);
+	sc = p->sc;
 	for (int k = 0; k < 3; k++) {
 		char name[32];
 
 		if (!(faults & fl[k].bit))
 			continue;
 		snprintf(name, sizeof name, "period_%s.dat", fl[k].name);
-		f = gw_plot_data(g, name);
+		f = gw_plot_data(p, name);
 		if (!f)
 			goto out;
 		/* the marks are anchored at the strongest sample of the window, where the impact of
 		 * a local fault is most likely, and repeat every fault period both ways */
-		const double period = 1 / hz[k], t_peak = a->from_s + (double)ipeak / rec.rate_hz;
-		const double t_end = a->from_s + (double)nf / rec.rate_hz;
+		const double period = 1 / hz[k], t_peak = a->from_s + (double)ipeak / rec->rate_hz;
+		const double t_end = a->from_s + (double)nf / rec->rate_hz;
 
 		fprintf(f, "# %s fault period %.6f s (%.4f Hz at %.3f rpm): mark times_s\n",
 			fl[k].name, period, hz[k], input_hz * 60);
@@ -171,16 +162,16 @@ int gw_plot_signal(const struct gw_plot_args *a)
 			fprintf(f, "%.6f\n", first + (double)i * period);
 		fclose(f);
 	}
-	fprintf(sc, "set title %s\n", gw_gp_quote(gw_plot_title(a, tbuf, sizeof tbuf), q, sizeof q));
+	fprintf(sc, "set title %s\n", p->title);
 	fprintf(sc, "set xlabel 'time (s)'\nset ylabel '%s acceleration (m/s²)'\n", sens->name);
 	fprintf(sc, "set label 1 '%.1f rpm%s%s' at graph 0.01, graph 0.96 font ',8'\n",
-		input_hz * 60, rec.condition[0] ? ", condition " : "", rec.condition);
+		input_hz * 60, rec->condition[0] ? ", condition " : "", rec->condition);
 	fprintf(sc, "set xrange [%g:%g]\nset offsets 0, 0, graph 0.08, graph 0.08\n", a->from_s,
-		a->from_s + (double)nf / rec.rate_hz);
+		a->from_s + (double)nf / rec->rate_hz);
 	/* the period marks run on y2 = [0:1], the full height */
 	fprintf(sc, "set y2range [0:1]\nunset y2tics\n");
 	fprintf(sc, "plot %s using 1:2 with lines lc rgb '#444444' lw 0.6 title 'signal'",
-		gw_gp_file(g, "signal.dat"));
+		gw_gp_file(p->g, "signal.dat"));
 	for (int k = 0; k < 3; k++) {
 		char name[32];
 
@@ -188,14 +179,11 @@ int gw_plot_signal(const struct gw_plot_args *a)
 			continue;
 		snprintf(name, sizeof name, "period_%s.dat", fl[k].name);
 		fprintf(sc, ", \\\n  %s using 1:(0):(0):(1) axes x1y2 with vectors nohead dt 2 "
-			    "lc rgb '%s' title '%s'", gw_gp_file(g, name), fl[k].colour, fl[k].label);
+			    "lc rgb '%s' title '%s'", gw_gp_file(p->g, name), fl[k].colour, fl[k].label);
 	}
 	fprintf(sc, "\n");
-	st = gw_plot_finish(g);
-	g = NULL;
+	st = gw_plot_finish(p);
 out:
 	free(buf);
-	gw_gp_end(g);
-	gw_filerun_close(&rec);
 	return st;
 }

@@ -25,24 +25,20 @@ static double bin_peak(const double *amp, size_t n, double step, double x)
 	return best;
 }
 
-int gw_plot_spectrum(const struct gw_plot_args *a)
+int gw_plot_spectrum(struct gw_plot *p)
 {
-	struct gw_filerun rec;
+	const struct gw_plot_args *a = p->a;
+	struct gw_filerun *rec = &p->rec;
 	struct gw_filerun_spectrum s;
 	struct gw_kinematics kin;
-	struct gw_gp *g = NULL;
-	char tbuf[512], q[600];
 	FILE *f, *sc;
-	int st = gw_filerun_open(a->input, a->config, &rec);
+	int st = gw_filerun_spectrum(rec, rec->cfg.sensor[p->sensor].name, NULL, &s, GW_PLOT_WHO);
 
 	if (st)
-		return st;
-	st = gw_filerun_spectrum(&rec, a->sensor, NULL, &s, GW_PLOT_WHO);
-	if (st)
-		goto out_rec;
+		goto out;
 	st = 1;
-	if (gw_kin_compute(&rec.cfg.gearbox, s.rpm_mean / 60, &kin) < 0) {
-		fprintf(stderr, GW_PLOT_WHO ": %s: gearbox geometry is invalid\n", rec.cfg.path);
+	if (gw_kin_compute(&rec->cfg.gearbox, s.rpm_mean / 60, &kin) < 0) {
+		fprintf(stderr, GW_PLOT_WHO ": %s: gearbox geometry is invalid\n", rec->cfg.path);
 		goto out;
 	}
 	/* x axis: reference orders, or Hz = carrier orders * carrier Hz */
@@ -62,12 +58,12 @@ int gw_plot_spectrum(const struct gw_plot_args *a)
 	} else if (!(hi > 0)) {
 		hi = s.max_order;
 	}
-	if (gw_plot_open(a, &g))
+	if (gw_plot_begin(p))
 		goto out;
-	f = gw_plot_data(g, "spectrum.dat");
+	f = gw_plot_data(p, "spectrum.dat");
 	if (!f)
 		goto out;
-	fprintf(f, "# %s %s, %zu blocks, %.2f rpm; %s  amplitude_m/s^2\n", rec.path, s.sensor,
+	fprintf(f, "# %s %s, %zu blocks, %.2f rpm; %s  amplitude_m/s^2\n", rec->path, s.sensor,
 		s.blocks, s.rpm_mean, a->frequency ? "frequency_Hz" : "order");
 	for (size_t i = 0; i < n; i++) {
 		const double x = (double)i * step;
@@ -76,13 +72,13 @@ int gw_plot_spectrum(const struct gw_plot_args *a)
 			fprintf(f, "%.6f %.6e\n", x, amp[i] > 1e-12 ? amp[i] : 1e-12);
 	}
 	fclose(f);
-	f = gw_plot_data(g, "mesh.dat");
+	f = gw_plot_data(p, "mesh.dat");
 	if (!f)
 		goto out;
 	fprintf(f, "# mesh harmonic m, position (%s), carrier order m*Zr, amplitude_m/s^2\n",
 		a->frequency ? "Hz" : "reference order");
 	for (int m = 1; m <= s.n_mesh; m++) {
-		const double co = (double)m * rec.cfg.gearbox.zr, x = co * x_per_carrier;
+		const double co = (double)m * rec->cfg.gearbox.zr, x = co * x_per_carrier;
 
 		fprintf(f, "%d %.6f %.4f %.6e\n", m, x, co,
 			a->frequency ? bin_peak(amp, n, step, x) : s.mesh_amp[m - 1]);
@@ -92,7 +88,7 @@ int gw_plot_spectrum(const struct gw_plot_args *a)
 		char name[40];
 
 		snprintf(name, sizeof name, "family_%s.dat", gw_family_name((enum gw_family)fam));
-		f = gw_plot_data(g, name);
+		f = gw_plot_data(p, name);
 		if (!f)
 			goto out;
 		fprintf(f, "# %s family: position (%s), carrier order, m, k, j, amplitude_m/s^2, "
@@ -108,8 +104,8 @@ int gw_plot_spectrum(const struct gw_plot_args *a)
 		}
 		fclose(f);
 	}
-	sc = gw_gp_script(g);
-	fprintf(sc, "set title %s\n", gw_gp_quote(gw_plot_title(a, tbuf, sizeof tbuf), q, sizeof q));
+	sc = p->sc;
+	fprintf(sc, "set title %s\n", p->title);
 	fprintf(sc, "set xlabel '%s'\n", a->frequency ? "frequency (Hz)" :
 		s.ref == GW_SHAFT_CARRIER ? "order (carrier revolutions)" :
 		"order (input shaft revolutions)");
@@ -121,7 +117,7 @@ int gw_plot_spectrum(const struct gw_plot_args *a)
 	fprintf(sc, "set label 1 '%s, %.1f rpm, %zu block%s' at graph 0.01, graph 0.96 font ',8'\n",
 		s.sensor, s.rpm_mean, s.blocks, s.blocks == 1 ? "" : "s");
 	for (int m = 1; m <= s.n_mesh; m++) {
-		const double x = (double)m * rec.cfg.gearbox.zr * x_per_carrier;
+		const double x = (double)m * rec->cfg.gearbox.zr * x_per_carrier;
 
 		if (x < lo || x > hi)
 			continue;
@@ -131,22 +127,18 @@ int gw_plot_spectrum(const struct gw_plot_args *a)
 			m + 1, m, x);
 	}
 	fprintf(sc, "plot %s using 1:2 with lines lc rgb '#444444' lw 0.8 title '%s'",
-		gw_gp_file(g, "spectrum.dat"), a->frequency ? "spectrum" : "order spectrum");
+		gw_gp_file(p->g, "spectrum.dat"), a->frequency ? "spectrum" : "order spectrum");
 	for (int fam = 0; fam < GW_FAMILY_COUNT; fam++) {
 		char name[40];
 
 		snprintf(name, sizeof name, "family_%s.dat", gw_family_name((enum gw_family)fam));
 		fprintf(sc, ", \\\n  %s using 1:6 with points pt 7 ps 0.6 lc rgb '%s' title '%s'",
-			gw_gp_file(g, name), family_colour[fam], family_label[fam]);
+			gw_gp_file(p->g, name), family_colour[fam], family_label[fam]);
 	}
 	fprintf(sc, ", \\\n  %s using 2:4 with points pt 6 ps 1.2 lc rgb 'black' title "
-		    "'mesh harmonics m·Zr'\n", gw_gp_file(g, "mesh.dat"));
-	st = gw_plot_finish(g);
-	g = NULL;
+		    "'mesh harmonics m·Zr'\n", gw_gp_file(p->g, "mesh.dat"));
+	st = gw_plot_finish(p);
 out:
-	gw_gp_end(g);
 	gw_filerun_spectrum_free(&s);
-out_rec:
-	gw_filerun_close(&rec);
 	return st;
 }

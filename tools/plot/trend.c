@@ -1,7 +1,6 @@
 /* gearwatch plot trend: features and alarm state over time, from the daemon's event log or a
  * subscriber's capture. */
 #define _GNU_SOURCE /* strptime, timegm */
-#include <errno.h>
 #include <jansson.h>
 #include <math.h>
 #include <stdio.h>
@@ -99,23 +98,19 @@ static bool message_value(const json_t *m, const char *name, bool rules_values, 
 	return found;
 }
 
-int gw_plot_trend(const struct gw_plot_args *a)
+int gw_plot_trend(struct gw_plot *p)
 {
-	FILE *in = fopen(a->input, "r"), *sf = NULL, *df[GW_PLOT_MAX_TREND] = { 0 }, *sc;
+	const struct gw_plot_args *a = p->a;
+	FILE *in = p->in, *sf = NULL, *df[GW_PLOT_MAX_TREND] = { 0 }, *sc;
 	const char *feat[GW_PLOT_MAX_TREND];
-	char *owned[GW_PLOT_MAX_TREND] = { 0 }, tbuf[512], q[600], line[1 << 16];
+	char *owned[GW_PLOT_MAX_TREND] = { 0 }, q[600], line[1 << 16];
 	double alert[GW_PLOT_MAX_TREND], danger[GW_PLOT_MAX_TREND];
 	double t0 = NAN, t_last = 0, seg_from = 0;
 	int nf = a->n_features, st = 1, last_level = -1;
 	bool rules_values = true;
 	size_t n_points[GW_PLOT_MAX_TREND] = { 0 }, n_msgs = 0, n_state = 0;
 	long lineno = 0;
-	struct gw_gp *g = NULL;
 
-	if (!in) {
-		fprintf(stderr, GW_PLOT_WHO ": %s: %s\n", a->input, strerror(errno));
-		return 1;
-	}
 	for (int i = 0; i < nf; i++)
 		feat[i] = a->feature[i];
 	for (int i = 0; i < GW_PLOT_MAX_TREND; i++)
@@ -173,9 +168,9 @@ int gw_plot_trend(const struct gw_plot_args *a)
 			"name one with --feature\n", a->input);
 		goto out;
 	}
-	if (gw_plot_open(a, &g))
+	if (gw_plot_begin(p))
 		goto out;
-	sf = gw_plot_data(g, "state.dat");
+	sf = gw_plot_data(p, "state.dat");
 	if (!sf)
 		goto out;
 	fprintf(sf, "# alarm state segments: from_s to_s (from the first message) state (0 ok, "
@@ -184,7 +179,7 @@ int gw_plot_trend(const struct gw_plot_args *a)
 		char name[32];
 
 		snprintf(name, sizeof name, "trend_%d.dat", i);
-		df[i] = gw_plot_data(g, name);
+		df[i] = gw_plot_data(p, name);
 		if (!df[i])
 			goto out;
 		fprintf(df[i], "# %s: time_s value\n", feat[i]);
@@ -250,9 +245,8 @@ int gw_plot_trend(const struct gw_plot_args *a)
 			a->input, a->stream_time ? " or stream_time_s" : "");
 		goto out;
 	}
-	sc = gw_gp_script(g);
-	fprintf(sc, "set multiplot title %s font ',10'\n",
-		gw_gp_quote(gw_plot_title(a, tbuf, sizeof tbuf), q, sizeof q));
+	sc = p->sc;
+	fprintf(sc, "set multiplot title %s font ',10'\n", p->title);
 	fprintf(sc, "set lmargin 10\nset rmargin 3\nset xrange [0:%g]\n", t_last > 0 ? t_last : 1);
 	fprintf(sc, "set origin 0,0.28\nset size 1,0.66\nset format x ''\nset ylabel 'value'\n"
 		    "set key outside bottom center horizontal font ',8'\n");
@@ -266,7 +260,7 @@ int gw_plot_trend(const struct gw_plot_args *a)
 		if (n_points[i] == 0)
 			continue;
 		fprintf(sc, "%s%s using 1:2 with linespoints pt 7 ps 0.4 lw 1.2 title %s",
-			drawn++ ? ", \\\n  " : "", gw_gp_file(g, name),
+			drawn++ ? ", \\\n  " : "", gw_gp_file(p->g, name),
 			gw_gp_quote(feat[i], q, sizeof q));
 		if (isfinite(alert[i]))
 			fprintf(sc, ", \\\n  %.6g with lines dt 2 lc rgb '#e0a000' title 'alert %s', "
@@ -283,13 +277,12 @@ int gw_plot_trend(const struct gw_plot_args *a)
 			    "set cbrange [0:2]\nunset colorbox\n"
 			    "plot %s using (($1+$2)/2):3:(($2-$1)/2):(0.3):3 with boxxyerror "
 			    "fs solid 1 noborder lc palette\n",
-			gw_gp_file(g, "state.dat"));
+			gw_gp_file(p->g, "state.dat"));
 	else
 		fprintf(sc, "set label 5 'no state in the input' at graph 0.4, graph 0.5\n"
 			    "plot NaN notitle\n");
 	fprintf(sc, "unset multiplot\n");
-	st = gw_plot_finish(g);
-	g = NULL;
+	st = gw_plot_finish(p);
 out:
 	if (sf)
 		fclose(sf);
@@ -298,7 +291,5 @@ out:
 			fclose(df[i]);
 		free(owned[i]);
 	}
-	gw_gp_end(g);
-	fclose(in);
 	return st;
 }

@@ -10,73 +10,64 @@
 #include "dsp/tsa.h"
 #include "plot.h"
 
-int gw_plot_tsa(const struct gw_plot_args *a)
+int gw_plot_tsa(struct gw_plot *p)
 {
-	struct gw_filerun rec;
+	const struct gw_plot_args *a = p->a;
+	struct gw_filerun *rec = &p->rec;
 	struct gw_kinematics kin;
 	struct gw_tacho_opts to;
 	struct gw_cot_opts co = { 0 };
 	struct gw_tacho *t = NULL;
 	struct gw_cot *cot = NULL;
-	struct gw_gp *g = NULL;
 	float *buf = NULL, *x = NULL, y[256];
 	double *avg = NULL, *planets = NULL, *work = NULL;
-	char tbuf[512], q[600];
 	FILE *f, *sc;
-	int st = gw_filerun_open(a->input, a->config, &rec), idx;
-
-	if (st)
-		return st;
-	st = 2;
-	idx = gw_filerun_sensor(&rec, a->sensor, GW_PLOT_WHO);
-	if (idx < 0)
-		goto out;
-	st = 1;
-	const struct gw_sensor_cfg *sens = &rec.cfg.sensor[idx];
-	const struct gw_gearbox *gb = &rec.cfg.gearbox;
+	int st = 1;
+	const struct gw_sensor_cfg *sens = &rec->cfg.sensor[p->sensor];
+	const struct gw_gearbox *gb = &rec->cfg.gearbox;
 	const int spr = 1024;   /* 1024 per carrier rev: mesh harmonics 1..3 (65..195) and sidebands */
 	const double n_rev_cap = a->revs > 0 ? a->revs : 1e9;
 
-	if (!rec.cfg.has_tacho) {
-		fprintf(stderr, GW_PLOT_WHO ": %s: no tacho channel in %s or the sidecar\n", rec.path,
-			rec.cfg.path);
+	if (!rec->cfg.has_tacho) {
+		fprintf(stderr, GW_PLOT_WHO ": %s: no tacho channel in %s or the sidecar\n", rec->path,
+			rec->cfg.path);
 		goto out;
 	}
 	gw_kin_compute(gb, 1, &kin);
 	gw_tacho_opts_default(&to);
-	to.rate_hz = rec.rate_hz;
-	to.threshold_v = rec.cfg.tacho.threshold_v;
-	to.hysteresis_v = rec.cfg.tacho.hysteresis_v;
-	to.pulses_per_rev = rec.cfg.tacho.pulses_per_rev;
+	to.rate_hz = rec->rate_hz;
+	to.threshold_v = rec->cfg.tacho.threshold_v;
+	to.hysteresis_v = rec->cfg.tacho.hysteresis_v;
+	to.pulses_per_rev = rec->cfg.tacho.pulses_per_rev;
 	/* the carrier is the averaged shaft: carrier revolutions per tacho-shaft revolution */
-	to.ratio = rec.cfg.tacho.shaft == GW_SHAFT_CARRIER ? 1 : fabs(kin.orders_input.carrier);
-	co.rate_hz = rec.rate_hz;
+	to.ratio = rec->cfg.tacho.shaft == GW_SHAFT_CARRIER ? 1 : fabs(kin.orders_input.carrier);
+	co.rate_hz = rec->rate_hz;
 	co.n_channels = 1;
 	co.samples_per_rev = spr;
 	co.max_order = 0.4 * spr;
 	co.history_s = 30; /* the carrier turns slowly: 3 Hz at 890 rpm */
-	size_t cap_revs = (size_t)fmin(n_rev_cap, (double)rec.frames / rec.rate_hz * 100 + 2);
+	size_t cap_revs = (size_t)fmin(n_rev_cap, (double)rec->frames / rec->rate_hz * 100 + 2);
 	size_t n_x = 0;
 
 	if (gw_tacho_new(&to, &t) < 0 || gw_cot_new(&co, &cot) < 0) {
-		fprintf(stderr, GW_PLOT_WHO ": %s: cannot track the carrier at %g Hz\n", rec.path,
-			rec.rate_hz);
+		fprintf(stderr, GW_PLOT_WHO ": %s: cannot track the carrier at %g Hz\n", rec->path,
+			rec->rate_hz);
 		goto out;
 	}
-	buf = malloc(sizeof *buf * 4096 * (size_t)rec.channels);
+	buf = malloc(sizeof *buf * 4096 * (size_t)rec->channels);
 	x = malloc(sizeof *x * (cap_revs + 1) * spr);
 	if (!buf || !x)
 		goto out;
 	uint64_t epoch = gw_cot_epoch(cot);
 
 	for (;;) {
-		int64_t n = gw_filerun_read(&rec, buf, 4096);
+		int64_t n = gw_filerun_read(rec, buf, 4096);
 		const int map = sens->channel;
 
 		if (n <= 0)
 			break;
-		gw_tacho_push(t, buf + rec.cfg.tacho.channel, (size_t)n, (size_t)rec.channels);
-		gw_cot_push(cot, buf, (size_t)n, (size_t)rec.channels, &map);
+		gw_tacho_push(t, buf + rec->cfg.tacho.channel, (size_t)n, (size_t)rec->channels);
+		gw_cot_push(cot, buf, (size_t)n, (size_t)rec->channels, &map);
 		size_t got;
 
 		while ((got = gw_cot_run(cot, t, y, NULL, sizeof y / sizeof y[0])) > 0) {
@@ -97,7 +88,7 @@ int gw_plot_tsa(const struct gw_plot_args *a)
 
 	if (n_revs < 2) {
 		fprintf(stderr, GW_PLOT_WHO ": %s: %zu carrier revolutions tracked; the average needs 2 "
-			"or more\n", rec.path, n_revs);
+			"or more\n", rec->path, n_revs);
 		goto out;
 	}
 	const size_t spr_out = 512;  /* per planet (and sun) revolution: 21 per planet tooth */
@@ -108,7 +99,7 @@ int gw_plot_tsa(const struct gw_plot_args *a)
 	 * angle k Zs / (Zs + Zr), k = round(pulse time x input speed) */
 	double carrier0_rev = 0;
 
-	if (rec.cfg.tacho.shaft == GW_SHAFT_INPUT) {
+	if (rec->cfg.tacho.shaft == GW_SHAFT_INPUT) {
 		double t0 = gw_tacho_known_from(t), revs, rate;
 
 		if (isfinite(t0) && gw_tacho_angle(t, t0, &revs, &rate) == 0 && rate > 0) {
@@ -133,54 +124,52 @@ int gw_plot_tsa(const struct gw_plot_args *a)
 	gw_tsa_average(x, spr, n_revs, avg);
 	if (gw_tsa_planets(x, spr, n_revs, &po, planets, planets + (size_t)np * spr_out, work) < 0) {
 		fprintf(stderr, GW_PLOT_WHO ": %s: the planet separation refuses %d planets of %d "
-			"teeth\n", rec.path, np, gb->zp);
+			"teeth\n", rec->path, np, gb->zp);
 		goto out;
 	}
-	if (gw_plot_open(a, &g))
+	if (gw_plot_begin(p))
 		goto out;
-	f = gw_plot_data(g, "tsa.dat");
+	f = gw_plot_data(p, "tsa.dat");
 	if (!f)
 		goto out;
 	fprintf(f, "# %s %s: carrier angle_deg, carrier TSA m/s^2 (%zu carrier revolutions)\n",
-		rec.path, sens->name, n_revs);
+		rec->path, sens->name, n_revs);
 	for (int i = 0; i < spr; i++)
 		fprintf(f, "%.4f %.5e\n", 360.0 * i / spr, avg[i]);
 	fclose(f);
-	f = gw_plot_data(g, "planets.dat");
+	f = gw_plot_data(p, "planets.dat");
 	if (!f)
 		goto out;
 	fprintf(f, "# %s %s: McFadden planet separation (gw_tsa_planets): own angle_deg (of the "
 		   "planet, of the sun), planet 1..%d averages m/s^2, sun average m/s^2\n",
-		rec.path, sens->name, np);
+		rec->path, sens->name, np);
 	for (size_t i = 0; i < spr_out; i++) {
 		fprintf(f, "%.4f", 360.0 * (double)i / (double)spr_out);
-		for (int p = 0; p <= np; p++)
-			fprintf(f, " %.5e", planets[(size_t)p * spr_out + i]);
+		for (int k = 0; k <= np; k++)
+			fprintf(f, " %.5e", planets[(size_t)k * spr_out + i]);
 		fputc('\n', f);
 	}
 	fclose(f);
-	sc = gw_gp_script(g);
-	fprintf(sc, "set multiplot layout %d,1 title %s font ',10'\n", np + 2,
-		gw_gp_quote(gw_plot_title(a, tbuf, sizeof tbuf), q, sizeof q));
+	sc = p->sc;
+	fprintf(sc, "set multiplot layout %d,1 title %s font ',10'\n", np + 2, p->title);
 	fprintf(sc, "set xrange [0:360]\nset xtics 45 format '%%g°'\nunset xlabel\n"
 		    "set lmargin 10\nset tmargin 1\nset bmargin 1.5\nset key top right font ',8'\n"
 		    "set ylabel 'm/s²' font ',8'\nset ytics font ',7'\n");
 	fprintf(sc, "plot %s using 1:2 with lines lc rgb '#444444' title 'carrier TSA, %s, %zu "
-		    "carrier revs (x: carrier angle)'\n", gw_gp_file(g, "tsa.dat"), sens->name, n_revs);
-	for (int p = 0; p <= np; p++) {
+		    "carrier revs (x: carrier angle)'\n", gw_gp_file(p->g, "tsa.dat"), sens->name, n_revs);
+	for (int k = 0; k <= np; k++) {
 		char label[64];
 
-		if (p < np)
-			snprintf(label, sizeof label, "planet %d (x: planet angle, %d teeth)", p + 1, gb->zp);
+		if (k < np)
+			snprintf(label, sizeof label, "planet %d (x: planet angle, %d teeth)", k + 1, gb->zp);
 		else
 			snprintf(label, sizeof label, "sun (x: sun angle, %d teeth)", gb->zs);
 		fprintf(sc, "plot %s using 1:%d with lines lc rgb '%s' title '%s'\n",
-			gw_gp_file(g, "planets.dat"), 2 + p,
-			p == np ? "#2ca02c" : p == 0 ? "#d62728" : "#1f77b4", label);
+			gw_gp_file(p->g, "planets.dat"), 2 + k,
+			k == np ? "#2ca02c" : k == 0 ? "#d62728" : "#1f77b4", label);
 	}
 	fprintf(sc, "unset multiplot\n");
-	st = gw_plot_finish(g);
-	g = NULL;
+	st = gw_plot_finish(p);
 out:
 	free(avg);
 	free(planets);
@@ -189,7 +178,5 @@ out:
 	free(x);
 	gw_cot_free(cot);
 	gw_tacho_free(t);
-	gw_gp_end(g);
-	gw_filerun_close(&rec);
 	return st;
 }

@@ -1,5 +1,4 @@
 /* gearwatch plot tvms: each mesh's stiffness over time, defect drops marked. */
-#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -22,20 +21,16 @@ static int cmp_double(const void *a, const void *b)
 	return (x > y) - (x < y);
 }
 
-int gw_plot_tvms(const struct gw_plot_args *a)
+int gw_plot_tvms(struct gw_plot *p)
 {
-	FILE *in = fopen(a->input, "r"), *f, *sc;
-	char line[4096], *names[TVMS_MAX_COLS] = { 0 }, tbuf[512], q[600];
+	const struct gw_plot_args *a = p->a;
+	FILE *in = p->in, *f, *sc;
+	char line[4096], *names[TVMS_MAX_COLS] = { 0 }, q[600];
 	int ncol = 0, use[TVMS_MAX_COLS] = { 0 }, st = 1, n_use = 0, n_test = 0;
 	double *v = NULL, *sorted = NULL;
 	size_t rows = 0, cap = 0;
 	long lineno = 1;
-	struct gw_gp *g = NULL;
 
-	if (!in) {
-		fprintf(stderr, GW_PLOT_WHO ": %s: %s\n", a->input, strerror(errno));
-		return 1;
-	}
 	if (!fgets(line, sizeof line, in)) {
 		fprintf(stderr, GW_PLOT_WHO ": %s:1: empty; expected a header row of column names\n",
 			a->input);
@@ -66,12 +61,12 @@ int gw_plot_tvms(const struct gw_plot_args *a)
 		goto out;
 	}
 	while (fgets(line, sizeof line, in)) {
-		char *p = line, *end;
+		char *at = line, *end;
 		double t;
 
 		lineno++;
-		t = strtod(p, &end);
-		if (end == p) {
+		t = strtod(at, &end);
+		if (end == at) {
 			fprintf(stderr, GW_PLOT_WHO ": %s:%ld: expected %d comma-separated numbers\n",
 				a->input, lineno, ncol);
 			goto out;
@@ -90,13 +85,13 @@ int gw_plot_tvms(const struct gw_plot_args *a)
 			v = nv;
 		}
 		for (int c = 0; c < ncol; c++) {
-			v[rows * (size_t)ncol + (size_t)c] = strtod(p, &end);
-			if (end == p || (c + 1 < ncol && *end != ',')) {
+			v[rows * (size_t)ncol + (size_t)c] = strtod(at, &end);
+			if (end == at || (c + 1 < ncol && *end != ',')) {
 				fprintf(stderr, GW_PLOT_WHO ": %s:%ld: expected %d comma-separated "
 					"numbers\n", a->input, lineno, ncol);
 				goto out;
 			}
-			p = end + 1;
+			at = end + 1;
 		}
 		rows++;
 	}
@@ -106,9 +101,9 @@ int gw_plot_tvms(const struct gw_plot_args *a)
 		goto out;
 	}
 	sorted = malloc(sizeof *sorted * rows);
-	if (!sorted || gw_plot_open(a, &g))
+	if (!sorted || gw_plot_begin(p))
 		goto out;
-	f = gw_plot_data(g, "tvms.dat");
+	f = gw_plot_data(p, "tvms.dat");
 	if (!f)
 		goto out;
 	double lvl[TVMS_MAX_COLS][2] = { { 0 } };
@@ -162,9 +157,9 @@ int gw_plot_tvms(const struct gw_plot_args *a)
 		fputc('\n', f);
 	}
 	fclose(f);
-	sc = gw_gp_script(g);
+	sc = p->sc;
 	fprintf(sc, "set multiplot layout %d,1 title %s font ',10'\nset lmargin 12\nunset key\n",
-		n_use, gw_gp_quote(gw_plot_title(a, tbuf, sizeof tbuf), q, sizeof q));
+		n_use, p->title);
 	fprintf(sc, "set style textbox opaque noborder\n");
 	fprintf(sc, "set format x ''\nset format y '%%.1e'\nset ytics font ',7'\n"
 		    "set tmargin 0.6\nset bmargin 0.6\nset offsets 0, 0, graph 0.1, graph 0.1\n");
@@ -194,18 +189,15 @@ int gw_plot_tvms(const struct gw_plot_args *a)
 			drops[c] ? "#d62728" : "#555555");
 		fprintf(sc, "plot %s using 1:%d with steps lc rgb '#444444', '' using 1:($%d*$%d) "
 			    "with points pt 7 ps 0.3 lc rgb '#d62728'\n",
-			gw_gp_file(g, "tvms.dat"), col, col, col + 1);
+			gw_gp_file(p->g, "tvms.dat"), col, col, col + 1);
 		col += 2;
 	}
 	fprintf(sc, "unset multiplot\n");
-	st = gw_plot_finish(g);
-	g = NULL;
+	st = gw_plot_finish(p);
 out:
-	gw_gp_end(g);
 	for (int c = 0; c < ncol; c++)
 		free(names[c]);
 	free(v);
 	free(sorted);
-	fclose(in);
 	return st;
 }
