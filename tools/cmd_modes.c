@@ -23,7 +23,13 @@ static const char usage_text[] =
 
 #define SHOWN_SHARE 0.10 /* bodies below 10 % of a mode's energy are not listed */
 
-int gw_cmd_modes(int argc, char **argv)
+struct modes_args {
+	const char *config;
+	bool json;
+};
+
+/* An exit status, or -1 to go on. */
+static int parse_args(int argc, char **argv, struct modes_args *a)
 {
 	static const struct option options[] = {
 		{ "config", required_argument, NULL, 'c' },
@@ -31,18 +37,16 @@ int gw_cmd_modes(int argc, char **argv)
 		{ "help", no_argument, NULL, 'h' },
 		{ NULL, 0, NULL, 0 },
 	};
-	const char *config = NULL;
-	bool json = false;
 	int opt;
 
 	optind = 1;
 	while ((opt = getopt_long(argc, argv, "c:jh", options, NULL)) != -1) {
 		switch (opt) {
 		case 'c':
-			config = optarg;
+			a->config = optarg;
 			break;
 		case 'j':
-			json = true;
+			a->json = true;
 			break;
 		case 'h':
 			fputs(usage_text, stdout);
@@ -57,14 +61,18 @@ int gw_cmd_modes(int argc, char **argv)
 			usage_text);
 		return 2;
 	}
+	return -1;
+}
 
+static int run(const struct modes_args *a)
+{
 	struct gw_config cfg;
 	struct gw_profile *profile = NULL;
 	struct gw_model *m = NULL;
 	struct gw_sim_opts o;
 	char err[GW_ERR_MAX];
 	double hz[GW_MODEL_MAX_DOF], *share = NULL;
-	int r = gw_cli_load_config(config, &cfg);
+	int r = gw_cli_load_config(a->config, &cfg);
 
 	if (r)
 		return r;
@@ -88,7 +96,7 @@ int gw_cmd_modes(int argc, char **argv)
 	}
 	const struct gw_dlist *meas = &cfg.structure.mode_hz;
 
-	if (json) {
+	if (a->json) {
 		json_t *root = json_object(), *list = json_array(), *modes = json_array();
 		json_t *ref = json_array();
 
@@ -132,4 +140,12 @@ out:
 	gw_model_free(m);
 	gw_profile_free(profile);
 	return r;
+}
+
+int gw_cmd_modes(int argc, char **argv)
+{
+	struct modes_args a = { 0 };
+	const int st = parse_args(argc, argv, &a);
+
+	return st >= 0 ? st : run(&a);
 }
