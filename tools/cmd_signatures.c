@@ -109,7 +109,14 @@ static int one_run(const struct gw_config *cfg, struct gw_signatures *sig, enum 
 	return r;
 }
 
-int gw_cmd_signatures(int argc, char **argv)
+struct signatures_args {
+	const char *config, *output;
+	struct list rpm, load, spall, crack, both;
+	double rate, blocks_d, noise;
+};
+
+/* An exit status, or -1 to go on. */
+static int parse_args(int argc, char **argv, struct signatures_args *a)
 {
 	static const struct option opts[] = {
 		{ "config", required_argument, NULL, 'c' }, { "output", required_argument, NULL, 'o' },
@@ -119,15 +126,7 @@ int gw_cmd_signatures(int argc, char **argv)
 		{ "blocks", required_argument, NULL, 'B' }, { "noise", required_argument, NULL, 'N' },
 		{ "help", no_argument, NULL, 'h' }, { NULL, 0, NULL, 0 },
 	};
-	const char *config = NULL, *output = NULL;
-	struct list rpm = { 3, { 500, 890, 1000 } }, load = { 0, { 0 } },
-		    spall = { 3, { 0.25, 0.5, 1 } }, crack = { 3, { 0.25, 0.5, 1 } },
-		    both = { 2, { 0.5, 1 } };
-	double rate = 4096, blocks_d = 1, noise = 0.002;
-	struct gw_config cfg;
-	struct gw_signatures *sig = NULL;
-	char err[GW_ERR_MAX];
-	int c, status = 1;
+	int c;
 
 	optind = 1;
 	while ((c = getopt_long(argc, argv, "c:o:r:l:s:k:b:h", opts, NULL)) != -1) {
@@ -135,16 +134,16 @@ int gw_cmd_signatures(int argc, char **argv)
 		double *d = NULL;
 
 		switch (c) {
-		case 'c': config = optarg; continue;
-		case 'o': output = optarg; continue;
-		case 'r': l = &rpm; break;
-		case 'l': l = &load; break;
-		case 's': l = &spall; break;
-		case 'k': l = &crack; break;
-		case 'b': l = &both; break;
-		case 'R': d = &rate; break;
-		case 'B': d = &blocks_d; break;
-		case 'N': d = &noise; break;
+		case 'c': a->config = optarg; continue;
+		case 'o': a->output = optarg; continue;
+		case 'r': l = &a->rpm; break;
+		case 'l': l = &a->load; break;
+		case 's': l = &a->spall; break;
+		case 'k': l = &a->crack; break;
+		case 'b': l = &a->both; break;
+		case 'R': d = &a->rate; break;
+		case 'B': d = &a->blocks_d; break;
+		case 'N': d = &a->noise; break;
 		case 'h': fputs(usage_text, stdout); return 0;
 		default: fputs(usage_text, stderr); return 2;
 		}
@@ -155,18 +154,30 @@ int gw_cmd_signatures(int argc, char **argv)
 			return 2;
 		}
 		if (d && (gw_cli_parse_double(optarg, d) < 0 || !(*d > 0) ||
-			  (d == &blocks_d && (*d != floor(*d) || *d > 100)))) {
+			  (d == &a->blocks_d && (*d != floor(*d) || *d > 100)))) {
 			fprintf(stderr, "gearwatch signatures: expected a positive number%s, got '%s'\n",
-				d == &blocks_d ? " (whole, <= 100)" : "", optarg);
+				d == &a->blocks_d ? " (whole, <= 100)" : "", optarg);
 			return 2;
 		}
 	}
-	if (!output || optind != argc) {
-		fprintf(stderr, "gearwatch signatures: %s\n%s", output ? "unexpected argument" :
+	if (!a->output || optind != argc) {
+		fprintf(stderr, "gearwatch signatures: %s\n%s", a->output ? "unexpected argument" :
 			"-o OUT.json is required", usage_text);
 		return 2;
 	}
-	status = gw_cli_load_config(config, &cfg);
+	return -1;
+}
+
+static int run(const struct signatures_args *a)
+{
+	struct gw_config cfg;
+	struct gw_signatures *sig = NULL;
+	struct list load = a->load;
+	const struct list *rpm = &a->rpm, *spall = &a->spall, *crack = &a->crack, *both = &a->both;
+	const double rate = a->rate, blocks_d = a->blocks_d, noise = a->noise;
+	char err[GW_ERR_MAX];
+	int status = gw_cli_load_config(a->config, &cfg);
+
 	if (status)
 		return status;
 	if (!load.n) {
@@ -180,28 +191,30 @@ int gw_cmd_signatures(int argc, char **argv)
 				   rate, "noise_g", noise, "blocks_per_run", (int)blocks_d,
 				   "block_carrier_revs", cfg.analysis.block_carrier_revs, "seed", 7);
 	for (size_t li = 0; li < load.n; li++)
-		for (size_t ri = 0; ri < rpm.n; ri++) {
-			const double rp = rpm.v[ri], ld = load.v[li];
+		for (size_t ri = 0; ri < rpm->n; ri++) {
+			const double rp = rpm->v[ri], ld = load.v[li];
 			const int nb = (int)blocks_d;
 
 			if (one_run(&cfg, sig, GW_SIG_HEALTHY, 0, 0, rp, ld, rate, nb, noise) < 0)
 				goto cleanup;
-			for (size_t i = 0; i < spall.n; i++)
-				if (one_run(&cfg, sig, GW_SIG_SPALL, spall.v[i], 0, rp, ld, rate, nb, noise) < 0)
-					goto cleanup;
-			for (size_t i = 0; i < crack.n; i++)
-				if (one_run(&cfg, sig, GW_SIG_CRACK, 0, crack.v[i], rp, ld, rate, nb, noise) < 0)
-					goto cleanup;
-			for (size_t i = 0; i < both.n; i++)
-				if (one_run(&cfg, sig, GW_SIG_COMBINED, both.v[i], both.v[i], rp, ld, rate, nb,
+			for (size_t i = 0; i < spall->n; i++)
+				if (one_run(&cfg, sig, GW_SIG_SPALL, spall->v[i], 0, rp, ld, rate, nb,
 					    noise) < 0)
+					goto cleanup;
+			for (size_t i = 0; i < crack->n; i++)
+				if (one_run(&cfg, sig, GW_SIG_CRACK, 0, crack->v[i], rp, ld, rate, nb,
+					    noise) < 0)
+					goto cleanup;
+			for (size_t i = 0; i < both->n; i++)
+				if (one_run(&cfg, sig, GW_SIG_COMBINED, both->v[i], both->v[i], rp, ld, rate,
+					    nb, noise) < 0)
 					goto cleanup;
 		}
 	if (gw_sig_finish(sig) < 0) {
 		fprintf(stderr, "gearwatch signatures: a fault run has no healthy run at its speed\n");
 		goto cleanup;
 	}
-	if (gw_sig_save(sig, output, err) < 0) {
+	if (gw_sig_save(sig, a->output, err) < 0) {
 		fprintf(stderr, "gearwatch signatures: %s\n", err);
 		goto cleanup;
 	}
@@ -209,4 +222,16 @@ int gw_cmd_signatures(int argc, char **argv)
 cleanup:
 	gw_sig_free(sig);
 	return status;
+}
+
+int gw_cmd_signatures(int argc, char **argv)
+{
+	struct signatures_args a = {
+		.rpm = { 3, { 500, 890, 1000 } }, .load = { 0, { 0 } },
+		.spall = { 3, { 0.25, 0.5, 1 } }, .crack = { 3, { 0.25, 0.5, 1 } },
+		.both = { 2, { 0.5, 1 } }, .rate = 4096, .blocks_d = 1, .noise = 0.002,
+	};
+	const int st = parse_args(argc, argv, &a);
+
+	return st >= 0 ? st : run(&a);
 }
