@@ -46,7 +46,15 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 	u->err = gw_baseline_learner_add(u->l, u->v, r->features, r->n_features);
 }
 
-int gw_cmd_baseline(int argc, char **argv)
+struct baseline_args {
+	const char *config, *output;
+	double bin_rpm, skip;
+	char **files;
+	int n_files;
+};
+
+/* An exit status, or -1 to go on. */
+static int parse_args(int argc, char **argv, struct baseline_args *a)
 {
 	static const struct option opts[] = {
 		{ "config", required_argument, NULL, 'c' }, { "output", required_argument, NULL, 'o' },
@@ -54,13 +62,7 @@ int gw_cmd_baseline(int argc, char **argv)
 		{ "skip-blocks", required_argument, NULL, 's' },
 		{ "help", no_argument, NULL, 'h' }, { NULL, 0, NULL, 0 },
 	};
-	const char *config = NULL, *output = NULL;
-	double bin_rpm = NAN, skip = 1;
-	struct gw_config cfg;
-	struct learn u = { 0 };
-	struct gw_baseline *h = NULL;
-	char err[GW_ERR_MAX];
-	int c, status;
+	int c;
 
 	if (argc >= 2 && (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0)) {
 		fputs(usage_text, stdout);
@@ -75,17 +77,18 @@ int gw_cmd_baseline(int argc, char **argv)
 	optind = 1;
 	while ((c = getopt_long(argc, argv, "c:o:b:s:h", opts, NULL)) != -1) {
 		switch (c) {
-		case 'c': config = optarg; break;
-		case 'o': output = optarg; break;
+		case 'c': a->config = optarg; break;
+		case 'o': a->output = optarg; break;
 		case 'b':
-			if (gw_cli_parse_double(optarg, &bin_rpm) < 0 || !(bin_rpm >= 1)) {
+			if (gw_cli_parse_double(optarg, &a->bin_rpm) < 0 || !(a->bin_rpm >= 1)) {
 				fprintf(stderr, "gearwatch baseline: --bin-rpm: expected rpm >= 1, got "
 					"'%s'\n", optarg);
 				return 2;
 			}
 			break;
 		case 's':
-			if (gw_cli_parse_double(optarg, &skip) < 0 || skip < 0 || skip != floor(skip)) {
+			if (gw_cli_parse_double(optarg, &a->skip) < 0 || a->skip < 0 ||
+			    a->skip != floor(a->skip)) {
 				fprintf(stderr, "gearwatch baseline: --skip-blocks: expected a whole number "
 					">= 0, got '%s'\n", optarg);
 				return 2;
@@ -95,27 +98,40 @@ int gw_cmd_baseline(int argc, char **argv)
 		default: fputs(usage_text, stderr); return 2;
 		}
 	}
-	if (!output || optind >= argc) {
-		fprintf(stderr, "gearwatch baseline learn: %s\n%s", output ? "no recording given" :
+	if (!a->output || optind >= argc) {
+		fprintf(stderr, "gearwatch baseline learn: %s\n%s", a->output ? "no recording given" :
 			"-o OUT.json is required", usage_text);
 		return 2;
 	}
-	status = gw_cli_load_config(config, &cfg);
+	a->files = argv + optind;
+	a->n_files = argc - optind;
+	return -1;
+}
+
+static int run(const struct baseline_args *a)
+{
+	struct gw_config cfg;
+	struct learn u = { 0 };
+	struct gw_baseline *h = NULL;
+	char err[GW_ERR_MAX];
+	int status = gw_cli_load_config(a->config, &cfg);
+
 	if (status)
 		return status;
 	status = 1;
 	u.v = malloc(sizeof *u.v);
-	if (!u.v || gw_baseline_learner_new(&cfg.gearbox, isnan(bin_rpm) ? cfg.diagnosis.bin_rpm :
-					   bin_rpm, &u.l) < 0) {
+	if (!u.v || gw_baseline_learner_new(&cfg.gearbox, isnan(a->bin_rpm) ? cfg.diagnosis.bin_rpm :
+					   a->bin_rpm, &u.l) < 0) {
 		fprintf(stderr, "gearwatch baseline: out of memory\n");
 		goto cleanup;
 	}
-	u.skip = (size_t)skip;
-	for (int i = optind; i < argc; i++) {
+	u.skip = (size_t)a->skip;
+	for (int i = 0; i < a->n_files; i++) {
+		const char *file = a->files[i];
 		size_t blocks = 0;
 
 		u.seen = 0;
-		if (gw_filerun_analyze_file("gearwatch baseline", argv[i], &cfg, &u.map, &u.rig, on_result,
+		if (gw_filerun_analyze_file("gearwatch baseline", file, &cfg, &u.map, &u.rig, on_result,
 					    &u,
 					&blocks))
 			goto cleanup;
@@ -125,23 +141,31 @@ int gw_cmd_baseline(int argc, char **argv)
 		}
 		if (blocks <= u.skip)
 			fprintf(stderr, "gearwatch baseline: warning: %s gave %zu analysis block(s), "
-				"none after the %zu skipped\n", argv[i], blocks, u.skip);
+				"none after the %zu skipped\n", file, blocks, u.skip);
 	}
 	if (gw_baseline_learner_finish(u.l, &h) < 0) {
 		fprintf(stderr, "gearwatch baseline: no analysis block to learn from (each needs %g "
 			"carrier revolutions of tracked speed)\n", cfg.analysis.block_carrier_revs);
 		goto cleanup;
 	}
-	if (gw_baseline_save(h, output, err) < 0) {
+	if (gw_baseline_save(h, a->output, err) < 0) {
 		fprintf(stderr, "gearwatch baseline: %s\n", err);
 		goto cleanup;
 	}
 	fprintf(stderr, "gearwatch baseline: %zu blocks learned, written to %s\n",
-		gw_baseline_blocks(h), output);
+		gw_baseline_blocks(h), a->output);
 	status = 0;
 cleanup:
 	gw_baseline_free(h);
 	gw_baseline_learner_free(u.l);
 	free(u.v);
 	return status;
+}
+
+int gw_cmd_baseline(int argc, char **argv)
+{
+	struct baseline_args a = { .bin_rpm = NAN, .skip = 1 };
+	const int st = parse_args(argc, argv, &a);
+
+	return st >= 0 ? st : run(&a);
 }
