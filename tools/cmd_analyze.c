@@ -325,7 +325,13 @@ static int report(struct run *u, const char *file, const struct gw_recording_inf
 	return 0;
 }
 
-int gw_cmd_analyze(int argc, char **argv)
+struct analyze_args {
+	const char *config, *orders_path, *map_path, *ref_arg, *file;
+	bool json;
+};
+
+/* An exit status, or -1 to go on. */
+static int parse_args(int argc, char **argv, struct analyze_args *a)
 {
 	static const struct option options[] = {
 		{ "config", required_argument, NULL, 'c' }, { "ref", required_argument, NULL, 'r' },
@@ -333,16 +339,14 @@ int gw_cmd_analyze(int argc, char **argv)
 		{ "map", required_argument, NULL, 'm' },    { "help", no_argument, NULL, 'h' },
 		{ NULL, 0, NULL, 0 },
 	};
-	const char *prog = "gearwatch analyze", *config = NULL, *orders_path = NULL,
-		   *map_path = NULL, *ref_arg = NULL;
-	bool json = false;
-	int opt, status = 1;
+	const char *prog = "gearwatch analyze";
+	int opt;
 
 	optind = 1;
 	while ((opt = getopt_long(argc, argv, "c:r:jo:m:h", options, NULL)) != -1) {
 		switch (opt) {
 		case 'c':
-			config = optarg;
+			a->config = optarg;
 			break;
 		case 'r':
 			if (strcmp(optarg, "carrier") != 0 && strcmp(optarg, "input") != 0) {
@@ -350,16 +354,16 @@ int gw_cmd_analyze(int argc, char **argv)
 					optarg);
 				return 2;
 			}
-			ref_arg = optarg;
+			a->ref_arg = optarg;
 			break;
 		case 'j':
-			json = true;
+			a->json = true;
 			break;
 		case 'o':
-			orders_path = optarg;
+			a->orders_path = optarg;
 			break;
 		case 'm':
-			map_path = optarg;
+			a->map_path = optarg;
 			break;
 		case 'h':
 			fputs(usage_text, stdout);
@@ -377,9 +381,43 @@ int gw_cmd_analyze(int argc, char **argv)
 		fprintf(stderr, "%s: unexpected argument '%s'\n%s", prog, argv[optind + 1], usage_text);
 		return 2;
 	}
-	const char *file = argv[optind];
+	a->file = argv[optind];
+	return -1;
+}
+
+/* Push the whole recording through the analysis. 0, or 1 with the message printed. */
+static int read_all(struct run *u, struct gw_recording *rec, const struct gw_recording_info *info,
+		    struct gw_analysis *a)
+{
+	float *buf = malloc(READ_FRAMES * (size_t)info->channels * sizeof(float));
+	char err[GW_ERR_MAX];
+	int64_t got;
+	int status = 1;
+
+	if (!buf)
+		goto out;
+	while ((got = gw_recording_read(rec, buf, READ_FRAMES, &u->bad_samples, err)) > 0)
+		gw_analysis_push(a, buf, (size_t)got, (size_t)info->channels);
+	if (got < 0) {
+		fprintf(stderr, "%s: %s\n", u->prog, err);
+		goto out;
+	}
+	gw_analysis_flush(a);
+	if (u->err) {
+		fprintf(stderr, "%s: out of memory\n", u->prog);
+		goto out;
+	}
+	status = 0;
+out:
+	free(buf);
+	return status;
+}
+
+static int run(const struct analyze_args *args)
+{
+	const char *prog = "gearwatch analyze", *file = args->file, *map_path = args->map_path;
 	struct gw_config cfg;
-	int r = gw_cli_load_config(config, &cfg);
+	int status = 1, r = gw_cli_load_config(args->config, &cfg);
 
 	if (r)
 		return r;
@@ -387,7 +425,6 @@ int gw_cmd_analyze(int argc, char **argv)
 	const struct gw_recording_info *info;
 	struct gw_recording *rec = NULL;
 	struct gw_analysis *a = NULL;
-	float *buf = NULL;
 	struct run u = { .prog = prog };
 	char err[GW_ERR_MAX];
 	const char *map_from;
@@ -400,9 +437,9 @@ int gw_cmd_analyze(int argc, char **argv)
 	}
 	info = gw_recording_info(rec);
 	map_from = info->sidecar[0] ? info->sidecar : cfg.path;
-	if (ref_arg)
-		cfg.analysis.reference = strcmp(ref_arg, "input") == 0 ? GW_SHAFT_INPUT
-								       : GW_SHAFT_CARRIER;
+	if (args->ref_arg)
+		cfg.analysis.reference = strcmp(args->ref_arg, "input") == 0 ? GW_SHAFT_INPUT
+									     : GW_SHAFT_CARRIER;
 
 	struct gw_analysis_opts o;
 	struct gw_kinematics k;
@@ -433,22 +470,8 @@ int gw_cmd_analyze(int argc, char **argv)
 	}
 	u.max_order = gw_analysis_max_order(a);
 	u.block_list = json_array();
-	buf = malloc(READ_FRAMES * (size_t)info->channels * sizeof(float));
-	if (!buf)
+	if (read_all(&u, rec, info, a))
 		goto out;
-	int64_t got;
-
-	while ((got = gw_recording_read(rec, buf, READ_FRAMES, &u.bad_samples, err)) > 0)
-		gw_analysis_push(a, buf, (size_t)got, (size_t)info->channels);
-	if (got < 0) {
-		fprintf(stderr, "%s: %s\n", prog, err);
-		goto out;
-	}
-	gw_analysis_flush(a);
-	if (u.err) {
-		fprintf(stderr, "%s: out of memory\n", prog);
-		goto out;
-	}
 	if (!u.blocks) {
 		fprintf(stderr,
 			"%s: %s: no complete analysis block: one needs %g carrier revolutions of "
@@ -460,10 +483,10 @@ int gw_cmd_analyze(int argc, char **argv)
 		goto out;
 	}
 	gw_ospec_avg_get(&u.avg, u.amp);
-	if (orders_path && write_orders(&u, orders_path))
+	if (args->orders_path && write_orders(&u, args->orders_path))
 		goto out;
 	status = report(&u, file, info, map_from, &cfg, o.ref, gw_analysis_samples_per_rev(a),
-			json);
+			args->json);
 out:
 	if (u.map && fclose(u.map) != 0 && status == 0) {
 		fprintf(stderr, "%s: %s: %s\n", prog, map_path, strerror(errno));
@@ -471,7 +494,6 @@ out:
 	}
 	gw_analysis_free(a);
 	gw_recording_close(rec);
-	free(buf);
 	free(u.power);
 	free(u.amp);
 	free(u.feat);
@@ -479,4 +501,12 @@ out:
 	json_decref(u.last_accel);
 	json_decref(u.block_list);
 	return status;
+}
+
+int gw_cmd_analyze(int argc, char **argv)
+{
+	struct analyze_args a = { 0 };
+	const int st = parse_args(argc, argv, &a);
+
+	return st >= 0 ? st : run(&a);
 }
