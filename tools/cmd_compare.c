@@ -222,7 +222,15 @@ fail:
 	return st;
 }
 
-int gw_cmd_compare(int argc, char **argv)
+struct compare_args {
+	const char *config, *png, *data_dir, *sensor, *measured, *simulated;
+	double lo, hi;
+	int w, h;
+	bool json;
+};
+
+/* An exit status, or -1 to go on. */
+static int parse_args(int argc, char **argv, struct compare_args *a)
 {
 	enum { O_ORDERS = 256 };
 	static const struct option options[] = {
@@ -236,32 +244,29 @@ int gw_cmd_compare(int argc, char **argv)
 		{ "help", no_argument, NULL, 'h' },
 		{ NULL, 0, NULL, 0 },
 	};
-	const char *config = NULL, *png = NULL, *data_dir = NULL, *sensor = NULL;
-	double lo = 0, hi = 0;
-	int w = 1200, h = 800, opt, st;
-	bool json = false;
+	int opt;
 
 	optind = 1;
 	while ((opt = getopt_long(argc, argv, "c:o:s:d:S:jh", options, NULL)) != -1) {
 		switch (opt) {
 		case 'c':
-			config = optarg;
+			a->config = optarg;
 			break;
 		case 'o':
-			png = optarg;
+			a->png = optarg;
 			break;
 		case 's':
-			if (gw_gp_parse_size(optarg, &w, &h) < 0) {
+			if (gw_gp_parse_size(optarg, &a->w, &a->h) < 0) {
 				fprintf(stderr, WHO ": --size expects WxH in pixels (16..10000 each), "
 					"got '%s'\n", optarg);
 				return 2;
 			}
 			break;
 		case 'd':
-			data_dir = optarg;
+			a->data_dir = optarg;
 			break;
 		case 'S':
-			sensor = optarg;
+			a->sensor = optarg;
 			break;
 		case O_ORDERS: {
 			char buf[64], *colon;
@@ -270,8 +275,8 @@ int gw_cmd_compare(int argc, char **argv)
 			colon = strchr(buf, ':');
 			if (colon)
 				*colon = '\0';
-			if (!colon || gw_cli_parse_double(buf, &lo) < 0 ||
-			    gw_cli_parse_double(colon + 1, &hi) < 0 || lo < 0 || hi <= lo) {
+			if (!colon || gw_cli_parse_double(buf, &a->lo) < 0 ||
+			    gw_cli_parse_double(colon + 1, &a->hi) < 0 || a->lo < 0 || a->hi <= a->lo) {
 				fprintf(stderr, WHO ": --orders expects LO:HI with 0 <= LO < HI, got "
 					"'%s'\n", optarg);
 				return 2;
@@ -279,7 +284,7 @@ int gw_cmd_compare(int argc, char **argv)
 			break;
 		}
 		case 'j':
-			json = true;
+			a->json = true;
 			break;
 		case 'h':
 			fputs(usage_text, stdout);
@@ -293,24 +298,70 @@ int gw_cmd_compare(int argc, char **argv)
 		fprintf(stderr, WHO ": expected MEASURED and SIMULATED recordings\n%s", usage_text);
 		return 2;
 	}
+	a->measured = argv[optind];
+	a->simulated = argv[optind + 1];
+	return -1;
+}
 
+static void print_result(const struct result *c, const struct gw_filerun *rm,
+			 const struct gw_filerun *rs, const struct gw_filerun_spectrum *sm,
+			 const struct gw_filerun_spectrum *ss, bool json)
+{
+	if (json) {
+		json_t *o = json_object(), *fams = json_array();
+
+		json_object_set_new(o, "measured", side_json(rm, sm));
+		json_object_set_new(o, "simulated", side_json(rs, ss));
+		json_object_set_new(o, "orders", json_pack("[f,f]", c->lo, c->hi));
+		json_object_set_new(o, "spectrum_bins", json_integer((json_int_t)c->n_spec));
+		json_object_set_new(o, "spectrum_correlation",
+				    isfinite(c->r_spec) ? json_real(c->r_spec) : json_null());
+		json_object_set_new(o, "family_lines", json_integer((json_int_t)c->n_fam));
+		json_object_set_new(o, "family_correlation",
+				    isfinite(c->r_fam) ? json_real(c->r_fam) : json_null());
+		for (int f = 0; f < GW_FAMILY_COUNT; f++)
+			json_array_append_new(fams, json_pack("{s:s,s:f,s:f}", "family",
+				gw_family_name((enum gw_family)f), "measured_db_re_mesh",
+				sm->fam[f].db_re_mesh, "simulated_db_re_mesh", ss->fam[f].db_re_mesh));
+		json_object_set_new(o, "families", fams);
+		json_dumpf(o, stdout, JSON_INDENT(2) | JSON_REAL_PRECISION(6));
+		putchar('\n');
+		json_decref(o);
+		return;
+	}
+	printf("measured:  %s  %s, %zu blocks, %.1f rpm\n", rm->path, sm->sensor, sm->blocks,
+	       sm->rpm_mean);
+	printf("simulated: %s  %s, %zu blocks, %.1f rpm\n", rs->path, ss->sensor, ss->blocks,
+	       ss->rpm_mean);
+	printf("spectrum correlation (dB, orders %.2f-%.2f, %zu bins): r = %.4f\n", c->lo, c->hi,
+	       c->n_spec, c->r_spec);
+	printf("fault-family correlation (%zu lines, dB re mesh): r = %.4f\n", c->n_fam, c->r_fam);
+	printf("\n%-8s %12s %12s   family energy, dB re the mesh lines\n", "family",
+	       "measured", "simulated");
+	for (int f = 0; f < GW_FAMILY_COUNT; f++)
+		printf("%-8s %12.2f %12.2f\n", gw_family_name((enum gw_family)f),
+		       sm->fam[f].db_re_mesh, ss->fam[f].db_re_mesh);
+}
+
+static int run(const struct compare_args *a)
+{
 	struct gw_filerun *rm = calloc(1, sizeof *rm), *rs = calloc(1, sizeof *rs);
 	struct gw_filerun_spectrum sm = { 0 }, ss = { 0 };
 	struct result c = { 0 };
+	int st = 1;
 
-	st = 1;
 	if (!rm || !rs)
 		goto out;
-	st = gw_filerun_open(argv[optind], config, rm);
+	st = gw_filerun_open(a->measured, a->config, rm);
 	if (st)
 		goto out;
-	st = gw_filerun_open(argv[optind + 1], config, rs);
+	st = gw_filerun_open(a->simulated, a->config, rs);
 	if (st)
 		goto out;
-	st = gw_filerun_spectrum(rm, sensor, NULL, &sm, WHO);
+	st = gw_filerun_spectrum(rm, a->sensor, NULL, &sm, WHO);
 	if (st)
 		goto out;
-	st = gw_filerun_spectrum(rs, sensor, NULL, &ss, WHO);
+	st = gw_filerun_spectrum(rs, a->sensor, NULL, &ss, WHO);
 	if (st)
 		goto out;
 	st = 1;
@@ -318,49 +369,16 @@ int gw_cmd_compare(int argc, char **argv)
 		fprintf(stderr, WHO ": the recordings' order spectra have different reference shafts\n");
 		goto out;
 	}
-	if (correlate(&sm, &ss, lo, hi, &c) < 0)
+	if (correlate(&sm, &ss, a->lo, a->hi, &c) < 0)
 		goto out;
 	if (c.n_spec < 3) {
 		fprintf(stderr, WHO ": only %zu bins in orders %g..%g\n", c.n_spec, c.lo, c.hi);
 		goto out;
 	}
-	if (json) {
-		json_t *o = json_object(), *fams = json_array();
-
-		json_object_set_new(o, "measured", side_json(rm, &sm));
-		json_object_set_new(o, "simulated", side_json(rs, &ss));
-		json_object_set_new(o, "orders", json_pack("[f,f]", c.lo, c.hi));
-		json_object_set_new(o, "spectrum_bins", json_integer((json_int_t)c.n_spec));
-		json_object_set_new(o, "spectrum_correlation",
-				    isfinite(c.r_spec) ? json_real(c.r_spec) : json_null());
-		json_object_set_new(o, "family_lines", json_integer((json_int_t)c.n_fam));
-		json_object_set_new(o, "family_correlation",
-				    isfinite(c.r_fam) ? json_real(c.r_fam) : json_null());
-		for (int f = 0; f < GW_FAMILY_COUNT; f++)
-			json_array_append_new(fams, json_pack("{s:s,s:f,s:f}", "family",
-				gw_family_name((enum gw_family)f), "measured_db_re_mesh",
-				sm.fam[f].db_re_mesh, "simulated_db_re_mesh", ss.fam[f].db_re_mesh));
-		json_object_set_new(o, "families", fams);
-		json_dumpf(o, stdout, JSON_INDENT(2) | JSON_REAL_PRECISION(6));
-		putchar('\n');
-		json_decref(o);
-	} else {
-		printf("measured:  %s  %s, %zu blocks, %.1f rpm\n", rm->path, sm.sensor, sm.blocks,
-		       sm.rpm_mean);
-		printf("simulated: %s  %s, %zu blocks, %.1f rpm\n", rs->path, ss.sensor, ss.blocks,
-		       ss.rpm_mean);
-		printf("spectrum correlation (dB, orders %.2f-%.2f, %zu bins): r = %.4f\n", c.lo, c.hi,
-		       c.n_spec, c.r_spec);
-		printf("fault-family correlation (%zu lines, dB re mesh): r = %.4f\n", c.n_fam, c.r_fam);
-		printf("\n%-8s %12s %12s   family energy, dB re the mesh lines\n", "family",
-		       "measured", "simulated");
-		for (int f = 0; f < GW_FAMILY_COUNT; f++)
-			printf("%-8s %12.2f %12.2f\n", gw_family_name((enum gw_family)f),
-			       sm.fam[f].db_re_mesh, ss.fam[f].db_re_mesh);
-	}
+	print_result(&c, rm, rs, &sm, &ss, a->json);
 	st = 0;
-	if (png)
-		st = draw(&c, rm, rs, &sm, png, w, h, data_dir);
+	if (a->png)
+		st = draw(&c, rm, rs, &sm, a->png, a->w, a->h, a->data_dir);
 out:
 	result_free(&c);
 	gw_filerun_spectrum_free(&sm);
@@ -372,4 +390,12 @@ out:
 	free(rm);
 	free(rs);
 	return st;
+}
+
+int gw_cmd_compare(int argc, char **argv)
+{
+	struct compare_args a = { .w = 1200, .h = 800 };
+	const int st = parse_args(argc, argv, &a);
+
+	return st >= 0 ? st : run(&a);
 }
