@@ -168,7 +168,15 @@ static void print_readable(const char *topic, json_t *m)
 	putchar('\n');
 }
 
-int gw_cmd_subscribe(int argc, char **argv)
+struct subscribe_args {
+	const char *config, *topic, *endpoint, *server_key, *client_key;
+	bool json, until_final;
+	double timeout_s;
+	long count;
+};
+
+/* An exit status, or -1 to go on. */
+static int parse_args(int argc, char **argv, struct subscribe_args *a)
 {
 	static const struct option opts[] = {
 		{ "config", required_argument, NULL, 'c' },
@@ -182,53 +190,44 @@ int gw_cmd_subscribe(int argc, char **argv)
 		{ "help", no_argument, NULL, 'h' },
 		{ NULL, 0, NULL, 0 },
 	};
-	const char *config = NULL, *topic = "", *endpoint = NULL;
-	const char *server_key = NULL, *client_key = NULL;
-	bool json = false, until_final = false;
-	double timeout_s = 0;
-	long count = 0;
-	int c, status = 1;
-	struct gw_config *cfg = NULL;
-	struct seen seen[MAX_TOPICS];
-	size_t n_seen = 0;
-	unsigned long long received = 0, lost = 0;
+	int c;
 
 	while ((c = getopt_long(argc, argv, "c:t:jn:T:fS:K:h", opts, NULL)) != -1) {
 		char *end;
 
 		switch (c) {
 		case 'c':
-			config = optarg;
+			a->config = optarg;
 			break;
 		case 't':
-			topic = optarg;
+			a->topic = optarg;
 			break;
 		case 'j':
-			json = true;
+			a->json = true;
 			break;
 		case 'n':
-			count = strtol(optarg, &end, 10);
-			if (*end || count < 1) {
+			a->count = strtol(optarg, &end, 10);
+			if (*end || a->count < 1) {
 				fprintf(stderr, "gearwatch subscribe: --count: expected a positive "
 						"integer, got '%s'\n", optarg);
 				return 2;
 			}
 			break;
 		case 'T':
-			if (gw_cli_parse_double(optarg, &timeout_s) < 0 || timeout_s <= 0) {
+			if (gw_cli_parse_double(optarg, &a->timeout_s) < 0 || a->timeout_s <= 0) {
 				fprintf(stderr, "gearwatch subscribe: --timeout: expected seconds > 0, "
 						"got '%s'\n", optarg);
 				return 2;
 			}
 			break;
 		case 'f':
-			until_final = true;
+			a->until_final = true;
 			break;
 		case 'S':
-			server_key = optarg;
+			a->server_key = optarg;
 			break;
 		case 'K':
-			client_key = optarg;
+			a->client_key = optarg;
 			break;
 		case 'h':
 			fputs(usage_text, stdout);
@@ -239,79 +238,149 @@ int gw_cmd_subscribe(int argc, char **argv)
 		}
 	}
 	if (optind < argc)
-		endpoint = argv[optind++];
+		a->endpoint = argv[optind++];
 	if (optind < argc) {
 		fprintf(stderr, "gearwatch subscribe: unexpected argument '%s'\n", argv[optind]);
 		return 2;
 	}
+	return -1;
+}
+
+struct subscriber {
+	void *ctx, *sub, *mon;
+	bool warned;                 /* of a handshake that libzmq retries */
+	struct seen seen[MAX_TOPICS];
+	size_t n_seen;
+	unsigned long long received, lost;
+};
+
+/* The SUB socket on endpoint, and its handshake monitor. 0 or an exit status with the
+ * message printed. */
+static int open_socket(struct subscriber *s, const struct subscribe_args *a, const char *endpoint)
+{
+	int ivl = 100, ivl_max = 2000, hb = 1000, hb_timeout = 3000, zero = 0, status;
+
+	s->ctx = zmq_ctx_new();
+	s->sub = zmq_socket(s->ctx, ZMQ_SUB);
+	zmq_setsockopt(s->sub, ZMQ_RECONNECT_IVL, &ivl, sizeof ivl);
+	zmq_setsockopt(s->sub, ZMQ_RECONNECT_IVL_MAX, &ivl_max, sizeof ivl_max);
+	zmq_setsockopt(s->sub, ZMQ_HEARTBEAT_IVL, &hb, sizeof hb);
+	zmq_setsockopt(s->sub, ZMQ_HEARTBEAT_TIMEOUT, &hb_timeout, sizeof hb_timeout);
+	zmq_setsockopt(s->sub, ZMQ_LINGER, &zero, sizeof zero);
+	zmq_setsockopt(s->sub, ZMQ_SUBSCRIBE, a->topic, strlen(a->topic));
+	status = gw_cli_curve_client(s->sub, a->server_key, a->client_key, "gearwatch subscribe");
+	if (status)
+		return status;
+	s->mon = gw_cli_handshake_monitor(s->ctx, s->sub);
+	if (zmq_connect(s->sub, endpoint) < 0) {
+		fprintf(stderr, "gearwatch subscribe: cannot connect to '%s': %s\n", endpoint,
+			zmq_strerror(errno));
+		return 2;
+	}
+	return 0;
+}
+
+/* One message off the socket, printed; *final when it is the daemon's last status. */
+static void take_message(struct subscriber *s, const struct subscribe_args *a, bool *final)
+{
+	char topic_buf[96];
+	zmq_msg_t body;
+	json_error_t jerr;
+	json_t *m;
+	int more = 0, n = zmq_recv(s->sub, topic_buf, sizeof topic_buf - 1, 0);
+	size_t more_size = sizeof more;
+
+	*final = false;
+	if (n < 0)
+		return;
+	topic_buf[n < (int)sizeof topic_buf - 1 ? n : (int)sizeof topic_buf - 1] = '\0';
+	zmq_getsockopt(s->sub, ZMQ_RCVMORE, &more, &more_size);
+	if (!more) {
+		fprintf(stderr, "gearwatch subscribe: %s: message without a JSON part\n",
+			topic_buf);
+		return;
+	}
+	zmq_msg_init(&body);
+	if (zmq_msg_recv(&body, s->sub, 0) < 0) {
+		zmq_msg_close(&body);
+		return;
+	}
+	m = json_loadb(zmq_msg_data(&body), zmq_msg_size(&body), 0, &jerr);
+	if (json_is_object(m)) {
+		s->received++;
+		check_seq(s->seen, &s->n_seen, topic_buf,
+			  json_integer_value(json_object_get(m, "seq")), &s->lost);
+		if (a->json)
+			printf("%.*s\n", (int)zmq_msg_size(&body), (const char *)zmq_msg_data(&body));
+		else
+			print_readable(topic_buf, m);
+	} else {
+		fprintf(stderr, "gearwatch subscribe: %s: invalid JSON at offset %d: %s\n",
+			topic_buf, jerr.position, jerr.text);
+	}
+	*final = m && json_is_true(json_object_get(m, "final"));
+	json_decref(m);
+	zmq_msg_close(&body);
+	/* drain any further parts */
+	while (zmq_getsockopt(s->sub, ZMQ_RCVMORE, &more, &more_size) == 0 && more) {
+		zmq_msg_t extra;
+
+		zmq_msg_init(&extra);
+		zmq_msg_recv(&extra, s->sub, 0);
+		zmq_msg_close(&extra);
+	}
+}
+
+static int run(const struct subscribe_args *a)
+{
+	struct gw_config *cfg = NULL;
+	struct subscriber s = { 0 };
+	const char *endpoint = a->endpoint;
+	int status;
+
 	if (!endpoint) {
 		cfg = malloc(sizeof *cfg);
-		if (!cfg || gw_cli_load_config(config, cfg) != 0) {
+		if (!cfg || gw_cli_load_config(a->config, cfg) != 0) {
 			free(cfg);
 			return 1;
 		}
 		endpoint = cfg->publish.endpoint;
 	}
-
-	void *ctx = zmq_ctx_new();
-	void *sub = zmq_socket(ctx, ZMQ_SUB);
-	void *mon = NULL;
-	bool warned = false;
-	int ivl = 100, ivl_max = 2000, hb = 1000, hb_timeout = 3000, zero = 0;
-
-	zmq_setsockopt(sub, ZMQ_RECONNECT_IVL, &ivl, sizeof ivl);
-	zmq_setsockopt(sub, ZMQ_RECONNECT_IVL_MAX, &ivl_max, sizeof ivl_max);
-	zmq_setsockopt(sub, ZMQ_HEARTBEAT_IVL, &hb, sizeof hb);
-	zmq_setsockopt(sub, ZMQ_HEARTBEAT_TIMEOUT, &hb_timeout, sizeof hb_timeout);
-	zmq_setsockopt(sub, ZMQ_LINGER, &zero, sizeof zero);
-	zmq_setsockopt(sub, ZMQ_SUBSCRIBE, topic, strlen(topic));
-	status = gw_cli_curve_client(sub, server_key, client_key, "gearwatch subscribe");
+	status = open_socket(&s, a, endpoint);
 	if (status)
 		goto out;
-	mon = gw_cli_handshake_monitor(ctx, sub);
-	if (zmq_connect(sub, endpoint) < 0) {
-		fprintf(stderr, "gearwatch subscribe: cannot connect to '%s': %s\n", endpoint,
-			zmq_strerror(errno));
-		status = 2;
-		goto out;
-	}
 	signal(SIGINT, on_sigint);
 	signal(SIGTERM, on_sigint);
 	setvbuf(stdout, NULL, _IOLBF, 0);
 
-	const double t_end = timeout_s > 0 ? now_s() + timeout_s : INFINITY;
+	const double t_end = a->timeout_s > 0 ? now_s() + a->timeout_s : INFINITY;
 
 	for (;;) {
-		zmq_pollitem_t items[2] = { { sub, 0, ZMQ_POLLIN, 0 }, { mon, 0, ZMQ_POLLIN, 0 } };
+		zmq_pollitem_t items[2] = { { s.sub, 0, ZMQ_POLLIN, 0 }, { s.mon, 0, ZMQ_POLLIN, 0 } };
 		char why[512];
-		char topic_buf[96];
-		zmq_msg_t body;
-		json_error_t jerr;
-		json_t *m;
-		int more = 0, n;
-		size_t more_size = sizeof more;
+		bool final;
 
 		if (interrupted) {
 			status = 0;
 			break;
 		}
 		if (now_s() >= t_end) {
-			status = received ? 0 : 1;
-			if (!received)
+			status = s.received ? 0 : 1;
+			if (!s.received)
 				fprintf(stderr, "gearwatch subscribe: no message from %s within %g s\n",
-					endpoint, timeout_s);
+					endpoint, a->timeout_s);
 			break;
 		}
-		if (zmq_poll(items, mon ? 2 : 1, 200) <= 0)
+		if (zmq_poll(items, s.mon ? 2 : 1, 200) <= 0)
 			continue;
-		if (mon && items[1].revents) {
-			const int failed = gw_cli_handshake_failed(mon, server_key != NULL, why,
+		if (s.mon && items[1].revents) {
+			const int failed = gw_cli_handshake_failed(s.mon, a->server_key != NULL, why,
 								   sizeof why);
 
 			/* the retried kind once, not at every reconnection */
-			if (failed == 2 || (failed == 1 && !warned))
+			if (failed == 2 || (failed == 1 && !s.warned))
 				fprintf(stderr, "gearwatch subscribe: %s\n", why);
-			warned = warned || failed == 1;
+			s.warned = s.warned || failed == 1;
 			if (failed == 2) {
 				status = 1;
 				break;
@@ -319,59 +388,29 @@ int gw_cmd_subscribe(int argc, char **argv)
 		}
 		if (!items[0].revents)
 			continue;
-		n = zmq_recv(sub, topic_buf, sizeof topic_buf - 1, 0);
-		if (n < 0)
-			continue;
-		topic_buf[n < (int)sizeof topic_buf - 1 ? n : (int)sizeof topic_buf - 1] = '\0';
-		zmq_getsockopt(sub, ZMQ_RCVMORE, &more, &more_size);
-		if (!more) {
-			fprintf(stderr, "gearwatch subscribe: %s: message without a JSON part\n",
-				topic_buf);
-			continue;
-		}
-		zmq_msg_init(&body);
-		if (zmq_msg_recv(&body, sub, 0) < 0) {
-			zmq_msg_close(&body);
-			continue;
-		}
-		m = json_loadb(zmq_msg_data(&body), zmq_msg_size(&body), 0, &jerr);
-		if (json_is_object(m)) {
-			received++;
-			check_seq(seen, &n_seen, topic_buf,
-				  json_integer_value(json_object_get(m, "seq")), &lost);
-			if (json)
-				printf("%.*s\n", (int)zmq_msg_size(&body), (const char *)zmq_msg_data(&body));
-			else
-				print_readable(topic_buf, m);
-		} else {
-			fprintf(stderr, "gearwatch subscribe: %s: invalid JSON at offset %d: %s\n",
-				topic_buf, jerr.position, jerr.text);
-		}
-		const bool final = m && json_is_true(json_object_get(m, "final"));
-
-		json_decref(m);
-		zmq_msg_close(&body);
-		/* drain any further parts */
-		while (zmq_getsockopt(sub, ZMQ_RCVMORE, &more, &more_size) == 0 && more) {
-			zmq_msg_t extra;
-
-			zmq_msg_init(&extra);
-			zmq_msg_recv(&extra, sub, 0);
-			zmq_msg_close(&extra);
-		}
-		if ((count && received >= (unsigned long long)count) || (until_final && final)) {
+		take_message(&s, a, &final);
+		if ((a->count && s.received >= (unsigned long long)a->count) ||
+		    (a->until_final && final)) {
 			status = 0;
 			break;
 		}
 	}
-	if (lost)
-		fprintf(stderr, "gearwatch subscribe: %llu messages received, %llu lost\n", received,
-			lost);
+	if (s.lost)
+		fprintf(stderr, "gearwatch subscribe: %llu messages received, %llu lost\n", s.received,
+			s.lost);
 out:
-	if (mon)
-		zmq_close(mon);
-	zmq_close(sub);
-	zmq_ctx_term(ctx);
+	if (s.mon)
+		zmq_close(s.mon);
+	zmq_close(s.sub);
+	zmq_ctx_term(s.ctx);
 	free(cfg);
 	return status;
+}
+
+int gw_cmd_subscribe(int argc, char **argv)
+{
+	struct subscribe_args a = { .topic = "" };
+	const int st = parse_args(argc, argv, &a);
+
+	return st >= 0 ? st : run(&a);
 }
