@@ -637,7 +637,58 @@ static int subscribe(void *sock, const char *machine)
 	return 0;
 }
 
-int gw_cmd_top(int argc, char **argv)
+/* The keys typed: q (or ^C) quits, c clears the alarm list. false when the terminal is gone. */
+static bool take_keys(struct dash *d)
+{
+	char keys[32];
+	ssize_t k = read(STDIN_FILENO, keys, sizeof keys);
+
+	if (k == 0)
+		return false;
+	for (ssize_t i = 0; i < k; i++) {
+		if (keys[i] == 'q' || keys[i] == 'Q' || keys[i] == 3 /* ^C */)
+			stop_flag = 1;
+		if (keys[i] == 'c') {
+			d->n_alarm = 0;
+			d->dirty = true;
+		}
+	}
+	return true;
+}
+
+/* Every queued message, so that the screen is drawn once for a burst. */
+static void take_queued(struct dash *d, void *sock)
+{
+	for (int burst = 0; burst < 1000; burst++) {
+		char topic[256], body[1 << 16];
+		int more = 0;
+		size_t more_len = sizeof more;
+		int tl = zmq_recv(sock, topic, sizeof topic - 1, ZMQ_DONTWAIT), bl = -1;
+
+		if (tl < 0)
+			break;
+		zmq_getsockopt(sock, ZMQ_RCVMORE, &more, &more_len);
+		if (more)
+			bl = zmq_recv(sock, body, sizeof body, 0);
+		/* drain any further parts of a message we do not understand */
+		zmq_getsockopt(sock, ZMQ_RCVMORE, &more, &more_len);
+		while (more) {
+			char junk[64];
+
+			zmq_recv(sock, junk, sizeof junk, 0);
+			zmq_getsockopt(sock, ZMQ_RCVMORE, &more, &more_len);
+		}
+		if (bl > 0 && (size_t)bl <= sizeof body && tl < (int)sizeof topic)
+			take_message(d, topic, (size_t)tl, body, (size_t)bl);
+	}
+}
+
+struct top_args {
+	const char *config, *machine, *endpoint, *baseline, *server_key, *client_key;
+};
+
+/* An exit status, or -1 to go on. */
+static int parse_args(int argc, char **argv, struct top_args *a)
 {
 	static const struct option options[] = {
 		{ "config", required_argument, NULL, 'c' },
@@ -648,33 +699,25 @@ int gw_cmd_top(int argc, char **argv)
 		{ "help", no_argument, NULL, 'h' },
 		{ NULL, 0, NULL, 0 },
 	};
-	const char *config = NULL, *machine = NULL, *endpoint = NULL, *baseline = NULL;
-	const char *server_key = NULL, *client_key = NULL;
-	struct gw_config *cfg = NULL;
-	struct dash *d = NULL;
-	struct termios saved, raw;
-	bool term_set = false;
-	void *ctx = NULL, *sock = NULL, *mon = NULL;
-	char refused[512] = "";
-	int opt, st = 1, cols, rows;
+	int opt;
 
 	optind = 1;
 	while ((opt = getopt_long(argc, argv, "c:m:b:S:K:h", options, NULL)) != -1) {
 		switch (opt) {
 		case 'b':
-			baseline = optarg;
+			a->baseline = optarg;
 			break;
 		case 'c':
-			config = optarg;
+			a->config = optarg;
 			break;
 		case 'm':
-			machine = optarg;
+			a->machine = optarg;
 			break;
 		case 'S':
-			server_key = optarg;
+			a->server_key = optarg;
 			break;
 		case 'K':
-			client_key = optarg;
+			a->client_key = optarg;
 			break;
 		case 'h':
 			fputs(usage_text, stdout);
@@ -688,20 +731,23 @@ int gw_cmd_top(int argc, char **argv)
 		fprintf(stderr, WHO ": unexpected argument '%s'\n%s", argv[optind + 1], usage_text);
 		return 2;
 	}
+	if (optind < argc)
+		a->endpoint = argv[optind];
 	if (!isatty(STDIN_FILENO) || !isatty(STDOUT_FILENO)) {
 		fprintf(stderr, WHO ": needs a terminal on stdin and stdout (for a log of the "
 			"messages use gearwatch subscribe)\n");
 		return 2;
 	}
-	cfg = calloc(1, sizeof *cfg);
-	d = calloc(1, sizeof *d);
-	if (!cfg || !d)
-		goto out;
-	st = gw_cli_load_config(config, cfg);
-	if (st)
-		goto out;
-	st = 1;
-	endpoint = optind < argc ? argv[optind] : cfg->publish.endpoint;
+	return -1;
+}
+
+/* Everything unknown, and the healthy baseline (--baseline, else the config's) read.
+ * 0, or 1 with the message printed. */
+static int dash_init(struct dash *d, const struct gw_config *cfg, const struct top_args *a,
+		     const char *endpoint)
+{
+	const char *baseline = a->baseline;
+
 	d->endpoint = endpoint;
 	d->n_planets = cfg->gearbox.n_planets;
 	d->rpm = d->block = d->latency_s = NAN;
@@ -717,8 +763,8 @@ int gw_cmd_top(int argc, char **argv)
 		d->planet_db[i] = NAN;
 	for (int i = 0; i < GW_TOPIC_COUNT; i++)
 		d->last_seq[i] = -1;
-	if (machine)
-		snprintf(d->machine, sizeof d->machine, "%s", machine);
+	if (a->machine)
+		snprintf(d->machine, sizeof d->machine, "%s", a->machine);
 	if (!baseline && cfg->baseline_path[0])
 		baseline = cfg->baseline_path;
 	if (baseline) {
@@ -727,28 +773,22 @@ int gw_cmd_top(int argc, char **argv)
 		d->baseline_root = json_load_file(baseline, 0, &je);
 		if (!d->baseline_root) {
 			fprintf(stderr, WHO ": %s:%d: %s\n", baseline, je.line, je.text);
-			st = 1;
-			goto out;
+			return 1;
 		}
 		d->baseline = json_object_get(d->baseline_root, "features");
 		if (!json_is_object(d->baseline))
 			d->baseline = d->baseline_root;
 	}
+	return 0;
+}
 
-	ctx = zmq_ctx_new();
-	sock = ctx ? zmq_socket(ctx, ZMQ_SUB) : NULL;
-	if (sock)
-		zmq_setsockopt(sock, ZMQ_LINGER, &(int){ 0 }, sizeof(int));
-	if (sock && gw_cli_curve_client(sock, server_key, client_key, WHO)) {
-		st = 2;
-		goto out;
-	}
-	if (sock)
-		mon = gw_cli_handshake_monitor(ctx, sock);
-	if (!sock || subscribe(sock, machine) < 0 || zmq_connect(sock, endpoint) < 0) {
-		fprintf(stderr, WHO ": %s: cannot connect: %s\n", endpoint, zmq_strerror(zmq_errno()));
-		goto out;
-	}
+/* The dashboard until q, a signal, a lost terminal or a refused key (its cause in refused).
+ * The exit status. */
+static int show(struct dash *d, void *sock, void *mon, bool curve, char *refused, size_t size)
+{
+	struct termios saved, raw;
+	bool term_set = false;
+	int st = 1, cols, rows;
 	struct sigaction sa = { .sa_handler = on_signal };
 
 	sigemptyset(&sa.sa_mask);
@@ -785,48 +825,13 @@ int gw_cmd_top(int argc, char **argv)
 		}
 		/* a refused key is not retried by libzmq: say so rather than show nothing */
 		if (n > 0 && mon && (items[2].revents & ZMQ_POLLIN) &&
-		    gw_cli_handshake_failed(mon, server_key != NULL, refused, sizeof refused) != 2)
+		    gw_cli_handshake_failed(mon, curve, refused, size) != 2)
 			refused[0] = '\0';
 		if (refused[0])
 			break;
-		if (n > 0 && (items[1].revents & ZMQ_POLLIN)) {
-			char keys[32];
-			ssize_t k = read(STDIN_FILENO, keys, sizeof keys);
-
-			if (k == 0)
-				break;    /* the terminal is gone */
-			for (ssize_t i = 0; i < k; i++) {
-				if (keys[i] == 'q' || keys[i] == 'Q' || keys[i] == 3 /* ^C */)
-					stop_flag = 1;
-				if (keys[i] == 'c') {
-					d->n_alarm = 0;
-					d->dirty = true;
-				}
-			}
-		}
-		/* drain every queued message, then draw once */
-		for (int burst = 0; burst < 1000; burst++) {
-			char topic[256], body[1 << 16];
-			int more = 0;
-			size_t more_len = sizeof more;
-			int tl = zmq_recv(sock, topic, sizeof topic - 1, ZMQ_DONTWAIT), bl = -1;
-
-			if (tl < 0)
-				break;
-			zmq_getsockopt(sock, ZMQ_RCVMORE, &more, &more_len);
-			if (more)
-				bl = zmq_recv(sock, body, sizeof body, 0);
-			/* drain any further parts of a message we do not understand */
-			zmq_getsockopt(sock, ZMQ_RCVMORE, &more, &more_len);
-			while (more) {
-				char junk[64];
-
-				zmq_recv(sock, junk, sizeof junk, 0);
-				zmq_getsockopt(sock, ZMQ_RCVMORE, &more, &more_len);
-			}
-			if (bl > 0 && (size_t)bl <= sizeof body && tl < (int)sizeof topic)
-				take_message(d, topic, (size_t)tl, body, (size_t)bl);
-		}
+		if (n > 0 && (items[1].revents & ZMQ_POLLIN) && !take_keys(d))
+			break;    /* the terminal is gone */
+		take_queued(d, sock);
 		if (winch_flag) {
 			winch_flag = 0;
 			term_size(&cols, &rows);
@@ -847,6 +852,45 @@ restore:
 		st = st ? st : 1;
 	if (term_set)
 		tcsetattr(STDIN_FILENO, TCSANOW, &saved);
+	return st;
+}
+
+static int run(const struct top_args *a)
+{
+	struct gw_config *cfg = NULL;
+	struct dash *d = NULL;
+	void *ctx = NULL, *sock = NULL, *mon = NULL;
+	char refused[512] = "";
+	const char *endpoint;
+	int st = 1;
+
+	cfg = calloc(1, sizeof *cfg);
+	d = calloc(1, sizeof *d);
+	if (!cfg || !d)
+		goto out;
+	st = gw_cli_load_config(a->config, cfg);
+	if (st)
+		goto out;
+	st = 1;
+	endpoint = a->endpoint ? a->endpoint : cfg->publish.endpoint;
+	if (dash_init(d, cfg, a, endpoint))
+		goto out;
+
+	ctx = zmq_ctx_new();
+	sock = ctx ? zmq_socket(ctx, ZMQ_SUB) : NULL;
+	if (sock)
+		zmq_setsockopt(sock, ZMQ_LINGER, &(int){ 0 }, sizeof(int));
+	if (sock && gw_cli_curve_client(sock, a->server_key, a->client_key, WHO)) {
+		st = 2;
+		goto out;
+	}
+	if (sock)
+		mon = gw_cli_handshake_monitor(ctx, sock);
+	if (!sock || subscribe(sock, a->machine) < 0 || zmq_connect(sock, endpoint) < 0) {
+		fprintf(stderr, WHO ": %s: cannot connect: %s\n", endpoint, zmq_strerror(zmq_errno()));
+		goto out;
+	}
+	st = show(d, sock, mon, a->server_key != NULL, refused, sizeof refused);
 	if (refused[0]) {
 		fprintf(stderr, WHO ": %s\n", refused);
 		st = 1;
@@ -863,4 +907,12 @@ out:
 	free(cfg);
 	free(d);
 	return st;
+}
+
+int gw_cmd_top(int argc, char **argv)
+{
+	struct top_args a = { 0 };
+	const int st = parse_args(argc, argv, &a);
+
+	return st >= 0 ? st : run(&a);
 }
