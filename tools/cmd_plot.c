@@ -128,9 +128,90 @@ __attribute__((format(printf, 1, 2))) static int usage_error(const char *fmt, ..
 	return 2;
 }
 
-int gw_cmd_plot(int argc, char **argv)
+enum { O_ORDERS = 256, O_FREQ, O_LINEAR, O_FROM, O_DURATION, O_FAULT, O_REVS, O_STREAM, O_MAP_REVS };
+
+/* The value of one option into a: an exit status, or -1 to go on. */
+static int take_option(int opt, struct gw_plot_args *a)
 {
-	enum { O_ORDERS = 256, O_FREQ, O_LINEAR, O_FROM, O_DURATION, O_FAULT, O_REVS, O_STREAM, O_MAP_REVS };
+	switch (opt) {
+	case 'o':
+		a->output = optarg;
+		break;
+	case 'c':
+		a->config = optarg;
+		break;
+	case 's':
+		if (gw_gp_parse_size(optarg, &a->width, &a->height) < 0)
+			return usage_error("--size expects WxH in pixels (16..10000 each), got '%s'",
+					   optarg);
+		break;
+	case 'd':
+		a->data_dir = optarg;
+		break;
+	case 'S':
+		a->sensor = optarg;
+		break;
+	case O_ORDERS:
+		if (parse_range(optarg, &a->order_lo, &a->order_hi) < 0)
+			return usage_error("--orders expects LO:HI with 0 <= LO < HI, got '%s'",
+					   optarg);
+		break;
+	case O_FREQ:
+		a->frequency = true;
+		break;
+	case O_LINEAR:
+		a->linear = true;
+		break;
+	case O_FROM:
+		if (gw_cli_parse_double(optarg, &a->from_s) < 0 || a->from_s < 0)
+			return usage_error("--from expects seconds >= 0, got '%s'", optarg);
+		break;
+	case O_DURATION:
+		if (gw_cli_parse_double(optarg, &a->duration_s) < 0 || a->duration_s <= 0 ||
+		    a->duration_s > 60)
+			return usage_error("--duration expects seconds (0 < S <= 60), got '%s'",
+					   optarg);
+		break;
+	case O_FAULT:
+		if (parse_faults(optarg, &a->faults) < 0)
+			return usage_error("--fault expects sun, planet, ring or all, "
+					   "comma-separated; got '%s'", optarg);
+		a->faults_given = true;
+		break;
+	case O_REVS:
+		if (gw_cli_parse_double(optarg, &a->revs) < 0 || a->revs < 2)
+			return usage_error("--revs expects a number of carrier revolutions >= 2, "
+					   "got '%s'", optarg);
+		break;
+	case O_MAP_REVS:
+		if (gw_cli_parse_double(optarg, &a->map_revs) < 0 || a->map_revs < 0.25 ||
+		    a->map_revs > 1000)
+			return usage_error("--map-revs expects carrier revolutions per row "
+					   "(0.25..1000), got '%s'", optarg);
+		break;
+	case O_STREAM:
+		a->stream_time = true;
+		break;
+	case 'f':
+		if (a->n_features == GW_PLOT_MAX_TREND)
+			return usage_error("at most 8 --feature options (got '%s' too)", optarg);
+		a->feature[a->n_features++] = optarg;
+		break;
+	case 't':
+		a->title = optarg;
+		break;
+	}
+	return -1;
+}
+
+struct plot_args {
+	struct gw_plot_args a;
+	size_t kind;              /* index into kinds[] */
+};
+
+/* An exit status, or -1 to go on. */
+static int parse_args(int argc, char **argv, struct plot_args *args)
+{
 	static const struct option options[] = {
 		{ "output", required_argument, NULL, 'o' },
 		{ "config", required_argument, NULL, 'c' },
@@ -151,97 +232,47 @@ int gw_cmd_plot(int argc, char **argv)
 		{ "help", no_argument, NULL, 'h' },
 		{ NULL, 0, NULL, 0 },
 	};
-	struct gw_plot_args a = { .width = 1000, .height = 600, .duration_s = 0.5, .map_revs = 1 };
-	int opt;
+	struct gw_plot_args *a = &args->a;
+	int opt, st;
 
 	optind = 1;
 	while ((opt = getopt_long(argc, argv, "o:c:s:d:S:f:t:h", options, NULL)) != -1) {
 		switch (opt) {
-		case 'o':
-			a.output = optarg;
-			break;
-		case 'c':
-			a.config = optarg;
-			break;
-		case 's':
-			if (gw_gp_parse_size(optarg, &a.width, &a.height) < 0)
-				return usage_error("--size expects WxH in pixels (16..10000 each), got '%s'",
-						   optarg);
-			break;
-		case 'd':
-			a.data_dir = optarg;
-			break;
-		case 'S':
-			a.sensor = optarg;
-			break;
-		case O_ORDERS:
-			if (parse_range(optarg, &a.order_lo, &a.order_hi) < 0)
-				return usage_error("--orders expects LO:HI with 0 <= LO < HI, got '%s'",
-						   optarg);
-			break;
-		case O_FREQ:
-			a.frequency = true;
-			break;
-		case O_LINEAR:
-			a.linear = true;
-			break;
-		case O_FROM:
-			if (gw_cli_parse_double(optarg, &a.from_s) < 0 || a.from_s < 0)
-				return usage_error("--from expects seconds >= 0, got '%s'", optarg);
-			break;
-		case O_DURATION:
-			if (gw_cli_parse_double(optarg, &a.duration_s) < 0 || a.duration_s <= 0 ||
-			    a.duration_s > 60)
-				return usage_error("--duration expects seconds (0 < S <= 60), got '%s'",
-						   optarg);
-			break;
-		case O_FAULT:
-			if (parse_faults(optarg, &a.faults) < 0)
-				return usage_error("--fault expects sun, planet, ring or all, "
-						   "comma-separated; got '%s'", optarg);
-			a.faults_given = true;
-			break;
-		case O_REVS:
-			if (gw_cli_parse_double(optarg, &a.revs) < 0 || a.revs < 2)
-				return usage_error("--revs expects a number of carrier revolutions >= 2, "
-						   "got '%s'", optarg);
-			break;
-		case O_MAP_REVS:
-			if (gw_cli_parse_double(optarg, &a.map_revs) < 0 || a.map_revs < 0.25 ||
-			    a.map_revs > 1000)
-				return usage_error("--map-revs expects carrier revolutions per row "
-						   "(0.25..1000), got '%s'", optarg);
-			break;
-		case O_STREAM:
-			a.stream_time = true;
-			break;
-		case 'f':
-			if (a.n_features == GW_PLOT_MAX_TREND)
-				return usage_error("at most 8 --feature options (got '%s' too)", optarg);
-			a.feature[a.n_features++] = optarg;
-			break;
-		case 't':
-			a.title = optarg;
-			break;
 		case 'h':
 			fputs(usage_text, stdout);
 			return 0;
-		default:
+		case '?':
 			fputs(usage_text, stderr);
 			return 2;
+		default:
+			st = take_option(opt, a);
+			if (st >= 0)
+				return st;
 		}
 	}
 	if (argc - optind != 2) {
 		fprintf(stderr, GW_PLOT_WHO ": expected KIND and INPUT\n%s", usage_text);
 		return 2;
 	}
-	a.kind = argv[optind];
-	a.input = argv[optind + 1];
-	if (!a.output)
-		return usage_error("-o OUT.png is required (plotting %s)", a.kind);
+	a->kind = argv[optind];
+	a->input = argv[optind + 1];
+	if (!a->output)
+		return usage_error("-o OUT.png is required (plotting %s)", a->kind);
 	for (size_t i = 0; i < sizeof kinds / sizeof kinds[0]; i++)
-		if (strcmp(a.kind, kinds[i].name) == 0)
-			return draw(&kinds[i], &a);
+		if (strcmp(a->kind, kinds[i].name) == 0) {
+			args->kind = i;
+			return -1;
+		}
 	return usage_error("unknown kind '%s'; valid: spectrum ordermap tvms signal tsa trend",
-			   a.kind);
+			   a->kind);
+}
+
+int gw_cmd_plot(int argc, char **argv)
+{
+	struct plot_args args = {
+		.a = { .width = 1000, .height = 600, .duration_s = 0.5, .map_revs = 1 },
+	};
+	const int st = parse_args(argc, argv, &args);
+
+	return st >= 0 ? st : draw(&kinds[args.kind], &args.a);
 }
