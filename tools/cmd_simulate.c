@@ -47,7 +47,7 @@ static const char usage_text[] =
 
 #define BLOCK_FRAMES 8192
 
-struct args {
+struct simulate_args {
 	const char *config, *profile, *out, *tvms;
 	struct gw_sim_opts sim;
 	bool spall_given, crack_given;
@@ -60,7 +60,8 @@ static int bad(const char *what, const char *got)
 	return 2;
 }
 
-static int parse_args(int argc, char **argv, struct args *a)
+/* An exit status, or -1 to go on. */
+static int parse_args(int argc, char **argv, struct simulate_args *a)
 {
 	static const struct option options[] = {
 		{ "profile", required_argument, NULL, 'p' },
@@ -148,7 +149,7 @@ static int parse_args(int argc, char **argv, struct args *a)
 			break;
 		case 'h':
 			fputs(usage_text, stdout);
-			return -1;
+			return 0;
 		default:
 			fputs(usage_text, stderr);
 			return 2;
@@ -180,7 +181,7 @@ static int parse_args(int argc, char **argv, struct args *a)
 				"combined\n");
 		return 2;
 	}
-	return 0;
+	return -1;
 }
 
 static void progress(double done, double total)
@@ -232,8 +233,8 @@ static int write_tvms(const char *path, const struct gw_model *m, int np, double
 
 /* The sidecar from the config's channel map, with the simulation's settings added: readers
  * ignore keys they do not know. */
-static int write_sidecar(const char *wav, const struct gw_config *cfg, const struct args *a,
-			 double duration_s, double load_nm)
+static int write_sidecar(const char *wav, const struct gw_config *cfg,
+			 const struct simulate_args *a, double duration_s, double load_nm)
 {
 	struct gw_sidecar *sc = malloc(sizeof *sc);
 	char path[4096], err[GW_ERR_MAX];
@@ -331,15 +332,15 @@ out:
 
 int gw_cmd_simulate(int argc, char **argv)
 {
-	struct args a = { .duration_s = NAN };
+	struct simulate_args a = { .duration_s = NAN };
 	struct gw_config cfg;
 	struct gw_profile *profile = NULL;
 	struct gw_model *m = NULL;
 	char err[GW_ERR_MAX];
 	int r = parse_args(argc, argv, &a);
 
-	if (r)
-		return r < 0 ? 0 : r;
+	if (r >= 0)
+		return r;
 	r = gw_cli_load_config(a.config, &cfg);
 	if (r)
 		return r;
