@@ -365,17 +365,12 @@ static int build_channels(struct gw_model *m, const struct gw_config *cfg, char 
 	return 0;
 }
 
-int gw_model_new(const struct gw_config *cfg, const struct gw_sim_opts *o,
-		 struct gw_model **out, char err[GW_ERR_MAX])
+/* The rig the model is of, and options it can run with. 0 or -EINVAL with err set. */
+static int check_rig(const struct gw_config *cfg, const struct gw_sim_opts *o,
+		     struct gw_contact *contact, char err[GW_ERR_MAX])
 {
 	const struct gw_gearbox *g = &cfg->gearbox;
-	const struct gw_model_cfg *mc = &cfg->model;
-	struct gw_model *m;
-	struct gw_contact contact;
-	int r = -EINVAL;
 
-	err[0] = '\0';
-	*out = NULL;
 	if (g->held != GW_MEMBER_RING || g->input != GW_MEMBER_SUN || g->n_planets > MAX_PLANETS) {
 		snprintf(err, GW_ERR_MAX, "%.300s: the model is of the rig: ring held, sun input, "
 			 "at most %d planets", cfg->path, MAX_PLANETS);
@@ -385,15 +380,16 @@ int gw_model_new(const struct gw_config *cfg, const struct gw_sim_opts *o,
 		snprintf(err, GW_ERR_MAX, "a profile, a rate in [100, 1e7] Hz and noise >= 0 are needed");
 		return -EINVAL;
 	}
-	if (gw_kin_contact_ratios(g, &contact) < 0) {
+	if (gw_kin_contact_ratios(g, contact) < 0) {
 		snprintf(err, GW_ERR_MAX, "%.300s: [gearbox]: invalid geometry", cfg->path);
 		return -EINVAL;
 	}
-	m = calloc(1, sizeof *m);
-	if (!m)
-		return -ENOMEM;
-	m->np = g->n_planets;
-	m->n = 2 * (size_t)(3 + m->np);
+	return 0;
+}
+
+/* The n x n matrices, the assembly scratch and the K_eff^-1 cache. */
+static int alloc_matrices(struct gw_model *m, char err[GW_ERR_MAX])
+{
 	const size_t n = m->n;
 
 	m->kc = calloc(n * n, sizeof *m->kc);
@@ -404,29 +400,54 @@ int gw_model_new(const struct gw_config *cfg, const struct gw_sim_opts *o,
 	m->slot = calloc(CACHE_SLOTS, sizeof *m->slot);
 	m->slot_l = calloc(CACHE_SLOTS * n * n, sizeof *m->slot_l);
 	if (!m->kc || !m->kmean || !m->c || !m->work || !m->work2 || !m->slot || !m->slot_l) {
-		r = -ENOMEM;
 		snprintf(err, GW_ERR_MAX, "out of memory");
-		goto fail;
+		return -ENOMEM;
 	}
+	return 0;
+}
 
+/* The mesh stiffness of the condition's defects, and its table by mesh code. */
+static int build_mesh_stiffness(struct gw_model *m, const struct gw_config *cfg,
+				const struct gw_sim_opts *o, char err[GW_ERR_MAX])
+{
 	const enum gw_condition e = o->condition;
 	const double spall = (e == GW_COND_SPALL || e == GW_COND_COMBINED) ? o->spall_severity : 0;
 	const double crack = (e == GW_COND_CRACK || e == GW_COND_COMBINED) ? o->crack_severity : 0;
+	const int r = gw_tvms_init(&m->tvms, cfg, spall, crack, err);
 
-	r = gw_tvms_init(&m->tvms, cfg, spall, crack, err);
 	if (r < 0)
-		goto fail;
+		return r;
 	for (int ring = 0; ring < 2; ring++)
 		for (unsigned cd = 0; cd < 8; cd++)
 			m->k_code[ring][cd] = gw_tvms_stiffness(&m->tvms, ring, cd);
+	return 0;
+}
 
-	/* geometry, m */
+/* Base radii and the centre distance (m), and the cosines of the operating pressure angles. */
+struct geometry {
+	double rb_s, rb_p, rb_r, a, kap_s, kap_r;
+};
+
+static struct geometry geometry_of(const struct gw_gearbox *g, const struct gw_contact *contact)
+{
 	const double alpha0 = g->pressure_angle_deg * M_PI / 180.0, mod = g->module_mm * 1e-3;
-	const double rb_s = mod * g->zs / 2 * cos(alpha0), rb_p = mod * g->zp / 2 * cos(alpha0);
-	const double rb_r = mod * g->zr / 2 * cos(alpha0);
-	const double a = (contact.centre_sp_mm + contact.centre_rp_mm) / 2.0 * 1e-3;
-	const double kap_s = (rb_s + rb_p) / a, kap_r = (rb_r - rb_p) / a;
+	struct geometry geo;
+
+	geo.rb_s = mod * g->zs / 2 * cos(alpha0);
+	geo.rb_p = mod * g->zp / 2 * cos(alpha0);
+	geo.rb_r = mod * g->zr / 2 * cos(alpha0);
+	geo.a = (contact->centre_sp_mm + contact->centre_rp_mm) / 2.0 * 1e-3;
+	geo.kap_s = (geo.rb_s + geo.rb_p) / geo.a;
+	geo.kap_r = (geo.rb_r - geo.rb_p) / geo.a;
+	return geo;
+}
+
+/* The bodies' masses and names, and the meshes between them. */
+static void build_bodies(struct gw_model *m, const struct gw_model_cfg *mc,
+			 const struct geometry *geo)
+{
 	static const char *const stage_name[2] = { "test", "reaction" };
+	const double rb_s = geo->rb_s, rb_p = geo->rb_p, rb_r = geo->rb_r, a = geo->a;
 
 	for (int s = 0; s < 2; s++) {
 		m->m_diag[idx(m, s, B_CARRIER)] = mc->carrier_inertia_kgm2 / (a * a) +
@@ -443,12 +464,23 @@ int gw_model_new(const struct gw_config *cfg, const struct gw_sim_opts *o,
 			m->m_diag[ip] = mc->planet_inertia_kgm2 / (rb_p * rb_p);
 			snprintf(m->names[ip], 24, "%s.planet%d", stage_name[s], p + 1);
 			m->mesh[s][p] = (struct mesh){
-				(int)idx(m, s, B_SUN), (int)idx(m, s, B_CARRIER), (int)ip, -kap_s, 1.0, 0.0 };
+				(int)idx(m, s, B_SUN), (int)idx(m, s, B_CARRIER), (int)ip, -geo->kap_s,
+				1.0, 0.0 };
 			m->mesh[s][m->np + p] = (struct mesh){
-				(int)idx(m, s, B_RING), (int)idx(m, s, B_CARRIER), (int)ip, -kap_r, -1.0, 0.0 };
+				(int)idx(m, s, B_RING), (int)idx(m, s, B_CARRIER), (int)ip, -geo->kap_r,
+				-1.0, 0.0 };
 		}
 	}
 	m->m_ring_local = mc->ring_inertia_kgm2 / (rb_r * rb_r);
+}
+
+/* K_c (shafts, hub, supports, coupling), K_mean and the Rayleigh damping C. */
+static int build_stiffness_damping(struct gw_model *m, const struct gw_model_cfg *mc,
+				   const struct geometry *geo)
+{
+	const size_t n = m->n;
+	const double rb_s = geo->rb_s, rb_r = geo->rb_r, a = geo->a;
+
 	add_spring(m->kc, n, idx(m, 0, B_SUN), idx(m, 1, B_SUN), mc->sun_shaft_nm_per_rad / (rb_s * rb_s));
 	add_spring(m->kc, n, idx(m, 0, B_CARRIER), idx(m, 1, B_CARRIER),
 		   mc->carrier_hub_nm_per_rad / (a * a));
@@ -467,35 +499,43 @@ int gw_model_new(const struct gw_config *cfg, const struct gw_sim_opts *o,
 		m->c[i] = mc->rayleigh_beta_s * m->kmean[i];
 	for (size_t i = 0; i < n; i++)
 		m->c[i * n + i] += mc->rayleigh_alpha_per_s * m->m_diag[i];
-	r = gw_csr_from_dense(m->c, n, &m->c_csr);
-	if (r < 0)
-		goto fail;
+	return gw_csr_from_dense(m->c, n, &m->c_csr);
+}
 
+/* The load torque on the test ring and planet 1's position error as mesh offsets. */
+static int build_load(struct gw_model *m, const struct gw_model_cfg *mc,
+		      const struct gw_sim_opts *o, const struct geometry *geo, char err[GW_ERR_MAX])
+{
 	const double load = isnan(o->load_nm) ? mc->load_nm : o->load_nm;
 
 	if (!isfinite(load) || fabs(load) > 1e6) {
 		snprintf(err, GW_ERR_MAX, "load %g N m is out of range [-1e6, 1e6]", load);
-		r = -EINVAL;
-		goto fail;
+		return -EINVAL;
 	}
-	m->f[idx(m, 0, B_RING)] = load / rb_r;
+	m->f[idx(m, 0, B_RING)] = load / geo->rb_r;
 	/* planet 1's pin displaced by e along the carrier's rotation shortens both its meshes as a
 	 * carrier rotation of e would: d_s = -k_s e, d_r = -k_r e */
 	const double e_m = mc->planet1_position_error_um * 1e-6;
 
-	m->mesh[0][0].offset_m = -kap_s * e_m;
-	m->mesh[0][m->np].offset_m = -kap_r * e_m;
+	m->mesh[0][0].offset_m = -geo->kap_s * e_m;
+	m->mesh[0][m->np].offset_m = -geo->kap_r * e_m;
 	m->has_offset = e_m != 0;
+	return 0;
+}
 
-	/* modes and the step */
+/* The modes, the integration step they call for, and the Newmark integrator. */
+static int build_solver(struct gw_model *m, const struct gw_config *cfg,
+			const struct gw_sim_opts *o, char err[GW_ERR_MAX])
+{
+	const struct gw_model_cfg *mc = &cfg->model;
+	const size_t n = m->n;
 	double hz[GW_MODEL_MAX_DOF];
+	int r = gw_model_modes(m, hz, NULL);
 
-	r = gw_model_modes(m, hz, NULL);
 	if (r < 0 || !(hz[0] > 1e-3)) {
 		snprintf(err, GW_ERR_MAX, "%.300s: [model]: the stiffness matrix is singular (a body "
 			 "is not held: check the supports, shaft and coupling stiffness)", cfg->path);
-		r = -EINVAL;
-		goto fail;
+		return -EINVAL;
 	}
 	m->max_mode_hz = hz[n - 1];
 	m->dt_out = 1.0 / o->rate_hz;
@@ -507,57 +547,67 @@ int gw_model_new(const struct gw_config *cfg, const struct gw_sim_opts *o,
 	if (m->n_sub > 100000) {
 		snprintf(err, GW_ERR_MAX, "rate %g Hz too low for the model's %g Hz modes", o->rate_hz,
 			 m->max_mode_hz);
-		r = -EINVAL;
-		goto fail;
+		return -EINVAL;
 	}
-	r = gw_newmark_init(&m->nm, m->dt_out / m->n_sub, 0.25, 0.5);
-	if (r < 0)
-		goto fail;
+	return gw_newmark_init(&m->nm, m->dt_out / m->n_sub, 0.25, 0.5);
+}
 
-	/* kinematics of the ring-held, sun-input stage */
+/* The kinematics of the ring-held, sun-input stage, and the speed profile. */
+static int build_kinematics(struct gw_model *m, const struct gw_gearbox *g,
+			    const struct gw_sim_opts *o)
+{
 	struct gw_kinematics kin;
+	const int r = gw_kin_compute(g, 1.0, &kin);
 
-	r = gw_kin_compute(g, 1.0, &kin);
 	if (r < 0)
-		goto fail;
+		return r;
 	m->carrier_per_input = kin.carrier_hz;
 	m->zr = g->zr;
 	m->profile = o->profile;
+	return 0;
+}
 
-	/* static mesh forces at mean stiffness (the planet-pass path carries the dynamic part) */
+/* The static ring mesh forces at mean stiffness (the planet-pass path carries the dynamic
+ * part), and the start in static equilibrium at the t = 0 mesh state: no start-up transient. */
+static int build_initial_state(struct gw_model *m, char err[GW_ERR_MAX])
+{
+	const size_t n = m->n;
 	double qs[GW_MODEL_MAX_DOF];
+	step_state st[2 * MAX_PLANETS];
+	double *l = m->work;
+	int r = gw_model_static(m, qs);
 
-	r = gw_model_static(m, qs);
 	if (r < 0) {
 		snprintf(err, GW_ERR_MAX, "[model]: singular static problem");
-		goto fail;
+		return r;
 	}
 	for (int p = 0; p < m->np; p++)
 		m->f_ring_static[p] = gw_tvms_mean(&m->tvms, 1) * deflection(&m->mesh[0][m->np + p], qs);
 
-	/* start in static equilibrium at the t = 0 mesh state: no start-up transient */
-	{
-		step_state st[2 * MAX_PLANETS];
-		double *l = m->work;
-
-		m->key_prev = gw_tvms_codes(&m->tvms, 0.0, m->code_prev);
-		steady_states(m, m->code_prev, st);
-		assemble(m, st, l);
-		r = gw_chol_factor(l, l, n);
-		if (r < 0) {
-			snprintf(err, GW_ERR_MAX, "[model]: singular stiffness at t = 0");
-			goto fail;
-		}
-		memcpy(m->q, m->f, n * sizeof *m->q);
-		for (int j = 0; j < 2 * m->np; j++)
-			add_offset_load(m->q, &m->mesh[0][j], step_stiffness(m, 0, j, st[j]));
-		gw_chol_solve(l, m->q, n);
+	m->key_prev = gw_tvms_codes(&m->tvms, 0.0, m->code_prev);
+	steady_states(m, m->code_prev, st);
+	assemble(m, st, l);
+	r = gw_chol_factor(l, l, n);
+	if (r < 0) {
+		snprintf(err, GW_ERR_MAX, "[model]: singular stiffness at t = 0");
+		return r;
 	}
+	memcpy(m->q, m->f, n * sizeof *m->q);
+	for (int j = 0; j < 2 * m->np; j++)
+		add_offset_load(m->q, &m->mesh[0][j], step_stiffness(m, 0, j, st[j]));
+	gw_chol_solve(l, m->q, n);
+	return 0;
+}
 
-	/* sensors */
-	r = build_channels(m, cfg, err);
+/* The output: channels, each sensor's path and scale, the planet-pass window, the tacho and
+ * the noise generator. */
+static int build_sensors(struct gw_model *m, const struct gw_config *cfg,
+			 const struct gw_sim_opts *o, char err[GW_ERR_MAX])
+{
+	int r = build_channels(m, cfg, err);
+
 	if (r < 0)
-		goto fail;
+		return r;
 	m->n_sensors = cfg->n_sensors;
 	const double fs_int = o->rate_hz * m->n_sub;
 
@@ -569,7 +619,7 @@ int gw_model_new(const struct gw_config *cfg, const struct gw_sim_opts *o,
 		if (r < 0) {
 			snprintf(err, GW_ERR_MAX, "%.300s: [structure]: every mode_hz must be below "
 				 "half the sample rate %g Hz", cfg->path, o->rate_hz);
-			goto fail;
+			return r;
 		}
 	}
 	m->global_gain = cfg->structure.global_gain;
@@ -589,6 +639,39 @@ int gw_model_new(const struct gw_config *cfg, const struct gw_sim_opts *o,
 
 	for (int i = 0; i < 4; i++)
 		m->rng[i] = splitmix64(&seed);
+	return 0;
+}
+
+int gw_model_new(const struct gw_config *cfg, const struct gw_sim_opts *o,
+		 struct gw_model **out, char err[GW_ERR_MAX])
+{
+	struct gw_model *m;
+	struct gw_contact contact;
+	struct geometry geo;
+	int r;
+
+	err[0] = '\0';
+	*out = NULL;
+	r = check_rig(cfg, o, &contact, err);
+	if (r < 0)
+		return r;
+	m = calloc(1, sizeof *m);
+	if (!m)
+		return -ENOMEM;
+	m->np = cfg->gearbox.n_planets;
+	m->n = 2 * (size_t)(3 + m->np);
+	geo = geometry_of(&cfg->gearbox, &contact);
+	if ((r = alloc_matrices(m, err)) < 0 ||
+	    (r = build_mesh_stiffness(m, cfg, o, err)) < 0)
+		goto fail;
+	build_bodies(m, &cfg->model, &geo);
+	if ((r = build_stiffness_damping(m, &cfg->model, &geo)) < 0 ||
+	    (r = build_load(m, &cfg->model, o, &geo, err)) < 0 ||
+	    (r = build_solver(m, cfg, o, err)) < 0 ||
+	    (r = build_kinematics(m, &cfg->gearbox, o)) < 0 ||
+	    (r = build_initial_state(m, err)) < 0 ||
+	    (r = build_sensors(m, cfg, o, err)) < 0)
+		goto fail;
 	*out = m;
 	return 0;
 fail:
