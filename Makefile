@@ -12,6 +12,9 @@
 # Missing Debian packages are installed first by tools/install-deps.
 # Quiet unless V=1; parallel-safe; every knob below can be set on the command line.
 
+# The release, printed by gearwatch --version and gearwatchd --version.
+VERSION    := 0.12.0
+
 PREFIX     ?= /usr/local
 BINDIR     ?= $(PREFIX)/bin
 SBINDIR    ?= $(PREFIX)/sbin
@@ -48,7 +51,7 @@ INC_daemon := -Icommon
 INC_tools  := -Icommon -Imodel
 INC_tests  := -Icommon -Imodel -Idaemon -Itools
 inc_for = $(INC_$(firstword $(subst /, ,$(1))))
-DEFS := -DGW_SYSCONFDIR='"$(SYSCONFDIR)"' -DGW_DATADIR='"$(DATADIR)"'
+DEFS := -DGW_SYSCONFDIR='"$(SYSCONFDIR)"' -DGW_DATADIR='"$(DATADIR)"' -DGW_VERSION='"$(VERSION)"'
 ALL_CFLAGS = -std=gnu17 $(WARN) $(CFLAGS) -MMD -MP $(DEFS) $(PKG_CFLAGS)
 ALL_LDLIBS = $(PKG_LIBS) -lm -lpthread
 

@@ -8,11 +8,16 @@
 #ifndef GW_SYSCONFDIR
 #define GW_SYSCONFDIR "/etc"
 #endif
+/* the release, from the Makefile's VERSION; a build without it says so */
+#ifndef GW_VERSION
+#define GW_VERSION "unknown"
+#endif
 
 static void usage(FILE *out)
 {
 	fprintf(out,
 		"usage: gearwatchd [--config FILE] [--check-config]\n"
+		"       gearwatchd --version\n"
 		"\n"
 		"Planetary gearbox condition monitoring service: reads accelerometers and a tacho\n"
 		"from a recording, ALSA, SocketCAN or a candump log, tracks orders, computes\n"
@@ -21,6 +26,7 @@ static void usage(FILE *out)
 		"\n"
 		"  -c, --config FILE   configuration (default %s/gearwatch/gearwatch.conf)\n"
 		"  -n, --check-config  load and check the configuration and inputs, then exit\n"
+		"  -V, --version       print the version and exit\n"
 		"  -h, --help          this text\n"
 		"\n"
 		"Signals: SIGHUP reloads the configuration (a bad one is refused and the running\n"
@@ -35,13 +41,14 @@ int main(int argc, char **argv)
 	static const struct option opts[] = {
 		{ "config", required_argument, NULL, 'c' },
 		{ "check-config", no_argument, NULL, 'n' },
+		{ "version", no_argument, NULL, 'V' },
 		{ "help", no_argument, NULL, 'h' },
 		{ NULL, 0, NULL, 0 },
 	};
 	const char *config = GW_SYSCONFDIR "/gearwatch/gearwatch.conf";
 	int check = 0, c;
 
-	while ((c = getopt_long(argc, argv, "c:nh", opts, NULL)) != -1) {
+	while ((c = getopt_long(argc, argv, "c:nVh", opts, NULL)) != -1) {
 		switch (c) {
 		case 'c':
 			config = optarg;
@@ -49,6 +56,9 @@ int main(int argc, char **argv)
 		case 'n':
 			check = 1;
 			break;
+		case 'V':
+			printf("gearwatchd %s\n", GW_VERSION);
+			return 0;
 		case 'h':
 			usage(stdout);
 			return 0;

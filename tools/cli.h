@@ -7,6 +7,11 @@
 
 #include "conf/config.h"
 
+/* The release, from the Makefile's VERSION (-DGW_VERSION); a build without it says so. */
+#ifndef GW_VERSION
+#define GW_VERSION "unknown"
+#endif
+
 struct gw_command {
 	const char *name;
 	const char *summary;

@@ -25,7 +25,8 @@ static const struct gw_command commands[] = {
 static void usage(FILE *out)
 {
 	fprintf(out, "usage: gearwatch COMMAND [OPTIONS]\n"
-		     "       gearwatch COMMAND --help\n\n"
+		     "       gearwatch COMMAND --help\n"
+		     "       gearwatch --version\n\n"
 		     "Planetary gearbox condition monitoring: model, analysis and daemon client.\n\n"
 		     "commands:\n");
 	for (size_t i = 0; i < N_COMMANDS; i++)
@@ -42,6 +43,10 @@ int main(int argc, char **argv)
 	if (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0 ||
 	    strcmp(argv[1], "help") == 0) {
 		usage(stdout);
+		return 0;
+	}
+	if (strcmp(argv[1], "--version") == 0) {
+		printf("gearwatch %s\n", GW_VERSION);
 		return 0;
 	}
 	for (size_t i = 0; i < N_COMMANDS; i++)
