@@ -44,9 +44,9 @@ int gw_cli_load_config(const char *path, struct gw_config *cfg)
 
 	if (gw_config_load(path ? path : gw_cli_default_config(), cfg, err) < 0) {
 		fprintf(stderr, "%s\n", err);
-		return 1;
+		return GW_EXIT_FAILURE;
 	}
-	return 0;
+	return GW_EXIT_OK;
 }
 
 int gw_cli_parse_double(const char *s, double *out)
@@ -65,19 +65,19 @@ int gw_cli_curve_client(void *sock, const char *server_key, const char *client_k
 {
 	struct gw_zapauth_keys server, client;
 	char err[GW_ERR_MAX];
-	int r = 2;
+	int r = GW_EXIT_USAGE;
 
 	if (!server_key && !client_key)
-		return 0;
+		return GW_EXIT_OK;
 	if (!server_key || !client_key) {
 		fprintf(stderr, "%s: %s needs %s too (CURVE: the daemon's public key and this "
 			"client's key pair)\n", who, server_key ? "--server-key" : "--client-key",
 			server_key ? "--client-key" : "--server-key");
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	if (!zmq_has("curve")) {
 		fprintf(stderr, "%s: this libzmq was built without CURVE security\n", who);
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	if (gw_zapauth_load_keys(server_key, false, &server, err) < 0 ||
 	    gw_zapauth_load_keys(client_key, true, &client, err) < 0) {
@@ -90,7 +90,7 @@ int gw_cli_curve_client(void *sock, const char *server_key, const char *client_k
 		fprintf(stderr, "%s: cannot set the CURVE keys: %s\n", who, zmq_strerror(errno));
 		goto out;
 	}
-	r = 0;
+	r = GW_EXIT_OK;
 out:
 	memset(&client, 0, sizeof client);
 	return r;

@@ -1,4 +1,5 @@
-/* Shared plumbing of the gearwatch subcommands: the command table, config lookup. */
+/* Shared plumbing of the gearwatch subcommands: the command table, exit statuses, config
+ * lookup. */
 #ifndef GW_CLI_H
 #define GW_CLI_H
 
@@ -11,6 +12,14 @@
 #ifndef GW_VERSION
 #define GW_VERSION "unknown"
 #endif
+
+/* The exit status of every command (gearwatch(1) EXIT STATUS). */
+enum gw_exit {
+	GW_EXIT_OK = 0,
+	GW_EXIT_FAILURE = 1,     /* the work failed, or its input or configuration was refused */
+	GW_EXIT_USAGE = 2,       /* a bad command line */
+	GW_EXIT_UNAVAILABLE = 3, /* the daemon is not running or did not answer */
+};
 
 struct gw_command {
 	const char *name;

@@ -225,7 +225,7 @@ static int write_orders(struct run *u, const char *path)
 
 	if (!f) {
 		fprintf(stderr, "%s: %s: %s\n", u->prog, path, strerror(errno));
-		return 1;
+		return GW_EXIT_FAILURE;
 	}
 	fprintf(f, "order,amplitude\n");
 	for (size_t i = 0; i < u->n_bins; i++) {
@@ -237,9 +237,9 @@ static int write_orders(struct run *u, const char *path)
 	}
 	if (fclose(f) != 0) {
 		fprintf(stderr, "%s: %s: %s\n", u->prog, path, strerror(errno));
-		return 1;
+		return GW_EXIT_FAILURE;
 	}
-	return 0;
+	return GW_EXIT_OK;
 }
 
 static int report(struct run *u, const char *file, const struct gw_recording_info *info,
@@ -291,7 +291,7 @@ static int report(struct run *u, const char *file, const struct gw_recording_inf
 
 		putchar('\n');
 		json_decref(root);
-		return r == 0 ? 0 : 1;
+		return r == 0 ? GW_EXIT_OK : GW_EXIT_FAILURE;
 	}
 	printf("file: %s (%d Hz, %d channels, %.2f s), channel map from %s\n", file,
 	       info->rate_hz, info->channels, dur, map_from);
@@ -322,7 +322,7 @@ static int report(struct run *u, const char *file, const struct gw_recording_inf
 		if (is_tsa_feature(u->feat[i].name))
 			printf("  %-28s %12.5g %s\n", u->feat[i].name, u->sum[i] / (double)u->blocks,
 			       u->feat[i].unit);
-	return 0;
+	return GW_EXIT_OK;
 }
 
 struct analyze_args {
@@ -352,7 +352,7 @@ static int parse_args(int argc, char **argv, struct analyze_args *a)
 			if (strcmp(optarg, "carrier") != 0 && strcmp(optarg, "input") != 0) {
 				fprintf(stderr, "%s: --ref expects carrier or input, got '%s'\n", prog,
 					optarg);
-				return 2;
+				return GW_EXIT_USAGE;
 			}
 			a->ref_arg = optarg;
 			break;
@@ -367,19 +367,19 @@ static int parse_args(int argc, char **argv, struct analyze_args *a)
 			break;
 		case 'h':
 			fputs(usage_text, stdout);
-			return 0;
+			return GW_EXIT_OK;
 		default:
 			fputs(usage_text, stderr);
-			return 2;
+			return GW_EXIT_USAGE;
 		}
 	}
 	if (optind >= argc) {
 		fprintf(stderr, "%s: a recording FILE is required\n%s", prog, usage_text);
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	if (optind + 1 < argc) {
 		fprintf(stderr, "%s: unexpected argument '%s'\n%s", prog, argv[optind + 1], usage_text);
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	a->file = argv[optind];
 	return -1;
@@ -392,7 +392,7 @@ static int read_all(struct run *u, struct gw_recording *rec, const struct gw_rec
 	float *buf = malloc(READ_FRAMES * (size_t)info->channels * sizeof(float));
 	char err[GW_ERR_MAX];
 	int64_t got;
-	int status = 1;
+	int status = GW_EXIT_FAILURE;
 
 	if (!buf)
 		goto out;
@@ -407,7 +407,7 @@ static int read_all(struct run *u, struct gw_recording *rec, const struct gw_rec
 		fprintf(stderr, "%s: out of memory\n", u->prog);
 		goto out;
 	}
-	status = 0;
+	status = GW_EXIT_OK;
 out:
 	free(buf);
 	return status;
@@ -417,7 +417,7 @@ static int run(const struct analyze_args *args)
 {
 	const char *prog = "gearwatch analyze", *file = args->file, *map_path = args->map_path;
 	struct gw_config cfg;
-	int status = 1, r = gw_cli_load_config(args->config, &cfg);
+	int status = GW_EXIT_FAILURE, r = gw_cli_load_config(args->config, &cfg);
 
 	if (r)
 		return r;
@@ -488,9 +488,9 @@ static int run(const struct analyze_args *args)
 	status = report(&u, file, info, map_from, &cfg, o.ref, gw_analysis_samples_per_rev(a),
 			args->json);
 out:
-	if (u.map && fclose(u.map) != 0 && status == 0) {
+	if (u.map && fclose(u.map) != 0 && status == GW_EXIT_OK) {
 		fprintf(stderr, "%s: %s: %s\n", prog, map_path, strerror(errno));
-		status = 1;
+		status = GW_EXIT_FAILURE;
 	}
 	gw_analysis_free(a);
 	gw_recording_close(rec);

@@ -66,11 +66,11 @@ static int parse_args(int argc, char **argv, struct baseline_args *a)
 
 	if (argc >= 2 && (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0)) {
 		fputs(usage_text, stdout);
-		return 0;
+		return GW_EXIT_OK;
 	}
 	if (argc < 2 || strcmp(argv[1], "learn") != 0) {
 		fprintf(stderr, "gearwatch baseline: expected the action 'learn'\n%s", usage_text);
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	argc--;
 	argv++;
@@ -83,7 +83,7 @@ static int parse_args(int argc, char **argv, struct baseline_args *a)
 			if (gw_cli_parse_double(optarg, &a->bin_rpm) < 0 || !(a->bin_rpm >= 1)) {
 				fprintf(stderr, "gearwatch baseline: --bin-rpm: expected rpm >= 1, got "
 					"'%s'\n", optarg);
-				return 2;
+				return GW_EXIT_USAGE;
 			}
 			break;
 		case 's':
@@ -91,17 +91,17 @@ static int parse_args(int argc, char **argv, struct baseline_args *a)
 			    a->skip != floor(a->skip)) {
 				fprintf(stderr, "gearwatch baseline: --skip-blocks: expected a whole number "
 					">= 0, got '%s'\n", optarg);
-				return 2;
+				return GW_EXIT_USAGE;
 			}
 			break;
-		case 'h': fputs(usage_text, stdout); return 0;
-		default: fputs(usage_text, stderr); return 2;
+		case 'h': fputs(usage_text, stdout); return GW_EXIT_OK;
+		default: fputs(usage_text, stderr); return GW_EXIT_USAGE;
 		}
 	}
 	if (!a->output || optind >= argc) {
 		fprintf(stderr, "gearwatch baseline learn: %s\n%s", a->output ? "no recording given" :
 			"-o OUT.json is required", usage_text);
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	a->files = argv + optind;
 	a->n_files = argc - optind;
@@ -118,7 +118,7 @@ static int run(const struct baseline_args *a)
 
 	if (status)
 		return status;
-	status = 1;
+	status = GW_EXIT_FAILURE;
 	u.v = malloc(sizeof *u.v);
 	if (!u.v || gw_baseline_learner_new(&cfg.gearbox, isnan(a->bin_rpm) ? cfg.diagnosis.bin_rpm :
 					   a->bin_rpm, &u.l) < 0) {
@@ -154,7 +154,7 @@ static int run(const struct baseline_args *a)
 	}
 	fprintf(stderr, "gearwatch baseline: %zu blocks learned, written to %s\n",
 		gw_baseline_blocks(h), a->output);
-	status = 0;
+	status = GW_EXIT_OK;
 cleanup:
 	gw_baseline_free(h);
 	gw_baseline_learner_free(u.l);

@@ -161,7 +161,7 @@ static int draw(const struct result *c, const struct gw_filerun *rm, const struc
 	char err[GW_ERR_MAX], q[4200];
 	struct gw_gp *g = NULL;
 	FILE *f, *sc;
-	int st = 1;
+	int st = GW_EXIT_FAILURE;
 
 	if (gw_gp_begin(png, w, h, data_dir, &g, err) < 0)
 		goto fail;
@@ -215,7 +215,7 @@ static int draw(const struct result *c, const struct gw_filerun *rm, const struc
 	if (gw_gp_run(g, err) < 0)
 		goto fail;
 	gw_gp_end(g);
-	return 0;
+	return GW_EXIT_OK;
 fail:
 	fprintf(stderr, WHO ": %s\n", err);
 	gw_gp_end(g);
@@ -259,7 +259,7 @@ static int parse_args(int argc, char **argv, struct compare_args *a)
 			if (gw_gp_parse_size(optarg, &a->w, &a->h) < 0) {
 				fprintf(stderr, WHO ": --size expects WxH in pixels (16..10000 each), "
 					"got '%s'\n", optarg);
-				return 2;
+				return GW_EXIT_USAGE;
 			}
 			break;
 		case 'd':
@@ -279,7 +279,7 @@ static int parse_args(int argc, char **argv, struct compare_args *a)
 			    gw_cli_parse_double(colon + 1, &a->hi) < 0 || a->lo < 0 || a->hi <= a->lo) {
 				fprintf(stderr, WHO ": --orders expects LO:HI with 0 <= LO < HI, got "
 					"'%s'\n", optarg);
-				return 2;
+				return GW_EXIT_USAGE;
 			}
 			break;
 		}
@@ -288,15 +288,15 @@ static int parse_args(int argc, char **argv, struct compare_args *a)
 			break;
 		case 'h':
 			fputs(usage_text, stdout);
-			return 0;
+			return GW_EXIT_OK;
 		default:
 			fputs(usage_text, stderr);
-			return 2;
+			return GW_EXIT_USAGE;
 		}
 	}
 	if (argc - optind != 2) {
 		fprintf(stderr, WHO ": expected MEASURED and SIMULATED recordings\n%s", usage_text);
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	a->measured = argv[optind];
 	a->simulated = argv[optind + 1];
@@ -348,7 +348,7 @@ static int run(const struct compare_args *a)
 	struct gw_filerun *rm = calloc(1, sizeof *rm), *rs = calloc(1, sizeof *rs);
 	struct gw_filerun_spectrum sm = { 0 }, ss = { 0 };
 	struct result c = { 0 };
-	int st = 1;
+	int st = GW_EXIT_FAILURE;
 
 	if (!rm || !rs)
 		goto out;
@@ -364,7 +364,7 @@ static int run(const struct compare_args *a)
 	st = gw_filerun_spectrum(rs, a->sensor, NULL, &ss, WHO);
 	if (st)
 		goto out;
-	st = 1;
+	st = GW_EXIT_FAILURE;
 	if (sm.ref != ss.ref) {
 		fprintf(stderr, WHO ": the recordings' order spectra have different reference shafts\n");
 		goto out;
@@ -376,7 +376,7 @@ static int run(const struct compare_args *a)
 		goto out;
 	}
 	print_result(&c, rm, rs, &sm, &ss, a->json);
-	st = 0;
+	st = GW_EXIT_OK;
 	if (a->png)
 		st = draw(&c, rm, rs, &sm, a->png, a->w, a->h, a->data_dir);
 out:

@@ -49,20 +49,20 @@ int gw_cmd_ctl(int argc, char **argv)
 		switch (c) {
 		case 'c': config = optarg; break;
 		case 'S': sock = optarg; break;
-		case 'h': fputs(usage_text, stdout); return 0;
-		default: fputs(usage_text, stderr); return 2;
+		case 'h': fputs(usage_text, stdout); return GW_EXIT_OK;
+		default: fputs(usage_text, stderr); return GW_EXIT_USAGE;
 		}
 	}
 	if (optind >= argc || argc - optind > 2 || gw_ctl_cmd_parse(argv[optind], &cmd) < 0 ||
 	    (argc - optind == 2 && !gw_ctl_cmd_takes_arg(cmd))) {
 		fprintf(stderr, "gearwatch ctl: expected %s\n%s", gw_ctl_usage(), usage_text);
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	if (sock) {
 		if (strlen(sock) >= sizeof path) {
 			fprintf(stderr, "gearwatch ctl: --socket: path longer than %zu bytes\n",
 				sizeof path - 1);
-			return 2;
+			return GW_EXIT_USAGE;
 		}
 		snprintf(path, sizeof path, "%s", sock);
 	} else {
@@ -72,7 +72,7 @@ int gw_cmd_ctl(int argc, char **argv)
 		if (gw_control_path_for(cfg.state_directory, path, sizeof path) < 0) {
 			fprintf(stderr, "gearwatch ctl: [state] directory %s: socket path too long\n",
 				cfg.state_directory);
-			return 2;
+			return GW_EXIT_USAGE;
 		}
 	}
 	snprintf(line, sizeof line, "%s%s%s\n", argv[optind], argc - optind == 2 ? " " : "",
@@ -84,12 +84,12 @@ int gw_cmd_ctl(int argc, char **argv)
 			"directory?)\n", path, strerror(errno));
 		if (fd >= 0)
 			close(fd);
-		return 3;
+		return GW_EXIT_UNAVAILABLE;
 	}
 	if (write(fd, line, strlen(line)) != (ssize_t)strlen(line)) {
 		fprintf(stderr, "gearwatch ctl: %s: %s\n", path, strerror(errno));
 		close(fd);
-		return 3;
+		return GW_EXIT_UNAVAILABLE;
 	}
 	for (;;) {
 		struct pollfd p = { fd, POLLIN, 0 };
@@ -99,7 +99,7 @@ int gw_cmd_ctl(int argc, char **argv)
 			fprintf(stderr, "gearwatch ctl: no answer from gearwatchd within %d ms\n",
 				TIMEOUT_MS);
 			close(fd);
-			return 3;
+			return GW_EXIT_UNAVAILABLE;
 		}
 		n = read(fd, buf + got, sizeof buf - 1 - got);
 		if (n <= 0)
@@ -111,5 +111,5 @@ int gw_cmd_ctl(int argc, char **argv)
 	close(fd);
 	buf[got] = 0;
 	fputs(buf, stdout);
-	return strstr(buf, "\"ok\":true") ? 0 : 1;
+	return strstr(buf, "\"ok\":true") ? GW_EXIT_OK : GW_EXIT_FAILURE;
 }

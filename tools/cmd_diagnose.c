@@ -117,18 +117,18 @@ int gw_cmd_diagnose(int argc, char **argv)
 		case 'b': bpath = optarg; break;
 		case 's': spath = optarg; break;
 		case 'j': u.json = true; break;
-		case 'h': fputs(usage_text, stdout); return 0;
-		default: fputs(usage_text, stderr); return 2;
+		case 'h': fputs(usage_text, stdout); return GW_EXIT_OK;
+		default: fputs(usage_text, stderr); return GW_EXIT_USAGE;
 		}
 	}
 	if (optind >= argc) {
 		fprintf(stderr, "gearwatch diagnose: no recording given\n%s", usage_text);
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	status = gw_cli_load_config(config, &cfg);
 	if (status)
 		return status;
-	status = 1;
+	status = GW_EXIT_FAILURE;
 	if (!bpath && cfg.baseline_path[0])
 		bpath = cfg.baseline_path;
 	/* the daemon's choice: [signatures] path, or signatures.json beside the configuration */
@@ -177,7 +177,7 @@ int gw_cmd_diagnose(int argc, char **argv)
 			printf("%s: worst state %s%s%s (reference %s)\n", argv[i], gw_level_name(u.worst),
 			       u.worst_faults[0] ? ", " : "", u.worst_faults, gw_diag_reference(u.d));
 	}
-	status = 0;
+	status = GW_EXIT_OK;
 cleanup:
 	gw_alarmstate_free(u.as);
 	free(u.v);

@@ -93,16 +93,16 @@ int gw_cmd_keygen(int argc, char **argv)
 			break;
 		case 'h':
 			fputs(usage_text, stdout);
-			return 0;
+			return GW_EXIT_OK;
 		default:
 			fputs(usage_text, stderr);
-			return 2;
+			return GW_EXIT_USAGE;
 		}
 	}
 	if (optind + 1 != argc) {
 		fputs(optind < argc ? WHO ": one BASE expected\n" : WHO ": BASE missing\n", stderr);
 		fputs(usage_text, stderr);
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	base = argv[optind];
 	if (!name) {
@@ -111,18 +111,18 @@ int gw_cmd_keygen(int argc, char **argv)
 	if (!valid_name(name)) {
 		fprintf(stderr, WHO ": name '%s': 1-%d letters, digits, '_', '-', '.' or '@' "
 			"expected (--name)\n", name, GW_KEY_Z85_LEN);
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	if (snprintf(key_path, sizeof key_path, "%s.key", base) >= (int)sizeof key_path ||
 	    snprintf(pub_path, sizeof pub_path, "%s.pub", base) >= (int)sizeof pub_path) {
 		fprintf(stderr, WHO ": BASE is too long\n");
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	r = gw_zapauth_generate(&k);
 	if (r < 0) {
 		fprintf(stderr, WHO ": %s\n", r == -ENOTSUP ? "this libzmq was built without CURVE "
 			"security (zmq_has(\"curve\") is false)" : strerror(-r));
-		return 1;
+		return GW_EXIT_FAILURE;
 	}
 	gw_zapauth_format_secret(&k, name, text, sizeof text);
 	r = write_file(key_path, text, 0600, force);
@@ -130,13 +130,13 @@ int gw_cmd_keygen(int argc, char **argv)
 	memset(&k.secret_key, 0, sizeof k.secret_key);
 	memset(&k.secret_z85, 0, sizeof k.secret_z85);
 	if (r < 0)
-		return 1;
+		return GW_EXIT_FAILURE;
 	gw_zapauth_format_public(&k, name, text, sizeof text);
 	if (write_file(pub_path, text, 0644, force) < 0) {
 		unlink(key_path);
-		return 1;
+		return GW_EXIT_FAILURE;
 	}
 	printf("%s: key pair \"%s\" (secret, mode 0600)\n%s: %s %s\n", key_path, name, pub_path,
 	       k.public_z85, name);
-	return 0;
+	return GW_EXIT_OK;
 }

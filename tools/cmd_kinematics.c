@@ -71,7 +71,7 @@ static int print_json(const struct gw_config *cfg, const struct gw_kinematics *k
 
 	putchar('\n');
 	json_decref(root);
-	return r == 0 ? 0 : 1;
+	return r == 0 ? GW_EXIT_OK : GW_EXIT_FAILURE;
 }
 
 static void print_row(const char *name, double hz, double oi, double oc)
@@ -142,7 +142,7 @@ int gw_cmd_kinematics(int argc, char **argv)
 			if (gw_cli_parse_double(optarg, &rpm) < 0 || rpm <= 0 || rpm > 1e6) {
 				fprintf(stderr, "gearwatch kinematics: --rpm expects a speed in rpm "
 						"(0 < R <= 1e6), got '%s'\n", optarg);
-				return 2;
+				return GW_EXIT_USAGE;
 			}
 			break;
 		case 'j':
@@ -150,20 +150,20 @@ int gw_cmd_kinematics(int argc, char **argv)
 			break;
 		case 'h':
 			fputs(usage_text, stdout);
-			return 0;
+			return GW_EXIT_OK;
 		default:
 			fputs(usage_text, stderr);
-			return 2;
+			return GW_EXIT_USAGE;
 		}
 	}
 	if (optind < argc) {
 		fprintf(stderr, "gearwatch kinematics: unexpected argument '%s'\n%s", argv[optind],
 			usage_text);
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	if (isnan(rpm)) {
 		fprintf(stderr, "gearwatch kinematics: --rpm is required\n%s", usage_text);
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 
 	struct gw_config cfg;
@@ -176,10 +176,10 @@ int gw_cmd_kinematics(int argc, char **argv)
 	if (gw_kin_compute(&cfg.gearbox, rpm / 60.0, &k) < 0 ||
 	    gw_kin_contact_ratios(&cfg.gearbox, &contact) < 0) {
 		fprintf(stderr, "gearwatch kinematics: %s: gearbox geometry is invalid\n", cfg.path);
-		return 1;
+		return GW_EXIT_FAILURE;
 	}
 	if (json)
 		return print_json(&cfg, &k, &contact, rpm);
 	print_table(&cfg, &k, &contact, rpm);
-	return 0;
+	return GW_EXIT_OK;
 }

@@ -50,16 +50,16 @@ static int parse_args(int argc, char **argv, struct modes_args *a)
 			break;
 		case 'h':
 			fputs(usage_text, stdout);
-			return 0;
+			return GW_EXIT_OK;
 		default:
 			fputs(usage_text, stderr);
-			return 2;
+			return GW_EXIT_USAGE;
 		}
 	}
 	if (optind < argc) {
 		fprintf(stderr, "gearwatch modes: unexpected argument '%s'\n%s", argv[optind],
 			usage_text);
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	return -1;
 }
@@ -76,7 +76,7 @@ static int run(const struct modes_args *a)
 
 	if (r)
 		return r;
-	r = 1;
+	r = GW_EXIT_FAILURE;
 	gw_sim_opts_default(&o);
 	if (gw_profile_parse("steady:0", &profile, err) < 0) {
 		fprintf(stderr, "gearwatch modes: %s\n", err);
@@ -115,7 +115,7 @@ static int run(const struct modes_args *a)
 		json_object_set_new(root, "modes_hz", list);
 		json_object_set_new(root, "modes", modes);
 		json_object_set_new(root, "structure_modes_hz", ref);
-		r = json_dumpf(root, stdout, JSON_INDENT(2) | JSON_REAL_PRECISION(8)) == 0 ? 0 : 1;
+		r = json_dumpf(root, stdout, JSON_INDENT(2) | JSON_REAL_PRECISION(8)) == 0 ? GW_EXIT_OK : GW_EXIT_FAILURE;
 		putchar('\n');
 		json_decref(root);
 		goto out;
@@ -134,7 +134,7 @@ static int run(const struct modes_args *a)
 	for (size_t i = 0; i < meas->n; i++)
 		printf(" %g", meas->v[i]);
 	printf(" Hz\n");
-	r = 0;
+	r = GW_EXIT_OK;
 out:
 	free(share);
 	gw_model_free(m);

@@ -125,7 +125,7 @@ __attribute__((format(printf, 1, 2))) static int usage_error(const char *fmt, ..
 	vfprintf(stderr, fmt, ap);
 	va_end(ap);
 	fprintf(stderr, "\n(see gearwatch plot --help)\n");
-	return 2;
+	return GW_EXIT_USAGE;
 }
 
 enum { O_ORDERS = 256, O_FREQ, O_LINEAR, O_FROM, O_DURATION, O_FAULT, O_REVS, O_STREAM, O_MAP_REVS };
@@ -240,10 +240,10 @@ static int parse_args(int argc, char **argv, struct plot_args *args)
 		switch (opt) {
 		case 'h':
 			fputs(usage_text, stdout);
-			return 0;
+			return GW_EXIT_OK;
 		case '?':
 			fputs(usage_text, stderr);
-			return 2;
+			return GW_EXIT_USAGE;
 		default:
 			st = take_option(opt, a);
 			if (st >= 0)
@@ -252,7 +252,7 @@ static int parse_args(int argc, char **argv, struct plot_args *args)
 	}
 	if (argc - optind != 2) {
 		fprintf(stderr, GW_PLOT_WHO ": expected KIND and INPUT\n%s", usage_text);
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	a->kind = argv[optind];
 	a->input = argv[optind + 1];

@@ -144,26 +144,26 @@ static int parse_args(int argc, char **argv, struct signatures_args *a)
 		case 'R': d = &a->rate; break;
 		case 'B': d = &a->blocks_d; break;
 		case 'N': d = &a->noise; break;
-		case 'h': fputs(usage_text, stdout); return 0;
-		default: fputs(usage_text, stderr); return 2;
+		case 'h': fputs(usage_text, stdout); return GW_EXIT_OK;
+		default: fputs(usage_text, stderr); return GW_EXIT_USAGE;
 		}
 		if (l && parse_list(optarg, l) < 0) {
 			fprintf(stderr, "gearwatch signatures: --%s: expected up to %d comma-separated "
 				"numbers >= 0, got '%s'\n", opts[c == 'r' ? 2 : c == 'l' ? 3 : c == 's' ? 4 :
 				c == 'k' ? 5 : 6].name, MAX_LIST, optarg);
-			return 2;
+			return GW_EXIT_USAGE;
 		}
 		if (d && (gw_cli_parse_double(optarg, d) < 0 || !(*d > 0) ||
 			  (d == &a->blocks_d && (*d != floor(*d) || *d > 100)))) {
 			fprintf(stderr, "gearwatch signatures: expected a positive number%s, got '%s'\n",
 				d == &a->blocks_d ? " (whole, <= 100)" : "", optarg);
-			return 2;
+			return GW_EXIT_USAGE;
 		}
 	}
 	if (!a->output || optind != argc) {
 		fprintf(stderr, "gearwatch signatures: %s\n%s", a->output ? "unexpected argument" :
 			"-o OUT.json is required", usage_text);
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	return -1;
 }
@@ -184,7 +184,7 @@ static int run(const struct signatures_args *a)
 		load.n = 1;
 		load.v[0] = cfg.model.load_nm;
 	}
-	status = 1;
+	status = GW_EXIT_FAILURE;
 	if (gw_sig_new(&cfg.gearbox, &sig) < 0)
 		goto cleanup;
 	sig->made_with = json_pack("{s:s, s:f, s:f, s:i, s:f, s:i}", "config", cfg.path, "rate_hz",
@@ -218,7 +218,7 @@ static int run(const struct signatures_args *a)
 		fprintf(stderr, "gearwatch signatures: %s\n", err);
 		goto cleanup;
 	}
-	status = 0;
+	status = GW_EXIT_OK;
 cleanup:
 	gw_sig_free(sig);
 	return status;

@@ -57,7 +57,7 @@ struct simulate_args {
 static int bad(const char *what, const char *got)
 {
 	fprintf(stderr, "gearwatch simulate: %s, got '%s'\n", what, got);
-	return 2;
+	return GW_EXIT_USAGE;
 }
 
 /* An exit status, or -1 to go on. */
@@ -149,37 +149,37 @@ static int parse_args(int argc, char **argv, struct simulate_args *a)
 			break;
 		case 'h':
 			fputs(usage_text, stdout);
-			return 0;
+			return GW_EXIT_OK;
 		default:
 			fputs(usage_text, stderr);
-			return 2;
+			return GW_EXIT_USAGE;
 		}
 	}
 	if (optind < argc) {
 		fprintf(stderr, "gearwatch simulate: unexpected argument '%s'\n%s", argv[optind],
 			usage_text);
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	if (!a->profile) {
 		fprintf(stderr, "gearwatch simulate: --profile is required\n%s", usage_text);
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	if (!a->out && !a->tvms) {
 		fprintf(stderr, "gearwatch simulate: nothing to write: give -o OUT.wav and/or "
 				"--tvms OUT.csv\n");
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	const enum gw_condition c = a->sim.condition;
 
 	if (a->spall_given && c != GW_COND_SPALL && c != GW_COND_COMBINED) {
 		fprintf(stderr, "gearwatch simulate: --spall-severity needs --condition spall or "
 				"combined\n");
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	if (a->crack_given && c != GW_COND_CRACK && c != GW_COND_COMBINED) {
 		fprintf(stderr, "gearwatch simulate: --crack-severity needs --condition crack or "
 				"combined\n");
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	return -1;
 }
@@ -206,7 +206,7 @@ static int write_tvms(const char *path, const struct gw_model *m, int np, double
 
 	if (!f) {
 		fprintf(stderr, "gearwatch simulate: %s: cannot create: %s\n", path, strerror(errno));
-		return 1;
+		return GW_EXIT_FAILURE;
 	}
 	fputs("time_s", f);
 	for (int s = 0; s < 2; s++)
@@ -226,9 +226,9 @@ static int write_tvms(const char *path, const struct gw_model *m, int np, double
 	}
 	if (fclose(f) != 0) {
 		fprintf(stderr, "gearwatch simulate: %s: write error: %s\n", path, strerror(errno));
-		return 1;
+		return GW_EXIT_FAILURE;
 	}
-	return 0;
+	return GW_EXIT_OK;
 }
 
 /* The sidecar from the config's channel map, with the simulation's settings added: readers
@@ -238,10 +238,10 @@ static int write_sidecar(const char *wav, const struct gw_config *cfg,
 {
 	struct gw_sidecar *sc = malloc(sizeof *sc);
 	char path[4096], err[GW_ERR_MAX];
-	int r = 1;
+	int r = GW_EXIT_FAILURE;
 
 	if (!sc)
-		return 1;
+		return GW_EXIT_FAILURE;
 	gw_config_sidecar(cfg, a->sim.rate_hz, sc);
 	snprintf(sc->condition, sizeof sc->condition, "%s", gw_condition_name(a->sim.condition));
 	snprintf(sc->profile, sizeof sc->profile, "%s", a->profile);
@@ -273,7 +273,7 @@ static int write_sidecar(const char *wav, const struct gw_config *cfg,
 	if (json_dump_file(root, path, JSON_INDENT(2) | JSON_REAL_PRECISION(10)) < 0)
 		fprintf(stderr, "gearwatch simulate: %s: write error\n", path);
 	else
-		r = 0;
+		r = GW_EXIT_OK;
 	json_decref(root);
 out:
 	free(sc);
@@ -288,11 +288,11 @@ static int write_wav(const char *path, struct gw_model *m, double rate, uint64_t
 			 .format = SF_FORMAT_WAV | SF_FORMAT_FLOAT };
 	float *buf = malloc(BLOCK_FRAMES * nc * sizeof *buf);
 	SNDFILE *sf = NULL;
-	int r = 1;
+	int r = GW_EXIT_FAILURE;
 
 	if (!buf) {
 		fprintf(stderr, "gearwatch simulate: out of memory\n");
-		return 1;
+		return GW_EXIT_FAILURE;
 	}
 	sf = sf_open(path, SFM_WRITE, &info);
 	if (!sf) {
@@ -320,11 +320,11 @@ static int write_wav(const char *path, struct gw_model *m, double rate, uint64_t
 		if (bar)
 			progress((double)done, (double)frames);
 	}
-	r = 0;
+	r = GW_EXIT_OK;
 out:
 	if (sf && sf_close(sf) != 0 && r == 0) {
 		fprintf(stderr, "gearwatch simulate: %s: cannot close\n", path);
-		r = 1;
+		r = GW_EXIT_FAILURE;
 	}
 	free(buf);
 	return r;
@@ -346,7 +346,7 @@ int gw_cmd_simulate(int argc, char **argv)
 		return r;
 	if (gw_profile_parse(a.profile, &profile, err) < 0) {
 		fprintf(stderr, "gearwatch simulate: %s\n", err);
-		return 1;
+		return GW_EXIT_FAILURE;
 	}
 	if (isnan(a.duration_s)) {
 		a.duration_s = gw_profile_natural_duration_s(profile);
@@ -354,7 +354,7 @@ int gw_cmd_simulate(int argc, char **argv)
 			a.duration_s = 10.0;
 	}
 	a.sim.profile = profile;
-	r = 1;
+	r = GW_EXIT_FAILURE;
 	if (gw_model_new(&cfg, &a.sim, &m, err) < 0) {
 		fprintf(stderr, "gearwatch simulate: %s\n", err);
 		goto out;
@@ -376,7 +376,7 @@ int gw_cmd_simulate(int argc, char **argv)
 		if (write_sidecar(a.out, &cfg, &a, a.duration_s, load))
 			goto out;
 	}
-	r = 0;
+	r = GW_EXIT_OK;
 out:
 	gw_model_free(m);
 	gw_profile_free(profile);

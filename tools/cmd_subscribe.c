@@ -210,14 +210,14 @@ static int parse_args(int argc, char **argv, struct subscribe_args *a)
 			if (*end || a->count < 1) {
 				fprintf(stderr, "gearwatch subscribe: --count: expected a positive "
 						"integer, got '%s'\n", optarg);
-				return 2;
+				return GW_EXIT_USAGE;
 			}
 			break;
 		case 'T':
 			if (gw_cli_parse_double(optarg, &a->timeout_s) < 0 || a->timeout_s <= 0) {
 				fprintf(stderr, "gearwatch subscribe: --timeout: expected seconds > 0, "
 						"got '%s'\n", optarg);
-				return 2;
+				return GW_EXIT_USAGE;
 			}
 			break;
 		case 'f':
@@ -231,17 +231,17 @@ static int parse_args(int argc, char **argv, struct subscribe_args *a)
 			break;
 		case 'h':
 			fputs(usage_text, stdout);
-			return 0;
+			return GW_EXIT_OK;
 		default:
 			fputs(usage_text, stderr);
-			return 2;
+			return GW_EXIT_USAGE;
 		}
 	}
 	if (optind < argc)
 		a->endpoint = argv[optind++];
 	if (optind < argc) {
 		fprintf(stderr, "gearwatch subscribe: unexpected argument '%s'\n", argv[optind]);
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	return -1;
 }
@@ -275,9 +275,9 @@ static int open_socket(struct subscriber *s, const struct subscribe_args *a, con
 	if (zmq_connect(s->sub, endpoint) < 0) {
 		fprintf(stderr, "gearwatch subscribe: cannot connect to '%s': %s\n", endpoint,
 			zmq_strerror(errno));
-		return 2;
+		return GW_EXIT_USAGE;
 	}
-	return 0;
+	return GW_EXIT_OK;
 }
 
 /* One message off the socket, printed; *final when it is the daemon's last status. */
@@ -342,7 +342,7 @@ static int run(const struct subscribe_args *a)
 		cfg = malloc(sizeof *cfg);
 		if (!cfg || gw_cli_load_config(a->config, cfg) != 0) {
 			free(cfg);
-			return 1;
+			return GW_EXIT_FAILURE;
 		}
 		endpoint = cfg->publish.endpoint;
 	}
@@ -361,11 +361,11 @@ static int run(const struct subscribe_args *a)
 		bool final;
 
 		if (interrupted) {
-			status = 0;
+			status = GW_EXIT_OK;
 			break;
 		}
 		if (now_s() >= t_end) {
-			status = s.received ? 0 : 1;
+			status = s.received ? GW_EXIT_OK : GW_EXIT_FAILURE;
 			if (!s.received)
 				fprintf(stderr, "gearwatch subscribe: no message from %s within %g s\n",
 					endpoint, a->timeout_s);
@@ -382,7 +382,7 @@ static int run(const struct subscribe_args *a)
 				fprintf(stderr, "gearwatch subscribe: %s\n", why);
 			s.warned = s.warned || failed == 1;
 			if (failed == 2) {
-				status = 1;
+				status = GW_EXIT_FAILURE;
 				break;
 			}
 		}
@@ -391,7 +391,7 @@ static int run(const struct subscribe_args *a)
 		take_message(&s, a, &final);
 		if ((a->count && s.received >= (unsigned long long)a->count) ||
 		    (a->until_final && final)) {
-			status = 0;
+			status = GW_EXIT_OK;
 			break;
 		}
 	}

@@ -721,22 +721,22 @@ static int parse_args(int argc, char **argv, struct top_args *a)
 			break;
 		case 'h':
 			fputs(usage_text, stdout);
-			return 0;
+			return GW_EXIT_OK;
 		default:
 			fputs(usage_text, stderr);
-			return 2;
+			return GW_EXIT_USAGE;
 		}
 	}
 	if (argc - optind > 1) {
 		fprintf(stderr, WHO ": unexpected argument '%s'\n%s", argv[optind + 1], usage_text);
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	if (optind < argc)
 		a->endpoint = argv[optind];
 	if (!isatty(STDIN_FILENO) || !isatty(STDOUT_FILENO)) {
 		fprintf(stderr, WHO ": needs a terminal on stdin and stdout (for a log of the "
 			"messages use gearwatch subscribe)\n");
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	return -1;
 }
@@ -773,13 +773,13 @@ static int dash_init(struct dash *d, const struct gw_config *cfg, const struct t
 		d->baseline_root = json_load_file(baseline, 0, &je);
 		if (!d->baseline_root) {
 			fprintf(stderr, WHO ": %s:%d: %s\n", baseline, je.line, je.text);
-			return 1;
+			return GW_EXIT_FAILURE;
 		}
 		d->baseline = json_object_get(d->baseline_root, "features");
 		if (!json_is_object(d->baseline))
 			d->baseline = d->baseline_root;
 	}
-	return 0;
+	return GW_EXIT_OK;
 }
 
 /* The dashboard until q, a signal, a lost terminal or a refused key (its cause in refused).
@@ -788,7 +788,7 @@ static int show(struct dash *d, void *sock, void *mon, bool curve, char *refused
 {
 	struct termios saved, raw;
 	bool term_set = false;
-	int st = 1, cols, rows;
+	int st = GW_EXIT_FAILURE, cols, rows;
 	struct sigaction sa = { .sa_handler = on_signal };
 
 	sigemptyset(&sa.sa_mask);
@@ -810,7 +810,7 @@ static int show(struct dash *d, void *sock, void *mon, bool curve, char *refused
 	draw(d, cols, rows);
 	double last_draw = mono_s();
 
-	st = 0; /* from here on, only a failing zmq_poll makes the exit status non-zero */
+	st = GW_EXIT_OK; /* from here on, only a failing zmq_poll makes the exit status non-zero */
 	while (!stop_flag) {
 		zmq_pollitem_t items[3] = {
 			{ .socket = sock, .events = ZMQ_POLLIN },
@@ -820,7 +820,7 @@ static int show(struct dash *d, void *sock, void *mon, bool curve, char *refused
 		int n = zmq_poll(items, mon ? 3 : 2, 250);
 
 		if (n < 0 && zmq_errno() != EINTR) {
-			st = 1;
+			st = GW_EXIT_FAILURE;
 			break;
 		}
 		/* a refused key is not retried by libzmq: say so rather than show nothing */
@@ -849,7 +849,7 @@ static int show(struct dash *d, void *sock, void *mon, bool curve, char *refused
 	}
 restore:
 	if (write(STDOUT_FILENO, "\033[0m\033[?25h\033[?1049l", 19) < 0)
-		st = st ? st : 1;
+		st = st ? st : GW_EXIT_FAILURE;
 	if (term_set)
 		tcsetattr(STDIN_FILENO, TCSANOW, &saved);
 	return st;
@@ -862,7 +862,7 @@ static int run(const struct top_args *a)
 	void *ctx = NULL, *sock = NULL, *mon = NULL;
 	char refused[512] = "";
 	const char *endpoint;
-	int st = 1;
+	int st = GW_EXIT_FAILURE;
 
 	cfg = calloc(1, sizeof *cfg);
 	d = calloc(1, sizeof *d);
@@ -871,7 +871,7 @@ static int run(const struct top_args *a)
 	st = gw_cli_load_config(a->config, cfg);
 	if (st)
 		goto out;
-	st = 1;
+	st = GW_EXIT_FAILURE;
 	endpoint = a->endpoint ? a->endpoint : cfg->publish.endpoint;
 	if (dash_init(d, cfg, a, endpoint))
 		goto out;
@@ -881,7 +881,7 @@ static int run(const struct top_args *a)
 	if (sock)
 		zmq_setsockopt(sock, ZMQ_LINGER, &(int){ 0 }, sizeof(int));
 	if (sock && gw_cli_curve_client(sock, a->server_key, a->client_key, WHO)) {
-		st = 2;
+		st = GW_EXIT_USAGE;
 		goto out;
 	}
 	if (sock)
@@ -893,7 +893,7 @@ static int run(const struct top_args *a)
 	st = show(d, sock, mon, a->server_key != NULL, refused, sizeof refused);
 	if (refused[0]) {
 		fprintf(stderr, WHO ": %s\n", refused);
-		st = 1;
+		st = GW_EXIT_FAILURE;
 	}
 out:
 	if (mon)

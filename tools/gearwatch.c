@@ -38,16 +38,16 @@ int main(int argc, char **argv)
 {
 	if (argc < 2) {
 		usage(stderr);
-		return 2;
+		return GW_EXIT_USAGE;
 	}
 	if (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0 ||
 	    strcmp(argv[1], "help") == 0) {
 		usage(stdout);
-		return 0;
+		return GW_EXIT_OK;
 	}
 	if (strcmp(argv[1], "--version") == 0) {
 		printf("gearwatch %s\n", GW_VERSION);
-		return 0;
+		return GW_EXIT_OK;
 	}
 	for (size_t i = 0; i < N_COMMANDS; i++)
 		if (strcmp(argv[1], commands[i].name) == 0)
@@ -57,5 +57,5 @@ int main(int argc, char **argv)
 	for (size_t i = 0; i < N_COMMANDS; i++)
 		fprintf(stderr, " %s", commands[i].name);
 	fprintf(stderr, " (see gearwatch --help)\n");
-	return 2;
+	return GW_EXIT_USAGE;
 }

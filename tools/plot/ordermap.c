@@ -47,7 +47,7 @@ int gw_plot_ordermap(struct gw_plot *p)
 	struct gw_kinematics kin;
 	struct map_acc m = { 0 };
 	FILE *sc;
-	int st = 1;
+	int st = GW_EXIT_FAILURE;
 
 	if (a->sensor && p->sensor != 0)
 		fprintf(stderr, GW_PLOT_WHO ": note: the order map is of the first sensor, %s\n",
@@ -75,7 +75,7 @@ int gw_plot_ordermap(struct gw_plot *p)
 	fclose(m.f);
 	if (st)
 		goto out;
-	st = 1;
+	st = GW_EXIT_FAILURE;
 	if (m.rows < 2) {
 		fprintf(stderr, GW_PLOT_WHO ": %s: %zu order-map rows (of %g reference revolutions); "
 			"a map needs at least 2\n", rec->path, m.rows, o.map_revs);

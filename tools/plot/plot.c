@@ -21,7 +21,7 @@ int gw_plot_open_recording(struct gw_plot *p, const struct gw_plot_args *a)
 		return st;
 	p->has_rec = true;
 	p->sensor = gw_filerun_sensor(&p->rec, a->sensor, GW_PLOT_WHO);
-	return p->sensor < 0 ? 2 : 0;
+	return p->sensor < 0 ? GW_EXIT_USAGE : GW_EXIT_OK;
 }
 
 int gw_plot_open_text(struct gw_plot *p, const struct gw_plot_args *a)
@@ -30,9 +30,9 @@ int gw_plot_open_text(struct gw_plot *p, const struct gw_plot_args *a)
 	p->in = fopen(a->input, "r");
 	if (!p->in) {
 		fprintf(stderr, GW_PLOT_WHO ": %s: %s\n", a->input, strerror(errno));
-		return 1;
+		return GW_EXIT_FAILURE;
 	}
-	return 0;
+	return GW_EXIT_OK;
 }
 
 int gw_plot_begin(struct gw_plot *p)
@@ -43,13 +43,13 @@ int gw_plot_begin(struct gw_plot *p)
 
 	if (gw_gp_begin(a->output, a->width, a->height, a->data_dir, &p->g, err) < 0) {
 		fprintf(stderr, GW_PLOT_WHO ": %s\n", err);
-		return 1;
+		return GW_EXIT_FAILURE;
 	}
 	p->sc = gw_gp_script(p->g);
 	if (!a->title)
 		snprintf(title, sizeof title, "%s: %s", a->kind, base ? base + 1 : a->input);
 	gw_gp_quote(a->title ? a->title : title, p->title, sizeof p->title);
-	return 0;
+	return GW_EXIT_OK;
 }
 
 FILE *gw_plot_data(struct gw_plot *p, const char *name)
@@ -72,9 +72,9 @@ int gw_plot_finish(struct gw_plot *p)
 	p->sc = NULL;
 	if (r < 0) {
 		fprintf(stderr, GW_PLOT_WHO ": %s\n", err);
-		return 1;
+		return GW_EXIT_FAILURE;
 	}
-	return 0;
+	return GW_EXIT_OK;
 }
 
 void gw_plot_close(struct gw_plot *p)

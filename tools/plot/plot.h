@@ -10,6 +10,7 @@
 #include <stddef.h>
 #include <stdio.h>
 
+#include "../cli.h"
 #include "../filerun.h"
 #include "../plot_gp.h"
 

@@ -72,14 +72,14 @@ int gw_plot_signal(struct gw_plot *p)
 	float *buf = NULL;
 	double input_hz = 0;
 	FILE *f, *sc;
-	int st = 1;
+	int st = GW_EXIT_FAILURE;
 	const struct gw_sensor_cfg *sens = &rec->cfg.sensor[p->sensor];
 	const double dur_s = (double)rec->frames / rec->rate_hz;
 
 	if (a->from_s >= dur_s) {
 		fprintf(stderr, GW_PLOT_WHO ": --from %g: %s lasts %.3f s\n", a->from_s, rec->path,
 			dur_s);
-		st = 2;
+		st = GW_EXIT_USAGE;
 		goto out;
 	}
 	const int64_t f0 = (int64_t)(a->from_s * rec->rate_hz);

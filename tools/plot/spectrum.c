@@ -36,7 +36,7 @@ int gw_plot_spectrum(struct gw_plot *p)
 
 	if (st)
 		goto out;
-	st = 1;
+	st = GW_EXIT_FAILURE;
 	if (gw_kin_compute(&rec->cfg.gearbox, s.rpm_mean / 60, &kin) < 0) {
 		fprintf(stderr, GW_PLOT_WHO ": %s: gearbox geometry is invalid\n", rec->cfg.path);
 		goto out;

@@ -106,7 +106,7 @@ int gw_plot_trend(struct gw_plot *p)
 	char *owned[GW_PLOT_MAX_TREND] = { 0 }, q[600], line[1 << 16];
 	double alert[GW_PLOT_MAX_TREND], danger[GW_PLOT_MAX_TREND];
 	double t0 = NAN, t_last = 0, seg_from = 0;
-	int nf = a->n_features, st = 1, last_level = -1;
+	int nf = a->n_features, st = GW_EXIT_FAILURE, last_level = -1;
 	bool rules_values = true;
 	size_t n_points[GW_PLOT_MAX_TREND] = { 0 }, n_msgs = 0, n_state = 0;
 	long lineno = 0;

@@ -22,7 +22,7 @@ int gw_plot_tsa(struct gw_plot *p)
 	float *buf = NULL, *x = NULL, y[256];
 	double *avg = NULL, *planets = NULL, *work = NULL;
 	FILE *f, *sc;
-	int st = 1;
+	int st = GW_EXIT_FAILURE;
 	const struct gw_sensor_cfg *sens = &rec->cfg.sensor[p->sensor];
 	const struct gw_gearbox *gb = &rec->cfg.gearbox;
 	const int spr = 1024;   /* 1024 per carrier rev: mesh harmonics 1..3 (65..195) and sidebands */

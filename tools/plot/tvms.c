@@ -26,7 +26,7 @@ int gw_plot_tvms(struct gw_plot *p)
 	const struct gw_plot_args *a = p->a;
 	FILE *in = p->in, *f, *sc;
 	char line[4096], *names[TVMS_MAX_COLS] = { 0 }, q[600];
-	int ncol = 0, use[TVMS_MAX_COLS] = { 0 }, st = 1, n_use = 0, n_test = 0;
+	int ncol = 0, use[TVMS_MAX_COLS] = { 0 }, st = GW_EXIT_FAILURE, n_use = 0, n_test = 0;
 	double *v = NULL, *sorted = NULL;
 	size_t rows = 0, cap = 0;
 	long lineno = 1;
