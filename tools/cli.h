@@ -3,8 +3,10 @@
 #ifndef GW_CLI_H
 #define GW_CLI_H
 
+#include <getopt.h>
 #include <stdbool.h>
 #include <stddef.h>
+#include <stdio.h>
 
 #include "conf/config.h"
 
@@ -23,9 +25,34 @@ enum gw_exit {
 
 struct gw_command {
 	const char *name;
+	const char *synopsis;              /* its arguments, for the one-line usage */
 	const char *summary;
 	int (*run)(int argc, char **argv); /* argv[0] is the subcommand name; returns exit status */
 };
+
+/* The command being run, set by gearwatch.c before it runs it: the messages below name it
+ * ("gearwatch plot: ...") and give its one-line usage. */
+void gw_cli_set_command(const struct gw_command *cmd);
+const char *gw_cli_who(void);
+
+/* "usage: gearwatch NAME SYNOPSIS; see gearwatch NAME --help" on out. */
+void gw_cli_usage_line(FILE *out);
+
+/* A usage error: "gearwatch NAME: MESSAGE" and the one-line usage on stderr; returns
+ * GW_EXIT_USAGE. */
+__attribute__((format(printf, 1, 2))) int gw_cli_usage_error(const char *fmt, ...);
+
+/* getopt_long with the same messages for every command: an unknown option names the valid
+ * one nearest to it ("did you mean --size?"), an ambiguous abbreviation its candidates, a
+ * missing or unwanted value the option, each followed by the one-line usage on stderr; then
+ * it returns '?', for which the caller exits with GW_EXIT_USAGE. Otherwise as getopt_long
+ * (shortopts may start with '+'; no leading ':'). */
+int gw_cli_getopt(int argc, char **argv, const char *shortopts, const struct option *longopts);
+
+/* Of names[0..n), the one s is the unique prefix of, else the nearest by edit distance when
+ * it is close enough to be what was meant (1 edit for up to 3 characters, 2 up to 7, else
+ * 3); NULL when none is. */
+const char *gw_cli_nearest(const char *s, const char *const *names, size_t n);
 
 /* The default configuration: the installed file if it exists, else etc/gearwatch.conf beside
  * the binary's source tree (build/../etc), else ./etc/gearwatch.conf. */

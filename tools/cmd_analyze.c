@@ -339,21 +339,18 @@ static int parse_args(int argc, char **argv, struct analyze_args *a)
 		{ "map", required_argument, NULL, 'm' },    { "help", no_argument, NULL, 'h' },
 		{ NULL, 0, NULL, 0 },
 	};
-	const char *prog = "gearwatch analyze";
 	int opt;
 
 	optind = 1;
-	while ((opt = getopt_long(argc, argv, "c:r:jo:m:h", options, NULL)) != -1) {
+	while ((opt = gw_cli_getopt(argc, argv, "c:r:jo:m:h", options)) != -1) {
 		switch (opt) {
 		case 'c':
 			a->config = optarg;
 			break;
 		case 'r':
-			if (strcmp(optarg, "carrier") != 0 && strcmp(optarg, "input") != 0) {
-				fprintf(stderr, "%s: --ref expects carrier or input, got '%s'\n", prog,
-					optarg);
-				return GW_EXIT_USAGE;
-			}
+			if (strcmp(optarg, "carrier") != 0 && strcmp(optarg, "input") != 0)
+				return gw_cli_usage_error("--ref expects carrier or input, got '%s'",
+							  optarg);
 			a->ref_arg = optarg;
 			break;
 		case 'j':
@@ -369,18 +366,13 @@ static int parse_args(int argc, char **argv, struct analyze_args *a)
 			fputs(usage_text, stdout);
 			return GW_EXIT_OK;
 		default:
-			fputs(usage_text, stderr);
 			return GW_EXIT_USAGE;
 		}
 	}
-	if (optind >= argc) {
-		fprintf(stderr, "%s: a recording FILE is required\n%s", prog, usage_text);
-		return GW_EXIT_USAGE;
-	}
-	if (optind + 1 < argc) {
-		fprintf(stderr, "%s: unexpected argument '%s'\n%s", prog, argv[optind + 1], usage_text);
-		return GW_EXIT_USAGE;
-	}
+	if (optind >= argc)
+		return gw_cli_usage_error("a recording FILE is required");
+	if (optind + 1 < argc)
+		return gw_cli_usage_error("unexpected argument '%s'", argv[optind + 1]);
 	a->file = argv[optind];
 	return -1;
 }

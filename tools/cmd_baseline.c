@@ -68,41 +68,33 @@ static int parse_args(int argc, char **argv, struct baseline_args *a)
 		fputs(usage_text, stdout);
 		return GW_EXIT_OK;
 	}
-	if (argc < 2 || strcmp(argv[1], "learn") != 0) {
-		fprintf(stderr, "gearwatch baseline: expected the action 'learn'\n%s", usage_text);
-		return GW_EXIT_USAGE;
-	}
+	if (argc < 2 || strcmp(argv[1], "learn") != 0)
+		return gw_cli_usage_error("expected the action 'learn'");
 	argc--;
 	argv++;
 	optind = 1;
-	while ((c = getopt_long(argc, argv, "c:o:b:s:h", opts, NULL)) != -1) {
+	while ((c = gw_cli_getopt(argc, argv, "c:o:b:s:h", opts)) != -1) {
 		switch (c) {
 		case 'c': a->config = optarg; break;
 		case 'o': a->output = optarg; break;
 		case 'b':
-			if (gw_cli_parse_double(optarg, &a->bin_rpm) < 0 || !(a->bin_rpm >= 1)) {
-				fprintf(stderr, "gearwatch baseline: --bin-rpm: expected rpm >= 1, got "
-					"'%s'\n", optarg);
-				return GW_EXIT_USAGE;
-			}
+			if (gw_cli_parse_double(optarg, &a->bin_rpm) < 0 || !(a->bin_rpm >= 1))
+				return gw_cli_usage_error("--bin-rpm: expected rpm >= 1, got '%s'",
+							  optarg);
 			break;
 		case 's':
 			if (gw_cli_parse_double(optarg, &a->skip) < 0 || a->skip < 0 ||
-			    a->skip != floor(a->skip)) {
-				fprintf(stderr, "gearwatch baseline: --skip-blocks: expected a whole number "
-					">= 0, got '%s'\n", optarg);
-				return GW_EXIT_USAGE;
-			}
+			    a->skip != floor(a->skip))
+				return gw_cli_usage_error("--skip-blocks: expected a whole number "
+							  ">= 0, got '%s'", optarg);
 			break;
 		case 'h': fputs(usage_text, stdout); return GW_EXIT_OK;
-		default: fputs(usage_text, stderr); return GW_EXIT_USAGE;
+		default: return GW_EXIT_USAGE;
 		}
 	}
-	if (!a->output || optind >= argc) {
-		fprintf(stderr, "gearwatch baseline learn: %s\n%s", a->output ? "no recording given" :
-			"-o OUT.json is required", usage_text);
-		return GW_EXIT_USAGE;
-	}
+	if (!a->output || optind >= argc)
+		return gw_cli_usage_error("%s", a->output ? "no recording given" :
+					  "-o OUT.json is required");
 	a->files = argv + optind;
 	a->n_files = argc - optind;
 	return -1;

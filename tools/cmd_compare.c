@@ -247,7 +247,7 @@ static int parse_args(int argc, char **argv, struct compare_args *a)
 	int opt;
 
 	optind = 1;
-	while ((opt = getopt_long(argc, argv, "c:o:s:d:S:jh", options, NULL)) != -1) {
+	while ((opt = gw_cli_getopt(argc, argv, "c:o:s:d:S:jh", options)) != -1) {
 		switch (opt) {
 		case 'c':
 			a->config = optarg;
@@ -256,11 +256,9 @@ static int parse_args(int argc, char **argv, struct compare_args *a)
 			a->png = optarg;
 			break;
 		case 's':
-			if (gw_gp_parse_size(optarg, &a->w, &a->h) < 0) {
-				fprintf(stderr, WHO ": --size expects WxH in pixels (16..10000 each), "
-					"got '%s'\n", optarg);
-				return GW_EXIT_USAGE;
-			}
+			if (gw_gp_parse_size(optarg, &a->w, &a->h) < 0)
+				return gw_cli_usage_error("--size expects WxH in pixels (16..10000 "
+							  "each), got '%s'", optarg);
 			break;
 		case 'd':
 			a->data_dir = optarg;
@@ -276,11 +274,9 @@ static int parse_args(int argc, char **argv, struct compare_args *a)
 			if (colon)
 				*colon = '\0';
 			if (!colon || gw_cli_parse_double(buf, &a->lo) < 0 ||
-			    gw_cli_parse_double(colon + 1, &a->hi) < 0 || a->lo < 0 || a->hi <= a->lo) {
-				fprintf(stderr, WHO ": --orders expects LO:HI with 0 <= LO < HI, got "
-					"'%s'\n", optarg);
-				return GW_EXIT_USAGE;
-			}
+			    gw_cli_parse_double(colon + 1, &a->hi) < 0 || a->lo < 0 || a->hi <= a->lo)
+				return gw_cli_usage_error("--orders expects LO:HI with 0 <= LO < HI, "
+							  "got '%s'", optarg);
 			break;
 		}
 		case 'j':
@@ -290,14 +286,11 @@ static int parse_args(int argc, char **argv, struct compare_args *a)
 			fputs(usage_text, stdout);
 			return GW_EXIT_OK;
 		default:
-			fputs(usage_text, stderr);
 			return GW_EXIT_USAGE;
 		}
 	}
-	if (argc - optind != 2) {
-		fprintf(stderr, WHO ": expected MEASURED and SIMULATED recordings\n%s", usage_text);
-		return GW_EXIT_USAGE;
-	}
+	if (argc - optind != 2)
+		return gw_cli_usage_error("expected MEASURED and SIMULATED recordings");
 	a->measured = argv[optind];
 	a->simulated = argv[optind + 1];
 	return -1;

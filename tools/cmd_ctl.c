@@ -45,25 +45,21 @@ int gw_cmd_ctl(int argc, char **argv)
 	int c, fd, status;
 
 	optind = 1;
-	while ((c = getopt_long(argc, argv, "+c:S:h", opts, NULL)) != -1) {
+	while ((c = gw_cli_getopt(argc, argv, "+c:S:h", opts)) != -1) {
 		switch (c) {
 		case 'c': config = optarg; break;
 		case 'S': sock = optarg; break;
 		case 'h': fputs(usage_text, stdout); return GW_EXIT_OK;
-		default: fputs(usage_text, stderr); return GW_EXIT_USAGE;
+		default: return GW_EXIT_USAGE;
 		}
 	}
 	if (optind >= argc || argc - optind > 2 || gw_ctl_cmd_parse(argv[optind], &cmd) < 0 ||
-	    (argc - optind == 2 && !gw_ctl_cmd_takes_arg(cmd))) {
-		fprintf(stderr, "gearwatch ctl: expected %s\n%s", gw_ctl_usage(), usage_text);
-		return GW_EXIT_USAGE;
-	}
+	    (argc - optind == 2 && !gw_ctl_cmd_takes_arg(cmd)))
+		return gw_cli_usage_error("expected %s", gw_ctl_usage());
 	if (sock) {
-		if (strlen(sock) >= sizeof path) {
-			fprintf(stderr, "gearwatch ctl: --socket: path longer than %zu bytes\n",
-				sizeof path - 1);
-			return GW_EXIT_USAGE;
-		}
+		if (strlen(sock) >= sizeof path)
+			return gw_cli_usage_error("--socket: path longer than %zu bytes",
+						  sizeof path - 1);
 		snprintf(path, sizeof path, "%s", sock);
 	} else {
 		status = gw_cli_load_config(config, &cfg);

@@ -111,20 +111,18 @@ int gw_cmd_diagnose(int argc, char **argv)
 	int c, status;
 
 	optind = 1;
-	while ((c = getopt_long(argc, argv, "c:b:s:jh", opts, NULL)) != -1) {
+	while ((c = gw_cli_getopt(argc, argv, "c:b:s:jh", opts)) != -1) {
 		switch (c) {
 		case 'c': config = optarg; break;
 		case 'b': bpath = optarg; break;
 		case 's': spath = optarg; break;
 		case 'j': u.json = true; break;
 		case 'h': fputs(usage_text, stdout); return GW_EXIT_OK;
-		default: fputs(usage_text, stderr); return GW_EXIT_USAGE;
+		default: return GW_EXIT_USAGE;
 		}
 	}
-	if (optind >= argc) {
-		fprintf(stderr, "gearwatch diagnose: no recording given\n%s", usage_text);
-		return GW_EXIT_USAGE;
-	}
+	if (optind >= argc)
+		return gw_cli_usage_error("no recording given");
 	status = gw_cli_load_config(config, &cfg);
 	if (status)
 		return status;

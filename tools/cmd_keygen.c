@@ -83,7 +83,7 @@ int gw_cmd_keygen(int argc, char **argv)
 	struct gw_zapauth_keys k;
 	int c, r;
 
-	while ((c = getopt_long(argc, argv, "n:fh", opts, NULL)) != -1) {
+	while ((c = gw_cli_getopt(argc, argv, "n:fh", opts)) != -1) {
 		switch (c) {
 		case 'n':
 			name = optarg;
@@ -95,29 +95,21 @@ int gw_cmd_keygen(int argc, char **argv)
 			fputs(usage_text, stdout);
 			return GW_EXIT_OK;
 		default:
-			fputs(usage_text, stderr);
 			return GW_EXIT_USAGE;
 		}
 	}
-	if (optind + 1 != argc) {
-		fputs(optind < argc ? WHO ": one BASE expected\n" : WHO ": BASE missing\n", stderr);
-		fputs(usage_text, stderr);
-		return GW_EXIT_USAGE;
-	}
+	if (optind + 1 != argc)
+		return gw_cli_usage_error(optind < argc ? "one BASE expected" : "BASE missing");
 	base = argv[optind];
 	if (!name) {
 		name = strrchr(base, '/') ? strrchr(base, '/') + 1 : base;
 	}
-	if (!valid_name(name)) {
-		fprintf(stderr, WHO ": name '%s': 1-%d letters, digits, '_', '-', '.' or '@' "
-			"expected (--name)\n", name, GW_KEY_Z85_LEN);
-		return GW_EXIT_USAGE;
-	}
+	if (!valid_name(name))
+		return gw_cli_usage_error("name '%s': 1-%d letters, digits, '_', '-', '.' or '@' "
+					  "expected (--name)", name, GW_KEY_Z85_LEN);
 	if (snprintf(key_path, sizeof key_path, "%s.key", base) >= (int)sizeof key_path ||
-	    snprintf(pub_path, sizeof pub_path, "%s.pub", base) >= (int)sizeof pub_path) {
-		fprintf(stderr, WHO ": BASE is too long\n");
-		return GW_EXIT_USAGE;
-	}
+	    snprintf(pub_path, sizeof pub_path, "%s.pub", base) >= (int)sizeof pub_path)
+		return gw_cli_usage_error("BASE is too long");
 	r = gw_zapauth_generate(&k);
 	if (r < 0) {
 		fprintf(stderr, WHO ": %s\n", r == -ENOTSUP ? "this libzmq was built without CURVE "

@@ -133,17 +133,15 @@ int gw_cmd_kinematics(int argc, char **argv)
 	int opt;
 
 	optind = 1;
-	while ((opt = getopt_long(argc, argv, "c:r:jh", options, NULL)) != -1) {
+	while ((opt = gw_cli_getopt(argc, argv, "c:r:jh", options)) != -1) {
 		switch (opt) {
 		case 'c':
 			config = optarg;
 			break;
 		case 'r':
-			if (gw_cli_parse_double(optarg, &rpm) < 0 || rpm <= 0 || rpm > 1e6) {
-				fprintf(stderr, "gearwatch kinematics: --rpm expects a speed in rpm "
-						"(0 < R <= 1e6), got '%s'\n", optarg);
-				return GW_EXIT_USAGE;
-			}
+			if (gw_cli_parse_double(optarg, &rpm) < 0 || rpm <= 0 || rpm > 1e6)
+				return gw_cli_usage_error("--rpm expects a speed in rpm "
+							  "(0 < R <= 1e6), got '%s'", optarg);
 			break;
 		case 'j':
 			json = true;
@@ -152,19 +150,13 @@ int gw_cmd_kinematics(int argc, char **argv)
 			fputs(usage_text, stdout);
 			return GW_EXIT_OK;
 		default:
-			fputs(usage_text, stderr);
 			return GW_EXIT_USAGE;
 		}
 	}
-	if (optind < argc) {
-		fprintf(stderr, "gearwatch kinematics: unexpected argument '%s'\n%s", argv[optind],
-			usage_text);
-		return GW_EXIT_USAGE;
-	}
-	if (isnan(rpm)) {
-		fprintf(stderr, "gearwatch kinematics: --rpm is required\n%s", usage_text);
-		return GW_EXIT_USAGE;
-	}
+	if (optind < argc)
+		return gw_cli_usage_error("unexpected argument '%s'", argv[optind]);
+	if (isnan(rpm))
+		return gw_cli_usage_error("--rpm is required");
 
 	struct gw_config cfg;
 	struct gw_kinematics k;

@@ -40,7 +40,7 @@ static int parse_args(int argc, char **argv, struct modes_args *a)
 	int opt;
 
 	optind = 1;
-	while ((opt = getopt_long(argc, argv, "c:jh", options, NULL)) != -1) {
+	while ((opt = gw_cli_getopt(argc, argv, "c:jh", options)) != -1) {
 		switch (opt) {
 		case 'c':
 			a->config = optarg;
@@ -52,15 +52,11 @@ static int parse_args(int argc, char **argv, struct modes_args *a)
 			fputs(usage_text, stdout);
 			return GW_EXIT_OK;
 		default:
-			fputs(usage_text, stderr);
 			return GW_EXIT_USAGE;
 		}
 	}
-	if (optind < argc) {
-		fprintf(stderr, "gearwatch modes: unexpected argument '%s'\n%s", argv[optind],
-			usage_text);
-		return GW_EXIT_USAGE;
-	}
+	if (optind < argc)
+		return gw_cli_usage_error("unexpected argument '%s'", argv[optind]);
 	return -1;
 }
 

@@ -4,7 +4,6 @@
  * kind's function, one file per kind in tools/plot/ (plot.h). */
 #include <errno.h>
 #include <getopt.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -116,18 +115,6 @@ static int draw(const struct plot_kind *k, const struct gw_plot_args *a)
 	return st;
 }
 
-__attribute__((format(printf, 1, 2))) static int usage_error(const char *fmt, ...)
-{
-	va_list ap;
-
-	fprintf(stderr, GW_PLOT_WHO ": ");
-	va_start(ap, fmt);
-	vfprintf(stderr, fmt, ap);
-	va_end(ap);
-	fprintf(stderr, "\n(see gearwatch plot --help)\n");
-	return GW_EXIT_USAGE;
-}
-
 enum { O_ORDERS = 256, O_FREQ, O_LINEAR, O_FROM, O_DURATION, O_FAULT, O_REVS, O_STREAM, O_MAP_REVS };
 
 /* The value of one option into a: an exit status, or -1 to go on. */
@@ -142,8 +129,8 @@ static int take_option(int opt, struct gw_plot_args *a)
 		break;
 	case 's':
 		if (gw_gp_parse_size(optarg, &a->width, &a->height) < 0)
-			return usage_error("--size expects WxH in pixels (16..10000 each), got '%s'",
-					   optarg);
+			return gw_cli_usage_error("--size expects WxH in pixels (16..10000 each), "
+						  "got '%s'", optarg);
 		break;
 	case 'd':
 		a->data_dir = optarg;
@@ -153,8 +140,8 @@ static int take_option(int opt, struct gw_plot_args *a)
 		break;
 	case O_ORDERS:
 		if (parse_range(optarg, &a->order_lo, &a->order_hi) < 0)
-			return usage_error("--orders expects LO:HI with 0 <= LO < HI, got '%s'",
-					   optarg);
+			return gw_cli_usage_error("--orders expects LO:HI with 0 <= LO < HI, "
+						  "got '%s'", optarg);
 		break;
 	case O_FREQ:
 		a->frequency = true;
@@ -164,37 +151,38 @@ static int take_option(int opt, struct gw_plot_args *a)
 		break;
 	case O_FROM:
 		if (gw_cli_parse_double(optarg, &a->from_s) < 0 || a->from_s < 0)
-			return usage_error("--from expects seconds >= 0, got '%s'", optarg);
+			return gw_cli_usage_error("--from expects seconds >= 0, got '%s'", optarg);
 		break;
 	case O_DURATION:
 		if (gw_cli_parse_double(optarg, &a->duration_s) < 0 || a->duration_s <= 0 ||
 		    a->duration_s > 60)
-			return usage_error("--duration expects seconds (0 < S <= 60), got '%s'",
-					   optarg);
+			return gw_cli_usage_error("--duration expects seconds (0 < S <= 60), "
+						  "got '%s'", optarg);
 		break;
 	case O_FAULT:
 		if (parse_faults(optarg, &a->faults) < 0)
-			return usage_error("--fault expects sun, planet, ring or all, "
-					   "comma-separated; got '%s'", optarg);
+			return gw_cli_usage_error("--fault expects sun, planet, ring or all, "
+						  "comma-separated; got '%s'", optarg);
 		a->faults_given = true;
 		break;
 	case O_REVS:
 		if (gw_cli_parse_double(optarg, &a->revs) < 0 || a->revs < 2)
-			return usage_error("--revs expects a number of carrier revolutions >= 2, "
-					   "got '%s'", optarg);
+			return gw_cli_usage_error("--revs expects a number of carrier revolutions "
+						  ">= 2, got '%s'", optarg);
 		break;
 	case O_MAP_REVS:
 		if (gw_cli_parse_double(optarg, &a->map_revs) < 0 || a->map_revs < 0.25 ||
 		    a->map_revs > 1000)
-			return usage_error("--map-revs expects carrier revolutions per row "
-					   "(0.25..1000), got '%s'", optarg);
+			return gw_cli_usage_error("--map-revs expects carrier revolutions per row "
+						  "(0.25..1000), got '%s'", optarg);
 		break;
 	case O_STREAM:
 		a->stream_time = true;
 		break;
 	case 'f':
 		if (a->n_features == GW_PLOT_MAX_TREND)
-			return usage_error("at most 8 --feature options (got '%s' too)", optarg);
+			return gw_cli_usage_error("at most 8 --feature options (got '%s' too)",
+						  optarg);
 		a->feature[a->n_features++] = optarg;
 		break;
 	case 't':
@@ -236,13 +224,12 @@ static int parse_args(int argc, char **argv, struct plot_args *args)
 	int opt, st;
 
 	optind = 1;
-	while ((opt = getopt_long(argc, argv, "o:c:s:d:S:f:t:h", options, NULL)) != -1) {
+	while ((opt = gw_cli_getopt(argc, argv, "o:c:s:d:S:f:t:h", options)) != -1) {
 		switch (opt) {
 		case 'h':
 			fputs(usage_text, stdout);
 			return GW_EXIT_OK;
 		case '?':
-			fputs(usage_text, stderr);
 			return GW_EXIT_USAGE;
 		default:
 			st = take_option(opt, a);
@@ -250,21 +237,19 @@ static int parse_args(int argc, char **argv, struct plot_args *args)
 				return st;
 		}
 	}
-	if (argc - optind != 2) {
-		fprintf(stderr, GW_PLOT_WHO ": expected KIND and INPUT\n%s", usage_text);
-		return GW_EXIT_USAGE;
-	}
+	if (argc - optind != 2)
+		return gw_cli_usage_error("expected KIND and INPUT");
 	a->kind = argv[optind];
 	a->input = argv[optind + 1];
 	if (!a->output)
-		return usage_error("-o OUT.png is required (plotting %s)", a->kind);
+		return gw_cli_usage_error("-o OUT.png is required (plotting %s)", a->kind);
 	for (size_t i = 0; i < sizeof kinds / sizeof kinds[0]; i++)
 		if (strcmp(a->kind, kinds[i].name) == 0) {
 			args->kind = i;
 			return -1;
 		}
-	return usage_error("unknown kind '%s'; valid: spectrum ordermap tvms signal tsa trend",
-			   a->kind);
+	return gw_cli_usage_error("unknown kind '%s'; valid: spectrum ordermap tvms signal tsa "
+				  "trend", a->kind);
 }
 
 int gw_cmd_plot(int argc, char **argv)

@@ -129,7 +129,7 @@ static int parse_args(int argc, char **argv, struct signatures_args *a)
 	int c;
 
 	optind = 1;
-	while ((c = getopt_long(argc, argv, "c:o:r:l:s:k:b:h", opts, NULL)) != -1) {
+	while ((c = gw_cli_getopt(argc, argv, "c:o:r:l:s:k:b:h", opts)) != -1) {
 		struct list *l = NULL;
 		double *d = NULL;
 
@@ -145,26 +145,22 @@ static int parse_args(int argc, char **argv, struct signatures_args *a)
 		case 'B': d = &a->blocks_d; break;
 		case 'N': d = &a->noise; break;
 		case 'h': fputs(usage_text, stdout); return GW_EXIT_OK;
-		default: fputs(usage_text, stderr); return GW_EXIT_USAGE;
+		default: return GW_EXIT_USAGE;
 		}
-		if (l && parse_list(optarg, l) < 0) {
-			fprintf(stderr, "gearwatch signatures: --%s: expected up to %d comma-separated "
-				"numbers >= 0, got '%s'\n", opts[c == 'r' ? 2 : c == 'l' ? 3 : c == 's' ? 4 :
-				c == 'k' ? 5 : 6].name, MAX_LIST, optarg);
-			return GW_EXIT_USAGE;
-		}
+		if (l && parse_list(optarg, l) < 0)
+			return gw_cli_usage_error("--%s: expected up to %d comma-separated "
+						  "numbers >= 0, got '%s'",
+						  opts[c == 'r' ? 2 : c == 'l' ? 3 : c == 's' ? 4 :
+						       c == 'k' ? 5 : 6].name, MAX_LIST, optarg);
 		if (d && (gw_cli_parse_double(optarg, d) < 0 || !(*d > 0) ||
-			  (d == &a->blocks_d && (*d != floor(*d) || *d > 100)))) {
-			fprintf(stderr, "gearwatch signatures: expected a positive number%s, got '%s'\n",
-				d == &a->blocks_d ? " (whole, <= 100)" : "", optarg);
-			return GW_EXIT_USAGE;
-		}
+			  (d == &a->blocks_d && (*d != floor(*d) || *d > 100))))
+			return gw_cli_usage_error("expected a positive number%s, got '%s'",
+						  d == &a->blocks_d ? " (whole, <= 100)" : "", optarg);
 	}
-	if (!a->output || optind != argc) {
-		fprintf(stderr, "gearwatch signatures: %s\n%s", a->output ? "unexpected argument" :
-			"-o OUT.json is required", usage_text);
-		return GW_EXIT_USAGE;
-	}
+	if (optind != argc)
+		return gw_cli_usage_error("unexpected argument '%s'", argv[optind]);
+	if (!a->output)
+		return gw_cli_usage_error("-o OUT.json is required");
 	return -1;
 }
 

@@ -56,8 +56,7 @@ struct simulate_args {
 
 static int bad(const char *what, const char *got)
 {
-	fprintf(stderr, "gearwatch simulate: %s, got '%s'\n", what, got);
-	return GW_EXIT_USAGE;
+	return gw_cli_usage_error("%s, got '%s'", what, got);
 }
 
 /* An exit status, or -1 to go on. */
@@ -84,7 +83,7 @@ static int parse_args(int argc, char **argv, struct simulate_args *a)
 
 	gw_sim_opts_default(&a->sim);
 	optind = 1;
-	while ((opt = getopt_long(argc, argv, "p:C:l:r:d:n:s:c:o:t:h", options, NULL)) != -1) {
+	while ((opt = gw_cli_getopt(argc, argv, "p:C:l:r:d:n:s:c:o:t:h", options)) != -1) {
 		switch (opt) {
 		case 'p':
 			a->profile = optarg;
@@ -151,36 +150,21 @@ static int parse_args(int argc, char **argv, struct simulate_args *a)
 			fputs(usage_text, stdout);
 			return GW_EXIT_OK;
 		default:
-			fputs(usage_text, stderr);
 			return GW_EXIT_USAGE;
 		}
 	}
-	if (optind < argc) {
-		fprintf(stderr, "gearwatch simulate: unexpected argument '%s'\n%s", argv[optind],
-			usage_text);
-		return GW_EXIT_USAGE;
-	}
-	if (!a->profile) {
-		fprintf(stderr, "gearwatch simulate: --profile is required\n%s", usage_text);
-		return GW_EXIT_USAGE;
-	}
-	if (!a->out && !a->tvms) {
-		fprintf(stderr, "gearwatch simulate: nothing to write: give -o OUT.wav and/or "
-				"--tvms OUT.csv\n");
-		return GW_EXIT_USAGE;
-	}
+	if (optind < argc)
+		return gw_cli_usage_error("unexpected argument '%s'", argv[optind]);
+	if (!a->profile)
+		return gw_cli_usage_error("--profile is required");
+	if (!a->out && !a->tvms)
+		return gw_cli_usage_error("nothing to write: give -o OUT.wav and/or --tvms OUT.csv");
 	const enum gw_condition c = a->sim.condition;
 
-	if (a->spall_given && c != GW_COND_SPALL && c != GW_COND_COMBINED) {
-		fprintf(stderr, "gearwatch simulate: --spall-severity needs --condition spall or "
-				"combined\n");
-		return GW_EXIT_USAGE;
-	}
-	if (a->crack_given && c != GW_COND_CRACK && c != GW_COND_COMBINED) {
-		fprintf(stderr, "gearwatch simulate: --crack-severity needs --condition crack or "
-				"combined\n");
-		return GW_EXIT_USAGE;
-	}
+	if (a->spall_given && c != GW_COND_SPALL && c != GW_COND_COMBINED)
+		return gw_cli_usage_error("--spall-severity needs --condition spall or combined");
+	if (a->crack_given && c != GW_COND_CRACK && c != GW_COND_COMBINED)
+		return gw_cli_usage_error("--crack-severity needs --condition crack or combined");
 	return -1;
 }
 

@@ -192,7 +192,7 @@ static int parse_args(int argc, char **argv, struct subscribe_args *a)
 	};
 	int c;
 
-	while ((c = getopt_long(argc, argv, "c:t:jn:T:fS:K:h", opts, NULL)) != -1) {
+	while ((c = gw_cli_getopt(argc, argv, "c:t:jn:T:fS:K:h", opts)) != -1) {
 		char *end;
 
 		switch (c) {
@@ -207,18 +207,14 @@ static int parse_args(int argc, char **argv, struct subscribe_args *a)
 			break;
 		case 'n':
 			a->count = strtol(optarg, &end, 10);
-			if (*end || a->count < 1) {
-				fprintf(stderr, "gearwatch subscribe: --count: expected a positive "
-						"integer, got '%s'\n", optarg);
-				return GW_EXIT_USAGE;
-			}
+			if (*end || a->count < 1)
+				return gw_cli_usage_error("--count: expected a positive integer, "
+							  "got '%s'", optarg);
 			break;
 		case 'T':
-			if (gw_cli_parse_double(optarg, &a->timeout_s) < 0 || a->timeout_s <= 0) {
-				fprintf(stderr, "gearwatch subscribe: --timeout: expected seconds > 0, "
-						"got '%s'\n", optarg);
-				return GW_EXIT_USAGE;
-			}
+			if (gw_cli_parse_double(optarg, &a->timeout_s) < 0 || a->timeout_s <= 0)
+				return gw_cli_usage_error("--timeout: expected seconds > 0, "
+							  "got '%s'", optarg);
 			break;
 		case 'f':
 			a->until_final = true;
@@ -233,16 +229,13 @@ static int parse_args(int argc, char **argv, struct subscribe_args *a)
 			fputs(usage_text, stdout);
 			return GW_EXIT_OK;
 		default:
-			fputs(usage_text, stderr);
 			return GW_EXIT_USAGE;
 		}
 	}
 	if (optind < argc)
 		a->endpoint = argv[optind++];
-	if (optind < argc) {
-		fprintf(stderr, "gearwatch subscribe: unexpected argument '%s'\n", argv[optind]);
-		return GW_EXIT_USAGE;
-	}
+	if (optind < argc)
+		return gw_cli_usage_error("unexpected argument '%s'", argv[optind]);
 	return -1;
 }
 

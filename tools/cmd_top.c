@@ -702,7 +702,7 @@ static int parse_args(int argc, char **argv, struct top_args *a)
 	int opt;
 
 	optind = 1;
-	while ((opt = getopt_long(argc, argv, "c:m:b:S:K:h", options, NULL)) != -1) {
+	while ((opt = gw_cli_getopt(argc, argv, "c:m:b:S:K:h", options)) != -1) {
 		switch (opt) {
 		case 'b':
 			a->baseline = optarg;
@@ -723,14 +723,11 @@ static int parse_args(int argc, char **argv, struct top_args *a)
 			fputs(usage_text, stdout);
 			return GW_EXIT_OK;
 		default:
-			fputs(usage_text, stderr);
 			return GW_EXIT_USAGE;
 		}
 	}
-	if (argc - optind > 1) {
-		fprintf(stderr, WHO ": unexpected argument '%s'\n%s", argv[optind + 1], usage_text);
-		return GW_EXIT_USAGE;
-	}
+	if (argc - optind > 1)
+		return gw_cli_usage_error("unexpected argument '%s'", argv[optind + 1]);
 	if (optind < argc)
 		a->endpoint = argv[optind];
 	if (!isatty(STDIN_FILENO) || !isatty(STDOUT_FILENO)) {
