@@ -233,19 +233,18 @@ int gw_cli_curve_client(void *sock, const char *server_key, const char *client_k
 {
 	struct gw_zapauth_keys server, client;
 	char err[GW_ERR_MAX];
-	int r = GW_EXIT_USAGE;
+	int r = GW_EXIT_FAILURE;
 
 	if (!server_key && !client_key)
 		return GW_EXIT_OK;
-	if (!server_key || !client_key) {
-		fprintf(stderr, "%s: %s needs %s too (CURVE: the daemon's public key and this "
-			"client's key pair)\n", who, server_key ? "--server-key" : "--client-key",
-			server_key ? "--client-key" : "--server-key");
-		return GW_EXIT_USAGE;
-	}
+	if (!server_key || !client_key)
+		return gw_cli_usage_error("%s needs %s too (CURVE: the daemon's public key and this "
+					  "client's key pair)", server_key ? "--server-key" :
+					  "--client-key", server_key ? "--client-key" :
+					  "--server-key");
 	if (!zmq_has("curve")) {
 		fprintf(stderr, "%s: this libzmq was built without CURVE security\n", who);
-		return GW_EXIT_USAGE;
+		return GW_EXIT_FAILURE;
 	}
 	if (gw_zapauth_load_keys(server_key, false, &server, err) < 0 ||
 	    gw_zapauth_load_keys(client_key, true, &client, err) < 0) {

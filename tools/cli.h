@@ -64,8 +64,9 @@ int gw_cli_load_config(const char *path, struct gw_config *cfg);
 
 /* Make sock a CURVE client of the daemon whose public key is in server_key (a .pub file, or
  * the daemon's .key) with the key pair in client_key (a .key file of gearwatch keygen).
- * Both NULL: plaintext, 0. One without the other, or a bad file: a message on stderr
- * prefixed with who, and exit status 2. */
+ * Both NULL: plaintext, 0. One without the other: a usage error, GW_EXIT_USAGE. A file that
+ * cannot be used, or a libzmq without CURVE: a message on stderr prefixed with who, and
+ * GW_EXIT_FAILURE. */
 int gw_cli_curve_client(void *sock, const char *server_key, const char *client_key,
 			const char *who);
 

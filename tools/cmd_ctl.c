@@ -68,7 +68,7 @@ int gw_cmd_ctl(int argc, char **argv)
 		if (gw_control_path_for(cfg.state_directory, path, sizeof path) < 0) {
 			fprintf(stderr, "gearwatch ctl: [state] directory %s: socket path too long\n",
 				cfg.state_directory);
-			return GW_EXIT_USAGE;
+			return GW_EXIT_FAILURE;
 		}
 	}
 	snprintf(line, sizeof line, "%s%s%s\n", argv[optind], argc - optind == 2 ? " " : "",

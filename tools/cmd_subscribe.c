@@ -30,7 +30,7 @@ static const char usage_text[] =
 	"                     default: all)\n"
 	"  -j, --json         print the JSON of each message\n"
 	"  -n, --count N      exit after N messages\n"
-	"  -T, --timeout S    exit after S seconds (status 1 if nothing was received)\n"
+	"  -T, --timeout S    exit after S seconds (status 3 if nothing was received)\n"
 	"  -f, --until-final  exit after the daemon's final status message (end of a replay)\n"
 	"  -S, --server-key FILE\n"
 	"                     encrypted (CURVE): the daemon's public key, its .pub file from\n"
@@ -358,7 +358,7 @@ static int run(const struct subscribe_args *a)
 			break;
 		}
 		if (now_s() >= t_end) {
-			status = s.received ? GW_EXIT_OK : GW_EXIT_FAILURE;
+			status = s.received ? GW_EXIT_OK : GW_EXIT_UNAVAILABLE;
 			if (!s.received)
 				fprintf(stderr, "gearwatch subscribe: no message from %s within %g s\n",
 					endpoint, a->timeout_s);

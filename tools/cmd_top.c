@@ -64,8 +64,8 @@ static const char usage_text[] =
 	"                     daemon's curve_allowed_clients\n"
 	"  -h, --help         this text\n\n"
 	"States: ok (green), alert (yellow), danger (white on red); grey when nothing came for\n"
-	"5 s. Exit status 0 on q, 1 when the endpoint or the baseline cannot be used, 2 on usage\n"
-	"errors (and without a terminal).\n";
+	"5 s. Exit status 0 on q, 1 when the baseline cannot be used or the daemon refuses the\n"
+	"key, 2 on usage errors (an endpoint libzmq refuses, no terminal).\n";
 
 #define MAX_ALARMS_SHOWN 6
 #define MAX_PLANETS 12
@@ -877,14 +877,22 @@ static int run(const struct top_args *a)
 	sock = ctx ? zmq_socket(ctx, ZMQ_SUB) : NULL;
 	if (sock)
 		zmq_setsockopt(sock, ZMQ_LINGER, &(int){ 0 }, sizeof(int));
-	if (sock && gw_cli_curve_client(sock, a->server_key, a->client_key, WHO)) {
-		st = GW_EXIT_USAGE;
+	if (sock) {
+		st = gw_cli_curve_client(sock, a->server_key, a->client_key, WHO);
+		if (st)
+			goto out;
+		st = GW_EXIT_FAILURE;
+		mon = gw_cli_handshake_monitor(ctx, sock);
+	}
+	if (!sock || subscribe(sock, a->machine) < 0) {
+		fprintf(stderr, WHO ": cannot open a ZeroMQ socket: %s\n", zmq_strerror(zmq_errno()));
 		goto out;
 	}
-	if (sock)
-		mon = gw_cli_handshake_monitor(ctx, sock);
-	if (!sock || subscribe(sock, a->machine) < 0 || zmq_connect(sock, endpoint) < 0) {
+	/* libzmq connects in the background: what fails here is the endpoint itself, as for
+	 * gearwatch subscribe */
+	if (zmq_connect(sock, endpoint) < 0) {
 		fprintf(stderr, WHO ": %s: cannot connect: %s\n", endpoint, zmq_strerror(zmq_errno()));
+		st = GW_EXIT_USAGE;
 		goto out;
 	}
 	st = show(d, sock, mon, a->server_key != NULL, refused, sizeof refused);
