@@ -1,6 +1,7 @@
 #include "cli.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <limits.h>
 #include <math.h>
 #include <stdarg.h>
@@ -8,6 +9,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 #include <zmq.h>
 
@@ -206,6 +208,42 @@ const char *gw_cli_default_config(void)
 	return "etc/gearwatch.conf";
 }
 
+int gw_cli_check_input(const char *path)
+{
+	struct stat st;
+	const char *why;
+	/* O_NONBLOCK: a FIFO must not hang the question */
+	int fd = open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC), e = errno;
+
+	if (fd >= 0) {
+		const bool dir = fstat(fd, &st) == 0 && S_ISDIR(st.st_mode);
+
+		close(fd);
+		if (!dir)
+			return GW_EXIT_OK;
+		e = EISDIR;
+	}
+	switch (e) {
+	case ENOENT:
+		why = "no such file";
+		break;
+	case EACCES:
+	case EPERM:
+		why = "permission denied";
+		break;
+	case EISDIR:
+		why = "is a directory";
+		break;
+	case ENOTDIR:
+		why = "a part of the path is not a directory";
+		break;
+	default:
+		why = strerror(e);
+	}
+	fprintf(stderr, "%s: %s: %s\n", gw_cli_who(), path, why);
+	return GW_EXIT_FAILURE;
+}
+
 int gw_cli_load_config(const char *path, struct gw_config *cfg)
 {
 	char err[GW_ERR_MAX];
@@ -246,6 +284,8 @@ int gw_cli_curve_client(void *sock, const char *server_key, const char *client_k
 		fprintf(stderr, "%s: this libzmq was built without CURVE security\n", who);
 		return GW_EXIT_FAILURE;
 	}
+	if (gw_cli_check_input(server_key) || gw_cli_check_input(client_key))
+		return GW_EXIT_FAILURE;
 	if (gw_zapauth_load_keys(server_key, false, &server, err) < 0 ||
 	    gw_zapauth_load_keys(client_key, true, &client, err) < 0) {
 		fprintf(stderr, "%s: %s\n", who, err);

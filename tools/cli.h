@@ -58,6 +58,14 @@ const char *gw_cli_nearest(const char *s, const char *const *names, size_t n);
  * the binary's source tree (build/../etc), else ./etc/gearwatch.conf. */
 const char *gw_cli_default_config(void);
 
+/* Whether this process can read path as a file: 0, or GW_EXIT_FAILURE after saying why not
+ * in plain words, "gearwatch analyze: nosuch.wav: no such file" ("is a directory",
+ * "permission denied", else the system's reason). Every command asks before it opens an
+ * input (a recording, a CSV profile, a baseline, signatures, a key file), since the readers
+ * say it less plainly (libsndfile: "System error") or, for a directory, not at all. Not the
+ * configuration: its loader's "FILE: cannot open: ..." is the daemon's too. */
+int gw_cli_check_input(const char *path);
+
 /* Load path (or the default when NULL); print the loader's FILE:LINE message on failure.
  * Returns 0 or an exit status. */
 int gw_cli_load_config(const char *path, struct gw_config *cfg);

@@ -421,6 +421,8 @@ static int run(const struct analyze_args *args)
 	char err[GW_ERR_MAX];
 	const char *map_from;
 
+	if (gw_cli_check_input(file))
+		goto out;
 	if (gw_recording_open(file, cfg.source.full_scale_v, &rec, err) < 0 ||
 	    gw_config_map_recording(&cfg, rec, GW_MAP_AUTO, err) < 0 ||
 	    gw_config_check_recording(&cfg, rec, err) < 0) {

@@ -111,6 +111,10 @@ static int run(const struct baseline_args *a)
 	if (status)
 		return status;
 	status = GW_EXIT_FAILURE;
+	/* all of them before the first one's analysis, which takes a while */
+	for (int i = 0; i < a->n_files; i++)
+		if (gw_cli_check_input(a->files[i]))
+			return status;
 	u.v = malloc(sizeof *u.v);
 	if (!u.v || gw_baseline_learner_new(&cfg.gearbox, isnan(a->bin_rpm) ? cfg.diagnosis.bin_rpm :
 					   a->bin_rpm, &u.l) < 0) {

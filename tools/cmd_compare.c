@@ -343,7 +343,7 @@ static int run(const struct compare_args *a)
 	struct result c = { 0 };
 	int st = GW_EXIT_FAILURE;
 
-	if (!rm || !rs)
+	if (!rm || !rs || gw_cli_check_input(a->measured) || gw_cli_check_input(a->simulated))
 		goto out;
 	st = gw_filerun_open(a->measured, a->config, rm);
 	if (st)

@@ -133,6 +133,12 @@ int gw_cmd_diagnose(int argc, char **argv)
 	gw_config_signatures_path(&cfg, sig_path, sizeof sig_path);
 	if (!spath && sig_path[0])
 		spath = sig_path;
+	/* every input before the first recording's analysis, which takes a while */
+	if ((bpath && gw_cli_check_input(bpath)) || (spath && gw_cli_check_input(spath)))
+		goto cleanup;
+	for (int i = optind; i < argc; i++)
+		if (gw_cli_check_input(argv[i]))
+			goto cleanup;
 	if (bpath && gw_baseline_load(bpath, &cfg.gearbox, &base, err) < 0) {
 		fprintf(stderr, "gearwatch diagnose: %s\n", err);
 		goto cleanup;

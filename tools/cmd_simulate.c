@@ -328,6 +328,8 @@ int gw_cmd_simulate(int argc, char **argv)
 	r = gw_cli_load_config(a.config, &cfg);
 	if (r)
 		return r;
+	if (strncmp(a.profile, "csv:", 4) == 0 && a.profile[4] && gw_cli_check_input(a.profile + 4))
+		return GW_EXIT_FAILURE;
 	if (gw_profile_parse(a.profile, &profile, err) < 0) {
 		fprintf(stderr, "gearwatch simulate: %s\n", err);
 		return GW_EXIT_FAILURE;

@@ -767,6 +767,8 @@ static int dash_init(struct dash *d, const struct gw_config *cfg, const struct t
 	if (baseline) {
 		json_error_t je;
 
+		if (gw_cli_check_input(baseline))
+			return GW_EXIT_FAILURE;
 		d->baseline_root = json_load_file(baseline, 0, &je);
 		if (!d->baseline_root) {
 			fprintf(stderr, WHO ": %s:%d: %s\n", baseline, je.line, je.text);

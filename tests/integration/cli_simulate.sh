@@ -111,7 +111,8 @@ expect_error "bad.csv:3: expected numbers" simulate --profile "csv:$tmp/bad.csv"
 printf '0,0\n2,100\n1,200\n' > "$tmp/order.csv"
 expect_error "order.csv:3: time 1 s must be" simulate --profile "csv:$tmp/order.csv" \
 	-o "$tmp/x.wav"
-expect_error "cannot open" simulate --profile "csv:$tmp/none.csv" -o "$tmp/x.wav"
+expect_error "^gearwatch simulate: $tmp/none.csv: no such file$" simulate --profile "csv:$tmp/none.csv" \
+	-o "$tmp/x.wav"
 expect_error "cannot create" simulate --profile steady:890 --duration 0.1 \
 	-o "$tmp/no/such/dir.wav"
 printf '[model]\nk_sp_min_n_per_m = 5e8\nk_sp_max_n_per_m = 4e8\n' > "$tmp/k.conf"

@@ -137,7 +137,7 @@ st=0; "$GW" plot spectrum "$tmp/spall.wav" 2>"$tmp/e" || st=$?
 st=0; "$GW" plot spectrum "$tmp/spall.wav" -o "$tmp/x.png" -s 10x10 2>"$tmp/e" || st=$?
 [ $st -eq 2 ] && grep -q "\-\-size expects WxH" "$tmp/e" || fail "bad size: $st"
 st=0; "$GW" plot spectrum "$tmp/nothing.wav" -o "$tmp/x.png" 2>"$tmp/e" || st=$?
-[ $st -eq 1 ] && grep -q "nothing.wav: cannot read as a recording" "$tmp/e" || fail "missing input: $st $(cat "$tmp/e")"
+[ $st -eq 1 ] && grep -qx "gearwatch plot: $tmp/nothing.wav: no such file" "$tmp/e" || fail "missing input: $st $(cat "$tmp/e")"
 st=0; "$GW" plot spectrum "$tmp/spall.wav" -S nope -o "$tmp/x.png" 2>"$tmp/e" || st=$?
 [ $st -eq 2 ] && grep -q "has no sensor 'nope'; it has: ring_a" "$tmp/e" || fail "bad sensor: $st $(cat "$tmp/e")"
 printf 'time_s,a\n0,1\nzz\n' > "$tmp/bad.csv"

@@ -16,6 +16,9 @@ int gw_plot_open_recording(struct gw_plot *p, const struct gw_plot_args *a)
 	int st;
 
 	init(p, a);
+	st = gw_cli_check_input(a->input);
+	if (st)
+		return st;
 	st = gw_filerun_open(a->input, a->config, &p->rec);
 	if (st)
 		return st;
@@ -27,6 +30,8 @@ int gw_plot_open_recording(struct gw_plot *p, const struct gw_plot_args *a)
 int gw_plot_open_text(struct gw_plot *p, const struct gw_plot_args *a)
 {
 	init(p, a);
+	if (gw_cli_check_input(a->input))
+		return GW_EXIT_FAILURE;
 	p->in = fopen(a->input, "r");
 	if (!p->in) {
 		fprintf(stderr, GW_PLOT_WHO ": %s: %s\n", a->input, strerror(errno));
