@@ -148,7 +148,7 @@ TIDY_SRC   := $(COMMON_SRC) $(MODEL_SRC) $(DAEMON_SRC) daemon/main.c $(TOOLS_SRC
 TIDY_STAMP := $(patsubst %.c,$(BUILD)/tidy/%.ok,$(TIDY_SRC))
 TIDY_FLAGS  = -std=gnu17 $(DEFS) $(PKG_CFLAGS)
 check-tidy: $(TIDY_STAMP)
-$(BUILD)/tidy/%.ok: %.c .clang-tidy $(wildcard common/*/*.h model/*.h daemon/*.h tools/*.h) | $(BUILD)/config.mk
+$(BUILD)/tidy/%.ok: %.c .clang-tidy $(wildcard common/*/*.h model/*.h daemon/*.h tools/*.h tools/*/*.h) | $(BUILD)/config.mk
 	$(call say,TIDY,$<)
 	$(Q)mkdir -p $(@D)
 	$(Q)clang-tidy --quiet $< -- $(TIDY_FLAGS) $(call inc_for,$<) 2>/dev/null || { \

@@ -8,12 +8,9 @@
 #include <stddef.h>
 #include <stdio.h>
 
+#include "base/cmdline.h"
 #include "conf/config.h"
 
-/* The release, from the Makefile's VERSION (-DGW_VERSION); a build without it says so. */
-#ifndef GW_VERSION
-#define GW_VERSION "unknown"
-#endif
 
 /* The exit status of every command (gearwatch(1) EXIT STATUS). */
 enum gw_exit {
@@ -48,11 +45,6 @@ __attribute__((format(printf, 1, 2))) int gw_cli_usage_error(const char *fmt, ..
  * it returns '?', for which the caller exits with GW_EXIT_USAGE. Otherwise as getopt_long
  * (shortopts may start with '+'; no leading ':'). */
 int gw_cli_getopt(int argc, char **argv, const char *shortopts, const struct option *longopts);
-
-/* Of names[0..n), the one s is the unique prefix of, else the nearest by edit distance when
- * it is close enough to be what was meant (1 edit for up to 3 characters, 2 up to 7, else
- * 3); NULL when none is. */
-const char *gw_cli_nearest(const char *s, const char *const *names, size_t n);
 
 /* The default configuration: the installed file if it exists, else etc/gearwatch.conf beside
  * the binary's source tree (build/../etc), else ./etc/gearwatch.conf. */

@@ -22,7 +22,7 @@ static const char usage_text[] =
 	"kinds:\n"
 	"  spectrum   averaged order spectrum (--frequency: frequency spectrum) of one sensor,\n"
 	"             mesh harmonics and the sun, planet, ring and planet-pass sideband families\n"
-	"             marked at the lines that survive the planet phasing (DOMAIN.md section 3)\n"
+	"             marked at the lines that survive the planet phasing (docs/theory.md section 3)\n"
 	"  ordermap   order vs input rpm of a run-up (colour: dB re the map's strongest bin)\n"
 	"  tvms       each mesh's stiffness over time, defect drops marked\n"
 	"  signal     time signal of one sensor, fault periods marked from the tacho speed\n"

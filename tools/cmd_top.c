@@ -6,7 +6,7 @@
  * times a second, with plain ANSI SGR colours: no terminfo database is needed, and tmux,
  * screen, xterm and the Linux console all understand this subset.
  *
- * The messages are read tolerantly (README "gearwatchd" documents their fields): what a
+ * The messages are read tolerantly (gearwatch-messages(7) documents their fields): what a
  * message lacks is shown as "-". Per component (sun, each planet, ring) the dashboard shows
  * the sideband-family level of the features (the strongest sensor's "<sensor>.sb_<c>_db",
  * dB re the mesh line), and dB over the healthy baseline: a component's "db_over_baseline"
@@ -268,7 +268,7 @@ static void take_alarm(struct dash *d, const json_t *m)
 			snprintf(what, sizeof what, "%s=%.4g%s", feat ? feat : "?", num(x, "value"),
 				 json_is_true(json_object_get(x, "over_baseline")) ? " dB/base" : "");
 	}
-	/* the diagnosis' faults (alarm JSON "faults", README "Diagnosis"): each faulted
+	/* the diagnosis' faults (alarm JSON "faults", gearwatch-messages(7)): each faulted
 	 * component shows the strongest rise of its evidence lines over the baseline */
 	const json_t *faults = json_object_get(m, "faults");
 

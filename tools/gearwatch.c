@@ -44,7 +44,7 @@ static int unknown(const char *word)
 
 	if (word[0] == '-') {
 		near = strncmp(word, "--", 2) == 0 ?
-			gw_cli_nearest(word + 2, options, sizeof options / sizeof options[0]) : NULL;
+			gw_cmdline_nearest(word + 2, options, sizeof options / sizeof options[0]) : NULL;
 		if (near)
 			return gw_cli_usage_error("unknown option %s; did you mean --%s?", word,
 						  near);
@@ -52,7 +52,7 @@ static int unknown(const char *word)
 	}
 	for (size_t i = 0; i < N_COMMANDS; i++)
 		names[i] = commands[i].name;
-	near = gw_cli_nearest(word, names, N_COMMANDS);
+	near = gw_cmdline_nearest(word, names, N_COMMANDS);
 	if (near)
 		return gw_cli_usage_error("unknown command '%s'; did you mean '%s'?", word, near);
 	fprintf(stderr, "gearwatch: unknown command '%s'; valid commands:", word);

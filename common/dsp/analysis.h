@@ -16,7 +16,7 @@
  * block's rectangular-window spectrum where the lines fall on bins), the envelope order
  * spectrum at the fault orders, the carrier TSA and its gear metrics.
  * Every result also carries a flat list of named features ("<sensor>.<feature>" and a few
- * global ones, listed in README "Signal processing"), for publishing and thresholds.
+ * global ones, listed in gearwatch-messages(7) under features), for publishing and thresholds.
  *
  * Block-size invariant: the results do not depend on how the stream is cut into pushes.
  * gw_analysis_push never allocates; it may call on_result any number of times.

@@ -1,4 +1,4 @@
-/* The sideband table of README "Model and simulation": for each condition and severity, the
+/* The sideband table of the model (docs/performance.md shows it as make bench prints it): for each condition and severity, the
  * strongest family-only line of the planet-fault and sun-fault families in carrier orders
  * 40-90 and the family's total power, in dB re the mesh line (the strongest integer order of
  * 60-70: 66 for this rig, since the GMF itself cancels at a ring sensor, docs/theory.md §3).

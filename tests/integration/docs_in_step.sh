@@ -278,9 +278,7 @@ for md in mds:
 # NOTES_EXCEPTIONS lists the files not yet converted (code owned elsewhere); remove the list
 # (make it empty) once they cite docs/theory.md, and the check covers every file.
 notes = "DOMAIN" + ".md"
-NOTES_EXCEPTIONS = {
-    "tools/cmd_plot.c",
-}
+NOTES_EXCEPTIONS = set()
 try:
     tracked = subprocess.run(["git", "-C", top, "ls-files", "-z"], capture_output=True,
                              check=True).stdout.decode().split("\0")

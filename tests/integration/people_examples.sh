@@ -35,7 +35,7 @@ run_client() {
 }
 
 run_client python $PY tools/examples/python/alarms.py
-# encrypted (README "Encrypted publishing"): the same with the keys of gearwatch keygen
+# encrypted (docs/user-guide.md, Encrypted publishing): the same with the keys of gearwatch keygen
 "$GW" keygen "$tmp/server" >/dev/null && "$GW" keygen "$tmp/client" >/dev/null || fail "keygen"
 grep -v '^#' "$tmp/client.pub" >"$tmp/allowed"
 run_client python-curve $PY tools/examples/python/alarms.py --server-key "$tmp/server.pub" \

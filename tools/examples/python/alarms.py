@@ -5,11 +5,11 @@
 
 ENDPOINT defaults to tcp://127.0.0.1:5790 (the shipped [publish] endpoint). Every message is
 two frames, [topic, JSON]; the topics are alarm.<machine>, features.<machine> and
-status.<machine> (README "gearwatchd"). One line per alarm message:
+status.<machine> (gearwatch-messages(7)). One line per alarm message:
 
     2026-12-14T23:40:00.123Z rig1 danger (was ok) ring_a.kurtosis=7.1 [alert 4, danger 6]
 
-Encrypted publishing (README "Encrypted publishing"): --server-key FILE (the daemon's .pub
+Encrypted publishing (docs/user-guide.md, Encrypted publishing): --server-key FILE (the daemon's .pub
 from `gearwatch keygen`) and --client-key FILE (this client's .key, whose public key the
 daemon's curve_allowed_clients lists), or the environment variables GEARWATCH_SERVER_KEY and
 GEARWATCH_CLIENT_KEY. A client whose key the daemon does not list receives nothing.
