@@ -127,7 +127,7 @@ static int run(const struct baseline_args *a)
 		size_t blocks = 0;
 
 		u.seen = 0;
-		if (gw_filerun_analyze_file("gearwatch baseline", file, &cfg, &u.map, &u.rig, on_result,
+		if (gw_filerun_analyze_file(file, &cfg, &u.map, &u.rig, on_result,
 					    &u,
 					&blocks))
 			goto cleanup;

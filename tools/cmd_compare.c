@@ -351,10 +351,10 @@ static int run(const struct compare_args *a)
 	st = gw_filerun_open(a->simulated, a->config, rs);
 	if (st)
 		goto out;
-	st = gw_filerun_spectrum(rm, a->sensor, NULL, &sm, WHO);
+	st = gw_filerun_spectrum(rm, a->sensor, NULL, &sm);
 	if (st)
 		goto out;
-	st = gw_filerun_spectrum(rs, a->sensor, NULL, &ss, WHO);
+	st = gw_filerun_spectrum(rs, a->sensor, NULL, &ss);
 	if (st)
 		goto out;
 	st = GW_EXIT_FAILURE;

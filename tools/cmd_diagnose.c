@@ -173,7 +173,7 @@ int gw_cmd_diagnose(int argc, char **argv)
 		}
 		u.worst = GW_LEVEL_OK;
 		u.worst_faults[0] = 0;
-		if (gw_filerun_analyze_file("gearwatch diagnose", argv[i], &cfg, &u.map, &u.rig, on_result,
+		if (gw_filerun_analyze_file(argv[i], &cfg, &u.map, &u.rig, on_result,
 					    &u,
 					NULL))
 			goto cleanup;

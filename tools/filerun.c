@@ -23,9 +23,9 @@ int gw_filerun_open(const char *path, const char *config, struct gw_filerun *r)
 	snprintf(r->path, sizeof r->path, "%s", path);
 	if (gw_recording_open(path, r->cfg.source.full_scale_v, &r->rec, err) < 0 ||
 	    gw_config_map_recording(&r->cfg, r->rec, GW_MAP_AUTO, err) < 0) {
-		fprintf(stderr, "%s\n", err);
+		fprintf(stderr, "%s: %s\n", gw_cli_who(), err);
 		gw_filerun_close(r);
-		return 1;
+		return GW_EXIT_FAILURE;
 	}
 	in = gw_recording_info(r->rec);
 	r->rate_hz = in->rate_hz;
@@ -54,30 +54,36 @@ int gw_filerun_seek(struct gw_filerun *r, int64_t frame)
 	return gw_recording_seek(r->rec, frame);
 }
 
-int gw_filerun_sensor(const struct gw_filerun *r, const char *name, const char *who)
+int gw_filerun_sensor(const struct gw_filerun *r, const char *name)
 {
 	if (r->cfg.n_sensors == 0) {
 		fprintf(stderr, "%s: %s: no accelerometer (neither its sidecar nor %s names one)\n",
-			who, r->path, r->cfg.path);
-		return -ENOENT;
+			gw_cli_who(), r->path, r->cfg.path);
+		return -ENODEV;
 	}
 	if (!name)
 		return 0;
 	for (size_t i = 0; i < r->cfg.n_sensors; i++)
 		if (strcmp(r->cfg.sensor[i].name, name) == 0)
 			return (int)i;
-	fprintf(stderr, "%s: %s has no sensor '%s'; it has:", who, r->path, name);
+	fprintf(stderr, "%s: %s has no sensor '%s'; it has:", gw_cli_who(), r->path, name);
 	for (size_t i = 0; i < r->cfg.n_sensors; i++)
 		fprintf(stderr, " %s", r->cfg.sensor[i].name);
 	fputc('\n', stderr);
 	return -ENOENT;
 }
 
-int gw_filerun_analyse(struct gw_filerun *r, const struct gw_analysis_opts *opts, const char *who)
+int gw_filerun_sensor_status(int refusal)
+{
+	return refusal == -ENODEV ? GW_EXIT_FAILURE : GW_EXIT_USAGE;
+}
+
+int gw_filerun_analyse(struct gw_filerun *r, const struct gw_analysis_opts *opts)
 {
 	struct gw_analysis *a = NULL;
 	float *buf = NULL;
-	int st = 1, e;
+	const char *who = gw_cli_who();
+	int st = GW_EXIT_FAILURE, e;
 
 	struct gw_rig rig = gw_config_rig(&r->cfg);
 	e = gw_analysis_new(&rig, r->rate_hz, opts, &a);
@@ -85,7 +91,7 @@ int gw_filerun_analyse(struct gw_filerun *r, const struct gw_analysis_opts *opts
 		fprintf(stderr, "%s: %s: the analysis refuses %s at %g Hz (%s)\n", who, r->path,
 			r->cfg.path, r->rate_hz, e == -ENOMEM ? "out of memory" :
 			"check [analysis], the sensors and the tacho");
-		return 1;
+		return GW_EXIT_FAILURE;
 	}
 	buf = malloc(sizeof *buf * READ_FRAMES * (size_t)r->channels);
 	if (!buf || gw_filerun_seek(r, 0) < 0)
@@ -103,7 +109,7 @@ int gw_filerun_analyse(struct gw_filerun *r, const struct gw_analysis_opts *opts
 		}
 	}
 	gw_analysis_flush(a);
-	st = 0;
+	st = GW_EXIT_OK;
 out:
 	free(buf);
 	gw_analysis_free(a);
@@ -124,7 +130,7 @@ static void count(const struct gw_analysis_result *r, void *user)
 	c->fn(r, c->user);
 }
 
-int gw_filerun_analyze_file(const char *prog, const char *file, const struct gw_config *cfg,
+int gw_filerun_analyze_file(const char *file, const struct gw_config *cfg,
 			    struct gw_chanmap *map, struct gw_rig *rig,
 			    void (*on_result)(const struct gw_analysis_result *r, void *user),
 			    void *user, size_t *blocks)
@@ -135,9 +141,10 @@ int gw_filerun_analyze_file(const char *prog, const char *file, const struct gw_
 	struct gw_analysis_opts o;
 	struct counter c = { on_result, user, 0 };
 	float *buf = NULL;
+	const char *prog = gw_cli_who();
 	char err[GW_ERR_MAX];
 	uint64_t bad = 0;
-	int status = 1, r;
+	int status = GW_EXIT_FAILURE, r;
 	int64_t got;
 
 	gw_config_get_map(cfg, map);
@@ -176,7 +183,7 @@ int gw_filerun_analyze_file(const char *prog, const char *file, const struct gw_
 			(unsigned long long)bad);
 	if (blocks)
 		*blocks = c.blocks;
-	status = 0;
+	status = GW_EXIT_OK;
 out:
 	free(buf);
 	gw_analysis_free(a);
@@ -220,14 +227,14 @@ static void on_block(const struct gw_analysis_result *res, void *user)
 }
 
 int gw_filerun_spectrum(struct gw_filerun *r, const char *sensor, const struct gw_analysis_opts *opts,
-		    struct gw_filerun_spectrum *s, const char *who)
+			struct gw_filerun_spectrum *s)
 {
 	struct gw_analysis_opts o;
-	int idx = gw_filerun_sensor(r, sensor, who), st;
+	int idx = gw_filerun_sensor(r, sensor), st;
 
 	memset(s, 0, sizeof *s);
 	if (idx < 0)
-		return 2;
+		return gw_filerun_sensor_status(idx);
 	s->sensor = r->cfg.sensor[idx].name;
 	if (opts)
 		o = *opts;
@@ -236,14 +243,14 @@ int gw_filerun_spectrum(struct gw_filerun *r, const char *sensor, const struct g
 	o.on_result = on_block;
 	o.on_map = NULL;
 	o.user = s;
-	st = gw_filerun_analyse(r, &o, who);
+	st = gw_filerun_analyse(r, &o);
 	if (st)
 		return st;
 	if (s->blocks == 0 || !s->power || !s->fpower) {
 		fprintf(stderr, "%s: %s: no complete analysis block (%.1f s at %g Hz; a block is %g "
-			"carrier revolutions, and the tacho must lock)\n", who, r->path,
+			"carrier revolutions, and the tacho must lock)\n", gw_cli_who(), r->path,
 			(double)r->frames / r->rate_hz, r->rate_hz, o.block_carrier_revs);
-		return 1;
+		return GW_EXIT_FAILURE;
 	}
 	s->amp = s->power;
 	s->freq_amp = s->fpower;

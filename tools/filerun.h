@@ -41,20 +41,27 @@ void gw_filerun_close(struct gw_filerun *r);
 int64_t gw_filerun_read(struct gw_filerun *r, float *buf, int64_t n);
 int gw_filerun_seek(struct gw_filerun *r, int64_t frame);
 
-/* Index into r->cfg.sensor of the sensor called name (NULL: the first); -ENOENT after
- * printing the valid names. */
-int gw_filerun_sensor(const struct gw_filerun *r, const char *name, const char *who);
+/* Messages of the functions below are "gearwatch COMMAND: ..." (gw_cli_who). */
+
+/* Index into r->cfg.sensor of the sensor called name (NULL: the first), or with the message
+ * printed: -ENOENT when no sensor has that name (the valid ones listed), -ENODEV when the
+ * recording's map has no accelerometer at all. */
+int gw_filerun_sensor(const struct gw_filerun *r, const char *name);
+
+/* The exit status for a refusal of gw_filerun_sensor: a name the command line gave that the
+ * recording lacks is a usage error, a map without an accelerometer a refused input. */
+int gw_filerun_sensor_status(int refusal);
 
 /* Push the whole recording (from the start) through an analysis with opts. 0 or an exit
  * status with the message printed. */
-int gw_filerun_analyse(struct gw_filerun *r, const struct gw_analysis_opts *opts, const char *who);
+int gw_filerun_analyse(struct gw_filerun *r, const struct gw_analysis_opts *opts);
 
 /* Run cfg's analysis over the recording file with the channel map of its sidecar when it has
  * one (cfg stays as it is): the baseline and diagnose commands. Before the first on_result,
  * *map holds the file's channel map and *rig a view of cfg's gearbox with it (valid while cfg
- * and *map are); the number of analysis blocks goes to *blocks (may be NULL). 0, or 1 with
- * the message printed as "prog: ...". */
-int gw_filerun_analyze_file(const char *prog, const char *file, const struct gw_config *cfg,
+ * and *map are); the number of analysis blocks goes to *blocks (may be NULL). 0, or an exit
+ * status with the message printed. */
+int gw_filerun_analyze_file(const char *file, const struct gw_config *cfg,
 			    struct gw_chanmap *map, struct gw_rig *rig,
 			    void (*on_result)(const struct gw_analysis_result *r, void *user),
 			    void *user, size_t *blocks);
@@ -85,7 +92,7 @@ struct gw_filerun_spectrum {
 /* Analyse r and average sensor's spectra (opts: analysis options, NULL for the config's).
  * 0 or an exit status with the message printed; s is freed by gw_filerun_spectrum_free. */
 int gw_filerun_spectrum(struct gw_filerun *r, const char *sensor, const struct gw_analysis_opts *opts,
-		    struct gw_filerun_spectrum *s, const char *who);
+			struct gw_filerun_spectrum *s);
 void gw_filerun_spectrum_free(struct gw_filerun_spectrum *s);
 
 #endif

@@ -108,6 +108,14 @@ for kind in none dir locked; do
 	check_tty 1 "$msg" "$GW" top -c "$f"
 done
 
+# a readable file that is no recording: libsndfile's reason, under the command's name
+echo "not a recording" >"$tmp/text.wav"
+chmod 644 "$tmp/text.wav"
+check 1 "gearwatch plot: $tmp/text.wav: cannot read as a recording: Format not recognised." \
+	"$GW" plot spectrum "$tmp/text.wav" -o "$tmp/x.png"
+check 1 "gearwatch compare: $tmp/text.wav: cannot read as a recording: Format not recognised." \
+	"$GW" compare "$tmp/text.wav" "$tmp/ok.wav"
+
 # a wrong command line is a usage error (2), whatever the files
 check 2 "gearwatch analyze: unexpected argument '$tmp/none.wav'
 usage: gearwatch analyze FILE [options]; see gearwatch analyze --help" \

@@ -71,7 +71,7 @@ int gw_plot_ordermap(struct gw_plot *p)
 		goto out;
 	fprintf(m.f, "# %s %s: input_rpm order amplitude_m/s^2 (one block per map row)\n", rec->path,
 		rec->cfg.sensor[0].name);
-	st = gw_filerun_analyse(rec, &o, GW_PLOT_WHO);
+	st = gw_filerun_analyse(rec, &o);
 	fclose(m.f);
 	if (st)
 		goto out;

@@ -23,8 +23,8 @@ int gw_plot_open_recording(struct gw_plot *p, const struct gw_plot_args *a)
 	if (st)
 		return st;
 	p->has_rec = true;
-	p->sensor = gw_filerun_sensor(&p->rec, a->sensor, GW_PLOT_WHO);
-	return p->sensor < 0 ? GW_EXIT_USAGE : GW_EXIT_OK;
+	p->sensor = gw_filerun_sensor(&p->rec, a->sensor);
+	return p->sensor < 0 ? gw_filerun_sensor_status(p->sensor) : GW_EXIT_OK;
 }
 
 int gw_plot_open_text(struct gw_plot *p, const struct gw_plot_args *a)

@@ -32,7 +32,7 @@ int gw_plot_spectrum(struct gw_plot *p)
 	struct gw_filerun_spectrum s;
 	struct gw_kinematics kin;
 	FILE *f, *sc;
-	int st = gw_filerun_spectrum(rec, rec->cfg.sensor[p->sensor].name, NULL, &s, GW_PLOT_WHO);
+	int st = gw_filerun_spectrum(rec, rec->cfg.sensor[p->sensor].name, NULL, &s);
 
 	if (st)
 		goto out;
