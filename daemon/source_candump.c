@@ -10,6 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "base/file.h"
 #include "io/candump.h"
 #include "source.h"
 
@@ -42,10 +43,11 @@ static int candump_open(struct gw_source *s, char err[GW_ERR_MAX])
 		free(c);
 		return -EINVAL;
 	}
-	c->f = fopen(s->cfg.path, "re");
+	r = gw_file_readable(s->cfg.path);
+	c->f = r < 0 ? NULL : fopen(s->cfg.path, "re");
 	if (!c->f) {
-		r = -errno;
-		gw_errf(err, "%s: cannot open: %s", s->cfg.path, strerror(errno));
+		r = r < 0 ? r : -errno;
+		gw_errf(err, "%s: cannot open: %s", s->cfg.path, gw_file_error(r));
 		free(c);
 		return r;
 	}

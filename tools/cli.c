@@ -13,6 +13,7 @@
 #include <unistd.h>
 #include <zmq.h>
 
+#include "base/file.h"
 #include "net/zapauth.h"
 
 
@@ -92,37 +93,11 @@ const char *gw_cli_default_config(void)
 
 int gw_cli_check_input(const char *path)
 {
-	struct stat st;
-	const char *why;
-	/* O_NONBLOCK: a FIFO must not hang the question */
-	int fd = open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC), e = errno;
+	const int r = gw_file_readable(path);
 
-	if (fd >= 0) {
-		const bool dir = fstat(fd, &st) == 0 && S_ISDIR(st.st_mode);
-
-		close(fd);
-		if (!dir)
-			return GW_EXIT_OK;
-		e = EISDIR;
-	}
-	switch (e) {
-	case ENOENT:
-		why = "no such file";
-		break;
-	case EACCES:
-	case EPERM:
-		why = "permission denied";
-		break;
-	case EISDIR:
-		why = "is a directory";
-		break;
-	case ENOTDIR:
-		why = "a part of the path is not a directory";
-		break;
-	default:
-		why = strerror(e);
-	}
-	fprintf(stderr, "%s: %s: %s\n", gw_cli_who(), path, why);
+	if (r == 0)
+		return GW_EXIT_OK;
+	fprintf(stderr, "%s: %s: %s\n", gw_cli_who(), path, gw_file_error(r));
 	return GW_EXIT_FAILURE;
 }
 

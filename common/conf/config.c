@@ -12,6 +12,8 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "base/file.h"
+
 /* Sections and keys are tables so that adding a key is one row here, one field in config.h
  * and one documented line in etc/gearwatch.conf. */
 
@@ -1015,10 +1017,11 @@ int gw_config_load(const char *path, struct gw_config *cfg, char err[GW_ERR_MAX]
 	err[0] = '\0';
 	gw_config_defaults(cfg);
 	snprintf(cfg->path, sizeof cfg->path, "%s", path);
-	p.file = fopen(path, "re");
+	r = gw_file_readable(path);
+	p.file = r < 0 ? NULL : fopen(path, "re");
 	if (!p.file) {
-		r = -errno;
-		snprintf(err, GW_ERR_MAX, "%s: cannot open: %s", path, strerror(errno));
+		r = r < 0 ? r : -errno;
+		gw_errf(err, "%s: cannot open: %s", path, gw_file_error(r));
 		return r;
 	}
 	r = run(&p);

@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "base/file.h"
 #include "io/sidecar.h"
 
 struct gw_recording {
@@ -29,8 +30,11 @@ int gw_recording_open(const char *path, double full_scale_v, struct gw_recording
 	}
 	rec->sf = sf_open(path, SFM_READ, &sfi);
 	if (!rec->sf) {
+		const int e = gw_file_readable(path);
+
+		/* libsndfile's reason for a file it cannot open is "System error : ..." */
 		gw_errf(err, "%s: cannot read as a recording: %s", path,
-			 sf_strerror(NULL));
+			e < 0 ? gw_file_error(e) : sf_strerror(NULL));
 		free(rec);
 		return -EINVAL;
 	}

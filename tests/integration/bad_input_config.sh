@@ -270,24 +270,24 @@ run(None, r"^@:2: NUL byte in the line", "NUL byte in a line",
     path=os.path.join(tmp, "nul.conf"))
 
 # files that cannot be read
-run(None, r"^@: cannot open: No such file or directory", "missing file",
+run(None, r"^@: cannot open: no such file$", "missing file",
     path=os.path.join(tmp, "none.conf"))
 os.mkdir(os.path.join(tmp, "dir.conf"))
-run(None, r"^@: (read error|cannot open)", "a directory", path=os.path.join(tmp, "dir.conf"))
+run(None, r"^@: cannot open: is a directory$", "a directory", path=os.path.join(tmp, "dir.conf"))
 locked = os.path.join(tmp, "locked.conf")
 with open(locked, "w") as f:
     f.write("\n".join(text))
 os.chmod(locked, 0)
 os.chmod(tmp, 0o755)
 if os.geteuid() != 0:
-    run(None, r"^@: cannot open: Permission denied", "unreadable file", path=locked)
+    run(None, r"^@: cannot open: permission denied$", "unreadable file", path=locked)
 else:
     # root reads anything: drop to nobody for this case
     for r in runners:
         cases += 1
         p = subprocess.run(["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"] + r + [locked],
                            capture_output=True, text=True, timeout=10)
-        if p.returncode != 1 or not p.stderr.startswith(f"{locked}: cannot open: Permission denied"):
+        if p.returncode != 1 or not p.stderr.startswith(f"{locked}: cannot open: permission denied\n"):
             failures.append(f"unreadable file: exit {p.returncode}: {p.stderr.strip()}")
 
 with ThreadPoolExecutor(max_workers=2) as pool:

@@ -90,9 +90,9 @@ for kind in none dir locked; do
 	# the configuration: its loader's message (common/io/config.c), the same as gearwatchd's
 	f=$tmp/$kind.conf
 	case $kind in
-	none) msg="$f: cannot open: No such file or directory" ;;
-	dir) msg="$f: read error" ;;
-	locked) msg="$f: cannot open: Permission denied" ;;
+	none) msg="$f: cannot open: no such file" ;;
+	dir) msg="$f: cannot open: is a directory" ;;
+	locked) msg="$f: cannot open: permission denied" ;;
 	esac
 	check 1 "$msg" "$GW" kinematics --rpm 890 -c "$f"
 	check 1 "$msg" "$GW" analyze "$tmp/ok.wav" -c "$f"

@@ -253,7 +253,7 @@ static void test_empty_missing_overlong(void **state)
 		gw_source_init(s, &cfg);
 	}
 	assert_int_equal(s->ops->open(s, err), -ENOENT);
-	assert_non_null(strstr(err, "log.txt: cannot open: No such file or directory"));
+	assert_non_null(strstr(err, "log.txt: cannot open: no such file"));
 	free(s);
 }
 

@@ -155,7 +155,7 @@ static void test_files(void **state)
 
 	(void)state;
 	assert_int_equal(gw_config_load("/nonexistent/gearwatch.conf", &cfg, err), -ENOENT);
-	assert_string_equal(err, "/nonexistent/gearwatch.conf: cannot open: No such file or directory");
+	assert_string_equal(err, "/nonexistent/gearwatch.conf: cannot open: no such file");
 	assert_true(gw_config_load("/", &cfg, err) < 0);
 	assert_non_null(strstr(err, "/: "));
 
