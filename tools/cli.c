@@ -123,6 +123,21 @@ int gw_cli_parse_double(const char *s, double *out)
 	return 0;
 }
 
+int gw_cli_parse_range(const char *s, double *lo, double *hi)
+{
+	char buf[64], *colon;
+
+	snprintf(buf, sizeof buf, "%s", s);
+	colon = strchr(buf, ':');
+	if (!colon)
+		return -EINVAL;
+	*colon = '\0';
+	if (gw_cli_parse_double(buf, lo) < 0 || gw_cli_parse_double(colon + 1, hi) < 0 ||
+	    *lo < 0 || *hi <= *lo)
+		return -EINVAL;
+	return 0;
+}
+
 int gw_cli_curve_client(void *sock, const char *server_key, const char *client_key,
 			const char *who)
 {

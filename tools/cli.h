@@ -83,4 +83,7 @@ int gw_cli_handshake_failed(void *monitor, bool curve, char *msg, size_t size);
 /* Parse a finite double, the whole string; 0 or -EINVAL. */
 int gw_cli_parse_double(const char *s, double *out);
 
+/* "LO:HI" with 0 <= LO < HI into *lo, *hi; 0 or -EINVAL (the caller says what it expected). */
+int gw_cli_parse_range(const char *s, double *lo, double *hi);
+
 #endif

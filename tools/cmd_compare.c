@@ -266,19 +266,11 @@ static int parse_args(int argc, char **argv, struct compare_args *a)
 		case 'S':
 			a->sensor = optarg;
 			break;
-		case O_ORDERS: {
-			char buf[64], *colon;
-
-			snprintf(buf, sizeof buf, "%s", optarg);
-			colon = strchr(buf, ':');
-			if (colon)
-				*colon = '\0';
-			if (!colon || gw_cli_parse_double(buf, &a->lo) < 0 ||
-			    gw_cli_parse_double(colon + 1, &a->hi) < 0 || a->lo < 0 || a->hi <= a->lo)
+		case O_ORDERS:
+			if (gw_cli_parse_range(optarg, &a->lo, &a->hi) < 0)
 				return gw_cli_usage_error("--orders expects LO:HI with 0 <= LO < HI, "
 							  "got '%s'", optarg);
 			break;
-		}
 		case 'j':
 			a->json = true;
 			break;

@@ -78,21 +78,6 @@ static int parse_faults(const char *s, unsigned *out)
 	return f ? 0 : -EINVAL;
 }
 
-static int parse_range(const char *s, double *lo, double *hi)
-{
-	char buf[64], *colon;
-
-	snprintf(buf, sizeof buf, "%s", s);
-	colon = strchr(buf, ':');
-	if (!colon)
-		return -EINVAL;
-	*colon = '\0';
-	if (gw_cli_parse_double(buf, lo) < 0 || gw_cli_parse_double(colon + 1, hi) < 0 ||
-	    *lo < 0 || *hi <= *lo)
-		return -EINVAL;
-	return 0;
-}
-
 /* recording: the input is a recording (with --config and --sensor), else a text file */
 static const struct plot_kind {
 	const char *name;
@@ -139,7 +124,7 @@ static int take_option(int opt, struct gw_plot_args *a)
 		a->sensor = optarg;
 		break;
 	case O_ORDERS:
-		if (parse_range(optarg, &a->order_lo, &a->order_hi) < 0)
+		if (gw_cli_parse_range(optarg, &a->order_lo, &a->order_hi) < 0)
 			return gw_cli_usage_error("--orders expects LO:HI with 0 <= LO < HI, "
 						  "got '%s'", optarg);
 		break;

@@ -52,6 +52,12 @@ expect 2 "gearwatch plot: --fr is ambiguous: --frequency --from
 $plot_usage" "$GW" plot spectrum x.wav --fr 1
 expect 2 "gearwatch plot: --size needs a value
 $plot_usage" "$GW" plot spectrum x.wav --size
+# a range of orders, read by one parser for plot and compare
+expect 2 "gearwatch plot: --orders expects LO:HI with 0 <= LO < HI, got '5:2'
+$plot_usage" "$GW" plot spectrum x.wav -o x.png --orders 5:2
+expect 2 "gearwatch compare: --orders expects LO:HI with 0 <= LO < HI, got '5'
+usage: gearwatch compare MEASURED SIMULATED [options]; see gearwatch compare --help" \
+	"$GW" compare x.wav y.wav --orders 5
 expect 2 "gearwatch analyze: --json takes no value
 usage: gearwatch analyze FILE [options]; see gearwatch analyze --help" "$GW" analyze x.wav --json=yes
 expect 2 "gearwatch ctl: --socket needs a value
