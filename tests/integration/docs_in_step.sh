@@ -15,13 +15,10 @@
 #    Markdown file with #anchor, at one of its headings);
 #  - no tracked file cites the old notes file (see NOTES_EXCEPTIONS below).
 # GW_DOCS_SKIP_REPLAY=1 leaves out the replay (the message fields).
-set -eu
-build=${GW_BUILD:-build}
-gw="$build/gearwatch"
-gwd="$build/gearwatchd"
-top=$(cd "$(dirname "$0")/../.." && pwd)
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
+. tests/integration/lib/common.sh
+gw=$GW
+gwd=$GWD
+top=$(pwd)
 status=0
 
 "$gw" --help > "$tmp/help.gearwatch"
@@ -47,37 +44,10 @@ if [ -z "${GW_DOCS_SKIP_REPLAY:-}" ]; then
 	printf '[analysis]\nblock_carrier_revs = 8\n' >"$tmp/learn.conf"
 	"$gw" baseline learn -c "$tmp/learn.conf" "$tmp/h1.wav" "$tmp/h2.wav" -o "$tmp/baseline.json" \
 		2>/dev/null || { echo "FAIL: baseline learn"; status=1; }
-	cat >"$tmp/replay.conf" <<EOF2
-[daemon]
-machine = docs
-[source]
-type = replay
-path = $tmp/spall.wav
-realtime = false
-block_frames = 2048
-[analysis]
-block_carrier_revs = 8
-[publish]
-endpoint = ipc://$tmp/pub.sock
-wait_for_subscriber = 10
-status_interval_s = 0.5
-[state]
-directory = $tmp/state
-[baseline]
-path = $tmp/baseline.json
-[signatures]
-path = $top/etc/signatures.json
-[alarm.kurtosis]
-feature = ring_a.kurtosis
-alert = 4
-danger = 6
-persist_blocks = 1
-[alarm.planet_db]
-feature = ring_a.sb_planet_db
-alert = 6
-danger = 12
-over_baseline = true
-EOF2
+	replay_conf "$tmp/replay.conf" "$tmp/spall.wav" "[baseline]" "path = $tmp/baseline.json" \
+		"[signatures]" "path = $top/etc/signatures.json" "[alarm.planet_db]" \
+		"feature = ring_a.sb_planet_db" "alert = 6" "danger = 12" "over_baseline = true"
+	conf_set "$tmp/replay.conf" daemon machine docs
 	"$gw" subscribe "ipc://$tmp/pub.sock" --json --until-final --timeout 60 \
 		>"$tmp/messages.jsonl" 2>"$tmp/subscribe.err" &
 	sub=$!

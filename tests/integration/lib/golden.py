@@ -57,28 +57,22 @@ def load_got(kind, path):
     if kind == "analyze":
         with open(path) as f:
             return [("analyze", strip(json.load(f)))]
-    out = []
+    return [(m["topic"], strip(m["msg"])) for m in json_lines(path)
+            if m["topic"].startswith(COMPARED_TOPICS)]
+
+
+def json_lines(path):
+    """Every line of path as JSON; a line that is not ends the run with its place."""
     with open(path) as f:
         for n, line in enumerate(f, 1):
             try:
-                m = json.loads(line)
+                yield json.loads(line)
             except ValueError as e:
                 sys.exit("%s:%d: not a JSON line: %s" % (path, n, e))
-            if m["topic"].startswith(COMPARED_TOPICS):
-                out.append((m["topic"], strip(m["msg"])))
-    return out
 
 
 def load_chk(path):
-    out = []
-    with open(path) as f:
-        for n, line in enumerate(f, 1):
-            try:
-                m = json.loads(line)
-            except ValueError as e:
-                sys.exit("%s:%d: not a JSON line: %s" % (path, n, e))
-            out.append((m["topic"], m["msg"]))
-    return out
+    return [(m["topic"], m["msg"]) for m in json_lines(path)]
 
 
 def jtype(v):
