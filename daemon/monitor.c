@@ -67,10 +67,7 @@ int gw_monitor_new(const struct gw_config *eff, double rate_hz, int channels,
 		   char err[GW_ERR_MAX])
 {
 	struct gw_monitor *d = calloc(1, sizeof *d);
-	const struct gw_alarmstate_opts ao = {
-		eff->diagnosis.alert_z, eff->diagnosis.danger_z, eff->diagnosis.hysteresis_z,
-		eff->diagnosis.persist_k, eff->diagnosis.persist_n,
-	};
+	struct gw_alarmstate_opts ao;
 	char sig_path[4200] = "";
 	int r = -ENOMEM;
 
@@ -78,6 +75,7 @@ int gw_monitor_new(const struct gw_config *eff, double rate_hz, int channels,
 		snprintf(err, GW_ERR_MAX, "out of memory");
 		return -ENOMEM;
 	}
+	gw_diagnosis_alarm_opts(&eff->diagnosis, &ao);
 	d->cfg = eff;
 	d->rig = gw_config_rig(eff);
 	d->rate_hz = rate_hz;

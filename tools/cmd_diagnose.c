@@ -93,7 +93,15 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 	putchar('\n');
 }
 
-int gw_cmd_diagnose(int argc, char **argv)
+struct diagnose_args {
+	const char *config, *baseline, *signatures;
+	bool json;
+	char **files;
+	int n_files;
+};
+
+/* An exit status, or -1 to go on. */
+static int parse_args(int argc, char **argv, struct diagnose_args *a)
 {
 	static const struct option opts[] = {
 		{ "config", required_argument, NULL, 'c' },
@@ -101,29 +109,59 @@ int gw_cmd_diagnose(int argc, char **argv)
 		{ "signatures", required_argument, NULL, 's' }, { "json", no_argument, NULL, 'j' },
 		{ "help", no_argument, NULL, 'h' }, { NULL, 0, NULL, 0 },
 	};
-	const char *config = NULL, *bpath = NULL, *spath = NULL;
-	char sig_path[4200];
-	struct gw_config cfg;
-	struct gw_baseline *base = NULL;
-	struct gw_signatures *sig = NULL;
-	struct diag_run u = { 0 };
-	char err[GW_ERR_MAX];
-	int c, status;
+	int c;
 
 	optind = 1;
 	while ((c = gw_cli_getopt(argc, argv, "c:b:s:jh", opts)) != -1) {
 		switch (c) {
-		case 'c': config = optarg; break;
-		case 'b': bpath = optarg; break;
-		case 's': spath = optarg; break;
-		case 'j': u.json = true; break;
+		case 'c': a->config = optarg; break;
+		case 'b': a->baseline = optarg; break;
+		case 's': a->signatures = optarg; break;
+		case 'j': a->json = true; break;
 		case 'h': fputs(usage_text, stdout); return GW_EXIT_OK;
 		default: return GW_EXIT_USAGE;
 		}
 	}
 	if (optind >= argc)
 		return gw_cli_usage_error("no recording given");
-	status = gw_cli_load_config(config, &cfg);
+	a->files = argv + optind;
+	a->n_files = argc - optind;
+	return -1;
+}
+
+/* One recording from an ok state: its blocks, then its worst state. */
+static int diagnose_file(struct diag_run *u, const struct gw_config *cfg, const char *file)
+{
+	struct gw_alarmstate_opts ao;
+
+	gw_diagnosis_alarm_opts(&cfg->diagnosis, &ao);
+	gw_alarmstate_free(u->as);
+	u->as = NULL;
+	if (gw_alarmstate_new(&ao, &u->as) < 0) {
+		fprintf(stderr, "gearwatch diagnose: bad [diagnosis] thresholds\n");
+		return GW_EXIT_FAILURE;
+	}
+	u->worst = GW_LEVEL_OK;
+	u->worst_faults[0] = 0;
+	if (gw_filerun_analyze_file(file, cfg, &u->map, &u->rig, on_result, u, NULL))
+		return GW_EXIT_FAILURE;
+	if (!u->json)
+		printf("%s: worst state %s%s%s (reference %s)\n", file, gw_level_name(u->worst),
+		       u->worst_faults[0] ? ", " : "", u->worst_faults, gw_diag_reference(u->d));
+	return GW_EXIT_OK;
+}
+
+static int run(const struct diagnose_args *a)
+{
+	const char *bpath = a->baseline, *spath = a->signatures;
+	char sig_path[4200];
+	struct gw_config cfg;
+	struct gw_baseline *base = NULL;
+	struct gw_signatures *sig = NULL;
+	struct diag_run u = { .json = a->json };
+	char err[GW_ERR_MAX];
+	int status = gw_cli_load_config(a->config, &cfg);
+
 	if (status)
 		return status;
 	status = GW_EXIT_FAILURE;
@@ -136,8 +174,8 @@ int gw_cmd_diagnose(int argc, char **argv)
 	/* every input before the first recording's analysis, which takes a while */
 	if ((bpath && gw_cli_check_input(bpath)) || (spath && gw_cli_check_input(spath)))
 		goto cleanup;
-	for (int i = optind; i < argc; i++)
-		if (gw_cli_check_input(argv[i]))
+	for (int i = 0; i < a->n_files; i++)
+		if (gw_cli_check_input(a->files[i]))
 			goto cleanup;
 	if (bpath && gw_baseline_load(bpath, &cfg.gearbox, &base, err) < 0) {
 		fprintf(stderr, "gearwatch diagnose: %s\n", err);
@@ -159,28 +197,9 @@ int gw_cmd_diagnose(int argc, char **argv)
 		fprintf(stderr, "gearwatch diagnose: out of memory\n");
 		goto cleanup;
 	}
-	for (int i = optind; i < argc; i++) {
-		const struct gw_alarmstate_opts ao = {
-			cfg.diagnosis.alert_z, cfg.diagnosis.danger_z, cfg.diagnosis.hysteresis_z,
-			cfg.diagnosis.persist_k, cfg.diagnosis.persist_n,
-		};
-
-		gw_alarmstate_free(u.as);
-		u.as = NULL;
-		if (gw_alarmstate_new(&ao, &u.as) < 0) {
-			fprintf(stderr, "gearwatch diagnose: bad [diagnosis] thresholds\n");
+	for (int i = 0; i < a->n_files; i++)
+		if ((status = diagnose_file(&u, &cfg, a->files[i])) != GW_EXIT_OK)
 			goto cleanup;
-		}
-		u.worst = GW_LEVEL_OK;
-		u.worst_faults[0] = 0;
-		if (gw_filerun_analyze_file(argv[i], &cfg, &u.map, &u.rig, on_result,
-					    &u,
-					NULL))
-			goto cleanup;
-		if (!u.json)
-			printf("%s: worst state %s%s%s (reference %s)\n", argv[i], gw_level_name(u.worst),
-			       u.worst_faults[0] ? ", " : "", u.worst_faults, gw_diag_reference(u.d));
-	}
 	status = GW_EXIT_OK;
 cleanup:
 	gw_alarmstate_free(u.as);
@@ -189,4 +208,12 @@ cleanup:
 	gw_sig_free(sig);
 	gw_baseline_free(base);
 	return status;
+}
+
+int gw_cmd_diagnose(int argc, char **argv)
+{
+	struct diagnose_args a = { 0 };
+	const int st = parse_args(argc, argv, &a);
+
+	return st >= 0 ? st : run(&a);
 }

@@ -53,6 +53,13 @@ int gw_diagnosis_cfg_check(const struct gw_diagnosis_cfg *o, struct gw_check *c)
 	return 0;
 }
 
+void gw_diagnosis_alarm_opts(const struct gw_diagnosis_cfg *o, struct gw_alarmstate_opts *out)
+{
+	*out = (struct gw_alarmstate_opts){ .alert = o->alert_z, .danger = o->danger_z,
+					    .hysteresis = o->hysteresis_z, .k = o->persist_k,
+					    .n = o->persist_n };
+}
+
 int gw_diag_new(const struct gw_diagnosis_cfg *o, double full_scale_v,
 		const struct gw_baseline *baseline, const struct gw_signatures *sig,
 		struct gw_diag **out, char err[GW_ERR_MAX])

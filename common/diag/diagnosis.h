@@ -44,6 +44,7 @@
 #include <jansson.h>
 
 #include "base/err.h"
+#include "diag/alarmstate.h"
 #include "diag/baseline.h"
 #include "diag/dfeat.h"
 #include "diag/signature.h"
@@ -110,6 +111,10 @@ struct gw_diagnosis_cfg {
 /* What [diagnosis] must satisfy beyond each key's range: persist_k <= persist_n, danger_z >=
  * alert_z (the alarm state's own rules, alarmstate.h). 0, or -EINVAL with c naming the keys. */
 int gw_diagnosis_cfg_check(const struct gw_diagnosis_cfg *o, struct gw_check *c);
+
+/* The alarm state's options that [diagnosis] gives (evidence thresholds, hysteresis, k of n):
+ * the daemon's and `gearwatch diagnose`'s state rise and fall alike. */
+void gw_diagnosis_alarm_opts(const struct gw_diagnosis_cfg *o, struct gw_alarmstate_opts *out);
 
 struct gw_diag;
 
