@@ -37,6 +37,43 @@ int gw_topic_parse(const char *topic, size_t len, enum gw_topic *kind, const cha
 	return -EINVAL;
 }
 
+/* ASCII whatever the locale: what a stranger sends is compared byte by byte */
+static bool machine_char(unsigned char c)
+{
+	return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+	       c == '_' || c == '-';
+}
+
+bool gw_machine_name_ok(const char *name, size_t len)
+{
+	if (len < 1 || len > GW_MACHINE_NAME_MAX)
+		return false;
+	for (size_t i = 0; i < len; i++)
+		if (!machine_char((unsigned char)name[i]))
+			return false;
+	return true;
+}
+
+bool gw_topic_prefix_ok(const void *data, size_t len)
+{
+	const char *s = data;
+
+	if (len == 0)
+		return true;
+	for (int t = 0; t < GW_TOPIC_COUNT; t++) {
+		const size_t n = strlen(topic_kinds[t]);
+
+		/* a prefix of "<kind>." */
+		if (len <= n + 1 && memcmp(s, topic_kinds[t], len < n ? len : n) == 0 &&
+		    (len <= n || s[n] == '.'))
+			return true;
+		/* "<kind>." and a machine name, or its beginning */
+		if (len > n + 1 && memcmp(s, topic_kinds[t], n) == 0 && s[n] == '.')
+			return gw_machine_name_ok(s + n + 1, len - n - 1);
+	}
+	return false;
+}
+
 const char *gw_level_name(enum gw_level l)
 {
 	return (unsigned)l < GW_LEVEL_COUNT ? level_names[l] : "?";
@@ -75,6 +112,52 @@ int gw_ctl_cmd_parse(const char *name, enum gw_ctl_cmd *out)
 bool gw_ctl_cmd_takes_arg(enum gw_ctl_cmd c)
 {
 	return c == GW_CTL_LEARN_BASELINE;
+}
+
+int gw_ctl_parse_line(const char *line, size_t len, enum gw_ctl_cmd *cmd,
+		      char arg[GW_CONTROL_LINE_MAX + 1], char why[GW_CONTROL_LINE_MAX + 64])
+{
+	char buf[GW_CONTROL_LINE_MAX + 1];
+	char *word, *extra, *save = NULL;
+
+	arg[0] = '\0';
+	if (len > GW_CONTROL_LINE_MAX) {
+		snprintf(why, GW_CONTROL_LINE_MAX + 64, "request longer than %d bytes (expected %s)",
+			 GW_CONTROL_LINE_MAX, gw_ctl_usage());
+		return -EINVAL;
+	}
+	if (memchr(line, '\0', len)) {
+		snprintf(why, GW_CONTROL_LINE_MAX + 64, "a NUL byte in the request (expected %s)",
+			 gw_ctl_usage());
+		return -EINVAL;
+	}
+	memcpy(buf, line, len);
+	buf[len] = '\0';
+	if (len && buf[len - 1] == '\r')
+		buf[len - 1] = '\0';
+	word = strtok_r(buf, " \t", &save);
+	if (!word) {
+		snprintf(why, GW_CONTROL_LINE_MAX + 64, "empty command (expected %s)", gw_ctl_usage());
+		return -EINVAL;
+	}
+	if (gw_ctl_cmd_parse(word, cmd) < 0) {
+		/* quoted back in a JSON reply: printable ASCII only (jansson refuses bad UTF-8) */
+		for (char *c = word; *c; c++)
+			if (*c < 0x20 || *c > 0x7e)
+				*c = '?';
+		snprintf(why, GW_CONTROL_LINE_MAX + 64, "unknown command '%.64s' (expected %s)", word,
+			 gw_ctl_usage());
+		return -EINVAL;
+	}
+	extra = strtok_r(NULL, " \t", &save);
+	if (extra && (!gw_ctl_cmd_takes_arg(*cmd) || strtok_r(NULL, " \t", &save))) {
+		snprintf(why, GW_CONTROL_LINE_MAX + 64, "%s: too many arguments (expected %s)", word,
+			 gw_ctl_usage());
+		return -EINVAL;
+	}
+	if (extra)
+		snprintf(arg, GW_CONTROL_LINE_MAX + 1, "%s", extra);
+	return 0;
 }
 
 int gw_control_path_for(const char *state_dir, char *out, size_t size)

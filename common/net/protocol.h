@@ -40,6 +40,18 @@ const char *gw_topic_kind(enum gw_topic t);
 int gw_topic_parse(const char *topic, size_t len, enum gw_topic *kind, const char **machine,
 		   size_t *machine_len);
 
+/* A machine name: 1 to GW_MACHINE_NAME_MAX letters, digits, '_' or '-'. */
+#define GW_MACHINE_NAME_MAX 31
+bool gw_machine_name_ok(const char *name, size_t len);
+
+/* Whether a subscription (a topic prefix, len bytes, not NUL-terminated) asks for something
+ * the daemon publishes: the empty one (everything), a prefix of "<kind>." for a kind, or
+ * "<kind>." followed by 1 to GW_MACHINE_NAME_MAX characters of a machine name. Anything
+ * else (a stranger's bytes) is refused without touching the publisher's matching. */
+bool gw_topic_prefix_ok(const void *data, size_t len);
+/* The longest subscription gw_topic_prefix_ok accepts. */
+#define GW_TOPIC_PREFIX_MAX (sizeof "features." - 1 + GW_MACHINE_NAME_MAX)
+
 enum gw_level { GW_LEVEL_OK, GW_LEVEL_ALERT, GW_LEVEL_DANGER, GW_LEVEL_COUNT };
 
 /* "ok", "alert", "danger"; "?" for anything else. */
@@ -65,6 +77,13 @@ int gw_ctl_cmd_parse(const char *name, enum gw_ctl_cmd *out);
 
 /* Whether cmd takes an argument (learn-baseline's SECONDS, optional). */
 bool gw_ctl_cmd_takes_arg(enum gw_ctl_cmd c);
+
+/* One request line as the control socket received it (len bytes, without the newline; a
+ * trailing CR is ignored): 0 with *cmd and arg ("" when none; at most GW_CONTROL_LINE_MAX
+ * bytes), or -EINVAL with why = what is wrong ("unknown command 'x'", "ack: too many
+ * arguments", "empty command", "a NUL byte in the request"), for the reply. */
+int gw_ctl_parse_line(const char *line, size_t len, enum gw_ctl_cmd *cmd,
+		      char arg[GW_CONTROL_LINE_MAX + 1], char why[GW_CONTROL_LINE_MAX + 64]);
 
 /* Whether a ZeroMQ endpoint stays on this host: ipc://, inproc://, or tcp:// / ws:// on
  * 127.0.0.0/8, [::1], localhost or the interface lo. Anything else (a wildcard, an address
