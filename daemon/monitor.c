@@ -382,6 +382,26 @@ void gw_monitor_control_readable(struct gw_monitor *d)
 		gw_control_on_readable(d->ctl);
 }
 
+void gw_monitor_control_tick(struct gw_monitor *d, uint64_t now_ns)
+{
+	if (d->ctl)
+		gw_control_tick(d->ctl, now_ns);
+}
+
+json_t *gw_monitor_control_json(const struct gw_monitor *d)
+{
+	struct gw_control_stats s;
+
+	if (!d->ctl)
+		return NULL;
+	gw_control_stats(d->ctl, &s);
+	return json_pack("{s:I,s:I,s:I,s:I,s:I,s:I}", "served", (json_int_t)s.served,
+			 "malformed", (json_int_t)s.malformed, "oversize", (json_int_t)s.oversize,
+			 "timed_out", (json_int_t)s.timed_out, "refused_busy",
+			 (json_int_t)s.refused_busy, "refused_permission",
+			 (json_int_t)s.refused_permission);
+}
+
 json_t *gw_monitor_command(struct gw_monitor *d, enum gw_ctl_cmd cmd, const char *arg)
 {
 	switch (cmd) {
@@ -439,7 +459,7 @@ json_t *gw_monitor_command(struct gw_monitor *d, enum gw_ctl_cmd cmd, const char
 
 		if (arg) {
 			s = strtod(arg, &end);
-			if (end == arg || *end || !(s >= 1))
+			if (end == arg || *end || !(s >= 1) || !isfinite(s))
 				return json_pack("{s:b, s:s}", "ok", 0, "error", "learn-baseline: expected "
 						 "seconds >= 1");
 		}

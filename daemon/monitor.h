@@ -60,6 +60,9 @@ void gw_monitor_annotate(struct gw_monitor *d, json_t *alarm_msg, enum gw_level 
 /* The control socket's descriptor (-1 when none) and its service. */
 int gw_monitor_control_fd(const struct gw_monitor *d);
 void gw_monitor_control_readable(struct gw_monitor *d);
+/* The control socket's timeouts (every tick) and its counters as JSON (NULL without one). */
+void gw_monitor_control_tick(struct gw_monitor *d, uint64_t now_ns);
+json_t *gw_monitor_control_json(const struct gw_monitor *d);
 /* A control command (net/protocol.h; arg NULL when none); new reference. */
 json_t *gw_monitor_command(struct gw_monitor *d, enum gw_ctl_cmd cmd, const char *arg);
 

@@ -2,6 +2,7 @@
 
 #include <errno.h>
 #include <math.h>
+#include <poll.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -482,7 +483,10 @@ static json_t *status_json(struct svc *v, const char *state, bool final)
 {
 	const struct gw_source_stats *st = &v->p.src->stats;
 	const struct gw_can_counters *c = &st->can;
+	struct gw_pub_stats ps;
 	json_t *can = NULL;
+
+	gw_pub_stats(v->p.pub, &ps);
 
 	if (v->p.cfg->source.type == GW_SOURCE_CAN || v->p.cfg->source.type == GW_SOURCE_CANDUMP)
 		can = json_pack("{s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I}",
@@ -544,25 +548,44 @@ static json_t *status_json(struct svc *v, const char *state, bool final)
 		"latency_ms", "last", num(v->latency_last_s * 1e3), "max",
 		num(v->latency_max_s * 1e3), "mean",
 		num(v->latency_n ? v->latency_sum_s / (double)v->latency_n * 1e3 : 0),
-		"publish", "alarm", (json_int_t)gw_pub_sent(v->p.pub, GW_TOPIC_ALARM),
-		"features", (json_int_t)gw_pub_sent(v->p.pub, GW_TOPIC_FEATURES),
-		"status", (json_int_t)gw_pub_sent(v->p.pub, GW_TOPIC_STATUS),
-		"errors", (json_int_t)gw_pub_errors(v->p.pub),
-		"subscriptions", gw_pub_subscriptions(v->p.pub),
+		"publish", "alarm", (json_int_t)ps.published[GW_TOPIC_ALARM],
+		"features", (json_int_t)ps.published[GW_TOPIC_FEATURES],
+		"status", (json_int_t)ps.published[GW_TOPIC_STATUS],
+		"errors", (json_int_t)ps.errors,
+		"subscriptions", ps.subscriptions,
 		"reload", "done", (json_int_t)v->reloads, "refused", (json_int_t)v->reloads_refused);
 
 	if (st_msg)
 		json_object_set_new(st_msg, "eventlog", elog);
 	else
 		json_decref(elog);
-	/* CURVE handshakes (daemon/zap.h): admitted, and refused by the allowed list */
 	json_t *pub = json_object_get(st_msg, "publish");
+	json_t *ctl = gw_monitor_control_json(v->p.diag);
 
+	/* what the publisher thread did with it, and what it refused of strangers */
+	json_object_set_new(pub, "queue", json_pack("{s:i,s:I,s:{s:I,s:I,s:I}}", "slots",
+		GW_PUB_QUEUE, "queued", (json_int_t)ps.queued, "dropped",
+		"alarm", (json_int_t)ps.dropped[GW_TOPIC_ALARM],
+		"features", (json_int_t)ps.dropped[GW_TOPIC_FEATURES],
+		"status", (json_int_t)ps.dropped[GW_TOPIC_STATUS]));
+	json_object_set_new(pub, "refused_subscriptions", json_pack("{s:I,s:I,s:i}", "foreign",
+		(json_int_t)ps.refused_foreign, "over_limit", (json_int_t)ps.refused_over_limit,
+		"limit", GW_PUB_MAX_SUBSCRIPTIONS));
+	json_object_set_new(pub, "connections", json_pack("{s:i,s:i,s:I,s:I,s:I,s:{s:I,s:I}}",
+		"open", ps.peers_open, "limit", ps.peers_limit,
+		"accepted", (json_int_t)ps.peers_accepted,
+		"handshake_failed", (json_int_t)ps.handshake_failed,
+		"accept_failed", (json_int_t)ps.accept_failed, "closed_all",
+		"connections", (json_int_t)ps.closed_all[GW_PUB_CLOSED_CONNECTIONS],
+		"refused_subscriptions", (json_int_t)ps.closed_all[GW_PUB_CLOSED_REFUSED]));
+	/* CURVE handshakes (daemon/zap.h): admitted, and refused by the allowed list */
 	json_object_set_new(pub, "curve", json_boolean(v->p.curve.enabled));
 	json_object_set_new(pub, "auth_allowed",
 			    json_integer((json_int_t)(v->zap ? gw_zap_allowed(v->zap) : 0)));
 	json_object_set_new(pub, "auth_refused",
 			    json_integer((json_int_t)(v->zap ? gw_zap_refused(v->zap) : 0)));
+	if (ctl)
+		json_object_set_new(st_msg, "control", ctl);
 	return st_msg;
 }
 
@@ -725,6 +748,7 @@ static void on_tick(struct svc *v)
 
 	if (read(v->tfd, &ticks, sizeof ticks) < 0)
 		return;
+	gw_monitor_control_tick(v->p.diag, now);
 	/* a failing event log (a full disk) is tried again every second, so that it says it
 	 * works again (and how much it lost) without waiting for the next event */
 	if (gw_eventlog_lost_pending(v->p.log) && now - v->last_log_retry_ns >= 1000000000ull)
@@ -763,9 +787,9 @@ static int wait_for_subscriber(struct svc *v)
 {
 	const uint64_t until = gw_now_ns() + (uint64_t)(v->p.cfg->publish.wait_for_subscriber_s * 1e9);
 
+	/* the publisher thread applies subscriptions: look at its count every 20 ms */
 	while (gw_pub_subscriptions(v->p.pub) == 0) {
-		zmq_pollitem_t items[2] = { { gw_pub_socket(v->p.pub), 0, ZMQ_POLLIN, 0 },
-					    { NULL, v->sfd, ZMQ_POLLIN, 0 } };
+		struct pollfd sig = { .fd = v->sfd, .events = POLLIN };
 		const uint64_t now = gw_now_ns();
 
 		if (now >= until) {
@@ -773,11 +797,9 @@ static int wait_for_subscriber(struct svc *v)
 			       v->p.cfg->publish.wait_for_subscriber_s);
 			return 0;
 		}
-		if (zmq_poll(items, 2, (long)((until - now) / 1000000u) + 1) < 0 && errno != EINTR)
+		if (poll(&sig, 1, 20) < 0 && errno != EINTR)
 			return -errno;
-		if (items[0].revents)
-			gw_pub_on_readable(v->p.pub);
-		if (items[1].revents && !on_signal(v))
+		if (sig.revents && !on_signal(v))
 			return -ECANCELED;
 	}
 	return 0;
@@ -888,39 +910,37 @@ int gw_service_run(const char *path)
 
 	v->exit_status = 0;
 	while (running && v->exit_status == 0) {
-		zmq_pollitem_t items[5] = {
-			{ gw_pub_socket(v->p.pub), 0, ZMQ_POLLIN, 0 },
-			{ NULL, v->sfd, ZMQ_POLLIN, 0 },
-			{ NULL, v->tfd, ZMQ_POLLIN, 0 },
-			{ NULL, gw_ring_data_fd(v->p.ring), ZMQ_POLLIN, 0 },
-			{ NULL, gw_monitor_control_fd(v->p.diag), ZMQ_POLLIN, 0 },
+		/* nothing of the network here: the publisher and ZAP threads have the sockets */
+		struct pollfd items[4] = {
+			{ .fd = v->sfd, .events = POLLIN },
+			{ .fd = v->tfd, .events = POLLIN },
+			{ .fd = gw_ring_data_fd(v->p.ring), .events = POLLIN },
+			{ .fd = gw_monitor_control_fd(v->p.diag), .events = POLLIN },
 		};
-		const int n_items = items[4].fd >= 0 ? 5 : 4;
-		const long timeout = (!v->stalled && gw_ring_used(v->p.ring)) ? 0 : -1;
+		const nfds_t n_items = items[3].fd >= 0 ? 4 : 3;
+		const int timeout = (!v->stalled && gw_ring_used(v->p.ring)) ? 0 : -1;
 
-		if (zmq_poll(items, n_items, timeout) < 0) {
+		if (poll(items, n_items, timeout) < 0) {
 			if (errno == EINTR)
 				continue;
-			gw_log(LOG_ERR, "zmq_poll: %s", zmq_strerror(errno));
+			gw_log(LOG_ERR, "poll: %s", strerror(errno));
 			v->exit_status = 1;
 			break;
 		}
-		if (items[0].revents)
-			gw_pub_on_readable(v->p.pub);
-		if (n_items > 4 && items[4].revents) {
+		if (n_items > 3 && items[3].revents) {
 			gw_monitor_control_readable(v->p.diag);
 			if (gw_monitor_take_pending(v->p.diag))
 				send_alarm(v, true, v->stream_time_s);
 		}
-		if (items[3].revents)
+		if (items[2].revents)
 			gw_ring_clear_fd(gw_ring_data_fd(v->p.ring));
 		if (!consume(v)) {
 			v->ended = true;
 			running = false;
 		}
-		if (items[2].revents)
+		if (items[1].revents)
 			on_tick(v);
-		if (items[1].revents && !on_signal(v))
+		if (items[0].revents && !on_signal(v))
 			running = false;
 	}
 	sd_notify(0, "STOPPING=1");

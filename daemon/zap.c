@@ -119,12 +119,15 @@ static void serve(struct gw_zap *z)
 	pthread_mutex_lock(&z->lock);
 	gw_zapauth_decide(z->list, f, n, &rep);
 	snprintf(path, sizeof path, "%s", gw_zapauth_list_path(z->list));
-	if (!strcmp(rep.status_code, "200"))
+	if (rep.plaintext)
+		; /* not a CURVE handshake: neither counted nor logged */
+	else if (!strcmp(rep.status_code, "200"))
 		z->allowed++;
 	else
 		z->refused++;
 	pthread_mutex_unlock(&z->lock);
-	log_decision(z, &rep, path);
+	if (!rep.plaintext)
+		log_decision(z, &rep, path);
 	/* a REP socket must answer before it can read the next request */
 	zmq_send(z->sock, "1.0", 3, ZMQ_SNDMORE);
 	zmq_send(z->sock, rep.id, rep.id_size, ZMQ_SNDMORE);

@@ -29,6 +29,53 @@ static const char usage_text[] =
 	"Exit status 0 when the daemon answered ok, 1 when it refused, 3 when it is not running.\n";
 
 #define TIMEOUT_MS 5000
+#define BUSY "\"error\":\"busy:"
+#define BUSY_ATTEMPTS 10
+#define BUSY_RETRY_MS 250
+
+/* One exchange: line to the socket at path, the reply (NUL-terminated) into buf. GW_EXIT_OK
+ * or GW_EXIT_UNAVAILABLE (with a message). */
+static int ask(const char *path, const char *line, char *buf, size_t size)
+{
+	struct sockaddr_un sa = { .sun_family = AF_UNIX };
+	size_t got = 0;
+	int fd;
+
+	snprintf(sa.sun_path, sizeof sa.sun_path, "%s", path);
+	fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+	if (fd < 0 || connect(fd, (struct sockaddr *)&sa, sizeof sa) < 0) {
+		fprintf(stderr, "gearwatch ctl: %s: %s (is gearwatchd running with this [state] "
+			"directory?)\n", path, strerror(errno));
+		if (fd >= 0)
+			close(fd);
+		return GW_EXIT_UNAVAILABLE;
+	}
+	if (write(fd, line, strlen(line)) != (ssize_t)strlen(line)) {
+		fprintf(stderr, "gearwatch ctl: %s: %s\n", path, strerror(errno));
+		close(fd);
+		return GW_EXIT_UNAVAILABLE;
+	}
+	for (;;) {
+		struct pollfd p = { fd, POLLIN, 0 };
+		ssize_t n;
+
+		if (poll(&p, 1, TIMEOUT_MS) <= 0) {
+			fprintf(stderr, "gearwatch ctl: no answer from gearwatchd within %d ms\n",
+				TIMEOUT_MS);
+			close(fd);
+			return GW_EXIT_UNAVAILABLE;
+		}
+		n = read(fd, buf + got, size - 1 - got);
+		if (n <= 0)
+			break;
+		got += (size_t)n;
+		if (got == size - 1)
+			break;
+	}
+	close(fd);
+	buf[got] = 0;
+	return GW_EXIT_OK;
+}
 
 int gw_cmd_ctl(int argc, char **argv)
 {
@@ -38,11 +85,9 @@ int gw_cmd_ctl(int argc, char **argv)
 	};
 	const char *config = NULL, *sock = NULL;
 	char path[sizeof(((struct sockaddr_un *)0)->sun_path)], line[300], buf[65536];
-	struct sockaddr_un sa = { .sun_family = AF_UNIX };
 	struct gw_config cfg;
 	enum gw_ctl_cmd cmd;
-	size_t got = 0;
-	int c, fd, status;
+	int c, status;
 
 	optind = 1;
 	while ((c = gw_cli_getopt(argc, argv, "+c:S:h", opts)) != -1) {
@@ -73,39 +118,16 @@ int gw_cmd_ctl(int argc, char **argv)
 	}
 	snprintf(line, sizeof line, "%s%s%s\n", argv[optind], argc - optind == 2 ? " " : "",
 		 argc - optind == 2 ? argv[optind + 1] : "");
-	memcpy(sa.sun_path, path, sizeof path);
-	fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
-	if (fd < 0 || connect(fd, (struct sockaddr *)&sa, sizeof sa) < 0) {
-		fprintf(stderr, "gearwatch ctl: %s: %s (is gearwatchd running with this [state] "
-			"directory?)\n", path, strerror(errno));
-		if (fd >= 0)
-			close(fd);
-		return GW_EXIT_UNAVAILABLE;
-	}
-	if (write(fd, line, strlen(line)) != (ssize_t)strlen(line)) {
-		fprintf(stderr, "gearwatch ctl: %s: %s\n", path, strerror(errno));
-		close(fd);
-		return GW_EXIT_UNAVAILABLE;
-	}
-	for (;;) {
-		struct pollfd p = { fd, POLLIN, 0 };
-		ssize_t n;
-
-		if (poll(&p, 1, TIMEOUT_MS) <= 0) {
-			fprintf(stderr, "gearwatch ctl: no answer from gearwatchd within %d ms\n",
-				TIMEOUT_MS);
-			close(fd);
-			return GW_EXIT_UNAVAILABLE;
-		}
-		n = read(fd, buf + got, sizeof buf - 1 - got);
-		if (n <= 0)
+	/* a busy daemon (GW_CONTROL_MAX_CLIENTS being read) frees a slot within
+	 * GW_CONTROL_CLIENT_TIMEOUT_MS: asked again, it answers */
+	for (int attempt = 1;; attempt++) {
+		status = ask(path, line, buf, sizeof buf);
+		if (status != GW_EXIT_OK || !strstr(buf, BUSY) || attempt == BUSY_ATTEMPTS)
 			break;
-		got += (size_t)n;
-		if (got == sizeof buf - 1)
-			break;
+		usleep(BUSY_RETRY_MS * 1000);
 	}
-	close(fd);
-	buf[got] = 0;
+	if (status != GW_EXIT_OK)
+		return status;
 	fputs(buf, stdout);
 	return strstr(buf, "\"ok\":true") ? GW_EXIT_OK : GW_EXIT_FAILURE;
 }

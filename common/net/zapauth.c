@@ -495,6 +495,12 @@ void gw_zapauth_decide(const struct gw_zapauth_list *l, const struct gw_zapauth_
 		 (int)(req[3].size < sizeof rep->address ? req[3].size : sizeof rep->address - 1),
 		 (const char *)req[3].data);
 	rep->status_code = "400";
+	if (frame_is(&req[2], GW_ZAP_DOMAIN_PLAINTEXT) && frame_is(&req[5], "NULL")) {
+		rep->status_code = "200";
+		rep->status_text = "OK";
+		rep->plaintext = true;
+		return;
+	}
 	if (!frame_is(&req[5], "CURVE")) {
 		rep->status_text = "CURVE required";
 		return;

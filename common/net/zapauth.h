@@ -82,11 +82,21 @@ struct gw_zapauth_frame {
 	size_t size;
 };
 
+/* The ZAP domains of the publisher. A CURVE publisher's handshakes go to the handler; a
+ * plaintext publisher has a domain too, only so that libzmq refuses ZMTP 1.0 peers (they
+ * skip the handshake and would get a pipe, and a subscription to everything, at once: what
+ * random bytes instead of a greeting look like). Without a handler in the context its NULL
+ * clients get in unasked; with one (left by a CURVE configuration before a reload) they are
+ * admitted by gw_zapauth_decide. */
+#define GW_ZAP_DOMAIN "gearwatch"
+#define GW_ZAP_DOMAIN_PLAINTEXT "gearwatch-plaintext"
+
 /* The answer to a ZAP request: frames [version, request id, domain, address, routing id,
  * mechanism, credentials...]. The reply frames are "1.0", the request id (id/id_size point
  * into the request), status_code, status_text, user_id and an empty metadata frame.
  * A CURVE client whose key l lists gets 200 and its name as user id; any other key, another
- * mechanism or a NULL list gets 400; a malformed request 500. */
+ * mechanism or a NULL list gets 400; a malformed request 500. A NULL client in the domain
+ * GW_ZAP_DOMAIN_PLAINTEXT gets 200 and plaintext true. */
 struct gw_zapauth_reply {
 	const void *id;
 	size_t id_size;
@@ -95,6 +105,7 @@ struct gw_zapauth_reply {
 	char user_id[GW_KEY_Z85_LEN + 1];
 	char key_z85[GW_KEY_Z85_LEN + 1]; /* the client's key, "" when none */
 	char address[64];              /* the peer's address as libzmq gives it */
+	bool plaintext;                /* a NULL client of a plaintext publisher */
 };
 void gw_zapauth_decide(const struct gw_zapauth_list *l, const struct gw_zapauth_frame *req,
 		       size_t n_frames, struct gw_zapauth_reply *rep);

@@ -15,6 +15,7 @@
 #include <unistd.h>
 #include <cmocka.h>
 
+#include "base/clock.h"
 #include "control.h"
 #include "gw_test_tmp.h"
 #include "net/protocol.h"
@@ -107,6 +108,66 @@ static void test_commands(void **state)
 	assert_int_equal(gw_control_path_for(dir, big, sizeof big), -ENAMETOOLONG);
 }
 
+/* What a subscriber may ask for: our topics' prefixes, nothing else. */
+static void test_topic_prefixes(void **state)
+{
+	static const char *const ok[] = {
+		"", "a", "al", "alarm", "alarm.", "alarm.r", "alarm.rig1", "f", "features.",
+		"features.rig_1-b", "status", "s", "status.X",
+		"features.0123456789012345678901234567890", /* 31 characters of machine */
+	};
+	static const char *const refused[] = {
+		"alarms", "alarm.rig 1", "alarm.rig/1", "x", "Alarm", "feature.x", "status..",
+		"features.01234567890123456789012345678901", /* 32 */
+		".alarm", "alarm.\xff",
+	};
+
+	(void)state;
+	for (size_t i = 0; i < sizeof ok / sizeof ok[0]; i++)
+		if (!gw_topic_prefix_ok(ok[i], strlen(ok[i])))
+			fail_msg("refused '%s'", ok[i]);
+	for (size_t i = 0; i < sizeof refused / sizeof refused[0]; i++)
+		if (gw_topic_prefix_ok(refused[i], strlen(refused[i])))
+			fail_msg("accepted '%s'", refused[i]);
+	/* bytes, not strings: a NUL inside is a stranger's */
+	assert_false(gw_topic_prefix_ok("alarm.r\0g", 9));
+	assert_true(gw_topic_prefix_ok("alarm.rig1XXXX", 10)); /* only len counts */
+	assert_int_equal(GW_TOPIC_PREFIX_MAX, 40);
+	assert_true(gw_machine_name_ok("rig1", 4));
+	assert_false(gw_machine_name_ok("", 0));
+}
+
+/* The request line as the control server parses it. */
+static void test_request_lines(void **state)
+{
+	char arg[GW_CONTROL_LINE_MAX + 1], why[GW_CONTROL_LINE_MAX + 64];
+	char big[GW_CONTROL_LINE_MAX + 2];
+	enum gw_ctl_cmd cmd;
+
+	(void)state;
+	assert_int_equal(gw_ctl_parse_line("status", 6, &cmd, arg, why), 0);
+	assert_int_equal(cmd, GW_CTL_STATUS);
+	assert_string_equal(arg, "");
+	assert_int_equal(gw_ctl_parse_line(" learn-baseline\t30\r", 19, &cmd, arg, why), 0);
+	assert_int_equal(cmd, GW_CTL_LEARN_BASELINE);
+	assert_string_equal(arg, "30");
+	assert_int_equal(gw_ctl_parse_line("ack\0x", 5, &cmd, arg, why), -EINVAL);
+	assert_string_equal(why, "a NUL byte in the request (expected ack, status or "
+				 "learn-baseline [SECONDS])");
+	memset(big, 'a', sizeof big);
+	assert_int_equal(gw_ctl_parse_line(big, GW_CONTROL_LINE_MAX + 1, &cmd, arg, why), -EINVAL);
+	assert_non_null(strstr(why, "request longer than 256 bytes"));
+	/* the limit itself is a request */
+	memcpy(big, "learn-baseline ", 15);
+	assert_int_equal(gw_ctl_parse_line(big, GW_CONTROL_LINE_MAX, &cmd, arg, why), 0);
+	assert_int_equal(strlen(arg), GW_CONTROL_LINE_MAX - 15);
+	assert_int_equal(gw_ctl_parse_line("", 0, &cmd, arg, why), -EINVAL);
+	assert_non_null(strstr(why, "empty command"));
+	/* bytes that are no UTF-8 are quoted back as '?', or the JSON reply could not be made */
+	assert_int_equal(gw_ctl_parse_line("\xff\xfe\x01x", 4, &cmd, arg, why), -EINVAL);
+	assert_non_null(strstr(why, "unknown command '???x'"));
+}
+
 /* --- the control server ----------------------------------------------------------------- */
 
 struct seen {
@@ -125,24 +186,40 @@ static json_t *handler(enum gw_ctl_cmd cmd, const char *arg, void *user)
 	return json_pack("{s:s}", "handled", gw_ctl_cmd_name(cmd));
 }
 
-/* Send line to the server at path, let it serve, return its reply (static buffer). */
-static const char *ask(struct gw_control *c, const char *path, const char *line)
+static int dial(const char *path)
 {
-	static char buf[1024];
 	struct sockaddr_un sa = { .sun_family = AF_UNIX };
 	const int fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
-	ssize_t n, got = 0;
 
 	assert_true(fd >= 0);
 	snprintf(sa.sun_path, sizeof sa.sun_path, "%s", path);
 	assert_int_equal(connect(fd, (struct sockaddr *)&sa, sizeof sa), 0);
-	assert_int_equal(write(fd, line, strlen(line)), (ssize_t)strlen(line));
-	gw_control_on_readable(c);
+	return fd;
+}
+
+/* Everything the server wrote before it closed (static buffer). */
+static const char *read_all(int fd)
+{
+	static char buf[1024];
+	ssize_t n, got = 0;
+
 	while ((n = read(fd, buf + got, sizeof buf - 1 - (size_t)got)) > 0)
 		got += n;
 	buf[got] = 0;
-	close(fd);
 	return buf;
+}
+
+/* Send line to the server at path, let it serve, return its reply (static buffer). */
+static const char *ask(struct gw_control *c, const char *path, const char *line)
+{
+	const int fd = dial(path);
+	const char *r;
+
+	assert_int_equal(write(fd, line, strlen(line)), (ssize_t)strlen(line));
+	gw_control_on_readable(c);
+	r = read_all(fd);
+	close(fd);
+	return r;
 }
 
 static void test_control_server(void **state)
@@ -183,6 +260,38 @@ static void test_control_server(void **state)
 	assert_non_null(strstr(r, "empty command (expected "));
 	assert_int_equal(seen.calls, 2);
 
+	/* bounded: a line without its newline within the limit is refused, not waited for */
+	char big[GW_CONTROL_LINE_MAX + 40];
+
+	memset(big, 'x', sizeof big - 1);
+	big[sizeof big - 1] = '\0';
+	r = ask(c, path, big);
+	assert_non_null(strstr(r, "request longer than 256 bytes"));
+
+	/* silent clients: GW_CONTROL_MAX_CLIENTS are read at once, one more is told "busy", and
+	 * the silent ones are closed when their time is up; the loop never waits on them */
+	int silent[GW_CONTROL_MAX_CLIENTS + 1];
+	struct gw_control_stats st;
+
+	for (int i = 0; i <= GW_CONTROL_MAX_CLIENTS; i++)
+		silent[i] = dial(path);
+	gw_control_on_readable(c);
+	assert_non_null(strstr(read_all(silent[GW_CONTROL_MAX_CLIENTS]), "busy: 8 requests"));
+	gw_control_tick(c, gw_now_ns() + 1000000000ull);
+	for (int i = 0; i < GW_CONTROL_MAX_CLIENTS; i++)
+		assert_non_null(strstr(read_all(silent[i]), "no complete request within 200 ms"));
+	for (int i = 0; i <= GW_CONTROL_MAX_CLIENTS; i++)
+		close(silent[i]);
+	/* and the socket still serves */
+	r = ask(c, path, "status\n");
+	assert_non_null(strstr(r, "\"ok\":true"));
+	gw_control_stats(c, &st);
+	assert_int_equal(st.served, 3);
+	assert_int_equal(st.refused_busy, 1);
+	assert_int_equal(st.timed_out, GW_CONTROL_MAX_CLIENTS);
+	assert_int_equal(st.oversize, 1);
+	assert_int_equal(st.malformed, 5); /* frobnicate, 2 x too many, empty, oversize */
+
 	gw_control_free(c);
 	assert_int_equal(access(path, F_OK), -1); /* our socket is unlinked */
 	assert_int_equal(rmdir(dir), 0);
@@ -194,6 +303,8 @@ int main(void)
 		cmocka_unit_test(test_topics),
 		cmocka_unit_test(test_levels),
 		cmocka_unit_test(test_commands),
+		cmocka_unit_test(test_topic_prefixes),
+		cmocka_unit_test(test_request_lines),
 		cmocka_unit_test(test_control_server),
 	};
 

@@ -233,6 +233,19 @@ static void test_decide(void **state)
 	gw_zapauth_decide(l, req, 6, &rep);
 	assert_string_equal(rep.status_code, "400");
 	assert_string_equal(rep.status_text, "CURVE required");
+	assert_false(rep.plaintext);
+	/* a plaintext publisher's NULL client, asked of a handler left by CURVE: admitted; a
+	 * CURVE client in that domain is not (a plaintext socket never asks that) */
+	req[2] = (struct gw_zapauth_frame){ GW_ZAP_DOMAIN_PLAINTEXT, strlen(GW_ZAP_DOMAIN_PLAINTEXT) };
+	gw_zapauth_decide(NULL, req, 6, &rep);
+	assert_string_equal(rep.status_code, "200");
+	assert_true(rep.plaintext);
+	assert_string_equal(rep.user_id, "");
+	req[5] = (struct gw_zapauth_frame){ "CURVE", 5 };
+	gw_zapauth_decide(NULL, req, 7, &rep);
+	assert_string_equal(rep.status_code, "400");
+	assert_false(rep.plaintext);
+	req[2] = (struct gw_zapauth_frame){ GW_ZAP_DOMAIN, strlen(GW_ZAP_DOMAIN) };
 	/* malformed: a short key, another ZAP version, too few frames */
 	req[5] = (struct gw_zapauth_frame){ "CURVE", 5 };
 	req[6].size = 31;
