@@ -1,0 +1,136 @@
+# The shipped unit under a real systemd: a container (systemd-nspawn, the host's /usr,
+# a volatile root) boots with a probe unit that starts gearwatchd.service as `make install`
+# writes it, with a subscriber on its port, and reports what the daemon got: a dynamic user,
+# READY=1 (Type=notify), its STATUS= line, the watchdog kept fed (a drop-in lowers WatchdogSec
+# to 2 s for a 6 s paced replay: a missed ping would end it with Result=watchdog), the
+# descriptor limit, its threads, a reload, the state directory, the control socket, and its
+# lines in the journal. Needs root and systemd-nspawn (systemd-container).
+. tests/integration/lib/common.sh
+
+[ "$(id -u)" = 0 ] || fail "needs root (systemd-nspawn)"
+command -v systemd-nspawn >/dev/null || fail "systemd-nspawn missing (tools/install-deps installs systemd-container)"
+# ThreadSanitizer's runtime wants its memory where the unit's MemoryDenyWriteExecute and
+# address-space layout do not let it; the unit is the subject here, not the threads
+if [ -n "${GW_TSAN:-}" ]; then
+	echo "skipped under ThreadSanitizer"
+	exit 0
+fi
+
+gw="$tmp/gw"
+units="$tmp/units"
+mkdir -p "$gw/sbin" "$gw/etc/gearwatch" "$units/gearwatchd.service.d" "$tmp/out"
+cp "$GWD" "$GW" "$gw/sbin/"
+$PY "$LIB/gen_recording.py" "$gw/rec.wav" --seconds 6 --fault spall >/dev/null
+port=$($PY -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+cat >"$gw/etc/gearwatch/gearwatch.conf" <<EOF
+[source]
+type = replay
+path = /opt/gw/rec.wav
+realtime = true
+[analysis]
+block_carrier_revs = 8
+[publish]
+endpoint = tcp://127.0.0.1:$port
+wait_for_subscriber = 10
+EOF
+sed -e "s|@SBINDIR@|/opt/gw/sbin|g" -e "s|@SYSCONFDIR@|/opt/gw/etc|g" \
+	systemd/gearwatchd.service.in >"$units/gearwatchd.service"
+printf '[Service]\nWatchdogSec=2s\n' >"$units/gearwatchd.service.d/watchdog.conf"
+cat >"$units/probe.service" <<'EOF'
+[Unit]
+Description=gearwatch test probe
+SuccessAction=exit-force
+FailureAction=exit-force
+[Service]
+Type=oneshot
+ExecStart=/opt/gw/probe.sh
+StandardOutput=file:/opt/out/probe.out
+StandardError=file:/opt/out/probe.err
+EOF
+cat >"$gw/probe.sh" <<EOF
+#!/bin/sh
+# inside the container: everything it reports is a "key value" line
+set -u
+/opt/gw/sbin/gearwatch subscribe tcp://127.0.0.1:$port --json --until-final --timeout 40 \\
+	>/opt/out/sub.jsonl 2>/opt/out/sub.err &
+sub=\$!
+sleep 0.5
+systemctl start gearwatchd.service
+echo "start_rc \$?"
+pid=\$(systemctl show -p MainPID --value gearwatchd.service)
+# (no awk: /usr/bin/awk is a link through /etc/alternatives, which a volatile /etc lacks)
+echo "uid \$(sed -n 's/^Uid:[[:space:]]*\([0-9]*\).*/\1/p' /proc/\$pid/status)"
+echo "nofile \$(sed -n 's/^Max open files *\([0-9]*\).*/\1/p' /proc/\$pid/limits)"
+echo "threads \$(cat /proc/\$pid/task/*/comm | sort | tr '\\n' ' ')"
+echo "watchdog_usec \$(systemctl show -p WatchdogUSec --value gearwatchd.service)"
+sleep 1
+echo "status_text \$(systemctl show -p StatusText --value gearwatchd.service)"
+systemctl reload gearwatchd.service
+echo "reload_rc \$?"
+/opt/gw/sbin/gearwatch ctl --socket /var/lib/gearwatch/control.sock status >/opt/out/ctl.json
+echo "ctl_rc \$?"
+wait \$sub
+echo "sub_rc \$?"
+n=0
+while [ "\$(systemctl show -p ActiveState --value gearwatchd.service)" != inactive ] && [ \$n -lt 100 ]; do
+	sleep 0.1
+	n=\$((n + 1))
+done
+echo "result \$(systemctl show -p Result --value gearwatchd.service)"
+echo "exit_status \$(systemctl show -p ExecMainStatus --value gearwatchd.service)"
+echo "restarts \$(systemctl show -p NRestarts --value gearwatchd.service)"
+echo "events \$(wc -l </var/lib/gearwatch/events.jsonl)"
+echo "state_dir \$(stat -c '%a %U' /var/lib/private/gearwatch)"
+journalctl -u gearwatchd.service -o cat --no-pager >/opt/out/journal.txt
+echo "done"
+EOF
+chmod +x "$gw/probe.sh"
+
+timeout -k 5 90 systemd-nspawn -q -D / --volatile=yes --register=no --keep-unit \
+	--machine="gwtest-$$" --bind-ro="$gw:/opt/gw" --bind="$tmp/out:/opt/out" \
+	--bind-ro="$units/gearwatchd.service:/run/systemd/system/gearwatchd.service" \
+	--bind-ro="$units/gearwatchd.service.d:/run/systemd/system/gearwatchd.service.d" \
+	--bind-ro="$units/probe.service:/run/systemd/system/probe.service" \
+	-b systemd.firstboot=off systemd.unit=probe.service >"$tmp/console.txt" 2>&1 ||
+	true
+[ -s "$tmp/out/probe.out" ] ||
+	fail "the probe reported nothing: $(tail -n 30 "$tmp/console.txt") $(cat "$tmp/out/probe.err" 2>/dev/null)"
+grep -qx done "$tmp/out/probe.out" ||
+	fail "the probe did not finish: $(cat "$tmp/out/probe.out" "$tmp/out/probe.err")"
+$PY - "$tmp/out" <<'PYEOF'
+import json, os, sys
+d = sys.argv[1]
+got = {}
+for line in open(os.path.join(d, "probe.out")):
+    k, _, v = line.rstrip("\n").partition(" ")
+    got[k] = v
+journal = open(os.path.join(d, "journal.txt")).read()
+def want(cond, what):
+    assert cond, "%s: %r\njournal:\n%s" % (what, got, journal[-2000:])
+want(got["start_rc"] == "0", "systemctl start (READY=1 of Type=notify)")
+want(got["uid"] not in ("", "0"), "a dynamic user, not root")
+want(got["nofile"] == "4096", "LimitNOFILE of the unit")
+want("gw-publish" in got["threads"].split(), "the publisher thread")
+want(got["watchdog_usec"] == "2s", "the watchdog drop-in")
+want(got["status_text"].split(":")[0] in ("waiting", "running") and
+     "rpm" in got["status_text"], "sd_notify STATUS=")
+want(got["reload_rc"] == "0", "systemctl reload")
+want(got["ctl_rc"] == "0", "gearwatch ctl status as root")
+want(got["sub_rc"] == "0", "the subscriber got the final status")
+want(got["result"] == "success" and got["exit_status"] == "0", "ended by the end of input, "
+     "the watchdog fed")
+want(got["restarts"] == "0", "no restart")
+want(int(got["events"]) >= 2, "the event log in the state directory")
+want(got["state_dir"].split()[0] == "750", "StateDirectoryMode")
+want("replay source" in journal and "stopped (end of input)" in journal, "the journal")
+want("reload" in journal.lower(), "the reload in the journal")
+want("running as root" not in journal, "no root warning")
+msgs = [json.loads(l) for l in open(os.path.join(d, "sub.jsonl"))]
+final = msgs[-1]
+want(final.get("final") and final["source"]["lost_frames"] == 0, "the final status")
+ctl = json.load(open(os.path.join(d, "ctl.json")))
+want(ctl["ok"], "ctl status")
+print("under systemd: uid %s, %s descriptors, threads %s, watchdog 2 s fed, %s; %d messages, "
+      "%s event-log lines" % (got["uid"], got["nofile"], got["threads"].strip(),
+                              got["status_text"][:40], len(msgs), got["events"]))
+PYEOF
