@@ -39,6 +39,7 @@ static int ask(const char *path, const char *line, char *buf, size_t size)
 {
 	struct sockaddr_un sa = { .sun_family = AF_UNIX };
 	size_t got = 0;
+	ssize_t sent;
 	int fd;
 
 	snprintf(sa.sun_path, sizeof sa.sun_path, "%s", path);
@@ -50,8 +51,12 @@ static int ask(const char *path, const char *line, char *buf, size_t size)
 			close(fd);
 		return GW_EXIT_UNAVAILABLE;
 	}
-	if (write(fd, line, strlen(line)) != (ssize_t)strlen(line)) {
-		fprintf(stderr, "gearwatch ctl: %s: %s\n", path, strerror(errno));
+	/* a busy daemon answers at accept and closes before reading: the request then meets a
+	 * closed socket (EPIPE, not a SIGPIPE that kills us) but its answer is still there */
+	sent = send(fd, line, strlen(line), MSG_NOSIGNAL);
+	if (sent < 0 ? errno != EPIPE && errno != ECONNRESET : (size_t)sent != strlen(line)) {
+		fprintf(stderr, "gearwatch ctl: %s: %s\n", path,
+			sent < 0 ? strerror(errno) : "short write");
 		close(fd);
 		return GW_EXIT_UNAVAILABLE;
 	}
@@ -74,6 +79,11 @@ static int ask(const char *path, const char *line, char *buf, size_t size)
 	}
 	close(fd);
 	buf[got] = 0;
+	if (!got) {
+		fprintf(stderr, "gearwatch ctl: %s: gearwatchd closed the connection without an "
+			"answer\n", path);
+		return GW_EXIT_UNAVAILABLE;
+	}
 	return GW_EXIT_OK;
 }
 
