@@ -797,6 +797,11 @@ static int wait_for_subscriber(struct svc *v)
 			       v->p.cfg->publish.wait_for_subscriber_s);
 			return 0;
 		}
+		/* nothing can stall yet: a wait longer than WatchdogSec must not end in SIGABRT */
+		if (v->watchdog_ns && now - v->last_watchdog_ns >= v->watchdog_ns / 2) {
+			sd_notify(0, "WATCHDOG=1");
+			v->last_watchdog_ns = now;
+		}
 		if (poll(&sig, 1, 20) < 0 && errno != EINTR)
 			return -errno;
 		if (sig.revents && !on_signal(v))

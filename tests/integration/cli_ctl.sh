@@ -17,8 +17,9 @@ serve() {
 	wait_file "$tmp/c.sock.ready" 10
 }
 # slow CMD...: CMD with each write or send delayed 0.1 s, after the other side has closed
+# (LeakSanitizer cannot run under ptrace: the sanitizer build leaves leaks to the others)
 slow() {
-	strace -qq -o /dev/null -e trace=write,sendto -e inject=write,sendto:delay_enter=100000 "$@"
+	ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0" strace -qq -o /dev/null -e trace=write,sendto -e inject=write,sendto:delay_enter=100000 "$@"
 }
 # ran STATUS: the last ctl exited STATUS; the stand-in saw the connections it expected
 ran() {

@@ -4,7 +4,8 @@
 # READY=1 (Type=notify), its STATUS= line, the watchdog kept fed (a drop-in lowers WatchdogSec
 # to 2 s for a 6 s paced replay: a missed ping would end it with Result=watchdog), the
 # descriptor limit, its threads, a reload, the state directory, the control socket, and its
-# lines in the journal. Needs root and systemd-nspawn (systemd-container).
+# lines in the journal; then a start with no subscriber, waiting longer than the watchdog.
+# Needs root and systemd-nspawn (systemd-container).
 . tests/integration/lib/common.sh
 
 [ "$(id -u)" = 0 ] || fail "needs root (systemd-nspawn)"
@@ -36,6 +37,12 @@ EOF
 sed -e "s|@SBINDIR@|/opt/gw/sbin|g" -e "s|@SYSCONFDIR@|/opt/gw/etc|g" \
 	systemd/gearwatchd.service.in >"$units/gearwatchd.service"
 printf '[Service]\nWatchdogSec=2s\n' >"$units/gearwatchd.service.d/watchdog.conf"
+# LeakSanitizer stops the threads with ptrace, which the unit's SystemCallFilter refuses:
+# the sanitizer build's leaks are the other tests' to find
+if [ -n "${GW_SANITIZE:-}" ]; then
+	printf '[Service]\nEnvironment=ASAN_OPTIONS=detect_leaks=0:abort_on_error=1\n' \
+		>"$units/gearwatchd.service.d/sanitize.conf"
+fi
 cat >"$units/probe.service" <<'EOF'
 [Unit]
 Description=gearwatch test probe
@@ -81,6 +88,13 @@ echo "exit_status \$(systemctl show -p ExecMainStatus --value gearwatchd.service
 echo "restarts \$(systemctl show -p NRestarts --value gearwatchd.service)"
 echo "events \$(wc -l </var/lib/gearwatch/events.jsonl)"
 echo "state_dir \$(stat -c '%a %U' /var/lib/private/gearwatch)"
+# again with nobody subscribing: it waits (wait_for_subscriber, 10 s) longer than the
+# watchdog's 2 s and must keep feeding it while it waits
+systemctl start gearwatchd.service
+sleep 4.5
+echo "waiting_state \$(systemctl show -p ActiveState --value gearwatchd.service) \$(systemctl show -p NRestarts --value gearwatchd.service)"
+systemctl stop gearwatchd.service
+echo "waiting_result \$(systemctl show -p Result --value gearwatchd.service)"
 journalctl -u gearwatchd.service -o cat --no-pager >/opt/out/journal.txt
 echo "done"
 EOF
@@ -120,6 +134,9 @@ want(got["sub_rc"] == "0", "the subscriber got the final status")
 want(got["result"] == "success" and got["exit_status"] == "0", "ended by the end of input, "
      "the watchdog fed")
 want(got["restarts"] == "0", "no restart")
+want(got["waiting_state"] == "active 0" and got["waiting_result"] == "success",
+     "waiting for a subscriber longer than WatchdogSec, the watchdog fed")
+want("Watchdog timeout" not in journal, "no watchdog timeout in the journal")
 want(int(got["events"]) >= 2, "the event log in the state directory")
 want(got["state_dir"].split()[0] == "750", "StateDirectoryMode")
 want("replay source" in journal and "stopped (end of input)" in journal, "the journal")
