@@ -22,7 +22,7 @@ units="$tmp/units"
 mkdir -p "$gw/sbin" "$gw/etc/gearwatch" "$units/gearwatchd.service.d" "$tmp/out"
 cp "$GWD" "$GW" "$gw/sbin/"
 $PY "$LIB/gen_recording.py" "$gw/rec.wav" --seconds 6 --fault spall >/dev/null
-port=$($PY -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+port=$(free_tcp_port)
 cat >"$gw/etc/gearwatch/gearwatch.conf" <<EOF
 [source]
 type = replay

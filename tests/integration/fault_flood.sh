@@ -18,7 +18,7 @@ $PY "$LIB/gen_recording.py" "$tmp/r.wav" --seconds $secs --fault spall >/dev/nul
 replay_conf "$tmp/ref.conf" "$tmp/r.wav"
 gw_daemon_collect "$tmp/ref.jsonl" -t 60 -l "$tmp/ref.err" "$tmp/ref.conf"
 
-port=$($PY -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+port=$(free_tcp_port)
 gw_endpoint="tcp://127.0.0.1:$port"
 replay_conf "$tmp/g.conf" "$tmp/r.wav"
 conf_set "$tmp/g.conf" source realtime true
@@ -26,13 +26,7 @@ conf_set "$tmp/g.conf" publish endpoint "$gw_endpoint"
 
 gw_collect_start "$tmp/good.jsonl" --until-final --timeout $((secs + 40))
 gw_daemon_start -l "$tmp/d.err" "$tmp/g.conf"
-(
-	while gw_running "$gw_daemon_pid"; do
-		awk '$1 == "VmRSS:" { print $2 }' "/proc/$gw_daemon_pid/status" 2>/dev/null || true
-		sleep 0.2
-	done
-) >"$tmp/rss" &
-pids="$pids $!"
+rss_sample_start "$gw_daemon_pid" "$tmp/rss"
 sleep 2
 rss_before=$(tail -n 1 "$tmp/rss")
 $PY "$LIB/flood.py" "$gw_endpoint" --subs 5000 --garbage 300 --idle 200 --stuck \

@@ -12,7 +12,7 @@ replay_conf "$tmp/ref.conf" "$tmp/r.wav"
 gw_daemon_collect "$tmp/ref.jsonl" -t 60 -l "$tmp/ref.err" "$tmp/ref.conf"
 
 limit=128
-port=$($PY -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+port=$(free_tcp_port)
 gw_endpoint="tcp://127.0.0.1:$port"
 replay_conf "$tmp/g.conf" "$tmp/r.wav"
 conf_set "$tmp/g.conf" source realtime true
@@ -22,13 +22,7 @@ gw_collect_start "$tmp/good.jsonl" --until-final --timeout $((secs + 40))
 # for the daemon and the flood (which needs limit + 50 and a few)
 ulimit -Sn $((limit * 2))
 gw_daemon_start -l "$tmp/d.err" "$tmp/g.conf"
-(
-	while gw_running "$gw_daemon_pid"; do
-		awk '$1 == "VmRSS:" { print $2 }' "/proc/$gw_daemon_pid/status" 2>/dev/null || true
-		sleep 0.2
-	done
-) >"$tmp/rss" &
-pids="$pids $!"
+rss_sample_start "$gw_daemon_pid" "$tmp/rss"
 sleep 2
 rss_before=$(tail -n 1 "$tmp/rss")
 $PY "$LIB/flood.py" "$gw_endpoint" --peers $((limit + 50)) --hold 2 >"$tmp/peers.json" ||

@@ -76,6 +76,24 @@ gw_running() {
 	[ -n "$_gw_state" ] && [ "$_gw_state" != Z ]
 }
 
+# free_tcp_port: a loopback TCP port that nothing listens on now (for a server under test
+# that must be reached over TCP, not ipc://)
+free_tcp_port() {
+	$PY -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'
+}
+
+# rss_sample_start PID FILE: the VmRSS (kB) of PID every 0.2 s, one a line, into FILE while
+# PID runs
+rss_sample_start() {
+	(
+		while gw_running "$1"; do
+			awk '$1 == "VmRSS:" { print $2 }' "/proc/$1/status" 2>/dev/null || true
+			sleep 0.2
+		done
+	) >"$2" &
+	pids="$pids $!"
+}
+
 # gw_daemon_start [-l LOG] [NAME=VALUE...] CONF [ARGS...]: gearwatchd --config CONF ARGS in
 # the background, with NAME=VALUE in its environment and its stderr in LOG (default: CONF
 # with .err for .conf). Sets gw_daemon_pid (gearwatchd's own pid: signals go straight to it),
