@@ -11,7 +11,8 @@
 #define KNOTS 8192
 #define KMASK (KNOTS - 1)
 #define MAX_FILL 4          /* more than 3 missing pulses in a row: tracking is lost */
-#define MAX_REJECTS 8       /* that many extra pulses in a row: relock */
+#define CANDS 8             /* pulses waiting for confirmation; one more: relock */
+#define LOCK_PULSES 4
 
 struct gw_tacho {
 	struct gw_tacho_opts o;
@@ -25,10 +26,13 @@ struct gw_tacho {
 	double cand;             /* latest upward threshold crossing, in samples */
 	/* validation */
 	bool locked;
-	double pre[3];
+	double pre[LOCK_PULSES];
 	int npre;
 	double t_last, period, period_prev;
-	int rejects;
+	/* received since t_last, oldest first: a pulse is accepted once a later one confirms
+	 * its period, so that a stray pulse close to the expected time is never taken for it */
+	double wait[CANDS];
+	int nwait;
 	double last_time_s;      /* latest time seen, for the timeout */
 	/* the curve: knots [tail, head) */
 	double kt[KNOTS], kth[KNOTS], km[KNOTS];
@@ -73,7 +77,7 @@ void gw_tacho_reset(struct gw_tacho *t)
 		t->st.resets++;
 	t->locked = false;
 	t->npre = 0;
-	t->rejects = 0;
+	t->nwait = 0;
 	t->head = t->tail = t->cursor = 0;
 	t->epoch++;
 }
@@ -131,29 +135,55 @@ static void accept(struct gw_tacho *t, double tp)
 	t->st.accepted++;
 }
 
+/* Four pulses in a row whose third period is what the first two predict (within tolerance,
+ * so a run-up locks, and a stray or missing pulse among them does not). */
 static void try_lock(struct gw_tacho *t, double tp)
 {
 	t->pre[t->npre++] = tp;
-	if (t->npre < 3)
+	if (t->npre < LOCK_PULSES)
 		return;
-	double a = t->pre[1] - t->pre[0], b = t->pre[2] - t->pre[1];
+	const double a = t->pre[1] - t->pre[0], b = t->pre[2] - t->pre[1], c = t->pre[3] - t->pre[2];
 
-	/* Consistent enough even in a hard run-up; extra pulses in these three are unlikely to
-	 * give two periods within a factor 1.5 of each other. */
-	if (a > 0 && b > 0 && b / a < 1.5 && a / b < 1.5) {
+	if (a > 0 && b > 0 && c > 0 && b / a < 1.5 && a / b < 1.5 &&
+	    fabs(c - (2 * b - a)) <= t->o.tolerance * b) {
 		t->locked = true;
 		t->head = t->tail = t->cursor = 0;
-		for (int i = 0; i < 3; i++)
+		for (int i = 0; i < LOCK_PULSES; i++)
 			accept(t, t->pre[i]);
-		t->period_prev = a;
-		t->period = b;
-		t->t_last = t->pre[2];
+		t->period_prev = b;
+		t->period = c;
+		t->t_last = t->pre[3];
 		t->npre = 0;
+		t->nwait = 0;
 		return;
 	}
-	t->pre[0] = t->pre[1];
-	t->pre[1] = t->pre[2];
-	t->npre = 2;
+	memmove(t->pre, t->pre + 1, (LOCK_PULSES - 1) * sizeof t->pre[0]);
+	t->npre = LOCK_PULSES - 1;
+}
+
+/* How well dt fits a whole number k (1..MAX_FILL) of periods: |dt / period - k|, or a
+ * value above the tolerance when it fits none. */
+static double fit(double dt, double period, long *k)
+{
+	const double r = dt / period;
+
+	*k = lround(r);
+	if (*k < 1 || *k > MAX_FILL)
+		return 1;
+	return fabs(r - (double)*k);
+}
+
+/* Tracking is lost: the pulses still waiting (and tp) are the next lock's. */
+static void relock(struct gw_tacho *t, double tp)
+{
+	double c[CANDS];
+	const int n = t->nwait;
+
+	memcpy(c, t->wait, (size_t)n * sizeof c[0]);
+	gw_tacho_reset(t);
+	for (int i = 0; i < n; i++)
+		try_lock(t, c[i]);
+	try_lock(t, tp);
 }
 
 static void on_pulse(struct gw_tacho *t, double tp)
@@ -173,38 +203,68 @@ static void on_pulse(struct gw_tacho *t, double tp)
 		try_lock(t, tp);
 		return;
 	}
+	if (tp <= (t->nwait ? t->wait[t->nwait - 1] : t->t_last)) {
+		t->st.extra++;
+		return;
+	}
 	double pred = t->period + (t->period - t->period_prev);
 
 	if (pred < 0.5 * t->period)
 		pred = 0.5 * t->period;
 	else if (pred > 1.5 * t->period)
 		pred = 1.5 * t->period;
-	double dt = tp - t->t_last, r = dt / pred;
-	long k = lround(r);
+	/* the waiting pulse that tp confirms best: both its interval from the last accepted
+	 * pulse and tp's interval from it are whole numbers of periods */
+	int best = -1;
+	long best_k = 0;
+	double best_res = 2 * t->o.tolerance;
 
-	if (k < 1 || fabs(r - (double)k) > t->o.tolerance) {
-		t->st.extra++;
-		if (++t->rejects >= MAX_REJECTS) {
-			gw_tacho_reset(t);
-			try_lock(t, tp);
+	for (int i = 0; i < t->nwait; i++) {
+		long k1, k2;
+		const double c = t->wait[i], r1 = fit(c - t->t_last, pred, &k1);
+
+		if (r1 > t->o.tolerance)
+			continue;
+		const double r2 = fit(tp - c, (c - t->t_last) / (double)k1, &k2);
+
+		if (r2 <= t->o.tolerance && r1 + r2 < best_res) {
+			best = i;
+			best_k = k1;
+			best_res = r1 + r2;
 		}
+	}
+	if (best >= 0) {
+		const double c = t->wait[best], dt = c - t->t_last;
+
+		t->st.extra += (uint64_t)best; /* the ones before it */
+		/* missing pulses in between: the periods grow or shrink evenly from the last
+		 * one so that they add up to dt (a run-up's pulses are not evenly spaced) */
+		const double p0 = t->period, k = (double)best_k;
+		const double step = 2 * (dt - k * p0) / (k * (k + 1));
+
+		for (long q = 1; q < best_k; q++) {
+			accept(t, t->t_last + (double)q * p0 + step * (double)(q * (q + 1)) / 2);
+			t->st.missing++;
+			t->st.accepted--; /* filled, not received */
+		}
+		accept(t, c);
+		t->period_prev = t->period;
+		t->period = dt / (double)best_k;
+		t->t_last = c;
+		t->nwait -= best + 1;
+		memmove(t->wait, t->wait + best + 1, (size_t)t->nwait * sizeof t->wait[0]);
+	}
+	/* waiting pulses that no later pulse can confirm any more count as extra */
+	while (t->nwait && t->wait[0] - t->t_last > (MAX_FILL + t->o.tolerance) * t->period) {
+		memmove(t->wait, t->wait + 1, (size_t)--t->nwait * sizeof t->wait[0]);
+		t->st.extra++;
+	}
+	if (t->nwait == CANDS || tp - t->t_last > (MAX_FILL + 1 + t->o.tolerance) * t->period) {
+		t->st.extra += (uint64_t)t->nwait;
+		relock(t, tp);
 		return;
 	}
-	if (k > MAX_FILL) {
-		gw_tacho_reset(t);
-		try_lock(t, tp);
-		return;
-	}
-	t->rejects = 0;
-	for (long q = 1; q < k; q++) {
-		accept(t, t->t_last + dt * (double)q / (double)k);
-		t->st.missing++;
-		t->st.accepted--; /* filled, not received */
-	}
-	accept(t, tp);
-	t->period_prev = t->period;
-	t->period = dt / (double)k;
-	t->t_last = tp;
+	t->wait[t->nwait++] = tp;
 }
 
 void gw_tacho_advance(struct gw_tacho *t, double t_s)

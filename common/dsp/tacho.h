@@ -6,17 +6,20 @@
  *     linearly between the two samples around it (sub-sample resolution);
  *   - external pulse timestamps (gw_tacho_push_pulses), e.g. from a CAN counter module;
  *   - external encoder angle samples (gw_tacho_push_angle), in tacho-shaft revolutions.
- * Pulses are validated against the predicted period (linear extrapolation of the last two
- * accepted periods, so that run-ups are followed): an interval of k predicted periods
- * (k >= 2, within +/- tolerance) means k - 1 missing pulses, which are filled in evenly
- * and counted; a pulse that fits no whole number of periods is an extra pulse, dropped and
- * counted. Tracking starts ("locks") once three consecutive pulses have consistent periods.
+ * A pulse is accepted only when the next one confirms it: its interval from the last accepted
+ * pulse is k predicted periods (linear extrapolation of the last two, so that run-ups are
+ * followed; k = 1..4 within +/- tolerance) and the next pulse's interval from it a whole
+ * number of its periods. Of the pulses waiting, the best fit is taken and those before it
+ * are extra pulses, dropped and counted, so a stray pulse close to the expected time is
+ * never taken for the real one; the k - 1 missing pulses of an interval are filled in
+ * (periods changing evenly) and counted. Tracking starts ("locks") on four pulses whose
+ * third period is what the first two predict.
  *
  * The angle of the reference shaft (tacho-shaft revolutions times ratio) is a monotone
  * piecewise-cubic Hermite curve through the accepted pulses (Fritsch-Carlson slopes, as
  * MATLAB's pchip), so theta(t) and rpm(t) are smooth and never run backwards. A segment
- * is final once the pulse after its end is known: theta is available up to the
- * second-to-last accepted pulse (gw_tacho_known_until).
+ * is final once the pulse after its end is accepted: theta is available up to the
+ * second-to-last accepted pulse (gw_tacho_known_until), three pulses behind the newest.
  *
  * Time is stream time in seconds: analog sample n is at n / rate_hz, counted over every
  * sample ever pushed (a gap does not rewind it). Streaming: the result does not depend on how

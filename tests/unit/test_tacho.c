@@ -61,8 +61,9 @@ static void test_steady_subsample(void **state)
 }
 
 /* Pulse train of 8 pulses/rev over a run-up 200 -> 1000 rpm with 5 % of the pulses missing
- * and 2 % extra pulses between 0.55 and 0.75 of the period (closer to the expected time
- * than the tolerance, 0.2, nothing can tell them from the real one): rpm within 0.5 %. */
+ * and 2 % extra pulses anywhere in the low half of the period (0.52 to 0.94: the last ones
+ * are within the tolerance, 0.2, of the real pulse's time, and only the pulse after them
+ * tells which was real): every one counted, no relock, rpm within 0.1 %. */
 static void test_missing_extra(void **state)
 {
 	const double fs = 25600, dur = 20;
@@ -84,7 +85,7 @@ static void test_missing_extra(void **state)
 			miss[p] = 1;
 			n_miss++;
 		} else if (u < 0.07) {
-			extra_at[p] = 0.55 + 0.2 * sig_uniform(&rng);
+			extra_at[p] = 0.52 + 0.42 * sig_uniform(&rng);
 			n_extra++;
 		}
 	}
@@ -116,13 +117,77 @@ static void test_missing_extra(void **state)
 		assert_int_equal(gw_tacho_angle(t, tq, &th, &rps), 0);
 		double rpm = rps * 60, truth = sig_rpm(&s, tq);
 
-		if (fabs(rpm - truth) > 0.005 * truth)
+		if (fabs(rpm - truth) > 0.001 * truth)
 			fail_msg("t %.3f: rpm %.3f, expected %.3f", tq, rpm, truth);
 	}
 	gw_tacho_free(t);
 	free(x);
 	free(miss);
 	free(extra_at);
+}
+
+/* External pulses (one a revolution, 300 -> 1000 rpm in 30 s, as a run-up of the rig) with
+ * 5 % missing and 2 % strays anywhere in the period, pushed one by one: the speed within
+ * 0.1 % everywhere, the counts exact, tracking never lost. */
+static void test_stray_anywhere(void **state)
+{
+	struct sig s = { .fs = 51200, .rpm0 = 300, .rpm1 = 1000, .dur_s = 30, .ppr = 1 };
+	struct gw_tacho *t = make(51200, 1, 1.0);
+	struct gw_tacho_stats st;
+	uint64_t rng = 777;
+	size_t n_miss = 0, n_extra = 0, n_real = 0;
+	double tp = 0, last_missing = -1;
+	const int last = (int)sig_theta_in(&s, s.dur_s) - 4; /* the tail waits for confirmation */
+
+	(void)state;
+	/* pulse p at the time theta = p; bisection on the monotone sig_theta_in */
+	for (int p = 0;; p++) {
+		double lo = tp, hi = s.dur_s;
+
+		if (sig_theta_in(&s, hi) < p)
+			break;
+		for (int i = 0; i < 60; i++) {
+			double mid = 0.5 * (lo + hi);
+
+			if (sig_theta_in(&s, mid) < p)
+				lo = mid;
+			else
+				hi = mid;
+		}
+		double prev = tp, u = sig_uniform(&rng);
+
+		tp = hi;
+		if (p > 8 && p < last && u < 0.05 && last_missing != prev) {
+			n_miss++;
+			last_missing = tp;
+			continue;
+		}
+		if (p > 8 && p < last && u < 0.07) {
+			double stray = prev + (0.03 + 0.94 * sig_uniform(&rng)) * (tp - prev);
+
+			gw_tacho_push_pulses(t, &stray, 1);
+			n_extra++;
+		}
+		gw_tacho_push_pulses(t, &tp, 1);
+		n_real++;
+	}
+	gw_tacho_stats(t, &st);
+	print_message("pulses %llu (real %zu) missing %llu (true %zu) extra %llu (true %zu)\n",
+		      (unsigned long long)st.pulses, n_real, (unsigned long long)st.missing,
+		      n_miss, (unsigned long long)st.extra, n_extra);
+	assert_int_equal(st.resets, 0);
+	assert_int_equal(st.missing, n_miss);
+	assert_int_equal(st.extra, n_extra);
+	for (int i = 0; i < 400; i++) {
+		double tq = 1 + 27 * sig_uniform(&rng), th, rps;
+
+		assert_int_equal(gw_tacho_angle(t, tq, &th, &rps), 0);
+		double rpm = rps * 60, truth = sig_rpm(&s, tq);
+
+		if (fabs(rpm - truth) > 0.001 * truth)
+			fail_msg("t %.3f: rpm %.3f, expected %.3f", tq, rpm, truth);
+	}
+	gw_tacho_free(t);
 }
 
 /* External pulse times with 5 % missing, and an encoder angle stream. */
@@ -224,6 +289,7 @@ int main(void)
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_steady_subsample),
 		cmocka_unit_test(test_missing_extra),
+		cmocka_unit_test(test_stray_anywhere),
 		cmocka_unit_test(test_external),
 		cmocka_unit_test(test_block_invariance),
 		cmocka_unit_test(test_bad_options),
