@@ -6,7 +6,8 @@
 #include <string.h>
 #include <sys/un.h>
 
-static const char *const topic_kinds[GW_TOPIC_COUNT] = { "alarm", "features", "status" };
+static const char *const topic_kinds[GW_TOPIC_COUNT] = { "alarm", "features", "status",
+							  "levels" };
 static const char *const level_names[GW_LEVEL_COUNT] = { "ok", "alert", "danger" };
 static const char *const ctl_names[GW_CTL_COUNT] = { "ack", "status", "learn-baseline" };
 

@@ -29,9 +29,11 @@
 
 #define GW_SCHEMA_VERSION 1
 
-enum gw_topic { GW_TOPIC_ALARM, GW_TOPIC_FEATURES, GW_TOPIC_STATUS, GW_TOPIC_COUNT };
+/* New kinds go before GW_TOPIC_COUNT: the values index per-topic counters. */
+enum gw_topic { GW_TOPIC_ALARM, GW_TOPIC_FEATURES, GW_TOPIC_STATUS, GW_TOPIC_LEVELS,
+		GW_TOPIC_COUNT };
 
-/* "alarm", "features", "status"; "?" for anything else. */
+/* "alarm", "features", "status", "levels"; "?" for anything else. */
 const char *gw_topic_kind(enum gw_topic t);
 
 /* Split a topic of len bytes (not NUL-terminated: a ZeroMQ frame) into its kind and machine:
@@ -49,7 +51,7 @@ bool gw_machine_name_ok(const char *name, size_t len);
  * "<kind>." followed by 1 to GW_MACHINE_NAME_MAX characters of a machine name. Anything
  * else (a stranger's bytes) is refused without touching the publisher's matching. */
 bool gw_topic_prefix_ok(const void *data, size_t len);
-/* The longest subscription gw_topic_prefix_ok accepts. */
+/* The longest subscription gw_topic_prefix_ok accepts ("features" is the longest kind). */
 #define GW_TOPIC_PREFIX_MAX (sizeof "features." - 1 + GW_MACHINE_NAME_MAX)
 
 enum gw_level { GW_LEVEL_OK, GW_LEVEL_ALERT, GW_LEVEL_DANGER, GW_LEVEL_COUNT };

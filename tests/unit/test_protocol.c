@@ -30,6 +30,7 @@ static void test_topics(void **state)
 	assert_string_equal(gw_topic_kind(GW_TOPIC_ALARM), "alarm");
 	assert_string_equal(gw_topic_kind(GW_TOPIC_FEATURES), "features");
 	assert_string_equal(gw_topic_kind(GW_TOPIC_STATUS), "status");
+	assert_string_equal(gw_topic_kind(GW_TOPIC_LEVELS), "levels");
 	assert_string_equal(gw_topic_kind(GW_TOPIC_COUNT), "?");
 
 	assert_int_equal(gw_topic_parse("features.rig1", 13, &t, &machine, &len), 0);
@@ -42,6 +43,9 @@ static void test_topics(void **state)
 	assert_int_equal(len, 2);
 	assert_int_equal(gw_topic_parse("status.x", 8, &t, NULL, NULL), 0);
 	assert_int_equal(t, GW_TOPIC_STATUS);
+	assert_int_equal(gw_topic_parse("levels.rig1", 11, &t, &machine, &len), 0);
+	assert_int_equal(t, GW_TOPIC_LEVELS);
+	assert_int_equal(len, 4);
 
 	t = GW_TOPIC_COUNT;
 	assert_int_equal(gw_topic_parse("alarm.", 6, &t, NULL, NULL), -EINVAL);    /* no machine */
@@ -50,6 +54,7 @@ static void test_topics(void **state)
 	assert_int_equal(gw_topic_parse("alar.rig", 8, &t, NULL, NULL), -EINVAL);
 	assert_int_equal(gw_topic_parse(".rig", 4, &t, NULL, NULL), -EINVAL);
 	assert_int_equal(gw_topic_parse("features.rig1", 8, &t, NULL, NULL), -EINVAL); /* cut */
+	assert_int_equal(gw_topic_parse("level.rig1", 10, &t, NULL, NULL), -EINVAL);
 	assert_int_equal(t, GW_TOPIC_COUNT);
 }
 
@@ -115,11 +120,14 @@ static void test_topic_prefixes(void **state)
 		"", "a", "al", "alarm", "alarm.", "alarm.r", "alarm.rig1", "f", "features.",
 		"features.rig_1-b", "status", "s", "status.X",
 		"features.0123456789012345678901234567890", /* 31 characters of machine */
+		"l", "level", "levels", "levels.", "levels.rig1",
+		"levels.0123456789012345678901234567890",
 	};
 	static const char *const refused[] = {
 		"alarms", "alarm.rig 1", "alarm.rig/1", "x", "Alarm", "feature.x", "status..",
 		"features.01234567890123456789012345678901", /* 32 */
-		".alarm", "alarm.\xff",
+		".alarm", "alarm.\xff", "levels..", "level.rig1", "levelsx",
+		"levels.01234567890123456789012345678901",
 	};
 
 	(void)state;
@@ -133,6 +141,17 @@ static void test_topic_prefixes(void **state)
 	assert_false(gw_topic_prefix_ok("alarm.r\0g", 9));
 	assert_true(gw_topic_prefix_ok("alarm.rig1XXXX", 10)); /* only len counts */
 	assert_int_equal(GW_TOPIC_PREFIX_MAX, 40);
+	/* every kind's longest subscription fits GW_TOPIC_PREFIX_MAX, the longest one exactly */
+	size_t longest = 0;
+
+	for (int k = 0; k < GW_TOPIC_COUNT; k++) {
+		const size_t n = strlen(gw_topic_kind((enum gw_topic)k)) + 1 + GW_MACHINE_NAME_MAX;
+
+		assert_true(n <= GW_TOPIC_PREFIX_MAX);
+		if (n > longest)
+			longest = n;
+	}
+	assert_int_equal(longest, GW_TOPIC_PREFIX_MAX);
 	assert_true(gw_machine_name_ok("rig1", 4));
 	assert_false(gw_machine_name_ok("", 0));
 }
