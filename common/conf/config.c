@@ -130,6 +130,12 @@ static const struct key_desc keys[] = {
 	{ SEC_ANALYSIS, "mesh_harmonics", KEY_INT, AN(mesh_harmonics), 0, 1, 4, false },
 	{ SEC_ANALYSIS, "sidebands", KEY_INT, AN(sidebands), 0, 1, 6, false },
 	{ SEC_ANALYSIS, "history_s", KEY_DOUBLE, AN(history_s), 0, 0.5, 60, false },
+	/* the levels every interval (dsp/levels.h) */
+	{ SEC_ANALYSIS, "levels_interval_s", KEY_DOUBLE, AN(levels.interval_s), 0, 0.1, 60, false },
+	{ SEC_ANALYSIS, "stopped_rpm", KEY_DOUBLE, AN(levels.stopped_rpm), 0, 1, 1e5, false },
+	{ SEC_ANALYSIS, "steady_band_pct", KEY_DOUBLE, AN(levels.steady_band_pct), 0, 0.01, 100, false },
+	{ SEC_ANALYSIS, "state_dwell_s", KEY_DOUBLE, AN(levels.state_dwell_s), 0, 0.2, 600, false },
+	{ SEC_ANALYSIS, "ramp_rpm_per_s", KEY_DOUBLE, AN(levels.ramp_rpm_per_s), 0, 0.01, 1e5, false },
 
 	/* model keys (issue 3) go here */
 	{ SEC_MODEL, "sun_inertia_kgm2", KEY_DOUBLE, MD(sun_inertia_kgm2), 0, 1e-7, 1e3, false },
@@ -347,6 +353,8 @@ void gw_config_defaults(struct gw_config *cfg)
 	cfg->analysis = (struct gw_analysis_cfg){ /* analysis sections (issue 4) */
 		.reference = GW_SHAFT_CARRIER, .block_carrier_revs = 48, .max_order = 0,
 		.samples_per_rev = 0, .mesh_harmonics = 3, .sidebands = 3, .history_s = 4,
+		.levels = { .interval_s = 1, .stopped_rpm = 60, .steady_band_pct = 2,
+			    .state_dwell_s = 3, .ramp_rpm_per_s = 20 },
 	};
 	/* daemon defaults (issue 5): keep in step with etc/gearwatch.conf */
 	/* field by field, never compound literals: the padding stays zero from the memset, so

@@ -107,7 +107,7 @@ int gw_analysis_cfg_check(const struct gw_analysis_cfg *c, struct gw_check *ck)
 	if (spr && c->max_order > 0.45 * spr)
 		return gw_check_fail(ck, order_keys, "max_order %g needs samples_per_rev >= %g",
 				     c->max_order, c->max_order / 0.45);
-	return 0;
+	return gw_levels_cfg_check(&c->levels, ck);
 }
 
 static int pow2_at_least(double x)

@@ -29,6 +29,7 @@
 #include <stdint.h>
 
 #include "base/err.h"
+#include "dsp/levels.h"
 #include "dsp/metrics.h"
 #include "dsp/rig.h"
 #include "dsp/tacho.h"
@@ -56,6 +57,7 @@ struct gw_analysis_cfg {
 	int mesh_harmonics;
 	int sidebands;
 	double history_s;
+	struct gw_levels_cfg levels;  /* the levels every interval, beside the blocks */
 };
 
 struct gw_analysis_opts {
@@ -75,7 +77,8 @@ struct gw_analysis_opts {
 };
 
 /* What [analysis] must satisfy beyond each key's range: samples_per_rev 0 or a power of two
- * >= 8, max_order within 0.45 samples_per_rev. 0, or -EINVAL with ck naming the keys. */
+ * >= 8, max_order within 0.45 samples_per_rev, and the levels' gw_levels_cfg_check. 0, or
+ * -EINVAL with ck naming the keys. */
 int gw_analysis_cfg_check(const struct gw_analysis_cfg *c, struct gw_check *ck);
 
 /* The defaults above, from [analysis] when given (c may be NULL). */
