@@ -31,6 +31,34 @@ static bool is_db_feature(const char *name)
 	return n >= 3 && strcmp(name + n - 3, "_db") == 0;
 }
 
+#define LEVELS_PREFIX "levels."
+
+/* A rule on levels.<sensor>.<level>: the sensor must be one of cfg's and the level one the
+ * levels compute (a misspelt name would never fire). *block gets the block feature of the
+ * same definition, whose learned value an over_baseline rule compares with. */
+static int check_levels_name(const struct gw_config *cfg, const struct gw_alarm_cfg *ac,
+			     char block[GW_FEATURE_MAX], char err[GW_ERR_MAX])
+{
+	static const char *const what[] = { "rms", "peak", "crest", "kurtosis", "velocity_rms" };
+	const char *name = ac->feature + strlen(LEVELS_PREFIX), *dot = strrchr(name, '.');
+
+	for (size_t i = 0; dot && i < cfg->n_sensors; i++) {
+		if (strlen(cfg->sensor[i].name) != (size_t)(dot - name) ||
+		    strncmp(cfg->sensor[i].name, name, (size_t)(dot - name)) != 0)
+			continue;
+		for (size_t k = 0; k < sizeof what / sizeof what[0]; k++)
+			if (strcmp(dot + 1, what[k]) == 0) {
+				snprintf(block, GW_FEATURE_MAX, "%.*s.%s", (int)(dot - name), name,
+					 k == 4 ? "vel_rms" : what[k]);
+				return 0;
+			}
+	}
+	snprintf(err, GW_ERR_MAX, "%.300s:%d: [alarm.%s] feature '%s': expected levels.SENSOR."
+		 "LEVEL with SENSOR a [sensor.NAME] and LEVEL one of rms, peak, crest, kurtosis, "
+		 "velocity_rms", cfg->path, ac->line, ac->name, ac->feature);
+	return -EINVAL;
+}
+
 int gw_alarms_new(const struct gw_config *cfg, const struct gw_featref *baseline,
 		  struct gw_alarms **out, char err[GW_ERR_MAX])
 {
@@ -40,17 +68,24 @@ int gw_alarms_new(const struct gw_config *cfg, const struct gw_featref *baseline
 		return -ENOMEM;
 	for (size_t i = 0; i < cfg->n_alarms; i++) {
 		struct rule *r = &a->rule[a->n++];
+		char ref[GW_FEATURE_MAX];
 
 		r->cfg = cfg->alarm[i];
+		snprintf(ref, sizeof ref, "%s", r->cfg.feature);
+		if (strncmp(r->cfg.feature, LEVELS_PREFIX, strlen(LEVELS_PREFIX)) == 0 &&
+		    check_levels_name(cfg, &r->cfg, ref, err) < 0) {
+			free(a);
+			return -EINVAL;
+		}
 		if (!r->cfg.over_baseline)
 			continue;
 		const bool db = is_db_feature(r->cfg.feature);
 
-		if (!baseline || gw_featref_get(baseline, r->cfg.feature, &r->baseline) < 0 ||
+		if (!baseline || gw_featref_get(baseline, ref, &r->baseline) < 0 ||
 		    !(db ? isfinite(r->baseline) : r->baseline > 0)) {
 			snprintf(err, GW_ERR_MAX, "%.300s:%d: [alarm.%s]: over_baseline needs a %s "
 				 "value of '%s' in [baseline] path%s", cfg->path, r->cfg.line,
-				 r->cfg.name, db ? "finite" : "positive", r->cfg.feature,
+				 r->cfg.name, db ? "finite" : "positive", ref,
 				 baseline ? "" : " (none configured)");
 			free(a);
 			return -EINVAL;

@@ -6,7 +6,14 @@
  * into dB over the baseline's value of the same feature). A rule changes level only after
  * persist_blocks consecutive blocks agree on the new level, so one noisy block does not flap
  * it. The machine's state is the highest level of its rules; no rule means always ok.
- * Blocks without the feature (or with a non-finite value) leave the rule as it is. */
+ * Blocks without the feature (or with a non-finite value) leave the rule as it is.
+ *
+ * A rule on "levels.<sensor>.<level>" (rms, peak, crest, kurtosis, velocity_rms of
+ * dsp/levels.h) is fed the levels of every interval instead (the service calls begin,
+ * feature, end once per levels interval), so its persist_blocks counts intervals; with
+ * over_baseline its reference is the baseline's value of the block feature of the same
+ * definition ("<sensor>.<level>", vel_rms for velocity_rms). gw_alarms_new refuses a levels
+ * name of no sensor or no level. */
 #ifndef GW_ALARM_H
 #define GW_ALARM_H
 

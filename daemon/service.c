@@ -94,6 +94,7 @@ static void pipeline_free(struct pipeline *p, int linger_ms)
 }
 
 static void emit(const struct gw_analysis_result *r, double latency_s, void *user);
+static void emit_levels(const struct gw_levels_result *r, double latency_s, void *user);
 static int record_alarm(void *user, char err[GW_ERR_MAX]);
 
 /* Open the source described by cfg; strict checks that need no device first. */
@@ -234,7 +235,8 @@ static int pipeline_build(struct svc *v, struct pipeline *p, struct gw_config *c
 	if (r < 0)
 		goto fail;
 	if (!keep_proc) {
-		r = gw_process_new(cfg, s->rate, s->channels, emit, v, &p->proc, err);
+		r = gw_process_new(cfg, s->rate, s->channels, emit, emit_levels, v, &p->proc,
+				   err);
 		if (r < 0)
 			goto fail;
 	}
@@ -479,6 +481,35 @@ static void emit(const struct gw_analysis_result *r, double latency_s, void *use
 		send_alarm(v, true, r->t_end_s);
 }
 
+/* Every levels interval: the levels message, and the threshold rules on levels.<name>, so
+ * that they decide every interval instead of every block. */
+static void emit_levels(const struct gw_levels_result *r, double latency_s, void *user)
+{
+	struct svc *v = user;
+	json_t *levels = json_object();
+	char name[GW_LEVEL_NAME_MAX + 8];
+
+	gw_alarms_begin(v->p.alarms);
+	for (size_t i = 0; i < r->n_values; i++) {
+		json_object_set_new(levels, r->values[i].name, num(r->values[i].value));
+		snprintf(name, sizeof name, "levels.%s", r->values[i].name);
+		gw_alarms_feature(v->p.alarms, name, r->values[i].value);
+	}
+	const bool changed = gw_alarms_end(v->p.alarms);
+	json_t *m = json_pack("{s:o,s:o,s:I,s:o,s:s,s:o,s:s,s:o}", "stream_time_s",
+			      num(r->t_end_s), "interval_s", num(r->interval_s), "frames",
+			      (json_int_t)r->frames, "rpm", num(r->rpm), "operating_state",
+			      gw_opstate_name(r->state), "latency_ms", num(latency_s * 1e3),
+			      "alarm_state", overall_state(v), "levels", levels);
+
+	if (r->t_end_s > v->stream_time_s)
+		v->stream_time_s = r->t_end_s;
+	gw_pub_send(v->p.pub, GW_TOPIC_LEVELS, m);
+	json_decref(m);
+	if (changed)
+		send_alarm(v, true, r->t_end_s);
+}
+
 static json_t *status_json(struct svc *v, const char *state, bool final)
 {
 	const struct gw_source_stats *st = &v->p.src->stats;
@@ -532,7 +563,7 @@ static json_t *status_json(struct svc *v, const char *state, bool final)
 		"{s:o,s:s,s:b,s:f,s:o,s:s,s:o,s:{s:i,s:I,s:I,s:I,s:I},"
 		"s:{s:I,s:I,s:I,s:I,s:I,s:b,s:{s:o,s:o,s:o}},s:{s:I,s:I,s:I,s:I,s:i},s:{s:I,s:I}}",
 		"stream_time_s", num(v->stream_time_s), "state", state, "final", final,
-		"uptime_s", mono_s(v), "rpm", num(v->p.proc ? gw_process_rpm(v->p.proc) : 0),
+		"uptime_s", mono_s(v), "rpm", num(v->p.proc ? gw_process_levels_rpm(v->p.proc) : NAN),
 		"alarm_state", overall_state(v), "source", src,
 		"ring", "slots", (int)gw_ring_slots(v->p.ring),
 		"used", (json_int_t)gw_ring_used(v->p.ring),
@@ -562,12 +593,21 @@ static json_t *status_json(struct svc *v, const char *state, bool final)
 	json_t *pub = json_object_get(st_msg, "publish");
 	json_t *ctl = gw_monitor_control_json(v->p.diag);
 
+	/* the speed and state of the last levels interval: within a second of the start */
+	json_object_set_new(st_msg, "operating_state", json_string(gw_opstate_name(
+		v->p.proc ? gw_process_opstate(v->p.proc) : GW_OPSTATE_UNKNOWN)));
+	json_object_set_new(json_object_get(st_msg, "processing"), "levels",
+			    json_integer((json_int_t)(v->p.proc ? gw_process_levels(v->p.proc) : 0)));
+	json_object_set_new(pub, "levels", json_integer((json_int_t)ps.published[GW_TOPIC_LEVELS]));
+
 	/* what the publisher thread did with it, and what it refused of strangers */
 	json_object_set_new(pub, "queue", json_pack("{s:i,s:I,s:{s:I,s:I,s:I}}", "slots",
 		GW_PUB_QUEUE, "queued", (json_int_t)ps.queued, "dropped",
 		"alarm", (json_int_t)ps.dropped[GW_TOPIC_ALARM],
 		"features", (json_int_t)ps.dropped[GW_TOPIC_FEATURES],
 		"status", (json_int_t)ps.dropped[GW_TOPIC_STATUS]));
+	json_object_set_new(json_object_get(json_object_get(pub, "queue"), "dropped"), "levels",
+			    json_integer((json_int_t)ps.dropped[GW_TOPIC_LEVELS]));
 	json_object_set_new(pub, "refused_subscriptions", json_pack("{s:I,s:I,s:i}", "foreign",
 		(json_int_t)ps.refused_foreign, "over_limit", (json_int_t)ps.refused_over_limit,
 		"limit", GW_PUB_MAX_SUBSCRIPTIONS));
@@ -596,9 +636,11 @@ static void send_status(struct svc *v, const char *state, bool final)
 	gw_pub_send(v->p.pub, GW_TOPIC_STATUS, m);
 	json_decref(m);
 	v->last_status_ns = gw_now_ns();
-	sd_notifyf(0, "STATUS=%s: state %s, %.1f rpm, %llu results, %llu gaps, %llu dropped",
-		   state, overall_state(v),
-		   v->p.proc ? gw_process_rpm(v->p.proc) : 0.0,
+	const double rpm = v->p.proc ? gw_process_levels_rpm(v->p.proc) : NAN;
+
+	sd_notifyf(0, "STATUS=%s: state %s, %.1f rpm %s, %llu results, %llu gaps, %llu dropped",
+		   state, overall_state(v), isfinite(rpm) ? rpm : 0.0,
+		   gw_opstate_name(v->p.proc ? gw_process_opstate(v->p.proc) : GW_OPSTATE_UNKNOWN),
 		   (unsigned long long)(v->p.proc ? gw_process_results(v->p.proc) : 0),
 		   (unsigned long long)gw_source_stat_get(&v->p.src->stats, gaps),
 		   (unsigned long long)(v->acq ? gw_acquire_dropped_blocks(v->acq) : 0));

@@ -27,7 +27,7 @@ def check_common(msgs):
         t, b = m["topic"], m["msg"]
         assert b["schema"] == 1, b
         assert b["topic"] == t and b["machine"] == "testrig", b
-        assert t.split(".")[0] in ("alarm", "features", "status"), t
+        assert t.split(".")[0] in ("alarm", "features", "status", "levels"), t
         assert b["wall_time"].endswith("Z") and isinstance(b["wall_time_ms"], int), b
         assert "stream_time_s" in b, b
         seqs.setdefault(t, []).append(b["seq"])
@@ -57,6 +57,10 @@ for name, faulty in (("spall", True), ("healthy", False)):
     assert final["source"]["frames"] == 12 * 25600 and final["source"]["gaps"] == 0, final
     assert final["processing"]["results"] == 4 and final["ring"]["dropped_blocks"] == 0, final
     assert final["publish"]["features"] == 4 and final["publish"]["errors"] == 0, final
+    # and beside the blocks, one levels message a second of stream
+    levels = [m["msg"] for m in msgs if m["topic"] == "levels.testrig"]
+    assert [l["stream_time_s"] for l in levels] == [float(k) for k in range(1, 13)], levels
+    assert final["publish"]["levels"] == 12 and final["operating_state"] == "steady", final
     changes = [a for a in alarms if a["change"]]
     events = [json.loads(l) for l in open("%s/%s.events" % (tmp, name))]
     assert events[0]["event"] == "start" and events[-1]["event"] == "stop", events

@@ -6,9 +6,10 @@
 #  - every command of tools/gearwatch.c's table has its .SS under COMMANDS in gearwatch(1)
 #    and is in `gearwatch --help`; every long option a --help prints (gearwatch CMD,
 #    gearwatchd) is in its man page (a command's own --help is in the SYNOPSIS once for all);
-#  - every field name a real replay's features, alarm and status messages and its event log
-#    records carry (the object keys at every level, except the feature names inside
-#    "features", which the analysis lists) is in gearwatch-messages(7);
+#  - every field name a real replay's features, levels, alarm and status messages and its
+#    event log records carry (the object keys at every level, except the feature names
+#    inside "features" and the level names inside "levels", which the analysis lists) is in
+#    gearwatch-messages(7);
 #  - the four man pages render without groff warnings;
 #  - README.md has at most 300 lines and a Quick start section;
 #  - every relative link of README.md and docs/*.md points at a file of the tree (and, for a
@@ -173,7 +174,8 @@ def fields(obj, path, out):
     if isinstance(obj, dict):
         for k, v in obj.items():
             out.setdefault(k, path + k)
-            if k != "features":   # the analysis' feature names, listed by theory.md §5
+            # the analysis' feature and level names, listed by theory.md §5
+            if k not in ("features", "levels"):
                 fields(v, path + k + ".", out)
     elif isinstance(obj, list):
         for v in obj:
@@ -199,7 +201,7 @@ for name in ("messages.jsonl", "events.jsonl"):
             n_msgs[kind] = n_msgs.get(kind, 0) + 1
             fields(m, kind + ":", seen)
 if not os.environ.get("GW_DOCS_SKIP_REPLAY"):
-    for kind in ("features", "alarm", "status", "event:start", "event:stop"):
+    for kind in ("features", "levels", "alarm", "status", "event:start", "event:stop"):
         if not n_msgs.get(kind):
             errors.append(f"the replay gave no {kind} message; cannot check gearwatch-messages(7)")
 for k, where in sorted(seen.items()):
