@@ -26,8 +26,8 @@ static const char usage_text[] =
 	"  ENDPOINT           e.g. ipc:///run/gearwatch/gearwatchd.sock, tcp://127.0.0.1:5790\n"
 	"                     (default: [publish] endpoint of the configuration)\n"
 	"  -c, --config FILE  configuration for the default endpoint\n"
-	"  -t, --topic PREFIX only topics starting with PREFIX (alarm, features., status.rig1;\n"
-	"                     default: all)\n"
+	"  -t, --topic PREFIX only topics starting with PREFIX (alarm, features., levels.,\n"
+	"                     status.rig1; default: all)\n"
 	"  -j, --json         print the JSON of each message\n"
 	"  -n, --count N      exit after N messages\n"
 	"  -T, --timeout S    exit after S seconds (status 3 if nothing was received)\n"
@@ -131,6 +131,21 @@ static void print_readable(const char *topic, json_t *m)
 				    !strcmp(dot, ".fm4") || !strcmp(dot, ".env_planet")))
 				printf(" %s=%.4g", name, json_number_value(v));
 		}
+	} else if (kind == GW_TOPIC_LEVELS) {
+		json_t *lv = json_object_get(m, "levels");
+		const char *st = json_string_value(json_object_get(m, "operating_state"));
+
+		/* every second: the speed, the state and the levels that matter at a glance */
+		printf(" rpm=%.1f %s alarm=%s", getnum(m, "rpm"), st ? st : "?",
+		       json_string_value(json_object_get(m, "alarm_state")));
+		for (void *it = json_object_iter(lv); it; it = json_object_iter_next(lv, it)) {
+			const char *name = json_object_iter_key(it), *dot = strrchr(name, '.');
+			json_t *v = json_object_iter_value(it);
+
+			if (dot && (!strcmp(dot, ".rms") || !strcmp(dot, ".peak") ||
+				    !strcmp(dot, ".kurtosis") || !strcmp(dot, ".velocity_rms")))
+				printf(" %s=%.4g", name, json_is_number(v) ? json_number_value(v) : NAN);
+		}
 	} else if (kind == GW_TOPIC_ALARM) {
 		json_t *rules = json_object_get(m, "rules");
 
@@ -159,9 +174,12 @@ static void print_readable(const char *topic, json_t *m)
 	} else if (kind == GW_TOPIC_STATUS) {
 		json_t *src = json_object_get(m, "source");
 
-		printf(" %s%s rpm=%.1f alarm=%s frames=%.0f gaps=%.0f lost=%.0f",
+		const char *op = json_string_value(json_object_get(m, "operating_state"));
+
+		printf(" %s%s rpm=%.1f %s alarm=%s frames=%.0f gaps=%.0f lost=%.0f",
 		       json_string_value(json_object_get(m, "state")),
 		       json_is_true(json_object_get(m, "final")) ? " (final)" : "", getnum(m, "rpm"),
+		       op ? op : "?",
 		       json_string_value(json_object_get(m, "alarm_state")), getnum(src, "frames"),
 		       getnum(src, "gaps"), getnum(src, "lost_frames"));
 	}

@@ -1,7 +1,7 @@
 /* gearwatch top: a live dashboard of one gearwatchd on a terminal (80x24 and up, tmux-safe).
  *
- * A ZeroMQ SUB socket on the daemon's endpoint takes alarm.<machine>, features.<machine> and
- * status.<machine>; stdin is in non-canonical mode so that 'q' quits at once. The screen is
+ * A ZeroMQ SUB socket on the daemon's endpoint takes alarm.<machine>, features.<machine>,
+ * levels.<machine> and status.<machine>; stdin is in non-canonical mode so that 'q' quits at once. The screen is
  * the alternate screen, redrawn in place (cursor home, erase to end of line) at most ten
  * times a second, with plain ANSI SGR colours: no terminfo database is needed, and tmux,
  * screen, xterm and the Linux console all understand this subset.
@@ -12,7 +12,10 @@
  * dB re the mesh line), and dB over the healthy baseline: a component's "db_over_baseline"
  * in the alarm message's diagnosis or an over_baseline alarm rule on that family when the
  * daemon gives one, else the family level minus that of the baseline file (the daemon's
- * [baseline] path or --baseline). Sequence numbers per topic count lost messages. */
+ * [baseline] path or --baseline). The levels messages (every [analysis] levels_interval_s)
+ * give the speed, the operating state and a line of levels per sensor, so those move every
+ * second while the component lines wait for the next analysis block. Sequence numbers per
+ * topic count lost messages. */
 #include <ctype.h>
 #include <errno.h>
 #include <getopt.h>
@@ -42,8 +45,10 @@ static const char usage_text[] =
 	"                     [--server-key FILE --client-key FILE]\n\n"
 	"Live dashboard of a running gearwatchd: machine, input speed, alarm state in colour, one\n"
 	"line per component (sun, each planet, ring) with its sideband-family level in dB re the\n"
-	"mesh line and in dB over the healthy baseline, the last alarms, and the data-gap, drop\n"
-	"and lost-message counters. Fits 80x24; works in tmux and on the Linux console.\n"
+	"mesh line and in dB over the healthy baseline, the levels of each sensor (every second:\n"
+	"rms, peak, crest, kurtosis, velocity), the operating state, the last alarms, and the\n"
+	"data-gap, drop and lost-message counters. Fits 80x24; works in tmux and on the Linux\n"
+	"console.\n"
 	"Keys: q quits, c clears the alarm list.\n\n"
 	"  ENDPOINT           the daemon's publisher (default: [publish] endpoint of the config)\n"
 	"  -c, --config FILE  configuration (default: the installed gearwatch.conf, else\n"
@@ -70,7 +75,14 @@ static const char usage_text[] =
 #define MAX_ALARMS_SHOWN 6
 #define MAX_PLANETS 12
 #define STALE_S 5.0
+#define MAX_LEVEL_SENSORS 4          /* shown; 80x24 keeps room for the alarms */
 
+
+/* The last levels message's line of one sensor. */
+struct level_line {
+	char sensor[40];
+	double rms, peak, crest, kurtosis, velocity;
+};
 
 struct alarm_line {
 	char text[192];
@@ -89,6 +101,10 @@ struct dash {
 	double over_db[3 + MAX_PLANETS]; /* sun, planet family, ring, planet 1..N */
 	double planet_db[MAX_PLANETS];
 	char diag[128];
+	char opstate[16];                /* operating state: levels and status messages */
+	struct level_line level[MAX_LEVEL_SENSORS];
+	int n_level;
+	double level_t;                  /* stream time of the last levels message */
 	json_t *baseline;                /* features object of the healthy baseline, or NULL */
 	json_t *baseline_root;
 	bool over_from_daemon[3];        /* the daemon's own figure wins over the baseline file */
@@ -199,6 +215,53 @@ static void take_common(struct dash *d, const json_t *m, enum gw_topic topic)
 		set_if(&d->dropped_blocks, num_at(m, "ring", "dropped_blocks"));
 		set_if(&d->analysis_dropped, num_at(m, "processing", "dropped_analysis_blocks"));
 		set_if(&d->pub_errors, num_at(m, "publish", "errors"));
+	}
+}
+
+/* The slot of sensor name, a new one while there is room, else NULL. */
+static struct level_line *level_slot(struct dash *d, const char *name, size_t len)
+{
+	for (int i = 0; i < d->n_level; i++)
+		if (strlen(d->level[i].sensor) == len && !strncmp(d->level[i].sensor, name, len))
+			return &d->level[i];
+	if (d->n_level >= MAX_LEVEL_SENSORS || len >= sizeof d->level[0].sensor)
+		return NULL;
+	struct level_line *l = &d->level[d->n_level++];
+
+	snprintf(l->sensor, sizeof l->sensor, "%.*s", (int)len, name);
+	l->rms = l->peak = l->crest = l->kurtosis = l->velocity = NAN;
+	return l;
+}
+
+/* "<sensor>.<level>": rms, peak, crest, kurtosis, velocity_rms */
+static void take_levels(struct dash *d, const json_t *m)
+{
+	const json_t *lv = json_object_get(m, "levels"), *v;
+	const char *k, *op = json_string_value(json_object_get(m, "operating_state"));
+
+	/* the newest speed, unknown included: a stopped shaft must not show the last one */
+	d->rpm = num(m, "rpm");
+	d->level_t = num(m, "stream_time_s");
+	if (op)
+		snprintf(d->opstate, sizeof d->opstate, "%s", op);
+	for (void *it = json_object_iter((json_t *)lv); it && (k = json_object_iter_key(it)) &&
+	     (v = json_object_iter_value(it)); it = json_object_iter_next((json_t *)lv, it)) {
+		const char *dot = strrchr(k, '.');
+		struct level_line *l = dot ? level_slot(d, k, (size_t)(dot - k)) : NULL;
+		const double x = json_is_number(v) ? json_number_value(v) : NAN;
+
+		if (!l)
+			continue;
+		if (!strcmp(dot, ".rms"))
+			l->rms = x;
+		else if (!strcmp(dot, ".peak"))
+			l->peak = x;
+		else if (!strcmp(dot, ".crest"))
+			l->crest = x;
+		else if (!strcmp(dot, ".kurtosis"))
+			l->kurtosis = x;
+		else if (!strcmp(dot, ".velocity_rms"))
+			l->velocity = x;
 	}
 }
 
@@ -362,8 +425,13 @@ static void take_message(struct dash *d, const char *topic, size_t topic_len, co
 	}
 	d->received[t]++;
 	take_common(d, m, t);
+	if (t == GW_TOPIC_STATUS && json_is_string(json_object_get(m, "operating_state")))
+		snprintf(d->opstate, sizeof d->opstate, "%s",
+			 json_string_value(json_object_get(m, "operating_state")));
 	if (t == GW_TOPIC_FEATURES)
 		take_features(d, m);
+	else if (t == GW_TOPIC_LEVELS)
+		take_levels(d, m);
 	else if (t == GW_TOPIC_ALARM)
 		take_alarm(d, m);
 	d->last_msg_mono = mono_s();
@@ -477,7 +545,7 @@ static void rule(struct screen *s)
 	newline(s);
 }
 
-static uint64_t max3(const uint64_t v[GW_TOPIC_COUNT])
+static uint64_t max_of(const uint64_t v[GW_TOPIC_COUNT])
 {
 	uint64_t m = v[0];
 
@@ -485,6 +553,24 @@ static uint64_t max3(const uint64_t v[GW_TOPIC_COUNT])
 		if (v[i] > m)
 			m = v[i];
 	return m;
+}
+
+static uint64_t sum_of(const uint64_t v[GW_TOPIC_COUNT])
+{
+	uint64_t n = 0;
+
+	for (int i = 0; i < GW_TOPIC_COUNT; i++)
+		n += v[i];
+	return n;
+}
+
+/* A level of width columns with 4 significant digits, "-" when unknown. */
+static void put_level(struct screen *s, double v, int width)
+{
+	if (isfinite(v))
+		put(s, " %*.4g", width - 1, v);
+	else
+		put(s, " %*s", width - 1, "-");
 }
 
 /* A counter, or "-" before the daemon has reported it. */
@@ -533,6 +619,8 @@ static void draw(struct dash *d, int cols, int rows)
 		put(s, "  rpm %7.1f", d->rpm);
 	else
 		put(s, "  rpm %7s", "-");
+	if (d->opstate[0])
+		put(s, " %s", d->opstate);
 	if (isfinite(d->block))
 		put(s, "  block %.0f", d->block);
 	if (d->run_state[0])
@@ -571,6 +659,29 @@ static void draw(struct dash *d, int cols, int rows)
 	}
 	rule(s);
 	raw_put(s, "\033[1m");
+	put(s, "%-18s %9s %9s %7s %8s %9s", "levels", "rms m/s2", "peak", "crest", "kurt",
+	    "vel mm/s");
+	plain(s);
+	if (isfinite(d->level_t))
+		put(s, "  t %.1f s", d->level_t);
+	newline(s);
+	if (d->n_level == 0) {
+		put(s, "  (none yet)");
+		newline(s);
+	}
+	for (int i = 0; i < d->n_level; i++) {
+		const struct level_line *l = &d->level[i];
+
+		put(s, "%-18.18s", l->sensor);
+		put_level(s, l->rms, 10);
+		put_level(s, l->peak, 10);
+		put_level(s, l->crest, 8);
+		put_level(s, l->kurtosis, 9);
+		put_level(s, l->velocity, 10);
+		newline(s);
+	}
+	rule(s);
+	raw_put(s, "\033[1m");
 	put(s, "last alarms");
 	plain(s);
 	newline(s);
@@ -590,12 +701,12 @@ static void draw(struct dash *d, int cols, int rows)
 	while (s->row < s->rows - 4)
 		newline(s);
 	rule(s);
-	put(s, "msgs features %llu status %llu alarm %llu  lost %llu  restarts %llu",
+	put(s, "msgs features %llu levels %llu status %llu alarm %llu  lost %llu  restarts %llu",
 	    (unsigned long long)d->received[GW_TOPIC_FEATURES],
+	    (unsigned long long)d->received[GW_TOPIC_LEVELS],
 	    (unsigned long long)d->received[GW_TOPIC_STATUS],
 	    (unsigned long long)d->received[GW_TOPIC_ALARM],
-	    (unsigned long long)d->lost[0] + d->lost[1] + d->lost[2],
-	    (unsigned long long)max3(d->restarts));
+	    (unsigned long long)sum_of(d->lost), (unsigned long long)max_of(d->restarts));
 	newline(s);
 	put(s, "data gaps %s  lost frames %s  xruns %s  dropped blocks %s+%s  tacho -%s +%s",
 	    count_text(d->gaps, cnt[0]), count_text(d->lost_frames, cnt[1]), count_text(d->xruns, cnt[2]),
@@ -747,7 +858,7 @@ static int dash_init(struct dash *d, const struct gw_config *cfg, const struct t
 
 	d->endpoint = endpoint;
 	d->n_planets = cfg->gearbox.n_planets;
-	d->rpm = d->block = d->latency_s = NAN;
+	d->rpm = d->block = d->latency_s = d->level_t = NAN;
 	d->gaps = d->dropped_blocks = d->analysis_dropped = d->lost_frames = d->xruns = NAN;
 	d->tacho_missing = d->tacho_extra = d->pub_errors = NAN;
 	d->state = -1;

@@ -60,4 +60,11 @@ grep -q "^alarm.testrig #1 t=.* danger (changed) \[kurtosis: ring_a.kurtosis=" "
 	fail "alarm line: $(cat "$tmp/sub.out")"
 grep -q "^features.testrig #1 t=5.53s.* rpm=890.0 alarm=danger .* ring_a.crest=" "$tmp/sub.out" ||
 	fail "features line: $(cat "$tmp/sub.out")"
+# levels every second, the speed from the first one, the state once three seconds are in
+grep -q "^levels.testrig #0 t=1.00s rpm=89[0-9].[0-9] unknown alarm=[a-z]* ring_a.rms=[0-9.]* ring_a.peak=" \
+	"$tmp/sub.out" || fail "levels line: $(cat "$tmp/sub.out")"
+grep -q "^levels.testrig #5 t=6.00s rpm=89[0-9].[0-9] steady .* ring_b.velocity_rms=" "$tmp/sub.out" ||
+	fail "levels line 5: $(cat "$tmp/sub.out")"
+grep -q "^status.testrig #[0-9]* t=6.00s stopped (final) rpm=89[0-9].[0-9] steady" "$tmp/sub.out" ||
+	fail "final status line: $(cat "$tmp/sub.out")"
 echo "gearwatch subscribe: OK"

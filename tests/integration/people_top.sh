@@ -1,6 +1,7 @@
 #!/bin/sh
-# gearwatch top under tmux (80x24): it shows a spalled-planet replay's machine, speed and
-# danger state (in red), the component lines, the alarm and the counters, and quits on q.
+# gearwatch top under tmux (80x24): it shows a spalled-planet replay's machine, speed,
+# operating state and danger state (in red), the component lines, the levels of each sensor,
+# the alarm and the counters, and quits on q.
 . tests/integration/lib/common.sh
 
 command -v tmux >/dev/null || fail "tmux is not installed (Debian package tmux)"
@@ -52,7 +53,13 @@ for p in 1 2 3; do grep -Eq "^  planet $p +- +-" "$s" || fail "planet $p line (n
 grep -Eq "^ring +-[0-9]" "$s" || fail "ring line"
 grep -Eq " danger +\(was ok\) ring_a\.kurtosis=10\.[0-9]" "$s" || fail "alarm line"
 [ "$(grep -c "^ [0-9:]\{8\} " "$s")" -eq 1 ] || fail "one alarm change expected"
-grep -Eq "features 4 status [0-9]+ alarm [0-9]+ +lost 0" "$s" || fail "message counters"
+grep -Eq "features 4 levels 12 status [0-9]+ alarm [0-9]+ +lost 0" "$s" || fail "message counters"
+# the levels of the last second, per sensor, and the operating state beside the speed
+grep -Eq "rpm +8(89|90)\.[0-9] steady +block" "$s" || fail "operating state"
+grep -Eq "^levels +rms m/s2 +peak +crest +kurt +vel mm/s +t 12\.0 s" "$s" || fail "levels header"
+for sensor in ring_a ring_b; do
+	grep -Eq "^$sensor +[0-9.]+ +[0-9.]+ +[0-9.]+ +[0-9.]+ +[0-9.]+ *$" "$s" || fail "$sensor levels line"
+done
 grep -Eq "data gaps 0 +lost frames 0 +xruns 0 +dropped blocks 0\+0" "$s" || fail "gap counters"
 # the state in red (SGR 41 background) as tmux renders it
 tm capture-pane -p -e -t gw | grep "state" | grep -q "41m" || fail "danger is not red"
@@ -61,7 +68,7 @@ tm capture-pane -p -e -t gw | grep "state" | grep -q "41m" || fail "danger is no
 rm -rf "$tmp/state"
 gw_daemon_run -l "$tmp/daemon.err" "$tmp/top.conf" ||
 	fail "gearwatchd (second run) exit $?: $(cat "$tmp/daemon.err")"
-wait_screen "features 8 status [0-9]+ alarm [0-9]+ +lost 0 +restarts 1" 5
+wait_screen "features 8 levels 24 status [0-9]+ alarm [0-9]+ +lost 0 +restarts 1" 5
 wait_screen "state +danger" 5
 
 tm send-keys -t gw q
