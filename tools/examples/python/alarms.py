@@ -4,8 +4,8 @@
     /usr/bin/python3 alarms.py [ENDPOINT] [--machine NAME] [--count N] [--timeout S]
 
 ENDPOINT defaults to tcp://127.0.0.1:5790 (the shipped [publish] endpoint). Every message is
-two frames, [topic, JSON]; the topics are alarm.<machine>, features.<machine> and
-status.<machine> (gearwatch-messages(7)). One line per alarm message:
+two frames, [topic, JSON]; the topics are alarm.<machine>, features.<machine>,
+levels.<machine> and status.<machine> (gearwatch-messages(7)). One line per alarm message:
 
     2026-12-14T23:40:00.123Z rig1 danger (was ok) ring_a.kurtosis=7.1 [alert 4, danger 6]
 
