@@ -8,6 +8,7 @@
 
 #include "dsp/kinematics.h"
 #include "dsp/metrics.h"
+#include "dsp/tacho.h"
 
 #define G_MS2 9.80665
 #define VEL_LO_HZ 10.0
@@ -166,20 +167,19 @@ struct gw_levels {
 	struct biquad bq[N_SECTIONS];
 	size_t n_sections;
 	int tacho_channel, max_channel;
-	double hi_v, lo_v, thr_v, hyst_v;
-	double rpm_per_hz;                /* input rpm per tacho pulse per second */
+	/* the speed: the tacho's own validation (tacho.h: strays and missing pulses), on the
+	 * tacho channel alone; its time counts the samples pushed into it, which a gap does not
+	 * rewind, so tacho time = (stream frame + tacho_off) / rate */
+	struct gw_tacho *tacho;
+	uint64_t tacho_pushed;
+	int64_t tacho_off;
+	double rpm_per_rps;               /* input rpm per tacho-shaft revolution per second */
 	double stop_period;               /* frames: a pulse period at stopped_rpm */
-	/* trigger */
-	bool high, have_cand, have_prev;
-	float prev;
-	double cand, last_pulse;          /* stream frames (fractional); last_pulse NaN: none */
-	uint64_t since;                   /* stream frame the trigger (re)started at */
+	uint64_t since;                   /* stream frame the tacho (re)started at */
 	/* the current interval */
 	bool started, gap;
 	uint64_t next_frame;              /* stream frame after the last pushed */
 	uint64_t cur, cur_frames;         /* interval index and frames it holds */
-	uint64_t n_periods;
-	double period_sum;                /* frames */
 	struct gw_opstate_tracker *state;
 	gw_levels_fn on_result;
 	void *user;
@@ -217,8 +217,6 @@ static void start_interval(struct gw_levels *l, uint64_t k)
 {
 	l->cur = k;
 	l->cur_frames = 0;
-	l->n_periods = 0;
-	l->period_sum = 0;
 	for (size_t i = 0; i < l->n_sensors; i++) {
 		gw_metrics_moments_init(&l->s[i].mom);
 		l->s[i].v2_sum = 0;
@@ -281,7 +279,6 @@ int gw_levels_new(const struct gw_rig *rig, double rate_hz, const struct gw_leve
 		l->bq[l->n_sections++] = section(VEL_HI_HZ, rate_hz,
 						 0.5 / cos((2 * k + 1) * M_PI / (2 * ORDER)), false);
 	l->tacho_channel = -1;
-	l->last_pulse = NAN;
 	l->rpm = NAN;
 	if (rig->tacho) {
 		struct gw_kinematics kin;
@@ -302,12 +299,25 @@ int gw_levels_new(const struct gw_rig *rig, double rate_hz, const struct gw_leve
 		l->tacho_channel = rig->tacho->channel;
 		if (l->tacho_channel > l->max_channel)
 			l->max_channel = l->tacho_channel;
-		l->thr_v = rig->tacho->threshold_v;
-		l->hyst_v = rig->tacho->hysteresis_v;
-		l->hi_v = l->thr_v + l->hyst_v;
-		l->lo_v = l->thr_v - l->hyst_v;
-		l->rpm_per_hz = 60.0 / (rig->tacho->pulses_per_rev * tacho_per_input);
-		l->stop_period = rate_hz * l->rpm_per_hz / cfg->stopped_rpm;
+		l->rpm_per_rps = 60.0 / tacho_per_input;
+		l->stop_period = rate_hz * l->rpm_per_rps / rig->tacho->pulses_per_rev /
+				 cfg->stopped_rpm;
+
+		struct gw_tacho_opts to;
+
+		gw_tacho_opts_default(&to);
+		to.rate_hz = rate_hz;
+		to.threshold_v = rig->tacho->threshold_v;
+		to.hysteresis_v = rig->tacho->hysteresis_v;
+		to.pulses_per_rev = rig->tacho->pulses_per_rev;
+		to.ratio = 1;
+		/* slower than stopped_rpm is stopped: a lock then is forgotten */
+		to.timeout_s = 2 * l->stop_period / rate_hz;
+		r = gw_tacho_new(&to, &l->tacho);
+		if (r < 0) {
+			gw_levels_free(l);
+			return r;
+		}
 	}
 	*out = l;
 	return 0;
@@ -318,15 +328,16 @@ void gw_levels_free(struct gw_levels *l)
 	if (!l)
 		return;
 	gw_opstate_free(l->state);
+	gw_tacho_free(l->tacho);
 	free(l);
 }
 
-static void restart_trigger(struct gw_levels *l, uint64_t at)
+static void restart_tacho(struct gw_levels *l, uint64_t at)
 {
-	l->high = false;
-	l->have_cand = false;
-	l->have_prev = false;
-	l->last_pulse = NAN;
+	if (!l->tacho)
+		return;
+	gw_tacho_reset(l->tacho);
+	l->tacho_off = (int64_t)l->tacho_pushed - (int64_t)at;
 	l->since = at;
 }
 
@@ -335,20 +346,8 @@ void gw_levels_gap(struct gw_levels *l)
 	l->gap = true;
 }
 
-static void on_pulse(struct gw_levels *l, double at)
-{
-	const double p = at - l->last_pulse;
-
-	/* a longer period is the shaft below stopped_rpm (or a restart): no measurement */
-	if (isfinite(l->last_pulse) && p > 0 && p <= l->stop_period) {
-		l->n_periods++;
-		l->period_sum += p;
-	}
-	l->last_pulse = at;
-}
-
-/* n frames from stream frame f0, all inside the current interval */
-static void run(struct gw_levels *l, uint64_t f0, const float *x, size_t n, size_t nc)
+/* n frames, all inside the current interval */
+static void run(struct gw_levels *l, const float *x, size_t n, size_t nc)
 {
 	for (size_t i = 0; i < l->n_sensors; i++) {
 		struct sensor *s = &l->s[i];
@@ -389,35 +388,34 @@ static void run(struct gw_levels *l, uint64_t f0, const float *x, size_t n, size
 		s->a_prev = a_prev;
 		s->v = vel;
 	}
-	if (l->tacho_channel >= 0) {
-		const float thr = (float)l->thr_v, hi = (float)l->hi_v, lo = (float)l->lo_v;
-		const float *p = x + l->tacho_channel;
-
-		for (size_t j = 0; j < n; j++) {
-			const float v = p[j * nc];
-			const uint64_t f = f0 + j;
-
-			if (!l->high) {
-				if (l->have_prev && l->prev < thr && v >= thr) {
-					l->cand = (double)(f - 1) + (double)(thr - l->prev) /
-								    (double)(v - l->prev);
-					l->have_cand = true;
-				}
-				if (v > hi || (l->hyst_v == 0 && v >= thr)) {
-					l->high = true;
-					if (l->have_cand)
-						on_pulse(l, l->cand);
-					l->have_cand = false;
-				}
-			} else if (v < lo || (l->hyst_v == 0 && v < thr)) {
-				l->high = false;
-				l->have_cand = false;
-			}
-			l->prev = v;
-			l->have_prev = true;
-		}
+	if (l->tacho) {
+		gw_tacho_push(l->tacho, x + l->tacho_channel, n, nc);
+		l->tacho_pushed += n;
 	}
 	l->cur_frames += n;
+}
+
+/* The mean speed between two accepted pulses about an interval apart, the later one the
+ * latest before the interval's end (stream frame end): the angle at a pulse is exact and
+ * known once the next pulse confirms it, so this lags the interval's end by one or two
+ * pulse periods. NaN before the tacho has locked or while it has one pulse. */
+static double interval_rpm(struct gw_levels *l, uint64_t end)
+{
+	const double len = (double)l->n_frames / l->rate_hz;
+	const double t_end = (double)((int64_t)end + l->tacho_off) / l->rate_hz;
+	double tb, thb, ta, tha;
+	uint64_t k = 0;
+
+	while (gw_tacho_knot(l->tacho, k, &tb, &thb) == 0 && tb > t_end)
+		k++;
+	if (gw_tacho_knot(l->tacho, k, &tb, &thb) < 0 || gw_tacho_knot(l->tacho, ++k, &ta, &tha) < 0)
+		return NAN;
+	/* back to the pulse an interval before (or the oldest kept since the lock) */
+	for (double t, th; tb - ta < len && gw_tacho_knot(l->tacho, k + 1, &t, &th) == 0; k++) {
+		ta = t;
+		tha = th;
+	}
+	return l->rpm_per_rps * (thb - tha) / (tb - ta);
 }
 
 static void finish_interval(struct gw_levels *l)
@@ -450,11 +448,12 @@ static void finish_interval(struct gw_levels *l)
 		v[4].value = o->velocity_rms_mm_s;
 	}
 	r.rpm = NAN;
-	if (l->tacho_channel >= 0) {
-		if (l->n_periods)
-			r.rpm = l->rpm_per_hz * (double)l->n_periods / (l->period_sum / l->rate_hz);
-		const double quiet = isfinite(l->last_pulse) ? (double)end - l->last_pulse
-							     : (double)(end - l->since);
+	if (l->tacho) {
+		r.rpm = interval_rpm(l, end);
+		const double last = gw_tacho_last_pulse(l->tacho);
+		const double quiet = isfinite(last)
+			? (double)((int64_t)end + l->tacho_off) - last * l->rate_hz
+			: (double)(end - l->since);
 
 		no_pulse = quiet > l->stop_period;
 	}
@@ -482,7 +481,7 @@ int gw_levels_push(struct gw_levels *l, uint64_t first_frame, const float *x, si
 		if (!l->started || back || first_frame >= (l->cur + 1) * n)
 			start_interval(l, first_frame / n);
 		restart_filters(l);
-		restart_trigger(l, first_frame);
+		restart_tacho(l, first_frame);
 		if (l->started)
 			gw_opstate_reset(l->state);
 		l->started = true;
@@ -494,7 +493,7 @@ int gw_levels_push(struct gw_levels *l, uint64_t first_frame, const float *x, si
 		const uint64_t end = (l->cur + 1) * n;
 		const size_t take = end - f < frames ? (size_t)(end - f) : frames;
 
-		run(l, f, x, take, n_channels);
+		run(l, x, take, n_channels);
 		x += take * n_channels;
 		f += take;
 		frames -= take;

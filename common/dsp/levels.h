@@ -22,11 +22,12 @@
  * filters); they start from rest at the first frame and after a gap, so the half second
  * after either carries the high-pass's settling.
  *
- * Speed: rising edges of the tacho channel through threshold_v +/- hysteresis_v (the trigger
- * of tacho.h, sub-sample time), converted to the input shaft with the gearbox ratio. rpm is
- * the mean over the pulse periods that end in the interval (the first one begins at the last
- * pulse before it); a period longer than the one at stopped_rpm is not a measurement (the
- * shaft was below stopped_rpm). NaN when no usable period ends in the interval.
+ * Speed: the tacho channel through a tracker of its own (tacho.h: the same trigger, stray
+ * pulses dropped, missing ones filled), converted to the input shaft with the gearbox ratio.
+ * rpm is the mean speed between two accepted pulses about an interval apart, the later one
+ * the latest before the interval's end (a pulse is accepted once the next one confirms it,
+ * so this lags the end by one to two pulse periods); the tracker forgets a lock after two
+ * periods at stopped_rpm without a pulse. NaN before it has locked (four pulses).
  *
  * Operating state (gw_opstate), from the rpm of the last M = max(2, round(state_dwell_s /
  * interval_s)) intervals, the current one included:

@@ -34,6 +34,7 @@ struct gw_tacho {
 	double wait[CANDS];
 	int nwait;
 	double last_time_s;      /* latest time seen, for the timeout */
+	double last_pulse_s;     /* latest pulse received since the reset, NaN: none */
 	/* the curve: knots [tail, head) */
 	double kt[KNOTS], kth[KNOTS], km[KNOTS];
 	uint64_t head, tail, cursor;
@@ -62,6 +63,7 @@ int gw_tacho_new(const struct gw_tacho_opts *o, struct gw_tacho **out)
 	t->o = *o;
 	t->rev_per_pulse = o->ratio / o->pulses_per_rev;
 	t->high = true;
+	t->last_pulse_s = NAN;
 	*out = t;
 	return 0;
 }
@@ -78,6 +80,7 @@ void gw_tacho_reset(struct gw_tacho *t)
 	t->locked = false;
 	t->npre = 0;
 	t->nwait = 0;
+	t->last_pulse_s = NAN;
 	t->head = t->tail = t->cursor = 0;
 	t->epoch++;
 }
@@ -181,6 +184,7 @@ static void relock(struct gw_tacho *t, double tp)
 
 	memcpy(c, t->wait, (size_t)n * sizeof c[0]);
 	gw_tacho_reset(t);
+	t->last_pulse_s = tp;
 	for (int i = 0; i < n; i++)
 		try_lock(t, c[i]);
 	try_lock(t, tp);
@@ -191,6 +195,7 @@ static void on_pulse(struct gw_tacho *t, double tp)
 	t->st.pulses++;
 	if (t->locked && tp - t->t_last > t->o.timeout_s)
 		gw_tacho_reset(t);
+	t->last_pulse_s = tp;
 	if (t->npre && tp - t->pre[t->npre - 1] > t->o.timeout_s)
 		t->npre = 0;
 	if (tp > t->last_time_s)
@@ -456,4 +461,20 @@ void gw_tacho_release(struct gw_tacho *t, double t_s)
 void gw_tacho_stats(const struct gw_tacho *t, struct gw_tacho_stats *s)
 {
 	*s = t->st;
+}
+
+double gw_tacho_last_pulse(const struct gw_tacho *t)
+{
+	return t->last_pulse_s;
+}
+
+int gw_tacho_knot(const struct gw_tacho *t, uint64_t back, double *t_s, double *revs)
+{
+	if (t->head < 2 || back >= t->head - t->tail)
+		return -EAGAIN;
+	const uint64_t i = (t->head - 1 - back) & KMASK;
+
+	*t_s = t->kt[i];
+	*revs = t->kth[i];
+	return 0;
 }

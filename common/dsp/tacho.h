@@ -94,4 +94,14 @@ void gw_tacho_release(struct gw_tacho *t, double t_s);
 
 void gw_tacho_stats(const struct gw_tacho *t, struct gw_tacho_stats *s);
 
+/* The back-th latest accepted pulse (0: the latest; filled ones included): its time and the
+ * reference angle there, exact (the curve passes through it) and known one pulse behind the
+ * newest, before the curve's end slope is: for a mean speed between two pulses. -EAGAIN
+ * when there is no such pulse (not locked, or back beyond those kept). */
+int gw_tacho_knot(const struct gw_tacho *t, uint64_t back, double *t_s, double *revs);
+
+/* The time of the latest pulse received (accepted, waiting or extra) since the last reset;
+ * NaN when none. */
+double gw_tacho_last_pulse(const struct gw_tacho *t);
+
 #endif

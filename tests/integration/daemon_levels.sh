@@ -118,10 +118,18 @@ rate, frames, _ = reference(tmp + "/ramp.wav", (101.3, 98.68), 12800)
 assert len(lv) == frames // 12800 == 12, (len(lv), frames)
 for k, m in enumerate(lv):
     assert m["stream_time_s"] == (k + 1) * 0.5 and m["interval_s"] == 0.5, m
-    # 100 rpm/s: the mean over the pulse periods ending in the interval, about its middle
-    assert abs(m["rpm"] - (300 + 100 * (k + 0.5) * 0.5)) < 15, (k, m["rpm"])
+    # 100 rpm/s: the mean between two pulses an interval apart, the later one within two
+    # periods (0.4 s at 300 rpm, one pulse a revolution) before the end: between the speed
+    # an interval and two periods before the end and the speed half an interval before it.
+    # The tacho locks on four pulses and confirms with a fifth: nothing in the first second.
+    end = m["stream_time_s"]
+    if end <= 1.0:
+        continue
+    assert 300 + 100 * (end - 0.5 - 0.4) < m["rpm"] < 300 + 100 * (end - 0.25), (k, m["rpm"])
 states = [m["operating_state"] for m in lv]
-assert states[:5] == ["unknown"] * 5 and set(states[5:]) == {"runup"}, states
+# unknown until the dwell (3 s, 6 intervals) holds rpm values, the first one after 1 s
+first = states.index("runup") if "runup" in states else len(states)
+assert 5 <= first <= 7 and set(states[:first]) == {"unknown"} and set(states[first:]) == {"runup"}, states
 PYEOF
 
 # paced: the status carries the speed and the state before the first block (2.7 s) ends

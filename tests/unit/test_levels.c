@@ -269,10 +269,16 @@ static void test_boundaries(void **state)
 		assert_memory_equal(one.values[k], cut.values[k], sizeof one.values[k]);
 		assert_true(one.r[k].rpm == cut.r[k].rpm);
 		assert_int_equal(one.r[k].state, cut.r[k].state);
-		/* the ramp of 600 -> 1200 rpm over 3.3 s (182 rpm/s): the mean over the pulse
-		 * periods that end in the interval, which start up to one period (50 ms at 600
-		 * rpm and 2 pulses per revolution) before it */
-		assert_float_equal(one.r[k].rpm, sig_rpm(&s, (k + 0.5) * 0.3), 10);
+		/* the ramp of 600 -> 1200 rpm over 3.3 s (182 rpm/s): the mean between two
+		 * pulses an interval apart, the later one within two periods (50 ms at 600 rpm
+		 * and 2 pulses per revolution) before the interval's end; the first interval
+		 * ends before the tacho has locked and confirmed */
+		const double t_end = one.r[k].t_end_s;
+
+		if (k == 0)
+			continue;
+		assert_true(one.r[k].rpm > sig_rpm(&s, t_end - 0.3 - 0.1) &&
+			    one.r[k].rpm < sig_rpm(&s, t_end - 0.3 / 2));
 	}
 	gw_levels_free(a);
 	gw_levels_free(b);
@@ -380,6 +386,57 @@ static void test_rpm(void **state)
 	free(x);
 }
 
+/* A field tacho at a steady 890 rpm, one pulse a revolution: 5 % of the pulses missing and
+ * 2 % strays anywhere in the low half of the period (up to 0.04 of a period before the real
+ * pulse). The speed comes from the tacho's validation, so every interval still reads 890 rpm
+ * within 0.1 % and the state stays steady (counting pulses would read 7 % high with one
+ * stray in a second). */
+static void test_rpm_field_tacho(void **state)
+{
+	struct gw_config cfg;
+	struct got g;
+	struct sig s = { .fs = 8000, .rpm0 = 890, .rpm1 = 890, .dur_s = 20, .ppr = 1 };
+	size_t n;
+	float *x = sig_render(&s, &n);
+	uint64_t rng = 4242;
+	long last_missing = -2;
+	int n_miss = 0, n_stray = 0;
+
+	(void)state;
+	for (long p = 2; p < (long)sig_theta_in(&s, s.dur_s) - 1; p++) {
+		const double u = sig_uniform(&rng), at = 0.52 + 0.44 * sig_uniform(&rng);
+
+		for (size_t i = 0; i < n; i++) {
+			const double ph = sig_theta_in(&s, (double)i / s.fs);
+
+			if (u < 0.05 && last_missing != p - 1 && ph >= (double)p && ph < p + 0.5)
+				x[2 * i + 1] = (float)0.0;
+			else if (u >= 0.05 && u < 0.07 && ph >= p + at && ph < p + at + 0.02)
+				x[2 * i + 1] = (float)5.0;
+		}
+		if (u < 0.05 && last_missing != p - 1) {
+			last_missing = p;
+			n_miss++;
+		} else if (u >= 0.05 && u < 0.07) {
+			n_stray++;
+		}
+	}
+	assert_true(n_miss > 5 && n_stray > 2);
+	sig_config(&cfg, 1);
+	struct gw_levels *l = make(&cfg, s.fs, NULL, &g);
+
+	assert_int_equal(gw_levels_push(l, 0, x, n, 2), 0);
+	assert_int_equal(g.n, 20);
+	for (size_t k = 1; k < g.n; k++) {
+		if (!(fabs(g.r[k].rpm - 890) < 0.89))
+			fail_msg("interval %zu: %.3f rpm", k, g.r[k].rpm);
+		if (k >= 3)
+			assert_int_equal(g.r[k].state, GW_OPSTATE_STEADY);
+	}
+	gw_levels_free(l);
+	free(x);
+}
+
 /* The classifier on rpm series of 1 s intervals (defaults: stopped < 60 rpm, steady within
  * 2 % over 3 s, ramps from 20 rpm/s). */
 static enum gw_opstate feed(struct gw_opstate_tracker *t, double (*rpm)(double), int n)
@@ -477,6 +534,7 @@ int main(void)
 		cmocka_unit_test(test_boundaries),
 		cmocka_unit_test(test_gap),
 		cmocka_unit_test(test_rpm),
+		cmocka_unit_test(test_rpm_field_tacho),
 		cmocka_unit_test(test_opstate),
 		cmocka_unit_test(test_cfg_check),
 	};
