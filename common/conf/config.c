@@ -125,6 +125,7 @@ static const struct key_desc keys[] = {
 	/* analysis keys (issue 4) */
 	{ SEC_ANALYSIS, "reference", KEY_SHAFT, AN(reference), 0, 0, 0, false },
 	{ SEC_ANALYSIS, "block_carrier_revs", KEY_DOUBLE, AN(block_carrier_revs), 0, 2, 10000, false },
+	{ SEC_ANALYSIS, "block_hop_carrier_revs", KEY_DOUBLE, AN(block_hop_carrier_revs), 0, 0, 10000, false },
 	{ SEC_ANALYSIS, "max_order", KEY_DOUBLE, AN(max_order), 0, 0, 10000, false },
 	{ SEC_ANALYSIS, "samples_per_rev", KEY_INT, AN(samples_per_rev), 0, 0, 65536, false },
 	{ SEC_ANALYSIS, "mesh_harmonics", KEY_INT, AN(mesh_harmonics), 0, 1, 4, false },

@@ -17,16 +17,28 @@
 #define VEL_LO_HZ 10.0
 #define VEL_HI_HZ 1000.0
 #define FEATS_PER_ACCEL 48
+#define MAX_SEGMENTS 16      /* hops per block at most: each keeps a frequency spectrum */
 #define N_GLOBAL_FEATS 8
+
+/* What the time domain gives per hop of a block (a block is its last n_seg hops): the
+ * moments, the velocity frames completed in it and their power spectrum. */
+struct seg_acc {
+	struct gw_metrics_moments mom;
+	double vel_ms_sum, *freq_pow;
+	size_t vel_frames;
+};
 
 struct accel {
 	const struct gw_sensor_cfg *cfg;
 	double scale;                    /* volts -> m/s^2 */
+	struct seg_acc seg[MAX_SEGMENTS];
+	/* the block's totals over its hops, as accel_block reads them */
 	struct gw_metrics_moments mom;
-	float *vframe;
-	size_t vfill;
 	double vel_ms_sum, *freq_pow;
 	size_t vel_frames;
+	float *vframe;
+	size_t vfill;
+	float *ring;                     /* the last block_len angle samples (n_seg > 1) */
 	double res_var_sum;              /* NA4's running average */
 	size_t res_var_n;
 	float *block;
@@ -47,6 +59,7 @@ struct gw_analysis {
 	int spr, spr_c;                  /* reference and carrier-TSA samples per revolution */
 	double max_order;
 	size_t block_revs, block_len, carrier_revs, map_len;
+	size_t n_seg, hop_len;           /* hops per block, angle samples per hop */
 	size_t n_accel;
 	int map[GW_MAX_SENSORS];
 	int tacho_channel, max_channel;
@@ -66,9 +79,12 @@ struct gw_analysis {
 	size_t map_fill;
 	double map_t0;
 	uint64_t pushed;
-	size_t fill;
+	size_t fill;                     /* angle samples of the block so far (<= block_len) */
+	size_t seg_fill, cur_seg, n_done; /* of the current hop; its slot; hops complete */
+	size_t wpos;                     /* next slot of the ring */
 	uint64_t consumed;
 	double t_start, rps_min, rps_max;
+	double seg_t0[MAX_SEGMENTS], seg_rmin[MAX_SEGMENTS], seg_rmax[MAX_SEGMENTS];
 	uint64_t block_seq, gaps, dropped;
 	struct gw_accel_result results[GW_MAX_SENSORS];
 	struct gw_feature *feat;
@@ -80,6 +96,7 @@ void gw_analysis_opts_default(struct gw_analysis_opts *o, const struct gw_analys
 	memset(o, 0, sizeof *o);
 	o->ref = GW_SHAFT_CARRIER;
 	o->block_carrier_revs = 48;
+	o->block_hop_carrier_revs = 0;
 	o->n_mesh_harmonics = 3;
 	o->n_sidebands = 3;
 	o->tacho = GW_TACHO_ANALOG;
@@ -87,6 +104,7 @@ void gw_analysis_opts_default(struct gw_analysis_opts *o, const struct gw_analys
 	if (c) {
 		o->ref = c->reference;
 		o->block_carrier_revs = c->block_carrier_revs;
+		o->block_hop_carrier_revs = c->block_hop_carrier_revs;
 		o->max_order = c->max_order;
 		o->samples_per_rev = c->samples_per_rev;
 		o->n_mesh_harmonics = c->mesh_harmonics;
@@ -107,6 +125,16 @@ int gw_analysis_cfg_check(const struct gw_analysis_cfg *c, struct gw_check *ck)
 	if (spr && c->max_order > 0.45 * spr)
 		return gw_check_fail(ck, order_keys, "max_order %g needs samples_per_rev >= %g",
 				     c->max_order, c->max_order / 0.45);
+	if (c->block_hop_carrier_revs > 0) {
+		static const char *const hop_keys[] = { "block_carrier_revs",
+							"block_hop_carrier_revs", NULL };
+		const double k = c->block_carrier_revs / c->block_hop_carrier_revs;
+
+		if (!(fabs(k - round(k)) < 1e-9 && k >= 1 && k <= MAX_SEGMENTS))
+			return gw_check_fail(ck, hop_keys, "block_carrier_revs %g must be 1 to %d "
+					     "times block_hop_carrier_revs %g", c->block_carrier_revs,
+					     MAX_SEGMENTS, c->block_hop_carrier_revs);
+	}
 	return gw_levels_cfg_check(&c->levels, ck);
 }
 
@@ -128,6 +156,9 @@ void gw_analysis_free(struct gw_analysis *a)
 
 		free(c->vframe);
 		free(c->freq_pow);
+		for (size_t k = 0; k < MAX_SEGMENTS; k++)
+			free(c->seg[k].freq_pow);
+		free(c->ring);
 		free(c->block);
 		free(c->order_amp);
 		free(c->order_rect);
@@ -209,6 +240,14 @@ int gw_analysis_new(const struct gw_rig *rig, double rate_hz,
 	a->block_len = a->block_revs * (size_t)a->spr;
 	a->carrier_revs = (size_t)floor((double)a->block_revs * a->carrier_per_ref + 1e-9);
 	a->map_len = (size_t)lround(opts->map_revs * a->spr);
+	a->n_seg = opts->block_hop_carrier_revs > 0
+			   ? (size_t)lround(opts->block_carrier_revs / opts->block_hop_carrier_revs)
+			   : 1;
+	if (a->n_seg < 1 || a->n_seg > MAX_SEGMENTS || a->block_len % a->n_seg) {
+		r = -EINVAL;
+		goto fail;
+	}
+	a->hop_len = a->block_len / a->n_seg;
 	a->n_accel = rig->n_sensors;
 	a->max_channel = -1;
 	for (size_t i = 0; i < a->n_accel; i++) {
@@ -255,6 +294,13 @@ int gw_analysis_new(const struct gw_rig *rig, double rate_hz,
 
 		c->vframe = malloc(VFRAME * sizeof(float));
 		c->freq_pow = calloc(vb, sizeof(double));
+		for (size_t k = 0; k < a->n_seg; k++) {
+			c->seg[k].freq_pow = calloc(vb, sizeof(double));
+			if (!c->seg[k].freq_pow)
+				goto fail;
+		}
+		if (a->n_seg > 1 && !(c->ring = malloc(a->block_len * sizeof(float))))
+			goto fail;
 		c->freq_amp = calloc(vb, sizeof(double));
 		c->block = malloc(a->block_len * sizeof(float));
 		c->order_amp = calloc(nb, sizeof(double));
@@ -317,18 +363,30 @@ double gw_analysis_max_order(const struct gw_analysis *a)
 	return a->max_order;
 }
 
-static void start_block(struct gw_analysis *a)
+/* A hop begins: its slot (the oldest hop's, when the block is full) starts empty. Velocity
+ * frames do not straddle hops, so that a block is the same whatever came before it. */
+static void start_seg(struct gw_analysis *a)
 {
 	for (size_t i = 0; i < a->n_accel; i++) {
-		struct accel *c = &a->acc[i];
+		struct seg_acc *g = &a->acc[i].seg[a->cur_seg];
 
-		gw_metrics_moments_init(&c->mom);
-		c->vfill = 0;
-		c->vel_ms_sum = 0;
-		c->vel_frames = 0;
-		memset(c->freq_pow, 0, (VFRAME / 2 + 1) * sizeof(double));
+		gw_metrics_moments_init(&g->mom);
+		g->vel_ms_sum = 0;
+		g->vel_frames = 0;
+		memset(g->freq_pow, 0, (VFRAME / 2 + 1) * sizeof(double));
+		a->acc[i].vfill = 0;
 	}
+	a->seg_fill = 0;
+}
+
+/* Nothing of a block yet (the start, a new tacho epoch, a gap). */
+static void start_block(struct gw_analysis *a)
+{
 	a->fill = 0;
+	a->cur_seg = 0;
+	a->n_done = 0;
+	a->wpos = 0;
+	start_seg(a);
 }
 
 /* Velocity RMS in the ISO band from one Hann frame: with periodic Hann, the mean square of a
@@ -337,22 +395,23 @@ static void velocity_frame(struct gw_analysis *a, struct accel *c)
 {
 	const size_t vb = VFRAME / 2 + 1;
 	const double df = a->rate_hz / VFRAME;
+	struct seg_acc *g = &c->seg[a->cur_seg];
 	double ms = 0;
 
 	gw_ospec_amplitude(a->vspec, c->vframe, a->vamp);
 	for (size_t i = 1; i < vb; i++) {
 		double f = (double)i * df, v = a->vamp[i] * c->scale;
 
-		c->freq_pow[i] += v * v;
+		g->freq_pow[i] += v * v;
 		if (f >= VEL_LO_HZ && f <= VEL_HI_HZ) {
 			double vel = v / (2 * M_PI * f);
 
 			ms += vel * vel / 3;
 		}
 	}
-	c->freq_pow[0] += a->vamp[0] * c->scale * a->vamp[0] * c->scale;
-	c->vel_ms_sum += ms;
-	c->vel_frames++;
+	g->freq_pow[0] += a->vamp[0] * c->scale * a->vamp[0] * c->scale;
+	g->vel_ms_sum += ms;
+	g->vel_frames++;
 }
 
 static void consume(struct gw_analysis *a, uint64_t to)
@@ -367,7 +426,7 @@ static void consume(struct gw_analysis *a, uint64_t to)
 			continue;
 		size_t n = (size_t)(to - a->consumed);
 
-		gw_metrics_moments_add(&c->mom, p, n);
+		gw_metrics_moments_add(&c->seg[a->cur_seg].mom, p, n);
 		while (n) {
 			size_t take = VFRAME - c->vfill < n ? VFRAME - c->vfill : n;
 
@@ -552,10 +611,50 @@ static void accel_features(struct gw_analysis *a, const struct accel *c)
 	}
 }
 
+/* The block's totals from its n_seg hops, and its angle samples in order in c->block. */
+static void gather_block(struct gw_analysis *a)
+{
+	const size_t vb = VFRAME / 2 + 1, first = (a->cur_seg + 1) % a->n_seg;
+
+	a->t_start = a->seg_t0[first];
+	a->rps_min = a->seg_rmin[first];
+	a->rps_max = a->seg_rmax[first];
+	for (size_t k = 0; k < a->n_seg; k++) {
+		if (a->seg_rmin[k] < a->rps_min)
+			a->rps_min = a->seg_rmin[k];
+		if (a->seg_rmax[k] > a->rps_max)
+			a->rps_max = a->seg_rmax[k];
+	}
+	for (size_t i = 0; i < a->n_accel; i++) {
+		struct accel *c = &a->acc[i];
+
+		gw_metrics_moments_init(&c->mom);
+		c->vel_ms_sum = 0;
+		c->vel_frames = 0;
+		memset(c->freq_pow, 0, vb * sizeof(double));
+		for (size_t k = 0; k < a->n_seg; k++) {
+			const struct seg_acc *g = &c->seg[k];
+
+			gw_metrics_moments_merge(&c->mom, &g->mom);
+			c->vel_ms_sum += g->vel_ms_sum;
+			c->vel_frames += g->vel_frames;
+			for (size_t b = 0; b < vb; b++)
+				c->freq_pow[b] += g->freq_pow[b];
+		}
+		if (c->ring) {
+			/* the oldest sample is at wpos */
+			memcpy(c->block, c->ring + a->wpos, (a->block_len - a->wpos) * sizeof(float));
+			memcpy(c->block + (a->block_len - a->wpos), c->ring, a->wpos * sizeof(float));
+		}
+	}
+}
+
 static void finish_block(struct gw_analysis *a, double t_end)
 {
 	struct gw_analysis_result res;
 	const double k60 = 60 * a->input_per_ref;
+
+	gather_block(a);
 
 	memset(&res, 0, sizeof res);
 	res.block = a->block_seq++;
@@ -617,6 +716,12 @@ static void map_sample(struct gw_analysis *a, float v, double t_s)
 	a->map_fill = 0;
 }
 
+/* Angle samples that no result has covered yet: a block being built, or a hop after one. */
+static bool partial(const struct gw_analysis *a)
+{
+	return a->seg_fill || (a->n_done && a->n_done < a->n_seg);
+}
+
 static void drain(struct gw_analysis *a)
 {
 	size_t n;
@@ -627,28 +732,46 @@ static void drain(struct gw_analysis *a)
 
 			if (cs->k == 0) {
 				/* a new epoch: whatever was being built is lost */
-				if (a->fill)
+				if (partial(a))
 					a->dropped++;
 				start_block(a);
 				a->map_fill = 0;
 				a->consumed = cs->consumed;
 			}
-			if (a->fill == 0) {
-				a->t_start = cs->t_s;
-				a->rps_min = a->rps_max = cs->rev_per_s;
+			if (a->seg_fill == 0) {
+				a->seg_t0[a->cur_seg] = cs->t_s;
+				a->seg_rmin[a->cur_seg] = a->seg_rmax[a->cur_seg] = cs->rev_per_s;
 			}
 			consume(a, cs->consumed);
-			for (size_t i = 0; i < a->n_accel; i++)
-				a->acc[i].block[a->fill] =
-					(float)(a->ybuf[s * a->n_accel + i] * a->acc[i].scale);
-			map_sample(a, a->acc[0].block[a->fill], cs->t_s);
-			if (cs->rev_per_s < a->rps_min)
-				a->rps_min = cs->rev_per_s;
-			if (cs->rev_per_s > a->rps_max)
-				a->rps_max = cs->rev_per_s;
-			if (++a->fill == a->block_len) {
+			const size_t at = a->n_seg > 1 ? a->wpos : a->fill;
+
+			for (size_t i = 0; i < a->n_accel; i++) {
+				struct accel *c = &a->acc[i];
+
+				(c->ring ? c->ring : c->block)[at] =
+					(float)(a->ybuf[s * a->n_accel + i] * c->scale);
+			}
+			map_sample(a, (a->acc[0].ring ? a->acc[0].ring : a->acc[0].block)[at],
+				   cs->t_s);
+			if (cs->rev_per_s < a->seg_rmin[a->cur_seg])
+				a->seg_rmin[a->cur_seg] = cs->rev_per_s;
+			if (cs->rev_per_s > a->seg_rmax[a->cur_seg])
+				a->seg_rmax[a->cur_seg] = cs->rev_per_s;
+			a->wpos = (a->wpos + 1) % a->block_len;
+			if (a->fill < a->block_len)
+				a->fill++;
+			if (++a->seg_fill < a->hop_len)
+				continue;
+			/* a hop complete: a block once n_seg of them are */
+			if (a->n_done < a->n_seg)
+				a->n_done++;
+			if (a->n_done == a->n_seg)
 				finish_block(a, cs->t_s);
+			if (a->n_seg == 1) {
 				start_block(a);
+			} else {
+				a->cur_seg = (a->cur_seg + 1) % a->n_seg;
+				start_seg(a);
 			}
 		}
 	}
@@ -698,7 +821,7 @@ void gw_analysis_gap(struct gw_analysis *a)
 	drain(a);
 	gw_tacho_reset(a->tacho);
 	gw_cot_reset(a->cot);
-	if (a->fill)
+	if (partial(a))
 		a->dropped++;
 	start_block(a);
 	a->map_fill = 0;

@@ -3,7 +3,8 @@
  * Frames of interleaved volts go in (gw_analysis_push); the tacho channel (or external pulse
  * times / encoder angles) gives the shaft angle; every accelerometer is order-tracked to
  * samples_per_rev samples per revolution of the reference shaft; every block_carrier_revs
- * carrier revolutions one gw_analysis_result comes out through opts.on_result, synchronously,
+ * carrier revolutions (every block_hop_carrier_revs when set: overlapping blocks, each the
+ * last block_carrier_revs) one gw_analysis_result comes out through opts.on_result, synchronously,
  * from inside gw_analysis_push (the result and everything it points to are valid only during
  * the callback). Accelerometer volts become m/s^2 with the config's sensitivity_mv_per_g
  * (1 g = 9.80665 m/s^2).
@@ -52,6 +53,7 @@ enum gw_tacho_source { GW_TACHO_ANALOG, GW_TACHO_EXTERNAL };
 struct gw_analysis_cfg {
 	enum gw_shaft reference;      /* order-domain reference shaft */
 	double block_carrier_revs;    /* carrier revolutions per analysis block */
+	double block_hop_carrier_revs; /* a block every so many (0: block_carrier_revs) */
 	double max_order;             /* highest analysed order of the reference (0: auto) */
 	int samples_per_rev;          /* power of two (0: auto) */
 	int mesh_harmonics;
@@ -63,6 +65,9 @@ struct gw_analysis_cfg {
 struct gw_analysis_opts {
 	enum gw_shaft ref;          /* reference shaft of the order domain; default carrier */
 	double block_carrier_revs;  /* carrier revolutions per analysis block; default 48 */
+	double block_hop_carrier_revs; /* a block every so many carrier revolutions, each the
+				     * last block_carrier_revs (a whole fraction of it, 1/1 to
+				     * 1/16); 0: blocks end to end */
 	double max_order;           /* highest analysed order of ref; 0: 200 carrier orders
 				     * (3 mesh harmonics and sidebands) in ref orders */
 	int samples_per_rev;        /* of ref, power of two; 0: smallest >= 2.5 max_order */

@@ -82,6 +82,26 @@ top = max(o, key=lambda r: r[1])
 assert abs(top[0] - 65) < 0.01 and abs(top[1] - 1.5) < 0.03, top
 PY
 
+# overlapping blocks from the configuration: a block every half block, each of a whole one
+cp etc/gearwatch.conf "$tmp/hop.conf"
+conf_set "$tmp/hop.conf" analysis block_carrier_revs 8
+"$gw" analyze "$tmp/runup.wav" --config "$tmp/hop.conf" --json > "$tmp/end.json" ||
+	fail "analyze, 8-revolution blocks, exited $?"
+conf_set "$tmp/hop.conf" analysis block_hop_carrier_revs 4
+"$gw" analyze "$tmp/runup.wav" --config "$tmp/hop.conf" --json > "$tmp/hop.json" ||
+	fail "analyze, 8-revolution blocks every 4, exited $?"
+/usr/bin/python3 - "$tmp/end.json" "$tmp/hop.json" <<'PY'
+import json, sys
+end, hop = (json.load(open(p))["block_list"] for p in sys.argv[1:])
+assert len(end) >= 2 and len(hop) in (2 * len(end) - 1, 2 * len(end)), (len(end), len(hop))
+for k, b in enumerate(end):
+    assert hop[2 * k]["t_start_s"] == b["t_start_s"] and hop[2 * k]["t_end_s"] == b["t_end_s"], (k, b, hop[2 * k])
+PY
+conf_set "$tmp/hop.conf" analysis block_hop_carrier_revs 3
+"$gw" analyze "$tmp/runup.wav" --config "$tmp/hop.conf" > /dev/null 2> "$tmp/err" &&
+	fail "a hop of 3 in 8 revolutions was taken"
+grep -q "block_hop_carrier_revs" "$tmp/err" || fail "the hop's refusal: $(cat "$tmp/err")"
+
 # usage and input errors: status 2 for usage, 1 for input, with the offending name
 set +e
 "$gw" analyze > /dev/null 2> "$tmp/err"; [ $? -eq 2 ] || fail "no FILE: want status 2"

@@ -271,6 +271,131 @@ static void test_block_invariance(void **state)
 	}
 }
 
+/* Every block of a run, for the overlap test. */
+#define MAX_BLOCKS 16
+struct blocks {
+	size_t n;
+	double t_start[MAX_BLOCKS], t_end[MAX_BLOCKS], rpm[MAX_BLOCKS];
+	size_t n_feat;
+	struct gw_feature feat[MAX_BLOCKS][MAX_FEATS];
+	double order_amp65[MAX_BLOCKS];
+};
+
+static void on_block(const struct gw_analysis_result *r, void *user)
+{
+	struct blocks *b = user;
+
+	assert_true(b->n < MAX_BLOCKS);
+	b->t_start[b->n] = r->t_start_s;
+	b->t_end[b->n] = r->t_end_s;
+	b->rpm[b->n] = r->rpm_mean;
+	b->n_feat = r->n_features < MAX_FEATS ? r->n_features : MAX_FEATS;
+	memcpy(b->feat[b->n], r->features, b->n_feat * sizeof *r->features);
+	b->order_amp65[b->n] = r->accel[0].order_amp[(size_t)lround(65 / r->order_step)];
+	b->n++;
+}
+
+static void run_blocks(const struct sig *s, double block, double hop, size_t chunk,
+		       struct blocks *b)
+{
+	struct gw_config cfg;
+	struct gw_analysis_opts o;
+	struct gw_analysis *a;
+	size_t n = 0;
+	float *x = sig_render(s, &n);
+
+	assert_non_null(x);
+	memset(b, 0, sizeof *b);
+	sig_config(&cfg, s->ppr);
+	gw_analysis_opts_default(&o, NULL);
+	o.block_carrier_revs = block;
+	o.block_hop_carrier_revs = hop;
+	o.on_result = on_block;
+	o.user = b;
+	struct gw_rig rig = gw_config_rig(&cfg);
+
+	assert_int_equal(gw_analysis_new(&rig, s->fs, &o, &a), 0);
+	for (size_t i = 0; i < n; i += chunk)
+		assert_int_equal(gw_analysis_push(a, x + 2 * i, i + chunk < n ? chunk : n - i, 2), 0);
+	gw_analysis_free(a);
+	free(x);
+}
+
+/* Overlapping blocks: 8 carrier revolutions every 4. A block every hop once the first is
+ * full; every other one, from the first, covers exactly the span of a block end to end,
+ * with the same angle samples (its order spectrum to the bit) and the same time statistics
+ * (summed by hop instead of at once: to 1e-12), velocity aside (its frames start again at
+ * each hop); the others sit half way; the push sizes change nothing; a hop that does not divide the block
+ * is refused. */
+static void test_overlap(void **state)
+{
+	struct sig s = { .fs = 12800, .rpm0 = 890, .rpm1 = 890, .dur_s = 14, .ppr = 1,
+			 .n_lines = 2, .noise_ms2 = 0.5,
+			 .line = { { .carrier_order = 65, .amp_ms2 = 2, .am_order = 3, .am_depth = 0.3 },
+				   { .carrier_order = 12.1875, .amp_ms2 = 0.4 } } };
+	static struct blocks one, half, half1;
+
+	(void)state;
+	run_blocks(&s, 8, 0, 4096, &one);
+	run_blocks(&s, 8, 4, 4096, &half);
+	run_blocks(&s, 8, 4, 1, &half1);
+	assert_true(one.n >= 4);
+	assert_true(half.n == 2 * one.n - 1 || half.n == 2 * one.n);
+	assert_int_equal(half1.n, half.n);
+	const double hop_s = 4 / (890 / 60.0 * 16 / 81.0);
+
+	for (size_t k = 0; k < one.n; k++) {
+		const size_t j = 2 * k;
+
+		if (!(half.t_start[j] == one.t_start[k] && half.t_end[j] == one.t_end[k]))
+			fail_msg("block %zu: %.9f..%.9f end to end, %.9f..%.9f overlapping", k,
+				 one.t_start[k], one.t_end[k], half.t_start[j], half.t_end[j]);
+		assert_true(half.rpm[j] == one.rpm[k]);
+		assert_true(half.order_amp65[j] == one.order_amp65[k]);
+		for (size_t f = 0; f < one.n_feat; f++) {
+			const struct gw_feature *a = &one.feat[k][f], *b = &half.feat[j][f];
+
+			assert_string_equal(a->name, b->name);
+			/* NA4 divides by the residual's variance averaged over every block so far,
+			 * and there are twice as many */
+			if (strstr(a->name, "vel_rms") || (k && strstr(a->name, ".na4")))
+				continue;
+			if (!(fabs(a->value - b->value) <= 1e-12 * fabs(a->value) + 1e-12))
+				fail_msg("block %zu %s: %.17g end to end, %.17g overlapping", k,
+					 a->name, a->value, b->value);
+		}
+	}
+	for (size_t j = 0; j < half.n; j++) {
+		if (j)
+			assert_float_equal(half.t_start[j] - half.t_start[j - 1], hop_s, 1e-3);
+		assert_float_equal(half.t_end[j] - half.t_start[j], 2 * hop_s, 1e-3);
+		assert_true(half1.t_start[j] == half.t_start[j]);
+		for (size_t f = 0; f < half.n_feat; f++)
+			assert_true(half1.feat[j][f].value == half.feat[j][f].value);
+	}
+
+	struct gw_config cfg;
+	struct gw_analysis_opts o;
+	struct gw_analysis *a = NULL;
+	struct gw_check ck;
+
+	sig_config(&cfg, 1);
+	struct gw_rig rig = gw_config_rig(&cfg);
+
+	gw_analysis_opts_default(&o, NULL);
+	o.block_carrier_revs = 8;
+	o.block_hop_carrier_revs = 3;
+	assert_int_equal(gw_analysis_new(&rig, s.fs, &o, &a), -EINVAL);
+	cfg.analysis.block_carrier_revs = 8;
+	cfg.analysis.block_hop_carrier_revs = 3;
+	memset(&ck, 0, sizeof ck);
+	assert_int_equal(gw_analysis_cfg_check(&cfg.analysis, &ck), -EINVAL);
+	cfg.analysis.block_hop_carrier_revs = 0.5;
+	assert_int_equal(gw_analysis_cfg_check(&cfg.analysis, &ck), 0);
+	cfg.analysis.block_hop_carrier_revs = 0.25;
+	assert_int_equal(gw_analysis_cfg_check(&cfg.analysis, &ck), -EINVAL);
+}
+
 /* A gap restarts tracking: the partial block is dropped and counted, the next one is right. */
 static void test_gap(void **state)
 {
@@ -440,6 +565,7 @@ int main(void)
 		cmocka_unit_test(test_gaussian_fm4),
 		cmocka_unit_test(test_block_invariance),
 		cmocka_unit_test(test_gap),
+		cmocka_unit_test(test_overlap),
 		cmocka_unit_test(test_input_reference),
 		cmocka_unit_test(test_family_lines),
 		cmocka_unit_test(test_external_tacho),
