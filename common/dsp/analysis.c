@@ -614,7 +614,7 @@ static void accel_features(struct gw_analysis *a, const struct accel *c)
 /* The block's totals from its n_seg hops, and its angle samples in order in c->block. */
 static void gather_block(struct gw_analysis *a)
 {
-	const size_t vb = VFRAME / 2 + 1, first = (a->cur_seg + 1) % a->n_seg;
+	const size_t vb = VFRAME / 2 + 1, first = a->cur_seg + 1 < a->n_seg ? a->cur_seg + 1 : 0;
 
 	a->t_start = a->seg_t0[first];
 	a->rps_min = a->seg_rmin[first];
@@ -757,7 +757,8 @@ static void drain(struct gw_analysis *a)
 				a->seg_rmin[a->cur_seg] = cs->rev_per_s;
 			if (cs->rev_per_s > a->seg_rmax[a->cur_seg])
 				a->seg_rmax[a->cur_seg] = cs->rev_per_s;
-			a->wpos = (a->wpos + 1) % a->block_len;
+			if (++a->wpos == a->block_len)
+				a->wpos = 0;
 			if (a->fill < a->block_len)
 				a->fill++;
 			if (++a->seg_fill < a->hop_len)
@@ -770,7 +771,7 @@ static void drain(struct gw_analysis *a)
 			if (a->n_seg == 1) {
 				start_block(a);
 			} else {
-				a->cur_seg = (a->cur_seg + 1) % a->n_seg;
+				a->cur_seg = a->cur_seg + 1 < a->n_seg ? a->cur_seg + 1 : 0;
 				start_seg(a);
 			}
 		}
