@@ -1,16 +1,13 @@
 /* gearwatch ctl: commands to a running gearwatchd over its control socket (like chronyc). */
-#include <errno.h>
 #include <getopt.h>
-#include <poll.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/socket.h>
 #include <sys/un.h>
-#include <unistd.h>
 
 #include "cli.h"
 #include "commands.h"
+#include "net/ctlclient.h"
 #include "net/protocol.h"
 
 static const char usage_text[] =
@@ -29,63 +26,7 @@ static const char usage_text[] =
 	"Exit status 0 when the daemon answered ok, 1 when it refused, 3 when it is not running.\n";
 
 #define TIMEOUT_MS 5000
-#define BUSY "\"error\":\"busy:"
 #define BUSY_ATTEMPTS 10
-#define BUSY_RETRY_MS 250
-
-/* One exchange: line to the socket at path, the reply (NUL-terminated) into buf. GW_EXIT_OK
- * or GW_EXIT_UNAVAILABLE (with a message). */
-static int ask(const char *path, const char *line, char *buf, size_t size)
-{
-	struct sockaddr_un sa = { .sun_family = AF_UNIX };
-	size_t got = 0;
-	ssize_t sent;
-	int fd;
-
-	snprintf(sa.sun_path, sizeof sa.sun_path, "%s", path);
-	fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
-	if (fd < 0 || connect(fd, (struct sockaddr *)&sa, sizeof sa) < 0) {
-		fprintf(stderr, "gearwatch ctl: %s: %s (is gearwatchd running with this [state] "
-			"directory?)\n", path, strerror(errno));
-		if (fd >= 0)
-			close(fd);
-		return GW_EXIT_UNAVAILABLE;
-	}
-	/* a busy daemon answers at accept and closes before reading: the request then meets a
-	 * closed socket (EPIPE, not a SIGPIPE that kills us) but its answer is still there */
-	sent = send(fd, line, strlen(line), MSG_NOSIGNAL);
-	if (sent < 0 ? errno != EPIPE && errno != ECONNRESET : (size_t)sent != strlen(line)) {
-		fprintf(stderr, "gearwatch ctl: %s: %s\n", path,
-			sent < 0 ? strerror(errno) : "short write");
-		close(fd);
-		return GW_EXIT_UNAVAILABLE;
-	}
-	for (;;) {
-		struct pollfd p = { fd, POLLIN, 0 };
-		ssize_t n;
-
-		if (poll(&p, 1, TIMEOUT_MS) <= 0) {
-			fprintf(stderr, "gearwatch ctl: no answer from gearwatchd within %d ms\n",
-				TIMEOUT_MS);
-			close(fd);
-			return GW_EXIT_UNAVAILABLE;
-		}
-		n = read(fd, buf + got, size - 1 - got);
-		if (n <= 0)
-			break;
-		got += (size_t)n;
-		if (got == size - 1)
-			break;
-	}
-	close(fd);
-	buf[got] = 0;
-	if (!got) {
-		fprintf(stderr, "gearwatch ctl: %s: gearwatchd closed the connection without an "
-			"answer\n", path);
-		return GW_EXIT_UNAVAILABLE;
-	}
-	return GW_EXIT_OK;
-}
 
 int gw_cmd_ctl(int argc, char **argv)
 {
@@ -95,6 +36,7 @@ int gw_cmd_ctl(int argc, char **argv)
 	};
 	const char *config = NULL, *sock = NULL;
 	char path[sizeof(((struct sockaddr_un *)0)->sun_path)], line[300], buf[65536];
+	char err[GW_ERR_MAX];
 	struct gw_config cfg;
 	enum gw_ctl_cmd cmd;
 	int c, status;
@@ -130,14 +72,10 @@ int gw_cmd_ctl(int argc, char **argv)
 		 argc - optind == 2 ? argv[optind + 1] : "");
 	/* a busy daemon (GW_CONTROL_MAX_CLIENTS being read) frees a slot within
 	 * GW_CONTROL_CLIENT_TIMEOUT_MS: asked again, it answers */
-	for (int attempt = 1;; attempt++) {
-		status = ask(path, line, buf, sizeof buf);
-		if (status != GW_EXIT_OK || !strstr(buf, BUSY) || attempt == BUSY_ATTEMPTS)
-			break;
-		usleep(BUSY_RETRY_MS * 1000);
+	if (gw_ctl_request(path, line, TIMEOUT_MS, BUSY_ATTEMPTS, buf, sizeof buf, err) < 0) {
+		fprintf(stderr, "gearwatch ctl: %s\n", err);
+		return GW_EXIT_UNAVAILABLE;
 	}
-	if (status != GW_EXIT_OK)
-		return status;
 	fputs(buf, stdout);
 	return strstr(buf, "\"ok\":true") ? GW_EXIT_OK : GW_EXIT_FAILURE;
 }
