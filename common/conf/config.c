@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include "base/file.h"
+#include "net/webreq.h"
 
 /* Sections and keys are tables so that adding a key is one row here, one field in config.h
  * and one documented line in etc/gearwatch.conf. */
@@ -40,6 +41,7 @@ enum section_id {
 	SEC_DIAGNOSIS,
 	SEC_SIGNATURES,
 	SEC_CAPTURE,
+	SEC_WEB,
 	SEC_COUNT
 };
 
@@ -67,6 +69,7 @@ static const struct section_desc sections[SEC_COUNT] = {
 	[SEC_DIAGNOSIS] = { "diagnosis", false },
 	[SEC_SIGNATURES] = { "signatures", false },
 	[SEC_CAPTURE] = { "capture", false },
+	[SEC_WEB] = { "web", false },
 };
 
 struct key_desc {
@@ -91,6 +94,7 @@ struct key_desc {
 #define AL(field) offsetof(struct gw_alarm_cfg, field)
 #define DG(field) offsetof(struct gw_diagnosis_cfg, field)
 #define CP(field) offsetof(struct gw_capture_cfg, field)
+#define WB(field) offsetof(struct gw_web_cfg, field)
 #define STR(type, field) sizeof(((type *)0)->field)
 
 static const char *const source_types[] = { "replay", "alsa", "can", "candump", NULL };
@@ -237,6 +241,18 @@ static const struct key_desc keys[] = {
 	{ SEC_CAPTURE, "pre_s", KEY_DOUBLE, CP(pre_s), 0, 0, 600, false },
 	{ SEC_CAPTURE, "post_s", KEY_DOUBLE, CP(post_s), 0, 0, 600, false },
 	{ SEC_CAPTURE, "quota_mb", KEY_DOUBLE, CP(quota_mb), 0, 0.01, 1e7, false },
+	{ SEC_WEB, "listen", KEY_STRING, WB(listen), STR(struct gw_web_cfg, listen), 0, 0, false },
+	{ SEC_WEB, "assets", KEY_STRING, WB(assets), STR(struct gw_web_cfg, assets), 0, 0, false },
+	{ SEC_WEB, "token_file", KEY_STRING, WB(token_file), STR(struct gw_web_cfg, token_file), 0, 0, false },
+	{ SEC_WEB, "cert_file", KEY_STRING, WB(cert_file), STR(struct gw_web_cfg, cert_file), 0, 0, false },
+	{ SEC_WEB, "key_file", KEY_STRING, WB(key_file), STR(struct gw_web_cfg, key_file), 0, 0, false },
+	{ SEC_WEB, "max_clients", KEY_INT, WB(max_clients), 0, 1, 1024, false },
+	{ SEC_WEB, "max_connections", KEY_INT, WB(max_connections), 0, 4, 10000, false },
+	{ SEC_WEB, "max_per_ip", KEY_INT, WB(max_per_ip), 0, 1, 10000, false },
+	{ SEC_WEB, "timeout_s", KEY_INT, WB(timeout_s), 0, 1, 3600, false },
+	{ SEC_WEB, "curve_server_key", KEY_STRING, WB(curve_server_key), STR(struct gw_web_cfg, curve_server_key), 0, 0, false },
+	{ SEC_WEB, "curve_client_key", KEY_STRING, WB(curve_client_key), STR(struct gw_web_cfg, curve_client_key), 0, 0, false },
+	{ SEC_WEB, "allow_plaintext_remote", KEY_BOOL, WB(allow_plaintext_remote), 0, 0, 0, false },
 };
 #define N_KEYS (sizeof keys / sizeof keys[0])
 
@@ -391,6 +407,11 @@ void gw_config_defaults(struct gw_config *cfg)
 	cfg->capture = (struct gw_capture_cfg){
 		.enabled = true, .pre_s = 10, .post_s = 5, .quota_mb = 200,
 	};
+	snprintf(cfg->web.listen, sizeof cfg->web.listen, "127.0.0.1:8790");
+	cfg->web.max_clients = 16;
+	cfg->web.max_connections = 64;
+	cfg->web.max_per_ip = 16;
+	cfg->web.timeout_s = 15;
 }
 
 const char *gw_source_type_name(enum gw_source_type t)
@@ -536,6 +557,9 @@ static void open_section(struct parser *p, const char *header)
 		break;
 	case SEC_CAPTURE:
 		in->base = &p->cfg->capture;
+		break;
+	case SEC_WEB:
+		in->base = &p->cfg->web;
 		break;
 	case SEC_ALARM: {
 		struct gw_alarm_cfg *a = &p->cfg->alarm[p->cfg->n_alarms++];
@@ -924,6 +948,44 @@ static void validate_daemon(struct parser *p)
 	}
 }
 
+/* [web]: the listen address parses, TLS is whole, and a page reachable from the network is
+ * encrypted unless plaintext is asked for (as [publish] endpoint). */
+static void validate_web(struct parser *p)
+{
+	const struct gw_web_cfg *w = &p->cfg->web;
+	const struct instance *in = first_instance(p, SEC_WEB);
+	struct gw_webreq_err e;
+	char host[256];
+	unsigned port;
+	bool v6;
+
+	if (gw_webreq_listen_parse(w->listen, host, sizeof host, &port, &v6, &e) < 0) {
+		fail(p, in ? key_line(in, "listen") : 0, "[web] listen: %s", e.msg);
+		return;
+	}
+	if (!w->cert_file[0] != !w->key_file[0]) {
+		fail(p, in ? key_line(in, w->cert_file[0] ? "cert_file" : "key_file") : 0,
+		     "[web]: cert_file and key_file go together (HTTPS needs the certificate and "
+		     "its private key)");
+		return;
+	}
+	if (!w->curve_server_key[0] != !w->curve_client_key[0]) {
+		fail(p, in ? key_line(in, w->curve_server_key[0] ? "curve_server_key" :
+				      "curve_client_key") : 0,
+		     "[web]: curve_server_key and curve_client_key go together (the daemon's "
+		     "public key and this server's key pair)");
+		return;
+	}
+	const bool loopback = strncmp(host, "127.", 4) == 0 || strcmp(host, "::1") == 0 ||
+			      strcmp(host, "localhost") == 0;
+
+	if (!loopback && !w->cert_file[0] && !w->allow_plaintext_remote)
+		fail(p, in ? key_line(in, "listen") : 0,
+		     "[web] listen: '%s' is reachable from the network: set cert_file and "
+		     "key_file (HTTPS), or allow_plaintext_remote = yes to serve plain HTTP",
+		     w->listen);
+}
+
 /* A channel feeds one consumer only. */
 static void validate_channels(struct parser *p)
 {
@@ -968,6 +1030,9 @@ static void validate(struct parser *p)
 		return;
 	}
 	validate_daemon(p);
+	if (p->failed)
+		return;
+	validate_web(p);
 	if (p->failed)
 		return;
 	if (gw_diagnosis_cfg_check(&cfg->diagnosis, &c) < 0) {

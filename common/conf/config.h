@@ -112,6 +112,19 @@ struct gw_capture_cfg {
 	double quota_mb;             /* captures in the state directory stay under this */
 };
 
+/* [web]: gearwatch web, the dashboard server (tools/cmd_web.c, docs/dashboard.md). */
+struct gw_web_cfg {
+	char listen[128];                  /* HOST:PORT, [IPV6]:PORT (net/webreq.h) */
+	char assets[4096];                 /* the page's files; "" = found beside the binary */
+	char token_file[4096];             /* acknowledge's credential; "" = read-only page */
+	char cert_file[4096], key_file[4096]; /* both: HTTPS */
+	int max_clients;                   /* live (/events) clients at once */
+	int max_connections, max_per_ip;   /* HTTP connections at once, in all and per address */
+	int timeout_s;                     /* an idle connection is closed after this */
+	char curve_server_key[4096];       /* the daemon's public key (CURVE publish port) */
+	char curve_client_key[4096];       /* this server's key pair, listed by the daemon */
+	bool allow_plaintext_remote;       /* HTTP without TLS on a non-loopback address */
+};
 struct gw_config {
 	char path[4096];
 	struct gw_gearbox gearbox;
@@ -136,6 +149,7 @@ struct gw_config {
 	struct gw_diagnosis_cfg diagnosis;
 	char signatures_path[4096];
 	struct gw_capture_cfg capture;
+	struct gw_web_cfg web;
 };
 
 /* Fill every key with its documented default (no sensors, no tacho). */
