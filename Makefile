@@ -30,7 +30,7 @@ CFLAGS  ?= -O2 -g
 LDFLAGS ?=
 WERROR  ?= 1
 .DEFAULT_GOAL := all
-PKGS    := alsa fftw3 libzmq libsystemd inih jansson sndfile sqlite3 cmocka
+PKGS    := alsa fftw3 libzmq libsystemd inih jansson sndfile sqlite3 libmicrohttpd cmocka
 
 ifeq ($(V),1)
 Q :=
