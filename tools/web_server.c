@@ -36,10 +36,12 @@
 #define LOG_BURST 5                       /* libmicrohttpd's messages per LOG_WINDOW_S */
 #define LOG_WINDOW_S 10
 
-/* Content-Security-Policy: scripts and styles from this server only (no inline script, no
- * eval), no frames, no plugins, no form posts elsewhere; the live stream and the API are
- * same-origin. */
+/* Content-Security-Policy: scripts and style sheets from this server only (no inline script,
+ * no eval, no <style> element), no frames, no plugins, no form posts elsewhere; the live
+ * stream and the API are same-origin. Style attributes are allowed: dygraphs writes its
+ * legend as markup with style attributes, and they cannot run code. */
 static const char csp[] = "default-src 'none'; script-src 'self'; style-src 'self'; "
+			  "style-src-attr 'unsafe-inline'; "
 			  "img-src 'self' data:; connect-src 'self'; frame-ancestors 'none'; "
 			  "base-uri 'none'; form-action 'none'";
 
