@@ -202,6 +202,11 @@ install: all
 	sed -e 's|@SBINDIR@|$(SBINDIR)|g' -e 's|@SYSCONFDIR@|$(SYSCONFDIR)|g' systemd/gearwatchd.service.in \
 		> $(DESTDIR)$(UNITDIR)/gearwatchd.service
 	chmod 644 $(DESTDIR)$(UNITDIR)/gearwatchd.service
+	sed -e 's|@BINDIR@|$(BINDIR)|g' -e 's|@SYSCONFDIR@|$(SYSCONFDIR)|g' -e 's|@DATADIR@|$(DATADIR)|g' \
+		systemd/gearwatch-web.service.in > $(DESTDIR)$(UNITDIR)/gearwatch-web.service
+	chmod 644 $(DESTDIR)$(UNITDIR)/gearwatch-web.service
+	install -d $(DESTDIR)$(DATADIR)/web
+	install -m 644 web/index.html web/app.js web/style.css $(DESTDIR)$(DATADIR)/web/
 	install -m 644 man/gearwatch.1 $(DESTDIR)$(MANDIR)/man1/gearwatch.1
 	install -m 644 man/gearwatch.conf.5 $(DESTDIR)$(MANDIR)/man5/gearwatch.conf.5
 	install -m 644 man/gearwatchd.8 $(DESTDIR)$(MANDIR)/man8/gearwatchd.8
