@@ -1,6 +1,7 @@
 #include "process.h"
 
 #include <errno.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 
@@ -9,6 +10,7 @@ struct gw_process {
 	double rate_hz;
 	int channels;
 	gw_process_emit_fn emit;
+	gw_process_map_fn map;
 	void *user;
 	const struct gw_block *cur;    /* the block being pushed, for latency */
 	uint64_t blocks, results, gaps;
@@ -42,9 +44,19 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 	p->emit(&ar, latency_s, p->user);
 }
 
+static void on_map(const struct gw_analysis_map_row *row, void *user)
+{
+	struct gw_process *p = user;
+	struct gw_analysis_map_row mr = *row;
+
+	mr.t_start_s += p->t0_s;
+	mr.t_end_s += p->t0_s;
+	p->map(&mr, p->user);
+}
+
 int gw_process_new(const struct gw_config *cfg, double rate_hz, int channels,
-		   gw_process_emit_fn emit, void *user, struct gw_process **out,
-		   char err[GW_ERR_MAX])
+		   gw_process_emit_fn emit, gw_process_map_fn map, void *user,
+		   struct gw_process **out, char err[GW_ERR_MAX])
 {
 	struct gw_process *p = calloc(1, sizeof *p);
 	struct gw_analysis_opts o;
@@ -55,6 +67,17 @@ int gw_process_new(const struct gw_config *cfg, double rate_hz, int channels,
 	gw_analysis_opts_default(&o, &cfg->analysis);
 	o.on_result = on_result;
 	o.user = p;
+	if (map) {
+		struct gw_kinematics k;
+
+		/* the map frame in reference revolutions: carrier revolutions per input one at
+		 * 1 Hz is the carrier's speed ratio */
+		if (gw_kin_compute(&cfg->gearbox, 1.0, &k) == 0 && k.carrier_hz != 0) {
+			o.map_revs = o.ref == GW_SHAFT_CARRIER ? GW_PROCESS_MAP_CARRIER_REVS :
+				     GW_PROCESS_MAP_CARRIER_REVS / fabs(k.carrier_hz);
+			o.on_map = on_map;
+		}
+	}
 	struct gw_rig rig = gw_config_rig(cfg);
 	r = gw_analysis_new(&rig, rate_hz, &o, &p->an);
 	if (r < 0) {
@@ -66,6 +89,7 @@ int gw_process_new(const struct gw_config *cfg, double rate_hz, int channels,
 	p->rate_hz = rate_hz;
 	p->channels = channels;
 	p->emit = emit;
+	p->map = map;
 	p->user = user;
 	*out = p;
 	return 0;

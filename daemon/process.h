@@ -3,7 +3,8 @@
  * A block flagged gap_before restarts angle tracking (gw_analysis_gap) before its frames go
  * in, so that a gap never bends the order tracking. Every finished analysis block is handed
  * to emit, synchronously, with the latency of its last sample: the monotonic time from when
- * that sample was taken (the block's acquisition time minus the samples after it) to now. */
+ * that sample was taken (the block's acquisition time minus the samples after it) to now.
+ * With map (may be NULL) the analysis also makes order-map rows, for the history. */
 #ifndef GW_PROCESS_H
 #define GW_PROCESS_H
 
@@ -14,14 +15,18 @@
 
 typedef void (*gw_process_emit_fn)(const struct gw_analysis_result *r, double latency_s,
 				   void *user);
+/* An order-map row (dsp/analysis.h on_map: GW_PROCESS_MAP_CARRIER_REVS carrier revolutions
+ * of the first accelerometer), stream times made absolute like the results'. */
+typedef void (*gw_process_map_fn)(const struct gw_analysis_map_row *row, void *user);
+#define GW_PROCESS_MAP_CARRIER_REVS 4
 
 struct gw_process;
 
 /* cfg: the effective configuration (channel map after a sidecar), its channels checked
  * against the source's by the caller. -EINVAL with err. */
 int gw_process_new(const struct gw_config *cfg, double rate_hz, int channels,
-		   gw_process_emit_fn emit, void *user, struct gw_process **out,
-		   char err[GW_ERR_MAX]);
+		   gw_process_emit_fn emit, gw_process_map_fn map, void *user,
+		   struct gw_process **out, char err[GW_ERR_MAX]);
 void gw_process_free(struct gw_process *p);
 
 int gw_process_push(struct gw_process *p, const struct gw_block *b);

@@ -17,6 +17,7 @@
 #include "alarm.h"
 #include "eventlog.h"
 #include "featref.h"
+#include "history.h"
 #include "log.h"
 #include "monitor.h"
 #include "privdrop.h"
@@ -45,6 +46,7 @@ struct pipeline {
 	struct gw_monitor *diag;      /* diagnosis, alarm state, capture, control socket */
 	struct gw_pub *pub;
 	struct gw_eventlog *log;
+	struct gw_dhistory *hist;      /* NULL: no history */
 	struct gw_zap_cfg curve;       /* [publish] curve_*: the key pair, the allowed list */
 	bool sidecar;                  /* channel map taken from the recording */
 	double full_scale_v;           /* where the samples clip (gw_config_full_scale_v) */
@@ -61,6 +63,11 @@ struct svc {
 	uint64_t last_status_ns, last_alarm_ns;
 	uint64_t last_log_retry_ns;    /* a failing event log is retried on the tick */
 	double stream_time_s;
+	/* the wall clock of stream time 0, in ms: a replay's start (sidecar, file, [source]
+	 * start_time), a live source's first block less its stream time */
+	bool have_epoch;
+	int64_t epoch_ms;
+	json_t *feature_units;         /* name -> unit of the features, for the history */
 	uint64_t stall_after;          /* test hook: stop consuming after this many blocks */
 	bool stalled;
 	uint64_t consumed;             /* blocks taken from the ring, all pipelines */
@@ -88,12 +95,14 @@ static void pipeline_free(struct pipeline *p, int linger_ms)
 	gw_ring_free(p->ring);
 	gw_pub_free(p->pub, linger_ms);
 	gw_eventlog_close(p->log);
+	gw_dhistory_stop(p->hist);
 	gw_zap_cfg_clear(&p->curve);
 	free(p->cfg);
 	memset(p, 0, sizeof *p);
 }
 
 static void emit(const struct gw_analysis_result *r, double latency_s, void *user);
+static void emit_map(const struct gw_analysis_map_row *row, void *user);
 static int record_alarm(void *user, char err[GW_ERR_MAX]);
 
 /* Open the source described by cfg; strict checks that need no device first. */
@@ -202,7 +211,15 @@ static int pipeline_build(struct svc *v, struct pipeline *p, struct gw_config *c
 	 * running one holds (a new hwm is set on the kept one) */
 	const bool keep_pub = old && strcmp(old->cfg->publish.endpoint, cfg->publish.endpoint) == 0;
 	const bool keep_log = old && strcmp(old->cfg->state_directory, cfg->state_directory) == 0;
+	char hist_path[sizeof cfg->state_directory + sizeof cfg->history.path];
+	char old_hist_path[sizeof hist_path] = "";
 	int r;
+
+	gw_config_history_path(cfg, hist_path, sizeof hist_path);
+	if (old)
+		gw_config_history_path(old->cfg, old_hist_path, sizeof old_hist_path);
+	/* the same database keeps its writer (and what it has queued) */
+	const bool keep_hist = old && old->hist && strcmp(hist_path, old_hist_path) == 0;
 
 	memset(p, 0, sizeof *p);
 	p->cfg = cfg;
@@ -234,7 +251,7 @@ static int pipeline_build(struct svc *v, struct pipeline *p, struct gw_config *c
 	if (r < 0)
 		goto fail;
 	if (!keep_proc) {
-		r = gw_process_new(cfg, s->rate, s->channels, emit, v, &p->proc, err);
+		r = gw_process_new(cfg, s->rate, s->channels, emit, emit_map, v, &p->proc, err);
 		if (r < 0)
 			goto fail;
 	}
@@ -287,6 +304,11 @@ static int pipeline_build(struct svc *v, struct pipeline *p, struct gw_config *c
 		if (r < 0)
 			goto fail;
 	}
+	if (!keep_hist) {
+		r = gw_dhistory_start(hist_path, &cfg->history, &p->hist, err);
+		if (r < 0)
+			goto fail;
+	}
 	if (!keep_src) {
 		r = gw_ring_new((size_t)cfg->source.ring_blocks, (uint32_t)cfg->source.block_frames,
 				(uint32_t)p->src->channels, &p->ring);
@@ -321,6 +343,11 @@ static int pipeline_build(struct svc *v, struct pipeline *p, struct gw_config *c
 		p->log = old->log;
 		old->log = NULL;
 	}
+	if (keep_hist) {
+		p->hist = old->hist;
+		old->hist = NULL;
+		gw_dhistory_configure(p->hist, &cfg->history);
+	}
 	if (v->zap) {
 		/* a reload's list (the running publisher used the old one until now) */
 		if (p->curve.allowed || !p->curve.enabled)
@@ -347,6 +374,46 @@ fail:
 static json_t *num(double x)
 {
 	return isfinite(x) ? json_real(x) : json_null();
+}
+
+/* The wall clock of a source that dates its stream (a replay, a candump log): [source]
+ * start_time wins over what the source found. false for a live source. */
+static bool source_epoch(const struct pipeline *p, int64_t *ms)
+{
+	if (p->cfg->source.start_time[0]) {
+		*ms = p->cfg->source.start_ms;
+		return true;
+	}
+	if (p->src->has_start) {
+		*ms = p->src->start_ms;
+		return true;
+	}
+	return false;
+}
+
+/* When stream time t_s was measured, in ms since the epoch. A live stream not yet dated is
+ * dated now (its first block normally does it in consume). */
+static int64_t measured_ms(struct svc *v, double t_s)
+{
+	if (!isfinite(t_s))
+		t_s = v->stream_time_s;
+	if (!v->have_epoch) {
+		v->epoch_ms = (int64_t)llround((gw_wall_now() - t_s) * 1000);
+		v->have_epoch = true;
+	}
+	return v->epoch_ms + (int64_t)llround(t_s * 1000);
+}
+
+/* The history's hook beside gw_pub_send: a copy of the message as published goes to the
+ * history thread, dated by its "time_ms" (else its stream time). A new topic is one more
+ * call, with the kind of its topic. */
+static void history_keep(struct svc *v, const char *kind, const json_t *m, const json_t *units)
+{
+	const json_t *t = json_object_get(m, "time_ms");
+	const int64_t t_ms = json_is_integer(t) ? (int64_t)json_integer_value(t) :
+			     measured_ms(v, json_number_value(json_object_get(m, "stream_time_s")));
+
+	gw_dhistory_message(v->p.hist, kind, m, units, t_ms);
 }
 
 static double mono_s(const struct svc *v)
@@ -412,7 +479,8 @@ static int send_alarm(struct svc *v, bool change, double stream_time_s)
 	const enum gw_level rules_prev = change ? gw_alarms_previous(v->p.alarms) : rules;
 	int r = 0;
 
-	json_t *m = json_pack("{s:o,s:s,s:s,s:b,s:o}", "stream_time_s", num(stream_time_s),
+	json_t *m = json_pack("{s:o,s:I,s:s,s:s,s:b,s:o}", "stream_time_s", num(stream_time_s),
+			      "time_ms", (json_int_t)measured_ms(v, stream_time_s),
 			      "state", gw_level_name(rules), "previous", gw_level_name(rules_prev),
 			      "change", change, "rules", gw_alarms_rules_json(v->p.alarms));
 
@@ -427,6 +495,7 @@ static int send_alarm(struct svc *v, bool change, double stream_time_s)
 		       json_string_value(json_object_get(m, "state")), stream_time_s);
 	}
 	gw_pub_send_stamped(v->p.pub, GW_TOPIC_ALARM, m);
+	history_keep(v, "alarm", m, NULL);
 	json_decref(m);
 	v->last_alarm_ns = gw_now_ns();
 	return r;
@@ -473,10 +542,30 @@ static void emit(const struct gw_analysis_result *r, double latency_s, void *use
 
 	if (r->t_end_s > v->stream_time_s)
 		v->stream_time_s = r->t_end_s;
+	const int64_t t_ms = measured_ms(v, r->t_end_s);
+
+	json_object_set_new(m, "time_ms", json_integer((json_int_t)t_ms));
+	if (v->p.hist && json_object_size(v->feature_units) != r->n_features) {
+		json_decref(v->feature_units);
+		v->feature_units = json_object();
+		for (size_t i = 0; i < r->n_features; i++)
+			json_object_set_new(v->feature_units, r->features[i].name,
+					    json_string(r->features[i].unit ? r->features[i].unit : ""));
+	}
 	gw_pub_send(v->p.pub, GW_TOPIC_FEATURES, m);
+	history_keep(v, "features", m, v->feature_units);
+	gw_dhistory_spectra(v->p.hist, v->p.cfg->daemon.machine, r, t_ms);
 	json_decref(m);
 	if (changed)
 		send_alarm(v, true, r->t_end_s);
+}
+
+static void emit_map(const struct gw_analysis_map_row *row, void *user)
+{
+	struct svc *v = user;
+
+	gw_dhistory_map_row(v->p.hist, v->p.cfg->daemon.machine, row,
+			    measured_ms(v, row->t_start_s), measured_ms(v, row->t_end_s));
 }
 
 static json_t *status_json(struct svc *v, const char *state, bool final)
@@ -586,6 +675,7 @@ static json_t *status_json(struct svc *v, const char *state, bool final)
 			    json_integer((json_int_t)(v->zap ? gw_zap_refused(v->zap) : 0)));
 	if (ctl)
 		json_object_set_new(st_msg, "control", ctl);
+	json_object_set_new(st_msg, "history", gw_dhistory_status_json(v->p.hist));
 	return st_msg;
 }
 
@@ -594,6 +684,7 @@ static void send_status(struct svc *v, const char *state, bool final)
 	json_t *m = status_json(v, state, final);
 
 	gw_pub_send(v->p.pub, GW_TOPIC_STATUS, m);
+	history_keep(v, "status", m, NULL);
 	json_decref(m);
 	v->last_status_ns = gw_now_ns();
 	sd_notifyf(0, "STATUS=%s: state %s, %.1f rpm, %llu results, %llu gaps, %llu dropped",
@@ -685,6 +776,7 @@ static void reload(struct svc *v)
 			if (np.src != old_src) {
 				left += stop_acquisition(v);
 				v->stream_time_s = 0; /* a new source starts a new stream */
+				v->have_epoch = source_epoch(&np, &v->epoch_ms);
 			}
 			pipeline_free(&v->p, 0);
 			v->p = np;
@@ -718,6 +810,15 @@ static bool consume(struct svc *v)
 		b = gw_ring_read_slot(v->p.ring);
 		if (!b)
 			return true;
+		if (!v->have_epoch && b->n_frames) {
+			/* the wall clock when its last sample was in hand, less its stream time */
+			const double taken_s = gw_wall_now() -
+					       (double)(gw_now_ns() - b->acquired_ns) * 1e-9;
+
+			v->epoch_ms = (int64_t)llround((taken_s - (double)(b->first_frame + b->n_frames) /
+							v->p.src->rate) * 1000);
+			v->have_epoch = true;
+		}
 		int r = gw_process_push(v->p.proc, b);
 
 		if (r < 0)
@@ -871,6 +972,11 @@ int gw_service_run(const char *path)
 		goto out;
 	}
 	status = 1;
+	v->have_epoch = source_epoch(&v->p, &v->epoch_ms);
+	if (v->p.hist)
+		gw_log(LOG_INFO, "history in %s, measurement times %s", gw_dhistory_path(v->p.hist),
+		       v->p.cfg->source.start_time[0] ? "from [source] start_time" :
+		       v->p.src->has_start ? v->p.src->start_from : "from the wall clock");
 	if (stall)
 		v->stall_after = strtoull(stall, NULL, 10);
 	if (sd_watchdog_enabled(0, &usec) > 0)
@@ -975,6 +1081,7 @@ out:
 	if (v->tfd >= 0)
 		close(v->tfd);
 	free(cfg);
+	json_decref(v->feature_units);
 	free(v);
 	return status;
 }

@@ -89,6 +89,11 @@ struct gw_source {
 				    * recording's sidecar's: map_from_sidecar */
 	bool map_from_sidecar;
 	bool integer_samples;      /* replay: the recording holds integers (full_scale_v applies) */
+	/* replay, candump: the wall clock of the first frame, and where it came from ("sidecar
+	 * start_time", "file time", "log timestamp"); live sources have none (has_start false) */
+	bool has_start;
+	int64_t start_ms;
+	const char *start_from;
 	int stop_fd;               /* readable when the daemon stops: pacing waits on it */
 	struct gw_source_stats stats;
 	char err[GW_ERR_MAX];      /* why read failed */

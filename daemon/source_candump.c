@@ -6,6 +6,7 @@
  * what was expected (a log is a file the user gave: strict, like the config). At the end the
  * staged partial block is delivered. */
 #include <errno.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -61,6 +62,16 @@ static int candump_open(struct gw_source *s, char err[GW_ERR_MAX])
 		s->rate = s->cfg.rate;
 		s->channels = s->cfg.channels;
 	}
+	/* "(1436509052.249713) can0 ...": the first frame's timestamp dates the stream */
+	char first[128];
+	double t;
+
+	if (fgets(first, sizeof first, c->f) && sscanf(first, " (%lf)", &t) == 1 && t > 0) {
+		s->has_start = true;
+		s->start_ms = (int64_t)llround(t * 1000);
+		s->start_from = "log timestamp";
+	}
+	rewind(c->f);
 	s->priv = c;
 	return 0;
 }

@@ -103,6 +103,10 @@ static int replay_open(struct gw_source *s, char err[GW_ERR_MAX])
 	if (e < 0)
 		goto fail;
 	s->map_from_sidecar = gw_recording_info(r->rec)->sidecar[0] != '\0';
+	e = gw_recording_start_ms(r->rec, &s->start_ms, &s->start_from, err);
+	if (e < 0)
+		goto fail;
+	s->has_start = true;
 	/* integer files have a full scale (full_scale_v), float files none: the diagnosis'
 	 * clipping check needs to know which */
 	s->integer_samples = !gw_recording_info(r->rec)->is_float;

@@ -11,6 +11,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "base/clock.h"
 #include "cli.h"
 #include "commands.h"
 #include "io/sidecar.h"
@@ -20,8 +21,8 @@
 static const char usage_text[] =
 	"usage: gearwatch simulate --profile SPEC [--condition C] [--spall-severity X]\n"
 	"                          [--crack-severity X] [--load NM] [--rate HZ] [--duration S]\n"
-	"                          [--noise G] [--seed N] [--config FILE] [-o OUT.wav]\n"
-	"                          [--tvms OUT.csv]\n\n"
+	"                          [--noise G] [--seed N] [--start TIME] [--config FILE]\n"
+	"                          [-o OUT.wav] [--tvms OUT.csv]\n\n"
 	"Simulate the configured two-stage planetary rig (lumped-mass model, docs/theory.md\n"
 	"section 4) and write the accelerometer channels and the tacho as a\n"
 	"float32 WAV, channels in the order of the configuration's channel numbers, with\n"
@@ -36,6 +37,10 @@ static const char usage_text[] =
 	"  -d, --duration S         seconds to simulate (default: the ramp or CSV length, else 10)\n"
 	"  -n, --noise G            RMS white noise added to each accelerometer, g (default 0)\n"
 	"  -s, --seed N             seed of the noise (default 1); same seed, same output\n"
+	"      --start TIME         when the recording is to have begun, ISO 8601 such as\n"
+	"                           2026-12-14T08:00:00Z (no zone: local time); the sidecar's\n"
+	"                           start_time, from which a replay dates its history (default:\n"
+	"                           now)\n"
 	"  -c, --config FILE        configuration (default: the installed gearwatch.conf, else\n"
 	"                           etc/gearwatch.conf of the source tree)\n"
 	"  -o, --output OUT.wav     the recording; OUT.json is written beside it\n"
@@ -52,6 +57,7 @@ struct simulate_args {
 	struct gw_sim_opts sim;
 	bool spall_given, crack_given;
 	double duration_s;
+	int64_t start_ms;
 };
 
 static int bad(const char *what, const char *got)
@@ -72,6 +78,7 @@ static int parse_args(int argc, char **argv, struct simulate_args *a)
 		{ "duration", required_argument, NULL, 'd' },
 		{ "noise", required_argument, NULL, 'n' },
 		{ "seed", required_argument, NULL, 's' },
+		{ "start", required_argument, NULL, 'T' },
 		{ "config", required_argument, NULL, 'c' },
 		{ "output", required_argument, NULL, 'o' },
 		{ "tvms", required_argument, NULL, 't' },
@@ -82,6 +89,7 @@ static int parse_args(int argc, char **argv, struct simulate_args *a)
 	int opt;
 
 	gw_sim_opts_default(&a->sim);
+	a->start_ms = (int64_t)llround(gw_wall_now() * 1000);
 	optind = 1;
 	while ((opt = gw_cli_getopt(argc, argv, "p:C:l:r:d:n:s:c:o:t:h", options)) != -1) {
 		switch (opt) {
@@ -137,6 +145,11 @@ static int parse_args(int argc, char **argv, struct simulate_args *a)
 			a->sim.seed = s;
 			break;
 		}
+		case 'T':
+			if (gw_parse_wall_time(optarg, &a->start_ms) < 0)
+				return bad("--start expects an ISO 8601 time such as 2026-12-14T08:00:00Z",
+					   optarg);
+			break;
 		case 'c':
 			a->config = optarg;
 			break;
@@ -229,6 +242,8 @@ static int write_sidecar(const char *wav, const struct gw_config *cfg,
 	gw_config_sidecar(cfg, a->sim.rate_hz, sc);
 	snprintf(sc->condition, sizeof sc->condition, "%s", gw_condition_name(a->sim.condition));
 	snprintf(sc->profile, sizeof sc->profile, "%s", a->profile);
+	sc->has_start = true;
+	sc->start_ms = a->start_ms;
 	if (gw_sidecar_path_for(wav, path, sizeof path) < 0) {
 		fprintf(stderr, "gearwatch simulate: %s: name too long for its sidecar\n", wav);
 		goto out;

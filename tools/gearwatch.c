@@ -20,6 +20,7 @@ static const struct gw_command commands[] = {
 	{ "top", "[ENDPOINT] [options]", "live terminal dashboard of a running gearwatchd", gw_cmd_top },
 	{ "keygen", "[options] BASE", "a CURVE key pair for encrypted publishing (daemon or client)", gw_cmd_keygen },
 	{ "compare", "MEASURED SIMULATED [options]", "order spectra of a measured and a simulated recording, correlated", gw_cmd_compare },
+	{ "history", "trend NAME|alarms|spectrum|series [options]", "trends, alarms and spectra stored by gearwatchd in its history", gw_cmd_history },
 };
 #define N_COMMANDS (sizeof commands / sizeof commands[0])
 

@@ -1,5 +1,7 @@
 #include "config.h"
 
+#include "base/clock.h"
+
 #include <ctype.h>
 #include <errno.h>
 #include <ini.h>
@@ -40,6 +42,7 @@ enum section_id {
 	SEC_DIAGNOSIS,
 	SEC_SIGNATURES,
 	SEC_CAPTURE,
+	SEC_HISTORY,
 	SEC_COUNT
 };
 
@@ -67,6 +70,7 @@ static const struct section_desc sections[SEC_COUNT] = {
 	[SEC_DIAGNOSIS] = { "diagnosis", false },
 	[SEC_SIGNATURES] = { "signatures", false },
 	[SEC_CAPTURE] = { "capture", false },
+	[SEC_HISTORY] = { "history", false },
 };
 
 struct key_desc {
@@ -91,6 +95,7 @@ struct key_desc {
 #define AL(field) offsetof(struct gw_alarm_cfg, field)
 #define DG(field) offsetof(struct gw_diagnosis_cfg, field)
 #define CP(field) offsetof(struct gw_capture_cfg, field)
+#define HI(field) offsetof(struct gw_history_cfg, field)
 #define STR(type, field) sizeof(((type *)0)->field)
 
 static const char *const source_types[] = { "replay", "alsa", "can", "candump", NULL };
@@ -187,6 +192,7 @@ static const struct key_desc keys[] = {
 	{ SEC_SOURCE, "max_frames", KEY_INT, SR(max_frames), 0, 0, INT_MAX, false },
 	{ SEC_SOURCE, "full_scale_v", KEY_DOUBLE, SR(full_scale_v), 0, 1e-6, 1e6, false },
 	{ SEC_SOURCE, "channel_map", KEY_ENUM, SR(channel_map), 0, 0, 0, false },
+	{ SEC_SOURCE, "start_time", KEY_STRING, SR(start_time), STR(struct gw_source_cfg, start_time), 0, 0, false },
 
 	{ SEC_CAN, "accel_id", KEY_CANID, CN(accel_id), 0, 0, 0, false },
 	{ SEC_CAN, "tacho_id", KEY_CANID, CN(tacho_id), 0, 0, 0, false },
@@ -237,6 +243,15 @@ static const struct key_desc keys[] = {
 	{ SEC_CAPTURE, "pre_s", KEY_DOUBLE, CP(pre_s), 0, 0, 600, false },
 	{ SEC_CAPTURE, "post_s", KEY_DOUBLE, CP(post_s), 0, 0, 600, false },
 	{ SEC_CAPTURE, "quota_mb", KEY_DOUBLE, CP(quota_mb), 0, 0.01, 1e7, false },
+	{ SEC_HISTORY, "enabled", KEY_BOOL, HI(enabled), 0, 0, 0, false },
+	{ SEC_HISTORY, "path", KEY_STRING, HI(path), STR(struct gw_history_cfg, path), 0, 0, false },
+	{ SEC_HISTORY, "raw_days", KEY_DOUBLE, HI(raw_days), 0, 0, 36500, false },
+	{ SEC_HISTORY, "minute_days", KEY_DOUBLE, HI(minute_days), 0, 0, 36500, false },
+	{ SEC_HISTORY, "hour_days", KEY_DOUBLE, HI(hour_days), 0, 0, 36500, false },
+	{ SEC_HISTORY, "spectra_days", KEY_DOUBLE, HI(spectra_days), 0, 0, 36500, false },
+	{ SEC_HISTORY, "spectra_count", KEY_INT, HI(spectra_count), 0, 0, 1000000000, false },
+	{ SEC_HISTORY, "max_mb", KEY_DOUBLE, HI(max_mb), 0, 0, 1e8, false },
+	{ SEC_HISTORY, "batch_ms", KEY_INT, HI(batch_ms), 0, 10, 60000, false },
 };
 #define N_KEYS (sizeof keys / sizeof keys[0])
 
@@ -391,6 +406,28 @@ void gw_config_defaults(struct gw_config *cfg)
 	cfg->capture = (struct gw_capture_cfg){
 		.enabled = true, .pre_s = 10, .post_s = 5, .quota_mb = 200,
 	};
+	/* history (issue 15): keep in step with etc/gearwatch.conf; field by field (memcmp) */
+	cfg->history.enabled = true;
+	snprintf(cfg->history.path, sizeof cfg->history.path, "history.sqlite");
+	cfg->history.raw_days = 7;
+	cfg->history.minute_days = 365;
+	cfg->history.hour_days = 0;
+	cfg->history.spectra_days = 30;
+	cfg->history.spectra_count = 0;
+	cfg->history.max_mb = 4096;
+	cfg->history.batch_ms = 1000;
+}
+
+void gw_config_history_path(const struct gw_config *cfg, char *out, size_t size)
+{
+	const char *p = cfg->history.path;
+
+	if (!cfg->history.enabled || !p[0])
+		snprintf(out, size, "%s", "");
+	else if (p[0] == '/')
+		snprintf(out, size, "%s", p);
+	else
+		snprintf(out, size, "%s/%s", cfg->state_directory, p);
 }
 
 const char *gw_source_type_name(enum gw_source_type t)
@@ -536,6 +573,9 @@ static void open_section(struct parser *p, const char *header)
 		break;
 	case SEC_CAPTURE:
 		in->base = &p->cfg->capture;
+		break;
+	case SEC_HISTORY:
+		in->base = &p->cfg->history;
 		break;
 	case SEC_ALARM: {
 		struct gw_alarm_cfg *a = &p->cfg->alarm[p->cfg->n_alarms++];
@@ -886,9 +926,19 @@ static int later_line(const struct instance *a, const char *ka, const struct ins
  * the configuration checks them itself, at the line of the keys concerned. */
 static void validate_daemon(struct parser *p)
 {
-	const struct gw_config *cfg = p->cfg;
+	struct gw_config *cfg = p->cfg;
 	const struct gw_publish_cfg *pub = &cfg->publish;
 	const struct instance *publish = first_instance(p, SEC_PUBLISH);
+
+	if (cfg->source.start_time[0] &&
+	    gw_parse_wall_time(cfg->source.start_time, &cfg->source.start_ms) < 0) {
+		const struct instance *in = first_instance(p, SEC_SOURCE);
+
+		fail(p, in ? key_line(in, "start_time") : 0, "[source] start_time: expected an ISO "
+		     "8601 time such as 2026-12-14T08:00:00Z (no zone: local time), got '%s'",
+		     cfg->source.start_time);
+		return;
+	}
 
 	if (!valid_instance_name(cfg->daemon.machine)) {
 		const struct instance *in = first_instance(p, SEC_DAEMON);

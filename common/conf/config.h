@@ -11,6 +11,7 @@
 
 #include <stdbool.h>
 #include <stddef.h>
+#include <stdint.h>
 
 #include "base/err.h"
 #include "diag/diagnosis.h"
@@ -79,6 +80,9 @@ struct gw_source_cfg {
 	int max_frames;              /* stop after this many frames, 0 = never */
 	double full_scale_v;         /* volts at digital full scale for integer samples */
 	enum gw_channel_map channel_map;
+	char start_time[64];         /* replay, candump: ISO 8601 of the first frame; "" = the
+				      * sidecar's or the file's time */
+	int64_t start_ms;            /* start_time parsed (valid when start_time is set) */
 };
 
 struct gw_publish_cfg {
@@ -112,6 +116,16 @@ struct gw_capture_cfg {
 	double quota_mb;             /* captures in the state directory stay under this */
 };
 
+/* [history]: the database of what was measured (common/io/history.h, daemon/history.h) */
+struct gw_history_cfg {
+	bool enabled;
+	char path[4096];             /* relative: in [state] directory; "" = no history */
+	double raw_days, minute_days, hour_days, spectra_days;   /* 0 = for ever */
+	int spectra_count;           /* spectra kept per sensor, 0 = no limit */
+	double max_mb;               /* pages in use, 0 = no bound */
+	int batch_ms;                /* one transaction per batch_ms of messages */
+};
+
 struct gw_config {
 	char path[4096];
 	struct gw_gearbox gearbox;
@@ -136,7 +150,12 @@ struct gw_config {
 	struct gw_diagnosis_cfg diagnosis;
 	char signatures_path[4096];
 	struct gw_capture_cfg capture;
+	struct gw_history_cfg history;
 };
+
+/* The history database's path: [history] path, in [state] directory when relative; "" when
+ * the history is off (enabled = false or an empty path). */
+void gw_config_history_path(const struct gw_config *cfg, char *out, size_t size);
 
 /* Fill every key with its documented default (no sensors, no tacho). */
 void gw_config_defaults(struct gw_config *cfg);

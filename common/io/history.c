@@ -1029,12 +1029,16 @@ int gw_history_series(struct gw_history *h, const char *machine, gw_history_seri
 		text_into(s.unit, sizeof s.unit, sqlite3_column_text(st, 3));
 		text_into(s.kind, sizeof s.kind, sqlite3_column_text(st, 4));
 		s.count = (uint64_t)sqlite3_column_int64(st, 5);
+		static const int64_t steps[] = { 1, MINUTE_MS, HOUR_MS };
+
+		/* the first raw point, unless a rollup reaches back before its minute (hour):
+		 * raw rows that retention took */
 		s.first_ms = INT64_MAX;
 		s.last_ms = INT64_MIN;
 		for (size_t i = 0; i < 3; i++) {
 			const int64_t a = first_or_last(h, tables[i], id, false);
 
-			if (a < s.first_ms)
+			if (a != INT64_MAX && (s.first_ms == INT64_MAX || a < floor_to(s.first_ms, steps[i])))
 				s.first_ms = a;
 		}
 		/* the last raw point; a rollup's start only when no raw point is left */

@@ -6,6 +6,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "base/file.h"
 #include "io/sidecar.h"
@@ -160,6 +161,42 @@ int64_t gw_recording_read(struct gw_recording *rec, float *volts, int64_t n_fram
 int gw_recording_seek(struct gw_recording *rec, int64_t frame)
 {
 	return sf_seek(rec->sf, frame, SEEK_SET) < 0 ? -EINVAL : 0;
+}
+
+int gw_recording_start_ms(const struct gw_recording *rec, int64_t *ms, const char **from,
+			  char err[GW_ERR_MAX])
+{
+	const struct gw_recording_info *in = &rec->info;
+	char side[sizeof in->sidecar];
+	struct gw_sidecar *sc = malloc(sizeof *sc);
+	struct stat st;
+	int r = 0;
+
+	if (!sc)
+		return -ENOMEM;
+	if (gw_sidecar_path_for(in->path, side, sizeof side) == 0) {
+		r = gw_sidecar_read(side, sc, err);
+		if (r == 0 && sc->has_start) {
+			*ms = sc->start_ms;
+			*from = "sidecar start_time";
+			goto out;
+		}
+		if (r < 0 && r != -ENOENT)
+			goto out;
+	}
+	r = 0;
+	err[0] = '\0';
+	if (stat(in->path, &st) < 0) {
+		r = -errno;
+		gw_errf(err, "%s: %s", in->path, strerror(errno));
+		goto out;
+	}
+	*ms = (int64_t)st.st_mtim.tv_sec * 1000 + st.st_mtim.tv_nsec / 1000000 -
+	      (in->rate_hz > 0 ? (int64_t)llround((double)in->frames * 1000.0 / in->rate_hz) : 0);
+	*from = "file time";
+out:
+	free(sc);
+	return r;
 }
 
 void gw_recording_close(struct gw_recording *rec)

@@ -57,6 +57,13 @@ int64_t gw_recording_read(struct gw_recording *rec, float *volts, int64_t n_fram
 
 int gw_recording_seek(struct gw_recording *rec, int64_t frame);
 
+/* When the recording began, in ms since the epoch, and where that came from (*from, static
+ * text): its sidecar's "start_time" ("sidecar start_time"), else the file's modification time
+ * less its duration ("file time": a recorder finishes a file when it stops). -EINVAL with err
+ * for a sidecar that cannot be read. */
+int gw_recording_start_ms(const struct gw_recording *rec, int64_t *ms, const char **from,
+			  char err[GW_ERR_MAX]);
+
 void gw_recording_close(struct gw_recording *rec);
 
 #endif

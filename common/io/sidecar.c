@@ -1,10 +1,13 @@
 #include "sidecar.h"
 
+#include "base/clock.h"
+
 #include <errno.h>
 #include <jansson.h>
 #include <limits.h>
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 int gw_sidecar_path_for(const char *recording, char *out, size_t size)
@@ -41,6 +44,12 @@ int gw_sidecar_write(const char *path, const struct gw_sidecar *s, char err[GW_E
 		else
 			o = json_pack("{s:s,s:s}", "name", c->name, "kind", "other");
 		json_array_append_new(channels, o);
+	}
+	if (s->has_start) {
+		char when[32];
+
+		gw_format_wall_time((double)s->start_ms / 1000.0, when);
+		json_object_set_new(root, "start_time", json_string(when));
 	}
 	json_object_set_new(root, "channels", channels);
 	if (json_dump_file(root, path, JSON_INDENT(2) | JSON_REAL_PRECISION(12)) < 0) {
@@ -94,6 +103,19 @@ int gw_sidecar_read(const char *path, struct gw_sidecar *s, char err[GW_ERR_MAX]
 		goto out;
 	}
 	json_unpack(root, "{s?s,s?s}", "condition", &condition, "profile", &profile);
+	json_t *start = json_object_get(root, "start_time");
+
+	if (start && (!json_is_string(start) ||
+		      gw_parse_wall_time(json_string_value(start), &s->start_ms) < 0)) {
+		char *got = json_dumps(start, JSON_ENCODE_ANY);
+
+		snprintf(err, GW_ERR_MAX, "%s: start_time: expected an ISO 8601 time such as "
+			 "\"2026-12-14T08:00:00Z\", got %.64s", path, got ? got : "?");
+		free(got);
+		r = -EINVAL;
+		goto out;
+	}
+	s->has_start = start != NULL;
 	snprintf(s->condition, sizeof s->condition, "%s", condition);
 	snprintf(s->profile, sizeof s->profile, "%s", profile);
 	if (json_array_size(channels) == 0 || json_array_size(channels) > GW_MAX_CHANNELS) {

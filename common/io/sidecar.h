@@ -1,17 +1,23 @@
-/* The sidecar JSON beside a recording (OUT.wav -> OUT.json): what each channel carries.
+/* The sidecar JSON beside a recording (OUT.wav -> OUT.json): what each channel carries, and
+ * when the recording began.
  *
  * Written by `gearwatch simulate`, read by `gearwatch analyze` and the daemon's replay source,
  * so that a recording explains itself without a config. Example:
  *   { "rate": 51200, "condition": "spall", "profile": "steady:890",
+ *     "start_time": "2026-12-14T08:00:00.000Z",
  *     "channels": [
  *       { "name": "ring_a", "kind": "accel", "sensitivity_mv_per_g": 101.3, "angle_deg": 0 },
  *       { "name": "tacho", "kind": "tacho", "pulses_per_rev": 1, "shaft": "input",
  *         "threshold_v": 2.5 } ] }
- * Unknown extra keys are kept out of the way (ignored) so that newer writers stay readable. */
+ * "start_time" (optional, ISO 8601) is the wall clock of the first frame: a replay's history
+ * rows are dated from it. Unknown extra keys are kept out of the way (ignored) so that newer
+ * writers stay readable. */
 #ifndef GW_SIDECAR_H
 #define GW_SIDECAR_H
 
+#include <stdbool.h>
 #include <stddef.h>
+#include <stdint.h>
 
 #include "base/err.h"
 #include "dsp/rig.h"
@@ -34,6 +40,8 @@ struct gw_sidecar {
 	double rate;
 	char condition[64];
 	char profile[256];
+	bool has_start;
+	int64_t start_ms;              /* "start_time": ms since the epoch of the first frame */
 	size_t n_channels;
 	struct gw_channel_desc channel[GW_MAX_CHANNELS];
 };

@@ -34,6 +34,7 @@ EXCLUDED = {
     "wall_time_ms",    # the same in milliseconds
     "latency_ms",      # features: how long the analysis of the block took
     "recv_s",          # lib/collect.py: when the subscriber received the message
+    "time_ms",         # when it was measured: a replay dates it from the file's time
 }
 # No path under the test's temporary directory reaches a compared message: golden.conf turns
 # the event capture off (alarm "capture" is then null) and the status messages, which name the
