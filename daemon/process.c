@@ -12,6 +12,7 @@ struct gw_process {
 	int channels;
 	gw_process_emit_fn emit;
 	gw_process_levels_fn emit_levels;
+	gw_process_map_fn map;
 	void *user;
 	const struct gw_block *cur;    /* the block being pushed, for latency */
 	uint64_t blocks, results, gaps, levels;
@@ -61,8 +62,19 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 	p->emit(&ar, latency_s, p->user);
 }
 
+static void on_map(const struct gw_analysis_map_row *row, void *user)
+{
+	struct gw_process *p = user;
+	struct gw_analysis_map_row mr = *row;
+
+	mr.t_start_s += p->t0_s;
+	mr.t_end_s += p->t0_s;
+	p->map(&mr, p->user);
+}
+
 int gw_process_new(const struct gw_config *cfg, double rate_hz, int channels,
-		   gw_process_emit_fn emit, gw_process_levels_fn emit_levels, void *user,
+		   gw_process_emit_fn emit, gw_process_levels_fn emit_levels,
+		   gw_process_map_fn map, void *user,
 		   struct gw_process **out, char err[GW_ERR_MAX])
 {
 	struct gw_process *p = calloc(1, sizeof *p);
@@ -74,6 +86,17 @@ int gw_process_new(const struct gw_config *cfg, double rate_hz, int channels,
 	gw_analysis_opts_default(&o, &cfg->analysis);
 	o.on_result = on_result;
 	o.user = p;
+	if (map) {
+		struct gw_kinematics k;
+
+		/* the map frame in reference revolutions: carrier revolutions per input one at
+		 * 1 Hz is the carrier's speed ratio */
+		if (gw_kin_compute(&cfg->gearbox, 1.0, &k) == 0 && k.carrier_hz != 0) {
+			o.map_revs = o.ref == GW_SHAFT_CARRIER ? GW_PROCESS_MAP_CARRIER_REVS :
+				     GW_PROCESS_MAP_CARRIER_REVS / fabs(k.carrier_hz);
+			o.on_map = on_map;
+		}
+	}
 	struct gw_rig rig = gw_config_rig(cfg);
 	r = gw_analysis_new(&rig, rate_hz, &o, &p->an);
 	if (r < 0) {
@@ -95,6 +118,7 @@ int gw_process_new(const struct gw_config *cfg, double rate_hz, int channels,
 	p->channels = channels;
 	p->emit = emit;
 	p->emit_levels = emit_levels;
+	p->map = map;
 	p->user = user;
 	*out = p;
 	return 0;

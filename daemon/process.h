@@ -7,7 +7,8 @@
  * that sample was taken (the block's acquisition time minus the samples after it) to now.
  * Every finished levels interval goes to emit_levels the same way. The levels count their
  * intervals from the stream's frame 0 (the blocks' first_frame), so a reload's new processing
- * goes on with the same boundaries. */
+ * goes on with the same boundaries.
+ * With map (may be NULL) the analysis also makes order-map rows, for the history. */
 #ifndef GW_PROCESS_H
 #define GW_PROCESS_H
 
@@ -20,14 +21,18 @@ typedef void (*gw_process_emit_fn)(const struct gw_analysis_result *r, double la
 				   void *user);
 typedef void (*gw_process_levels_fn)(const struct gw_levels_result *r, double latency_s,
 				     void *user);
+/* An order-map row (dsp/analysis.h on_map: GW_PROCESS_MAP_CARRIER_REVS carrier revolutions
+ * of the first accelerometer), stream times made absolute like the results'. */
+typedef void (*gw_process_map_fn)(const struct gw_analysis_map_row *row, void *user);
+#define GW_PROCESS_MAP_CARRIER_REVS 4
 
 struct gw_process;
 
 /* cfg: the effective configuration (channel map after a sidecar), its channels checked
  * against the source's by the caller. -EINVAL with err. */
 int gw_process_new(const struct gw_config *cfg, double rate_hz, int channels,
-		   gw_process_emit_fn emit, gw_process_levels_fn emit_levels, void *user,
-		   struct gw_process **out,
+		   gw_process_emit_fn emit, gw_process_levels_fn emit_levels,
+		   gw_process_map_fn map, void *user, struct gw_process **out,
 		   char err[GW_ERR_MAX]);
 void gw_process_free(struct gw_process *p);
 

@@ -216,7 +216,7 @@ static void api_status(struct gw_web_api *a, const struct gw_webreq *r, struct g
 	json_t *alarm = live ? gw_web_live_latest(a->live, "alarm") : NULL;
 	json_t *levels = live ? gw_web_live_latest(a->live, "levels") : NULL;
 	json_t *machines = json_array(), *names = json_object(), *root;
-	struct gw_webreq_err e;
+	struct gw_webreq_err e = { 0 };
 	const char *name;
 	json_t *v;
 	uint64_t received, lost;
@@ -234,9 +234,15 @@ static void api_status(struct gw_web_api *a, const struct gw_webreq *r, struct g
 		alarm = history_latest(a, "alarm");
 	if (!levels)
 		levels = history_latest(a, "levels");
-	json_object_foreach(status, name, v) json_object_set_new(names, name, json_true());
-	json_object_foreach(alarm, name, v) json_object_set_new(names, name, json_true());
-	json_object_foreach(levels, name, v) json_object_set_new(names, name, json_true());
+	json_object_foreach(status, name, v) {
+		json_object_set_new(names, name, json_true());
+	}
+	json_object_foreach(alarm, name, v) {
+		json_object_set_new(names, name, json_true());
+	}
+	json_object_foreach(levels, name, v) {
+		json_object_set_new(names, name, json_true());
+	}
 	json_object_foreach(names, name, v) {
 		const json_t *st = json_object_get(status, name), *al = json_object_get(alarm, name);
 		const json_t *lv = json_object_get(levels, name);
@@ -300,7 +306,7 @@ static void api_features(struct gw_web_api *a, const struct gw_webreq *r,
 			 struct gw_web_reply *out)
 {
 	static const char *const allowed[] = { "machine", NULL };
-	struct gw_webreq_err e;
+	struct gw_webreq_err e = { 0 };
 	char machine[GW_MACHINE_NAME_MAX + 1] = "";
 	struct gw_history *h;
 	json_t *list;
@@ -379,7 +385,7 @@ static void api_trend(struct gw_web_api *a, const struct gw_webreq *r, struct gw
 {
 	static const char *const allowed[] = { "feature", "machine", "from", "to", "points", NULL };
 	const int64_t now = gw_web_now_ms();
-	struct gw_webreq_err e;
+	struct gw_webreq_err e = { 0 };
 	char feature[64], machine[GW_MACHINE_NAME_MAX + 1];
 	struct gw_history_point *pts;
 	struct unit_of u = { 0 };
@@ -449,7 +455,7 @@ static void api_alarms(struct gw_web_api *a, const struct gw_webreq *r, struct g
 {
 	static const char *const allowed[] = { "machine", "from", "to", "limit", NULL };
 	const int64_t now = gw_web_now_ms();
-	struct gw_webreq_err e;
+	struct gw_webreq_err e = { 0 };
 	char machine[GW_MACHINE_NAME_MAX + 1];
 	struct gw_history *h;
 	int64_t from, to;
@@ -528,7 +534,7 @@ static void api_spectrum(struct gw_web_api *a, const struct gw_webreq *r,
 			 struct gw_web_reply *out)
 {
 	static const char *const allowed[] = { "machine", "sensor", "at", NULL };
-	struct gw_webreq_err e;
+	struct gw_webreq_err e = { 0 };
 	char machine[GW_MACHINE_NAME_MAX + 1], sensor[32];
 	struct gw_history_spectrum sp;
 	struct gw_history *h;
@@ -601,7 +607,7 @@ static void api_ordermap(struct gw_web_api *a, const struct gw_webreq *r,
 			 struct gw_web_reply *out)
 {
 	static const char *const allowed[] = { "machine", "at", NULL };
-	struct gw_webreq_err e;
+	struct gw_webreq_err e = { 0 };
 	char machine[GW_MACHINE_NAME_MAX + 1];
 	struct map_rows m = { 0 };
 	struct gw_history *h;
@@ -658,7 +664,7 @@ static void api_captures(struct gw_web_api *a, const struct gw_webreq *r,
 			 struct gw_web_reply *out)
 {
 	static const char *const allowed[] = { NULL };
-	struct gw_webreq_err e;
+	struct gw_webreq_err e = { 0 };
 	json_t **items = NULL, *list;
 	size_t n = 0;
 	struct dirent *d;

@@ -454,7 +454,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
 	struct server *s = cls;
 	struct request *rq = *req_cls;
 	struct gw_webreq q;
-	struct gw_webreq_err e;
+	struct gw_webreq_err e = { 0 };
 
 	(void)url;
 	(void)version;
@@ -539,7 +539,7 @@ static void on_log(void *cls, const char *fmt, va_list ap)
 static int resolve(const char *listen, struct sockaddr_storage *sa, bool *v6, char err[GW_ERR_MAX])
 {
 	struct addrinfo hints = { .ai_socktype = SOCK_STREAM, .ai_flags = AI_NUMERICSERV }, *res;
-	struct gw_webreq_err e;
+	struct gw_webreq_err e = { 0 };
 	char host[256], port_s[8];
 	unsigned port;
 	int r;

@@ -640,8 +640,16 @@ int gw_history_add_message(struct gw_history *h, const char *kind, const json_t 
 			if (!json_is_number(v))
 				continue;
 			const char *unit = json_string_value(json_object_get(units, name));
+			char series[sizeof(((struct gw_history_series_info *)0)->name)];
 
-			r = gw_history_add_point(h, machine, kind, name, unit ? unit : "", t_ms,
+			/* levels and features share names (ring_a.rms): a level's series is
+			 * "levels.ring_a.rms", as the threshold rules name it */
+			if (strcmp(kind, "features") == 0)
+				snprintf(series, sizeof series, "%s", name);
+			else if (snprintf(series, sizeof series, "%s.%s", kind, name) >=
+				 (int)sizeof series)
+				continue;
+			r = gw_history_add_point(h, machine, kind, series, unit ? unit : "", t_ms,
 						 json_number_value(v), err);
 			if (r < 0)
 				return r;
@@ -1029,12 +1037,16 @@ int gw_history_series(struct gw_history *h, const char *machine, gw_history_seri
 		text_into(s.unit, sizeof s.unit, sqlite3_column_text(st, 3));
 		text_into(s.kind, sizeof s.kind, sqlite3_column_text(st, 4));
 		s.count = (uint64_t)sqlite3_column_int64(st, 5);
+		static const int64_t steps[] = { 1, MINUTE_MS, HOUR_MS };
+
+		/* the first raw point, unless a rollup reaches back before its minute (hour):
+		 * raw rows that retention took */
 		s.first_ms = INT64_MAX;
 		s.last_ms = INT64_MIN;
 		for (size_t i = 0; i < 3; i++) {
 			const int64_t a = first_or_last(h, tables[i], id, false);
 
-			if (a < s.first_ms)
+			if (a != INT64_MAX && (s.first_ms == INT64_MAX || a < floor_to(s.first_ms, steps[i])))
 				s.first_ms = a;
 		}
 		/* the last raw point; a rollup's start only when no raw point is left */

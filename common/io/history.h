@@ -146,8 +146,10 @@ int gw_history_add_point(struct gw_history *h, const char *machine, const char *
 /* A published message of kind ("features", "levels", "alarm", "status", or any later one)
  * measured at t_ms, its "machine" from its header: stored as the latest of its kind, with
  * "time_ms" set; an alarm also into the alarms; and every finite number of the object named
- * like the kind (msg.features, msg.levels) as a point of the series of that name, with its
- * unit from units (an object name -> unit string, NULL: ""). points_out (may be NULL) gets
+ * like the kind (msg.features, msg.levels) as a point of the series of that name (features)
+ * or of "KIND.NAME" (any other kind: "levels.ring_a.rms", as the threshold rules name the
+ * levels), with its unit from units (an object name -> unit string, NULL: ""). points_out
+ * (may be NULL) gets
  * the number of points stored. */
 int gw_history_add_message(struct gw_history *h, const char *kind, const json_t *msg,
 			   const json_t *units, int64_t t_ms, size_t *points_out,

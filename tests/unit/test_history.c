@@ -370,10 +370,10 @@ static void test_messages(void **state)
 
 	assert_int_equal(gw_history_series(h, NULL, find_levels, &seen, err), 0);
 	assert_int_equal(seen.n, 3);
-	assert_string_equal(seen.text[0], "rig1 levels ring_a.crest  0 2000 3");
-	assert_string_equal(seen.text[1], "rig1 levels ring_a.rms m/s^2 0 2000 3");
-	assert_string_equal(seen.text[2], "rig1 levels ring_a.velocity_rms mm/s 0 2000 3");
-	assert_int_equal(gw_history_trend(h, "rig1", "ring_a.rms", T0, T0 + 3000, 1, p, &n, err), 0);
+	assert_string_equal(seen.text[0], "rig1 levels levels.ring_a.crest  0 2000 3");
+	assert_string_equal(seen.text[1], "rig1 levels levels.ring_a.rms m/s^2 0 2000 3");
+	assert_string_equal(seen.text[2], "rig1 levels levels.ring_a.velocity_rms mm/s 0 2000 3");
+	assert_int_equal(gw_history_trend(h, "rig1", "levels.ring_a.rms", T0, T0 + 3000, 1, p, &n, err), 0);
 	assert_true(n == 1 && p[0].min == 0 && p[0].max == 4 && p[0].mean == 2 && p[0].n == 3);
 
 	memset(&seen, 0, sizeof seen);
