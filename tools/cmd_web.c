@@ -37,7 +37,8 @@ static const char usage_text[] =
 	"                         gearbox for the fault orders)\n"
 	"  -l, --listen HOST:PORT where to listen (default [web] listen, 127.0.0.1:8790;\n"
 	"                         [::1]:8790 for IPv6)\n"
-	"  -d, --db FILE          the history (default history.sqlite in the state directory)\n"
+	"  -d, --db FILE          the history (default [history] path, history.sqlite in the\n"
+	"                         state directory)\n"
 	"  -a, --assets DIR       the page's files (default [web] assets, else web/ beside the\n"
 	"                         binary's source tree, else the installed ones)\n"
 	"  -e, --endpoint ENDPOINT\n"
@@ -228,9 +229,11 @@ static int run(const struct web_args *a)
 		default_assets(assets, sizeof assets);
 	if (a->db)
 		snprintf(db, sizeof db, "%s", a->db);
-	else if (snprintf(db, sizeof db, "%s/history.sqlite", cfg->state_directory) >=
-		 (int)sizeof db) {
-		fprintf(stderr, WHO ": [state] directory %s: path too long\n", cfg->state_directory);
+	else
+		gw_config_history_path(cfg, db, sizeof db);
+	if (!db[0]) {
+		fprintf(stderr, WHO ": no history: [history] is disabled or its path empty (--db "
+			"names one)\n");
 		goto out;
 	}
 	if (gw_control_path_for(cfg->state_directory, control, sizeof control) < 0) {

@@ -193,7 +193,9 @@ async function loadFeatures() {
   }
   if (!pick.length && page.features.length) pick.push(0);
   for (const i of pick) sel.options[i].selected = true;
-  const sensors = new Set(page.features.map((f) => f.name.split('.')[0]).filter((n) => n.includes('_')));
+  // the sensors: the prefixes of the features' "<sensor>.rms"
+  const sensors = new Set(page.features.filter((f) => f.kind === 'features' && /\.rms$/.test(f.name))
+    .map((f) => f.name.split('.')[0]));
   const ss = $('spectrum-sensor');
   for (const s of sensors) if (![...ss.options].some((o) => o.value === s)) ss.append(el('option', { value: s }, s));
 }
