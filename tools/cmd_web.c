@@ -15,6 +15,7 @@
 #include "cli.h"
 #include "commands.h"
 #include "net/protocol.h"
+#include "net/webreq.h"
 #include "web.h"
 
 #define WHO "gearwatch web"
@@ -256,6 +257,24 @@ static int run(const struct web_args *a)
 	}
 	o.cfg = cfg;
 	o.listen = a->listen ? a->listen : w->listen;
+	if (a->listen) {
+		/* the configuration's rules for [web] listen hold for --listen too */
+		struct gw_webreq_err e = { 0 };
+		char host[256];
+		unsigned port;
+		bool v6;
+
+		if (gw_webreq_listen_parse(a->listen, host, sizeof host, &port, &v6, &e) < 0) {
+			st = gw_cli_usage_error("--listen: %s", e.msg);
+			goto out;
+		}
+		if (!gw_webreq_host_is_loopback(host) && !cert && !w->allow_plaintext_remote) {
+			fprintf(stderr, WHO ": --listen %s is reachable from the network: set [web] "
+				"cert_file and key_file (HTTPS), or allow_plaintext_remote = yes\n",
+				a->listen);
+			goto out;
+		}
+	}
 	o.assets = assets;
 	o.js_dir = DYGRAPHS_DIR;
 	o.db_path = db;

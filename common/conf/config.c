@@ -1034,10 +1034,7 @@ static void validate_web(struct parser *p)
 		     "public key and this server's key pair)");
 		return;
 	}
-	const bool loopback = strncmp(host, "127.", 4) == 0 || strcmp(host, "::1") == 0 ||
-			      strcmp(host, "localhost") == 0;
-
-	if (!loopback && !w->cert_file[0] && !w->allow_plaintext_remote)
+	if (!gw_webreq_host_is_loopback(host) && !w->cert_file[0] && !w->allow_plaintext_remote)
 		fail(p, in ? key_line(in, "listen") : 0,
 		     "[web] listen: '%s' is reachable from the network: set cert_file and "
 		     "key_file (HTTPS), or allow_plaintext_remote = yes to serve plain HTTP",

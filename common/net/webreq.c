@@ -508,3 +508,9 @@ int gw_webreq_listen_parse(const char *s, char *host, size_t host_size, unsigned
 	*port = (unsigned)p;
 	return 0;
 }
+
+bool gw_webreq_host_is_loopback(const char *host)
+{
+	return strncmp(host, "127.", 4) == 0 || strcmp(host, "::1") == 0 ||
+	       strcmp(host, "localhost") == 0;
+}

@@ -102,4 +102,8 @@ bool gw_webreq_bearer_ok(const char *header, const char *token, size_t len);
 int gw_webreq_listen_parse(const char *s, char *host, size_t host_size, unsigned *port,
 			   bool *ipv6, struct gw_webreq_err *e);
 
+/* Whether a host of gw_webreq_listen_parse is this computer only: 127.0.0.0/8, ::1,
+ * localhost. */
+bool gw_webreq_host_is_loopback(const char *host);
+
 #endif

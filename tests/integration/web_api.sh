@@ -228,7 +228,7 @@ grep -q "others may read it" "$tmp/bad.err" || fail "$(cat "$tmp/bad.err")"
 chmod 600 "$tmp/token"
 st=0
 "$GW" web -c "$tmp/g.conf" --listen "127.0.0.1:0" 2>"$tmp/bad.err" || st=$?
-[ "$st" -eq 1 ] || fail "port 0: exit $st"
+[ "$st" -eq 2 ] || fail "port 0: exit $st (expected the usage error 2)"
 grep -q "expected HOST:PORT" "$tmp/bad.err" || fail "$(cat "$tmp/bad.err")"
 
 # --- live: a paced replay of the same file with the server subscribed --------------------
