@@ -256,7 +256,7 @@ async function loadTrends() {
       page.trendCharts.push(new Dygraph(div, data, {
         labels: ['time', f.name], customBars: true, ylabel: r.unit || '', colors: ['#1f5fbf'],
         dateWindow: [from, to], underlayCallback: alarmLines, legend: 'follow',
-        axes: { y: { axisLabelWidth: 60 } }, fillAlpha: 0.25, strokeWidth: 1.5,
+        axes: { x: { axisLabelWidth: 80 }, y: { axisLabelWidth: 60 } }, fillAlpha: 0.25, strokeWidth: 1.5,
       }));
     } catch (e) {
       div.append(el('p', { class: 'empty' }, e.message));
