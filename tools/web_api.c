@@ -679,7 +679,7 @@ static void api_captures(struct gw_web_api *a, const struct gw_webreq *r,
 		set_error(out, 503, "", "%s: %s", a->o->state_dir, strerror(errno));
 		return;
 	}
-	items = calloc(CAPTURES_MAX, sizeof *items);
+	items = calloc(CAPTURES_MAX, sizeof(json_t *));
 	while (items && (d = readdir(dir)) && n < CAPTURES_MAX) {
 		char path[4400];
 		struct stat st;
@@ -701,7 +701,7 @@ static void api_captures(struct gw_web_api *a, const struct gw_webreq *r,
 		return;
 	}
 	/* the names hold the time: newest first */
-	qsort(items, n, sizeof *items, by_name_desc);
+	qsort(items, n, sizeof(json_t *), by_name_desc);
 	list = json_array();
 	for (size_t i = 0; i < n; i++) {
 		char url[160];

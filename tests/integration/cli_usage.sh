@@ -37,7 +37,7 @@ expect 2 "gearwatch: unknown command 'sub'; did you mean 'subscribe'?
 $top_usage" "$GW" sub
 expect 2 "gearwatch: unknown command 'tpo'; did you mean 'top'?
 $top_usage" "$GW" tpo
-expect 2 "gearwatch: unknown command 'frobnicate'; valid commands: kinematics analyze subscribe signatures simulate modes baseline diagnose ctl plot top keygen compare history (see gearwatch --help)" \
+expect 2 "gearwatch: unknown command 'frobnicate'; valid commands: kinematics analyze subscribe signatures simulate modes baseline diagnose ctl plot top keygen compare web history (see gearwatch --help)" \
 	"$GW" frobnicate
 expect 2 "gearwatch: unknown option --versoin; did you mean --version?
 $top_usage" "$GW" --versoin
@@ -87,7 +87,7 @@ for cmd in $(sed -n 's/^[[:space:]]*{ *"\([a-z_-]*\)", *".*", *gw_cmd_[a-z_]* *}
 	expect 2 "gearwatch $cmd: unknown option $typo; did you mean $opt?
 $line" "$GW" "$cmd" $action "$typo"
 done
-[ "$n" -eq 14 ] || fail "$n commands in tools/gearwatch.c, 14 expected"
+[ "$n" -eq 15 ] || fail "$n commands in tools/gearwatch.c, 15 expected"
 
 # --- gearwatchd the same
 d_usage="usage: gearwatchd [--config FILE] [--check-config]; see gearwatchd --help"
