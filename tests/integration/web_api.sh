@@ -6,7 +6,8 @@
 # security headers are on every answer; acknowledge is 403 read-only, 401 without or with a
 # wrong token; then a paced replay of the same file runs with the server subscribed: /events
 # carries its levels, status and alarm messages, /api/status says live, and acknowledge with
-# the token reaches the daemon's control socket (200 with its reply).
+# the token reaches the daemon's control socket (200 with its reply). HTTPS with a
+# self-signed certificate, with HSTS; IPv6 loopback where the host has it.
 . tests/integration/lib/common.sh
 
 "$GW" simulate -p ramp:600:1300:14 -d 14 -r 8192 -n 0.1 -s 7 -C spall --spall-severity 1 \
@@ -230,6 +231,27 @@ st=0
 "$GW" web -c "$tmp/g.conf" --listen "127.0.0.1:0" 2>"$tmp/bad.err" || st=$?
 [ "$st" -eq 2 ] || fail "port 0: exit $st (expected the usage error 2)"
 grep -q "expected HOST:PORT" "$tmp/bad.err" || fail "$(cat "$tmp/bad.err")"
+
+# --- HTTPS with [web] cert_file and key_file (a self-signed certificate) ------------------
+openssl req -x509 -newkey rsa:2048 -nodes -subj /CN=localhost -days 2 -keyout "$tmp/key.pem" \
+	-out "$tmp/cert.pem" >/dev/null 2>&1 || fail "openssl"
+chmod 600 "$tmp/key.pem"
+cp "$tmp/g.conf" "$tmp/tls.conf"
+printf '[web]\ncert_file = %s\nkey_file = %s\n' "$tmp/cert.pem" "$tmp/key.pem" >>"$tmp/tls.conf"
+rm -f "$tmp/ready-tls"
+"$GW" web -c "$tmp/tls.conf" --assets "$tmp/assets" --listen "127.0.0.1:$port" --no-live \
+	--ready-file "$tmp/ready-tls" 2>>"$tmp/web.err" &
+web_pid=$!
+pids="$pids $web_pid"
+wait_file "$tmp/ready-tls" 10
+curl -s --cacert "$tmp/cert.pem" -D "$tmp/tls.h" "https://localhost:$port/api/status" >"$tmp/tls.json" ||
+	fail "no HTTPS answer: $(tail -3 "$tmp/web.err")"
+grep -q '"machines"' "$tmp/tls.json" || fail "HTTPS: $(cat "$tmp/tls.json")"
+grep -qi '^strict-transport-security: max-age=' "$tmp/tls.h" || fail "no HSTS: $(cat "$tmp/tls.h")"
+curl -s --max-time 3 "http://127.0.0.1:$port/api/status" >/dev/null 2>&1 &&
+	fail "plain HTTP answered on the HTTPS port"
+web_stop
+echo "HTTPS: answered with HSTS"
 
 # --- live: a paced replay of the same file with the server subscribed --------------------
 conf_set "$tmp/g.conf" source realtime true
