@@ -1138,33 +1138,53 @@ int gw_history_trend(struct gw_history *h, const char *machine, const char *name
 			break;
 		level++;
 	}
-	char sql[400];
+	char sql[300];
 
+	/* rows in time order (the primary key's), summed into buckets here: no sort */
 	if (level == 0)
-		snprintf(sql, sizeof sql, "SELECT (t_ms - ?2) / ?4, min(value), avg(value), max(value),"
-			 " count(*) FROM points WHERE series = ?1 AND t_ms >= ?2 AND t_ms < ?3"
-			 " GROUP BY 1 ORDER BY 1");
+		snprintf(sql, sizeof sql, "SELECT t_ms, value, value, value, 1 FROM points WHERE"
+			 " series = ?1 AND t_ms >= ?2 AND t_ms < ?3 ORDER BY t_ms");
 	else
-		snprintf(sql, sizeof sql, "SELECT (max(t_ms, ?2) - ?2) / ?4, min(vmin), sum(vsum) /"
-			 " sum(n), max(vmax), sum(n) FROM %s WHERE series = ?1 AND t_ms > ?2 - %lld"
-			 " AND t_ms < ?3 GROUP BY 1 ORDER BY 1", tables[level],
-			 (long long)steps[level]);
+		snprintf(sql, sizeof sql, "SELECT max(t_ms, ?2), vmin, vmax, vsum, n FROM %s WHERE"
+			 " series = ?1 AND t_ms > ?2 - %lld AND t_ms < ?3 ORDER BY t_ms",
+			 tables[level], (long long)steps[level]);
 	r = prepare(h, sql, &st, err);
 	if (r < 0)
 		return r;
 	sqlite3_bind_int64(st, 1, id);
 	sqlite3_bind_int64(st, 2, from_ms);
 	sqlite3_bind_int64(st, 3, to_ms);
-	sqlite3_bind_int64(st, 4, width);
-	while ((rc = sqlite3_step(st)) == SQLITE_ROW && *n_out < points) {
-		struct gw_history_point *p = &out[(*n_out)++];
+	int64_t bucket = -1;
+	double sum = 0;
+	struct gw_history_point *p = NULL;
 
-		p->t_ms = from_ms + sqlite3_column_int64(st, 0) * width;
-		p->min = sqlite3_column_double(st, 1);
-		p->mean = sqlite3_column_double(st, 2);
-		p->max = sqlite3_column_double(st, 3);
-		p->n = (uint64_t)sqlite3_column_int64(st, 4);
+	while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+		const int64_t b = (sqlite3_column_int64(st, 0) - from_ms) / width;
+		const double lo = sqlite3_column_double(st, 1), hi = sqlite3_column_double(st, 2);
+		const int64_t cnt = sqlite3_column_int64(st, 4);
+
+		if (b != bucket) {
+			if (p)
+				p->mean = sum / (double)p->n;
+			if (*n_out == points)
+				break;
+			p = &out[(*n_out)++];
+			bucket = b;
+			p->t_ms = from_ms + b * width;
+			p->min = lo;
+			p->max = hi;
+			p->n = 0;
+			sum = 0;
+		}
+		if (lo < p->min)
+			p->min = lo;
+		if (hi > p->max)
+			p->max = hi;
+		sum += sqlite3_column_double(st, 3);
+		p->n += (uint64_t)cnt;
 	}
+	if (p)
+		p->mean = sum / (double)p->n;
 	if (rc != SQLITE_ROW && rc != SQLITE_DONE)
 		r = fail(h, rc, "cannot read the trend", err);
 	sqlite3_finalize(st);
