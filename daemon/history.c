@@ -324,6 +324,9 @@ static void *run(void *arg)
 	char err[GW_ERR_MAX];
 	uint64_t next_open_ns = 0, next_retain_ns = 0;
 
+	/* by the thread itself: naming another thread writes /proc/self/task/TID/comm */
+	(void)pthread_setname_np(pthread_self(), "gw-history");
+
 	for (;;) {
 		struct timespec until;
 		struct gw_history_cfg cfg;
@@ -452,7 +455,6 @@ int gw_dhistory_start(const char *path, const struct gw_history_cfg *cfg,
 		free(d);
 		return r;
 	}
-	(void)pthread_setname_np(d->thread, "gw-history");
 	d->have_cpu_clock = pthread_getcpuclockid(d->thread, &d->cpu_clock) == 0;
 	*out = d;
 	return 0;
