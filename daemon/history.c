@@ -32,6 +32,7 @@ struct item {
 	uint64_t block;              /* ITEM_SPECTRA */
 	double rpm, order_step;
 	size_t n_spectra;
+	float *amp_block;            /* the amplitudes of every spectrum below */
 	struct spectrum spectra[];   /* ITEM_SPECTRA: one per accelerometer; ITEM_MAP: one */
 };
 
@@ -58,6 +59,7 @@ static void item_free(struct item *it)
 		return;
 	json_decref(it->msg);
 	json_decref(it->units);
+	free(it->amp_block);
 	free(it);
 }
 
@@ -137,11 +139,16 @@ static struct item *spectra_item(size_t n_spectra, const size_t *bins)
 	for (size_t i = 0; i < n_spectra; i++)
 		floats += bins[i];
 	const size_t head = sizeof(struct item) + n_spectra * sizeof(struct spectrum);
-	struct item *it = calloc(1, head + floats * sizeof(float));
+	struct item *it = calloc(1, head);
 
 	if (!it)
 		return NULL;
-	float *amp = (float *)((char *)it + head);
+	it->amp_block = malloc((floats ? floats : 1) * sizeof(float));
+	if (!it->amp_block) {
+		free(it);
+		return NULL;
+	}
+	float *amp = it->amp_block;
 
 	it->n_spectra = n_spectra;
 	it->bytes = head + floats * sizeof(float);

@@ -63,10 +63,12 @@ static int candump_open(struct gw_source *s, char err[GW_ERR_MAX])
 		s->channels = s->cfg.channels;
 	}
 	/* "(1436509052.249713) can0 ...": the first frame's timestamp dates the stream */
-	char first[128];
-	double t;
+	char first[128], *end = NULL;
+	double t = 0;
 
-	if (fgets(first, sizeof first, c->f) && sscanf(first, " (%lf)", &t) == 1 && t > 0) {
+	if (fgets(first, sizeof first, c->f) && first[0] == '(')
+		t = strtod(first + 1, &end);
+	if (end && *end == ')' && isfinite(t) && t > 0) {
 		s->has_start = true;
 		s->start_ms = (int64_t)llround(t * 1000);
 		s->start_from = "log timestamp";

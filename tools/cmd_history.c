@@ -468,6 +468,8 @@ int gw_cmd_history(int argc, char **argv)
 
 	if (r >= 0)
 		return r;
+	if (!a.sub)
+		return GW_EXIT_USAGE;
 	r = open_db(&a, &h);
 	if (r != GW_EXIT_OK)
 		return r;

@@ -217,7 +217,7 @@ static int schema_version(struct gw_history *h, int *version, char err[GW_ERR_MA
 	if (rc < 0)
 		return rc;
 	if (sqlite3_step(st) == SQLITE_ROW)
-		*version = atoi((const char *)sqlite3_column_text(st, 0));
+		*version = (int)strtol((const char *)sqlite3_column_text(st, 0), NULL, 10);
 	else
 		*version = -1;
 	sqlite3_finalize(st);
@@ -760,10 +760,10 @@ int gw_history_add_map_row(struct gw_history *h, const char *machine, int64_t t_
 void gw_history_retention_default(struct gw_history_retention *r)
 {
 	memset(r, 0, sizeof *r);
-	r->raw_ms = 7 * 86400000ll;
-	r->minute_ms = 365 * 86400000ll;
+	r->raw_ms = 7 * 86400000LL;
+	r->minute_ms = 365 * 86400000LL;
 	r->hour_ms = 0;
-	r->spectra_ms = 30 * 86400000ll;
+	r->spectra_ms = 30 * 86400000LL;
 }
 
 /* Delete with sql (?1 the series or sensor key bound by bind, ?2 the cutoff) for every id of
@@ -1163,7 +1163,7 @@ int gw_history_trend(struct gw_history *h, const char *machine, const char *name
 		const double lo = sqlite3_column_double(st, 1), hi = sqlite3_column_double(st, 2);
 		const int64_t cnt = sqlite3_column_int64(st, 4);
 
-		if (b != bucket) {
+		if (!p || b != bucket) {
 			if (p)
 				p->mean = sum / (double)p->n;
 			if (*n_out == points)
