@@ -32,6 +32,7 @@ struct item {
 	uint64_t block;              /* ITEM_SPECTRA */
 	double rpm, order_step;
 	size_t n_spectra;
+	float *amp_block;            /* the amplitudes of every spectrum below */
 	struct spectrum spectra[];   /* ITEM_SPECTRA: one per accelerometer; ITEM_MAP: one */
 };
 
@@ -58,6 +59,7 @@ static void item_free(struct item *it)
 		return;
 	json_decref(it->msg);
 	json_decref(it->units);
+	free(it->amp_block);
 	free(it);
 }
 
@@ -137,11 +139,16 @@ static struct item *spectra_item(size_t n_spectra, const size_t *bins)
 	for (size_t i = 0; i < n_spectra; i++)
 		floats += bins[i];
 	const size_t head = sizeof(struct item) + n_spectra * sizeof(struct spectrum);
-	struct item *it = calloc(1, head + floats * sizeof(float));
+	struct item *it = calloc(1, head);
 
 	if (!it)
 		return NULL;
-	float *amp = (float *)((char *)it + head);
+	it->amp_block = malloc((floats ? floats : 1) * sizeof(float));
+	if (!it->amp_block) {
+		free(it);
+		return NULL;
+	}
+	float *amp = it->amp_block;
 
 	it->n_spectra = n_spectra;
 	it->bytes = head + floats * sizeof(float);
@@ -324,6 +331,9 @@ static void *run(void *arg)
 	char err[GW_ERR_MAX];
 	uint64_t next_open_ns = 0, next_retain_ns = 0;
 
+	/* by the thread itself: naming another thread writes /proc/self/task/TID/comm */
+	(void)pthread_setname_np(pthread_self(), "gw-history");
+
 	for (;;) {
 		struct timespec until;
 		struct gw_history_cfg cfg;
@@ -452,7 +462,6 @@ int gw_dhistory_start(const char *path, const struct gw_history_cfg *cfg,
 		free(d);
 		return r;
 	}
-	(void)pthread_setname_np(d->thread, "gw-history");
 	d->have_cpu_clock = pthread_getcpuclockid(d->thread, &d->cpu_clock) == 0;
 	*out = d;
 	return 0;

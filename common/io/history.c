@@ -217,7 +217,7 @@ static int schema_version(struct gw_history *h, int *version, char err[GW_ERR_MA
 	if (rc < 0)
 		return rc;
 	if (sqlite3_step(st) == SQLITE_ROW)
-		*version = atoi((const char *)sqlite3_column_text(st, 0));
+		*version = (int)strtol((const char *)sqlite3_column_text(st, 0), NULL, 10);
 	else
 		*version = -1;
 	sqlite3_finalize(st);
@@ -768,10 +768,10 @@ int gw_history_add_map_row(struct gw_history *h, const char *machine, int64_t t_
 void gw_history_retention_default(struct gw_history_retention *r)
 {
 	memset(r, 0, sizeof *r);
-	r->raw_ms = 7 * 86400000ll;
-	r->minute_ms = 365 * 86400000ll;
+	r->raw_ms = 7 * 86400000LL;
+	r->minute_ms = 365 * 86400000LL;
 	r->hour_ms = 0;
-	r->spectra_ms = 30 * 86400000ll;
+	r->spectra_ms = 30 * 86400000LL;
 }
 
 /* Delete with sql (?1 the series or sensor key bound by bind, ?2 the cutoff) for every id of
@@ -1146,33 +1146,53 @@ int gw_history_trend(struct gw_history *h, const char *machine, const char *name
 			break;
 		level++;
 	}
-	char sql[400];
+	char sql[300];
 
+	/* rows in time order (the primary key's), summed into buckets here: no sort */
 	if (level == 0)
-		snprintf(sql, sizeof sql, "SELECT (t_ms - ?2) / ?4, min(value), avg(value), max(value),"
-			 " count(*) FROM points WHERE series = ?1 AND t_ms >= ?2 AND t_ms < ?3"
-			 " GROUP BY 1 ORDER BY 1");
+		snprintf(sql, sizeof sql, "SELECT t_ms, value, value, value, 1 FROM points WHERE"
+			 " series = ?1 AND t_ms >= ?2 AND t_ms < ?3 ORDER BY t_ms");
 	else
-		snprintf(sql, sizeof sql, "SELECT (max(t_ms, ?2) - ?2) / ?4, min(vmin), sum(vsum) /"
-			 " sum(n), max(vmax), sum(n) FROM %s WHERE series = ?1 AND t_ms > ?2 - %lld"
-			 " AND t_ms < ?3 GROUP BY 1 ORDER BY 1", tables[level],
-			 (long long)steps[level]);
+		snprintf(sql, sizeof sql, "SELECT max(t_ms, ?2), vmin, vmax, vsum, n FROM %s WHERE"
+			 " series = ?1 AND t_ms > ?2 - %lld AND t_ms < ?3 ORDER BY t_ms",
+			 tables[level], (long long)steps[level]);
 	r = prepare(h, sql, &st, err);
 	if (r < 0)
 		return r;
 	sqlite3_bind_int64(st, 1, id);
 	sqlite3_bind_int64(st, 2, from_ms);
 	sqlite3_bind_int64(st, 3, to_ms);
-	sqlite3_bind_int64(st, 4, width);
-	while ((rc = sqlite3_step(st)) == SQLITE_ROW && *n_out < points) {
-		struct gw_history_point *p = &out[(*n_out)++];
+	int64_t bucket = -1;
+	double sum = 0;
+	struct gw_history_point *p = NULL;
 
-		p->t_ms = from_ms + sqlite3_column_int64(st, 0) * width;
-		p->min = sqlite3_column_double(st, 1);
-		p->mean = sqlite3_column_double(st, 2);
-		p->max = sqlite3_column_double(st, 3);
-		p->n = (uint64_t)sqlite3_column_int64(st, 4);
+	while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+		const int64_t b = (sqlite3_column_int64(st, 0) - from_ms) / width;
+		const double lo = sqlite3_column_double(st, 1), hi = sqlite3_column_double(st, 2);
+		const int64_t cnt = sqlite3_column_int64(st, 4);
+
+		if (!p || b != bucket) {
+			if (p)
+				p->mean = sum / (double)p->n;
+			if (*n_out == points)
+				break;
+			p = &out[(*n_out)++];
+			bucket = b;
+			p->t_ms = from_ms + b * width;
+			p->min = lo;
+			p->max = hi;
+			p->n = 0;
+			sum = 0;
+		}
+		if (lo < p->min)
+			p->min = lo;
+		if (hi > p->max)
+			p->max = hi;
+		sum += sqlite3_column_double(st, 3);
+		p->n += (uint64_t)cnt;
 	}
+	if (p)
+		p->mean = sum / (double)p->n;
 	if (rc != SQLITE_ROW && rc != SQLITE_DONE)
 		r = fail(h, rc, "cannot read the trend", err);
 	sqlite3_finalize(st);
