@@ -1,5 +1,7 @@
 #include "config.h"
 
+#include "base/clock.h"
+
 #include <ctype.h>
 #include <errno.h>
 #include <ini.h>
@@ -13,6 +15,7 @@
 #include <unistd.h>
 
 #include "base/file.h"
+#include "net/webreq.h"
 
 /* Sections and keys are tables so that adding a key is one row here, one field in config.h
  * and one documented line in etc/gearwatch.conf. */
@@ -40,6 +43,8 @@ enum section_id {
 	SEC_DIAGNOSIS,
 	SEC_SIGNATURES,
 	SEC_CAPTURE,
+	SEC_WEB,
+	SEC_HISTORY,
 	SEC_COUNT
 };
 
@@ -67,6 +72,8 @@ static const struct section_desc sections[SEC_COUNT] = {
 	[SEC_DIAGNOSIS] = { "diagnosis", false },
 	[SEC_SIGNATURES] = { "signatures", false },
 	[SEC_CAPTURE] = { "capture", false },
+	[SEC_WEB] = { "web", false },
+	[SEC_HISTORY] = { "history", false },
 };
 
 struct key_desc {
@@ -91,6 +98,8 @@ struct key_desc {
 #define AL(field) offsetof(struct gw_alarm_cfg, field)
 #define DG(field) offsetof(struct gw_diagnosis_cfg, field)
 #define CP(field) offsetof(struct gw_capture_cfg, field)
+#define WB(field) offsetof(struct gw_web_cfg, field)
+#define HI(field) offsetof(struct gw_history_cfg, field)
 #define STR(type, field) sizeof(((type *)0)->field)
 
 static const char *const source_types[] = { "replay", "alsa", "can", "candump", NULL };
@@ -194,6 +203,7 @@ static const struct key_desc keys[] = {
 	{ SEC_SOURCE, "max_frames", KEY_INT, SR(max_frames), 0, 0, INT_MAX, false },
 	{ SEC_SOURCE, "full_scale_v", KEY_DOUBLE, SR(full_scale_v), 0, 1e-6, 1e6, false },
 	{ SEC_SOURCE, "channel_map", KEY_ENUM, SR(channel_map), 0, 0, 0, false },
+	{ SEC_SOURCE, "start_time", KEY_STRING, SR(start_time), STR(struct gw_source_cfg, start_time), 0, 0, false },
 
 	{ SEC_CAN, "accel_id", KEY_CANID, CN(accel_id), 0, 0, 0, false },
 	{ SEC_CAN, "tacho_id", KEY_CANID, CN(tacho_id), 0, 0, 0, false },
@@ -244,6 +254,27 @@ static const struct key_desc keys[] = {
 	{ SEC_CAPTURE, "pre_s", KEY_DOUBLE, CP(pre_s), 0, 0, 600, false },
 	{ SEC_CAPTURE, "post_s", KEY_DOUBLE, CP(post_s), 0, 0, 600, false },
 	{ SEC_CAPTURE, "quota_mb", KEY_DOUBLE, CP(quota_mb), 0, 0.01, 1e7, false },
+	{ SEC_WEB, "listen", KEY_STRING, WB(listen), STR(struct gw_web_cfg, listen), 0, 0, false },
+	{ SEC_WEB, "assets", KEY_STRING, WB(assets), STR(struct gw_web_cfg, assets), 0, 0, false },
+	{ SEC_WEB, "token_file", KEY_STRING, WB(token_file), STR(struct gw_web_cfg, token_file), 0, 0, false },
+	{ SEC_WEB, "cert_file", KEY_STRING, WB(cert_file), STR(struct gw_web_cfg, cert_file), 0, 0, false },
+	{ SEC_WEB, "key_file", KEY_STRING, WB(key_file), STR(struct gw_web_cfg, key_file), 0, 0, false },
+	{ SEC_WEB, "max_clients", KEY_INT, WB(max_clients), 0, 1, 1024, false },
+	{ SEC_WEB, "max_connections", KEY_INT, WB(max_connections), 0, 4, 10000, false },
+	{ SEC_WEB, "max_per_ip", KEY_INT, WB(max_per_ip), 0, 1, 10000, false },
+	{ SEC_WEB, "timeout_s", KEY_INT, WB(timeout_s), 0, 1, 3600, false },
+	{ SEC_WEB, "curve_server_key", KEY_STRING, WB(curve_server_key), STR(struct gw_web_cfg, curve_server_key), 0, 0, false },
+	{ SEC_WEB, "curve_client_key", KEY_STRING, WB(curve_client_key), STR(struct gw_web_cfg, curve_client_key), 0, 0, false },
+	{ SEC_WEB, "allow_plaintext_remote", KEY_BOOL, WB(allow_plaintext_remote), 0, 0, 0, false },
+	{ SEC_HISTORY, "enabled", KEY_BOOL, HI(enabled), 0, 0, 0, false },
+	{ SEC_HISTORY, "path", KEY_STRING, HI(path), STR(struct gw_history_cfg, path), 0, 0, false },
+	{ SEC_HISTORY, "raw_days", KEY_DOUBLE, HI(raw_days), 0, 0, 36500, false },
+	{ SEC_HISTORY, "minute_days", KEY_DOUBLE, HI(minute_days), 0, 0, 36500, false },
+	{ SEC_HISTORY, "hour_days", KEY_DOUBLE, HI(hour_days), 0, 0, 36500, false },
+	{ SEC_HISTORY, "spectra_days", KEY_DOUBLE, HI(spectra_days), 0, 0, 36500, false },
+	{ SEC_HISTORY, "spectra_count", KEY_INT, HI(spectra_count), 0, 0, 1000000000, false },
+	{ SEC_HISTORY, "max_mb", KEY_DOUBLE, HI(max_mb), 0, 0, 1e8, false },
+	{ SEC_HISTORY, "batch_ms", KEY_INT, HI(batch_ms), 0, 10, 60000, false },
 };
 #define N_KEYS (sizeof keys / sizeof keys[0])
 
@@ -400,6 +431,33 @@ void gw_config_defaults(struct gw_config *cfg)
 	cfg->capture = (struct gw_capture_cfg){
 		.enabled = true, .pre_s = 10, .post_s = 5, .quota_mb = 200,
 	};
+	snprintf(cfg->web.listen, sizeof cfg->web.listen, "127.0.0.1:8790");
+	cfg->web.max_clients = 16;
+	cfg->web.max_connections = 64;
+	cfg->web.max_per_ip = 16;
+	cfg->web.timeout_s = 15;
+	/* history (issue 15): keep in step with etc/gearwatch.conf; field by field (memcmp) */
+	cfg->history.enabled = true;
+	snprintf(cfg->history.path, sizeof cfg->history.path, "history.sqlite");
+	cfg->history.raw_days = 7;
+	cfg->history.minute_days = 365;
+	cfg->history.hour_days = 0;
+	cfg->history.spectra_days = 30;
+	cfg->history.spectra_count = 0;
+	cfg->history.max_mb = 4096;
+	cfg->history.batch_ms = 1000;
+}
+
+void gw_config_history_path(const struct gw_config *cfg, char *out, size_t size)
+{
+	const char *p = cfg->history.path;
+
+	if (!cfg->history.enabled || !p[0])
+		snprintf(out, size, "%s", "");
+	else if (p[0] == '/')
+		snprintf(out, size, "%s", p);
+	else
+		snprintf(out, size, "%s/%s", cfg->state_directory, p);
 }
 
 const char *gw_source_type_name(enum gw_source_type t)
@@ -545,6 +603,12 @@ static void open_section(struct parser *p, const char *header)
 		break;
 	case SEC_CAPTURE:
 		in->base = &p->cfg->capture;
+		break;
+	case SEC_WEB:
+		in->base = &p->cfg->web;
+		break;
+	case SEC_HISTORY:
+		in->base = &p->cfg->history;
 		break;
 	case SEC_ALARM: {
 		struct gw_alarm_cfg *a = &p->cfg->alarm[p->cfg->n_alarms++];
@@ -895,9 +959,19 @@ static int later_line(const struct instance *a, const char *ka, const struct ins
  * the configuration checks them itself, at the line of the keys concerned. */
 static void validate_daemon(struct parser *p)
 {
-	const struct gw_config *cfg = p->cfg;
+	struct gw_config *cfg = p->cfg;
 	const struct gw_publish_cfg *pub = &cfg->publish;
 	const struct instance *publish = first_instance(p, SEC_PUBLISH);
+
+	if (cfg->source.start_time[0] &&
+	    gw_parse_wall_time(cfg->source.start_time, &cfg->source.start_ms) < 0) {
+		const struct instance *in = first_instance(p, SEC_SOURCE);
+
+		fail(p, in ? key_line(in, "start_time") : 0, "[source] start_time: expected an ISO "
+		     "8601 time such as 2026-12-14T08:00:00Z (no zone: local time), got '%s'",
+		     cfg->source.start_time);
+		return;
+	}
 
 	if (!valid_instance_name(cfg->daemon.machine)) {
 		const struct instance *in = first_instance(p, SEC_DAEMON);
@@ -931,6 +1005,41 @@ static void validate_daemon(struct parser *p)
 		     "curve_secret_key_file and curve_allowed_clients (encrypted, authenticated), "
 		     "or allow_plaintext_remote = yes to publish in plaintext", pub->endpoint);
 	}
+}
+
+/* [web]: the listen address parses, TLS is whole, and a page reachable from the network is
+ * encrypted unless plaintext is asked for (as [publish] endpoint). */
+static void validate_web(struct parser *p)
+{
+	const struct gw_web_cfg *w = &p->cfg->web;
+	const struct instance *in = first_instance(p, SEC_WEB);
+	struct gw_webreq_err e = { 0 };
+	char host[256];
+	unsigned port;
+	bool v6;
+
+	if (gw_webreq_listen_parse(w->listen, host, sizeof host, &port, &v6, &e) < 0) {
+		fail(p, in ? key_line(in, "listen") : 0, "[web] listen: %s", e.msg);
+		return;
+	}
+	if (!w->cert_file[0] != !w->key_file[0]) {
+		fail(p, in ? key_line(in, w->cert_file[0] ? "cert_file" : "key_file") : 0,
+		     "[web]: cert_file and key_file go together (HTTPS needs the certificate and "
+		     "its private key)");
+		return;
+	}
+	if (!w->curve_server_key[0] != !w->curve_client_key[0]) {
+		fail(p, in ? key_line(in, w->curve_server_key[0] ? "curve_server_key" :
+				      "curve_client_key") : 0,
+		     "[web]: curve_server_key and curve_client_key go together (the daemon's "
+		     "public key and this server's key pair)");
+		return;
+	}
+	if (!gw_webreq_host_is_loopback(host) && !w->cert_file[0] && !w->allow_plaintext_remote)
+		fail(p, in ? key_line(in, "listen") : 0,
+		     "[web] listen: '%s' is reachable from the network: set cert_file and "
+		     "key_file (HTTPS), or allow_plaintext_remote = yes to serve plain HTTP",
+		     w->listen);
 }
 
 /* A channel feeds one consumer only. */
@@ -977,6 +1086,9 @@ static void validate(struct parser *p)
 		return;
 	}
 	validate_daemon(p);
+	if (p->failed)
+		return;
+	validate_web(p);
 	if (p->failed)
 		return;
 	if (gw_diagnosis_cfg_check(&cfg->diagnosis, &c) < 0) {
