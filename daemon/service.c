@@ -733,6 +733,10 @@ static void send_status(struct svc *v, const char *state, bool final)
 {
 	json_t *m = status_json(v, state, final);
 
+	/* the measurement time of the stream's position, as the other messages carry it; before
+	 * a live stream has begun, the wall clock (which must not fix the stream's epoch) */
+	json_object_set_new(m, "time_ms", json_integer((json_int_t)(
+		v->have_epoch ? measured_ms(v, v->stream_time_s) : llround(gw_wall_now() * 1000))));
 	gw_pub_send(v->p.pub, GW_TOPIC_STATUS, m);
 	history_keep(v, "status", m, NULL);
 	json_decref(m);

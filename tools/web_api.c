@@ -150,9 +150,15 @@ static double num(const json_t *o, const char *key)
 	return json_is_number(v) ? json_number_value(v) : NAN;
 }
 
+/* A whole number (a time in ms, a count) as an integer: the answers keep 7 significant
+ * digits of a real, which would round a time in ms to 10 s. */
 static json_t *num_or_null(double v)
 {
-	return isfinite(v) ? json_real(v) : json_null();
+	if (!isfinite(v))
+		return json_null();
+	if (v == floor(v) && fabs(v) < 9007199254740992.0)
+		return json_integer((json_int_t)v);
+	return json_real(v);
 }
 
 /* The time the alarm state of machine last changed, from the history: the newest alarm with

@@ -54,6 +54,7 @@ msgs = [json.loads(l) for l in open(tmp + "/msgs.jsonl")]
 feats = [m["msg"] for m in msgs if m["topic"].startswith("features.")]
 alarms = [m["msg"] for m in msgs if m["topic"].startswith("alarm.")]
 levels = [m["msg"] for m in msgs if m["topic"].startswith("levels.")]
+statuses = [m["msg"] for m in msgs if m["topic"].startswith("status.")]
 assert feats and alarms and levels, (len(feats), len(alarms), len(levels))
 
 def req(path, method="GET", headers=None):
@@ -91,6 +92,8 @@ assert abs(m["rpm"] - levels[-1]["rpm"]) < 1e-3 * levels[-1]["rpm"], (m["rpm"], 
 assert m["operating_state"] == levels[-1]["operating_state"], m
 first_change = [a for a in alarms if a["change"]][-1]
 assert m["since_ms"] == first_change["time_ms"], (m["since_ms"], first_change["time_ms"])
+# to the millisecond (whole numbers go out as integers, not rounded to 7 digits)
+assert m["status_time_ms"] == statuses[-1]["time_ms"], (m["status_time_ms"], statuses[-1]["time_ms"])
 assert m["source_health"]["frames"] == 14 * 8192, m["source_health"]
 assert m["daemon_state"] == "stopped", m
 
