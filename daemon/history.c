@@ -73,6 +73,8 @@ static void retention_of(const struct gw_history_cfg *c, struct gw_history_reten
 	r->hour_ms = (int64_t)(c->hour_days * day);
 	r->spectra_ms = (int64_t)(c->spectra_days * day);
 	r->spectra_count = (uint64_t)c->spectra_count;
+	r->spectra_all_ms = (int64_t)(c->spectra_all_hours * 3600000.0);
+	r->spectra_every_ms = (int64_t)(c->spectra_every_min * 60000.0);
 	r->max_bytes = (uint64_t)(c->max_mb * 1048576.0);
 }
 

@@ -273,6 +273,8 @@ static const struct key_desc keys[] = {
 	{ SEC_HISTORY, "hour_days", KEY_DOUBLE, HI(hour_days), 0, 0, 36500, false },
 	{ SEC_HISTORY, "spectra_days", KEY_DOUBLE, HI(spectra_days), 0, 0, 36500, false },
 	{ SEC_HISTORY, "spectra_count", KEY_INT, HI(spectra_count), 0, 0, 1000000000, false },
+	{ SEC_HISTORY, "spectra_all_hours", KEY_DOUBLE, HI(spectra_all_hours), 0, 0, 876000, false },
+	{ SEC_HISTORY, "spectra_every_min", KEY_DOUBLE, HI(spectra_every_min), 0, 0, 5256000, false },
 	{ SEC_HISTORY, "max_mb", KEY_DOUBLE, HI(max_mb), 0, 0, 1e8, false },
 	{ SEC_HISTORY, "batch_ms", KEY_INT, HI(batch_ms), 0, 10, 60000, false },
 };
@@ -444,6 +446,8 @@ void gw_config_defaults(struct gw_config *cfg)
 	cfg->history.hour_days = 0;
 	cfg->history.spectra_days = 30;
 	cfg->history.spectra_count = 0;
+	cfg->history.spectra_all_hours = 1;
+	cfg->history.spectra_every_min = 10;
 	cfg->history.max_mb = 4096;
 	cfg->history.batch_ms = 1000;
 }

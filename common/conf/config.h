@@ -135,6 +135,8 @@ struct gw_history_cfg {
 	char path[4096];             /* relative: in [state] directory; "" = no history */
 	double raw_days, minute_days, hour_days, spectra_days;   /* 0 = for ever */
 	int spectra_count;           /* spectra kept per sensor, 0 = no limit */
+	double spectra_all_hours;    /* every block's spectrum this long, then thinned to */
+	double spectra_every_min;    /* one per this span (0: never thinned) */
 	double max_mb;               /* pages in use, 0 = no bound */
 	int batch_ms;                /* one transaction per batch_ms of messages */
 };

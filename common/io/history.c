@@ -772,6 +772,45 @@ void gw_history_retention_default(struct gw_history_retention *r)
 	r->minute_ms = 365 * 86400000LL;
 	r->hour_ms = 0;
 	r->spectra_ms = 30 * 86400000LL;
+	r->spectra_all_ms = 3600000LL;
+	r->spectra_every_ms = 600000LL;
+}
+
+/* Spectra older than cutoff thinned to the first of every span of every_ms per machine and
+ * sensor, and those at an alarm's time (a change's block is the one to look at later). A
+ * second pass keeps what the first kept: the spans are fixed in time. */
+static int thin_spectra_before(struct gw_history *h, int64_t cutoff, int64_t every_ms,
+			       uint64_t *n, char err[GW_ERR_MAX])
+{
+	sqlite3_stmt *ids, *del;
+	int r = prepare(h, "SELECT machine, sensor FROM spectra_sensors", &ids, err);
+
+	if (r < 0)
+		return r;
+	r = prepare(h, "DELETE FROM spectra WHERE machine = ?1 AND sensor = ?2 AND t_ms < ?3"
+		    " AND id NOT IN (SELECT min(id) FROM spectra WHERE machine = ?1 AND sensor = ?2"
+		    " AND t_ms < ?3 GROUP BY t_ms / ?4)"
+		    " AND t_ms NOT IN (SELECT t_ms FROM alarms WHERE machine = ?1 AND t_ms < ?3)",
+		    &del, err);
+	if (r < 0) {
+		sqlite3_finalize(ids);
+		return r;
+	}
+	while (r == 0 && sqlite3_step(ids) == SQLITE_ROW) {
+		sqlite3_bind_text(del, 1, (const char *)sqlite3_column_text(ids, 0), -1,
+				  SQLITE_TRANSIENT);
+		sqlite3_bind_text(del, 2, (const char *)sqlite3_column_text(ids, 1), -1,
+				  SQLITE_TRANSIENT);
+		sqlite3_bind_int64(del, 3, cutoff);
+		sqlite3_bind_int64(del, 4, every_ms);
+		r = run(h, del, "cannot thin old spectra", err);
+		if (r == 0)
+			*n += (uint64_t)sqlite3_changes(h->db);
+		sqlite3_reset(del);
+	}
+	sqlite3_finalize(ids);
+	sqlite3_finalize(del);
+	return r;
 }
 
 /* Delete with sql (?1 the series or sensor key bound by bind, ?2 the cutoff) for every id of
@@ -950,6 +989,9 @@ int gw_history_retain(struct gw_history *h, const struct gw_history_retention *r
 		r = delete_spectra_before(h, now_ms - ret->spectra_ms, &s.spectra, &s.map_rows, err);
 	if (r == 0 && ret->spectra_count > 0)
 		r = delete_spectra_over_count(h, ret->spectra_count, &s.spectra, err);
+	if (r == 0 && ret->spectra_every_ms > 0)
+		r = thin_spectra_before(h, now_ms - ret->spectra_all_ms, ret->spectra_every_ms,
+					&s.spectra, err);
 	/* the size bound: the oldest raw data goes first, an hour at a time, until the pages in
 	 * use fit; rollups and alarms are what is left of the past and stay */
 	while (r == 0 && ret->max_bytes && gw_history_used_bytes(h) > ret->max_bytes) {

@@ -172,10 +172,14 @@ struct gw_history_retention {
 	int64_t minute_ms, hour_ms;   /* rollups */
 	int64_t spectra_ms;           /* spectra and order-map rows */
 	uint64_t spectra_count;       /* spectra per (machine, sensor), 0: no limit */
+	int64_t spectra_all_ms;       /* every block's spectrum this long; older ones thinned */
+	int64_t spectra_every_ms;     /* to one per this span (and those of alarm changes); 0:
+				       * never thinned */
 	uint64_t max_bytes;           /* pages in use, 0: no bound */
 };
-/* The defaults: raw 7 days, per-minute 365 days, per-hour for ever, spectra 30 days, no
- * count, no size bound. */
+/* The defaults: raw 7 days, per-minute 365 days, per-hour for ever, spectra 30 days (every
+ * block's for an hour, then one per 10 minutes and those of alarm changes), no count, no
+ * size bound. */
 void gw_history_retention_default(struct gw_history_retention *r);
 
 struct gw_history_retain_stats {

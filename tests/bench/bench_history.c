@@ -245,7 +245,8 @@ static int year_trend(const char *path)
 
 /* pages in use after a day of levels (1 Hz) and features (a block every 16.4 s), and after
  * an hour of spectra and map rows */
-static int day_size(const char *path, double *levels_mb, double *spectra_mb_per_hour)
+static int day_size(const char *path, double *levels_mb, double *spectra_mb_per_hour,
+		    double *thinned_mb_per_hour)
 {
 	static float amp[N_BINS], map_amp[MAP_BINS];
 	struct gw_history *h;
@@ -296,6 +297,18 @@ static int day_size(const char *path, double *levels_mb, double *spectra_mb_per_
 				       map_amp, &kept, err);
 	gw_history_commit(h, err);
 	*spectra_mb_per_hour = (double)gw_history_used_bytes(h) / 1048576.0 - *levels_mb;
+	/* that hour once it is older than spectra_all_hours: thinned as the defaults say */
+	struct gw_history_retention ret, thin = { 0 };
+
+	gw_history_retention_default(&ret);
+	thin.spectra_all_ms = ret.spectra_all_ms;
+	thin.spectra_every_ms = ret.spectra_every_ms;
+	if (gw_history_retain(h, &thin, T0 + 3600000 + ret.spectra_all_ms + 1, NULL, err) < 0) {
+		fprintf(stderr, "%s\n", err);
+		gw_history_close(h);
+		return 1;
+	}
+	*thinned_mb_per_hour = (double)gw_history_used_bytes(h) / 1048576.0 - *levels_mb;
 	gw_history_close(h);
 	return 0;
 }
@@ -304,7 +317,7 @@ int main(int argc, char **argv)
 {
 	char dir[] = "/tmp/gw-bench-history.XXXXXX", path[64];
 	const double hours = argc > 1 ? atof(argv[1]) : 1;
-	double mb, levels_mb, spectra_mb;
+	double mb, levels_mb, spectra_mb, thinned_mb;
 	int r = 1;
 
 	if (!mkdtemp(dir))
@@ -334,13 +347,14 @@ int main(int argc, char **argv)
 	if (year_trend(path))
 		goto out;
 	snprintf(path, sizeof path, "%s/d.sqlite", dir);
-	if (day_size(path, &levels_mb, &spectra_mb))
+	if (day_size(path, &levels_mb, &spectra_mb, &thinned_mb))
 		goto out;
 	printf("bench_history: per machine-day, levels (15 values a second) and features (117 a "
 	       "block): %.1f MB (raw rows and rollups)\n", levels_mb);
 	printf("bench_history: per machine-day, block spectra (3 x 12289 bins a block) and map "
-	       "rows at steady speed: %.0f MB (an hour: %.1f MB, times 24)\n", 24 * spectra_mb,
-	       spectra_mb);
+	       "rows at steady speed: %.0f MB every block's (an hour: %.1f MB, times 24), %.0f MB "
+	       "thinned to one per 10 min after an hour (the defaults)\n", 24 * spectra_mb,
+	       spectra_mb, 24 * thinned_mb);
 	r = 0;
 out:
 	for (const char *f = "wyd"; *f; f++) {

@@ -226,6 +226,65 @@ static void test_size_bound(void **state)
 	gw_history_close(r);
 }
 
+static int count_spectra(const char *machine, const char *sensor, uint64_t count,
+			 int64_t first_ms, int64_t last_ms, void *user)
+{
+	(void)machine;
+	(void)first_ms;
+	(void)last_ms;
+	if (strcmp(sensor, "ring_a") == 0)
+		*(uint64_t *)user = count;
+	return 0;
+}
+
+/* Spectra every 16 s for 3 h, an alarm in the first hour: after retention with every
+ * spectrum kept for 1 h and one per 10 min before, the last hour's 226 stay, the first two
+ * hours keep 12 (the first of each 10 min) and the one at the alarm; a second pass keeps the
+ * same. */
+static void test_spectra_thinned(void **state)
+{
+	struct gw_history *h = open_write();
+	struct gw_history_retention ret = { 0 };
+	struct gw_history_retain_stats st = { 0 };
+	struct gw_history_spectrum sp;
+	const int64_t step = 16000, alarm_t = T0 + 139 * step; /* 37 min 4 s: not a span's first */
+	const float amp[8] = { 1, 2, 3, 4, 5, 6, 7, 8 };
+	uint64_t n = 0;
+	int64_t last = 0;
+	size_t pts;
+
+	(void)state;
+	assert_int_equal(gw_history_begin(h, err), 0);
+	for (int64_t t = T0; t < T0 + 3 * HOUR; t += step) {
+		assert_int_equal(gw_history_add_spectrum(h, "rig1", "ring_a", t, (uint64_t)(t - T0) / step,
+							 890, 1.0 / 48, 8, amp, err), 0);
+		last = t;
+	}
+	json_t *al = json_pack("{s:s,s:s,s:b,s:i}", "machine", "rig1", "state", "danger", "change", 1,
+			       "seq", 0);
+
+	assert_int_equal(gw_history_add_message(h, "alarm", al, NULL, alarm_t, &pts, err), 0);
+	json_decref(al);
+	assert_int_equal(gw_history_commit(h, err), 0);
+	ret.spectra_all_ms = HOUR;
+	ret.spectra_every_ms = 10 * MIN;
+	for (int pass = 0; pass < 2; pass++) {
+		assert_int_equal(gw_history_retain(h, &ret, 0, &st, err), 0);
+		assert_int_equal(gw_history_spectra_list(h, "rig1", count_spectra, &n, err), 0);
+		/* the last hour before the newest (last - 1 h, last]: 225 spectra */
+		const uint64_t recent = (uint64_t)((last - (last - HOUR)) / step) + 1;
+
+		assert_int_equal(n, recent + 12 + 1);
+	}
+	/* the alarm's spectrum is there, its neighbour is not */
+	assert_int_equal(gw_history_spectrum(h, "rig1", "ring_a", alarm_t, &sp, err), 0);
+	assert_int_equal(sp.t_ms, alarm_t);
+	assert_int_equal(gw_history_spectrum(h, "rig1", "ring_a", alarm_t + step, &sp, err), 0);
+	assert_true(sp.t_ms != alarm_t + step);
+	assert_int_equal(gw_history_check(h, err), 0);
+	gw_history_close(h);
+}
+
 static void test_schema_version(void **state)
 {
 	struct gw_history *h = open_write();
@@ -514,6 +573,7 @@ int main(void)
 		cmocka_unit_test_setup(test_trend_buckets, setup),
 		cmocka_unit_test_setup(test_retention_downsamples, setup),
 		cmocka_unit_test_setup(test_size_bound, setup),
+		cmocka_unit_test_setup(test_spectra_thinned, setup),
 		cmocka_unit_test_setup(test_schema_version, setup),
 		cmocka_unit_test_setup(test_read_while_writing, setup),
 		cmocka_unit_test_setup(test_messages, setup),
