@@ -274,10 +274,15 @@ int gw_levels_new(const struct gw_rig *rig, double rate_hz, const struct gw_leve
 	for (int k = 0; k < ORDER / 2; k++)
 		l->bq[l->n_sections++] = section(VEL_LO_HZ, rate_hz,
 						 0.5 / cos((2 * k + 1) * M_PI / (2 * ORDER)), true);
-	/* below 2.2 kHz of sampling rate the band ends at Nyquist, where the rate ends it */
-	for (int k = 0; VEL_HI_HZ < 0.45 * rate_hz && k < ORDER / 2; k++)
-		l->bq[l->n_sections++] = section(VEL_HI_HZ, rate_hz,
-						 0.5 / cos((2 * k + 1) * M_PI / (2 * ORDER)), false);
+	/* below 2.2 kHz of sampling rate the band ends at Nyquist, where the rate ends it: the
+	 * low-pass sections pass the signal through unchanged (y = 1 in + 0, exactly), so that
+	 * the filter always has N_SECTIONS, a number the compiler can unroll */
+	for (int k = 0; k < ORDER / 2; k++)
+		l->bq[l->n_sections++] =
+			VEL_HI_HZ < 0.45 * rate_hz
+				? section(VEL_HI_HZ, rate_hz, 0.5 / cos((2 * k + 1) * M_PI / (2 * ORDER)),
+					  false)
+				: (struct biquad){ .b0 = 1 };
 	l->tacho_channel = -1;
 	l->rpm = NAN;
 	if (rig->tacho) {
@@ -355,7 +360,13 @@ static void run(struct gw_levels *l, const float *x, size_t n, size_t nc)
 		const double half_t = 0.5 / l->rate_hz;
 		double s1 = s->mom.sum, s2 = s->mom.sum2, s3 = s->mom.sum3, s4 = s->mom.sum4;
 		double mx = s->mom.max_abs, v2 = s->v2_sum, a_prev = s->a_prev, vel = s->v;
+		/* the state and coefficients in locals: through s and l the compiler must assume
+		 * they alias, and every sample then waits on a store and a load per section */
+		struct biquad bq[N_SECTIONS];
+		double z[N_SECTIONS][2];
 
+		memcpy(bq, l->bq, sizeof bq);
+		memcpy(z, s->z, sizeof z);
 		for (size_t j = 0; j < n; j++) {
 			const double a = (double)p[j * nc] * s->scale, a2 = a * a;
 			double y = a;
@@ -366,18 +377,18 @@ static void run(struct gw_levels *l, const float *x, size_t n, size_t nc)
 			s4 += a2 * a2;
 			if (fabs(a) > mx)
 				mx = fabs(a);
-			for (size_t k = 0; k < l->n_sections; k++) {
-				const struct biquad *b = &l->bq[k];
+			for (size_t k = 0; k < N_SECTIONS; k++) {
 				const double in = y;
 
-				y = b->b0 * in + s->z[k][0];
-				s->z[k][0] = b->b1 * in - b->a1 * y + s->z[k][1];
-				s->z[k][1] = b->b2 * in - b->a2 * y;
+				y = bq[k].b0 * in + z[k][0];
+				z[k][0] = bq[k].b1 * in - bq[k].a1 * y + z[k][1];
+				z[k][1] = bq[k].b2 * in - bq[k].a2 * y;
 			}
 			vel += half_t * (y + a_prev);
 			a_prev = y;
 			v2 += vel * vel;
 		}
+		memcpy(s->z, z, sizeof z);
 		s->mom.n += (double)n;
 		s->mom.sum = s1;
 		s->mom.sum2 = s2;
