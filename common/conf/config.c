@@ -40,6 +40,10 @@ enum section_id {
 	SEC_DIAGNOSIS,
 	SEC_SIGNATURES,
 	SEC_CAPTURE,
+	/* bridge sections (issue 16) */
+	SEC_MQTT,
+	SEC_POSTGRES,
+	SEC_BRIDGE,
 	SEC_COUNT
 };
 
@@ -67,6 +71,9 @@ static const struct section_desc sections[SEC_COUNT] = {
 	[SEC_DIAGNOSIS] = { "diagnosis", false },
 	[SEC_SIGNATURES] = { "signatures", false },
 	[SEC_CAPTURE] = { "capture", false },
+	[SEC_MQTT] = { "mqtt", false },
+	[SEC_POSTGRES] = { "postgres", false },
+	[SEC_BRIDGE] = { "bridge", false },
 };
 
 struct key_desc {
@@ -91,10 +98,14 @@ struct key_desc {
 #define AL(field) offsetof(struct gw_alarm_cfg, field)
 #define DG(field) offsetof(struct gw_diagnosis_cfg, field)
 #define CP(field) offsetof(struct gw_capture_cfg, field)
+#define MQ(field) offsetof(struct gw_mqtt_cfg, field)
+#define PG(field) offsetof(struct gw_postgres_cfg, field)
+#define BR(field) offsetof(struct gw_bridge_cfg, field)
 #define STR(type, field) sizeof(((type *)0)->field)
 
 static const char *const source_types[] = { "replay", "alsa", "can", "candump", NULL };
 static const char *const channel_maps[] = { "auto", "config", "sidecar", NULL };
+static const char *const mqtt_protocols[] = { "auto", "5", "3.1.1", NULL };
 #define AN(field) offsetof(struct gw_analysis_cfg, field)
 
 static const struct key_desc keys[] = {
@@ -243,6 +254,29 @@ static const struct key_desc keys[] = {
 	{ SEC_CAPTURE, "pre_s", KEY_DOUBLE, CP(pre_s), 0, 0, 600, false },
 	{ SEC_CAPTURE, "post_s", KEY_DOUBLE, CP(post_s), 0, 0, 600, false },
 	{ SEC_CAPTURE, "quota_mb", KEY_DOUBLE, CP(quota_mb), 0, 0.01, 1e7, false },
+	{ SEC_MQTT, "host", KEY_STRING, MQ(host), STR(struct gw_mqtt_cfg, host), 0, 0, false },
+	{ SEC_MQTT, "port", KEY_INT, MQ(port), 0, 1, 65535, false },
+	{ SEC_MQTT, "site", KEY_STRING, MQ(site), STR(struct gw_mqtt_cfg, site), 0, 0, false },
+	{ SEC_MQTT, "topic_prefix", KEY_STRING, MQ(topic_prefix), STR(struct gw_mqtt_cfg, topic_prefix), 0, 0, false },
+	{ SEC_MQTT, "client_id", KEY_STRING, MQ(client_id), STR(struct gw_mqtt_cfg, client_id), 0, 0, false },
+	{ SEC_MQTT, "username", KEY_STRING, MQ(username), STR(struct gw_mqtt_cfg, username), 0, 0, false },
+	{ SEC_MQTT, "password_file", KEY_STRING, MQ(password_file), STR(struct gw_mqtt_cfg, password_file), 0, 0, false },
+	{ SEC_MQTT, "ca_file", KEY_STRING, MQ(ca_file), STR(struct gw_mqtt_cfg, ca_file), 0, 0, false },
+	{ SEC_MQTT, "cert_file", KEY_STRING, MQ(cert_file), STR(struct gw_mqtt_cfg, cert_file), 0, 0, false },
+	{ SEC_MQTT, "key_file", KEY_STRING, MQ(key_file), STR(struct gw_mqtt_cfg, key_file), 0, 0, false },
+	{ SEC_MQTT, "keepalive", KEY_INT, MQ(keepalive_s), 0, 5, 65535, false },
+	{ SEC_MQTT, "protocol", KEY_ENUM, MQ(protocol), 0, 0, 0, false },
+	{ SEC_MQTT, "qos_levels", KEY_INT, MQ(qos_levels), 0, 0, 1, false },
+	{ SEC_MQTT, "qos_features", KEY_INT, MQ(qos_features), 0, 0, 1, false },
+	{ SEC_POSTGRES, "conninfo", KEY_STRING, PG(conninfo), STR(struct gw_postgres_cfg, conninfo), 0, 0, false },
+	{ SEC_POSTGRES, "batch_rows", KEY_INT, PG(batch_rows), 0, 1, 5000, false },
+	{ SEC_BRIDGE, "state_directory", KEY_STRING, BR(state_directory), STR(struct gw_bridge_cfg, state_directory), 0, 0, false },
+	{ SEC_BRIDGE, "spool_max_mb", KEY_DOUBLE, BR(spool_max_mb), 0, 1, 1e6, false },
+	{ SEC_BRIDGE, "endpoints", KEY_STRING, BR(endpoints), STR(struct gw_bridge_cfg, endpoints), 0, 0, false },
+	{ SEC_BRIDGE, "server_key_file", KEY_STRING, BR(server_key_file), STR(struct gw_bridge_cfg, server_key_file), 0, 0, false },
+	{ SEC_BRIDGE, "client_key_file", KEY_STRING, BR(client_key_file), STR(struct gw_bridge_cfg, client_key_file), 0, 0, false },
+	{ SEC_BRIDGE, "hwm", KEY_INT, BR(hwm), 0, 100, 10000000, false },
+	{ SEC_BRIDGE, "status_interval_s", KEY_DOUBLE, BR(status_interval_s), 0, 0.2, 3600, false },
 };
 #define N_KEYS (sizeof keys / sizeof keys[0])
 
@@ -257,6 +291,7 @@ static const struct {
 	{ SEC_SOURCE, "channel_map", channel_maps },
 	{ SEC_CAN, "byte_order", gw_can_byte_order_names },
 	{ SEC_CAN, "tacho_mode", gw_can_tacho_mode_names },
+	{ SEC_MQTT, "protocol", mqtt_protocols },
 };
 
 static const char *const *enum_names(const struct key_desc *k)
@@ -399,6 +434,19 @@ void gw_config_defaults(struct gw_config *cfg)
 	cfg->capture = (struct gw_capture_cfg){
 		.enabled = true, .pre_s = 10, .post_s = 5, .quota_mb = 200,
 	};
+	/* bridge defaults (issue 16): keep in step with etc/gearwatch.conf */
+	cfg->mqtt.port = 1883;
+	snprintf(cfg->mqtt.topic_prefix, sizeof cfg->mqtt.topic_prefix, "gearwatch");
+	cfg->mqtt.keepalive_s = 30;
+	cfg->mqtt.protocol = GW_MQTT_AUTO;
+	cfg->mqtt.qos_levels = 1;
+	cfg->mqtt.qos_features = 1;
+	cfg->postgres.batch_rows = 500;
+	snprintf(cfg->bridge.state_directory, sizeof cfg->bridge.state_directory,
+		 "/var/lib/gearwatch-bridge");
+	cfg->bridge.spool_max_mb = 256;
+	cfg->bridge.hwm = 100000;
+	cfg->bridge.status_interval_s = 10;
 }
 
 const char *gw_source_type_name(enum gw_source_type t)
@@ -544,6 +592,15 @@ static void open_section(struct parser *p, const char *header)
 		break;
 	case SEC_CAPTURE:
 		in->base = &p->cfg->capture;
+		break;
+	case SEC_MQTT:
+		in->base = &p->cfg->mqtt;
+		break;
+	case SEC_POSTGRES:
+		in->base = &p->cfg->postgres;
+		break;
+	case SEC_BRIDGE:
+		in->base = &p->cfg->bridge;
 		break;
 	case SEC_ALARM: {
 		struct gw_alarm_cfg *a = &p->cfg->alarm[p->cfg->n_alarms++];

@@ -112,6 +112,38 @@ struct gw_capture_cfg {
 	double quota_mb;             /* captures in the state directory stay under this */
 };
 
+/* gearwatch bridge (issue 16): [mqtt], [postgres], [bridge]. Only the bridge reads them;
+ * gearwatchd accepts and ignores them, so that one file serves both. */
+enum gw_mqtt_protocol { GW_MQTT_AUTO, GW_MQTT_V5, GW_MQTT_V311 };
+struct gw_mqtt_cfg {
+	char host[256];              /* "" = no MQTT uplink */
+	int port;
+	char site[64];               /* "" = the host name */
+	char topic_prefix[128];
+	char client_id[128];         /* "" = gearwatch-bridge-<site> */
+	char username[128];
+	char password_file[4096];
+	char ca_file[4096], cert_file[4096], key_file[4096];
+	int keepalive_s;
+	int protocol;                /* enum gw_mqtt_protocol */
+	int qos_levels, qos_features;
+};
+
+struct gw_postgres_cfg {
+	char conninfo[1024];         /* "" = no historian */
+	int batch_rows;
+};
+
+struct gw_bridge_cfg {
+	char state_directory[4096];
+	double spool_max_mb;
+	char endpoints[2048];        /* blank-separated; "" = [publish] endpoint */
+	char server_key_file[4096];  /* CURVE: the daemon's public key */
+	char client_key_file[4096];  /* CURVE: the bridge's key pair */
+	int hwm;                     /* ZeroMQ messages queued before the SUB socket drops */
+	double status_interval_s;
+};
+
 struct gw_config {
 	char path[4096];
 	struct gw_gearbox gearbox;
@@ -136,6 +168,10 @@ struct gw_config {
 	struct gw_diagnosis_cfg diagnosis;
 	char signatures_path[4096];
 	struct gw_capture_cfg capture;
+	/* bridge settings (issue 16) */
+	struct gw_mqtt_cfg mqtt;
+	struct gw_postgres_cfg postgres;
+	struct gw_bridge_cfg bridge;
 };
 
 /* Fill every key with its documented default (no sensors, no tacho). */
