@@ -31,6 +31,8 @@ LDFLAGS ?=
 WERROR  ?= 1
 .DEFAULT_GOAL := all
 PKGS    := alsa fftw3 libzmq libsystemd inih jansson sndfile cmocka
+# only gearwatch (its bridge command) links these, not gearwatchd
+BRIDGE_PKGS := libmosquitto libpq
 
 ifeq ($(V),1)
 Q :=
@@ -52,7 +54,7 @@ INC_tools  := -Icommon -Imodel
 INC_tests  := -Icommon -Imodel -Idaemon -Itools
 inc_for = $(INC_$(firstword $(subst /, ,$(1))))
 DEFS := -DGW_SYSCONFDIR='"$(SYSCONFDIR)"' -DGW_DATADIR='"$(DATADIR)"' -DGW_VERSION='"$(VERSION)"'
-ALL_CFLAGS = -std=gnu17 $(WARN) $(CFLAGS) -MMD -MP $(DEFS) $(PKG_CFLAGS)
+ALL_CFLAGS = -std=gnu17 $(WARN) $(CFLAGS) -MMD -MP $(DEFS) $(PKG_CFLAGS) $(BRIDGE_CFLAGS)
 ALL_LDLIBS = $(PKG_LIBS) -lm -lpthread
 
 # Package flags are computed once, after the dependencies are installed. GNU make rebuilds an
@@ -68,7 +70,9 @@ $(BUILD)/config.mk: tools/debian-packages.txt tools/install-deps
 	$(Q)tools/install-deps
 	$(Q)mkdir -p $(@D)
 	$(Q){ echo "PKG_CFLAGS := $$(pkg-config --cflags $(PKGS))"; \
-	     echo "PKG_LIBS := $$(pkg-config --libs $(PKGS))"; } > $@.tmp && mv $@.tmp $@
+	     echo "PKG_LIBS := $$(pkg-config --libs $(PKGS))"; \
+	     echo "BRIDGE_CFLAGS := $$(pkg-config --cflags $(BRIDGE_PKGS))"; \
+	     echo "BRIDGE_LIBS := $$(pkg-config --libs $(BRIDGE_PKGS))"; } > $@.tmp && mv $@.tmp $@
 
 COMMON_SRC := $(sort $(wildcard common/*/*.c))
 MODEL_SRC  := $(sort $(wildcard model/*.c))
@@ -112,7 +116,10 @@ define link
 	$(Q)$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $(filter %.o,$^) $(filter %.a,$^) $(ALL_LDLIBS)
 endef
 $(BUILD)/gearwatchd: $(call obj,daemon/main.c) $(DAEMON_LIBS) ; $(link)
-$(BUILD)/gearwatch: $(call obj,$(TOOLS_SRC)) $(TOOLS_LIBS) ; $(link)
+$(BUILD)/gearwatch: $(call obj,$(TOOLS_SRC)) $(TOOLS_LIBS)
+	$(call say,LD,$@)
+	$(Q)mkdir -p $(@D)
+	$(Q)$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $(filter %.o,$^) $(filter %.a,$^) $(BRIDGE_LIBS) $(ALL_LDLIBS)
 $(BUILD)/tests/%: $(BUILD)/obj/tests/unit/%.o $(LIBS) ; $(link)
 $(BUILD)/bench/%: $(BUILD)/obj/tests/bench/%.o $(LIBS) ; $(link)
 
@@ -146,7 +153,7 @@ check-cppcheck: | $(BUILD)/config.mk
 # one stamp per file, so that it runs in parallel and again only for what changed.
 TIDY_SRC   := $(COMMON_SRC) $(MODEL_SRC) $(DAEMON_SRC) daemon/main.c $(TOOLS_SRC)
 TIDY_STAMP := $(patsubst %.c,$(BUILD)/tidy/%.ok,$(TIDY_SRC))
-TIDY_FLAGS  = -std=gnu17 $(DEFS) $(PKG_CFLAGS)
+TIDY_FLAGS  = -std=gnu17 $(DEFS) $(PKG_CFLAGS) $(BRIDGE_CFLAGS)
 check-tidy: $(TIDY_STAMP)
 $(BUILD)/tidy/%.ok: %.c .clang-tidy $(wildcard common/*/*.h model/*.h daemon/*.h tools/*.h tools/*/*.h) | $(BUILD)/config.mk
 	$(call say,TIDY,$<)

@@ -15,5 +15,6 @@ int gw_cmd_plot(int argc, char **argv);
 int gw_cmd_top(int argc, char **argv);
 int gw_cmd_keygen(int argc, char **argv);
 int gw_cmd_compare(int argc, char **argv);
+int gw_cmd_bridge(int argc, char **argv);
 
 #endif

@@ -20,6 +20,7 @@ static const struct gw_command commands[] = {
 	{ "top", "[ENDPOINT] [options]", "live terminal dashboard of a running gearwatchd", gw_cmd_top },
 	{ "keygen", "[options] BASE", "a CURVE key pair for encrypted publishing (daemon or client)", gw_cmd_keygen },
 	{ "compare", "MEASURED SIMULATED [options]", "order spectra of a measured and a simulated recording, correlated", gw_cmd_compare },
+	{ "bridge", "[options]", "carry the daemon's messages into MQTT and PostgreSQL, store-and-forward", gw_cmd_bridge },
 };
 #define N_COMMANDS (sizeof commands / sizeof commands[0])
 
