@@ -138,7 +138,7 @@ static int scan_segment(struct gw_spool *sp, struct segment *s, char err[GW_ERR_
 			break;
 		const uint32_t len = get32(h + 4);
 
-		if (get32(h) != MAGIC || len > GW_SPOOL_RECORD_MAX || h[12] >= GW_SPOOL_CLASSES ||
+		if (get32(h) != MAGIC || len > GW_SPOOL_RECORD_MAX || h[16] >= GW_SPOOL_CLASSES ||
 		    off + HDR + len > (uint64_t)st.st_size)
 			break;
 		if (len > bufsize) {
@@ -153,15 +153,14 @@ static int scan_segment(struct gw_spool *sp, struct segment *s, char err[GW_ERR_
 		}
 		if (pread(s->fd, buf, len, (off_t)(off + HDR)) != (ssize_t)len)
 			break;
-		uint32_t crc = gw_spool_crc32(0, h + 8, 8);
+		uint32_t crc = gw_spool_crc32(0, h + 8, 12);
 
-		crc = gw_spool_crc32(crc, h + 12, 4);
 		crc = gw_spool_crc32(crc, buf, len);
-		if (crc != get32(h + 16))
+		if (crc != get32(h + 20))
 			break;
 
 		const struct entry en = { .id = get64(h + 8), .off = (uint32_t)off, .len = len,
-					  .cls = h[12] };
+					  .cls = h[16] };
 
 		/* ids only grow: one out of order is damage, not a record */
 		if (s->n && en.id <= s->e[s->n - 1].id)
@@ -577,12 +576,8 @@ int gw_spool_append(struct gw_spool *sp, unsigned cls, const void *data, size_t 
 	put32(h, MAGIC);
 	put32(h + 4, (uint32_t)len);
 	put64(h + 8, sp->next_id);
-	h[12] = (uint8_t)cls;
-
-	uint32_t crc = gw_spool_crc32(0, h + 8, 8);
-
-	crc = gw_spool_crc32(crc, h + 12, 4);
-	put32(h + 16, gw_spool_crc32(crc, data, len));
+	h[16] = (uint8_t)cls;
+	put32(h + 20, gw_spool_crc32(gw_spool_crc32(0, h + 8, 12), data, len));
 
 	uint8_t stackbuf[8192];
 	uint8_t *one = HDR + len <= sizeof stackbuf ? stackbuf : malloc(HDR + len);

@@ -14,11 +14,12 @@
  * every reader has passed is deleted then too, never before its cursors are on disk.
  * A record is a 24-byte header and its payload:
  *
- *   offset 0  u32 magic 0x31535747 ("GWS1" little-endian)    12  u8  class
- *          4  u32 payload length (at most GW_SPOOL_RECORD_MAX) 13  3 bytes zero
- *          8  u64 id                                          16  u32 CRC-32 (IEEE) of bytes
- *                                                                 8..15 and the payload
- *         20  u32 zero                                        24  payload
+ *   offset  0  u32 magic 0x31535747 ("GWS1" little-endian)
+ *           4  u32 payload length (at most GW_SPOOL_RECORD_MAX)
+ *           8  u64 id
+ *          16  u8  class, then 3 bytes zero
+ *          20  u32 CRC-32 (IEEE) of bytes 8..19 and the payload
+ *          24  payload
  *
  * (integers little-endian). Opening scans every segment: a record that is short, of the
  * wrong magic, too long or fails its CRC ends its segment, which is truncated there (the torn
