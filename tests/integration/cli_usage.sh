@@ -1,7 +1,7 @@
 #!/bin/sh
 # The command line of gearwatch and gearwatchd: --version from the Makefile's VERSION, an
 # unknown command or option answered with the nearest valid name and one usage line (not
-# the whole help), the same for all 13 commands, and the exit statuses of gearwatch(1).
+# the whole help), the same for all 14 commands, and the exit statuses of gearwatch(1).
 . tests/integration/lib/common.sh
 
 # expect STATUS TEXT CMD...: stderr is exactly TEXT, the exit status STATUS
@@ -37,7 +37,7 @@ expect 2 "gearwatch: unknown command 'sub'; did you mean 'subscribe'?
 $top_usage" "$GW" sub
 expect 2 "gearwatch: unknown command 'tpo'; did you mean 'top'?
 $top_usage" "$GW" tpo
-expect 2 "gearwatch: unknown command 'frobnicate'; valid commands: kinematics analyze subscribe signatures simulate modes baseline diagnose ctl plot top keygen compare (see gearwatch --help)" \
+expect 2 "gearwatch: unknown command 'frobnicate'; valid commands: kinematics analyze subscribe signatures simulate modes baseline diagnose ctl plot top keygen compare bridge (see gearwatch --help)" \
 	"$GW" frobnicate
 expect 2 "gearwatch: unknown option --versoin; did you mean --version?
 $top_usage" "$GW" --versoin
@@ -87,7 +87,7 @@ for cmd in $(sed -n 's/^[[:space:]]*{ *"\([a-z_-]*\)", *".*", *gw_cmd_[a-z_]* *}
 	expect 2 "gearwatch $cmd: unknown option $typo; did you mean $opt?
 $line" "$GW" "$cmd" $action "$typo"
 done
-[ "$n" -eq 13 ] || fail "$n commands in tools/gearwatch.c, 13 expected"
+[ "$n" -eq 14 ] || fail "$n commands in tools/gearwatch.c, 14 expected"
 
 # --- gearwatchd the same
 d_usage="usage: gearwatchd [--config FILE] [--check-config]; see gearwatchd --help"
