@@ -209,6 +209,9 @@ install: all
 	sed -e 's|@SBINDIR@|$(SBINDIR)|g' -e 's|@SYSCONFDIR@|$(SYSCONFDIR)|g' systemd/gearwatchd.service.in \
 		> $(DESTDIR)$(UNITDIR)/gearwatchd.service
 	chmod 644 $(DESTDIR)$(UNITDIR)/gearwatchd.service
+	sed -e 's|@BINDIR@|$(BINDIR)|g' -e 's|@SYSCONFDIR@|$(SYSCONFDIR)|g' systemd/gearwatch-bridge.service.in \
+		> $(DESTDIR)$(UNITDIR)/gearwatch-bridge.service
+	chmod 644 $(DESTDIR)$(UNITDIR)/gearwatch-bridge.service
 	install -m 644 man/gearwatch.1 $(DESTDIR)$(MANDIR)/man1/gearwatch.1
 	install -m 644 man/gearwatch.conf.5 $(DESTDIR)$(MANDIR)/man5/gearwatch.conf.5
 	install -m 644 man/gearwatchd.8 $(DESTDIR)$(MANDIR)/man8/gearwatchd.8
