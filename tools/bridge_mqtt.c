@@ -18,6 +18,7 @@
 #include <mosquitto.h>
 #include <mqtt_protocol.h>
 #include <poll.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -428,12 +429,27 @@ static void io_round(struct mq *q, int wake_fd, int timeout_ms)
 	}
 	if (fd < 0 || !q->m)
 		return;
+	int rc = MOSQ_ERR_SUCCESS;
+
 	if (p[1].revents & (POLLIN | POLLERR | POLLHUP))
-		mosquitto_loop_read(q->m, 64);
-	if (q->m && mosquitto_socket(q->m) >= 0 && mosquitto_want_write(q->m))
-		mosquitto_loop_write(q->m, 64);
-	if (q->m && mosquitto_socket(q->m) >= 0)
+		rc = mosquitto_loop_read(q->m, 64);
+	if (rc == MOSQ_ERR_SUCCESS && mosquitto_socket(q->m) >= 0 && mosquitto_want_write(q->m))
+		rc = mosquitto_loop_write(q->m, 64);
+	if (rc == MOSQ_ERR_SUCCESS && mosquitto_socket(q->m) >= 0)
 		mosquitto_loop_misc(q->m);
+	/* a failure before CONNACK that no callback reported (a TLS handshake refused) */
+	if (rc != MOSQ_ERR_SUCCESS && rc != MOSQ_ERR_NO_CONN && !q->connected && !q->reset) {
+		if (rc == MOSQ_ERR_TLS)
+			set_error(q, true, "cannot connect to the broker %s:%d: the TLS handshake failed "
+				  "(does [mqtt] ca_file %s hold the CA that signed the broker's "
+				  "certificate, and does that name %s?)", q->c->host, q->c->port,
+				  q->c->ca_file, q->c->host);
+		else
+			set_error(q, true, "cannot connect to the broker %s:%d: %s", q->c->host,
+				  q->c->port, rc == MOSQ_ERR_ERRNO ? strerror(errno) : mosquitto_strerror(rc));
+		q->reset = true;
+		schedule_retry(q);
+	}
 }
 
 /* A clean stop: the machines and the bridge offline (retained), what is in flight given

@@ -5,6 +5,7 @@ at once; it reconnects by itself when the broker goes away and comes back.
 
   mqtt_sub.py HOST PORT OUT --topic FILTER [--client-id ID] [--persistent] [--ready FILE]
               [--stop FILE] [--timeout S] [--count N] [--cafile CA]
+              [--username U --password P]
 
 --persistent: a session the broker keeps while this client is away (clean session off, QoS
 1), so that what was published meanwhile is delivered on return. --ready: written once the
@@ -33,6 +34,8 @@ def main():
     ap.add_argument("--timeout", type=float, default=60)
     ap.add_argument("--count", type=int, default=0)
     ap.add_argument("--cafile")
+    ap.add_argument("--username")
+    ap.add_argument("--password")
     a = ap.parse_args()
     out = open(a.out, "a", buffering=1)
     got = [0]
@@ -40,6 +43,8 @@ def main():
                     protocol=mqtt.MQTTv311)
     if a.cafile:
         c.tls_set(ca_certs=a.cafile)
+    if a.username:
+        c.username_pw_set(a.username, a.password)
     c.reconnect_delay_set(min_delay=0.1, max_delay=0.5)
 
     def on_connect(client, userdata, flags, rc):
