@@ -55,6 +55,20 @@ dump() {
 		ORDER BY 1, 2" >"$1"
 }
 dump "$tmp/rows1"
+# the example Grafana dashboard's queries run against these tables (Grafana's macros
+# replaced the way it does: the time filter, the machine variable as a quoted list)
+$PY - docs/grafana/gearwatch-fleet.json >"$tmp/grafana.sql" <<'PYEOF'
+import json, sys
+d = json.load(open(sys.argv[1]))
+for p in d["panels"]:
+    for t in p["targets"]:
+        sql = t["rawSql"].replace("$__timeFilter(time)", "time > now() - interval '1 day'")
+        print(sql.replace("$machine", "'testrig'").replace("\n", " ") + ";")
+PYEOF
+while IFS= read -r q; do
+	out=$(psql_q "$q" 2>&1) || fail "a query of docs/grafana/gearwatch-fleet.json failed: $q: $out"
+	[ -n "$out" ] || fail "a query of docs/grafana/gearwatch-fleet.json found nothing: $q"
+done <"$tmp/grafana.sql"
 # a redelivery of everything: the cursor back to 0, the bridge started again
 echo 0 >"$tmp/bridge/cursor-postgres"
 rm "$tmp/bridge/status.json"
