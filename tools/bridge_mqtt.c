@@ -307,6 +307,9 @@ static int start_connect(struct mq *q)
 	}
 	mosquitto_will_set(q->m, q->will_topic, 5, "false", 1, true);
 	q->connect_started = gw_bridge_now_s();
+	if (q->b->verbose)
+		gw_bridge_log("connecting to the broker %s:%d (MQTT %s%s)", c->host, c->port,
+			      proto_name(q->protocol), c->ca_file[0] ? ", TLS" : "");
 	rc = mosquitto_connect_async(q->m, c->host, c->port, c->keepalive_s);
 	if (rc != MOSQ_ERR_SUCCESS) {
 		set_error(q, true, "cannot connect to the broker %s:%d: %s", c->host, c->port,

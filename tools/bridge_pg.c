@@ -245,7 +245,7 @@ static int insert_send(struct pg *g, struct insert *in, char *err, size_t size)
 		err[strcspn(err, "\n")] = '\0';
 		rc = -EIO;
 	} else {
-		g->inserted += atol(PQcmdTuples(r));
+		g->inserted += strtol(PQcmdTuples(r), NULL, 10);
 	}
 	PQclear(r);
 	insert_reset(in);
@@ -271,7 +271,8 @@ static char *str(json_t *v)
 /* The rows of one record into the pending INSERTs (sent when one would grow too large). */
 static int add_record(struct pg *g, const struct gw_bridge_rec *r, char *err, size_t size)
 {
-	char run[24], seq[24], t[24], a[32], bb[32], c[32], d[32], e[32], f[32];
+	char run[24], seq[24], t[24], a[32] = "", bb[32] = "", c[32] = "", d[32] = "", e[32] = "",
+	     f[32] = "";
 	json_error_t jerr;
 	json_t *m = json_loadb(r->json, r->json_len, 0, &jerr);
 	char *json = NULL;
@@ -481,6 +482,8 @@ void *gw_bridge_pg_thread(void *arg)
 				wait_wake(wake_fd, wait < 0.5 ? (int)(wait * 1000) + 1 : 500);
 				continue;
 			}
+			if (b->verbose)
+				gw_bridge_log("PostgreSQL: connecting");
 			g->c = connect_db(b->cfg->postgres.conninfo);
 			if (PQstatus(g->c) != CONNECTION_OK) {
 				char msg[512];

@@ -49,16 +49,24 @@ static void load_runs(struct gw_bridge_recv *r)
 		return;
 	while (fgets(line, sizeof line, f) && r->n_runs < MAX_MACHINES) {
 		struct run *u = &r->runs[r->n_runs];
-		long long id, l[GW_TOPIC_COUNT];
+		long long v[1 + GW_TOPIC_COUNT];
+		char *save = NULL, *name = strtok_r(line, " \n", &save), *end;
+		int n = 0;
 
-		if (sscanf(line, "%31s %lld %lld %lld %lld %lld", u->machine, &id, &l[0], &l[1], &l[2],
-			   &l[3]) != 2 + GW_TOPIC_COUNT || !gw_machine_name_ok(u->machine, strlen(u->machine)))
-			continue;   /* a damaged line: that machine starts a new run, nothing worse */
-		u->run_id = id;
-		for (int k = 0; k < GW_TOPIC_COUNT; k++) {
-			u->last[k] = l[k];
-			u->fresh[k] = false;
+		for (char *t; n < 1 + GW_TOPIC_COUNT && (t = strtok_r(NULL, " \n", &save)); n++) {
+			errno = 0;
+			v[n] = strtoll(t, &end, 10);
+			if (errno || *end)
+				break;
 		}
+		/* a damaged line: that machine starts a new run, nothing worse */
+		if (!name || n != 1 + GW_TOPIC_COUNT || !gw_machine_name_ok(name, strlen(name)))
+			continue;
+		memset(u, 0, sizeof *u);
+		snprintf(u->machine, sizeof u->machine, "%s", name);
+		u->run_id = v[0];
+		for (int k = 0; k < GW_TOPIC_COUNT; k++)
+			u->last[k] = v[1 + k];
 		r->n_runs++;
 	}
 	fclose(f);

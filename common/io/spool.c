@@ -290,8 +290,8 @@ static int list_segments(struct gw_spool *sp, char err[GW_ERR_MAX])
 	while ((de = readdir(d))) {
 		const size_t len = strlen(de->d_name);
 
-		if (len != 6 + 16 + 4 || strncmp(de->d_name, "spool-", 6) ||
-		    strcmp(de->d_name + len - 4, ".seg"))
+		if (len != 6 + 16 + 4 || strncmp(de->d_name, "spool-", 6) != 0 ||
+		    strcmp(de->d_name + len - 4, ".seg") != 0)
 			continue;
 		if (n == cap) {
 			char **nn = realloc(names, (cap = cap ? 2 * cap : 16) * sizeof *nn);
@@ -308,7 +308,8 @@ static int list_segments(struct gw_spool *sp, char err[GW_ERR_MAX])
 		}
 		n++;
 	}
-	qsort(names, n, sizeof *names, cmp_names);
+	if (n)
+		qsort(names, n, sizeof *names, cmp_names);
 	for (size_t i = 0; i < n && rc == 0; i++) {
 		struct segment *s = add_segment(sp);
 
