@@ -22,6 +22,7 @@ static const struct gw_command commands[] = {
 	{ "compare", "MEASURED SIMULATED [options]", "order spectra of a measured and a simulated recording, correlated", gw_cmd_compare },
 	{ "web", "[options]", "the dashboard: a web page and JSON API of the history, live from gearwatchd", gw_cmd_web },
 	{ "history", "trend NAME|alarms|spectrum|series [options]", "trends, alarms and spectra stored by gearwatchd in its history", gw_cmd_history },
+	{ "bridge", "[options]", "carry the daemon's messages into MQTT and PostgreSQL, store-and-forward", gw_cmd_bridge },
 };
 #define N_COMMANDS (sizeof commands / sizeof commands[0])
 
