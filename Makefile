@@ -169,21 +169,25 @@ sanitize: | $(BUILD)/config.mk
 		UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 tests/run-tests
 
 # ThreadSanitizer where our code runs in more than one thread: gearwatchd (main loop,
-# acquisition, ZAP handler) under the integration tests that start it, and the unit tests
-# of the ring and of the ALSA driver's reopen. The CLI runs no thread of ours (libzmq's
-# aside), so the tests run the plain build's gearwatch (GW_CLI): the simulator under TSan
-# would take most of the time. Every report fails its test (tests/run-tests);
+# acquisition, publisher, history writer, ZAP handler) under the integration tests that
+# start it, and the unit tests of the ring and of the ALSA driver's reopen; there the tests
+# run the plain build's gearwatch (GW_CLI): the simulator under TSan would take most of the
+# time. Then the commands of gearwatch that run threads of ours, web (libmicrohttpd's and
+# the live stream's) and bridge (receiver, MQTT, PostgreSQL), under their tests with the
+# TSan build of gearwatch (TSAN_CLI_TESTS). Every report fails its test (tests/run-tests);
 # tests/tsan.supp says why each of its entries is not a race of ours.
 TSAN_FLAGS := -O1 -g -fsanitize=thread -fno-omit-frame-pointer
-TSAN_TESTS ?= test_ring test_source_alsa daemon_* fault_* diagnosis_daemon bad_input_audio \
-	      bad_input_candump cli_subscribe people_*
+TSAN_TESTS ?= test_ring test_source_alsa daemon_* fault_* history_* diagnosis_daemon \
+	      bad_input_audio bad_input_candump cli_subscribe people_*
+TSAN_CLI_TESTS ?= web_api web_flood bridge_mqtt bridge_postgres bridge_spool bridge_tls
+TSAN_RUN = GW_BUILD=$(BUILD)/tsan GW_TSAN=1 \
+	TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$(CURDIR)/tests/tsan.supp" \
+	tests/run-tests
 .PHONY: tsan
 tsan: $(BUILD)/gearwatch
 	$(Q)$(MAKE) --no-print-directory BUILD=$(BUILD)/tsan CFLAGS="$(TSAN_FLAGS)" LDFLAGS="$(TSAN_FLAGS)" tests
-	$(Q)GW_BUILD=$(BUILD)/tsan GW_TSAN=1 GW_CLI=$(abspath $(BUILD))/gearwatch \
-		GW_TESTS="$(or $(GW_TESTS),$(TSAN_TESTS))" \
-		TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$(CURDIR)/tests/tsan.supp" \
-		tests/run-tests
+	$(Q)GW_CLI=$(abspath $(BUILD))/gearwatch GW_TESTS="$(or $(GW_TESTS),$(TSAN_TESTS))" $(TSAN_RUN)
+	$(Q)$(if $(GW_TESTS),:,GW_CLI=$(abspath $(BUILD))/tsan/gearwatch GW_TESTS="$(TSAN_CLI_TESTS)" $(TSAN_RUN))
 
 bench: all $(BENCH_BIN)
 	$(Q)GW_BUILD=$(BUILD) tests/bench/run-bench
