@@ -7,19 +7,10 @@
 # (SIGUSR1: a status line in the journal) and, stopped, set its online topics to false.
 # Needs root and systemd-nspawn (systemd-container).
 . tests/integration/lib/common.sh
+. tests/integration/lib/nspawn.sh
 
-[ "$(id -u)" = 0 ] || fail "needs root (systemd-nspawn)"
-command -v systemd-nspawn >/dev/null || fail "systemd-nspawn missing (tools/install-deps installs systemd-container)"
-if [ -n "${GW_TSAN:-}" ]; then
-	echo "skipped under ThreadSanitizer"
-	exit 0
-fi
-
-gw="$tmp/gw"
-units="$tmp/units"
-mkdir -p "$gw/bin" "$gw/sbin" "$gw/etc/gearwatch" "$units" "$tmp/out"
-cp "$GWD" "$gw/sbin/"
-cp "$GW" "$gw/bin/"
+nspawn_require
+nspawn_prepare
 cp "$LIB/mqtt_sub.py" "$gw/"
 $PY "$LIB/gen_recording.py" "$gw/rec.wav" --seconds 6 --fault spall >/dev/null
 port=$(free_tcp_port)
@@ -49,28 +40,8 @@ user root
 listener $mport 127.0.0.1
 allow_anonymous true
 EOF
-sed -e "s|@SBINDIR@|/opt/gw/sbin|g" -e "s|@SYSCONFDIR@|/opt/gw/etc|g" \
-	systemd/gearwatchd.service.in >"$units/gearwatchd.service"
-sed -e "s|@BINDIR@|/opt/gw/bin|g" -e "s|@SYSCONFDIR@|/opt/gw/etc|g" \
-	systemd/gearwatch-bridge.service.in >"$units/gearwatch-bridge.service"
-mkdir -p "$units/gearwatch-bridge.service.d"
-if [ -n "${GW_SANITIZE:-}" ]; then
-	printf '[Service]\nEnvironment=ASAN_OPTIONS=detect_leaks=0:abort_on_error=1\n' \
-		>"$units/gearwatch-bridge.service.d/sanitize.conf"
-else
-	: >"$units/gearwatch-bridge.service.d/sanitize.conf"
-fi
-cat >"$units/probe.service" <<'EOF'
-[Unit]
-Description=gearwatch bridge test probe
-SuccessAction=exit-force
-FailureAction=exit-force
-[Service]
-Type=oneshot
-ExecStart=/opt/gw/probe.sh
-StandardOutput=file:/opt/out/probe.out
-StandardError=file:/opt/out/probe.err
-EOF
+nspawn_unit gearwatchd
+nspawn_unit gearwatch-bridge
 cat >"$gw/probe.sh" <<EOF
 #!/bin/sh
 set -u
@@ -107,30 +78,14 @@ wait \$sub
 journalctl -u gearwatch-bridge.service -o cat --no-pager >/opt/out/journal.txt
 echo "done"
 EOF
-chmod +x "$gw/probe.sh"
-
-timeout -k 5 90 systemd-nspawn -q -D / --volatile=yes --register=no --keep-unit \
-	--machine="gwbridge-$$" --bind-ro="$gw:/opt/gw" --bind="$tmp/out:/opt/out" \
-	--bind-ro="$units/gearwatchd.service:/run/systemd/system/gearwatchd.service" \
-	--bind-ro="$units/gearwatch-bridge.service:/run/systemd/system/gearwatch-bridge.service" \
-	--bind-ro="$units/gearwatch-bridge.service.d:/run/systemd/system/gearwatch-bridge.service.d" \
-	--bind-ro="$units/probe.service:/run/systemd/system/probe.service" \
-	-b systemd.firstboot=off systemd.unit=probe.service >"$tmp/console.txt" 2>&1 ||
-	true
-[ -s "$tmp/out/probe.out" ] ||
-	fail "the probe reported nothing: $(tail -n 30 "$tmp/console.txt") $(cat "$tmp/out/probe.err" 2>/dev/null)"
-grep -qx done "$tmp/out/probe.out" ||
-	fail "the probe did not finish: $(cat "$tmp/out/probe.out" "$tmp/out/probe.err")"
+nspawn_boot 90 gearwatchd gearwatch-bridge
 $PY - "$tmp/out" <<'PYEOF'
 import json, os, sys
+sys.path.insert(0, "tests/integration/lib")
+from probe import Probe
 d = sys.argv[1]
-got = {}
-for line in open(os.path.join(d, "probe.out")):
-    k, _, v = line.rstrip("\n").partition(" ")
-    got[k] = v
-journal = open(os.path.join(d, "journal.txt")).read()
-def want(cond, what):
-    assert cond, "%s: %r\njournal:\n%s" % (what, got, journal[-2000:])
+p = Probe(d, tail=2000)
+got, journal, want = p.got, p.journal, p.want
 want(got["bridge_start_rc"] == "0", "systemctl start gearwatch-bridge")
 want(got["uid"] not in ("", "0"), "a dynamic user, not root")
 want(got["reload_rc"] == "0" and "status: mqtt connected" in journal, "reload: the status line")

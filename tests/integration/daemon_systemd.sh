@@ -7,20 +7,10 @@
 # lines in the journal; then a start with no subscriber, waiting longer than the watchdog.
 # Needs root and systemd-nspawn (systemd-container).
 . tests/integration/lib/common.sh
+. tests/integration/lib/nspawn.sh
 
-[ "$(id -u)" = 0 ] || fail "needs root (systemd-nspawn)"
-command -v systemd-nspawn >/dev/null || fail "systemd-nspawn missing (tools/install-deps installs systemd-container)"
-# ThreadSanitizer's runtime wants its memory where the unit's MemoryDenyWriteExecute and
-# address-space layout do not let it; the unit is the subject here, not the threads
-if [ -n "${GW_TSAN:-}" ]; then
-	echo "skipped under ThreadSanitizer"
-	exit 0
-fi
-
-gw="$tmp/gw"
-units="$tmp/units"
-mkdir -p "$gw/sbin" "$gw/etc/gearwatch" "$units/gearwatchd.service.d" "$tmp/out"
-cp "$GWD" "$GW" "$gw/sbin/"
+nspawn_require
+nspawn_prepare
 $PY "$LIB/gen_recording.py" "$gw/rec.wav" --seconds 6 --fault spall >/dev/null
 port=$(free_tcp_port)
 cat >"$gw/etc/gearwatch/gearwatch.conf" <<EOF
@@ -34,31 +24,14 @@ block_carrier_revs = 8
 endpoint = tcp://127.0.0.1:$port
 wait_for_subscriber = 10
 EOF
-sed -e "s|@SBINDIR@|/opt/gw/sbin|g" -e "s|@SYSCONFDIR@|/opt/gw/etc|g" \
-	systemd/gearwatchd.service.in >"$units/gearwatchd.service"
+nspawn_unit gearwatchd
+mkdir -p "$units/gearwatchd.service.d"
 printf '[Service]\nWatchdogSec=2s\n' >"$units/gearwatchd.service.d/watchdog.conf"
-# LeakSanitizer stops the threads with ptrace, which the unit's SystemCallFilter refuses:
-# the sanitizer build's leaks are the other tests' to find
-if [ -n "${GW_SANITIZE:-}" ]; then
-	printf '[Service]\nEnvironment=ASAN_OPTIONS=detect_leaks=0:abort_on_error=1\n' \
-		>"$units/gearwatchd.service.d/sanitize.conf"
-fi
-cat >"$units/probe.service" <<'EOF'
-[Unit]
-Description=gearwatch test probe
-SuccessAction=exit-force
-FailureAction=exit-force
-[Service]
-Type=oneshot
-ExecStart=/opt/gw/probe.sh
-StandardOutput=file:/opt/out/probe.out
-StandardError=file:/opt/out/probe.err
-EOF
 cat >"$gw/probe.sh" <<EOF
 #!/bin/sh
 # inside the container: everything it reports is a "key value" line
 set -u
-/opt/gw/sbin/gearwatch subscribe tcp://127.0.0.1:$port --json --until-final --timeout 40 \\
+/opt/gw/bin/gearwatch subscribe tcp://127.0.0.1:$port --json --until-final --timeout 40 \\
 	>/opt/out/sub.jsonl 2>/opt/out/sub.err &
 sub=\$!
 sleep 0.5
@@ -74,7 +47,7 @@ sleep 1
 echo "status_text \$(systemctl show -p StatusText --value gearwatchd.service)"
 systemctl reload gearwatchd.service
 echo "reload_rc \$?"
-/opt/gw/sbin/gearwatch ctl --socket /var/lib/gearwatch/control.sock status >/opt/out/ctl.json
+/opt/gw/bin/gearwatch ctl --socket /var/lib/gearwatch/control.sock status >/opt/out/ctl.json
 echo "ctl_rc \$?"
 wait \$sub
 echo "sub_rc \$?"
@@ -98,29 +71,14 @@ echo "waiting_result \$(systemctl show -p Result --value gearwatchd.service)"
 journalctl -u gearwatchd.service -o cat --no-pager >/opt/out/journal.txt
 echo "done"
 EOF
-chmod +x "$gw/probe.sh"
-
-timeout -k 5 90 systemd-nspawn -q -D / --volatile=yes --register=no --keep-unit \
-	--machine="gwtest-$$" --bind-ro="$gw:/opt/gw" --bind="$tmp/out:/opt/out" \
-	--bind-ro="$units/gearwatchd.service:/run/systemd/system/gearwatchd.service" \
-	--bind-ro="$units/gearwatchd.service.d:/run/systemd/system/gearwatchd.service.d" \
-	--bind-ro="$units/probe.service:/run/systemd/system/probe.service" \
-	-b systemd.firstboot=off systemd.unit=probe.service >"$tmp/console.txt" 2>&1 ||
-	true
-[ -s "$tmp/out/probe.out" ] ||
-	fail "the probe reported nothing: $(tail -n 30 "$tmp/console.txt") $(cat "$tmp/out/probe.err" 2>/dev/null)"
-grep -qx done "$tmp/out/probe.out" ||
-	fail "the probe did not finish: $(cat "$tmp/out/probe.out" "$tmp/out/probe.err")"
+nspawn_boot 90 gearwatchd
 $PY - "$tmp/out" <<'PYEOF'
 import json, os, sys
+sys.path.insert(0, "tests/integration/lib")
+from probe import Probe
 d = sys.argv[1]
-got = {}
-for line in open(os.path.join(d, "probe.out")):
-    k, _, v = line.rstrip("\n").partition(" ")
-    got[k] = v
-journal = open(os.path.join(d, "journal.txt")).read()
-def want(cond, what):
-    assert cond, "%s: %r\njournal:\n%s" % (what, got, journal[-2000:])
+p = Probe(d, tail=2000)
+got, journal, want = p.got, p.journal, p.want
 want(got["start_rc"] == "0", "systemctl start (READY=1 of Type=notify)")
 want(got["uid"] not in ("", "0"), "a dynamic user, not root")
 want(got["nofile"] == "4096", "LimitNOFILE of the unit")

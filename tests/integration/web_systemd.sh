@@ -5,19 +5,11 @@
 # that history with the daemon stopped: the page, /api/status and a trend, from a probe on
 # loopback. Then the daemon again, beside the dashboard. Needs root and systemd-nspawn.
 . tests/integration/lib/common.sh
+. tests/integration/lib/nspawn.sh
 
-[ "$(id -u)" = 0 ] || fail "needs root (systemd-nspawn)"
-command -v systemd-nspawn >/dev/null || fail "systemd-nspawn missing (tools/install-deps installs systemd-container)"
-if [ -n "${GW_TSAN:-}" ]; then
-	echo "skipped under ThreadSanitizer (see daemon_systemd.sh)"
-	exit 0
-fi
-
-gw="$tmp/gw"
-units="$tmp/units"
-mkdir -p "$gw/sbin" "$gw/bin" "$gw/etc/gearwatch" "$gw/share/gearwatch/web" "$units" "$tmp/out"
-cp "$GWD" "$gw/sbin/"
-cp "$GW" "$gw/bin/"
+nspawn_require
+nspawn_prepare
+mkdir -p "$gw/share/gearwatch/web"
 cp web/index.html web/app.js web/style.css "$gw/share/gearwatch/web/"
 $PY "$LIB/gen_recording.py" "$gw/rec.wav" --seconds 8 --fault spall >/dev/null
 port=$(free_tcp_port)
@@ -34,32 +26,8 @@ endpoint = tcp://127.0.0.1:$port
 [web]
 listen = 127.0.0.1:$web_port
 EOF
-sed -e "s|@SBINDIR@|/opt/gw/sbin|g" -e "s|@SYSCONFDIR@|/opt/gw/etc|g" \
-	systemd/gearwatchd.service.in >"$units/gearwatchd.service"
-sed -e "s|@BINDIR@|/opt/gw/bin|g" -e "s|@SYSCONFDIR@|/opt/gw/etc|g" \
-	-e "s|@DATADIR@|/opt/gw/share/gearwatch|g" \
-	systemd/gearwatch-web.service.in >"$units/gearwatch-web.service"
-dropins=""
-if [ -n "${GW_SANITIZE:-}" ]; then
-	# LeakSanitizer stops the threads with ptrace, which the units' SystemCallFilter refuses
-	for u in gearwatchd gearwatch-web; do
-		mkdir -p "$units/$u.service.d"
-		printf '[Service]\nEnvironment=ASAN_OPTIONS=detect_leaks=0:abort_on_error=1\n' \
-			>"$units/$u.service.d/sanitize.conf"
-		dropins="$dropins --bind-ro=$units/$u.service.d:/run/systemd/system/$u.service.d"
-	done
-fi
-cat >"$units/probe.service" <<'EOF'
-[Unit]
-Description=gearwatch test probe
-SuccessAction=exit-force
-FailureAction=exit-force
-[Service]
-Type=oneshot
-ExecStart=/opt/gw/probe.sh
-StandardOutput=file:/opt/out/probe.out
-StandardError=file:/opt/out/probe.err
-EOF
+nspawn_unit gearwatchd
+nspawn_unit gearwatch-web
 cat >"$gw/probe.sh" <<EOF
 #!/bin/sh
 # inside the container: "key value" lines, and the answers in files
@@ -87,10 +55,9 @@ curl -s -o /dev/null -w '%{http_code}' http://127.0.0.1:$web_port/js/dygraph.min
 echo "web_state \$(state gearwatch-web.service)"
 echo "web_uid \$(uid_of gearwatch-web.service)"
 # the daemon again, paced this time, beside the dashboard, which must keep reading
-mkdir -p /run/systemd/system/gearwatchd.service.d
+mkdir -p /etc/systemd/system/gearwatchd.service.d
 printf '[Service]\nExecStart=\nExecStart=/opt/gw/sbin/gearwatchd --config /opt/gw/etc/gearwatch/paced.conf\n' \
-	>/run/systemd/system/gearwatchd.service.d/paced.conf
-sed 's/^realtime = false/realtime = true/' /opt/gw/etc/gearwatch/gearwatch.conf >/tmp/paced.conf
+	>/etc/systemd/system/gearwatchd.service.d/paced.conf
 systemctl daemon-reload
 systemctl start gearwatchd.service
 sleep 1
@@ -103,34 +70,15 @@ echo "web_result \$(systemctl show -p Result --value gearwatch-web.service)"
 journalctl -u gearwatch-web.service -u gearwatchd.service -o cat --no-pager >/opt/out/journal.txt
 echo "done"
 EOF
-chmod +x "$gw/probe.sh"
 sed 's/^realtime = false/realtime = true/' "$gw/etc/gearwatch/gearwatch.conf" >"$gw/etc/gearwatch/paced.conf"
 
-# $dropins: several options, split on purpose
-timeout -k 5 120 systemd-nspawn -q -D / --volatile=yes --register=no --keep-unit \
-	--machine="gwweb-$$" --bind-ro="$gw:/opt/gw" --bind="$tmp/out:/opt/out" \
-	--bind-ro="$units/gearwatchd.service:/run/systemd/system/gearwatchd.service" \
-	--bind-ro="$units/gearwatch-web.service:/run/systemd/system/gearwatch-web.service" \
-	--bind-ro="$units/probe.service:/run/systemd/system/probe.service" $dropins \
-	-b systemd.firstboot=off systemd.unit=probe.service >"$tmp/console.txt" 2>&1 ||
-	true
-[ -s "$tmp/out/probe.out" ] ||
-	fail "the probe reported nothing: $(tail -n 30 "$tmp/console.txt") $(cat "$tmp/out/probe.err" 2>/dev/null)"
-grep -qx done "$tmp/out/probe.out" ||
-	fail "the probe did not finish: $(cat "$tmp/out/probe.out" "$tmp/out/probe.err")"
+nspawn_boot 120 gearwatchd gearwatch-web
 $PY - "$tmp/out" <<'PYEOF'
 import json, os, sys
-d = sys.argv[1]
-got = {}
-for line in open(os.path.join(d, "probe.out")):
-    k, _, v = line.rstrip("\n").partition(" ")
-    got[k] = v
-journal = open(os.path.join(d, "journal.txt")).read()
-def read(name):
-    p = os.path.join(d, name)
-    return open(p).read() if os.path.exists(p) else ""
-def want(cond, what):
-    assert cond, "%s: %r\njournal:\n%s" % (what, got, journal[-3000:])
+sys.path.insert(0, "tests/integration/lib")
+from probe import Probe
+p = Probe(sys.argv[1])
+got, read, want = p.got, p.read, p.want
 want(got["daemon_start_rc"] == "0" and got["daemon_result"] == "success", "gearwatchd ran to the end")
 want(got["history"] not in ("none", "0"), "its history in the state directory")
 want(got["web_start_rc"] == "0" and got["web_state"] == "active", "gearwatch-web started")
