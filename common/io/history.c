@@ -776,43 +776,6 @@ void gw_history_retention_default(struct gw_history_retention *r)
 	r->spectra_every_ms = 600000LL;
 }
 
-/* Spectra older than cutoff thinned to the first of every span of every_ms per machine and
- * sensor, and those at an alarm's time (a change's block is the one to look at later). A
- * second pass keeps what the first kept: the spans are fixed in time. */
-static int thin_spectra_before(struct gw_history *h, int64_t cutoff, int64_t every_ms,
-			       uint64_t *n, char err[GW_ERR_MAX])
-{
-	sqlite3_stmt *ids, *del;
-	int r = prepare(h, "SELECT machine, sensor FROM spectra_sensors", &ids, err);
-
-	if (r < 0)
-		return r;
-	r = prepare(h, "DELETE FROM spectra WHERE machine = ?1 AND sensor = ?2 AND t_ms < ?3"
-		    " AND id NOT IN (SELECT min(id) FROM spectra WHERE machine = ?1 AND sensor = ?2"
-		    " AND t_ms < ?3 GROUP BY t_ms / ?4)"
-		    " AND t_ms NOT IN (SELECT t_ms FROM alarms WHERE machine = ?1 AND t_ms < ?3)",
-		    &del, err);
-	if (r < 0) {
-		sqlite3_finalize(ids);
-		return r;
-	}
-	while (r == 0 && sqlite3_step(ids) == SQLITE_ROW) {
-		sqlite3_bind_text(del, 1, (const char *)sqlite3_column_text(ids, 0), -1,
-				  SQLITE_TRANSIENT);
-		sqlite3_bind_text(del, 2, (const char *)sqlite3_column_text(ids, 1), -1,
-				  SQLITE_TRANSIENT);
-		sqlite3_bind_int64(del, 3, cutoff);
-		sqlite3_bind_int64(del, 4, every_ms);
-		r = run(h, del, "cannot thin old spectra", err);
-		if (r == 0)
-			*n += (uint64_t)sqlite3_changes(h->db);
-		sqlite3_reset(del);
-	}
-	sqlite3_finalize(ids);
-	sqlite3_finalize(del);
-	return r;
-}
-
 /* Delete with sql (?1 the series or sensor key bound by bind, ?2 the cutoff) for every id of
  * list_sql; the count into *n, and per series into n_raw when counting points. */
 static int delete_points_before(struct gw_history *h, const char *table, int64_t cutoff,
@@ -854,29 +817,46 @@ static int delete_points_before(struct gw_history *h, const char *table, int64_t
 	return r;
 }
 
-static int delete_spectra_before(struct gw_history *h, int64_t cutoff, uint64_t *spectra,
-				 uint64_t *map_rows, char err[GW_ERR_MAX])
+/* sql, a DELETE FROM spectra with ?1 the machine, ?2 the sensor and ?3 (and ?4, if it has
+ * one) the values a3 and a4, for every sensor that has spectra; the rows deleted added to
+ * *n. */
+static int delete_per_sensor(struct gw_history *h, const char *sql, int64_t a3, int64_t a4,
+			     const char *what, uint64_t *n, char err[GW_ERR_MAX])
 {
 	sqlite3_stmt *ids, *del;
 	int r = prepare(h, "SELECT machine, sensor FROM spectra_sensors", &ids, err);
 
 	if (r < 0)
 		return r;
-	r = prepare(h, "DELETE FROM spectra WHERE machine = ?1 AND sensor = ?2 AND t_ms < ?3", &del, err);
+	r = prepare(h, sql, &del, err);
 	if (r < 0) {
 		sqlite3_finalize(ids);
 		return r;
 	}
+	const bool four = sqlite3_bind_parameter_count(del) >= 4;
+
 	while (r == 0 && sqlite3_step(ids) == SQLITE_ROW) {
 		sqlite3_bind_value(del, 1, sqlite3_column_value(ids, 0));
 		sqlite3_bind_value(del, 2, sqlite3_column_value(ids, 1));
-		sqlite3_bind_int64(del, 3, cutoff);
-		r = run(h, del, "cannot delete old spectra", err);
+		sqlite3_bind_int64(del, 3, a3);
+		if (four)
+			sqlite3_bind_int64(del, 4, a4);
+		r = run(h, del, what, err);
 		if (r == 0)
-			*spectra += (uint64_t)sqlite3_changes(h->db);
+			*n += (uint64_t)sqlite3_changes(h->db);
 	}
 	sqlite3_finalize(ids);
 	sqlite3_finalize(del);
+	return r;
+}
+
+static int delete_spectra_before(struct gw_history *h, int64_t cutoff, uint64_t *spectra,
+				 uint64_t *map_rows, char err[GW_ERR_MAX])
+{
+	sqlite3_stmt *del;
+	int r = delete_per_sensor(h, "DELETE FROM spectra WHERE machine = ?1 AND sensor = ?2 AND"
+				  " t_ms < ?3", cutoff, 0, "cannot delete old spectra", spectra, err);
+
 	if (r < 0)
 		return r;
 	r = prepare(h, "DELETE FROM ordermap WHERE t_ms < ?1", &del, err);
@@ -893,29 +873,23 @@ static int delete_spectra_before(struct gw_history *h, int64_t cutoff, uint64_t 
 static int delete_spectra_over_count(struct gw_history *h, uint64_t keep, uint64_t *n,
 				     char err[GW_ERR_MAX])
 {
-	sqlite3_stmt *ids, *del;
-	int r = prepare(h, "SELECT machine, sensor FROM spectra_sensors", &ids, err);
+	return delete_per_sensor(h, "DELETE FROM spectra WHERE machine = ?1 AND sensor = ?2 AND"
+				 " t_ms < (SELECT t_ms FROM spectra WHERE machine = ?1 AND sensor = ?2"
+				 " ORDER BY t_ms DESC LIMIT 1 OFFSET ?3)", (sqlite3_int64)keep - 1, 0,
+				 "cannot delete spectra over the count", n, err);
+}
 
-	if (r < 0)
-		return r;
-	r = prepare(h, "DELETE FROM spectra WHERE machine = ?1 AND sensor = ?2 AND t_ms <"
-		    " (SELECT t_ms FROM spectra WHERE machine = ?1 AND sensor = ?2"
-		    " ORDER BY t_ms DESC LIMIT 1 OFFSET ?3)", &del, err);
-	if (r < 0) {
-		sqlite3_finalize(ids);
-		return r;
-	}
-	while (r == 0 && sqlite3_step(ids) == SQLITE_ROW) {
-		sqlite3_bind_value(del, 1, sqlite3_column_value(ids, 0));
-		sqlite3_bind_value(del, 2, sqlite3_column_value(ids, 1));
-		sqlite3_bind_int64(del, 3, (sqlite3_int64)keep - 1);
-		r = run(h, del, "cannot delete spectra over the count", err);
-		if (r == 0)
-			*n += (uint64_t)sqlite3_changes(h->db);
-	}
-	sqlite3_finalize(ids);
-	sqlite3_finalize(del);
-	return r;
+/* Spectra older than cutoff thinned to the first of every span of every_ms per machine and
+ * sensor, and those at an alarm's time (a change's block is the one to look at later). A
+ * second pass keeps what the first kept: the spans are fixed in time. */
+static int thin_spectra_before(struct gw_history *h, int64_t cutoff, int64_t every_ms,
+			       uint64_t *n, char err[GW_ERR_MAX])
+{
+	return delete_per_sensor(h, "DELETE FROM spectra WHERE machine = ?1 AND sensor = ?2 AND"
+				 " t_ms < ?3 AND id NOT IN (SELECT min(id) FROM spectra WHERE"
+				 " machine = ?1 AND sensor = ?2 AND t_ms < ?3 GROUP BY t_ms / ?4)"
+				 " AND t_ms NOT IN (SELECT t_ms FROM alarms WHERE machine = ?1 AND"
+				 " t_ms < ?3)", cutoff, every_ms, "cannot thin old spectra", n, err);
 }
 
 /* The oldest raw measurement: a point, a spectrum or a map row; INT64_MAX when none. */
