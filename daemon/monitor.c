@@ -17,6 +17,7 @@
 #include "log.h"
 
 #define LEARNED_FILE "baseline-learned.json"
+#define MAX_BIN_INFO 256   /* bins listed in status (100 rpm bins: up to 25600 rpm) */
 
 struct gw_monitor {
 	const struct gw_config *cfg;   /* borrowed: the pipeline's, which outlives the monitor */
@@ -40,7 +41,7 @@ struct gw_monitor {
 	double stream_s, last_block_s, last_pulse_s;
 	bool no_tacho, pending, tacho_high;
 	size_t sensor_faults;
-	unsigned long long diagnosed, gated, sensor_blocks;
+	unsigned long long diagnosed, gated, sensor_blocks, not_learned;
 	gw_monitor_record_fn record;
 	void *record_user;
 	enum gw_level restored_ack;   /* acknowledged before the restart (event log) */
@@ -175,16 +176,31 @@ void gw_monitor_inherit(struct gw_monitor *d, struct gw_monitor *old)
 	d->tacho_high = old->tacho_high;
 }
 
+/* The bins of the learner (or, with none, of the baseline in use) as JSON. */
+static json_t *bins_json(const struct gw_monitor *d)
+{
+	struct gw_baseline_bin_info bins[MAX_BIN_INFO];
+	const size_t n = d->learner ? gw_baseline_learner_bins(d->learner, bins, MAX_BIN_INFO)
+				    : gw_baseline_bins(d->base, bins, MAX_BIN_INFO);
+
+	return gw_baseline_bins_json(bins, n < MAX_BIN_INFO ? n : MAX_BIN_INFO);
+}
+
 static void finish_learning(struct gw_monitor *d)
 {
+	struct gw_baseline_bin_info bins[MAX_BIN_INFO];
+	char text[2048];
 	struct gw_baseline *h = NULL;
 	char err[GW_ERR_MAX];
 	int r = gw_baseline_learner_finish(d->learner, &h);
+	const size_t skipped = gw_baseline_learner_skipped(d->learner);
 
 	gw_baseline_learner_free(d->learner);
 	d->learner = NULL;
 	if (r < 0) {
-		gw_log(LOG_WARNING, "baseline learning ended without an analysis block");
+		gw_log(LOG_WARNING, "baseline learning ended without an analysis block to learn "
+		       "(%zu skipped: speed range wider than bin_rpm %g)", skipped,
+		       d->cfg->diagnosis.bin_rpm);
 		return;
 	}
 	snprintf(d->learned_path, sizeof d->learned_path, "%s/" LEARNED_FILE,
@@ -198,8 +214,13 @@ static void finish_learning(struct gw_monitor *d)
 	d->base = h;
 	if (rebuild_diag(d, err) < 0)
 		gw_log(LOG_ERR, "diagnosis with the learned baseline: %s", err);
-	gw_log(LOG_NOTICE, "baseline learned from %zu blocks, written to %s and in use (set "
-	       "[baseline] path to keep it over a restart)", gw_baseline_blocks(h), d->learned_path);
+	const size_t n = gw_baseline_bins(h, bins, MAX_BIN_INFO);
+
+	gw_baseline_bins_text(bins, n < MAX_BIN_INFO ? n : MAX_BIN_INFO, text, sizeof text);
+	gw_log(LOG_NOTICE, "baseline learned from %zu blocks (%zu skipped: speed range wider "
+	       "than a bin), written to %s and in use (set [baseline] path to keep it over a "
+	       "restart); bins: %s", gw_baseline_blocks(h), gw_baseline_skipped(h),
+	       d->learned_path, text);
 }
 
 static void on_raise(struct gw_monitor *d)
@@ -228,6 +249,7 @@ bool gw_monitor_block(struct gw_monitor *d, const struct gw_analysis_result *r)
 	d->last_block_s = r->t_end_s;
 	gw_dvec_from_result(r, &d->rig, d->v);
 	if (d->learner) {
+		/* a skipped block (speed range wider than a bin) is counted by the learner */
 		if (gw_baseline_learner_add(d->learner, d->v, r->features, r->n_features) < 0)
 			gw_log(LOG_ERR, "baseline learning: out of memory");
 		if (r->t_end_s >= d->learn_until_s)
@@ -242,6 +264,7 @@ bool gw_monitor_block(struct gw_monitor *d, const struct gw_analysis_result *r)
 	case GW_DIAG_DIAGNOSED: d->diagnosed++; break;
 	case GW_DIAG_GATED: d->gated++; break;
 	case GW_DIAG_SENSOR_FAULT: d->sensor_blocks++; break;
+	case GW_DIAG_NOT_LEARNED: d->not_learned++; break;
 	}
 	gw_alarmstate_update(d->as, d->res.score);
 	d->prev = d->state;
@@ -436,10 +459,16 @@ json_t *gw_monitor_command(struct gw_monitor *d, enum gw_ctl_cmd cmd, const char
 			(json_int_t)d->gated, "blocks_sensor_fault", (json_int_t)d->sensor_blocks,
 			"stream_time_s", d->stream_s);
 
+		if (o)
+			json_object_set_new(o, "blocks_not_learned", json_integer((json_int_t)d->not_learned));
+		if (o && d->base && !d->learner)
+			json_object_set_new(o, "baseline_bins", bins_json(d));
 		if (o && d->learner)
-			json_object_set_new(o, "learning", json_pack("{s:f, s:f, s:I}", "since_s",
-				d->learn_start_s, "until_s", d->learn_until_s, "blocks",
-				(json_int_t)gw_baseline_learner_blocks(d->learner)));
+			json_object_set_new(o, "learning", json_pack("{s:f, s:f, s:I, s:I, s:o}",
+				"since_s", d->learn_start_s, "until_s", d->learn_until_s, "blocks",
+				(json_int_t)gw_baseline_learner_blocks(d->learner), "skipped_blocks",
+				(json_int_t)gw_baseline_learner_skipped(d->learner), "bins",
+				bins_json(d)));
 		if (o && d->learned_path[0])
 			json_object_set_new(o, "learned_baseline", json_string(d->learned_path));
 		if (o && d->cap)
@@ -471,8 +500,10 @@ json_t *gw_monitor_command(struct gw_monitor *d, enum gw_ctl_cmd cmd, const char
 		d->learn_start_s = d->stream_s;
 		d->learn_until_s = d->stream_s + s;
 		gw_log(LOG_NOTICE, "learning a healthy baseline for %g s of stream", s);
-		return json_pack("{s:f, s:f, s:s}", "learning_s", s, "until_stream_time_s",
-				 d->learn_until_s, "writes", LEARNED_FILE " in the state directory");
+		return json_pack("{s:f, s:f, s:s, s:f, s:i}", "learning_s", s,
+				 "until_stream_time_s", d->learn_until_s, "writes", LEARNED_FILE
+				 " in the state directory", "bin_rpm", d->cfg->diagnosis.bin_rpm,
+				 "min_blocks", GW_BASELINE_MIN_BLOCKS);
 	}
 	case GW_CTL_COUNT:
 		break;

@@ -10,7 +10,8 @@
 #include "io/gbjson.h"
 
 #define FORMAT "gearwatch-baseline"
-#define VERSION 1
+#define VERSION 2
+#define VERSION_UNBINNED_SWEEPS 1   /* read as it is: sweep blocks were binned by mean */
 #define MAD_TO_SD 1.4826
 
 struct dlist {
@@ -46,7 +47,7 @@ struct gw_baseline_learner {
 	size_t n_bins;         /* bins 1..n_bins-1 are speed bins, 0 is all */
 	size_t *bin_blocks;
 	struct series diag, named;
-	size_t blocks;
+	size_t blocks, skipped;
 };
 
 struct bin {
@@ -66,7 +67,8 @@ struct gw_baseline {
 	size_t n_named;
 	char **named;
 	double *named_median;
-	size_t blocks;
+	size_t blocks, skipped;
+	int version;           /* of the file it was read from; VERSION when learned */
 };
 
 static int cmp_double(const void *a, const void *b)
@@ -197,10 +199,17 @@ static int series_push(struct series *s, size_t n_bins, const char *name, size_t
 int gw_baseline_learner_add(struct gw_baseline_learner *l, const struct gw_dvec *v,
 			   const struct gw_feature *named, size_t n_named)
 {
-	const double rpm = v->rpm_mean > 0 ? v->rpm_mean : 0;
-	const size_t bin = 1 + (size_t)floor(rpm / l->bin_rpm);
-	int r = grow_bins(l, bin + 1);
+	const double rpm = v->rpm_mean;
+	size_t bin;
+	int r;
 
+	/* NaN compares false: a block without a speed or range is skipped too */
+	if (!(rpm >= 0 && rpm < 1e7) || !(v->rpm_max - v->rpm_min <= l->bin_rpm)) {
+		l->skipped++;
+		return GW_BASELINE_SKIPPED;
+	}
+	bin = 1 + (size_t)floor(rpm / l->bin_rpm);
+	r = grow_bins(l, bin + 1);
 	if (r < 0)
 		return r;
 	for (size_t i = 0; i < v->n; i++)
@@ -224,6 +233,33 @@ int gw_baseline_learner_add(struct gw_baseline_learner *l, const struct gw_dvec 
 size_t gw_baseline_learner_blocks(const struct gw_baseline_learner *l)
 {
 	return l->blocks;
+}
+
+size_t gw_baseline_learner_skipped(const struct gw_baseline_learner *l)
+{
+	return l->skipped;
+}
+
+static struct gw_baseline_bin_info bin_info(double lo, double hi, size_t blocks)
+{
+	return (struct gw_baseline_bin_info){ .rpm_lo = lo, .rpm_hi = hi, .blocks = blocks,
+					      .learned = blocks >= GW_BASELINE_MIN_BLOCKS };
+}
+
+size_t gw_baseline_learner_bins(const struct gw_baseline_learner *l,
+				struct gw_baseline_bin_info *out, size_t max)
+{
+	size_t n = 0;
+
+	for (size_t b = 1; b < l->n_bins; b++) {
+		if (!l->bin_blocks[b])
+			continue;
+		if (n < max)
+			out[n] = bin_info((double)(b - 1) * l->bin_rpm, (double)b * l->bin_rpm,
+					  l->bin_blocks[b]);
+		n++;
+	}
+	return n;
 }
 
 static int bin_alloc(struct bin *b, size_t n)
@@ -255,6 +291,8 @@ int gw_baseline_learner_finish(const struct gw_baseline_learner *l, struct gw_ba
 	h->gb = l->gb;
 	h->bin_rpm = l->bin_rpm;
 	h->blocks = l->blocks;
+	h->skipped = l->skipped;
+	h->version = VERSION;
 	h->n_names = l->diag.n;
 	h->names = calloc(h->n_names + 1, sizeof *h->names);
 	h->n_named = l->named.n;
@@ -341,6 +379,84 @@ size_t gw_baseline_blocks(const struct gw_baseline *h)
 	return h->blocks;
 }
 
+size_t gw_baseline_skipped(const struct gw_baseline *h)
+{
+	return h->skipped;
+}
+
+int gw_baseline_version(const struct gw_baseline *h)
+{
+	return h->version;
+}
+
+double gw_baseline_bin_rpm(const struct gw_baseline *h)
+{
+	return h->bin_rpm;
+}
+
+size_t gw_baseline_bins(const struct gw_baseline *h, struct gw_baseline_bin_info *out,
+			size_t max)
+{
+	for (size_t b = 0; b < h->n_bins && b < max; b++)
+		out[b] = bin_info(h->bins[b].rpm_lo, h->bins[b].rpm_hi, h->bins[b].blocks);
+	return h->n_bins;
+}
+
+void gw_baseline_learned_text(const struct gw_baseline *h, char *buf, size_t size)
+{
+	size_t used = 0;
+
+	if (!size)
+		return;
+	buf[0] = 0;
+	/* contiguous learned bins as one range: "500-700, 800-900 rpm" */
+	for (size_t b = 0; b < h->n_bins && used < size; b++) {
+		const struct bin *bn = &h->bins[b];
+		double hi = bn->rpm_hi;
+
+		if (bn->blocks < GW_BASELINE_MIN_BLOCKS)
+			continue;
+		while (b + 1 < h->n_bins && h->bins[b + 1].blocks >= GW_BASELINE_MIN_BLOCKS &&
+		       fabs(h->bins[b + 1].rpm_lo - hi) <= 1e-6 * h->bin_rpm)
+			hi = h->bins[++b].rpm_hi;
+		used += (size_t)snprintf(buf + used, size - used, "%s%.0f-%.0f", used ? ", " : "",
+					 bn->rpm_lo, hi);
+	}
+	if (used < size)
+		snprintf(buf + used, size - used, "%s", used ? " rpm" : "no speed");
+}
+
+json_t *gw_baseline_bins_json(const struct gw_baseline_bin_info *bins, size_t n)
+{
+	json_t *a = json_array();
+
+	for (size_t i = 0; a && i < n; i++)
+		if (json_array_append_new(a, json_pack("{s:f, s:f, s:I, s:b}", "rpm_lo",
+						       bins[i].rpm_lo, "rpm_hi", bins[i].rpm_hi,
+						       "blocks", (json_int_t)bins[i].blocks,
+						       "learned", bins[i].learned)) < 0) {
+			json_decref(a);
+			return NULL;
+		}
+	return a;
+}
+
+void gw_baseline_bins_text(const struct gw_baseline_bin_info *bins, size_t n, char *buf,
+			   size_t size)
+{
+	size_t used = 0;
+
+	if (size)
+		buf[0] = 0;
+	for (size_t i = 0; i < n && used < size; i++)
+		used += (size_t)snprintf(buf + used, size - used, "%s%.0f-%.0f rpm %zu block%s%s",
+					 i ? ", " : "", bins[i].rpm_lo, bins[i].rpm_hi,
+					 bins[i].blocks, bins[i].blocks == 1 ? "" : "s",
+					 bins[i].learned ? "" : " (not learned)");
+	if (!n && size)
+		snprintf(buf, size, "no bin");
+}
+
 static json_t *bin_json(const struct bin *b, size_t n, bool with_range)
 {
 	json_t *o = json_pack("{s:I, s:o, s:o}", "blocks", (json_int_t)b->blocks, "median",
@@ -373,6 +489,7 @@ int gw_baseline_save(const struct gw_baseline *h, const char *path, char err[GW_
 	json_object_set_new(root, "gearbox", gw_gbjson_new(&h->gb));
 	json_object_set_new(root, "bin_rpm", json_real(h->bin_rpm));
 	json_object_set_new(root, "blocks", json_integer((json_int_t)h->blocks));
+	json_object_set_new(root, "skipped_blocks", json_integer((json_int_t)h->skipped));
 	json_object_set(root, "features", feats);
 	json_object_set(root, "names", names);
 	json_object_set_new(root, "all", bin_json(&h->all, h->n_names, false));
@@ -434,9 +551,11 @@ int gw_baseline_load(const char *path, const struct gw_gearbox *g, struct gw_bas
 			 "\"" FORMAT "\", made by gearwatch baseline learn)", path);
 		goto cleanup;
 	}
-	if (version != VERSION) {
+	if (version != VERSION && version != VERSION_UNBINNED_SWEEPS) {
 		snprintf(err, GW_ERR_MAX, "%.300s: baseline version %lld, this gearwatch reads "
-			 "version %d: learn it again", path, (long long)version, VERSION);
+			 "versions %d and %d: learn it again with gearwatch baseline learn (or "
+			 "gearwatch ctl learn-baseline)", path, (long long)version,
+			 VERSION_UNBINNED_SWEEPS, VERSION);
 		goto cleanup;
 	}
 	if (gw_gbjson_check(root, g, path, "baseline", err) < 0)
@@ -447,6 +566,7 @@ int gw_baseline_load(const char *path, const struct gw_gearbox *g, struct gw_bas
 		goto cleanup;
 	}
 	h->gb = *g;
+	h->version = (int)version;
 	names = json_object_get(root, "names");
 	bins = json_object_get(root, "bins");
 	feats = json_object_get(root, "features");
@@ -458,6 +578,16 @@ int gw_baseline_load(const char *path, const struct gw_gearbox *g, struct gw_bas
 		goto cleanup;
 	}
 	h->blocks = (size_t)blocks;
+	{
+		const json_t *sk = json_object_get(root, "skipped_blocks");
+
+		if (sk && (!json_is_integer(sk) || json_integer_value(sk) < 0)) {
+			snprintf(err, GW_ERR_MAX, "%.300s: baseline: skipped_blocks must be a whole "
+				 "number >= 0", path);
+			goto cleanup;
+		}
+		h->skipped = sk ? (size_t)json_integer_value(sk) : 0;
+	}
 	h->n_names = json_array_size(names);
 	h->names = calloc(h->n_names + 1, sizeof *h->names);
 	h->n_bins = json_array_size(bins);
@@ -505,6 +635,14 @@ int gw_baseline_load(const char *path, const struct gw_gearbox *g, struct gw_bas
 				 path, b, h->n_names);
 			goto cleanup;
 		}
+	for (size_t b = 0; b < h->n_bins; b++)
+		if (!(h->bins[b].rpm_hi > h->bins[b].rpm_lo) ||
+		    (b && h->bins[b].rpm_lo < h->bins[b - 1].rpm_hi)) {
+			snprintf(err, GW_ERR_MAX, "%.300s: baseline: bins[%zu] (%g-%g rpm): expected "
+				 "rpm_lo < rpm_hi, bins in rising order without overlap", path, b,
+				 h->bins[b].rpm_lo, h->bins[b].rpm_hi);
+			goto cleanup;
+		}
 	*out = h;
 	h = NULL;
 	r = 0;
@@ -514,34 +652,93 @@ cleanup:
 	return r;
 }
 
-int gw_baseline_lookup(const struct gw_baseline *h, const char *name, double rpm,
-		      double *centre_db, double *spread_db)
+/* The bin whose range starts (side > 0) or ends (side < 0) where bins[k]'s ends or starts. */
+static const struct bin *neighbour(const struct gw_baseline *h, size_t k, int side, size_t *at)
+{
+	const double edge = side > 0 ? h->bins[k].rpm_hi : h->bins[k].rpm_lo;
+
+	for (size_t j = 0; j < h->n_bins; j++) {
+		const double e = side > 0 ? h->bins[j].rpm_lo : h->bins[j].rpm_hi;
+
+		if (j != k && fabs(e - edge) <= 1e-6 * h->bin_rpm) {
+			*at = j;
+			return &h->bins[j];
+		}
+	}
+	return NULL;
+}
+
+void gw_baseline_ref_at(const struct gw_baseline *h, double rpm, struct gw_baseline_ref *ref)
+{
+	size_t k, j = 0;
+	const struct bin *bn, *nb;
+	double c_own, c_nb;
+
+	memset(ref, 0, sizeof *ref);
+	for (k = 0; k < h->n_bins; k++)
+		if (rpm >= h->bins[k].rpm_lo && rpm < h->bins[k].rpm_hi)
+			break;
+	if (k == h->n_bins) {
+		const double lo = floor(rpm / h->bin_rpm) * h->bin_rpm;
+
+		ref->bin = bin_info(lo, lo + h->bin_rpm, 0);
+		return;
+	}
+	bn = &h->bins[k];
+	ref->bin = bin_info(bn->rpm_lo, bn->rpm_hi, bn->blocks);
+	if (!ref->bin.learned)
+		return;
+	ref->learned = true;
+	ref->own = ref->lo = ref->hi = k;
+	c_own = 0.5 * (bn->rpm_lo + bn->rpm_hi);
+	nb = neighbour(h, k, rpm < c_own ? -1 : 1, &j);
+	if (rpm == c_own || !nb || nb->blocks < GW_BASELINE_MIN_BLOCKS)
+		return;
+	c_nb = 0.5 * (nb->rpm_lo + nb->rpm_hi);
+	if (rpm < c_own) {
+		ref->lo = j;
+		ref->w_hi = (rpm - c_nb) / (c_own - c_nb);
+	} else {
+		ref->hi = j;
+		ref->w_hi = (rpm - c_own) / (c_nb - c_own);
+	}
+}
+
+int gw_baseline_ref_lookup(const struct gw_baseline *h, const struct gw_baseline_ref *ref,
+			   const char *name, double *centre_db, double *spread_db)
 {
 	size_t i;
-	const struct bin *best = NULL;
-	double best_d = 2 * h->bin_rpm;
+	const struct bin *lo, *hi, *own, *other;
 
+	if (!ref->learned)
+		return -ERANGE;
 	for (i = 0; i < h->n_names; i++)
 		if (strcmp(h->names[i], name) == 0)
 			break;
 	if (i == h->n_names)
 		return -ENOENT;
-	for (size_t b = 0; b < h->n_bins; b++) {
-		const struct bin *bn = &h->bins[b];
-		double d = rpm < bn->rpm_lo ? bn->rpm_lo - rpm : rpm >= bn->rpm_hi ? rpm - bn->rpm_hi : 0;
-
-		if (bn->blocks < GW_BASELINE_MIN_BLOCKS || !isfinite(bn->median[i]))
-			continue;
-		if (d < best_d || (d == 0 && best_d == 0)) {
-			best = bn;
-			best_d = d;
-		}
-	}
-	if (!best)
-		best = &h->all;
-	if (!isfinite(best->median[i]))
+	own = &h->bins[ref->own];
+	other = &h->bins[ref->own == ref->lo ? ref->hi : ref->lo];
+	if (!isfinite(own->median[i]) || !isfinite(own->spread[i]))
 		return -ENOENT;
-	*centre_db = best->median[i];
-	*spread_db = best->spread[i];
+	/* a neighbour without the feature leaves the speed's own bin alone */
+	if (other == own || !isfinite(other->median[i]) || !isfinite(other->spread[i])) {
+		*centre_db = own->median[i];
+		*spread_db = own->spread[i];
+		return 0;
+	}
+	lo = &h->bins[ref->lo];
+	hi = &h->bins[ref->hi];
+	*centre_db = lo->median[i] + ref->w_hi * (hi->median[i] - lo->median[i]);
+	*spread_db = fmax(lo->spread[i], hi->spread[i]);
 	return 0;
+}
+
+int gw_baseline_lookup(const struct gw_baseline *h, const char *name, double rpm,
+		      double *centre_db, double *spread_db)
+{
+	struct gw_baseline_ref ref;
+
+	gw_baseline_ref_at(h, rpm, &ref);
+	return gw_baseline_ref_lookup(h, &ref, name, centre_db, spread_db);
 }

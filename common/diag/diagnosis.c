@@ -25,6 +25,8 @@ struct gw_diag {
 	struct gw_diagnosis_cfg o;
 	double full_scale_v;
 	const struct gw_baseline *base;
+	struct gw_baseline_ref ref;     /* the baseline's reference at the block's speed */
+	char learned[96];               /* the speeds the baseline has learned */
 	const struct gw_signatures *sig;
 	double sev[NS];
 	double chi[NS][NS];
@@ -34,9 +36,10 @@ struct gw_diag {
 
 const char *gw_diag_status_name(enum gw_diag_status s)
 {
-	static const char *const names[] = { "diagnosed", "gated", "sensor_fault" };
+	static const char *const names[] = { "diagnosed", "gated", "sensor_fault",
+					     "not_learned" };
 
-	return (unsigned)s < 3 ? names[s] : "?";
+	return (unsigned)s < sizeof names / sizeof *names ? names[s] : "?";
 }
 
 int gw_diagnosis_cfg_check(const struct gw_diagnosis_cfg *o, struct gw_check *c)
@@ -80,6 +83,8 @@ int gw_diag_new(const struct gw_diagnosis_cfg *o, double full_scale_v,
 	d->o = *o;
 	d->full_scale_v = full_scale_v;
 	d->base = baseline;
+	if (baseline)
+		gw_baseline_learned_text(baseline, d->learned, sizeof d->learned);
 	d->sig = sig;
 	for (size_t r = 0; sig && r < sig->n_runs; r++) {
 		smax = fmax(smax, sig->runs[r].spall_severity);
@@ -230,7 +235,7 @@ static void prepare(struct gw_diag *d, const struct gw_dvec *v)
 		double c, s;
 
 		if (d->base) {
-			if (gw_baseline_lookup(d->base, f->name, v->rpm_mean, &c, &s) < 0)
+			if (gw_baseline_ref_lookup(d->base, &d->ref, f->name, &c, &s) < 0)
 				continue;
 		} else {
 			if (!h || k < 0 || !isfinite(h->db[k]))
@@ -355,6 +360,20 @@ void gw_diag_block(struct gw_diag *d, const struct gw_dvec *v, struct gw_diag_re
 		snprintf(out->reason, sizeof out->reason, "speed changing %.0f rpm/s, above "
 			 "max_rpm_per_s %.0f", v->rpm_per_s, d->o.max_rpm_per_s);
 		return;
+	}
+	/* a speed the baseline has not learned is undecidable: never another bin's levels */
+	if (d->base) {
+		gw_baseline_ref_at(d->base, v->rpm_mean, &d->ref);
+		if (!d->ref.learned) {
+			const struct gw_baseline_bin_info *b = &d->ref.bin;
+
+			out->status = GW_DIAG_NOT_LEARNED;
+			snprintf(out->reason, sizeof out->reason, "not learned at this speed: %.0f "
+				 "rpm, bin %.0f-%.0f rpm has %zu of the %d blocks needed (learned: "
+				 "%s)", v->rpm_mean, b->rpm_lo, b->rpm_hi, b->blocks,
+				 GW_BASELINE_MIN_BLOCKS, d->learned);
+			return;
+		}
 	}
 	prepare(d, v);
 	out->n_lines = d->n;

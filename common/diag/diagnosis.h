@@ -2,7 +2,10 @@
  * how sure, and the evidence.
  *
  * Reference: the learned healthy baseline (baseline.h): each diagnostic feature's centre c_i
- * and robust spread s_i at the block's speed. Without one, the model's healthy signature at
+ * and robust spread s_i at the block's speed (its speed bin, or interpolated with a learned
+ * neighbour). A block whose speed bin the baseline has not learned gets status NOT_LEARNED
+ * ("not learned at this speed", the bin and its block count in the reason), no faults and
+ * score NAN: never another bin's levels, never a false alarm. Without a baseline, the model's healthy signature at
  * the nearest grid speed, raised to the block's own noise floor (the median of its
  * diagnostic lines), with spread model_spread_db; the result says reference "model".
  * Observed deviation d_i = x_i - c_i (dB), z_i = d_i / max(s_i, spread_floor_db).
@@ -28,7 +31,7 @@
  * carries no planet-separated average, so planet is 0 (unknown).
  *
  * Gating: rpm_mean below min_rpm, or the speed changing faster than max_rpm_per_s, gives
- * status GATED with the reason, no faults and score NAN. Sensor faults: an accelerometer
+ * status GATED with the reason, no faults and score NAN (checked before NOT_LEARNED). Sensor faults: an accelerometer
  * whose standard deviation is below flat_g (flat line) or whose peak reaches clip_fraction of
  * the full scale (clipping; only integer samples have one: see gw_diag_new) gives status
  * SENSOR_FAULT (never a gear fault); no tacho is
@@ -69,8 +72,10 @@ struct gw_diag_fault {
 	struct gw_diag_evidence evidence[GW_DIAG_MAX_EVIDENCE];
 };
 
-enum gw_diag_status { GW_DIAG_DIAGNOSED, GW_DIAG_GATED, GW_DIAG_SENSOR_FAULT };
-const char *gw_diag_status_name(enum gw_diag_status s); /* "diagnosed", "gated", "sensor_fault" */
+enum gw_diag_status { GW_DIAG_DIAGNOSED, GW_DIAG_GATED, GW_DIAG_SENSOR_FAULT,
+		      GW_DIAG_NOT_LEARNED };
+/* "diagnosed", "gated", "sensor_fault", "not_learned" */
+const char *gw_diag_status_name(enum gw_diag_status s);
 
 struct gw_diag_sensor_fault {
 	char sensor[GW_NAME_MAX];  /* sensor name, or "tacho" */

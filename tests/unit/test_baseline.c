@@ -1,5 +1,6 @@
-/* Healthy baseline: median / MAD by hand, speed bins and their fallbacks, the file's round
- * trip and its refusals; signature file round trip, grid look-ups and gearbox check. */
+/* Healthy baseline: median / MAD by hand, per speed bin, the sweep rule, interpolation
+ * between learned neighbours and "not learned" elsewhere, the file's round trip (version 1
+ * read as it is) and its refusals; signature file round trip, grid look-ups and gearbox check. */
 #include <errno.h>
 #include <math.h>
 #include <setjmp.h>
@@ -11,6 +12,7 @@
 #include <string.h>
 #include <unistd.h>
 #include <cmocka.h>
+#include <jansson.h>
 
 #include "diag/baseline.h"
 #include "diag/dfeat.h"
@@ -40,13 +42,25 @@ static void test_median_mad(void **state)
 static void one_feature(struct gw_dvec *v, double rpm, double db)
 {
 	memset(v, 0, sizeof *v);
-	v->rpm_mean = rpm;
+	v->rpm_mean = v->rpm_min = v->rpm_max = rpm;
 	v->n = 1;
 	snprintf(v->f[0].name, sizeof v->f[0].name, "ring_a.planet.m1k-1");
 	v->f[0].key_at = 7;
 	v->f[0].group = GW_DGROUP_PLANET;
 	v->f[0].order = 62.29;
 	v->f[0].db = db;
+}
+
+/* one_feature and a second line, ring_a.sun.m1k+1 at db2 */
+static void two_features(struct gw_dvec *v, double rpm, double db, double db2)
+{
+	one_feature(v, rpm, db);
+	v->n = 2;
+	snprintf(v->f[1].name, sizeof v->f[1].name, "ring_a.sun.m1k+1");
+	v->f[1].key_at = 7;
+	v->f[1].group = GW_DGROUP_SUN;
+	v->f[1].order = 69.06;
+	v->f[1].db = db2;
 }
 
 /* TAG.json in a fresh directory of its own */
@@ -62,6 +76,91 @@ static char *tmpfile_path(const char *tag)
 	return gw_test_path(dir, name, p, sizeof buf[0]);
 }
 
+#define PL "ring_a.planet.m1k-1"
+#define SU "ring_a.sun.m1k+1"
+#define SD(mad) ((mad) * 1.4826)
+
+static void expect_at(const struct gw_baseline *h, const char *name, double rpm, double centre,
+		      double spread)
+{
+	double c = NAN, s = NAN;
+
+	assert_int_equal(gw_baseline_lookup(h, name, rpm, &c, &s), 0);
+	if (fabs(c - centre) > 1e-5 || fabs(s - spread) > 1e-5)
+		fail_msg("%s at %g rpm: centre %g spread %g, expected %g and %g", name, rpm, c, s,
+			 centre, spread);
+}
+
+static void expect_not_learned(const struct gw_baseline *h, double rpm, double lo,
+			       size_t blocks)
+{
+	struct gw_baseline_ref ref;
+	double c, s;
+
+	assert_int_equal(gw_baseline_lookup(h, PL, rpm, &c, &s), -ERANGE);
+	gw_baseline_ref_at(h, rpm, &ref);
+	assert_false(ref.learned);
+	assert_true(ref.bin.rpm_lo == lo && ref.bin.rpm_hi == lo + 100);
+	assert_int_equal(ref.bin.blocks, blocks);
+}
+
+/* Per-bin medians and spreads by hand, the sweep rule, interpolation only between learned
+ * neighbours, and "not learned" wherever the speed's own bin has fewer than 3 blocks. */
+static void check_bins(const struct gw_baseline *h)
+{
+	/* 800-900: -30 -31 -29 -30: median -30, |x + 30| = 0 1 1 0, MAD 0.5 */
+	expect_at(h, PL, 850, -30, SD(0.5));
+	/* 820: below the centre, but 700-800 has 1 block: the own bin alone */
+	expect_at(h, PL, 820, -30, SD(0.5));
+	/* 900-1000: -20 -22 -27: median -22, |x + 22| = 2 0 5, MAD 2. 875 lies a quarter of
+	 * the way from 850 to 950: -30 + 0.25 x 8, spread the larger */
+	expect_at(h, PL, 875, -28, SD(2));
+	expect_at(h, PL, 900, -26, SD(2));
+	expect_at(h, PL, 950, -22, SD(2));
+	expect_at(h, PL, 990, -22, SD(2));   /* above the last learned centre: no extrapolation */
+	/* the sun line is only in 900-1000 (-40 -41 -45: median -41, MAD 1): there alone,
+	 * also below its centre (800-900 has no value of it); at 875 its own bin has none */
+	expect_at(h, SU, 960, -41, SD(1));
+	expect_at(h, SU, 910, -41, SD(1));
+	double c, s;
+
+	assert_int_equal(gw_baseline_lookup(h, SU, 875, &c, &s), -ENOENT);
+	assert_int_equal(gw_baseline_lookup(h, "ring_a.ring.m1k-1", 850, &c, &s), -ENOENT);
+	/* 400-500 has 2 blocks, 700-800 one (the sweep of exactly one bin width), 1000-1100 and
+	 * 500-600 none: never the nearest bin, never all speeds */
+	expect_not_learned(h, 410, 400, 2);
+	expect_not_learned(h, 750, 700, 1);
+	expect_not_learned(h, 1000, 1000, 0);
+	expect_not_learned(h, 1050, 1000, 0);
+	expect_not_learned(h, 550, 500, 0);
+
+	struct gw_baseline_bin_info bins[8];
+	char text[256];
+
+	assert_int_equal(gw_baseline_bins(h, bins, 8), 4);
+	assert_true(bins[0].rpm_lo == 400 && bins[0].blocks == 2 && !bins[0].learned);
+	assert_true(bins[1].rpm_lo == 700 && bins[1].blocks == 1 && !bins[1].learned);
+	assert_true(bins[2].rpm_lo == 800 && bins[2].rpm_hi == 900 && bins[2].blocks == 4 &&
+		    bins[2].learned);
+	assert_true(bins[3].rpm_lo == 900 && bins[3].blocks == 3 && bins[3].learned);
+	gw_baseline_learned_text(h, text, sizeof text);
+	assert_string_equal(text, "800-1000 rpm");
+	gw_baseline_bins_text(bins, 4, text, sizeof text);
+	assert_string_equal(text, "400-500 rpm 2 blocks (not learned), 700-800 rpm 1 block (not "
+			    "learned), 800-900 rpm 4 blocks, 900-1000 rpm 3 blocks");
+	assert_int_equal(gw_baseline_blocks(h), 10);
+	assert_int_equal(gw_baseline_skipped(h), 2);
+}
+
+static void write_text(const char *path, const char *text)
+{
+	FILE *f = fopen(path, "w");
+
+	assert_non_null(f);
+	fputs(text, f);
+	fclose(f);
+}
+
 static void test_bins_and_file(void **state)
 {
 	struct gw_gearbox gb, other;
@@ -69,50 +168,96 @@ static void test_bins_and_file(void **state)
 	struct gw_baseline *h = NULL, *h2 = NULL;
 	struct gw_dvec *v = malloc(sizeof *v);
 	struct gw_feature named = { .name = "ring_a.rms", .value = 7.5 };
+	struct gw_baseline_bin_info lb[8];
 	const char *path = tmpfile_path("baseline");
 	char err[GW_ERR_MAX];
-	double c, s;
+	static const double near890[] = { -30, -31, -29, -30 }, near950[] = { -20, -22, -27 },
+			    sun950[] = { -40, -41, -45 };
 
 	(void)state;
 	assert_non_null(v);
 	gw_gearbox_default(&gb);
 	assert_int_equal(gw_baseline_learner_new(&gb, 100, &l), 0);
 	assert_int_equal(gw_baseline_learner_finish(l, &h), -ENODATA);
-	/* 850-900 rpm: -30, -31, -29, -30 (median -30, MAD 0.5); 400 rpm: -50 x 2 (too few) */
-	static const double near890[] = { -30, -31, -29, -30 };
-
 	for (int i = 0; i < 4; i++) {
 		one_feature(v, 880 + i, near890[i]);
+		assert_int_equal(gw_baseline_learner_add(l, v, &named, 1), 0);
+	}
+	for (int i = 0; i < 3; i++) {
+		two_features(v, 950 + i, near950[i], sun950[i]);
 		assert_int_equal(gw_baseline_learner_add(l, v, &named, 1), 0);
 	}
 	for (int i = 0; i < 2; i++) {
 		one_feature(v, 410, -50);
 		assert_int_equal(gw_baseline_learner_add(l, v, &named, 1), 0);
 	}
-	assert_int_equal(gw_baseline_learner_blocks(l), 6);
+	/* a run-up block over 700-800 (one bin width) is learned by its mean, 750 */
+	one_feature(v, 750, -35);
+	v->rpm_min = 700;
+	v->rpm_max = 800;
+	assert_int_equal(gw_baseline_learner_add(l, v, &named, 1), 0);
+	/* one over 640-760 (wider than a bin) is skipped, whatever its mean and level */
+	one_feature(v, 700, 99);
+	v->rpm_min = 640;
+	v->rpm_max = 760;
+	assert_int_equal(gw_baseline_learner_add(l, v, &named, 1), GW_BASELINE_SKIPPED);
+	one_feature(v, NAN, 99);
+	assert_int_equal(gw_baseline_learner_add(l, v, &named, 1), GW_BASELINE_SKIPPED);
+	assert_int_equal(gw_baseline_learner_blocks(l), 10);
+	assert_int_equal(gw_baseline_learner_skipped(l), 2);
+	/* the live count: the bins so far, by speed, and which are learned */
+	assert_int_equal(gw_baseline_learner_bins(l, lb, 2), 4);
+	assert_true(lb[0].rpm_lo == 400 && lb[0].blocks == 2 && !lb[0].learned);
+	assert_true(lb[1].rpm_lo == 700 && lb[1].blocks == 1 && !lb[1].learned);
+	assert_int_equal(gw_baseline_learner_bins(l, lb, 8), 4);
+	assert_true(lb[3].rpm_lo == 900 && lb[3].blocks == 3 && lb[3].learned);
+	json_t *bj = gw_baseline_bins_json(lb, 4);
+
+	assert_int_equal(json_array_size(bj), 4);
+	assert_true(json_is_false(json_object_get(json_array_get(bj, 1), "learned")));
+	assert_int_equal(json_integer_value(json_object_get(json_array_get(bj, 3), "blocks")), 3);
+	json_decref(bj);
 	assert_int_equal(gw_baseline_learner_finish(l, &h), 0);
 	gw_baseline_learner_free(l);
-
-	assert_int_equal(gw_baseline_lookup(h, "ring_a.planet.m1k-1", 890, &c, &s), 0);
-	assert_true(c == -30 && fabs(s - 0.5 * 1.4826) < 1e-12);
-	/* 1050 rpm: the 800-900 bin is 150 rpm away, within two bin widths */
-	assert_int_equal(gw_baseline_lookup(h, "ring_a.planet.m1k-1", 1050, &c, &s), 0);
-	assert_true(c == -30);
-	/* 410 rpm: its bin has 2 < GW_BASELINE_MIN_BLOCKS blocks and 800 is too far: all speeds,
-	 * median of -50 -50 -31 -30 -30 -29 = -30.5 */
-	assert_int_equal(gw_baseline_lookup(h, "ring_a.planet.m1k-1", 410, &c, &s), 0);
-	assert_true(c == -30.5);
-	assert_int_equal(gw_baseline_lookup(h, "ring_a.sun.m1k-1", 890, &c, &s), -ENOENT);
+	assert_int_equal(gw_baseline_version(h), 2);
+	check_bins(h);
 
 	assert_int_equal(gw_baseline_save(h, "/nonexistent/b.json", err), -EIO);
 	assert_non_null(strstr(err, "/nonexistent/b.json: cannot write the baseline: "));
 	assert_int_equal(gw_baseline_save(h, path, err), 0);
 	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), 0);
-	assert_int_equal(gw_baseline_blocks(h2), 6);
-	assert_int_equal(gw_baseline_lookup(h2, "ring_a.planet.m1k-1", 890, &c, &s), 0);
-	assert_true(c == -30 && fabs(s - 0.5 * 1.4826) < 1e-5);
+	check_bins(h2);
 	gw_baseline_free(h2);
+	h2 = NULL;
 
+	/* version 1 (no skipped_blocks) is read as it is */
+	json_error_t jerr;
+	json_t *root = json_load_file(path, 0, &jerr);
+
+	assert_non_null(root);
+	json_object_set_new(root, "version", json_integer(1));
+	json_object_del(root, "skipped_blocks");
+	assert_int_equal(json_dump_file(root, path, 0), 0);
+	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), 0);
+	assert_int_equal(gw_baseline_version(h2), 1);
+	assert_int_equal(gw_baseline_skipped(h2), 0);
+	expect_at(h2, PL, 900, -26, SD(2));
+	expect_not_learned(h2, 410, 400, 2);
+	gw_baseline_free(h2);
+	h2 = NULL;
+	/* bins out of order: refused with the bin named */
+	json_t *bins = json_object_get(root, "bins");
+	json_t *first = json_incref(json_array_get(bins, 0));
+
+	json_array_remove(bins, 0);
+	json_array_append_new(bins, first);
+	assert_int_equal(json_dump_file(root, path, 0), 0);
+	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -EINVAL);
+	assert_non_null(strstr(err, "bins[3] (400-500 rpm)"));
+	assert_non_null(strstr(err, "rising order"));
+	json_decref(root);
+
+	assert_int_equal(gw_baseline_save(h, path, err), 0);
 	other = gb;
 	other.zr = 62;
 	assert_int_equal(gw_baseline_load(path, &other, &h2, err), -EINVAL);
@@ -120,20 +265,13 @@ static void test_bins_and_file(void **state)
 	assert_non_null(strstr(err, "ring 65"));
 	assert_non_null(strstr(err, "ring 62"));
 
-	FILE *f = fopen(path, "w");
-
-	assert_non_null(f);
-	fputs("{ \"features\": { \"ring_a.rms\": 1 } }\n", f);
-	fclose(f);
+	write_text(path, "{ \"features\": { \"ring_a.rms\": 1 } }\n");
 	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -ENOMSG);
-	f = fopen(path, "w");
-	fputs("{ \"format\": \"gearwatch-baseline\", \"version\": 2 }\n", f);
-	fclose(f);
+	write_text(path, "{ \"format\": \"gearwatch-baseline\", \"version\": 3 }\n");
 	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -EINVAL);
-	assert_non_null(strstr(err, "version 2"));
-	f = fopen(path, "w");
-	fputs("{ \"format\": \"gearwatch-baseline\",\n \"version\": 1,", f);
-	fclose(f);
+	assert_non_null(strstr(err, "baseline version 3, this gearwatch reads versions 1 and 2: "
+				    "learn it again with gearwatch baseline learn"));
+	write_text(path, "{ \"format\": \"gearwatch-baseline\",\n \"version\": 2,");
 	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -EINVAL);
 	assert_non_null(strstr(err, ":2:"));
 	gw_baseline_free(h);

@@ -1,5 +1,6 @@
 /* Diagnosis on synthetic feature vectors with known answers: which component, severity by
- * interpolation, gating, sensor faults, model-only reference; and the one-family-only rule
+ * interpolation, gating, sensor faults, a speed the baseline has not learned, model-only
+ * reference; and the one-family-only rule
  * of the diagnostic features. */
 #include <errno.h>
 #include <math.h>
@@ -315,6 +316,60 @@ static void test_model_reference(void **state)
 	gw_diag_free(d);
 }
 
+/* A block at a speed the baseline has not learned (it knows 800-900 rpm only): status
+ * not_learned with the bin in the reason, no faults, score NaN, so the alarm state never
+ * moves: healthy or with raised lines, never compared with 800-900 or all speeds. The
+ * model-only diagnosis has no such status. */
+static void test_not_learned(void **state)
+{
+	struct fixture *f = *state;
+	struct gw_alarmstate_opts ao;
+	struct gw_alarmstate *as = NULL;
+	struct gw_diag *d = NULL;
+	char err[GW_ERR_MAX];
+	json_t *o;
+
+	gw_diagnosis_alarm_opts(&f->cfg.diagnosis, &ao);
+	assert_int_equal(gw_alarmstate_new(&ao, &as), 0);
+	for (int i = 0; i < 6; i++) {
+		/* healthy at 450 rpm, then a spall that would be danger at 890 */
+		make_vec(&f->v, 450, FLOOR_DB, i < 3 ? 0 : 1, 0, 1);
+		gw_diag_block(f->d, &f->v, &f->r);
+		assert_int_equal(f->r.status, GW_DIAG_NOT_LEARNED);
+		assert_string_equal(gw_diag_status_name(f->r.status), "not_learned");
+		assert_string_equal(f->r.reason, "not learned at this speed: 450 rpm, bin 400-500 rpm "
+				    "has 0 of the 3 blocks needed (learned: 800-900 rpm)");
+		assert_int_equal(f->r.n_faults, 0);
+		assert_int_equal(f->r.n_lines, 0);
+		assert_true(isnan(f->r.score));
+		for (int g = 0; g < GW_DGROUP_COUNT; g++)
+			assert_true(isnan(f->r.z[g]));
+		gw_alarmstate_update(as, f->r.score);
+		assert_int_equal(gw_alarmstate_state(as), GW_LEVEL_OK);
+	}
+	o = gw_diag_status_json(&f->r);
+	assert_string_equal(json_string_value(json_object_get(o, "status")), "not_learned");
+	assert_non_null(strstr(json_string_value(json_object_get(o, "reason")), "400-500 rpm"));
+	assert_true(json_is_null(json_object_get(o, "score")));
+	json_decref(o);
+	/* the same spall at the learned speed is found: the status is the speed's, not the data's */
+	make_vec(&f->v, 890, FLOOR_DB, 1, 0, 1);
+	gw_diag_block(f->d, &f->v, &f->r);
+	assert_int_equal(f->r.status, GW_DIAG_DIAGNOSED);
+	assert_non_null(find(&f->r, GW_DGROUP_PLANET));
+	/* below min_rpm it is gated first, whatever the baseline knows */
+	make_vec(&f->v, 150, FLOOR_DB, 0, 0, 1);
+	gw_diag_block(f->d, &f->v, &f->r);
+	assert_int_equal(f->r.status, GW_DIAG_GATED);
+	/* with the model's signatures only, 450 rpm is diagnosed (nearest grid speed) */
+	assert_int_equal(gw_diag_new(&f->cfg.diagnosis, INFINITY, NULL, f->sig, &d, err), 0);
+	make_vec(&f->v, 450, FLOOR_DB, 0, 0, 1);
+	gw_diag_block(d, &f->v, &f->r);
+	assert_int_equal(f->r.status, GW_DIAG_DIAGNOSED);
+	gw_diag_free(d);
+	gw_alarmstate_free(as);
+}
+
 static void test_faults_json(void **state)
 {
 	struct fixture *f = *state;
@@ -400,6 +455,7 @@ int main(void)
 		cmocka_unit_test_setup_teardown(test_gating, setup, teardown),
 		cmocka_unit_test_setup_teardown(test_flat_sensor, setup, teardown),
 		cmocka_unit_test_setup_teardown(test_model_reference, setup, teardown),
+		cmocka_unit_test_setup_teardown(test_not_learned, setup, teardown),
 		cmocka_unit_test_setup_teardown(test_faults_json, setup, teardown),
 		cmocka_unit_test(test_dfeat_one_family_only),
 	};
