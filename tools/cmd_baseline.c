@@ -1,4 +1,5 @@
-/* gearwatch baseline learn: the healthy baseline from healthy recordings. */
+/* gearwatch baseline learn: the speed-aware healthy baseline from healthy recordings;
+ * gearwatch baseline show: the speed bins a baseline has learned. */
 #include <errno.h>
 #include <getopt.h>
 #include <math.h>
@@ -14,15 +15,21 @@
 
 static const char usage_text[] =
 	"usage: gearwatch baseline learn FILE... [--config FILE] -o OUT.json\n"
-	"                                [--bin-rpm RPM] [--skip-blocks N]\n\n"
-	"Learn the healthy baseline from recordings of the healthy machine (WAV or any file\n"
-	"libsndfile reads, with its sidecar JSON beside it when there is one): every analysis\n"
-	"block's diagnostic features (sideband lines of one family only and envelope fault lines,\n"
-	"dB re TSA RMS) give each feature's median and robust spread (1.4826 x MAD), in speed\n"
-	"bins and over all speeds; the analysis's named features give medians for threshold\n"
-	"alarms with over_baseline. gearwatchd reads the file from [baseline] path.\n\n"
+	"                                [--bin-rpm RPM] [--skip-blocks N]\n"
+	"       gearwatch baseline show FILE [--config FILE]\n\n"
+	"learn: the healthy baseline from recordings of the healthy machine (WAV or any file\n"
+	"libsndfile reads, with its sidecar JSON beside it when there is one), steady,\n"
+	"fluctuating and run-up or coast-down alike: every analysis block's diagnostic features\n"
+	"(sideband lines of one family only and envelope fault lines, in orders, dB re TSA RMS)\n"
+	"give each feature's median and robust spread (1.4826 x MAD) per speed bin of its mean\n"
+	"speed. A block whose speed range is wider than a bin is skipped and counted. A bin with\n"
+	"at least 3 blocks is learned; a block at a speed whose bin is not learned is diagnosed\n"
+	"as not learned at this speed. The analysis's named features give medians for threshold\n"
+	"alarms with over_baseline. gearwatchd reads the file from [baseline] path. Prints the\n"
+	"bins with their block counts.\n"
+	"show: the bins of a baseline file, their block counts and which are learned.\n\n"
 	"  -c, --config FILE      configuration (gearbox, sensors, tacho, [analysis])\n"
-	"  -o, --output FILE      the baseline (required)\n"
+	"  -o, --output FILE      the baseline (required with learn)\n"
 	"  -b, --bin-rpm RPM      speed bin width (default [diagnosis] bin_rpm, 100)\n"
 	"  -s, --skip-blocks N    blocks dropped at the start of each file (start-up; default 1)\n"
 	"  -h, --help             this text\n";
@@ -32,22 +39,56 @@ struct learn {
 	struct gw_rig rig;           /* the configuration's gearbox with it */
 	struct gw_baseline_learner *l;
 	struct gw_dvec *v;
-	size_t skip, seen;
+	size_t skip, seen, skipped_span;
 	int err;
 };
 
 static void on_result(const struct gw_analysis_result *r, void *user)
 {
 	struct learn *u = user;
+	int st;
 
 	if (u->seen++ < u->skip || u->err)
 		return;
 	gw_dvec_from_result(r, &u->rig, u->v);
-	u->err = gw_baseline_learner_add(u->l, u->v, r->features, r->n_features);
+	st = gw_baseline_learner_add(u->l, u->v, r->features, r->n_features);
+	if (st == GW_BASELINE_SKIPPED)
+		u->skipped_span++;
+	else if (st < 0)
+		u->err = st;
+}
+
+/* The bins of h, one line each, then the learned speeds. */
+static int print_bins(const struct gw_baseline *h, FILE *out)
+{
+	struct gw_baseline_bin_info *bins;
+	char learned[512];
+	const size_t n = gw_baseline_bins(h, NULL, 0);
+
+	bins = malloc((n ? n : 1) * sizeof *bins);
+	if (!bins)
+		return -ENOMEM;
+	gw_baseline_bins(h, bins, n);
+	fprintf(out, "  %-15s %7s\n", "bin (rpm)", "blocks");
+	for (size_t i = 0; i < n; i++) {
+		char range[48];
+
+		snprintf(range, sizeof range, "%.0f-%.0f", bins[i].rpm_lo, bins[i].rpm_hi);
+		if (bins[i].learned)
+			fprintf(out, "  %-15s %7zu  learned\n", range, bins[i].blocks);
+		else
+			fprintf(out, "  %-15s %7zu  not learned (fewer than %d blocks)\n", range,
+				bins[i].blocks, GW_BASELINE_MIN_BLOCKS);
+	}
+	gw_baseline_learned_text(h, learned, sizeof learned);
+	fprintf(out, "learned speeds: %s\n", learned);
+	free(bins);
+	return 0;
 }
 
 struct baseline_args {
 	const char *config, *output;
+	bool show;
 	double bin_rpm, skip;
 	char **files;
 	int n_files;
@@ -68,8 +109,9 @@ static int parse_args(int argc, char **argv, struct baseline_args *a)
 		fputs(usage_text, stdout);
 		return GW_EXIT_OK;
 	}
-	if (argc < 2 || strcmp(argv[1], "learn") != 0)
-		return gw_cli_usage_error("expected the action 'learn'");
+	if (argc < 2 || (strcmp(argv[1], "learn") != 0 && strcmp(argv[1], "show") != 0))
+		return gw_cli_usage_error("expected the action 'learn' or 'show'");
+	a->show = strcmp(argv[1], "show") == 0;
 	argc--;
 	argv++;
 	optind = 1;
@@ -92,9 +134,15 @@ static int parse_args(int argc, char **argv, struct baseline_args *a)
 		default: return GW_EXIT_USAGE;
 		}
 	}
-	if (!a->output || optind >= argc)
+	if (a->show) {
+		if (optind + 1 != argc)
+			return gw_cli_usage_error("show: expected one baseline file");
+		if (a->output || !isnan(a->bin_rpm))
+			return gw_cli_usage_error("show: -o and --bin-rpm are for learn");
+	} else if (!a->output || optind >= argc) {
 		return gw_cli_usage_error("%s", a->output ? "no recording given" :
 					  "-o OUT.json is required");
+	}
 	a->files = argv + optind;
 	a->n_files = argc - optind;
 	return -1;
@@ -127,6 +175,7 @@ static int run(const struct baseline_args *a)
 		size_t blocks = 0;
 
 		u.seen = 0;
+		u.skipped_span = 0;
 		if (gw_filerun_analyze_file(file, &cfg, &u.map, &u.rig, on_result,
 					    &u,
 					&blocks))
@@ -138,18 +187,28 @@ static int run(const struct baseline_args *a)
 		if (blocks <= u.skip)
 			fprintf(stderr, "gearwatch baseline: warning: %s gave %zu analysis block(s), "
 				"none after the %zu skipped\n", file, blocks, u.skip);
+		else
+			fprintf(stderr, "gearwatch baseline: %s: %zu blocks, %zu learned, %zu skipped "
+				"(speed range wider than a bin), %zu dropped at the start\n", file,
+				blocks, blocks - u.skip - u.skipped_span, u.skipped_span, u.skip);
 	}
 	if (gw_baseline_learner_finish(u.l, &h) < 0) {
 		fprintf(stderr, "gearwatch baseline: no analysis block to learn from (each needs %g "
-			"carrier revolutions of tracked speed)\n", cfg.analysis.block_carrier_revs);
+			"carrier revolutions of tracked speed, within a speed range of one bin)\n",
+			cfg.analysis.block_carrier_revs);
 		goto cleanup;
 	}
 	if (gw_baseline_save(h, a->output, err) < 0) {
 		fprintf(stderr, "gearwatch baseline: %s\n", err);
 		goto cleanup;
 	}
-	fprintf(stderr, "gearwatch baseline: %zu blocks learned, written to %s\n",
-		gw_baseline_blocks(h), a->output);
+	fprintf(stderr, "gearwatch baseline: %zu blocks learned, %zu skipped, bins of %g rpm, "
+		"written to %s\n", gw_baseline_blocks(h), gw_baseline_skipped(h),
+		gw_baseline_bin_rpm(h), a->output);
+	if (print_bins(h, stderr) < 0) {
+		fprintf(stderr, "gearwatch baseline: out of memory\n");
+		goto cleanup;
+	}
 	status = GW_EXIT_OK;
 cleanup:
 	gw_baseline_free(h);
@@ -158,10 +217,37 @@ cleanup:
 	return status;
 }
 
+static int show(const struct baseline_args *a)
+{
+	struct gw_config cfg;
+	struct gw_baseline *h = NULL;
+	char err[GW_ERR_MAX];
+	int status = gw_cli_load_config(a->config, &cfg);
+
+	if (status)
+		return status;
+	if (gw_cli_check_input(a->files[0]))
+		return GW_EXIT_FAILURE;
+	if (gw_baseline_load(a->files[0], &cfg.gearbox, &h, err) < 0) {
+		fprintf(stderr, "gearwatch baseline: %s\n", err);
+		return GW_EXIT_FAILURE;
+	}
+	printf("%s: version %d, %zu blocks learned, %zu skipped (speed range wider than a bin), "
+	       "bins of %g rpm\n", a->files[0], gw_baseline_version(h), gw_baseline_blocks(h),
+	       gw_baseline_skipped(h), gw_baseline_bin_rpm(h));
+	if (gw_baseline_version(h) < 2)
+		printf("(a version 1 file: its sweep blocks were binned by their mean speed whatever "
+		       "their range, and skipped blocks were not counted; learn it again for the "
+		       "sweep rule)\n");
+	status = print_bins(h, stdout) < 0 ? GW_EXIT_FAILURE : GW_EXIT_OK;
+	gw_baseline_free(h);
+	return status;
+}
+
 int gw_cmd_baseline(int argc, char **argv)
 {
 	struct baseline_args a = { .bin_rpm = NAN, .skip = 1 };
 	const int st = parse_args(argc, argv, &a);
 
-	return st >= 0 ? st : run(&a);
+	return st >= 0 ? st : a.show ? show(&a) : run(&a);
 }

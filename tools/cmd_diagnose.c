@@ -42,6 +42,7 @@ struct diag_run {
 	bool json;
 	enum gw_level worst;
 	char worst_faults[160];
+	size_t not_learned;          /* blocks at a speed the baseline has not learned */
 };
 
 static void on_result(const struct gw_analysis_result *r, void *user)
@@ -54,6 +55,7 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 	gw_dvec_from_result(r, &u->rig, u->v);
 	gw_diag_block(u->d, u->v, &u->res);
 	gw_alarmstate_update(u->as, res->score);
+	u->not_learned += res->status == GW_DIAG_NOT_LEARNED;
 	const enum gw_level st = gw_alarmstate_state(u->as);
 
 	for (size_t i = 0; i < res->n_faults && used < sizeof faults; i++)
@@ -143,9 +145,15 @@ static int diagnose_file(struct diag_run *u, const struct gw_config *cfg, const 
 	}
 	u->worst = GW_LEVEL_OK;
 	u->worst_faults[0] = 0;
+	u->not_learned = 0;
 	if (gw_filerun_analyze_file(file, cfg, &u->map, &u->rig, on_result, u, NULL))
 		return GW_EXIT_FAILURE;
-	if (!u->json)
+	if (!u->json && u->not_learned)
+		printf("%s: worst state %s%s%s (reference %s; %zu block%s not learned at %s "
+		       "speed)\n", file, gw_level_name(u->worst), u->worst_faults[0] ? ", " : "",
+		       u->worst_faults, gw_diag_reference(u->d), u->not_learned,
+		       u->not_learned == 1 ? "" : "s", u->not_learned == 1 ? "its" : "their");
+	else if (!u->json)
 		printf("%s: worst state %s%s%s (reference %s)\n", file, gw_level_name(u->worst),
 		       u->worst_faults[0] ? ", " : "", u->worst_faults, gw_diag_reference(u->d));
 	return GW_EXIT_OK;

@@ -1,7 +1,6 @@
 /* Diagnosis on synthetic feature vectors with known answers: which component, severity by
  * interpolation, gating, sensor faults, a speed the baseline has not learned, model-only
- * reference; and the one-family-only rule
- * of the diagnostic features. */
+ * reference; and the one-family-only rule of the diagnostic features. */
 #include <errno.h>
 #include <math.h>
 #include <setjmp.h>
