@@ -371,6 +371,16 @@ static json_t *diag_json(const struct gw_monitor *d)
 	return o;
 }
 
+json_t *gw_monitor_block_json(const struct gw_monitor *d)
+{
+	if (!d || !d->diag)
+		return json_pack("{s:s, s:s}", "status", "off", "reason", d ? d->off_reason : "");
+	if (!d->have_res)
+		return json_pack("{s:s, s:s}", "status", "waiting", "reason", "");
+	return json_pack("{s:s, s:s}", "status", gw_diag_status_name(d->res.status), "reason",
+			 d->res.reason);
+}
+
 void gw_monitor_annotate(struct gw_monitor *d, json_t *m, enum gw_level rules,
 			 enum gw_level rules_prev)
 {

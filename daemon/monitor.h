@@ -52,6 +52,11 @@ bool gw_monitor_block(struct gw_monitor *d, const struct gw_analysis_result *r);
 /* Every acquisition block (pre-trigger ring, capture file, no-tacho watch); true as above. */
 bool gw_monitor_frames(struct gw_monitor *d, const struct gw_block *b);
 
+/* The last block's diagnosis for its features message: {"status", "reason"} (status as in
+ * the alarm message's diagnosis: not_learned says the baseline has not learned the block's
+ * speed). New reference. */
+json_t *gw_monitor_block_json(const struct gw_monitor *d);
+
 /* rules, rules_prev: the threshold rules' state and previous state, which the message's
  * "state" and "previous" combine with the diagnosis'. */
 void gw_monitor_annotate(struct gw_monitor *d, json_t *alarm_msg, enum gw_level rules,

@@ -548,6 +548,7 @@ static void emit(const struct gw_analysis_result *r, double latency_s, void *use
 	const int64_t t_ms = measured_ms(v, r->t_end_s);
 
 	json_object_set_new(m, "time_ms", json_integer((json_int_t)t_ms));
+	json_object_set_new(m, "diagnosis", gw_monitor_block_json(v->p.diag));
 	if (v->p.hist && json_object_size(v->feature_units) != r->n_features) {
 		json_decref(v->feature_units);
 		v->feature_units = json_object();
