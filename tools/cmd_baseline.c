@@ -222,18 +222,22 @@ static int show(const struct baseline_args *a)
 	struct gw_config cfg;
 	struct gw_baseline *h = NULL;
 	char err[GW_ERR_MAX];
-	int status = gw_cli_load_config(a->config, &cfg);
+	const char *path = a->files && a->n_files == 1 ? a->files[0] : NULL;
+	int status;
 
+	if (!path)
+		return GW_EXIT_USAGE;
+	status = gw_cli_load_config(a->config, &cfg);
 	if (status)
 		return status;
-	if (gw_cli_check_input(a->files[0]))
+	if (gw_cli_check_input(path))
 		return GW_EXIT_FAILURE;
-	if (gw_baseline_load(a->files[0], &cfg.gearbox, &h, err) < 0) {
+	if (gw_baseline_load(path, &cfg.gearbox, &h, err) < 0) {
 		fprintf(stderr, "gearwatch baseline: %s\n", err);
 		return GW_EXIT_FAILURE;
 	}
 	printf("%s: version %d, %zu blocks learned, %zu skipped (speed range wider than a bin), "
-	       "bins of %g rpm\n", a->files[0], gw_baseline_version(h), gw_baseline_blocks(h),
+	       "bins of %g rpm\n", path, gw_baseline_version(h), gw_baseline_blocks(h),
 	       gw_baseline_skipped(h), gw_baseline_bin_rpm(h));
 	if (gw_baseline_version(h) < 2)
 		printf("(a version 1 file: its sweep blocks were binned by their mean speed whatever "

@@ -13,7 +13,7 @@ static const struct gw_command commands[] = {
 	{ "signatures", "-o OUT.json [options]", "reference fault signatures from the model, for the diagnosis", gw_cmd_signatures },
 	{ "simulate", "--profile SPEC -o OUT.wav|--tvms OUT.csv [options]", "simulate the rig (healthy, spall, crack, combined) into a WAV recording", gw_cmd_simulate },
 	{ "modes", "[options]", "natural frequencies of the rig model", gw_cmd_modes },
-	{ "baseline", "learn FILE... -o OUT.json [options]", "learn the healthy baseline from healthy recordings", gw_cmd_baseline },
+	{ "baseline", "learn FILE... -o OUT.json [options] | show FILE", "learn the speed-aware healthy baseline from healthy recordings, or show its bins", gw_cmd_baseline },
 	{ "diagnose", "FILE... [options]", "diagnosis and alarm state of recordings, offline", gw_cmd_diagnose },
 	{ "ctl", "[options] ack|status|learn-baseline [SECONDS]", "commands to a running gearwatchd: ack, status, learn-baseline", gw_cmd_ctl },
 	{ "plot", "KIND INPUT -o OUT.png [options]", "draw a spectrum, order map, TVMS, signal, TSA or trend picture (PNG)", gw_cmd_plot },
