@@ -32,7 +32,8 @@ until timeout 5 "$GW" ctl -c "$tmp/g.conf" ack >"$tmp/ack" 2>&1; do
 	[ $i -gt 100 ] && fail "no alarm to acknowledge after 10 s: $(cat "$tmp/ack")"
 	sleep 0.1
 done
-# after the ack: a baseline learned from the spall makes the spall normal
+# after the ack: a baseline learned live from 1 s of the spall (written, though its one bin
+# has too few blocks to be learned: the spall is then not learned at this speed)
 timeout 5 "$GW" ctl -c "$tmp/g.conf" learn-baseline 1 >"$tmp/learn" || fail "learn-baseline: $(cat "$tmp/learn")"
 i=0
 until timeout 5 "$GW" ctl -c "$tmp/g.conf" status | grep -q '"learned_baseline"'; do
