@@ -92,6 +92,14 @@ int gw_monitor_new(const struct gw_config *eff, double rate_hz, int channels,
 			gw_log(LOG_NOTICE, "%s: the diagnosis compares with the model instead", err);
 		} else if (r < 0) {
 			goto fail;
+		} else {
+			char learned[256];
+
+			gw_baseline_learned_text(d->base, learned, sizeof learned);
+			gw_log(strcmp(learned, "no speed") ? LOG_NOTICE : LOG_WARNING,
+			       "%s: baseline of %zu blocks, learned at %s (bins of %g rpm; a block at "
+			       "another speed is not learned, never diagnosed)", eff->baseline_path,
+			       gw_baseline_blocks(d->base), learned, gw_baseline_bin_rpm(d->base));
 		}
 	}
 	gw_config_signatures_path(eff, sig_path, sizeof sig_path);
@@ -257,8 +265,13 @@ bool gw_monitor_block(struct gw_monitor *d, const struct gw_analysis_result *r)
 	}
 	if (!d->diag)
 		return false;
+	const bool was_not_learned = d->have_res && d->res.status == GW_DIAG_NOT_LEARNED;
+
 	gw_diag_block(d->diag, d->v, &d->res);
 	d->have_res = true;
+	/* once per stay at unlearned speeds, not every block */
+	if (d->res.status == GW_DIAG_NOT_LEARNED && !was_not_learned)
+		gw_log(LOG_NOTICE, "diagnosis paused: %s", d->res.reason);
 	d->sensor_faults = d->res.n_sensor_faults;
 	switch (d->res.status) {
 	case GW_DIAG_DIAGNOSED: d->diagnosed++; break;
