@@ -1,6 +1,6 @@
 # The speed-aware baseline end to end: learned from a steady 890 rpm run and a 300 -> 1000 rpm
 # run-up, a healthy steady run at 600 rpm (a speed only the run-up covered) is diagnosed
-# against its own bins and raises no alarm; one at 450 rpm, where the run-up gave too few
+# against its own bins and raises no alarm (a planet spall there does); one at 450 rpm, where the run-up gave too few
 # blocks, is "not learned at this speed" in gearwatch diagnose, in gearwatchd's features and
 # alarm messages, and never an alarm. Then `gearwatch ctl learn-baseline` on a live replay
 # lists its bins while learning and in status after.
@@ -12,13 +12,15 @@ sim() { # sim OUT PROFILE SEED [options]
 	"$GW" simulate -p "$prof" -r 4096 -n 0.1 -s "$seed" "$@" -o "$out" >/dev/null 2>&1 ||
 		fail "simulate $out"
 }
-# the run-up passes 300 -> 500 rpm in 4 s (2 s in 400-500: no block there after the skipped
-# first one), then 500 -> 1000 in 50 s (about 5 blocks of 4 carrier revolutions per bin)
-printf '0,300\n4,500\n54,1000\n' >"$tmp/runup.csv"
+# the run-up passes 300 -> 500 rpm in 2 s (1 s in 400-500: at most a block there, besides
+# the skipped first one), then 500 -> 1000 in 50 s (about 5 blocks of 4 carrier revolutions
+# per bin)
+printf '0,300\n2,500\n52,1000\n' >"$tmp/runup.csv"
 sim "$tmp/st890.wav" steady:890 11 -d 20
 sim "$tmp/runup.wav" "csv:$tmp/runup.csv" 12
 sim "$tmp/st600.wav" steady:600 13 -d 16
 sim "$tmp/st450.wav" steady:450 14 -d 16
+sim "$tmp/sp600.wav" steady:600 15 -d 16 -C spall --spall-severity 0.5
 sigs=$(pwd)/etc/signatures.json
 cat >"$tmp/b.conf" <<EOF2
 [analysis]
@@ -45,11 +47,13 @@ head -n 1 "$tmp/show" | grep -q "version 2, [0-9]* blocks learned, 0 skipped" ||
 	fail "diagnose 600"
 "$GW" diagnose -c "$tmp/b.conf" -b "$tmp/base.json" --json "$tmp/st450.wav" >"$tmp/d450" ||
 	fail "diagnose 450"
+"$GW" diagnose -c "$tmp/b.conf" -b "$tmp/base.json" --json "$tmp/sp600.wav" >"$tmp/s600" ||
+	fail "diagnose spall 600"
 "$GW" diagnose -c "$tmp/b.conf" -b "$tmp/base.json" "$tmp/st450.wav" | tail -n 1 >"$tmp/s450"
 grep -Eq 'worst state ok \(reference baseline; [0-9]+ blocks not learned at their speed\)$' \
 	"$tmp/s450" || fail "450 summary: $(cat "$tmp/s450")"
 $PY - "$tmp" <<'PYEOF' || fail "diagnose results"
-import json, sys
+import json, re, sys
 tmp = sys.argv[1]
 d600 = [json.loads(l) for l in open(f"{tmp}/d600")]
 d450 = [json.loads(l) for l in open(f"{tmp}/d450")]
@@ -60,9 +64,14 @@ for b in d600:
 for b in d450:
     assert b["status"] == "not_learned" and b["state"] == "ok" and b["faults"] == [], b
     assert b["score"] is None and b["lines"] == 0, b
-    assert b["reason"].startswith("not learned at this speed: 450 rpm, bin 400-500 rpm has 0 of "
-                                  "the 3 blocks needed (learned: 500-1000 rpm)"), b["reason"]
-print("diagnose: 600 rpm diagnosed, ok; 450 rpm not learned, ok")
+    assert re.fullmatch(r"not learned at this speed: 450 rpm, bin 400-500 rpm has [0-2] of the 3 "
+                        r"blocks needed \(learned: 500-1000 rpm\)", b["reason"]), b["reason"]
+# the bins the run-up gave are a real reference: a spall at 600 rpm is found against them
+s600 = [json.loads(l) for l in open(f"{tmp}/s600")]
+assert any(b["state"] in ("alert", "danger") for b in s600), s600
+assert all(b["status"] == "diagnosed" for b in s600), s600
+assert any("planet" in {f["component"] for f in b["faults"]} for b in s600), s600
+print("diagnose: 600 rpm diagnosed, ok (a spall there found); 450 rpm not learned, ok")
 PYEOF
 
 # gearwatchd on the 450 rpm run: every features message says not_learned, no alarm
