@@ -229,6 +229,10 @@ static void finish_learning(struct gw_monitor *d)
 	       "than a bin), written to %s and in use (set [baseline] path to keep it over a "
 	       "restart); bins: %s", gw_baseline_blocks(h), gw_baseline_skipped(h),
 	       d->learned_path, text);
+	gw_baseline_learned_text(h, text, sizeof text);
+	if (strcmp(text, "no speed") == 0)
+		gw_log(LOG_WARNING, "the learned baseline has no bin of %d blocks: every block is "
+		       "not learned at its speed until a longer learn-baseline", GW_BASELINE_MIN_BLOCKS);
 }
 
 static void on_raise(struct gw_monitor *d)
