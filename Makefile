@@ -7,7 +7,9 @@
 #   make tsan       build with ThreadSanitizer, run the threaded tests with GW_TSAN=1
 #   make bench      benchmarks (figures, never assertions)
 #   make signatures regenerate etc/signatures.json from the model (1-2 minutes)
-#   make eval       measure the diagnosis, write docs/evaluation.md (about 15 minutes)
+#   make eval       measure the diagnosis, write docs/evaluation.md and README's headline
+#                   (about 40 minutes the first time, minutes once its recordings are cached)
+#   make eval-smoke every part of make eval on the smallest grid, writing nothing (CI)
 #   make install PREFIX=/usr/local DESTDIR=...
 # Missing Debian packages are installed first by tools/install-deps.
 # Quiet unless V=1; parallel-safe; every knob below can be set on the command line.
@@ -92,7 +94,7 @@ UNIT_BIN  := $(patsubst tests/unit/%.c,$(BUILD)/tests/%,$(UNIT_SRC))
 BENCH_BIN := $(patsubst tests/bench/%.c,$(BUILD)/bench/%,$(BENCH_SRC))
 ALL_OBJ   := $(call obj,$(COMMON_SRC) $(MODEL_SRC) $(DAEMON_SRC) daemon/main.c $(TOOLS_SRC) $(UNIT_SRC) $(BENCH_SRC))
 
-.PHONY: signatures eval
+.PHONY: signatures eval eval-smoke
 .PHONY: all demo check check-clang check-cppcheck check-tidy check-layers test tests sanitize bench install clean distclean
 all: $(BUILD)/gearwatchd $(BUILD)/gearwatch
 
@@ -201,6 +203,9 @@ signatures: $(BUILD)/gearwatch
 # The measured detection performance (never part of make check).
 eval: all
 	$(Q)GW_BUILD=$(BUILD) tests/eval/run-eval
+
+eval-smoke: all
+	$(Q)GW_BUILD=$(BUILD) tests/eval/run-eval --smoke
 
 install: all
 	install -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(SBINDIR) $(DESTDIR)$(UNITDIR) \
