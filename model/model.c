@@ -9,6 +9,7 @@
 #include "io/sidecar.h"
 #include "linalg.h"
 #include "newmark.h"
+#include "planar.h"
 #include "structure.h"
 #include "tvms.h"
 
@@ -18,6 +19,7 @@
 #define WINDOW_TABLE 4096
 #define TACHO_DUTY 0.25
 #define MAX_PLANETS 12
+#define PL_BLOCK 1024
 
 enum body { B_CARRIER, B_RING, B_SUN, B_PLANET };
 
@@ -47,6 +49,8 @@ struct channel {
 };
 
 struct gw_model {
+	struct gw_planar *planar;        /* the planar model: everything below but the output */
+	double *pl_buf;                  /* its accelerations, PL_BLOCK frames */
 	size_t n;                        /* DOF */
 	int np;                          /* planets */
 	char names[GW_MODEL_MAX_DOF][24];
@@ -125,6 +129,22 @@ const char *gw_condition_name(enum gw_condition c)
 		break;
 	}
 	return "healthy";
+}
+
+int gw_model_kind_parse(const char *s, enum gw_model_kind *out)
+{
+	if (strcmp(s, "torsional") == 0)
+		*out = GW_MODEL_TORSIONAL;
+	else if (strcmp(s, "planar") == 0)
+		*out = GW_MODEL_PLANAR;
+	else
+		return -EINVAL;
+	return 0;
+}
+
+const char *gw_model_kind_name(enum gw_model_kind k)
+{
+	return k == GW_MODEL_PLANAR ? "planar" : "torsional";
 }
 
 void gw_sim_opts_default(struct gw_sim_opts *o)
@@ -332,6 +352,8 @@ static int modes_of(const struct gw_model *m, double *hz, double *share, double 
 
 int gw_model_modes(const struct gw_model *m, double *hz, double *share)
 {
+	if (m->planar)
+		return gw_planar_modes(m->planar, hz, share);
 	const size_t n = m->n;
 	double *a = malloc(2 * n * n * sizeof *a);
 	int r;
@@ -642,6 +664,49 @@ static int build_sensors(struct gw_model *m, const struct gw_config *cfg,
 	return 0;
 }
 
+/* The planar model, and the output this file keeps for both: channels, tacho, noise. */
+static int build_planar(struct gw_model *m, const struct gw_config *cfg,
+			const struct gw_sim_opts *o, char err[GW_ERR_MAX])
+{
+	const enum gw_condition e = o->condition;
+	struct gw_planar_params defaults;
+	const struct gw_planar_params *pp = o->planar;
+	struct gw_planar_opts po = {
+		.spall_severity = (e == GW_COND_SPALL || e == GW_COND_COMBINED) ? o->spall_severity : 0,
+		.crack_severity = (e == GW_COND_CRACK || e == GW_COND_COMBINED) ? o->crack_severity : 0,
+		.flank = o->spall_flank,
+		.load_nm = isnan(o->load_nm) ? cfg->model.load_nm : o->load_nm,
+		.rate_hz = o->rate_hz, .profile = o->profile,
+	};
+	int r;
+
+	if (!pp) {
+		gw_planar_params_default(&defaults);
+		pp = &defaults;
+	}
+	r = gw_planar_new(cfg, pp, &po, &m->planar, err);
+	if (r < 0)
+		return r;
+	m->pl_buf = malloc(PL_BLOCK * (cfg->n_sensors ? cfg->n_sensors : 1) * sizeof *m->pl_buf);
+	if (!m->pl_buf)
+		return -ENOMEM;
+	if ((r = build_kinematics(m, &cfg->gearbox, o)) < 0 || (r = build_channels(m, cfg, err)) < 0)
+		return r;
+	m->n_sensors = cfg->n_sensors;
+	m->dt_out = 1.0 / o->rate_hz;
+	for (size_t k = 0; k < cfg->n_sensors; k++) {
+		m->volts_per_mps2[k] = cfg->sensor[k].sensitivity_mv_per_g * 1e-3 / G_MPS2;
+		m->noise_v[k] = o->noise_g * cfg->sensor[k].sensitivity_mv_per_g * 1e-3;
+	}
+	m->tacho_ppr = cfg->tacho.pulses_per_rev;
+	m->tacho_carrier = cfg->tacho.shaft == GW_SHAFT_CARRIER;
+	uint64_t seed = o->seed;
+
+	for (int i = 0; i < 4; i++)
+		m->rng[i] = splitmix64(&seed);
+	return 0;
+}
+
 int gw_model_new(const struct gw_config *cfg, const struct gw_sim_opts *o,
 		 struct gw_model **out, char err[GW_ERR_MAX])
 {
@@ -659,6 +724,13 @@ int gw_model_new(const struct gw_config *cfg, const struct gw_sim_opts *o,
 	if (!m)
 		return -ENOMEM;
 	m->np = cfg->gearbox.n_planets;
+	if (o->model == GW_MODEL_PLANAR) {
+		r = build_planar(m, cfg, o, err);
+		if (r < 0)
+			goto fail;
+		*out = m;
+		return 0;
+	}
 	m->n = 2 * (size_t)(3 + m->np);
 	geo = geometry_of(&cfg->gearbox, &contact);
 	if ((r = alloc_matrices(m, err)) < 0 ||
@@ -685,6 +757,8 @@ void gw_model_free(struct gw_model *m)
 {
 	if (!m)
 		return;
+	gw_planar_free(m->planar);
+	free(m->pl_buf);
 	free(m->kc);
 	free(m->kmean);
 	free(m->c);
@@ -707,36 +781,50 @@ double gw_model_time_s(const struct gw_model *m)
 
 double gw_model_step_s(const struct gw_model *m)
 {
+	if (m->planar)
+		return gw_planar_step_s(m->planar);
 	return m->nm.dt;
 }
 
 int gw_model_substeps(const struct gw_model *m)
 {
+	if (m->planar)
+		return 1; /* one step per gw_planar_ratio() output samples */
 	return m->n_sub;
 }
 
 double gw_model_max_mode_hz(const struct gw_model *m)
 {
+	if (m->planar)
+		return gw_planar_max_mode_hz(m->planar);
 	return m->max_mode_hz;
 }
 
 size_t gw_model_factorisations(const struct gw_model *m)
 {
+	if (m->planar)
+		return gw_planar_factorisations(m->planar);
 	return m->cache_misses;
 }
 
 size_t gw_model_dof(const struct gw_model *m)
 {
+	if (m->planar)
+		return gw_planar_dof(m->planar);
 	return m->n;
 }
 
 const char *gw_model_dof_name(const struct gw_model *m, size_t i)
 {
+	if (m->planar)
+		return gw_planar_dof_name(m->planar, i);
 	return i < m->n ? m->names[i] : "?";
 }
 
 int gw_model_static(const struct gw_model *m, double *q)
 {
+	if (m->planar)
+		return gw_planar_static(m->planar, q);
 	const size_t n = m->n;
 	double *l = malloc(n * n * sizeof *l);
 	int r;
@@ -758,6 +846,10 @@ int gw_model_static(const struct gw_model *m, double *q)
 void gw_model_mesh_deflections(const struct gw_model *m, const double *q, int stage,
 			       double *d_sun, double *d_ring)
 {
+	if (m->planar) {
+		gw_planar_mesh_deflections(m->planar, q, stage, d_sun, d_ring);
+		return;
+	}
 	for (int p = 0; p < m->np; p++) {
 		d_sun[p] = deflection(&m->mesh[stage][p], q);
 		d_ring[p] = deflection(&m->mesh[stage][m->np + p], q);
@@ -766,6 +858,10 @@ void gw_model_mesh_deflections(const struct gw_model *m, const double *q, int st
 
 void gw_model_tvms(const struct gw_model *m, double t_s, double *k)
 {
+	if (m->planar) {
+		gw_planar_tvms_at(m->planar, t_s, k);
+		return;
+	}
 	uint8_t code[2 * MAX_PLANETS];
 	const double phi = m->zr * gw_profile_revs(m->profile, t_s, NULL) * m->carrier_per_input;
 	const int np = m->np;
@@ -777,8 +873,17 @@ void gw_model_tvms(const struct gw_model *m, double t_s, double *k)
 	}
 }
 
+struct gw_planar *gw_model_planar(const struct gw_model *m)
+{
+	return m->planar;
+}
+
 void gw_model_state(const struct gw_model *m, double *q, double *v, double *a)
 {
+	if (m->planar) {
+		gw_planar_state(m->planar, q, v, a);
+		return;
+	}
 	if (q)
 		memcpy(q, m->q, m->n * sizeof *q);
 	if (v)
@@ -894,8 +999,57 @@ static void update_windows(struct gw_model *m, double t_mid)
 						    m->sensor_angle_rad[k]);
 }
 
+/* The planar model's accelerations, with the tacho and noise of the torsional path. */
+static int run_planar(struct gw_model *m, float *out, size_t frames)
+{
+	const size_t ns = m->n_sensors;
+
+	for (size_t done = 0; done < frames;) {
+		const size_t n = frames - done < PL_BLOCK ? frames - done : PL_BLOCK;
+		const int r = gw_planar_run(m->planar, m->pl_buf, n);
+
+		if (r < 0)
+			return r;
+		for (size_t f = 0; f < n; f++, m->frame++) {
+			const double t = (double)m->frame * m->dt_out;
+			double x_tacho = 0;
+
+			if (m->tacho_ppr > 0) {
+				const double revs = m->tacho_carrier ? carrier_revs(m, t)
+								     : gw_profile_revs(m->profile, t, &m->cursor);
+
+				x_tacho = revs * m->tacho_ppr;
+			}
+			float *fr = out + (done + f) * m->n_channels;
+
+			for (size_t ch = 0; ch < m->n_channels; ch++) {
+				const struct channel *c = &m->channel[ch];
+				double v = 0;
+
+				if (c->kind == CH_ACCEL) {
+					const int k = c->sensor;
+
+					v = m->pl_buf[f * ns + (size_t)k] * m->volts_per_mps2[k];
+					if (m->noise_v[k] > 0)
+						v += m->noise_v[k] * gaussian(m);
+					if (!isfinite(v))
+						return -ERANGE;
+				} else if (c->kind == CH_TACHO) {
+					v = 5.0 * high_fraction(m->frame ? m->tacho_prev_x : x_tacho, x_tacho);
+				}
+				fr[ch] = (float)v;
+			}
+			m->tacho_prev_x = x_tacho;
+		}
+		done += n;
+	}
+	return 0;
+}
+
 int gw_model_run(struct gw_model *m, float *out, size_t frames)
 {
+	if (m->planar)
+		return run_planar(m, out, frames);
 	const double dt = m->nm.dt;
 
 	for (size_t f = 0; f < frames; f++, m->frame++) {

@@ -33,7 +33,10 @@
  * sensitivity_mv_per_g, plus optional white noise. The tacho channel: 0/5 V pulses, high for
  * the first quarter of each 1/pulses_per_rev of the configured shaft, each sample the mean over
  * its interval (so edges carry sub-sample timing). Channels not configured are 0.
- * Channel order and count follow gw_config_sidecar(). */
+ * Channel order and count follow gw_config_sidecar().
+ * With gw_sim_opts.model = GW_MODEL_PLANAR every function below runs the planar model of
+ * model/planar.h instead (its sensors are accelerations of model coordinates; [structure] is
+ * not used); the tacho, noise and channel layout are the same. */
 #ifndef GW_MODEL_H
 #define GW_MODEL_H
 
@@ -42,10 +45,22 @@
 
 #include "conf/config.h"
 #include "profile.h"
+#include "tvms.h"
 
-#define GW_MODEL_MAX_DOF (2 * (3 + 12))
+/* the larger of the torsional model's 2 (3 + 12) and the planar's 2 * 3 (3 + 6) */
+#define GW_MODEL_MAX_DOF 54
 
 enum gw_condition { GW_COND_HEALTHY, GW_COND_SPALL, GW_COND_CRACK, GW_COND_COMBINED };
+
+/* torsional: this header's 12-DOF model (the default); planar: model/planar.h (36 DOF). */
+enum gw_model_kind { GW_MODEL_TORSIONAL, GW_MODEL_PLANAR };
+
+/* "torsional" | "planar"; -EINVAL otherwise. */
+int gw_model_kind_parse(const char *s, enum gw_model_kind *out);
+const char *gw_model_kind_name(enum gw_model_kind k);
+
+struct gw_planar_params;
+struct gw_planar;
 
 /* "healthy" | "spall" | "crack" | "combined"; -EINVAL otherwise. */
 int gw_condition_parse(const char *s, enum gw_condition *out);
@@ -60,9 +75,13 @@ struct gw_sim_opts {
 	double noise_g;          /* RMS white noise on every accelerometer channel, g */
 	uint64_t seed;           /* of the noise */
 	const struct gw_profile *profile; /* borrowed; must outlive the model */
+	enum gw_model_kind model;
+	enum gw_spall_flank spall_flank; /* DEFAULT: torsional both flanks, planar the ring side */
+	const struct gw_planar_params *planar; /* planar: borrowed; NULL = built-in defaults */
 };
 
-/* healthy, severities 1, config load, 51200 Hz, no noise, seed 1, profile NULL (required). */
+/* healthy, severities 1, config load, 51200 Hz, no noise, seed 1, profile NULL (required),
+ * the torsional model. */
 void gw_sim_opts_default(struct gw_sim_opts *o);
 
 struct gw_model;
@@ -107,5 +126,8 @@ void gw_model_tvms(const struct gw_model *m, double t_s, double *k);
 
 /* The current state (m, m/s, m/s^2), dof values each; any pointer may be NULL. */
 void gw_model_state(const struct gw_model *m, double *q, double *v, double *a);
+
+/* The planar model inside m (its step, resampling ratio, geometry), NULL for the torsional. */
+struct gw_planar *gw_model_planar(const struct gw_model *m);
 
 #endif

@@ -166,6 +166,8 @@ void gw_newmark_step_csr(const struct gw_newmark *nm, const double *restrict kef
 {
 	if (n == 12)
 		step_csr(nm, keff_inv, m_diag, c, f, q, v, a, 12);
+	else if (n == 36) /* the planar model of the 3-planet rig */
+		step_csr(nm, keff_inv, m_diag, c, f, q, v, a, 36);
 	else if (n <= 64)
 		step_csr(nm, keff_inv, m_diag, c, f, q, v, a, n);
 }

@@ -125,8 +125,18 @@ static double spall_roll_m(double rb, double alpha0, double width_m)
 int gw_tvms_init(struct gw_tvms *t, const struct gw_config *cfg, double spall_severity,
 		 double crack_severity, char err[GW_ERR_MAX])
 {
+	const struct gw_tvms_opts o = { .spall_severity = spall_severity,
+					.crack_severity = crack_severity, .flank = GW_FLANK_BOTH };
+
+	return gw_tvms_init_ex(t, cfg, &o, err);
+}
+
+int gw_tvms_init_ex(struct gw_tvms *t, const struct gw_config *cfg, const struct gw_tvms_opts *o,
+		    char err[GW_ERR_MAX])
+{
 	const struct gw_gearbox *g = &cfg->gearbox;
 	const struct gw_model_cfg *mc = &cfg->model;
+	const double spall_severity = o->spall_severity, crack_severity = o->crack_severity;
 	struct gw_contact c;
 
 	if (!(spall_severity >= 0) || !(crack_severity >= 0) || spall_severity > 100 ||
@@ -144,6 +154,7 @@ int gw_tvms_init(struct gw_tvms *t, const struct gw_config *cfg, double spall_se
 		.eps_sp = c.sun_planet, .eps_rp = c.ring_planet,
 		.k_sp_min = mc->k_sp_min_n_per_m, .k_sp_max = mc->k_sp_max_n_per_m,
 		.k_rp_min = mc->k_rp_min_n_per_m, .k_rp_max = mc->k_rp_max_n_per_m,
+		.ring_phase = o->ring_phase,
 	};
 	if (g->n_planets > GW_TVMS_MAX_PLANETS) {
 		snprintf(err, GW_ERR_MAX, "at most %d planets", GW_TVMS_MAX_PLANETS);
@@ -156,13 +167,28 @@ int gw_tvms_init(struct gw_tvms *t, const struct gw_config *cfg, double spall_se
 	const double alpha0 = g->pressure_angle_deg * M_PI / 180.0;
 	const double rb_p = g->module_mm * 1e-3 * g->zp / 2.0 * cos(alpha0);
 	const double pitch_base = M_PI * g->module_mm * 1e-3 * cos(alpha0);
-	const double span = spall_roll_m(rb_p, alpha0, mc->spall_width_mm * 1e-3) / pitch_base;
-	const double mid = c.sun_planet / 2.0;
+	const double size = o->size_scaling ? spall_severity : 1.0;
+	const double span = spall_roll_m(rb_p, alpha0, size * mc->spall_width_mm * 1e-3) / pitch_base;
 
-	t->spall_start = fmax(0.0, mid - span / 2.0);
-	t->spall_end = fmin(fmin(c.sun_planet, c.ring_planet), mid + span / 2.0);
-	t->spall_loss = fmin(1.0, spall_severity * fmin(1.0, mc->spall_length_mm / g->face_width_mm));
-	if (mc->spall_length_mm <= 0 || mc->spall_width_mm <= 0 || mc->spall_depth_mm <= 0)
+	if (o->own_windows) {
+		t->spall_start = fmax(0.0, o->pitch_sp - span / 2.0);
+		t->spall_end = fmin(c.sun_planet, o->pitch_sp + span / 2.0);
+		t->ring_spall_start = fmax(0.0, o->pitch_rp - span / 2.0);
+		t->ring_spall_end = fmin(c.ring_planet, o->pitch_rp + span / 2.0);
+	} else {
+		const double mid = c.sun_planet / 2.0;
+
+		t->spall_start = fmax(0.0, mid - span / 2.0);
+		t->spall_end = fmin(fmin(c.sun_planet, c.ring_planet), mid + span / 2.0);
+		t->ring_spall_start = t->spall_start;
+		t->ring_spall_end = t->spall_end;
+	}
+	t->spall_meshes = o->flank == GW_FLANK_SUN ? 1u : o->flank == GW_FLANK_RING ? 2u : 3u;
+	t->spall_loss = o->size_scaling
+		? fmin(1.0, spall_severity * mc->spall_length_mm / g->face_width_mm)
+		: fmin(1.0, spall_severity * fmin(1.0, mc->spall_length_mm / g->face_width_mm));
+	if (mc->spall_length_mm <= 0 || mc->spall_width_mm <= 0 || mc->spall_depth_mm <= 0 ||
+	    !(span > 0))
 		t->spall_loss = 0;
 	double loss;
 
@@ -199,7 +225,7 @@ uint64_t gw_tvms_codes(const struct gw_tvms *t, double phi, uint8_t *code)
 
 	for (int p = 0; p < n; p++) {
 		const double cs = phi - t->sun_offset[p];
-		const double cr = phi + t->ring_offset[p];
+		const double cr = phi + t->ring_offset[p] + t->ring_phase;
 		unsigned s = frac(cs) < t->eps_sp - 1.0 ? GW_TVMS_DOUBLE : 0;
 		unsigned r = frac(cr) < t->eps_rp - 1.0 ? GW_TVMS_DOUBLE : 0;
 
@@ -209,9 +235,9 @@ uint64_t gw_tvms_codes(const struct gw_tvms *t, double phi, uint8_t *code)
 			const double ds = cycles_since(cs, t->zp, inv_zp);
 			const double dr = cycles_since(cr - 0.5 * t->zp, t->zp, inv_zp);
 
-			if (ds >= t->spall_start && ds < t->spall_end)
+			if ((t->spall_meshes & 1u) && ds >= t->spall_start && ds < t->spall_end)
 				s |= GW_TVMS_SPALL;
-			if (dr >= t->spall_start && dr < t->spall_end)
+			if ((t->spall_meshes & 2u) && dr >= t->ring_spall_start && dr < t->ring_spall_end)
 				r |= GW_TVMS_SPALL;
 		}
 		code[p] = (uint8_t)s;

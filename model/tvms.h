@@ -17,6 +17,11 @@
  *     on the pitch point, itself taken at the middle of the contact). The ring-side contact of
  *     the same tooth comes floor(Zp / 2) mesh cycles after the sun-side one. The spall depth
  *     (mm) is far beyond the mesh deflection (um): contact is lost over the spall whatever it is.
+ *     gw_tvms_init_ex (the planar model) instead puts the spall on one flank (default the ring
+ *     side: R-P1 only), centres each mesh's window on that mesh's own pitch point, and scales
+ *     the spall's length and profile extent by the severity: loss = min(1, severity *
+ *     spall_length / face_width) over an extent of severity * spall_width, both saturating only
+ *     when the spall covers the face and the whole contact.
  *   crack (one sun tooth, on S-Pn for every planet n): loss = 1 - k_cracked / k_healthy of the
  *     pair, averaged over the tooth's contact, from the potential-energy method (Tian 2004;
  *     Chaari et al. 2009): bending, shear and axial compliance of the sun tooth from the base
@@ -31,6 +36,7 @@
 #ifndef GW_TVMS_H
 #define GW_TVMS_H
 
+#include <stdbool.h>
 #include <stdint.h>
 
 #include "conf/config.h"
@@ -41,6 +47,22 @@
 
 #define GW_TVMS_MAX_PLANETS 12
 
+/* Which flank of planet 1's tooth the spall is on: the ring side lowers R-P1, the sun side S-P1,
+ * both both. DEFAULT: the model's own (the torsional model both, the planar one the ring). */
+enum gw_spall_flank { GW_FLANK_DEFAULT, GW_FLANK_RING, GW_FLANK_SUN, GW_FLANK_BOTH };
+
+/* gw_tvms_init_ex's options beyond the severities. The zero value is gw_tvms_init's behaviour
+ * (both flanks, the sun mesh's spall window for both meshes, no ring phase, severity scaling
+ * only the lost width). */
+struct gw_tvms_opts {
+	double spall_severity, crack_severity;
+	enum gw_spall_flank flank;
+	bool size_scaling;       /* severity scales the spall's length, extent and depth */
+	bool own_windows;        /* each mesh's window around its own pitch point */
+	double pitch_sp, pitch_rp; /* own_windows: cycles from engagement to the pitch point */
+	double ring_phase;       /* ring mesh cycles ahead of the sun mesh of the same planet */
+};
+
 struct gw_tvms {
 	int n_planets, zs, zp, zr;
 	double sun_offset[GW_TVMS_MAX_PLANETS], ring_offset[GW_TVMS_MAX_PLANETS]; /* Zs n/N, Zr n/N */
@@ -48,12 +70,19 @@ struct gw_tvms {
 	double k_sp_min, k_sp_max, k_rp_min, k_rp_max;
 	double spall_loss, crack_loss;       /* 0 = healthy */
 	double spall_start, spall_end;       /* cycles after the damaged pair's engagement */
+	double ring_spall_start, ring_spall_end; /* the same on the ring mesh */
+	unsigned spall_meshes;               /* bit 0 the sun mesh S-P1, bit 1 the ring mesh R-P1 */
+	double ring_phase;
 	double crack_pair_n_per_m;           /* healthy pair stiffness by the PE method (info) */
 };
 
 /* 0, or -EINVAL with a reason in err. Severities >= 0 (1 = the seed's damage). */
 int gw_tvms_init(struct gw_tvms *t, const struct gw_config *cfg, double spall_severity,
 		 double crack_severity, char err[GW_ERR_MAX]);
+
+/* With options (planar model): flank, per-mesh windows, size scaling, ring phase. */
+int gw_tvms_init_ex(struct gw_tvms *t, const struct gw_config *cfg, const struct gw_tvms_opts *o,
+		    char err[GW_ERR_MAX]);
 
 /* Codes of the test stage's 2N meshes at mesh-cycle count phi: [0, N) sun meshes of planets
  * 1..N, [N, 2N) their ring meshes. Returns the codes packed 3 bits each: a unique key up to

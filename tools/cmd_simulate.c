@@ -16,12 +16,14 @@
 #include "commands.h"
 #include "io/sidecar.h"
 #include "model.h"
+#include "planar.h"
 #include "profile.h"
 
 static const char usage_text[] =
 	"usage: gearwatch simulate --profile SPEC [--condition C] [--spall-severity X]\n"
 	"                          [--crack-severity X] [--load NM] [--rate HZ] [--duration S]\n"
 	"                          [--noise G] [--seed N] [--start TIME] [--config FILE]\n"
+	"                          [--model M] [--spall-flank F] [--planar-params FILE]\n"
 	"                          [-o OUT.wav] [--tvms OUT.csv]\n\n"
 	"Simulate the configured two-stage planetary rig (lumped-mass model, docs/theory.md\n"
 	"section 4) and write the accelerometer channels and the tacho as a\n"
@@ -30,8 +32,23 @@ static const char usage_text[] =
 	"  -p, --profile SPEC       input shaft speed: steady:RPM, ramp:RPM0:RPM1:SECONDS or\n"
 	"                           csv:FILE (rows time_s,rpm) (required)\n"
 	"  -C, --condition C        healthy (default), spall (planet 1), crack (sun) or combined\n"
-	"      --spall-severity X   spall size, 1 = the seed's 20 x 3 x 2 mm (default 1, 0-10)\n"
-	"      --crack-severity X   crack depth, 1 = the seed's 5 mm at 70 deg (default 1, 0-10)\n"
+	"      --spall-severity X   spall size, 1 = the seed's 20 x 3 x 2 mm (default 1, 0-10).\n"
+	"                           torsional: scales the lost width only, and 1 already loses\n"
+	"                           the whole 20 mm face over the spall (1-10 give the same).\n"
+	"                           planar: scales length, extent and depth: 0.25 is a 5 x 0.75 x\n"
+	"                           0.5 mm spall (a quarter of the face); 1 spans the face over\n"
+	"                           3 mm of profile (0.54 mesh cycles); above 1 it keeps growing\n"
+	"                           along the profile until it covers the whole contact (about 2.6)\n"
+	"      --crack-severity X   crack depth, 1 = the seed's 5 mm at 70 deg (default 1, 0-10);\n"
+	"                           physical up to 0.83 (4.1 mm: the crack reaches the tooth's\n"
+	"                           centreline, where the model holds it)\n"
+	"  -m, --model M            torsional (default: 12 DOF, hand-set structure filters) or\n"
+	"                           planar (36 DOF, bearings and supports fitted to the rig's\n"
+	"                           measured modes, sensors as accelerations; docs/theory.md 4)\n"
+	"      --spall-flank F      the spalled flank of planet 1's tooth: ring (R-P1), sun (S-P1)\n"
+	"                           or both (default: planar ring, as the seed; torsional both)\n"
+	"      --planar-params FILE the planar model's parameters (default: model-planar.conf\n"
+	"                           beside the configuration, else the built-in fitted values)\n"
 	"  -l, --load NM            torque on the test ring, N m (default [model] load_nm, 600)\n"
 	"  -r, --rate HZ            sample rate, integer Hz, 1000-1000000 (default 51200)\n"
 	"  -d, --duration S         seconds to simulate (default: the ramp or CSV length, else 10)\n"
@@ -53,7 +70,7 @@ static const char usage_text[] =
 #define BLOCK_FRAMES 8192
 
 struct simulate_args {
-	const char *config, *profile, *out, *tvms;
+	const char *config, *profile, *out, *tvms, *planar;
 	struct gw_sim_opts sim;
 	bool spall_given, crack_given;
 	double duration_s;
@@ -82,6 +99,9 @@ static int parse_args(int argc, char **argv, struct simulate_args *a)
 		{ "config", required_argument, NULL, 'c' },
 		{ "output", required_argument, NULL, 'o' },
 		{ "tvms", required_argument, NULL, 't' },
+		{ "model", required_argument, NULL, 'm' },
+		{ "spall-flank", required_argument, NULL, 'F' },
+		{ "planar-params", required_argument, NULL, 'P' },
 		{ "help", no_argument, NULL, 'h' },
 		{ NULL, 0, NULL, 0 },
 	};
@@ -91,7 +111,7 @@ static int parse_args(int argc, char **argv, struct simulate_args *a)
 	gw_sim_opts_default(&a->sim);
 	a->start_ms = (int64_t)llround(gw_wall_now() * 1000);
 	optind = 1;
-	while ((opt = gw_cli_getopt(argc, argv, "p:C:l:r:d:n:s:c:o:t:h", options)) != -1) {
+	while ((opt = gw_cli_getopt(argc, argv, "p:C:l:r:d:n:s:c:o:t:m:h", options)) != -1) {
 		switch (opt) {
 		case 'p':
 			a->profile = optarg;
@@ -159,6 +179,23 @@ static int parse_args(int argc, char **argv, struct simulate_args *a)
 		case 't':
 			a->tvms = optarg;
 			break;
+		case 'm':
+			if (gw_model_kind_parse(optarg, &a->sim.model) < 0)
+				return bad("--model expects torsional or planar", optarg);
+			break;
+		case 'F':
+			if (strcmp(optarg, "ring") == 0)
+				a->sim.spall_flank = GW_FLANK_RING;
+			else if (strcmp(optarg, "sun") == 0)
+				a->sim.spall_flank = GW_FLANK_SUN;
+			else if (strcmp(optarg, "both") == 0)
+				a->sim.spall_flank = GW_FLANK_BOTH;
+			else
+				return bad("--spall-flank expects ring, sun or both", optarg);
+			break;
+		case 'P':
+			a->planar = optarg;
+			break;
 		case 'h':
 			fputs(usage_text, stdout);
 			return GW_EXIT_OK;
@@ -178,6 +215,11 @@ static int parse_args(int argc, char **argv, struct simulate_args *a)
 		return gw_cli_usage_error("--spall-severity needs --condition spall or combined");
 	if (a->crack_given && c != GW_COND_CRACK && c != GW_COND_COMBINED)
 		return gw_cli_usage_error("--crack-severity needs --condition crack or combined");
+	if (a->planar && a->sim.model != GW_MODEL_PLANAR)
+		return gw_cli_usage_error("--planar-params needs --model planar");
+	if (a->sim.spall_flank != GW_FLANK_DEFAULT && a->sim.model != GW_MODEL_PLANAR)
+		return gw_cli_usage_error("--spall-flank needs --model planar (the torsional model "
+					  "keeps both flanks)");
 	return -1;
 }
 
@@ -261,6 +303,8 @@ static int write_sidecar(const char *wav, const struct gw_config *cfg,
 		goto out;
 	}
 	json_object_set_new(root, "generator", json_string("gearwatch simulate"));
+	if (a->sim.model != GW_MODEL_TORSIONAL) /* torsional sidecars stay as they were */
+		json_object_set_new(root, "model", json_string(gw_model_kind_name(a->sim.model)));
 	json_object_set_new(root, "spall_severity", json_real(
 		c == GW_COND_SPALL || c == GW_COND_COMBINED ? a->sim.spall_severity : 0.0));
 	json_object_set_new(root, "crack_severity", json_real(
@@ -335,6 +379,7 @@ int gw_cmd_simulate(int argc, char **argv)
 	struct gw_config cfg;
 	struct gw_profile *profile = NULL;
 	struct gw_model *m = NULL;
+	struct gw_planar_params pp;
 	char err[GW_ERR_MAX];
 	int r = parse_args(argc, argv, &a);
 
@@ -343,6 +388,15 @@ int gw_cmd_simulate(int argc, char **argv)
 	r = gw_cli_load_config(a.config, &cfg);
 	if (r)
 		return r;
+	if (a.sim.model == GW_MODEL_PLANAR) {
+		if (a.planar && gw_cli_check_input(a.planar))
+			return GW_EXIT_FAILURE;
+		if (gw_planar_params_for(cfg.path, a.planar, &pp, err) < 0) {
+			fprintf(stderr, "gearwatch simulate: %s\n", err);
+			return GW_EXIT_FAILURE;
+		}
+		a.sim.planar = &pp;
+	}
 	if (strncmp(a.profile, "csv:", 4) == 0 && a.profile[4] && gw_cli_check_input(a.profile + 4))
 		return GW_EXIT_FAILURE;
 	if (gw_profile_parse(a.profile, &profile, err) < 0) {

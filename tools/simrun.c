@@ -39,6 +39,8 @@ int gw_simrun(const struct gw_config *cfg, const struct gw_simrun_opts *o,
 	so.noise_g = o->noise_g;
 	so.seed = o->seed;
 	so.profile = prof;
+	so.model = o->model;
+	so.planar = o->planar;
 	r = gw_model_new(cfg, &so, &m, err);
 	if (r < 0)
 		goto cleanup;

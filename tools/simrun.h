@@ -7,6 +7,7 @@
 
 #include "conf/config.h"
 #include "dsp/analysis.h"
+#include "model.h"
 
 struct gw_simrun_opts {
 	const char *condition;      /* "healthy", "spall", "crack", "combined" */
@@ -20,6 +21,9 @@ struct gw_simrun_opts {
 	double block_carrier_revs;  /* 0: [analysis] */
 	void (*on_result)(const struct gw_analysis_result *r, void *user);
 	void *user;
+	/* optional: the planar model (zero: the torsional), its parameters (NULL: built-in) */
+	enum gw_model_kind model;
+	const struct gw_planar_params *planar;
 	/* optional: every simulated chunk, interleaved volts (for writers) */
 	int (*on_frames)(const float *frames, size_t n, size_t channels, void *user);
 };

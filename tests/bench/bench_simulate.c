@@ -1,12 +1,14 @@
 /* Simulation speed: 10 s of 51.2 kHz output of the shipped rig (etc/gearwatch.conf), one
- * core, in simulated seconds per CPU second (the issue's target: >= 20). A figure, never an
- * assertion. */
+ * core, in simulated seconds per CPU second, for the torsional model (the default; issue 3's
+ * target >= 20) and the planar one (--model planar, etc/model-planar.conf; issue 13's target
+ * >= 100). A figure, never an assertion. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <time.h>
 
 #include "conf/config.h"
 #include "model.h"
+#include "planar.h"
 #include "profile.h"
 
 static double cpu_s(void)
@@ -17,7 +19,10 @@ static double cpu_s(void)
 	return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-static int run(const struct gw_config *cfg, const char *spec, enum gw_condition c)
+static struct gw_planar_params planar_params;
+
+static int run(const struct gw_config *cfg, const char *spec, enum gw_condition c,
+	       enum gw_model_kind kind)
 {
 	const double rate = 51200, duration = 10;
 	const size_t block = 8192;
@@ -34,6 +39,8 @@ static int run(const struct gw_config *cfg, const char *spec, enum gw_condition 
 	o.profile = p;
 	o.condition = c;
 	o.rate_hz = rate;
+	o.model = kind;
+	o.planar = &planar_params;
 	const double t0 = cpu_s();
 
 	if (gw_model_new(cfg, &o, &m, err) < 0) {
@@ -53,10 +60,13 @@ static int run(const struct gw_config *cfg, const char *spec, enum gw_condition 
 	}
 	const double used = cpu_s() - t0;
 
-	printf("bench_simulate: %-8s %-14s %4.0f s at %5.0f Hz (%d sub-steps, dt %.3g us, "
-	       "%zu matrices): %.2f s CPU, %.1f simulated s per CPU s\n", gw_condition_name(c),
-	       spec, duration, rate, gw_model_substeps(m), gw_model_step_s(m) * 1e6,
-	       gw_model_factorisations(m), used, duration / used);
+	const struct gw_planar *pl = gw_model_planar(m);
+
+	printf("bench_simulate: %-9s %-8s %-14s %4.0f s at %5.0f Hz (%s %d, dt %.3g us, "
+	       "%zu matrices): %.2f s CPU, %.1f simulated s per CPU s\n", gw_model_kind_name(kind),
+	       gw_condition_name(c), spec, duration, rate,
+	       pl ? "outputs per step" : "sub-steps", pl ? gw_planar_ratio(pl) : gw_model_substeps(m),
+	       gw_model_step_s(m) * 1e6, gw_model_factorisations(m), used, duration / used);
 	free(buf);
 	gw_model_free(m);
 	gw_profile_free(p);
@@ -72,6 +82,18 @@ int main(void)
 		fprintf(stderr, "%s\n", err);
 		return 1;
 	}
-	return run(&cfg, "steady:890", GW_COND_HEALTHY) | run(&cfg, "steady:890", GW_COND_COMBINED) |
-	       run(&cfg, "ramp:0:1000:10", GW_COND_COMBINED);
+	if (gw_planar_params_for(cfg.path, NULL, &planar_params, err) < 0) {
+		fprintf(stderr, "%s\n", err);
+		return 1;
+	}
+	int r = 0;
+
+	for (int k = 0; k < 2; k++) {
+		const enum gw_model_kind kind = k ? GW_MODEL_PLANAR : GW_MODEL_TORSIONAL;
+
+		r |= run(&cfg, "steady:890", GW_COND_HEALTHY, kind) |
+		     run(&cfg, "steady:890", GW_COND_COMBINED, kind) |
+		     run(&cfg, "ramp:0:1000:10", GW_COND_COMBINED, kind);
+	}
+	return r;
 }

@@ -1,0 +1,1091 @@
+#include "planar.h"
+
+#include <ctype.h>
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "linalg.h"
+#include "newmark.h"
+
+#define WINDOW_EVERY 16            /* steps between planet-pass window updates */
+#define MAX_HALF_TAPS 32
+#define MAX_RATIO 64
+#define NMESH (2 * GW_PLANAR_MAX_PLANETS) /* per stage */
+
+enum { B_CARRIER, B_RING, B_SUN, B_PLANET };
+
+/* ---------------------------------------------------------------- parameters */
+
+void gw_planar_params_default(struct gw_planar_params *p)
+{
+	*p = (struct gw_planar_params){
+		.sun_mass_kg = 0.56, .ring_mass_kg = 4.2, .carrier_mass_kg = 3.7, .arm_mass_kg = 5.0,
+		.k_sun_bearing = 1.01e7, .k_carrier_bearing = 2.94e7, .k_planet_bearing = 1.32e9,
+		.k_ring_test = 5.4e7, .k_ring_reaction = 2.5e7, .k_hub_radial = 1e9,
+		.rayleigh_alpha_per_s = 30, .rayleigh_beta_s = 3e-6,
+		.centre_distance_mm = 0, .stage_phase_cycles = 0, .mesh_ramp_cycles = 0.1,
+		.steps_per_mode_period = 16, .max_kept_mode_hz = 1000, .resample_half_taps = 12,
+		.sensor_axis_radial = 0, .sensor_radius_mm = 165,
+		.window_kappa = 3, .window_floor = 0.05,
+		.path_asymmetry = { 0.03, -0.02, 0.0 },
+		.local_mass_kg = 1.4, .local_hz = 3000, .local_damping = 0.05,
+		.planet1_pin_error_um = 0,
+	};
+}
+
+struct pkey {
+	const char *name;
+	size_t off;
+	double lo, hi;
+	int kind; /* 0 double, 1 int, 2 axis word, 3 list of doubles */
+};
+
+#define PK(f) offsetof(struct gw_planar_params, f)
+static const struct pkey pkeys[] = {
+	{ "sun_mass_kg", PK(sun_mass_kg), 1e-3, 1e3, 0 },
+	{ "ring_mass_kg", PK(ring_mass_kg), 1e-3, 1e4, 0 },
+	{ "carrier_mass_kg", PK(carrier_mass_kg), 1e-3, 1e4, 0 },
+	{ "arm_mass_kg", PK(arm_mass_kg), 0, 1e4, 0 },
+	{ "k_sun_bearing_n_per_m", PK(k_sun_bearing), 1e4, 1e12, 0 },
+	{ "k_carrier_bearing_n_per_m", PK(k_carrier_bearing), 1e4, 1e12, 0 },
+	{ "k_planet_bearing_n_per_m", PK(k_planet_bearing), 1e4, 1e12, 0 },
+	{ "k_ring_test_n_per_m", PK(k_ring_test), 1e4, 1e12, 0 },
+	{ "k_ring_reaction_n_per_m", PK(k_ring_reaction), 1e4, 1e12, 0 },
+	{ "k_hub_radial_n_per_m", PK(k_hub_radial), 0, 1e12, 0 },
+	{ "rayleigh_alpha_per_s", PK(rayleigh_alpha_per_s), 0, 1e4, 0 },
+	{ "rayleigh_beta_s", PK(rayleigh_beta_s), 0, 1e-2, 0 },
+	{ "centre_distance_mm", PK(centre_distance_mm), 0, 1e4, 0 },
+	{ "stage_phase_cycles", PK(stage_phase_cycles), 0, 1, 0 },
+	{ "mesh_ramp_cycles", PK(mesh_ramp_cycles), 0.01, 0.5, 0 },
+	{ "steps_per_mode_period", PK(steps_per_mode_period), 4, 1000, 0 },
+	{ "max_kept_mode_hz", PK(max_kept_mode_hz), 10, 1e6, 0 },
+	{ "resample_half_taps", PK(resample_half_taps), 2, MAX_HALF_TAPS, 1 },
+	{ "sensor_axis", PK(sensor_axis_radial), 0, 1, 2 },
+	{ "sensor_radius_mm", PK(sensor_radius_mm), 1, 1e4, 0 },
+	{ "window_kappa", PK(window_kappa), 0, 100, 0 },
+	{ "window_floor", PK(window_floor), 0, 1, 0 },
+	{ "path_asymmetry", PK(path_asymmetry), -0.5, 0.5, 3 },
+	{ "local_mass_kg", PK(local_mass_kg), 1e-3, 1e4, 0 },
+	{ "local_hz", PK(local_hz), 10, 1e6, 0 },
+	{ "local_damping", PK(local_damping), 1e-4, 1, 0 },
+	{ "planet1_pin_error_um", PK(planet1_pin_error_um), -100, 100, 0 },
+};
+
+static char *trim(char *s)
+{
+	while (isspace((unsigned char)*s))
+		s++;
+	char *e = s + strlen(s);
+
+	while (e > s && isspace((unsigned char)e[-1]))
+		*--e = '\0';
+	return s;
+}
+
+static int parse_num(const char *s, double *v)
+{
+	char *end;
+
+	*v = strtod(s, &end);
+	return end != s && *trim(end) == '\0' && isfinite(*v) ? 0 : -EINVAL;
+}
+
+static int set_key(struct gw_planar_params *p, const struct pkey *k, char *val,
+		   char err[GW_ERR_MAX], const char *path, int line)
+{
+	char *f = (char *)p + k->off;
+	double v;
+
+	if (k->kind == 2) {
+		if (strcmp(val, "tangential") && strcmp(val, "radial")) {
+			snprintf(err, GW_ERR_MAX, "%.300s:%d: %s: expected tangential or radial, got '%.60s'",
+				 path, line, k->name, val);
+			return -EINVAL;
+		}
+		*(int *)(void *)f = strcmp(val, "radial") == 0;
+		return 0;
+	}
+	if (k->kind == 3) {
+		double *list = (double *)(void *)f;
+		int n = 0;
+
+		for (char *save = NULL, *tok = strtok_r(val, " ,\t", &save); tok;
+		     tok = strtok_r(NULL, " ,\t", &save)) {
+			if (n >= GW_PLANAR_MAX_PLANETS || parse_num(tok, &v) < 0 || v < k->lo ||
+			    v > k->hi) {
+				snprintf(err, GW_ERR_MAX, "%.300s:%d: %s: expected up to %d numbers in "
+					 "[%g, %g], got '%.60s'", path, line, k->name,
+					 GW_PLANAR_MAX_PLANETS, k->lo, k->hi, tok);
+				return -EINVAL;
+			}
+			list[n++] = v;
+		}
+		for (; n < GW_PLANAR_MAX_PLANETS; n++)
+			list[n] = 0;
+		return 0;
+	}
+	if (parse_num(val, &v) < 0 || v < k->lo || v > k->hi || (k->kind == 1 && v != floor(v))) {
+		snprintf(err, GW_ERR_MAX, "%.300s:%d: %s: expected %s in [%g, %g], got '%.60s'", path,
+			 line, k->name, k->kind == 1 ? "an integer" : "a number", k->lo, k->hi, val);
+		return -EINVAL;
+	}
+	if (k->kind == 1)
+		*(int *)(void *)f = (int)v;
+	else
+		*(double *)(void *)f = v;
+	return 0;
+}
+
+int gw_planar_params_load(const char *path, struct gw_planar_params *p, char err[GW_ERR_MAX])
+{
+	FILE *f = fopen(path, "re");
+	char buf[1024];
+	int line = 0, r = 0;
+	bool in_section = false, seen = false;
+
+	if (!f) {
+		r = -errno;
+		snprintf(err, GW_ERR_MAX, "%.300s: cannot open: %s", path, strerror(errno));
+		return r;
+	}
+	while (fgets(buf, sizeof buf, f)) {
+		line++;
+		char *s = trim(buf);
+
+		if (!*s || *s == ';' || *s == '#')
+			continue;
+		if (*s == '[') {
+			in_section = strcmp(s, "[planar]") == 0;
+			seen |= in_section;
+			continue;
+		}
+		char *eq = strchr(s, '=');
+
+		if (!eq) {
+			snprintf(err, GW_ERR_MAX, "%.300s:%d: expected key = value", path, line);
+			r = -EINVAL;
+			break;
+		}
+		if (!in_section)
+			continue;
+		*eq = '\0';
+		char *key = trim(s), *val = trim(eq + 1), *c = strchr(val, ';');
+
+		if (c)
+			*c = '\0';
+		val = trim(val);
+		size_t i;
+
+		for (i = 0; i < sizeof pkeys / sizeof pkeys[0]; i++)
+			if (strcmp(pkeys[i].name, key) == 0)
+				break;
+		if (i == sizeof pkeys / sizeof pkeys[0]) {
+			snprintf(err, GW_ERR_MAX, "%.300s:%d: unknown key '%.60s' in [planar]", path, line, key);
+			r = -EINVAL;
+			break;
+		}
+		r = set_key(p, &pkeys[i], val, err, path, line);
+		if (r < 0)
+			break;
+	}
+	fclose(f);
+	if (r == 0 && !seen) {
+		snprintf(err, GW_ERR_MAX, "%.300s: no [planar] section", path);
+		r = -EINVAL;
+	}
+	if (r == 0)
+		snprintf(p->path, sizeof p->path, "%s", path);
+	return r;
+}
+
+int gw_planar_params_for(const char *config_path, const char *explicit_path,
+			 struct gw_planar_params *p, char err[GW_ERR_MAX])
+{
+	char path[4096];
+	const char *slash = config_path ? strrchr(config_path, '/') : NULL;
+
+	gw_planar_params_default(p);
+	if (explicit_path)
+		return gw_planar_params_load(explicit_path, p, err);
+	if (slash)
+		snprintf(path, sizeof path, "%.*s/model-planar.conf", (int)(slash - config_path),
+			 config_path);
+	else
+		snprintf(path, sizeof path, "model-planar.conf");
+	FILE *f = fopen(path, "re");
+
+	if (!f)
+		return 0;
+	fclose(f);
+	return gw_planar_params_load(path, p, err);
+}
+
+/* ---------------------------------------------------------------- geometry */
+
+static double involute(double a)
+{
+	return tan(a) - a;
+}
+
+int gw_planar_geometry(const struct gw_gearbox *g, double centre_mm,
+		       struct gw_planar_geometry *out, char err[GW_ERR_MAX])
+{
+	const double m = g->module_mm * 1e-3, alpha = g->pressure_angle_deg * M_PI / 180.0;
+	const double rb_s = m * g->zs / 2 * cos(alpha), rb_p = m * g->zp / 2 * cos(alpha);
+	const double rb_r = m * g->zr / 2 * cos(alpha), pb = M_PI * m * cos(alpha);
+	/* default: midway between the two standard centre distances */
+	const double a_use = centre_mm > 0 ? centre_mm * 1e-3
+					   : m * ((g->zs + g->zp) / 2.0 + (g->zr - g->zp) / 2.0) / 2.0;
+
+	if (!(a_use > rb_s + rb_p) || !(a_use > rb_r - rb_p)) {
+		snprintf(err, GW_ERR_MAX, "centre distance %.3f mm is below the base radii' sum (%.3f mm) "
+			 "or difference (%.3f mm)", a_use * 1e3, (rb_s + rb_p) * 1e3, (rb_r - rb_p) * 1e3);
+		return -EINVAL;
+	}
+	struct gw_planar_geometry o = { .a_m = a_use, .rb_s = rb_s, .rb_p = rb_p, .rb_r = rb_r };
+
+	o.alpha_s = acos((rb_s + rb_p) / a_use);
+	o.alpha_r = acos((rb_r - rb_p) / a_use);
+	/* inv a' = inv a + 2 tan a (x1 +/- x2) / (z1 +/- z2), the planet unshifted */
+	o.shift_sun = (involute(o.alpha_s) - involute(alpha)) * (g->zs + g->zp) / (2.0 * tan(alpha));
+	o.shift_ring = (involute(o.alpha_r) - involute(alpha)) * (g->zr - g->zp) / (2.0 * tan(alpha));
+	const double ha = g->addendum_coeff;
+	const double ra_s = m * (g->zs / 2.0 + ha + o.shift_sun), ra_p = m * (g->zp / 2.0 + ha);
+	const double ra_r = m * (g->zr / 2.0 - ha + o.shift_ring);
+
+	if (!(ra_r > rb_r)) {
+		snprintf(err, GW_ERR_MAX, "the ring's tip circle falls inside its base circle");
+		return -EINVAL;
+	}
+	o.eps_sp = (sqrt(ra_s * ra_s - rb_s * rb_s) + sqrt(ra_p * ra_p - rb_p * rb_p) -
+		    a_use * sin(o.alpha_s)) / pb;
+	o.eps_rp = (sqrt(ra_p * ra_p - rb_p * rb_p) - sqrt(ra_r * ra_r - rb_r * rb_r) +
+		    a_use * sin(o.alpha_r)) / pb;
+	/* the sun drives: a pair engages where the planet's tip circle cuts the line of action;
+	 * in the ring mesh the planet drives the ring (relative to the carrier): at the ring's tip */
+	o.pitch_sp = (sqrt(ra_p * ra_p - rb_p * rb_p) - rb_p * tan(o.alpha_s)) / pb;
+	o.pitch_rp = (rb_r * tan(o.alpha_r) - sqrt(ra_r * ra_r - rb_r * rb_r)) / pb;
+	/* The planet's two pitch points are diametrically opposite; the sun contact is on one flank,
+	 * the ring contact on the other. A flank crosses the sun pitch point, and the next flank of
+	 * the other side crosses the ring pitch point Zp / 2 + Zp (tau_s + tau_r) / (4 pi) teeth
+	 * later, tau the tooth's angular thickness at each operating pitch radius (Parker & Lin
+	 * 2004 state the same through the tooth thickness and the parity of Zp). */
+	const double tau0 = M_PI / g->zp + 2.0 * involute(alpha);
+	const double tau_s = tau0 - 2.0 * involute(o.alpha_s), tau_r = tau0 - 2.0 * involute(o.alpha_r);
+	const double delta = g->zp / 2.0 + g->zp * (tau_s + tau_r) / (4.0 * M_PI);
+	double ph = o.pitch_rp - o.pitch_sp - delta;
+
+	o.ring_sun_phase = ph - floor(ph);
+	if (!(o.eps_sp >= 1.0 && o.eps_sp < 2.0 && o.eps_rp >= 1.0 && o.eps_rp < 2.0)) {
+		snprintf(err, GW_ERR_MAX, "contact ratios %.3f (sun-planet) and %.3f (ring-planet) at "
+			 "%.3f mm: the square-wave mesh stiffness needs [1, 2)", o.eps_sp, o.eps_rp,
+			 a_use * 1e3);
+		return -EINVAL;
+	}
+	*out = o;
+	return 0;
+}
+
+/* ---------------------------------------------------------------- the model */
+
+struct vspring {
+	int n;
+	int idx[6];
+	double c[6];
+};
+
+struct gw_planar {
+	size_t n, npb;                       /* DOF, per stage */
+	int np;
+	char names[GW_PLANAR_MAX_DOF][28];
+	double m_diag[GW_PLANAR_MAX_DOF];
+	double *kc, *kmean, *c, *keff_inv, *work;
+	struct gw_csr c_csr;
+	double f[GW_PLANAR_MAX_DOF];         /* the load */
+	double f_step[GW_PLANAR_MAX_DOF];    /* with the mesh excitation of the last step */
+	double q[GW_PLANAR_MAX_DOF], v[GW_PLANAR_MAX_DOF], a[GW_PLANAR_MAX_DOF];
+	double q_static[GW_PLANAR_MAX_DOF];
+	struct vspring mesh[2][NMESH];       /* [stage][sun meshes, ring meshes] */
+	double d_static[2][NMESH];           /* static mesh deflections at mean stiffness */
+	double k_mean[2];                    /* sun, ring */
+	double k_now[2 * NMESH];             /* every mesh's stiffness at the last step */
+	struct gw_tvms tvms;
+	struct gw_planar_geometry geo;
+	double ramp;                         /* engagement ramp, mesh cycles */
+	double stage_phase;
+	struct gw_newmark nm;
+	double carrier_per_input;
+	int zr;
+	const struct gw_profile *profile;
+	size_t cursor;
+	double max_mode_hz, kept_mode_hz;
+	int ratio;                           /* output samples per step */
+	double rate_hz;
+	uint64_t step;                       /* steps done */
+	uint64_t frame;                      /* frames emitted */
+	/* sensors */
+	size_t n_sensors;
+	double sensor_angle[GW_MAX_SENSORS];
+	double radius_ratio;                 /* sensor radius / ring base radius */
+	bool radial;
+	double kappa, floor_w, asym[GW_PLANAR_MAX_PLANETS];
+	double win[GW_MAX_SENSORS][GW_PLANAR_MAX_PLANETS];
+	struct gw_newmark nm_out;            /* the local oscillators' integrator, at the output rate */
+	double lm, lc, lk, lkeff;            /* local housing oscillator */
+	double ly[GW_MAX_SENSORS], lv[GW_MAX_SENSORS], la[GW_MAX_SENSORS];
+	/* band-limited interpolation */
+	int half;                            /* H */
+	double taps[MAX_RATIO][2 * MAX_HALF_TAPS];
+	double hist[GW_MAX_SENSORS][4 * MAX_HALF_TAPS]; /* ring acceleration x[i - 2H + 1 .. i], twice */
+	double hist_f[GW_MAX_SENSORS][4 * MAX_HALF_TAPS]; /* windowed ring mesh force, the same */
+	int hpos;
+};
+
+static size_t dof(const struct gw_planar *p, int stage, int body, int k)
+{
+	return (size_t)stage * p->npb + 3u * (size_t)body + (size_t)k;
+}
+
+static void add_vspring(double *k, size_t n, const struct vspring *s, double kj)
+{
+	for (int a = 0; a < s->n; a++)
+		for (int b = 0; b < s->n; b++)
+			k[(size_t)s->idx[a] * n + (size_t)s->idx[b]] += kj * s->c[a] * s->c[b];
+}
+
+static double vdot(const struct vspring *s, const double *q)
+{
+	double d = 0;
+
+	for (int a = 0; a < s->n; a++)
+		d += s->c[a] * q[s->idx[a]];
+	return d;
+}
+
+static void ground(double *k, size_t n, size_t i, double kij)
+{
+	k[i * n + i] += kij;
+}
+
+static void couple(double *k, size_t n, size_t i, size_t j, double kij)
+{
+	k[i * n + i] += kij;
+	k[j * n + j] += kij;
+	k[i * n + j] -= kij;
+	k[j * n + i] -= kij;
+}
+
+static double carrier_revs(struct gw_planar *p, double t)
+{
+	return gw_profile_revs(p->profile, t, &p->cursor) * p->carrier_per_input;
+}
+
+static inline double fast_floor(double x)
+{
+	const double t = (double)(int64_t)x;
+
+	return t > x ? t - 1.0 : t;
+}
+
+/* A window [a, b) of a periodic count x (period T) with linear edges w wide: 0..1. */
+static inline double soft_window(double x, double a, double b, double w, double period)
+{
+	double y = x - period * fast_floor(x / period), s = 0;
+
+	for (int m = -1; m <= 1; m++) {
+		const double u = y - m * period;
+		const double ra = fmin(1.0, fmax(0.0, (u - a) / w + 0.5));
+		const double rb = fmin(1.0, fmax(0.0, (u - b) / w + 0.5));
+
+		s += ra - rb;
+	}
+	return s;
+}
+
+/* The stiffness of every mesh at nominal mesh-cycle count phi: model/tvms.h's square waves
+ * and defect windows, each edge a linear ramp `ramp` cycles long (the engagement of a real
+ * tooth pair is gradual: tip relief, and the contact's own width); [0, 2N) the test stage,
+ * [2N, 4N) the reaction stage (shifted, no defect). */
+static void stiffness_at(const struct gw_planar *p, double phi, double *k)
+{
+	const struct gw_tvms *t = &p->tvms;
+	const int np = p->np;
+	const double w = p->ramp;
+
+	for (int s = 0; s < 2; s++) {
+		const double ph = phi + (s ? p->stage_phase : 0.0);
+
+		for (int j = 0; j < np; j++) {
+			const double cs = ph - t->sun_offset[j], cr = ph + t->ring_offset[j] + t->ring_phase;
+			const double ds = soft_window(cs, 0.0, t->eps_sp - 1.0, w, 1.0);
+			const double dr = soft_window(cr, 0.0, t->eps_rp - 1.0, w, 1.0);
+			double ks = t->k_sp_min + ds * (t->k_sp_max - t->k_sp_min);
+			double kr = t->k_rp_min + dr * (t->k_rp_max - t->k_rp_min);
+
+			if (s == 0) {
+				const double pair_s = t->k_sp_min + ds * (t->k_sp_max / 2 - t->k_sp_min);
+				const double pair_r = t->k_rp_min + dr * (t->k_rp_max / 2 - t->k_rp_min);
+				double ls = 0, lr = 0;
+
+				if (t->crack_loss > 0)
+					ls += t->crack_loss * soft_window(cs, 0.0, t->eps_sp, w, t->zs);
+				if (j == 0 && t->spall_loss > 0) {
+					if (t->spall_meshes & 1u)
+						ls += t->spall_loss * soft_window(cs, t->spall_start, t->spall_end,
+										  w, t->zp);
+					if (t->spall_meshes & 2u)
+						lr += t->spall_loss * soft_window(cr - 0.5 * t->zp, t->ring_spall_start,
+										  t->ring_spall_end, w, t->zp);
+				}
+				ks -= pair_s * fmin(1.0, ls);
+				kr -= pair_r * fmin(1.0, lr);
+			}
+			k[s * 2 * np + j] = ks;
+			k[s * 2 * np + np + j] = kr;
+		}
+	}
+}
+
+static void names_and_masses(struct gw_planar *p, const struct gw_config *cfg,
+			     const struct gw_planar_params *pp)
+{
+	static const char *const stage[2] = { "test", "reaction" };
+	static const char *const xyu[3] = { "x", "y", "u" }, *const zeu[3] = { "zeta", "eta", "u" };
+	const struct gw_model_cfg *mc = &cfg->model;
+	const struct gw_planar_geometry *g = &p->geo;
+
+	for (int s = 0; s < 2; s++) {
+		for (int k = 0; k < 3; k++) {
+			snprintf(p->names[dof(p, s, B_CARRIER, k)], 28, "%s.carrier.%s", stage[s], xyu[k]);
+			snprintf(p->names[dof(p, s, B_RING, k)], 28, "%s.ring.%s", stage[s], xyu[k]);
+			snprintf(p->names[dof(p, s, B_SUN, k)], 28, "%s.sun.%s", stage[s], xyu[k]);
+			for (int n = 0; n < p->np; n++)
+				snprintf(p->names[dof(p, s, B_PLANET + n, k)], 28, "%s.planet%d.%s", stage[s],
+					 n + 1, zeu[k]);
+		}
+		const double ring_m = pp->ring_mass_kg + (s == 0 ? pp->arm_mass_kg : 0);
+
+		p->m_diag[dof(p, s, B_CARRIER, 0)] = p->m_diag[dof(p, s, B_CARRIER, 1)] = pp->carrier_mass_kg;
+		p->m_diag[dof(p, s, B_CARRIER, 2)] = mc->carrier_inertia_kgm2 / (g->a_m * g->a_m);
+		p->m_diag[dof(p, s, B_RING, 0)] = p->m_diag[dof(p, s, B_RING, 1)] = ring_m;
+		p->m_diag[dof(p, s, B_RING, 2)] = (mc->ring_inertia_kgm2 +
+			(s == 0 ? mc->arm_inertia_kgm2 : 0)) / (g->rb_r * g->rb_r);
+		p->m_diag[dof(p, s, B_SUN, 0)] = p->m_diag[dof(p, s, B_SUN, 1)] = pp->sun_mass_kg;
+		p->m_diag[dof(p, s, B_SUN, 2)] = mc->sun_inertia_kgm2 / (g->rb_s * g->rb_s);
+		for (int n = 0; n < p->np; n++) {
+			p->m_diag[dof(p, s, B_PLANET + n, 0)] = mc->planet_mass_kg;
+			p->m_diag[dof(p, s, B_PLANET + n, 1)] = mc->planet_mass_kg;
+			p->m_diag[dof(p, s, B_PLANET + n, 2)] = mc->planet_inertia_kgm2 / (g->rb_p * g->rb_p);
+		}
+	}
+}
+
+/* The mesh vectors (Lin & Parker 1999) and K_c. */
+static void springs(struct gw_planar *p, const struct gw_config *cfg,
+		    const struct gw_planar_params *pp)
+{
+	const struct gw_model_cfg *mc = &cfg->model;
+	const struct gw_planar_geometry *g = &p->geo;
+	const size_t n = p->n;
+	const double as = g->alpha_s, ar = g->alpha_r;
+
+	for (int s = 0; s < 2; s++) {
+		for (int j = 0; j < p->np; j++) {
+			const double psi = 2.0 * M_PI * j / p->np;
+			const int pl = B_PLANET + j;
+
+			p->mesh[s][j] = (struct vspring){ 6,
+				{ (int)dof(p, s, B_SUN, 0), (int)dof(p, s, B_SUN, 1), (int)dof(p, s, B_SUN, 2),
+				  (int)dof(p, s, pl, 0), (int)dof(p, s, pl, 1), (int)dof(p, s, pl, 2) },
+				{ -sin(psi - as), cos(psi - as), 1.0, -sin(as), -cos(as), 1.0 } };
+			p->mesh[s][p->np + j] = (struct vspring){ 6,
+				{ (int)dof(p, s, B_RING, 0), (int)dof(p, s, B_RING, 1), (int)dof(p, s, B_RING, 2),
+				  (int)dof(p, s, pl, 0), (int)dof(p, s, pl, 1), (int)dof(p, s, pl, 2) },
+				{ -sin(psi + ar), cos(psi + ar), 1.0, sin(ar), -cos(ar), -1.0 } };
+			const struct vspring radial = { 3,
+				{ (int)dof(p, s, B_CARRIER, 0), (int)dof(p, s, B_CARRIER, 1), (int)dof(p, s, pl, 0) },
+				{ cos(psi), sin(psi), -1.0 } };
+			const struct vspring tangential = { 4,
+				{ (int)dof(p, s, B_CARRIER, 0), (int)dof(p, s, B_CARRIER, 1),
+				  (int)dof(p, s, B_CARRIER, 2), (int)dof(p, s, pl, 1) },
+				{ -sin(psi), cos(psi), 1.0, -1.0 } };
+
+			add_vspring(p->kc, n, &radial, pp->k_planet_bearing);
+			add_vspring(p->kc, n, &tangential, pp->k_planet_bearing);
+			if (s == 0 && j == 0 && pp->planet1_pin_error_um != 0) {
+				/* the pin e ahead: the bearing's energy k (v q - e)^2 / 2 loads k e v */
+				const double ke = pp->k_planet_bearing * pp->planet1_pin_error_um * 1e-6;
+
+				for (int a = 0; a < tangential.n; a++)
+					p->f[tangential.idx[a]] += ke * tangential.c[a];
+			}
+		}
+		for (int k = 0; k < 2; k++) {
+			ground(p->kc, n, dof(p, s, B_CARRIER, k), pp->k_carrier_bearing);
+			ground(p->kc, n, dof(p, s, B_SUN, k), pp->k_sun_bearing);
+			ground(p->kc, n, dof(p, s, B_RING, k), s == 0 ? pp->k_ring_test : pp->k_ring_reaction);
+		}
+	}
+	for (int k = 0; k < 2; k++)
+		if (pp->k_hub_radial > 0)
+			couple(p->kc, n, dof(p, 0, B_CARRIER, k), dof(p, 1, B_CARRIER, k), pp->k_hub_radial);
+	couple(p->kc, n, dof(p, 0, B_SUN, 2), dof(p, 1, B_SUN, 2),
+	       mc->sun_shaft_nm_per_rad / (g->rb_s * g->rb_s));
+	couple(p->kc, n, dof(p, 0, B_CARRIER, 2), dof(p, 1, B_CARRIER, 2),
+	       mc->carrier_hub_nm_per_rad / (g->a_m * g->a_m));
+	ground(p->kc, n, dof(p, 1, B_RING, 2), mc->ring_support_reaction_nm_per_rad / (g->rb_r * g->rb_r));
+	if (mc->ring_support_test_nm_per_rad > 0)
+		ground(p->kc, n, dof(p, 0, B_RING, 2), mc->ring_support_test_nm_per_rad / (g->rb_r * g->rb_r));
+	ground(p->kc, n, dof(p, 1, B_SUN, 2), mc->motor_coupling_nm_per_rad / (g->rb_s * g->rb_s));
+}
+
+static double blackman(double x) /* x in [-1, 1] */
+{
+	return 0.42 + 0.5 * cos(M_PI * x) + 0.08 * cos(2.0 * M_PI * x);
+}
+
+/* Windowed-sinc interpolation kernels, one per output phase r / R, unit gain at DC; cut-off
+ * 0.45 of the integration rate (0.9 of its Nyquist). */
+static void build_taps(struct gw_planar *p)
+{
+	const int h = p->half, r_n = p->ratio;
+	const double fc = 0.9;
+
+	for (int r = 0; r < r_n; r++) {
+		double sum = 0;
+
+		for (int j = -h + 1; j <= h; j++) {
+			const double t = (double)r / r_n - j;
+			const double x = fc * t;
+			const double s = fabs(x) < 1e-12 ? 1.0 : sin(M_PI * x) / (M_PI * x);
+			const double w = fabs(t) < h ? blackman(t / h) : 0.0;
+
+			p->taps[r][j + h - 1] = s * w;
+			sum += s * w;
+		}
+		for (int j = 0; j < 2 * h; j++)
+			p->taps[r][j] /= sum;
+	}
+}
+
+
+int gw_planar_modes(const struct gw_planar *p, double *hz, double *share)
+{
+	const size_t n = p->n;
+	double *a = malloc(2 * n * n * sizeof *a), w[GW_PLANAR_MAX_DOF];
+	int r = -ENOMEM;
+
+	if (!a)
+		return r;
+	double *v = a + n * n;
+
+	for (size_t i = 0; i < n; i++)
+		for (size_t j = 0; j < n; j++)
+			a[i * n + j] = p->kmean[i * n + j] / sqrt(p->m_diag[i] * p->m_diag[j]);
+	r = gw_jacobi_eigen(a, w, v, n);
+	if (r == 0)
+		for (size_t j = 0; j < n; j++) {
+			hz[j] = sqrt(fmax(w[j], 0.0)) / (2.0 * M_PI);
+			if (!share)
+				continue;
+			double sum = 0;
+
+			for (size_t i = 0; i < n; i++)
+				sum += v[i * n + j] * v[i * n + j];
+			for (size_t i = 0; i < n; i++)
+				share[j * n + i] = v[i * n + j] * v[i * n + j] / sum;
+		}
+	free(a);
+	return r;
+}
+
+static int choose_step(struct gw_planar *p, const struct gw_planar_params *pp, double rate,
+		       char err[GW_ERR_MAX])
+{
+	double hz[GW_PLANAR_MAX_DOF];
+	const int r = gw_planar_modes(p, hz, NULL);
+
+	if (r < 0 || !(hz[0] > 1e-3)) {
+		snprintf(err, GW_ERR_MAX, "the planar model's stiffness matrix is singular (a body is "
+			 "not held: check the bearings, supports, shaft and coupling stiffness)");
+		return -EINVAL;
+	}
+	p->max_mode_hz = hz[p->n - 1];
+	p->kept_mode_hz = hz[0];
+	for (size_t i = 0; i < p->n; i++)
+		if (hz[i] <= pp->max_kept_mode_hz)
+			p->kept_mode_hz = hz[i];
+	const double dt_max = 1.0 / (pp->steps_per_mode_period * p->kept_mode_hz);
+	int ratio = (int)floor(dt_max * rate + 1e-9);
+
+	if (ratio < 1) {
+		snprintf(err, GW_ERR_MAX, "rate %g Hz too low for the planar model's %.0f Hz kept modes "
+			 "(%g steps per period)", rate, p->kept_mode_hz, pp->steps_per_mode_period);
+		return -EINVAL;
+	}
+	p->ratio = ratio > MAX_RATIO ? MAX_RATIO : ratio;
+	p->rate_hz = rate;
+	p->half = pp->resample_half_taps;
+	build_taps(p);
+	const int e = gw_newmark_init(&p->nm_out, 1.0 / rate, 0.25, 0.5);
+
+	return e < 0 ? e : gw_newmark_init(&p->nm, p->ratio / rate, 0.25, 0.5);
+}
+
+static int build_tvms(struct gw_planar *p, const struct gw_config *cfg,
+		      const struct gw_planar_opts *o, char err[GW_ERR_MAX])
+{
+	struct gw_config *c2 = malloc(sizeof *c2);
+	int r;
+
+	if (!c2)
+		return -ENOMEM;
+	/* the TVMS and the crack's potential energy at the one centre distance */
+	*c2 = *cfg;
+	c2->gearbox.shift_sun = p->geo.shift_sun;
+	c2->gearbox.shift_planet = 0;
+	c2->gearbox.shift_ring = p->geo.shift_ring;
+	const struct gw_tvms_opts to = {
+		.spall_severity = o->spall_severity, .crack_severity = o->crack_severity,
+		.flank = o->flank == GW_FLANK_DEFAULT ? GW_FLANK_RING : o->flank,
+		.size_scaling = true, .own_windows = true,
+		.pitch_sp = p->geo.pitch_sp, .pitch_rp = p->geo.pitch_rp,
+		.ring_phase = p->geo.ring_sun_phase,
+	};
+
+	r = gw_tvms_init_ex(&p->tvms, c2, &to, err);
+	free(c2);
+	if (r < 0)
+		return r;
+	p->k_mean[0] = gw_tvms_mean(&p->tvms, 0);
+	p->k_mean[1] = gw_tvms_mean(&p->tvms, 1);
+	return 0;
+}
+
+static int solve_static(const struct gw_planar *p, const double *k, const double *f, double *q)
+{
+	const size_t n = p->n;
+	double *l = malloc(n * n * sizeof *l);
+	int r;
+
+	if (!l)
+		return -ENOMEM;
+	r = gw_chol_factor(k, l, n);
+	if (r == 0) {
+		memcpy(q, f, n * sizeof *q);
+		gw_chol_solve(l, q, n);
+	}
+	free(l);
+	return r;
+}
+
+int gw_planar_static(const struct gw_planar *p, double *q)
+{
+	memcpy(q, p->q_static, p->n * sizeof *q);
+	return 0;
+}
+
+static void local_init(struct gw_planar *p, const struct gw_planar_params *pp)
+{
+	const double w = 2.0 * M_PI * pp->local_hz;
+
+	p->lm = pp->local_mass_kg;
+	p->lk = p->lm * w * w;
+	p->lc = 2.0 * pp->local_damping * p->lm * w;
+	p->lkeff = p->lk + p->nm_out.a0 * p->lm + p->nm_out.a1 * p->lc;
+}
+
+static void update_windows(struct gw_planar *p, double theta_c)
+{
+	for (size_t k = 0; k < p->n_sensors; k++)
+		for (int j = 0; j < p->np; j++) {
+			const double ang = 2.0 * M_PI * j / p->np + theta_c - p->sensor_angle[k];
+
+			p->win[k][j] = (1.0 + p->asym[j]) *
+				(p->floor_w + (1.0 - p->floor_w) * exp(p->kappa * (cos(ang) - 1.0)));
+		}
+}
+
+/* The mesh excitation at stiffness k (p->k_now): the parametric term (k - k_mean) d_static of
+ * every mesh moved to the load side (docs/theory.md §4: the system stays time-invariant). */
+static void excitation(struct gw_planar *p)
+{
+	const size_t n = p->n;
+
+	memcpy(p->f_step, p->f, n * sizeof *p->f_step);
+	for (int s = 0; s < 2; s++)
+		for (int j = 0; j < 2 * p->np; j++) {
+			const struct vspring *me = &p->mesh[s][j];
+			const double g = -(p->k_now[s * 2 * p->np + j] - p->k_mean[j >= p->np]) *
+					 p->d_static[s][j];
+
+			for (int a = 0; a < me->n; a++)
+				p->f_step[me->idx[a]] += g * me->c[a];
+		}
+}
+
+/* Ring mesh force of test planet j: k d linearised about the static state, as the dynamics. */
+static double ring_force(const struct gw_planar *p, int j)
+{
+	const double km = p->k_mean[1];
+
+	return km * vdot(&p->mesh[0][p->np + j], p->q) +
+	       (p->k_now[p->np + j] - km) * p->d_static[0][p->np + j];
+}
+
+/* The sensors' ring accelerations along their axes and their windowed ring mesh forces at the
+ * current state. */
+static void sensors_now(const struct gw_planar *p, double theta_c, double *x, double *fw)
+{
+	const size_t ir = dof(p, 0, B_RING, 0);
+	double force[GW_PLANAR_MAX_PLANETS];
+
+	for (int j = 0; j < p->np; j++)
+		force[j] = ring_force(p, j);
+	for (size_t k = 0; k < p->n_sensors; k++) {
+		const double phi = p->sensor_angle[k] - theta_c, c = cos(phi), s = sin(phi);
+		double f = 0;
+
+		x[k] = p->radial ? p->a[ir] * c + p->a[ir + 1] * s
+				 : -p->a[ir] * s + p->a[ir + 1] * c + p->a[ir + 2] * p->radius_ratio;
+		for (int j = 0; j < p->np; j++)
+			f += p->win[k][j] * force[j];
+		fw[k] = f;
+	}
+}
+
+/* The local housing mass of sensor k driven by force f over one output period (Newmark at the
+ * output rate: the oscillator's 3 kHz would be warped at the integration step); its
+ * acceleration. */
+static double local_step(struct gw_planar *p, size_t k, double f)
+{
+	const struct gw_newmark *nm = &p->nm_out;
+	const double rhs = f + p->lm * (nm->a0 * p->ly[k] + nm->a2 * p->lv[k] + nm->a3 * p->la[k]) +
+			   p->lc * (nm->a1 * p->ly[k] + nm->a4 * p->lv[k] + nm->a5 * p->la[k]);
+	const double y = rhs / p->lkeff;
+	const double acc = nm->a0 * (y - p->ly[k]) - nm->a2 * p->lv[k] - nm->a3 * p->la[k];
+
+	p->lv[k] += nm->a6 * p->la[k] + nm->a7 * acc;
+	p->la[k] = acc;
+	p->ly[k] = y;
+	return acc;
+}
+
+static void push_hist(struct gw_planar *p, const double *x, const double *fw)
+{
+	const int len = 2 * p->half;
+
+	for (size_t k = 0; k < p->n_sensors; k++) {
+		p->hist[k][p->hpos] = p->hist[k][p->hpos + len] = x[k];
+		p->hist_f[k][p->hpos] = p->hist_f[k][p->hpos + len] = fw[k];
+	}
+	p->hpos = (p->hpos + 1) % len;
+}
+
+/* Static equilibrium at mean stiffness (the mesh deflections the excitation scales), then at
+ * the t = 0 stiffness: the start, with no start-up transient. */
+static int build_initial(struct gw_planar *p, char err[GW_ERR_MAX])
+{
+	double x[GW_MAX_SENSORS], fw[GW_MAX_SENSORS];
+	const size_t n = p->n;
+
+	if (solve_static(p, p->kmean, p->f, p->q_static) < 0) {
+		snprintf(err, GW_ERR_MAX, "the planar model's stiffness is singular");
+		return -EDOM;
+	}
+	for (int s = 0; s < 2; s++)
+		for (int j = 0; j < 2 * p->np; j++)
+			p->d_static[s][j] = vdot(&p->mesh[s][j], p->q_static);
+	stiffness_at(p, 0.0, p->k_now);
+	excitation(p);
+	if (solve_static(p, p->kmean, p->f_step, p->q) < 0)
+		return -EDOM;
+	memcpy(p->work, p->kmean, n * n * sizeof *p->work);
+	gw_newmark_keff(&p->nm, p->work, p->m_diag, p->c, p->work, n);
+	double *scratch = malloc(n * n * sizeof *scratch);
+
+	if (!scratch)
+		return -ENOMEM;
+	const int r = gw_newmark_invert(p->work, p->keff_inv, scratch, n);
+
+	free(scratch);
+	if (r < 0) {
+		snprintf(err, GW_ERR_MAX, "the planar model's effective stiffness is singular");
+		return r;
+	}
+	update_windows(p, 0.0);
+	sensors_now(p, 0.0, x, fw);
+	/* history before t = 0: the rig at rest in equilibrium, the housing deflected statically */
+	for (int i = 0; i < 2 * p->half; i++)
+		push_hist(p, x, fw);
+	for (size_t k = 0; k < p->n_sensors; k++) {
+		p->ly[k] = fw[k] / p->lk;
+		p->lv[k] = p->la[k] = 0;
+	}
+	return 0;
+}
+
+int gw_planar_new(const struct gw_config *cfg, const struct gw_planar_params *pp,
+		  const struct gw_planar_opts *o, struct gw_planar **out, char err[GW_ERR_MAX])
+{
+	const struct gw_gearbox *g = &cfg->gearbox;
+	struct gw_planar *p;
+	struct gw_kinematics kin;
+	int r;
+
+	*out = NULL;
+	if (g->n_planets > GW_PLANAR_MAX_PLANETS) {
+		snprintf(err, GW_ERR_MAX, "%.300s: the planar model takes at most %d planets", cfg->path,
+			 GW_PLANAR_MAX_PLANETS);
+		return -EINVAL;
+	}
+	if (cfg->n_sensors > GW_MAX_SENSORS)
+		return -EINVAL;
+	p = calloc(1, sizeof *p);
+	if (!p)
+		return -ENOMEM;
+	p->np = g->n_planets;
+	p->npb = 3u * (3u + (size_t)p->np);
+	p->n = 2 * p->npb;
+	const size_t n = p->n;
+
+	p->kc = calloc(n * n, sizeof(double));
+	p->kmean = calloc(n * n, sizeof(double));
+	p->c = calloc(n * n, sizeof(double));
+	p->keff_inv = calloc(n * n, sizeof(double));
+	p->work = calloc(n * n, sizeof(double));
+	if (!p->kc || !p->kmean || !p->c || !p->keff_inv || !p->work) {
+		snprintf(err, GW_ERR_MAX, "out of memory");
+		r = -ENOMEM;
+		goto fail;
+	}
+	if ((r = gw_planar_geometry(g, pp->centre_distance_mm, &p->geo, err)) < 0 ||
+	    (r = build_tvms(p, cfg, o, err)) < 0)
+		goto fail;
+	if (!isfinite(o->load_nm) || fabs(o->load_nm) > 1e6) {
+		snprintf(err, GW_ERR_MAX, "load %g N m is out of range [-1e6, 1e6]", o->load_nm);
+		r = -EINVAL;
+		goto fail;
+	}
+	names_and_masses(p, cfg, pp);
+	springs(p, cfg, pp);
+	p->f[dof(p, 0, B_RING, 2)] += o->load_nm / p->geo.rb_r;
+	memcpy(p->kmean, p->kc, n * n * sizeof(double));
+	for (int s = 0; s < 2; s++)
+		for (int j = 0; j < 2 * p->np; j++)
+			add_vspring(p->kmean, n, &p->mesh[s][j], p->k_mean[j >= p->np]);
+	for (size_t i = 0; i < n * n; i++)
+		p->c[i] = pp->rayleigh_beta_s * p->kmean[i];
+	for (size_t i = 0; i < n; i++)
+		p->c[i * n + i] += pp->rayleigh_alpha_per_s * p->m_diag[i];
+	if ((r = gw_csr_from_dense(p->c, n, &p->c_csr)) < 0 ||
+	    (r = choose_step(p, pp, o->rate_hz, err)) < 0 ||
+	    (r = gw_kin_compute(g, 1.0, &kin)) < 0)
+		goto fail;
+	p->carrier_per_input = kin.carrier_hz;
+	p->zr = g->zr;
+	p->profile = o->profile;
+	p->stage_phase = pp->stage_phase_cycles;
+	p->ramp = pp->mesh_ramp_cycles;
+	p->n_sensors = cfg->n_sensors;
+	for (size_t k = 0; k < cfg->n_sensors; k++)
+		p->sensor_angle[k] = cfg->sensor[k].angle_deg * M_PI / 180.0;
+	p->radius_ratio = pp->sensor_radius_mm * 1e-3 / p->geo.rb_r;
+	p->radial = pp->sensor_axis_radial;
+	p->kappa = pp->window_kappa;
+	p->floor_w = pp->window_floor;
+	memcpy(p->asym, pp->path_asymmetry, sizeof p->asym);
+	local_init(p, pp);
+	if ((r = build_initial(p, err)) < 0)
+		goto fail;
+	*out = p;
+	return 0;
+fail:
+	if (!err[0])
+		snprintf(err, GW_ERR_MAX, "cannot build the planar model: %s", strerror(-r));
+	gw_planar_free(p);
+	return r;
+}
+
+void gw_planar_free(struct gw_planar *p)
+{
+	if (!p)
+		return;
+	free(p->kc);
+	free(p->kmean);
+	free(p->c);
+	free(p->keff_inv);
+	free(p->work);
+	free(p);
+}
+
+static int one_step(struct gw_planar *p)
+{
+	const double t = (double)(p->step + 1) * p->nm.dt;
+	const double crev = carrier_revs(p, t);
+
+	stiffness_at(p, p->zr * crev, p->k_now);
+	excitation(p);
+	gw_newmark_step_csr(&p->nm, p->keff_inv, p->m_diag, &p->c_csr, p->f_step, p->q, p->v, p->a,
+			    p->n);
+	p->step++;
+	const double theta_c = 2.0 * M_PI * crev;
+	double x[GW_MAX_SENSORS], fw[GW_MAX_SENSORS];
+
+	if (p->step % WINDOW_EVERY == 0)
+		update_windows(p, theta_c);
+	sensors_now(p, theta_c, x, fw);
+	for (size_t k = 0; k < p->n_sensors; k++)
+		if (!isfinite(x[k]) || !isfinite(fw[k]))
+			return -ERANGE;
+	push_hist(p, x, fw);
+	return 0;
+}
+
+int gw_planar_run(struct gw_planar *p, double *accel, size_t frames)
+{
+	const int h = p->half, len = 2 * h, rn = p->ratio;
+
+	for (size_t f = 0; f < frames; f++, p->frame++) {
+		const uint64_t base = p->frame / (uint64_t)rn;
+		const int r = (int)(p->frame % (uint64_t)rn);
+
+		/* x[base + h] is needed: steps done so far give x[0 .. step] */
+		while (p->step < base + (uint64_t)h) {
+			const int e = one_step(p);
+
+			if (e < 0)
+				return e;
+		}
+		/* the loop stops at step == base + h: the history, oldest first from hpos, is
+		 * x[base - h + 1 .. base + h] */
+		const int start = p->hpos;
+
+		for (size_t k = 0; k < p->n_sensors; k++) {
+			const double *x = &p->hist[k][start], *fw = &p->hist_f[k][start];
+			const double *w = p->taps[r];
+			double y = 0, force = 0;
+
+			if (rn == 1) {
+				y = x[h - 1];
+				force = fw[h - 1];
+			} else {
+				for (int j = 0; j < len; j++) {
+					y += w[j] * x[j];
+					force += w[j] * fw[j];
+				}
+			}
+			accel[f * p->n_sensors + k] = y + local_step(p, k, force);
+		}
+	}
+	return 0;
+}
+
+size_t gw_planar_dof(const struct gw_planar *p)
+{
+	return p->n;
+}
+
+size_t gw_planar_sensors(const struct gw_planar *p)
+{
+	return p->n_sensors;
+}
+
+const char *gw_planar_dof_name(const struct gw_planar *p, size_t i)
+{
+	return i < p->n ? p->names[i] : "?";
+}
+
+double gw_planar_step_s(const struct gw_planar *p)
+{
+	return p->nm.dt;
+}
+
+int gw_planar_ratio(const struct gw_planar *p)
+{
+	return p->ratio;
+}
+
+double gw_planar_max_mode_hz(const struct gw_planar *p)
+{
+	return p->max_mode_hz;
+}
+
+double gw_planar_kept_mode_hz(const struct gw_planar *p)
+{
+	return p->kept_mode_hz;
+}
+
+size_t gw_planar_factorisations(const struct gw_planar *p)
+{
+	(void)p;
+	return 1; /* time-invariant: one effective matrix */
+}
+
+const struct gw_planar_geometry *gw_planar_geom(const struct gw_planar *p)
+{
+	return &p->geo;
+}
+
+const struct gw_tvms *gw_planar_tvms(const struct gw_planar *p)
+{
+	return &p->tvms;
+}
+
+void gw_planar_tvms_at(const struct gw_planar *p, double t_s, double *k)
+{
+	stiffness_at(p, p->zr * gw_profile_revs(p->profile, t_s, NULL) * p->carrier_per_input, k);
+}
+
+void gw_planar_state(const struct gw_planar *p, double *q, double *v, double *a)
+{
+	if (q)
+		memcpy(q, p->q, p->n * sizeof *q);
+	if (v)
+		memcpy(v, p->v, p->n * sizeof *v);
+	if (a)
+		memcpy(a, p->a, p->n * sizeof *a);
+}
+
+int gw_planar_set_state(struct gw_planar *p, const double *q, const double *v)
+{
+	const size_t n = p->n;
+
+	memcpy(p->q, q, n * sizeof *q);
+	memcpy(p->v, v, n * sizeof *v);
+	for (size_t i = 0; i < n; i++) {
+		double r = p->f_step[i];
+
+		for (size_t j = 0; j < n; j++)
+			r -= p->kmean[i * n + j] * q[j] + p->c[i * n + j] * v[j];
+		p->a[i] = r / p->m_diag[i];
+	}
+	return 0;
+}
+
+double gw_planar_energy(const struct gw_planar *p)
+{
+	const size_t n = p->n;
+	double e = 0;
+
+	for (size_t i = 0; i < n; i++) {
+		double kq = 0;
+
+		for (size_t j = 0; j < n; j++)
+			kq += p->kmean[i * n + j] * p->q[j];
+		e += 0.5 * p->m_diag[i] * p->v[i] * p->v[i] + 0.5 * p->q[i] * kq - p->f_step[i] * p->q[i];
+	}
+	return e;
+}
+
+void gw_planar_mesh_deflections(const struct gw_planar *p, const double *q, int stage,
+				double *d_sun, double *d_ring)
+{
+	for (int j = 0; j < p->np; j++) {
+		d_sun[j] = vdot(&p->mesh[stage][j], q);
+		d_ring[j] = vdot(&p->mesh[stage][p->np + j], q);
+	}
+}

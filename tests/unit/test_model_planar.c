@@ -1,0 +1,578 @@
+/* The planar model (model/planar.h): its parameter file, the one-centre-distance geometry by
+ * hand, rigid-body motions that strain nothing, modes of a reduced case against their closed
+ * form, the fitted modes against the rig's, energy conservation without damping, the
+ * acceleration's growth with speed, the one-flank spall's envelope lines, severity, and the
+ * time step's convergence. Steady spectra use 2800 samples per carrier revolution (8204 Hz
+ * at 890 rpm) so that gw_test_spectrum.h's order spectrum is exact. */
+#include <errno.h>
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+#include <cmocka.h>
+
+#include "conf/config.h"
+#include "gw_test_spectrum.h"
+#include "gw_test_tmp.h"
+#include "model.h"
+#include "planar.h"
+#include "profile.h"
+
+#define RPM 890.0
+#define FC (RPM / 60.0 * 16.0 / 81.0)   /* carrier, 2.930 Hz */
+#define PER_REV 2800
+#define SKIP_S 0.5
+
+static struct gw_config cfg;
+static struct gw_planar_params pp;
+
+static int setup(void **state)
+{
+	char err[GW_ERR_MAX];
+
+	(void)state;
+	if (gw_config_load("etc/gearwatch.conf", &cfg, err) < 0 ||
+	    gw_planar_params_for(cfg.path, NULL, &pp, err) < 0) {
+		fprintf(stderr, "%s\n", err);
+		return -1;
+	}
+	return 0;
+}
+
+static struct gw_model *make_full(const struct gw_config *c, const struct gw_planar_params *par,
+				  const char *spec, enum gw_condition cond, double sev,
+				  double rate, struct gw_profile **p)
+{
+	char err[GW_ERR_MAX];
+	struct gw_sim_opts o;
+	struct gw_model *m;
+
+	assert_int_equal(gw_profile_parse(spec, p, err), 0);
+	gw_sim_opts_default(&o);
+	o.profile = *p;
+	o.condition = cond;
+	o.spall_severity = o.crack_severity = sev;
+	o.rate_hz = rate;
+	o.model = GW_MODEL_PLANAR;
+	o.planar = par;
+	if (gw_model_new(c, &o, &m, err) < 0)
+		fail_msg("%s", err);
+	return m;
+}
+
+static size_t dof_of(const struct gw_model *m, const char *name)
+{
+	for (size_t i = 0; i < gw_model_dof(m); i++)
+		if (strcmp(gw_model_dof_name(m, i), name) == 0)
+			return i;
+	fail_msg("no DOF %s", name);
+	return 0;
+}
+
+/* Channel 0 (the first accelerometer) for n frames after skip frames, m/s^2 -> volts as
+ * written; callers compare ratios. */
+static double *channel0(struct gw_model *m, size_t skip, size_t n)
+{
+	const size_t nc = gw_model_channels(m);
+	float *buf = malloc((skip + n) * nc * sizeof *buf);
+	double *x = malloc(n * sizeof *x);
+
+	assert_non_null(buf);
+	assert_non_null(x);
+	assert_int_equal(gw_model_run(m, buf, skip + n), 0);
+	for (size_t i = 0; i < n; i++)
+		x[i] = buf[(skip + i) * nc];
+	free(buf);
+	return x;
+}
+
+static double rms(const double *x, size_t n)
+{
+	double s = 0, mean = 0;
+
+	for (size_t i = 0; i < n; i++)
+		mean += x[i] / (double)n;
+	for (size_t i = 0; i < n; i++)
+		s += (x[i] - mean) * (x[i] - mean);
+	return sqrt(s / (double)n);
+}
+
+static void test_params_file(void **state)
+{
+	struct gw_planar_params def, bad;
+	char err[GW_ERR_MAX], dir[4096], path[4096];
+
+	(void)state;
+	/* the shipped file holds the built-in values, key for key */
+	gw_planar_params_default(&def);
+	assert_string_equal(pp.path, "etc/model-planar.conf");
+	struct gw_planar_params shipped = pp;
+
+	memset(shipped.path, 0, sizeof shipped.path);
+	assert_memory_equal(&def, &shipped, sizeof def);
+
+	assert_int_equal(gw_test_tmpdir(dir, sizeof dir, "planar"), 0);
+	gw_test_path(dir, "planar.conf", path, sizeof path);
+	FILE *f = fopen(path, "w");
+
+	assert_non_null(f);
+	fputs("; comment\n[planar]\nk_sun_bearing_n_per_m = 2e8\nk_ring_test_n_per_m = 1e3\n", f);
+	fclose(f);
+	gw_planar_params_default(&bad);
+	assert_int_equal(gw_planar_params_load(path, &bad, err), -EINVAL);
+	assert_non_null(strstr(err, "planar.conf:4: k_ring_test_n_per_m: expected a number in"));
+	assert_true(bad.k_sun_bearing == 2e8);
+	f = fopen(path, "w");
+	fputs("[planar]\nsensor_axis = radial\npath_asymmetry = 0.1, -0.1\nbogus = 1\n", f);
+	fclose(f);
+	assert_int_equal(gw_planar_params_load(path, &bad, err), -EINVAL);
+	assert_non_null(strstr(err, "planar.conf:4: unknown key 'bogus'"));
+	assert_int_equal(bad.sensor_axis_radial, 1);
+	assert_true(bad.path_asymmetry[0] == 0.1 && bad.path_asymmetry[1] == -0.1 &&
+		    bad.path_asymmetry[2] == 0);
+	remove(path);
+}
+
+/* One centre distance for both meshes: a = (84.0 + 86.1) / 2 = 85.05 mm; base radii
+ * 2.1 cos 25 deg x 16 / 24 / 65 = 30.4519 / 45.6779 / 123.7110 mm; cos alpha_s =
+ * 76.1299 / 85.05 (26.4763 deg), cos alpha_r = 78.0331 / 85.05 (23.4372 deg). */
+static void test_geometry(void **state)
+{
+	struct gw_planar_geometry g;
+	char err[GW_ERR_MAX];
+
+	(void)state;
+	assert_int_equal(gw_planar_geometry(&cfg.gearbox, 0, &g, err), 0);
+	assert_true(fabs(g.a_m - 85.05e-3) < 1e-9);
+	assert_true(fabs(g.rb_s - 30.4519e-3) < 1e-7 && fabs(g.rb_r - 123.7110e-3) < 1e-7);
+	assert_true(fabs(g.alpha_s * 180 / M_PI - 26.4763) < 1e-4);
+	assert_true(fabs(g.alpha_r * 180 / M_PI - 23.4372) < 1e-4);
+	/* inv a' = inv a + 2 tan a (x1 + x2) / (z1 + z2) gives the shifts back */
+	struct gw_gearbox shifted = cfg.gearbox;
+	struct gw_contact c;
+
+	shifted.shift_sun = g.shift_sun;
+	shifted.shift_planet = 0;
+	shifted.shift_ring = g.shift_ring;
+	assert_int_equal(gw_kin_contact_ratios(&shifted, &c), 0);
+	assert_true(fabs(c.centre_sp_mm - 85.05) < 1e-6 && fabs(c.centre_rp_mm - 85.05) < 1e-6);
+	assert_true(fabs(c.sun_planet - g.eps_sp) < 1e-9 && fabs(c.ring_planet - g.eps_rp) < 1e-9);
+	assert_true(g.eps_sp > 1.2 && g.eps_sp < 1.5 && g.eps_rp > 1.5 && g.eps_rp < 1.9);
+	/* the pitch point inside each contact; the ring mesh half a tooth off for even Zp
+	 * (Parker & Lin 2004), give or take the tooth-thickness and engagement offsets */
+	assert_true(g.pitch_sp > 0 && g.pitch_sp < g.eps_sp && g.pitch_rp > 0 && g.pitch_rp < g.eps_rp);
+	assert_true(g.ring_sun_phase >= 0 && g.ring_sun_phase < 1);
+	/* a centre distance the base circles cannot reach */
+	assert_int_equal(gw_planar_geometry(&cfg.gearbox, 70, &g, err), -EINVAL);
+	assert_non_null(strstr(err, "centre distance 70.000 mm"));
+}
+
+/* A rigid rotation of a stage (u = r theta of every body, planet centres moving tangentially
+ * with the carrier) and a rigid translation strain no mesh: the operating pressure angles. */
+static void test_rigid_body(void **state)
+{
+	struct gw_profile *p;
+	struct gw_model *m = make_full(&cfg, &pp, "steady:0", GW_COND_HEALTHY, 0, 51200, &p);
+	const struct gw_planar_geometry *g = gw_planar_geom(gw_model_planar(m));
+	double q[GW_MODEL_MAX_DOF] = { 0 }, ds[3], dr[3];
+	const double th = 1e-3, x = 1e-5;
+
+	(void)state;
+	q[dof_of(m, "test.carrier.u")] = g->a_m * th;
+	q[dof_of(m, "test.ring.u")] = g->rb_r * th;
+	q[dof_of(m, "test.sun.u")] = g->rb_s * th;
+	for (int n = 0; n < 3; n++) {
+		char name[32];
+
+		snprintf(name, sizeof name, "test.planet%d.eta", n + 1);
+		q[dof_of(m, name)] = g->a_m * th;
+		snprintf(name, sizeof name, "test.planet%d.u", n + 1);
+		q[dof_of(m, name)] = g->rb_p * th;
+	}
+	gw_model_mesh_deflections(m, q, 0, ds, dr);
+	for (int n = 0; n < 3; n++)
+		assert_true(fabs(ds[n]) < 1e-18 && fabs(dr[n]) < 1e-18);
+	memset(q, 0, sizeof q);
+	for (const char *const *b = (const char *const[]){ "carrier", "ring", "sun", NULL }; *b; b++) {
+		char name[32];
+
+		snprintf(name, sizeof name, "reaction.%s.x", *b);
+		q[dof_of(m, name)] = x;
+	}
+	for (int n = 0; n < 3; n++) {
+		char name[32];
+		const double psi = 2 * M_PI * n / 3;
+
+		snprintf(name, sizeof name, "reaction.planet%d.zeta", n + 1);
+		q[dof_of(m, name)] = x * cos(psi);
+		snprintf(name, sizeof name, "reaction.planet%d.eta", n + 1);
+		q[dof_of(m, name)] = -x * sin(psi);
+	}
+	gw_model_mesh_deflections(m, q, 1, ds, dr);
+	for (int n = 0; n < 3; n++)
+		assert_true(fabs(ds[n]) < 1e-20 && fabs(dr[n]) < 1e-20);
+	/* the static load: 600 N m through the three ring meshes, F = T / (N rb_r) each at the
+	 * mean stiffness, F / k_mean; the torque balance of each planet gives the sun meshes the
+	 * same force */
+	gw_model_static(m, q);
+	gw_model_mesh_deflections(m, q, 0, ds, dr);
+	const double f = 600.0 / (3 * g->rb_r);
+	const double k_r = gw_tvms_mean(gw_planar_tvms(gw_model_planar(m)), 1);
+
+	for (int n = 0; n < 3; n++)
+		assert_true(fabs(dr[n] * k_r - f) < 1e-6 * f);
+	gw_model_free(m);
+	gw_profile_free(p);
+}
+
+static bool has_pair(const double *hz, size_t n, double f)
+{
+	int found = 0;
+
+	for (size_t i = 0; i < n; i++)
+		found += fabs(hz[i] - f) < 1e-6 * f;
+	return found >= 2;
+}
+
+/* Meshes released (1 N/m): every body on its own supports. Test ring with the arm's mass on
+ * k_ring_test, the sun on its bearing: sqrt(k / m) / 2 pi, twice (x and y). The carrier with
+ * the three planets on their bearings, both stages in phase (hub unstrained) and in
+ * opposition (hub twice), from the 2 x 2 problem
+ *   [m_c 0; 0 N m_p] w^2 = [k_c + N k_p (+ 2 k_h), -N k_p; -N k_p, N k_p]. */
+static void test_modes_closed_form(void **state)
+{
+	struct gw_config c = cfg;
+	struct gw_profile *p;
+
+	(void)state;
+	c.model.k_sp_min_n_per_m = c.model.k_sp_max_n_per_m = 1;
+	c.model.k_rp_min_n_per_m = c.model.k_rp_max_n_per_m = 1;
+	struct gw_model *m = make_full(&c, &pp, "steady:0", GW_COND_HEALTHY, 0, 51200, &p);
+	double hz[GW_MODEL_MAX_DOF];
+	const size_t n = gw_model_dof(m);
+
+	assert_int_equal(n, 36);
+	assert_int_equal(gw_model_modes(m, hz, NULL), 0);
+	for (size_t i = 1; i < n; i++)
+		assert_true(hz[i] >= hz[i - 1]);
+	assert_true(has_pair(hz, n, sqrt(pp.k_ring_test / (pp.ring_mass_kg + pp.arm_mass_kg)) / (2 * M_PI)));
+	assert_true(has_pair(hz, n, sqrt(pp.k_ring_reaction / pp.ring_mass_kg) / (2 * M_PI)));
+	assert_true(has_pair(hz, n, sqrt(pp.k_sun_bearing / pp.sun_mass_kg) / (2 * M_PI)));
+	for (int hub = 0; hub < 2; hub++) {
+		const double mc = pp.carrier_mass_kg, mp = 3 * cfg.model.planet_mass_kg;
+		const double kp = 3 * pp.k_planet_bearing, k11 = pp.k_carrier_bearing + kp +
+			2 * hub * pp.k_hub_radial;
+		/* det([k11 - mc w2, -kp; -kp, kp - mp w2]) = 0 */
+		const double a = mc * mp, b = -(k11 * mp + kp * mc), cc = k11 * kp - kp * kp;
+		const double disc = sqrt(b * b - 4 * a * cc);
+
+		assert_true(has_pair(hz, n, sqrt((-b - disc) / (2 * a)) / (2 * M_PI)));
+		assert_true(has_pair(hz, n, sqrt((-b + disc) / (2 * a)) / (2 * M_PI)));
+	}
+	gw_model_free(m);
+	gw_profile_free(p);
+}
+
+/* The identified model: every measured frequency of seed Table 3 within 3 % of a mode. */
+static void test_modes_fitted(void **state)
+{
+	struct gw_profile *p;
+	struct gw_model *m = make_full(&cfg, &pp, "steady:0", GW_COND_HEALTHY, 0, 51200, &p);
+	double hz[GW_MODEL_MAX_DOF];
+	const double meas[5] = { 352, 364, 386, 406, 413 };
+
+	(void)state;
+	assert_int_equal(gw_model_modes(m, hz, NULL), 0);
+	for (int i = 0; i < 5; i++) {
+		double best = INFINITY;
+
+		for (size_t j = 0; j < gw_model_dof(m); j++)
+			best = fmin(best, fabs(hz[j] - meas[i]) / meas[i]);
+		assert_true(best < 0.03);
+	}
+	/* no mode near zero: the coupling holds the loop, the supports every translation */
+	assert_true(hz[0] > 50);
+	gw_model_free(m);
+	gw_profile_free(p);
+}
+
+/* No damping, frozen mesh stiffness (steady:0): from a displaced, moving start the total
+ * energy 1/2 v'Mv + 1/2 q'Kq - f'q stays constant (average acceleration conserves it). */
+static void test_energy_balance(void **state)
+{
+	struct gw_planar_params und = pp;
+	struct gw_profile *p;
+
+	(void)state;
+	und.rayleigh_alpha_per_s = und.rayleigh_beta_s = 0;
+	struct gw_model *m = make_full(&cfg, &und, "steady:0", GW_COND_HEALTHY, 0, 51200, &p);
+	struct gw_planar *pl = gw_model_planar(m);
+	double q[GW_MODEL_MAX_DOF], v[GW_MODEL_MAX_DOF] = { 0 };
+	float buf[4096 * 8];
+
+	gw_model_state(m, q, NULL, NULL);
+	const double e_static = gw_planar_energy(pl);
+
+	q[dof_of(m, "test.ring.x")] += 1e-5;
+	q[dof_of(m, "test.sun.u")] += 2e-6;
+	v[dof_of(m, "reaction.planet2.zeta")] = 1e-3;
+	gw_planar_set_state(pl, q, v);
+	const double e0 = gw_planar_energy(pl);
+
+	assert_true(e0 - e_static > 1e-4);
+	assert_true(gw_model_channels(m) <= 8);
+	for (int i = 0; i < 10; i++) {
+		assert_int_equal(gw_model_run(m, buf, 4096), 0);
+		assert_true(fabs(gw_planar_energy(pl) - e0) < 1e-9 * (e0 - e_static));
+	}
+	gw_model_free(m);
+	gw_profile_free(p);
+	/* with damping the same start loses energy */
+	m = make_full(&cfg, &pp, "steady:0", GW_COND_HEALTHY, 0, 51200, &p);
+	pl = gw_model_planar(m);
+	gw_planar_set_state(pl, q, v);
+	double last = gw_planar_energy(pl);
+
+	for (int i = 0; i < 5; i++) {
+		assert_int_equal(gw_model_run(m, buf, 4096), 0);
+		assert_true(gw_planar_energy(pl) < last);
+		last = gw_planar_energy(pl);
+	}
+	gw_model_free(m);
+	gw_profile_free(p);
+}
+
+static double rms_at(double rpm, double seconds)
+{
+	char spec[32];
+	struct gw_profile *p;
+
+	snprintf(spec, sizeof spec, "steady:%g", rpm);
+	struct gw_model *m = make_full(&cfg, &pp, spec, GW_COND_HEALTHY, 0, 51200, &p);
+	const size_t n = (size_t)(seconds * 51200);
+	double *x = channel0(m, (size_t)(SKIP_S * 51200), n);
+	const double r = rms(x, n);
+
+	free(x);
+	gw_model_free(m);
+	gw_profile_free(p);
+	return r;
+}
+
+/* An acceleration: quasi-static force changes give none, so the level grows with speed,
+ * about as speed^2 below the first resonance ((890/300)^2 = +18.9 dB): the issue's bounds
+ * +12..+30 dB, and 60 rpm at least 30 dB below 890. Whole carrier revolutions at each speed. */
+static void test_speed_squared(void **state)
+{
+	(void)state;
+	const double r890 = rms_at(890, 4 * 60.0 / 890 * 81 / 16);
+	const double r300 = rms_at(300, 2 * 60.0 / 300 * 81 / 16);
+	const double r60 = rms_at(60, 1 * 60.0 / 60 * 81 / 16);
+	const double d300 = 20 * log10(r890 / r300), d60 = 20 * log10(r890 / r60);
+
+	print_message("planar RMS: 890 rpm %.4g, 300 %.4g (%.1f dB), 60 %.4g (%.1f dB)\n", r890,
+		      r300, d300, r60, d60);
+	assert_true(d300 > 12 && d300 < 30);
+	assert_true(d60 > 30);
+}
+
+/* Order spectrum of x^2 (the signal's energy envelope) over 24 carrier revolutions. */
+static void envelope_lines(enum gw_condition c, double sev, enum gw_spall_flank flank,
+			   double *one, double *two, double *comb)
+{
+	char err[GW_ERR_MAX];
+	struct gw_profile *p;
+	struct gw_sim_opts o;
+	struct gw_model *m;
+	const double rate = PER_REV * FC, revs = 24;
+
+	assert_int_equal(gw_profile_parse("steady:890", &p, err), 0);
+	gw_sim_opts_default(&o);
+	o.profile = p;
+	o.condition = c;
+	o.spall_severity = sev;
+	o.rate_hz = rate;
+	o.model = GW_MODEL_PLANAR;
+	o.planar = &pp;
+	o.spall_flank = flank;
+	if (gw_model_new(&cfg, &o, &m, err) < 0)
+		fail_msg("%s", err);
+	const size_t n = (size_t)(revs * PER_REV);
+	double *x = channel0(m, (size_t)(SKIP_S * rate), n);
+	struct gw_order_spectrum s = { 0 };
+
+	if (comb) {
+		double mx;
+
+		assert_int_equal(gw_order_spectrum_compute(x, n, revs, &s), 0);
+		gw_test_comb_level(&s, GW_TEST_COMB_PLANET, 40, 210, 1.0, &mx, comb);
+		gw_order_spectrum_free(&s);
+	}
+	for (size_t i = 0; i < n; i++)
+		x[i] *= x[i];
+	assert_int_equal(gw_order_spectrum_compute(x, n, revs, &s), 0);
+	*one = gw_order_amp(&s, 65.0 / 24);
+	*two = gw_order_amp(&s, 2 * 65.0 / 24);
+	gw_order_spectrum_free(&s);
+	free(x);
+	gw_model_free(m);
+	gw_profile_free(p);
+}
+
+/* One flank (the ring side, the default): one impact per planet revolution relative to the
+ * carrier, the envelope line at f_m / Zp (2.708 carrier orders) above 2 f_m / Zp. Both
+ * flanks: the two contacts of the tooth, and 2 f_m / Zp rises relative to f_m / Zp. */
+static void test_spall_one_flank(void **state)
+{
+	double h1, h2, r1, r2, b1, b2, s1, s2;
+
+	(void)state;
+	envelope_lines(GW_COND_HEALTHY, 0, GW_FLANK_DEFAULT, &h1, &h2, NULL);
+	envelope_lines(GW_COND_SPALL, 1, GW_FLANK_DEFAULT, &r1, &r2, NULL);
+	envelope_lines(GW_COND_SPALL, 1, GW_FLANK_SUN, &s1, &s2, NULL);
+	envelope_lines(GW_COND_SPALL, 1, GW_FLANK_BOTH, &b1, &b2, NULL);
+	print_message("envelope f_m/Zp, 2 f_m/Zp: healthy %.3g %.3g ring %.3g %.3g sun %.3g %.3g "
+		      "both %.3g %.3g\n", h1, h2, r1, r2, s1, s2, b1, b2);
+	assert_true(r1 > 100 * h1);
+	assert_true(r1 > r2);
+	assert_true(s1 > s2);
+	assert_true(b2 / b1 > r2 / r1);
+}
+
+/* Severity scales the spall's size: the planet fault comb around the first three mesh
+ * harmonics (its family-only lines, 40-210 carrier orders) rises with every step 0.05 -> 2. */
+static void test_severity_monotonic(void **state)
+{
+	const double sev[] = { 0.05, 0.25, 0.5, 1, 2 };
+	double last = -400;
+
+	(void)state;
+	for (size_t i = 0; i < sizeof sev / sizeof sev[0]; i++) {
+		double one, two, comb;
+
+		envelope_lines(GW_COND_SPALL, sev[i], GW_FLANK_DEFAULT, &one, &two, &comb);
+		print_message("severity %.2f: planet comb %.1f dB, envelope f_m/Zp %.4g\n", sev[i],
+			      comb, one);
+		assert_true(comb > last);
+		last = comb;
+	}
+	/* the TVMS: a quarter of the face lost at 0.25, over a quarter of the extent */
+	struct gw_profile *p;
+	struct gw_model *m = make_full(&cfg, &pp, "steady:0", GW_COND_SPALL, 0.25, 51200, &p);
+	const struct gw_tvms *t = gw_planar_tvms(gw_model_planar(m));
+	struct gw_model *m1 = make_full(&cfg, &pp, "steady:0", GW_COND_SPALL, 1, 51200, &p);
+	const struct gw_tvms *t1 = gw_planar_tvms(gw_model_planar(m1));
+
+	assert_true(fabs(t->spall_loss - 0.25) < 1e-12 && t1->spall_loss == 1.0);
+	assert_true(t1->ring_spall_end - t1->ring_spall_start >
+		    3.5 * (t->ring_spall_end - t->ring_spall_start));
+	assert_true(t1->spall_meshes == 2u);
+	gw_model_free(m);
+	gw_model_free(m1);
+	gw_profile_free(p);
+}
+
+/* x low-passed at fc (FFT, bins above zeroed): the band of the kept modes. */
+static void low_pass(double *x, size_t n, double rate, double fc)
+{
+	fftw_complex *X = fftw_alloc_complex(n / 2 + 1);
+	fftw_plan f = fftw_plan_dft_r2c_1d((int)n, x, X, FFTW_ESTIMATE);
+
+	fftw_execute(f);
+	fftw_destroy_plan(f);
+	for (size_t k = 0; k <= n / 2; k++)
+		if ((double)k * rate / (double)n > fc)
+			X[k] = 0;
+	fftw_plan b = fftw_plan_dft_c2r_1d((int)n, X, x, FFTW_ESTIMATE);
+
+	fftw_execute(b);
+	fftw_destroy_plan(b);
+	fftw_free(X);
+	for (size_t i = 0; i < n; i++)
+		x[i] /= (double)n;
+}
+
+/* The step chosen from the highest kept mode against halved and quartered steps (more steps
+ * per period): the same output at 51.2 kHz in the kept modes' band (below 1 kHz) within a
+ * few percent, the error falling with the step. */
+static void test_step_convergence(void **state)
+{
+	const double steps[3] = { 0, 32, 64 };
+	double *x[3];
+	const size_t skip = (size_t)(SKIP_S * 51200), n = 51200;
+	int ratio[3];
+
+	(void)state;
+	for (int i = 0; i < 3; i++) {
+		struct gw_planar_params q = pp;
+		struct gw_profile *p;
+
+		if (steps[i] > 0)
+			q.steps_per_mode_period = steps[i];
+		struct gw_model *m = make_full(&cfg, &q, "steady:890", GW_COND_HEALTHY, 0, 51200, &p);
+
+		ratio[i] = gw_planar_ratio(gw_model_planar(m));
+		x[i] = channel0(m, skip, n);
+		gw_model_free(m);
+		gw_profile_free(p);
+	}
+	assert_true(ratio[0] > ratio[1] && ratio[1] > ratio[2]);
+	for (int i = 0; i < 3; i++)
+		low_pass(x[i], n, 51200, 1000);
+	double d[2] = { 0, 0 };
+	const double ref = rms(x[2], n);
+
+	for (int i = 0; i < 2; i++) {
+		double s = 0;
+
+		for (size_t k = 0; k < n; k++)
+			s += (x[i][k] - x[2][k]) * (x[i][k] - x[2][k]);
+		d[i] = sqrt(s / (double)n) / ref;
+	}
+	print_message("step convergence: outputs per step %d %d %d, rel. rms difference %.4f %.4f\n",
+		      ratio[0], ratio[1], ratio[2], d[0], d[1]);
+	assert_true(d[0] < 0.1);
+	assert_true(d[1] < d[0]);
+	for (int i = 0; i < 3; i++)
+		free(x[i]);
+}
+
+static void test_rejects(void **state)
+{
+	char err[GW_ERR_MAX];
+	struct gw_profile *p;
+	struct gw_sim_opts o;
+	struct gw_model *m;
+
+	(void)state;
+	assert_int_equal(gw_profile_parse("steady:890", &p, err), 0);
+	gw_sim_opts_default(&o);
+	o.profile = p;
+	o.model = GW_MODEL_PLANAR;
+	o.rate_hz = 1000; /* below the kept modes' step */
+	assert_int_equal(gw_model_new(&cfg, &o, &m, err), -EINVAL);
+	assert_non_null(strstr(err, "rate 1000 Hz too low"));
+	gw_profile_free(p);
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test(test_params_file),
+		cmocka_unit_test(test_geometry),
+		cmocka_unit_test(test_rigid_body),
+		cmocka_unit_test(test_modes_closed_form),
+		cmocka_unit_test(test_modes_fitted),
+		cmocka_unit_test(test_energy_balance),
+		cmocka_unit_test(test_speed_squared),
+		cmocka_unit_test(test_spall_one_flank),
+		cmocka_unit_test(test_severity_monotonic),
+		cmocka_unit_test(test_step_convergence),
+		cmocka_unit_test(test_rejects),
+	};
+
+	return cmocka_run_group_tests(tests, setup, NULL);
+}
