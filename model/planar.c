@@ -27,7 +27,7 @@ void gw_planar_params_default(struct gw_planar_params *p)
 		.k_ring_test = 5.4e7, .k_ring_reaction = 2.5e7, .k_hub_radial = 1e9,
 		.rayleigh_alpha_per_s = 30, .rayleigh_beta_s = 3e-6,
 		.centre_distance_mm = 0, .stage_phase_cycles = 0, .mesh_ramp_cycles = 0.1,
-		.steps_per_mode_period = 16, .max_kept_mode_hz = 1000, .resample_half_taps = 12,
+		.steps_per_mode_period = 40, .max_kept_mode_hz = 1000, .resample_half_taps = 12,
 		.sensor_axis_radial = 0, .sensor_radius_mm = 165,
 		.window_kappa = 3, .window_floor = 0.05,
 		.path_asymmetry = { 0.03, -0.02, 0.0 },
@@ -315,6 +315,7 @@ struct gw_planar {
 	struct gw_tvms tvms;
 	struct gw_planar_geometry geo;
 	double ramp;                         /* engagement ramp, mesh cycles */
+	double crev_half;                    /* carrier revolutions half a step after the last */
 	double stage_phase;
 	struct gw_newmark nm;
 	double carrier_per_input;
@@ -390,17 +391,32 @@ static inline double fast_floor(double x)
 	return t > x ? t - 1.0 : t;
 }
 
-/* A window [a, b) of a periodic count x (period T) with linear edges w wide: 0..1. */
-static inline double soft_window(double x, double a, double b, double w, double period)
+/* The integral of the unit ramp clamp(s, 0, 1) from -inf, s = (u - a) / w + 1/2, over u. */
+static inline double ramp_integral(double u, double a, double w)
 {
-	double y = x - period * fast_floor(x / period), s = 0;
+	const double s = (u - a) / w + 0.5;
+
+	return w * (s <= 0 ? 0.0 : s < 1 ? 0.5 * s * s : s - 0.5);
+}
+
+/* A window [a, b) of a periodic count (period T) with linear edges w wide (0..1), averaged
+ * over the counts [x, x + dx) one step covers: a box filter in front of the step's sampling,
+ * so that the edges do not alias into the band as point samples would. */
+static inline double soft_window(double x, double dx, double a, double b, double w,
+				 double period)
+{
+	const double y = x - period * fast_floor(x / period);
+	double s = 0;
 
 	for (int m = -1; m <= 1; m++) {
 		const double u = y - m * period;
-		const double ra = fmin(1.0, fmax(0.0, (u - a) / w + 0.5));
-		const double rb = fmin(1.0, fmax(0.0, (u - b) / w + 0.5));
 
-		s += ra - rb;
+		if (dx > 1e-9) {
+			s += (ramp_integral(u + dx, a, w) - ramp_integral(u, a, w) -
+			      ramp_integral(u + dx, b, w) + ramp_integral(u, b, w)) / dx;
+		} else {
+			s += fmin(1.0, fmax(0.0, (u - a) / w + 0.5)) - fmin(1.0, fmax(0.0, (u - b) / w + 0.5));
+		}
 	}
 	return s;
 }
@@ -409,7 +425,7 @@ static inline double soft_window(double x, double a, double b, double w, double 
  * and defect windows, each edge a linear ramp `ramp` cycles long (the engagement of a real
  * tooth pair is gradual: tip relief, and the contact's own width); [0, 2N) the test stage,
  * [2N, 4N) the reaction stage (shifted, no defect). */
-static void stiffness_at(const struct gw_planar *p, double phi, double *k)
+static void stiffness_at(const struct gw_planar *p, double phi, double dphi, double *k)
 {
 	const struct gw_tvms *t = &p->tvms;
 	const int np = p->np;
@@ -420,8 +436,8 @@ static void stiffness_at(const struct gw_planar *p, double phi, double *k)
 
 		for (int j = 0; j < np; j++) {
 			const double cs = ph - t->sun_offset[j], cr = ph + t->ring_offset[j] + t->ring_phase;
-			const double ds = soft_window(cs, 0.0, t->eps_sp - 1.0, w, 1.0);
-			const double dr = soft_window(cr, 0.0, t->eps_rp - 1.0, w, 1.0);
+			const double ds = soft_window(cs, dphi, 0.0, t->eps_sp - 1.0, w, 1.0);
+			const double dr = soft_window(cr, dphi, 0.0, t->eps_rp - 1.0, w, 1.0);
 			double ks = t->k_sp_min + ds * (t->k_sp_max - t->k_sp_min);
 			double kr = t->k_rp_min + dr * (t->k_rp_max - t->k_rp_min);
 
@@ -431,13 +447,13 @@ static void stiffness_at(const struct gw_planar *p, double phi, double *k)
 				double ls = 0, lr = 0;
 
 				if (t->crack_loss > 0)
-					ls += t->crack_loss * soft_window(cs, 0.0, t->eps_sp, w, t->zs);
+					ls += t->crack_loss * soft_window(cs, dphi, 0.0, t->eps_sp, w, t->zs);
 				if (j == 0 && t->spall_loss > 0) {
 					if (t->spall_meshes & 1u)
-						ls += t->spall_loss * soft_window(cs, t->spall_start, t->spall_end,
+						ls += t->spall_loss * soft_window(cs, dphi, t->spall_start, t->spall_end,
 										  w, t->zp);
 					if (t->spall_meshes & 2u)
-						lr += t->spall_loss * soft_window(cr - 0.5 * t->zp, t->ring_spall_start,
+						lr += t->spall_loss * soft_window(cr - 0.5 * t->zp, dphi, t->ring_spall_start,
 										  t->ring_spall_end, w, t->zp);
 				}
 				ks -= pair_s * fmin(1.0, ls);
@@ -799,7 +815,7 @@ static int build_initial(struct gw_planar *p, char err[GW_ERR_MAX])
 	for (int s = 0; s < 2; s++)
 		for (int j = 0; j < 2 * p->np; j++)
 			p->d_static[s][j] = vdot(&p->mesh[s][j], p->q_static);
-	stiffness_at(p, 0.0, p->k_now);
+	stiffness_at(p, 0.0, 0.0, p->k_now);
 	excitation(p);
 	if (solve_static(p, p->kmean, p->f_step, p->q) < 0)
 		return -EDOM;
@@ -816,6 +832,7 @@ static int build_initial(struct gw_planar *p, char err[GW_ERR_MAX])
 		snprintf(err, GW_ERR_MAX, "the planar model's effective stiffness is singular");
 		return r;
 	}
+	p->crev_half = carrier_revs(p, 0.5 * p->nm.dt);
 	update_windows(p, 0.0);
 	sensors_now(p, 0.0, x, fw);
 	/* history before t = 0: the rig at rest in equilibrium, the housing deflected statically */
@@ -925,9 +942,12 @@ void gw_planar_free(struct gw_planar *p)
 static int one_step(struct gw_planar *p)
 {
 	const double t = (double)(p->step + 1) * p->nm.dt;
-	const double crev = carrier_revs(p, t);
+	/* the step's stiffness: the mean over [t - dt / 2, t + dt / 2) */
+	const double c0 = p->crev_half, c1 = carrier_revs(p, t + 0.5 * p->nm.dt);
+	const double crev = 0.5 * (c0 + c1);
 
-	stiffness_at(p, p->zr * crev, p->k_now);
+	p->crev_half = c1;
+	stiffness_at(p, p->zr * c0, p->zr * (c1 - c0), p->k_now);
 	excitation(p);
 	gw_newmark_step_csr(&p->nm, p->keff_inv, p->m_diag, &p->c_csr, p->f_step, p->q, p->v, p->a,
 			    p->n);
@@ -1037,7 +1057,7 @@ const struct gw_tvms *gw_planar_tvms(const struct gw_planar *p)
 
 void gw_planar_tvms_at(const struct gw_planar *p, double t_s, double *k)
 {
-	stiffness_at(p, p->zr * gw_profile_revs(p->profile, t_s, NULL) * p->carrier_per_input, k);
+	stiffness_at(p, p->zr * gw_profile_revs(p->profile, t_s, NULL) * p->carrier_per_input, 0.0, k);
 }
 
 void gw_planar_state(const struct gw_planar *p, double *q, double *v, double *a)

@@ -2,7 +2,7 @@
  * hand, rigid-body motions that strain nothing, modes of a reduced case against their closed
  * form, the fitted modes against the rig's, energy conservation without damping, the
  * acceleration's growth with speed, the one-flank spall's envelope lines, severity, and the
- * time step's convergence. Steady spectra use 2800 samples per carrier revolution (8204 Hz
+ * time step's convergence. Steady spectra use 5600 samples per carrier revolution (16408 Hz
  * at 890 rpm) so that gw_test_spectrum.h's order spectrum is exact. */
 #include <errno.h>
 #include <math.h>
@@ -23,7 +23,7 @@
 
 #define RPM 890.0
 #define FC (RPM / 60.0 * 16.0 / 81.0)   /* carrier, 2.930 Hz */
-#define PER_REV 2800
+#define PER_REV 5600
 #define SKIP_S 0.5
 
 static struct gw_config cfg;
@@ -500,9 +500,9 @@ static void low_pass(double *x, size_t n, double rate, double fc)
  * few percent, the error falling with the step. */
 static void test_step_convergence(void **state)
 {
-	const double steps[3] = { 0, 32, 64 };
+	const double rate = 102400, steps[3] = { 0, 2, 4 }; /* the default, x2, x4 */
 	double *x[3];
-	const size_t skip = (size_t)(SKIP_S * 51200), n = 51200;
+	const size_t skip = (size_t)(SKIP_S * rate), n = (size_t)rate;
 	int ratio[3];
 
 	(void)state;
@@ -511,8 +511,8 @@ static void test_step_convergence(void **state)
 		struct gw_profile *p;
 
 		if (steps[i] > 0)
-			q.steps_per_mode_period = steps[i];
-		struct gw_model *m = make_full(&cfg, &q, "steady:890", GW_COND_HEALTHY, 0, 51200, &p);
+			q.steps_per_mode_period = pp.steps_per_mode_period * steps[i];
+		struct gw_model *m = make_full(&cfg, &q, "steady:890", GW_COND_HEALTHY, 0, rate, &p);
 
 		ratio[i] = gw_planar_ratio(gw_model_planar(m));
 		x[i] = channel0(m, skip, n);
@@ -521,7 +521,7 @@ static void test_step_convergence(void **state)
 	}
 	assert_true(ratio[0] > ratio[1] && ratio[1] > ratio[2]);
 	for (int i = 0; i < 3; i++)
-		low_pass(x[i], n, 51200, 1000);
+		low_pass(x[i], n, rate, 1000);
 	double d[2] = { 0, 0 };
 	const double ref = rms(x[2], n);
 
@@ -534,8 +534,8 @@ static void test_step_convergence(void **state)
 	}
 	print_message("step convergence: outputs per step %d %d %d, rel. rms difference %.4f %.4f\n",
 		      ratio[0], ratio[1], ratio[2], d[0], d[1]);
-	assert_true(d[0] < 0.1);
-	assert_true(d[1] < d[0]);
+	assert_true(d[0] < 0.15);
+	assert_true(d[1] < d[0] / 2);
 	for (int i = 0; i < 3; i++)
 		free(x[i]);
 }
