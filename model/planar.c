@@ -27,7 +27,7 @@ void gw_planar_params_default(struct gw_planar_params *p)
 		.k_ring_test = 5.4e7, .k_ring_reaction = 2.5e7, .k_hub_radial = 1e9,
 		.rayleigh_alpha_per_s = 30, .rayleigh_beta_s = 3e-6,
 		.centre_distance_mm = 0, .stage_phase_cycles = 0, .mesh_ramp_cycles = 0.1,
-		.steps_per_mode_period = 40, .max_kept_mode_hz = 1000, .resample_half_taps = 12,
+		.steps_per_mode_period = 4, .max_kept_mode_hz = 3200, .resample_half_taps = 8,
 		.sensor_axis_radial = 0, .sensor_radius_mm = 165,
 		.window_kappa = 3, .window_floor = 0.05,
 		.path_asymmetry = { 0.03, -0.02, 0.0 },
@@ -60,7 +60,7 @@ static const struct pkey pkeys[] = {
 	{ "centre_distance_mm", PK(centre_distance_mm), 0, 1e4, 0 },
 	{ "stage_phase_cycles", PK(stage_phase_cycles), 0, 1, 0 },
 	{ "mesh_ramp_cycles", PK(mesh_ramp_cycles), 0.01, 0.5, 0 },
-	{ "steps_per_mode_period", PK(steps_per_mode_period), 4, 1000, 0 },
+	{ "steps_per_mode_period", PK(steps_per_mode_period), 2, 1000, 0 },
 	{ "max_kept_mode_hz", PK(max_kept_mode_hz), 10, 1e6, 0 },
 	{ "resample_half_taps", PK(resample_half_taps), 2, MAX_HALF_TAPS, 1 },
 	{ "sensor_axis", PK(sensor_axis_radial), 0, 1, 2 },
@@ -302,11 +302,8 @@ struct gw_planar {
 	int np;
 	char names[GW_PLANAR_MAX_DOF][28];
 	double m_diag[GW_PLANAR_MAX_DOF];
-	double *kc, *kmean, *c, *keff_inv, *work;
-	struct gw_csr c_csr;
+	double *kc, *kmean;
 	double f[GW_PLANAR_MAX_DOF];         /* the load */
-	double f_step[GW_PLANAR_MAX_DOF];    /* with the mesh excitation of the last step */
-	double q[GW_PLANAR_MAX_DOF], v[GW_PLANAR_MAX_DOF], a[GW_PLANAR_MAX_DOF];
 	double q_static[GW_PLANAR_MAX_DOF];
 	struct vspring mesh[2][NMESH];       /* [stage][sun meshes, ring meshes] */
 	double d_static[2][NMESH];           /* static mesh deflections at mean stiffness */
@@ -317,7 +314,20 @@ struct gw_planar {
 	double ramp;                         /* engagement ramp, mesh cycles */
 	double crev_half;                    /* carrier revolutions half a step after the last */
 	double stage_phase;
-	struct gw_newmark nm;
+	double dt;                           /* integration step */
+	/* modal form (docs/theory.md §4): q = sum_i phi_i eta_i, phi mass-normalised at K_mean */
+	size_t nk;                           /* kept modes: integrated exactly; the rest static */
+	double *phi;                         /* n x n, column i mode i */
+	double om[GW_PLANAR_MAX_DOF], zw2[GW_PLANAR_MAX_DOF]; /* omega_i, 2 zeta_i omega_i */
+	double ex[GW_PLANAR_MAX_DOF][8];     /* per kept mode: E11 (4), E12 (2), E13 / dt (2) */
+	double *bm;                          /* n x 4N: B_ij = phi_i' v_j */
+	double p0[GW_PLANAR_MAX_DOF];        /* phi_i' f */
+	double pm[GW_PLANAR_MAX_DOF];        /* modal forces at the last step */
+	double eta[GW_PLANAR_MAX_DOF], deta[GW_PLANAR_MAX_DOF], ddeta[GW_PLANAR_MAX_DOF];
+	double g_now[2 * NMESH];             /* every mesh's excitation, N */
+	double ring_phi[3][GW_PLANAR_MAX_DOF]; /* rows of phi: test ring x, y, u */
+	double s_ring[GW_PLANAR_MAX_PLANETS][2 * NMESH]; /* the static modes' share of the */
+	double c_ring[GW_PLANAR_MAX_PLANETS];             /* test ring mesh deflections */
 	double carrier_per_input;
 	int zr;
 	const struct gw_profile *profile;
@@ -330,6 +340,7 @@ struct gw_planar {
 	/* sensors */
 	size_t n_sensors;
 	double sensor_angle[GW_MAX_SENSORS];
+	double sensor_cs[GW_MAX_SENSORS][2]; /* cos, sin of sensor_angle */
 	double radius_ratio;                 /* sensor radius / ring base radius */
 	bool radial;
 	double kappa, floor_w, asym[GW_PLANAR_MAX_PLANETS];
@@ -391,38 +402,57 @@ static inline double fast_floor(double x)
 	return t > x ? t - 1.0 : t;
 }
 
-/* The integral of the unit ramp clamp(s, 0, 1) from -inf, s = (u - a) / w + 1/2, over u. */
-static inline double ramp_integral(double u, double a, double w)
+/* The integral from lo of the smooth step 3 s^2 - 2 s^3, s = (x - lo) / w in [0, 1]. */
+static inline double step_integral(double x, double lo, double w)
 {
-	const double s = (u - a) / w + 0.5;
+	const double s = (x - lo) / w;
 
-	return w * (s <= 0 ? 0.0 : s < 1 ? 0.5 * s * s : s - 0.5);
+	return w * s * s * s * (1.0 - 0.5 * s);
 }
 
-/* A window [a, b) of a periodic count (period T) with linear edges w wide (0..1), averaged
+/* The mean over [u, u + dx) of the unit smooth step centred on a, w wide: C1, so that its
+ * second derivative (the acceleration a compliant housing feels) is bounded and grows with
+ * speed squared. */
+static inline double ramp_mean(double u, double dx, double a, double w)
+{
+	const double lo = a - 0.5 * w, hi = a + 0.5 * w;
+
+	if (u + dx <= lo)
+		return 0.0;
+	if (u >= hi)
+		return 1.0;
+	/* integral from -inf to x: 0, step_integral, x - a */
+	const double x1 = u + dx;
+	const double i1 = x1 >= hi ? x1 - a : step_integral(x1, lo, w);
+	const double i0 = u <= lo ? 0.0 : step_integral(u, lo, w);
+
+	return (i1 - i0) / dx;
+}
+
+/* A window [a, b) of a periodic count (period T) with smooth edges w wide (0..1), averaged
  * over the counts [x, x + dx) one step covers: a box filter in front of the step's sampling,
  * so that the edges do not alias into the band as point samples would. */
 static inline double soft_window(double x, double dx, double a, double b, double w,
 				 double period)
 {
 	const double y = x - period * fast_floor(x / period);
+	const double d = dx > 1e-9 ? dx : 1e-9;
 	double s = 0;
 
+	/* the window and its ramps lie in [-w, period + w): the neighbouring periods matter only
+	 * near the ends */
 	for (int m = -1; m <= 1; m++) {
 		const double u = y - m * period;
 
-		if (dx > 1e-9) {
-			s += (ramp_integral(u + dx, a, w) - ramp_integral(u, a, w) -
-			      ramp_integral(u + dx, b, w) + ramp_integral(u, b, w)) / dx;
-		} else {
-			s += fmin(1.0, fmax(0.0, (u - a) / w + 0.5)) - fmin(1.0, fmax(0.0, (u - b) / w + 0.5));
-		}
+		if (u + d <= a - 0.5 * w || u >= b + 0.5 * w)
+			continue;
+		s += ramp_mean(u, d, a, w) - ramp_mean(u, d, b, w);
 	}
 	return s;
 }
 
 /* The stiffness of every mesh at nominal mesh-cycle count phi: model/tvms.h's square waves
- * and defect windows, each edge a linear ramp `ramp` cycles long (the engagement of a real
+ * and defect windows, each edge a smooth step `ramp` cycles long (the engagement of a real
  * tooth pair is gradual: tip relief, and the contact's own width); [0, 2N) the test stage,
  * [2N, 4N) the reaction stage (shifted, no defect). */
 static void stiffness_at(const struct gw_planar *p, double phi, double dphi, double *k)
@@ -618,24 +648,114 @@ int gw_planar_modes(const struct gw_planar *p, double *hz, double *share)
 	return r;
 }
 
+/* exp(a) of a 4 x 4 matrix: scaling and squaring of its Taylor series. */
+static void expm4(const double *a, double *e)
+{
+	double norm = 0, x[16], t[16], term[16];
+	int sq = 0;
+
+	for (int i = 0; i < 16; i++)
+		norm = fmax(norm, fabs(a[i]));
+	while (norm * 4 > 0.5) {
+		norm /= 2;
+		sq++;
+	}
+	const double sc = ldexp(1.0, -sq);
+
+	for (int i = 0; i < 16; i++) {
+		x[i] = a[i] * sc;
+		e[i] = term[i] = (i % 5 == 0) ? 1.0 : 0.0;
+	}
+	for (int k = 1; k <= 18; k++) {
+		for (int i = 0; i < 4; i++)
+			for (int j = 0; j < 4; j++) {
+				double v = 0;
+
+				for (int l = 0; l < 4; l++)
+					v += term[i * 4 + l] * x[l * 4 + j];
+				t[i * 4 + j] = v / k;
+			}
+		for (int i = 0; i < 16; i++) {
+			term[i] = t[i];
+			e[i] += t[i];
+		}
+	}
+	for (int s2 = 0; s2 < sq; s2++) {
+		for (int i = 0; i < 4; i++)
+			for (int j = 0; j < 4; j++) {
+				double v = 0;
+
+				for (int l = 0; l < 4; l++)
+					v += e[i * 4 + l] * e[l * 4 + j];
+				t[i * 4 + j] = v;
+			}
+		memcpy(e, t, sizeof t);
+	}
+}
+
+/* The exact step of mode i under a force linear over the step (first-order hold): with
+ * z = (eta, eta'), z' = F z + b u, u' = w, exp([F b 0; 0 0 1; 0 0 0] dt) gives
+ * z1 = E11 z0 + E12 u0 + E13 (u1 - u0) / dt (Van Loan 1978). */
+static void mode_step_matrix(struct gw_planar *p, size_t i)
+{
+	/* in (w eta, eta') the matrix is balanced (entries ~ w dt): few squarings, and the exact
+	 * rotation of an undamped mode keeps its energy to rounding */
+	const double w = p->om[i], c = p->zw2[i], dt = p->dt;
+	const double a[16] = { 0, w * dt, 0, 0,
+			       -w * dt, -c * dt, dt, 0,
+			       0, 0, 0, dt,
+			       0, 0, 0, 0 };
+	double e[16];
+
+	expm4(a, e);
+	p->ex[i][0] = e[0];
+	p->ex[i][1] = e[1] / w;
+	p->ex[i][2] = e[4] * w;
+	p->ex[i][3] = e[5];
+	p->ex[i][4] = e[2] / w;
+	p->ex[i][5] = e[6];
+	p->ex[i][6] = e[3] / w / dt;
+	p->ex[i][7] = e[7] / dt;
+}
+
+/* Modes, their shapes and damping; the kept ones, the step they call for, and the modal
+ * matrices of the meshes and the sensors. */
 static int choose_step(struct gw_planar *p, const struct gw_planar_params *pp, double rate,
 		       char err[GW_ERR_MAX])
 {
-	double hz[GW_PLANAR_MAX_DOF];
-	const int r = gw_planar_modes(p, hz, NULL);
+	const size_t n = p->n;
+	double *a = malloc(2 * n * n * sizeof *a), lam[GW_PLANAR_MAX_DOF];
 
-	if (r < 0 || !(hz[0] > 1e-3)) {
+	if (!a)
+		return -ENOMEM;
+	double *v = a + n * n;
+
+	for (size_t i = 0; i < n; i++)
+		for (size_t j = 0; j < n; j++)
+			a[i * n + j] = p->kmean[i * n + j] / sqrt(p->m_diag[i] * p->m_diag[j]);
+	const int r = gw_jacobi_eigen(a, lam, v, n);
+
+	if (r < 0 || !(lam[0] > 0) || !(sqrt(lam[0]) / (2 * M_PI) > 1e-3)) {
+		free(a);
 		snprintf(err, GW_ERR_MAX, "the planar model's stiffness matrix is singular (a body is "
 			 "not held: check the bearings, supports, shaft and coupling stiffness)");
 		return -EINVAL;
 	}
-	p->max_mode_hz = hz[p->n - 1];
-	p->kept_mode_hz = hz[0];
-	for (size_t i = 0; i < p->n; i++)
-		if (hz[i] <= pp->max_kept_mode_hz)
-			p->kept_mode_hz = hz[i];
+	for (size_t i = 0; i < n; i++) {
+		p->om[i] = sqrt(lam[i]);
+		p->zw2[i] = pp->rayleigh_alpha_per_s + pp->rayleigh_beta_s * lam[i];
+		for (size_t k = 0; k < n; k++)
+			p->phi[k * n + i] = v[k * n + i] / sqrt(p->m_diag[k]);
+	}
+	free(a);
+	p->max_mode_hz = p->om[n - 1] / (2 * M_PI);
+	p->nk = 1;
+	for (size_t i = 0; i < n; i++)
+		if (p->om[i] / (2 * M_PI) <= pp->max_kept_mode_hz)
+			p->nk = i + 1;
+	p->kept_mode_hz = p->om[p->nk - 1] / (2 * M_PI);
 	const double dt_max = 1.0 / (pp->steps_per_mode_period * p->kept_mode_hz);
-	int ratio = (int)floor(dt_max * rate + 1e-9);
+	const int ratio = (int)floor(dt_max * rate + 1e-9);
 
 	if (ratio < 1) {
 		snprintf(err, GW_ERR_MAX, "rate %g Hz too low for the planar model's %.0f Hz kept modes "
@@ -644,11 +764,47 @@ static int choose_step(struct gw_planar *p, const struct gw_planar_params *pp, d
 	}
 	p->ratio = ratio > MAX_RATIO ? MAX_RATIO : ratio;
 	p->rate_hz = rate;
+	p->dt = p->ratio / rate;
 	p->half = pp->resample_half_taps;
 	build_taps(p);
-	const int e = gw_newmark_init(&p->nm_out, 1.0 / rate, 0.25, 0.5);
+	for (size_t i = 0; i < p->nk; i++)
+		mode_step_matrix(p, i);
+	const int nm = 4 * p->np;
 
-	return e < 0 ? e : gw_newmark_init(&p->nm, p->ratio / rate, 0.25, 0.5);
+	for (size_t i = 0; i < n; i++) {
+		p->p0[i] = 0;
+		for (size_t k = 0; k < n; k++)
+			p->p0[i] += p->phi[k * n + i] * p->f[k];
+		for (int s = 0; s < 2; s++)
+			for (int j = 0; j < 2 * p->np; j++) {
+				const struct vspring *me = &p->mesh[s][j];
+				double b = 0;
+
+				for (int c = 0; c < me->n; c++)
+					b += me->c[c] * p->phi[(size_t)me->idx[c] * n + i];
+				p->bm[i * (size_t)nm + (size_t)(s * 2 * p->np + j)] = b;
+			}
+	}
+	for (int k = 0; k < 3; k++)
+		for (size_t i = 0; i < n; i++)
+			p->ring_phi[k][i] = p->phi[dof(p, 0, B_RING, k) * n + i];
+	/* the static (not kept) modes' part of the test ring mesh deflections, eta_i = p_i / w_i^2
+	 * with p_i = p0_i + sum_k B_ik g_k */
+	for (int j = 0; j < p->np; j++) {
+		const size_t jj = (size_t)(p->np + j);
+
+		p->c_ring[j] = 0;
+		for (int k = 0; k < nm; k++)
+			p->s_ring[j][k] = 0;
+		for (size_t i = p->nk; i < n; i++) {
+			const double bj = p->bm[i * (size_t)nm + jj] / lam[i];
+
+			p->c_ring[j] += bj * p->p0[i];
+			for (int k = 0; k < nm; k++)
+				p->s_ring[j][k] += bj * p->bm[i * (size_t)nm + (size_t)k];
+		}
+	}
+	return gw_newmark_init(&p->nm_out, 1.0 / rate, 0.25, 0.5);
 }
 
 static int build_tvms(struct gw_planar *p, const struct gw_config *cfg,
@@ -727,46 +883,67 @@ static void update_windows(struct gw_planar *p, double theta_c)
 
 /* The mesh excitation at stiffness k (p->k_now): the parametric term (k - k_mean) d_static of
  * every mesh moved to the load side (docs/theory.md §4: the system stays time-invariant). */
-static void excitation(struct gw_planar *p)
+static void excitation(struct gw_planar *p, size_t modes)
 {
-	const size_t n = p->n;
+	const size_t nm = 4 * (size_t)p->np;
 
-	memcpy(p->f_step, p->f, n * sizeof *p->f_step);
 	for (int s = 0; s < 2; s++)
-		for (int j = 0; j < 2 * p->np; j++) {
-			const struct vspring *me = &p->mesh[s][j];
-			const double g = -(p->k_now[s * 2 * p->np + j] - p->k_mean[j >= p->np]) *
-					 p->d_static[s][j];
+		for (int j = 0; j < 2 * p->np; j++)
+			p->g_now[s * 2 * p->np + j] = -(p->k_now[s * 2 * p->np + j] -
+							p->k_mean[j >= p->np]) * p->d_static[s][j];
+	for (size_t i = 0; i < modes; i++) {
+		const double *b = p->bm + i * nm;
+		double f = p->p0[i];
 
-			for (int a = 0; a < me->n; a++)
-				p->f_step[me->idx[a]] += g * me->c[a];
-		}
+		for (size_t k = 0; k < nm; k++)
+			f += b[k] * p->g_now[k];
+		p->pm[i] = f;
+	}
 }
 
-/* Ring mesh force of test planet j: k d linearised about the static state, as the dynamics. */
+/* Ring mesh force of test planet j: k d linearised about the static state, as the dynamics;
+ * the deflection from the kept modes and the static rest. */
 static double ring_force(const struct gw_planar *p, int j)
 {
 	const double km = p->k_mean[1];
+	const size_t nm = 4 * (size_t)p->np, jj = (size_t)(p->np + j);
+	double d = p->c_ring[j];
 
-	return km * vdot(&p->mesh[0][p->np + j], p->q) +
-	       (p->k_now[p->np + j] - km) * p->d_static[0][p->np + j];
+	for (size_t i = 0; i < p->nk; i++)
+		d += p->bm[i * nm + jj] * p->eta[i];
+	for (size_t k = 0; k < nm; k++)
+		d += p->s_ring[j][k] * p->g_now[k];
+	return km * d + (p->k_now[jj] - km) * p->d_static[0][jj];
+}
+
+/* Acceleration of test ring coordinate k (x, y, u): the kept modes'. */
+static double ring_accel(const struct gw_planar *p, int k)
+{
+	double a = 0;
+
+	for (size_t i = 0; i < p->nk; i++)
+		a += p->ring_phi[k][i] * p->ddeta[i];
+	return a;
 }
 
 /* The sensors' ring accelerations along their axes and their windowed ring mesh forces at the
  * current state. */
 static void sensors_now(const struct gw_planar *p, double theta_c, double *x, double *fw)
 {
-	const size_t ir = dof(p, 0, B_RING, 0);
 	double force[GW_PLANAR_MAX_PLANETS];
+	const double ax = ring_accel(p, 0), ay = ring_accel(p, 1), au = ring_accel(p, 2);
+
+	const double cc = cos(theta_c), sc = sin(theta_c);
 
 	for (int j = 0; j < p->np; j++)
 		force[j] = ring_force(p, j);
 	for (size_t k = 0; k < p->n_sensors; k++) {
-		const double phi = p->sensor_angle[k] - theta_c, c = cos(phi), s = sin(phi);
+		/* the sensor's angle in the carrier's frame, theta_k - theta_c */
+		const double c = p->sensor_cs[k][0] * cc + p->sensor_cs[k][1] * sc;
+		const double s = p->sensor_cs[k][1] * cc - p->sensor_cs[k][0] * sc;
 		double f = 0;
 
-		x[k] = p->radial ? p->a[ir] * c + p->a[ir + 1] * s
-				 : -p->a[ir] * s + p->a[ir + 1] * c + p->a[ir + 2] * p->radius_ratio;
+		x[k] = p->radial ? ax * c + ay * s : -ax * s + ay * c + au * p->radius_ratio;
 		for (int j = 0; j < p->np; j++)
 			f += p->win[k][j] * force[j];
 		fw[k] = f;
@@ -806,7 +983,6 @@ static void push_hist(struct gw_planar *p, const double *x, const double *fw)
 static int build_initial(struct gw_planar *p, char err[GW_ERR_MAX])
 {
 	double x[GW_MAX_SENSORS], fw[GW_MAX_SENSORS];
-	const size_t n = p->n;
 
 	if (solve_static(p, p->kmean, p->f, p->q_static) < 0) {
 		snprintf(err, GW_ERR_MAX, "the planar model's stiffness is singular");
@@ -816,23 +992,12 @@ static int build_initial(struct gw_planar *p, char err[GW_ERR_MAX])
 		for (int j = 0; j < 2 * p->np; j++)
 			p->d_static[s][j] = vdot(&p->mesh[s][j], p->q_static);
 	stiffness_at(p, 0.0, 0.0, p->k_now);
-	excitation(p);
-	if (solve_static(p, p->kmean, p->f_step, p->q) < 0)
-		return -EDOM;
-	memcpy(p->work, p->kmean, n * n * sizeof *p->work);
-	gw_newmark_keff(&p->nm, p->work, p->m_diag, p->c, p->work, n);
-	double *scratch = malloc(n * n * sizeof *scratch);
-
-	if (!scratch)
-		return -ENOMEM;
-	const int r = gw_newmark_invert(p->work, p->keff_inv, scratch, n);
-
-	free(scratch);
-	if (r < 0) {
-		snprintf(err, GW_ERR_MAX, "the planar model's effective stiffness is singular");
-		return r;
+	excitation(p, p->n);
+	for (size_t i = 0; i < p->nk; i++) {
+		p->eta[i] = p->pm[i] / (p->om[i] * p->om[i]);
+		p->deta[i] = p->ddeta[i] = 0;
 	}
-	p->crev_half = carrier_revs(p, 0.5 * p->nm.dt);
+	p->crev_half = carrier_revs(p, 0.5 * p->dt);
 	update_windows(p, 0.0);
 	sensors_now(p, 0.0, x, fw);
 	/* history before t = 0: the rig at rest in equilibrium, the housing deflected statically */
@@ -842,6 +1007,7 @@ static int build_initial(struct gw_planar *p, char err[GW_ERR_MAX])
 		p->ly[k] = fw[k] / p->lk;
 		p->lv[k] = p->la[k] = 0;
 	}
+	(void)err;
 	return 0;
 }
 
@@ -871,10 +1037,9 @@ int gw_planar_new(const struct gw_config *cfg, const struct gw_planar_params *pp
 
 	p->kc = calloc(n * n, sizeof(double));
 	p->kmean = calloc(n * n, sizeof(double));
-	p->c = calloc(n * n, sizeof(double));
-	p->keff_inv = calloc(n * n, sizeof(double));
-	p->work = calloc(n * n, sizeof(double));
-	if (!p->kc || !p->kmean || !p->c || !p->keff_inv || !p->work) {
+	p->phi = calloc(n * n, sizeof(double));
+	p->bm = calloc(n * 4 * (size_t)p->np, sizeof(double));
+	if (!p->kc || !p->kmean || !p->phi || !p->bm) {
 		snprintf(err, GW_ERR_MAX, "out of memory");
 		r = -ENOMEM;
 		goto fail;
@@ -894,12 +1059,7 @@ int gw_planar_new(const struct gw_config *cfg, const struct gw_planar_params *pp
 	for (int s = 0; s < 2; s++)
 		for (int j = 0; j < 2 * p->np; j++)
 			add_vspring(p->kmean, n, &p->mesh[s][j], p->k_mean[j >= p->np]);
-	for (size_t i = 0; i < n * n; i++)
-		p->c[i] = pp->rayleigh_beta_s * p->kmean[i];
-	for (size_t i = 0; i < n; i++)
-		p->c[i * n + i] += pp->rayleigh_alpha_per_s * p->m_diag[i];
-	if ((r = gw_csr_from_dense(p->c, n, &p->c_csr)) < 0 ||
-	    (r = choose_step(p, pp, o->rate_hz, err)) < 0 ||
+	if ((r = choose_step(p, pp, o->rate_hz, err)) < 0 ||
 	    (r = gw_kin_compute(g, 1.0, &kin)) < 0)
 		goto fail;
 	p->carrier_per_input = kin.carrier_hz;
@@ -908,8 +1068,11 @@ int gw_planar_new(const struct gw_config *cfg, const struct gw_planar_params *pp
 	p->stage_phase = pp->stage_phase_cycles;
 	p->ramp = pp->mesh_ramp_cycles;
 	p->n_sensors = cfg->n_sensors;
-	for (size_t k = 0; k < cfg->n_sensors; k++)
+	for (size_t k = 0; k < cfg->n_sensors; k++) {
 		p->sensor_angle[k] = cfg->sensor[k].angle_deg * M_PI / 180.0;
+		p->sensor_cs[k][0] = cos(p->sensor_angle[k]);
+		p->sensor_cs[k][1] = sin(p->sensor_angle[k]);
+	}
 	p->radius_ratio = pp->sensor_radius_mm * 1e-3 / p->geo.rb_r;
 	p->radial = pp->sensor_axis_radial;
 	p->kappa = pp->window_kappa;
@@ -933,24 +1096,33 @@ void gw_planar_free(struct gw_planar *p)
 		return;
 	free(p->kc);
 	free(p->kmean);
-	free(p->c);
-	free(p->keff_inv);
-	free(p->work);
+	free(p->phi);
+	free(p->bm);
 	free(p);
 }
 
 static int one_step(struct gw_planar *p)
 {
-	const double t = (double)(p->step + 1) * p->nm.dt;
+	const double t = (double)(p->step + 1) * p->dt;
 	/* the step's stiffness: the mean over [t - dt / 2, t + dt / 2) */
-	const double c0 = p->crev_half, c1 = carrier_revs(p, t + 0.5 * p->nm.dt);
+	const double c0 = p->crev_half, c1 = carrier_revs(p, t + 0.5 * p->dt);
 	const double crev = 0.5 * (c0 + c1);
+	double pold[GW_PLANAR_MAX_DOF];
 
 	p->crev_half = c1;
+	memcpy(pold, p->pm, p->nk * sizeof *pold);
 	stiffness_at(p, p->zr * c0, p->zr * (c1 - c0), p->k_now);
-	excitation(p);
-	gw_newmark_step_csr(&p->nm, p->keff_inv, p->m_diag, &p->c_csr, p->f_step, p->q, p->v, p->a,
-			    p->n);
+	excitation(p, p->nk);
+	for (size_t i = 0; i < p->nk; i++) {
+		const double *e = p->ex[i], z0 = p->eta[i], z1 = p->deta[i];
+		const double u0 = pold[i], du = p->pm[i] - pold[i];
+		const double eta = e[0] * z0 + e[1] * z1 + e[4] * u0 + e[6] * du;
+		const double deta = e[2] * z0 + e[3] * z1 + e[5] * u0 + e[7] * du;
+
+		p->eta[i] = eta;
+		p->deta[i] = deta;
+		p->ddeta[i] = p->pm[i] - p->zw2[i] * deta - p->om[i] * p->om[i] * eta;
+	}
 	p->step++;
 	const double theta_c = 2.0 * M_PI * crev;
 	double x[GW_MAX_SENSORS], fw[GW_MAX_SENSORS];
@@ -1021,7 +1193,7 @@ const char *gw_planar_dof_name(const struct gw_planar *p, size_t i)
 
 double gw_planar_step_s(const struct gw_planar *p)
 {
-	return p->nm.dt;
+	return p->dt;
 }
 
 int gw_planar_ratio(const struct gw_planar *p)
@@ -1060,43 +1232,78 @@ void gw_planar_tvms_at(const struct gw_planar *p, double t_s, double *k)
 	stiffness_at(p, p->zr * gw_profile_revs(p->profile, t_s, NULL) * p->carrier_per_input, 0.0, k);
 }
 
+/* Modal forces of every mode at the last step's excitation (the static modes' included). */
+static void all_modal_forces(const struct gw_planar *p, double *pf)
+{
+	const size_t nm = 4 * (size_t)p->np;
+
+	for (size_t i = 0; i < p->n; i++) {
+		pf[i] = p->p0[i];
+		for (size_t k = 0; k < nm; k++)
+			pf[i] += p->bm[i * nm + k] * p->g_now[k];
+	}
+}
+
 void gw_planar_state(const struct gw_planar *p, double *q, double *v, double *a)
 {
-	if (q)
-		memcpy(q, p->q, p->n * sizeof *q);
-	if (v)
-		memcpy(v, p->v, p->n * sizeof *v);
-	if (a)
-		memcpy(a, p->a, p->n * sizeof *a);
+	const size_t n = p->n;
+	double pf[GW_PLANAR_MAX_DOF];
+
+	all_modal_forces(p, pf);
+	for (size_t k = 0; k < n; k++) {
+		double qk = 0, vk = 0, ak = 0;
+
+		for (size_t i = 0; i < n; i++) {
+			const double ph = p->phi[k * n + i];
+
+			if (i < p->nk) {
+				qk += ph * p->eta[i];
+				vk += ph * p->deta[i];
+				ak += ph * p->ddeta[i];
+			} else {
+				qk += ph * pf[i] / (p->om[i] * p->om[i]);
+			}
+		}
+		if (q)
+			q[k] = qk;
+		if (v)
+			v[k] = vk;
+		if (a)
+			a[k] = ak;
+	}
 }
 
 int gw_planar_set_state(struct gw_planar *p, const double *q, const double *v)
 {
 	const size_t n = p->n;
 
-	memcpy(p->q, q, n * sizeof *q);
-	memcpy(p->v, v, n * sizeof *v);
-	for (size_t i = 0; i < n; i++) {
-		double r = p->f_step[i];
+	for (size_t i = 0; i < p->nk; i++) {
+		double e = 0, de = 0;
 
-		for (size_t j = 0; j < n; j++)
-			r -= p->kmean[i * n + j] * q[j] + p->c[i * n + j] * v[j];
-		p->a[i] = r / p->m_diag[i];
+		for (size_t k = 0; k < n; k++) {
+			e += p->phi[k * n + i] * p->m_diag[k] * q[k];
+			de += p->phi[k * n + i] * p->m_diag[k] * v[k];
+		}
+		p->eta[i] = e;
+		p->deta[i] = de;
+		p->ddeta[i] = p->pm[i] - p->zw2[i] * de - p->om[i] * p->om[i] * e;
 	}
 	return 0;
 }
 
 double gw_planar_energy(const struct gw_planar *p)
 {
-	const size_t n = p->n;
-	double e = 0;
+	double pf[GW_PLANAR_MAX_DOF], e = 0;
 
-	for (size_t i = 0; i < n; i++) {
-		double kq = 0;
+	all_modal_forces(p, pf);
+	for (size_t i = 0; i < p->n; i++) {
+		const double w2 = p->om[i] * p->om[i];
 
-		for (size_t j = 0; j < n; j++)
-			kq += p->kmean[i * n + j] * p->q[j];
-		e += 0.5 * p->m_diag[i] * p->v[i] * p->v[i] + 0.5 * p->q[i] * kq - p->f_step[i] * p->q[i];
+		if (i < p->nk)
+			e += 0.5 * p->deta[i] * p->deta[i] + 0.5 * w2 * p->eta[i] * p->eta[i] -
+			     pf[i] * p->eta[i];
+		else
+			e -= 0.5 * pf[i] * pf[i] / w2;
 	}
 	return e;
 }

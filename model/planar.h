@@ -21,12 +21,17 @@
  * its own spall window, the sun-ring phase of a planet from its tooth geometry, the reaction
  * stage shifted by stage_phase_cycles.
  *
- * Integration: Newmark average acceleration at dt = R / rate, R the largest integer with
- * dt <= 1 / (steps_per_mode_period * f_kept), f_kept the highest natural frequency below
- * max_kept_mode_hz; then band-limited (windowed-sinc) interpolation by R to the output rate.
- * Modes above f_kept are integrated stably (the scheme is unconditionally stable) but with a
- * period error; the Rayleigh beta term damps them.
- *
+ * Mesh excitation: K(t) = K_mean + sum_j (k_j(t) - k_mean) v_j v_j', and the time-varying part
+ * acts on the static deflection: M q'' + C q' + K_mean q = f - sum_j (k_j(t) - k_mean) d_j v_j,
+ * d_j = v_j' q_static (the first-order parametric term: the dynamic deflections are microns
+ * against tens of microns of static deflection). The system is then time-invariant.
+ * Integration, in the modes of (M, K_mean) with Rayleigh damping C = alpha M + beta K_mean
+ * (diagonal in them): modes up to max_kept_mode_hz exactly for a force linear over the step
+ * (first-order hold, Van Loan's exponential: no period error at any step), the others
+ * quasi-statically (eta = p / w^2: their deflection kept, their acceleration left out).
+ * dt = R / rate, R the largest integer with dt <= 1 / (steps_per_mode_period * f_kept), f_kept
+ * the highest kept mode; each step's stiffness is its mean over the step (a box filter before
+ * the sampling); then windowed-sinc interpolation by R to the output rate.
  * Sensor k at ring angle theta_k reads, in m/s^2,
  *   a_k = acceleration of the test ring at theta_k along sensor_axis (tangential or radial,
  *         at sensor_radius_mm) + acceleration of a local housing mass m_h on k_h (local_hz):

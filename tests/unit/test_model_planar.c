@@ -326,6 +326,8 @@ static void test_energy_balance(void **state)
 	assert_true(gw_model_channels(m) <= 8);
 	for (int i = 0; i < 10; i++) {
 		assert_int_equal(gw_model_run(m, buf, 4096), 0);
+		if (!(fabs(gw_planar_energy(pl) - e0) < 1e-9 * (e0 - e_static)))
+			print_message("energy %.12g start %.12g static %.12g\n", gw_planar_energy(pl), e0, e_static);
 		assert_true(fabs(gw_planar_energy(pl) - e0) < 1e-9 * (e0 - e_static));
 	}
 	gw_model_free(m);
@@ -379,7 +381,35 @@ static void test_speed_squared(void **state)
 	assert_true(d60 > 30);
 }
 
-/* Order spectrum of x^2 (the signal's energy envelope) over 24 carrier revolutions. */
+/* x replaced by the envelope (magnitude of the analytic signal) of its band [lo, hi] Hz. */
+static void envelope(double *x, size_t n, double rate, double lo, double hi)
+{
+	fftw_complex *X = fftw_alloc_complex(n), *y = fftw_alloc_complex(n);
+
+	for (size_t i = 0; i < n; i++)
+		y[i] = x[i];
+	fftw_plan f = fftw_plan_dft_1d((int)n, y, X, FFTW_FORWARD, FFTW_ESTIMATE);
+
+	fftw_execute(f);
+	fftw_destroy_plan(f);
+	for (size_t k = 0; k < n; k++) {
+		const double fk = (double)k * rate / (double)n;
+
+		/* one-sided: the analytic signal of the band */
+		X[k] = (k <= n / 2 && fk >= lo && fk <= hi) ? 2.0 * X[k] : 0.0;
+	}
+	fftw_plan b = fftw_plan_dft_1d((int)n, X, y, FFTW_BACKWARD, FFTW_ESTIMATE);
+
+	fftw_execute(b);
+	fftw_destroy_plan(b);
+	for (size_t i = 0; i < n; i++)
+		x[i] = cabs(y[i]) / (double)n;
+	fftw_free(X);
+	fftw_free(y);
+}
+
+/* Envelope order spectrum (band 1.5-5 kHz: the modes above the mesh harmonics that a spall's
+ * edges ring) over 24 carrier revolutions. */
 static void envelope_lines(enum gw_condition c, double sev, enum gw_spall_flank flank,
 			   double *one, double *two, double *comb)
 {
@@ -411,8 +441,8 @@ static void envelope_lines(enum gw_condition c, double sev, enum gw_spall_flank 
 		gw_test_comb_level(&s, GW_TEST_COMB_PLANET, 40, 210, 1.0, &mx, comb);
 		gw_order_spectrum_free(&s);
 	}
-	for (size_t i = 0; i < n; i++)
-		x[i] *= x[i];
+	envelope(x, n, rate, 1500, 5000);
+
 	assert_int_equal(gw_order_spectrum_compute(x, n, revs, &s), 0);
 	*one = gw_order_amp(&s, 65.0 / 24);
 	*two = gw_order_amp(&s, 2 * 65.0 / 24);
@@ -422,9 +452,11 @@ static void envelope_lines(enum gw_condition c, double sev, enum gw_spall_flank 
 	gw_profile_free(p);
 }
 
-/* One flank (the ring side, the default): one impact per planet revolution relative to the
- * carrier, the envelope line at f_m / Zp (2.708 carrier orders) above 2 f_m / Zp. Both
- * flanks: the two contacts of the tooth, and 2 f_m / Zp rises relative to f_m / Zp. */
+/* One flank (the ring side, the default, or the sun side): one contact of the spalled
+ * flank per planet revolution relative to the carrier, an event train at f_m / Zp whose
+ * envelope lines at f_m / Zp and 2 f_m / Zp are of one size (the events are short against
+ * their period). Both flanks: a second event half a planet revolution later (Zp / 2 mesh
+ * cycles), f_m / Zp cancels and 2 f_m / Zp doubles, as in the torsional model (14.7 dB). */
 static void test_spall_one_flank(void **state)
 {
 	double h1, h2, r1, r2, b1, b2, s1, s2;
@@ -434,12 +466,15 @@ static void test_spall_one_flank(void **state)
 	envelope_lines(GW_COND_SPALL, 1, GW_FLANK_DEFAULT, &r1, &r2, NULL);
 	envelope_lines(GW_COND_SPALL, 1, GW_FLANK_SUN, &s1, &s2, NULL);
 	envelope_lines(GW_COND_SPALL, 1, GW_FLANK_BOTH, &b1, &b2, NULL);
-	print_message("envelope f_m/Zp, 2 f_m/Zp: healthy %.3g %.3g ring %.3g %.3g sun %.3g %.3g "
-		      "both %.3g %.3g\n", h1, h2, r1, r2, s1, s2, b1, b2);
-	assert_true(r1 > 100 * h1);
-	assert_true(r1 > r2);
-	assert_true(s1 > s2);
-	assert_true(b2 / b1 > r2 / r1);
+	const double ring_db = 20 * log10(r1 / r2), sun_db = 20 * log10(s1 / s2);
+	const double both_db = 20 * log10(b1 / b2);
+
+	print_message("envelope f_m/Zp re 2 f_m/Zp: ring flank %+.1f dB, sun flank %+.1f dB, both "
+		      "%+.1f dB (healthy lines %.2g, spall %.2g)\n", ring_db, sun_db, both_db, h1, r1);
+	assert_true(r1 > 100 * h1 && s1 > 100 * h1);
+	assert_true(ring_db > -4 && sun_db > -4);
+	assert_true(both_db < -10);
+	assert_true(ring_db - both_db > 10 && sun_db - both_db > 10);
 }
 
 /* Severity scales the spall's size: the planet fault comb around the first three mesh
