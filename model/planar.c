@@ -100,7 +100,7 @@ static int set_key(struct gw_planar_params *p, const struct pkey *k, char *val,
 	double v;
 
 	if (k->kind == 2) {
-		if (strcmp(val, "tangential") && strcmp(val, "radial")) {
+		if (strcmp(val, "tangential") != 0 && strcmp(val, "radial") != 0) {
 			snprintf(err, GW_ERR_MAX, "%.300s:%d: %s: expected tangential or radial, got '%.60s'",
 				 path, line, k->name, val);
 			return -EINVAL;
@@ -791,7 +791,7 @@ static int choose_step(struct gw_planar *p, const struct gw_planar_params *pp, d
 	/* the static (not kept) modes' part of the test ring mesh deflections, eta_i = p_i / w_i^2
 	 * with p_i = p0_i + sum_k B_ik g_k */
 	for (int j = 0; j < p->np; j++) {
-		const size_t jj = (size_t)(p->np + j);
+		const size_t jj = (size_t)p->np + (size_t)j;
 
 		p->c_ring[j] = 0;
 		for (int k = 0; k < nm; k++)
@@ -906,7 +906,7 @@ static void excitation(struct gw_planar *p, size_t modes)
 static double ring_force(const struct gw_planar *p, int j)
 {
 	const double km = p->k_mean[1];
-	const size_t nm = 4 * (size_t)p->np, jj = (size_t)(p->np + j);
+	const size_t nm = 4 * (size_t)p->np, jj = (size_t)p->np + (size_t)j;
 	double d = p->c_ring[j];
 
 	for (size_t i = 0; i < p->nk; i++)

@@ -210,7 +210,7 @@ static double fit_cost(const struct gw_config *cfg, const struct modes_args *a,
 	char err[GW_ERR_MAX];
 	struct gw_model *m = NULL;
 	double hz[GW_MODEL_MAX_DOF], pen = 0;
-	size_t idx[GW_DLIST_MAX];
+	size_t idx[GW_DLIST_MAX] = { 0 };
 
 	for (int i = 0; i < FIT_N; i++) {
 		const double xi = fmin(FIT_HI, fmax(FIT_LO, x[i]));
@@ -341,7 +341,7 @@ static int run(const struct modes_args *a)
 		goto out;
 	}
 	const struct gw_dlist *meas = &cfg.structure.mode_hz;
-	size_t idx[GW_DLIST_MAX];
+	size_t idx[GW_DLIST_MAX] = { 0 };
 	const double cost = match(hz, n, meas, idx);
 
 	if (a->json) {
@@ -375,6 +375,19 @@ static int run(const struct modes_args *a)
 		json_object_set_new(root, "modes", modes);
 		json_object_set_new(root, "structure_modes_hz", ref);
 		json_object_set_new(root, "measured_match", map);
+		if (gw_model_planar(m)) {
+			const struct gw_planar *pl = gw_model_planar(m);
+			const struct gw_planar_geometry *g = gw_planar_geom(pl);
+
+			json_object_set_new(root, "geometry", json_pack(
+				"{s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f}", "centre_distance_mm", g->a_m * 1e3,
+				"op_angle_sp_deg", g->alpha_s * 180 / M_PI, "op_angle_rp_deg",
+				g->alpha_r * 180 / M_PI, "shift_sun", g->shift_sun, "shift_ring", g->shift_ring,
+				"contact_ratio_sp", g->eps_sp, "contact_ratio_rp", g->eps_rp, "pitch_sp_cycles",
+				g->pitch_sp, "pitch_rp_cycles", g->pitch_rp, "ring_sun_phase_cycles",
+				g->ring_sun_phase));
+			json_object_set_new(root, "kept_mode_hz", json_real(gw_planar_kept_mode_hz(pl)));
+		}
 		if (a->fit) {
 			json_t *fitted = json_object();
 
@@ -399,6 +412,19 @@ static int run(const struct modes_args *a)
 				printf(" %s %.0f%% %s", bodies[b].name, 100.0 * bodies[b].share,
 				       motion_word(bodies[b].translation / bodies[b].share));
 		putchar('\n');
+	}
+	if (gw_model_planar(m)) {
+		const struct gw_planar *pl = gw_model_planar(m);
+		const struct gw_planar_geometry *g = gw_planar_geom(pl);
+
+		printf("\ngeometry: centre distance %.3f mm, operating pressure angles %.4f (sun-planet) "
+		       "and %.4f deg (ring-planet), profile shifts sun %+.4f ring %+.4f (planet 0), "
+		       "contact ratios %.4f and %.4f, pitch points %.3f and %.3f cycles after "
+		       "engagement, ring mesh %.3f cycles ahead of the sun mesh\n",
+		       g->a_m * 1e3, g->alpha_s * 180 / M_PI, g->alpha_r * 180 / M_PI, g->shift_sun,
+		       g->shift_ring, g->eps_sp, g->eps_rp, g->pitch_sp, g->pitch_rp, g->ring_sun_phase);
+		printf("modes up to %.1f Hz integrated exactly, the rest quasi-static\n",
+		       gw_planar_kept_mode_hz(pl));
 	}
 	printf("\nmeasured natural frequencies ([structure] mode_hz) and the nearest model modes:\n");
 	for (size_t i = 0; i < meas->n; i++)
