@@ -62,8 +62,9 @@ static int run(const struct gw_config *cfg, const char *spec, enum gw_condition 
 
 	const struct gw_planar *pl = gw_model_planar(m);
 
-	printf("bench_simulate: %-9s %-8s %-14s %4.0f s at %5.0f Hz (%s %d, dt %.3g us, "
+	printf("bench_simulate: %-9s %zu accel. %-8s %-14s %4.0f s at %5.0f Hz (%s %d, dt %.3g us, "
 	       "%zu matrices): %.2f s CPU, %.1f simulated s per CPU s\n", gw_model_kind_name(kind),
+	       cfg->n_sensors,
 	       gw_condition_name(c), spec, duration, rate,
 	       pl ? "outputs per step" : "sub-steps", pl ? gw_planar_ratio(pl) : gw_model_substeps(m),
 	       gw_model_step_s(m) * 1e6, gw_model_factorisations(m), used, duration / used);
@@ -95,5 +96,8 @@ int main(void)
 		     run(&cfg, "steady:890", GW_COND_COMBINED, kind) |
 		     run(&cfg, "ramp:0:1000:10", GW_COND_COMBINED, kind);
 	}
+	/* issue 13's case: one accelerometer (the others' channels stay silent) */
+	cfg.n_sensors = 1;
+	r |= run(&cfg, "steady:890", GW_COND_COMBINED, GW_MODEL_PLANAR);
 	return r;
 }
