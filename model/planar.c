@@ -12,6 +12,7 @@
 
 #define WINDOW_EVERY 16            /* steps between planet-pass window updates */
 #define MAX_HALF_TAPS 32
+#define MAX_SPAN 512               /* history half-length, integration steps */
 #define MAX_RATIO 64
 #define NMESH (2 * GW_PLANAR_MAX_PLANETS) /* per stage */
 
@@ -345,14 +346,18 @@ struct gw_planar {
 	bool radial;
 	double kappa, floor_w, asym[GW_PLANAR_MAX_PLANETS];
 	double win[GW_MAX_SENSORS][GW_PLANAR_MAX_PLANETS];
-	struct gw_newmark nm_out;            /* the local oscillators' integrator, at the output rate */
-	double lm, lc, lk, lkeff;            /* local housing oscillator */
-	double ly[GW_MAX_SENSORS], lv[GW_MAX_SENSORS], la[GW_MAX_SENSORS];
+	/* local housing oscillator, exact for a force linear over its step (the output period,
+	 * or the integration step when decimating) */
+	double lm, lw, lex_zeta_w, lex[8];
+	double ly[GW_MAX_SENSORS], lv[GW_MAX_SENSORS], la[GW_MAX_SENSORS], lu[GW_MAX_SENSORS];
 	/* band-limited interpolation */
 	int half;                            /* H */
+	int decim;                           /* integration steps per output sample, or 1 */
+	int span;                            /* history half-length: H, or H x decim */
 	double taps[MAX_RATIO][2 * MAX_HALF_TAPS];
-	double hist[GW_MAX_SENSORS][4 * MAX_HALF_TAPS]; /* ring acceleration x[i - 2H + 1 .. i], twice */
-	double hist_f[GW_MAX_SENSORS][4 * MAX_HALF_TAPS]; /* windowed ring mesh force, the same */
+	double taps_dec[2 * MAX_SPAN];
+	double hist[GW_MAX_SENSORS][4 * MAX_SPAN];   /* sensor x[i - 2 span + 1 .. i], twice */
+	double hist_f[GW_MAX_SENSORS][4 * MAX_SPAN]; /* windowed ring mesh force, the same */
 	int hpos;
 };
 
@@ -696,11 +701,10 @@ static void expm4(const double *a, double *e)
 /* The exact step of mode i under a force linear over the step (first-order hold): with
  * z = (eta, eta'), z' = F z + b u, u' = w, exp([F b 0; 0 0 1; 0 0 0] dt) gives
  * z1 = E11 z0 + E12 u0 + E13 (u1 - u0) / dt (Van Loan 1978). */
-static void mode_step_matrix(struct gw_planar *p, size_t i)
+static void foh_matrix(double w, double c, double dt, double *ex)
 {
 	/* in (w eta, eta') the matrix is balanced (entries ~ w dt): few squarings, and the exact
 	 * rotation of an undamped mode keeps its energy to rounding */
-	const double w = p->om[i], c = p->zw2[i], dt = p->dt;
 	const double a[16] = { 0, w * dt, 0, 0,
 			       -w * dt, -c * dt, dt, 0,
 			       0, 0, 0, dt,
@@ -708,18 +712,41 @@ static void mode_step_matrix(struct gw_planar *p, size_t i)
 	double e[16];
 
 	expm4(a, e);
-	p->ex[i][0] = e[0];
-	p->ex[i][1] = e[1] / w;
-	p->ex[i][2] = e[4] * w;
-	p->ex[i][3] = e[5];
-	p->ex[i][4] = e[2] / w;
-	p->ex[i][5] = e[6];
-	p->ex[i][6] = e[3] / w / dt;
-	p->ex[i][7] = e[7] / dt;
+	ex[0] = e[0];
+	ex[1] = e[1] / w;
+	ex[2] = e[4] * w;
+	ex[3] = e[5];
+	ex[4] = e[2] / w;
+	ex[5] = e[6];
+	ex[6] = e[3] / w / dt;
+	ex[7] = e[7] / dt;
+}
+
+static void mode_step_matrix(struct gw_planar *p, size_t i)
+{
+	foh_matrix(p->om[i], p->zw2[i], p->dt, p->ex[i]);
 }
 
 /* Modes, their shapes and damping; the kept ones, the step they call for, and the modal
  * matrices of the meshes and the sensors. */
+/* The decimation kernel: windowed sinc with its cut-off at 0.45 of the output rate. */
+static void build_taps_dec(struct gw_planar *p)
+{
+	const int sp = p->span, d = p->decim;
+	double sum = 0;
+
+	for (int j = -sp + 1; j <= sp; j++) {
+		const double x = 0.9 * j / d;
+		const double s = j == 0 ? 1.0 : sin(M_PI * x) / (M_PI * x);
+		const double w = blackman((double)j / sp);
+
+		p->taps_dec[j + sp - 1] = s * w;
+		sum += s * w;
+	}
+	for (int j = 0; j < 2 * sp; j++)
+		p->taps_dec[j] /= sum;
+}
+
 static int choose_step(struct gw_planar *p, const struct gw_planar_params *pp, double rate,
 		       char err[GW_ERR_MAX])
 {
@@ -757,16 +784,28 @@ static int choose_step(struct gw_planar *p, const struct gw_planar_params *pp, d
 	const double dt_max = 1.0 / (pp->steps_per_mode_period * p->kept_mode_hz);
 	const int ratio = (int)floor(dt_max * rate + 1e-9);
 
-	if (ratio < 1) {
-		snprintf(err, GW_ERR_MAX, "rate %g Hz too low for the planar model's %.0f Hz kept modes "
-			 "(%g steps per period)", rate, p->kept_mode_hz, pp->steps_per_mode_period);
-		return -EINVAL;
-	}
-	p->ratio = ratio > MAX_RATIO ? MAX_RATIO : ratio;
 	p->rate_hz = rate;
-	p->dt = p->ratio / rate;
 	p->half = pp->resample_half_taps;
-	build_taps(p);
+	if (ratio >= 1) {
+		p->ratio = ratio > MAX_RATIO ? MAX_RATIO : ratio;
+		p->decim = 1;
+		p->span = p->half;
+		p->dt = p->ratio / rate;
+		build_taps(p);
+	} else {
+		/* an output slower than the step: integrate at a multiple of it and decimate */
+		p->ratio = 1;
+		p->decim = (int)ceil(1.0 / (dt_max * rate) - 1e-9);
+		p->span = p->half * p->decim;
+		p->dt = 1.0 / (rate * p->decim);
+		if (p->span > MAX_SPAN) {
+			snprintf(err, GW_ERR_MAX, "rate %g Hz too low for the planar model's %.0f Hz kept "
+				 "modes (%g steps per period): at most %d steps per sample", rate,
+				 p->kept_mode_hz, pp->steps_per_mode_period, MAX_SPAN / p->half);
+			return -EINVAL;
+		}
+		build_taps_dec(p);
+	}
 	for (size_t i = 0; i < p->nk; i++)
 		mode_step_matrix(p, i);
 	const int nm = 4 * p->np;
@@ -804,7 +843,7 @@ static int choose_step(struct gw_planar *p, const struct gw_planar_params *pp, d
 				p->s_ring[j][k] += bj * p->bm[i * (size_t)nm + (size_t)k];
 		}
 	}
-	return gw_newmark_init(&p->nm_out, 1.0 / rate, 0.25, 0.5);
+	return 0;
 }
 
 static int build_tvms(struct gw_planar *p, const struct gw_config *cfg,
@@ -862,12 +901,11 @@ int gw_planar_static(const struct gw_planar *p, double *q)
 
 static void local_init(struct gw_planar *p, const struct gw_planar_params *pp)
 {
-	const double w = 2.0 * M_PI * pp->local_hz;
-
 	p->lm = pp->local_mass_kg;
-	p->lk = p->lm * w * w;
-	p->lc = 2.0 * pp->local_damping * p->lm * w;
-	p->lkeff = p->lk + p->nm_out.a0 * p->lm + p->nm_out.a1 * p->lc;
+	p->lw = 2.0 * M_PI * pp->local_hz;
+	p->lex_zeta_w = pp->local_damping * p->lw;
+	foh_matrix(p->lw, 2.0 * pp->local_damping * p->lw,
+		   p->decim > 1 ? p->dt : 1.0 / p->rate_hz, p->lex);
 }
 
 static void update_windows(struct gw_planar *p, double theta_c)
@@ -950,26 +988,24 @@ static void sensors_now(const struct gw_planar *p, double theta_c, double *x, do
 	}
 }
 
-/* The local housing mass of sensor k driven by force f over one output period (Newmark at the
- * output rate: the oscillator's 3 kHz would be warped at the integration step); its
+/* The local housing mass of sensor k driven by force f over one of its steps; its
  * acceleration. */
 static double local_step(struct gw_planar *p, size_t k, double f)
 {
-	const struct gw_newmark *nm = &p->nm_out;
-	const double rhs = f + p->lm * (nm->a0 * p->ly[k] + nm->a2 * p->lv[k] + nm->a3 * p->la[k]) +
-			   p->lc * (nm->a1 * p->ly[k] + nm->a4 * p->lv[k] + nm->a5 * p->la[k]);
-	const double y = rhs / p->lkeff;
-	const double acc = nm->a0 * (y - p->ly[k]) - nm->a2 * p->lv[k] - nm->a3 * p->la[k];
+	const double *e = p->lex, u = f / p->lm, u0 = p->lu[k];
+	const double y = e[0] * p->ly[k] + e[1] * p->lv[k] + e[4] * u0 + e[6] * (u - u0);
+	const double v = e[2] * p->ly[k] + e[3] * p->lv[k] + e[5] * u0 + e[7] * (u - u0);
 
-	p->lv[k] += nm->a6 * p->la[k] + nm->a7 * acc;
-	p->la[k] = acc;
 	p->ly[k] = y;
-	return acc;
+	p->lv[k] = v;
+	p->lu[k] = u;
+	p->la[k] = u - 2.0 * (p->lex_zeta_w) * v - p->lw * p->lw * y;
+	return p->la[k];
 }
 
 static void push_hist(struct gw_planar *p, const double *x, const double *fw)
 {
-	const int len = 2 * p->half;
+	const int len = 2 * p->span;
 
 	for (size_t k = 0; k < p->n_sensors; k++) {
 		p->hist[k][p->hpos] = p->hist[k][p->hpos + len] = x[k];
@@ -1001,12 +1037,13 @@ static int build_initial(struct gw_planar *p, char err[GW_ERR_MAX])
 	update_windows(p, 0.0);
 	sensors_now(p, 0.0, x, fw);
 	/* history before t = 0: the rig at rest in equilibrium, the housing deflected statically */
-	for (int i = 0; i < 2 * p->half; i++)
-		push_hist(p, x, fw);
 	for (size_t k = 0; k < p->n_sensors; k++) {
-		p->ly[k] = fw[k] / p->lk;
+		p->lu[k] = fw[k] / p->lm;
+		p->ly[k] = p->lu[k] / (p->lw * p->lw);
 		p->lv[k] = p->la[k] = 0;
 	}
+	for (int i = 0; i < 2 * p->span; i++)
+		push_hist(p, x, fw);
 	(void)err;
 	return 0;
 }
@@ -1130,41 +1167,52 @@ static int one_step(struct gw_planar *p)
 	if (p->step % WINDOW_EVERY == 0)
 		update_windows(p, theta_c);
 	sensors_now(p, theta_c, x, fw);
-	for (size_t k = 0; k < p->n_sensors; k++)
+	for (size_t k = 0; k < p->n_sensors; k++) {
 		if (!isfinite(x[k]) || !isfinite(fw[k]))
 			return -ERANGE;
+		if (p->decim > 1)
+			x[k] += local_step(p, k, fw[k]);
+	}
 	push_hist(p, x, fw);
 	return 0;
 }
 
 int gw_planar_run(struct gw_planar *p, double *accel, size_t frames)
 {
-	const int h = p->half, len = 2 * h, rn = p->ratio;
+	const int h = p->half, sp = p->span, len = 2 * sp, rn = p->ratio, d = p->decim;
 
 	for (size_t f = 0; f < frames; f++, p->frame++) {
-		const uint64_t base = p->frame / (uint64_t)rn;
+		const uint64_t base = d > 1 ? p->frame * (uint64_t)d : p->frame / (uint64_t)rn;
 		const int r = (int)(p->frame % (uint64_t)rn);
 
-		/* x[base + h] is needed: steps done so far give x[0 .. step] */
-		while (p->step < base + (uint64_t)h) {
+		/* x[base + span] is needed: steps done so far give x[0 .. step] */
+		while (p->step < base + (uint64_t)sp) {
 			const int e = one_step(p);
 
 			if (e < 0)
 				return e;
 		}
-		/* the loop stops at step == base + h: the history, oldest first from hpos, is
-		 * x[base - h + 1 .. base + h] */
+		/* the loop stops at step == base + span: the history, oldest first from hpos, is
+		 * x[base - span + 1 .. base + span] */
 		const int start = p->hpos;
 
 		for (size_t k = 0; k < p->n_sensors; k++) {
 			const double *x = &p->hist[k][start], *fw = &p->hist_f[k][start];
-			const double *w = p->taps[r];
 			double y = 0, force = 0;
 
+			if (d > 1) {
+				/* the local oscillator ran at the step: decimate the sum */
+				for (int j = 0; j < len; j++)
+					y += p->taps_dec[j] * x[j];
+				accel[f * p->n_sensors + k] = y;
+				continue;
+			}
 			if (rn == 1) {
 				y = x[h - 1];
 				force = fw[h - 1];
 			} else {
+				const double *w = p->taps[r];
+
 				for (int j = 0; j < len; j++) {
 					y += w[j] * x[j];
 					force += w[j] * fw[j];

@@ -31,13 +31,16 @@
  * quasi-statically (eta = p / w^2: their deflection kept, their acceleration left out).
  * dt = R / rate, R the largest integer with dt <= 1 / (steps_per_mode_period * f_kept), f_kept
  * the highest kept mode; each step's stiffness is its mean over the step (a box filter before
- * the sampling); then windowed-sinc interpolation by R to the output rate.
+ * the sampling); then windowed-sinc interpolation by R to the output rate. An output slower than
+ * the step is integrated at D times its rate and decimated (windowed sinc, cut at 0.45 rate).
  * Sensor k at ring angle theta_k reads, in m/s^2,
  *   a_k = acceleration of the test ring at theta_k along sensor_axis (tangential or radial,
  *         at sensor_radius_mm) + acceleration of a local housing mass m_h on k_h (local_hz):
  *   m_h y'' + c_h y' + k_h y = sum_n w_n F_rn,  w_n = (1 + asym_n) (floor + (1 - floor)
  *         exp(kappa (cos(psi_n + theta_c - theta_k) - 1)))
- * F_rn the ring mesh force of planet n (static part included: it moves y, not y'').
+ * F_rn the ring mesh force of planet n (static part included: it moves y, not y''), the
+ * oscillator integrated exactly for a force linear over the output period (the step when
+ * decimating).
  * Both terms are accelerations of model coordinates: zero at DC, no hand-set resonances. */
 #ifndef GW_PLANAR_H
 #define GW_PLANAR_H

@@ -575,6 +575,40 @@ static void test_step_convergence(void **state)
 		free(x[i]);
 }
 
+/* An output rate below the step's: the same integration (3200 Hz x 4 = 51200 Hz / 4 = 12.8
+ * kHz steps), decimated instead of interpolated: below 1 kHz the two outputs agree. */
+static void test_low_rate(void **state)
+{
+	struct gw_profile *p;
+	const double t = 1.0;
+
+	(void)state;
+	struct gw_model *hi = make_full(&cfg, &pp, "steady:890", GW_COND_HEALTHY, 0, 51200, &p);
+	double *x = channel0(hi, (size_t)(SKIP_S * 51200), (size_t)(t * 51200));
+
+	gw_model_free(hi);
+	gw_profile_free(p);
+	struct gw_model *lo = make_full(&cfg, &pp, "steady:890", GW_COND_HEALTHY, 0, 3200, &p);
+	double *y = channel0(lo, (size_t)(SKIP_S * 3200), (size_t)(t * 3200));
+
+	assert_true(fabs(gw_model_step_s(lo) - 4 / 51200.0) < 1e-12);
+	gw_model_free(lo);
+	gw_profile_free(p);
+	low_pass(x, (size_t)(t * 51200), 51200, 1000);
+	low_pass(y, (size_t)(t * 3200), 3200, 1000);
+	double s = 0, ref = 0;
+
+	for (size_t i = 0; i < (size_t)(t * 3200); i++) {
+		s += (x[16 * i] - y[i]) * (x[16 * i] - y[i]);
+		ref += y[i] * y[i];
+	}
+	print_message("3200 Hz against 51200 Hz output below 1 kHz: rel. rms difference %.4f\n",
+		      sqrt(s / ref));
+	assert_true(sqrt(s / ref) < 0.02);
+	free(x);
+	free(y);
+}
+
 static void test_rejects(void **state)
 {
 	char err[GW_ERR_MAX];
@@ -587,9 +621,9 @@ static void test_rejects(void **state)
 	gw_sim_opts_default(&o);
 	o.profile = p;
 	o.model = GW_MODEL_PLANAR;
-	o.rate_hz = 1000; /* below the kept modes' step */
+	o.rate_hz = 150; /* more than 64 steps per sample */
 	assert_int_equal(gw_model_new(&cfg, &o, &m, err), -EINVAL);
-	assert_non_null(strstr(err, "rate 1000 Hz too low"));
+	assert_non_null(strstr(err, "rate 150 Hz too low"));
 	gw_profile_free(p);
 }
 
@@ -606,6 +640,7 @@ int main(void)
 		cmocka_unit_test(test_spall_one_flank),
 		cmocka_unit_test(test_severity_monotonic),
 		cmocka_unit_test(test_step_convergence),
+		cmocka_unit_test(test_low_rate),
 		cmocka_unit_test(test_rejects),
 	};
 
