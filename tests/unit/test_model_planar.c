@@ -495,10 +495,10 @@ static void test_severity_monotonic(void **state)
 		last = comb;
 	}
 	/* the TVMS: a quarter of the face lost at 0.25, over a quarter of the extent */
-	struct gw_profile *p;
+	struct gw_profile *p, *p1;
 	struct gw_model *m = make_full(&cfg, &pp, "steady:0", GW_COND_SPALL, 0.25, 51200, &p);
 	const struct gw_tvms *t = gw_planar_tvms(gw_model_planar(m));
-	struct gw_model *m1 = make_full(&cfg, &pp, "steady:0", GW_COND_SPALL, 1, 51200, &p);
+	struct gw_model *m1 = make_full(&cfg, &pp, "steady:0", GW_COND_SPALL, 1, 51200, &p1);
 	const struct gw_tvms *t1 = gw_planar_tvms(gw_model_planar(m1));
 
 	assert_true(fabs(t->spall_loss - 0.25) < 1e-12 && t1->spall_loss == 1.0);
@@ -508,6 +508,7 @@ static void test_severity_monotonic(void **state)
 	gw_model_free(m);
 	gw_model_free(m1);
 	gw_profile_free(p);
+	gw_profile_free(p1);
 }
 
 /* x low-passed at fc (FFT, bins above zeroed): the band of the kept modes. */
