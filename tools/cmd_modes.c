@@ -319,6 +319,7 @@ static int run(const struct modes_args *a)
 	r = GW_EXIT_FAILURE;
 	if (a->planar && gw_cli_check_input(a->planar))
 		return GW_EXIT_FAILURE;
+	gw_planar_params_default(&pp);
 	/* the torsional model reads no planar file: a broken one beside the config is not its */
 	if (a->model == GW_MODEL_PLANAR && gw_planar_params_for(cfg.path, a->planar, &pp, err) < 0) {
 		fprintf(stderr, "gearwatch modes: %s\n", err);
