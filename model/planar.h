@@ -67,7 +67,7 @@ struct gw_planar_params {
 	double rayleigh_alpha_per_s, rayleigh_beta_s;
 	double centre_distance_mm;       /* operating, both meshes */
 	double stage_phase_cycles;       /* reaction stage mesh phase after the test stage's */
-	double mesh_ramp_cycles;         /* each stiffness edge a linear ramp this long */
+	double mesh_ramp_cycles;         /* each stiffness edge a smooth step this long */
 	double steps_per_mode_period, max_kept_mode_hz;
 	int resample_half_taps;          /* interpolation kernel half length, integration steps */
 	int sensor_axis_radial;          /* 0 tangential, 1 radial */
