@@ -8,7 +8,6 @@
 #include <string.h>
 
 #include "linalg.h"
-#include "newmark.h"
 
 #define WINDOW_EVERY 16            /* steps between planet-pass window updates */
 #define MAX_HALF_TAPS 32
