@@ -215,6 +215,7 @@ install: all
 	install -m 755 $(BUILD)/gearwatchd $(DESTDIR)$(SBINDIR)/gearwatchd
 	install -m 644 etc/gearwatch.conf $(DESTDIR)$(SYSCONFDIR)/gearwatch/gearwatch.conf
 	install -m 644 etc/signatures.json $(DESTDIR)$(SYSCONFDIR)/gearwatch/signatures.json
+	install -m 644 etc/model-planar.conf $(DESTDIR)$(SYSCONFDIR)/gearwatch/model-planar.conf
 	sed -e 's|@SBINDIR@|$(SBINDIR)|g' -e 's|@SYSCONFDIR@|$(SYSCONFDIR)|g' systemd/gearwatchd.service.in \
 		> $(DESTDIR)$(UNITDIR)/gearwatchd.service
 	chmod 644 $(DESTDIR)$(UNITDIR)/gearwatchd.service
