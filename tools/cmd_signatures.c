@@ -19,9 +19,11 @@ static const char usage_text[] =
 	"                            [--rate HZ] [--blocks N] [--noise G]\n\n"
 	"Run the model for the healthy gearbox, a planet-1 spall, a sun crack and both at once,\n"
 	"over a grid of severities (1 = the seed's defect) and operating points, analyse every run\n"
-	"with the daemon's streaming analysis and write each run's diagnostic features (sideband\n"
-	"lines of one family only, envelope fault lines; dB re TSA RMS, mean over sensors and\n"
-	"blocks) and their change from the healthy run at the same operating point.\n"
+	"with the daemon's streaming analysis in blocks that put every fault line on a bin (48\n"
+	"carrier revolutions for the rig, whatever [analysis] block_carrier_revs says) and write\n"
+	"each run's lines (every sideband family, envelope fault lines; power re TSA RMS, mean\n"
+	"over sensors and blocks) and their excess power over the healthy run at the same\n"
+	"operating point. The file serves an analysis of any block length.\n"
 	"Lists are comma separated. Runs last the warm-up plus N analysis blocks at that speed.\n\n"
 	"  -c, --config FILE   configuration (gearbox, sensors, tacho, [model], [structure],\n"
 	"                      [analysis])\n"
@@ -58,8 +60,7 @@ static int parse_list(const char *s, struct list *l)
 }
 
 struct collect {
-	struct gw_rig rig;
-	struct gw_dvec *v;
+	struct gw_sig_block *v;
 	size_t n, max;
 	int err;
 };
@@ -71,7 +72,7 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 	/* the first block holds the model's start-up transient */
 	if (r->block == 0 || c->n >= c->max)
 		return;
-	gw_dvec_from_result(r, &c->rig, &c->v[c->n++]);
+	gw_sig_block_from_result(r, &c->v[c->n++]);
 }
 
 static int one_run(const struct gw_config *cfg, struct gw_signatures *sig, enum gw_sig_cond cond,
@@ -80,7 +81,7 @@ static int one_run(const struct gw_config *cfg, struct gw_signatures *sig, enum 
 {
 	const double carrier_hz = rpm / 60 * cfg->gearbox.zs / (cfg->gearbox.zs + cfg->gearbox.zr);
 	char prof[64], err[GW_ERR_MAX];
-	struct collect c = { .rig = gw_config_rig(cfg), .max = (size_t)blocks };
+	struct collect c = { .max = (size_t)blocks };
 	struct gw_simrun_opts o = {
 		.condition = gw_sig_cond_name(cond), .spall_severity = spall, .crack_severity = crack,
 		.load_nm = load, .profile = prof, .rate_hz = rate, .noise_g = noise, .seed = 7,
@@ -180,6 +181,10 @@ static int run(const struct signatures_args *a)
 		load.n = 1;
 		load.v[0] = cfg.model.load_nm;
 	}
+	/* every line on a bin, read without leakage: the signature holds the lines themselves,
+	 * whatever block length the analysis that uses it is configured with */
+	cfg.analysis.block_carrier_revs = gw_sig_resolution_revs(&cfg.gearbox);
+	cfg.analysis.block_hop_carrier_revs = 0;
 	status = GW_EXIT_FAILURE;
 	if (gw_sig_new(&cfg.gearbox, &sig) < 0)
 		goto cleanup;

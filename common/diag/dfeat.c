@@ -13,6 +13,12 @@ const char *gw_dgroup_name(enum gw_dgroup g)
 	return (unsigned)g < GW_DGROUP_COUNT ? names[g] : "?";
 }
 
+void gw_dfeat_line_key(const char *family, const struct gw_sideband_line *l, char *out,
+		       size_t size)
+{
+	snprintf(out, size, "%s.m%dk%+dj%+d", family, l->m, l->k, l->j);
+}
+
 static struct gw_dfeat *add(struct gw_dvec *v, const char *sensor, int idx, enum gw_dgroup g,
 			    bool env, double order, double db)
 {
@@ -47,6 +53,7 @@ void gw_dvec_from_result(const struct gw_analysis_result *r, const struct gw_rig
 	v->rpm_max = r->rpm_max;
 	v->rpm_per_s = dur_s > 0 ? (r->rpm_max - r->rpm_min) / dur_s : 0;
 	v->block = (unsigned long long)r->block;
+	v->bins_per_order = r->carrier_revs;
 	v->n = 0;
 	v->n_sensors = r->n_accel < GW_MAX_SENSORS ? r->n_accel : GW_MAX_SENSORS;
 	for (size_t s = 0; s < v->n_sensors; s++) {
@@ -73,9 +80,11 @@ void gw_dvec_from_result(const struct gw_analysis_result *r, const struct gw_rig
 					continue;
 				f = add(v, a->name, (int)s, (enum gw_dgroup)g, false, l->carrier_order,
 					l->db_re_tsa);
-				if (f)
-					snprintf(f->name + f->key_at, sizeof f->name - f->key_at,
-						 "%s.m%dk%+d", gw_dgroup_name((enum gw_dgroup)g), l->m, l->k);
+				if (!f)
+					continue;
+				f->on_bin = l->on_bin;
+				gw_dfeat_line_key(gw_dgroup_name((enum gw_dgroup)g), l, f->name + f->key_at,
+						  sizeof f->name - f->key_at);
 			}
 		}
 		for (int e = 0; e < GW_ANALYSIS_ENV_LINES; e++) {

@@ -13,12 +13,31 @@
 #define RING_MAX_DB 80.0
 #define RING_STEPS ((int)(RING_MAX_DB / RING_STEP_DB))
 #define MAX_GRID 16
+/* How far the predicted leakage may be off (dB): it assumes random relative phases and
+ * approximates the Hann reading (gw_sig_weight) */
+#define LEAK_TOL_DB 6.0
 
 struct line {
 	const struct gw_dfeat *f;
 	double d, s;             /* deviation and spread, dB */
 	double c_pow;            /* reference level as a power ratio */
-	double e_sp[NS], e_cr[NS]; /* excess power of spall / crack at each scanned severity */
+	/* excess power of spall / crack at each scanned severity: the line's own, and what the
+	 * other lines leak into its reading at this resolution */
+	double own_sp[NS], own_cr[NS], leak_sp[NS], leak_cr[NS];
+};
+
+/* What the signatures predict this analysis reads at every signature line: the healthy
+ * power and each grid run's excess power, summed over the lines that reach the reading
+ * (gw_sig_weight). Made again when the operating point or the block resolution changes. */
+struct predict {
+	bool valid;
+	double op_rpm, op_load, bins_per_order;
+	size_t n_sp, n_cr;
+	const struct gw_sig_run *sp[MAX_GRID], *cr[MAX_GRID];
+	double gs_sp[MAX_GRID], gs_cr[MAX_GRID]; /* grid severities */
+	bool have_h;
+	double *h;               /* n_keys */
+	double *e_sp[MAX_GRID], *e_cr[MAX_GRID];
 };
 
 struct gw_diag {
@@ -30,6 +49,9 @@ struct gw_diag {
 	double chi[NS][NS];
 	struct line line[GW_DFEAT_MAX];
 	size_t n;
+	struct predict pr;
+	double *pr_store;
+	bool *pr_dup;            /* a signature line at the order of an earlier one */
 };
 
 const char *gw_diag_status_name(enum gw_diag_status s)
@@ -88,12 +110,36 @@ int gw_diag_new(const struct gw_diagnosis_cfg *o, double full_scale_v,
 	d->sev[0] = 0;
 	for (int j = 1; j < NS; j++)
 		d->sev[j] = SEV_LO * pow(2 * smax / SEV_LO, (double)(j - 1) / (NS - 2));
+	if (sig && sig->n_keys) {
+		const size_t nk = sig->n_keys;
+
+		d->pr_store = calloc(nk * (1 + 2 * MAX_GRID), sizeof *d->pr_store);
+		d->pr_dup = calloc(nk, sizeof *d->pr_dup);
+		if (!d->pr_store || !d->pr_dup) {
+			gw_diag_free(d);
+			snprintf(err, GW_ERR_MAX, "out of memory");
+			return -ENOMEM;
+		}
+		d->pr.h = d->pr_store;
+		for (int g = 0; g < MAX_GRID; g++) {
+			d->pr.e_sp[g] = d->pr_store + nk * (size_t)(1 + g);
+			d->pr.e_cr[g] = d->pr_store + nk * (size_t)(1 + MAX_GRID + g);
+		}
+		for (size_t j = 0; j < nk; j++)
+			for (size_t i = 0; i < j && !d->pr_dup[j]; i++)
+				d->pr_dup[j] = sig->envelope[i] == sig->envelope[j] &&
+					       fabs(sig->orders[i] - sig->orders[j]) < 1e-6;
+	}
 	*out = d;
 	return 0;
 }
 
 void gw_diag_free(struct gw_diag *d)
 {
+	if (!d)
+		return;
+	free(d->pr_store);
+	free(d->pr_dup);
 	free(d);
 }
 
@@ -139,18 +185,35 @@ static int cmp_double(const void *a, const void *b)
 	return (x > y) - (x < y);
 }
 
-/* The median level of sensor s's lines in the block: its noise floor. */
-static double block_floor_db(const struct gw_dvec *v, int sensor)
+/* How a line was read: its noise floor differs (a Hann reading takes the largest value
+ * within half a bin, a rectangular one a single bin; the envelope is another spectrum). */
+static int reading_of(const struct gw_dfeat *f)
+{
+	return f->envelope ? 2 : f->on_bin ? 0 : 1;
+}
+
+/* The median level of sensor s's lines read like f in the block (of all its lines when
+ * fewer than 3 are): its noise floor. */
+static double block_floor_db(const struct gw_dvec *v, int sensor, int reading)
 {
 	double xs[GW_DFEAT_MAX];
 	size_t n = 0;
 
 	for (size_t i = 0; i < v->n; i++)
-		if (v->f[i].sensor == sensor)
+		if (v->f[i].sensor == sensor && reading_of(&v->f[i]) == reading)
 			xs[n++] = v->f[i].db;
+	if (n < 3) {
+		n = 0;
+		for (size_t i = 0; i < v->n; i++)
+			if (v->f[i].sensor == sensor)
+				xs[n++] = v->f[i].db;
+	}
 	if (!n)
 		return -300;
 	qsort(xs, n, sizeof *xs, cmp_double);
+	/* the median, not a lower quantile: a fault raises the floor it is measured against
+	 * and so loses some evidence, but the other component never gains any (a lower quantile
+	 * gave more evidence and, at 8 and 16 revolutions, wrong calls at z 6 to 10) */
 	return xs[n / 2];
 }
 
@@ -204,28 +267,74 @@ void gw_diag_no_tacho(double seconds, struct gw_diag_result *out)
 		 "few to track the shaft angle)", seconds);
 }
 
+/* What the configured analysis reads at signature line k from the per-line powers p[]. */
+static double predicted(const struct gw_diag *d, size_t k, const double *p, double bpo)
+{
+	const struct gw_signatures *sig = d->sig;
+	const double pos = sig->orders[k] * bpo;
+	const bool on_bin = fabs(pos - round(pos)) < 1e-3;
+	double sum = 0;
+
+	for (size_t j = 0; j < sig->n_keys; j++) {
+		if (j != k && (d->pr_dup[j] || fabs(sig->orders[j] - sig->orders[k]) < 1e-6))
+			continue;
+		if (!isfinite(p[j]) || !(p[j] > 0))
+			continue;
+		sum += p[j] * gw_sig_weight(sig, (int)k, (int)j, bpo, on_bin);
+	}
+	return sum;
+}
+
+/* The signatures' predictions at the operating point nearest to v, for v's resolution. */
+static void predict_for(struct gw_diag *d, const struct gw_dvec *v)
+{
+	struct predict *pr = &d->pr;
+	const struct gw_sig_run *h[1], **sp = pr->sp, **cr = pr->cr;
+	double op_rpm, op_load;
+	const double bpo = v->bins_per_order > 0 ? v->bins_per_order : 1;
+
+	if (!d->sig || gw_sig_nearest_op(d->sig, v->rpm_mean, NAN, &op_rpm, &op_load) < 0) {
+		pr->valid = false;
+		return;
+	}
+	if (pr->valid && pr->op_rpm == op_rpm && pr->op_load == op_load &&
+	    pr->bins_per_order == bpo)
+		return;
+	pr->valid = true;
+	pr->op_rpm = op_rpm;
+	pr->op_load = op_load;
+	pr->bins_per_order = bpo;
+	pr->have_h = gw_sig_runs_at(d->sig, GW_SIG_HEALTHY, op_rpm, op_load, h, 1) == 1;
+	pr->n_sp = gw_sig_runs_at(d->sig, GW_SIG_SPALL, op_rpm, op_load, sp, MAX_GRID);
+	pr->n_cr = gw_sig_runs_at(d->sig, GW_SIG_CRACK, op_rpm, op_load, cr, MAX_GRID);
+	for (size_t g = 0; g < pr->n_sp; g++)
+		pr->gs_sp[g] = sp[g]->spall_severity;
+	for (size_t g = 0; g < pr->n_cr; g++)
+		pr->gs_cr[g] = cr[g]->crack_severity;
+	for (size_t k = 0; k < d->sig->n_keys; k++) {
+		pr->h[k] = pr->have_h && isfinite(h[0]->pow[k]) ?
+			   predicted(d, k, h[0]->pow, bpo) : NAN;
+		for (size_t g = 0; g < pr->n_sp; g++)
+			pr->e_sp[g][k] = predicted(d, k, sp[g]->excess, bpo);
+		for (size_t g = 0; g < pr->n_cr; g++)
+			pr->e_cr[g][k] = predicted(d, k, cr[g]->excess, bpo);
+	}
+}
+
 /* Fill the line table: references, deviations and the signatures' excess powers. */
 static void prepare(struct gw_diag *d, const struct gw_dvec *v)
 {
-	const struct gw_sig_run *h = NULL, *sp[MAX_GRID], *cr[MAX_GRID];
-	size_t n_sp = 0, n_cr = 0;
-	double op_rpm, op_load;
-	double floor_db[GW_MAX_SENSORS];
+	const struct predict *pr = &d->pr;
+	double floor_db[GW_MAX_SENSORS][3];
 
-	if (d->sig && gw_sig_nearest_op(d->sig, v->rpm_mean, NAN, &op_rpm, &op_load) == 0) {
-		const struct gw_sig_run *hh[1];
-
-		if (gw_sig_runs_at(d->sig, GW_SIG_HEALTHY, op_rpm, op_load, hh, 1) == 1)
-			h = hh[0];
-		n_sp = gw_sig_runs_at(d->sig, GW_SIG_SPALL, op_rpm, op_load, sp, MAX_GRID);
-		n_cr = gw_sig_runs_at(d->sig, GW_SIG_CRACK, op_rpm, op_load, cr, MAX_GRID);
-	}
+	predict_for(d, v);
 	for (size_t s = 0; s < v->n_sensors && !d->base; s++)
-		floor_db[s] = block_floor_db(v, (int)s);
+		for (int rd = 0; rd < 3; rd++)
+			floor_db[s][rd] = block_floor_db(v, (int)s, rd);
 	d->n = 0;
 	for (size_t i = 0; i < v->n; i++) {
 		const struct gw_dfeat *f = &v->f[i];
-		const int k = d->sig ? gw_sig_key_index(d->sig, gw_dfeat_key(f)) : -1;
+		const int k = pr->valid ? gw_sig_key_index(d->sig, gw_dfeat_key(f)) : -1;
 		struct line *l = &d->line[d->n];
 		double c, s;
 
@@ -233,9 +342,9 @@ static void prepare(struct gw_diag *d, const struct gw_dvec *v)
 			if (gw_baseline_lookup(d->base, f->name, v->rpm_mean, &c, &s) < 0)
 				continue;
 		} else {
-			if (!h || k < 0 || !isfinite(h->db[k]))
+			if (k < 0 || !isfinite(pr->h[k]))
 				continue;
-			c = 10 * log10(pow_of_db(h->db[k]) + pow_of_db(floor_db[f->sensor]));
+			c = 10 * log10(pr->h[k] + pow_of_db(floor_db[f->sensor][reading_of(f)]));
 			s = d->o.model_spread_db;
 		}
 		l->f = f;
@@ -243,32 +352,58 @@ static void prepare(struct gw_diag *d, const struct gw_dvec *v)
 		l->s = fmax(s, d->o.spread_floor_db);
 		l->c_pow = pow_of_db(c);
 		for (int pass = 0; pass < 2; pass++) {
-			const struct gw_sig_run *const *runs = pass ? cr : sp;
-			const size_t nr = pass ? n_cr : n_sp;
-			double gs[MAX_GRID], ge[MAX_GRID];
+			const size_t nr = k < 0 ? 0 : pass ? pr->n_cr : pr->n_sp;
+			const struct gw_sig_run *const *runs = pass ? pr->cr : pr->sp;
+			double gs[MAX_GRID], ge[MAX_GRID], go[MAX_GRID];
 			size_t ng = 0;
-			double *e = pass ? l->e_cr : l->e_sp;
+			double *own = pass ? l->own_cr : l->own_sp, *leak = pass ? l->leak_cr : l->leak_sp;
 
-			for (size_t g = 0; k >= 0 && h && g < nr; g++) {
-				const double x = runs[g]->db[k], hx = h->db[k];
-
-				if (!isfinite(x) || !isfinite(hx))
-					continue;
-				gs[ng] = pass ? runs[g]->crack_severity : runs[g]->spall_severity;
-				ge[ng] = fmax(pow_of_db(x) - pow_of_db(hx), 0);
-				if (gs[ng] > 0)
+			for (size_t g = 0; g < nr; g++) {
+				gs[ng] = pass ? pr->gs_cr[g] : pr->gs_sp[g];
+				ge[ng] = pass ? pr->e_cr[g][k] : pr->e_sp[g][k];
+				go[ng] = fmin(runs[g]->excess[k], ge[ng]);
+				if (gs[ng] > 0 && isfinite(ge[ng]))
 					ng++;
 			}
-			for (int j = 0; j < NS; j++)
-				e[j] = excess_at(gs, ge, ng, d->sev[j]);
+			for (int j = 0; j < NS; j++) {
+				own[j] = excess_at(gs, go, ng, d->sev[j]);
+				leak[j] = fmax(excess_at(gs, ge, ng, d->sev[j]) - own[j], 0);
+			}
 		}
 		d->n++;
 	}
 }
 
+/* The predicted deviation at (a, b), its leakage taken LEAK_TOL_DB low (hi false) or high. */
+static double pred_at(const struct line *l, int a, int b, bool hi)
+{
+	const double t = pow(10, (hi ? LEAK_TOL_DB : -LEAK_TOL_DB) / 10);
+
+	return 10 * log10((l->c_pow + l->own_sp[a] + l->own_cr[b] +
+			   t * (l->leak_sp[a] + l->leak_cr[b])) / l->c_pow);
+}
+
 static double pred(const struct line *l, int a, int b)
 {
-	return 10 * log10((l->c_pow + l->e_sp[a] + l->e_cr[b]) / l->c_pow);
+	return 10 * log10((l->c_pow + l->own_sp[a] + l->own_cr[b] + l->leak_sp[a] +
+			   l->leak_cr[b]) / l->c_pow);
+}
+
+/* Misfit of line l at (a, b) with an extra rise (dB): the deviation outside the range the
+ * prediction's leakage allows, in spreads, through Huber's rho. */
+static double miss(const struct line *l, int a, int b, double rise)
+{
+	const double x = l->d - rise;
+	double r = 0;
+
+	if (l->leak_sp[a] + l->leak_cr[b] > 0) {
+		const double lo = pred_at(l, a, b, false), hi = pred_at(l, a, b, true);
+
+		r = x < lo ? x - lo : x > hi ? x - hi : 0;
+	} else {
+		r = x - pred(l, a, b);
+	}
+	return huber(r / l->s);
 }
 
 /* Best common rise of the ring lines over the prediction at (a, b): misfit removed. */
@@ -279,7 +414,7 @@ static double ring_fit(const struct gw_diag *d, int a, int b, double *rise_db)
 	*rise_db = 0;
 	for (size_t i = 0; i < d->n; i++)
 		if (d->line[i].f->group == GW_DGROUP_RING)
-			base += huber((d->line[i].d - pred(&d->line[i], a, b)) / d->line[i].s);
+			base += miss(&d->line[i], a, b, 0);
 	best = base;
 	for (int step = 1; step <= RING_STEPS; step++) {
 		const double r = step * RING_STEP_DB;
@@ -287,7 +422,7 @@ static double ring_fit(const struct gw_diag *d, int a, int b, double *rise_db)
 
 		for (size_t i = 0; i < d->n; i++)
 			if (d->line[i].f->group == GW_DGROUP_RING)
-				c += huber((d->line[i].d - pred(&d->line[i], a, b) - r) / d->line[i].s);
+				c += miss(&d->line[i], a, b, r);
 		if (c < best) {
 			best = c;
 			*rise_db = r;
@@ -307,8 +442,7 @@ static void evidence(const struct gw_diag *d, struct gw_diag_fault *f, int a0, i
 		const struct line *l = &d->line[i];
 		const double rise = f->component == GW_DGROUP_RING && l->f->group == GW_DGROUP_RING ?
 				    ring_rise : 0;
-		const double g = huber((l->d - pred(l, a0, b0)) / l->s) -
-				 huber((l->d - pred(l, a1, b1) - rise) / l->s);
+		const double g = miss(l, a0, b0, 0) - miss(l, a1, b1, rise);
 		size_t j;
 
 		if (!(g > 0) || l->d < 2 * l->s)
@@ -372,7 +506,7 @@ void gw_diag_block(struct gw_diag *d, const struct gw_dvec *v, struct gw_diag_re
 			double c = 0;
 
 			for (size_t i = 0; i < d->n; i++)
-				c += huber((d->line[i].d - pred(&d->line[i], a, b)) / d->line[i].s);
+				c += miss(&d->line[i], a, b, 0);
 			d->chi[a][b] = c;
 			if (c < chi_best) {
 				chi_best = c;

@@ -9,7 +9,7 @@
 #include "io/gbjson.h"
 
 #define FORMAT "gearwatch-signatures"
-#define VERSION 1
+#define VERSION GW_SIG_VERSION
 
 static const char *const cond_names[GW_SIG_COND_COUNT] = { "healthy", "spall", "crack",
 							   "combined" };
@@ -37,11 +37,12 @@ void gw_sig_free(struct gw_signatures *s)
 	for (size_t i = 0; i < s->n_keys; i++)
 		free(s->keys[i]);
 	for (size_t r = 0; r < s->n_runs; r++) {
-		free(s->runs[r].db);
-		free(s->runs[r].delta_db);
+		free(s->runs[r].pow);
+		free(s->runs[r].excess);
 	}
 	free(s->keys);
 	free(s->orders);
+	free(s->envelope);
 	free(s->runs);
 	json_decref(s->made_with);
 	free(s);
@@ -73,29 +74,116 @@ static int add_key(struct gw_signatures *s, const char *key, double order)
 	if (!o)
 		return -ENOMEM;
 	s->orders = o;
+	bool *e = realloc(s->envelope, n * sizeof *e);
+
+	if (!e)
+		return -ENOMEM;
+	s->envelope = e;
 	for (size_t r = 0; r < s->n_runs; r++) {
-		double *a = realloc(s->runs[r].db, n * sizeof *a), *b;
+		double *a = realloc(s->runs[r].pow, n * sizeof *a), *b;
 
 		if (!a)
 			return -ENOMEM;
-		s->runs[r].db = a;
-		b = realloc(s->runs[r].delta_db, n * sizeof *b);
+		s->runs[r].pow = a;
+		b = realloc(s->runs[r].excess, n * sizeof *b);
 		if (!b)
 			return -ENOMEM;
-		s->runs[r].delta_db = b;
-		a[n - 1] = b[n - 1] = NAN;
+		s->runs[r].excess = b;
+		a[n - 1] = NAN;
+		b[n - 1] = 0;
 	}
 	k[n - 1] = strdup(key);
 	if (!k[n - 1])
 		return -ENOMEM;
 	o[n - 1] = order;
+	e[n - 1] = strncmp(key, "env.", 4) == 0;
 	s->n_keys = n;
 	return (int)(n - 1);
 }
 
+static long gcd_l(long a, long b)
+{
+	while (b) {
+		const long t = a % b;
+
+		a = b;
+		b = t;
+	}
+	return a;
+}
+
+int gw_sig_resolution_revs(const struct gw_gearbox *g)
+{
+	const long zs = g->zs > 0 ? g->zs : 1, zp = g->zp > 0 ? g->zp : 1, zr = g->zr > 0 ? g->zr : 1;
+	const long a = zs / gcd_l(zr, zs), b = zp / gcd_l(zr, zp);
+	long r = a / gcd_l(a, b) * b;
+
+	if (r < 1)
+		r = 1;
+	while (r < 16)
+		r *= 2;
+	return r > 4096 ? 4096 : (int)r;
+}
+
+/* Add the power p of key to the block (mean over sensors: sums, then divided). */
+static void block_add(struct gw_sig_block *b, size_t *cnt, const char *key, double order,
+		      double p)
+{
+	size_t i;
+
+	for (i = 0; i < b->n; i++)
+		if (strcmp(b->line[i].key, key) == 0)
+			break;
+	if (i == b->n) {
+		if (b->n >= GW_SIG_BLOCK_MAX)
+			return;
+		snprintf(b->line[i].key, sizeof b->line[i].key, "%s", key);
+		b->line[i].order = order;
+		b->line[i].pow = 0;
+		cnt[i] = 0;
+		b->n++;
+	}
+	b->line[i].pow += p;
+	cnt[i]++;
+}
+
+void gw_sig_block_from_result(const struct gw_analysis_result *r, struct gw_sig_block *out)
+{
+	size_t cnt[GW_SIG_BLOCK_MAX];
+	char key[GW_SIG_KEY_MAX];
+
+	out->n = 0;
+	for (size_t s = 0; s < r->n_accel; s++) {
+		const struct gw_accel_result *a = &r->accel[s];
+		const double t2 = a->gear.tsa_rms * a->gear.tsa_rms;
+
+		if (!a->has_tsa || !(t2 > 0))
+			continue;
+		for (int f = 0; f < GW_FAMILY_COUNT; f++)
+			for (size_t i = 0; i < a->family[f].n_lines; i++) {
+				const struct gw_sideband_line *l = &a->family[f].line[i];
+
+				gw_dfeat_line_key(gw_family_name((enum gw_family)f), l, key, sizeof key);
+				block_add(out, cnt, key, l->carrier_order, l->amp * l->amp / t2);
+			}
+		for (int e = 0; e < GW_ANALYSIS_ENV_LINES; e++) {
+			const struct gw_env_line *l = &a->env[e];
+
+			if (!l->what)
+				continue;
+			snprintf(key, sizeof key, "env.%s%d", l->what, l->harmonic);
+			block_add(out, cnt, key, l->order / (r->ref == GW_SHAFT_CARRIER ? 1 :
+				  (r->carrier_revs > 0 ? r->ref_revs / r->carrier_revs : 1)),
+				  l->amp * l->amp / t2);
+		}
+	}
+	for (size_t i = 0; i < out->n; i++)
+		out->line[i].pow /= (double)cnt[i];
+}
+
 int gw_sig_add_run(struct gw_signatures *s, enum gw_sig_cond cond, double spall_severity,
-		   double crack_severity, double rpm, double load_nm, const struct gw_dvec *blocks,
-		   size_t n_blocks)
+		   double crack_severity, double rpm, double load_nm,
+		   const struct gw_sig_block *blocks, size_t n_blocks)
 {
 	struct gw_sig_run *runs, *run;
 	double *sum = NULL;
@@ -105,7 +193,7 @@ int gw_sig_add_run(struct gw_signatures *s, enum gw_sig_cond cond, double spall_
 	/* register every key first: the run arrays are sized by n_keys */
 	for (size_t b = 0; b < n_blocks; b++)
 		for (size_t i = 0; i < blocks[b].n; i++) {
-			r = add_key(s, gw_dfeat_key(&blocks[b].f[i]), blocks[b].f[i].order);
+			r = add_key(s, blocks[b].line[i].key, blocks[b].line[i].order);
 			if (r < 0)
 				return r;
 		}
@@ -121,26 +209,28 @@ int gw_sig_add_run(struct gw_signatures *s, enum gw_sig_cond cond, double spall_
 	run->rpm = rpm;
 	run->load_nm = load_nm;
 	run->blocks = n_blocks;
-	run->db = malloc((s->n_keys + 1) * sizeof *run->db);
-	run->delta_db = malloc((s->n_keys + 1) * sizeof *run->delta_db);
+	run->pow = malloc((s->n_keys + 1) * sizeof *run->pow);
+	run->excess = malloc((s->n_keys + 1) * sizeof *run->excess);
 	sum = calloc(s->n_keys + 1, sizeof *sum);
 	cnt = calloc(s->n_keys + 1, sizeof *cnt);
-	if (!run->db || !run->delta_db || !sum || !cnt) {
-		free(run->db);
-		free(run->delta_db);
+	if (!run->pow || !run->excess || !sum || !cnt) {
+		free(run->pow);
+		free(run->excess);
 		r = -ENOMEM;
 		goto cleanup;
 	}
 	for (size_t b = 0; b < n_blocks; b++)
 		for (size_t i = 0; i < blocks[b].n; i++) {
-			const int k = gw_sig_key_index(s, gw_dfeat_key(&blocks[b].f[i]));
+			const int k = gw_sig_key_index(s, blocks[b].line[i].key);
 
-			sum[k] += blocks[b].f[i].db;
+			if (!isfinite(blocks[b].line[i].pow))
+				continue;
+			sum[k] += blocks[b].line[i].pow;
 			cnt[k]++;
 		}
 	for (size_t k = 0; k < s->n_keys; k++) {
-		run->db[k] = cnt[k] ? sum[k] / (double)cnt[k] : NAN;
-		run->delta_db[k] = NAN;
+		run->pow[k] = cnt[k] ? sum[k] / (double)cnt[k] : NAN;
+		run->excess[k] = 0;
 	}
 	s->n_runs++;
 	r = 0;
@@ -168,8 +258,11 @@ int gw_sig_finish(struct gw_signatures *s)
 
 		if (!h)
 			return -ENOENT;
-		for (size_t k = 0; k < s->n_keys; k++)
-			run->delta_db[k] = run->db[k] - h->db[k];
+		for (size_t k = 0; k < s->n_keys; k++) {
+			const double e = run->pow[k] - h->pow[k];
+
+			run->excess[k] = run->cond != GW_SIG_HEALTHY && e > 0 ? e : 0;
+		}
 	}
 	return 0;
 }
@@ -185,12 +278,25 @@ int gw_sig_save(const struct gw_signatures *s, const char *path, char err[GW_ERR
 		json_array_append_new(keys, json_string(s->keys[k]));
 	for (size_t i = 0; i < s->n_runs; i++) {
 		const struct gw_sig_run *run = &s->runs[i];
+		double *lv = malloc((s->n_keys + 1) * sizeof *lv), *ex = malloc((s->n_keys + 1) * sizeof *ex);
 
+		if (!lv || !ex) {
+			free(lv);
+			free(ex);
+			goto cleanup;
+		}
+		for (size_t k = 0; k < s->n_keys; k++) {
+			lv[k] = run->pow[k] > 0 ? 10 * log10(run->pow[k]) : NAN;
+			ex[k] = run->excess[k] > 0 ? 10 * log10(run->excess[k]) : NAN;
+		}
 		json_array_append_new(runs, json_pack("{s:s, s:f, s:f, s:f, s:f, s:I, s:o, s:o}",
 			"condition", gw_sig_cond_name(run->cond), "spall_severity",
 			run->spall_severity, "crack_severity", run->crack_severity, "rpm", run->rpm,
-			"load_nm", run->load_nm, "blocks", (json_int_t)run->blocks, "db",
-			gw_gbjson_numbers_new(run->db, s->n_keys), "delta_db", gw_gbjson_numbers_new(run->delta_db, s->n_keys)));
+			"load_nm", run->load_nm, "blocks", (json_int_t)run->blocks, "level_db",
+			gw_gbjson_numbers_new(lv, s->n_keys), "excess_db",
+			gw_gbjson_numbers_new(ex, s->n_keys)));
+		free(lv);
+		free(ex);
 	}
 	json_object_set_new(root, "format", json_string(FORMAT));
 	json_object_set_new(root, "version", json_integer(VERSION));
@@ -231,8 +337,11 @@ int gw_sig_load(const char *path, const struct gw_gearbox *g, struct gw_signatur
 		goto cleanup;
 	}
 	if (version != VERSION) {
-		snprintf(err, GW_ERR_MAX, "%.300s: signature version %lld, this gearwatch reads "
-			 "version %d: make them again", path, (long long)version, VERSION);
+		snprintf(err, GW_ERR_MAX, "%.100s: signature version %lld, this gearwatch reads "
+			 "version %d%s: make the file again with `gearwatch signatures -c CONFIG "
+			 "-o %.100s` (about 6 minutes)", path, (long long)version, VERSION,
+			 version == 1 ? " (version 1 held dB per key, valid only for the block length "
+			 "it was made with)" : "", path);
 		goto cleanup;
 	}
 	if (gw_gbjson_check(root, g, path, "signatures", err) < 0)
@@ -250,8 +359,9 @@ int gw_sig_load(const char *path, const struct gw_gearbox *g, struct gw_signatur
 	s->made_with = json_incref(json_object_get(root, "made_with"));
 	s->keys = calloc(json_array_size(keys) + 1, sizeof *s->keys);
 	s->orders = calloc(json_array_size(keys) + 1, sizeof *s->orders);
+	s->envelope = calloc(json_array_size(keys) + 1, sizeof *s->envelope);
 	s->runs = calloc(json_array_size(runs) + 1, sizeof *s->runs);
-	if (!s->keys || !s->orders || !s->runs)
+	if (!s->keys || !s->orders || !s->envelope || !s->runs)
 		goto cleanup;
 	r = -EINVAL;
 	for (size_t k = 0; k < json_array_size(keys); k++) {
@@ -266,6 +376,7 @@ int gw_sig_load(const char *path, const struct gw_gearbox *g, struct gw_signatur
 			r = -ENOMEM;
 			goto cleanup;
 		}
+		s->envelope[k] = strncmp(key, "env.", 4) == 0;
 		s->n_keys++;
 	}
 	if (gw_gbjson_numbers_read(json_object_get(root, "orders"), s->n_keys, s->orders) < 0) {
@@ -279,10 +390,10 @@ int gw_sig_load(const char *path, const struct gw_gearbox *g, struct gw_signatur
 		json_int_t blocks = 0;
 		int c;
 
-		run->db = malloc((s->n_keys + 1) * sizeof *run->db);
-		run->delta_db = malloc((s->n_keys + 1) * sizeof *run->delta_db);
+		run->pow = malloc((s->n_keys + 1) * sizeof *run->pow);
+		run->excess = malloc((s->n_keys + 1) * sizeof *run->excess);
 		s->n_runs++;
-		if (!run->db || !run->delta_db) {
+		if (!run->pow || !run->excess) {
 			r = -ENOMEM;
 			goto cleanup;
 		}
@@ -290,13 +401,18 @@ int gw_sig_load(const char *path, const struct gw_gearbox *g, struct gw_signatur
 				"condition", &cond, "spall_severity", &run->spall_severity,
 				"crack_severity", &run->crack_severity, "rpm", &run->rpm, "load_nm",
 				&run->load_nm, "blocks", &blocks) < 0 ||
-		    gw_gbjson_numbers_read(json_object_get(json_array_get(runs, i), "db"), s->n_keys, run->db) < 0 ||
-		    gw_gbjson_numbers_read(json_object_get(json_array_get(runs, i), "delta_db"), s->n_keys,
-			       run->delta_db) < 0) {
+		    gw_gbjson_numbers_read(json_object_get(json_array_get(runs, i), "level_db"),
+					   s->n_keys, run->pow) < 0 ||
+		    gw_gbjson_numbers_read(json_object_get(json_array_get(runs, i), "excess_db"),
+					   s->n_keys, run->excess) < 0) {
 			snprintf(err, GW_ERR_MAX, "%.300s: signatures: runs[%zu] must hold condition, "
-				 "spall_severity, crack_severity, rpm, load_nm, blocks and db, delta_db "
-				 "of %zu numbers or nulls", path, i, s->n_keys);
+				 "spall_severity, crack_severity, rpm, load_nm, blocks and level_db, "
+				 "excess_db of %zu numbers or nulls", path, i, s->n_keys);
 			goto cleanup;
+		}
+		for (size_t k = 0; k < s->n_keys; k++) {
+			run->pow[k] = isfinite(run->pow[k]) ? pow(10, run->pow[k] / 10) : NAN;
+			run->excess[k] = isfinite(run->excess[k]) ? pow(10, run->excess[k] / 10) : 0;
 		}
 		for (c = 0; c < GW_SIG_COND_COUNT; c++)
 			if (strcmp(cond, cond_names[c]) == 0)
@@ -380,4 +496,39 @@ size_t gw_sig_runs_at(const struct gw_signatures *s, enum gw_sig_cond cond, doub
 		out[j] = r;
 	}
 	return n;
+}
+
+/* The Hann window's amplitude response at x bins, 1 at 0 */
+static double hann_response(double x)
+{
+	x = fabs(x);
+	if (x < 1e-9)
+		return 1;
+	if (fabs(x - 1) < 1e-6)
+		return 0.5;
+	return fabs(sin(M_PI * x) / (M_PI * x) / (1 - x * x));
+}
+
+double gw_sig_weight(const struct gw_signatures *s, int key, int j, double bins_per_order,
+		     bool on_bin)
+{
+	double x, frac;
+
+	if (key == j)
+		return 1;
+	if (s->envelope[key] != s->envelope[j])
+		return 0;
+	x = (s->orders[j] - s->orders[key]) * bins_per_order;
+	if (s->envelope[key] || !on_bin) {
+		const double r = hann_response(fabs(x) <= 0.5 ? 0 : fabs(x) - 0.5);
+
+		return r * r;
+	}
+	frac = fabs(x - round(x));
+	if (frac < 1e-3)
+		return fabs(x) < 1e-3 ? 1 : 0;
+	/* rectangular window: sinc leakage of a line between bins */
+	const double r = sin(M_PI * frac) / (M_PI * fabs(x));
+
+	return r * r;
 }
