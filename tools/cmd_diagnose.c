@@ -78,15 +78,24 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 		json_decref(o);
 		return;
 	}
-	printf("%4llu %7.1f s %6.0f rpm  %-12s sun %6.1f planet %6.1f ring %6.1f  %-6s",
-	       (unsigned long long)r->block, r->t_end_s, r->rpm_mean,
-	       gw_diag_status_name(res->status), res->z[GW_DGROUP_SUN], res->z[GW_DGROUP_PLANET],
-	       res->z[GW_DGROUP_RING], gw_level_name(st));
-	for (size_t i = 0; i < res->n_faults; i++) {
-		const struct gw_diag_fault *f = &res->fault[i];
+	printf("%4llu %7.1f s %6.0f rpm  %-12s", (unsigned long long)r->block, r->t_end_s,
+	       r->rpm_mean, gw_diag_status_name(res->status));
+	for (int g = 0; g < GW_DGROUP_COUNT; g++) {
+		static const int order[GW_DGROUP_COUNT] = { GW_DGROUP_SUN, GW_DGROUP_PLANET,
+							    GW_DGROUP_RING };
+		const double z = res->z[order[g]];
 
-		printf(" %s %s sev %.3g conf %.2f", gw_dgroup_name(f->component), f->kind,
-		       f->severity, f->confidence);
+		if (isfinite(z))
+			printf(" %s %6.1f", gw_dgroup_name((enum gw_dgroup)order[g]), z);
+		else
+			printf(" %s %6s", gw_dgroup_name((enum gw_dgroup)order[g]), "-");
+	}
+	printf("  %-6s", gw_level_name(st));
+	for (size_t i = 0; i < res->n_faults; i++) {
+		char text[128];
+
+		gw_diag_fault_text(&res->fault[i], text, sizeof text);
+		printf(" %s", text);
 	}
 	if (res->status != GW_DIAG_DIAGNOSED)
 		printf(" (%s)", res->reason);

@@ -312,6 +312,14 @@ static void predict_for(struct gw_diag *d, const struct gw_dvec *v)
 	for (size_t g = 0; g < pr->n_cr; g++)
 		pr->gs_cr[g] = cr[g]->crack_severity;
 	for (size_t k = 0; k < d->sig->n_keys; k++) {
+		if (!d->sig->named[k]) {
+			pr->h[k] = NAN;
+			for (size_t g = 0; g < pr->n_sp; g++)
+				pr->e_sp[g][k] = NAN;
+			for (size_t g = 0; g < pr->n_cr; g++)
+				pr->e_cr[g][k] = NAN;
+			continue;
+		}
 		pr->h[k] = pr->have_h && isfinite(h[0]->pow[k]) ?
 			   predicted(d, k, h[0]->pow, bpo) : NAN;
 		for (size_t g = 0; g < pr->n_sp; g++)
@@ -465,13 +473,90 @@ static void evidence(const struct gw_diag *d, struct gw_diag_fault *f, int a0, i
 	}
 }
 
+/* The free common rise A >= 0 (dB) of group grp's lines over the reference: the misfit it
+ * removes, and A. */
+static double group_rise(const struct gw_diag *d, enum gw_dgroup grp, double *rise_db)
+{
+	double base = 0, best;
+
+	*rise_db = 0;
+	for (size_t i = 0; i < d->n; i++)
+		if (d->line[i].f->group == grp)
+			base += huber(d->line[i].d / d->line[i].s);
+	best = base;
+	for (int step = 1; step <= RING_STEPS; step++) {
+		const double r = step * RING_STEP_DB;
+		double c = 0;
+
+		for (size_t i = 0; i < d->n; i++)
+			if (d->line[i].f->group == grp)
+				c += huber((d->line[i].d - r) / d->line[i].s);
+		if (c < best) {
+			best = c;
+			*rise_db = r;
+		}
+	}
+	return base - best;
+}
+
+/* Where the profile misfit m (over the other fault's severity) crosses m[best] + 1 between
+ * scan points x (inside) and y (outside), interpolated linearly in log severity (linearly
+ * from severity 0). */
+static double crossing(const struct gw_diag *d, const double *m, int best, int x, int y)
+{
+	const double lim = m[best] + 1, t = (lim - m[x]) / (m[y] - m[x]);
+	const double sx = d->sev[x], sy = d->sev[y];
+
+	if (!(t >= 0 && t <= 1))
+		return sx;
+	if (sx > 0 && sy > 0)
+		return exp(log(sx) + t * (log(sy) - log(sx)));
+	return sx + t * (sy - sx);
+}
+
+/* The severity interval: where the best misfit over the other fault's severity is within 1
+ * of its minimum; its upper end NAN when it reaches the top of the scan. */
+static void severity_interval(const struct gw_diag *d, bool planet, int best,
+			      struct gw_diag_fault *f)
+{
+	double m[NS];
+	int lo = best, hi = best;
+
+	for (int x = 0; x < NS; x++) {
+		m[x] = INFINITY;
+		for (int y = 0; y < NS; y++)
+			m[x] = fmin(m[x], planet ? d->chi[x][y] : d->chi[y][x]);
+	}
+	while (lo > 0 && m[lo - 1] <= m[best] + 1)
+		lo--;
+	while (hi < NS - 1 && m[hi + 1] <= m[best] + 1)
+		hi++;
+	f->severity = d->sev[best];
+	f->severity_low = lo > 0 ? crossing(d, m, best, lo, lo - 1) : 0;
+	f->severity_high = hi < NS - 1 ? crossing(d, m, best, hi, hi + 1) : NAN;
+}
+
+static void evidence_rise(const struct gw_diag *d, struct gw_diag_fault *f)
+{
+	size_t m = 0;
+
+	for (size_t i = 0; i < d->n && m < GW_DIAG_MAX_EVIDENCE; i++)
+		if (d->line[i].f->group == f->component && d->line[i].d / d->line[i].s > 3) {
+			snprintf(f->evidence[m].feature, sizeof f->evidence[m].feature, "%s",
+				 d->line[i].f->name);
+			f->evidence[m].order = d->line[i].f->order;
+			f->evidence[m++].db_over_baseline = d->line[i].d;
+		}
+	f->n_evidence = m;
+}
+
 void gw_diag_block(struct gw_diag *d, const struct gw_dvec *v, struct gw_diag_result *out)
 {
 	int a_best = 0, b_best = 0, b_no_planet = 0, a_no_sun = 0;
-	double chi_best = INFINITY, chi_no_planet = INFINITY, chi_no_sun = INFINITY, chi_null;
-	double ring_rise, ring_gain, explained;
+	double chi_best = INFINITY, chi_no_planet = INFINITY, chi_no_sun = INFINITY;
+	double ring_rise, ring_gain;
 	const double list_z = d->o.alert_z;
-	const bool have_sig = d->sig != NULL;
+	bool have_sig = false;
 
 	reset(out, d, v->rpm_mean);
 	if (sensor_checks(d, v, out)) {
@@ -498,6 +583,10 @@ void gw_diag_block(struct gw_diag *d, const struct gw_dvec *v, struct gw_diag_re
 			 "the %s", d->base ? "baseline" : "signatures");
 		return;
 	}
+	/* a signature is usable when it predicts a rise of some line of this block */
+	for (size_t i = 0; i < d->n && !have_sig; i++)
+		have_sig = d->line[i].own_sp[NS - 1] + d->line[i].leak_sp[NS - 1] +
+			   d->line[i].own_cr[NS - 1] + d->line[i].leak_cr[NS - 1] > 0;
 	/* Without signatures only the free rises can be fitted: scan (0, 0) alone. */
 	const int ns = have_sig ? NS : 1;
 
@@ -522,75 +611,63 @@ void gw_diag_block(struct gw_diag *d, const struct gw_dvec *v, struct gw_diag_re
 				a_no_sun = a;
 			}
 		}
-	chi_null = d->chi[0][0];
 	out->status = GW_DIAG_DIAGNOSED;
 	ring_gain = ring_fit(d, a_best, b_best, &ring_rise);
 	out->z[GW_DGROUP_PLANET] = sqrt(fmax(chi_no_planet - chi_best, 0));
 	out->z[GW_DGROUP_SUN] = sqrt(fmax(chi_no_sun - chi_best, 0));
 	out->z[GW_DGROUP_RING] = sqrt(fmax(ring_gain, 0));
-	if (!have_sig) {
-		/* free rises per family, each against the null */
+	if (!have_sig)
 		for (int g = 0; g < 2; g++) {
-			double base = 0, best;
 			const enum gw_dgroup grp = g ? GW_DGROUP_PLANET : GW_DGROUP_SUN;
+			double rise;
 
-			for (size_t i = 0; i < d->n; i++)
-				if (d->line[i].f->group == grp)
-					base += huber(d->line[i].d / d->line[i].s);
-			best = base;
-			for (int step = 1; step <= RING_STEPS; step++) {
-				const double r = step * RING_STEP_DB;
-				double c = 0;
-
-				for (size_t i = 0; i < d->n; i++)
-					if (d->line[i].f->group == grp)
-						c += huber((d->line[i].d - r) / d->line[i].s);
-				best = fmin(best, c);
-			}
-			out->z[grp] = sqrt(fmax(base - best, 0));
+			out->z[grp] = sqrt(fmax(group_rise(d, grp, &rise), 0));
 		}
-	}
-	explained = chi_null > 0 ? (chi_null - chi_best + ring_gain) / chi_null : 0;
-	explained = fmin(fmax(explained, 0), 1);
 	out->score = 0;
 	for (int g = 0; g < GW_DGROUP_COUNT; g++) {
 		const double z = out->z[g];
+		const enum gw_dgroup grp = (enum gw_dgroup)g;
 		struct gw_diag_fault *f;
+		double without = 0, rise;
 
 		out->score = fmax(out->score, z);
 		if (!(z >= list_z))
 			continue;
 		f = &out->fault[out->n_faults++];
-		f->component = (enum gw_dgroup)g;
+		f->component = grp;
 		f->planet = 0;
 		f->z = z;
-		f->confidence = (1 - exp(-z * z / (2 * d->o.alert_z * d->o.alert_z))) * explained;
-		f->severity = NAN;
+		f->severity = f->severity_low = f->severity_high = NAN;
 		f->kind = "local";
-		if (have_sig && g == GW_DGROUP_PLANET) {
-			f->kind = "spall";
-			f->severity = d->sev[a_best];
-			evidence(d, f, 0, b_no_planet, a_best, b_best, 0);
-		} else if (have_sig && g == GW_DGROUP_SUN) {
-			f->kind = "crack";
-			f->severity = d->sev[b_best];
-			evidence(d, f, a_no_sun, 0, a_best, b_best, 0);
-		} else if (g == GW_DGROUP_RING) {
+		group_rise(d, grp, &rise);
+		f->rise_db = rise;
+		/* the misfit the best explanation without this component leaves */
+		if (have_sig && grp == GW_DGROUP_PLANET)
+			without = chi_no_planet;
+		else if (have_sig && grp == GW_DGROUP_SUN)
+			without = chi_no_sun;
+		else
+			for (size_t i = 0; i < d->n; i++)
+				if (d->line[i].f->group == grp)
+					without += have_sig ? miss(&d->line[i], a_best, b_best, 0) :
+						   huber(d->line[i].d / d->line[i].s);
+		if (have_sig && grp != GW_DGROUP_RING) {
+			const bool planet = grp == GW_DGROUP_PLANET;
+
+			f->kind = planet ? "spall" : "crack";
+			severity_interval(d, planet, planet ? a_best : b_best, f);
+			if (planet)
+				evidence(d, f, 0, b_no_planet, a_best, b_best, 0);
+			else
+				evidence(d, f, a_no_sun, 0, a_best, b_best, 0);
+		} else if (grp == GW_DGROUP_RING && have_sig) {
 			evidence(d, f, a_best, b_best, a_best, b_best, ring_rise);
 		} else {
-			evidence(d, f, 0, 0, 0, 0, 0);
-			/* free rise: evidence is simply the group's most raised lines */
-			size_t m = 0;
-
-			for (size_t i = 0; i < d->n && m < GW_DIAG_MAX_EVIDENCE; i++)
-				if (d->line[i].f->group == (enum gw_dgroup)g && d->line[i].d / d->line[i].s > 3) {
-					snprintf(f->evidence[m].feature, sizeof f->evidence[m].feature, "%s",
-						 d->line[i].f->name);
-					f->evidence[m].order = d->line[i].f->order;
-					f->evidence[m++].db_over_baseline = d->line[i].d;
-				}
-			f->n_evidence = m;
+			/* a free rise: the evidence is the group's most raised lines */
+			evidence_rise(d, f);
 		}
+		f->confidence = without > 0 ? fmin(fmax(z * z / without, 0), 1) : 0;
+		f->confidence *= 1 - exp(-z * z / (2 * d->o.alert_z * d->o.alert_z));
 		if (isfinite(f->severity) && f->severity >= d->o.danger_severity)
 			out->score = fmax(out->score, d->o.danger_z);
 	}
@@ -601,27 +678,46 @@ static json_t *num_or_null(double x)
 	return isfinite(x) ? json_real(x) : json_null();
 }
 
+json_t *gw_diag_fault_json(const struct gw_diag_fault *f)
+{
+	json_t *ev = json_array(), *o;
+
+	for (size_t e = 0; ev && e < f->n_evidence; e++)
+		json_array_append_new(ev, json_pack("{s:s, s:o, s:o}", "feature",
+			f->evidence[e].feature, "order", num_or_null(f->evidence[e].order),
+			"db_over_baseline", num_or_null(f->evidence[e].db_over_baseline)));
+	o = json_pack("{s:s, s:s, s:o, s:o, s:o, s:o, s:o, s:o, s:o}", "component",
+		      gw_dgroup_name(f->component), "kind", f->kind, "severity",
+		      num_or_null(f->severity), "severity_low", num_or_null(f->severity_low),
+		      "severity_high", num_or_null(f->severity_high), "rise_db",
+		      num_or_null(f->rise_db), "confidence", num_or_null(f->confidence), "z",
+		      num_or_null(f->z), "evidence", ev ? ev : json_array());
+	if (o && f->planet > 0)
+		json_object_set_new(o, "planet", json_integer(f->planet));
+	return o;
+}
+
 json_t *gw_diag_faults_json(const struct gw_diag_result *r)
 {
 	json_t *a = json_array();
 
-	for (size_t i = 0; a && i < r->n_faults; i++) {
-		const struct gw_diag_fault *f = &r->fault[i];
-		json_t *ev = json_array(), *o;
-
-		for (size_t e = 0; ev && e < f->n_evidence; e++)
-			json_array_append_new(ev, json_pack("{s:s, s:f, s:f}", "feature",
-				f->evidence[e].feature, "order", f->evidence[e].order,
-				"db_over_baseline", f->evidence[e].db_over_baseline));
-		o = json_pack("{s:s, s:s, s:o, s:f, s:f, s:o}", "component",
-			      gw_dgroup_name(f->component), "kind", f->kind, "severity",
-			      num_or_null(f->severity), "confidence", f->confidence, "z", f->z,
-			      "evidence", ev ? ev : json_array());
-		if (o && f->planet > 0)
-			json_object_set_new(o, "planet", json_integer(f->planet));
-		json_array_append_new(a, o);
-	}
+	for (size_t i = 0; a && i < r->n_faults; i++)
+		json_array_append_new(a, gw_diag_fault_json(&r->fault[i]));
 	return a;
+}
+
+void gw_diag_fault_text(const struct gw_diag_fault *f, char *out, size_t size)
+{
+	char hi[24] = "";
+
+	if (isfinite(f->severity_high))
+		snprintf(hi, sizeof hi, "%.3g", f->severity_high);
+	if (isfinite(f->severity))
+		snprintf(out, size, "%s %s sev %.3g [%.3g-%s] conf %.2f", gw_dgroup_name(f->component),
+			 f->kind, f->severity, f->severity_low, hi, f->confidence);
+	else
+		snprintf(out, size, "%s %s sev unknown (+%.1f dB) conf %.2f",
+			 gw_dgroup_name(f->component), f->kind, f->rise_db, f->confidence);
 }
 
 json_t *gw_diag_status_json(const struct gw_diag_result *r)
@@ -633,9 +729,9 @@ json_t *gw_diag_status_json(const struct gw_diag_result *r)
 	for (size_t i = 0; sf && i < r->n_sensor_faults; i++)
 		json_array_append_new(sf, json_pack("{s:s, s:s}", "sensor", r->sensor_fault[i].sensor,
 						     "kind", r->sensor_fault[i].kind));
-	return json_pack("{s:s, s:s, s:s, s:f, s:o, s:o, s:I, s:o}", "status",
+	return json_pack("{s:s, s:s, s:s, s:o, s:o, s:o, s:I, s:o}", "status",
 			 gw_diag_status_name(r->status), "reason", r->reason, "reference",
-			 r->reference, "rpm", r->rpm, "z", z ? z : json_object(), "score",
+			 r->reference, "rpm", num_or_null(r->rpm), "z", z ? z : json_object(), "score",
 			 num_or_null(r->score), "lines", (json_int_t)r->n_lines, "sensor_faults",
 			 sf ? sf : json_array());
 }

@@ -62,8 +62,12 @@ struct gw_diag_fault {
 	enum gw_dgroup component;
 	int planet;                /* 1-based; 0 = unknown */
 	const char *kind;          /* "spall", "crack", "local" */
-	double severity;           /* model units; NAN = unknown */
-	double confidence;         /* 0..1 */
+	double severity;           /* seed units (1 = the seed's defect); NAN = unknown */
+	double severity_low, severity_high; /* misfit within 1 of its minimum; NAN = unknown
+				    * (severity_high also when the interval reaches the scan's top) */
+	double rise_db;            /* free common rise of the component's lines over the
+				    * reference, dB: the evidence when the severity is unknown */
+	double confidence;         /* 0..1, see above */
 	double z;
 	size_t n_evidence;
 	struct gw_diag_evidence evidence[GW_DIAG_MAX_EVIDENCE];
@@ -133,12 +137,23 @@ const char *gw_diag_reference(const struct gw_diag *d);
 /* Diagnose one block. No allocation. */
 void gw_diag_block(struct gw_diag *d, const struct gw_dvec *v, struct gw_diag_result *out);
 
-/* The faults as the alarm message carries them (new reference, NULL on no memory):
- *   [ { "component": "planet", "kind": "spall", "severity": 0.42, "confidence": 0.87,
- *       "z": 14.2, "evidence": [ { "feature": "ring_a.planet.m1k-3", "order": 56.875,
- *       "db_over_baseline": 12.5 }, ... ] } ]
- * "planet" (1-based) only when known, "severity" null when unknown. */
+/* One fault as every message and view carries it (new reference, NULL on no memory): the
+ * daemon's alarm and status, `gearwatch diagnose --json`, and what top and the example
+ * clients read:
+ *   { "component": "planet", "kind": "spall", "severity": 1.01, "severity_low": 0.89,
+ *     "severity_high": 1.16, "rise_db": 22.5, "confidence": 0.74, "z": 48.2,
+ *     "evidence": [ { "feature": "ring_a.planet.m1k-2j-1", "order": 58.583,
+ *                     "db_over_baseline": 31.4 }, ... ] }
+ * "planet" (1-based) only when known; severity, severity_low, severity_high null when
+ * unknown (severity_high also when the interval reaches the top of the scan): never NaN. */
+json_t *gw_diag_fault_json(const struct gw_diag_fault *f);
+
+/* The faults of r: an array of gw_diag_fault_json (new reference). */
 json_t *gw_diag_faults_json(const struct gw_diag_result *r);
+
+/* The same fault as one line of text: "planet spall sev 1 [0.89-1.2] conf 0.74", or
+ * "planet local sev unknown (+12.5 dB) conf 0.40"; an open interval ends "[0.89-]". */
+void gw_diag_fault_text(const struct gw_diag_fault *f, char *out, size_t size);
 
 /* Everything else of the result: status, reason, reference, rpm, z per component, score,
  * lines, sensor_faults [{sensor, kind}]. New reference. */

@@ -43,6 +43,7 @@ void gw_sig_free(struct gw_signatures *s)
 	free(s->keys);
 	free(s->orders);
 	free(s->envelope);
+	free(s->named);
 	free(s->runs);
 	json_decref(s->made_with);
 	free(s);
@@ -74,11 +75,15 @@ static int add_key(struct gw_signatures *s, const char *key, double order)
 	if (!o)
 		return -ENOMEM;
 	s->orders = o;
-	bool *e = realloc(s->envelope, n * sizeof *e);
+	bool *e = realloc(s->envelope, n * sizeof *e), *nm;
 
 	if (!e)
 		return -ENOMEM;
 	s->envelope = e;
+	nm = realloc(s->named, n * sizeof *nm);
+	if (!nm)
+		return -ENOMEM;
+	s->named = nm;
 	for (size_t r = 0; r < s->n_runs; r++) {
 		double *a = realloc(s->runs[r].pow, n * sizeof *a), *b;
 
@@ -97,6 +102,7 @@ static int add_key(struct gw_signatures *s, const char *key, double order)
 		return -ENOMEM;
 	o[n - 1] = order;
 	e[n - 1] = strncmp(key, "env.", 4) == 0;
+	nm[n - 1] = key[0] != 'o';
 	s->n_keys = n;
 	return (int)(n - 1);
 }
@@ -147,6 +153,51 @@ static void block_add(struct gw_sig_block *b, size_t *cnt, const char *key, doub
 	cnt[i]++;
 }
 
+static int cmp_double(const void *a, const void *b)
+{
+	const double x = *(const double *)a, y = *(const double *)b;
+
+	return (x > y) - (x < y);
+}
+
+/* The rectangular spectrum's bins well above its median, except those a family line of the
+ * block already holds. */
+static void add_bins(const struct gw_analysis_result *r, const struct gw_accel_result *a,
+		     double t2, struct gw_sig_block *out, size_t *cnt)
+{
+	const double c_per_ref = r->carrier_revs > 0 ? r->ref_revs / r->carrier_revs : 1;
+	const size_t nb = a->n_order_bins;
+	double *xs, med, lim;
+	char key[GW_SIG_KEY_MAX];
+	const size_t named = out->n;
+
+	if (!a->order_amp_rect || nb < 8 || !(r->order_step > 0))
+		return;
+	xs = malloc(nb * sizeof *xs);
+	if (!xs)
+		return;
+	for (size_t i = 0; i < nb; i++)
+		xs[i] = a->order_amp_rect[i] * a->order_amp_rect[i];
+	qsort(xs, nb, sizeof *xs, cmp_double);
+	med = xs[nb / 2];
+	free(xs);
+	lim = med * pow(10, GW_SIG_BIN_OVER_MEDIAN_DB / 10.0);
+	for (size_t i = 1; i < nb; i++) {
+		const double p = a->order_amp_rect[i] * a->order_amp_rect[i];
+		const double order = (double)i * r->order_step * c_per_ref;
+		bool held = false;
+
+		if (!(p > lim))
+			continue;
+		for (size_t q = 0; q < named && !held; q++)
+			held = out->line[q].key[0] != 'o' && fabs(out->line[q].order - order) < 1e-6;
+		if (held)
+			continue;
+		snprintf(key, sizeof key, "o%.6g", order);
+		block_add(out, cnt, key, order, p / t2);
+	}
+}
+
 void gw_sig_block_from_result(const struct gw_analysis_result *r, struct gw_sig_block *out)
 {
 	size_t cnt[GW_SIG_BLOCK_MAX];
@@ -166,6 +217,7 @@ void gw_sig_block_from_result(const struct gw_analysis_result *r, struct gw_sig_
 				gw_dfeat_line_key(gw_family_name((enum gw_family)f), l, key, sizeof key);
 				block_add(out, cnt, key, l->carrier_order, l->amp * l->amp / t2);
 			}
+		add_bins(r, a, t2, out, cnt);
 		for (int e = 0; e < GW_ANALYSIS_ENV_LINES; e++) {
 			const struct gw_env_line *l = &a->env[e];
 
@@ -339,7 +391,7 @@ int gw_sig_load(const char *path, const struct gw_gearbox *g, struct gw_signatur
 	if (version != VERSION) {
 		snprintf(err, GW_ERR_MAX, "%.100s: signature version %lld, this gearwatch reads "
 			 "version %d%s: make the file again with `gearwatch signatures -c CONFIG "
-			 "-o %.100s` (about 6 minutes)", path, (long long)version, VERSION,
+			 "-o %.100s` (about 1 to 2 minutes)", path, (long long)version, VERSION,
 			 version == 1 ? " (version 1 held dB per key, valid only for the block length "
 			 "it was made with)" : "", path);
 		goto cleanup;
@@ -360,8 +412,9 @@ int gw_sig_load(const char *path, const struct gw_gearbox *g, struct gw_signatur
 	s->keys = calloc(json_array_size(keys) + 1, sizeof *s->keys);
 	s->orders = calloc(json_array_size(keys) + 1, sizeof *s->orders);
 	s->envelope = calloc(json_array_size(keys) + 1, sizeof *s->envelope);
+	s->named = calloc(json_array_size(keys) + 1, sizeof *s->named);
 	s->runs = calloc(json_array_size(runs) + 1, sizeof *s->runs);
-	if (!s->keys || !s->orders || !s->envelope || !s->runs)
+	if (!s->keys || !s->orders || !s->envelope || !s->named || !s->runs)
 		goto cleanup;
 	r = -EINVAL;
 	for (size_t k = 0; k < json_array_size(keys); k++) {
@@ -377,6 +430,7 @@ int gw_sig_load(const char *path, const struct gw_gearbox *g, struct gw_signatur
 			goto cleanup;
 		}
 		s->envelope[k] = strncmp(key, "env.", 4) == 0;
+		s->named[k] = key[0] != 'o';
 		s->n_keys++;
 	}
 	if (gw_gbjson_numbers_read(json_object_get(root, "orders"), s->n_keys, s->orders) < 0) {

@@ -1,15 +1,17 @@
 /* Reference fault signatures from the model (docs/theory.md §6), per line and independent of
  * the analysis block length: for each condition (healthy, planet spall, sun crack, both),
  * severity and operating point, every line the analysis reads (the sideband lines of all
- * four families, shared or not, and the envelope at the fault orders; mean power over the
- * sensors and blocks of one simulated run, re the TSA RMS squared) and its excess power
+ * four families, shared or not, the envelope at the fault orders, and every other bin of the
+ * order spectrum that stands GW_SIG_BIN_OVER_MEDIAN_DB above the median bin, keyed
+ * "o<bin>": lines the families do not list still leak into their readings; mean power over
+ * the sensors and blocks of one simulated run, re the TSA RMS squared) and its excess power
  * over the healthy run at the same operating point. The runs are analysed with blocks of a
  * whole multiple of gw_sig_resolution_revs carrier revolutions, so that every line of every
  * family falls on a bin and is read without leakage: a resolved line's power does not
  * depend on the block length (noise per bin does, and the excess of a line over the
  * healthy gearbox is free of it: the runs share their noise). What an analysis of another
  * block length reads at a line's order — the line itself plus what its neighbours leak into
- * that reading — is predicted from these lines by gw_sig_predict.
+ * that reading — is predicted from these lines with gw_sig_weight.
  *
  * File (JSON, written by `gearwatch signatures`, loaded from [signatures] path):
  *   { "format": "gearwatch-signatures", "version": 2,
@@ -38,7 +40,10 @@
 
 #define GW_SIG_VERSION 2
 #define GW_SIG_KEY_MAX 32
-#define GW_SIG_BLOCK_MAX (GW_FAMILY_COUNT * GW_FAMILY_MAX_LINES + GW_ANALYSIS_ENV_LINES)
+#define GW_SIG_BLOCK_MAX 4096
+/* a spectral bin of the signature's analysis is kept as a line when its power stands this
+ * far above the median bin of the block (dB) */
+#define GW_SIG_BIN_OVER_MEDIAN_DB 20
 
 enum gw_sig_cond { GW_SIG_HEALTHY, GW_SIG_SPALL, GW_SIG_CRACK, GW_SIG_COMBINED,
 		   GW_SIG_COND_COUNT };
@@ -71,6 +76,7 @@ struct gw_signatures {
 	char **keys;
 	double *orders;
 	bool *envelope;          /* key "env.*": an envelope line */
+	bool *named;             /* a family or envelope line (not "o<bin>"): a diagnostic key */
 	size_t n_runs;
 	struct gw_sig_run *runs;
 	json_t *made_with;
