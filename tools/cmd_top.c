@@ -36,6 +36,7 @@
 
 #include "cli.h"
 #include "commands.h"
+#include "diag/diagnosis.h"
 #include "net/protocol.h"
 
 #define WHO "gearwatch top"
@@ -100,7 +101,7 @@ struct dash {
 	double fam_db[3];                /* sun, planet, ring: dB re mesh, strongest sensor */
 	double over_db[3 + MAX_PLANETS]; /* sun, planet family, ring, planet 1..N */
 	double planet_db[MAX_PLANETS];
-	char diag[128];
+	char diag[256];
 	char opstate[16];                /* operating state: levels and status messages */
 	struct level_line level[MAX_LEVEL_SENSORS];
 	int n_level;
@@ -342,7 +343,6 @@ static void take_alarm(struct dash *d, const json_t *m)
 		d->diag[0] = '\0';
 		for (i = 0; (x = json_array_get(faults, i)) != NULL; i++) {
 			const char *name = json_string_value(json_object_get(x, "component"));
-			const char *kind = json_string_value(json_object_get(x, "kind"));
 			const json_t *ev = json_object_get(x, "evidence"), *e;
 			const json_t *planet = json_object_get(x, "planet");
 			double db = NAN;
@@ -358,8 +358,12 @@ static void take_alarm(struct dash *d, const json_t *m)
 				    json_integer_value(planet) <= MAX_PLANETS)
 					d->over_db[3 + json_integer_value(planet) - 1] = db;
 			}
-			int n = snprintf(at, left, "%s %s %.2f: ", name ? name : "?", kind ? kind : "",
-					 num(x, "severity"));
+			struct gw_diag_fault df;
+			char text[128] = "?";
+
+			if (gw_diag_fault_from_json(x, &df) == 0)
+				gw_diag_fault_text(&df, text, sizeof text);
+			int n = snprintf(at, left, "%s: ", text);
 
 			if (n < 0 || (size_t)n >= left)
 				break;
@@ -382,7 +386,7 @@ static void take_alarm(struct dash *d, const json_t *m)
 		memmove(&d->alarm[1], &d->alarm[0], sizeof d->alarm[0] * (MAX_ALARMS_SHOWN - 1));
 		a = &d->alarm[0];
 		a->level = level_of(st);
-		snprintf(a->text, sizeof a->text, "%.8s %-6.6s %s%.8s%s%.60s%.80s", hms, st,
+		snprintf(a->text, sizeof a->text, "%.8s %-6.6s %s%.8s%s%.100s%.50s", hms, st,
 			 change && prev ? "(was " : "", change && prev ? prev : "",
 			 change && prev ? ") " : "", d->diag[0] ? d->diag : "", what);
 		if (d->n_alarm < MAX_ALARMS_SHOWN)

@@ -697,6 +697,42 @@ json_t *gw_diag_fault_json(const struct gw_diag_fault *f)
 	return o;
 }
 
+static double num_of(const json_t *o, const char *key)
+{
+	const json_t *v = json_object_get(o, key);
+
+	return json_is_number(v) ? json_number_value(v) : NAN;
+}
+
+int gw_diag_fault_from_json(const json_t *o, struct gw_diag_fault *f)
+{
+	static const char *const kinds[] = { "spall", "crack", "local" };
+	const char *c = json_string_value(json_object_get(o, "component"));
+	const char *k = json_string_value(json_object_get(o, "kind"));
+	int g;
+
+	memset(f, 0, sizeof *f);
+	for (g = 0; c && g < GW_DGROUP_COUNT; g++)
+		if (strcmp(c, gw_dgroup_name((enum gw_dgroup)g)) == 0)
+			break;
+	if (!c || g == GW_DGROUP_COUNT || !k)
+		return -EINVAL;
+	f->component = (enum gw_dgroup)g;
+	f->kind = "local";
+	for (size_t i = 0; i < sizeof kinds / sizeof kinds[0]; i++)
+		if (strcmp(k, kinds[i]) == 0)
+			f->kind = kinds[i];
+	f->severity = num_of(o, "severity");
+	f->severity_low = num_of(o, "severity_low");
+	f->severity_high = num_of(o, "severity_high");
+	f->rise_db = num_of(o, "rise_db");
+	f->confidence = num_of(o, "confidence");
+	f->z = num_of(o, "z");
+	if (json_is_integer(json_object_get(o, "planet")))
+		f->planet = (int)json_integer_value(json_object_get(o, "planet"));
+	return 0;
+}
+
 json_t *gw_diag_faults_json(const struct gw_diag_result *r)
 {
 	json_t *a = json_array();
@@ -709,15 +745,18 @@ json_t *gw_diag_faults_json(const struct gw_diag_result *r)
 void gw_diag_fault_text(const struct gw_diag_fault *f, char *out, size_t size)
 {
 	char hi[24] = "";
+	const double conf = isfinite(f->confidence) ? f->confidence : 0;
 
 	if (isfinite(f->severity_high))
 		snprintf(hi, sizeof hi, "%.3g", f->severity_high);
 	if (isfinite(f->severity))
 		snprintf(out, size, "%s %s sev %.3g [%.3g-%s] conf %.2f", gw_dgroup_name(f->component),
-			 f->kind, f->severity, f->severity_low, hi, f->confidence);
+			 f->kind, f->severity, isfinite(f->severity_low) ? f->severity_low : 0, hi,
+			 conf);
 	else
 		snprintf(out, size, "%s %s sev unknown (+%.1f dB) conf %.2f",
-			 gw_dgroup_name(f->component), f->kind, f->rise_db, f->confidence);
+			 gw_dgroup_name(f->component), f->kind, isfinite(f->rise_db) ? f->rise_db : 0,
+			 conf);
 }
 
 json_t *gw_diag_status_json(const struct gw_diag_result *r)

@@ -155,6 +155,10 @@ json_t *gw_diag_faults_json(const struct gw_diag_result *r);
  * "planet local sev unknown (+12.5 dB) conf 0.40"; an open interval ends "[0.89-]". */
 void gw_diag_fault_text(const struct gw_diag_fault *f, char *out, size_t size);
 
+/* A fault back from its JSON (a subscriber's view: no evidence); -EINVAL without a known
+ * component or a kind. Missing numbers are NAN. */
+int gw_diag_fault_from_json(const json_t *o, struct gw_diag_fault *f);
+
 /* Everything else of the result: status, reason, reference, rpm, z per component, score,
  * lines, sensor_faults [{sensor, kind}]. New reference. */
 json_t *gw_diag_status_json(const struct gw_diag_result *r);

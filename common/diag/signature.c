@@ -338,8 +338,9 @@ int gw_sig_save(const struct gw_signatures *s, const char *path, char err[GW_ERR
 			goto cleanup;
 		}
 		for (size_t k = 0; k < s->n_keys; k++) {
-			lv[k] = run->pow[k] > 0 ? 10 * log10(run->pow[k]) : NAN;
-			ex[k] = run->excess[k] > 0 ? 10 * log10(run->excess[k]) : NAN;
+			/* 0.01 dB is far below any spread the fit uses, and keeps the file small */
+			lv[k] = run->pow[k] > 0 ? round(1000 * log10(run->pow[k])) / 100 : NAN;
+			ex[k] = run->excess[k] > 0 ? round(1000 * log10(run->excess[k])) / 100 : NAN;
 		}
 		json_array_append_new(runs, json_pack("{s:s, s:f, s:f, s:f, s:f, s:I, s:o, s:o}",
 			"condition", gw_sig_cond_name(run->cond), "spall_severity",

@@ -140,50 +140,64 @@ static void test_bins_and_file(void **state)
 	free(v);
 }
 
+static void one_line(struct gw_sig_block *b, double db)
+{
+	b->n = 1;
+	snprintf(b->line[0].key, sizeof b->line[0].key, "planet.m1k-1j+1");
+	b->line[0].order = 63.2917;
+	b->line[0].pow = pow(10, db / 10);
+}
+
 static void test_signature_file(void **state)
 {
 	struct gw_gearbox gb, other;
 	struct gw_signatures *s = NULL, *s2 = NULL;
-	struct gw_dvec *v = malloc(2 * sizeof *v);
+	struct gw_sig_block *v = malloc(2 * sizeof *v);
 	const struct gw_sig_run *runs[4];
 	const char *path = tmpfile_path("sig");
 	char err[GW_ERR_MAX];
 	double rpm, load;
+	FILE *fp;
 
 	(void)state;
 	assert_non_null(v);
 	gw_gearbox_default(&gb);
+	assert_int_equal(gw_sig_resolution_revs(&gb), 48);  /* lcm(16, 24) */
 	assert_int_equal(gw_sig_new(&gb, &s), 0);
-	/* the mean over blocks: -60 and -58 give -59 */
-	one_feature(&v[0], 890, -60);
-	one_feature(&v[1], 890, -58);
+	/* the mean power over blocks: -60 and -58 dB give 10 log10((1e-6 + 10^-5.8) / 2) */
+	one_line(&v[0], -60);
+	one_line(&v[1], -58);
 	assert_int_equal(gw_sig_add_run(s, GW_SIG_HEALTHY, 0, 0, 890, 600, v, 2), 0);
-	one_feature(&v[0], 890, -20);
+	one_line(&v[0], -20);
 	assert_int_equal(gw_sig_add_run(s, GW_SIG_SPALL, 1, 0, 890, 600, v, 1), 0);
-	one_feature(&v[0], 890, -40);
+	one_line(&v[0], -40);
 	assert_int_equal(gw_sig_add_run(s, GW_SIG_SPALL, 0.25, 0, 890, 600, v, 1), 0);
-	one_feature(&v[0], 500, -70);
+	one_line(&v[0], -70);
 	assert_int_equal(gw_sig_add_run(s, GW_SIG_SPALL, 1, 0, 500, 600, v, 1), 0);
 	assert_int_equal(gw_sig_finish(s), -ENOENT);   /* the 500 rpm spall has no healthy */
-	one_feature(&v[0], 500, -75);
+	one_line(&v[0], -75);
 	assert_int_equal(gw_sig_add_run(s, GW_SIG_HEALTHY, 0, 0, 500, 600, v, 1), 0);
 	assert_int_equal(gw_sig_finish(s), 0);
-	assert_true(s->runs[0].db[0] == -59);
-	assert_true(s->runs[1].delta_db[0] == 39);
+	assert_true(fabs(10 * log10(s->runs[0].pow[0]) + 58.886) < 1e-3);
+	/* excess over healthy: 1e-2 - 1.2924e-6 */
+	assert_true(fabs(s->runs[1].excess[0] - (1e-2 - 1.29245e-6)) < 1e-9);
+	assert_true(s->runs[0].excess[0] == 0);
 	assert_int_equal(gw_sig_save(s, "/nonexistent/s.json", err), -EIO);
 	assert_non_null(strstr(err, "/nonexistent/s.json: cannot write the signatures: "));
 	assert_int_equal(gw_sig_save(s, path, err), 0);
 	assert_int_equal(gw_sig_load(path, &gb, &s2, err), 0);
 	assert_int_equal(s2->n_runs, 5);
-	assert_int_equal(gw_sig_key_index(s2, "planet.m1k-1"), 0);
+	assert_int_equal(gw_sig_key_index(s2, "planet.m1k-1j+1"), 0);
+	assert_true(s2->named[0] && !s2->envelope[0]);
+	assert_true(fabs(s2->orders[0] - 63.2917) < 1e-9);
 	assert_int_equal(gw_sig_nearest_op(s2, 700, NAN, &rpm, &load), 0);
 	assert_true(rpm == 500 || rpm == 890);
 	assert_int_equal(gw_sig_nearest_op(s2, 800, NAN, &rpm, &load), 0);
 	assert_true(rpm == 890 && load == 600);
-	/* sorted by severity */
+	/* sorted by severity; dB kept to 0.01 in the file */
 	assert_int_equal(gw_sig_runs_at(s2, GW_SIG_SPALL, 890, 600, runs, 4), 2);
 	assert_true(runs[0]->spall_severity == 0.25 && runs[1]->spall_severity == 1);
-	assert_true(runs[1]->delta_db[0] == 39);
+	assert_true(fabs(10 * log10(runs[1]->excess[0]) + 20) < 0.006);
 	other = gb;
 	other.n_planets = 4;
 	other.zr = 64;
@@ -191,6 +205,16 @@ static void test_signature_file(void **state)
 	s2 = NULL;
 	assert_int_equal(gw_sig_load(path, &other, &s2, err), -EINVAL);
 	assert_non_null(strstr(err, "another gearbox"));
+	/* a version 1 file: refused, with how to make it again */
+	fp = fopen(path, "w");
+	assert_non_null(fp);
+	fputs("{\"format\": \"gearwatch-signatures\", \"version\": 1, \"keys\": []}\n", fp);
+	fclose(fp);
+	assert_int_equal(gw_sig_load(path, &gb, &s2, err), -EINVAL);
+	assert_non_null(strstr(err, path));
+	assert_non_null(strstr(err, "signature version 1, this gearwatch reads version 2"));
+	assert_non_null(strstr(err, "valid only for the block length it was made with"));
+	assert_non_null(strstr(err, "gearwatch signatures -c CONFIG -o "));
 	gw_sig_free(s);
 	free(v);
 }

@@ -50,6 +50,8 @@ static void make_vec(struct gw_dvec *v, double rpm, double floor_db, double sp, 
 
 	memset(v, 0, sizeof *v);
 	v->rpm_mean = v->rpm_min = v->rpm_max = rpm;
+	/* lines 0.1 order apart are 48 bins apart and on their bins: no leakage between them */
+	v->bins_per_order = 480;
 	v->t_end_s = 16;
 	v->n_sensors = 2;
 	for (int s = 0; s < 2; s++) {
@@ -71,26 +73,57 @@ static void make_vec(struct gw_dvec *v, double rpm, double floor_db, double sp, 
 	}
 }
 
+/* The signature lines of a feature vector: mean power over its sensors per key. */
+static void block_of_vec(const struct gw_dvec *v, struct gw_sig_block *b)
+{
+	size_t cnt[GW_SIG_BLOCK_MAX] = { 0 };
+
+	b->n = 0;
+	for (size_t i = 0; i < v->n; i++) {
+		size_t k;
+
+		for (k = 0; k < b->n; k++)
+			if (strcmp(b->line[k].key, gw_dfeat_key(&v->f[i])) == 0)
+				break;
+		if (k == b->n) {
+			snprintf(b->line[k].key, sizeof b->line[k].key, "%s", gw_dfeat_key(&v->f[i]));
+			b->line[k].order = v->f[i].order;
+			b->line[k].pow = 0;
+			b->n++;
+		}
+		b->line[k].pow += pow(10, v->f[i].db / 10);
+		cnt[k]++;
+	}
+	for (size_t k = 0; k < b->n; k++)
+		b->line[k].pow /= (double)cnt[k];
+}
+
 static struct gw_signatures *make_sig(void)
 {
 	struct gw_gearbox gb;
 	struct gw_signatures *sig = NULL;
 	struct gw_dvec *v = malloc(sizeof *v);
+	struct gw_sig_block *b = malloc(sizeof *b);
 	static const double sev[] = { 0.25, 0.5, 1 };
 
 	gw_gearbox_default(&gb);
 	assert_non_null(v);
+	assert_non_null(b);
 	assert_int_equal(gw_sig_new(&gb, &sig), 0);
 	make_vec(v, 890, MODEL_HEALTHY_DB, 0, 0, 0);
-	assert_int_equal(gw_sig_add_run(sig, GW_SIG_HEALTHY, 0, 0, 890, 600, v, 1), 0);
+	block_of_vec(v, b);
+	assert_int_equal(gw_sig_add_run(sig, GW_SIG_HEALTHY, 0, 0, 890, 600, b, 1), 0);
 	for (int i = 0; i < 3; i++) {
 		make_vec(v, 890, MODEL_HEALTHY_DB, sev[i], 0, 0);
-		assert_int_equal(gw_sig_add_run(sig, GW_SIG_SPALL, sev[i], 0, 890, 600, v, 1), 0);
+		block_of_vec(v, b);
+		assert_int_equal(gw_sig_add_run(sig, GW_SIG_SPALL, sev[i], 0, 890, 600, b, 1), 0);
 		make_vec(v, 890, MODEL_HEALTHY_DB, 0, sev[i], 0);
-		assert_int_equal(gw_sig_add_run(sig, GW_SIG_CRACK, 0, sev[i], 890, 600, v, 1), 0);
+		block_of_vec(v, b);
+		assert_int_equal(gw_sig_add_run(sig, GW_SIG_CRACK, 0, sev[i], 890, 600, b, 1), 0);
 	}
 	assert_int_equal(gw_sig_finish(sig), 0);
 	free(v);
+	free(b);
 	return sig;
 }
 
@@ -376,14 +409,14 @@ static void test_dfeat_one_family_only(void **state)
 
 	gw_dvec_from_result(&r, &rig, v);
 	assert_int_equal(v->n, 2);
-	assert_string_equal(v->f[0].name, "ring_a.sun.m1k+1");
-	assert_string_equal(gw_dfeat_key(&v->f[0]), "sun.m1k+1");
+	assert_string_equal(v->f[0].name, "ring_a.sun.m1k+1j+0");
+	assert_string_equal(gw_dfeat_key(&v->f[0]), "sun.m1k+1j+0");
 	assert_int_equal(v->f[0].group, GW_DGROUP_SUN);
 	assert_true(fabs(v->f[0].db + 20) < 1e-12);
 	assert_string_equal(v->f[1].name, "ring_a.env.sun1");
 	assert_true(v->f[1].envelope);
 	assert_true(fabs(v->f[1].db - 20 * log10(0.01)) < 1e-9);
-	assert_int_equal(gw_dvec_find(v, "ring_a.planet.m1k+3"), -1);
+	assert_int_equal(gw_dvec_find(v, "ring_a.planet.m1k+3j+0"), -1);
 	assert_true(fabs(v->sensor[0].std_g - 1) < 1e-12);
 	assert_true(fabs(v->sensor[0].peak_v - 0.2) < 1e-12);   /* 2 g at 100 mV/g */
 	free(v);

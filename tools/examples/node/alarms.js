@@ -9,6 +9,7 @@
 // levels.<machine> and status.<machine> (gearwatch-messages(7)). One line per alarm message, as alarms.py prints:
 //
 //   2026-12-14T23:40:00.123Z rig1 danger (was ok) ring_a.kurtosis=7.1 [alert 4, danger 6]
+//   2026-12-14T23:40:16.500Z rig1 danger planet spall sev 1.01 [0.885-1.02] conf 0.52
 //
 // Encrypted publishing (docs/user-guide.md, Encrypted publishing): --server-key FILE (the daemon's .pub
 // from `gearwatch keygen`) and --client-key FILE (this client's .key, whose public key the
@@ -75,11 +76,28 @@ function fmtNum(v) {
   return typeof v === "number" ? Number(v.toPrecision(4)).toString() : String(v);
 }
 
+// %.3g, as gearwatch prints severities
+function g3(v) {
+  return Number(v.toPrecision(3)).toString();
+}
+
+// A fault of the diagnosis as gearwatch diagnose and top print it (gearwatch-messages(7), the
+// fault object): severity in the seed's units with its interval, or unknown with the rise in
+// dB over the baseline; confidence 0..1.
+function describeFault(f) {
+  const conf = (f.confidence || 0).toFixed(2);
+  if (f.severity === null || f.severity === undefined)
+    return `${f.component} ${f.kind} sev unknown (+${(f.rise_db || 0).toFixed(1)} dB) conf ${conf}`;
+  const high = f.severity_high === null || f.severity_high === undefined ? "" : g3(f.severity_high);
+  return `${f.component} ${f.kind} sev ${g3(f.severity)} [${g3(f.severity_low || 0)}-${high}] conf ${conf}`;
+}
+
 function describe(msg) {
   const rules = (msg.rules || [])
     .filter((r) => r.level === "alert" || r.level === "danger")
     .map((r) => `${r.feature}=${fmtNum(r.value)}${r.over_baseline ? " dB over baseline" : ""}` +
                 ` [alert ${r.alert}, danger ${r.danger}]`);
+  for (const f of msg.faults || []) rules.push(describeFault(f));
   const change = msg.change ? ` (was ${msg.previous})` : "";
   return `${msg.wall_time} ${msg.machine} ${msg.state}${change} ${rules.join("; ") || "-"}`;
 }

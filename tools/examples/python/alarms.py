@@ -8,6 +8,7 @@ two frames, [topic, JSON]; the topics are alarm.<machine>, features.<machine>,
 levels.<machine> and status.<machine> (gearwatch-messages(7)). One line per alarm message:
 
     2026-12-14T23:40:00.123Z rig1 danger (was ok) ring_a.kurtosis=7.1 [alert 4, danger 6]
+    2026-12-14T23:40:16.500Z rig1 danger planet spall sev 1.01 [0.885-1.02] conf 0.52
 
 Encrypted publishing (docs/user-guide.md, Encrypted publishing): --server-key FILE (the daemon's .pub
 from `gearwatch keygen`) and --client-key FILE (this client's .key, whose public key the
@@ -61,6 +62,25 @@ def curve_keys(server_key, client_key):
     return server["public"], public, client["secret"]
 
 
+def g3(x):
+    """%.3g, as gearwatch prints severities."""
+    return "%.3g" % x
+
+
+def describe_fault(f):
+    """A fault of the diagnosis as gearwatch diagnose and top print it (gearwatch-messages(7),
+    the fault object): severity in the seed's units with its interval, or unknown with the
+    rise in dB over the baseline; confidence 0..1."""
+    conf = f.get("confidence") or 0
+    if f.get("severity") is None:
+        return "%s %s sev unknown (+%.1f dB) conf %.2f" % (
+            f.get("component"), f.get("kind"), f.get("rise_db") or 0, conf)
+    high = f.get("severity_high")
+    return "%s %s sev %s [%s-%s] conf %.2f" % (
+        f.get("component"), f.get("kind"), g3(f["severity"]), g3(f.get("severity_low") or 0),
+        "" if high is None else g3(high), conf)
+
+
 def describe(msg):
     rules = []
     for r in msg.get("rules", []):
@@ -68,6 +88,7 @@ def describe(msg):
             unit = " dB over baseline" if r.get("over_baseline") else ""
             rules.append("%s=%.4g%s [alert %g, danger %g]" % (
                 r.get("feature"), r.get("value"), unit, r.get("alert"), r.get("danger")))
+    rules += [describe_fault(f) for f in msg.get("faults", [])]
     change = "" if not msg.get("change") else " (was %s)" % msg.get("previous")
     return "%s %s %s%s %s" % (msg.get("wall_time"), msg.get("machine"), msg.get("state"),
                               change, "; ".join(rules) or "-")
