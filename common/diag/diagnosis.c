@@ -499,12 +499,11 @@ static double group_rise(const struct gw_diag *d, enum gw_dgroup grp, double *ri
 	return base - best;
 }
 
-/* Where the profile misfit m (over the other fault's severity) crosses m[best] + 1 between
- * scan points x (inside) and y (outside), interpolated linearly in log severity (linearly
- * from severity 0). */
-static double crossing(const struct gw_diag *d, const double *m, int best, int x, int y)
+/* Where the profile misfit m crosses lim between scan points x (inside) and y (outside),
+ * interpolated linearly in log severity (linearly from severity 0). */
+static double crossing(const struct gw_diag *d, const double *m, double lim, int x, int y)
 {
-	const double lim = m[best] + 1, t = (lim - m[x]) / (m[y] - m[x]);
+	const double t = (lim - m[x]) / (m[y] - m[x]);
 	const double sx = d->sev[x], sy = d->sev[y];
 
 	if (!(t >= 0 && t <= 1))
@@ -514,12 +513,14 @@ static double crossing(const struct gw_diag *d, const double *m, int best, int x
 	return sx + t * (sy - sx);
 }
 
-/* The severity interval: where the best misfit over the other fault's severity is within 1
- * of its minimum; its upper end NAN when it reaches the top of the scan. */
+/* Severity and interval of one fault from the profile misfit m[x] = min over the other
+ * fault's severity of chi2: the minimum refined by a parabola through the three scan
+ * points around it (in log severity, where the scan is even), the interval where m is
+ * within 1 of that minimum, its upper end NAN when it reaches the top of the scan. */
 static void severity_interval(const struct gw_diag *d, bool planet, int best,
 			      struct gw_diag_fault *f)
 {
-	double m[NS];
+	double m[NS], m_min, sev = d->sev[best], width = INFINITY, ratio = 1;
 	int lo = best, hi = best;
 
 	for (int x = 0; x < NS; x++) {
@@ -527,13 +528,39 @@ static void severity_interval(const struct gw_diag *d, bool planet, int best,
 		for (int y = 0; y < NS; y++)
 			m[x] = fmin(m[x], planet ? d->chi[x][y] : d->chi[y][x]);
 	}
-	while (lo > 0 && m[lo - 1] <= m[best] + 1)
+	m_min = m[best];
+	if (best > 1 && best < NS - 1) {
+		const double c = m[best - 1] - 2 * m[best] + m[best + 1];
+
+		if (c > 0) {
+			double t = (m[best - 1] - m[best + 1]) / (2 * c);
+
+			t = fmin(fmax(t, -0.5), 0.5);
+			m_min = m[best] - (m[best - 1] - m[best + 1]) * t / 4;
+			ratio = d->sev[best + 1] / d->sev[best];
+			sev = d->sev[best] * pow(ratio, t);
+			/* m = m_min + c/2 (steps from the minimum)^2: within 1 for sqrt(2/c) steps */
+			width = sqrt(2 / c);
+		}
+	}
+	if (width <= 1) {
+		/* narrower than a scan step: the parabola, not the scan, gives the ends */
+		f->severity = sev;
+		f->severity_low = sev * pow(ratio, -width);
+		f->severity_high = sev * pow(ratio, width);
+		return;
+	}
+	while (lo > 0 && m[lo - 1] <= m_min + 1)
 		lo--;
-	while (hi < NS - 1 && m[hi + 1] <= m[best] + 1)
+	while (hi < NS - 1 && m[hi + 1] <= m_min + 1)
 		hi++;
-	f->severity = d->sev[best];
-	f->severity_low = lo > 0 ? crossing(d, m, best, lo, lo - 1) : 0;
-	f->severity_high = hi < NS - 1 ? crossing(d, m, best, hi, hi + 1) : NAN;
+	f->severity = sev;
+	f->severity_low = lo > 0 ? crossing(d, m, m_min + 1, lo, lo - 1) : 0;
+	f->severity_high = hi < NS - 1 ? crossing(d, m, m_min + 1, hi, hi + 1) : NAN;
+	/* a crossing inside the scan step around the minimum: never past the estimate */
+	f->severity_low = fmin(f->severity_low, sev);
+	if (isfinite(f->severity_high))
+		f->severity_high = fmax(f->severity_high, sev);
 }
 
 static void evidence_rise(const struct gw_diag *d, struct gw_diag_fault *f)

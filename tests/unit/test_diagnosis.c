@@ -422,6 +422,230 @@ static void test_dfeat_one_family_only(void **state)
 	free(v);
 }
 
+/* The severity interval: where the profile misfit is within 1 of its minimum. Every planet
+ * line of a spall of severity s reads floor + E s^2; at severity a the prediction misses by
+ * 10 log10((F + E a^2) / (F + E s^2)) dB on each of 12 lines (the baseline learned
+ * a deviation of 1 dB from the baseline's median in every learned block: spread 1.4826 dB),
+ * so the interval is where 12 (x / 1.4826)^2 <= 1, x that miss in dB: +/-0.43 dB. */
+static void test_severity_interval(void **state)
+{
+	struct fixture *f = *state;
+	const struct gw_diag_fault *p;
+	const double e = pow(10, EXCESS_DB / 10), fl = pow(10, FLOOR_DB / 10);
+
+	make_vec(&f->v, 890, FLOOR_DB, 0.4, 0, 0);
+	gw_diag_block(f->d, &f->v, &f->r);
+	p = find(&f->r, GW_DGROUP_PLANET);
+	assert_non_null(p);
+	assert_true(p->severity_low <= p->severity && p->severity <= p->severity_high);
+	assert_true(p->severity_low < 0.4 && 0.4 < p->severity_high);
+	/* the ends: a 1 / sqrt(12) dB miss on every line */
+	const double lo_db = 10 * log10((fl + e * p->severity_low * p->severity_low) /
+					(fl + e * 0.16));
+	const double hi_db = 10 * log10((fl + e * p->severity_high * p->severity_high) /
+					(fl + e * 0.16));
+	double c, spread;
+
+	/* the baseline's spread of a planet line: 1.4826 x the 1 dB deviation of its blocks */
+	assert_int_equal(gw_baseline_lookup(f->base, "s0.planet.m1k+1", 890, &c, &spread), 0);
+	assert_true(fabs(spread - 1.4826) < 1e-3);
+	spread = fmax(spread, f->cfg.diagnosis.spread_floor_db);
+
+	assert_true(fabs(fabs(lo_db) - spread / sqrt(12)) < 0.02);
+	assert_true(fabs(hi_db - spread / sqrt(12)) < 0.02);
+	/* the minimum between scan points: the truth */
+	assert_true(fabs(p->severity - 0.4) < 0.004);
+	/* a severity beyond the scan: the interval is open above (null in JSON, not NaN) */
+	make_vec(&f->v, 890, FLOOR_DB, 3, 0, 0);
+	gw_diag_block(f->d, &f->v, &f->r);
+	p = find(&f->r, GW_DGROUP_PLANET);
+	assert_non_null(p);
+	assert_true(isnan(p->severity_high));
+	json_t *o = gw_diag_fault_json(p);
+	char *txt = json_dumps(o, 0);
+
+	assert_non_null(txt);
+	assert_null(strstr(txt, "nan"));
+	assert_true(json_is_null(json_object_get(o, "severity_high")));
+	free(txt);
+	json_decref(o);
+}
+
+/* A baseline and no signature: severity unknown (NAN, null in JSON), the evidence a rise in
+ * dB over the baseline, and a confidence that still means something. */
+static void test_unknown_severity(void **state)
+{
+	struct fixture *f = *state;
+	struct gw_diag *d = NULL;
+	const struct gw_diag_fault *p;
+	char err[GW_ERR_MAX], text[128];
+
+	assert_int_equal(gw_diag_new(&f->cfg.diagnosis, INFINITY, f->base, NULL, &d, err), 0);
+	make_vec(&f->v, 890, FLOOR_DB, 0.4, 0, 1);
+	gw_diag_block(d, &f->v, &f->r);
+	p = find(&f->r, GW_DGROUP_PLANET);
+	assert_non_null(p);
+	assert_null(find(&f->r, GW_DGROUP_SUN));
+	assert_string_equal(p->kind, "local");
+	assert_true(isnan(p->severity) && isnan(p->severity_low) && isnan(p->severity_high));
+	/* 10 log10(1e-4 + 0.1 x 0.16) + 40 = 22.1 dB, to the 0.5 dB step of the scan */
+	assert_true(fabs(p->rise_db - 22.1) <= 0.5);
+	/* all planet lines explained by the rise (the 1 dB jitter aside): near 1 */
+	assert_true(p->confidence > 0.9 && p->confidence <= 1);
+	json_t *o = gw_diag_fault_json(p);
+
+	assert_true(json_is_null(json_object_get(o, "severity")));
+	assert_true(json_is_number(json_object_get(o, "rise_db")));
+	assert_true(json_is_number(json_object_get(o, "confidence")));
+	struct gw_diag_fault back;
+
+	assert_int_equal(gw_diag_fault_from_json(o, &back), 0);
+	gw_diag_fault_text(&back, text, sizeof text);
+	assert_non_null(strstr(text, "planet local sev unknown (+2"));
+	assert_non_null(strstr(text, " dB) conf "));
+	json_decref(o);
+	gw_diag_free(d);
+}
+
+/* What an analysis reads at a line from its neighbours (gw_sig_weight), by hand: a
+ * rectangular reading at a bin takes nothing from a line on another bin and sinc^2 from a
+ * line between bins; a Hann reading takes the window's power response half a bin nearer. */
+static void test_leakage_weights(void **state)
+{
+	struct gw_gearbox gb;
+	struct gw_signatures *sig = NULL;
+	struct gw_sig_block *b = calloc(1, sizeof *b);
+	static const double orders[] = { 60, 60.125, 60 + 1.0 / 24, 12.1875, 12.3125 };
+	static const char *const keys[] = { "sun.m1k-1j+0", "o60.125", "o60.0417", "env.sun1",
+					    "env.x" };
+
+	(void)state;
+	assert_non_null(b);
+	gw_gearbox_default(&gb);
+	assert_int_equal(gw_sig_new(&gb, &sig), 0);
+	b->n = 5;
+	for (int i = 0; i < 5; i++) {
+		snprintf(b->line[i].key, sizeof b->line[i].key, "%s", keys[i]);
+		b->line[i].order = orders[i];
+		b->line[i].pow = 1;
+	}
+	assert_int_equal(gw_sig_add_run(sig, GW_SIG_HEALTHY, 0, 0, 890, 600, b, 1), 0);
+	assert_true(gw_sig_weight(sig, 0, 0, 8, true) == 1);
+	/* 8 bins an order: 60.125 is the next bin, on a bin: nothing */
+	assert_true(gw_sig_weight(sig, 0, 1, 8, true) == 0);
+	/* 60 + 1/24 is 1/3 bin off: sin^2(pi / 3) / (pi / 3)^2 */
+	const double x = 1.0 / 3, r = sin(M_PI * x) / (M_PI * x);
+
+	assert_true(fabs(gw_sig_weight(sig, 0, 2, 8, true) - r * r) < 1e-12);
+	/* Hann, one bin away: the response at half a bin, (2 / pi / 0.75)^2 */
+	const double h = 2 / M_PI / 0.75;
+
+	assert_true(fabs(gw_sig_weight(sig, 0, 1, 8, false) - h * h) < 1e-12);
+	/* 48 bins an order: 60.125 is 6 bins away, Hann's response at 5.5 bins */
+	const double y = 5.5, h6 = sin(M_PI * y) / (M_PI * y) / (1 - y * y);
+
+	assert_true(fabs(gw_sig_weight(sig, 0, 1, 48, false) - h6 * h6) < 1e-15);
+	/* the envelope is another spectrum: sidebands never reach it */
+	assert_true(gw_sig_weight(sig, 3, 0, 8, false) == 0);
+	assert_true(gw_sig_weight(sig, 3, 4, 8, false) > 0.7);
+	gw_sig_free(sig);
+	free(b);
+}
+
+/* A spall whose strong line sits 1/24 order from a sun line: resolved at 48 bins an order,
+ * and read into the sun line at 8 (Hann, between bins). The signature holds the lines, so at
+ * either resolution the spall stays a spall and the sun is not called. */
+static void test_block_length(void **state)
+{
+	struct fixture *f = *state;
+	struct gw_gearbox gb;
+	struct gw_signatures *sig = NULL;
+	struct gw_sig_block *b = calloc(1, sizeof *b);
+	static const double sev[] = { 0.25, 0.5, 1 };
+	const double po = 60 + 1.0 / 24, so = 60 + 1.0 / 16;   /* planet and sun lines */
+
+	assert_non_null(b);
+	gw_gearbox_default(&gb);
+	assert_int_equal(gw_sig_new(&gb, &sig), 0);
+	for (int c = 0; c < 4; c++) {
+		const double s = c ? sev[c - 1] : 0;
+
+		b->n = 2 * N_PER_GROUP;
+		for (int i = 0; i < N_PER_GROUP; i++) {
+			/* the planet line i + its sun neighbour, 10 orders apart from the next pair */
+			snprintf(b->line[2 * i].key, GW_SIG_KEY_MAX, "planet.m1k%+dj+0", i + 1);
+			b->line[2 * i].order = po + 10 * i;
+			b->line[2 * i].pow = pow(10, MODEL_HEALTHY_DB / 10) + 0.1 * s * s;
+			snprintf(b->line[2 * i + 1].key, GW_SIG_KEY_MAX, "sun.m1k%+dj+0", i + 1);
+			b->line[2 * i + 1].order = so + 10 * i;
+			b->line[2 * i + 1].pow = pow(10, MODEL_HEALTHY_DB / 10);
+		}
+		assert_int_equal(gw_sig_add_run(sig, c ? GW_SIG_SPALL : GW_SIG_HEALTHY, s, 0, 890,
+						600, b, 1), 0);
+	}
+	for (int i = 0; i < 3; i++) {
+		/* a crack signature on lines of its own, far away */
+		b->n = 1;
+		snprintf(b->line[0].key, GW_SIG_KEY_MAX, "sun.m3k+1j+0");
+		b->line[0].order = 190.0625;
+		b->line[0].pow = pow(10, MODEL_HEALTHY_DB / 10) + 0.1 * sev[i] * sev[i];
+		assert_int_equal(gw_sig_add_run(sig, GW_SIG_CRACK, 0, sev[i], 890, 600, b, 1), 0);
+	}
+	b->n = 1;
+	b->line[0].pow = pow(10, MODEL_HEALTHY_DB / 10);
+	assert_int_equal(gw_sig_add_run(sig, GW_SIG_HEALTHY, 0, 0, 890, 600, b, 1), 0);
+	assert_int_equal(gw_sig_finish(sig), 0);
+
+	for (int res = 0; res < 2; res++) {
+		const double bpo = res ? 8 : 48;
+		struct gw_diag *d = NULL;
+		char err[GW_ERR_MAX];
+		struct gw_dvec *v = &f->v;
+		const double fl = pow(10, FLOOR_DB / 10), e = 0.1 * 0.5 * 0.5;
+		/* what the block reads at the sun line: at 8 bins an order the planet line is 1/6
+		 * bin away, inside the Hann reading's half bin: all of it */
+		const double leak = res ? e : 0;
+
+		assert_int_equal(gw_diag_new(&f->cfg.diagnosis, INFINITY, NULL, sig, &d, err), 0);
+		memset(v, 0, sizeof *v);
+		v->rpm_mean = v->rpm_min = v->rpm_max = 890;
+		v->t_end_s = 16;
+		v->n_sensors = 1;
+		v->bins_per_order = bpo;
+		snprintf(v->sensor[0].name, sizeof v->sensor[0].name, "s0");
+		v->sensor[0].std_g = 5;
+		v->sensor[0].peak_v = 1;
+		v->sensor[0].has_tsa = true;
+		for (int i = 0; i < N_PER_GROUP; i++) {
+			add_feat(v, 0, GW_DGROUP_PLANET, i, 10 * log10(fl + e));
+			v->f[v->n - 1].order = po + 10 * i;
+			snprintf(v->f[v->n - 1].name, sizeof v->f[v->n - 1].name,
+				 "s0.planet.m1k%+dj+0", i + 1);
+			add_feat(v, 0, GW_DGROUP_SUN, i, 10 * log10(fl + leak));
+			v->f[v->n - 1].order = so + 10 * i;
+			snprintf(v->f[v->n - 1].name, sizeof v->f[v->n - 1].name,
+				 "s0.sun.m1k%+dj+0", i + 1);
+			v->f[v->n - 1].on_bin = !res;
+			v->f[v->n - 2].on_bin = !res;
+		}
+		/* a floor: lines at the floor (the model reference takes the block's median) */
+		for (int i = 0; i < 3 * N_PER_GROUP; i++) {
+			add_feat(v, 0, GW_DGROUP_RING, i, FLOOR_DB);
+			v->f[v->n - 1].on_bin = !res;
+		}
+		gw_diag_block(d, v, &f->r);
+		assert_int_equal(f->r.status, GW_DIAG_DIAGNOSED);
+		assert_non_null(find(&f->r, GW_DGROUP_PLANET));
+		assert_null(find(&f->r, GW_DGROUP_SUN));
+		assert_true(f->r.z[GW_DGROUP_SUN] < 1);
+		assert_true(find(&f->r, GW_DGROUP_PLANET)->severity > 0.5 / 1.2 &&
+			    find(&f->r, GW_DGROUP_PLANET)->severity < 0.5 * 1.2);
+		gw_diag_free(d);
+	}
+	gw_sig_free(sig);
+	free(b);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -435,6 +659,10 @@ int main(void)
 		cmocka_unit_test_setup_teardown(test_model_reference, setup, teardown),
 		cmocka_unit_test_setup_teardown(test_faults_json, setup, teardown),
 		cmocka_unit_test(test_dfeat_one_family_only),
+		cmocka_unit_test_setup_teardown(test_severity_interval, setup, teardown),
+		cmocka_unit_test_setup_teardown(test_unknown_severity, setup, teardown),
+		cmocka_unit_test(test_leakage_weights),
+		cmocka_unit_test_setup_teardown(test_block_length, setup, teardown),
 	};
 
 	return cmocka_run_group_tests(tests, NULL, NULL);
