@@ -1,0 +1,53 @@
+#!/bin/sh
+# The shipped signatures serve any block length (docs/theory.md §6): a planet spall and a
+# sun crack of the seed's size, simulated at 890 rpm with 0.02 g of sensor noise, are
+# diagnosed with 8, 16, 48 and 96 carrier revolutions a block against etc/signatures.json
+# (the model's reference, no baseline). Every block names the damaged component and never
+# the other one or the ring; the severity (1 = the seed's defect) stays within 0.5-2 and
+# no output holds a NaN.
+. tests/integration/lib/common.sh
+
+for cond in spall crack; do
+	"$GW" simulate -p steady:890 -C "$cond" -r 4096 -d 70 -n 0.02 -o "$tmp/$cond.wav" \
+		>/dev/null 2>&1 || fail "simulate $cond"
+done
+for revs in 8 16 48 96; do
+	awk -v r="$revs" '/^\[/ { sec = $0 } sec == "[analysis]" && /^block_carrier_revs =/ \
+		{ $0 = "block_carrier_revs = " r } { print }' etc/gearwatch.conf >"$tmp/g$revs.conf"
+	for cond in spall crack; do
+		"$GW" diagnose -c "$tmp/g$revs.conf" -s etc/signatures.json --json "$tmp/$cond.wav" \
+			>"$tmp/$cond.$revs.json" 2>"$tmp/err" || fail "diagnose $cond $revs: $(cat "$tmp/err")"
+		"$GW" diagnose -c "$tmp/g$revs.conf" -s etc/signatures.json "$tmp/$cond.wav" \
+			>"$tmp/$cond.$revs.txt" 2>"$tmp/err" || fail "diagnose $cond $revs: $(cat "$tmp/err")"
+		! grep -qi nan "$tmp/$cond.$revs.json" "$tmp/$cond.$revs.txt" ||
+			fail "$cond $revs: NaN in the output"
+	done
+done
+$PY - "$tmp" <<'PYEOF' || fail "block lengths"
+import json, sys
+tmp = sys.argv[1]
+want = {"spall": ("planet", "spall"), "crack": ("sun", "crack")}
+for revs in (8, 16, 48, 96):
+    for cond, (comp, kind) in want.items():
+        blocks = [json.loads(l) for l in open(f"{tmp}/{cond}.{revs}.json")]
+        # 70 s: 2 blocks of 96 revolutions (32.8 s at 890 rpm) up to 25 of 8
+        assert len(blocks) >= 2, (cond, revs, len(blocks))
+        sev = []
+        for b in blocks:
+            assert b["status"] == "diagnosed", (cond, revs, b)
+            comps = [f["component"] for f in b["faults"]]
+            assert comps == [comp], (cond, revs, b["block"], b["faults"], b["z"])
+            f = b["faults"][0]
+            assert f["kind"] == kind, f
+            hi = f["severity_high"]   # null: the interval reaches the top of the scan
+            assert f["severity_low"] <= f["severity"] <= (hi if hi is not None else 1e9), f
+            assert 0 < f["confidence"] <= 1, f
+            sev.append(f["severity"])
+        assert all(0.5 < s < 2 for s in sev), (cond, revs, sev)
+        print(f"{cond} {revs:2d} revolutions: {len(blocks):2d} blocks, all {comp}, severity "
+              f"{min(sev):.2f}-{max(sev):.2f}, other z max "
+              f"{max(max(v for k, v in b['z'].items() if k != comp) for b in blocks):.1f}")
+PYEOF
+grep -q "worst state danger, planet (reference model)" "$tmp/spall.8.txt" ||
+	fail "text: $(tail -n 1 "$tmp/spall.8.txt")"
+echo "spall and crack at 8, 16, 48, 96 revolutions a block: OK"
