@@ -13,8 +13,7 @@
 #define RING_MAX_DB 80.0
 #define RING_STEPS ((int)(RING_MAX_DB / RING_STEP_DB))
 #define MAX_GRID 16
-/* How far the predicted leakage may be off (dB): it assumes random relative phases and
- * approximates the Hann reading (gw_sig_weight) */
+/* How far the predicted leakage may be off (dB) */
 #define LEAK_TOL_DB 6.0
 
 struct line {
@@ -51,6 +50,8 @@ struct gw_diag {
 	size_t n;
 	struct predict pr;
 	double *pr_store;
+	double *pr_scratch;      /* n_keys, for the median */
+	size_t *by_order;        /* the signature's keys by increasing order */
 	bool *pr_dup;            /* a signature line at the order of an earlier one */
 };
 
@@ -80,6 +81,18 @@ void gw_diagnosis_alarm_opts(const struct gw_diagnosis_cfg *o, struct gw_alarmst
 	*out = (struct gw_alarmstate_opts){ .alert = o->alert_z, .danger = o->danger_z,
 					    .hysteresis = o->hysteresis_z, .k = o->persist_k,
 					    .n = o->persist_n };
+}
+
+struct order_of {
+	double order;
+	size_t key;
+};
+
+static int cmp_by_order(const void *a, const void *b)
+{
+	const struct order_of *x = a, *y = b;
+
+	return (x->order > y->order) - (x->order < y->order);
 }
 
 int gw_diag_new(const struct gw_diagnosis_cfg *o, double full_scale_v,
@@ -115,7 +128,9 @@ int gw_diag_new(const struct gw_diagnosis_cfg *o, double full_scale_v,
 
 		d->pr_store = calloc(nk * (1 + 2 * MAX_GRID), sizeof *d->pr_store);
 		d->pr_dup = calloc(nk, sizeof *d->pr_dup);
-		if (!d->pr_store || !d->pr_dup) {
+		d->pr_scratch = calloc(nk, sizeof *d->pr_scratch);
+		d->by_order = calloc(nk, sizeof *d->by_order);
+		if (!d->pr_store || !d->pr_dup || !d->pr_scratch || !d->by_order) {
 			gw_diag_free(d);
 			snprintf(err, GW_ERR_MAX, "out of memory");
 			return -ENOMEM;
@@ -125,10 +140,30 @@ int gw_diag_new(const struct gw_diagnosis_cfg *o, double full_scale_v,
 			d->pr.e_sp[g] = d->pr_store + nk * (size_t)(1 + g);
 			d->pr.e_cr[g] = d->pr_store + nk * (size_t)(1 + MAX_GRID + g);
 		}
+		struct order_of *oo = malloc(nk * sizeof *oo);
+
+		if (!oo) {
+			gw_diag_free(d);
+			snprintf(err, GW_ERR_MAX, "out of memory");
+			return -ENOMEM;
+		}
 		for (size_t j = 0; j < nk; j++)
-			for (size_t i = 0; i < j && !d->pr_dup[j]; i++)
-				d->pr_dup[j] = sig->envelope[i] == sig->envelope[j] &&
-					       fabs(sig->orders[i] - sig->orders[j]) < 1e-6;
+			oo[j] = (struct order_of){ sig->orders[j], j };
+		qsort(oo, nk, sizeof *oo, cmp_by_order);
+		for (size_t j = 0; j < nk; j++)
+			d->by_order[j] = oo[j].key;
+		free(oo);
+		/* a line at the order of another (a shared family line, held twice) counts once:
+		 * the first of each group of equal orders */
+		for (size_t q = 1, head = 0; q < nk; q++) {
+			const size_t i = d->by_order[head], j = d->by_order[q];
+
+			if (fabs(sig->orders[i] - sig->orders[j]) < 1e-6 &&
+			    sig->envelope[i] == sig->envelope[j])
+				d->pr_dup[j] = true;
+			else
+				head = q;
+		}
 	}
 	*out = d;
 	return 0;
@@ -139,6 +174,8 @@ void gw_diag_free(struct gw_diag *d)
 	if (!d)
 		return;
 	free(d->pr_store);
+	free(d->pr_scratch);
+	free(d->by_order);
 	free(d->pr_dup);
 	free(d);
 }
@@ -267,18 +304,37 @@ void gw_diag_no_tacho(double seconds, struct gw_diag_result *out)
 		 "few to track the shaft angle)", seconds);
 }
 
-/* What the configured analysis reads at signature line k from the per-line powers p[]. */
-static double predicted(const struct gw_diag *d, size_t k, const double *p, double bpo)
+/* What the configured analysis reads at signature line k from the per-line powers p[]
+ * (those of other lines counted only from min_p up). */
+static double predicted(const struct gw_diag *d, size_t k, const double *p, double bpo,
+			double min_p)
 {
 	const struct gw_signatures *sig = d->sig;
 	const double pos = sig->orders[k] * bpo;
 	const bool on_bin = fabs(pos - round(pos)) < 1e-3;
 	double sum = 0;
 
-	for (size_t j = 0; j < sig->n_keys; j++) {
-		if (j != k && (d->pr_dup[j] || fabs(sig->orders[j] - sig->orders[k]) < 1e-6))
+	/* the lines within LEAK_BINS of the reading (the signature's keys sorted by order):
+	 * beyond, a Hann reading takes under -100 dB and a rectangular one under -55 dB */
+	const double reach = (on_bin ? 256.0 : 64.0) / bpo;
+	size_t lo = 0, hi = sig->n_keys;
+
+	while (lo < hi) {
+		const size_t mid = (lo + hi) / 2;
+
+		if (sig->orders[d->by_order[mid]] < sig->orders[k] - reach)
+			lo = mid + 1;
+		else
+			hi = mid;
+	}
+	sum = p[k] > 0 && isfinite(p[k]) ? p[k] : 0;
+	for (size_t q = lo; q < sig->n_keys && sig->orders[d->by_order[q]] <= sig->orders[k] + reach;
+	     q++) {
+		const size_t j = d->by_order[q];
+
+		if (j == k || d->pr_dup[j] || fabs(sig->orders[j] - sig->orders[k]) < 1e-6)
 			continue;
-		if (!isfinite(p[j]) || !(p[j] > 0))
+		if (!isfinite(p[j]) || !(p[j] > 0) || p[j] < min_p)
 			continue;
 		sum += p[j] * gw_sig_weight(sig, (int)k, (int)j, bpo, on_bin);
 	}
@@ -307,6 +363,21 @@ static void predict_for(struct gw_diag *d, const struct gw_dvec *v)
 	pr->have_h = gw_sig_runs_at(d->sig, GW_SIG_HEALTHY, op_rpm, op_load, h, 1) == 1;
 	pr->n_sp = gw_sig_runs_at(d->sig, GW_SIG_SPALL, op_rpm, op_load, sp, MAX_GRID);
 	pr->n_cr = gw_sig_runs_at(d->sig, GW_SIG_CRACK, op_rpm, op_load, cr, MAX_GRID);
+	/* the healthy run's lines: 10 dB above its median bin. The noise between them is the
+	 * block's own floor (prepare), not to be counted twice */
+	double h_lines = INFINITY;
+
+	if (pr->have_h) {
+		size_t n = 0;
+
+		for (size_t k = 0; k < d->sig->n_keys; k++)
+			if (isfinite(h[0]->pow[k]))
+				d->pr_scratch[n++] = h[0]->pow[k];
+		if (n) {
+			qsort(d->pr_scratch, n, sizeof *d->pr_scratch, cmp_double);
+			h_lines = 10 * d->pr_scratch[n / 2];
+		}
+	}
 	for (size_t g = 0; g < pr->n_sp; g++)
 		pr->gs_sp[g] = sp[g]->spall_severity;
 	for (size_t g = 0; g < pr->n_cr; g++)
@@ -321,11 +392,11 @@ static void predict_for(struct gw_diag *d, const struct gw_dvec *v)
 			continue;
 		}
 		pr->h[k] = pr->have_h && isfinite(h[0]->pow[k]) ?
-			   predicted(d, k, h[0]->pow, bpo) : NAN;
+			   predicted(d, k, h[0]->pow, bpo, h_lines) : NAN;
 		for (size_t g = 0; g < pr->n_sp; g++)
-			pr->e_sp[g][k] = predicted(d, k, sp[g]->excess, bpo);
+			pr->e_sp[g][k] = predicted(d, k, sp[g]->excess, bpo, 0);
 		for (size_t g = 0; g < pr->n_cr; g++)
-			pr->e_cr[g][k] = predicted(d, k, cr[g]->excess, bpo);
+			pr->e_cr[g][k] = predicted(d, k, cr[g]->excess, bpo, 0);
 	}
 }
 
@@ -346,6 +417,12 @@ static void prepare(struct gw_diag *d, const struct gw_dvec *v)
 		struct line *l = &d->line[d->n];
 		double c, s;
 
+		/* the signatures hold the envelope's fault lines only, not the envelope spectrum
+		 * around them: coarser than the signatures' blocks, what leaks into an envelope
+		 * reading cannot be predicted (at 8 revolutions a spall's envelope line sits in
+		 * the bin of env.sun3), so the envelope is not matched there */
+		if (pr->valid && f->envelope && v->bins_per_order < d->sig->block_revs - 1e-6)
+			continue;
 		if (d->base) {
 			if (gw_baseline_lookup(d->base, f->name, v->rpm_mean, &c, &s) < 0)
 				continue;
@@ -382,6 +459,12 @@ static void prepare(struct gw_diag *d, const struct gw_dvec *v)
 	}
 }
 
+static double pred(const struct line *l, int a, int b)
+{
+	return 10 * log10((l->c_pow + l->own_sp[a] + l->own_cr[b] + l->leak_sp[a] +
+			   l->leak_cr[b]) / l->c_pow);
+}
+
 /* The predicted deviation at (a, b), its leakage taken LEAK_TOL_DB low (hi false) or high. */
 static double pred_at(const struct line *l, int a, int b, bool hi)
 {
@@ -391,18 +474,16 @@ static double pred_at(const struct line *l, int a, int b, bool hi)
 			   t * (l->leak_sp[a] + l->leak_cr[b])) / l->c_pow);
 }
 
-static double pred(const struct line *l, int a, int b)
-{
-	return 10 * log10((l->c_pow + l->own_sp[a] + l->own_cr[b] + l->leak_sp[a] +
-			   l->leak_cr[b]) / l->c_pow);
-}
-
-/* Misfit of line l at (a, b) with an extra rise (dB): the deviation outside the range the
- * prediction's leakage allows, in spreads, through Huber's rho. */
+/* Misfit of line l at (a, b) with an extra rise (dB), through Huber's rho: the deviation
+ * outside the range that the prediction's leakage allows, in spreads. What other lines leak
+ * into a reading is predicted roughly (random relative phases, the Hann reading taken at
+ * the nominal order: gw_sig_weight), so a line risen by leakage alone tells little; a line
+ * risen by its own excess all it can. A wide range never helps a wrong prediction: a line
+ * below it misses by its distance from the range's low end. */
 static double miss(const struct line *l, int a, int b, double rise)
 {
 	const double x = l->d - rise;
-	double r = 0;
+	double r;
 
 	if (l->leak_sp[a] + l->leak_cr[b] > 0) {
 		const double lo = pred_at(l, a, b, false), hi = pred_at(l, a, b, true);

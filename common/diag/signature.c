@@ -2,6 +2,7 @@
 
 #include <errno.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -26,6 +27,7 @@ int gw_sig_new(const struct gw_gearbox *g, struct gw_signatures **out)
 	if (!s)
 		return -ENOMEM;
 	s->gb = *g;
+	s->block_revs = gw_sig_resolution_revs(g);
 	*out = s;
 	return 0;
 }
@@ -41,6 +43,7 @@ void gw_sig_free(struct gw_signatures *s)
 		free(s->runs[r].excess);
 	}
 	free(s->keys);
+	free(s->htab);
 	free(s->orders);
 	free(s->envelope);
 	free(s->named);
@@ -49,8 +52,52 @@ void gw_sig_free(struct gw_signatures *s)
 	free(s);
 }
 
+static size_t hash_of(const char *k)
+{
+	size_t h = 1469598103934665603u;
+
+	while (*k)
+		h = (h ^ (unsigned char)*k++) * 1099511628211u;
+	return h;
+}
+
+/* (Re)build the hash table for n keys: open addressing, at most half full. */
+static int rehash(struct gw_signatures *s, size_t n)
+{
+	size_t cap = 64;
+	int *t;
+
+	while (cap < 2 * n)
+		cap *= 2;
+	if (cap <= s->hcap && s->htab)
+		return 0;
+	t = malloc(cap * sizeof *t);
+	if (!t)
+		return -ENOMEM;
+	for (size_t i = 0; i < cap; i++)
+		t[i] = -1;
+	for (size_t k = 0; k < s->n_keys; k++) {
+		size_t h = hash_of(s->keys[k]) & (cap - 1);
+
+		while (t[h] >= 0)
+			h = (h + 1) & (cap - 1);
+		t[h] = (int)k;
+	}
+	free(s->htab);
+	s->htab = t;
+	s->hcap = cap;
+	return 0;
+}
+
 int gw_sig_key_index(const struct gw_signatures *s, const char *key)
 {
+	if (s->htab) {
+		for (size_t h = hash_of(key) & (s->hcap - 1); s->htab[h] >= 0;
+		     h = (h + 1) & (s->hcap - 1))
+			if (strcmp(s->keys[s->htab[h]], key) == 0)
+				return s->htab[h];
+		return -1;
+	}
 	for (size_t i = 0; i < s->n_keys; i++)
 		if (strcmp(s->keys[i], key) == 0)
 			return (int)i;
@@ -103,7 +150,16 @@ static int add_key(struct gw_signatures *s, const char *key, double order)
 	o[n - 1] = order;
 	e[n - 1] = strncmp(key, "env.", 4) == 0;
 	nm[n - 1] = key[0] != 'o';
+	if (rehash(s, n) < 0)
+		return -ENOMEM;
 	s->n_keys = n;
+	{
+		size_t h = hash_of(key) & (s->hcap - 1);
+
+		while (s->htab[h] >= 0)
+			h = (h + 1) & (s->hcap - 1);
+		s->htab[h] = (int)(n - 1);
+	}
 	return (int)(n - 1);
 }
 
@@ -131,16 +187,25 @@ int gw_sig_resolution_revs(const struct gw_gearbox *g)
 	return r > 4096 ? 4096 : (int)r;
 }
 
-/* Add the power p of key to the block (mean over sensors: sums, then divided). */
+/* Add the power p of key to the block (mean over sensors: sums, then divided); at slot *at
+ * when at is given and holds one (a bin's, found without a search), else found by name. */
 static void block_add(struct gw_sig_block *b, size_t *cnt, const char *key, double order,
-		      double p)
+		      double p, size_t *at)
 {
 	size_t i;
 
-	for (i = 0; i < b->n; i++)
-		if (strcmp(b->line[i].key, key) == 0)
-			break;
+	if (at && *at < b->n) {
+		i = *at;
+	} else if (at) {
+		i = b->n;
+	} else {
+		for (i = 0; i < b->n; i++)
+			if (strcmp(b->line[i].key, key) == 0)
+				break;
+	}
 	if (i == b->n) {
+		if (at)
+			*at = i;
 		if (b->n >= GW_SIG_BLOCK_MAX)
 			return;
 		snprintf(b->line[i].key, sizeof b->line[i].key, "%s", key);
@@ -160,16 +225,16 @@ static int cmp_double(const void *a, const void *b)
 	return (x > y) - (x < y);
 }
 
-/* The rectangular spectrum's bins well above its median, except those a family line of the
+/* The rectangular spectrum's bins well above its noise, except those a family line of the
  * block already holds. */
 static void add_bins(const struct gw_analysis_result *r, const struct gw_accel_result *a,
-		     double t2, struct gw_sig_block *out, size_t *cnt)
+		     double t2, struct gw_sig_block *out, size_t *cnt, size_t *slot, size_t n_slot,
+		     size_t named)
 {
 	const double c_per_ref = r->carrier_revs > 0 ? r->ref_revs / r->carrier_revs : 1;
 	const size_t nb = a->n_order_bins;
 	double *xs, med, lim;
 	char key[GW_SIG_KEY_MAX];
-	const size_t named = out->n;
 
 	if (!a->order_amp_rect || nb < 8 || !(r->order_step > 0))
 		return;
@@ -179,10 +244,12 @@ static void add_bins(const struct gw_analysis_result *r, const struct gw_accel_r
 	for (size_t i = 0; i < nb; i++)
 		xs[i] = a->order_amp_rect[i] * a->order_amp_rect[i];
 	qsort(xs, nb, sizeof *xs, cmp_double);
-	med = xs[nb / 2];
+	/* the noise: a low quantile (a spall's comb fills every other bin of a block that
+	 * resolves it, so the median is often a line) */
+	med = xs[nb / 10];
 	free(xs);
-	lim = med * pow(10, GW_SIG_BIN_OVER_MEDIAN_DB / 10.0);
-	for (size_t i = 1; i < nb; i++) {
+	lim = med * pow(10, GW_SIG_BIN_OVER_NOISE_DB / 10.0);
+	for (size_t i = 1; i < nb && i < n_slot; i++) {
 		const double p = a->order_amp_rect[i] * a->order_amp_rect[i];
 		const double order = (double)i * r->order_step * c_per_ref;
 		bool held = false;
@@ -190,20 +257,31 @@ static void add_bins(const struct gw_analysis_result *r, const struct gw_accel_r
 		if (!(p > lim))
 			continue;
 		for (size_t q = 0; q < named && !held; q++)
-			held = out->line[q].key[0] != 'o' && fabs(out->line[q].order - order) < 1e-6;
+			held = fabs(out->line[q].order - order) < 1e-6;
 		if (held)
 			continue;
 		snprintf(key, sizeof key, "o%.6g", order);
-		block_add(out, cnt, key, order, p / t2);
+		block_add(out, cnt, key, order, p / t2, &slot[i]);
 	}
 }
 
 void gw_sig_block_from_result(const struct gw_analysis_result *r, struct gw_sig_block *out)
 {
-	size_t cnt[GW_SIG_BLOCK_MAX];
+	size_t *cnt = calloc(GW_SIG_BLOCK_MAX, sizeof *cnt), *slot = NULL, n_slot = 0, named;
 	char key[GW_SIG_KEY_MAX];
 
 	out->n = 0;
+	for (size_t s = 0; s < r->n_accel; s++)
+		n_slot = r->accel[s].n_order_bins > n_slot ? r->accel[s].n_order_bins : n_slot;
+	slot = malloc((n_slot + 1) * sizeof *slot);
+	if (!cnt || !slot) {
+		free(cnt);
+		free(slot);
+		return;
+	}
+	for (size_t i = 0; i < n_slot; i++)
+		slot[i] = SIZE_MAX;
+	/* the named lines first (every sensor has the same), then the bins */
 	for (size_t s = 0; s < r->n_accel; s++) {
 		const struct gw_accel_result *a = &r->accel[s];
 		const double t2 = a->gear.tsa_rms * a->gear.tsa_rms;
@@ -215,9 +293,8 @@ void gw_sig_block_from_result(const struct gw_analysis_result *r, struct gw_sig_
 				const struct gw_sideband_line *l = &a->family[f].line[i];
 
 				gw_dfeat_line_key(gw_family_name((enum gw_family)f), l, key, sizeof key);
-				block_add(out, cnt, key, l->carrier_order, l->amp * l->amp / t2);
+				block_add(out, cnt, key, l->carrier_order, l->amp * l->amp / t2, NULL);
 			}
-		add_bins(r, a, t2, out, cnt);
 		for (int e = 0; e < GW_ANALYSIS_ENV_LINES; e++) {
 			const struct gw_env_line *l = &a->env[e];
 
@@ -226,11 +303,21 @@ void gw_sig_block_from_result(const struct gw_analysis_result *r, struct gw_sig_
 			snprintf(key, sizeof key, "env.%s%d", l->what, l->harmonic);
 			block_add(out, cnt, key, l->order / (r->ref == GW_SHAFT_CARRIER ? 1 :
 				  (r->carrier_revs > 0 ? r->ref_revs / r->carrier_revs : 1)),
-				  l->amp * l->amp / t2);
+				  l->amp * l->amp / t2, NULL);
 		}
+	}
+	named = out->n;
+	for (size_t s = 0; s < r->n_accel; s++) {
+		const struct gw_accel_result *a = &r->accel[s];
+		const double t2 = a->gear.tsa_rms * a->gear.tsa_rms;
+
+		if (a->has_tsa && t2 > 0)
+			add_bins(r, a, t2, out, cnt, slot, n_slot, named);
 	}
 	for (size_t i = 0; i < out->n; i++)
 		out->line[i].pow /= (double)cnt[i];
+	free(cnt);
+	free(slot);
 }
 
 int gw_sig_add_run(struct gw_signatures *s, enum gw_sig_cond cond, double spall_severity,
@@ -313,7 +400,12 @@ int gw_sig_finish(struct gw_signatures *s)
 		for (size_t k = 0; k < s->n_keys; k++) {
 			const double e = run->pow[k] - h->pow[k];
 
-			run->excess[k] = run->cond != GW_SIG_HEALTHY && e > 0 ? e : 0;
+			/* a line the fault at least doubles: below, the two runs' noise differs more
+			 * than the fault adds, and summed over the bins an analysis of coarser
+			 * blocks reads at once, that noise would look like a fault everywhere */
+			run->excess[k] = run->cond != GW_SIG_HEALTHY && e > h->pow[k] ? e : 0;
+			if (run->cond != GW_SIG_HEALTHY && isfinite(run->pow[k]) && !isfinite(h->pow[k]))
+				run->excess[k] = run->pow[k];
 		}
 	}
 	return 0;
@@ -410,6 +502,9 @@ int gw_sig_load(const char *path, const struct gw_gearbox *g, struct gw_signatur
 	if (gw_sig_new(g, &s) < 0)
 		goto cleanup;
 	s->made_with = json_incref(json_object_get(root, "made_with"));
+	if (json_is_number(json_object_get(s->made_with, "block_carrier_revs")) &&
+	    json_number_value(json_object_get(s->made_with, "block_carrier_revs")) > 0)
+		s->block_revs = json_number_value(json_object_get(s->made_with, "block_carrier_revs"));
 	s->keys = calloc(json_array_size(keys) + 1, sizeof *s->keys);
 	s->orders = calloc(json_array_size(keys) + 1, sizeof *s->orders);
 	s->envelope = calloc(json_array_size(keys) + 1, sizeof *s->envelope);
@@ -433,6 +528,10 @@ int gw_sig_load(const char *path, const struct gw_gearbox *g, struct gw_signatur
 		s->envelope[k] = strncmp(key, "env.", 4) == 0;
 		s->named[k] = key[0] != 'o';
 		s->n_keys++;
+	}
+	if (rehash(s, s->n_keys) < 0) {
+		r = -ENOMEM;
+		goto cleanup;
 	}
 	if (gw_gbjson_numbers_read(json_object_get(root, "orders"), s->n_keys, s->orders) < 0) {
 		snprintf(err, GW_ERR_MAX, "%.300s: signatures: \"orders\" must hold %zu numbers", path,
@@ -575,7 +674,7 @@ double gw_sig_weight(const struct gw_signatures *s, int key, int j, double bins_
 		return 0;
 	x = (s->orders[j] - s->orders[key]) * bins_per_order;
 	if (s->envelope[key] || !on_bin) {
-		const double r = hann_response(fabs(x) <= 0.5 ? 0 : fabs(x) - 0.5);
+		const double r = hann_response(x);
 
 		return r * r;
 	}

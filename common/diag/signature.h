@@ -2,7 +2,7 @@
  * the analysis block length: for each condition (healthy, planet spall, sun crack, both),
  * severity and operating point, every line the analysis reads (the sideband lines of all
  * four families, shared or not, the envelope at the fault orders, and every other bin of the
- * order spectrum that stands GW_SIG_BIN_OVER_MEDIAN_DB above the median bin, keyed
+ * order spectrum that stands GW_SIG_BIN_OVER_NOISE_DB above the noise, keyed
  * "o<bin>": lines the families do not list still leak into their readings; mean power over
  * the sensors and blocks of one simulated run, re the TSA RMS squared) and its excess power
  * over the healthy run at the same operating point. The runs are analysed with blocks of a
@@ -40,10 +40,10 @@
 
 #define GW_SIG_VERSION 2
 #define GW_SIG_KEY_MAX 32
-#define GW_SIG_BLOCK_MAX 4096
+#define GW_SIG_BLOCK_MAX 32768
 /* a spectral bin of the signature's analysis is kept as a line when its power stands this
- * far above the median bin of the block (dB) */
-#define GW_SIG_BIN_OVER_MEDIAN_DB 20
+ * far above the noise (the lowest tenth of the block's bins), dB */
+#define GW_SIG_BIN_OVER_NOISE_DB 3
 
 enum gw_sig_cond { GW_SIG_HEALTHY, GW_SIG_SPALL, GW_SIG_CRACK, GW_SIG_COMBINED,
 		   GW_SIG_COND_COUNT };
@@ -80,6 +80,9 @@ struct gw_signatures {
 	size_t n_runs;
 	struct gw_sig_run *runs;
 	json_t *made_with;
+	double block_revs;       /* made_with.block_carrier_revs: the resolution of its lines */
+	size_t hcap;             /* the keys' hash table (gw_sig_key_index): hcap slots */
+	int *htab;
 };
 
 /* Carrier revolutions in which every sun, planet and ring fault line of gearbox g completes
@@ -112,8 +115,9 @@ int gw_sig_key_index(const struct gw_signatures *s, const char *key); /* or -1 *
  * ratio: w[j] weighs line j's power (w[key] = 1; 0 for lines that cannot reach the reading).
  * on_bin: the reading is the rectangular spectrum at the line's bin (metrics.h), where a line
  * on another bin leaks nothing and a line between bins leaks sinc^2 of its distance; else the
- * Hann reading within half a bin, reached by a line at distance x bins as the Hann window's
- * response at x - 1/2 (power). Envelope lines are read with Hann and reach only each other.
+ * Hann reading, reached by a line at distance x bins as the Hann window's power response
+ * at x (the reading's search within half a bin for the peak is left to the diagnosis'
+ * tolerance of the leakage). Envelope lines are read with Hann and reach only each other.
  * Random relative phases: powers add. */
 double gw_sig_weight(const struct gw_signatures *s, int key, int j, double bins_per_order,
 		     bool on_bin);

@@ -509,7 +509,7 @@ static void test_unknown_severity(void **state)
 
 /* What an analysis reads at a line from its neighbours (gw_sig_weight), by hand: a
  * rectangular reading at a bin takes nothing from a line on another bin and sinc^2 from a
- * line between bins; a Hann reading takes the window's power response half a bin nearer. */
+ * line between bins; a Hann reading takes the window's power response. */
 static void test_leakage_weights(void **state)
 {
 	struct gw_gearbox gb;
@@ -537,14 +537,14 @@ static void test_leakage_weights(void **state)
 	const double x = 1.0 / 3, r = sin(M_PI * x) / (M_PI * x);
 
 	assert_true(fabs(gw_sig_weight(sig, 0, 2, 8, true) - r * r) < 1e-12);
-	/* Hann, one bin away: the response at half a bin, (2 / pi / 0.75)^2 */
-	const double h = 2 / M_PI / 0.75;
+	/* Hann, one bin away: -6 dB in amplitude, a quarter in power */
+	assert_true(fabs(gw_sig_weight(sig, 0, 1, 8, false) - 0.25) < 1e-12);
+	/* 1/3 bin: sinc(1/3) / (1 - 1/9) */
+	const double h = r / (1 - x * x);
 
-	assert_true(fabs(gw_sig_weight(sig, 0, 1, 8, false) - h * h) < 1e-12);
-	/* 48 bins an order: 60.125 is 6 bins away, Hann's response at 5.5 bins */
-	const double y = 5.5, h6 = sin(M_PI * y) / (M_PI * y) / (1 - y * y);
-
-	assert_true(fabs(gw_sig_weight(sig, 0, 1, 48, false) - h6 * h6) < 1e-15);
+	assert_true(fabs(gw_sig_weight(sig, 0, 2, 8, false) - h * h) < 1e-12);
+	/* 48 bins an order: 60.125 is 6 bins away, on a zero of Hann's response */
+	assert_true(gw_sig_weight(sig, 0, 1, 48, false) < 1e-20);
 	/* the envelope is another spectrum: sidebands never reach it */
 	assert_true(gw_sig_weight(sig, 3, 0, 8, false) == 0);
 	assert_true(gw_sig_weight(sig, 3, 4, 8, false) > 0.7);
@@ -603,8 +603,9 @@ static void test_block_length(void **state)
 		struct gw_dvec *v = &f->v;
 		const double fl = pow(10, FLOOR_DB / 10), e = 0.1 * 0.5 * 0.5;
 		/* what the block reads at the sun line: at 8 bins an order the planet line is 1/6
-		 * bin away, inside the Hann reading's half bin: all of it */
-		const double leak = res ? e : 0;
+		 * bin away: sinc(1/6)^2 / (1 - 1/36)^2 of it */
+		const double x = 1.0 / 6, w = sin(M_PI * x) / (M_PI * x) / (1 - x * x);
+		const double leak = res ? e * w * w : 0;
 
 		assert_int_equal(gw_diag_new(&f->cfg.diagnosis, INFINITY, NULL, sig, &d, err), 0);
 		memset(v, 0, sizeof *v);
