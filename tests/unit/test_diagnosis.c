@@ -547,7 +547,7 @@ static void test_leakage_weights(void **state)
 	assert_true(gw_sig_weight(sig, 0, 1, 48, false) < 1e-20);
 	/* the envelope is another spectrum: sidebands never reach it */
 	assert_true(gw_sig_weight(sig, 3, 0, 8, false) == 0);
-	assert_true(gw_sig_weight(sig, 3, 4, 8, false) > 0.7);
+	assert_true(fabs(gw_sig_weight(sig, 3, 4, 8, false) - 0.25) < 1e-12); /* one bin */
 	gw_sig_free(sig);
 	free(b);
 }
