@@ -47,6 +47,7 @@ struct gw_diag {
 	double sev[NS];
 	double chi[NS][NS];
 	struct line line[GW_DFEAT_MAX];
+	double rise_scratch[GW_DFEAT_MAX];
 	size_t n;
 	struct predict pr;
 	double *pr_store;
@@ -644,6 +645,22 @@ static void severity_interval(const struct gw_diag *d, bool planet, int best,
 		f->severity_high = fmax(f->severity_high, sev);
 }
 
+/* The median deviation of group grp's lines that stand at least 2 spreads over the
+ * reference (the evidence), dB; 0 when none does. */
+static double median_rise(struct gw_diag *d, enum gw_dgroup grp)
+{
+	double *xs = d->rise_scratch;
+	size_t n = 0;
+
+	for (size_t i = 0; i < d->n; i++)
+		if (d->line[i].f->group == grp && d->line[i].d >= 2 * d->line[i].s)
+			xs[n++] = d->line[i].d;
+	if (!n)
+		return 0;
+	qsort(xs, n, sizeof *xs, cmp_double);
+	return n % 2 ? xs[n / 2] : (xs[n / 2 - 1] + xs[n / 2]) / 2;
+}
+
 static void evidence_rise(const struct gw_diag *d, struct gw_diag_fault *f)
 {
 	size_t m = 0;
@@ -736,7 +753,7 @@ void gw_diag_block(struct gw_diag *d, const struct gw_dvec *v, struct gw_diag_re
 		const double z = out->z[g];
 		const enum gw_dgroup grp = (enum gw_dgroup)g;
 		struct gw_diag_fault *f;
-		double without = 0, rise;
+		double without = 0;
 
 		out->score = fmax(out->score, z);
 		if (!(z >= list_z))
@@ -747,8 +764,7 @@ void gw_diag_block(struct gw_diag *d, const struct gw_dvec *v, struct gw_diag_re
 		f->z = z;
 		f->severity = f->severity_low = f->severity_high = NAN;
 		f->kind = "local";
-		group_rise(d, grp, &rise);
-		f->rise_db = rise;
+		f->rise_db = median_rise(d, grp);
 		/* the misfit the best explanation without this component leaves */
 		if (have_sig && grp == GW_DGROUP_PLANET)
 			without = chi_no_planet;

@@ -7,25 +7,40 @@
  * diagnostic lines), with spread model_spread_db; the result says reference "model".
  * Observed deviation d_i = x_i - c_i (dB), z_i = d_i / max(s_i, spread_floor_db).
  *
- * Matching: the signatures (signature.h) give, per line, the level a planet spall and a
- * sun crack of each grid severity add over the healthy gearbox. For a spall of severity a
- * and a crack of severity b the predicted deviation is
+ * Matching: the signatures (signature.h) give, per line, the excess power a planet spall and
+ * a sun crack of each grid severity add to what this block's analysis reads there: the line's
+ * own excess plus what its neighbours leak into the reading at the block's resolution
+ * (gw_sig_weight; made again when the operating point or the resolution changes). For a spall
+ * of severity a and a crack of severity b the predicted deviation is
  *   p_i(a, b) = 10 log10(10^(c_i/10) + E_spall,i(a) + E_crack,i(b)) - c_i
  * (excess powers add to the reference level; between grid severities the excess power is
- * interpolated log-log, below the smallest it falls as severity squared, i.e. line
- * amplitude proportional to severity). The misfit is chi2(a, b) = sum_i rho((d_i - p_i) /
- * s_i) with Huber's rho (quadratic to 3, linear beyond: one wild line cannot dominate);
- * (a, b) is scanned over 0 and a log grid. Evidence of a component is the misfit it removes
- * given the best choice of the other: z_planet = sqrt(min_b chi2(0, b) - chi2(a*, b*)),
- * z_sun = sqrt(min_a chi2(a, 0) - chi2(a*, b*)). Because only lines of one family enter
- * (dfeat.h) and the prediction weighs each line by what each fault really adds there, lines
- * the two combs share cannot move a component. A ring fault (no model signature) is a free
- * common rise A >= 0 of the ring-family lines after the best (a*, b*): z_ring the misfit it
- * removes. Evidence: the lines (at least 2 spreads above the reference) whose misfit the
- * component removes most. Severity: a* for the planet, b* for the sun (model units, 1 = the seed's defect),
- * unknown for the ring. Confidence = (1 - exp(-z^2 / (2 alert_z^2))) x the fraction of the
- * deviation energy chi2(0, 0) that the best fit explains. Which planet: the analysis result
- * carries no planet-separated average, so planet is 0 (unknown).
+ * interpolated log-log, below the smallest it falls as severity squared). The leaked part
+ * of E may be 6 dB off either way: the residual r_i is the deviation's distance from that
+ * range. The misfit is chi2(a, b) = sum_i rho(r_i / s_i) with Huber's rho (quadratic to 3,
+ * linear beyond); (a, b) is scanned over 0 and a log grid. Evidence of a component is the
+ * misfit it removes given the best choice of the other: z_planet = sqrt(min_b chi2(0, b) -
+ * chi2(a*, b*)), z_sun = sqrt(min_a chi2(a, 0) - chi2(a*, b*)). A ring fault (no model
+ * signature) is a free common rise A >= 0 of the ring-family lines after the best (a*, b*).
+ * Without a usable signature (none, or none predicting a rise of any line of the block) a
+ * component's z is the misfit a free common rise of its own lines removes. Envelope lines are
+ * not matched at a resolution coarser than the signatures'.
+ *
+ * The one definition of the values every view shows (docs/theory.md §6):
+ *   severity      seed units (1 = the seed's defect): the minimum of the profile misfit
+ *                 m(a) = min_b chi2(a, b) (planet; m(b) for the sun), refined between scan
+ *                 points by a parabola in log severity; NAN (null) for the ring and without
+ *                 a usable signature
+ *   severity_low, severity_high  where m is within 1 of that minimum; severity_high NAN
+ *                 (null) when the interval reaches the top of the scan
+ *   rise_db       the median deviation of the component's lines at least 2 spreads above the
+ *                 reference (0: none): the evidence in dB, also when severity is unknown
+ *   confidence    (1 - exp(-z^2 / (2 alert_z^2))) x z^2 / chi2_without, in [0, 1]:
+ *                 chi2_without the misfit the best explanation without this component
+ *                 leaves (min_b chi2(0, b), min_a chi2(a, 0), the ring lines' at (a*, b*),
+ *                 or the component's own lines against the reference without signatures)
+ *   evidence      the lines (at least 2 spreads above the reference) whose misfit the
+ *                 component removes most
+ * Which planet: the analysis result carries no planet-separated average, so planet is 0.
  *
  * Gating: rpm_mean below min_rpm, or the speed changing faster than max_rpm_per_s, gives
  * status GATED with the reason, no faults and score NAN. Sensor faults: an accelerometer
@@ -65,8 +80,9 @@ struct gw_diag_fault {
 	double severity;           /* seed units (1 = the seed's defect); NAN = unknown */
 	double severity_low, severity_high; /* misfit within 1 of its minimum; NAN = unknown
 				    * (severity_high also when the interval reaches the scan's top) */
-	double rise_db;            /* free common rise of the component's lines over the
-				    * reference, dB: the evidence when the severity is unknown */
+	double rise_db;            /* median rise over the reference of the component's lines
+				    * at least 2 spreads above it, dB (0: none): the evidence
+				    * when the severity is unknown */
 	double confidence;         /* 0..1, see above */
 	double z;
 	size_t n_evidence;

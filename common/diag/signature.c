@@ -434,12 +434,15 @@ int gw_sig_save(const struct gw_signatures *s, const char *path, char err[GW_ERR
 			lv[k] = run->pow[k] > 0 ? round(1000 * log10(run->pow[k])) / 100 : NAN;
 			ex[k] = run->excess[k] > 0 ? round(1000 * log10(run->excess[k])) / 100 : NAN;
 		}
-		json_array_append_new(runs, json_pack("{s:s, s:f, s:f, s:f, s:f, s:I, s:o, s:o}",
+		/* a healthy run's levels, a fault run's excess: what the diagnosis uses */
+		const bool healthy = run->cond == GW_SIG_HEALTHY;
+
+		json_array_append_new(runs, json_pack("{s:s, s:f, s:f, s:f, s:f, s:I, s:o}",
 			"condition", gw_sig_cond_name(run->cond), "spall_severity",
 			run->spall_severity, "crack_severity", run->crack_severity, "rpm", run->rpm,
-			"load_nm", run->load_nm, "blocks", (json_int_t)run->blocks, "level_db",
-			gw_gbjson_numbers_new(lv, s->n_keys), "excess_db",
-			gw_gbjson_numbers_new(ex, s->n_keys)));
+			"load_nm", run->load_nm, "blocks", (json_int_t)run->blocks,
+			healthy ? "level_db" : "excess_db",
+			gw_gbjson_numbers_new(healthy ? lv : ex, s->n_keys)));
 		free(lv);
 		free(ex);
 	}
@@ -551,22 +554,15 @@ int gw_sig_load(const char *path, const struct gw_gearbox *g, struct gw_signatur
 			r = -ENOMEM;
 			goto cleanup;
 		}
-		if (json_unpack(json_array_get(runs, i), "{s:s, s:F, s:F, s:F, s:F, s:I}",
+		const json_t *jr = json_array_get(runs, i);
+
+		if (json_unpack((json_t *)jr, "{s:s, s:F, s:F, s:F, s:F, s:I}",
 				"condition", &cond, "spall_severity", &run->spall_severity,
 				"crack_severity", &run->crack_severity, "rpm", &run->rpm, "load_nm",
-				&run->load_nm, "blocks", &blocks) < 0 ||
-		    gw_gbjson_numbers_read(json_object_get(json_array_get(runs, i), "level_db"),
-					   s->n_keys, run->pow) < 0 ||
-		    gw_gbjson_numbers_read(json_object_get(json_array_get(runs, i), "excess_db"),
-					   s->n_keys, run->excess) < 0) {
+				&run->load_nm, "blocks", &blocks) < 0) {
 			snprintf(err, GW_ERR_MAX, "%.300s: signatures: runs[%zu] must hold condition, "
-				 "spall_severity, crack_severity, rpm, load_nm, blocks and level_db, "
-				 "excess_db of %zu numbers or nulls", path, i, s->n_keys);
+				 "spall_severity, crack_severity, rpm, load_nm and blocks", path, i);
 			goto cleanup;
-		}
-		for (size_t k = 0; k < s->n_keys; k++) {
-			run->pow[k] = isfinite(run->pow[k]) ? pow(10, run->pow[k] / 10) : NAN;
-			run->excess[k] = isfinite(run->excess[k]) ? pow(10, run->excess[k] / 10) : 0;
 		}
 		for (c = 0; c < GW_SIG_COND_COUNT; c++)
 			if (strcmp(cond, cond_names[c]) == 0)
@@ -575,6 +571,21 @@ int gw_sig_load(const char *path, const struct gw_gearbox *g, struct gw_signatur
 			snprintf(err, GW_ERR_MAX, "%.300s: signatures: runs[%zu]: condition '%s' is not "
 				 "healthy, spall, crack or combined", path, i, cond);
 			goto cleanup;
+		}
+		/* a healthy run holds its levels, a fault run its excess (what the diagnosis uses) */
+		const bool healthy = c == GW_SIG_HEALTHY;
+
+		if (gw_gbjson_numbers_read(json_object_get(jr, healthy ? "level_db" : "excess_db"),
+					   s->n_keys, healthy ? run->pow : run->excess) < 0) {
+			snprintf(err, GW_ERR_MAX, "%.300s: signatures: runs[%zu] (%s) must hold %s of "
+				 "%zu numbers or nulls", path, i, cond, healthy ? "level_db" : "excess_db",
+				 s->n_keys);
+			goto cleanup;
+		}
+		for (size_t k = 0; k < s->n_keys; k++) {
+			run->pow[k] = healthy && isfinite(run->pow[k]) ? pow(10, run->pow[k] / 10) : NAN;
+			run->excess[k] = !healthy && isfinite(run->excess[k]) ?
+					 pow(10, run->excess[k] / 10) : 0;
 		}
 		run->cond = (enum gw_sig_cond)c;
 		run->blocks = (size_t)blocks;

@@ -19,12 +19,12 @@
  *     "made_with": { "rate_hz": 4096, "block_carrier_revs": 48, ... },
  *     "keys": [ "planet.m1k-3j-1", "pp.m1k-1j-2", "env.sun1", ... ],
  *     "orders": [ 56.875, ... ],                     carrier orders, aligned with keys
- *     "runs": [ { "condition": "spall", "spall_severity": 0.5, "crack_severity": 0,
- *                 "rpm": 890, "load_nm": 600, "blocks": 2,
- *                 "level_db": [ ... ], "excess_db": [ ... ] }, ... ] }
- * level_db: 10 log10 of the line's mean power re TSA RMS^2; excess_db: 10 log10 of its power
- * minus the healthy run's at the same operating point, null where it is not above it (and for
- * the healthy runs). Version 1 files (dB per key re the TSA RMS, valid only for the block
+ *     "runs": [ { "condition": "healthy", ..., "level_db": [ ... ] },
+ *               { "condition": "spall", "spall_severity": 0.5, "crack_severity": 0,
+ *                 "rpm": 890, "load_nm": 600, "blocks": 2, "excess_db": [ ... ] }, ... ] }
+ * level_db (healthy runs): 10 log10 of the line's mean power re TSA RMS^2, null where the
+ * run has no value; excess_db (fault runs): 10 log10 of its power minus the healthy run's at
+ * the same operating point where the fault at least doubles it, else null. 0.01 dB. Version 1 files (dB per key re the TSA RMS, valid only for the block
  * length they were made with) are refused with how to make them again. */
 #ifndef GW_SIGNATURE_H
 #define GW_SIGNATURE_H
