@@ -12,6 +12,7 @@
 
 #include "cli.h"
 #include "commands.h"
+#include "diag/diagnosis.h"
 #include "net/protocol.h"
 
 static const char usage_text[] =
@@ -163,13 +164,16 @@ static void print_readable(const char *topic, json_t *m)
 		for (size_t i = 0; i < json_array_size(faults); i++) {
 			json_t *f = json_array_get(faults, i);
 			json_t *planet = json_object_get(f, "planet");
+			struct gw_diag_fault df;
+			char text[128] = "?";
 
-			printf(" {%s", getstr(f, "component"));
+			/* as gearwatch diagnose and top print it */
+			if (gw_diag_fault_from_json(f, &df) == 0)
+				gw_diag_fault_text(&df, text, sizeof text);
+			printf(" {%s", text);
 			if (json_is_integer(planet))
-				printf(" %lld", (long long)json_integer_value(planet));
-			printf(" %s severity %.2f confidence %.2f}", getstr(f, "kind"),
-			       getnum(f, "severity"),
-			       getnum(f, "confidence"));
+				printf(" planet %lld", (long long)json_integer_value(planet));
+			putchar('}');
 		}
 	} else if (kind == GW_TOPIC_STATUS) {
 		json_t *src = json_object_get(m, "source");

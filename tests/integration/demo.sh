@@ -7,7 +7,7 @@
 out=$tmp/out
 GW_DEMO_DIR="$tmp/demo" GW_BUILD="$build" timeout 300 sh tools/demo >"$out" 2>&1 ||
 	fail "tools/demo: $(cat "$out")"
-grep -q "^alarm\.rig1 #1 t=65\.76s danger (changed) .*{planet spall severity" "$out" ||
+grep -q "^alarm\.rig1 #1 t=65\.76s danger (changed) .*{planet spall sev " "$out" ||
 	fail "no danger alarm naming the planet spall at 65.76 s: $(cat "$out")"
 grep -q "^features\.rig1 #1 t=32\.83s .* alarm=ok" "$out" ||
 	fail "the healthy stretch is not ok: $(cat "$out")"

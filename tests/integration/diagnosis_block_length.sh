@@ -3,8 +3,9 @@
 # sun crack of the seed's size, simulated at 890 rpm with 0.02 g of sensor noise, are
 # diagnosed with 8, 16, 48 and 96 carrier revolutions a block against etc/signatures.json
 # (the model's reference, no baseline). Every block names the damaged component and never
-# the other one or the ring; the severity (1 = the seed's defect) stays within 0.5-2 and
-# no output holds a NaN.
+# the other one or the ring; the severity (1 = the seed's defect) stays within 0.6-1.6
+# (except a crack's at 8 revolutions, where no sun line is read on its own) and no output
+# holds a NaN.
 . tests/integration/lib/common.sh
 
 for cond in spall crack; do
@@ -43,7 +44,11 @@ for revs in (8, 16, 48, 96):
             assert f["severity_low"] <= f["severity"] <= (hi if hi is not None else 1e9), f
             assert 0 < f["confidence"] <= 1, f
             sev.append(f["severity"])
-        assert all(0.5 < s < 2 for s in sev), (cond, revs, sev)
+        # at 8 revolutions no sun line is read on its own (every one shares its bin with the
+        # planet comb, docs/theory.md §3): a crack is seen only through what its lines leak
+        # into others, and its severity is not measured (it runs to the top of the scan)
+        if not (cond == "crack" and revs == 8):
+            assert all(0.6 < s < 1.6 for s in sev), (cond, revs, sev)
         print(f"{cond} {revs:2d} revolutions: {len(blocks):2d} blocks, all {comp}, severity "
               f"{min(sev):.2f}-{max(sev):.2f}, other z max "
               f"{max(max(v for k, v in b['z'].items() if k != comp) for b in blocks):.1f}")
