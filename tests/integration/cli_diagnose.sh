@@ -16,7 +16,7 @@ grep -qF "the diagnosis needs a healthy baseline" "$tmp/err" || fail "no signatu
 # beside the configuration: found, and the spall named with a severity
 cp etc/signatures.json "$tmp/conf/signatures.json"
 "$GW" diagnose -c "$tmp/conf/gearwatch.conf" "$tmp/spall.wav" >"$tmp/out"
-grep -qE '^ *1 .* danger +planet spall sev [0-9.]+ conf [0-9.]+$' "$tmp/out" ||
+grep -qE '^ *1 .* danger +planet spall sev [0-9.]+ \[[0-9.]+-[0-9.]*\] conf [0-9.]+$' "$tmp/out" ||
 	fail "beside the configuration: $(cat "$tmp/out")"
 tail -n 1 "$tmp/out" | grep -qF "worst state danger, planet (reference model)" ||
 	fail "summary: $(tail -n 1 "$tmp/out")"
