@@ -487,7 +487,7 @@ int gw_sig_load(const char *path, const struct gw_gearbox *g, struct gw_signatur
 	if (version != VERSION) {
 		snprintf(err, GW_ERR_MAX, "%.100s: signature version %lld, this gearwatch reads "
 			 "version %d%s: make the file again with `gearwatch signatures -c CONFIG "
-			 "-o %.100s` (about 1 to 2 minutes)", path, (long long)version, VERSION,
+			 "-o %.100s` (about 3 minutes)", path, (long long)version, VERSION,
 			 version == 1 ? " (version 1 held dB per key, valid only for the block length "
 			 "it was made with)" : "", path);
 		goto cleanup;
