@@ -525,7 +525,7 @@ static double ring_fit(const struct gw_diag *d, int a, int b, double *rise_db)
 static void evidence(const struct gw_diag *d, struct gw_diag_fault *f, int a0, int b0, int a1,
 		     int b1, double ring_rise)
 {
-	double gain[GW_DIAG_MAX_EVIDENCE];
+	double gain[GW_DIAG_MAX_EVIDENCE] = { 0 };
 
 	f->n_evidence = 0;
 	for (size_t i = 0; i < d->n; i++) {
