@@ -89,4 +89,44 @@ grep -qE 'planet spall sev [0-9.]+ \[[0-9.]+-[0-9.]*\] conf [0-9.]+' "$tmp/model
 	fail "text (model): $(tail -n 3 "$tmp/model/diagnose.txt")"
 grep -qE 'planet local sev unknown \(\+[0-9.]+ dB\) conf [0-9.]+' "$tmp/baseline/diagnose.txt" ||
 	fail "text (baseline): $(tail -n 3 "$tmp/baseline/diagnose.txt")"
+# the example clients print a fault of the daemon's alarm as diagnose prints that block's
+$PY - "$tmp" tools/examples/python <<'PYEOF' || fail "the Python example prints another fault text"
+import json, sys
+tmp, ex = sys.argv[1], sys.argv[2]
+sys.path.insert(0, ex)
+import alarms
+for name in ("model", "baseline"):
+    text = open(f"{tmp}/{name}/diagnose.txt").read().splitlines()
+    for a in (json.loads(l) for l in open(f"{tmp}/{name}/events.jsonl")):
+        if a.get("event") != "alarm" or not a["faults"]:
+            continue
+        line = [l for l in text if l.split()[1:3] == [f"{a['stream_time_s']:.1f}", "s"]]
+        assert len(line) == 1, (name, a["stream_time_s"])
+        for f in a["faults"]:
+            assert " " + alarms.describe_fault(f) in line[0], (alarms.describe_fault(f), line[0])
+        print(f"{name}: alarms.py prints {alarms.describe(a)}")
+PYEOF
+if command -v node >/dev/null && [ -d "$build/node-examples/node_modules/zeromq" ]; then
+	for name in model baseline; do
+		grep '"event":"alarm"' "$tmp/$name/events.jsonl" | grep -v '"faults":\[\]' | head -n 1 >"$tmp/one.json"
+		NODE_PATH="$build/node-examples/node_modules" node -e '
+			const src = require("fs").readFileSync(process.argv[1], "utf8");
+			const m = {}; new Function("module", "require", "process",
+				src.replace(/^#!.*\n/, "").replace(/main\(\)\.catch[\s\S]*$/, "") +
+				"module.describe = describe;")(m, require, process);
+			console.log(m.describe(JSON.parse(require("fs").readFileSync(process.argv[2], "utf8"))));
+		' tools/examples/node/alarms.js "$tmp/one.json" >"$tmp/node.out" || fail "node example"
+		$PY - "$tmp/node.out" "$tmp/$name/diagnose.txt" <<'PYEOF' ||
+import re, sys
+printed = open(sys.argv[1]).read().strip()
+faults = [p for p in printed.split("; ") if re.match(r"(sun|planet|ring) ", p)]
+text = open(sys.argv[2]).read()
+assert faults and all(" " + f in text for f in faults), (faults, text)
+PYEOF
+			fail "$name: alarms.js printed $(cat "$tmp/node.out"), diagnose: $(cat "$tmp/$name/diagnose.txt")"
+		echo "$name: alarms.js prints $(cat "$tmp/node.out")"
+	done
+else
+	echo "SKIP the node example's text: node or its zeromq package not here (people_examples installs it)"
+fi
 echo "daemon and diagnose agree on severity and confidence: OK"
