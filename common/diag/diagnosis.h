@@ -10,25 +10,40 @@
  * diagnostic lines), with spread model_spread_db; the result says reference "model".
  * Observed deviation d_i = x_i - c_i (dB), z_i = d_i / max(s_i, spread_floor_db).
  *
- * Matching: the signatures (signature.h) give, per line, the level a planet spall and a
- * sun crack of each grid severity add over the healthy gearbox. For a spall of severity a
- * and a crack of severity b the predicted deviation is
+ * Matching: the signatures (signature.h) give, per line, the excess power a planet spall and
+ * a sun crack of each grid severity add to what this block's analysis reads there: the line's
+ * own excess plus what its neighbours leak into the reading at the block's resolution
+ * (gw_sig_weight; made again when the operating point or the resolution changes). For a spall
+ * of severity a and a crack of severity b the predicted deviation is
  *   p_i(a, b) = 10 log10(10^(c_i/10) + E_spall,i(a) + E_crack,i(b)) - c_i
  * (excess powers add to the reference level; between grid severities the excess power is
- * interpolated log-log, below the smallest it falls as severity squared, i.e. line
- * amplitude proportional to severity). The misfit is chi2(a, b) = sum_i rho((d_i - p_i) /
- * s_i) with Huber's rho (quadratic to 3, linear beyond: one wild line cannot dominate);
- * (a, b) is scanned over 0 and a log grid. Evidence of a component is the misfit it removes
- * given the best choice of the other: z_planet = sqrt(min_b chi2(0, b) - chi2(a*, b*)),
- * z_sun = sqrt(min_a chi2(a, 0) - chi2(a*, b*)). Because only lines of one family enter
- * (dfeat.h) and the prediction weighs each line by what each fault really adds there, lines
- * the two combs share cannot move a component. A ring fault (no model signature) is a free
- * common rise A >= 0 of the ring-family lines after the best (a*, b*): z_ring the misfit it
- * removes. Evidence: the lines (at least 2 spreads above the reference) whose misfit the
- * component removes most. Severity: a* for the planet, b* for the sun (model units, 1 = the seed's defect),
- * unknown for the ring. Confidence = (1 - exp(-z^2 / (2 alert_z^2))) x the fraction of the
- * deviation energy chi2(0, 0) that the best fit explains. Which planet: the analysis result
- * carries no planet-separated average, so planet is 0 (unknown).
+ * interpolated log-log, below the smallest it falls as severity squared). The leaked part
+ * of E may be 6 dB off either way: the residual r_i is the deviation's distance from that
+ * range. The misfit is chi2(a, b) = sum_i rho(r_i / s_i) with Huber's rho (quadratic to 3,
+ * linear beyond); (a, b) is scanned over 0 and a log grid. Evidence of a component is the
+ * misfit it removes given the best choice of the other: z_planet = sqrt(min_b chi2(0, b) -
+ * chi2(a*, b*)), z_sun = sqrt(min_a chi2(a, 0) - chi2(a*, b*)). A ring fault (no model
+ * signature) is a free common rise A >= 0 of the ring-family lines after the best (a*, b*).
+ * Without a usable signature (none, or none predicting a rise of any line of the block) a
+ * component's z is the misfit a free common rise of its own lines removes. Envelope lines are
+ * not matched at a resolution coarser than the signatures'.
+ *
+ * The one definition of the values every view shows (docs/theory.md §6):
+ *   severity      seed units (1 = the seed's defect): the minimum of the profile misfit
+ *                 m(a) = min_b chi2(a, b) (planet; m(b) for the sun), refined between scan
+ *                 points by a parabola in log severity; NAN (null) for the ring and without
+ *                 a usable signature
+ *   severity_low, severity_high  where m is within 1 of that minimum; severity_high NAN
+ *                 (null) when the interval reaches the top of the scan
+ *   rise_db       the median deviation of the component's lines at least 2 spreads above the
+ *                 reference (0: none): the evidence in dB, also when severity is unknown
+ *   confidence    (1 - exp(-z^2 / (2 alert_z^2))) x z^2 / chi2_without, in [0, 1]:
+ *                 chi2_without the misfit the best explanation without this component
+ *                 leaves (min_b chi2(0, b), min_a chi2(a, 0), the ring lines' at (a*, b*),
+ *                 or the component's own lines against the reference without signatures)
+ *   evidence      the lines (at least 2 spreads above the reference) whose misfit the
+ *                 component removes most
+ * Which planet: the analysis result carries no planet-separated average, so planet is 0.
  *
  * Gating: rpm_mean below min_rpm, or the speed changing faster than max_rpm_per_s, gives
  * status GATED with the reason, no faults and score NAN (checked before NOT_LEARNED). Sensor faults: an accelerometer
@@ -65,8 +80,13 @@ struct gw_diag_fault {
 	enum gw_dgroup component;
 	int planet;                /* 1-based; 0 = unknown */
 	const char *kind;          /* "spall", "crack", "local" */
-	double severity;           /* model units; NAN = unknown */
-	double confidence;         /* 0..1 */
+	double severity;           /* seed units (1 = the seed's defect); NAN = unknown */
+	double severity_low, severity_high; /* misfit within 1 of its minimum; NAN = unknown
+				    * (severity_high also when the interval reaches the scan's top) */
+	double rise_db;            /* median rise over the reference of the component's lines
+				    * at least 2 spreads above it, dB (0: none): the evidence
+				    * when the severity is unknown */
+	double confidence;         /* 0..1, see above */
 	double z;
 	size_t n_evidence;
 	struct gw_diag_evidence evidence[GW_DIAG_MAX_EVIDENCE];
@@ -138,12 +158,27 @@ const char *gw_diag_reference(const struct gw_diag *d);
 /* Diagnose one block. No allocation. */
 void gw_diag_block(struct gw_diag *d, const struct gw_dvec *v, struct gw_diag_result *out);
 
-/* The faults as the alarm message carries them (new reference, NULL on no memory):
- *   [ { "component": "planet", "kind": "spall", "severity": 0.42, "confidence": 0.87,
- *       "z": 14.2, "evidence": [ { "feature": "ring_a.planet.m1k-3", "order": 56.875,
- *       "db_over_baseline": 12.5 }, ... ] } ]
- * "planet" (1-based) only when known, "severity" null when unknown. */
+/* One fault as every message and view carries it (new reference, NULL on no memory): the
+ * daemon's alarm and status, `gearwatch diagnose --json`, and what top and the example
+ * clients read:
+ *   { "component": "planet", "kind": "spall", "severity": 1.01, "severity_low": 0.89,
+ *     "severity_high": 1.16, "rise_db": 22.5, "confidence": 0.74, "z": 48.2,
+ *     "evidence": [ { "feature": "ring_a.planet.m1k-2j-1", "order": 58.583,
+ *                     "db_over_baseline": 31.4 }, ... ] }
+ * "planet" (1-based) only when known; severity, severity_low, severity_high null when
+ * unknown (severity_high also when the interval reaches the top of the scan): never NaN. */
+json_t *gw_diag_fault_json(const struct gw_diag_fault *f);
+
+/* The faults of r: an array of gw_diag_fault_json (new reference). */
 json_t *gw_diag_faults_json(const struct gw_diag_result *r);
+
+/* The same fault as one line of text: "planet spall sev 1 [0.89-1.2] conf 0.74", or
+ * "planet local sev unknown (+12.5 dB) conf 0.40"; an open interval ends "[0.89-]". */
+void gw_diag_fault_text(const struct gw_diag_fault *f, char *out, size_t size);
+
+/* A fault back from its JSON (a subscriber's view: no evidence); -EINVAL without a known
+ * component or a kind. Missing numbers are NAN. */
+int gw_diag_fault_from_json(const json_t *o, struct gw_diag_fault *f);
 
 /* Everything else of the result: status, reason, reference, rpm, z per component, score,
  * lines, sensor_faults [{sensor, kind}]. New reference. */
