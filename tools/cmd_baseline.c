@@ -239,10 +239,6 @@ static int show(const struct baseline_args *a)
 	printf("%s: version %d, %zu blocks learned, %zu skipped (speed range wider than a bin), "
 	       "bins of %g rpm\n", path, gw_baseline_version(h), gw_baseline_blocks(h),
 	       gw_baseline_skipped(h), gw_baseline_bin_rpm(h));
-	if (gw_baseline_version(h) < 2)
-		printf("(a version 1 file: its sweep blocks were binned by their mean speed whatever "
-		       "their range, and skipped blocks were not counted; learn it again for the "
-		       "sweep rule)\n");
 	status = print_bins(h, stdout) < 0 ? GW_EXIT_FAILURE : GW_EXIT_OK;
 	gw_baseline_free(h);
 	return status;

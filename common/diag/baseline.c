@@ -10,8 +10,9 @@
 #include "io/gbjson.h"
 
 #define FORMAT "gearwatch-baseline"
-#define VERSION 2
-#define VERSION_UNBINNED_SWEEPS 1   /* read as it is: sweep blocks were binned by mean */
+/* 3: the planet and sun lines named per line (key "...m1k-2j+1", signature.h version 2), so
+ * files of versions 1 and 2, whose planet keys merged three lines, match nothing now */
+#define VERSION 3
 #define MAD_TO_SD 1.4826
 
 struct dlist {
@@ -551,11 +552,12 @@ int gw_baseline_load(const char *path, const struct gw_gearbox *g, struct gw_bas
 			 "\"" FORMAT "\", made by gearwatch baseline learn)", path);
 		goto cleanup;
 	}
-	if (version != VERSION && version != VERSION_UNBINNED_SWEEPS) {
-		snprintf(err, GW_ERR_MAX, "%.300s: baseline version %lld, this gearwatch reads "
-			 "versions %d and %d: learn it again with gearwatch baseline learn (or "
-			 "gearwatch ctl learn-baseline)", path, (long long)version,
-			 VERSION_UNBINNED_SWEEPS, VERSION);
+	if (version != VERSION) {
+		snprintf(err, GW_ERR_MAX, "%.200s: baseline version %lld, this gearwatch reads "
+			 "version %d%s: learn it again with gearwatch baseline learn (or "
+			 "gearwatch ctl learn-baseline)", path, (long long)version, VERSION,
+			 version < VERSION ? " (older files name the planet lines of one sideband "
+			 "together, and the bins of sweeps differ)" : "");
 		goto cleanup;
 	}
 	if (gw_gbjson_check(root, g, path, "baseline", err) < 0)

@@ -33,8 +33,8 @@
  *     "bins": [ { "rpm_lo": 800, "rpm_hi": 900, "blocks": 30, "median": [...],
  *                 "spread": [...] }, ... ] }
  * median and spread are in dB, aligned with names; null where a feature had no value. Every
- * bin with a block is listed, learned or not. A version 1 file (before the sweep rule) is
- * read as it is: its bins are used by the same rule, its skipped_blocks is 0. */
+ * bin with a block is listed, learned or not. Version 3; older files are refused with how to
+ * learn them again (their planet keys merged the lines j = -1, 0, +1 of one sideband). */
 #ifndef GW_BASELINE_H
 #define GW_BASELINE_H
 

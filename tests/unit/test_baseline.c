@@ -1,6 +1,6 @@
 /* Healthy baseline: median / MAD by hand, per speed bin, the sweep rule, interpolation
- * between learned neighbours and "not learned" elsewhere, the file's round trip (version 1
- * read as it is) and its refusals; signature file round trip, grid look-ups and gearbox check. */
+ * between learned neighbours and "not learned" elsewhere, the file's round trip (older
+ * versions refused) and its refusals; signature file round trip, grid look-ups and gearbox check. */
 #include <errno.h>
 #include <math.h>
 #include <setjmp.h>
@@ -219,7 +219,7 @@ static void test_bins_and_file(void **state)
 	json_decref(bj);
 	assert_int_equal(gw_baseline_learner_finish(l, &h), 0);
 	gw_baseline_learner_free(l);
-	assert_int_equal(gw_baseline_version(h), 2);
+	assert_int_equal(gw_baseline_version(h), 3);
 	check_bins(h);
 
 	assert_int_equal(gw_baseline_save(h, "/nonexistent/b.json", err), -EIO);
@@ -230,21 +230,20 @@ static void test_bins_and_file(void **state)
 	gw_baseline_free(h2);
 	h2 = NULL;
 
-	/* version 1 (no skipped_blocks) is read as it is */
+	/* version 2 (planet lines merged per sideband): refused, with how to learn it again */
 	json_error_t jerr;
 	json_t *root = json_load_file(path, 0, &jerr);
 
 	assert_non_null(root);
-	json_object_set_new(root, "version", json_integer(1));
-	json_object_del(root, "skipped_blocks");
+	json_object_set_new(root, "version", json_integer(2));
 	assert_int_equal(json_dump_file(root, path, 0), 0);
-	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), 0);
-	assert_int_equal(gw_baseline_version(h2), 1);
-	assert_int_equal(gw_baseline_skipped(h2), 0);
-	expect_at(h2, PL, 900, -26, SD(2));
-	expect_not_learned(h2, 410, 400, 2);
-	gw_baseline_free(h2);
-	h2 = NULL;
+	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -EINVAL);
+	assert_null(h2);
+	assert_non_null(strstr(err, ": baseline version 2, this gearwatch reads version 3 (older "
+				"files name the planet lines of one sideband together"));
+	assert_non_null(strstr(err, "learn it again with gearwatch baseline learn"));
+	json_object_set_new(root, "version", json_integer(3));
+	assert_int_equal(json_dump_file(root, path, 0), 0);
 	/* bins out of order: refused with the bin named */
 	json_t *bins = json_object_get(root, "bins");
 	json_t *first = json_incref(json_array_get(bins, 0));
@@ -267,11 +266,11 @@ static void test_bins_and_file(void **state)
 
 	write_text(path, "{ \"features\": { \"ring_a.rms\": 1 } }\n");
 	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -ENOMSG);
-	write_text(path, "{ \"format\": \"gearwatch-baseline\", \"version\": 3 }\n");
+	write_text(path, "{ \"format\": \"gearwatch-baseline\", \"version\": 4 }\n");
 	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -EINVAL);
-	assert_non_null(strstr(err, "baseline version 3, this gearwatch reads versions 1 and 2: "
+	assert_non_null(strstr(err, "baseline version 4, this gearwatch reads version 3: "
 				    "learn it again with gearwatch baseline learn"));
-	write_text(path, "{ \"format\": \"gearwatch-baseline\",\n \"version\": 2,");
+	write_text(path, "{ \"format\": \"gearwatch-baseline\",\n \"version\": 3,");
 	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -EINVAL);
 	assert_non_null(strstr(err, ":2:"));
 	gw_baseline_free(h);
