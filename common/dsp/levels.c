@@ -144,18 +144,55 @@ enum gw_opstate gw_opstate_update(struct gw_opstate_tracker *t, double t_s, doub
 
 /* --- the levels -------------------------------------------------------------------------- */
 
-/* Direct form II transposed, in double: the 10 Hz poles sit within 1e-3 of z = 1 at 51.2 kHz */
+/* Direct form II transposed, in double: the 10 Hz poles sit close to z = 1 even at the
+ * decimated rate */
 struct biquad {
 	double b0, b1, b2, a1, a2;
+};
+
+/* The velocity band runs at rate / D (D = 2^n_stages, the decimated rate 5 kHz or more):
+ * n_stages half-band low-pass decimators by 2, each the causal 23-tap Kaiser-windowed sinc
+ * of the order tracking's cascade (cot.h: flat within 0.002 dB to 0.155 of its input rate,
+ * > 70 dB down from 0.345), in single precision. Output j of a stage is
+ * sum_k h[k] in[2j + 1 - k], k = 0..22: the stages keep their last inputs, so decimated
+ * sample j of the band is complete at stream frame D (j + 1) - 1, whatever the pushes. */
+#define HB_H 11                 /* half-length: h[11] the centre, h[11 +- odd] the others */
+#define HB_HIST (2 * HB_H)      /* inputs a stage keeps between slices */
+#define MAX_STAGES 4
+#define MIN_BAND_RATE 5000.0    /* decimate while rate / 2^(n+1) stays at or above this */
+#define SLICE 1024              /* frames per pass of run() */
+
+struct hb_stage {
+	float buf[HB_HIST + 2 + SLICE];   /* inputs from absolute index base on */
+	size_t have;
+	int64_t base;
+	bool fresh;                       /* after a restart: the history is zeros */
+};
+
+/* The moments of the interval in four lanes, lane = stream frame mod 4, each summed in
+ * stream order: vectorisable, and the same to the bit however the stream is cut. Volts; the
+ * scale to m/s^2 is applied at the interval's end. max_bits: |x| as IEEE bits (the order
+ * of non-negative floats). */
+typedef double v4df __attribute__((vector_size(32)));
+typedef float v4sf __attribute__((vector_size(16)));
+typedef int32_t v4si __attribute__((vector_size(16)));
+
+struct lanes {
+	v4df s1, s2, s3, s4;
+	v4si max_bits;
+	double n;
 };
 
 struct sensor {
 	int channel;
 	double scale;                     /* volts -> m/s^2 */
-	struct gw_metrics_moments mom;    /* of the interval, m/s^2 */
+	struct lanes mom;                 /* of the interval, volts */
+	struct hb_stage st[MAX_STAGES];
 	double z[N_SECTIONS][2];
-	double a_prev, v;                 /* integrator: last acceleration, velocity m/s */
-	double v2_sum;
+	double y1, y2;                    /* the band's last two outputs (the integrator's
+					   * correction) */
+	double c_prev, v;                 /* integrator: last corrected input, velocity */
+	double v2_sum, v_n;               /* over the interval's decimated samples */
 };
 
 struct gw_levels {
@@ -166,6 +203,10 @@ struct gw_levels {
 	struct sensor s[GW_MAX_SENSORS];
 	struct biquad bq[N_SECTIONS];
 	size_t n_sections;
+	int n_stages;                     /* half-band decimators before the band filters */
+	double band_rate;                 /* rate_hz / 2^n_stages */
+	float hb[HB_H + 1];               /* h[11 + i] = h[11 - i]: hb[0] centre, hb[odd i] */
+	float stage_out[SLICE / 2 + 8];   /* the last stage's outputs of a slice */
 	int tacho_channel, max_channel;
 	/* the speed: the tacho's own validation (tacho.h: strays and missing pulses), on the
 	 * tacho channel alone; its time counts the samples pushed into it, which a gap does not
@@ -204,12 +245,33 @@ static struct biquad section(double f0, double rate_hz, double q, bool highpass)
 	return b;
 }
 
+static double sinc(double x)
+{
+	return x == 0 ? 1 : sin(M_PI * x) / (M_PI * x);
+}
+
+static double bessel_i0(double x)
+{
+	double sum = 1, term = 1;
+
+	for (int k = 1; k < 50; k++) {
+		term *= (x / (2 * k)) * (x / (2 * k));
+		sum += term;
+		if (term < 1e-17 * sum)
+			break;
+	}
+	return sum;
+}
+
 static void restart_filters(struct gw_levels *l)
 {
 	for (size_t i = 0; i < l->n_sensors; i++) {
-		memset(l->s[i].z, 0, sizeof l->s[i].z);
-		l->s[i].a_prev = 0;
-		l->s[i].v = 0;
+		struct sensor *s = &l->s[i];
+
+		memset(s->z, 0, sizeof s->z);
+		for (int k = 0; k < MAX_STAGES; k++)
+			s->st[k].fresh = true;
+		s->y1 = s->y2 = s->c_prev = s->v = 0;
 	}
 }
 
@@ -218,8 +280,9 @@ static void start_interval(struct gw_levels *l, uint64_t k)
 	l->cur = k;
 	l->cur_frames = 0;
 	for (size_t i = 0; i < l->n_sensors; i++) {
-		gw_metrics_moments_init(&l->s[i].mom);
+		memset(&l->s[i].mom, 0, sizeof l->s[i].mom);
 		l->s[i].v2_sum = 0;
+		l->s[i].v_n = 0;
 	}
 }
 
@@ -270,18 +333,31 @@ int gw_levels_new(const struct gw_rig *rig, double rate_hz, const struct gw_leve
 			v->value = NAN;
 		}
 	}
+	/* the decimation: as many halvings as keep the band's rate at MIN_BAND_RATE or more */
+	l->band_rate = rate_hz;
+	while (l->n_stages < MAX_STAGES && l->band_rate / 2 >= MIN_BAND_RATE) {
+		l->n_stages++;
+		l->band_rate /= 2;
+	}
+	for (int i = 0; i <= HB_H; i++)
+		l->hb[i] = (float)(i == 0 ? 0.5
+				   : (i % 2 ? 0.5 * sinc(0.5 * i) *
+						      bessel_i0(7.0 * sqrt(1 - (double)(i * i) /
+									    ((HB_H + 1) * (HB_H + 1)))) /
+						      bessel_i0(7.0)
+					    : 0));
 	/* the Butterworth's pole pairs: Q_k = 1 / (2 cos((2k + 1) pi / (2 ORDER))) */
 	for (int k = 0; k < ORDER / 2; k++)
-		l->bq[l->n_sections++] = section(VEL_LO_HZ, rate_hz,
+		l->bq[l->n_sections++] = section(VEL_LO_HZ, l->band_rate,
 						 0.5 / cos((2 * k + 1) * M_PI / (2 * ORDER)), true);
 	/* below 2.2 kHz of sampling rate the band ends at Nyquist, where the rate ends it: the
 	 * low-pass sections pass the signal through unchanged (y = 1 in + 0, exactly), so that
 	 * the filter always has N_SECTIONS, a number the compiler can unroll */
 	for (int k = 0; k < ORDER / 2; k++)
 		l->bq[l->n_sections++] =
-			VEL_HI_HZ < 0.45 * rate_hz
-				? section(VEL_HI_HZ, rate_hz, 0.5 / cos((2 * k + 1) * M_PI / (2 * ORDER)),
-					  false)
+			VEL_HI_HZ < 0.45 * l->band_rate
+				? section(VEL_HI_HZ, l->band_rate,
+					  0.5 / cos((2 * k + 1) * M_PI / (2 * ORDER)), false)
 				: (struct biquad){ .b0 = 1 };
 	l->tacho_channel = -1;
 	l->rpm = NAN;
@@ -351,59 +427,249 @@ void gw_levels_gap(struct gw_levels *l)
 	l->gap = true;
 }
 
-/* n frames, all inside the current interval */
-static void run(struct gw_levels *l, const float *x, size_t n, size_t nc)
+/* Lane sums of n samples of x, the first at stream frame f: groups of four frames aligned
+ * to multiples of 4, the lanes outside the slice zero (which adds nothing). */
+static void lanes_add(struct lanes *m, const float *restrict x, size_t n, uint64_t f)
 {
+	v4df s1 = m->s1, s2 = m->s2, s3 = m->s3, s4 = m->s4;
+	v4si mx = m->max_bits;
+	const v4si abs_mask = { 0x7fffffff, 0x7fffffff, 0x7fffffff, 0x7fffffff };
+	size_t i = 0;
+
+#define LANES_ADD(xs)                                                                 \
+	do {                                                                            \
+		const v4df v_ = __builtin_convertvector(xs, v4df), v2_ = v_ * v_;        \
+		v4si bits_, gt_;                                                        \
+                                                                                        \
+		memcpy(&bits_, &(xs), sizeof bits_);                                    \
+		bits_ &= abs_mask;                                                      \
+		s1 += v_;                                                               \
+		s2 += v2_;                                                              \
+		s3 += v2_ * v_;                                                         \
+		s4 += v2_ * v2_;                                                        \
+		gt_ = bits_ > mx;                                                       \
+		mx = (bits_ & gt_) | (mx & ~gt_);                                       \
+	} while (0)
+
+	while (i < n && ((f + i) & 3)) {
+		/* a partial group: the lanes outside the slice are zero, which adds nothing */
+		v4sf xs = { 0, 0, 0, 0 };
+		const size_t lane = (size_t)((f + i) & 3);
+
+		for (size_t k = lane; k < 4 && i < n; k++)
+			xs[k] = x[i++];
+		LANES_ADD(xs);
+	}
+	for (; i + 4 <= n; i += 4) {
+		v4sf xs;
+
+		memcpy(&xs, x + i, sizeof xs);
+		LANES_ADD(xs);
+	}
+	if (i < n) {
+		v4sf xs = { 0, 0, 0, 0 };
+
+		for (size_t k = 0; i < n; k++)
+			xs[k] = x[i++];
+		LANES_ADD(xs);
+	}
+#undef LANES_ADD
+	m->s1 = s1;
+	m->s2 = s2;
+	m->s3 = s3;
+	m->s4 = s4;
+	m->max_bits = mx;
+	m->n += (double)n;
+}
+
+/* The interval's moments in m/s^2, lanes summed in order. */
+static void lanes_moments(const struct lanes *l, double scale, struct gw_metrics_moments *m)
+{
+	double s[4] = { 0, 0, 0, 0 };
+	int32_t mx = 0;
+	float peak;
+
+	for (int k = 0; k < 4; k++) {
+		s[0] += l->s1[k];
+		s[1] += l->s2[k];
+		s[2] += l->s3[k];
+		s[3] += l->s4[k];
+		mx = l->max_bits[k] > mx ? l->max_bits[k] : mx;
+	}
+	memcpy(&peak, &mx, sizeof peak);
+	m->n = l->n;
+	m->sum = s[0] * scale;
+	m->sum2 = s[1] * scale * scale;
+	m->sum3 = s[2] * scale * scale * scale;
+	m->sum4 = s[3] * (scale * scale) * (scale * scale);
+	m->max_abs = (double)peak * scale;
+}
+
+/* One half-band stage over what its buffer holds: out[q] = sum_k h[k] in[m_q - k] for the odd
+ * absolute indices m_q whose 23 inputs are in; the buffer keeps what the next outputs need.
+ * Returns the outputs' count, the first one's index (m_0 - 1) / 2 in *j0. The sums split
+ * the inputs into those of even and odd offset in the window, so that four outputs at a time
+ * are vector arithmetic. */
+static size_t hb_run(struct hb_stage *st, const float *hb, float *restrict out, int64_t *j0)
+{
+	float e[SLICE / 2 + HB_H + 8], o[SLICE / 2 + HB_H + 8];
+	const int64_t end = st->base + (int64_t)st->have;
+	int64_t m0 = st->base + HB_HIST;
+
+	if (!(m0 & 1))
+		m0++;
+	if (m0 > end - 1)
+		return 0;
+	const size_t nq = (size_t)((end - 1 - m0) / 2) + 1;
+	const float *restrict p = st->buf + (m0 - HB_HIST - st->base);
+	/* the inputs run to p[2 nq - 2 + HB_HIST]; the vector's lanes past nq read zeros */
+	const size_t ne = nq + HB_H, nv = (nq + 3) & ~(size_t)3;
+
+	for (size_t t = 0; t < ne; t++) {
+		e[t] = p[2 * t];
+		o[t] = 2 * t + 1 <= 2 * nq - 2 + HB_HIST ? p[2 * t + 1] : 0;
+	}
+	for (size_t t = ne; t < nv + HB_H + 1; t++)
+		e[t] = o[t] = 0;
+	for (size_t q = 0; q < nv; q += 4) {
+		v4sf acc, a, b;
+
+		memcpy(&a, o + q + (HB_H - 1) / 2, sizeof a);
+		acc = hb[0] * a;
+		for (int i = 1; i <= HB_H; i += 2) {
+			memcpy(&a, e + q + (HB_H - i) / 2, sizeof a);
+			memcpy(&b, e + q + (HB_H + i) / 2, sizeof b);
+			acc += hb[i] * (a + b);
+		}
+		if (q + 4 <= nq) {
+			memcpy(out + q, &acc, sizeof acc);
+		} else {
+			for (size_t k = 0; q + k < nq; k++)
+				out[q + k] = acc[k];
+		}
+	}
+	*j0 = (m0 - 1) / 2;
+	/* keep from the window start of the next output on */
+	const int64_t keep_from = m0 + 2 * (int64_t)nq - HB_HIST;
+	const size_t drop = (size_t)(keep_from - st->base);
+
+	memmove(st->buf, st->buf + drop, (st->have - drop) * sizeof(float));
+	st->have -= drop;
+	st->base = keep_from;
+	return nq;
+}
+
+/* Append n samples, the first of absolute index j, to a stage (zeros before it after a
+ * restart). */
+static float *hb_append_at(struct hb_stage *st, int64_t j)
+{
+	if (st->fresh) {
+		memset(st->buf, 0, HB_HIST * sizeof(float));
+		st->have = HB_HIST;
+		st->base = j - HB_HIST;
+		st->fresh = false;
+	}
+	return st->buf + st->have;
+}
+
+/* n <= SLICE frames from stream frame f, all inside the current interval */
+static void run_slice(struct gw_levels *l, uint64_t f, const float *x, size_t n, size_t nc)
+{
+	/* the band filter's integrator: trapezoidal, its gain x / tan x (x = pi f / band rate)
+	 * corrected by the symmetric 3-tap FIR -1/12, 7/6, -1/12 (1 + x^2 / 3 to second order):
+	 * 0.5 % low at 790 Hz and 6.4 kHz instead of 5 % (levels.h) */
+	const double half_t = 0.5 / l->band_rate, c0 = 7.0 / 6, c1 = -1.0 / 12;
+
 	for (size_t i = 0; i < l->n_sensors; i++) {
 		struct sensor *s = &l->s[i];
 		const float *p = x + s->channel;
-		const double half_t = 0.5 / l->rate_hz;
-		double s1 = s->mom.sum, s2 = s->mom.sum2, s3 = s->mom.sum3, s4 = s->mom.sum4;
-		double mx = s->mom.max_abs, v2 = s->v2_sum, a_prev = s->a_prev, vel = s->v;
+		struct hb_stage *s0 = &s->st[0];
+		/* without decimation the first stage's buffer is only a scratch */
+		float *in = l->n_stages ? hb_append_at(s0, (int64_t)f) : s0->buf;
+
+		for (size_t j = 0; j < n; j++)
+			in[j] = p[j * nc];
+		lanes_add(&s->mom, in, n, f);
+		const float *band = in;
+		size_t nb = n;
+
+		if (l->n_stages) {
+			s0->have += n;
+			for (int k = 0; k < l->n_stages; k++) {
+				struct hb_stage *st = &s->st[k];
+				int64_t j0;
+				float *dst;
+
+				if (k + 1 < l->n_stages) {
+					/* the next stage's input: its index is known only once
+					 * this one has output something */
+					float tmp[SLICE / 2 + 8];
+
+					nb = hb_run(st, l->hb, tmp, &j0);
+					if (!nb)
+						break;
+					dst = hb_append_at(&s->st[k + 1], j0);
+					memcpy(dst, tmp, nb * sizeof(float));
+					s->st[k + 1].have += nb;
+				} else {
+					nb = hb_run(st, l->hb, l->stage_out, &j0);
+				}
+			}
+			band = l->stage_out;
+		}
 		/* the state and coefficients in locals: through s and l the compiler must assume
 		 * they alias, and every sample then waits on a store and a load per section */
 		struct biquad bq[N_SECTIONS];
 		double z[N_SECTIONS][2];
+		double y1 = s->y1, y2 = s->y2, c_prev = s->c_prev, vel = s->v, v2 = s->v2_sum;
 
 		memcpy(bq, l->bq, sizeof bq);
 		memcpy(z, s->z, sizeof z);
-		for (size_t j = 0; j < n; j++) {
-			const double a = (double)p[j * nc] * s->scale, a2 = a * a;
-			double y = a;
+		for (size_t j = 0; j < nb; j++) {
+			double y = (double)band[j] * s->scale;
 
-			s1 += a;
-			s2 += a2;
-			s3 += a2 * a;
-			s4 += a2 * a2;
-			if (fabs(a) > mx)
-				mx = fabs(a);
+#pragma GCC unroll 8
 			for (size_t k = 0; k < N_SECTIONS; k++) {
-				const double in = y;
+				const double u = y;
 
-				y = bq[k].b0 * in + z[k][0];
-				z[k][0] = bq[k].b1 * in - bq[k].a1 * y + z[k][1];
-				z[k][1] = bq[k].b2 * in - bq[k].a2 * y;
+				y = bq[k].b0 * u + z[k][0];
+				z[k][0] = bq[k].b1 * u - bq[k].a1 * y + z[k][1];
+				z[k][1] = bq[k].b2 * u - bq[k].a2 * y;
 			}
-			vel += half_t * (y + a_prev);
-			a_prev = y;
+			const double c = c1 * y + c0 * y1 + c1 * y2;
+
+			y2 = y1;
+			y1 = y;
+			vel += half_t * (c + c_prev);
+			c_prev = c;
 			v2 += vel * vel;
 		}
 		memcpy(s->z, z, sizeof z);
-		s->mom.n += (double)n;
-		s->mom.sum = s1;
-		s->mom.sum2 = s2;
-		s->mom.sum3 = s3;
-		s->mom.sum4 = s4;
-		s->mom.max_abs = mx;
-		s->v2_sum = v2;
-		s->a_prev = a_prev;
+		s->y1 = y1;
+		s->y2 = y2;
+		s->c_prev = c_prev;
 		s->v = vel;
+		s->v2_sum = v2;
+		s->v_n += (double)nb;
 	}
 	if (l->tacho) {
 		gw_tacho_push(l->tacho, x + l->tacho_channel, n, nc);
 		l->tacho_pushed += n;
 	}
 	l->cur_frames += n;
+}
+
+/* n frames from stream frame f, all inside the current interval */
+static void run(struct gw_levels *l, uint64_t f, const float *x, size_t n, size_t nc)
+{
+	while (n) {
+		const size_t take = n < SLICE ? n : SLICE;
+
+		run_slice(l, f, x, take, nc);
+		f += take;
+		x += take * nc;
+		n -= take;
+	}
 }
 
 /* The mean speed between two accepted pulses about an interval apart, the later one the
@@ -446,12 +712,15 @@ static void finish_interval(struct gw_levels *l)
 		struct gw_level_value *v = &l->values[i * GW_LEVELS_PER_SENSOR];
 		struct gw_time_stats ts;
 
-		gw_metrics_time_stats(&s->mom, &ts);
+		struct gw_metrics_moments mom;
+
+		lanes_moments(&s->mom, s->scale, &mom);
+		gw_metrics_time_stats(&mom, &ts);
 		o->rms = ts.rms;
 		o->peak = ts.peak;
 		o->crest = ts.crest;
 		o->kurtosis = ts.kurtosis;
-		o->velocity_rms_mm_s = s->mom.n > 0 ? 1000 * sqrt(s->v2_sum / s->mom.n) : 0;
+		o->velocity_rms_mm_s = s->v_n > 0 ? 1000 * sqrt(s->v2_sum / s->v_n) : 0;
 		v[0].value = o->rms;
 		v[1].value = o->peak;
 		v[2].value = o->crest;
@@ -504,7 +773,7 @@ int gw_levels_push(struct gw_levels *l, uint64_t first_frame, const float *x, si
 		const uint64_t end = (l->cur + 1) * n;
 		const size_t take = end - f < frames ? (size_t)(end - f) : frames;
 
-		run(l, x, take, n_channels);
+		run(l, f, x, take, n_channels);
 		x += take * n_channels;
 		f += take;
 		frames -= take;

@@ -12,15 +12,26 @@
  * Per accelerometer and interval (volts to m/s^2 with sensitivity_mv_per_g, 1 g = 9.80665
  * m/s^2), over the time samples of the interval and with the definitions of the block
  * features (metrics.h gw_metrics_time_stats): rms and peak about zero, crest = peak / rms,
- * kurtosis the normalised fourth central moment (1.5 for a sine, 3 for Gaussian noise); and
- * velocity_rms, ISO 20816 broadband 10-1000 Hz, in mm/s: the acceleration goes sample by
- * sample through an 8th-order Butterworth high-pass at 10 Hz and an 8th-order Butterworth
- * low-pass at 1000 Hz (bilinear, prewarped: -3 dB at the band edges, flat within 2 % from
- * 12.5 to 800 Hz, 48 dB/octave beyond, close to the block analysis' spectral band) and a
- * trapezoidal integrator, and the RMS of that velocity is taken over the interval's
- * samples. The filters run on across intervals (an interval of any length sees settled
- * filters); they start from rest at the first frame and after a gap, so the half second
- * after either carries the high-pass's settling.
+ * kurtosis the normalised fourth central moment (1.5 for a sine, 3 for Gaussian noise),
+ * from sums in double over four lanes (stream frame mod 4, so that the result does not
+ * depend on the pushes); and
+ * velocity_rms, ISO 20816 broadband 10-1000 Hz, in mm/s. The band needs no 51.2 kHz: the
+ * acceleration is first decimated by D = 2^n to the band rate rate / D, the lowest at or
+ * above 5 kHz (D = 8 at 51.2, 48 and 44.1 kHz, 4 at 25.6 kHz, 1 below 10 kHz), through n
+ * causal half-band low-pass decimators (output j = sum_k h[k] in[2j + 1 - k] with the 23
+ * taps of cot.h's cascade, single precision: flat within 0.002 dB to 0.31 of the band rate,
+ * so to 1.5 kHz at least); decimated sample j is complete at stream frame D (j + 1) - 1 and
+ * counts in the interval that holds that frame. At the band rate it goes through an
+ * 8th-order Butterworth high-pass at 10 Hz and an 8th-order Butterworth low-pass at 1000 Hz
+ * (bilinear, prewarped: -3 dB at the band edges, flat within 2 % from 12.5 to 800 Hz,
+ * 48 dB/octave beyond, close to the block analysis' spectral band), then the symmetric
+ * 3-tap FIR (-1/12, 7/6, -1/12) that corrects the trapezoidal integrator's gain (x / tan x,
+ * x = pi f / band rate: at 790 and 1000 Hz 5 and 8 % low at 6.4 kHz uncorrected, 0.5 and
+ * 1.4 % corrected; 1 and 2.4 % at 5.5 kHz)
+ * and the trapezoidal integrator, and the RMS of that velocity is taken over the interval's
+ * decimated samples. The filters run on across intervals (an interval of any length sees
+ * settled filters); they start from rest at the first frame and after a gap, so the half
+ * second after either carries the high-pass's settling.
  *
  * Speed: the tacho channel through a tracker of its own (tacho.h: the same trigger, stray
  * pulses dropped, missing ones filled), converted to the input shaft with the gearbox ratio.

@@ -53,19 +53,41 @@ def levels_of(msgs):
     return lv
 
 
+def kaiser_i0(x):
+    return float(np.i0(x))
+
+
+# the half-band taps of dsp/levels.c (those of dsp/cot.c), single precision as there
+HB = np.zeros(23)
+for i in range(12):
+    v = 0.5 if i == 0 else (0.5 * np.sinc(0.5 * i) * kaiser_i0(7 * math.sqrt(1 - i * i / 144))
+                            / kaiser_i0(7) if i % 2 else 0.0)
+    HB[11 + i] = HB[11 - i] = np.float32(v)
+
+
 def reference(wav, sens_mv_per_g, n):
     """What the levels must say: the definitions of dsp/levels.h, written again in numpy."""
     rate, x = wavfile.read(wav)
     out = []
     for ch, sens in enumerate(sens_mv_per_g):
         a = x[:, ch].astype(np.float64) * 9.80665 * 1000 / sens
-        hp = signal.butter(8, 10, "highpass", fs=rate, output="sos")
-        lp = signal.butter(8, 1000, "lowpass", fs=rate, output="sos")
-        y = signal.sosfilt(lp, signal.sosfilt(hp, a))
-        v = np.cumsum((y + np.concatenate(([0.0], y[:-1]))) * 0.5 / rate)
+        # the velocity band at rate / 2^stages >= 5 kHz: causal half-band decimators (output
+        # j = sum_k h[k] in[2j + 1 - k]), decimated sample j complete at frame D (j + 1) - 1
+        b, band_rate = a, float(rate)
+        while band_rate / 2 >= 5000:
+            b = signal.lfilter(HB, [1.0], b)[1::2]
+            band_rate /= 2
+        d = round(rate / band_rate)
+        hp = signal.butter(8, 10, "highpass", fs=band_rate, output="sos")
+        lp = signal.butter(8, 1000, "lowpass", fs=band_rate, output="sos")
+        y = signal.sosfilt(lp, signal.sosfilt(hp, b))
+        # the trapezoid's gain corrected by the 3-tap FIR -1/12, 7/6, -1/12
+        c = signal.lfilter([-1 / 12, 7 / 6, -1 / 12], [1.0], y)
+        v = np.cumsum((c + np.concatenate(([0.0], c[:-1]))) * 0.5 / band_rate)
+        done = d * (np.arange(len(v)) + 1) - 1
         per = []
         for k in range(len(a) // n):
-            s, w = a[k * n:(k + 1) * n], v[k * n:(k + 1) * n]
+            s, w = a[k * n:(k + 1) * n], v[(done >= k * n) & (done < (k + 1) * n)]
             rms, peak = math.sqrt(np.mean(s * s)), np.max(np.abs(s))
             c = s - s.mean()
             per.append({"rms": rms, "peak": peak, "crest": peak / rms,

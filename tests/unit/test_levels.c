@@ -204,15 +204,20 @@ static void test_velocity_band(void **state)
 {
 	const double fs = 51200, amp = 10;
 	const double in_band[] = { 15, 40, 125, 400, 790 };
+	/* the band runs decimated: to 6400 Hz (51.2 kHz / 8, 25.6 kHz / 4), to 5512.5 Hz at
+	 * 44.1 kHz (the lowest band rate, where the integrator's correction matters most) */
+	const double rates[] = { 51200, 44100, 25600 };
 
 	(void)state;
-	for (size_t i = 0; i < sizeof in_band / sizeof in_band[0]; i++) {
-		const double f = in_band[i], want = amp / (2 * M_PI * f * sqrt(2)) * 1000;
-		const double got = velocity_of(fs, f, amp);
+	for (size_t r = 0; r < sizeof rates / sizeof rates[0]; r++)
+		for (size_t i = 0; i < sizeof in_band / sizeof in_band[0]; i++) {
+			const double f = in_band[i], want = amp / (2 * M_PI * f * sqrt(2)) * 1000;
+			const double got = velocity_of(rates[r], f, amp);
 
-		if (fabs(got - want) > 0.02 * want)
-			fail_msg("%g Hz: %g mm/s, expected %g", f, got, want);
-	}
+			if (fabs(got - want) > 0.02 * want)
+				fail_msg("%g Hz at %g Hz: %g mm/s, expected %g", f, rates[r], got,
+					 want);
+		}
 	/* the edges are the Butterworth's -3 dB points */
 	const double edge = amp / (2 * M_PI * 10 * sqrt(2)) * 1000;
 
