@@ -4,6 +4,7 @@
 #include <math.h>
 #include <pthread.h>
 #include <stdbool.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -171,13 +172,30 @@ static inline v4sf load4(const float *p)
 	return v;
 }
 
+/* Lanes i, j, k, l of the 8 of a and b (a's first) */
+#ifdef __clang__
+#define GW_SHUFFLE4(a, b, i, j, k, l) __builtin_shufflevector(a, b, i, j, k, l)
+#else
+typedef int32_t v4si_idx __attribute__((vector_size(16)));
+#define GW_SHUFFLE4(a, b, i, j, k, l) __builtin_shuffle(a, b, (v4si_idx){ i, j, k, l })
+#endif
+
 #define BATCH 256
 static void halfband(const float *hb, const float *run, size_t nj, float *out)
 {
 	float even[BATCH + HB_H + 4], odd[BATCH + HB_H + 4];
 	const size_t ne = nj + HB_H;     /* even samples needed: k + (H + i) / 2 <= nj - 1 + H */
 
-	for (size_t m = 0; m < ne; m++) {
+	size_t m = 0;
+
+	for (; m + 4 <= ne; m += 4) {
+		const v4sf a = load4(run + 2 * m), b = load4(run + 2 * m + 4);
+		const v4sf e = GW_SHUFFLE4(a, b, 0, 2, 4, 6), o = GW_SHUFFLE4(a, b, 1, 3, 5, 7);
+
+		memcpy(even + m, &e, sizeof e);
+		memcpy(odd + m, &o, sizeof o);
+	}
+	for (; m < ne; m++) {
 		even[m] = run[2 * m];
 		odd[m] = run[2 * m + 1];
 	}
@@ -186,6 +204,7 @@ static void halfband(const float *hb, const float *run, size_t nj, float *out)
 	for (; k + 4 <= nj; k += 4) {
 		v4sf acc = hb[0] * load4(odd + k + (HB_H - 1) / 2);
 
+#pragma GCC unroll 6
 		for (int i = 1; i <= HB_H; i += 2)
 			acc += hb[i] * (load4(even + k + (HB_H - i) / 2) +
 					load4(even + k + (HB_H + i) / 2));
@@ -197,6 +216,22 @@ static void halfband(const float *hb, const float *run, size_t nj, float *out)
 		for (int i = 1; i <= HB_H; i += 2)
 			acc += hb[i] * (even[k + (HB_H - i) / 2] + even[k + (HB_H + i) / 2]);
 		out[k] = acc;
+	}
+}
+
+/* n samples into a mirrored ring from position j on: both copies, in at most two runs */
+static void mirror_store(const struct level *lv, float *restrict dst, uint64_t j,
+			 const float *restrict v, size_t n)
+{
+	while (n) {
+		const size_t pos = (size_t)(j & lv->mask);
+		const size_t run = n < lv->cap - pos ? n : (size_t)(lv->cap - pos);
+
+		memcpy(dst + pos, v, run * sizeof(float));
+		memcpy(dst + pos + lv->cap, v, run * sizeof(float));
+		v += run;
+		j += run;
+		n -= run;
 	}
 }
 
@@ -233,12 +268,7 @@ static void cascade(struct gw_cot *c)
 					/* the mirror keeps 2 nj + 2 H samples contiguous */
 					halfband(c->hb, r + ((2 * j - HB_H) & up->mask), nj, out);
 				}
-				for (size_t q = 0; q < nj; q++) {
-					uint64_t pos = (j + q) & lv->mask;
-
-					dst[pos] = out[q];
-					dst[pos + lv->cap] = out[q];
-				}
+				mirror_store(lv, dst, j, out, nj);
 				j += nj;
 			}
 		}
@@ -256,15 +286,12 @@ void gw_cot_push(struct gw_cot *c, const float *x, size_t frames, size_t stride,
 		size_t n = frames < 256 ? frames : 256;
 
 		for (size_t ch = 0; ch < c->o.n_channels; ch++) {
-			float *r = ring(l0, ch);
+			float col[256];
 			const float *src = x + map[ch];
 
-			for (size_t f = 0; f < n; f++) {
-				uint64_t pos = (l0->n + f) & l0->mask;
-
-				r[pos] = src[f * stride];
-				r[pos + l0->cap] = src[f * stride];
-			}
+			for (size_t f = 0; f < n; f++)
+				col[f] = src[f * stride];
+			mirror_store(l0, ring(l0, ch), l0->n, col, n);
 		}
 		l0->n += n;
 		c->pushed += n;

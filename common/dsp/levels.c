@@ -536,6 +536,7 @@ static size_t hb_run(struct hb_stage *st, const float *hb, float *restrict out, 
 
 		memcpy(&a, o + q + (HB_H - 1) / 2, sizeof a);
 		acc = hb[0] * a;
+#pragma GCC unroll 6
 		for (int i = 1; i <= HB_H; i += 2) {
 			memcpy(&a, e + q + (HB_H - i) / 2, sizeof a);
 			memcpy(&b, e + q + (HB_H + i) / 2, sizeof b);
