@@ -54,7 +54,14 @@ INC_tools  := -Icommon -Imodel
 INC_tests  := -Icommon -Imodel -Idaemon -Itools
 inc_for = $(INC_$(firstword $(subst /, ,$(1))))
 DEFS := -DGW_SYSCONFDIR='"$(SYSCONFDIR)"' -DGW_DATADIR='"$(DATADIR)"' -DGW_VERSION='"$(VERSION)"'
-ALL_CFLAGS = -std=gnu17 $(WARN) $(CFLAGS) -MMD -MP $(DEFS) $(PKG_CFLAGS) $(BRIDGE_CFLAGS)
+# -fno-math-errno: nothing reads errno after libm, and sqrt becomes one instruction the
+# compiler can vectorise; -ffp-contract=off: no fused multiply-add where the target has one
+# (MARCH), so that a vector loop and its scalar tail round alike and results do not depend
+# on how a stream is cut. MARCH=native (or any -march value) tunes for a CPU; the default
+# is the portable x86-64 baseline.
+MARCH   ?=
+OPT_FLAGS := -fno-math-errno -ffp-contract=off $(if $(MARCH),-march=$(MARCH))
+ALL_CFLAGS = -std=gnu17 $(WARN) $(CFLAGS) $(OPT_FLAGS) -MMD -MP $(DEFS) $(PKG_CFLAGS) $(BRIDGE_CFLAGS)
 ALL_LDLIBS = $(PKG_LIBS) -lm -lpthread
 
 # Package flags are computed once, after the dependencies are installed. GNU make rebuilds an

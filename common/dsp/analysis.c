@@ -398,18 +398,19 @@ static void velocity_frame(struct gw_analysis *a, struct accel *c)
 	struct seg_acc *g = &c->seg[a->cur_seg];
 	double ms = 0;
 
-	gw_ospec_amplitude(a->vspec, c->vframe, a->vamp);
-	for (size_t i = 1; i < vb; i++) {
-		double f = (double)i * df, v = a->vamp[i] * c->scale;
+	const double s2 = c->scale * c->scale;
+	/* the band's bins: i df in [VEL_LO_HZ, VEL_HI_HZ] */
+	const size_t lo = (size_t)ceil(VEL_LO_HZ / df), hi = (size_t)floor(VEL_HI_HZ / df);
 
-		g->freq_pow[i] += v * v;
-		if (f >= VEL_LO_HZ && f <= VEL_HI_HZ) {
-			double vel = v / (2 * M_PI * f);
+	gw_ospec_power(a->vspec, c->vframe, a->vamp);
+	for (size_t i = 0; i < vb; i++)
+		g->freq_pow[i] += a->vamp[i] * s2;
+	for (size_t i = lo > 1 ? lo - 1 : 1; i <= hi + 1 && i < vb; i++) {
+		const double f = (double)i * df, w = 2 * M_PI * f;
 
-			ms += vel * vel / 3;
-		}
+		if (f >= VEL_LO_HZ && f <= VEL_HI_HZ)
+			ms += a->vamp[i] * s2 / (w * w) / 3;
 	}
-	g->freq_pow[0] += a->vamp[0] * c->scale * a->vamp[0] * c->scale;
 	g->vel_ms_sum += ms;
 	g->vel_frames++;
 }

@@ -76,16 +76,18 @@ size_t gw_ospec_bins(const struct gw_ospec *o)
 	return o->n / 2 + 1;
 }
 
-static void amp_from_spec(const struct gw_ospec *o, double win_sum, double *amp)
+/* The end bins (0, and n/2 for even n) are not doubled: out of the loop, so that the loop
+ * is a plain map the compiler vectorises (sqrt is one instruction: -fno-math-errno). */
+static void amp_from_spec(const struct gw_ospec *o, double win_sum, double *restrict amp)
 {
 	const size_t nb = o->n / 2 + 1;
+	const double *restrict sp = &o->spec[0][0];
 
-	for (size_t i = 0; i < nb; i++) {
-		double a = sqrt(o->spec[i][0] * o->spec[i][0] + o->spec[i][1] * o->spec[i][1]) /
-			   win_sum;
-
-		amp[i] = (i == 0 || (o->n % 2 == 0 && i == nb - 1)) ? a : 2 * a;
-	}
+	for (size_t i = 0; i < nb; i++)
+		amp[i] = 2 * (sqrt(sp[2 * i] * sp[2 * i] + sp[2 * i + 1] * sp[2 * i + 1]) / win_sum);
+	amp[0] /= 2;
+	if (o->n % 2 == 0)
+		amp[nb - 1] /= 2;
 }
 
 void gw_ospec_amplitude(struct gw_ospec *o, const float *x, double *amp)
@@ -94,6 +96,22 @@ void gw_ospec_amplitude(struct gw_ospec *o, const float *x, double *amp)
 		o->in[i] = o->win[i] * x[i];
 	fftw_execute(o->fwd);
 	amp_from_spec(o, o->win_sum, amp);
+}
+
+void gw_ospec_power(struct gw_ospec *o, const float *x, double *restrict pw)
+{
+	const size_t nb = o->n / 2 + 1;
+	const double k = 2 / o->win_sum, k2 = k * k;
+	const double *restrict sp = &o->spec[0][0];
+
+	for (size_t i = 0; i < o->n; i++)
+		o->in[i] = o->win[i] * x[i];
+	fftw_execute(o->fwd);
+	for (size_t i = 0; i < nb; i++)
+		pw[i] = (sp[2 * i] * sp[2 * i] + sp[2 * i + 1] * sp[2 * i + 1]) * k2;
+	pw[0] /= 4;
+	if (o->n % 2 == 0)
+		pw[nb - 1] /= 4;
 }
 
 void gw_ospec_amplitude_rect(struct gw_ospec *o, const float *x, double *amp)

@@ -26,6 +26,10 @@ size_t gw_ospec_bins(const struct gw_ospec *o); /* n / 2 + 1 */
 /* amp: gw_ospec_bins() values. */
 void gw_ospec_amplitude(struct gw_ospec *o, const float *x, double *amp);
 
+/* The squares of gw_ospec_amplitude's (peak amplitude squared), without the square roots:
+ * for power averages. */
+void gw_ospec_power(struct gw_ospec *o, const float *x, double *pw);
+
 /* The same without a window (amp[i] = 2 |X_i| / n). A line of a whole number of cycles per
  * frame falls on one bin and leaks into no other, so two such lines one bin apart read
  * exactly; any other line leaks far (sinc sidelobes, -13 dB and falling as 1 / distance),
