@@ -387,21 +387,42 @@ size_t gw_cot_run(struct gw_cot *c, struct gw_tacho *t, float *y, struct gw_cot_
 			nt = MAX_TAPS;
 		for (int i = 0; i < nt; i++)
 			c->w[i] = kernel(c->tab, fabs((double)(lo + i) - centre) * rho);
-		for (size_t ch = 0; ch < c->o.n_channels; ch++) {
+		const size_t nch = c->o.n_channels;
+		size_t ch0 = 0;
+
+		if (lo >= 0) {
+			/* four channels at a time: four independent chains of additions, each in
+			 * the order of one channel alone (a lane past the last channel repeats it
+			 * and is dropped) */
+			const uint64_t off = (uint64_t)lo & lv->mask;
+
+			for (; ch0 < nch; ch0 += 4) {
+				const float *restrict p[4];
+				float acc[4] = { 0, 0, 0, 0 };
+
+				for (size_t q = 0; q < 4; q++)
+					p[q] = ring(lv, ch0 + q < nch ? ch0 + q : nch - 1) + off;
+				for (int i = 0; i < nt; i++) {
+					const float w = c->w[i];
+
+					acc[0] += w * p[0][i];
+					acc[1] += w * p[1][i];
+					acc[2] += w * p[2][i];
+					acc[3] += w * p[3][i];
+				}
+				for (size_t q = 0; q < 4 && ch0 + q < nch; q++)
+					y[got * nch + ch0 + q] = (float)(rho * acc[q]);
+			}
+		}
+		/* the kernel runs off the ring's start: taps before it read nothing */
+		for (size_t ch = ch0; ch < nch; ch++) {
 			const float *r = ring(lv, ch);
 			float acc = 0;
 
-			if (lo >= 0) {
-				const float *p = r + ((uint64_t)lo & lv->mask);
-
-				for (int i = 0; i < nt; i++)
-					acc += c->w[i] * p[i];
-			} else {
-				for (int i = 0; i < nt; i++)
-					if (lo + i >= 0)
-						acc += c->w[i] * r[(uint64_t)(lo + i) & lv->mask];
-			}
-			y[got * c->o.n_channels + ch] = (float)(rho * acc);
+			for (int i = 0; i < nt; i++)
+				if (lo + i >= 0)
+					acc += c->w[i] * r[(uint64_t)(lo + i) & lv->mask];
+			y[got * nch + ch] = (float)(rho * acc);
 		}
 		if (s) {
 			s[got].k = c->k;

@@ -188,6 +188,7 @@ struct sensor {
 	double scale;                     /* volts -> m/s^2 */
 	struct lanes mom;                 /* of the interval, volts */
 	struct hb_stage st[MAX_STAGES];
+	float band[SLICE / 2 + 8];        /* the last stage's outputs of a slice */
 	double z[N_SECTIONS][2];
 	double y1, y2;                    /* the band's last two outputs (the integrator's
 					   * correction) */
@@ -206,7 +207,6 @@ struct gw_levels {
 	int n_stages;                     /* half-band decimators before the band filters */
 	double band_rate;                 /* rate_hz / 2^n_stages */
 	float hb[HB_H + 1];               /* h[11 + i] = h[11 - i]: hb[0] centre, hb[odd i] */
-	float stage_out[SLICE / 2 + 8];   /* the last stage's outputs of a slice */
 	int tacho_channel, max_channel;
 	/* the speed: the tacho's own validation (tacho.h: strays and missing pulses), on the
 	 * tacho channel alone; its time counts the samples pushed into it, which a gap does not
@@ -574,12 +574,84 @@ static float *hb_append_at(struct hb_stage *st, int64_t j)
 }
 
 /* n <= SLICE frames from stream frame f, all inside the current interval */
-static void run_slice(struct gw_levels *l, uint64_t f, const float *x, size_t n, size_t nc)
+/* The band filters of every sensor over its nb band samples, four sensors at a time in the
+ * lanes of a vector: one sensor's sections form a chain of dependent multiply-adds, which
+ * four independent chains fill (a lane past the last sensor repeats it and is dropped). Each
+ * lane computes what the sensor alone would, to the bit. */
+static void band_filters(struct gw_levels *l, const float *const *bands, size_t nb)
 {
 	/* the band filter's integrator: trapezoidal, its gain x / tan x (x = pi f / band rate)
 	 * corrected by the symmetric 3-tap FIR -1/12, 7/6, -1/12 (1 + x^2 / 3 to second order):
 	 * 0.5 % low at 790 Hz and 6.4 kHz instead of 5 % (levels.h) */
 	const double half_t = 0.5 / l->band_rate, c0 = 7.0 / 6, c1 = -1.0 / 12;
+	const size_t ns = l->n_sensors;
+	/* the coefficients in locals: through l the compiler must assume they alias the
+	 * state, and every sample then waits on a store and a load per section */
+	struct biquad bq[N_SECTIONS];
+
+	memcpy(bq, l->bq, sizeof bq);
+	for (size_t g = 0; g < ns; g += 4) {
+		struct sensor *sn[4];
+		const float *restrict in[4];
+		v4df z[N_SECTIONS][2], y1, y2, c_prev, vel, v2, scale;
+
+		for (size_t q = 0; q < 4; q++) {
+			const size_t i = g + q < ns ? g + q : ns - 1;
+
+			sn[q] = &l->s[i];
+			in[q] = bands[i];
+			for (size_t k = 0; k < N_SECTIONS; k++) {
+				z[k][0][q] = sn[q]->z[k][0];
+				z[k][1][q] = sn[q]->z[k][1];
+			}
+			y1[q] = sn[q]->y1;
+			y2[q] = sn[q]->y2;
+			c_prev[q] = sn[q]->c_prev;
+			vel[q] = sn[q]->v;
+			v2[q] = sn[q]->v2_sum;
+			scale[q] = sn[q]->scale;
+		}
+		for (size_t j = 0; j < nb; j++) {
+			v4df y = { in[0][j], in[1][j], in[2][j], in[3][j] };
+
+			y *= scale;
+#pragma GCC unroll 8
+			for (size_t k = 0; k < N_SECTIONS; k++) {
+				const v4df u = y;
+
+				y = bq[k].b0 * u + z[k][0];
+				z[k][0] = bq[k].b1 * u - bq[k].a1 * y + z[k][1];
+				z[k][1] = bq[k].b2 * u - bq[k].a2 * y;
+			}
+			const v4df c = c1 * y + c0 * y1 + c1 * y2;
+
+			y2 = y1;
+			y1 = y;
+			vel += half_t * (c + c_prev);
+			c_prev = c;
+			v2 += vel * vel;
+		}
+		for (size_t q = 0; q < 4 && g + q < ns; q++) {
+			struct sensor *s = sn[q];
+
+			for (size_t k = 0; k < N_SECTIONS; k++) {
+				s->z[k][0] = z[k][0][q];
+				s->z[k][1] = z[k][1][q];
+			}
+			s->y1 = y1[q];
+			s->y2 = y2[q];
+			s->c_prev = c_prev[q];
+			s->v = vel[q];
+			s->v2_sum = v2[q];
+			s->v_n += (double)nb;
+		}
+	}
+}
+
+static void run_slice(struct gw_levels *l, uint64_t f, const float *x, size_t n, size_t nc)
+{
+	const float *bands[GW_MAX_SENSORS];
+	size_t n_band = 0;
 
 	for (size_t i = 0; i < l->n_sensors; i++) {
 		struct sensor *s = &l->s[i];
@@ -613,46 +685,15 @@ static void run_slice(struct gw_levels *l, uint64_t f, const float *x, size_t n,
 					memcpy(dst, tmp, nb * sizeof(float));
 					s->st[k + 1].have += nb;
 				} else {
-					nb = hb_run(st, l->hb, l->stage_out, &j0);
+					nb = hb_run(st, l->hb, s->band, &j0);
 				}
 			}
-			band = l->stage_out;
+			band = s->band;
 		}
-		/* the state and coefficients in locals: through s and l the compiler must assume
-		 * they alias, and every sample then waits on a store and a load per section */
-		struct biquad bq[N_SECTIONS];
-		double z[N_SECTIONS][2];
-		double y1 = s->y1, y2 = s->y2, c_prev = s->c_prev, vel = s->v, v2 = s->v2_sum;
-
-		memcpy(bq, l->bq, sizeof bq);
-		memcpy(z, s->z, sizeof z);
-		for (size_t j = 0; j < nb; j++) {
-			double y = (double)band[j] * s->scale;
-
-#pragma GCC unroll 8
-			for (size_t k = 0; k < N_SECTIONS; k++) {
-				const double u = y;
-
-				y = bq[k].b0 * u + z[k][0];
-				z[k][0] = bq[k].b1 * u - bq[k].a1 * y + z[k][1];
-				z[k][1] = bq[k].b2 * u - bq[k].a2 * y;
-			}
-			const double c = c1 * y + c0 * y1 + c1 * y2;
-
-			y2 = y1;
-			y1 = y;
-			vel += half_t * (c + c_prev);
-			c_prev = c;
-			v2 += vel * vel;
-		}
-		memcpy(s->z, z, sizeof z);
-		s->y1 = y1;
-		s->y2 = y2;
-		s->c_prev = c_prev;
-		s->v = vel;
-		s->v2_sum = v2;
-		s->v_n += (double)nb;
+		bands[i] = band;
+		n_band = nb;
 	}
+	band_filters(l, bands, n_band);
 	if (l->tacho) {
 		gw_tacho_push(l->tacho, x + l->tacho_channel, n, nc);
 		l->tacho_pushed += n;
