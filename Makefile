@@ -30,7 +30,7 @@ CFLAGS  ?= -O2 -g
 LDFLAGS ?=
 WERROR  ?= 1
 .DEFAULT_GOAL := all
-PKGS    := alsa fftw3 libzmq libsystemd inih jansson sndfile sqlite3 libmicrohttpd cmocka
+PKGS    := alsa fftw3 fftw3f libzmq libsystemd inih jansson sndfile sqlite3 libmicrohttpd cmocka
 # only gearwatch (its bridge command) links these, not gearwatchd
 BRIDGE_PKGS := libmosquitto libpq
 
@@ -72,7 +72,7 @@ ifeq ($(filter-out $(NODEPS_GOALS),$(or $(MAKECMDGOALS),all)),)
 else
 -include $(BUILD)/config.mk
 endif
-$(BUILD)/config.mk: tools/debian-packages.txt tools/install-deps
+$(BUILD)/config.mk: tools/debian-packages.txt tools/install-deps Makefile
 	$(call say,DEPS,$@)
 	$(Q)tools/install-deps
 	$(Q)mkdir -p $(@D)

@@ -285,13 +285,22 @@ void gw_cot_push(struct gw_cot *c, const float *x, size_t frames, size_t stride,
 	while (frames) {
 		size_t n = frames < 256 ? frames : 256;
 
-		for (size_t ch = 0; ch < c->o.n_channels; ch++) {
-			float col[256];
-			const float *src = x + map[ch];
+		/* columns of up to 8 channels in one pass over the rows (each row read once) */
+		for (size_t ch0 = 0; ch0 < c->o.n_channels; ch0 += 8) {
+			const size_t m = c->o.n_channels - ch0 < 8 ? c->o.n_channels - ch0 : 8;
+			float col[8][256];
+			int at[8];
 
-			for (size_t f = 0; f < n; f++)
-				col[f] = src[f * stride];
-			mirror_store(l0, ring(l0, ch), l0->n, col, n);
+			for (size_t q = 0; q < m; q++)
+				at[q] = map[ch0 + q];
+			for (size_t f = 0; f < n; f++) {
+				const float *row = x + f * stride;
+
+				for (size_t q = 0; q < m; q++)
+					col[q][f] = row[at[q]];
+			}
+			for (size_t q = 0; q < m; q++)
+				mirror_store(l0, ring(l0, ch0 + q), l0->n, col[q], n);
 		}
 		l0->n += n;
 		c->pushed += n;

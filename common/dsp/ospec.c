@@ -8,7 +8,7 @@
 
 struct gw_ospec {
 	size_t n;
-	double *win, win_sum;
+	double *win, win_sum, winf_sum;
 	double *in;
 	fftw_complex *spec;
 	fftw_plan fwd;
@@ -16,6 +16,10 @@ struct gw_ospec {
 	fftw_complex *zin, *zout;
 	fftw_plan inv;
 	double *env;
+	/* gw_ospec_power in single precision */
+	float *winf, *inf;
+	fftwf_complex *specf;
+	fftwf_plan fwdf;
 };
 
 int gw_ospec_new(size_t n, struct gw_ospec **out)
@@ -34,21 +38,29 @@ int gw_ospec_new(size_t n, struct gw_ospec **out)
 	o->spec = fftw_alloc_complex(n / 2 + 1);
 	o->zin = fftw_alloc_complex(n);
 	o->zout = fftw_alloc_complex(n);
-	if (!o->win || !o->in || !o->env || !o->spec || !o->zin || !o->zout) {
+	o->winf = fftwf_alloc_real(n);
+	o->inf = fftwf_alloc_real(n);
+	o->specf = fftwf_alloc_complex(n / 2 + 1);
+	if (!o->win || !o->in || !o->env || !o->spec || !o->zin || !o->zout || !o->winf ||
+	    !o->inf || !o->specf) {
 		gw_ospec_free(o);
 		return -ENOMEM;
 	}
 	o->fwd = fftw_plan_dft_r2c_1d((int)n, o->in, o->spec, FFTW_ESTIMATE);
 	o->inv = fftw_plan_dft_1d((int)n, o->zin, o->zout, FFTW_BACKWARD, FFTW_ESTIMATE);
-	if (!o->fwd || !o->inv) {
+	o->fwdf = fftwf_plan_dft_r2c_1d((int)n, o->inf, o->specf, FFTW_ESTIMATE);
+	if (!o->fwd || !o->inv || !o->fwdf) {
 		gw_ospec_free(o);
 		return -ENOMEM;
 	}
 	/* periodic Hann: exact for frames of whole revolutions */
 	o->win_sum = 0;
+	o->winf_sum = 0;
 	for (size_t i = 0; i < n; i++) {
 		o->win[i] = 0.5 - 0.5 * cos(2 * M_PI * (double)i / (double)n);
 		o->win_sum += o->win[i];
+		o->winf[i] = (float)o->win[i];
+		o->winf_sum += o->winf[i];
 	}
 	*out = o;
 	return 0;
@@ -62,6 +74,11 @@ void gw_ospec_free(struct gw_ospec *o)
 		fftw_destroy_plan(o->fwd);
 	if (o->inv)
 		fftw_destroy_plan(o->inv);
+	if (o->fwdf)
+		fftwf_destroy_plan(o->fwdf);
+	fftwf_free(o->winf);
+	fftwf_free(o->inf);
+	fftwf_free(o->specf);
 	fftw_free(o->win);
 	fftw_free(o->in);
 	fftw_free(o->env);
@@ -98,17 +115,21 @@ void gw_ospec_amplitude(struct gw_ospec *o, const float *x, double *amp)
 	amp_from_spec(o, o->win_sum, amp);
 }
 
-void gw_ospec_power(struct gw_ospec *o, const float *x, double *restrict pw)
+void gw_ospec_power(struct gw_ospec *o, const float *restrict x, double *restrict pw)
 {
 	const size_t nb = o->n / 2 + 1;
-	const double k = 2 / o->win_sum, k2 = k * k;
-	const double *restrict sp = &o->spec[0][0];
+	const double k = 2 / o->winf_sum, k2 = k * k;
+	const float *restrict w = o->winf, *restrict sp = &o->specf[0][0];
+	float *restrict in = o->inf;
 
 	for (size_t i = 0; i < o->n; i++)
-		o->in[i] = o->win[i] * x[i];
-	fftw_execute(o->fwd);
-	for (size_t i = 0; i < nb; i++)
-		pw[i] = (sp[2 * i] * sp[2 * i] + sp[2 * i + 1] * sp[2 * i + 1]) * k2;
+		in[i] = w[i] * x[i];
+	fftwf_execute(o->fwdf);
+	for (size_t i = 0; i < nb; i++) {
+		const double re = sp[2 * i], im = sp[2 * i + 1];
+
+		pw[i] = (re * re + im * im) * k2;
+	}
 	pw[0] /= 4;
 	if (o->n % 2 == 0)
 		pw[nb - 1] /= 4;

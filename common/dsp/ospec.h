@@ -26,8 +26,9 @@ size_t gw_ospec_bins(const struct gw_ospec *o); /* n / 2 + 1 */
 /* amp: gw_ospec_bins() values. */
 void gw_ospec_amplitude(struct gw_ospec *o, const float *x, double *amp);
 
-/* The squares of gw_ospec_amplitude's (peak amplitude squared), without the square roots:
- * for power averages. */
+/* The squares of gw_ospec_amplitude's (peak amplitude squared), without the square roots,
+ * from a single-precision FFT (twice as fast; each bin within about 1e-6 of the frame's
+ * strongest, a floor near -130 dB): for power averages such as the velocity frames'. */
 void gw_ospec_power(struct gw_ospec *o, const float *x, double *pw);
 
 /* The same without a window (amp[i] = 2 |X_i| / n). A line of a whole number of cycles per
