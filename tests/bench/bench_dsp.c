@@ -1,6 +1,8 @@
 /* Benchmark: tacho + order tracking + order spectrum + features (the whole gw_analysis
- * pipeline) on 4 accelerometers of 51.2 kHz and a tacho, against the same work done the usual
- * numpy/scipy way (tests/bench/bench_dsp.py under /usr/bin/python3). Prints figures only.
+ * pipeline) on 4 accelerometers of 51.2 kHz and a tacho, against numpy/scipy
+ * (tests/bench/bench_dsp.py under /usr/bin/python3): the minimal order-tracking pipeline and
+ * the same work as gearwatch, each timed in CPU seconds of its computation alone. Prints
+ * figures only.
  * usage: bench_dsp [SECONDS] (default 60) */
 #include <stdio.h>
 #include <stdlib.h>
@@ -83,7 +85,7 @@ int main(int argc, char **argv)
 
 	char cmd[256];
 	FILE *p;
-	double py_cpu = 0;
+	double py_min = 0, py_full = 0;
 
 	snprintf(cmd, sizeof cmd, "/usr/bin/python3 tests/bench/bench_dsp.py %g", dur);
 	p = popen(cmd, "r");
@@ -91,18 +93,25 @@ int main(int argc, char **argv)
 		char line[512];
 
 		while (fgets(line, sizeof line, p)) {
-			fputs(line, stdout);
-			if (strncmp(line, "cpu_s ", 6) == 0)
-				py_cpu = atof(line + 6);
+			if (strncmp(line, "cpu_s_minimal ", 14) == 0)
+				py_min = atof(line + 14);
+			else if (strncmp(line, "cpu_s_full ", 11) == 0)
+				py_full = atof(line + 11);
+			else
+				fputs(line, stdout);
 		}
 		pclose(p);
 	}
-	if (py_cpu > 0)
-		printf("bench_dsp: numpy/scipy CPU %.3f s, %.3g samples/CPU s, %.0fx real time; "
-		       "gearwatch is %.1fx faster\n",
-		       py_cpu, samples / py_cpu, dur / py_cpu, py_cpu / c_cpu);
-	else
+	if (py_min > 0 && py_full > 0) {
+		printf("bench_dsp: numpy/scipy minimal order tracking (anti-alias, spline, Hann FFT): "
+		       "CPU %.3f s, %.0fx real time; gearwatch's whole analysis is %.1fx faster\n",
+		       py_min, dur / py_min, py_min / c_cpu);
+		printf("bench_dsp: numpy/scipy the same work as gearwatch (but the families and "
+		       "top lines): CPU %.3f s, %.0fx real time; gearwatch is %.1fx faster\n",
+		       py_full, dur / py_full, py_full / c_cpu);
+	} else {
 		printf("bench_dsp: numpy/scipy comparison unavailable (/usr/bin/python3 with numpy "
 		       "and scipy needed)\n");
+	}
 	return 0;
 }
