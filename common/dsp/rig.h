@@ -11,7 +11,7 @@
 
 #include "dsp/kinematics.h"
 
-#define GW_MAX_SENSORS 16
+#define GW_MAX_SENSORS 32      /* a rig PC watching 32 channels live on one core (docs/performance.md) */
 #define GW_NAME_MAX 32
 
 /* The shafts a tacho can sit on and the order domain can refer to. */
