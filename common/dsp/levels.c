@@ -177,6 +177,13 @@ typedef double v4df __attribute__((vector_size(32)));
 typedef float v4sf __attribute__((vector_size(16)));
 typedef int32_t v4si __attribute__((vector_size(16)));
 
+/* Lanes i, j, k, l of the 8 of a and b (a's first) */
+#ifdef __clang__
+#define GW_SHUFFLE4(a, b, i, j, k, l) __builtin_shufflevector(a, b, i, j, k, l)
+#else
+#define GW_SHUFFLE4(a, b, i, j, k, l) __builtin_shuffle(a, b, (v4si){ i, j, k, l })
+#endif
+
 struct lanes {
 	v4df s1, s2, s3, s4;
 	v4si max_bits;
@@ -525,11 +532,24 @@ static size_t hb_run(struct hb_stage *st, const float *hb, float *restrict out, 
 	/* the inputs run to p[2 nq - 2 + HB_HIST]; the vector's lanes past nq read zeros */
 	const size_t ne = nq + HB_H, nv = (nq + 3) & ~(size_t)3;
 
-	for (size_t t = 0; t < ne; t++) {
+	size_t t = 0;
+
+	/* pairs of inputs to even and odd by vector shuffles while both are in */
+	for (; t + 4 <= ne && 2 * t + 7 <= 2 * nq - 2 + HB_HIST; t += 4) {
+		v4sf a, b;
+
+		memcpy(&a, p + 2 * t, sizeof a);
+		memcpy(&b, p + 2 * t + 4, sizeof b);
+		const v4sf ev = GW_SHUFFLE4(a, b, 0, 2, 4, 6), od = GW_SHUFFLE4(a, b, 1, 3, 5, 7);
+
+		memcpy(e + t, &ev, sizeof ev);
+		memcpy(o + t, &od, sizeof od);
+	}
+	for (; t < ne; t++) {
 		e[t] = p[2 * t];
 		o[t] = 2 * t + 1 <= 2 * nq - 2 + HB_HIST ? p[2 * t + 1] : 0;
 	}
-	for (size_t t = ne; t < nv + HB_H + 1; t++)
+	for (t = ne; t < nv + HB_H + 1; t++)
 		e[t] = o[t] = 0;
 	for (size_t q = 0; q < nv; q += 4) {
 		v4sf acc, a, b;
