@@ -613,7 +613,8 @@ static void band_filters(struct gw_levels *l, const float *const *bands, size_t 
 	for (size_t g = 0; g < ns; g += 4) {
 		struct sensor *sn[4];
 		const float *restrict in[4];
-		v4df z[N_SECTIONS][2], y1, y2, c_prev, vel, v2, scale;
+		v4df z[N_SECTIONS][2];
+		v4df y1 = { 0 }, y2 = { 0 }, c_prev = { 0 }, vel = { 0 }, v2 = { 0 }, scale = { 0 };
 
 		for (size_t q = 0; q < 4; q++) {
 			const size_t i = g + q < ns ? g + q : ns - 1;
