@@ -282,9 +282,11 @@ int gw_analysis_new(const struct gw_rig *rig, double rate_hz,
 				   .n_shaft_harmonics = 2, .n_sidebands = 1 };
 
 	if ((r = gw_tacho_new(&to, &a->tacho)) < 0 || (r = gw_cot_new(&co, &a->cot)) < 0 ||
-	    (r = gw_ospec_new(a->block_len, &a->ospec)) < 0 ||
-	    (r = gw_ospec_new(VFRAME, &a->vspec)) < 0 || (r = gw_tsa_new(&tso, &a->tsa)) < 0 ||
-	    (a->map_len >= 16 && (r = gw_ospec_new(a->map_len, &a->mspec)) < 0))
+	    (r = gw_ospec_new_for(a->block_len, GW_OSPEC_ENVELOPE, &a->ospec)) < 0 ||
+	    (r = gw_ospec_new_for(VFRAME, GW_OSPEC_POWER, &a->vspec)) < 0 ||
+	    (r = gw_tsa_new(&tso, &a->tsa)) < 0 ||
+	    (a->map_len >= 16 &&
+	     (r = gw_ospec_new_for(a->map_len, GW_OSPEC_AMPLITUDE, &a->mspec)) < 0))
 		goto fail;
 	r = -ENOMEM;
 	const size_t nb = a->block_len / 2 + 1, vb = VFRAME / 2 + 1, sc = (size_t)a->spr_c;

@@ -3,6 +3,7 @@
 #include <errno.h>
 #include <fftw3.h>
 #include <math.h>
+#include <stdbool.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -22,36 +23,49 @@ struct gw_ospec {
 	fftwf_plan fwdf;
 };
 
-int gw_ospec_new(size_t n, struct gw_ospec **out)
+int gw_ospec_new_for(size_t n, unsigned what, struct gw_ospec **out)
 {
 	struct gw_ospec *o;
+	const bool dbl = what & (GW_OSPEC_AMPLITUDE | GW_OSPEC_ENVELOPE);
+	const bool env = what & GW_OSPEC_ENVELOPE, pw = what & GW_OSPEC_POWER;
 
-	if (n < 16)
+	if (n < 16 || !what || (what & ~(unsigned)GW_OSPEC_ALL))
 		return -EINVAL;
 	o = calloc(1, sizeof *o);
 	if (!o)
 		return -ENOMEM;
 	o->n = n;
 	o->win = fftw_alloc_real(n);
-	o->in = fftw_alloc_real(n);
-	o->env = fftw_alloc_real(n);
-	o->spec = fftw_alloc_complex(n / 2 + 1);
-	o->zin = fftw_alloc_complex(n);
-	o->zout = fftw_alloc_complex(n);
-	o->winf = fftwf_alloc_real(n);
-	o->inf = fftwf_alloc_real(n);
-	o->specf = fftwf_alloc_complex(n / 2 + 1);
-	if (!o->win || !o->in || !o->env || !o->spec || !o->zin || !o->zout || !o->winf ||
-	    !o->inf || !o->specf) {
-		gw_ospec_free(o);
-		return -ENOMEM;
+	if (!o->win)
+		goto nomem;
+	if (dbl) {
+		o->in = fftw_alloc_real(n);
+		o->spec = fftw_alloc_complex(n / 2 + 1);
+		if (!o->in || !o->spec)
+			goto nomem;
+		o->fwd = fftw_plan_dft_r2c_1d((int)n, o->in, o->spec, FFTW_ESTIMATE);
+		if (!o->fwd)
+			goto nomem;
 	}
-	o->fwd = fftw_plan_dft_r2c_1d((int)n, o->in, o->spec, FFTW_ESTIMATE);
-	o->inv = fftw_plan_dft_1d((int)n, o->zin, o->zout, FFTW_BACKWARD, FFTW_ESTIMATE);
-	o->fwdf = fftwf_plan_dft_r2c_1d((int)n, o->inf, o->specf, FFTW_ESTIMATE);
-	if (!o->fwd || !o->inv || !o->fwdf) {
-		gw_ospec_free(o);
-		return -ENOMEM;
+	if (env) {
+		o->env = fftw_alloc_real(n);
+		o->zin = fftw_alloc_complex(n);
+		o->zout = fftw_alloc_complex(n);
+		if (!o->env || !o->zin || !o->zout)
+			goto nomem;
+		o->inv = fftw_plan_dft_1d((int)n, o->zin, o->zout, FFTW_BACKWARD, FFTW_ESTIMATE);
+		if (!o->inv)
+			goto nomem;
+	}
+	if (pw) {
+		o->winf = fftwf_alloc_real(n);
+		o->inf = fftwf_alloc_real(n);
+		o->specf = fftwf_alloc_complex(n / 2 + 1);
+		if (!o->winf || !o->inf || !o->specf)
+			goto nomem;
+		o->fwdf = fftwf_plan_dft_r2c_1d((int)n, o->inf, o->specf, FFTW_ESTIMATE);
+		if (!o->fwdf)
+			goto nomem;
 	}
 	/* periodic Hann: exact for frames of whole revolutions */
 	o->win_sum = 0;
@@ -59,11 +73,21 @@ int gw_ospec_new(size_t n, struct gw_ospec **out)
 	for (size_t i = 0; i < n; i++) {
 		o->win[i] = 0.5 - 0.5 * cos(2 * M_PI * (double)i / (double)n);
 		o->win_sum += o->win[i];
-		o->winf[i] = (float)o->win[i];
-		o->winf_sum += o->winf[i];
+		if (pw) {
+			o->winf[i] = (float)o->win[i];
+			o->winf_sum += o->winf[i];
+		}
 	}
 	*out = o;
 	return 0;
+nomem:
+	gw_ospec_free(o);
+	return -ENOMEM;
+}
+
+int gw_ospec_new(size_t n, struct gw_ospec **out)
+{
+	return gw_ospec_new_for(n, GW_OSPEC_ALL, out);
 }
 
 void gw_ospec_free(struct gw_ospec *o)

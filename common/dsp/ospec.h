@@ -20,6 +20,17 @@ struct gw_ospec;
 /* FFTW plans for frames of n samples (n >= 16). -EINVAL, -ENOMEM. Not thread-safe (FFTW
  * planning); the transforms themselves are. */
 int gw_ospec_new(size_t n, struct gw_ospec **out);
+
+/* Only the plans (and buffers) of what: planning costs more CPU at start-up than a minute of
+ * spectra, so an ospec makes only those its caller uses. Calling a function it was not made
+ * for is a programming error. */
+enum {
+	GW_OSPEC_AMPLITUDE = 1,   /* gw_ospec_amplitude, _amplitude_rect */
+	GW_OSPEC_ENVELOPE = 2,    /* gw_ospec_envelope (and the amplitudes) */
+	GW_OSPEC_POWER = 4,       /* gw_ospec_power */
+	GW_OSPEC_ALL = 7
+};
+int gw_ospec_new_for(size_t n, unsigned what, struct gw_ospec **out);
 void gw_ospec_free(struct gw_ospec *o);
 size_t gw_ospec_bins(const struct gw_ospec *o); /* n / 2 + 1 */
 
