@@ -59,8 +59,12 @@ DEFS := -DGW_SYSCONFDIR='"$(SYSCONFDIR)"' -DGW_DATADIR='"$(DATADIR)"' -DGW_VERSI
 # (MARCH), so that a vector loop and its scalar tail round alike and results do not depend
 # on how a stream is cut. MARCH=native (or any -march value) tunes for a CPU; the default
 # is the portable x86-64 baseline.
+# -fvect-cost-model=cheap (gcc; clang vectorises at -O2 anyway): gcc's -O2 vectorises only
+# loops that need no scalar tail; float sums are never reordered without -ffast-math, so the
+# results stay the same to the bit.
 MARCH   ?=
-OPT_FLAGS := -fno-math-errno -ffp-contract=off $(if $(MARCH),-march=$(MARCH))
+VECT_FLAG := $(shell echo 'int x;' | $(CC) -Werror -fvect-cost-model=cheap -x c -c -o /dev/null - 2>/dev/null && echo -fvect-cost-model=cheap)
+OPT_FLAGS := -fno-math-errno -ffp-contract=off $(VECT_FLAG) $(if $(MARCH),-march=$(MARCH))
 ALL_CFLAGS = -std=gnu17 $(WARN) $(CFLAGS) $(OPT_FLAGS) -MMD -MP $(DEFS) $(PKG_CFLAGS) $(BRIDGE_CFLAGS)
 ALL_LDLIBS = $(PKG_LIBS) -lm -lpthread
 
