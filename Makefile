@@ -32,7 +32,7 @@ CFLAGS  ?= -O2 -g
 LDFLAGS ?=
 WERROR  ?= 1
 .DEFAULT_GOAL := all
-PKGS    := alsa fftw3 libzmq libsystemd inih jansson sndfile sqlite3 libmicrohttpd cmocka
+PKGS    := alsa fftw3 fftw3f libzmq libsystemd inih jansson sndfile sqlite3 libmicrohttpd cmocka
 # only gearwatch (its bridge command) links these, not gearwatchd
 BRIDGE_PKGS := libmosquitto libpq
 
@@ -56,7 +56,18 @@ INC_tools  := -Icommon -Imodel
 INC_tests  := -Icommon -Imodel -Idaemon -Itools
 inc_for = $(INC_$(firstword $(subst /, ,$(1))))
 DEFS := -DGW_SYSCONFDIR='"$(SYSCONFDIR)"' -DGW_DATADIR='"$(DATADIR)"' -DGW_VERSION='"$(VERSION)"'
-ALL_CFLAGS = -std=gnu17 $(WARN) $(CFLAGS) -MMD -MP $(DEFS) $(PKG_CFLAGS) $(BRIDGE_CFLAGS)
+# -fno-math-errno: nothing reads errno after libm, and sqrt becomes one instruction the
+# compiler can vectorise; -ffp-contract=off: no fused multiply-add where the target has one
+# (MARCH), so that a vector loop and its scalar tail round alike and results do not depend
+# on how a stream is cut. MARCH=native (or any -march value) tunes for a CPU; the default
+# is the portable x86-64 baseline.
+# -fvect-cost-model=cheap (gcc; clang vectorises at -O2 anyway): gcc's -O2 vectorises only
+# loops that need no scalar tail; float sums are never reordered without -ffast-math, so the
+# results stay the same to the bit.
+MARCH   ?=
+VECT_FLAG := $(shell echo 'int x;' | $(CC) -Werror -fvect-cost-model=cheap -x c -c -o /dev/null - 2>/dev/null && echo -fvect-cost-model=cheap)
+OPT_FLAGS := -fno-math-errno -ffp-contract=off $(VECT_FLAG) $(if $(MARCH),-march=$(MARCH))
+ALL_CFLAGS = -std=gnu17 $(WARN) $(CFLAGS) $(OPT_FLAGS) -MMD -MP $(DEFS) $(PKG_CFLAGS) $(BRIDGE_CFLAGS)
 ALL_LDLIBS = $(PKG_LIBS) -lm -lpthread
 
 # Package flags are computed once, after the dependencies are installed. GNU make rebuilds an
@@ -67,7 +78,7 @@ ifeq ($(filter-out $(NODEPS_GOALS),$(or $(MAKECMDGOALS),all)),)
 else
 -include $(BUILD)/config.mk
 endif
-$(BUILD)/config.mk: tools/debian-packages.txt tools/install-deps
+$(BUILD)/config.mk: tools/debian-packages.txt tools/install-deps Makefile
 	$(call say,DEPS,$@)
 	$(Q)tools/install-deps
 	$(Q)mkdir -p $(@D)

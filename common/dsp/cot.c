@@ -4,6 +4,7 @@
 #include <math.h>
 #include <pthread.h>
 #include <stdbool.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -171,13 +172,30 @@ static inline v4sf load4(const float *p)
 	return v;
 }
 
+/* Lanes i, j, k, l of the 8 of a and b (a's first) */
+#ifdef __clang__
+#define GW_SHUFFLE4(a, b, i, j, k, l) __builtin_shufflevector(a, b, i, j, k, l)
+#else
+typedef int32_t v4si_idx __attribute__((vector_size(16)));
+#define GW_SHUFFLE4(a, b, i, j, k, l) __builtin_shuffle(a, b, (v4si_idx){ i, j, k, l })
+#endif
+
 #define BATCH 256
 static void halfband(const float *hb, const float *run, size_t nj, float *out)
 {
 	float even[BATCH + HB_H + 4], odd[BATCH + HB_H + 4];
 	const size_t ne = nj + HB_H;     /* even samples needed: k + (H + i) / 2 <= nj - 1 + H */
 
-	for (size_t m = 0; m < ne; m++) {
+	size_t m = 0;
+
+	for (; m + 4 <= ne; m += 4) {
+		const v4sf a = load4(run + 2 * m), b = load4(run + 2 * m + 4);
+		const v4sf e = GW_SHUFFLE4(a, b, 0, 2, 4, 6), o = GW_SHUFFLE4(a, b, 1, 3, 5, 7);
+
+		memcpy(even + m, &e, sizeof e);
+		memcpy(odd + m, &o, sizeof o);
+	}
+	for (; m < ne; m++) {
 		even[m] = run[2 * m];
 		odd[m] = run[2 * m + 1];
 	}
@@ -186,6 +204,7 @@ static void halfband(const float *hb, const float *run, size_t nj, float *out)
 	for (; k + 4 <= nj; k += 4) {
 		v4sf acc = hb[0] * load4(odd + k + (HB_H - 1) / 2);
 
+#pragma GCC unroll 6
 		for (int i = 1; i <= HB_H; i += 2)
 			acc += hb[i] * (load4(even + k + (HB_H - i) / 2) +
 					load4(even + k + (HB_H + i) / 2));
@@ -197,6 +216,22 @@ static void halfband(const float *hb, const float *run, size_t nj, float *out)
 		for (int i = 1; i <= HB_H; i += 2)
 			acc += hb[i] * (even[k + (HB_H - i) / 2] + even[k + (HB_H + i) / 2]);
 		out[k] = acc;
+	}
+}
+
+/* n samples into a mirrored ring from position j on: both copies, in at most two runs */
+static void mirror_store(const struct level *lv, float *restrict dst, uint64_t j,
+			 const float *restrict v, size_t n)
+{
+	while (n) {
+		const size_t pos = (size_t)(j & lv->mask);
+		const size_t run = n < lv->cap - pos ? n : (size_t)(lv->cap - pos);
+
+		memcpy(dst + pos, v, run * sizeof(float));
+		memcpy(dst + pos + lv->cap, v, run * sizeof(float));
+		v += run;
+		j += run;
+		n -= run;
 	}
 }
 
@@ -233,12 +268,7 @@ static void cascade(struct gw_cot *c)
 					/* the mirror keeps 2 nj + 2 H samples contiguous */
 					halfband(c->hb, r + ((2 * j - HB_H) & up->mask), nj, out);
 				}
-				for (size_t q = 0; q < nj; q++) {
-					uint64_t pos = (j + q) & lv->mask;
-
-					dst[pos] = out[q];
-					dst[pos + lv->cap] = out[q];
-				}
+				mirror_store(lv, dst, j, out, nj);
 				j += nj;
 			}
 		}
@@ -255,16 +285,22 @@ void gw_cot_push(struct gw_cot *c, const float *x, size_t frames, size_t stride,
 	while (frames) {
 		size_t n = frames < 256 ? frames : 256;
 
-		for (size_t ch = 0; ch < c->o.n_channels; ch++) {
-			float *r = ring(l0, ch);
-			const float *src = x + map[ch];
+		/* columns of up to 8 channels in one pass over the rows (each row read once) */
+		for (size_t ch0 = 0; ch0 < c->o.n_channels; ch0 += 8) {
+			const size_t m = c->o.n_channels - ch0 < 8 ? c->o.n_channels - ch0 : 8;
+			float col[8][256];
+			int at[8];
 
+			for (size_t q = 0; q < m; q++)
+				at[q] = map[ch0 + q];
 			for (size_t f = 0; f < n; f++) {
-				uint64_t pos = (l0->n + f) & l0->mask;
+				const float *row = x + f * stride;
 
-				r[pos] = src[f * stride];
-				r[pos + l0->cap] = src[f * stride];
+				for (size_t q = 0; q < m; q++)
+					col[q][f] = row[at[q]];
 			}
+			for (size_t q = 0; q < m; q++)
+				mirror_store(l0, ring(l0, ch0 + q), l0->n, col[q], n);
 		}
 		l0->n += n;
 		c->pushed += n;
@@ -360,21 +396,42 @@ size_t gw_cot_run(struct gw_cot *c, struct gw_tacho *t, float *y, struct gw_cot_
 			nt = MAX_TAPS;
 		for (int i = 0; i < nt; i++)
 			c->w[i] = kernel(c->tab, fabs((double)(lo + i) - centre) * rho);
-		for (size_t ch = 0; ch < c->o.n_channels; ch++) {
+		const size_t nch = c->o.n_channels;
+		size_t ch0 = 0;
+
+		if (lo >= 0) {
+			/* four channels at a time: four independent chains of additions, each in
+			 * the order of one channel alone (a lane past the last channel repeats it
+			 * and is dropped) */
+			const uint64_t off = (uint64_t)lo & lv->mask;
+
+			for (; ch0 < nch; ch0 += 4) {
+				const float *restrict p[4];
+				float acc[4] = { 0, 0, 0, 0 };
+
+				for (size_t q = 0; q < 4; q++)
+					p[q] = ring(lv, ch0 + q < nch ? ch0 + q : nch - 1) + off;
+				for (int i = 0; i < nt; i++) {
+					const float w = c->w[i];
+
+					acc[0] += w * p[0][i];
+					acc[1] += w * p[1][i];
+					acc[2] += w * p[2][i];
+					acc[3] += w * p[3][i];
+				}
+				for (size_t q = 0; q < 4 && ch0 + q < nch; q++)
+					y[got * nch + ch0 + q] = (float)(rho * acc[q]);
+			}
+		}
+		/* the kernel runs off the ring's start: taps before it read nothing */
+		for (size_t ch = ch0; ch < nch; ch++) {
 			const float *r = ring(lv, ch);
 			float acc = 0;
 
-			if (lo >= 0) {
-				const float *p = r + ((uint64_t)lo & lv->mask);
-
-				for (int i = 0; i < nt; i++)
-					acc += c->w[i] * p[i];
-			} else {
-				for (int i = 0; i < nt; i++)
-					if (lo + i >= 0)
-						acc += c->w[i] * r[(uint64_t)(lo + i) & lv->mask];
-			}
-			y[got * c->o.n_channels + ch] = (float)(rho * acc);
+			for (int i = 0; i < nt; i++)
+				if (lo + i >= 0)
+					acc += c->w[i] * r[(uint64_t)(lo + i) & lv->mask];
+			y[got * nch + ch] = (float)(rho * acc);
 		}
 		if (s) {
 			s[got].k = c->k;

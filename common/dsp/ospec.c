@@ -3,12 +3,13 @@
 #include <errno.h>
 #include <fftw3.h>
 #include <math.h>
+#include <stdbool.h>
 #include <stdlib.h>
 #include <string.h>
 
 struct gw_ospec {
 	size_t n;
-	double *win, win_sum;
+	double *win, win_sum, winf_sum;
 	double *in;
 	fftw_complex *spec;
 	fftw_plan fwd;
@@ -16,42 +17,77 @@ struct gw_ospec {
 	fftw_complex *zin, *zout;
 	fftw_plan inv;
 	double *env;
+	/* gw_ospec_power in single precision */
+	float *winf, *inf;
+	fftwf_complex *specf;
+	fftwf_plan fwdf;
 };
 
-int gw_ospec_new(size_t n, struct gw_ospec **out)
+int gw_ospec_new_for(size_t n, unsigned what, struct gw_ospec **out)
 {
 	struct gw_ospec *o;
+	const bool dbl = what & (GW_OSPEC_AMPLITUDE | GW_OSPEC_ENVELOPE);
+	const bool env = what & GW_OSPEC_ENVELOPE, pw = what & GW_OSPEC_POWER;
 
-	if (n < 16)
+	if (n < 16 || !what || (what & ~(unsigned)GW_OSPEC_ALL))
 		return -EINVAL;
 	o = calloc(1, sizeof *o);
 	if (!o)
 		return -ENOMEM;
 	o->n = n;
 	o->win = fftw_alloc_real(n);
-	o->in = fftw_alloc_real(n);
-	o->env = fftw_alloc_real(n);
-	o->spec = fftw_alloc_complex(n / 2 + 1);
-	o->zin = fftw_alloc_complex(n);
-	o->zout = fftw_alloc_complex(n);
-	if (!o->win || !o->in || !o->env || !o->spec || !o->zin || !o->zout) {
-		gw_ospec_free(o);
-		return -ENOMEM;
+	if (!o->win)
+		goto nomem;
+	if (dbl) {
+		o->in = fftw_alloc_real(n);
+		o->spec = fftw_alloc_complex(n / 2 + 1);
+		if (!o->in || !o->spec)
+			goto nomem;
+		o->fwd = fftw_plan_dft_r2c_1d((int)n, o->in, o->spec, FFTW_ESTIMATE);
+		if (!o->fwd)
+			goto nomem;
 	}
-	o->fwd = fftw_plan_dft_r2c_1d((int)n, o->in, o->spec, FFTW_ESTIMATE);
-	o->inv = fftw_plan_dft_1d((int)n, o->zin, o->zout, FFTW_BACKWARD, FFTW_ESTIMATE);
-	if (!o->fwd || !o->inv) {
-		gw_ospec_free(o);
-		return -ENOMEM;
+	if (env) {
+		o->env = fftw_alloc_real(n);
+		o->zin = fftw_alloc_complex(n);
+		o->zout = fftw_alloc_complex(n);
+		if (!o->env || !o->zin || !o->zout)
+			goto nomem;
+		o->inv = fftw_plan_dft_1d((int)n, o->zin, o->zout, FFTW_BACKWARD, FFTW_ESTIMATE);
+		if (!o->inv)
+			goto nomem;
+	}
+	if (pw) {
+		o->winf = fftwf_alloc_real(n);
+		o->inf = fftwf_alloc_real(n);
+		o->specf = fftwf_alloc_complex(n / 2 + 1);
+		if (!o->winf || !o->inf || !o->specf)
+			goto nomem;
+		o->fwdf = fftwf_plan_dft_r2c_1d((int)n, o->inf, o->specf, FFTW_ESTIMATE);
+		if (!o->fwdf)
+			goto nomem;
 	}
 	/* periodic Hann: exact for frames of whole revolutions */
 	o->win_sum = 0;
+	o->winf_sum = 0;
 	for (size_t i = 0; i < n; i++) {
 		o->win[i] = 0.5 - 0.5 * cos(2 * M_PI * (double)i / (double)n);
 		o->win_sum += o->win[i];
+		if (pw) {
+			o->winf[i] = (float)o->win[i];
+			o->winf_sum += o->winf[i];
+		}
 	}
 	*out = o;
 	return 0;
+nomem:
+	gw_ospec_free(o);
+	return -ENOMEM;
+}
+
+int gw_ospec_new(size_t n, struct gw_ospec **out)
+{
+	return gw_ospec_new_for(n, GW_OSPEC_ALL, out);
 }
 
 void gw_ospec_free(struct gw_ospec *o)
@@ -62,6 +98,11 @@ void gw_ospec_free(struct gw_ospec *o)
 		fftw_destroy_plan(o->fwd);
 	if (o->inv)
 		fftw_destroy_plan(o->inv);
+	if (o->fwdf)
+		fftwf_destroy_plan(o->fwdf);
+	fftwf_free(o->winf);
+	fftwf_free(o->inf);
+	fftwf_free(o->specf);
 	fftw_free(o->win);
 	fftw_free(o->in);
 	fftw_free(o->env);
@@ -76,16 +117,18 @@ size_t gw_ospec_bins(const struct gw_ospec *o)
 	return o->n / 2 + 1;
 }
 
-static void amp_from_spec(const struct gw_ospec *o, double win_sum, double *amp)
+/* The end bins (0, and n/2 for even n) are not doubled: out of the loop, so that the loop
+ * is a plain map the compiler vectorises (sqrt is one instruction: -fno-math-errno). */
+static void amp_from_spec(const struct gw_ospec *o, double win_sum, double *restrict amp)
 {
 	const size_t nb = o->n / 2 + 1;
+	const double *restrict sp = &o->spec[0][0];
 
-	for (size_t i = 0; i < nb; i++) {
-		double a = sqrt(o->spec[i][0] * o->spec[i][0] + o->spec[i][1] * o->spec[i][1]) /
-			   win_sum;
-
-		amp[i] = (i == 0 || (o->n % 2 == 0 && i == nb - 1)) ? a : 2 * a;
-	}
+	for (size_t i = 0; i < nb; i++)
+		amp[i] = 2 * (sqrt(sp[2 * i] * sp[2 * i] + sp[2 * i + 1] * sp[2 * i + 1]) / win_sum);
+	amp[0] /= 2;
+	if (o->n % 2 == 0)
+		amp[nb - 1] /= 2;
 }
 
 void gw_ospec_amplitude(struct gw_ospec *o, const float *x, double *amp)
@@ -94,6 +137,26 @@ void gw_ospec_amplitude(struct gw_ospec *o, const float *x, double *amp)
 		o->in[i] = o->win[i] * x[i];
 	fftw_execute(o->fwd);
 	amp_from_spec(o, o->win_sum, amp);
+}
+
+void gw_ospec_power(struct gw_ospec *o, const float *restrict x, double *restrict pw)
+{
+	const size_t nb = o->n / 2 + 1;
+	const double k = 2 / o->winf_sum, k2 = k * k;
+	const float *restrict w = o->winf, *restrict sp = &o->specf[0][0];
+	float *restrict in = o->inf;
+
+	for (size_t i = 0; i < o->n; i++)
+		in[i] = w[i] * x[i];
+	fftwf_execute(o->fwdf);
+	for (size_t i = 0; i < nb; i++) {
+		const double re = sp[2 * i], im = sp[2 * i + 1];
+
+		pw[i] = (re * re + im * im) * k2;
+	}
+	pw[0] /= 4;
+	if (o->n % 2 == 0)
+		pw[nb - 1] /= 4;
 }
 
 void gw_ospec_amplitude_rect(struct gw_ospec *o, const float *x, double *amp)
