@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include "capture.h"
+#include "conf/diagref.h"
 #include "control.h"
 #include "diag/alarmstate.h"
 #include "diag/baseline.h"
@@ -17,6 +18,8 @@
 #include "log.h"
 
 #define LEARNED_FILE "baseline-learned.json"
+/* diagnosed blocks at ok after which an acknowledge restored from the event log lapses */
+#define RESTORE_LAPSE_BLOCKS 3
 
 struct gw_monitor {
 	const struct gw_config *cfg;   /* borrowed: the pipeline's, which outlives the monitor */
@@ -68,7 +71,7 @@ int gw_monitor_new(const struct gw_config *eff, double rate_hz, int channels,
 {
 	struct gw_monitor *d = calloc(1, sizeof *d);
 	struct gw_alarmstate_opts ao;
-	char sig_path[4200] = "";
+	struct gw_diagref ref;
 	int r = -ENOMEM;
 
 	if (!d) {
@@ -85,20 +88,14 @@ int gw_monitor_new(const struct gw_config *eff, double rate_hz, int channels,
 		snprintf(err, GW_ERR_MAX, "out of memory");
 		goto fail;
 	}
-	if (eff->baseline_path[0]) {
-		r = gw_baseline_load(eff->baseline_path, &eff->gearbox, &d->base, err);
-		if (r == -ENOMSG) {
-			gw_log(LOG_NOTICE, "%s: the diagnosis compares with the model instead", err);
-		} else if (r < 0) {
-			goto fail;
-		}
-	}
-	gw_config_signatures_path(eff, sig_path, sizeof sig_path);
-	if (sig_path[0]) {
-		r = gw_sig_load(sig_path, &eff->gearbox, &d->sig, err);
-		if (r < 0)
-			goto fail;
-	}
+	/* the same references as `gearwatch diagnose` finds (conf/diagref.h) */
+	r = gw_diagref_load(eff, NULL, NULL, &ref, err);
+	if (r < 0)
+		goto fail;
+	if (ref.note[0])
+		gw_log(LOG_NOTICE, "%s", ref.note);
+	d->base = ref.base;
+	d->sig = ref.sig;
 	r = rebuild_diag(d, err);
 	if (r < 0)
 		goto fail;
@@ -146,13 +143,8 @@ void gw_monitor_inherit(struct gw_monitor *d, struct gw_monitor *old)
 {
 	if (!old)
 		return;
-	/* the state carries over by replaying it as evidence: the new machine starts at the
-	 * old level (thresholds may have changed: its own persistence then decides) */
-	for (int i = 0; i < d->cfg->diagnosis.persist_n && old->state > GW_LEVEL_OK; i++)
-		gw_alarmstate_update(d->as, old->state == GW_LEVEL_DANGER ? d->cfg->diagnosis.danger_z
-									   : d->cfg->diagnosis.alert_z);
-	if (gw_alarmstate_acked(old->as))
-		gw_alarmstate_ack(d->as);
+	/* the statistics carry over as they are: the new thresholds decide at the next block */
+	gw_alarmstate_inherit(d->as, old->as);
 	d->state = d->prev = gw_alarmstate_state(d->as);
 	d->res = old->res;
 	d->have_res = old->have_res;
@@ -243,18 +235,21 @@ bool gw_monitor_block(struct gw_monitor *d, const struct gw_analysis_result *r)
 	case GW_DIAG_GATED: d->gated++; break;
 	case GW_DIAG_SENSOR_FAULT: d->sensor_blocks++; break;
 	}
-	gw_alarmstate_update(d->as, d->res.score);
+	gw_alarmstate_update(d->as, &(struct gw_alarmstate_block){ .t_start_s = r->t_start_s,
+		.t_end_s = r->t_end_s, .z = d->res.z, .severe = d->res.severe });
 	d->prev = d->state;
 	d->state = gw_alarmstate_state(d->as);
 	if (d->state > d->prev)
 		on_raise(d);
-	if (d->restored_ack && d->res.status == GW_DIAG_DIAGNOSED && d->state == GW_LEVEL_OK)
+	if (d->restored_ack && d->res.status == GW_DIAG_DIAGNOSED && d->state == GW_LEVEL_OK &&
+	    gw_alarmstate_quiet(d->as))
 		d->ok_since_restore++;
-	/* a fault still there raises the state within persist_n diagnosed blocks (k of n bad);
-	 * persist_n of them at ok say the acknowledged fault is gone (repaired while stopped),
-	 * and a new one must not come up already acknowledged. The lapse is an alarm record of
-	 * its own, so that the next restart does not restore the ack either. */
-	if (d->restored_ack && d->ok_since_restore >= d->cfg->diagnosis.persist_n) {
+	/* the statistics start from 0 after a restart, and a fault still there keeps some of
+	 * them above 0 until it raises the state again; RESTORE_LAPSE_BLOCKS diagnosed blocks at
+	 * ok with every alert statistic at 0 say it is gone (repaired while stopped), and a new
+	 * one must not come up already acknowledged. The lapse is an alarm record of its own, so that the next restart does
+	 * not restore the ack either. */
+	if (d->restored_ack && d->ok_since_restore >= RESTORE_LAPSE_BLOCKS) {
 		gw_log(LOG_NOTICE, "the %s acknowledged before the restart lapses: %d diagnosed "
 		       "blocks at ok", gw_level_name(d->restored_ack), d->ok_since_restore);
 		d->restored_ack = GW_LEVEL_OK;
@@ -348,6 +343,16 @@ static json_t *diag_json(const struct gw_monitor *d)
 	return o;
 }
 
+/* The alarm state's statistics per component: the evidence growing towards its threshold. */
+static json_t *evidence_json(const struct gw_monitor *d)
+{
+	const char *names[GW_DGROUP_COUNT];
+
+	for (int g = 0; g < GW_DGROUP_COUNT; g++)
+		names[g] = gw_dgroup_name((enum gw_dgroup)g);
+	return gw_alarmstate_json(d->as, names);
+}
+
 void gw_monitor_annotate(struct gw_monitor *d, json_t *m, enum gw_level rules,
 			 enum gw_level rules_prev)
 {
@@ -362,6 +367,8 @@ void gw_monitor_annotate(struct gw_monitor *d, json_t *m, enum gw_level rules,
 	json_object_set_new(m, "faults", faults ? gw_diag_faults_json(&d->res) : json_array());
 	json_object_set_new(m, "rpm", d->have_res ? json_real(d->res.rpm) : json_null());
 	json_object_set_new(m, "diagnosis", diag_json(d));
+	if (d->diag)
+		json_object_set_new(m, "evidence", evidence_json(d));
 	json_object_set_new(m, "capture", d->capture_path[0] && d->state > GW_LEVEL_OK ?
 			    json_string(d->capture_path) : json_null());
 	if (d->capture_err[0])
@@ -436,6 +443,8 @@ json_t *gw_monitor_command(struct gw_monitor *d, enum gw_ctl_cmd cmd, const char
 			(json_int_t)d->gated, "blocks_sensor_fault", (json_int_t)d->sensor_blocks,
 			"stream_time_s", d->stream_s);
 
+		if (o && d->diag)
+			json_object_set_new(o, "evidence", evidence_json(d));
 		if (o && d->learner)
 			json_object_set_new(o, "learning", json_pack("{s:f, s:f, s:I}", "since_s",
 				d->learn_start_s, "until_s", d->learn_until_s, "blocks",

@@ -9,6 +9,7 @@
 
 #include "cli.h"
 #include "commands.h"
+#include "conf/diagref.h"
 #include "diag/alarmstate.h"
 #include "diag/baseline.h"
 #include "diag/dfeat.h"
@@ -44,6 +45,15 @@ struct diag_run {
 	char worst_faults[160];
 };
 
+static json_t *evidence_json(const struct gw_alarmstate *as)
+{
+	const char *names[GW_DGROUP_COUNT];
+
+	for (int g = 0; g < GW_DGROUP_COUNT; g++)
+		names[g] = gw_dgroup_name((enum gw_dgroup)g);
+	return gw_alarmstate_json(as, names);
+}
+
 static void on_result(const struct gw_analysis_result *r, void *user)
 {
 	struct diag_run *u = user;
@@ -53,7 +63,8 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 
 	gw_dvec_from_result(r, &u->rig, u->v);
 	gw_diag_block(u->d, u->v, &u->res);
-	gw_alarmstate_update(u->as, res->score);
+	gw_alarmstate_update(u->as, &(struct gw_alarmstate_block){ .t_start_s = r->t_start_s,
+		.t_end_s = r->t_end_s, .z = res->z, .severe = res->severe });
 	const enum gw_level st = gw_alarmstate_state(u->as);
 
 	for (size_t i = 0; i < res->n_faults && used < sizeof faults; i++)
@@ -69,6 +80,7 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 		json_object_set_new(o, "block", json_integer((json_int_t)r->block));
 		json_object_set_new(o, "t_end_s", json_real(r->t_end_s));
 		json_object_set_new(o, "state", json_string(gw_level_name(st)));
+		json_object_set_new(o, "evidence", evidence_json(u->as));
 		json_object_set_new(o, "faults", gw_diag_faults_json(res));
 		char *s = json_dumps(o, JSON_COMPACT | JSON_REAL_PRECISION(5));
 
@@ -78,10 +90,13 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 		json_decref(o);
 		return;
 	}
-	printf("%4llu %7.1f s %6.0f rpm  %-12s sun %6.1f planet %6.1f ring %6.1f  %-6s",
-	       (unsigned long long)r->block, r->t_end_s, r->rpm_mean,
+	printf("%4llu %7.1f s %6.0f rpm  %-12s sun %6.1f planet %6.1f ring %6.1f  S %4.1f %4.1f "
+	       "%4.1f /%4.2f  %-6s", (unsigned long long)r->block, r->t_end_s, r->rpm_mean,
 	       gw_diag_status_name(res->status), res->z[GW_DGROUP_SUN], res->z[GW_DGROUP_PLANET],
-	       res->z[GW_DGROUP_RING], gw_level_name(st));
+	       res->z[GW_DGROUP_RING], gw_alarmstate_alert_stat(u->as, GW_DGROUP_SUN),
+	       gw_alarmstate_alert_stat(u->as, GW_DGROUP_PLANET),
+	       gw_alarmstate_alert_stat(u->as, GW_DGROUP_RING), gw_alarmstate_threshold(u->as),
+	       gw_level_name(st));
 	for (size_t i = 0; i < res->n_faults; i++) {
 		const struct gw_diag_fault *f = &res->fault[i];
 
@@ -153,11 +168,8 @@ static int diagnose_file(struct diag_run *u, const struct gw_config *cfg, const 
 
 static int run(const struct diagnose_args *a)
 {
-	const char *bpath = a->baseline, *spath = a->signatures;
-	char sig_path[4200];
 	struct gw_config cfg;
-	struct gw_baseline *base = NULL;
-	struct gw_signatures *sig = NULL;
+	struct gw_diagref ref = { 0 };
 	struct diag_run u = { .json = a->json };
 	char err[GW_ERR_MAX];
 	int status = gw_cli_load_config(a->config, &cfg);
@@ -165,30 +177,30 @@ static int run(const struct diagnose_args *a)
 	if (status)
 		return status;
 	status = GW_EXIT_FAILURE;
-	if (!bpath && cfg.baseline_path[0])
-		bpath = cfg.baseline_path;
-	/* the daemon's choice: [signatures] path, or signatures.json beside the configuration */
-	gw_config_signatures_path(&cfg, sig_path, sizeof sig_path);
-	if (!spath && sig_path[0])
-		spath = sig_path;
 	/* every input before the first recording's analysis, which takes a while */
-	if ((bpath && gw_cli_check_input(bpath)) || (spath && gw_cli_check_input(spath)))
+	if ((a->baseline && gw_cli_check_input(a->baseline)) ||
+	    (a->signatures && gw_cli_check_input(a->signatures)))
 		goto cleanup;
 	for (int i = 0; i < a->n_files; i++)
 		if (gw_cli_check_input(a->files[i]))
 			goto cleanup;
-	if (bpath && gw_baseline_load(bpath, &cfg.gearbox, &base, err) < 0) {
+	/* the daemon's references, found the daemon's way (conf/diagref.h) */
+	if (gw_diagref_load(&cfg, a->baseline, a->signatures, &ref, err) < 0) {
 		fprintf(stderr, "gearwatch diagnose: %s\n", err);
 		goto cleanup;
 	}
-	if (spath && gw_sig_load(spath, &cfg.gearbox, &sig, err) < 0) {
-		fprintf(stderr, "gearwatch diagnose: %s\n", err);
+	if (ref.note[0])
+		fprintf(stderr, "gearwatch diagnose: %s\n", ref.note);
+	if (!ref.base && !ref.sig) {
+		fprintf(stderr, "gearwatch diagnose: no learned baseline ([baseline] path, "
+			"--baseline) and no signatures ([signatures] path, signatures.json beside "
+			"%s, --signatures): nothing to compare with\n", cfg.path);
 		goto cleanup;
 	}
 	/* offline, a recording's samples are taken to clip where a live source of the
 	 * configuration would (float recordings of a replay configuration never do) */
-	if (gw_diag_new(&cfg.diagnosis, gw_config_full_scale_v(&cfg, false), base, sig, &u.d,
-			err) < 0) {
+	if (gw_diag_new(&cfg.diagnosis, gw_config_full_scale_v(&cfg, false), ref.base, ref.sig,
+			&u.d, err) < 0) {
 		fprintf(stderr, "gearwatch diagnose: %s\n", err);
 		goto cleanup;
 	}
@@ -205,8 +217,7 @@ cleanup:
 	gw_alarmstate_free(u.as);
 	free(u.v);
 	gw_diag_free(u.d);
-	gw_sig_free(sig);
-	gw_baseline_free(base);
+	gw_diagref_free(&ref);
 	return status;
 }
 

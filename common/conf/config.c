@@ -251,8 +251,8 @@ static const struct key_desc keys[] = {
 	{ SEC_DIAGNOSIS, "danger_z", KEY_DOUBLE, DG(danger_z), 0, 0.5, 1e4, false },
 	{ SEC_DIAGNOSIS, "danger_severity", KEY_DOUBLE, DG(danger_severity), 0, 0, 100, false },
 	{ SEC_DIAGNOSIS, "hysteresis_z", KEY_DOUBLE, DG(hysteresis_z), 0, 0, 1e4, false },
-	{ SEC_DIAGNOSIS, "persist_k", KEY_INT, DG(persist_k), 0, 1, 64, false },
-	{ SEC_DIAGNOSIS, "persist_n", KEY_INT, DG(persist_n), 0, 1, 64, false },
+	{ SEC_DIAGNOSIS, "false_alarms_per_h", KEY_DOUBLE, DG(false_alarms_per_h), 0, 1e-9, 1e4, false },
+	{ SEC_DIAGNOSIS, "evidence_unit_s", KEY_DOUBLE, DG(evidence_unit_s), 0, 0.1, 86400, false },
 	{ SEC_DIAGNOSIS, "spread_floor_db", KEY_DOUBLE, DG(spread_floor_db), 0, 0.01, 100, false },
 	{ SEC_DIAGNOSIS, "model_spread_db", KEY_DOUBLE, DG(model_spread_db), 0, 0.01, 100, false },
 	{ SEC_DIAGNOSIS, "bin_rpm", KEY_DOUBLE, DG(bin_rpm), 0, 1, 1e5, false },
@@ -461,7 +461,8 @@ void gw_config_defaults(struct gw_config *cfg)
 	/* diagnosis defaults (issue 6): keep in step with etc/gearwatch.conf */
 	cfg->diagnosis = (struct gw_diagnosis_cfg){
 		.min_rpm = 200, .max_rpm_per_s = 100, .alert_z = 6, .danger_z = 40,
-		.danger_severity = 0.5, .hysteresis_z = 2, .persist_k = 2, .persist_n = 3,
+		.danger_severity = 0.5, .hysteresis_z = 2, .false_alarms_per_h = 1e-4,
+		.evidence_unit_s = 16,
 		.spread_floor_db = 0.5, .model_spread_db = 3, .bin_rpm = 100, .learn_s = 600,
 		.flat_g = 1e-4, .clip_fraction = 0.98, .no_tacho_s = 10,
 	};
@@ -851,6 +852,18 @@ static int parse_value(struct parser *p, const struct key_desc *k, const char *v
 	return -EINVAL;
 }
 
+/* Keys an older gearwatch knew: a configuration that still has one is told what took its
+ * place, instead of a list of the valid keys. */
+static const struct {
+	enum section_id section;
+	const char *name, *by;
+} replaced[] = {
+	{ SEC_DIAGNOSIS, "persist_k", "the k-of-n persistence was replaced by evidence over time; "
+	  "set false_alarms_per_h (and evidence_unit_s) instead, gearwatch.conf(5)" },
+	{ SEC_DIAGNOSIS, "persist_n", "the k-of-n persistence was replaced by evidence over time; "
+	  "set false_alarms_per_h (and evidence_unit_s) instead, gearwatch.conf(5)" },
+};
+
 static int on_key(void *user, const char *section, const char *name, const char *value)
 {
 	struct parser *p = user;
@@ -876,6 +889,13 @@ static int on_key(void *user, const char *section, const char *name, const char 
 		in->key_line[i] = p->line;
 		return parse_value(p, k, value, (char *)in->base + k->offset) == 0;
 	}
+
+	for (size_t i = 0; i < sizeof replaced / sizeof replaced[0]; i++)
+		if (replaced[i].section == in->section && strcmp(replaced[i].name, name) == 0) {
+			fail(p, p->line, "'%s' in %s is no longer a key: %s", name,
+			     section_label(in, p->cfg), replaced[i].by);
+			return 0;
+		}
 
 	char valid[512] = "";
 	size_t used = 0;

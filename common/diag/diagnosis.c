@@ -41,12 +41,8 @@ const char *gw_diag_status_name(enum gw_diag_status s)
 
 int gw_diagnosis_cfg_check(const struct gw_diagnosis_cfg *o, struct gw_check *c)
 {
-	static const char *const persist[] = { "persist_k", "persist_n", NULL };
 	static const char *const z[] = { "alert_z", "danger_z", NULL };
 
-	if (o->persist_k > o->persist_n)
-		return gw_check_fail(c, persist, "persist_k (%d) must not exceed persist_n (%d)",
-				     o->persist_k, o->persist_n);
 	if (o->danger_z < o->alert_z)
 		return gw_check_fail(c, z, "danger_z (%g) must not be below alert_z (%g)",
 				     o->danger_z, o->alert_z);
@@ -55,9 +51,10 @@ int gw_diagnosis_cfg_check(const struct gw_diagnosis_cfg *o, struct gw_check *c)
 
 void gw_diagnosis_alarm_opts(const struct gw_diagnosis_cfg *o, struct gw_alarmstate_opts *out)
 {
-	*out = (struct gw_alarmstate_opts){ .alert = o->alert_z, .danger = o->danger_z,
-					    .hysteresis = o->hysteresis_z, .k = o->persist_k,
-					    .n = o->persist_n };
+	*out = (struct gw_alarmstate_opts){ .false_alarms_per_h = o->false_alarms_per_h,
+					    .unit_s = o->evidence_unit_s, .alert_z = o->alert_z,
+					    .danger_z = o->danger_z, .hysteresis = o->hysteresis_z,
+					    .n = GW_DGROUP_COUNT };
 }
 
 int gw_diag_new(const struct gw_diagnosis_cfg *o, double full_scale_v,
@@ -457,8 +454,10 @@ void gw_diag_block(struct gw_diag *d, const struct gw_dvec *v, struct gw_diag_re
 				}
 			f->n_evidence = m;
 		}
-		if (isfinite(f->severity) && f->severity >= d->o.danger_severity)
+		if (isfinite(f->severity) && f->severity >= d->o.danger_severity) {
+			out->severe[g] = true;
 			out->score = fmax(out->score, d->o.danger_z);
+		}
 	}
 }
 

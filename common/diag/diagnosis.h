@@ -33,8 +33,9 @@
  * the full scale (clipping; only integer samples have one: see gw_diag_new) gives status
  * SENSOR_FAULT (never a gear fault); no tacho is
  * reported by gw_diag_no_tacho for a stream that gives no analysis block.
- * Faults are listed when z >= alert_z; score (for alarmstate.h) is the largest
- * z, raised to danger_z when a listed fault's severity reaches danger_severity. */
+ * Faults are listed when z >= alert_z; the alarm state (alarmstate.h) takes z and severe per
+ * component (severe: a listed fault whose severity reaches danger_severity); score is the
+ * largest z, raised to danger_z when a component is severe. */
 #ifndef GW_DIAGNOSIS_H
 #define GW_DIAGNOSIS_H
 
@@ -83,7 +84,8 @@ struct gw_diag_result {
 	const char *reference;     /* "baseline" or "model" */
 	double rpm;
 	double z[GW_DGROUP_COUNT]; /* evidence per component, NAN when not diagnosed */
-	double score;              /* for the alarm state; NAN when not diagnosed */
+	double score;              /* the largest z, danger_z when severe; NAN when not diagnosed */
+	bool severe[GW_DGROUP_COUNT]; /* a listed fault whose severity reached danger_severity */
 	size_t n_lines;            /* lines compared */
 	size_t n_faults;
 	struct gw_diag_fault fault[GW_DGROUP_COUNT];
@@ -98,7 +100,8 @@ struct gw_diagnosis_cfg {
 	double alert_z, danger_z;    /* evidence (robust z) for alert / danger */
 	double danger_severity;      /* interpolated severity that is danger regardless of z */
 	double hysteresis_z;         /* a level clears only below its threshold minus this */
-	int persist_k, persist_n;    /* a level needs k of the last n blocks */
+	double false_alarms_per_h;   /* design rate of healthy raises (alarmstate.h) */
+	double evidence_unit_s;      /* stream seconds of one unit of evidence (alarmstate.h) */
 	double spread_floor_db;      /* smallest robust spread of a baseline feature */
 	double model_spread_db;      /* spread assumed when comparing with the model only */
 	double bin_rpm;              /* speed bin width of a learned baseline */
@@ -108,11 +111,12 @@ struct gw_diagnosis_cfg {
 	double no_tacho_s;           /* frames but no analysis block for this long: no tacho */
 };
 
-/* What [diagnosis] must satisfy beyond each key's range: persist_k <= persist_n, danger_z >=
- * alert_z (the alarm state's own rules, alarmstate.h). 0, or -EINVAL with c naming the keys. */
+/* What [diagnosis] must satisfy beyond each key's range: danger_z >= alert_z (the alarm
+ * state's own rule, alarmstate.h). 0, or -EINVAL with c naming the keys. */
 int gw_diagnosis_cfg_check(const struct gw_diagnosis_cfg *o, struct gw_check *c);
 
-/* The alarm state's options that [diagnosis] gives (evidence thresholds, hysteresis, k of n):
+/* The alarm state's options that [diagnosis] gives (design false-alarm rate, unit of
+ * evidence, evidence thresholds, hysteresis; one statistic per component, GW_DGROUP_COUNT):
  * the daemon's and `gearwatch diagnose`'s state rise and fall alike. */
 void gw_diagnosis_alarm_opts(const struct gw_diagnosis_cfg *o, struct gw_alarmstate_opts *out);
 
