@@ -191,12 +191,6 @@ static int run(const struct diagnose_args *a)
 	}
 	if (ref.note[0])
 		fprintf(stderr, "gearwatch diagnose: %s\n", ref.note);
-	if (!ref.base && !ref.sig) {
-		fprintf(stderr, "gearwatch diagnose: no learned baseline ([baseline] path, "
-			"--baseline) and no signatures ([signatures] path, signatures.json beside "
-			"%s, --signatures): nothing to compare with\n", cfg.path);
-		goto cleanup;
-	}
 	/* offline, a recording's samples are taken to clip where a live source of the
 	 * configuration would (float recordings of a replay configuration never do) */
 	if (gw_diag_new(&cfg.diagnosis, gw_config_full_scale_v(&cfg, false), ref.base, ref.sig,

@@ -1,5 +1,8 @@
 # gearwatch diagnose finds the signatures gearwatchd would load: [signatures] path, else
-# signatures.json beside the configuration; -s overrides both.
+# signatures.json beside the configuration; -s overrides both. A [baseline] path that is a
+# plain feature file is no learned baseline, for diagnose as for the daemon (conf/diagref.h).
+# --json carries the evidence over time per component and never a NaN; a configuration
+# with the old persist_k is refused with the key that replaced it.
 . tests/integration/lib/common.sh
 
 mkdir -p "$tmp/conf" "$tmp/other"
@@ -35,4 +38,35 @@ rc=$?
 set -e
 [ "$rc" -eq 1 ] && grep -qF "$tmp/conf/signatures.json" "$tmp/err" ||
 	fail "-s not used: exit $rc, $(cat "$tmp/err")"
-echo "diagnose finds its signatures: OK"
+# a plain feature file as [baseline] path: the model instead, said so, as gearwatchd does
+printf '{"ring_a.rms": 1.5}\n' >"$tmp/conf/features.json"
+conf_set "$tmp/conf/gearwatch.conf" baseline path "$tmp/conf/features.json"
+"$GW" diagnose -c "$tmp/conf/gearwatch.conf" --json "$tmp/spall.wav" >"$tmp/json" 2>"$tmp/err" ||
+	fail "plain feature file as baseline: $(cat "$tmp/err")"
+grep -qF "features.json" "$tmp/err" && grep -qF "the diagnosis compares with the model instead" \
+	"$tmp/err" || fail "plain feature file: no note: $(cat "$tmp/err")"
+$PY - "$tmp/json" <<'PYEOF' || fail "diagnose --json"
+import json, sys
+def nan(c):
+    raise ValueError("not JSON: " + c)
+rows = [json.loads(l, parse_constant=nan) for l in open(sys.argv[1])]
+assert len(rows) == 2, len(rows)
+ev = [r["evidence"] for r in rows]
+for e in ev:
+    assert e["threshold"] > 0 and e["false_alarms_per_h"] == 0.0001 and e["unit_s"] == 16, e
+# one 48-revolution block of the spall is evidence enough (2 of 3 blocks needed two): its
+# planet statistic crosses the threshold at once, the others stay at 0
+for r, e in zip(rows, ev):
+    assert r["state"] == "danger" and e["planet"]["level"] == "danger", r
+    assert e["planet"]["alert"] >= e["threshold"] and e["planet"]["danger"] >= e["threshold"], e
+    assert e["sun"]["level"] == "ok" and e["ring"]["level"] == "ok", e
+PYEOF
+# the old k-of-n keys name their replacement, file and line
+printf '[diagnosis]\nalert_z = 6\npersist_k = 2\n' >"$tmp/old.conf"
+set +e
+"$GW" diagnose -c "$tmp/old.conf" "$tmp/spall.wav" >/dev/null 2>"$tmp/err"
+rc=$?
+set -e
+[ "$rc" -eq 1 ] && grep -qF "$tmp/old.conf:3: 'persist_k' in [diagnosis] is no longer a key" \
+	"$tmp/err" && grep -qF "false_alarms_per_h" "$tmp/err" || fail "persist_k: exit $rc, $(cat "$tmp/err")"
+echo "diagnose finds its signatures and baseline as gearwatchd, evidence in --json: OK"

@@ -1,12 +1,12 @@
-# kill -9 then restart: a real-time replay of a planet spall (diagnosis danger at ~2 s of
-# stream, with etc/signatures.json), acknowledged through `gearwatch ctl ack`, killed with
+# kill -9 then restart: a real-time replay of a planet spall (diagnosis danger at ~4 s of
+# stream, with etc/signatures.json: the evidence of four 1 s blocks), acknowledged through `gearwatch ctl ack`, killed with
 # SIGKILL five times at different moments (right after the ack was confirmed, during the
 # start, before, at and after the alarm) and restarted each time; then a torn last line (a
 # crash mid-write) is left in the log before a last start that ends with SIGTERM.
 # Afterwards every line of the event log is complete JSON, every alarm change a subscriber
 # received and the confirmed ack are in it, the torn line was cut (reported), and a
 # restart does not re-raise the acknowledged alarm: it comes up acknowledged. Last, a healthy
-# run (the gear repaired while stopped) lets the restored ack lapse after persist_n ok blocks,
+# run (the gear repaired while stopped) lets the restored ack lapse after 3 ok blocks,
 # and the run after it restores nothing.
 . tests/integration/lib/common.sh
 
@@ -37,9 +37,9 @@ ack_when_up() { # poll `ctl ack` until the alarm is up and the ack confirmed
 start 1
 ack_when_up 1
 kill9
-# 2-5: killed during the start, and before, around and after the alarm (~2 s of stream)
+# 2-5: killed during the start, and before, around and after the alarm (~4 s of stream)
 n=2
-for delay in 0.05 0.8 2.1 3; do
+for delay in 0.05 2.1 4.3 5.5; do
 	start $n
 	sleep "$delay"
 	kill9

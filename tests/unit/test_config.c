@@ -90,6 +90,11 @@ static void test_unknown(void **state)
 	expect_error("[sensor]\nchannel = 1\n", "t.conf:1: ", "unknown section [sensor]");
 	expect_error("[tacho.x]\nchannel = 1\n", "t.conf:1: ", "unknown section [tacho.x]");
 	expect_error("[sensor.a b]\nchannel = 1\n", "t.conf:1: ", "sensor name");
+	/* the k-of-n keys of an older gearwatch: what replaced them, not the list */
+	expect_error("[diagnosis]\nalert_z = 6\npersist_k = 2\n", "t.conf:3: ",
+		     "'persist_k' in [diagnosis] is no longer a key");
+	expect_error("[diagnosis]\npersist_n = 3\n", "t.conf:2: ",
+		     "set false_alarms_per_h (and evidence_unit_s) instead");
 }
 
 static void test_duplicates(void **state)

@@ -229,7 +229,11 @@ static void test_both(void **state)
 	assert_non_null(s);
 	assert_true(p->severity > 0.2 / 1.15 && p->severity < 0.2 * 1.15);
 	assert_true(s->severity > 0.6 / 1.15 && s->severity < 0.6 * 1.15);
-	/* 0.6 >= danger_severity 0.5: the score is lifted to danger */
+	/* 0.6 >= danger_severity 0.5: the sun is severe (danger once the alarm state has it at
+	 * alert), the planet at 0.2 is not; the score is lifted to danger */
+	assert_true(f->r.severe[GW_DGROUP_SUN]);
+	assert_false(f->r.severe[GW_DGROUP_PLANET]);
+	assert_false(f->r.severe[GW_DGROUP_RING]);
 	assert_true(f->r.score >= f->cfg.diagnosis.danger_z);
 }
 
@@ -261,6 +265,9 @@ static void test_gating(void **state)
 	assert_non_null(strstr(f->r.reason, "min_rpm"));
 	assert_int_equal(f->r.n_faults, 0);
 	assert_true(isnan(f->r.score));
+	/* not diagnosed: NAN per component, which the alarm state leaves alone */
+	for (int g = 0; g < GW_DGROUP_COUNT; g++)
+		assert_true(isnan(f->r.z[g]) && !f->r.severe[g]);
 
 	make_vec(&f->v, 890, FLOOR_DB, 1, 1, 0);
 	f->v.rpm_per_s = 500;
