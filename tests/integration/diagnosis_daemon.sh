@@ -43,8 +43,11 @@ $PY - "$tmp" <<'PYEOF'
 import json, os, sys
 tmp = sys.argv[1]
 
+def strict(line):  # NaN and Infinity are not JSON
+    return json.loads(line, parse_constant=lambda c: (_ for _ in ()).throw(ValueError(c)))
+
 def alarms(name):
-    return [e for e in map(json.loads, open(f"{tmp}/{name}.events")) if e.get("event") == "alarm"]
+    return [e for e in map(strict, open(f"{tmp}/{name}.events")) if e.get("event") == "alarm"]
 
 sp = [a for a in alarms("spall") if a["diagnosis_state"] in ("alert", "danger")]
 assert sp, "no diagnosis alarm on the spall recording"
@@ -65,8 +68,17 @@ cap = os.path.basename(a["capture"])
 files = open(f"{tmp}/spall.files").read().split()
 assert cap in files and cap[:-4] + ".json" in files, (cap, files)
 
+# the evidence over time: per component its statistics and the threshold they are held to;
+# the planet's crossed it, the others did not
+ev = a["evidence"]
+assert ev["threshold"] > 0 and ev["false_alarms_per_h"] > 0 and ev["unit_s"] > 0, ev
+assert set(ev) == {"threshold", "false_alarms_per_h", "unit_s", "sun", "planet", "ring"}, ev
+assert ev["planet"]["alert"] >= ev["threshold"] and ev["planet"]["level"] == a["diagnosis_state"], ev
+assert ev["sun"]["level"] == "ok" and ev["ring"]["level"] == "ok", ev
+
 for a in alarms("healthy"):
     assert a["diagnosis_state"] == "ok" and a["faults"] == [], a
+    assert all(a["evidence"][c]["level"] == "ok" for c in ("sun", "planet", "ring")), a
 print("diagnosis alarms ok")
 PYEOF
 [ $? -eq 0 ] || fail "alarm content"
@@ -92,6 +104,7 @@ until "$GW" ctl -c "$tmp/live.conf" ack >"$tmp/ack" 2>&1; do
 done
 "$GW" ctl -c "$tmp/live.conf" status >"$tmp/st2"
 grep -q '"acknowledged":true' "$tmp/st2" || fail "status after ack: $(cat "$tmp/st2")"
+grep -q '"evidence":{"threshold":' "$tmp/st2" || fail "status without the evidence: $(cat "$tmp/st2")"
 # live baseline learning: 2 s of stream, then the next block end writes and uses it
 "$GW" ctl -c "$tmp/live.conf" learn-baseline x >/dev/null 2>&1 && fail "learn-baseline x accepted"
 "$GW" ctl -c "$tmp/live.conf" learn-baseline 2 >"$tmp/learn" || fail "learn-baseline: $(cat "$tmp/learn")"
