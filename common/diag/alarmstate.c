@@ -126,8 +126,8 @@ bool gw_alarmstate_update(struct gw_alarmstate *s, const struct gw_alarmstate_bl
 	s->have_end = true;
 	l = span / s->o.unit_s;
 	f = fresh / span;
-	wk = f * l;
-	wz = l >= 1 ? f * sqrt(l) : wk;
+	wz = f * sqrt(l);
+	wk = l >= 1 ? f * l : wz;
 	s->state = GW_LEVEL_OK;
 	for (int c = 0; c < s->o.n; c++) {
 		const double z = b->z[c];

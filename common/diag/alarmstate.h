@@ -9,7 +9,11 @@
  * l = span_s / unit_s units of data and f = new_s / span_s of them new:
  *
  *     w_z = f sqrt(l) and w_k = f l   when l >= 1 (a long block is l units of data)
- *     w_z = w_k = f l                 when l < 1  (a short block counts its share)
+ *     w_z = w_k = f sqrt(l)           when l < 1
+ *
+ * (a short block's z is standardised on its own length: 1/l of them of a steady fault, z
+ * about sqrt(l) times a unit block's, add what one unit block adds less (1/sqrt(l) - 1) k,
+ * and healthy ones pull harder than a unit block: never more false alarms than designed)
  *
  *     S_c = min(cap, max(0, S_c + w_z z_c - w_k k))                       alert statistic
  *     D_c = min(cap, max(0, D_c + w_z (z_c - (danger_z - alert_z)) - w_k k))   danger statistic

@@ -1,5 +1,5 @@
-# kill -9 then restart: a real-time replay of a planet spall (diagnosis danger at ~4 s of
-# stream, with etc/signatures.json: the evidence of four 1 s blocks), acknowledged through `gearwatch ctl ack`, killed with
+# kill -9 then restart: a real-time replay of a planet spall (diagnosis danger at ~1 s of
+# stream, with etc/signatures.json: the first 1 s block's evidence), acknowledged through `gearwatch ctl ack`, killed with
 # SIGKILL five times at different moments (right after the ack was confirmed, during the
 # start, before, at and after the alarm) and restarted each time; then a torn last line (a
 # crash mid-write) is left in the log before a last start that ends with SIGTERM.
@@ -37,9 +37,9 @@ ack_when_up() { # poll `ctl ack` until the alarm is up and the ack confirmed
 start 1
 ack_when_up 1
 kill9
-# 2-5: killed during the start, and before, around and after the alarm (~4 s of stream)
+# 2-5: killed during the start, and before, around and after the alarm (~1 s of stream)
 n=2
-for delay in 0.05 2.1 4.3 5.5; do
+for delay in 0.05 0.8 2.1 3; do
 	start $n
 	sleep "$delay"
 	kill9

@@ -98,8 +98,8 @@ static void test_hand_sequence(void **state)
 	gw_alarmstate_free(s);
 }
 
-/* The weights: an overlapping block brings its hop, a long one sqrt(l) in z, a short one
- * its share; a new stream (time going back) counts whole. */
+/* The weights: an overlapping block brings its hop, a long one sqrt(l) in z and l in k, a
+ * short one sqrt(l) in both; a new stream (time going back) counts whole. */
 static void test_weights(void **state)
 {
 	struct gw_alarmstate *s = make(&shipped);
@@ -120,12 +120,15 @@ static void test_weights(void **state)
 	assert_float_equal(gw_alarmstate_alert_stat(s, 0), 4, 1e-12);
 	block(s, 64, 128, 5);
 	assert_float_equal(gw_alarmstate_alert_stat(s, 0), 2, 1e-12);
-	/* a 4 s block is a quarter: (z - k) / 4 */
+	/* a 4 s block is a quarter unit: sqrt(1/4) (z - k) */
 	block(s, 128, 132, 11);
-	assert_float_equal(gw_alarmstate_alert_stat(s, 0), 4, 1e-12);
+	assert_float_equal(gw_alarmstate_alert_stat(s, 0), 6, 1e-12);
+	/* overlapping by half: f sqrt(l) (z - k) = 1/2 * 1/2 * 4 */
+	block(s, 130, 134, 7);
+	assert_float_equal(gw_alarmstate_alert_stat(s, 0), 7, 1e-12);
 	/* the stream starts again at 0 (a reload, a new file): all of the block is new */
 	block(s, 0, 16, 3.5);
-	assert_float_equal(gw_alarmstate_alert_stat(s, 0), 4.5, 1e-12);
+	assert_float_equal(gw_alarmstate_alert_stat(s, 0), 7.5, 1e-12);
 	gw_alarmstate_free(s);
 }
 
@@ -157,7 +160,7 @@ static void test_nan_ignored(void **state)
 static void test_danger(void **state)
 {
 	struct gw_alarmstate *s = make(&shipped);
-	const double z[3] = { 0, 7.5, 0 };
+	const double z[3] = { 0, 6, 0 };
 	const bool severe[3] = { false, true, false };
 
 	(void)state;
@@ -176,7 +179,7 @@ static void test_danger(void **state)
 	/* severe (the fitted severity reached danger_severity): danger once alert */
 	s = make(&shipped);
 	gw_alarmstate_update(s, &(struct gw_alarmstate_block){ 0, 4, z, severe });
-	assert_int_equal(gw_alarmstate_state(s), GW_LEVEL_OK); /* (7.5 - 3) / 4 < h */
+	assert_int_equal(gw_alarmstate_state(s), GW_LEVEL_OK); /* (6 - 3) / 2 < h */
 	gw_alarmstate_update(s, &(struct gw_alarmstate_block){ 4, 8, z, severe });
 	assert_int_equal(gw_alarmstate_state(s), GW_LEVEL_DANGER);
 	assert_int_equal(gw_alarmstate_level(s, 1), GW_LEVEL_DANGER);
@@ -275,15 +278,15 @@ static double normal(void)
 	return sqrt(-2 * log(uniform())) * cos(2 * M_PI * uniform());
 }
 
-/* Raises from ok per hour of healthy blocks of 16 s; hop_half: a block every 8 s, each the
- * sum of two independent halves (z = (a + b) / sqrt 2), as overlapping blocks are. */
-static double measured_rate(double design_per_h, double hours, bool hop_half)
+/* Raises from ok per hour of healthy blocks of len_s; hop_half: a block every len_s / 2,
+ * each the sum of two independent halves (z = (a + b) / sqrt 2), as overlapping blocks are. */
+static double measured_rate(double design_per_h, double hours, double len_s, bool hop_half)
 {
 	struct gw_alarmstate_opts o = shipped;
 
 	o.false_alarms_per_h = design_per_h;
 	struct gw_alarmstate *s = make(&o);
-	const double hop = hop_half ? 8 : 16;
+	const double hop = hop_half ? len_s / 2 : len_s;
 	const long n = (long)(hours * 3600 / hop);
 	double half[3] = { normal(), normal(), normal() }, z[3];
 	long raises = 0;
@@ -302,7 +305,7 @@ static double measured_rate(double design_per_h, double hours, bool hop_half)
 		const enum gw_level was = gw_alarmstate_state(s);
 
 		gw_alarmstate_update(s, &(struct gw_alarmstate_block){ hop * (double)i,
-			hop * (double)i + 16, z, NULL });
+			hop * (double)i + len_s, z, NULL });
 		raises += was == GW_LEVEL_OK && gw_alarmstate_state(s) > GW_LEVEL_OK;
 	}
 	gw_alarmstate_free(s);
@@ -311,22 +314,27 @@ static double measured_rate(double design_per_h, double hours, bool hop_half)
 
 /* The design rate, measured: 60-200 expected false alarms each, within a factor of 1.5.
  * (Siegmund's approximation holds for thresholds of about 1 and more: with 16 s units,
- * design rates of 0.01 per hour and below.) Overlapping blocks, weighted by their hop, never
- * exceed the design: they stay below it (a large excursion must last over two blocks that
- * share data, which is rarer than over one unit block), within a factor of 30. */
+ * design rates of 0.01 per hour and below.) Overlapping blocks, weighted by their hop, and
+ * blocks shorter than the unit never exceed the design: they stay below it (a large
+ * excursion must last over two blocks that share data, which is rarer than over one unit
+ * block; a short block's z must clear k + h / sqrt(l)), here within a factor of 30. */
 static void test_false_alarm_rate(void **state)
 {
-	const struct { double design, hours; bool overlap; } run[] = {
-		{ 0.01, 20000, false }, { 0.01, 20000, true }, { 0.001, 60000, false },
+	const struct { double design, hours, len_s; bool overlap; } run[] = {
+		{ 0.01, 20000, 16, false }, { 0.01, 20000, 16, true }, { 0.001, 60000, 16, false },
+		{ 1, 500, 4, false },
 	};
 
 	(void)state;
 	for (size_t i = 0; i < sizeof run / sizeof run[0]; i++) {
-		const double r = measured_rate(run[i].design, run[i].hours, run[i].overlap);
+		const double r = measured_rate(run[i].design, run[i].hours, run[i].len_s,
+					       run[i].overlap);
+		const bool below = run[i].overlap || run[i].len_s < 16;
 
-		print_message("design %g/h%s: measured %.4g/h over %g h\n", run[i].design,
-			      run[i].overlap ? " (blocks overlapping by half)" : "", r, run[i].hours);
-		if (!(r > run[i].design / (run[i].overlap ? 30 : 1.5) && r < run[i].design * 1.5))
+		print_message("design %g/h, %g s blocks%s: measured %.4g/h over %g h\n",
+			      run[i].design, run[i].len_s, run[i].overlap ? " overlapping by half" : "",
+			      r, run[i].hours);
+		if (!(r > run[i].design / (below ? 30 : 1.5) && r < run[i].design * 1.5))
 			fail_msg("design %g false alarms per hour, measured %g", run[i].design, r);
 	}
 }
