@@ -2,9 +2,10 @@
  * diagnosis (diagnosis.h) -> alarm state (alarmstate.h), plus event capture (capture.h),
  * live baseline learning and the control socket (control.h).
  *
- * References: [baseline] path when it is a learned baseline (gearwatch baseline learn; a
- * plain feature file is left to the threshold alarms), [signatures] path (default:
- * signatures.json beside the configuration file, when it exists). With neither, the stage
+ * References (conf/diagref.h, as `gearwatch diagnose` finds them): [baseline] path when it
+ * is a learned baseline (gearwatch baseline learn; a plain feature file is left to the
+ * threshold alarms), [signatures] path (default: signatures.json beside the configuration
+ * file, when it exists). With neither, the stage
  * is off and says so in its status; with signatures only, it compares with the model's
  * healthy signature.
  * Alarm messages (gw_monitor_annotate) gain, besides the threshold rules' fields:
@@ -12,7 +13,9 @@
  *   "acknowledged", "faults": [{component, planet (when known), kind, severity, confidence,
  *   z, evidence: [{feature, order, db_over_baseline}]}], "rpm", "stream_time_s",
  *   "diagnosis": {status, reason, reference, z: {sun, planet, ring}, score, lines,
- *   sensor_faults: [{sensor, kind}]}, "capture": the WAV of the event (or null),
+ *   sensor_faults: [{sensor, kind}]}, "evidence": the alarm state's statistics per
+ *   component and their threshold (alarmstate.h gw_alarmstate_json; absent while the
+ *   diagnosis is off), "capture": the WAV of the event (or null),
  *   "capture_error" when one failed, "ack_restored" (the level acknowledged before a restart,
  *   see gw_monitor_restore_ack) while it holds, and the publisher adds "seq" and
  *   "wall_time". */
