@@ -43,6 +43,13 @@ until grep -q "is writable again" "$tmp/err"; do
 	sleep 0.1
 done
 sleep 0.6 # a status message after the recovery
+# at least 3 blocks published (the alarm, and so the ack, comes with the first 1 s block)
+i=0
+until [ "$(grep -c 'features\.testrig' "$tmp/msgs.jsonl" 2>/dev/null)" -ge 3 ]; do
+	i=$((i + 1))
+	[ $i -gt 100 ] && fail "fewer than 3 features messages after 10 s"
+	sleep 0.1
+done
 gw_daemon_stop TERM || fail "gearwatchd exit $?: $(cat "$tmp/err")"
 gw_collect_wait || fail "subscriber failed"
 cat "$tmp/err"
