@@ -353,6 +353,19 @@ static json_t *evidence_json(const struct gw_monitor *d)
 	return gw_alarmstate_json(d->as, names);
 }
 
+json_t *gw_monitor_status_json(const struct gw_monitor *d)
+{
+	json_t *o;
+
+	if (!d || !d->diag)
+		return json_pack("{s:s, s:s}", "state", "off", "reason", d ? d->off_reason : "");
+	o = json_pack("{s:s, s:b, s:o}", "state", gw_level_name(d->state), "acknowledged",
+		      gw_alarmstate_acked(d->as), "evidence", evidence_json(d));
+	/* the design rate at the top too, where a reader of the status looks for it */
+	json_object_set_new(o, "false_alarms_per_h", json_real(d->cfg->diagnosis.false_alarms_per_h));
+	return o;
+}
+
 void gw_monitor_annotate(struct gw_monitor *d, json_t *m, enum gw_level rules,
 			 enum gw_level rules_prev)
 {

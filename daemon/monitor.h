@@ -60,6 +60,11 @@ bool gw_monitor_frames(struct gw_monitor *d, const struct gw_block *b);
 void gw_monitor_annotate(struct gw_monitor *d, json_t *alarm_msg, enum gw_level rules,
 			 enum gw_level rules_prev);
 
+/* The status message's "diagnosis": {state, acknowledged, evidence} (evidence as in the
+ * alarm messages, with the design rate the thresholds were derived from), or {state: "off",
+ * reason} when the diagnosis is off. New reference. */
+json_t *gw_monitor_status_json(const struct gw_monitor *d);
+
 /* The control socket's descriptor (-1 when none) and its service. */
 int gw_monitor_control_fd(const struct gw_monitor *d);
 void gw_monitor_control_readable(struct gw_monitor *d);

@@ -725,6 +725,8 @@ static json_t *status_json(struct svc *v, const char *state, bool final)
 			    json_integer((json_int_t)(v->zap ? gw_zap_refused(v->zap) : 0)));
 	if (ctl)
 		json_object_set_new(st_msg, "control", ctl);
+	/* the diagnosis' alarm state with its evidence over time (monitor.h) */
+	json_object_set_new(st_msg, "diagnosis", gw_monitor_status_json(v->p.diag));
 	json_object_set_new(st_msg, "history", gw_dhistory_status_json(v->p.hist));
 	return st_msg;
 }

@@ -76,6 +76,13 @@ assert set(ev) == {"threshold", "false_alarms_per_h", "unit_s", "sun", "planet",
 assert ev["planet"]["alert"] >= ev["threshold"] and ev["planet"]["level"] == a["diagnosis_state"], ev
 assert ev["sun"]["level"] == "ok" and ev["ring"]["level"] == "ok", ev
 
+# the final status (the stop record) states the design rate and the evidence
+for name, state in (("spall", a["diagnosis_state"]), ("healthy", "ok")):
+    stop = [e for e in map(strict, open(f"{tmp}/{name}.events")) if e.get("event") == "stop"][-1]
+    sd = stop["status"]["diagnosis"]
+    assert sd["state"] == state and sd["false_alarms_per_h"] == 0.0001, sd
+    assert sd["evidence"]["threshold"] == ev["threshold"], sd
+
 for a in alarms("healthy"):
     assert a["diagnosis_state"] == "ok" and a["faults"] == [], a
     assert all(a["evidence"][c]["level"] == "ok" for c in ("sun", "planet", "ring")), a
