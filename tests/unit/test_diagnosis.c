@@ -350,8 +350,10 @@ static void test_not_learned(void **state)
 		assert_true(isnan(f->r.score));
 		for (int g = 0; g < GW_DGROUP_COUNT; g++)
 			assert_true(isnan(f->r.z[g]));
-		gw_alarmstate_update(as, f->r.score);
+		assert_false(gw_alarmstate_update(as, &(struct gw_alarmstate_block){ 16.0 * i,
+			16.0 * (i + 1), f->r.z, f->r.severe }));
 		assert_int_equal(gw_alarmstate_state(as), GW_LEVEL_OK);
+		assert_true(gw_alarmstate_quiet(as));
 	}
 	o = gw_diag_status_json(&f->r);
 	assert_string_equal(json_string_value(json_object_get(o, "status")), "not_learned");
