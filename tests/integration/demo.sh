@@ -7,7 +7,7 @@
 out=$tmp/out
 GW_DEMO_DIR="$tmp/demo" GW_BUILD="$build" timeout 300 sh tools/demo >"$out" 2>&1 ||
 	fail "tools/demo: $(cat "$out")"
-grep -q "^alarm\.rig1 #1 t=49\.38s danger (changed) .*{planet spall severity" "$out" ||
+grep -q "^alarm\.rig1 #1 t=49\.38s danger (changed) .*{planet spall sev " "$out" ||
 	fail "no danger alarm naming the planet spall at 49.38 s (its first block): $(cat "$out")"
 grep -q "^features\.rig1 #1 t=32\.83s .* alarm=ok" "$out" ||
 	fail "the healthy stretch is not ok: $(cat "$out")"
