@@ -9,6 +9,7 @@
 
 #include "cli.h"
 #include "commands.h"
+#include "conf/diagref.h"
 #include "diag/alarmstate.h"
 #include "diag/baseline.h"
 #include "diag/dfeat.h"
@@ -21,12 +22,13 @@ static const char usage_text[] =
 	"                          [--signatures FILE] [--json]\n\n"
 	"Run the analysis, the diagnosis and the alarm state machine of gearwatchd over\n"
 	"recordings (with their sidecar JSON when there is one) and print one line per analysis\n"
-	"block: time, speed, status, the evidence (robust z) for sun, planet and ring, the alarm\n"
-	"state and the faults with severity and confidence; the last line sums up the file.\n"
-	"Each file starts from an ok state.\n\n"
+	"block: time, speed, status, the evidence (robust z) for sun, planet and ring, S the\n"
+	"alarm state's evidence over time for each and / its threshold, the alarm state and the\n"
+	"faults with severity and confidence; the last line sums up the file. Each file starts\n"
+	"from an ok state.\n\n"
 	"  -c, --config FILE      configuration ([diagnosis] thresholds)\n"
-	"  -b, --baseline FILE    healthy baseline (default [baseline] path; none: compare with\n"
-	"                         the model's healthy signature)\n"
+	"  -b, --baseline FILE    healthy baseline (default [baseline] path; none, or a plain\n"
+	"                         feature file: compare with the model's healthy signature)\n"
 	"  -s, --signatures FILE  signatures (default [signatures] path, else signatures.json\n"
 	"                         beside the configuration, as gearwatchd)\n"
 	"  -j, --json             one JSON object per block\n"
@@ -45,6 +47,15 @@ struct diag_run {
 	size_t not_learned;          /* blocks at a speed the baseline has not learned */
 };
 
+static json_t *evidence_json(const struct gw_alarmstate *as)
+{
+	const char *names[GW_DGROUP_COUNT];
+
+	for (int g = 0; g < GW_DGROUP_COUNT; g++)
+		names[g] = gw_dgroup_name((enum gw_dgroup)g);
+	return gw_alarmstate_json(as, names);
+}
+
 static void on_result(const struct gw_analysis_result *r, void *user)
 {
 	struct diag_run *u = user;
@@ -54,7 +65,8 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 
 	gw_dvec_from_result(r, &u->rig, u->v);
 	gw_diag_block(u->d, u->v, &u->res);
-	gw_alarmstate_update(u->as, res->score);
+	gw_alarmstate_update(u->as, &(struct gw_alarmstate_block){ .t_start_s = r->t_start_s,
+		.t_end_s = r->t_end_s, .z = res->z, .severe = res->severe });
 	u->not_learned += res->status == GW_DIAG_NOT_LEARNED;
 	const enum gw_level st = gw_alarmstate_state(u->as);
 
@@ -71,6 +83,7 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 		json_object_set_new(o, "block", json_integer((json_int_t)r->block));
 		json_object_set_new(o, "t_end_s", json_real(r->t_end_s));
 		json_object_set_new(o, "state", json_string(gw_level_name(st)));
+		json_object_set_new(o, "evidence", evidence_json(u->as));
 		json_object_set_new(o, "faults", gw_diag_faults_json(res));
 		char *s = json_dumps(o, JSON_COMPACT | JSON_REAL_PRECISION(5));
 
@@ -92,7 +105,11 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 		else
 			printf(" %s %6s", gw_dgroup_name((enum gw_dgroup)order[g]), "-");
 	}
-	printf("  %-6s", gw_level_name(st));
+	/* the evidence over time per component and the threshold it is held to */
+	printf("  S %4.1f %4.1f %4.1f /%4.2f  %-6s", gw_alarmstate_alert_stat(u->as, GW_DGROUP_SUN),
+	       gw_alarmstate_alert_stat(u->as, GW_DGROUP_PLANET),
+	       gw_alarmstate_alert_stat(u->as, GW_DGROUP_RING), gw_alarmstate_threshold(u->as),
+	       gw_level_name(st));
 	for (size_t i = 0; i < res->n_faults; i++) {
 		char text[128];
 
@@ -170,11 +187,8 @@ static int diagnose_file(struct diag_run *u, const struct gw_config *cfg, const 
 
 static int run(const struct diagnose_args *a)
 {
-	const char *bpath = a->baseline, *spath = a->signatures;
-	char sig_path[4200];
 	struct gw_config cfg;
-	struct gw_baseline *base = NULL;
-	struct gw_signatures *sig = NULL;
+	struct gw_diagref ref = { 0 };
 	struct diag_run u = { .json = a->json };
 	char err[GW_ERR_MAX];
 	int status = gw_cli_load_config(a->config, &cfg);
@@ -182,30 +196,24 @@ static int run(const struct diagnose_args *a)
 	if (status)
 		return status;
 	status = GW_EXIT_FAILURE;
-	if (!bpath && cfg.baseline_path[0])
-		bpath = cfg.baseline_path;
-	/* the daemon's choice: [signatures] path, or signatures.json beside the configuration */
-	gw_config_signatures_path(&cfg, sig_path, sizeof sig_path);
-	if (!spath && sig_path[0])
-		spath = sig_path;
 	/* every input before the first recording's analysis, which takes a while */
-	if ((bpath && gw_cli_check_input(bpath)) || (spath && gw_cli_check_input(spath)))
+	if ((a->baseline && gw_cli_check_input(a->baseline)) ||
+	    (a->signatures && gw_cli_check_input(a->signatures)))
 		goto cleanup;
 	for (int i = 0; i < a->n_files; i++)
 		if (gw_cli_check_input(a->files[i]))
 			goto cleanup;
-	if (bpath && gw_baseline_load(bpath, &cfg.gearbox, &base, err) < 0) {
+	/* the daemon's references, found the daemon's way (conf/diagref.h) */
+	if (gw_diagref_load(&cfg, a->baseline, a->signatures, &ref, err) < 0) {
 		fprintf(stderr, "gearwatch diagnose: %s\n", err);
 		goto cleanup;
 	}
-	if (spath && gw_sig_load(spath, &cfg.gearbox, &sig, err) < 0) {
-		fprintf(stderr, "gearwatch diagnose: %s\n", err);
-		goto cleanup;
-	}
+	if (ref.note[0])
+		fprintf(stderr, "gearwatch diagnose: %s\n", ref.note);
 	/* offline, a recording's samples are taken to clip where a live source of the
 	 * configuration would (float recordings of a replay configuration never do) */
-	if (gw_diag_new(&cfg.diagnosis, gw_config_full_scale_v(&cfg, false), base, sig, &u.d,
-			err) < 0) {
+	if (gw_diag_new(&cfg.diagnosis, gw_config_full_scale_v(&cfg, false), ref.base, ref.sig,
+			&u.d, err) < 0) {
 		fprintf(stderr, "gearwatch diagnose: %s\n", err);
 		goto cleanup;
 	}
@@ -222,8 +230,7 @@ cleanup:
 	gw_alarmstate_free(u.as);
 	free(u.v);
 	gw_diag_free(u.d);
-	gw_sig_free(sig);
-	gw_baseline_free(base);
+	gw_diagref_free(&ref);
 	return status;
 }
 
