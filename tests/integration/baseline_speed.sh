@@ -1,6 +1,8 @@
 # The speed-aware baseline end to end: learned from a steady 890 rpm run and a 300 -> 1000 rpm
-# run-up, another healthy run-up (speeds only the first one covered) is diagnosed against its
-# own bins and raises no alarm, and a planet spall at 600 rpm steady is found there; a steady
+# run-up, a planet spall at 600 rpm steady (a speed only the run-up covered) is found against
+# the run-up's bins, and another healthy run-up diagnosed against bins learned from the first
+# run-up alone raises no alarm at any speed (a bin mixing steady 890 rpm blocks with the
+# sweep's is not a fair reference for a sweep: docs/theory.md §6); a steady
 # run at 450 rpm, where the run-up gave too few
 # blocks, is "not learned at this speed" in gearwatch diagnose, in gearwatchd's features and
 # alarm messages, and never an alarm. Then `gearwatch ctl learn-baseline` on a live replay
@@ -44,7 +46,9 @@ grep -q "runup.wav: [0-9]* blocks, [0-9]* learned, 0 skipped" "$tmp/learn.err" |
 head -n 1 "$tmp/show" | grep -q "version 3, [0-9]* blocks learned, 0 skipped" ||
 	fail "show: $(head -n 1 "$tmp/show")"
 
-"$GW" diagnose -c "$tmp/b.conf" -b "$tmp/base.json" --json "$tmp/runup2.wav" >"$tmp/drun" ||
+"$GW" baseline learn -c "$tmp/b.conf" "$tmp/runup.wav" -o "$tmp/sweep.json" 2>/dev/null ||
+	fail "baseline learn from the run-up alone"
+"$GW" diagnose -c "$tmp/b.conf" -b "$tmp/sweep.json" --json "$tmp/runup2.wav" >"$tmp/drun" ||
 	fail "diagnose run-up"
 "$GW" diagnose -c "$tmp/b.conf" -b "$tmp/base.json" --json "$tmp/st450.wav" >"$tmp/d450" ||
 	fail "diagnose 450"
@@ -60,8 +64,8 @@ drun = [json.loads(l) for l in open(f"{tmp}/drun")]
 d450 = [json.loads(l) for l in open(f"{tmp}/d450")]
 assert len(drun) >= 20 and len(d450) >= 4, (len(drun), len(d450))
 assert sum(b["status"] == "diagnosed" for b in drun) >= 20, drun
-# no alarm; a single block may list a fault (the model's lines change steeply with speed, a
-# bin mixes the steady 890 rpm blocks with the sweep's), the evidence over time absorbs it
+# no alarm; a single block may list a fault (the model's lines change steeply with speed),
+# the evidence over time absorbs it
 for b in drun:
     assert b["status"] in ("diagnosed", "not_learned"), b
     assert b["state"] == "ok", b
