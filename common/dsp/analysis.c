@@ -104,7 +104,9 @@ void gw_analysis_opts_default(struct gw_analysis_opts *o, const struct gw_analys
 	if (c) {
 		o->ref = c->reference;
 		o->block_carrier_revs = c->block_carrier_revs;
-		o->block_hop_carrier_revs = c->block_hop_carrier_revs;
+		/* 0 in the configuration: a hop of at most GW_ANALYSIS_AUTO_HOP carrier revolutions */
+		o->block_hop_carrier_revs = c->block_hop_carrier_revs > 0 ? c->block_hop_carrier_revs
+									  : -1;
 		o->max_order = c->max_order;
 		o->samples_per_rev = c->samples_per_rev;
 		o->n_mesh_harmonics = c->mesh_harmonics;
@@ -243,6 +245,15 @@ int gw_analysis_new(const struct gw_rig *rig, double rate_hz,
 	a->n_seg = opts->block_hop_carrier_revs > 0
 			   ? (size_t)lround(opts->block_carrier_revs / opts->block_hop_carrier_revs)
 			   : 1;
+	if (opts->block_hop_carrier_revs < 0) {
+		/* auto: the fewest hops of at most GW_ANALYSIS_AUTO_HOP carrier revolutions that
+		 * cut the block into equal whole numbers of angle samples */
+		size_t k = (size_t)ceil(opts->block_carrier_revs / GW_ANALYSIS_AUTO_HOP - 1e-9);
+
+		while (k > 1 && k <= MAX_SEGMENTS && a->block_len % k)
+			k++;
+		a->n_seg = k >= 1 && k <= MAX_SEGMENTS ? k : 1;
+	}
 	if (a->n_seg < 1 || a->n_seg > MAX_SEGMENTS || a->block_len % a->n_seg) {
 		r = -EINVAL;
 		goto fail;

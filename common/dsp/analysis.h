@@ -3,7 +3,7 @@
  * Frames of interleaved volts go in (gw_analysis_push); the tacho channel (or external pulse
  * times / encoder angles) gives the shaft angle; every accelerometer is order-tracked to
  * samples_per_rev samples per revolution of the reference shaft; every block_carrier_revs
- * carrier revolutions (every block_hop_carrier_revs when set: overlapping blocks, each the
+ * carrier revolutions (every block_hop_carrier_revs when set or auto: overlapping blocks, each the
  * last block_carrier_revs) one gw_analysis_result comes out through opts.on_result, synchronously,
  * from inside gw_analysis_push (the result and everything it points to are valid only during
  * the callback). Accelerometer volts become m/s^2 with the config's sensitivity_mv_per_g
@@ -49,11 +49,16 @@ struct gw_analysis_map_row {
 
 enum gw_tacho_source { GW_TACHO_ANALOG, GW_TACHO_EXTERNAL };
 
+/* The automatic hop's longest: 16 carrier revolutions (5.5 s at 890 rpm input), so that the
+ * shipped 48-revolution blocks come every third of a block: 9 decisions in a steady minute
+ * at 890 rpm instead of 3, each at the full block's order resolution. */
+#define GW_ANALYSIS_AUTO_HOP 16.0
+
 /* [analysis] of the configuration (conf/config.h embeds it); 0 means "derive". */
 struct gw_analysis_cfg {
 	enum gw_shaft reference;      /* order-domain reference shaft */
 	double block_carrier_revs;    /* carrier revolutions per analysis block */
-	double block_hop_carrier_revs; /* a block every so many (0: block_carrier_revs) */
+	double block_hop_carrier_revs; /* a block every so many (0: auto, GW_ANALYSIS_AUTO_HOP) */
 	double max_order;             /* highest analysed order of the reference (0: auto) */
 	int samples_per_rev;          /* power of two (0: auto) */
 	int mesh_harmonics;
@@ -67,7 +72,9 @@ struct gw_analysis_opts {
 	double block_carrier_revs;  /* carrier revolutions per analysis block; default 48 */
 	double block_hop_carrier_revs; /* a block every so many carrier revolutions, each the
 				     * last block_carrier_revs (a whole fraction of it, 1/1 to
-				     * 1/16); 0: blocks end to end */
+				     * 1/16); 0: blocks end to end; < 0: auto, the fewest equal
+				     * hops of at most GW_ANALYSIS_AUTO_HOP carrier revolutions
+				     * (what [analysis] block_hop_carrier_revs = 0 gives) */
 	double max_order;           /* highest analysed order of ref; 0: 200 carrier orders
 				     * (3 mesh harmonics and sidebands) in ref orders */
 	int samples_per_rev;        /* of ref, power of two; 0: smallest >= 2.5 max_order */
