@@ -16,7 +16,7 @@
 
 static const char usage_text[] =
 	"usage: gearwatch analyze FILE [--config FILE] [--ref carrier|input] [--json]\n"
-	"                         [--orders OUT.csv] [--map OUT.csv]\n\n"
+	"                         [--orders OUT.csv] [--map OUT.csv] [--speed tacho|vibration]\n\n"
 	"Order-track a recording (any file libsndfile reads; float samples in volts, integer\n"
 	"formats read as +/-1.0 at full scale times [source] full_scale_v) and print its speed range, strongest order lines, features\n"
 	"and TSA metrics. The channel map comes from the sidecar JSON beside FILE (FILE with\n"
@@ -30,6 +30,10 @@ static const char usage_text[] =
 	"                      'order,amplitude' (reference orders, m/s^2 peak)\n"
 	"  -m, --map FILE      order map of the first accelerometer as CSV 'rpm,order,amplitude'\n"
 	"                      (frames of 4 carrier revolutions, input rpm, m/s^2 peak)\n"
+	"  -s, --speed SOURCE  tacho (default: the tacho, the vibration when it is dead) or\n"
+	"                      vibration: the tacho only seeds the vibration tracker, the order\n"
+	"                      tracking follows the mesh lines of the first accelerometer\n"
+	"                      (to measure the tacholess fallback against the tacho)\n"
 	"  -h, --help          this text\n";
 
 #define READ_FRAMES 8192
@@ -185,9 +189,10 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 	for (size_t i = 0; i < r->n_accel; i++)
 		json_array_append_new(u->last_accel, accel_json(&r->accel[i]));
 	json_array_append_new(u->block_list,
-			      json_pack("{s:I,s:f,s:f,s:f,s:f,s:f}", "block", (json_int_t)r->block,
+			      json_pack("{s:I,s:f,s:f,s:f,s:f,s:f,s:s}", "block", (json_int_t)r->block,
 					"t_start_s", r->t_start_s, "t_end_s", r->t_end_s, "rpm_mean",
-					r->rpm_mean, "rpm_min", r->rpm_min, "rpm_max", r->rpm_max));
+					r->rpm_mean, "rpm_min", r->rpm_min, "rpm_max", r->rpm_max,
+					"speed_source", gw_speed_source_name(r->speed_source)));
 	u->blocks++;
 }
 
@@ -327,7 +332,7 @@ static int report(struct run *u, const char *file, const struct gw_recording_inf
 
 struct analyze_args {
 	const char *config, *orders_path, *map_path, *ref_arg, *file;
-	bool json;
+	bool json, vibration;
 };
 
 /* An exit status, or -1 to go on. */
@@ -337,12 +342,12 @@ static int parse_args(int argc, char **argv, struct analyze_args *a)
 		{ "config", required_argument, NULL, 'c' }, { "ref", required_argument, NULL, 'r' },
 		{ "json", no_argument, NULL, 'j' },         { "orders", required_argument, NULL, 'o' },
 		{ "map", required_argument, NULL, 'm' },    { "help", no_argument, NULL, 'h' },
-		{ NULL, 0, NULL, 0 },
+		{ "speed", required_argument, NULL, 's' },  { NULL, 0, NULL, 0 },
 	};
 	int opt;
 
 	optind = 1;
-	while ((opt = gw_cli_getopt(argc, argv, "c:r:jo:m:h", options)) != -1) {
+	while ((opt = gw_cli_getopt(argc, argv, "c:r:jo:m:s:h", options)) != -1) {
 		switch (opt) {
 		case 'c':
 			a->config = optarg;
@@ -361,6 +366,12 @@ static int parse_args(int argc, char **argv, struct analyze_args *a)
 			break;
 		case 'm':
 			a->map_path = optarg;
+			break;
+		case 's':
+			if (strcmp(optarg, "tacho") != 0 && strcmp(optarg, "vibration") != 0)
+				return gw_cli_usage_error("--speed expects tacho or vibration, got '%s'",
+							  optarg);
+			a->vibration = strcmp(optarg, "vibration") == 0;
 			break;
 		case 'h':
 			fputs(usage_text, stdout);
@@ -441,6 +452,7 @@ static int run(const struct analyze_args *args)
 	gw_analysis_opts_default(&o, &cfg.analysis);
 	o.on_result = on_result;
 	o.user = &u;
+	o.vibration_only = args->vibration;
 	if (map_path) {
 		if (gw_kin_compute(&cfg.gearbox, 1.0, &k) < 0)
 			goto out;

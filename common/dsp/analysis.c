@@ -65,6 +65,12 @@ struct gw_analysis {
 	int tacho_channel, max_channel;
 	struct accel acc[GW_MAX_SENSORS];
 	struct gw_tacho *tacho;
+	struct gw_tacholess *tl;         /* the vibration's angle (NULL: no fallback) */
+	enum gw_speed_source src;        /* whose angle the order tracking reads */
+	struct gw_analysis_speed sp;
+	uint64_t win_pulses, win_accepted, seen_pulses;
+	double win_t0, last_pulse_s, ok_since_s;
+	bool win_noisy, vib_seeded;
 	struct gw_cot *cot;
 	struct gw_ospec *ospec, *vspec, *mspec;
 	struct gw_tsa *tsa;
@@ -101,6 +107,8 @@ void gw_analysis_opts_default(struct gw_analysis_opts *o, const struct gw_analys
 	o->n_sidebands = 3;
 	o->tacho = GW_TACHO_ANALOG;
 	o->history_s = 4;
+	o->fallback = GW_FALLBACK_VIBRATION;
+	o->stopped_rpm = 60;
 	if (c) {
 		o->ref = c->reference;
 		o->block_carrier_revs = c->block_carrier_revs;
@@ -112,7 +120,21 @@ void gw_analysis_opts_default(struct gw_analysis_opts *o, const struct gw_analys
 		o->n_mesh_harmonics = c->mesh_harmonics;
 		o->n_sidebands = c->sidebands;
 		o->history_s = c->history_s;
+		o->fallback = c->speed_fallback;
+		o->stopped_rpm = c->levels.stopped_rpm;
 	}
+}
+
+const char *const gw_speed_fallback_names[] = { "vibration", "none", NULL };
+
+const char *gw_speed_source_name(enum gw_speed_source s)
+{
+	return s == GW_SPEED_TACHO ? "tacho" : s == GW_SPEED_VIBRATION ? "vibration" : "none";
+}
+
+const char *gw_tacho_state_name(enum gw_tacho_state s)
+{
+	return s == GW_TACHO_OK ? "ok" : s == GW_TACHO_FLAT ? "flat" : "noise";
 }
 
 int gw_analysis_cfg_check(const struct gw_analysis_cfg *c, struct gw_check *ck)
@@ -176,6 +198,7 @@ void gw_analysis_free(struct gw_analysis *a)
 	}
 	free(a->planet_work);
 	gw_tacho_free(a->tacho);
+	gw_tacholess_free(a->tl);
 	gw_cot_free(a->cot);
 	gw_ospec_free(a->ospec);
 	gw_ospec_free(a->vspec);
@@ -297,6 +320,30 @@ int gw_analysis_new(const struct gw_rig *rig, double rate_hz,
 	    (r = gw_ospec_new(VFRAME, &a->vspec)) < 0 || (r = gw_tsa_new(&tso, &a->tsa)) < 0 ||
 	    (a->map_len >= 16 && (r = gw_ospec_new(a->map_len, &a->mspec)) < 0))
 		goto fail;
+	if (a->o.fallback == GW_FALLBACK_VIBRATION || a->o.vibration_only) {
+		/* the lines a ring-mounted sensor hears strongest near the mesh: carrier orders
+		 * that are multiples of the planet count within one count of Zr, and Zr */
+		struct gw_tacholess_opts vo = { .rate_hz = rate_hz,
+						.ratio = shaft_hz(a, opts->ref), /* per input rev */
+						.min_rpm = a->o.stopped_rpm > 0 ? a->o.stopped_rpm : 60 };
+		const int np = gb->n_planets > 0 ? gb->n_planets : 1;
+		const double cpi = fabs(a->kin.carrier_hz);
+
+		for (int k = (gb->zr - np) / np; k * np <= gb->zr + np; k++)
+			if (k > 0 && abs(k * np - gb->zr) <= np && k * np != gb->zr &&
+			    vo.n_orders < GW_TACHOLESS_MAX_ORDERS - 1)
+				vo.orders[vo.n_orders++] = k * np * cpi;
+		vo.orders[vo.n_orders++] = gb->zr * cpi;
+		if (rate_hz >= 1600 && (r = gw_tacholess_new(&vo, &a->tl)) < 0)
+			goto fail;
+	}
+	a->src = GW_SPEED_TACHO;
+	a->sp = (struct gw_analysis_speed){ .source = GW_SPEED_TACHO, .tacho = GW_TACHO_FLAT,
+					    .tacho_ok_s = NAN, .tacho_rpm = NAN,
+					    .vibration_rpm = NAN, .vibration_snr_db = NAN,
+					    .rpm = NAN };
+	a->last_pulse_s = NAN;
+	a->ok_since_s = NAN;
 	r = -ENOMEM;
 	const size_t nb = a->block_len / 2 + 1, vb = VFRAME / 2 + 1, sc = (size_t)a->spr_c;
 
@@ -682,6 +729,7 @@ static void finish_block(struct gw_analysis *a, double t_end)
 	res.rpm_max = k60 * a->rps_max;
 	res.order_step = 1.0 / (double)a->block_revs;
 	gw_tacho_stats(a->tacho, &res.tacho);
+	res.speed_source = a->src;
 	res.gaps = a->gaps;
 	res.dropped_blocks = a->dropped;
 	a->n_feat = 0;
@@ -733,11 +781,102 @@ static bool partial(const struct gw_analysis *a)
 	return a->seg_fill || (a->n_done && a->n_done < a->n_seg);
 }
 
+/* The input rpm between the tacho's last two accepted pulses, NaN. */
+static double tacho_rpm(const struct gw_analysis *a)
+{
+	double t0, t1, r0, r1;
+
+	if (gw_tacho_knot(a->tacho, 0, &t1, &r1) < 0 || gw_tacho_knot(a->tacho, 1, &t0, &r0) < 0 ||
+	    !(t1 > t0))
+		return NAN;
+	return 60 * a->input_per_ref * (r1 - r0) / (t1 - t0);
+}
+
+/* The tacho's health and the source of the angle, at a chunk's end (docs/theory.md §5). */
+static void update_speed(struct gw_analysis *a)
+{
+	const double now = (double)a->pushed / a->rate_hz;
+	struct gw_analysis_speed *sp = &a->sp;
+	struct gw_tacho_stats st;
+
+	gw_tacho_stats(a->tacho, &st);
+	if (st.pulses != a->seen_pulses) {
+		a->seen_pulses = st.pulses;
+		a->last_pulse_s = now;
+	}
+	if (!(now - a->win_t0 < 0.5)) {
+		const uint64_t p = st.pulses - a->win_pulses, acc = st.accepted - a->win_accepted;
+
+		/* chatter: many pulses, most of them rejected */
+		a->win_noisy = p >= 8 && 2 * acc < p;
+		a->win_pulses = st.pulses;
+		a->win_accepted = st.accepted;
+		a->win_t0 = now;
+	}
+	const bool locked = isfinite(gw_tacho_known_until(a->tacho));
+
+	if (locked && !a->win_noisy) {
+		sp->tacho = GW_TACHO_OK;
+		sp->tacho_ok_s = now;
+		sp->tacho_rpm = tacho_rpm(a);
+		if (isnan(a->ok_since_s))
+			a->ok_since_s = now;
+	} else {
+		sp->tacho = !(now - a->last_pulse_s < 1.0) ? GW_TACHO_FLAT : GW_TACHO_NOISE;
+		a->ok_since_s = NAN;
+	}
+	if (a->tl) {
+		/* the tacho's speed seeds the tracker and keeps it honest; measuring the fallback,
+		 * only until it has locked once */
+		if (sp->tacho == GW_TACHO_OK && isfinite(sp->tacho_rpm) &&
+		    !(a->o.vibration_only && a->vib_seeded))
+			gw_tacholess_hint(a->tl, sp->tacho_rpm);
+		sp->vibration_locked = gw_tacholess_locked(a->tl);
+		sp->vibration_rpm = gw_tacholess_rpm(a->tl);
+		sp->vibration_snr_db = gw_tacholess_snr_db(a->tl);
+		if (sp->vibration_locked)
+			a->vib_seeded = true;
+	}
+	sp->stopped = sp->tacho == GW_TACHO_FLAT && !sp->vibration_locked &&
+		      !(sp->tacho_rpm >= 2 * a->o.stopped_rpm);
+	enum gw_speed_source want = a->src;
+	const bool vib = a->tl && sp->vibration_locked;
+
+	if (a->o.vibration_only)
+		want = vib ? GW_SPEED_VIBRATION : GW_SPEED_NONE;
+	else if (a->src == GW_SPEED_VIBRATION)
+		want = (sp->tacho == GW_TACHO_OK && now - a->ok_since_s >= 1) || !vib
+			       ? GW_SPEED_TACHO : GW_SPEED_VIBRATION;
+	else if (vib && a->o.fallback == GW_FALLBACK_VIBRATION && sp->tacho != GW_TACHO_OK &&
+		 !(now - sp->tacho_ok_s < 1))
+		want = GW_SPEED_VIBRATION;
+	if (want != a->src) {
+		if (partial(a))
+			a->dropped++;
+		start_block(a);
+		a->map_fill = 0;
+		gw_cot_restart(a->cot);
+		a->src = want;
+	}
+	/* on the tacho's angle while it is not ok, nothing is tracked: none */
+	sp->source = a->src == GW_SPEED_TACHO && sp->tacho != GW_TACHO_OK ? GW_SPEED_NONE : a->src;
+	sp->rpm = sp->source == GW_SPEED_TACHO ? sp->tacho_rpm
+		  : sp->source == GW_SPEED_VIBRATION ? sp->vibration_rpm : NAN;
+}
+
+void gw_analysis_speed(const struct gw_analysis *a, struct gw_analysis_speed *out)
+{
+	*out = a->sp;
+}
+
 static void drain(struct gw_analysis *a)
 {
 	size_t n;
 
-	while ((n = gw_cot_run(a->cot, a->tacho, a->ybuf, a->sbuf, STAGE)) > 0) {
+	struct gw_tacho *t = a->src == GW_SPEED_TACHO ? a->tacho
+			     : a->src == GW_SPEED_VIBRATION ? gw_tacholess_tacho(a->tl) : NULL;
+
+	while (t && (n = gw_cot_run(a->cot, t, a->ybuf, a->sbuf, STAGE)) > 0) {
 		for (size_t s = 0; s < n; s++) {
 			const struct gw_cot_sample *cs = &a->sbuf[s];
 
@@ -802,13 +941,17 @@ int gw_analysis_push(struct gw_analysis *a, const float *x, size_t frames, size_
 			gw_tacho_push(a->tacho, x + a->tacho_channel, n, n_channels);
 		else
 			gw_tacho_advance(a->tacho, (double)(a->pushed + n - 1) / a->rate_hz);
+		if (a->tl)
+			gw_tacholess_push(a->tl, x + a->map[0], n, n_channels);
 		gw_cot_push(a->cot, x, n, n_channels, a->map);
 		a->pushed += n;
 		x += n * n_channels;
 		frames -= n;
 		/* only at chunk ends, so that the work done does not depend on the push sizes */
-		if (a->pushed % CHUNK == 0)
+		if (a->pushed % CHUNK == 0) {
+			update_speed(a);
 			drain(a);
+		}
 	}
 	return 0;
 }
@@ -832,6 +975,8 @@ void gw_analysis_gap(struct gw_analysis *a)
 {
 	drain(a);
 	gw_tacho_reset(a->tacho);
+	if (a->tl)
+		gw_tacholess_reset(a->tl);
 	gw_cot_reset(a->cot);
 	if (partial(a))
 		a->dropped++;

@@ -21,7 +21,15 @@
  *
  * Block-size invariant: the results do not depend on how the stream is cut into pushes.
  * gw_analysis_push never allocates; it may call on_result any number of times.
- * A data gap (gw_analysis_gap) restarts tracking: the partial block is dropped and counted. */
+ * A data gap (gw_analysis_gap) restarts tracking: the partial block is dropped and counted.
+ *
+ * Speed source. The first accelerometer also goes through a vibration tracker
+ * (dsp/tacholess.h) on the planet-pass lines next to the mesh (carrier orders k N_planets
+ * within N_planets of Zr, and Zr), hinted with the tacho's speed while the tacho is ok. The
+ * order tracking follows the tacho while it is ok; once it has not been for a second, the
+ * vibration tracker's angle when it is locked (fallback = vibration) or nothing; back to the
+ * tacho after a second of it ok. A switch restarts the order tracking (the partial block is
+ * dropped), so a block's angle is all of one source (speed_source). */
 #ifndef GW_ANALYSIS_H
 #define GW_ANALYSIS_H
 
@@ -34,6 +42,7 @@
 #include "dsp/metrics.h"
 #include "dsp/rig.h"
 #include "dsp/tacho.h"
+#include "dsp/tacholess.h"
 
 struct gw_analysis_result;
 
@@ -54,6 +63,34 @@ enum gw_tacho_source { GW_TACHO_ANALOG, GW_TACHO_EXTERNAL };
  * at 890 rpm instead of 3, each at the full block's order resolution. */
 #define GW_ANALYSIS_AUTO_HOP 16.0
 
+/* Where the shaft angle of the order tracking comes from (speed_source in the messages). */
+enum gw_speed_source { GW_SPEED_TACHO, GW_SPEED_VIBRATION, GW_SPEED_NONE };
+const char *gw_speed_source_name(enum gw_speed_source s); /* "tacho", "vibration", "none" */
+
+/* What to do when the tacho is dead: track the speed from the vibration, or nothing. */
+enum gw_speed_fallback { GW_FALLBACK_VIBRATION, GW_FALLBACK_NONE };
+extern const char *const gw_speed_fallback_names[];       /* "vibration", "none", NULL */
+
+/* The tacho's health, every 1024-frame chunk: ok (locked, and over the last half second at
+ * least half the pulses received were accepted), flat (no pulse for a second), noise
+ * (pulses, but not locked or mostly rejected: chatter, a broken wire picking up hum). */
+enum gw_tacho_state { GW_TACHO_OK, GW_TACHO_FLAT, GW_TACHO_NOISE };
+const char *gw_tacho_state_name(enum gw_tacho_state s);  /* "ok", "flat", "noise" */
+
+/* The speed as the analysis sees it now (gw_analysis_speed). */
+struct gw_analysis_speed {
+	enum gw_speed_source source;
+	enum gw_tacho_state tacho;
+	double tacho_ok_s;        /* stream time the tacho was last ok, NaN: never */
+	double tacho_rpm;         /* input rpm between its last two accepted pulses, NaN */
+	bool stopped;             /* flat tacho after a speed under 2 stopped_rpm and no line in
+				   * the vibration: the machine stands, the tacho is not at fault */
+	bool vibration_locked;
+	double vibration_rpm;     /* the tracker's input rpm (tacholess.h), NaN */
+	double vibration_snr_db;
+	double rpm;               /* of the source in use, NaN with none */
+};
+
 /* [analysis] of the configuration (conf/config.h embeds it); 0 means "derive". */
 struct gw_analysis_cfg {
 	enum gw_shaft reference;      /* order-domain reference shaft */
@@ -64,6 +101,7 @@ struct gw_analysis_cfg {
 	int mesh_harmonics;
 	int sidebands;
 	double history_s;
+	enum gw_speed_fallback speed_fallback; /* a dead tacho: vibration (default) or none */
 	struct gw_levels_cfg levels;  /* the levels every interval, beside the blocks */
 };
 
@@ -83,6 +121,11 @@ struct gw_analysis_opts {
 	double map_revs;            /* order map frame in ref revolutions; 0: no map */
 	enum gw_tacho_source tacho; /* analog: the config's tacho channel in the frames */
 	double history_s;           /* input history (bounds the lowest speed); default 4 s */
+	enum gw_speed_fallback fallback; /* when the tacho is dead; default vibration */
+	bool vibration_only;        /* the tacho only seeds the vibration tracker: the order
+				     * tracking follows the vibration from its lock on (to measure
+				     * the fallback against the tacho on the same recording) */
+	double stopped_rpm;         /* input; default 60 ([analysis] stopped_rpm) */
 	void (*on_result)(const struct gw_analysis_result *r, void *user);
 	void (*on_map)(const struct gw_analysis_map_row *row, void *user);
 	void *user;
@@ -163,6 +206,7 @@ struct gw_analysis_result {
 	struct gw_tacho_stats tacho;  /* cumulative */
 	uint64_t gaps;              /* gw_analysis_gap calls, cumulative */
 	uint64_t dropped_blocks;    /* partial blocks lost to gaps or tacho loss, cumulative */
+	enum gw_speed_source speed_source; /* the block's angle: tacho or vibration */
 	size_t n_accel;
 	const struct gw_accel_result *accel;
 	size_t n_features;
@@ -197,6 +241,9 @@ void gw_analysis_gap(struct gw_analysis *a);
  * last sample: the tacho curve is final two pulses later, plus the kernel half-width (a few
  * ms) and up to one chunk (20 ms at 51.2 kHz). */
 void gw_analysis_flush(struct gw_analysis *a);
+
+/* The speed source, the tacho's health and both speeds, as of the last chunk pushed. */
+void gw_analysis_speed(const struct gw_analysis *a, struct gw_analysis_speed *out);
 
 /* Samples per reference revolution and max order in use, for messages and CSV headers. */
 int gw_analysis_samples_per_rev(const struct gw_analysis *a);

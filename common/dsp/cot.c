@@ -138,6 +138,13 @@ void gw_cot_free(struct gw_cot *c)
 	free(c);
 }
 
+void gw_cot_restart(struct gw_cot *c)
+{
+	c->started = false;
+	c->k = 0;
+	c->epoch++;
+}
+
 void gw_cot_reset(struct gw_cot *c)
 {
 	for (int l = 0; l < LEVELS; l++) {

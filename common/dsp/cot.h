@@ -76,6 +76,10 @@ uint64_t gw_cot_overruns(const struct gw_cot *c);
  * (NULL otherwise). */
 const float *gw_cot_history(const struct gw_cot *c, size_t ch, uint64_t from, uint64_t to);
 
+/* Restart at k = 0 with the next run, keeping the history: the caller changed the tacho it
+ * runs with (another source of the same shaft's angle). */
+void gw_cot_restart(struct gw_cot *c);
+
 /* Forget the history and restart (data gap). */
 void gw_cot_reset(struct gw_cot *c);
 
