@@ -184,6 +184,8 @@ struct gw_levels {
 	gw_levels_fn on_result;
 	void *user;
 	double rpm;
+	bool speed_override;              /* gw_levels_speed_override */
+	double override_rpm;
 	enum gw_opstate last_state;
 	struct gw_levels_sensor out[GW_MAX_SENSORS];
 	struct gw_level_value values[GW_MAX_SENSORS * GW_LEVELS_PER_SENSOR];
@@ -459,7 +461,10 @@ static void finish_interval(struct gw_levels *l)
 		v[4].value = o->velocity_rms_mm_s;
 	}
 	r.rpm = NAN;
-	if (l->tacho) {
+	if (l->speed_override) {
+		/* the tacho is dead: the analysis' speed (the vibration's, or unknown) */
+		r.rpm = l->override_rpm;
+	} else if (l->tacho) {
 		r.rpm = interval_rpm(l, end);
 		const double last = gw_tacho_last_pulse(l->tacho);
 		const double quiet = isfinite(last)
@@ -520,6 +525,12 @@ int gw_levels_push(struct gw_levels *l, uint64_t first_frame, const float *x, si
 uint64_t gw_levels_interval_frames(const struct gw_levels *l)
 {
 	return l->n_frames;
+}
+
+void gw_levels_speed_override(struct gw_levels *l, bool on, double rpm)
+{
+	l->speed_override = on;
+	l->override_rpm = rpm;
 }
 
 double gw_levels_rpm(const struct gw_levels *l)

@@ -134,6 +134,11 @@ int gw_levels_push(struct gw_levels *l, uint64_t first_frame, const float *x, si
  * history restart. */
 void gw_levels_gap(struct gw_levels *l);
 
+/* While on, the intervals' rpm is rpm (NaN: unknown) instead of the tacho's, and no pulse
+ * does not mean stopped: the caller knows the tacho is dead and where the speed comes from
+ * instead (analysis.h, the vibration). */
+void gw_levels_speed_override(struct gw_levels *l, bool on, double rpm);
+
 /* The frames per interval and the last result's rpm and state (NaN and unknown before). */
 uint64_t gw_levels_interval_frames(const struct gw_levels *l);
 double gw_levels_rpm(const struct gw_levels *l);
