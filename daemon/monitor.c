@@ -37,8 +37,10 @@ struct gw_monitor {
 	struct gw_baseline_learner *learner;
 	double learn_start_s, learn_until_s;
 	char learned_path[4400];
-	double stream_s, last_block_s, last_pulse_s;
-	bool no_tacho, pending, tacho_high;
+	double stream_s, last_block_s;
+	double tacho_ok_s;             /* stream time the tacho was last ok (dsp/analysis.h) */
+	bool no_tacho, pending;
+	enum gw_tacho_state tacho;
 	size_t sensor_faults;
 	unsigned long long diagnosed, gated, sensor_blocks;
 	gw_monitor_record_fn record;
@@ -171,8 +173,9 @@ void gw_monitor_inherit(struct gw_monitor *d, struct gw_monitor *old)
 	d->ok_since_restore = old->ok_since_restore;
 	d->stream_s = old->stream_s;
 	d->last_block_s = old->last_block_s;
-	d->last_pulse_s = old->last_pulse_s;
-	d->tacho_high = old->tacho_high;
+	d->tacho_ok_s = old->tacho_ok_s;
+	d->tacho = old->tacho;
+	d->no_tacho = old->no_tacho;
 }
 
 static void finish_learning(struct gw_monitor *d)
@@ -237,6 +240,13 @@ bool gw_monitor_block(struct gw_monitor *d, const struct gw_analysis_result *r)
 		return false;
 	gw_diag_block(d->diag, d->v, &d->res);
 	d->have_res = true;
+	/* a block on the vibration's speed is diagnosed, but the dead tacho stays a fault */
+	if (d->no_tacho && d->res.n_sensor_faults < GW_MAX_SENSORS + 1) {
+		struct gw_diag_sensor_fault *f = &d->res.sensor_fault[d->res.n_sensor_faults++];
+
+		snprintf(f->sensor, sizeof f->sensor, "tacho");
+		f->kind = "no_tacho";
+	}
 	d->sensor_faults = d->res.n_sensor_faults;
 	switch (d->res.status) {
 	case GW_DIAG_DIAGNOSED: d->diagnosed++; break;
@@ -271,12 +281,9 @@ bool gw_monitor_block(struct gw_monitor *d, const struct gw_analysis_result *r)
 	       faults_before != d->sensor_faults || lapsed;
 }
 
-bool gw_monitor_frames(struct gw_monitor *d, const struct gw_block *b)
+bool gw_monitor_frames(struct gw_monitor *d, const struct gw_block *b,
+			const struct gw_analysis_speed *sp)
 {
-	const int tc = d->cfg->has_tacho ? d->cfg->tacho.channel : -1;
-	const float hi = (float)(d->cfg->tacho.threshold_v + d->cfg->tacho.hysteresis_v),
-		    lo = (float)(d->cfg->tacho.threshold_v - d->cfg->tacho.hysteresis_v);
-
 	if (d->cap && b->n_frames) {
 		gw_capture_frames(d->cap, b->data, b->n_frames);
 		if (gw_capture_errors(d->cap) != d->capture_errors) {
@@ -287,29 +294,45 @@ bool gw_monitor_frames(struct gw_monitor *d, const struct gw_block *b)
 			gw_log(LOG_WARNING, "event capture: %s", d->capture_err);
 		}
 	}
-	/* the tacho channel itself: a rising edge through the hysteresis band is a pulse */
-	for (uint32_t i = 0; tc >= 0 && (uint32_t)tc < b->channels && i < b->n_frames; i++) {
-		const float x = b->data[(size_t)i * b->channels + (size_t)tc];
-
-		if (!d->tacho_high && x > hi) {
-			d->tacho_high = true;
-			d->last_pulse_s = (double)(b->first_frame + i) / d->rate_hz;
-		} else if (d->tacho_high && x < lo) {
-			d->tacho_high = false;
-		}
-	}
 	d->stream_s = (double)(b->first_frame + b->n_frames) / d->rate_hz;
-	if (!d->no_tacho && d->diag && d->stream_s - d->last_pulse_s > d->cfg->diagnosis.no_tacho_s) {
+	if (!sp || !d->cfg->has_tacho)
+		return false;
+	/* the analysis' view of the tacho: flat, or chattering, while the machine runs (a
+	 * stopped machine's flat tacho is no fault); counted from when it was last ok, or from
+	 * the start when it never was */
+	const double since = isfinite(sp->tacho_ok_s) ? sp->tacho_ok_s : 0;
+	const bool dead = sp->tacho != GW_TACHO_OK && !sp->stopped;
+
+	d->tacho = sp->tacho;
+	d->tacho_ok_s = sp->tacho_ok_s;
+	if (!d->no_tacho && d->diag && dead && d->stream_s - since > d->cfg->diagnosis.no_tacho_s) {
 		d->no_tacho = true;
-		gw_diag_no_tacho(d->stream_s - d->last_pulse_s, &d->res);
+		gw_diag_no_tacho(d->stream_s - since, &d->res);
+		snprintf(d->res.reason, sizeof d->res.reason, "tacho: %s for %.1f s (%s); speed from "
+			 "%s", sp->tacho == GW_TACHO_FLAT ? "no pulse" : "pulses that do not track "
+			 "(noise, chatter)", d->stream_s - since, gw_tacho_state_name(sp->tacho),
+			 sp->source == GW_SPEED_VIBRATION ? "the vibration" : "nowhere: no analysis");
 		d->have_res = true;
 		d->sensor_faults = 1;
 		d->prev = d->state;
 		gw_log(LOG_WARNING, "%s", d->res.reason);
 		return true;
 	}
-	if (d->no_tacho && d->stream_s - d->last_pulse_s <= d->cfg->diagnosis.no_tacho_s) {
+	if (d->no_tacho && !dead) {
 		d->no_tacho = false;
+		gw_log(LOG_NOTICE, "tacho: %s again", sp->tacho == GW_TACHO_OK ? "tracking" :
+		       "quiet with the machine (stopped)");
+		if (d->have_res && d->res.status == GW_DIAG_SENSOR_FAULT &&
+		    d->res.n_sensor_faults == 1 && strcmp(d->res.sensor_fault[0].sensor, "tacho") == 0) {
+			/* the fault alone was the result: nothing diagnosed since */
+			d->res.n_sensor_faults = 0;
+			d->res.status = GW_DIAG_GATED;
+			snprintf(d->res.reason, sizeof d->res.reason, "tacho back: waiting for a block");
+		} else if (d->have_res && d->res.n_sensor_faults &&
+			   strcmp(d->res.sensor_fault[d->res.n_sensor_faults - 1].sensor, "tacho") == 0) {
+			d->res.n_sensor_faults--;
+		}
+		d->sensor_faults = d->res.n_sensor_faults;
 		return true;
 	}
 	return false;

@@ -49,8 +49,13 @@ void gw_monitor_inherit(struct gw_monitor *d, struct gw_monitor *old);
  * acknowledge or sensor faults changed). */
 bool gw_monitor_block(struct gw_monitor *d, const struct gw_analysis_result *r);
 
-/* Every acquisition block (pre-trigger ring, capture file, no-tacho watch); true as above. */
-bool gw_monitor_frames(struct gw_monitor *d, const struct gw_block *b);
+/* Every acquisition block (pre-trigger ring, capture file), with the analysis' speed state
+ * after it (sp, dsp/analysis.h; NULL: none): a tacho that is not ok (flat or chattering)
+ * while the machine is not known to stand, for longer than [diagnosis] no_tacho_s since it
+ * was last ok, is the sensor fault no_tacho (kept on every diagnosed block until the tacho
+ * is ok again, or quiet with a stopped machine). True as above. */
+bool gw_monitor_frames(struct gw_monitor *d, const struct gw_block *b,
+		       const struct gw_analysis_speed *sp);
 
 /* rules, rules_prev: the threshold rules' state and previous state, which the message's
  * "state" and "previous" combine with the diagnosis'. */

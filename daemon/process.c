@@ -149,8 +149,15 @@ int gw_process_push(struct gw_process *p, const struct gw_block *b)
 		return 0;
 	p->cur = b;
 	r = gw_analysis_push(p->an, b->data, b->n_frames, b->channels);
-	if (r == 0)
+	if (r == 0) {
+		struct gw_analysis_speed sp;
+
+		/* a dead tacho (not a stopped machine): the levels take the analysis' speed */
+		gw_analysis_speed(p->an, &sp);
+		gw_levels_speed_override(p->lv, sp.tacho != GW_TACHO_OK && !sp.stopped,
+					 isfinite(sp.rpm) ? sp.rpm : sp.vibration_rpm);
 		r = gw_levels_push(p->lv, b->first_frame, b->data, b->n_frames, b->channels);
+	}
 	p->cur = NULL;
 	return r;
 }
@@ -183,6 +190,11 @@ double gw_process_levels_rpm(const struct gw_process *p)
 enum gw_opstate gw_process_opstate(const struct gw_process *p)
 {
 	return p->lv ? gw_levels_state(p->lv) : GW_OPSTATE_UNKNOWN;
+}
+
+void gw_process_speed(const struct gw_process *p, struct gw_analysis_speed *out)
+{
+	gw_analysis_speed(p->an, out);
 }
 
 uint64_t gw_process_levels(const struct gw_process *p)

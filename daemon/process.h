@@ -50,5 +50,9 @@ double gw_process_rpm(const struct gw_process *p);       /* of the last result, 
 double gw_process_levels_rpm(const struct gw_process *p);
 enum gw_opstate gw_process_opstate(const struct gw_process *p);
 uint64_t gw_process_levels(const struct gw_process *p);  /* levels intervals out */
+/* The analysis' speed source and the tacho's health (dsp/analysis.h), as of the last block
+ * pushed. While the tacho is dead (not ok, and not a stopped machine) the levels' rpm is the
+ * vibration tracker's when it is locked, else unknown. */
+void gw_process_speed(const struct gw_process *p, struct gw_analysis_speed *out);
 
 #endif

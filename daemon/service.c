@@ -548,6 +548,8 @@ static void emit(const struct gw_analysis_result *r, double latency_s, void *use
 	const int64_t t_ms = measured_ms(v, r->t_end_s);
 
 	json_object_set_new(m, "time_ms", json_integer((json_int_t)t_ms));
+	json_object_set_new(m, "speed_source", json_string(gw_speed_source_name(r->speed_source)));
+	json_object_set_new(m, "operating_state", json_string(gw_opstate_name(r->state)));
 	if (v->p.hist && json_object_size(v->feature_units) != r->n_features) {
 		json_decref(v->feature_units);
 		v->feature_units = json_object();
@@ -561,6 +563,17 @@ static void emit(const struct gw_analysis_result *r, double latency_s, void *use
 	json_decref(m);
 	if (changed)
 		send_alarm(v, true, r->t_end_s);
+}
+
+/* Where the speed comes from now (dsp/analysis.h), "none" without a processing. */
+static const char *speed_source(const struct svc *v)
+{
+	struct gw_analysis_speed sp;
+
+	if (!v->p.proc)
+		return gw_speed_source_name(GW_SPEED_NONE);
+	gw_process_speed(v->p.proc, &sp);
+	return gw_speed_source_name(sp.source);
 }
 
 /* Every levels interval: the levels message, and the threshold rules on levels.<name>, so
@@ -587,6 +600,7 @@ static void emit_levels(const struct gw_levels_result *r, double latency_s, void
 	if (r->t_end_s > v->stream_time_s)
 		v->stream_time_s = r->t_end_s;
 	json_object_set_new(m, "time_ms", json_integer((json_int_t)measured_ms(v, r->t_end_s)));
+	json_object_set_new(m, "speed_source", json_string(speed_source(v)));
 	if (v->p.hist && json_object_size(v->level_units) != r->n_values) {
 		json_decref(v->level_units);
 		v->level_units = json_object();
@@ -695,6 +709,17 @@ static json_t *status_json(struct svc *v, const char *state, bool final)
 	/* the speed and state of the last levels interval: within a second of the start */
 	json_object_set_new(st_msg, "operating_state", json_string(gw_opstate_name(
 		v->p.proc ? gw_process_opstate(v->p.proc) : GW_OPSTATE_UNKNOWN)));
+	json_object_set_new(st_msg, "speed_source", json_string(speed_source(v)));
+	if (v->p.proc) {
+		struct gw_analysis_speed sp;
+
+		gw_process_speed(v->p.proc, &sp);
+		json_object_set_new(st_msg, "tacho", json_pack("{s:s,s:o,s:o,s:b,s:o,s:o}", "state",
+			gw_tacho_state_name(sp.tacho), "rpm", num(sp.tacho_rpm), "ok_s",
+			num(sp.tacho_ok_s), "vibration_locked", sp.vibration_locked,
+			"vibration_rpm", num(sp.vibration_rpm), "vibration_snr_db",
+			num(sp.vibration_snr_db)));
+	}
 	json_object_set_new(json_object_get(st_msg, "processing"), "levels",
 			    json_integer((json_int_t)(v->p.proc ? gw_process_levels(v->p.proc) : 0)));
 	json_object_set_new(pub, "levels", json_integer((json_int_t)ps.published[GW_TOPIC_LEVELS]));
@@ -881,7 +906,11 @@ static bool consume(struct svc *v)
 			gw_log(LOG_ERR, "processing refused a block of %u frames: %s", b->n_frames,
 			       strerror(-r));
 		v->consumed++;
-		if (gw_monitor_frames(v->p.diag, b))
+		struct gw_analysis_speed sp;
+
+		if (v->p.proc)
+			gw_process_speed(v->p.proc, &sp);
+		if (gw_monitor_frames(v->p.diag, b, v->p.proc ? &sp : NULL))
 			send_alarm(v, true, (double)(b->first_frame + b->n_frames) / v->p.src->rate);
 		if (b->n_frames) {
 			double t = (double)(b->first_frame + b->n_frames) / v->p.src->rate;

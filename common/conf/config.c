@@ -146,6 +146,7 @@ static const struct key_desc keys[] = {
 	{ SEC_ANALYSIS, "reference", KEY_SHAFT, AN(reference), 0, 0, 0, false },
 	{ SEC_ANALYSIS, "block_carrier_revs", KEY_DOUBLE, AN(block_carrier_revs), 0, 2, 10000, false },
 	{ SEC_ANALYSIS, "block_hop_carrier_revs", KEY_DOUBLE, AN(block_hop_carrier_revs), 0, 0, 10000, false },
+	{ SEC_ANALYSIS, "speed_fallback", KEY_ENUM, AN(speed_fallback), 0, 0, 0, false },
 	{ SEC_ANALYSIS, "max_order", KEY_DOUBLE, AN(max_order), 0, 0, 10000, false },
 	{ SEC_ANALYSIS, "samples_per_rev", KEY_INT, AN(samples_per_rev), 0, 0, 65536, false },
 	{ SEC_ANALYSIS, "mesh_harmonics", KEY_INT, AN(mesh_harmonics), 0, 1, 4, false },
@@ -325,6 +326,7 @@ static const struct {
 	{ SEC_SOURCE, "channel_map", channel_maps },
 	{ SEC_CAN, "byte_order", gw_can_byte_order_names },
 	{ SEC_CAN, "tacho_mode", gw_can_tacho_mode_names },
+	{ SEC_ANALYSIS, "speed_fallback", gw_speed_fallback_names },
 	{ SEC_MQTT, "protocol", mqtt_protocols },
 };
 
@@ -463,7 +465,7 @@ void gw_config_defaults(struct gw_config *cfg)
 		.min_rpm = 200, .max_rpm_per_s = 100, .alert_z = 6, .danger_z = 40,
 		.danger_severity = 0.5, .hysteresis_z = 2, .persist_k = 2, .persist_n = 3,
 		.spread_floor_db = 0.5, .model_spread_db = 3, .bin_rpm = 100, .learn_s = 600,
-		.flat_g = 1e-4, .clip_fraction = 0.98, .no_tacho_s = 10,
+		.flat_g = 1e-4, .clip_fraction = 0.98, .no_tacho_s = 3,
 	};
 	cfg->capture = (struct gw_capture_cfg){
 		.enabled = true, .pre_s = 10, .post_s = 5, .quota_mb = 200,

@@ -69,7 +69,7 @@ struct gw_analysis {
 	enum gw_speed_source src;        /* whose angle the order tracking reads */
 	struct gw_analysis_speed sp;
 	uint64_t win_pulses, win_accepted, seen_pulses;
-	double win_t0, last_pulse_s, ok_since_s;
+	double win_t0, last_pulse_s, ok_since_s, bad_since_s;
 	bool win_noisy, vib_seeded;
 	struct gw_cot *cot;
 	struct gw_ospec *ospec, *vspec, *mspec;
@@ -91,6 +91,8 @@ struct gw_analysis {
 	uint64_t consumed;
 	double t_start, rps_min, rps_max;
 	double seg_t0[MAX_SEGMENTS], seg_rmin[MAX_SEGMENTS], seg_rmax[MAX_SEGMENTS];
+	double seg_ls[MAX_SEGMENTS][5];  /* n, sum t, sum v, sum t v, sum t^2 of the speed */
+	double block_slope;              /* the block's least-squares speed slope, rev/s^2 */
 	uint64_t block_seq, gaps, dropped;
 	struct gw_accel_result results[GW_MAX_SENSORS];
 	struct gw_feature *feat;
@@ -109,6 +111,8 @@ void gw_analysis_opts_default(struct gw_analysis_opts *o, const struct gw_analys
 	o->history_s = 4;
 	o->fallback = GW_FALLBACK_VIBRATION;
 	o->stopped_rpm = 60;
+	o->steady_band_pct = 2;
+	o->ramp_rpm_per_s = 20;
 	if (c) {
 		o->ref = c->reference;
 		o->block_carrier_revs = c->block_carrier_revs;
@@ -122,6 +126,8 @@ void gw_analysis_opts_default(struct gw_analysis_opts *o, const struct gw_analys
 		o->history_s = c->history_s;
 		o->fallback = c->speed_fallback;
 		o->stopped_rpm = c->levels.stopped_rpm;
+		o->steady_band_pct = c->levels.steady_band_pct;
+		o->ramp_rpm_per_s = c->levels.ramp_rpm_per_s;
 	}
 }
 
@@ -344,6 +350,7 @@ int gw_analysis_new(const struct gw_rig *rig, double rate_hz,
 					    .rpm = NAN };
 	a->last_pulse_s = NAN;
 	a->ok_since_s = NAN;
+	a->bad_since_s = NAN;
 	r = -ENOMEM;
 	const size_t nb = a->block_len / 2 + 1, vb = VFRAME / 2 + 1, sc = (size_t)a->spr_c;
 
@@ -435,6 +442,7 @@ static void start_seg(struct gw_analysis *a)
 		a->acc[i].vfill = 0;
 	}
 	a->seg_fill = 0;
+	memset(a->seg_ls[a->cur_seg], 0, sizeof a->seg_ls[0]);
 }
 
 /* Nothing of a block yet (the start, a new tacho epoch, a gap). */
@@ -677,6 +685,14 @@ static void gather_block(struct gw_analysis *a)
 	a->t_start = a->seg_t0[first];
 	a->rps_min = a->seg_rmin[first];
 	a->rps_max = a->seg_rmax[first];
+	double ls[5] = { 0 };
+
+	for (size_t k = 0; k < a->n_seg; k++)
+		for (int q = 0; q < 5; q++)
+			ls[q] += a->seg_ls[k][q];
+	const double den = ls[0] * ls[4] - ls[1] * ls[1];
+
+	a->block_slope = den > 0 ? (ls[0] * ls[3] - ls[1] * ls[2]) / den : 0;
 	for (size_t k = 0; k < a->n_seg; k++) {
 		if (a->seg_rmin[k] < a->rps_min)
 			a->rps_min = a->seg_rmin[k];
@@ -707,6 +723,23 @@ static void gather_block(struct gw_analysis *a)
 	}
 }
 
+/* The block's operating state from its own speed, by the rule of the levels' (levels.h) with
+ * the block as the dwell: stopped under stopped_rpm, steady when max - min is within
+ * steady_band_pct of the mean, runup / coastdown when the least-squares slope reaches
+ * ramp_rpm_per_s, varying otherwise. */
+static enum gw_opstate block_state(const struct gw_analysis *a, const struct gw_analysis_result *r)
+{
+	if (r->rpm_mean < a->o.stopped_rpm)
+		return GW_OPSTATE_STOPPED;
+	if (r->rpm_max - r->rpm_min <= 0.01 * a->o.steady_band_pct * r->rpm_mean)
+		return GW_OPSTATE_STEADY;
+	if (r->rpm_per_s >= a->o.ramp_rpm_per_s)
+		return GW_OPSTATE_RUNUP;
+	if (r->rpm_per_s <= -a->o.ramp_rpm_per_s)
+		return GW_OPSTATE_COASTDOWN;
+	return GW_OPSTATE_VARYING;
+}
+
 static void finish_block(struct gw_analysis *a, double t_end)
 {
 	struct gw_analysis_result res;
@@ -728,6 +761,8 @@ static void finish_block(struct gw_analysis *a, double t_end)
 	res.rpm_min = k60 * a->rps_min;
 	res.rpm_max = k60 * a->rps_max;
 	res.order_step = 1.0 / (double)a->block_revs;
+	res.rpm_per_s = k60 * a->block_slope;
+	res.state = block_state(a, &res);
 	gw_tacho_stats(a->tacho, &res.tacho);
 	res.speed_source = a->src;
 	res.gaps = a->gaps;
@@ -813,22 +848,31 @@ static void update_speed(struct gw_analysis *a)
 		a->win_accepted = st.accepted;
 		a->win_t0 = now;
 	}
-	const bool locked = isfinite(gw_tacho_known_until(a->tacho));
+	double k0 = NAN, k1 = NAN, r0, r1;
+	/* locked, with a pulse confirmed within 4.5 periods (the tacho fills at most three
+	 * missing ones in a row): a tacho gone flat is not ok long before its timeout */
+	const bool locked = isfinite(gw_tacho_known_until(a->tacho)) &&
+			    gw_tacho_knot(a->tacho, 0, &k0, &r0) == 0 &&
+			    gw_tacho_knot(a->tacho, 1, &k1, &r1) == 0 && now - k0 <= 4.5 * (k0 - k1);
 
 	if (locked && !a->win_noisy) {
 		sp->tacho = GW_TACHO_OK;
-		sp->tacho_ok_s = now;
+		sp->tacho_ok_s = k0;
 		sp->tacho_rpm = tacho_rpm(a);
 		if (isnan(a->ok_since_s))
 			a->ok_since_s = now;
+		a->bad_since_s = NAN;
 	} else {
 		sp->tacho = !(now - a->last_pulse_s < 1.0) ? GW_TACHO_FLAT : GW_TACHO_NOISE;
 		a->ok_since_s = NAN;
+		if (isnan(a->bad_since_s))
+			a->bad_since_s = now;
 	}
 	if (a->tl) {
-		/* the tacho's speed seeds the tracker and keeps it honest; measuring the fallback,
-		 * only until it has locked once */
-		if (sp->tacho == GW_TACHO_OK && isfinite(sp->tacho_rpm) &&
+		/* the tacho's speed, ok for a second (a chattering tacho locks on noise now and
+		 * then), seeds the tracker and keeps it honest; measuring the fallback, only until
+		 * it has locked once */
+		if (sp->tacho == GW_TACHO_OK && now - a->ok_since_s >= 1 && isfinite(sp->tacho_rpm) &&
 		    !(a->o.vibration_only && a->vib_seeded))
 			gw_tacholess_hint(a->tl, sp->tacho_rpm);
 		sp->vibration_locked = gw_tacholess_locked(a->tl);
@@ -848,7 +892,7 @@ static void update_speed(struct gw_analysis *a)
 		want = (sp->tacho == GW_TACHO_OK && now - a->ok_since_s >= 1) || !vib
 			       ? GW_SPEED_TACHO : GW_SPEED_VIBRATION;
 	else if (vib && a->o.fallback == GW_FALLBACK_VIBRATION && sp->tacho != GW_TACHO_OK &&
-		 !(now - sp->tacho_ok_s < 1))
+		 !(now - a->bad_since_s < 0.5))
 		want = GW_SPEED_VIBRATION;
 	if (want != a->src) {
 		if (partial(a))
@@ -903,6 +947,13 @@ static void drain(struct gw_analysis *a)
 			}
 			map_sample(a, (a->acc[0].ring ? a->acc[0].ring : a->acc[0].block)[at],
 				   cs->t_s);
+			double *ls = a->seg_ls[a->cur_seg];
+
+			ls[0] += 1;
+			ls[1] += cs->t_s;
+			ls[2] += cs->rev_per_s;
+			ls[3] += cs->t_s * cs->rev_per_s;
+			ls[4] += cs->t_s * cs->t_s;
 			if (cs->rev_per_s < a->seg_rmin[a->cur_seg])
 				a->seg_rmin[a->cur_seg] = cs->rev_per_s;
 			if (cs->rev_per_s > a->seg_rmax[a->cur_seg])

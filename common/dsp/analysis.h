@@ -26,9 +26,9 @@
  * Speed source. The first accelerometer also goes through a vibration tracker
  * (dsp/tacholess.h) on the planet-pass lines next to the mesh (carrier orders k N_planets
  * within N_planets of Zr, and Zr), hinted with the tacho's speed while the tacho is ok. The
- * order tracking follows the tacho while it is ok; once it has not been for a second, the
- * vibration tracker's angle when it is locked (fallback = vibration) or nothing; back to the
- * tacho after a second of it ok. A switch restarts the order tracking (the partial block is
+ * order tracking follows the tacho while it is ok; once it has not been for half a second,
+ * the vibration tracker's angle when it is locked (fallback = vibration) or nothing; back to
+ * the tacho after a second of it ok. A switch restarts the order tracking (the partial block is
  * dropped), so a block's angle is all of one source (speed_source). */
 #ifndef GW_ANALYSIS_H
 #define GW_ANALYSIS_H
@@ -71,9 +71,10 @@ const char *gw_speed_source_name(enum gw_speed_source s); /* "tacho", "vibration
 enum gw_speed_fallback { GW_FALLBACK_VIBRATION, GW_FALLBACK_NONE };
 extern const char *const gw_speed_fallback_names[];       /* "vibration", "none", NULL */
 
-/* The tacho's health, every 1024-frame chunk: ok (locked, and over the last half second at
- * least half the pulses received were accepted), flat (no pulse for a second), noise
- * (pulses, but not locked or mostly rejected: chatter, a broken wire picking up hum). */
+/* The tacho's health, every 1024-frame chunk: ok (locked, a pulse confirmed within the last
+ * 4.5 periods, and over the last half second at least half the pulses received accepted),
+ * flat (no pulse for a second), noise (pulses, but not locked or mostly rejected: chatter,
+ * a broken wire picking up hum). */
 enum gw_tacho_state { GW_TACHO_OK, GW_TACHO_FLAT, GW_TACHO_NOISE };
 const char *gw_tacho_state_name(enum gw_tacho_state s);  /* "ok", "flat", "noise" */
 
@@ -81,7 +82,7 @@ const char *gw_tacho_state_name(enum gw_tacho_state s);  /* "ok", "flat", "noise
 struct gw_analysis_speed {
 	enum gw_speed_source source;
 	enum gw_tacho_state tacho;
-	double tacho_ok_s;        /* stream time the tacho was last ok, NaN: never */
+	double tacho_ok_s;        /* the last confirmed pulse while ok (stream s), NaN: never */
 	double tacho_rpm;         /* input rpm between its last two accepted pulses, NaN */
 	bool stopped;             /* flat tacho after a speed under 2 stopped_rpm and no line in
 				   * the vibration: the machine stands, the tacho is not at fault */
@@ -126,6 +127,8 @@ struct gw_analysis_opts {
 				     * tracking follows the vibration from its lock on (to measure
 				     * the fallback against the tacho on the same recording) */
 	double stopped_rpm;         /* input; default 60 ([analysis] stopped_rpm) */
+	double steady_band_pct;     /* a block's state (levels.h's rule): default 2 */
+	double ramp_rpm_per_s;      /* default 20 */
 	void (*on_result)(const struct gw_analysis_result *r, void *user);
 	void (*on_map)(const struct gw_analysis_map_row *row, void *user);
 	void *user;
@@ -207,6 +210,9 @@ struct gw_analysis_result {
 	uint64_t gaps;              /* gw_analysis_gap calls, cumulative */
 	uint64_t dropped_blocks;    /* partial blocks lost to gaps or tacho loss, cumulative */
 	enum gw_speed_source speed_source; /* the block's angle: tacho or vibration */
+	double rpm_per_s;           /* least-squares slope of the input speed over the block */
+	enum gw_opstate state;      /* of the block's own speed (levels.h's rule, the block as
+				     * the dwell) */
 	size_t n_accel;
 	const struct gw_accel_result *accel;
 	size_t n_features;

@@ -18,7 +18,8 @@
 #define SNR_LOCK_DB 10.0     /* a seed needs this */
 #define SNR_LOST_DB 8.0      /* locked below this (smoothed) for LOST_S: lost */
 #define LOST_S 0.5
-#define HINT_TOL 0.03        /* a locked tracker this far off the hint re-seeds */
+#define HINT_TOL 0.03        /* a locked tracker this far off the hint ... */
+#define HINT_S 0.5           /* ... for this long re-seeds */
 #define SEARCH_BINS 2        /* a candidate's line within so many bins of where expected */
 #define NOISE_HZ 40.0
 #define GLIDE_S 1.0          /* the oscillator reaches its aim in about this */        /* the median of +- this around a line is its noise floor */
@@ -62,6 +63,7 @@ struct gw_tacholess {
 	int track;                /* index of the tracked order, -1: none */
 	double rpm, snr_db;
 	double rpm_now;           /* rpm extrapolated to the newest sample */
+	double off_since;         /* since when the hints disagree, NaN: they agree */
 	double low_s;
 	/* ridge FFT */
 	double win[NFFT];
@@ -118,6 +120,7 @@ int gw_tacholess_new(const struct gw_tacholess_opts *o, struct gw_tacholess **ou
 	t->hint_rpm = NAN;
 	t->hint_slope = NAN;
 	t->rpm_now = NAN;
+	t->off_since = NAN;
 	*out = t;
 	return 0;
 }
@@ -230,6 +233,7 @@ static double line_at(struct gw_tacholess *t, double offset_hz, double *f_hz, do
 static void lose(struct gw_tacholess *t)
 {
 	t->glide = 0;
+	t->off_since = NAN;
 	t->rpm_now = NAN;
 	if (t->st == LOCKED || t->st == LOCKING)
 		gw_tacho_reset(t->angle);
@@ -469,8 +473,15 @@ void gw_tacholess_hint(struct gw_tacholess *t, double rpm)
 		set_nco(t, rpm / 60 * t->o.orders[t->track] * t->hint_ratio);
 		break;
 	case LOCKED:
-		if (isfinite(t->rpm_now) && fabs(t->rpm_now - rpm) > HINT_TOL * rpm)
-			seek(t, rpm);
+		/* off for HINT_S on end: one of them is wrong, and a hint is usually right */
+		if (isfinite(t->rpm_now) && fabs(t->rpm_now - rpm) > HINT_TOL * rpm) {
+			if (isnan(t->off_since))
+				t->off_since = now;
+			if (now - t->off_since >= HINT_S)
+				seek(t, rpm);
+		} else {
+			t->off_since = NAN;
+		}
 		break;
 	}
 }

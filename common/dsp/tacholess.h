@@ -32,7 +32,7 @@
  * + about 10 ms, 0.61 s; it is smooth to about 1 Hz: faster speed changes are not followed.
  *
  * While a hint keeps coming (the tacho is good) the tracker runs free once locked and only
- * re-seeds when its speed is off the hint by more than 3 %. Time is stream time, samples
+ * re-seeds when its speed is off the hints by more than 3 % for half a second. Time is stream time, samples
  * counted from the first push (a gap, gw_tacholess_reset, does not rewind it). No allocation
  * after gw_tacholess_new. */
 #ifndef GW_TACHOLESS_H
@@ -65,7 +65,8 @@ void gw_tacholess_free(struct gw_tacholess *t);
 void gw_tacholess_push(struct gw_tacholess *t, const float *x, size_t n, size_t stride);
 
 /* The input speed now (at the latest sample pushed), rpm, known from elsewhere: seeds an
- * unlocked tracker, re-seeds a locked one that is off it by more than 3 %. */
+ * unlocked tracker, re-seeds a locked one that is off the hints by more than 3 % for half a
+ * second. */
 void gw_tacholess_hint(struct gw_tacholess *t, double rpm);
 
 /* A gap in the samples: lost, and the angle curve restarts (a new epoch of its tacho). */
