@@ -84,6 +84,7 @@ int gw_process_new(const struct gw_config *cfg, double rate_hz, int channels,
 	if (!p)
 		return -ENOMEM;
 	gw_analysis_opts_default(&o, &cfg->analysis);
+	o.sweep_bin_rpm = cfg->analysis.sweep_blocks ? cfg->diagnosis.bin_rpm : 0;
 	o.on_result = on_result;
 	o.user = p;
 	if (map) {

@@ -172,7 +172,9 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 		u->rpm_max = r->rpm_max;
 		u->t_first = r->t_start_s;
 	}
-	gw_ospec_avg_add(&u->avg, r->accel[0].order_amp);
+	/* sweep blocks are shorter: the average is of the blocks at the first one's resolution */
+	if (r->accel[0].n_order_bins == u->n_bins)
+		gw_ospec_avg_add(&u->avg, r->accel[0].order_amp);
 	for (size_t i = 0; i < u->n_feat && i < r->n_features; i++)
 		u->sum[i] += r->features[i].value;
 	if (r->rpm_min < u->rpm_min)
@@ -450,6 +452,7 @@ static int run(const struct analyze_args *args)
 	struct gw_kinematics k;
 
 	gw_analysis_opts_default(&o, &cfg.analysis);
+	o.sweep_bin_rpm = cfg.analysis.sweep_blocks ? cfg.diagnosis.bin_rpm : 0;
 	o.on_result = on_result;
 	o.user = &u;
 	o.vibration_only = args->vibration;

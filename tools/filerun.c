@@ -159,6 +159,7 @@ int gw_filerun_analyze_file(const char *file, const struct gw_config *cfg,
 				.tacho = map->has_tacho ? &map->tacho : NULL };
 	in = gw_recording_info(rec);
 	gw_analysis_opts_default(&o, &cfg->analysis);
+	o.sweep_bin_rpm = cfg->analysis.sweep_blocks ? cfg->diagnosis.bin_rpm : 0;
 	o.on_result = count;
 	o.user = &c;
 	r = gw_analysis_new(rig, in->rate_hz, &o, &a);
@@ -236,10 +237,12 @@ int gw_filerun_spectrum(struct gw_filerun *r, const char *sensor, const struct g
 	if (idx < 0)
 		return gw_filerun_sensor_status(idx);
 	s->sensor = r->cfg.sensor[idx].name;
-	if (opts)
+	if (opts) {
 		o = *opts;
-	else
+	} else {
 		gw_analysis_opts_default(&o, &r->cfg.analysis);
+		o.sweep_bin_rpm = r->cfg.analysis.sweep_blocks ? r->cfg.diagnosis.bin_rpm : 0;
+	}
 	o.on_result = on_block;
 	o.on_map = NULL;
 	o.user = s;

@@ -43,6 +43,7 @@ int gw_simrun(const struct gw_config *cfg, const struct gw_simrun_opts *o,
 	if (r < 0)
 		goto cleanup;
 	gw_analysis_opts_default(&ao, &cfg->analysis);
+	ao.sweep_bin_rpm = cfg->analysis.sweep_blocks ? cfg->diagnosis.bin_rpm : 0;
 	if (o->block_carrier_revs > 0)
 		ao.block_carrier_revs = o->block_carrier_revs;
 	ao.on_result = o->on_result;

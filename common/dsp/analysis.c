@@ -19,6 +19,7 @@
 #define FEATS_PER_ACCEL 48
 #define MAX_SEGMENTS 16      /* hops per block at most: each keeps a frequency spectrum */
 #define N_GLOBAL_FEATS 8
+#define SLOPE_PTS 64         /* speed points of the sweep detection (one every 0.1 s) */
 
 /* What the time domain gives per hop of a block (a block is its last n_seg hops): the
  * moments, the velocity frames completed in it and their power spectrum. */
@@ -38,7 +39,8 @@ struct accel {
 	size_t vel_frames;
 	float *vframe;
 	size_t vfill;
-	float *ring;                     /* the last block_len angle samples (n_seg > 1) */
+	float *ring;                     /* the last block_len angle samples (n_seg > 1, sweeps) */
+	struct seg_acc sw;               /* the sweep block's time domain */
 	double res_var_sum;              /* NA4's running average */
 	size_t res_var_n;
 	float *block;
@@ -93,6 +95,18 @@ struct gw_analysis {
 	double seg_t0[MAX_SEGMENTS], seg_rmin[MAX_SEGMENTS], seg_rmax[MAX_SEGMENTS];
 	double seg_ls[MAX_SEGMENTS][5];  /* n, sum t, sum v, sum t v, sum t^2 of the speed */
 	double block_slope;              /* the block's least-squares speed slope, rev/s^2 */
+	/* the block being finished: the whole one, or a sweep block of size_revs[i] */
+	size_t cur_len, cur_revs, cur_crevs;
+	struct gw_ospec *cur_ospec;
+	/* sweep blocks (opts.sweep_bin_rpm): the sizes a sweep block may have, ascending */
+	size_t n_sizes, size_revs[MAX_SEGMENTS];
+	struct gw_ospec *size_ospec[MAX_SEGMENTS];
+	bool sweeping;
+	size_t sw_fill;
+	double sw_t0, sw_rmin, sw_rmax, sw_ls[5];
+	/* the speed every 0.1 s over the last state_dwell_s, for the sweep's detection */
+	double st_t[SLOPE_PTS], st_v[SLOPE_PTS];
+	size_t st_n, st_head;
 	uint64_t block_seq, gaps, dropped;
 	struct gw_accel_result results[GW_MAX_SENSORS];
 	struct gw_feature *feat;
@@ -113,6 +127,7 @@ void gw_analysis_opts_default(struct gw_analysis_opts *o, const struct gw_analys
 	o->stopped_rpm = 60;
 	o->steady_band_pct = 2;
 	o->ramp_rpm_per_s = 20;
+	o->state_dwell_s = 3;
 	if (c) {
 		o->ref = c->reference;
 		o->block_carrier_revs = c->block_carrier_revs;
@@ -128,6 +143,7 @@ void gw_analysis_opts_default(struct gw_analysis_opts *o, const struct gw_analys
 		o->stopped_rpm = c->levels.stopped_rpm;
 		o->steady_band_pct = c->levels.steady_band_pct;
 		o->ramp_rpm_per_s = c->levels.ramp_rpm_per_s;
+		o->state_dwell_s = c->levels.state_dwell_s;
 	}
 }
 
@@ -188,6 +204,7 @@ void gw_analysis_free(struct gw_analysis *a)
 		free(c->freq_pow);
 		for (size_t k = 0; k < MAX_SEGMENTS; k++)
 			free(c->seg[k].freq_pow);
+		free(c->sw.freq_pow);
 		free(c->ring);
 		free(c->block);
 		free(c->order_amp);
@@ -207,6 +224,9 @@ void gw_analysis_free(struct gw_analysis *a)
 	gw_tacholess_free(a->tl);
 	gw_cot_free(a->cot);
 	gw_ospec_free(a->ospec);
+	for (size_t k = 0; k < a->n_sizes; k++)
+		if (a->size_ospec[k] != a->ospec)
+			gw_ospec_free(a->size_ospec[k]);
 	gw_ospec_free(a->vspec);
 	gw_ospec_free(a->mspec);
 	gw_tsa_free(a->tsa);
@@ -351,6 +371,28 @@ int gw_analysis_new(const struct gw_rig *rig, double rate_hz,
 	a->last_pulse_s = NAN;
 	a->ok_since_s = NAN;
 	a->bad_since_s = NAN;
+	a->cur_len = a->block_len;
+	a->cur_revs = a->block_revs;
+	a->cur_crevs = a->carrier_revs;
+	a->cur_ospec = a->ospec;
+	if (a->o.sweep_bin_rpm > 0) {
+		/* whole fractions of the block, of whole revolutions and at least 2 carrier
+		 * revolutions (the TSA's), smallest first; the whole block last */
+		for (size_t k = MAX_SEGMENTS; k >= 1; k--) {
+			const size_t revs = a->block_revs / k;
+
+			if (a->block_revs % k || (double)revs * a->carrier_per_ref < 2 - 1e-9 ||
+			    (a->n_sizes && a->size_revs[a->n_sizes - 1] == revs))
+				continue;
+			a->size_revs[a->n_sizes] = revs;
+			if (k == 1)
+				a->size_ospec[a->n_sizes] = a->ospec;
+			else if ((r = gw_ospec_new(revs * (size_t)a->spr,
+						   &a->size_ospec[a->n_sizes])) < 0)
+				goto fail;
+			a->n_sizes++;
+		}
+	}
 	r = -ENOMEM;
 	const size_t nb = a->block_len / 2 + 1, vb = VFRAME / 2 + 1, sc = (size_t)a->spr_c;
 
@@ -364,7 +406,10 @@ int gw_analysis_new(const struct gw_rig *rig, double rate_hz,
 			if (!c->seg[k].freq_pow)
 				goto fail;
 		}
-		if (a->n_seg > 1 && !(c->ring = malloc(a->block_len * sizeof(float))))
+		if ((a->n_seg > 1 || a->o.sweep_bin_rpm > 0) &&
+		    !(c->ring = malloc(a->block_len * sizeof(float))))
+			goto fail;
+		if (a->o.sweep_bin_rpm > 0 && !(c->sw.freq_pow = calloc(vb, sizeof(double))))
 			goto fail;
 		c->freq_amp = calloc(vb, sizeof(double));
 		c->block = malloc(a->block_len * sizeof(float));
@@ -478,6 +523,15 @@ static void velocity_frame(struct gw_analysis *a, struct accel *c)
 	g->freq_pow[0] += a->vamp[0] * c->scale * a->vamp[0] * c->scale;
 	g->vel_ms_sum += ms;
 	g->vel_frames++;
+	if (a->sweeping) {
+		for (size_t i = 0; i < vb; i++) {
+			const double v = a->vamp[i] * c->scale;
+
+			c->sw.freq_pow[i] += v * v;
+		}
+		c->sw.vel_ms_sum += ms;
+		c->sw.vel_frames++;
+	}
 }
 
 static void consume(struct gw_analysis *a, uint64_t to)
@@ -493,6 +547,8 @@ static void consume(struct gw_analysis *a, uint64_t to)
 		size_t n = (size_t)(to - a->consumed);
 
 		gw_metrics_moments_add(&c->seg[a->cur_seg].mom, p, n);
+		if (a->sweeping)
+			gw_metrics_moments_add(&c->sw.mom, p, n);
 		while (n) {
 			size_t take = VFRAME - c->vfill < n ? VFRAME - c->vfill : n;
 
@@ -525,8 +581,8 @@ static void feature(struct gw_analysis *a, const char *prefix, const char *name,
 static void accel_block(struct gw_analysis *a, struct accel *c, double rpm)
 {
 	struct gw_accel_result *r = &c->r;
-	const size_t nb = a->block_len / 2 + 1, sc = (size_t)a->spr_c;
-	const double bpo = (double)a->block_revs, cpr = a->carrier_per_ref;
+	const size_t nb = a->cur_len / 2 + 1, sc = (size_t)a->spr_c;
+	const double bpo = (double)a->cur_revs, cpr = a->carrier_per_ref;
 	const struct gw_gearbox *g = &a->gearbox;
 
 	(void)rpm;
@@ -544,7 +600,7 @@ static void accel_block(struct gw_analysis *a, struct accel *c, double rpm)
 		c->freq_amp[i] = c->vel_frames ? sqrt(c->freq_pow[i] / (double)c->vel_frames) : 0;
 	r->freq_amp = c->freq_amp;
 
-	gw_ospec_amplitude(a->ospec, c->block, c->order_amp);
+	gw_ospec_amplitude(a->cur_ospec, c->block, c->order_amp);
 	r->n_order_bins = nb;
 	r->order_amp = c->order_amp;
 	double lo[GW_ANALYSIS_TOP_LINES], la[GW_ANALYSIS_TOP_LINES];
@@ -554,16 +610,16 @@ static void accel_block(struct gw_analysis *a, struct accel *c, double rpm)
 		r->line[i] = (struct gw_order_line){ lo[i], la[i] };
 
 	/* carrier TSA */
-	r->has_tsa = a->carrier_revs >= 2;
+	r->has_tsa = a->cur_crevs >= 2;
 	if (r->has_tsa) {
 		if (a->o.ref == GW_SHAFT_CARRIER) {
-			gw_tsa_average(c->block, sc, a->carrier_revs, c->tsa);
+			gw_tsa_average(c->block, sc, a->cur_crevs, c->tsa);
 		} else {
 			double step = (double)a->spr / (cpr * (double)sc);
 
-			gw_cot_resample_fixed(c->block, a->block_len, 0, step, a->tsa_in,
-					      a->carrier_revs * sc);
-			gw_tsa_average(a->tsa_in, sc, a->carrier_revs, c->tsa);
+			gw_cot_resample_fixed(c->block, a->cur_len, 0, step, a->tsa_in,
+					      a->cur_crevs * sc);
+			gw_tsa_average(a->tsa_in, sc, a->cur_crevs, c->tsa);
 		}
 		gw_tsa_signals(a->tsa, c->tsa, c->reg, c->res, c->dif, c->tsa_amp);
 		double var;
@@ -579,17 +635,17 @@ static void accel_block(struct gw_analysis *a, struct accel *c, double rpm)
 		r->residual = c->res;
 		r->difference = c->dif;
 	}
-	if (a->planets && a->carrier_revs >= 2) {
+	if (a->planets && a->cur_crevs >= 2) {
 		struct gw_tsa_planet_opts po = { .zs = g->zs, .zp = g->zp, .zr = g->zr,
 						 .n_planets = g->n_planets,
 						 .sensor_rev = c->cfg->angle_deg / 360.0,
 						 .spr_out = a->planet_len };
-		int e = gw_tsa_planets(c->block, (size_t)a->spr, a->carrier_revs, &po,
+		int e = gw_tsa_planets(c->block, (size_t)a->spr, a->cur_crevs, &po,
 				       c->planet_avg, NULL, a->planet_work);
 
 		po.spr_out = a->sun_len;
 		if (e == 0)
-			e = gw_tsa_planets(c->block, (size_t)a->spr, a->carrier_revs, &po, NULL,
+			e = gw_tsa_planets(c->block, (size_t)a->spr, a->cur_crevs, &po, NULL,
 					   c->sun_avg, a->planet_work);
 		r->has_planets = e == 0;
 		r->n_planets = g->n_planets;
@@ -599,7 +655,7 @@ static void accel_block(struct gw_analysis *a, struct accel *c, double rpm)
 		r->sun_avg = c->sun_avg;
 	}
 	/* the families on the rectangular spectrum: leakage-free for lines on bins (metrics.h) */
-	gw_ospec_amplitude_rect(a->ospec, c->block, c->order_rect);
+	gw_ospec_amplitude_rect(a->cur_ospec, c->block, c->order_rect);
 	r->order_amp_rect = c->order_rect;
 	const struct gw_family_spectrum fs = { .hann = c->order_amp, .rect = c->order_rect,
 					       .n_bins = nb, .bins_per_order = bpo,
@@ -613,7 +669,7 @@ static void accel_block(struct gw_analysis *a, struct accel *c, double rpm)
 	memcpy(r->mesh_ref_order, ml.ref_order, sizeof r->mesh_ref_order);
 
 	/* envelope of the mesh region: half the mesh order up to the analysed maximum */
-	gw_ospec_envelope(a->ospec, c->block, bpo, 0.5 * g->zr * cpr, a->max_order, c->env_amp);
+	gw_ospec_envelope(a->cur_ospec, c->block, bpo, 0.5 * g->zr * cpr, a->max_order, c->env_amp);
 	static const char *const what[3] = { "sun", "planet", "ring" };
 	const double fault[3] = { a->kin.orders_carrier.sun_fault, a->kin.orders_carrier.planet_fault,
 				  a->kin.orders_carrier.ring_fault };
@@ -740,27 +796,28 @@ static enum gw_opstate block_state(const struct gw_analysis *a, const struct gw_
 	return GW_OPSTATE_VARYING;
 }
 
-static void finish_block(struct gw_analysis *a, double t_end)
+static void finish_block(struct gw_analysis *a, double t_end, bool sweep)
 {
 	struct gw_analysis_result res;
 	const double k60 = 60 * a->input_per_ref;
 
-	gather_block(a);
+	if (!sweep)
+		gather_block(a);
 
 	memset(&res, 0, sizeof res);
 	res.block = a->block_seq++;
 	res.t_start_s = a->t_start;
 	res.t_end_s = t_end;
 	res.ref = a->o.ref;
-	res.ref_revs = (double)a->block_revs;
-	res.carrier_revs = (double)a->block_revs * a->carrier_per_ref;
+	res.ref_revs = (double)a->cur_revs;
+	res.carrier_revs = (double)a->cur_revs * a->carrier_per_ref;
 	/* mean speed: revolutions over time, the block spans block_len - 1 angle steps */
-	res.rpm_mean = t_end > a->t_start ? k60 * (double)(a->block_len - 1) / a->spr /
+	res.rpm_mean = t_end > a->t_start ? k60 * (double)(a->cur_len - 1) / a->spr /
 						    (t_end - a->t_start)
 					  : 0;
 	res.rpm_min = k60 * a->rps_min;
 	res.rpm_max = k60 * a->rps_max;
-	res.order_step = 1.0 / (double)a->block_revs;
+	res.order_step = 1.0 / (double)a->cur_revs;
 	res.rpm_per_s = k60 * a->block_slope;
 	res.state = block_state(a, &res);
 	gw_tacho_stats(a->tacho, &res.tacho);
@@ -913,6 +970,144 @@ void gw_analysis_speed(const struct gw_analysis *a, struct gw_analysis_speed *ou
 	*out = a->sp;
 }
 
+/* The sweep block's accumulators start empty with the next angle sample. */
+static void start_sweep_block(struct gw_analysis *a)
+{
+	a->sw_fill = 0;
+	memset(a->sw_ls, 0, sizeof a->sw_ls);
+	for (size_t i = 0; i < a->n_accel; i++) {
+		struct accel *c = &a->acc[i];
+
+		gw_metrics_moments_init(&c->sw.mom);
+		c->sw.vel_ms_sum = 0;
+		c->sw.vel_frames = 0;
+		memset(c->sw.freq_pow, 0, (VFRAME / 2 + 1) * sizeof(double));
+	}
+}
+
+/* The last sw_fill angle samples (size_revs[k] revolutions) as a block. */
+static void finish_sweep_block(struct gw_analysis *a, size_t k, double t_end)
+{
+	const size_t m = a->sw_fill, L = a->block_len, from = (a->wpos + L - m) % L;
+	const double den = a->sw_ls[0] * a->sw_ls[4] - a->sw_ls[1] * a->sw_ls[1];
+
+	a->cur_len = m;
+	a->cur_revs = a->size_revs[k];
+	a->cur_crevs = (size_t)floor((double)a->cur_revs * a->carrier_per_ref + 1e-9);
+	a->cur_ospec = a->size_ospec[k];
+	a->t_start = a->sw_t0;
+	a->rps_min = a->sw_rmin;
+	a->rps_max = a->sw_rmax;
+	a->block_slope = den > 0 ? (a->sw_ls[0] * a->sw_ls[3] - a->sw_ls[1] * a->sw_ls[2]) / den
+				 : 0;
+	for (size_t i = 0; i < a->n_accel; i++) {
+		struct accel *c = &a->acc[i];
+		const size_t first = L - from < m ? L - from : m;
+
+		c->mom = c->sw.mom;
+		c->vel_ms_sum = c->sw.vel_ms_sum;
+		c->vel_frames = c->sw.vel_frames;
+		memcpy(c->freq_pow, c->sw.freq_pow, (VFRAME / 2 + 1) * sizeof(double));
+		memcpy(c->block, c->ring + from, first * sizeof(float));
+		memcpy(c->block + first, c->ring, (m - first) * sizeof(float));
+	}
+	finish_block(a, t_end, true);
+	a->cur_len = a->block_len;
+	a->cur_revs = a->block_revs;
+	a->cur_crevs = a->carrier_revs;
+	a->cur_ospec = a->ospec;
+	start_sweep_block(a);
+}
+
+/* Whether the speed sweeps now: the least-squares slope of the last state_dwell_s of it (a
+ * point every 0.1 s) at least ramp_rpm_per_s, up or down (levels.h's runup / coastdown). */
+static bool sweep_detect(struct gw_analysis *a, double t, double rps)
+{
+	const size_t last = (a->st_head + SLOPE_PTS - 1) % SLOPE_PTS;
+
+	if (a->st_n && t - a->st_t[last] < 0.1)
+		return a->sweeping;
+	a->st_t[a->st_head] = t;
+	a->st_v[a->st_head] = rps;
+	a->st_head = (a->st_head + 1) % SLOPE_PTS;
+	if (a->st_n < SLOPE_PTS)
+		a->st_n++;
+	double n = 0, st = 0, sv = 0, stv = 0, stt = 0;
+	const double dwell = fmin(a->o.state_dwell_s, 0.1 * (SLOPE_PTS - 2));
+
+	for (size_t i = 0; i < a->st_n; i++) {
+		const double x = a->st_t[i] - t, y = a->st_v[i];
+
+		if (x < -dwell)
+			continue;
+		n++;
+		st += x;
+		sv += y;
+		stv += x * y;
+		stt += x * x;
+	}
+	const double den = n * stt - st * st;
+
+	if (n < 0.8 * dwell / 0.1 || !(den > 0))
+		return false;
+	const double slope = 60 * a->input_per_ref * (n * stv - st * sv) / den;
+
+	return fabs(slope) >= a->o.ramp_rpm_per_s;
+}
+
+/* An angle sample during or at the edge of a sweep (docs/theory.md §5, "Blocks that follow
+ * the machine"): a sweep begins when the speed's slope reaches ramp_rpm_per_s (the block in
+ * progress is dropped, counted: its speed spans more than a bin); then blocks end to end, each
+ * ended at the first of the allowed sizes (whole fractions of the block, >= 2 carrier
+ * revolutions) past which its speed range would outgrow sweep_bin_rpm, at the whole block at
+ * the latest; the sweep ends at the first allowed size after the slope fell below. */
+static void sweep_sample(struct gw_analysis *a, const struct gw_cot_sample *cs)
+{
+	const bool now = sweep_detect(a, cs->t_s, cs->rev_per_s);
+
+	if (!a->sweeping) {
+		if (!now)
+			return;
+		if (partial(a))
+			a->dropped++;
+		start_block(a);
+		a->sweeping = true;
+		start_sweep_block(a);
+		return; /* from the next sample on */
+	}
+	if (a->sw_fill++ == 0) {
+		a->sw_t0 = cs->t_s;
+		a->sw_rmin = a->sw_rmax = cs->rev_per_s;
+	}
+	if (cs->rev_per_s < a->sw_rmin)
+		a->sw_rmin = cs->rev_per_s;
+	if (cs->rev_per_s > a->sw_rmax)
+		a->sw_rmax = cs->rev_per_s;
+	a->sw_ls[0] += 1;
+	a->sw_ls[1] += cs->t_s;
+	a->sw_ls[2] += cs->rev_per_s;
+	a->sw_ls[3] += cs->t_s * cs->rev_per_s;
+	a->sw_ls[4] += cs->t_s * cs->t_s;
+	for (size_t k = 0; k < a->n_sizes; k++) {
+		if (a->sw_fill != a->size_revs[k] * (size_t)a->spr)
+			continue;
+		const double k60 = 60 * a->input_per_ref, range = k60 * (a->sw_rmax - a->sw_rmin);
+		const bool last = k + 1 == a->n_sizes;
+		/* the range grows about in proportion to the length */
+		const double next = last ? INFINITY
+					 : range * (double)a->size_revs[k + 1] / (double)a->size_revs[k];
+
+		if (last || next > a->o.sweep_bin_rpm || !now) {
+			finish_sweep_block(a, k, cs->t_s);
+			if (!now) {
+				a->sweeping = false;
+				start_block(a);
+			}
+		}
+		break;
+	}
+}
+
 static void drain(struct gw_analysis *a)
 {
 	size_t n;
@@ -931,13 +1126,19 @@ static void drain(struct gw_analysis *a)
 				start_block(a);
 				a->map_fill = 0;
 				a->consumed = cs->consumed;
+				a->st_n = 0;
+				if (a->sweeping) {
+					a->sweeping = false;
+					if (a->sw_fill)
+						a->dropped++;
+				}
 			}
 			if (a->seg_fill == 0) {
 				a->seg_t0[a->cur_seg] = cs->t_s;
 				a->seg_rmin[a->cur_seg] = a->seg_rmax[a->cur_seg] = cs->rev_per_s;
 			}
 			consume(a, cs->consumed);
-			const size_t at = a->n_seg > 1 ? a->wpos : a->fill;
+			const size_t at = a->acc[0].ring ? a->wpos : a->fill;
 
 			for (size_t i = 0; i < a->n_accel; i++) {
 				struct accel *c = &a->acc[i];
@@ -962,13 +1163,20 @@ static void drain(struct gw_analysis *a)
 				a->wpos = 0;
 			if (a->fill < a->block_len)
 				a->fill++;
+			if (a->n_sizes) {
+				const bool was = a->sweeping;
+
+				sweep_sample(a, cs);
+				if (a->sweeping || was)
+					continue;
+			}
 			if (++a->seg_fill < a->hop_len)
 				continue;
 			/* a hop complete: a block once n_seg of them are */
 			if (a->n_done < a->n_seg)
 				a->n_done++;
 			if (a->n_done == a->n_seg)
-				finish_block(a, cs->t_s);
+				finish_block(a, cs->t_s, false);
 			if (a->n_seg == 1) {
 				start_block(a);
 			} else {
@@ -1029,8 +1237,10 @@ void gw_analysis_gap(struct gw_analysis *a)
 	if (a->tl)
 		gw_tacholess_reset(a->tl);
 	gw_cot_reset(a->cot);
-	if (partial(a))
+	if (partial(a) || (a->sweeping && a->sw_fill))
 		a->dropped++;
+	a->sweeping = false;
+	a->st_n = 0;
 	start_block(a);
 	a->map_fill = 0;
 	a->gaps++;

@@ -103,6 +103,7 @@ struct gw_analysis_cfg {
 	int sidebands;
 	double history_s;
 	enum gw_speed_fallback speed_fallback; /* a dead tacho: vibration (default) or none */
+	bool sweep_blocks;            /* blocks within [diagnosis] bin_rpm during sweeps (true) */
 	struct gw_levels_cfg levels;  /* the levels every interval, beside the blocks */
 };
 
@@ -129,6 +130,10 @@ struct gw_analysis_opts {
 	double stopped_rpm;         /* input; default 60 ([analysis] stopped_rpm) */
 	double steady_band_pct;     /* a block's state (levels.h's rule): default 2 */
 	double ramp_rpm_per_s;      /* default 20 */
+	double state_dwell_s;       /* the sweep's detection, default 3 ([analysis] keys) */
+	double sweep_bin_rpm;       /* > 0: during a sweep, blocks short enough to stay within
+				     * this speed range (the callers give [diagnosis] bin_rpm);
+				     * 0: no sweep blocks */
 	void (*on_result)(const struct gw_analysis_result *r, void *user);
 	void (*on_map)(const struct gw_analysis_map_row *row, void *user);
 	void *user;

@@ -31,7 +31,11 @@ json.dump({"rate": fs, "condition": "healthy", "profile": "ramp:200:1000",
           open(f"{d}/runup.json", "w"))
 PY
 
-"$gw" analyze "$tmp/runup.wav" --json --orders "$tmp/o.csv" --map "$tmp/m.csv" > "$tmp/a.json" \
+# whole blocks through the sweep (no sweep blocks): the line amplitudes below need the
+# 1/48-order bins of the whole block
+cp etc/gearwatch.conf "$tmp/whole.conf"
+conf_set "$tmp/whole.conf" analysis sweep_blocks false
+"$gw" analyze "$tmp/runup.wav" --config "$tmp/whole.conf" --json --orders "$tmp/o.csv" --map "$tmp/m.csv" > "$tmp/a.json" \
 	|| fail "analyze exited $?"
 /usr/bin/python3 - "$tmp" <<'PY'
 import csv, json, sys
@@ -71,7 +75,7 @@ wav.write(f"{d}/pcm.wav", fs, np.round(x / 8 * 32767).astype(np.int16))
 json.dump(json.load(open(f"{d}/runup.json")), open(f"{d}/pcm.json", "w"))
 PY
 grep -q '^full_scale_v = ' etc/gearwatch.conf || fail "no full_scale_v line in etc/gearwatch.conf"
-cp etc/gearwatch.conf "$tmp/fs8.conf"
+cp "$tmp/whole.conf" "$tmp/fs8.conf"
 conf_set "$tmp/fs8.conf" source full_scale_v 8
 "$gw" analyze "$tmp/pcm.wav" --config "$tmp/fs8.conf" --orders "$tmp/p.csv" > /dev/null \
 	|| fail "analyze of the PCM recording exited $?"
@@ -83,7 +87,7 @@ assert abs(top[0] - 65) < 0.01 and abs(top[1] - 1.5) < 0.03, top
 PY
 
 # overlapping blocks from the configuration: a block every half block, each of a whole one
-cp etc/gearwatch.conf "$tmp/hop.conf"
+cp "$tmp/whole.conf" "$tmp/hop.conf"
 conf_set "$tmp/hop.conf" analysis block_carrier_revs 8
 "$gw" analyze "$tmp/runup.wav" --config "$tmp/hop.conf" --json > "$tmp/end.json" ||
 	fail "analyze, 8-revolution blocks, exited $?"

@@ -321,6 +321,79 @@ static void run_blocks(const struct sig *s, double block, double hop, size_t chu
 	free(x);
 }
 
+/* Sweep blocks: a run-up 300 -> 1000 rpm in 30 s (23 rpm/s) with 48-revolution blocks and a
+ * 100 rpm bin. Once the slope is seen (3 s of speed) the blocks are shorter whole fractions
+ * of 48 revolutions, end to end, each within 100 rpm, saying runup and their slope; a line at
+ * carrier order 65 reads its 1.5 m/s^2 in each (whole revolutions: on a bin); the push sizes
+ * change nothing. */
+static struct blocks sweep_b;
+static double sweep_range[MAX_BLOCKS], sweep_slope[MAX_BLOCKS], sweep_revs[MAX_BLOCKS];
+static enum gw_opstate sweep_state[MAX_BLOCKS];
+
+static void on_sweep_block(const struct gw_analysis_result *r, void *user)
+{
+	const size_t k = sweep_b.n;
+
+	(void)user;
+	assert_true(k < MAX_BLOCKS);
+	sweep_range[k] = r->rpm_max - r->rpm_min;
+	sweep_slope[k] = r->rpm_per_s;
+	sweep_revs[k] = r->carrier_revs;
+	sweep_state[k] = r->state;
+	on_block(r, &sweep_b);
+}
+
+static void run_sweep(size_t chunk)
+{
+	struct sig s = { .fs = 12800, .rpm0 = 300, .rpm1 = 1000, .dur_s = 30, .ppr = 1,
+			 .n_lines = 1, .line = { { 65, 1.5, 0.3, 0, 0 } } };
+	struct gw_config cfg;
+	struct gw_analysis_opts o;
+	struct gw_analysis *a;
+	size_t n = 0;
+	float *x = sig_render(&s, &n);
+
+	assert_non_null(x);
+	memset(&sweep_b, 0, sizeof sweep_b);
+	sig_config(&cfg, 1);
+	gw_analysis_opts_default(&o, NULL);
+	o.sweep_bin_rpm = 100;
+	o.on_result = on_sweep_block;
+	struct gw_rig rig = gw_config_rig(&cfg);
+
+	assert_int_equal(gw_analysis_new(&rig, s.fs, &o, &a), 0);
+	for (size_t i = 0; i < n; i += chunk)
+		assert_int_equal(gw_analysis_push(a, x + 2 * i, i + chunk < n ? chunk : n - i, 2), 0);
+	gw_analysis_free(a);
+	free(x);
+}
+
+static void test_sweep_blocks(void **state)
+{
+	struct blocks first;
+
+	(void)state;
+	run_sweep(4096);
+	first = sweep_b;
+	assert_true(first.n >= 5);
+	for (size_t k = 0; k < first.n; k++) {
+		assert_true(sweep_range[k] <= 100);
+		assert_int_equal(sweep_state[k], GW_OPSTATE_RUNUP);
+		assert_true(fabs(sweep_slope[k] - 700.0 / 30) < 0.5);
+		assert_true(sweep_revs[k] >= 2 && sweep_revs[k] < 48);
+		assert_true(fmod(48, sweep_revs[k]) == 0);
+		assert_true(fabs(first.order_amp65[k] - 1.5) < 0.01);
+		if (k)
+			assert_true(first.t_start[k] > first.t_end[k - 1] &&
+				    first.t_start[k] - first.t_end[k - 1] < 0.01);
+	}
+	run_sweep(333);
+	assert_int_equal(sweep_b.n, first.n);
+	for (size_t k = 0; k < first.n; k++)
+		assert_true(sweep_b.t_end[k] == first.t_end[k] &&
+			    sweep_b.order_amp65[k] == first.order_amp65[k]);
+}
+
 /* Overlapping blocks: 8 carrier revolutions every 4. A block every hop once the first is
  * full; every other one, from the first, covers exactly the span of a block end to end,
  * with the same angle samples (its order spectrum to the bit) and the same time statistics
@@ -566,6 +639,7 @@ int main(void)
 		cmocka_unit_test(test_block_invariance),
 		cmocka_unit_test(test_gap),
 		cmocka_unit_test(test_overlap),
+		cmocka_unit_test(test_sweep_blocks),
 		cmocka_unit_test(test_input_reference),
 		cmocka_unit_test(test_family_lines),
 		cmocka_unit_test(test_external_tacho),
