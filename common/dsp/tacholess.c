@@ -352,7 +352,7 @@ static void on_phase(struct gw_tacholess *t, uint64_t j, double complex y)
 
 	if (fabs(slope) > 0.5 * f)
 		slope = copysign(0.5 * f, slope);
-	const double target = f + slope * (double)(t->G + t->Q / 2) / t->fd;
+	const double target = f + slope * ((double)t->G + 0.5 * (double)t->Q) / t->fd;
 
 	t->rpm_now = 60 * target / order;
 
