@@ -7,9 +7,10 @@
 out=$tmp/out
 GW_DEMO_DIR="$tmp/demo" GW_BUILD="$build" timeout 300 sh tools/demo >"$out" 2>&1 ||
 	fail "tools/demo: $(cat "$out")"
-grep -q "^alarm\.rig1 #1 t=65\.76s danger (changed) .*{planet spall severity" "$out" ||
-	fail "no danger alarm naming the planet spall at 65.76 s: $(cat "$out")"
-grep -q "^features\.rig1 #1 t=32\.83s .* alarm=ok" "$out" ||
+# 48-revolution blocks every 16: the second block of the spall ends at 54.84 s
+grep -q "^alarm\.rig1 #1 t=54\.84s danger (changed) .*{planet spall severity" "$out" ||
+	fail "no danger alarm naming the planet spall at 54.84 s: $(cat "$out")"
+grep -q "^features\.rig1 #3 t=32\.83s .* alarm=ok" "$out" ||
 	fail "the healthy stretch is not ok: $(cat "$out")"
 grep -q "^status\.rig1 .* stopped (final) .* alarm=danger" "$out" ||
 	fail "the final status does not carry the danger state: $(cat "$out")"
@@ -40,6 +41,6 @@ late = [p[2] for p in pts[-40:]]
 assert min(late) > max(early), (max(early), min(late))
 page = urllib.request.urlopen(base + "/", timeout=10).read().decode()
 assert "<title>" in page, page[:200]
-print("demo: danger at 65.76 s naming the planet, its dashboard serves rig1 in danger and "
+print("demo: danger at 54.84 s naming the planet, its dashboard serves rig1 in danger and "
       "%d points of ring_a.rms, %.1f -> %.1f m/s^2" % (len(pts), max(early), min(late)))
 PYEOF

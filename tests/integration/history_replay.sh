@@ -102,7 +102,8 @@ assert text[0].startswith("# testrig ring_a.rms (features, m/s^2), %d of 4 bucke
 rpm = json.load(open(tmp + "/rpm.json"))
 v = [f["features"]["rpm_mean"] for f in feats if T0 + 5000 <= f["time_ms"] < T0 + 10000]
 assert len(rpm["points"]) == 1 and rpm["points"][0]["n"] == len(v) > 0, (rpm, v)
-assert close(rpm["points"][0]["max"], max(v)) and rpm["points"][0]["t_ms"] == T0 + 5000, rpm
+# history trend --json prints 9 significant digits
+assert abs(rpm["points"][0]["max"] - max(v)) <= 5e-9 * max(v) and rpm["points"][0]["t_ms"] == T0 + 5000, rpm
 
 got = [json.loads(l) for l in open(tmp + "/alarms.jsonl")]
 assert [a["seq"] for a in got] == sorted((a["seq"] for a in alarms), reverse=True), got
@@ -131,7 +132,9 @@ $PY - "$tmp" <<'PYEOF'
 import json, sys
 t = json.load(open(sys.argv[1] + "/day2.json"))
 T1 = 1740913200000   # 2025-03-02T11:00:00Z
-assert sum(p["n"] for p in t["points"]) == 5, t["points"]
+# as many blocks as the first replay published (sweep blocks through the run-up)
+n = sum(json.loads(l)["topic"] == "features.testrig" for l in open(sys.argv[1] + "/msgs.jsonl"))
+assert n >= 5 and sum(p["n"] for p in t["points"]) == n, (n, t["points"])
 assert all(T1 + 3000 <= p["t_ms"] < T1 + 15000 for p in t["points"]), t["points"][:2]
 PYEOF
 
