@@ -184,7 +184,7 @@ static bool same_analysis(const struct gw_config *a, const struct gw_config *b)
 	if (!same_config(&a->gearbox, &b->gearbox, sizeof a->gearbox) ||
 	    !same_config(&a->tacho, &b->tacho, sizeof a->tacho) || a->has_tacho != b->has_tacho ||
 	    !same_config(&a->analysis, &b->analysis, sizeof a->analysis) ||
-	    a->n_sensors != b->n_sensors)
+	    a->diagnosis.bin_rpm != b->diagnosis.bin_rpm || a->n_sensors != b->n_sensors)
 		return false;
 	for (size_t i = 0; i < a->n_sensors; i++) {
 		const struct gw_sensor_cfg *x = &a->sensor[i], *y = &b->sensor[i];

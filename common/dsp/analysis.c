@@ -959,6 +959,14 @@ static void update_speed(struct gw_analysis *a)
 		gw_cot_restart(a->cot);
 		a->src = want;
 	}
+	/* the angle the order tracking does not read keeps only what a switch needs: a switch
+	 * starts the tracking at its oldest knot, which must be inside the input history */
+	const double keep = now - 0.5 * a->o.history_s;
+
+	if (a->src != GW_SPEED_TACHO)
+		gw_tacho_release(a->tacho, keep);
+	if (a->tl && a->src != GW_SPEED_VIBRATION)
+		gw_tacho_release(gw_tacholess_tacho(a->tl), keep);
 	/* on the tacho's angle while it is not ok, nothing is tracked: none */
 	sp->source = a->src == GW_SPEED_TACHO && sp->tacho != GW_TACHO_OK ? GW_SPEED_NONE : a->src;
 	sp->rpm = sp->source == GW_SPEED_TACHO ? sp->tacho_rpm
