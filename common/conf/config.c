@@ -148,6 +148,7 @@ static const struct key_desc keys[] = {
 	{ SEC_ANALYSIS, "block_hop_carrier_revs", KEY_DOUBLE, AN(block_hop_carrier_revs), 0, 0, 10000, false },
 	{ SEC_ANALYSIS, "speed_fallback", KEY_ENUM, AN(speed_fallback), 0, 0, 0, false },
 	{ SEC_ANALYSIS, "sweep_blocks", KEY_BOOL, AN(sweep_blocks), 0, 0, 0, false },
+	{ SEC_ANALYSIS, "nominal_rpm", KEY_DOUBLE, AN(nominal_rpm), 0, 0, 1e5, false },
 	{ SEC_ANALYSIS, "max_order", KEY_DOUBLE, AN(max_order), 0, 0, 10000, false },
 	{ SEC_ANALYSIS, "samples_per_rev", KEY_INT, AN(samples_per_rev), 0, 0, 65536, false },
 	{ SEC_ANALYSIS, "mesh_harmonics", KEY_INT, AN(mesh_harmonics), 0, 1, 4, false },

@@ -72,7 +72,7 @@ struct gw_analysis {
 	struct gw_analysis_speed sp;
 	uint64_t win_pulses, win_accepted, seen_pulses;
 	double win_t0, last_pulse_s, ok_since_s, bad_since_s;
-	bool win_noisy, vib_seeded;
+	bool win_noisy, vib_seeded, nominal_seeded;
 	struct gw_cot *cot;
 	struct gw_ospec *ospec, *vspec, *mspec;
 	struct gw_tsa *tsa;
@@ -140,6 +140,7 @@ void gw_analysis_opts_default(struct gw_analysis_opts *o, const struct gw_analys
 		o->n_sidebands = c->sidebands;
 		o->history_s = c->history_s;
 		o->fallback = c->speed_fallback;
+		o->nominal_rpm = c->nominal_rpm;
 		o->stopped_rpm = c->levels.stopped_rpm;
 		o->steady_band_pct = c->levels.steady_band_pct;
 		o->ramp_rpm_per_s = c->levels.ramp_rpm_per_s;
@@ -932,6 +933,11 @@ static void update_speed(struct gw_analysis *a)
 		if (sp->tacho == GW_TACHO_OK && now - a->ok_since_s >= 1 && isfinite(sp->tacho_rpm) &&
 		    !(a->o.vibration_only && a->vib_seeded))
 			gw_tacholess_hint(a->tl, sp->tacho_rpm);
+		/* no tacho from the start: the configured speed, known within 3 %, seeds it */
+		if (a->o.nominal_rpm > 0 && isnan(sp->tacho_ok_s) && !a->nominal_seeded && now >= 1) {
+			gw_tacholess_seed(a->tl, a->o.nominal_rpm, 0.03);
+			a->nominal_seeded = true;
+		}
 		sp->vibration_locked = gw_tacholess_locked(a->tl);
 		sp->vibration_rpm = gw_tacholess_rpm(a->tl);
 		sp->vibration_snr_db = gw_tacholess_snr_db(a->tl);

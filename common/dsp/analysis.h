@@ -104,6 +104,7 @@ struct gw_analysis_cfg {
 	double history_s;
 	enum gw_speed_fallback speed_fallback; /* a dead tacho: vibration (default) or none */
 	bool sweep_blocks;            /* blocks within [diagnosis] bin_rpm during sweeps (true) */
+	double nominal_rpm;           /* no tacho from the start: seed the vibration (0: none) */
 	struct gw_levels_cfg levels;  /* the levels every interval, beside the blocks */
 };
 
@@ -127,6 +128,9 @@ struct gw_analysis_opts {
 	bool vibration_only;        /* the tacho only seeds the vibration tracker: the order
 				     * tracking follows the vibration from its lock on (to measure
 				     * the fallback against the tacho on the same recording) */
+	double nominal_rpm;         /* > 0: when the tacho has not been ok in the first second
+				     * (absent), the vibration tracker is seeded with this input
+				     * speed, known within 3 %; 0: the tacho's speed only */
 	double stopped_rpm;         /* input; default 60 ([analysis] stopped_rpm) */
 	double steady_band_pct;     /* a block's state (levels.h's rule): default 2 */
 	double ramp_rpm_per_s;      /* default 20 */

@@ -55,7 +55,7 @@ struct gw_tacholess {
 	double glide;             /* the oscillator's rate of change, Hz/s */
 	bool have_f;
 	/* seeding */
-	double hint_rpm, seek_f_in, seek_order;
+	double hint_rpm, seek_f_in, seek_order, seek_tol;
 	double hint_t, hint_slope;    /* the hint's time and rate of change (rpm/s) */
 	double hint_ratio;            /* the line's frequency over order x hint, at the seed */
 	size_t seek_count, lock_wait;
@@ -257,13 +257,41 @@ static void seek(struct gw_tacholess *t, double rpm)
 /* A full frame at the seeking oscillator: the strongest candidate, if it stands out. */
 static void try_seed(struct gw_tacholess *t)
 {
-	double best_p = 0, best_f = 0, best_snr = -99;
+	double best_p = 0, best_f = 0, best_snr = -99, f_in = t->seek_f_in;
+	const double base = t->seek_order * t->seek_f_in;   /* the oscillator's aim */
 	int best = -1;
 
 	ridge_frame(t);
+	if (t->seek_tol > 0) {
+		/* a speed known only roughly: the input speed whose candidate lines, all at once,
+		 * stand highest (the comb of their orders is told from its neighbours) */
+		const double df = t->fd / NFFT;
+		double top = -INFINITY, omax = 0;
+
+		for (size_t c = 0; c < t->o.n_orders; c++)
+			omax = fmax(omax, t->o.orders[c]);
+		const double step = 0.2 * df / omax, lo = f_in * (1 - t->seek_tol);
+		const long n = lround(2 * t->seek_tol * f_in / step);
+
+		for (long i = 0; i <= n; i++) {
+			const double fi = lo + (double)i * step;
+			double score = 0;
+
+			for (size_t c = 0; c < t->o.n_orders; c++) {
+				const double x = (t->o.orders[c] * fi - base) / df;
+				const long k = (long)floor(x);
+
+				score += log(fmax(bin_pow(t, k), bin_pow(t, k + 1)) + 1e-300);
+			}
+			if (score > top) {
+				top = score;
+				f_in = fi;
+			}
+		}
+	}
 	for (size_t c = 0; c < t->o.n_orders; c++) {
 		double f, snr;
-		const double p = line_at(t, (t->o.orders[c] - t->seek_order) * t->seek_f_in, &f, &snr);
+		const double p = line_at(t, t->o.orders[c] * f_in - base, &f, &snr);
 
 		if (snr >= SNR_LOCK_DB && p > best_p) {
 			best = (int)c;
@@ -279,6 +307,7 @@ static void try_seed(struct gw_tacholess *t)
 	t->track = best;
 	set_nco(t, t->f_nco + best_f);
 	t->hint_ratio = t->f_nco / (t->o.orders[best] * t->seek_f_in);
+	t->seek_tol = 0;
 	t->st = LOCKING;
 	t->aim_m = t->m;
 	t->lock_wait = 3 * t->L;     /* the moving averages hold the old aim until flushed */
@@ -484,6 +513,14 @@ void gw_tacholess_hint(struct gw_tacholess *t, double rpm)
 		}
 		break;
 	}
+}
+
+void gw_tacholess_seed(struct gw_tacholess *t, double rpm, double tol)
+{
+	if (!(rpm >= t->o.min_rpm) || t->st == LOCKED || t->st == LOCKING)
+		return;
+	seek(t, rpm);
+	t->seek_tol = tol > 0 && tol < 0.2 ? tol : 0;
 }
 
 void gw_tacholess_reset(struct gw_tacholess *t)

@@ -69,6 +69,12 @@ void gw_tacholess_push(struct gw_tacholess *t, const float *x, size_t n, size_t 
  * second. */
 void gw_tacholess_hint(struct gw_tacholess *t, double rpm);
 
+/* Without any hint (a tacho absent from the start): seek at rpm known within +-tol (a
+ * fraction, under 0.2). The seed's frame is searched for the input speed at which all the
+ * candidate lines stand highest together, so the rough speed need not tell the lines apart
+ * (63 and 66 are 4.5 % apart: keep tol under that). Ignored while locked. */
+void gw_tacholess_seed(struct gw_tacholess *t, double rpm, double tol);
+
 /* A gap in the samples: lost, and the angle curve restarts (a new epoch of its tacho). */
 void gw_tacholess_reset(struct gw_tacholess *t);
 

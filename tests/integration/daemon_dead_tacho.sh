@@ -4,7 +4,8 @@
 # to 26 s, or stopping for good at 15 s. Each time the sensor fault no_tacho is in the alarm
 # records within 4 s ([diagnosis] no_tacho_s = 3 after the last good pulse), the
 # levels and features say speed_source vibration while the blocks go on at 890 rpm from the
-# mesh lines, and when pulses return the fault clears and the tacho is the source again.
+# mesh lines, and when pulses return the fault clears and the tacho is the source again. A
+# tacho never there, with [analysis] nominal_rpm 1.7 % off, gives the same from the start.
 . tests/integration/lib/common.sh
 
 "$GW" simulate --profile steady:890 --duration 40 --noise 0.05 --rate 25600 \
@@ -37,12 +38,17 @@ write("chatter", y)
 y = x.copy()
 y[15 * rate:, -1] = 0.0                           # stops mid-run, never back
 write("stop", y)
+y = x.copy()
+y[:, -1] = 0.0                                    # never there: [analysis] nominal_rpm
+write("absent", y)
 PYEOF
 
-for name in flat chatter stop; do
+for name in flat chatter stop absent; do
 	replay_conf "$tmp/$name.conf" "$tmp/$name.wav" "[signatures]" \
 		"path = $(pwd)/etc/signatures.json" "[capture]" "enabled = false"
 	conf_set "$tmp/$name.conf" state directory "$tmp/state-$name"
+	# 1.7 % off the true 890 rpm
+	[ $name = absent ] && conf_set "$tmp/$name.conf" analysis nominal_rpm 905
 	gw_daemon_collect "$tmp/$name.jsonl" "$tmp/$name.conf"
 	cp "$tmp/state-$name/events.jsonl" "$tmp/$name.events"
 done
@@ -51,7 +57,8 @@ $PY - "$tmp" <<'PYEOF'
 import json, sys
 tmp = sys.argv[1]
 out = []
-for name, dead_from, back_at in (("flat", 12, 26), ("chatter", 12, 26), ("stop", 15, None)):
+for name, dead_from, back_at in (("flat", 12, 26), ("chatter", 12, 26), ("stop", 15, None),
+                                 ("absent", 0, None)):
     msgs = [json.loads(l) for l in open("%s/%s.jsonl" % (tmp, name))]
     lv = [m["msg"] for m in msgs if m["topic"] == "levels.testrig"]
     ft = [m["msg"] for m in msgs if m["topic"] == "features.testrig"]
@@ -63,7 +70,8 @@ for name, dead_from, back_at in (("flat", 12, 26), ("chatter", 12, 26), ("stop",
     # the tacho before, the vibration within 3 s of the death until the pulses return
     assert all(src[t] == "tacho" for t in range(5, dead_from)), (name, src)
     took = min(t for t in src if t > dead_from and src[t] == "vibration")
-    assert took <= dead_from + 2, (name, took, src)
+    # absent: seeded at 1 s, a 1.28 s frame, 1.2 s to fill the averages
+    assert took <= dead_from + (2 if dead_from else 5), (name, took, src)
     assert all(src[t] == "vibration" for t in range(took, end)), (name, src)
     for m in lv:
         if took <= m["stream_time_s"] < end:
@@ -84,7 +92,7 @@ for name, dead_from, back_at in (("flat", 12, 26), ("chatter", 12, 26), ("stop",
     raised = [e for e in ev if has(e)]
     assert raised, (name, ev)
     t_raise = raised[0]["stream_time_s"]
-    assert dead_from + 2 <= t_raise <= dead_from + 4, (name, t_raise)
+    assert dead_from + 2 <= t_raise <= dead_from + 4 or (not dead_from and t_raise <= 4), (name, t_raise)
     assert not any(has(e) for e in ev if e["stream_time_s"] < dead_from), name
     if back_at:
         cleared = [e for e in ev if e["stream_time_s"] > t_raise and not has(e)]

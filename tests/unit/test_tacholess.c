@@ -139,6 +139,32 @@ static void test_runup(void **state)
 	assert_true(r.angle_max_revs < 0.02);
 }
 
+/* No tacho at all: seeded once with a speed 2 % high known within 3 %, the tracker finds
+ * the speed at which both lines stand (not the 66 line where 63 is expected) and holds 890
+ * rpm within 0.05 % on its own. */
+static void test_rough_seed(void **state)
+{
+	struct sig s = { .fs = 25600, .rpm0 = 890, .rpm1 = 890, .dur_s = 12, .ppr = 1 };
+	size_t n;
+	float *x;
+	struct gw_tacholess *t = make(s.fs);
+	double revs, rps;
+
+	(void)state;
+	rig_lines(&s, 0.5);
+	x = sig_render(&s, &n);
+	gw_tacholess_seed(t, 890 * 1.02, 0.03);
+	gw_tacholess_push(t, x, n, 2);
+	assert_true(gw_tacholess_locked(t));
+	assert_float_equal(gw_tacholess_order(t), 63 * CPI, 1e-12);
+	assert_int_equal(gw_tacho_angle(gw_tacholess_tacho(t),
+					gw_tacho_known_until(gw_tacholess_tacho(t)), &revs, &rps), 0);
+	assert_true(fabs(60 * rps / 890 - 1) < 5e-4);
+	assert_true(fabs(gw_tacholess_rpm(t) / 890 - 1) < 5e-4);
+	gw_tacholess_free(t);
+	free(x);
+}
+
 /* Noise alone: a seed finds no line and the tracker never claims a lock. */
 static void test_noise_no_lock(void **state)
 {
@@ -208,6 +234,7 @@ int main(void)
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_steady),
 		cmocka_unit_test(test_runup),
+		cmocka_unit_test(test_rough_seed),
 		cmocka_unit_test(test_noise_no_lock),
 		cmocka_unit_test(test_line_lost),
 		cmocka_unit_test(test_bad_args),
