@@ -7,7 +7,9 @@
 #   make tsan       build with ThreadSanitizer, run the threaded tests with GW_TSAN=1
 #   make bench      benchmarks (figures, never assertions)
 #   make signatures regenerate etc/signatures.json from the model (1-2 minutes)
-#   make eval       measure the diagnosis, write docs/evaluation.md (about 15 minutes)
+#   make eval       measure the diagnosis, write docs/evaluation.md and README's headline
+#                   (about 40 minutes the first time, minutes once its recordings are cached)
+#   make eval-smoke every part of make eval on the smallest grid, writing nothing (CI)
 #   make install PREFIX=/usr/local DESTDIR=...
 # Missing Debian packages are installed first by tools/install-deps.
 # Quiet unless V=1; parallel-safe; every knob below can be set on the command line.
@@ -92,7 +94,7 @@ UNIT_BIN  := $(patsubst tests/unit/%.c,$(BUILD)/tests/%,$(UNIT_SRC))
 BENCH_BIN := $(patsubst tests/bench/%.c,$(BUILD)/bench/%,$(BENCH_SRC))
 ALL_OBJ   := $(call obj,$(COMMON_SRC) $(MODEL_SRC) $(DAEMON_SRC) daemon/main.c $(TOOLS_SRC) $(UNIT_SRC) $(BENCH_SRC))
 
-.PHONY: signatures eval
+.PHONY: signatures eval eval-smoke
 .PHONY: all demo check check-clang check-cppcheck check-tidy check-layers test tests sanitize bench install clean distclean
 all: $(BUILD)/gearwatchd $(BUILD)/gearwatch
 
@@ -202,6 +204,9 @@ signatures: $(BUILD)/gearwatch
 eval: all
 	$(Q)GW_BUILD=$(BUILD) tests/eval/run-eval
 
+eval-smoke: all
+	$(Q)GW_BUILD=$(BUILD) tests/eval/run-eval --smoke
+
 install: all
 	install -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(SBINDIR) $(DESTDIR)$(UNITDIR) \
 		$(DESTDIR)$(SYSCONFDIR)/gearwatch $(DESTDIR)$(MANDIR)/man1 $(DESTDIR)$(MANDIR)/man5 \
@@ -210,6 +215,7 @@ install: all
 	install -m 755 $(BUILD)/gearwatchd $(DESTDIR)$(SBINDIR)/gearwatchd
 	install -m 644 etc/gearwatch.conf $(DESTDIR)$(SYSCONFDIR)/gearwatch/gearwatch.conf
 	install -m 644 etc/signatures.json $(DESTDIR)$(SYSCONFDIR)/gearwatch/signatures.json
+	install -m 644 etc/model-planar.conf $(DESTDIR)$(SYSCONFDIR)/gearwatch/model-planar.conf
 	sed -e 's|@SBINDIR@|$(SBINDIR)|g' -e 's|@SYSCONFDIR@|$(SYSCONFDIR)|g' systemd/gearwatchd.service.in \
 		> $(DESTDIR)$(UNITDIR)/gearwatchd.service
 	chmod 644 $(DESTDIR)$(UNITDIR)/gearwatchd.service

@@ -550,6 +550,7 @@ static void emit(const struct gw_analysis_result *r, double latency_s, void *use
 	json_object_set_new(m, "time_ms", json_integer((json_int_t)t_ms));
 	json_object_set_new(m, "speed_source", json_string(gw_speed_source_name(r->speed_source)));
 	json_object_set_new(m, "operating_state", json_string(gw_opstate_name(r->state)));
+	json_object_set_new(m, "diagnosis", gw_monitor_block_json(v->p.diag));
 	if (v->p.hist && json_object_size(v->feature_units) != r->n_features) {
 		json_decref(v->feature_units);
 		v->feature_units = json_object();

@@ -42,6 +42,7 @@ struct diag_run {
 	bool json;
 	enum gw_level worst;
 	char worst_faults[160];
+	size_t not_learned;          /* blocks at a speed the baseline has not learned */
 };
 
 static void on_result(const struct gw_analysis_result *r, void *user)
@@ -54,6 +55,7 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 	gw_dvec_from_result(r, &u->rig, u->v);
 	gw_diag_block(u->d, u->v, &u->res);
 	gw_alarmstate_update(u->as, res->score);
+	u->not_learned += res->status == GW_DIAG_NOT_LEARNED;
 	const enum gw_level st = gw_alarmstate_state(u->as);
 
 	for (size_t i = 0; i < res->n_faults && used < sizeof faults; i++)
@@ -78,15 +80,24 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 		json_decref(o);
 		return;
 	}
-	printf("%4llu %7.1f s %6.0f rpm  %-12s sun %6.1f planet %6.1f ring %6.1f  %-6s",
-	       (unsigned long long)r->block, r->t_end_s, r->rpm_mean,
-	       gw_diag_status_name(res->status), res->z[GW_DGROUP_SUN], res->z[GW_DGROUP_PLANET],
-	       res->z[GW_DGROUP_RING], gw_level_name(st));
-	for (size_t i = 0; i < res->n_faults; i++) {
-		const struct gw_diag_fault *f = &res->fault[i];
+	printf("%4llu %7.1f s %6.0f rpm  %-12s", (unsigned long long)r->block, r->t_end_s,
+	       r->rpm_mean, gw_diag_status_name(res->status));
+	for (int g = 0; g < GW_DGROUP_COUNT; g++) {
+		static const int order[GW_DGROUP_COUNT] = { GW_DGROUP_SUN, GW_DGROUP_PLANET,
+							    GW_DGROUP_RING };
+		const double z = res->z[order[g]];
 
-		printf(" %s %s sev %.3g conf %.2f", gw_dgroup_name(f->component), f->kind,
-		       f->severity, f->confidence);
+		if (isfinite(z))
+			printf(" %s %6.1f", gw_dgroup_name((enum gw_dgroup)order[g]), z);
+		else
+			printf(" %s %6s", gw_dgroup_name((enum gw_dgroup)order[g]), "-");
+	}
+	printf("  %-6s", gw_level_name(st));
+	for (size_t i = 0; i < res->n_faults; i++) {
+		char text[128];
+
+		gw_diag_fault_text(&res->fault[i], text, sizeof text);
+		printf(" %s", text);
 	}
 	if (res->status != GW_DIAG_DIAGNOSED)
 		printf(" (%s)", res->reason);
@@ -143,9 +154,15 @@ static int diagnose_file(struct diag_run *u, const struct gw_config *cfg, const 
 	}
 	u->worst = GW_LEVEL_OK;
 	u->worst_faults[0] = 0;
+	u->not_learned = 0;
 	if (gw_filerun_analyze_file(file, cfg, &u->map, &u->rig, on_result, u, NULL))
 		return GW_EXIT_FAILURE;
-	if (!u->json)
+	if (!u->json && u->not_learned)
+		printf("%s: worst state %s%s%s (reference %s; %zu block%s not learned at %s "
+		       "speed)\n", file, gw_level_name(u->worst), u->worst_faults[0] ? ", " : "",
+		       u->worst_faults, gw_diag_reference(u->d), u->not_learned,
+		       u->not_learned == 1 ? "" : "s", u->not_learned == 1 ? "its" : "their");
+	else if (!u->json)
 		printf("%s: worst state %s%s%s (reference %s)\n", file, gw_level_name(u->worst),
 		       u->worst_faults[0] ? ", " : "", u->worst_faults, gw_diag_reference(u->d));
 	return GW_EXIT_OK;

@@ -8,7 +8,7 @@ out=$tmp/out
 GW_DEMO_DIR="$tmp/demo" GW_BUILD="$build" timeout 300 sh tools/demo >"$out" 2>&1 ||
 	fail "tools/demo: $(cat "$out")"
 # 48-revolution blocks every 16: the second block of the spall ends at 54.84 s
-grep -q "^alarm\.rig1 #1 t=54\.84s danger (changed) .*{planet spall severity" "$out" ||
+grep -q "^alarm\.rig1 #1 t=54\.84s danger (changed) .*{planet spall sev " "$out" ||
 	fail "no danger alarm naming the planet spall at 54.84 s: $(cat "$out")"
 grep -q "^features\.rig1 #3 t=32\.83s .* alarm=ok" "$out" ||
 	fail "the healthy stretch is not ok: $(cat "$out")"
