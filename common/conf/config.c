@@ -148,6 +148,7 @@ static const struct key_desc keys[] = {
 	{ SEC_ANALYSIS, "block_hop_carrier_revs", KEY_DOUBLE, AN(block_hop_carrier_revs), 0, 0, 10000, false },
 	{ SEC_ANALYSIS, "speed_fallback", KEY_ENUM, AN(speed_fallback), 0, 0, 0, false },
 	{ SEC_ANALYSIS, "sweep_blocks", KEY_BOOL, AN(sweep_blocks), 0, 0, 0, false },
+	{ SEC_ANALYSIS, "sweep_min_carrier_revs", KEY_DOUBLE, AN(sweep_min_carrier_revs), 0, 2, 10000, false },
 	{ SEC_ANALYSIS, "nominal_rpm", KEY_DOUBLE, AN(nominal_rpm), 0, 0, 1e5, false },
 	{ SEC_ANALYSIS, "max_order", KEY_DOUBLE, AN(max_order), 0, 0, 10000, false },
 	{ SEC_ANALYSIS, "samples_per_rev", KEY_INT, AN(samples_per_rev), 0, 0, 65536, false },
@@ -430,6 +431,7 @@ void gw_config_defaults(struct gw_config *cfg)
 			    .state_dwell_s = 3, .ramp_rpm_per_s = 20 },
 	};
 	cfg->analysis.sweep_blocks = true;
+	cfg->analysis.sweep_min_carrier_revs = 8;
 	/* daemon defaults (issue 5): keep in step with etc/gearwatch.conf */
 	/* field by field, never compound literals: the padding stays zero from the memset, so
 	 * that the daemon can compare sections with memcmp on a reload */

@@ -128,6 +128,7 @@ void gw_analysis_opts_default(struct gw_analysis_opts *o, const struct gw_analys
 	o->steady_band_pct = 2;
 	o->ramp_rpm_per_s = 20;
 	o->state_dwell_s = 3;
+	o->sweep_min_carrier_revs = 8;
 	if (c) {
 		o->ref = c->reference;
 		o->block_carrier_revs = c->block_carrier_revs;
@@ -145,6 +146,7 @@ void gw_analysis_opts_default(struct gw_analysis_opts *o, const struct gw_analys
 		o->steady_band_pct = c->levels.steady_band_pct;
 		o->ramp_rpm_per_s = c->levels.ramp_rpm_per_s;
 		o->state_dwell_s = c->levels.state_dwell_s;
+		o->sweep_min_carrier_revs = c->sweep_min_carrier_revs;
 	}
 }
 
@@ -382,7 +384,8 @@ int gw_analysis_new(const struct gw_rig *rig, double rate_hz,
 		for (size_t k = MAX_SEGMENTS; k >= 1; k--) {
 			const size_t revs = a->block_revs / k;
 
-			if (a->block_revs % k || (double)revs * a->carrier_per_ref < 2 - 1e-9 ||
+			if (a->block_revs % k ||
+			    (double)revs * a->carrier_per_ref < fmax(2, a->o.sweep_min_carrier_revs) - 1e-9 ||
 			    (a->n_sizes && a->size_revs[a->n_sizes - 1] == revs))
 				continue;
 			a->size_revs[a->n_sizes] = revs;

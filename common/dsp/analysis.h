@@ -104,6 +104,7 @@ struct gw_analysis_cfg {
 	double history_s;
 	enum gw_speed_fallback speed_fallback; /* a dead tacho: vibration (default) or none */
 	bool sweep_blocks;            /* blocks within [diagnosis] bin_rpm during sweeps (true) */
+	double sweep_min_carrier_revs; /* the shortest sweep block (8) */
 	double nominal_rpm;           /* no tacho from the start: seed the vibration (0: none) */
 	struct gw_levels_cfg levels;  /* the levels every interval, beside the blocks */
 };
@@ -138,6 +139,9 @@ struct gw_analysis_opts {
 	double sweep_bin_rpm;       /* > 0: during a sweep, blocks short enough to stay within
 				     * this speed range (the callers give [diagnosis] bin_rpm);
 				     * 0: no sweep blocks */
+	double sweep_min_carrier_revs; /* the shortest sweep block, carrier revolutions (default
+				     * 8: the shortest the signatures diagnose); a faster sweep
+				     * gives blocks of this length over more than the bin */
 	void (*on_result)(const struct gw_analysis_result *r, void *user);
 	void (*on_map)(const struct gw_analysis_map_row *row, void *user);
 	void *user;

@@ -2,8 +2,9 @@
 # Blocks that follow the machine (issue 14, item 2), through the real gearwatchd with the
 # shipped [analysis] (48-revolution blocks, the automatic hop, sweep blocks) and [diagnosis]
 # bin_rpm (100): a steady minute at 890 rpm gives at least 5 decisions (features messages);
-# a 30 s run-up 300 -> 1000 rpm gives blocks end to end, each within one speed bin, each
-# saying runup, its speed range and its speed source.
+# a 30 s run-up 300 -> 1000 rpm gives blocks end to end, each within one speed bin (or of
+# the shortest length the signatures diagnose, 8 carrier revolutions, where the sweep is too
+# fast for that), each saying runup, its speed range and its speed source.
 . tests/integration/lib/common.sh
 
 "$GW" simulate --profile steady:890 --duration 60 --rate 25600 -c etc/gearwatch.conf \
@@ -35,9 +36,10 @@ sweep = [f for f in ru if f["operating_state"] == "runup"]
 assert len(sweep) >= 5, [(f["block"], f["operating_state"]) for f in ru]
 for f in sweep:
     r = f["rpm"]
-    assert r["max"] - r["min"] <= 100, r                   # within [diagnosis] bin_rpm
+    # within [diagnosis] bin_rpm, or of the shortest length (sweep_min_carrier_revs 8)
+    assert r["max"] - r["min"] <= 100 or f["block"]["carrier_revs"] == 8, (r, f["block"])
     assert r["min"] <= r["mean"] <= r["max"] and f["speed_source"] == "tacho", f
-    assert 2 <= f["block"]["carrier_revs"] <= 48, f["block"]
+    assert 8 <= f["block"]["carrier_revs"] <= 48, f["block"]
 for a, b in zip(sweep, sweep[1:]):                          # end to end, none lost between
     assert 0 < b["block"]["t_start_s"] - a["block"]["t_end_s"] < 0.01, (a["block"], b["block"])
 print("steady 890 rpm, 60 s: %d blocks of 48 carrier revolutions, one every %.2f s; run-up "

@@ -134,7 +134,7 @@ t = json.load(open(sys.argv[1] + "/day2.json"))
 T1 = 1740913200000   # 2025-03-02T11:00:00Z
 # as many blocks as the first replay published (sweep blocks through the run-up)
 n = sum(json.loads(l)["topic"] == "features.testrig" for l in open(sys.argv[1] + "/msgs.jsonl"))
-assert n >= 5 and sum(p["n"] for p in t["points"]) == n, (n, t["points"])
+assert n >= 4 and sum(p["n"] for p in t["points"]) == n, (n, t["points"])
 assert all(T1 + 3000 <= p["t_ms"] < T1 + 15000 for p in t["points"]), t["points"][:2]
 PYEOF
 

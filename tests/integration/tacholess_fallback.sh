@@ -13,7 +13,7 @@
 	-c etc/gearwatch.conf -o "$tmp/steady.wav" >/dev/null
 "$GW" simulate --profile ramp:300:1000:30 --noise 0.2 --rate 25600 \
 	-c etc/gearwatch.conf -o "$tmp/runup.wav" >/dev/null
-# run-up blocks of up to 8 carrier revolutions (sweep blocks within 100 rpm): several in the sweep
+# run-up blocks of 8 carrier revolutions (the shortest sweep block): several in the sweep
 cp etc/gearwatch.conf "$tmp/short.conf"
 conf_set "$tmp/short.conf" analysis block_carrier_revs 8
 for src in tacho vibration; do
@@ -88,7 +88,7 @@ for o in orders:
 diffs.sort(key=abs)
 med, p90 = abs(diffs[len(diffs) // 2]), abs(diffs[int(0.9 * len(diffs))])
 assert len(diffs) > 40 and med < 0.5 and p90 < 1.5, (len(diffs), med, p90)
-out.append("run-up 300-1000 rpm in 30 s: %d blocks of up to 8 carrier revolutions, mean speed within "
+out.append("run-up 300-1000 rpm in 30 s: %d blocks of 8 carrier revolutions, mean speed within "
            "%.4f %% (rms %.4f %%; the tacho's %.4f %%); lines 63, 66, 129, 132 at the same speed "
            "(%d map frames 400-950 rpm): median %.2f dB, 90 %% within %.2f dB of the tacho's"
            % (len(ev), max(map(abs, ev)), math.sqrt(sum(x * x for x in ev) / len(ev)),

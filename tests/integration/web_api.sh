@@ -13,9 +13,6 @@
 "$GW" simulate -p ramp:600:1300:14 -d 14 -r 8192 -n 0.1 -s 7 -C spall --spall-severity 1 \
 	--start 2025-03-01T06:00:00Z -o "$tmp/spall.wav" >/dev/null 2>&1 || fail "simulate"
 replay_conf "$tmp/g.conf" "$tmp/spall.wav" "[signatures]" "path = $(pwd)/etc/signatures.json"
-# 8-revolution blocks through the run-up, not the sweep's shorter ones: the shipped
-# signatures are made for whole blocks, and this test needs the diagnosis' danger
-conf_set "$tmp/g.conf" analysis sweep_blocks false
 gw_daemon_collect "$tmp/msgs.jsonl" -t 30 -l "$tmp/daemon.err" "$tmp/g.conf"
 db=$tmp/state/history.sqlite
 [ -s "$db" ] || fail "no history written: $(cat "$tmp/daemon.err")"

@@ -321,8 +321,8 @@ static void run_blocks(const struct sig *s, double block, double hop, size_t chu
 	free(x);
 }
 
-/* Sweep blocks: a run-up 300 -> 1000 rpm in 30 s (23 rpm/s) with 48-revolution blocks and a
- * 100 rpm bin. Once the slope is seen (3 s of speed) the blocks are shorter whole fractions
+/* Sweep blocks: a run-up 300 -> 1000 rpm in 30 s (23 rpm/s) with 48-revolution blocks, a
+ * 100 rpm bin and sweep blocks down to 2 carrier revolutions. Once the slope is seen (3 s of speed) the blocks are shorter whole fractions
  * of 48 revolutions, end to end, each within 100 rpm, saying runup and their slope; a line at
  * carrier order 65 reads its 1.5 m/s^2 in each (whole revolutions: on a bin); the push sizes
  * change nothing. */
@@ -358,6 +358,7 @@ static void run_sweep(size_t chunk)
 	sig_config(&cfg, 1);
 	gw_analysis_opts_default(&o, NULL);
 	o.sweep_bin_rpm = 100;
+	o.sweep_min_carrier_revs = 2;
 	o.on_result = on_sweep_block;
 	struct gw_rig rig = gw_config_rig(&cfg);
 
