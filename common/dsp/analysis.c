@@ -19,6 +19,7 @@
 #define FEATS_PER_ACCEL 48
 #define MAX_SEGMENTS 16      /* hops per block at most: each keeps a frequency spectrum */
 #define N_GLOBAL_FEATS 8
+#define SLOPE_PTS 64         /* speed points of the sweep detection (one every 0.1 s) */
 
 /* What the time domain gives per hop of a block (a block is its last n_seg hops): the
  * moments, the velocity frames completed in it and their power spectrum. */
@@ -38,7 +39,8 @@ struct accel {
 	size_t vel_frames;
 	float *vframe;
 	size_t vfill;
-	float *ring;                     /* the last block_len angle samples (n_seg > 1) */
+	float *ring;                     /* the last block_len angle samples (n_seg > 1, sweeps) */
+	struct seg_acc sw;               /* the sweep block's time domain */
 	double res_var_sum;              /* NA4's running average */
 	size_t res_var_n;
 	float *block;
@@ -65,6 +67,12 @@ struct gw_analysis {
 	int tacho_channel, max_channel;
 	struct accel acc[GW_MAX_SENSORS];
 	struct gw_tacho *tacho;
+	struct gw_tacholess *tl;         /* the vibration's angle (NULL: no fallback) */
+	enum gw_speed_source src;        /* whose angle the order tracking reads */
+	struct gw_analysis_speed sp;
+	uint64_t win_pulses, win_accepted, seen_pulses;
+	double win_t0, last_pulse_s, ok_since_s, bad_since_s;
+	bool win_noisy, vib_seeded, nominal_seeded;
 	struct gw_cot *cot;
 	struct gw_ospec *ospec, *vspec, *mspec;
 	struct gw_tsa *tsa;
@@ -85,6 +93,20 @@ struct gw_analysis {
 	uint64_t consumed;
 	double t_start, rps_min, rps_max;
 	double seg_t0[MAX_SEGMENTS], seg_rmin[MAX_SEGMENTS], seg_rmax[MAX_SEGMENTS];
+	double seg_ls[MAX_SEGMENTS][5];  /* n, sum t, sum v, sum t v, sum t^2 of the speed */
+	double block_slope;              /* the block's least-squares speed slope, rev/s^2 */
+	/* the block being finished: the whole one, or a sweep block of size_revs[i] */
+	size_t cur_len, cur_revs, cur_crevs;
+	struct gw_ospec *cur_ospec;
+	/* sweep blocks (opts.sweep_bin_rpm): the sizes a sweep block may have, ascending */
+	size_t n_sizes, size_revs[MAX_SEGMENTS];
+	struct gw_ospec *size_ospec[MAX_SEGMENTS];
+	bool sweeping;
+	size_t sw_fill;
+	double sw_t0, sw_rmin, sw_rmax, sw_ls[5];
+	/* the speed every 0.1 s over the last state_dwell_s, for the sweep's detection */
+	double st_t[SLOPE_PTS], st_v[SLOPE_PTS];
+	size_t st_n, st_head;
 	uint64_t block_seq, gaps, dropped;
 	struct gw_accel_result results[GW_MAX_SENSORS];
 	struct gw_feature *feat;
@@ -101,16 +123,43 @@ void gw_analysis_opts_default(struct gw_analysis_opts *o, const struct gw_analys
 	o->n_sidebands = 3;
 	o->tacho = GW_TACHO_ANALOG;
 	o->history_s = 4;
+	o->fallback = GW_FALLBACK_VIBRATION;
+	o->stopped_rpm = 60;
+	o->steady_band_pct = 2;
+	o->ramp_rpm_per_s = 20;
+	o->state_dwell_s = 3;
+	o->sweep_min_carrier_revs = 8;
 	if (c) {
 		o->ref = c->reference;
 		o->block_carrier_revs = c->block_carrier_revs;
-		o->block_hop_carrier_revs = c->block_hop_carrier_revs;
+		/* 0 in the configuration: a hop of at most GW_ANALYSIS_AUTO_HOP carrier revolutions */
+		o->block_hop_carrier_revs = c->block_hop_carrier_revs > 0 ? c->block_hop_carrier_revs
+									  : -1;
 		o->max_order = c->max_order;
 		o->samples_per_rev = c->samples_per_rev;
 		o->n_mesh_harmonics = c->mesh_harmonics;
 		o->n_sidebands = c->sidebands;
 		o->history_s = c->history_s;
+		o->fallback = c->speed_fallback;
+		o->nominal_rpm = c->nominal_rpm;
+		o->stopped_rpm = c->levels.stopped_rpm;
+		o->steady_band_pct = c->levels.steady_band_pct;
+		o->ramp_rpm_per_s = c->levels.ramp_rpm_per_s;
+		o->state_dwell_s = c->levels.state_dwell_s;
+		o->sweep_min_carrier_revs = c->sweep_min_carrier_revs;
 	}
+}
+
+const char *const gw_speed_fallback_names[] = { "vibration", "none", NULL };
+
+const char *gw_speed_source_name(enum gw_speed_source s)
+{
+	return s == GW_SPEED_TACHO ? "tacho" : s == GW_SPEED_VIBRATION ? "vibration" : "none";
+}
+
+const char *gw_tacho_state_name(enum gw_tacho_state s)
+{
+	return s == GW_TACHO_OK ? "ok" : s == GW_TACHO_FLAT ? "flat" : "noise";
 }
 
 int gw_analysis_cfg_check(const struct gw_analysis_cfg *c, struct gw_check *ck)
@@ -158,6 +207,7 @@ void gw_analysis_free(struct gw_analysis *a)
 		free(c->freq_pow);
 		for (size_t k = 0; k < MAX_SEGMENTS; k++)
 			free(c->seg[k].freq_pow);
+		free(c->sw.freq_pow);
 		free(c->ring);
 		free(c->block);
 		free(c->order_amp);
@@ -174,8 +224,12 @@ void gw_analysis_free(struct gw_analysis *a)
 	}
 	free(a->planet_work);
 	gw_tacho_free(a->tacho);
+	gw_tacholess_free(a->tl);
 	gw_cot_free(a->cot);
 	gw_ospec_free(a->ospec);
+	for (size_t k = 0; k < a->n_sizes; k++)
+		if (a->size_ospec[k] != a->ospec)
+			gw_ospec_free(a->size_ospec[k]);
 	gw_ospec_free(a->vspec);
 	gw_ospec_free(a->mspec);
 	gw_tsa_free(a->tsa);
@@ -243,6 +297,15 @@ int gw_analysis_new(const struct gw_rig *rig, double rate_hz,
 	a->n_seg = opts->block_hop_carrier_revs > 0
 			   ? (size_t)lround(opts->block_carrier_revs / opts->block_hop_carrier_revs)
 			   : 1;
+	if (opts->block_hop_carrier_revs < 0) {
+		/* auto: the fewest hops of at most GW_ANALYSIS_AUTO_HOP carrier revolutions that
+		 * cut the block into equal whole numbers of angle samples */
+		size_t k = (size_t)ceil(opts->block_carrier_revs / GW_ANALYSIS_AUTO_HOP - 1e-9);
+
+		while (k > 1 && k <= MAX_SEGMENTS && a->block_len % k)
+			k++;
+		a->n_seg = k >= 1 && k <= MAX_SEGMENTS ? k : 1;
+	}
 	if (a->n_seg < 1 || a->n_seg > MAX_SEGMENTS || a->block_len % a->n_seg) {
 		r = -EINVAL;
 		goto fail;
@@ -288,6 +351,54 @@ int gw_analysis_new(const struct gw_rig *rig, double rate_hz,
 	    (a->map_len >= 16 &&
 	     (r = gw_ospec_new_for(a->map_len, GW_OSPEC_AMPLITUDE, &a->mspec)) < 0))
 		goto fail;
+	if (a->o.fallback == GW_FALLBACK_VIBRATION || a->o.vibration_only) {
+		/* the lines a ring-mounted sensor hears strongest near the mesh: carrier orders
+		 * that are multiples of the planet count within one count of Zr, and Zr */
+		struct gw_tacholess_opts vo = { .rate_hz = rate_hz,
+						.ratio = shaft_hz(a, opts->ref), /* per input rev */
+						.min_rpm = a->o.stopped_rpm > 0 ? a->o.stopped_rpm : 60 };
+		const int np = gb->n_planets > 0 ? gb->n_planets : 1;
+		const double cpi = fabs(a->kin.carrier_hz);
+
+		for (int k = (gb->zr - np) / np; k * np <= gb->zr + np; k++)
+			if (k > 0 && abs(k * np - gb->zr) <= np && k * np != gb->zr &&
+			    vo.n_orders < GW_TACHOLESS_MAX_ORDERS - 1)
+				vo.orders[vo.n_orders++] = k * np * cpi;
+		vo.orders[vo.n_orders++] = gb->zr * cpi;
+		if (rate_hz >= 1600 && (r = gw_tacholess_new(&vo, &a->tl)) < 0)
+			goto fail;
+	}
+	a->src = GW_SPEED_TACHO;
+	a->sp = (struct gw_analysis_speed){ .source = GW_SPEED_TACHO, .tacho = GW_TACHO_FLAT,
+					    .tacho_ok_s = NAN, .tacho_rpm = NAN,
+					    .vibration_rpm = NAN, .vibration_snr_db = NAN,
+					    .rpm = NAN };
+	a->last_pulse_s = NAN;
+	a->ok_since_s = NAN;
+	a->bad_since_s = NAN;
+	a->cur_len = a->block_len;
+	a->cur_revs = a->block_revs;
+	a->cur_crevs = a->carrier_revs;
+	a->cur_ospec = a->ospec;
+	if (a->o.sweep_bin_rpm > 0) {
+		/* whole fractions of the block, of whole revolutions and at least 2 carrier
+		 * revolutions (the TSA's), smallest first; the whole block last */
+		for (size_t k = MAX_SEGMENTS; k >= 1; k--) {
+			const size_t revs = a->block_revs / k;
+
+			if (a->block_revs % k ||
+			    (double)revs * a->carrier_per_ref < fmax(2, a->o.sweep_min_carrier_revs) - 1e-9 ||
+			    (a->n_sizes && a->size_revs[a->n_sizes - 1] == revs))
+				continue;
+			a->size_revs[a->n_sizes] = revs;
+			if (k == 1)
+				a->size_ospec[a->n_sizes] = a->ospec;
+			else if ((r = gw_ospec_new(revs * (size_t)a->spr,
+						   &a->size_ospec[a->n_sizes])) < 0)
+				goto fail;
+			a->n_sizes++;
+		}
+	}
 	r = -ENOMEM;
 	const size_t nb = a->block_len / 2 + 1, vb = VFRAME / 2 + 1, sc = (size_t)a->spr_c;
 
@@ -301,7 +412,10 @@ int gw_analysis_new(const struct gw_rig *rig, double rate_hz,
 			if (!c->seg[k].freq_pow)
 				goto fail;
 		}
-		if (a->n_seg > 1 && !(c->ring = malloc(a->block_len * sizeof(float))))
+		if ((a->n_seg > 1 || a->o.sweep_bin_rpm > 0) &&
+		    !(c->ring = malloc(a->block_len * sizeof(float))))
+			goto fail;
+		if (a->o.sweep_bin_rpm > 0 && !(c->sw.freq_pow = calloc(vb, sizeof(double))))
 			goto fail;
 		c->freq_amp = calloc(vb, sizeof(double));
 		c->block = malloc(a->block_len * sizeof(float));
@@ -379,6 +493,7 @@ static void start_seg(struct gw_analysis *a)
 		a->acc[i].vfill = 0;
 	}
 	a->seg_fill = 0;
+	memset(a->seg_ls[a->cur_seg], 0, sizeof a->seg_ls[0]);
 }
 
 /* Nothing of a block yet (the start, a new tacho epoch, a gap). */
@@ -415,6 +530,15 @@ static void velocity_frame(struct gw_analysis *a, struct accel *c)
 	}
 	g->vel_ms_sum += ms;
 	g->vel_frames++;
+	if (a->sweeping) {
+		for (size_t i = 0; i < vb; i++) {
+			const double v = a->vamp[i] * c->scale;
+
+			c->sw.freq_pow[i] += v * v;
+		}
+		c->sw.vel_ms_sum += ms;
+		c->sw.vel_frames++;
+	}
 }
 
 static void consume(struct gw_analysis *a, uint64_t to)
@@ -430,6 +554,8 @@ static void consume(struct gw_analysis *a, uint64_t to)
 		size_t n = (size_t)(to - a->consumed);
 
 		gw_metrics_moments_add(&c->seg[a->cur_seg].mom, p, n);
+		if (a->sweeping)
+			gw_metrics_moments_add(&c->sw.mom, p, n);
 		while (n) {
 			size_t take = VFRAME - c->vfill < n ? VFRAME - c->vfill : n;
 
@@ -462,8 +588,8 @@ static void feature(struct gw_analysis *a, const char *prefix, const char *name,
 static void accel_block(struct gw_analysis *a, struct accel *c, double rpm)
 {
 	struct gw_accel_result *r = &c->r;
-	const size_t nb = a->block_len / 2 + 1, sc = (size_t)a->spr_c;
-	const double bpo = (double)a->block_revs, cpr = a->carrier_per_ref;
+	const size_t nb = a->cur_len / 2 + 1, sc = (size_t)a->spr_c;
+	const double bpo = (double)a->cur_revs, cpr = a->carrier_per_ref;
 	const struct gw_gearbox *g = &a->gearbox;
 
 	(void)rpm;
@@ -481,7 +607,7 @@ static void accel_block(struct gw_analysis *a, struct accel *c, double rpm)
 		c->freq_amp[i] = c->vel_frames ? sqrt(c->freq_pow[i] / (double)c->vel_frames) : 0;
 	r->freq_amp = c->freq_amp;
 
-	gw_ospec_amplitude(a->ospec, c->block, c->order_amp);
+	gw_ospec_amplitude(a->cur_ospec, c->block, c->order_amp);
 	r->n_order_bins = nb;
 	r->order_amp = c->order_amp;
 	double lo[GW_ANALYSIS_TOP_LINES], la[GW_ANALYSIS_TOP_LINES];
@@ -491,16 +617,16 @@ static void accel_block(struct gw_analysis *a, struct accel *c, double rpm)
 		r->line[i] = (struct gw_order_line){ lo[i], la[i] };
 
 	/* carrier TSA */
-	r->has_tsa = a->carrier_revs >= 2;
+	r->has_tsa = a->cur_crevs >= 2;
 	if (r->has_tsa) {
 		if (a->o.ref == GW_SHAFT_CARRIER) {
-			gw_tsa_average(c->block, sc, a->carrier_revs, c->tsa);
+			gw_tsa_average(c->block, sc, a->cur_crevs, c->tsa);
 		} else {
 			double step = (double)a->spr / (cpr * (double)sc);
 
-			gw_cot_resample_fixed(c->block, a->block_len, 0, step, a->tsa_in,
-					      a->carrier_revs * sc);
-			gw_tsa_average(a->tsa_in, sc, a->carrier_revs, c->tsa);
+			gw_cot_resample_fixed(c->block, a->cur_len, 0, step, a->tsa_in,
+					      a->cur_crevs * sc);
+			gw_tsa_average(a->tsa_in, sc, a->cur_crevs, c->tsa);
 		}
 		gw_tsa_signals(a->tsa, c->tsa, c->reg, c->res, c->dif, c->tsa_amp);
 		double var;
@@ -516,17 +642,17 @@ static void accel_block(struct gw_analysis *a, struct accel *c, double rpm)
 		r->residual = c->res;
 		r->difference = c->dif;
 	}
-	if (a->planets && a->carrier_revs >= 2) {
+	if (a->planets && a->cur_crevs >= 2) {
 		struct gw_tsa_planet_opts po = { .zs = g->zs, .zp = g->zp, .zr = g->zr,
 						 .n_planets = g->n_planets,
 						 .sensor_rev = c->cfg->angle_deg / 360.0,
 						 .spr_out = a->planet_len };
-		int e = gw_tsa_planets(c->block, (size_t)a->spr, a->carrier_revs, &po,
+		int e = gw_tsa_planets(c->block, (size_t)a->spr, a->cur_crevs, &po,
 				       c->planet_avg, NULL, a->planet_work);
 
 		po.spr_out = a->sun_len;
 		if (e == 0)
-			e = gw_tsa_planets(c->block, (size_t)a->spr, a->carrier_revs, &po, NULL,
+			e = gw_tsa_planets(c->block, (size_t)a->spr, a->cur_crevs, &po, NULL,
 					   c->sun_avg, a->planet_work);
 		r->has_planets = e == 0;
 		r->n_planets = g->n_planets;
@@ -536,7 +662,7 @@ static void accel_block(struct gw_analysis *a, struct accel *c, double rpm)
 		r->sun_avg = c->sun_avg;
 	}
 	/* the families on the rectangular spectrum: leakage-free for lines on bins (metrics.h) */
-	gw_ospec_amplitude_rect(a->ospec, c->block, c->order_rect);
+	gw_ospec_amplitude_rect(a->cur_ospec, c->block, c->order_rect);
 	r->order_amp_rect = c->order_rect;
 	const struct gw_family_spectrum fs = { .hann = c->order_amp, .rect = c->order_rect,
 					       .n_bins = nb, .bins_per_order = bpo,
@@ -550,7 +676,7 @@ static void accel_block(struct gw_analysis *a, struct accel *c, double rpm)
 	memcpy(r->mesh_ref_order, ml.ref_order, sizeof r->mesh_ref_order);
 
 	/* envelope of the mesh region: half the mesh order up to the analysed maximum */
-	gw_ospec_envelope(a->ospec, c->block, bpo, 0.5 * g->zr * cpr, a->max_order, c->env_amp);
+	gw_ospec_envelope(a->cur_ospec, c->block, bpo, 0.5 * g->zr * cpr, a->max_order, c->env_amp);
 	static const char *const what[3] = { "sun", "planet", "ring" };
 	const double fault[3] = { a->kin.orders_carrier.sun_fault, a->kin.orders_carrier.planet_fault,
 				  a->kin.orders_carrier.ring_fault };
@@ -622,6 +748,14 @@ static void gather_block(struct gw_analysis *a)
 	a->t_start = a->seg_t0[first];
 	a->rps_min = a->seg_rmin[first];
 	a->rps_max = a->seg_rmax[first];
+	double ls[5] = { 0 };
+
+	for (size_t k = 0; k < a->n_seg; k++)
+		for (int q = 0; q < 5; q++)
+			ls[q] += a->seg_ls[k][q];
+	const double den = ls[0] * ls[4] - ls[1] * ls[1];
+
+	a->block_slope = den > 0 ? (ls[0] * ls[3] - ls[1] * ls[2]) / den : 0;
 	for (size_t k = 0; k < a->n_seg; k++) {
 		if (a->seg_rmin[k] < a->rps_min)
 			a->rps_min = a->seg_rmin[k];
@@ -652,28 +786,49 @@ static void gather_block(struct gw_analysis *a)
 	}
 }
 
-static void finish_block(struct gw_analysis *a, double t_end)
+/* The block's operating state from its own speed, by the rule of the levels' (levels.h) with
+ * the block as the dwell: stopped under stopped_rpm, steady when max - min is within
+ * steady_band_pct of the mean, runup / coastdown when the least-squares slope reaches
+ * ramp_rpm_per_s, varying otherwise. */
+static enum gw_opstate block_state(const struct gw_analysis *a, const struct gw_analysis_result *r)
+{
+	if (r->rpm_mean < a->o.stopped_rpm)
+		return GW_OPSTATE_STOPPED;
+	if (r->rpm_max - r->rpm_min <= 0.01 * a->o.steady_band_pct * r->rpm_mean)
+		return GW_OPSTATE_STEADY;
+	if (r->rpm_per_s >= a->o.ramp_rpm_per_s)
+		return GW_OPSTATE_RUNUP;
+	if (r->rpm_per_s <= -a->o.ramp_rpm_per_s)
+		return GW_OPSTATE_COASTDOWN;
+	return GW_OPSTATE_VARYING;
+}
+
+static void finish_block(struct gw_analysis *a, double t_end, bool sweep)
 {
 	struct gw_analysis_result res;
 	const double k60 = 60 * a->input_per_ref;
 
-	gather_block(a);
+	if (!sweep)
+		gather_block(a);
 
 	memset(&res, 0, sizeof res);
 	res.block = a->block_seq++;
 	res.t_start_s = a->t_start;
 	res.t_end_s = t_end;
 	res.ref = a->o.ref;
-	res.ref_revs = (double)a->block_revs;
-	res.carrier_revs = (double)a->block_revs * a->carrier_per_ref;
+	res.ref_revs = (double)a->cur_revs;
+	res.carrier_revs = (double)a->cur_revs * a->carrier_per_ref;
 	/* mean speed: revolutions over time, the block spans block_len - 1 angle steps */
-	res.rpm_mean = t_end > a->t_start ? k60 * (double)(a->block_len - 1) / a->spr /
+	res.rpm_mean = t_end > a->t_start ? k60 * (double)(a->cur_len - 1) / a->spr /
 						    (t_end - a->t_start)
 					  : 0;
 	res.rpm_min = k60 * a->rps_min;
 	res.rpm_max = k60 * a->rps_max;
-	res.order_step = 1.0 / (double)a->block_revs;
+	res.order_step = 1.0 / (double)a->cur_revs;
+	res.rpm_per_s = k60 * a->block_slope;
+	res.state = block_state(a, &res);
 	gw_tacho_stats(a->tacho, &res.tacho);
+	res.speed_source = a->src;
 	res.gaps = a->gaps;
 	res.dropped_blocks = a->dropped;
 	a->n_feat = 0;
@@ -725,11 +880,262 @@ static bool partial(const struct gw_analysis *a)
 	return a->seg_fill || (a->n_done && a->n_done < a->n_seg);
 }
 
+/* The input rpm between the tacho's last two accepted pulses, NaN. */
+static double tacho_rpm(const struct gw_analysis *a)
+{
+	double t0, t1, r0, r1;
+
+	if (gw_tacho_knot(a->tacho, 0, &t1, &r1) < 0 || gw_tacho_knot(a->tacho, 1, &t0, &r0) < 0 ||
+	    !(t1 > t0))
+		return NAN;
+	return 60 * a->input_per_ref * (r1 - r0) / (t1 - t0);
+}
+
+/* The tacho's health and the source of the angle, at a chunk's end (docs/theory.md §5). */
+static void update_speed(struct gw_analysis *a)
+{
+	const double now = (double)a->pushed / a->rate_hz;
+	struct gw_analysis_speed *sp = &a->sp;
+	struct gw_tacho_stats st;
+
+	gw_tacho_stats(a->tacho, &st);
+	if (st.pulses != a->seen_pulses) {
+		a->seen_pulses = st.pulses;
+		a->last_pulse_s = now;
+	}
+	if (!(now - a->win_t0 < 0.5)) {
+		const uint64_t p = st.pulses - a->win_pulses, acc = st.accepted - a->win_accepted;
+
+		/* chatter: many pulses, most of them rejected */
+		a->win_noisy = p >= 8 && 2 * acc < p;
+		a->win_pulses = st.pulses;
+		a->win_accepted = st.accepted;
+		a->win_t0 = now;
+	}
+	double k0 = NAN, k1 = NAN, r0, r1;
+	/* locked, with a pulse confirmed within 4.5 periods (the tacho fills at most three
+	 * missing ones in a row): a tacho gone flat is not ok long before its timeout */
+	const bool locked = isfinite(gw_tacho_known_until(a->tacho)) &&
+			    gw_tacho_knot(a->tacho, 0, &k0, &r0) == 0 &&
+			    gw_tacho_knot(a->tacho, 1, &k1, &r1) == 0 && now - k0 <= 4.5 * (k0 - k1);
+
+	if (locked && !a->win_noisy) {
+		sp->tacho = GW_TACHO_OK;
+		sp->tacho_ok_s = k0;
+		sp->tacho_rpm = tacho_rpm(a);
+		if (isnan(a->ok_since_s))
+			a->ok_since_s = now;
+		a->bad_since_s = NAN;
+	} else {
+		sp->tacho = !(now - a->last_pulse_s < 1.0) ? GW_TACHO_FLAT : GW_TACHO_NOISE;
+		a->ok_since_s = NAN;
+		if (isnan(a->bad_since_s))
+			a->bad_since_s = now;
+	}
+	if (a->tl) {
+		/* the tacho's speed, ok for a second (a chattering tacho locks on noise now and
+		 * then), seeds the tracker and keeps it honest; measuring the fallback, only until
+		 * it has locked once */
+		if (sp->tacho == GW_TACHO_OK && now - a->ok_since_s >= 1 && isfinite(sp->tacho_rpm) &&
+		    !(a->o.vibration_only && a->vib_seeded))
+			gw_tacholess_hint(a->tl, sp->tacho_rpm);
+		/* no tacho from the start: the configured speed, known within 3 %, seeds it */
+		if (a->o.nominal_rpm > 0 && isnan(sp->tacho_ok_s) && !a->nominal_seeded && now >= 1) {
+			gw_tacholess_seed(a->tl, a->o.nominal_rpm, 0.03);
+			a->nominal_seeded = true;
+		}
+		sp->vibration_locked = gw_tacholess_locked(a->tl);
+		sp->vibration_rpm = gw_tacholess_rpm(a->tl);
+		sp->vibration_snr_db = gw_tacholess_snr_db(a->tl);
+		if (sp->vibration_locked)
+			a->vib_seeded = true;
+	}
+	sp->stopped = sp->tacho == GW_TACHO_FLAT && !sp->vibration_locked &&
+		      !(sp->tacho_rpm >= 2 * a->o.stopped_rpm);
+	enum gw_speed_source want = a->src;
+	const bool vib = a->tl && sp->vibration_locked;
+
+	if (a->o.vibration_only)
+		want = vib ? GW_SPEED_VIBRATION : GW_SPEED_NONE;
+	else if (a->src == GW_SPEED_VIBRATION)
+		want = (sp->tacho == GW_TACHO_OK && now - a->ok_since_s >= 1) || !vib
+			       ? GW_SPEED_TACHO : GW_SPEED_VIBRATION;
+	else if (vib && a->o.fallback == GW_FALLBACK_VIBRATION && sp->tacho != GW_TACHO_OK &&
+		 !(now - a->bad_since_s < 0.5))
+		want = GW_SPEED_VIBRATION;
+	if (want != a->src) {
+		if (partial(a))
+			a->dropped++;
+		start_block(a);
+		a->map_fill = 0;
+		gw_cot_restart(a->cot);
+		a->src = want;
+	}
+	/* the angle the order tracking does not read keeps only what a switch needs: a switch
+	 * starts the tracking at its oldest knot, which must be inside the input history */
+	const double keep = now - 0.5 * a->o.history_s;
+
+	if (a->src != GW_SPEED_TACHO)
+		gw_tacho_release(a->tacho, keep);
+	if (a->tl && a->src != GW_SPEED_VIBRATION)
+		gw_tacho_release(gw_tacholess_tacho(a->tl), keep);
+	/* on the tacho's angle while it is not ok, nothing is tracked: none */
+	sp->source = a->src == GW_SPEED_TACHO && sp->tacho != GW_TACHO_OK ? GW_SPEED_NONE : a->src;
+	sp->rpm = sp->source == GW_SPEED_TACHO ? sp->tacho_rpm
+		  : sp->source == GW_SPEED_VIBRATION ? sp->vibration_rpm : NAN;
+}
+
+void gw_analysis_speed(const struct gw_analysis *a, struct gw_analysis_speed *out)
+{
+	*out = a->sp;
+}
+
+/* The sweep block's accumulators start empty with the next angle sample. */
+static void start_sweep_block(struct gw_analysis *a)
+{
+	a->sw_fill = 0;
+	memset(a->sw_ls, 0, sizeof a->sw_ls);
+	for (size_t i = 0; i < a->n_accel; i++) {
+		struct accel *c = &a->acc[i];
+
+		gw_metrics_moments_init(&c->sw.mom);
+		c->sw.vel_ms_sum = 0;
+		c->sw.vel_frames = 0;
+		memset(c->sw.freq_pow, 0, (VFRAME / 2 + 1) * sizeof(double));
+	}
+}
+
+/* The last sw_fill angle samples (size_revs[k] revolutions) as a block. */
+static void finish_sweep_block(struct gw_analysis *a, size_t k, double t_end)
+{
+	const size_t m = a->sw_fill, L = a->block_len, from = (a->wpos + L - m) % L;
+	const double den = a->sw_ls[0] * a->sw_ls[4] - a->sw_ls[1] * a->sw_ls[1];
+
+	a->cur_len = m;
+	a->cur_revs = a->size_revs[k];
+	a->cur_crevs = (size_t)floor((double)a->cur_revs * a->carrier_per_ref + 1e-9);
+	a->cur_ospec = a->size_ospec[k];
+	a->t_start = a->sw_t0;
+	a->rps_min = a->sw_rmin;
+	a->rps_max = a->sw_rmax;
+	a->block_slope = den > 0 ? (a->sw_ls[0] * a->sw_ls[3] - a->sw_ls[1] * a->sw_ls[2]) / den
+				 : 0;
+	for (size_t i = 0; i < a->n_accel; i++) {
+		struct accel *c = &a->acc[i];
+		const size_t first = L - from < m ? L - from : m;
+
+		c->mom = c->sw.mom;
+		c->vel_ms_sum = c->sw.vel_ms_sum;
+		c->vel_frames = c->sw.vel_frames;
+		memcpy(c->freq_pow, c->sw.freq_pow, (VFRAME / 2 + 1) * sizeof(double));
+		memcpy(c->block, c->ring + from, first * sizeof(float));
+		memcpy(c->block + first, c->ring, (m - first) * sizeof(float));
+	}
+	finish_block(a, t_end, true);
+	a->cur_len = a->block_len;
+	a->cur_revs = a->block_revs;
+	a->cur_crevs = a->carrier_revs;
+	a->cur_ospec = a->ospec;
+	start_sweep_block(a);
+}
+
+/* Whether the speed sweeps now: the least-squares slope of the last state_dwell_s of it (a
+ * point every 0.1 s) at least ramp_rpm_per_s, up or down (levels.h's runup / coastdown). */
+static bool sweep_detect(struct gw_analysis *a, double t, double rps)
+{
+	const size_t last = (a->st_head + SLOPE_PTS - 1) % SLOPE_PTS;
+
+	if (a->st_n && t - a->st_t[last] < 0.1)
+		return a->sweeping;
+	a->st_t[a->st_head] = t;
+	a->st_v[a->st_head] = rps;
+	a->st_head = (a->st_head + 1) % SLOPE_PTS;
+	if (a->st_n < SLOPE_PTS)
+		a->st_n++;
+	double n = 0, st = 0, sv = 0, stv = 0, stt = 0;
+	const double dwell = fmin(a->o.state_dwell_s, 0.1 * (SLOPE_PTS - 2));
+
+	for (size_t i = 0; i < a->st_n; i++) {
+		const double x = a->st_t[i] - t, y = a->st_v[i];
+
+		if (x < -dwell)
+			continue;
+		n++;
+		st += x;
+		sv += y;
+		stv += x * y;
+		stt += x * x;
+	}
+	const double den = n * stt - st * st;
+
+	if (n < 0.8 * dwell / 0.1 || !(den > 0))
+		return false;
+	const double slope = 60 * a->input_per_ref * (n * stv - st * sv) / den;
+
+	return fabs(slope) >= a->o.ramp_rpm_per_s;
+}
+
+/* An angle sample during or at the edge of a sweep (docs/theory.md §5, "Blocks that follow
+ * the machine"): a sweep begins when the speed's slope reaches ramp_rpm_per_s (the block in
+ * progress is dropped, counted: its speed spans more than a bin); then blocks end to end, each
+ * ended at the first of the allowed sizes (whole fractions of the block, >= 2 carrier
+ * revolutions) past which its speed range would outgrow sweep_bin_rpm, at the whole block at
+ * the latest; the sweep ends at the first allowed size after the slope fell below. */
+static void sweep_sample(struct gw_analysis *a, const struct gw_cot_sample *cs)
+{
+	const bool now = sweep_detect(a, cs->t_s, cs->rev_per_s);
+
+	if (!a->sweeping) {
+		if (!now)
+			return;
+		if (partial(a))
+			a->dropped++;
+		start_block(a);
+		a->sweeping = true;
+		start_sweep_block(a);
+		return; /* from the next sample on */
+	}
+	if (a->sw_fill++ == 0) {
+		a->sw_t0 = cs->t_s;
+		a->sw_rmin = a->sw_rmax = cs->rev_per_s;
+	}
+	if (cs->rev_per_s < a->sw_rmin)
+		a->sw_rmin = cs->rev_per_s;
+	if (cs->rev_per_s > a->sw_rmax)
+		a->sw_rmax = cs->rev_per_s;
+	a->sw_ls[0] += 1;
+	a->sw_ls[1] += cs->t_s;
+	a->sw_ls[2] += cs->rev_per_s;
+	a->sw_ls[3] += cs->t_s * cs->rev_per_s;
+	a->sw_ls[4] += cs->t_s * cs->t_s;
+	for (size_t k = 0; k < a->n_sizes; k++) {
+		if (a->sw_fill != a->size_revs[k] * (size_t)a->spr)
+			continue;
+		const double k60 = 60 * a->input_per_ref, range = k60 * (a->sw_rmax - a->sw_rmin);
+		const bool last = k + 1 == a->n_sizes;
+		/* the range grows about in proportion to the length */
+		const double next = last ? INFINITY
+					 : range * (double)a->size_revs[k + 1] / (double)a->size_revs[k];
+
+		if (last || next > a->o.sweep_bin_rpm || !now) {
+			finish_sweep_block(a, k, cs->t_s);
+			if (!now) {
+				a->sweeping = false;
+				start_block(a);
+			}
+		}
+		break;
+	}
+}
+
 static void drain(struct gw_analysis *a)
 {
 	size_t n;
 
-	while ((n = gw_cot_run(a->cot, a->tacho, a->ybuf, a->sbuf, STAGE)) > 0) {
+	struct gw_tacho *t = a->src == GW_SPEED_TACHO ? a->tacho
+			     : a->src == GW_SPEED_VIBRATION ? gw_tacholess_tacho(a->tl) : NULL;
+
+	while (t && (n = gw_cot_run(a->cot, t, a->ybuf, a->sbuf, STAGE)) > 0) {
 		for (size_t s = 0; s < n; s++) {
 			const struct gw_cot_sample *cs = &a->sbuf[s];
 
@@ -740,13 +1146,19 @@ static void drain(struct gw_analysis *a)
 				start_block(a);
 				a->map_fill = 0;
 				a->consumed = cs->consumed;
+				a->st_n = 0;
+				if (a->sweeping) {
+					a->sweeping = false;
+					if (a->sw_fill)
+						a->dropped++;
+				}
 			}
 			if (a->seg_fill == 0) {
 				a->seg_t0[a->cur_seg] = cs->t_s;
 				a->seg_rmin[a->cur_seg] = a->seg_rmax[a->cur_seg] = cs->rev_per_s;
 			}
 			consume(a, cs->consumed);
-			const size_t at = a->n_seg > 1 ? a->wpos : a->fill;
+			const size_t at = a->acc[0].ring ? a->wpos : a->fill;
 
 			for (size_t i = 0; i < a->n_accel; i++) {
 				struct accel *c = &a->acc[i];
@@ -756,6 +1168,13 @@ static void drain(struct gw_analysis *a)
 			}
 			map_sample(a, (a->acc[0].ring ? a->acc[0].ring : a->acc[0].block)[at],
 				   cs->t_s);
+			double *ls = a->seg_ls[a->cur_seg];
+
+			ls[0] += 1;
+			ls[1] += cs->t_s;
+			ls[2] += cs->rev_per_s;
+			ls[3] += cs->t_s * cs->rev_per_s;
+			ls[4] += cs->t_s * cs->t_s;
 			if (cs->rev_per_s < a->seg_rmin[a->cur_seg])
 				a->seg_rmin[a->cur_seg] = cs->rev_per_s;
 			if (cs->rev_per_s > a->seg_rmax[a->cur_seg])
@@ -764,13 +1183,20 @@ static void drain(struct gw_analysis *a)
 				a->wpos = 0;
 			if (a->fill < a->block_len)
 				a->fill++;
+			if (a->n_sizes) {
+				const bool was = a->sweeping;
+
+				sweep_sample(a, cs);
+				if (a->sweeping || was)
+					continue;
+			}
 			if (++a->seg_fill < a->hop_len)
 				continue;
 			/* a hop complete: a block once n_seg of them are */
 			if (a->n_done < a->n_seg)
 				a->n_done++;
 			if (a->n_done == a->n_seg)
-				finish_block(a, cs->t_s);
+				finish_block(a, cs->t_s, false);
 			if (a->n_seg == 1) {
 				start_block(a);
 			} else {
@@ -794,13 +1220,17 @@ int gw_analysis_push(struct gw_analysis *a, const float *x, size_t frames, size_
 			gw_tacho_push(a->tacho, x + a->tacho_channel, n, n_channels);
 		else
 			gw_tacho_advance(a->tacho, (double)(a->pushed + n - 1) / a->rate_hz);
+		if (a->tl)
+			gw_tacholess_push(a->tl, x + a->map[0], n, n_channels);
 		gw_cot_push(a->cot, x, n, n_channels, a->map);
 		a->pushed += n;
 		x += n * n_channels;
 		frames -= n;
 		/* only at chunk ends, so that the work done does not depend on the push sizes */
-		if (a->pushed % CHUNK == 0)
+		if (a->pushed % CHUNK == 0) {
+			update_speed(a);
 			drain(a);
+		}
 	}
 	return 0;
 }
@@ -824,9 +1254,13 @@ void gw_analysis_gap(struct gw_analysis *a)
 {
 	drain(a);
 	gw_tacho_reset(a->tacho);
+	if (a->tl)
+		gw_tacholess_reset(a->tl);
 	gw_cot_reset(a->cot);
-	if (partial(a))
+	if (partial(a) || (a->sweeping && a->sw_fill))
 		a->dropped++;
+	a->sweeping = false;
+	a->st_n = 0;
 	start_block(a);
 	a->map_fill = 0;
 	a->gaps++;

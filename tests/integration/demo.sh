@@ -7,9 +7,11 @@
 out=$tmp/out
 GW_DEMO_DIR="$tmp/demo" GW_BUILD="$build" timeout 300 sh tools/demo >"$out" 2>&1 ||
 	fail "tools/demo: $(cat "$out")"
+# 48-revolution blocks every 16 (the healthy stretch's third ends at 32.83 s); the spall's
+# recording restarts the tracking, its first block (49.38 s) raises danger by itself
 grep -q "^alarm\.rig1 #1 t=49\.38s danger (changed) .*{planet spall sev " "$out" ||
 	fail "no danger alarm naming the planet spall at 49.38 s (its first block): $(cat "$out")"
-grep -q "^features\.rig1 #1 t=32\.83s .* alarm=ok" "$out" ||
+grep -q "^features\.rig1 #3 t=32\.83s .* alarm=ok" "$out" ||
 	fail "the healthy stretch is not ok: $(cat "$out")"
 grep -q "^status\.rig1 .* stopped (final) .* alarm=danger" "$out" ||
 	fail "the final status does not carry the danger state: $(cat "$out")"

@@ -35,6 +35,8 @@ static inline int gw_order_spectrum_compute(const double *x, size_t n, double re
 		fftw_free(in);
 		fftw_free(out);
 		free(s->amp);
+		s->amp = NULL;  /* cmocka's assert returns to the caller's reads: never a freed pointer */
+		s->n_bins = 0;
 		return -1;
 	}
 	for (size_t i = 0; i < n; i++) {
