@@ -255,6 +255,8 @@ static void api_status(struct gw_web_api *a, const struct gw_webreq *r, struct g
 		const json_t *diag = json_object_get(al, "diagnosis");
 		const double rpm = isfinite(num(lv, "rpm")) ? num(lv, "rpm") : num(st, "rpm");
 		const json_t *op = json_object_get(lv, "operating_state");
+		const json_t *src = json_object_get(lv, "speed_source") ?
+			json_object_get(lv, "speed_source") : json_object_get(st, "speed_source");
 		const char *state = json_string_value(json_object_get(al, "state"));
 		int64_t since = state_since(a, name);
 		json_t *m;
@@ -263,11 +265,12 @@ static void api_status(struct gw_web_api *a, const struct gw_webreq *r, struct g
 			state = json_string_value(json_object_get(st, "alarm_state"));
 		if (!since && al && json_is_true(json_object_get(al, "change")))
 			since = (int64_t)num(al, "time_ms");
-		m = json_pack("{s:s,s:s?,s:O?,s:o,s:O?,s:O?,s:o,s:o,s:O?,s:O?,s:o,s:o,s:o}",
+		m = json_pack("{s:s,s:s?,s:O?,s:o,s:O?,s:O?,s:O?,s:o,s:o,s:O?,s:O?,s:o,s:o,s:o}",
 			      "machine", name, "state", state,
 			      "daemon_state", json_object_get(st, "state"),
 			      "rpm", num_or_null(rpm),
 			      "operating_state", op,
+			      "speed_source", src,
 			      "acknowledged", json_object_get(al, "acknowledged"),
 			      "faults", json_object_get(al, "faults") ?
 					json_deep_copy(json_object_get(al, "faults")) : json_array(),

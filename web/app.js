@@ -79,6 +79,16 @@ function renderLink() {
   else { l.className = 'link history'; l.textContent = 'history (gearwatchd not publishing)'; }
 }
 
+// severity in the seed's units with the interval where the fit's misfit is within 1 of its
+// least; without a usable signature it is unknown and the rise over the baseline says how much
+function severityText(f) {
+  if (f.severity === null || f.severity === undefined)
+    return f.rise_db !== null && f.rise_db !== undefined ? `unknown (+${fmtNum(f.rise_db, 3)} dB)` : 'unknown';
+  const lo = f.severity_low, hi = f.severity_high;
+  if (lo === undefined || lo === null) return fmtNum(f.severity, 3);
+  return `${fmtNum(f.severity, 3)} [${fmtNum(lo, 2)}–${hi === null || hi === undefined ? '…' : fmtNum(hi, 2)}]`;
+}
+
 function faultTable(faults) {
   if (!faults || !faults.length) return el('p', { class: 'empty' }, 'No active fault.');
   const t = el('table', { class: 'faults' },
@@ -90,7 +100,7 @@ function faultTable(faults) {
     const ev = (f.evidence || []).slice(0, 3)
       .map((e) => `${e.feature} +${fmtNum(e.db_over_baseline, 3)} dB`).join(', ');
     body.append(el('tr', {}, el('td', {}, comp), el('td', {}, f.kind || '—'),
-      el('td', { class: 'num' }, fmtNum(f.severity, 3)),
+      el('td', { class: 'num' }, severityText(f)),
       el('td', { class: 'num' }, fmtNum(f.confidence, 2)), el('td', {}, ev || '—')));
   }
   t.append(body);
@@ -130,6 +140,7 @@ function renderMachines() {
     const rows = [
       ['speed', m.rpm !== null ? `${fmtNum(m.rpm, 5)} rpm` : '—', 'rpm'],
       ['operating state', m.operating_state || '—', 'operating_state'],
+      ['speed from', m.speed_source || '—', 'speed_source'],
       ['state since', fmtTime(m.since_ms), 'since'],
       ['daemon', m.daemon_state || '—', 'daemon'],
       ['diagnosis', m.diagnosis_status || '—', 'diagnosis'],
@@ -417,7 +428,7 @@ async function loadAlarms() {
     page.alarms = r.alarms;
     body.replaceChildren();
     for (const a of r.alarms.filter((x) => x.change || x.acknowledged).slice(0, 50)) {
-      const faults = (a.faults || []).map((f) => `${f.component} ${f.kind} (sev ${fmtNum(f.severity, 2)})`).join(', ');
+      const faults = (a.faults || []).map((f) => `${f.component} ${f.kind} (sev ${severityText(f)})`).join(', ');
       const rules = (a.rules || []).map((x) => `${x.alarm} ${x.level}`).join(', ');
       body.append(el('tr', { class: a.state }, el('td', {}, fmtTime(a.time_ms)), el('td', {}, a.machine),
         el('td', { class: 'st' }, a.state), el('td', {}, a.previous || ''), el('td', {}, faults || '—'),
@@ -512,6 +523,8 @@ function setupLive() {
     const op = card.querySelector('[data-key="operating_state"]');
     if (rpm && typeof m.rpm === 'number') rpm.textContent = `${fmtNum(m.rpm, 5)} rpm`;
     if (op && m.operating_state) op.textContent = m.operating_state;
+    const src = card.querySelector('[data-key="speed_source"]');
+    if (src && m.speed_source) src.textContent = m.speed_source;
   });
 }
 

@@ -90,6 +90,7 @@ assert m["state"] == "danger", m
 assert [f["component"] for f in m["faults"]] == [f["component"] for f in last_alarm["faults"]], m
 assert abs(m["rpm"] - levels[-1]["rpm"]) < 1e-3 * levels[-1]["rpm"], (m["rpm"], levels[-1]["rpm"])
 assert m["operating_state"] == levels[-1]["operating_state"], m
+assert m["speed_source"] == levels[-1]["speed_source"] == "tacho", m
 first_change = [a for a in alarms if a["change"]][-1]
 assert m["since_ms"] == first_change["time_ms"], (m["since_ms"], first_change["time_ms"])
 # to the millisecond (whole numbers go out as integers, not rounded to 7 digits)

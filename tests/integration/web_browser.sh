@@ -45,7 +45,7 @@ conf_set "$tmp/g.conf" source realtime true
 conf_set "$tmp/g.conf" source path "$tmp/spall.wav"
 conf_set "$tmp/g.conf" publish wait_for_subscriber 0
 PYTHONPATH=$LIB timeout 120 $PY - "$tmp" "$port" "$ro_port" "$gw_shots" "$GWD" <<'PYEOF' || fail "browser: $(tail -5 "$tmp/web.err")"
-import json, os, subprocess, sys, time
+import json, os, re, subprocess, sys, time
 from cdp import Browser
 tmp, port, ro_port, shots, gwd = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4], sys.argv[5]
 
@@ -70,12 +70,17 @@ with Browser(tmp) as b:
         colour: getComputedStyle(c.querySelector('.state')).backgroundColor,
         rpm: c.querySelector('[data-key="rpm"]').textContent,
         op: c.querySelector('[data-key="operating_state"]').textContent,
+        src: c.querySelector('[data-key="speed_source"]').textContent,
+        sev: [...c.querySelectorAll('table.faults tbody tr td:nth-child(3)')].map(td => td.textContent),
         faults: [...c.querySelectorAll('table.faults tbody tr td:first-child')].map(td => td.textContent),
         frames: c.querySelector('[data-key="frames"]').textContent }; })()""")
     assert card and card["state"] == "danger", card
     assert card["colour"] == "rgb(198, 40, 40)", card
     assert "rpm" in card["rpm"] and float(card["rpm"].split()[0]) > 800, card
     assert card["faults"] and card["faults"][0].startswith("planet"), card
+    assert card["src"] == "tacho", card
+    # severity with its interval: "0.985 [0.95–1.02]"
+    assert re.fullmatch(r"[0-9.]+ \[[0-9.]+–([0-9.]+|…)\]", card["sev"][0]), card
     assert card["frames"] == str(28 * 8192), card
     # trends: points in the DOM, drawn lines on the canvases
     trends = b.eval("[...document.querySelectorAll('#trend-charts .trend')].map(t => [t.dataset.feature, Number(t.dataset.points)])")
