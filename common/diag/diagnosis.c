@@ -715,6 +715,18 @@ void gw_diag_block(struct gw_diag *d, const struct gw_dvec *v, struct gw_diag_re
 				 GW_BASELINE_MIN_BLOCKS, d->learned);
 			return;
 		}
+		/* the bins hold blocks whose speeds stay within one bin (the learner skips wider
+		 * ones); a block spread over more than two bins averages levels its reference
+		 * interpolated at the mean speed does not hold */
+		const double bin = gw_baseline_bin_rpm(d->base);
+
+		if (v->rpm_max - v->rpm_min > 2 * bin) {
+			out->status = GW_DIAG_NOT_LEARNED;
+			snprintf(out->reason, sizeof out->reason, "not learned at this speed: the "
+				 "block spans %.0f-%.0f rpm, more than two %.0f rpm bins of the "
+				 "baseline", v->rpm_min, v->rpm_max, bin);
+			return;
+		}
 	}
 	prepare(d, v);
 	out->n_lines = d->n;

@@ -5,7 +5,8 @@
  * and robust spread s_i at the block's speed (its speed bin, or interpolated with a learned
  * neighbour). A block whose speed bin the baseline has not learned gets status NOT_LEARNED
  * ("not learned at this speed", the bin and its block count in the reason), no faults and
- * score NAN: never another bin's levels, never a false alarm. Without a baseline, the model's healthy signature at
+ * score NAN: never another bin's levels, never a false alarm; so does a block whose speed
+ * range spans more than two bins (the bins hold blocks within one). Without a baseline, the model's healthy signature at
  * the nearest grid speed, raised to the block's own noise floor (the median of its
  * diagnostic lines), with spread model_spread_db; the result says reference "model".
  * Observed deviation d_i = x_i - c_i (dB), z_i = d_i / max(s_i, spread_floor_db).
