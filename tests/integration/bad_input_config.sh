@@ -259,7 +259,7 @@ run(["planets = 3"] + text, r"^@:1: key 'planets' outside any section", "key out
 run(text + ["this is not ini"], rf"^@:{n + 1}: syntax error", "syntax error")
 run(text + ["[gearbox"], rf"^@:{n + 1}: section header without '\]'", "unclosed header")
 run(text + ["; " + "x" * 100000], rf"^@:{n + 1}: line longer than", "overlong comment")
-run(text + ["[sensor.s%d]\nchannel = %d\nsensitivity_mv_per_g = 1" % (i, 100 + i) for i in range(20)],
+run(text + ["[sensor.s%d]\nchannel = %d\nsensitivity_mv_per_g = 1" % (i, 100 + i) for i in range(40)],
     r"^@:\d+: too many sections", "too many sensors")
 run(text + ["[sensor.extra]", "channel = 0", "sensitivity_mv_per_g = 1"],
     rf"^@:{n + 2}: \[sensor.extra\]: channel 0 is already used", "channel used twice")

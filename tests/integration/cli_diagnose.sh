@@ -50,7 +50,8 @@ import json, sys
 def nan(c):
     raise ValueError("not JSON: " + c)
 rows = [json.loads(l, parse_constant=nan) for l in open(sys.argv[1])]
-assert len(rows) == 2, len(rows)
+# 48-revolution blocks every 16 (the automatic hop)
+assert len(rows) == 4, len(rows)
 ev = [r["evidence"] for r in rows]
 for e in ev:
     assert e["threshold"] > 0 and e["false_alarms_per_h"] == 0.0001 and e["unit_s"] == 16, e
