@@ -9,7 +9,7 @@
 #include <string.h>
 
 #define LEVELS 9           /* input rate and 8 halvings */
-#define HB_H 11            /* half-band half-length: 23 taps, 6 nonzero pairs */
+#define HB_H GW_COT_HALFBAND_H /* half-band half-length: 23 taps, 6 nonzero pairs */
 #define ZC 10              /* interpolation kernel zero crossings each side */
 #define TAB_PER_ZC 512
 #define RHO_LEVEL 0.8      /* use the coarsest level where cutoff <= 0.8 of its Nyquist */
@@ -61,6 +61,14 @@ static double kaiser(double u, double beta) /* u in [-1, 1] */
 static double sinc(double x)
 {
 	return x == 0 ? 1 : sin(M_PI * x) / (M_PI * x);
+}
+
+void gw_cot_halfband(float hb[GW_COT_HALFBAND_H + 1])
+{
+	for (int i = 0; i <= HB_H; i++)
+		hb[i] = (float)(i == 0 ? 0.5
+			       : (i % 2 ? 0.5 * sinc(0.5 * i) * kaiser((double)i / (HB_H + 1), 7.0)
+					: 0));
 }
 
 /* Shared kernel table: sinc(v) * kaiser(v / ZC), v = i / TAB_PER_ZC. beta 7.0: about 70 dB. */
@@ -121,10 +129,7 @@ int gw_cot_new(const struct gw_cot_opts *o, struct gw_cot **out)
 		/* zero and touch every page now, not on the hot path */
 		memset(lv->buf, 0, o->n_channels * 2 * lv->cap * sizeof(float));
 	}
-	for (int i = 0; i <= HB_H; i++)
-		c->hb[i] = (float)(i == 0 ? 0.5
-				   : (i % 2 ? 0.5 * sinc(0.5 * i) * kaiser((double)i / (HB_H + 1), 7.0)
-					    : 0));
+	gw_cot_halfband(c->hb);
 	fill_table(c->tab);
 	*out = c;
 	return 0;

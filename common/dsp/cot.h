@@ -28,6 +28,12 @@
 
 #include "dsp/tacho.h"
 
+/* The half-band low-pass of the cascade (23 taps, Kaiser beta 7 windowed sinc; the flatness
+ * and stop band above), for other decimators of the same signals (levels.h): hb[0] the centre
+ * tap 0.5, hb[i] tap i either side, zero for even i. */
+#define GW_COT_HALFBAND_H 11
+void gw_cot_halfband(float hb[GW_COT_HALFBAND_H + 1]);
+
 struct gw_cot_opts {
 	double rate_hz;
 	size_t n_channels;        /* tracked channels */

@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "dsp/cot.h"
 #include "dsp/kinematics.h"
 #include "dsp/metrics.h"
 #include "dsp/tacho.h"
@@ -156,7 +157,7 @@ struct biquad {
  * > 70 dB down from 0.345), in single precision. Output j of a stage is
  * sum_k h[k] in[2j + 1 - k], k = 0..22: the stages keep their last inputs, so decimated
  * sample j of the band is complete at stream frame D (j + 1) - 1, whatever the pushes. */
-#define HB_H 11                 /* half-length: h[11] the centre, h[11 +- odd] the others */
+#define HB_H GW_COT_HALFBAND_H  /* half-length: h[11] the centre, h[11 +- odd] the others */
 #define HB_HIST (2 * HB_H)      /* inputs a stage keeps between slices */
 #define MAX_STAGES 4
 #define MIN_BAND_RATE 5000.0    /* decimate while rate / 2^(n+1) stays at or above this */
@@ -254,24 +255,6 @@ static struct biquad section(double f0, double rate_hz, double q, bool highpass)
 	return b;
 }
 
-static double sinc(double x)
-{
-	return x == 0 ? 1 : sin(M_PI * x) / (M_PI * x);
-}
-
-static double bessel_i0(double x)
-{
-	double sum = 1, term = 1;
-
-	for (int k = 1; k < 50; k++) {
-		term *= (x / (2 * k)) * (x / (2 * k));
-		sum += term;
-		if (term < 1e-17 * sum)
-			break;
-	}
-	return sum;
-}
-
 static void restart_filters(struct gw_levels *l)
 {
 	for (size_t i = 0; i < l->n_sensors; i++) {
@@ -348,13 +331,7 @@ int gw_levels_new(const struct gw_rig *rig, double rate_hz, const struct gw_leve
 		l->n_stages++;
 		l->band_rate /= 2;
 	}
-	for (int i = 0; i <= HB_H; i++)
-		l->hb[i] = (float)(i == 0 ? 0.5
-				   : (i % 2 ? 0.5 * sinc(0.5 * i) *
-						      bessel_i0(7.0 * sqrt(1 - (double)(i * i) /
-									    ((HB_H + 1) * (HB_H + 1)))) /
-						      bessel_i0(7.0)
-					    : 0));
+	gw_cot_halfband(l->hb);
 	/* the Butterworth's pole pairs: Q_k = 1 / (2 cos((2k + 1) pi / (2 ORDER))) */
 	for (int k = 0; k < ORDER / 2; k++)
 		l->bq[l->n_sections++] = section(VEL_LO_HZ, l->band_rate,
