@@ -1000,6 +1000,39 @@ static void update_windows(struct gw_model *m, double t_mid)
 }
 
 /* The planar model's accelerations, with the tacho and noise of the torsional path. */
+/* One output frame at t from the sensors' accelerations (m/s^2): volts with the noise, the
+ * tacho pulse train; -ERANGE when the model diverged. */
+static int emit_frame(struct gw_model *m, double t, const double *accel, float *fr)
+{
+	double x_tacho = 0;
+
+	if (m->tacho_ppr > 0) {
+		const double revs = m->tacho_carrier ? carrier_revs(m, t)
+						     : gw_profile_revs(m->profile, t, &m->cursor);
+
+		x_tacho = revs * m->tacho_ppr;
+	}
+	for (size_t ch = 0; ch < m->n_channels; ch++) {
+		const struct channel *c = &m->channel[ch];
+		double v = 0;
+
+		if (c->kind == CH_ACCEL) {
+			const int k = c->sensor;
+
+			v = accel[k] * m->volts_per_mps2[k];
+			if (m->noise_v[k] > 0)
+				v += m->noise_v[k] * gaussian(m);
+			if (!isfinite(v))
+				return -ERANGE;
+		} else if (c->kind == CH_TACHO) {
+			v = 5.0 * high_fraction(m->frame ? m->tacho_prev_x : x_tacho, x_tacho);
+		}
+		fr[ch] = (float)v;
+	}
+	m->tacho_prev_x = x_tacho;
+	return 0;
+}
+
 static int run_planar(struct gw_model *m, float *out, size_t frames)
 {
 	const size_t ns = m->n_sensors;
@@ -1012,34 +1045,9 @@ static int run_planar(struct gw_model *m, float *out, size_t frames)
 			return r;
 		for (size_t f = 0; f < n; f++, m->frame++) {
 			const double t = (double)m->frame * m->dt_out;
-			double x_tacho = 0;
 
-			if (m->tacho_ppr > 0) {
-				const double revs = m->tacho_carrier ? carrier_revs(m, t)
-								     : gw_profile_revs(m->profile, t, &m->cursor);
-
-				x_tacho = revs * m->tacho_ppr;
-			}
-			float *fr = out + (done + f) * m->n_channels;
-
-			for (size_t ch = 0; ch < m->n_channels; ch++) {
-				const struct channel *c = &m->channel[ch];
-				double v = 0;
-
-				if (c->kind == CH_ACCEL) {
-					const int k = c->sensor;
-
-					v = m->pl_buf[f * ns + (size_t)k] * m->volts_per_mps2[k];
-					if (m->noise_v[k] > 0)
-						v += m->noise_v[k] * gaussian(m);
-					if (!isfinite(v))
-						return -ERANGE;
-				} else if (c->kind == CH_TACHO) {
-					v = 5.0 * high_fraction(m->frame ? m->tacho_prev_x : x_tacho, x_tacho);
-				}
-				fr[ch] = (float)v;
-			}
-			m->tacho_prev_x = x_tacho;
+			if (emit_frame(m, t, m->pl_buf + f * ns, out + (done + f) * m->n_channels) < 0)
+				return -ERANGE;
 		}
 		done += n;
 	}
@@ -1066,34 +1074,8 @@ int gw_model_run(struct gw_model *m, float *out, size_t frames)
 			for (size_t k = 0; k < m->n_sensors; k++)
 				m->sensor_out[k] = gw_path_modes_step(&m->path[k], m->sensor_out[k]);
 		}
-		double x_tacho = 0;
-
-		if (m->tacho_ppr > 0) {
-			const double revs = m->tacho_carrier ? carrier_revs(m, t)
-							     : gw_profile_revs(m->profile, t, &m->cursor);
-
-			x_tacho = revs * m->tacho_ppr;
-		}
-		float *fr = out + f * m->n_channels;
-
-		for (size_t ch = 0; ch < m->n_channels; ch++) {
-			const struct channel *c = &m->channel[ch];
-			double v = 0;
-
-			if (c->kind == CH_ACCEL) {
-				const int k = c->sensor;
-
-				v = m->sensor_out[k] * m->volts_per_mps2[k];
-				if (m->noise_v[k] > 0)
-					v += m->noise_v[k] * gaussian(m);
-				if (!isfinite(v))
-					return -ERANGE;
-			} else if (c->kind == CH_TACHO) {
-				v = 5.0 * high_fraction(m->frame ? m->tacho_prev_x : x_tacho, x_tacho);
-			}
-			fr[ch] = (float)v;
-		}
-		m->tacho_prev_x = x_tacho;
+		if (emit_frame(m, t, m->sensor_out, out + f * m->n_channels) < 0)
+			return -ERANGE;
 	}
 	return 0;
 }
