@@ -108,6 +108,15 @@ static double getnum(json_t *o, const char *key)
 }
 
 /* One readable line per message: the header, then what matters for each topic. */
+/* The speed's source only when it is not the tacho: the unusual case is the one to see */
+static void print_speed_source(const json_t *m)
+{
+	const char *src = json_string_value(json_object_get(m, "speed_source"));
+
+	if (src && strcmp(src, "tacho"))
+		printf(" speed=%s", src);
+}
+
 static void print_readable(const char *topic, json_t *m)
 {
 	json_t *seq = json_object_get(m, "seq");
@@ -139,6 +148,7 @@ static void print_readable(const char *topic, json_t *m)
 		/* every second: the speed, the state and the levels that matter at a glance */
 		printf(" rpm=%.1f %s alarm=%s", getnum(m, "rpm"), st ? st : "?",
 		       json_string_value(json_object_get(m, "alarm_state")));
+		print_speed_source(m);
 		for (void *it = json_object_iter(lv); it; it = json_object_iter_next(lv, it)) {
 			const char *name = json_object_iter_key(it), *dot = strrchr(name, '.');
 			json_t *v = json_object_iter_value(it);
@@ -186,6 +196,7 @@ static void print_readable(const char *topic, json_t *m)
 		       op ? op : "?",
 		       json_string_value(json_object_get(m, "alarm_state")), getnum(src, "frames"),
 		       getnum(src, "gaps"), getnum(src, "lost_frames"));
+		print_speed_source(m);
 	}
 	putchar('\n');
 }

@@ -103,6 +103,7 @@ struct dash {
 	double planet_db[MAX_PLANETS];
 	char diag[256];
 	char opstate[16];                /* operating state: levels and status messages */
+	char speed_source[16];           /* tacho, vibration, none: levels and status */
 	struct level_line level[MAX_LEVEL_SENSORS];
 	int n_level;
 	double level_t;                  /* stream time of the last levels message */
@@ -234,6 +235,14 @@ static struct level_line *level_slot(struct dash *d, const char *name, size_t le
 	return l;
 }
 
+static void take_speed_source(struct dash *d, const json_t *m)
+{
+	const char *src = json_string_value(json_object_get(m, "speed_source"));
+
+	if (src)
+		snprintf(d->speed_source, sizeof d->speed_source, "%s", src);
+}
+
 /* "<sensor>.<level>": rms, peak, crest, kurtosis, velocity_rms */
 static void take_levels(struct dash *d, const json_t *m)
 {
@@ -245,6 +254,7 @@ static void take_levels(struct dash *d, const json_t *m)
 	d->level_t = num(m, "stream_time_s");
 	if (op)
 		snprintf(d->opstate, sizeof d->opstate, "%s", op);
+	take_speed_source(d, m);
 	for (void *it = json_object_iter((json_t *)lv); it && (k = json_object_iter_key(it)) &&
 	     (v = json_object_iter_value(it)); it = json_object_iter_next((json_t *)lv, it)) {
 		const char *dot = strrchr(k, '.');
@@ -432,6 +442,8 @@ static void take_message(struct dash *d, const char *topic, size_t topic_len, co
 	if (t == GW_TOPIC_STATUS && json_is_string(json_object_get(m, "operating_state")))
 		snprintf(d->opstate, sizeof d->opstate, "%s",
 			 json_string_value(json_object_get(m, "operating_state")));
+	if (t == GW_TOPIC_STATUS)
+		take_speed_source(d, m);
 	if (t == GW_TOPIC_FEATURES)
 		take_features(d, m);
 	else if (t == GW_TOPIC_LEVELS)
@@ -625,6 +637,9 @@ static void draw(struct dash *d, int cols, int rows)
 		put(s, "  rpm %7s", "-");
 	if (d->opstate[0])
 		put(s, " %s", d->opstate);
+	/* the tacho is the normal case; any other source is worth the room on the line */
+	if (d->speed_source[0] && strcmp(d->speed_source, "tacho"))
+		put(s, " (speed from %s)", d->speed_source);
 	if (isfinite(d->block))
 		put(s, "  block %.0f", d->block);
 	if (d->run_state[0])

@@ -35,6 +35,25 @@ pids="$pids $!"
 "$GW" subscribe "ipc://$tmp/fake2.sock" --json --until-final --timeout 10 >"$tmp/json.out" ||
 	fail "--json --until-final"
 [ "$(cat "$tmp/json.out")" = '{"schema":1,"seq":0,"final":true}' ] || fail "--json: $(cat "$tmp/json.out")"
+# a speed from the vibration is said on the levels line; from the tacho it goes unsaid
+$PY - "$tmp" <<'PYEOF' &
+import json, sys, time, zmq
+ctx = zmq.Context()
+s = ctx.socket(zmq.XPUB)
+s.bind("ipc://%s/fake3.sock" % sys.argv[1])
+s.recv()
+for seq, src in ((0, "tacho"), (1, "vibration")):
+    s.send_multipart([b"levels.x", json.dumps({"schema": 1, "seq": seq, "stream_time_s": seq,
+                      "rpm": 890.0, "operating_state": "steady", "alarm_state": "ok",
+                      "speed_source": src, "levels": {}}).encode()])
+time.sleep(0.5)
+PYEOF
+pids="$pids $!"
+"$GW" subscribe "ipc://$tmp/fake3.sock" --count 2 --timeout 10 >"$tmp/src.out" ||
+	fail "subscribe levels"
+grep -q "^levels.x #0 t=0.00s rpm=890.0 steady alarm=ok$" "$tmp/src.out" &&
+	grep -q "^levels.x #1 t=1.00s rpm=890.0 steady alarm=ok speed=vibration$" "$tmp/src.out" ||
+	fail "speed source on the levels line: $(cat "$tmp/src.out")"
 
 # 2. the real daemon, twice on the same endpoint: one subscriber (the only one, so that
 # wait_for_subscriber waits for it each time) sees both runs and reports the restart
