@@ -272,7 +272,9 @@ static int bin_alloc(struct bin *b, size_t n)
 
 static int stats(const struct dlist *d, double *scratch, double *median, double *spread)
 {
-	memcpy(scratch, d->v, d->n * sizeof *scratch);
+	/* a feature no block of the bin had has no values (d->v NULL): memcpy wants a pointer */
+	if (d->n)
+		memcpy(scratch, d->v, d->n * sizeof *scratch);
 	gw_baseline_median_mad(scratch, d->n, median, spread);
 	return 0;
 }
