@@ -93,7 +93,7 @@ bool gw_alarmstate_quiet(const struct gw_alarmstate *s);
 
 /* The statistics as messages carry them (new reference, NULL on no memory), names[c] the
  * component's name:
- *   { "threshold": 1.94, "false_alarms_per_h": 0.0001, "unit_s": 16,
+ *   { "threshold": 2.126, "false_alarms_per_h": 0.0001, "unit_s": 16,
  *     "sun": { "alert": 0.0, "danger": 0.0, "level": "ok" }, "planet": { ... }, ... } */
 json_t *gw_alarmstate_json(const struct gw_alarmstate *s, const char *const *names);
 
