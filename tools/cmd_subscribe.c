@@ -113,7 +113,7 @@ static void print_speed_source(const json_t *m)
 {
 	const char *src = json_string_value(json_object_get(m, "speed_source"));
 
-	if (src && strcmp(src, "tacho"))
+	if (src && strcmp(src, "tacho") != 0)
 		printf(" speed=%s", src);
 }
 

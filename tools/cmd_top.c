@@ -638,7 +638,7 @@ static void draw(struct dash *d, int cols, int rows)
 	if (d->opstate[0])
 		put(s, " %s", d->opstate);
 	/* the tacho is the normal case; any other source is worth the room on the line */
-	if (d->speed_source[0] && strcmp(d->speed_source, "tacho"))
+	if (d->speed_source[0] && strcmp(d->speed_source, "tacho") != 0)
 		put(s, " (speed from %s)", d->speed_source);
 	if (isfinite(d->block))
 		put(s, "  block %.0f", d->block);
