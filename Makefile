@@ -61,7 +61,8 @@ DEFS := -DGW_SYSCONFDIR='"$(SYSCONFDIR)"' -DGW_DATADIR='"$(DATADIR)"' -DGW_VERSI
 # (MARCH), so that a vector loop and its scalar tail round alike and results do not depend
 # on how a stream is cut. MARCH=native (or any -march value) tunes for a CPU; the default
 # is the portable x86-64 baseline.
-# -fvect-cost-model=cheap (gcc; clang vectorises at -O2 anyway): gcc's -O2 vectorises only
+# -fvect-cost-model=cheap (gcc; clang vectorises at -O2 anyway, and refuses the flag: the
+# fuzz targets, built with clang whatever CC is, leave it out): gcc's -O2 vectorises only
 # loops that need no scalar tail; float sums are never reordered without -ffast-math, so the
 # results stay the same to the bit.
 MARCH   ?=
@@ -272,7 +273,8 @@ fuzz-build: | $(BUILD)/config.mk
 $(BUILD)/fuzz/fuzz_%: tests/fuzz/fuzz_%.c $(FUZZ_LIBS) | $(BUILD)/config.mk
 	$(call say,FUZZ,$@)
 	$(Q)mkdir -p $(@D)
-	$(Q)clang $(ALL_CFLAGS) $(INC_tests) $(FUZZ_SAN) -fsanitize=fuzzer -o $@ $< $(FUZZ_LIBS) $(ALL_LDLIBS)
+	$(Q)clang $(filter-out -fvect-cost-model=cheap,$(ALL_CFLAGS)) $(INC_tests) $(FUZZ_SAN) -fsanitize=fuzzer \
+		-o $@ $< $(FUZZ_LIBS) $(ALL_LDLIBS)
 
 fuzz: fuzz-build
 	$(Q)GW_BUILD=$(BUILD) FUZZ_SECONDS=$(FUZZ_SECONDS) tests/fuzz/run-fuzz
