@@ -20,7 +20,7 @@
 #define LEARNED_FILE "baseline-learned.json"
 /* diagnosed blocks at ok after which an acknowledge restored from the event log lapses */
 #define RESTORE_LAPSE_BLOCKS 3
-#define MAX_BIN_INFO 256   /* bins listed in status (100 rpm bins: up to 25600 rpm) */
+#define MAX_BIN_INFO 256   /* bins listed in status (of 100 rpm and one block length each) */
 
 struct gw_monitor {
 	const struct gw_config *cfg;   /* borrowed: the pipeline's, which outlives the monitor */

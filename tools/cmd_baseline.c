@@ -21,13 +21,14 @@ static const char usage_text[] =
 	"libsndfile reads, with its sidecar JSON beside it when there is one), steady,\n"
 	"fluctuating and run-up or coast-down alike: every analysis block's diagnostic features\n"
 	"(sideband lines of one family only and envelope fault lines, in orders, dB re TSA RMS)\n"
-	"give each feature's median and robust spread (1.4826 x MAD) per speed bin of its mean\n"
-	"speed. A block whose speed range is wider than a bin is skipped and counted. A bin with\n"
-	"at least 3 blocks is learned; a block at a speed whose bin is not learned is diagnosed\n"
-	"as not learned at this speed. The analysis's named features give medians for threshold\n"
+	"give each feature's median and robust spread (1.4826 x MAD) per bin of its mean speed\n"
+	"and its length in carrier revolutions (a sweep's short blocks read their lines\n"
+	"otherwise). A block whose speed range is wider than a bin is skipped and counted. A bin\n"
+	"with at least 3 blocks is learned; a block at a speed and length whose bin is not\n"
+	"learned is diagnosed as not learned at this speed. The analysis's named features give medians for threshold\n"
 	"alarms with over_baseline. gearwatchd reads the file from [baseline] path. Prints the\n"
 	"bins with their block counts.\n"
-	"show: the bins of a baseline file, their block counts and which are learned.\n\n"
+	"show: the bins of a baseline file, their lengths, block counts and which are learned.\n\n"
 	"  -c, --config FILE      configuration (gearbox, sensors, tacho, [analysis])\n"
 	"  -o, --output FILE      the baseline (required with learn)\n"
 	"  -b, --bin-rpm RPM      speed bin width (default [diagnosis] bin_rpm, 100)\n"
@@ -69,16 +70,18 @@ static int print_bins(const struct gw_baseline *h, FILE *out)
 	if (!bins)
 		return -ENOMEM;
 	gw_baseline_bins(h, bins, n);
-	fprintf(out, "  %-15s %7s\n", "bin (rpm)", "blocks");
+	fprintf(out, "  %-15s %12s %7s\n", "bin (rpm)", "carrier revs", "blocks");
 	for (size_t i = 0; i < n; i++) {
-		char range[48];
+		char range[48], revs[24] = "-";
 
 		snprintf(range, sizeof range, "%.0f-%.0f", bins[i].rpm_lo, bins[i].rpm_hi);
+		if (bins[i].carrier_revs > 0)
+			snprintf(revs, sizeof revs, "%g", bins[i].carrier_revs);
 		if (bins[i].learned)
-			fprintf(out, "  %-15s %7zu  learned\n", range, bins[i].blocks);
+			fprintf(out, "  %-15s %12s %7zu  learned\n", range, revs, bins[i].blocks);
 		else
-			fprintf(out, "  %-15s %7zu  not learned (fewer than %d blocks)\n", range,
-				bins[i].blocks, GW_BASELINE_MIN_BLOCKS);
+			fprintf(out, "  %-15s %12s %7zu  not learned (fewer than %d blocks)\n", range,
+				revs, bins[i].blocks, GW_BASELINE_MIN_BLOCKS);
 	}
 	gw_baseline_learned_text(h, learned, sizeof learned);
 	fprintf(out, "learned speeds: %s\n", learned);

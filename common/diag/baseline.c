@@ -10,9 +10,10 @@
 #include "io/gbjson.h"
 
 #define FORMAT "gearwatch-baseline"
-/* 3: the planet and sun lines named per line (key "...m1k-2j+1", signature.h version 2), so
- * files of versions 1 and 2, whose planet keys merged three lines, match nothing now */
-#define VERSION 3
+/* 4: bins per block length as well as speed (3 put every length in one bin); 3: the planet
+ * and sun lines named per line (key "...m1k-2j+1", signature.h version 2), so files of
+ * versions 1 and 2, whose planet keys merged three lines, match nothing now */
+#define VERSION 4
 #define MAD_TO_SD 1.4826
 
 struct dlist {
@@ -42,17 +43,26 @@ struct series {
 	size_t n, cap;
 };
 
+/* A bin of the learner: a speed bin and a block length, in the order first seen. */
+struct slot {
+	long speed_bin;        /* rpm in [speed_bin bin_rpm, (speed_bin + 1) bin_rpm) */
+	double revs;
+	size_t blocks;
+};
+
 struct gw_baseline_learner {
 	struct gw_gearbox gb;
 	double bin_rpm;
-	size_t n_bins;         /* bins 1..n_bins-1 are speed bins, 0 is all */
-	size_t *bin_blocks;
+	size_t n_bins;         /* series bins: 0 is all, 1 + i is slots[i] */
+	struct slot *slots;    /* n_bins - 1 of them */
+	size_t *order;         /* slot indices by speed, then length */
 	struct series diag, named;
 	size_t blocks, skipped;
 };
 
 struct bin {
 	double rpm_lo, rpm_hi;
+	double revs;
 	size_t blocks;
 	double *median, *spread;
 };
@@ -130,33 +140,62 @@ void gw_baseline_learner_free(struct gw_baseline_learner *l)
 		return;
 	series_free(&l->diag, l->n_bins);
 	series_free(&l->named, l->n_bins);
-	free(l->bin_blocks);
+	free(l->slots);
+	free(l->order);
 	free(l);
 }
 
-/* Grow every series to n_bins bins. */
-static int grow_bins(struct gw_baseline_learner *l, size_t n_bins)
+/* The key of a block length: its carrier revolutions to 1/100 (the lengths the analysis
+ * makes are whole fractions of the configured block; a float's last bits must not split a
+ * bin). */
+static double revs_key(double bins_per_order)
+{
+	return isfinite(bins_per_order) && bins_per_order > 0 ? round(bins_per_order * 100) / 100
+							       : 0;
+}
+
+static bool slot_before(const struct slot *a, const struct slot *b)
+{
+	return a->speed_bin < b->speed_bin || (a->speed_bin == b->speed_bin && a->revs < b->revs);
+}
+
+/* The series bin of (speed_bin, revs), made (every series grown by one bin) when new. */
+static int slot_of(struct gw_baseline_learner *l, long speed_bin, double revs, size_t *bin)
 {
 	struct series *ss[2] = { &l->diag, &l->named };
-	size_t *bb;
+	const size_t n_slots = l->n_bins ? l->n_bins - 1 : 0;
+	struct slot *sl;
+	size_t *ord, at;
 
-	if (n_bins <= l->n_bins)
-		return 0;
+	for (size_t i = 0; i < n_slots; i++)
+		if (l->slots[i].speed_bin == speed_bin && l->slots[i].revs == revs) {
+			*bin = 1 + i;
+			return 0;
+		}
 	for (int k = 0; k < 2; k++)
 		for (size_t i = 0; i < ss[k]->n; i++) {
-			struct dlist *v = realloc(ss[k]->vals[i], n_bins * sizeof *v);
+			struct dlist *v = realloc(ss[k]->vals[i], (n_slots + 2) * sizeof *v);
 
 			if (!v)
 				return -ENOMEM;
-			memset(v + l->n_bins, 0, (n_bins - l->n_bins) * sizeof *v);
+			memset(v + n_slots + 1, 0, sizeof *v);
 			ss[k]->vals[i] = v;
 		}
-	bb = realloc(l->bin_blocks, n_bins * sizeof *bb);
-	if (!bb)
+	sl = realloc(l->slots, (n_slots + 1) * sizeof *sl);
+	if (!sl)
 		return -ENOMEM;
-	memset(bb + l->n_bins, 0, (n_bins - l->n_bins) * sizeof *bb);
-	l->bin_blocks = bb;
-	l->n_bins = n_bins;
+	l->slots = sl;
+	ord = realloc(l->order, (n_slots + 1) * sizeof *ord);
+	if (!ord)
+		return -ENOMEM;
+	l->order = ord;
+	sl[n_slots] = (struct slot){ .speed_bin = speed_bin, .revs = revs };
+	/* insertion keeps the order sorted: there are tens of bins, not thousands */
+	for (at = n_slots; at > 0 && slot_before(&sl[n_slots], &sl[ord[at - 1]]); at--)
+		ord[at] = ord[at - 1];
+	ord[at] = n_slots;
+	l->n_bins = n_slots + 2;
+	*bin = 1 + n_slots;
 	return 0;
 }
 
@@ -209,8 +248,9 @@ int gw_baseline_learner_add(struct gw_baseline_learner *l, const struct gw_dvec 
 		l->skipped++;
 		return GW_BASELINE_SKIPPED;
 	}
-	bin = 1 + (size_t)floor(rpm / l->bin_rpm);
-	r = grow_bins(l, bin + 1);
+	if (!l->n_bins)
+		l->n_bins = 1;   /* bin 0, all speeds, before any slot */
+	r = slot_of(l, (long)floor(rpm / l->bin_rpm), revs_key(v->bins_per_order), &bin);
 	if (r < 0)
 		return r;
 	for (size_t i = 0; i < v->n; i++)
@@ -225,8 +265,7 @@ int gw_baseline_learner_add(struct gw_baseline_learner *l, const struct gw_dvec 
 			if (r < 0)
 				return r;
 		}
-	l->bin_blocks[0]++;
-	l->bin_blocks[bin]++;
+	l->slots[bin - 1].blocks++;
 	l->blocks++;
 	return 0;
 }
@@ -241,25 +280,27 @@ size_t gw_baseline_learner_skipped(const struct gw_baseline_learner *l)
 	return l->skipped;
 }
 
-static struct gw_baseline_bin_info bin_info(double lo, double hi, size_t blocks)
+static struct gw_baseline_bin_info bin_info(double lo, double hi, double revs, size_t blocks)
 {
-	return (struct gw_baseline_bin_info){ .rpm_lo = lo, .rpm_hi = hi, .blocks = blocks,
+	return (struct gw_baseline_bin_info){ .rpm_lo = lo, .rpm_hi = hi, .carrier_revs = revs,
+					      .blocks = blocks,
 					      .learned = blocks >= GW_BASELINE_MIN_BLOCKS };
+}
+
+static struct gw_baseline_bin_info slot_info(const struct gw_baseline_learner *l,
+					     const struct slot *s)
+{
+	return bin_info((double)s->speed_bin * l->bin_rpm, (double)(s->speed_bin + 1) * l->bin_rpm,
+			s->revs, s->blocks);
 }
 
 size_t gw_baseline_learner_bins(const struct gw_baseline_learner *l,
 				struct gw_baseline_bin_info *out, size_t max)
 {
-	size_t n = 0;
+	const size_t n = l->n_bins ? l->n_bins - 1 : 0;
 
-	for (size_t b = 1; b < l->n_bins; b++) {
-		if (!l->bin_blocks[b])
-			continue;
-		if (n < max)
-			out[n] = bin_info((double)(b - 1) * l->bin_rpm, (double)b * l->bin_rpm,
-					  l->bin_blocks[b]);
-		n++;
-	}
+	for (size_t i = 0; i < n && i < max; i++)
+		out[i] = slot_info(l, &l->slots[l->order[i]]);
 	return n;
 }
 
@@ -303,8 +344,7 @@ int gw_baseline_learner_finish(const struct gw_baseline_learner *l, struct gw_ba
 	h->named_median = calloc(h->n_named + 1, sizeof *h->named_median);
 	if (!h->names || !h->named || !h->named_median)
 		goto cleanup;
-	for (size_t b = 1; b < l->n_bins; b++)
-		h->n_bins += l->bin_blocks[b] > 0;
+	h->n_bins = l->n_bins - 1;
 	h->bins = calloc(h->n_bins + 1, sizeof *h->bins);
 	if (!h->bins)
 		goto cleanup;
@@ -333,15 +373,15 @@ int gw_baseline_learner_finish(const struct gw_baseline_learner *l, struct gw_ba
 			goto cleanup;
 		stats(&l->named.vals[i][0], scratch, &h->named_median[i], &spread);
 	}
-	for (size_t b = 1, k = 0; b < l->n_bins; b++) {
-		struct bin *bn;
+	for (size_t k = 0; k < h->n_bins; k++) {
+		const size_t b = 1 + l->order[k];
+		const struct gw_baseline_bin_info bi = slot_info(l, &l->slots[b - 1]);
+		struct bin *bn = &h->bins[k];
 
-		if (!l->bin_blocks[b])
-			continue;
-		bn = &h->bins[k++];
-		bn->rpm_lo = (double)(b - 1) * l->bin_rpm;
-		bn->rpm_hi = (double)b * l->bin_rpm;
-		bn->blocks = l->bin_blocks[b];
+		bn->rpm_lo = bi.rpm_lo;
+		bn->rpm_hi = bi.rpm_hi;
+		bn->revs = bi.carrier_revs;
+		bn->blocks = bi.blocks;
 		if (bin_alloc(bn, h->n_names) < 0)
 			goto cleanup;
 		for (size_t i = 0; i < h->n_names; i++)
@@ -401,32 +441,71 @@ size_t gw_baseline_bins(const struct gw_baseline *h, struct gw_baseline_bin_info
 			size_t max)
 {
 	for (size_t b = 0; b < h->n_bins && b < max; b++)
-		out[b] = bin_info(h->bins[b].rpm_lo, h->bins[b].rpm_hi, h->bins[b].blocks);
+		out[b] = bin_info(h->bins[b].rpm_lo, h->bins[b].rpm_hi, h->bins[b].revs,
+				  h->bins[b].blocks);
 	return h->n_bins;
+}
+
+/* The learned bins of length revs as speed ranges, contiguous bins merged, after buf[used]. */
+static size_t learned_ranges(const struct gw_baseline *h, double revs, char *buf, size_t used,
+			     size_t size)
+{
+	bool first = true;
+
+	for (size_t b = 0; b < h->n_bins && used < size; b++) {
+		const struct bin *bn = &h->bins[b];
+		double hi = bn->rpm_hi;
+
+		if (bn->revs != revs || bn->blocks < GW_BASELINE_MIN_BLOCKS)
+			continue;
+		/* the next bin of this length that is learned and starts where this one ends */
+		for (size_t j = b + 1; j < h->n_bins; j++) {
+			const struct bin *nx = &h->bins[j];
+
+			if (nx->revs != revs)
+				continue;
+			if (nx->blocks < GW_BASELINE_MIN_BLOCKS ||
+			    fabs(nx->rpm_lo - hi) > 1e-6 * h->bin_rpm)
+				break;
+			hi = nx->rpm_hi;
+			b = j;
+		}
+		used += (size_t)snprintf(buf + used, size - used, "%s%.0f-%.0f", first ? "" : ", ",
+					 bn->rpm_lo, hi);
+		first = false;
+	}
+	return used;
 }
 
 void gw_baseline_learned_text(const struct gw_baseline *h, char *buf, size_t size)
 {
 	size_t used = 0;
+	double prev = INFINITY;
 
 	if (!size)
 		return;
 	buf[0] = 0;
-	/* contiguous learned bins as one range: "500-700, 800-900 rpm" */
-	for (size_t b = 0; b < h->n_bins && used < size; b++) {
-		const struct bin *bn = &h->bins[b];
-		double hi = bn->rpm_hi;
+	/* the lengths that have a learned bin, longest first */
+	for (;;) {
+		double revs = -1;
 
-		if (bn->blocks < GW_BASELINE_MIN_BLOCKS)
-			continue;
-		while (b + 1 < h->n_bins && h->bins[b + 1].blocks >= GW_BASELINE_MIN_BLOCKS &&
-		       fabs(h->bins[b + 1].rpm_lo - hi) <= 1e-6 * h->bin_rpm)
-			hi = h->bins[++b].rpm_hi;
-		used += (size_t)snprintf(buf + used, size - used, "%s%.0f-%.0f", used ? ", " : "",
-					 bn->rpm_lo, hi);
+		for (size_t b = 0; b < h->n_bins; b++)
+			if (h->bins[b].blocks >= GW_BASELINE_MIN_BLOCKS && h->bins[b].revs < prev &&
+			    h->bins[b].revs > revs)
+				revs = h->bins[b].revs;
+		if (revs < 0 || used >= size)
+			break;
+		if (used)
+			used += (size_t)snprintf(buf + used, size - used, "; ");
+		used = learned_ranges(h, revs, buf, used, size);
+		if (used < size)
+			used += (size_t)(revs > 0 ? snprintf(buf + used, size - used,
+							     " rpm at %g revs", revs)
+						  : snprintf(buf + used, size - used, " rpm"));
+		prev = revs;
 	}
-	if (used < size)
-		snprintf(buf + used, size - used, "%s", used ? " rpm" : "no speed");
+	if (!used)
+		snprintf(buf, size, "no speed");
 }
 
 json_t *gw_baseline_bins_json(const struct gw_baseline_bin_info *bins, size_t n)
@@ -434,8 +513,9 @@ json_t *gw_baseline_bins_json(const struct gw_baseline_bin_info *bins, size_t n)
 	json_t *a = json_array();
 
 	for (size_t i = 0; a && i < n; i++)
-		if (json_array_append_new(a, json_pack("{s:f, s:f, s:I, s:b}", "rpm_lo",
+		if (json_array_append_new(a, json_pack("{s:f, s:f, s:f, s:I, s:b}", "rpm_lo",
 						       bins[i].rpm_lo, "rpm_hi", bins[i].rpm_hi,
+						       "carrier_revs", bins[i].carrier_revs,
 						       "blocks", (json_int_t)bins[i].blocks,
 						       "learned", bins[i].learned)) < 0) {
 			json_decref(a);
@@ -451,11 +531,16 @@ void gw_baseline_bins_text(const struct gw_baseline_bin_info *bins, size_t n, ch
 
 	if (size)
 		buf[0] = 0;
-	for (size_t i = 0; i < n && used < size; i++)
-		used += (size_t)snprintf(buf + used, size - used, "%s%.0f-%.0f rpm %zu block%s%s",
-					 i ? ", " : "", bins[i].rpm_lo, bins[i].rpm_hi,
+	for (size_t i = 0; i < n && used < size; i++) {
+		char len[32] = "";
+
+		if (bins[i].carrier_revs > 0)
+			snprintf(len, sizeof len, " %g revs", bins[i].carrier_revs);
+		used += (size_t)snprintf(buf + used, size - used, "%s%.0f-%.0f rpm%s %zu block%s%s",
+					 i ? ", " : "", bins[i].rpm_lo, bins[i].rpm_hi, len,
 					 bins[i].blocks, bins[i].blocks == 1 ? "" : "s",
 					 bins[i].learned ? "" : " (not learned)");
+	}
 	if (!n && size)
 		snprintf(buf, size, "no bin");
 }
@@ -468,6 +553,7 @@ static json_t *bin_json(const struct bin *b, size_t n, bool with_range)
 	if (o && with_range) {
 		json_object_set_new(o, "rpm_lo", json_real(b->rpm_lo));
 		json_object_set_new(o, "rpm_hi", json_real(b->rpm_hi));
+		json_object_set_new(o, "carrier_revs", json_real(b->revs));
 	}
 	return o;
 }
@@ -521,8 +607,10 @@ static int load_bin(const json_t *o, size_t n, struct bin *b, bool with_range)
 		return -EINVAL;
 	b->rpm_lo = 0;
 	b->rpm_hi = INFINITY;
-	if (with_range && json_unpack((json_t *)o, "{s:F, s:F}", "rpm_lo", &b->rpm_lo, "rpm_hi",
-				      &b->rpm_hi) < 0)
+	b->revs = 0;
+	if (with_range && (json_unpack((json_t *)o, "{s:F, s:F, s:F}", "rpm_lo", &b->rpm_lo,
+				       "rpm_hi", &b->rpm_hi, "carrier_revs", &b->revs) < 0 ||
+			   !(b->revs >= 0) || b->revs != revs_key(b->revs)))
 		return -EINVAL;
 	return 0;
 }
@@ -558,8 +646,10 @@ int gw_baseline_load(const char *path, const struct gw_gearbox *g, struct gw_bas
 		snprintf(err, GW_ERR_MAX, "%.200s: baseline version %lld, this gearwatch reads "
 			 "version %d%s: learn it again with gearwatch baseline learn (or "
 			 "gearwatch ctl learn-baseline)", path, (long long)version, VERSION,
-			 version < VERSION ? " (older files name the planet lines of one sideband "
-			 "together, and the bins of sweeps differ)" : "");
+			 version < VERSION ? (version == 3 ? " (version 3 put blocks of every length "
+			 "in one bin: the short blocks of sweeps read their lines higher than steady "
+			 "blocks)" : " (older files name the planet lines of one sideband together, "
+			 "and the bins of sweeps differ)") : "");
 		goto cleanup;
 	}
 	if (gw_gbjson_check(root, g, path, "baseline", err) < 0)
@@ -635,18 +725,25 @@ int gw_baseline_load(const char *path, const struct gw_gearbox *g, struct gw_bas
 	for (size_t b = 0; b < h->n_bins; b++)
 		if (load_bin(json_array_get(bins, b), h->n_names, &h->bins[b], true) < 0) {
 			snprintf(err, GW_ERR_MAX, "%.300s: baseline: bins[%zu] must hold rpm_lo, "
-				 "rpm_hi, blocks and a median and spread of %zu numbers or nulls",
-				 path, b, h->n_names);
+				 "rpm_hi, carrier_revs (>= 0, to 1/100), blocks and a median and "
+				 "spread of %zu numbers or nulls", path, b, h->n_names);
 			goto cleanup;
 		}
-	for (size_t b = 0; b < h->n_bins; b++)
-		if (!(h->bins[b].rpm_hi > h->bins[b].rpm_lo) ||
-		    (b && h->bins[b].rpm_lo < h->bins[b - 1].rpm_hi)) {
-			snprintf(err, GW_ERR_MAX, "%.300s: baseline: bins[%zu] (%g-%g rpm): expected "
-				 "rpm_lo < rpm_hi, bins in rising order without overlap", path, b,
-				 h->bins[b].rpm_lo, h->bins[b].rpm_hi);
+	for (size_t b = 0; b < h->n_bins; b++) {
+		const struct bin *bn = &h->bins[b], *pv = b ? &h->bins[b - 1] : NULL;
+		/* after the previous bin: the same speed range at a greater length, or a range
+		 * that starts where the previous one ends or later */
+		const bool after = !pv || bn->rpm_lo >= pv->rpm_hi ||
+				   (bn->rpm_lo == pv->rpm_lo && bn->rpm_hi == pv->rpm_hi &&
+				    bn->revs > pv->revs);
+
+		if (!(bn->rpm_hi > bn->rpm_lo) || !after) {
+			snprintf(err, GW_ERR_MAX, "%.300s: baseline: bins[%zu] (%g-%g rpm, %g revs): "
+				 "expected rpm_lo < rpm_hi, bins by rising speed and then length "
+				 "without overlap", path, b, bn->rpm_lo, bn->rpm_hi, bn->revs);
 			goto cleanup;
 		}
+	}
 	*out = h;
 	h = NULL;
 	r = 0;
@@ -656,7 +753,8 @@ cleanup:
 	return r;
 }
 
-/* The bin whose range starts (side > 0) or ends (side < 0) where bins[k]'s ends or starts. */
+/* The bin of the same length whose range starts (side > 0) or ends (side < 0) where
+ * bins[k]'s ends or starts. */
 static const struct bin *neighbour(const struct gw_baseline *h, size_t k, int side, size_t *at)
 {
 	const double edge = side > 0 ? h->bins[k].rpm_hi : h->bins[k].rpm_lo;
@@ -664,7 +762,8 @@ static const struct bin *neighbour(const struct gw_baseline *h, size_t k, int si
 	for (size_t j = 0; j < h->n_bins; j++) {
 		const double e = side > 0 ? h->bins[j].rpm_lo : h->bins[j].rpm_hi;
 
-		if (j != k && fabs(e - edge) <= 1e-6 * h->bin_rpm) {
+		if (j != k && h->bins[j].revs == h->bins[k].revs &&
+		    fabs(e - edge) <= 1e-6 * h->bin_rpm) {
 			*at = j;
 			return &h->bins[j];
 		}
@@ -672,24 +771,26 @@ static const struct bin *neighbour(const struct gw_baseline *h, size_t k, int si
 	return NULL;
 }
 
-void gw_baseline_ref_at(const struct gw_baseline *h, double rpm, struct gw_baseline_ref *ref)
+void gw_baseline_ref_at(const struct gw_baseline *h, double rpm, double carrier_revs,
+			struct gw_baseline_ref *ref)
 {
+	const double revs = revs_key(carrier_revs);
 	size_t k, j = 0;
 	const struct bin *bn, *nb;
 	double c_own, c_nb;
 
 	memset(ref, 0, sizeof *ref);
 	for (k = 0; k < h->n_bins; k++)
-		if (rpm >= h->bins[k].rpm_lo && rpm < h->bins[k].rpm_hi)
+		if (rpm >= h->bins[k].rpm_lo && rpm < h->bins[k].rpm_hi && h->bins[k].revs == revs)
 			break;
 	if (k == h->n_bins) {
 		const double lo = floor(rpm / h->bin_rpm) * h->bin_rpm;
 
-		ref->bin = bin_info(lo, lo + h->bin_rpm, 0);
+		ref->bin = bin_info(lo, lo + h->bin_rpm, revs, 0);
 		return;
 	}
 	bn = &h->bins[k];
-	ref->bin = bin_info(bn->rpm_lo, bn->rpm_hi, bn->blocks);
+	ref->bin = bin_info(bn->rpm_lo, bn->rpm_hi, bn->revs, bn->blocks);
 	if (!ref->bin.learned)
 		return;
 	ref->learned = true;
@@ -739,10 +840,10 @@ int gw_baseline_ref_lookup(const struct gw_baseline *h, const struct gw_baseline
 }
 
 int gw_baseline_lookup(const struct gw_baseline *h, const char *name, double rpm,
-		      double *centre_db, double *spread_db)
+		      double carrier_revs, double *centre_db, double *spread_db)
 {
 	struct gw_baseline_ref ref;
 
-	gw_baseline_ref_at(h, rpm, &ref);
+	gw_baseline_ref_at(h, rpm, carrier_revs, &ref);
 	return gw_baseline_ref_lookup(h, &ref, name, centre_db, spread_db);
 }

@@ -1,27 +1,32 @@
-/* The learned healthy baseline, speed-aware: for every diagnostic feature (dfeat.h, lines in
- * the order domain, dB re TSA RMS) its centre (median) and robust spread (1.4826 x median
- * absolute deviation, the standard deviation for Gaussian data) per speed bin of bin_rpm
- * (bin k holds input speeds [k bin_rpm, (k + 1) bin_rpm)), because a line's level changes
- * with speed; plus the same over all speeds, kept for information only.
+/* The learned healthy baseline, speed-aware and per block length: for every diagnostic
+ * feature (dfeat.h, lines in the order domain, dB re TSA RMS) its centre (median) and robust
+ * spread (1.4826 x median absolute deviation, the standard deviation for Gaussian data) per
+ * speed bin of bin_rpm (bin k holds input speeds [k bin_rpm, (k + 1) bin_rpm)) and per block
+ * length (the block's carrier revolutions, gw_dvec bins_per_order), because a line's level
+ * changes with speed, and a line near the noise floor reads higher and scatters more in a
+ * shorter block (the floor's power in one order bin grows as the bin widens, 1/revolutions):
+ * the 8-revolution blocks of a run-up are never compared with what 48-revolution steady
+ * blocks read at the same speed. The same over all speeds and lengths is kept for
+ * information only.
  *
  * Learning (gw_baseline_learner_add) takes steady, fluctuating and sweep (run-up,
- * coast-down) blocks alike. A block is learned in the bin of its mean speed when its speed
- * range (rpm_max - rpm_min) is at most one bin width: its speeds then lie within one bin
- * width of that bin's centre, no farther than a steady block at the bin's edge is from the
- * centre's level. A wider block (a fast sweep with long blocks) averages lines over speeds
- * the bin does not hold: it is skipped and counted, never put in a bin.
+ * coast-down) blocks alike. A block is learned in the bin of its mean speed and its length
+ * when its speed range (rpm_max - rpm_min) is at most one bin width: its speeds then lie
+ * within one bin width of that bin's centre, no farther than a steady block at the bin's
+ * edge is from the centre's level. A wider block (a fast sweep with long blocks) averages
+ * lines over speeds the bin does not hold: it is skipped and counted, never put in a bin.
  *
  * A bin is learned when it has at least GW_BASELINE_MIN_BLOCKS blocks. The reference at a
- * speed (gw_baseline_ref_at) is the bin holding the speed when it is learned; when the speed
- * lies between that bin's centre and the centre of a learned neighbour, the centre is
- * interpolated linearly in rpm between the two and the spread is the larger of the two (an
- * amplitude that changes with speed is followed, the spread is never narrowed). A speed
- * whose own bin is not learned has no reference: "not learned at this speed" (never the
- * nearest bin, never the all-speeds figures).
+ * speed and length (gw_baseline_ref_at) is the bin holding them when it is learned; when the
+ * speed lies between that bin's centre and the centre of a learned neighbour of the same
+ * length, the centre is interpolated linearly in rpm between the two and the spread is the
+ * larger of the two (an amplitude that changes with speed is followed, the spread is never
+ * narrowed). A speed and length whose own bin is not learned has no reference: "not learned
+ * at this speed" (never the nearest bin, never another length, never the all-speeds figures).
  *
  * File (JSON, written by `gearwatch baseline learn` and `gearwatch ctl learn-baseline`,
  * loaded from [baseline] path):
- *   { "format": "gearwatch-baseline", "version": 2,
+ *   { "format": "gearwatch-baseline", "version": 4,
  *     "gearbox": { "sun_teeth": 16, ... },
  *     "bin_rpm": 100, "min_blocks": 3, "blocks": 42, "skipped_blocks": 3,
  *     "features": { "ring_a.rms": 0.81, ... },        medians of the analysis's named
@@ -30,11 +35,12 @@
  *                                                      alarms read)
  *     "names": [ "ring_a.planet.m1k-3", ... ],
  *     "all":  { "blocks": 42, "median": [ ... ], "spread": [ ... ] },
- *     "bins": [ { "rpm_lo": 800, "rpm_hi": 900, "blocks": 30, "median": [...],
- *                 "spread": [...] }, ... ] }
+ *     "bins": [ { "rpm_lo": 800, "rpm_hi": 900, "carrier_revs": 48, "blocks": 30,
+ *                 "median": [...], "spread": [...] }, ... ] }
  * median and spread are in dB, aligned with names; null where a feature had no value. Every
- * bin with a block is listed, learned or not. Version 3; older files are refused with how to
- * learn them again (their planet keys merged the lines j = -1, 0, +1 of one sideband). */
+ * bin with a block is listed, learned or not, by speed and then by length. Version 4; older
+ * files are refused with how to learn them again (version 3 put blocks of every length in
+ * one bin; versions 1 and 2 merged the planet lines j = -1, 0, +1 of one sideband). */
 #ifndef GW_BASELINE_H
 #define GW_BASELINE_H
 
@@ -55,6 +61,7 @@ struct gw_baseline_learner;
 /* What a bin holds (learner and baseline alike). */
 struct gw_baseline_bin_info {
 	double rpm_lo, rpm_hi;
+	double carrier_revs;   /* block length; 0: not known (a vector without bins_per_order) */
 	size_t blocks;
 	bool learned;          /* blocks >= GW_BASELINE_MIN_BLOCKS */
 };
@@ -70,7 +77,8 @@ int gw_baseline_learner_add(struct gw_baseline_learner *l, const struct gw_dvec 
 			   const struct gw_feature *named, size_t n_named);
 size_t gw_baseline_learner_blocks(const struct gw_baseline_learner *l);   /* learned */
 size_t gw_baseline_learner_skipped(const struct gw_baseline_learner *l);
-/* The bins with a block so far, by speed: at most max into out; returns how many there are. */
+/* The bins with a block so far, by speed and then length: at most max into out; returns how
+ * many there are. */
 size_t gw_baseline_learner_bins(const struct gw_baseline_learner *l,
 				struct gw_baseline_bin_info *out, size_t max);
 /* -ENODATA with no block learned. */
@@ -89,18 +97,20 @@ double gw_baseline_bin_rpm(const struct gw_baseline *h);
 /* The file version it was read from (1: sweep blocks binned by mean speed whatever their
  * range), the current one when learned. */
 int gw_baseline_version(const struct gw_baseline *h);
-/* Its bins, by speed, as gw_baseline_learner_bins. */
+/* Its bins, by speed and then length, as gw_baseline_learner_bins. */
 size_t gw_baseline_bins(const struct gw_baseline *h, struct gw_baseline_bin_info *out,
 			size_t max);
 
-/* [ { "rpm_lo": 500, "rpm_hi": 600, "blocks": 4, "learned": true }, ... ]: new reference,
- * NULL on no memory. */
+/* [ { "rpm_lo": 500, "rpm_hi": 600, "carrier_revs": 48, "blocks": 4, "learned": true }, ... ]:
+ * new reference, NULL on no memory. */
 json_t *gw_baseline_bins_json(const struct gw_baseline_bin_info *bins, size_t n);
-/* "500-600 rpm 4 blocks, 600-700 rpm 1 block (not learned), ..." into buf (truncated). */
+/* "500-600 rpm 48 revs 4 blocks, 600-700 rpm 8 revs 1 block (not learned), ..." into buf
+ * (truncated; no "revs" for a length that is not known). */
 void gw_baseline_bins_text(const struct gw_baseline_bin_info *bins, size_t n, char *buf,
 			   size_t size);
 
-/* The learned speeds, contiguous bins merged: "500-700, 800-900 rpm", or "no speed". */
+/* The learned speeds, contiguous bins of one length merged, the longest blocks first:
+ * "500-700, 800-900 rpm at 48 revs; 300-1000 rpm at 8 revs", or "no speed". */
 void gw_baseline_learned_text(const struct gw_baseline *h, char *buf, size_t size);
 
 /* The reference at one speed: one learned bin, or two neighbours and a weight. */
@@ -112,19 +122,20 @@ struct gw_baseline_ref {
 	struct gw_baseline_bin_info bin;   /* the bin holding the speed (learned or not) */
 };
 
-/* The reference at rpm (the rule at the top). ref->learned false: not learned at this speed,
- * ref->bin says which bin and how many blocks it has (blocks 0 and rpm_lo/hi of the bin
- * the speed would fall in when it has none). */
-void gw_baseline_ref_at(const struct gw_baseline *h, double rpm, struct gw_baseline_ref *ref);
+/* The reference at rpm for blocks of carrier_revs (the rule at the top). ref->learned false:
+ * not learned at this speed and length, ref->bin says which bin and how many blocks it has
+ * (blocks 0 and rpm_lo/hi of the bin the speed would fall in when it has none). */
+void gw_baseline_ref_at(const struct gw_baseline *h, double rpm, double carrier_revs,
+			struct gw_baseline_ref *ref);
 
 /* Centre and spread (dB) of feature name by ref (learned); 0, or -ENOENT when the baseline
  * has no such feature or the bin(s) had no value of it. */
 int gw_baseline_ref_lookup(const struct gw_baseline *h, const struct gw_baseline_ref *ref,
 			   const char *name, double *centre_db, double *spread_db);
 
-/* Both at once: 0, -ENOENT as above, or -ERANGE when rpm is not learned. */
+/* Both at once: 0, -ENOENT as above, or -ERANGE when rpm is not learned at that length. */
 int gw_baseline_lookup(const struct gw_baseline *h, const char *name, double rpm,
-		      double *centre_db, double *spread_db);
+		      double carrier_revs, double *centre_db, double *spread_db);
 
 /* Median and spread of xs[n] (reorders xs). */
 void gw_baseline_median_mad(double *xs, size_t n, double *median, double *spread);

@@ -2,9 +2,10 @@
  * how sure, and the evidence.
  *
  * Reference: the learned healthy baseline (baseline.h): each diagnostic feature's centre c_i
- * and robust spread s_i at the block's speed (its speed bin, or interpolated with a learned
- * neighbour). A block whose speed bin the baseline has not learned gets status NOT_LEARNED
- * ("not learned at this speed", the bin and its block count in the reason), no faults and
+ * and robust spread s_i at the block's speed and length (its speed bin of blocks of its
+ * carrier revolutions, or interpolated with a learned neighbour of that length). A block
+ * whose speed bin the baseline has not learned at its length gets status NOT_LEARNED ("not
+ * learned at this speed", the length, the bin and its block count in the reason), no faults and
  * score NAN: never another bin's levels, never a false alarm; so does a block whose speed
  * range spans more than two bins (the bins hold blocks within one). Without a baseline, the model's healthy signature at
  * the nearest grid speed, raised to the block's own noise floor (the median of its
@@ -106,7 +107,7 @@ struct gw_diag_sensor_fault {
 
 struct gw_diag_result {
 	enum gw_diag_status status;
-	char reason[192];          /* why gated / which sensor, "" when diagnosed */
+	char reason[352];          /* why gated / which sensor, "" when diagnosed */
 	const char *reference;     /* "baseline" or "model" */
 	double rpm;
 	double z[GW_DGROUP_COUNT]; /* evidence per component, NAN when not diagnosed */

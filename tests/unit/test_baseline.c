@@ -1,6 +1,6 @@
-/* Healthy baseline: median / MAD by hand, per speed bin, the sweep rule, interpolation
- * between learned neighbours and "not learned" elsewhere, the file's round trip (older
- * versions refused) and its refusals; signature file round trip, grid look-ups and gearbox check. */
+/* Healthy baseline: median / MAD by hand, per speed bin and block length, the sweep rule,
+ * interpolation between learned neighbours of one length and "not learned" elsewhere, the
+ * file's round trip (older versions refused) and its refusals; signature file round trip, grid look-ups and gearbox check. */
 #include <errno.h>
 #include <math.h>
 #include <setjmp.h>
@@ -43,6 +43,7 @@ static void one_feature(struct gw_dvec *v, double rpm, double db)
 {
 	memset(v, 0, sizeof *v);
 	v->rpm_mean = v->rpm_min = v->rpm_max = rpm;
+	v->bins_per_order = 48;
 	v->n = 1;
 	snprintf(v->f[0].name, sizeof v->f[0].name, "ring_a.planet.m1k-1");
 	v->f[0].key_at = 7;
@@ -85,7 +86,7 @@ static void expect_at(const struct gw_baseline *h, const char *name, double rpm,
 {
 	double c = NAN, s = NAN;
 
-	assert_int_equal(gw_baseline_lookup(h, name, rpm, &c, &s), 0);
+	assert_int_equal(gw_baseline_lookup(h, name, rpm, 48, &c, &s), 0);
 	if (fabs(c - centre) > 1e-5 || fabs(s - spread) > 1e-5)
 		fail_msg("%s at %g rpm: centre %g spread %g, expected %g and %g", name, rpm, c, s,
 			 centre, spread);
@@ -97,10 +98,11 @@ static void expect_not_learned(const struct gw_baseline *h, double rpm, double l
 	struct gw_baseline_ref ref;
 	double c, s;
 
-	assert_int_equal(gw_baseline_lookup(h, PL, rpm, &c, &s), -ERANGE);
-	gw_baseline_ref_at(h, rpm, &ref);
+	assert_int_equal(gw_baseline_lookup(h, PL, rpm, 48, &c, &s), -ERANGE);
+	gw_baseline_ref_at(h, rpm, 48, &ref);
 	assert_false(ref.learned);
 	assert_true(ref.bin.rpm_lo == lo && ref.bin.rpm_hi == lo + 100);
+	assert_true(ref.bin.carrier_revs == 48);
 	assert_int_equal(ref.bin.blocks, blocks);
 }
 
@@ -124,8 +126,10 @@ static void check_bins(const struct gw_baseline *h)
 	expect_at(h, SU, 910, -41, SD(1));
 	double c, s;
 
-	assert_int_equal(gw_baseline_lookup(h, SU, 875, &c, &s), -ENOENT);
-	assert_int_equal(gw_baseline_lookup(h, "ring_a.ring.m1k-1", 850, &c, &s), -ENOENT);
+	assert_int_equal(gw_baseline_lookup(h, SU, 875, 48, &c, &s), -ENOENT);
+	assert_int_equal(gw_baseline_lookup(h, "ring_a.ring.m1k-1", 850, 48, &c, &s), -ENOENT);
+	/* learned at 48 revolutions only: a 16-revolution block at 850 rpm is not learned */
+	assert_int_equal(gw_baseline_lookup(h, PL, 850, 16, &c, &s), -ERANGE);
 	/* 400-500 has 2 blocks, 700-800 one (the sweep of exactly one bin width), 1000-1100 and
 	 * 500-600 none: never the nearest bin, never all speeds */
 	expect_not_learned(h, 410, 400, 2);
@@ -143,11 +147,13 @@ static void check_bins(const struct gw_baseline *h)
 	assert_true(bins[2].rpm_lo == 800 && bins[2].rpm_hi == 900 && bins[2].blocks == 4 &&
 		    bins[2].learned);
 	assert_true(bins[3].rpm_lo == 900 && bins[3].blocks == 3 && bins[3].learned);
+	assert_true(bins[3].carrier_revs == 48);
 	gw_baseline_learned_text(h, text, sizeof text);
-	assert_string_equal(text, "800-1000 rpm");
+	assert_string_equal(text, "800-1000 rpm at 48 revs");
 	gw_baseline_bins_text(bins, 4, text, sizeof text);
-	assert_string_equal(text, "400-500 rpm 2 blocks (not learned), 700-800 rpm 1 block (not "
-			    "learned), 800-900 rpm 4 blocks, 900-1000 rpm 3 blocks");
+	assert_string_equal(text, "400-500 rpm 48 revs 2 blocks (not learned), 700-800 rpm 48 revs "
+			    "1 block (not learned), 800-900 rpm 48 revs 4 blocks, 900-1000 rpm 48 "
+			    "revs 3 blocks");
 	assert_int_equal(gw_baseline_blocks(h), 10);
 	assert_int_equal(gw_baseline_skipped(h), 2);
 }
@@ -219,7 +225,7 @@ static void test_bins_and_file(void **state)
 	json_decref(bj);
 	assert_int_equal(gw_baseline_learner_finish(l, &h), 0);
 	gw_baseline_learner_free(l);
-	assert_int_equal(gw_baseline_version(h), 3);
+	assert_int_equal(gw_baseline_version(h), 4);
 	check_bins(h);
 
 	assert_int_equal(gw_baseline_save(h, "/nonexistent/b.json", err), -EIO);
@@ -239,10 +245,15 @@ static void test_bins_and_file(void **state)
 	assert_int_equal(json_dump_file(root, path, 0), 0);
 	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -EINVAL);
 	assert_null(h2);
-	assert_non_null(strstr(err, ": baseline version 2, this gearwatch reads version 3 (older "
+	assert_non_null(strstr(err, ": baseline version 2, this gearwatch reads version 4 (older "
 				"files name the planet lines of one sideband together"));
 	assert_non_null(strstr(err, "learn it again with gearwatch baseline learn"));
+	/* version 3 (every block length in one bin): refused, saying so */
 	json_object_set_new(root, "version", json_integer(3));
+	assert_int_equal(json_dump_file(root, path, 0), 0);
+	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -EINVAL);
+	assert_non_null(strstr(err, "version 3 put blocks of every length in one bin"));
+	json_object_set_new(root, "version", json_integer(4));
 	assert_int_equal(json_dump_file(root, path, 0), 0);
 	/* bins out of order: refused with the bin named */
 	json_t *bins = json_object_get(root, "bins");
@@ -252,8 +263,14 @@ static void test_bins_and_file(void **state)
 	json_array_append_new(bins, first);
 	assert_int_equal(json_dump_file(root, path, 0), 0);
 	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -EINVAL);
-	assert_non_null(strstr(err, "bins[3] (400-500 rpm)"));
-	assert_non_null(strstr(err, "rising order"));
+	assert_non_null(strstr(err, "bins[3] (400-500 rpm, 48 revs)"));
+	assert_non_null(strstr(err, "rising speed and then length"));
+	/* a bin without its length */
+	json_array_remove(bins, 3);
+	json_object_del(json_array_get(bins, 0), "carrier_revs");
+	assert_int_equal(json_dump_file(root, path, 0), 0);
+	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -EINVAL);
+	assert_non_null(strstr(err, "bins[0] must hold rpm_lo, rpm_hi, carrier_revs"));
 	json_decref(root);
 
 	assert_int_equal(gw_baseline_save(h, path, err), 0);
@@ -266,14 +283,85 @@ static void test_bins_and_file(void **state)
 
 	write_text(path, "{ \"features\": { \"ring_a.rms\": 1 } }\n");
 	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -ENOMSG);
-	write_text(path, "{ \"format\": \"gearwatch-baseline\", \"version\": 4 }\n");
+	write_text(path, "{ \"format\": \"gearwatch-baseline\", \"version\": 5 }\n");
 	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -EINVAL);
-	assert_non_null(strstr(err, "baseline version 4, this gearwatch reads version 3: "
+	assert_non_null(strstr(err, "baseline version 5, this gearwatch reads version 4: "
 				    "learn it again with gearwatch baseline learn"));
 	write_text(path, "{ \"format\": \"gearwatch-baseline\",\n \"version\": 3,");
 	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -EINVAL);
 	assert_non_null(strstr(err, ":2:"));
 	gw_baseline_free(h);
+	free(v);
+}
+
+/* Blocks of other lengths at the same speeds get bins of their own: a 48-revolution block is
+ * never compared with what 8-revolution blocks read, nor interpolated with their bins. */
+static void test_lengths(void **state)
+{
+	struct gw_gearbox gb;
+	struct gw_baseline_learner *l = NULL;
+	struct gw_baseline *h = NULL, *h2 = NULL;
+	struct gw_dvec *v = malloc(sizeof *v);
+	struct gw_baseline_bin_info bins[8];
+	struct gw_baseline_ref ref;
+	const char *path = tmpfile_path("lengths");
+	char err[GW_ERR_MAX], text[256];
+	double c, s;
+	/* 850 rpm: 48 revs at -30 -31 -29 (median -30, MAD 1), 8 revs at -20 -23 -21 -22
+	 * (median -21.5, |x + 21.5| = 1.5 1.5 .5 .5: MAD 1); 950 rpm: 8 revs at -10 x 3 */
+	static const double l48[] = { -30, -31, -29 }, l8[] = { -20, -23, -21, -22 };
+
+	(void)state;
+	assert_non_null(v);
+	gw_gearbox_default(&gb);
+	assert_int_equal(gw_baseline_learner_new(&gb, 100, &l), 0);
+	/* the 8-revolution blocks first: the bins are listed by speed, then length, whatever
+	 * order they came in; 8.0000001 revolutions are 8 */
+	for (int i = 0; i < 4; i++) {
+		one_feature(v, 850, l8[i]);
+		v->bins_per_order = i == 2 ? 8.0000001 : 8;
+		v->rpm_min = 810;
+		v->rpm_max = 890;
+		assert_int_equal(gw_baseline_learner_add(l, v, NULL, 0), 0);
+	}
+	for (int i = 0; i < 3; i++) {
+		one_feature(v, 950, -10);
+		v->bins_per_order = 8;
+		assert_int_equal(gw_baseline_learner_add(l, v, NULL, 0), 0);
+		one_feature(v, 850, l48[i]);
+		assert_int_equal(gw_baseline_learner_add(l, v, NULL, 0), 0);
+	}
+	assert_int_equal(gw_baseline_learner_bins(l, bins, 8), 3);
+	assert_true(bins[0].rpm_lo == 800 && bins[0].carrier_revs == 8 && bins[0].blocks == 4);
+	assert_true(bins[1].rpm_lo == 800 && bins[1].carrier_revs == 48 && bins[1].blocks == 3);
+	assert_true(bins[2].rpm_lo == 900 && bins[2].carrier_revs == 8 && bins[2].blocks == 3);
+	assert_int_equal(gw_baseline_learner_finish(l, &h), 0);
+	gw_baseline_learner_free(l);
+	assert_int_equal(gw_baseline_save(h, path, err), 0);
+	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), 0);
+	for (int k = 0; k < 2; k++) {
+		const struct gw_baseline *b = k ? h2 : h;
+
+		assert_int_equal(gw_baseline_lookup(b, PL, 850, 48, &c, &s), 0);
+		assert_true(c == -30 && fabs(s - SD(1)) < 1e-9);
+		assert_int_equal(gw_baseline_lookup(b, PL, 850, 8, &c, &s), 0);
+		assert_true(c == -21.5 && fabs(s - SD(1)) < 1e-9);
+		/* 875 at 8 revs: a quarter of the way to the 8-revolution neighbour at 950 */
+		assert_int_equal(gw_baseline_lookup(b, PL, 875, 8, &c, &s), 0);
+		assert_true(fabs(c - (-21.5 + 0.25 * 11.5)) < 1e-9 && fabs(s - SD(1)) < 1e-9);
+		/* 875 at 48 revs: its own bin alone (900-1000 has no 48-revolution bin) */
+		assert_int_equal(gw_baseline_lookup(b, PL, 875, 48, &c, &s), 0);
+		assert_true(c == -30);
+		/* 950 at 48 revs and 850 at 12: not learned, the bin says which length */
+		assert_int_equal(gw_baseline_lookup(b, PL, 950, 48, &c, &s), -ERANGE);
+		gw_baseline_ref_at(b, 850, 12, &ref);
+		assert_false(ref.learned);
+		assert_true(ref.bin.rpm_lo == 800 && ref.bin.carrier_revs == 12 && ref.bin.blocks == 0);
+		gw_baseline_learned_text(b, text, sizeof text);
+		assert_string_equal(text, "800-900 rpm at 48 revs; 800-1000 rpm at 8 revs");
+	}
+	gw_baseline_free(h);
+	gw_baseline_free(h2);
 	free(v);
 }
 
@@ -361,6 +449,7 @@ int main(void)
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_median_mad),
 		cmocka_unit_test(test_bins_and_file),
+		cmocka_unit_test(test_lengths),
 		cmocka_unit_test(test_signature_file),
 	};
 

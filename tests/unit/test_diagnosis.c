@@ -376,8 +376,9 @@ static void test_not_learned(void **state)
 		gw_diag_block(f->d, &f->v, &f->r);
 		assert_int_equal(f->r.status, GW_DIAG_NOT_LEARNED);
 		assert_string_equal(gw_diag_status_name(f->r.status), "not_learned");
-		assert_string_equal(f->r.reason, "not learned at this speed: 450 rpm, bin 400-500 rpm "
-				    "has 0 of the 3 blocks needed (learned: 800-900 rpm)");
+		assert_string_equal(f->r.reason, "not learned at this speed: 450 rpm, 480-revolution "
+				    "blocks: bin 400-500 rpm has 0 of the 3 blocks needed (learned: "
+				    "800-900 rpm at 480 revs)");
 		assert_int_equal(f->r.n_faults, 0);
 		assert_int_equal(f->r.n_lines, 0);
 		assert_true(isnan(f->r.score));
@@ -393,6 +394,15 @@ static void test_not_learned(void **state)
 	assert_non_null(strstr(json_string_value(json_object_get(o, "reason")), "400-500 rpm"));
 	assert_true(json_is_null(json_object_get(o, "score")));
 	json_decref(o);
+	/* at the learned speed but a length the baseline has not seen: not learned either */
+	make_vec(&f->v, 890, FLOOR_DB, 1, 0, 1);
+	f->v.bins_per_order = 16;
+	gw_diag_block(f->d, &f->v, &f->r);
+	assert_int_equal(f->r.status, GW_DIAG_NOT_LEARNED);
+	assert_string_equal(f->r.reason, "not learned at this speed: 890 rpm, 16-revolution "
+			    "blocks: bin 800-900 rpm has 0 of the 3 blocks needed (learned: "
+			    "800-900 rpm at 480 revs)");
+	assert_int_equal(f->r.n_faults, 0);
 	/* the same spall at the learned speed is found: the status is the speed's, not the data's */
 	make_vec(&f->v, 890, FLOOR_DB, 1, 0, 1);
 	gw_diag_block(f->d, &f->v, &f->r);
@@ -510,7 +520,7 @@ static void test_severity_interval(void **state)
 	double c, spread;
 
 	/* the baseline's spread of a planet line: 1.4826 x the 1 dB deviation of its blocks */
-	assert_int_equal(gw_baseline_lookup(f->base, "s0.planet.m1k+1", 890, &c, &spread), 0);
+	assert_int_equal(gw_baseline_lookup(f->base, "s0.planet.m1k+1", 890, 480, &c, &spread), 0);
 	assert_true(fabs(spread - 1.4826) < 1e-3);
 	spread = fmax(spread, f->cfg.diagnosis.spread_floor_db);
 
