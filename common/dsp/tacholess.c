@@ -133,6 +133,16 @@ void gw_tacholess_free(struct gw_tacholess *t)
 	free(t);
 }
 
+/* re + i im exactly (CMPLX is not in every compiler's complex.h) */
+static inline double complex cplx(double re, double im)
+{
+	double complex z;
+
+	__real__ z = re;
+	__imag__ z = im;
+	return z;
+}
+
 static void set_nco(struct gw_tacholess *t, double f)
 {
 	if (!(f > 0) || f > 0.45 * t->fd * (double)t->D)
@@ -162,10 +172,14 @@ static void fft(struct gw_tacholess *t)
 
 		for (size_t i = 0; i < NFFT; i += len)
 			for (size_t k = 0; k < half; k++) {
-				double complex u = a[i + k], v = a[i + k + half] * t->tw[k * stride];
+				/* the complex product multiplied out: the same to the bit without
+				 * C's NaN check of every product (Annex G) */
+				const double complex u = a[i + k], b = a[i + k + half], w = t->tw[k * stride];
+				const double vr = creal(b) * creal(w) - cimag(b) * cimag(w);
+				const double vi = creal(b) * cimag(w) + cimag(b) * creal(w);
 
-				a[i + k] = u + v;
-				a[i + k + half] = u - v;
+				a[i + k] = cplx(creal(u) + vr, cimag(u) + vi);
+				a[i + k + half] = cplx(creal(u) - vr, cimag(u) - vi);
 			}
 	}
 }
@@ -455,17 +469,36 @@ static void decimated(struct gw_tacholess *t, double complex zval)
 
 void gw_tacholess_push(struct gw_tacholess *t, const float *x, size_t n, size_t stride)
 {
-	for (size_t i = 0; i < n; i++) {
-		t->acc += (double)x[i * stride] * t->ph;
-		t->ph *= t->step;
-		if (++t->acc_n == t->D) {
-			const double complex zval = t->acc / (double)t->D;
+	/* the sums and the oscillator in locals, multiplied out in real arithmetic: C's complex
+	 * product checks every result for NaN (Annex G), and through t every sample would wait
+	 * on a store and a load; the products are those of the complex ones, to the bit */
+	double ar = creal(t->acc), ai = cimag(t->acc), pr = creal(t->ph), pim = cimag(t->ph);
+	double sr = creal(t->step), si = cimag(t->step);
+	size_t acc_n = t->acc_n;
 
-			t->acc = 0;
+	for (size_t i = 0; i < n; i++) {
+		const double v = x[i * stride], nr = pr * sr - pim * si, ni = pr * si + pim * sr;
+
+		ar += v * pr;
+		ai += v * pim;
+		pr = nr;
+		pim = ni;
+		if (++acc_n == t->D) {
+			const double complex zval = cplx(ar, ai) / (double)t->D;
+
+			ar = ai = 0;
+			acc_n = 0;
 			t->acc_n = 0;
 			decimated(t, zval);
+			pr = creal(t->ph);
+			pim = cimag(t->ph);
+			sr = creal(t->step);
+			si = cimag(t->step);
 		}
 	}
+	t->acc = cplx(ar, ai);
+	t->ph = cplx(pr, pim);
+	t->acc_n = acc_n;
 	t->n += n;
 }
 
