@@ -3,6 +3,7 @@
 #include <errno.h>
 #include <math.h>
 #include <sndfile.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -148,13 +149,22 @@ int64_t gw_recording_read(struct gw_recording *rec, float *volts, int64_t n_fram
 		return 0;
 	}
 	n = (size_t)got * (size_t)rec->info.channels;
+	/* a non-finite sample (all exponent bits set) is 0, the test and the choice without a
+	 * branch, so that the loop is vector code; the gain in a local (volts may alias rec) */
+	const float gain = rec->gain;
+	uint64_t bad = 0;
+
 	for (size_t i = 0; i < n; i++) {
-		if (!isfinite(volts[i])) {
-			volts[i] = 0;
-			(*bad_samples)++;
-		}
-		volts[i] *= rec->gain;
+		const float v = volts[i];
+		uint32_t bits;
+
+		memcpy(&bits, &v, sizeof bits);
+		const uint32_t nonfinite = (bits & 0x7f800000u) == 0x7f800000u;
+
+		bad += nonfinite;
+		volts[i] = (nonfinite ? 0.0f : v) * gain;
 	}
+	*bad_samples += bad;
 	return got;
 }
 
