@@ -1,6 +1,7 @@
 #include "metrics.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -11,26 +12,69 @@ void gw_metrics_moments_init(struct gw_metrics_moments *m)
 	memset(m, 0, sizeof *m);
 }
 
+/* Four lanes of sums (sample i of the call in lane i mod 4), added together at the end: four
+ * independent chains of double additions the compiler keeps in vector registers, where one
+ * chain would wait on every addition. The sums differ from a single chain's only in their
+ * rounding (about 1e-16 relative). */
+/* Four lanes of sums (sample i of the call in lane i mod 4), added together at the end: four
+ * independent chains of double additions in vector registers (pairs of two lanes: the
+ * baseline's 16-byte vectors, which the compiler keeps in registers where it spills 32-byte
+ * ones), where one chain would wait on every addition. The sums differ from a single chain's
+ * only in their rounding (about 1e-16 relative). */
+typedef double v2df __attribute__((vector_size(16)));
+typedef float v4sf __attribute__((vector_size(16)));
+typedef int32_t v4si __attribute__((vector_size(16)));
+
 void gw_metrics_moments_add(struct gw_metrics_moments *m, const float *x, size_t n)
 {
-	double s1 = 0, s2 = 0, s3 = 0, s4 = 0, mx = m->max_abs;
+	v2df s1a = { 0 }, s2a = { 0 }, s3a = { 0 }, s4a = { 0 };
+	v2df s1b = { 0 }, s2b = { 0 }, s3b = { 0 }, s4b = { 0 };
+	const v4si abs_mask = { 0x7fffffff, 0x7fffffff, 0x7fffffff, 0x7fffffff };
+	v4sf mx4 = { 0 };
+	float mx = 0;
+	size_t i = 0;
 
-	for (size_t i = 0; i < n; i++) {
-		double v = x[i], v2 = v * v;
+	for (; i + 4 <= n; i += 4) {
+		v4sf xs;
 
-		s1 += v;
-		s2 += v2;
-		s3 += v2 * v;
-		s4 += v2 * v2;
-		if (fabs(v) > mx)
-			mx = fabs(v);
+		memcpy(&xs, x + i, sizeof xs);
+		const v2df va = { xs[0], xs[1] }, vb = { xs[2], xs[3] };
+		const v2df qa = va * va, qb = vb * vb;
+		const v4sf a = (v4sf)((v4si)xs & abs_mask);
+		/* a NaN sample is never the maximum, as in a scalar comparison */
+		const v4si gt = a > mx4;
+
+		s1a += va;
+		s1b += vb;
+		s2a += qa;
+		s2b += qb;
+		s3a += qa * va;
+		s3b += qb * vb;
+		s4a += qa * qa;
+		s4b += qb * qb;
+		mx4 = (v4sf)(((v4si)a & gt) | ((v4si)mx4 & ~gt));
+	}
+	double t1 = (s1a[0] + s1a[1]) + (s1b[0] + s1b[1]), t2 = (s2a[0] + s2a[1]) + (s2b[0] + s2b[1]);
+	double t3 = (s3a[0] + s3a[1]) + (s3b[0] + s3b[1]), t4 = (s4a[0] + s4a[1]) + (s4b[0] + s4b[1]);
+
+	for (int k = 0; k < 4; k++)
+		mx = mx4[k] > mx ? mx4[k] : mx;
+	for (; i < n; i++) {
+		const double v = x[i], v2 = v * v;
+
+		t1 += v;
+		t2 += v2;
+		t3 += v2 * v;
+		t4 += v2 * v2;
+		mx = fabsf(x[i]) > mx ? fabsf(x[i]) : mx;
 	}
 	m->n += (double)n;
-	m->sum += s1;
-	m->sum2 += s2;
-	m->sum3 += s3;
-	m->sum4 += s4;
-	m->max_abs = mx;
+	m->sum += t1;
+	m->sum2 += t2;
+	m->sum3 += t3;
+	m->sum4 += t4;
+	if ((double)mx > m->max_abs)
+		m->max_abs = mx;
 }
 
 void gw_metrics_moments_merge(struct gw_metrics_moments *m, const struct gw_metrics_moments *o)
