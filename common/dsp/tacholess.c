@@ -2,6 +2,7 @@
 
 #include <complex.h>
 #include <errno.h>
+#include <fftw3.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -67,7 +68,8 @@ struct gw_tacholess {
 	double low_s;
 	/* ridge FFT */
 	double win[NFFT];
-	double complex tw[NFFT / 2], buf[NFFT];
+	double complex buf[NFFT];
+	fftw_plan plan;           /* buf to buf, forward */
 	double pow_[NFFT], scratch[NFFT];
 	size_t since_fft;
 	struct gw_tacho *angle;
@@ -101,14 +103,18 @@ int gw_tacholess_new(const struct gw_tacholess_opts *o, struct gw_tacholess **ou
 	}
 	for (size_t i = 0; i < NFFT; i++)
 		t->win[i] = 0.5 - 0.5 * cos(2 * M_PI * (double)i / NFFT);
-	for (size_t i = 0; i < NFFT / 2; i++)
-		t->tw[i] = cexp(-2 * M_PI * I * (double)i / NFFT);
+	t->plan = fftw_plan_dft_1d(NFFT, t->buf, t->buf, FFTW_FORWARD, FFTW_ESTIMATE);
+	if (!t->plan) {
+		free(t);
+		return -ENOMEM;
+	}
 	gw_tacho_opts_default(&to);
 	to.rate_hz = o->rate_hz;
 	to.ratio = o->ratio;
 	to.timeout_s = 1;
 	r = gw_tacho_new(&to, &t->angle);
 	if (r < 0) {
+		fftw_destroy_plan(t->plan);
 		free(t);
 		return r;
 	}
@@ -130,6 +136,7 @@ void gw_tacholess_free(struct gw_tacholess *t)
 	if (!t)
 		return;
 	gw_tacho_free(t->angle);
+	fftw_destroy_plan(t->plan);
 	free(t);
 }
 
@@ -150,40 +157,6 @@ static void set_nco(struct gw_tacholess *t, double f)
 	t->f_nco = f;
 }
 
-static void fft(struct gw_tacholess *t)
-{
-	double complex *a = t->buf;
-
-	for (size_t i = 1, j = 0; i < NFFT; i++) {
-		size_t bit = NFFT >> 1;
-
-		for (; j & bit; bit >>= 1)
-			j ^= bit;
-		j ^= bit;
-		if (i < j) {
-			double complex x = a[i];
-
-			a[i] = a[j];
-			a[j] = x;
-		}
-	}
-	for (size_t len = 2; len <= NFFT; len <<= 1) {
-		const size_t half = len / 2, stride = NFFT / len;
-
-		for (size_t i = 0; i < NFFT; i += len)
-			for (size_t k = 0; k < half; k++) {
-				/* the complex product multiplied out: the same to the bit without
-				 * C's NaN check of every product (Annex G) */
-				const double complex u = a[i + k], b = a[i + k + half], w = t->tw[k * stride];
-				const double vr = creal(b) * creal(w) - cimag(b) * cimag(w);
-				const double vi = creal(b) * cimag(w) + cimag(b) * creal(w);
-
-				a[i + k] = cplx(creal(u) + vr, cimag(u) + vi);
-				a[i + k + half] = cplx(creal(u) - vr, cimag(u) - vi);
-			}
-	}
-}
-
 static int cmp_double(const void *a, const void *b)
 {
 	const double x = *(const double *)a, y = *(const double *)b;
@@ -197,7 +170,7 @@ static void ridge_frame(struct gw_tacholess *t)
 {
 	for (size_t i = 0; i < NFFT; i++)
 		t->buf[i] = t->z[(t->m - NFFT + i) & RMASK] * t->win[i];
-	fft(t);
+	fftw_execute(t->plan);
 	for (size_t i = 0; i < NFFT; i++) {
 		const double re = creal(t->buf[i]), im = cimag(t->buf[i]);
 
