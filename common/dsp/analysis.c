@@ -393,8 +393,8 @@ int gw_analysis_new(const struct gw_rig *rig, double rate_hz,
 			a->size_revs[a->n_sizes] = revs;
 			if (k == 1)
 				a->size_ospec[a->n_sizes] = a->ospec;
-			else if ((r = gw_ospec_new(revs * (size_t)a->spr,
-						   &a->size_ospec[a->n_sizes])) < 0)
+			else if ((r = gw_ospec_new_for(revs * (size_t)a->spr, GW_OSPEC_ENVELOPE,
+						       &a->size_ospec[a->n_sizes])) < 0)
 				goto fail;
 			a->n_sizes++;
 		}
