@@ -297,22 +297,17 @@ void gw_cot_push(struct gw_cot *c, const float *x, size_t frames, size_t stride,
 	while (frames) {
 		size_t n = frames < 256 ? frames : 256;
 
-		/* columns of up to 8 channels in one pass over the rows (each row read once) */
-		for (size_t ch0 = 0; ch0 < c->o.n_channels; ch0 += 8) {
-			const size_t m = c->o.n_channels - ch0 < 8 ? c->o.n_channels - ch0 : 8;
-			float col[8][256];
-			int at[8];
+		/* a column at a time: the slice's rows (a few KiB) stay in the L1 cache, and a
+		 * strided copy with a fixed column is a tight loop where a loop over the
+		 * channels inside the rows was not */
+		for (size_t ch = 0; ch < c->o.n_channels; ch++) {
+			const float *restrict src = x + map[ch];
+			float col[256];
 
-			for (size_t q = 0; q < m; q++)
-				at[q] = map[ch0 + q];
-			for (size_t f = 0; f < n; f++) {
-				const float *row = x + f * stride;
-
-				for (size_t q = 0; q < m; q++)
-					col[q][f] = row[at[q]];
-			}
-			for (size_t q = 0; q < m; q++)
-				mirror_store(l0, ring(l0, ch0 + q), l0->n, col[q], n);
+#pragma GCC unroll 4
+			for (size_t f = 0; f < n; f++)
+				col[f] = src[f * stride];
+			mirror_store(l0, ring(l0, ch), l0->n, col, n);
 		}
 		l0->n += n;
 		c->pushed += n;

@@ -660,6 +660,7 @@ static void run_slice(struct gw_levels *l, uint64_t f, const float *x, size_t n,
 		/* without decimation the first stage's buffer is only a scratch */
 		float *in = l->n_stages ? hb_append_at(s0, (int64_t)f) : s0->buf;
 
+#pragma GCC unroll 4
 		for (size_t j = 0; j < n; j++)
 			in[j] = p[j * nc];
 		lanes_add(&s->mom, in, n, f);
