@@ -187,10 +187,16 @@ void gw_ospec_envelope(struct gw_ospec *o, const float *x, double bins_per_order
 		}
 	}
 	fftw_execute(o->inv);
-	for (size_t i = 0; i < o->n; i++) {
-		o->env[i] = hypot(o->zout[i][0], o->zout[i][1]) / (double)o->n;
-		mean += o->env[i];
-	}
+	/* the magnitude as sqrt(re^2 + im^2), a vector square root, where hypot is a libm call
+	 * per sample guarding against overflows that volts cannot reach (within an ulp of it) */
+	const double *restrict zo = &o->zout[0][0];
+	double *restrict env = o->env;
+	const double n = (double)o->n;
+
+	for (size_t i = 0; i < o->n; i++)
+		env[i] = sqrt(zo[2 * i] * zo[2 * i] + zo[2 * i + 1] * zo[2 * i + 1]) / n;
+	for (size_t i = 0; i < o->n; i++)
+		mean += env[i];
 	mean /= (double)o->n;
 	for (size_t i = 0; i < o->n; i++)
 		o->in[i] = o->win[i] * (o->env[i] - mean);
