@@ -94,6 +94,29 @@ static inline float kernel(const float *tab, double v)
 	return tab[i] + f * (tab[i + 1] - tab[i]);
 }
 
+/* kernel(tab, |lo + i - centre| rho) for i < nt: the arithmetic in a loop the compiler
+ * vectorises, the table look-ups after it; the same to the bit (lo + i is exact in double) */
+static void kernel_taps(const float *tab, int64_t lo, double centre, double rho, int nt,
+			float *restrict w)
+{
+	int idx[MAX_TAPS];
+	float fr[MAX_TAPS];
+	const double lo_d = (double)lo;
+
+	for (int i = 0; i < nt; i++) {
+		const double x = fabs(lo_d + (double)i - centre) * rho * TAB_PER_ZC;
+		const int k = (int)x;
+
+		idx[i] = k;
+		fr[i] = (float)(x - k);
+	}
+	for (int i = 0; i < nt; i++) {
+		const int k = idx[i];
+
+		w[i] = k >= ZC * TAB_PER_ZC ? 0 : tab[k] + fr[i] * (tab[k + 1] - tab[k]);
+	}
+}
+
 int gw_cot_new(const struct gw_cot_opts *o, struct gw_cot **out)
 {
 	struct gw_cot *c;
@@ -401,8 +424,7 @@ size_t gw_cot_run(struct gw_cot *c, struct gw_tacho *t, float *y, struct gw_cot_
 
 		if (nt > MAX_TAPS)
 			nt = MAX_TAPS;
-		for (int i = 0; i < nt; i++)
-			c->w[i] = kernel(c->tab, fabs((double)(lo + i) - centre) * rho);
+		kernel_taps(c->tab, lo, centre, rho, nt, c->w);
 		const size_t nch = c->o.n_channels;
 		size_t ch0 = 0;
 
