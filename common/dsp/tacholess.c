@@ -440,37 +440,53 @@ static void decimated(struct gw_tacholess *t, double complex zval)
 	t->step = cexp(-2 * M_PI * I * t->f_nco / t->fs);
 }
 
+/* (re, im) in the lanes of a 16-byte vector; the lanes swapped */
+typedef double v2df __attribute__((vector_size(16)));
+#ifdef __clang__
+#define SWAP2(a) __builtin_shufflevector(a, a, 1, 0)
+#else
+typedef int64_t v2di_idx __attribute__((vector_size(16)));
+#define SWAP2(a) __builtin_shuffle(a, (v2di_idx){ 1, 0 })
+#endif
+
 void gw_tacholess_push(struct gw_tacholess *t, const float *x, size_t n, size_t stride)
 {
-	/* the sums and the oscillator in locals, multiplied out in real arithmetic: C's complex
-	 * product checks every result for NaN (Annex G), and through t every sample would wait
-	 * on a store and a load; the products are those of the complex ones, to the bit */
-	double ar = creal(t->acc), ai = cimag(t->acc), pr = creal(t->ph), pim = cimag(t->ph);
-	double sr = creal(t->step), si = cimag(t->step);
+	/* the sums and the oscillator in registers, multiplied out in vector arithmetic: C's
+	 * complex product checks every result for NaN (Annex G), and through t every sample
+	 * would wait on a store and a load. The phasor's product (pr sr - pi si, pi sr + pr si)
+	 * is the complex one's to the bit: the same products, the same sums. */
+	v2df acc = { creal(t->acc), cimag(t->acc) }, ph = { creal(t->ph), cimag(t->ph) };
+	v2df s_re = { creal(t->step), creal(t->step) };
+	v2df s_im = { -cimag(t->step), cimag(t->step) };
 	size_t acc_n = t->acc_n;
 
-	for (size_t i = 0; i < n; i++) {
-		const double v = x[i * stride], nr = pr * sr - pim * si, ni = pr * si + pim * sr;
+	for (size_t i = 0; i < n;) {
+		/* up to the decimated sample's end: a loop without a branch */
+		const size_t run = n - i < t->D - acc_n ? n - i : t->D - acc_n;
+		const float *restrict p = x + i * stride;
 
-		ar += v * pr;
-		ai += v * pim;
-		pr = nr;
-		pim = ni;
-		if (++acc_n == t->D) {
-			const double complex zval = cplx(ar, ai) / (double)t->D;
+		for (size_t k = 0; k < run; k++) {
+			const double v = p[k * stride];
 
-			ar = ai = 0;
+			acc += v * ph;
+			ph = ph * s_re + SWAP2(ph) * s_im;
+		}
+		i += run;
+		acc_n += run;
+		if (acc_n == t->D) {
+			const double complex zval = cplx(acc[0], acc[1]) / (double)t->D;
+
+			acc = (v2df){ 0, 0 };
 			acc_n = 0;
 			t->acc_n = 0;
 			decimated(t, zval);
-			pr = creal(t->ph);
-			pim = cimag(t->ph);
-			sr = creal(t->step);
-			si = cimag(t->step);
+			ph = (v2df){ creal(t->ph), cimag(t->ph) };
+			s_re = (v2df){ creal(t->step), creal(t->step) };
+			s_im = (v2df){ -cimag(t->step), cimag(t->step) };
 		}
 	}
-	t->acc = cplx(ar, ai);
-	t->ph = cplx(pr, pim);
+	t->acc = cplx(acc[0], acc[1]);
+	t->ph = cplx(ph[0], ph[1]);
 	t->acc_n = acc_n;
 	t->n += n;
 }
