@@ -162,6 +162,7 @@ struct biquad {
 #define MAX_STAGES 4
 #define MIN_BAND_RATE 5000.0    /* decimate while rate / 2^(n+1) stays at or above this */
 #define SLICE 1024              /* frames per pass of run() */
+#define BAND_RUN 128            /* band samples per pass of each filter section */
 
 struct hb_stage {
 	float buf[HB_HIST + 2 + SLICE];   /* inputs from absolute index base on */
@@ -611,25 +612,44 @@ static void band_filters(struct gw_levels *l, const float *const *bands, size_t 
 			v2[q] = sn[q]->v2_sum;
 			scale[q] = sn[q]->scale;
 		}
-		for (size_t j = 0; j < nb; j++) {
-			v4df y = { in[0][j], in[1][j], in[2][j], in[3][j] };
+		/* a section at a time over a run of samples: its state and coefficients stay in
+		 * registers, where the states of all sections (32 of the baseline's 16-byte
+		 * registers) went to the stack and back every sample; the sections are in
+		 * series, so every sample sees the same arithmetic in the same order */
+		for (size_t j0 = 0; j0 < nb; j0 += BAND_RUN) {
+			const size_t m = nb - j0 < BAND_RUN ? nb - j0 : BAND_RUN;
+			v4df run[BAND_RUN];
 
-			y *= scale;
-#pragma GCC unroll 8
-			for (size_t k = 0; k < N_SECTIONS; k++) {
-				const v4df u = y;
+			for (size_t j = 0; j < m; j++) {
+				const v4df y = { in[0][j0 + j], in[1][j0 + j], in[2][j0 + j],
+						 in[3][j0 + j] };
 
-				y = bq[k].b0 * u + z[k][0];
-				z[k][0] = bq[k].b1 * u - bq[k].a1 * y + z[k][1];
-				z[k][1] = bq[k].b2 * u - bq[k].a2 * y;
+				run[j] = y * scale;
 			}
-			const v4df c = c1 * y + c0 * y1 + c1 * y2;
+			for (size_t k = 0; k < N_SECTIONS; k++) {
+				const double b0 = bq[k].b0, b1 = bq[k].b1, b2 = bq[k].b2;
+				const double a1 = bq[k].a1, a2 = bq[k].a2;
+				v4df z0 = z[k][0], z1 = z[k][1];
 
-			y2 = y1;
-			y1 = y;
-			vel += half_t * (c + c_prev);
-			c_prev = c;
-			v2 += vel * vel;
+				for (size_t j = 0; j < m; j++) {
+					const v4df u = run[j], y = b0 * u + z0;
+
+					z0 = b1 * u - a1 * y + z1;
+					z1 = b2 * u - a2 * y;
+					run[j] = y;
+				}
+				z[k][0] = z0;
+				z[k][1] = z1;
+			}
+			for (size_t j = 0; j < m; j++) {
+				const v4df y = run[j], c = c1 * y + c0 * y1 + c1 * y2;
+
+				y2 = y1;
+				y1 = y;
+				vel += half_t * (c + c_prev);
+				c_prev = c;
+				v2 += vel * vel;
+			}
 		}
 		for (size_t q = 0; q < 4 && g + q < ns; q++) {
 			struct sensor *s = sn[q];
