@@ -176,6 +176,7 @@ struct hb_stage {
  * scale to m/s^2 is applied at the interval's end. max_bits: |x| as IEEE bits (the order
  * of non-negative floats). */
 typedef double v4df __attribute__((vector_size(32)));
+typedef double v2df __attribute__((vector_size(16)));
 typedef float v4sf __attribute__((vector_size(16)));
 typedef int32_t v4si __attribute__((vector_size(16)));
 
@@ -418,22 +419,32 @@ void gw_levels_gap(struct gw_levels *l)
  * to multiples of 4, the lanes outside the slice zero (which adds nothing). */
 static void lanes_add(struct lanes *m, const float *restrict x, size_t n, uint64_t f)
 {
-	v4df s1 = m->s1, s2 = m->s2, s3 = m->s3, s4 = m->s4;
+	/* the four lanes as two pairs of 16-byte vectors, which the compiler keeps in registers
+	 * (32-byte ones it keeps on the stack on the baseline) */
+	v2df s1a = { m->s1[0], m->s1[1] }, s1b = { m->s1[2], m->s1[3] };
+	v2df s2a = { m->s2[0], m->s2[1] }, s2b = { m->s2[2], m->s2[3] };
+	v2df s3a = { m->s3[0], m->s3[1] }, s3b = { m->s3[2], m->s3[3] };
+	v2df s4a = { m->s4[0], m->s4[1] }, s4b = { m->s4[2], m->s4[3] };
 	v4si mx = m->max_bits;
 	const v4si abs_mask = { 0x7fffffff, 0x7fffffff, 0x7fffffff, 0x7fffffff };
 	size_t i = 0;
 
 #define LANES_ADD(xs)                                                                 \
 	do {                                                                            \
-		const v4df v_ = __builtin_convertvector(xs, v4df), v2_ = v_ * v_;        \
+		const v2df va_ = { (xs)[0], (xs)[1] }, vb_ = { (xs)[2], (xs)[3] };       \
+		const v2df qa_ = va_ * va_, qb_ = vb_ * vb_;                            \
 		v4si bits_, gt_;                                                        \
                                                                                         \
 		memcpy(&bits_, &(xs), sizeof bits_);                                    \
 		bits_ &= abs_mask;                                                      \
-		s1 += v_;                                                               \
-		s2 += v2_;                                                              \
-		s3 += v2_ * v_;                                                         \
-		s4 += v2_ * v2_;                                                        \
+		s1a += va_;                                                             \
+		s1b += vb_;                                                             \
+		s2a += qa_;                                                             \
+		s2b += qb_;                                                             \
+		s3a += qa_ * va_;                                                       \
+		s3b += qb_ * vb_;                                                       \
+		s4a += qa_ * qa_;                                                       \
+		s4b += qb_ * qb_;                                                       \
 		gt_ = bits_ > mx;                                                       \
 		mx = (bits_ & gt_) | (mx & ~gt_);                                       \
 	} while (0)
@@ -461,10 +472,10 @@ static void lanes_add(struct lanes *m, const float *restrict x, size_t n, uint64
 		LANES_ADD(xs);
 	}
 #undef LANES_ADD
-	m->s1 = s1;
-	m->s2 = s2;
-	m->s3 = s3;
-	m->s4 = s4;
+	m->s1 = (v4df){ s1a[0], s1a[1], s1b[0], s1b[1] };
+	m->s2 = (v4df){ s2a[0], s2a[1], s2b[0], s2b[1] };
+	m->s3 = (v4df){ s3a[0], s3a[1], s3b[0], s3b[1] };
+	m->s4 = (v4df){ s4a[0], s4a[1], s4b[0], s4b[1] };
 	m->max_bits = mx;
 	m->n += (double)n;
 }
@@ -574,10 +585,11 @@ static float *hb_append_at(struct hb_stage *st, int64_t j)
 }
 
 /* n <= SLICE frames from stream frame f, all inside the current interval */
-/* The band filters of every sensor over its nb band samples, four sensors at a time in the
- * lanes of a vector: one sensor's sections form a chain of dependent multiply-adds, which
- * four independent chains fill (a lane past the last sensor repeats it and is dropped). Each
- * lane computes what the sensor alone would, to the bit. */
+/* The band filters of every sensor over its nb band samples, two sensors at a time in the
+ * lanes of a 16-byte vector (the baseline's: the compiler keeps 32-byte ones on the stack):
+ * one sensor's sections form a chain of dependent multiply-adds, which independent chains
+ * fill (a lane past the last sensor repeats it and is dropped). Each lane computes what the
+ * sensor alone would, to the bit. */
 static void band_filters(struct gw_levels *l, const float *const *bands, size_t nb)
 {
 	/* the band filter's integrator: trapezoidal, its gain x / tan x (x = pi f / band rate)
@@ -590,13 +602,13 @@ static void band_filters(struct gw_levels *l, const float *const *bands, size_t 
 	struct biquad bq[N_SECTIONS];
 
 	memcpy(bq, l->bq, sizeof bq);
-	for (size_t g = 0; g < ns; g += 4) {
-		struct sensor *sn[4];
-		const float *restrict in[4];
-		v4df z[N_SECTIONS][2];
-		v4df y1 = { 0 }, y2 = { 0 }, c_prev = { 0 }, vel = { 0 }, v2 = { 0 }, scale = { 0 };
+	for (size_t g = 0; g < ns; g += 2) {
+		struct sensor *sn[2];
+		const float *restrict in[2];
+		v2df z[N_SECTIONS][2];
+		v2df y1 = { 0 }, y2 = { 0 }, c_prev = { 0 }, vel = { 0 }, v2 = { 0 }, scale = { 0 };
 
-		for (size_t q = 0; q < 4; q++) {
+		for (size_t q = 0; q < 2; q++) {
 			const size_t i = g + q < ns ? g + q : ns - 1;
 
 			sn[q] = &l->s[i];
@@ -618,21 +630,22 @@ static void band_filters(struct gw_levels *l, const float *const *bands, size_t 
 		 * series, so every sample sees the same arithmetic in the same order */
 		for (size_t j0 = 0; j0 < nb; j0 += BAND_RUN) {
 			const size_t m = nb - j0 < BAND_RUN ? nb - j0 : BAND_RUN;
-			v4df run[BAND_RUN];
+			v2df run[BAND_RUN];
 
 			for (size_t j = 0; j < m; j++) {
-				const v4df y = { in[0][j0 + j], in[1][j0 + j], in[2][j0 + j],
-						 in[3][j0 + j] };
+				const v2df y = { in[0][j0 + j], in[1][j0 + j] };
 
 				run[j] = y * scale;
 			}
 			for (size_t k = 0; k < N_SECTIONS; k++) {
-				const double b0 = bq[k].b0, b1 = bq[k].b1, b2 = bq[k].b2;
-				const double a1 = bq[k].a1, a2 = bq[k].a2;
-				v4df z0 = z[k][0], z1 = z[k][1];
+				/* broadcast once, not every sample */
+				const v2df b0 = { bq[k].b0, bq[k].b0 }, b1 = { bq[k].b1, bq[k].b1 };
+				const v2df b2 = { bq[k].b2, bq[k].b2 }, a1 = { bq[k].a1, bq[k].a1 };
+				const v2df a2 = { bq[k].a2, bq[k].a2 };
+				v2df z0 = z[k][0], z1 = z[k][1];
 
 				for (size_t j = 0; j < m; j++) {
-					const v4df u = run[j], y = b0 * u + z0;
+					const v2df u = run[j], y = b0 * u + z0;
 
 					z0 = b1 * u - a1 * y + z1;
 					z1 = b2 * u - a2 * y;
@@ -642,7 +655,7 @@ static void band_filters(struct gw_levels *l, const float *const *bands, size_t 
 				z[k][1] = z1;
 			}
 			for (size_t j = 0; j < m; j++) {
-				const v4df y = run[j], c = c1 * y + c0 * y1 + c1 * y2;
+				const v2df y = run[j], c = c1 * y + c0 * y1 + c1 * y2;
 
 				y2 = y1;
 				y1 = y;
@@ -651,7 +664,7 @@ static void band_filters(struct gw_levels *l, const float *const *bands, size_t 
 				v2 += vel * vel;
 			}
 		}
-		for (size_t q = 0; q < 4 && g + q < ns; q++) {
+		for (size_t q = 0; q < 2 && g + q < ns; q++) {
 			struct sensor *s = sn[q];
 
 			for (size_t k = 0; k < N_SECTIONS; k++) {
