@@ -152,19 +152,24 @@ int64_t gw_recording_read(struct gw_recording *rec, float *volts, int64_t n_fram
 	/* a non-finite sample (all exponent bits set) is 0, the test and the choice without a
 	 * branch, so that the loop is vector code; the gain in a local (volts may alias rec) */
 	const float gain = rec->gain;
-	uint64_t bad = 0;
 
-	for (size_t i = 0; i < n; i++) {
-		const float v = volts[i];
-		uint32_t bits;
+	for (size_t i0 = 0; i0 < n; i0 += 65536) {
+		/* counted in 32 bits, as wide as the samples, within runs that cannot overflow */
+		const size_t end = n - i0 < 65536 ? n : i0 + 65536;
+		uint32_t bad = 0;
 
-		memcpy(&bits, &v, sizeof bits);
-		const uint32_t nonfinite = (bits & 0x7f800000u) == 0x7f800000u;
+		for (size_t i = i0; i < end; i++) {
+			const float v = volts[i];
+			uint32_t bits;
 
-		bad += nonfinite;
-		volts[i] = (nonfinite ? 0.0f : v) * gain;
+			memcpy(&bits, &v, sizeof bits);
+			const uint32_t nonfinite = (bits & 0x7f800000u) == 0x7f800000u;
+
+			bad += nonfinite;
+			volts[i] = (nonfinite ? 0.0f : v) * gain;
+		}
+		*bad_samples += bad;
 	}
-	*bad_samples += bad;
 	return got;
 }
 
