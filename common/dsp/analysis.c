@@ -519,9 +519,13 @@ static void velocity_frame(struct gw_analysis *a, struct accel *c)
 	/* the band's bins: i df in [VEL_LO_HZ, VEL_HI_HZ] */
 	const size_t lo = (size_t)ceil(VEL_LO_HZ / df), hi = (size_t)floor(VEL_HI_HZ / df);
 
+	/* restrict: the spectra are separate arrays, and the loops are vector code */
+	const double *restrict vamp = a->vamp;
+	double *restrict fp = g->freq_pow;
+
 	gw_ospec_power(a->vspec, c->vframe, a->vamp);
 	for (size_t i = 0; i < vb; i++)
-		g->freq_pow[i] += a->vamp[i] * s2;
+		fp[i] += vamp[i] * s2;
 	for (size_t i = lo > 1 ? lo - 1 : 1; i <= hi + 1 && i < vb; i++) {
 		const double f = (double)i * df, w = 2 * M_PI * f;
 
@@ -531,10 +535,12 @@ static void velocity_frame(struct gw_analysis *a, struct accel *c)
 	g->vel_ms_sum += ms;
 	g->vel_frames++;
 	if (a->sweeping) {
-		for (size_t i = 0; i < vb; i++) {
-			const double v = a->vamp[i] * c->scale;
+		double *restrict sp = c->sw.freq_pow;
 
-			c->sw.freq_pow[i] += v * v;
+		for (size_t i = 0; i < vb; i++) {
+			const double v = vamp[i] * c->scale;
+
+			sp[i] += v * v;
 		}
 		c->sw.vel_ms_sum += ms;
 		c->sw.vel_frames++;
