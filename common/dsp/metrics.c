@@ -54,8 +54,10 @@ void gw_metrics_moments_add(struct gw_metrics_moments *m, const float *x, size_t
 		s4b += qb * qb;
 		mx4 = (v4sf)(((v4si)a & gt) | ((v4si)mx4 & ~gt));
 	}
-	double t1 = (s1a[0] + s1a[1]) + (s1b[0] + s1b[1]), t2 = (s2a[0] + s2a[1]) + (s2b[0] + s2b[1]);
-	double t3 = (s3a[0] + s3a[1]) + (s3b[0] + s3b[1]), t4 = (s4a[0] + s4a[1]) + (s4b[0] + s4b[1]);
+	double t1 = (s1a[0] + s1a[1]) + (s1b[0] + s1b[1]);
+	double t2 = (s2a[0] + s2a[1]) + (s2b[0] + s2b[1]);
+	double t3 = (s3a[0] + s3a[1]) + (s3b[0] + s3b[1]);
+	double t4 = (s4a[0] + s4a[1]) + (s4b[0] + s4b[1]);
 
 	for (int k = 0; k < 4; k++)
 		mx = mx4[k] > mx ? mx4[k] : mx;
