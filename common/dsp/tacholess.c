@@ -68,7 +68,7 @@ struct gw_tacholess {
 	double low_s;
 	/* ridge FFT */
 	double win[NFFT];
-	double complex buf[NFFT];
+	double complex *buf;      /* NFFT, FFTW's alignment: its vector codelets need it */
 	fftw_plan plan;           /* buf to buf, forward */
 	double pow_[NFFT], scratch[NFFT];
 	size_t since_fft;
@@ -103,8 +103,11 @@ int gw_tacholess_new(const struct gw_tacholess_opts *o, struct gw_tacholess **ou
 	}
 	for (size_t i = 0; i < NFFT; i++)
 		t->win[i] = 0.5 - 0.5 * cos(2 * M_PI * (double)i / NFFT);
-	t->plan = fftw_plan_dft_1d(NFFT, t->buf, t->buf, FFTW_FORWARD, FFTW_ESTIMATE);
+	t->buf = fftw_alloc_complex(NFFT);
+	t->plan = t->buf ? fftw_plan_dft_1d(NFFT, t->buf, t->buf, FFTW_FORWARD, FFTW_ESTIMATE)
+			 : NULL;
 	if (!t->plan) {
+		fftw_free(t->buf);
 		free(t);
 		return -ENOMEM;
 	}
@@ -115,6 +118,7 @@ int gw_tacholess_new(const struct gw_tacholess_opts *o, struct gw_tacholess **ou
 	r = gw_tacho_new(&to, &t->angle);
 	if (r < 0) {
 		fftw_destroy_plan(t->plan);
+		fftw_free(t->buf);
 		free(t);
 		return r;
 	}
@@ -137,6 +141,7 @@ void gw_tacholess_free(struct gw_tacholess *t)
 		return;
 	gw_tacho_free(t->angle);
 	fftw_destroy_plan(t->plan);
+	fftw_free(t->buf);
 	free(t);
 }
 
@@ -157,11 +162,40 @@ static void set_nco(struct gw_tacholess *t, double f)
 	t->f_nco = f;
 }
 
-static int cmp_double(const void *a, const void *b)
+/* The k-th smallest of x[0..n) (x reordered): Hoare's selection, the value a sort would put
+ * at k, without sorting the rest */
+static double select_kth(double *x, size_t n, size_t k)
 {
-	const double x = *(const double *)a, y = *(const double *)b;
+	size_t lo = 0, hi = n - 1;
 
-	return (x > y) - (x < y);
+	while (lo < hi) {
+		const double pivot = x[lo + (hi - lo) / 2];
+		size_t i = lo, j = hi;
+
+		while (i <= j) {
+			while (x[i] < pivot)
+				i++;
+			while (x[j] > pivot)
+				j--;
+			if (i <= j) {
+				const double tmp = x[i];
+
+				x[i] = x[j];
+				x[j] = tmp;
+				i++;
+				if (j == 0)
+					break;
+				j--;
+			}
+		}
+		if (k <= j)
+			hi = j;
+		else if (k >= i)
+			lo = i;
+		else
+			break;
+	}
+	return x[k];
 }
 
 /* The power spectrum of the last NFFT baseband samples, bin k at k fd / NFFT (negative
@@ -210,8 +244,7 @@ static double line_at(struct gw_tacholess *t, double offset_hz, double *f_hz, do
 
 	for (long k = c - nb; k <= c + nb && n < NFFT; k++)
 		t->scratch[n++] = bin_pow(t, k);
-	qsort(t->scratch, n, sizeof t->scratch[0], cmp_double);
-	const double med = t->scratch[n / 2];
+	const double med = select_kth(t->scratch, n, n / 2);
 
 	*snr_db = med > 0 && p0 > 0 ? 10 * log10(p0 / med) : (p0 > 0 ? 99 : -99);
 	return p0;
