@@ -94,6 +94,29 @@ static inline float kernel(const float *tab, double v)
 	return tab[i] + f * (tab[i + 1] - tab[i]);
 }
 
+/* kernel(tab, |lo + i - centre| rho) for i < nt: the arithmetic in a loop the compiler
+ * vectorises, the table look-ups after it; the same to the bit (lo + i is exact in double) */
+static void kernel_taps(const float *tab, int64_t lo, double centre, double rho, int nt,
+			float *restrict w)
+{
+	int idx[MAX_TAPS];
+	float fr[MAX_TAPS];
+	const double lo_d = (double)lo;
+
+	for (int i = 0; i < nt; i++) {
+		const double x = fabs(lo_d + (double)i - centre) * rho * TAB_PER_ZC;
+		const int k = (int)x;
+
+		idx[i] = k;
+		fr[i] = (float)(x - k);
+	}
+	for (int i = 0; i < nt; i++) {
+		const int k = idx[i];
+
+		w[i] = k >= ZC * TAB_PER_ZC ? 0 : tab[k] + fr[i] * (tab[k + 1] - tab[k]);
+	}
+}
+
 int gw_cot_new(const struct gw_cot_opts *o, struct gw_cot **out)
 {
 	struct gw_cot *c;
@@ -297,22 +320,17 @@ void gw_cot_push(struct gw_cot *c, const float *x, size_t frames, size_t stride,
 	while (frames) {
 		size_t n = frames < 256 ? frames : 256;
 
-		/* columns of up to 8 channels in one pass over the rows (each row read once) */
-		for (size_t ch0 = 0; ch0 < c->o.n_channels; ch0 += 8) {
-			const size_t m = c->o.n_channels - ch0 < 8 ? c->o.n_channels - ch0 : 8;
-			float col[8][256];
-			int at[8];
+		/* a column at a time: the slice's rows (a few KiB) stay in the L1 cache, and a
+		 * strided copy with a fixed column is a tight loop where a loop over the
+		 * channels inside the rows was not */
+		for (size_t ch = 0; ch < c->o.n_channels; ch++) {
+			const float *restrict src = x + map[ch];
+			float col[256];
 
-			for (size_t q = 0; q < m; q++)
-				at[q] = map[ch0 + q];
-			for (size_t f = 0; f < n; f++) {
-				const float *row = x + f * stride;
-
-				for (size_t q = 0; q < m; q++)
-					col[q][f] = row[at[q]];
-			}
-			for (size_t q = 0; q < m; q++)
-				mirror_store(l0, ring(l0, ch0 + q), l0->n, col[q], n);
+#pragma GCC unroll 4
+			for (size_t f = 0; f < n; f++)
+				col[f] = src[f * stride];
+			mirror_store(l0, ring(l0, ch), l0->n, col, n);
 		}
 		l0->n += n;
 		c->pushed += n;
@@ -406,8 +424,7 @@ size_t gw_cot_run(struct gw_cot *c, struct gw_tacho *t, float *y, struct gw_cot_
 
 		if (nt > MAX_TAPS)
 			nt = MAX_TAPS;
-		for (int i = 0; i < nt; i++)
-			c->w[i] = kernel(c->tab, fabs((double)(lo + i) - centre) * rho);
+		kernel_taps(c->tab, lo, centre, rho, nt, c->w);
 		const size_t nch = c->o.n_channels;
 		size_t ch0 = 0;
 

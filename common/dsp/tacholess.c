@@ -2,6 +2,7 @@
 
 #include <complex.h>
 #include <errno.h>
+#include <fftw3.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -67,7 +68,8 @@ struct gw_tacholess {
 	double low_s;
 	/* ridge FFT */
 	double win[NFFT];
-	double complex tw[NFFT / 2], buf[NFFT];
+	double complex *buf;      /* NFFT, FFTW's alignment: its vector codelets need it */
+	fftw_plan plan;           /* buf to buf, forward */
 	double pow_[NFFT], scratch[NFFT];
 	size_t since_fft;
 	struct gw_tacho *angle;
@@ -101,14 +103,22 @@ int gw_tacholess_new(const struct gw_tacholess_opts *o, struct gw_tacholess **ou
 	}
 	for (size_t i = 0; i < NFFT; i++)
 		t->win[i] = 0.5 - 0.5 * cos(2 * M_PI * (double)i / NFFT);
-	for (size_t i = 0; i < NFFT / 2; i++)
-		t->tw[i] = cexp(-2 * M_PI * I * (double)i / NFFT);
+	t->buf = fftw_alloc_complex(NFFT);
+	t->plan = t->buf ? fftw_plan_dft_1d(NFFT, t->buf, t->buf, FFTW_FORWARD, FFTW_ESTIMATE)
+			 : NULL;
+	if (!t->plan) {
+		fftw_free(t->buf);
+		free(t);
+		return -ENOMEM;
+	}
 	gw_tacho_opts_default(&to);
 	to.rate_hz = o->rate_hz;
 	to.ratio = o->ratio;
 	to.timeout_s = 1;
 	r = gw_tacho_new(&to, &t->angle);
 	if (r < 0) {
+		fftw_destroy_plan(t->plan);
+		fftw_free(t->buf);
 		free(t);
 		return r;
 	}
@@ -130,7 +140,19 @@ void gw_tacholess_free(struct gw_tacholess *t)
 	if (!t)
 		return;
 	gw_tacho_free(t->angle);
+	fftw_destroy_plan(t->plan);
+	fftw_free(t->buf);
 	free(t);
+}
+
+/* re + i im exactly (CMPLX is not in every compiler's complex.h) */
+static inline double complex cplx(double re, double im)
+{
+	double complex z;
+
+	__real__ z = re;
+	__imag__ z = im;
+	return z;
 }
 
 static void set_nco(struct gw_tacholess *t, double f)
@@ -140,41 +162,40 @@ static void set_nco(struct gw_tacholess *t, double f)
 	t->f_nco = f;
 }
 
-static void fft(struct gw_tacholess *t)
+/* The k-th smallest of x[0..n) (x reordered): Hoare's selection, the value a sort would put
+ * at k, without sorting the rest */
+static double select_kth(double *x, size_t n, size_t k)
 {
-	double complex *a = t->buf;
+	size_t lo = 0, hi = n - 1;
 
-	for (size_t i = 1, j = 0; i < NFFT; i++) {
-		size_t bit = NFFT >> 1;
+	while (lo < hi) {
+		const double pivot = x[lo + (hi - lo) / 2];
+		size_t i = lo, j = hi;
 
-		for (; j & bit; bit >>= 1)
-			j ^= bit;
-		j ^= bit;
-		if (i < j) {
-			double complex x = a[i];
+		while (i <= j) {
+			while (x[i] < pivot)
+				i++;
+			while (x[j] > pivot)
+				j--;
+			if (i <= j) {
+				const double tmp = x[i];
 
-			a[i] = a[j];
-			a[j] = x;
-		}
-	}
-	for (size_t len = 2; len <= NFFT; len <<= 1) {
-		const size_t half = len / 2, stride = NFFT / len;
-
-		for (size_t i = 0; i < NFFT; i += len)
-			for (size_t k = 0; k < half; k++) {
-				double complex u = a[i + k], v = a[i + k + half] * t->tw[k * stride];
-
-				a[i + k] = u + v;
-				a[i + k + half] = u - v;
+				x[i] = x[j];
+				x[j] = tmp;
+				i++;
+				if (j == 0)
+					break;
+				j--;
 			}
+		}
+		if (k <= j)
+			hi = j;
+		else if (k >= i)
+			lo = i;
+		else
+			break;
 	}
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-	const double x = *(const double *)a, y = *(const double *)b;
-
-	return (x > y) - (x < y);
+	return x[k];
 }
 
 /* The power spectrum of the last NFFT baseband samples, bin k at k fd / NFFT (negative
@@ -183,7 +204,7 @@ static void ridge_frame(struct gw_tacholess *t)
 {
 	for (size_t i = 0; i < NFFT; i++)
 		t->buf[i] = t->z[(t->m - NFFT + i) & RMASK] * t->win[i];
-	fft(t);
+	fftw_execute(t->plan);
 	for (size_t i = 0; i < NFFT; i++) {
 		const double re = creal(t->buf[i]), im = cimag(t->buf[i]);
 
@@ -223,8 +244,7 @@ static double line_at(struct gw_tacholess *t, double offset_hz, double *f_hz, do
 
 	for (long k = c - nb; k <= c + nb && n < NFFT; k++)
 		t->scratch[n++] = bin_pow(t, k);
-	qsort(t->scratch, n, sizeof t->scratch[0], cmp_double);
-	const double med = t->scratch[n / 2];
+	const double med = select_kth(t->scratch, n, n / 2);
 
 	*snr_db = med > 0 && p0 > 0 ? 10 * log10(p0 / med) : (p0 > 0 ? 99 : -99);
 	return p0;
@@ -453,19 +473,54 @@ static void decimated(struct gw_tacholess *t, double complex zval)
 	t->step = cexp(-2 * M_PI * I * t->f_nco / t->fs);
 }
 
+/* (re, im) in the lanes of a 16-byte vector; the lanes swapped */
+typedef double v2df __attribute__((vector_size(16)));
+#ifdef __clang__
+#define SWAP2(a) __builtin_shufflevector(a, a, 1, 0)
+#else
+typedef int64_t v2di_idx __attribute__((vector_size(16)));
+#define SWAP2(a) __builtin_shuffle(a, (v2di_idx){ 1, 0 })
+#endif
+
 void gw_tacholess_push(struct gw_tacholess *t, const float *x, size_t n, size_t stride)
 {
-	for (size_t i = 0; i < n; i++) {
-		t->acc += (double)x[i * stride] * t->ph;
-		t->ph *= t->step;
-		if (++t->acc_n == t->D) {
-			const double complex zval = t->acc / (double)t->D;
+	/* the sums and the oscillator in registers, multiplied out in vector arithmetic: C's
+	 * complex product checks every result for NaN (Annex G), and through t every sample
+	 * would wait on a store and a load. The phasor's product (pr sr - pi si, pi sr + pr si)
+	 * is the complex one's to the bit: the same products, the same sums. */
+	v2df acc = { creal(t->acc), cimag(t->acc) }, ph = { creal(t->ph), cimag(t->ph) };
+	v2df s_re = { creal(t->step), creal(t->step) };
+	v2df s_im = { -cimag(t->step), cimag(t->step) };
+	size_t acc_n = t->acc_n;
 
-			t->acc = 0;
+	for (size_t i = 0; i < n;) {
+		/* up to the decimated sample's end: a loop without a branch */
+		const size_t run = n - i < t->D - acc_n ? n - i : t->D - acc_n;
+		const float *restrict p = x + i * stride;
+
+		for (size_t k = 0; k < run; k++) {
+			const double v = p[k * stride];
+
+			acc += v * ph;
+			ph = ph * s_re + SWAP2(ph) * s_im;
+		}
+		i += run;
+		acc_n += run;
+		if (acc_n == t->D) {
+			const double complex zval = cplx(acc[0], acc[1]) / (double)t->D;
+
+			acc = (v2df){ 0, 0 };
+			acc_n = 0;
 			t->acc_n = 0;
 			decimated(t, zval);
+			ph = (v2df){ creal(t->ph), cimag(t->ph) };
+			s_re = (v2df){ creal(t->step), creal(t->step) };
+			s_im = (v2df){ -cimag(t->step), cimag(t->step) };
 		}
 	}
+	t->acc = cplx(acc[0], acc[1]);
+	t->ph = cplx(ph[0], ph[1]);
+	t->acc_n = acc_n;
 	t->n += n;
 }
 
