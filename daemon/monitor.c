@@ -427,6 +427,13 @@ json_t *gw_monitor_status_json(const struct gw_monitor *d)
 		      gw_alarmstate_acked(d->as), "evidence", evidence_json(d));
 	/* the design rate at the top too, where a reader of the status looks for it */
 	json_object_set_new(o, "false_alarms_per_h", json_real(d->cfg->diagnosis.false_alarms_per_h));
+	/* what became of the blocks so far: a replay's last status says how much of it the
+	 * diagnosis could judge (not learned at their speed and length, gated, sensor faults) */
+	json_object_set_new(o, "blocks", json_pack("{s:I, s:I, s:I, s:I}", "diagnosed",
+						  (json_int_t)d->diagnosed, "not_learned",
+						  (json_int_t)d->not_learned, "gated",
+						  (json_int_t)d->gated, "sensor_fault",
+						  (json_int_t)d->sensor_blocks));
 	return o;
 }
 
