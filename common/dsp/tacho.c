@@ -13,6 +13,11 @@
 #define MAX_FILL 4          /* more than 3 missing pulses in a row: tracking is lost */
 #define CANDS 8             /* pulses waiting for confirmation; one more: relock */
 #define LOCK_PULSES 4
+/* The confirmation tolerance never goes below this (fraction of a period): a stray pulse
+ * closer than a third of it to a missing one is taken for it and bends the speed by about
+ * as much; a change of acceleration makes the next pulse miss the prediction by more. */
+#define TIGHT_MIN 0.003
+#define RES_WEIGHT 8.0      /* pulses over which the confirmation residuals are averaged */
 
 struct gw_tacho {
 	struct gw_tacho_opts o;
@@ -29,6 +34,8 @@ struct gw_tacho {
 	double pre[LOCK_PULSES];
 	int npre;
 	double t_last, period, period_prev;
+	long period_k;           /* pulses the latest period was measured over */
+	double res2;             /* mean square confirmation residual, per period */
 	/* received since t_last, oldest first: a pulse is accepted once a later one confirms
 	 * its period, so that a stray pulse close to the expected time is never taken for it */
 	double wait[CANDS];
@@ -155,6 +162,9 @@ static void try_lock(struct gw_tacho *t, double tp)
 			accept(t, t->pre[i]);
 		t->period_prev = b;
 		t->period = c;
+		t->period_k = 1;
+		/* the tolerance starts wide and narrows as the tacho shows its jitter */
+		t->res2 = (t->o.tolerance / 12) * (t->o.tolerance / 12);
 		t->t_last = t->pre[3];
 		t->npre = 0;
 		t->nwait = 0;
@@ -190,6 +200,127 @@ static void relock(struct gw_tacho *t, double tp)
 	try_lock(t, tp);
 }
 
+/* Where the pulse dt2 after a candidate falls in the candidate's own periods: pc its period
+ * (the mean over its k1 pulses from the last accepted one), d the change of the period from
+ * pulse to pulse. |dt2 - predicted| per period and pulse, k2 the pulses it spans; above any
+ * tolerance when it spans none or too many. */
+static double confirm(double pc, double d, long k1, double dt2, long *k2)
+{
+	const double next = pc + d * (double)(k1 + 1) / 2; /* the period right after it */
+
+	*k2 = 0;
+	if (!(next > 0.5 * pc))
+		return 1;
+	*k2 = lround(dt2 / next);
+	if (*k2 < 1 || *k2 > MAX_FILL)
+		return 1;
+	const double q = (double)*k2;
+
+	return fabs(dt2 - (q * next + d * q * (q - 1) / 2)) / (pc * q);
+}
+
+/* The period change per pulse between a period p0 over k0 pulses and p1 over k1 after it
+ * (their midpoints are (k0 + k1) / 2 pulses apart). */
+static double period_step(double p0, long k0, double p1, long k1)
+{
+	return (p1 - p0) / ((double)(k0 + k1) / 2);
+}
+
+/* The confirmation tolerance: six times the RMS of the confirmed pulses' residuals (the
+ * tacho's own jitter and the machine's changes of acceleration), between TIGHT_MIN and the
+ * configured tolerance. */
+static double tight_tol(const struct gw_tacho *t)
+{
+	const double v = 6 * sqrt(t->res2);
+
+	return v < TIGHT_MIN ? TIGHT_MIN : v > t->o.tolerance ? t->o.tolerance : v;
+}
+
+/* The waiting pulse that tp confirms best, -1 if none: its interval from the last accepted
+ * pulse k1 predicted periods within the tolerance, and tp where its own period and the trend
+ * put the next pulses within the tight tolerance. With two_step, a candidate whose period is
+ * new (a change of acceleration the prediction could not know) is taken when a waiting pulse
+ * after it is within the tolerance and tp confirms that one's period tightly: the new speed
+ * then holds over two intervals, which a stray pulse does not give. */
+static int choose(const struct gw_tacho *t, double tp, bool two_step, long *k_out, double *res_out)
+{
+	double pred = t->period + (t->period - t->period_prev);
+	const double tol = t->o.tolerance, tight = tight_tol(t);
+	int best = -1;
+	double best_res = INFINITY;
+
+	if (pred < 0.5 * t->period)
+		pred = 0.5 * t->period;
+	else if (pred > 1.5 * t->period)
+		pred = 1.5 * t->period;
+	for (int i = 0; i < t->nwait; i++) {
+		long k1, k2 = 0, k3 = 0;
+		const double c = t->wait[i], r1 = fit(c - t->t_last, pred, &k1);
+
+		if (r1 > tol)
+			continue;
+		const double pc = (c - t->t_last) / (double)k1;
+		const double d = period_step(t->period, t->period_k, pc, k1);
+
+		if (!two_step) {
+			const double r2 = confirm(pc, d, k1, tp - c, &k2);
+
+			if ((r2 <= tight || (r1 <= tight / 3 && r2 <= tol)) && r1 + r2 < best_res) {
+				best = i;
+				*k_out = k1;
+				/* where the next pulse is not as predicted, it may be a stray one:
+				 * it says nothing of the tacho's jitter */
+				*res_out = r2 <= tight ? r2 : r1;
+				best_res = r1 + r2;
+			}
+			continue;
+		}
+		for (int j = i + 1; j < t->nwait; j++) {
+			const double w = t->wait[j], r2 = confirm(pc, d, k1, w - c, &k2);
+
+			if (r2 > tol)
+				continue;
+			const double pw = (w - c) / (double)k2;
+			const double r3 = confirm(pw, period_step(pc, k1, pw, k2), k2, tp - w, &k3);
+
+			if (r3 <= tight && r1 + r2 + r3 < best_res) {
+				best = i;
+				*k_out = k1;
+				*res_out = r2;
+				best_res = r1 + r2 + r3;
+			}
+		}
+	}
+	return best;
+}
+
+/* Accept waiting pulse i, k pulses after the last accepted one; res its confirmation
+ * residual. */
+static void take(struct gw_tacho *t, int i, long k, double res)
+{
+	const double c = t->wait[i], dt = c - t->t_last;
+
+	t->st.extra += (uint64_t)i; /* the ones before it */
+	/* missing pulses in between: the periods grow or shrink evenly from the last one so
+	 * that they add up to dt (a run-up's pulses are not evenly spaced) */
+	const double p0 = t->period, kd = (double)k;
+	const double step = 2 * (dt - kd * p0) / (kd * (kd + 1));
+
+	for (long q = 1; q < k; q++) {
+		accept(t, t->t_last + (double)q * p0 + step * (double)(q * (q + 1)) / 2);
+		t->st.missing++;
+		t->st.accepted--; /* filled, not received */
+	}
+	accept(t, c);
+	t->period_prev = t->period;
+	t->period = dt / kd;
+	t->period_k = k;
+	t->t_last = c;
+	t->res2 += (res * res - t->res2) / RES_WEIGHT;
+	t->nwait -= i + 1;
+	memmove(t->wait, t->wait + i + 1, (size_t)t->nwait * sizeof t->wait[0]);
+}
+
 static void on_pulse(struct gw_tacho *t, double tp)
 {
 	t->st.pulses++;
@@ -212,52 +343,22 @@ static void on_pulse(struct gw_tacho *t, double tp)
 		t->st.extra++;
 		return;
 	}
-	double pred = t->period + (t->period - t->period_prev);
+	/* tp may confirm more than one waiting pulse (the one after an accepted one too) */
+	for (;;) {
+		long k = 0, k2 = 0;
+		double res = 0, res2 = 0;
+		int best = choose(t, tp, false, &k, &res);
+		const int early = choose(t, tp, true, &k2, &res2);
 
-	if (pred < 0.5 * t->period)
-		pred = 0.5 * t->period;
-	else if (pred > 1.5 * t->period)
-		pred = 1.5 * t->period;
-	/* the waiting pulse that tp confirms best: both its interval from the last accepted
-	 * pulse and tp's interval from it are whole numbers of periods */
-	int best = -1;
-	long best_k = 0;
-	double best_res = 2 * t->o.tolerance;
-
-	for (int i = 0; i < t->nwait; i++) {
-		long k1, k2;
-		const double c = t->wait[i], r1 = fit(c - t->t_last, pred, &k1);
-
-		if (r1 > t->o.tolerance)
-			continue;
-		const double r2 = fit(tp - c, (c - t->t_last) / (double)k1, &k2);
-
-		if (r2 <= t->o.tolerance && r1 + r2 < best_res) {
-			best = i;
-			best_k = k1;
-			best_res = r1 + r2;
+		/* a pulse that two later ones confirm is not dropped for a later one */
+		if (early >= 0 && (best < 0 || early < best)) {
+			best = early;
+			k = k2;
+			res = res2;
 		}
-	}
-	if (best >= 0) {
-		const double c = t->wait[best], dt = c - t->t_last;
-
-		t->st.extra += (uint64_t)best; /* the ones before it */
-		/* missing pulses in between: the periods grow or shrink evenly from the last
-		 * one so that they add up to dt (a run-up's pulses are not evenly spaced) */
-		const double p0 = t->period, k = (double)best_k;
-		const double step = 2 * (dt - k * p0) / (k * (k + 1));
-
-		for (long q = 1; q < best_k; q++) {
-			accept(t, t->t_last + (double)q * p0 + step * (double)(q * (q + 1)) / 2);
-			t->st.missing++;
-			t->st.accepted--; /* filled, not received */
-		}
-		accept(t, c);
-		t->period_prev = t->period;
-		t->period = dt / (double)best_k;
-		t->t_last = c;
-		t->nwait -= best + 1;
-		memmove(t->wait, t->wait + best + 1, (size_t)t->nwait * sizeof t->wait[0]);
+		if (best < 0)
+			break;
+		take(t, best, k, res);
 	}
 	/* waiting pulses that no later pulse can confirm any more count as extra */
 	while (t->nwait && t->wait[0] - t->t_last > (MAX_FILL + t->o.tolerance) * t->period) {

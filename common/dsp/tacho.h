@@ -6,14 +6,26 @@
  *     linearly between the two samples around it (sub-sample resolution);
  *   - external pulse timestamps (gw_tacho_push_pulses), e.g. from a CAN counter module;
  *   - external encoder angle samples (gw_tacho_push_angle), in tacho-shaft revolutions.
- * A pulse is accepted only when the next one confirms it: its interval from the last accepted
- * pulse is k predicted periods (linear extrapolation of the last two, so that run-ups are
- * followed; k = 1..4 within +/- tolerance) and the next pulse's interval from it a whole
- * number of its periods. Of the pulses waiting, the best fit is taken and those before it
- * are extra pulses, dropped and counted, so a stray pulse close to the expected time is
- * never taken for the real one; the k - 1 missing pulses of an interval are filled in
- * (periods changing evenly) and counted. Tracking starts ("locks") on four pulses whose
- * third period is what the first two predict.
+ * A pulse is accepted only when the next one confirms it. Its interval from the last
+ * accepted pulse must be k predicted periods (linear extrapolation of the last two, so that
+ * run-ups are followed; k = 1..4 within +/- tolerance), and the next pulse must be where the
+ * candidate's own period and the change of the period from pulse to pulse put it, within the
+ * confirmation tolerance: six times the RMS of the last confirmations' residuals (about 8
+ * pulses; the tacho's jitter and the machine's changes of acceleration), at least 0.3 % of a
+ * period, at most tolerance (tolerance / 2 at lock). A stray pulse a fraction d of a period
+ * before a missing one makes the periods 1 - d and 1 + d: a residual of about 3 d, rejected
+ * down to d = 0.1 %, where it bends the speed by no more. Two exceptions keep a true change
+ * of speed: a pulse within a third of that tolerance of the prediction is taken when the
+ * next one is within tolerance (that one may be a stray, or the first after a change of
+ * acceleration), and a pulse off the prediction is taken when a later waiting pulse is
+ * within tolerance of it and the newest confirms that one tightly, so that the new speed
+ * holds over two intervals (the start of a run-up at 300 rpm with one pulse a revolution
+ * changes the period by 1.6 % a pulse). Of the pulses waiting, the best fit is taken (the
+ * earliest when two later ones confirm it) and those before it are extra pulses, dropped
+ * and counted, so a stray pulse close to the expected time is never taken for the real one;
+ * the k - 1 missing pulses of an interval are filled in (periods changing evenly) and
+ * counted. Tracking starts ("locks") on four pulses whose third period is what the first two
+ * predict.
  *
  * The angle of the reference shaft (tacho-shaft revolutions times ratio) is a monotone
  * piecewise-cubic Hermite curve through the accepted pulses (Fritsch-Carlson slopes, as

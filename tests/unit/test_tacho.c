@@ -190,6 +190,150 @@ static void test_stray_anywhere(void **state)
 	gw_tacho_free(t);
 }
 
+/* Steady 600 rpm, one pulse every 0.1 s exactly, with the three patterns a field tacho gave
+ * (make eval, 5 % missing and 2 % stray pulses placed independently): a stray 5 % of a
+ * period before a missing pulse (its interval, 0.95, and the next, 1.05, are both within
+ * the tolerance, 0.2, of one period), a stray 1.88 periods after a pulse with the two real
+ * ones after it missing (taken, it made the period estimate 0.94 and rejected every true
+ * pulse after it: relock), and a stray 0.23 % of a period before a missing pulse. Each stray
+ * is rejected, each missing pulse filled where it was: the angle is 10 t exactly. */
+static void test_stray_next_to_missing(void **state)
+{
+	struct gw_tacho *t = make(1, 1, 1.0);
+	struct gw_tacho_stats st;
+	const double strays[] = { 1.995, 3.9 + 0.188, 5.99977 };
+	size_t si = 0;
+
+	(void)state;
+	for (int n = 0; n < 100; n++) {
+		const double tp = 0.1 * n;
+
+		while (si < 3 && strays[si] < tp)
+			gw_tacho_push_pulses(t, &strays[si++], 1);
+		if (n == 20 || n == 40 || n == 41 || n == 60)
+			continue;
+		gw_tacho_push_pulses(t, &tp, 1);
+	}
+	gw_tacho_stats(t, &st);
+	assert_int_equal(st.pulses, 99);
+	assert_int_equal(st.resets, 0);
+	assert_int_equal(st.missing, 4);
+	assert_int_equal(st.extra, 3);
+	assert_int_equal(st.accepted, 95); /* pulse 99 waits for its confirmation */
+	/* the filled pulses where the real ones were */
+	const double filled[] = { 20, 40, 41, 60 };
+
+	for (int i = 0; i < 4; i++) {
+		double ts;
+
+		assert_int_equal(gw_tacho_time_at(t, filled[i], &ts, NULL), 0);
+		assert_float_equal(ts, filled[i] / 10, 1e-9);
+	}
+	for (double tq = 0.3; tq < 9.7; tq += 0.0137) {
+		double th, rps;
+
+		assert_int_equal(gw_tacho_angle(t, tq, &th, &rps), 0);
+		if (fabs(th - 10 * tq) > 1e-9 || fabs(rps - 10) > 1e-7)
+			fail_msg("t %.4f: theta %.9f rev/s %.9f, expected %.9f and 10", tq, th, rps,
+				 10 * tq);
+	}
+	gw_tacho_free(t);
+}
+
+/* Reference revolutions at t of a rig that runs 300 rpm for 20 s, then runs up at 700 rpm in
+ * 30 s to 1000 rpm, then runs on at 1000 rpm (the long stream's sharp corners of speed); and
+ * the time of revolution p. */
+static double corner_theta(double t)
+{
+	const double w0 = 5, a = 700.0 / 30 / 60;
+
+	if (t < 20)
+		return w0 * t;
+	if (t < 50)
+		return 100 + w0 * (t - 20) + a * (t - 20) * (t - 20) / 2;
+	return 100 + w0 * 30 + a * 450 + (w0 + a * 30) * (t - 50);
+}
+
+static double corner_time(double p)
+{
+	const double w0 = 5, a = 700.0 / 30 / 60, th50 = 100 + w0 * 30 + a * 450;
+
+	if (p < 100)
+		return p / w0;
+	if (p < th50)
+		return 20 + (-w0 + sqrt(w0 * w0 + 2 * a * (p - 100))) / a;
+	return 50 + (p - th50) / (w0 + a * 30);
+}
+
+/* The period changes by 1.6 % from one pulse to the next when the run-up starts at 300 rpm
+ * (one pulse a revolution): the pulse at the corner is where the prediction put it but the
+ * one after it is not, by 0.75 % of a period, more than the confirmation tolerance of a
+ * steady train (0.3 %, what a stray beside a missing pulse is told apart by); the pulses
+ * after the corner are taken once two of them confirm the new speed. On a clean train
+ * nothing is rejected or filled and the knots are the pulses. With 5 % missing and 2 % stray
+ * pulses placed independently (a stray beside a missing pulse too) the angle and the speed
+ * are the clean train's within 0.1 % away from the corner. */
+static void test_acceleration_corner(void **state)
+{
+	struct gw_tacho *clean = make(1, 1, 1.0), *t = make(1, 1, 1.0);
+	struct gw_tacho_stats st;
+	uint64_t rng = 4242;
+	size_t n_miss = 0, n_extra = 0, run = 0;
+	const int last = (int)corner_theta(54) - 3;
+
+	(void)state;
+	for (int p = 0; p <= last; p++) {
+		const double tp = corner_time(p), prev = corner_time(p - 1);
+
+		gw_tacho_push_pulses(clean, &tp, 1);
+		if (p > 8 && p < last - 4 && sig_uniform(&rng) < 0.02) {
+			const double stray = prev + (0.03 + 0.94 * sig_uniform(&rng)) * (tp - prev);
+
+			gw_tacho_push_pulses(t, &stray, 1);
+			n_extra++;
+		}
+		if (p > 8 && p < last - 4 && run < 2 && sig_uniform(&rng) < 0.05) {
+			n_miss++;
+			run++;
+			continue;
+		}
+		run = 0;
+		gw_tacho_push_pulses(t, &tp, 1);
+	}
+	gw_tacho_stats(clean, &st);
+	assert_int_equal(st.resets, 0);
+	assert_int_equal(st.missing, 0);
+	assert_int_equal(st.extra, 0);
+	for (int p = 1; p < last - 3; p++) {
+		double ts;
+
+		assert_int_equal(gw_tacho_time_at(clean, p, &ts, NULL), 0);
+		assert_float_equal(ts, corner_time(p), 1e-9);
+	}
+	gw_tacho_stats(t, &st);
+	print_message("pulses %llu missing %llu (true %zu) extra %llu (true %zu)\n",
+		      (unsigned long long)st.pulses, (unsigned long long)st.missing, n_miss,
+		      (unsigned long long)st.extra, n_extra);
+	assert_int_equal(st.resets, 0);
+	assert_int_equal(st.missing, n_miss);
+	assert_int_equal(st.extra, n_extra);
+	for (double tq = 1; tq < 53; tq += 0.0113) {
+		double th, rps, th0, rps0;
+
+		assert_int_equal(gw_tacho_angle(clean, tq, &th0, &rps0), 0);
+		assert_int_equal(gw_tacho_angle(t, tq, &th, &rps), 0);
+		/* within a period or two of the corner, the curve through clean pulses is itself
+		 * 0.4 % off the true speed (it is smooth, the speed has a kink) */
+		if (tq > 19.8 && tq < 20.6)
+			continue;
+		if (fabs(rps - rps0) > 1e-3 * rps0 || fabs(th - th0) > 1e-3)
+			fail_msg("t %.4f: %.6f rev, %.6f rev/s; clean tacho %.6f, %.6f", tq, th, rps, th0,
+				 rps0);
+	}
+	gw_tacho_free(clean);
+	gw_tacho_free(t);
+}
+
 /* External pulse times with 5 % missing, and an encoder angle stream. */
 static void test_external(void **state)
 {
@@ -290,6 +434,8 @@ int main(void)
 		cmocka_unit_test(test_steady_subsample),
 		cmocka_unit_test(test_missing_extra),
 		cmocka_unit_test(test_stray_anywhere),
+		cmocka_unit_test(test_stray_next_to_missing),
+		cmocka_unit_test(test_acceleration_corner),
 		cmocka_unit_test(test_external),
 		cmocka_unit_test(test_block_invariance),
 		cmocka_unit_test(test_bad_options),
