@@ -1,9 +1,13 @@
 #!/bin/sh
 # A field tacho: a steady minute at 890 rpm whose once-per-rev tacho misses 5 % of its pulses
 # and has 2 % stray ones anywhere in the low part of the period (down to 0.02 of a period
-# before the real pulse), analysed with the shipped configuration. Every analysis block of
-# the clean recording must come out of the faulty one too, its speed within 0.1 %, every
-# missing and stray pulse counted, tracking never lost.
+# before the real pulse), analysed with the shipped configuration; and the patterns that
+# make eval's independent placement gives (a stray and a missing pulse in the same period):
+# a stray 5 % of a period before a missing pulse, one 1.88 periods after a pulse whose two
+# successors are missing (taken, it once cost the block in progress), one 0.3 % of a period
+# before a missing pulse. Every analysis block of the clean recording must come out of the
+# faulty one too, its speed within 0.1 %, every missing and stray pulse counted, tracking
+# never lost.
 . tests/integration/lib/common.sh
 
 $PY "$LIB/gen_recording.py" "$tmp/clean.wav" --seconds 60 --rpm 890 >/dev/null
@@ -18,7 +22,24 @@ rises = np.flatnonzero((tacho[1:] > 2.5) & (tacho[:-1] <= 2.5)) + 1
 rng = np.random.default_rng(18)
 missing, stray = [], []
 prev_missing = False
+def spike(at):
+    width = max(2, (rises[1] - rises[0]) // 100)
+    tacho[at:at + width] = 5.0
+    stray.append(at / rate)
+def remove(i):
+    b = rises[i]
+    tacho[b:b + (b - rises[i - 1]) // 5] = 0.0
+    missing.append(b / rate)
+# pulse index: (pulses missing, where the stray goes in periods after the pulse before them)
+patterns = {200: ([200], 0.95), 400: ([400, 401], 1.88), 600: ([600], 0.997)}
+for i, (gone, at) in patterns.items():
+    for g in gone:
+        remove(g)
+    spike(rises[i - 1] + int(round(at * (rises[i] - rises[i - 1]))))
 for i in range(4, len(rises) - 4):
+    if any(j - 1 <= i <= max(g) + 1 for j, (g, _) in patterns.items()):
+        prev_missing = False
+        continue
     u = rng.random()
     a, b = rises[i - 1], rises[i]
     if u < 0.05 and not prev_missing:
@@ -37,7 +58,7 @@ for i in range(4, len(rises) - 4):
 x[:, -1] = tacho
 wavfile.write(dst, rate, x)
 shutil.copy(src[:-4] + ".json", dst[:-4] + ".json")
-json.dump({"missing": missing, "stray": stray}, sys.stdout)
+json.dump({"missing": sorted(missing), "stray": sorted(stray)}, sys.stdout)
 PYEOF
 "$GW" analyze --json "$tmp/clean.wav" >"$tmp/clean.out" || fail "analyze clean.wav"
 "$GW" analyze --json "$tmp/faulty.wav" >"$tmp/faulty.out" || fail "analyze faulty.wav"
