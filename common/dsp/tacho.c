@@ -17,6 +17,7 @@
  * closer than a third of it to a missing one is taken for it and bends the speed by about
  * as much; a change of acceleration makes the next pulse miss the prediction by more. */
 #define TIGHT_MIN 0.003
+#define MAX_JERK 0.05       /* change of the period's change per pulse, fraction of a period */
 #define RES_WEIGHT 8.0      /* pulses over which the confirmation residuals are averaged */
 
 struct gw_tacho {
@@ -220,10 +221,14 @@ static double confirm(double pc, double d, long k1, double dt2, long *k2)
 }
 
 /* The period change per pulse between a period p0 over k0 pulses and p1 over k1 after it
- * (their midpoints are (k0 + k1) / 2 pulses apart). */
-static double period_step(double p0, long k0, double p1, long k1)
+ * (their midpoints are (k0 + k1) / 2 pulses apart), within MAX_JERK of p1 of the change
+ * before, d0: a stray pulse a sixth of a period before a missing one would otherwise read as
+ * a deceleration that puts the next true pulse exactly two of its periods later. */
+static double period_step(double p0, long k0, double p1, long k1, double d0)
 {
-	return (p1 - p0) / ((double)(k0 + k1) / 2);
+	const double d = (p1 - p0) / ((double)(k0 + k1) / 2), m = MAX_JERK * p1;
+
+	return d < d0 - m ? d0 - m : d > d0 + m ? d0 + m : d;
 }
 
 /* The confirmation tolerance: six times the RMS of the confirmed pulses' residuals (the
@@ -246,6 +251,7 @@ static int choose(const struct gw_tacho *t, double tp, bool two_step, long *k_ou
 {
 	double pred = t->period + (t->period - t->period_prev);
 	const double tol = t->o.tolerance, tight = tight_tol(t);
+	const double d0 = (t->period - t->period_prev) / (double)t->period_k;
 	int best = -1;
 	double best_res = INFINITY;
 
@@ -260,7 +266,7 @@ static int choose(const struct gw_tacho *t, double tp, bool two_step, long *k_ou
 		if (r1 > tol)
 			continue;
 		const double pc = (c - t->t_last) / (double)k1;
-		const double d = period_step(t->period, t->period_k, pc, k1);
+		const double d = period_step(t->period, t->period_k, pc, k1, d0);
 
 		if (!two_step) {
 			const double r2 = confirm(pc, d, k1, tp - c, &k2);
@@ -281,7 +287,7 @@ static int choose(const struct gw_tacho *t, double tp, bool two_step, long *k_ou
 			if (r2 > tol)
 				continue;
 			const double pw = (w - c) / (double)k2;
-			const double r3 = confirm(pw, period_step(pc, k1, pw, k2), k2, tp - w, &k3);
+			const double r3 = confirm(pw, period_step(pc, k1, pw, k2, d), k2, tp - w, &k3);
 
 			if (r3 <= tight && r1 + r2 + r3 < best_res) {
 				best = i;

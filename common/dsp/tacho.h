@@ -14,7 +14,10 @@
  * pulses; the tacho's jitter and the machine's changes of acceleration), at least 0.3 % of a
  * period, at most tolerance (tolerance / 2 at lock). A stray pulse a fraction d of a period
  * before a missing one makes the periods 1 - d and 1 + d: a residual of about 3 d, rejected
- * down to d = 0.1 %, where it bends the speed by no more. Two exceptions keep a true change
+ * down to d = 0.1 %, where it bends the speed by no more (the candidate's change of period
+ * from pulse to pulse is taken within 5 % of a period of the change before it, else a stray
+ * a sixth of a period early reads as a deceleration that puts the next true pulse exactly
+ * two periods later). Two exceptions keep a true change
  * of speed: a pulse within a third of that tolerance of the prediction is taken when the
  * next one is within tolerance (that one may be a stray, or the first after a change of
  * acceleration), and a pulse off the prediction is taken when a later waiting pulse is

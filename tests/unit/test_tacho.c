@@ -190,40 +190,43 @@ static void test_stray_anywhere(void **state)
 	gw_tacho_free(t);
 }
 
-/* Steady 600 rpm, one pulse every 0.1 s exactly, with the three patterns a field tacho gave
- * (make eval, 5 % missing and 2 % stray pulses placed independently): a stray 5 % of a
- * period before a missing pulse (its interval, 0.95, and the next, 1.05, are both within
- * the tolerance, 0.2, of one period), a stray 1.88 periods after a pulse with the two real
- * ones after it missing (taken, it made the period estimate 0.94 and rejected every true
- * pulse after it: relock), and a stray 0.23 % of a period before a missing pulse. Each stray
- * is rejected, each missing pulse filled where it was: the angle is 10 t exactly. */
+/* Steady 600 rpm, one pulse every 0.1 s exactly, with the patterns a field tacho gave (make
+ * eval, 5 % missing and 2 % stray pulses placed independently): a stray 5 % of a period
+ * before a missing pulse (its interval, 0.95, and the next, 1.05, are both within the
+ * tolerance, 0.2, of one period), a stray 1.88 periods after a pulse with the two real ones
+ * after it missing (taken, it made the period estimate 0.94 and rejected every true pulse
+ * after it: relock), a stray 0.23 % of a period before a missing pulse, and one a sixth of a
+ * period before a missing pulse (read as a deceleration of 17 % a pulse, it puts the next
+ * true pulse exactly two periods after it; the long stream of make eval lost tracking on
+ * it). Each stray is rejected, each missing pulse filled where it was: the angle is 10 t
+ * exactly. */
 static void test_stray_next_to_missing(void **state)
 {
 	struct gw_tacho *t = make(1, 1, 1.0);
 	struct gw_tacho_stats st;
-	const double strays[] = { 1.995, 3.9 + 0.188, 5.99977 };
+	const double strays[] = { 1.995, 3.9 + 0.188, 5.99977, 8 - 0.1 / 6 };
 	size_t si = 0;
 
 	(void)state;
 	for (int n = 0; n < 100; n++) {
 		const double tp = 0.1 * n;
 
-		while (si < 3 && strays[si] < tp)
+		while (si < 4 && strays[si] < tp)
 			gw_tacho_push_pulses(t, &strays[si++], 1);
-		if (n == 20 || n == 40 || n == 41 || n == 60)
+		if (n == 20 || n == 40 || n == 41 || n == 60 || n == 80)
 			continue;
 		gw_tacho_push_pulses(t, &tp, 1);
 	}
 	gw_tacho_stats(t, &st);
 	assert_int_equal(st.pulses, 99);
 	assert_int_equal(st.resets, 0);
-	assert_int_equal(st.missing, 4);
-	assert_int_equal(st.extra, 3);
-	assert_int_equal(st.accepted, 95); /* pulse 99 waits for its confirmation */
+	assert_int_equal(st.missing, 5);
+	assert_int_equal(st.extra, 4);
+	assert_int_equal(st.accepted, 94); /* pulse 99 waits for its confirmation */
 	/* the filled pulses where the real ones were */
-	const double filled[] = { 20, 40, 41, 60 };
+	const double filled[] = { 20, 40, 41, 60, 80 };
 
-	for (int i = 0; i < 4; i++) {
+	for (int i = 0; i < 5; i++) {
 		double ts;
 
 		assert_int_equal(gw_tacho_time_at(t, filled[i], &ts, NULL), 0);
