@@ -863,7 +863,7 @@ static int build_tvms(struct gw_planar *p, const struct gw_config *cfg,
 		.flank = o->flank == GW_FLANK_DEFAULT ? GW_FLANK_RING : o->flank,
 		.size_scaling = true, .own_windows = true,
 		.pitch_sp = p->geo.pitch_sp, .pitch_rp = p->geo.pitch_rp,
-		.ring_phase = p->geo.ring_sun_phase,
+		.ring_phase = p->geo.ring_sun_phase, .crack_through = true,
 	};
 
 	r = gw_tvms_init_ex(&p->tvms, c2, &to, err);

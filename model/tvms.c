@@ -17,7 +17,10 @@ static double half_base_angle(int z, double alpha0, double x)
 
 struct tooth {
 	double rb_m, alpha2, width_m, e_pa, g_pa;
-	double hq_m; /* half-thickness left on the cracked side; < 0: no crack */
+	bool cracked;
+	/* the crack tip's distance from the centreline, on the cracked side (< 0: past it; only
+	 * with through = true, else held at 0) */
+	double hq_m;
 };
 
 /* Bending + shear + axial compliance (m/N) of one tooth loaded at roll angle t (Tian 2004):
@@ -39,7 +42,10 @@ static double tooth_compliance(const struct tooth *th, double t)
 		const double x = rb * (cos(a) + (a - a2) * sin(a) - cos(a2));
 		const double h = rb * (sin(a) + (a2 - a) * cos(a));
 		const double dxda = rb * (a2 - a) * cos(a);
-		const double thick = th->hq_m >= 0 ? h + fmin(h, th->hq_m) : 2.0 * h;
+		const double thick = th->cracked ? h + fmin(h, th->hq_m) : 2.0 * h;
+
+		if (!(thick > 0))
+			return INFINITY; /* the section is cut through: the tooth carries nothing */
 		const double area = th->width_m * thick;
 		const double inertia = th->width_m * thick * thick * thick / 12.0;
 		const double m = ca1 * (d - x) - sa1 * h1;
@@ -52,8 +58,12 @@ static double tooth_compliance(const struct tooth *th, double t)
 	return sum * (a2 + a1) / n / 3.0;
 }
 
-/* Mean pair stiffness over the sun tooth's contact, and the mean loss 1 - k_cracked/k. */
-static void pe_pair(const struct gw_config *cfg, double depth_mm, double *k_mean, double *loss)
+/* Mean pair stiffness over the sun tooth's contact, and the mean loss 1 - k_cracked/k. through:
+ * a crack past the centreline keeps going along its straight path (the ligament shrinks until the
+ * tip reaches the opposite flank at the root, loss 1); else it is held at the centreline (the
+ * torsional model's crack, kept as it was). */
+static void pe_pair(const struct gw_config *cfg, double depth_mm, bool through, double *k_mean,
+		    double *loss)
 {
 	const struct gw_gearbox *g = &cfg->gearbox;
 	const struct gw_model_cfg *mc = &cfg->model;
@@ -69,7 +79,7 @@ static void pe_pair(const struct gw_config *cfg, double depth_mm, double *k_mean
 		.rb_m = m * g->zs / 2.0 * cos(alpha0),
 		.alpha2 = half_base_angle(g->zs, alpha0, g->shift_sun),
 		.width_m = g->face_width_mm * 1e-3, .e_pa = e, .g_pa = e / (2.0 * (1.0 + nu)),
-		.hq_m = -1,
+		.cracked = false, .hq_m = 0,
 	};
 	struct tooth planet = sun;
 
@@ -79,7 +89,10 @@ static void pe_pair(const struct gw_config *cfg, double depth_mm, double *k_mean
 	const double nu_rad = cfg->model.crack_angle_deg * M_PI / 180.0;
 	const double h_root = sun.rb_m * sin(sun.alpha2);
 
-	cracked.hq_m = fmax(0.0, h_root - depth_mm * 1e-3 * sin(nu_rad));
+	cracked.cracked = true;
+	cracked.hq_m = h_root - depth_mm * 1e-3 * sin(nu_rad);
+	if (!through)
+		cracked.hq_m = fmax(0.0, cracked.hq_m);
 
 	const double ra_s = m * (g->zs / 2.0 + g->addendum_coeff + g->shift_sun);
 	const double t_tip = tan(acos(sun.rb_m / ra_s));
@@ -108,8 +121,26 @@ double gw_tvms_pe_pair_stiffness(const struct gw_config *cfg, double depth_mm)
 {
 	double k, loss;
 
-	pe_pair(cfg, depth_mm, &k, &loss);
+	pe_pair(cfg, depth_mm, false, &k, &loss);
 	return k;
+}
+
+double gw_tvms_crack_through_mm(const struct gw_config *cfg)
+{
+	const struct gw_gearbox *g = &cfg->gearbox;
+	const double alpha0 = g->pressure_angle_deg * M_PI / 180.0;
+	const double rb = g->module_mm * g->zs / 2.0 * cos(alpha0);
+	const double h_root = rb * sin(half_base_angle(g->zs, alpha0, g->shift_sun));
+
+	return 2.0 * h_root / sin(cfg->model.crack_angle_deg * M_PI / 180.0);
+}
+
+double gw_tvms_crack_loss(const struct gw_config *cfg, double depth_mm, bool through)
+{
+	double k, loss;
+
+	pe_pair(cfg, depth_mm, through, &k, &loss);
+	return loss;
 }
 
 /* Roll length on the planet's involute covered by a profile arc of width_m centred on the
@@ -192,8 +223,8 @@ int gw_tvms_init_ex(struct gw_tvms *t, const struct gw_config *cfg, const struct
 		t->spall_loss = 0;
 	double loss;
 
-	pe_pair(cfg, 0, &t->crack_pair_n_per_m, &loss);
-	pe_pair(cfg, crack_severity * mc->crack_depth_mm, &(double){ 0 }, &loss);
+	pe_pair(cfg, 0, false, &t->crack_pair_n_per_m, &loss);
+	pe_pair(cfg, crack_severity * mc->crack_depth_mm, o->crack_through, &(double){ 0 }, &loss);
 	t->crack_loss = crack_severity > 0 ? fmin(1.0, fmax(0.0, loss)) : 0.0;
 	return 0;
 }

@@ -28,7 +28,11 @@
  *     circle (cantilever of involute section), Hertz contact, the planet tooth healthy. The
  *     crack of depth severity * crack_depth at crack_angle to the tooth centreline removes
  *     the section on its side up to the line through its tip parallel to the centreline
- *     (Tian's case 1); a crack reaching past the centreline is held at the centreline.
+ *     (Tian's case 1); a crack reaching past the centreline is held at the centreline, or, with
+ *     crack_through (the planar model), keeps going along its straight path: on the far side the
+ *     section thins to the ligament between the line through its tip and the opposite flank,
+ *     until the tip reaches the opposite flank at the root (gw_tvms_crack_through_mm: the tooth
+ *     cut through, loss 1; deeper cracks stay there).
  * The seed's text has the crack lower R-P1; a sun crack cannot touch a ring mesh, so it does not.
  *
  * Every mesh is summarised by a 3-bit code (bit 0 double contact, bit 1 spall, bit 2 crack):
@@ -61,6 +65,7 @@ struct gw_tvms_opts {
 	bool own_windows;        /* each mesh's window around its own pitch point */
 	double pitch_sp, pitch_rp; /* own_windows: cycles from engagement to the pitch point */
 	double ring_phase;       /* ring mesh cycles ahead of the sun mesh of the same planet */
+	bool crack_through;      /* the crack goes on past the centreline to the opposite flank */
 };
 
 struct gw_tvms {
@@ -98,5 +103,13 @@ double gw_tvms_mean(const struct gw_tvms *t, int ring);
 /* Pair stiffness of the configured sun and planet teeth by the potential-energy method with a
  * sun-tooth crack of depth_mm (0 = healthy), averaged over the contact. N/m. */
 double gw_tvms_pe_pair_stiffness(const struct gw_config *cfg, double depth_mm);
+
+/* The mean loss 1 - k_cracked / k of that pair with a crack of depth_mm, held at the centreline
+ * (through = false) or going on to the opposite flank (true). */
+double gw_tvms_crack_loss(const struct gw_config *cfg, double depth_mm, bool through);
+
+/* The crack depth (mm) at which the straight crack from the root at crack_angle_deg reaches the
+ * opposite flank at the base circle: 2 h_root / sin(angle), h_root the root half-thickness. */
+double gw_tvms_crack_through_mm(const struct gw_config *cfg);
 
 #endif

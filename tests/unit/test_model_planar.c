@@ -511,6 +511,96 @@ static void test_severity_monotonic(void **state)
 	gw_profile_free(p1);
 }
 
+/* The sun fault comb's family-only lines (40-210 carrier orders, 16 revolutions: the sun
+ * family complete) of a crack of this severity, amplitudes in amp[] (NCOMB_SUN). */
+#define NCOMB_SUN 400
+static size_t crack_comb(double sev, double *amp, double *loss)
+{
+	struct gw_profile *p;
+	const double rate = PER_REV * FC, revs = 16;
+	struct gw_model *m = make_full(&cfg, &pp, "steady:890", GW_COND_CRACK, sev, rate, &p);
+	const size_t n = (size_t)(revs * PER_REV);
+	double *x = channel0(m, (size_t)(SKIP_S * rate), n);
+	struct gw_order_spectrum s = { 0 };
+	size_t nl = 0;
+
+	*loss = gw_planar_tvms(gw_model_planar(m))->crack_loss;
+	assert_int_equal(gw_order_spectrum_compute(x, n, revs, &s), 0);
+	for (long k = 40 * 48; k <= 210 * 48 && nl < NCOMB_SUN; k++)
+		if (gw_test_comb_of48(k) == GW_TEST_COMB_SUN && (k * 16) % 48 == 0)
+			amp[nl++] = gw_order_amp(&s, k / 48.0);
+	gw_order_spectrum_free(&s);
+	free(x);
+	gw_model_free(m);
+	gw_profile_free(p);
+	return nl;
+}
+
+/* The crack grows with severity past 1 (5 mm) along its straight path at 70 degrees: past the
+ * centreline (4.62 mm, severity 0.92, on this sun's 4.34 mm root half-thickness at the one
+ * centre distance) the ligament shrinks until the crack reaches the opposite flank at the root,
+ * 2 x 4.34 / sin 70 = 9.25 mm (severity 1.85): the tooth cut through, its pair's stiffness lost
+ * (loss 1), deeper cracks the same. The excitation is linear in the loss (the parametric term
+ * acts on the static deflection), so every line of the sun comb rises with it: strictly up to
+ * 1.85, then stays. */
+static void test_crack_severity_monotonic(void **state)
+{
+	const double sev[] = { 0.05, 0.25, 0.5, 1, 1.5, 1.75, 2 };
+	static double amp[sizeof sev / sizeof sev[0]][NCOMB_SUN];
+	double loss[sizeof sev / sizeof sev[0]];
+	size_t nl = 0;
+	const size_t ns = sizeof sev / sizeof sev[0];
+
+	(void)state;
+	for (size_t i = 0; i < ns; i++) {
+		double mx = 0;
+
+		nl = crack_comb(sev[i], amp[i], &loss[i]);
+		for (size_t l = 0; l < nl; l++)
+			mx = fmax(mx, amp[i][l]);
+		print_message("crack severity %.2f: loss %.4f, strongest sun comb line %.4g\n", sev[i],
+			      loss[i], mx);
+		if (i == 0)
+			continue;
+		assert_true(loss[i] > loss[i - 1]);
+		size_t checked = 0;
+		double lo = INFINITY, hi = 0;
+
+		for (size_t l = 0; l < nl; l++) {
+			if (amp[i - 1][l] < 1e-4 * mx)
+				continue;
+			checked++;
+			/* the rise of each line follows the loss's */
+			const double rise = amp[i][l] / amp[i - 1][l], want = loss[i] / loss[i - 1];
+
+			lo = fmin(lo, rise / want);
+			hi = fmax(hi, rise / want);
+			assert_true(rise > 1.0);
+		}
+		print_message("  %zu lines, rise re the loss's %.4f..%.4f\n", checked, lo, hi);
+		assert_true(checked >= 10 && lo > 0.9 && hi < 1.1);
+	}
+	/* the TVMS: past the centreline, through at 9.25 mm, saturated beyond */
+	char err[GW_ERR_MAX];
+	struct gw_planar_geometry g;
+
+	assert_int_equal(gw_planar_geometry(&cfg.gearbox, pp.centre_distance_mm, &g, err), 0);
+	struct gw_config c2 = cfg;
+
+	c2.gearbox.shift_sun = g.shift_sun;
+	c2.gearbox.shift_planet = 0;
+	c2.gearbox.shift_ring = g.shift_ring;
+	const double through = gw_tvms_crack_through_mm(&c2);
+
+	assert_true(fabs(through - 9.245) < 0.005);
+	assert_true(gw_tvms_crack_loss(&c2, through - 0.05, true) < 1.0);
+	assert_true(gw_tvms_crack_loss(&c2, through, true) == 1.0);
+	assert_true(loss[ns - 1] == 1.0 && loss[ns - 2] > 0.96 && loss[ns - 2] < 1.0);
+	/* held at the centreline (the torsional model's crack), it would stop at severity 0.92 */
+	assert_true(gw_tvms_crack_loss(&c2, 10.0, false) == gw_tvms_crack_loss(&c2, 4.7, false));
+	assert_true(gw_tvms_crack_loss(&c2, 5.0, true) > gw_tvms_crack_loss(&c2, 5.0, false) + 0.04);
+}
+
 /* x low-passed at fc (FFT, bins above zeroed): the band of the kept modes. */
 static void low_pass(double *x, size_t n, double rate, double fc)
 {
@@ -640,6 +730,7 @@ int main(void)
 		cmocka_unit_test(test_speed_squared),
 		cmocka_unit_test(test_spall_one_flank),
 		cmocka_unit_test(test_severity_monotonic),
+		cmocka_unit_test(test_crack_severity_monotonic),
 		cmocka_unit_test(test_step_convergence),
 		cmocka_unit_test(test_low_rate),
 		cmocka_unit_test(test_rejects),
