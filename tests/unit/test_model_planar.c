@@ -408,10 +408,28 @@ static void envelope(double *x, size_t n, double rate, double lo, double hi)
 	fftw_free(y);
 }
 
+/* x minus its carrier-synchronous average over the revs whole revolutions (PER_REV samples
+ * each): the residual of the time-synchronous average. The healthy rig's signal (integer
+ * carrier orders) goes; a planet's lines (k Zr/Zp + j) stay, but for k a multiple of Zp. */
+static void tsa_residual(double *x, size_t revs)
+{
+	double *avg = calloc(PER_REV, sizeof *avg);
+
+	assert_non_null(avg);
+	for (size_t r = 0; r < revs; r++)
+		for (size_t i = 0; i < PER_REV; i++)
+			avg[i] += x[r * PER_REV + i] / (double)revs;
+	for (size_t r = 0; r < revs; r++)
+		for (size_t i = 0; i < PER_REV; i++)
+			x[r * PER_REV + i] -= avg[i];
+	free(avg);
+}
+
 /* Envelope order spectrum (band 1.5-5 kHz: the modes above the mesh harmonics that a spall's
- * edges ring) over 24 carrier revolutions. */
+ * edges ring) over 24 carrier revolutions: line[k - 1] at k f_m / Zp, k = 1..4, of the envelope
+ * of the TSA residual; raw[0..1] (optional) the lines k = 1, 2 of the raw signal's envelope. */
 static void envelope_lines(enum gw_condition c, double sev, enum gw_spall_flank flank,
-			   double *one, double *two, double *comb)
+			   double *line, double *raw, double *comb)
 {
 	char err[GW_ERR_MAX];
 	struct gw_profile *p;
@@ -441,38 +459,70 @@ static void envelope_lines(enum gw_condition c, double sev, enum gw_spall_flank 
 		gw_test_comb_level(&s, GW_TEST_COMB_PLANET, 40, 210, 1.0, &mx, comb);
 		gw_order_spectrum_free(&s);
 	}
+	if (raw) {
+		double *y = malloc(n * sizeof *y);
+
+		assert_non_null(y);
+		memcpy(y, x, n * sizeof *y);
+		envelope(y, n, rate, 1500, 5000);
+		assert_int_equal(gw_order_spectrum_compute(y, n, revs, &s), 0);
+		raw[0] = gw_order_amp(&s, 65.0 / 24);
+		raw[1] = gw_order_amp(&s, 2 * 65.0 / 24);
+		gw_order_spectrum_free(&s);
+		free(y);
+	}
+	tsa_residual(x, (size_t)revs);
 	envelope(x, n, rate, 1500, 5000);
 
 	assert_int_equal(gw_order_spectrum_compute(x, n, revs, &s), 0);
-	*one = gw_order_amp(&s, 65.0 / 24);
-	*two = gw_order_amp(&s, 2 * 65.0 / 24);
+	for (int k = 1; k <= 4; k++)
+		line[k - 1] = gw_order_amp(&s, k * 65.0 / 24);
 	gw_order_spectrum_free(&s);
 	free(x);
 	gw_model_free(m);
 	gw_profile_free(p);
 }
 
-/* One flank (the ring side, the default, or the sun side): one contact of the spalled
- * flank per planet revolution relative to the carrier, an event train at f_m / Zp whose
- * envelope lines at f_m / Zp and 2 f_m / Zp are of one size (the events are short against
- * their period). Both flanks: a second event half a planet revolution later (Zp / 2 mesh
- * cycles), f_m / Zp cancels and 2 f_m / Zp doubles, as in the torsional model (14.7 dB). */
+/* One flank (the ring side, the default, or the sun side): one contact of the spalled flank per
+ * planet revolution relative to the carrier, T = Zp / f_m, a train of bursts whose envelope
+ * lines are (2 / T) |E(k / T)|, E the spectrum of one burst's envelope: for a burst decaying as
+ * exp(-t / tau), line 1 / line 2 = sqrt((1 + 4 x^2) / (1 + x^2)), x = 2 pi tau / T, at least 1
+ * and near 1 for bursts short against T (docs/theory.md §4). The planet-pass window scales
+ * every k alike (its harmonics move lines by whole carrier orders). Both flanks: a second burst
+ * about T / 2 later, f_m / Zp cancels down to the flanks' difference, 2 f_m / Zp adds.
+ * Measured on the TSA residual: the raw signal's band holds the healthy mesh harmonics 23 dB
+ * above the bursts, and its envelope then shows the bursts' part in phase with them, a
+ * spectrum near the band's carriers rather than the bursts' envelope (-1.0 dB here). */
 static void test_spall_one_flank(void **state)
 {
-	double h1, h2, r1, r2, b1, b2, s1, s2;
+	double h[4], r[4], sf[4], b[4], raw[2];
 
 	(void)state;
-	envelope_lines(GW_COND_HEALTHY, 0, GW_FLANK_DEFAULT, &h1, &h2, NULL);
-	envelope_lines(GW_COND_SPALL, 1, GW_FLANK_DEFAULT, &r1, &r2, NULL);
-	envelope_lines(GW_COND_SPALL, 1, GW_FLANK_SUN, &s1, &s2, NULL);
-	envelope_lines(GW_COND_SPALL, 1, GW_FLANK_BOTH, &b1, &b2, NULL);
-	const double ring_db = 20 * log10(r1 / r2), sun_db = 20 * log10(s1 / s2);
-	const double both_db = 20 * log10(b1 / b2);
+	envelope_lines(GW_COND_HEALTHY, 0, GW_FLANK_DEFAULT, h, NULL, NULL);
+	envelope_lines(GW_COND_SPALL, 1, GW_FLANK_DEFAULT, r, raw, NULL);
+	envelope_lines(GW_COND_SPALL, 1, GW_FLANK_SUN, sf, NULL, NULL);
+	envelope_lines(GW_COND_SPALL, 1, GW_FLANK_BOTH, b, NULL, NULL);
+	const double ring_db = 20 * log10(r[0] / r[1]), sun_db = 20 * log10(sf[0] / sf[1]);
+	const double both_db = 20 * log10(b[0] / b[1]), raw_db = 20 * log10(raw[0] / raw[1]);
+	/* tau from the ring flank's line 1 / line 2, and what it predicts for line 4 */
+	const double q = pow(r[0] / r[1], 2), x2 = (q - 1) / (4 - q);
+	const double pred4 = r[0] * sqrt((1 + x2) / (1 + 16 * x2));
 
-	print_message("envelope f_m/Zp re 2 f_m/Zp: ring flank %+.1f dB, sun flank %+.1f dB, both "
-		      "%+.1f dB (healthy lines %.2g, spall %.2g)\n", ring_db, sun_db, both_db, h1, r1);
-	assert_true(r1 > 100 * h1 && s1 > 100 * h1);
-	assert_true(ring_db > -4 && sun_db > -4);
+	print_message("envelope (TSA residual) f_m/Zp re 2 f_m/Zp: ring flank %+.2f dB, sun flank "
+		      "%+.2f dB, both %+.2f dB; raw envelope, ring flank %+.2f dB; healthy line %.2g, "
+		      "ring flank %.2g; burst tau %.2f ms, line 4 %.4g (predicted %.4g)\n", ring_db,
+		      sun_db, both_db, raw_db, h[0], r[0], sqrt(x2) / (2 * M_PI) * 24 / (65 * FC) * 1e3,
+		      r[3], pred4);
+	print_message("  lines k = 1..4: ring %.3g %.3g %.3g %.3g, sun %.3g %.3g %.3g %.3g, both %.3g "
+		      "%.3g %.3g %.3g\n", r[0], r[1], r[2], r[3], sf[0], sf[1], sf[2], sf[3], b[0], b[1],
+		      b[2], b[3]);
+	assert_true(r[0] > 100 * h[0] && sf[0] > 100 * h[0]);
+	/* one flank: f_m / Zp at least as strong as 2 f_m / Zp, within 3 dB (short bursts), the
+	 * lines falling with k as one burst's envelope spectrum does */
+	assert_true(ring_db >= 0 && ring_db < 3 && sun_db >= 0 && sun_db < 3);
+	assert_true(r[1] > r[2] && r[2] > r[3] && sf[1] > sf[2] && sf[2] > sf[3]);
+	assert_true(fabs(r[3] / pred4 - 1) < 0.05);
+	/* both flanks: f_m / Zp far weaker relative to 2 f_m / Zp */
 	assert_true(both_db < -10);
 	assert_true(ring_db - both_db > 10 && sun_db - both_db > 10);
 }
@@ -486,11 +536,11 @@ static void test_severity_monotonic(void **state)
 
 	(void)state;
 	for (size_t i = 0; i < sizeof sev / sizeof sev[0]; i++) {
-		double one, two, comb;
+		double line[4], comb;
 
-		envelope_lines(GW_COND_SPALL, sev[i], GW_FLANK_DEFAULT, &one, &two, &comb);
+		envelope_lines(GW_COND_SPALL, sev[i], GW_FLANK_DEFAULT, line, NULL, &comb);
 		print_message("severity %.2f: planet comb %.1f dB, envelope f_m/Zp %.4g\n", sev[i],
-			      comb, one);
+			      comb, line[0]);
 		assert_true(comb > last);
 		last = comb;
 	}
