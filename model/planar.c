@@ -9,7 +9,6 @@
 
 #include "linalg.h"
 
-#define WINDOW_EVERY 16            /* steps between planet-pass window updates */
 #define MAX_HALF_TAPS 32
 #define MAX_SPAN 512               /* history half-length, integration steps */
 #define MAX_RATIO 64
@@ -344,7 +343,7 @@ struct gw_planar {
 	double radius_ratio;                 /* sensor radius / ring base radius */
 	bool radial;
 	double kappa, floor_w, asym[GW_PLANAR_MAX_PLANETS];
-	double win[GW_MAX_SENSORS][GW_PLANAR_MAX_PLANETS];
+	double psi_cs[GW_PLANAR_MAX_PLANETS][2]; /* cos, sin of planet j's angle psi_j */
 	/* local housing oscillator, exact for a force linear over its step (the output period,
 	 * or the integration step when decimating) */
 	double lm, lw, lex_zeta_w, lex[8];
@@ -907,17 +906,6 @@ static void local_init(struct gw_planar *p, const struct gw_planar_params *pp)
 		   p->decim > 1 ? p->dt : 1.0 / p->rate_hz, p->lex);
 }
 
-static void update_windows(struct gw_planar *p, double theta_c)
-{
-	for (size_t k = 0; k < p->n_sensors; k++)
-		for (int j = 0; j < p->np; j++) {
-			const double ang = 2.0 * M_PI * j / p->np + theta_c - p->sensor_angle[k];
-
-			p->win[k][j] = (1.0 + p->asym[j]) *
-				(p->floor_w + (1.0 - p->floor_w) * exp(p->kappa * (cos(ang) - 1.0)));
-		}
-}
-
 /* The mesh excitation at stiffness k (p->k_now): the parametric term (k - k_mean) d_static of
  * every mesh moved to the load side (docs/theory.md §4: the system stays time-invariant). */
 static void excitation(struct gw_planar *p, size_t modes)
@@ -981,8 +969,16 @@ static void sensors_now(const struct gw_planar *p, double theta_c, double *x, do
 		double f = 0;
 
 		x[k] = p->radial ? ax * c + ay * s : -ax * s + ay * c + au * p->radius_ratio;
-		for (int j = 0; j < p->np; j++)
-			f += p->win[k][j] * force[j];
+		/* the planet-pass window at every step: held over several steps, its jumps times
+		 * the static ring force rang the housing mass at step rate / hold length +- N f_c
+		 * (order 353 at -38 dB re the strongest line, 5600 steps per carrier revolution) */
+		for (int j = 0; j < p->np; j++) {
+			/* cos(psi_j + theta_c - theta_k) */
+			const double ca = p->psi_cs[j][0] * c + p->psi_cs[j][1] * s;
+
+			f += (1.0 + p->asym[j]) * (p->floor_w + (1.0 - p->floor_w) *
+						   exp(p->kappa * (ca - 1.0))) * force[j];
+		}
 		fw[k] = f;
 	}
 }
@@ -1033,7 +1029,6 @@ static int build_initial(struct gw_planar *p, char err[GW_ERR_MAX])
 		p->deta[i] = p->ddeta[i] = 0;
 	}
 	p->crev_half = carrier_revs(p, 0.5 * p->dt);
-	update_windows(p, 0.0);
 	sensors_now(p, 0.0, x, fw);
 	/* history before t = 0: the rig at rest in equilibrium, the housing deflected statically */
 	for (size_t k = 0; k < p->n_sensors; k++) {
@@ -1113,6 +1108,10 @@ int gw_planar_new(const struct gw_config *cfg, const struct gw_planar_params *pp
 	p->radial = pp->sensor_axis_radial;
 	p->kappa = pp->window_kappa;
 	p->floor_w = pp->window_floor;
+	for (int j = 0; j < p->np; j++) {
+		p->psi_cs[j][0] = cos(2.0 * M_PI * j / p->np);
+		p->psi_cs[j][1] = sin(2.0 * M_PI * j / p->np);
+	}
 	memcpy(p->asym, pp->path_asymmetry, sizeof p->asym);
 	local_init(p, pp);
 	if ((r = build_initial(p, err)) < 0)
@@ -1163,8 +1162,6 @@ static int one_step(struct gw_planar *p)
 	const double theta_c = 2.0 * M_PI * crev;
 	double x[GW_MAX_SENSORS], fw[GW_MAX_SENSORS];
 
-	if (p->step % WINDOW_EVERY == 0)
-		update_windows(p, theta_c);
 	sensors_now(p, theta_c, x, fw);
 	for (size_t k = 0; k < p->n_sensors; k++) {
 		if (!isfinite(x[k]) || !isfinite(fw[k]))
