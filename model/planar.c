@@ -71,6 +71,7 @@ static const struct pkey pkeys[] = {
 	{ "local_hz", PK(local_hz), 10, 1e6, 0 },
 	{ "local_damping", PK(local_damping), 1e-4, 1, 0 },
 	{ "planet1_pin_error_um", PK(planet1_pin_error_um), -100, 100, 0 },
+	{ "pin_error_um", PK(pin_error_um), -100, 100, 3 },
 };
 
 static char *trim(char *s)
@@ -564,9 +565,12 @@ static void springs(struct gw_planar *p, const struct gw_config *cfg,
 
 			add_vspring(p->kc, n, &radial, pp->k_planet_bearing);
 			add_vspring(p->kc, n, &tangential, pp->k_planet_bearing);
-			if (s == 0 && j == 0 && pp->planet1_pin_error_um != 0) {
+			const double pin_um = s ? 0.0 : pp->pin_error_um[j] +
+				(j == 0 ? pp->planet1_pin_error_um : 0.0);
+
+			if (pin_um != 0) {
 				/* the pin e ahead: the bearing's energy k (v q - e)^2 / 2 loads k e v */
-				const double ke = pp->k_planet_bearing * pp->planet1_pin_error_um * 1e-6;
+				const double ke = pp->k_planet_bearing * pin_um * 1e-6;
 
 				for (int a = 0; a < tangential.n; a++)
 					p->f[tangential.idx[a]] += ke * tangential.c[a];

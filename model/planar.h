@@ -76,6 +76,8 @@ struct gw_planar_params {
 	double path_asymmetry[GW_PLANAR_MAX_PLANETS];
 	double local_mass_kg, local_hz, local_damping;
 	double planet1_pin_error_um;     /* test stage, tangential */
+	double pin_error_um[GW_PLANAR_MAX_PLANETS]; /* test stage, tangential, each planet (planet 1:
+						     * added to planet1_pin_error_um) */
 };
 
 /* The built-in defaults (the fitted values of etc/model-planar.conf). */

@@ -731,10 +731,24 @@ static void test_mesh_line(void **state)
 		db65e[i] = 20 * log10(amp[65] / mx);
 		assert_true(amp[65] < 0.1 * amp[66]);
 	}
-	print_message("order 65: path asymmetries %.1f dB; pin error 10 um %.1f dB, 30 um %.1f dB "
-		      "(re the strongest line)\n", db65a, db65e[0], db65e[1]);
+	/* the same 10 um through the per-planet list; then on every pin: a rotation of the carrier,
+	 * no symmetry broken */
+	const double a65 = amp[65];
+
+	par.planet1_pin_error_um = 0;
+	par.pin_error_um[0] = 30;
+	healthy_orders(&par, amp, &mx);
+	assert_true(fabs(amp[65] / a65 - 1) < 1e-6);
+	par.pin_error_um[1] = par.pin_error_um[2] = 30;
+	healthy_orders(&par, amp, &mx);
+	const double db65u = 20 * log10(amp[65] / mx);
+
+	print_message("order 65: path asymmetries %.1f dB; pin error 10 um %.1f dB, 30 um %.1f dB, "
+		      "30 um on every pin %.1f dB (re the strongest line)\n", db65a, db65e[0],
+		      db65e[1], db65u);
 	assert_true(db65a > -115 && db65a < -95);
 	assert_true(fabs(db65e[1] - db65e[0] - 20 * log10(3.0)) < 0.5);
+	assert_true(db65u < -140);
 }
 
 /* x low-passed at fc (FFT, bins above zeroed): the band of the kept modes. */
