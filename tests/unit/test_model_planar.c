@@ -1,8 +1,9 @@
 /* The planar model (model/planar.h): its parameter file, the one-centre-distance geometry by
  * hand, rigid-body motions that strain nothing, modes of a reduced case against their closed
  * form, the fitted modes against the rig's, energy conservation without damping, the
- * acceleration's growth with speed, the one-flank spall's envelope lines, severity, and the
- * time step's convergence. Steady spectra use 5600 samples per carrier revolution (16408 Hz
+ * acceleration's growth with speed, the one-flank spall's envelope lines, severity (the spall's
+ * and the crack's, past the centreline to the cut-through tooth), the mesh line by symmetry, and
+ * the time step's convergence. Steady spectra use 5600 samples per carrier revolution (16408 Hz
  * at 890 rpm) so that gw_test_spectrum.h's order spectrum is exact. */
 #include <errno.h>
 #include <math.h>
