@@ -417,6 +417,16 @@ static json_t *evidence_json(const struct gw_monitor *d)
 	return gw_alarmstate_json(d->as, names);
 }
 
+/* What became of the blocks so far, the same keys in the status message and in ctl status:
+ * a replay's last status says how much of it the diagnosis could judge. */
+static void add_block_counts(const struct gw_monitor *d, json_t *o)
+{
+	json_object_set_new(o, "blocks_diagnosed", json_integer((json_int_t)d->diagnosed));
+	json_object_set_new(o, "blocks_gated", json_integer((json_int_t)d->gated));
+	json_object_set_new(o, "blocks_sensor_fault", json_integer((json_int_t)d->sensor_blocks));
+	json_object_set_new(o, "blocks_not_learned", json_integer((json_int_t)d->not_learned));
+}
+
 json_t *gw_monitor_status_json(const struct gw_monitor *d)
 {
 	json_t *o;
@@ -427,13 +437,7 @@ json_t *gw_monitor_status_json(const struct gw_monitor *d)
 		      gw_alarmstate_acked(d->as), "evidence", evidence_json(d));
 	/* the design rate at the top too, where a reader of the status looks for it */
 	json_object_set_new(o, "false_alarms_per_h", json_real(d->cfg->diagnosis.false_alarms_per_h));
-	/* what became of the blocks so far: a replay's last status says how much of it the
-	 * diagnosis could judge (not learned at their speed and length, gated, sensor faults) */
-	json_object_set_new(o, "blocks", json_pack("{s:I, s:I, s:I, s:I}", "diagnosed",
-						  (json_int_t)d->diagnosed, "not_learned",
-						  (json_int_t)d->not_learned, "gated",
-						  (json_int_t)d->gated, "sensor_fault",
-						  (json_int_t)d->sensor_blocks));
+	add_block_counts(d, o);
 	return o;
 }
 
@@ -528,19 +532,17 @@ json_t *gw_monitor_command(struct gw_monitor *d, enum gw_ctl_cmd cmd, const char
 				 "logged", 1);
 	}
 	case GW_CTL_STATUS: {
-		json_t *o = json_pack("{s:s, s:b, s:o, s:s, s:o, s:I, s:I, s:I, s:f}", "state",
+		json_t *o = json_pack("{s:s, s:b, s:o, s:s, s:o, s:f}", "state",
 			gw_level_name(d->state), "acknowledged", gw_alarmstate_acked(d->as),
 			"diagnosis", diag_json(d), "baseline", d->base ? "learned" : "none (model only)",
 			"faults", d->have_res && d->res.status == GW_DIAG_DIAGNOSED ?
 				  gw_diag_faults_json(&d->res) : json_array(),
-			"blocks_diagnosed", (json_int_t)d->diagnosed, "blocks_gated",
-			(json_int_t)d->gated, "blocks_sensor_fault", (json_int_t)d->sensor_blocks,
 			"stream_time_s", d->stream_s);
 
 		if (o && d->diag)
 			json_object_set_new(o, "evidence", evidence_json(d));
 		if (o)
-			json_object_set_new(o, "blocks_not_learned", json_integer((json_int_t)d->not_learned));
+			add_block_counts(d, o);
 		if (o && d->base && !d->learner)
 			json_object_set_new(o, "baseline_bins", bins_json(d));
 		if (o && d->learner)
