@@ -24,7 +24,7 @@ void gw_planar_params_default(struct gw_planar_params *p)
 		.sun_mass_kg = 0.56, .ring_mass_kg = 4.2, .carrier_mass_kg = 3.7, .arm_mass_kg = 5.0,
 		.k_sun_bearing = 1.01e7, .k_carrier_bearing = 2.94e7, .k_planet_bearing = 1.32e9,
 		.k_ring_test = 5.4e7, .k_ring_reaction = 2.5e7, .k_hub_radial = 1e9,
-		.rayleigh_alpha_per_s = 30, .rayleigh_beta_s = 3e-6,
+		.rayleigh_alpha_per_s = 60, .rayleigh_beta_s = 6e-6,
 		.centre_distance_mm = 0, .stage_phase_cycles = 0, .mesh_ramp_cycles = 0.1,
 		.steps_per_mode_period = 4, .max_kept_mode_hz = 3200, .resample_half_taps = 8,
 		.sensor_axis_radial = 0, .sensor_radius_mm = 165,

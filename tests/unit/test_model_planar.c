@@ -367,12 +367,14 @@ static double rms_at(double rpm, double seconds)
 
 /* An acceleration: quasi-static force changes give none, so the level grows with speed,
  * about as speed^2 below the first resonance ((890/300)^2 = +18.9 dB) and faster where a
- * speed brings a strong low mesh harmonic onto a mode: at 890 rpm the 10th (order 651, next
- * to the 1941 Hz pair) carries most of the RMS, at 300 rpm only the 30th, weak under the
- * smooth engagement, reaches it. Measured +31.3 dB, above the issue's +30 target: the +20.2 dB
- * measured before the planet-pass window was computed at every step came from the held window's
- * jumps, which made most of the 300 rpm level (docs/theory.md §4b). Bounds +18 (speed^2 less
- * 1 dB) .. +35 dB, and 60 rpm at least 30 dB below 890. Whole carrier revolutions. */
+ * speed brings a strong low mesh harmonic onto a mode: at 890 rpm the 10th (1907 Hz, beside
+ * the 1941 Hz pair) carries 52 % of the power and the 2nd (378 Hz, beside the 386 Hz pair)
+ * 33 %; at 300 rpm only weak high harmonics reach a mode under the smooth engagement.
+ * Measured +29.3 dB with the shipped 2 % damping in the band (+31.3 with 1 %): the +20.2 dB
+ * measured before the planet-pass window was computed at every step came from the held
+ * window's jumps, which made most of the 300 rpm level (docs/theory.md §4b). Bounds: speed^2
+ * less 1 dB .. the issue's +30 dB, and 60 rpm at least 30 dB below 890. Whole carrier
+ * revolutions. */
 static void test_speed_squared(void **state)
 {
 	(void)state;
@@ -383,7 +385,7 @@ static void test_speed_squared(void **state)
 
 	print_message("planar RMS: 890 rpm %.4g, 300 %.4g (%.1f dB), 60 %.4g (%.1f dB)\n", r890,
 		      r300, d300, r60, d60);
-	assert_true(d300 > 18 && d300 < 35);
+	assert_true(d300 > 18 && d300 < 30);
 	assert_true(d60 > 30);
 }
 
