@@ -133,13 +133,12 @@ const char *gw_condition_name(enum gw_condition c)
 
 int gw_model_kind_parse(const char *s, enum gw_model_kind *out)
 {
-	if (strcmp(s, "torsional") == 0)
-		*out = GW_MODEL_TORSIONAL;
-	else if (strcmp(s, "planar") == 0)
-		*out = GW_MODEL_PLANAR;
-	else
-		return -EINVAL;
-	return 0;
+	for (int i = 0; gw_model_kind_names[i]; i++)
+		if (strcmp(s, gw_model_kind_names[i]) == 0) {
+			*out = (enum gw_model_kind)i;
+			return 0;
+		}
+	return -EINVAL;
 }
 
 const char *gw_model_kind_name(enum gw_model_kind k)
@@ -152,6 +151,7 @@ void gw_sim_opts_default(struct gw_sim_opts *o)
 	*o = (struct gw_sim_opts){
 		.condition = GW_COND_HEALTHY, .spall_severity = 1.0, .crack_severity = 1.0,
 		.load_nm = NAN, .rate_hz = 51200, .noise_g = 0, .seed = 1, .profile = NULL,
+		.model = GW_MODEL_PLANAR,
 	};
 }
 

@@ -52,9 +52,8 @@
 
 enum gw_condition { GW_COND_HEALTHY, GW_COND_SPALL, GW_COND_CRACK, GW_COND_COMBINED };
 
-/* torsional: this header's 12-DOF model (the default); planar: model/planar.h (36 DOF). */
-enum gw_model_kind { GW_MODEL_TORSIONAL, GW_MODEL_PLANAR };
-
+/* enum gw_model_kind (conf/config.h, [model] kind): torsional, this header's 12-DOF model;
+ * planar, model/planar.h (36 DOF, the default). */
 /* "torsional" | "planar"; -EINVAL otherwise. */
 int gw_model_kind_parse(const char *s, enum gw_model_kind *out);
 const char *gw_model_kind_name(enum gw_model_kind k);
@@ -81,7 +80,8 @@ struct gw_sim_opts {
 };
 
 /* healthy, severities 1, config load, 51200 Hz, no noise, seed 1, profile NULL (required),
- * the torsional model. */
+ * the planar model with its built-in parameters ([model] kind's default: a caller with a
+ * configuration takes cfg->model.kind). */
 void gw_sim_opts_default(struct gw_sim_opts *o);
 
 struct gw_model;

@@ -20,7 +20,8 @@ static const char usage_text[] =
 	"move, beside the rig's measured natural frequencies ([structure] mode_hz, seed Table 3).\n\n"
 	"  -c, --config FILE     configuration (default: the installed gearwatch.conf, else\n"
 	"                        etc/gearwatch.conf of the source tree)\n"
-	"  -m, --model M         torsional (default, 12 DOF) or planar (36 DOF, docs/theory.md 4)\n"
+	"  -m, --model M         planar (36 DOF, docs/theory.md 4) or torsional (12 DOF);\n"
+	"                        default: the configuration's [model] kind, planar\n"
 	"  -P, --planar-params FILE  the planar model's parameters (default: model-planar.conf\n"
 	"                        beside the configuration, else the built-in fitted values)\n"
 	"  -j, --json            one JSON object: modes_hz (ascending, Hz), modes (each with its\n"
@@ -37,7 +38,7 @@ static const char usage_text[] =
 struct modes_args {
 	const char *config, *planar;
 	enum gw_model_kind model;
-	bool json, fit;
+	bool json, fit, model_given;
 };
 
 /* An exit status, or -1 to go on. */
@@ -66,6 +67,7 @@ static int parse_args(int argc, char **argv, struct modes_args *a)
 		case 'm':
 			if (gw_model_kind_parse(optarg, &a->model) < 0)
 				return gw_cli_usage_error("--model expects torsional or planar, got '%s'", optarg);
+			a->model_given = true;
 			break;
 		case 'P':
 			a->planar = optarg;
@@ -82,10 +84,17 @@ static int parse_args(int argc, char **argv, struct modes_args *a)
 	}
 	if (optind < argc)
 		return gw_cli_usage_error("unexpected argument '%s'", argv[optind]);
+	return -1;
+}
+
+/* Once the configuration has said which model runs (an exit status, or -1 to go on). */
+static int check_model(const struct modes_args *a)
+{
 	if (a->planar && a->model != GW_MODEL_PLANAR)
-		return gw_cli_usage_error("--planar-params needs --model planar");
+		return gw_cli_usage_error("--planar-params needs the planar model (--model planar "
+					  "or [model] kind = planar)");
 	if (a->fit && a->model != GW_MODEL_PLANAR)
-		return gw_cli_usage_error("--fit needs --model planar");
+		return gw_cli_usage_error("--fit needs the planar model");
 	return -1;
 }
 
@@ -303,7 +312,7 @@ static void fit(const struct gw_config *cfg, const struct modes_args *a,
 	}
 }
 
-static int run(const struct modes_args *a)
+static int run(struct modes_args *a)
 {
 	struct gw_config cfg;
 	struct gw_planar_params pp;
@@ -315,6 +324,11 @@ static int run(const struct modes_args *a)
 	int r = gw_cli_load_config(a->config, &cfg);
 
 	if (r)
+		return r;
+	if (!a->model_given)
+		a->model = cfg.model.kind;
+	r = check_model(a);
+	if (r >= 0)
 		return r;
 	r = GW_EXIT_FAILURE;
 	if (a->planar && gw_cli_check_input(a->planar))

@@ -11,6 +11,7 @@
 #include "commands.h"
 #include "diag/dfeat.h"
 #include "diag/signature.h"
+#include "planar.h"
 #include "simrun.h"
 
 static const char usage_text[] =
@@ -75,9 +76,10 @@ static void on_result(const struct gw_analysis_result *r, void *user)
 	gw_sig_block_from_result(r, &c->v[c->n++]);
 }
 
-static int one_run(const struct gw_config *cfg, struct gw_signatures *sig, enum gw_sig_cond cond,
-		   double spall, double crack, double rpm, double load, double rate, int blocks,
-		   double noise)
+/* pp: the planar model's parameters when [model] kind is planar, else NULL */
+static int one_run(const struct gw_config *cfg, const struct gw_planar_params *pp,
+		   struct gw_signatures *sig, enum gw_sig_cond cond, double spall, double crack,
+		   double rpm, double load, double rate, int blocks, double noise)
 {
 	const double carrier_hz = rpm / 60 * cfg->gearbox.zs / (cfg->gearbox.zs + cfg->gearbox.zr);
 	char prof[64], err[GW_ERR_MAX];
@@ -85,7 +87,7 @@ static int one_run(const struct gw_config *cfg, struct gw_signatures *sig, enum 
 	struct gw_simrun_opts o = {
 		.condition = gw_sig_cond_name(cond), .spall_severity = spall, .crack_severity = crack,
 		.load_nm = load, .profile = prof, .rate_hz = rate, .noise_g = noise, .seed = 7,
-		.on_result = on_result, .user = &c,
+		.on_result = on_result, .user = &c, .model = cfg->model.kind, .planar = pp,
 	};
 	int r;
 
@@ -172,11 +174,20 @@ static int run(const struct signatures_args *a)
 	struct list load = a->load;
 	const struct list *rpm = &a->rpm, *spall = &a->spall, *crack = &a->crack, *both = &a->both;
 	const double rate = a->rate, blocks_d = a->blocks_d, noise = a->noise;
+	struct gw_planar_params pp;
+	const struct gw_planar_params *ppp = NULL;
 	char err[GW_ERR_MAX];
 	int status = gw_cli_load_config(a->config, &cfg);
 
 	if (status)
 		return status;
+	if (cfg.model.kind == GW_MODEL_PLANAR) {
+		if (gw_planar_params_for(cfg.path, NULL, &pp, err) < 0) {
+			fprintf(stderr, "gearwatch signatures: %s\n", err);
+			return GW_EXIT_FAILURE;
+		}
+		ppp = &pp;
+	}
 	if (!load.n) {
 		load.n = 1;
 		load.v[0] = cfg.model.load_nm;
@@ -188,26 +199,27 @@ static int run(const struct signatures_args *a)
 	status = GW_EXIT_FAILURE;
 	if (gw_sig_new(&cfg.gearbox, &sig) < 0)
 		goto cleanup;
-	sig->made_with = json_pack("{s:s, s:f, s:f, s:i, s:f, s:i}", "config", cfg.path, "rate_hz",
-				   rate, "noise_g", noise, "blocks_per_run", (int)blocks_d,
+	sig->made_with = json_pack("{s:s, s:s, s:f, s:f, s:i, s:f, s:i}", "config", cfg.path,
+				   "model", gw_model_kind_name(cfg.model.kind), "rate_hz", rate,
+				   "noise_g", noise, "blocks_per_run", (int)blocks_d,
 				   "block_carrier_revs", cfg.analysis.block_carrier_revs, "seed", 7);
 	for (size_t li = 0; li < load.n; li++)
 		for (size_t ri = 0; ri < rpm->n; ri++) {
 			const double rp = rpm->v[ri], ld = load.v[li];
 			const int nb = (int)blocks_d;
 
-			if (one_run(&cfg, sig, GW_SIG_HEALTHY, 0, 0, rp, ld, rate, nb, noise) < 0)
+			if (one_run(&cfg, ppp, sig, GW_SIG_HEALTHY, 0, 0, rp, ld, rate, nb, noise) < 0)
 				goto cleanup;
 			for (size_t i = 0; i < spall->n; i++)
-				if (one_run(&cfg, sig, GW_SIG_SPALL, spall->v[i], 0, rp, ld, rate, nb,
+				if (one_run(&cfg, ppp, sig, GW_SIG_SPALL, spall->v[i], 0, rp, ld, rate, nb,
 					    noise) < 0)
 					goto cleanup;
 			for (size_t i = 0; i < crack->n; i++)
-				if (one_run(&cfg, sig, GW_SIG_CRACK, 0, crack->v[i], rp, ld, rate, nb,
+				if (one_run(&cfg, ppp, sig, GW_SIG_CRACK, 0, crack->v[i], rp, ld, rate, nb,
 					    noise) < 0)
 					goto cleanup;
 			for (size_t i = 0; i < both->n; i++)
-				if (one_run(&cfg, sig, GW_SIG_COMBINED, both->v[i], both->v[i], rp, ld, rate,
+				if (one_run(&cfg, ppp, sig, GW_SIG_COMBINED, both->v[i], both->v[i], rp, ld, rate,
 					    nb, noise) < 0)
 					goto cleanup;
 		}

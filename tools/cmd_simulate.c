@@ -44,9 +44,10 @@ static const char usage_text[] =
 	"                           planar: past the centreline (0.92) the crack goes on to the\n"
 	"                           opposite flank: at 1.85 (9.25 mm) the tooth is cut through at\n"
 	"                           the root and its pair carries nothing; deeper is the same\n"
-	"  -m, --model M            torsional (default: 12 DOF, hand-set structure filters) or\n"
-	"                           planar (36 DOF, bearings and supports fitted to the rig's\n"
+	"  -m, --model M            planar (36 DOF, bearings and supports fitted to the rig's\n"
 	"                           measured modes, sensors as accelerations; docs/theory.md 4)\n"
+	"                           or torsional (12 DOF, hand-set structure filters); default:\n"
+	"                           the configuration's [model] kind, planar\n"
 	"      --spall-flank F      the spalled flank of planet 1's tooth: ring (R-P1), sun (S-P1)\n"
 	"                           or both (default: planar ring, as the seed; torsional both)\n"
 	"      --planar-params FILE the planar model's parameters (default: model-planar.conf\n"
@@ -74,7 +75,7 @@ static const char usage_text[] =
 struct simulate_args {
 	const char *config, *profile, *out, *tvms, *planar;
 	struct gw_sim_opts sim;
-	bool spall_given, crack_given;
+	bool spall_given, crack_given, model_given;
 	double duration_s;
 	int64_t start_ms;
 };
@@ -184,6 +185,7 @@ static int parse_args(int argc, char **argv, struct simulate_args *a)
 		case 'm':
 			if (gw_model_kind_parse(optarg, &a->sim.model) < 0)
 				return bad("--model expects torsional or planar", optarg);
+			a->model_given = true;
 			break;
 		case 'F':
 			if (strcmp(optarg, "ring") == 0)
@@ -217,11 +219,18 @@ static int parse_args(int argc, char **argv, struct simulate_args *a)
 		return gw_cli_usage_error("--spall-severity needs --condition spall or combined");
 	if (a->crack_given && c != GW_COND_CRACK && c != GW_COND_COMBINED)
 		return gw_cli_usage_error("--crack-severity needs --condition crack or combined");
+	return -1;
+}
+
+/* Once the configuration has said which model runs (an exit status, or -1 to go on). */
+static int check_model(const struct simulate_args *a)
+{
 	if (a->planar && a->sim.model != GW_MODEL_PLANAR)
-		return gw_cli_usage_error("--planar-params needs --model planar");
+		return gw_cli_usage_error("--planar-params needs the planar model (--model planar "
+					  "or [model] kind = planar)");
 	if (a->sim.spall_flank != GW_FLANK_DEFAULT && a->sim.model != GW_MODEL_PLANAR)
-		return gw_cli_usage_error("--spall-flank needs --model planar (the torsional model "
-					  "keeps both flanks)");
+		return gw_cli_usage_error("--spall-flank needs the planar model (the torsional "
+					  "model keeps both flanks)");
 	return -1;
 }
 
@@ -389,6 +398,11 @@ int gw_cmd_simulate(int argc, char **argv)
 		return r;
 	r = gw_cli_load_config(a.config, &cfg);
 	if (r)
+		return r;
+	if (!a.model_given)
+		a.sim.model = cfg.model.kind;
+	r = check_model(&a);
+	if (r >= 0)
 		return r;
 	if (a.sim.model == GW_MODEL_PLANAR) {
 		if (a.planar && gw_cli_check_input(a.planar))

@@ -21,7 +21,7 @@ struct gw_simrun_opts {
 	double block_carrier_revs;  /* 0: [analysis] */
 	void (*on_result)(const struct gw_analysis_result *r, void *user);
 	void *user;
-	/* optional: the planar model (zero: the torsional), its parameters (NULL: built-in) */
+	/* the model to run (zero: the torsional), the planar one's parameters (NULL: built-in) */
 	enum gw_model_kind model;
 	const struct gw_planar_params *planar;
 	/* optional: every simulated chunk, interleaved volts (for writers) */

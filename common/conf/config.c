@@ -115,6 +115,7 @@ struct key_desc {
 static const char *const source_types[] = { "replay", "alsa", "can", "candump", NULL };
 static const char *const channel_maps[] = { "auto", "config", "sidecar", NULL };
 static const char *const mqtt_protocols[] = { "auto", "5", "3.1.1", NULL };
+const char *const gw_model_kind_names[] = { "torsional", "planar", NULL };
 #define AN(field) offsetof(struct gw_analysis_cfg, field)
 
 static const struct key_desc keys[] = {
@@ -163,6 +164,7 @@ static const struct key_desc keys[] = {
 	{ SEC_ANALYSIS, "ramp_rpm_per_s", KEY_DOUBLE, AN(levels.ramp_rpm_per_s), 0, 0.01, 1e5, false },
 
 	/* model keys (issue 3) go here */
+	{ SEC_MODEL, "kind", KEY_ENUM, MD(kind), 0, 0, 0, false },
 	{ SEC_MODEL, "sun_inertia_kgm2", KEY_DOUBLE, MD(sun_inertia_kgm2), 0, 1e-7, 1e3, false },
 	{ SEC_MODEL, "planet_inertia_kgm2", KEY_DOUBLE, MD(planet_inertia_kgm2), 0, 1e-7, 1e3, false },
 	{ SEC_MODEL, "ring_inertia_kgm2", KEY_DOUBLE, MD(ring_inertia_kgm2), 0, 1e-7, 1e3, false },
@@ -331,6 +333,7 @@ static const struct {
 	{ SEC_CAN, "tacho_mode", gw_can_tacho_mode_names },
 	{ SEC_ANALYSIS, "speed_fallback", gw_speed_fallback_names },
 	{ SEC_MQTT, "protocol", mqtt_protocols },
+	{ SEC_MODEL, "kind", gw_model_kind_names },
 };
 
 static const char *const *enum_names(const struct key_desc *k)
@@ -399,6 +402,7 @@ void gw_config_defaults(struct gw_config *cfg)
 	};
 	/* Sources of every value: etc/gearwatch.conf. */
 	cfg->model = (struct gw_model_cfg){
+		.kind = GW_MODEL_PLANAR,
 		.sun_inertia_kgm2 = 3.2e-4, .planet_inertia_kgm2 = 1.6e-3,
 		.ring_inertia_kgm2 = 0.097, .carrier_inertia_kgm2 = 0.02, .arm_inertia_kgm2 = 1.0,
 		.planet_mass_kg = 1.2,

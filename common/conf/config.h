@@ -33,8 +33,13 @@ struct gw_dlist {
 	double v[GW_DLIST_MAX];
 };
 
+/* [model] kind: which lumped-mass model the commands run (model/model.h, model/planar.h). */
+enum gw_model_kind { GW_MODEL_TORSIONAL, GW_MODEL_PLANAR };
+extern const char *const gw_model_kind_names[]; /* "torsional", "planar", NULL */
+
 /* [model]: the lumped-mass model of both stages (model/model.h), SI units. */
 struct gw_model_cfg {
+	enum gw_model_kind kind;       /* planar (default) or torsional */
 	double sun_inertia_kgm2, planet_inertia_kgm2, ring_inertia_kgm2, carrier_inertia_kgm2;
 	double arm_inertia_kgm2;       /* loading arm on the test ring */
 	double planet_mass_kg;

@@ -205,10 +205,14 @@ static void test_model_spall_vs_crack(void **state)
 	run_model(&cfg, GW_COND_CRACK, &crack);
 	/* the mesh reference is the planet-pass comb's strongest line: pp near 0 dB, not +48 */
 	assert_true(spall.pp < 6 && crack.pp < 6);
-	assert_true(spall.planet_excl > -30);
-	assert_true(spall.planet_excl > spall.sun_excl + 30);
-	assert_true(crack.sun_excl > -35);
-	assert_true(crack.sun_excl > crack.planet_excl + 25);
+	/* the shipped (planar) model, one ring-side flank spalled: planet-only lines -52.3 dB re
+	 * the mesh, 23 dB above the sun-only ones; the crack's sun-only lines -38.7 dB, 23.8 dB
+	 * above the planet-only ones (the torsional model, whose spall takes both flanks, was
+	 * held to -30 and 30, -35 and 25) */
+	assert_true(spall.planet_excl > -56);
+	assert_true(spall.planet_excl > spall.sun_excl + 18);
+	assert_true(crack.sun_excl > -42);
+	assert_true(crack.sun_excl > crack.planet_excl + 18);
 }
 
 int main(void)

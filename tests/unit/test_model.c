@@ -47,6 +47,7 @@ static struct gw_model *make_with(const struct gw_config *config, const char *pr
 
 	assert_int_equal(gw_profile_parse(profile_spec, p, err), 0);
 	gw_sim_opts_default(&o);
+	o.model = GW_MODEL_TORSIONAL; /* this file tests the torsional model */
 	o.profile = *p;
 	o.condition = c;
 	o.spall_severity = o.crack_severity = sev;
@@ -310,6 +311,7 @@ static void run_noisy(uint64_t seed, double noise, float *buf, size_t n)
 
 	gw_profile_parse("steady:890", &p, err);
 	gw_sim_opts_default(&o);
+	o.model = GW_MODEL_TORSIONAL; /* this file tests the torsional model */
 	o.profile = p;
 	o.condition = GW_COND_COMBINED;
 	o.rate_hz = 8192;
@@ -406,6 +408,7 @@ static void test_tacho_on_carrier(void **state)
 	c.tacho.pulses_per_rev = 5;
 	gw_profile_parse("steady:890", &p, err);
 	gw_sim_opts_default(&o);
+	o.model = GW_MODEL_TORSIONAL; /* this file tests the torsional model */
 	o.profile = p;
 	o.rate_hz = rate;
 	assert_int_equal(gw_model_new(&c, &o, &m, err), 0);
@@ -451,6 +454,7 @@ static void test_twelve_planets(void **state)
 	c.gearbox.n_planets = 12;
 	gw_profile_parse("steady:600", &p, err);
 	gw_sim_opts_default(&o);
+	o.model = GW_MODEL_TORSIONAL; /* this file tests the torsional model */
 	o.profile = p;
 	o.condition = GW_COND_COMBINED;
 	o.rate_hz = 8000;
@@ -475,6 +479,7 @@ static void test_rejects(void **state)
 
 	(void)state;
 	gw_sim_opts_default(&o);
+	o.model = GW_MODEL_TORSIONAL; /* this file tests the torsional model */
 	assert_int_equal(gw_model_new(&cfg, &o, &m, err), -EINVAL); /* no profile */
 	assert_null(m);
 	assert_true(strlen(err) > 0);
