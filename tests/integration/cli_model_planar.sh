@@ -30,9 +30,17 @@ PY
 	--spall-severity 0.5 --spall-flank sun --duration 0.5 -o "$tmp/rec.wav"
 grep -q '"model": "planar"' "$tmp/rec.json" || fail "sidecar lacks the model"
 
-if "$gw" simulate -c etc/gearwatch.conf --profile steady:890 --spall-flank ring -o "$tmp/x.wav" \
-	2>"$tmp/err"; then fail "--spall-flank without --model planar succeeded"; fi
-grep -q -- "--spall-flank needs --model planar" "$tmp/err" || fail "$(cat "$tmp/err")"
+if "$gw" simulate -c etc/gearwatch.conf --model torsional --profile steady:890 --spall-flank ring \
+	-o "$tmp/x.wav" 2>"$tmp/err"; then fail "--spall-flank with --model torsional succeeded"; fi
+grep -q -- "--spall-flank needs the planar model" "$tmp/err" || fail "$(cat "$tmp/err")"
+# without --model, the configuration's kind decides
+printf '[model]\nkind = torsional\n' >"$tmp/tors.conf"
+if "$gw" simulate -c "$tmp/tors.conf" --profile steady:890 --spall-flank ring -o "$tmp/x.wav" \
+	2>"$tmp/err"; then fail "--spall-flank with kind = torsional succeeded"; fi
+grep -q -- "--spall-flank needs the planar model" "$tmp/err" || fail "$(cat "$tmp/err")"
+"$gw" simulate -c etc/gearwatch.conf --profile steady:890 --spall-flank ring --duration 0.2 \
+	-o "$tmp/d.wav" || fail "--spall-flank with the default model"
+grep -q '"model": "planar"' "$tmp/d.json" || fail "the default model is not planar: $(cat "$tmp/d.json")"
 if "$gw" modes -c etc/gearwatch.conf --model planar --planar-params "$tmp/none.conf" \
 	2>"$tmp/err"; then fail "a missing --planar-params succeeded"; fi
 grep -q "none.conf" "$tmp/err" || fail "$(cat "$tmp/err")"

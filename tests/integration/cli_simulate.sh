@@ -77,16 +77,26 @@ vals = [float(v) for v in rows[1].split(",")[1:]]
 assert all(2.8e8 <= v <= 5.6e8 for v in vals), vals  # healthy: between k_min and k_max
 PY
 
-# modes
+# modes: the default model is [model] kind's, planar (36 DOF); --model torsional and
+# kind = torsional give the 12-DOF one
 "$gw" modes --json > "$tmp/modes.json"
-/usr/bin/python3 - "$tmp/modes.json" <<'PY'
+"$gw" modes --model torsional --json > "$tmp/modes-t.json"
+printf '[model]\nkind = torsional\n' > "$tmp/tors.conf"
+"$gw" modes --config "$tmp/tors.conf" --json > "$tmp/modes-tc.json"
+/usr/bin/python3 - "$tmp" <<'PY'
 import json, sys
-m = json.load(open(sys.argv[1]))
-hz = m["modes_hz"]
-assert len(hz) == 12 and hz == sorted(hz) and hz[0] > 10, hz
-assert m["structure_modes_hz"] == [352, 364, 386, 406, 413]
-assert all(d["share"] >= 0.1 for mode in m["modes"] for d in mode["dominant"])
+for name, n, kind in (("modes", 36, "planar"), ("modes-t", 12, "torsional"),
+                      ("modes-tc", 12, "torsional")):
+    m = json.load(open(f"{sys.argv[1]}/{name}.json"))
+    hz = m["modes_hz"]
+    assert len(hz) == n and hz == sorted(hz) and hz[0] > 10, (name, hz)
+    assert m["model"] == kind, (name, m["model"])
+    assert m["structure_modes_hz"] == [352, 364, 386, 406, 413]
+    assert all(d["share"] >= 0.1 for mode in m["modes"] for d in mode["dominant"])
 PY
+printf '[model]\nkind = lumped\n' > "$tmp/kind.conf"
+expect_error "kind.conf:2: kind: expected one of torsional, planar, got 'lumped'" modes \
+	--config "$tmp/kind.conf"
 "$gw" modes | grep -q "test.ring" || fail "modes table lacks the bodies"
 "$gw" simulate --help | grep -q -- "--spall-severity" || fail "simulate --help"
 

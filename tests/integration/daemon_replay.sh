@@ -79,18 +79,20 @@ for name, faulty in (("spall", True), ("healthy", False)):
 print("replay end to end: OK")
 PYEOF
 
-# The simulator's recordings (gearwatch simulate, the lumped-mass model): a spalled planet
-# nearly doubles the crest factor of the ring sensors (3.35 healthy, 6.3 spalled at 890 rpm with
-# the model's default 1 um planet position error), which a
-# crest alarm turns into danger (ring_b kurtosis 4.9 vs 4.3 raises alert first); the healthy
-# run stays ok.
+# The simulator's recordings (gearwatch simulate, the shipped planar model): a spalled planet
+# raises the crest factor of the ring sensors by about 40 % (2.5 healthy, 3.6 spalled at
+# 890 rpm: each pass of the spall rings the modes), which a crest alarm on ring_a turns into
+# danger (persist_blocks = 2) after one on ring_b (persist_blocks = 1) raises alert; the
+# healthy run stays ok.
 for c in spall healthy; do
 	"$GW" simulate --profile steady:890 --condition "$c" --rate 25600 --duration 12 \
 		--noise 0.01 -o "$tmp/sim_$c.wav" 2>/dev/null || fail "gearwatch simulate $c"
 	replay_conf "$tmp/sim_$c.conf" "$tmp/sim_$c.wav" "[alarm.crest]" "feature = ring_a.crest" \
-		"alert = 4.5" "danger = 6" "persist_blocks = 2"
-	conf_set "$tmp/sim_$c.conf" alarm.kurtosis feature ring_b.kurtosis
-	conf_set "$tmp/sim_$c.conf" alarm.kurtosis alert 4.6
+		"alert = 3.0" "danger = 3.3" "persist_blocks = 2"
+	conf_set "$tmp/sim_$c.conf" alarm.crest_b feature ring_b.crest
+	conf_set "$tmp/sim_$c.conf" alarm.crest_b alert 3.0
+	conf_set "$tmp/sim_$c.conf" alarm.crest_b danger 10
+	conf_set "$tmp/sim_$c.conf" alarm.crest_b persist_blocks 1
 	gw_daemon_collect "$tmp/sim_$c.jsonl" "$tmp/sim_$c.conf"
 	rm -rf "$tmp/state"
 done
@@ -105,10 +107,10 @@ for c in ("spall", "healthy"):
     for f in feats:
         assert abs(f["rpm"]["mean"] - 890) < 4.5, f["rpm"]
         crest = f["features"]["ring_a.crest"]
-        assert (crest > 6.0) if c == "spall" else (crest < 4), (c, crest)
+        assert (crest > 3.3) if c == "spall" else (crest < 2.8), (c, crest)
     changes = [a for a in alarms if a["change"]]
     if c == "spall":
-        # the kurtosis rule (persist_blocks = 1) raises alert at the first block, the crest
+        # the ring_b rule (persist_blocks = 1) raises alert at the first block, the ring_a
         # rule (persist_blocks = 2) danger at the second: the state is the highest rule
         assert [a["state"] for a in changes] == ["alert", "danger"], changes
         assert abs(changes[0]["stream_time_s"] - feats[0]["block"]["t_end_s"]) < 1e-6, changes
