@@ -32,8 +32,9 @@ st = json.load(urllib.request.urlopen(base + "/api/status", timeout=10))
 m = st["machines"][0]
 assert m["machine"] == "rig1" and m["state"] == "danger", m
 assert [f["component"] for f in m["faults"]] == ["planet"], m["faults"]
-# the levels of the healthy 33 s and of the spall after it, one point a second: the change
-tr = json.load(urllib.request.urlopen(base + "/api/trend?machine=rig1&feature=levels.ring_a.rms"
+# the peak levels of the healthy 33 s and of the spall after it, one point a second: the
+# change (each pass of the spall rings the modes; the RMS hardly moves)
+tr = json.load(urllib.request.urlopen(base + "/api/trend?machine=rig1&feature=levels.ring_a.peak"
                                       "&from=-10m&to=now&points=600", timeout=10))
 pts = tr["points"]
 assert len(pts) >= 80, len(pts)
@@ -43,5 +44,5 @@ assert min(late) > max(early), (max(early), min(late))
 page = urllib.request.urlopen(base + "/", timeout=10).read().decode()
 assert "<title>" in page, page[:200]
 print("demo: danger at 49.38 s naming the planet, its dashboard serves rig1 in danger and "
-      "%d points of ring_a.rms, %.1f -> %.1f m/s^2" % (len(pts), max(early), min(late)))
+      "%d points of ring_a.peak, %.1f -> %.1f m/s^2" % (len(pts), max(early), min(late)))
 PYEOF

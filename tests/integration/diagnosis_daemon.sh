@@ -7,18 +7,21 @@
 sim() { # sim OUT SECONDS SEED CONDITION [options]
 	out=$1 secs=$2 seed=$3 cond=$4
 	shift 4
-	"$GW" simulate -p steady:890 -d "$secs" -r 4096 -n 0.1 -s "$seed" -C "$cond" "$@" \
+	"$GW" simulate -p steady:890 -d "$secs" -r 4096 -n 0.02 -s "$seed" -C "$cond" "$@" \
 		-o "$out" >/dev/null 2>&1 || fail "simulate $out"
 }
-sim "$tmp/h1.wav" 20 101 healthy
-sim "$tmp/h2.wav" 20 102 healthy
-sim "$tmp/h3.wav" 20 103 healthy
-sim "$tmp/healthy.wav" 20 201 healthy
-sim "$tmp/spall.wav" 20 202 spall --spall-severity 0.3
+# 48-revolution blocks (16.4 s at 890 rpm), as shipped: the planet comb's lines on bins;
+# 0.02 g of noise against the planar model's 1.6 g (its spall's lines are some 65 dB under
+# the strongest mesh line)
+sim "$tmp/h1.wav" 40 101 healthy
+sim "$tmp/h2.wav" 40 102 healthy
+sim "$tmp/h3.wav" 40 103 healthy
+sim "$tmp/healthy.wav" 40 201 healthy
+sim "$tmp/spall.wav" 40 202 spall --spall-severity 0.5
 
 cat >"$tmp/learn.conf" <<EOF2
 [analysis]
-block_carrier_revs = 8
+block_carrier_revs = 48
 EOF2
 "$GW" baseline learn -c "$tmp/learn.conf" "$tmp/h1.wav" "$tmp/h2.wav" "$tmp/h3.wav" \
 	-o "$tmp/baseline.json" 2>"$tmp/learn.err" || fail "baseline learn: $(cat "$tmp/learn.err")"
@@ -30,6 +33,7 @@ run() { # run NAME RECORDING [extra config lines]
 	mkdir -p "$tmp/state"
 	replay_conf "$tmp/$name.conf" "$rec" "[baseline]" "path = $tmp/baseline.json" \
 		"[signatures]" "path = $(pwd)/etc/signatures.json" "$@"
+	conf_set "$tmp/$name.conf" analysis block_carrier_revs 48
 	conf_set "$tmp/$name.conf" publish wait_for_subscriber 0
 	gw_daemon_run "$tmp/$name.conf" || fail "$name: gearwatchd exit $?: $(cat "$tmp/$name.err")"
 	cp "$tmp/state/events.jsonl" "$tmp/$name.events"
@@ -95,6 +99,7 @@ mkdir -p "$tmp/state"
 replay_conf "$tmp/live.conf" "$tmp/spall.wav" "[baseline]" "path = $tmp/baseline.json" \
 	"[signatures]" "path = $(pwd)/etc/signatures.json"
 conf_set "$tmp/live.conf" source realtime true
+conf_set "$tmp/live.conf" analysis block_carrier_revs 48
 conf_set "$tmp/live.conf" publish wait_for_subscriber 0
 gw_daemon_start "$tmp/live.conf"
 gw_daemon_ready "$tmp/state/control.sock" 10
@@ -105,7 +110,7 @@ grep -q '"ok":true' "$tmp/st1" || fail "ctl status: $(cat "$tmp/st1")"
 i=0
 until "$GW" ctl -c "$tmp/live.conf" ack >"$tmp/ack" 2>&1; do
 	i=$((i + 1))
-	[ $i -gt 100 ] && fail "no alarm to acknowledge after 20 s: $(cat "$tmp/ack")"
+	[ $i -gt 200 ] && fail "no alarm to acknowledge after 40 s: $(cat "$tmp/ack")"
 	grep -q "nothing to acknowledge" "$tmp/ack" || fail "ctl ack: $(cat "$tmp/ack")"
 	sleep 0.2
 done

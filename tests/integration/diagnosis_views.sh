@@ -8,10 +8,10 @@
 # number in (0, 1]. No message and no line of output holds a NaN.
 . tests/integration/lib/common.sh
 
-"$GW" simulate -p steady:890 -C spall -r 4096 -d 30 -n 0.02 -s 31 -o "$tmp/spall.wav" \
+"$GW" simulate -p steady:890 -C spall -r 4096 -d 40 -n 0.02 -s 31 -o "$tmp/spall.wav" \
 	>/dev/null 2>&1 || fail "simulate spall"
-"$GW" simulate -p steady:890 -r 4096 -d 30 -n 0.02 -s 32 -o "$tmp/h1.wav" >/dev/null 2>&1 &&
-	"$GW" simulate -p steady:890 -r 4096 -d 30 -n 0.02 -s 33 -o "$tmp/h2.wav" \
+"$GW" simulate -p steady:890 -r 4096 -d 40 -n 0.02 -s 32 -o "$tmp/h1.wav" >/dev/null 2>&1 &&
+	"$GW" simulate -p steady:890 -r 4096 -d 40 -n 0.02 -s 33 -o "$tmp/h2.wav" \
 	>/dev/null 2>&1 || fail "simulate healthy"
 
 # run NAME [extra config lines]: the daemon's event log and diagnose's blocks
@@ -20,7 +20,7 @@ run() {
 	shift
 	mkdir -p "$tmp/$name" "$tmp/state"
 	replay_conf "$tmp/$name/gearwatch.conf" "$tmp/spall.wav" "$@"
-	conf_set "$tmp/$name/gearwatch.conf" analysis block_carrier_revs 16
+	conf_set "$tmp/$name/gearwatch.conf" analysis block_carrier_revs 48
 	conf_set "$tmp/$name/gearwatch.conf" publish wait_for_subscriber 0
 	gw_daemon_run "$tmp/$name/gearwatch.conf" ||
 		fail "$name: gearwatchd exit $?: $(cat "$tmp/$name/gearwatch.err")"
@@ -37,7 +37,7 @@ run() {
 run model "[signatures]" "path = $(pwd)/etc/signatures.json"
 cat >"$tmp/learn.conf" <<EOF2
 [analysis]
-block_carrier_revs = 16
+block_carrier_revs = 48
 EOF2
 "$GW" baseline learn -c "$tmp/learn.conf" "$tmp/h1.wav" "$tmp/h2.wav" -o "$tmp/baseline.json" \
 	2>"$tmp/learn.err" || fail "baseline learn: $(cat "$tmp/learn.err")"
@@ -119,7 +119,9 @@ if command -v node >/dev/null && [ -d "$build/node-examples/node_modules/zeromq"
 		$PY - "$tmp/node.out" "$tmp/$name/diagnose.txt" <<'PYEOF' ||
 import re, sys
 printed = open(sys.argv[1]).read().strip()
-faults = [p for p in printed.split("; ") if re.match(r"(sun|planet|ring) ", p)]
+# each fault as "COMPONENT KIND sev ... conf X", wherever it stands in the line (the first
+# one follows the state, the others a "; ")
+faults = re.findall(r"(?:sun|planet|ring) \S+ sev .*? conf [0-9.]+", printed)
 text = open(sys.argv[2]).read()
 assert faults and all(" " + f in text for f in faults), (faults, text)
 PYEOF
