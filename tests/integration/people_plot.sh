@@ -79,17 +79,19 @@ sort -n -c "$tmp/om.rpm" || fail "ordermap rows not in increasing speed"
 awk '$1 < 200 || $1 > 1000 { exit 1 }' "$tmp/om.rpm" || fail "row speed out of the ramp"
 data "$tmp/om/ordermap.dat" | awk 'NF == 3 && ($2 > 150 || $2 <= 0) { exit 1 }' || fail "orders beyond 0:150"
 
-# --- tvms: drops only on the spalled planet's meshes
+# --- tvms: drops only on the spalled flank's mesh (the planar model's default: the ring side,
+# R-P1, as the seed)
 "$GW" plot tvms "$tmp/tvms.csv" -o "$tmp/tvms.png" -s 600x600 -d "$tmp/tvms" --duration 0.3
 expect_png "$tmp/tvms.png" 600 600
 head -2 "$tmp/tvms/tvms.dat" | grep -q "test_sun_p1_n_per_m drop" || fail "tvms header"
 data "$tmp/tvms/tvms.dat" | awk '{ for (c = 3; c <= 13; c += 2) if ($c == 1) n[c]++ }
-	END { exit !(n[3] > 0 && n[9] > 0 && !n[5] && !n[7] && !n[11] && !n[13]) }' ||
-	fail "defect drops expected on S-P1 and R-P1 only"
+	END { exit !(n[9] > 0 && !n[3] && !n[5] && !n[7] && !n[11] && !n[13]) }' ||
+	fail "defect drops expected on R-P1 only"
 
 # --- trend from a real replay: the event log and a subscriber's capture
+# (the planar model's spall: crest factor 3.6 against 2.5 healthy)
 replay_conf "$tmp/d.conf" "$tmp/spall.wav" "[alarm.crest]" "feature = ring_a.crest" \
-	"alert = 4.5" "danger = 6" "persist_blocks = 1"
+	"alert = 3.0" "danger = 3.3" "persist_blocks = 1"
 "$GW" subscribe "ipc://$tmp/pub.sock" --json --until-final --timeout 30 > "$tmp/capture.jsonl" &
 spid=$!
 pids="$pids $spid"
@@ -103,7 +105,7 @@ grep -q "^# ring_a.crest:" "$tmp/tr1/trend_"*.dat || fail "alarm rules as defaul
 	-o "$tmp/trend2.png" -d "$tmp/tr2"
 expect_png "$tmp/trend2.png" 1000 600
 [ "$(data "$tmp/tr2/trend_0.dat" | wc -l)" -eq 2 ] || fail "two features messages expected"
-data "$tmp/tr2/trend_0.dat" | awk '$2 < 6 || $1 < 2 || $1 > 6 { exit 1 }' ||
+data "$tmp/tr2/trend_0.dat" | awk '$2 < 3.3 || $1 < 2 || $1 > 6 { exit 1 }' ||
 	fail "crest of the spall at stream times 2..6 s: $(cat "$tmp/tr2/trend_0.dat")"
 data "$tmp/tr2/state.dat" | tail -n 1 | grep -q " 2$" || fail "final state danger"
 

@@ -10,10 +10,11 @@
 
 /* The CSV of `gearwatch simulate --tvms`: a header row of column names, the first the time,
  * the others one mesh stiffness each (N/m); the test stage's columns ("test_...") are drawn
- * when there are any, since the defects are there. The model's stiffness takes a few discrete
- * values (model/tvms.h): the two a column takes most often are the healthy single- and
- * double-contact levels, anything else is a defect drop. Only [--from, --from + --duration]
- * is read. */
+ * when there are any, since the defects are there. The two values a column takes most often
+ * are the healthy single- and double-contact levels (model/tvms.h); the planar model passes
+ * between them on smooth ramps, so only a value below the lower level is a defect drop: a
+ * defect lowers a pair's stiffness, and where it is the only pair in contact the mesh falls
+ * below its single-contact level. Only [--from, --from + --duration] is read. */
 static int cmp_double(const void *a, const void *b)
 {
 	const double x = *(const double *)a, y = *(const double *)b;
@@ -146,8 +147,8 @@ int gw_plot_tvms(struct gw_plot *p)
 		fprintf(f, "%.7g", v[r * (size_t)ncol]);
 		for (int c = 1; c < ncol; c++) {
 			const double k = v[r * (size_t)ncol + (size_t)c];
-			const bool drop = fabs(k - lvl[c][0]) > 1e-6 * fabs(lvl[c][0]) &&
-					  fabs(k - lvl[c][1]) > 1e-6 * fabs(lvl[c][1]);
+			const double lo = fmin(lvl[c][0], lvl[c][1]);
+			const bool drop = k < lo - 1e-6 * fabs(lo);
 
 			if (!use[c])
 				continue;
