@@ -297,6 +297,13 @@ struct vspring {
 	double c[6];
 };
 
+/* A window [a, b) of a periodic count (period T) with smooth edges w wide (0..1); its ramps'
+ * ends computed once, not at every step. */
+struct pwin {
+	double a, b, w, period;
+	double a_lo, a_hi, b_lo, b_hi; /* a -+ w / 2, b -+ w / 2 */
+};
+
 struct gw_planar {
 	size_t n, npb;                       /* DOF, per stage */
 	int np;
@@ -312,6 +319,7 @@ struct gw_planar {
 	struct gw_tvms tvms;
 	struct gw_planar_geometry geo;
 	double ramp;                         /* engagement ramp, mesh cycles */
+	struct pwin win_sun, win_ring, win_crack, win_spall_sun, win_spall_ring;
 	double crev_half;                    /* carrier revolutions half a step after the last */
 	double stage_phase;
 	double dt;                           /* integration step */
@@ -414,13 +422,11 @@ static inline double step_integral(double x, double lo, double w)
 	return w * s * s * s * (1.0 - 0.5 * s);
 }
 
-/* The mean over [u, u + dx) of the unit smooth step centred on a, w wide: C1, so that its
- * second derivative (the acceleration a compliant housing feels) is bounded and grows with
- * speed squared. */
-static inline double ramp_mean(double u, double dx, double a, double w)
+/* The mean over [u, u + dx) of the unit smooth step centred on a, w wide (from lo = a - w / 2
+ * to hi = a + w / 2): C1, so that its second derivative (the acceleration a compliant housing
+ * feels) is bounded and grows with speed squared. */
+static inline double ramp_mean(double u, double dx, double a, double lo, double hi, double w)
 {
-	const double lo = a - 0.5 * w, hi = a + 0.5 * w;
-
 	if (u + dx <= lo)
 		return 0.0;
 	if (u >= hi)
@@ -433,13 +439,20 @@ static inline double ramp_mean(double u, double dx, double a, double w)
 	return (i1 - i0) / dx;
 }
 
-/* A window [a, b) of a periodic count (period T) with smooth edges w wide (0..1), averaged
- * over the counts [x, x + dx) one step covers: a box filter in front of the step's sampling,
- * so that the edges do not alias into the band as point samples would. */
-static inline double soft_window(double x, double dx, double a, double b, double w,
-				 double period)
+static struct pwin pwin_make(double a, double b, double w, double period)
 {
-	const double y = x - period * fast_floor(x / period);
+	return (struct pwin){ .a = a, .b = b, .w = w, .period = period,
+			      .a_lo = a - 0.5 * w, .a_hi = a + 0.5 * w,
+			      .b_lo = b - 0.5 * w, .b_hi = b + 0.5 * w };
+}
+
+/* The window averaged over the counts [x, x + dx) one step covers: a box filter in front of
+ * the step's sampling, so that the edges do not alias into the band as point samples would. */
+static inline double soft_window(const struct pwin *win, double x, double dx)
+{
+	const double period = win->period;
+	/* x / 1 and 1 * floor are exact: the mesh-cycle windows skip the division */
+	const double y = period == 1.0 ? x - fast_floor(x) : x - period * fast_floor(x / period);
 	const double d = dx > 1e-9 ? dx : 1e-9;
 	double s = 0;
 
@@ -448,9 +461,10 @@ static inline double soft_window(double x, double dx, double a, double b, double
 	for (int m = -1; m <= 1; m++) {
 		const double u = y - m * period;
 
-		if (u + d <= a - 0.5 * w || u >= b + 0.5 * w)
+		if (u + d <= win->a_lo || u >= win->b_hi)
 			continue;
-		s += ramp_mean(u, d, a, w) - ramp_mean(u, d, b, w);
+		s += ramp_mean(u, d, win->a, win->a_lo, win->a_hi, win->w) -
+		     ramp_mean(u, d, win->b, win->b_lo, win->b_hi, win->w);
 	}
 	return s;
 }
@@ -458,40 +472,44 @@ static inline double soft_window(double x, double dx, double a, double b, double
 /* The stiffness of every mesh at nominal mesh-cycle count phi: model/tvms.h's square waves
  * and defect windows, each edge a smooth step `ramp` cycles long (the engagement of a real
  * tooth pair is gradual: tip relief, and the contact's own width); [0, 2N) the test stage,
- * [2N, 4N) the reaction stage (shifted, no defect). */
+ * [2N, 4N) the reaction stage (shifted, no defect; in phase with the test stage, its windows
+ * are the test stage's healthy ones). */
 static void stiffness_at(const struct gw_planar *p, double phi, double dphi, double *k)
 {
 	const struct gw_tvms *t = &p->tvms;
 	const int np = p->np;
-	const double w = p->ramp;
+	double ds[GW_PLANAR_MAX_PLANETS], dr[GW_PLANAR_MAX_PLANETS];
 
 	for (int s = 0; s < 2; s++) {
 		const double ph = phi + (s ? p->stage_phase : 0.0);
 
 		for (int j = 0; j < np; j++) {
 			const double cs = ph - t->sun_offset[j], cr = ph + t->ring_offset[j] + t->ring_phase;
-			const double ds = soft_window(cs, dphi, 0.0, t->eps_sp - 1.0, w, 1.0);
-			const double dr = soft_window(cr, dphi, 0.0, t->eps_rp - 1.0, w, 1.0);
-			double ks = t->k_sp_min + ds * (t->k_sp_max - t->k_sp_min);
-			double kr = t->k_rp_min + dr * (t->k_rp_max - t->k_rp_min);
+
+			if (s == 0 || p->stage_phase != 0.0) {
+				ds[j] = soft_window(&p->win_sun, cs, dphi);
+				dr[j] = soft_window(&p->win_ring, cr, dphi);
+			}
+			double ks = t->k_sp_min + ds[j] * (t->k_sp_max - t->k_sp_min);
+			double kr = t->k_rp_min + dr[j] * (t->k_rp_max - t->k_rp_min);
 
 			if (s == 0) {
-				const double pair_s = t->k_sp_min + ds * (t->k_sp_max / 2 - t->k_sp_min);
-				const double pair_r = t->k_rp_min + dr * (t->k_rp_max / 2 - t->k_rp_min);
+				const double pair_s = t->k_sp_min + ds[j] * (t->k_sp_max / 2 - t->k_sp_min);
+				const double pair_r = t->k_rp_min + dr[j] * (t->k_rp_max / 2 - t->k_rp_min);
 				double ls = 0, lr = 0;
 
 				if (t->crack_loss > 0)
-					ls += t->crack_loss * soft_window(cs, dphi, 0.0, t->eps_sp, w, t->zs);
+					ls += t->crack_loss * soft_window(&p->win_crack, cs, dphi);
 				if (j == 0 && t->spall_loss > 0) {
 					if (t->spall_meshes & 1u)
-						ls += t->spall_loss * soft_window(cs, dphi, t->spall_start, t->spall_end,
-										  w, t->zp);
+						ls += t->spall_loss * soft_window(&p->win_spall_sun, cs, dphi);
 					if (t->spall_meshes & 2u)
-						lr += t->spall_loss * soft_window(cr - 0.5 * t->zp, dphi, t->ring_spall_start,
-										  t->ring_spall_end, w, t->zp);
+						lr += t->spall_loss * soft_window(&p->win_spall_ring,
+										  cr - 0.5 * t->zp, dphi);
 				}
-				ks -= pair_s * fmin(1.0, ls);
-				kr -= pair_r * fmin(1.0, lr);
+				/* fmin(1, l) for l >= 0 (a NaN gives 1 either way), without the call */
+				ks -= pair_s * (ls < 1.0 ? ls : 1.0);
+				kr -= pair_r * (lr < 1.0 ? lr : 1.0);
 			}
 			k[s * 2 * np + j] = ks;
 			k[s * 2 * np + np + j] = kr;
@@ -1102,6 +1120,12 @@ int gw_planar_new(const struct gw_config *cfg, const struct gw_planar_params *pp
 	p->profile = o->profile;
 	p->stage_phase = pp->stage_phase_cycles;
 	p->ramp = pp->mesh_ramp_cycles;
+	p->win_sun = pwin_make(0.0, p->tvms.eps_sp - 1.0, p->ramp, 1.0);
+	p->win_ring = pwin_make(0.0, p->tvms.eps_rp - 1.0, p->ramp, 1.0);
+	p->win_crack = pwin_make(0.0, p->tvms.eps_sp, p->ramp, p->tvms.zs);
+	p->win_spall_sun = pwin_make(p->tvms.spall_start, p->tvms.spall_end, p->ramp, p->tvms.zp);
+	p->win_spall_ring = pwin_make(p->tvms.ring_spall_start, p->tvms.ring_spall_end, p->ramp,
+				      p->tvms.zp);
 	p->n_sensors = cfg->n_sensors;
 	for (size_t k = 0; k < cfg->n_sensors; k++) {
 		p->sensor_angle[k] = cfg->sensor[k].angle_deg * M_PI / 180.0;
