@@ -16,6 +16,29 @@
 
 enum { B_CARRIER, B_RING, B_SUN, B_PLANET };
 
+/* Pairs of doubles in the baseline's 16-byte vectors: the per-step sums over modes, meshes and
+ * interpolation taps run two at a time, each lane adding in the order a scalar loop would, so
+ * that the results are the same to the bit (no fused multiply-add: the Makefile's
+ * -ffp-contract=off). */
+typedef double v2df __attribute__((vector_size(16)));
+
+static inline v2df ld2(const double *x)
+{
+	v2df v;
+
+	memcpy(&v, x, sizeof v);
+	return v;
+}
+
+static inline void st2(double *x, v2df v)
+{
+	memcpy(x, &v, sizeof v);
+}
+
+/* the test ring's outputs in vector lanes: x, y, u accelerations, then each test planet's ring
+ * mesh deflection */
+#define RING_LANES (3 + GW_PLANAR_MAX_PLANETS + 1)
+
 /* ---------------------------------------------------------------- parameters */
 
 void gw_planar_params_default(struct gw_planar_params *p)
@@ -327,8 +350,12 @@ struct gw_planar {
 	size_t nk;                           /* kept modes: integrated exactly; the rest static */
 	double *phi;                         /* n x n, column i mode i */
 	double om[GW_PLANAR_MAX_DOF], zw2[GW_PLANAR_MAX_DOF]; /* omega_i, 2 zeta_i omega_i */
-	double ex[GW_PLANAR_MAX_DOF][8];     /* per kept mode: E11 (4), E12 (2), E13 / dt (2) */
+	double om2[GW_PLANAR_MAX_DOF];       /* omega_i^2 */
+	/* per kept mode i, ex[c][i]: E11 (c = 0..3), E12 (4, 5), E13 / dt (6, 7); mode-minor, as
+	 * bmt and ring_acc, so that the per-step loops over the modes are vector loops */
+	double ex[8][GW_PLANAR_MAX_DOF];
 	double *bm;                          /* n x 4N: B_ij = phi_i' v_j */
+	double bmt[4 * GW_PLANAR_MAX_PLANETS][GW_PLANAR_MAX_DOF]; /* its transpose */
 	double p0[GW_PLANAR_MAX_DOF];        /* phi_i' f */
 	double pm[GW_PLANAR_MAX_DOF];        /* modal forces at the last step */
 	double eta[GW_PLANAR_MAX_DOF], deta[GW_PLANAR_MAX_DOF], ddeta[GW_PLANAR_MAX_DOF];
@@ -336,6 +363,12 @@ struct gw_planar {
 	double ring_phi[3][GW_PLANAR_MAX_DOF]; /* rows of phi: test ring x, y, u */
 	double s_ring[GW_PLANAR_MAX_PLANETS][2 * NMESH]; /* the static modes' share of the */
 	double c_ring[GW_PLANAR_MAX_PLANETS];             /* test ring mesh deflections */
+	/* the same for all the ring's outputs at once, in RING_LANES: per kept mode i its rows of
+	 * phi (x, y, u) and B (the test ring meshes), per mesh k the static share, and the
+	 * constant */
+	double ring_mode[GW_PLANAR_MAX_DOF][RING_LANES];
+	double ring_mesh[4 * GW_PLANAR_MAX_PLANETS][RING_LANES];
+	double ring_const[RING_LANES];
 	double carrier_per_input;
 	int zr;
 	const struct gw_profile *profile;
@@ -363,8 +396,9 @@ struct gw_planar {
 	int span;                            /* history half-length: H, or H x decim */
 	double taps[MAX_RATIO][2 * MAX_HALF_TAPS];
 	double taps_dec[2 * MAX_SPAN];
-	double hist[GW_MAX_SENSORS][4 * MAX_SPAN];   /* sensor x[i - 2 span + 1 .. i], twice */
-	double hist_f[GW_MAX_SENSORS][4 * MAX_SPAN]; /* windowed ring mesh force, the same */
+	/* sensor x[i - 2 span + 1 .. i], twice, each beside its windowed ring mesh force: one
+	 * pass of the kernel interpolates both */
+	double hist[GW_MAX_SENSORS][4 * MAX_SPAN][2];
 	int hpos;
 };
 
@@ -744,7 +778,11 @@ static void foh_matrix(double w, double c, double dt, double *ex)
 
 static void mode_step_matrix(struct gw_planar *p, size_t i)
 {
-	foh_matrix(p->om[i], p->zw2[i], p->dt, p->ex[i]);
+	double ex[8];
+
+	foh_matrix(p->om[i], p->zw2[i], p->dt, ex);
+	for (int c = 0; c < 8; c++)
+		p->ex[c][i] = ex[c];
 }
 
 /* Modes, their shapes and damping; the kept ones, the step they call for, and the modal
@@ -790,6 +828,7 @@ static int choose_step(struct gw_planar *p, const struct gw_planar_params *pp, d
 	}
 	for (size_t i = 0; i < n; i++) {
 		p->om[i] = sqrt(lam[i]);
+		p->om2[i] = p->om[i] * p->om[i];
 		p->zw2[i] = pp->rayleigh_alpha_per_s + pp->rayleigh_beta_s * lam[i];
 		for (size_t k = 0; k < n; k++)
 			p->phi[k * n + i] = v[k * n + i] / sqrt(p->m_diag[k]);
@@ -842,6 +881,7 @@ static int choose_step(struct gw_planar *p, const struct gw_planar_params *pp, d
 				for (int c = 0; c < me->n; c++)
 					b += me->c[c] * p->phi[(size_t)me->idx[c] * n + i];
 				p->bm[i * (size_t)nm + (size_t)(s * 2 * p->np + j)] = b;
+				p->bmt[s * 2 * p->np + j][i] = b;
 			}
 	}
 	for (int k = 0; k < 3; k++)
@@ -862,7 +902,15 @@ static int choose_step(struct gw_planar *p, const struct gw_planar_params *pp, d
 			for (int k = 0; k < nm; k++)
 				p->s_ring[j][k] += bj * p->bm[i * (size_t)nm + (size_t)k];
 		}
+		for (int k = 0; k < nm; k++)
+			p->ring_mesh[k][3 + j] = p->s_ring[j][k];
+		for (size_t i = 0; i < p->nk; i++)
+			p->ring_mode[i][3 + j] = p->bm[i * (size_t)nm + jj];
+		p->ring_const[3 + j] = p->c_ring[j];
 	}
+	for (size_t i = 0; i < p->nk; i++)
+		for (int k = 0; k < 3; k++)
+			p->ring_mode[i][k] = p->ring_phi[k][i];
 	return 0;
 }
 
@@ -938,52 +986,94 @@ static void excitation(struct gw_planar *p, size_t modes)
 		for (int j = 0; j < 2 * p->np; j++)
 			p->g_now[s * 2 * p->np + j] = -(p->k_now[s * 2 * p->np + j] -
 							p->k_mean[j >= p->np]) * p->d_static[s][j];
-	for (size_t i = 0; i < modes; i++) {
-		const double *b = p->bm + i * nm;
-		double f = p->p0[i];
+	/* p0_i + sum_k B_ik g_k in k order, four modes at a time, then two (the modes rounded up
+	 * to even: n is even, the rows of bmt padded) */
+	const size_t m2 = (modes + 1) & ~(size_t)1;
+	size_t i = 0;
 
-		for (size_t k = 0; k < nm; k++)
-			f += b[k] * p->g_now[k];
-		p->pm[i] = f;
+	for (; i + 4 <= m2; i += 4) {
+		v2df a0 = ld2(p->p0 + i), a1 = ld2(p->p0 + i + 2);
+
+		for (size_t k = 0; k < nm; k++) {
+			const v2df g = { p->g_now[k], p->g_now[k] };
+
+			a0 += ld2(&p->bmt[k][i]) * g;
+			a1 += ld2(&p->bmt[k][i + 2]) * g;
+		}
+		st2(p->pm + i, a0);
+		st2(p->pm + i + 2, a1);
+	}
+	for (; i < m2; i += 2) {
+		v2df a0 = ld2(p->p0 + i);
+
+		for (size_t k = 0; k < nm; k++) {
+			const v2df g = { p->g_now[k], p->g_now[k] };
+
+			a0 += ld2(&p->bmt[k][i]) * g;
+		}
+		st2(p->pm + i, a0);
 	}
 }
 
-/* Ring mesh force of test planet j: k d linearised about the static state, as the dynamics;
- * the deflection from the kept modes and the static rest. */
-static double ring_force(const struct gw_planar *p, int j)
+/* The test ring's outputs: the acceleration of its coordinates x, y, u (the kept modes') and
+ * the ring mesh force of every test planet (k d linearised about the static state, as the
+ * dynamics; the deflection from the kept modes and the static rest). Each sum runs in the
+ * order of the modes, then the meshes, nv pairs of RING_LANES at once (a constant, so that the
+ * pairs stay in registers). */
+static inline __attribute__((always_inline)) void
+ring_outputs_nv(const struct gw_planar *p, double *acc, double *force, const int nv)
 {
 	const double km = p->k_mean[1];
-	const size_t nm = 4 * (size_t)p->np, jj = (size_t)p->np + (size_t)j;
-	double d = p->c_ring[j];
+	const size_t nm = 4 * (size_t)p->np, nk2 = (p->nk + 1) & ~(size_t)1;
+	v2df s[RING_LANES / 2];
+	double out[RING_LANES];
 
-	for (size_t i = 0; i < p->nk; i++)
-		d += p->bm[i * nm + jj] * p->eta[i];
-	for (size_t k = 0; k < nm; k++)
-		d += p->s_ring[j][k] * p->g_now[k];
-	return km * d + (p->k_now[jj] - km) * p->d_static[0][jj];
+	for (int v = 0; v < nv; v++)
+		s[v] = ld2(p->ring_const + 2 * v);
+	for (size_t i = 0; i < nk2; i++) {
+		const double dd = p->ddeta[i], e = p->eta[i];
+		const v2df m0 = { dd, dd }, m1 = { dd, e }, m2 = { e, e };
+
+		s[0] += ld2(p->ring_mode[i]) * m0;
+		s[1] += ld2(p->ring_mode[i] + 2) * m1;
+		for (int v = 2; v < nv; v++)
+			s[v] += ld2(p->ring_mode[i] + 2 * v) * m2;
+	}
+	for (size_t k = 0; k < nm; k++) {
+		const v2df g = { p->g_now[k], p->g_now[k] };
+
+		for (int v = 1; v < nv; v++)
+			s[v] += ld2(p->ring_mesh[k] + 2 * v) * g;
+	}
+	for (int v = 0; v < nv; v++)
+		st2(out + 2 * v, s[v]);
+	for (int c = 0; c < 3; c++)
+		acc[c] = out[c];
+	for (int j = 0; j < p->np; j++) {
+		const size_t jj = (size_t)p->np + (size_t)j;
+
+		force[j] = km * out[3 + j] + (p->k_now[jj] - km) * p->d_static[0][jj];
+	}
 }
 
-/* Acceleration of test ring coordinate k (x, y, u): the kept modes'. */
-static double ring_accel(const struct gw_planar *p, int k)
+static void ring_outputs(const struct gw_planar *p, double *acc, double *force)
 {
-	double a = 0;
-
-	for (size_t i = 0; i < p->nk; i++)
-		a += p->ring_phi[k][i] * p->ddeta[i];
-	return a;
+	if (p->np <= 3)
+		ring_outputs_nv(p, acc, force, 3);
+	else
+		ring_outputs_nv(p, acc, force, RING_LANES / 2);
 }
 
 /* The sensors' ring accelerations along their axes and their windowed ring mesh forces at the
  * current state. */
 static void sensors_now(const struct gw_planar *p, double theta_c, double *x, double *fw)
 {
-	double force[GW_PLANAR_MAX_PLANETS];
-	const double ax = ring_accel(p, 0), ay = ring_accel(p, 1), au = ring_accel(p, 2);
+	double force[GW_PLANAR_MAX_PLANETS], acc[3];
 
+	ring_outputs(p, acc, force);
+	const double ax = acc[0], ay = acc[1], au = acc[2];
 	const double cc = cos(theta_c), sc = sin(theta_c);
 
-	for (int j = 0; j < p->np; j++)
-		force[j] = ring_force(p, j);
 	for (size_t k = 0; k < p->n_sensors; k++) {
 		/* the sensor's angle in the carrier's frame, theta_k - theta_c */
 		const double c = p->sensor_cs[k][0] * cc + p->sensor_cs[k][1] * sc;
@@ -1025,8 +1115,8 @@ static void push_hist(struct gw_planar *p, const double *x, const double *fw)
 	const int len = 2 * p->span;
 
 	for (size_t k = 0; k < p->n_sensors; k++) {
-		p->hist[k][p->hpos] = p->hist[k][p->hpos + len] = x[k];
-		p->hist_f[k][p->hpos] = p->hist_f[k][p->hpos + len] = fw[k];
+		p->hist[k][p->hpos][0] = p->hist[k][p->hpos + len][0] = x[k];
+		p->hist[k][p->hpos][1] = p->hist[k][p->hpos + len][1] = fw[k];
 	}
 	p->hpos = (p->hpos + 1) % len;
 }
@@ -1170,21 +1260,25 @@ static int one_step(struct gw_planar *p)
 	/* the step's stiffness: the mean over [t - dt / 2, t + dt / 2) */
 	const double c0 = p->crev_half, c1 = carrier_revs(p, t + 0.5 * p->dt);
 	const double crev = 0.5 * (c0 + c1);
+	const size_t nk2 = (p->nk + 1) & ~(size_t)1;
 	double pold[GW_PLANAR_MAX_DOF];
 
 	p->crev_half = c1;
-	memcpy(pold, p->pm, p->nk * sizeof *pold);
+	memcpy(pold, p->pm, nk2 * sizeof *pold);
 	stiffness_at(p, p->zr * c0, p->zr * (c1 - c0), p->k_now);
-	excitation(p, p->nk);
-	for (size_t i = 0; i < p->nk; i++) {
-		const double *e = p->ex[i], z0 = p->eta[i], z1 = p->deta[i];
-		const double u0 = pold[i], du = p->pm[i] - pold[i];
-		const double eta = e[0] * z0 + e[1] * z1 + e[4] * u0 + e[6] * du;
-		const double deta = e[2] * z0 + e[3] * z1 + e[5] * u0 + e[7] * du;
+	excitation(p, nk2);
+	/* two modes at a time (a padding mode has ex = 0 and no share in any output) */
+	for (size_t i = 0; i < nk2; i += 2) {
+		const v2df z0 = ld2(p->eta + i), z1 = ld2(p->deta + i), pm = ld2(p->pm + i);
+		const v2df u0 = ld2(pold + i), du = pm - u0;
+		const v2df eta = ld2(p->ex[0] + i) * z0 + ld2(p->ex[1] + i) * z1 +
+				 ld2(p->ex[4] + i) * u0 + ld2(p->ex[6] + i) * du;
+		const v2df deta = ld2(p->ex[2] + i) * z0 + ld2(p->ex[3] + i) * z1 +
+				  ld2(p->ex[5] + i) * u0 + ld2(p->ex[7] + i) * du;
 
-		p->eta[i] = eta;
-		p->deta[i] = deta;
-		p->ddeta[i] = p->pm[i] - p->zw2[i] * deta - p->om[i] * p->om[i] * eta;
+		st2(p->eta + i, eta);
+		st2(p->deta + i, deta);
+		st2(p->ddeta + i, pm - ld2(p->zw2 + i) * deta - ld2(p->om2 + i) * eta);
 	}
 	p->step++;
 	const double theta_c = 2.0 * M_PI * crev;
@@ -1221,26 +1315,30 @@ int gw_planar_run(struct gw_planar *p, double *accel, size_t frames)
 		const int start = p->hpos;
 
 		for (size_t k = 0; k < p->n_sensors; k++) {
-			const double *x = &p->hist[k][start], *fw = &p->hist_f[k][start];
+			const double(*x)[2] = &p->hist[k][start];
 			double y = 0, force = 0;
 
 			if (d > 1) {
 				/* the local oscillator ran at the step: decimate the sum */
 				for (int j = 0; j < len; j++)
-					y += p->taps_dec[j] * x[j];
+					y += p->taps_dec[j] * x[j][0];
 				accel[f * p->n_sensors + k] = y;
 				continue;
 			}
 			if (rn == 1) {
-				y = x[h - 1];
-				force = fw[h - 1];
+				y = x[h - 1][0];
+				force = x[h - 1][1];
 			} else {
 				const double *w = p->taps[r];
+				v2df yf = { 0, 0 };
 
 				for (int j = 0; j < len; j++) {
-					y += w[j] * x[j];
-					force += w[j] * fw[j];
+					const v2df wj = { w[j], w[j] };
+
+					yf += wj * ld2(x[j]);
 				}
+				y = yf[0];
+				force = yf[1];
 			}
 			accel[f * p->n_sensors + k] = y + local_step(p, k, force);
 		}
