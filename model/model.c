@@ -892,13 +892,31 @@ void gw_model_state(const struct gw_model *m, double *q, double *v, double *a)
 		memcpy(a, m->a, m->n * sizeof *a);
 }
 
+/* floor(x), inline: the baseline x86-64 has no rounding instruction, and libm's floor is a call
+ * per tacho sample. Exact where |x| < 2^52 (the conversion truncates toward zero). */
+static inline double floor_inline(double x)
+{
+	if (!(fabs(x) < 0x1p52))
+		return floor(x);
+	const double t = (double)(int64_t)x;
+
+	return t > x ? t - 1.0 : t;
+}
+
+/* min(d, TACHO_DUTY) as fmin gives it (a NaN d gives the duty), without the call */
+static inline double min_duty(double d)
+{
+	return d < TACHO_DUTY ? d : TACHO_DUTY;
+}
+
 /* Fraction of [x0, x1] (pulse-phase units) in which frac(x) < duty. */
 static double high_fraction(double x0, double x1)
 {
 	if (!(x1 > x0))
-		return x0 - floor(x0) < TACHO_DUTY ? 1.0 : 0.0;
-	const double f1 = floor(x1) * TACHO_DUTY + fmin(x1 - floor(x1), TACHO_DUTY);
-	const double f0 = floor(x0) * TACHO_DUTY + fmin(x0 - floor(x0), TACHO_DUTY);
+		return x0 - floor_inline(x0) < TACHO_DUTY ? 1.0 : 0.0;
+	const double fl1 = floor_inline(x1), fl0 = floor_inline(x0);
+	const double f1 = fl1 * TACHO_DUTY + min_duty(x1 - fl1);
+	const double f0 = fl0 * TACHO_DUTY + min_duty(x0 - fl0);
 
 	return (f1 - f0) / (x1 - x0);
 }

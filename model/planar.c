@@ -395,6 +395,7 @@ struct gw_planar {
 	int decim;                           /* integration steps per output sample, or 1 */
 	int span;                            /* history half-length: H, or H x decim */
 	double taps[MAX_RATIO][2 * MAX_HALF_TAPS];
+	v2df taps2[MAX_RATIO][2 * MAX_HALF_TAPS]; /* each tap in both lanes */
 	double taps_dec[2 * MAX_SPAN];
 	/* sensor x[i - 2 span + 1 .. i], twice, each beside its windowed ring mesh force: one
 	 * pass of the kernel interpolates both */
@@ -480,9 +481,20 @@ static struct pwin pwin_make(double a, double b, double w, double period)
 			      .b_lo = b - 0.5 * w, .b_hi = b + 0.5 * w };
 }
 
+/* One period's share of soft_window, the period's start u counts before the window's. */
+static inline __attribute__((always_inline)) void window_term(const struct pwin *win, double u,
+							      double d, double *s)
+{
+	if (u + d <= win->a_lo || u >= win->b_hi)
+		return;
+	*s += ramp_mean(u, d, win->a, win->a_lo, win->a_hi, win->w) -
+	      ramp_mean(u, d, win->b, win->b_lo, win->b_hi, win->w);
+}
+
 /* The window averaged over the counts [x, x + dx) one step covers: a box filter in front of
  * the step's sampling, so that the edges do not alias into the band as point samples would. */
-static inline double soft_window(const struct pwin *win, double x, double dx)
+static inline __attribute__((always_inline)) double soft_window(const struct pwin *win,
+								  double x, double dx)
 {
 	const double period = win->period;
 	/* x / 1 and 1 * floor are exact: the mesh-cycle windows skip the division */
@@ -492,14 +504,9 @@ static inline double soft_window(const struct pwin *win, double x, double dx)
 
 	/* the window and its ramps lie in [-w, period + w): the neighbouring periods matter only
 	 * near the ends */
-	for (int m = -1; m <= 1; m++) {
-		const double u = y - m * period;
-
-		if (u + d <= win->a_lo || u >= win->b_hi)
-			continue;
-		s += ramp_mean(u, d, win->a, win->a_lo, win->a_hi, win->w) -
-		     ramp_mean(u, d, win->b, win->b_lo, win->b_hi, win->w);
-	}
+	window_term(win, y + period, d, &s);
+	window_term(win, y, d, &s);
+	window_term(win, y - period, d, &s);
 	return s;
 }
 
@@ -671,8 +678,10 @@ static void build_taps(struct gw_planar *p)
 			p->taps[r][j + h - 1] = s * w;
 			sum += s * w;
 		}
-		for (int j = 0; j < 2 * h; j++)
+		for (int j = 0; j < 2 * h; j++) {
 			p->taps[r][j] /= sum;
+			p->taps2[r][j] = (v2df){ p->taps[r][j], p->taps[r][j] };
+		}
 	}
 }
 
@@ -986,11 +995,28 @@ static void excitation(struct gw_planar *p, size_t modes)
 		for (int j = 0; j < 2 * p->np; j++)
 			p->g_now[s * 2 * p->np + j] = -(p->k_now[s * 2 * p->np + j] -
 							p->k_mean[j >= p->np]) * p->d_static[s][j];
-	/* p0_i + sum_k B_ik g_k in k order, four modes at a time, then two (the modes rounded up
-	 * to even: n is even, the rows of bmt padded) */
+	/* p0_i + sum_k B_ik g_k in k order, eight modes at a time, then four, then two (the modes
+	 * rounded up to even: n is even, the rows of bmt padded) */
 	const size_t m2 = (modes + 1) & ~(size_t)1;
 	size_t i = 0;
 
+	for (; i + 8 <= m2; i += 8) {
+		v2df a0 = ld2(p->p0 + i), a1 = ld2(p->p0 + i + 2);
+		v2df a2 = ld2(p->p0 + i + 4), a3 = ld2(p->p0 + i + 6);
+
+		for (size_t k = 0; k < nm; k++) {
+			const v2df g = { p->g_now[k], p->g_now[k] };
+
+			a0 += ld2(&p->bmt[k][i]) * g;
+			a1 += ld2(&p->bmt[k][i + 2]) * g;
+			a2 += ld2(&p->bmt[k][i + 4]) * g;
+			a3 += ld2(&p->bmt[k][i + 6]) * g;
+		}
+		st2(p->pm + i, a0);
+		st2(p->pm + i + 2, a1);
+		st2(p->pm + i + 4, a2);
+		st2(p->pm + i + 6, a3);
+	}
 	for (; i + 4 <= m2; i += 4) {
 		v2df a0 = ld2(p->p0 + i), a1 = ld2(p->p0 + i + 2);
 
@@ -1097,7 +1123,8 @@ static void sensors_now(const struct gw_planar *p, double theta_c, double *x, do
 
 /* The local housing mass of sensor k driven by force f over one of its steps; its
  * acceleration. */
-static double local_step(struct gw_planar *p, size_t k, double f)
+static inline __attribute__((always_inline)) double local_step(struct gw_planar *p, size_t k,
+								 double f)
 {
 	const double *e = p->lex, u = f / p->lm, u0 = p->lu[k];
 	const double y = e[0] * p->ly[k] + e[1] * p->lv[k] + e[4] * u0 + e[6] * (u - u0);
@@ -1329,13 +1356,13 @@ int gw_planar_run(struct gw_planar *p, double *accel, size_t frames)
 				y = x[h - 1][0];
 				force = x[h - 1][1];
 			} else {
-				const double *w = p->taps[r];
+				const v2df *w = p->taps2[r];
 				v2df yf = { 0, 0 };
 
-				for (int j = 0; j < len; j++) {
-					const v2df wj = { w[j], w[j] };
-
-					yf += wj * ld2(x[j]);
+				/* len = 2 span is even */
+				for (int j = 0; j < len; j += 2) {
+					yf += w[j] * ld2(x[j]);
+					yf += w[j + 1] * ld2(x[j + 1]);
 				}
 				y = yf[0];
 				force = yf[1];
