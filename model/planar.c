@@ -35,9 +35,25 @@ static inline void st2(double *x, v2df v)
 	memcpy(x, &v, sizeof v);
 }
 
+/* the same at an even index of a 16-byte aligned array (VA below): an operand of the
+ * multiplication itself, no separate load */
+static inline v2df ld2a(const double *x)
+{
+	return ld2(__builtin_assume_aligned(x, 16));
+}
+
+static inline void st2a(double *x, v2df v)
+{
+	st2(__builtin_assume_aligned(x, 16), v);
+}
+
+#define VA __attribute__((aligned(16)))
+
 /* the test ring's outputs in vector lanes: x, y, u accelerations, then each test planet's ring
  * mesh deflection */
 #define RING_LANES (3 + GW_PLANAR_MAX_PLANETS + 1)
+_Static_assert(RING_LANES % 2 == 0 && GW_PLANAR_MAX_DOF % 2 == 0 && NMESH % 2 == 0,
+	       "rows of whole pairs, each 16-byte aligned");
 
 /* ---------------------------------------------------------------- parameters */
 
@@ -338,7 +354,8 @@ struct gw_planar {
 	struct vspring mesh[2][NMESH];       /* [stage][sun meshes, ring meshes] */
 	double d_static[2][NMESH];           /* static mesh deflections at mean stiffness */
 	double k_mean[2];                    /* sun, ring */
-	double k_now[2 * NMESH];             /* every mesh's stiffness at the last step */
+	double k_now[2 * NMESH] VA;          /* every mesh's stiffness at the last step */
+	double k_bar[2 * NMESH] VA, d_bar[2 * NMESH] VA; /* each mesh's k_mean, d_static */
 	struct gw_tvms tvms;
 	struct gw_planar_geometry geo;
 	double ramp;                         /* engagement ramp, mesh cycles */
@@ -349,26 +366,26 @@ struct gw_planar {
 	/* modal form (docs/theory.md §4): q = sum_i phi_i eta_i, phi mass-normalised at K_mean */
 	size_t nk;                           /* kept modes: integrated exactly; the rest static */
 	double *phi;                         /* n x n, column i mode i */
-	double om[GW_PLANAR_MAX_DOF], zw2[GW_PLANAR_MAX_DOF]; /* omega_i, 2 zeta_i omega_i */
-	double om2[GW_PLANAR_MAX_DOF];       /* omega_i^2 */
+	double om[GW_PLANAR_MAX_DOF], zw2[GW_PLANAR_MAX_DOF] VA; /* omega_i, 2 zeta_i omega_i */
+	double om2[GW_PLANAR_MAX_DOF] VA;    /* omega_i^2 */
 	/* per kept mode i, ex[c][i]: E11 (c = 0..3), E12 (4, 5), E13 / dt (6, 7); mode-minor, as
 	 * bmt and ring_acc, so that the per-step loops over the modes are vector loops */
-	double ex[8][GW_PLANAR_MAX_DOF];
+	double ex[8][GW_PLANAR_MAX_DOF] VA;
 	double *bm;                          /* n x 4N: B_ij = phi_i' v_j */
-	double bmt[4 * GW_PLANAR_MAX_PLANETS][GW_PLANAR_MAX_DOF]; /* its transpose */
-	double p0[GW_PLANAR_MAX_DOF];        /* phi_i' f */
-	double pm[GW_PLANAR_MAX_DOF];        /* modal forces at the last step */
-	double eta[GW_PLANAR_MAX_DOF], deta[GW_PLANAR_MAX_DOF], ddeta[GW_PLANAR_MAX_DOF];
-	double g_now[2 * NMESH];             /* every mesh's excitation, N */
+	double bmt[4 * GW_PLANAR_MAX_PLANETS][GW_PLANAR_MAX_DOF] VA; /* its transpose */
+	double p0[GW_PLANAR_MAX_DOF] VA;     /* phi_i' f */
+	double pm[GW_PLANAR_MAX_DOF] VA;     /* modal forces at the last step */
+	double eta[GW_PLANAR_MAX_DOF] VA, deta[GW_PLANAR_MAX_DOF] VA, ddeta[GW_PLANAR_MAX_DOF] VA;
+	double g_now[2 * NMESH] VA;          /* every mesh's excitation, N */
 	double ring_phi[3][GW_PLANAR_MAX_DOF]; /* rows of phi: test ring x, y, u */
 	double s_ring[GW_PLANAR_MAX_PLANETS][2 * NMESH]; /* the static modes' share of the */
 	double c_ring[GW_PLANAR_MAX_PLANETS];             /* test ring mesh deflections */
 	/* the same for all the ring's outputs at once, in RING_LANES: per kept mode i its rows of
 	 * phi (x, y, u) and B (the test ring meshes), per mesh k the static share, and the
 	 * constant */
-	double ring_mode[GW_PLANAR_MAX_DOF][RING_LANES];
-	double ring_mesh[4 * GW_PLANAR_MAX_PLANETS][RING_LANES];
-	double ring_const[RING_LANES];
+	double ring_mode[GW_PLANAR_MAX_DOF][RING_LANES] VA;
+	double ring_mesh[4 * GW_PLANAR_MAX_PLANETS][RING_LANES] VA;
+	double ring_const[RING_LANES] VA;
 	double carrier_per_input;
 	int zr;
 	const struct gw_profile *profile;
@@ -399,7 +416,7 @@ struct gw_planar {
 	double taps_dec[2 * MAX_SPAN];
 	/* sensor x[i - 2 span + 1 .. i], twice, each beside its windowed ring mesh force: one
 	 * pass of the kernel interpolates both */
-	double hist[GW_MAX_SENSORS][4 * MAX_SPAN][2];
+	double hist[GW_MAX_SENSORS][4 * MAX_SPAN][2] VA;
 	int hpos;
 };
 
@@ -991,53 +1008,52 @@ static void excitation(struct gw_planar *p, size_t modes)
 {
 	const size_t nm = 4 * (size_t)p->np;
 
-	for (int s = 0; s < 2; s++)
-		for (int j = 0; j < 2 * p->np; j++)
-			p->g_now[s * 2 * p->np + j] = -(p->k_now[s * 2 * p->np + j] -
-							p->k_mean[j >= p->np]) * p->d_static[s][j];
+	/* -(k - k_mean) d_static, as (k_mean - k) d_static: the same to the bit */
+	for (size_t k = 0; k < nm; k += 2)
+		st2a(p->g_now + k, (ld2a(p->k_bar + k) - ld2a(p->k_now + k)) * ld2a(p->d_bar + k));
 	/* p0_i + sum_k B_ik g_k in k order, eight modes at a time, then four, then two (the modes
 	 * rounded up to even: n is even, the rows of bmt padded) */
 	const size_t m2 = (modes + 1) & ~(size_t)1;
 	size_t i = 0;
 
 	for (; i + 8 <= m2; i += 8) {
-		v2df a0 = ld2(p->p0 + i), a1 = ld2(p->p0 + i + 2);
-		v2df a2 = ld2(p->p0 + i + 4), a3 = ld2(p->p0 + i + 6);
+		v2df a0 = ld2a(p->p0 + i), a1 = ld2a(p->p0 + i + 2);
+		v2df a2 = ld2a(p->p0 + i + 4), a3 = ld2a(p->p0 + i + 6);
 
 		for (size_t k = 0; k < nm; k++) {
 			const v2df g = { p->g_now[k], p->g_now[k] };
 
-			a0 += ld2(&p->bmt[k][i]) * g;
-			a1 += ld2(&p->bmt[k][i + 2]) * g;
-			a2 += ld2(&p->bmt[k][i + 4]) * g;
-			a3 += ld2(&p->bmt[k][i + 6]) * g;
+			a0 += ld2a(&p->bmt[k][i]) * g;
+			a1 += ld2a(&p->bmt[k][i + 2]) * g;
+			a2 += ld2a(&p->bmt[k][i + 4]) * g;
+			a3 += ld2a(&p->bmt[k][i + 6]) * g;
 		}
-		st2(p->pm + i, a0);
-		st2(p->pm + i + 2, a1);
-		st2(p->pm + i + 4, a2);
-		st2(p->pm + i + 6, a3);
+		st2a(p->pm + i, a0);
+		st2a(p->pm + i + 2, a1);
+		st2a(p->pm + i + 4, a2);
+		st2a(p->pm + i + 6, a3);
 	}
 	for (; i + 4 <= m2; i += 4) {
-		v2df a0 = ld2(p->p0 + i), a1 = ld2(p->p0 + i + 2);
+		v2df a0 = ld2a(p->p0 + i), a1 = ld2a(p->p0 + i + 2);
 
 		for (size_t k = 0; k < nm; k++) {
 			const v2df g = { p->g_now[k], p->g_now[k] };
 
-			a0 += ld2(&p->bmt[k][i]) * g;
-			a1 += ld2(&p->bmt[k][i + 2]) * g;
+			a0 += ld2a(&p->bmt[k][i]) * g;
+			a1 += ld2a(&p->bmt[k][i + 2]) * g;
 		}
-		st2(p->pm + i, a0);
-		st2(p->pm + i + 2, a1);
+		st2a(p->pm + i, a0);
+		st2a(p->pm + i + 2, a1);
 	}
 	for (; i < m2; i += 2) {
-		v2df a0 = ld2(p->p0 + i);
+		v2df a0 = ld2a(p->p0 + i);
 
 		for (size_t k = 0; k < nm; k++) {
 			const v2df g = { p->g_now[k], p->g_now[k] };
 
-			a0 += ld2(&p->bmt[k][i]) * g;
+			a0 += ld2a(&p->bmt[k][i]) * g;
 		}
-		st2(p->pm + i, a0);
+		st2a(p->pm + i, a0);
 	}
 }
 
@@ -1055,21 +1071,21 @@ ring_outputs_nv(const struct gw_planar *p, double *acc, double *force, const int
 	double out[RING_LANES];
 
 	for (int v = 0; v < nv; v++)
-		s[v] = ld2(p->ring_const + 2 * v);
+		s[v] = ld2a(p->ring_const + 2 * v);
 	for (size_t i = 0; i < nk2; i++) {
 		const double dd = p->ddeta[i], e = p->eta[i];
 		const v2df m0 = { dd, dd }, m1 = { dd, e }, m2 = { e, e };
 
-		s[0] += ld2(p->ring_mode[i]) * m0;
-		s[1] += ld2(p->ring_mode[i] + 2) * m1;
+		s[0] += ld2a(p->ring_mode[i]) * m0;
+		s[1] += ld2a(p->ring_mode[i] + 2) * m1;
 		for (int v = 2; v < nv; v++)
-			s[v] += ld2(p->ring_mode[i] + 2 * v) * m2;
+			s[v] += ld2a(p->ring_mode[i] + 2 * v) * m2;
 	}
 	for (size_t k = 0; k < nm; k++) {
 		const v2df g = { p->g_now[k], p->g_now[k] };
 
 		for (int v = 1; v < nv; v++)
-			s[v] += ld2(p->ring_mesh[k] + 2 * v) * g;
+			s[v] += ld2a(p->ring_mesh[k] + 2 * v) * g;
 	}
 	for (int v = 0; v < nv; v++)
 		st2(out + 2 * v, s[v]);
@@ -1159,8 +1175,11 @@ static int build_initial(struct gw_planar *p, char err[GW_ERR_MAX])
 		return -EDOM;
 	}
 	for (int s = 0; s < 2; s++)
-		for (int j = 0; j < 2 * p->np; j++)
+		for (int j = 0; j < 2 * p->np; j++) {
 			p->d_static[s][j] = vdot(&p->mesh[s][j], p->q_static);
+			p->d_bar[s * 2 * p->np + j] = p->d_static[s][j];
+			p->k_bar[s * 2 * p->np + j] = p->k_mean[j >= p->np];
+		}
 	stiffness_at(p, 0.0, 0.0, p->k_now);
 	excitation(p, p->n);
 	for (size_t i = 0; i < p->nk; i++) {
@@ -1288,7 +1307,7 @@ static int one_step(struct gw_planar *p)
 	const double c0 = p->crev_half, c1 = carrier_revs(p, t + 0.5 * p->dt);
 	const double crev = 0.5 * (c0 + c1);
 	const size_t nk2 = (p->nk + 1) & ~(size_t)1;
-	double pold[GW_PLANAR_MAX_DOF];
+	double pold[GW_PLANAR_MAX_DOF] VA;
 
 	p->crev_half = c1;
 	memcpy(pold, p->pm, nk2 * sizeof *pold);
@@ -1296,16 +1315,16 @@ static int one_step(struct gw_planar *p)
 	excitation(p, nk2);
 	/* two modes at a time (a padding mode has ex = 0 and no share in any output) */
 	for (size_t i = 0; i < nk2; i += 2) {
-		const v2df z0 = ld2(p->eta + i), z1 = ld2(p->deta + i), pm = ld2(p->pm + i);
-		const v2df u0 = ld2(pold + i), du = pm - u0;
-		const v2df eta = ld2(p->ex[0] + i) * z0 + ld2(p->ex[1] + i) * z1 +
-				 ld2(p->ex[4] + i) * u0 + ld2(p->ex[6] + i) * du;
-		const v2df deta = ld2(p->ex[2] + i) * z0 + ld2(p->ex[3] + i) * z1 +
-				  ld2(p->ex[5] + i) * u0 + ld2(p->ex[7] + i) * du;
+		const v2df z0 = ld2a(p->eta + i), z1 = ld2a(p->deta + i), pm = ld2a(p->pm + i);
+		const v2df u0 = ld2a(pold + i), du = pm - u0;
+		const v2df eta = ld2a(p->ex[0] + i) * z0 + ld2a(p->ex[1] + i) * z1 +
+				 ld2a(p->ex[4] + i) * u0 + ld2a(p->ex[6] + i) * du;
+		const v2df deta = ld2a(p->ex[2] + i) * z0 + ld2a(p->ex[3] + i) * z1 +
+				  ld2a(p->ex[5] + i) * u0 + ld2a(p->ex[7] + i) * du;
 
-		st2(p->eta + i, eta);
-		st2(p->deta + i, deta);
-		st2(p->ddeta + i, pm - ld2(p->zw2 + i) * deta - ld2(p->om2 + i) * eta);
+		st2a(p->eta + i, eta);
+		st2a(p->deta + i, deta);
+		st2a(p->ddeta + i, pm - ld2a(p->zw2 + i) * deta - ld2a(p->om2 + i) * eta);
 	}
 	p->step++;
 	const double theta_c = 2.0 * M_PI * crev;
@@ -1361,8 +1380,8 @@ int gw_planar_run(struct gw_planar *p, double *accel, size_t frames)
 
 				/* len = 2 span is even */
 				for (int j = 0; j < len; j += 2) {
-					yf += w[j] * ld2(x[j]);
-					yf += w[j + 1] * ld2(x[j + 1]);
+					yf += w[j] * ld2a(x[j]);
+					yf += w[j + 1] * ld2a(x[j + 1]);
 				}
 				y = yf[0];
 				force = yf[1];
