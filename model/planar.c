@@ -341,6 +341,11 @@ struct vspring {
 struct pwin {
 	double a, b, w, period;
 	double a_lo, a_hi, b_lo, b_hi; /* a -+ w / 2, b -+ w / 2 */
+	/* where a step [y, y + d) of the reduced count lies wholly inside (value 1) or outside
+	 * (0, after the window and before it), with a margin far above the rounding of y + d:
+	 * there every comparison of the full evaluation is decided, and its value is exactly 1
+	 * or 0 (soft_window's short cut; empty intervals when the window is too long for it) */
+	double in_lo, in_hi, after_lo, after_hi, before_lo, before_hi;
 };
 
 struct gw_planar {
@@ -493,9 +498,26 @@ static inline double ramp_mean(double u, double dx, double a, double lo, double 
 
 static struct pwin pwin_make(double a, double b, double w, double period)
 {
-	return (struct pwin){ .a = a, .b = b, .w = w, .period = period,
-			      .a_lo = a - 0.5 * w, .a_hi = a + 0.5 * w,
-			      .b_lo = b - 0.5 * w, .b_hi = b + 0.5 * w };
+	const double margin = 1e-9;
+	struct pwin win = { .a = a, .b = b, .w = w, .period = period,
+			    .a_lo = a - 0.5 * w, .a_hi = a + 0.5 * w,
+			    .b_lo = b - 0.5 * w, .b_hi = b + 0.5 * w,
+			    .in_lo = INFINITY, .in_hi = -INFINITY, .after_lo = INFINITY,
+			    .after_hi = -INFINITY, .before_lo = INFINITY, .before_hi = -INFINITY };
+
+	/* the neighbouring periods' terms vanish everywhere: the window with its ramps ends
+	 * before the next period starts (y + period >= b_hi), and is shorter than the period
+	 * ((y - period) + d <= a_lo wherever the own term is flat) */
+	if (win.b_hi <= period - margin && win.b_lo <= period + win.a_lo - margin &&
+	    win.a_lo >= -period) {
+		win.in_lo = win.a_hi + margin;
+		win.in_hi = win.b_lo - margin;
+		win.after_lo = win.b_hi + margin;
+		win.after_hi = period + win.a_lo - margin;
+		win.before_lo = -margin;
+		win.before_hi = win.a_lo - margin;
+	}
+	return win;
 }
 
 /* One period's share of soft_window, the period's start u counts before the window's. */
@@ -519,6 +541,11 @@ static inline __attribute__((always_inline)) double soft_window(const struct pwi
 	const double d = dx > 1e-9 ? dx : 1e-9;
 	double s = 0;
 
+	if (y >= win->in_lo && y + d <= win->in_hi)
+		return 1.0;
+	if ((y >= win->after_lo && y + d <= win->after_hi) ||
+	    (y >= win->before_lo && y + d <= win->before_hi))
+		return 0.0;
 	/* the window and its ramps lie in [-w, period + w): the neighbouring periods matter only
 	 * near the ends */
 	window_term(win, y + period, d, &s);
@@ -532,45 +559,51 @@ static inline __attribute__((always_inline)) double soft_window(const struct pwi
  * tooth pair is gradual: tip relief, and the contact's own width); [0, 2N) the test stage,
  * [2N, 4N) the reaction stage (shifted, no defect; in phase with the test stage, its windows
  * are the test stage's healthy ones). */
-static void stiffness_at(const struct gw_planar *p, double phi, double dphi, double *k)
+static void stiffness_at(const struct gw_planar *p, double phi, double dphi,
+			 double *restrict k)
 {
 	const struct gw_tvms *t = &p->tvms;
 	const int np = p->np;
-	double ds[GW_PLANAR_MAX_PLANETS], dr[GW_PLANAR_MAX_PLANETS];
+	const bool in_phase = p->stage_phase == 0.0;
+	const double ks0 = t->k_sp_min, ks1 = t->k_sp_max - t->k_sp_min;
+	const double kr0 = t->k_rp_min, kr1 = t->k_rp_max - t->k_rp_min;
+	const double ps1 = t->k_sp_max / 2 - t->k_sp_min, pr1 = t->k_rp_max / 2 - t->k_rp_min;
+	const double crack = t->crack_loss, spall = t->spall_loss;
 
-	for (int s = 0; s < 2; s++) {
+	for (int s = 0; s < (in_phase ? 1 : 2); s++) {
 		const double ph = phi + (s ? p->stage_phase : 0.0);
+		double *restrict ks_out = k + s * 2 * np, *restrict kr_out = ks_out + np;
 
 		for (int j = 0; j < np; j++) {
 			const double cs = ph - t->sun_offset[j], cr = ph + t->ring_offset[j] + t->ring_phase;
-
-			if (s == 0 || p->stage_phase != 0.0) {
-				ds[j] = soft_window(&p->win_sun, cs, dphi);
-				dr[j] = soft_window(&p->win_ring, cr, dphi);
-			}
-			double ks = t->k_sp_min + ds[j] * (t->k_sp_max - t->k_sp_min);
-			double kr = t->k_rp_min + dr[j] * (t->k_rp_max - t->k_rp_min);
+			const double ds = soft_window(&p->win_sun, cs, dphi);
+			const double dr = soft_window(&p->win_ring, cr, dphi);
+			double ks = ks0 + ds * ks1;
+			double kr = kr0 + dr * kr1;
 
 			if (s == 0) {
-				const double pair_s = t->k_sp_min + ds[j] * (t->k_sp_max / 2 - t->k_sp_min);
-				const double pair_r = t->k_rp_min + dr[j] * (t->k_rp_max / 2 - t->k_rp_min);
+				const double pair_s = ks0 + ds * ps1, pair_r = kr0 + dr * pr1;
 				double ls = 0, lr = 0;
 
-				if (t->crack_loss > 0)
-					ls += t->crack_loss * soft_window(&p->win_crack, cs, dphi);
-				if (j == 0 && t->spall_loss > 0) {
+				if (in_phase) {
+					k[2 * np + j] = ks;
+					k[3 * np + j] = kr;
+				}
+				if (crack > 0)
+					ls += crack * soft_window(&p->win_crack, cs, dphi);
+				if (j == 0 && spall > 0) {
 					if (t->spall_meshes & 1u)
-						ls += t->spall_loss * soft_window(&p->win_spall_sun, cs, dphi);
+						ls += spall * soft_window(&p->win_spall_sun, cs, dphi);
 					if (t->spall_meshes & 2u)
-						lr += t->spall_loss * soft_window(&p->win_spall_ring,
-										  cr - 0.5 * t->zp, dphi);
+						lr += spall * soft_window(&p->win_spall_ring, cr - 0.5 * t->zp,
+									  dphi);
 				}
 				/* fmin(1, l) for l >= 0 (a NaN gives 1 either way), without the call */
 				ks -= pair_s * (ls < 1.0 ? ls : 1.0);
 				kr -= pair_r * (lr < 1.0 ? lr : 1.0);
 			}
-			k[s * 2 * np + j] = ks;
-			k[s * 2 * np + np + j] = kr;
+			ks_out[j] = ks;
+			kr_out[j] = kr;
 		}
 	}
 }
