@@ -1412,7 +1412,15 @@ int gw_planar_run(struct gw_planar *p, double *accel, size_t frames)
 				v2df yf = { 0, 0 };
 
 				/* len = 2 span is even */
-				for (int j = 0; j < len; j += 2) {
+				int j = 0;
+
+				for (; j + 4 <= len; j += 4) {
+					yf += w[j] * ld2a(x[j]);
+					yf += w[j + 1] * ld2a(x[j + 1]);
+					yf += w[j + 2] * ld2a(x[j + 2]);
+					yf += w[j + 3] * ld2a(x[j + 3]);
+				}
+				if (j < len) {
 					yf += w[j] * ld2a(x[j]);
 					yf += w[j + 1] * ld2a(x[j + 1]);
 				}
