@@ -1044,8 +1044,8 @@ static void excitation(struct gw_planar *p, size_t modes)
 	/* -(k - k_mean) d_static, as (k_mean - k) d_static: the same to the bit */
 	for (size_t k = 0; k < nm; k += 2)
 		st2a(p->g_now + k, (ld2a(p->k_bar + k) - ld2a(p->k_now + k)) * ld2a(p->d_bar + k));
-	/* p0_i + sum_k B_ik g_k in k order, eight modes at a time, then four, then two (the modes
-	 * rounded up to even: n is even, the rows of bmt padded) */
+	/* p0_i + sum_k B_ik g_k in k order, eight modes at a time, then six, or four and two (the
+	 * modes rounded up to even: n is even, the rows of bmt padded) */
 	const size_t m2 = (modes + 1) & ~(size_t)1;
 	size_t i = 0;
 
@@ -1065,6 +1065,21 @@ static void excitation(struct gw_planar *p, size_t modes)
 		st2a(p->pm + i + 2, a1);
 		st2a(p->pm + i + 4, a2);
 		st2a(p->pm + i + 6, a3);
+	}
+	if (i + 6 == m2) {
+		v2df a0 = ld2a(p->p0 + i), a1 = ld2a(p->p0 + i + 2), a2 = ld2a(p->p0 + i + 4);
+
+		for (size_t k = 0; k < nm; k++) {
+			const v2df g = { p->g_now[k], p->g_now[k] };
+
+			a0 += ld2a(&p->bmt[k][i]) * g;
+			a1 += ld2a(&p->bmt[k][i + 2]) * g;
+			a2 += ld2a(&p->bmt[k][i + 4]) * g;
+		}
+		st2a(p->pm + i, a0);
+		st2a(p->pm + i + 2, a1);
+		st2a(p->pm + i + 4, a2);
+		return;
 	}
 	for (; i + 4 <= m2; i += 4) {
 		v2df a0 = ld2a(p->p0 + i), a1 = ld2a(p->p0 + i + 2);
