@@ -400,6 +400,8 @@ struct gw_planar {
 	double rate_hz;
 	uint64_t step;                       /* steps done */
 	uint64_t frame;                      /* frames emitted */
+	uint64_t frame_base;                 /* frame / ratio */
+	int frame_phase;                     /* frame % ratio */
 	/* sensors */
 	size_t n_sensors;
 	double sensor_angle[GW_MAX_SENSORS];
@@ -1394,8 +1396,15 @@ int gw_planar_run(struct gw_planar *p, double *accel, size_t frames)
 	const int h = p->half, sp = p->span, len = 2 * sp, rn = p->ratio, d = p->decim;
 
 	for (size_t f = 0; f < frames; f++, p->frame++) {
-		const uint64_t base = d > 1 ? p->frame * (uint64_t)d : p->frame / (uint64_t)rn;
-		const int r = (int)(p->frame % (uint64_t)rn);
+		/* frame / rn and frame % rn, counted rather than divided (a 64-bit division per
+		 * sample costs more than the rest of the bookkeeping) */
+		const uint64_t base = d > 1 ? p->frame * (uint64_t)d : p->frame_base;
+		const int r = p->frame_phase;
+
+		if (++p->frame_phase == rn) {
+			p->frame_phase = 0;
+			p->frame_base++;
+		}
 
 		/* x[base + span] is needed: steps done so far give x[0 .. step] */
 		while (p->step < base + (uint64_t)sp) {
