@@ -1020,7 +1020,8 @@ static void update_windows(struct gw_model *m, double t_mid)
 /* The planar model's accelerations, with the tacho and noise of the torsional path. */
 /* One output frame at t from the sensors' accelerations (m/s^2): volts with the noise, the
  * tacho pulse train; -ERANGE when the model diverged. */
-static int emit_frame(struct gw_model *m, double t, const double *accel, float *fr)
+static inline __attribute__((always_inline)) int emit_frame(struct gw_model *m, double t,
+							     const double *accel, float *fr)
 {
 	double x_tacho = 0;
 

@@ -311,7 +311,11 @@ double gw_profile_revs(const struct gw_profile *p, double t_s, size_t *cursor)
 {
 	if (t_s <= p->t_s[0])
 		return p->rpm[0] / 60.0 * t_s;
-	size_t i = segment(p, t_s, cursor);
+	/* segment()'s first try inline: the model asks at every step and every sample */
+	size_t i = cursor ? *cursor : p->n;
+
+	if (!(i < p->n && t_s >= p->t_s[i] && (i + 1 >= p->n || t_s < p->t_s[i + 1])))
+		i = segment(p, t_s, cursor);
 	const double dt = t_s - p->t_s[i];
 
 	if (i + 1 >= p->n)
