@@ -374,7 +374,7 @@ struct gw_planar {
 	double om[GW_PLANAR_MAX_DOF], zw2[GW_PLANAR_MAX_DOF] VA; /* omega_i, 2 zeta_i omega_i */
 	double om2[GW_PLANAR_MAX_DOF] VA;    /* omega_i^2 */
 	/* per kept mode i, ex[c][i]: E11 (c = 0..3), E12 (4, 5), E13 / dt (6, 7); mode-minor, as
-	 * bmt and ring_acc, so that the per-step loops over the modes are vector loops */
+	 * bmt, so that the per-step loops over the modes run in pairs of modes */
 	double ex[8][GW_PLANAR_MAX_DOF] VA;
 	double *bm;                          /* n x 4N: B_ij = phi_i' v_j */
 	double bmt[4 * GW_PLANAR_MAX_PLANETS][GW_PLANAR_MAX_DOF] VA; /* its transpose */
@@ -1396,8 +1396,8 @@ int gw_planar_run(struct gw_planar *p, double *accel, size_t frames)
 	const int h = p->half, sp = p->span, len = 2 * sp, rn = p->ratio, d = p->decim;
 
 	for (size_t f = 0; f < frames; f++, p->frame++) {
-		/* frame / rn and frame % rn, counted rather than divided (a 64-bit division per
-		 * sample costs more than the rest of the bookkeeping) */
+		/* frame / rn and frame % rn, counted rather than divided (a 64-bit division takes
+		 * tens of cycles, per sample) */
 		const uint64_t base = d > 1 ? p->frame * (uint64_t)d : p->frame_base;
 		const int r = p->frame_phase;
 
