@@ -16,6 +16,45 @@
 
 enum { B_CARRIER, B_RING, B_SUN, B_PLANET };
 
+/* Pairs of doubles in the baseline's 16-byte vectors: the per-step sums over modes, meshes and
+ * interpolation taps run two at a time, each lane adding in the order a scalar loop would, so
+ * that the results are the same to the bit (no fused multiply-add: the Makefile's
+ * -ffp-contract=off). */
+typedef double v2df __attribute__((vector_size(16)));
+
+static inline v2df ld2(const double *x)
+{
+	v2df v;
+
+	memcpy(&v, x, sizeof v);
+	return v;
+}
+
+static inline void st2(double *x, v2df v)
+{
+	memcpy(x, &v, sizeof v);
+}
+
+/* the same at an even index of a 16-byte aligned array (VA below): an operand of the
+ * multiplication itself, no separate load */
+static inline v2df ld2a(const double *x)
+{
+	return ld2(__builtin_assume_aligned(x, 16));
+}
+
+static inline void st2a(double *x, v2df v)
+{
+	st2(__builtin_assume_aligned(x, 16), v);
+}
+
+#define VA __attribute__((aligned(16)))
+
+/* the test ring's outputs in vector lanes: x, y, u accelerations, then each test planet's ring
+ * mesh deflection */
+#define RING_LANES (3 + GW_PLANAR_MAX_PLANETS + 1)
+_Static_assert(RING_LANES % 2 == 0 && GW_PLANAR_MAX_DOF % 2 == 0 && NMESH % 2 == 0,
+	       "rows of whole pairs, each 16-byte aligned");
+
 /* ---------------------------------------------------------------- parameters */
 
 void gw_planar_params_default(struct gw_planar_params *p)
@@ -297,6 +336,18 @@ struct vspring {
 	double c[6];
 };
 
+/* A window [a, b) of a periodic count (period T) with smooth edges w wide (0..1); its ramps'
+ * ends computed once, not at every step. */
+struct pwin {
+	double a, b, w, period;
+	double a_lo, a_hi, b_lo, b_hi; /* a -+ w / 2, b -+ w / 2 */
+	/* where a step [y, y + d) of the reduced count lies wholly inside (value 1) or outside
+	 * (0, after the window and before it), with a margin far above the rounding of y + d:
+	 * there every comparison of the full evaluation is decided, and its value is exactly 1
+	 * or 0 (soft_window's short cut; empty intervals when the window is too long for it) */
+	double in_lo, in_hi, after_lo, after_hi, before_lo, before_hi;
+};
+
 struct gw_planar {
 	size_t n, npb;                       /* DOF, per stage */
 	int np;
@@ -308,26 +359,38 @@ struct gw_planar {
 	struct vspring mesh[2][NMESH];       /* [stage][sun meshes, ring meshes] */
 	double d_static[2][NMESH];           /* static mesh deflections at mean stiffness */
 	double k_mean[2];                    /* sun, ring */
-	double k_now[2 * NMESH];             /* every mesh's stiffness at the last step */
+	double k_now[2 * NMESH] VA;          /* every mesh's stiffness at the last step */
+	double k_bar[2 * NMESH] VA, d_bar[2 * NMESH] VA; /* each mesh's k_mean, d_static */
 	struct gw_tvms tvms;
 	struct gw_planar_geometry geo;
 	double ramp;                         /* engagement ramp, mesh cycles */
+	struct pwin win_sun, win_ring, win_crack, win_spall_sun, win_spall_ring;
 	double crev_half;                    /* carrier revolutions half a step after the last */
 	double stage_phase;
 	double dt;                           /* integration step */
 	/* modal form (docs/theory.md §4): q = sum_i phi_i eta_i, phi mass-normalised at K_mean */
 	size_t nk;                           /* kept modes: integrated exactly; the rest static */
 	double *phi;                         /* n x n, column i mode i */
-	double om[GW_PLANAR_MAX_DOF], zw2[GW_PLANAR_MAX_DOF]; /* omega_i, 2 zeta_i omega_i */
-	double ex[GW_PLANAR_MAX_DOF][8];     /* per kept mode: E11 (4), E12 (2), E13 / dt (2) */
+	double om[GW_PLANAR_MAX_DOF], zw2[GW_PLANAR_MAX_DOF] VA; /* omega_i, 2 zeta_i omega_i */
+	double om2[GW_PLANAR_MAX_DOF] VA;    /* omega_i^2 */
+	/* per kept mode i, ex[c][i]: E11 (c = 0..3), E12 (4, 5), E13 / dt (6, 7); mode-minor, as
+	 * bmt, so that the per-step loops over the modes run in pairs of modes */
+	double ex[8][GW_PLANAR_MAX_DOF] VA;
 	double *bm;                          /* n x 4N: B_ij = phi_i' v_j */
-	double p0[GW_PLANAR_MAX_DOF];        /* phi_i' f */
-	double pm[GW_PLANAR_MAX_DOF];        /* modal forces at the last step */
-	double eta[GW_PLANAR_MAX_DOF], deta[GW_PLANAR_MAX_DOF], ddeta[GW_PLANAR_MAX_DOF];
-	double g_now[2 * NMESH];             /* every mesh's excitation, N */
+	double bmt[4 * GW_PLANAR_MAX_PLANETS][GW_PLANAR_MAX_DOF] VA; /* its transpose */
+	double p0[GW_PLANAR_MAX_DOF] VA;     /* phi_i' f */
+	double pm[GW_PLANAR_MAX_DOF] VA;     /* modal forces at the last step */
+	double eta[GW_PLANAR_MAX_DOF] VA, deta[GW_PLANAR_MAX_DOF] VA, ddeta[GW_PLANAR_MAX_DOF] VA;
+	double g_now[2 * NMESH] VA;          /* every mesh's excitation, N */
 	double ring_phi[3][GW_PLANAR_MAX_DOF]; /* rows of phi: test ring x, y, u */
 	double s_ring[GW_PLANAR_MAX_PLANETS][2 * NMESH]; /* the static modes' share of the */
 	double c_ring[GW_PLANAR_MAX_PLANETS];             /* test ring mesh deflections */
+	/* the same for all the ring's outputs at once, in RING_LANES: per kept mode i its rows of
+	 * phi (x, y, u) and B (the test ring meshes), per mesh k the static share, and the
+	 * constant */
+	double ring_mode[GW_PLANAR_MAX_DOF][RING_LANES] VA;
+	double ring_mesh[4 * GW_PLANAR_MAX_PLANETS][RING_LANES] VA;
+	double ring_const[RING_LANES] VA;
 	double carrier_per_input;
 	int zr;
 	const struct gw_profile *profile;
@@ -337,6 +400,8 @@ struct gw_planar {
 	double rate_hz;
 	uint64_t step;                       /* steps done */
 	uint64_t frame;                      /* frames emitted */
+	uint64_t frame_base;                 /* frame / ratio */
+	int frame_phase;                     /* frame % ratio */
 	/* sensors */
 	size_t n_sensors;
 	double sensor_angle[GW_MAX_SENSORS];
@@ -354,9 +419,11 @@ struct gw_planar {
 	int decim;                           /* integration steps per output sample, or 1 */
 	int span;                            /* history half-length: H, or H x decim */
 	double taps[MAX_RATIO][2 * MAX_HALF_TAPS];
+	v2df taps2[MAX_RATIO][2 * MAX_HALF_TAPS]; /* each tap in both lanes */
 	double taps_dec[2 * MAX_SPAN];
-	double hist[GW_MAX_SENSORS][4 * MAX_SPAN];   /* sensor x[i - 2 span + 1 .. i], twice */
-	double hist_f[GW_MAX_SENSORS][4 * MAX_SPAN]; /* windowed ring mesh force, the same */
+	/* sensor x[i - 2 span + 1 .. i], twice, each beside its windowed ring mesh force: one
+	 * pass of the kernel interpolates both */
+	double hist[GW_MAX_SENSORS][4 * MAX_SPAN][2] VA;
 	int hpos;
 };
 
@@ -414,13 +481,11 @@ static inline double step_integral(double x, double lo, double w)
 	return w * s * s * s * (1.0 - 0.5 * s);
 }
 
-/* The mean over [u, u + dx) of the unit smooth step centred on a, w wide: C1, so that its
- * second derivative (the acceleration a compliant housing feels) is bounded and grows with
- * speed squared. */
-static inline double ramp_mean(double u, double dx, double a, double w)
+/* The mean over [u, u + dx) of the unit smooth step centred on a, w wide (from lo = a - w / 2
+ * to hi = a + w / 2): C1, so that its second derivative (the acceleration a compliant housing
+ * feels) is bounded and grows with speed squared. */
+static inline double ramp_mean(double u, double dx, double a, double lo, double hi, double w)
 {
-	const double lo = a - 0.5 * w, hi = a + 0.5 * w;
-
 	if (u + dx <= lo)
 		return 0.0;
 	if (u >= hi)
@@ -433,68 +498,114 @@ static inline double ramp_mean(double u, double dx, double a, double w)
 	return (i1 - i0) / dx;
 }
 
-/* A window [a, b) of a periodic count (period T) with smooth edges w wide (0..1), averaged
- * over the counts [x, x + dx) one step covers: a box filter in front of the step's sampling,
- * so that the edges do not alias into the band as point samples would. */
-static inline double soft_window(double x, double dx, double a, double b, double w,
-				 double period)
+static struct pwin pwin_make(double a, double b, double w, double period)
 {
-	const double y = x - period * fast_floor(x / period);
+	const double margin = 1e-9;
+	struct pwin win = { .a = a, .b = b, .w = w, .period = period,
+			    .a_lo = a - 0.5 * w, .a_hi = a + 0.5 * w,
+			    .b_lo = b - 0.5 * w, .b_hi = b + 0.5 * w,
+			    .in_lo = INFINITY, .in_hi = -INFINITY, .after_lo = INFINITY,
+			    .after_hi = -INFINITY, .before_lo = INFINITY, .before_hi = -INFINITY };
+
+	/* the neighbouring periods' terms vanish everywhere: the window with its ramps ends
+	 * before the next period starts (y + period >= b_hi), and is shorter than the period
+	 * ((y - period) + d <= a_lo wherever the own term is flat) */
+	if (win.b_hi <= period - margin && win.b_lo <= period + win.a_lo - margin &&
+	    win.a_lo >= -period) {
+		win.in_lo = win.a_hi + margin;
+		win.in_hi = win.b_lo - margin;
+		win.after_lo = win.b_hi + margin;
+		win.after_hi = period + win.a_lo - margin;
+		win.before_lo = -margin;
+		win.before_hi = win.a_lo - margin;
+	}
+	return win;
+}
+
+/* One period's share of soft_window, the period's start u counts before the window's. */
+static inline __attribute__((always_inline)) void window_term(const struct pwin *win, double u,
+							      double d, double *s)
+{
+	if (u + d <= win->a_lo || u >= win->b_hi)
+		return;
+	*s += ramp_mean(u, d, win->a, win->a_lo, win->a_hi, win->w) -
+	      ramp_mean(u, d, win->b, win->b_lo, win->b_hi, win->w);
+}
+
+/* The window averaged over the counts [x, x + dx) one step covers: a box filter in front of
+ * the step's sampling, so that the edges do not alias into the band as point samples would. */
+static inline __attribute__((always_inline)) double soft_window(const struct pwin *win,
+								  double x, double dx)
+{
+	const double period = win->period;
+	/* x / 1 and 1 * floor are exact: the mesh-cycle windows skip the division */
+	const double y = period == 1.0 ? x - fast_floor(x) : x - period * fast_floor(x / period);
 	const double d = dx > 1e-9 ? dx : 1e-9;
 	double s = 0;
 
+	if (y >= win->in_lo && y + d <= win->in_hi)
+		return 1.0;
+	if ((y >= win->after_lo && y + d <= win->after_hi) ||
+	    (y >= win->before_lo && y + d <= win->before_hi))
+		return 0.0;
 	/* the window and its ramps lie in [-w, period + w): the neighbouring periods matter only
 	 * near the ends */
-	for (int m = -1; m <= 1; m++) {
-		const double u = y - m * period;
-
-		if (u + d <= a - 0.5 * w || u >= b + 0.5 * w)
-			continue;
-		s += ramp_mean(u, d, a, w) - ramp_mean(u, d, b, w);
-	}
+	window_term(win, y + period, d, &s);
+	window_term(win, y, d, &s);
+	window_term(win, y - period, d, &s);
 	return s;
 }
 
 /* The stiffness of every mesh at nominal mesh-cycle count phi: model/tvms.h's square waves
  * and defect windows, each edge a smooth step `ramp` cycles long (the engagement of a real
  * tooth pair is gradual: tip relief, and the contact's own width); [0, 2N) the test stage,
- * [2N, 4N) the reaction stage (shifted, no defect). */
-static void stiffness_at(const struct gw_planar *p, double phi, double dphi, double *k)
+ * [2N, 4N) the reaction stage (shifted, no defect; in phase with the test stage, its windows
+ * are the test stage's healthy ones). */
+static void stiffness_at(const struct gw_planar *p, double phi, double dphi,
+			 double *restrict k)
 {
 	const struct gw_tvms *t = &p->tvms;
 	const int np = p->np;
-	const double w = p->ramp;
+	const bool in_phase = p->stage_phase == 0.0;
+	const double ks0 = t->k_sp_min, ks1 = t->k_sp_max - t->k_sp_min;
+	const double kr0 = t->k_rp_min, kr1 = t->k_rp_max - t->k_rp_min;
+	const double ps1 = t->k_sp_max / 2 - t->k_sp_min, pr1 = t->k_rp_max / 2 - t->k_rp_min;
+	const double crack = t->crack_loss, spall = t->spall_loss;
 
-	for (int s = 0; s < 2; s++) {
+	for (int s = 0; s < (in_phase ? 1 : 2); s++) {
 		const double ph = phi + (s ? p->stage_phase : 0.0);
+		double *restrict ks_out = k + s * 2 * np, *restrict kr_out = ks_out + np;
 
 		for (int j = 0; j < np; j++) {
 			const double cs = ph - t->sun_offset[j], cr = ph + t->ring_offset[j] + t->ring_phase;
-			const double ds = soft_window(cs, dphi, 0.0, t->eps_sp - 1.0, w, 1.0);
-			const double dr = soft_window(cr, dphi, 0.0, t->eps_rp - 1.0, w, 1.0);
-			double ks = t->k_sp_min + ds * (t->k_sp_max - t->k_sp_min);
-			double kr = t->k_rp_min + dr * (t->k_rp_max - t->k_rp_min);
+			const double ds = soft_window(&p->win_sun, cs, dphi);
+			const double dr = soft_window(&p->win_ring, cr, dphi);
+			double ks = ks0 + ds * ks1;
+			double kr = kr0 + dr * kr1;
 
 			if (s == 0) {
-				const double pair_s = t->k_sp_min + ds * (t->k_sp_max / 2 - t->k_sp_min);
-				const double pair_r = t->k_rp_min + dr * (t->k_rp_max / 2 - t->k_rp_min);
+				const double pair_s = ks0 + ds * ps1, pair_r = kr0 + dr * pr1;
 				double ls = 0, lr = 0;
 
-				if (t->crack_loss > 0)
-					ls += t->crack_loss * soft_window(cs, dphi, 0.0, t->eps_sp, w, t->zs);
-				if (j == 0 && t->spall_loss > 0) {
-					if (t->spall_meshes & 1u)
-						ls += t->spall_loss * soft_window(cs, dphi, t->spall_start, t->spall_end,
-										  w, t->zp);
-					if (t->spall_meshes & 2u)
-						lr += t->spall_loss * soft_window(cr - 0.5 * t->zp, dphi, t->ring_spall_start,
-										  t->ring_spall_end, w, t->zp);
+				if (in_phase) {
+					k[2 * np + j] = ks;
+					k[3 * np + j] = kr;
 				}
-				ks -= pair_s * fmin(1.0, ls);
-				kr -= pair_r * fmin(1.0, lr);
+				if (crack > 0)
+					ls += crack * soft_window(&p->win_crack, cs, dphi);
+				if (j == 0 && spall > 0) {
+					if (t->spall_meshes & 1u)
+						ls += spall * soft_window(&p->win_spall_sun, cs, dphi);
+					if (t->spall_meshes & 2u)
+						lr += spall * soft_window(&p->win_spall_ring, cr - 0.5 * t->zp,
+									  dphi);
+				}
+				/* fmin(1, l) for l >= 0 (a NaN gives 1 either way), without the call */
+				ks -= pair_s * (ls < 1.0 ? ls : 1.0);
+				kr -= pair_r * (lr < 1.0 ? lr : 1.0);
 			}
-			k[s * 2 * np + j] = ks;
-			k[s * 2 * np + np + j] = kr;
+			ks_out[j] = ks;
+			kr_out[j] = kr;
 		}
 	}
 }
@@ -619,8 +730,10 @@ static void build_taps(struct gw_planar *p)
 			p->taps[r][j + h - 1] = s * w;
 			sum += s * w;
 		}
-		for (int j = 0; j < 2 * h; j++)
+		for (int j = 0; j < 2 * h; j++) {
 			p->taps[r][j] /= sum;
+			p->taps2[r][j] = (v2df){ p->taps[r][j], p->taps[r][j] };
+		}
 	}
 }
 
@@ -726,7 +839,11 @@ static void foh_matrix(double w, double c, double dt, double *ex)
 
 static void mode_step_matrix(struct gw_planar *p, size_t i)
 {
-	foh_matrix(p->om[i], p->zw2[i], p->dt, p->ex[i]);
+	double ex[8];
+
+	foh_matrix(p->om[i], p->zw2[i], p->dt, ex);
+	for (int c = 0; c < 8; c++)
+		p->ex[c][i] = ex[c];
 }
 
 /* Modes, their shapes and damping; the kept ones, the step they call for, and the modal
@@ -772,6 +889,7 @@ static int choose_step(struct gw_planar *p, const struct gw_planar_params *pp, d
 	}
 	for (size_t i = 0; i < n; i++) {
 		p->om[i] = sqrt(lam[i]);
+		p->om2[i] = p->om[i] * p->om[i];
 		p->zw2[i] = pp->rayleigh_alpha_per_s + pp->rayleigh_beta_s * lam[i];
 		for (size_t k = 0; k < n; k++)
 			p->phi[k * n + i] = v[k * n + i] / sqrt(p->m_diag[k]);
@@ -824,6 +942,7 @@ static int choose_step(struct gw_planar *p, const struct gw_planar_params *pp, d
 				for (int c = 0; c < me->n; c++)
 					b += me->c[c] * p->phi[(size_t)me->idx[c] * n + i];
 				p->bm[i * (size_t)nm + (size_t)(s * 2 * p->np + j)] = b;
+				p->bmt[s * 2 * p->np + j][i] = b;
 			}
 	}
 	for (int k = 0; k < 3; k++)
@@ -844,7 +963,15 @@ static int choose_step(struct gw_planar *p, const struct gw_planar_params *pp, d
 			for (int k = 0; k < nm; k++)
 				p->s_ring[j][k] += bj * p->bm[i * (size_t)nm + (size_t)k];
 		}
+		for (int k = 0; k < nm; k++)
+			p->ring_mesh[k][3 + j] = p->s_ring[j][k];
+		for (size_t i = 0; i < p->nk; i++)
+			p->ring_mode[i][3 + j] = p->bm[i * (size_t)nm + jj];
+		p->ring_const[3 + j] = p->c_ring[j];
 	}
+	for (size_t i = 0; i < p->nk; i++)
+		for (int k = 0; k < 3; k++)
+			p->ring_mode[i][k] = p->ring_phi[k][i];
 	return 0;
 }
 
@@ -916,56 +1043,129 @@ static void excitation(struct gw_planar *p, size_t modes)
 {
 	const size_t nm = 4 * (size_t)p->np;
 
-	for (int s = 0; s < 2; s++)
-		for (int j = 0; j < 2 * p->np; j++)
-			p->g_now[s * 2 * p->np + j] = -(p->k_now[s * 2 * p->np + j] -
-							p->k_mean[j >= p->np]) * p->d_static[s][j];
-	for (size_t i = 0; i < modes; i++) {
-		const double *b = p->bm + i * nm;
-		double f = p->p0[i];
+	/* -(k - k_mean) d_static, as (k_mean - k) d_static: the same to the bit */
+	for (size_t k = 0; k < nm; k += 2)
+		st2a(p->g_now + k, (ld2a(p->k_bar + k) - ld2a(p->k_now + k)) * ld2a(p->d_bar + k));
+	/* p0_i + sum_k B_ik g_k in k order, eight modes at a time, then six, or four and two (the
+	 * modes rounded up to even: n is even, the rows of bmt padded) */
+	const size_t m2 = (modes + 1) & ~(size_t)1;
+	size_t i = 0;
 
-		for (size_t k = 0; k < nm; k++)
-			f += b[k] * p->g_now[k];
-		p->pm[i] = f;
+	for (; i + 8 <= m2; i += 8) {
+		v2df a0 = ld2a(p->p0 + i), a1 = ld2a(p->p0 + i + 2);
+		v2df a2 = ld2a(p->p0 + i + 4), a3 = ld2a(p->p0 + i + 6);
+
+		for (size_t k = 0; k < nm; k++) {
+			const v2df g = { p->g_now[k], p->g_now[k] };
+
+			a0 += ld2a(&p->bmt[k][i]) * g;
+			a1 += ld2a(&p->bmt[k][i + 2]) * g;
+			a2 += ld2a(&p->bmt[k][i + 4]) * g;
+			a3 += ld2a(&p->bmt[k][i + 6]) * g;
+		}
+		st2a(p->pm + i, a0);
+		st2a(p->pm + i + 2, a1);
+		st2a(p->pm + i + 4, a2);
+		st2a(p->pm + i + 6, a3);
+	}
+	if (i + 6 == m2) {
+		v2df a0 = ld2a(p->p0 + i), a1 = ld2a(p->p0 + i + 2), a2 = ld2a(p->p0 + i + 4);
+
+		for (size_t k = 0; k < nm; k++) {
+			const v2df g = { p->g_now[k], p->g_now[k] };
+
+			a0 += ld2a(&p->bmt[k][i]) * g;
+			a1 += ld2a(&p->bmt[k][i + 2]) * g;
+			a2 += ld2a(&p->bmt[k][i + 4]) * g;
+		}
+		st2a(p->pm + i, a0);
+		st2a(p->pm + i + 2, a1);
+		st2a(p->pm + i + 4, a2);
+		return;
+	}
+	for (; i + 4 <= m2; i += 4) {
+		v2df a0 = ld2a(p->p0 + i), a1 = ld2a(p->p0 + i + 2);
+
+		for (size_t k = 0; k < nm; k++) {
+			const v2df g = { p->g_now[k], p->g_now[k] };
+
+			a0 += ld2a(&p->bmt[k][i]) * g;
+			a1 += ld2a(&p->bmt[k][i + 2]) * g;
+		}
+		st2a(p->pm + i, a0);
+		st2a(p->pm + i + 2, a1);
+	}
+	for (; i < m2; i += 2) {
+		v2df a0 = ld2a(p->p0 + i);
+
+		for (size_t k = 0; k < nm; k++) {
+			const v2df g = { p->g_now[k], p->g_now[k] };
+
+			a0 += ld2a(&p->bmt[k][i]) * g;
+		}
+		st2a(p->pm + i, a0);
 	}
 }
 
-/* Ring mesh force of test planet j: k d linearised about the static state, as the dynamics;
- * the deflection from the kept modes and the static rest. */
-static double ring_force(const struct gw_planar *p, int j)
+/* The test ring's outputs: the acceleration of its coordinates x, y, u (the kept modes') and
+ * the ring mesh force of every test planet (k d linearised about the static state, as the
+ * dynamics; the deflection from the kept modes and the static rest). Each sum runs in the
+ * order of the modes, then the meshes, nv pairs of RING_LANES at once (a constant, so that the
+ * pairs stay in registers). */
+static inline __attribute__((always_inline)) void
+ring_outputs_nv(const struct gw_planar *p, double *acc, double *force, const int nv)
 {
 	const double km = p->k_mean[1];
-	const size_t nm = 4 * (size_t)p->np, jj = (size_t)p->np + (size_t)j;
-	double d = p->c_ring[j];
+	const size_t nm = 4 * (size_t)p->np, nk2 = (p->nk + 1) & ~(size_t)1;
+	v2df s[RING_LANES / 2];
+	double out[RING_LANES];
 
-	for (size_t i = 0; i < p->nk; i++)
-		d += p->bm[i * nm + jj] * p->eta[i];
-	for (size_t k = 0; k < nm; k++)
-		d += p->s_ring[j][k] * p->g_now[k];
-	return km * d + (p->k_now[jj] - km) * p->d_static[0][jj];
+	for (int v = 0; v < nv; v++)
+		s[v] = ld2a(p->ring_const + 2 * v);
+	for (size_t i = 0; i < nk2; i++) {
+		const double dd = p->ddeta[i], e = p->eta[i];
+		const v2df m0 = { dd, dd }, m1 = { dd, e }, m2 = { e, e };
+
+		s[0] += ld2a(p->ring_mode[i]) * m0;
+		s[1] += ld2a(p->ring_mode[i] + 2) * m1;
+		for (int v = 2; v < nv; v++)
+			s[v] += ld2a(p->ring_mode[i] + 2 * v) * m2;
+	}
+	for (size_t k = 0; k < nm; k++) {
+		const v2df g = { p->g_now[k], p->g_now[k] };
+
+		for (int v = 1; v < nv; v++)
+			s[v] += ld2a(p->ring_mesh[k] + 2 * v) * g;
+	}
+	for (int v = 0; v < nv; v++)
+		st2(out + 2 * v, s[v]);
+	for (int c = 0; c < 3; c++)
+		acc[c] = out[c];
+	for (int j = 0; j < p->np; j++) {
+		const size_t jj = (size_t)p->np + (size_t)j;
+
+		force[j] = km * out[3 + j] + (p->k_now[jj] - km) * p->d_static[0][jj];
+	}
 }
 
-/* Acceleration of test ring coordinate k (x, y, u): the kept modes'. */
-static double ring_accel(const struct gw_planar *p, int k)
+static void ring_outputs(const struct gw_planar *p, double *acc, double *force)
 {
-	double a = 0;
-
-	for (size_t i = 0; i < p->nk; i++)
-		a += p->ring_phi[k][i] * p->ddeta[i];
-	return a;
+	if (p->np <= 3)
+		ring_outputs_nv(p, acc, force, 3);
+	else
+		ring_outputs_nv(p, acc, force, RING_LANES / 2);
 }
 
 /* The sensors' ring accelerations along their axes and their windowed ring mesh forces at the
  * current state. */
 static void sensors_now(const struct gw_planar *p, double theta_c, double *x, double *fw)
 {
-	double force[GW_PLANAR_MAX_PLANETS];
-	const double ax = ring_accel(p, 0), ay = ring_accel(p, 1), au = ring_accel(p, 2);
+	double force[GW_PLANAR_MAX_PLANETS], acc[3];
 
+	ring_outputs(p, acc, force);
+	const double ax = acc[0], ay = acc[1], au = acc[2];
 	const double cc = cos(theta_c), sc = sin(theta_c);
 
-	for (int j = 0; j < p->np; j++)
-		force[j] = ring_force(p, j);
 	for (size_t k = 0; k < p->n_sensors; k++) {
 		/* the sensor's angle in the carrier's frame, theta_k - theta_c */
 		const double c = p->sensor_cs[k][0] * cc + p->sensor_cs[k][1] * sc;
@@ -989,7 +1189,8 @@ static void sensors_now(const struct gw_planar *p, double theta_c, double *x, do
 
 /* The local housing mass of sensor k driven by force f over one of its steps; its
  * acceleration. */
-static double local_step(struct gw_planar *p, size_t k, double f)
+static inline __attribute__((always_inline)) double local_step(struct gw_planar *p, size_t k,
+								 double f)
 {
 	const double *e = p->lex, u = f / p->lm, u0 = p->lu[k];
 	const double y = e[0] * p->ly[k] + e[1] * p->lv[k] + e[4] * u0 + e[6] * (u - u0);
@@ -1007,8 +1208,8 @@ static void push_hist(struct gw_planar *p, const double *x, const double *fw)
 	const int len = 2 * p->span;
 
 	for (size_t k = 0; k < p->n_sensors; k++) {
-		p->hist[k][p->hpos] = p->hist[k][p->hpos + len] = x[k];
-		p->hist_f[k][p->hpos] = p->hist_f[k][p->hpos + len] = fw[k];
+		p->hist[k][p->hpos][0] = p->hist[k][p->hpos + len][0] = x[k];
+		p->hist[k][p->hpos][1] = p->hist[k][p->hpos + len][1] = fw[k];
 	}
 	p->hpos = (p->hpos + 1) % len;
 }
@@ -1024,8 +1225,11 @@ static int build_initial(struct gw_planar *p, char err[GW_ERR_MAX])
 		return -EDOM;
 	}
 	for (int s = 0; s < 2; s++)
-		for (int j = 0; j < 2 * p->np; j++)
+		for (int j = 0; j < 2 * p->np; j++) {
 			p->d_static[s][j] = vdot(&p->mesh[s][j], p->q_static);
+			p->d_bar[s * 2 * p->np + j] = p->d_static[s][j];
+			p->k_bar[s * 2 * p->np + j] = p->k_mean[j >= p->np];
+		}
 	stiffness_at(p, 0.0, 0.0, p->k_now);
 	excitation(p, p->n);
 	for (size_t i = 0; i < p->nk; i++) {
@@ -1102,6 +1306,12 @@ int gw_planar_new(const struct gw_config *cfg, const struct gw_planar_params *pp
 	p->profile = o->profile;
 	p->stage_phase = pp->stage_phase_cycles;
 	p->ramp = pp->mesh_ramp_cycles;
+	p->win_sun = pwin_make(0.0, p->tvms.eps_sp - 1.0, p->ramp, 1.0);
+	p->win_ring = pwin_make(0.0, p->tvms.eps_rp - 1.0, p->ramp, 1.0);
+	p->win_crack = pwin_make(0.0, p->tvms.eps_sp, p->ramp, p->tvms.zs);
+	p->win_spall_sun = pwin_make(p->tvms.spall_start, p->tvms.spall_end, p->ramp, p->tvms.zp);
+	p->win_spall_ring = pwin_make(p->tvms.ring_spall_start, p->tvms.ring_spall_end, p->ramp,
+				      p->tvms.zp);
 	p->n_sensors = cfg->n_sensors;
 	for (size_t k = 0; k < cfg->n_sensors; k++) {
 		p->sensor_angle[k] = cfg->sensor[k].angle_deg * M_PI / 180.0;
@@ -1146,21 +1356,25 @@ static int one_step(struct gw_planar *p)
 	/* the step's stiffness: the mean over [t - dt / 2, t + dt / 2) */
 	const double c0 = p->crev_half, c1 = carrier_revs(p, t + 0.5 * p->dt);
 	const double crev = 0.5 * (c0 + c1);
-	double pold[GW_PLANAR_MAX_DOF];
+	const size_t nk2 = (p->nk + 1) & ~(size_t)1;
+	double pold[GW_PLANAR_MAX_DOF] VA;
 
 	p->crev_half = c1;
-	memcpy(pold, p->pm, p->nk * sizeof *pold);
+	memcpy(pold, p->pm, nk2 * sizeof *pold);
 	stiffness_at(p, p->zr * c0, p->zr * (c1 - c0), p->k_now);
-	excitation(p, p->nk);
-	for (size_t i = 0; i < p->nk; i++) {
-		const double *e = p->ex[i], z0 = p->eta[i], z1 = p->deta[i];
-		const double u0 = pold[i], du = p->pm[i] - pold[i];
-		const double eta = e[0] * z0 + e[1] * z1 + e[4] * u0 + e[6] * du;
-		const double deta = e[2] * z0 + e[3] * z1 + e[5] * u0 + e[7] * du;
+	excitation(p, nk2);
+	/* two modes at a time (a padding mode has ex = 0 and no share in any output) */
+	for (size_t i = 0; i < nk2; i += 2) {
+		const v2df z0 = ld2a(p->eta + i), z1 = ld2a(p->deta + i), pm = ld2a(p->pm + i);
+		const v2df u0 = ld2a(pold + i), du = pm - u0;
+		const v2df eta = ld2a(p->ex[0] + i) * z0 + ld2a(p->ex[1] + i) * z1 +
+				 ld2a(p->ex[4] + i) * u0 + ld2a(p->ex[6] + i) * du;
+		const v2df deta = ld2a(p->ex[2] + i) * z0 + ld2a(p->ex[3] + i) * z1 +
+				  ld2a(p->ex[5] + i) * u0 + ld2a(p->ex[7] + i) * du;
 
-		p->eta[i] = eta;
-		p->deta[i] = deta;
-		p->ddeta[i] = p->pm[i] - p->zw2[i] * deta - p->om[i] * p->om[i] * eta;
+		st2a(p->eta + i, eta);
+		st2a(p->deta + i, deta);
+		st2a(p->ddeta + i, pm - ld2a(p->zw2 + i) * deta - ld2a(p->om2 + i) * eta);
 	}
 	p->step++;
 	const double theta_c = 2.0 * M_PI * crev;
@@ -1182,8 +1396,15 @@ int gw_planar_run(struct gw_planar *p, double *accel, size_t frames)
 	const int h = p->half, sp = p->span, len = 2 * sp, rn = p->ratio, d = p->decim;
 
 	for (size_t f = 0; f < frames; f++, p->frame++) {
-		const uint64_t base = d > 1 ? p->frame * (uint64_t)d : p->frame / (uint64_t)rn;
-		const int r = (int)(p->frame % (uint64_t)rn);
+		/* frame / rn and frame % rn, counted rather than divided (a 64-bit division takes
+		 * tens of cycles, per sample) */
+		const uint64_t base = d > 1 ? p->frame * (uint64_t)d : p->frame_base;
+		const int r = p->frame_phase;
+
+		if (++p->frame_phase == rn) {
+			p->frame_phase = 0;
+			p->frame_base++;
+		}
 
 		/* x[base + span] is needed: steps done so far give x[0 .. step] */
 		while (p->step < base + (uint64_t)sp) {
@@ -1197,26 +1418,38 @@ int gw_planar_run(struct gw_planar *p, double *accel, size_t frames)
 		const int start = p->hpos;
 
 		for (size_t k = 0; k < p->n_sensors; k++) {
-			const double *x = &p->hist[k][start], *fw = &p->hist_f[k][start];
+			const double(*x)[2] = &p->hist[k][start];
 			double y = 0, force = 0;
 
 			if (d > 1) {
 				/* the local oscillator ran at the step: decimate the sum */
 				for (int j = 0; j < len; j++)
-					y += p->taps_dec[j] * x[j];
+					y += p->taps_dec[j] * x[j][0];
 				accel[f * p->n_sensors + k] = y;
 				continue;
 			}
 			if (rn == 1) {
-				y = x[h - 1];
-				force = fw[h - 1];
+				y = x[h - 1][0];
+				force = x[h - 1][1];
 			} else {
-				const double *w = p->taps[r];
+				const v2df *w = p->taps2[r];
+				v2df yf = { 0, 0 };
 
-				for (int j = 0; j < len; j++) {
-					y += w[j] * x[j];
-					force += w[j] * fw[j];
+				/* len = 2 span is even */
+				int j = 0;
+
+				for (; j + 4 <= len; j += 4) {
+					yf += w[j] * ld2a(x[j]);
+					yf += w[j + 1] * ld2a(x[j + 1]);
+					yf += w[j + 2] * ld2a(x[j + 2]);
+					yf += w[j + 3] * ld2a(x[j + 3]);
 				}
+				if (j < len) {
+					yf += w[j] * ld2a(x[j]);
+					yf += w[j + 1] * ld2a(x[j + 1]);
+				}
+				y = yf[0];
+				force = yf[1];
 			}
 			accel[f * p->n_sensors + k] = y + local_step(p, k, force);
 		}
