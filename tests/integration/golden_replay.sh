@@ -54,12 +54,15 @@ def put(name, ms):
     with open("%s/%s.chk" % (tmp, name), "w") as f:
         f.writelines(json.dumps(m) + "\n" for m in ms)
 
-assert msgs[3]["topic"] == "features.golden", msgs[3]["topic"]
+# the last features message (the alarms between them move with the diagnosis)
+k = max(i for i, m in enumerate(msgs) if m["topic"] == "features.golden")
+assert k >= 2 and msgs[1]["topic"] == "features.golden", [m["topic"] for m in msgs]
+open("%s/k" % tmp, "w").write(str(k))
 a = json.loads(json.dumps(msgs))
-a[3]["msg"]["features"]["ring_a.kurtosis"] *= 1 + 1e-6
+a[k]["msg"]["features"]["ring_a.kurtosis"] *= 1 + 1e-6
 put("float", a)
 b = json.loads(json.dumps(msgs))
-b[3]["msg"]["block"]["index"] = float(b[3]["msg"]["block"]["index"])
+b[k]["msg"]["block"]["index"] = float(b[k]["msg"]["block"]["index"])
 f = b[1]["msg"]["features"]
 f["ring_a.kurt"] = f.pop("ring_a.kurtosis")
 del b[-1]
@@ -72,9 +75,10 @@ for c in float shape; do
 	fi
 	cat "$tmp/$c.out"
 done
-grep -q "^planet_spall: message 3 (features.golden) /features/ring_a.kurtosis: expected .*, got .* (relative difference 1e-06 > " \
+k=$(cat "$tmp/k")
+grep -q "^planet_spall: message $k (features.golden) /features/ring_a.kurtosis: expected .*, got .* (relative difference 1e-06 > " \
 	"$tmp/float.out" || fail "the changed float was not reported as such"
-grep -q "^planet_spall: message 3 (features.golden) /block/index: expected float [0-9.]*, got integer [0-9]*$" \
+grep -q "^planet_spall: message $k (features.golden) /block/index: expected float [0-9.]*, got integer [0-9]*$" \
 	"$tmp/shape.out" || fail "the integer become a float was not reported"
 grep -q "^planet_spall: message 1 (features.golden) /features/ring_a.kurt: missing" "$tmp/shape.out" &&
 	grep -q "^planet_spall: message 1 (features.golden) /features/ring_a.kurtosis: unexpected field" \
