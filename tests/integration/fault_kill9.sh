@@ -1,5 +1,7 @@
-# kill -9 then restart: a real-time replay of a planet spall (diagnosis danger at ~1 s of
-# stream, with etc/signatures.json: the first 1 s block's evidence), acknowledged through `gearwatch ctl ack`, killed with
+# kill -9 then restart: a real-time replay of a sun crack (diagnosis danger at ~5.5 s of
+# stream, with etc/signatures.json: the evidence of the first two 2.7 s blocks; the planar
+# model's crack is read in 8-revolution blocks, its spall only in longer ones), acknowledged
+# through `gearwatch ctl ack`, killed with
 # SIGKILL five times at different moments (right after the ack was confirmed, during the
 # start, before, at and after the alarm) and restarted each time; then a torn last line (a
 # crash mid-write) is left in the log before a last start that ends with SIGTERM.
@@ -10,9 +12,9 @@
 # and the run after it restores nothing.
 . tests/integration/lib/common.sh
 
-"$GW" simulate -p steady:2400 -d 10 -r 8192 -n 0.1 -s 7 -C spall --spall-severity 1 \
-	-o "$tmp/spall.wav" >/dev/null 2>&1 || fail "simulate"
-replay_conf "$tmp/g.conf" "$tmp/spall.wav" "[signatures]" "path = $(pwd)/etc/signatures.json"
+"$GW" simulate -p steady:890 -d 20 -r 8192 -n 0.02 -s 7 -C crack --crack-severity 1 \
+	-o "$tmp/crack.wav" >/dev/null 2>&1 || fail "simulate"
+replay_conf "$tmp/g.conf" "$tmp/crack.wav" "[signatures]" "path = $(pwd)/etc/signatures.json"
 conf_set "$tmp/g.conf" source realtime true
 conf_set "$tmp/g.conf" publish wait_for_subscriber 0
 gw_collect_start "$tmp/msgs.jsonl" --timeout 60
@@ -28,7 +30,7 @@ ack_when_up() { # poll `ctl ack` until the alarm is up and the ack confirmed
 	i=0
 	until timeout 5 "$GW" ctl -c "$tmp/g.conf" ack >"$tmp/ack$1" 2>&1; do
 		i=$((i + 1))
-		[ $i -gt 100 ] && fail "no alarm to acknowledge after 10 s: $(cat "$tmp/ack$1")"
+		[ $i -gt 200 ] && fail "no alarm to acknowledge after 20 s: $(cat "$tmp/ack$1")"
 		sleep 0.1
 	done
 }
@@ -37,9 +39,9 @@ ack_when_up() { # poll `ctl ack` until the alarm is up and the ack confirmed
 start 1
 ack_when_up 1
 kill9
-# 2-5: killed during the start, and before, around and after the alarm (~1 s of stream)
+# 2-5: killed during the start, and before, around and after the alarm (~5.5 s of stream)
 n=2
-for delay in 0.05 0.8 2.1 3; do
+for delay in 0.05 4 5.8 7.5; do
 	start $n
 	sleep "$delay"
 	kill9
@@ -52,7 +54,7 @@ gw_daemon_ready "$tmp/state/control.sock" 10
 i=0
 until timeout 5 "$GW" ctl -c "$tmp/g.conf" status >"$tmp/st6" 2>&1 && grep -q '"state":"danger"' "$tmp/st6"; do
 	i=$((i + 1))
-	[ $i -gt 100 ] && fail "no alarm after a restart: $(cat "$tmp/st6")"
+	[ $i -gt 200 ] && fail "no alarm after a restart: $(cat "$tmp/st6")"
 	sleep 0.1
 done
 sleep 0.6 # a status message after the alarm
@@ -100,7 +102,7 @@ for s in segs[1:]:
     ups = [e for e in s if e["event"] == "alarm" and e["diagnosis_state"] != "ok"]
     for e in ups:
         assert e["acknowledged"], e
-        assert {f["component"] for f in e["faults"]} == {"planet"}, e["faults"]
+        assert {f["component"] for f in e["faults"]} == {"sun"}, e["faults"]
     raised += bool(ups)
 assert raised >= 2, raised                                     # runs 4, 5 and 6 reach it
 
@@ -114,7 +116,7 @@ print("kill -9: %d cycles, %d log lines all complete JSON, %d alarm changes rece
 PYEOF
 
 # 7: repaired while stopped: a healthy run lets the restored ack lapse, on the record
-"$GW" simulate -p steady:2400 -d 6 -r 8192 -n 0.1 -s 8 -C healthy -o "$tmp/healthy.wav" \
+"$GW" simulate -p steady:890 -d 14 -r 8192 -n 0.02 -s 8 -C healthy -o "$tmp/healthy.wav" \
 	>/dev/null 2>&1 || fail "simulate healthy"
 cp "$tmp/g.conf" "$tmp/h.conf"
 conf_set "$tmp/h.conf" source path "$tmp/healthy.wav"

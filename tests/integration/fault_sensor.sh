@@ -1,11 +1,13 @@
 # Sensor faults are not gear faults: a planet-spall simulation written as a 32-bit PCM
 # recording (full scale 10 V) is replayed through gearwatchd twice: as it is, the diagnosis
 # names the planet spall (the control: it would see the gear fault); with ring_a flat-lined
-# (a dead sensor: 0 V) and ring_b clipping (x4, cut at full scale), every alarm record says
-# status sensor_fault with both sensors and their kind, and none names a gear fault.
+# (a dead sensor: 0 V) and ring_b clipping (x40, cut at full scale), every alarm record says
+# status sensor_fault with both sensors and their kind, and none names a gear fault. 890 rpm
+# and the shipped 48-revolution blocks: the planar model's spall is read where its lines fall
+# on bins.
 . tests/integration/lib/common.sh
 
-"$GW" simulate -p steady:2400 -d 6 -r 8192 -n 0.1 -s 7 -C spall --spall-severity 1 \
+"$GW" simulate -p steady:890 -d 25 -r 8192 -n 0.02 -s 7 -C spall --spall-severity 1 \
 	-o "$tmp/sim.wav" >/dev/null 2>&1 || fail "simulate"
 $PY - "$tmp" <<'PYEOF'
 import shutil, sys, warnings
@@ -23,7 +25,7 @@ assert np.abs(x).max() < 0.9 * full_scale_v, np.abs(x).max()
 write("good", x)
 y = x.copy()
 y[:, 0] = 0.0                                 # ring_a: flat line
-y[:, 1] *= 4                                  # ring_b: driven into the rails
+y[:, 1] *= 40                                 # ring_b: driven into the rails
 assert np.mean(np.abs(y[:, 1]) >= full_scale_v) > 0.01
 write("faulty", y)
 PYEOF
@@ -39,7 +41,7 @@ realtime = false
 block_frames = 2048
 full_scale_v = 10
 [analysis]
-block_carrier_revs = 8
+block_carrier_revs = 48
 [publish]
 endpoint = ipc://$tmp/pub.sock
 wait_for_subscriber = 0

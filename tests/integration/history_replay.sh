@@ -92,8 +92,10 @@ for f in feats:
 assert [p["t_ms"] for p in trend["points"]] == [lo + b * width for b in sorted(want)], trend
 for p, b in zip(trend["points"], sorted(want)):
     v = want[b]
-    assert p["n"] == len(v) and close(p["min"], min(v)) and close(p["max"], max(v)), (p, v)
-    assert close(p["mean"], sum(v) / len(v)), (p, v)
+    # the trend prints 9 significant digits: up to 5e-9 relative from the value
+    close9 = lambda a, b: abs(a - b) <= 5.5e-9 * max(abs(a), abs(b))
+    assert p["n"] == len(v) and close9(p["min"], min(v)) and close9(p["max"], max(v)), (p, v)
+    assert close9(p["mean"], sum(v) / len(v)), (p, v)
 csv = open(tmp + "/trend.csv").read().splitlines()
 assert csv[0] == "time,t_ms,min,mean,max,n" and len(csv) == 1 + len(trend["points"]), csv
 assert csv[1].startswith("2025-03-01T06:00:"), csv

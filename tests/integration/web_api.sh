@@ -1,4 +1,5 @@
-# gearwatch web against a real history: a simulated run-up with a planet spall, dated by its
+# gearwatch web against a real history: a simulated run-up with a sun crack (the planar
+# model's crack is read in the 8-revolution blocks of a run-up, its spall is not), dated by its
 # sidecar 2025-03-01T06:00:00Z, replayed through gearwatchd into its history; then the
 # server on 127.0.0.1 answers every endpoint from the history alone (the daemon stopped),
 # checked against the published messages; every bad parameter gets a 400 naming it, unknown
@@ -10,9 +11,9 @@
 # self-signed certificate, with HSTS; IPv6 loopback where the host has it.
 . tests/integration/lib/common.sh
 
-"$GW" simulate -p ramp:600:1300:14 -d 14 -r 8192 -n 0.1 -s 7 -C spall --spall-severity 1 \
-	--start 2025-03-01T06:00:00Z -o "$tmp/spall.wav" >/dev/null 2>&1 || fail "simulate"
-replay_conf "$tmp/g.conf" "$tmp/spall.wav" "[signatures]" "path = $(pwd)/etc/signatures.json"
+"$GW" simulate -p ramp:600:1300:14 -d 14 -r 8192 -n 0.02 -s 7 -C crack --crack-severity 1 \
+	--start 2025-03-01T06:00:00Z -o "$tmp/crack.wav" >/dev/null 2>&1 || fail "simulate"
+replay_conf "$tmp/g.conf" "$tmp/crack.wav" "[signatures]" "path = $(pwd)/etc/signatures.json"
 gw_daemon_collect "$tmp/msgs.jsonl" -t 30 -l "$tmp/daemon.err" "$tmp/g.conf"
 db=$tmp/state/history.sqlite
 [ -s "$db" ] || fail "no history written: $(cat "$tmp/daemon.err")"
@@ -285,8 +286,8 @@ def req(path, method="GET", headers=None):
     r = c.getresponse()
     return r.status, r.read()
 
-# until the diagnosis has raised the alarm (its first block ends 2.8 s into the stream)
-for _ in range(80):
+# until the diagnosis has raised the alarm (at its second block, 8.1 s into the stream)
+for _ in range(150):
     s, body = req("/api/status")
     st = json.loads(body)
     if st["live"] and st["machines"] and st["machines"][0]["faults"]:

@@ -11,12 +11,15 @@
 
 command -v chromium-headless-shell >/dev/null || command -v chromium >/dev/null ||
 	fail "no chromium-headless-shell (tools/debian-packages.txt)"
-"$GW" simulate -p ramp:300:900:12 -d 12 -r 8192 -n 0.05 -s 3 --start 2025-03-01T06:00:00Z \
+"$GW" simulate -p ramp:300:900:12 -d 12 -r 8192 -n 0.02 -s 3 --start 2025-03-01T06:00:00Z \
 	-o "$tmp/runup.wav" >/dev/null 2>&1 || fail "simulate run-up"
-"$GW" simulate -p steady:890 -d 16 -r 8192 -n 0.05 -s 4 -C spall --spall-severity 1.5 \
+# the shipped 48-revolution blocks at 890 rpm, where the planar model's spall is read (its
+# lines fall between the bins of shorter blocks)
+"$GW" simulate -p steady:890 -d 30 -r 8192 -n 0.02 -s 4 -C spall --spall-severity 1.5 \
 	--start 2025-03-01T06:00:12Z -o "$tmp/spall.wav" >/dev/null 2>&1 || fail "simulate spall"
 replay_conf "$tmp/g.conf" "$tmp/runup.wav $tmp/spall.wav" "[signatures]" "path = $(pwd)/etc/signatures.json"
 conf_set "$tmp/g.conf" daemon machine rig1
+conf_set "$tmp/g.conf" analysis block_carrier_revs 48
 gw_daemon_collect "$tmp/msgs.jsonl" -t 60 -l "$tmp/daemon.err" "$tmp/g.conf"
 [ -s "$tmp/state/history.sqlite" ] || fail "no history: $(cat "$tmp/daemon.err")"
 printf 'browser-test-token-0123456789\n' >"$tmp/token"
@@ -81,7 +84,7 @@ with Browser(tmp) as b:
     assert card["src"] == "tacho", card
     # severity with its interval: "0.985 [0.95–1.02]"
     assert re.fullmatch(r"[0-9.]+ \[[0-9.]+–([0-9.]+|…)\]", card["sev"][0]), card
-    assert card["frames"] == str(28 * 8192), card
+    assert card["frames"] == str(42 * 8192), card
     # trends: points in the DOM, drawn lines on the canvases
     trends = b.eval("[...document.querySelectorAll('#trend-charts .trend')].map(t => [t.dataset.feature, Number(t.dataset.points)])")
     assert trends and all(n > 5 for _, n in trends), trends
@@ -121,7 +124,7 @@ with Browser(tmp) as b:
     d = subprocess.Popen([gwd, "--config", tmp + "/g.conf"], stderr=open(tmp + "/daemon2.err", "w"))
     try:
         ok = False
-        for _ in range(40):
+        for _ in range(120):   # the first 48-revolution block ends 16.4 s into the stream
             b.eval("document.getElementById('ack-result').dataset.status = ''")
             b.eval("document.getElementById('ack').click()")
             b.eval("document.getElementById('ack-token').value = 'browser-test-token-0123456789'")
