@@ -15,9 +15,9 @@
 static const char usage_text[] =
 	"usage: gearwatch plot KIND INPUT -o OUT.png [OPTIONS]\n\n"
 	"Draw one picture with gnuplot (pngcairo). INPUT is a recording (WAV with its sidecar\n"
-	"JSON, as `gearwatch simulate` writes) for spectrum, ordermap, signal and tsa; the CSV of\n"
-	"`gearwatch simulate --tvms` for tvms; the daemon's event log (events.jsonl) or the\n"
-	"output of `gearwatch subscribe --json` for trend. The numbers are computed by the\n"
+	"JSON, as `gearwatch simulate` writes) for spectrum, ordermap, signal, tsa and rms; the\n"
+	"CSV of `gearwatch simulate --tvms` for tvms; the daemon's event log (events.jsonl) or\n"
+	"the output of `gearwatch subscribe --json` for trend. The numbers are computed by the\n"
 	"project's analysis (the daemon's code); --data DIR keeps them with the gnuplot script.\n\n"
 	"kinds:\n"
 	"  spectrum   averaged order spectrum (--frequency: frequency spectrum) of one sensor,\n"
@@ -28,7 +28,10 @@ static const char usage_text[] =
 	"  signal     time signal of one sensor, fault periods marked from the tacho speed\n"
 	"  tsa        carrier synchronous average, and McFadden's planet-separated averages\n"
 	"             (one per planet over its own revolution, one for the sun)\n"
-	"  trend      features and alarm state over time\n\n"
+	"  trend      features and alarm state over time\n"
+	"  rms        acceleration RMS of one sensor over each planet-pass period (1/N carrier\n"
+	"             revolution, from the tacho) against the input speed: a run-up's level\n"
+	"             against speed, with a speed-squared line and the fitted slope\n\n"
 	"options:\n"
 	"  -o, --output OUT.png   the picture (required)\n"
 	"  -c, --config FILE      configuration (default: the installed gearwatch.conf, else\n"
@@ -87,6 +90,7 @@ static const struct plot_kind {
 	{ "spectrum", gw_plot_spectrum, true }, { "ordermap", gw_plot_ordermap, true },
 	{ "tvms", gw_plot_tvms, false },         { "signal", gw_plot_signal, true },
 	{ "tsa", gw_plot_tsa, true },            { "trend", gw_plot_trend, false },
+	{ "rms", gw_plot_rms, true },
 };
 
 static int draw(const struct plot_kind *k, const struct gw_plot_args *a)
@@ -234,7 +238,7 @@ static int parse_args(int argc, char **argv, struct plot_args *args)
 			return -1;
 		}
 	return gw_cli_usage_error("unknown kind '%s'; valid: spectrum ordermap tvms signal tsa "
-				  "trend", a->kind);
+				  "trend rms", a->kind);
 }
 
 int gw_cmd_plot(int argc, char **argv)

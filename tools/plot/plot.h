@@ -1,5 +1,5 @@
 /* gearwatch plot, one file per kind of picture (spectrum.c, ordermap.c, signal.c, tsa.c,
- * tvms.c, trend.c). The command (tools/cmd_plot.c) parses the options and opens the input;
+ * tvms.c, trend.c, rms.c). The command (tools/cmd_plot.c) parses the options and opens the input;
  * the kind computes its numbers, writes them as data files beside a gnuplot script
  * (plot_gp.h) and returns the command's exit status with any message printed. This header
  * holds what they share: the arguments and the common steps of a picture. */
@@ -71,5 +71,6 @@ int gw_plot_signal(struct gw_plot *p);
 int gw_plot_tsa(struct gw_plot *p);
 int gw_plot_tvms(struct gw_plot *p);
 int gw_plot_trend(struct gw_plot *p);
+int gw_plot_rms(struct gw_plot *p);
 
 #endif
