@@ -267,9 +267,11 @@ int gw_plot_rms(struct gw_plot *p)
 	static const double mult[] = { 1, 1.5, 2, 3, 4, 5, 6, 8 };
 	const char *sep = "";
 
-	for (double dec = pow(10, floor(log10(rpm_lo / 1.05))); dec < rpm_hi * 1.05; dec *= 10)
+	const int dec_lo = (int)floor(log10(rpm_lo / 1.05)), dec_hi = (int)ceil(log10(rpm_hi * 1.05));
+
+	for (int d = dec_lo; d < dec_hi; d++)
 		for (size_t m = 0; m < sizeof mult / sizeof mult[0]; m++) {
-			fprintf(sc, "%s%g", sep, dec * mult[m]);
+			fprintf(sc, "%s%g", sep, pow(10, d) * mult[m]);
 			sep = ", ";
 		}
 	fprintf(sc, ")\n");
