@@ -46,7 +46,7 @@ static const char usage_text[] =
 	"      --linear           spectrum: linear amplitude axis (default logarithmic)\n"
 	"      --from S           signal, tvms: start time in seconds (default 0)\n"
 	"      --duration S       signal, tvms: seconds shown (default 0.5)\n"
-	"      --fault LIST       signal: sun,planet,ring or all (default from the sidecar's\n"
+	"      --fault LIST       signal: sun,planet,ring, all or none (default from the sidecar's\n"
 	"                         condition: crack -> sun, spall -> planet, else sun,planet)\n"
 	"      --map-revs R       ordermap: carrier revolutions per row (default 1: resolution\n"
 	"                         1 order, a row every 0.34 s at 890 rpm)\n"
@@ -64,6 +64,11 @@ static int parse_faults(const char *s, unsigned *out)
 	char buf[64], *save = NULL;
 	unsigned f = 0;
 
+	/* none: no marks (a run-up's periods change, and marks at the mean speed would mislead) */
+	if (strcmp(s, "none") == 0) {
+		*out = 0;
+		return 0;
+	}
 	snprintf(buf, sizeof buf, "%s", s);
 	for (char *t = strtok_r(buf, ",", &save); t; t = strtok_r(NULL, ",", &save)) {
 		if (strcmp(t, "sun") == 0)
@@ -151,7 +156,7 @@ static int take_option(int opt, struct gw_plot_args *a)
 	case O_FAULT:
 		if (parse_faults(optarg, &a->faults) < 0)
 			return gw_cli_usage_error("--fault expects sun, planet, ring or all, "
-						  "comma-separated; got '%s'", optarg);
+						  "comma-separated, or none; got '%s'", optarg);
 		a->faults_given = true;
 		break;
 	case O_REVS:

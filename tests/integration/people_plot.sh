@@ -59,6 +59,10 @@ data "$tmp/sig/period_planet.dat" | awk 'NR > 1 { d = $1 - p; if (d < 0.1259 || 
 "$GW" plot signal "$tmp/spall.wav" -o "$tmp/sig2.png" -d "$tmp/sig2" --fault sun,ring
 grep -q "sun fault period 0\.0280" "$tmp/sig2/period_sun.dat" || fail "sun period 1/35.71 Hz"
 grep -q "ring fault period 0\.11376" "$tmp/sig2/period_ring.dat" || fail "ring period 1/8.79 Hz"
+"$GW" plot signal "$tmp/spall.wav" -o "$tmp/sig3.png" -d "$tmp/sig3" --fault none
+[ -s "$tmp/sig3.png" ] && [ -z "$(ls "$tmp/sig3"/period_* 2>/dev/null)" ] || fail "--fault none: marks"
+st=0; "$GW" plot signal "$tmp/spall.wav" -o "$tmp/x.png" --fault none,sun 2>"$tmp/e" || st=$?
+[ $st -eq 2 ] && grep -q "comma-separated, or none; got 'none,sun'" "$tmp/e" || fail "--fault none,sun: $st"
 
 # --- tsa: 1024 samples per carrier revolution; McFadden's averages of 3 planets and the sun
 "$GW" plot tsa "$tmp/spall.wav" -o "$tmp/tsa.png" -s 700x700 -d "$tmp/tsa"
