@@ -79,7 +79,7 @@ gen "$tmp/steady.wav" 890 890 6
 "$GW" plot rms "$tmp/steady.wav" -c etc/gearwatch.conf -o "$tmp/st.png" -d "$tmp/st" ||
 	fail "plot rms steady"
 grep -q "no slope (speed range under 10 %)" "$tmp/st/rms.dat" || fail "steady: a slope"
-grep -v '^#' "$tmp/st/rms.dat" | awk -v a="$(echo '5 * 0.89 * 0.89 / sqrt(2)' | bc -l)" '
+grep -v '^#' "$tmp/st/rms.dat" | awk 'BEGIN { a = 5 * 0.89 * 0.89 / sqrt(2) }
 	{ n++; if ($3 < 889 || $3 > 891 || ($4 - a) / a > 0.005 || (a - $4) / a > 0.005) exit 1 }
 	END { exit n < 10 }' || fail "steady rows: $(head -3 "$tmp/st/rms.dat")"
 

@@ -224,7 +224,8 @@ int gw_plot_rms(struct gw_plot *p)
 	char slope_txt[64];
 
 	if (sloped)
-		snprintf(slope_txt, sizeof slope_txt, "least-squares slope %+.2f dB a decade", slope);
+		snprintf(slope_txt, sizeof slope_txt, "least-squares slope %+.2f dB a decade of "
+			 "speed", slope);
 	else
 		snprintf(slope_txt, sizeof slope_txt, "no slope (speed range under 10 %%)");
 	const double off40 = (sy - 40 * sx) / nw; /* dB at 1 rpm of the +40 dB line */
@@ -234,8 +235,8 @@ int gw_plot_rms(struct gw_plot *p)
 	f = gw_plot_data(p, "rms.dat");
 	if (!f)
 		goto out;
-	fprintf(f, "# %s %s: one row per planet-pass period (1/%d carrier revolution); %s of "
-		   "speed over %zu periods, %.1f-%.1f rpm: t_start_s t_end_s input_rpm rms_m/s^2 "
+	fprintf(f, "# %s %s: one row per planet-pass period (1/%d carrier revolution); %s "
+		   "over %zu periods, %.1f-%.1f rpm: t_start_s t_end_s input_rpm rms_m/s^2 "
 		   "level_dB_re_1m/s^2\n", rec->path, sens->name, np, slope_txt, windows, rpm_lo,
 		rpm_hi);
 	for (size_t i = 0; i + 1 < b.n; i++) {
