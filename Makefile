@@ -7,7 +7,7 @@
 #   make tsan       build with ThreadSanitizer, run the threaded tests with GW_TSAN=1
 #   make bench      benchmarks (figures, never assertions)
 #   make signatures regenerate etc/signatures.json from the model (1-2 minutes)
-#   make seed-figures  docs/img/seed-*.png, the planar model against the seed paper (15 s)
+#   make seed-figures  docs/img/seed-*.png, the planar model against the seed paper (20 s)
 #   make eval       measure the diagnosis, write docs/evaluation.md and README's headline
 #                   (about 40 minutes the first time, minutes once its recordings are cached)
 #   make eval-smoke every part of make eval on the smallest grid, writing nothing (CI)
@@ -214,7 +214,7 @@ signatures: $(BUILD)/gearwatch
 	$(Q)$(BUILD)/gearwatch signatures -c etc/gearwatch.conf -o etc/signatures.json
 
 # The pictures of docs/seed-comparison.md (docs/img/seed-*.png): the planar model against the
-# seed paper's results, about 15 s.
+# seed paper's results, about 20 s; build/seed-figures/numbers.txt holds the numbers it quotes.
 .PHONY: seed-figures
 seed-figures: $(BUILD)/gearwatch
 	$(Q)GW_BUILD=$(BUILD) timeout 300 tools/seed-figures

@@ -2,7 +2,7 @@
 # tools/seed-figures (make seed-figures) in its smoke form into a temp dir: the healthy
 # steady pictures from 6 s recordings and every run-up picture; each a PNG of 1000 x 600
 # (signature and IHDR), none missing, none left over; the planar model named in every
-# recording it made.
+# recording it made; the numbers file the text's figures come from.
 . tests/integration/lib/common.sh
 
 png_size() {
@@ -25,5 +25,8 @@ for j in "$tmp/work"/*.json; do
 	grep -q '"model": "planar"' "$j" || fail "$j: not the planar model"
 done
 grep -q "least-squares slope" "$tmp/work/data/runup-rms/rms.dat" || fail "run-up rms: no slope"
+grep -q "^healthy strongest 129.0000 " "$tmp/work/numbers.txt" &&
+	grep -q "^least-squares slope +[0-9.]* dB a decade of speed" "$tmp/work/numbers.txt" &&
+	grep -q "^row [0-9]* rpm: " "$tmp/work/numbers.txt" || fail "numbers.txt: $(cat "$tmp/work/numbers.txt")"
 grep -q "^seed-figures: 9 pictures in $tmp/img" "$tmp/out" || fail "summary: $(cat "$tmp/out")"
 echo "seed-figures: OK"
