@@ -242,7 +242,10 @@ int gw_cli_handshake_failed(void *monitor, bool curve, char *msg, size_t size)
 			 "--server-key the public key of the daemon's curve_secret_key_file? "
 			 "(trying again)", where);
 	else
-		snprintf(msg, size, "%s: the handshake failed: %s (trying again)", where,
-			 strerror((int)value));
+		/* a CURVE server drops a plaintext client on its greeting; when it closes before
+		 * this side has read the server's, libzmq says EPIPE, not the mismatch */
+		snprintf(msg, size, "%s: the handshake failed: %s (trying again; if the daemon "
+			 "publishes encrypted (CURVE), connect with --server-key and --client-key)",
+			 where, strerror((int)value));
 	return id == ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL ? 1 : 2;
 }

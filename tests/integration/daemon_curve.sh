@@ -163,7 +163,9 @@ wait "$mspid" && fail "subscribe with an unknown key: exit 0"
 grep -q "refused this client's key (ZAP status 400): the daemon's \[publish\] curve_allowed_clients must list it" \
 	"$tmp/msub.err" || fail "subscribe with an unknown key: $(cat "$tmp/msub.err")"
 wait "$pspid" && fail "plaintext subscribe: exit 0"
-grep -q "the daemon publishes encrypted (CURVE): connect with --server-key and --client-key" \
+# (on a loaded machine the daemon may close before the client read its greeting: then the
+# failure is EPIPE, and the message says what to try)
+grep -Eq "the daemon publishes encrypted \(CURVE\): connect with --server-key and --client-key|if the daemon publishes encrypted \(CURVE\), connect with --server-key and --client-key" \
 	"$tmp/psub.err" || fail "plaintext subscribe: $(cat "$tmp/psub.err")"
 [ -s "$tmp/msub.out" ] || [ -s "$tmp/psub.out" ] && fail "a refused subscribe printed messages"
 
