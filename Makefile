@@ -6,7 +6,7 @@
 #   make sanitize   build and run the tests under ASan+UBSan
 #   make tsan       build with ThreadSanitizer, run the threaded tests with GW_TSAN=1
 #   make bench      benchmarks (figures, never assertions)
-#   make signatures regenerate etc/signatures.json from the model (1-2 minutes)
+#   make signatures regenerate etc/signatures.json from the model (about 15 s; 1-2 min torsional)
 #   make seed-figures  docs/img/seed-*.png, the planar model against the seed paper (20 s)
 #   make eval       measure the diagnosis, write docs/evaluation.md and README's headline
 #                   (about 40 minutes the first time, minutes once its recordings are cached)
@@ -207,8 +207,9 @@ tsan: $(BUILD)/gearwatch
 bench: all $(BENCH_BIN)
 	$(Q)GW_BUILD=$(BUILD) tests/bench/run-bench
 
-# The model's reference fault signatures for the shipped rig. Generation takes one to two
-# minutes, so the result is shipped in etc/ and this target only remakes it.
+# The model's reference fault signatures for the shipped rig, from the model [model] kind
+# names. Generation takes about 15 s (planar; one to two minutes with the torsional model),
+# so the result is shipped in etc/ and this target only remakes it.
 signatures: $(BUILD)/gearwatch
 	$(call say,SIG,etc/signatures.json)
 	$(Q)$(BUILD)/gearwatch signatures -c etc/gearwatch.conf -o etc/signatures.json
