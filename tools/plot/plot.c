@@ -5,6 +5,8 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "dsp/tacho.h"
+
 static void init(struct gw_plot *p, const struct gw_plot_args *a)
 {
 	memset(p, 0, sizeof *p);
@@ -92,4 +94,13 @@ void gw_plot_close(struct gw_plot *p)
 	if (p->in)
 		fclose(p->in);
 	p->in = NULL;
+}
+
+void gw_plot_tacho_opts(const struct gw_filerun *rec, struct gw_tacho_opts *to)
+{
+	gw_tacho_opts_default(to);
+	to->rate_hz = rec->rate_hz;
+	to->threshold_v = rec->cfg.tacho.threshold_v;
+	to->hysteresis_v = rec->cfg.tacho.hysteresis_v;
+	to->pulses_per_rev = rec->cfg.tacho.pulses_per_rev;
 }

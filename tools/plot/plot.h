@@ -64,6 +64,11 @@ int gw_plot_finish(struct gw_plot *p);
 
 void gw_plot_close(struct gw_plot *p);
 
+struct gw_tacho_opts;
+/* A tacho tracker's options for the recording's tacho channel (its rate and the configured
+ * threshold, hysteresis and pulses per revolution); the ratio is left at its default. */
+void gw_plot_tacho_opts(const struct gw_filerun *rec, struct gw_tacho_opts *to);
+
 /* The kinds: the picture of p's input. 0 or an exit status with the message printed. */
 int gw_plot_spectrum(struct gw_plot *p);
 int gw_plot_ordermap(struct gw_plot *p);

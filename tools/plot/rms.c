@@ -58,11 +58,7 @@ static int find_bounds(struct gw_filerun *rec, double carrier_per_tacho, int n_p
 
 	if (!buf)
 		return -ENOMEM;
-	gw_tacho_opts_default(&to);
-	to.rate_hz = rec->rate_hz;
-	to.threshold_v = rec->cfg.tacho.threshold_v;
-	to.hysteresis_v = rec->cfg.tacho.hysteresis_v;
-	to.pulses_per_rev = rec->cfg.tacho.pulses_per_rev;
+	gw_plot_tacho_opts(rec, &to);
 	to.ratio = carrier_per_tacho;
 	st = gw_tacho_new(&to, &t);
 	if (st < 0)

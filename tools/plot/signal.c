@@ -25,11 +25,7 @@ static int tacho_input_hz(struct gw_filerun *rec, double t0, double t1, double *
 
 	if (!buf)
 		return -ENOMEM;
-	gw_tacho_opts_default(&to);
-	to.rate_hz = rec->rate_hz;
-	to.threshold_v = rec->cfg.tacho.threshold_v;
-	to.hysteresis_v = rec->cfg.tacho.hysteresis_v;
-	to.pulses_per_rev = rec->cfg.tacho.pulses_per_rev;
+	gw_plot_tacho_opts(rec, &to);
 	if (gw_tacho_new(&to, &t) < 0)
 		goto out;
 	gw_filerun_seek(rec, 0);

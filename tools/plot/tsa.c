@@ -34,11 +34,7 @@ int gw_plot_tsa(struct gw_plot *p)
 		goto out;
 	}
 	gw_kin_compute(gb, 1, &kin);
-	gw_tacho_opts_default(&to);
-	to.rate_hz = rec->rate_hz;
-	to.threshold_v = rec->cfg.tacho.threshold_v;
-	to.hysteresis_v = rec->cfg.tacho.hysteresis_v;
-	to.pulses_per_rev = rec->cfg.tacho.pulses_per_rev;
+	gw_plot_tacho_opts(rec, &to);
 	/* the carrier is the averaged shaft: carrier revolutions per tacho-shaft revolution */
 	to.ratio = rec->cfg.tacho.shaft == GW_SHAFT_CARRIER ? 1 : fabs(kin.orders_input.carrier);
 	co.rate_hz = rec->rate_hz;
