@@ -1118,7 +1118,7 @@ ring_outputs_nv(const struct gw_planar *p, double *acc, double *force, const int
 	const double km = p->k_mean[1];
 	const size_t nm = 4 * (size_t)p->np, nk2 = (p->nk + 1) & ~(size_t)1;
 	v2df s[RING_LANES / 2];
-	double out[RING_LANES];
+	double out[RING_LANES] = { 0 }; /* cppcheck cannot see that nv covers every lane read */
 
 	for (int v = 0; v < nv; v++)
 		s[v] = ld2a(p->ring_const + 2 * v);
