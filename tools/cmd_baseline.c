@@ -70,18 +70,20 @@ static int print_bins(const struct gw_baseline *h, FILE *out)
 	if (!bins)
 		return -ENOMEM;
 	gw_baseline_bins(h, bins, n);
-	fprintf(out, "  %-15s %12s %7s\n", "bin (rpm)", "carrier revs", "blocks");
+	fprintf(out, "  %-15s %12s %-7s %7s\n", "bin (rpm)", "carrier revs", "speed", "blocks");
 	for (size_t i = 0; i < n; i++) {
 		char range[48], revs[24] = "-";
+		const char *speed = bins[i].varying ? "varying" : "steady";
 
 		snprintf(range, sizeof range, "%.0f-%.0f", bins[i].rpm_lo, bins[i].rpm_hi);
 		if (bins[i].carrier_revs > 0)
 			snprintf(revs, sizeof revs, "%g", bins[i].carrier_revs);
 		if (bins[i].learned)
-			fprintf(out, "  %-15s %12s %7zu  learned\n", range, revs, bins[i].blocks);
+			fprintf(out, "  %-15s %12s %-7s %7zu  learned\n", range, revs, speed,
+				bins[i].blocks);
 		else
-			fprintf(out, "  %-15s %12s %7zu  not learned (fewer than %d blocks)\n", range,
-				revs, bins[i].blocks, GW_BASELINE_MIN_BLOCKS);
+			fprintf(out, "  %-15s %12s %-7s %7zu  not learned (fewer than %d blocks)\n",
+				range, revs, speed, bins[i].blocks, GW_BASELINE_MIN_BLOCKS);
 	}
 	gw_baseline_learned_text(h, learned, sizeof learned);
 	fprintf(out, "learned speeds: %s\n", learned);

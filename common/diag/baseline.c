@@ -10,10 +10,12 @@
 #include "io/gbjson.h"
 
 #define FORMAT "gearwatch-baseline"
-/* 4: bins per block length as well as speed (3 put every length in one bin); 3: the planet
+/* 5: bins per speed's spread within the block as well (4 put fluctuating and steady blocks
+ * of one length together); 4: bins per block length as well as speed (3 put every length in
+ * one bin); 3: the planet
  * and sun lines named per line (key "...m1k-2j+1", signature.h version 2), so files of
  * versions 1 and 2, whose planet keys merged three lines, match nothing now */
-#define VERSION 4
+#define VERSION 5
 #define MAD_TO_SD 1.4826
 
 struct dlist {
@@ -47,6 +49,7 @@ struct series {
 struct slot {
 	long speed_bin;        /* rpm in [speed_bin bin_rpm, (speed_bin + 1) bin_rpm) */
 	double revs;
+	bool varying;
 	size_t blocks;
 };
 
@@ -63,6 +66,7 @@ struct gw_baseline_learner {
 struct bin {
 	double rpm_lo, rpm_hi;
 	double revs;
+	bool varying;
 	size_t blocks;
 	double *median, *spread;
 };
@@ -154,13 +158,24 @@ static double revs_key(double bins_per_order)
 							       : 0;
 }
 
-static bool slot_before(const struct slot *a, const struct slot *b)
+bool gw_baseline_speed_varies(double rpm_min, double rpm_max, double rpm_mean)
 {
-	return a->speed_bin < b->speed_bin || (a->speed_bin == b->speed_bin && a->revs < b->revs);
+	return rpm_max - rpm_min > GW_BASELINE_VARYING * rpm_mean;
 }
 
-/* The series bin of (speed_bin, revs), made (every series grown by one bin) when new. */
-static int slot_of(struct gw_baseline_learner *l, long speed_bin, double revs, size_t *bin)
+static bool slot_before(const struct slot *a, const struct slot *b)
+{
+	if (a->speed_bin != b->speed_bin)
+		return a->speed_bin < b->speed_bin;
+	if (a->revs != b->revs)
+		return a->revs < b->revs;
+	return !a->varying && b->varying;
+}
+
+/* The series bin of (speed_bin, revs, varying), made (every series grown by one bin) when
+ * new. */
+static int slot_of(struct gw_baseline_learner *l, long speed_bin, double revs, bool varying,
+		   size_t *bin)
 {
 	struct series *ss[2] = { &l->diag, &l->named };
 	const size_t n_slots = l->n_bins ? l->n_bins - 1 : 0;
@@ -168,7 +183,8 @@ static int slot_of(struct gw_baseline_learner *l, long speed_bin, double revs, s
 	size_t *ord, at;
 
 	for (size_t i = 0; i < n_slots; i++)
-		if (l->slots[i].speed_bin == speed_bin && l->slots[i].revs == revs) {
+		if (l->slots[i].speed_bin == speed_bin && l->slots[i].revs == revs &&
+		    l->slots[i].varying == varying) {
 			*bin = 1 + i;
 			return 0;
 		}
@@ -189,7 +205,7 @@ static int slot_of(struct gw_baseline_learner *l, long speed_bin, double revs, s
 	if (!ord)
 		return -ENOMEM;
 	l->order = ord;
-	sl[n_slots] = (struct slot){ .speed_bin = speed_bin, .revs = revs };
+	sl[n_slots] = (struct slot){ .speed_bin = speed_bin, .revs = revs, .varying = varying };
 	/* insertion keeps the order sorted: there are tens of bins, not thousands */
 	for (at = n_slots; at > 0 && slot_before(&sl[n_slots], &sl[ord[at - 1]]); at--)
 		ord[at] = ord[at - 1];
@@ -250,7 +266,8 @@ int gw_baseline_learner_add(struct gw_baseline_learner *l, const struct gw_dvec 
 	}
 	if (!l->n_bins)
 		l->n_bins = 1;   /* bin 0, all speeds, before any slot */
-	r = slot_of(l, (long)floor(rpm / l->bin_rpm), revs_key(v->bins_per_order), &bin);
+	r = slot_of(l, (long)floor(rpm / l->bin_rpm), revs_key(v->bins_per_order),
+		    gw_baseline_speed_varies(v->rpm_min, v->rpm_max, rpm), &bin);
 	if (r < 0)
 		return r;
 	for (size_t i = 0; i < v->n; i++)
@@ -280,10 +297,11 @@ size_t gw_baseline_learner_skipped(const struct gw_baseline_learner *l)
 	return l->skipped;
 }
 
-static struct gw_baseline_bin_info bin_info(double lo, double hi, double revs, size_t blocks)
+static struct gw_baseline_bin_info bin_info(double lo, double hi, double revs, bool varying,
+					    size_t blocks)
 {
 	return (struct gw_baseline_bin_info){ .rpm_lo = lo, .rpm_hi = hi, .carrier_revs = revs,
-					      .blocks = blocks,
+					      .varying = varying, .blocks = blocks,
 					      .learned = blocks >= GW_BASELINE_MIN_BLOCKS };
 }
 
@@ -291,7 +309,7 @@ static struct gw_baseline_bin_info slot_info(const struct gw_baseline_learner *l
 					     const struct slot *s)
 {
 	return bin_info((double)s->speed_bin * l->bin_rpm, (double)(s->speed_bin + 1) * l->bin_rpm,
-			s->revs, s->blocks);
+			s->revs, s->varying, s->blocks);
 }
 
 size_t gw_baseline_learner_bins(const struct gw_baseline_learner *l,
@@ -381,6 +399,7 @@ int gw_baseline_learner_finish(const struct gw_baseline_learner *l, struct gw_ba
 		bn->rpm_lo = bi.rpm_lo;
 		bn->rpm_hi = bi.rpm_hi;
 		bn->revs = bi.carrier_revs;
+		bn->varying = bi.varying;
 		bn->blocks = bi.blocks;
 		if (bin_alloc(bn, h->n_names) < 0)
 			goto cleanup;
@@ -442,13 +461,14 @@ size_t gw_baseline_bins(const struct gw_baseline *h, struct gw_baseline_bin_info
 {
 	for (size_t b = 0; b < h->n_bins && b < max; b++)
 		out[b] = bin_info(h->bins[b].rpm_lo, h->bins[b].rpm_hi, h->bins[b].revs,
-				  h->bins[b].blocks);
+				  h->bins[b].varying, h->bins[b].blocks);
 	return h->n_bins;
 }
 
-/* The learned bins of length revs as speed ranges, contiguous bins merged, after buf[used]. */
-static size_t learned_ranges(const struct gw_baseline *h, double revs, char *buf, size_t used,
-			     size_t size)
+/* The learned bins of length revs and kind varying as speed ranges, contiguous bins merged,
+ * after buf[used]. */
+static size_t learned_ranges(const struct gw_baseline *h, double revs, bool varying, char *buf,
+			     size_t used, size_t size)
 {
 	bool first = true;
 
@@ -456,13 +476,13 @@ static size_t learned_ranges(const struct gw_baseline *h, double revs, char *buf
 		const struct bin *bn = &h->bins[b];
 		double hi = bn->rpm_hi;
 
-		if (bn->revs != revs || bn->blocks < GW_BASELINE_MIN_BLOCKS)
+		if (bn->revs != revs || bn->varying != varying || bn->blocks < GW_BASELINE_MIN_BLOCKS)
 			continue;
 		/* the next bin of this length that is learned and starts where this one ends */
 		for (size_t j = b + 1; j < h->n_bins; j++) {
 			const struct bin *nx = &h->bins[j];
 
-			if (nx->revs != revs)
+			if (nx->revs != revs || nx->varying != varying)
 				continue;
 			if (nx->blocks < GW_BASELINE_MIN_BLOCKS ||
 			    fabs(nx->rpm_lo - hi) > 1e-6 * h->bin_rpm)
@@ -485,7 +505,7 @@ void gw_baseline_learned_text(const struct gw_baseline *h, char *buf, size_t siz
 	if (!size)
 		return;
 	buf[0] = 0;
-	/* the lengths that have a learned bin, longest first */
+	/* the lengths that have a learned bin, longest first; at each, steady then varying */
 	for (;;) {
 		double revs = -1;
 
@@ -495,13 +515,24 @@ void gw_baseline_learned_text(const struct gw_baseline *h, char *buf, size_t siz
 				revs = h->bins[b].revs;
 		if (revs < 0 || used >= size)
 			break;
-		if (used)
-			used += (size_t)snprintf(buf + used, size - used, "; ");
-		used = learned_ranges(h, revs, buf, used, size);
-		if (used < size)
-			used += (size_t)(revs > 0 ? snprintf(buf + used, size - used,
-							     " rpm at %g revs", revs)
-						  : snprintf(buf + used, size - used, " rpm"));
+		for (int vary = 0; vary < 2 && used < size; vary++) {
+			bool any = false;
+
+			for (size_t b = 0; b < h->n_bins; b++)
+				any = any || (h->bins[b].revs == revs && h->bins[b].varying == vary &&
+					      h->bins[b].blocks >= GW_BASELINE_MIN_BLOCKS);
+			if (!any)
+				continue;
+			if (used)
+				used += (size_t)snprintf(buf + used, size - used, "; ");
+			used = learned_ranges(h, revs, vary, buf, used, size);
+			if (used < size)
+				used += (size_t)(revs > 0 ? snprintf(buf + used, size - used,
+								     " rpm at %g revs%s", revs,
+								     vary ? " varying" : "")
+							  : snprintf(buf + used, size - used, " rpm%s",
+								     vary ? " varying" : ""));
+		}
 		prev = revs;
 	}
 	if (!used)
@@ -513,9 +544,10 @@ json_t *gw_baseline_bins_json(const struct gw_baseline_bin_info *bins, size_t n)
 	json_t *a = json_array();
 
 	for (size_t i = 0; a && i < n; i++)
-		if (json_array_append_new(a, json_pack("{s:f, s:f, s:f, s:I, s:b}", "rpm_lo",
+		if (json_array_append_new(a, json_pack("{s:f, s:f, s:f, s:b, s:I, s:b}", "rpm_lo",
 						       bins[i].rpm_lo, "rpm_hi", bins[i].rpm_hi,
 						       "carrier_revs", bins[i].carrier_revs,
+						       "speed_varies", bins[i].varying,
 						       "blocks", (json_int_t)bins[i].blocks,
 						       "learned", bins[i].learned)) < 0) {
 			json_decref(a);
@@ -535,7 +567,10 @@ void gw_baseline_bins_text(const struct gw_baseline_bin_info *bins, size_t n, ch
 		char len[32] = "";
 
 		if (bins[i].carrier_revs > 0)
-			snprintf(len, sizeof len, " %g revs", bins[i].carrier_revs);
+			snprintf(len, sizeof len, " %g revs%s", bins[i].carrier_revs,
+				 bins[i].varying ? " varying" : "");
+		else if (bins[i].varying)
+			snprintf(len, sizeof len, " varying");
 		used += (size_t)snprintf(buf + used, size - used, "%s%.0f-%.0f rpm%s %zu block%s%s",
 					 i ? ", " : "", bins[i].rpm_lo, bins[i].rpm_hi, len,
 					 bins[i].blocks, bins[i].blocks == 1 ? "" : "s",
@@ -554,6 +589,7 @@ static json_t *bin_json(const struct bin *b, size_t n, bool with_range)
 		json_object_set_new(o, "rpm_lo", json_real(b->rpm_lo));
 		json_object_set_new(o, "rpm_hi", json_real(b->rpm_hi));
 		json_object_set_new(o, "carrier_revs", json_real(b->revs));
+		json_object_set_new(o, "speed_varies", json_boolean(b->varying));
 	}
 	return o;
 }
@@ -608,10 +644,15 @@ static int load_bin(const json_t *o, size_t n, struct bin *b, bool with_range)
 	b->rpm_lo = 0;
 	b->rpm_hi = INFINITY;
 	b->revs = 0;
-	if (with_range && (json_unpack((json_t *)o, "{s:F, s:F, s:F}", "rpm_lo", &b->rpm_lo,
-				       "rpm_hi", &b->rpm_hi, "carrier_revs", &b->revs) < 0 ||
+	b->varying = false;
+	int vary = 0;
+
+	if (with_range && (json_unpack((json_t *)o, "{s:F, s:F, s:F, s:b}", "rpm_lo", &b->rpm_lo,
+				       "rpm_hi", &b->rpm_hi, "carrier_revs", &b->revs,
+				       "speed_varies", &vary) < 0 ||
 			   !(b->revs >= 0) || b->revs != revs_key(b->revs)))
 		return -EINVAL;
+	b->varying = vary;
 	return 0;
 }
 
@@ -646,10 +687,13 @@ int gw_baseline_load(const char *path, const struct gw_gearbox *g, struct gw_bas
 		snprintf(err, GW_ERR_MAX, "%.200s: baseline version %lld, this gearwatch reads "
 			 "version %d%s: learn it again with gearwatch baseline learn (or "
 			 "gearwatch ctl learn-baseline)", path, (long long)version, VERSION,
-			 version < VERSION ? (version == 3 ? " (version 3 put blocks of every length "
-			 "in one bin: the short blocks of sweeps read their lines higher than steady "
-			 "blocks)" : " (older files name the planet lines of one sideband together, "
-			 "and the bins of sweeps differ)") : "");
+			 version < VERSION ? (version == 4 ? " (version 4 put blocks of one length "
+			 "together whether their speed varied or not: a fluctuating speed beside a "
+			 "resonance reads lines higher than a steady one)" : version == 3 ?
+			 " (version 3 put blocks of every length in one bin: the short blocks of "
+			 "sweeps read their lines higher than steady blocks)" : " (older files name "
+			 "the planet lines of one sideband together, and the bins of sweeps differ)")
+			 : "");
 		goto cleanup;
 	}
 	if (gw_gbjson_check(root, g, path, "baseline", err) < 0)
@@ -725,7 +769,8 @@ int gw_baseline_load(const char *path, const struct gw_gearbox *g, struct gw_bas
 	for (size_t b = 0; b < h->n_bins; b++)
 		if (load_bin(json_array_get(bins, b), h->n_names, &h->bins[b], true) < 0) {
 			snprintf(err, GW_ERR_MAX, "%.300s: baseline: bins[%zu] must hold rpm_lo, "
-				 "rpm_hi, carrier_revs (>= 0, to 1/100), blocks and a median and "
+				 "rpm_hi, carrier_revs (>= 0, to 1/100), speed_varies (true or false), "
+				 "blocks and a median and "
 				 "spread of %zu numbers or nulls", path, b, h->n_names);
 			goto cleanup;
 		}
@@ -735,12 +780,13 @@ int gw_baseline_load(const char *path, const struct gw_gearbox *g, struct gw_bas
 		 * that starts where the previous one ends or later */
 		const bool after = !pv || bn->rpm_lo >= pv->rpm_hi ||
 				   (bn->rpm_lo == pv->rpm_lo && bn->rpm_hi == pv->rpm_hi &&
-				    bn->revs > pv->revs);
+				    (bn->revs > pv->revs ||
+				     (bn->revs == pv->revs && bn->varying && !pv->varying)));
 
 		if (!(bn->rpm_hi > bn->rpm_lo) || !after) {
 			snprintf(err, GW_ERR_MAX, "%.300s: baseline: bins[%zu] (%g-%g rpm, %g revs): "
-				 "expected rpm_lo < rpm_hi, bins by rising speed and then length "
-				 "without overlap", path, b, bn->rpm_lo, bn->rpm_hi, bn->revs);
+				 "expected rpm_lo < rpm_hi, bins by rising speed, then length, then "
+				 "steady before varying, without overlap", path, b, bn->rpm_lo, bn->rpm_hi, bn->revs);
 			goto cleanup;
 		}
 	}
@@ -753,7 +799,7 @@ cleanup:
 	return r;
 }
 
-/* The bin of the same length whose range starts (side > 0) or ends (side < 0) where
+/* The bin of the same length and kind whose range starts (side > 0) or ends (side < 0) where
  * bins[k]'s ends or starts. */
 static const struct bin *neighbour(const struct gw_baseline *h, size_t k, int side, size_t *at)
 {
@@ -763,7 +809,7 @@ static const struct bin *neighbour(const struct gw_baseline *h, size_t k, int si
 		const double e = side > 0 ? h->bins[j].rpm_lo : h->bins[j].rpm_hi;
 
 		if (j != k && h->bins[j].revs == h->bins[k].revs &&
-		    fabs(e - edge) <= 1e-6 * h->bin_rpm) {
+		    h->bins[j].varying == h->bins[k].varying && fabs(e - edge) <= 1e-6 * h->bin_rpm) {
 			*at = j;
 			return &h->bins[j];
 		}
@@ -771,26 +817,44 @@ static const struct bin *neighbour(const struct gw_baseline *h, size_t k, int si
 	return NULL;
 }
 
+/* The bin holding rpm at length revs and kind varying, or h->n_bins. */
+static size_t bin_at(const struct gw_baseline *h, double rpm, double revs, bool varying)
+{
+	size_t k;
+
+	for (k = 0; k < h->n_bins; k++)
+		if (rpm >= h->bins[k].rpm_lo && rpm < h->bins[k].rpm_hi && h->bins[k].revs == revs &&
+		    h->bins[k].varying == varying)
+			break;
+	return k;
+}
+
 void gw_baseline_ref_at(const struct gw_baseline *h, double rpm, double carrier_revs,
-			struct gw_baseline_ref *ref)
+			bool varying, struct gw_baseline_ref *ref)
 {
 	const double revs = revs_key(carrier_revs);
-	size_t k, j = 0;
+	size_t k = bin_at(h, rpm, revs, varying), j = 0;
 	const struct bin *bn, *nb;
 	double c_own, c_nb;
 
 	memset(ref, 0, sizeof *ref);
-	for (k = 0; k < h->n_bins; k++)
-		if (rpm >= h->bins[k].rpm_lo && rpm < h->bins[k].rpm_hi && h->bins[k].revs == revs)
-			break;
+	/* a steady block whose steady bin is not learned is held to the varying blocks' bin:
+	 * their spread is the wider, so it is a fair if blunter reference (a run-up's bins for
+	 * a steady speed only the run-up passed); never the other way round */
+	if (!varying && (k == h->n_bins || h->bins[k].blocks < GW_BASELINE_MIN_BLOCKS)) {
+		const size_t kv = bin_at(h, rpm, revs, true);
+
+		if (kv < h->n_bins && h->bins[kv].blocks >= GW_BASELINE_MIN_BLOCKS)
+			k = kv;
+	}
 	if (k == h->n_bins) {
 		const double lo = floor(rpm / h->bin_rpm) * h->bin_rpm;
 
-		ref->bin = bin_info(lo, lo + h->bin_rpm, revs, 0);
+		ref->bin = bin_info(lo, lo + h->bin_rpm, revs, varying, 0);
 		return;
 	}
 	bn = &h->bins[k];
-	ref->bin = bin_info(bn->rpm_lo, bn->rpm_hi, bn->revs, bn->blocks);
+	ref->bin = bin_info(bn->rpm_lo, bn->rpm_hi, bn->revs, bn->varying, bn->blocks);
 	if (!ref->bin.learned)
 		return;
 	ref->learned = true;
@@ -840,10 +904,10 @@ int gw_baseline_ref_lookup(const struct gw_baseline *h, const struct gw_baseline
 }
 
 int gw_baseline_lookup(const struct gw_baseline *h, const char *name, double rpm,
-		      double carrier_revs, double *centre_db, double *spread_db)
+		      double carrier_revs, bool varying, double *centre_db, double *spread_db)
 {
 	struct gw_baseline_ref ref;
 
-	gw_baseline_ref_at(h, rpm, carrier_revs, &ref);
+	gw_baseline_ref_at(h, rpm, carrier_revs, varying, &ref);
 	return gw_baseline_ref_lookup(h, &ref, name, centre_db, spread_db);
 }

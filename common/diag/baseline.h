@@ -6,7 +6,10 @@
  * changes with speed, and a line near the noise floor reads higher and scatters more in a
  * shorter block (the floor's power in one order bin grows as the bin widens, 1/revolutions):
  * the 8-revolution blocks of a run-up are never compared with what 48-revolution steady
- * blocks read at the same speed. The same over all speeds and lengths is kept for
+ * blocks read at the same speed. And per kind of speed within the block: steady, or varying
+ * (rpm_max - rpm_min over GW_BASELINE_VARYING of the mean: a fluctuating speed, a sweep),
+ * because a line beside a resonance reads higher when the speed swings it across the peak
+ * than when it stays beside it. The same over all speeds and lengths is kept for
  * information only.
  *
  * Learning (gw_baseline_learner_add) takes steady, fluctuating and sweep (run-up,
@@ -17,16 +20,18 @@
  * lines over speeds the bin does not hold: it is skipped and counted, never put in a bin.
  *
  * A bin is learned when it has at least GW_BASELINE_MIN_BLOCKS blocks. The reference at a
- * speed and length (gw_baseline_ref_at) is the bin holding them when it is learned; when the
+ * speed, length and kind (gw_baseline_ref_at) is the bin holding them when it is learned (a
+ * steady block whose steady bin is not learned takes the varying one of its speed and length
+ * when that is: its spread is the wider; a varying block never takes a steady bin); when the
  * speed lies between that bin's centre and the centre of a learned neighbour of the same
- * length, the centre is interpolated linearly in rpm between the two and the spread is the
+ * length and kind, the centre is interpolated linearly in rpm between the two and the spread is the
  * larger of the two (an amplitude that changes with speed is followed, the spread is never
  * narrowed). A speed and length whose own bin is not learned has no reference: "not learned
  * at this speed" (never the nearest bin, never another length, never the all-speeds figures).
  *
  * File (JSON, written by `gearwatch baseline learn` and `gearwatch ctl learn-baseline`,
  * loaded from [baseline] path):
- *   { "format": "gearwatch-baseline", "version": 4,
+ *   { "format": "gearwatch-baseline", "version": 5,
  *     "gearbox": { "sun_teeth": 16, ... },
  *     "bin_rpm": 100, "min_blocks": 3, "blocks": 42, "skipped_blocks": 3,
  *     "features": { "ring_a.rms": 0.81, ... },        medians of the analysis's named
@@ -35,12 +40,13 @@
  *                                                      alarms read)
  *     "names": [ "ring_a.planet.m1k-3", ... ],
  *     "all":  { "blocks": 42, "median": [ ... ], "spread": [ ... ] },
- *     "bins": [ { "rpm_lo": 800, "rpm_hi": 900, "carrier_revs": 48, "blocks": 30,
- *                 "median": [...], "spread": [...] }, ... ] }
+ *     "bins": [ { "rpm_lo": 800, "rpm_hi": 900, "carrier_revs": 48, "speed_varies": false,
+ *                 "blocks": 30, "median": [...], "spread": [...] }, ... ] }
  * median and spread are in dB, aligned with names; null where a feature had no value. Every
- * bin with a block is listed, learned or not, by speed and then by length. Version 4; older
- * files are refused with how to learn them again (version 3 put blocks of every length in
- * one bin; versions 1 and 2 merged the planet lines j = -1, 0, +1 of one sideband). */
+ * bin with a block is listed, learned or not, by speed, then length, then steady before
+ * varying. Version 5; older files are refused with how to learn them again (version 4 put
+ * steady and varying blocks of one length in one bin; version 3 blocks of every length;
+ * versions 1 and 2 merged the planet lines j = -1, 0, +1 of one sideband). */
 #ifndef GW_BASELINE_H
 #define GW_BASELINE_H
 
@@ -54,6 +60,12 @@
 #include "dsp/kinematics.h"
 
 #define GW_BASELINE_MIN_BLOCKS 3
+/* A block's speed varies when its range exceeds this fraction of its mean: steady running
+ * holds a few 0.01 %, the evaluation's +/- 3 % fluctuation and every sweep block exceed it. */
+#define GW_BASELINE_VARYING 0.01
+
+/* rpm_max - rpm_min > GW_BASELINE_VARYING rpm_mean */
+bool gw_baseline_speed_varies(double rpm_min, double rpm_max, double rpm_mean);
 
 struct gw_baseline;
 struct gw_baseline_learner;
@@ -62,6 +74,7 @@ struct gw_baseline_learner;
 struct gw_baseline_bin_info {
 	double rpm_lo, rpm_hi;
 	double carrier_revs;   /* block length; 0: not known (a vector without bins_per_order) */
+	bool varying;          /* of blocks whose speed varies (gw_baseline_speed_varies) */
 	size_t blocks;
 	bool learned;          /* blocks >= GW_BASELINE_MIN_BLOCKS */
 };
@@ -101,16 +114,18 @@ int gw_baseline_version(const struct gw_baseline *h);
 size_t gw_baseline_bins(const struct gw_baseline *h, struct gw_baseline_bin_info *out,
 			size_t max);
 
-/* [ { "rpm_lo": 500, "rpm_hi": 600, "carrier_revs": 48, "blocks": 4, "learned": true }, ... ]:
+/* [ { "rpm_lo": 500, "rpm_hi": 600, "carrier_revs": 48, "speed_varies": false, "blocks": 4,
+ *     "learned": true }, ... ]:
  * new reference, NULL on no memory. */
 json_t *gw_baseline_bins_json(const struct gw_baseline_bin_info *bins, size_t n);
-/* "500-600 rpm 48 revs 4 blocks, 600-700 rpm 8 revs 1 block (not learned), ..." into buf
- * (truncated; no "revs" for a length that is not known). */
+/* "500-600 rpm 48 revs 4 blocks, 600-700 rpm 8 revs varying 1 block (not learned), ..." into
+ * buf (truncated; no "revs" for a length that is not known). */
 void gw_baseline_bins_text(const struct gw_baseline_bin_info *bins, size_t n, char *buf,
 			   size_t size);
 
-/* The learned speeds, contiguous bins of one length merged, the longest blocks first:
- * "500-700, 800-900 rpm at 48 revs; 300-1000 rpm at 8 revs", or "no speed". */
+/* The learned speeds, contiguous bins of one length and kind merged, the longest blocks first
+ * and steady before varying: "500-700, 800-900 rpm at 48 revs; 800-900 rpm at 48 revs varying;
+ * 300-1000 rpm at 8 revs varying", or "no speed". */
 void gw_baseline_learned_text(const struct gw_baseline *h, char *buf, size_t size);
 
 /* The reference at one speed: one learned bin, or two neighbours and a weight. */
@@ -122,11 +137,12 @@ struct gw_baseline_ref {
 	struct gw_baseline_bin_info bin;   /* the bin holding the speed (learned or not) */
 };
 
-/* The reference at rpm for blocks of carrier_revs (the rule at the top). ref->learned false:
- * not learned at this speed and length, ref->bin says which bin and how many blocks it has
- * (blocks 0 and rpm_lo/hi of the bin the speed would fall in when it has none). */
+/* The reference at rpm for blocks of carrier_revs whose speed varies or not (the rule at the
+ * top). ref->learned false: not learned at this speed, length and kind, ref->bin says which
+ * bin and how many blocks it has (blocks 0 and rpm_lo/hi of the bin the speed would fall in
+ * when it has none). */
 void gw_baseline_ref_at(const struct gw_baseline *h, double rpm, double carrier_revs,
-			struct gw_baseline_ref *ref);
+			bool varying, struct gw_baseline_ref *ref);
 
 /* Centre and spread (dB) of feature name by ref (learned); 0, or -ENOENT when the baseline
  * has no such feature or the bin(s) had no value of it. */
@@ -135,7 +151,7 @@ int gw_baseline_ref_lookup(const struct gw_baseline *h, const struct gw_baseline
 
 /* Both at once: 0, -ENOENT as above, or -ERANGE when rpm is not learned at that length. */
 int gw_baseline_lookup(const struct gw_baseline *h, const char *name, double rpm,
-		      double carrier_revs, double *centre_db, double *spread_db);
+		      double carrier_revs, bool varying, double *centre_db, double *spread_db);
 
 /* Median and spread of xs[n] (reorders xs). */
 void gw_baseline_median_mad(double *xs, size_t n, double *median, double *spread);

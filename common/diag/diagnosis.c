@@ -704,15 +704,18 @@ void gw_diag_block(struct gw_diag *d, const struct gw_dvec *v, struct gw_diag_re
 	}
 	/* a speed the baseline has not learned is undecidable: never another bin's levels */
 	if (d->base) {
-		gw_baseline_ref_at(d->base, v->rpm_mean, v->bins_per_order, &d->ref);
+		const bool varies = gw_baseline_speed_varies(v->rpm_min, v->rpm_max, v->rpm_mean);
+
+		gw_baseline_ref_at(d->base, v->rpm_mean, v->bins_per_order, varies, &d->ref);
 		if (!d->ref.learned) {
 			const struct gw_baseline_bin_info *b = &d->ref.bin;
 
 			out->status = GW_DIAG_NOT_LEARNED;
 			snprintf(out->reason, sizeof out->reason, "not learned at this speed: %.0f "
-				 "rpm, %g-revolution blocks: bin %.0f-%.0f rpm has %zu of the %d "
+				 "rpm, %g-revolution blocks%s: bin %.0f-%.0f rpm has %zu of the %d "
 				 "blocks needed (learned: %s)", v->rpm_mean, b->carrier_revs,
-				 b->rpm_lo, b->rpm_hi, b->blocks, GW_BASELINE_MIN_BLOCKS, d->learned);
+				 varies ? " with a varying speed" : "", b->rpm_lo, b->rpm_hi, b->blocks,
+				 GW_BASELINE_MIN_BLOCKS, d->learned);
 			return;
 		}
 		/* the bins hold blocks whose speeds stay within one bin (the learner skips wider

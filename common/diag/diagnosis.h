@@ -107,7 +107,7 @@ struct gw_diag_sensor_fault {
 
 struct gw_diag_result {
 	enum gw_diag_status status;
-	char reason[352];          /* why gated / which sensor, "" when diagnosed */
+	char reason[384];          /* why gated / which sensor, "" when diagnosed */
 	const char *reference;     /* "baseline" or "model" */
 	double rpm;
 	double z[GW_DGROUP_COUNT]; /* evidence per component, NAN when not diagnosed */

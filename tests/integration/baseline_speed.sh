@@ -41,14 +41,17 @@ EOF2
 	2>"$tmp/learn.err" || fail "baseline learn: $(cat "$tmp/learn.err")"
 "$GW" baseline show -c "$tmp/b.conf" "$tmp/base.json" >"$tmp/show" || fail "baseline show"
 for f in "$tmp/learn.err" "$tmp/show"; do
-	grep -Eq '^  500-600 +8 +[0-9]+  learned$' "$f" || fail "500-600 not learned: $(cat "$f")"
-	grep -Eq '^  600-700 +8 +[0-9]+  learned$' "$f" || fail "600-700 not learned: $(cat "$f")"
-	grep -Eq '^  400-500 +[0-9]+ +[0-9]+  learned$' "$f" && fail "400-500 learned: $(cat "$f")"
-	grep -q '^learned speeds: 500-1000 rpm at 8 revs$' "$f" || fail "learned speeds: $(cat "$f")"
+	# the run-up's blocks vary in speed, the steady run's do not: bins of their own
+	grep -Eq '^  500-600 +8 varying +[0-9]+  learned$' "$f" || fail "500-600 not learned: $(cat "$f")"
+	grep -Eq '^  600-700 +8 varying +[0-9]+  learned$' "$f" || fail "600-700 not learned: $(cat "$f")"
+	grep -Eq '^  800-900 +8 steady +[0-9]+  learned$' "$f" || fail "800-900 steady: $(cat "$f")"
+	grep -Eq '^  400-500 +[0-9]+ [a-z]+ +[0-9]+  learned$' "$f" && fail "400-500 learned: $(cat "$f")"
+	grep -q '^learned speeds: 800-900 rpm at 8 revs; 500-1000 rpm at 8 revs varying$' "$f" ||
+		fail "learned speeds: $(cat "$f")"
 done
 grep -q "runup.wav: [0-9]* blocks, [0-9]* learned, 0 skipped" "$tmp/learn.err" ||
 	fail "per file: $(cat "$tmp/learn.err")"
-head -n 1 "$tmp/show" | grep -q "version 4, [0-9]* blocks learned, 0 skipped" ||
+head -n 1 "$tmp/show" | grep -q "version 5, [0-9]* blocks learned, 0 skipped" ||
 	fail "show: $(head -n 1 "$tmp/show")"
 
 "$GW" baseline learn -c "$tmp/b.conf" "$tmp/runup.wav" "$tmp/runup3.wav" "$tmp/runup4.wav" \
@@ -82,8 +85,8 @@ for b in d450:
     assert b["status"] == "not_learned" and b["state"] == "ok" and b["faults"] == [], b
     assert b["score"] is None and b["lines"] == 0, b
     assert re.fullmatch(r"not learned at this speed: 450 rpm, 8-revolution blocks: bin "
-                        r"400-500 rpm has [0-2] of the 3 blocks needed \(learned: 500-1000 rpm "
-                        r"at 8 revs\)", b["reason"]), b["reason"]
+                        r"400-500 rpm has [0-2] of the 3 blocks needed \(learned: 800-900 rpm "
+                        r"at 8 revs; 500-1000 rpm at 8 revs varying\)", b["reason"]), b["reason"]
 # the bins the run-up gave are a real reference: a spall at 600 rpm is found against them
 s600 = [json.loads(l) for l in open(f"{tmp}/s600")]
 assert any(b["state"] in ("alert", "danger") for b in s600), s600
@@ -146,9 +149,10 @@ st = json.load(open(sys.argv[1]))
 bins = st["baseline_bins"]
 assert [b["rpm_lo"] for b in bins] == [800], bins
 assert bins[0]["learned"] and bins[0]["blocks"] >= 3 and bins[0]["carrier_revs"] == 4, bins
+assert bins[0]["speed_varies"] is False, bins
 assert st["blocks_not_learned"] == 0, st
 print("live: learned", bins)
 PYEOF
-"$GW" baseline show -c "$tmp/b.conf" "$tmp/state/baseline-learned.json" | grep -Eq '^  800-900 +4 +[0-9]+  learned$' ||
+"$GW" baseline show -c "$tmp/b.conf" "$tmp/state/baseline-learned.json" | grep -Eq '^  800-900 +4 steady +[0-9]+  learned$' ||
 	fail "baseline show of the live baseline"
 echo "speed-aware baseline: OK"

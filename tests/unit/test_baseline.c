@@ -86,7 +86,7 @@ static void expect_at(const struct gw_baseline *h, const char *name, double rpm,
 {
 	double c = NAN, s = NAN;
 
-	assert_int_equal(gw_baseline_lookup(h, name, rpm, 48, &c, &s), 0);
+	assert_int_equal(gw_baseline_lookup(h, name, rpm, 48, false, &c, &s), 0);
 	if (fabs(c - centre) > 1e-5 || fabs(s - spread) > 1e-5)
 		fail_msg("%s at %g rpm: centre %g spread %g, expected %g and %g", name, rpm, c, s,
 			 centre, spread);
@@ -98,8 +98,8 @@ static void expect_not_learned(const struct gw_baseline *h, double rpm, double l
 	struct gw_baseline_ref ref;
 	double c, s;
 
-	assert_int_equal(gw_baseline_lookup(h, PL, rpm, 48, &c, &s), -ERANGE);
-	gw_baseline_ref_at(h, rpm, 48, &ref);
+	assert_int_equal(gw_baseline_lookup(h, PL, rpm, 48, false, &c, &s), -ERANGE);
+	gw_baseline_ref_at(h, rpm, 48, false, &ref);
 	assert_false(ref.learned);
 	assert_true(ref.bin.rpm_lo == lo && ref.bin.rpm_hi == lo + 100);
 	assert_true(ref.bin.carrier_revs == 48);
@@ -126,14 +126,20 @@ static void check_bins(const struct gw_baseline *h)
 	expect_at(h, SU, 910, -41, SD(1));
 	double c, s;
 
-	assert_int_equal(gw_baseline_lookup(h, SU, 875, 48, &c, &s), -ENOENT);
-	assert_int_equal(gw_baseline_lookup(h, "ring_a.ring.m1k-1", 850, 48, &c, &s), -ENOENT);
+	assert_int_equal(gw_baseline_lookup(h, SU, 875, 48, false, &c, &s), -ENOENT);
+	assert_int_equal(gw_baseline_lookup(h, "ring_a.ring.m1k-1", 850, 48, false, &c, &s), -ENOENT);
 	/* learned at 48 revolutions only: a 16-revolution block at 850 rpm is not learned */
-	assert_int_equal(gw_baseline_lookup(h, PL, 850, 16, &c, &s), -ERANGE);
+	assert_int_equal(gw_baseline_lookup(h, PL, 850, 16, false, &c, &s), -ERANGE);
 	/* 400-500 has 2 blocks, 700-800 one (the sweep of exactly one bin width), 1000-1100 and
 	 * 500-600 none: never the nearest bin, never all speeds */
 	expect_not_learned(h, 410, 400, 2);
-	expect_not_learned(h, 750, 700, 1);
+	/* the sweep's block varies: a steady block at 750 has no bin, a varying one its 1 */
+	expect_not_learned(h, 750, 700, 0);
+	struct gw_baseline_ref vref;
+
+	gw_baseline_ref_at(h, 750, 48, true, &vref);
+	assert_false(vref.learned);
+	assert_true(vref.bin.rpm_lo == 700 && vref.bin.varying && vref.bin.blocks == 1);
 	expect_not_learned(h, 1000, 1000, 0);
 	expect_not_learned(h, 1050, 1000, 0);
 	expect_not_learned(h, 550, 500, 0);
@@ -152,8 +158,8 @@ static void check_bins(const struct gw_baseline *h)
 	assert_string_equal(text, "800-1000 rpm at 48 revs");
 	gw_baseline_bins_text(bins, 4, text, sizeof text);
 	assert_string_equal(text, "400-500 rpm 48 revs 2 blocks (not learned), 700-800 rpm 48 revs "
-			    "1 block (not learned), 800-900 rpm 48 revs 4 blocks, 900-1000 rpm 48 "
-			    "revs 3 blocks");
+			    "varying 1 block (not learned), 800-900 rpm 48 revs 4 blocks, 900-1000 "
+			    "rpm 48 revs 3 blocks");
 	assert_int_equal(gw_baseline_blocks(h), 10);
 	assert_int_equal(gw_baseline_skipped(h), 2);
 }
@@ -225,7 +231,7 @@ static void test_bins_and_file(void **state)
 	json_decref(bj);
 	assert_int_equal(gw_baseline_learner_finish(l, &h), 0);
 	gw_baseline_learner_free(l);
-	assert_int_equal(gw_baseline_version(h), 4);
+	assert_int_equal(gw_baseline_version(h), 5);
 	check_bins(h);
 
 	assert_int_equal(gw_baseline_save(h, "/nonexistent/b.json", err), -EIO);
@@ -245,7 +251,7 @@ static void test_bins_and_file(void **state)
 	assert_int_equal(json_dump_file(root, path, 0), 0);
 	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -EINVAL);
 	assert_null(h2);
-	assert_non_null(strstr(err, ": baseline version 2, this gearwatch reads version 4 (older "
+	assert_non_null(strstr(err, ": baseline version 2, this gearwatch reads version 5 (older "
 				"files name the planet lines of one sideband together"));
 	assert_non_null(strstr(err, "learn it again with gearwatch baseline learn"));
 	/* version 3 (every block length in one bin): refused, saying so */
@@ -253,7 +259,7 @@ static void test_bins_and_file(void **state)
 	assert_int_equal(json_dump_file(root, path, 0), 0);
 	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -EINVAL);
 	assert_non_null(strstr(err, "version 3 put blocks of every length in one bin"));
-	json_object_set_new(root, "version", json_integer(4));
+	json_object_set_new(root, "version", json_integer(5));
 	assert_int_equal(json_dump_file(root, path, 0), 0);
 	/* bins out of order: refused with the bin named */
 	json_t *bins = json_object_get(root, "bins");
@@ -264,7 +270,7 @@ static void test_bins_and_file(void **state)
 	assert_int_equal(json_dump_file(root, path, 0), 0);
 	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -EINVAL);
 	assert_non_null(strstr(err, "bins[3] (400-500 rpm, 48 revs)"));
-	assert_non_null(strstr(err, "rising speed and then length"));
+	assert_non_null(strstr(err, "rising speed, then length"));
 	/* a bin without its length */
 	json_array_remove(bins, 3);
 	json_object_del(json_array_get(bins, 0), "carrier_revs");
@@ -283,9 +289,9 @@ static void test_bins_and_file(void **state)
 
 	write_text(path, "{ \"features\": { \"ring_a.rms\": 1 } }\n");
 	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -ENOMSG);
-	write_text(path, "{ \"format\": \"gearwatch-baseline\", \"version\": 5 }\n");
+	write_text(path, "{ \"format\": \"gearwatch-baseline\", \"version\": 6 }\n");
 	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -EINVAL);
-	assert_non_null(strstr(err, "baseline version 5, this gearwatch reads version 4: "
+	assert_non_null(strstr(err, "baseline version 6, this gearwatch reads version 5: "
 				    "learn it again with gearwatch baseline learn"));
 	write_text(path, "{ \"format\": \"gearwatch-baseline\",\n \"version\": 3,");
 	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -EINVAL);
@@ -320,8 +326,8 @@ static void test_lengths(void **state)
 	for (int i = 0; i < 4; i++) {
 		one_feature(v, 850, l8[i]);
 		v->bins_per_order = i == 2 ? 8.0000001 : 8;
-		v->rpm_min = 810;
-		v->rpm_max = 890;
+		v->rpm_min = 846; /* within 1 %: steady blocks */
+		v->rpm_max = 854;
 		assert_int_equal(gw_baseline_learner_add(l, v, NULL, 0), 0);
 	}
 	for (int i = 0; i < 3; i++) {
@@ -342,19 +348,19 @@ static void test_lengths(void **state)
 	for (int k = 0; k < 2; k++) {
 		const struct gw_baseline *b = k ? h2 : h;
 
-		assert_int_equal(gw_baseline_lookup(b, PL, 850, 48, &c, &s), 0);
+		assert_int_equal(gw_baseline_lookup(b, PL, 850, 48, false, &c, &s), 0);
 		assert_true(c == -30 && fabs(s - SD(1)) < 1e-9);
-		assert_int_equal(gw_baseline_lookup(b, PL, 850, 8, &c, &s), 0);
+		assert_int_equal(gw_baseline_lookup(b, PL, 850, 8, false, &c, &s), 0);
 		assert_true(c == -21.5 && fabs(s - SD(1)) < 1e-9);
 		/* 875 at 8 revs: a quarter of the way to the 8-revolution neighbour at 950 */
-		assert_int_equal(gw_baseline_lookup(b, PL, 875, 8, &c, &s), 0);
+		assert_int_equal(gw_baseline_lookup(b, PL, 875, 8, false, &c, &s), 0);
 		assert_true(fabs(c - (-21.5 + 0.25 * 11.5)) < 1e-9 && fabs(s - SD(1)) < 1e-9);
 		/* 875 at 48 revs: its own bin alone (900-1000 has no 48-revolution bin) */
-		assert_int_equal(gw_baseline_lookup(b, PL, 875, 48, &c, &s), 0);
+		assert_int_equal(gw_baseline_lookup(b, PL, 875, 48, false, &c, &s), 0);
 		assert_true(c == -30);
 		/* 950 at 48 revs and 850 at 12: not learned, the bin says which length */
-		assert_int_equal(gw_baseline_lookup(b, PL, 950, 48, &c, &s), -ERANGE);
-		gw_baseline_ref_at(b, 850, 12, &ref);
+		assert_int_equal(gw_baseline_lookup(b, PL, 950, 48, false, &c, &s), -ERANGE);
+		gw_baseline_ref_at(b, 850, 12, false, &ref);
 		assert_false(ref.learned);
 		assert_true(ref.bin.rpm_lo == 800 && ref.bin.carrier_revs == 12 && ref.bin.blocks == 0);
 		gw_baseline_learned_text(b, text, sizeof text);
@@ -362,6 +368,114 @@ static void test_lengths(void **state)
 	}
 	gw_baseline_free(h);
 	gw_baseline_free(h2);
+	free(v);
+}
+
+/* Steady and varying blocks of one speed and length in bins of their own (medians by hand);
+ * a steady block takes the varying bin only where its own is not learned, a varying block
+ * never a steady one; the file keeps the kind; a version 4 file is refused, saying why. */
+static void test_varying(void **state)
+{
+	struct gw_gearbox gb;
+	struct gw_baseline_learner *l = NULL;
+	struct gw_baseline *h = NULL, *h2 = NULL;
+	struct gw_dvec *v = malloc(sizeof *v);
+	struct gw_baseline_bin_info bins[8];
+	const char *path = tmpfile_path("varying");
+	char err[GW_ERR_MAX], text[256];
+	double c, s;
+	/* 850 rpm, 48 revs: steady -30 -31 -29 (median -30, MAD 1); varying (850 +/- 3 %)
+	 * -20 -24 -22 (median -22, MAD 2); 950 rpm: varying only, -10 x 3 */
+	static const double st[] = { -30, -31, -29 }, va[] = { -20, -24, -22 };
+
+	(void)state;
+	assert_non_null(v);
+	assert_false(gw_baseline_speed_varies(889.9, 890.1, 890));
+	assert_false(gw_baseline_speed_varies(885.6, 894.4, 890));   /* 0.99 % */
+	assert_true(gw_baseline_speed_varies(863, 917, 890));        /* +/- 3 % */
+	gw_gearbox_default(&gb);
+	assert_int_equal(gw_baseline_learner_new(&gb, 100, &l), 0);
+	for (int i = 0; i < 3; i++) {
+		one_feature(v, 850, va[i]);
+		v->rpm_min = 825;
+		v->rpm_max = 875;
+		assert_int_equal(gw_baseline_learner_add(l, v, NULL, 0), 0);
+		one_feature(v, 850, st[i]);
+		assert_int_equal(gw_baseline_learner_add(l, v, NULL, 0), 0);
+		one_feature(v, 950, -10);
+		v->rpm_min = 920;
+		v->rpm_max = 980;
+		assert_int_equal(gw_baseline_learner_add(l, v, NULL, 0), 0);
+	}
+	/* by speed, then length, steady before varying, whatever order they came in */
+	assert_int_equal(gw_baseline_learner_bins(l, bins, 8), 3);
+	assert_true(bins[0].rpm_lo == 800 && !bins[0].varying && bins[0].blocks == 3);
+	assert_true(bins[1].rpm_lo == 800 && bins[1].varying && bins[1].blocks == 3);
+	assert_true(bins[2].rpm_lo == 900 && bins[2].varying && bins[2].blocks == 3);
+	json_t *bj = gw_baseline_bins_json(bins, 3);
+
+	assert_true(json_is_false(json_object_get(json_array_get(bj, 0), "speed_varies")));
+	assert_true(json_is_true(json_object_get(json_array_get(bj, 1), "speed_varies")));
+	json_decref(bj);
+	gw_baseline_bins_text(bins, 2, text, sizeof text);
+	assert_string_equal(text, "800-900 rpm 48 revs 3 blocks, 800-900 rpm 48 revs varying 3 blocks");
+	assert_int_equal(gw_baseline_learner_finish(l, &h), 0);
+	gw_baseline_learner_free(l);
+	assert_int_equal(gw_baseline_save(h, path, err), 0);
+	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), 0);
+	for (int k = 0; k < 2; k++) {
+		const struct gw_baseline *b = k ? h2 : h;
+
+		assert_int_equal(gw_baseline_lookup(b, PL, 850, 48, false, &c, &s), 0);
+		assert_true(c == -30 && fabs(s - SD(1)) < 1e-9);
+		assert_int_equal(gw_baseline_lookup(b, PL, 850, 48, true, &c, &s), 0);
+		assert_true(c == -22 && fabs(s - SD(2)) < 1e-9);
+		/* 900 rpm varying: halfway from 850 to 950 among the varying bins only */
+		assert_int_equal(gw_baseline_lookup(b, PL, 900, 48, true, &c, &s), 0);
+		assert_true(fabs(c - (-22 + 0.5 * 12)) < 1e-9 && fabs(s - SD(2)) < 1e-9);
+		/* 950 steady: no steady bin there, the varying one stands in */
+		assert_int_equal(gw_baseline_lookup(b, PL, 950, 48, false, &c, &s), 0);
+		assert_true(c == -10);
+		gw_baseline_learned_text(b, text, sizeof text);
+		assert_string_equal(text, "800-900 rpm at 48 revs; 800-1000 rpm at 48 revs varying");
+	}
+	gw_baseline_free(h2);
+	h2 = NULL;
+	/* a varying block never takes a steady bin: one with only steady blocks at 850 */
+	assert_int_equal(gw_baseline_learner_new(&gb, 100, &l), 0);
+	for (int i = 0; i < 3; i++) {
+		one_feature(v, 850, st[i]);
+		assert_int_equal(gw_baseline_learner_add(l, v, NULL, 0), 0);
+	}
+	assert_int_equal(gw_baseline_learner_finish(l, &h2), 0);
+	gw_baseline_learner_free(l);
+	assert_int_equal(gw_baseline_lookup(h2, PL, 850, 48, true, &c, &s), -ERANGE);
+	gw_baseline_free(h2);
+	h2 = NULL;
+	/* the same file as version 4: refused, with the reason and how to learn it again */
+	FILE *f = fopen(path, "r");
+	char *buf = malloc(1 << 20);
+	size_t n;
+
+	assert_non_null(f);
+	assert_non_null(buf);
+	n = fread(buf, 1, (1 << 20) - 1, f);
+	fclose(f);
+	buf[n] = 0;
+	char *ver = strstr(buf, "\"version\":5");   /* the file is compact JSON */
+
+	assert_non_null(ver);
+	ver[strlen("\"version\":")] = '4';
+	f = fopen(path, "w");
+	assert_non_null(f);
+	fputs(buf, f);
+	fclose(f);
+	free(buf);
+	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), -EINVAL);
+	assert_non_null(strstr(err, "baseline version 4, this gearwatch reads version 5"));
+	assert_non_null(strstr(err, "whether their speed varied"));
+	assert_non_null(strstr(err, "learn it again"));
+	gw_baseline_free(h);
 	free(v);
 }
 
@@ -450,6 +564,7 @@ int main(void)
 		cmocka_unit_test(test_median_mad),
 		cmocka_unit_test(test_bins_and_file),
 		cmocka_unit_test(test_lengths),
+		cmocka_unit_test(test_varying),
 		cmocka_unit_test(test_signature_file),
 	};
 

@@ -520,7 +520,7 @@ static void test_severity_interval(void **state)
 	double c, spread;
 
 	/* the baseline's spread of a planet line: 1.4826 x the 1 dB deviation of its blocks */
-	assert_int_equal(gw_baseline_lookup(f->base, "s0.planet.m1k+1", 890, 480, &c, &spread), 0);
+	assert_int_equal(gw_baseline_lookup(f->base, "s0.planet.m1k+1", 890, 480, false, &c, &spread), 0);
 	assert_true(fabs(spread - 1.4826) < 1e-3);
 	spread = fmax(spread, f->cfg.diagnosis.spread_floor_db);
 
