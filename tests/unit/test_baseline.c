@@ -81,6 +81,18 @@ static char *tmpfile_path(const char *tag)
 #define SU "ring_a.sun.m1k+1"
 #define SD(mad) ((mad) * 1.4826)
 
+/* The learner's baseline into *h (the learner freed), and *h2 as read back from path. */
+static void learn_and_reload(struct gw_baseline_learner *l, const struct gw_gearbox *gb,
+			     const char *path, struct gw_baseline **h, struct gw_baseline **h2)
+{
+	char err[GW_ERR_MAX];
+
+	assert_int_equal(gw_baseline_learner_finish(l, h), 0);
+	gw_baseline_learner_free(l);
+	if (gw_baseline_save(*h, path, err) < 0 || gw_baseline_load(path, gb, h2, err) < 0)
+		fail_msg("%s", err);
+}
+
 static void expect_at(const struct gw_baseline *h, const char *name, double rpm, double centre,
 		      double spread)
 {
@@ -311,7 +323,7 @@ static void test_lengths(void **state)
 	struct gw_baseline_bin_info bins[8];
 	struct gw_baseline_ref ref;
 	const char *path = tmpfile_path("lengths");
-	char err[GW_ERR_MAX], text[256];
+	char text[256];
 	double c, s;
 	/* 850 rpm: 48 revs at -30 -31 -29 (median -30, MAD 1), 8 revs at -20 -23 -21 -22
 	 * (median -21.5, |x + 21.5| = 1.5 1.5 .5 .5: MAD 1); 950 rpm: 8 revs at -10 x 3 */
@@ -341,10 +353,7 @@ static void test_lengths(void **state)
 	assert_true(bins[0].rpm_lo == 800 && bins[0].carrier_revs == 8 && bins[0].blocks == 4);
 	assert_true(bins[1].rpm_lo == 800 && bins[1].carrier_revs == 48 && bins[1].blocks == 3);
 	assert_true(bins[2].rpm_lo == 900 && bins[2].carrier_revs == 8 && bins[2].blocks == 3);
-	assert_int_equal(gw_baseline_learner_finish(l, &h), 0);
-	gw_baseline_learner_free(l);
-	assert_int_equal(gw_baseline_save(h, path, err), 0);
-	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), 0);
+	learn_and_reload(l, &gb, path, &h, &h2);
 	for (int k = 0; k < 2; k++) {
 		const struct gw_baseline *b = k ? h2 : h;
 
@@ -419,10 +428,7 @@ static void test_varying(void **state)
 	json_decref(bj);
 	gw_baseline_bins_text(bins, 2, text, sizeof text);
 	assert_string_equal(text, "800-900 rpm 48 revs 3 blocks, 800-900 rpm 48 revs varying 3 blocks");
-	assert_int_equal(gw_baseline_learner_finish(l, &h), 0);
-	gw_baseline_learner_free(l);
-	assert_int_equal(gw_baseline_save(h, path, err), 0);
-	assert_int_equal(gw_baseline_load(path, &gb, &h2, err), 0);
+	learn_and_reload(l, &gb, path, &h, &h2);
 	for (int k = 0; k < 2; k++) {
 		const struct gw_baseline *b = k ? h2 : h;
 
