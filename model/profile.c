@@ -270,7 +270,7 @@ double gw_profile_max_rpm(const struct gw_profile *p)
 
 /* The knot interval holding t (t >= t_s[0]): the hint and its successor first (increasing
  * queries), else a binary search, so that long CSV tables stay cheap. */
-static size_t segment(const struct gw_profile *p, double t, size_t *cursor)
+static size_t segment_search(const struct gw_profile *p, double t, size_t *cursor)
 {
 	size_t i = cursor && *cursor < p->n ? *cursor : 0;
 
@@ -294,6 +294,17 @@ found:
 	return i;
 }
 
+/* The segment holding t; the cursor's own tried inline first: the model asks at every step
+ * and every sample, and it is almost always there. */
+static inline size_t segment(const struct gw_profile *p, double t, size_t *cursor)
+{
+	const size_t i = cursor ? *cursor : p->n;
+
+	if (i < p->n && t >= p->t_s[i] && (i + 1 >= p->n || t < p->t_s[i + 1]))
+		return i;
+	return segment_search(p, t, cursor);
+}
+
 double gw_profile_rpm(const struct gw_profile *p, double t_s)
 {
 	if (t_s <= p->t_s[0])
@@ -311,11 +322,7 @@ double gw_profile_revs(const struct gw_profile *p, double t_s, size_t *cursor)
 {
 	if (t_s <= p->t_s[0])
 		return p->rpm[0] / 60.0 * t_s;
-	/* segment()'s first try inline: the model asks at every step and every sample */
-	size_t i = cursor ? *cursor : p->n;
-
-	if (!(i < p->n && t_s >= p->t_s[i] && (i + 1 >= p->n || t_s < p->t_s[i + 1])))
-		i = segment(p, t_s, cursor);
+	const size_t i = segment(p, t_s, cursor);
 	const double dt = t_s - p->t_s[i];
 
 	if (i + 1 >= p->n)
