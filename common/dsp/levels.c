@@ -175,7 +175,10 @@ struct hb_stage {
  * stream order: vectorisable, and the same to the bit however the stream is cut. Volts; the
  * scale to m/s^2 is applied at the interval's end. max_bits: |x| as IEEE bits (the order
  * of non-negative floats). */
-typedef double v4df __attribute__((vector_size(32)));
+/* aligned(16): the lanes live in structs from calloc, which aligns to 16 bytes; with AVX
+ * (MARCH) a 32-byte vector type would otherwise make the compiler store them with aligned
+ * moves, which fault there */
+typedef double v4df __attribute__((vector_size(32), aligned(16)));
 typedef double v2df __attribute__((vector_size(16)));
 typedef float v4sf __attribute__((vector_size(16)));
 typedef int32_t v4si __attribute__((vector_size(16)));
