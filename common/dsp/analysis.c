@@ -91,6 +91,7 @@ struct gw_analysis {
 	size_t seg_fill, cur_seg, n_done; /* of the current hop; its slot; hops complete */
 	size_t wpos;                     /* next slot of the ring */
 	uint64_t consumed;
+	uint64_t consume_to;         /* time samples the angle samples so far have passed */
 	double t_start, rps_min, rps_max;
 	double seg_t0[MAX_SEGMENTS], seg_rmin[MAX_SEGMENTS], seg_rmax[MAX_SEGMENTS];
 	double seg_ls[MAX_SEGMENTS][5];  /* n, sum t, sum v, sum t v, sum t^2 of the speed */
@@ -576,6 +577,16 @@ static void consume(struct gw_analysis *a, uint64_t to)
 		}
 	}
 	a->consumed = to;
+}
+
+/* The time samples are consumed lazily: an angle sample passes a few dozen of them, and the
+ * moments and velocity frames run far faster over the long runs between the events
+ * that change where they go (a segment, a block, a sweep, an epoch), before each of which
+ * this is called. The values are those of consuming every angle sample's run at once, but
+ * for the rounding of the moments' sums. */
+static void consume_pending(struct gw_analysis *a)
+{
+	consume(a, a->consume_to);
 }
 
 static void feature(struct gw_analysis *a, const char *prefix, const char *name, double v,
@@ -1094,6 +1105,7 @@ static void sweep_sample(struct gw_analysis *a, const struct gw_cot_sample *cs)
 	if (!a->sweeping) {
 		if (!now)
 			return;
+		consume_pending(a);
 		if (partial(a))
 			a->dropped++;
 		start_block(a);
@@ -1124,6 +1136,7 @@ static void sweep_sample(struct gw_analysis *a, const struct gw_cot_sample *cs)
 					 : range * (double)a->size_revs[k + 1] / (double)a->size_revs[k];
 
 		if (last || next > a->o.sweep_bin_rpm || !now) {
+			consume_pending(a);
 			finish_sweep_block(a, k, cs->t_s);
 			if (!now) {
 				a->sweeping = false;
@@ -1147,11 +1160,12 @@ static void drain(struct gw_analysis *a)
 
 			if (cs->k == 0) {
 				/* a new epoch: whatever was being built is lost */
+				consume_pending(a);
 				if (partial(a))
 					a->dropped++;
 				start_block(a);
 				a->map_fill = 0;
-				a->consumed = cs->consumed;
+				a->consumed = a->consume_to = cs->consumed;
 				a->st_n = 0;
 				if (a->sweeping) {
 					a->sweeping = false;
@@ -1163,7 +1177,8 @@ static void drain(struct gw_analysis *a)
 				a->seg_t0[a->cur_seg] = cs->t_s;
 				a->seg_rmin[a->cur_seg] = a->seg_rmax[a->cur_seg] = cs->rev_per_s;
 			}
-			consume(a, cs->consumed);
+			if (cs->consumed > a->consume_to)
+				a->consume_to = cs->consumed;
 			const size_t at = a->acc[0].ring ? a->wpos : a->fill;
 
 			for (size_t i = 0; i < a->n_accel; i++) {
@@ -1198,6 +1213,7 @@ static void drain(struct gw_analysis *a)
 			}
 			if (++a->seg_fill < a->hop_len)
 				continue;
+			consume_pending(a);
 			/* a hop complete: a block once n_seg of them are */
 			if (a->n_done < a->n_seg)
 				a->n_done++;
@@ -1210,6 +1226,8 @@ static void drain(struct gw_analysis *a)
 				start_seg(a);
 			}
 		}
+		/* the ring keeps a few seconds: consume before the next batch */
+		consume_pending(a);
 	}
 }
 
