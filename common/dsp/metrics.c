@@ -13,16 +13,31 @@ void gw_metrics_moments_init(struct gw_metrics_moments *m)
 }
 
 /* Four lanes of sums (sample i of the call in lane i mod 4), added together at the end: four
- * independent chains of double additions the compiler keeps in vector registers, where one
- * chain would wait on every addition. The sums differ from a single chain's only in their
- * rounding (about 1e-16 relative). */
-/* Four lanes of sums (sample i of the call in lane i mod 4), added together at the end: four
  * independent chains of double additions in vector registers (pairs of two lanes: the
  * baseline's 16-byte vectors, which the compiler keeps in registers where it spills 32-byte
  * ones), where one chain would wait on every addition. The sums differ from a single chain's
  * only in their rounding (about 1e-16 relative). */
 typedef double v2df __attribute__((vector_size(16)));
 typedef float v4sf __attribute__((vector_size(16)));
+
+/* Lanes 0 and 1 of a float vector as doubles, and lanes 2 and 3 moved down: on x86-64 one
+ * cvtps2pd and one movhlps (SSE2, the baseline). gcc builds a vector of converted elements,
+ * or converts a two-float vector, lane by lane through scalar registers: 42 instructions per
+ * four samples in the loop below instead of 31. The values are the same either way. */
+#ifdef __SSE2__
+#include <emmintrin.h>
+static inline v2df lo_to_double(v4sf x)
+{
+	return (v2df)_mm_cvtps_pd((__m128)x);
+}
+#define GW_HI_HALF(x) ((v4sf)_mm_movehl_ps((__m128)(x), (__m128)(x)))
+#else
+static inline v2df lo_to_double(v4sf x)
+{
+	return (v2df){ x[0], x[1] };
+}
+#define GW_HI_HALF(x) ((v4sf){ (x)[2], (x)[3], (x)[2], (x)[3] })
+#endif
 typedef int32_t v4si __attribute__((vector_size(16)));
 
 void gw_metrics_moments_add(struct gw_metrics_moments *m, const float *x, size_t n)
@@ -38,7 +53,7 @@ void gw_metrics_moments_add(struct gw_metrics_moments *m, const float *x, size_t
 		v4sf xs;
 
 		memcpy(&xs, x + i, sizeof xs);
-		const v2df va = { xs[0], xs[1] }, vb = { xs[2], xs[3] };
+		const v2df va = lo_to_double(xs), vb = lo_to_double(GW_HI_HALF(xs));
 		const v2df qa = va * va, qb = vb * vb;
 		const v4sf a = (v4sf)((v4si)xs & abs_mask);
 		/* a NaN sample is never the maximum, as in a scalar comparison */
