@@ -394,6 +394,24 @@ void gw_tacho_push(struct gw_tacho *t, const float *x, size_t n, size_t stride)
 	float prev = t->prev;
 
 	for (size_t i = 0; i < n; i++) {
+		/* Most samples change nothing but prev: below the threshold while low (then also
+		 * below hi and no crossing can start), not below lo while high (lo = thr without
+		 * hysteresis). Those runs are skipped in a loop of a compare each, so the trigger
+		 * costs a few instructions a sample instead of twenty. A NaN ends a low run (it is
+		 * not below) and is taken by the full test, as before; it never ends a high one. */
+		if (!t->high) {
+			while (i < n && x[i * stride] < thr)
+				i++;
+		} else {
+			while (i < n && !(x[i * stride] < lo))
+				i++;
+		}
+		if (i == n) {
+			prev = x[(n - 1) * stride];
+			break;
+		}
+		if (i > 0)
+			prev = x[(i - 1) * stride];
 		float v = x[i * stride];
 		uint64_t s = t->n + i;
 
