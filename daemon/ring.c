@@ -107,10 +107,21 @@ struct gw_block *gw_ring_write_slot(struct gw_ring *r)
 	return b;
 }
 
+/* Each side pokes the other's eventfd only when its step may have found the other asleep:
+ * a commit into an empty ring, a release from a full one. Every other time the other side
+ * is busy and looks at the counters again before it sleeps; a write(2) per block each way
+ * was half the system calls of a fast replay. A side's own store and its load of the other's
+ * counter are sequentially consistent, which makes this safe (Dekker): of two sides storing
+ * and then loading, at least one sees the other's store, so either the sleeper sees the new
+ * block (or slot) before it sleeps, or the other sees it was empty (full) and pokes. (A fence
+ * between release and relaxed operations would do as well, but TSan does not follow fences.) */
 void gw_ring_commit(struct gw_ring *r)
 {
-	__atomic_store_n(&r->head, r->head + 1, __ATOMIC_RELEASE);
-	poke(r->data_fd);
+	const size_t head = r->head;
+
+	__atomic_store_n(&r->head, head + 1, __ATOMIC_SEQ_CST);
+	if (__atomic_load_n(&r->tail, __ATOMIC_SEQ_CST) == head)
+		poke(r->data_fd);
 }
 
 struct gw_block *gw_ring_read_slot(struct gw_ring *r)
@@ -123,8 +134,11 @@ struct gw_block *gw_ring_read_slot(struct gw_ring *r)
 
 void gw_ring_release(struct gw_ring *r)
 {
-	__atomic_store_n(&r->tail, r->tail + 1, __ATOMIC_RELEASE);
-	poke(r->space_fd);
+	const size_t tail = r->tail;
+
+	__atomic_store_n(&r->tail, tail + 1, __ATOMIC_SEQ_CST);
+	if (__atomic_load_n(&r->head, __ATOMIC_SEQ_CST) - tail == r->slots)
+		poke(r->space_fd);
 }
 
 size_t gw_ring_used(const struct gw_ring *r)

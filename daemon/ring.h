@@ -4,7 +4,10 @@
  * The producer fills gw_ring_write_slot() in place and gw_ring_commit()s it; the consumer
  * reads gw_ring_read_slot() and gw_ring_release()s it. Indices are monotonic counters with
  * acquire/release ordering, so neither side locks or allocates. Two eventfds let each side
- * sleep in poll: data_fd becomes readable on commit, space_fd on release.
+ * sleep in poll: data_fd becomes readable on a commit into an empty ring, space_fd on a
+ * release from a full one. A side that found the ring empty (full) may clear its fd, must
+ * then look at the ring again, and may sleep on the fd only if it is still empty (full);
+ * a side that has not seen it empty (full) must not count on the fd.
  *
  * The ring itself is allocated on a GW_RING_ALIGN boundary: head (the producer's) and tail
  * (the consumer's) each have a cache line of their own, so that one side's stores do not

@@ -93,6 +93,68 @@ static void test_full_empty(void **state)
 	gw_ring_free(r);
 }
 
+/* The eventfds' contract (ring.h): each side sleeps on its fd only after looking at the ring
+ * again, and the other pokes it only at the edges, empty -> not empty and full -> not full.
+ * Both sides here sleep as the daemon's do, with a timeout of 2 s that a lost wake-up would
+ * run into: none may, over blocks that a 2-slot ring keeps turning between empty and full. */
+struct wake_count {
+	struct gw_ring *r;
+	int timeouts;
+};
+
+static int sleep_on(int fd)
+{
+	struct pollfd p = { .fd = fd, .events = POLLIN };
+	const int n = poll(&p, 1, 2000);
+
+	if (n > 0)
+		gw_ring_clear_fd(fd);
+	return n == 0;
+}
+
+static void *edge_producer(void *arg)
+{
+	struct wake_count *w = arg;
+
+	for (uint64_t i = 0; i < N_BLOCKS; i++) {
+		struct gw_block *b;
+
+		while (!(b = gw_ring_write_slot(w->r)))
+			w->timeouts += sleep_on(gw_ring_space_fd(w->r));
+		b->first_frame = i;
+		b->n_frames = 1;
+		gw_ring_commit(w->r);
+	}
+	return NULL;
+}
+
+static void test_edge_wakeups(void **state)
+{
+	struct wake_count w = { 0 };
+	pthread_t t;
+	uint64_t expect = 0;
+	int timeouts = 0;
+
+	(void)state;
+	assert_int_equal(gw_ring_new(2, 1, 1, &w.r), 0);
+	assert_int_equal(pthread_create(&t, NULL, edge_producer, &w), 0);
+	while (expect < N_BLOCKS) {
+		struct gw_block *b = gw_ring_read_slot(w.r);
+
+		if (!b) {
+			timeouts += sleep_on(gw_ring_data_fd(w.r));
+			continue;
+		}
+		assert_int_equal(b->first_frame, expect);
+		expect++;
+		gw_ring_release(w.r);
+	}
+	pthread_join(t, NULL);
+	assert_int_equal(timeouts, 0);
+	assert_int_equal(w.timeouts, 0);
+	gw_ring_free(w.r);
+}
+
 /* The contract of ring.h: every ring on a GW_RING_ALIGN boundary (the producer's and the
  * consumer's counters on cache lines of their own). malloc aligns to 16 bytes only, so of
  * a few rings allocated among other blocks, some land off a 64-byte boundary unless the
@@ -115,6 +177,7 @@ int main(void)
 {
 	const struct CMUnitTest tests[] = { cmocka_unit_test(test_threads),
 					    cmocka_unit_test(test_full_empty),
+					    cmocka_unit_test(test_edge_wakeups),
 					    cmocka_unit_test(test_aligned) };
 
 	return cmocka_run_group_tests(tests, NULL, NULL);
