@@ -56,6 +56,9 @@ int gw_capture_new(const struct gw_config *eff, double rate_hz, int channels,
 		free(c);
 		return -ENOMEM;
 	}
+	/* every page touched now, not by the first pre_s seconds of the hot path (calloc would
+	 * leave a large ring's fresh pages untouched) */
+	memset(c->ring, 0, c->ring_frames * c->channels * sizeof *c->ring);
 	*out = c;
 	return 0;
 }
