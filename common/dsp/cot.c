@@ -325,12 +325,22 @@ void gw_cot_push(struct gw_cot *c, const float *x, size_t frames, size_t stride,
 		 * channels inside the rows was not */
 		for (size_t ch = 0; ch < c->o.n_channels; ch++) {
 			const float *restrict src = x + map[ch];
-			float col[256];
+			float *restrict dst = ring(l0, ch);
+
+			/* straight into the first copy, in at most two runs, then the second
+			 * copy from it: one pass less than through a column buffer */
+			for (size_t done = 0; done < n;) {
+				const size_t pos = (size_t)((l0->n + done) & l0->mask);
+				const size_t run = n - done < l0->cap - pos ? n - done
+									 : (size_t)(l0->cap - pos);
+				const float *restrict s0 = src + done * stride;
 
 #pragma GCC unroll 4
-			for (size_t f = 0; f < n; f++)
-				col[f] = src[f * stride];
-			mirror_store(l0, ring(l0, ch), l0->n, col, n);
+				for (size_t f = 0; f < run; f++)
+					dst[pos + f] = s0[f * stride];
+				memcpy(dst + l0->cap + pos, dst + pos, run * sizeof(float));
+				done += run;
+			}
 		}
 		l0->n += n;
 		c->pushed += n;
