@@ -316,11 +316,16 @@ void gw_cot_push(struct gw_cot *c, const float *x, size_t frames, size_t stride,
 {
 	struct level *l0 = &c->lev[0];
 
-	/* in slices, so that the cascade reads every level before it is overwritten */
-	while (frames) {
-		size_t n = frames < 256 ? frames : 256;
+	/* In slices, so that the cascade reads every level before it is overwritten: at most
+	 * half the smallest ring. As long as that allows: the deeper levels get a few outputs
+	 * per slice and each call of the half-band has its fixed cost, so that slices of 256
+	 * frames cost the cascade a third more per input sample than slices of 1024. */
+	const size_t slice = l0->cap / 2 < 1024 ? (size_t)(l0->cap / 2) : 1024;
 
-		/* a column at a time: the slice's rows (a few KiB) stay in the L1 cache, and a
+	while (frames) {
+		size_t n = frames < slice ? frames : slice;
+
+		/* a column at a time: the slice's rows (16 KiB) stay in the L1 cache, and a
 		 * strided copy with a fixed column is a tight loop where a loop over the
 		 * channels inside the rows was not */
 		for (size_t ch = 0; ch < c->o.n_channels; ch++) {
