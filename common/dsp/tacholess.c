@@ -35,7 +35,10 @@ struct gw_tacholess {
 	/* heterodyne and boxcar */
 	uint64_t n;               /* input samples pushed */
 	uint64_t m;               /* decimated samples made */
-	double complex acc, ph, step;
+	/* two chains over the decimated sample's input samples, by the parity of their
+	 * position in it: its even ones summed into acc with the oscillator ph, its odd ones
+	 * into acc2 with ph2, each phasor advanced by step2, the oscillator's step squared */
+	double complex acc, acc2, ph, ph2, step2;
 	size_t acc_n;
 	double psi0;              /* oscillator phase at the current decimated sample's first
 				   * input sample, cycles */
@@ -123,7 +126,8 @@ int gw_tacholess_new(const struct gw_tacholess_opts *o, struct gw_tacholess **ou
 		return r;
 	}
 	t->ph = 1;
-	t->step = 1;
+	t->ph2 = 1;
+	t->step2 = 1;
 	t->track = -1;
 	t->rpm = NAN;
 	t->snr_db = NAN;
@@ -153,6 +157,13 @@ static inline double complex cplx(double re, double im)
 	__real__ z = re;
 	__imag__ z = im;
 	return z;
+}
+
+/* C's complex product checks its result for NaN (Annex G); these operands are finite */
+static inline double complex cmul(double complex a, double complex b)
+{
+	return cplx(creal(a) * creal(b) - cimag(a) * cimag(b),
+		    creal(a) * cimag(b) + cimag(a) * creal(b));
 }
 
 static void set_nco(struct gw_tacholess *t, double f)
@@ -469,8 +480,11 @@ static void decimated(struct gw_tacholess *t, double complex zval)
 	/* the oscillator for the next decimated sample, exact from its phase */
 	const double frac = t->psi0 - floor(t->psi0);
 
+	const double complex step = cexp(-2 * M_PI * I * t->f_nco / t->fs);
+
 	t->ph = cexp(-2 * M_PI * I * frac);
-	t->step = cexp(-2 * M_PI * I * t->f_nco / t->fs);
+	t->ph2 = cmul(t->ph, step);
+	t->step2 = cmul(step, step);
 }
 
 /* (re, im) in the lanes of a 16-byte vector; the lanes swapped */
@@ -484,42 +498,62 @@ typedef int64_t v2di_idx __attribute__((vector_size(16)));
 
 void gw_tacholess_push(struct gw_tacholess *t, const float *x, size_t n, size_t stride)
 {
-	/* the sums and the oscillator in registers, multiplied out in vector arithmetic: C's
+	/* the sums and the oscillators in registers, multiplied out in vector arithmetic: C's
 	 * complex product checks every result for NaN (Annex G), and through t every sample
-	 * would wait on a store and a load. The phasor's product (pr sr - pi si, pi sr + pr si)
-	 * is the complex one's to the bit: the same products, the same sums. */
-	v2df acc = { creal(t->acc), cimag(t->acc) }, ph = { creal(t->ph), cimag(t->ph) };
-	v2df s_re = { creal(t->step), creal(t->step) };
-	v2df s_im = { -cimag(t->step), cimag(t->step) };
+	 * would wait on a store and a load. Two chains (the even and the odd samples of the
+	 * decimated sample) so that each sample waits on the product of the one two back, not
+	 * on its neighbour's: the phasor's product and the sum are a chain of dependent
+	 * multiply-adds that bound this loop's speed. The chains follow the position in the
+	 * decimated sample, not in the push, so that the sums do not depend on the pushes. */
+	v2df acc = { creal(t->acc), cimag(t->acc) }, acc2 = { creal(t->acc2), cimag(t->acc2) };
+	v2df ph = { creal(t->ph), cimag(t->ph) }, ph2 = { creal(t->ph2), cimag(t->ph2) };
+	v2df s_re = { creal(t->step2), creal(t->step2) };
+	v2df s_im = { -cimag(t->step2), cimag(t->step2) };
 	size_t acc_n = t->acc_n;
 
 	for (size_t i = 0; i < n;) {
-		/* up to the decimated sample's end: a loop without a branch */
+		/* up to the decimated sample's end: loops without a branch */
 		const size_t run = n - i < t->D - acc_n ? n - i : t->D - acc_n;
 		const float *restrict p = x + i * stride;
+		size_t k = 0;
 
-		for (size_t k = 0; k < run; k++) {
-			const double v = p[k * stride];
+		if (acc_n & 1) {
+			acc2 += (double)p[0] * ph2;
+			ph2 = ph2 * s_re + SWAP2(ph2) * s_im;
+			k = 1;
+		}
+		for (; k + 2 <= run; k += 2) {
+			const double v0 = p[k * stride], v1 = p[(k + 1) * stride];
 
-			acc += v * ph;
+			acc += v0 * ph;
+			acc2 += v1 * ph2;
+			ph = ph * s_re + SWAP2(ph) * s_im;
+			ph2 = ph2 * s_re + SWAP2(ph2) * s_im;
+		}
+		if (k < run) {
+			acc += (double)p[k * stride] * ph;
 			ph = ph * s_re + SWAP2(ph) * s_im;
 		}
 		i += run;
 		acc_n += run;
 		if (acc_n == t->D) {
-			const double complex zval = cplx(acc[0], acc[1]) / (double)t->D;
+			const v2df sum = acc + acc2;
+			const double complex zval = cplx(sum[0], sum[1]) / (double)t->D;
 
-			acc = (v2df){ 0, 0 };
+			acc = acc2 = (v2df){ 0, 0 };
 			acc_n = 0;
 			t->acc_n = 0;
 			decimated(t, zval);
 			ph = (v2df){ creal(t->ph), cimag(t->ph) };
-			s_re = (v2df){ creal(t->step), creal(t->step) };
-			s_im = (v2df){ -cimag(t->step), cimag(t->step) };
+			ph2 = (v2df){ creal(t->ph2), cimag(t->ph2) };
+			s_re = (v2df){ creal(t->step2), creal(t->step2) };
+			s_im = (v2df){ -cimag(t->step2), cimag(t->step2) };
 		}
 	}
 	t->acc = cplx(acc[0], acc[1]);
+	t->acc2 = cplx(acc2[0], acc2[1]);
 	t->ph = cplx(ph[0], ph[1]);
+	t->ph2 = cplx(ph2[0], ph2[1]);
 	t->acc_n = acc_n;
 	t->n += n;
 }
