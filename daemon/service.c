@@ -13,6 +13,8 @@
 #include <unistd.h>
 #include <zmq.h>
 
+#include "dsp/fftwisdom.h"
+
 #include "acquire.h"
 #include "alarm.h"
 #include "eventlog.h"
@@ -79,9 +81,68 @@ struct svc {
 	uint64_t latency_n;
 	bool ended;
 	int exit_status;
+	struct gw_fftwisdom *wisdom;   /* the FFT plans kept in the state directory */
 };
 
 /* --- building ---------------------------------------------------------------------------- */
+
+/* FFTW's wisdom from the state directory, before the first pipeline makes its plans: a daemon
+ * that has run before rebuilds them from it instead of planning (all plans are FFTW_ESTIMATE,
+ * the same with or without it). Planning and wisdom stay in this, the main, thread: FFTW's
+ * planner is not thread-safe. A file that cannot be used is only a warning. */
+static void wisdom_load(struct svc *v, const char *dir)
+{
+	char msg[GW_ERR_MAX];
+	int n[GW_FFTWISDOM_N];
+
+	if (gw_fftwisdom_new(dir, &v->wisdom) < 0)
+		return;
+	for (int p = 0; p < GW_FFTWISDOM_N; p++) {
+		n[p] = gw_fftwisdom_import(v->wisdom, p, msg);
+		if (n[p] < 0)
+			gw_log(LOG_WARNING, "%s; the FFTs are planned from scratch and the file "
+			       "replaced", msg);
+	}
+	if (n[GW_FFTWISDOM_DOUBLE] > 0 || n[GW_FFTWISDOM_SINGLE] > 0)
+		gw_log(LOG_INFO, "FFT wisdom: %d entries from %s, %d from %s",
+		       n[GW_FFTWISDOM_DOUBLE] > 0 ? n[GW_FFTWISDOM_DOUBLE] : 0,
+		       gw_fftwisdom_path(v->wisdom, GW_FFTWISDOM_DOUBLE),
+		       n[GW_FFTWISDOM_SINGLE] > 0 ? n[GW_FFTWISDOM_SINGLE] : 0,
+		       gw_fftwisdom_path(v->wisdom, GW_FFTWISDOM_SINGLE));
+}
+
+/* After a pipeline made its plans: what was new goes back to the files. */
+static void wisdom_save(struct svc *v)
+{
+	char msg[GW_ERR_MAX];
+	bool wrote = false;
+
+	if (!v->wisdom)
+		return;
+	if (strcmp(gw_fftwisdom_dir(v->wisdom), v->p.cfg->state_directory) != 0) {
+		/* a reload moved the state directory: all the plans go to the new one */
+		struct gw_fftwisdom *w;
+
+		if (gw_fftwisdom_new(v->p.cfg->state_directory, &w) < 0)
+			return;
+		gw_fftwisdom_free(v->wisdom);
+		v->wisdom = w;
+	}
+	for (int p = 0; p < GW_FFTWISDOM_N; p++) {
+		const int n = gw_fftwisdom_export(v->wisdom, p, msg);
+
+		if (n < 0)
+			gw_log(LOG_WARNING, "%s; the next start plans its FFTs again", msg);
+		else if (n > 0)
+			gw_log(LOG_INFO, "FFT wisdom: new plans, %d entries written to %s", n,
+			       gw_fftwisdom_path(v->wisdom, p));
+		wrote |= n != 0;
+	}
+	if (!wrote)
+		gw_log(LOG_INFO, "FFT wisdom: every plan from %s and %s, nothing new",
+		       gw_fftwisdom_path(v->wisdom, GW_FFTWISDOM_DOUBLE),
+		       gw_fftwisdom_path(v->wisdom, GW_FFTWISDOM_SINGLE));
+}
 
 static void pipeline_free(struct pipeline *p, int linger_ms)
 {
@@ -867,6 +928,7 @@ static void reload(struct svc *v)
 			v->reloads++;
 			gw_log(LOG_INFO, "reloaded %s (machine %s)", v->p.cfg->path,
 			       v->p.cfg->daemon.machine);
+			wisdom_save(v);
 		}
 		v->dropped_at_reload += left;
 		if (!v->acq && start_acquisition(v) < 0)
@@ -1057,6 +1119,7 @@ int gw_service_run(const char *path)
 		gw_log(LOG_ERR, "cannot create the ZeroMQ context");
 		goto out;
 	}
+	wisdom_load(v, cfg->state_directory);
 	status = pipeline_build(v, &v->p, cfg, NULL, err);
 	cfg = NULL; /* the pipeline's, or freed with it */
 	if (status < 0) {
@@ -1065,6 +1128,7 @@ int gw_service_run(const char *path)
 		goto out;
 	}
 	status = 1;
+	wisdom_save(v);
 	v->have_epoch = source_epoch(&v->p, &v->epoch_ms);
 	if (v->p.hist)
 		gw_log(LOG_INFO, "history in %s, measurement times %s", gw_dhistory_path(v->p.hist),
@@ -1176,6 +1240,7 @@ out:
 	free(cfg);
 	json_decref(v->feature_units);
 	json_decref(v->level_units);
+	gw_fftwisdom_free(v->wisdom);
 	free(v);
 	return status;
 }
