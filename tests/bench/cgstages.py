@@ -20,7 +20,8 @@ import sys
 STAGES = [
     ("start-up (config, FFT plans, signatures, history open)",
      [(r"", r"^(gw_\w+_new|gw_config_\w+|pipeline_build|gw_signature\w*|gw_baseline_load"
-            r"|fftw_plan\w*|gw_history_open\w*|main|fill_table|fill_shared)$")]),
+            r"|fftw_plan\w*|gw_history_open\w*|main|fill_table|fill_shared"
+            r"|wisdom_load|wisdom_save|gw_fftwisdom_\w+|fftwf?_(import|export)_wisdom\w*)$")]),
     ("reading and converting (file -> float volts, ring)",
      [(r"common/io/(recording|sidecar|sample_convert)\.c|daemon/(source\w*|acquire|ring)\.c",
        r""),

@@ -4,6 +4,10 @@
 # seconds, best of 3), then once under valgrind --tool=callgrind; tests/bench/cgstages.py
 # charges every instruction to the innermost stage on its call chain and shares the native CPU
 # time out in proportion. Figures only.
+# The state directory keeps its FFTW wisdom (fftw-wisdom, fftwf-wisdom) from run to run and
+# loses everything else: the steady case of a daemon that has run before, whose start-up
+# rebuilds its FFT plans from the wisdom instead of planning them (the first native run
+# plans and writes it; the best of 3 and the callgrind run have it).
 # GW_PROFILE_SECONDS (default 60) sets the recording length.
 set -eu
 build=${GW_BUILD:-build}
@@ -25,15 +29,20 @@ endpoint = ipc://$tmp/pub.sock
 [state]
 directory = $tmp/state
 EOF2
+fresh_state() {
+	[ -d "$tmp/state" ] || return 0
+	find "$tmp/state" -mindepth 1 ! -name fftw-wisdom ! -name fftwf-wisdom -exec rm -rf {} +
+}
 best=
 for i in 1 2 3; do
-	rm -rf "$tmp/state"
+	fresh_state
 	/usr/bin/time -f "%U %S" -o "$tmp/t" "$build/gearwatchd" --config "$tmp/fast.conf" \
 		2>"$tmp/err" || { cat "$tmp/err"; exit 1; }
 	c=$(awk '{ print $1 + $2 }' "$tmp/t")
 	best=$($PY -c "b = '$best'; print(min(float(b), $c) if b else $c)")
 done
-rm -rf "$tmp/state"
+fresh_state
+[ -s "$tmp/state/fftw-wisdom" ] || { echo "profile_bench: no FFTW wisdom after a run"; exit 1; }
 valgrind --tool=callgrind --separate-callers=40 --dump-line=no --compress-strings=no \
 	--compress-pos=no --callgrind-out-file="$tmp/cg.out" \
 	"$build/gearwatchd" --config "$tmp/fast.conf" >/dev/null 2>"$tmp/vg.err" ||
