@@ -19,7 +19,7 @@ import sys
 # specific rows come first.
 STAGES = [
     ("start-up (config, FFT plans, signatures, history open)",
-     [(r"", r"^(gw_\w+_new|gw_config_\w+|pipeline_build|gw_signature\w*|gw_baseline_load"
+     [(r"", r"^(gw_\w+_new(_for)?|gw_config_\w+|pipeline_build|gw_signature\w*|gw_baseline_load"
             r"|fftw_plan\w*|gw_history_open\w*|main|fill_table|fill_shared"
             r"|wisdom_load|wisdom_save|gw_fftwisdom_\w+|fftwf?_(import|export)_wisdom\w*)$")]),
     ("reading and converting (file -> float volts, ring)",

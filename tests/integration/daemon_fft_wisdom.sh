@@ -1,8 +1,9 @@
 # FFTW wisdom in the state directory: a first run plans its FFTs and writes fftw-wisdom and
 # fftwf-wisdom there; a second run takes every plan from them (its log says so, and it writes
 # nothing new); files that cannot be used (corrupt, of another FFTW version, no regular file)
-# are warned about by path and reason, planned without and replaced. Every run's features and
-# spectra, as the history holds them (doubles, compared bit for bit), are the same.
+# are warned about by path and reason, planned without and replaced; a reload to new block
+# sizes writes their plans. Every replay's features and spectra, as the history holds them
+# (doubles, compared bit for bit), are the same.
 . tests/integration/lib/common.sh
 
 $PY "$LIB/gen_recording.py" "$tmp/spall.wav" --seconds 12 --fault spall
@@ -83,6 +84,27 @@ for w in dw sw; do
 	sort "$tmp/$w.first" >"$tmp/$w.then"
 	cmp -s "$tmp/$w.now" "$tmp/$w.then" || fail "$f: other wisdom than the first run's"
 done
+
+# 6: a reload to other block sizes plans them, and what it planned goes to the files
+$PY "$LIB/gen_recording.py" "$tmp/live.wav" --seconds 5
+replay_conf "$tmp/live.conf" "$tmp/live.wav"
+conf_set "$tmp/live.conf" source realtime true
+cp "$dw" "$tmp/dw.before"
+gw_collect_start "$tmp/live.jsonl" --until-final --timeout 30
+gw_daemon_start -l "$tmp/live.err" "$tmp/live.conf"
+i=0
+until grep -qF "every plan from $dw" "$tmp/live.err"; do
+	i=$((i + 1))
+	[ "$i" -le 200 ] || fail "no start in the log: $(cat "$tmp/live.err")"
+	sleep 0.05
+done
+conf_set "$tmp/live.conf" analysis block_carrier_revs 3
+kill -HUP "$gw_daemon_pid"
+gw_daemon_wait 30 || fail "gearwatchd exit $?: $(cat "$tmp/live.err")"
+gw_collect_wait || fail "the subscriber failed"
+sed -n '/reloaded/,$p' "$tmp/live.err" | grep -qF "new plans" ||
+	fail "no new plans written after the reload: $(cat "$tmp/live.err")"
+[ "$(wc -l <"$dw")" -gt "$(wc -l <"$tmp/dw.before")" ] || fail "$dw: no more entries after the reload"
 
 $PY - "$tmp" <<'PYEOF'
 import json, sqlite3, struct, sys
