@@ -98,6 +98,12 @@ static size_t name_len(const char *s)
 	return sig && (size_t)(sig - s) < l ? (size_t)(sig - s) : l;
 }
 
+/* errno, never 0: a failure is never taken for a success */
+static int errno_or_eio(void)
+{
+	return errno ? errno : EIO;
+}
+
 static int read_whole(const char *path, char **out, char msg[GW_ERR_MAX])
 {
 	struct stat st;
@@ -107,13 +113,13 @@ static int read_whole(const char *path, char **out, char msg[GW_ERR_MAX])
 
 	fd = open(path, O_RDONLY | O_CLOEXEC | O_NONBLOCK);
 	if (fd < 0) {
-		e = errno;
+		e = errno_or_eio();
 		if (e != ENOENT)
 			gw_errf(msg, "%s: cannot read the FFTW wisdom: %s", path, strerror(e));
 		return -e;
 	}
 	if (fstat(fd, &st) < 0) {
-		e = errno;
+		e = errno_or_eio();
 		gw_errf(msg, "%s: cannot read the FFTW wisdom: %s", path, strerror(e));
 		goto out;
 	}
@@ -140,7 +146,7 @@ static int read_whole(const char *path, char **out, char msg[GW_ERR_MAX])
 		if (n < 0 && errno == EINTR)
 			continue;
 		if (n <= 0) {
-			e = n < 0 ? errno : EIO;
+			e = n < 0 ? errno_or_eio() : EIO;
 			gw_errf(msg, "%s: cannot read the FFTW wisdom: %s", path,
 				n < 0 ? strerror(e) : "the file shrank while being read");
 			goto out;
@@ -246,6 +252,8 @@ int gw_fftwisdom_import(struct gw_fftwisdom *w, enum gw_fftwisdom_prec p, char m
 		return 0;
 	if (r < 0)
 		return r;
+	if (!file)
+		return -EIO;
 	if (!pl->import_string(file)) {
 		refusal(pl, path, file, msg);
 		/* what a failed import may have taken in part is not trusted */
@@ -286,7 +294,7 @@ int gw_fftwisdom_export(struct gw_fftwisdom *w, enum gw_fftwisdom_prec p, char m
 	snprintf(tmp, sizeof tmp, "%s/.%s.XXXXXX", w->dir, pl->file);
 	fd = mkostemp(tmp, O_CLOEXEC);
 	if (fd < 0) {
-		e = errno;
+		e = errno_or_eio();
 		goto out;
 	}
 	while (done < len) {
@@ -295,17 +303,17 @@ int gw_fftwisdom_export(struct gw_fftwisdom *w, enum gw_fftwisdom_prec p, char m
 		if (k < 0 && errno == EINTR)
 			continue;
 		if (k < 0) {
-			e = errno;
+			e = errno_or_eio();
 			break;
 		}
 		done += (size_t)k;
 	}
 	if (!e && (fchmod(fd, 0640) < 0 || fsync(fd) < 0))
-		e = errno;
+		e = errno_or_eio();
 	if (close(fd) < 0 && !e)
-		e = errno;
+		e = errno_or_eio();
 	if (!e && rename(tmp, path) < 0)
-		e = errno;
+		e = errno_or_eio();
 	if (e)
 		unlink(tmp);
 out:
