@@ -80,6 +80,9 @@ struct svc {
 	double latency_last_s, latency_max_s, latency_sum_s;
 	uint64_t latency_n;
 	bool ended;
+	/* the loop has started the acquisition: a reload restarts what it stopped (one during the
+	 * wait for a subscriber leaves the start to the loop, or two threads would fill the ring) */
+	bool acquiring;
 	int exit_status;
 	struct gw_fftwisdom *wisdom;   /* the FFT plans kept in the state directory */
 };
@@ -931,7 +934,7 @@ static void reload(struct svc *v)
 			wisdom_save(v);
 		}
 		v->dropped_at_reload += left;
-		if (!v->acq && start_acquisition(v) < 0)
+		if (v->acquiring && !v->acq && start_acquisition(v) < 0)
 			v->exit_status = 1;
 	}
 	if (r < 0) {
@@ -1167,6 +1170,7 @@ int gw_service_run(const char *path)
 	}
 	if (start_acquisition(v) < 0)
 		goto out;
+	v->acquiring = true;
 	send_alarm(v, false, v->stream_time_s);
 
 	bool running = true;
