@@ -92,12 +92,7 @@ conf_set "$tmp/live.conf" source realtime true
 cp "$dw" "$tmp/dw.before"
 gw_collect_start "$tmp/live.jsonl" --until-final --timeout 30
 gw_daemon_start -l "$tmp/live.err" "$tmp/live.conf"
-i=0
-until grep -qF "every plan from $dw" "$tmp/live.err"; do
-	i=$((i + 1))
-	[ "$i" -le 200 ] || fail "no start in the log: $(cat "$tmp/live.err")"
-	sleep 0.05
-done
+wait_grep 10 "$tmp/live.err" "start" -F "every plan from $dw"
 conf_set "$tmp/live.conf" analysis block_carrier_revs 3
 kill -HUP "$gw_daemon_pid"
 gw_daemon_wait 30 || fail "gearwatchd exit $?: $(cat "$tmp/live.err")"

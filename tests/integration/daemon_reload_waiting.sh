@@ -9,27 +9,12 @@ conf_set "$tmp/w.conf" source realtime true
 gw_daemon_start -l "$tmp/err" "$tmp/w.conf"
 # the daemon waits (wait_for_subscriber = 10) once its event log has the start record
 wait_file "$tmp/state/events.jsonl" 10
-i=0
-until grep -q '"start"' "$tmp/state/events.jsonl"; do
-	i=$((i + 1))
-	[ "$i" -le 200 ] || fail "no start record: $(cat "$tmp/err")"
-	sleep 0.05
-done
+wait_grep 10 "$tmp/state/events.jsonl" "start record" '"start"'
 kill -HUP "$gw_daemon_pid"
-i=0
-until grep -q "reloaded" "$tmp/err"; do
-	i=$((i + 1))
-	[ "$i" -le 200 ] || fail "no reload while waiting: $(cat "$tmp/err")"
-	sleep 0.05
-done
+wait_grep 10 "$tmp/err" "reload while waiting" "reloaded"
 gw_collect_start "$tmp/msgs.jsonl" --until-final --timeout 30
 # the replay runs in real time: the acquisition threads can be counted while it runs
-i=0
-until grep -q '"features\.' "$tmp/msgs.jsonl" 2>/dev/null; do
-	i=$((i + 1))
-	[ "$i" -le 200 ] || fail "no features message: $(cat "$tmp/err")"
-	sleep 0.05
-done
+wait_grep 10 "$tmp/msgs.jsonl" "features message" '"features\.'
 n=$(cat /proc/"$gw_daemon_pid"/task/*/comm | grep -c '^gw-acquire' || true)
 [ "$n" = 1 ] || fail "$n acquisition threads after a reload while waiting (one expected)"
 gw_daemon_wait 30 || fail "gearwatchd exit $?: $(cat "$tmp/err")"

@@ -32,6 +32,19 @@ wait_file() {
 	done
 }
 
+# wait_grep SECONDS FILE WHAT GREP-ARGS...: until grep -q GREP-ARGS FILE finds a line;
+# else fail naming WHAT, with the file's contents
+wait_grep() {
+	_secs=$1 _file=$2 _what=$3
+	shift 3
+	i=0
+	until grep -q "$@" "$_file" 2>/dev/null; do
+		i=$((i + 1))
+		[ "$i" -gt $((_secs * 20)) ] && fail "no $_what in $_file after $_secs s: $(cat "$_file" 2>/dev/null)"
+		sleep 0.05
+	done
+}
+
 # replay_conf FILE RECORDING [extra lines...]: a replay config under $tmp
 replay_conf() {
 	out=$1
