@@ -317,9 +317,10 @@ void gw_cot_push(struct gw_cot *c, const float *x, size_t frames, size_t stride,
 	struct level *l0 = &c->lev[0];
 
 	/* In slices, so that the cascade reads every level before it is overwritten: at most
-	 * half the smallest ring. As long as that allows: the deeper levels get a few outputs
-	 * per slice and each call of the half-band has its fixed cost, so that slices of 256
-	 * frames cost the cascade a third more per input sample than slices of 1024. */
+	 * half the input's ring (a slice gives every deeper level at most 512 new samples, and
+	 * their rings hold 1024 at least). As long as that allows: the deeper levels get few
+	 * outputs per slice and each call of the half-band has its fixed cost, so that slices of
+	 * 256 frames cost the cascade a third more per input sample than slices of 1024. */
 	const size_t slice = l0->cap / 2 < 1024 ? (size_t)(l0->cap / 2) : 1024;
 
 	while (frames) {
