@@ -172,10 +172,15 @@ struct hb_stage {
 };
 
 /* The moments of the interval in four lanes, lane = stream frame mod 4, each summed in
- * stream order: vectorisable, and the same to the bit however the stream is cut. Volts; the
+ * stream order: vectorisable, and the same to the bit however the stream is cut. Within a
+ * run of MOM_RUN frames aligned to multiples of MOM_RUN in stream frames the sums are single
+ * precision (t1..t4: four float lanes a vector where two double lanes were, 16 terms a
+ * lane), at the run's end (and the interval's) they are folded into the double sums
+ * s1..s4: the boundaries are the stream's, so the pushes still change nothing (x^4 leaves
+ * float's normal range only under 3e-10 V, far below any converter's step). Volts; the
  * scale to m/s^2 is applied at the interval's end. max_bits: |x| as IEEE bits (the order
  * of non-negative floats). */
-typedef double v4df __attribute__((vector_size(32)));
+#define MOM_RUN 64
 typedef double v2df __attribute__((vector_size(16)));
 typedef float v4sf __attribute__((vector_size(16)));
 typedef int32_t v4si __attribute__((vector_size(16)));
@@ -188,10 +193,21 @@ typedef int32_t v4si __attribute__((vector_size(16)));
 #endif
 
 struct lanes {
-	v4df s1, s2, s3, s4;
+	double s1[4], s2[4], s3[4], s4[4];
+	v4sf t1, t2, t3, t4;              /* of the run so far */
 	v4si max_bits;
 	double n;
 };
+
+static void lanes_fold(struct lanes *m, v4sf t1, v4sf t2, v4sf t3, v4sf t4)
+{
+	for (int k = 0; k < 4; k++) {
+		m->s1[k] += (double)t1[k];
+		m->s2[k] += (double)t2[k];
+		m->s3[k] += (double)t3[k];
+		m->s4[k] += (double)t4[k];
+	}
+}
 
 struct sensor {
 	int channel;
@@ -416,83 +432,87 @@ void gw_levels_gap(struct gw_levels *l)
 }
 
 /* Lane sums of n samples of x, the first at stream frame f: groups of four frames aligned
- * to multiples of 4, the lanes outside the slice zero (which adds nothing). */
+ * to multiples of 4, the lanes outside the slice zero (which adds nothing); in single
+ * precision over each run of MOM_RUN frames aligned to multiples of MOM_RUN, folded into
+ * the double sums at the run's end. */
 static void lanes_add(struct lanes *m, const float *restrict x, size_t n, uint64_t f)
 {
-	/* the four lanes as two pairs of 16-byte vectors, which the compiler keeps in registers
-	 * (32-byte ones it keeps on the stack on the baseline) */
-	v2df s1a = { m->s1[0], m->s1[1] }, s1b = { m->s1[2], m->s1[3] };
-	v2df s2a = { m->s2[0], m->s2[1] }, s2b = { m->s2[2], m->s2[3] };
-	v2df s3a = { m->s3[0], m->s3[1] }, s3b = { m->s3[2], m->s3[3] };
-	v2df s4a = { m->s4[0], m->s4[1] }, s4b = { m->s4[2], m->s4[3] };
+	v4sf t1 = m->t1, t2 = m->t2, t3 = m->t3, t4 = m->t4;
 	v4si mx = m->max_bits;
 	const v4si abs_mask = { 0x7fffffff, 0x7fffffff, 0x7fffffff, 0x7fffffff };
 	size_t i = 0;
 
 #define LANES_ADD(xs)                                                                 \
 	do {                                                                            \
-		const v2df va_ = { (xs)[0], (xs)[1] }, vb_ = { (xs)[2], (xs)[3] };       \
-		const v2df qa_ = va_ * va_, qb_ = vb_ * vb_;                            \
+		const v4sf q_ = (xs) * (xs);                                            \
 		v4si bits_, gt_;                                                        \
                                                                                         \
 		memcpy(&bits_, &(xs), sizeof bits_);                                    \
 		bits_ &= abs_mask;                                                      \
-		s1a += va_;                                                             \
-		s1b += vb_;                                                             \
-		s2a += qa_;                                                             \
-		s2b += qb_;                                                             \
-		s3a += qa_ * va_;                                                       \
-		s3b += qb_ * vb_;                                                       \
-		s4a += qa_ * qa_;                                                       \
-		s4b += qb_ * qb_;                                                       \
+		t1 += (xs);                                                             \
+		t2 += q_;                                                               \
+		t3 += q_ * (xs);                                                        \
+		t4 += q_ * q_;                                                          \
 		gt_ = bits_ > mx;                                                       \
 		mx = (bits_ & gt_) | (mx & ~gt_);                                       \
 	} while (0)
 
-	while (i < n && ((f + i) & 3)) {
-		/* a partial group: the lanes outside the slice are zero, which adds nothing */
-		v4sf xs = { 0, 0, 0, 0 };
-		const size_t lane = (size_t)((f + i) & 3);
+	while (i < n) {
+		/* up to the end of the run or of the slice */
+		const size_t left = MOM_RUN - (size_t)((f + i) % MOM_RUN);
+		const size_t end = n - i < left ? n : i + left;
 
-		for (size_t k = lane; k < 4 && i < n; k++)
-			xs[k] = x[i++];
-		LANES_ADD(xs);
-	}
-	for (; i + 4 <= n; i += 4) {
-		v4sf xs;
+		while (i < end && ((f + i) & 3)) {
+			/* a partial group */
+			v4sf xs = { 0, 0, 0, 0 };
+			const size_t lane = (size_t)((f + i) & 3);
 
-		memcpy(&xs, x + i, sizeof xs);
-		LANES_ADD(xs);
-	}
-	if (i < n) {
-		v4sf xs = { 0, 0, 0, 0 };
+			for (size_t k = lane; k < 4 && i < end; k++)
+				xs[k] = x[i++];
+			LANES_ADD(xs);
+		}
+		for (; i + 4 <= end; i += 4) {
+			v4sf xs;
 
-		for (size_t k = 0; i < n; k++)
-			xs[k] = x[i++];
-		LANES_ADD(xs);
+			memcpy(&xs, x + i, sizeof xs);
+			LANES_ADD(xs);
+		}
+		if (i < end) {
+			v4sf xs = { 0, 0, 0, 0 };
+
+			for (size_t k = 0; i < end; k++)
+				xs[k] = x[i++];
+			LANES_ADD(xs);
+		}
+		if ((f + i) % MOM_RUN == 0) {
+			lanes_fold(m, t1, t2, t3, t4);
+			t1 = t2 = t3 = t4 = (v4sf){ 0, 0, 0, 0 };
+		}
 	}
 #undef LANES_ADD
-	m->s1 = (v4df){ s1a[0], s1a[1], s1b[0], s1b[1] };
-	m->s2 = (v4df){ s2a[0], s2a[1], s2b[0], s2b[1] };
-	m->s3 = (v4df){ s3a[0], s3a[1], s3b[0], s3b[1] };
-	m->s4 = (v4df){ s4a[0], s4a[1], s4b[0], s4b[1] };
+	m->t1 = t1;
+	m->t2 = t2;
+	m->t3 = t3;
+	m->t4 = t4;
 	m->max_bits = mx;
 	m->n += (double)n;
 }
 
-/* The interval's moments in m/s^2, lanes summed in order. */
+/* The interval's moments in m/s^2: the run so far folded in, the lanes summed in order. */
 static void lanes_moments(const struct lanes *l, double scale, struct gw_metrics_moments *m)
 {
+	struct lanes d = *l;
 	double s[4] = { 0, 0, 0, 0 };
 	int32_t mx = 0;
 	float peak;
 
+	lanes_fold(&d, d.t1, d.t2, d.t3, d.t4);
 	for (int k = 0; k < 4; k++) {
-		s[0] += l->s1[k];
-		s[1] += l->s2[k];
-		s[2] += l->s3[k];
-		s[3] += l->s4[k];
-		mx = l->max_bits[k] > mx ? l->max_bits[k] : mx;
+		s[0] += d.s1[k];
+		s[1] += d.s2[k];
+		s[2] += d.s3[k];
+		s[3] += d.s4[k];
+		mx = d.max_bits[k] > mx ? d.max_bits[k] : mx;
 	}
 	memcpy(&peak, &mx, sizeof peak);
 	m->n = l->n;
