@@ -228,8 +228,11 @@ struct gw_levels {
 	uint64_t n_frames;                /* per interval */
 	size_t n_sensors;
 	struct sensor s[GW_MAX_SENSORS];
-	struct biquad bq[N_SECTIONS];
+	struct biquad bq[N_SECTIONS];     /* the high-pass sections, then the low-pass */
 	size_t n_sections;
+	bool lowpass;                     /* the low-pass sections run (a band rate over
+					   * 2.2 kHz) */
+	double gain;                      /* the product of the running sections' b0 */
 	int n_stages;                     /* half-band decimators before the band filters */
 	double band_rate;                 /* rate_hz / 2^n_stages */
 	float hb[HB_H + 1];               /* h[11 + i] = h[11 - i]: hb[0] centre, hb[odd i] */
@@ -355,14 +358,18 @@ int gw_levels_new(const struct gw_rig *rig, double rate_hz, const struct gw_leve
 		l->bq[l->n_sections++] = section(VEL_LO_HZ, l->band_rate,
 						 0.5 / cos((2 * k + 1) * M_PI / (2 * ORDER)), true);
 	/* below 2.2 kHz of sampling rate the band ends at Nyquist, where the rate ends it: the
-	 * low-pass sections pass the signal through unchanged (y = 1 in + 0, exactly), so that
-	 * the filter always has N_SECTIONS, a number the compiler can unroll */
+	 * low-pass sections do not run (and would pass the signal through unchanged) */
+	l->lowpass = VEL_HI_HZ < 0.45 * l->band_rate;
 	for (int k = 0; k < ORDER / 2; k++)
 		l->bq[l->n_sections++] =
-			VEL_HI_HZ < 0.45 * l->band_rate
-				? section(VEL_HI_HZ, l->band_rate,
-					  0.5 / cos((2 * k + 1) * M_PI / (2 * ORDER)), false)
-				: (struct biquad){ .b0 = 1 };
+			l->lowpass ? section(VEL_HI_HZ, l->band_rate,
+					     0.5 / cos((2 * k + 1) * M_PI / (2 * ORDER)), false)
+				   : (struct biquad){ .b0 = 1 };
+	/* the sections run with their numerators divided by b0 (1, -+2, 1), the gains
+	 * multiplied into the input's scale */
+	l->gain = 1;
+	for (size_t k = 0; k < l->n_sections; k++)
+		l->gain *= l->bq[k].b0;
 	l->tacho_channel = -1;
 	l->rpm = NAN;
 	if (rig->tacho) {
@@ -604,7 +611,43 @@ static float *hb_append_at(struct hb_stage *st, int64_t j)
 	return st->buf + st->have;
 }
 
-/* n <= SLICE frames from stream frame f, all inside the current interval */
+/* Four biquads in series over m samples of run, in place: direct form II transposed with
+ * the numerator over b0, (1, 2 sign, 1) (sign -1 high-pass, 1 low-pass), the states z */
+static inline __attribute__((always_inline)) void
+sections4(v2df *restrict run, size_t m, v2df (*restrict z)[2], const v2df *restrict a1,
+	  const v2df *restrict a2, double sign)
+{
+	v2df z00 = z[0][0], z01 = z[0][1], z10 = z[1][0], z11 = z[1][1];
+	v2df z20 = z[2][0], z21 = z[2][1], z30 = z[3][0], z31 = z[3][1];
+
+#define SECTION(k, s0, s1)                                                             \
+	do {                                                                            \
+		const v2df y_ = u + s0;                                                 \
+                                                                                        \
+		s0 = (sign > 0 ? s1 + (u + u) : s1 - (u + u)) - a1[k] * y_;             \
+		s1 = u - a2[k] * y_;                                                    \
+		u = y_;                                                                 \
+	} while (0)
+	for (size_t j = 0; j < m; j++) {
+		v2df u = run[j];
+
+		SECTION(0, z00, z01);
+		SECTION(1, z10, z11);
+		SECTION(2, z20, z21);
+		SECTION(3, z30, z31);
+		run[j] = u;
+	}
+#undef SECTION
+	z[0][0] = z00;
+	z[0][1] = z01;
+	z[1][0] = z10;
+	z[1][1] = z11;
+	z[2][0] = z20;
+	z[2][1] = z21;
+	z[3][0] = z30;
+	z[3][1] = z31;
+}
+
 /* The band filters of every sensor over its nb band samples, two sensors at a time in the
  * lanes of a 16-byte vector (the baseline's: the compiler keeps 32-byte ones on the stack):
  * one sensor's sections form a chain of dependent multiply-adds, which independent chains
@@ -619,9 +662,12 @@ static void band_filters(struct gw_levels *l, const float *const *bands, size_t 
 	const size_t ns = l->n_sensors;
 	/* the coefficients in locals: through l the compiler must assume they alias the
 	 * state, and every sample then waits on a store and a load per section */
-	struct biquad bq[N_SECTIONS];
+	v2df a1[N_SECTIONS], a2[N_SECTIONS];
 
-	memcpy(bq, l->bq, sizeof bq);
+	for (size_t k = 0; k < N_SECTIONS; k++) {
+		a1[k] = (v2df){ l->bq[k].a1, l->bq[k].a1 };
+		a2[k] = (v2df){ l->bq[k].a2, l->bq[k].a2 };
+	}
 	for (size_t g = 0; g < ns; g += 2) {
 		struct sensor *sn[2];
 		const float *restrict in[2];
@@ -642,10 +688,10 @@ static void band_filters(struct gw_levels *l, const float *const *bands, size_t 
 			c_prev[q] = sn[q]->c_prev;
 			vel[q] = sn[q]->v;
 			v2[q] = sn[q]->v2_sum;
-			scale[q] = sn[q]->scale;
+			scale[q] = sn[q]->scale * l->gain;
 		}
-		/* a section at a time over a run of samples: its state and coefficients stay in
-		 * registers, where the states of all sections (32 of the baseline's 16-byte
+		/* four sections at a time over a run of samples: their states stay in
+		 * registers, where the states of all eight (32 of the baseline's 16-byte
 		 * registers) went to the stack and back every sample; the sections are in
 		 * series, so every sample sees the same arithmetic in the same order */
 		for (size_t j0 = 0; j0 < nb; j0 += BAND_RUN) {
@@ -657,23 +703,9 @@ static void band_filters(struct gw_levels *l, const float *const *bands, size_t 
 
 				run[j] = y * scale;
 			}
-			for (size_t k = 0; k < N_SECTIONS; k++) {
-				/* broadcast once, not every sample */
-				const v2df b0 = { bq[k].b0, bq[k].b0 }, b1 = { bq[k].b1, bq[k].b1 };
-				const v2df b2 = { bq[k].b2, bq[k].b2 }, a1 = { bq[k].a1, bq[k].a1 };
-				const v2df a2 = { bq[k].a2, bq[k].a2 };
-				v2df z0 = z[k][0], z1 = z[k][1];
-
-				for (size_t j = 0; j < m; j++) {
-					const v2df u = run[j], y = b0 * u + z0;
-
-					z0 = b1 * u - a1 * y + z1;
-					z1 = b2 * u - a2 * y;
-					run[j] = y;
-				}
-				z[k][0] = z0;
-				z[k][1] = z1;
-			}
+			sections4(run, m, z, a1, a2, -1);
+			if (l->lowpass)
+				sections4(run, m, z + ORDER / 2, a1 + ORDER / 2, a2 + ORDER / 2, 1);
 			for (size_t j = 0; j < m; j++) {
 				const v2df y = run[j], c = c1 * y + c0 * y1 + c1 * y2;
 
