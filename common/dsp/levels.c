@@ -152,14 +152,25 @@ struct biquad {
 };
 
 /* The velocity band runs at rate / D (D = 2^n_stages, the decimated rate 5 kHz or more):
- * n_stages half-band low-pass decimators by 2, each the causal 23-tap Kaiser-windowed sinc
- * of the order tracking's cascade (cot.h: flat within 0.002 dB to 0.155 of its input rate,
- * > 70 dB down from 0.345), in single precision. Output j of a stage is
- * sum_k h[k] in[2j + 1 - k], k = 0..22: the stages keep their last inputs, so decimated
- * sample j of the band is complete at stream frame D (j + 1) - 1, whatever the pushes. */
+ * n_stages half-band low-pass decimators by 2 in single precision, the last the causal
+ * 23-tap Kaiser-windowed sinc of the order tracking's cascade (cot.h: flat within 0.002 dB to
+ * 0.155 of its input rate, > 70 dB down from 0.345), those before it shorter (below). Output
+ * j of a stage is sum_k h[k] in[2j + 1 - k], k = 0..2 h: the stages keep their last inputs,
+ * so decimated sample j of the band is complete at stream frame D (j + 1) - 1, whatever the
+ * pushes. */
 #define HB_H GW_COT_HALFBAND_H  /* half-length: h[11] the centre, h[11 +- odd] the others */
-#define HB_HIST (2 * HB_H)      /* inputs a stage keeps between slices */
+#define HB_HIST (2 * HB_H)      /* inputs a stage keeps between slices, at most */
 #define MAX_STAGES 4
+/* The stages before the last: maximally flat half-bands (as many of the response's
+ * derivatives zero at 0 and at Nyquist as the taps allow), (-1, 0, 9, 16, 9, 0, -1) / 32 and
+ * (3, 0, -25, 0, 150, 256, 150, 0, -25, 0, 3) / 512, as the centre and the odd taps from it;
+ * exact in float. Their input rates are 8 (or more) and 4 times the band rate, so the band's
+ * top (0.31 of the band rate) is 0.039 and 0.078 of it, where they are 0.006 and 0.016 dB low,
+ * and what they let through near their Nyquist lands in the last stage's stopband or past
+ * the low-pass' corner: an image in 0..1 kHz is as far down as with the 23 taps at every stage (80 dB
+ * or more, the last stage's), at a third and a half of the multiplications. */
+static const float hb_flat7[4] = { 0.5f, 9.0f / 32, 0, -1.0f / 32 };
+static const float hb_flat11[6] = { 0.5f, 150.0f / 512, 0, -25.0f / 512, 0, 3.0f / 512 };
 #define MIN_BAND_RATE 5000.0    /* decimate while rate / 2^(n+1) stays at or above this */
 #define SLICE 1024              /* frames per pass of run() */
 #define BAND_RUN 128            /* band samples per pass of each filter section */
@@ -169,6 +180,8 @@ struct hb_stage {
 	size_t have;
 	int64_t base;
 	bool fresh;                       /* after a restart: the history is zeros */
+	int h;                            /* half-length: 2 h inputs of history */
+	const float *taps;                /* h + 1: the centre, then taps[odd i] = h[h +- i] */
 };
 
 /* The moments of the interval in four lanes, lane = stream frame mod 4, each summed in
@@ -353,6 +366,17 @@ int gw_levels_new(const struct gw_rig *rig, double rate_hz, const struct gw_leve
 		l->band_rate /= 2;
 	}
 	gw_cot_halfband(l->hb);
+	/* the last stage the cascade's half-band; the one before it, and those before that,
+	 * the maximally flat half-bands of 11 and 7 taps, which the wide gap between the band
+	 * (to 0.31 of the band rate) and its first image asks no more of */
+	for (size_t i = 0; i < l->n_sensors; i++)
+		for (int k = 0; k < l->n_stages; k++) {
+			struct hb_stage *st = &l->s[i].st[k];
+			const int left = l->n_stages - 1 - k;
+
+			st->h = left == 0 ? HB_H : left == 1 ? 5 : 3;
+			st->taps = left == 0 ? l->hb : left == 1 ? hb_flat11 : hb_flat7;
+		}
 	/* the Butterworth's pole pairs: Q_k = 1 / (2 cos((2k + 1) pi / (2 ORDER))) */
 	for (int k = 0; k < ORDER / 2; k++)
 		l->bq[l->n_sections++] = section(VEL_LO_HZ, l->band_rate,
@@ -535,25 +559,27 @@ static void lanes_moments(const struct lanes *l, double scale, struct gw_metrics
  * Returns the outputs' count, the first one's index (m_0 - 1) / 2 in *j0. The sums split
  * the inputs into those of even and odd offset in the window, so that four outputs at a time
  * are vector arithmetic. */
-static size_t hb_run(struct hb_stage *st, const float *hb, float *restrict out, int64_t *j0)
+static inline __attribute__((always_inline)) size_t
+hb_run_h(struct hb_stage *st, const int h, float *restrict out, int64_t *j0)
 {
+	const float *hb = st->taps;
 	float e[SLICE / 2 + HB_H + 8], o[SLICE / 2 + HB_H + 8];
 	const int64_t end = st->base + (int64_t)st->have;
-	int64_t m0 = st->base + HB_HIST;
+	int64_t m0 = st->base + 2 * h;
 
 	if (!(m0 & 1))
 		m0++;
 	if (m0 > end - 1)
 		return 0;
 	const size_t nq = (size_t)((end - 1 - m0) / 2) + 1;
-	const float *restrict p = st->buf + (m0 - HB_HIST - st->base);
-	/* the inputs run to p[2 nq - 2 + HB_HIST]; the vector's lanes past nq read zeros */
-	const size_t ne = nq + HB_H, nv = (nq + 3) & ~(size_t)3;
+	const float *restrict p = st->buf + (m0 - 2 * h - st->base);
+	/* the inputs run to p[2 nq - 2 + 2 h]; the vector's lanes past nq read zeros */
+	const size_t ne = nq + (size_t)h, nv = (nq + 3) & ~(size_t)3;
 
 	size_t t = 0;
 
 	/* pairs of inputs to even and odd by vector shuffles while both are in */
-	for (; t + 4 <= ne && 2 * t + 7 <= 2 * nq - 2 + HB_HIST; t += 4) {
+	for (; t + 4 <= ne && 2 * t + 7 <= 2 * nq - 2 + 2 * (size_t)h; t += 4) {
 		v4sf a, b;
 
 		memcpy(&a, p + 2 * t, sizeof a);
@@ -565,19 +591,19 @@ static size_t hb_run(struct hb_stage *st, const float *hb, float *restrict out, 
 	}
 	for (; t < ne; t++) {
 		e[t] = p[2 * t];
-		o[t] = 2 * t + 1 <= 2 * nq - 2 + HB_HIST ? p[2 * t + 1] : 0;
+		o[t] = 2 * t + 1 <= 2 * nq - 2 + 2 * (size_t)h ? p[2 * t + 1] : 0;
 	}
-	for (t = ne; t < nv + HB_H + 1; t++)
+	for (t = ne; t < nv + (size_t)h + 1; t++)
 		e[t] = o[t] = 0;
 	for (size_t q = 0; q < nv; q += 4) {
 		v4sf acc, a, b;
 
-		memcpy(&a, o + q + (HB_H - 1) / 2, sizeof a);
+		memcpy(&a, o + q + (h - 1) / 2, sizeof a);
 		acc = hb[0] * a;
 #pragma GCC unroll 6
-		for (int i = 1; i <= HB_H; i += 2) {
-			memcpy(&a, e + q + (HB_H - i) / 2, sizeof a);
-			memcpy(&b, e + q + (HB_H + i) / 2, sizeof b);
+		for (int i = 1; i <= h; i += 2) {
+			memcpy(&a, e + q + (h - i) / 2, sizeof a);
+			memcpy(&b, e + q + (h + i) / 2, sizeof b);
 			acc += hb[i] * (a + b);
 		}
 		if (q + 4 <= nq) {
@@ -589,7 +615,7 @@ static size_t hb_run(struct hb_stage *st, const float *hb, float *restrict out, 
 	}
 	*j0 = (m0 - 1) / 2;
 	/* keep from the window start of the next output on */
-	const int64_t keep_from = m0 + 2 * (int64_t)nq - HB_HIST;
+	const int64_t keep_from = m0 + 2 * (int64_t)nq - 2 * h;
 	const size_t drop = (size_t)(keep_from - st->base);
 
 	memmove(st->buf, st->buf + drop, (st->have - drop) * sizeof(float));
@@ -598,14 +624,27 @@ static size_t hb_run(struct hb_stage *st, const float *hb, float *restrict out, 
 	return nq;
 }
 
+/* the stage's half-length a constant in each copy, so that the taps' loop unrolls */
+static size_t hb_run(struct hb_stage *st, float *restrict out, int64_t *j0)
+{
+	switch (st->h) {
+	case 3:
+		return hb_run_h(st, 3, out, j0);
+	case 5:
+		return hb_run_h(st, 5, out, j0);
+	default:
+		return hb_run_h(st, HB_H, out, j0);
+	}
+}
+
 /* Append n samples, the first of absolute index j, to a stage (zeros before it after a
  * restart). */
 static float *hb_append_at(struct hb_stage *st, int64_t j)
 {
 	if (st->fresh) {
-		memset(st->buf, 0, HB_HIST * sizeof(float));
-		st->have = HB_HIST;
-		st->base = j - HB_HIST;
+		memset(st->buf, 0, 2 * (size_t)st->h * sizeof(float));
+		st->have = 2 * (size_t)st->h;
+		st->base = j - 2 * st->h;
 		st->fresh = false;
 	}
 	return st->buf + st->have;
@@ -764,14 +803,14 @@ static void run_slice(struct gw_levels *l, uint64_t f, const float *x, size_t n,
 					 * this one has output something */
 					float tmp[SLICE / 2 + 8];
 
-					nb = hb_run(st, l->hb, tmp, &j0);
+					nb = hb_run(st, tmp, &j0);
 					if (!nb)
 						break;
 					dst = hb_append_at(&s->st[k + 1], j0);
 					memcpy(dst, tmp, nb * sizeof(float));
 					s->st[k + 1].have += nb;
 				} else {
-					nb = hb_run(st, l->hb, s->band, &j0);
+					nb = hb_run(st, s->band, &j0);
 				}
 			}
 			band = s->band;

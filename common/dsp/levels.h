@@ -20,10 +20,13 @@
  * velocity_rms, ISO 20816 broadband 10-1000 Hz, in mm/s. The band needs no 51.2 kHz: the
  * acceleration is first decimated by D = 2^n to the band rate rate / D, the lowest at or
  * above 5 kHz (D = 8 at 51.2, 48 and 44.1 kHz, 4 at 25.6 kHz, 1 below 10 kHz), through n
- * causal half-band low-pass decimators (output j = sum_k h[k] in[2j + 1 - k] with the 23
- * taps of cot.h's cascade, single precision: flat within 0.002 dB to 0.31 of the band rate,
- * so to 1.5 kHz at least); decimated sample j is complete at stream frame D (j + 1) - 1 and
- * counts in the interval that holds that frame. At the band rate it goes through an
+ * causal half-band low-pass decimators (output j = sum_k h[k] in[2j + 1 - k], single
+ * precision): the last with the 23 taps of cot.h's cascade, the one before it the maximally
+ * flat (3, 0, -25, 0, 150, 256, 150, 0, -25, 0, 3) / 512, any before that (-1, 0, 9, 16, 9,
+ * 0, -1) / 32; together flat within 0.025 dB to 0.31 of the band rate (so to 1.5 kHz at
+ * least), 0.001 dB to 1 kHz, an image that lands in 0..1 kHz 80 dB down or more (87 at
+ * 51.2 kHz); decimated sample j is complete at stream frame D (j + 1) - 1 and counts in the
+ * interval that holds that frame. At the band rate it goes through an
  * 8th-order Butterworth high-pass at 10 Hz and an 8th-order Butterworth low-pass at 1000 Hz
  * (bilinear, prewarped: -3 dB at the band edges, flat within 2 % from 12.5 to 800 Hz,
  * 48 dB/octave beyond, close to the block analysis' spectral band), then the symmetric

@@ -57,12 +57,15 @@ def kaiser_i0(x):
     return float(np.i0(x))
 
 
-# the half-band taps of dsp/levels.c (those of dsp/cot.c), single precision as there
+# the half-band taps of dsp/levels.c: the last stage those of dsp/cot.c, single precision as
+# there; the stage before it the maximally flat half-band of 11 taps, any before that of 7
 HB = np.zeros(23)
 for i in range(12):
     v = 0.5 if i == 0 else (0.5 * np.sinc(0.5 * i) * kaiser_i0(7 * math.sqrt(1 - i * i / 144))
                             / kaiser_i0(7) if i % 2 else 0.0)
     HB[11 + i] = HB[11 - i] = np.float32(v)
+HB11 = np.array([3, 0, -25, 0, 150, 256, 150, 0, -25, 0, 3]) / 512
+HB7 = np.array([-1, 0, 9, 16, 9, 0, -1]) / 32
 
 
 def reference(wav, sens_mv_per_g, n):
@@ -73,10 +76,13 @@ def reference(wav, sens_mv_per_g, n):
         a = x[:, ch].astype(np.float64) * 9.80665 * 1000 / sens
         # the velocity band at rate / 2^stages >= 5 kHz: causal half-band decimators (output
         # j = sum_k h[k] in[2j + 1 - k]), decimated sample j complete at frame D (j + 1) - 1
-        b, band_rate = a, float(rate)
+        b, band_rate, stages = a, float(rate), 0
         while band_rate / 2 >= 5000:
-            b = signal.lfilter(HB, [1.0], b)[1::2]
             band_rate /= 2
+            stages += 1
+        for k in range(stages):
+            taps = HB if k == stages - 1 else HB11 if k == stages - 2 else HB7
+            b = signal.lfilter(taps, [1.0], b)[1::2]
         d = round(rate / band_rate)
         hp = signal.butter(8, 10, "highpass", fs=band_rate, output="sos")
         lp = signal.butter(8, 1000, "lowpass", fs=band_rate, output="sos")
