@@ -167,8 +167,8 @@ struct biquad {
  * exact in float. Their input rates are 8 (or more) and 4 times the band rate, so the band's
  * top (0.31 of the band rate) is 0.039 and 0.078 of it, where they are 0.006 and 0.016 dB low,
  * and what they let through near their Nyquist lands in the last stage's stopband or past
- * the low-pass' corner: an image in 0..1 kHz is as far down as with the 23 taps at every stage (80 dB
- * or more, the last stage's), at a third and a half of the multiplications. */
+ * the low-pass' corner: an image in 0..1 kHz is as far down as with the 23 taps at every
+ * stage (80 dB or more, the last stage's), at a third and a half of the multiplications. */
 static const float hb_flat7[4] = { 0.5f, 9.0f / 32, 0, -1.0f / 32 };
 static const float hb_flat11[6] = { 0.5f, 150.0f / 512, 0, -25.0f / 512, 0, 3.0f / 512 };
 #define MIN_BAND_RATE 5000.0    /* decimate while rate / 2^(n+1) stays at or above this */
