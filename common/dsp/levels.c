@@ -175,6 +175,18 @@ static const float hb_flat11[6] = { 0.5f, 150.0f / 512, 0, -25.0f / 512, 0, 3.0f
 #define SLICE 1024              /* frames per pass of run() */
 #define BAND_RUN 128            /* band samples per pass of each filter section */
 
+/* The first stage's inputs as the deinterleaving leaves them, split by the parity of their
+ * index (the frame's): e[k] = in[2 (base + k)], o[k] = in[2 (base + k) + 1], so that its
+ * outputs are vector arithmetic with no shuffle; end: the index after the last input. */
+#define EO_CAP (SLICE / 2 + HB_H + 8)
+struct eo_stage {
+	float e[EO_CAP], o[EO_CAP];
+	int64_t base, end, next;          /* next: the next output's index */
+	bool fresh;
+	int h;
+	const float *taps;
+};
+
 struct hb_stage {
 	float buf[HB_HIST + 2 + SLICE];   /* inputs from absolute index base on */
 	size_t have;
@@ -184,7 +196,7 @@ struct hb_stage {
 	const float *taps;                /* h + 1: the centre, then taps[odd i] = h[h +- i] */
 };
 
-/* The moments of the interval in four lanes, lane = stream frame mod 4, each summed in
+/* The moments of the interval in four lanes, lane = (stream frame mod 8) / 2, each summed in
  * stream order: vectorisable, and the same to the bit however the stream is cut. Within a
  * run of MOM_RUN frames aligned to multiples of MOM_RUN in stream frames the sums are single
  * precision (t1..t4: four float lanes a vector where two double lanes were, 16 terms a
@@ -226,7 +238,8 @@ struct sensor {
 	int channel;
 	double scale;                     /* volts -> m/s^2 */
 	struct lanes mom;                 /* of the interval, volts */
-	struct hb_stage st[MAX_STAGES];
+	struct eo_stage eo;               /* the first half-band stage */
+	struct hb_stage st[MAX_STAGES];   /* the others, from st[1] */
 	float band[SLICE / 2 + 8];        /* the last stage's outputs of a slice */
 	double z[N_SECTIONS][2];
 	double y1, y2;                    /* the band's last two outputs (the integrator's
@@ -297,6 +310,7 @@ static void restart_filters(struct gw_levels *l)
 		memset(s->z, 0, sizeof s->z);
 		for (int k = 0; k < MAX_STAGES; k++)
 			s->st[k].fresh = true;
+		s->eo.fresh = true;
 		s->y1 = s->y2 = s->c_prev = s->v = 0;
 	}
 }
@@ -376,6 +390,10 @@ int gw_levels_new(const struct gw_rig *rig, double rate_hz, const struct gw_leve
 
 			st->h = left == 0 ? HB_H : left == 1 ? 5 : 3;
 			st->taps = left == 0 ? l->hb : left == 1 ? hb_flat11 : hb_flat7;
+			if (k == 0) {
+				l->s[i].eo.h = st->h;
+				l->s[i].eo.taps = st->taps;
+			}
 		}
 	/* the Butterworth's pole pairs: Q_k = 1 / (2 cos((2k + 1) pi / (2 ORDER))) */
 	for (int k = 0; k < ORDER / 2; k++)
@@ -462,11 +480,16 @@ void gw_levels_gap(struct gw_levels *l)
 	l->gap = true;
 }
 
-/* Lane sums of n samples of x, the first at stream frame f: groups of four frames aligned
- * to multiples of 4, the lanes outside the slice zero (which adds nothing); in single
- * precision over each run of MOM_RUN frames aligned to multiples of MOM_RUN, folded into
- * the double sums at the run's end. */
-static void lanes_add(struct lanes *m, const float *restrict x, size_t n, uint64_t f)
+/* Deinterleave n samples (p[i nc], i < n, the first at stream frame f) into e and o by the
+ * frame's parity (e[k - kb] = frame 2 k, o[k - kb] = frame 2 k + 1) and add them to the
+ * moments' lanes, all in one pass over the rows: groups of eight frames aligned to multiples
+ * of 8, lane k taking frames 2 k and 2 k + 1 of the group in that order (the even ones of a
+ * group are added, then the odd ones), the frames outside the slice zero (which adds
+ * nothing, so that a group cut between two pushes sums as a whole one); in single precision
+ * over each run of MOM_RUN frames aligned to multiples of MOM_RUN, folded into the double
+ * sums at the run's end. */
+static void split_add(struct lanes *m, const float *restrict p, size_t nc, size_t n,
+		      uint64_t f, float *restrict e, float *restrict o, int64_t kb)
 {
 	v4sf t1 = m->t1, t2 = m->t2, t3 = m->t3, t4 = m->t4;
 	v4si mx = m->max_bits;
@@ -489,33 +512,41 @@ static void lanes_add(struct lanes *m, const float *restrict x, size_t n, uint64
 	} while (0)
 
 	while (i < n) {
-		/* up to the end of the run or of the slice */
-		const size_t left = MOM_RUN - (size_t)((f + i) % MOM_RUN);
-		const size_t end = n - i < left ? n : i + left;
+		const uint64_t fi = f + i;
 
-		while (i < end && ((f + i) & 3)) {
+		if (!(fi & 7) && n - i >= 8) {
+			const float *restrict q = p + i * nc;
+			const v4sf ev = { q[0], q[2 * nc], q[4 * nc], q[6 * nc] };
+			const v4sf od = { q[nc], q[3 * nc], q[5 * nc], q[7 * nc] };
+			const size_t k = (size_t)((int64_t)(fi >> 1) - kb);
+
+			memcpy(e + k, &ev, sizeof ev);
+			memcpy(o + k, &od, sizeof od);
+			LANES_ADD(ev);
+			LANES_ADD(od);
+			i += 8;
+		} else {
 			/* a partial group */
-			v4sf xs = { 0, 0, 0, 0 };
-			const size_t lane = (size_t)((f + i) & 3);
+			v4sf ev = { 0, 0, 0, 0 }, od = { 0, 0, 0, 0 };
+			const uint64_t g = fi & ~(uint64_t)7;
 
-			for (size_t k = lane; k < 4 && i < end; k++)
-				xs[k] = x[i++];
-			LANES_ADD(xs);
-		}
-		for (; i + 4 <= end; i += 4) {
-			v4sf xs;
+			for (; i < n && f + i < g + 8; i++) {
+				const uint64_t fr = f + i;
+				const size_t k = (size_t)((int64_t)(fr >> 1) - kb), lane = (fr & 7) >> 1;
+				const float v = p[i * nc];
 
-			memcpy(&xs, x + i, sizeof xs);
-			LANES_ADD(xs);
+				if (fr & 1) {
+					o[k] = v;
+					od[lane] = v;
+				} else {
+					e[k] = v;
+					ev[lane] = v;
+				}
+			}
+			LANES_ADD(ev);
+			LANES_ADD(od);
 		}
-		if (i < end) {
-			v4sf xs = { 0, 0, 0, 0 };
-
-			for (size_t k = 0; i < end; k++)
-				xs[k] = x[i++];
-			LANES_ADD(xs);
-		}
-		if ((f + i) % MOM_RUN == 0) {
+		if (!((f + i) % MOM_RUN)) {
 			lanes_fold(m, t1, t2, t3, t4);
 			t1 = t2 = t3 = t4 = (v4sf){ 0, 0, 0, 0 };
 		}
@@ -634,6 +665,78 @@ static size_t hb_run(struct hb_stage *st, float *restrict out, int64_t *j0)
 		return hb_run_h(st, 5, out, j0);
 	default:
 		return hb_run_h(st, HB_H, out, j0);
+	}
+}
+
+/* The first stage from its input's index f0 on, zeros before it: its first output is the
+ * first whose window ends at or after f0 (as for the other stages, hb_append_at). */
+static void eo_restart(struct eo_stage *st, int64_t f0)
+{
+	st->next = f0 / 2;
+	st->base = st->next - st->h;
+	st->end = f0;
+	memset(st->e, 0, ((size_t)st->h + 1) * sizeof(float));
+	memset(st->o, 0, ((size_t)st->h + 1) * sizeof(float));
+	st->fresh = false;
+}
+
+/* The first stage's outputs from what its inputs allow, as hb_run's (the same sums in the same
+ * order) but from the split that the deinterleaving made: output j is taps[0] e[j - (h -
+ * 1) / 2] + sum over odd i of taps[i] (o[j - (h + i) / 2] + o[j - (h - i) / 2]) (indices
+ * from base); complete once o[j] is in. */
+static inline __attribute__((always_inline)) size_t
+eo_run_h(struct eo_stage *st, const int h, float *restrict out, int64_t *j0)
+{
+	const float *hb = st->taps;
+	const int64_t last = st->end / 2 - 1;     /* the last output whose o[j] is in */
+
+	if (last < st->next)
+		return 0;
+	const size_t nq = (size_t)(last - st->next + 1), nv = (nq + 3) & ~(size_t)3;
+	const size_t q0 = (size_t)(st->next - st->base);
+	/* the lanes past nq read what the arrays hold there (finite: earlier inputs or zeros)
+	 * and are dropped */
+	const float *restrict e = st->e + q0, *restrict o = st->o + q0;
+
+	for (size_t q = 0; q < nv; q += 4) {
+		v4sf acc, a, b;
+
+		memcpy(&a, e + q - (h - 1) / 2, sizeof a);
+		acc = hb[0] * a;
+#pragma GCC unroll 6
+		for (int i = 1; i <= h; i += 2) {
+			memcpy(&a, o + q - (h + i) / 2, sizeof a);
+			memcpy(&b, o + q - (h - i) / 2, sizeof b);
+			acc += hb[i] * (a + b);
+		}
+		if (q + 4 <= nq) {
+			memcpy(out + q, &acc, sizeof acc);
+		} else {
+			for (size_t k = 0; q + k < nq; k++)
+				out[q + k] = acc[k];
+		}
+	}
+	*j0 = st->next;
+	st->next += (int64_t)nq;
+	/* keep from the oldest input the next output needs */
+	const int64_t keep = st->next - h;
+	const size_t drop = (size_t)(keep - st->base), cnt = (size_t)((st->end + 1) / 2 - keep);
+
+	memmove(st->e, st->e + drop, cnt * sizeof(float));
+	memmove(st->o, st->o + drop, cnt * sizeof(float));
+	st->base = keep;
+	return nq;
+}
+
+static size_t eo_run(struct eo_stage *st, float *restrict out, int64_t *j0)
+{
+	switch (st->h) {
+	case 3:
+		return eo_run_h(st, 3, out, j0);
+	case 5:
+		return eo_run_h(st, 5, out, j0);
+	default:
+		return eo_run_h(st, HB_H, out, j0);
 	}
 }
 
@@ -780,40 +883,46 @@ static void run_slice(struct gw_levels *l, uint64_t f, const float *x, size_t n,
 	for (size_t i = 0; i < l->n_sensors; i++) {
 		struct sensor *s = &l->s[i];
 		const float *p = x + s->channel;
-		struct hb_stage *s0 = &s->st[0];
-		/* without decimation the first stage's buffer is only a scratch */
-		float *in = l->n_stages ? hb_append_at(s0, (int64_t)f) : s0->buf;
-
-#pragma GCC unroll 4
-		for (size_t j = 0; j < n; j++)
-			in[j] = p[j * nc];
-		lanes_add(&s->mom, in, n, f);
-		const float *band = in;
+		const float *band;
 		size_t nb = n;
 
 		if (l->n_stages) {
-			s0->have += n;
+			struct eo_stage *s0 = &s->eo;
+			int64_t j0;
+
+			if (s0->fresh)
+				eo_restart(s0, (int64_t)f);
+			split_add(&s->mom, p, nc, n, f, s0->e, s0->o, s0->base);
+			s0->end += (int64_t)n;
+			band = s->band;
 			for (int k = 0; k < l->n_stages; k++) {
-				struct hb_stage *st = &s->st[k];
-				int64_t j0;
-				float *dst;
+				float *dst = s->band;
 
 				if (k + 1 < l->n_stages) {
 					/* the next stage's input: its index is known only once
 					 * this one has output something */
 					float tmp[SLICE / 2 + 8];
 
-					nb = hb_run(st, tmp, &j0);
+					nb = k ? hb_run(&s->st[k], tmp, &j0) : eo_run(s0, tmp, &j0);
 					if (!nb)
 						break;
 					dst = hb_append_at(&s->st[k + 1], j0);
 					memcpy(dst, tmp, nb * sizeof(float));
 					s->st[k + 1].have += nb;
 				} else {
-					nb = hb_run(st, s->band, &j0);
+					nb = k ? hb_run(&s->st[k], dst, &j0) : eo_run(s0, dst, &j0);
 				}
 			}
-			band = s->band;
+		} else {
+			/* the band at the stream's rate: the samples in order, the split a
+			 * scratch for the moments */
+			float *in = s->st[0].buf, e[SLICE / 2 + 2], o[SLICE / 2 + 2];
+
+#pragma GCC unroll 4
+			for (size_t j = 0; j < n; j++)
+				in[j] = p[j * nc];
+			split_add(&s->mom, p, nc, n, f, e, o, (int64_t)(f >> 1));
+			band = in;
 		}
 		bands[i] = band;
 		n_band = nb;

@@ -13,10 +13,10 @@
  * m/s^2), over the time samples of the interval and with the definitions of the block
  * features (metrics.h gw_metrics_time_stats): rms and peak about zero, crest = peak / rms,
  * kurtosis the normalised fourth central moment (1.5 for a sine, 3 for Gaussian noise),
- * from sums over four lanes (stream frame mod 4), single precision within each run of 64
- * frames aligned to multiples of 64 in stream frames and double across the runs, so that
- * the result does not depend on the pushes (on a spall recording rms, crest and kurtosis
- * within 2e-8 relative of sums all in double, the peak exact); and
+ * from sums over four lanes ((stream frame mod 8) / 2), single precision within each run
+ * of 64 frames aligned to multiples of 64 in stream frames and double across the runs, so
+ * that the result does not depend on the pushes (on a spall recording rms, crest and
+ * kurtosis within 4e-8 relative of sums all in double, the peak exact); and
  * velocity_rms, ISO 20816 broadband 10-1000 Hz, in mm/s. The band needs no 51.2 kHz: the
  * acceleration is first decimated by D = 2^n to the band rate rate / D, the lowest at or
  * above 5 kHz (D = 8 at 51.2, 48 and 44.1 kHz, 4 at 25.6 kHz, 1 below 10 kHz), through n
