@@ -790,6 +790,104 @@ sections4(v2df *restrict run, size_t m, v2df (*restrict z)[2], const v2df *restr
 	z[3][1] = z31;
 }
 
+/* One section of sections4 on one number: the same arithmetic as a lane of it */
+static inline __attribute__((always_inline)) double
+section1(double u, double *z0, double *z1, double a1, double a2, double sign)
+{
+	const double y = u + *z0;
+
+	*z0 = (sign > 0 ? *z1 + (u + u) : *z1 - (u + u)) - a1 * y;
+	*z1 = u - a2 * y;
+	return y;
+}
+
+/* The band filters of a sensor without a partner (the last of an odd count) where both
+ * halves run: the high-pass sections in one lane, the low-pass ones in the other a sample
+ * behind (the high-pass output of sample j - 1 goes through them while sample j goes through
+ * the high-pass), so that the vector's two lanes both work; u * {-2, 2} is exactly -(u + u)
+ * and u + u. Each sample sees the arithmetic of band_filters' lanes in the same order, to the
+ * bit. */
+static void band_lone(struct gw_levels *l, struct sensor *s, const float *restrict in,
+		      size_t nb)
+{
+	const double half_t = 0.5 / l->band_rate, c0 = 7.0 / 6, c1 = -1.0 / 12;
+	const double scale = s->scale * l->gain;
+	const int H = ORDER / 2;             /* the low-pass' first section */
+	double a1[N_SECTIONS], a2[N_SECTIONS];
+	v2df va1[ORDER / 2], va2[ORDER / 2];
+	const v2df sg = { -2, 2 };
+	double y1 = s->y1, y2 = s->y2, c_prev = s->c_prev, vel = s->v, v2 = s->v2_sum;
+
+	for (int k = 0; k < N_SECTIONS; k++) {
+		a1[k] = l->bq[k].a1;
+		a2[k] = l->bq[k].a2;
+	}
+	for (int k = 0; k < H; k++) {
+		va1[k] = (v2df){ a1[k], a1[H + k] };
+		va2[k] = (v2df){ a2[k], a2[H + k] };
+	}
+	for (size_t j0 = 0; j0 < nb; j0 += BAND_RUN) {
+		const size_t m = nb - j0 < BAND_RUN ? nb - j0 : BAND_RUN;
+		double run[BAND_RUN];
+		double u = (double)in[j0] * scale;
+
+		/* sample 0 through the high-pass alone */
+		for (int k = 0; k < H; k++)
+			u = section1(u, &s->z[k][0], &s->z[k][1], a1[k], a2[k], -1);
+		v2df z00 = { s->z[0][0], s->z[H][0] }, z01 = { s->z[0][1], s->z[H][1] };
+		v2df z10 = { s->z[1][0], s->z[H + 1][0] }, z11 = { s->z[1][1], s->z[H + 1][1] };
+		v2df z20 = { s->z[2][0], s->z[H + 2][0] }, z21 = { s->z[2][1], s->z[H + 2][1] };
+		v2df z30 = { s->z[3][0], s->z[H + 3][0] }, z31 = { s->z[3][1], s->z[H + 3][1] };
+
+#define SECTION2(k, s0, s1)                                                            \
+	do {                                                                            \
+		const v2df y_ = w + s0;                                                 \
+                                                                                        \
+		s0 = (s1 + w * sg) - va1[k] * y_;                                       \
+		s1 = w - va2[k] * y_;                                                   \
+		w = y_;                                                                 \
+	} while (0)
+		for (size_t j = 1; j < m; j++) {
+			v2df w = { (double)in[j0 + j] * scale, u };
+
+			SECTION2(0, z00, z01);
+			SECTION2(1, z10, z11);
+			SECTION2(2, z20, z21);
+			SECTION2(3, z30, z31);
+			u = w[0];
+			run[j - 1] = w[1];
+		}
+#undef SECTION2
+		const v2df zz[ORDER / 2][2] = { { z00, z01 }, { z10, z11 }, { z20, z21 },
+						{ z30, z31 } };
+
+		for (int k = 0; k < H; k++)
+			for (int c = 0; c < 2; c++) {
+				s->z[k][c] = zz[k][c][0];
+				s->z[H + k][c] = zz[k][c][1];
+			}
+		/* the last sample through the low-pass alone */
+		for (int k = H; k < N_SECTIONS; k++)
+			u = section1(u, &s->z[k][0], &s->z[k][1], a1[k], a2[k], 1);
+		run[m - 1] = u;
+		for (size_t j = 0; j < m; j++) {
+			const double y = run[j], c = c1 * y + c0 * y1 + c1 * y2;
+
+			y2 = y1;
+			y1 = y;
+			vel += half_t * (c + c_prev);
+			c_prev = c;
+			v2 += vel * vel;
+		}
+	}
+	s->y1 = y1;
+	s->y2 = y2;
+	s->c_prev = c_prev;
+	s->v = vel;
+	s->v2_sum = v2;
+	s->v_n += (double)nb;
+}
+
 /* The band filters of every sensor over its nb band samples, two sensors at a time in the
  * lanes of a 16-byte vector (the baseline's: the compiler keeps 32-byte ones on the stack):
  * one sensor's sections form a chain of dependent multiply-adds, which independent chains
@@ -811,6 +909,10 @@ static void band_filters(struct gw_levels *l, const float *const *bands, size_t 
 		a2[k] = (v2df){ l->bq[k].a2, l->bq[k].a2 };
 	}
 	for (size_t g = 0; g < ns; g += 2) {
+		if (g + 1 == ns && l->lowpass) {
+			band_lone(l, &l->s[g], bands[g], nb);
+			break;
+		}
 		struct sensor *sn[2];
 		const float *restrict in[2];
 		v2df z[N_SECTIONS][2];
