@@ -299,6 +299,69 @@ static void test_boundaries(void **state)
 	free(x);
 }
 
+/* Sensors are filtered two at a time in the lanes of a vector, the last of an odd count
+ * alone (its high-pass and low-pass in the two lanes): three sensors on the same channel
+ * give the same levels to the bit, at each sampling rate's number of half-band stages. */
+struct three {
+	size_t n;
+	struct gw_levels_sensor s[MAX_RES][3];
+};
+
+static void collect3(const struct gw_levels_result *r, void *user)
+{
+	struct three *t = user;
+
+	assert_true(t->n < MAX_RES);
+	assert_int_equal(r->n_sensors, 3);
+	memcpy(t->s[t->n++], r->sensor, sizeof t->s[0]);
+}
+
+static void test_sensor_lanes(void **state)
+{
+	const double rates[] = { 51200, 25600, 8000 };
+
+	(void)state;
+	for (size_t r = 0; r < sizeof rates / sizeof rates[0]; r++) {
+		struct gw_config cfg;
+		struct gw_levels_cfg lc;
+		static struct three t;
+		struct sig s = { .fs = rates[r], .rpm0 = 890, .rpm1 = 890, .dur_s = 2.5, .ppr = 1,
+				 .noise_ms2 = 3, .seed = 5, .n_lines = 1,
+				 .line = { { .carrier_order = 65, .amp_ms2 = 20 } } };
+		size_t n;
+		float *x = sig_render(&s, &n);
+		struct gw_levels *l;
+
+		sig_config(&cfg, 1);
+		cfg.n_sensors = 3;
+		for (int i = 1; i < 3; i++) {
+			cfg.sensor[i] = cfg.sensor[0];
+			snprintf(cfg.sensor[i].name, sizeof cfg.sensor[i].name, "ring_%c", 'a' + i);
+		}
+		gw_levels_cfg_default(&lc);
+		struct gw_rig rig = gw_config_rig(&cfg);
+
+		memset(&t, 0, sizeof t);
+		assert_int_equal(gw_levels_new(&rig, s.fs, &lc, collect3, &t, &l), 0);
+		assert_int_equal(gw_levels_push(l, 0, x, n, 2), 0);
+		assert_int_equal(t.n, 2);
+		for (size_t k = 0; k < t.n; k++) {
+			assert_true(t.s[k][0].velocity_rms_mm_s > 0.1);
+			for (int i = 1; i < 3; i++) {
+				assert_true(t.s[k][i].rms == t.s[k][0].rms);
+				assert_true(t.s[k][i].kurtosis == t.s[k][0].kurtosis);
+				if (t.s[k][i].velocity_rms_mm_s != t.s[k][0].velocity_rms_mm_s)
+					fail_msg("%g Hz, interval %zu: sensor %d velocity %.17g, "
+						 "sensor 0 %.17g", rates[r], k, i,
+						 t.s[k][i].velocity_rms_mm_s,
+						 t.s[k][0].velocity_rms_mm_s);
+			}
+		}
+		gw_levels_free(l);
+		free(x);
+	}
+}
+
 /* A gap: the interval it cuts short says so, intervals inside it give nothing, the filters
  * and the state restart; a stream that counts from 0 again is a new one. */
 static void test_gap(void **state)
@@ -538,6 +601,7 @@ int main(void)
 		cmocka_unit_test(test_velocity_band),
 		cmocka_unit_test(test_boundaries),
 		cmocka_unit_test(test_gap),
+		cmocka_unit_test(test_sensor_lanes),
 		cmocka_unit_test(test_rpm),
 		cmocka_unit_test(test_rpm_field_tacho),
 		cmocka_unit_test(test_opstate),
