@@ -11,6 +11,10 @@
 #include "dsp/metrics.h"
 #include "dsp/tacho.h"
 
+#ifdef __SSE__
+#include <xmmintrin.h>
+#endif
+
 #define G_MS2 9.80665
 #define VEL_LO_HZ 10.0
 #define VEL_HI_HZ 1000.0
@@ -203,12 +207,37 @@ struct hb_stage {
  * lane), at the run's end (and the interval's) they are folded into the double sums
  * s1..s4: the boundaries are the stream's, so the pushes still change nothing (x^4 leaves
  * float's normal range only under 3e-10 V, far below any converter's step). Volts; the
- * scale to m/s^2 is applied at the interval's end. max_bits: |x| as IEEE bits (the order
- * of non-negative floats). */
+ * scale to m/s^2 is applied at the interval's end. hi, lo: the largest and the smallest
+ * sample of each lane (and 0), so that the peak is max(hi, -lo); a NaN sample is never
+ * either, as in a scalar comparison (the block's peak, metrics.c). */
 #define MOM_RUN 64
 typedef double v2df __attribute__((vector_size(16)));
 typedef float v4sf __attribute__((vector_size(16)));
 typedef int32_t v4si __attribute__((vector_size(16)));
+
+/* a > b ? a : b and a < b ? a : b lane by lane: one instruction each where SSE has them
+ * (gcc does not find them in the masks) */
+static inline v4sf v4sf_max(v4sf a, v4sf b)
+{
+#ifdef __SSE__
+	return _mm_max_ps(a, b);
+#else
+	const v4si gt = a > b;
+
+	return (v4sf)(((v4si)a & gt) | ((v4si)b & ~gt));
+#endif
+}
+
+static inline v4sf v4sf_min(v4sf a, v4sf b)
+{
+#ifdef __SSE__
+	return _mm_min_ps(a, b);
+#else
+	const v4si lt = a < b;
+
+	return (v4sf)(((v4si)a & lt) | ((v4si)b & ~lt));
+#endif
+}
 
 /* Lanes i, j, k, l of the 8 of a and b (a's first) */
 #ifdef __clang__
@@ -220,7 +249,7 @@ typedef int32_t v4si __attribute__((vector_size(16)));
 struct lanes {
 	double s1[4], s2[4], s3[4], s4[4];
 	v4sf t1, t2, t3, t4;              /* of the run so far */
-	v4si max_bits;
+	v4sf hi, lo;
 	double n;
 };
 
@@ -492,23 +521,19 @@ static void split_add(struct lanes *m, const float *restrict p, size_t nc, size_
 		      uint64_t f, float *restrict e, float *restrict o, int64_t kb)
 {
 	v4sf t1 = m->t1, t2 = m->t2, t3 = m->t3, t4 = m->t4;
-	v4si mx = m->max_bits;
-	const v4si abs_mask = { 0x7fffffff, 0x7fffffff, 0x7fffffff, 0x7fffffff };
+	v4sf hi = m->hi, lo = m->lo;
 	size_t i = 0;
 
 #define LANES_ADD(xs)                                                                 \
 	do {                                                                            \
 		const v4sf q_ = (xs) * (xs);                                            \
-		v4si bits_, gt_;                                                        \
                                                                                         \
-		memcpy(&bits_, &(xs), sizeof bits_);                                    \
-		bits_ &= abs_mask;                                                      \
 		t1 += (xs);                                                             \
 		t2 += q_;                                                               \
 		t3 += q_ * (xs);                                                        \
 		t4 += q_ * q_;                                                          \
-		gt_ = bits_ > mx;                                                       \
-		mx = (bits_ & gt_) | (mx & ~gt_);                                       \
+		hi = v4sf_max(xs, hi);                                                  \
+		lo = v4sf_min(xs, lo);                                                  \
 	} while (0)
 
 	while (i < n) {
@@ -556,7 +581,8 @@ static void split_add(struct lanes *m, const float *restrict p, size_t nc, size_
 	m->t2 = t2;
 	m->t3 = t3;
 	m->t4 = t4;
-	m->max_bits = mx;
+	m->hi = hi;
+	m->lo = lo;
 	m->n += (double)n;
 }
 
@@ -565,8 +591,7 @@ static void lanes_moments(const struct lanes *l, double scale, struct gw_metrics
 {
 	struct lanes d = *l;
 	double s[4] = { 0, 0, 0, 0 };
-	int32_t mx = 0;
-	float peak;
+	float peak = 0;
 
 	lanes_fold(&d, d.t1, d.t2, d.t3, d.t4);
 	for (int k = 0; k < 4; k++) {
@@ -574,9 +599,9 @@ static void lanes_moments(const struct lanes *l, double scale, struct gw_metrics
 		s[1] += d.s2[k];
 		s[2] += d.s3[k];
 		s[3] += d.s4[k];
-		mx = d.max_bits[k] > mx ? d.max_bits[k] : mx;
+		peak = d.hi[k] > peak ? d.hi[k] : peak;
+		peak = -d.lo[k] > peak ? -d.lo[k] : peak;
 	}
-	memcpy(&peak, &mx, sizeof peak);
 	m->n = l->n;
 	m->sum = s[0] * scale;
 	m->sum2 = s[1] * scale * scale;
