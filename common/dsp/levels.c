@@ -540,16 +540,28 @@ static void split_add(struct lanes *m, const float *restrict p, size_t nc, size_
 		const uint64_t fi = f + i;
 
 		if (!(fi & 7) && n - i >= 8) {
+			/* whole groups to the end of the run or of the slice */
+			const size_t left = MOM_RUN - (size_t)(fi % MOM_RUN);
+			const size_t ng = (n - i < left ? n - i : left) / 8;
+			const size_t s1 = nc, s2 = 2 * nc, s3 = 3 * nc, s4 = 4 * nc, s5 = 5 * nc;
+			const size_t s6 = 6 * nc, s7 = 7 * nc, s8 = 8 * nc;
 			const float *restrict q = p + i * nc;
-			const v4sf ev = { q[0], q[2 * nc], q[4 * nc], q[6 * nc] };
-			const v4sf od = { q[nc], q[3 * nc], q[5 * nc], q[7 * nc] };
 			const size_t k = (size_t)((int64_t)(fi >> 1) - kb);
+			float *restrict ek = e + k, *restrict ok = o + k;
 
-			memcpy(e + k, &ev, sizeof ev);
-			memcpy(o + k, &od, sizeof od);
-			LANES_ADD(ev);
-			LANES_ADD(od);
-			i += 8;
+			for (size_t g = 0; g < ng; g++) {
+				const v4sf ev = { q[0], q[s2], q[s4], q[s6] };
+				const v4sf od = { q[s1], q[s3], q[s5], q[s7] };
+
+				memcpy(ek, &ev, sizeof ev);
+				memcpy(ok, &od, sizeof od);
+				LANES_ADD(ev);
+				LANES_ADD(od);
+				q += s8;
+				ek += 4;
+				ok += 4;
+			}
+			i += 8 * ng;
 		} else {
 			/* a partial group */
 			v4sf ev = { 0, 0, 0, 0 }, od = { 0, 0, 0, 0 };
