@@ -622,11 +622,30 @@ static void lanes_moments(const struct lanes *l, double scale, struct gw_metrics
 	m->max_abs = (double)peak * scale;
 }
 
+/* Four outputs of a half-band: hb[0] c[0..3] + the sums over odd i of hb[i] (w[(h - i) / 2 +
+ * 0..3] + w[(h + i) / 2 + 0..3]), c the centre taps' inputs, w the window's oldest of the
+ * others */
+static inline __attribute__((always_inline)) v4sf
+hb_acc(const float *c, const float *w, const int h, const float *hb)
+{
+	v4sf acc, a, b;
+
+	memcpy(&a, c, sizeof a);
+	acc = hb[0] * a;
+#pragma GCC unroll 6
+	for (int i = 1; i <= h; i += 2) {
+		memcpy(&a, w + (h - i) / 2, sizeof a);
+		memcpy(&b, w + (h + i) / 2, sizeof b);
+		acc += hb[i] * (a + b);
+	}
+	return acc;
+}
+
 /* One half-band stage over what its buffer holds: out[q] = sum_k h[k] in[m_q - k] for the odd
- * absolute indices m_q whose 23 inputs are in; the buffer keeps what the next outputs need.
- * Returns the outputs' count, the first one's index (m_0 - 1) / 2 in *j0. The sums split
- * the inputs into those of even and odd offset in the window, so that four outputs at a time
- * are vector arithmetic. */
+ * absolute indices m_q whose 2 h + 1 inputs are in; the buffer keeps what the next outputs
+ * need. Returns the outputs' count, the first one's index (m_0 - 1) / 2 in *j0. The sums
+ * split the inputs into those of even and odd offset in the window, so that four outputs at
+ * a time are vector arithmetic. */
 static inline __attribute__((always_inline)) size_t
 hb_run_h(struct hb_stage *st, const int h, float *restrict out, int64_t *j0)
 {
@@ -646,8 +665,9 @@ hb_run_h(struct hb_stage *st, const int h, float *restrict out, int64_t *j0)
 
 	size_t t = 0;
 
-	/* pairs of inputs to even and odd by vector shuffles while both are in */
-	for (; t + 4 <= ne && 2 * t + 7 <= 2 * nq - 2 + 2 * (size_t)h; t += 4) {
+	/* pairs of inputs to even and odd by vector shuffles while both are in (to p[2 t + 7]
+	 * <= p[2 nq - 2 + 2 h]: t + 5 <= ne) */
+	for (const size_t tv = ne >= 5 ? ne - 4 : 0; t < tv; t += 4) {
 		v4sf a, b;
 
 		memcpy(&a, p + 2 * t, sizeof a);
@@ -663,23 +683,18 @@ hb_run_h(struct hb_stage *st, const int h, float *restrict out, int64_t *j0)
 	}
 	for (t = ne; t < nv + (size_t)h + 1; t++)
 		e[t] = o[t] = 0;
-	for (size_t q = 0; q < nv; q += 4) {
-		v4sf acc, a, b;
+	size_t q = 0;
 
-		memcpy(&a, o + q + (h - 1) / 2, sizeof a);
-		acc = hb[0] * a;
-#pragma GCC unroll 6
-		for (int i = 1; i <= h; i += 2) {
-			memcpy(&a, e + q + (h - i) / 2, sizeof a);
-			memcpy(&b, e + q + (h + i) / 2, sizeof b);
-			acc += hb[i] * (a + b);
-		}
-		if (q + 4 <= nq) {
-			memcpy(out + q, &acc, sizeof acc);
-		} else {
-			for (size_t k = 0; q + k < nq; k++)
-				out[q + k] = acc[k];
-		}
+	for (; q + 4 <= nq; q += 4) {
+		const v4sf acc = hb_acc(o + q + (h - 1) / 2, e + q, h, hb);
+
+		memcpy(out + q, &acc, sizeof acc);
+	}
+	if (q < nq) {
+		const v4sf acc = hb_acc(o + q + (h - 1) / 2, e + q, h, hb);
+
+		for (size_t k = 0; q + k < nq; k++)
+			out[q + k] = acc[k];
 	}
 	*j0 = (m0 - 1) / 2;
 	/* keep from the window start of the next output on */
@@ -729,29 +744,24 @@ eo_run_h(struct eo_stage *st, const int h, float *restrict out, int64_t *j0)
 
 	if (last < st->next)
 		return 0;
-	const size_t nq = (size_t)(last - st->next + 1), nv = (nq + 3) & ~(size_t)3;
+	const size_t nq = (size_t)(last - st->next + 1);
 	const size_t q0 = (size_t)(st->next - st->base);
 	/* the lanes past nq read what the arrays hold there (finite: earlier inputs or zeros)
 	 * and are dropped */
 	const float *restrict e = st->e + q0, *restrict o = st->o + q0;
 
-	for (size_t q = 0; q < nv; q += 4) {
-		v4sf acc, a, b;
+	size_t q = 0;
 
-		memcpy(&a, e + q - (h - 1) / 2, sizeof a);
-		acc = hb[0] * a;
-#pragma GCC unroll 6
-		for (int i = 1; i <= h; i += 2) {
-			memcpy(&a, o + q - (h + i) / 2, sizeof a);
-			memcpy(&b, o + q - (h - i) / 2, sizeof b);
-			acc += hb[i] * (a + b);
-		}
-		if (q + 4 <= nq) {
-			memcpy(out + q, &acc, sizeof acc);
-		} else {
-			for (size_t k = 0; q + k < nq; k++)
-				out[q + k] = acc[k];
-		}
+	for (; q + 4 <= nq; q += 4) {
+		const v4sf acc = hb_acc(e + q - (h - 1) / 2, o + q - h, h, hb);
+
+		memcpy(out + q, &acc, sizeof acc);
+	}
+	if (q < nq) {
+		const v4sf acc = hb_acc(e + q - (h - 1) / 2, o + q - h, h, hb);
+
+		for (size_t k = 0; q + k < nq; k++)
+			out[q + k] = acc[k];
 	}
 	*j0 = st->next;
 	st->next += (int64_t)nq;
