@@ -163,7 +163,6 @@ struct biquad {
  * so decimated sample j of the band is complete at stream frame D (j + 1) - 1, whatever the
  * pushes. */
 #define HB_H GW_COT_HALFBAND_H  /* half-length: h[11] the centre, h[11 +- odd] the others */
-#define HB_HIST (2 * HB_H)      /* inputs a stage keeps between slices, at most */
 #define MAX_STAGES 4
 /* The stages before the last: maximally flat half-bands (as many of the response's
  * derivatives zero at 0 and at Nyquist as the taps allow), (-1, 0, 9, 16, 9, 0, -1) / 32 and
@@ -179,9 +178,10 @@ static const float hb_flat11[6] = { 0.5f, 150.0f / 512, 0, -25.0f / 512, 0, 3.0f
 #define SLICE 1024              /* frames per pass of run() */
 #define BAND_RUN 128            /* band samples per pass of each filter section */
 
-/* The first stage's inputs as the deinterleaving leaves them, split by the parity of their
- * index (the frame's): e[k] = in[2 (base + k)], o[k] = in[2 (base + k) + 1], so that its
- * outputs are vector arithmetic with no shuffle; end: the index after the last input. */
+/* A stage's inputs split by the parity of their index: e[k] = in[2 (base + k)], o[k] =
+ * in[2 (base + k) + 1], so that its outputs are vector arithmetic with no shuffle; the first
+ * stage's as the deinterleaving leaves them (the index is the stream frame), the others' as
+ * the stage before writes them; end: the index after the last input. */
 #define EO_CAP (SLICE / 2 + HB_H + 8)
 struct eo_stage {
 	float e[EO_CAP], o[EO_CAP];
@@ -189,15 +189,6 @@ struct eo_stage {
 	bool fresh;
 	int h;
 	const float *taps;
-};
-
-struct hb_stage {
-	float buf[HB_HIST + 2 + SLICE];   /* inputs from absolute index base on */
-	size_t have;
-	int64_t base;
-	bool fresh;                       /* after a restart: the history is zeros */
-	int h;                            /* half-length: 2 h inputs of history */
-	const float *taps;                /* h + 1: the centre, then taps[odd i] = h[h +- i] */
 };
 
 /* The moments of the interval in four lanes, lane = (stream frame mod 8) / 2, each summed in
@@ -267,8 +258,7 @@ struct sensor {
 	int channel;
 	double scale;                     /* volts -> m/s^2 */
 	struct lanes mom;                 /* of the interval, volts */
-	struct eo_stage eo;               /* the first half-band stage */
-	struct hb_stage st[MAX_STAGES];   /* the others, from st[1] */
+	struct eo_stage st[MAX_STAGES];   /* the half-band stages */
 	float band[SLICE / 2 + 8];        /* the last stage's outputs of a slice */
 	double z[N_SECTIONS][2];
 	double y1, y2;                    /* the band's last two outputs (the integrator's
@@ -339,7 +329,6 @@ static void restart_filters(struct gw_levels *l)
 		memset(s->z, 0, sizeof s->z);
 		for (int k = 0; k < MAX_STAGES; k++)
 			s->st[k].fresh = true;
-		s->eo.fresh = true;
 		s->y1 = s->y2 = s->c_prev = s->v = 0;
 	}
 }
@@ -414,15 +403,11 @@ int gw_levels_new(const struct gw_rig *rig, double rate_hz, const struct gw_leve
 	 * (to 0.31 of the band rate) and its first image asks no more of */
 	for (size_t i = 0; i < l->n_sensors; i++)
 		for (int k = 0; k < l->n_stages; k++) {
-			struct hb_stage *st = &l->s[i].st[k];
+			struct eo_stage *st = &l->s[i].st[k];
 			const int left = l->n_stages - 1 - k;
 
 			st->h = left == 0 ? HB_H : left == 1 ? 5 : 3;
 			st->taps = left == 0 ? l->hb : left == 1 ? hb_flat11 : hb_flat7;
-			if (k == 0) {
-				l->s[i].eo.h = st->h;
-				l->s[i].eo.taps = st->taps;
-			}
 		}
 	/* the Butterworth's pole pairs: Q_k = 1 / (2 cos((2k + 1) pi / (2 ORDER))) */
 	for (int k = 0; k < ORDER / 2; k++)
@@ -641,87 +626,8 @@ hb_acc(const float *c, const float *w, const int h, const float *hb)
 	return acc;
 }
 
-/* One half-band stage over what its buffer holds: out[q] = sum_k h[k] in[m_q - k] for the odd
- * absolute indices m_q whose 2 h + 1 inputs are in; the buffer keeps what the next outputs
- * need. Returns the outputs' count, the first one's index (m_0 - 1) / 2 in *j0. The sums
- * split the inputs into those of even and odd offset in the window, so that four outputs at
- * a time are vector arithmetic. */
-static inline __attribute__((always_inline)) size_t
-hb_run_h(struct hb_stage *st, const int h, float *restrict out, int64_t *j0)
-{
-	const float *hb = st->taps;
-	float e[SLICE / 2 + HB_H + 8], o[SLICE / 2 + HB_H + 8];
-	const int64_t end = st->base + (int64_t)st->have;
-	int64_t m0 = st->base + 2 * h;
-
-	if (!(m0 & 1))
-		m0++;
-	if (m0 > end - 1)
-		return 0;
-	const size_t nq = (size_t)((end - 1 - m0) / 2) + 1;
-	const float *restrict p = st->buf + (m0 - 2 * h - st->base);
-	/* the inputs run to p[2 nq - 2 + 2 h]; the vector's lanes past nq read zeros */
-	const size_t ne = nq + (size_t)h, nv = (nq + 3) & ~(size_t)3;
-
-	size_t t = 0;
-
-	/* pairs of inputs to even and odd by vector shuffles while both are in (to p[2 t + 7]
-	 * <= p[2 nq - 2 + 2 h]: t + 5 <= ne) */
-	for (const size_t tv = ne >= 5 ? ne - 4 : 0; t < tv; t += 4) {
-		v4sf a, b;
-
-		memcpy(&a, p + 2 * t, sizeof a);
-		memcpy(&b, p + 2 * t + 4, sizeof b);
-		const v4sf ev = GW_SHUFFLE4(a, b, 0, 2, 4, 6), od = GW_SHUFFLE4(a, b, 1, 3, 5, 7);
-
-		memcpy(e + t, &ev, sizeof ev);
-		memcpy(o + t, &od, sizeof od);
-	}
-	for (; t < ne; t++) {
-		e[t] = p[2 * t];
-		o[t] = 2 * t + 1 <= 2 * nq - 2 + 2 * (size_t)h ? p[2 * t + 1] : 0;
-	}
-	for (t = ne; t < nv + (size_t)h + 1; t++)
-		e[t] = o[t] = 0;
-	size_t q = 0;
-
-	for (; q + 4 <= nq; q += 4) {
-		const v4sf acc = hb_acc(o + q + (h - 1) / 2, e + q, h, hb);
-
-		memcpy(out + q, &acc, sizeof acc);
-	}
-	if (q < nq) {
-		const v4sf acc = hb_acc(o + q + (h - 1) / 2, e + q, h, hb);
-
-		for (size_t k = 0; q + k < nq; k++)
-			out[q + k] = acc[k];
-	}
-	*j0 = (m0 - 1) / 2;
-	/* keep from the window start of the next output on */
-	const int64_t keep_from = m0 + 2 * (int64_t)nq - 2 * h;
-	const size_t drop = (size_t)(keep_from - st->base);
-
-	memmove(st->buf, st->buf + drop, (st->have - drop) * sizeof(float));
-	st->have -= drop;
-	st->base = keep_from;
-	return nq;
-}
-
-/* the stage's half-length a constant in each copy, so that the taps' loop unrolls */
-static size_t hb_run(struct hb_stage *st, float *restrict out, int64_t *j0)
-{
-	switch (st->h) {
-	case 3:
-		return hb_run_h(st, 3, out, j0);
-	case 5:
-		return hb_run_h(st, 5, out, j0);
-	default:
-		return hb_run_h(st, HB_H, out, j0);
-	}
-}
-
-/* The first stage from its input's index f0 on, zeros before it: its first output is the
- * first whose window ends at or after f0 (as for the other stages, hb_append_at). */
+/* A stage from its input's index f0 on, zeros before it: its first output is the first whose
+ * window ends at or after f0. */
 static void eo_restart(struct eo_stage *st, int64_t f0)
 {
 	st->next = f0 / 2;
@@ -732,12 +638,12 @@ static void eo_restart(struct eo_stage *st, int64_t f0)
 	st->fresh = false;
 }
 
-/* The first stage's outputs from what its inputs allow, as hb_run's (the same sums in the same
- * order) but from the split that the deinterleaving made: output j is taps[0] e[j - (h -
- * 1) / 2] + sum over odd i of taps[i] (o[j - (h + i) / 2] + o[j - (h - i) / 2]) (indices
- * from base); complete once o[j] is in. */
+/* A stage's outputs from what its inputs allow: output j is taps[0] e[j - (h - 1) / 2] + the
+ * sum over odd i of taps[i] (o[j - (h + i) / 2] + o[j - (h - i) / 2]) (indices from base),
+ * complete once o[j] is in; into out in order (the last stage), or split by parity into the
+ * next stage's inputs. */
 static inline __attribute__((always_inline)) size_t
-eo_run_h(struct eo_stage *st, const int h, float *restrict out, int64_t *j0)
+eo_run_h(struct eo_stage *st, const int h, float *restrict out, struct eo_stage *nx)
 {
 	const float *hb = st->taps;
 	const int64_t last = st->end / 2 - 1;     /* the last output whose o[j] is in */
@@ -746,24 +652,54 @@ eo_run_h(struct eo_stage *st, const int h, float *restrict out, int64_t *j0)
 		return 0;
 	const size_t nq = (size_t)(last - st->next + 1);
 	const size_t q0 = (size_t)(st->next - st->base);
+	const int64_t j0 = st->next;
 	/* the lanes past nq read what the arrays hold there (finite: earlier inputs or zeros)
 	 * and are dropped */
 	const float *restrict e = st->e + q0, *restrict o = st->o + q0;
-
 	size_t q = 0;
 
-	for (; q + 4 <= nq; q += 4) {
+	if (!nx) {
+		for (; q + 4 <= nq; q += 4) {
+			const v4sf acc = hb_acc(e + q - (h - 1) / 2, o + q - h, h, hb);
+
+			memcpy(out + q, &acc, sizeof acc);
+		}
+	} else {
+		if (nx->fresh)
+			eo_restart(nx, j0);
+		/* eight outputs at a time: those of even offset from j0 go to one array, the
+		 * others to the other (which is which j0's parity says) */
+		const bool odd = j0 & 1;
+		float *restrict ne = nx->e + ((j0 + odd) / 2 - nx->base);
+		float *restrict no = nx->o + ((j0 - odd) / 2 - nx->base);
+		float *restrict pf = odd ? no : ne, *restrict ps = odd ? ne : no;
+
+		for (; q + 8 <= nq; q += 8) {
+			const v4sf a = hb_acc(e + q - (h - 1) / 2, o + q - h, h, hb);
+			const v4sf b = hb_acc(e + q + 4 - (h - 1) / 2, o + q + 4 - h, h, hb);
+			const v4sf first = GW_SHUFFLE4(a, b, 0, 2, 4, 6);
+			const v4sf second = GW_SHUFFLE4(a, b, 1, 3, 5, 7);
+
+			memcpy(pf + q / 2, &first, sizeof first);
+			memcpy(ps + q / 2, &second, sizeof second);
+		}
+	}
+	for (; q < nq; q += 4) {
 		const v4sf acc = hb_acc(e + q - (h - 1) / 2, o + q - h, h, hb);
 
-		memcpy(out + q, &acc, sizeof acc);
-	}
-	if (q < nq) {
-		const v4sf acc = hb_acc(e + q - (h - 1) / 2, o + q - h, h, hb);
+		for (size_t k = 0; k < 4 && q + k < nq; k++) {
+			const int64_t j = j0 + (int64_t)(q + k);
 
-		for (size_t k = 0; q + k < nq; k++)
-			out[q + k] = acc[k];
+			if (!nx)
+				out[q + k] = acc[k];
+			else if (j & 1)
+				nx->o[j / 2 - nx->base] = acc[k];
+			else
+				nx->e[j / 2 - nx->base] = acc[k];
+		}
 	}
-	*j0 = st->next;
+	if (nx)
+		nx->end += (int64_t)nq;
 	st->next += (int64_t)nq;
 	/* keep from the oldest input the next output needs */
 	const int64_t keep = st->next - h;
@@ -775,29 +711,17 @@ eo_run_h(struct eo_stage *st, const int h, float *restrict out, int64_t *j0)
 	return nq;
 }
 
-static size_t eo_run(struct eo_stage *st, float *restrict out, int64_t *j0)
+/* the stage's half-length a constant in each copy, so that the taps' loop unrolls */
+static size_t eo_run(struct eo_stage *st, float *restrict out, struct eo_stage *nx)
 {
 	switch (st->h) {
 	case 3:
-		return eo_run_h(st, 3, out, j0);
+		return eo_run_h(st, 3, out, nx);
 	case 5:
-		return eo_run_h(st, 5, out, j0);
+		return eo_run_h(st, 5, out, nx);
 	default:
-		return eo_run_h(st, HB_H, out, j0);
+		return eo_run_h(st, HB_H, out, nx);
 	}
-}
-
-/* Append n samples, the first of absolute index j, to a stage (zeros before it after a
- * restart). */
-static float *hb_append_at(struct hb_stage *st, int64_t j)
-{
-	if (st->fresh) {
-		memset(st->buf, 0, 2 * (size_t)st->h * sizeof(float));
-		st->have = 2 * (size_t)st->h;
-		st->base = j - 2 * st->h;
-		st->fresh = false;
-	}
-	return st->buf + st->have;
 }
 
 /* Four biquads in series over m samples of run, in place: direct form II transposed with
@@ -1028,6 +952,7 @@ static void run_slice(struct gw_levels *l, uint64_t f, const float *x, size_t n,
 {
 	const float *bands[GW_MAX_SENSORS];
 	size_t n_band = 0;
+	float scratch[SLICE];
 
 	for (size_t i = 0; i < l->n_sensors; i++) {
 		struct sensor *s = &l->s[i];
@@ -1036,8 +961,7 @@ static void run_slice(struct gw_levels *l, uint64_t f, const float *x, size_t n,
 		size_t nb = n;
 
 		if (l->n_stages) {
-			struct eo_stage *s0 = &s->eo;
-			int64_t j0;
+			struct eo_stage *s0 = &s->st[0];
 
 			if (s0->fresh)
 				eo_restart(s0, (int64_t)f);
@@ -1045,27 +969,16 @@ static void run_slice(struct gw_levels *l, uint64_t f, const float *x, size_t n,
 			s0->end += (int64_t)n;
 			band = s->band;
 			for (int k = 0; k < l->n_stages; k++) {
-				float *dst = s->band;
+				const bool to_band = k + 1 == l->n_stages;
 
-				if (k + 1 < l->n_stages) {
-					/* the next stage's input: its index is known only once
-					 * this one has output something */
-					float tmp[SLICE / 2 + 8];
-
-					nb = k ? hb_run(&s->st[k], tmp, &j0) : eo_run(s0, tmp, &j0);
-					if (!nb)
-						break;
-					dst = hb_append_at(&s->st[k + 1], j0);
-					memcpy(dst, tmp, nb * sizeof(float));
-					s->st[k + 1].have += nb;
-				} else {
-					nb = k ? hb_run(&s->st[k], dst, &j0) : eo_run(s0, dst, &j0);
-				}
+				nb = eo_run(&s->st[k], s->band, to_band ? NULL : &s->st[k + 1]);
+				if (!nb)
+					break;
 			}
 		} else {
 			/* the band at the stream's rate: the samples in order, the split a
 			 * scratch for the moments */
-			float *in = s->st[0].buf, e[SLICE / 2 + 2], o[SLICE / 2 + 2];
+			float *in = scratch, e[SLICE / 2 + 2], o[SLICE / 2 + 2];
 
 #pragma GCC unroll 4
 			for (size_t j = 0; j < n; j++)
