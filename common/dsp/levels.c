@@ -11,6 +11,10 @@
 #include "dsp/metrics.h"
 #include "dsp/tacho.h"
 
+#ifdef __SSE__
+#include <xmmintrin.h>
+#endif
+
 #define G_MS2 9.80665
 #define VEL_LO_HZ 10.0
 #define VEL_HI_HZ 1000.0
@@ -152,36 +156,79 @@ struct biquad {
 };
 
 /* The velocity band runs at rate / D (D = 2^n_stages, the decimated rate 5 kHz or more):
- * n_stages half-band low-pass decimators by 2, each the causal 23-tap Kaiser-windowed sinc
- * of the order tracking's cascade (cot.h: flat within 0.002 dB to 0.155 of its input rate,
- * > 70 dB down from 0.345), in single precision. Output j of a stage is
- * sum_k h[k] in[2j + 1 - k], k = 0..22: the stages keep their last inputs, so decimated
- * sample j of the band is complete at stream frame D (j + 1) - 1, whatever the pushes. */
+ * n_stages half-band low-pass decimators by 2 in single precision, the last the causal
+ * 23-tap Kaiser-windowed sinc of the order tracking's cascade (cot.h: flat within 0.002 dB to
+ * 0.155 of its input rate, > 70 dB down from 0.345), those before it shorter (below). Output
+ * j of a stage is sum_k h[k] in[2j + 1 - k], k = 0..2 h: the stages keep their last inputs,
+ * so decimated sample j of the band is complete at stream frame D (j + 1) - 1, whatever the
+ * pushes. */
 #define HB_H GW_COT_HALFBAND_H  /* half-length: h[11] the centre, h[11 +- odd] the others */
-#define HB_HIST (2 * HB_H)      /* inputs a stage keeps between slices */
 #define MAX_STAGES 4
+/* The stages before the last: maximally flat half-bands (as many of the response's
+ * derivatives zero at 0 and at Nyquist as the taps allow), (-1, 0, 9, 16, 9, 0, -1) / 32 and
+ * (3, 0, -25, 0, 150, 256, 150, 0, -25, 0, 3) / 512, as the centre and the odd taps from it;
+ * exact in float. Their input rates are 8 (or more) and 4 times the band rate, so the band's
+ * top (0.31 of the band rate) is 0.039 and 0.078 of it, where they are 0.006 and 0.016 dB low,
+ * and what they let through near their Nyquist lands in the last stage's stopband or past
+ * the low-pass' corner: an image in 0..1 kHz is as far down as with the 23 taps at every
+ * stage (80 dB or more, the last stage's), at a third and a half of the multiplications. */
+static const float hb_flat7[4] = { 0.5f, 9.0f / 32, 0, -1.0f / 32 };
+static const float hb_flat11[6] = { 0.5f, 150.0f / 512, 0, -25.0f / 512, 0, 3.0f / 512 };
 #define MIN_BAND_RATE 5000.0    /* decimate while rate / 2^(n+1) stays at or above this */
 #define SLICE 1024              /* frames per pass of run() */
 #define BAND_RUN 128            /* band samples per pass of each filter section */
 
-struct hb_stage {
-	float buf[HB_HIST + 2 + SLICE];   /* inputs from absolute index base on */
-	size_t have;
-	int64_t base;
-	bool fresh;                       /* after a restart: the history is zeros */
+/* A stage's inputs split by the parity of their index: e[k] = in[2 (base + k)], o[k] =
+ * in[2 (base + k) + 1], so that its outputs are vector arithmetic with no shuffle; the first
+ * stage's as the deinterleaving leaves them (the index is the stream frame), the others' as
+ * the stage before writes them; end: the index after the last input. */
+#define EO_CAP (SLICE / 2 + HB_H + 8)
+struct eo_stage {
+	float e[EO_CAP], o[EO_CAP];
+	int64_t base, end, next;          /* next: the next output's index */
+	bool fresh;
+	int h;
+	const float *taps;
 };
 
-/* The moments of the interval in four lanes, lane = stream frame mod 4, each summed in
- * stream order: vectorisable, and the same to the bit however the stream is cut. Volts; the
- * scale to m/s^2 is applied at the interval's end. max_bits: |x| as IEEE bits (the order
- * of non-negative floats). */
-/* aligned(16): the lanes live in structs from calloc, which aligns to 16 bytes; with AVX
- * (MARCH) a 32-byte vector type would otherwise make the compiler store them with aligned
- * moves, which fault there */
-typedef double v4df __attribute__((vector_size(32), aligned(16)));
+/* The moments of the interval in four lanes, lane = (stream frame mod 8) / 2, each summed in
+ * stream order: vectorisable, and the same to the bit however the stream is cut. Within a
+ * run of MOM_RUN frames aligned to multiples of MOM_RUN in stream frames the sums are single
+ * precision (t1..t4: four float lanes a vector where two double lanes were, 16 terms a
+ * lane), at the run's end (and the interval's) they are folded into the double sums
+ * s1..s4: the boundaries are the stream's, so the pushes still change nothing (x^4 leaves
+ * float's normal range only under 3e-10 V, far below any converter's step). Volts; the
+ * scale to m/s^2 is applied at the interval's end. hi, lo: the largest and the smallest
+ * sample of each lane (and 0), so that the peak is max(hi, -lo); a NaN sample is never
+ * either, as in a scalar comparison (the block's peak, metrics.c). */
+#define MOM_RUN 64
 typedef double v2df __attribute__((vector_size(16)));
 typedef float v4sf __attribute__((vector_size(16)));
 typedef int32_t v4si __attribute__((vector_size(16)));
+
+/* a > b ? a : b and a < b ? a : b lane by lane: one instruction each where SSE has them
+ * (gcc does not find them in the masks) */
+static inline v4sf v4sf_max(v4sf a, v4sf b)
+{
+#ifdef __SSE__
+	return _mm_max_ps(a, b);
+#else
+	const v4si gt = a > b;
+
+	return (v4sf)(((v4si)a & gt) | ((v4si)b & ~gt));
+#endif
+}
+
+static inline v4sf v4sf_min(v4sf a, v4sf b)
+{
+#ifdef __SSE__
+	return _mm_min_ps(a, b);
+#else
+	const v4si lt = a < b;
+
+	return (v4sf)(((v4si)a & lt) | ((v4si)b & ~lt));
+#endif
+}
 
 /* Lanes i, j, k, l of the 8 of a and b (a's first) */
 #ifdef __clang__
@@ -191,16 +238,27 @@ typedef int32_t v4si __attribute__((vector_size(16)));
 #endif
 
 struct lanes {
-	v4df s1, s2, s3, s4;
-	v4si max_bits;
+	double s1[4], s2[4], s3[4], s4[4];
+	v4sf t1, t2, t3, t4;              /* of the run so far */
+	v4sf hi, lo;
 	double n;
 };
+
+static void lanes_fold(struct lanes *m, v4sf t1, v4sf t2, v4sf t3, v4sf t4)
+{
+	for (int k = 0; k < 4; k++) {
+		m->s1[k] += (double)t1[k];
+		m->s2[k] += (double)t2[k];
+		m->s3[k] += (double)t3[k];
+		m->s4[k] += (double)t4[k];
+	}
+}
 
 struct sensor {
 	int channel;
 	double scale;                     /* volts -> m/s^2 */
 	struct lanes mom;                 /* of the interval, volts */
-	struct hb_stage st[MAX_STAGES];
+	struct eo_stage st[MAX_STAGES];   /* the half-band stages */
 	float band[SLICE / 2 + 8];        /* the last stage's outputs of a slice */
 	double z[N_SECTIONS][2];
 	double y1, y2;                    /* the band's last two outputs (the integrator's
@@ -215,8 +273,11 @@ struct gw_levels {
 	uint64_t n_frames;                /* per interval */
 	size_t n_sensors;
 	struct sensor s[GW_MAX_SENSORS];
-	struct biquad bq[N_SECTIONS];
+	struct biquad bq[N_SECTIONS];     /* the high-pass sections, then the low-pass */
 	size_t n_sections;
+	bool lowpass;                     /* the low-pass sections run (a band rate over
+					   * 2.2 kHz) */
+	double gain;                      /* the product of the running sections' b0 */
 	int n_stages;                     /* half-band decimators before the band filters */
 	double band_rate;                 /* rate_hz / 2^n_stages */
 	float hb[HB_H + 1];               /* h[11 + i] = h[11 - i]: hb[0] centre, hb[odd i] */
@@ -337,19 +398,34 @@ int gw_levels_new(const struct gw_rig *rig, double rate_hz, const struct gw_leve
 		l->band_rate /= 2;
 	}
 	gw_cot_halfband(l->hb);
+	/* the last stage the cascade's half-band; the one before it, and those before that,
+	 * the maximally flat half-bands of 11 and 7 taps, which the wide gap between the band
+	 * (to 0.31 of the band rate) and its first image asks no more of */
+	for (size_t i = 0; i < l->n_sensors; i++)
+		for (int k = 0; k < l->n_stages; k++) {
+			struct eo_stage *st = &l->s[i].st[k];
+			const int left = l->n_stages - 1 - k;
+
+			st->h = left == 0 ? HB_H : left == 1 ? 5 : 3;
+			st->taps = left == 0 ? l->hb : left == 1 ? hb_flat11 : hb_flat7;
+		}
 	/* the Butterworth's pole pairs: Q_k = 1 / (2 cos((2k + 1) pi / (2 ORDER))) */
 	for (int k = 0; k < ORDER / 2; k++)
 		l->bq[l->n_sections++] = section(VEL_LO_HZ, l->band_rate,
 						 0.5 / cos((2 * k + 1) * M_PI / (2 * ORDER)), true);
 	/* below 2.2 kHz of sampling rate the band ends at Nyquist, where the rate ends it: the
-	 * low-pass sections pass the signal through unchanged (y = 1 in + 0, exactly), so that
-	 * the filter always has N_SECTIONS, a number the compiler can unroll */
+	 * low-pass sections do not run (and would pass the signal through unchanged) */
+	l->lowpass = VEL_HI_HZ < 0.45 * l->band_rate;
 	for (int k = 0; k < ORDER / 2; k++)
 		l->bq[l->n_sections++] =
-			VEL_HI_HZ < 0.45 * l->band_rate
-				? section(VEL_HI_HZ, l->band_rate,
-					  0.5 / cos((2 * k + 1) * M_PI / (2 * ORDER)), false)
-				: (struct biquad){ .b0 = 1 };
+			l->lowpass ? section(VEL_HI_HZ, l->band_rate,
+					     0.5 / cos((2 * k + 1) * M_PI / (2 * ORDER)), false)
+				   : (struct biquad){ .b0 = 1 };
+	/* the sections run with their numerators divided by b0 (1, -+2, 1), the gains
+	 * multiplied into the input's scale */
+	l->gain = 1;
+	for (size_t k = 0; k < l->n_sections; k++)
+		l->gain *= l->bq[k].b0;
 	l->tacho_channel = -1;
 	l->rpm = NAN;
 	if (rig->tacho) {
@@ -418,86 +494,111 @@ void gw_levels_gap(struct gw_levels *l)
 	l->gap = true;
 }
 
-/* Lane sums of n samples of x, the first at stream frame f: groups of four frames aligned
- * to multiples of 4, the lanes outside the slice zero (which adds nothing). */
-static void lanes_add(struct lanes *m, const float *restrict x, size_t n, uint64_t f)
+/* Deinterleave n samples (p[i nc], i < n, the first at stream frame f) into e and o by the
+ * frame's parity (e[k - kb] = frame 2 k, o[k - kb] = frame 2 k + 1) and add them to the
+ * moments' lanes, all in one pass over the rows: groups of eight frames aligned to multiples
+ * of 8, lane k taking frames 2 k and 2 k + 1 of the group in that order (the even ones of a
+ * group are added, then the odd ones), the frames outside the slice zero (which adds
+ * nothing, so that a group cut between two pushes sums as a whole one); in single precision
+ * over each run of MOM_RUN frames aligned to multiples of MOM_RUN, folded into the double
+ * sums at the run's end. */
+static void split_add(struct lanes *m, const float *restrict p, size_t nc, size_t n,
+		      uint64_t f, float *restrict e, float *restrict o, int64_t kb)
 {
-	/* the four lanes as two pairs of 16-byte vectors, which the compiler keeps in registers
-	 * (32-byte ones it keeps on the stack on the baseline) */
-	v2df s1a = { m->s1[0], m->s1[1] }, s1b = { m->s1[2], m->s1[3] };
-	v2df s2a = { m->s2[0], m->s2[1] }, s2b = { m->s2[2], m->s2[3] };
-	v2df s3a = { m->s3[0], m->s3[1] }, s3b = { m->s3[2], m->s3[3] };
-	v2df s4a = { m->s4[0], m->s4[1] }, s4b = { m->s4[2], m->s4[3] };
-	v4si mx = m->max_bits;
-	const v4si abs_mask = { 0x7fffffff, 0x7fffffff, 0x7fffffff, 0x7fffffff };
+	v4sf t1 = m->t1, t2 = m->t2, t3 = m->t3, t4 = m->t4;
+	v4sf hi = m->hi, lo = m->lo;
 	size_t i = 0;
 
 #define LANES_ADD(xs)                                                                 \
 	do {                                                                            \
-		const v2df va_ = { (xs)[0], (xs)[1] }, vb_ = { (xs)[2], (xs)[3] };       \
-		const v2df qa_ = va_ * va_, qb_ = vb_ * vb_;                            \
-		v4si bits_, gt_;                                                        \
+		const v4sf q_ = (xs) * (xs);                                            \
                                                                                         \
-		memcpy(&bits_, &(xs), sizeof bits_);                                    \
-		bits_ &= abs_mask;                                                      \
-		s1a += va_;                                                             \
-		s1b += vb_;                                                             \
-		s2a += qa_;                                                             \
-		s2b += qb_;                                                             \
-		s3a += qa_ * va_;                                                       \
-		s3b += qb_ * vb_;                                                       \
-		s4a += qa_ * qa_;                                                       \
-		s4b += qb_ * qb_;                                                       \
-		gt_ = bits_ > mx;                                                       \
-		mx = (bits_ & gt_) | (mx & ~gt_);                                       \
+		t1 += (xs);                                                             \
+		t2 += q_;                                                               \
+		t3 += q_ * (xs);                                                        \
+		t4 += q_ * q_;                                                          \
+		hi = v4sf_max(xs, hi);                                                  \
+		lo = v4sf_min(xs, lo);                                                  \
 	} while (0)
 
-	while (i < n && ((f + i) & 3)) {
-		/* a partial group: the lanes outside the slice are zero, which adds nothing */
-		v4sf xs = { 0, 0, 0, 0 };
-		const size_t lane = (size_t)((f + i) & 3);
+	while (i < n) {
+		const uint64_t fi = f + i;
 
-		for (size_t k = lane; k < 4 && i < n; k++)
-			xs[k] = x[i++];
-		LANES_ADD(xs);
-	}
-	for (; i + 4 <= n; i += 4) {
-		v4sf xs;
+		if (!(fi & 7) && n - i >= 8) {
+			/* whole groups to the end of the run or of the slice */
+			const size_t left = MOM_RUN - (size_t)(fi % MOM_RUN);
+			const size_t ng = (n - i < left ? n - i : left) / 8;
+			const size_t s1 = nc, s2 = 2 * nc, s3 = 3 * nc, s4 = 4 * nc, s5 = 5 * nc;
+			const size_t s6 = 6 * nc, s7 = 7 * nc, s8 = 8 * nc;
+			const float *restrict q = p + i * nc;
+			const size_t k = (size_t)((int64_t)(fi >> 1) - kb);
+			float *restrict ek = e + k, *restrict ok = o + k;
 
-		memcpy(&xs, x + i, sizeof xs);
-		LANES_ADD(xs);
-	}
-	if (i < n) {
-		v4sf xs = { 0, 0, 0, 0 };
+			for (size_t g = 0; g < ng; g++) {
+				const v4sf ev = { q[0], q[s2], q[s4], q[s6] };
+				const v4sf od = { q[s1], q[s3], q[s5], q[s7] };
 
-		for (size_t k = 0; i < n; k++)
-			xs[k] = x[i++];
-		LANES_ADD(xs);
+				memcpy(ek, &ev, sizeof ev);
+				memcpy(ok, &od, sizeof od);
+				LANES_ADD(ev);
+				LANES_ADD(od);
+				q += s8;
+				ek += 4;
+				ok += 4;
+			}
+			i += 8 * ng;
+		} else {
+			/* a partial group */
+			v4sf ev = { 0, 0, 0, 0 }, od = { 0, 0, 0, 0 };
+			const uint64_t g = fi & ~(uint64_t)7;
+
+			for (; i < n && f + i < g + 8; i++) {
+				const uint64_t fr = f + i;
+				const size_t k = (size_t)((int64_t)(fr >> 1) - kb), lane = (fr & 7) >> 1;
+				const float v = p[i * nc];
+
+				if (fr & 1) {
+					o[k] = v;
+					od[lane] = v;
+				} else {
+					e[k] = v;
+					ev[lane] = v;
+				}
+			}
+			LANES_ADD(ev);
+			LANES_ADD(od);
+		}
+		if (!((f + i) % MOM_RUN)) {
+			lanes_fold(m, t1, t2, t3, t4);
+			t1 = t2 = t3 = t4 = (v4sf){ 0, 0, 0, 0 };
+		}
 	}
 #undef LANES_ADD
-	m->s1 = (v4df){ s1a[0], s1a[1], s1b[0], s1b[1] };
-	m->s2 = (v4df){ s2a[0], s2a[1], s2b[0], s2b[1] };
-	m->s3 = (v4df){ s3a[0], s3a[1], s3b[0], s3b[1] };
-	m->s4 = (v4df){ s4a[0], s4a[1], s4b[0], s4b[1] };
-	m->max_bits = mx;
+	m->t1 = t1;
+	m->t2 = t2;
+	m->t3 = t3;
+	m->t4 = t4;
+	m->hi = hi;
+	m->lo = lo;
 	m->n += (double)n;
 }
 
-/* The interval's moments in m/s^2, lanes summed in order. */
+/* The interval's moments in m/s^2: the run so far folded in, the lanes summed in order. */
 static void lanes_moments(const struct lanes *l, double scale, struct gw_metrics_moments *m)
 {
+	struct lanes d = *l;
 	double s[4] = { 0, 0, 0, 0 };
-	int32_t mx = 0;
-	float peak;
+	float peak = 0;
 
+	lanes_fold(&d, d.t1, d.t2, d.t3, d.t4);
 	for (int k = 0; k < 4; k++) {
-		s[0] += l->s1[k];
-		s[1] += l->s2[k];
-		s[2] += l->s3[k];
-		s[3] += l->s4[k];
-		mx = l->max_bits[k] > mx ? l->max_bits[k] : mx;
+		s[0] += d.s1[k];
+		s[1] += d.s2[k];
+		s[2] += d.s3[k];
+		s[3] += d.s4[k];
+		peak = d.hi[k] > peak ? d.hi[k] : peak;
+		peak = -d.lo[k] > peak ? -d.lo[k] : peak;
 	}
-	memcpy(&peak, &mx, sizeof peak);
 	m->n = l->n;
 	m->sum = s[0] * scale;
 	m->sum2 = s[1] * scale * scale;
@@ -506,88 +607,258 @@ static void lanes_moments(const struct lanes *l, double scale, struct gw_metrics
 	m->max_abs = (double)peak * scale;
 }
 
-/* One half-band stage over what its buffer holds: out[q] = sum_k h[k] in[m_q - k] for the odd
- * absolute indices m_q whose 23 inputs are in; the buffer keeps what the next outputs need.
- * Returns the outputs' count, the first one's index (m_0 - 1) / 2 in *j0. The sums split
- * the inputs into those of even and odd offset in the window, so that four outputs at a time
- * are vector arithmetic. */
-static size_t hb_run(struct hb_stage *st, const float *hb, float *restrict out, int64_t *j0)
+/* Four outputs of a half-band: hb[0] c[0..3] + the sums over odd i of hb[i] (w[(h - i) / 2 +
+ * 0..3] + w[(h + i) / 2 + 0..3]), c the centre taps' inputs, w the window's oldest of the
+ * others */
+static inline __attribute__((always_inline)) v4sf
+hb_acc(const float *c, const float *w, const int h, const float *hb)
 {
-	float e[SLICE / 2 + HB_H + 8], o[SLICE / 2 + HB_H + 8];
-	const int64_t end = st->base + (int64_t)st->have;
-	int64_t m0 = st->base + HB_HIST;
+	v4sf acc, a, b;
 
-	if (!(m0 & 1))
-		m0++;
-	if (m0 > end - 1)
-		return 0;
-	const size_t nq = (size_t)((end - 1 - m0) / 2) + 1;
-	const float *restrict p = st->buf + (m0 - HB_HIST - st->base);
-	/* the inputs run to p[2 nq - 2 + HB_HIST]; the vector's lanes past nq read zeros */
-	const size_t ne = nq + HB_H, nv = (nq + 3) & ~(size_t)3;
-
-	size_t t = 0;
-
-	/* pairs of inputs to even and odd by vector shuffles while both are in */
-	for (; t + 4 <= ne && 2 * t + 7 <= 2 * nq - 2 + HB_HIST; t += 4) {
-		v4sf a, b;
-
-		memcpy(&a, p + 2 * t, sizeof a);
-		memcpy(&b, p + 2 * t + 4, sizeof b);
-		const v4sf ev = GW_SHUFFLE4(a, b, 0, 2, 4, 6), od = GW_SHUFFLE4(a, b, 1, 3, 5, 7);
-
-		memcpy(e + t, &ev, sizeof ev);
-		memcpy(o + t, &od, sizeof od);
-	}
-	for (; t < ne; t++) {
-		e[t] = p[2 * t];
-		o[t] = 2 * t + 1 <= 2 * nq - 2 + HB_HIST ? p[2 * t + 1] : 0;
-	}
-	for (t = ne; t < nv + HB_H + 1; t++)
-		e[t] = o[t] = 0;
-	for (size_t q = 0; q < nv; q += 4) {
-		v4sf acc, a, b;
-
-		memcpy(&a, o + q + (HB_H - 1) / 2, sizeof a);
-		acc = hb[0] * a;
+	memcpy(&a, c, sizeof a);
+	acc = hb[0] * a;
 #pragma GCC unroll 6
-		for (int i = 1; i <= HB_H; i += 2) {
-			memcpy(&a, e + q + (HB_H - i) / 2, sizeof a);
-			memcpy(&b, e + q + (HB_H + i) / 2, sizeof b);
-			acc += hb[i] * (a + b);
-		}
-		if (q + 4 <= nq) {
+	for (int i = 1; i <= h; i += 2) {
+		memcpy(&a, w + (h - i) / 2, sizeof a);
+		memcpy(&b, w + (h + i) / 2, sizeof b);
+		acc += hb[i] * (a + b);
+	}
+	return acc;
+}
+
+/* A stage from its input's index f0 on, zeros before it: its first output is the first whose
+ * window ends at or after f0. */
+static void eo_restart(struct eo_stage *st, int64_t f0)
+{
+	st->next = f0 / 2;
+	st->base = st->next - st->h;
+	st->end = f0;
+	memset(st->e, 0, ((size_t)st->h + 1) * sizeof(float));
+	memset(st->o, 0, ((size_t)st->h + 1) * sizeof(float));
+	st->fresh = false;
+}
+
+/* A stage's outputs from what its inputs allow: output j is taps[0] e[j - (h - 1) / 2] + the
+ * sum over odd i of taps[i] (o[j - (h + i) / 2] + o[j - (h - i) / 2]) (indices from base),
+ * complete once o[j] is in; into out in order (the last stage), or split by parity into the
+ * next stage's inputs. */
+static inline __attribute__((always_inline)) size_t
+eo_run_h(struct eo_stage *st, const int h, float *restrict out, struct eo_stage *nx)
+{
+	const float *hb = st->taps;
+	const int64_t last = st->end / 2 - 1;     /* the last output whose o[j] is in */
+
+	if (last < st->next)
+		return 0;
+	const size_t nq = (size_t)(last - st->next + 1);
+	const size_t q0 = (size_t)(st->next - st->base);
+	const int64_t j0 = st->next;
+	/* the lanes past nq read what the arrays hold there (finite: earlier inputs or zeros)
+	 * and are dropped */
+	const float *restrict e = st->e + q0, *restrict o = st->o + q0;
+	size_t q = 0;
+
+	if (!nx) {
+		for (; q + 4 <= nq; q += 4) {
+			const v4sf acc = hb_acc(e + q - (h - 1) / 2, o + q - h, h, hb);
+
 			memcpy(out + q, &acc, sizeof acc);
-		} else {
-			for (size_t k = 0; q + k < nq; k++)
-				out[q + k] = acc[k];
+		}
+	} else {
+		if (nx->fresh)
+			eo_restart(nx, j0);
+		/* eight outputs at a time: those of even offset from j0 go to one array, the
+		 * others to the other (which is which j0's parity says) */
+		const bool odd = j0 & 1;
+		float *restrict ne = nx->e + ((j0 + odd) / 2 - nx->base);
+		float *restrict no = nx->o + ((j0 - odd) / 2 - nx->base);
+		float *restrict pf = odd ? no : ne, *restrict ps = odd ? ne : no;
+
+		for (; q + 8 <= nq; q += 8) {
+			const v4sf a = hb_acc(e + q - (h - 1) / 2, o + q - h, h, hb);
+			const v4sf b = hb_acc(e + q + 4 - (h - 1) / 2, o + q + 4 - h, h, hb);
+			const v4sf first = GW_SHUFFLE4(a, b, 0, 2, 4, 6);
+			const v4sf second = GW_SHUFFLE4(a, b, 1, 3, 5, 7);
+
+			memcpy(pf + q / 2, &first, sizeof first);
+			memcpy(ps + q / 2, &second, sizeof second);
 		}
 	}
-	*j0 = (m0 - 1) / 2;
-	/* keep from the window start of the next output on */
-	const int64_t keep_from = m0 + 2 * (int64_t)nq - HB_HIST;
-	const size_t drop = (size_t)(keep_from - st->base);
+	for (; q < nq; q += 4) {
+		const v4sf acc = hb_acc(e + q - (h - 1) / 2, o + q - h, h, hb);
 
-	memmove(st->buf, st->buf + drop, (st->have - drop) * sizeof(float));
-	st->have -= drop;
-	st->base = keep_from;
+		for (size_t k = 0; k < 4 && q + k < nq; k++) {
+			const int64_t j = j0 + (int64_t)(q + k);
+
+			if (!nx)
+				out[q + k] = acc[k];
+			else if (j & 1)
+				nx->o[j / 2 - nx->base] = acc[k];
+			else
+				nx->e[j / 2 - nx->base] = acc[k];
+		}
+	}
+	if (nx)
+		nx->end += (int64_t)nq;
+	st->next += (int64_t)nq;
+	/* keep from the oldest input the next output needs */
+	const int64_t keep = st->next - h;
+	const size_t drop = (size_t)(keep - st->base), cnt = (size_t)((st->end + 1) / 2 - keep);
+
+	memmove(st->e, st->e + drop, cnt * sizeof(float));
+	memmove(st->o, st->o + drop, cnt * sizeof(float));
+	st->base = keep;
 	return nq;
 }
 
-/* Append n samples, the first of absolute index j, to a stage (zeros before it after a
- * restart). */
-static float *hb_append_at(struct hb_stage *st, int64_t j)
+/* the stage's half-length a constant in each copy, so that the taps' loop unrolls */
+static size_t eo_run(struct eo_stage *st, float *restrict out, struct eo_stage *nx)
 {
-	if (st->fresh) {
-		memset(st->buf, 0, HB_HIST * sizeof(float));
-		st->have = HB_HIST;
-		st->base = j - HB_HIST;
-		st->fresh = false;
+	switch (st->h) {
+	case 3:
+		return eo_run_h(st, 3, out, nx);
+	case 5:
+		return eo_run_h(st, 5, out, nx);
+	default:
+		return eo_run_h(st, HB_H, out, nx);
 	}
-	return st->buf + st->have;
 }
 
-/* n <= SLICE frames from stream frame f, all inside the current interval */
+/* Four biquads in series over m samples of run, in place: direct form II transposed with
+ * the numerator over b0, (1, 2 sign, 1) (sign -1 high-pass, 1 low-pass), the states z */
+static inline __attribute__((always_inline)) void
+sections4(v2df *restrict run, size_t m, v2df (*restrict z)[2], const v2df *restrict a1,
+	  const v2df *restrict a2, double sign)
+{
+	v2df z00 = z[0][0], z01 = z[0][1], z10 = z[1][0], z11 = z[1][1];
+	v2df z20 = z[2][0], z21 = z[2][1], z30 = z[3][0], z31 = z[3][1];
+
+#define SECTION(k, s0, s1)                                                             \
+	do {                                                                            \
+		const v2df y_ = u + s0;                                                 \
+                                                                                        \
+		s0 = (sign > 0 ? s1 + (u + u) : s1 - (u + u)) - a1[k] * y_;             \
+		s1 = u - a2[k] * y_;                                                    \
+		u = y_;                                                                 \
+	} while (0)
+	for (size_t j = 0; j < m; j++) {
+		v2df u = run[j];
+
+		SECTION(0, z00, z01);
+		SECTION(1, z10, z11);
+		SECTION(2, z20, z21);
+		SECTION(3, z30, z31);
+		run[j] = u;
+	}
+#undef SECTION
+	z[0][0] = z00;
+	z[0][1] = z01;
+	z[1][0] = z10;
+	z[1][1] = z11;
+	z[2][0] = z20;
+	z[2][1] = z21;
+	z[3][0] = z30;
+	z[3][1] = z31;
+}
+
+/* One section of sections4 on one number: the same arithmetic as a lane of it */
+static inline __attribute__((always_inline)) double
+section1(double u, double *z0, double *z1, double a1, double a2, double sign)
+{
+	const double y = u + *z0;
+
+	*z0 = (sign > 0 ? *z1 + (u + u) : *z1 - (u + u)) - a1 * y;
+	*z1 = u - a2 * y;
+	return y;
+}
+
+/* The band filters of a sensor without a partner (the last of an odd count) where both
+ * halves run: the high-pass sections in one lane, the low-pass ones in the other a sample
+ * behind (the high-pass output of sample j - 1 goes through them while sample j goes through
+ * the high-pass), so that the vector's two lanes both work; u * {-2, 2} is exactly -(u + u)
+ * and u + u. Each sample sees the arithmetic of band_filters' lanes in the same order, to the
+ * bit. */
+static void band_lone(struct gw_levels *l, struct sensor *s, const float *restrict in,
+		      size_t nb)
+{
+	const double half_t = 0.5 / l->band_rate, c0 = 7.0 / 6, c1 = -1.0 / 12;
+	const double scale = s->scale * l->gain;
+	const int H = ORDER / 2;             /* the low-pass' first section */
+	double a1[N_SECTIONS], a2[N_SECTIONS];
+	v2df va1[ORDER / 2], va2[ORDER / 2];
+	const v2df sg = { -2, 2 };
+	double y1 = s->y1, y2 = s->y2, c_prev = s->c_prev, vel = s->v, v2 = s->v2_sum;
+
+	for (int k = 0; k < N_SECTIONS; k++) {
+		a1[k] = l->bq[k].a1;
+		a2[k] = l->bq[k].a2;
+	}
+	for (int k = 0; k < H; k++) {
+		va1[k] = (v2df){ a1[k], a1[H + k] };
+		va2[k] = (v2df){ a2[k], a2[H + k] };
+	}
+	for (size_t j0 = 0; j0 < nb; j0 += BAND_RUN) {
+		const size_t m = nb - j0 < BAND_RUN ? nb - j0 : BAND_RUN;
+		double run[BAND_RUN];
+		double u = (double)in[j0] * scale;
+
+		/* sample 0 through the high-pass alone */
+		for (int k = 0; k < H; k++)
+			u = section1(u, &s->z[k][0], &s->z[k][1], a1[k], a2[k], -1);
+		v2df z00 = { s->z[0][0], s->z[H][0] }, z01 = { s->z[0][1], s->z[H][1] };
+		v2df z10 = { s->z[1][0], s->z[H + 1][0] }, z11 = { s->z[1][1], s->z[H + 1][1] };
+		v2df z20 = { s->z[2][0], s->z[H + 2][0] }, z21 = { s->z[2][1], s->z[H + 2][1] };
+		v2df z30 = { s->z[3][0], s->z[H + 3][0] }, z31 = { s->z[3][1], s->z[H + 3][1] };
+
+#define SECTION2(k, s0, s1)                                                            \
+	do {                                                                            \
+		const v2df y_ = w + s0;                                                 \
+                                                                                        \
+		s0 = (s1 + w * sg) - va1[k] * y_;                                       \
+		s1 = w - va2[k] * y_;                                                   \
+		w = y_;                                                                 \
+	} while (0)
+		for (size_t j = 1; j < m; j++) {
+			v2df w = { (double)in[j0 + j] * scale, u };
+
+			SECTION2(0, z00, z01);
+			SECTION2(1, z10, z11);
+			SECTION2(2, z20, z21);
+			SECTION2(3, z30, z31);
+			u = w[0];
+			run[j - 1] = w[1];
+		}
+#undef SECTION2
+		const v2df zz[ORDER / 2][2] = { { z00, z01 }, { z10, z11 }, { z20, z21 },
+						{ z30, z31 } };
+
+		for (int k = 0; k < H; k++)
+			for (int c = 0; c < 2; c++) {
+				s->z[k][c] = zz[k][c][0];
+				s->z[H + k][c] = zz[k][c][1];
+			}
+		/* the last sample through the low-pass alone */
+		for (int k = H; k < N_SECTIONS; k++)
+			u = section1(u, &s->z[k][0], &s->z[k][1], a1[k], a2[k], 1);
+		run[m - 1] = u;
+		for (size_t j = 0; j < m; j++) {
+			const double y = run[j], c = c1 * y + c0 * y1 + c1 * y2;
+
+			y2 = y1;
+			y1 = y;
+			vel += half_t * (c + c_prev);
+			c_prev = c;
+			v2 += vel * vel;
+		}
+	}
+	s->y1 = y1;
+	s->y2 = y2;
+	s->c_prev = c_prev;
+	s->v = vel;
+	s->v2_sum = v2;
+	s->v_n += (double)nb;
+}
+
 /* The band filters of every sensor over its nb band samples, two sensors at a time in the
  * lanes of a 16-byte vector (the baseline's: the compiler keeps 32-byte ones on the stack):
  * one sensor's sections form a chain of dependent multiply-adds, which independent chains
@@ -602,10 +873,17 @@ static void band_filters(struct gw_levels *l, const float *const *bands, size_t 
 	const size_t ns = l->n_sensors;
 	/* the coefficients in locals: through l the compiler must assume they alias the
 	 * state, and every sample then waits on a store and a load per section */
-	struct biquad bq[N_SECTIONS];
+	v2df a1[N_SECTIONS], a2[N_SECTIONS];
 
-	memcpy(bq, l->bq, sizeof bq);
+	for (size_t k = 0; k < N_SECTIONS; k++) {
+		a1[k] = (v2df){ l->bq[k].a1, l->bq[k].a1 };
+		a2[k] = (v2df){ l->bq[k].a2, l->bq[k].a2 };
+	}
 	for (size_t g = 0; g < ns; g += 2) {
+		if (g + 1 == ns && l->lowpass) {
+			band_lone(l, &l->s[g], bands[g], nb);
+			break;
+		}
 		struct sensor *sn[2];
 		const float *restrict in[2];
 		v2df z[N_SECTIONS][2];
@@ -625,10 +903,10 @@ static void band_filters(struct gw_levels *l, const float *const *bands, size_t 
 			c_prev[q] = sn[q]->c_prev;
 			vel[q] = sn[q]->v;
 			v2[q] = sn[q]->v2_sum;
-			scale[q] = sn[q]->scale;
+			scale[q] = sn[q]->scale * l->gain;
 		}
-		/* a section at a time over a run of samples: its state and coefficients stay in
-		 * registers, where the states of all sections (32 of the baseline's 16-byte
+		/* four sections at a time over a run of samples: their states stay in
+		 * registers, where the states of all eight (32 of the baseline's 16-byte
 		 * registers) went to the stack and back every sample; the sections are in
 		 * series, so every sample sees the same arithmetic in the same order */
 		for (size_t j0 = 0; j0 < nb; j0 += BAND_RUN) {
@@ -640,23 +918,9 @@ static void band_filters(struct gw_levels *l, const float *const *bands, size_t 
 
 				run[j] = y * scale;
 			}
-			for (size_t k = 0; k < N_SECTIONS; k++) {
-				/* broadcast once, not every sample */
-				const v2df b0 = { bq[k].b0, bq[k].b0 }, b1 = { bq[k].b1, bq[k].b1 };
-				const v2df b2 = { bq[k].b2, bq[k].b2 }, a1 = { bq[k].a1, bq[k].a1 };
-				const v2df a2 = { bq[k].a2, bq[k].a2 };
-				v2df z0 = z[k][0], z1 = z[k][1];
-
-				for (size_t j = 0; j < m; j++) {
-					const v2df u = run[j], y = b0 * u + z0;
-
-					z0 = b1 * u - a1 * y + z1;
-					z1 = b2 * u - a2 * y;
-					run[j] = y;
-				}
-				z[k][0] = z0;
-				z[k][1] = z1;
-			}
+			sections4(run, m, z, a1, a2, -1);
+			if (l->lowpass)
+				sections4(run, m, z + ORDER / 2, a1 + ORDER / 2, a2 + ORDER / 2, 1);
 			for (size_t j = 0; j < m; j++) {
 				const v2df y = run[j], c = c1 * y + c0 * y1 + c1 * y2;
 
@@ -688,44 +952,39 @@ static void run_slice(struct gw_levels *l, uint64_t f, const float *x, size_t n,
 {
 	const float *bands[GW_MAX_SENSORS];
 	size_t n_band = 0;
+	float scratch[SLICE];
 
 	for (size_t i = 0; i < l->n_sensors; i++) {
 		struct sensor *s = &l->s[i];
 		const float *p = x + s->channel;
-		struct hb_stage *s0 = &s->st[0];
-		/* without decimation the first stage's buffer is only a scratch */
-		float *in = l->n_stages ? hb_append_at(s0, (int64_t)f) : s0->buf;
-
-#pragma GCC unroll 4
-		for (size_t j = 0; j < n; j++)
-			in[j] = p[j * nc];
-		lanes_add(&s->mom, in, n, f);
-		const float *band = in;
+		const float *band;
 		size_t nb = n;
 
 		if (l->n_stages) {
-			s0->have += n;
-			for (int k = 0; k < l->n_stages; k++) {
-				struct hb_stage *st = &s->st[k];
-				int64_t j0;
-				float *dst;
+			struct eo_stage *s0 = &s->st[0];
 
-				if (k + 1 < l->n_stages) {
-					/* the next stage's input: its index is known only once
-					 * this one has output something */
-					float tmp[SLICE / 2 + 8];
-
-					nb = hb_run(st, l->hb, tmp, &j0);
-					if (!nb)
-						break;
-					dst = hb_append_at(&s->st[k + 1], j0);
-					memcpy(dst, tmp, nb * sizeof(float));
-					s->st[k + 1].have += nb;
-				} else {
-					nb = hb_run(st, l->hb, s->band, &j0);
-				}
-			}
+			if (s0->fresh)
+				eo_restart(s0, (int64_t)f);
+			split_add(&s->mom, p, nc, n, f, s0->e, s0->o, s0->base);
+			s0->end += (int64_t)n;
 			band = s->band;
+			for (int k = 0; k < l->n_stages; k++) {
+				const bool to_band = k + 1 == l->n_stages;
+
+				nb = eo_run(&s->st[k], s->band, to_band ? NULL : &s->st[k + 1]);
+				if (!nb)
+					break;
+			}
+		} else {
+			/* the band at the stream's rate: the samples in order, the split a
+			 * scratch for the moments */
+			float *in = scratch, e[SLICE / 2 + 2], o[SLICE / 2 + 2];
+
+#pragma GCC unroll 4
+			for (size_t j = 0; j < n; j++)
+				in[j] = p[j * nc];
+			split_add(&s->mom, p, nc, n, f, e, o, (int64_t)(f >> 1));
+			band = in;
 		}
 		bands[i] = band;
 		n_band = nb;
