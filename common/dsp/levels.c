@@ -735,10 +735,10 @@ sections4(v2df *restrict run, size_t m, v2df (*restrict z)[2], const v2df *restr
 
 #define SECTION(k, s0, s1)                                                             \
 	do {                                                                            \
-		const v2df y_ = u + s0;                                                 \
+		const v2df y_ = u + (s0);                                               \
                                                                                         \
-		s0 = (sign > 0 ? s1 + (u + u) : s1 - (u + u)) - a1[k] * y_;             \
-		s1 = u - a2[k] * y_;                                                    \
+		(s0) = (sign > 0 ? (s1) + (u + u) : (s1) - (u + u)) - a1[(k)] * y_;     \
+		(s1) = u - a2[(k)] * y_;                                                \
 		u = y_;                                                                 \
 	} while (0)
 	for (size_t j = 0; j < m; j++) {
@@ -812,10 +812,10 @@ static void band_lone(struct gw_levels *l, struct sensor *s, const float *restri
 
 #define SECTION2(k, s0, s1)                                                            \
 	do {                                                                            \
-		const v2df y_ = w + s0;                                                 \
+		const v2df y_ = w + (s0);                                               \
                                                                                         \
-		s0 = (s1 + w * sg) - va1[k] * y_;                                       \
-		s1 = w - va2[k] * y_;                                                   \
+		(s0) = ((s1) + w * sg) - va1[(k)] * y_;                                 \
+		(s1) = w - va2[(k)] * y_;                                               \
 		w = y_;                                                                 \
 	} while (0)
 		for (size_t j = 1; j < m; j++) {
