@@ -14,7 +14,7 @@
 #define TAB_PER_ZC 512
 #define RHO_LEVEL 0.8      /* use the coarsest level where cutoff <= 0.8 of its Nyquist */
 #define RHO_MIN 0.05       /* below this at the coarsest level the cutoff is held (slow speed) */
-#define MAX_TAPS (2 * ZC * 20 + 4) /* 2 ZC / RHO_MIN + 4 */
+#define MAX_TAPS (2 * ZC * 20 + 4) /* 2 ZC / RHO_MIN + 4, a multiple of 4 */
 
 struct level {
 	float *buf;        /* n_channels mirrored rings of 2 * cap floats */
@@ -28,6 +28,7 @@ struct gw_cot {
 	struct level lev[LEVELS];
 	float hb[HB_H + 1];          /* half-band taps h[0..H], h[i] = 0 for even i > 0 */
 	float tab[ZC * TAB_PER_ZC + 2];
+	float ts[2 * (ZC * TAB_PER_ZC + 2)]; /* tab[k] and tab[k + 1] - tab[k] side by side */
 	float w[MAX_TAPS];
 	uint64_t pushed;             /* stream samples ever pushed */
 	uint64_t base;               /* stream index of ring sample 0 */
@@ -35,6 +36,7 @@ struct gw_cot {
 	bool started;
 	double theta0;
 	uint64_t k;
+	int level;                   /* the last angle sample's level: where the search starts */
 	uint64_t epoch, overruns;
 };
 
@@ -94,26 +96,46 @@ static inline float kernel(const float *tab, double v)
 	return tab[i] + f * (tab[i + 1] - tab[i]);
 }
 
-/* kernel(tab, |lo + i - centre| rho) for i < nt: the arithmetic in a loop the compiler
- * vectorises, the table look-ups after it; the same to the bit (lo + i is exact in double) */
-static void kernel_taps(const float *tab, int64_t lo, double centre, double rho, int nt,
+/* The table as pairs (tab[k], tab[k + 1] - tab[k]): one look-up finds both, and the last
+ * pairs from k = ZC * TAB_PER_ZC on are (0, 0), so that positions at the kernel's edge read
+ * zero without a test. */
+static void fill_pairs(const float *tab, float *ts)
+{
+	for (int k = 0; k <= ZC * TAB_PER_ZC; k++) {
+		ts[2 * k] = tab[k];
+		ts[2 * k + 1] = tab[k + 1] - tab[k];
+	}
+	ts[2 * (ZC * TAB_PER_ZC + 1)] = 0;
+	ts[2 * (ZC * TAB_PER_ZC + 1) + 1] = 0;
+}
+
+/* kernel(tab, |lo + i - centre| rho) for i < nt, from the pairs (fill_pairs): the arithmetic
+ * in a loop the compiler vectorises, the table look-ups after it. The same to the bit as
+ * kernel() once centre >= 2^9: lo - centre and every lo - centre + i are then exact (below
+ * 2^9 in size, in steps of centre's last bit, 2^-43 or more), and the one product by
+ * rho 2^9 is the product by rho then by 2^9. Nearer the ring's start lo - centre + i may
+ * round once more, in its last bit.
+ * |lo + i - centre| <= ZC / rho keeps every index at ZC * TAB_PER_ZC + 1 or below. */
+static void kernel_taps(const float *ts, int64_t lo, double centre, double rho, int nt,
 			float *restrict w)
 {
 	int idx[MAX_TAPS];
 	float fr[MAX_TAPS];
-	const double lo_d = (double)lo;
+	const double a = (double)lo - centre, step = rho * TAB_PER_ZC;
+	const int n4 = (nt + 3) & ~3; /* in whole vectors: no scalar tail (MAX_TAPS % 4 == 0) */
 
-	for (int i = 0; i < nt; i++) {
-		const double x = fabs(lo_d + (double)i - centre) * rho * TAB_PER_ZC;
+	for (int i = 0; i < n4; i++) {
+		const double x = fabs(a + (double)i) * step;
 		const int k = (int)x;
 
-		idx[i] = k;
+		idx[i] = 2 * k;
 		fr[i] = (float)(x - k);
 	}
+#pragma GCC unroll 4
 	for (int i = 0; i < nt; i++) {
-		const int k = idx[i];
+		const float *p = ts + idx[i];
 
-		w[i] = k >= ZC * TAB_PER_ZC ? 0 : tab[k] + fr[i] * (tab[k + 1] - tab[k]);
+		w[i] = p[0] + fr[i] * p[1];
 	}
 }
 
@@ -154,6 +176,7 @@ int gw_cot_new(const struct gw_cot_opts *o, struct gw_cot **out)
 	}
 	gw_cot_halfband(c->hb);
 	fill_table(c->tab);
+	fill_pairs(c->tab, c->ts);
 	*out = c;
 	return 0;
 }
@@ -384,6 +407,78 @@ const float *gw_cot_history(const struct gw_cot *c, size_t ch, uint64_t from, ui
 	return ring(l0, ch) + (a & l0->mask);
 }
 
+/* y[q] = rho * sum_i w[i] r_q[off + i] for the nq (a constant, 1 to 4) channels from ch0
+ * on, each sum in the order of i as one float: the same to the bit as a plain loop, whatever
+ * the channel's neighbours or how the input was pushed. The products of four taps are one
+ * vector product (each channel's ring is contiguous in i, the weights too); only their sum
+ * is one by one. */
+/* Lane i of v as a float, through an integer shuffle: pshufd moves a lane to the bottom
+ * without the copy that shufps needs first. */
+typedef int32_t v4si __attribute__((vector_size(16)));
+#ifdef __clang__
+#define GW_SPLAT4(b, i) __builtin_shufflevector(b, b, i, i, i, i)
+#else
+#define GW_SPLAT4(b, i) __builtin_shuffle(b, (v4si){ i, i, i, i })
+#endif
+#define GW_LANE(v, i)                                          \
+	__extension__({                                        \
+		v4si b_;                                       \
+		v4sf r_;                                       \
+		memcpy(&b_, &(v), sizeof b_);                  \
+		b_ = GW_SPLAT4(b_, i);                         \
+		memcpy(&r_, &b_, sizeof r_);                   \
+		r_[0];                                         \
+	})
+
+static inline float dot_add4(float acc, v4sf pr)
+{
+	acc += pr[0];
+	acc += GW_LANE(pr, 1);
+	acc += GW_LANE(pr, 2);
+	return acc + GW_LANE(pr, 3);
+}
+
+static inline __attribute__((always_inline)) void dot(const float *restrict w,
+						      const struct level *lv, uint64_t off,
+						      size_t ch0, int nq, int nt, double rho,
+						      float *restrict y)
+{
+	const float *restrict p0 = ring(lv, ch0) + off;
+	const float *restrict p1 = nq > 1 ? ring(lv, ch0 + 1) + off : p0;
+	const float *restrict p2 = nq > 2 ? ring(lv, ch0 + 2) + off : p0;
+	const float *restrict p3 = nq > 3 ? ring(lv, ch0 + 3) + off : p0;
+	float a0 = 0, a1 = 0, a2 = 0, a3 = 0;
+	int i = 0;
+
+	for (; i + 4 <= nt; i += 4) {
+		const v4sf wv = load4(w + i);
+
+		a0 = dot_add4(a0, wv * load4(p0 + i));
+		if (nq > 1)
+			a1 = dot_add4(a1, wv * load4(p1 + i));
+		if (nq > 2)
+			a2 = dot_add4(a2, wv * load4(p2 + i));
+		if (nq > 3)
+			a3 = dot_add4(a3, wv * load4(p3 + i));
+	}
+	for (; i < nt; i++) {
+		a0 += w[i] * p0[i];
+		if (nq > 1)
+			a1 += w[i] * p1[i];
+		if (nq > 2)
+			a2 += w[i] * p2[i];
+		if (nq > 3)
+			a3 += w[i] * p3[i];
+	}
+	y[0] = (float)(rho * a0);
+	if (nq > 1)
+		y[1] = (float)(rho * a1);
+	if (nq > 2)
+		y[2] = (float)(rho * a2);
+	if (nq > 3)
+		y[3] = (float)(rho * a3);
+}
+
 static void restart(struct gw_cot *c, struct gw_tacho *t)
 {
 	c->tacho_epoch = gw_tacho_epoch(t);
@@ -413,10 +508,15 @@ size_t gw_cot_run(struct gw_cot *c, struct gw_tacho *t, float *y, struct gw_cot_
 		if (gw_tacho_time_at(t, theta, &ts, &rps) < 0)
 			break;
 		double rho0 = 2 * c->cutoff_order * rps / fs;
-		int l = 0;
+		/* the largest l with rho0 2^l <= RHO_LEVEL (0 if none): rho0 2^l grows with l, so
+		 * the search may start from the last sample's level, which it mostly is */
+		int l = c->level;
 
+		while (l > 0 && rho0 * (double)(1u << l) > RHO_LEVEL)
+			l--;
 		while (l + 1 < LEVELS && rho0 * (double)(2u << l) <= RHO_LEVEL)
 			l++;
+		c->level = l;
 		double rho = rho0 * (double)(1u << l);
 
 		if (rho > 0.9)
@@ -425,7 +525,14 @@ size_t gw_cot_run(struct gw_cot *c, struct gw_tacho *t, float *y, struct gw_cot_
 			rho = RHO_MIN;
 		const struct level *lv = &c->lev[l];
 		double centre = (ts * fs - (double)c->base) / (double)(1u << l), hw = ZC / rho;
-		double lo_d = ceil(centre - hw), hi_d = floor(centre + hw);
+		/* ceil and floor by truncation (|centre| + hw is far below 2^63), cheaper than
+		 * libm's without SSE4.1 */
+		const double lo_x = centre - hw, hi_x = centre + hw;
+		int64_t lo = (int64_t)lo_x, hi = (int64_t)hi_x;
+
+		lo += (double)lo < lo_x;
+		hi -= (double)hi > hi_x;
+		const double lo_d = (double)lo, hi_d = (double)hi;
 
 		if (hi_d >= (double)lv->n)
 			break; /* wait for input */
@@ -435,38 +542,31 @@ size_t gw_cot_run(struct gw_cot *c, struct gw_tacho *t, float *y, struct gw_cot_
 			gw_tacho_reset(t);
 			continue;
 		}
-		int64_t lo = (int64_t)lo_d, hi = (int64_t)hi_d;
 		int nt = (int)(hi - lo + 1);
 
 		if (nt > MAX_TAPS)
 			nt = MAX_TAPS;
-		kernel_taps(c->tab, lo, centre, rho, nt, c->w);
+		kernel_taps(c->ts, lo, centre, rho, nt, c->w);
 		const size_t nch = c->o.n_channels;
 		size_t ch0 = 0;
 
 		if (lo >= 0) {
-			/* four channels at a time: four independent chains of additions, each in
-			 * the order of one channel alone (a lane past the last channel repeats it
-			 * and is dropped) */
 			const uint64_t off = (uint64_t)lo & lv->mask;
 
-			for (; ch0 < nch; ch0 += 4) {
-				const float *restrict p[4];
-				float acc[4] = { 0, 0, 0, 0 };
-
-				for (size_t q = 0; q < 4; q++)
-					p[q] = ring(lv, ch0 + q < nch ? ch0 + q : nch - 1) + off;
-				for (int i = 0; i < nt; i++) {
-					const float w = c->w[i];
-
-					acc[0] += w * p[0][i];
-					acc[1] += w * p[1][i];
-					acc[2] += w * p[2][i];
-					acc[3] += w * p[3][i];
-				}
-				for (size_t q = 0; q < 4 && ch0 + q < nch; q++)
-					y[got * nch + ch0 + q] = (float)(rho * acc[q]);
+			for (; ch0 + 4 <= nch; ch0 += 4)
+				dot(c->w, lv, off, ch0, 4, nt, rho, y + got * nch + ch0);
+			switch (nch - ch0) {
+			case 3:
+				dot(c->w, lv, off, ch0, 3, nt, rho, y + got * nch + ch0);
+				break;
+			case 2:
+				dot(c->w, lv, off, ch0, 2, nt, rho, y + got * nch + ch0);
+				break;
+			case 1:
+				dot(c->w, lv, off, ch0, 1, nt, rho, y + got * nch + ch0);
+				break;
 			}
+			ch0 = nch;
 		}
 		/* the kernel runs off the ring's start: taps before it read nothing */
 		for (size_t ch = ch0; ch < nch; ch++) {
