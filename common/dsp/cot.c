@@ -15,6 +15,29 @@
 #define RHO_LEVEL 0.8      /* use the coarsest level where cutoff <= 0.8 of its Nyquist */
 #define RHO_MIN 0.05       /* below this at the coarsest level the cutoff is held (slow speed) */
 #define MAX_TAPS (2 * ZC * 20 + 4) /* 2 ZC / RHO_MIN + 4, a multiple of 4 */
+/* pairs of the kernel's table (fill_pairs): the kernel, then zeros up to 3 taps past its edge
+ * at rho 0.9, where the last taps of a whole vector reach */
+#define TS_PAIRS ((ZC + 3) * TAB_PER_ZC)
+
+/* GNU vector extensions: the compiler's own vector arithmetic, SSE2 on the x86-64 baseline */
+typedef float v4sf __attribute__((vector_size(16)));
+typedef double v2df __attribute__((vector_size(16)));
+
+static inline v4sf load4(const float *p)
+{
+	v4sf v;
+
+	memcpy(&v, p, sizeof v);
+	return v;
+}
+
+/* Lanes i, j, k, l of the 8 of a and b (a's first) */
+#ifdef __clang__
+#define GW_SHUFFLE4(a, b, i, j, k, l) __builtin_shufflevector(a, b, i, j, k, l)
+#else
+typedef int32_t v4si_idx __attribute__((vector_size(16)));
+#define GW_SHUFFLE4(a, b, i, j, k, l) __builtin_shuffle(a, b, (v4si_idx){ i, j, k, l })
+#endif
 
 struct level {
 	float *buf;        /* n_channels mirrored rings of 2 * cap floats */
@@ -28,7 +51,7 @@ struct gw_cot {
 	struct level lev[LEVELS];
 	float hb[HB_H + 1];          /* half-band taps h[0..H], h[i] = 0 for even i > 0 */
 	float tab[ZC * TAB_PER_ZC + 2];
-	float ts[2 * (ZC * TAB_PER_ZC + 2)]; /* tab[k] and tab[k + 1] - tab[k] side by side */
+	float ts[2 * TS_PAIRS];      /* tab[k] and tab[k + 1] - tab[k] side by side */
 	float w[MAX_TAPS];
 	uint64_t pushed;             /* stream samples ever pushed */
 	uint64_t base;               /* stream index of ring sample 0 */
@@ -96,26 +119,29 @@ static inline float kernel(const float *tab, double v)
 	return tab[i] + f * (tab[i + 1] - tab[i]);
 }
 
-/* The table as pairs (tab[k], tab[k + 1] - tab[k]): one look-up finds both, and the last
- * pairs from k = ZC * TAB_PER_ZC on are (0, 0), so that positions at the kernel's edge read
- * zero without a test. */
+/* The table as pairs (tab[k], tab[k + 1] - tab[k]): one look-up finds both, and the pairs
+ * from k = ZC * TAB_PER_ZC to TS_PAIRS are (0, 0), so that positions at the kernel's edge and
+ * past it read zero without a test. */
 static void fill_pairs(const float *tab, float *ts)
 {
 	for (int k = 0; k <= ZC * TAB_PER_ZC; k++) {
 		ts[2 * k] = tab[k];
 		ts[2 * k + 1] = tab[k + 1] - tab[k];
 	}
-	ts[2 * (ZC * TAB_PER_ZC + 1)] = 0;
-	ts[2 * (ZC * TAB_PER_ZC + 1) + 1] = 0;
+	for (int k = ZC * TAB_PER_ZC + 1; k < TS_PAIRS; k++) {
+		ts[2 * k] = 0;
+		ts[2 * k + 1] = 0;
+	}
 }
 
 /* kernel(tab, |lo + i - centre| rho) for i < nt, from the pairs (fill_pairs): the arithmetic
- * in a loop the compiler vectorises, the table look-ups after it. The same to the bit as
+ * in a loop the compiler vectorises, the table look-ups after it, both in whole vectors. The same to the bit as
  * kernel() once centre >= 2^9: lo - centre and every lo - centre + i are then exact (below
  * 2^9 in size, in steps of centre's last bit, 2^-43 or more), and the one product by
  * rho 2^9 is the product by rho then by 2^9. Nearer the ring's start lo - centre + i may
  * round once more, in its last bit.
- * |lo + i - centre| <= ZC / rho keeps every index at ZC * TAB_PER_ZC + 1 or below. */
+ * |lo + i - centre| <= ZC / rho + 3 (the whole vectors' last taps) and rho <= 0.9 keep
+ * every index below TS_PAIRS. */
 static void kernel_taps(const float *ts, int64_t lo, double centre, double rho, int nt,
 			float *restrict w)
 {
@@ -131,11 +157,22 @@ static void kernel_taps(const float *ts, int64_t lo, double centre, double rho, 
 		idx[i] = 2 * k;
 		fr[i] = (float)(x - k);
 	}
-#pragma GCC unroll 4
-	for (int i = 0; i < nt; i++) {
-		const float *p = ts + idx[i];
+	/* four pairs at a time, split into values and slopes: w[nt .. n4) are written too
+	 * (zeros from the padding), never read */
+	for (int i = 0; i < n4; i += 4) {
+		double q[4];
 
-		w[i] = p[0] + fr[i] * p[1];
+		for (int u = 0; u < 4; u++)
+			memcpy(&q[u], ts + idx[i + u], sizeof q[u]);
+		const v2df d01 = { q[0], q[1] }, d23 = { q[2], q[3] };
+		v4sf t0, t1;
+
+		memcpy(&t0, &d01, sizeof t0);
+		memcpy(&t1, &d23, sizeof t1);
+		const v4sf val = GW_SHUFFLE4(t0, t1, 0, 2, 4, 6), sl = GW_SHUFFLE4(t0, t1, 1, 3, 5, 7);
+		const v4sf r = val + load4(fr + i) * sl;
+
+		memcpy(w + i, &r, sizeof r);
 	}
 }
 
@@ -220,24 +257,6 @@ static inline float *ring(const struct level *lv, size_t ch)
  * With H odd, the centre tap of output k sits on an odd sample of the run starting at 2 j0 - H
  * and every other nonzero tap on an even one: the run is split into its even and odd samples
  * so that four outputs at a time are plain vector arithmetic (GNU vector extensions). */
-typedef float v4sf __attribute__((vector_size(16)));
-
-static inline v4sf load4(const float *p)
-{
-	v4sf v;
-
-	memcpy(&v, p, sizeof v);
-	return v;
-}
-
-/* Lanes i, j, k, l of the 8 of a and b (a's first) */
-#ifdef __clang__
-#define GW_SHUFFLE4(a, b, i, j, k, l) __builtin_shufflevector(a, b, i, j, k, l)
-#else
-typedef int32_t v4si_idx __attribute__((vector_size(16)));
-#define GW_SHUFFLE4(a, b, i, j, k, l) __builtin_shuffle(a, b, (v4si_idx){ i, j, k, l })
-#endif
-
 #define BATCH 256
 static void halfband(const float *hb, const float *run, size_t nj, float *out)
 {
