@@ -494,11 +494,10 @@ static bool seg_ok(const struct gw_tacho *t, uint64_t i)
 	return i >= t->tail && i + 2 < t->head;
 }
 
-static void hermite(const struct gw_tacho *t, uint64_t i, double s, double *th, double *dth)
+/* The cubic of a segment of length h from (y0, slope m0 / h) to (y1, m1 / h) at s in [0, 1] */
+static inline void hermite_eval(double y0, double m0, double y1, double m1, double h, double s,
+				double *th, double *dth)
 {
-	const double t0 = t->kt[i & KMASK], t1 = t->kt[(i + 1) & KMASK];
-	const double y0 = t->kth[i & KMASK], y1 = t->kth[(i + 1) & KMASK];
-	const double h = t1 - t0, m0 = t->km[i & KMASK] * h, m1 = t->km[(i + 1) & KMASK] * h;
 	const double s2 = s * s, s3 = s2 * s;
 
 	*th = (2 * s3 - 3 * s2 + 1) * y0 + (s3 - 2 * s2 + s) * m0 + (-2 * s3 + 3 * s2) * y1 +
@@ -506,6 +505,15 @@ static void hermite(const struct gw_tacho *t, uint64_t i, double s, double *th, 
 	if (dth)
 		*dth = ((6 * s2 - 6 * s) * y0 + (3 * s2 - 4 * s + 1) * m0 + (-6 * s2 + 6 * s) * y1 +
 			(3 * s2 - 2 * s) * m1) / h;
+}
+
+static void hermite(const struct gw_tacho *t, uint64_t i, double s, double *th, double *dth)
+{
+	const double t0 = t->kt[i & KMASK], t1 = t->kt[(i + 1) & KMASK];
+	const double y0 = t->kth[i & KMASK], y1 = t->kth[(i + 1) & KMASK];
+	const double h = t1 - t0, m0 = t->km[i & KMASK] * h, m1 = t->km[(i + 1) & KMASK] * h;
+
+	hermite_eval(y0, m0, y1, m1, h, s, th, dth);
 }
 
 int gw_tacho_angle(struct gw_tacho *t, double t_s, double *revs, double *rev_per_s)
@@ -547,12 +555,14 @@ int gw_tacho_time_at(struct gw_tacho *t, double revs, double *t_s, double *rev_p
 
 	const double y0 = t->kth[i & KMASK], y1 = t->kth[(i + 1) & KMASK];
 	const double t0 = t->kt[i & KMASK], h = t->kt[(i + 1) & KMASK] - t0;
+	/* the segment's knots once, not at every step (hermite() computes the same) */
+	const double m0 = t->km[i & KMASK] * h, m1 = t->km[(i + 1) & KMASK] * h;
 	double lo = 0, hi = 1, s = y1 > y0 ? (revs - y0) / (y1 - y0) : 0, th, d = 0;
 
 	/* Newton inside a shrinking bracket: the cubic is monotone, so this converges in a few
 	 * steps and never leaves the segment. */
 	for (int it = 0; it < 30; it++) {
-		hermite(t, i, s, &th, &d);
+		hermite_eval(y0, m0, y1, m1, h, s, &th, &d);
 		double f = th - revs;
 
 		if (fabs(f) < 1e-13 * (1 + fabs(revs)))
