@@ -210,6 +210,71 @@ static void test_short_history(void **state)
 	free(y);
 }
 
+/* Every tracked channel is interpolated alone: channel q of a tracker of nch, fed channel 0's
+ * signal times 2^q (exact in float), gives 2^q times a one-channel tracker's samples to the
+ * bit, whatever its neighbours, for nch = 3, 5 and 6 (channels in groups of four and the
+ * remainder), through a run-up that visits several levels and kernel lengths. */
+static void test_channels_alike(void **state)
+{
+	struct sig s = { .fs = 20000, .rpm0 = 300, .rpm1 = 1500, .dur_s = 6, .ppr = 2,
+			 .n_lines = 1, .line = { { .carrier_order = 65, .amp_ms2 = 5 } },
+			 .noise_ms2 = 1 };
+	size_t n, m1;
+	float *x = sig_render(&s, &n);
+	float *y1 = track(x, n, s.fs, 2, 256, 4096, &m1);
+	const size_t counts[] = { 3, 5, 6 };
+
+	(void)state;
+	assert_true(m1 > 1000);
+	for (size_t c_i = 0; c_i < sizeof counts / sizeof counts[0]; c_i++) {
+		const size_t nch = counts[c_i], stride = nch + 1;
+		float *xs = malloc(n * stride * sizeof(float));
+		float *y = malloc(m1 * nch * sizeof(float));
+		int map[6];
+		struct gw_tacho_opts to;
+		struct gw_tacho *t;
+		struct gw_cot *c;
+		struct gw_cot_opts co = { .rate_hz = s.fs, .n_channels = nch,
+					  .samples_per_rev = 256, .max_order = 0.4 * 256,
+					  .history_s = track_history_s };
+		size_t got = 0;
+
+		for (size_t q = 0; q < nch; q++)
+			map[q] = (int)q;
+		for (size_t i = 0; i < n; i++) {
+			for (size_t q = 0; q < nch; q++)
+				xs[i * stride + q] = ldexpf(x[2 * i], (int)q);
+			xs[i * stride + nch] = x[2 * i + 1];
+		}
+		gw_tacho_opts_default(&to);
+		to.rate_hz = s.fs;
+		to.pulses_per_rev = 2;
+		to.ratio = SIG_CARRIER_PER_INPUT;
+		assert_int_equal(gw_tacho_new(&to, &t), 0);
+		assert_int_equal(gw_cot_new(&co, &c), 0);
+		for (size_t i = 0; i < n; i += 1000) {
+			size_t k = i + 1000 < n ? 1000 : n - i;
+
+			gw_tacho_push(t, xs + i * stride + nch, k, stride);
+			gw_cot_push(c, xs + i * stride, k, stride, map);
+			got += gw_cot_run(c, t, y + got * nch, NULL, m1 - got);
+		}
+		assert_int_equal(got, m1);
+		for (size_t k = 0; k < m1; k++)
+			for (size_t q = 0; q < nch; q++)
+				if (y[k * nch + q] != ldexpf(y1[k], (int)q))
+					fail_msg("%zu channels: sample %zu channel %zu: %.9g, not %.9g",
+						 nch, k, q, (double)y[k * nch + q],
+						 (double)ldexpf(y1[k], (int)q));
+		gw_cot_free(c);
+		gw_tacho_free(t);
+		free(xs);
+		free(y);
+	}
+	free(x);
+	free(y1);
+}
+
 static void test_bad_options(void **state)
 {
 	struct gw_cot *c;
@@ -232,6 +297,7 @@ int main(void)
 		cmocka_unit_test(test_unit_sine),
 		cmocka_unit_test(test_runup),
 		cmocka_unit_test(test_block_invariance),
+		cmocka_unit_test(test_channels_alike),
 		cmocka_unit_test(test_short_history),
 		cmocka_unit_test(test_bad_options),
 	};
