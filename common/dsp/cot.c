@@ -59,7 +59,7 @@ struct gw_cot {
 	bool started;
 	double theta0;
 	uint64_t k;
-	int level;                   /* the last angle sample's level: where the search starts */
+	unsigned level;              /* the last angle sample's level: where the search starts */
 	uint64_t epoch, overruns;
 };
 
@@ -159,7 +159,7 @@ static void kernel_taps(const float *ts, int64_t lo, double centre, double rho, 
 	}
 	/* four pairs at a time, split into values and slopes: w[nt .. n4) are written too
 	 * (zeros from the padding), never read */
-	for (int i = 0; i < n4; i += 4) {
+	for (int i = 0; i + 4 <= n4; i += 4) {
 		double q[4];
 
 		for (int u = 0; u < 4; u++)
@@ -529,13 +529,13 @@ size_t gw_cot_run(struct gw_cot *c, struct gw_tacho *t, float *y, struct gw_cot_
 		double rho0 = 2 * c->cutoff_order * rps / fs;
 		/* the largest l with rho0 2^l <= RHO_LEVEL (0 if none): rho0 2^l grows with l, so
 		 * the search may start from the last sample's level, which it mostly is */
-		int l = c->level;
+		int l = c->level < LEVELS ? (int)c->level : 0;
 
 		while (l > 0 && rho0 * (double)(1u << l) > RHO_LEVEL)
 			l--;
 		while (l + 1 < LEVELS && rho0 * (double)(2u << l) <= RHO_LEVEL)
 			l++;
-		c->level = l;
+		c->level = (unsigned)l;
 		double rho = rho0 * (double)(1u << l);
 
 		if (rho > 0.9)
