@@ -48,7 +48,7 @@ static const char schema_sql[] =
 
 enum stmt {
 	S_SERIES_GET, S_SERIES_ADD, S_SERIES_UNIT, S_SERIES_COUNT,
-	S_POINT, S_MINUTE, S_HOUR,
+	S_POINT, S_MINUTE, S_HOUR, S_MINUTE_GET, S_HOUR_GET, S_MINUTE_LAST, S_HOUR_LAST,
 	S_ALARM, S_LATEST, S_SPECTRUM, S_SENSOR, S_MAP,
 	S_COUNT
 };
@@ -59,12 +59,17 @@ static const char *const stmt_sql[S_COUNT] = {
 	[S_SERIES_UNIT] = "UPDATE series SET unit = ?2 WHERE id = ?1",
 	[S_SERIES_COUNT] = "UPDATE series SET n_raw = max(0, n_raw + ?2) WHERE id = ?1",
 	[S_POINT] = "INSERT OR IGNORE INTO points(series, t_ms, value) VALUES(?1, ?2, ?3)",
-	[S_MINUTE] = "INSERT INTO minute(series, t_ms, vmin, vmax, vsum, n) VALUES(?1, ?2, ?3, ?3, ?3, 1)"
-		     " ON CONFLICT(series, t_ms) DO UPDATE SET vmin = min(vmin, excluded.vmin),"
-		     " vmax = max(vmax, excluded.vmax), vsum = vsum + excluded.vsum, n = n + 1",
-	[S_HOUR] = "INSERT INTO hour(series, t_ms, vmin, vmax, vsum, n) VALUES(?1, ?2, ?3, ?3, ?3, 1)"
-		   " ON CONFLICT(series, t_ms) DO UPDATE SET vmin = min(vmin, excluded.vmin),"
-		   " vmax = max(vmax, excluded.vmax), vsum = vsum + excluded.vsum, n = n + 1",
+	/* a rollup row as the writer keeps it in memory (struct rollup): written whole */
+	[S_MINUTE] = "INSERT INTO minute(series, t_ms, vmin, vmax, vsum, n) VALUES(?1, ?2, ?3, ?4, ?5, ?6)"
+		     " ON CONFLICT(series, t_ms) DO UPDATE SET vmin = excluded.vmin,"
+		     " vmax = excluded.vmax, vsum = excluded.vsum, n = excluded.n",
+	[S_HOUR] = "INSERT INTO hour(series, t_ms, vmin, vmax, vsum, n) VALUES(?1, ?2, ?3, ?4, ?5, ?6)"
+		   " ON CONFLICT(series, t_ms) DO UPDATE SET vmin = excluded.vmin,"
+		   " vmax = excluded.vmax, vsum = excluded.vsum, n = excluded.n",
+	[S_MINUTE_GET] = "SELECT vmin, vmax, vsum, n FROM minute WHERE series = ?1 AND t_ms = ?2",
+	[S_HOUR_GET] = "SELECT vmin, vmax, vsum, n FROM hour WHERE series = ?1 AND t_ms = ?2",
+	[S_MINUTE_LAST] = "SELECT max(t_ms) FROM minute WHERE series = ?1",
+	[S_HOUR_LAST] = "SELECT max(t_ms) FROM hour WHERE series = ?1",
 	[S_ALARM] = "INSERT INTO alarms(machine, t_ms, msg) VALUES(?1, ?2, ?3)",
 	/* a replay of an older recording does not replace what a later measurement left */
 	[S_LATEST] = "INSERT INTO latest(machine, kind, t_ms, msg) VALUES(?1, ?2, ?3, ?4)"
@@ -78,10 +83,28 @@ static const char *const stmt_sql[S_COUNT] = {
 		  " VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7)",
 };
 
+/* The rollup row (per minute or per hour) a series' points go into now, kept in memory so
+ * that a point costs one INSERT instead of an INSERT and two upserts: the row is written
+ * whole when the points move on to the next minute (hour) and at every commit, so that what
+ * a reader sees at a commit is what a write per point made. It starts from the row in the
+ * table (read once) unless the table cannot hold one (past `last`), and adds the points in
+ * the order they came, as the upsert per point did, to the same bits. */
+enum { R_MINUTE, R_HOUR, R_COUNT };
+
+struct rollup {
+	int64_t t;                  /* the start of its minute (hour); valid only when `valid` */
+	double vmin, vmax, vsum;
+	int64_t n;                  /* 0: no row yet */
+	int64_t last;               /* no row of this series in the table starts after this */
+	bool valid;                 /* holds the row at t as the open batch has it */
+	bool dirty;                 /* changed since written */
+};
+
 struct series_entry {
 	struct series_entry *next;
 	int64_t id;
 	int64_t pending;            /* points added in the open batch, not yet in n_raw */
+	struct rollup roll[R_COUNT];
 	char unit[16];
 	char key[];                 /* machine '\0' name '\0' */
 };
@@ -109,6 +132,8 @@ struct gw_history {
 	size_t amp_cap;
 	bool in_batch;
 };
+
+static int rollups_write(struct gw_history *h, char err[GW_ERR_MAX]);
 
 /* --- errors -------------------------------------------------------------------------------- */
 
@@ -430,6 +455,7 @@ int gw_history_commit(struct gw_history *h, char err[GW_ERR_MAX])
 
 	if (!h->in_batch)
 		return 0;
+	r = rollups_write(h, err);
 	/* the raw counts of the series touched in the batch */
 	for (size_t i = 0; i < SERIES_HASH && r == 0; i++)
 		for (struct series_entry *e = h->series[i]; e && r == 0; e = e->next) {
@@ -473,6 +499,27 @@ static struct series_entry *series_find(struct gw_history *h, const char *machin
 	return NULL;
 }
 
+static const enum stmt roll_put[R_COUNT] = { S_MINUTE, S_HOUR };
+static const enum stmt roll_get[R_COUNT] = { S_MINUTE_GET, S_HOUR_GET };
+static const enum stmt roll_last[R_COUNT] = { S_MINUTE_LAST, S_HOUR_LAST };
+static const int64_t roll_step[R_COUNT] = { MINUTE_MS, HOUR_MS };
+
+/* The newest rollup row of a series already in the table: a point after it starts a row of
+ * its own without a look into the table. */
+static int rollup_last(struct gw_history *h, int which, struct series_entry *e,
+		       char err[GW_ERR_MAX])
+{
+	sqlite3_stmt *st = h->st[roll_last[which]];
+	int rc;
+
+	sqlite3_bind_int64(st, 1, e->id);
+	rc = sqlite3_step(st);
+	e->roll[which].last = rc == SQLITE_ROW && sqlite3_column_type(st, 0) != SQLITE_NULL ?
+			      sqlite3_column_int64(st, 0) : INT64_MIN;
+	sqlite3_reset(st);
+	return rc == SQLITE_ROW || rc == SQLITE_DONE ? 0 : fail(h, rc, "cannot read a rollup", err);
+}
+
 /* The series' entry, read from the table or made there on first use. */
 static int series_get(struct gw_history *h, const char *machine, const char *kind,
 		      const char *name, const char *unit, struct series_entry **out,
@@ -503,6 +550,13 @@ static int series_get(struct gw_history *h, const char *machine, const char *kin
 		e->id = sqlite3_column_int64(st, 0);
 		snprintf(e->unit, sizeof e->unit, "%s", (const char *)sqlite3_column_text(st, 1));
 		sqlite3_reset(st);
+		for (int i = 0; i < R_COUNT; i++) {
+			r = rollup_last(h, i, e, err);
+			if (r < 0) {
+				free(e);
+				return r;
+			}
+		}
 	} else {
 		sqlite3_reset(st);
 		if (rc != SQLITE_DONE) {
@@ -522,6 +576,8 @@ static int series_get(struct gw_history *h, const char *machine, const char *kin
 		}
 		e->id = sqlite3_last_insert_rowid(h->db);
 		snprintf(e->unit, sizeof e->unit, "%s", unit);
+		for (int i = 0; i < R_COUNT; i++)
+			e->roll[i].last = INT64_MIN;     /* a new series has no rollup rows */
 	}
 	e->next = h->series[hash % SERIES_HASH];
 	h->series[hash % SERIES_HASH] = e;
@@ -545,15 +601,101 @@ static int64_t floor_to(int64_t t, int64_t step)
 	return (q - (t % step < 0)) * step;
 }
 
-static int rollup(struct gw_history *h, enum stmt which, int64_t id, int64_t t, double v,
-		  char err[GW_ERR_MAX])
+/* Write the rollup row as kept, when it changed. */
+static int rollup_write(struct gw_history *h, int which, struct series_entry *e,
+			char err[GW_ERR_MAX])
 {
-	sqlite3_stmt *st = h->st[which];
+	struct rollup *ro = &e->roll[which];
+	sqlite3_stmt *st = h->st[roll_put[which]];
+	int r;
 
-	sqlite3_bind_int64(st, 1, id);
-	sqlite3_bind_int64(st, 2, t);
-	sqlite3_bind_double(st, 3, v);
-	return run(h, st, "cannot update a rollup", err);
+	if (!ro->valid || !ro->dirty)
+		return 0;
+	sqlite3_bind_int64(st, 1, e->id);
+	sqlite3_bind_int64(st, 2, ro->t);
+	sqlite3_bind_double(st, 3, ro->vmin);
+	sqlite3_bind_double(st, 4, ro->vmax);
+	sqlite3_bind_double(st, 5, ro->vsum);
+	sqlite3_bind_int64(st, 6, ro->n);
+	r = run(h, st, "cannot update a rollup", err);
+	if (r < 0)
+		return r;
+	ro->dirty = false;
+	if (ro->t > ro->last)
+		ro->last = ro->t;
+	return 0;
+}
+
+/* A point into the rollup row of its minute (hour): the row kept before written out, the
+ * one of t read from the table when it may be there. */
+static int rollup_add(struct gw_history *h, int which, struct series_entry *e, int64_t t_ms,
+		      double v, char err[GW_ERR_MAX])
+{
+	struct rollup *ro = &e->roll[which];
+	const int64_t t = floor_to(t_ms, roll_step[which]);
+	int r;
+
+	if (!ro->valid || ro->t != t) {
+		r = rollup_write(h, which, e, err);
+		if (r < 0)
+			return r;
+		ro->valid = false;
+		ro->t = t;
+		ro->n = 0;
+		if (t <= ro->last) {
+			sqlite3_stmt *st = h->st[roll_get[which]];
+			int rc;
+
+			sqlite3_bind_int64(st, 1, e->id);
+			sqlite3_bind_int64(st, 2, t);
+			rc = sqlite3_step(st);
+			if (rc == SQLITE_ROW) {
+				ro->vmin = sqlite3_column_double(st, 0);
+				ro->vmax = sqlite3_column_double(st, 1);
+				ro->vsum = sqlite3_column_double(st, 2);
+				ro->n = sqlite3_column_int64(st, 3);
+			}
+			sqlite3_reset(st);
+			if (rc != SQLITE_ROW && rc != SQLITE_DONE)
+				return fail(h, rc, "cannot read a rollup", err);
+		}
+		ro->valid = true;
+	}
+	/* as SQL's min() and max() of the upsert per point did: a tie goes to the new value in
+	 * min(), to the old one in max() */
+	if (ro->n == 0) {
+		ro->vmin = ro->vmax = ro->vsum = v;
+	} else {
+		if (v <= ro->vmin)
+			ro->vmin = v;
+		if (v > ro->vmax)
+			ro->vmax = v;
+		ro->vsum += v;
+	}
+	ro->n++;
+	ro->dirty = true;
+	return 0;
+}
+
+/* Every rollup row changed in the batch into it (at its commit). */
+static int rollups_write(struct gw_history *h, char err[GW_ERR_MAX])
+{
+	int r = 0;
+
+	for (size_t i = 0; i < SERIES_HASH && r == 0; i++)
+		for (struct series_entry *e = h->series[i]; e && r == 0; e = e->next)
+			for (int k = 0; k < R_COUNT && r == 0; k++)
+				r = rollup_write(h, k, e, err);
+	return r;
+}
+
+/* Rows the retention deleted may be rows kept: read them again when needed. */
+static void rollups_forget(struct gw_history *h)
+{
+	for (size_t i = 0; i < SERIES_HASH; i++)
+		for (struct series_entry *e = h->series[i]; e; e = e->next)
+			for (int k = 0; k < R_COUNT; k++)
+				e->roll[k].valid = false;
 }
 
 int gw_history_add_point(struct gw_history *h, const char *machine, const char *kind,
@@ -579,9 +721,9 @@ int gw_history_add_point(struct gw_history *h, const char *machine, const char *
 	if (sqlite3_changes(h->db) == 0)
 		return 0;
 	e->pending++;
-	r = rollup(h, S_MINUTE, e->id, floor_to(t_ms, MINUTE_MS), value, err);
+	r = rollup_add(h, R_MINUTE, e, t_ms, value, err);
 	if (r == 0)
-		r = rollup(h, S_HOUR, e->id, floor_to(t_ms, HOUR_MS), value, err);
+		r = rollup_add(h, R_HOUR, e, t_ms, value, err);
 	if (r == 0 && t_ms > h->newest_ms)
 		h->newest_ms = t_ms;
 	return r;
@@ -959,6 +1101,8 @@ int gw_history_retain(struct gw_history *h, const struct gw_history_retention *r
 		r = delete_rollups_before(h, "minute", now_ms - ret->minute_ms, &s.minutes, err);
 	if (r == 0 && ret->hour_ms > 0)
 		r = delete_rollups_before(h, "hour", now_ms - ret->hour_ms, &s.hours, err);
+	if (s.minutes || s.hours)
+		rollups_forget(h);
 	if (r == 0 && ret->spectra_ms > 0)
 		r = delete_spectra_before(h, now_ms - ret->spectra_ms, &s.spectra, &s.map_rows, err);
 	if (r == 0 && ret->spectra_count > 0)
