@@ -747,12 +747,28 @@ int gw_history_add_message(struct gw_history *h, const char *kind, const json_t 
 			kind);
 		return -EINVAL;
 	}
-	copy = json_deep_copy(msg);
-	if (!copy)
-		return -ENOMEM;
-	json_object_set_new(copy, "time_ms", json_integer((json_int_t)t_ms));
-	text = json_dumps(copy, JSON_COMPACT | JSON_REAL_PRECISION(9));
-	json_decref(copy);
+	if (json_object_get(msg, "time_ms")) {
+		/* set in place where it stands */
+		copy = json_deep_copy(msg);
+		if (!copy)
+			return -ENOMEM;
+		json_object_set_new(copy, "time_ms", json_integer((json_int_t)t_ms));
+		text = json_dumps(copy, JSON_COMPACT | JSON_REAL_PRECISION(9));
+		json_decref(copy);
+	} else {
+		/* a new key goes last: the text of the message with it added before the closing
+		 * brace is what setting it in a copy would dump, without the copy */
+		text = json_dumps(msg, JSON_COMPACT | JSON_REAL_PRECISION(9));
+		const size_t len = text ? strlen(text) : 0;
+		char *more = len >= 2 && text[len - 1] == '}' ? realloc(text, len + 40) : NULL;
+
+		if (!more) {
+			free(text);
+			return -ENOMEM;
+		}
+		text = more;
+		snprintf(text + len - 1, 41, ",\"time_ms\":%lld}", (long long)t_ms);
+	}
 	if (!text)
 		return -ENOMEM;
 	sqlite3_stmt *st = h->st[S_LATEST];
@@ -775,6 +791,9 @@ int gw_history_add_message(struct gw_history *h, const char *kind, const json_t 
 	if (t_ms > h->newest_ms)
 		h->newest_ms = t_ms;
 	if (json_is_object(values)) {
+		const bool features = strcmp(kind, "features") == 0;
+		const size_t kl = strlen(kind);
+		char series[sizeof(((struct gw_history_series_info *)0)->name)];
 		const char *name;
 		json_t *v;
 
@@ -782,16 +801,25 @@ int gw_history_add_message(struct gw_history *h, const char *kind, const json_t 
 			if (!json_is_number(v))
 				continue;
 			const char *unit = json_string_value(json_object_get(units, name));
-			char series[sizeof(((struct gw_history_series_info *)0)->name)];
+			const size_t nl = strlen(name);
+			const char *sname = series;
 
 			/* levels and features share names (ring_a.rms): a level's series is
-			 * "levels.ring_a.rms", as the threshold rules name it */
-			if (strcmp(kind, "features") == 0)
-				snprintf(series, sizeof series, "%s", name);
-			else if (snprintf(series, sizeof series, "%s.%s", kind, name) >=
-				 (int)sizeof series)
+			 * "levels.ring_a.rms", as the threshold rules name it; a feature's name
+			 * is cut to what a series name holds */
+			if (features && nl < sizeof series) {
+				sname = name;
+			} else if (features) {
+				memcpy(series, name, sizeof series - 1);
+				series[sizeof series - 1] = '\0';
+			} else if (kl + 1 + nl < sizeof series) {
+				memcpy(series, kind, kl);
+				series[kl] = '.';
+				memcpy(series + kl + 1, name, nl + 1);
+			} else {
 				continue;
-			r = gw_history_add_point(h, machine, kind, series, unit ? unit : "", t_ms,
+			}
+			r = gw_history_add_point(h, machine, kind, sname, unit ? unit : "", t_ms,
 						 json_number_value(v), err);
 			if (r < 0)
 				return r;
