@@ -567,6 +567,148 @@ static void test_ordermap_sweeps(void **state)
 	gw_history_close(h);
 }
 
+/* The rollup rows after many batches equal the rollups recomputed from the raw rows, at every
+ * commit (a reader beside the writer) and to the bit at the end (the sum in the order the
+ * points came): minutes and hours cut across batches, a writer reopened in the middle of a
+ * minute (its rows read back from the table), a batch rolled back, a stretch sent twice. */
+#define RS 3                     /* series */
+#define RN 600                   /* points per series, 7 s apart: 70 minutes, 2 hours */
+#define RSTEP 7000ll
+
+struct roll_expect { int64_t t; double vmin, vmax, vsum; int64_t n; };
+
+static double roll_value(int s, int i)
+{
+	/* not sums of small integers: the order of the additions shows in the bits */
+	return sin(0.37 * i + s) * 3.3 + 1.0 / (i + 3) + s;
+}
+
+static void roll_put(struct gw_history *h, int s, int i)
+{
+	static const char *const names[RS] = { "ring_a.rms", "ring_b.rms", "ring_c.rms" };
+
+	put(h, names[s], T0 + 13000 + i * RSTEP, roll_value(s, i));
+}
+
+/* Every rollup row of table against the raw rows grouped by step: the same rows, n, min and
+ * max, and the sum within rounding. */
+static void rollups_match_raw(sqlite3 *db, const char *table, int64_t step)
+{
+	char sql[400];
+	sqlite3_stmt *st;
+	int rows = 0;
+
+	snprintf(sql, sizeof sql, "SELECT count(*) FROM %s", table);
+	assert_int_equal(sqlite3_prepare_v2(db, sql, -1, &st, NULL), SQLITE_OK);
+	assert_int_equal(sqlite3_step(st), SQLITE_ROW);
+	const int have = sqlite3_column_int(st, 0);
+
+	sqlite3_finalize(st);
+	snprintf(sql, sizeof sql, "SELECT p.series, p.t, p.lo, p.hi, p.s, p.c, r.vmin, r.vmax, r.vsum,"
+		 " r.n FROM (SELECT series, t_ms - t_ms %% %lld AS t, min(value) AS lo, max(value) AS hi,"
+		 " sum(value) AS s, count(*) AS c FROM points GROUP BY series, t) p LEFT JOIN %s r"
+		 " ON r.series = p.series AND r.t_ms = p.t", (long long)step, table);
+	assert_int_equal(sqlite3_prepare_v2(db, sql, -1, &st, NULL), SQLITE_OK);
+	while (sqlite3_step(st) == SQLITE_ROW) {
+		rows++;
+		assert_int_equal(sqlite3_column_type(st, 9), SQLITE_INTEGER);  /* the row is there */
+		assert_int_equal(sqlite3_column_int64(st, 5), sqlite3_column_int64(st, 9));
+		assert_true(sqlite3_column_double(st, 2) == sqlite3_column_double(st, 6));
+		assert_true(sqlite3_column_double(st, 3) == sqlite3_column_double(st, 7));
+		assert_true(fabs(sqlite3_column_double(st, 4) - sqlite3_column_double(st, 8)) <=
+			    1e-12 * (double)sqlite3_column_int64(st, 5) * 10);
+	}
+	sqlite3_finalize(st);
+	assert_int_equal(rows, have);                                 /* and no other rows */
+}
+
+static void test_rollups_equal_raw(void **state)
+{
+	struct gw_history *h = open_write();
+	sqlite3 *db;
+	int i = 0;
+
+	(void)state;
+	assert_int_equal(gw_history_begin(h, err), 0);
+	roll_put(h, 0, 0);
+	assert_int_equal(gw_history_commit(h, err), 0);
+	assert_int_equal(sqlite3_open_v2(path, &db, SQLITE_OPEN_READONLY, NULL), SQLITE_OK);
+	/* batches of 1 to 40 points per series, the writer reopened once mid-minute */
+	for (int b = 0, len = 1; i < RN; b++, len = len % 40 + 7) {
+		assert_int_equal(gw_history_begin(h, err), 0);
+		for (int k = 0; k < len && i + k < RN; k++)
+			for (int s = 0; s < RS; s++)
+				if (i + k > 0 || s > 0)
+					roll_put(h, s, i + k);
+		if (b == 3) {
+			/* lost: the next batch sends the same points again */
+			gw_history_rollback(h);
+			continue;
+		}
+		i += len;
+		assert_int_equal(gw_history_commit(h, err), 0);
+		rollups_match_raw(db, "minute", MIN);
+		rollups_match_raw(db, "hour", HOUR);
+		if (b == 6) {
+			gw_history_close(h);
+			h = open_write();
+		}
+		if (b == 9) {
+			/* a stretch replayed: nothing counted twice */
+			assert_int_equal(gw_history_begin(h, err), 0);
+			for (int k = i - 30; k < i; k++)
+				for (int s = 0; s < RS; s++)
+					roll_put(h, s, k);
+			assert_int_equal(gw_history_commit(h, err), 0);
+		}
+	}
+	rollups_match_raw(db, "minute", MIN);
+	rollups_match_raw(db, "hour", HOUR);
+
+	/* to the bit: the sums in the order the points came, as an upsert per point made them */
+	static const int64_t steps[2] = { MIN, HOUR };
+	static const char *const tables[2] = { "minute", "hour" };
+
+	for (int lv = 0; lv < 2; lv++) {
+		struct roll_expect e[RN];
+		sqlite3_stmt *st;
+		char sql[160];
+
+		for (int s = 0; s < RS; s++) {
+			size_t ne = 0;
+
+			for (int k = 0; k < RN; k++) {
+				const int64_t t = T0 + 13000 + k * RSTEP, q = t - t % steps[lv];
+				const double v = roll_value(s, k);
+
+				if (!ne || e[ne - 1].t != q)
+					e[ne++] = (struct roll_expect){ q, v, v, v, 1 };
+				else {
+					e[ne - 1].vmin = v < e[ne - 1].vmin ? v : e[ne - 1].vmin;
+					e[ne - 1].vmax = v > e[ne - 1].vmax ? v : e[ne - 1].vmax;
+					e[ne - 1].vsum += v;
+					e[ne - 1].n++;
+				}
+			}
+			snprintf(sql, sizeof sql, "SELECT t_ms, vmin, vmax, vsum, n FROM %s WHERE series ="
+				 " %d ORDER BY t_ms", tables[lv], s + 1);
+			assert_int_equal(sqlite3_prepare_v2(db, sql, -1, &st, NULL), SQLITE_OK);
+			for (size_t k = 0; k < ne; k++) {
+				assert_int_equal(sqlite3_step(st), SQLITE_ROW);
+				assert_int_equal(sqlite3_column_int64(st, 0), e[k].t);
+				assert_true(sqlite3_column_double(st, 1) == e[k].vmin);
+				assert_true(sqlite3_column_double(st, 2) == e[k].vmax);
+				assert_true(sqlite3_column_double(st, 3) == e[k].vsum);
+				assert_int_equal(sqlite3_column_int64(st, 4), e[k].n);
+			}
+			assert_int_equal(sqlite3_step(st), SQLITE_DONE);
+			sqlite3_finalize(st);
+		}
+	}
+	sqlite3_close(db);
+	gw_history_close(h);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -579,6 +721,7 @@ int main(void)
 		cmocka_unit_test_setup(test_messages, setup),
 		cmocka_unit_test_setup(test_spectrum_nearest, setup),
 		cmocka_unit_test_setup(test_ordermap_sweeps, setup),
+		cmocka_unit_test_setup(test_rollups_equal_raw, setup),
 	};
 
 	return cmocka_run_group_tests(tests, NULL, NULL);
