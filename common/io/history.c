@@ -14,6 +14,7 @@
 #define SERIES_HASH 1024
 #define MAX_MAP_MACHINES 16
 #define SIZE_CHUNK_MS HOUR_MS       /* the size bound drops raw data an hour at a time */
+#define ROLL_ROWS 16                /* rollup rows a commit writes per statement */
 
 /* Version 1. Times are ms since the epoch (of measurement). The rollups keep the sum rather
  * than the mean so that merging a point (or a replay of the same minute) stays exact. */
@@ -123,6 +124,7 @@ struct gw_history {
 	char path[4096];
 	enum gw_history_mode mode;
 	sqlite3_stmt *st[S_COUNT];
+	sqlite3_stmt *roll_rows[2];  /* ROLL_ROWS rollup rows in one statement, per table */
 	struct series_entry *series[SERIES_HASH];
 	int64_t newest_ms;
 	int64_t next_stretch;
@@ -340,6 +342,22 @@ int gw_history_open(const char *path, enum gw_history_mode mode, struct gw_histo
 			goto fail;
 		}
 	}
+	for (int i = 0; i < 2; i++) {
+		char sql[200 + ROLL_ROWS * 24];
+		int at = snprintf(sql, sizeof sql, "INSERT INTO %s(series, t_ms, vmin, vmax, vsum, n)"
+				  " VALUES", i ? "hour" : "minute");
+
+		for (int k = 0; k < ROLL_ROWS; k++)
+			at += snprintf(sql + at, sizeof sql - (size_t)at, "%s(?,?,?,?,?,?)", k ? "," : "");
+		snprintf(sql + at, sizeof sql - (size_t)at, " ON CONFLICT(series, t_ms) DO UPDATE SET"
+			 " vmin = excluded.vmin, vmax = excluded.vmax, vsum = excluded.vsum,"
+			 " n = excluded.n");
+		rc = sqlite3_prepare_v3(h->db, sql, -1, SQLITE_PREPARE_PERSISTENT, &h->roll_rows[i], NULL);
+		if (rc != SQLITE_OK) {
+			r = fail(h, rc, "cannot prepare the writer's statements", err);
+			goto fail;
+		}
+	}
 	h->newest_ms = query_int(h, "SELECT max(t_ms) FROM latest", 0);
 	h->next_stretch = query_int(h, "SELECT max(stretch) FROM ordermap", 0) + 1;
 	*out = h;
@@ -368,6 +386,8 @@ void gw_history_close(struct gw_history *h)
 		gw_history_rollback(h);
 	for (int i = 0; i < S_COUNT; i++)
 		sqlite3_finalize(h->st[i]);
+	for (int i = 0; i < 2; i++)
+		sqlite3_finalize(h->roll_rows[i]);
 	series_cache_clear(h);
 	/* the last connection to close checkpoints the WAL and removes it */
 	sqlite3_close(h->db);
@@ -677,16 +697,66 @@ static int rollup_add(struct gw_history *h, int which, struct series_entry *e, i
 	return 0;
 }
 
-/* Every rollup row changed in the batch into it (at its commit). */
+/* Every rollup row changed in the batch into it (at its commit), ROLL_ROWS a statement: the
+ * statement's start and end cost about as much as a row. A last statement short of rows
+ * repeats its last row, which writes the same values again. */
 static int rollups_write(struct gw_history *h, char err[GW_ERR_MAX])
 {
-	int r = 0;
+	for (int k = 0; k < R_COUNT; k++) {
+		sqlite3_stmt *st = h->roll_rows[k];
+		struct series_entry *rows[ROLL_ROWS];
+		size_t n = 0, i = 0;
+		struct series_entry *e = NULL;
 
-	for (size_t i = 0; i < SERIES_HASH && r == 0; i++)
-		for (struct series_entry *e = h->series[i]; e && r == 0; e = e->next)
-			for (int k = 0; k < R_COUNT && r == 0; k++)
-				r = rollup_write(h, k, e, err);
-	return r;
+		for (;;) {
+			/* the next entry whose row changed, or none left */
+			while (!e && i < SERIES_HASH)
+				e = h->series[i++];
+			while (e && !(e->roll[k].valid && e->roll[k].dirty)) {
+				e = e->next;
+				while (!e && i < SERIES_HASH)
+					e = h->series[i++];
+			}
+			if (e)
+				rows[n++] = e;
+			if (n == ROLL_ROWS || (!e && n > 1)) {
+				for (size_t j = 0; j < ROLL_ROWS; j++) {
+					const struct series_entry *x = rows[j < n ? j : n - 1];
+					const struct rollup *ro = &x->roll[k];
+					const int b = (int)j * 6;
+
+					sqlite3_bind_int64(st, b + 1, x->id);
+					sqlite3_bind_int64(st, b + 2, ro->t);
+					sqlite3_bind_double(st, b + 3, ro->vmin);
+					sqlite3_bind_double(st, b + 4, ro->vmax);
+					sqlite3_bind_double(st, b + 5, ro->vsum);
+					sqlite3_bind_int64(st, b + 6, ro->n);
+				}
+				const int r = run(h, st, "cannot update a rollup", err);
+
+				if (r < 0)
+					return r;
+				for (size_t j = 0; j < n; j++) {
+					struct rollup *ro = &rows[j]->roll[k];
+
+					ro->dirty = false;
+					if (ro->t > ro->last)
+						ro->last = ro->t;
+				}
+				n = 0;
+			} else if (!e && n == 1) {
+				const int r = rollup_write(h, k, rows[0], err);
+
+				if (r < 0)
+					return r;
+				n = 0;
+			}
+			if (!e)
+				break;
+			e = e->next;
+		}
+	}
+	return 0;
 }
 
 /* Rows the retention deleted may be rows kept: read them again when needed. */
