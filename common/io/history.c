@@ -15,6 +15,8 @@
 #define MAX_MAP_MACHINES 16
 #define SIZE_CHUNK_MS HOUR_MS       /* the size bound drops raw data an hour at a time */
 #define ROLL_ROWS 16                /* rollup rows a commit writes per statement */
+#define POINT_ROWS 16               /* new raw rows per statement */
+#define POINTS_HELD 64              /* new raw rows held before they are written */
 
 /* Version 1. Times are ms since the epoch (of measurement). The rollups keep the sum rather
  * than the mean so that merging a point (or a replay of the same minute) stays exact. */
@@ -49,7 +51,7 @@ static const char schema_sql[] =
 
 enum stmt {
 	S_SERIES_GET, S_SERIES_ADD, S_SERIES_UNIT, S_SERIES_COUNT,
-	S_POINT, S_MINUTE, S_HOUR, S_MINUTE_GET, S_HOUR_GET, S_MINUTE_LAST, S_HOUR_LAST,
+	S_POINT, S_POINT_LAST, S_MINUTE, S_HOUR, S_MINUTE_GET, S_HOUR_GET, S_MINUTE_LAST, S_HOUR_LAST,
 	S_ALARM, S_LATEST, S_SPECTRUM, S_SENSOR, S_MAP,
 	S_COUNT
 };
@@ -60,6 +62,7 @@ static const char *const stmt_sql[S_COUNT] = {
 	[S_SERIES_UNIT] = "UPDATE series SET unit = ?2 WHERE id = ?1",
 	[S_SERIES_COUNT] = "UPDATE series SET n_raw = max(0, n_raw + ?2) WHERE id = ?1",
 	[S_POINT] = "INSERT OR IGNORE INTO points(series, t_ms, value) VALUES(?1, ?2, ?3)",
+	[S_POINT_LAST] = "SELECT max(t_ms) FROM points WHERE series = ?1",
 	/* a rollup row as the writer keeps it in memory (struct rollup): written whole */
 	[S_MINUTE] = "INSERT INTO minute(series, t_ms, vmin, vmax, vsum, n) VALUES(?1, ?2, ?3, ?4, ?5, ?6)"
 		     " ON CONFLICT(series, t_ms) DO UPDATE SET vmin = excluded.vmin,"
@@ -105,6 +108,7 @@ struct series_entry {
 	struct series_entry *next;
 	int64_t id;
 	int64_t pending;            /* points added in the open batch, not yet in n_raw */
+	int64_t raw_last;           /* no raw row of this series in the table after this */
 	struct rollup roll[R_COUNT];
 	char unit[16];
 	char key[];                 /* machine '\0' name '\0' */
@@ -125,6 +129,12 @@ struct gw_history {
 	enum gw_history_mode mode;
 	sqlite3_stmt *st[S_COUNT];
 	sqlite3_stmt *roll_rows[2];  /* ROLL_ROWS rollup rows in one statement, per table */
+	sqlite3_stmt *point_rows;    /* POINT_ROWS raw rows in one statement */
+	/* raw rows that cannot be in the table yet (after their series' raw_last), written
+	 * POINT_ROWS to a statement when enough are held, before a point that may be a
+	 * repeat and at the commit */
+	struct held_point { int64_t id, t_ms; double value; } held[POINTS_HELD];
+	size_t n_held;
 	struct series_entry *series[SERIES_HASH];
 	int64_t newest_ms;
 	int64_t next_stretch;
@@ -136,6 +146,7 @@ struct gw_history {
 };
 
 static int rollups_write(struct gw_history *h, char err[GW_ERR_MAX]);
+static int points_write(struct gw_history *h, char err[GW_ERR_MAX]);
 
 /* --- errors -------------------------------------------------------------------------------- */
 
@@ -358,6 +369,18 @@ int gw_history_open(const char *path, enum gw_history_mode mode, struct gw_histo
 			goto fail;
 		}
 	}
+	{
+		char sql[100 + POINT_ROWS * 10];
+		int at = snprintf(sql, sizeof sql, "INSERT INTO points(series, t_ms, value) VALUES");
+
+		for (int k = 0; k < POINT_ROWS; k++)
+			at += snprintf(sql + at, sizeof sql - (size_t)at, "%s(?,?,?)", k ? "," : "");
+		rc = sqlite3_prepare_v3(h->db, sql, -1, SQLITE_PREPARE_PERSISTENT, &h->point_rows, NULL);
+		if (rc != SQLITE_OK) {
+			r = fail(h, rc, "cannot prepare the writer's statements", err);
+			goto fail;
+		}
+	}
 	h->newest_ms = query_int(h, "SELECT max(t_ms) FROM latest", 0);
 	h->next_stretch = query_int(h, "SELECT max(stretch) FROM ordermap", 0) + 1;
 	*out = h;
@@ -388,6 +411,7 @@ void gw_history_close(struct gw_history *h)
 		sqlite3_finalize(h->st[i]);
 	for (int i = 0; i < 2; i++)
 		sqlite3_finalize(h->roll_rows[i]);
+	sqlite3_finalize(h->point_rows);
 	series_cache_clear(h);
 	/* the last connection to close checkpoints the WAL and removes it */
 	sqlite3_close(h->db);
@@ -463,6 +487,7 @@ void gw_history_rollback(struct gw_history *h)
 	if (!sqlite3_get_autocommit(h->db))
 		sqlite3_exec(h->db, "ROLLBACK", NULL, NULL, NULL);
 	h->in_batch = false;
+	h->n_held = 0;
 	/* series made in the batch are gone with it, and so are the counts */
 	series_cache_clear(h);
 	for (size_t i = 0; i < h->n_map; i++)
@@ -475,7 +500,9 @@ int gw_history_commit(struct gw_history *h, char err[GW_ERR_MAX])
 
 	if (!h->in_batch)
 		return 0;
-	r = rollups_write(h, err);
+	r = points_write(h, err);
+	if (r == 0)
+		r = rollups_write(h, err);
 	/* the raw counts of the series touched in the batch */
 	for (size_t i = 0; i < SERIES_HASH && r == 0; i++)
 		for (struct series_entry *e = h->series[i]; e && r == 0; e = e->next) {
@@ -540,6 +567,19 @@ static int rollup_last(struct gw_history *h, int which, struct series_entry *e,
 	return rc == SQLITE_ROW || rc == SQLITE_DONE ? 0 : fail(h, rc, "cannot read a rollup", err);
 }
 
+static int raw_last(struct gw_history *h, struct series_entry *e, char err[GW_ERR_MAX])
+{
+	sqlite3_stmt *st = h->st[S_POINT_LAST];
+	int rc;
+
+	sqlite3_bind_int64(st, 1, e->id);
+	rc = sqlite3_step(st);
+	e->raw_last = rc == SQLITE_ROW && sqlite3_column_type(st, 0) != SQLITE_NULL ?
+		      sqlite3_column_int64(st, 0) : INT64_MIN;
+	sqlite3_reset(st);
+	return rc == SQLITE_ROW || rc == SQLITE_DONE ? 0 : fail(h, rc, "cannot read the points", err);
+}
+
 /* The series' entry, read from the table or made there on first use. */
 static int series_get(struct gw_history *h, const char *machine, const char *kind,
 		      const char *name, const char *unit, struct series_entry **out,
@@ -577,6 +617,11 @@ static int series_get(struct gw_history *h, const char *machine, const char *kin
 				return r;
 			}
 		}
+		r = raw_last(h, e, err);
+		if (r < 0) {
+			free(e);
+			return r;
+		}
 	} else {
 		sqlite3_reset(st);
 		if (rc != SQLITE_DONE) {
@@ -597,7 +642,8 @@ static int series_get(struct gw_history *h, const char *machine, const char *kin
 		e->id = sqlite3_last_insert_rowid(h->db);
 		snprintf(e->unit, sizeof e->unit, "%s", unit);
 		for (int i = 0; i < R_COUNT; i++)
-			e->roll[i].last = INT64_MIN;     /* a new series has no rollup rows */
+			e->roll[i].last = INT64_MIN;     /* a new series has no rows */
+		e->raw_last = INT64_MIN;
 	}
 	e->next = h->series[hash % SERIES_HASH];
 	h->series[hash % SERIES_HASH] = e;
@@ -768,6 +814,36 @@ static void rollups_forget(struct gw_history *h)
 				e->roll[k].valid = false;
 }
 
+/* The raw rows held into the table: POINT_ROWS to a statement, the rest one by one. */
+static int points_write(struct gw_history *h, char err[GW_ERR_MAX])
+{
+	size_t i = 0;
+	int r = 0;
+
+	for (; r == 0 && h->n_held - i >= POINT_ROWS; i += POINT_ROWS) {
+		sqlite3_stmt *st = h->point_rows;
+
+		for (int k = 0; k < POINT_ROWS; k++) {
+			const struct held_point *p = &h->held[i + (size_t)k];
+
+			sqlite3_bind_int64(st, 3 * k + 1, p->id);
+			sqlite3_bind_int64(st, 3 * k + 2, p->t_ms);
+			sqlite3_bind_double(st, 3 * k + 3, p->value);
+		}
+		r = run(h, st, "cannot add a point", err);
+	}
+	for (; r == 0 && i < h->n_held; i++) {
+		sqlite3_stmt *st = h->st[S_POINT];
+
+		sqlite3_bind_int64(st, 1, h->held[i].id);
+		sqlite3_bind_int64(st, 2, h->held[i].t_ms);
+		sqlite3_bind_double(st, 3, h->held[i].value);
+		r = run(h, st, "cannot add a point", err);
+	}
+	h->n_held = 0;
+	return r;
+}
+
 int gw_history_add_point(struct gw_history *h, const char *machine, const char *kind,
 			 const char *name, const char *unit, int64_t t_ms, double value,
 			 char err[GW_ERR_MAX])
@@ -781,15 +857,27 @@ int gw_history_add_point(struct gw_history *h, const char *machine, const char *
 	r = series_get(h, machine, kind, name, unit ? unit : "", &e, err);
 	if (r < 0)
 		return r;
-	sqlite3_bind_int64(st, 1, e->id);
-	sqlite3_bind_int64(st, 2, t_ms);
-	sqlite3_bind_double(st, 3, value);
-	r = run(h, st, "cannot add a point", err);
-	if (r < 0)
-		return r;
-	/* the same point again (a recording replayed twice) is not counted twice */
-	if (sqlite3_changes(h->db) == 0)
-		return 0;
+	if (t_ms > e->raw_last) {
+		/* after every raw row of its series: new, held to be written with others */
+		if (h->n_held == POINTS_HELD && (r = points_write(h, err)) < 0)
+			return r;
+		h->held[h->n_held++] = (struct held_point){ e->id, t_ms, value };
+		e->raw_last = t_ms;
+	} else {
+		/* maybe there already: the table says, once what is held is in it */
+		r = points_write(h, err);
+		if (r < 0)
+			return r;
+		sqlite3_bind_int64(st, 1, e->id);
+		sqlite3_bind_int64(st, 2, t_ms);
+		sqlite3_bind_double(st, 3, value);
+		r = run(h, st, "cannot add a point", err);
+		if (r < 0)
+			return r;
+		/* the same point again (a recording replayed twice) is not counted twice */
+		if (sqlite3_changes(h->db) == 0)
+			return 0;
+	}
 	e->pending++;
 	r = rollup_add(h, R_MINUTE, e, t_ms, value, err);
 	if (r == 0)
