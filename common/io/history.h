@@ -8,8 +8,10 @@
  *             ("levels", "features")
  *   points    raw values (series, t_ms, value), WITHOUT ROWID keyed by series and time
  *   minute,   rollups of the raw values per minute and per hour: min, max, sum, n (mean =
- *   hour      sum / n), kept up to date as every point goes in, so that the raw rows can go
- *             and their trend stays exact
+ *   hour      sum / n) of the raw values stored, exact at every commit (the writer keeps each
+ *             series' current rows in memory and writes them at the commit, as they would be
+ *             had every point updated them), so that the raw rows can go and their trend
+ *             stays exact
  *   alarms    alarm messages as published, with "time_ms"
  *   latest    the last message per machine and kind ("levels", "features", "alarm", "status")
  *   spectra   the block order spectrum of every accelerometer (float32 amplitudes, m/s^2
@@ -19,8 +21,10 @@
  *             one kept, or GW_HISTORY_MAP_KEEP_MS passed (a steady machine makes few rows)
  *
  * The writer batches: everything between gw_history_begin and gw_history_commit is one
- * transaction, through statements prepared once at open. A failed write (a full disk:
- * -ENOSPC) rolls the batch back whole; the next one tries again. Retention
+ * transaction, through statements prepared once at open. A reader sees a batch whole at its
+ * commit, never a part of it; the writer's own connection, inside a batch, may not yet see
+ * its latest points and their rollups (they are written by 16 and at the commit). A failed
+ * write (a full disk: -ENOSPC) rolls the batch back whole; the next one tries again. Retention
  * (gw_history_retain) deletes raw rows, spectra and map rows past their age, counted back
  * from the newest measurement stored (so that a replayed old recording keeps its raw rows),
  * and enforces a size bound by dropping the oldest raw data first (rollups and alarms stay).
@@ -138,7 +142,10 @@ int gw_history_commit(struct gw_history *h, char err[GW_ERR_MAX]);
 /* Give up the open batch (after a failed write inside it). */
 void gw_history_rollback(struct gw_history *h);
 
-/* One value of a series, created on first use (unit updated when it changes). */
+/* One value of a series, created on first use (unit updated when it changes). A value at a
+ * time the series already has is ignored (a recording replayed twice counts once). The row
+ * may go into the table with later ones: a write that fails is reported by a later call of
+ * the batch or by its commit, and the batch is rolled back whole as for any failure. */
 int gw_history_add_point(struct gw_history *h, const char *machine, const char *kind,
 			 const char *name, const char *unit, int64_t t_ms, double value,
 			 char err[GW_ERR_MAX]);
