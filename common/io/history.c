@@ -905,7 +905,12 @@ int gw_history_add_message(struct gw_history *h, const char *kind, const json_t 
 			kind);
 		return -EINVAL;
 	}
-	if (json_object_get(msg, "time_ms")) {
+	const json_t *had = json_object_get(msg, "time_ms");
+
+	if (json_is_integer(had) && json_integer_value(had) == (json_int_t)t_ms) {
+		/* as published, the time already there */
+		text = json_dumps(msg, JSON_COMPACT | JSON_REAL_PRECISION(9));
+	} else if (had) {
 		/* set in place where it stands */
 		copy = json_deep_copy(msg);
 		if (!copy)
