@@ -140,6 +140,30 @@ assert n >= 4 and sum(p["n"] for p in t["points"]) == n, (n, t["points"])
 assert all(T1 + 3000 <= p["t_ms"] < T1 + 15000 for p in t["points"]), t["points"][:2]
 PYEOF
 
+# day 2 replayed once more: every point a repeat, counted once; the rollup rows (written from
+# the writer's memory at its commits) are the raw rows grouped by minute and by hour
+gw_daemon_run -l "$tmp/err3" "$tmp/g.conf" || fail "third replay: $(cat "$tmp/err3")"
+$PY - "$db" <<'PYEOF'
+import sqlite3, sys
+c = sqlite3.connect("file:" + sys.argv[1] + "?mode=ro", uri=True)
+for table, step in (("minute", 60000), ("hour", 3600000)):
+    raw = {(s, t): (lo, hi, sm, n) for s, t, lo, hi, sm, n in c.execute(
+        "SELECT series, t_ms - t_ms % ?1, min(value), max(value), sum(value), count(*) FROM points"
+        " GROUP BY 1, 2", (step,))}
+    rolled = {(s, t): (lo, hi, sm, n) for s, t, lo, hi, sm, n in c.execute(
+        "SELECT series, t_ms, vmin, vmax, vsum, n FROM " + table)}
+    assert raw.keys() == rolled.keys(), (table, sorted(raw.keys() ^ rolled.keys())[:5])
+    for k, (lo, hi, sm, n) in raw.items():
+        r = rolled[k]
+        assert (lo, hi, n) == (r[0], r[1], r[3]), (table, k, raw[k], r)
+        assert abs(sm - r[2]) <= 1e-12 * n * max(1.0, abs(sm)), (table, k, raw[k], r)
+for s, n_raw, n in c.execute("SELECT id, n_raw, (SELECT count(*) FROM points WHERE series = id)"
+                             " FROM series"):
+    assert n_raw == n, ("n_raw", s, n_raw, n)
+print("rollups = raw rows grouped:", c.execute("SELECT count(*) FROM minute").fetchone()[0],
+      "minute rows")
+PYEOF
+
 # SIGHUP: the same path keeps the writer; a new path opens a new database
 replay_conf "$tmp/r.conf" "$tmp/spall.wav"
 conf_set "$tmp/r.conf" source realtime true
