@@ -855,8 +855,8 @@ int gw_history_add_point(struct gw_history *h, const char *machine, const char *
 	if (!isfinite(value))
 		return 0;
 	r = series_get(h, machine, kind, name, unit ? unit : "", &e, err);
-	if (r < 0)
-		return r;
+	if (r < 0 || !e)
+		return r < 0 ? r : -EIO;
 	if (t_ms > e->raw_last) {
 		/* after every raw row of its series: new, held to be written with others */
 		if (h->n_held == POINTS_HELD && (r = points_write(h, err)) < 0)
