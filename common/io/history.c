@@ -14,6 +14,9 @@
 #define SERIES_HASH 1024
 #define MAX_MAP_MACHINES 16
 #define SIZE_CHUNK_MS HOUR_MS       /* the size bound drops raw data an hour at a time */
+#define ROLL_ROWS 16                /* rollup rows a commit writes per statement */
+#define POINT_ROWS 16               /* new raw rows per statement */
+#define POINTS_HELD 64              /* new raw rows held before they are written */
 
 /* Version 1. Times are ms since the epoch (of measurement). The rollups keep the sum rather
  * than the mean so that merging a point (or a replay of the same minute) stays exact. */
@@ -48,7 +51,7 @@ static const char schema_sql[] =
 
 enum stmt {
 	S_SERIES_GET, S_SERIES_ADD, S_SERIES_UNIT, S_SERIES_COUNT,
-	S_POINT, S_MINUTE, S_HOUR,
+	S_POINT, S_POINT_LAST, S_MINUTE, S_HOUR, S_MINUTE_GET, S_HOUR_GET, S_MINUTE_LAST, S_HOUR_LAST,
 	S_ALARM, S_LATEST, S_SPECTRUM, S_SENSOR, S_MAP,
 	S_COUNT
 };
@@ -59,12 +62,18 @@ static const char *const stmt_sql[S_COUNT] = {
 	[S_SERIES_UNIT] = "UPDATE series SET unit = ?2 WHERE id = ?1",
 	[S_SERIES_COUNT] = "UPDATE series SET n_raw = max(0, n_raw + ?2) WHERE id = ?1",
 	[S_POINT] = "INSERT OR IGNORE INTO points(series, t_ms, value) VALUES(?1, ?2, ?3)",
-	[S_MINUTE] = "INSERT INTO minute(series, t_ms, vmin, vmax, vsum, n) VALUES(?1, ?2, ?3, ?3, ?3, 1)"
-		     " ON CONFLICT(series, t_ms) DO UPDATE SET vmin = min(vmin, excluded.vmin),"
-		     " vmax = max(vmax, excluded.vmax), vsum = vsum + excluded.vsum, n = n + 1",
-	[S_HOUR] = "INSERT INTO hour(series, t_ms, vmin, vmax, vsum, n) VALUES(?1, ?2, ?3, ?3, ?3, 1)"
-		   " ON CONFLICT(series, t_ms) DO UPDATE SET vmin = min(vmin, excluded.vmin),"
-		   " vmax = max(vmax, excluded.vmax), vsum = vsum + excluded.vsum, n = n + 1",
+	[S_POINT_LAST] = "SELECT max(t_ms) FROM points WHERE series = ?1",
+	/* a rollup row as the writer keeps it in memory (struct rollup): written whole */
+	[S_MINUTE] = "INSERT INTO minute(series, t_ms, vmin, vmax, vsum, n) VALUES(?1, ?2, ?3, ?4, ?5, ?6)"
+		     " ON CONFLICT(series, t_ms) DO UPDATE SET vmin = excluded.vmin,"
+		     " vmax = excluded.vmax, vsum = excluded.vsum, n = excluded.n",
+	[S_HOUR] = "INSERT INTO hour(series, t_ms, vmin, vmax, vsum, n) VALUES(?1, ?2, ?3, ?4, ?5, ?6)"
+		   " ON CONFLICT(series, t_ms) DO UPDATE SET vmin = excluded.vmin,"
+		   " vmax = excluded.vmax, vsum = excluded.vsum, n = excluded.n",
+	[S_MINUTE_GET] = "SELECT vmin, vmax, vsum, n FROM minute WHERE series = ?1 AND t_ms = ?2",
+	[S_HOUR_GET] = "SELECT vmin, vmax, vsum, n FROM hour WHERE series = ?1 AND t_ms = ?2",
+	[S_MINUTE_LAST] = "SELECT max(t_ms) FROM minute WHERE series = ?1",
+	[S_HOUR_LAST] = "SELECT max(t_ms) FROM hour WHERE series = ?1",
 	[S_ALARM] = "INSERT INTO alarms(machine, t_ms, msg) VALUES(?1, ?2, ?3)",
 	/* a replay of an older recording does not replace what a later measurement left */
 	[S_LATEST] = "INSERT INTO latest(machine, kind, t_ms, msg) VALUES(?1, ?2, ?3, ?4)"
@@ -78,10 +87,29 @@ static const char *const stmt_sql[S_COUNT] = {
 		  " VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7)",
 };
 
+/* The rollup row (per minute or per hour) a series' points go into now, kept in memory so
+ * that a point costs one INSERT instead of an INSERT and two upserts: the row is written
+ * whole when the points move on to the next minute (hour) and at every commit, so that what
+ * a reader sees at a commit is what a write per point made. It starts from the row in the
+ * table (read once) unless the table cannot hold one (past `last`), and adds the points in
+ * the order they came, as the upsert per point did, to the same bits. */
+enum { R_MINUTE, R_HOUR, R_COUNT };
+
+struct rollup {
+	int64_t t;                  /* the start of its minute (hour); valid only when `valid` */
+	double vmin, vmax, vsum;
+	int64_t n;                  /* 0: no row yet */
+	int64_t last;               /* no row of this series in the table starts after this */
+	bool valid;                 /* holds the row at t as the open batch has it */
+	bool dirty;                 /* changed since written */
+};
+
 struct series_entry {
 	struct series_entry *next;
 	int64_t id;
 	int64_t pending;            /* points added in the open batch, not yet in n_raw */
+	int64_t raw_last;           /* no raw row of this series in the table after this */
+	struct rollup roll[R_COUNT];
 	char unit[16];
 	char key[];                 /* machine '\0' name '\0' */
 };
@@ -100,6 +128,13 @@ struct gw_history {
 	char path[4096];
 	enum gw_history_mode mode;
 	sqlite3_stmt *st[S_COUNT];
+	sqlite3_stmt *roll_rows[2];  /* ROLL_ROWS rollup rows in one statement, per table */
+	sqlite3_stmt *point_rows;    /* POINT_ROWS raw rows in one statement */
+	/* raw rows that cannot be in the table yet (after their series' raw_last), written
+	 * POINT_ROWS to a statement when enough are held, before a point that may be a
+	 * repeat and at the commit */
+	struct held_point { int64_t id, t_ms; double value; } held[POINTS_HELD];
+	size_t n_held;
 	struct series_entry *series[SERIES_HASH];
 	int64_t newest_ms;
 	int64_t next_stretch;
@@ -109,6 +144,9 @@ struct gw_history {
 	size_t amp_cap;
 	bool in_batch;
 };
+
+static int rollups_write(struct gw_history *h, char err[GW_ERR_MAX]);
+static int points_write(struct gw_history *h, char err[GW_ERR_MAX]);
 
 /* --- errors -------------------------------------------------------------------------------- */
 
@@ -315,6 +353,34 @@ int gw_history_open(const char *path, enum gw_history_mode mode, struct gw_histo
 			goto fail;
 		}
 	}
+	for (int i = 0; i < 2; i++) {
+		char sql[200 + ROLL_ROWS * 24];
+		int at = snprintf(sql, sizeof sql, "INSERT INTO %s(series, t_ms, vmin, vmax, vsum, n)"
+				  " VALUES", i ? "hour" : "minute");
+
+		for (int k = 0; k < ROLL_ROWS; k++)
+			at += snprintf(sql + at, sizeof sql - (size_t)at, "%s(?,?,?,?,?,?)", k ? "," : "");
+		snprintf(sql + at, sizeof sql - (size_t)at, " ON CONFLICT(series, t_ms) DO UPDATE SET"
+			 " vmin = excluded.vmin, vmax = excluded.vmax, vsum = excluded.vsum,"
+			 " n = excluded.n");
+		rc = sqlite3_prepare_v3(h->db, sql, -1, SQLITE_PREPARE_PERSISTENT, &h->roll_rows[i], NULL);
+		if (rc != SQLITE_OK) {
+			r = fail(h, rc, "cannot prepare the writer's statements", err);
+			goto fail;
+		}
+	}
+	{
+		char sql[100 + POINT_ROWS * 10];
+		int at = snprintf(sql, sizeof sql, "INSERT INTO points(series, t_ms, value) VALUES");
+
+		for (int k = 0; k < POINT_ROWS; k++)
+			at += snprintf(sql + at, sizeof sql - (size_t)at, "%s(?,?,?)", k ? "," : "");
+		rc = sqlite3_prepare_v3(h->db, sql, -1, SQLITE_PREPARE_PERSISTENT, &h->point_rows, NULL);
+		if (rc != SQLITE_OK) {
+			r = fail(h, rc, "cannot prepare the writer's statements", err);
+			goto fail;
+		}
+	}
 	h->newest_ms = query_int(h, "SELECT max(t_ms) FROM latest", 0);
 	h->next_stretch = query_int(h, "SELECT max(stretch) FROM ordermap", 0) + 1;
 	*out = h;
@@ -343,6 +409,9 @@ void gw_history_close(struct gw_history *h)
 		gw_history_rollback(h);
 	for (int i = 0; i < S_COUNT; i++)
 		sqlite3_finalize(h->st[i]);
+	for (int i = 0; i < 2; i++)
+		sqlite3_finalize(h->roll_rows[i]);
+	sqlite3_finalize(h->point_rows);
 	series_cache_clear(h);
 	/* the last connection to close checkpoints the WAL and removes it */
 	sqlite3_close(h->db);
@@ -418,6 +487,7 @@ void gw_history_rollback(struct gw_history *h)
 	if (!sqlite3_get_autocommit(h->db))
 		sqlite3_exec(h->db, "ROLLBACK", NULL, NULL, NULL);
 	h->in_batch = false;
+	h->n_held = 0;
 	/* series made in the batch are gone with it, and so are the counts */
 	series_cache_clear(h);
 	for (size_t i = 0; i < h->n_map; i++)
@@ -430,6 +500,9 @@ int gw_history_commit(struct gw_history *h, char err[GW_ERR_MAX])
 
 	if (!h->in_batch)
 		return 0;
+	r = points_write(h, err);
+	if (r == 0)
+		r = rollups_write(h, err);
 	/* the raw counts of the series touched in the batch */
 	for (size_t i = 0; i < SERIES_HASH && r == 0; i++)
 		for (struct series_entry *e = h->series[i]; e && r == 0; e = e->next) {
@@ -473,6 +546,40 @@ static struct series_entry *series_find(struct gw_history *h, const char *machin
 	return NULL;
 }
 
+static const enum stmt roll_put[R_COUNT] = { S_MINUTE, S_HOUR };
+static const enum stmt roll_get[R_COUNT] = { S_MINUTE_GET, S_HOUR_GET };
+static const enum stmt roll_last[R_COUNT] = { S_MINUTE_LAST, S_HOUR_LAST };
+static const int64_t roll_step[R_COUNT] = { MINUTE_MS, HOUR_MS };
+
+/* The newest rollup row of a series already in the table: a point after it starts a row of
+ * its own without a look into the table. */
+static int rollup_last(struct gw_history *h, int which, struct series_entry *e,
+		       char err[GW_ERR_MAX])
+{
+	sqlite3_stmt *st = h->st[roll_last[which]];
+	int rc;
+
+	sqlite3_bind_int64(st, 1, e->id);
+	rc = sqlite3_step(st);
+	e->roll[which].last = rc == SQLITE_ROW && sqlite3_column_type(st, 0) != SQLITE_NULL ?
+			      sqlite3_column_int64(st, 0) : INT64_MIN;
+	sqlite3_reset(st);
+	return rc == SQLITE_ROW || rc == SQLITE_DONE ? 0 : fail(h, rc, "cannot read a rollup", err);
+}
+
+static int raw_last(struct gw_history *h, struct series_entry *e, char err[GW_ERR_MAX])
+{
+	sqlite3_stmt *st = h->st[S_POINT_LAST];
+	int rc;
+
+	sqlite3_bind_int64(st, 1, e->id);
+	rc = sqlite3_step(st);
+	e->raw_last = rc == SQLITE_ROW && sqlite3_column_type(st, 0) != SQLITE_NULL ?
+		      sqlite3_column_int64(st, 0) : INT64_MIN;
+	sqlite3_reset(st);
+	return rc == SQLITE_ROW || rc == SQLITE_DONE ? 0 : fail(h, rc, "cannot read the points", err);
+}
+
 /* The series' entry, read from the table or made there on first use. */
 static int series_get(struct gw_history *h, const char *machine, const char *kind,
 		      const char *name, const char *unit, struct series_entry **out,
@@ -503,6 +610,18 @@ static int series_get(struct gw_history *h, const char *machine, const char *kin
 		e->id = sqlite3_column_int64(st, 0);
 		snprintf(e->unit, sizeof e->unit, "%s", (const char *)sqlite3_column_text(st, 1));
 		sqlite3_reset(st);
+		for (int i = 0; i < R_COUNT; i++) {
+			r = rollup_last(h, i, e, err);
+			if (r < 0) {
+				free(e);
+				return r;
+			}
+		}
+		r = raw_last(h, e, err);
+		if (r < 0) {
+			free(e);
+			return r;
+		}
 	} else {
 		sqlite3_reset(st);
 		if (rc != SQLITE_DONE) {
@@ -522,6 +641,9 @@ static int series_get(struct gw_history *h, const char *machine, const char *kin
 		}
 		e->id = sqlite3_last_insert_rowid(h->db);
 		snprintf(e->unit, sizeof e->unit, "%s", unit);
+		for (int i = 0; i < R_COUNT; i++)
+			e->roll[i].last = INT64_MIN;     /* a new series has no rows */
+		e->raw_last = INT64_MIN;
 	}
 	e->next = h->series[hash % SERIES_HASH];
 	h->series[hash % SERIES_HASH] = e;
@@ -545,15 +667,181 @@ static int64_t floor_to(int64_t t, int64_t step)
 	return (q - (t % step < 0)) * step;
 }
 
-static int rollup(struct gw_history *h, enum stmt which, int64_t id, int64_t t, double v,
-		  char err[GW_ERR_MAX])
+/* Write the rollup row as kept, when it changed. */
+static int rollup_write(struct gw_history *h, int which, struct series_entry *e,
+			char err[GW_ERR_MAX])
 {
-	sqlite3_stmt *st = h->st[which];
+	struct rollup *ro = &e->roll[which];
+	sqlite3_stmt *st = h->st[roll_put[which]];
+	int r;
 
-	sqlite3_bind_int64(st, 1, id);
-	sqlite3_bind_int64(st, 2, t);
-	sqlite3_bind_double(st, 3, v);
-	return run(h, st, "cannot update a rollup", err);
+	if (!ro->valid || !ro->dirty)
+		return 0;
+	sqlite3_bind_int64(st, 1, e->id);
+	sqlite3_bind_int64(st, 2, ro->t);
+	sqlite3_bind_double(st, 3, ro->vmin);
+	sqlite3_bind_double(st, 4, ro->vmax);
+	sqlite3_bind_double(st, 5, ro->vsum);
+	sqlite3_bind_int64(st, 6, ro->n);
+	r = run(h, st, "cannot update a rollup", err);
+	if (r < 0)
+		return r;
+	ro->dirty = false;
+	if (ro->t > ro->last)
+		ro->last = ro->t;
+	return 0;
+}
+
+/* A point into the rollup row of its minute (hour): the row kept before written out, the
+ * one of t read from the table when it may be there. */
+static int rollup_add(struct gw_history *h, int which, struct series_entry *e, int64_t t_ms,
+		      double v, char err[GW_ERR_MAX])
+{
+	struct rollup *ro = &e->roll[which];
+	const int64_t t = floor_to(t_ms, roll_step[which]);
+	int r;
+
+	if (!ro->valid || ro->t != t) {
+		r = rollup_write(h, which, e, err);
+		if (r < 0)
+			return r;
+		ro->valid = false;
+		ro->t = t;
+		ro->n = 0;
+		if (t <= ro->last) {
+			sqlite3_stmt *st = h->st[roll_get[which]];
+			int rc;
+
+			sqlite3_bind_int64(st, 1, e->id);
+			sqlite3_bind_int64(st, 2, t);
+			rc = sqlite3_step(st);
+			if (rc == SQLITE_ROW) {
+				ro->vmin = sqlite3_column_double(st, 0);
+				ro->vmax = sqlite3_column_double(st, 1);
+				ro->vsum = sqlite3_column_double(st, 2);
+				ro->n = sqlite3_column_int64(st, 3);
+			}
+			sqlite3_reset(st);
+			if (rc != SQLITE_ROW && rc != SQLITE_DONE)
+				return fail(h, rc, "cannot read a rollup", err);
+		}
+		ro->valid = true;
+	}
+	/* as SQL's min() and max() of the upsert per point did: a tie goes to the new value in
+	 * min(), to the old one in max() */
+	if (ro->n == 0) {
+		ro->vmin = ro->vmax = ro->vsum = v;
+	} else {
+		if (v <= ro->vmin)
+			ro->vmin = v;
+		if (v > ro->vmax)
+			ro->vmax = v;
+		ro->vsum += v;
+	}
+	ro->n++;
+	ro->dirty = true;
+	return 0;
+}
+
+/* Every rollup row changed in the batch into it (at its commit), ROLL_ROWS a statement: the
+ * statement's start and end cost about as much as a row. A last statement short of rows
+ * repeats its last row, which writes the same values again. */
+static int rollups_write(struct gw_history *h, char err[GW_ERR_MAX])
+{
+	for (int k = 0; k < R_COUNT; k++) {
+		sqlite3_stmt *st = h->roll_rows[k];
+		struct series_entry *rows[ROLL_ROWS];
+		size_t n = 0, i = 0;
+		struct series_entry *e = NULL;
+
+		for (;;) {
+			/* the next entry whose row changed, or none left */
+			while (!e && i < SERIES_HASH)
+				e = h->series[i++];
+			while (e && !(e->roll[k].valid && e->roll[k].dirty)) {
+				e = e->next;
+				while (!e && i < SERIES_HASH)
+					e = h->series[i++];
+			}
+			if (e)
+				rows[n++] = e;
+			if (n == ROLL_ROWS || (!e && n > 1)) {
+				for (size_t j = 0; j < ROLL_ROWS; j++) {
+					const struct series_entry *x = rows[j < n ? j : n - 1];
+					const struct rollup *ro = &x->roll[k];
+					const int b = (int)j * 6;
+
+					sqlite3_bind_int64(st, b + 1, x->id);
+					sqlite3_bind_int64(st, b + 2, ro->t);
+					sqlite3_bind_double(st, b + 3, ro->vmin);
+					sqlite3_bind_double(st, b + 4, ro->vmax);
+					sqlite3_bind_double(st, b + 5, ro->vsum);
+					sqlite3_bind_int64(st, b + 6, ro->n);
+				}
+				const int r = run(h, st, "cannot update a rollup", err);
+
+				if (r < 0)
+					return r;
+				for (size_t j = 0; j < n; j++) {
+					struct rollup *ro = &rows[j]->roll[k];
+
+					ro->dirty = false;
+					if (ro->t > ro->last)
+						ro->last = ro->t;
+				}
+				n = 0;
+			} else if (!e && n == 1) {
+				const int r = rollup_write(h, k, rows[0], err);
+
+				if (r < 0)
+					return r;
+				n = 0;
+			}
+			if (!e)
+				break;
+			e = e->next;
+		}
+	}
+	return 0;
+}
+
+/* Rows the retention deleted may be rows kept: read them again when needed. */
+static void rollups_forget(struct gw_history *h)
+{
+	for (size_t i = 0; i < SERIES_HASH; i++)
+		for (struct series_entry *e = h->series[i]; e; e = e->next)
+			for (int k = 0; k < R_COUNT; k++)
+				e->roll[k].valid = false;
+}
+
+/* The raw rows held into the table: POINT_ROWS to a statement, the rest one by one. */
+static int points_write(struct gw_history *h, char err[GW_ERR_MAX])
+{
+	size_t i = 0;
+	int r = 0;
+
+	for (; r == 0 && h->n_held - i >= POINT_ROWS; i += POINT_ROWS) {
+		sqlite3_stmt *st = h->point_rows;
+
+		for (int k = 0; k < POINT_ROWS; k++) {
+			const struct held_point *p = &h->held[i + (size_t)k];
+
+			sqlite3_bind_int64(st, 3 * k + 1, p->id);
+			sqlite3_bind_int64(st, 3 * k + 2, p->t_ms);
+			sqlite3_bind_double(st, 3 * k + 3, p->value);
+		}
+		r = run(h, st, "cannot add a point", err);
+	}
+	for (; r == 0 && i < h->n_held; i++) {
+		sqlite3_stmt *st = h->st[S_POINT];
+
+		sqlite3_bind_int64(st, 1, h->held[i].id);
+		sqlite3_bind_int64(st, 2, h->held[i].t_ms);
+		sqlite3_bind_double(st, 3, h->held[i].value);
+		r = run(h, st, "cannot add a point", err);
+	}
+	h->n_held = 0;
+	return r;
 }
 
 int gw_history_add_point(struct gw_history *h, const char *machine, const char *kind,
@@ -567,21 +855,33 @@ int gw_history_add_point(struct gw_history *h, const char *machine, const char *
 	if (!isfinite(value))
 		return 0;
 	r = series_get(h, machine, kind, name, unit ? unit : "", &e, err);
-	if (r < 0)
-		return r;
-	sqlite3_bind_int64(st, 1, e->id);
-	sqlite3_bind_int64(st, 2, t_ms);
-	sqlite3_bind_double(st, 3, value);
-	r = run(h, st, "cannot add a point", err);
-	if (r < 0)
-		return r;
-	/* the same point again (a recording replayed twice) is not counted twice */
-	if (sqlite3_changes(h->db) == 0)
-		return 0;
+	if (r < 0 || !e)
+		return r < 0 ? r : -EIO;
+	if (t_ms > e->raw_last) {
+		/* after every raw row of its series: new, held to be written with others */
+		if (h->n_held == POINTS_HELD && (r = points_write(h, err)) < 0)
+			return r;
+		h->held[h->n_held++] = (struct held_point){ e->id, t_ms, value };
+		e->raw_last = t_ms;
+	} else {
+		/* maybe there already: the table says, once what is held is in it */
+		r = points_write(h, err);
+		if (r < 0)
+			return r;
+		sqlite3_bind_int64(st, 1, e->id);
+		sqlite3_bind_int64(st, 2, t_ms);
+		sqlite3_bind_double(st, 3, value);
+		r = run(h, st, "cannot add a point", err);
+		if (r < 0)
+			return r;
+		/* the same point again (a recording replayed twice) is not counted twice */
+		if (sqlite3_changes(h->db) == 0)
+			return 0;
+	}
 	e->pending++;
-	r = rollup(h, S_MINUTE, e->id, floor_to(t_ms, MINUTE_MS), value, err);
+	r = rollup_add(h, R_MINUTE, e, t_ms, value, err);
 	if (r == 0)
-		r = rollup(h, S_HOUR, e->id, floor_to(t_ms, HOUR_MS), value, err);
+		r = rollup_add(h, R_HOUR, e, t_ms, value, err);
 	if (r == 0 && t_ms > h->newest_ms)
 		h->newest_ms = t_ms;
 	return r;
@@ -605,12 +905,33 @@ int gw_history_add_message(struct gw_history *h, const char *kind, const json_t 
 			kind);
 		return -EINVAL;
 	}
-	copy = json_deep_copy(msg);
-	if (!copy)
-		return -ENOMEM;
-	json_object_set_new(copy, "time_ms", json_integer((json_int_t)t_ms));
-	text = json_dumps(copy, JSON_COMPACT | JSON_REAL_PRECISION(9));
-	json_decref(copy);
+	const json_t *had = json_object_get(msg, "time_ms");
+
+	if (json_is_integer(had) && json_integer_value(had) == (json_int_t)t_ms) {
+		/* as published, the time already there */
+		text = json_dumps(msg, JSON_COMPACT | JSON_REAL_PRECISION(9));
+	} else if (had) {
+		/* set in place where it stands */
+		copy = json_deep_copy(msg);
+		if (!copy)
+			return -ENOMEM;
+		json_object_set_new(copy, "time_ms", json_integer((json_int_t)t_ms));
+		text = json_dumps(copy, JSON_COMPACT | JSON_REAL_PRECISION(9));
+		json_decref(copy);
+	} else {
+		/* a new key goes last: the text of the message with it added before the closing
+		 * brace is what setting it in a copy would dump, without the copy */
+		text = json_dumps(msg, JSON_COMPACT | JSON_REAL_PRECISION(9));
+		const size_t len = text ? strlen(text) : 0;
+		char *more = len >= 2 && text[len - 1] == '}' ? realloc(text, len + 40) : NULL;
+
+		if (!more) {
+			free(text);
+			return -ENOMEM;
+		}
+		text = more;
+		snprintf(text + len - 1, 41, ",\"time_ms\":%lld}", (long long)t_ms);
+	}
 	if (!text)
 		return -ENOMEM;
 	sqlite3_stmt *st = h->st[S_LATEST];
@@ -633,6 +954,9 @@ int gw_history_add_message(struct gw_history *h, const char *kind, const json_t 
 	if (t_ms > h->newest_ms)
 		h->newest_ms = t_ms;
 	if (json_is_object(values)) {
+		const bool features = strcmp(kind, "features") == 0;
+		const size_t kl = strlen(kind);
+		char series[sizeof(((struct gw_history_series_info *)0)->name)];
 		const char *name;
 		json_t *v;
 
@@ -640,16 +964,25 @@ int gw_history_add_message(struct gw_history *h, const char *kind, const json_t 
 			if (!json_is_number(v))
 				continue;
 			const char *unit = json_string_value(json_object_get(units, name));
-			char series[sizeof(((struct gw_history_series_info *)0)->name)];
+			const size_t nl = strlen(name);
+			const char *sname = series;
 
 			/* levels and features share names (ring_a.rms): a level's series is
-			 * "levels.ring_a.rms", as the threshold rules name it */
-			if (strcmp(kind, "features") == 0)
-				snprintf(series, sizeof series, "%s", name);
-			else if (snprintf(series, sizeof series, "%s.%s", kind, name) >=
-				 (int)sizeof series)
+			 * "levels.ring_a.rms", as the threshold rules name it; a feature's name
+			 * is cut to what a series name holds */
+			if (features && nl < sizeof series) {
+				sname = name;
+			} else if (features) {
+				memcpy(series, name, sizeof series - 1);
+				series[sizeof series - 1] = '\0';
+			} else if (kl + 1 + nl < sizeof series) {
+				memcpy(series, kind, kl);
+				series[kl] = '.';
+				memcpy(series + kl + 1, name, nl + 1);
+			} else {
 				continue;
-			r = gw_history_add_point(h, machine, kind, series, unit ? unit : "", t_ms,
+			}
+			r = gw_history_add_point(h, machine, kind, sname, unit ? unit : "", t_ms,
 						 json_number_value(v), err);
 			if (r < 0)
 				return r;
@@ -959,6 +1292,8 @@ int gw_history_retain(struct gw_history *h, const struct gw_history_retention *r
 		r = delete_rollups_before(h, "minute", now_ms - ret->minute_ms, &s.minutes, err);
 	if (r == 0 && ret->hour_ms > 0)
 		r = delete_rollups_before(h, "hour", now_ms - ret->hour_ms, &s.hours, err);
+	if (s.minutes || s.hours)
+		rollups_forget(h);
 	if (r == 0 && ret->spectra_ms > 0)
 		r = delete_spectra_before(h, now_ms - ret->spectra_ms, &s.spectra, &s.map_rows, err);
 	if (r == 0 && ret->spectra_count > 0)
