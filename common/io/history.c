@@ -551,33 +551,21 @@ static const enum stmt roll_get[R_COUNT] = { S_MINUTE_GET, S_HOUR_GET };
 static const enum stmt roll_last[R_COUNT] = { S_MINUTE_LAST, S_HOUR_LAST };
 static const int64_t roll_step[R_COUNT] = { MINUTE_MS, HOUR_MS };
 
-/* The newest rollup row of a series already in the table: a point after it starts a row of
- * its own without a look into the table. */
-static int rollup_last(struct gw_history *h, int which, struct series_entry *e,
-		       char err[GW_ERR_MAX])
+/* The newest t_ms of a series in a table (INT64_MIN when it has none), by one of the
+ * prepared max(t_ms) statements: a point after it cannot be a repeat, nor go into a row the
+ * table already has. */
+static int series_newest(struct gw_history *h, enum stmt which, int64_t id, int64_t *out,
+			 const char *what, char err[GW_ERR_MAX])
 {
-	sqlite3_stmt *st = h->st[roll_last[which]];
+	sqlite3_stmt *st = h->st[which];
 	int rc;
 
-	sqlite3_bind_int64(st, 1, e->id);
+	sqlite3_bind_int64(st, 1, id);
 	rc = sqlite3_step(st);
-	e->roll[which].last = rc == SQLITE_ROW && sqlite3_column_type(st, 0) != SQLITE_NULL ?
-			      sqlite3_column_int64(st, 0) : INT64_MIN;
+	*out = rc == SQLITE_ROW && sqlite3_column_type(st, 0) != SQLITE_NULL ?
+	       sqlite3_column_int64(st, 0) : INT64_MIN;
 	sqlite3_reset(st);
-	return rc == SQLITE_ROW || rc == SQLITE_DONE ? 0 : fail(h, rc, "cannot read a rollup", err);
-}
-
-static int raw_last(struct gw_history *h, struct series_entry *e, char err[GW_ERR_MAX])
-{
-	sqlite3_stmt *st = h->st[S_POINT_LAST];
-	int rc;
-
-	sqlite3_bind_int64(st, 1, e->id);
-	rc = sqlite3_step(st);
-	e->raw_last = rc == SQLITE_ROW && sqlite3_column_type(st, 0) != SQLITE_NULL ?
-		      sqlite3_column_int64(st, 0) : INT64_MIN;
-	sqlite3_reset(st);
-	return rc == SQLITE_ROW || rc == SQLITE_DONE ? 0 : fail(h, rc, "cannot read the points", err);
+	return rc == SQLITE_ROW || rc == SQLITE_DONE ? 0 : fail(h, rc, what, err);
 }
 
 /* The series' entry, read from the table or made there on first use. */
@@ -610,14 +598,13 @@ static int series_get(struct gw_history *h, const char *machine, const char *kin
 		e->id = sqlite3_column_int64(st, 0);
 		snprintf(e->unit, sizeof e->unit, "%s", (const char *)sqlite3_column_text(st, 1));
 		sqlite3_reset(st);
-		for (int i = 0; i < R_COUNT; i++) {
-			r = rollup_last(h, i, e, err);
-			if (r < 0) {
-				free(e);
-				return r;
-			}
-		}
-		r = raw_last(h, e, err);
+		r = 0;
+		for (int i = 0; i < R_COUNT && r == 0; i++)
+			r = series_newest(h, roll_last[i], e->id, &e->roll[i].last,
+					  "cannot read a rollup", err);
+		if (r == 0)
+			r = series_newest(h, S_POINT_LAST, e->id, &e->raw_last,
+					  "cannot read the points", err);
 		if (r < 0) {
 			free(e);
 			return r;
@@ -667,6 +654,25 @@ static int64_t floor_to(int64_t t, int64_t step)
 	return (q - (t % step < 0)) * step;
 }
 
+/* A rollup row's six values into parameters b + 1 .. b + 6 of st */
+static void rollup_bind(sqlite3_stmt *st, int b, int64_t id, const struct rollup *ro)
+{
+	sqlite3_bind_int64(st, b + 1, id);
+	sqlite3_bind_int64(st, b + 2, ro->t);
+	sqlite3_bind_double(st, b + 3, ro->vmin);
+	sqlite3_bind_double(st, b + 4, ro->vmax);
+	sqlite3_bind_double(st, b + 5, ro->vsum);
+	sqlite3_bind_int64(st, b + 6, ro->n);
+}
+
+/* A rollup row is in the table as kept */
+static void rollup_written(struct rollup *ro)
+{
+	ro->dirty = false;
+	if (ro->t > ro->last)
+		ro->last = ro->t;
+}
+
 /* Write the rollup row as kept, when it changed. */
 static int rollup_write(struct gw_history *h, int which, struct series_entry *e,
 			char err[GW_ERR_MAX])
@@ -677,18 +683,11 @@ static int rollup_write(struct gw_history *h, int which, struct series_entry *e,
 
 	if (!ro->valid || !ro->dirty)
 		return 0;
-	sqlite3_bind_int64(st, 1, e->id);
-	sqlite3_bind_int64(st, 2, ro->t);
-	sqlite3_bind_double(st, 3, ro->vmin);
-	sqlite3_bind_double(st, 4, ro->vmax);
-	sqlite3_bind_double(st, 5, ro->vsum);
-	sqlite3_bind_int64(st, 6, ro->n);
+	rollup_bind(st, 0, e->id, ro);
 	r = run(h, st, "cannot update a rollup", err);
 	if (r < 0)
 		return r;
-	ro->dirty = false;
-	if (ro->t > ro->last)
-		ro->last = ro->t;
+	rollup_written(ro);
 	return 0;
 }
 
@@ -768,27 +767,15 @@ static int rollups_write(struct gw_history *h, char err[GW_ERR_MAX])
 			if (n == ROLL_ROWS || (!e && n > 1)) {
 				for (size_t j = 0; j < ROLL_ROWS; j++) {
 					const struct series_entry *x = rows[j < n ? j : n - 1];
-					const struct rollup *ro = &x->roll[k];
-					const int b = (int)j * 6;
 
-					sqlite3_bind_int64(st, b + 1, x->id);
-					sqlite3_bind_int64(st, b + 2, ro->t);
-					sqlite3_bind_double(st, b + 3, ro->vmin);
-					sqlite3_bind_double(st, b + 4, ro->vmax);
-					sqlite3_bind_double(st, b + 5, ro->vsum);
-					sqlite3_bind_int64(st, b + 6, ro->n);
+					rollup_bind(st, (int)j * 6, x->id, &x->roll[k]);
 				}
 				const int r = run(h, st, "cannot update a rollup", err);
 
 				if (r < 0)
 					return r;
-				for (size_t j = 0; j < n; j++) {
-					struct rollup *ro = &rows[j]->roll[k];
-
-					ro->dirty = false;
-					if (ro->t > ro->last)
-						ro->last = ro->t;
-				}
+				for (size_t j = 0; j < n; j++)
+					rollup_written(&rows[j]->roll[k]);
 				n = 0;
 			} else if (!e && n == 1) {
 				const int r = rollup_write(h, k, rows[0], err);
