@@ -135,11 +135,11 @@ static void fill_pairs(const float *tab, float *ts)
 }
 
 /* kernel(tab, |lo + i - centre| rho) for i < nt, from the pairs (fill_pairs): the arithmetic
- * in a loop the compiler vectorises, the table look-ups after it, both in whole vectors. The same to the bit as
- * kernel() once centre >= 2^9: lo - centre and every lo - centre + i are then exact (below
- * 2^9 in size, in steps of centre's last bit, 2^-43 or more), and the one product by
- * rho 2^9 is the product by rho then by 2^9. Nearer the ring's start lo - centre + i may
- * round once more, in its last bit.
+ * in a loop the compiler vectorises, the table look-ups after it, both in whole vectors.
+ * The same to the bit as kernel() once centre >= 2^9: lo - centre and every lo - centre + i
+ * are then exact (below 2^9 in size, in steps of centre's last bit, 2^-43 or more), and
+ * the one product by rho 2^9 is the product by rho then by 2^9. Nearer the ring's start
+ * lo - centre + i may round once more, in its last bit.
  * |lo + i - centre| <= ZC / rho + 3 (the whole vectors' last taps) and rho <= 0.9 keep
  * every index below TS_PAIRS. */
 static void kernel_taps(const float *ts, int64_t lo, double centre, double rho, int nt,
@@ -426,11 +426,6 @@ const float *gw_cot_history(const struct gw_cot *c, size_t ch, uint64_t from, ui
 	return ring(l0, ch) + (a & l0->mask);
 }
 
-/* y[q] = rho * sum_i w[i] r_q[off + i] for the nq (a constant, 1 to 4) channels from ch0
- * on, each sum in the order of i as one float: the same to the bit as a plain loop, whatever
- * the channel's neighbours or how the input was pushed. The products of four taps are one
- * vector product (each channel's ring is contiguous in i, the weights too); only their sum
- * is one by one. */
 /* Lane i of v as a float, through an integer shuffle: pshufd moves a lane to the bottom
  * without the copy that shufps needs first. */
 typedef int32_t v4si __attribute__((vector_size(16)));
@@ -457,6 +452,11 @@ static inline float dot_add4(float acc, v4sf pr)
 	return acc + GW_LANE(pr, 3);
 }
 
+/* y[q] = rho * sum_i w[i] r_q[off + i] for the nq (a constant, 1 to 4) channels from ch0
+ * on, each sum in the order of i as one float: the same to the bit as a plain loop, whatever
+ * the channel's neighbours or how the input was pushed. The products of four taps are one
+ * vector product (each channel's ring is contiguous in i, the weights too); only their sum
+ * is one by one. */
 static inline __attribute__((always_inline)) void dot(const float *restrict w,
 						      const struct level *lv, uint64_t off,
 						      size_t ch0, int nq, int nt, double rho,
